@@ -1,0 +1,16 @@
+# The `semmap` command-line tool. Subcommands are cmd_*.cpp files that
+# register themselves; they are compiled into the executable directly so the
+# registrations survive linking.
+file(GLOB SEMMAP_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/cmd_*.cpp)
+add_executable(semmap cli/main.cpp ${SEMMAP_CLI_COMMANDS})
+target_include_directories(semmap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(semmap PRIVATE semmap::core semmap::camera semmap::datasets)
+foreach(lib IN ITEMS semmap_synth semmap_forest semmap_eval semmap_map)
+  if(TARGET ${lib})
+    target_link_libraries(semmap PRIVATE ${lib})
+  endif()
+endforeach()
+if(TARGET semmap_client)
+  target_link_libraries(semmap PRIVATE semmap_client)
+endif()
+semmap_warnings(semmap)

@@ -1,0 +1,35 @@
+#pragma once
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "cli/command.h"
+#include "semmap/core/arg_parser.h"
+#include "semmap/core/status.h"
+
+namespace semmap::cli {
+
+/// Parses args; prints help (returns kExitOk) or the error (returns
+/// kExitUsage) when the command should stop. Returns -1 to continue.
+inline int parseOrExit(ArgParser& parser, const std::vector<std::string>& args) {
+  const Status status = parser.parse(args);
+  if (!status.isOk()) {
+    std::fprintf(stderr, "%s\n", status.message().c_str());
+    return kExitUsage;
+  }
+  if (parser.helpRequested()) {
+    std::fputs(parser.helpText().c_str(), stdout);
+    return kExitOk;
+  }
+  return -1;
+}
+
+/// Prints "semmap <cmd>: <status>" to stderr and returns kExitFailure, or
+/// kExitUsage for kInvalidArgument raised by option values.
+inline int reportError(const std::string& command, const Status& status) {
+  std::fprintf(stderr, "semmap %s: %s\n", command.c_str(), status.toString().c_str());
+  return kExitFailure;
+}
+
+}  // namespace semmap::cli

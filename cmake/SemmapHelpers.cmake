@@ -1,0 +1,38 @@
+# Warnings go on our own targets only; third-party headers come in through
+# imported targets as -isystem and stay quiet.
+function(semmap_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+  if(SEMMAP_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+# semmap_add_library(name [STATIC|SHARED|OBJECT] SOURCES ... DEPS ... PRIVATE_DEPS ...)
+# Creates semmap_<name> with alias semmap::<name>; public headers live in
+# common/include.
+function(semmap_add_library name)
+  cmake_parse_arguments(ARG "STATIC;SHARED;OBJECT" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  set(kind STATIC)
+  if(ARG_SHARED)
+    set(kind SHARED)
+  elseif(ARG_OBJECT)
+    set(kind OBJECT)
+  endif()
+  add_library(semmap_${name} ${kind} ${ARG_SOURCES})
+  add_library(semmap::${name} ALIAS semmap_${name})
+  target_include_directories(semmap_${name} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/common/include>)
+  target_link_libraries(semmap_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  semmap_warnings(semmap_${name})
+endfunction()
+
+# semmap_add_test(name SOURCES ... DEPS ...): one gtest binary per unit,
+# each test case discovered as its own ctest entry (its own process, so
+# servers on port 0 never clash).
+function(semmap_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} semmap::testing GTest::gtest GTest::gmock GTest::gtest_main)
+  semmap_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+endfunction()

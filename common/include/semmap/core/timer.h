@@ -1,0 +1,22 @@
+#pragma once
+
+#include <chrono>
+
+namespace semmap {
+
+/// Wall-clock stopwatch on the steady clock, for stage timings in replies
+/// and logs (benchmarks use Google Benchmark instead).
+class Stopwatch {
+ public:
+  Stopwatch() : start_(std::chrono::steady_clock::now()) {}
+  void reset() { start_ = std::chrono::steady_clock::now(); }
+  double elapsedMs() const {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count();
+  }
+  double elapsedS() const { return elapsedMs() * 1e-3; }
+
+ private:
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace semmap

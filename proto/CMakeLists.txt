@@ -1,0 +1,2 @@
+# Generated protobuf/gRPC code and the one proto <-> engine conversion layer
+# (added with the service).

@@ -1,0 +1,52 @@
+#include "semmap/core/arg_parser.h"
+
+#include <gtest/gtest.h>
+
+#include "testing/test_util.h"
+
+namespace semmap {
+namespace {
+
+ArgParser makeParser() {
+  ArgParser p("semmap test", "A test command.");
+  p.option("data", "DIR", "dataset").option("frames", "SEL", "frames", "0:9").flag("json", "json output");
+  p.positional("input", "an input", false);
+  return p;
+}
+
+TEST(ArgParserTest, ParsesOptionsFlagsAndRepeats) {
+  ArgParser p = makeParser();
+  ASSERT_OK(p.parse({"--data", "a", "--data=b", "--json", "in"}));
+  EXPECT_EQ(p.getAll("data"), (std::vector<std::string>{"a", "b"}));
+  EXPECT_EQ(p.get("frames"), "0:9");
+  EXPECT_TRUE(p.flagSet("json"));
+  EXPECT_EQ(p.positionals(), (std::vector<std::string>{"in"}));
+}
+
+TEST(ArgParserTest, RejectsUnknownAndMissing) {
+  ArgParser p = makeParser();
+  EXPECT_STATUS_CODE(p.parse({"--nope"}), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(p.parse({"--data"}), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(p.parse({"a", "b"}), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(p.parse({"--json=1"}), StatusCode::kInvalidArgument);
+}
+
+TEST(ArgParserTest, ConvertsNumbersStrictly) {
+  EXPECT_EQ(*parseInt(" 42 ", "x"), 42);
+  EXPECT_FALSE(parseInt("42x", "x").isOk());
+  EXPECT_FALSE(parseInt("", "x").isOk());
+  EXPECT_DOUBLE_EQ(*parseDouble("0.25", "x"), 0.25);
+  EXPECT_FALSE(parseDouble("1e999", "x").isOk());
+  EXPECT_FALSE(parseDouble("abc", "x").isOk());
+}
+
+TEST(ArgParserTest, HelpListsOptions) {
+  ArgParser p = makeParser();
+  ASSERT_OK(p.parse({"--help"}));
+  EXPECT_TRUE(p.helpRequested());
+  EXPECT_NE(p.helpText().find("--frames SEL"), std::string::npos);
+  EXPECT_NE(p.helpText().find("default: 0:9"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace semmap
