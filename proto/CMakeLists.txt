@@ -1,2 +1,49 @@
-# Generated protobuf/gRPC code and the one proto <-> engine conversion layer
-# (added with the service).
+# Generated protobuf/gRPC code (semmap_proto) and the one proto <-> engine
+# conversion layer beside it (semmap_proto_convert). Nothing under common/
+# links either.
+set(SEMMAP_PROTO_FILES
+  ${CMAKE_CURRENT_SOURCE_DIR}/semmap/v1/types.proto
+  ${CMAKE_CURRENT_SOURCE_DIR}/semmap/v1/mapping_service.proto)
+# The standard health service's messages, for the client's health stub
+# (the server side uses libgrpc++'s built-in service; TOOLCHAIN.md pitfall 5).
+set(SEMMAP_GRPC_PROTO_ROOT /usr/share/grpc-proto)
+set(SEMMAP_HEALTH_PROTO ${SEMMAP_GRPC_PROTO_ROOT}/grpc/health/v1/health.proto)
+
+add_library(semmap_proto STATIC)
+add_library(semmap::proto ALIAS semmap_proto)
+target_link_libraries(semmap_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+target_include_directories(semmap_proto PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+
+protobuf_generate(TARGET semmap_proto LANGUAGE cpp
+  PROTOS ${SEMMAP_PROTO_FILES}
+  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR})
+protobuf_generate(TARGET semmap_proto LANGUAGE grpc
+  PROTOS ${SEMMAP_PROTO_FILES}
+  IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR}
+  PROTOC_OUT_DIR ${CMAKE_CURRENT_BINARY_DIR}
+  GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
+  PLUGIN protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>)
+# protobuf_generate derives output names from the path relative to this
+# source dir, which breaks for a proto outside the tree: run protoc directly.
+set(SEMMAP_HEALTH_OUT ${CMAKE_CURRENT_BINARY_DIR}/grpc/health/v1)
+set(SEMMAP_HEALTH_GENERATED
+  ${SEMMAP_HEALTH_OUT}/health.pb.cc ${SEMMAP_HEALTH_OUT}/health.pb.h
+  ${SEMMAP_HEALTH_OUT}/health.grpc.pb.cc ${SEMMAP_HEALTH_OUT}/health.grpc.pb.h)
+add_custom_command(
+  OUTPUT ${SEMMAP_HEALTH_GENERATED}
+  COMMAND protobuf::protoc
+    --cpp_out=${CMAKE_CURRENT_BINARY_DIR}
+    --grpc_out=${CMAKE_CURRENT_BINARY_DIR}
+    --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>
+    -I ${SEMMAP_GRPC_PROTO_ROOT} ${SEMMAP_HEALTH_PROTO}
+  DEPENDS ${SEMMAP_HEALTH_PROTO} protobuf::protoc gRPC::grpc_cpp_plugin
+  COMMENT "Generating the gRPC health service stubs")
+target_sources(semmap_proto PRIVATE ${SEMMAP_HEALTH_GENERATED})
+
+# Conversions between the wire types and engine types, with validation.
+add_library(semmap_proto_convert STATIC convert/convert.cpp)
+add_library(semmap::proto_convert ALIAS semmap_proto_convert)
+target_include_directories(semmap_proto_convert PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(semmap_proto_convert PUBLIC semmap_proto semmap::camera)
+semmap_warnings(semmap_proto_convert)
