@@ -1,0 +1,109 @@
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "semmap/core/status.h"
+
+namespace semmap {
+
+/// How an observation changes a voxel's class beliefs (SPEC §5).
+enum class UpdateRule {
+  /// log Bel(c) += log p(c|q) − log π(c): the labeller's prior π is divided
+  /// out of every observation, so only the map prior Bel0 (applied once, at
+  /// voxel creation) acts as a prior. The default.
+  kProper,
+  /// The thesis's eq. 4.42 taken literally: log Bel(c) += log p(c|q). Counts
+  /// π once per observation; kept for comparison.
+  kThesis,
+};
+std::string_view toString(UpdateRule rule);  ///< "proper" / "thesis"
+std::optional<UpdateRule> parseUpdateRule(std::string_view text);
+
+/// How the pixels of one frame that fall into one voxel are combined.
+enum class ObservationModel {
+  /// Every pixel is an independent observation (the thesis): their
+  /// log-likelihood ratios add up, then the voxel is normalised and clamped
+  /// once per frame.
+  kIndependent,
+  /// The distributions falling into a voxel in a frame are averaged and
+  /// count as one observation. Pixels of one frame in one voxel see the same
+  /// surface through the same labeller and are far from independent; this
+  /// keeps one frame from saturating a voxel. The default until the views
+  /// evaluation (issue 7) measures otherwise.
+  kPerFrameAverage,
+};
+std::string_view toString(ObservationModel model);  ///< "independent" / "average"
+std::optional<ObservationModel> parseObservationModel(std::string_view text);
+
+/// Every tunable of a SemanticMap. Natural logs ("nats") throughout.
+struct MapOptions {
+  static constexpr double kDefaultVoxelSizeM = 0.02;
+  static constexpr double kMinVoxelSizeM = 0.005;
+  static constexpr double kMaxVoxelSizeM = 0.5;
+  static constexpr float kDefaultMinDepthM = 0.2f;
+  static constexpr float kDefaultMaxDepthM = 4.0f;
+  static constexpr float kDefaultMinLogBelief = -10.0f;
+  static constexpr float kDefaultMinObservationProbability = 1e-4f;
+  static constexpr float kDefaultProbHit = 0.7f;
+  static constexpr float kDefaultProbMiss = 0.4f;
+  static constexpr float kDefaultClampMin = 0.12f;
+  static constexpr float kDefaultClampMax = 0.97f;
+  static constexpr float kDefaultOccupancyThreshold = 0.5f;
+  static constexpr int kDefaultFreeSpacePixelStride = 4;
+  static constexpr int kDefaultFreeSpaceLevel = 1;
+  static constexpr float kDefaultFreeSpaceMarginM = 0.05f;
+
+  /// Leaf edge length. 1–10 cm is the intended range; 5 mm–50 cm accepted.
+  double voxel_size_m = kDefaultVoxelSizeM;
+  /// Pixels whose depth lies outside [min_depth_m, max_depth_m] are ignored
+  /// (neither labelled nor used for free space).
+  float min_depth_m = kDefaultMinDepthM;
+  float max_depth_m = kDefaultMaxDepthM;
+  /// Use every pixel_stride-th pixel in x and y for labels (1 = all).
+  int pixel_stride = 1;
+
+  UpdateRule update_rule = UpdateRule::kProper;
+  ObservationModel observation_model = ObservationModel::kPerFrameAverage;
+  /// Floor on the normalised log beliefs, applied after every update, so a
+  /// voxel can still change its mind: from the floor a class needs about
+  /// |floor| nats of contrary evidence to win. In [-30, -0.01].
+  float min_log_belief = kDefaultMinLogBelief;
+  /// Observed probabilities are raised to at least this before the log, so a
+  /// single confident-but-wrong pixel cannot push a class to −∞. In (0, 0.1].
+  float min_observation_probability = kDefaultMinObservationProbability;
+  /// The map prior Bel0 applied once per voxel at creation; empty = uniform.
+  /// Otherwise one positive entry per class (normalised by the map).
+  std::vector<float> map_prior;
+
+  /// OctoMap's occupancy hit/miss model, kept apart from the class beliefs.
+  float prob_hit = kDefaultProbHit;
+  float prob_miss = kDefaultProbMiss;
+  float clamp_min = kDefaultClampMin;
+  float clamp_max = kDefaultClampMax;
+  /// A voxel is reported occupied when its occupancy probability exceeds this.
+  float occupancy_threshold = kDefaultOccupancyThreshold;
+
+  /// Free space: cells along rays in front of the measured surface by more
+  /// than free_space_margin_m are observed empty (occupancy miss; class
+  /// beliefs untouched) so moved objects fade out. Only voxels that already
+  /// exist are updated: unknown space is never filled with free voxels.
+  bool free_space = false;
+  /// Cast one free-space ray per free_space_pixel_stride² pixels.
+  int free_space_pixel_stride = kDefaultFreeSpacePixelStride;
+  /// Free-space cells are 2^free_space_level voxels wide (0 = leaf size);
+  /// one cell hit by a ray marks every voxel inside it that was not a
+  /// surface hit in the same frame. In 0..4.
+  int free_space_level = kDefaultFreeSpaceLevel;
+  /// Distance in front of the surface that is never cleared, on top of half
+  /// a free-space cell's diagonal (which the map adds itself).
+  float free_space_margin_m = kDefaultFreeSpaceMarginM;
+
+  /// OK, or kInvalidArgument naming the first offending field and value.
+  /// `num_classes` (when > 0) checks map_prior's length.
+  Status validate(int num_classes = 0) const;
+};
+
+}  // namespace semmap

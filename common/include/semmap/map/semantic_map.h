@@ -1,0 +1,148 @@
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "semmap/camera/rgbd_frame.h"
+#include "semmap/core/class_table.h"
+#include "semmap/core/result.h"
+#include "semmap/map/class_probability_image.h"
+#include "semmap/map/map_options.h"
+#include "semmap/map/semantic_octree.h"
+
+namespace semmap {
+
+/// Which labeller produced the distributions fused into a map, stored in the
+/// map file so a saved map says what its classes mean and where they came
+/// from (SPEC §5).
+struct ModelInfo {
+  std::string name;     ///< e.g. the forest file's model name; may be empty
+  std::string version;  ///< free text, e.g. "forest-v1 2026-12-13"
+  friend bool operator==(const ModelInfo&, const ModelInfo&) = default;
+};
+
+/// What one integrate() call did. Counts are pixels unless named otherwise.
+struct IntegrationStats {
+  std::size_t pixels_with_distribution = 0;  ///< valid in the probability image
+  std::size_t points_integrated = 0;         ///< landed in a voxel
+  std::size_t points_out_of_depth_range = 0; ///< depth invalid or outside [min,max]
+  std::size_t points_outside_map = 0;        ///< beyond the octree's addressable cube
+  std::size_t voxels_updated = 0;            ///< distinct voxels whose beliefs changed
+  std::size_t voxels_created = 0;
+  std::size_t free_space_rays = 0;
+  std::size_t free_space_cells = 0;          ///< distinct free-space cells visited
+  std::size_t voxels_freed = 0;              ///< voxels that received a miss
+  double elapsed_ms = 0.0;
+};
+
+/// Counts for limits and statistics; O(1) to read.
+struct MapCounts {
+  std::size_t leaf_voxels = 0;      ///< leaves (observed voxels, occupied or not)
+  std::size_t occupied_voxels = 0;  ///< leaves above the occupancy threshold
+  std::size_t inner_nodes = 0;      ///< nodes with children
+};
+
+/// The semantic 3D map of SPEC §5: an OctoMap tree whose leaves hold class
+/// beliefs fused from per-pixel distributions, plus occupancy with optional
+/// free space, and the class table and model that give the classes meaning.
+///
+/// Ownership and threads: owns its tree. Move-only (copying a big map must
+/// be explicit: clone()). Not safe for concurrent writes, and a write must
+/// not overlap reads: the service holds one lock per session map. Const
+/// methods may run concurrently with each other. integrate() is
+/// deterministic: the same frames give bit-identical maps.
+class SemanticMap {
+ public:
+  /// kInvalidArgument when options do not validate or the class table is
+  /// empty or has more than kMaxMapClasses classes.
+  static Result<SemanticMap> create(const MapOptions& options, const ClassTable& classes,
+                                    const ModelInfo& model = {});
+
+  SemanticMap(SemanticMap&&) noexcept;
+  SemanticMap& operator=(SemanticMap&&) noexcept;
+  SemanticMap(const SemanticMap&) = delete;
+  SemanticMap& operator=(const SemanticMap&) = delete;
+  ~SemanticMap();
+
+  SemanticMap clone() const;
+
+  /// Fuses one frame. `frame` needs depth_m, camera and T_W_C (the class
+  /// probability image must have the depth image's size and the map's class
+  /// count). Pixels without a distribution, with depth outside the map's
+  /// range, or landing outside the octree's addressable cube are skipped and
+  /// counted in `stats`, not errors. kInvalidArgument for a missing pose,
+  /// size or class-count mismatch, or a negative/non-finite probability (the
+  /// map is unchanged then).
+  Status integrate(const RgbdFrame& frame, const ClassProbabilityImage& distributions,
+                   IntegrationStats* stats = nullptr);
+
+  const MapOptions& options() const { return options_; }
+  const ClassTable& classTable() const { return classes_; }
+  const ModelInfo& model() const { return model_; }
+  int numClasses() const { return classes_.size(); }
+  double voxelSizeM() const { return options_.voxel_size_m; }
+
+  /// Read access to the tree (views, queries, exports). Its inner nodes are
+  /// up to date after every integrate().
+  const SemanticOcTree& tree() const { return *tree_; }
+
+  /// The leaf voxel containing p_W, or nullptr when unknown or outside.
+  const SemanticOcTreeNode* findVoxel(const Eigen::Vector3d& p_W) const;
+  bool isOccupied(const SemanticOcTreeNode& node) const;
+  /// Normalised class distribution of a voxel (numClasses() entries).
+  std::vector<float> distribution(const SemanticOcTreeNode& node) const;
+
+  MapCounts counts() const { return counts_; }
+  /// Estimated heap bytes of the tree, counting glibc's allocation overhead
+  /// (nodes of 48 B are 64 B chunks, children arrays of 64 B are 80 B).
+  std::size_t memoryUsageBytes() const;
+  /// memoryUsageBytes() / occupied voxels (0 for an empty map).
+  double bytesPerOccupiedVoxel() const;
+
+  // --- persistence -------------------------------------------------------
+  /// The whole map, losslessly: options, class table, model info, every
+  /// node's payload; with a magic, a format version and a checksum.
+  std::string serialize() const;
+  /// kInvalidArgument for a foreign file (wrong magic) or an unsupported
+  /// format version, kDataLoss for truncated or corrupted content; never
+  /// crashes, never allocates more than the input justifies.
+  static Result<SemanticMap> deserialize(std::string_view bytes, std::string_view source = "map");
+  Status save(const std::string& path) const;
+  static Result<SemanticMap> load(const std::string& path);
+
+  /// Writes the tree in OctoMap's own .ot format (type SemanticOcTree_v1):
+  /// `octomap::AbstractOcTree::read` restores it in any binary linking the
+  /// engine. Lossy in one way: the class table and model are not included.
+  Status writeOctomapTree(const std::string& path) const;
+  /// A ColorOcTree .ot of the occupied voxels coloured by their argmax
+  /// class's table colour, for octovis.
+  Status writeOctovisColorTree(const std::string& path) const;
+  /// A plain occupancy OcTree .bt (binary) of the occupied voxels, for
+  /// octovis and any OctoMap tool.
+  Status writeOccupancyBinaryTree(const std::string& path) const;
+
+  /// Recomputes counts (after structural changes outside integrate()).
+  void recomputeCounts();
+
+  /// Internal state reused across integrate() calls (hash tables, buffers).
+  struct Scratch;
+
+ private:
+  SemanticMap(const MapOptions& options, const ClassTable& classes, const ModelInfo& model);
+
+  MapOptions options_;
+  ClassTable classes_;
+  ModelInfo model_;
+  std::unique_ptr<SemanticOcTree> tree_;
+  std::vector<float> log_map_prior_;  ///< normalised log Bel0 per class
+  MapCounts counts_;
+  std::unique_ptr<Scratch> scratch_;
+};
+
+}  // namespace semmap

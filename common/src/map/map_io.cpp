@@ -1,0 +1,395 @@
+// Persistence of SemanticMap: our own lossless container (options, class
+// table, model, every node) and OctoMap exports.
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include <octomap/ColorOcTree.h>
+#include <octomap/OcTree.h>
+
+#include "semmap/map/semantic_map.h"
+
+namespace semmap {
+
+namespace {
+
+// File layout (little-endian):
+//   magic "SEMMAPMP" | u32 format version | u64 payload bytes | payload |
+//   u64 FNV-1a 64 of the payload.
+// Payload: model name, model version, class table text, options, u64 node
+// count, then the nodes in pre-order: u8 child mask, and for leaves (mask 0)
+// f32 occupancy log-odds, u32 observation count, num_classes × i16 beliefs.
+// Inner summaries are not stored: they are a function of the leaves.
+constexpr char kMagic[8] = {'S', 'E', 'M', 'M', 'A', 'P', 'M', 'P'};
+constexpr std::uint32_t kFormatVersion = 1;
+constexpr std::size_t kHeaderBytes = 8 + 4 + 8;
+constexpr std::size_t kMaxStringBytes = 1u << 20;
+constexpr unsigned kTreeDepth = 16;
+
+std::uint64_t fnv1a64(std::string_view bytes) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (const char ch : bytes) {
+    h ^= static_cast<unsigned char>(ch);
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+class Writer {
+ public:
+  template <typename T>
+  void put(T v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    const auto* p = reinterpret_cast<const char*>(&v);
+    out_.append(p, sizeof(T));
+  }
+  void putString(const std::string& s) {
+    put(static_cast<std::uint32_t>(s.size()));
+    out_.append(s);
+  }
+  std::string& bytes() { return out_; }
+
+ private:
+  std::string out_;
+};
+
+class Reader {
+ public:
+  Reader(std::string_view bytes, std::string source) : bytes_(bytes), source_(std::move(source)) {}
+
+  template <typename T>
+  Status get(T& v, const char* what) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    if (bytes_.size() - pos_ < sizeof(T)) return truncated(what);
+    std::memcpy(&v, bytes_.data() + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return okStatus();
+  }
+  Status getString(std::string& s, const char* what) {
+    std::uint32_t size = 0;
+    SEMMAP_RETURN_IF_ERROR(get(size, what));
+    if (size > kMaxStringBytes) {
+      return dataLossError(source_ + ": " + what + " claims " + std::to_string(size) +
+                           " bytes (limit " + std::to_string(kMaxStringBytes) + ")");
+    }
+    if (bytes_.size() - pos_ < size) return truncated(what);
+    s.assign(bytes_.data() + pos_, size);
+    pos_ += size;
+    return okStatus();
+  }
+  std::size_t remaining() const { return bytes_.size() - pos_; }
+  Status error(const std::string& what) const {
+    return dataLossError(source_ + ": " + what + " at payload byte " + std::to_string(pos_));
+  }
+
+ private:
+  Status truncated(const char* what) const {
+    return dataLossError(source_ + ": payload ends inside " + std::string(what) + " at byte " +
+                         std::to_string(pos_));
+  }
+  std::string_view bytes_;
+  std::size_t pos_ = 0;
+  std::string source_;
+};
+
+void writeOptions(Writer& w, const MapOptions& o) {
+  w.put(o.voxel_size_m);
+  w.put(o.min_depth_m);
+  w.put(o.max_depth_m);
+  w.put(static_cast<std::int32_t>(o.pixel_stride));
+  w.put(static_cast<std::uint8_t>(o.update_rule == UpdateRule::kThesis ? 1 : 0));
+  w.put(static_cast<std::uint8_t>(o.observation_model == ObservationModel::kIndependent ? 1 : 0));
+  w.put(o.min_log_belief);
+  w.put(o.min_observation_probability);
+  w.put(static_cast<std::uint32_t>(o.map_prior.size()));
+  for (const float p : o.map_prior) w.put(p);
+  w.put(o.prob_hit);
+  w.put(o.prob_miss);
+  w.put(o.clamp_min);
+  w.put(o.clamp_max);
+  w.put(o.occupancy_threshold);
+  w.put(static_cast<std::uint8_t>(o.free_space ? 1 : 0));
+  w.put(static_cast<std::int32_t>(o.free_space_pixel_stride));
+  w.put(static_cast<std::int32_t>(o.free_space_level));
+  w.put(o.free_space_margin_m);
+}
+
+Status readOptions(Reader& r, MapOptions& o) {
+  std::int32_t i32 = 0;
+  std::uint8_t u8 = 0;
+  SEMMAP_RETURN_IF_ERROR(r.get(o.voxel_size_m, "voxel_size_m"));
+  SEMMAP_RETURN_IF_ERROR(r.get(o.min_depth_m, "min_depth_m"));
+  SEMMAP_RETURN_IF_ERROR(r.get(o.max_depth_m, "max_depth_m"));
+  SEMMAP_RETURN_IF_ERROR(r.get(i32, "pixel_stride"));
+  o.pixel_stride = i32;
+  SEMMAP_RETURN_IF_ERROR(r.get(u8, "update_rule"));
+  if (u8 > 1) return r.error("update_rule " + std::to_string(u8) + " is unknown");
+  o.update_rule = u8 == 1 ? UpdateRule::kThesis : UpdateRule::kProper;
+  SEMMAP_RETURN_IF_ERROR(r.get(u8, "observation_model"));
+  if (u8 > 1) return r.error("observation_model " + std::to_string(u8) + " is unknown");
+  o.observation_model = u8 == 1 ? ObservationModel::kIndependent : ObservationModel::kPerFrameAverage;
+  SEMMAP_RETURN_IF_ERROR(r.get(o.min_log_belief, "min_log_belief"));
+  SEMMAP_RETURN_IF_ERROR(r.get(o.min_observation_probability, "min_observation_probability"));
+  std::uint32_t prior_size = 0;
+  SEMMAP_RETURN_IF_ERROR(r.get(prior_size, "map_prior size"));
+  if (prior_size > static_cast<std::uint32_t>(kMaxMapClasses)) {
+    return r.error("map_prior has " + std::to_string(prior_size) + " entries (limit " +
+                   std::to_string(kMaxMapClasses) + ")");
+  }
+  o.map_prior.assign(prior_size, 0.0f);
+  for (float& p : o.map_prior) SEMMAP_RETURN_IF_ERROR(r.get(p, "map_prior"));
+  SEMMAP_RETURN_IF_ERROR(r.get(o.prob_hit, "prob_hit"));
+  SEMMAP_RETURN_IF_ERROR(r.get(o.prob_miss, "prob_miss"));
+  SEMMAP_RETURN_IF_ERROR(r.get(o.clamp_min, "clamp_min"));
+  SEMMAP_RETURN_IF_ERROR(r.get(o.clamp_max, "clamp_max"));
+  SEMMAP_RETURN_IF_ERROR(r.get(o.occupancy_threshold, "occupancy_threshold"));
+  SEMMAP_RETURN_IF_ERROR(r.get(u8, "free_space"));
+  if (u8 > 1) return r.error("free_space flag " + std::to_string(u8) + " is not 0 or 1");
+  o.free_space = u8 == 1;
+  SEMMAP_RETURN_IF_ERROR(r.get(i32, "free_space_pixel_stride"));
+  o.free_space_pixel_stride = i32;
+  SEMMAP_RETURN_IF_ERROR(r.get(i32, "free_space_level"));
+  o.free_space_level = i32;
+  SEMMAP_RETURN_IF_ERROR(r.get(o.free_space_margin_m, "free_space_margin_m"));
+  return okStatus();
+}
+
+void writeNodes(Writer& w, const SemanticOcTree& tree, const SemanticOcTreeNode* node, int num_classes) {
+  std::uint8_t mask = 0;
+  if (tree.nodeHasChildren(node)) {
+    for (unsigned i = 0; i < 8; ++i) {
+      if (tree.nodeChildExists(node, i)) mask = static_cast<std::uint8_t>(mask | (1u << i));
+    }
+  }
+  w.put(mask);
+  if (mask == 0) {
+    w.put(node->getLogOdds());
+    w.put(node->observationCount());
+    for (int c = 0; c < num_classes; ++c) w.put(node->quantisedLogBelief(c));
+    return;
+  }
+  for (unsigned i = 0; i < 8; ++i) {
+    if (mask & (1u << i)) writeNodes(w, tree, tree.getNodeChild(node, i), num_classes);
+  }
+}
+
+struct NodeParser {
+  Reader& r;
+  SemanticOcTree& tree;
+  int num_classes;
+  std::uint64_t declared;
+  std::uint64_t read = 0;
+  float min_log_odds;
+  float max_log_odds;
+
+  Status parse(SemanticOcTreeNode* node, unsigned depth) {
+    if (++read > declared) return r.error("more nodes than the declared " + std::to_string(declared));
+    std::uint8_t mask = 0;
+    SEMMAP_RETURN_IF_ERROR(r.get(mask, "node child mask"));
+    if (mask == 0) {
+      float log_odds = 0.0f;
+      std::uint32_t count = 0;
+      SEMMAP_RETURN_IF_ERROR(r.get(log_odds, "node occupancy"));
+      SEMMAP_RETURN_IF_ERROR(r.get(count, "node observation count"));
+      if (!std::isfinite(log_odds) || log_odds < min_log_odds || log_odds > max_log_odds) {
+        return r.error("node occupancy log-odds " + std::to_string(log_odds) +
+                       " is outside the clamping range");
+      }
+      node->setLogOdds(log_odds);
+      node->setObservationCount(count);
+      for (int c = 0; c < num_classes; ++c) {
+        std::int16_t q = 0;
+        SEMMAP_RETURN_IF_ERROR(r.get(q, "node belief"));
+        if (q > 0 || q == SemanticOcTreeNode::kUnusedBelief) {
+          return r.error("node log belief " + std::to_string(q) + " is not a normalised log belief");
+        }
+        node->setQuantisedLogBelief(c, q);
+      }
+      return okStatus();
+    }
+    if (depth >= kTreeDepth) return r.error("a voxel at the finest depth claims children");
+    for (unsigned i = 0; i < 8; ++i) {
+      if ((mask & (1u << i)) == 0) continue;
+      SemanticOcTreeNode* child = tree.createNodeChild(node, i);
+      SEMMAP_RETURN_IF_ERROR(parse(child, depth + 1));
+    }
+    node->updateFromChildren();
+    return okStatus();
+  }
+};
+
+float logOddsOf(float p) { return std::log(p / (1.0f - p)); }
+
+}  // namespace
+
+std::string SemanticMap::serialize() const {
+  Writer w;
+  w.putString(model_.name);
+  w.putString(model_.version);
+  w.putString(classes_.toText());
+  writeOptions(w, options_);
+  const SemanticOcTreeNode* root = tree_->getRoot();
+  w.put(static_cast<std::uint64_t>(root == nullptr ? 0 : tree_->size()));
+  if (root != nullptr) writeNodes(w, *tree_, root, numClasses());
+
+  const std::string& payload = w.bytes();
+  std::string out;
+  out.reserve(kHeaderBytes + payload.size() + 8);
+  out.append(kMagic, sizeof(kMagic));
+  const std::uint32_t version = kFormatVersion;
+  out.append(reinterpret_cast<const char*>(&version), sizeof(version));
+  const std::uint64_t size = payload.size();
+  out.append(reinterpret_cast<const char*>(&size), sizeof(size));
+  out.append(payload);
+  const std::uint64_t checksum = fnv1a64(payload);
+  out.append(reinterpret_cast<const char*>(&checksum), sizeof(checksum));
+  return out;
+}
+
+Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string_view source_view) {
+  const std::string source(source_view);
+  if (bytes.size() < sizeof(kMagic) || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0) {
+    return invalidArgumentError(source + ": not a semmap map file (no SEMMAPMP magic)");
+  }
+  if (bytes.size() < kHeaderBytes) {
+    return dataLossError(source + ": truncated header (" + std::to_string(bytes.size()) + " bytes)");
+  }
+  std::uint32_t version = 0;
+  std::memcpy(&version, bytes.data() + 8, sizeof(version));
+  if (version != kFormatVersion) {
+    return invalidArgumentError(source + ": map format version " + std::to_string(version) +
+                                " is not supported (this build reads version " +
+                                std::to_string(kFormatVersion) + ")");
+  }
+  std::uint64_t payload_size = 0;
+  std::memcpy(&payload_size, bytes.data() + 12, sizeof(payload_size));
+  const std::size_t available = bytes.size() - kHeaderBytes;
+  if (available < 8 || payload_size > available - 8) {
+    return dataLossError(source + ": truncated: the header announces " + std::to_string(payload_size) +
+                         " payload bytes plus an 8-byte checksum, the file has " +
+                         std::to_string(available) + " bytes after the header");
+  }
+  if (payload_size != available - 8) {
+    return dataLossError(source + ": " + std::to_string(available - 8 - payload_size) +
+                         " unexpected bytes after the map");
+  }
+  const std::string_view payload = bytes.substr(kHeaderBytes, payload_size);
+  std::uint64_t stored_checksum = 0;
+  std::memcpy(&stored_checksum, bytes.data() + kHeaderBytes + payload_size, sizeof(stored_checksum));
+  if (fnv1a64(payload) != stored_checksum) {
+    return dataLossError(source + ": checksum mismatch: the file is corrupted");
+  }
+
+  Reader r(payload, source);
+  ModelInfo model;
+  std::string class_text;
+  SEMMAP_RETURN_IF_ERROR(r.getString(model.name, "model name"));
+  SEMMAP_RETURN_IF_ERROR(r.getString(model.version, "model version"));
+  SEMMAP_RETURN_IF_ERROR(r.getString(class_text, "class table"));
+  Result<ClassTable> classes = ClassTable::parse(class_text, source + " class table");
+  if (!classes.isOk()) return dataLossError(classes.status().message());
+  MapOptions options;
+  SEMMAP_RETURN_IF_ERROR(readOptions(r, options));
+  Result<SemanticMap> created = create(options, *classes, model);
+  if (!created.isOk()) return dataLossError(source + ": " + created.status().message());
+  SemanticMap map = std::move(created).value();
+
+  std::uint64_t node_count = 0;
+  SEMMAP_RETURN_IF_ERROR(r.get(node_count, "node count"));
+  if (node_count > r.remaining()) {
+    return r.error("node count " + std::to_string(node_count) + " exceeds the remaining " +
+                   std::to_string(r.remaining()) + " bytes");
+  }
+  if (node_count > 0) {
+    NodeParser parser{r,
+                      *map.tree_,
+                      map.numClasses(),
+                      node_count,
+                      0,
+                      logOddsOf(options.clamp_min) - 1e-4f,
+                      logOddsOf(options.clamp_max) + 1e-4f};
+    SEMMAP_RETURN_IF_ERROR(parser.parse(map.tree_->ensureRoot(), 0));
+    if (parser.read != node_count) {
+      return r.error("read " + std::to_string(parser.read) + " nodes, the file declares " +
+                     std::to_string(node_count));
+    }
+  }
+  if (r.remaining() != 0) return r.error(std::to_string(r.remaining()) + " bytes left after the nodes");
+  map.tree_->markSizeChanged();
+  map.recomputeCounts();
+  return map;
+}
+
+Status SemanticMap::save(const std::string& path) const {
+  const std::string bytes = serialize();
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return internalError("cannot open " + tmp + " for writing");
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.flush();
+    if (!out) return internalError("writing " + tmp + " failed");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) return internalError("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  return okStatus();
+}
+
+Result<SemanticMap> SemanticMap::load(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return notFoundError("map file " + path + " does not exist");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return notFoundError("cannot open map file " + path);
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) return dataLossError("reading map file " + path + " failed");
+  return deserialize(buffer.str(), path);
+}
+
+Status SemanticMap::writeOctomapTree(const std::string& path) const {
+  try {
+    if (!tree_->write(path)) return internalError("cannot write OctoMap file " + path);
+  } catch (const std::exception& e) {
+    return internalError("writing OctoMap file " + path + ": " + e.what());
+  }
+  return okStatus();
+}
+
+Status SemanticMap::writeOctovisColorTree(const std::string& path) const {
+  try {
+    octomap::ColorOcTree color_tree(tree_->getResolution());
+    for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
+      if (!tree_->isNodeOccupied(*it)) continue;
+      const octomap::OcTreeKey key = it.getKey();
+      color_tree.setNodeValue(key, it->getLogOdds(), true);
+      const auto rgb = classes_.color(static_cast<ClassId>(it->argmax(numClasses())));
+      color_tree.setNodeColor(key, rgb[0], rgb[1], rgb[2]);
+    }
+    color_tree.updateInnerOccupancy();
+    if (!color_tree.write(path)) return internalError("cannot write ColorOcTree file " + path);
+  } catch (const std::exception& e) {
+    return internalError("writing ColorOcTree file " + path + ": " + e.what());
+  }
+  return okStatus();
+}
+
+Status SemanticMap::writeOccupancyBinaryTree(const std::string& path) const {
+  try {
+    octomap::OcTree occupancy(tree_->getResolution());
+    for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
+      if (!tree_->isNodeOccupied(*it)) continue;
+      occupancy.setNodeValue(it.getKey(), it->getLogOdds(), true);
+    }
+    occupancy.updateInnerOccupancy();
+    if (!occupancy.writeBinary(path)) return internalError("cannot write OctoMap file " + path);
+  } catch (const std::exception& e) {
+    return internalError("writing OctoMap file " + path + ": " + e.what());
+  }
+  return okStatus();
+}
+
+}  // namespace semmap

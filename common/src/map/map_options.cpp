@@ -1,0 +1,123 @@
+#include "semmap/map/map_options.h"
+
+#include <cmath>
+#include <string>
+
+namespace semmap {
+
+std::string_view toString(UpdateRule rule) {
+  switch (rule) {
+    case UpdateRule::kProper: return "proper";
+    case UpdateRule::kThesis: return "thesis";
+  }
+  return "unknown";
+}
+
+std::optional<UpdateRule> parseUpdateRule(std::string_view text) {
+  if (text == "proper") return UpdateRule::kProper;
+  if (text == "thesis") return UpdateRule::kThesis;
+  return std::nullopt;
+}
+
+std::string_view toString(ObservationModel model) {
+  switch (model) {
+    case ObservationModel::kIndependent: return "independent";
+    case ObservationModel::kPerFrameAverage: return "average";
+  }
+  return "unknown";
+}
+
+std::optional<ObservationModel> parseObservationModel(std::string_view text) {
+  if (text == "independent") return ObservationModel::kIndependent;
+  if (text == "average") return ObservationModel::kPerFrameAverage;
+  return std::nullopt;
+}
+
+namespace {
+
+std::string num(double v) {
+  std::string s = std::to_string(v);
+  return s;
+}
+
+Status outside(const char* field, double value, const char* range) {
+  return invalidArgumentError(std::string("map option ") + field + " = " + num(value) +
+                              " is not in " + range);
+}
+
+bool finite(double v) { return std::isfinite(v); }
+
+}  // namespace
+
+Status MapOptions::validate(int num_classes) const {
+  if (!finite(voxel_size_m) || voxel_size_m < kMinVoxelSizeM || voxel_size_m > kMaxVoxelSizeM) {
+    return outside("voxel_size_m", voxel_size_m, "[0.005, 0.5]");
+  }
+  if (!finite(min_depth_m) || min_depth_m < 0.0f || min_depth_m > 100.0f) {
+    return outside("min_depth_m", min_depth_m, "[0, 100]");
+  }
+  if (!finite(max_depth_m) || max_depth_m <= min_depth_m || max_depth_m > 100.0f) {
+    return invalidArgumentError("map option max_depth_m = " + num(max_depth_m) +
+                                " must be finite, > min_depth_m (" + num(min_depth_m) +
+                                ") and <= 100");
+  }
+  if (pixel_stride < 1 || pixel_stride > 64) {
+    return outside("pixel_stride", pixel_stride, "1..64");
+  }
+  if (update_rule != UpdateRule::kProper && update_rule != UpdateRule::kThesis) {
+    return invalidArgumentError("map option update_rule has an unknown value");
+  }
+  if (observation_model != ObservationModel::kIndependent &&
+      observation_model != ObservationModel::kPerFrameAverage) {
+    return invalidArgumentError("map option observation_model has an unknown value");
+  }
+  if (!finite(min_log_belief) || min_log_belief < -30.0f || min_log_belief > -0.01f) {
+    return outside("min_log_belief", min_log_belief, "[-30, -0.01]");
+  }
+  if (!finite(min_observation_probability) || min_observation_probability <= 0.0f ||
+      min_observation_probability > 0.1f) {
+    return outside("min_observation_probability", min_observation_probability, "(0, 0.1]");
+  }
+  if (!map_prior.empty()) {
+    if (num_classes > 0 && map_prior.size() != static_cast<std::size_t>(num_classes)) {
+      return invalidArgumentError("map option map_prior has " + std::to_string(map_prior.size()) +
+                                  " entries for " + std::to_string(num_classes) + " classes");
+    }
+    for (std::size_t c = 0; c < map_prior.size(); ++c) {
+      if (!finite(map_prior[c]) || map_prior[c] <= 0.0f) {
+        return invalidArgumentError("map option map_prior[" + std::to_string(c) + "] = " +
+                                    num(map_prior[c]) + " is not a positive finite value");
+      }
+    }
+  }
+  if (!finite(prob_hit) || prob_hit <= 0.5f || prob_hit >= 1.0f) {
+    return outside("prob_hit", prob_hit, "(0.5, 1)");
+  }
+  if (!finite(prob_miss) || prob_miss <= 0.0f || prob_miss >= 0.5f) {
+    return outside("prob_miss", prob_miss, "(0, 0.5)");
+  }
+  if (!finite(clamp_min) || clamp_min <= 0.0f || clamp_min >= 0.5f) {
+    return outside("clamp_min", clamp_min, "(0, 0.5)");
+  }
+  if (!finite(clamp_max) || clamp_max <= 0.5f || clamp_max >= 1.0f) {
+    return outside("clamp_max", clamp_max, "(0.5, 1)");
+  }
+  if (!finite(occupancy_threshold) || occupancy_threshold <= clamp_min ||
+      occupancy_threshold >= clamp_max) {
+    return invalidArgumentError("map option occupancy_threshold = " + num(occupancy_threshold) +
+                                " must lie strictly between clamp_min (" + num(clamp_min) +
+                                ") and clamp_max (" + num(clamp_max) + ")");
+  }
+  if (free_space_pixel_stride < 1 || free_space_pixel_stride > 64) {
+    return outside("free_space_pixel_stride", free_space_pixel_stride, "1..64");
+  }
+  if (free_space_level < 0 || free_space_level > 4) {
+    return outside("free_space_level", free_space_level, "0..4");
+  }
+  if (!finite(free_space_margin_m) || free_space_margin_m < 0.0f || free_space_margin_m > 1.0f) {
+    return outside("free_space_margin_m", free_space_margin_m, "[0, 1]");
+  }
+  return okStatus();
+}
+
+}  // namespace semmap

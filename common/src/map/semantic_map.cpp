@@ -1,0 +1,553 @@
+#include "semmap/map/semantic_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <utility>
+
+#include "key_table.h"
+#include "semmap/core/timer.h"
+
+namespace semmap {
+
+using internal::KeyTable;
+using internal::mortonCode;
+using internal::packKey;
+
+namespace {
+
+constexpr unsigned kTreeDepth = 16;
+
+float logOdds(float p) { return std::log(p / (1.0f - p)); }
+
+}  // namespace
+
+/// Buffers reused across frames so steady-state integration allocates
+/// nothing.
+struct SemanticMap::Scratch {
+  // Unit-depth rays of the last camera seen (x, y per pixel; z = 1) and
+  // their lengths, so distortion is undone once per camera, not per frame.
+  PinholeCamera ray_camera;
+  bool has_rays = false;
+  std::vector<float> rays_xy;
+  std::vector<float> ray_norm;
+
+  // One frame's distinct voxels: packed key, accumulated evidence, pixels.
+  KeyTable voxel_index;
+  std::vector<std::uint64_t> voxel_keys;
+  std::vector<float> voxel_evidence;  // num_classes per voxel
+  std::vector<std::uint32_t> voxel_pixels;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> order;  // (morton, voxel)
+
+  // Free space: distinct coarse cells crossed by the rays.
+  KeyTable free_index;
+  std::vector<std::uint64_t> free_order;  // morton of the cell's first leaf
+
+  std::size_t memoryBytes() const {
+    return rays_xy.capacity() * sizeof(float) + ray_norm.capacity() * sizeof(float) +
+           voxel_index.memoryBytes() + voxel_keys.capacity() * sizeof(std::uint64_t) +
+           voxel_evidence.capacity() * sizeof(float) + voxel_pixels.capacity() * sizeof(std::uint32_t) +
+           order.capacity() * sizeof(order[0]) + free_index.memoryBytes() +
+           free_order.capacity() * sizeof(std::uint64_t);
+  }
+};
+
+SemanticMap::SemanticMap(const MapOptions& options, const ClassTable& classes, const ModelInfo& model)
+    : options_(options),
+      classes_(classes),
+      model_(model),
+      tree_(std::make_unique<SemanticOcTree>(options.voxel_size_m, classes.size())),
+      scratch_(std::make_unique<Scratch>()) {
+  tree_->setProbHit(options_.prob_hit);
+  tree_->setProbMiss(options_.prob_miss);
+  tree_->setClampingThresMin(options_.clamp_min);
+  tree_->setClampingThresMax(options_.clamp_max);
+  tree_->setOccupancyThres(options_.occupancy_threshold);
+
+  const int n = classes_.size();
+  log_map_prior_.assign(static_cast<std::size_t>(n), 0.0f);
+  double total = 0.0;
+  for (int c = 0; c < n; ++c) {
+    total += options_.map_prior.empty() ? 1.0 : options_.map_prior[static_cast<std::size_t>(c)];
+  }
+  for (int c = 0; c < n; ++c) {
+    const double p = options_.map_prior.empty() ? 1.0 : options_.map_prior[static_cast<std::size_t>(c)];
+    log_map_prior_[static_cast<std::size_t>(c)] =
+        std::max(static_cast<float>(std::log(p / total)), options_.min_log_belief);
+  }
+}
+
+SemanticMap::SemanticMap(SemanticMap&&) noexcept = default;
+SemanticMap& SemanticMap::operator=(SemanticMap&&) noexcept = default;
+SemanticMap::~SemanticMap() = default;
+
+Result<SemanticMap> SemanticMap::create(const MapOptions& options, const ClassTable& classes,
+                                        const ModelInfo& model) {
+  if (classes.empty()) return invalidArgumentError("the map needs a class table with at least one class");
+  if (classes.size() > kMaxMapClasses) {
+    return invalidArgumentError("the class table has " + std::to_string(classes.size()) +
+                                " classes; a map holds at most " + std::to_string(kMaxMapClasses));
+  }
+  SEMMAP_RETURN_IF_ERROR(options.validate(classes.size()));
+  return SemanticMap(options, classes, model);
+}
+
+SemanticMap SemanticMap::clone() const {
+  SemanticMap copy(options_, classes_, model_);
+  copy.tree_ = std::make_unique<SemanticOcTree>(*tree_);
+  copy.counts_ = counts_;
+  return copy;
+}
+
+const SemanticOcTreeNode* SemanticMap::findVoxel(const Eigen::Vector3d& p_W) const {
+  octomap::OcTreeKey key;
+  if (!tree_->coordToKeyChecked(octomap::point3d(static_cast<float>(p_W.x()), static_cast<float>(p_W.y()),
+                                                 static_cast<float>(p_W.z())),
+                                key)) {
+    return nullptr;
+  }
+  return tree_->search(key);
+}
+
+bool SemanticMap::isOccupied(const SemanticOcTreeNode& node) const { return tree_->isNodeOccupied(node); }
+
+std::vector<float> SemanticMap::distribution(const SemanticOcTreeNode& node) const {
+  std::vector<float> p(static_cast<std::size_t>(numClasses()));
+  node.probabilities(numClasses(), p.data());
+  return p;
+}
+
+std::size_t SemanticMap::memoryUsageBytes() const {
+  // glibc chunks: 48 B node → 64 B, 64 B children array → 80 B.
+  constexpr std::size_t kNodeChunk = 64;
+  constexpr std::size_t kChildrenChunk = 80;
+  return sizeof(SemanticMap) + sizeof(SemanticOcTree) + tree_->size() * kNodeChunk +
+         counts_.inner_nodes * kChildrenChunk + scratch_->memoryBytes();
+}
+
+double SemanticMap::bytesPerOccupiedVoxel() const {
+  if (counts_.occupied_voxels == 0) return 0.0;
+  return static_cast<double>(memoryUsageBytes()) / static_cast<double>(counts_.occupied_voxels);
+}
+
+namespace {
+
+void countRecurs(const SemanticOcTree& tree, const SemanticOcTreeNode* node, MapCounts& counts) {
+  if (!tree.nodeHasChildren(node)) {
+    ++counts.leaf_voxels;
+    if (tree.isNodeOccupied(node)) ++counts.occupied_voxels;
+    return;
+  }
+  ++counts.inner_nodes;
+  for (unsigned i = 0; i < 8; ++i) {
+    if (tree.nodeChildExists(node, i)) countRecurs(tree, tree.getNodeChild(node, i), counts);
+  }
+}
+
+}  // namespace
+
+void SemanticMap::recomputeCounts() {
+  counts_ = {};
+  if (tree_->getRoot() != nullptr) countRecurs(*tree_, tree_->getRoot(), counts_);
+}
+
+namespace {
+
+/// The tree walks of one integrate() call. Keys arrive sorted in Morton
+/// order, so each node on the touched paths is visited once and its summary
+/// recomputed once, after its children.
+class FrameUpdater {
+ public:
+  FrameUpdater(SemanticOcTree& tree, const MapOptions& options, int num_classes,
+               const std::vector<float>& log_map_prior, const std::vector<float>& log_offset,
+               SemanticMap::Scratch& scratch, MapCounts& counts, IntegrationStats& stats)
+      : tree_(tree),
+        options_(options),
+        num_classes_(num_classes),
+        log_map_prior_(log_map_prior),
+        log_offset_(log_offset),
+        scratch_(scratch),
+        counts_(counts),
+        stats_(stats),
+        hit_log_odds_(logOdds(options.prob_hit)),
+        miss_log_odds_(logOdds(options.prob_miss)),
+        clamp_min_log_(logOdds(options.clamp_min)),
+        clamp_max_log_(logOdds(options.clamp_max)),
+        occupied_log_(logOdds(options.occupancy_threshold)) {}
+
+  void applySurface() {
+    const auto& order = scratch_.order;
+    if (order.empty()) return;
+    const bool fresh_root = tree_.getRoot() == nullptr;
+    SemanticOcTreeNode* root = tree_.ensureRoot();
+    surfaceRecurs(root, 0, 0, order.size(), fresh_root);
+  }
+
+  void applyFree(unsigned cell_depth) {
+    const auto& cells = scratch_.free_order;
+    if (cells.empty() || tree_.getRoot() == nullptr) return;
+    cell_depth_ = cell_depth;
+    freeRecurs(tree_.getRoot(), 0, 0, cells.size(), 0, 0, 0);
+  }
+
+ private:
+  bool occupied(float log_odds) const { return log_odds >= occupied_log_; }
+
+  void surfaceRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e, bool fresh) {
+    const auto& order = scratch_.order;
+    if (depth == kTreeDepth) {
+      updateLeaf(*node, order[b].second, fresh);
+      return;
+    }
+    if (!fresh && !tree_.nodeHasChildren(node)) {
+      // A pruned leaf standing for 8^k voxels: split it so only the observed
+      // voxels change.
+      const bool was_occupied = occupied(node->getLogOdds());
+      tree_.expandNode(node);
+      counts_.leaf_voxels += 7;
+      counts_.inner_nodes += 1;
+      if (was_occupied) counts_.occupied_voxels += 7;
+    }
+    const unsigned shift = 3 * (kTreeDepth - 1 - depth);
+    std::size_t i = b;
+    while (i < e) {
+      const unsigned child = static_cast<unsigned>((order[i].first >> shift) & 7u);
+      std::size_t j = i + 1;
+      while (j < e && static_cast<unsigned>((order[j].first >> shift) & 7u) == child) ++j;
+      bool child_fresh = false;
+      if (!tree_.nodeChildExists(node, child)) {
+        if (!tree_.nodeHasChildren(node)) ++counts_.inner_nodes;
+        tree_.createNodeChild(node, child);
+        child_fresh = true;
+        if (depth + 1 == kTreeDepth) ++counts_.leaf_voxels;
+      }
+      surfaceRecurs(tree_.getNodeChild(node, child), depth + 1, i, j, child_fresh);
+      i = j;
+    }
+    node->updateFromChildren();
+  }
+
+  void updateLeaf(SemanticOcTreeNode& node, std::uint32_t voxel, bool fresh) {
+    const std::size_t n = static_cast<std::size_t>(num_classes_);
+    const float* evidence = scratch_.voxel_evidence.data() + static_cast<std::size_t>(voxel) * n;
+    const std::uint32_t pixels = scratch_.voxel_pixels[voxel];
+    bool was_occupied = false;
+    if (fresh) {
+      for (std::size_t c = 0; c < n; ++c) {
+        node.setQuantisedLogBelief(static_cast<int>(c), SemanticOcTreeNode::quantise(log_map_prior_[c]));
+      }
+      node.setObservationCount(0);
+      node.setLogOdds(0.0f);
+      ++stats_.voxels_created;
+    } else {
+      was_occupied = occupied(node.getLogOdds());
+    }
+
+    float belief[kMaxMapClasses];
+    float top = -std::numeric_limits<float>::max();
+    const bool average = options_.observation_model == ObservationModel::kPerFrameAverage;
+    const float inv_pixels = 1.0f / static_cast<float>(pixels);
+    for (std::size_t c = 0; c < n; ++c) {
+      float observed;
+      if (average) {
+        observed = std::log(std::max(evidence[c] * inv_pixels, options_.min_observation_probability)) +
+                   log_offset_[c];
+      } else {
+        observed = evidence[c] + static_cast<float>(pixels) * log_offset_[c];
+      }
+      belief[c] = node.logBelief(static_cast<int>(c)) + observed;
+      top = std::max(top, belief[c]);
+    }
+    float sum = 0.0f;
+    for (std::size_t c = 0; c < n; ++c) sum += std::exp(belief[c] - top);
+    const float log_norm = top + std::log(sum);
+    for (std::size_t c = 0; c < n; ++c) {
+      const float normalised = std::max(belief[c] - log_norm, options_.min_log_belief);
+      node.setQuantisedLogBelief(static_cast<int>(c), SemanticOcTreeNode::quantise(normalised));
+    }
+    const std::uint64_t count = static_cast<std::uint64_t>(node.observationCount()) + pixels;
+    node.setObservationCount(
+        static_cast<std::uint32_t>(std::min<std::uint64_t>(count, std::numeric_limits<std::uint32_t>::max())));
+
+    // One hit per voxel per frame, as OctoMap's insertPointCloud does with
+    // its key set.
+    const float log_odds = std::clamp(node.getLogOdds() + hit_log_odds_, clamp_min_log_, clamp_max_log_);
+    node.setLogOdds(log_odds);
+    const bool now_occupied = occupied(log_odds);
+    if (now_occupied && !was_occupied) ++counts_.occupied_voxels;
+    if (!now_occupied && was_occupied) --counts_.occupied_voxels;
+    ++stats_.voxels_updated;
+  }
+
+  void freeRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e, std::uint32_t kx,
+                  std::uint32_t ky, std::uint32_t kz) {
+    if (depth == cell_depth_) {
+      freeSubtree(node, depth, kx, ky, kz);
+      return;
+    }
+    // A pruned leaf coarser than a free-space cell also covers space the
+    // rays did not see: leave it.
+    if (!tree_.nodeHasChildren(node)) return;
+    const auto& cells = scratch_.free_order;
+    const unsigned shift = 3 * (kTreeDepth - 1 - depth);
+    const unsigned bit = kTreeDepth - 1 - depth;
+    std::size_t i = b;
+    while (i < e) {
+      const unsigned child = static_cast<unsigned>((cells[i] >> shift) & 7u);
+      std::size_t j = i + 1;
+      while (j < e && static_cast<unsigned>((cells[j] >> shift) & 7u) == child) ++j;
+      if (tree_.nodeChildExists(node, child)) {
+        freeRecurs(tree_.getNodeChild(node, child), depth + 1, i, j, kx | ((child & 1u) << bit),
+                   ky | (((child >> 1) & 1u) << bit), kz | (((child >> 2) & 1u) << bit));
+      }
+      i = j;
+    }
+    node->updateFromChildren();
+  }
+
+  void freeSubtree(SemanticOcTreeNode* node, unsigned depth, std::uint32_t kx, std::uint32_t ky,
+                   std::uint32_t kz) {
+    if (!tree_.nodeHasChildren(node)) {
+      // Surface hits of this frame win over its free space (OctoMap's rule).
+      if (depth == kTreeDepth && scratch_.voxel_index.contains(packKey(kx, ky, kz))) return;
+      const bool was_occupied = occupied(node->getLogOdds());
+      const float log_odds = std::clamp(node->getLogOdds() + miss_log_odds_, clamp_min_log_, clamp_max_log_);
+      node->setLogOdds(log_odds);
+      const bool now_occupied = occupied(log_odds);
+      if (was_occupied && !now_occupied) --counts_.occupied_voxels;
+      ++stats_.voxels_freed;
+      return;
+    }
+    if (depth >= kTreeDepth) return;
+    const unsigned bit = kTreeDepth - 1 - depth;
+    for (unsigned child = 0; child < 8; ++child) {
+      if (!tree_.nodeChildExists(node, child)) continue;
+      freeSubtree(tree_.getNodeChild(node, child), depth + 1, kx | ((child & 1u) << bit),
+                  ky | (((child >> 1) & 1u) << bit), kz | (((child >> 2) & 1u) << bit));
+    }
+    node->updateFromChildren();
+  }
+
+  SemanticOcTree& tree_;
+  const MapOptions& options_;
+  int num_classes_;
+  const std::vector<float>& log_map_prior_;
+  const std::vector<float>& log_offset_;
+  SemanticMap::Scratch& scratch_;
+  MapCounts& counts_;
+  IntegrationStats& stats_;
+  float hit_log_odds_;
+  float miss_log_odds_;
+  float clamp_min_log_;
+  float clamp_max_log_;
+  float occupied_log_;
+  unsigned cell_depth_ = kTreeDepth;
+};
+
+std::string pixelName(int u, int v) {
+  char buffer[48];
+  std::snprintf(buffer, sizeof(buffer), "(%d, %d)", u, v);
+  return buffer;
+}
+
+}  // namespace
+
+Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImage& distributions,
+                              IntegrationStats* stats_out) {
+  Stopwatch stopwatch;
+  IntegrationStats stats;
+  const std::string frame_name = frame.name.empty() ? std::string("frame") : frame.name;
+  if (frame.depth_m.empty() || frame.depth_m.type() != CV_32FC1) {
+    return invalidArgumentError(frame_name + ": depth_m must be a non-empty CV_32FC1 image");
+  }
+  if (!frame.T_W_C) return invalidArgumentError(frame_name + ": the map needs the camera pose T_W_C");
+  if (!frame.T_W_C->matrix().allFinite()) return invalidArgumentError(frame_name + ": T_W_C is not finite");
+  const int width = frame.depth_m.cols;
+  const int height = frame.depth_m.rows;
+  if (frame.camera.width() != width || frame.camera.height() != height) {
+    return invalidArgumentError(frame_name + ": depth image is " + std::to_string(width) + "x" +
+                                std::to_string(height) + " but the camera is " +
+                                std::to_string(frame.camera.width()) + "x" +
+                                std::to_string(frame.camera.height()));
+  }
+  SEMMAP_RETURN_IF_ERROR(distributions.validate().withContext(frame_name));
+  if (distributions.width != width || distributions.height != height) {
+    return invalidArgumentError(frame_name + ": class probability image is " +
+                                std::to_string(distributions.width) + "x" +
+                                std::to_string(distributions.height) + " but depth is " +
+                                std::to_string(width) + "x" + std::to_string(height));
+  }
+  const int n = numClasses();
+  if (distributions.num_classes != n) {
+    return invalidArgumentError(frame_name + ": class probability image has " +
+                                std::to_string(distributions.num_classes) + " classes, the map " +
+                                std::to_string(n));
+  }
+  const std::size_t nc = static_cast<std::size_t>(n);
+
+  // What each observation adds besides log p(c|q): −log π(c) under the
+  // proper rule (π normalised; uniform when the image states none).
+  std::vector<float> log_offset(nc, 0.0f);
+  if (options_.update_rule == UpdateRule::kProper) {
+    double total = 0.0;
+    for (std::size_t c = 0; c < nc; ++c) total += distributions.prior.empty() ? 1.0 : distributions.prior[c];
+    for (std::size_t c = 0; c < nc; ++c) {
+      const double p = distributions.prior.empty() ? 1.0 : distributions.prior[c];
+      log_offset[c] = static_cast<float>(-std::log(p / total));
+    }
+  }
+
+  Scratch& s = *scratch_;
+  if (!s.has_rays || !(s.ray_camera == frame.camera)) {
+    s.rays_xy.resize(static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 2);
+    s.ray_norm.resize(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+    for (int v = 0; v < height; ++v) {
+      for (int u = 0; u < width; ++u) {
+        const Eigen::Vector3d ray = frame.camera.rayAtUnitDepth(u, v);
+        const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+        s.rays_xy[2 * i] = static_cast<float>(ray.x() / ray.z());
+        s.rays_xy[2 * i + 1] = static_cast<float>(ray.y() / ray.z());
+        s.ray_norm[i] = static_cast<float>(ray.norm() / ray.z());
+      }
+    }
+    s.ray_camera = frame.camera;
+    s.has_rays = true;
+  }
+
+  const Eigen::Matrix3f R = frame.T_W_C->rotation().cast<float>();
+  const Eigen::Vector3f t = frame.T_W_C->translation().cast<float>();
+  const float inv_res = static_cast<float>(1.0 / options_.voxel_size_m);
+  constexpr int kKeyOffset = 32768;
+  const bool average = options_.observation_model == ObservationModel::kPerFrameAverage;
+  const float min_p = options_.min_observation_probability;
+
+  s.voxel_index.clear();
+  s.voxel_keys.clear();
+  s.voxel_evidence.clear();
+  s.voxel_pixels.clear();
+
+  const int stride = options_.pixel_stride;
+  for (int v = 0; v < height; v += stride) {
+    const float* depth_row = frame.depth_m.ptr<float>(v);
+    for (int u = 0; u < width; u += stride) {
+      if (!distributions.isValid(u, v)) continue;
+      ++stats.pixels_with_distribution;
+      const float d = depth_row[u];
+      if (!(d >= options_.min_depth_m && d <= options_.max_depth_m) || !isValidDepth(d)) {
+        ++stats.points_out_of_depth_range;
+        continue;
+      }
+      const float* p = distributions.pixel(u, v);
+      float sum = 0.0f;
+      for (std::size_t c = 0; c < nc; ++c) {
+        if (!(p[c] >= 0.0f) || !std::isfinite(p[c])) {
+          return invalidArgumentError(frame_name + ": class probability at pixel " + pixelName(u, v) +
+                                      " class " + std::to_string(c) + " is " + std::to_string(p[c]) +
+                                      "; probabilities must be finite and non-negative");
+        }
+        sum += p[c];
+      }
+      if (!(sum > 0.0f)) {
+        return invalidArgumentError(frame_name + ": class probabilities at pixel " + pixelName(u, v) +
+                                    " sum to zero");
+      }
+      const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+      const Eigen::Vector3f p_C(d * s.rays_xy[2 * pi], d * s.rays_xy[2 * pi + 1], d);
+      const Eigen::Vector3f p_W = R * p_C + t;
+      const float fx = std::floor(p_W.x() * inv_res);
+      const float fy = std::floor(p_W.y() * inv_res);
+      const float fz = std::floor(p_W.z() * inv_res);
+      if (!(std::abs(fx) < kKeyOffset && std::abs(fy) < kKeyOffset && std::abs(fz) < kKeyOffset)) {
+        ++stats.points_outside_map;
+        continue;
+      }
+      const std::uint64_t key = packKey(static_cast<std::uint32_t>(static_cast<int>(fx) + kKeyOffset),
+                                        static_cast<std::uint32_t>(static_cast<int>(fy) + kKeyOffset),
+                                        static_cast<std::uint32_t>(static_cast<int>(fz) + kKeyOffset));
+      bool inserted = false;
+      const std::uint32_t voxel =
+          s.voxel_index.findOrInsert(key, static_cast<std::uint32_t>(s.voxel_keys.size()), inserted);
+      if (inserted) {
+        s.voxel_keys.push_back(key);
+        s.voxel_evidence.resize(s.voxel_evidence.size() + nc, 0.0f);
+        s.voxel_pixels.push_back(0);
+      }
+      float* evidence = s.voxel_evidence.data() + static_cast<std::size_t>(voxel) * nc;
+      const float inv_sum = 1.0f / sum;
+      if (average) {
+        for (std::size_t c = 0; c < nc; ++c) evidence[c] += p[c] * inv_sum;
+      } else {
+        for (std::size_t c = 0; c < nc; ++c) evidence[c] += std::log(std::max(p[c] * inv_sum, min_p));
+      }
+      ++s.voxel_pixels[voxel];
+      ++stats.points_integrated;
+    }
+  }
+
+  s.order.resize(s.voxel_keys.size());
+  for (std::size_t i = 0; i < s.voxel_keys.size(); ++i) {
+    const std::uint64_t k = s.voxel_keys[i];
+    s.order[i] = {mortonCode(internal::keyX(k), internal::keyY(k), internal::keyZ(k)),
+                  static_cast<std::uint32_t>(i)};
+  }
+  std::sort(s.order.begin(), s.order.end());
+
+  FrameUpdater updater(*tree_, options_, n, log_map_prior_, log_offset, s, counts_, stats);
+  updater.applySurface();
+
+  if (options_.free_space) {
+    // March each subsampled ray from the camera to just before its surface
+    // in steps of one free-space cell, collecting distinct cells. Stopping
+    // margin + half a cell diagonal short keeps the surface's own cell.
+    const int level = options_.free_space_level;
+    const float cell_m = static_cast<float>(options_.voxel_size_m) * static_cast<float>(1 << level);
+    const float stop_m = options_.free_space_margin_m + 0.5f * std::sqrt(3.0f) * cell_m;
+    const float step_m = cell_m;
+    s.free_index.clear();
+    s.free_order.clear();
+    const int fs = options_.free_space_pixel_stride;
+    for (int v = fs / 2; v < height; v += fs) {
+      const float* depth_row = frame.depth_m.ptr<float>(v);
+      for (int u = fs / 2; u < width; u += fs) {
+        const float d = depth_row[u];
+        if (!(d >= options_.min_depth_m && d <= options_.max_depth_m) || !isValidDepth(d)) continue;
+        const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+        const float length_m = d * s.ray_norm[pi];
+        const float end_m = length_m - stop_m;
+        const float start_m = options_.min_depth_m * s.ray_norm[pi];
+        if (end_m <= start_m) continue;
+        ++stats.free_space_rays;
+        const Eigen::Vector3f dir_W = R * Eigen::Vector3f(s.rays_xy[2 * pi], s.rays_xy[2 * pi + 1], 1.0f) /
+                                      s.ray_norm[pi];
+        std::uint64_t last = ~0ull;
+        for (float r = start_m; r <= end_m; r += step_m) {
+          const Eigen::Vector3f q = t + r * dir_W;
+          const float fx = std::floor(q.x() * inv_res);
+          const float fy = std::floor(q.y() * inv_res);
+          const float fz = std::floor(q.z() * inv_res);
+          if (!(std::abs(fx) < kKeyOffset && std::abs(fy) < kKeyOffset && std::abs(fz) < kKeyOffset)) break;
+          const std::uint32_t kx = static_cast<std::uint32_t>(static_cast<int>(fx) + kKeyOffset) >> level;
+          const std::uint32_t ky = static_cast<std::uint32_t>(static_cast<int>(fy) + kKeyOffset) >> level;
+          const std::uint32_t kz = static_cast<std::uint32_t>(static_cast<int>(fz) + kKeyOffset) >> level;
+          const std::uint64_t cell = packKey(kx, ky, kz);
+          if (cell == last) continue;
+          last = cell;
+          bool inserted = false;
+          s.free_index.findOrInsert(cell, 0, inserted);
+          if (inserted) s.free_order.push_back(mortonCode(kx << level, ky << level, kz << level));
+        }
+      }
+    }
+    std::sort(s.free_order.begin(), s.free_order.end());
+    stats.free_space_cells = s.free_order.size();
+    updater.applyFree(kTreeDepth - static_cast<unsigned>(level));
+  }
+  tree_->markSizeChanged();
+
+  stats.elapsed_ms = stopwatch.elapsedMs();
+  if (stats_out != nullptr) *stats_out = stats;
+  return okStatus();
+}
+
+}  // namespace semmap
