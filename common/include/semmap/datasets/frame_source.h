@@ -74,6 +74,16 @@ class FrameSource {
   /// The class table when the dataset is labelled.
   virtual const std::optional<ClassTable>& classTable() const = 0;
   virtual bool hasPoses() const = 0;
+
+  /// Only the pose of frame `index`, without decoding images where the
+  /// layout allows it (trajectory statistics over long sequences). The
+  /// default reads the whole frame. nullopt when the frame has no pose.
+  virtual Result<std::optional<Eigen::Isometry3d>> readPose(std::size_t index) const;
+  /// Frames the layout lists but the reader leaves out, before the frame
+  /// selection applies (TUM stamps that do not associate, OSD frames outside
+  /// the scheme), and why, for `semmap inspect` and logs.
+  virtual std::size_t droppedFrames() const { return 0; }
+  virtual std::string droppedReason() const { return {}; }
 };
 
 /// Opens `path`, detecting the layout: TUM (rgb.txt + depth.txt),

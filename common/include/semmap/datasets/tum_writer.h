@@ -28,7 +28,8 @@ class TumWriter {
   ~TumWriter();
 
   /// Appends one frame. The first frame fixes the camera; later frames must
-  /// match it. Labels/instances are written when present (and the class
+  /// match it. Colour is required; timestamps must increase by at least
+  /// 1 µs (files are named by the printed stamp). Labels/instances are written when present (and the class
   /// table is set). Frames without a pose get no groundtruth line.
   Status write(const RgbdFrame& frame);
   /// Flushes the index files; called by the destructor too, but call it to
@@ -45,6 +46,8 @@ class TumWriter {
   std::optional<PinholeCamera> camera_;
   std::ofstream rgb_txt_, depth_txt_, gt_txt_, label_txt_, instance_txt_;
   std::size_t frames_ = 0;
+  double last_timestamp_s_ = 0.0;
+  std::string last_stamp_;  ///< as printed in the file names
   bool closed_ = false;
 };
 

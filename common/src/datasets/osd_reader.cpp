@@ -1,0 +1,283 @@
+#include "semmap/datasets/osd_reader.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <system_error>
+
+#include "dataset_io.h"
+#include "semmap/core/arg_parser.h"
+#include "semmap/datasets/camera_file.h"
+
+namespace semmap {
+namespace {
+namespace fs = std::filesystem;
+using namespace datasets_internal;
+
+constexpr double kOsdDepthUnitsPerM = 1000.0;
+// OSD instance values (README): 0 = no label, 1 = table, k >= 2 objects.
+constexpr int kOsdNoLabel = 0;
+constexpr int kOsdTable = 1;
+constexpr const char* kOccluded = "occluded";
+
+// Intrinsics the OSD README gives, for 640x480.
+constexpr int kOsdWidthPx = 640;
+constexpr int kOsdHeightPx = 480;
+constexpr double kOsdFocalPx = 525.0;
+constexpr double kOsdCxPx = 319.5;
+constexpr double kOsdCyPx = 239.5;
+
+struct OsdFrame {
+  std::string name;
+  std::string color_path, depth_path, instance_path;
+  std::map<int, ClassId> instance_class;  ///< object instances (k >= 2) of this frame
+};
+
+class OsdSource final : public FrameSource {
+ public:
+  std::string format() const override { return "osd"; }
+  std::string path() const override { return dir_; }
+  std::size_t size() const override { return frames_.size(); }
+  std::string frameName(std::size_t index) const override {
+    return index < frames_.size() ? frames_[index].name : std::string();
+  }
+  const std::optional<ClassTable>& classTable() const override { return classes_; }
+  bool hasPoses() const override { return false; }
+  Result<std::optional<Eigen::Isometry3d>> readPose(std::size_t index) const override {
+    if (index >= frames_.size()) return outOfRangeError(indexMessage(index));
+    return std::optional<Eigen::Isometry3d>();
+  }
+  std::size_t droppedFrames() const override { return dropped_; }
+  std::string droppedReason() const override { return dropped_reason_; }
+
+  Result<RgbdFrame> read(std::size_t index) const override {
+    if (index >= frames_.size()) return outOfRangeError(indexMessage(index));
+    const OsdFrame& f = frames_[index];
+    RgbdFrame frame;
+    frame.name = f.name;
+    frame.camera = camera_;
+    frame.timestamp_s = static_cast<double>(index);
+    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthU16(f.depth_path, units_per_m_, range_));
+    if (frame.depth_m.cols != camera_.width() || frame.depth_m.rows != camera_.height()) {
+      return invalidArgumentError(f.depth_path + ": depth image is " + sizeText(frame.depth_m) + " but " +
+                                  camera_source_ + " says " + sizeText(camera_.width(), camera_.height()));
+    }
+    SEMMAP_ASSIGN_OR_RETURN(frame.color, readColorRgb(f.color_path));
+    SEMMAP_RETURN_IF_ERROR(checkSameSize(frame.color, frame.depth_m, f.color_path, "colour image",
+                                         "depth image " + f.depth_path));
+    if (!f.instance_path.empty()) {
+      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannel(f.instance_path, "instance"));
+      SEMMAP_RETURN_IF_ERROR(checkSameSize(raw, frame.depth_m, f.instance_path, "instance image", "depth image"));
+      frame.instances = toU16(raw);
+      if (classes_) {
+        SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsOf(f, frame.instances));
+      }
+    }
+    SEMMAP_RETURN_IF_ERROR(frame.validate());
+    return frame;
+  }
+
+  Result<cv::Mat> labelsOf(const OsdFrame& f, const cv::Mat& instances) const {
+    cv::Mat labels(instances.size(), CV_16UC1);
+    // Per-frame instance → class lookup, built once per row run of values.
+    for (int r = 0; r < instances.rows; ++r) {
+      const auto* in = instances.ptr<std::uint16_t>(r);
+      auto* out = labels.ptr<std::uint16_t>(r);
+      for (int c = 0; c < instances.cols; ++c) {
+        const int k = in[c];
+        if (k == kOsdNoLabel) {
+          out[c] = kIgnoreLabel;
+        } else if (k == kOsdTable) {
+          out[c] = 0;
+        } else if (scheme_ == "object") {
+          out[c] = 1;
+        } else {
+          const auto it = f.instance_class.find(k);
+          if (it == f.instance_class.end()) {
+            return invalidArgumentError(f.instance_path + ": instance " + std::to_string(k) + " at (" +
+                                        std::to_string(c) + ", " + std::to_string(r) + ") has no row for frame " +
+                                        f.name + " in " + objects_csv_);
+          }
+          out[c] = it->second;
+        }
+      }
+    }
+    return labels;
+  }
+
+  std::string indexMessage(std::size_t index) const {
+    return dir_ + ": frame index " + std::to_string(index) + " out of range (" + std::to_string(frames_.size()) +
+           " frames)";
+  }
+
+  std::string dir_;
+  std::string scheme_;
+  std::string objects_csv_;
+  std::vector<OsdFrame> frames_;
+  std::optional<ClassTable> classes_;
+  PinholeCamera camera_;
+  std::string camera_source_;
+  double units_per_m_ = kOsdDepthUnitsPerM;
+  DepthRange range_;
+  std::size_t dropped_ = 0;
+  std::string dropped_reason_;
+};
+
+struct CsvObject {
+  int instance = 0;
+  std::string cls;
+  int line = 0;
+};
+
+Result<std::map<std::string, std::vector<CsvObject>>> readObjectsCsv(const std::string& path) {
+  SEMMAP_ASSIGN_OR_RETURN(std::string text, readTextFile(path));
+  std::map<std::string, std::vector<CsvObject>> objects;
+  const auto lines = linesOf(text);
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const std::string line(trim(lines[i]));
+    if (line.empty() || line.front() == '#') continue;
+    const std::string at = path + ":" + std::to_string(i + 1);
+    auto fields = split(line, ',');
+    for (auto& field : fields) field = std::string(trim(field));
+    if (fields.size() != 4) {
+      return invalidArgumentError(at + ": expected 'frame,instance,class,pixels', got " +
+                                  std::to_string(fields.size()) + " fields");
+    }
+    if (fields[0] == "frame") continue;  // header
+    SEMMAP_ASSIGN_OR_RETURN(long long instance, parseInt(fields[1], at + ": instance"));
+    if (instance < 2 || instance > 65535) {
+      return invalidArgumentError(at + ": instance " + fields[1] + " must be in 2..65535 (0 = none, 1 = table)");
+    }
+    SEMMAP_ASSIGN_OR_RETURN(long long pixels, parseInt(fields[3], at + ": pixels"));
+    if (pixels < 0) return invalidArgumentError(at + ": pixel count " + fields[3] + " is negative");
+    auto& list = objects[fields[0]];
+    for (const auto& o : list) {
+      if (o.instance == instance) {
+        return invalidArgumentError(at + ": frame " + fields[0] + " instance " + fields[1] + " listed twice");
+      }
+    }
+    list.push_back({static_cast<int>(instance), fields[2], static_cast<int>(i + 1)});
+  }
+  return objects;
+}
+
+}  // namespace
+
+Result<ClassTable> osdClassTable(const std::string& scheme) {
+  const std::array<std::uint8_t, 3> grey{128, 128, 128};
+  if (scheme == "object") {
+    return ClassTable::create({{0, "background", grey}, {1, "object", {255, 0, 200}}});
+  }
+  if (scheme == "shape") {
+    return ClassTable::create(
+        {{0, "background", grey}, {1, "box", {230, 160, 40}}, {2, "cylinder", {40, 120, 255}}});
+  }
+  return invalidArgumentError("OSD scheme '" + scheme + "' is not one of: shape, object");
+}
+
+Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir, const DatasetOptions& options) {
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  const fs::path root(dir);
+  if (!isDirectory(root)) return notFoundError("OSD folder " + dir + " is not a directory");
+  auto source = std::make_unique<OsdSource>();
+  source->dir_ = dir;
+  source->scheme_ = options.scheme.empty() ? "shape" : options.scheme;
+  source->range_ = options.depth_range;
+  if (options.depth_units_per_m > 0.0) source->units_per_m_ = options.depth_units_per_m;
+
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (fs::directory_iterator it(root, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string file = it->path().filename().string();
+    static constexpr std::string_view kSuffix = "-depth.png";
+    if (file.size() > kSuffix.size() && file.ends_with(kSuffix)) {
+      names.push_back(file.substr(0, file.size() - kSuffix.size()));
+    }
+  }
+  if (ec) return internalError("cannot list " + dir + ": " + ec.message());
+  if (names.empty()) return invalidArgumentError(dir + ": no NAME-depth.png files");
+  std::sort(names.begin(), names.end(), naturalLess);
+
+  bool any_instance = false;
+  for (const auto& name : names) any_instance |= isFile(root / (name + "-instance.png"));
+  const std::string objects_csv = (root / "objects.csv").string();
+  source->objects_csv_ = objects_csv;
+  std::map<std::string, std::vector<CsvObject>> objects;
+  const bool has_csv = isFile(objects_csv);
+  if (has_csv) {
+    SEMMAP_ASSIGN_OR_RETURN(objects, readObjectsCsv(objects_csv));
+  } else if (any_instance && source->scheme_ == "shape") {
+    return notFoundError(dir + " has NAME-instance.png images but no objects.csv, which scheme 'shape' needs "
+                         "for the class of each instance (scheme 'object' does not)");
+  }
+  if (any_instance) {
+    const std::string table_file = (root / ("classes-" + source->scheme_ + ".txt")).string();
+    if (isFile(table_file)) {
+      SEMMAP_ASSIGN_OR_RETURN(ClassTable table, ClassTable::readFile(table_file));
+      source->classes_ = std::move(table);
+    } else {
+      SEMMAP_ASSIGN_OR_RETURN(ClassTable table, osdClassTable(source->scheme_));
+      source->classes_ = std::move(table);
+    }
+  }
+
+  std::size_t occluded = 0;
+  for (std::size_t index = 0; index < names.size(); ++index) {
+    const std::string& name = names[index];
+    OsdFrame f;
+    f.name = name;
+    f.depth_path = (root / (name + "-depth.png")).string();
+    f.color_path = (root / (name + "-color.png")).string();
+    if (isFile(root / (name + "-instance.png"))) f.instance_path = (root / (name + "-instance.png")).string();
+    bool has_occluded = false;
+    if (auto it = objects.find(name); it != objects.end()) {
+      for (const CsvObject& o : it->second) {
+        if (o.cls == kOccluded) {
+          has_occluded = true;
+          continue;
+        }
+        if (source->scheme_ == "object") continue;
+        const auto id = source->classes_ ? source->classes_->find(o.cls) : std::nullopt;
+        if (!id || *id == 0) {
+          return invalidArgumentError(objects_csv + ":" + std::to_string(o.line) + ": class '" + o.cls +
+                                      "' is not an object class of scheme '" + source->scheme_ + "'");
+        }
+        f.instance_class[o.instance] = *id;
+      }
+    }
+    if (has_occluded && source->scheme_ == "shape") {
+      ++occluded;
+      continue;
+    }
+    if (!options.frames.matches(index, name)) continue;
+    source->frames_.push_back(std::move(f));
+  }
+  source->dropped_ = occluded;
+  if (occluded > 0) {
+    source->dropped_reason_ = std::to_string(occluded) + " frame(s) with occluded objects (scheme 'shape')";
+  }
+  if (source->frames_.empty()) {
+    return invalidArgumentError(dir + ": frame selection '" + options.frames.text() + "' with scheme '" +
+                                source->scheme_ + "' selects none of the " + std::to_string(names.size()) +
+                                " frames");
+  }
+
+  const std::string camera_txt = (root / "camera.txt").string();
+  if (isFile(camera_txt)) {
+    SEMMAP_ASSIGN_OR_RETURN(source->camera_, readCameraFile(camera_txt));
+    source->camera_source_ = camera_txt;
+  } else {
+    SEMMAP_ASSIGN_OR_RETURN(cv::Mat first, readDepthU16(source->frames_.front().depth_path, source->units_per_m_,
+                                                        source->range_));
+    SEMMAP_ASSIGN_OR_RETURN(PinholeCamera osd, PinholeCamera::create(kOsdWidthPx, kOsdHeightPx, kOsdFocalPx,
+                                                                     kOsdFocalPx, kOsdCxPx, kOsdCyPx));
+    auto scaled = osd.scaled(first.cols, first.rows);
+    if (!scaled.isOk()) return scaled.status().withContext(source->frames_.front().depth_path);
+    source->camera_ = *scaled;
+    source->camera_source_ = "the OSD intrinsics (no camera.txt)";
+  }
+  return std::unique_ptr<FrameSource>(std::move(source));
+}
+
+}  // namespace semmap

@@ -1,0 +1,325 @@
+#include "semmap/datasets/tum_reader.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iterator>
+#include <tuple>
+
+#include "dataset_io.h"
+#include "semmap/camera/pose.h"
+#include "semmap/core/arg_parser.h"
+#include "semmap/datasets/camera_file.h"
+#include "semmap/datasets/tum_writer.h"
+
+namespace semmap {
+namespace {
+namespace fs = std::filesystem;
+using namespace datasets_internal;
+
+// Slack on the association tolerance so stamps printed with six decimals
+// (TUM's own format) compare as the decimal values they stand for.
+constexpr double kAssociationSlackS = 1e-9;
+
+// TUM's published default intrinsics (Freiburg "ROS default"), for 640x480.
+constexpr int kTumDefaultWidthPx = 640;
+constexpr int kTumDefaultHeightPx = 480;
+constexpr double kTumDefaultFocalPx = 525.0;
+constexpr double kTumDefaultCxPx = 319.5;
+constexpr double kTumDefaultCyPx = 239.5;
+
+struct TumFrame {
+  std::string name;
+  double timestamp_s = 0.0;
+  std::string depth_path;
+  std::string color_path;
+  std::optional<Eigen::Isometry3d> T_W_C;
+  std::string label_path;
+  std::string instance_path;
+};
+
+class TumSource final : public FrameSource {
+ public:
+  std::string format() const override { return "tum"; }
+  std::string path() const override { return dir_; }
+  std::size_t size() const override { return frames_.size(); }
+  std::string frameName(std::size_t index) const override {
+    return index < frames_.size() ? frames_[index].name : std::string();
+  }
+  const std::optional<ClassTable>& classTable() const override { return classes_; }
+  bool hasPoses() const override { return has_poses_; }
+  std::size_t droppedFrames() const override { return dropped_; }
+  std::string droppedReason() const override { return dropped_reason_; }
+
+  Result<std::optional<Eigen::Isometry3d>> readPose(std::size_t index) const override {
+    if (index >= frames_.size()) return outOfRangeError(indexMessage(index));
+    return frames_[index].T_W_C;
+  }
+
+  Result<RgbdFrame> read(std::size_t index) const override {
+    if (index >= frames_.size()) return outOfRangeError(indexMessage(index));
+    const TumFrame& f = frames_[index];
+    RgbdFrame frame;
+    frame.name = f.name;
+    frame.timestamp_s = f.timestamp_s;
+    frame.camera = camera_;
+    frame.T_W_C = f.T_W_C;
+    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthU16(f.depth_path, units_per_m_, range_));
+    if (frame.depth_m.cols != camera_.width() || frame.depth_m.rows != camera_.height()) {
+      return invalidArgumentError(f.depth_path + ": depth image is " + sizeText(frame.depth_m) + " but " +
+                                  camera_source_ + " says " + sizeText(camera_.width(), camera_.height()));
+    }
+    SEMMAP_ASSIGN_OR_RETURN(frame.color, readColorRgb(f.color_path));
+    SEMMAP_RETURN_IF_ERROR(checkSameSize(frame.color, frame.depth_m, f.color_path, "colour image",
+                                         "depth image " + f.depth_path));
+    if (!f.label_path.empty()) {
+      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannel(f.label_path, "label"));
+      SEMMAP_RETURN_IF_ERROR(checkSameSize(raw, frame.depth_m, f.label_path, "label image", "depth image"));
+      SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsFromFile(raw, *classes_, f.label_path));
+    }
+    if (!f.instance_path.empty()) {
+      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannel(f.instance_path, "instance"));
+      SEMMAP_RETURN_IF_ERROR(checkSameSize(raw, frame.depth_m, f.instance_path, "instance image", "depth image"));
+      frame.instances = toU16(raw);
+    }
+    SEMMAP_RETURN_IF_ERROR(frame.validate());
+    return frame;
+  }
+
+  std::string indexMessage(std::size_t index) const {
+    return dir_ + ": frame index " + std::to_string(index) + " out of range (" + std::to_string(frames_.size()) +
+           " frames)";
+  }
+
+  std::string dir_;
+  std::vector<TumFrame> frames_;
+  std::optional<ClassTable> classes_;
+  PinholeCamera camera_;
+  std::string camera_source_;
+  bool has_poses_ = false;
+  double units_per_m_ = kTumDepthUnitsPerM;
+  DepthRange range_;
+  std::size_t dropped_ = 0;
+  std::string dropped_reason_;
+};
+
+std::vector<double> stampsOf(const std::vector<TumListEntry>& entries) {
+  std::vector<double> stamps;
+  stamps.reserve(entries.size());
+  for (const auto& e : entries) stamps.push_back(e.timestamp_s);
+  return stamps;
+}
+
+std::string seconds(double s) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%g s", s);
+  return buffer;
+}
+
+}  // namespace
+
+Result<std::vector<TumListEntry>> readTumList(const std::string& path) {
+  SEMMAP_ASSIGN_OR_RETURN(std::string text, readTextFile(path));
+  std::vector<TumListEntry> entries;
+  const auto lines = linesOf(text);
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const auto fields = fieldsOf(lines[i]);
+    if (fields.empty()) continue;
+    const std::string at = path + ":" + std::to_string(i + 1);
+    if (fields.size() != 2) {
+      return invalidArgumentError(at + ": expected 'timestamp filename', got " + std::to_string(fields.size()) +
+                                  " fields");
+    }
+    SEMMAP_ASSIGN_OR_RETURN(double t, parseDouble(fields[0], at + ": timestamp"));
+    if (!std::isfinite(t)) return invalidArgumentError(at + ": timestamp '" + fields[0] + "' is not finite");
+    entries.push_back({t, fields[0], fields[1], static_cast<int>(i + 1)});
+  }
+  std::stable_sort(entries.begin(), entries.end(),
+                   [](const TumListEntry& a, const TumListEntry& b) { return a.timestamp_s < b.timestamp_s; });
+  return entries;
+}
+
+Result<std::vector<TumPoseEntry>> readTumTrajectory(const std::string& path) {
+  SEMMAP_ASSIGN_OR_RETURN(std::string text, readTextFile(path));
+  std::vector<TumPoseEntry> poses;
+  const auto lines = linesOf(text);
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const auto fields = fieldsOf(lines[i]);
+    if (fields.empty()) continue;
+    const std::string at = path + ":" + std::to_string(i + 1);
+    if (fields.size() != 8) {
+      return invalidArgumentError(at + ": expected 'timestamp tx ty tz qx qy qz qw', got " +
+                                  std::to_string(fields.size()) + " fields");
+    }
+    double v[8];
+    for (int k = 0; k < 8; ++k) {
+      SEMMAP_ASSIGN_OR_RETURN(v[k], parseDouble(fields[k], at + ": pose value " + std::to_string(k + 1)));
+    }
+    if (!std::isfinite(v[0])) return invalidArgumentError(at + ": timestamp '" + fields[0] + "' is not finite");
+    auto T = poseFromTranslationQuaternion(Eigen::Vector3d(v[1], v[2], v[3]), v[4], v[5], v[6], v[7]);
+    if (!T.isOk()) return T.status().withContext(at);
+    poses.push_back({v[0], *T});
+  }
+  std::stable_sort(poses.begin(), poses.end(),
+                   [](const TumPoseEntry& a, const TumPoseEntry& b) { return a.timestamp_s < b.timestamp_s; });
+  return poses;
+}
+
+std::vector<std::optional<std::size_t>> associateTimestamps(const std::vector<double>& reference,
+                                                            const std::vector<double>& candidates,
+                                                            double max_difference_s, bool one_to_one) {
+  std::vector<std::optional<std::size_t>> match(reference.size());
+  const double limit = max_difference_s + kAssociationSlackS;
+  if (!one_to_one) {
+    for (std::size_t i = 0; i < reference.size(); ++i) {
+      const auto it = std::lower_bound(candidates.begin(), candidates.end(), reference[i]);
+      std::optional<std::size_t> best;
+      double best_dt = limit;
+      for (auto c : {it, it == candidates.begin() ? candidates.end() : std::prev(it)}) {
+        if (c == candidates.end()) continue;
+        const double dt = std::abs(*c - reference[i]);
+        if (dt <= best_dt) {
+          if (best && dt == best_dt) continue;  // keep the earlier of two equidistant stamps
+          best_dt = dt;
+          best = static_cast<std::size_t>(c - candidates.begin());
+        }
+      }
+      match[i] = best;
+    }
+    return match;
+  }
+  // Greedy matching over all pairs within the window, smallest |Δt| first,
+  // exactly as associate.py; the window keeps the pair list short.
+  std::vector<std::tuple<double, std::size_t, std::size_t>> pairs;
+  for (std::size_t i = 0; i < reference.size(); ++i) {
+    auto it = std::lower_bound(candidates.begin(), candidates.end(), reference[i] - limit);
+    for (; it != candidates.end() && *it <= reference[i] + limit; ++it) {
+      const double dt = std::abs(*it - reference[i]);
+      if (dt <= limit) pairs.emplace_back(dt, i, static_cast<std::size_t>(it - candidates.begin()));
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<bool> used(candidates.size(), false);
+  for (const auto& [dt, i, j] : pairs) {
+    if (match[i] || used[j]) continue;
+    match[i] = j;
+    used[j] = true;
+  }
+  return match;
+}
+
+Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir, const DatasetOptions& options) {
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  const fs::path root(dir);
+  if (!isDirectory(root)) return notFoundError("TUM sequence " + dir + " is not a directory");
+  const std::string rgb_txt = (root / "rgb.txt").string();
+  const std::string depth_txt = (root / "depth.txt").string();
+  const std::string gt_txt = (root / "groundtruth.txt").string();
+  SEMMAP_ASSIGN_OR_RETURN(auto rgb, readTumList(rgb_txt));
+  SEMMAP_ASSIGN_OR_RETURN(auto depth, readTumList(depth_txt));
+  if (depth.empty()) return invalidArgumentError(depth_txt + " lists no depth images");
+  if (rgb.empty()) return invalidArgumentError(rgb_txt + " lists no colour images");
+
+  auto source = std::make_unique<TumSource>();
+  source->dir_ = dir;
+  source->range_ = options.depth_range;
+  if (options.depth_units_per_m > 0.0) source->units_per_m_ = options.depth_units_per_m;
+
+  const double tol = options.max_time_difference_s;
+  const auto depth_stamps = stampsOf(depth);
+  const auto color_match = associateTimestamps(depth_stamps, stampsOf(rgb), tol, true);
+
+  std::vector<TumPoseEntry> poses;
+  std::vector<std::optional<std::size_t>> pose_match(depth.size());
+  if (isFile(gt_txt)) {
+    SEMMAP_ASSIGN_OR_RETURN(poses, readTumTrajectory(gt_txt));
+    if (!poses.empty()) {
+      std::vector<double> pose_stamps;
+      for (const auto& p : poses) pose_stamps.push_back(p.timestamp_s);
+      pose_match = associateTimestamps(depth_stamps, pose_stamps, tol, false);
+      source->has_poses_ = true;
+    }
+  }
+
+  auto optionalList = [&](const std::string& name, std::vector<std::optional<std::size_t>>& match,
+                          std::vector<TumListEntry>& list) -> Status {
+    const std::string path = (root / name).string();
+    if (!isFile(path)) return okStatus();
+    SEMMAP_ASSIGN_OR_RETURN(list, readTumList(path));
+    match = associateTimestamps(depth_stamps, stampsOf(list), tol, true);
+    return okStatus();
+  };
+  std::vector<TumListEntry> labels, instances;
+  std::vector<std::optional<std::size_t>> label_match(depth.size()), instance_match(depth.size());
+  SEMMAP_RETURN_IF_ERROR(optionalList("label.txt", label_match, labels));
+  SEMMAP_RETURN_IF_ERROR(optionalList("instance.txt", instance_match, instances));
+  if (!labels.empty()) {
+    const std::string classes_txt = (root / "classes.txt").string();
+    if (!isFile(classes_txt)) {
+      return notFoundError((root / "label.txt").string() + " lists label images but " + classes_txt +
+                           " (the class table) is missing");
+    }
+    SEMMAP_ASSIGN_OR_RETURN(ClassTable table, ClassTable::readFile(classes_txt));
+    source->classes_ = std::move(table);
+  }
+
+  std::size_t no_color = 0, no_pose = 0, kept = 0;
+  for (std::size_t i = 0; i < depth.size(); ++i) {
+    if (!color_match[i]) {
+      ++no_color;
+      continue;
+    }
+    if (source->has_poses_ && !pose_match[i]) {
+      ++no_pose;
+      continue;
+    }
+    TumFrame f;
+    f.name = depth[i].stamp;
+    f.timestamp_s = depth[i].timestamp_s;
+    f.depth_path = (root / depth[i].file).string();
+    f.color_path = (root / rgb[*color_match[i]].file).string();
+    if (pose_match[i]) f.T_W_C = poses[*pose_match[i]].T_W_C;
+    if (label_match[i]) f.label_path = (root / labels[*label_match[i]].file).string();
+    if (instance_match[i]) f.instance_path = (root / instances[*instance_match[i]].file).string();
+    const std::size_t index = kept++;
+    if (options.frames.matches(index, f.name)) source->frames_.push_back(std::move(f));
+  }
+  if (kept == 0) {
+    return invalidArgumentError("no depth stamp in " + depth_txt + " associates within " + seconds(tol) +
+                                " with a colour stamp in " + rgb_txt +
+                                (source->has_poses_ ? " and a pose in " + gt_txt : std::string()) + " (" +
+                                std::to_string(no_color) + " without colour, " + std::to_string(no_pose) +
+                                " without pose)");
+  }
+  source->dropped_ = no_color + no_pose;
+  if (source->dropped_ > 0) {
+    source->dropped_reason_ = std::to_string(no_color) + " depth stamp(s) without a colour stamp and " +
+                              std::to_string(no_pose) + " without a pose within " + seconds(tol);
+  }
+  if (source->frames_.empty()) {
+    return invalidArgumentError(dir + ": frame selection '" + options.frames.text() + "' selects none of the " +
+                                std::to_string(kept) + " frames");
+  }
+
+  const std::string camera_txt = (root / "camera.txt").string();
+  if (isFile(camera_txt)) {
+    SEMMAP_ASSIGN_OR_RETURN(source->camera_, readCameraFile(camera_txt));
+    source->camera_source_ = camera_txt;
+  } else {
+    // The image size comes from the first depth image; TUM's default
+    // intrinsics are for 640x480 and scale with the image.
+    SEMMAP_ASSIGN_OR_RETURN(cv::Mat first, readDepthU16(source->frames_.front().depth_path, source->units_per_m_,
+                                                        source->range_));
+    SEMMAP_ASSIGN_OR_RETURN(PinholeCamera tum_default,
+                            PinholeCamera::create(kTumDefaultWidthPx, kTumDefaultHeightPx, kTumDefaultFocalPx,
+                                                  kTumDefaultFocalPx, kTumDefaultCxPx, kTumDefaultCyPx));
+    auto scaled = tum_default.scaled(first.cols, first.rows);
+    if (!scaled.isOk()) return scaled.status().withContext(source->frames_.front().depth_path);
+    source->camera_ = *scaled;
+    source->camera_source_ = "the TUM default intrinsics (no camera.txt)";
+  }
+  return std::unique_ptr<FrameSource>(std::move(source));
+}
+
+}  // namespace semmap

@@ -1,0 +1,3 @@
+semmap_add_test(datasets_test
+  SOURCES fixtures.cpp tum_test.cpp
+  DEPS semmap::datasets)
