@@ -41,7 +41,8 @@ struct LabellerOptions {
 };
 
 /// The reference labeller: per valid-depth pixel the mean over trees of the
-/// leaf distributions (summed in tree order in float, then divided by T),
+/// leaf distributions (summed in tree order in float, then multiplied by
+/// 1.0f/T),
 /// argmax (lowest class on ties) and its confidence. Simple and exact: the
 /// oracle for faster labellers. Thread safe; the result does not depend on
 /// the thread count.

@@ -1,0 +1,325 @@
+#include "semmap/forest/forest_io.h"
+
+#include <bit>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <string>
+
+namespace semmap {
+namespace {
+
+// Payload layout (all little-endian):
+//   u32 C; C × { u8 r, g, b; u16 len; name }; i32 ignore_value; u16 len; ignore name
+//   C × f32 prior
+//   u8 depth_normalized, u8 families, i32 max_offset, i32 max_region
+//   i32 num_trees, pixels_per_image, candidates_per_family, thresholds_per_feature,
+//       threshold_sample_pixels, min_support, max_depth; u8 sampling, class_weights, prior; u64 seed
+//   u32 num_images; u64 num_samples; f64 training_time_s
+//   u32 T; T × { u32 num_nodes; u32 num_leaves; nodes; num_leaves·C × f32 }
+//   node: u8 kind, channel_u, channel_v, reserved; i16 ux, uy, vx, vy; u16 wu, hu, wv, hv; f32 threshold; u32 index
+constexpr char kMagic[8] = {'S', 'M', 'F', 'O', 'R', 'E', 'S', 'T'};
+constexpr std::size_t kHeaderSize = 8 + 4 + 8;
+constexpr std::size_t kNodeBytes = 28;
+constexpr std::size_t kMaxNameBytes = 256;
+
+static_assert(std::endian::native == std::endian::little, "model files are little-endian; add byte swaps");
+
+std::uint64_t fnv1a64(const std::uint8_t* data, std::size_t n) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= data[i];
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+class Writer {
+ public:
+  template <typename T>
+  void put(T v) {
+    const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
+    out_.insert(out_.end(), p, p + sizeof(T));
+  }
+  void putString(const std::string& s) {
+    const std::size_t n = std::min(s.size(), kMaxNameBytes);
+    put<std::uint16_t>(static_cast<std::uint16_t>(n));
+    out_.insert(out_.end(), s.begin(), s.begin() + static_cast<std::ptrdiff_t>(n));
+  }
+  std::vector<std::uint8_t>& bytes() { return out_; }
+
+ private:
+  std::vector<std::uint8_t> out_;
+};
+
+class Reader {
+ public:
+  Reader(const std::uint8_t* data, std::size_t size, const std::string& source)
+      : data_(data), size_(size), source_(source) {}
+  std::size_t remaining() const { return size_ - pos_; }
+  template <typename T>
+  Status get(T& v, const char* what) {
+    if (remaining() < sizeof(T)) return truncated(what);
+    std::memcpy(&v, data_ + pos_, sizeof(T));
+    pos_ += sizeof(T);
+    return okStatus();
+  }
+  Status getString(std::string& s, const char* what) {
+    std::uint16_t n = 0;
+    SEMMAP_RETURN_IF_ERROR(get(n, what));
+    if (n > kMaxNameBytes) return dataLossError(source_ + ": " + what + " length " + std::to_string(n) + " exceeds " + std::to_string(kMaxNameBytes));
+    if (remaining() < n) return truncated(what);
+    s.assign(reinterpret_cast<const char*>(data_ + pos_), n);
+    pos_ += n;
+    return okStatus();
+  }
+  Status truncated(const char* what) const {
+    return dataLossError(source_ + ": truncated while reading " + what + " at payload byte " + std::to_string(pos_));
+  }
+  const std::string& source() const { return source_; }
+
+ private:
+  const std::uint8_t* data_;
+  std::size_t size_;
+  std::size_t pos_ = 0;
+  const std::string& source_;
+};
+
+Result<RandomForest> decodePayload(Reader& r) {
+  const std::string& src = r.source();
+  std::uint32_t num_classes = 0;
+  SEMMAP_RETURN_IF_ERROR(r.get(num_classes, "class count"));
+  if (num_classes == 0 || num_classes > static_cast<std::uint32_t>(kMaxClasses)) {
+    return dataLossError(src + ": class count " + std::to_string(num_classes) + " outside [1, " + std::to_string(kMaxClasses) + "]");
+  }
+  std::vector<ClassInfo> infos(num_classes);
+  for (std::uint32_t c = 0; c < num_classes; ++c) {
+    infos[c].index = static_cast<ClassId>(c);
+    for (auto& channel : infos[c].rgb) SEMMAP_RETURN_IF_ERROR(r.get(channel, "class colour"));
+    SEMMAP_RETURN_IF_ERROR(r.getString(infos[c].name, "class name"));
+  }
+  std::int32_t ignore_value = 0;
+  std::string ignore_name;
+  SEMMAP_RETURN_IF_ERROR(r.get(ignore_value, "ignore value"));
+  SEMMAP_RETURN_IF_ERROR(r.getString(ignore_name, "ignore name"));
+  auto table = ClassTable::create(std::move(infos), ignore_value, ignore_name);
+  if (!table.isOk()) return dataLossError(src + ": bad class table: " + table.status().message());
+
+  std::vector<float> prior(num_classes);
+  for (float& p : prior) SEMMAP_RETURN_IF_ERROR(r.get(p, "prior"));
+
+  FeatureParams fp;
+  std::uint8_t normalized = 0, families = 0;
+  SEMMAP_RETURN_IF_ERROR(r.get(normalized, "feature parameters"));
+  SEMMAP_RETURN_IF_ERROR(r.get(families, "feature parameters"));
+  std::int32_t max_offset = 0, max_region = 0;
+  SEMMAP_RETURN_IF_ERROR(r.get(max_offset, "feature parameters"));
+  SEMMAP_RETURN_IF_ERROR(r.get(max_region, "feature parameters"));
+  if (normalized > 1) return dataLossError(src + ": bad depth_normalized flag " + std::to_string(normalized));
+  fp.depth_normalized = normalized != 0;
+  fp.families = static_cast<FeatureFamilies>(families);
+  fp.max_offset = max_offset;
+  fp.max_region = max_region;
+
+  TreeTrainingParams tp;
+  std::int32_t ints[7] = {};
+  for (auto& v : ints) SEMMAP_RETURN_IF_ERROR(r.get(v, "training parameters"));
+  tp.num_trees = ints[0];
+  tp.pixels_per_image = ints[1];
+  tp.candidates_per_family = ints[2];
+  tp.thresholds_per_feature = ints[3];
+  tp.threshold_sample_pixels = ints[4];
+  tp.min_support = ints[5];
+  tp.max_depth = ints[6];
+  std::uint8_t sampling = 0, class_weights = 0, prior_mode = 0;
+  SEMMAP_RETURN_IF_ERROR(r.get(sampling, "training parameters"));
+  SEMMAP_RETURN_IF_ERROR(r.get(class_weights, "training parameters"));
+  SEMMAP_RETURN_IF_ERROR(r.get(prior_mode, "training parameters"));
+  SEMMAP_RETURN_IF_ERROR(r.get(tp.seed, "training parameters"));
+  if (class_weights > 1) return dataLossError(src + ": bad class_weights flag");
+  tp.sampling = static_cast<SamplingMode>(sampling);
+  tp.class_weights = class_weights != 0;
+  tp.prior = static_cast<PriorMode>(prior_mode);
+
+  TrainingStats stats;
+  SEMMAP_RETURN_IF_ERROR(r.get(stats.num_images, "training statistics"));
+  SEMMAP_RETURN_IF_ERROR(r.get(stats.num_samples, "training statistics"));
+  SEMMAP_RETURN_IF_ERROR(r.get(stats.training_time_s, "training statistics"));
+
+  std::uint32_t num_trees = 0;
+  SEMMAP_RETURN_IF_ERROR(r.get(num_trees, "tree count"));
+  if (num_trees == 0 || num_trees > static_cast<std::uint32_t>(TreeTrainingParams::kMaxTrees)) {
+    return dataLossError(src + ": tree count " + std::to_string(num_trees) + " outside [1, " +
+                         std::to_string(TreeTrainingParams::kMaxTrees) + "]");
+  }
+  std::vector<DecisionTree> trees(num_trees);
+  for (std::uint32_t t = 0; t < num_trees; ++t) {
+    std::uint32_t num_nodes = 0, num_leaves = 0;
+    SEMMAP_RETURN_IF_ERROR(r.get(num_nodes, "node count"));
+    SEMMAP_RETURN_IF_ERROR(r.get(num_leaves, "leaf count"));
+    // Bound by the bytes actually present before allocating anything.
+    if (num_nodes == 0 || num_nodes > static_cast<std::uint32_t>(RandomForest::kMaxNodesPerTree) ||
+        num_nodes > r.remaining() / kNodeBytes) {
+      return dataLossError(src + ": tree " + std::to_string(t) + " claims " + std::to_string(num_nodes) + " nodes");
+    }
+    if (num_leaves == 0 || num_leaves > num_nodes ||
+        static_cast<std::uint64_t>(num_leaves) * num_classes * 4 > r.remaining()) {
+      return dataLossError(src + ": tree " + std::to_string(t) + " claims " + std::to_string(num_leaves) + " leaves");
+    }
+    DecisionTree& tree = trees[t];
+    tree.nodes.resize(num_nodes);
+    for (ForestNode& n : tree.nodes) {
+      std::uint8_t kind = 0;
+      SEMMAP_RETURN_IF_ERROR(r.get(kind, "node"));
+      n.feature.kind = static_cast<FeatureKind>(kind);
+      SEMMAP_RETURN_IF_ERROR(r.get(n.feature.channel_u, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.feature.channel_v, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.feature.reserved, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.feature.ux, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.feature.uy, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.feature.vx, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.feature.vy, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.feature.wu, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.feature.hu, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.feature.wv, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.feature.hv, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.threshold, "node"));
+      SEMMAP_RETURN_IF_ERROR(r.get(n.index, "node"));
+      if (kind >= kNumFeatureKinds) return dataLossError(src + ": tree " + std::to_string(t) + ": unknown feature kind " + std::to_string(kind));
+      if (n.feature.reserved > ForestNode::kLeafMarker) return dataLossError(src + ": tree " + std::to_string(t) + ": bad node marker");
+    }
+    tree.leaf_distributions.resize(static_cast<std::size_t>(num_leaves) * num_classes);
+    for (float& p : tree.leaf_distributions) SEMMAP_RETURN_IF_ERROR(r.get(p, "leaf distribution"));
+  }
+  if (r.remaining() != 0) return dataLossError(src + ": " + std::to_string(r.remaining()) + " unexpected bytes after the trees");
+  auto forest = RandomForest::create(std::move(table).value(), std::move(prior), fp, tp, stats, std::move(trees));
+  if (!forest.isOk()) return invalidArgumentError(src + ": not a valid forest: " + forest.status().message());
+  return forest;
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> serializeForest(const RandomForest& forest) {
+  Writer w;
+  const ClassTable& table = forest.classes();
+  w.put<std::uint32_t>(static_cast<std::uint32_t>(table.size()));
+  for (const ClassInfo& c : table.classes()) {
+    for (std::uint8_t v : c.rgb) w.put(v);
+    w.putString(c.name);
+  }
+  w.put<std::int32_t>(table.fileIgnoreValue());
+  w.putString(table.ignoreName());
+  for (float p : forest.prior()) w.put(p);
+  const FeatureParams& fp = forest.featureParams();
+  w.put<std::uint8_t>(fp.depth_normalized ? 1 : 0);
+  w.put<std::uint8_t>(static_cast<std::uint8_t>(fp.families));
+  w.put<std::int32_t>(fp.max_offset);
+  w.put<std::int32_t>(fp.max_region);
+  const TreeTrainingParams& tp = forest.trainingParams();
+  for (int v : {tp.num_trees, tp.pixels_per_image, tp.candidates_per_family, tp.thresholds_per_feature,
+                tp.threshold_sample_pixels, tp.min_support, tp.max_depth}) {
+    w.put<std::int32_t>(v);
+  }
+  w.put<std::uint8_t>(static_cast<std::uint8_t>(tp.sampling));
+  w.put<std::uint8_t>(tp.class_weights ? 1 : 0);
+  w.put<std::uint8_t>(static_cast<std::uint8_t>(tp.prior));
+  w.put<std::uint64_t>(tp.seed);
+  const TrainingStats& st = forest.trainingStats();
+  w.put(st.num_images);
+  w.put(st.num_samples);
+  w.put(st.training_time_s);
+  w.put<std::uint32_t>(static_cast<std::uint32_t>(forest.numTrees()));
+  for (const DecisionTree& tree : forest.trees()) {
+    w.put<std::uint32_t>(static_cast<std::uint32_t>(tree.nodes.size()));
+    w.put<std::uint32_t>(static_cast<std::uint32_t>(tree.numLeaves(forest.numClasses())));
+    for (const ForestNode& n : tree.nodes) {
+      w.put(static_cast<std::uint8_t>(n.feature.kind));
+      w.put(n.feature.channel_u);
+      w.put(n.feature.channel_v);
+      w.put(n.feature.reserved);
+      w.put(n.feature.ux);
+      w.put(n.feature.uy);
+      w.put(n.feature.vx);
+      w.put(n.feature.vy);
+      w.put(n.feature.wu);
+      w.put(n.feature.hu);
+      w.put(n.feature.wv);
+      w.put(n.feature.hv);
+      w.put(n.threshold);
+      w.put(n.index);
+    }
+    for (float p : tree.leaf_distributions) w.put(p);
+  }
+  std::vector<std::uint8_t> payload = std::move(w.bytes());
+  Writer out;
+  for (char c : kMagic) out.put(static_cast<std::uint8_t>(c));
+  out.put<std::uint32_t>(kForestFormatVersion);
+  out.put<std::uint64_t>(payload.size());
+  std::vector<std::uint8_t> bytes = std::move(out.bytes());
+  bytes.insert(bytes.end(), payload.begin(), payload.end());
+  const std::uint64_t checksum = fnv1a64(payload.data(), payload.size());
+  const auto* cp = reinterpret_cast<const std::uint8_t*>(&checksum);
+  bytes.insert(bytes.end(), cp, cp + sizeof(checksum));
+  return bytes;
+}
+
+Status saveForest(const RandomForest& forest, const std::string& path) {
+  const std::vector<std::uint8_t> bytes = serializeForest(forest);
+  // Write to a temporary name and rename, so a crash never leaves a
+  // half-written model where a service would load it.
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return internalError("cannot write model file " + tmp);
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    if (!out) return internalError("write failed for model file " + tmp);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) return internalError("cannot rename " + tmp + " to " + path);
+  return okStatus();
+}
+
+Result<RandomForest> deserializeForest(const std::vector<std::uint8_t>& bytes, const std::string& source) {
+  if (bytes.size() < kHeaderSize + 8) {
+    return dataLossError(source + ": " + std::to_string(bytes.size()) + " bytes is too short for a model file");
+  }
+  if (std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0) {
+    return dataLossError(source + ": not a semmap forest (bad magic)");
+  }
+  std::uint32_t version = 0;
+  std::memcpy(&version, bytes.data() + 8, 4);
+  if (version != kForestFormatVersion) {
+    return invalidArgumentError(source + ": model format version " + std::to_string(version) +
+                                " is not supported (this build reads version " + std::to_string(kForestFormatVersion) + ")");
+  }
+  std::uint64_t payload_size = 0;
+  std::memcpy(&payload_size, bytes.data() + 12, 8);
+  if (payload_size != bytes.size() - kHeaderSize - 8) {
+    return dataLossError(source + ": header says " + std::to_string(payload_size) + " payload bytes, file has " +
+                         std::to_string(bytes.size() - kHeaderSize - 8) + " (truncated or corrupted)");
+  }
+  const std::uint8_t* payload = bytes.data() + kHeaderSize;
+  std::uint64_t stored = 0;
+  std::memcpy(&stored, payload + payload_size, 8);
+  if (stored != fnv1a64(payload, payload_size)) return dataLossError(source + ": checksum mismatch (corrupted file)");
+  Reader reader(payload, payload_size, source);
+  return decodePayload(reader);
+}
+
+Result<std::shared_ptr<const RandomForest>> loadForest(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return notFoundError("cannot open model file " + path);
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  if (size < 0) return dataLossError("cannot read model file " + path);
+  // Models are megabytes; refuse absurd sizes instead of allocating them.
+  constexpr std::streamoff kMaxModelBytes = std::streamoff{4} << 30;
+  if (size > kMaxModelBytes) return dataLossError(path + ": " + std::to_string(size) + " bytes is larger than any model");
+  in.seekg(0, std::ios::beg);
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
+  in.read(reinterpret_cast<char*>(bytes.data()), size);
+  if (!in) return dataLossError("cannot read model file " + path);
+  SEMMAP_ASSIGN_OR_RETURN(RandomForest forest, deserializeForest(bytes, path));
+  return std::make_shared<const RandomForest>(std::move(forest));
+}
+
+}  // namespace semmap
