@@ -1,0 +1,216 @@
+#include "semmap/map/map_index.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <octomap/OcTreeKey.h>
+
+namespace semmap {
+
+namespace {
+
+constexpr unsigned kTreeDepth = 16;
+constexpr int kKeyCenter = 32768;
+
+std::uint64_t packBlockKey(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {
+  return static_cast<std::uint64_t>(bx) | (static_cast<std::uint64_t>(by) << 16) |
+         (static_cast<std::uint64_t>(bz) << 32);
+}
+
+std::size_t hashSlot(std::uint64_t key, int shift) {
+  return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> shift);
+}
+
+struct Collector {
+  const SemanticOcTree& tree;
+  const SemanticMap& map;
+  int num_classes;
+  std::vector<IndexedVoxel>& out;
+  std::vector<float> probabilities = std::vector<float>(kMaxMapClasses);
+
+  void add(const SemanticOcTreeNode* node, std::uint32_t kx, std::uint32_t ky, std::uint32_t kz,
+           ClassId label, float confidence) {
+    IndexedVoxel v;
+    v.key = {static_cast<std::uint16_t>(kx), static_cast<std::uint16_t>(ky), static_cast<std::uint16_t>(kz)};
+    v.label = label;
+    v.confidence = confidence;
+    const double res = tree.getResolution();
+    v.center_W = Eigen::Vector3f(static_cast<float>((static_cast<double>(kx) - kKeyCenter + 0.5) * res),
+                                 static_cast<float>((static_cast<double>(ky) - kKeyCenter + 0.5) * res),
+                                 static_cast<float>((static_cast<double>(kz) - kKeyCenter + 0.5) * res));
+    v.node = node;
+    out.push_back(v);
+  }
+
+  void recurse(const SemanticOcTreeNode* node, unsigned depth, const octomap::OcTreeKey& key) {
+    if (tree.nodeHasChildren(node)) {
+      const octomap::key_type offset = static_cast<octomap::key_type>(kKeyCenter >> (depth + 1));
+      for (unsigned i = 0; i < 8; ++i) {
+        if (!tree.nodeChildExists(node, i)) continue;
+        octomap::OcTreeKey child_key;
+        octomap::computeChildKey(i, offset, key, child_key);
+        recurse(tree.getNodeChild(node, i), depth + 1, child_key);
+      }
+      return;
+    }
+    if (!node->hasObservations() || !map.isOccupied(*node)) return;
+    const int label = node->probabilities(num_classes, probabilities.data());
+    const float confidence = probabilities[static_cast<std::size_t>(label)];
+    if (depth == kTreeDepth) {
+      add(node, key[0], key[1], key[2], static_cast<ClassId>(label), confidence);
+      return;
+    }
+    // A pruned leaf at `depth` with centre key k covers keys
+    // [k − half, k + half − 1], half = 2^(15 − depth).
+    const std::uint32_t half = 1u << (kTreeDepth - 1 - depth);
+    for (std::uint32_t x = key[0] - half; x < key[0] + half; ++x) {
+      for (std::uint32_t y = key[1] - half; y < key[1] + half; ++y) {
+        for (std::uint32_t z = key[2] - half; z < key[2] + half; ++z) {
+          add(node, x, y, z, static_cast<ClassId>(label), confidence);
+        }
+      }
+    }
+  }
+};
+
+}  // namespace
+
+MapIndex MapIndex::build(const SemanticMap& map) {
+  MapIndex index;
+  index.map_ = &map;
+  index.resolution_ = map.voxelSizeM();
+  index.inv_resolution_ = 1.0 / index.resolution_;
+  index.num_classes_ = map.numClasses();
+  index.by_class_.assign(static_cast<std::size_t>(index.num_classes_), {});
+
+  const SemanticOcTree& tree = map.tree();
+  std::vector<IndexedVoxel> voxels;
+  voxels.reserve(map.counts().occupied_voxels);
+  if (tree.getRoot() != nullptr) {
+    Collector collector{tree, map, index.num_classes_, voxels};
+    const octomap::OcTreeKey root_key(kKeyCenter, kKeyCenter, kKeyCenter);
+    collector.recurse(tree.getRoot(), 0, root_key);
+  }
+
+  // Group by block (block-major, then voxel order inside the block), so a
+  // block's voxels are contiguous.
+  auto blockOf = [](const IndexedVoxel& v) {
+    return packBlockKey(v.key[0] >> kBlockShift, v.key[1] >> kBlockShift, v.key[2] >> kBlockShift);
+  };
+  std::sort(voxels.begin(), voxels.end(), [&](const IndexedVoxel& a, const IndexedVoxel& b) {
+    const std::uint64_t ba = blockOf(a);
+    const std::uint64_t bb = blockOf(b);
+    if (ba != bb) return ba < bb;
+    return a.key < b.key;
+  });
+  index.voxels_ = std::move(voxels);
+
+  const float block_m = static_cast<float>(index.resolution_ * kBlockSide);
+  for (std::size_t i = 0; i < index.voxels_.size();) {
+    const std::uint64_t bk = blockOf(index.voxels_[i]);
+    std::size_t j = i;
+    while (j < index.voxels_.size() && blockOf(index.voxels_[j]) == bk) ++j;
+    Block block;
+    const IndexedVoxel& v = index.voxels_[i];
+    block.block_key = {static_cast<std::uint16_t>(v.key[0] >> kBlockShift),
+                       static_cast<std::uint16_t>(v.key[1] >> kBlockShift),
+                       static_cast<std::uint16_t>(v.key[2] >> kBlockShift)};
+    block.first = static_cast<std::uint32_t>(i);
+    block.count = static_cast<std::uint32_t>(j - i);
+    for (int a = 0; a < 3; ++a) {
+      const double first_key = static_cast<double>(block.block_key[static_cast<std::size_t>(a)]) * kBlockSide;
+      block.min_W[a] = static_cast<float>((first_key - kKeyCenter) * index.resolution_);
+      block.max_W[a] = block.min_W[a] + block_m;
+    }
+    index.blocks_.push_back(block);
+    i = j;
+  }
+
+  index.block_slots_.assign(index.blocks_.size() * kBlockVoxels, -1);
+  std::size_t capacity = 16;
+  while (capacity < index.blocks_.size() * 2) capacity *= 2;
+  int shift = 64;
+  for (std::size_t c = capacity; c > 1; c >>= 1) --shift;
+  index.hash_keys_.assign(capacity, ~std::uint64_t{0});
+  index.hash_values_.assign(capacity, -1);
+  index.hash_shift_ = shift;
+  for (std::size_t b = 0; b < index.blocks_.size(); ++b) {
+    const Block& block = index.blocks_[b];
+    const std::uint64_t bk = packBlockKey(block.block_key[0], block.block_key[1], block.block_key[2]);
+    std::size_t s = hashSlot(bk, shift);
+    while (index.hash_values_[s] >= 0) s = (s + 1) & (capacity - 1);
+    index.hash_keys_[s] = bk;
+    index.hash_values_[s] = static_cast<std::int32_t>(b);
+    std::int32_t* slots = index.block_slots_.data() + b * kBlockVoxels;
+    for (std::uint32_t i = block.first; i < block.first + block.count; ++i) {
+      const IndexedVoxel& v = index.voxels_[i];
+      const int local = (v.key[0] & (kBlockSide - 1)) | ((v.key[1] & (kBlockSide - 1)) << kBlockShift) |
+                        ((v.key[2] & (kBlockSide - 1)) << (2 * kBlockShift));
+      slots[local] = static_cast<std::int32_t>(i);
+      index.by_class_[v.label].push_back(i);
+    }
+  }
+  return index;
+}
+
+const std::vector<std::uint32_t>& MapIndex::voxelsOfClass(ClassId c) const {
+  static const std::vector<std::uint32_t> kNone;
+  if (c >= by_class_.size()) return kNone;
+  return by_class_[c];
+}
+
+std::int32_t MapIndex::findBlock(std::uint64_t packed_block_key) const {
+  if (hash_keys_.empty()) return -1;
+  const std::size_t mask = hash_keys_.size() - 1;
+  for (std::size_t s = hashSlot(packed_block_key, hash_shift_);; s = (s + 1) & mask) {
+    if (hash_values_[s] < 0) return -1;
+    if (hash_keys_[s] == packed_block_key) return hash_values_[s];
+  }
+}
+
+std::int32_t MapIndex::find(std::uint32_t kx, std::uint32_t ky, std::uint32_t kz) const {
+  if (kx > 0xFFFF || ky > 0xFFFF || kz > 0xFFFF) return -1;
+  const std::int32_t b = findBlock(packBlockKey(kx >> kBlockShift, ky >> kBlockShift, kz >> kBlockShift));
+  if (b < 0) return -1;
+  const int local = static_cast<int>((kx & (kBlockSide - 1)) | ((ky & (kBlockSide - 1)) << kBlockShift) |
+                                     ((kz & (kBlockSide - 1)) << (2 * kBlockShift)));
+  return block_slots_[static_cast<std::size_t>(b) * kBlockVoxels + static_cast<std::size_t>(local)];
+}
+
+const std::int32_t* MapIndex::blockSlots(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
+  if (bx > 0x1FFF || by > 0x1FFF || bz > 0x1FFF) return nullptr;
+  const std::int32_t b = findBlock(packBlockKey(bx, by, bz));
+  if (b < 0) return nullptr;
+  return block_slots_.data() + static_cast<std::size_t>(b) * kBlockVoxels;
+}
+
+bool MapIndex::pointToKey(const Eigen::Vector3d& p_W, std::array<std::uint32_t, 3>& key) const {
+  for (int a = 0; a < 3; ++a) {
+    const double k = std::floor(p_W[a] * inv_resolution_) + kKeyCenter;
+    if (!(k >= 0.0 && k < 65536.0)) return false;  // also rejects NaN
+    key[static_cast<std::size_t>(a)] = static_cast<std::uint32_t>(k);
+  }
+  return true;
+}
+
+std::int32_t MapIndex::findPoint(const Eigen::Vector3d& p_W) const {
+  std::array<std::uint32_t, 3> key;
+  if (!pointToKey(p_W, key)) return -1;
+  return find(key[0], key[1], key[2]);
+}
+
+Eigen::Vector3d MapIndex::keyToCenter(std::uint32_t kx, std::uint32_t ky, std::uint32_t kz) const {
+  return Eigen::Vector3d((static_cast<double>(kx) - kKeyCenter + 0.5) * resolution_,
+                         (static_cast<double>(ky) - kKeyCenter + 0.5) * resolution_,
+                         (static_cast<double>(kz) - kKeyCenter + 0.5) * resolution_);
+}
+
+std::size_t MapIndex::memoryBytes() const {
+  std::size_t bytes = voxels_.capacity() * sizeof(IndexedVoxel) + blocks_.capacity() * sizeof(Block) +
+                      block_slots_.capacity() * sizeof(std::int32_t) +
+                      hash_keys_.capacity() * sizeof(std::uint64_t) + hash_values_.capacity() * sizeof(std::int32_t);
+  for (const auto& list : by_class_) bytes += list.capacity() * sizeof(std::uint32_t);
+  return bytes;
+}
+
+}  // namespace semmap

@@ -1,0 +1,303 @@
+#include "semmap/map/map_query.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+namespace semmap {
+
+namespace {
+
+std::uint32_t findRoot(std::vector<std::uint32_t>& parent, std::uint32_t i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];
+    i = parent[i];
+  }
+  return i;
+}
+
+void unite(std::vector<std::uint32_t>& parent, std::uint32_t a, std::uint32_t b) {
+  a = findRoot(parent, a);
+  b = findRoot(parent, b);
+  if (a == b) return;
+  if (a < b) std::swap(a, b);
+  parent[a] = b;  // the smaller index is the root: deterministic
+}
+
+/// Half of the neighbourhood (the offsets that are lexicographically
+/// positive), so each adjacent pair is visited once.
+std::vector<std::array<int, 3>> forwardOffsets(int connectivity) {
+  std::vector<std::array<int, 3>> offsets;
+  for (int dz = -1; dz <= 1; ++dz) {
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int manhattan = std::abs(dx) + std::abs(dy) + std::abs(dz);
+        if (manhattan == 0) continue;
+        if (connectivity == 6 && manhattan > 1) continue;
+        if (connectivity == 18 && manhattan > 2) continue;
+        const bool positive = dz > 0 || (dz == 0 && (dy > 0 || (dy == 0 && dx > 0)));
+        if (positive) offsets.push_back({dx, dy, dz});
+      }
+    }
+  }
+  return offsets;
+}
+
+}  // namespace
+
+Status ObjectQueryOptions::validate() const {
+  if (!(min_belief >= 0.0f && min_belief <= 1.0f)) {
+    return invalidArgumentError("object query min_belief " + std::to_string(min_belief) + " is not in [0, 1]");
+  }
+  if (min_voxels < 1) {
+    return invalidArgumentError("object query min_voxels " + std::to_string(min_voxels) + " is not ≥ 1");
+  }
+  if (connectivity != 6 && connectivity != 18 && connectivity != 26) {
+    return invalidArgumentError("object query connectivity " + std::to_string(connectivity) +
+                                " is not 6, 18 or 26");
+  }
+  return okStatus();
+}
+
+namespace {
+
+/// findObjects(), optionally also returning each object's voxel indices.
+Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId class_id,
+                                              const ObjectQueryOptions& options,
+                                              std::vector<std::vector<std::uint32_t>>* object_voxels) {
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  if (class_id >= index.numClasses()) {
+    return invalidArgumentError("object query class " + std::to_string(class_id) + " is not in the map's " +
+                                std::to_string(index.numClasses()) + " classes");
+  }
+  const auto& voxels = index.voxels();
+  std::vector<std::uint32_t> members;
+  for (const std::uint32_t i : index.voxelsOfClass(class_id)) {
+    if (voxels[i].confidence >= options.min_belief) members.push_back(i);
+  }
+  if (members.empty()) return std::vector<MapObject>{};
+
+  // Members are in voxel order (block-major), so a member's position can be
+  // found by binary search; the neighbour test goes through the index.
+  std::vector<std::uint32_t> parent(members.size());
+  std::iota(parent.begin(), parent.end(), 0u);
+  const auto offsets = forwardOffsets(options.connectivity);
+  auto memberPosition = [&](std::int32_t voxel) -> std::int64_t {
+    const auto it = std::lower_bound(members.begin(), members.end(), static_cast<std::uint32_t>(voxel));
+    if (it == members.end() || *it != static_cast<std::uint32_t>(voxel)) return -1;
+    return it - members.begin();
+  };
+  for (std::size_t m = 0; m < members.size(); ++m) {
+    const IndexedVoxel& v = voxels[members[m]];
+    for (const auto& d : offsets) {
+      const std::int64_t nx = static_cast<std::int64_t>(v.key[0]) + d[0];
+      const std::int64_t ny = static_cast<std::int64_t>(v.key[1]) + d[1];
+      const std::int64_t nz = static_cast<std::int64_t>(v.key[2]) + d[2];
+      if (nx < 0 || ny < 0 || nz < 0) continue;
+      const std::int32_t nv =
+          index.find(static_cast<std::uint32_t>(nx), static_cast<std::uint32_t>(ny), static_cast<std::uint32_t>(nz));
+      if (nv < 0) continue;
+      const IndexedVoxel& w = voxels[static_cast<std::size_t>(nv)];
+      if (w.label != class_id || w.confidence < options.min_belief) continue;
+      const std::int64_t pos = memberPosition(nv);
+      if (pos >= 0) unite(parent, static_cast<std::uint32_t>(m), static_cast<std::uint32_t>(pos));
+    }
+  }
+
+  struct Accumulator {
+    std::size_t count = 0;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::AlignedBox3d box;
+    double belief_sum = 0.0;
+    float belief_max = 0.0f;
+  };
+  std::vector<std::int32_t> component_of(members.size(), -1);
+  std::vector<Accumulator> components;
+  const double half = 0.5 * index.voxelSizeM();
+  for (std::size_t m = 0; m < members.size(); ++m) {
+    const std::uint32_t root = findRoot(parent, static_cast<std::uint32_t>(m));
+    if (component_of[root] < 0) {
+      component_of[root] = static_cast<std::int32_t>(components.size());
+      components.emplace_back();
+    }
+    Accumulator& acc = components[static_cast<std::size_t>(component_of[root])];
+    const IndexedVoxel& v = voxels[members[m]];
+    const Eigen::Vector3d c = v.center_W.cast<double>();
+    ++acc.count;
+    acc.sum += c;
+    acc.box.extend(c - Eigen::Vector3d::Constant(half));
+    acc.box.extend(c + Eigen::Vector3d::Constant(half));
+    acc.belief_sum += v.confidence;
+    acc.belief_max = std::max(acc.belief_max, v.confidence);
+  }
+  std::vector<std::vector<std::uint32_t>> component_voxels;
+  if (object_voxels != nullptr) {
+    component_voxels.resize(components.size());
+    for (std::size_t m = 0; m < members.size(); ++m) {
+      const std::uint32_t root = findRoot(parent, static_cast<std::uint32_t>(m));
+      component_voxels[static_cast<std::size_t>(component_of[root])].push_back(members[m]);
+    }
+  }
+
+  const std::string name = index.map().classTable().name(class_id);
+  const double voxel_volume = std::pow(index.voxelSizeM(), 3);
+  std::vector<MapObject> objects;
+  std::vector<std::size_t> source;  // component of each object
+  for (std::size_t k = 0; k < components.size(); ++k) {
+    const Accumulator& acc = components[k];
+    if (acc.count < static_cast<std::size_t>(options.min_voxels)) continue;
+    source.push_back(k);
+    MapObject o;
+    o.class_id = class_id;
+    o.class_name = name;
+    o.centroid_W = acc.sum / static_cast<double>(acc.count);
+    o.box_W = acc.box;
+    o.voxel_count = acc.count;
+    o.volume_m3 = static_cast<double>(acc.count) * voxel_volume;
+    o.mean_belief = static_cast<float>(acc.belief_sum / static_cast<double>(acc.count));
+    o.max_belief = acc.belief_max;
+    o.score = acc.belief_sum;
+    objects.push_back(std::move(o));
+  }
+  std::vector<std::size_t> order(objects.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::sort(order.begin(), order.end(), [&](std::size_t ia, std::size_t ib) {
+    const MapObject& a = objects[ia];
+    const MapObject& b = objects[ib];
+    if (a.score != b.score) return a.score > b.score;
+    return std::lexicographical_compare(a.centroid_W.data(), a.centroid_W.data() + 3, b.centroid_W.data(),
+                                        b.centroid_W.data() + 3);
+  });
+  if (options.max_objects > 0 && order.size() > options.max_objects) order.resize(options.max_objects);
+  std::vector<MapObject> sorted;
+  sorted.reserve(order.size());
+  for (const std::size_t i : order) {
+    sorted.push_back(std::move(objects[i]));
+    if (object_voxels != nullptr) object_voxels->push_back(std::move(component_voxels[source[i]]));
+  }
+  return sorted;
+}
+
+}  // namespace
+
+Result<std::vector<MapObject>> findObjects(const MapIndex& index, ClassId class_id,
+                                           const ObjectQueryOptions& options) {
+  return computeObjects(index, class_id, options, nullptr);
+}
+
+Result<std::vector<float>> classDistributionAt(const MapIndex& index, const Eigen::Vector3d& p_W) {
+  if (!p_W.allFinite()) return invalidArgumentError("class distribution query point is not finite");
+  const std::int32_t v = index.findPoint(p_W);
+  if (v < 0) {
+    return notFoundError("no occupied, observed voxel at (" + std::to_string(p_W.x()) + ", " +
+                         std::to_string(p_W.y()) + ", " + std::to_string(p_W.z()) + ")");
+  }
+  std::vector<float> p(static_cast<std::size_t>(index.numClasses()));
+  index.voxels()[static_cast<std::size_t>(v)].node->probabilities(index.numClasses(), p.data());
+  return p;
+}
+
+Result<MapObject> nearestObject(const MapIndex& index, ClassId class_id, const Eigen::Vector3d& p_W,
+                                const ObjectQueryOptions& options, double* distance_m) {
+  if (!p_W.allFinite()) return invalidArgumentError("nearest object query point is not finite");
+  ObjectQueryOptions all = options;
+  all.max_objects = 0;
+  std::vector<std::vector<std::uint32_t>> members;
+  SEMMAP_ASSIGN_OR_RETURN(std::vector<MapObject> objects, computeObjects(index, class_id, all, &members));
+  if (objects.empty()) {
+    return notFoundError("the map holds no object of class " + index.map().classTable().name(class_id));
+  }
+  // Visit objects by the distance to their box (a lower bound of the
+  // distance to their voxels) and stop once no box can beat the best.
+  std::vector<std::size_t> order(objects.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::vector<double> box_distance(objects.size());
+  for (std::size_t o = 0; o < objects.size(); ++o) box_distance[o] = objects[o].box_W.exteriorDistance(p_W);
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return box_distance[a] != box_distance[b] ? box_distance[a] < box_distance[b] : a < b;
+  });
+  double best = std::numeric_limits<double>::infinity();
+  std::size_t best_object = order.front();
+  for (const std::size_t o : order) {
+    if (box_distance[o] > best) break;
+    for (const std::uint32_t i : members[o]) {
+      const double d = (index.voxels()[i].center_W.cast<double>() - p_W).norm();
+      if (d < best) {
+        best = d;
+        best_object = o;
+      }
+    }
+  }
+  if (distance_m != nullptr) *distance_m = best;
+  return objects[best_object];
+}
+
+Result<ClassHistogram> classHistogram(const MapIndex& index, const Eigen::AlignedBox3d& box_W, float min_belief) {
+  if (box_W.isEmpty() || !box_W.min().allFinite() || !box_W.max().allFinite()) {
+    return invalidArgumentError("class histogram box is empty or not finite");
+  }
+  if (!(min_belief >= 0.0f && min_belief <= 1.0f)) {
+    return invalidArgumentError("class histogram min_belief " + std::to_string(min_belief) + " is not in [0, 1]");
+  }
+  ClassHistogram h;
+  const std::size_t n = static_cast<std::size_t>(index.numClasses());
+  h.voxels.assign(n, 0);
+  h.belief_mass.assign(n, 0.0);
+  const Eigen::AlignedBox3f box = box_W.cast<float>();
+  auto visitBlock = [&](const MapIndex::Block& block) {
+    const bool inside = box.contains(block.min_W) && box.contains(block.max_W);
+    for (std::uint32_t i = block.first; i < block.first + block.count; ++i) {
+      const IndexedVoxel& v = index.voxels()[i];
+      if (!inside && !box.contains(v.center_W)) continue;
+      if (v.confidence < min_belief) continue;
+      ++h.voxels[v.label];
+      h.belief_mass[v.label] += v.confidence;
+      ++h.total;
+    }
+  };
+  // Enumerate the box's block keys when they are fewer than the map's
+  // blocks; otherwise scan the block list.
+  std::array<std::uint32_t, 3> kmin, kmax;
+  const Eigen::Vector3d lo = box_W.min().cwiseMax(Eigen::Vector3d::Constant(-1e6));
+  const Eigen::Vector3d hi = box_W.max().cwiseMin(Eigen::Vector3d::Constant(1e6));
+  const bool keys_ok = index.pointToKey(lo, kmin) && index.pointToKey(hi, kmax);
+  double box_blocks = 1.0;
+  if (keys_ok) {
+    for (int a = 0; a < 3; ++a) {
+      box_blocks *= static_cast<double>((kmax[static_cast<std::size_t>(a)] >> MapIndex::kBlockShift) -
+                                        (kmin[static_cast<std::size_t>(a)] >> MapIndex::kBlockShift) + 1);
+    }
+  }
+  const auto& blocks = index.blocks();
+  if (keys_ok && box_blocks < static_cast<double>(blocks.size())) {
+    for (std::uint32_t bz = kmin[2] >> MapIndex::kBlockShift; bz <= (kmax[2] >> MapIndex::kBlockShift); ++bz) {
+      for (std::uint32_t by = kmin[1] >> MapIndex::kBlockShift; by <= (kmax[1] >> MapIndex::kBlockShift); ++by) {
+        for (std::uint32_t bx = kmin[0] >> MapIndex::kBlockShift; bx <= (kmax[0] >> MapIndex::kBlockShift); ++bx) {
+          const std::int32_t* slots = index.blockSlots(bx, by, bz);
+          if (slots == nullptr) continue;
+          // The first non-empty slot names a voxel of the block; its block
+          // record follows from the voxel order.
+          for (int s = 0; s < MapIndex::kBlockVoxels; ++s) {
+            if (slots[s] < 0) continue;
+            const auto it = std::upper_bound(blocks.begin(), blocks.end(), static_cast<std::uint32_t>(slots[s]),
+                                             [](std::uint32_t v, const MapIndex::Block& b) { return v < b.first; });
+            visitBlock(*(it - 1));
+            break;
+          }
+        }
+      }
+    }
+  } else {
+    for (const MapIndex::Block& block : blocks) {
+      if (block.max_W.x() < box.min().x() || block.min_W.x() > box.max().x() || block.max_W.y() < box.min().y() ||
+          block.min_W.y() > box.max().y() || block.max_W.z() < box.min().z() || block.min_W.z() > box.max().z()) {
+        continue;
+      }
+      visitBlock(block);
+    }
+  }
+  return h;
+}
+
+}  // namespace semmap
