@@ -1,0 +1,295 @@
+#include "semmap/synth/render.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "random.h"
+#include "ray_cast.h"
+#include "semmap/core/parallel.h"
+
+namespace semmap::synth {
+namespace {
+
+using Eigen::Vector3d;
+using internal::hash3;
+using internal::normalFromHashes;
+using internal::unitFromHash;
+
+constexpr double kAmbient = 0.35;
+constexpr double kDiffuse = 0.65;
+
+// Stream ids so each random effect of a pixel draws independent numbers.
+enum Stream : std::uint64_t {
+  kDepthNoiseA = 1,
+  kDepthNoiseB,
+  kEdgeDropout,
+  kDarkDropout,
+  kColorNoise0,  // + 2·channel, + 2·channel + 1
+};
+
+double valueNoise(const Vector3d& p, std::uint32_t seed) {
+  const Eigen::Vector3d f = p.array().floor();
+  const Eigen::Vector3d r = p - f;
+  const Eigen::Vector3d w = r.array() * r.array() * (3.0 - 2.0 * r.array());  // smoothstep
+  const auto lattice = [&](int dx, int dy, int dz) {
+    const auto ix = static_cast<std::uint64_t>(static_cast<std::int64_t>(f.x()) + dx);
+    const auto iy = static_cast<std::uint64_t>(static_cast<std::int64_t>(f.y()) + dy);
+    const auto iz = static_cast<std::uint64_t>(static_cast<std::int64_t>(f.z()) + dz);
+    return unitFromHash(hash3(seed, ix * 0x9E3779B1ull + iy, iz));
+  };
+  double acc = 0.0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const int dx = corner & 1, dy = (corner >> 1) & 1, dz = (corner >> 2) & 1;
+    const double weight = (dx ? w.x() : 1.0 - w.x()) * (dy ? w.y() : 1.0 - w.y()) *
+                          (dz ? w.z() : 1.0 - w.z());
+    acc += weight * lattice(dx, dy, dz);
+  }
+  return acc;
+}
+
+std::array<float, 3> albedoAt(const Material& m, const Vector3d& p) {
+  double mix = 0.0;
+  switch (m.texture) {
+    case TextureKind::kUniform: return m.albedo_a;
+    case TextureKind::kStripes: {
+      const double x = p[std::clamp(m.axis, 0, 2)] / m.scale_m;
+      mix = (x - std::floor(x)) < 0.5 ? 0.0 : 1.0;
+      break;
+    }
+    case TextureKind::kChecker: {
+      const auto cell = (p / m.scale_m).array().floor();
+      const long long parity = static_cast<long long>(cell.x()) + static_cast<long long>(cell.y()) +
+                               static_cast<long long>(cell.z());
+      mix = (parity & 1) ? 1.0 : 0.0;
+      break;
+    }
+    case TextureKind::kNoise: mix = valueNoise(p / m.scale_m, m.noise_seed); break;
+  }
+  std::array<float, 3> out;
+  for (int c = 0; c < 3; ++c) {
+    out[c] = static_cast<float>((1.0 - mix) * m.albedo_a[c] + mix * m.albedo_b[c]);
+  }
+  return out;
+}
+
+double quantise(double z, const SensorNoise& noise) {
+  switch (noise.quantisation) {
+    case DepthQuantisation::kNone: return z;
+    case DepthQuantisation::kMillimetre: return std::round(z * 1000.0) / 1000.0;
+    case DepthQuantisation::kDisparity: {
+      if (z <= 0.0) return z;
+      const double steps = std::round(noise.focal_baseline_px_m / z * noise.disparity_subpixel);
+      if (steps <= 0.0) return 0.0;  // beyond the last disparity step: no reading
+      return noise.focal_baseline_px_m * noise.disparity_subpixel / steps;
+    }
+  }
+  return z;
+}
+
+Status checkProbability(double p, const char* field) {
+  if (!std::isfinite(p) || p < 0.0 || p > 1.0) {
+    return invalidArgumentError(std::string("SensorNoise.") + field + " must be in [0, 1], got " +
+                                std::to_string(p));
+  }
+  return okStatus();
+}
+
+}  // namespace
+
+std::string_view quantisationName(DepthQuantisation q) {
+  switch (q) {
+    case DepthQuantisation::kNone: return "none";
+    case DepthQuantisation::kMillimetre: return "mm";
+    case DepthQuantisation::kDisparity: return "disparity";
+  }
+  return "unknown";
+}
+
+SensorNoise SensorNoise::exact() {
+  SensorNoise n;
+  n.depth_noise = false;
+  n.quantisation = DepthQuantisation::kNone;
+  n.min_range_m = 0.01;
+  n.max_range_m = 100.0;
+  n.edge_dropout = false;
+  n.grazing_dropout = false;
+  n.dark_dropout = false;
+  n.color_noise_sigma = 0.0;
+  return n;
+}
+
+Status SensorNoise::validate() const {
+  if (!std::isfinite(sigma_const_m) || sigma_const_m < 0.0 || !std::isfinite(sigma_quad_per_m) ||
+      sigma_quad_per_m < 0.0) {
+    return invalidArgumentError("SensorNoise sigma terms must be finite and ≥ 0, got " +
+                                std::to_string(sigma_const_m) + " and " +
+                                std::to_string(sigma_quad_per_m));
+  }
+  if (quantisation == DepthQuantisation::kDisparity &&
+      (!std::isfinite(focal_baseline_px_m) || focal_baseline_px_m <= 0.0 || disparity_subpixel <= 0)) {
+    return invalidArgumentError("SensorNoise disparity quantisation needs focal_baseline_px_m > 0 "
+                                "and disparity_subpixel > 0");
+  }
+  if (!std::isfinite(min_range_m) || !std::isfinite(max_range_m) || min_range_m <= 0.0 ||
+      max_range_m <= min_range_m) {
+    return invalidArgumentError("SensorNoise range must satisfy 0 < min_range_m < max_range_m, got [" +
+                                std::to_string(min_range_m) + ", " + std::to_string(max_range_m) + "]");
+  }
+  if (!std::isfinite(edge_jump_fraction) || edge_jump_fraction <= 0.0) {
+    return invalidArgumentError("SensorNoise.edge_jump_fraction must be > 0, got " +
+                                std::to_string(edge_jump_fraction));
+  }
+  SEMMAP_RETURN_IF_ERROR(checkProbability(edge_dropout_prob, "edge_dropout_prob"));
+  SEMMAP_RETURN_IF_ERROR(checkProbability(dark_dropout_prob, "dark_dropout_prob"));
+  SEMMAP_RETURN_IF_ERROR(checkProbability(dark_albedo, "dark_albedo"));
+  if (!std::isfinite(max_incidence_deg) || max_incidence_deg <= 0.0 || max_incidence_deg > 90.0) {
+    return invalidArgumentError("SensorNoise.max_incidence_deg must be in (0, 90], got " +
+                                std::to_string(max_incidence_deg));
+  }
+  if (!std::isfinite(color_noise_sigma) || color_noise_sigma < 0.0) {
+    return invalidArgumentError("SensorNoise.color_noise_sigma must be ≥ 0, got " +
+                                std::to_string(color_noise_sigma));
+  }
+  return okStatus();
+}
+
+Status RenderOptions::validate() const {
+  if (num_threads < 0) {
+    return invalidArgumentError("RenderOptions.num_threads must be ≥ 0, got " +
+                                std::to_string(num_threads));
+  }
+  return okStatus();
+}
+
+Result<PinholeCamera> kinectCamera(int width_px, int height_px) {
+  SEMMAP_ASSIGN_OR_RETURN(const PinholeCamera kinect,
+                          PinholeCamera::create(640, 480, 525.0, 525.0, 319.5, 239.5));
+  if (width_px == 640 && height_px == 480) return kinect;
+  if (width_px <= 0 || height_px <= 0) {
+    return invalidArgumentError("image size must be positive, got " + std::to_string(width_px) +
+                                "x" + std::to_string(height_px));
+  }
+  return kinect.scaled(width_px, height_px);
+}
+
+Result<RgbdFrame> renderFrame(const Scene& scene, const PinholeCamera& camera,
+                              const Eigen::Isometry3d& T_W_C, const SensorNoise& noise,
+                              std::uint64_t noise_seed, const RenderOptions& options) {
+  SEMMAP_RETURN_IF_ERROR(noise.validate());
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  SEMMAP_RETURN_IF_ERROR(scene.validate());
+  if (!T_W_C.matrix().allFinite()) return invalidArgumentError("T_W_C is not finite");
+  const Eigen::Matrix3d R_W_C = T_W_C.linear();
+  if ((R_W_C.transpose() * R_W_C - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6) {
+    return invalidArgumentError("T_W_C rotation is not orthonormal");
+  }
+  const int width = camera.width(), height = camera.height();
+  if (width <= 0 || height <= 0) return invalidArgumentError("camera has an empty image size");
+
+  const internal::RayCaster caster(scene);
+  const std::size_t n_px = static_cast<std::size_t>(width) * height;
+  // Pass 1 buffers (exact geometry); pass 2 needs neighbours' exact depth.
+  std::vector<float> exact_depth(n_px, 0.0f), cos_incidence(n_px, 0.0f), luminance(n_px, 0.0f);
+  std::vector<std::array<float, 3>> shaded(n_px);
+
+  RgbdFrame frame;
+  frame.camera = camera;
+  frame.T_W_C = T_W_C;
+  frame.color.create(height, width, CV_8UC3);
+  frame.depth_m.create(height, width, CV_32FC1);
+  frame.labels.create(height, width, CV_16UC1);
+  frame.instances.create(height, width, CV_16UC1);
+
+  const Vector3d o_W = T_W_C.translation();
+  const Vector3d light_W = Vector3d(0.3, 0.2, 1.0).normalized();
+  const int threads = resolveThreadCount(options.num_threads);
+
+  parallelFor(0, static_cast<std::size_t>(height), threads, [&](std::size_t row, int) {
+    const int v = static_cast<int>(row);
+    auto* labels = frame.labels.ptr<std::uint16_t>(v);
+    auto* instances = frame.instances.ptr<std::uint16_t>(v);
+    internal::SurfaceHit hit;
+    for (int u = 0; u < width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * width + u;
+      // Unit-depth ray: the ray parameter t is the depth z along the axis.
+      const Vector3d d_W = R_W_C * camera.rayAtUnitDepth(u, v);
+      if (!caster.cast(o_W, d_W, 1e-9, hit)) {
+        labels[u] = kIgnoreLabel;
+        instances[u] = 0;
+        shaded[i] = {0.0f, 0.0f, 0.0f};
+        continue;
+      }
+      Vector3d n = hit.normal_W;
+      if (n.dot(d_W) > 0.0) n = -n;
+      exact_depth[i] = static_cast<float>(hit.t);
+      cos_incidence[i] = static_cast<float>(-n.dot(d_W) / d_W.norm());
+      const std::array<float, 3> albedo = albedoAt(*hit.material, hit.p_texture);
+      luminance[i] = 0.2126f * albedo[0] + 0.7152f * albedo[1] + 0.0722f * albedo[2];
+      const double shade = kAmbient + kDiffuse * std::max(0.0, n.dot(light_W));
+      for (int c = 0; c < 3; ++c) shaded[i][c] = static_cast<float>(albedo[c] * shade * 255.0);
+      labels[u] = hit.class_id;
+      instances[u] = hit.instance_id;
+    }
+  }, 4);
+
+  const double cos_max_incidence = std::cos(noise.max_incidence_deg * std::numbers::pi / 180.0);
+  parallelFor(0, static_cast<std::size_t>(height), threads, [&](std::size_t row, int) {
+    const int v = static_cast<int>(row);
+    auto* depth = frame.depth_m.ptr<float>(v);
+    auto* color = frame.color.ptr<std::uint8_t>(v);
+    auto* labels = frame.labels.ptr<std::uint16_t>(v);
+    auto* instances = frame.instances.ptr<std::uint16_t>(v);
+    for (int u = 0; u < width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * width + u;
+      for (int c = 0; c < 3; ++c) {
+        double value = shaded[i][c];
+        if (noise.color_noise_sigma > 0.0) {
+          value += noise.color_noise_sigma *
+                   normalFromHashes(hash3(noise_seed, i, kColorNoise0 + 2 * c),
+                                    hash3(noise_seed, i, kColorNoise0 + 2 * c + 1));
+        }
+        color[3 * u + c] = static_cast<std::uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+      }
+      const double z_exact = exact_depth[i];
+      if (z_exact <= 0.0) {
+        depth[u] = kInvalidDepth;
+        continue;
+      }
+      double z = z_exact;
+      if (noise.depth_noise) {
+        z += noise.depthSigmaM(z_exact) * normalFromHashes(hash3(noise_seed, i, kDepthNoiseA),
+                                                           hash3(noise_seed, i, kDepthNoiseB));
+      }
+      z = quantise(z, noise);
+      bool valid = z >= noise.min_range_m && z <= noise.max_range_m;
+      if (valid && noise.edge_dropout) {
+        const double jump = noise.edge_jump_fraction * z_exact;
+        bool behind_edge = false;
+        const int du[4] = {-1, 1, 0, 0}, dv[4] = {0, 0, -1, 1};
+        for (int k = 0; k < 4 && !behind_edge; ++k) {
+          const int uu = u + du[k], vv = v + dv[k];
+          if (uu < 0 || vv < 0 || uu >= width || vv >= height) continue;
+          const float zn = exact_depth[static_cast<std::size_t>(vv) * width + uu];
+          behind_edge = zn > 0.0f && zn < z_exact - jump;
+        }
+        valid = !behind_edge ||
+                unitFromHash(hash3(noise_seed, i, kEdgeDropout)) >= noise.edge_dropout_prob;
+      }
+      if (valid && noise.grazing_dropout) valid = cos_incidence[i] >= cos_max_incidence;
+      if (valid && noise.dark_dropout && luminance[i] < noise.dark_albedo) {
+        valid = unitFromHash(hash3(noise_seed, i, kDarkDropout)) >= noise.dark_dropout_prob;
+      }
+      depth[u] = valid ? static_cast<float>(z) : kInvalidDepth;
+      if (!valid && noise.invalid_labels == InvalidDepthLabels::kIgnore) {
+        labels[u] = kIgnoreLabel;
+        instances[u] = 0;
+      }
+    }
+  }, 4);
+  return frame;
+}
+
+}  // namespace semmap::synth
