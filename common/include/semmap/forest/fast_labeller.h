@@ -1,0 +1,145 @@
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "semmap/camera/rgbd_frame.h"
+#include "semmap/core/result.h"
+#include "semmap/forest/feature_image.h"
+#include "semmap/forest/forest_labeller.h"
+#include "semmap/forest/random_forest.h"
+
+namespace semmap {
+
+/// Which SIMD code path labels. kAuto picks the best instruction set the CPU
+/// supports at run time (Highway dynamic dispatch: AVX-512, AVX2, SSE4, …);
+/// kBaseline forces the portable baseline build (Highway's static target,
+/// EMU128 on x86-64 without -m flags) that runs on any CPU of the
+/// architecture. Both give bit-identical results.
+enum class SimdPath : std::uint8_t { kAuto = 0, kBaseline = 1 };
+
+struct FastLabellerOptions {
+  static constexpr int kDefaultThreads = 0;
+  static constexpr int kDefaultStride = 1;
+  static constexpr int kMaxThreads = 1024;
+  /// Beyond 16 px the bilinear upsampling blurs object borders away.
+  static constexpr int kMaxStride = 16;
+  /// Image rows per parallel work item: small enough that two threads
+  /// balance on 480 rows, large enough to amortise the hand-out.
+  static constexpr int kDefaultRowsPerBand = 8;
+
+  /// Worker threads (the caller's thread is one of them); 0 = all cores.
+  /// The output does not depend on it.
+  int threads = kDefaultThreads;
+  /// Label every `stride`-th pixel in x and y (from (0, 0)) and give every
+  /// other valid-depth pixel the bilinear blend of the labelled grid
+  /// neighbours that have a prediction (weights renormalised). A valid pixel
+  /// none of whose grid neighbours has a prediction is labelled directly.
+  /// stride 1 = every pixel, identical to the reference ForestLabeller.
+  int stride = kDefaultStride;
+  int rows_per_band = kDefaultRowsPerBand;
+  SimdPath simd = SimdPath::kAuto;
+
+  Status validate() const;
+};
+
+/// A random forest compiled into the flat layout the fast labeller walks:
+/// all trees in one array of 32-byte nodes, each tree breadth-first (its
+/// hot top levels share a few cache lines; children adjacent, right =
+/// left + 1), leaves as self-looping nodes so lanes that finished wait in
+/// place while the rest of a SIMD block descends, and all leaf
+/// distributions in one separate float array. Immutable; thread safe.
+class CompiledForest {
+ public:
+  /// One node. Offsets and extents are packed as 16-bit pairs (x low, y
+  /// high) so one 32-bit gather reads both; `meta` holds kind (bits 0–1),
+  /// channel_u (2–3), channel_v (4–5) and the leaf flag (bit 8).
+  struct alignas(32) Node {
+    std::int32_t offset_u = 0;
+    std::int32_t offset_v = 0;
+    std::uint32_t extent_u = 0;
+    std::uint32_t extent_v = 0;
+    float threshold = 0.0f;     ///< +inf for leaves: they always step "left", onto themselves
+    std::uint32_t child = 0;    ///< global index of the left child; a leaf's own index
+    std::uint32_t meta = 0;
+    std::uint32_t leaf = 0;     ///< global leaf row in distributions() (leaves only)
+  };
+  static_assert(sizeof(Node) == 32);
+  static constexpr std::uint32_t kLeafFlag = 1u << 8;
+
+  /// Gather indices are node·8 + field in 32-bit signed lanes.
+  static constexpr std::size_t kMaxNodes = (std::size_t{1} << 28) - 1;
+
+  /// Compiles `forest`; kInvalidArgument when its trees hold more than
+  /// kMaxNodes nodes in total.
+  static Result<CompiledForest> compile(const RandomForest& forest);
+
+  int numTrees() const { return static_cast<int>(roots_.size()); }
+  int numClasses() const { return num_classes_; }
+  int maxDepth() const { return max_depth_; }
+  bool depthNormalized() const { return depth_normalized_; }
+  const std::vector<Node>& nodes() const { return nodes_; }
+  const std::vector<std::uint32_t>& roots() const { return roots_; }
+  /// numClasses() floats per global leaf, the forest's p(c|l) verbatim.
+  const std::vector<float>& distributions() const { return distributions_; }
+
+ private:
+  std::vector<Node> nodes_;
+  std::vector<std::uint32_t> roots_;
+  std::vector<float> distributions_;
+  int num_classes_ = 0;
+  int max_depth_ = 0;
+  bool depth_normalized_ = true;
+};
+
+/// The production soft labeller (SPEC §4): per valid-depth pixel the mean
+/// of the leaf distributions over the trees, the argmax (lowest class on
+/// ties) and its confidence, bit-identical to the reference ForestLabeller
+/// at stride 1 (same float operations in the same order; see
+/// docs/labelling.md).
+///
+/// How it is fast: the per-frame FeatureImage (Lab + 5-channel integral
+/// image) is built once and shared by all trees; pixels with valid depth
+/// are gathered into blocks of one SIMD vector (16 lanes with AVX-512, 8
+/// with AVX2) that descend each tree in lock-step with gathers; rows are
+/// split into bands over `threads` threads.
+///
+/// Thread safety: all methods are const and keep no per-call state in the
+/// object, so one instance can be shared by any number of sessions and
+/// threads (each call then uses up to `threads` threads of its own).
+class FastLabeller {
+ public:
+  /// kInvalidArgument for a null forest or invalid options.
+  static Result<FastLabeller> create(std::shared_ptr<const RandomForest> forest, FastLabellerOptions options = {});
+
+  const RandomForest& forest() const { return *forest_; }
+  const std::shared_ptr<const RandomForest>& sharedForest() const { return forest_; }
+  const FastLabellerOptions& options() const { return options_; }
+
+  /// kInvalidArgument when the frame lacks colour or depth or they differ
+  /// in size (from FeatureImage::create).
+  Result<SoftLabelling> label(const RgbdFrame& frame) const;
+  SoftLabelling label(const FeatureImage& image) const;
+  /// The same with other options for this call only (e.g. a session's own
+  /// stride or thread count); kInvalidArgument when they are invalid.
+  Result<SoftLabelling> label(const FeatureImage& image, const FastLabellerOptions& options) const;
+
+  /// Name of the instruction set `path` runs on this CPU (e.g. "AVX3",
+  /// "AVX2", "EMU128"), as Highway names its targets.
+  static std::string simdTargetName(SimdPath path = SimdPath::kAuto);
+
+ private:
+  FastLabeller(std::shared_ptr<const RandomForest> forest, std::shared_ptr<const CompiledForest> compiled,
+               FastLabellerOptions options)
+      : forest_(std::move(forest)), compiled_(std::move(compiled)), options_(options) {}
+
+  SoftLabelling run(const FeatureImage& image, const FastLabellerOptions& options) const;
+
+  std::shared_ptr<const RandomForest> forest_;
+  std::shared_ptr<const CompiledForest> compiled_;
+  FastLabellerOptions options_;
+};
+
+}  // namespace semmap

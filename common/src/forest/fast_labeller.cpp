@@ -1,0 +1,299 @@
+#include "semmap/forest/fast_labeller.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstring>
+#include <deque>
+#include <limits>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "fast_labeller_kernels.h"
+#include "semmap/core/parallel.h"
+
+namespace semmap {
+
+// The SIMD kernels read IntegralCell as 6 words / 3 doubles.
+static_assert(sizeof(IntegralCell) == 24);
+static_assert(offsetof(IntegralCell, depth_m) == 0);
+static_assert(offsetof(IntegralCell, count) == 8);
+static_assert(offsetof(IntegralCell, l) == 12);
+static_assert(offsetof(IntegralCell, a) == 16);
+static_assert(offsetof(IntegralCell, b) == 20);
+
+Status FastLabellerOptions::validate() const {
+  if (threads < 0 || threads > kMaxThreads) {
+    return invalidArgumentError("fast labeller threads: " + std::to_string(threads) + " outside [0, " +
+                                std::to_string(kMaxThreads) + "]");
+  }
+  if (stride < 1 || stride > kMaxStride) {
+    return invalidArgumentError("fast labeller stride: " + std::to_string(stride) + " outside [1, " +
+                                std::to_string(kMaxStride) + "]");
+  }
+  if (rows_per_band < 1 || rows_per_band > 4096) {
+    return invalidArgumentError("fast labeller rows_per_band: " + std::to_string(rows_per_band) +
+                                " outside [1, 4096]");
+  }
+  if (simd != SimdPath::kAuto && simd != SimdPath::kBaseline) {
+    return invalidArgumentError("fast labeller simd: invalid value " + std::to_string(static_cast<int>(simd)));
+  }
+  return okStatus();
+}
+
+namespace {
+
+std::int32_t packPair(int lo, int hi) {
+  return static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint16_t>(lo)) |
+                                   (static_cast<std::uint32_t>(static_cast<std::uint16_t>(hi)) << 16));
+}
+
+}  // namespace
+
+Result<CompiledForest> CompiledForest::compile(const RandomForest& forest) {
+  std::size_t total_nodes = 0;
+  for (const DecisionTree& tree : forest.trees()) total_nodes += tree.nodes.size();
+  if (total_nodes > kMaxNodes) {
+    return invalidArgumentError("fast labeller: forest has " + std::to_string(total_nodes) +
+                                " nodes, more than the limit of " + std::to_string(kMaxNodes));
+  }
+  CompiledForest out;
+  out.num_classes_ = forest.numClasses();
+  out.depth_normalized_ = forest.featureParams().depth_normalized;
+  out.nodes_.reserve(total_nodes);
+  const auto num_classes = static_cast<std::size_t>(forest.numClasses());
+  std::uint32_t leaf_base = 0;
+  for (const DecisionTree& tree : forest.trees()) {
+    out.max_depth_ = std::max(out.max_depth_, tree.depth());
+    const auto root = static_cast<std::uint32_t>(out.nodes_.size());
+    out.roots_.push_back(root);
+    // Breadth-first re-layout: nodes are numbered in the order they leave
+    // the queue, and an inner node's two children get the next two free
+    // numbers, so siblings stay adjacent and each level is contiguous.
+    std::deque<std::uint32_t> queue{0};
+    out.nodes_.emplace_back();
+    std::uint32_t next_free = root + 1;
+    std::uint32_t position = root;
+    while (!queue.empty()) {
+      const ForestNode& src = tree.nodes[queue.front()];
+      queue.pop_front();
+      Node& dst = out.nodes_[position];
+      if (src.isLeaf()) {
+        dst.threshold = std::numeric_limits<float>::infinity();
+        dst.child = position;
+        dst.meta = kLeafFlag;
+        dst.leaf = leaf_base + src.index;
+      } else {
+        const Feature& f = src.feature;
+        dst.offset_u = packPair(f.ux, f.uy);
+        dst.offset_v = packPair(f.vx, f.vy);
+        dst.extent_u = static_cast<std::uint32_t>(packPair(f.wu, f.hu));
+        dst.extent_v = static_cast<std::uint32_t>(packPair(f.wv, f.hv));
+        dst.threshold = src.threshold;
+        dst.child = next_free;
+        dst.meta = static_cast<std::uint32_t>(f.kind) | (static_cast<std::uint32_t>(f.channel_u) << 2) |
+                   (static_cast<std::uint32_t>(f.channel_v) << 4);
+        queue.push_back(src.index);
+        queue.push_back(src.index + 1);
+        out.nodes_.emplace_back();
+        out.nodes_.emplace_back();
+        next_free += 2;
+      }
+      ++position;
+    }
+    out.distributions_.insert(out.distributions_.end(), tree.leaf_distributions.begin(),
+                              tree.leaf_distributions.end());
+    leaf_base += static_cast<std::uint32_t>(tree.leaf_distributions.size() / std::max<std::size_t>(1, num_classes));
+  }
+  return out;
+}
+
+Result<FastLabeller> FastLabeller::create(std::shared_ptr<const RandomForest> forest, FastLabellerOptions options) {
+  if (forest == nullptr) return invalidArgumentError("fast labeller: no forest given");
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  SEMMAP_ASSIGN_OR_RETURN(CompiledForest compiled, CompiledForest::compile(*forest));
+  return FastLabeller(std::move(forest), std::make_shared<const CompiledForest>(std::move(compiled)), options);
+}
+
+Result<SoftLabelling> FastLabeller::label(const RgbdFrame& frame) const {
+  SEMMAP_ASSIGN_OR_RETURN(FeatureImage image, FeatureImage::create(frame));
+  return run(image, options_);
+}
+
+SoftLabelling FastLabeller::label(const FeatureImage& image) const { return run(image, options_); }
+
+Result<SoftLabelling> FastLabeller::label(const FeatureImage& image, const FastLabellerOptions& options) const {
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  return run(image, options);
+}
+
+std::string FastLabeller::simdTargetName(SimdPath path) { return fastlabel::targetName(path == SimdPath::kBaseline); }
+
+namespace {
+
+/// Per-thread buffers of one labelling call.
+struct Scratch {
+  std::vector<std::int32_t> xs;
+  std::vector<std::int32_t> ys;
+  std::vector<float> scales;
+  std::vector<std::uint32_t> leaves;
+
+  void clear() {
+    xs.clear();
+    ys.clear();
+    scales.clear();
+  }
+  void add(int x, int y, float depth_m, bool normalized) {
+    xs.push_back(x);
+    ys.push_back(y);
+    scales.push_back(featureScale(depth_m, normalized));
+  }
+};
+
+/// Labels the pixels collected in `s` and writes their mean distribution,
+/// argmax and confidence, with the reference's operations and order: the
+/// leaf distributions summed in tree order from 0, times 1/T.
+void labelCollected(const CompiledForest& forest, const fastlabel::FrameView& view, Scratch& s, bool baseline,
+                    SoftLabelling& out) {
+  const std::size_t n = s.xs.size();
+  if (n == 0) return;
+  const int num_trees = forest.numTrees();
+  const int num_classes = forest.numClasses();
+  s.leaves.resize(n * static_cast<std::size_t>(num_trees));
+  fastlabel::findLeaves(forest, view, s.xs.data(), s.ys.data(), s.scales.data(), n, s.leaves.data(), baseline);
+  const float inv_trees = 1.0f / static_cast<float>(num_trees);
+  const float* dist = forest.distributions().data();
+  for (std::size_t i = 0; i < n; ++i) {
+    const int x = s.xs[i];
+    const int y = s.ys[i];
+    float* p = out.probabilities.data() + (static_cast<std::size_t>(y) * out.width + x) * num_classes;
+    for (int t = 0; t < num_trees; ++t) {
+      const float* leaf = dist + static_cast<std::size_t>(s.leaves[static_cast<std::size_t>(t) * n + i]) * num_classes;
+      for (int c = 0; c < num_classes; ++c) p[c] += leaf[c];
+    }
+    int best = 0;
+    for (int c = 0; c < num_classes; ++c) {
+      p[c] *= inv_trees;
+      if (p[c] > p[best]) best = c;
+    }
+    out.labels.ptr<std::uint16_t>(y)[x] = static_cast<std::uint16_t>(best);
+    out.confidence.ptr<float>(y)[x] = p[best];
+  }
+}
+
+}  // namespace
+
+SoftLabelling FastLabeller::run(const FeatureImage& image, const FastLabellerOptions& options) const {
+  const CompiledForest& forest = *compiled_;
+  const int w = image.width();
+  const int h = image.height();
+  const int num_classes = forest.numClasses();
+  const bool normalized = forest.depthNormalized();
+  const bool baseline = options.simd == SimdPath::kBaseline;
+  SoftLabelling out;
+  out.width = w;
+  out.height = h;
+  out.num_classes = num_classes;
+  out.probabilities.assign(static_cast<std::size_t>(w) * h * num_classes, 0.0f);
+  out.labels = cv::Mat(h, w, CV_16UC1, cv::Scalar(kIgnoreLabel));
+  out.confidence = cv::Mat(h, w, CV_32FC1, cv::Scalar(0.0f));
+  if (w == 0 || h == 0) return out;
+
+  const int threads = resolveThreadCount(options.threads);
+  // One 32-bit gather reads all three Lab channels of a probe.
+  std::vector<std::uint32_t> color(static_cast<std::size_t>(w) * h);
+  parallelFor(0, static_cast<std::size_t>(h), threads, [&](std::size_t row, int) {
+    const std::uint8_t* lab = image.lab() + row * static_cast<std::size_t>(w) * 3;
+    std::uint32_t* dst = color.data() + row * static_cast<std::size_t>(w);
+    for (int x = 0; x < w; ++x) {
+      dst[x] = static_cast<std::uint32_t>(lab[3 * x]) | (static_cast<std::uint32_t>(lab[3 * x + 1]) << 8) |
+               (static_cast<std::uint32_t>(lab[3 * x + 2]) << 16);
+    }
+  }, 32);
+  fastlabel::FrameView view;
+  view.width = w;
+  view.height = h;
+  view.depth = image.depth();
+  view.color = color.data();
+  view.integral_u32 = reinterpret_cast<const std::uint32_t*>(image.integral());
+  view.integral_f64 = reinterpret_cast<const double*>(image.integral());
+  view.image = &image;
+
+  std::vector<Scratch> scratch(static_cast<std::size_t>(threads));
+  const int k = options.stride;
+  const int band_rows = options.rows_per_band;
+
+  // Phase 1: the grid pixels (all pixels at stride 1), in bands of grid rows.
+  const int grid_rows = (h + k - 1) / k;
+  const int grid_bands = (grid_rows + band_rows - 1) / band_rows;
+  parallelFor(0, static_cast<std::size_t>(grid_bands), threads, [&](std::size_t band, int thread) {
+    Scratch& s = scratch[static_cast<std::size_t>(thread)];
+    s.clear();
+    const int g0 = static_cast<int>(band) * band_rows;
+    const int g1 = std::min(grid_rows, g0 + band_rows);
+    for (int g = g0; g < g1; ++g) {
+      const int y = g * k;
+      const float* depth = image.depth() + static_cast<std::size_t>(y) * w;
+      for (int x = 0; x < w; x += k) {
+        if (depth[x] > 0.0f) s.add(x, y, depth[x], normalized);
+      }
+    }
+    labelCollected(forest, view, s, baseline, out);
+  });
+  if (k == 1) return out;
+
+  // Phase 2: every other valid pixel blends its (up to) four grid
+  // neighbours bilinearly, over those that have a prediction.
+  const int bands = (h + band_rows - 1) / band_rows;
+  const float inv_k = 1.0f / static_cast<float>(k);
+  parallelFor(0, static_cast<std::size_t>(bands), threads, [&](std::size_t band, int thread) {
+    Scratch& s = scratch[static_cast<std::size_t>(thread)];
+    s.clear();
+    std::vector<float> acc(static_cast<std::size_t>(num_classes));
+    const int y_begin = static_cast<int>(band) * band_rows;
+    const int y_end = std::min(h, y_begin + band_rows);
+    for (int y = y_begin; y < y_end; ++y) {
+      const int gy0 = y - y % k;
+      const int gy1 = gy0 + k < h ? gy0 + k : -1;
+      const float fy = gy1 >= 0 ? static_cast<float>(y - gy0) * inv_k : 0.0f;
+      const float* depth = image.depth() + static_cast<std::size_t>(y) * w;
+      for (int x = 0; x < w; ++x) {
+        if (!(depth[x] > 0.0f)) continue;
+        if (y == gy0 && x % k == 0) continue;  // a grid pixel, labelled in phase 1
+        const int gx0 = x - x % k;
+        const int gx1 = gx0 + k < w ? gx0 + k : -1;
+        const float fx = gx1 >= 0 ? static_cast<float>(x - gx0) * inv_k : 0.0f;
+        const int nx[4] = {gx0, gx1, gx0, gx1};
+        const int ny[4] = {gy0, gy0, gy1, gy1};
+        const float nw[4] = {(1.0f - fx) * (1.0f - fy), fx * (1.0f - fy), (1.0f - fx) * fy, fx * fy};
+        std::fill(acc.begin(), acc.end(), 0.0f);
+        float total = 0.0f;
+        for (int j = 0; j < 4; ++j) {
+          if (nx[j] < 0 || ny[j] < 0 || nw[j] <= 0.0f) continue;
+          if (out.labels.ptr<std::uint16_t>(ny[j])[nx[j]] == kIgnoreLabel) continue;
+          const float* q = out.distribution(nx[j], ny[j]);
+          for (int c = 0; c < num_classes; ++c) acc[static_cast<std::size_t>(c)] += nw[j] * q[c];
+          total += nw[j];
+        }
+        if (total <= 0.0f) {
+          s.add(x, y, depth[x], normalized);
+          continue;
+        }
+        float* p = out.probabilities.data() + (static_cast<std::size_t>(y) * w + x) * num_classes;
+        const float inv_total = 1.0f / total;
+        int best = 0;
+        for (int c = 0; c < num_classes; ++c) {
+          p[c] = acc[static_cast<std::size_t>(c)] * inv_total;
+          if (p[c] > p[best]) best = c;
+        }
+        out.labels.ptr<std::uint16_t>(y)[x] = static_cast<std::uint16_t>(best);
+        out.confidence.ptr<float>(y)[x] = p[best];
+      }
+    }
+    labelCollected(forest, view, s, baseline, out);
+  });
+  return out;
+}
+
+}  // namespace semmap

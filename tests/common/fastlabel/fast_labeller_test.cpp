@@ -1,0 +1,406 @@
+#include "semmap/forest/fast_labeller.h"
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <hwy/targets.h>
+
+#include "common/fastlabel/random_forest_gen.h"
+#include "common/forest/forest_test_util.h"
+#include "semmap/core/check.h"
+#include "semmap/datasets/frame_source.h"
+#include "semmap/forest/forest_labeller.h"
+#include "semmap/forest/forest_trainer.h"
+#include "testing/test_util.h"
+
+namespace semmap {
+namespace {
+
+using testing::makeRandomForest;
+using testing::RandomForestSpec;
+
+FeatureImage featureImage(const RgbdFrame& frame) {
+  auto image = FeatureImage::create(frame);
+  SEMMAP_CHECK(image.isOk()) << image.status().toString();
+  return std::move(image).value();
+}
+
+std::shared_ptr<const RandomForest> randomForest(const RandomForestSpec& spec, const std::vector<const FeatureImage*>& samples) {
+  auto forest = makeRandomForest(spec, samples);
+  SEMMAP_CHECK(forest.isOk()) << forest.status().toString();
+  return std::make_shared<const RandomForest>(std::move(forest).value());
+}
+
+FastLabeller fastLabeller(std::shared_ptr<const RandomForest> forest, FastLabellerOptions options = {}) {
+  auto labeller = FastLabeller::create(std::move(forest), options);
+  SEMMAP_CHECK(labeller.isOk()) << labeller.status().toString();
+  return std::move(labeller).value();
+}
+
+// Bit-exact comparison: probabilities and confidences compared as bytes.
+void expectIdentical(const SoftLabelling& expected, const SoftLabelling& actual, const std::string& what) {
+  ASSERT_EQ(expected.width, actual.width) << what;
+  ASSERT_EQ(expected.height, actual.height) << what;
+  ASSERT_EQ(expected.num_classes, actual.num_classes) << what;
+  ASSERT_EQ(expected.probabilities.size(), actual.probabilities.size()) << what;
+  int mismatches = 0;
+  for (int y = 0; y < expected.height; ++y) {
+    for (int x = 0; x < expected.width; ++x) {
+      const bool same_label = expected.labels.at<std::uint16_t>(y, x) == actual.labels.at<std::uint16_t>(y, x);
+      const float ce = expected.confidence.at<float>(y, x);
+      const float ca = actual.confidence.at<float>(y, x);
+      const bool same_dist = std::memcmp(expected.distribution(x, y), actual.distribution(x, y),
+                                         sizeof(float) * static_cast<std::size_t>(expected.num_classes)) == 0;
+      if (!same_label || std::memcmp(&ce, &ca, sizeof(float)) != 0 || !same_dist) {
+        if (++mismatches <= 5) {
+          ADD_FAILURE() << what << ": pixel (" << x << ", " << y << ") label " << expected.labels.at<std::uint16_t>(y, x)
+                        << " vs " << actual.labels.at<std::uint16_t>(y, x) << ", confidence " << ce << " vs " << ca;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(mismatches, 0) << what;
+}
+
+SoftLabelling reference(std::shared_ptr<const RandomForest> forest, const FeatureImage& image) {
+  return ForestLabeller(std::move(forest), LabellerOptions{}).label(image);
+}
+
+// Random forests of every shape on noise and structured frames, including
+// odd sizes, single rows/columns and unnormalised features.
+TEST(FastLabeller, MatchesReferenceOnRandomForestsAndFrames) {
+  struct Case {
+    int w, h;
+    bool toy;
+    RandomForestSpec spec;
+  };
+  std::vector<Case> cases;
+  const int sizes[][2] = {{80, 60}, {37, 23}, {1, 1}, {3, 50}, {64, 1}, {96, 72}};
+  std::uint64_t seed = 11;
+  for (const auto& size : sizes) {
+    for (bool normalized : {true, false}) {
+      for (bool toy : {false, true}) {
+        Case c{size[0], size[1], toy, {}};
+        c.spec.seed = seed++;
+        c.spec.num_trees = 1 + static_cast<int>(seed % 5);
+        c.spec.max_depth = 4 + static_cast<int>(seed % 9);
+        c.spec.num_classes = 2 + static_cast<int>(seed % 8);
+        c.spec.depth_normalized = normalized;
+        c.spec.max_offset = normalized ? 70 : 40;
+        c.spec.max_region = normalized ? 30 : 12;
+        cases.push_back(c);
+      }
+    }
+  }
+  for (const Case& c : cases) {
+    const RgbdFrame frame = c.toy && c.w >= 4 && c.h >= 4 ? testing::toyFrame(c.w, c.h, c.spec.seed)
+                                                           : testing::randomFrame(c.w, c.h, 3, c.spec.seed);
+    const FeatureImage image = featureImage(frame);
+    bool any_valid = false;
+    for (int y = 0; y < image.height(); ++y)
+      for (int x = 0; x < image.width(); ++x) any_valid |= image.depthAt(x, y) > 0.0f;
+    if (!any_valid) continue;
+    const auto forest = randomForest(c.spec, {&image});
+    const std::string what = std::to_string(c.w) + "x" + std::to_string(c.h) + " seed " + std::to_string(c.spec.seed);
+    expectIdentical(reference(forest, image), fastLabeller(forest).label(image), what);
+  }
+}
+
+// Huge unnormalised colour boxes on a bright image push colour sums past
+// 2^24, where float sums stop being exact (the scalar fallback lanes).
+TEST(FastLabeller, MatchesReferenceWithHugeColourRegions) {
+  RgbdFrame frame = testing::randomFrame(320, 240, 3, 5);
+  frame.color.setTo(cv::Scalar(250, 250, 250));
+  const FeatureImage image = featureImage(frame);
+  RandomForestSpec spec;
+  spec.depth_normalized = false;
+  spec.max_offset = 60;
+  spec.max_region = 320;
+  spec.max_depth = 6;
+  spec.seed = 99;
+  const auto forest = randomForest(spec, {&image});
+  // The test is only meaningful if some box is large enough.
+  bool big = false;
+  for (const DecisionTree& tree : forest->trees())
+    for (const ForestNode& n : tree.nodes)
+      big |= !n.isLeaf() && n.feature.kind == FeatureKind::kColorRegion && n.feature.wu * n.feature.hu > 70000;
+  ASSERT_TRUE(big);
+  expectIdentical(reference(forest, image), fastLabeller(forest).label(image), "huge colour regions");
+}
+
+TEST(FastLabeller, MatchesReferenceOnTrainedForest) {
+  std::vector<RgbdFrame> train;
+  for (std::uint64_t s = 1; s <= 4; ++s) train.push_back(testing::toyFrame(64, 48, s));
+  TrainOptions options = testing::smallTrainOptions();
+  options.trees.num_trees = 3;
+  auto trained = trainForest(trainingDataFromFrames(std::move(train), testing::toyClasses(3)), options);
+  ASSERT_TRUE(trained.isOk()) << trained.status().toString();
+  const auto forest = std::make_shared<const RandomForest>(std::move(trained).value());
+  const FastLabeller fast = fastLabeller(forest);
+  for (std::uint64_t s = 100; s < 104; ++s) {
+    const FeatureImage image = featureImage(testing::toyFrame(64, 48, s));
+    expectIdentical(reference(forest, image), fast.label(image), "trained, frame seed " + std::to_string(s));
+  }
+}
+
+// Every instruction set Highway compiled and this CPU supports, one at a
+// time (AVX-512 off means the AVX2 / SSE4 paths a smaller machine takes).
+TEST(FastLabeller, EveryCompiledTargetMatchesReference) {
+  const FeatureImage image = featureImage(testing::toyFrame(72, 54, 3));
+  RandomForestSpec spec;
+  spec.seed = 5;
+  spec.max_depth = 10;
+  const auto forest = randomForest(spec, {&image});
+  const SoftLabelling expected = reference(forest, image);
+  const FastLabeller fast = fastLabeller(forest);
+  std::set<std::string> names;
+  const std::vector<std::int64_t> targets = hwy::SupportedAndGeneratedTargets();
+  for (std::int64_t target : targets) {
+    hwy::SetSupportedTargetsForTest(target);
+    const std::string name = FastLabeller::simdTargetName();
+    EXPECT_EQ(name, hwy::TargetName(target));
+    names.insert(name);
+    expectIdentical(expected, fast.label(image), "target " + name);
+  }
+  hwy::SetSupportedTargetsForTest(0);
+  EXPECT_EQ(names.size(), targets.size());
+  // x86-64 always has at least the portable baseline and SSSE3.
+  EXPECT_GE(names.size(), 2u);
+}
+
+TEST(FastLabeller, WithoutAvx512MatchesReference) {
+  const FeatureImage image = featureImage(testing::toyFrame(72, 54, 4));
+  RandomForestSpec spec;
+  spec.seed = 6;
+  const auto forest = randomForest(spec, {&image});
+  hwy::DisableTargets(HWY_AVX3 | HWY_AVX3_DL);
+  const std::string name = FastLabeller::simdTargetName();
+  const SoftLabelling actual = fastLabeller(forest).label(image);
+  hwy::DisableTargets(0);
+  EXPECT_EQ(name.find("AVX3"), std::string::npos) << name;
+  expectIdentical(reference(forest, image), actual, "without AVX-512 (" + name + ")");
+}
+
+TEST(FastLabeller, ForcedBaselinePathMatchesReference) {
+  const FeatureImage image = featureImage(testing::randomFrame(90, 70, 3, 8));
+  RandomForestSpec spec;
+  spec.seed = 7;
+  spec.max_depth = 12;
+  const auto forest = randomForest(spec, {&image});
+  FastLabellerOptions options;
+  options.simd = SimdPath::kBaseline;
+  EXPECT_EQ(FastLabeller::simdTargetName(SimdPath::kBaseline), hwy::TargetName(HWY_STATIC_TARGET));
+  expectIdentical(reference(forest, image), fastLabeller(forest, options).label(image), "baseline");
+}
+
+TEST(FastLabeller, OutputDoesNotDependOnThreadsOrBands) {
+  const FeatureImage image = featureImage(testing::toyFrame(100, 77, 9));
+  RandomForestSpec spec;
+  spec.seed = 8;
+  const auto forest = randomForest(spec, {&image});
+  const SoftLabelling expected = reference(forest, image);
+  for (int threads : {1, 2, 3}) {
+    for (int band : {1, 5, 200}) {
+      FastLabellerOptions options;
+      options.threads = threads;
+      options.rows_per_band = band;
+      expectIdentical(expected, fastLabeller(forest, options).label(image),
+                      std::to_string(threads) + " threads, bands of " + std::to_string(band));
+    }
+  }
+}
+
+TEST(FastLabeller, StrideLabelsGridExactlyAndBlendsTheRest) {
+  RgbdFrame frame = testing::toyFrame(83, 61, 12);
+  // A block whose grid pixels all lack depth while the others keep it:
+  // those pixels must be labelled directly.
+  for (int y = 20; y < 40; ++y)
+    for (int x = 20; x < 40; ++x)
+      if (x % 3 == 0 || y % 3 == 0) frame.depth_m.at<float>(y, x) = 0.0f;
+  const FeatureImage image = featureImage(frame);
+  RandomForestSpec spec;
+  spec.seed = 21;
+  spec.num_classes = 4;
+  const auto forest = randomForest(spec, {&image});
+  const SoftLabelling expected = reference(forest, image);
+  for (int k : {2, 3, 5}) {
+    FastLabellerOptions options;
+    options.stride = k;
+    const SoftLabelling out = fastLabeller(forest, options).label(image);
+    int blended = 0;
+    int direct = 0;
+    for (int y = 0; y < image.height(); ++y) {
+      for (int x = 0; x < image.width(); ++x) {
+        const bool valid = image.depthAt(x, y) > 0.0f;
+        ASSERT_EQ(out.hasPrediction(x, y), valid) << "k " << k << " at " << x << "," << y;
+        if (!valid) continue;
+        const float* p = out.distribution(x, y);
+        double sum = 0.0;
+        for (int c = 0; c < out.num_classes; ++c) sum += p[c];
+        EXPECT_NEAR(sum, 1.0, 1e-5);
+        const bool on_grid = x % k == 0 && y % k == 0;
+        // The documented blend, in double: bilinear weights of the grid
+        // neighbours that exist and have depth, renormalised.
+        const int gx = x - x % k;
+        const int gy = y - y % k;
+        const double fx = gx + k < image.width() ? static_cast<double>(x - gx) / k : 0.0;
+        const double fy = gy + k < image.height() ? static_cast<double>(y - gy) / k : 0.0;
+        std::vector<double> blend(static_cast<std::size_t>(out.num_classes), 0.0);
+        double total = 0.0;
+        for (int j = 0; j < 4; ++j) {
+          const int nx = gx + (j % 2) * k;
+          const int ny = gy + (j / 2) * k;
+          const double wgt = (j % 2 ? fx : 1.0 - fx) * (j / 2 ? fy : 1.0 - fy);
+          if (wgt <= 0.0 || nx >= image.width() || ny >= image.height() || !(image.depthAt(nx, ny) > 0.0f)) continue;
+          for (int c = 0; c < out.num_classes; ++c) blend[static_cast<std::size_t>(c)] += wgt * expected.distribution(nx, ny)[c];
+          total += wgt;
+        }
+        if (on_grid || total <= 0.0) {
+          // Grid pixels and pixels without labelled neighbours: the reference.
+          ++direct;
+          EXPECT_EQ(std::memcmp(p, expected.distribution(x, y), sizeof(float) * out.num_classes), 0)
+              << "k " << k << " at " << x << "," << y;
+        } else {
+          ++blended;
+          for (int c = 0; c < out.num_classes; ++c) {
+            EXPECT_NEAR(p[c], blend[static_cast<std::size_t>(c)] / total, 1e-6) << "k " << k << " at " << x << "," << y;
+          }
+        }
+        EXPECT_EQ(out.confidence.at<float>(y, x), p[out.labels.at<std::uint16_t>(y, x)]);
+      }
+    }
+    EXPECT_GT(blended, 0);
+    EXPECT_GT(direct, 0);
+  }
+}
+
+TEST(FastLabeller, BilinearWeightsOnAStraightLine) {
+  // One split on the query pixel's own lightness: columns 0–3 dark
+  // (class 0), 4–8 bright (class 1); stride 4 labels columns 0, 4 and 8.
+  RgbdFrame frame = testing::randomFrame(9, 3, 2, 1);
+  frame.depth_m.setTo(cv::Scalar(1.0f));
+  for (int y = 0; y < 3; ++y)
+    for (int x = 0; x < 9; ++x) frame.color.at<cv::Vec3b>(y, x) = x < 4 ? cv::Vec3b(0, 0, 0) : cv::Vec3b(255, 255, 255);
+  const FeatureImage image = featureImage(frame);
+  DecisionTree tree;
+  ForestNode root;
+  // u probes q itself, v lands far outside the image and reads 1000.
+  root.feature.kind = FeatureKind::kColorPoint;
+  root.feature.vx = 1000;
+  root.threshold = -900.0f;  // L(q) − 1000 ≥ −900 ⇔ L(q) ≥ 100
+  root.index = 1;
+  tree.nodes = {root, ForestNode::makeLeaf(0), ForestNode::makeLeaf(1)};
+  tree.leaf_distributions = {1.0f, 0.0f, 0.0f, 1.0f};
+  TreeTrainingParams tp;
+  tp.num_trees = 1;
+  auto created = RandomForest::create(testing::randomForestClasses(2), {0.5f, 0.5f}, FeatureParams{}, tp,
+                                      TrainingStats{}, {tree});
+  ASSERT_TRUE(created.isOk()) << created.status().toString();
+  const auto forest = std::make_shared<const RandomForest>(std::move(created).value());
+  FastLabellerOptions options;
+  options.stride = 4;
+  const SoftLabelling out = fastLabeller(forest, options).label(image);
+  // Grid columns 0, 4, 8: class 0, 1, 1. Column 1 lies 1/4 of the way from 0 to 4.
+  EXPECT_FLOAT_EQ(out.distribution(1, 0)[1], 0.25f);
+  EXPECT_FLOAT_EQ(out.distribution(2, 0)[1], 0.5f);
+  EXPECT_FLOAT_EQ(out.distribution(3, 2)[1], 0.75f);
+  EXPECT_FLOAT_EQ(out.distribution(6, 1)[1], 1.0f);
+  EXPECT_EQ(out.labels.at<std::uint16_t>(0, 1), 0);
+  EXPECT_EQ(out.labels.at<std::uint16_t>(0, 3), 1);
+}
+
+TEST(FastLabeller, RejectsBadOptionsAndInputs) {
+  const FeatureImage image = featureImage(testing::randomFrame(8, 8, 2, 1));
+  const auto forest = randomForest(RandomForestSpec{}, {&image});
+  using Edit = void (*)(FastLabellerOptions&);
+  for (Edit bad : std::initializer_list<Edit>{[](FastLabellerOptions& o) { o.stride = 0; }, [](FastLabellerOptions& o) { o.stride = 17; },
+                   [](FastLabellerOptions& o) { o.threads = -1; }, [](FastLabellerOptions& o) { o.rows_per_band = 0; },
+                   [](FastLabellerOptions& o) { o.simd = static_cast<SimdPath>(7); }}) {
+    FastLabellerOptions o;
+    bad(o);
+    EXPECT_STATUS_CODE(o.validate(), StatusCode::kInvalidArgument);
+    EXPECT_STATUS_CODE(FastLabeller::create(forest, o).status(), StatusCode::kInvalidArgument);
+    EXPECT_STATUS_CODE(fastLabeller(forest).label(image, o).status(), StatusCode::kInvalidArgument);
+  }
+  EXPECT_STATUS_CODE(FastLabeller::create(nullptr).status(), StatusCode::kInvalidArgument);
+  RgbdFrame no_depth = testing::randomFrame(8, 8, 2, 1);
+  no_depth.depth_m = cv::Mat();
+  EXPECT_STATUS_CODE(fastLabeller(forest).label(no_depth).status(), StatusCode::kInvalidArgument);
+}
+
+TEST(CompiledForest, BreadthFirstSelfLoopingLayout) {
+  const FeatureImage image = featureImage(testing::toyFrame(40, 30, 2));
+  RandomForestSpec spec;
+  spec.num_trees = 2;
+  spec.max_depth = 6;
+  const auto forest = randomForest(spec, {&image});
+  auto compiled = CompiledForest::compile(*forest);
+  ASSERT_TRUE(compiled.isOk());
+  const auto& nodes = compiled->nodes();
+  std::size_t total = 0;
+  for (const DecisionTree& t : forest->trees()) total += t.nodes.size();
+  ASSERT_EQ(nodes.size(), total);
+  EXPECT_EQ(compiled->maxDepth(), 6);
+  for (int t = 0; t < compiled->numTrees(); ++t) {
+    const std::uint32_t begin = compiled->roots()[static_cast<std::size_t>(t)];
+    const std::uint32_t end = t + 1 < compiled->numTrees() ? compiled->roots()[static_cast<std::size_t>(t) + 1]
+                                                          : static_cast<std::uint32_t>(nodes.size());
+    // Breadth-first: children in increasing order of their parents.
+    std::uint32_t last_child = begin;
+    for (std::uint32_t i = begin; i < end; ++i) {
+      const auto& n = nodes[i];
+      if (n.meta & CompiledForest::kLeafFlag) {
+        EXPECT_EQ(n.child, i);
+        EXPECT_TRUE(std::isinf(n.threshold));
+        EXPECT_LT(n.leaf * static_cast<std::size_t>(compiled->numClasses()), compiled->distributions().size());
+      } else {
+        EXPECT_GT(n.child, last_child);
+        EXPECT_LT(n.child + 1, end);
+        last_child = n.child;
+      }
+    }
+  }
+}
+
+// Real Kinect frames (the kitchen, 640×480): random forests whose
+// thresholds come from the real images, full depth 14.
+TEST(FastLabeller, MatchesReferenceOnRealKitchenFrames) {
+  SEMMAP_SKIP_WITHOUT_SHARED_DATA(data);
+  DatasetOptions options;
+  auto selection = FrameSelection::parse("0,499");
+  ASSERT_TRUE(selection.isOk());
+  options.frames = *selection;
+  auto source = openDataset((data / "7scenes-redkitchen").string(), options);
+  ASSERT_TRUE(source.isOk()) << source.status().toString();
+  std::vector<FeatureImage> images;
+  for (std::size_t i = 0; i < (*source)->size(); ++i) {
+    auto frame = (*source)->read(i);
+    ASSERT_TRUE(frame.isOk()) << frame.status().toString();
+    images.push_back(featureImage(*frame));
+  }
+  ASSERT_EQ(images.size(), 2u);
+  RandomForestSpec spec;
+  spec.num_trees = 3;
+  spec.max_depth = 14;
+  spec.leaf_probability = 0.2;
+  for (std::uint64_t seed : {1, 2}) {
+    spec.seed = seed;
+    const auto forest = randomForest(spec, {&images[0], &images[1]});
+    FastLabellerOptions fo;
+    fo.threads = 2;
+    const FastLabeller fast = fastLabeller(forest, fo);
+    for (std::size_t i = 0; i < images.size(); ++i) {
+      expectIdentical(reference(forest, images[i]), fast.label(images[i]),
+                      "kitchen frame " + std::to_string(i) + " forest " + std::to_string(seed));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace semmap
