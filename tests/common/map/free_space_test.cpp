@@ -1,0 +1,127 @@
+#include <gtest/gtest.h>
+
+#include "map_test_scene.h"
+#include "map_test_util.h"
+#include "semmap/map/semantic_map.h"
+#include "testing/test_util.h"
+
+namespace semmap {
+namespace {
+
+constexpr ClassId kFloor = 1;
+constexpr ClassId kBox = 2;
+
+struct VoxelSet {
+  std::vector<Eigen::Vector3d> centres;
+};
+
+// Occupied voxel centres with the given argmax class whose centre is at
+// least `min_height_m` above the floor.
+VoxelSet occupiedOfClass(const SemanticMap& map, int cls, double min_height_m) {
+  VoxelSet set;
+  const SemanticOcTree& tree = map.tree();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!map.isOccupied(*it) || it->argmax(map.numClasses()) != cls) continue;
+    const octomap::point3d c = it.getCoordinate();
+    if (c.z() >= min_height_m) set.centres.emplace_back(c.x(), c.y(), c.z());
+  }
+  return set;
+}
+
+std::size_t stillOccupied(const SemanticMap& map, const VoxelSet& set) {
+  std::size_t n = 0;
+  for (const auto& p : set.centres) {
+    const SemanticOcTreeNode* node = map.findVoxel(p);
+    if (node != nullptr && map.isOccupied(*node)) ++n;
+  }
+  return n;
+}
+
+class MovedObject : public ::testing::TestWithParam<double> {};
+
+// Sequence A sees a box at one place, sequence B the same room with the box
+// moved 0.6 m away. With free space the old box's voxels stop being
+// reported occupied within kMaxFrames of sequence B; without, they stay.
+// With the default hit/miss model a voxel saturated at clamp_max (0.97,
+// 3.48 log-odds) needs ⌈3.48 / 0.405⌉ = 9 misses: one per frame, so 9
+// frames is the floor; we allow one more for ray coverage.
+TEST_P(MovedObject, FreeSpaceClearsTheOldPosition) {
+  constexpr int kMaxFrames = 10;
+  const double res = GetParam();
+  testing::MapScene before;
+  before.floor_class = kFloor;
+  before.boxes.push_back({Eigen::Vector3d(-0.1, -0.1, 0.0), Eigen::Vector3d(0.1, 0.1, 0.3), kBox});
+  testing::MapScene after = before;
+  after.boxes[0].min_W += Eigen::Vector3d(0.6, 0.0, 0.0);
+  after.boxes[0].max_W += Eigen::Vector3d(0.6, 0.0, 0.0);
+
+  const PinholeCamera camera = testing::smallCamera(96, 72, 70.0);
+  const auto poses = testing::orbitPoses({0.3, 0.0, 0.1}, 1.3, 0.9, 8, 0.2, M_PI);
+  for (const bool free_space : {true, false}) {
+    MapOptions options;
+    options.voxel_size_m = res;
+    options.free_space = free_space;
+    options.free_space_pixel_stride = 1;
+    options.free_space_margin_m = 0.03f;
+    auto map = SemanticMap::create(options, testing::mapTestClasses(3));
+    ASSERT_TRUE(map.isOk());
+    for (int i = 0; i < 16; ++i) {
+      const auto view = testing::renderScene(before, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
+      ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f)));
+    }
+    // Box voxels clear of the floor by more than the margin (voxels closer
+    // to the new surface behind them than the margin are, by design, kept).
+    const VoxelSet old_box = occupiedOfClass(*map, kBox, 0.12);
+    ASSERT_GT(old_box.centres.size(), 20u);
+    const std::size_t floor_before = occupiedOfClass(*map, kFloor, -1.0).centres.size();
+
+    int cleared_after = -1;
+    for (int i = 0; i < 2 * kMaxFrames; ++i) {
+      const auto view = testing::renderScene(after, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
+      IntegrationStats stats;
+      ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f), &stats));
+      if (free_space) {
+        EXPECT_GT(stats.free_space_rays, 0u);
+      }
+      if (cleared_after < 0 && stillOccupied(*map, old_box) == 0) cleared_after = i + 1;
+    }
+    if (free_space) {
+      EXPECT_GE(cleared_after, 1);
+      EXPECT_LE(cleared_after, kMaxFrames) << "old box voxels still occupied";
+      // The new box is there and the floor was not eroded.
+      EXPECT_GT(occupiedOfClass(*map, kBox, 0.12).centres.size(), old_box.centres.size() / 2);
+      const std::size_t floor_after = stillOccupied(*map, occupiedOfClass(*map, kFloor, -1.0));
+      EXPECT_GE(static_cast<double>(floor_after), 0.95 * static_cast<double>(floor_before));
+      // Free space changes occupancy only: the old voxels keep their class.
+      const SemanticOcTreeNode* node = map->findVoxel(old_box.centres.front());
+      ASSERT_NE(node, nullptr);
+      EXPECT_EQ(node->argmax(3), kBox);
+    } else {
+      EXPECT_EQ(cleared_after, -1);
+      EXPECT_EQ(stillOccupied(*map, old_box), old_box.centres.size());
+    }
+    const MapCounts incremental = map->counts();
+    map->recomputeCounts();
+    EXPECT_EQ(incremental.occupied_voxels, map->counts().occupied_voxels);
+    EXPECT_EQ(incremental.leaf_voxels, map->counts().leaf_voxels);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(VoxelSizes, MovedObject, ::testing::Values(0.02, 0.05));
+
+TEST(FreeSpace, NeverCreatesVoxelsInUnknownSpace) {
+  testing::MapScene scene;
+  MapOptions options;
+  options.free_space = true;
+  auto map = SemanticMap::create(options, testing::mapTestClasses(3));
+  ASSERT_TRUE(map.isOk());
+  const auto view = testing::renderScene(scene, testing::smallCamera(), testing::lookAt({0, 0, 1.0}, {0.3, 0, 0}));
+  IntegrationStats stats;
+  ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f), &stats));
+  EXPECT_GT(stats.free_space_cells, 0u);
+  EXPECT_EQ(stats.voxels_freed, 0u);  // nothing existed in front of the floor
+  EXPECT_EQ(map->counts().leaf_voxels, stats.voxels_created);
+}
+
+}  // namespace
+}  // namespace semmap

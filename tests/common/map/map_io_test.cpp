@@ -1,0 +1,189 @@
+#include <fstream>
+#include <memory>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <octomap/AbstractOcTree.h>
+#include <octomap/ColorOcTree.h>
+#include <octomap/OcTree.h>
+
+#include "map_test_scene.h"
+#include "map_test_util.h"
+#include "semmap/map/semantic_map.h"
+#include "testing/test_util.h"
+
+namespace semmap {
+namespace {
+
+SemanticMap smallMap(double res = 0.1, bool free_space = true) {
+  testing::MapScene scene;
+  scene.boxes.push_back({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.3, 0.3, 0.3), 2});
+  MapOptions options;
+  options.voxel_size_m = res;
+  options.free_space = free_space;
+  options.map_prior = {0.5f, 0.3f, 0.2f};
+  auto map = SemanticMap::create(options, testing::mapTestClasses(3), {"test-forest", "v1 seed 7"});
+  SEMMAP_CHECK(map.isOk());
+  for (const auto& T_W_C : testing::orbitPoses({0.15, 0.15, 0.1}, 1.0, 0.7, 3)) {
+    const auto view = testing::renderScene(scene, testing::smallCamera(32, 24, 25.0), T_W_C);
+    SEMMAP_CHECK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.7f)).isOk());
+  }
+  return std::move(map).value();
+}
+
+void expectSameMap(const SemanticMap& a, const SemanticMap& b) {
+  EXPECT_TRUE(a.tree().sameContent(b.tree()));
+  EXPECT_EQ(a.classTable(), b.classTable());
+  EXPECT_EQ(a.model(), b.model());
+  EXPECT_EQ(a.options().map_prior, b.options().map_prior);
+  EXPECT_EQ(a.options().free_space, b.options().free_space);
+  EXPECT_DOUBLE_EQ(a.options().voxel_size_m, b.options().voxel_size_m);
+  EXPECT_EQ(a.counts().occupied_voxels, b.counts().occupied_voxels);
+  EXPECT_EQ(a.counts().leaf_voxels, b.counts().leaf_voxels);
+  EXPECT_EQ(a.serialize(), b.serialize());
+}
+
+TEST(MapIo, RoundTripIsExact) {
+  for (const double res : {0.02, 0.1}) {
+    const SemanticMap map = smallMap(res);
+    ASSERT_GT(map.counts().occupied_voxels, 10u);
+    auto back = SemanticMap::deserialize(map.serialize());
+    ASSERT_TRUE(back.isOk()) << back.status();
+    expectSameMap(map, *back);
+  }
+}
+
+TEST(MapIo, EmptyMapRoundTrips) {
+  auto map = SemanticMap::create({}, testing::mapTestClasses(2));
+  ASSERT_TRUE(map.isOk());
+  auto back = SemanticMap::deserialize(map->serialize());
+  ASSERT_TRUE(back.isOk()) << back.status();
+  EXPECT_EQ(back->tree().size(), 0u);
+}
+
+TEST(MapIo, SaveAndLoadFiles) {
+  testing::TempDir dir;
+  const SemanticMap map = smallMap();
+  ASSERT_OK(map.save(dir.file("kitchen.smap")));
+  auto back = SemanticMap::load(dir.file("kitchen.smap"));
+  ASSERT_TRUE(back.isOk()) << back.status();
+  expectSameMap(map, *back);
+  EXPECT_STATUS_CODE(SemanticMap::load(dir.file("missing.smap")).status(), StatusCode::kNotFound);
+  EXPECT_STATUS_CODE(map.save(dir.file("no/such/dir/x.smap")), StatusCode::kInternal);
+}
+
+TEST(MapIo, ForeignAndFutureFilesAreRejectedClearly) {
+  const Status foreign = SemanticMap::deserialize("# Octomap OcTree file\nid OcTree\n").status();
+  EXPECT_EQ(foreign.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(foreign.message().find("not a semmap map file"), std::string::npos) << foreign;
+  std::string bytes = smallMap().serialize();
+  bytes[8] = 2;  // format version 2
+  const Status future = SemanticMap::deserialize(bytes).status();
+  EXPECT_EQ(future.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(future.message().find("version 2"), std::string::npos) << future;
+}
+
+TEST(MapIo, EveryTruncationIsRejected) {
+  const std::string bytes = smallMap().serialize();
+  ASSERT_LT(bytes.size(), 20000u) << "keep the fixture small so this test stays fast";
+  for (std::size_t n = 0; n < bytes.size(); ++n) {
+    const auto r = SemanticMap::deserialize(std::string_view(bytes).substr(0, n));
+    ASSERT_FALSE(r.isOk()) << "prefix of " << n << " bytes accepted";
+    ASSERT_TRUE(r.status().code() == StatusCode::kDataLoss || r.status().code() == StatusCode::kInvalidArgument)
+        << r.status();
+  }
+}
+
+TEST(MapIo, FlippedHeaderBytesAreRejected) {
+  const std::string bytes = smallMap().serialize();
+  for (std::size_t i = 0; i < 20; ++i) {
+    for (const unsigned char mask : {0x01, 0x80, 0xFF}) {
+      std::string mutated = bytes;
+      mutated[i] = static_cast<char>(mutated[i] ^ mask);
+      EXPECT_FALSE(SemanticMap::deserialize(mutated).isOk()) << "byte " << i << " mask " << int(mask);
+    }
+  }
+}
+
+TEST(MapIo, RandomMutationsAreRejected) {
+  const std::string bytes = smallMap().serialize();
+  std::mt19937 rng(12345);
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::string mutated = bytes;
+    const int edits = 1 + static_cast<int>(rng() % 4);
+    for (int e = 0; e < edits; ++e) {
+      const std::size_t at = rng() % mutated.size();
+      mutated[at] = static_cast<char>(mutated[at] ^ static_cast<char>(1 + rng() % 255));
+    }
+    EXPECT_FALSE(SemanticMap::deserialize(mutated).isOk()) << "trial " << trial;
+  }
+}
+
+// With the checksum patched to match, corrupted content reaches the parser
+// itself: it must still never crash and never accept nonsense silently.
+TEST(MapIo, CorruptedContentWithValidChecksumNeverCrashes) {
+  const std::string bytes = smallMap().serialize();
+  const auto fnv = [](std::string_view s) {
+    std::uint64_t h = 0xcbf29ce484222325ull;
+    for (const char ch : s) {
+      h ^= static_cast<unsigned char>(ch);
+      h *= 0x100000001b3ull;
+    }
+    return h;
+  };
+  std::mt19937 rng(99);
+  int accepted = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    std::string mutated = bytes;
+    const std::size_t at = 20 + rng() % (mutated.size() - 28);
+    mutated[at] = static_cast<char>(rng());
+    const std::uint64_t h = fnv(std::string_view(mutated).substr(20, mutated.size() - 28));
+    std::memcpy(mutated.data() + mutated.size() - 8, &h, 8);
+    auto r = SemanticMap::deserialize(mutated);
+    if (r.isOk()) {
+      ++accepted;  // e.g. a belief or count changed to another legal value
+      EXPECT_EQ(r->counts().leaf_voxels + r->counts().inner_nodes, r->tree().size());
+    }
+  }
+  EXPECT_LT(accepted, 3000);
+}
+
+TEST(MapIo, OctomapFilesOpenWithOctomapReaders) {
+  testing::TempDir dir;
+  const SemanticMap map = smallMap(0.05, false);
+
+  ASSERT_OK(map.writeOctomapTree(dir.file("semantic.ot")));
+  std::unique_ptr<octomap::AbstractOcTree> semantic(octomap::AbstractOcTree::read(dir.file("semantic.ot")));
+  ASSERT_NE(semantic, nullptr);
+  auto* semantic_tree = dynamic_cast<SemanticOcTree*>(semantic.get());
+  ASSERT_NE(semantic_tree, nullptr);
+  EXPECT_EQ(semantic_tree->size(), map.tree().size());
+
+  ASSERT_OK(map.writeOctovisColorTree(dir.file("color.ot")));
+  std::unique_ptr<octomap::AbstractOcTree> color(octomap::AbstractOcTree::read(dir.file("color.ot")));
+  ASSERT_NE(color, nullptr);
+  auto* color_tree = dynamic_cast<octomap::ColorOcTree*>(color.get());
+  ASSERT_NE(color_tree, nullptr);
+  std::size_t leaves = 0;
+  for (auto it = color_tree->begin_leafs(), end = color_tree->end_leafs(); it != end; ++it) {
+    ++leaves;
+    const SemanticOcTreeNode* node = map.tree().search(it.getKey());
+    ASSERT_NE(node, nullptr);
+    const auto rgb = map.classTable().color(static_cast<ClassId>(node->argmax(3)));
+    EXPECT_EQ(it->getColor(), octomap::ColorOcTreeNode::Color(rgb[0], rgb[1], rgb[2]));
+  }
+  EXPECT_EQ(leaves, map.counts().occupied_voxels);
+
+  ASSERT_OK(map.writeOccupancyBinaryTree(dir.file("occupancy.bt")));
+  octomap::OcTree occupancy(0.1);
+  ASSERT_TRUE(occupancy.readBinary(dir.file("occupancy.bt")));
+  EXPECT_DOUBLE_EQ(occupancy.getResolution(), 0.05);
+  std::size_t occupied = 0;
+  for (auto it = occupancy.begin_leafs(), end = occupancy.end_leafs(); it != end; ++it) {
+    if (occupancy.isNodeOccupied(*it)) occupied += static_cast<std::size_t>(1) << (3 * (16 - it.getDepth()));
+  }
+  EXPECT_EQ(occupied, map.counts().occupied_voxels);
+}
+
+}  // namespace
+}  // namespace semmap

@@ -1,0 +1,309 @@
+#include "semmap/map/semantic_map.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "map_test_scene.h"
+#include "map_test_util.h"
+#include "testing/test_util.h"
+
+namespace semmap {
+namespace {
+
+using testing::mapTestClasses;
+
+// A w×1 frame whose pixels all see (0.01, 0.01, 1.005) closely enough to
+// share one 2 cm voxel; the camera looks along +z.
+RgbdFrame pointFrame(int w = 1) {
+  RgbdFrame frame;
+  frame.name = "point";
+  frame.camera = *PinholeCamera::create(w, 1, 1000.0, 1000.0, (w - 1) / 2.0, 0.0);
+  frame.depth_m = cv::Mat(1, w, CV_32FC1, cv::Scalar(1.005f));
+  frame.T_W_C = Eigen::Isometry3d(Eigen::Translation3d(0.01, 0.01, 0.0));
+  return frame;
+}
+
+ClassProbabilityImage pixels(const std::vector<std::vector<float>>& per_pixel, std::vector<float> prior = {}) {
+  const int n = static_cast<int>(per_pixel.front().size());
+  ClassProbabilityImage image = ClassProbabilityImage::create(static_cast<int>(per_pixel.size()), 1, n);
+  for (std::size_t x = 0; x < per_pixel.size(); ++x) {
+    for (int c = 0; c < n; ++c) image.pixel(static_cast<int>(x), 0)[c] = per_pixel[x][static_cast<std::size_t>(c)];
+    image.setValid(static_cast<int>(x), 0, true);
+  }
+  image.prior = std::move(prior);
+  return image;
+}
+
+std::vector<float> normalised(std::vector<double> v) {
+  double s = 0;
+  for (double x : v) s += x;
+  std::vector<float> out;
+  for (double x : v) out.push_back(static_cast<float>(x / s));
+  return out;
+}
+
+std::vector<float> voxelAt(const SemanticMap& map, const Eigen::Vector3d& p) {
+  const SemanticOcTreeNode* node = map.findVoxel(p);
+  if (node == nullptr) return {};
+  return map.distribution(*node);
+}
+
+void expectNear(const std::vector<float>& a, const std::vector<float>& b, float tol) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], b[i], tol) << "class " << i;
+}
+
+const Eigen::Vector3d kPoint(0.01, 0.01, 1.005);
+
+TEST(SemanticMapUpdate, ProperRuleMatchesHandComputation) {
+  MapOptions options;
+  auto map = SemanticMap::create(options, mapTestClasses(3));
+  ASSERT_TRUE(map.isOk());
+  const std::vector<float> prior = {0.5f, 0.3f, 0.2f};
+  ASSERT_OK(map->integrate(pointFrame(), pixels({{0.6f, 0.3f, 0.1f}}, prior)));
+  // Bel ∝ Bel0 · p / π with Bel0 uniform.
+  expectNear(voxelAt(*map, kPoint), normalised({0.6 / 0.5, 0.3 / 0.3, 0.1 / 0.2}), 2e-3f);
+  ASSERT_OK(map->integrate(pointFrame(), pixels({{0.2f, 0.5f, 0.3f}}, prior)));
+  expectNear(voxelAt(*map, kPoint),
+             normalised({0.6 * 0.2 / 0.25, 0.3 * 0.5 / 0.09, 0.1 * 0.3 / 0.04}), 2e-3f);
+  EXPECT_EQ(map->findVoxel(kPoint)->observationCount(), 2u);
+}
+
+TEST(SemanticMapUpdate, ThesisRuleMultipliesRawOutputs) {
+  MapOptions options;
+  options.update_rule = UpdateRule::kThesis;
+  auto map = SemanticMap::create(options, mapTestClasses(3));
+  ASSERT_TRUE(map.isOk());
+  const std::vector<float> prior = {0.5f, 0.3f, 0.2f};
+  ASSERT_OK(map->integrate(pointFrame(), pixels({{0.6f, 0.3f, 0.1f}}, prior)));
+  ASSERT_OK(map->integrate(pointFrame(), pixels({{0.2f, 0.5f, 0.3f}}, prior)));
+  expectNear(voxelAt(*map, kPoint), normalised({0.6 * 0.2, 0.3 * 0.5, 0.1 * 0.3}), 2e-3f);
+}
+
+TEST(SemanticMapUpdate, MapPriorIsAppliedOnceAtCreation) {
+  MapOptions options;
+  options.map_prior = {0.7f, 0.2f, 0.1f};
+  auto map = SemanticMap::create(options, mapTestClasses(3));
+  ASSERT_TRUE(map.isOk());
+  for (int i = 0; i < 3; ++i) ASSERT_OK(map->integrate(pointFrame(), pixels({{0.3f, 0.3f, 0.4f}})));
+  // Uniform labeller prior: Bel ∝ Bel0 · p³ (not Bel0³ · p³).
+  expectNear(voxelAt(*map, kPoint), normalised({0.7 * 0.027, 0.2 * 0.027, 0.1 * 0.064}), 2e-3f);
+}
+
+TEST(SemanticMapUpdate, ObservationModelsCombinePixelsOfAFrameDifferently) {
+  const std::vector<std::vector<float>> two = {{0.8f, 0.2f}, {0.4f, 0.6f}};
+  MapOptions independent;
+  independent.observation_model = ObservationModel::kIndependent;
+  auto a = SemanticMap::create(independent, mapTestClasses(2));
+  ASSERT_TRUE(a.isOk());
+  ASSERT_OK(a->integrate(pointFrame(2), pixels(two)));
+  expectNear(voxelAt(*a, kPoint), normalised({0.8 * 0.4, 0.2 * 0.6}), 2e-3f);
+  EXPECT_EQ(a->counts().leaf_voxels, 1u) << "both pixels must land in one voxel for this test";
+  EXPECT_EQ(a->findVoxel(kPoint)->observationCount(), 2u);
+
+  MapOptions average;
+  average.observation_model = ObservationModel::kPerFrameAverage;
+  auto b = SemanticMap::create(average, mapTestClasses(2));
+  ASSERT_TRUE(b.isOk());
+  ASSERT_OK(b->integrate(pointFrame(2), pixels(two)));
+  expectNear(voxelAt(*b, kPoint), normalised({0.6, 0.4}), 2e-3f);
+}
+
+// The labeller's prior makes a rare class look unlikely in every single
+// output; only dividing it out lets repeated true evidence accumulate.
+TEST(SemanticMapUpdate, PriorIsNotCompoundedSoRareClassesSurvive) {
+  const std::vector<float> prior = {0.95f, 0.05f};
+  // True likelihood ratio 2:1 for the mug; the labeller's posterior is still
+  // "background" by argmax: p(mug) = 0.05·2 / (0.05·2 + 0.95).
+  const float p_mug = 0.05f * 2.0f / (0.05f * 2.0f + 0.95f);
+  for (const UpdateRule rule : {UpdateRule::kProper, UpdateRule::kThesis}) {
+    MapOptions options;
+    options.update_rule = rule;
+    auto map = SemanticMap::create(options, mapTestClasses(2));
+    ASSERT_TRUE(map.isOk());
+    for (int i = 0; i < 50; ++i) ASSERT_OK(map->integrate(pointFrame(), pixels({{1.0f - p_mug, p_mug}}, prior)));
+    const std::vector<float> bel = voxelAt(*map, kPoint);
+    if (rule == UpdateRule::kProper) {
+      EXPECT_GT(bel[1], 0.99f) << "the mug should win under the proper rule";
+    } else {
+      EXPECT_LT(bel[1], 1e-3f) << "the thesis rule drowns the mug";
+    }
+  }
+}
+
+int framesToFlip(float floor) {
+  MapOptions options;
+  options.min_log_belief = floor;
+  auto map = SemanticMap::create(options, mapTestClasses(2));
+  for (int i = 0; i < 60; ++i) SEMMAP_CHECK(map->integrate(pointFrame(), pixels({{0.9f, 0.1f}})).isOk());
+  for (int i = 1; i <= 100; ++i) {
+    SEMMAP_CHECK(map->integrate(pointFrame(), pixels({{0.1f, 0.9f}})).isOk());
+    if (map->findVoxel(kPoint)->argmax(2) == 1) return i;
+  }
+  return 1000;
+}
+
+TEST(SemanticMapUpdate, ClampingLetsAVoxelChangeItsMind) {
+  // 60 frames at 9:1 push class 1 131 nats down, i.e. onto any floor; each
+  // contrary frame moves the log ratio by ln 9 ≈ 2.2 nats. From the −10
+  // floor five frames suffice; from −30 it takes fourteen.
+  EXPECT_EQ(framesToFlip(-10.0f), 5);
+  EXPECT_EQ(framesToFlip(-30.0f), 14);
+}
+
+// A double-precision replay of the proper rule against the stored int16
+// beliefs: the quantisation must cost no measurable accuracy.
+TEST(SemanticMapUpdate, QuantisedBeliefsMatchADoubleReference) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> uni(0.01f, 1.0f);
+  const int n = 8;
+  MapOptions options;
+  options.min_log_belief = -10.0f;
+  auto map = SemanticMap::create(options, mapTestClasses(n));
+  ASSERT_TRUE(map.isOk());
+  std::vector<double> ref(n, std::log(1.0 / n));
+  float worst = 0.0f;
+  for (int frame = 0; frame < 300; ++frame) {
+    std::vector<float> p(n);
+    float s = 0;
+    for (int c = 0; c < n; ++c) s += (p[c] = uni(rng) * (c == 2 ? 1.3f : 1.0f));
+    for (float& x : p) x /= s;
+    ASSERT_OK(map->integrate(pointFrame(), pixels({p})));
+    double top = -1e300;
+    for (int c = 0; c < n; ++c) top = std::max(top, ref[c] += std::log(std::max(p[c], 1e-4f)) + std::log(n));
+    double z = 0;
+    for (int c = 0; c < n; ++c) z += std::exp(ref[c] - top);
+    for (int c = 0; c < n; ++c) ref[c] = std::max(ref[c] - top - std::log(z), -10.0);
+    const std::vector<float> got = voxelAt(*map, kPoint);
+    double rz = 0;
+    for (int c = 0; c < n; ++c) rz += std::exp(ref[c]);
+    for (int c = 0; c < n; ++c) worst = std::max(worst, std::abs(got[c] - static_cast<float>(std::exp(ref[c]) / rz)));
+  }
+  EXPECT_LT(worst, 5e-3f);
+}
+
+class PlaneAndBox : public ::testing::TestWithParam<double> {};
+
+TEST_P(PlaneAndBox, LandInTheRightVoxelsWithTheRightClasses) {
+  const double res = GetParam();
+  testing::MapScene scene;
+  scene.floor_class = 1;
+  scene.boxes.push_back({Eigen::Vector3d(0.1, -0.15, 0.0), Eigen::Vector3d(0.4, 0.15, 0.25), 2});
+  MapOptions options;
+  options.voxel_size_m = res;
+  auto map = SemanticMap::create(options, mapTestClasses(3));
+  ASSERT_TRUE(map.isOk());
+  // Pixel footprints must stay below a voxel so every sample point is hit.
+  const PinholeCamera camera =
+      res < 0.015 ? testing::smallCamera(200, 150, 150.0) : testing::smallCamera(80, 60, 60.0);
+  for (const auto& T_W_C : testing::orbitPoses({0.25, 0.0, 0.1}, 1.0, 0.8, 8)) {
+    const auto view = testing::renderScene(scene, camera, T_W_C);
+    IntegrationStats stats;
+    ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.7f), &stats));
+    EXPECT_GT(stats.points_integrated, 1000u);
+  }
+  const auto argmaxAt = [&](const Eigen::Vector3d& p) {
+    const SemanticOcTreeNode* node = map->findVoxel(p);
+    return node == nullptr ? -1 : node->argmax(3);
+  };
+  EXPECT_EQ(argmaxAt({0.25, 0.0, 0.25 - 0.25 * res}), 2);   // box top
+  EXPECT_EQ(argmaxAt({0.1 + 0.25 * res, 0.0, 0.12}), 2);     // box side facing -x
+  EXPECT_EQ(argmaxAt({-0.3, 0.3, -0.25 * res}), 1);         // floor
+  EXPECT_EQ(map->findVoxel({0.25, 0.0, 0.6}), nullptr);      // air above the box
+  EXPECT_EQ(map->findVoxel({0.25, 0.0, 0.12}), nullptr);     // unseen box interior
+
+  // Every occupied voxel touches a surface and carries that surface's class.
+  std::size_t occupied = 0;
+  std::size_t wrong = 0;
+  const SemanticOcTree& tree = map->tree();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!map->isOccupied(*it)) continue;
+    ++occupied;
+    const octomap::point3d c = it.getCoordinate();
+    const double h = 0.5 * res + 1e-6;
+    const bool touches_floor = c.z() - h <= 0.0 && c.z() + h >= 0.0;
+    const auto& b = scene.boxes[0];
+    const bool in_box_shell = c.x() + h >= b.min_W.x() && c.x() - h <= b.max_W.x() && c.y() + h >= b.min_W.y() &&
+                              c.y() - h <= b.max_W.y() && c.z() + h >= b.min_W.z() && c.z() - h <= b.max_W.z();
+    ASSERT_TRUE(touches_floor || in_box_shell) << "voxel at " << c << " is on no surface";
+    const int cls = it->argmax(3);
+    if (in_box_shell && !touches_floor && cls != 2) ++wrong;
+    if (touches_floor && !in_box_shell && cls != 1) ++wrong;
+  }
+  EXPECT_GT(occupied, 100u);
+  EXPECT_EQ(wrong, 0u);
+  const MapCounts incremental = map->counts();
+  map->recomputeCounts();
+  EXPECT_EQ(incremental.leaf_voxels, map->counts().leaf_voxels);
+  EXPECT_EQ(incremental.occupied_voxels, map->counts().occupied_voxels);
+  EXPECT_EQ(incremental.inner_nodes, map->counts().inner_nodes);
+  EXPECT_EQ(map->counts().occupied_voxels, occupied);
+  EXPECT_GT(map->memoryUsageBytes(), occupied * sizeof(SemanticOcTreeNode));
+}
+
+INSTANTIATE_TEST_SUITE_P(VoxelSizes, PlaneAndBox, ::testing::Values(0.01, 0.02, 0.05, 0.1));
+
+TEST(SemanticMapIntegrate, IsDeterministic) {
+  testing::MapScene scene;
+  scene.boxes.push_back({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.2, 0.2, 0.2), 2});
+  const PinholeCamera camera = testing::smallCamera();
+  MapOptions options;
+  options.free_space = true;
+  auto a = SemanticMap::create(options, mapTestClasses(3));
+  auto b = SemanticMap::create(options, mapTestClasses(3));
+  for (const auto& T_W_C : testing::orbitPoses({0.1, 0.1, 0.1}, 0.9, 0.6, 5)) {
+    const auto view = testing::renderScene(scene, camera, T_W_C);
+    const auto probs = testing::softFromLabels(view.frame.labels, 3, 0.6f);
+    ASSERT_OK(a->integrate(view.frame, probs));
+    ASSERT_OK(b->integrate(view.frame, probs));
+  }
+  EXPECT_TRUE(a->tree().sameContent(b->tree()));
+  SemanticMap c = a->clone();
+  EXPECT_TRUE(c.tree().sameContent(a->tree()));
+}
+
+TEST(SemanticMapIntegrate, RejectsBadInputAndLeavesTheMapUnchanged) {
+  auto map = SemanticMap::create({}, mapTestClasses(2));
+  ASSERT_TRUE(map.isOk());
+  RgbdFrame no_pose = pointFrame();
+  no_pose.T_W_C.reset();
+  EXPECT_STATUS_CODE(map->integrate(no_pose, pixels({{0.5f, 0.5f}})), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(2), pixels({{0.5f, 0.5f}})), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.3f, 0.3f, 0.4f}})), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.5f, -0.5f}})), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{std::nanf(""), 0.5f}})), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.0f, 0.0f}})), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, {1.0f, 0.0f})), StatusCode::kInvalidArgument);
+  RgbdFrame u16 = pointFrame();
+  u16.depth_m = cv::Mat(1, 1, CV_16UC1, cv::Scalar(1000));
+  EXPECT_STATUS_CODE(map->integrate(u16, pixels({{0.5f, 0.5f}})), StatusCode::kInvalidArgument);
+  EXPECT_EQ(map->tree().size(), 0u);
+  EXPECT_EQ(map->counts().leaf_voxels, 0u);
+}
+
+TEST(SemanticMapIntegrate, CountsSkippedPixels) {
+  MapOptions options;
+  options.max_depth_m = 3.0f;
+  auto map = SemanticMap::create(options, mapTestClasses(2));
+  ASSERT_TRUE(map.isOk());
+  RgbdFrame frame = pointFrame(4);
+  frame.depth_m.at<float>(0, 1) = 0.0f;   // invalid
+  frame.depth_m.at<float>(0, 2) = 5.0f;   // beyond max range
+  RgbdFrame far = frame;
+  far.T_W_C = Eigen::Isometry3d(Eigen::Translation3d(1e4, 0, 0));  // beyond the 2^16-voxel cube
+  auto probs = pixels({{0.5f, 0.5f}, {0.5f, 0.5f}, {0.5f, 0.5f}, {0.5f, 0.5f}});
+  probs.setValid(3, 0, false);
+  IntegrationStats stats;
+  ASSERT_OK(map->integrate(frame, probs, &stats));
+  EXPECT_EQ(stats.pixels_with_distribution, 3u);
+  EXPECT_EQ(stats.points_out_of_depth_range, 2u);
+  EXPECT_EQ(stats.points_integrated, 1u);
+  ASSERT_OK(map->integrate(far, probs, &stats));
+  EXPECT_EQ(stats.points_outside_map, 1u);
+  EXPECT_EQ(stats.points_integrated, 0u);
+}
+
+}  // namespace
+}  // namespace semmap
