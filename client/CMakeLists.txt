@@ -1,8 +1,19 @@
+# The C++ client library (robot processes, the CLI, the service tests).
+add_library(semmap_client STATIC lib/mapping_client.cpp)
+add_library(semmap::client ALIAS semmap_client)
+target_include_directories(semmap_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(semmap_client PUBLIC semmap::camera semmap::proto_convert semmap_proto gRPC::grpc++)
+semmap_warnings(semmap_client)
+
 # The `semmap` command-line tool. Subcommands are cmd_*.cpp files that
 # register themselves; they are compiled into the executable directly so the
 # registrations survive linking.
 file(GLOB SEMMAP_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/cmd_*.cpp)
 add_executable(semmap cli/main.cpp ${SEMMAP_CLI_COMMANDS})
+# Model inspection (forest module) for `semmap inspect MODEL`.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/inspect_model.cpp)
+  target_sources(semmap PRIVATE cli/inspect_model.cpp)
+endif()
 target_include_directories(semmap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(semmap PRIVATE semmap::core semmap::camera semmap::datasets)
 foreach(lib IN ITEMS semmap_synth semmap_forest semmap_eval semmap_map)
