@@ -1,3 +1,10 @@
+# The C++ client library (robot processes, the CLI, the service tests).
+add_library(semmap_client STATIC lib/mapping_client.cpp)
+add_library(semmap::client ALIAS semmap_client)
+target_include_directories(semmap_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(semmap_client PUBLIC semmap::camera semmap::proto_convert semmap_proto gRPC::grpc++)
+semmap_warnings(semmap_client)
+
 # The `semmap` command-line tool. Subcommands are cmd_*.cpp files that
 # register themselves; they are compiled into the executable directly so the
 # registrations survive linking.

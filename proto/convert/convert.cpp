@@ -368,17 +368,27 @@ Status ClassProbabilities::validate() const {
 Status labellingToProto(const ClassProbabilities& p, v1::LabellingForm form, std::size_t max_bytes,
                         v1::Labelling* out) {
   SEMMAP_RETURN_IF_ERROR(p.validate());
+  return labellingToProto(p.width, p.height, p.num_classes, p.data, form, max_bytes, out);
+}
+
+Status labellingToProto(int width, int height, int num_classes, std::span<const float> data,
+                        v1::LabellingForm form, std::size_t max_bytes, v1::Labelling* out) {
+  if (width <= 0 || height <= 0 || num_classes <= 0 ||
+      data.size() != static_cast<std::size_t>(width) * height * num_classes) {
+    return invalidArgumentError("labelling: " + std::to_string(data.size()) + " values for " +
+                                sizeText(width, height) + " x " + std::to_string(num_classes) + " classes");
+  }
   out->Clear();
-  out->set_width(static_cast<std::uint32_t>(p.width));
-  out->set_height(static_cast<std::uint32_t>(p.height));
-  out->set_num_classes(static_cast<std::uint32_t>(p.num_classes));
+  out->set_width(static_cast<std::uint32_t>(width));
+  out->set_height(static_cast<std::uint32_t>(height));
+  out->set_num_classes(static_cast<std::uint32_t>(num_classes));
   out->set_form(form);
   if (form == v1::LABELLING_NONE) return okStatus();
   if (form != v1::LABELLING_ARGMAX && form != v1::LABELLING_QUANTISED && form != v1::LABELLING_FLOAT) {
     return invalidArgumentError("labelling: unknown form " + std::to_string(static_cast<int>(form)));
   }
-  const std::size_t n = p.pixelCount();
-  const std::size_t c = static_cast<std::size_t>(p.num_classes);
+  const std::size_t n = static_cast<std::size_t>(width) * height;
+  const std::size_t c = static_cast<std::size_t>(num_classes);
   if (form == v1::LABELLING_FLOAT && max_bytes != 0) {
     const std::size_t payload = n * c * sizeof(float) + n * 3;
     if (payload > max_bytes) {
@@ -390,7 +400,7 @@ Status labellingToProto(const ClassProbabilities& p, v1::LabellingForm form, std
   std::string argmax(n * sizeof(std::uint16_t), '\0');
   std::string confidence(n, '\0');
   for (std::size_t i = 0; i < n; ++i) {
-    const float* v = p.data.data() + i * c;
+    const float* v = data.data() + i * c;
     std::size_t best = 0;
     float best_p = v[0];
     float sum = v[0];
@@ -409,10 +419,10 @@ Status labellingToProto(const ClassProbabilities& p, v1::LabellingForm form, std
   out->set_confidence(std::move(confidence));
   if (form == v1::LABELLING_QUANTISED) {
     std::string q(n * c, '\0');
-    for (std::size_t i = 0; i < n * c; ++i) q[i] = static_cast<char>(quantise(p.data[i]));
+    for (std::size_t i = 0; i < n * c; ++i) q[i] = static_cast<char>(quantise(data[i]));
     out->set_probabilities_u8(std::move(q));
   } else if (form == v1::LABELLING_FLOAT) {
-    out->set_probabilities_f32(reinterpret_cast<const char*>(p.data.data()), n * c * sizeof(float));
+    out->set_probabilities_f32(reinterpret_cast<const char*>(data.data()), n * c * sizeof(float));
   }
   return okStatus();
 }

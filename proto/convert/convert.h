@@ -109,6 +109,9 @@ struct ClassProbabilities {
 /// `max_bytes` == 0 means no limit.
 Status labellingToProto(const ClassProbabilities& probabilities, v1::LabellingForm form,
                         std::size_t max_bytes, v1::Labelling* out);
+/// The same from borrowed pixel-major data (no copy of the input).
+Status labellingToProto(int width, int height, int num_classes, std::span<const float> probabilities,
+                        v1::LabellingForm form, std::size_t max_bytes, v1::Labelling* out);
 
 /// The client-side view of a Labelling: argmax as CV_16UC1 (kNoPrediction
 /// where none), confidence as CV_32FC1 in [0,1], and the probabilities when

@@ -1,0 +1,80 @@
+#pragma once
+
+/// @file
+/// The forests the server can label with: every model file in the model
+/// directory, loaded at start and on rescan (ReloadModels, SIGHUP).
+///
+/// Models are immutable and held by shared_ptr<const Model>: a session keeps
+/// the exact model it was created with until it closes, even when a rescan
+/// replaces or removes the file. Thread safe (one mutex, held only to swap
+/// the table; loading runs outside it, rescans are serialised).
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "semmap/core/result.h"
+#include "semmap/forest/random_forest.h"
+
+namespace semmap::server {
+
+struct Model {
+  std::string name;       ///< file stem: "kitchen" for kitchen.forest
+  std::uint64_t version;  ///< unique per load, increasing
+  std::string file;       ///< file name inside the model directory
+  std::shared_ptr<const RandomForest> forest;
+
+  /// Human-readable forest parameters for ListModels.
+  std::map<std::string, std::string> parameters() const;
+};
+
+struct ModelLoadError {
+  std::string file;
+  Status status;
+};
+
+class ModelRegistry {
+ public:
+  struct Options {
+    std::string model_dir;  ///< empty: no models (sessions need ImportMap)
+    std::string extension = ".forest";
+    Status validate() const;
+  };
+
+  struct ScanReport {
+    std::vector<std::shared_ptr<const Model>> models;  ///< after the scan, by name
+    std::vector<ModelLoadError> errors;                ///< skipped files
+  };
+
+  explicit ModelRegistry(Options options) : options_(std::move(options)) {}
+
+  /// Rescans the directory: new and changed files (size or mtime) are
+  /// loaded, unchanged ones keep their Model, vanished ones are dropped. A
+  /// file that fails to load is skipped and reported; if it replaced a
+  /// working model of the same name, that model stays. A missing directory
+  /// is an error in the report, not a failure.
+  ScanReport rescan();
+
+  /// kNotFound naming the model and listing the loaded ones.
+  Result<std::shared_ptr<const Model>> find(const std::string& name) const;
+  std::vector<std::shared_ptr<const Model>> list() const;
+  int size() const;
+
+ private:
+  struct Entry {
+    std::shared_ptr<const Model> model;
+    std::uintmax_t size = 0;
+    std::filesystem::file_time_type mtime;
+  };
+  Options options_;
+  std::mutex scan_mutex_;  // serialises rescans
+  mutable std::mutex mutex_;
+  std::map<std::string, Entry> models_;
+  std::uint64_t next_version_ = 1;
+};
+
+}  // namespace semmap::server

@@ -1,0 +1,85 @@
+#pragma once
+
+/// @file
+/// Everything semmap-server can be configured with, its defaults and its
+/// validation. Parsing (flags, config file) lives in server_options.cpp and
+/// is used only by the executable and tests; the library takes the struct.
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "semmap/core/result.h"
+
+namespace semmap::server {
+
+struct ServerOptions {
+  /// Loopback by default: the service has no authentication, so exposing it
+  /// beyond the machine must be an explicit choice.
+  static constexpr const char* kDefaultListenAddress = "127.0.0.1:50051";
+  static constexpr const char* kDefaultMetricsAddress = "127.0.0.1:9464";
+  static constexpr const char* kDefaultModelExtension = ".forest";
+  /// 64 MiB: a raw 1280x720 frame with float depth is 6.4 MB, and a float
+  /// labelling of 640x480 with 8 classes is 9.8 MB; leave room for both.
+  static constexpr std::size_t kDefaultMaxMessageBytes = 64u << 20;
+  static constexpr int kDefaultMaxSessions = 16;
+  static constexpr std::size_t kDefaultMaxSessionMemoryBytes = std::size_t{1} << 30;  // 1 GiB
+  /// Frames read from one stream but not yet acknowledged; beyond it the
+  /// server stops reading (gRPC flow control pushes back on the client).
+  static constexpr int kDefaultMaxStreamInflight = 4;
+  /// Frames waiting for one session from all its streams; beyond it a frame
+  /// is acknowledged with RESOURCE_EXHAUSTED instead of queued.
+  static constexpr int kDefaultMaxSessionQueue = 16;
+  static constexpr double kDefaultSessionIdleTimeoutS = 600.0;
+  static constexpr int kDefaultMaxBatchFrames = 256;
+  static constexpr double kDefaultShutdownGraceS = 5.0;
+
+  std::string listen_address = kDefaultListenAddress;
+  /// Prometheus text endpoint (GET /metrics); empty = disabled. Port 0 picks
+  /// a free port (reported by Server::metricsPort()).
+  std::string metrics_address = kDefaultMetricsAddress;
+  std::string model_dir;  ///< every *<model_extension> file in it is loaded
+  std::string model_extension = kDefaultModelExtension;
+  /// Where SaveMap writes (file names only, no directories). Empty = SaveMap
+  /// returns FAILED_PRECONDITION.
+  std::string map_dir;
+
+  std::size_t max_message_bytes = kDefaultMaxMessageBytes;
+  int max_sessions = kDefaultMaxSessions;
+  std::size_t max_session_memory_bytes = kDefaultMaxSessionMemoryBytes;
+  int max_stream_inflight = kDefaultMaxStreamInflight;
+  int max_session_queue = kDefaultMaxSessionQueue;
+  double session_idle_timeout_s = kDefaultSessionIdleTimeoutS;  ///< 0 = never expire
+  int max_batch_frames = kDefaultMaxBatchFrames;
+  /// Worker threads for labelling and fusion; 0 = all cores.
+  int threads = 0;
+  double shutdown_grace_s = kDefaultShutdownGraceS;
+  std::string log_level = "info";  ///< spdlog level name
+
+  /// Valid depth range applied to incoming frames.
+  double min_depth_m = 0.1;
+  double max_depth_m = 10.0;
+
+  /// OK, or kInvalidArgument naming the first bad field and its value.
+  Status validate() const;
+};
+
+/// Parses command-line arguments (without argv[0]). `--config FILE` reads
+/// `key = value` lines (the flag names without dashes, `#` comments) first;
+/// flags given on the command line override the file. `--help` and
+/// `--version` set the matching fields and skip validation. kInvalidArgument
+/// naming the flag or file:line and the bad value.
+struct ParsedServerArgs {
+  ServerOptions options;
+  bool help = false;
+  bool version = false;
+  std::string help_text;
+};
+Result<ParsedServerArgs> parseServerArgs(const std::vector<std::string>& args);
+
+/// Reads a config file into `options` (used by parseServerArgs; exposed for
+/// tests). kNotFound when unreadable, kInvalidArgument naming file:line.
+Status applyConfigFile(const std::string& path, ServerOptions& options);
+
+}  // namespace semmap::server

@@ -1,0 +1,178 @@
+#include "semmap/server/server.h"
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <spdlog/spdlog.h>
+
+#include "mapping_service.h"
+#include "semmap/core/arg_parser.h"
+#include "semmap/server/service_core.h"
+
+// Last: httplib pulls in <resolv.h>, whose `_res` macro breaks Eigen headers
+// included after it.
+#include <httplib.h>
+
+namespace semmap::server {
+namespace {
+
+constexpr const char* kServiceName = "semmap.v1.MappingService";
+
+struct HostPort {
+  std::string host;
+  int port = 0;
+};
+
+Result<HostPort> splitHostPort(const std::string& address) {
+  const auto colon = address.rfind(':');
+  if (colon == std::string::npos) return invalidArgumentError("address '" + address + "' has no port");
+  SEMMAP_ASSIGN_OR_RETURN(const long long port, parseInt(address.substr(colon + 1), "port"));
+  std::string host = address.substr(0, colon);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  return HostPort{host, static_cast<int>(port)};
+}
+
+}  // namespace
+
+struct Server::Impl {
+  ServerOptions options;
+  std::unique_ptr<ServiceCore> core;
+  std::unique_ptr<MappingServiceImpl> service;
+  std::unique_ptr<grpc::Server> grpc_server;
+  int port = 0;
+  std::string host;
+
+  std::unique_ptr<httplib::Server> http;
+  std::thread http_thread;
+  int metrics_port = 0;
+
+  std::mutex mutex;
+  std::condition_variable cv;
+  bool shut_down = false;
+  bool shutting_down = false;
+};
+
+Server::Server(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+Server::~Server() { shutdown(); }
+
+Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options) {
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  SEMMAP_ASSIGN_OR_RETURN(impl->core, ServiceCore::create(options));
+  impl->service = std::make_unique<MappingServiceImpl>(*impl->core);
+  SEMMAP_ASSIGN_OR_RETURN(const HostPort hp, splitHostPort(options.listen_address));
+  impl->host = hp.host;
+
+  // Both must happen before the builder is created (TOOLCHAIN.md pitfall 5).
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(options.listen_address, grpc::InsecureServerCredentials(), &impl->port);
+  builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
+  builder.SetMaxSendMessageSize(static_cast<int>(options.max_message_bytes));
+  builder.RegisterService(impl->service.get());
+  impl->grpc_server = builder.BuildAndStart();
+  if (!impl->grpc_server || impl->port == 0) {
+    return unavailableError("cannot listen on " + options.listen_address + " (address in use or not local?)");
+  }
+  impl->grpc_server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
+  impl->grpc_server->GetHealthCheckService()->SetServingStatus("", true);
+
+  if (!options.metrics_address.empty()) {
+    SEMMAP_ASSIGN_OR_RETURN(const HostPort mp, splitHostPort(options.metrics_address));
+    impl->http = std::make_unique<httplib::Server>();
+    ServiceCore* core = impl->core.get();
+    impl->http->Get("/metrics", [core](const httplib::Request&, httplib::Response& res) {
+      try {
+        res.set_content(core->renderPrometheus(), "text/plain; version=0.0.4");
+      } catch (const std::exception& e) {
+        spdlog::error("[metrics] rendering failed: {}", e.what());
+        res.status = 500;
+      }
+    });
+    impl->http->Get("/healthz", [](const httplib::Request&, httplib::Response& res) {
+      res.set_content("ok\n", "text/plain");
+    });
+    int bound = 0;
+    try {
+      bound = mp.port == 0 ? impl->http->bind_to_any_port(mp.host) : (impl->http->bind_to_port(mp.host, mp.port) ? mp.port : -1);
+    } catch (const std::exception&) {
+      bound = -1;
+    }
+    if (bound <= 0) {
+      impl->grpc_server->Shutdown();
+      return unavailableError("cannot listen for metrics on " + options.metrics_address);
+    }
+    impl->metrics_port = bound;
+    httplib::Server* http = impl->http.get();
+    impl->http_thread = std::thread([http] { http->listen_after_bind(); });
+  }
+  spdlog::info("semmap-server listening on {}:{} ({} models, {} worker threads{}{})", impl->host, impl->port,
+               impl->core->models().size(), impl->core->pool().threads(),
+               impl->metrics_port ? ", metrics on port " : "",
+               impl->metrics_port ? std::to_string(impl->metrics_port) : "");
+  return std::unique_ptr<Server>(new Server(std::move(impl)));
+}
+
+int Server::port() const { return impl_->port; }
+int Server::metricsPort() const { return impl_->metrics_port; }
+
+std::string Server::address() const {
+  const std::string host = impl_->host == "0.0.0.0" || impl_->host.empty() ? "127.0.0.1" : impl_->host;
+  return host + ":" + std::to_string(impl_->port);
+}
+
+ServiceCore& Server::core() { return *impl_->core; }
+
+void Server::reloadModels() {
+  v1::ReloadModelsResponse response;
+  const Status s = impl_->core->reloadModels(&response);
+  if (!s.isOk()) spdlog::error("model reload failed: {}", s.toString());
+}
+
+void Server::shutdown() {
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    if (impl_->shutting_down) {
+      return;
+    }
+    impl_->shutting_down = true;
+  }
+  spdlog::info("semmap-server shutting down");
+  impl_->grpc_server->GetHealthCheckService()->SetServingStatus(kServiceName, false);
+  impl_->grpc_server->GetHealthCheckService()->SetServingStatus("", false);
+  impl_->core->beginShutdown();
+  impl_->service->stopStreams();
+  const auto deadline = std::chrono::system_clock::now() +
+                        std::chrono::milliseconds(static_cast<long long>(impl_->options.shutdown_grace_s * 1000.0));
+  impl_->grpc_server->Shutdown(deadline);
+  impl_->grpc_server->Wait();
+  impl_->core->pool().shutdown();
+  if (impl_->http) {
+    impl_->http->stop();
+    if (impl_->http_thread.joinable()) impl_->http_thread.join();
+  }
+  impl_->core->sessions().closeAll();
+  spdlog::info("semmap-server stopped");
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    impl_->shut_down = true;
+  }
+  impl_->cv.notify_all();
+}
+
+void Server::wait() {
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  impl_->cv.wait(lock, [this] { return impl_->shut_down; });
+}
+
+}  // namespace semmap::server

@@ -1,0 +1,212 @@
+#include "semmap/server/server_options.h"
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+
+#include <spdlog/spdlog.h>
+
+#include "semmap/core/arg_parser.h"
+
+namespace semmap::server {
+namespace {
+
+Status bad(const std::string& field, const std::string& value, const std::string& why) {
+  return invalidArgumentError("server option " + field + " = '" + value + "': " + why);
+}
+
+bool hostPortOk(const std::string& address) {
+  const auto colon = address.rfind(':');
+  if (colon == std::string::npos || colon == 0 || colon + 1 >= address.size()) return false;
+  const auto port = parseInt(address.substr(colon + 1), "port");
+  return port.isOk() && *port >= 0 && *port <= 65535;
+}
+
+// One setter per option, shared by flags and the config file, so both accept
+// exactly the same names and values.
+using Setter = std::function<Status(ServerOptions&, const std::string&)>;
+
+template <typename T>
+Setter intSetter(T ServerOptions::*field, const char* name) {
+  return [field, name](ServerOptions& o, const std::string& v) -> Status {
+    auto parsed = parseInt(v, name);
+    if (!parsed.isOk()) return parsed.status();
+    if (*parsed < 0) return bad(name, v, "must not be negative");
+    o.*field = static_cast<T>(*parsed);
+    return okStatus();
+  };
+}
+
+Setter doubleSetter(double ServerOptions::*field, const char* name) {
+  return [field, name](ServerOptions& o, const std::string& v) -> Status {
+    auto parsed = parseDouble(v, name);
+    if (!parsed.isOk()) return parsed.status();
+    o.*field = *parsed;
+    return okStatus();
+  };
+}
+
+Setter stringSetter(std::string ServerOptions::*field) {
+  return [field](ServerOptions& o, const std::string& v) -> Status {
+    o.*field = v;
+    return okStatus();
+  };
+}
+
+struct OptionSpec {
+  const char* name;
+  const char* placeholder;
+  const char* help;
+  Setter set;
+};
+
+const std::vector<OptionSpec>& optionSpecs() {
+  using O = ServerOptions;
+  static const std::vector<OptionSpec> specs = {
+      {"listen", "HOST:PORT", "gRPC listen address (default 127.0.0.1:50051; port 0 = any free port)",
+       stringSetter(&O::listen_address)},
+      {"metrics-listen", "HOST:PORT", "Prometheus /metrics address (default 127.0.0.1:9464; 'off' disables)",
+       [](O& o, const std::string& v) -> Status {
+         o.metrics_address = (v == "off" || v == "none") ? "" : v;
+         return okStatus();
+       }},
+      {"model-dir", "DIR", "directory whose model files are loaded at start and on reload",
+       stringSetter(&O::model_dir)},
+      {"model-extension", "EXT", "model file extension (default .forest)", stringSetter(&O::model_extension)},
+      {"map-dir", "DIR", "directory SaveMap writes into (default: SaveMap disabled)", stringSetter(&O::map_dir)},
+      {"max-message-mb", "MB", "largest gRPC message in MiB (default 64)",
+       [](O& o, const std::string& v) -> Status {
+         auto mb = parseInt(v, "max-message-mb");
+         if (!mb.isOk()) return mb.status();
+         if (*mb <= 0 || *mb > 2000) return bad("max-message-mb", v, "must be in 1..2000");
+         o.max_message_bytes = static_cast<std::size_t>(*mb) << 20;
+         return okStatus();
+       }},
+      {"max-sessions", "N", "sessions open at once (default 16)", intSetter(&O::max_sessions, "max-sessions")},
+      {"max-session-memory-mb", "MB", "map memory per session in MiB (default 1024)",
+       [](O& o, const std::string& v) -> Status {
+         auto mb = parseInt(v, "max-session-memory-mb");
+         if (!mb.isOk()) return mb.status();
+         if (*mb <= 0) return bad("max-session-memory-mb", v, "must be positive");
+         o.max_session_memory_bytes = static_cast<std::size_t>(*mb) << 20;
+         return okStatus();
+       }},
+      {"max-stream-inflight", "N", "unacknowledged frames per stream before back-pressure (default 4)",
+       intSetter(&O::max_stream_inflight, "max-stream-inflight")},
+      {"max-session-queue", "N", "queued frames per session before RESOURCE_EXHAUSTED (default 16)",
+       intSetter(&O::max_session_queue, "max-session-queue")},
+      {"session-idle-timeout-s", "S", "close sessions idle this long (default 600; 0 = never)",
+       doubleSetter(&O::session_idle_timeout_s, "session-idle-timeout-s")},
+      {"max-batch-frames", "N", "frames per LabelBatch call (default 256)",
+       intSetter(&O::max_batch_frames, "max-batch-frames")},
+      {"threads", "N", "worker threads (default 0 = all cores)", intSetter(&O::threads, "threads")},
+      {"shutdown-grace-s", "S", "seconds streams get to finish at shutdown (default 5)",
+       doubleSetter(&O::shutdown_grace_s, "shutdown-grace-s")},
+      {"log-level", "LEVEL", "trace, debug, info, warn, error (default info)", stringSetter(&O::log_level)},
+      {"min-depth-m", "M", "valid depth lower bound (default 0.1)", doubleSetter(&O::min_depth_m, "min-depth-m")},
+      {"max-depth-m", "M", "valid depth upper bound (default 10)", doubleSetter(&O::max_depth_m, "max-depth-m")},
+  };
+  return specs;
+}
+
+const OptionSpec* findSpec(std::string_view name) {
+  for (const auto& spec : optionSpecs()) {
+    if (name == spec.name) return &spec;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+Status ServerOptions::validate() const {
+  if (!hostPortOk(listen_address)) return bad("listen", listen_address, "expected HOST:PORT with port 0..65535");
+  if (!metrics_address.empty() && !hostPortOk(metrics_address)) {
+    return bad("metrics-listen", metrics_address, "expected HOST:PORT with port 0..65535");
+  }
+  if (model_extension.empty() || model_extension[0] != '.') {
+    return bad("model-extension", model_extension, "must start with '.'");
+  }
+  if (max_message_bytes < (1u << 20)) {
+    return bad("max-message-bytes", std::to_string(max_message_bytes), "must be at least 1 MiB");
+  }
+  if (max_message_bytes > (std::size_t{2000} << 20)) {
+    return bad("max-message-bytes", std::to_string(max_message_bytes), "must be at most 2000 MiB");
+  }
+  if (max_sessions < 1 || max_sessions > 10000) {
+    return bad("max-sessions", std::to_string(max_sessions), "must be in 1..10000");
+  }
+  if (max_session_memory_bytes == 0) return bad("max-session-memory", "0", "must be positive");
+  if (max_stream_inflight < 1 || max_stream_inflight > 1024) {
+    return bad("max-stream-inflight", std::to_string(max_stream_inflight), "must be in 1..1024");
+  }
+  if (max_session_queue < 1 || max_session_queue > 65536) {
+    return bad("max-session-queue", std::to_string(max_session_queue), "must be in 1..65536");
+  }
+  if (!std::isfinite(session_idle_timeout_s) || session_idle_timeout_s < 0) {
+    return bad("session-idle-timeout-s", std::to_string(session_idle_timeout_s), "must be >= 0");
+  }
+  if (max_batch_frames < 1 || max_batch_frames > 100000) {
+    return bad("max-batch-frames", std::to_string(max_batch_frames), "must be in 1..100000");
+  }
+  if (threads < 0 || threads > 1024) return bad("threads", std::to_string(threads), "must be in 0..1024");
+  if (!std::isfinite(shutdown_grace_s) || shutdown_grace_s < 0 || shutdown_grace_s > 3600) {
+    return bad("shutdown-grace-s", std::to_string(shutdown_grace_s), "must be in 0..3600");
+  }
+  if (spdlog::level::from_str(log_level) == spdlog::level::off && log_level != "off") {
+    return bad("log-level", log_level, "unknown level (trace, debug, info, warn, error, critical, off)");
+  }
+  if (!(min_depth_m > 0) || !(max_depth_m > min_depth_m) || !std::isfinite(max_depth_m)) {
+    return bad("min-depth-m/max-depth-m", std::to_string(min_depth_m) + ".." + std::to_string(max_depth_m),
+               "need 0 < min < max, finite");
+  }
+  return okStatus();
+}
+
+Status applyConfigFile(const std::string& path, ServerOptions& options) {
+  std::ifstream in(path);
+  if (!in) return notFoundError("config file " + path + " cannot be opened");
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    const std::string_view text = trim(line);
+    if (text.empty()) continue;
+    const auto eq = text.find('=');
+    const std::string where = path + ":" + std::to_string(line_no);
+    if (eq == std::string_view::npos) return invalidArgumentError(where + ": expected 'name = value'");
+    const std::string key(trim(text.substr(0, eq)));
+    const std::string value(trim(text.substr(eq + 1)));
+    const OptionSpec* spec = findSpec(key);
+    if (spec == nullptr) return invalidArgumentError(where + ": unknown option '" + key + "'");
+    const Status s = spec->set(options, value);
+    if (!s.isOk()) return s.withContext(where);
+  }
+  return okStatus();
+}
+
+Result<ParsedServerArgs> parseServerArgs(const std::vector<std::string>& args) {
+  ArgParser parser("semmap-server", "The semmap mapping service (gRPC).");
+  parser.option("config", "FILE", "read 'name = value' options from FILE first (flags override it)");
+  for (const auto& spec : optionSpecs()) parser.option(spec.name, spec.placeholder, spec.help);
+  parser.flag("version", "print the version and exit");
+  SEMMAP_RETURN_IF_ERROR(parser.parse(args));
+  ParsedServerArgs out;
+  out.help = parser.helpRequested();
+  out.version = parser.flagSet("version");
+  out.help_text = parser.helpText();
+  if (out.help || out.version) return out;
+  if (parser.has("config")) SEMMAP_RETURN_IF_ERROR(applyConfigFile(parser.get("config"), out.options));
+  for (const auto& spec : optionSpecs()) {
+    if (!parser.has(spec.name)) continue;
+    const Status s = spec.set(out.options, parser.get(spec.name));
+    if (!s.isOk()) return s.withContext(std::string("--") + spec.name);
+  }
+  SEMMAP_RETURN_IF_ERROR(out.options.validate());
+  return out;
+}
+
+}  // namespace semmap::server

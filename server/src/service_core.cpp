@@ -1,0 +1,640 @@
+#include "semmap/server/service_core.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <spdlog/spdlog.h>
+
+#include "convert/convert.h"
+#include "semmap/core/parallel.h"
+#include "semmap/core/timer.h"
+#include "semmap/core/version.h"
+#include "semmap/forest/forest_labeller.h"
+
+namespace semmap::server {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes) {
+  MapOptions o;
+  if (in.has_voxel_size_m()) o.voxel_size_m = in.voxel_size_m();
+  if (in.has_max_range_m()) o.max_depth_m = static_cast<float>(in.max_range_m());
+  if (in.has_min_range_m()) o.min_depth_m = static_cast<float>(in.min_range_m());
+  if (in.has_pixel_stride()) {
+    if (in.pixel_stride() == 0 || in.pixel_stride() > 64) {
+      return invalidArgumentError("map_options.pixel_stride " + std::to_string(in.pixel_stride()) +
+                                  " must be in 1..64");
+    }
+    o.pixel_stride = static_cast<int>(in.pixel_stride());
+  }
+  if (in.has_update_rule()) {
+    const auto rule = parseUpdateRule(in.update_rule());
+    if (!rule) {
+      return invalidArgumentError("map_options.update_rule '" + in.update_rule() + "' (use proper or thesis)");
+    }
+    o.update_rule = *rule;
+  }
+  if (in.has_observation_mode()) {
+    const auto mode = parseObservationModel(in.observation_mode());
+    if (!mode) {
+      return invalidArgumentError("map_options.observation_mode '" + in.observation_mode() +
+                                  "' (use average or independent)");
+    }
+    o.observation_model = *mode;
+  }
+  if (in.has_log_belief_floor()) o.min_log_belief = static_cast<float>(in.log_belief_floor());
+  if (in.has_free_space()) o.free_space = in.free_space();
+  const Status s = o.validate(num_classes);
+  if (!s.isOk()) return s.withContext("map_options");
+  return o;
+}
+
+// The forest's SoftLabelling in the map's input form; moves the
+// probabilities (a 640x480x8 frame is 10 MB: never copy it).
+ClassProbabilityImage toProbabilityImage(SoftLabelling&& soft, const RandomForest& forest) {
+  ClassProbabilityImage image;
+  image.width = soft.width;
+  image.height = soft.height;
+  image.num_classes = soft.num_classes;
+  image.probabilities = std::move(soft.probabilities);
+  image.valid.assign(static_cast<std::size_t>(soft.width) * soft.height, 0);
+  for (int y = 0; y < soft.height; ++y) {
+    const auto* row = soft.labels.ptr<std::uint16_t>(y);
+    for (int x = 0; x < soft.width; ++x) {
+      image.valid[static_cast<std::size_t>(y) * soft.width + x] = row[x] != kIgnoreLabel ? 1 : 0;
+    }
+  }
+  image.prior = forest.prior();
+  return image;
+}
+
+v1::FrameAck errorAck(std::uint64_t sequence, const Status& status) {
+  v1::FrameAck ack;
+  ack.set_sequence(sequence);
+  ack.set_code(convert::codeToProto(status.code()));
+  ack.set_message(status.message());
+  return ack;
+}
+
+v1::LabelResult errorResult(int index, const Status& status) {
+  v1::LabelResult r;
+  r.set_index(static_cast<std::uint32_t>(index));
+  r.set_code(convert::codeToProto(status.code()));
+  r.set_message(status.message());
+  return r;
+}
+
+void fillModelInfo(const Model& m, v1::ModelInfo* out) {
+  out->set_name(m.name);
+  out->set_version(m.version);
+  out->set_file(m.file);
+  convert::classTableToProto(m.forest->classes(), out->mutable_classes());
+  for (const auto& [k, v] : m.parameters()) (*out->mutable_parameters())[k] = v;
+}
+
+// File names for SaveMap: no directories, no hidden files.
+Status validateFileName(const std::string& name) {
+  if (name.empty() || name.size() > 128 || name[0] == '.' || name.find('/') != std::string::npos ||
+      name.find('\\') != std::string::npos) {
+    return invalidArgumentError("file_name '" + name + "' must be a plain file name (no directories)");
+  }
+  return okStatus();
+}
+
+}  // namespace
+
+ServiceCore::ServiceCore(const ServerOptions& options)
+    : options_(options),
+      pool_(resolveThreadCount(options.threads)),
+      models_(ModelRegistry::Options{options.model_dir, options.model_extension}),
+      sessions_(SessionManager::Options{options.max_sessions, options.session_idle_timeout_s}, pool_),
+      started_(Clock::now()) {}
+
+Result<std::unique_ptr<ServiceCore>> ServiceCore::create(const ServerOptions& options) {
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  std::unique_ptr<ServiceCore> core(new ServiceCore(options));
+  core->initial_scan_ = core->models_.rescan();
+  for (const auto& e : core->initial_scan_.errors) {
+    spdlog::warn("model file {} skipped: {}", e.file, e.status.toString());
+  }
+  core->expiry_thread_ = std::thread([c = core.get()] { c->expiryLoop(); });
+  return core;
+}
+
+ServiceCore::~ServiceCore() {
+  beginShutdown();
+  {
+    std::lock_guard<std::mutex> lock(expiry_mutex_);
+    stop_expiry_ = true;
+  }
+  expiry_cv_.notify_all();
+  if (expiry_thread_.joinable()) expiry_thread_.join();
+  pool_.shutdown();
+  sessions_.closeAll();
+}
+
+void ServiceCore::expiryLoop() {
+  std::unique_lock<std::mutex> lock(expiry_mutex_);
+  while (!stop_expiry_) {
+    // Poll at a fraction of the timeout so expiry is prompt for short
+    // timeouts (tests) and cheap for long ones.
+    const double period_s = std::clamp(options_.session_idle_timeout_s / 4.0, 0.05, 1.0);
+    expiry_cv_.wait_for(lock, std::chrono::duration<double>(period_s), [this] { return stop_expiry_; });
+    if (stop_expiry_) break;
+    lock.unlock();
+    for (const std::string& id : sessions_.expireIdle()) {
+      metrics_.sessions_expired.fetch_add(1);
+      spdlog::info("[session {}] closed after {:.1f} s idle", id, options_.session_idle_timeout_s);
+    }
+    lock.lock();
+  }
+}
+
+std::size_t ServiceCore::labellingByteBudget() const {
+  // Leave room for the ack's other fields and gRPC framing.
+  const std::size_t margin = 64u << 10;
+  return options_.max_message_bytes > margin ? options_.max_message_bytes - margin : 0;
+}
+
+double ServiceCore::uptimeS() const { return std::chrono::duration<double>(Clock::now() - started_).count(); }
+
+// ------------------------------------------------------------------ models
+
+Status ServiceCore::listModels(v1::ListModelsResponse* out) const {
+  for (const auto& m : models_.list()) fillModelInfo(*m, out->add_models());
+  return okStatus();
+}
+
+Status ServiceCore::reloadModels(v1::ReloadModelsResponse* out) {
+  const ModelRegistry::ScanReport report = models_.rescan();
+  for (const auto& m : report.models) fillModelInfo(*m, out->add_models());
+  for (const auto& e : report.errors) {
+    auto* err = out->add_errors();
+    err->set_file(e.file);
+    err->set_code(convert::codeToProto(e.status.code()));
+    err->set_message(e.status.message());
+  }
+  spdlog::info("models rescanned: {} loaded, {} skipped", report.models.size(), report.errors.size());
+  return okStatus();
+}
+
+// ---------------------------------------------------------------- sessions
+
+void ServiceCore::fillSessionInfo(Session& s, v1::SessionInfo* out) {
+  out->set_session_id(s.id());
+  if (s.model()) {
+    out->set_model(s.model()->name);
+    out->set_model_version(s.model()->version);
+  }
+  s.readMap([&](const SemanticMap& map) {
+    convert::classTableToProto(map.classTable(), out->mutable_classes());
+    out->set_voxel_size_m(map.voxelSizeM());
+    out->set_voxels(map.counts().occupied_voxels);
+    out->set_memory_bytes(map.memoryUsageBytes());
+    if (!s.model()) out->set_model(map.model().name);
+  });
+  out->set_frames_fused(s.frames_fused.load());
+  out->set_frames_rejected(s.frames_rejected.load());
+  out->set_idle_s(s.idleSeconds());
+  out->set_created_unix_s(s.createdUnixS());
+  out->set_active_streams(static_cast<std::uint32_t>(std::max(0, s.active_streams.load())));
+  out->set_imported(s.imported());
+}
+
+Status ServiceCore::createSession(const v1::CreateSessionRequest& request, v1::SessionInfo* out) {
+  if (shuttingDown()) return unavailableError("server is shutting down");
+  if (request.model().empty()) return invalidArgumentError("model: missing (see ListModels)");
+  if (!request.session_id().empty()) SEMMAP_RETURN_IF_ERROR(SessionManager::validateId(request.session_id()));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<const Model> model, models_.find(request.model()));
+  const ClassTable& classes = model->forest->classes();
+  SEMMAP_ASSIGN_OR_RETURN(MapOptions map_options, mapOptionsFromProto(request.map_options(), classes.size()));
+  SEMMAP_ASSIGN_OR_RETURN(SemanticMap map,
+                          SemanticMap::create(map_options, classes,
+                                              ModelInfo{model->name, "v" + std::to_string(model->version)}));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          sessions_.create(request.session_id(), model, std::move(map), false));
+  metrics_.sessions_created.fetch_add(1);
+  spdlog::info("[session {}] created with model {} v{}, voxel {} m", session->id(), model->name, model->version,
+               map_options.voxel_size_m);
+  fillSessionInfo(*session, out);
+  return okStatus();
+}
+
+Status ServiceCore::getSession(const std::string& id, v1::SessionInfo* out) {
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, sessions_.get(id));
+  fillSessionInfo(*s, out);
+  return okStatus();
+}
+
+Status ServiceCore::listSessions(v1::ListSessionsResponse* out) {
+  for (const auto& s : sessions_.list()) fillSessionInfo(*s, out->add_sessions());
+  return okStatus();
+}
+
+Status ServiceCore::closeSession(const std::string& id, v1::CloseSessionResponse* out) {
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, sessions_.close(id));
+  fillSessionInfo(*s, out->mutable_final_info());
+  spdlog::info("[session {}] closed after {} frames", id, s->frames_fused.load());
+  return okStatus();
+}
+
+// ------------------------------------------------------------------ frames
+
+void ServiceCore::submitFrame(const std::shared_ptr<Session>& session,
+                              std::shared_ptr<const v1::FrameRequest> request, AckCallback done) {
+  metrics_.frames_received.fetch_add(1);
+  const Clock::time_point received = Clock::now();
+  auto reject = [&](const Status& status) {
+    metrics_.frames_rejected.fetch_add(1);
+    session->frames_rejected.fetch_add(1);
+    done(errorAck(request->sequence(), status));
+  };
+  if (shuttingDown()) return reject(unavailableError("server is shutting down"));
+  const int depth = session->queue_depth.fetch_add(1) + 1;
+  if (depth > options_.max_session_queue) {
+    session->queue_depth.fetch_sub(1);
+    return reject(resourceExhaustedError("session '" + session->id() + "' queue is full (" +
+                                         std::to_string(options_.max_session_queue) +
+                                         " frames waiting, max-session-queue); slow down"));
+  }
+  session->touch();
+  std::shared_ptr<Session> keep = session;
+  const bool queued = pool_.submit(session->lane(), [this, keep, request, done, received](int threads) {
+    v1::FrameAck ack = processFrame(*keep, *request, threads, received);
+    keep->queue_depth.fetch_sub(1);
+    keep->touch();
+    done(std::move(ack));
+  });
+  if (!queued) {
+    session->queue_depth.fetch_sub(1);
+    reject(unavailableError("server is shutting down"));
+  }
+}
+
+v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest& request, int threads,
+                                       Clock::time_point received) {
+  const double queue_ms = msSince(received);
+  auto fail = [&](const Status& status) {
+    metrics_.frames_rejected.fetch_add(1);
+    session.frames_rejected.fetch_add(1);
+    v1::FrameAck ack = errorAck(request.sequence(), status);
+    ack.mutable_timings()->set_queue_ms(queue_ms);
+    ack.mutable_timings()->set_total_ms(msSince(received));
+    ack.set_session_frames_fused(session.frames_fused.load());
+    spdlog::debug("[session {}] frame {} rejected: {}", session.id(), request.sequence(), status.toString());
+    return ack;
+  };
+  if (session.closed()) return fail(abortedError("session '" + session.id() + "' was closed"));
+  if (shuttingDown()) return fail(unavailableError("server is shutting down"));
+  const std::shared_ptr<const Model>& model = session.model();
+  if (!model) {
+    return fail(failedPreconditionError("session '" + session.id() +
+                                        "' was imported without a model and cannot label frames"));
+  }
+  const bool fuse = !request.skip_fusion();
+  if (fuse && session.memory_bytes.load() > options_.max_session_memory_bytes) {
+    return fail(resourceExhaustedError("session '" + session.id() + "' map uses " +
+                                       std::to_string(session.memory_bytes.load()) +
+                                       " bytes, over the per-session limit of " +
+                                       std::to_string(options_.max_session_memory_bytes) +
+                                       " (max-session-memory-mb); frame not fused"));
+  }
+
+  Stopwatch stage;
+  convert::FrameOptions frame_options;
+  frame_options.depth_range.min_depth_m = static_cast<float>(options_.min_depth_m);
+  frame_options.depth_range.max_depth_m = static_cast<float>(options_.max_depth_m);
+  frame_options.require_pose = fuse;
+  Result<RgbdFrame> frame = convert::frameFromProto(request.frame(), frame_options);
+  if (!frame.isOk()) return fail(frame.status());
+  const double decode_ms = stage.elapsedMs();
+
+  stage.reset();
+  LabellerOptions labeller_options;
+  labeller_options.threads = threads;
+  const ForestLabeller labeller(model->forest, labeller_options);
+  Result<SoftLabelling> soft = labeller.label(*frame);
+  if (!soft.isOk()) return fail(soft.status());
+  metrics_.frames_labelled.fetch_add(1);
+  const double label_ms = stage.elapsedMs();
+
+  ClassProbabilityImage probabilities = toProbabilityImage(std::move(soft).value(), *model->forest);
+  v1::FrameAck ack;
+  ack.set_sequence(request.sequence());
+  double fuse_ms = 0.0;
+  if (fuse) {
+    stage.reset();
+    IntegrationStats stats;
+    const Status fused = session.writeMap([&](SemanticMap& map) {
+      Status s = map.integrate(*frame, probabilities, &stats);
+      session.memory_bytes.store(map.memoryUsageBytes());
+      session.voxels.store(map.counts().occupied_voxels);
+      return s;
+    });
+    if (!fused.isOk()) return fail(fused);
+    fuse_ms = stage.elapsedMs();
+    ack.set_fused(true);
+    ack.set_points_fused(stats.points_integrated);
+    ack.set_points_dropped(stats.points_out_of_depth_range + stats.points_outside_map);
+    session.frames_fused.fetch_add(1);
+    metrics_.frames_fused.fetch_add(1);
+  }
+  if (request.labelling() != v1::LABELLING_NONE) {
+    const Status s = convert::labellingToProto(probabilities.width, probabilities.height, probabilities.num_classes,
+                                               probabilities.probabilities, request.labelling(),
+                                               labellingByteBudget(), ack.mutable_labelling());
+    if (!s.isOk()) {
+      // The frame is fused; only the requested labelling cannot be sent.
+      ack.clear_labelling();
+      ack.set_code(convert::codeToProto(s.code()));
+      ack.set_message(s.message());
+    }
+  }
+  auto* t = ack.mutable_timings();
+  t->set_queue_ms(queue_ms);
+  t->set_decode_ms(decode_ms);
+  t->set_label_ms(label_ms);
+  t->set_fuse_ms(fuse_ms);
+  t->set_total_ms(msSince(received));
+  ack.set_session_frames_fused(session.frames_fused.load());
+  return ack;
+}
+
+// ------------------------------------------------------------------- batch
+
+Result<ServiceCore::BatchJob> ServiceCore::startBatch(const v1::LabelBatchRequest& request) {
+  if (shuttingDown()) return unavailableError("server is shutting down");
+  if (request.model().empty()) return invalidArgumentError("model: missing (see ListModels)");
+  if (request.frames_size() > options_.max_batch_frames) {
+    return resourceExhaustedError("batch of " + std::to_string(request.frames_size()) + " frames exceeds the limit of " +
+                                  std::to_string(options_.max_batch_frames) + " (max-batch-frames)");
+  }
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<const Model> model, models_.find(request.model()));
+  BatchJob job;
+  job.model = std::move(model);
+  job.lane = pool_.createLane("batch " + std::to_string(batch_serial_.fetch_add(1) + 1), pool_.threads());
+  return job;
+}
+
+void ServiceCore::submitBatchFrame(const BatchJob& job, std::shared_ptr<const v1::LabelBatchRequest> request,
+                                   int index, LabelCallback done) {
+  const Clock::time_point received = Clock::now();
+  std::shared_ptr<const Model> model = job.model;
+  auto work = [this, model, request, index, done, received](int threads) {
+    const double queue_ms = msSince(received);
+    if (shuttingDown()) return done(errorResult(index, unavailableError("server is shutting down")));
+    Stopwatch stage;
+    convert::FrameOptions frame_options;
+    frame_options.depth_range.min_depth_m = static_cast<float>(options_.min_depth_m);
+    frame_options.depth_range.max_depth_m = static_cast<float>(options_.max_depth_m);
+    frame_options.require_pose = false;
+    Result<RgbdFrame> frame = convert::frameFromProto(request->frames(index), frame_options);
+    if (!frame.isOk()) {
+      return done(errorResult(index, frame.status().withContext("frames[" + std::to_string(index) + "]")));
+    }
+    const double decode_ms = stage.elapsedMs();
+    stage.reset();
+    LabellerOptions labeller_options;
+    labeller_options.threads = threads;
+    Result<SoftLabelling> soft = ForestLabeller(model->forest, labeller_options).label(*frame);
+    if (!soft.isOk()) return done(errorResult(index, soft.status()));
+    metrics_.frames_labelled.fetch_add(1);
+    const double label_ms = stage.elapsedMs();
+    v1::LabelResult result;
+    result.set_index(static_cast<std::uint32_t>(index));
+    const v1::LabellingForm form =
+        request->labelling() == v1::LABELLING_NONE ? v1::LABELLING_ARGMAX : request->labelling();
+    const Status s = convert::labellingToProto(soft->width, soft->height, soft->num_classes, soft->probabilities,
+                                               form, labellingByteBudget(), result.mutable_labelling());
+    if (!s.isOk()) return done(errorResult(index, s));
+    auto* t = result.mutable_timings();
+    t->set_queue_ms(queue_ms);
+    t->set_decode_ms(decode_ms);
+    t->set_label_ms(label_ms);
+    t->set_total_ms(msSince(received));
+    done(std::move(result));
+  };
+  if (!pool_.submit(job.lane, std::move(work))) {
+    done(errorResult(index, unavailableError("server is shutting down")));
+  }
+}
+
+// ------------------------------------------------------------ views/queries
+
+Status ServiceCore::backProject(const v1::BackProjectRequest& request, v1::BackProjectResponse* out) {
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(request.session_id()));
+  Stopwatch total;
+  SEMMAP_ASSIGN_OR_RETURN(const PinholeCamera camera, convert::cameraFromProto(request.intrinsics(), "intrinsics"));
+  if (!request.has_t_w_c()) return invalidArgumentError("T_W_C: missing");
+  SEMMAP_ASSIGN_OR_RETURN(const Eigen::Isometry3d T_W_C, convert::poseFromProto(request.t_w_c(), "T_W_C"));
+  if (!request.has_depth()) {
+    return unimplementedError("BackProject without depth (rendering the map) is not available yet; send depth");
+  }
+  DepthRange range;
+  range.min_depth_m = static_cast<float>(options_.min_depth_m);
+  range.max_depth_m = static_cast<float>(options_.max_depth_m);
+  SEMMAP_ASSIGN_OR_RETURN(const cv::Mat depth_m, convert::depthFromProto(request.depth(), range, "depth"));
+  if (depth_m.cols != camera.width() || depth_m.rows != camera.height()) {
+    return invalidArgumentError("depth is " + std::to_string(depth_m.cols) + "x" + std::to_string(depth_m.rows) +
+                                " but intrinsics say " + std::to_string(camera.width()) + "x" +
+                                std::to_string(camera.height()));
+  }
+  // Thesis 4.4.1: each pixel with valid depth looks up its voxel; the
+  // voxel's belief becomes the pixel's fused distribution.
+  std::size_t with_belief = 0;
+  int num_classes = 0;
+  std::vector<float> probabilities;
+  session->readMap([&](const SemanticMap& map) {
+    num_classes = map.numClasses();
+    probabilities.assign(static_cast<std::size_t>(camera.width()) * camera.height() * num_classes, 0.0f);
+    for (int v = 0; v < depth_m.rows; ++v) {
+      const float* row = depth_m.ptr<float>(v);
+      for (int u = 0; u < depth_m.cols; ++u) {
+        if (!isValidDepth(row[u])) continue;
+        const Eigen::Vector3d p_W = T_W_C * camera.backProject(u, v, row[u]);
+        const SemanticOcTreeNode* node = map.findVoxel(p_W);
+        if (node == nullptr || !node->hasObservations() || !map.isOccupied(*node)) continue;
+        node->probabilities(num_classes,
+                            probabilities.data() + (static_cast<std::size_t>(v) * camera.width() + u) * num_classes);
+        ++with_belief;
+      }
+    }
+  });
+  const v1::LabellingForm form = request.labelling() == v1::LABELLING_NONE ? v1::LABELLING_ARGMAX : request.labelling();
+  SEMMAP_RETURN_IF_ERROR(convert::labellingToProto(camera.width(), camera.height(), num_classes, probabilities, form,
+                                                   labellingByteBudget(), out->mutable_labelling()));
+  out->set_pixels_with_belief(with_belief);
+  out->mutable_timings()->set_total_ms(total.elapsedMs());
+  return okStatus();
+}
+
+Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request, v1::QueryObjectsResponse* out) {
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(request.session_id()));
+  switch (request.query_case()) {
+    case v1::QueryObjectsRequest::kClassAtPoint: {
+      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d p_W,
+                              convert::finiteVecFromProto(request.class_at_point().point_w(), "class_at_point.point_W"));
+      session->readMap([&](const SemanticMap& map) {
+        const SemanticOcTreeNode* node = map.findVoxel(p_W);
+        if (node == nullptr || !node->hasObservations() || !map.isOccupied(*node)) return;
+        out->set_known(true);
+        const std::vector<float> d = map.distribution(*node);
+        std::vector<int> order(d.size());
+        for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+        std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return d[a] > d[b]; });
+        for (int c : order) {
+          auto* b = out->add_beliefs();
+          b->set_class_index(static_cast<std::uint32_t>(c));
+          b->set_class_name(map.classTable().name(static_cast<ClassId>(c)));
+          b->set_belief(d[static_cast<std::size_t>(c)]);
+        }
+      });
+      return okStatus();
+    }
+    case v1::QueryObjectsRequest::kByClass:
+    case v1::QueryObjectsRequest::kNearest:
+    case v1::QueryObjectsRequest::kHistogram:
+      return unimplementedError("this query needs the map's object queries, which are not available yet");
+    case v1::QueryObjectsRequest::QUERY_NOT_SET:
+      break;
+  }
+  return invalidArgumentError("query: none of by_class, nearest, class_at_point, histogram is set");
+}
+
+Result<std::string> ServiceCore::exportMap(const std::string& session_id, const std::string& format) {
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(session_id));
+  if (format == "smap" || format.empty()) {
+    return session->readMap([](const SemanticMap& map) { return map.serialize(); });
+  }
+  if (format == "ot") {
+    // OctoMap writes only to files: go through a private temp file.
+    const fs::path tmp = fs::temp_directory_path() /
+                         ("semmap-export-" + session_id + "-" + std::to_string(Clock::now().time_since_epoch().count()) + ".ot");
+    const Status written = session->readMap([&](const SemanticMap& map) { return map.writeOctomapTree(tmp.string()); });
+    if (!written.isOk()) return written;
+    std::ifstream in(tmp, std::ios::binary);
+    std::ostringstream bytes;
+    bytes << in.rdbuf();
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    if (!in) return internalError("export: reading back the temporary .ot file failed");
+    return bytes.str();
+  }
+  return invalidArgumentError("format '" + format + "' is not supported (use smap or ot)");
+}
+
+Status ServiceCore::importMap(const std::string& session_id, const std::string& model_name, const std::string& bytes,
+                              v1::SessionInfo* out) {
+  if (shuttingDown()) return unavailableError("server is shutting down");
+  if (!session_id.empty()) SEMMAP_RETURN_IF_ERROR(SessionManager::validateId(session_id));
+  if (bytes.empty()) return invalidArgumentError("data: the map file is empty");
+  Result<SemanticMap> map = SemanticMap::deserialize(bytes, "imported map");
+  if (!map.isOk()) {
+    // A file that does not parse is the client's bad input, whatever the
+    // engine calls it.
+    return Status(map.status().code() == StatusCode::kDataLoss ? StatusCode::kInvalidArgument : map.status().code(),
+                  map.status().message());
+  }
+  std::shared_ptr<const Model> model;
+  if (!model_name.empty()) {
+    SEMMAP_ASSIGN_OR_RETURN(model, models_.find(model_name));
+    if (!(model->forest->classes() == map->classTable())) {
+      return invalidArgumentError("model '" + model_name + "' has different classes from the imported map");
+    }
+  }
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          sessions_.create(session_id, std::move(model), std::move(map).value(), true));
+  metrics_.sessions_created.fetch_add(1);
+  spdlog::info("[session {}] imported ({} bytes)", session->id(), bytes.size());
+  fillSessionInfo(*session, out);
+  return okStatus();
+}
+
+Status ServiceCore::saveMap(const v1::SaveMapRequest& request, v1::SaveMapResponse* out) {
+  if (options_.map_dir.empty()) {
+    return failedPreconditionError("SaveMap is disabled: the server was started without --map-dir");
+  }
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(request.session_id()));
+  const std::string name = request.file_name().empty() ? session->id() + ".smap" : request.file_name();
+  SEMMAP_RETURN_IF_ERROR(validateFileName(name));
+  const fs::path path = fs::path(options_.map_dir) / name;
+  const std::string bytes = session->readMap([](const SemanticMap& map) { return map.serialize(); });
+  // Write then rename, so a reader never sees half a file.
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (!f) return internalError("SaveMap: writing " + name + " into the map directory failed");
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) return internalError("SaveMap: renaming " + name + " failed: " + ec.message());
+  out->set_path(path.string());
+  out->set_bytes(bytes.size());
+  spdlog::info("[session {}] map saved to {} ({} bytes)", session->id(), path.string(), bytes.size());
+  return okStatus();
+}
+
+// ----------------------------------------------------------- observability
+
+LiveGauges ServiceCore::liveGauges() {
+  LiveGauges g;
+  for (const auto& s : sessions_.list()) {
+    g.sessions.push_back({s->id(), s->frames_fused.load(), s->memory_bytes.load(), s->queue_depth.load()});
+    g.active_streams += s->active_streams.load();
+  }
+  g.worker_queue_depth = pool_.queuedTasks();
+  g.worker_threads = pool_.threads();
+  g.models = models_.size();
+  return g;
+}
+
+Status ServiceCore::getStats(v1::Stats* out) {
+  for (const RpcMetrics& m : metrics_.rpcs()) {
+    auto* r = out->add_rpcs();
+    r->set_method(m.method);
+    r->set_calls(m.calls);
+    for (const auto& [code, n] : m.codes) (*r->mutable_codes())[code] = n;
+    auto* h = r->mutable_latency();
+    for (double b : kLatencyBucketsMs) h->add_upper_bounds_ms(b);
+    for (std::uint64_t c : m.latency.counts) h->add_counts(c);
+    h->set_count(m.latency.count);
+    h->set_sum_ms(m.latency.sum_ms);
+  }
+  out->set_frames_received(metrics_.frames_received.load());
+  out->set_frames_fused(metrics_.frames_fused.load());
+  out->set_frames_rejected(metrics_.frames_rejected.load());
+  out->set_frames_labelled(metrics_.frames_labelled.load());
+  out->set_sessions_created(metrics_.sessions_created.load());
+  out->set_sessions_expired(metrics_.sessions_expired.load());
+  const LiveGauges g = liveGauges();
+  out->set_sessions(static_cast<std::uint32_t>(g.sessions.size()));
+  out->set_worker_queue_depth(static_cast<std::uint32_t>(g.worker_queue_depth));
+  out->set_worker_threads(static_cast<std::uint32_t>(g.worker_threads));
+  std::uint64_t memory = 0;
+  for (const auto& s : g.sessions) {
+    auto* ss = out->add_session_stats();
+    ss->set_session_id(s.id);
+    ss->set_frames_fused(s.frames_fused);
+    ss->set_memory_bytes(s.memory_bytes);
+    ss->set_queue_depth(static_cast<std::uint32_t>(std::max(0, s.queue_depth)));
+    memory += s.memory_bytes;
+  }
+  out->set_memory_bytes(memory);
+  out->set_uptime_s(uptimeS());
+  out->set_version(std::string(versionString()));
+  return okStatus();
+}
+
+std::string ServiceCore::renderPrometheus() { return metrics_.renderPrometheus(liveGauges(), uptimeS()); }
+
+}  // namespace semmap::server

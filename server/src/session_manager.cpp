@@ -1,0 +1,152 @@
+#include "semmap/server/session_manager.h"
+
+#include <cmath>
+#include <random>
+
+#include <spdlog/spdlog.h>
+
+namespace semmap::server {
+namespace {
+
+std::int64_t steadyNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+double unixNowS() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+Session::Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
+                 std::shared_ptr<WorkerPool::Lane> lane, bool imported)
+    : id_(std::move(id)),
+      model_(std::move(model)),
+      map_(std::move(map)),
+      lane_(std::move(lane)),
+      imported_(imported),
+      created_unix_s_(unixNowS()),
+      last_used_ns_(steadyNowNs()) {
+  memory_bytes.store(map_.memoryUsageBytes());
+  voxels.store(map_.counts().occupied_voxels);
+}
+
+void Session::touch() { last_used_ns_.store(steadyNowNs()); }
+
+double Session::idleSeconds() const { return static_cast<double>(steadyNowNs() - last_used_ns_.load()) * 1e-9; }
+
+Status SessionManager::Options::validate() const {
+  if (max_sessions < 1) return invalidArgumentError("max_sessions " + std::to_string(max_sessions) + " must be >= 1");
+  if (!std::isfinite(idle_timeout_s) || idle_timeout_s < 0) {
+    return invalidArgumentError("idle_timeout_s " + std::to_string(idle_timeout_s) + " must be >= 0");
+  }
+  return okStatus();
+}
+
+Status SessionManager::validateId(const std::string& id) {
+  if (id.empty() || id.size() > 64) {
+    return invalidArgumentError("session_id '" + id + "' must have 1..64 characters");
+  }
+  for (char c : id) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+                    c == '_' || c == '-';
+    if (!ok) return invalidArgumentError("session_id '" + id + "' may only contain A-Z a-z 0-9 . _ -");
+  }
+  return okStatus();
+}
+
+std::string SessionManager::newIdLocked() {
+  // A serial keeps ids readable in logs; the random suffix keeps a client
+  // from guessing another client's session by counting.
+  static thread_local std::mt19937_64 rng{std::random_device{}()};
+  for (;;) {
+    char suffix[9];
+    std::snprintf(suffix, sizeof(suffix), "%08x", static_cast<unsigned>(rng() & 0xffffffffu));
+    // Built with append: GCC 12 reports a false -Wrestrict on the
+    // equivalent chain of operator+.
+    std::string id = "s";
+    id.append(std::to_string(next_serial_++));
+    id.push_back('-');
+    id.append(suffix);
+    if (sessions_.count(id) == 0) return id;
+  }
+}
+
+Result<std::shared_ptr<Session>> SessionManager::create(const std::string& requested_id,
+                                                        std::shared_ptr<const Model> model, SemanticMap map,
+                                                        bool imported) {
+  if (!requested_id.empty()) SEMMAP_RETURN_IF_ERROR(validateId(requested_id));
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!requested_id.empty() && sessions_.count(requested_id) != 0) {
+    return alreadyExistsError("session '" + requested_id + "' already exists");
+  }
+  if (static_cast<int>(sessions_.size()) >= options_.max_sessions) {
+    return resourceExhaustedError("session limit reached: " + std::to_string(sessions_.size()) +
+                                  " sessions open (max-sessions " + std::to_string(options_.max_sessions) +
+                                  "); close one first");
+  }
+  const std::string id = requested_id.empty() ? newIdLocked() : requested_id;
+  auto session = std::make_shared<Session>(id, std::move(model), std::move(map), pool_.createLane("session " + id, 1),
+                                           imported);
+  sessions_[id] = session;
+  return session;
+}
+
+Result<std::shared_ptr<Session>> SessionManager::get(const std::string& id) {
+  if (id.empty()) return invalidArgumentError("session_id: missing");
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = sessions_.find(id);
+  if (it == sessions_.end()) return notFoundError("session '" + id + "' does not exist");
+  it->second->touch();
+  return it->second;
+}
+
+std::vector<std::shared_ptr<Session>> SessionManager::list() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<std::shared_ptr<Session>> out;
+  out.reserve(sessions_.size());
+  for (const auto& [id, s] : sessions_) out.push_back(s);
+  return out;
+}
+
+Result<std::shared_ptr<Session>> SessionManager::close(const std::string& id) {
+  if (id.empty()) return invalidArgumentError("session_id: missing");
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = sessions_.find(id);
+  if (it == sessions_.end()) return notFoundError("session '" + id + "' does not exist");
+  std::shared_ptr<Session> s = std::move(it->second);
+  sessions_.erase(it);
+  s->markClosed();
+  return s;
+}
+
+std::vector<std::string> SessionManager::expireIdle() {
+  std::vector<std::string> expired;
+  if (options_.idle_timeout_s <= 0) return expired;
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (auto it = sessions_.begin(); it != sessions_.end();) {
+    Session& s = *it->second;
+    if (s.active_streams.load() == 0 && s.queue_depth.load() == 0 && s.idleSeconds() > options_.idle_timeout_s) {
+      s.markClosed();
+      expired.push_back(it->first);
+      it = sessions_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  return expired;
+}
+
+void SessionManager::closeAll() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (auto& [id, s] : sessions_) s->markClosed();
+  sessions_.clear();
+}
+
+int SessionManager::size() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return static_cast<int>(sessions_.size());
+}
+
+}  // namespace semmap::server
