@@ -1,0 +1,194 @@
+// Model files: exact round trips and clean errors for every kind of damage.
+// Meant to run under AddressSanitizer/UBSan as well (SEMMAP_SANITIZE=ON).
+#include <cstring>
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "forest_test_util.h"
+#include "semmap/forest/forest_io.h"
+#include "semmap/forest/forest_labeller.h"
+#include "testing/test_util.h"
+
+namespace semmap {
+namespace {
+
+using testing::smallTrainOptions;
+using testing::toyClasses;
+using testing::toyFrame;
+
+constexpr std::size_t kHeaderBytes = 20;  // magic, version, payload size
+
+const RandomForest& smallForest() {
+  static const RandomForest forest = [] {
+    TrainOptions o = smallTrainOptions();
+    o.trees.max_depth = 4;
+    o.trees.candidates_per_family = 12;
+    o.trees.thresholds_per_feature = 4;
+    std::vector<RgbdFrame> frames;
+    for (int i = 0; i < 4; ++i) frames.push_back(toyFrame(24, 18, 40 + static_cast<std::uint64_t>(i)));
+    return trainForest(trainingDataFromFrames(frames, toyClasses(3)), o).value();
+  }();
+  return forest;
+}
+
+std::uint64_t fnv1a64(const std::uint8_t* p, std::size_t n) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= p[i];
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+/// Rewrites the checksum so damage inside the payload reaches the decoder.
+void fixChecksum(std::vector<std::uint8_t>& bytes) {
+  if (bytes.size() < kHeaderBytes + 8) return;
+  const std::uint64_t h = fnv1a64(bytes.data() + kHeaderBytes, bytes.size() - kHeaderBytes - 8);
+  std::memcpy(bytes.data() + bytes.size() - 8, &h, 8);
+}
+
+bool isCleanError(const Status& s) {
+  return s.code() == StatusCode::kDataLoss || s.code() == StatusCode::kInvalidArgument;
+}
+
+TEST(ForestIoTest, RoundTripIsExactAndLabelsBitIdentically) {
+  const RandomForest& forest = smallForest();
+  const std::vector<std::uint8_t> bytes = serializeForest(forest);
+  auto back = deserializeForest(bytes);
+  ASSERT_OK(back.status());
+  EXPECT_TRUE(*back == forest);
+  testing::TempDir dir;
+  ASSERT_OK(saveForest(forest, dir.file("m.forest")));
+  auto loaded = loadForest(dir.file("m.forest"));
+  ASSERT_OK(loaded.status());
+  EXPECT_TRUE(**loaded == forest);
+  const RgbdFrame frame = toyFrame(24, 18, 77);
+  auto a = ForestLabeller(std::make_shared<const RandomForest>(forest)).label(frame);
+  auto b = ForestLabeller(*loaded).label(frame);
+  ASSERT_OK(a.status());
+  ASSERT_OK(b.status());
+  ASSERT_EQ(a->probabilities.size(), b->probabilities.size());
+  EXPECT_EQ(std::memcmp(a->probabilities.data(), b->probabilities.data(), a->probabilities.size() * sizeof(float)), 0);
+}
+
+TEST(ForestIoTest, EveryTruncationIsACleanError) {
+  const std::vector<std::uint8_t> bytes = serializeForest(smallForest());
+  for (std::size_t len = 0; len < bytes.size(); ++len) {
+    const std::vector<std::uint8_t> cut(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(len));
+    const Status s = deserializeForest(cut).status();
+    ASSERT_TRUE(isCleanError(s)) << "length " << len << ": " << s;
+  }
+}
+
+TEST(ForestIoTest, EveryHeaderByteFlippedIsACleanError) {
+  const std::vector<std::uint8_t> bytes = serializeForest(smallForest());
+  for (std::size_t i = 0; i < kHeaderBytes; ++i) {
+    for (std::uint8_t mask : {std::uint8_t{0x01}, std::uint8_t{0x80}, std::uint8_t{0xFF}}) {
+      std::vector<std::uint8_t> bad = bytes;
+      bad[i] ^= mask;
+      const Status s = deserializeForest(bad).status();
+      ASSERT_TRUE(isCleanError(s)) << "byte " << i << " mask " << int{mask} << ": " << s;
+    }
+  }
+}
+
+TEST(ForestIoTest, WrongVersionSaysSo) {
+  std::vector<std::uint8_t> bytes = serializeForest(smallForest());
+  bytes[8] = 99;
+  const Status s = deserializeForest(bytes, "m.forest").status();
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("version 99"), std::string::npos) << s;
+}
+
+TEST(ForestIoTest, CorruptedPayloadFailsTheChecksum) {
+  std::vector<std::uint8_t> bytes = serializeForest(smallForest());
+  bytes[bytes.size() / 2] ^= 0x10;
+  const Status s = deserializeForest(bytes).status();
+  EXPECT_EQ(s.code(), StatusCode::kDataLoss);
+  EXPECT_NE(s.message().find("checksum"), std::string::npos) << s;
+}
+
+// 10 000 seeded mutations (byte changes, insertions, deletions), half of
+// them with a recomputed checksum so the payload decoder sees them. Every
+// result is a clean error or a forest that passes validation and labels an
+// image without crashing.
+TEST(ForestIoTest, RandomMutationsNeverCrash) {
+  const std::vector<std::uint8_t> bytes = serializeForest(smallForest());
+  const RgbdFrame frame = toyFrame(24, 18, 5);
+  auto image = FeatureImage::create(frame);
+  ASSERT_OK(image.status());
+  std::mt19937_64 rng(20261213);
+  int accepted = 0;
+  for (int trial = 0; trial < 10000; ++trial) {
+    std::vector<std::uint8_t> m = bytes;
+    const int edits = 1 + static_cast<int>(rng() % 6);
+    for (int e = 0; e < edits && !m.empty(); ++e) {
+      const std::size_t pos = rng() % m.size();
+      switch (rng() % 4) {
+        case 0: m[pos] = static_cast<std::uint8_t>(rng()); break;
+        case 1: m[pos] ^= static_cast<std::uint8_t>(1u << (rng() % 8)); break;
+        case 2: m.insert(m.begin() + static_cast<std::ptrdiff_t>(pos), static_cast<std::uint8_t>(rng())); break;
+        default: m.erase(m.begin() + static_cast<std::ptrdiff_t>(pos)); break;
+      }
+    }
+    if (trial % 2 == 0) {
+      // Keep the header's payload size consistent too, so decoding starts.
+      if (m.size() >= kHeaderBytes + 8) {
+        const std::uint64_t payload = m.size() - kHeaderBytes - 8;
+        std::memcpy(m.data() + 12, &payload, 8);
+        std::memcpy(m.data(), "SMFOREST", 8);
+        const std::uint32_t v = kForestFormatVersion;
+        std::memcpy(m.data() + 8, &v, 4);
+      }
+      fixChecksum(m);
+    }
+    auto r = deserializeForest(m);
+    if (r.isOk()) {
+      ++accepted;
+      auto forest = std::make_shared<const RandomForest>(std::move(r).value());
+      LabellerOptions one;
+      one.threads = 1;
+      const SoftLabelling out = ForestLabeller(forest, one).label(*image);
+      EXPECT_EQ(out.width, 24);
+    } else {
+      ASSERT_TRUE(isCleanError(r.status())) << "trial " << trial << ": " << r.status();
+    }
+  }
+  // Mutations of thresholds or offsets can yield another valid forest; most
+  // must still be rejected.
+  EXPECT_LT(accepted, 5000);
+}
+
+TEST(ForestIoTest, HostileCountsAreRejectedWithoutAllocating) {
+  std::vector<std::uint8_t> bytes = serializeForest(smallForest());
+  // The first tree's node count sits right after the tree count; find the
+  // tree count (u32 2) after the fixed-size parameter block by re-encoding
+  // a forest with a huge claim is not possible, so patch every u32 that
+  // equals the first tree's node count.
+  const std::uint32_t nodes = static_cast<std::uint32_t>(smallForest().tree(0).numNodes());
+  int patched = 0;
+  for (std::size_t i = kHeaderBytes; i + 8 <= bytes.size() - 8; ++i) {
+    std::uint32_t a, b;
+    std::memcpy(&a, bytes.data() + i, 4);
+    std::memcpy(&b, bytes.data() + i + 4, 4);
+    if (a == nodes && b == static_cast<std::uint32_t>(smallForest().tree(0).numLeaves(3))) {
+      std::vector<std::uint8_t> bad = bytes;
+      const std::uint32_t huge = 0xFFFFFFF0u;
+      std::memcpy(bad.data() + i, &huge, 4);
+      fixChecksum(bad);
+      const Status s = deserializeForest(bad).status();
+      EXPECT_TRUE(isCleanError(s)) << s;
+      ++patched;
+    }
+  }
+  EXPECT_GE(patched, 1);
+}
+
+TEST(ForestIoTest, MissingFileIsNotFound) {
+  EXPECT_STATUS_CODE(loadForest("/nonexistent/dir/model.forest").status(), StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace semmap
