@@ -35,6 +35,16 @@ inline double normalFromHashes(std::uint64_t h1, std::uint64_t h2) {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
 }
 
+/// Approximately standard normal from one hash: the sum of four 16-bit
+/// uniforms (Irwin–Hall), rescaled to unit variance; tails end at ±3.46.
+/// Four times cheaper than Box–Muller, used for colour noise.
+inline double approxNormalFromHash(std::uint64_t h) {
+  const double sum = static_cast<double>((h & 0xFFFF) + ((h >> 16) & 0xFFFF) + ((h >> 32) & 0xFFFF) +
+                                         (h >> 48));
+  // Each term is uniform on [0, 65535]: mean 4·32767.5, variance 4·65536²/12.
+  return (sum - 131070.0) * (1.7320508075688772 / 65536.0);
+}
+
 /// Sequential generator (SplitMix64) for scene drawing.
 class Rng {
  public:

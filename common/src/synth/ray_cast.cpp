@@ -157,6 +157,53 @@ bool firstEntryDifference(const Span& a, const Span& b, double t_min, double t_m
   return false;
 }
 
+// Slab test with a precomputed inverse direction: the entry t into the box
+// and the axis/sign of the entered face; false when the entry is not inside
+// (t_min, t_max). Camera rays never start inside objects or the table.
+bool fastBoxEntry(const Vector3d& o, const Vector3d& inv_d, const Vector3d& lo, const Vector3d& hi,
+                  double t_min, double t_max, double& t, Vector3d* n) {
+  double t0 = -kInf, t1 = kInf;
+  int axis = 0;
+  double sign = -1.0;
+  for (int a = 0; a < 3; ++a) {
+    double ta = (lo[a] - o[a]) * inv_d[a];
+    double tb = (hi[a] - o[a]) * inv_d[a];
+    double sa = -1.0;
+    if (ta > tb) {
+      std::swap(ta, tb);
+      sa = 1.0;
+    }
+    // NaN (0·inf, ray in the face plane) compares false and leaves the bounds.
+    if (ta > t0) {
+      t0 = ta;
+      axis = a;
+      sign = sa;
+    }
+    if (tb < t1) t1 = tb;
+  }
+  if (!(t0 <= t1) || t0 <= t_min || t0 >= t_max) return false;
+  t = t0;
+  if (n) {
+    *n = Vector3d::Zero();
+    (*n)[axis] = sign;
+  }
+  return true;
+}
+
+// Whether the ray overlaps the box anywhere in (t_min, t_max).
+bool overlapsBox(const Vector3d& o, const Vector3d& inv_d, const Vector3d& lo, const Vector3d& hi,
+                 double t_min, double t_max) {
+  double t0 = t_min, t1 = t_max;
+  for (int a = 0; a < 3; ++a) {
+    double ta = (lo[a] - o[a]) * inv_d[a];
+    double tb = (hi[a] - o[a]) * inv_d[a];
+    if (ta > tb) std::swap(ta, tb);
+    if (ta > t0) t0 = ta;
+    if (tb < t1) t1 = tb;
+  }
+  return t0 <= t1;
+}
+
 double torusSdf(const Vector3d& q, double major, double minor) {
   const double k = std::hypot(q.x(), q.z()) - major;
   return std::hypot(k, q.y()) - minor;
@@ -272,28 +319,10 @@ RayCaster::RayCaster(const Scene& scene) : scene_(scene) {
     p.object = &object;
     p.R_W_O = Eigen::AngleAxisd(object.yaw_rad, Vector3d::UnitZ()).toRotationMatrix();
     p.R_O_W = p.R_W_O.transpose();
-    const ObjectShape& s = object.shape;
-    switch (s.kind) {
-      case ShapeKind::kMug:
-        p.lo_O = Vector3d(-s.radius_m, -s.radius_m, 0.0);
-        p.hi_O = Vector3d(s.radius_m + 2.0 * s.handle_major_m - 0.5 * s.wall_m + s.handle_minor_m,
-                          s.radius_m, s.height_m);
-        break;
-      case ShapeKind::kBox:
-        p.lo_O = Vector3d(-0.5 * s.box_size_m.x(), -0.5 * s.box_size_m.y(), 0.0);
-        p.hi_O = Vector3d(0.5 * s.box_size_m.x(), 0.5 * s.box_size_m.y(), s.box_size_m.z());
-        break;
-      default: {
-        const double r = s.footprintRadius();
-        p.lo_O = Vector3d(-r, -r, 0.0);
-        p.hi_O = Vector3d(r, r, s.topZ());
-        break;
-      }
-    }
-    // Slack so the culling box never clips a surface by rounding.
-    p.lo_O.array() -= 1e-6;
-    p.hi_O.array() += 1e-6;
-    cluster.extend(objectBoxW(object));
+    const Eigen::AlignedBox3d box_W = objectBoxW(object);
+    p.lo_W = box_W.min().array() - 1e-6;
+    p.hi_W = box_W.max().array() + 1e-6;
+    cluster.extend(box_W);
     objects_.push_back(p);
   }
   cluster_lo_W_ = cluster.min().array() - 1e-6;
@@ -302,31 +331,40 @@ RayCaster::RayCaster(const Scene& scene) : scene_(scene) {
 
 bool RayCaster::cast(const Vector3d& o_W, const Vector3d& d_W, double t_min,
                      SurfaceHit& hit) const {
+  const Vector3d inv_d = d_W.cwiseInverse();
   const Room& room = scene_.room;
-  const Span room_span = boxSpan(
-      o_W, d_W, Vector3d(-room.half_extent_m.x(), -room.half_extent_m.y(), 0.0),
-      Vector3d(room.half_extent_m.x(), room.half_extent_m.y(), room.height_m));
-  bool found = false;
+  const Vector3d room_lo(-room.half_extent_m.x(), -room.half_extent_m.y(), 0.0);
+  const Vector3d room_hi(room.half_extent_m.x(), room.half_extent_m.y(), room.height_m);
+  // From inside the room the ray leaves through the nearest exit plane.
   double best = kInf;
-  if (!room_span.empty() && room_span.t1 > t_min) {
-    best = room_span.t1;
+  int exit_axis = -1;
+  for (int a = 0; a < 3; ++a) {
+    if (d_W[a] == 0.0) continue;
+    const double t = ((d_W[a] > 0.0 ? room_hi[a] : room_lo[a]) - o_W[a]) * inv_d[a];
+    if (t < best) {
+      best = t;
+      exit_axis = a;
+    }
+  }
+  bool found = false;
+  if (exit_axis >= 0 && best > t_min && best < kInf) {
     found = true;
     hit.t = best;
-    hit.normal_W = -room_span.n1;  // inner side faces the camera
+    hit.normal_W = Vector3d::Zero();
+    hit.normal_W[exit_axis] = d_W[exit_axis] > 0.0 ? -1.0 : 1.0;  // inner side
     hit.p_texture = o_W + best * d_W;
-    hit.material = room_span.n1.z() > 0.5    ? &room.ceiling
-                   : room_span.n1.z() < -0.5 ? &room.floor
-                                             : &room.walls;
+    hit.material = exit_axis != 2 ? &room.walls : (d_W.z() > 0.0 ? &room.ceiling : &room.floor);
     hit.class_id = kBackgroundClass;
     hit.instance_id = 0;
+  } else {
+    best = kInf;
   }
-  const Span cluster = boxSpan(o_W, d_W, cluster_lo_W_, cluster_hi_W_);
-  if (cluster.empty() || cluster.t1 <= t_min || cluster.t0 >= best) return found;
+  if (!overlapsBox(o_W, inv_d, cluster_lo_W_, cluster_hi_W_, t_min, best)) return found;
 
   double t;
   Vector3d n;
   for (const auto& box : table_boxes_W_) {
-    if (firstEntry(boxSpan(o_W, d_W, box.first, box.second), t_min, best, t, n)) {
+    if (fastBoxEntry(o_W, inv_d, box.first, box.second, t_min, best, t, &n)) {
       best = t;
       found = true;
       hit.t = t;
@@ -338,10 +376,9 @@ bool RayCaster::cast(const Vector3d& o_W, const Vector3d& d_W, double t_min,
     }
   }
   for (const PreparedObject& p : objects_) {
+    if (!overlapsBox(o_W, inv_d, p.lo_W, p.hi_W, t_min, best)) continue;
     const Vector3d o_O = p.R_O_W * (o_W - p.object->position_W);
     const Vector3d d_O = p.R_O_W * d_W;
-    const Span bound = boxSpan(o_O, d_O, p.lo_O, p.hi_O);
-    if (bound.empty() || bound.t1 <= t_min || bound.t0 >= best) continue;
     if (hitShape(p.object->shape, o_O, d_O, t_min, best, t, n)) {
       best = t;
       found = true;

@@ -38,7 +38,7 @@ class RayCaster {
     const SceneObject* object;
     Eigen::Matrix3d R_O_W;  ///< world → object rotation
     Eigen::Matrix3d R_W_O;
-    Eigen::Vector3d lo_O, hi_O;  ///< object-frame bounding box
+    Eigen::Vector3d lo_W, hi_W;  ///< world bounding box (ray culling)
   };
   const Scene& scene_;
   std::vector<PreparedObject> objects_;

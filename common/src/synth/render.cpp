@@ -27,7 +27,15 @@ enum Stream : std::uint64_t {
   kDepthNoiseB,
   kEdgeDropout,
   kDarkDropout,
-  kColorNoise0,  // + 2·channel, + 2·channel + 1
+  kColorNoise0,  // + channel
+};
+
+enum PixelFlag : std::uint8_t { kGrazing = 1, kDark = 2 };
+
+struct Scratch {
+  std::vector<float> exact_depth;
+  std::vector<std::array<float, 3>> shaded;
+  std::vector<std::uint8_t> flags;
 };
 
 double valueNoise(const Vector3d& p, std::uint32_t seed) {
@@ -191,9 +199,16 @@ Result<RgbdFrame> renderFrame(const Scene& scene, const PinholeCamera& camera,
 
   const internal::RayCaster caster(scene);
   const std::size_t n_px = static_cast<std::size_t>(width) * height;
-  // Pass 1 buffers (exact geometry); pass 2 needs neighbours' exact depth.
-  std::vector<float> exact_depth(n_px, 0.0f), cos_incidence(n_px, 0.0f), luminance(n_px, 0.0f);
-  std::vector<std::array<float, 3>> shaded(n_px);
+  // Pass 1 results that pass 2 needs (neighbours' exact depth for edges).
+  // Reused across calls on the same thread: fresh 5 MB buffers per frame
+  // cost more in page faults than the noise itself.
+  // (Workers see their own thread_local instances, so they must use this
+  // reference to the caller's.)
+  thread_local Scratch caller_scratch;
+  Scratch& scratch = caller_scratch;
+  scratch.exact_depth.assign(n_px, 0.0f);
+  scratch.shaded.resize(n_px);
+  scratch.flags.assign(n_px, 0);
 
   RgbdFrame frame;
   frame.camera = camera;
@@ -206,6 +221,7 @@ Result<RgbdFrame> renderFrame(const Scene& scene, const PinholeCamera& camera,
   const Vector3d o_W = T_W_C.translation();
   const Vector3d light_W = Vector3d(0.3, 0.2, 1.0).normalized();
   const int threads = resolveThreadCount(options.num_threads);
+  const double cos_max_incidence = std::cos(noise.max_incidence_deg * std::numbers::pi / 180.0);
 
   parallelFor(0, static_cast<std::size_t>(height), threads, [&](std::size_t row, int) {
     const int v = static_cast<int>(row);
@@ -219,68 +235,72 @@ Result<RgbdFrame> renderFrame(const Scene& scene, const PinholeCamera& camera,
       if (!caster.cast(o_W, d_W, 1e-9, hit)) {
         labels[u] = kIgnoreLabel;
         instances[u] = 0;
-        shaded[i] = {0.0f, 0.0f, 0.0f};
+        scratch.shaded[i] = {0.0f, 0.0f, 0.0f};
         continue;
       }
       Vector3d n = hit.normal_W;
       if (n.dot(d_W) > 0.0) n = -n;
-      exact_depth[i] = static_cast<float>(hit.t);
-      cos_incidence[i] = static_cast<float>(-n.dot(d_W) / d_W.norm());
+      scratch.exact_depth[i] = static_cast<float>(hit.t);
       const std::array<float, 3> albedo = albedoAt(*hit.material, hit.p_texture);
-      luminance[i] = 0.2126f * albedo[0] + 0.7152f * albedo[1] + 0.0722f * albedo[2];
+      std::uint8_t flags = 0;
+      if (-n.dot(d_W) < cos_max_incidence * d_W.norm()) flags |= kGrazing;
+      if (0.2126f * albedo[0] + 0.7152f * albedo[1] + 0.0722f * albedo[2] < noise.dark_albedo) {
+        flags |= kDark;
+      }
+      scratch.flags[i] = flags;
       const double shade = kAmbient + kDiffuse * std::max(0.0, n.dot(light_W));
-      for (int c = 0; c < 3; ++c) shaded[i][c] = static_cast<float>(albedo[c] * shade * 255.0);
+      for (int c = 0; c < 3; ++c) {
+        scratch.shaded[i][c] = static_cast<float>(albedo[c] * shade * 255.0);
+      }
       labels[u] = hit.class_id;
       instances[u] = hit.instance_id;
     }
   }, 4);
 
-  const double cos_max_incidence = std::cos(noise.max_incidence_deg * std::numbers::pi / 180.0);
   parallelFor(0, static_cast<std::size_t>(height), threads, [&](std::size_t row, int) {
     const int v = static_cast<int>(row);
     auto* depth = frame.depth_m.ptr<float>(v);
     auto* color = frame.color.ptr<std::uint8_t>(v);
     auto* labels = frame.labels.ptr<std::uint16_t>(v);
     auto* instances = frame.instances.ptr<std::uint16_t>(v);
+    const float* exact_row = scratch.exact_depth.data() + static_cast<std::size_t>(v) * width;
     for (int u = 0; u < width; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * width + u;
+      // One hash per pixel; each effect draws from its own stream of it.
+      const std::uint64_t pixel_hash = internal::hashCombine(noise_seed, i);
+      const auto draw = [pixel_hash](std::uint64_t stream) {
+        return internal::splitMix64(pixel_hash + stream * 0x9E3779B97F4A7C15ull);
+      };
       for (int c = 0; c < 3; ++c) {
-        double value = shaded[i][c];
+        double value = scratch.shaded[i][c];
         if (noise.color_noise_sigma > 0.0) {
-          value += noise.color_noise_sigma *
-                   normalFromHashes(hash3(noise_seed, i, kColorNoise0 + 2 * c),
-                                    hash3(noise_seed, i, kColorNoise0 + 2 * c + 1));
+          value += noise.color_noise_sigma * internal::approxNormalFromHash(draw(kColorNoise0 + c));
         }
-        color[3 * u + c] = static_cast<std::uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+        color[3 * u + c] = static_cast<std::uint8_t>(std::clamp(value, 0.0, 255.0) + 0.5);
       }
-      const double z_exact = exact_depth[i];
+      const double z_exact = exact_row[u];
       if (z_exact <= 0.0) {
         depth[u] = kInvalidDepth;
         continue;
       }
       double z = z_exact;
       if (noise.depth_noise) {
-        z += noise.depthSigmaM(z_exact) * normalFromHashes(hash3(noise_seed, i, kDepthNoiseA),
-                                                           hash3(noise_seed, i, kDepthNoiseB));
+        z += noise.depthSigmaM(z_exact) * normalFromHashes(draw(kDepthNoiseA), draw(kDepthNoiseB));
       }
       z = quantise(z, noise);
       bool valid = z >= noise.min_range_m && z <= noise.max_range_m;
       if (valid && noise.edge_dropout) {
-        const double jump = noise.edge_jump_fraction * z_exact;
-        bool behind_edge = false;
-        const int du[4] = {-1, 1, 0, 0}, dv[4] = {0, 0, -1, 1};
-        for (int k = 0; k < 4 && !behind_edge; ++k) {
-          const int uu = u + du[k], vv = v + dv[k];
-          if (uu < 0 || vv < 0 || uu >= width || vv >= height) continue;
-          const float zn = exact_depth[static_cast<std::size_t>(vv) * width + uu];
-          behind_edge = zn > 0.0f && zn < z_exact - jump;
-        }
-        valid = !behind_edge ||
-                unitFromHash(hash3(noise_seed, i, kEdgeDropout)) >= noise.edge_dropout_prob;
+        const double limit = z_exact - noise.edge_jump_fraction * z_exact;
+        const auto closer = [&](float zn) { return zn > 0.0f && zn < limit; };
+        const bool behind_edge = (u > 0 && closer(exact_row[u - 1])) ||
+                                 (u + 1 < width && closer(exact_row[u + 1])) ||
+                                 (v > 0 && closer(exact_row[u - width])) ||
+                                 (v + 1 < height && closer(exact_row[u + width]));
+        valid = !behind_edge || unitFromHash(draw(kEdgeDropout)) >= noise.edge_dropout_prob;
       }
-      if (valid && noise.grazing_dropout) valid = cos_incidence[i] >= cos_max_incidence;
-      if (valid && noise.dark_dropout && luminance[i] < noise.dark_albedo) {
-        valid = unitFromHash(hash3(noise_seed, i, kDarkDropout)) >= noise.dark_dropout_prob;
+      if (valid && noise.grazing_dropout) valid = !(scratch.flags[i] & kGrazing);
+      if (valid && noise.dark_dropout && (scratch.flags[i] & kDark)) {
+        valid = unitFromHash(draw(kDarkDropout)) >= noise.dark_dropout_prob;
       }
       depth[u] = valid ? static_cast<float>(z) : kInvalidDepth;
       if (!valid && noise.invalid_labels == InvalidDepthLabels::kIgnore) {

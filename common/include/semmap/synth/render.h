@@ -48,7 +48,8 @@ enum class InvalidDepthLabels : std::uint8_t {
 ///    max_incidence_deg;
 ///  - dark surfaces: albedo luminance below dark_albedo drops out with
 ///    probability dark_dropout_prob (IR absorbed).
-/// Colour gets N(0, color_noise_sigma) per channel, in 8-bit levels.
+/// Colour gets zero-mean noise of std color_noise_sigma per channel, in 8-bit
+/// levels (Irwin–Hall approximation of a Gaussian, cut at ±3.5σ).
 /// All random draws are hashes of (seed, pixel, effect), so a frame is
 /// identical for any thread count.
 struct SensorNoise {
@@ -112,7 +113,8 @@ struct RenderOptions {
 /// no surface was hit, and per `noise.invalid_labels` where depth is
 /// invalid), instances (0 = background or none), camera and T_W_C; name and
 /// timestamp are left for the caller. `noise_seed` drives all random
-/// effects. Thread safe (no shared mutable state).
+/// effects. Thread safe; each calling thread keeps a scratch buffer of
+/// 17 bytes per pixel between calls (no allocation per frame).
 /// kInvalidArgument for invalid options, scene or a non-finite pose.
 Result<RgbdFrame> renderFrame(const Scene& scene, const PinholeCamera& camera,
                               const Eigen::Isometry3d& T_W_C, const SensorNoise& noise,
