@@ -49,8 +49,8 @@ class KeyTable {
 
   /// Value slot for `key`; `inserted` says whether it was new (then the slot
   /// holds `value_if_new`).
-  std::uint32_t findOrInsert(std::uint64_t key, std::uint32_t value_if_new, bool& inserted) {
-    if ((size_ + 1) * 2 > capacity()) grow();
+  [[gnu::always_inline]] inline std::uint32_t findOrInsert(std::uint64_t key, std::uint32_t value_if_new, bool& inserted) {
+    if ((size_ + 1) * 2 > capacity()) [[unlikely]] grow();
     std::size_t i = slot(key);
     const std::size_t mask = capacity() - 1;
     for (;;) {

@@ -118,17 +118,20 @@ std::vector<float> SemanticMap::distribution(const SemanticOcTreeNode& node) con
   return p;
 }
 
-std::size_t SemanticMap::memoryUsageBytes() const {
+std::size_t SemanticMap::treeMemoryBytes() const {
   // glibc chunks: 48 B node → 64 B, 64 B children array → 80 B.
   constexpr std::size_t kNodeChunk = 64;
   constexpr std::size_t kChildrenChunk = 80;
-  return sizeof(SemanticMap) + sizeof(SemanticOcTree) + tree_->size() * kNodeChunk +
-         counts_.inner_nodes * kChildrenChunk + scratch_->memoryBytes();
+  return sizeof(SemanticOcTree) + tree_->size() * kNodeChunk + counts_.inner_nodes * kChildrenChunk;
+}
+
+std::size_t SemanticMap::memoryUsageBytes() const {
+  return sizeof(SemanticMap) + treeMemoryBytes() + scratch_->memoryBytes();
 }
 
 double SemanticMap::bytesPerOccupiedVoxel() const {
   if (counts_.occupied_voxels == 0) return 0.0;
-  return static_cast<double>(memoryUsageBytes()) / static_cast<double>(counts_.occupied_voxels);
+  return static_cast<double>(treeMemoryBytes()) / static_cast<double>(counts_.occupied_voxels);
 }
 
 namespace {
@@ -345,6 +348,17 @@ class FrameUpdater {
   unsigned cell_depth_ = kTreeDepth;
 };
 
+/// OctoMap's coordToKey (floor(coordinate / resolution) + 2^15, in double)
+/// without a libm call; false outside the addressable 2^16 voxels.
+inline bool toKey(float coordinate, double inv_res, std::uint32_t& key) {
+  const double a = static_cast<double>(coordinate) * inv_res;
+  if (!(a > -32768.0 && a < 32768.0)) return false;
+  int i = static_cast<int>(a);
+  if (a < static_cast<double>(i)) --i;
+  key = static_cast<std::uint32_t>(i + 32768);
+  return true;
+}
+
 std::string pixelName(int u, int v) {
   char buffer[48];
   std::snprintf(buffer, sizeof(buffer), "(%d, %d)", u, v);
@@ -417,8 +431,7 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
 
   const Eigen::Matrix3f R = frame.T_W_C->rotation().cast<float>();
   const Eigen::Vector3f t = frame.T_W_C->translation().cast<float>();
-  const float inv_res = static_cast<float>(1.0 / options_.voxel_size_m);
-  constexpr int kKeyOffset = 32768;
+  const double inv_res_d = 1.0 / options_.voxel_size_m;
   const bool average = options_.observation_model == ObservationModel::kPerFrameAverage;
   const float min_p = options_.min_observation_probability;
 
@@ -428,6 +441,8 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   s.voxel_pixels.clear();
 
   const int stride = options_.pixel_stride;
+  std::uint64_t last_key = ~0ull;
+  std::uint32_t last_voxel = 0;
   for (int v = 0; v < height; v += stride) {
     const float* depth_row = frame.depth_m.ptr<float>(v);
     for (int u = 0; u < width; u += stride) {
@@ -455,23 +470,26 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
       const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
       const Eigen::Vector3f p_C(d * s.rays_xy[2 * pi], d * s.rays_xy[2 * pi + 1], d);
       const Eigen::Vector3f p_W = R * p_C + t;
-      const float fx = std::floor(p_W.x() * inv_res);
-      const float fy = std::floor(p_W.y() * inv_res);
-      const float fz = std::floor(p_W.z() * inv_res);
-      if (!(std::abs(fx) < kKeyOffset && std::abs(fy) < kKeyOffset && std::abs(fz) < kKeyOffset)) {
+      std::uint32_t kx = 0;
+      std::uint32_t ky = 0;
+      std::uint32_t kz = 0;
+      if (!toKey(p_W.x(), inv_res_d, kx) || !toKey(p_W.y(), inv_res_d, ky) || !toKey(p_W.z(), inv_res_d, kz)) {
         ++stats.points_outside_map;
         continue;
       }
-      const std::uint64_t key = packKey(static_cast<std::uint32_t>(static_cast<int>(fx) + kKeyOffset),
-                                        static_cast<std::uint32_t>(static_cast<int>(fy) + kKeyOffset),
-                                        static_cast<std::uint32_t>(static_cast<int>(fz) + kKeyOffset));
-      bool inserted = false;
-      const std::uint32_t voxel =
-          s.voxel_index.findOrInsert(key, static_cast<std::uint32_t>(s.voxel_keys.size()), inserted);
-      if (inserted) {
-        s.voxel_keys.push_back(key);
-        s.voxel_evidence.resize(s.voxel_evidence.size() + nc, 0.0f);
-        s.voxel_pixels.push_back(0);
+      const std::uint64_t key = packKey(kx, ky, kz);
+      // Neighbouring pixels mostly share a voxel: skip the hash for a repeat.
+      std::uint32_t voxel = last_voxel;
+      if (key != last_key) {
+        bool inserted = false;
+        voxel = s.voxel_index.findOrInsert(key, static_cast<std::uint32_t>(s.voxel_keys.size()), inserted);
+        if (inserted) {
+          s.voxel_keys.push_back(key);
+          s.voxel_evidence.resize(s.voxel_evidence.size() + nc, 0.0f);
+          s.voxel_pixels.push_back(0);
+        }
+        last_key = key;
+        last_voxel = voxel;
       }
       float* evidence = s.voxel_evidence.data() + static_cast<std::size_t>(voxel) * nc;
       const float inv_sum = 1.0f / sum;
@@ -523,13 +541,13 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
         std::uint64_t last = ~0ull;
         for (float r = start_m; r <= end_m; r += step_m) {
           const Eigen::Vector3f q = t + r * dir_W;
-          const float fx = std::floor(q.x() * inv_res);
-          const float fy = std::floor(q.y() * inv_res);
-          const float fz = std::floor(q.z() * inv_res);
-          if (!(std::abs(fx) < kKeyOffset && std::abs(fy) < kKeyOffset && std::abs(fz) < kKeyOffset)) break;
-          const std::uint32_t kx = static_cast<std::uint32_t>(static_cast<int>(fx) + kKeyOffset) >> level;
-          const std::uint32_t ky = static_cast<std::uint32_t>(static_cast<int>(fy) + kKeyOffset) >> level;
-          const std::uint32_t kz = static_cast<std::uint32_t>(static_cast<int>(fz) + kKeyOffset) >> level;
+          std::uint32_t kx = 0;
+          std::uint32_t ky = 0;
+          std::uint32_t kz = 0;
+          if (!toKey(q.x(), inv_res_d, kx) || !toKey(q.y(), inv_res_d, ky) || !toKey(q.z(), inv_res_d, kz)) break;
+          kx >>= level;
+          ky >>= level;
+          kz >>= level;
           const std::uint64_t cell = packKey(kx, ky, kz);
           if (cell == last) continue;
           last = cell;

@@ -99,10 +99,15 @@ class SemanticMap {
   std::vector<float> distribution(const SemanticOcTreeNode& node) const;
 
   MapCounts counts() const { return counts_; }
-  /// Estimated heap bytes of the tree, counting glibc's allocation overhead
-  /// (nodes of 48 B are 64 B chunks, children arrays of 64 B are 80 B).
+  /// Estimated heap bytes of the map: the tree plus the integration buffers
+  /// kept between frames (a few MB for 640×480 frames). O(1).
   std::size_t memoryUsageBytes() const;
-  /// memoryUsageBytes() / occupied voxels (0 for an empty map).
+  /// Estimated heap bytes of the tree alone, counting glibc's allocation
+  /// overhead (nodes of 48 B are 64 B chunks, children arrays 80 B). O(1).
+  std::size_t treeMemoryBytes() const;
+  /// treeMemoryBytes() / occupied voxels (0 for an empty map): inner nodes
+  /// and free leaves included, so this is what one more occupied voxel costs
+  /// on average.
   double bytesPerOccupiedVoxel() const;
 
   // --- persistence -------------------------------------------------------
