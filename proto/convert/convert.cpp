@@ -427,6 +427,35 @@ Status labellingToProto(int width, int height, int num_classes, std::span<const 
   return okStatus();
 }
 
+Status argmaxLabellingToProto(const cv::Mat& labels, const cv::Mat& confidence, int num_classes,
+                              v1::Labelling* out) {
+  static_assert(kNoPrediction == kIgnoreLabel, "one marker for 'no class' on both sides");
+  if (labels.type() != CV_16UC1 || confidence.type() != CV_32FC1 || labels.size() != confidence.size() ||
+      labels.empty() || num_classes <= 0) {
+    return invalidArgumentError("labelling: labels must be CV_16UC1 and confidence CV_32FC1 of one size");
+  }
+  out->Clear();
+  out->set_width(static_cast<std::uint32_t>(labels.cols));
+  out->set_height(static_cast<std::uint32_t>(labels.rows));
+  out->set_num_classes(static_cast<std::uint32_t>(num_classes));
+  out->set_form(v1::LABELLING_ARGMAX);
+  const std::size_t n = labels.total();
+  std::string argmax(n * sizeof(std::uint16_t), '\0');
+  std::string conf(n, '\0');
+  std::size_t i = 0;
+  for (int y = 0; y < labels.rows; ++y) {
+    const auto* l = labels.ptr<std::uint16_t>(y);
+    const auto* c = confidence.ptr<float>(y);
+    for (int x = 0; x < labels.cols; ++x, ++i) {
+      std::memcpy(argmax.data() + i * sizeof(std::uint16_t), &l[x], sizeof(std::uint16_t));
+      conf[i] = static_cast<char>(l[x] == kIgnoreLabel ? 0 : quantise(c[x]));
+    }
+  }
+  out->set_argmax(std::move(argmax));
+  out->set_confidence(std::move(conf));
+  return okStatus();
+}
+
 Result<DecodedLabelling> labellingFromProto(const v1::Labelling& l) {
   const std::uint64_t w = l.width();
   const std::uint64_t h = l.height();

@@ -113,6 +113,11 @@ Status labellingToProto(const ClassProbabilities& probabilities, v1::LabellingFo
 Status labellingToProto(int width, int height, int num_classes, std::span<const float> probabilities,
                         v1::LabellingForm form, std::size_t max_bytes, v1::Labelling* out);
 
+/// An ARGMAX labelling from a label image (CV_16UC1, kIgnoreLabel = none,
+/// which is also kNoPrediction) and its confidence (CV_32FC1 in [0,1]).
+Status argmaxLabellingToProto(const cv::Mat& labels, const cv::Mat& confidence, int num_classes,
+                              v1::Labelling* out);
+
 /// The client-side view of a Labelling: argmax as CV_16UC1 (kNoPrediction
 /// where none), confidence as CV_32FC1 in [0,1], and the probabilities when
 /// the form carried them (dequantised for QUANTISED).

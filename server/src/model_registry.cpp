@@ -81,10 +81,18 @@ ModelRegistry::ScanReport ModelRegistry::rescan() {
           if (old != current.end()) next[name] = old->second;
           continue;
         }
+        Result<FastLabeller> labeller = FastLabeller::create(*forest);
+        if (!labeller.isOk()) {
+          spdlog::warn("model {} skipped: {}", entry.path().string(), labeller.status().toString());
+          report.errors.push_back({file, labeller.status()});
+          if (old != current.end()) next[name] = old->second;
+          continue;
+        }
         auto model = std::make_shared<Model>();
         model->name = name;
         model->file = file;
         model->forest = std::move(forest).value();
+        model->labeller = std::make_shared<const FastLabeller>(std::move(labeller).value());
         {
           std::lock_guard<std::mutex> lock(mutex_);
           model->version = next_version_++;

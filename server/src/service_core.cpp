@@ -6,13 +6,19 @@
 #include <fstream>
 #include <sstream>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
 #include "convert/convert.h"
 #include "semmap/core/parallel.h"
 #include "semmap/core/timer.h"
 #include "semmap/core/version.h"
-#include "semmap/forest/forest_labeller.h"
+#include "semmap/forest/fast_labeller.h"
+#include "semmap/forest/feature_image.h"
+#include "semmap/map/map_export.h"
+#include "semmap/map/map_query.h"
+#include "semmap/map/map_view.h"
 
 namespace semmap::server {
 namespace {
@@ -75,6 +81,16 @@ ClassProbabilityImage toProbabilityImage(SoftLabelling&& soft, const RandomFores
   }
   image.prior = forest.prior();
   return image;
+}
+
+// The fast labeller with this call's fair share of threads and the
+// session's stride.
+Result<SoftLabelling> labelFrame(const Model& model, const RgbdFrame& frame, int threads, int stride) {
+  SEMMAP_ASSIGN_OR_RETURN(const FeatureImage image, FeatureImage::create(frame));
+  FastLabellerOptions options = model.labeller->options();
+  options.threads = threads;
+  options.stride = stride;
+  return model.labeller->label(image, options);
 }
 
 v1::FrameAck errorAck(std::uint64_t sequence, const Status& status) {
@@ -208,6 +224,7 @@ void ServiceCore::fillSessionInfo(Session& s, v1::SessionInfo* out) {
   out->set_created_unix_s(s.createdUnixS());
   out->set_active_streams(static_cast<std::uint32_t>(std::max(0, s.active_streams.load())));
   out->set_imported(s.imported());
+  out->set_label_stride(static_cast<std::uint32_t>(s.labelStride()));
 }
 
 Status ServiceCore::createSession(const v1::CreateSessionRequest& request, v1::SessionInfo* out) {
@@ -220,8 +237,12 @@ Status ServiceCore::createSession(const v1::CreateSessionRequest& request, v1::S
   SEMMAP_ASSIGN_OR_RETURN(SemanticMap map,
                           SemanticMap::create(map_options, classes,
                                               ModelInfo{model->name, "v" + std::to_string(model->version)}));
+  if (request.label_stride() > static_cast<std::uint32_t>(FastLabellerOptions::kMaxStride)) {
+    return invalidArgumentError("label_stride " + std::to_string(request.label_stride()) + " must be in 0..16");
+  }
+  const int stride = request.label_stride() == 0 ? 1 : static_cast<int>(request.label_stride());
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
-                          sessions_.create(request.session_id(), model, std::move(map), false));
+                          sessions_.create(request.session_id(), model, std::move(map), false, stride));
   metrics_.sessions_created.fetch_add(1);
   spdlog::info("[session {}] created with model {} v{}, voxel {} m", session->id(), model->name, model->version,
                map_options.voxel_size_m);
@@ -319,10 +340,7 @@ v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest&
   const double decode_ms = stage.elapsedMs();
 
   stage.reset();
-  LabellerOptions labeller_options;
-  labeller_options.threads = threads;
-  const ForestLabeller labeller(model->forest, labeller_options);
-  Result<SoftLabelling> soft = labeller.label(*frame);
+  Result<SoftLabelling> soft = labelFrame(*model, *frame, threads, session.labelStride());
   if (!soft.isOk()) return fail(soft.status());
   metrics_.frames_labelled.fetch_add(1);
   const double label_ms = stage.elapsedMs();
@@ -403,9 +421,7 @@ void ServiceCore::submitBatchFrame(const BatchJob& job, std::shared_ptr<const v1
     }
     const double decode_ms = stage.elapsedMs();
     stage.reset();
-    LabellerOptions labeller_options;
-    labeller_options.threads = threads;
-    Result<SoftLabelling> soft = ForestLabeller(model->forest, labeller_options).label(*frame);
+    Result<SoftLabelling> soft = labelFrame(*model, *frame, threads, 1);
     if (!soft.isOk()) return done(errorResult(index, soft.status()));
     metrics_.frames_labelled.fetch_add(1);
     const double label_ms = stage.elapsedMs();
@@ -436,8 +452,25 @@ Status ServiceCore::backProject(const v1::BackProjectRequest& request, v1::BackP
   SEMMAP_ASSIGN_OR_RETURN(const PinholeCamera camera, convert::cameraFromProto(request.intrinsics(), "intrinsics"));
   if (!request.has_t_w_c()) return invalidArgumentError("T_W_C: missing");
   SEMMAP_ASSIGN_OR_RETURN(const Eigen::Isometry3d T_W_C, convert::poseFromProto(request.t_w_c(), "T_W_C"));
+  const v1::LabellingForm form = request.labelling() == v1::LABELLING_NONE ? v1::LABELLING_ARGMAX : request.labelling();
+  const int threads = std::max(1, pool_.threads() / 2);
   if (!request.has_depth()) {
-    return unimplementedError("BackProject without depth (rendering the map) is not available yet; send depth");
+    // No depth: render the map (z-buffered voxels) from the pose.
+    if (form != v1::LABELLING_ARGMAX) {
+      return invalidArgumentError("labelling: a rendered view (no depth) carries argmax and confidence only");
+    }
+    ViewRenderOptions options;
+    options.threads = threads;
+    return session->withIndex([&](const MapIndex& index) -> Status {
+      SEMMAP_ASSIGN_OR_RETURN(RenderedView view, renderView(index, camera, T_W_C, options));
+      SEMMAP_RETURN_IF_ERROR(
+          convert::argmaxLabellingToProto(view.labels, view.confidence, index.numClasses(), out->mutable_labelling()));
+      const cv::Mat depth = view.depth_m.isContinuous() ? view.depth_m : view.depth_m.clone();
+      out->set_rendered_depth_f32(reinterpret_cast<const char*>(depth.data), depth.total() * sizeof(float));
+      out->set_pixels_with_belief(view.pixels_covered);
+      out->mutable_timings()->set_total_ms(total.elapsedMs());
+      return okStatus();
+    });
   }
   DepthRange range;
   range.min_depth_m = static_cast<float>(options_.min_depth_m);
@@ -448,62 +481,134 @@ Status ServiceCore::backProject(const v1::BackProjectRequest& request, v1::BackP
                                 " but intrinsics say " + std::to_string(camera.width()) + "x" +
                                 std::to_string(camera.height()));
   }
-  // Thesis 4.4.1: each pixel with valid depth looks up its voxel; the
-  // voxel's belief becomes the pixel's fused distribution.
-  std::size_t with_belief = 0;
-  int num_classes = 0;
-  std::vector<float> probabilities;
-  session->readMap([&](const SemanticMap& map) {
-    num_classes = map.numClasses();
-    probabilities.assign(static_cast<std::size_t>(camera.width()) * camera.height() * num_classes, 0.0f);
-    for (int v = 0; v < depth_m.rows; ++v) {
-      const float* row = depth_m.ptr<float>(v);
-      for (int u = 0; u < depth_m.cols; ++u) {
-        if (!isValidDepth(row[u])) continue;
-        const Eigen::Vector3d p_W = T_W_C * camera.backProject(u, v, row[u]);
-        const SemanticOcTreeNode* node = map.findVoxel(p_W);
-        if (node == nullptr || !node->hasObservations() || !map.isOccupied(*node)) continue;
-        node->probabilities(num_classes,
-                            probabilities.data() + (static_cast<std::size_t>(v) * camera.width() + u) * num_classes);
-        ++with_belief;
-      }
+  BackProjectionOptions options;
+  options.threads = threads;
+  options.with_distributions = form != v1::LABELLING_ARGMAX;
+  return session->withIndex([&](const MapIndex& index) -> Status {
+    SEMMAP_ASSIGN_OR_RETURN(BackProjection view, semmap::backProject(index, camera, T_W_C, depth_m, options));
+    if (options.with_distributions) {
+      const ClassProbabilityImage& d = view.distributions;
+      SEMMAP_RETURN_IF_ERROR(convert::labellingToProto(d.width, d.height, d.num_classes, d.probabilities, form,
+                                                       labellingByteBudget(), out->mutable_labelling()));
+    } else {
+      SEMMAP_RETURN_IF_ERROR(
+          convert::argmaxLabellingToProto(view.labels, view.confidence, index.numClasses(), out->mutable_labelling()));
     }
+    out->set_pixels_with_belief(view.pixels_found);
+    out->mutable_timings()->set_total_ms(total.elapsedMs());
+    return okStatus();
   });
-  const v1::LabellingForm form = request.labelling() == v1::LABELLING_NONE ? v1::LABELLING_ARGMAX : request.labelling();
-  SEMMAP_RETURN_IF_ERROR(convert::labellingToProto(camera.width(), camera.height(), num_classes, probabilities, form,
-                                                   labellingByteBudget(), out->mutable_labelling()));
-  out->set_pixels_with_belief(with_belief);
-  out->mutable_timings()->set_total_ms(total.elapsedMs());
-  return okStatus();
 }
+
+namespace {
+
+void objectToProto(const MapObject& o, v1::MapObject* out) {
+  out->set_class_index(o.class_id);
+  out->set_class_name(o.class_name);
+  convert::vecToProto(o.centroid_W, out->mutable_centroid_w());
+  convert::vecToProto(o.box_W.min(), out->mutable_box_w()->mutable_min());
+  convert::vecToProto(o.box_W.max(), out->mutable_box_w()->mutable_max());
+  out->set_voxel_count(o.voxel_count);
+  out->set_mean_belief(o.mean_belief);
+}
+
+Result<ClassId> classByName(const ClassTable& classes, const std::string& name, std::string_view field) {
+  const std::optional<ClassId> id = classes.find(name);
+  if (!id) {
+    std::string known;
+    for (const auto& c : classes.classes()) known += (known.empty() ? "" : ", ") + c.name;
+    return notFoundError(std::string(field) + ": class '" + name + "' is not in the map's classes (" + known + ")");
+  }
+  return *id;
+}
+
+}  // namespace
 
 Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request, v1::QueryObjectsResponse* out) {
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(request.session_id()));
   switch (request.query_case()) {
+    case v1::QueryObjectsRequest::kByClass: {
+      const auto& q = request.by_class();
+      ObjectQueryOptions options;
+      if (q.min_voxels() > 0) options.min_voxels = static_cast<int>(std::min<std::uint32_t>(q.min_voxels(), 1u << 30));
+      options.max_objects = q.max_results();
+      return session->withIndex([&](const MapIndex& index) -> Status {
+        SEMMAP_ASSIGN_OR_RETURN(const ClassId c, classByName(index.map().classTable(), q.class_name(), "by_class"));
+        SEMMAP_ASSIGN_OR_RETURN(const std::vector<MapObject> objects, findObjects(index, c, options));
+        for (const MapObject& o : objects) objectToProto(o, out->add_objects());
+        return okStatus();
+      });
+    }
+    case v1::QueryObjectsRequest::kNearest: {
+      const auto& q = request.nearest();
+      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d p_W, convert::finiteVecFromProto(q.point_w(), "nearest.point_W"));
+      return session->withIndex([&](const MapIndex& index) -> Status {
+        const ClassTable& classes = index.map().classTable();
+        std::vector<ClassId> candidates;
+        if (q.class_name().empty()) {
+          for (int c = 1; c < classes.size(); ++c) candidates.push_back(static_cast<ClassId>(c));
+        } else {
+          SEMMAP_ASSIGN_OR_RETURN(const ClassId c, classByName(classes, q.class_name(), "nearest"));
+          candidates.push_back(c);
+        }
+        std::optional<MapObject> best;
+        double best_distance = 0.0;
+        for (const ClassId c : candidates) {
+          double distance = 0.0;
+          Result<MapObject> o = nearestObject(index, c, p_W, {}, &distance);
+          if (!o.isOk()) {
+            if (o.status().code() == StatusCode::kNotFound) continue;
+            return o.status();
+          }
+          if (!best || distance < best_distance) {
+            best = std::move(o).value();
+            best_distance = distance;
+          }
+        }
+        if (best) {
+          v1::MapObject* m = out->add_objects();
+          objectToProto(*best, m);
+          m->set_distance_m(best_distance);
+        }
+        return okStatus();
+      });
+    }
     case v1::QueryObjectsRequest::kClassAtPoint: {
       SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d p_W,
                               convert::finiteVecFromProto(request.class_at_point().point_w(), "class_at_point.point_W"));
-      session->readMap([&](const SemanticMap& map) {
-        const SemanticOcTreeNode* node = map.findVoxel(p_W);
-        if (node == nullptr || !node->hasObservations() || !map.isOccupied(*node)) return;
+      return session->withIndex([&](const MapIndex& index) -> Status {
+        Result<std::vector<float>> d = classDistributionAt(index, p_W);
+        if (!d.isOk()) {
+          if (d.status().code() == StatusCode::kNotFound) return okStatus();  // known = false
+          return d.status();
+        }
         out->set_known(true);
-        const std::vector<float> d = map.distribution(*node);
-        std::vector<int> order(d.size());
+        std::vector<int> order(d->size());
         for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-        std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return d[a] > d[b]; });
+        std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return (*d)[a] > (*d)[b]; });
         for (int c : order) {
           auto* b = out->add_beliefs();
           b->set_class_index(static_cast<std::uint32_t>(c));
-          b->set_class_name(map.classTable().name(static_cast<ClassId>(c)));
-          b->set_belief(d[static_cast<std::size_t>(c)]);
+          b->set_class_name(index.map().classTable().name(static_cast<ClassId>(c)));
+          b->set_belief((*d)[static_cast<std::size_t>(c)]);
         }
+        return okStatus();
       });
-      return okStatus();
     }
-    case v1::QueryObjectsRequest::kByClass:
-    case v1::QueryObjectsRequest::kNearest:
-    case v1::QueryObjectsRequest::kHistogram:
-      return unimplementedError("this query needs the map's object queries, which are not available yet");
+    case v1::QueryObjectsRequest::kHistogram: {
+      const auto& box = request.histogram().box_w();
+      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d lo, convert::finiteVecFromProto(box.min(), "histogram.box_W.min"));
+      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d hi, convert::finiteVecFromProto(box.max(), "histogram.box_W.max"));
+      if ((hi.array() < lo.array()).any()) return invalidArgumentError("histogram.box_W: max is below min");
+      return session->withIndex([&](const MapIndex& index) -> Status {
+        SEMMAP_ASSIGN_OR_RETURN(const ClassHistogram h, classHistogram(index, Eigen::AlignedBox3d(lo, hi)));
+        const ClassTable& classes = index.map().classTable();
+        for (std::size_t c = 0; c < h.voxels.size(); ++c) {
+          (*out->mutable_histogram())[classes.name(static_cast<ClassId>(c))] = h.voxels[c];
+        }
+        return okStatus();
+      });
+    }
     case v1::QueryObjectsRequest::QUERY_NOT_SET:
       break;
   }
@@ -529,7 +634,32 @@ Result<std::string> ServiceCore::exportMap(const std::string& session_id, const 
     if (!in) return internalError("export: reading back the temporary .ot file failed");
     return bytes.str();
   }
-  return invalidArgumentError("format '" + format + "' is not supported (use smap or ot)");
+  if (format == "ply" || format == "json" || format == "png") {
+    return session->withIndex([&](const MapIndex& index) -> Result<std::string> {
+      if (format == "ply") return plyBytes(index);
+      // JSON and the picture show the objects of every non-background class.
+      std::vector<MapObject> objects;
+      const ClassTable& classes = index.map().classTable();
+      for (int c = 1; c < classes.size(); ++c) {
+        SEMMAP_ASSIGN_OR_RETURN(std::vector<MapObject> of_class, findObjects(index, static_cast<ClassId>(c)));
+        objects.insert(objects.end(), of_class.begin(), of_class.end());
+      }
+      std::stable_sort(objects.begin(), objects.end(),
+                       [](const MapObject& a, const MapObject& b) { return a.score > b.score; });
+      if (format == "json") return objectsToJson(objects, classes, index.voxelSizeM());
+      SEMMAP_ASSIGN_OR_RETURN(const cv::Mat rgb, renderTopDown(index, objects));
+      cv::Mat bgr;
+      std::vector<uchar> png;
+      try {
+        cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+        if (!cv::imencode(".png", bgr, png)) return internalError("export: PNG encoding failed");
+      } catch (const std::exception& e) {
+        return internalError(std::string("export: PNG encoding failed: ") + e.what());
+      }
+      return std::string(png.begin(), png.end());
+    });
+  }
+  return invalidArgumentError("format '" + format + "' is not supported (use smap, ot, ply, json or png)");
 }
 
 Status ServiceCore::importMap(const std::string& session_id, const std::string& model_name, const std::string& bytes,

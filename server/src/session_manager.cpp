@@ -20,12 +20,13 @@ double unixNowS() {
 }  // namespace
 
 Session::Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
-                 std::shared_ptr<WorkerPool::Lane> lane, bool imported)
+                 std::shared_ptr<WorkerPool::Lane> lane, bool imported, int label_stride)
     : id_(std::move(id)),
       model_(std::move(model)),
       map_(std::move(map)),
       lane_(std::move(lane)),
       imported_(imported),
+      label_stride_(label_stride),
       created_unix_s_(unixNowS()),
       last_used_ns_(steadyNowNs()) {
   memory_bytes.store(map_.memoryUsageBytes());
@@ -75,7 +76,7 @@ std::string SessionManager::newIdLocked() {
 
 Result<std::shared_ptr<Session>> SessionManager::create(const std::string& requested_id,
                                                         std::shared_ptr<const Model> model, SemanticMap map,
-                                                        bool imported) {
+                                                        bool imported, int label_stride) {
   if (!requested_id.empty()) SEMMAP_RETURN_IF_ERROR(validateId(requested_id));
   std::lock_guard<std::mutex> lock(mutex_);
   if (!requested_id.empty() && sessions_.count(requested_id) != 0) {
@@ -88,7 +89,7 @@ Result<std::shared_ptr<Session>> SessionManager::create(const std::string& reque
   }
   const std::string id = requested_id.empty() ? newIdLocked() : requested_id;
   auto session = std::make_shared<Session>(id, std::move(model), std::move(map), pool_.createLane("session " + id, 1),
-                                           imported);
+                                           imported, label_stride);
   sessions_[id] = session;
   return session;
 }

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "semmap/core/result.h"
+#include "semmap/forest/fast_labeller.h"
 #include "semmap/forest/random_forest.h"
 
 namespace semmap::server {
@@ -27,6 +28,8 @@ struct Model {
   std::uint64_t version;  ///< unique per load, increasing
   std::string file;       ///< file name inside the model directory
   std::shared_ptr<const RandomForest> forest;
+  /// Compiled once at load; shared by every session and batch (const).
+  std::shared_ptr<const FastLabeller> labeller;
 
   /// Human-readable forest parameters for ListModels.
   std::map<std::string, std::string> parameters() const;

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "semmap/core/result.h"
+#include "semmap/map/map_index.h"
 #include "semmap/map/semantic_map.h"
 #include "semmap/server/model_registry.h"
 #include "semmap/server/worker_pool.h"
@@ -31,7 +32,7 @@ namespace semmap::server {
 class Session {
  public:
   Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
-          std::shared_ptr<WorkerPool::Lane> lane, bool imported);
+          std::shared_ptr<WorkerPool::Lane> lane, bool imported, int label_stride = 1);
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
@@ -41,13 +42,33 @@ class Session {
   const std::shared_ptr<const Model>& model() const { return model_; }
   const std::shared_ptr<WorkerPool::Lane>& lane() const { return lane_; }
   bool imported() const { return imported_; }
+  /// The fast labeller's stride for this session's frames (1 = every pixel).
+  int labelStride() const { return label_stride_; }
   double createdUnixS() const { return created_unix_s_; }
 
-  /// Exclusive access for writers (fusion), shared for readers.
+  /// Exclusive access for writers (fusion), shared for readers. Writing
+  /// drops the cached MapIndex (it points into the tree).
   template <typename F>
   decltype(auto) writeMap(F&& f) {
     std::unique_lock<std::shared_mutex> lock(map_mutex_);
+    {
+      std::lock_guard<std::mutex> index_lock(index_mutex_);
+      index_.reset();
+    }
     return std::forward<F>(f)(map_);
+  }
+  /// Runs f(const MapIndex&) under the shared lock; the index snapshot is
+  /// built on first use after a change and shared by later readers.
+  template <typename F>
+  decltype(auto) withIndex(F&& f) const {
+    std::shared_lock<std::shared_mutex> lock(map_mutex_);
+    std::shared_ptr<const MapIndex> index;
+    {
+      std::lock_guard<std::mutex> index_lock(index_mutex_);
+      if (!index_) index_ = std::make_shared<const MapIndex>(MapIndex::build(map_));
+      index = index_;
+    }
+    return std::forward<F>(f)(*index);
   }
   template <typename F>
   decltype(auto) readMap(F&& f) const {
@@ -76,7 +97,10 @@ class Session {
   SemanticMap map_;
   const std::shared_ptr<WorkerPool::Lane> lane_;
   const bool imported_;
+  const int label_stride_;
   const double created_unix_s_;
+  mutable std::mutex index_mutex_;
+  mutable std::shared_ptr<const MapIndex> index_;
   std::atomic<std::int64_t> last_used_ns_;
   std::atomic<bool> closed_{false};
 };
@@ -96,7 +120,7 @@ class SessionManager {
   /// a server-assigned one. kAlreadyExists for a taken id, kResourceExhausted
   /// at max_sessions, kInvalidArgument for a malformed id.
   Result<std::shared_ptr<Session>> create(const std::string& requested_id, std::shared_ptr<const Model> model,
-                                          SemanticMap map, bool imported);
+                                          SemanticMap map, bool imported, int label_stride = 1);
   /// kNotFound naming the id; touches the session.
   Result<std::shared_ptr<Session>> get(const std::string& id);
   std::vector<std::shared_ptr<Session>> list() const;
