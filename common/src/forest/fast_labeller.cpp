@@ -232,11 +232,23 @@ SoftLabelling FastLabeller::run(const FeatureImage& image, const FastLabellerOpt
     s.clear();
     const int g0 = static_cast<int>(band) * band_rows;
     const int g1 = std::min(grid_rows, g0 + band_rows);
-    for (int g = g0; g < g1; ++g) {
-      const int y = g * k;
-      const float* depth = image.depth() + static_cast<std::size_t>(y) * w;
-      for (int x = 0; x < w; x += k) {
-        if (depth[x] > 0.0f) s.add(x, y, depth[x], normalized);
+    // Tiles of kTile × kTile grid pixels, so a SIMD block covers a compact
+    // patch whose pixels tend to walk the same nodes (see the kernel's
+    // uniform-node step), rather than a long thin run of one row.
+    constexpr int kTile = 4;
+    const int grid_cols = (w + k - 1) / k;
+    for (int gt = g0; gt < g1; gt += kTile) {
+      const int gt_end = std::min(g1, gt + kTile);
+      for (int c0 = 0; c0 < grid_cols; c0 += kTile) {
+        const int c_end = std::min(grid_cols, c0 + kTile);
+        for (int g = gt; g < gt_end; ++g) {
+          const int y = g * k;
+          const float* depth = image.depth() + static_cast<std::size_t>(y) * w;
+          for (int c = c0; c < c_end; ++c) {
+            const int x = c * k;
+            if (depth[x] > 0.0f) s.add(x, y, depth[x], normalized);
+          }
+        }
       }
     }
     labelCollected(forest, view, s, baseline, out);

@@ -66,6 +66,7 @@ struct Walker {
   const FrameView& f;
   const std::int32_t* node_words;
   const float* node_floats;
+  const CompiledForest::Node* nodes;
 
   VI width_v = hn::Set(di, f.width);
   VI height_v = hn::Set(di, f.height);
@@ -200,6 +201,41 @@ struct Walker {
     return hn::Load(df, out);
   }
 
+  // One step of a block whose lanes all sit on inner node `nd`.
+  HWY_INLINE VI uniformStep(const CompiledForest::Node& nd, VI x, VI y, VF scale) const {
+    const auto lo = [](std::int32_t v) { return static_cast<std::int32_t>(static_cast<std::int16_t>(v & 0xFFFF)); };
+    const auto hi = [](std::int32_t v) { return static_cast<std::int32_t>(static_cast<std::int16_t>((v >> 16) & 0xFFFF)); };
+    const VI pux = probe(x, hn::Set(di, lo(nd.offset_u)), scale);
+    const VI puy = probe(y, hn::Set(di, hi(nd.offset_u)), scale);
+    const VI pvx = probe(x, hn::Set(di, lo(nd.offset_v)), scale);
+    const VI pvy = probe(y, hn::Set(di, hi(nd.offset_v)), scale);
+    const VI channel_u = hn::Set(di, static_cast<std::int32_t>((nd.meta >> 2) & 3u));
+    const VI channel_v = hn::Set(di, static_cast<std::int32_t>((nd.meta >> 4) & 3u));
+    const MI all = hn::Eq(zero_i, zero_i);
+    const MI none = hn::Ne(zero_i, zero_i);
+    VF value_u, value_v;
+    switch (nd.meta & 3u) {
+      case 0:
+        value_u = pointProbe(all, none, pux, puy, channel_u);
+        value_v = pointProbe(all, none, pvx, pvy, channel_v);
+        break;
+      case 1:
+        value_u = pointProbe(none, all, pux, puy, channel_u);
+        value_v = pointProbe(none, all, pvx, pvy, channel_v);
+        break;
+      case 2:
+        value_u = regionProbe(all, all, pux, puy, hn::Set(di, static_cast<std::int32_t>(nd.extent_u)), channel_u, scale);
+        value_v = regionProbe(all, all, pvx, pvy, hn::Set(di, static_cast<std::int32_t>(nd.extent_v)), channel_v, scale);
+        break;
+      default:
+        value_u = regionProbe(all, none, pux, puy, hn::Set(di, static_cast<std::int32_t>(nd.extent_u)), channel_u, scale);
+        value_v = regionProbe(all, none, pvx, pvy, hn::Set(di, static_cast<std::int32_t>(nd.extent_v)), channel_v, scale);
+        break;
+    }
+    const MI right = hn::RebindMask(di, hn::Ge(hn::Sub(value_u, value_v), hn::Set(df, nd.threshold)));
+    return hn::Add(hn::Set(di, static_cast<std::int32_t>(nd.child)), hn::IfThenElseZero(right, one_i));
+  }
+
   // Walks one vector of pixels down tree `root` to its leaves.
   HWY_INLINE VI walk(std::uint32_t root, int max_depth, VI x, VI y, VF scale) const {
     VI node = hn::Set(di, static_cast<std::int32_t>(root));
@@ -208,6 +244,16 @@ struct Walker {
     // Every root-to-leaf path has at most max_depth edges, so this bound
     // only guards against a corrupt layout; the usual exit is "all leaves".
     for (int level = 0; level <= max_depth; ++level) {
+      // Neighbouring pixels mostly take the same path, so whole blocks
+      // often sit on one node: then its fields are broadcast rather than
+      // gathered and only its own feature kind is evaluated.
+      const std::int32_t first = hn::GetLane(node);
+      if (hn::AllTrue(di, hn::Eq(node, hn::Set(di, first)))) {
+        const CompiledForest::Node& nd = nodes[first];
+        if (nd.meta & CompiledForest::kLeafFlag) break;
+        node = uniformStep(nd, x, y, scale);
+        continue;
+      }
       const VI base = hn::ShiftLeft<3>(node);
       const VI meta = gatherWord(base, kWordMeta);
       const MI inner = hn::Eq(hn::And(meta, leaf_flag), zero_i);
@@ -248,7 +294,7 @@ void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const 
   const DF df;
   const DI di;
   const Walker walker{df, di, DU(), frame, reinterpret_cast<const std::int32_t*>(forest.nodes().data()),
-                      reinterpret_cast<const float*>(forest.nodes().data())};
+                      reinterpret_cast<const float*>(forest.nodes().data()), forest.nodes().data()};
   const std::size_t lanes = hn::Lanes(df);
   const int num_trees = forest.numTrees();
   const int max_depth = forest.maxDepth();
