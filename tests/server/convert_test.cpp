@@ -1,0 +1,159 @@
+#include "convert/convert.h"
+
+#include <cmath>
+#include <cstring>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "testing/test_util.h"
+
+namespace semmap::convert {
+namespace {
+
+RgbdFrame smallFrame() {
+  RgbdFrame f;
+  f.name.assign(1, 'f');  // not = "f": GCC 12 -O3 reports a false -Wrestrict there
+  auto camera = PinholeCamera::create(8, 6, 10, 10, 3.5, 2.5);
+  EXPECT_OK(camera.status());
+  f.camera = *camera;
+  f.color = cv::Mat(6, 8, CV_8UC3);
+  f.depth_m = cv::Mat(6, 8, CV_32FC1);
+  for (int y = 0; y < 6; ++y) {
+    for (int x = 0; x < 8; ++x) {
+      f.color.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(10 * x), static_cast<uchar>(20 * y), 7);
+      f.depth_m.at<float>(y, x) = (x == 0 && y == 0) ? 0.0f : 1.0f + 0.125f * x;
+    }
+  }
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translate(Eigen::Vector3d(1, 2, 3));
+  T.rotate(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()));
+  f.T_W_C = T;
+  return f;
+}
+
+TEST(Convert, FrameRoundTripsInEveryEncoding) {
+  const RgbdFrame f = smallFrame();
+  for (auto color : {v1::ColorImage::RAW_RGB8, v1::ColorImage::PNG}) {
+    for (auto depth : {v1::DepthImage::RAW_U16, v1::DepthImage::RAW_F32, v1::DepthImage::PNG_U16}) {
+      v1::Frame wire;
+      ASSERT_OK(frameToProto(f, color, depth, 1000.0, &wire));
+      auto back = frameFromProto(wire, {});
+      ASSERT_OK(back.status());
+      EXPECT_EQ(cv::norm(back->color, f.color, cv::NORM_INF), 0.0);
+      EXPECT_LE(cv::norm(back->depth_m, f.depth_m, cv::NORM_INF), 0.0005);
+      EXPECT_EQ(back->depth_m.at<float>(0, 0), 0.0f) << "invalid depth stays invalid";
+      EXPECT_TRUE(back->T_W_C->isApprox(*f.T_W_C, 1e-12));
+      EXPECT_EQ(back->camera, f.camera);
+    }
+  }
+  v1::Frame jpeg;
+  ASSERT_OK(frameToProto(f, v1::ColorImage::JPEG, v1::DepthImage::RAW_F32, 0, &jpeg));
+  EXPECT_OK(frameFromProto(jpeg, {}).status());
+}
+
+TEST(Convert, RejectsMalformedFramesNamingTheField) {
+  const RgbdFrame f = smallFrame();
+  v1::Frame good;
+  ASSERT_OK(frameToProto(f, v1::ColorImage::RAW_RGB8, v1::DepthImage::RAW_U16, 1000.0, &good));
+  auto bad = [&](auto mutate) {
+    v1::Frame w = good;
+    mutate(w);
+    return frameFromProto(w, {}).status();
+  };
+  const Status s = bad([](v1::Frame& w) { w.mutable_color()->mutable_data()->resize(5); });
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("frame.color"), std::string::npos) << s;
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_depth()->set_width(4000000000u); }), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->set_height(7); }), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->set_fx(-1); }), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->add_distortion(0.1); }),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_t_w_c()->mutable_rotation()->set_x(0.5); }),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_t_w_c()->mutable_translation()->set_z(INFINITY); }),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_t_w_c()->clear_rotation(); }), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.clear_depth(); }), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) {
+                       w.mutable_depth()->set_encoding(v1::DepthImage::PNG_U16);
+                       w.mutable_depth()->set_data(std::string(300, '\x42'));
+                     }),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) {
+                       // An 8-bit PNG where 16-bit depth is declared.
+                       std::vector<uchar> png;
+                       cv::imencode(".png", cv::Mat(6, 8, CV_8UC1, cv::Scalar(3)), png);
+                       w.mutable_depth()->set_encoding(v1::DepthImage::PNG_U16);
+                       w.mutable_depth()->set_data(std::string(png.begin(), png.end()));
+                     }),
+                     StatusCode::kInvalidArgument);
+  // Without a pose: fine for labelling, not for fusion.
+  v1::Frame unposed = good;
+  unposed.clear_t_w_c();
+  EXPECT_STATUS_CODE(frameFromProto(unposed, {}).status(), StatusCode::kInvalidArgument);
+  EXPECT_OK(frameFromProto(unposed, {.depth_range = {}, .require_pose = false}).status());
+}
+
+TEST(Convert, SlightlyOffUnitQuaternionsAreNormalised) {
+  v1::Pose p;
+  p.mutable_rotation()->set_w(1.0005);
+  auto T = poseFromProto(p, "pose");
+  ASSERT_OK(T.status());
+  EXPECT_NEAR((T->linear().transpose() * T->linear() - Eigen::Matrix3d::Identity()).norm(), 0.0, 1e-12);
+}
+
+TEST(Convert, LabellingFormsCarryWhatTheyPromise) {
+  ClassProbabilities p;
+  p.width = 2;
+  p.height = 1;
+  p.num_classes = 3;
+  p.data = {0.2f, 0.7f, 0.1f, 0.0f, 0.0f, 0.0f};  // pixel 1: no prediction
+  v1::Labelling l;
+  ASSERT_OK(labellingToProto(p, v1::LABELLING_QUANTISED, 0, &l));
+  auto d = labellingFromProto(l);
+  ASSERT_OK(d.status());
+  EXPECT_EQ(d->argmax.at<std::uint16_t>(0, 0), 1);
+  EXPECT_EQ(d->argmax.at<std::uint16_t>(0, 1), kNoPrediction);
+  EXPECT_NEAR(d->confidence.at<float>(0, 0), 0.7f, 1.0f / 255);
+  ASSERT_EQ(d->probabilities.data.size(), 6u);
+  for (std::size_t i = 0; i < 6; ++i) EXPECT_NEAR(d->probabilities.data[i], p.data[i], 0.5f / 255 + 1e-6f);
+
+  ASSERT_OK(labellingToProto(p, v1::LABELLING_FLOAT, 0, &l));
+  d = labellingFromProto(l);
+  ASSERT_OK(d.status());
+  EXPECT_EQ(d->probabilities.data, p.data);
+
+  ASSERT_OK(labellingToProto(p, v1::LABELLING_ARGMAX, 0, &l));
+  EXPECT_TRUE(l.probabilities_u8().empty());
+  EXPECT_TRUE(l.probabilities_f32().empty());
+  ASSERT_OK(labellingToProto(p, v1::LABELLING_NONE, 0, &l));
+  EXPECT_TRUE(l.argmax().empty());
+
+  EXPECT_STATUS_CODE(labellingToProto(p, v1::LABELLING_FLOAT, 16, &l), StatusCode::kResourceExhausted);
+  p.data.pop_back();
+  EXPECT_STATUS_CODE(labellingToProto(p, v1::LABELLING_ARGMAX, 0, &l), StatusCode::kInvalidArgument);
+
+  v1::Labelling broken;
+  broken.set_width(4);
+  broken.set_height(4);
+  broken.set_num_classes(2);
+  broken.set_form(v1::LABELLING_ARGMAX);
+  broken.set_argmax("xx");
+  EXPECT_STATUS_CODE(labellingFromProto(broken).status(), StatusCode::kInvalidArgument);
+}
+
+TEST(Convert, ClassTablesAndCodesRoundTrip) {
+  auto table = ClassTable::create({{0, "background", {1, 2, 3}}, {1, "mug", {200, 10, 10}}});
+  ASSERT_OK(table.status());
+  google::protobuf::RepeatedPtrField<v1::ClassInfo> wire;
+  classTableToProto(*table, &wire);
+  auto back = classTableFromProto(wire);
+  ASSERT_OK(back.status());
+  EXPECT_EQ(*back, *table);
+  for (int c = 0; c <= 16; ++c) EXPECT_EQ(codeToProto(codeFromProto(c)), c);
+  EXPECT_EQ(codeFromProto(99), StatusCode::kUnknown);
+}
+
+}  // namespace
+}  // namespace semmap::convert
