@@ -70,6 +70,46 @@ TEST(OpenDatasetTest, ErrorsForMissingAndUnknown) {
   EXPECT_STATUS_CODE(openDataset(tmp.file("empty"), bad).status(), StatusCode::kInvalidArgument);
 }
 
+TEST(DatasetOptionsTest, Validate) {
+  DatasetOptions options;
+  EXPECT_OK(options.validate());
+  options.depth_units_per_m = -1.0;
+  EXPECT_STATUS_CODE(options.validate(), StatusCode::kInvalidArgument);
+  options = {};
+  options.max_time_difference_s = 0.0;
+  EXPECT_STATUS_CODE(options.validate(), StatusCode::kInvalidArgument);
+  options = {};
+  options.depth_range.min_depth_m = 3.0f;
+  options.depth_range.max_depth_m = 2.0f;
+  EXPECT_STATUS_CODE(options.validate(), StatusCode::kInvalidArgument);
+  options = {};
+  options.scheme = "object";
+  EXPECT_OK(options.validate());
+}
+
+TEST(OpenDatasetTest, FramesLayoutDepthScaleOverride) {
+  TempDir tmp;
+  writeText(tmp.path() / "f" / "camera-intrinsics.txt", "7 0 3.5\n0 7 2.5\n0 0 1\n");
+  writePng(tmp.path() / "f" / "frame-000003.depth.png", u16(8, 6, 2500));
+  writePng(tmp.path() / "f" / "frame-000003.color.png", cv::Mat(6, 8, CV_8UC3, cv::Scalar(0)));
+  auto mm = openDataset(tmp.file("f"));
+  ASSERT_OK(mm.status());
+  EXPECT_EQ((*mm)->frameName(0), "frame-000003");
+  auto a = (*mm)->read(0);
+  ASSERT_OK(a.status());
+  EXPECT_FLOAT_EQ(a->depth_m.at<float>(0, 0), 2.5f);
+  DatasetOptions options;
+  options.depth_units_per_m = 5000.0;
+  options.frames = FrameSelection::parse("3").value();  // the frame number, not the position
+  auto tum_units = openDataset(tmp.file("f"), options);
+  ASSERT_OK(tum_units.status());
+  auto b = (*tum_units)->read(0);
+  ASSERT_OK(b.status());
+  EXPECT_FLOAT_EQ(b->depth_m.at<float>(0, 0), 0.5f);
+  options.frames = FrameSelection::parse("0").value();
+  EXPECT_STATUS_CODE(openDataset(tmp.file("f"), options).status(), StatusCode::kInvalidArgument);
+}
+
 TEST(OpenDatasetTest, ReadIsThreadSafe) {
   TempDir tmp;
   std::vector<RgbdFrame> written;
