@@ -1,8 +1,14 @@
 #include "semmap/synth/sequence.h"
 
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
+#include <mutex>
+#include <optional>
+#include <system_error>
+#include <thread>
 
 #include "random.h"
 #include "semmap/core/arg_parser.h"
@@ -141,16 +147,70 @@ Result<WriteSummary> writeSequence(const SyntheticSequence& sequence, const std:
                           TumWriter::open(dir, classTable(), overwrite));
   WriteSummary summary;
   std::size_t valid = 0, total = 0;
+
+  // PNG encoding is single-threaded and costs about as much as rendering,
+  // so one thread renders ahead (at most kAhead frames) while this one
+  // writes. Frames still come out in order, so output is unchanged.
+  constexpr std::size_t kAhead = 2;
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::deque<Result<RgbdFrame>> ready;
+  bool stop = false;
+  double render_s = 0.0;
+  const auto renderLoop = [&] {
+    for (std::size_t i = 0; i < sequence.size(); ++i) {
+      {
+        std::unique_lock lock(mutex);
+        changed.wait(lock, [&] { return stop || ready.size() < kAhead; });
+        if (stop) return;
+      }
+      Stopwatch timer;
+      Result<RgbdFrame> frame = sequence.render(i);
+      const bool failed = !frame.isOk();
+      {
+        std::lock_guard lock(mutex);
+        render_s += timer.elapsedS();
+        ready.push_back(std::move(frame));
+      }
+      changed.notify_all();
+      if (failed) return;
+    }
+  };
+  std::thread renderer;
+  try {
+    renderer = std::thread(renderLoop);
+  } catch (const std::system_error& e) {
+    return internalError(std::string("cannot start the render thread: ") + e.what());
+  }
+  const auto finish = [&](Status status) {
+    {
+      std::lock_guard lock(mutex);
+      stop = true;
+    }
+    changed.notify_all();
+    renderer.join();
+    return status;
+  };
   for (std::size_t i = 0; i < sequence.size(); ++i) {
-    Stopwatch render_timer;
-    SEMMAP_ASSIGN_OR_RETURN(const RgbdFrame frame, sequence.render(i));
-    summary.render_s += render_timer.elapsedS();
+    std::optional<Result<RgbdFrame>> next;
+    {
+      std::unique_lock lock(mutex);
+      changed.wait(lock, [&] { return !ready.empty(); });
+      next.emplace(std::move(ready.front()));
+      ready.pop_front();
+    }
+    changed.notify_all();
+    if (!next->isOk()) return finish(next->status());
+    const RgbdFrame& frame = next->value();
     valid += static_cast<std::size_t>(cv::countNonZero(frame.depth_m));
     total += frame.depth_m.total();
     Stopwatch write_timer;
-    SEMMAP_RETURN_IF_ERROR(writer->write(frame));
+    const Status written = writer->write(frame);
     summary.write_s += write_timer.elapsedS();
+    if (!written.isOk()) return finish(written);
   }
+  SEMMAP_RETURN_IF_ERROR(finish(okStatus()));
+  summary.render_s = render_s;
   Stopwatch write_timer;
   SEMMAP_RETURN_IF_ERROR(writer->close());
   const std::filesystem::path root(dir);

@@ -81,14 +81,15 @@ std::unique_ptr<FrameSource> makeFrameSource(SyntheticSequence sequence);
 struct WriteSummary {
   std::size_t frames = 0;
   double valid_depth_fraction = 0.0;  ///< over all pixels of all frames
-  double render_s = 0.0;              ///< time spent ray casting
-  double write_s = 0.0;               ///< time spent encoding and writing
+  double render_s = 0.0;  ///< ray casting, summed over frames (on its own thread)
+  double write_s = 0.0;   ///< encoding and writing; overlaps render_s
 };
 
 /// Writes the TUM layout with labels (TumWriter: rgb/ depth/ label/
 /// instance/ + index files, groundtruth.txt, camera.txt, classes.txt) plus
 /// objects.json and objects.csv beside them. Byte-identical output for the
 /// same sequence. `dir` must not exist or be empty unless `overwrite`.
+/// Renders on a second thread, at most two frames ahead of the writer.
 Result<WriteSummary> writeSequence(const SyntheticSequence& sequence, const std::string& dir,
                                    bool overwrite = false);
 
