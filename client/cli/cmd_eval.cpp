@@ -6,7 +6,7 @@
 #include "semmap/core/timer.h"
 #include "semmap/eval/segmentation_metrics.h"
 #include "semmap/forest/forest_io.h"
-#include "semmap/forest/forest_labeller.h"
+#include "semmap/forest/fast_labeller.h"
 
 namespace semmap::cli {
 
@@ -37,20 +37,24 @@ int runEval(const std::vector<std::string>& args) {
   p.option("confusion-png", "FILE", "write a picture of the row-normalised confusion matrix");
   p.option("title", "TEXT", "title of the table", "");
   p.option("threads", "N", "worker threads, 0 = all cores", "0");
+  p.option("stride", "K", "label every K-th pixel in x and y and upsample the rest (1 = every pixel)", "1");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   if (!p.has("model")) return reportError("eval", invalidArgumentError("--model: a model file is required"));
   auto forest = loadForest(p.get("model"));
   if (!forest.isOk()) return reportError("eval", forest.status());
   auto threads = p.getInt("threads");
   if (!threads.isOk()) return reportError("eval", threads.status());
-  LabellerOptions lo;
+  auto stride = p.getInt("stride");
+  if (!stride.isOk()) return reportError("eval", stride.status());
+  FastLabellerOptions lo;
   lo.threads = *threads;
-  if (const Status s = lo.validate(); !s.isOk()) return reportError("eval", s);
+  lo.stride = *stride;
+  auto labeller = FastLabeller::create(*forest, lo);
+  if (!labeller.isOk()) return reportError("eval", labeller.status());
   auto sources = openDatasets(p);
   if (!sources.isOk()) return reportError("eval", sources.status());
   const ClassTable& classes = (*forest)->classes();
   ConfusionMatrix matrix(classes.size());
-  ForestLabeller labeller(*forest, lo);
   Stopwatch clock;
   std::size_t frames = 0;
   for (const auto& source : *sources) {
@@ -62,7 +66,7 @@ int runEval(const std::vector<std::string>& args) {
       auto frame = source->read(i);
       if (!frame.isOk()) return reportError("eval", frame.status());
       if (!frame->hasLabels()) continue;
-      auto out = labeller.label(*frame);
+      auto out = labeller->label(*frame);
       if (!out.isOk()) return reportError("eval", out.status().withContext(frame->name));
       if (const Status s = matrix.accumulate(frame->labels, out->labels, frame->name); !s.isOk()) return reportError("eval", s);
       ++frames;
