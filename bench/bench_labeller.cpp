@@ -14,6 +14,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
@@ -115,10 +117,22 @@ void loadModels(Fixture& f) {
   f.models.emplace_back("random-3x20", std::make_shared<const RandomForest>(std::move(forest).value()));
 }
 
-std::size_t countNodes(const RandomForest& forest) {
-  std::size_t n = 0;
-  for (const DecisionTree& t : forest.trees()) n += t.nodes.size();
-  return n;
+std::string describe(const RandomForest& forest) {
+  std::size_t nodes = 0;
+  std::size_t kinds[kNumFeatureKinds] = {0, 0, 0, 0};
+  int depth = 0;
+  for (const DecisionTree& t : forest.trees()) {
+    nodes += t.nodes.size();
+    depth = std::max(depth, t.depth());
+    for (const ForestNode& n : t.nodes)
+      if (!n.isLeaf()) ++kinds[static_cast<int>(n.feature.kind)];
+  }
+  std::string text = std::to_string(forest.numTrees()) + " trees, " + std::to_string(nodes) + " nodes, max depth " +
+                     std::to_string(depth) + ", split kinds";
+  for (int k = 0; k < kNumFeatureKinds; ++k) {
+    text += " " + std::string(toString(static_cast<FeatureKind>(k))) + " " + std::to_string(kinds[k]);
+  }
+  return text;
 }
 
 void labelBench(benchmark::State& state, const Fixture* f, std::shared_ptr<const RandomForest> forest, int stride,
@@ -184,9 +198,7 @@ int main(int argc, char** argv) {
                                             std::to_string(fixture.images[0].height()));
   benchmark::AddCustomContext("simd_target", FastLabeller::simdTargetName());
   for (const auto& [name, forest] : fixture.models) {
-    benchmark::AddCustomContext("model " + name, std::to_string(forest->numTrees()) + " trees, " +
-                                                     std::to_string(countNodes(*forest)) + " nodes, max depth " +
-                                                     std::to_string(CompiledForest::compile(*forest)->maxDepth()));
+    benchmark::AddCustomContext("model " + name, describe(*forest));
   }
   const Fixture* f = &fixture;
   benchmark::RegisterBenchmark("preprocess/feature_image", preprocessBench, f)->Unit(benchmark::kMillisecond);
