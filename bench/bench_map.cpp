@@ -203,17 +203,32 @@ void BM_SemanticMap(benchmark::State& state, double res, bool free_space, Observ
       state.SkipWithError(map.status().toString().c_str());
       return;
     }
-    std::vector<double> ms, cpu_ms;
+    std::vector<double> ms, cpu_ms, keys_ms, tree_ms, free_ms, cells;
     for (const BenchFrame& bf : d.frames) {
       FrameTimer timer;
-      const Status s = map->integrate(bf.frame, bf.distributions);
+      IntegrationStats stats;
+      const Status s = map->integrate(bf.frame, bf.distributions, &stats);
       timer.stop(ms, cpu_ms);
+      keys_ms.push_back(stats.keys_ms);
+      tree_ms.push_back(stats.tree_ms);
+      free_ms.push_back(stats.free_space_ms);
+      cells.push_back(static_cast<double>(stats.free_space_cells));
       if (!s.isOk()) {
         state.SkipWithError(s.toString().c_str());
         return;
       }
     }
     reportPerFrame(state, ms, cpu_ms);
+    const auto median = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      return v[v.size() / 2];
+    };
+    state.counters["keys_median_ms"] = median(keys_ms);
+    state.counters["tree_median_ms"] = median(tree_ms);
+    if (free_space) {
+      state.counters["free_median_ms"] = median(free_ms);
+      state.counters["free_cells_per_frame"] = median(cells);
+    }
     state.counters["occupied_voxels"] = static_cast<double>(map->counts().occupied_voxels);
     state.counters["leaf_voxels"] = static_cast<double>(map->counts().leaf_voxels);
     state.counters["bytes_per_occupied_voxel"] = map->bytesPerOccupiedVoxel();

@@ -42,81 +42,77 @@ class KeyTable {
     ++generation_;
     size_ = 0;
     if (generation_ == 0) {  // wrapped: stale stamps could alias
-      std::fill(stamps_.begin(), stamps_.end(), 0u);
+      for (Slot& slot : slots_) slot.stamp = 0;
       generation_ = 1;
     }
   }
 
   /// Value slot for `key`; `inserted` says whether it was new (then the slot
   /// holds `value_if_new`).
-  [[gnu::always_inline]] inline std::uint32_t findOrInsert(std::uint64_t key, std::uint32_t value_if_new, bool& inserted) {
-    if ((size_ + 1) * 2 > capacity()) [[unlikely]] grow();
-    std::size_t i = slot(key);
-    const std::size_t mask = capacity() - 1;
-    for (;;) {
-      if (stamps_[i] != generation_) {
-        stamps_[i] = generation_;
-        keys_[i] = key;
-        values_[i] = value_if_new;
+  [[gnu::always_inline]] inline std::uint32_t findOrInsert(std::uint64_t key, std::uint32_t value_if_new,
+                                                          bool& inserted) {
+    if ((size_ + 1) * 2 > slots_.size()) [[unlikely]] grow();
+    const std::size_t mask = slots_.size() - 1;
+    for (std::size_t i = index(key);; i = (i + 1) & mask) {
+      Slot& slot = slots_[i];
+      if (slot.stamp != generation_) {
+        slot = {key, value_if_new, generation_};
         ++size_;
         inserted = true;
         return value_if_new;
       }
-      if (keys_[i] == key) {
+      if (slot.key == key) {
         inserted = false;
-        return values_[i];
+        return slot.value;
       }
-      i = (i + 1) & mask;
     }
   }
 
   bool contains(std::uint64_t key) const {
     if (size_ == 0) return false;
-    std::size_t i = slot(key);
-    const std::size_t mask = capacity() - 1;
-    for (;;) {
-      if (stamps_[i] != generation_) return false;
-      if (keys_[i] == key) return true;
-      i = (i + 1) & mask;
+    const std::size_t mask = slots_.size() - 1;
+    for (std::size_t i = index(key);; i = (i + 1) & mask) {
+      const Slot& slot = slots_[i];
+      if (slot.stamp != generation_) return false;
+      if (slot.key == key) return true;
     }
   }
 
   std::size_t size() const { return size_; }
-  std::size_t capacity() const { return keys_.size(); }
-  std::size_t memoryBytes() const { return capacity() * (sizeof(std::uint64_t) + 2 * sizeof(std::uint32_t)); }
+  std::size_t capacity() const { return slots_.size(); }
+  std::size_t memoryBytes() const { return slots_.capacity() * sizeof(Slot); }
 
  private:
-  std::size_t slot(std::uint64_t key) const {
+  // Key, value and stamp side by side: one cache line per probe.
+  struct Slot {
+    std::uint64_t key;
+    std::uint32_t value;
+    std::uint32_t stamp;
+  };
+
+  std::size_t index(std::uint64_t key) const {
     return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> shift_);
   }
 
   void grow() {
-    const std::size_t new_capacity = capacity() == 0 ? 1024 : capacity() * 2;
-    std::vector<std::uint64_t> old_keys = std::move(keys_);
-    std::vector<std::uint32_t> old_values = std::move(values_);
-    std::vector<std::uint32_t> old_stamps = std::move(stamps_);
+    const std::size_t new_capacity = slots_.empty() ? 4096 : slots_.size() * 2;
+    std::vector<Slot> old = std::move(slots_);
     const std::uint32_t old_generation = generation_;
-    keys_.assign(new_capacity, 0);
-    values_.assign(new_capacity, 0);
-    stamps_.assign(new_capacity, 0);
+    slots_.assign(new_capacity, Slot{0, 0, 0});
     generation_ = 1;
     shift_ = 64;
     for (std::size_t c = new_capacity; c > 1; c >>= 1) --shift_;
     size_ = 0;
-    for (std::size_t i = 0; i < old_keys.size(); ++i) {
-      if (old_stamps[i] != old_generation) continue;
-      std::size_t j = slot(old_keys[i]);
-      while (stamps_[j] == generation_) j = (j + 1) & (new_capacity - 1);
-      stamps_[j] = generation_;
-      keys_[j] = old_keys[i];
-      values_[j] = old_values[i];
+    for (const Slot& slot : old) {
+      if (slot.stamp != old_generation) continue;
+      std::size_t j = index(slot.key);
+      while (slots_[j].stamp == generation_) j = (j + 1) & (new_capacity - 1);
+      slots_[j] = {slot.key, slot.value, generation_};
       ++size_;
     }
   }
 
-  std::vector<std::uint64_t> keys_;
-  std::vector<std::uint32_t> values_;
-  std::vector<std::uint32_t> stamps_;
+  std::vector<Slot> slots_;
   std::uint32_t generation_ = 1;
   int shift_ = 64;
   std::size_t size_ = 0;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <type_traits>
 #include <utility>
 
 #include "key_table.h"
@@ -441,68 +442,91 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   s.voxel_pixels.clear();
 
   const int stride = options_.pixel_stride;
-  std::uint64_t last_key = ~0ull;
-  std::uint32_t last_voxel = 0;
-  for (int v = 0; v < height; v += stride) {
-    const float* depth_row = frame.depth_m.ptr<float>(v);
-    for (int u = 0; u < width; u += stride) {
-      if (!distributions.isValid(u, v)) continue;
-      ++stats.pixels_with_distribution;
-      const float d = depth_row[u];
-      if (!(d >= options_.min_depth_m && d <= options_.max_depth_m) || !isValidDepth(d)) {
-        ++stats.points_out_of_depth_range;
-        continue;
-      }
-      const float* p = distributions.pixel(u, v);
-      float sum = 0.0f;
-      for (std::size_t c = 0; c < nc; ++c) {
-        if (!(p[c] >= 0.0f) || !std::isfinite(p[c])) {
-          return invalidArgumentError(frame_name + ": class probability at pixel " + pixelName(u, v) +
-                                      " class " + std::to_string(c) + " is " + std::to_string(p[c]) +
-                                      "; probabilities must be finite and non-negative");
+  // The per-pixel pass, compiled once per class count (kN > 0) so the class
+  // loops unroll; kN = 0 is the generic fallback.
+  const auto accumulate = [&]<int kN>(std::integral_constant<int, kN>) -> Status {
+    const std::size_t nk = kN > 0 ? static_cast<std::size_t>(kN) : nc;
+    std::uint64_t last_key = ~0ull;
+    std::uint32_t last_voxel = 0;
+    for (int v = 0; v < height; v += stride) {
+      const float* depth_row = frame.depth_m.ptr<float>(v);
+      const std::uint8_t* valid_row = distributions.valid.data() + static_cast<std::size_t>(v) * static_cast<std::size_t>(width);
+      for (int u = 0; u < width; u += stride) {
+        if (valid_row[u] == 0) continue;
+        ++stats.pixels_with_distribution;
+        const float d = depth_row[u];
+        if (!(d >= options_.min_depth_m && d <= options_.max_depth_m) || !isValidDepth(d)) {
+          ++stats.points_out_of_depth_range;
+          continue;
         }
-        sum += p[c];
-      }
-      if (!(sum > 0.0f)) {
-        return invalidArgumentError(frame_name + ": class probabilities at pixel " + pixelName(u, v) +
-                                    " sum to zero");
-      }
-      const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
-      const Eigen::Vector3f p_C(d * s.rays_xy[2 * pi], d * s.rays_xy[2 * pi + 1], d);
-      const Eigen::Vector3f p_W = R * p_C + t;
-      std::uint32_t kx = 0;
-      std::uint32_t ky = 0;
-      std::uint32_t kz = 0;
-      if (!toKey(p_W.x(), inv_res_d, kx) || !toKey(p_W.y(), inv_res_d, ky) || !toKey(p_W.z(), inv_res_d, kz)) {
-        ++stats.points_outside_map;
-        continue;
-      }
-      const std::uint64_t key = packKey(kx, ky, kz);
-      // Neighbouring pixels mostly share a voxel: skip the hash for a repeat.
-      std::uint32_t voxel = last_voxel;
-      if (key != last_key) {
-        bool inserted = false;
-        voxel = s.voxel_index.findOrInsert(key, static_cast<std::uint32_t>(s.voxel_keys.size()), inserted);
-        if (inserted) {
-          s.voxel_keys.push_back(key);
-          s.voxel_evidence.resize(s.voxel_evidence.size() + nc, 0.0f);
-          s.voxel_pixels.push_back(0);
+        const float* p = distributions.pixel(u, v);
+        float sum = 0.0f;
+        bool bad = false;
+        for (std::size_t c = 0; c < nk; ++c) {
+          bad |= !(p[c] >= 0.0f);  // also NaN
+          sum += p[c];
         }
-        last_key = key;
-        last_voxel = voxel;
+        if (bad || !(sum > 0.0f) || !(sum < std::numeric_limits<float>::infinity())) [[unlikely]] {
+          for (std::size_t c = 0; c < nk; ++c) {
+            if (!(p[c] >= 0.0f) || !std::isfinite(p[c])) {
+              return invalidArgumentError(frame_name + ": class probability at pixel " + pixelName(u, v) +
+                                          " class " + std::to_string(c) + " is " + std::to_string(p[c]) +
+                                          "; probabilities must be finite and non-negative");
+            }
+          }
+          return invalidArgumentError(frame_name + ": class probabilities at pixel " + pixelName(u, v) +
+                                      " sum to " + std::to_string(sum));
+        }
+        const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+        const Eigen::Vector3f p_C(d * s.rays_xy[2 * pi], d * s.rays_xy[2 * pi + 1], d);
+        const Eigen::Vector3f p_W = R * p_C + t;
+        std::uint32_t kx = 0;
+        std::uint32_t ky = 0;
+        std::uint32_t kz = 0;
+        if (!toKey(p_W.x(), inv_res_d, kx) || !toKey(p_W.y(), inv_res_d, ky) || !toKey(p_W.z(), inv_res_d, kz)) {
+          ++stats.points_outside_map;
+          continue;
+        }
+        const std::uint64_t key = packKey(kx, ky, kz);
+        // Neighbouring pixels mostly share a voxel: skip the hash for a repeat.
+        std::uint32_t voxel = last_voxel;
+        if (key != last_key) {
+          bool inserted = false;
+          voxel = s.voxel_index.findOrInsert(key, static_cast<std::uint32_t>(s.voxel_keys.size()), inserted);
+          if (inserted) {
+            s.voxel_keys.push_back(key);
+            s.voxel_evidence.resize(s.voxel_evidence.size() + nk, 0.0f);
+            s.voxel_pixels.push_back(0);
+          }
+          last_key = key;
+          last_voxel = voxel;
+        }
+        float* evidence = s.voxel_evidence.data() + static_cast<std::size_t>(voxel) * nk;
+        const float inv_sum = 1.0f / sum;
+        if (average) {
+          for (std::size_t c = 0; c < nk; ++c) evidence[c] += p[c] * inv_sum;
+        } else {
+          for (std::size_t c = 0; c < nk; ++c) evidence[c] += std::log(std::max(p[c] * inv_sum, min_p));
+        }
+        ++s.voxel_pixels[voxel];
+        ++stats.points_integrated;
       }
-      float* evidence = s.voxel_evidence.data() + static_cast<std::size_t>(voxel) * nc;
-      const float inv_sum = 1.0f / sum;
-      if (average) {
-        for (std::size_t c = 0; c < nc; ++c) evidence[c] += p[c] * inv_sum;
-      } else {
-        for (std::size_t c = 0; c < nc; ++c) evidence[c] += std::log(std::max(p[c] * inv_sum, min_p));
-      }
-      ++s.voxel_pixels[voxel];
-      ++stats.points_integrated;
     }
+    return okStatus();
+  };
+  Status pass;
+  switch (n) {
+    case 2: pass = accumulate(std::integral_constant<int, 2>{}); break;
+    case 3: pass = accumulate(std::integral_constant<int, 3>{}); break;
+    case 4: pass = accumulate(std::integral_constant<int, 4>{}); break;
+    case 5: pass = accumulate(std::integral_constant<int, 5>{}); break;
+    case 6: pass = accumulate(std::integral_constant<int, 6>{}); break;
+    case 8: pass = accumulate(std::integral_constant<int, 8>{}); break;
+    default: pass = accumulate(std::integral_constant<int, 0>{}); break;
   }
+  SEMMAP_RETURN_IF_ERROR(pass);
 
+  stats.keys_ms = stopwatch.elapsedMs();
   s.order.resize(s.voxel_keys.size());
   for (std::size_t i = 0; i < s.voxel_keys.size(); ++i) {
     const std::uint64_t k = s.voxel_keys[i];
@@ -513,6 +537,7 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
 
   FrameUpdater updater(*tree_, options_, n, log_map_prior_, log_offset, s, counts_, stats);
   updater.applySurface();
+  stats.tree_ms = stopwatch.elapsedMs() - stats.keys_ms;
 
   if (options_.free_space) {
     // March each subsampled ray from the camera to just before its surface
@@ -564,6 +589,7 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   tree_->markSizeChanged();
 
   stats.elapsed_ms = stopwatch.elapsedMs();
+  if (options_.free_space) stats.free_space_ms = stats.elapsed_ms - stats.keys_ms - stats.tree_ms;
   if (stats_out != nullptr) *stats_out = stats;
   return okStatus();
 }

@@ -181,6 +181,7 @@ TEST(SemanticMapUpdate, QuantisedBeliefsMatchADoubleReference) {
     for (int c = 0; c < n; ++c) rz += std::exp(ref[c]);
     for (int c = 0; c < n; ++c) worst = std::max(worst, std::abs(got[c] - static_cast<float>(std::exp(ref[c]) / rz)));
   }
+  RecordProperty("worst_abs_probability_error", std::to_string(worst));
   EXPECT_LT(worst, 5e-3f);
 }
 

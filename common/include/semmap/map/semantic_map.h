@@ -39,6 +39,9 @@ struct IntegrationStats {
   std::size_t free_space_cells = 0;          ///< distinct free-space cells visited
   std::size_t voxels_freed = 0;              ///< voxels that received a miss
   double elapsed_ms = 0.0;
+  double keys_ms = 0.0;        ///< back-projection and per-voxel accumulation
+  double tree_ms = 0.0;        ///< sorting and the tree update
+  double free_space_ms = 0.0;  ///< ray marching and misses
 };
 
 /// Counts for limits and statistics; O(1) to read.
