@@ -15,9 +15,9 @@ namespace semmap {
 
 /// Which SIMD code path labels. kAuto picks the best instruction set the CPU
 /// supports at run time (Highway dynamic dispatch: AVX-512, AVX2, SSE4, …);
-/// kBaseline forces the portable baseline build (Highway's static target,
-/// EMU128 on x86-64 without -m flags) that runs on any CPU of the
-/// architecture. Both give bit-identical results.
+/// kBaseline forces the portable baseline build (Highway's static target:
+/// SCALAR, one lane, with Highway 1.0 on x86-64 without -m flags) that runs
+/// on any CPU of the architecture. Both give bit-identical results.
 enum class SimdPath : std::uint8_t { kAuto = 0, kBaseline = 1 };
 
 struct FastLabellerOptions {
