@@ -157,7 +157,9 @@ struct SceneOptions {
   static constexpr double kDefaultEdgeMarginM = 0.04;
 
   /// Objects on the table. Classes are dealt round-robin from a shuffled
-  /// {mug, bowl, box, can} so any K ≥ 4 contains every class.
+  /// {mug, bowl, box, can} so any K ≥ 4 contains every class. Up to 8
+  /// always fit (seeds 0–199); at 10, 12, 14 and 16 objects 0.5 %, 6 %,
+  /// 22 % and 45 % of seeds return kResourceExhausted.
   int num_objects = kDefaultNumObjects;
   /// Minimum free gap between the footprint circles of two objects.
   double min_gap_m = kDefaultMinGapM;
