@@ -3,3 +3,6 @@ semmap_add_test(forest_training_test SOURCES training_test.cpp DEPS semmap::fore
 # Model-file parsing under hostile input; the lead also builds it with
 # SEMMAP_SANITIZE=ON (ASan + UBSan) in CI.
 semmap_add_test(forest_io_test SOURCES forest_io_test.cpp DEPS semmap::forest)
+if(TARGET semmap_synth)
+  semmap_add_test(forest_learning_test SOURCES learning_test.cpp DEPS semmap::forest semmap::eval semmap::synth)
+endif()
