@@ -22,6 +22,7 @@
 
 #include "cli/cli_util.h"
 #include "cli/forest_cli.h"
+#include "cli/remote_label.h"
 #include "semmap/core/timer.h"
 #include "semmap/forest/forest_io.h"
 #include "semmap/forest/forest_labeller.h"
@@ -89,9 +90,11 @@ int runLabel(const std::vector<std::string>& args) {
   addDatasetOptions(p);
   p.option("out", "DIR", "output folder (created)");
   p.option("threads", "N", "worker threads, 0 = all cores", "0");
+  addRemoteLabelOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   if (!p.has("model")) return reportError("label", invalidArgumentError("--model: a model file is required"));
   if (!p.has("out")) return reportError("label", invalidArgumentError("--out: an output folder is required"));
+  if (p.has("server")) return runRemoteLabel(p, p.get("out"), &writeOutputs);
   auto forest = loadForest(p.get("model"));
   if (!forest.isOk()) return reportError("label", forest.status());
   auto threads = p.getInt("threads");

@@ -1,0 +1,489 @@
+// `semmap loadtest`: N concurrent streaming sessions against a semmap-server
+// on this machine, with optional batch-labelling and query traffic; reports
+// sustained throughput, latency quantiles per call type, errors by code and
+// the server's memory.
+//
+// Bounded on purpose: loopback targets only (the service has no
+// authentication and a load test must never hit somebody else's machine),
+// at most kMaxSessions sessions, kMaxDurationS seconds, kMaxRateHz per
+// stream. Frames are read (or rendered) and encoded once before the clock
+// starts and cycled, so the client's own cost is a memcpy per frame and
+// what is measured is the server: decoding, labelling, fusion, replies.
+//
+// Frame latency = acknowledgement received − request handed to gRPC, which
+// includes wire time, queueing in the server, labelling and fusion.
+// Only calls started after the warm-up and before the end count.
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cli/forest_cli.h"
+#include "cli/remote_cli.h"
+#include "semmap/core/timer.h"
+#include "semmap/eval/segmentation_metrics.h"
+#include "semmap/synth/sequence.h"
+
+namespace semmap::cli {
+namespace {
+
+constexpr const char* kCmd = "loadtest";
+constexpr int kMaxSessions = 64;
+constexpr double kMaxDurationS = 600.0;
+constexpr double kMaxRateHz = 240.0;
+constexpr int kMaxBatchClients = 8;
+constexpr double kMaxQueryRateHz = 200.0;
+constexpr int kDefaultPreloadFrames = 30;
+
+using Clock = std::chrono::steady_clock;
+
+/// One finished call (or frame) of one kind.
+struct Sample {
+  double start_s = 0;  ///< since the load test's t0
+  double latency_ms = 0;
+  std::int32_t code = 0;
+};
+
+class SampleLog {
+ public:
+  void add(const Sample& s) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    samples_.push_back(s);
+  }
+  std::vector<Sample> window(double from_s, double to_s) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<Sample> out;
+    for (const Sample& s : samples_) {
+      if (s.start_s >= from_s && s.start_s < to_s) out.push_back(s);
+    }
+    return out;
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<Sample> samples_;
+};
+
+struct Summary {
+  std::string kind;
+  std::size_t count = 0, ok = 0;
+  double per_s = 0, p50 = 0, p95 = 0, p99 = 0, max = 0;
+  std::map<std::string, std::size_t> errors;
+  double units_per_s = 0;  ///< frames per second (batch: frames inside the calls)
+};
+
+Summary summarize(const std::string& kind, const std::vector<Sample>& samples, double window_s,
+                  double units_per_call = 1.0) {
+  Summary s;
+  s.kind = kind;
+  s.count = samples.size();
+  std::vector<double> ok_latency;
+  for (const Sample& x : samples) {
+    if (x.code == 0) {
+      ++s.ok;
+      ok_latency.push_back(x.latency_ms);
+    } else {
+      ++s.errors[codeName(x.code)];
+    }
+  }
+  s.per_s = static_cast<double>(s.ok) / window_s;
+  s.units_per_s = s.per_s * units_per_call;
+  s.p50 = quantile(ok_latency, 0.50);
+  s.p95 = quantile(ok_latency, 0.95);
+  s.p99 = quantile(ok_latency, 0.99);
+  s.max = ok_latency.empty() ? std::nan("") : ok_latency.back();
+  return s;
+}
+
+struct Config {
+  int sessions = 1;
+  double rate_hz = 30;
+  double duration_s = 10;
+  double warmup_s = 2;
+  std::string model;
+  int stride = 1;
+  int batch_clients = 0;
+  int batch_frames = 4;
+  double query_hz = 0;
+  std::string query_class;
+  v1::LabellingForm labelling = v1::LABELLING_NONE;
+};
+
+Result<std::vector<RgbdFrame>> loadFrames(const ArgParser& p, int preload) {
+  std::vector<RgbdFrame> frames;
+  if (p.has("data")) {
+    SEMMAP_ASSIGN_OR_RETURN(auto sources, openDatasets(p));
+    const FrameSource& source = *sources[0];
+    if (!source.hasPoses()) return invalidArgumentError("--data " + source.path() + ": frames have no poses");
+    const std::size_t n = std::min<std::size_t>(source.size(), static_cast<std::size_t>(preload));
+    // Evenly spaced, so the cycled frames cover the sequence's views.
+    for (std::size_t k = 0; k < n; ++k) {
+      SEMMAP_ASSIGN_OR_RETURN(RgbdFrame f, source.read(k * source.size() / n));
+      frames.push_back(std::move(f));
+    }
+    return frames;
+  }
+  // No data: a synthetic tabletop orbit at Kinect size.
+  synth::SequenceOptions options;
+  const std::vector<std::string> size = split(p.get("synth-size"), 'x');
+  if (size.size() != 2) return invalidArgumentError("--synth-size: '" + p.get("synth-size") + "' is not WxH");
+  SEMMAP_ASSIGN_OR_RETURN(const long long w, parseInt(size[0], "--synth-size"));
+  SEMMAP_ASSIGN_OR_RETURN(const long long h, parseInt(size[1], "--synth-size"));
+  options.width_px = static_cast<int>(w);
+  options.height_px = static_cast<int>(h);
+  options.trajectory.num_frames = preload;
+  SEMMAP_ASSIGN_OR_RETURN(synth::SyntheticSequence sequence, synth::makeSequence(options, 1));
+  return synth::renderAll(sequence);
+}
+
+int runLoadtest(const std::vector<std::string>& args) {
+  ArgParser p("semmap loadtest",
+              "Drive a semmap-server on this machine with N concurrent streaming sessions (plus optional batch and "
+              "query traffic) and report throughput, latency quantiles per call type, errors by code and server "
+              "memory. Loopback addresses only.");
+  addServerOptions(p);
+  p.option("sessions", "N", "concurrent streaming sessions (1.." + std::to_string(kMaxSessions) + ")", "1");
+  p.option("rate", "HZ", "frames per second per stream; 0 = as fast as the server acknowledges", "30");
+  p.option("duration", "S", "measured seconds (after the warm-up), at most " + std::to_string(int(kMaxDurationS)),
+           "10");
+  p.option("warmup", "S", "seconds of load before measuring", "2");
+  addDatasetOptions(p);
+  p.option("preload", "N", "distinct frames read from --data (evenly spaced) and cycled",
+           std::to_string(kDefaultPreloadFrames));
+  p.option("synth-size", "WxH", "without --data: size of the synthetic frames", "640x480");
+  p.option("model", "NAME", "model of the sessions and batches (default: the server's only model)");
+  p.option("stride", "K", "label stride of the sessions (1..16)", "1");
+  p.option("voxel-size", "M", "voxel size of the sessions' maps (default: the server's)");
+  p.option("labelling", "FORM", "labelling returned per streamed frame: none, argmax, quantised", "none");
+  p.option("encoding", "ENC", "frame encoding: raw, png or jpeg", "raw");
+  p.option("batch", "N", "concurrent LabelBatch clients (0.." + std::to_string(kMaxBatchClients) + ")", "0");
+  p.option("batch-frames", "F", "frames per LabelBatch call", "4");
+  p.option("queries", "HZ", "QueryObjects calls per second, round robin over the sessions", "0");
+  p.option("query-class", "NAME", "class the queries ask for (default: the model's class 1)");
+  p.option("json", "FILE", "also write the results as JSON");
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+
+  const std::string address = p.get("server");
+  if (!isLoopbackAddress(address)) {
+    std::fprintf(stderr, "semmap loadtest: refusing non-loopback address '%s' (127.0.0.0/8, ::1, localhost or unix: "
+                         "only)\n", address.c_str());
+    return kExitUsage;
+  }
+  Config cfg;
+  auto bad = [](const std::string& what) {
+    reportError(kCmd, invalidArgumentError(what));
+    return kExitUsage;
+  };
+  {
+    auto v = p.getInt("sessions");
+    if (!v.isOk() || *v < 1 || *v > kMaxSessions) return bad("--sessions: must be in 1.." + std::to_string(kMaxSessions));
+    cfg.sessions = *v;
+    auto r = p.getDouble("rate");
+    if (!r.isOk() || !(*r >= 0) || *r > kMaxRateHz) return bad("--rate: must be in 0..240 Hz");
+    cfg.rate_hz = *r;
+    auto d = p.getDouble("duration");
+    if (!d.isOk() || !(*d > 0) || *d > kMaxDurationS) return bad("--duration: must be in (0, 600] s");
+    cfg.duration_s = *d;
+    auto w = p.getDouble("warmup");
+    if (!w.isOk() || !(*w >= 0) || *w > 60) return bad("--warmup: must be in 0..60 s");
+    cfg.warmup_s = *w;
+    auto s = p.getInt("stride");
+    if (!s.isOk() || *s < 1 || *s > 16) return bad("--stride: must be in 1..16");
+    cfg.stride = *s;
+    auto b = p.getInt("batch");
+    if (!b.isOk() || *b < 0 || *b > kMaxBatchClients) return bad("--batch: must be in 0..8");
+    cfg.batch_clients = *b;
+    auto bf = p.getInt("batch-frames");
+    if (!bf.isOk() || *bf < 1 || *bf > 64) return bad("--batch-frames: must be in 1..64");
+    cfg.batch_frames = *bf;
+    auto q = p.getDouble("queries");
+    if (!q.isOk() || !(*q >= 0) || *q > kMaxQueryRateHz) return bad("--queries: must be in 0..200 Hz");
+    cfg.query_hz = *q;
+    auto l = parseLabellingForm(p.get("labelling"));
+    if (!l.isOk() || *l == v1::LABELLING_FLOAT) return bad("--labelling: none, argmax or quantised");
+    cfg.labelling = *l;
+  }
+  auto preload = p.getInt("preload");
+  if (!preload.isOk() || *preload < 1 || *preload > 300) return bad("--preload: must be in 1..300");
+  auto encoding = parseFrameEncoding(p.get("encoding"));
+  if (!encoding.isOk()) return reportError(kCmd, encoding.status());
+
+  auto c = connectFromArgs(p);
+  if (!c.isOk()) return reportError(kCmd, c.status());
+  client::MappingClient& client = **c;
+  cfg.model = p.get("model");
+  if (cfg.model.empty()) {
+    auto m = defaultModel(client);
+    if (!m.isOk()) return reportError(kCmd, m.status());
+    cfg.model = *m;
+  }
+  cfg.query_class = p.get("query-class");
+  if (cfg.query_class.empty()) {
+    auto models = client.listModels();
+    if (!models.isOk()) return reportError(kCmd, models.status());
+    for (const auto& m : *models) {
+      if (m.name() == cfg.model && m.classes_size() > 1) cfg.query_class = m.classes(1).name();
+    }
+  }
+
+  std::fprintf(stderr, "loadtest: preparing frames...\n");
+  auto frames = loadFrames(p, *preload);
+  if (!frames.isOk()) return reportError(kCmd, frames.status());
+  if (frames->empty()) return reportError(kCmd, invalidArgumentError("no frames to send"));
+  std::vector<v1::FrameRequest> requests;
+  for (std::size_t i = 0; i < frames->size(); ++i) {
+    auto r = client::makeFrameRequest((*frames)[i], 0, cfg.labelling, *encoding);
+    if (!r.isOk()) return reportError(kCmd, r.status().withContext((*frames)[i].name));
+    requests.push_back(std::move(*r));
+  }
+  const int width = (*frames)[0].width(), height = (*frames)[0].height();
+  const std::string source_name = p.has("data") ? p.get("data") : "synthetic tabletop";
+  frames->clear();
+
+  // Sessions are created before the clock starts.
+  std::vector<std::string> session_ids;
+  for (int s = 0; s < cfg.sessions; ++s) {
+    auto request = sessionRequestFromArgs(p, cfg.model, "");
+    if (!request.isOk()) return reportError(kCmd, request.status());
+    auto info = createSessionRequest(client, *request);
+    if (!info.isOk()) {
+      for (const auto& id : session_ids) (void)client.closeSession(id);
+      return reportError(kCmd, info.status().withContext("creating session " + std::to_string(s + 1)));
+    }
+    session_ids.push_back(info->session_id());
+  }
+  auto stats_before = client.getStats();
+
+  const double total_s = cfg.warmup_s + cfg.duration_s;
+  const auto t0 = Clock::now();
+  const auto t_end = t0 + std::chrono::microseconds(static_cast<long long>(total_s * 1e6));
+  auto since = [&](Clock::time_point t) { return std::chrono::duration<double>(t - t0).count(); };
+  std::printf("loadtest %s: %d session%s x %s, stride %d, %gs (+%gs warm-up), %dx%d frames from %s (%zu distinct), "
+              "encoding %s, labelling %s, model %s%s%s\n",
+              address.c_str(), cfg.sessions, cfg.sessions == 1 ? "" : "s",
+              cfg.rate_hz > 0 ? (std::to_string(static_cast<int>(cfg.rate_hz)) + " Hz").c_str() : "full speed",
+              cfg.stride, cfg.duration_s, cfg.warmup_s, width, height, source_name.c_str(), requests.size(),
+              p.get("encoding").c_str(), p.get("labelling").c_str(), cfg.model.c_str(),
+              cfg.batch_clients ? (", " + std::to_string(cfg.batch_clients) + " batch clients").c_str() : "",
+              cfg.query_hz > 0 ? (", queries " + std::to_string(static_cast<int>(cfg.query_hz)) + " Hz").c_str() : "");
+  std::fflush(stdout);
+
+  SampleLog frame_log, batch_log, query_log, stream_calls;
+  std::vector<std::unique_ptr<SampleLog>> per_session;
+  for (int s = 0; s < cfg.sessions; ++s) per_session.push_back(std::make_unique<SampleLog>());
+  std::vector<std::thread> threads;
+
+  for (int s = 0; s < cfg.sessions; ++s) {
+    threads.emplace_back([&, s] {
+      // Send times by sequence number; the ack callback runs on the
+      // stream's reader thread.
+      std::mutex mutex;
+      std::map<std::uint64_t, Clock::time_point> in_flight;
+      auto on_ack = [&](const v1::FrameAck& ack) {
+        const auto now = Clock::now();
+        Clock::time_point sent;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          auto it = in_flight.find(ack.sequence());
+          if (it == in_flight.end()) return;
+          sent = it->second;
+          in_flight.erase(it);
+        }
+        const Sample sample{since(sent), std::chrono::duration<double, std::milli>(now - sent).count(), ack.code()};
+        frame_log.add(sample);
+        per_session[static_cast<std::size_t>(s)]->add(sample);
+      };
+      const auto call_start = Clock::now();
+      auto stream = client.openStream(on_ack);
+      if (!stream.isOk()) {
+        stream_calls.add({0, 0, convert::codeToProto(stream.status().code())});
+        return;
+      }
+      // Streams start staggered over one frame period so they do not all
+      // hit the server in the same millisecond.
+      const double period_s = cfg.rate_hz > 0 ? 1.0 / cfg.rate_hz : 0.0;
+      const auto first = t0 + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * s / cfg.sessions));
+      for (std::uint64_t seq = 0;; ++seq) {
+        const auto due = first + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * seq));
+        if (due >= t_end || Clock::now() >= t_end) break;
+        std::this_thread::sleep_until(due);
+        const v1::FrameRequest& base = requests[(seq + static_cast<std::uint64_t>(s)) % requests.size()];
+        Status written;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          in_flight[seq] = Clock::now();
+        }
+        if (seq == 0) {
+          v1::FrameRequest first_request = base;
+          first_request.set_session_id(session_ids[static_cast<std::size_t>(s)]);
+          first_request.set_sequence(seq);
+          written = (*stream)->write(first_request);
+        } else {
+          // Later requests may leave the session empty; only the sequence
+          // differs, so patch a shallow copy's field.
+          v1::FrameRequest r;
+          r.set_sequence(seq);
+          r.set_labelling(base.labelling());
+          *r.mutable_frame() = base.frame();
+          written = (*stream)->write(r);
+        }
+        if (!written.isOk()) break;
+      }
+      const Status status = (*stream)->finish();
+      stream_calls.add({since(call_start), std::chrono::duration<double, std::milli>(Clock::now() - call_start).count(),
+                        convert::codeToProto(status.code())});
+    });
+  }
+
+  for (int b = 0; b < cfg.batch_clients; ++b) {
+    threads.emplace_back([&, b] {
+      v1::LabelBatchRequest request;
+      request.set_model(cfg.model);
+      request.set_labelling(v1::LABELLING_ARGMAX);
+      for (int k = 0; k < cfg.batch_frames; ++k) {
+        *request.add_frames() = requests[static_cast<std::size_t>(b * cfg.batch_frames + k) % requests.size()].frame();
+      }
+      while (Clock::now() < t_end) {
+        const auto start = Clock::now();
+        auto results = client.labelBatch(request);
+        std::int32_t code = convert::codeToProto(results.status().code());
+        if (results.isOk()) {
+          for (const auto& r : *results) {
+            if (r.code() != 0) code = r.code();
+          }
+        }
+        batch_log.add({since(start), std::chrono::duration<double, std::milli>(Clock::now() - start).count(), code});
+      }
+    });
+  }
+
+  if (cfg.query_hz > 0) {
+    threads.emplace_back([&] {
+      for (std::uint64_t k = 0;; ++k) {
+        const auto due = t0 + std::chrono::microseconds(static_cast<long long>(1e6 * static_cast<double>(k) / cfg.query_hz));
+        if (due >= t_end) break;
+        std::this_thread::sleep_until(due);
+        v1::QueryObjectsRequest q;
+        q.set_session_id(session_ids[k % session_ids.size()]);
+        q.mutable_by_class()->set_class_name(cfg.query_class);
+        const auto start = Clock::now();
+        auto r = client.queryObjects(q);
+        query_log.add({since(start), std::chrono::duration<double, std::milli>(Clock::now() - start).count(),
+                       convert::codeToProto(r.status().code())});
+      }
+    });
+  }
+
+  // Live progress on a terminal: frames acknowledged so far.
+  const bool live = isatty(fileno(stderr));
+  while (Clock::now() < t_end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    if (live) {
+      const double t = since(Clock::now());
+      const auto done = frame_log.window(0, 1e9).size();
+      std::fprintf(stderr, "\r[loadtest] %5.1f/%.0f s  %zu frames acknowledged (%.1f/s)%s ", t, total_s, done,
+                   static_cast<double>(done) / std::max(t, 1e-3), t < cfg.warmup_s ? "  warming up" : "");
+    }
+  }
+  for (auto& t : threads) t.join();
+  if (live) std::fputc('\n', stderr);
+
+  auto stats_after = client.getStats();
+  std::uint64_t max_session_memory = 0;
+  if (stats_after.isOk()) {
+    for (const auto& ss : stats_after->session_stats()) {
+      for (const auto& id : session_ids) {
+        if (ss.session_id() == id) max_session_memory = std::max<std::uint64_t>(max_session_memory, ss.memory_bytes());
+      }
+    }
+  }
+  for (const auto& id : session_ids) (void)client.closeSession(id);
+
+  const double from = cfg.warmup_s, to = total_s, window = cfg.duration_s;
+  std::vector<Summary> rows;
+  rows.push_back(summarize("frame", frame_log.window(from, to), window));
+  if (cfg.batch_clients > 0) rows.push_back(summarize("batch call", batch_log.window(from, to), window, cfg.batch_frames));
+  if (cfg.query_hz > 0) rows.push_back(summarize("query", query_log.window(from, to), window));
+  std::vector<double> session_fps;
+  for (const auto& log : per_session) {
+    std::size_t ok = 0;
+    for (const Sample& s : log->window(from, to)) ok += s.code == 0 ? 1 : 0;
+    session_fps.push_back(static_cast<double>(ok) / window);
+  }
+  std::map<std::string, std::size_t> stream_errors;
+  for (const Sample& s : stream_calls.window(-1, 1e9)) {
+    if (s.code != 0) ++stream_errors[codeName(s.code)];
+  }
+
+  std::printf("\n%-11s %7s %7s %8s %8s %8s %8s %8s\n", "call", "count", "ok", "ok/s", "p50 ms", "p95 ms", "p99 ms",
+              "max ms");
+  for (const Summary& r : rows) {
+    std::printf("%-11s %7zu %7zu %8.1f %8.1f %8.1f %8.1f %8.1f\n", r.kind.c_str(), r.count, r.ok, r.per_s, r.p50,
+                r.p95, r.p99, r.max);
+  }
+  std::vector<double> fps_sorted = session_fps;
+  std::printf("\nsustained: %.1f frames/s in total, per session min %.1f / median %.1f / max %.1f frames/s\n",
+              rows[0].per_s, *std::min_element(fps_sorted.begin(), fps_sorted.end()), quantile(fps_sorted, 0.5),
+              *std::max_element(fps_sorted.begin(), fps_sorted.end()));
+  if (cfg.batch_clients > 0) std::printf("batch: %.1f frames/s labelled\n", rows[1].units_per_s);
+  std::map<std::string, std::size_t> all_errors = stream_errors;
+  for (const Summary& r : rows) {
+    for (const auto& [code, n] : r.errors) all_errors[r.kind + " " + code] += n;
+  }
+  if (all_errors.empty()) {
+    std::printf("errors: none\n");
+  } else {
+    std::printf("errors:");
+    for (const auto& [code, n] : all_errors) std::printf("  %s x%zu", code.c_str(), n);
+    std::printf("\n");
+  }
+  if (stats_after.isOk()) {
+    const std::uint64_t fused_before = stats_before.isOk() ? stats_before->frames_fused() : 0;
+    std::printf("server: frames fused +%llu, map memory %s in total, largest test session %s, %u worker threads\n",
+                static_cast<unsigned long long>(stats_after->frames_fused() - fused_before),
+                formatBytes(stats_after->memory_bytes()).c_str(), formatBytes(max_session_memory).c_str(),
+                stats_after->worker_threads());
+  }
+
+  if (p.has("json")) {
+    std::string json = "{\"address\": \"" + jsonEscape(address) + "\", \"sessions\": " + std::to_string(cfg.sessions) +
+                       ", \"rate_hz\": " + jsonNumber(cfg.rate_hz) + ", \"duration_s\": " + jsonNumber(window) +
+                       ", \"stride\": " + std::to_string(cfg.stride) + ", \"width\": " + std::to_string(width) +
+                       ", \"height\": " + std::to_string(height) + ", \"model\": \"" + jsonEscape(cfg.model) +
+                       "\", \"calls\": [";
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const Summary& r = rows[i];
+      json += std::string(i ? ", " : "") + "{\"kind\": \"" + r.kind + "\", \"count\": " + std::to_string(r.count) +
+              ", \"ok\": " + std::to_string(r.ok) + ", \"ok_per_s\": " + jsonNumber(r.per_s) +
+              ", \"frames_per_s\": " + jsonNumber(r.units_per_s) + ", \"p50_ms\": " + jsonNumber(r.p50) +
+              ", \"p95_ms\": " + jsonNumber(r.p95) + ", \"p99_ms\": " + jsonNumber(r.p99) +
+              ", \"max_ms\": " + jsonNumber(r.max) + "}";
+    }
+    json += "], \"session_fps\": [";
+    for (std::size_t i = 0; i < session_fps.size(); ++i) json += std::string(i ? ", " : "") + jsonNumber(session_fps[i]);
+    json += "], \"errors\": {";
+    bool first = true;
+    for (const auto& [code, n] : all_errors) {
+      json += std::string(first ? "" : ", ") + "\"" + jsonEscape(code) + "\": " + std::to_string(n);
+      first = false;
+    }
+    json += "}, \"server_memory_bytes\": " +
+            std::to_string(stats_after.isOk() ? stats_after->memory_bytes() : 0) +
+            ", \"max_session_memory_bytes\": " + std::to_string(max_session_memory) + "}\n";
+    if (const Status s = writeTextFile(p.get("json"), json); !s.isOk()) return reportError(kCmd, s);
+  }
+  return all_errors.empty() ? kExitOk : kExitFailure;
+}
+
+const CommandRegistration kRegistration({"loadtest", "load-test a semmap-server on this machine (loopback only)",
+                                         &runLoadtest});
+
+}  // namespace
+}  // namespace semmap::cli

@@ -1,0 +1,506 @@
+// The map questions and files over the wire: `semmap query`, `semmap
+// backproject`, `semmap export`, `semmap import`, and the remote branch of
+// `semmap label --server` (LabelBatch).
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cli/forest_cli.h"
+#include "cli/remote_cli.h"
+#include "cli/remote_label.h"
+#include "semmap/core/timer.h"
+
+namespace semmap::cli {
+
+namespace {
+
+/// One ground-truth object from a CSV with a header naming at least
+/// `class`, `cx`, `cy`, `cz` (the synthetic generator's objects.csv).
+struct TruthObject {
+  std::string id;
+  std::string class_name;
+  Eigen::Vector3d centroid_W = Eigen::Vector3d::Zero();
+};
+
+Result<std::vector<TruthObject>> readTruthCsv(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) return notFoundError("--truth: cannot read " + path);
+  std::string line;
+  if (!std::getline(f, line)) return invalidArgumentError("--truth " + path + ": empty file");
+  const std::vector<std::string> header = split(trim(line), ',');
+  auto column = [&](const std::string& name) -> int {
+    for (std::size_t i = 0; i < header.size(); ++i) {
+      if (trim(header[i]) == name) return static_cast<int>(i);
+    }
+    return -1;
+  };
+  const int ci = column("class"), xi = column("cx"), yi = column("cy"), zi = column("cz"), ii = column("instance");
+  if (ci < 0 || xi < 0 || yi < 0 || zi < 0) {
+    return invalidArgumentError("--truth " + path + ": header must name class, cx, cy, cz (got '" + line + "')");
+  }
+  std::vector<TruthObject> out;
+  int line_no = 1;
+  while (std::getline(f, line)) {
+    ++line_no;
+    if (trim(line).empty()) continue;
+    const std::vector<std::string> cells = split(trim(line), ',');
+    const std::string where = "--truth " + path + ":" + std::to_string(line_no);
+    if (static_cast<int>(cells.size()) <= std::max({ci, xi, yi, zi})) return invalidArgumentError(where + ": too few cells");
+    TruthObject t;
+    t.class_name = std::string(trim(cells[static_cast<std::size_t>(ci)]));
+    t.id = ii >= 0 && ii < static_cast<int>(cells.size()) ? std::string(trim(cells[static_cast<std::size_t>(ii)]))
+                                                           : std::to_string(out.size() + 1);
+    const int cols[3] = {xi, yi, zi};
+    for (int k = 0; k < 3; ++k) {
+      SEMMAP_ASSIGN_OR_RETURN(t.centroid_W[k], parseDouble(trim(cells[static_cast<std::size_t>(cols[k])]), where));
+    }
+    out.push_back(std::move(t));
+  }
+  return out;
+}
+
+bool sameName(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(a[i])) != std::tolower(static_cast<unsigned char>(b[i]))) return false;
+  }
+  return true;
+}
+
+std::string vecText(const v1::Vec3& v) {
+  char buf[96];
+  std::snprintf(buf, sizeof(buf), "(%6.3f, %6.3f, %6.3f)", v.x(), v.y(), v.z());
+  return buf;
+}
+
+std::string vecJson(const v1::Vec3& v) {
+  std::string out = "[";
+  out += jsonNumber(v.x());
+  out += ", ";
+  out += jsonNumber(v.y());
+  out += ", ";
+  out += jsonNumber(v.z());
+  out += "]";
+  return out;
+}
+
+int runQuery(const std::vector<std::string>& args) {
+  ArgParser p("semmap query",
+              "Ask a session's map: where are the objects of a class (best first), which object is nearest a "
+              "point, which class is at a point, or how many voxels of each class are in a box.");
+  addServerOptions(p);
+  p.option("session", "ID", "the session to ask");
+  p.option("class", "NAME", "list the objects of this class (\"where is the mug\"); with --nearest: restrict to it");
+  p.option("nearest", "X,Y,Z", "the object nearest this world point (metres)");
+  p.option("at", "X,Y,Z", "the class distribution of the voxel at this world point");
+  p.option("box", "X0,Y0,Z0,X1,Y1,Z1", "occupied voxels per class inside this world box");
+  p.option("min-voxels", "N", "ignore objects smaller than N voxels (0 = the server's default)", "0");
+  p.option("max", "N", "at most N objects, best first (0 = all)", "10");
+  p.option("truth", "CSV", "ground-truth objects (class,cx,cy,cz columns, e.g. a synthetic objects.csv): print each "
+                           "answer beside the nearest true object of its class");
+  p.flag("json", "print JSON");
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+  const char* cmd = "query";
+  if (!p.has("session")) return reportError(cmd, invalidArgumentError("--session: a session id is required"));
+  const int kinds = (p.has("nearest") ? 1 : 0) + (p.has("at") ? 1 : 0) + (p.has("box") ? 1 : 0);
+  if (kinds > 1 || (kinds == 0 && !p.has("class"))) {
+    return reportError(cmd, invalidArgumentError("give one of --class, --nearest, --at or --box"));
+  }
+  auto min_voxels = p.getInt("min-voxels");
+  auto max_results = p.getInt("max");
+  if (!min_voxels.isOk() || *min_voxels < 0) return reportError(cmd, invalidArgumentError("--min-voxels: must be ≥ 0"));
+  if (!max_results.isOk() || *max_results < 0) return reportError(cmd, invalidArgumentError("--max: must be ≥ 0"));
+  std::vector<TruthObject> truth;
+  if (p.has("truth")) {
+    auto t = readTruthCsv(p.get("truth"));
+    if (!t.isOk()) return reportError(cmd, t.status());
+    truth = std::move(*t);
+  }
+
+  v1::QueryObjectsRequest request;
+  request.set_session_id(p.get("session"));
+  if (p.has("nearest")) {
+    auto point = parseVec3(p.get("nearest"), "--nearest");
+    if (!point.isOk()) return reportError(cmd, point.status());
+    auto* q = request.mutable_nearest();
+    q->set_class_name(p.get("class"));
+    convert::vecToProto(*point, q->mutable_point_w());
+  } else if (p.has("at")) {
+    auto point = parseVec3(p.get("at"), "--at");
+    if (!point.isOk()) return reportError(cmd, point.status());
+    convert::vecToProto(*point, request.mutable_class_at_point()->mutable_point_w());
+  } else if (p.has("box")) {
+    const std::vector<std::string> parts = split(p.get("box"), ',');
+    if (parts.size() != 6) return reportError(cmd, invalidArgumentError("--box: '" + p.get("box") + "' is not 6 numbers"));
+    double v[6];
+    for (int i = 0; i < 6; ++i) {
+      auto d = parseDouble(trim(parts[static_cast<std::size_t>(i)]), "--box");
+      if (!d.isOk()) return reportError(cmd, d.status());
+      v[i] = *d;
+    }
+    auto* box = request.mutable_histogram()->mutable_box_w();
+    convert::vecToProto(Eigen::Vector3d(v[0], v[1], v[2]), box->mutable_min());
+    convert::vecToProto(Eigen::Vector3d(v[3], v[4], v[5]), box->mutable_max());
+  } else {
+    auto* q = request.mutable_by_class();
+    q->set_class_name(p.get("class"));
+    q->set_min_voxels(static_cast<std::uint32_t>(*min_voxels));
+    q->set_max_results(static_cast<std::uint32_t>(*max_results));
+  }
+
+  auto c = connectFromArgs(p);
+  if (!c.isOk()) return reportError(cmd, c.status());
+  auto response = (*c)->queryObjects(request);
+  if (!response.isOk()) return reportError(cmd, response.status());
+  const v1::QueryObjectsResponse& r = *response;
+
+  // The nearest true object of the same class, for --truth.
+  auto nearestTruth = [&](const v1::MapObject& o) -> std::pair<const TruthObject*, double> {
+    const TruthObject* best = nullptr;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (const auto& t : truth) {
+      if (!sameName(t.class_name, o.class_name())) continue;
+      const double d = (t.centroid_W - convert::vecFromProto(o.centroid_w())).norm();
+      if (d < best_d) {
+        best_d = d;
+        best = &t;
+      }
+    }
+    return {best, best_d};
+  };
+
+  if (p.flagSet("json")) {
+    std::string out = "{\"session\": \"" + jsonEscape(p.get("session")) + "\", \"objects\": [";
+    for (int i = 0; i < r.objects_size(); ++i) {
+      const auto& o = r.objects(i);
+      out += std::string(i ? ", " : "") + "{\"class\": \"" + jsonEscape(o.class_name()) +
+             "\", \"centroid\": " + vecJson(o.centroid_w()) + ", \"box_min\": " + vecJson(o.box_w().min()) +
+             ", \"box_max\": " + vecJson(o.box_w().max()) + ", \"voxels\": " + std::to_string(o.voxel_count()) +
+             ", \"mean_belief\": " + jsonNumber(o.mean_belief(), 4);
+      if (request.has_nearest()) out += ", \"distance_m\": " + jsonNumber(o.distance_m(), 4);
+      if (!truth.empty()) {
+        const auto [t, d] = nearestTruth(o);
+        out += t ? ", \"truth\": {\"id\": \"" + jsonEscape(t->id) + "\", \"distance_m\": " + jsonNumber(d, 4) + "}"
+                 : std::string(", \"truth\": null");
+      }
+      out += "}";
+    }
+    out += "]";
+    if (request.has_class_at_point()) {
+      out += ", \"known\": " + std::string(r.known() ? "true" : "false") + ", \"beliefs\": {";
+      for (int i = 0; i < r.beliefs_size(); ++i) {
+        out += std::string(i ? ", " : "") + "\"" + jsonEscape(r.beliefs(i).class_name()) +
+               "\": " + jsonNumber(r.beliefs(i).belief(), 4);
+      }
+      out += "}";
+    }
+    if (request.has_histogram()) {
+      out += ", \"histogram\": {";
+      bool first = true;
+      for (const auto& [name, n] : r.histogram()) {
+        out += std::string(first ? "" : ", ") + "\"" + jsonEscape(name) + "\": " + std::to_string(n);
+        first = false;
+      }
+      out += "}";
+    }
+    std::printf("%s}\n", out.c_str());
+    return kExitOk;
+  }
+
+  if (request.has_class_at_point()) {
+    if (!r.known()) {
+      std::printf("the voxel at %s is not mapped\n", p.get("at").c_str());
+      return kExitOk;
+    }
+    std::printf("voxel at %s:\n", p.get("at").c_str());
+    for (const auto& b : r.beliefs()) std::printf("  %-12s %6.3f\n", b.class_name().c_str(), b.belief());
+    return kExitOk;
+  }
+  if (request.has_histogram()) {
+    std::printf("occupied voxels per class in the box:\n");
+    for (const auto& [name, n] : r.histogram()) {
+      std::printf("  %-12s %llu\n", name.c_str(), static_cast<unsigned long long>(n));
+    }
+    return kExitOk;
+  }
+  if (r.objects_size() == 0) {
+    std::printf("no %s found in session %s\n", p.has("class") ? p.get("class").c_str() : "object",
+                p.get("session").c_str());
+  } else {
+    std::printf("%-3s %-10s %-26s %8s %7s %s\n", "#", "class", "centroid (m)", "voxels", "belief",
+                request.has_nearest() ? "distance" : (truth.empty() ? "" : "true object  error"));
+  }
+  for (int i = 0; i < r.objects_size(); ++i) {
+    const auto& o = r.objects(i);
+    std::string extra;
+    char buf[160];
+    if (request.has_nearest()) {
+      std::snprintf(buf, sizeof(buf), "%.3f m", o.distance_m());
+      extra = buf;
+    } else if (!truth.empty()) {
+      const auto [t, d] = nearestTruth(o);
+      if (t) {
+        std::snprintf(buf, sizeof(buf), "%-4s at (%6.3f, %6.3f, %6.3f)  %.1f cm", t->id.c_str(), t->centroid_W.x(),
+                      t->centroid_W.y(), t->centroid_W.z(), 100.0 * d);
+        extra = buf;
+      } else {
+        extra = "(no true object of this class)";
+      }
+    }
+    std::printf("%-3d %-10s %-26s %8llu %7.2f %s\n", i + 1, o.class_name().c_str(), vecText(o.centroid_w()).c_str(),
+                static_cast<unsigned long long>(o.voxel_count()), o.mean_belief(), extra.c_str());
+  }
+  if (!truth.empty() && p.has("class") && !request.has_nearest()) {
+    std::size_t n = 0;
+    for (const auto& t : truth) n += sameName(t.class_name, p.get("class")) ? 1 : 0;
+    std::printf("ground truth: %zu %s object%s\n", n, p.get("class").c_str(), n == 1 ? "" : "s");
+    for (const auto& t : truth) {
+      if (!sameName(t.class_name, p.get("class"))) continue;
+      std::printf("    %-10s %-4s (%6.3f, %6.3f, %6.3f)\n", t.class_name.c_str(), t.id.c_str(), t.centroid_W.x(),
+                  t.centroid_W.y(), t.centroid_W.z());
+    }
+  }
+  return kExitOk;
+}
+
+int runBackproject(const std::vector<std::string>& args) {
+  ArgParser p("semmap backproject",
+              "Render a session's map into the views of a posed dataset: with each frame's depth (every pixel "
+              "looks up its voxel, thesis 4.4.1) or, with --render, from the pose alone (z-buffered voxels).");
+  addServerOptions(p);
+  addDatasetOptions(p);
+  p.option("session", "ID", "the session whose map is rendered");
+  p.option("out", "DIR", "output folder (created): NAME-map-label.png, NAME-map-overlay.png, classes.txt");
+  p.flag("render", "ignore the frames' depth and render the map (writes NAME-map-depth.png, millimetres)");
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+  const char* cmd = "backproject";
+  if (!p.has("session")) return reportError(cmd, invalidArgumentError("--session: a session id is required"));
+  if (!p.has("out")) return reportError(cmd, invalidArgumentError("--out: an output folder is required"));
+  auto sources = openDatasets(p);
+  if (!sources.isOk()) return reportError(cmd, sources.status());
+  auto c = connectFromArgs(p);
+  if (!c.isOk()) return reportError(cmd, c.status());
+  auto session = (*c)->getSession(p.get("session"));
+  if (!session.isOk()) return reportError(cmd, session.status());
+  auto classes = convert::classTableFromProto(session->classes());
+  if (!classes.isOk()) return reportError(cmd, classes.status());
+  const std::string dir = p.get("out");
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return reportError(cmd, internalError("cannot create " + dir + ": " + ec.message()));
+  if (const Status s = classes->writeFile(dir + "/classes.txt"); !s.isOk()) return reportError(cmd, s);
+  const bool render = p.flagSet("render");
+  Stopwatch clock;
+  std::size_t frames = 0;
+  std::uint64_t pixels = 0, with_belief = 0;
+  for (const auto& source : *sources) {
+    for (std::size_t i = 0; i < source->size(); ++i) {
+      auto frame = source->read(i);
+      if (!frame.isOk()) return reportError(cmd, frame.status());
+      if (!frame->T_W_C) return reportError(cmd, invalidArgumentError(frame->name + ": no pose"));
+      v1::BackProjectRequest request;
+      request.set_session_id(p.get("session"));
+      convert::cameraToProto(frame->camera, request.mutable_intrinsics());
+      convert::poseToProto(*frame->T_W_C, request.mutable_t_w_c());
+      if (!render) {
+        const Status s = convert::depthToProto(frame->depth_m, v1::DepthImage::RAW_U16, 1000.0, request.mutable_depth());
+        if (!s.isOk()) return reportError(cmd, s);
+      }
+      request.set_labelling(v1::LABELLING_ARGMAX);
+      auto response = (*c)->backProject(request);
+      if (!response.isOk()) return reportError(cmd, response.status().withContext(frame->name));
+      auto decoded = convert::labellingFromProto(response->labelling());
+      if (!decoded.isOk()) return reportError(cmd, decoded.status());
+      const std::string base = dir + "/" + frame->name;
+      if (const Status s = writeImage(base + "-map-label.png", labelsToFile(decoded->argmax, *classes)); !s.isOk()) {
+        return reportError(cmd, s);
+      }
+      cv::Mat overlay(frame->height(), frame->width(), CV_8UC3);
+      for (int y = 0; y < overlay.rows; ++y) {
+        for (int x = 0; x < overlay.cols; ++x) {
+          const cv::Vec3b rgb = frame->color.at<cv::Vec3b>(y, x);
+          const std::uint16_t l = decoded->argmax.at<std::uint16_t>(y, x);
+          cv::Vec3b& bgr = overlay.at<cv::Vec3b>(y, x);
+          if (l == kIgnoreLabel || l >= classes->size()) {
+            for (int k = 0; k < 3; ++k) bgr[k] = static_cast<std::uint8_t>(rgb[2 - k] / 3);
+          } else {
+            const auto col = classes->color(l);
+            for (int k = 0; k < 3; ++k) bgr[k] = static_cast<std::uint8_t>((rgb[2 - k] + 2 * col[2 - k]) / 3);
+          }
+        }
+      }
+      if (const Status s = writeImage(base + "-map-overlay.png", overlay); !s.isOk()) return reportError(cmd, s);
+      if (render && !response->rendered_depth_f32().empty()) {
+        const std::string& bytes = response->rendered_depth_f32();
+        if (bytes.size() != static_cast<std::size_t>(frame->width()) * frame->height() * sizeof(float)) {
+          return reportError(cmd, dataLossError("rendered depth of " + frame->name + " has " +
+                                                std::to_string(bytes.size()) + " bytes"));
+        }
+        cv::Mat depth_f(frame->height(), frame->width(), CV_32FC1, const_cast<char*>(bytes.data()));
+        cv::Mat depth_mm;
+        depth_f.convertTo(depth_mm, CV_16UC1, 1000.0);
+        if (const Status s = writeImage(base + "-map-depth.png", depth_mm); !s.isOk()) return reportError(cmd, s);
+      }
+      pixels += static_cast<std::uint64_t>(frame->width()) * frame->height();
+      with_belief += response->pixels_with_belief();
+      ++frames;
+    }
+  }
+  std::printf("back-projected session %s into %zu views in %.1f s: %.1f %% of pixels have a belief; wrote %s\n",
+              p.get("session").c_str(), frames, clock.elapsedS(),
+              pixels ? 100.0 * static_cast<double>(with_belief) / static_cast<double>(pixels) : 0.0, dir.c_str());
+  return kExitOk;
+}
+
+int runExport(const std::vector<std::string>& args) {
+  ArgParser p("semmap export",
+              "Download a session's map: smap (lossless, importable), ot (OctoMap), ply (coloured voxel cloud), json "
+              "(objects) or png (top-down picture).");
+  addServerOptions(p);
+  p.option("session", "ID", "the session to export");
+  p.option("format", "FMT", "smap, ot, ply, json or png", "smap");
+  p.option("out", "FILE", "file to write");
+  p.option("chunk-kib", "N", "chunk size the server streams in (KiB; 0 = its default)", "0");
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+  const char* cmd = "export";
+  if (!p.has("session")) return reportError(cmd, invalidArgumentError("--session: a session id is required"));
+  if (!p.has("out")) return reportError(cmd, invalidArgumentError("--out: an output file is required"));
+  auto chunk = p.getInt("chunk-kib");
+  if (!chunk.isOk() || *chunk < 0) return reportError(cmd, invalidArgumentError("--chunk-kib: must be ≥ 0"));
+  auto c = connectFromArgs(p);
+  if (!c.isOk()) return reportError(cmd, c.status());
+  Stopwatch clock;
+  auto bytes = (*c)->exportMap(p.get("session"), p.get("format"), static_cast<std::size_t>(*chunk) * 1024);
+  if (!bytes.isOk()) return reportError(cmd, bytes.status());
+  std::ofstream f(p.get("out"), std::ios::binary | std::ios::trunc);
+  f.write(bytes->data(), static_cast<std::streamsize>(bytes->size()));
+  f.close();
+  if (!f) return reportError(cmd, internalError("cannot write " + p.get("out")));
+  std::printf("exported session %s as %s: %s to %s in %.2f s\n", p.get("session").c_str(), p.get("format").c_str(),
+              formatBytes(bytes->size()).c_str(), p.get("out").c_str(), clock.elapsedS());
+  return kExitOk;
+}
+
+int runImport(const std::vector<std::string>& args) {
+  ArgParser p("semmap import", "Upload a saved map file (smap) as a new session.");
+  addServerOptions(p);
+  p.option("file", "FILE", "the .smap file (from semmap export or SaveMap)");
+  p.option("session", "ID", "session id to request (default: the server assigns one)", "");
+  p.option("model", "NAME", "model that labels further frames streamed into the session (must have the map's classes)",
+           "");
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+  const char* cmd = "import";
+  if (!p.has("file")) return reportError(cmd, invalidArgumentError("--file: a map file is required"));
+  std::ifstream f(p.get("file"), std::ios::binary);
+  if (!f) return reportError(cmd, notFoundError("--file: cannot read " + p.get("file")));
+  std::ostringstream buffer;
+  buffer << f.rdbuf();
+  auto c = connectFromArgs(p);
+  if (!c.isOk()) return reportError(cmd, c.status());
+  auto info = (*c)->importMap(buffer.str(), p.get("session"), p.get("model"));
+  if (!info.isOk()) return reportError(cmd, info.status().withContext(p.get("file")));
+  std::printf("imported %s as session %s: %llu voxels, %s, model %s\n", p.get("file").c_str(),
+              info->session_id().c_str(), static_cast<unsigned long long>(info->voxels()),
+              formatBytes(info->memory_bytes()).c_str(), info->model().empty() ? "(none)" : info->model().c_str());
+  return kExitOk;
+}
+
+const CommandRegistration kQuery({"query", "ask a session's map where objects are (\"where is the mug\")", &runQuery});
+const CommandRegistration kBackproject({"backproject", "render a session's map into the views of a posed dataset",
+                                        &runBackproject});
+const CommandRegistration kExport({"export", "download a session's map (smap, ot, ply, json, png)", &runExport});
+const CommandRegistration kImport({"import", "upload a saved map file as a new session", &runImport});
+
+}  // namespace
+
+int runRemoteLabel(const ArgParser& p, const std::string& out_dir, LabelOutputWriter write) {
+  const char* cmd = "label";
+  if (!p.has("model")) return reportError(cmd, invalidArgumentError("--model: the server's model name is required"));
+  auto batch = p.getInt("batch");
+  if (!batch.isOk() || *batch < 1) return reportError(cmd, invalidArgumentError("--batch: must be ≥ 1"));
+  auto sources = openDatasets(p);
+  if (!sources.isOk()) return reportError(cmd, sources.status());
+  auto c = connectFromArgs(p);
+  if (!c.isOk()) return reportError(cmd, c.status());
+  const std::string model = p.get("model");
+  ClassTable classes;
+  {
+    auto models = (*c)->listModels();
+    if (!models.isOk()) return reportError(cmd, models.status());
+    bool found = false;
+    for (const auto& m : *models) {
+      if (m.name() != model) continue;
+      auto table = convert::classTableFromProto(m.classes());
+      if (!table.isOk()) return reportError(cmd, table.status());
+      classes = std::move(*table);
+      found = true;
+    }
+    if (!found) return reportError(cmd, notFoundError("--model: the server has no model '" + model + "'"));
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) return reportError(cmd, internalError("cannot create " + out_dir + ": " + ec.message()));
+  if (const Status s = classes.writeFile(out_dir + "/classes.txt"); !s.isOk()) return reportError(cmd, s);
+
+  Stopwatch clock;
+  std::size_t frames = 0;
+  double server_ms = 0;
+  auto flush = [&](std::vector<RgbdFrame>& pending) -> Status {
+    if (pending.empty()) return okStatus();
+    v1::LabelBatchRequest request;
+    request.set_model(model);
+    // Full float: the files are the offline command's, bit for bit.
+    request.set_labelling(v1::LABELLING_FLOAT);
+    for (const RgbdFrame& frame : pending) {
+      SEMMAP_RETURN_IF_ERROR(convert::frameToProto(frame, v1::ColorImage::RAW_RGB8, v1::DepthImage::RAW_F32, 1.0,
+                                                   request.add_frames()));
+    }
+    SEMMAP_ASSIGN_OR_RETURN(const std::vector<v1::LabelResult> results, (*c)->labelBatch(request));
+    if (results.size() != pending.size()) {
+      return dataLossError("LabelBatch returned " + std::to_string(results.size()) + " results for " +
+                           std::to_string(pending.size()) + " frames");
+    }
+    for (const v1::LabelResult& r : results) {
+      const RgbdFrame& frame = pending[r.index()];
+      if (r.code() != 0) {
+        return Status(convert::codeFromProto(r.code()), r.message()).withContext(frame.name);
+      }
+      SEMMAP_ASSIGN_OR_RETURN(convert::DecodedLabelling d, convert::labellingFromProto(r.labelling()));
+      SoftLabelling out;
+      out.width = d.probabilities.width;
+      out.height = d.probabilities.height;
+      out.num_classes = d.probabilities.num_classes;
+      out.probabilities = std::move(d.probabilities.data);
+      out.labels = d.argmax;
+      out.confidence = d.confidence;
+      server_ms += r.timings().total_ms();
+      SEMMAP_RETURN_IF_ERROR(write(out_dir, frame, out, classes));
+      ++frames;
+    }
+    pending.clear();
+    return okStatus();
+  };
+  std::vector<RgbdFrame> pending;
+  for (const auto& source : *sources) {
+    for (std::size_t i = 0; i < source->size(); ++i) {
+      auto frame = source->read(i);
+      if (!frame.isOk()) return reportError(cmd, frame.status());
+      pending.push_back(std::move(*frame));
+      if (static_cast<int>(pending.size()) >= *batch) {
+        if (const Status s = flush(pending); !s.isOk()) return reportError(cmd, s);
+      }
+    }
+  }
+  if (const Status s = flush(pending); !s.isOk()) return reportError(cmd, s);
+  std::printf("labelled %zu frames on %s with model %s into %s in %.1f s (server %.1f ms per frame)\n", frames,
+              p.get("server").c_str(), model.c_str(), out_dir.c_str(), clock.elapsedS(),
+              frames ? server_ms / static_cast<double>(frames) : 0.0);
+  return kExitOk;
+}
+
+}  // namespace semmap::cli

@@ -1,0 +1,440 @@
+// `semmap stream`: plays a dataset into a session of a semmap-server, in
+// real time (--rate) or as fast as the server acknowledges, with a live
+// progress line. Optionally saves the returned labellings and, on labelled
+// data, evaluates the forest's 2D labels against the fused map's
+// back-projection (the thesis's 2D-vs-3D table, SPEC §6) through the
+// service.
+//
+// Frames are read and encoded by a reader thread a few frames ahead, so
+// PNG decoding does not eat into the frame period.
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cli/forest_cli.h"
+#include "cli/remote_cli.h"
+#include "semmap/core/timer.h"
+#include "semmap/eval/segmentation_metrics.h"
+
+namespace semmap::cli {
+namespace {
+
+constexpr const char* kCmd = "stream";
+/// Frames read and encoded ahead of the sender.
+constexpr std::size_t kReadAhead = 6;
+/// At most this many frames are kept for --eval (truth + 2D labels).
+constexpr std::size_t kDefaultMaxEvalFrames = 100;
+
+struct PendingFrame {
+  std::size_t index = 0;  ///< position in the played sequence
+  std::string name;
+  v1::FrameRequest request;
+  cv::Mat truth;  ///< CV_16UC1, only for evaluated frames
+};
+
+/// A flattened view of the --data sources.
+struct Playlist {
+  std::vector<std::unique_ptr<FrameSource>> sources;
+  std::vector<std::pair<std::size_t, std::size_t>> items;  ///< (source, index)
+};
+
+std::string pct(double v) {
+  if (!std::isfinite(v)) return "    -";
+  char buf[16];
+  std::snprintf(buf, sizeof(buf), "%5.1f", 100.0 * v);
+  return buf;
+}
+
+/// SPEC §6 on the pixels both predict, 2D and 3D side by side, with each
+/// side's own coverage.
+std::string pairedTable(const PairedEvaluation& eval, const ClassTable& classes) {
+  const SegmentationReport a = computeReport(eval.commonA(), classes);
+  const SegmentationReport b = computeReport(eval.commonB(), classes);
+  const SegmentationReport all_a = computeReport(eval.allA(), classes);
+  const SegmentationReport all_b = computeReport(eval.allB(), classes);
+  std::string out;
+  char line[256];
+  std::snprintf(line, sizeof(line), "%-14s | %-23s | %-23s\n", "", "2D forest (%)", "3D map back-proj. (%)");
+  out += line;
+  std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", "class", "prec", "recall", "acc", "prec",
+                "recall", "acc");
+  out += line;
+  auto row = [&](const std::string& name, double pa, double ra, double aa, double pb, double rb, double ab) {
+    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", name.c_str(), pct(pa).c_str(),
+                  pct(ra).c_str(), pct(aa).c_str(), pct(pb).c_str(), pct(rb).c_str(), pct(ab).c_str());
+    out += line;
+  };
+  for (std::size_t c = 0; c < a.classes.size(); ++c) {
+    const auto& x = a.classes[c];
+    const auto& y = b.classes[c];
+    row(x.name, x.precision, x.recall, x.accuracy, y.precision, y.recall, y.accuracy);
+  }
+  const auto& wa = a.without_background;
+  const auto& wb = b.without_background;
+  row("mean w/o bg", wa.precision, wa.recall, wa.accuracy, wb.precision, wb.recall, wb.accuracy);
+  const auto& ha = a.with_background;
+  const auto& hb = b.with_background;
+  row("mean with bg", ha.precision, ha.recall, ha.accuracy, hb.precision, hb.recall, hb.accuracy);
+  std::snprintf(line, sizeof(line),
+                "coverage of %llu labelled pixels: 2D %.1f %%, 3D %.1f %%; compared on the %.1f %% both predict\n",
+                static_cast<unsigned long long>(all_a.truth_pixels), 100.0 * all_a.coverage, 100.0 * all_b.coverage,
+                all_a.truth_pixels == 0 ? 0.0
+                                        : 100.0 * static_cast<double>(a.predicted_pixels) /
+                                              static_cast<double>(all_a.truth_pixels));
+  out += line;
+  std::snprintf(line, sizeof(line), "3D - 2D mean accuracy: without background %+.1f points, with background %+.1f\n",
+                100.0 * (wb.accuracy - wa.accuracy), 100.0 * (hb.accuracy - ha.accuracy));
+  out += line;
+  return out;
+}
+
+/// Checks that the dataset's labels mean the same classes as the model's.
+Status checkSameClasses(const ClassTable& data, const ClassTable& model) {
+  bool same = data.size() == model.size();
+  for (int c = 0; same && c < data.size(); ++c) {
+    same = data.find(model.name(static_cast<ClassId>(c))) == static_cast<ClassId>(c);
+  }
+  if (same) return okStatus();
+  auto names = [](const ClassTable& t) {
+    std::string s;
+    for (int c = 0; c < t.size(); ++c) s += (c ? "," : "") + t.name(static_cast<ClassId>(c));
+    return s;
+  };
+  return invalidArgumentError("--eval: the dataset's classes (" + names(data) + ") are not the model's (" +
+                              names(model) + ")");
+}
+
+struct Progress {
+  std::mutex mutex;
+  std::size_t acks = 0;
+  std::size_t fused = 0;
+  std::map<std::string, std::size_t> errors;  ///< code name -> count
+  std::vector<double> latency_ms;
+  double label_ms_sum = 0, fuse_ms_sum = 0;
+  std::string first_error;
+};
+
+int runStream(const std::vector<std::string>& args) {
+  ArgParser p("semmap stream",
+              "Play a posed RGB-D dataset into a semmap-server session (real time or as fast as possible), with a "
+              "live progress line; optionally save the labellings and print the 2D-vs-3D table.");
+  addServerOptions(p);
+  addDatasetOptions(p);
+  p.option("session", "ID", "stream into this existing session (with --model: the id to create)");
+  p.option("model", "NAME", "create a new session labelled by this model (default: the server's only model)");
+  addSessionOptions(p);
+  p.option("rate", "HZ", "frames per second to play at; 0 = as fast as the server acknowledges", "30");
+  p.option("labelling", "FORM", "labelling returned per frame: none, argmax, quantised, float", "none");
+  p.option("encoding", "ENC", "frame encoding on the wire: raw, png or jpeg", "raw");
+  p.option("save-labels", "DIR", "write each frame's returned argmax as NAME-label.png (+ classes.txt)");
+  p.flag("eval", "on labelled data: evaluate 2D labels vs the map's back-projection after the stream");
+  p.option("eval-frames", "N", "evaluate at most N evenly spaced frames", std::to_string(kDefaultMaxEvalFrames));
+  p.option("eval-json", "FILE", "write the 2D and 3D tables as JSON");
+  p.flag("close", "close the session at the end (default: keep it for queries)");
+  p.flag("quiet", "no progress line");
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+
+  auto rate = p.getDouble("rate");
+  if (!rate.isOk() || !(*rate >= 0) || *rate > 1000) {
+    return reportError(kCmd, invalidArgumentError("--rate: '" + p.get("rate") + "' must be in 0..1000 Hz"));
+  }
+  const bool eval = p.flagSet("eval");
+  auto form = parseLabellingForm(p.get("labelling"));
+  if (!form.isOk()) return reportError(kCmd, form.status());
+  v1::LabellingForm labelling = *form;
+  if ((eval || p.has("save-labels")) && labelling == v1::LABELLING_NONE) labelling = v1::LABELLING_ARGMAX;
+  auto encoding = parseFrameEncoding(p.get("encoding"));
+  if (!encoding.isOk()) return reportError(kCmd, encoding.status());
+  auto max_eval = p.getInt("eval-frames");
+  if (!max_eval.isOk() || *max_eval < 1) {
+    return reportError(kCmd, invalidArgumentError("--eval-frames: '" + p.get("eval-frames") + "' must be ≥ 1"));
+  }
+
+  Playlist list;
+  {
+    auto sources = openDatasets(p);
+    if (!sources.isOk()) return reportError(kCmd, sources.status());
+    list.sources = std::move(*sources);
+  }
+  for (std::size_t s = 0; s < list.sources.size(); ++s) {
+    if (!list.sources[s]->hasPoses()) {
+      return reportError(kCmd, invalidArgumentError("--data " + list.sources[s]->path() +
+                                                    ": frames have no poses (T_W_C), so they cannot be fused"));
+    }
+    for (std::size_t i = 0; i < list.sources[s]->size(); ++i) list.items.emplace_back(s, i);
+  }
+
+  auto c = connectFromArgs(p);
+  if (!c.isOk()) return reportError(kCmd, c.status());
+  client::MappingClient& client = **c;
+
+  v1::SessionInfo session;
+  if (p.has("session") && !p.has("model")) {
+    auto s = client.getSession(p.get("session"));
+    if (!s.isOk()) return reportError(kCmd, s.status());
+    session = *s;
+  } else {
+    std::string model = p.get("model");
+    if (model.empty()) {
+      auto m = defaultModel(client);
+      if (!m.isOk()) return reportError(kCmd, m.status());
+      model = *m;
+    }
+    auto request = sessionRequestFromArgs(p, model, p.get("session"));
+    if (!request.isOk()) return reportError(kCmd, request.status());
+    auto s = createSessionRequest(client, *request);
+    if (!s.isOk()) return reportError(kCmd, s.status());
+    session = *s;
+  }
+  auto classes = convert::classTableFromProto(session.classes());
+  if (!classes.isOk()) return reportError(kCmd, classes.status());
+  const std::string& session_id = session.session_id();
+
+  std::size_t eval_step = 1;
+  if (eval) {
+    const auto& data_classes = list.sources[0]->classTable();
+    if (!data_classes) {
+      return reportError(kCmd, invalidArgumentError("--eval: --data " + list.sources[0]->path() + " has no labels"));
+    }
+    if (const Status s = checkSameClasses(*data_classes, *classes); !s.isOk()) return reportError(kCmd, s);
+    eval_step = std::max<std::size_t>(1, (list.items.size() + *max_eval - 1) / static_cast<std::size_t>(*max_eval));
+  }
+  const std::string labels_dir = p.get("save-labels");
+  if (!labels_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(labels_dir, ec);
+    if (ec) return reportError(kCmd, internalError("cannot create " + labels_dir + ": " + ec.message()));
+    if (const Status s = classes->writeFile(labels_dir + "/classes.txt"); !s.isOk()) return reportError(kCmd, s);
+  }
+
+  std::printf("streaming %zu frames into session %s (model %s v%llu, voxel %.3f m, stride %u) at %s\n",
+              list.items.size(), session_id.c_str(), session.model().c_str(),
+              static_cast<unsigned long long>(session.model_version()), session.voxel_size_m(), session.label_stride(),
+              *rate > 0 ? (std::to_string(static_cast<int>(*rate)) + " Hz").c_str() : "full speed");
+  std::fflush(stdout);
+
+  // Reader thread: decode and encode ahead of the sender.
+  std::mutex queue_mutex;
+  std::condition_variable queue_cv;
+  std::deque<PendingFrame> queue;
+  bool reader_done = false;
+  Status reader_status = okStatus();
+  std::atomic<bool> stop{false};
+  std::thread reader([&] {
+    for (std::size_t k = 0; k < list.items.size() && !stop.load(); ++k) {
+      const auto [s, i] = list.items[k];
+      auto frame = list.sources[s]->read(i);
+      Status status = frame.status();
+      PendingFrame pending;
+      if (status.isOk()) {
+        auto request = client::makeFrameRequest(*frame, k, labelling, *encoding);
+        status = request.status();
+        if (status.isOk()) {
+          pending.index = k;
+          pending.name = frame->name;
+          pending.request = std::move(*request);
+          pending.request.set_session_id(session_id);
+          if (eval && k % eval_step == 0 && frame->hasLabels()) pending.truth = frame->labels;
+        }
+      }
+      std::unique_lock<std::mutex> lock(queue_mutex);
+      if (!status.isOk()) {
+        reader_status = status;
+        break;
+      }
+      queue_cv.wait(lock, [&] { return queue.size() < kReadAhead || stop.load(); });
+      queue.push_back(std::move(pending));
+      queue_cv.notify_all();
+    }
+    std::lock_guard<std::mutex> lock(queue_mutex);
+    reader_done = true;
+    queue_cv.notify_all();
+  });
+
+  Progress progress;
+  std::vector<std::chrono::steady_clock::time_point> sent(list.items.size());
+  std::map<std::size_t, cv::Mat> truth_by_index;  // evaluated frames
+  std::map<std::size_t, cv::Mat> label2d_by_index;
+  std::vector<std::string> names(list.items.size());
+  Status write_status = okStatus();
+  auto on_ack = [&](const v1::FrameAck& ack) {
+    const auto now = std::chrono::steady_clock::now();
+    const std::size_t k = static_cast<std::size_t>(ack.sequence());
+    cv::Mat argmax;
+    if (ack.code() == 0 && ack.has_labelling() && (eval || !labels_dir.empty())) {
+      auto decoded = convert::labellingFromProto(ack.labelling());
+      if (decoded.isOk()) argmax = decoded->argmax;
+    }
+    std::lock_guard<std::mutex> lock(progress.mutex);
+    ++progress.acks;
+    if (k < sent.size()) {
+      progress.latency_ms.push_back(std::chrono::duration<double, std::milli>(now - sent[k]).count());
+    }
+    if (ack.code() != 0) {
+      ++progress.errors[codeName(ack.code())];
+      if (progress.first_error.empty()) progress.first_error = codeName(ack.code()) + ": " + ack.message();
+      return;
+    }
+    if (ack.fused()) ++progress.fused;
+    progress.label_ms_sum += ack.timings().label_ms();
+    progress.fuse_ms_sum += ack.timings().fuse_ms();
+    if (!argmax.empty()) {
+      if (!labels_dir.empty() && k < names.size()) {
+        const Status s = writeImage(labels_dir + "/" + names[k] + "-label.png", labelsToFile(argmax, *classes));
+        if (!s.isOk() && progress.first_error.empty()) progress.first_error = s.toString();
+      }
+      if (truth_by_index.count(k)) label2d_by_index[k] = argmax;
+    }
+  };
+  auto stream = client.openStream(on_ack);
+  if (!stream.isOk()) {
+    stop = true;
+    queue_cv.notify_all();
+    reader.join();
+    return reportError(kCmd, stream.status());
+  }
+
+  const bool live = !p.flagSet("quiet") && isatty(fileno(stderr));
+  Stopwatch clock;
+  const auto start = std::chrono::steady_clock::now();
+  auto last_print = start;
+  auto printProgress = [&](bool final_line) {
+    std::lock_guard<std::mutex> lock(progress.mutex);
+    const double elapsed = std::max(1e-6, clock.elapsedS());
+    std::vector<double> lat = progress.latency_ms;
+    const double p50 = quantile(lat, 0.5);
+    const double p99 = quantile(lat, 0.99);
+    std::size_t errors = 0;
+    for (const auto& [code, n] : progress.errors) errors += n;
+    std::fprintf(stderr, "\r[stream] %zu/%zu frames  %5.1f fps  latency p50 %5.1f ms p99 %5.1f ms  fused %zu  errors %zu ",
+                 progress.acks, list.items.size(), static_cast<double>(progress.acks) / elapsed,
+                 std::isfinite(p50) ? p50 : 0.0, std::isfinite(p99) ? p99 : 0.0, progress.fused, errors);
+    if (final_line) std::fputc('\n', stderr);
+  };
+
+  std::size_t written = 0;
+  for (;;) {
+    PendingFrame pending;
+    {
+      std::unique_lock<std::mutex> lock(queue_mutex);
+      queue_cv.wait(lock, [&] { return !queue.empty() || reader_done; });
+      if (queue.empty()) break;
+      pending = std::move(queue.front());
+      queue.pop_front();
+      queue_cv.notify_all();
+    }
+    if (*rate > 0) {
+      std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<long long>(
+                                                1e6 * static_cast<double>(written) / *rate)));
+    }
+    {
+      std::lock_guard<std::mutex> lock(progress.mutex);
+      names[pending.index] = pending.name;
+      if (!pending.truth.empty()) truth_by_index[pending.index] = pending.truth;
+      sent[pending.index] = std::chrono::steady_clock::now();
+    }
+    write_status = (*stream)->write(pending.request);
+    if (!write_status.isOk()) break;
+    ++written;
+    if (live) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_print > std::chrono::milliseconds(100)) {
+        printProgress(false);
+        last_print = now;
+      }
+    }
+  }
+  stop = true;
+  queue_cv.notify_all();
+  reader.join();
+  const Status call_status = (*stream)->finish();
+  const double elapsed_s = clock.elapsedS();
+  if (live) printProgress(true);
+
+  {
+    std::lock_guard<std::mutex> lock(progress.mutex);
+    std::vector<double> lat = progress.latency_ms;
+    const double n = std::max<double>(1, static_cast<double>(progress.acks));
+    std::printf("streamed %zu frames in %.1f s (%.1f fps): %zu fused, latency p50 %.1f ms, p95 %.1f ms, p99 %.1f ms; "
+                "server label %.1f ms, fuse %.1f ms per frame\n",
+                progress.acks, elapsed_s, static_cast<double>(progress.acks) / std::max(1e-6, elapsed_s),
+                progress.fused, quantile(lat, 0.5), quantile(lat, 0.95), quantile(lat, 0.99),
+                progress.label_ms_sum / n, progress.fuse_ms_sum / n);
+    for (const auto& [code, count] : progress.errors) std::printf("  %zu frames failed with %s\n", count, code.c_str());
+    if (!progress.first_error.empty()) std::printf("  first error: %s\n", progress.first_error.c_str());
+  }
+  if (!reader_status.isOk()) return reportError(kCmd, reader_status);
+  if (!call_status.isOk()) return reportError(kCmd, call_status.withContext("stream ended"));
+
+  auto info = client.getSession(session_id);
+  if (info.isOk()) {
+    std::printf("session %s: %llu frames fused, %llu voxels, %s\n", session_id.c_str(),
+                static_cast<unsigned long long>(info->frames_fused()), static_cast<unsigned long long>(info->voxels()),
+                formatBytes(info->memory_bytes()).c_str());
+  }
+
+  int rc = kExitOk;
+  if (eval) {
+    // 3D: the map rendered into each evaluated view with the frame's own
+    // depth (thesis 4.4.1), after every frame has been fused.
+    PairedEvaluation paired(classes->size());
+    std::size_t evaluated = 0;
+    for (const auto& [k, truth] : truth_by_index) {
+      auto it = label2d_by_index.find(k);
+      if (it == label2d_by_index.end()) continue;
+      const auto [s, i] = list.items[k];
+      auto frame = list.sources[s]->read(i);
+      if (!frame.isOk()) return reportError(kCmd, frame.status());
+      auto request = client::makeFrameRequest(*frame, k, v1::LABELLING_NONE, *encoding);
+      if (!request.isOk()) return reportError(kCmd, request.status());
+      v1::BackProjectRequest bp;
+      bp.set_session_id(session_id);
+      *bp.mutable_intrinsics() = request->frame().intrinsics();
+      *bp.mutable_t_w_c() = request->frame().t_w_c();
+      *bp.mutable_depth() = request->frame().depth();
+      bp.set_labelling(v1::LABELLING_ARGMAX);
+      auto response = client.backProject(bp);
+      if (!response.isOk()) return reportError(kCmd, response.status().withContext("back-projecting " + frame->name));
+      auto decoded = convert::labellingFromProto(response->labelling());
+      if (!decoded.isOk()) return reportError(kCmd, decoded.status());
+      if (const Status st = paired.accumulate(truth, it->second, decoded->argmax, frame->name); !st.isOk()) {
+        return reportError(kCmd, st);
+      }
+      ++evaluated;
+    }
+    std::printf("\n2D forest labels vs 3D map back-projection on %zu frames (SPEC §6, VOC accuracy):\n%s", evaluated,
+                pairedTable(paired, *classes).c_str());
+    if (p.has("eval-json")) {
+      const std::string json = "{\"frames\": " + std::to_string(evaluated) + ", \"common_2d\": " +
+                               reportToJson(computeReport(paired.commonA(), *classes), "2D") + ", \"common_3d\": " +
+                               reportToJson(computeReport(paired.commonB(), *classes), "3D") + ", \"all_2d\": " +
+                               reportToJson(computeReport(paired.allA(), *classes), "2D all") + ", \"all_3d\": " +
+                               reportToJson(computeReport(paired.allB(), *classes), "3D all") + "}\n";
+      if (const Status st = writeTextFile(p.get("eval-json"), json); !st.isOk()) rc = reportError(kCmd, st);
+    }
+  }
+  if (p.flagSet("close")) {
+    auto closed = client.closeSession(session_id);
+    if (!closed.isOk()) return reportError(kCmd, closed.status());
+    std::printf("closed session %s\n", session_id.c_str());
+  }
+  if (!progress.errors.empty()) rc = kExitFailure;
+  return rc;
+}
+
+const CommandRegistration kRegistration({"stream", "play a posed dataset into a semmap-server session (live progress)",
+                                         &runStream});
+
+}  // namespace
+}  // namespace semmap::cli

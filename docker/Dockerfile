@@ -1,0 +1,45 @@
+# semmap-server in a container. Build from the repository root:
+#
+#   docker build -f docker/Dockerfile -t semmap .
+#   docker compose -f docker/compose.yaml up        (models from ./models)
+#
+# Stage "build": Debian 12 with the same install script the README runs,
+# then a Release build of only the binaries the image ships.
+# Stage "runtime": Debian 12 slim with only the shared libraries those
+# binaries load (derived from the binaries by docker/runtime-packages.sh, so
+# the list cannot drift from the build), the binaries, and nothing else.
+FROM debian:12 AS build
+ENV DEBIAN_FRONTEND=noninteractive
+WORKDIR /src
+COPY scripts/install-deps.sh scripts/install-deps.sh
+RUN scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
+COPY . .
+RUN rm -rf build \
+ && cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release \
+ && cmake --build build --target semmap-server semmap -j"$(nproc)"
+# Runtime package list and our own shared libraries (libsemmap_map.so).
+RUN docker/runtime-packages.sh --copy-unowned /out/lib build/server/semmap-server build/client/semmap \
+      > /out/runtime-packages.txt \
+ && cat /out/runtime-packages.txt
+
+FROM debian:12-slim AS runtime
+ENV DEBIAN_FRONTEND=noninteractive
+COPY --from=build /out/runtime-packages.txt /tmp/runtime-packages.txt
+RUN apt-get update \
+ && xargs -a /tmp/runtime-packages.txt apt-get install -y --no-install-recommends \
+ && rm -rf /var/lib/apt/lists/* /tmp/runtime-packages.txt
+COPY --from=build /out/lib/ /usr/local/lib/
+RUN ldconfig
+COPY --from=build /src/build/server/semmap-server /usr/local/bin/semmap-server
+COPY --from=build /src/build/client/semmap /usr/local/bin/semmap
+RUN useradd --system --no-create-home semmap \
+ && mkdir -p /models /maps && chown semmap /models /maps
+USER semmap
+# Inside the container the server must listen on all interfaces for port
+# publishing to work; compose.yaml publishes on the host's loopback only,
+# because the service has no authentication.
+EXPOSE 50051 9464
+VOLUME ["/models", "/maps"]
+HEALTHCHECK --interval=30s --timeout=10s CMD ["semmap", "stats", "--server", "127.0.0.1:50051"]
+ENTRYPOINT ["semmap-server", "--listen", "0.0.0.0:50051", "--metrics-listen", "0.0.0.0:9464", \
+            "--model-dir", "/models", "--map-dir", "/maps"]

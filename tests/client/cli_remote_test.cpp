@@ -1,0 +1,297 @@
+// The `semmap` client commands against a real semmap-server on 127.0.0.1
+// (port 0): a tiny synthetic sequence, a tiny forest trained on it, the
+// server library in this process and the CLI executable run as a child
+// process, exactly as a user runs it.
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "cli/remote_cli.h"
+#include "semmap/forest/forest_io.h"
+#include "semmap/forest/forest_trainer.h"
+#include "semmap/server/server.h"
+#include "semmap/synth/sequence.h"
+#include "testing/test_util.h"
+
+namespace semmap {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr int kFrames = 8;
+
+std::string readFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+
+class CliRemoteTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    synth::SequenceOptions so;
+    so.width_px = 160;
+    so.height_px = 120;
+    so.trajectory.num_frames = kFrames;
+    auto sequence = synth::makeSequence(so, 3);
+    ASSERT_OK(sequence.status());
+    data_dir_ = tmp_.file("data");
+    ASSERT_OK(synth::writeSequence(*sequence, data_dir_).status());
+    auto frames = synth::renderAll(*sequence);
+    ASSERT_OK(frames.status());
+    TrainOptions to;
+    to.trees.num_trees = 2;
+    to.trees.pixels_per_image = 400;
+    to.trees.candidates_per_family = 30;
+    to.trees.min_support = 20;
+    to.trees.max_depth = 8;
+    to.show_progress = false;
+    auto forest = trainForest(trainingDataFromFrames(std::move(*frames), synth::classTable()), to);
+    ASSERT_OK(forest.status());
+    fs::create_directories(tmp_.file("models"));
+    model_file_ = tmp_.file("models/tiny.forest");
+    ASSERT_OK(saveForest(*forest, model_file_));
+
+    server::ServerOptions options;
+    options.listen_address = "127.0.0.1:0";
+    options.metrics_address = "";
+    options.model_dir = tmp_.file("models");
+    options.map_dir = tmp_.file("maps");
+    fs::create_directories(options.map_dir);
+    auto server = server::Server::start(options);
+    ASSERT_OK(server.status());
+    server_ = std::move(*server);
+    address_ = server_->address();
+  }
+
+  /// Runs `semmap ARGS` with stdout and stderr captured.
+  RunResult run(const std::string& args) {
+    const std::string out = tmp_.file("stdout.txt"), err = tmp_.file("stderr.txt");
+    const std::string cmd = std::string(SEMMAP_CLI_PATH) + " " + args + " > " + out + " 2> " + err;
+    const int status = std::system(cmd.c_str());
+    RunResult r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = readFile(out);
+    r.err = readFile(err);
+    return r;
+  }
+  std::string server() const { return "--server " + address_; }
+
+  testing::TempDir tmp_;
+  std::string data_dir_;
+  std::string model_file_;
+  std::unique_ptr<server::Server> server_;
+  std::string address_;
+};
+
+#define EXPECT_EXIT_OK(r) EXPECT_EQ((r).exit_code, 0) << "stdout:\n" << (r).out << "\nstderr:\n" << (r).err
+
+TEST_F(CliRemoteTest, ModelsSessionsAndStats) {
+  RunResult r = run("models " + server() + " --json");
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.out.find("\"name\": \"tiny\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"mug\""), std::string::npos) << r.out;
+
+  r = run("sessions " + server() + " --create tiny --session s1 --stride 2 --voxel-size 0.04 --json");
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.out.find("\"label_stride\": 2"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"voxel_size_m\": 0.04"), std::string::npos) << r.out;
+  // Taken ids are refused with the server's code.
+  r = run("sessions " + server() + " --create tiny --session s1");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("ALREADY_EXISTS"), std::string::npos) << r.err;
+
+  r = run("sessions " + server());
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.out.find("s1"), std::string::npos) << r.out;
+
+  r = run("stats " + server());
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.out.find("SERVING"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("CreateSession"), std::string::npos) << r.out;
+
+  r = run("sessions " + server() + " --close s1");
+  EXPECT_EXIT_OK(r);
+  r = run("sessions " + server() + " --info s1");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("NOT_FOUND"), std::string::npos) << r.err;
+}
+
+TEST_F(CliRemoteTest, UnreachableServerFailsQuicklyWithUnavailable) {
+  // Port 1 on loopback: nothing listens there.
+  const RunResult r = run("models --server 127.0.0.1:1 --deadline 1");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("UNAVAILABLE"), std::string::npos) << r.err;
+}
+
+TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
+  const std::string labels = tmp_.file("stream-labels");
+  const std::string eval_json = tmp_.file("eval.json");
+  RunResult r = run("stream " + server() + " --data " + data_dir_ +
+                    " --model tiny --session demo --rate 0 --eval --quiet --eval-json " + eval_json +
+                    " --save-labels " + labels);
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("streamed 8 frames"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("8 fused"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("mean w/o bg"), std::string::npos) << r.out;
+  const std::string json = readFile(eval_json);
+  EXPECT_NE(json.find("\"common_3d\""), std::string::npos) << json;
+  std::size_t label_files = 0;
+  for (const auto& e : fs::directory_iterator(labels)) label_files += e.path().string().ends_with("-label.png");
+  EXPECT_EQ(label_files, static_cast<std::size_t>(kFrames));
+
+  r = run("sessions " + server() + " --info demo --json");
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.out.find("\"frames_fused\": 8"), std::string::npos) << r.out;
+
+  // Streaming a second time into the same, existing session adds to it.
+  r = run("stream " + server() + " --data " + data_dir_ + " --session demo --rate 0 --quiet --frames 0:1");
+  EXPECT_EXIT_OK(r);
+  r = run("sessions " + server() + " --info demo --json");
+  EXPECT_NE(r.out.find("\"frames_fused\": 10"), std::string::npos) << r.out;
+
+  // Back-projection with the frames' depth gives most pixels a belief.
+  r = run("backproject " + server() + " --session demo --data " + data_dir_ + " --frames 0:2 --out " +
+          tmp_.file("bp"));
+  EXPECT_EXIT_OK(r);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(r.out, m, std::regex("([0-9.]+) % of pixels have a belief"))) << r.out;
+  EXPECT_GT(std::stod(m[1]), 30.0) << r.out;
+  EXPECT_TRUE(fs::exists(tmp_.file("bp/synth-000000-map-label.png")));
+
+  // Export, import as a new session: the same answers.
+  const std::string smap = tmp_.file("demo.smap");
+  r = run("export " + server() + " --session demo --format smap --out " + smap + " --chunk-kib 16");
+  EXPECT_EXIT_OK(r);
+  ASSERT_GT(fs::file_size(smap), 1000u);
+  r = run("import " + server() + " --file " + smap + " --session copy");
+  EXPECT_EXIT_OK(r);
+  const std::string truth = " --truth " + data_dir_ + "/objects.csv";
+  const RunResult a = run("query " + server() + " --session demo --class table --json" + truth);
+  const RunResult b = run("query " + server() + " --session copy --class table --json" + truth);
+  EXPECT_EXIT_OK(a);
+  EXPECT_EXIT_OK(b);
+  const auto objects = [](const std::string& s) { return s.substr(s.find("\"objects\"")); };
+  EXPECT_EQ(objects(a.out), objects(b.out));
+  // The table is big and seen in every frame: found, next to its truth.
+  ASSERT_TRUE(std::regex_search(a.out, m, std::regex("\"truth\": \\{\"id\": \"[0-9]+\", \"distance_m\": ([0-9.e-]+)")))
+      << a.out;
+  EXPECT_LT(std::stod(m[1]), 0.25) << a.out;
+
+  // The other query kinds answer in their own form.
+  r = run("query " + server() + " --session demo --box -5,-5,-5,5,5,5 --json");
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.out.find("\"histogram\": {\""), std::string::npos) << r.out;
+  r = run("query " + server() + " --session nosuch --class mug");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("NOT_FOUND"), std::string::npos) << r.err;
+
+  r = run("export " + server() + " --session demo --format png --out " + tmp_.file("top.png"));
+  EXPECT_EXIT_OK(r);
+  EXPECT_EQ(readFile(tmp_.file("top.png")).substr(1, 3), "PNG");
+}
+
+TEST_F(CliRemoteTest, RemoteLabellingWritesTheOfflineFiles) {
+  RunResult r = run("label --server " + address_ + " --model tiny --data " + data_dir_ + " --frames 0:2 --batch 2 --out " +
+                    tmp_.file("remote"));
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  r = run("label --model " + model_file_ + " --data " + data_dir_ + " --frames 0:2 --out " + tmp_.file("local"));
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  std::size_t compared = 0;
+  for (const auto& e : fs::directory_iterator(tmp_.file("local"))) {
+    const std::string name = e.path().filename().string();
+    if (!name.ends_with("-label.png") && !name.ends_with(".prob")) continue;
+    const std::string remote = tmp_.file("remote/" + name);
+    ASSERT_TRUE(fs::exists(remote)) << remote;
+    EXPECT_EQ(readFile(e.path().string()), readFile(remote)) << name;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 6u);  // 3 frames x (label png, prob)
+}
+
+TEST_F(CliRemoteTest, LoadtestReportsThroughputLatencyAndMemory) {
+  const std::string json = tmp_.file("load.json");
+  const RunResult r = run("loadtest " + server() + " --sessions 2 --rate 20 --duration 1.5 --warmup 0.3 --data " +
+                          data_dir_ + " --preload 4 --batch 1 --batch-frames 2 --queries 5 --json " + json);
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("errors: none"), std::string::npos) << r.out;
+  const std::string j = readFile(json);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(j, m, std::regex("\"kind\": \"frame\", \"count\": ([0-9]+), \"ok\": ([0-9]+)"))) << j;
+  // 2 streams x 20 Hz x 1.5 s = 60 frames when the server keeps up; a
+  // loaded CI machine may fall behind, but not to nothing.
+  EXPECT_GT(std::stoi(m[2]), 15) << j;
+  EXPECT_EQ(m[1], m[2]);
+  EXPECT_NE(j.find("\"kind\": \"batch call\""), std::string::npos) << j;
+  EXPECT_NE(j.find("\"kind\": \"query\""), std::string::npos) << j;
+  ASSERT_TRUE(std::regex_search(j, m, std::regex("\"max_session_memory_bytes\": ([0-9]+)"))) << j;
+  EXPECT_GT(std::stoll(m[1]), 0) << j;
+  // The load test closes its sessions.
+  const RunResult s = run("sessions " + server() + " --json");
+  EXPECT_NE(s.out.find("{\"sessions\": []}"), std::string::npos) << s.out;
+}
+
+TEST_F(CliRemoteTest, LoadtestRefusesNonLoopbackAndUnboundedRuns) {
+  RunResult r = run("loadtest --server 10.1.2.3:50051 --duration 1");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("non-loopback"), std::string::npos) << r.err;
+  r = run("loadtest " + server() + " --duration 100000");
+  EXPECT_EQ(r.exit_code, 2);
+  r = run("loadtest " + server() + " --sessions 1000");
+  EXPECT_EQ(r.exit_code, 2);
+}
+
+TEST(RemoteCliHelpers, LoopbackAddresses) {
+  for (const char* a : {"127.0.0.1:50051", "localhost:1", "[::1]:5", "127.3.2.1:9", "ipv4:127.0.0.1:5",
+                        "dns:///localhost:50051", "unix:/tmp/semmap.sock"}) {
+    EXPECT_TRUE(cli::isLoopbackAddress(a)) << a;
+  }
+  for (const char* a : {"10.0.0.1:50051", "0.0.0.0:50051", "example.com:50051", "128.0.0.1:5", "127.0.0.256:5",
+                        "[2001:db8::1]:5", "127.0.0.1.evil.com:5", ""}) {
+    EXPECT_FALSE(cli::isLoopbackAddress(a)) << a;
+  }
+}
+
+TEST(RemoteCliHelpers, Quantiles) {
+  std::vector<double> v = {5, 1, 4, 2, 3};
+  EXPECT_DOUBLE_EQ(cli::quantile(v, 0.5), 3);
+  EXPECT_DOUBLE_EQ(cli::quantile(v, 0.0), 1);
+  EXPECT_DOUBLE_EQ(cli::quantile(v, 1.0), 5);
+  EXPECT_DOUBLE_EQ(cli::quantile(v, 0.25), 2);
+  std::vector<double> empty;
+  EXPECT_TRUE(std::isnan(cli::quantile(empty, 0.5)));
+
+  v1::LatencyHistogram h;
+  for (double b : {1.0, 10.0, 100.0}) h.add_upper_bounds_ms(b);
+  for (int n : {50, 45, 4, 1}) h.add_counts(static_cast<std::uint64_t>(n));
+  h.set_count(100);
+  EXPECT_DOUBLE_EQ(cli::histogramQuantile(h, 0.5), 1.0);
+  EXPECT_DOUBLE_EQ(cli::histogramQuantile(h, 0.95), 10.0);
+  EXPECT_DOUBLE_EQ(cli::histogramQuantile(h, 0.99), 100.0);
+  EXPECT_TRUE(std::isinf(cli::histogramQuantile(h, 1.0)));
+}
+
+TEST(RemoteCliHelpers, ParsesFormsAndEncodings) {
+  EXPECT_EQ(*cli::parseLabellingForm("quantised"), v1::LABELLING_QUANTISED);
+  EXPECT_FALSE(cli::parseLabellingForm("jpeg").isOk());
+  EXPECT_EQ(cli::parseFrameEncoding("png")->depth, v1::DepthImage::PNG_U16);
+  EXPECT_FALSE(cli::parseFrameEncoding("bmp").isOk());
+  EXPECT_FALSE(cli::parseVec3("1,2", "--at").isOk());
+  EXPECT_DOUBLE_EQ((*cli::parseVec3("1, 2.5, -3", "--at")).y(), 2.5);
+}
+
+}  // namespace
+}  // namespace semmap

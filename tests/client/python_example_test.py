@@ -1,0 +1,101 @@
+#!/usr/bin/python3
+"""ctest: the Python example client against a real semmap-server.
+
+Makes a small synthetic sequence and a small forest with the `semmap` CLI,
+starts semmap-server on 127.0.0.1 (a free port), runs
+client/python/where_is_the_mug.py against it and checks that every frame
+was fused, that the mug query answered with a position next to a true mug,
+and that the server shut down cleanly on SIGINT. Exits 77 (skipped) when
+this Python cannot import grpc or grpc_tools.
+"""
+
+import argparse
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+SKIP = 77
+
+
+def run(cmd, **kw):
+    print("+ " + " ".join(cmd), flush=True)
+    return subprocess.run(cmd, check=True, capture_output=True, text=True, **kw)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    for name in ("--semmap", "--server", "--example", "--proto-dir", "--work-dir"):
+        ap.add_argument(name, required=True)
+    a = ap.parse_args()
+    try:
+        import grpc  # noqa: F401
+        import grpc_tools  # noqa: F401
+    except ImportError as e:
+        print("skipping: %s cannot import grpc / grpc_tools (%s); install python3-grpcio python3-grpc-tools"
+              % (sys.executable, e))
+        return SKIP
+
+    shutil.rmtree(a.work_dir, ignore_errors=True)
+    os.makedirs(os.path.join(a.work_dir, "models"))
+    data = os.path.join(a.work_dir, "scene")
+    frames = 12
+    run([a.semmap, "synth", "--out", data, "--seed", "5", "--frames", str(frames), "--width", "320",
+         "--height", "240", "--objects", "6"])
+    run([a.semmap, "train", "--data", data, "--out", os.path.join(a.work_dir, "models", "tiny.forest"),
+         "--trees", "2", "--max-depth", "10", "--candidates", "60", "--pixels", "600", "--min-support", "20",
+         "--quiet"])
+
+    log_path = os.path.join(a.work_dir, "server.log")
+    log = open(log_path, "w")
+    server = subprocess.Popen([a.server, "--listen", "127.0.0.1:0", "--metrics-listen", "off", "--model-dir",
+                               os.path.join(a.work_dir, "models")], stdout=log, stderr=subprocess.STDOUT)
+    try:
+        address = None
+        for _ in range(150):
+            m = re.search(r"serving on (127\.0\.0\.1:\d+)", open(log_path).read())
+            if m:
+                address = m.group(1)
+                break
+            if server.poll() is not None:
+                break
+            time.sleep(0.2)
+        if not address:
+            print(open(log_path).read())
+            print("FAIL: semmap-server did not start")
+            return 1
+        result = subprocess.run([sys.executable, a.example, "--server", address, "--data", data, "--frames",
+                                 str(frames), "--proto-dir", a.proto_dir, "--stubs",
+                                 os.path.join(a.work_dir, "stubs")], capture_output=True, text=True, timeout=240)
+        print(result.stdout)
+        print(result.stderr, file=sys.stderr)
+        failures = []
+        if result.returncode != 0:
+            failures.append("the example exited with %d" % result.returncode)
+        if "streamed %d frames, %d fused" % (frames, frames) not in result.stdout:
+            failures.append("not every frame was fused")
+        errors = [float(e) for e in re.findall(r"error ([0-9.]+) cm", result.stdout)]
+        if not errors:
+            failures.append("no mug answer with a ground-truth comparison")
+        elif min(errors) > 10.0:
+            failures.append("the best mug answer is %.1f cm from a true mug" % min(errors))
+    finally:
+        server.send_signal(signal.SIGINT)
+        try:
+            rc = server.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            rc = -1
+        log.close()
+    if rc != 0:
+        failures.append("semmap-server exited with %d after SIGINT" % rc)
+    for f in failures:
+        print("FAIL: " + f)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
