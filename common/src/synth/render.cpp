@@ -194,6 +194,14 @@ Result<RgbdFrame> renderFrame(const Scene& scene, const PinholeCamera& camera,
   if ((R_W_C.transpose() * R_W_C - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6) {
     return invalidArgumentError("T_W_C rotation is not orthonormal");
   }
+  const Eigen::Vector3d& eye = T_W_C.translation();
+  if (std::abs(eye.x()) >= scene.room.half_extent_m.x() ||
+      std::abs(eye.y()) >= scene.room.half_extent_m.y() || eye.z() <= 0.0 ||
+      eye.z() >= scene.room.height_m) {
+    return invalidArgumentError("camera at (" + std::to_string(eye.x()) + ", " +
+                                std::to_string(eye.y()) + ", " + std::to_string(eye.z()) +
+                                ") m is outside the room");
+  }
   const int width = camera.width(), height = camera.height();
   if (width <= 0 || height <= 0) return invalidArgumentError("camera has an empty image size");
 

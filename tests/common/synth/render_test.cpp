@@ -105,6 +105,9 @@ TEST(SynthRenderTest, RejectsBadPose) {
   EXPECT_STATUS_CODE(renderFrame(scene, smallCamera(), T, SensorNoise::exact(), 0).status(),
                      StatusCode::kInvalidArgument);
   T = facingWall(scene, 1.0);
+  T.translation().x() = 7.0;  // beyond the 5 m wall
+  EXPECT_STATUS_CODE(renderFrame(scene, smallCamera(), T, SensorNoise::exact(), 0).status(),
+                     StatusCode::kInvalidArgument);
   T.translation().x() = NAN;
   EXPECT_STATUS_CODE(renderFrame(scene, smallCamera(), T, SensorNoise::exact(), 0).status(),
                      StatusCode::kInvalidArgument);

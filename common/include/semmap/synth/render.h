@@ -115,7 +115,8 @@ struct RenderOptions {
 /// timestamp are left for the caller. `noise_seed` drives all random
 /// effects. Thread safe; each calling thread keeps a scratch buffer of
 /// 17 bytes per pixel between calls (no allocation per frame).
-/// kInvalidArgument for invalid options, scene or a non-finite pose.
+/// kInvalidArgument for invalid options or scene, a non-finite pose or a
+/// camera outside the room.
 Result<RgbdFrame> renderFrame(const Scene& scene, const PinholeCamera& camera,
                               const Eigen::Isometry3d& T_W_C, const SensorNoise& noise,
                               std::uint64_t noise_seed, const RenderOptions& options = {});
