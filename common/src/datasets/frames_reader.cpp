@@ -92,7 +92,8 @@ class FramesSource final : public FrameSource {
       SEMMAP_RETURN_IF_ERROR(checkSameSize(raw, frame.depth_m, f.label_path, "label image", "depth image"));
       SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsFromFile(raw, *classes_, f.label_path));
     }
-    // Frames are usually ~30 Hz captures; the number is the only clock.
+    // The layout has no timestamps; the frame number stands in for one
+    // (converting to seconds would need a frame rate the files do not state).
     frame.timestamp_s = static_cast<double>(f.number);
     SEMMAP_RETURN_IF_ERROR(frame.validate());
     return frame;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
-#include <set>
 #include <system_error>
 
 #include "dataset_io.h"
@@ -80,7 +79,8 @@ class OsdSource final : public FrameSource {
 
   Result<cv::Mat> labelsOf(const OsdFrame& f, const cv::Mat& instances) const {
     cv::Mat labels(instances.size(), CV_16UC1);
-    // Per-frame instance → class lookup, built once per row run of values.
+    // Instance ids come from the file; objects.csv decides their class, so
+    // an id without a row is a data error, not background.
     for (int r = 0; r < instances.rows; ++r) {
       const auto* in = instances.ptr<std::uint16_t>(r);
       auto* out = labels.ptr<std::uint16_t>(r);

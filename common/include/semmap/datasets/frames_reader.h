@@ -16,7 +16,8 @@ namespace semmap {
 /// image's). Labels: DatasetOptions::labels_dir, or `<dir>-labels` beside the
 /// dataset when it exists, holding `frame-NNNNNN.label.png` (in the depth
 /// pixel grid) and `classes.txt`; a frame without a label file has no
-/// labels. Frame index for selection = NNNNNN; frame name = "frame-NNNNNN".
+/// labels. Frame index for selection = NNNNNN; frame name = "frame-NNNNNN";
+/// timestamp_s = NNNNNN (the layout has no clock).
 /// Colour and depth must have the same size; whether they are registered is
 /// a property of the data (7-Scenes colour is not) that the reader leaves
 /// alone.

@@ -26,7 +26,7 @@ namespace semmap {
 /// size) unless `camera.txt` (camera_file.h) overrides them. Frames are in
 /// natural order (learn2 before learn10); frame index for selection = the
 /// position in that order over all frames, before the scheme drops any;
-/// frame name = NAME.
+/// frame name = NAME; timestamp_s = the position among the opened frames.
 Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir, const DatasetOptions& options);
 
 /// The built-in class table of a scheme ("shape" or "object"), identical to
