@@ -15,8 +15,9 @@ namespace semmap {
 /// (SPEC §1): rgb/ and depth/ PNGs (depth uint16 at 5000 per metre), rgb.txt,
 /// depth.txt, groundtruth.txt (`timestamp tx ty tz qx qy qz qw`, T_W_C),
 /// label/ and instance/ PNGs listed in label.txt / instance.txt with the
-/// depth timestamps, camera.txt (`fx fy cx cy [k1 k2 p1 p2 k3]` plus width
-/// and height, since TUM itself fixes them per sensor) and classes.txt.
+/// depth timestamps, camera.txt (camera_file.h: `width height fx fy cx cy
+/// k1 k2 p1 p2 k3`, since TUM itself fixes intrinsics per sensor) and
+/// classes.txt. openTumDataset() (tum_reader.h) reads all of it back.
 /// Files are named by timestamp (`%.6f.png`). Not thread safe.
 class TumWriter {
  public:
