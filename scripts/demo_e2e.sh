@@ -59,30 +59,40 @@ cleanup() {
 trap cleanup EXIT
 
 if [ -z "$kitchen" ]; then
+  # Closer than the default orbit so the objects cover enough pixels; the
+  # feature offsets scale with the image (px*m).
   if [ $quick = 1 ]; then
-    size=(--width 320 --height 240); train_frames=24; test_frames=40
-    train_opts=(--trees 3 --max-depth 12 --candidates 100 --pixels 600 --min-support 40)
-    voxel=0.02
+    size=(--width 320 --height 240 --radius 0.8); seeds=(1 2 4); train_frames=10; test_frames=30
+    train_opts=(--trees 3 --max-depth 14 --candidates 100 --pixels 1000 --min-support 20 --max-offset 20
+                --max-region 8)
   else
-    size=(--width 640 --height 480); train_frames=40; test_frames=100
-    train_opts=(--trees 3 --max-depth 15 --candidates 200 --pixels 1000 --min-support 50)
-    voxel=0.02
+    size=(--width 640 --height 480 --radius 0.8); seeds=(1 2 4 5); train_frames=15; test_frames=90
+    train_opts=(--trees 3 --max-depth 16 --candidates 200 --pixels 2000 --min-support 40 --max-offset 40
+                --max-region 16)
   fi
-  step "1. generating synthetic tabletop scenes: two for training (seeds 1, 2), one unseen for testing (seed 3)"
-  for seed in 1 2; do
-    "$semmap" synth --out "$out/train-$seed" --seed "$seed" --frames "$train_frames" "${size[@]}" | head -n 1
+  voxel=0.02
+  # The tabletop is within ~1.3 m of the camera; the room's walls and floor
+  # beyond are left out of the map (they are background and far from the
+  # objects the demo asks about).
+  max_range=1.4
+  step "1. generating synthetic tabletop scenes: ${#seeds[@]} for training (seeds ${seeds[*]}), an unseen one for testing (seed 3)"
+  train_data=()
+  for seed in "${seeds[@]}"; do
+    "$semmap" synth --out "$out/train-$seed" --seed "$seed" --frames "$train_frames" "${size[@]}" | sed -n 1p
+    train_data+=(--data "$out/train-$seed")
   done
   "$semmap" synth --out "$out/test" --seed 3 --frames "$test_frames" "${size[@]}" | grep -v "^valid\|^time"
   data=(--data "$out/test")
   truth=(--truth "$out/test/objects.csv")
   if [ -z "$model_file" ]; then
     step "2. training a small forest on the training scenes (${train_opts[*]})"
-    "$semmap" train --data "$out/train-1" --data "$out/train-2" --out "$out/models/demo.forest" \
+    "$semmap" train "${train_data[@]}" --out "$out/models/demo.forest" \
       "${train_opts[@]}" --quiet | tail -n 3
   fi
 else
   [ -d "$kitchen/7scenes-redkitchen" ] || { echo "demo_e2e: $kitchen/7scenes-redkitchen not found" >&2; exit 1; }
   voxel=0.02
+  max_range=3.0
   if [ $quick = 1 ]; then test_sel=250:329; else test_sel=250:499; fi
   data=(--data "$kitchen/7scenes-redkitchen" --labels "$kitchen/7scenes-redkitchen-labels" --frames "$test_sel")
   truth=()
@@ -105,7 +115,7 @@ step "3. starting semmap-server on loopback (a free port), models from $out/mode
 server_pid=$!
 addr=""
 for _ in $(seq 1 100); do
-  addr=$(sed -n 's/.*serving on \([0-9.]*:[0-9]*\).*/\1/p' "$out/server.log" | head -n 1)
+  addr=$(sed -n 's/.*serving on \([0-9.]*:[0-9]*\).*/\1/p' "$out/server.log" | sed -n 1p)
   [ -n "$addr" ] && break
   kill -0 "$server_pid" 2>/dev/null || { cat "$out/server.log" >&2; echo "demo_e2e: the server did not start" >&2; exit 1; }
   sleep 0.2
@@ -115,7 +125,8 @@ echo "semmap-server (pid $server_pid) serving on $addr"
 "$semmap" models --server "$addr"
 
 step "4. streaming the test sequence into session 'demo' (as fast as the server takes it), then the 2D forest vs the 3D map"
-"$semmap" stream --server "$addr" "${data[@]}" --model demo --session demo --voxel-size "$voxel" --rate 0 \
+"$semmap" stream --server "$addr" "${data[@]}" --model demo --session demo --voxel-size "$voxel" \
+  --max-range "$max_range" --rate 0 \
   --eval --eval-json "$out/eval-2d-vs-3d.json" --quiet
 
 step "5. where is the mug?"
@@ -125,7 +136,7 @@ step "6. the top-down map picture"
 "$semmap" export --server "$addr" --session demo --format png --out "$out/map-topdown.png"
 "$semmap" export --server "$addr" --session demo --format smap --out "$out/demo.smap"
 
-"$semmap" stats --server "$addr" | head -n 4
+"$semmap" stats --server "$addr" | sed -n 1,4p
 
 step "7. shutting the server down (SIGINT)"
 kill -INT "$server_pid"
