@@ -14,18 +14,15 @@ namespace semmap::synth {
 namespace {
 
 using Eigen::Vector3d;
-using internal::hash3;
-using internal::normalFromHashes;
 using internal::unitFromHash;
 
 constexpr double kAmbient = 0.35;
 constexpr double kDiffuse = 0.65;
 
 // Stream ids so each random effect of a pixel draws independent numbers.
+constexpr std::uint64_t kDepthPairSalt = 0x64657074685F6E6Full;  // "depth_no"
 enum Stream : std::uint64_t {
-  kDepthNoiseA = 1,
-  kDepthNoiseB,
-  kEdgeDropout,
+  kEdgeDropout = 1,
   kDarkDropout,
   kColorNoise0,  // + channel
 };
@@ -46,7 +43,8 @@ double valueNoise(const Vector3d& p, std::uint32_t seed) {
     const auto ix = static_cast<std::uint64_t>(static_cast<std::int64_t>(f.x()) + dx);
     const auto iy = static_cast<std::uint64_t>(static_cast<std::int64_t>(f.y()) + dy);
     const auto iz = static_cast<std::uint64_t>(static_cast<std::int64_t>(f.z()) + dz);
-    return unitFromHash(hash3(seed, ix * 0x9E3779B1ull + iy, iz));
+    return unitFromHash(internal::splitMix64(seed ^ (ix * 0x9E3779B97F4A7C15ull) ^
+                                             (iy * 0xC2B2AE3D27D4EB4Full) ^ (iz * 0x165667B19E3779F9ull)));
   };
   double acc = 0.0;
   for (int corner = 0; corner < 8; ++corner) {
@@ -272,6 +270,22 @@ Result<RgbdFrame> renderFrame(const Scene& scene, const PinholeCamera& camera,
     auto* labels = frame.labels.ptr<std::uint16_t>(v);
     auto* instances = frame.instances.ptr<std::uint16_t>(v);
     const float* exact_row = scratch.exact_depth.data() + static_cast<std::size_t>(v) * width;
+    // Box–Muller yields two normals: pixels 2k and 2k+1 of a row share one
+    // draw (cos for the even, sin for the odd pixel), halving log/sincos.
+    double pair_normal[2] = {0.0, 0.0};
+    int cached_pair = -1;
+    const auto depthNormal = [&](int u) {
+      if (u / 2 != cached_pair) {
+        cached_pair = u / 2;
+        const std::uint64_t h = internal::hashCombine(
+            noise_seed ^ kDepthPairSalt, static_cast<std::size_t>(v) * width + 2 * cached_pair);
+        const double r = std::sqrt(-2.0 * std::log(1.0 - unitFromHash(internal::splitMix64(h))));
+        const double theta = 2.0 * std::numbers::pi * unitFromHash(internal::splitMix64(h + 1));
+        pair_normal[0] = r * std::cos(theta);
+        pair_normal[1] = r * std::sin(theta);
+      }
+      return pair_normal[u & 1];
+    };
     for (int u = 0; u < width; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * width + u;
       // One hash per pixel; each effect draws from its own stream of it.
@@ -292,9 +306,7 @@ Result<RgbdFrame> renderFrame(const Scene& scene, const PinholeCamera& camera,
         continue;
       }
       double z = z_exact;
-      if (noise.depth_noise) {
-        z += noise.depthSigmaM(z_exact) * normalFromHashes(draw(kDepthNoiseA), draw(kDepthNoiseB));
-      }
+      if (noise.depth_noise) z += noise.depthSigmaM(z_exact) * depthNormal(u);
       z = quantise(z, noise);
       bool valid = z >= noise.min_range_m && z <= noise.max_range_m;
       if (valid && noise.edge_dropout) {
