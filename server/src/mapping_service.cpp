@@ -192,7 +192,6 @@ class FrameStreamReactor final : public grpc::ServerBidiReactor<v1::FrameRequest
     runGuardedVoid("StreamFrames", sessionIdForLogs(), [&] {
       service_.unregisterStream(this);
       if (session_) session_->active_streams.fetch_sub(1);
-      service_.recordCall("StreamFrames", sessionIdForLogs(), final_status_, msSince(start_));
     });
     delete this;
   }
@@ -338,6 +337,9 @@ class FrameStreamReactor final : public grpc::ServerBidiReactor<v1::FrameRequest
         --calls_;
         continue;  // maybe Finish now
       }
+      // Counted before Finish, so a client that sees the status also sees
+      // the call in GetStats.
+      service_.recordCall("StreamFrames", session_id_, final_status_, msSince(start_));
       Finish(final_status_);
       return;  // OnDone may already have run: touch nothing
     }
@@ -427,10 +429,7 @@ class LabelBatchReactor final : public grpc::ServerWriteReactor<v1::LabelResult>
   }
 
   void OnDone() override {
-    runGuardedVoid("LabelBatch", "", [&] {
-      service_.unregisterStream(this);
-      service_.recordCall("LabelBatch", "", final_status_, msSince(start_));
-    });
+    runGuardedVoid("LabelBatch", "", [&] { service_.unregisterStream(this); });
     delete this;
   }
 
@@ -481,6 +480,7 @@ class LabelBatchReactor final : public grpc::ServerWriteReactor<v1::LabelResult>
         --calls_;
         continue;
       }
+      service_.recordCall("LabelBatch", "", final_status_, msSince(start_));
       Finish(final_status_);
       return;
     }
@@ -531,11 +531,7 @@ class ExportReactor final : public grpc::ServerWriteReactor<v1::MapChunk> {
     next();
   }
 
-  void OnDone() override {
-    runGuardedVoid("ExportMap", session_id_,
-                   [&] { service_.recordCall("ExportMap", session_id_, final_status_, msSince(start_)); });
-    delete this;
-  }
+  void OnDone() override { delete this; }
 
  private:
   void next() {
@@ -554,6 +550,8 @@ class ExportReactor final : public grpc::ServerWriteReactor<v1::MapChunk> {
 
   void finish(grpc::Status status) {
     final_status_ = std::move(status);
+    runGuardedVoid("ExportMap", session_id_,
+                   [&] { service_.recordCall("ExportMap", session_id_, final_status_, msSince(start_)); });
     Finish(final_status_);
   }
 
@@ -610,17 +608,15 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
     }
     if (done) {
       final_status_ = status;
+      runGuardedVoid("ImportMap", session_id_,
+                     [&] { service_.recordCall("ImportMap", session_id_, final_status_, msSince(start_)); });
       Finish(final_status_);
     } else {
       StartRead(&chunk_);
     }
   }
 
-  void OnDone() override {
-    runGuardedVoid("ImportMap", session_id_,
-                   [&] { service_.recordCall("ImportMap", session_id_, final_status_, msSince(start_)); });
-    delete this;
-  }
+  void OnDone() override { delete this; }
 
  private:
   MappingServiceImpl& service_;
