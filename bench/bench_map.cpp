@@ -4,7 +4,8 @@
 // without and with free space, for both observation models; and, in the same
 // run, OctoMap's ColorOcTree endpoint updates (updateNode per point, lazy,
 // then updateInnerOccupancy) and insertPointCloud (ray casting) on the same
-// points. One thread. Each benchmark integrates the whole sequence into a
+// points. One thread (and two for SemanticMap's default model: its per-pixel
+// stage is parallel; OctoMap's are serial). Each benchmark integrates the whole sequence into a
 // fresh map and reports median and p90 milliseconds per frame.
 //
 // Environment: SEMMAP_SHARED_DATA (the shared data folder),
@@ -190,13 +191,14 @@ double meanPoints(const std::vector<BenchFrame>& frames, std::size_t every) {
   return k > 0 ? n / k : 0;
 }
 
-void BM_SemanticMap(benchmark::State& state, double res, bool free_space, ObservationModel model) {
+void BM_SemanticMap(benchmark::State& state, double res, bool free_space, ObservationModel model, int threads) {
   BenchData& d = data();
   MapOptions options;
   options.voxel_size_m = res;
   options.max_depth_m = kMaxDepthM;
   options.free_space = free_space;
   options.observation_model = model;
+  options.num_threads = threads;
   for (auto _ : state) {
     auto map = SemanticMap::create(options, d.classes);
     if (!map.isOk()) {
@@ -279,12 +281,17 @@ void registerAll() {
     const std::string cm = std::to_string(static_cast<int>(res * 100 + 0.5)) + "cm";
     for (const bool free_space : {false, true}) {
       for (const ObservationModel model : {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
-        const std::string name = "SemanticMap/" + cm + (free_space ? "/free_space" : "/surface") + "/" +
-                                 std::string(toString(model));
-        benchmark::RegisterBenchmark(name.c_str(), BM_SemanticMap, res, free_space, model)
-            ->Iterations(1)
-            ->UseManualTime()
-            ->Unit(benchmark::kMillisecond);
+        // Two threads only for the default model: the per-pixel stage is
+        // what they share, the same for both models.
+        for (const int threads : {1, 2}) {
+          if (threads == 2 && model != ObservationModel::kPerFrameAverage) continue;
+          const std::string name = "SemanticMap/" + cm + (free_space ? "/free_space" : "/surface") + "/" +
+                                   std::string(toString(model)) + "/threads:" + std::to_string(threads);
+          benchmark::RegisterBenchmark(name.c_str(), BM_SemanticMap, res, free_space, model, threads)
+              ->Iterations(1)
+              ->UseManualTime()
+              ->Unit(benchmark::kMillisecond);
+        }
       }
     }
     benchmark::RegisterBenchmark(("ColorOcTree_endpoints/" + cm).c_str(), BM_ColorOcTreeEndpoints, res)

@@ -117,6 +117,9 @@ Status MapOptions::validate(int num_classes) const {
   if (!finite(free_space_margin_m) || free_space_margin_m < 0.0f || free_space_margin_m > 1.0f) {
     return outside("free_space_margin_m", free_space_margin_m, "[0, 1]");
   }
+  if (num_threads < 0 || num_threads > 256) {
+    return outside("num_threads", num_threads, "0..256");
+  }
   return okStatus();
 }
 

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "key_table.h"
+#include "semmap/core/parallel.h"
 #include "semmap/core/timer.h"
 
 namespace semmap {
@@ -22,6 +23,12 @@ constexpr unsigned kTreeDepth = 16;
 
 float logOdds(float p) { return std::log(p / (1.0f - p)); }
 
+// Pixel codes above any packed key (keys use 48 bits).
+constexpr std::uint64_t kCodeNoDistribution = ~0ull;
+constexpr std::uint64_t kCodeOutOfRange = ~0ull - 1;
+constexpr std::uint64_t kCodeBad = ~0ull - 2;
+constexpr std::uint64_t kCodeOutsideMap = ~0ull - 3;
+
 }  // namespace
 
 /// Buffers reused across frames so steady-state integration allocates
@@ -33,6 +40,11 @@ struct SemanticMap::Scratch {
   bool has_rays = false;
   std::vector<float> rays_xy;
   std::vector<float> ray_norm;
+
+  // Per strided pixel: its voxel's packed key or a kCode… reason to skip it;
+  // per row: the first pixel with an invalid distribution (−1 = none).
+  std::vector<std::uint64_t> pixel_codes;
+  std::vector<int> row_error;
 
   // One frame's distinct voxels: packed key, accumulated evidence, pixels.
   KeyTable voxel_index;
@@ -46,7 +58,8 @@ struct SemanticMap::Scratch {
   std::vector<std::uint64_t> free_order;  // morton of the cell's first leaf
 
   std::size_t memoryBytes() const {
-    return rays_xy.capacity() * sizeof(float) + ray_norm.capacity() * sizeof(float) +
+    return pixel_codes.capacity() * sizeof(std::uint64_t) + row_error.capacity() * sizeof(int) +
+           rays_xy.capacity() * sizeof(float) + ray_norm.capacity() * sizeof(float) +
            voxel_index.memoryBytes() + voxel_keys.capacity() * sizeof(std::uint64_t) +
            voxel_evidence.capacity() * sizeof(float) + voxel_pixels.capacity() * sizeof(std::uint32_t) +
            order.capacity() * sizeof(order[0]) + free_index.memoryBytes() +
@@ -442,52 +455,86 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   s.voxel_pixels.clear();
 
   const int stride = options_.pixel_stride;
-  // The per-pixel pass, compiled once per class count (kN > 0) so the class
-  // loops unroll; kN = 0 is the generic fallback.
-  const auto accumulate = [&]<int kN>(std::integral_constant<int, kN>) -> Status {
+  const int rows = (height + stride - 1) / stride;
+  const int cols = (width + stride - 1) / stride;
+  const int threads = resolveThreadCount(options_.num_threads);
+  s.pixel_codes.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols));
+  s.row_error.assign(static_cast<std::size_t>(rows), -1);
+
+  // Two stages so threads never change the result: (A) per pixel, in
+  // parallel over rows, validate the distribution and compute the voxel key
+  // (a pure function of the pixel); (B) serially, in pixel order, hash the
+  // keys and accumulate the evidence. Both are compiled once per class count
+  // (kN > 0) so the class loops unroll; kN = 0 is the generic fallback.
+  const auto run = [&]<int kN>(std::integral_constant<int, kN>) {
     const std::size_t nk = kN > 0 ? static_cast<std::size_t>(kN) : nc;
+    parallelFor(
+        0, static_cast<std::size_t>(rows), threads,
+        [&](std::size_t r, int) {
+          const int v = static_cast<int>(r) * stride;
+          const float* depth_row = frame.depth_m.ptr<float>(v);
+          const std::uint8_t* valid_row =
+              distributions.valid.data() + static_cast<std::size_t>(v) * static_cast<std::size_t>(width);
+          std::uint64_t* codes = s.pixel_codes.data() + r * static_cast<std::size_t>(cols);
+          for (int j = 0; j < cols; ++j) {
+            const int u = j * stride;
+            if (valid_row[u] == 0) {
+              codes[j] = kCodeNoDistribution;
+              continue;
+            }
+            const float d = depth_row[u];
+            if (!(d >= options_.min_depth_m && d <= options_.max_depth_m) || !isValidDepth(d)) {
+              codes[j] = kCodeOutOfRange;
+              continue;
+            }
+            const float* p = distributions.pixel(u, v);
+            float sum = 0.0f;
+            bool bad = false;
+            for (std::size_t c = 0; c < nk; ++c) {
+              bad |= !(p[c] >= 0.0f);  // also NaN
+              sum += p[c];
+            }
+            if (bad || !(sum > 0.0f) || !(sum < std::numeric_limits<float>::infinity())) [[unlikely]] {
+              codes[j] = kCodeBad;
+              if (s.row_error[r] < 0) s.row_error[r] = u;
+              continue;
+            }
+            const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+            const Eigen::Vector3f p_C(d * s.rays_xy[2 * pi], d * s.rays_xy[2 * pi + 1], d);
+            const Eigen::Vector3f p_W = R * p_C + t;
+            std::uint32_t kx = 0;
+            std::uint32_t ky = 0;
+            std::uint32_t kz = 0;
+            if (!toKey(p_W.x(), inv_res_d, kx) || !toKey(p_W.y(), inv_res_d, ky) || !toKey(p_W.z(), inv_res_d, kz)) {
+              codes[j] = kCodeOutsideMap;
+              continue;
+            }
+            codes[j] = packKey(kx, ky, kz);
+          }
+        },
+        /*grain=*/8);
+    for (int r = 0; r < rows; ++r) {
+      if (s.row_error[static_cast<std::size_t>(r)] >= 0) return false;
+    }
+
     std::uint64_t last_key = ~0ull;
     std::uint32_t last_voxel = 0;
-    for (int v = 0; v < height; v += stride) {
-      const float* depth_row = frame.depth_m.ptr<float>(v);
-      const std::uint8_t* valid_row = distributions.valid.data() + static_cast<std::size_t>(v) * static_cast<std::size_t>(width);
-      for (int u = 0; u < width; u += stride) {
-        if (valid_row[u] == 0) continue;
+    for (int r = 0; r < rows; ++r) {
+      const int v = r * stride;
+      const std::uint64_t* codes = s.pixel_codes.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(cols);
+      for (int j = 0; j < cols; ++j) {
+        const std::uint64_t key = codes[j];
+        if (key >= kCodeOutsideMap) {
+          if (key == kCodeNoDistribution) continue;
+          ++stats.pixels_with_distribution;
+          if (key == kCodeOutOfRange) ++stats.points_out_of_depth_range;
+          if (key == kCodeOutsideMap) ++stats.points_outside_map;
+          continue;
+        }
         ++stats.pixels_with_distribution;
-        const float d = depth_row[u];
-        if (!(d >= options_.min_depth_m && d <= options_.max_depth_m) || !isValidDepth(d)) {
-          ++stats.points_out_of_depth_range;
-          continue;
-        }
-        const float* p = distributions.pixel(u, v);
+        const float* p = distributions.pixel(j * stride, v);
         float sum = 0.0f;
-        bool bad = false;
-        for (std::size_t c = 0; c < nk; ++c) {
-          bad |= !(p[c] >= 0.0f);  // also NaN
-          sum += p[c];
-        }
-        if (bad || !(sum > 0.0f) || !(sum < std::numeric_limits<float>::infinity())) [[unlikely]] {
-          for (std::size_t c = 0; c < nk; ++c) {
-            if (!(p[c] >= 0.0f) || !std::isfinite(p[c])) {
-              return invalidArgumentError(frame_name + ": class probability at pixel " + pixelName(u, v) +
-                                          " class " + std::to_string(c) + " is " + std::to_string(p[c]) +
-                                          "; probabilities must be finite and non-negative");
-            }
-          }
-          return invalidArgumentError(frame_name + ": class probabilities at pixel " + pixelName(u, v) +
-                                      " sum to " + std::to_string(sum));
-        }
-        const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
-        const Eigen::Vector3f p_C(d * s.rays_xy[2 * pi], d * s.rays_xy[2 * pi + 1], d);
-        const Eigen::Vector3f p_W = R * p_C + t;
-        std::uint32_t kx = 0;
-        std::uint32_t ky = 0;
-        std::uint32_t kz = 0;
-        if (!toKey(p_W.x(), inv_res_d, kx) || !toKey(p_W.y(), inv_res_d, ky) || !toKey(p_W.z(), inv_res_d, kz)) {
-          ++stats.points_outside_map;
-          continue;
-        }
-        const std::uint64_t key = packKey(kx, ky, kz);
+        for (std::size_t c = 0; c < nk; ++c) sum += p[c];
         // Neighbouring pixels mostly share a voxel: skip the hash for a repeat.
         std::uint32_t voxel = last_voxel;
         if (key != last_key) {
@@ -512,19 +559,38 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
         ++stats.points_integrated;
       }
     }
-    return okStatus();
+    return true;
   };
-  Status pass;
+  bool valid = true;
   switch (n) {
-    case 2: pass = accumulate(std::integral_constant<int, 2>{}); break;
-    case 3: pass = accumulate(std::integral_constant<int, 3>{}); break;
-    case 4: pass = accumulate(std::integral_constant<int, 4>{}); break;
-    case 5: pass = accumulate(std::integral_constant<int, 5>{}); break;
-    case 6: pass = accumulate(std::integral_constant<int, 6>{}); break;
-    case 8: pass = accumulate(std::integral_constant<int, 8>{}); break;
-    default: pass = accumulate(std::integral_constant<int, 0>{}); break;
+    case 2: valid = run(std::integral_constant<int, 2>{}); break;
+    case 3: valid = run(std::integral_constant<int, 3>{}); break;
+    case 4: valid = run(std::integral_constant<int, 4>{}); break;
+    case 5: valid = run(std::integral_constant<int, 5>{}); break;
+    case 6: valid = run(std::integral_constant<int, 6>{}); break;
+    case 8: valid = run(std::integral_constant<int, 8>{}); break;
+    default: valid = run(std::integral_constant<int, 0>{}); break;
   }
-  SEMMAP_RETURN_IF_ERROR(pass);
+  if (!valid) {
+    // Report the first offending pixel in row-major order.
+    for (int r = 0; r < rows; ++r) {
+      const int u = s.row_error[static_cast<std::size_t>(r)];
+      if (u < 0) continue;
+      const int v = r * stride;
+      const float* p = distributions.pixel(u, v);
+      float sum = 0.0f;
+      for (std::size_t c = 0; c < nc; ++c) {
+        if (!(p[c] >= 0.0f) || !std::isfinite(p[c])) {
+          return invalidArgumentError(frame_name + ": class probability at pixel " + pixelName(u, v) + " class " +
+                                      std::to_string(c) + " is " + std::to_string(p[c]) +
+                                      "; probabilities must be finite and non-negative");
+        }
+        sum += p[c];
+      }
+      return invalidArgumentError(frame_name + ": class probabilities at pixel " + pixelName(u, v) + " sum to " +
+                                  std::to_string(sum));
+    }
+  }
 
   stats.keys_ms = stopwatch.elapsedMs();
   s.order.resize(s.voxel_keys.size());

@@ -62,7 +62,8 @@ INSTANTIATE_TEST_SUITE_P(
         InvalidCase{"threshold", [](MapOptions& o) { o.occupancy_threshold = 0.05f; }, "occupancy_threshold"},
         InvalidCase{"free_stride", [](MapOptions& o) { o.free_space_pixel_stride = 0; }, "free_space_pixel_stride"},
         InvalidCase{"free_level", [](MapOptions& o) { o.free_space_level = 5; }, "free_space_level"},
-        InvalidCase{"free_margin", [](MapOptions& o) { o.free_space_margin_m = -0.1f; }, "free_space_margin_m"}),
+        InvalidCase{"free_margin", [](MapOptions& o) { o.free_space_margin_m = -0.1f; }, "free_space_margin_m"},
+        InvalidCase{"threads", [](MapOptions& o) { o.num_threads = -1; }, "num_threads"}),
     [](const ::testing::TestParamInfo<InvalidCase>& info) { return std::string(info.param.name); });
 
 TEST(MapOptions, EnumsRoundTripThroughStrings) {

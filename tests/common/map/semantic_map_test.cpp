@@ -254,13 +254,17 @@ TEST(SemanticMapIntegrate, IsDeterministic) {
   options.free_space = true;
   auto a = SemanticMap::create(options, mapTestClasses(3));
   auto b = SemanticMap::create(options, mapTestClasses(3));
+  options.num_threads = 2;
+  auto two_threads = SemanticMap::create(options, mapTestClasses(3));
   for (const auto& T_W_C : testing::orbitPoses({0.1, 0.1, 0.1}, 0.9, 0.6, 5)) {
     const auto view = testing::renderScene(scene, camera, T_W_C);
     const auto probs = testing::softFromLabels(view.frame.labels, 3, 0.6f);
     ASSERT_OK(a->integrate(view.frame, probs));
     ASSERT_OK(b->integrate(view.frame, probs));
+    ASSERT_OK(two_threads->integrate(view.frame, probs));
   }
   EXPECT_TRUE(a->tree().sameContent(b->tree()));
+  EXPECT_TRUE(a->tree().sameContent(two_threads->tree())) << "threads changed the map";
   SemanticMap c = a->clone();
   EXPECT_TRUE(c.tree().sameContent(a->tree()));
 }

@@ -101,6 +101,11 @@ struct MapOptions {
   /// a free-space cell's diagonal (which the map adds itself).
   float free_space_margin_m = kDefaultFreeSpaceMarginM;
 
+  /// Threads for the per-pixel stage of integrate() (0 = all cores). The
+  /// map is bit-identical for every value: threads only compute keys, the
+  /// accumulation runs in pixel order. A runtime knob, not saved in files.
+  int num_threads = 1;
+
   /// OK, or kInvalidArgument naming the first offending field and value.
   /// `num_classes` (when > 0) checks map_prior's length.
   Status validate(int num_classes = 0) const;
