@@ -95,7 +95,10 @@ else
   max_range=3.0
   if [ $quick = 1 ]; then test_sel=250:329; else test_sel=250:499; fi
   data=(--data "$kitchen/7scenes-redkitchen" --labels "$kitchen/7scenes-redkitchen-labels" --frames "$test_sel")
-  truth=()
+  # No object list: the true mugs are the largest clusters of mug-labelled
+  # pixels of the streamed frames, back-projected in 3D.
+  truth=(--truth-data "$kitchen/7scenes-redkitchen" --truth-labels "$kitchen/7scenes-redkitchen-labels"
+         --truth-frames "$test_sel" --truth-count 2)
   step "1. real data: the labelled 7-Scenes kitchen in $kitchen (stream frames $test_sel)"
   if [ -z "$model_file" ]; then
     step "2. training a forest on kitchen frames 0-249 (small parameters)"

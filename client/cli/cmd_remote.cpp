@@ -1,11 +1,14 @@
 // The map questions and files over the wire: `semmap query`, `semmap
 // backproject`, `semmap export`, `semmap import`, and the remote branch of
 // `semmap label --server` (LabelBatch).
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -64,6 +67,88 @@ Result<std::vector<TruthObject>> readTruthCsv(const std::string& path) {
   return out;
 }
 
+/// Truth objects of one class from labelled, posed frames (for data without
+/// an object list, e.g. the 7-Scenes kitchen): the class's pixels (every
+/// `stride`-th) are back-projected with the frames' poses into a grid of
+/// `cell_m`; cells hit in at least `min_frames` frames are kept (label noise
+/// at object borders rarely repeats across views), grouped into 26-connected
+/// components, and the `count` largest are the objects, centroid = mean
+/// cell centre (the estimator the map's object query uses).
+Result<std::vector<TruthObject>> truthFromLabels(const std::vector<std::unique_ptr<FrameSource>>& sources,
+                                                 const std::string& class_name, double cell_m, int stride,
+                                                 int min_frames, int count) {
+  struct Cell {
+    int frames = 0;
+    std::size_t last_frame = static_cast<std::size_t>(-1);
+  };
+  std::map<std::array<int, 3>, Cell> cells;
+  std::size_t frame_no = 0;
+  for (const auto& source : sources) {
+    const auto& table = source->classTable();
+    if (!table) return invalidArgumentError("--truth-data " + source->path() + ": no labels");
+    const auto cls = table->find(class_name);
+    if (!cls) return invalidArgumentError("--truth-data " + source->path() + ": no class '" + class_name + "'");
+    for (std::size_t i = 0; i < source->size(); ++i, ++frame_no) {
+      SEMMAP_ASSIGN_OR_RETURN(RgbdFrame f, source->read(i));
+      if (!f.T_W_C || !f.hasLabels()) continue;
+      for (int y = 0; y < f.height(); y += stride) {
+        for (int x = 0; x < f.width(); x += stride) {
+          if (f.labels.at<std::uint16_t>(y, x) != *cls) continue;
+          const float d = f.depth_m.at<float>(y, x);
+          if (!(d > 0)) continue;
+          const Eigen::Vector3d p_W = *f.T_W_C * f.camera.backProject(x, y, d);
+          const std::array<int, 3> key = {static_cast<int>(std::floor(p_W.x() / cell_m)),
+                                          static_cast<int>(std::floor(p_W.y() / cell_m)),
+                                          static_cast<int>(std::floor(p_W.z() / cell_m))};
+          Cell& c = cells[key];
+          if (c.last_frame != frame_no) {
+            ++c.frames;
+            c.last_frame = frame_no;
+          }
+        }
+      }
+    }
+  }
+  std::set<std::array<int, 3>> kept;
+  for (const auto& [key, c] : cells) {
+    if (c.frames >= min_frames) kept.insert(key);
+  }
+  std::vector<std::vector<std::array<int, 3>>> components;
+  while (!kept.empty()) {
+    std::vector<std::array<int, 3>> component, todo = {*kept.begin()};
+    kept.erase(kept.begin());
+    while (!todo.empty()) {
+      const auto k = todo.back();
+      todo.pop_back();
+      component.push_back(k);
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dz = -1; dz <= 1; ++dz) {
+            auto it = kept.find({k[0] + dx, k[1] + dy, k[2] + dz});
+            if (it == kept.end()) continue;
+            todo.push_back(*it);
+            kept.erase(it);
+          }
+        }
+      }
+    }
+    components.push_back(std::move(component));
+  }
+  std::sort(components.begin(), components.end(),
+            [](const auto& a, const auto& b) { return a.size() > b.size(); });
+  std::vector<TruthObject> out;
+  for (std::size_t i = 0; i < components.size() && static_cast<int>(i) < count; ++i) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (const auto& k : components[i]) sum += (Eigen::Vector3d(k[0], k[1], k[2]) + Eigen::Vector3d::Constant(0.5)) * cell_m;
+    TruthObject t;
+    t.id = "L" + std::to_string(i + 1);
+    t.class_name = class_name;
+    t.centroid_W = sum / static_cast<double>(components[i].size());
+    out.push_back(std::move(t));
+  }
+  return out;
+}
+
 bool sameName(std::string_view a, std::string_view b) {
   if (a.size() != b.size()) return false;
   for (std::size_t i = 0; i < a.size(); ++i) {
@@ -103,6 +188,11 @@ int runQuery(const std::vector<std::string>& args) {
   p.option("max", "N", "at most N objects, best first (0 = all)", "10");
   p.option("truth", "CSV", "ground-truth objects (class,cx,cy,cz columns, e.g. a synthetic objects.csv): print each "
                            "answer beside the nearest true object of its class");
+  p.option("truth-data", "DIR", "labelled posed frames to derive the true objects of --class from (data without an "
+                                "object list, e.g. the kitchen): its labelled pixels, clustered in 3D");
+  p.option("truth-frames", "SEL", "frames of --truth-data to use", "");
+  p.option("truth-labels", "DIR", "label folder of --truth-data (frame-NNNNNN layout)", "");
+  p.option("truth-count", "K", "with --truth-data: the K largest clusters are the true objects", "2");
   p.flag("json", "print JSON");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   const char* cmd = "query";
@@ -120,6 +210,25 @@ int runQuery(const std::vector<std::string>& args) {
     auto t = readTruthCsv(p.get("truth"));
     if (!t.isOk()) return reportError(cmd, t.status());
     truth = std::move(*t);
+  }
+  if (p.has("truth-data")) {
+    if (!p.has("class")) return reportError(cmd, invalidArgumentError("--truth-data needs --class"));
+    auto count = p.getInt("truth-count");
+    if (!count.isOk() || *count < 1) return reportError(cmd, invalidArgumentError("--truth-count: must be ≥ 1"));
+    DatasetOptions options;
+    if (!p.get("truth-frames").empty()) {
+      auto sel = FrameSelection::parse(p.get("truth-frames"));
+      if (!sel.isOk()) return reportError(cmd, sel.status());
+      options.frames = *sel;
+    }
+    options.labels_dir = p.get("truth-labels");
+    auto source = openDataset(p.get("truth-data"), options);
+    if (!source.isOk()) return reportError(cmd, source.status());
+    std::vector<std::unique_ptr<FrameSource>> sources;
+    sources.push_back(std::move(*source));
+    auto t = truthFromLabels(sources, p.get("class"), 0.04, 4, 3, *count);
+    if (!t.isOk()) return reportError(cmd, t.status());
+    truth.insert(truth.end(), t->begin(), t->end());
   }
 
   v1::QueryObjectsRequest request;
