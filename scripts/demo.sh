@@ -1,12 +1,5 @@
 #!/usr/bin/env bash
-# The main job, end to end, on data it makes itself. `--quick` runs a short
-# version (CI's smoke test). Expects a build in ./build (scripts/build.sh).
-set -euo pipefail
-cd "$(dirname "$0")/.."
-quick=0
-[ "${1:-}" = "--quick" ] && quick=1
-bin=build/client/semmap
-out=${SEMMAP_DEMO_DIR:-out/demo}
-mkdir -p "$out"
-echo "== semmap demo (output in $out)"
-"$bin" --version
+# The main job: the end-to-end demo through the service (see
+# scripts/demo_e2e.sh for the steps and options: --quick, --kitchen [DATA],
+# --model FILE).
+exec "$(dirname "$0")/demo_e2e.sh" "$@"
