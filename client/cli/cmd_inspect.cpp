@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "cli/cli_util.h"
+#include "cli/inspect_model.h"
 #include "semmap/datasets/dataset_summary.h"
 #include "semmap/datasets/frame_source.h"
 
@@ -192,11 +193,8 @@ int runInspect(const std::vector<std::string>& args) {
 
   std::error_code ec;
   if (std::filesystem::is_regular_file(path, ec)) {
-    // Model-file branch: replaced by the model inspector when the forest
-    // module lands (inspectModelFile in cli/inspect_model.h).
-    std::fprintf(stderr, "semmap inspect: %s is a file; model inspection arrives with the forest module\n",
-                 path.c_str());
-    return kExitFailure;
+    // A regular file is a forest model (classes, trees, training parameters).
+    return inspectModelFile(path, json);
   }
 
   DatasetOptions options;
