@@ -25,7 +25,7 @@
 #include "cli/remote_label.h"
 #include "semmap/core/timer.h"
 #include "semmap/forest/forest_io.h"
-#include "semmap/forest/forest_labeller.h"
+#include "semmap/forest/fast_labeller.h"
 
 namespace semmap::cli {
 namespace {
@@ -90,6 +90,7 @@ int runLabel(const std::vector<std::string>& args) {
   addDatasetOptions(p);
   p.option("out", "DIR", "output folder (created)");
   p.option("threads", "N", "worker threads, 0 = all cores", "0");
+  p.option("stride", "K", "label every K-th pixel in x and y and upsample the rest (1 = every pixel)", "1");
   addRemoteLabelOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   if (!p.has("model")) return reportError("label", invalidArgumentError("--model: a model file is required"));
@@ -99,9 +100,13 @@ int runLabel(const std::vector<std::string>& args) {
   if (!forest.isOk()) return reportError("label", forest.status());
   auto threads = p.getInt("threads");
   if (!threads.isOk()) return reportError("label", threads.status());
-  LabellerOptions lo;
+  auto stride = p.getInt("stride");
+  if (!stride.isOk()) return reportError("label", stride.status());
+  FastLabellerOptions lo;
   lo.threads = *threads;
-  if (const Status s = lo.validate(); !s.isOk()) return reportError("label", s);
+  lo.stride = *stride;
+  auto labeller = FastLabeller::create(*forest, lo);
+  if (!labeller.isOk()) return reportError("label", labeller.status());
   auto sources = openDatasets(p);
   if (!sources.isOk()) return reportError("label", sources.status());
   const std::string dir = p.get("out");
@@ -110,14 +115,13 @@ int runLabel(const std::vector<std::string>& args) {
   if (ec) return reportError("label", internalError("cannot create " + dir + ": " + ec.message()));
   const ClassTable& classes = (*forest)->classes();
   if (const Status s = classes.writeFile(dir + "/classes.txt"); !s.isOk()) return reportError("label", s);
-  ForestLabeller labeller(*forest, lo);
   Stopwatch clock;
   std::size_t frames = 0;
   for (const auto& source : *sources) {
     for (std::size_t i = 0; i < source->size(); ++i) {
       auto frame = source->read(i);
       if (!frame.isOk()) return reportError("label", frame.status());
-      auto out = labeller.label(*frame);
+      auto out = labeller->label(*frame);
       if (!out.isOk()) return reportError("label", out.status().withContext(frame->name));
       if (const Status s = writeOutputs(dir, *frame, *out, classes); !s.isOk()) return reportError("label", s);
       ++frames;
