@@ -154,13 +154,15 @@ Result<v1::ReloadModelsResponse> MappingClient::reloadModels() {
 }
 
 Result<v1::SessionInfo> MappingClient::createSession(const std::string& model, const std::string& session_id,
-                                                     const v1::MapOptions& map_options) {
+                                                     const v1::MapOptions& map_options, int label_stride) {
+  if (label_stride < 0) return invalidArgumentError("label_stride " + std::to_string(label_stride) + " is negative");
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::CreateSessionRequest request;
   request.set_model(model);
   request.set_session_id(session_id);
   *request.mutable_map_options() = map_options;
+  request.set_label_stride(static_cast<std::uint32_t>(label_stride));
   v1::SessionInfo response;
   SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->stub->CreateSession(&ctx, request, &response)));
   return response;

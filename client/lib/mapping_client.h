@@ -94,8 +94,9 @@ class MappingClient {
   Result<std::vector<v1::ModelInfo>> listModels();
   Result<v1::ReloadModelsResponse> reloadModels();
 
+  /// `label_stride` 0 = the server's default (every pixel).
   Result<v1::SessionInfo> createSession(const std::string& model, const std::string& session_id = "",
-                                        const v1::MapOptions& map_options = {});
+                                        const v1::MapOptions& map_options = {}, int label_stride = 0);
   Result<v1::SessionInfo> getSession(const std::string& session_id);
   Result<std::vector<v1::SessionInfo>> listSessions();
   Result<v1::SessionInfo> closeSession(const std::string& session_id);

@@ -532,6 +532,12 @@ Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request, v1::Que
       ObjectQueryOptions options;
       if (q.min_voxels() > 0) options.min_voxels = static_cast<int>(std::min<std::uint32_t>(q.min_voxels(), 1u << 30));
       options.max_objects = q.max_results();
+      if (q.min_belief() != 0.0f) {
+        if (!(q.min_belief() > 0.0f && q.min_belief() <= 1.0f)) {
+          return invalidArgumentError("by_class.min_belief " + std::to_string(q.min_belief()) + " is not in (0, 1]");
+        }
+        options.min_belief = q.min_belief();
+      }
       return session->withIndex([&](const MapIndex& index) -> Status {
         SEMMAP_ASSIGN_OR_RETURN(const ClassId c, classByName(index.map().classTable(), q.class_name(), "by_class"));
         SEMMAP_ASSIGN_OR_RETURN(const std::vector<MapObject> objects, findObjects(index, c, options));

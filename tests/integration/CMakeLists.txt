@@ -1,0 +1,12 @@
+# End-to-end tests of the service through the client library.
+if(TARGET semmap_server_lib AND TARGET semmap_client AND TARGET semmap_synth)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(CPP_HTTPLIB_TEST REQUIRED IMPORTED_TARGET cpp-httplib)
+  semmap_add_test(service_integration_test
+    SOURCES service_integration_test.cpp service_fixture.cpp
+    DEPS semmap_server_lib semmap_client semmap::synth semmap::forest PkgConfig::CPP_HTTPLIB_TEST
+    LABELS integration)
+  target_compile_definitions(service_integration_test PRIVATE
+    SEMMAP_SERVER_EXECUTABLE="$<TARGET_FILE:semmap-server>")
+  add_dependencies(service_integration_test semmap-server)
+endif()
