@@ -167,6 +167,7 @@ Status TopDownOptions::validate() const {
   if (margin_px < 0 || margin_px > 1000) {
     return invalidArgumentError("top-down margin_px " + std::to_string(margin_px) + " is not in 0..1000");
   }
+  if (std::isnan(max_z_m)) return invalidArgumentError("top-down max_z_m is NaN");
   return okStatus();
 }
 
@@ -175,7 +176,10 @@ Result<cv::Mat> renderTopDown(const MapIndex& index, const std::vector<MapObject
   SEMMAP_RETURN_IF_ERROR(options.validate());
   if (index.empty()) return failedPreconditionError("top-down view of an empty map");
   Eigen::AlignedBox3f box;
-  for (const IndexedVoxel& v : index.voxels()) box.extend(v.center_W);
+  for (const IndexedVoxel& v : index.voxels()) {
+    if (v.center_W.z() <= options.max_z_m) box.extend(v.center_W);
+  }
+  if (box.isEmpty()) return failedPreconditionError("top-down view: no voxel below max_z_m");
   const float half = static_cast<float>(0.5 * index.voxelSizeM());
   box.min().array() -= half;
   box.max().array() += half;
@@ -196,6 +200,7 @@ Result<cv::Mat> renderTopDown(const MapIndex& index, const std::vector<MapObject
   cv::Mat top_z(height, width, CV_32FC1, cv::Scalar(-std::numeric_limits<float>::infinity()));
   cv::Mat labels(height, width, CV_16UC1, cv::Scalar(kIgnoreLabel));
   for (const IndexedVoxel& v : index.voxels()) {
+    if (v.center_W.z() > options.max_z_m) continue;
     const cv::Point2d a = toPixel(v.center_W.x() - half, v.center_W.y() + half);
     const cv::Point2d b = toPixel(v.center_W.x() + half, v.center_W.y() - half);
     const int x0 = std::max(0, static_cast<int>(std::floor(a.x)));

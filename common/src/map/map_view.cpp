@@ -66,10 +66,26 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
   out.confidence = cv::Mat(height, width, CV_32FC1, cv::Scalar(0.0f));
   if (options.with_distributions) out.distributions = ClassProbabilityImage::create(width, height, n);
 
-  const Eigen::Matrix3d R = T_W_C.linear();
-  const Eigen::Vector3d t = T_W_C.translation();
+  // The same float arithmetic as SemanticMap::integrate (unit rays in
+  // float, R and t in float, OctoMap's floor in double), so a pixel of a
+  // fused frame finds exactly the voxel it was fused into, also for
+  // surfaces lying on voxel boundaries.
+  const Eigen::Matrix3f R = T_W_C.rotation().cast<float>();
+  const Eigen::Vector3f t = T_W_C.translation().cast<float>();
   const double inv_res = 1.0 / index.voxelSizeM();
   const bool distorted = camera.hasDistortion();
+  std::vector<float> rays_xy;
+  if (distorted) {
+    rays_xy.resize(static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 2);
+    for (int v = 0; v < height; ++v) {
+      for (int u = 0; u < width; ++u) {
+        const Eigen::Vector3d ray = camera.rayAtUnitDepth(u, v);
+        const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+        rays_xy[2 * i] = static_cast<float>(ray.x());
+        rays_xy[2 * i + 1] = static_cast<float>(ray.y());
+      }
+    }
+  }
   const double fx = camera.fx(), fy = camera.fy(), cx = camera.cx(), cy = camera.cy();
   const int threads = std::min(resolveThreadCount(options.threads), height);
 
@@ -84,21 +100,25 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
       const float* depth_row = depth_m.ptr<float>(v);
       auto* label_row = out.labels.ptr<std::uint16_t>(v);
       auto* conf_row = out.confidence.ptr<float>(v);
+      const float ry = static_cast<float>((v - cy) / fy);
       for (int u = 0; u < width; ++u) {
         const float d = depth_row[u];
         if (!(d > 0.0f) || !std::isfinite(d)) continue;
         ++local_depth;
-        Eigen::Vector3d p_C;
+        float rx, ryy;
         if (distorted) {
-          p_C = camera.backProject(u, v, d);
+          const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+          rx = rays_xy[2 * i];
+          ryy = rays_xy[2 * i + 1];
         } else {
-          p_C = Eigen::Vector3d((u - cx) / fx * d, (v - cy) / fy * d, d);
+          rx = static_cast<float>((u - cx) / fx);
+          ryy = ry;
         }
-        const Eigen::Vector3d p_W = R * p_C + t;
+        const Eigen::Vector3f p_W = R * Eigen::Vector3f(d * rx, d * ryy, d) + t;
         std::uint32_t key[3];
         bool inside = true;
         for (int a = 0; a < 3; ++a) {
-          const double k = std::floor(p_W[a] * inv_res) + kKeyCenter;
+          const double k = std::floor(static_cast<double>(p_W[a]) * inv_res) + kKeyCenter;
           if (!(k >= 0.0 && k < 65536.0)) {
             inside = false;
             break;
@@ -235,25 +255,57 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
     drawn[band] = local_drawn;
   });
 
+  // Visibility is decided on voxel centres; the depth written is where the
+  // pixel's ray enters the winning voxel's cube (slab test in the world
+  // frame), which follows the surface within the cube instead of jumping by
+  // up to a voxel between centres on oblique surfaces. Pixels of the splat
+  // margin whose ray misses the cube keep the centre's depth.
   RenderedView out;
   out.labels = cv::Mat(height, width, CV_16UC1, cv::Scalar(kIgnoreLabel));
   out.confidence = cv::Mat(height, width, CV_32FC1, cv::Scalar(0.0f));
   out.depth_m = cv::Mat(height, width, CV_32FC1, cv::Scalar(0.0f));
-  for (int y = 0; y < height; ++y) {
-    auto* label_row = out.labels.ptr<std::uint16_t>(y);
-    auto* conf_row = out.confidence.ptr<float>(y);
-    auto* depth_row = out.depth_m.ptr<float>(y);
-    const std::size_t row = static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
-    for (int x = 0; x < width; ++x) {
-      const std::int32_t w = winner[row + static_cast<std::size_t>(x)];
-      if (w < 0) continue;
-      const IndexedVoxel& voxel = voxels[static_cast<std::size_t>(w)];
-      label_row[x] = voxel.label;
-      conf_row[x] = voxel.confidence;
-      depth_row[x] = zbuf[row + static_cast<std::size_t>(x)];
-      ++out.pixels_covered;
+  const Eigen::Matrix3f R_W_C = T_W_C.linear().cast<float>();
+  const Eigen::Vector3f o_W = T_W_C.translation().cast<float>();
+  const float voxel_half = static_cast<float>(0.5 * index.voxelSizeM());
+  std::vector<std::size_t> covered(static_cast<std::size_t>(threads), 0);
+  parallelFor(0, static_cast<std::size_t>(threads), threads, [&](std::size_t band, int) {
+    const auto [row_begin, row_end] = bandRows(height, threads, static_cast<int>(band));
+    std::size_t local_covered = 0;
+    for (int y = row_begin; y < row_end; ++y) {
+      auto* label_row = out.labels.ptr<std::uint16_t>(y);
+      auto* conf_row = out.confidence.ptr<float>(y);
+      auto* depth_row = out.depth_m.ptr<float>(y);
+      const std::size_t row = static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+      const float ry = (static_cast<float>(y) - cy) / fy;
+      for (int x = 0; x < width; ++x) {
+        const std::int32_t w = winner[row + static_cast<std::size_t>(x)];
+        if (w < 0) continue;
+        const IndexedVoxel& voxel = voxels[static_cast<std::size_t>(w)];
+        label_row[x] = voxel.label;
+        conf_row[x] = voxel.confidence;
+        // Ray p(s) = o + s·dir with dir = R (rx, ry, 1): s is the camera z.
+        const Eigen::Vector3f dir = R_W_C * Eigen::Vector3f((static_cast<float>(x) - cx) / fx, ry, 1.0f);
+        float s_in = 0.0f, s_out = std::numeric_limits<float>::max();
+        for (int a = 0; a < 3; ++a) {
+          const float lo = voxel.center_W[a] - voxel_half - o_W[a];
+          const float hi = voxel.center_W[a] + voxel_half - o_W[a];
+          if (std::abs(dir[a]) < 1e-9f) {
+            if (lo > 0.0f || hi < 0.0f) s_in = s_out + 1.0f;
+            continue;
+          }
+          float s0 = lo / dir[a], s1 = hi / dir[a];
+          if (s0 > s1) std::swap(s0, s1);
+          s_in = std::max(s_in, s0);
+          s_out = std::min(s_out, s1);
+        }
+        const float z_center = zbuf[row + static_cast<std::size_t>(x)];
+        depth_row[x] = (s_in <= s_out && s_in > 0.0f) ? 0.5f * (s_in + s_out) : z_center;
+        ++local_covered;
+      }
     }
-  }
+    covered[band] = local_covered;
+  });
+  for (const std::size_t c : covered) out.pixels_covered += c;
   // A voxel straddling two bands is counted once per band it reaches.
   std::size_t total_drawn = 0;
   for (const std::size_t d : drawn) total_drawn += d;

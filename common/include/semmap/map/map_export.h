@@ -1,5 +1,6 @@
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -58,6 +59,9 @@ struct TopDownOptions {
   /// Draw each object's box (x-y extent) in its class colour, and its class
   /// name and rank.
   bool draw_objects = true;
+  /// Voxels whose centre is above this height (world z, metres) are left
+  /// out, so a ceiling does not hide the room; +inf keeps everything.
+  double max_z_m = std::numeric_limits<double>::infinity();
   Status validate() const;
 };
 

@@ -83,16 +83,16 @@ struct ViewRenderOptions {
 struct RenderedView {
   cv::Mat labels;      ///< CV_16UC1 argmax class of the nearest voxel; kIgnoreLabel = nothing
   cv::Mat confidence;  ///< CV_32FC1 its fused probability; 0 = nothing
-  cv::Mat depth_m;     ///< CV_32FC1 z of the nearest voxel's centre (camera frame); 0 = nothing
+  cv::Mat depth_m;     ///< CV_32FC1 camera z where the ray enters the nearest voxel's cube; 0 = nothing
   std::size_t voxels_drawn = 0;   ///< voxels that passed culling and were splatted
   std::size_t pixels_covered = 0;
 };
 
 /// Projects every occupied voxel of the index inside the view frustum (whole
 /// blocks culled first) with a z-buffer, splatting each voxel as a square of
-/// its projected footprint, nearest wins (ties: lower voxel index). Depth is
-/// the voxel centre's z, so it is within half a voxel diagonal of the
-/// surface. The pinhole model only: distortion is ignored (the rendered
+/// its projected footprint, nearest centre wins (ties: lower voxel index).
+/// Depth is where the pixel's ray enters the winning voxel's cube (the
+/// centre's z for splat-margin pixels whose ray misses the cube). The pinhole model only: distortion is ignored (the rendered
 /// image is the undistorted view). kInvalidArgument for a non-finite pose
 /// or bad options.
 Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& camera,

@@ -1,0 +1,316 @@
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "semmap/map/map_query.h"
+#include "semmap/map/map_view.h"
+#include "semmap/synth/trajectory.h"
+#include "testing/test_util.h"
+#include "views_fixture.h"
+
+namespace semmap {
+namespace {
+
+using testing::fusedScene;
+
+TEST(MapIndexTest, HoldsEveryOccupiedVoxelOnceAndFindsItByKeyAndPoint) {
+  const auto& scene = fusedScene();
+  const MapIndex& index = *scene.index;
+  ASSERT_GT(index.size(), 1000u);
+  EXPECT_EQ(index.size(), scene.map.counts().occupied_voxels);
+  std::size_t by_class = 0;
+  for (int c = 0; c < index.numClasses(); ++c) by_class += index.voxelsOfClass(static_cast<ClassId>(c)).size();
+  EXPECT_EQ(by_class, index.size());
+  for (std::size_t i = 0; i < index.size(); i += 97) {
+    const IndexedVoxel& v = index.voxels()[i];
+    EXPECT_EQ(index.find(v.key[0], v.key[1], v.key[2]), static_cast<std::int32_t>(i));
+    EXPECT_EQ(index.findPoint(v.center_W.cast<double>()), static_cast<std::int32_t>(i));
+    EXPECT_EQ(scene.map.findVoxel(v.center_W.cast<double>()), v.node);
+    EXPECT_EQ(v.label, v.node->argmax(index.numClasses()));
+  }
+  EXPECT_EQ(index.findPoint(Eigen::Vector3d(50.0, 50.0, 50.0)), -1);
+}
+
+TEST(BackProjectionTest, FusedNoiseFreeMapReproducesGroundTruth) {
+  const auto& scene = fusedScene();
+  std::size_t labelled = 0, found = 0, agree = 0;
+  for (std::size_t i = 0; i < scene.frames.size(); i += 3) {
+    const RgbdFrame& frame = scene.frames[i];
+    BackProjectionOptions options;
+    options.with_distributions = true;
+    auto bp = backProject(*scene.index, frame.camera, *frame.T_W_C, frame.depth_m, options);
+    ASSERT_OK(bp.status());
+    for (int y = 0; y < frame.labels.rows; ++y) {
+      for (int x = 0; x < frame.labels.cols; ++x) {
+        const ClassId truth = frame.labels.at<std::uint16_t>(y, x);
+        if (truth == kIgnoreLabel || !(frame.depth_m.at<float>(y, x) > 0.0f)) continue;
+        ++labelled;
+        const ClassId fused = bp->labels.at<std::uint16_t>(y, x);
+        if (fused == kIgnoreLabel) continue;
+        ++found;
+        agree += fused == truth ? 1 : 0;
+        ASSERT_TRUE(bp->distributions.isValid(x, y));
+        const float* p = bp->distributions.pixel(x, y);
+        EXPECT_FLOAT_EQ(p[fused], bp->confidence.at<float>(y, x));
+      }
+    }
+  }
+  ASSERT_GT(labelled, 10000u);
+  // Every pixel of the fused frames landed in a voxel when it was fused.
+  EXPECT_EQ(found, labelled);
+  // Voxels straddling two surfaces (object on table, occluding edges) hold
+  // one label for both; everything else must match.
+  EXPECT_GT(static_cast<double>(agree) / static_cast<double>(found), 0.97);
+}
+
+TEST(BackProjectionTest, UnknownSpaceIsMarkedUnknownAndBadInputIsAnError) {
+  const auto& scene = fusedScene();
+  const RgbdFrame& frame = scene.frames.front();
+  // Depth far beyond the room: no voxel there.
+  cv::Mat far(frame.depth_m.size(), CV_32FC1, cv::Scalar(40.0f));
+  auto bp = backProject(*scene.index, frame.camera, *frame.T_W_C, far);
+  ASSERT_OK(bp.status());
+  EXPECT_EQ(bp->pixels_found, 0u);
+  EXPECT_EQ(bp->pixels_with_depth, static_cast<std::size_t>(far.total()));
+  EXPECT_EQ(cv::countNonZero(bp->labels != kIgnoreLabel), 0);
+
+  cv::Mat wrong_type(frame.depth_m.size(), CV_16UC1, cv::Scalar(1000));
+  EXPECT_STATUS_CODE(backProject(*scene.index, frame.camera, *frame.T_W_C, wrong_type).status(),
+                     StatusCode::kInvalidArgument);
+  cv::Mat wrong_size(10, 10, CV_32FC1, cv::Scalar(1.0f));
+  EXPECT_STATUS_CODE(backProject(*scene.index, frame.camera, *frame.T_W_C, wrong_size).status(),
+                     StatusCode::kInvalidArgument);
+  Eigen::Isometry3d nan_pose = *frame.T_W_C;
+  nan_pose.translation().x() = std::nan("");
+  EXPECT_STATUS_CODE(backProject(*scene.index, frame.camera, nan_pose, frame.depth_m).status(),
+                     StatusCode::kInvalidArgument);
+}
+
+struct RenderStats {
+  double coverage = 0.0;          ///< of true-depth pixels, rendered
+  double within_voxel = 0.0;      ///< of those, |depth error| ≤ one voxel
+  double within_two_voxels = 0.0;
+  double median_error_m = 0.0;
+  double label_agreement = 0.0;
+};
+
+RenderStats compareRender(const RenderedView& view, const RgbdFrame& truth, double voxel_m) {
+  std::size_t true_pixels = 0, covered = 0, within = 0, within2 = 0, agree = 0;
+  std::vector<double> errors;
+  for (int y = 0; y < truth.depth_m.rows; ++y) {
+    for (int x = 0; x < truth.depth_m.cols; ++x) {
+      const float d = truth.depth_m.at<float>(y, x);
+      if (!(d > 0.0f) || d > 10.0f) continue;
+      ++true_pixels;
+      const float r = view.depth_m.at<float>(y, x);
+      if (!(r > 0.0f)) continue;
+      ++covered;
+      const double e = std::abs(static_cast<double>(r) - d);
+      errors.push_back(e);
+      within += e <= voxel_m ? 1 : 0;
+      within2 += e <= 2 * voxel_m ? 1 : 0;
+      agree += view.labels.at<std::uint16_t>(y, x) == truth.labels.at<std::uint16_t>(y, x) ? 1 : 0;
+    }
+  }
+  RenderStats s;
+  if (true_pixels == 0 || covered == 0) return s;
+  std::nth_element(errors.begin(), errors.begin() + static_cast<std::ptrdiff_t>(errors.size() / 2), errors.end());
+  s.coverage = static_cast<double>(covered) / static_cast<double>(true_pixels);
+  s.within_voxel = static_cast<double>(within) / static_cast<double>(covered);
+  s.within_two_voxels = static_cast<double>(within2) / static_cast<double>(covered);
+  s.median_error_m = errors[errors.size() / 2];
+  s.label_agreement = static_cast<double>(agree) / static_cast<double>(covered);
+  return s;
+}
+
+TEST(RenderTest, CoversTrueDepthPixelsWithDepthWithinOneVoxel) {
+  const auto& scene = fusedScene();
+  const double voxel = scene.map.voxelSizeM();
+  for (std::size_t i = 0; i < scene.frames.size(); i += 5) {
+    const RgbdFrame& frame = scene.frames[i];
+    auto view = renderView(*scene.index, frame.camera, *frame.T_W_C);
+    ASSERT_OK(view.status());
+    const RenderStats s = compareRender(*view, frame, voxel);
+    // Measured at 160×120: coverage 99.7–100 %, median error 0.4–0.8 cm,
+    // 77–85 % within one voxel, 91–94 % within two (the rest are splat
+    // margins at silhouettes and the floor at grazing angles, where one
+    // voxel of surface quantisation is several voxels of depth).
+    EXPECT_GE(s.coverage, 0.95) << "frame " << i;
+    EXPECT_LE(s.median_error_m, 0.5 * voxel) << "frame " << i;
+    EXPECT_GE(s.within_voxel, 0.72) << "frame " << i;
+    EXPECT_GE(s.within_two_voxels, 0.88) << "frame " << i;
+    EXPECT_GE(s.label_agreement, 0.95) << "frame " << i;
+  }
+}
+
+TEST(RenderTest, NovelViewBetweenFusedPosesIsCoveredToo) {
+  const auto& scene = fusedScene();
+  // Halfway (in angle) between two fused orbit poses, a little lower.
+  const Eigen::Vector3d target(0, 0, scene.sequence.scene.table.top_z_m);
+  const Eigen::Vector3d eye =
+      0.5 * (scene.frames[2].T_W_C->translation() + scene.frames[3].T_W_C->translation()) -
+      Eigen::Vector3d(0, 0, 0.05);
+  auto pose = synth::lookAt(eye, target);
+  ASSERT_OK(pose.status());
+  auto truth = synth::renderFrame(scene.sequence.scene, scene.frames[0].camera, *pose, synth::SensorNoise::exact(), 1);
+  ASSERT_OK(truth.status());
+  auto view = renderView(*scene.index, truth->camera, *pose);
+  ASSERT_OK(view.status());
+  const RenderStats s = compareRender(*view, *truth, scene.map.voxelSizeM());
+  std::printf("novel view: coverage %.3f, median depth error %.4f m, within one voxel %.3f, two %.3f\n", s.coverage,
+              s.median_error_m, s.within_voxel, s.within_two_voxels);
+  EXPECT_GE(s.coverage, 0.95);
+  EXPECT_LE(s.median_error_m, 0.5 * scene.map.voxelSizeM());
+  EXPECT_GE(s.within_voxel, 0.65);
+  EXPECT_GE(s.within_two_voxels, 0.85);
+}
+
+TEST(RenderTest, ThreadsDoNotChangeTheImageAndBadOptionsAreRejected) {
+  const auto& scene = fusedScene();
+  const RgbdFrame& frame = scene.frames[7];
+  ViewRenderOptions one, two;
+  two.threads = 2;
+  auto a = renderView(*scene.index, frame.camera, *frame.T_W_C, one);
+  auto b = renderView(*scene.index, frame.camera, *frame.T_W_C, two);
+  ASSERT_OK(a.status());
+  ASSERT_OK(b.status());
+  EXPECT_EQ(cv::countNonZero(a->labels != b->labels), 0);
+  EXPECT_EQ(cv::countNonZero(a->depth_m != b->depth_m), 0);
+  ViewRenderOptions bad;
+  bad.splat_scale = 0.1f;
+  EXPECT_STATUS_CODE(renderView(*scene.index, frame.camera, *frame.T_W_C, bad).status(),
+                     StatusCode::kInvalidArgument);
+  // Looking away from everything (up through the ceiling, beyond the far
+  // plane): nothing drawn.
+  ViewRenderOptions near;
+  near.max_depth_m = 0.1f;
+  auto empty = renderView(*scene.index, frame.camera, *frame.T_W_C, near);
+  ASSERT_OK(empty.status());
+  EXPECT_EQ(empty->pixels_covered, 0u);
+}
+
+TEST(QueryTest, FindsEachGeneratedObjectWithinOneVoxelAndNothingElse) {
+  const auto& scene = fusedScene();
+  const double voxel = scene.map.voxelSizeM();
+  const auto truths = scene.sequence.groundTruth();
+  ASSERT_GE(truths.size(), 4u);
+  for (int c = 1; c < synth::kNumClasses; ++c) {
+    std::vector<synth::GroundTruthObject> of_class;
+    for (const auto& t : truths) {
+      if (t.class_id == c) of_class.push_back(t);
+    }
+    auto objects = findObjects(*scene.index, static_cast<ClassId>(c));
+    ASSERT_OK(objects.status());
+    ASSERT_EQ(objects->size(), of_class.size()) << "class " << c;
+    for (std::size_t k = 1; k < objects->size(); ++k) EXPECT_GE((*objects)[k - 1].score, (*objects)[k].score);
+    for (const auto& t : of_class) {
+      // The matching object: the one whose box centre is nearest.
+      double best = 1e9;
+      const MapObject* match = nullptr;
+      for (const MapObject& o : *objects) {
+        const double d = (o.box_W.center() - t.centroid_W).norm();
+        if (d < best) {
+          best = d;
+          match = &o;
+        }
+      }
+      ASSERT_NE(match, nullptr);
+      // The box of the observed voxels is the true box up to one voxel of
+      // quantisation on each face, so its centre is within one voxel.
+      EXPECT_LE((match->box_W.center() - t.centroid_W).cwiseAbs().maxCoeff(), voxel)
+          << t.class_name << " instance " << t.instance_id;
+      EXPECT_TRUE(match->box_W.contains(match->centroid_W));
+      EXPECT_EQ(match->class_name, t.class_name);
+      EXPECT_GT(match->mean_belief, 0.5f);
+      EXPECT_GE(match->max_belief, match->mean_belief);
+      EXPECT_NEAR(match->volume_m3, static_cast<double>(match->voxel_count) * voxel * voxel * voxel, 1e-12);
+    }
+  }
+}
+
+TEST(QueryTest, DistributionNearestObjectAndHistogram) {
+  const auto& scene = fusedScene();
+  const auto truths = scene.sequence.groundTruth();
+  const auto& t = truths.front();
+  auto objects = findObjects(*scene.index, t.class_id);
+  ASSERT_OK(objects.status());
+  ASSERT_FALSE(objects->empty());
+
+  // The distribution at an occupied voxel of the object says its class.
+  const IndexedVoxel* voxel = nullptr;
+  for (const std::uint32_t i : scene.index->voxelsOfClass(t.class_id)) {
+    if (t.box_W.contains(scene.index->voxels()[i].center_W.cast<double>())) {
+      voxel = &scene.index->voxels()[i];
+      break;
+    }
+  }
+  ASSERT_NE(voxel, nullptr);
+  auto dist = classDistributionAt(*scene.index, voxel->center_W.cast<double>());
+  ASSERT_OK(dist.status());
+  ASSERT_EQ(dist->size(), static_cast<std::size_t>(synth::kNumClasses));
+  EXPECT_EQ(std::max_element(dist->begin(), dist->end()) - dist->begin(), t.class_id);
+  EXPECT_NEAR(std::accumulate(dist->begin(), dist->end(), 0.0), 1.0, 1e-3);
+  EXPECT_STATUS_CODE(classDistributionAt(*scene.index, Eigen::Vector3d(0, 0, 2.0)).status(), StatusCode::kNotFound);
+
+  // Nearest object of that class to a point just above the object.
+  double distance = 0.0;
+  const Eigen::Vector3d above = t.centroid_W + Eigen::Vector3d(0, 0, 0.3);
+  auto nearest = nearestObject(*scene.index, t.class_id, above, {}, &distance);
+  ASSERT_OK(nearest.status());
+  EXPECT_LE((nearest->box_W.center() - t.centroid_W).norm(), 2 * scene.map.voxelSizeM());
+  EXPECT_GT(distance, 0.3 - (t.box_W.max().z() - t.centroid_W.z()) - 0.03);
+  EXPECT_LT(distance, 0.3);
+
+  // A histogram over the object's box holds its voxels; an empty region
+  // (mid-air) holds none.
+  // The box grown by half a voxel holds every voxel centre of the object.
+  Eigen::AlignedBox3d grown(t.box_W.min() - Eigen::Vector3d::Constant(0.5 * scene.map.voxelSizeM()),
+                            t.box_W.max() + Eigen::Vector3d::Constant(0.5 * scene.map.voxelSizeM()));
+  auto h = classHistogram(*scene.index, grown);
+  ASSERT_OK(h.status());
+  EXPECT_GE(h->voxels[t.class_id], nearest->voxel_count);
+  std::size_t sum = 0;
+  for (const std::size_t n : h->voxels) sum += n;
+  EXPECT_EQ(sum, h->total);
+  auto air = classHistogram(*scene.index, Eigen::AlignedBox3d(Eigen::Vector3d(-0.2, -0.2, 1.5),
+                                                               Eigen::Vector3d(0.2, 0.2, 1.8)));
+  ASSERT_OK(air.status());
+  EXPECT_EQ(air->total, 0u);
+  // The whole world: every voxel, counted once (the block-scan path).
+  auto all = classHistogram(*scene.index, Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-100),
+                                                               Eigen::Vector3d::Constant(100)));
+  ASSERT_OK(all.status());
+  EXPECT_EQ(all->total, scene.index->size());
+
+  ObjectQueryOptions bad;
+  bad.connectivity = 7;
+  EXPECT_STATUS_CODE(findObjects(*scene.index, 1, bad).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(findObjects(*scene.index, 99).status(), StatusCode::kInvalidArgument);
+}
+
+TEST(QueryTest, ThresholdsAndMinimumSizeFilterObjects) {
+  const auto& scene = fusedScene();
+  ObjectQueryOptions strict;
+  strict.min_belief = 1.0f;  // no fused voxel is certain
+  auto none = findObjects(*scene.index, synth::kBoxClass, strict);
+  ASSERT_OK(none.status());
+  EXPECT_TRUE(none->empty());
+  ObjectQueryOptions huge;
+  huge.min_voxels = 1000000;
+  auto also_none = findObjects(*scene.index, synth::kBoxClass, huge);
+  ASSERT_OK(also_none.status());
+  EXPECT_TRUE(also_none->empty());
+  ObjectQueryOptions one;
+  one.max_objects = 1;
+  auto best = findObjects(*scene.index, synth::kBackgroundClass, one);
+  ASSERT_OK(best.status());
+  ASSERT_EQ(best->size(), 1u);
+  // The background (room and table) is one big connected component.
+  EXPECT_GT(best->front().voxel_count, scene.index->size() / 2);
+}
+
+}  // namespace
+}  // namespace semmap
