@@ -232,9 +232,9 @@ SoftLabelling FastLabeller::run(const FeatureImage& image, const FastLabellerOpt
     s.clear();
     const int g0 = static_cast<int>(band) * band_rows;
     const int g1 = std::min(grid_rows, g0 + band_rows);
-    // Tiles of kTile × kTile grid pixels, so a SIMD block covers a compact
-    // patch whose pixels tend to walk the same nodes (see the kernel's
-    // uniform-node step), rather than a long thin run of one row.
+    // Tiles of kTile × kTile grid pixels: neighbouring pixels tend to take
+    // the same branches, so the node lists stay spatially compact and their
+    // gathers hit fewer cache lines.
     constexpr int kTile = 4;
     const int grid_cols = (w + k - 1) / k;
     for (int gt = g0; gt < g1; gt += kTile) {

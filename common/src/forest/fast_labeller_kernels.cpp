@@ -1,4 +1,4 @@
-// The lock-step SIMD tree walk. Highway re-includes this file once per
+// The SIMD tree walk (node queues, see FindLeavesImpl). Highway re-includes this file once per
 // instruction set (foreach_target.h); HWY_EXPORT / HWY_DYNAMIC_DISPATCH pick
 // the best one the CPU supports at run time, so the same binary runs on
 // machines with and without AVX-512.
@@ -25,6 +25,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <vector>
 
 #include "semmap/forest/features.h"
 
@@ -44,16 +45,6 @@ using MI = hn::Mask<DI>;
 // Upper bound of lanes over all x86 targets (AVX-512: 16 floats).
 constexpr std::size_t kMaxLanes = HWY_MAX_BYTES / sizeof(float);
 
-// Node words (CompiledForest::Node, 8 × 32 bit).
-constexpr int kWordOffsetU = 0;
-constexpr int kWordOffsetV = 1;
-constexpr int kWordExtentU = 2;
-constexpr int kWordExtentV = 3;
-constexpr int kWordThreshold = 4;
-constexpr int kWordChild = 5;
-constexpr int kWordMeta = 6;
-constexpr int kWordLeaf = 7;
-
 // Integral cell words (IntegralCell: double depth, count, l, a, b).
 constexpr int kCellWords = 6;
 constexpr int kCellCountWord = 2;
@@ -64,9 +55,6 @@ struct Walker {
   DI di;
   DU du;
   const FrameView& f;
-  const std::int32_t* node_words;
-  const float* node_floats;
-  const CompiledForest::Node* nodes;
 
   VI width_v = hn::Set(di, f.width);
   VI height_v = hn::Set(di, f.height);
@@ -76,10 +64,6 @@ struct Walker {
   VI zero_i = hn::Zero(di);
   VI one_i = hn::Set(di, 1);
   VI minus_one_i = hn::Set(di, -1);  // integer Ge is missing in Highway 1.0: x ≥ 0 ⇔ x > −1
-
-  HWY_INLINE VI gatherWord(VI node_base, int word) const {
-    return hn::GatherIndex(di, node_words, hn::Add(node_base, hn::Set(di, word)));
-  }
 
   // q + floor(float(offset)·scale + 0.5f)
   HWY_INLINE VI probe(VI q, VI offset, VF scale) const {
@@ -201,8 +185,8 @@ struct Walker {
     return hn::Load(df, out);
   }
 
-  // One step of a block whose lanes all sit on inner node `nd`.
-  HWY_INLINE VI uniformStep(const CompiledForest::Node& nd, VI x, VI y, VF scale) const {
+  // The lanes of a block on inner node `nd` that go right (f ≥ τ).
+  HWY_INLINE MI uniformRight(const CompiledForest::Node& nd, VI x, VI y, VF scale) const {
     const auto lo = [](std::int32_t v) { return static_cast<std::int32_t>(static_cast<std::int16_t>(v & 0xFFFF)); };
     const auto hi = [](std::int32_t v) { return static_cast<std::int32_t>(static_cast<std::int16_t>((v >> 16) & 0xFFFF)); };
     const VI pux = probe(x, hn::Set(di, lo(nd.offset_u)), scale);
@@ -232,106 +216,96 @@ struct Walker {
         value_v = regionProbe(all, none, pvx, pvy, hn::Set(di, static_cast<std::int32_t>(nd.extent_v)), channel_v, scale);
         break;
     }
-    const MI right = hn::RebindMask(di, hn::Ge(hn::Sub(value_u, value_v), hn::Set(df, nd.threshold)));
-    return hn::Add(hn::Set(di, static_cast<std::int32_t>(nd.child)), hn::IfThenElseZero(right, one_i));
+    return hn::RebindMask(di, hn::Ge(hn::Sub(value_u, value_v), hn::Set(df, nd.threshold)));
   }
 
-  // Walks one vector of pixels down tree `root` to its leaves.
-  HWY_INLINE VI walk(std::uint32_t root, int max_depth, VI x, VI y, VF scale) const {
-    VI node = hn::Set(di, static_cast<std::int32_t>(root));
-    const VI leaf_flag = hn::Set(di, static_cast<std::int32_t>(CompiledForest::kLeafFlag));
-    const VI three = hn::Set(di, 3);
-    // Every root-to-leaf path has at most max_depth edges, so this bound
-    // only guards against a corrupt layout; the usual exit is "all leaves".
-    for (int level = 0; level <= max_depth; ++level) {
-      // Neighbouring pixels mostly take the same path, so whole blocks
-      // often sit on one node: then its fields are broadcast rather than
-      // gathered and only its own feature kind is evaluated.
-      const std::int32_t first = hn::GetLane(node);
-      if (hn::AllTrue(di, hn::Eq(node, hn::Set(di, first)))) {
-        const CompiledForest::Node& nd = nodes[first];
-        if (nd.meta & CompiledForest::kLeafFlag) break;
-        node = uniformStep(nd, x, y, scale);
-        continue;
-      }
-      const VI base = hn::ShiftLeft<3>(node);
-      const VI meta = gatherWord(base, kWordMeta);
-      const MI inner = hn::Eq(hn::And(meta, leaf_flag), zero_i);
-      if (hn::AllFalse(di, inner)) break;
-      const VI offset_u = gatherWord(base, kWordOffsetU);
-      const VI offset_v = gatherWord(base, kWordOffsetV);
-      const VF threshold = hn::GatherIndex(df, node_floats, hn::Add(base, hn::Set(di, kWordThreshold)));
-      const VI child = gatherWord(base, kWordChild);
-      const VI pux = probe(x, hn::ShiftRight<16>(hn::ShiftLeft<16>(offset_u)), scale);
-      const VI puy = probe(y, hn::ShiftRight<16>(offset_u), scale);
-      const VI pvx = probe(x, hn::ShiftRight<16>(hn::ShiftLeft<16>(offset_v)), scale);
-      const VI pvy = probe(y, hn::ShiftRight<16>(offset_v), scale);
-      const VI channel_u = hn::And(hn::ShiftRight<2>(meta), three);
-      const VI channel_v = hn::And(hn::ShiftRight<4>(meta), three);
-      const MI region = hn::Ne(hn::And(meta, hn::Set(di, 2)), zero_i);
-      const MI color = hn::Ne(hn::And(meta, one_i), zero_i);
-      const MI depth_point = hn::AndNot(color, hn::Not(region));
-      const MI color_point = hn::AndNot(region, color);
-      VF value_u = pointProbe(depth_point, color_point, pux, puy, channel_u);
-      VF value_v = pointProbe(depth_point, color_point, pvx, pvy, channel_v);
-      if (!hn::AllFalse(di, region)) {
-        const MI depth_region = hn::AndNot(color, region);
-        const VI extent_u = gatherWord(base, kWordExtentU);
-        const VI extent_v = gatherWord(base, kWordExtentV);
-        const auto region_f = hn::RebindMask(df, region);
-        value_u = hn::IfThenElse(region_f, regionProbe(region, depth_region, pux, puy, extent_u, channel_u, scale), value_u);
-        value_v = hn::IfThenElse(region_f, regionProbe(region, depth_region, pvx, pvy, extent_v, channel_v, scale), value_v);
-      }
-      const MI right = hn::RebindMask(di, hn::Ge(hn::Sub(value_u, value_v), threshold));
-      node = hn::Add(child, hn::IfThenElseZero(right, one_i));
-    }
-    return gatherWord(hn::ShiftLeft<3>(node), kWordLeaf);
-  }
 };
 
+// Node queues: instead of walking a fixed block of pixels down a tree
+// (whose lanes soon sit on different nodes and need gathers for every node
+// field and every feature kind present), the pixels of a call are
+// partitioned node by node: all pixels at a node are evaluated together with
+// that node's fields broadcast and only its feature kind computed, then
+// compress-stored into the left and right child's segments, depth first.
+// Per-lane arithmetic is the same as the lock-step walk, so the results are
+// unchanged; only the grouping differs.
 void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
                     const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves) {
+  if (n == 0) return;
   const DF df;
   const DI di;
-  const Walker walker{df, di, DU(), frame, reinterpret_cast<const std::int32_t*>(forest.nodes().data()),
-                      reinterpret_cast<const float*>(forest.nodes().data()), forest.nodes().data()};
+  const Walker walker{df, di, DU(), frame};
   const std::size_t lanes = hn::Lanes(df);
-  const int num_trees = forest.numTrees();
-  const int max_depth = forest.maxDepth();
-  const std::vector<std::uint32_t>& roots = forest.roots();
-  HWY_ALIGN std::int32_t tail_x[kMaxLanes];
-  HWY_ALIGN std::int32_t tail_y[kMaxLanes];
-  HWY_ALIGN float tail_scale[kMaxLanes];
-  HWY_ALIGN std::int32_t tail_leaf[kMaxLanes];
-  for (std::size_t i = 0; i < n; i += lanes) {
-    const std::size_t count = std::min(lanes, n - i);
-    VI x, y;
-    VF scale;
-    if (count == lanes) {
-      x = hn::LoadU(di, xs + i);
-      y = hn::LoadU(di, ys + i);
-      scale = hn::LoadU(df, scales + i);
-    } else {
-      // Pad the last block with copies of its last pixel (always valid).
-      for (std::size_t k = 0; k < lanes; ++k) {
-        const std::size_t src = i + std::min(k, count - 1);
-        tail_x[k] = xs[src];
-        tail_y[k] = ys[src];
-        tail_scale[k] = scales[src];
-      }
-      x = hn::Load(di, tail_x);
-      y = hn::Load(di, tail_y);
-      scale = hn::Load(df, tail_scale);
+  const std::size_t cap = n + lanes;  // slack: full-vector loads past a segment's end
+  // Segment arrays (pixel id, x, y, scale) and the right-child staging area.
+  std::vector<std::int32_t> ints(6 * cap);
+  std::vector<float> floats(2 * cap);
+  std::int32_t* ids = ints.data();
+  std::int32_t* px = ids + cap;
+  std::int32_t* py = px + cap;
+  std::int32_t* t_ids = py + cap;
+  std::int32_t* t_px = t_ids + cap;
+  std::int32_t* t_py = t_px + cap;
+  float* ps = floats.data();
+  float* t_ps = ps + cap;
+  struct Segment {
+    std::uint32_t node;
+    std::size_t begin;
+    std::size_t count;
+  };
+  std::vector<Segment> stack;
+  stack.reserve(2 * static_cast<std::size_t>(forest.maxDepth()) + 2);
+  const CompiledForest::Node* nodes = forest.nodes().data();
+  for (int t = 0; t < forest.numTrees(); ++t) {
+    for (std::size_t i = 0; i < cap; ++i) {
+      const std::size_t src = std::min(i, n - 1);  // slack lanes copy a real pixel
+      ids[i] = static_cast<std::int32_t>(src);
+      px[i] = xs[src];
+      py[i] = ys[src];
+      ps[i] = scales[src];
     }
-    for (int t = 0; t < num_trees; ++t) {
-      const VI leaf = walker.walk(roots[static_cast<std::size_t>(t)], max_depth, x, y, scale);
-      std::uint32_t* out = leaves + static_cast<std::size_t>(t) * n + i;
-      if (count == lanes) {
-        hn::StoreU(hn::BitCast(DU(), leaf), DU(), out);
-      } else {
-        hn::Store(leaf, di, tail_leaf);
-        for (std::size_t k = 0; k < count; ++k) out[k] = static_cast<std::uint32_t>(tail_leaf[k]);
+    std::uint32_t* tree_leaves = leaves + static_cast<std::size_t>(t) * n;
+    stack.push_back({forest.roots()[static_cast<std::size_t>(t)], 0, n});
+    while (!stack.empty()) {
+      const Segment seg = stack.back();
+      stack.pop_back();
+      const CompiledForest::Node& nd = nodes[seg.node];
+      if (nd.meta & CompiledForest::kLeafFlag) {
+        for (std::size_t i = seg.begin; i < seg.begin + seg.count; ++i) {
+          tree_leaves[static_cast<std::size_t>(ids[i])] = nd.leaf;
+        }
+        continue;
       }
+      std::size_t left_end = seg.begin;  // lefts are compacted in place
+      std::size_t rights = 0;
+      const std::size_t end = seg.begin + seg.count;
+      for (std::size_t i = seg.begin; i < end; i += lanes) {
+        const MI valid = hn::FirstN(di, std::min(lanes, end - i));
+        const VI x = hn::LoadU(di, px + i);
+        const VI y = hn::LoadU(di, py + i);
+        const VF scale = hn::LoadU(df, ps + i);
+        const VI id = hn::LoadU(di, ids + i);
+        const MI right_all = walker.uniformRight(nd, x, y, scale);
+        const MI left = hn::AndNot(right_all, valid);
+        const MI right = hn::And(right_all, valid);
+        // Blended stores write only the selected lanes, so the in-place
+        // left writes (never ahead of the read position) cannot touch the
+        // next segment.
+        hn::CompressBlendedStore(x, left, di, px + left_end);
+        hn::CompressBlendedStore(y, left, di, py + left_end);
+        hn::CompressBlendedStore(id, left, di, ids + left_end);
+        left_end += hn::CompressBlendedStore(scale, hn::RebindMask(df, left), df, ps + left_end);
+        hn::CompressStore(x, right, di, t_px + rights);
+        hn::CompressStore(y, right, di, t_py + rights);
+        hn::CompressStore(id, right, di, t_ids + rights);
+        rights += hn::CompressStore(scale, hn::RebindMask(df, right), df, t_ps + rights);
+      }
+      std::memcpy(px + left_end, t_px, rights * sizeof(std::int32_t));
+      std::memcpy(py + left_end, t_py, rights * sizeof(std::int32_t));
+      std::memcpy(ids + left_end, t_ids, rights * sizeof(std::int32_t));
+      std::memcpy(ps + left_end, t_ps, rights * sizeof(float));
+      if (rights > 0) stack.push_back({nd.child + 1, left_end, rights});
+      if (left_end > seg.begin) stack.push_back({nd.child, seg.begin, left_end - seg.begin});
     }
   }
 }

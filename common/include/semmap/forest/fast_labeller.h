@@ -26,9 +26,11 @@ struct FastLabellerOptions {
   static constexpr int kMaxThreads = 1024;
   /// Beyond 16 px the bilinear upsampling blurs object borders away.
   static constexpr int kMaxStride = 16;
-  /// Image rows per parallel work item: small enough that two threads
-  /// balance on 480 rows, large enough to amortise the hand-out.
-  static constexpr int kDefaultRowsPerBand = 8;
+  /// Image rows (grid rows at stride > 1) per parallel work item: the
+  /// pixels of a band are partitioned node by node, so larger bands fill
+  /// SIMD vectors better deep in the trees; 32 still gives 15 bands of a
+  /// 480-row image to balance over two threads.
+  static constexpr int kDefaultRowsPerBand = 32;
 
   /// Worker threads (the caller's thread is one of them); 0 = all cores.
   /// The output does not depend on it.
@@ -48,9 +50,8 @@ struct FastLabellerOptions {
 /// A random forest compiled into the flat layout the fast labeller walks:
 /// all trees in one array of 32-byte nodes, each tree breadth-first (its
 /// hot top levels share a few cache lines; children adjacent, right =
-/// left + 1), leaves as self-looping nodes so lanes that finished wait in
-/// place while the rest of a SIMD block descends, and all leaf
-/// distributions in one separate float array. Immutable; thread safe.
+/// left + 1), and all leaf distributions in one separate float array.
+/// Immutable; thread safe.
 class CompiledForest {
  public:
   /// One node. Offsets and extents are packed as 16-bit pairs (x low, y
@@ -61,7 +62,7 @@ class CompiledForest {
     std::int32_t offset_v = 0;
     std::uint32_t extent_u = 0;
     std::uint32_t extent_v = 0;
-    float threshold = 0.0f;     ///< +inf for leaves: they always step "left", onto themselves
+    float threshold = 0.0f;     ///< +inf for leaves (a leaf "steps" onto itself)
     std::uint32_t child = 0;    ///< global index of the left child; a leaf's own index
     std::uint32_t meta = 0;
     std::uint32_t leaf = 0;     ///< global leaf row in distributions() (leaves only)
@@ -101,10 +102,11 @@ class CompiledForest {
 /// docs/labelling.md).
 ///
 /// How it is fast: the per-frame FeatureImage (Lab + 5-channel integral
-/// image) is built once and shared by all trees; pixels with valid depth
-/// are gathered into blocks of one SIMD vector (16 lanes with AVX-512, 8
-/// with AVX2) that descend each tree in lock-step with gathers; rows are
-/// split into bands over `threads` threads.
+/// image) is built once and shared by all trees; rows are split into bands
+/// over `threads` threads; in a band, the valid-depth pixels at each tree
+/// node are evaluated together in SIMD vectors (16 lanes with AVX-512, 8
+/// with AVX2) with the node's fields broadcast, and compress-stored into
+/// their child's list (node queues, depth first).
 ///
 /// Thread safety: all methods are const and keep no per-call state in the
 /// object, so one instance can be shared by any number of sessions and
