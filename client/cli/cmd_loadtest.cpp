@@ -11,13 +11,18 @@
 // what is measured is the server: decoding, labelling, fusion, replies.
 //
 // Frame latency = acknowledgement received − request handed to gRPC, which
-// includes wire time, queueing in the server, labelling and fusion.
+// includes wire time, queueing in the server, labelling and fusion. Each
+// stream keeps at most --inflight frames unacknowledged (closed loop), so at
+// full speed the latency is the server's and not that of a queue the client
+// filled; when the server cannot keep the rate, frames go out late and the
+// shortfall shows in frames/s.
 // Only calls started after the warm-up and before the end count.
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <map>
 #include <mutex>
@@ -114,6 +119,7 @@ struct Config {
   double query_hz = 0;
   std::string query_class;
   v1::LabellingForm labelling = v1::LABELLING_NONE;
+  int max_inflight = 2;
 };
 
 Result<std::vector<RgbdFrame>> loadFrames(const ArgParser& p, int preload) {
@@ -162,6 +168,8 @@ int runLoadtest(const std::vector<std::string>& args) {
   p.option("stride", "K", "label stride of the sessions (1..16)", "1");
   p.option("voxel-size", "M", "voxel size of the sessions' maps (default: the server's)");
   p.option("labelling", "FORM", "labelling returned per streamed frame: none, argmax, quantised", "none");
+  p.option("inflight", "W", "unacknowledged frames per stream before the sender waits (closed loop; 1..16), so "
+                            "latency measures the server and not a queue the client filled", "2");
   p.option("encoding", "ENC", "frame encoding: raw, png or jpeg", "raw");
   p.option("batch", "N", "concurrent LabelBatch clients (0.." + std::to_string(kMaxBatchClients) + ")", "0");
   p.option("batch-frames", "F", "frames per LabelBatch call", "4");
@@ -209,6 +217,9 @@ int runLoadtest(const std::vector<std::string>& args) {
     auto l = parseLabellingForm(p.get("labelling"));
     if (!l.isOk() || *l == v1::LABELLING_FLOAT) return bad("--labelling: none, argmax or quantised");
     cfg.labelling = *l;
+    auto inflight = p.getInt("inflight");
+    if (!inflight.isOk() || *inflight < 1 || *inflight > 16) return bad("--inflight: must be in 1..16");
+    cfg.max_inflight = *inflight;
   }
   auto preload = p.getInt("preload");
   if (!preload.isOk() || *preload < 1 || *preload > 300) return bad("--preload: must be in 1..300");
@@ -285,6 +296,7 @@ int runLoadtest(const std::vector<std::string>& args) {
       // Send times by sequence number; the ack callback runs on the
       // stream's reader thread.
       std::mutex mutex;
+      std::condition_variable acked;
       std::map<std::uint64_t, Clock::time_point> in_flight;
       auto on_ack = [&](const v1::FrameAck& ack) {
         const auto now = Clock::now();
@@ -296,6 +308,7 @@ int runLoadtest(const std::vector<std::string>& args) {
           sent = it->second;
           in_flight.erase(it);
         }
+        acked.notify_all();
         const Sample sample{since(sent), std::chrono::duration<double, std::milli>(now - sent).count(), ack.code()};
         frame_log.add(sample);
         per_session[static_cast<std::size_t>(s)]->add(sample);
@@ -317,7 +330,12 @@ int runLoadtest(const std::vector<std::string>& args) {
         const v1::FrameRequest& base = requests[(seq + static_cast<std::uint64_t>(s)) % requests.size()];
         Status written;
         {
-          std::lock_guard<std::mutex> lock(mutex);
+          std::unique_lock<std::mutex> lock(mutex);
+          // Closed loop: with --inflight frames out, wait for an
+          // acknowledgement; give up at the end of the run.
+          if (!acked.wait_until(lock, t_end, [&] { return in_flight.size() < static_cast<std::size_t>(cfg.max_inflight); })) {
+            break;
+          }
           in_flight[seq] = Clock::now();
         }
         if (seq == 0) {
@@ -326,8 +344,8 @@ int runLoadtest(const std::vector<std::string>& args) {
           first_request.set_sequence(seq);
           written = (*stream)->write(first_request);
         } else {
-          // Later requests may leave the session empty; only the sequence
-          // differs, so patch a shallow copy's field.
+          // Later requests may leave the session empty (the stream is
+          // bound to it by the first).
           v1::FrameRequest r;
           r.set_sequence(seq);
           r.set_labelling(base.labelling());

@@ -123,6 +123,7 @@ struct Progress {
   std::vector<double> latency_ms;
   double label_ms_sum = 0, fuse_ms_sum = 0;
   std::string first_error;
+  std::condition_variable acked;
 };
 
 int runStream(const std::vector<std::string>& args) {
@@ -137,6 +138,7 @@ int runStream(const std::vector<std::string>& args) {
   p.option("rate", "HZ", "frames per second to play at; 0 = as fast as the server acknowledges", "30");
   p.option("labelling", "FORM", "labelling returned per frame: none, argmax, quantised, float", "none");
   p.option("encoding", "ENC", "frame encoding on the wire: raw, png or jpeg", "raw");
+  p.option("inflight", "W", "unacknowledged frames before the sender waits (1..16)", "4");
   p.option("save-labels", "DIR", "write each frame's returned argmax as NAME-label.png (+ classes.txt)");
   p.flag("eval", "on labelled data: evaluate 2D labels vs the map's back-projection after the stream");
   p.option("eval-frames", "N", "evaluate at most N evenly spaced frames", std::to_string(kDefaultMaxEvalFrames));
@@ -156,6 +158,10 @@ int runStream(const std::vector<std::string>& args) {
   if ((eval || p.has("save-labels")) && labelling == v1::LABELLING_NONE) labelling = v1::LABELLING_ARGMAX;
   auto encoding = parseFrameEncoding(p.get("encoding"));
   if (!encoding.isOk()) return reportError(kCmd, encoding.status());
+  auto inflight = p.getInt("inflight");
+  if (!inflight.isOk() || *inflight < 1 || *inflight > 16) {
+    return reportError(kCmd, invalidArgumentError("--inflight: '" + p.get("inflight") + "' must be in 1..16"));
+  }
   auto max_eval = p.getInt("eval-frames");
   if (!max_eval.isOk() || *max_eval < 1) {
     return reportError(kCmd, invalidArgumentError("--eval-frames: '" + p.get("eval-frames") + "' must be ≥ 1"));
@@ -278,6 +284,7 @@ int runStream(const std::vector<std::string>& args) {
     }
     std::lock_guard<std::mutex> lock(progress.mutex);
     ++progress.acks;
+    progress.acked.notify_all();
     if (k < sent.size()) {
       progress.latency_ms.push_back(std::chrono::duration<double, std::milli>(now - sent[k]).count());
     }
@@ -339,7 +346,11 @@ int runStream(const std::vector<std::string>& args) {
                                                 1e6 * static_cast<double>(written) / *rate)));
     }
     {
-      std::lock_guard<std::mutex> lock(progress.mutex);
+      std::unique_lock<std::mutex> lock(progress.mutex);
+      // Bounded so that latency is the server's, not a queue we filled; a
+      // stream the server ended stops acknowledging, hence the timeout.
+      progress.acked.wait_for(lock, std::chrono::seconds(60),
+                              [&] { return written - progress.acks < static_cast<std::size_t>(*inflight); });
       names[pending.index] = pending.name;
       if (!pending.truth.empty()) truth_by_index[pending.index] = pending.truth;
       sent[pending.index] = std::chrono::steady_clock::now();
