@@ -1,0 +1,582 @@
+// `semmap eval3d`: the thesis's headline experiment (SPEC §6). Labels a test
+// sequence with a forest (2D), fuses the soft labels into one map per
+// variant (update rule × observation model × pose noise), back-projects each
+// map into the same frames (3D) and prints the 2D and 3D tables side by side
+// on the pixels both predict, with each side's coverage.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <queue>
+#include <random>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "cli/cli_util.h"
+#include "semmap/core/timer.h"
+#include "semmap/datasets/frame_source.h"
+#include "semmap/eval/segmentation_metrics.h"
+#include "semmap/forest/forest_io.h"
+#include "semmap/forest/fast_labeller.h"
+#include "semmap/forest/forest_labeller.h"
+#include "semmap/forest/forest_trainer.h"
+#include "semmap/map/map_export.h"
+#include "semmap/map/map_index.h"
+#include "semmap/map/map_query.h"
+#include "semmap/map/map_view.h"
+#include "semmap/map/semantic_map.h"
+#include "semmap/synth/sequence.h"
+
+namespace semmap::cli {
+namespace {
+
+constexpr const char* kCmd = "eval3d";
+
+/// One map configuration evaluated against the same 2D labels.
+struct Variant {
+  std::string name;
+  UpdateRule rule = UpdateRule::kProper;
+  ObservationModel model = ObservationModel::kPerFrameAverage;
+  double pose_sigma_m = 0.0;    ///< per-axis translation noise σ
+  double pose_sigma_deg = 0.0;  ///< rotation noise σ (angle about a random axis)
+};
+
+/// "rule:model[:mm:deg]", e.g. "proper:average" or "thesis:independent:5:1".
+Result<Variant> parseVariant(const std::string& text) {
+  const std::vector<std::string> parts = split(text, ':');
+  if (parts.size() != 2 && parts.size() != 4) {
+    return invalidArgumentError("--variants: '" + text + "' is not rule:model or rule:model:mm:deg");
+  }
+  Variant v;
+  v.name = text;
+  const auto rule = parseUpdateRule(parts[0]);
+  if (!rule) return invalidArgumentError("--variants: '" + parts[0] + "' is not an update rule (proper, thesis)");
+  const auto model = parseObservationModel(parts[1]);
+  if (!model) {
+    return invalidArgumentError("--variants: '" + parts[1] + "' is not an observation model (independent, average)");
+  }
+  v.rule = *rule;
+  v.model = *model;
+  if (parts.size() == 4) {
+    SEMMAP_ASSIGN_OR_RETURN(const double mm, parseDouble(parts[2], "--variants pose noise mm"));
+    SEMMAP_ASSIGN_OR_RETURN(const double deg, parseDouble(parts[3], "--variants pose noise degrees"));
+    if (!(mm >= 0.0 && mm <= 1000.0) || !(deg >= 0.0 && deg <= 90.0)) {
+      return invalidArgumentError("--variants: pose noise " + parts[2] + " mm, " + parts[3] +
+                                  " deg is not in [0, 1000] mm × [0, 90] deg");
+    }
+    v.pose_sigma_m = mm * 1e-3;
+    v.pose_sigma_deg = deg;
+  }
+  return v;
+}
+
+/// The pose the robot believes it had: the true pose perturbed by i.i.d.
+/// Gaussian noise per frame (deterministic in seed and frame).
+Eigen::Isometry3d noisyPose(const Eigen::Isometry3d& T_W_C, const Variant& v, std::size_t frame,
+                            std::uint64_t seed) {
+  if (v.pose_sigma_m == 0.0 && v.pose_sigma_deg == 0.0) return T_W_C;
+  std::mt19937_64 rng(seed * 1000003u + frame * 7919u + 17u);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const Eigen::Vector3d dt(normal(rng), normal(rng), normal(rng));
+  Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
+  if (axis.norm() < 1e-9) axis = Eigen::Vector3d::UnitZ();
+  const double angle = normal(rng) * v.pose_sigma_deg * M_PI / 180.0;
+  Eigen::Isometry3d T = T_W_C;
+  T.translation() += dt * v.pose_sigma_m;
+  T.linear() = (Eigen::AngleAxisd(angle, axis.normalized()) * Eigen::Quaterniond(T_W_C.linear())).toRotationMatrix();
+  return T;
+}
+
+ClassProbabilityImage toProbabilityImage(const SoftLabelling& soft, const std::vector<float>& prior) {
+  ClassProbabilityImage image;
+  image.width = soft.width;
+  image.height = soft.height;
+  image.num_classes = soft.num_classes;
+  image.probabilities = soft.probabilities;
+  image.valid.assign(static_cast<std::size_t>(soft.width) * static_cast<std::size_t>(soft.height), 0);
+  for (int y = 0; y < soft.height; ++y) {
+    for (int x = 0; x < soft.width; ++x) image.setValid(x, y, soft.hasPrediction(x, y));
+  }
+  image.prior = prior;
+  return image;
+}
+
+std::string pct(double v) {
+  if (!std::isfinite(v)) return "    -";
+  char buf[16];
+  std::snprintf(buf, sizeof(buf), "%5.1f", 100.0 * v);
+  return buf;
+}
+
+/// SPEC §6, 2D and 3D side by side, on the pixels both predict.
+std::string sideBySide(const PairedEvaluation& eval, const ClassTable& classes, const std::string& title) {
+  const SegmentationReport a = computeReport(eval.commonA(), classes);
+  const SegmentationReport b = computeReport(eval.commonB(), classes);
+  const SegmentationReport all_a = computeReport(eval.allA(), classes);
+  const SegmentationReport all_b = computeReport(eval.allB(), classes);
+  std::string out = title + "\n";
+  char line[256];
+  std::snprintf(line, sizeof(line), "%-14s | %-23s | %-23s\n", "", "2D forest (%)", "3D fused (%)");
+  out += line;
+  std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", "class", "prec", "recall", "acc", "prec",
+                "recall", "acc");
+  out += line;
+  for (std::size_t c = 0; c < a.classes.size(); ++c) {
+    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", a.classes[c].name.c_str(),
+                  pct(a.classes[c].precision).c_str(), pct(a.classes[c].recall).c_str(),
+                  pct(a.classes[c].accuracy).c_str(), pct(b.classes[c].precision).c_str(),
+                  pct(b.classes[c].recall).c_str(), pct(b.classes[c].accuracy).c_str());
+    out += line;
+  }
+  auto meanLine = [&](const char* name, const MeanMetrics& ma, const MeanMetrics& mb) {
+    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", name, pct(ma.precision).c_str(),
+                  pct(ma.recall).c_str(), pct(ma.accuracy).c_str(), pct(mb.precision).c_str(),
+                  pct(mb.recall).c_str(), pct(mb.accuracy).c_str());
+    out += line;
+  };
+  meanLine("mean w/o bg", a.without_background, b.without_background);
+  meanLine("mean with bg", a.with_background, b.with_background);
+  std::snprintf(line, sizeof(line),
+                "coverage: 2D %.1f %%, 3D %.1f %% of %llu labelled pixels; compared on %llu pixels both predict "
+                "(%.1f %%)\n",
+                100.0 * all_a.coverage, 100.0 * all_b.coverage, static_cast<unsigned long long>(all_a.truth_pixels),
+                static_cast<unsigned long long>(a.predicted_pixels),
+                all_a.truth_pixels == 0 ? 0.0 : 100.0 * static_cast<double>(a.predicted_pixels) /
+                                                     static_cast<double>(all_a.truth_pixels));
+  out += line;
+  std::snprintf(line, sizeof(line), "3D - 2D mean accuracy: w/o bg %+.1f points, with bg %+.1f points\n",
+                100.0 * (b.without_background.accuracy - a.without_background.accuracy),
+                100.0 * (b.with_background.accuracy - a.with_background.accuracy));
+  out += line;
+  return out;
+}
+
+/// Truth objects of one class from labelled, posed frames: the class's
+/// pixels are back-projected with the true poses into a grid of the map's
+/// voxel size; voxels hit at least `min_hits` times are kept (label noise at
+/// object borders rarely repeats), grouped into 26-connected components,
+/// and the `count` largest are the objects, centroid = mean voxel centre
+/// (the same estimator the map's object query uses).
+struct TruthObject {
+  Eigen::Vector3d centroid_W;
+  std::size_t voxels = 0;
+};
+
+class TruthAccumulator {
+ public:
+  TruthAccumulator(ClassId class_id, double voxel_m) : class_id_(class_id), voxel_m_(voxel_m) {}
+
+  void add(const RgbdFrame& frame) {
+    if (frame.labels.empty() || !frame.T_W_C) return;
+    for (int v = 0; v < frame.depth_m.rows; v += 2) {
+      for (int u = 0; u < frame.depth_m.cols; u += 2) {
+        if (frame.labels.at<std::uint16_t>(v, u) != class_id_) continue;
+        const float d = frame.depth_m.at<float>(v, u);
+        if (!(d > 0.0f)) continue;
+        const Eigen::Vector3d p = *frame.T_W_C * frame.camera.backProject(u, v, d);
+        ++hits_[pack(p)];
+      }
+    }
+  }
+
+  std::vector<TruthObject> objects(int count, int min_hits) const {
+    std::unordered_map<std::uint64_t, int> component;
+    for (const auto& [key, hits] : hits_) {
+      if (hits >= min_hits) component[key] = -1;
+    }
+    std::vector<TruthObject> objects;
+    int next = 0;
+    for (auto& [key, comp] : component) {
+      if (comp >= 0) continue;
+      TruthObject object;
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      std::queue<std::uint64_t> queue;
+      queue.push(key);
+      comp = next;
+      while (!queue.empty()) {
+        const std::uint64_t k = queue.front();
+        queue.pop();
+        sum += center(k);
+        ++object.voxels;
+        for (int dz = -1; dz <= 1; ++dz) {
+          for (int dy = -1; dy <= 1; ++dy) {
+            for (int dx = -1; dx <= 1; ++dx) {
+              const std::uint64_t n = offset(k, dx, dy, dz);
+              const auto it = component.find(n);
+              if (it == component.end() || it->second >= 0) continue;
+              it->second = next;
+              queue.push(n);
+            }
+          }
+        }
+      }
+      object.centroid_W = sum / static_cast<double>(object.voxels);
+      objects.push_back(object);
+      ++next;
+    }
+    std::sort(objects.begin(), objects.end(),
+              [](const TruthObject& a, const TruthObject& b) { return a.voxels > b.voxels; });
+    if (objects.size() > static_cast<std::size_t>(count)) objects.resize(static_cast<std::size_t>(count));
+    return objects;
+  }
+
+ private:
+  static constexpr std::int64_t kBias = 1 << 20;
+  std::uint64_t pack(const Eigen::Vector3d& p) const {
+    std::uint64_t k = 0;
+    for (int a = 0; a < 3; ++a) {
+      const auto i = static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(p[a] / voxel_m_)) + kBias);
+      k |= (i & 0x1FFFFF) << (21 * a);
+    }
+    return k;
+  }
+  Eigen::Vector3d center(std::uint64_t k) const {
+    Eigen::Vector3d c;
+    for (int a = 0; a < 3; ++a) {
+      c[a] = (static_cast<double>(static_cast<std::int64_t>((k >> (21 * a)) & 0x1FFFFF) - kBias) + 0.5) * voxel_m_;
+    }
+    return c;
+  }
+  static std::uint64_t offset(std::uint64_t k, int dx, int dy, int dz) {
+    const int d[3] = {dx, dy, dz};
+    std::uint64_t out = 0;
+    for (int a = 0; a < 3; ++a) {
+      const std::uint64_t i = ((k >> (21 * a)) & 0x1FFFFF) + static_cast<std::uint64_t>(static_cast<std::int64_t>(d[a]));
+      out |= (i & 0x1FFFFF) << (21 * a);
+    }
+    return out;
+  }
+
+  ClassId class_id_;
+  double voxel_m_;
+  std::unordered_map<std::uint64_t, int> hits_;
+};
+
+Result<synth::SequenceOptions> synthOptions(const ArgParser& p) {
+  synth::SequenceOptions o;
+  SEMMAP_ASSIGN_OR_RETURN(o.trajectory.num_frames, p.getInt("synth-frames"));
+  o.trajectory.kind = synth::TrajectoryKind::kHandheld;
+  const std::vector<std::string> size = split(p.get("synth-size"), 'x');
+  if (size.size() != 2) return invalidArgumentError("--synth-size: '" + p.get("synth-size") + "' is not WxH");
+  SEMMAP_ASSIGN_OR_RETURN(const long long w, parseInt(size[0], "--synth-size width"));
+  SEMMAP_ASSIGN_OR_RETURN(const long long h, parseInt(size[1], "--synth-size height"));
+  o.width_px = static_cast<int>(w);
+  o.height_px = static_cast<int>(h);
+  o.render.num_threads = 0;
+  SEMMAP_RETURN_IF_ERROR(o.validate());
+  return o;
+}
+
+Result<std::vector<std::uint64_t>> parseSeeds(const std::string& text, const char* what) {
+  std::vector<std::uint64_t> seeds;
+  for (const std::string& s : split(text, ',')) {
+    SEMMAP_ASSIGN_OR_RETURN(const long long v, parseInt(s, what));
+    if (v < 0) return invalidArgumentError(std::string(what) + ": seed " + s + " is negative");
+    seeds.push_back(static_cast<std::uint64_t>(v));
+  }
+  return seeds;
+}
+
+int runEval3d(const std::vector<std::string>& args) {
+  ArgParser p("semmap eval3d",
+              "Fuse a test sequence's forest labels into maps and compare the back-projected 3D labels with the "
+              "2D labels on the same pixels (SPEC §6, thesis Tables 5.1-5.6).");
+  p.option("model", "MODEL", "forest model file (else train one with --train-data or --train-synth-seeds)");
+  p.option("train-data", "DIR", "labelled dataset to train the forest on");
+  p.option("train-frames", "SEL", "frames of --train-data to train on (default: all)");
+  p.option("train-synth-seeds", "LIST", "train on synthetic scenes with these seeds (comma-separated)");
+  p.option("save-model", "FILE", "write the trained forest here");
+  p.option("trees", "T", "trees when training", std::to_string(TreeTrainingParams::kDefaultNumTrees));
+  p.option("pixels", "N", "training pixels per image", std::to_string(TreeTrainingParams::kDefaultPixelsPerImage));
+  p.option("candidates", "M", "candidates per family per node", std::to_string(TreeTrainingParams::kDefaultCandidatesPerFamily));
+  p.option("min-support", "S", "minimum pixels per node", std::to_string(TreeTrainingParams::kDefaultMinSupport));
+  p.option("max-depth", "D", "maximum tree depth", std::to_string(TreeTrainingParams::kDefaultMaxDepth));
+  p.option("train-seed", "N", "training seed", "1");
+  p.option("data", "DIR", "labelled, posed test sequence (TUM or frame-NNNNNN layout)");
+  p.option("frames", "SEL", "frames of --data to fuse and evaluate (default: all)");
+  p.option("labels", "DIR", "label folder for frame-NNNNNN datasets (default: <data>-labels if present)");
+  p.option("synth-seed", "N", "test on the synthetic scene with this seed instead of --data");
+  p.option("synth-frames", "N", "frames per synthetic sequence", "60");
+  p.option("synth-size", "WxH", "synthetic image size", "320x240");
+  p.option("variants", "LIST",
+           "map variants rule:model[:pose_mm:pose_deg] (rule proper|thesis, model independent|average)",
+           "proper:average,proper:independent,thesis:average,thesis:independent");
+  p.option("voxel-size", "M", "map voxel size in metres", std::to_string(MapOptions::kDefaultVoxelSizeM));
+  p.flag("free-space", "clear free space along rays while fusing");
+  p.option("noise-seed", "N", "seed of the pose noise", "7");
+  p.option("where", "CLASS", "after fusing, list the objects of this class in the first variant's map");
+  p.option("where-count", "K", "number of true objects to compare --where with (largest label clusters)", "2");
+  p.option("out-dir", "DIR", "write per-variant tables (JSON) and the first map's PLY, objects and top-down PNG");
+  p.option("threads", "N", "worker threads for labelling and training, 0 = all cores", "0");
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+
+  auto threads = p.getInt("threads");
+  if (!threads.isOk()) return reportError(kCmd, threads.status());
+
+  // --- the test frames -------------------------------------------------
+  std::unique_ptr<FrameSource> test;
+  if (p.has("synth-seed")) {
+    auto seeds = parseSeeds(p.get("synth-seed"), "--synth-seed");
+    if (!seeds.isOk()) return reportError(kCmd, seeds.status());
+    auto so = synthOptions(p);
+    if (!so.isOk()) return reportError(kCmd, so.status());
+    auto seq = synth::makeSequence(*so, seeds->front());
+    if (!seq.isOk()) return reportError(kCmd, seq.status());
+    test = synth::makeFrameSource(std::move(*seq));
+  } else if (p.has("data")) {
+    DatasetOptions dopt;
+    if (p.has("frames")) {
+      auto sel = FrameSelection::parse(p.get("frames"));
+      if (!sel.isOk()) return reportError(kCmd, sel.status());
+      dopt.frames = *sel;
+    }
+    dopt.labels_dir = p.get("labels");
+    auto src = openDataset(p.get("data"), dopt);
+    if (!src.isOk()) return reportError(kCmd, src.status());
+    test = std::move(*src);
+  } else {
+    return reportError(kCmd, invalidArgumentError("--data or --synth-seed: a test sequence is required"));
+  }
+  if (test->size() == 0) return reportError(kCmd, invalidArgumentError("the test sequence has no frames"));
+  if (!test->classTable()) return reportError(kCmd, invalidArgumentError(test->path() + ": no labels"));
+  if (!test->hasPoses()) return reportError(kCmd, invalidArgumentError(test->path() + ": no poses"));
+
+  // --- the forest --------------------------------------------------------
+  std::shared_ptr<const RandomForest> forest;
+  Stopwatch clock;
+  if (p.has("model")) {
+    auto loaded = loadForest(p.get("model"));
+    if (!loaded.isOk()) return reportError(kCmd, loaded.status());
+    forest = *loaded;
+  } else {
+    std::vector<std::unique_ptr<FrameSource>> train_sources;
+    if (p.has("train-synth-seeds")) {
+      auto seeds = parseSeeds(p.get("train-synth-seeds"), "--train-synth-seeds");
+      if (!seeds.isOk()) return reportError(kCmd, seeds.status());
+      auto so = synthOptions(p);
+      if (!so.isOk()) return reportError(kCmd, so.status());
+      for (const std::uint64_t seed : *seeds) {
+        auto seq = synth::makeSequence(*so, seed);
+        if (!seq.isOk()) return reportError(kCmd, seq.status());
+        train_sources.push_back(synth::makeFrameSource(std::move(*seq)));
+      }
+    } else if (p.has("train-data")) {
+      DatasetOptions dopt;
+      if (p.has("train-frames")) {
+        auto sel = FrameSelection::parse(p.get("train-frames"));
+        if (!sel.isOk()) return reportError(kCmd, sel.status());
+        dopt.frames = *sel;
+      }
+      dopt.labels_dir = p.get("labels");
+      auto src = openDataset(p.get("train-data"), dopt);
+      if (!src.isOk()) return reportError(kCmd, src.status());
+      train_sources.push_back(std::move(*src));
+    } else {
+      return reportError(kCmd, invalidArgumentError("--model, --train-data or --train-synth-seeds is required"));
+    }
+    std::vector<const FrameSource*> raw;
+    for (const auto& s : train_sources) raw.push_back(s.get());
+    auto data = trainingDataFromSources(raw);
+    if (!data.isOk()) return reportError(kCmd, data.status());
+    TrainOptions to;
+    auto get = [&](const char* name, int& field) -> Status {
+      SEMMAP_ASSIGN_OR_RETURN(field, p.getInt(name));
+      return okStatus();
+    };
+    for (const auto& [name, field] : std::vector<std::pair<const char*, int*>>{
+             {"trees", &to.trees.num_trees},
+             {"pixels", &to.trees.pixels_per_image},
+             {"candidates", &to.trees.candidates_per_family},
+             {"min-support", &to.trees.min_support},
+             {"max-depth", &to.trees.max_depth}}) {
+      if (const Status s = get(name, *field); !s.isOk()) return reportError(kCmd, s);
+    }
+    auto seed = p.getInt("train-seed");
+    if (!seed.isOk()) return reportError(kCmd, seed.status());
+    to.trees.seed = static_cast<std::uint64_t>(std::max(0, *seed));
+    to.threads = *threads;
+    to.show_progress = false;
+    std::fprintf(stderr, "training on %zu images...\n", data->num_images);
+    auto trained = trainForest(*data, to);
+    if (!trained.isOk()) return reportError(kCmd, trained.status());
+    forest = std::make_shared<const RandomForest>(std::move(*trained));
+    std::fprintf(stderr, "trained in %.1f s\n", clock.elapsedS());
+    if (p.has("save-model")) {
+      if (const Status s = saveForest(*forest, p.get("save-model")); !s.isOk()) return reportError(kCmd, s);
+    }
+  }
+  const ClassTable& classes = forest->classes();
+  if (classes.size() != test->classTable()->size()) {
+    return reportError(kCmd, invalidArgumentError("the test set's class table (" +
+                                                   std::to_string(test->classTable()->size()) +
+                                                   " classes) differs from the model's (" +
+                                                   std::to_string(classes.size()) + ")"));
+  }
+
+  // --- the maps ------------------------------------------------------------
+  std::vector<Variant> variants;
+  for (const std::string& text : split(p.get("variants"), ',')) {
+    auto v = parseVariant(std::string(trim(text)));
+    if (!v.isOk()) return reportError(kCmd, v.status());
+    variants.push_back(*v);
+  }
+  if (variants.empty()) return reportError(kCmd, invalidArgumentError("--variants: none given"));
+  auto voxel = p.getDouble("voxel-size");
+  if (!voxel.isOk()) return reportError(kCmd, voxel.status());
+  auto noise_seed = p.getInt("noise-seed");
+  if (!noise_seed.isOk()) return reportError(kCmd, noise_seed.status());
+  std::vector<SemanticMap> maps;
+  for (const Variant& v : variants) {
+    MapOptions mo;
+    mo.voxel_size_m = *voxel;
+    mo.update_rule = v.rule;
+    mo.observation_model = v.model;
+    mo.free_space = p.flagSet("free-space");
+    auto map = SemanticMap::create(mo, classes, ModelInfo{"forest", "eval3d"});
+    if (!map.isOk()) return reportError(kCmd, map.status());
+    maps.push_back(std::move(*map));
+  }
+
+  std::optional<TruthAccumulator> truth;
+  std::optional<ClassId> where_class;
+  if (p.has("where")) {
+    where_class = classes.find(p.get("where"));
+    if (!where_class) return reportError(kCmd, invalidArgumentError("--where: no class '" + p.get("where") + "'"));
+    truth.emplace(*where_class, *voxel);
+  }
+
+  // The fast labeller is bit-identical to the reference at stride 1.
+  FastLabellerOptions lo;
+  lo.threads = *threads;
+  auto labeller = FastLabeller::create(forest, lo);
+  if (!labeller.isOk()) return reportError(kCmd, labeller.status());
+  std::vector<cv::Mat> labels_2d(test->size());
+  double label_ms = 0.0, fuse_ms = 0.0;
+  for (std::size_t i = 0; i < test->size(); ++i) {
+    auto frame = test->read(i);
+    if (!frame.isOk()) return reportError(kCmd, frame.status());
+    Stopwatch t;
+    auto soft = labeller->label(*frame);
+    if (!soft.isOk()) return reportError(kCmd, soft.status());
+    label_ms += t.elapsedMs();
+    labels_2d[i] = soft->labels.clone();
+    const ClassProbabilityImage cpi = toProbabilityImage(*soft, forest->prior());
+    t.reset();
+    for (std::size_t m = 0; m < maps.size(); ++m) {
+      RgbdFrame noisy = *frame;
+      noisy.T_W_C = noisyPose(*frame->T_W_C, variants[m], i, static_cast<std::uint64_t>(*noise_seed));
+      if (const Status s = maps[m].integrate(noisy, cpi); !s.isOk()) return reportError(kCmd, s);
+    }
+    fuse_ms += t.elapsedMs();
+    if (truth) truth->add(*frame);
+    if ((i + 1) % 25 == 0) std::fprintf(stderr, "fused %zu/%zu frames\n", i + 1, test->size());
+  }
+
+  std::vector<MapIndex> indexes;
+  for (const SemanticMap& map : maps) indexes.push_back(MapIndex::build(map));
+  std::vector<PairedEvaluation> evals(maps.size(), PairedEvaluation(classes.size()));
+  double bp_ms = 0.0;
+  std::size_t bp_views = 0;
+  for (std::size_t i = 0; i < test->size(); ++i) {
+    auto frame = test->read(i);
+    if (!frame.isOk()) return reportError(kCmd, frame.status());
+    for (std::size_t m = 0; m < maps.size(); ++m) {
+      Stopwatch t;
+      const Eigen::Isometry3d T = noisyPose(*frame->T_W_C, variants[m], i, static_cast<std::uint64_t>(*noise_seed));
+      auto bp = backProject(indexes[m], frame->camera, T, frame->depth_m);
+      if (!bp.isOk()) return reportError(kCmd, bp.status());
+      bp_ms += t.elapsedMs();
+      ++bp_views;
+      if (const Status s = evals[m].accumulate(frame->labels, labels_2d[i], bp->labels, test->frameName(i));
+          !s.isOk()) {
+        return reportError(kCmd, s);
+      }
+    }
+  }
+
+  std::printf("test: %s (%zu frames), model: %s, voxel %.3f m%s\n", test->path().c_str(), test->size(),
+              p.has("model") ? p.get("model").c_str() : "trained here", *voxel,
+              p.flagSet("free-space") ? ", free space on" : "");
+  std::printf("per frame: labelling %.1f ms, fusing all %zu maps %.1f ms, back-projection %.2f ms\n\n",
+              label_ms / static_cast<double>(test->size()), maps.size(),
+              fuse_ms / static_cast<double>(test->size()), bp_ms / static_cast<double>(std::max<std::size_t>(1, bp_views)));
+  for (std::size_t m = 0; m < maps.size(); ++m) {
+    std::printf("%s\n", sideBySide(evals[m], classes,
+                                   "== variant " + variants[m].name + " (" +
+                                       std::to_string(indexes[m].size()) + " occupied voxels)").c_str());
+  }
+  std::printf("summary (mean accuracy w/o background, with background; common pixels):\n");
+  for (std::size_t m = 0; m < maps.size(); ++m) {
+    const SegmentationReport a = computeReport(evals[m].commonA(), classes);
+    const SegmentationReport b = computeReport(evals[m].commonB(), classes);
+    std::printf("  %-28s 2D %5.1f %5.1f  3D %5.1f %5.1f  gain %+5.1f %+5.1f\n", variants[m].name.c_str(),
+                100 * a.without_background.accuracy, 100 * a.with_background.accuracy,
+                100 * b.without_background.accuracy, 100 * b.with_background.accuracy,
+                100 * (b.without_background.accuracy - a.without_background.accuracy),
+                100 * (b.with_background.accuracy - a.with_background.accuracy));
+  }
+
+  std::vector<MapObject> found;
+  if (where_class) {
+    auto objects = findObjects(indexes.front(), *where_class);
+    if (!objects.isOk()) return reportError(kCmd, objects.status());
+    found = *objects;
+    auto count = p.getInt("where-count");
+    if (!count.isOk()) return reportError(kCmd, count.status());
+    const std::vector<TruthObject> truths = truth->objects(std::max(1, *count), 3);
+    std::printf("\nwhere is the %s (map of variant %s): %zu objects\n", p.get("where").c_str(),
+                variants.front().name.c_str(), found.size());
+    for (std::size_t k = 0; k < truths.size(); ++k) {
+      std::printf("  truth %zu: centroid (%.3f, %.3f, %.3f), %zu label voxels\n", k + 1, truths[k].centroid_W.x(),
+                  truths[k].centroid_W.y(), truths[k].centroid_W.z(), truths[k].voxels);
+    }
+    for (std::size_t k = 0; k < std::min<std::size_t>(found.size(), 8); ++k) {
+      const MapObject& o = found[k];
+      double best = std::numeric_limits<double>::infinity();
+      std::size_t best_truth = 0;
+      for (std::size_t t = 0; t < truths.size(); ++t) {
+        const double d = (truths[t].centroid_W - o.centroid_W).norm();
+        if (d < best) {
+          best = d;
+          best_truth = t + 1;
+        }
+      }
+      std::printf("  #%zu centroid (%.3f, %.3f, %.3f) voxels %zu mean belief %.2f score %.1f -> truth %zu at %.1f cm\n",
+                  k + 1, o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), o.voxel_count, o.mean_belief,
+                  o.score, best_truth, 100.0 * best);
+    }
+  }
+
+  if (p.has("out-dir")) {
+    const std::string dir = p.get("out-dir");
+    for (std::size_t m = 0; m < maps.size(); ++m) {
+      std::string name = variants[m].name;
+      std::replace(name.begin(), name.end(), ':', '_');
+      const std::string json = "{\"variant\": \"" + variants[m].name + "\",\n\"2d\": " +
+                               reportToJson(computeReport(evals[m].commonA(), classes), "2D") + ",\n\"3d\": " +
+                               reportToJson(computeReport(evals[m].commonB(), classes), "3D") + "}\n";
+      if (const Status s = writeTextFile(dir + "/eval3d-" + name + ".json", json); !s.isOk()) {
+        return reportError(kCmd, s);
+      }
+    }
+    if (const Status s = writePly(indexes.front(), dir + "/map.ply"); !s.isOk()) return reportError(kCmd, s);
+    if (const Status s = maps.front().save(dir + "/map.smap"); !s.isOk()) return reportError(kCmd, s);
+    if (where_class) {
+      if (const Status s = writeObjectsJson(found, classes, *voxel, dir + "/objects.json"); !s.isOk()) {
+        return reportError(kCmd, s);
+      }
+    }
+    if (const Status s = writeTopDownPng(indexes.front(), found, dir + "/topdown.png"); !s.isOk()) {
+      return reportError(kCmd, s);
+    }
+  }
+  return kExitOk;
+}
+
+static CommandRegistration reg({"eval3d",
+                                "2D forest vs 3D fused map labels on the same pixels (SPEC §6), per fusion variant",
+                                &runEval3d});
+
+}  // namespace
+}  // namespace semmap::cli
