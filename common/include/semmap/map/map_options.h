@@ -31,8 +31,9 @@ enum class ObservationModel {
   /// The distributions falling into a voxel in a frame are averaged and
   /// count as one observation. Pixels of one frame in one voxel see the same
   /// surface through the same labeller and are far from independent; this
-  /// keeps one frame from saturating a voxel. The default until the views
-  /// evaluation (issue 7) measures otherwise.
+  /// keeps one frame from saturating a voxel. The default: the views
+  /// evaluation (docs/views.md) measured it 2.8 points of mean accuracy
+  /// better than kIndependent on the kitchen, 0.8 worse on synthetic data.
   kPerFrameAverage,
 };
 std::string_view toString(ObservationModel model);  ///< "independent" / "average"
