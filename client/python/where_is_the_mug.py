@@ -13,9 +13,9 @@ and the server decodes them.
 camera.txt, as `semmap synth` writes). When it holds objects.csv (synthetic
 ground truth) every answer is printed beside the nearest true object.
 
-The Python stubs are generated from proto/semmap/v1 at start-up with
-grpc_tools.protoc into --stubs (default: a temporary folder), so they always
-match the server's API. Note: `python3` from pyenv cannot import Debian's
+The Python stubs are generated from proto/semmap/v1 at start-up (Debian's
+protoc with grpc_python_plugin, else grpc_tools.protoc) into --stubs
+(default: a temporary folder), so they always match the server's API. Note: `python3` from pyenv cannot import Debian's
 grpcio; run this with /usr/bin/python3.
 """
 
@@ -24,6 +24,7 @@ import bisect
 import csv
 import math
 import os
+import shutil
 import struct
 import subprocess
 import sys
@@ -36,11 +37,22 @@ MAX_TIME_DIFFERENCE_S = 0.02
 
 
 def generate_stubs(proto_dir, out_dir):
-    """Runs protoc (grpc_tools) on the semmap.v1 protos into out_dir."""
+    """Generates the semmap.v1 Python stubs into out_dir.
+
+    Debian 12's python3-grpc-tools bundles protoc 3.5, which predates proto3
+    `optional` (MapOptions uses it), so the system protoc (3.21, package
+    protobuf-compiler) with Debian's grpc_python_plugin (protobuf-compiler-grpc)
+    is preferred; grpc_tools.protoc is the fallback for newer grpc_tools.
+    """
     os.makedirs(out_dir, exist_ok=True)
     protos = ["semmap/v1/types.proto", "semmap/v1/mapping_service.proto"]
-    cmd = [sys.executable, "-m", "grpc_tools.protoc", "-I", proto_dir,
-           "--python_out=" + out_dir, "--grpc_python_out=" + out_dir] + protos
+    plugin = shutil.which("grpc_python_plugin")
+    protoc = shutil.which("protoc")
+    if protoc and plugin:
+        cmd = [protoc, "--plugin=protoc-gen-grpc_python=" + plugin]
+    else:
+        cmd = [sys.executable, "-m", "grpc_tools.protoc"]
+    cmd += ["-I", proto_dir, "--python_out=" + out_dir, "--grpc_python_out=" + out_dir] + protos
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:
         raise RuntimeError("protoc failed: " + result.stderr.strip())
@@ -132,6 +144,9 @@ def main():
     parser.add_argument("--model", default="", help="model name (default: the server's only model)")
     parser.add_argument("--class", dest="class_name", default="mug", help="what to look for")
     parser.add_argument("--voxel-size", type=float, default=0.0, help="voxel size in metres (0 = server default)")
+    parser.add_argument("--max-range", type=float, default=0.0,
+                        help="pixels deeper than this are not fused, metres (0 = server default)")
+    parser.add_argument("--answers", type=int, default=10, help="at most this many answers, best first")
     parser.add_argument("--stubs", default="", help="folder for the generated stubs (default: temporary)")
     parser.add_argument("--proto-dir", default=DEFAULT_PROTO_DIR, help="folder holding semmap/v1/*.proto")
     args = parser.parse_args()
@@ -157,6 +172,8 @@ def main():
     request = pb.CreateSessionRequest(model=model)
     if args.voxel_size > 0:
         request.map_options.voxel_size_m = args.voxel_size
+    if args.max_range > 0:
+        request.map_options.max_range_m = args.max_range
     session = stub.CreateSession(request, timeout=10)
     print("created session %s (model %s v%d, voxel %.3f m)" % (
         session.session_id, session.model, session.model_version, session.voxel_size_m))
@@ -194,7 +211,8 @@ def main():
     print("streamed %d frames, %d fused" % (len(frames), fused))
 
     query = pb.QueryObjectsRequest(session_id=session.session_id,
-                                   by_class=pb.ObjectsByClass(class_name=args.class_name))
+                                   by_class=pb.ObjectsByClass(class_name=args.class_name,
+                                                              max_results=args.answers))
     objects = stub.QueryObjects(query, timeout=30).objects
     truth = [t for t in read_truth(args.data) if t[1].lower() == args.class_name.lower()]
     print("where is the %s? %d answer%s" % (args.class_name, len(objects), "" if len(objects) == 1 else "s"))

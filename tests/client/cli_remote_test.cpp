@@ -2,6 +2,7 @@
 // (port 0): a tiny synthetic sequence, a tiny forest trained on it, the
 // server library in this process and the CLI executable run as a child
 // process, exactly as a user runs it.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -170,7 +171,9 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
   std::smatch m;
   ASSERT_TRUE(std::regex_search(r.out, m, std::regex("([0-9.]+) % of pixels have a belief"))) << r.out;
   EXPECT_GT(std::stod(m[1]), 30.0) << r.out;
-  EXPECT_TRUE(fs::exists(tmp_.file("bp/synth-000000-map-label.png")));
+  std::size_t map_labels = 0;
+  for (const auto& e : fs::directory_iterator(tmp_.file("bp"))) map_labels += e.path().string().ends_with("-map-label.png");
+  EXPECT_EQ(map_labels, 3u);
 
   // Export, import as a new session: the same answers.
   const std::string smap = tmp_.file("demo.smap");
@@ -180,16 +183,20 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
   r = run("import " + server() + " --file " + smap + " --session copy");
   EXPECT_EXIT_OK(r);
   const std::string truth = " --truth " + data_dir_ + "/objects.csv";
-  const RunResult a = run("query " + server() + " --session demo --class table --json" + truth);
-  const RunResult b = run("query " + server() + " --session copy --class table --json" + truth);
+  const RunResult a = run("query " + server() + " --session demo --class box --max 0 --json" + truth);
+  const RunResult b = run("query " + server() + " --session copy --class box --max 0 --json" + truth);
   EXPECT_EXIT_OK(a);
   EXPECT_EXIT_OK(b);
   const auto objects = [](const std::string& s) { return s.substr(s.find("\"objects\"")); };
   EXPECT_EQ(objects(a.out), objects(b.out));
-  // The table is big and seen in every frame: found, next to its truth.
-  ASSERT_TRUE(std::regex_search(a.out, m, std::regex("\"truth\": \\{\"id\": \"[0-9]+\", \"distance_m\": ([0-9.e-]+)")))
-      << a.out;
-  EXPECT_LT(std::stod(m[1]), 0.25) << a.out;
+  // The forest was trained on these very frames, so the map finds a box
+  // where a true box is (within a few voxels of 2 cm).
+  double best_m = 1e9;
+  const std::regex distance("\"truth\": \\{\"id\": \"[0-9]+\", \"distance_m\": ([0-9.e-]+)");
+  for (auto it = std::sregex_iterator(a.out.begin(), a.out.end(), distance); it != std::sregex_iterator(); ++it) {
+    best_m = std::min(best_m, std::stod((*it)[1]));
+  }
+  EXPECT_LT(best_m, 0.10) << a.out;
 
   // The other query kinds answer in their own form.
   r = run("query " + server() + " --session demo --box -5,-5,-5,5,5,5 --json");

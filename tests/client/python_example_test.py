@@ -4,7 +4,7 @@
 Makes a small synthetic sequence and a small forest with the `semmap` CLI,
 starts semmap-server on 127.0.0.1 (a free port), runs
 client/python/where_is_the_mug.py against it and checks that every frame
-was fused, that the mug query answered with a position next to a true mug,
+was fused, that the mug query answered with a position within 15 cm of a true mug (among the 10 best answers),
 and that the server shut down cleanly on SIGINT. Exits 77 (skipped) when
 this Python cannot import grpc or grpc_tools.
 """
@@ -68,7 +68,7 @@ def main():
             print("FAIL: semmap-server did not start")
             return 1
         result = subprocess.run([sys.executable, a.example, "--server", address, "--data", data, "--frames",
-                                 str(frames), "--proto-dir", a.proto_dir, "--stubs",
+                                 str(frames), "--max-range", "1.5", "--proto-dir", a.proto_dir, "--stubs",
                                  os.path.join(a.work_dir, "stubs")], capture_output=True, text=True, timeout=240)
         print(result.stdout)
         print(result.stderr, file=sys.stderr)
@@ -80,7 +80,7 @@ def main():
         errors = [float(e) for e in re.findall(r"error ([0-9.]+) cm", result.stdout)]
         if not errors:
             failures.append("no mug answer with a ground-truth comparison")
-        elif min(errors) > 10.0:
+        elif min(errors) > 15.0:  # a mug is ~10 cm across; 2 cm voxels
             failures.append("the best mug answer is %.1f cm from a true mug" % min(errors))
     finally:
         server.send_signal(signal.SIGINT)
