@@ -1,6 +1,7 @@
 // End-to-end tests of semmap-server through the client library, against a
 // real server on 127.0.0.1 port 0 (one process per test, so ports never
 // clash). Assertions are on status codes, not message text.
+#include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -670,13 +671,28 @@ TEST_F(ServiceTest, ShutdownFinishesOpenStreams) {
 TEST(ServerExecutable, ExitsZeroOnSigterm) {
   TempDir dir;
   const std::string exe = SEMMAP_SERVER_EXECUTABLE;
-  std::vector<std::string> args = {exe, "--listen", "127.0.0.1:0", "--metrics-listen", "off", "--log-level", "warn"};
+  std::vector<std::string> args = {exe, "--listen", "127.0.0.1:0", "--metrics-listen", "off", "--log-level", "info"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
+  // The server logs to stdout (spdlog's default); wait for its "serving on"
+  // line so the signal arrives after start-up, however loaded the machine is.
+  const std::string log = dir.file("server.log");
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
   pid_t pid = 0;
-  ASSERT_EQ(posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), environ), 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(800));
+  ASSERT_EQ(posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ), 0);
+  posix_spawn_file_actions_destroy(&actions);
+  bool serving = false;
+  for (int i = 0; i < 600 && !serving; ++i) {
+    std::ifstream in(log);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    serving = text.find("serving on") != std::string::npos;
+    if (!serving) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_TRUE(serving) << "no 'serving on' line within 30 s";
   ASSERT_EQ(kill(pid, SIGTERM), 0);
   int status = 0;
   ASSERT_EQ(waitpid(pid, &status, 0), pid);
