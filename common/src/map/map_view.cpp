@@ -118,12 +118,15 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
         std::uint32_t key[3];
         bool inside = true;
         for (int a = 0; a < 3; ++a) {
-          const double k = std::floor(static_cast<double>(p_W[a]) * inv_res) + kKeyCenter;
-          if (!(k >= 0.0 && k < 65536.0)) {
+          // floor without a libm call (the map's toKey does the same).
+          const double k = static_cast<double>(p_W[a]) * inv_res;
+          if (!(k > -32768.0 && k < 32768.0)) {
             inside = false;
             break;
           }
-          key[a] = static_cast<std::uint32_t>(k);
+          int i = static_cast<int>(k);
+          if (k < static_cast<double>(i)) --i;
+          key[a] = static_cast<std::uint32_t>(i + kKeyCenter);
         }
         if (!inside) continue;
         const std::uint64_t block = static_cast<std::uint64_t>(key[0] >> MapIndex::kBlockShift) |
