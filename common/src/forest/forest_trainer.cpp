@@ -246,16 +246,23 @@ class TreeBuilder {
     sc.values.resize(n);
     for (std::size_t i = 0; i < n; ++i) sc.values[i] = value(cand.feature, samples_[begin + i]);
     std::mt19937_64 rng(cand.seed);
+    // Each threshold is uniform between the min and max of its own random
+    // subset of the node's pixels. Small subsets make thresholds follow the
+    // data: one subset's range is usually stretched to ±kInvalidProbeValue
+    // by a single invalid probe, leaving real differences (centimetres,
+    // a few Lab units) almost no thresholds.
     const std::size_t subset = std::min<std::size_t>(n, static_cast<std::size_t>(params_.threshold_sample_pixels));
-    float lo = 0.0f, hi = 0.0f;
-    for (std::size_t k = 0; k < subset; ++k) {
-      const float v = subset == n ? sc.values[k] : sc.values[rng() % n];
-      if (k == 0 || v < lo) lo = v;
-      if (k == 0 || v > hi) hi = v;
+    sc.taus.clear();
+    for (int k = 0; k < thresholds_; ++k) {
+      float lo = 0.0f, hi = 0.0f;
+      for (std::size_t j = 0; j < subset; ++j) {
+        const float v = subset == n ? sc.values[j] : sc.values[rng() % n];
+        if (j == 0 || v < lo) lo = v;
+        if (j == 0 || v > hi) hi = v;
+      }
+      if (hi > lo) sc.taus.push_back(static_cast<float>(lo + (static_cast<double>(hi) - lo) * uniformReal(rng)));
     }
-    if (!(hi > lo)) return best;
-    sc.taus.resize(static_cast<std::size_t>(thresholds_));
-    for (float& t : sc.taus) t = static_cast<float>(lo + (static_cast<double>(hi) - lo) * uniformReal(rng));
+    if (sc.taus.empty()) return best;
     std::sort(sc.taus.begin(), sc.taus.end());
     const std::size_t K = sc.taus.size();
     sc.buckets.assign((K + 1) * static_cast<std::size_t>(C_), 0.0);

@@ -80,8 +80,9 @@ struct TreeTrainingParams {
   /// Each drawn feature contributes this many thresholds (so M = 1000
   /// candidates are 100 features × 10 thresholds per family).
   static constexpr int kDefaultThresholdsPerFeature = 10;
-  /// Thresholds are drawn between the min and max of the feature on at most
-  /// this many of the node's pixels (a random subset when larger).
+  /// Each threshold is drawn between the min and max of the feature on its
+  /// own random subset of this many node pixels (all when the node is
+  /// smaller).
   static constexpr int kDefaultThresholdSamplePixels = 200;
   static constexpr int kDefaultMinSupport = 1000;
   static constexpr int kDefaultMaxDepth = 20;
