@@ -132,4 +132,35 @@ bool naturalLess(const std::string& a, const std::string& b) {
   return (a.size() - i) < (b.size() - j);
 }
 
+Result<cv::Mat> readDepthForCamera(const std::string& path, double units_per_m, const DepthRange& range,
+                                   const PinholeCamera& camera, const std::string& camera_says) {
+  SEMMAP_ASSIGN_OR_RETURN(cv::Mat depth_m, readDepthU16(path, units_per_m, range));
+  if (depth_m.cols != camera.width() || depth_m.rows != camera.height()) {
+    std::string message = path;
+    message += ": depth image is " + sizeText(depth_m);
+    message += " but " + camera_says + " " + sizeText(camera.width(), camera.height());
+    return invalidArgumentError(message);
+  }
+  return depth_m;
+}
+
+Result<cv::Mat> readColorForDepth(const std::string& path, const cv::Mat& depth_m, const std::string& depth_path) {
+  SEMMAP_ASSIGN_OR_RETURN(cv::Mat color, readColorRgb(path));
+  SEMMAP_RETURN_IF_ERROR(checkSameSize(color, depth_m, path, "colour image", "depth image " + depth_path));
+  return color;
+}
+
+Result<cv::Mat> readSingleChannelForDepth(const std::string& path, std::string_view what, const cv::Mat& depth_m) {
+  SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannel(path, what));
+  SEMMAP_RETURN_IF_ERROR(checkSameSize(raw, depth_m, path, std::string(what) + " image", "depth image"));
+  return raw;
+}
+
+std::string frameIndexMessage(const std::string& dir, std::size_t index, std::size_t count) {
+  std::string message = dir;
+  message += ": frame index " + std::to_string(index);
+  message += " out of range (" + std::to_string(count) + " frames)";
+  return message;
+}
+
 }  // namespace semmap::datasets_internal

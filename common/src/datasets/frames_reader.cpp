@@ -72,24 +72,18 @@ class FramesSource final : public FrameSource {
     RgbdFrame frame;
     frame.name = f.name;
     frame.camera = camera_;
-    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthU16(f.depth_path, units_per_m_, range_));
-    if (frame.depth_m.cols != camera_.width() || frame.depth_m.rows != camera_.height()) {
-      return invalidArgumentError(f.depth_path + ": depth image is " + sizeText(frame.depth_m) +
-                                  " but the first frame's is " + sizeText(camera_.width(), camera_.height()));
-    }
+    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthForCamera(f.depth_path, units_per_m_, range_, camera_,
+                                                              "the first frame's is"));
     if (f.color_path.empty()) {
       return notFoundError(dir_ + ": " + f.name + " has a depth image but no " + f.name + ".color.png or .color.jpg");
     }
-    SEMMAP_ASSIGN_OR_RETURN(frame.color, readColorRgb(f.color_path));
-    SEMMAP_RETURN_IF_ERROR(checkSameSize(frame.color, frame.depth_m, f.color_path, "colour image",
-                                         "depth image " + f.depth_path));
+    SEMMAP_ASSIGN_OR_RETURN(frame.color, readColorForDepth(f.color_path, frame.depth_m, f.depth_path));
     if (has_poses_) {
       SEMMAP_ASSIGN_OR_RETURN(Eigen::Isometry3d T, readPoseMatrixFile(f.pose_path));
       frame.T_W_C = T;
     }
     if (!f.label_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannel(f.label_path, "label"));
-      SEMMAP_RETURN_IF_ERROR(checkSameSize(raw, frame.depth_m, f.label_path, "label image", "depth image"));
+      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannelForDepth(f.label_path, "label", frame.depth_m));
       SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsFromFile(raw, *classes_, f.label_path));
     }
     // The layout has no timestamps; the frame number stands in for one
@@ -99,10 +93,7 @@ class FramesSource final : public FrameSource {
     return frame;
   }
 
-  std::string indexMessage(std::size_t index) const {
-    return dir_ + ": frame index " + std::to_string(index) + " out of range (" + std::to_string(frames_.size()) +
-           " frames)";
-  }
+  std::string indexMessage(std::size_t index) const { return frameIndexMessage(dir_, index, frames_.size()); }
 
   std::string dir_;
   std::vector<FrameFiles> frames_;

@@ -57,17 +57,11 @@ class OsdSource final : public FrameSource {
     frame.name = f.name;
     frame.camera = camera_;
     frame.timestamp_s = static_cast<double>(index);
-    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthU16(f.depth_path, units_per_m_, range_));
-    if (frame.depth_m.cols != camera_.width() || frame.depth_m.rows != camera_.height()) {
-      return invalidArgumentError(f.depth_path + ": depth image is " + sizeText(frame.depth_m) + " but " +
-                                  camera_source_ + " says " + sizeText(camera_.width(), camera_.height()));
-    }
-    SEMMAP_ASSIGN_OR_RETURN(frame.color, readColorRgb(f.color_path));
-    SEMMAP_RETURN_IF_ERROR(checkSameSize(frame.color, frame.depth_m, f.color_path, "colour image",
-                                         "depth image " + f.depth_path));
+    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthForCamera(f.depth_path, units_per_m_, range_, camera_,
+                                                              camera_source_ + " says"));
+    SEMMAP_ASSIGN_OR_RETURN(frame.color, readColorForDepth(f.color_path, frame.depth_m, f.depth_path));
     if (!f.instance_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannel(f.instance_path, "instance"));
-      SEMMAP_RETURN_IF_ERROR(checkSameSize(raw, frame.depth_m, f.instance_path, "instance image", "depth image"));
+      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannelForDepth(f.instance_path, "instance", frame.depth_m));
       frame.instances = toU16(raw);
       if (classes_) {
         SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsOf(f, frame.instances));
@@ -106,10 +100,7 @@ class OsdSource final : public FrameSource {
     return labels;
   }
 
-  std::string indexMessage(std::size_t index) const {
-    return dir_ + ": frame index " + std::to_string(index) + " out of range (" + std::to_string(frames_.size()) +
-           " frames)";
-  }
+  std::string indexMessage(std::size_t index) const { return frameIndexMessage(dir_, index, frames_.size()); }
 
   std::string dir_;
   std::string scheme_;

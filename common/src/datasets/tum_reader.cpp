@@ -65,32 +65,22 @@ class TumSource final : public FrameSource {
     frame.timestamp_s = f.timestamp_s;
     frame.camera = camera_;
     frame.T_W_C = f.T_W_C;
-    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthU16(f.depth_path, units_per_m_, range_));
-    if (frame.depth_m.cols != camera_.width() || frame.depth_m.rows != camera_.height()) {
-      return invalidArgumentError(f.depth_path + ": depth image is " + sizeText(frame.depth_m) + " but " +
-                                  camera_source_ + " says " + sizeText(camera_.width(), camera_.height()));
-    }
-    SEMMAP_ASSIGN_OR_RETURN(frame.color, readColorRgb(f.color_path));
-    SEMMAP_RETURN_IF_ERROR(checkSameSize(frame.color, frame.depth_m, f.color_path, "colour image",
-                                         "depth image " + f.depth_path));
+    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthForCamera(f.depth_path, units_per_m_, range_, camera_,
+                                                              camera_source_ + " says"));
+    SEMMAP_ASSIGN_OR_RETURN(frame.color, readColorForDepth(f.color_path, frame.depth_m, f.depth_path));
     if (!f.label_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannel(f.label_path, "label"));
-      SEMMAP_RETURN_IF_ERROR(checkSameSize(raw, frame.depth_m, f.label_path, "label image", "depth image"));
+      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannelForDepth(f.label_path, "label", frame.depth_m));
       SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsFromFile(raw, *classes_, f.label_path));
     }
     if (!f.instance_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannel(f.instance_path, "instance"));
-      SEMMAP_RETURN_IF_ERROR(checkSameSize(raw, frame.depth_m, f.instance_path, "instance image", "depth image"));
+      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannelForDepth(f.instance_path, "instance", frame.depth_m));
       frame.instances = toU16(raw);
     }
     SEMMAP_RETURN_IF_ERROR(frame.validate());
     return frame;
   }
 
-  std::string indexMessage(std::size_t index) const {
-    return dir_ + ": frame index " + std::to_string(index) + " out of range (" + std::to_string(frames_.size()) +
-           " frames)";
-  }
+  std::string indexMessage(std::size_t index) const { return frameIndexMessage(dir_, index, frames_.size()); }
 
   std::string dir_;
   std::vector<TumFrame> frames_;
