@@ -54,6 +54,9 @@ struct Sample {
   double start_s = 0;  ///< since the load test's t0
   double latency_ms = 0;
   std::int32_t code = 0;
+  /// Frames only: the server's own account of the frame (its StageTimings),
+  /// so a report can say where the latency went.
+  double queue_ms = 0, decode_ms = 0, label_ms = 0, fuse_ms = 0, server_total_ms = 0;
 };
 
 class SampleLog {
@@ -309,7 +312,12 @@ int runLoadtest(const std::vector<std::string>& args) {
           in_flight.erase(it);
         }
         acked.notify_all();
-        const Sample sample{since(sent), std::chrono::duration<double, std::milli>(now - sent).count(), ack.code()};
+        Sample sample{since(sent), std::chrono::duration<double, std::milli>(now - sent).count(), ack.code()};
+        sample.queue_ms = ack.timings().queue_ms();
+        sample.decode_ms = ack.timings().decode_ms();
+        sample.label_ms = ack.timings().label_ms();
+        sample.fuse_ms = ack.timings().fuse_ms();
+        sample.server_total_ms = ack.timings().total_ms();
         frame_log.add(sample);
         per_session[static_cast<std::size_t>(s)]->add(sample);
       };
@@ -446,6 +454,33 @@ int runLoadtest(const std::vector<std::string>& args) {
     std::printf("%-11s %7zu %7zu %8.1f %8.1f %8.1f %8.1f %8.1f\n", r.kind.c_str(), r.count, r.ok, r.per_s, r.p50,
                 r.p95, r.p99, r.max);
   }
+  // Where a frame's time went, by the server's clock: what is left of the
+  // client's latency beyond the server's total is the wire and gRPC.
+  struct StageRow {
+    const char* name;
+    double Sample::*field;
+  };
+  const StageRow stage_rows[] = {{"queue", &Sample::queue_ms},   {"decode", &Sample::decode_ms},
+                                 {"label", &Sample::label_ms},   {"fuse", &Sample::fuse_ms},
+                                 {"total", &Sample::server_total_ms}};
+  std::vector<std::pair<std::string, std::pair<double, double>>> stages;  // name -> (p50, p99)
+  {
+    const std::vector<Sample> frames_ok = frame_log.window(from, to);
+    for (const StageRow& row : stage_rows) {
+      std::vector<double> v;
+      for (const Sample& x : frames_ok) {
+        if (x.code == 0) v.push_back(x.*(row.field));
+      }
+      if (v.empty()) break;
+      const double p50 = quantile(v, 0.5), p99 = quantile(v, 0.99);
+      stages.push_back({row.name, {p50, p99}});
+    }
+  }
+  if (!stages.empty()) {
+    std::printf("server stages per frame (p50 / p99 ms):");
+    for (const auto& [name, q] : stages) std::printf("  %s %.1f / %.1f", name.c_str(), q.first, q.second);
+    std::printf("\n");
+  }
   std::vector<double> fps_sorted = session_fps;
   std::printf("\nsustained: %.1f frames/s in total, per session min %.1f / median %.1f / max %.1f frames/s\n",
               rows[0].per_s, *std::min_element(fps_sorted.begin(), fps_sorted.end()), quantile(fps_sorted, 0.5),
@@ -484,7 +519,12 @@ int runLoadtest(const std::vector<std::string>& args) {
               ", \"p95_ms\": " + jsonNumber(r.p95) + ", \"p99_ms\": " + jsonNumber(r.p99) +
               ", \"max_ms\": " + jsonNumber(r.max) + "}";
     }
-    json += "], \"session_fps\": [";
+    json += "], \"server_stages\": {";
+    for (std::size_t i = 0; i < stages.size(); ++i) {
+      json += std::string(i ? ", " : "") + "\"" + stages[i].first + "\": {\"p50_ms\": " +
+              jsonNumber(stages[i].second.first) + ", \"p99_ms\": " + jsonNumber(stages[i].second.second) + "}";
+    }
+    json += "}, \"session_fps\": [";
     for (std::size_t i = 0; i < session_fps.size(); ++i) json += std::string(i ? ", " : "") + jsonNumber(session_fps[i]);
     json += "], \"errors\": {";
     bool first = true;
