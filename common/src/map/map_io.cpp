@@ -21,10 +21,15 @@ namespace {
 //   u64 FNV-1a 64 of the payload.
 // Payload: model name, model version, class table text, options, u64 node
 // count, then the nodes in pre-order: u8 child mask, and for leaves (mask 0)
-// f32 occupancy log-odds, u32 observation count, num_classes × i16 beliefs.
-// Inner summaries are not stored: they are a function of the leaves.
+// f32 occupancy log-odds, u16 observation count, u16 packed mean point,
+// num_classes × i16 beliefs. Inner summaries are not stored: they are a
+// function of the leaves.
+// Version 1 (still read): leaves had a u32 observation count and no mean
+// point; such voxels load with the count saturated to 16 bits and no mean
+// point (renderers use the centre).
 constexpr char kMagic[8] = {'S', 'E', 'M', 'M', 'A', 'P', 'M', 'P'};
-constexpr std::uint32_t kFormatVersion = 1;
+constexpr std::uint32_t kFormatVersion = 2;
+constexpr std::uint32_t kOldestReadableVersion = 1;
 constexpr std::size_t kHeaderBytes = 8 + 4 + 8;
 constexpr std::size_t kMaxStringBytes = 1u << 20;
 constexpr unsigned kTreeDepth = 16;
@@ -167,7 +172,8 @@ void writeNodes(Writer& w, const SemanticOcTree& tree, const SemanticOcTreeNode*
   w.put(mask);
   if (mask == 0) {
     w.put(node->getLogOdds());
-    w.put(node->observationCount());
+    w.put(static_cast<std::uint16_t>(node->observationCount()));
+    w.put(node->packedMeanPoint());
     for (int c = 0; c < num_classes; ++c) w.put(node->quantisedLogBelief(c));
     return;
   }
@@ -180,6 +186,7 @@ struct NodeParser {
   Reader& r;
   SemanticOcTree& tree;
   int num_classes;
+  std::uint32_t version;
   std::uint64_t declared;
   std::uint64_t read = 0;
   float min_log_odds;
@@ -192,14 +199,27 @@ struct NodeParser {
     if (mask == 0) {
       float log_odds = 0.0f;
       std::uint32_t count = 0;
+      std::uint16_t mean = 0;
       SEMMAP_RETURN_IF_ERROR(r.get(log_odds, "node occupancy"));
-      SEMMAP_RETURN_IF_ERROR(r.get(count, "node observation count"));
+      if (version == 1) {
+        SEMMAP_RETURN_IF_ERROR(r.get(count, "node observation count"));
+      } else {
+        std::uint16_t count16 = 0;
+        SEMMAP_RETURN_IF_ERROR(r.get(count16, "node observation count"));
+        SEMMAP_RETURN_IF_ERROR(r.get(mean, "node mean point"));
+        count = count16;
+        // Unset mean points are stored as 0, so every payload has one encoding.
+        if ((mean & SemanticOcTreeNode::kMeanValidBit) == 0 && mean != 0) {
+          return r.error("node mean point " + std::to_string(mean) + " has offsets but no valid bit");
+        }
+      }
       if (!std::isfinite(log_odds) || log_odds < min_log_odds || log_odds > max_log_odds) {
         return r.error("node occupancy log-odds " + std::to_string(log_odds) +
                        " is outside the clamping range");
       }
       node->setLogOdds(log_odds);
       node->setObservationCount(count);
+      node->setPackedMeanPoint(mean);
       for (int c = 0; c < num_classes; ++c) {
         std::int16_t q = 0;
         SEMMAP_RETURN_IF_ERROR(r.get(q, "node belief"));
@@ -259,9 +279,10 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
   }
   std::uint32_t version = 0;
   std::memcpy(&version, bytes.data() + 8, sizeof(version));
-  if (version != kFormatVersion) {
+  if (version < kOldestReadableVersion || version > kFormatVersion) {
     return invalidArgumentError(source + ": map format version " + std::to_string(version) +
-                                " is not supported (this build reads version " +
+                                " is not supported (this build reads versions " +
+                                std::to_string(kOldestReadableVersion) + " to " +
                                 std::to_string(kFormatVersion) + ")");
   }
   std::uint64_t payload_size = 0;
@@ -307,6 +328,7 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
     NodeParser parser{r,
                       *map.tree_,
                       map.numClasses(),
+                      version,
                       node_count,
                       0,
                       logOddsOf(options.clamp_min) - 1e-4f,

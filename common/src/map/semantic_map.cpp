@@ -44,6 +44,9 @@ struct SemanticMap::Scratch {
   // Per strided pixel: its voxel's packed key or a kCode… reason to skip it;
   // per row: the first pixel with an invalid distribution (−1 = none).
   std::vector<std::uint64_t> pixel_codes;
+  // Per strided pixel: where its point lies inside its voxel, 3 × 16-bit
+  // fractions of the voxel edge (for the voxel's mean point).
+  std::vector<std::uint16_t> pixel_offsets;
   std::vector<int> row_error;
 
   // One frame's distinct voxels: packed key, accumulated evidence, pixels.
@@ -51,6 +54,7 @@ struct SemanticMap::Scratch {
   std::vector<std::uint64_t> voxel_keys;
   std::vector<float> voxel_evidence;  // num_classes per voxel
   std::vector<std::uint32_t> voxel_pixels;
+  std::vector<std::uint64_t> voxel_offset_sums;  // 3 per voxel, sums of pixel_offsets
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order;  // (morton, voxel)
 
   // Free space: distinct coarse cells crossed by the rays.
@@ -58,7 +62,8 @@ struct SemanticMap::Scratch {
   std::vector<std::uint64_t> free_order;  // morton of the cell's first leaf
 
   std::size_t memoryBytes() const {
-    return pixel_codes.capacity() * sizeof(std::uint64_t) + row_error.capacity() * sizeof(int) +
+    return pixel_codes.capacity() * sizeof(std::uint64_t) + pixel_offsets.capacity() * sizeof(std::uint16_t) +
+           voxel_offset_sums.capacity() * sizeof(std::uint64_t) + row_error.capacity() * sizeof(int) +
            rays_xy.capacity() * sizeof(float) + ray_norm.capacity() * sizeof(float) +
            voxel_index.memoryBytes() + voxel_keys.capacity() * sizeof(std::uint64_t) +
            voxel_evidence.capacity() * sizeof(float) + voxel_pixels.capacity() * sizeof(std::uint32_t) +
@@ -255,6 +260,7 @@ class FrameUpdater {
         node.setQuantisedLogBelief(static_cast<int>(c), SemanticOcTreeNode::quantise(log_map_prior_[c]));
       }
       node.setObservationCount(0);
+      node.clearMeanPoint();
       node.setLogOdds(0.0f);
       ++stats_.voxels_created;
     } else {
@@ -283,9 +289,22 @@ class FrameUpdater {
       const float normalised = std::max(belief[c] - log_norm, options_.min_log_belief);
       node.setQuantisedLogBelief(static_cast<int>(c), SemanticOcTreeNode::quantise(normalised));
     }
-    const std::uint64_t count = static_cast<std::uint64_t>(node.observationCount()) + pixels;
-    node.setObservationCount(
-        static_cast<std::uint32_t>(std::min<std::uint64_t>(count, std::numeric_limits<std::uint32_t>::max())));
+    // Running mean of the points, weighted by pixels: this frame's mean
+    // against the stored one with the pixels seen before (a voxel loaded
+    // from a map without mean points starts from this frame).
+    const std::uint64_t* sums = scratch_.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
+    const float old_weight = node.hasMeanPoint() ? static_cast<float>(node.observationCount()) : 0.0f;
+    const float new_weight = static_cast<float>(pixels);
+    const float inv_total = 1.0f / (old_weight + new_weight);
+    float mean[3];
+    for (int a = 0; a < 3; ++a) {
+      const float frame_mean = static_cast<float>(static_cast<double>(sums[a]) / (65536.0 * pixels));
+      mean[a] = (node.meanOffset(a) * old_weight + frame_mean * new_weight) * inv_total;
+    }
+    node.setMeanOffsets(mean[0], mean[1], mean[2]);
+    node.setObservationCount(static_cast<std::uint32_t>(
+        std::min<std::uint64_t>(static_cast<std::uint64_t>(node.observationCount()) + pixels,
+                                SemanticOcTreeNode::kMaxObservationCount)));
 
     // One hit per voxel per frame, as OctoMap's insertPointCloud does with
     // its key set.
@@ -373,6 +392,19 @@ inline bool toKey(float coordinate, double inv_res, std::uint32_t& key) {
   return true;
 }
 
+/// toKey plus where the coordinate lies inside its voxel, in 1/65536 of
+/// the voxel edge.
+inline bool toKeyAndOffset(float coordinate, double inv_res, std::uint32_t& key, std::uint16_t& offset) {
+  const double a = static_cast<double>(coordinate) * inv_res;
+  if (!(a > -32768.0 && a < 32768.0)) return false;
+  int i = static_cast<int>(a);
+  if (a < static_cast<double>(i)) --i;
+  key = static_cast<std::uint32_t>(i + 32768);
+  const int f = static_cast<int>((a - static_cast<double>(i)) * 65536.0);
+  offset = static_cast<std::uint16_t>(f < 65535 ? f : 65535);
+  return true;
+}
+
 std::string pixelName(int u, int v) {
   char buffer[48];
   std::snprintf(buffer, sizeof(buffer), "(%d, %d)", u, v);
@@ -453,12 +485,14 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   s.voxel_keys.clear();
   s.voxel_evidence.clear();
   s.voxel_pixels.clear();
+  s.voxel_offset_sums.clear();
 
   const int stride = options_.pixel_stride;
   const int rows = (height + stride - 1) / stride;
   const int cols = (width + stride - 1) / stride;
   const int threads = resolveThreadCount(options_.num_threads);
   s.pixel_codes.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols));
+  s.pixel_offsets.resize(3 * s.pixel_codes.size());
   s.row_error.assign(static_cast<std::size_t>(rows), -1);
 
   // Two stages so threads never change the result: (A) per pixel, in
@@ -505,7 +539,10 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
             std::uint32_t kx = 0;
             std::uint32_t ky = 0;
             std::uint32_t kz = 0;
-            if (!toKey(p_W.x(), inv_res_d, kx) || !toKey(p_W.y(), inv_res_d, ky) || !toKey(p_W.z(), inv_res_d, kz)) {
+            std::uint16_t* offsets = s.pixel_offsets.data() + 3 * (r * static_cast<std::size_t>(cols) + static_cast<std::size_t>(j));
+            if (!toKeyAndOffset(p_W.x(), inv_res_d, kx, offsets[0]) ||
+                !toKeyAndOffset(p_W.y(), inv_res_d, ky, offsets[1]) ||
+                !toKeyAndOffset(p_W.z(), inv_res_d, kz, offsets[2])) {
               codes[j] = kCodeOutsideMap;
               continue;
             }
@@ -544,6 +581,7 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
             s.voxel_keys.push_back(key);
             s.voxel_evidence.resize(s.voxel_evidence.size() + nk, 0.0f);
             s.voxel_pixels.push_back(0);
+            s.voxel_offset_sums.resize(s.voxel_offset_sums.size() + 3, 0);
           }
           last_key = key;
           last_voxel = voxel;
@@ -556,6 +594,12 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
           for (std::size_t c = 0; c < nk; ++c) evidence[c] += std::log(std::max(p[c] * inv_sum, min_p));
         }
         ++s.voxel_pixels[voxel];
+        const std::uint16_t* offsets =
+            s.pixel_offsets.data() + 3 * (static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(j));
+        std::uint64_t* sums = s.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
+        sums[0] += offsets[0];
+        sums[1] += offsets[1];
+        sums[2] += offsets[2];
         ++stats.points_integrated;
       }
     }

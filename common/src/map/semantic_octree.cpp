@@ -15,7 +15,7 @@ static_assert(std::endian::native == std::endian::little,
 SemanticOcTreeNode::SemanticOcTreeNode() : OcTreeNode() { beliefs_.fill(kUnusedBelief); }
 
 SemanticOcTreeNode::SemanticOcTreeNode(const SemanticOcTreeNode& rhs)
-    : OcTreeNode(), count_(rhs.count_), beliefs_(rhs.beliefs_) {
+    : OcTreeNode(), count_(rhs.count_), mean_(rhs.mean_), beliefs_(rhs.beliefs_) {
   value = rhs.value;
   if (rhs.children != nullptr) {
     allocChildren();
@@ -30,6 +30,7 @@ SemanticOcTreeNode::SemanticOcTreeNode(const SemanticOcTreeNode& rhs)
 std::istream& SemanticOcTreeNode::readData(std::istream& s) {
   s.read(reinterpret_cast<char*>(&value), sizeof(value));
   s.read(reinterpret_cast<char*>(&count_), sizeof(count_));
+  s.read(reinterpret_cast<char*>(&mean_), sizeof(mean_));
   s.read(reinterpret_cast<char*>(beliefs_.data()), sizeof(beliefs_));
   return s;
 }
@@ -37,8 +38,21 @@ std::istream& SemanticOcTreeNode::readData(std::istream& s) {
 std::ostream& SemanticOcTreeNode::writeData(std::ostream& s) const {
   s.write(reinterpret_cast<const char*>(&value), sizeof(value));
   s.write(reinterpret_cast<const char*>(&count_), sizeof(count_));
+  s.write(reinterpret_cast<const char*>(&mean_), sizeof(mean_));
   s.write(reinterpret_cast<const char*>(beliefs_.data()), sizeof(beliefs_));
   return s;
+}
+
+void SemanticOcTreeNode::setMeanOffsets(float x, float y, float z) {
+  const auto step = [](float f) {
+    // Clamp in float first (also maps NaN to 0): a float → int conversion
+    // out of range is undefined.
+    const float scaled = f * static_cast<float>(kMeanSteps);
+    if (!(scaled > 0.0f)) return std::uint16_t{0};
+    if (scaled >= static_cast<float>(kMeanSteps - 1)) return static_cast<std::uint16_t>(kMeanSteps - 1);
+    return static_cast<std::uint16_t>(scaled);
+  };
+  mean_ = static_cast<std::uint16_t>(kMeanValidBit | step(x) | (step(y) << 5) | (step(z) << 10));
 }
 
 int SemanticOcTreeNode::argmax(int num_classes) const {
@@ -80,7 +94,8 @@ void SemanticOcTreeNode::updateFromChildren() {
   }
   if (!any) return;
   value = max_log_odds;
-  count_ = static_cast<std::uint32_t>(std::min<std::uint64_t>(count, std::numeric_limits<std::uint32_t>::max()));
+  count_ = static_cast<std::uint16_t>(std::min<std::uint64_t>(count, kMaxObservationCount));
+  mean_ = 0;
   beliefs_ = beliefs;
 }
 

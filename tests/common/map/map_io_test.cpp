@@ -1,3 +1,4 @@
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <random>
@@ -77,10 +78,59 @@ TEST(MapIo, ForeignAndFutureFilesAreRejectedClearly) {
   EXPECT_EQ(foreign.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(foreign.message().find("not a semmap map file"), std::string::npos) << foreign;
   std::string bytes = smallMap().serialize();
-  bytes[8] = 2;  // format version 2
+  bytes[8] = 3;  // format version 3
   const Status future = SemanticMap::deserialize(bytes).status();
   EXPECT_EQ(future.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(future.message().find("version 2"), std::string::npos) << future;
+  EXPECT_NE(future.message().find("version 3"), std::string::npos) << future;
+  bytes[8] = 0;
+  EXPECT_STATUS_CODE(SemanticMap::deserialize(bytes).status(), StatusCode::kInvalidArgument);
+}
+
+TEST(MapIo, WrittenMapsCarryMeanPoints) {
+  const SemanticMap map = smallMap();
+  std::size_t leaves = 0, with_mean = 0;
+  for (auto it = map.tree().begin_leafs(), end = map.tree().end_leafs(); it != end; ++it) {
+    ++leaves;
+    with_mean += it->hasMeanPoint() ? 1 : 0;
+    // Free-space-only leaves do not exist: every leaf was hit once.
+    EXPECT_TRUE(it->hasObservations());
+  }
+  EXPECT_EQ(with_mean, leaves);
+  EXPECT_EQ(SemanticMap::deserialize(map.serialize())->serialize(), map.serialize());
+}
+
+// testdata/small_map_v1.smap is smallMap() saved by the format-1 writer
+// (before mean points). It must load with the same occupancy, beliefs and
+// counts as smallMap() builds today, and no mean points; saving it again
+// writes the current version.
+TEST(MapIo, FormatVersionOneStillLoads) {
+  auto old = SemanticMap::load(std::string(SEMMAP_SOURCE_DIR) + "/tests/common/map/testdata/small_map_v1.smap");
+  ASSERT_TRUE(old.isOk()) << old.status();
+  const SemanticMap fresh = smallMap();
+  ASSERT_EQ(old->tree().size(), fresh.tree().size());
+  EXPECT_EQ(old->counts().occupied_voxels, fresh.counts().occupied_voxels);
+  EXPECT_EQ(old->classTable(), fresh.classTable());
+  EXPECT_EQ(old->model(), fresh.model());
+  std::size_t leaves = 0;
+  for (auto it = fresh.tree().begin_leafs(), end = fresh.tree().end_leafs(); it != end; ++it) {
+    const SemanticOcTreeNode* node = old->tree().search(it.getKey(), static_cast<unsigned>(it.getDepth()));
+    ASSERT_NE(node, nullptr);
+    ++leaves;
+    EXPECT_EQ(node->getLogOdds(), it->getLogOdds());
+    EXPECT_EQ(node->observationCount(), it->observationCount());
+    EXPECT_EQ(node->quantisedLogBeliefs(), it->quantisedLogBeliefs());
+    EXPECT_FALSE(node->hasMeanPoint());
+    EXPECT_EQ(node->meanOffset(0), 0.5f);
+    EXPECT_TRUE(it->hasMeanPoint());
+  }
+  EXPECT_GT(leaves, 10u);
+  const std::string again = old->serialize();
+  std::uint32_t version = 0;
+  std::memcpy(&version, again.data() + 8, sizeof(version));
+  EXPECT_EQ(version, 2u);
+  auto back = SemanticMap::deserialize(again);
+  ASSERT_TRUE(back.isOk()) << back.status();
+  EXPECT_TRUE(back->tree().sameContent(old->tree()));
 }
 
 TEST(MapIo, EveryTruncationIsRejected) {
@@ -158,6 +208,15 @@ TEST(MapIo, OctomapFilesOpenWithOctomapReaders) {
   auto* semantic_tree = dynamic_cast<SemanticOcTree*>(semantic.get());
   ASSERT_NE(semantic_tree, nullptr);
   EXPECT_EQ(semantic_tree->size(), map.tree().size());
+  // The node payload survives OctoMap's format, mean point included.
+  for (auto it = map.tree().begin_leafs(), end = map.tree().end_leafs(); it != end; ++it) {
+    const SemanticOcTreeNode* node = semantic_tree->search(it.getKey());
+    ASSERT_NE(node, nullptr);
+    EXPECT_EQ(node->getLogOdds(), it->getLogOdds());
+    EXPECT_EQ(node->observationCount(), it->observationCount());
+    EXPECT_EQ(node->packedMeanPoint(), it->packedMeanPoint());
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(node->quantisedLogBelief(c), it->quantisedLogBelief(c));
+  }
 
   ASSERT_OK(map.writeOctovisColorTree(dir.file("color.ot")));
   std::unique_ptr<octomap::AbstractOcTree> color(octomap::AbstractOcTree::read(dir.file("color.ot")));

@@ -1,5 +1,6 @@
 #include "semmap/map/semantic_octree.h"
 
+#include <cmath>
 #include <memory>
 
 #include <gtest/gtest.h>
@@ -31,6 +32,31 @@ TEST(SemanticOcTreeNode, IsSmallAndComparesBeliefs) {
   EXPECT_TRUE(a == b);
   b.setObservationCount(1);
   EXPECT_FALSE(a == b);
+}
+
+TEST(SemanticOcTreeNode, MeanPointAndCountPackIntoTheSameSize) {
+  SemanticOcTreeNode node;
+  EXPECT_FALSE(node.hasMeanPoint());
+  EXPECT_EQ(node.meanOffset(0), 0.5f);  // the centre when unset
+  node.setMeanOffsets(0.0f, 0.51f, 0.999f);
+  ASSERT_TRUE(node.hasMeanPoint());
+  EXPECT_FLOAT_EQ(node.meanOffset(0), 0.5f / 32);
+  EXPECT_FLOAT_EQ(node.meanOffset(1), 16.5f / 32);
+  EXPECT_FLOAT_EQ(node.meanOffset(2), 31.5f / 32);
+  // Out of range and NaN clamp to the cube.
+  node.setMeanOffsets(-3.0f, 7.0f, std::nanf(""));
+  EXPECT_FLOAT_EQ(node.meanOffset(0), 0.5f / 32);
+  EXPECT_FLOAT_EQ(node.meanOffset(1), 31.5f / 32);
+  EXPECT_FLOAT_EQ(node.meanOffset(2), 0.5f / 32);
+  SemanticOcTreeNode other;
+  other.copyData(node);
+  EXPECT_TRUE(other == node);
+  other.setMeanOffsets(0.5f, 0.5f, 0.5f);
+  EXPECT_FALSE(other == node);  // pruning keeps distinct mean points apart
+  node.setObservationCount(100000);
+  EXPECT_EQ(node.observationCount(), SemanticOcTreeNode::kMaxObservationCount);
+  node.clearMeanPoint();
+  EXPECT_FALSE(node.hasMeanPoint());
 }
 
 TEST(SemanticOcTreeNode, ProbabilitiesAreNormalisedWithArgmax) {

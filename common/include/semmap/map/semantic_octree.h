@@ -25,22 +25,39 @@ inline constexpr int kMaxMapClasses = 16;
 ///    units of 1/kLogBeliefScale nats (resolution ≈ 0.001 nats, i.e. 0.1 %
 ///    relative probability; range down to −32 nats, well below any floor
 ///    MapOptions accepts). Slots ≥ the map's class count hold kUnusedBelief.
-///  - the number of pixel observations that updated the class beliefs.
-/// sizeof is 48 bytes (the count sits in OcTreeNode's tail padding).
+///  - the number of pixel observations that updated the class beliefs, a
+///    uint16 that saturates at kMaxObservationCount (nothing reads more
+///    than "observed at all" and the mean point's weight from it);
+///  - the mean of the measured points that fell into the voxel (a running
+///    mean over all observations), as three 5-bit offsets from the voxel's
+///    minimum corner in units of 1/32 voxel (each value q stands for
+///    (q + 0.5) / 32) plus a valid bit, 16 bits in all. Renderers draw the
+///    voxel at this point instead of its centre: noise-free points on a
+///    plane average onto the plane, so the surface is recovered to 1/64
+///    voxel instead of ±1/2. Maps without it (format version 1) report the
+///    centre. For a pruned leaf coarser than the leaf size the offsets are
+///    relative to each leaf-size voxel it covers (pruning merges only equal
+///    children, so they all carried the same offsets).
+/// sizeof is 48 bytes (count and mean sit in OcTreeNode's tail padding).
 ///
 /// Leaves hold the evidence. Inner nodes hold summaries, recomputed from the
 /// children after every integration: occupancy = max of the children (as
 /// OctoMap), beliefs = per-class max of the children (an upper bound: a query
 /// for class c can skip a subtree whose max for c is below its threshold),
-/// count = sum of the children (saturating).
+/// count = sum of the children (saturating), no mean point.
 ///
-/// operator== compares occupancy, beliefs and count, so pruning merges only
-/// children that carry identical semantics.
+/// operator== compares occupancy, beliefs, count and mean point, so pruning
+/// merges only children that carry identical payloads.
 class SemanticOcTreeNode : public octomap::OcTreeNode {
  public:
   friend class SemanticOcTree;  // pruning manages the children array
   static constexpr float kLogBeliefScale = 1024.0f;
   static constexpr std::int16_t kUnusedBelief = INT16_MIN;
+  static constexpr std::uint32_t kMaxObservationCount = 0xFFFF;
+  /// Steps of the mean point's offsets per voxel edge.
+  static constexpr int kMeanSteps = 32;
+  /// Bit of the packed mean point that says it is set.
+  static constexpr std::uint16_t kMeanValidBit = 0x8000;
   using LogBeliefs = std::array<std::int16_t, kMaxMapClasses>;
 
   SemanticOcTreeNode();
@@ -50,23 +67,47 @@ class SemanticOcTreeNode : public octomap::OcTreeNode {
   SemanticOcTreeNode& operator=(const SemanticOcTreeNode&) = delete;
 
   bool operator==(const SemanticOcTreeNode& rhs) const {
-    return value == rhs.value && count_ == rhs.count_ && beliefs_ == rhs.beliefs_;
+    return value == rhs.value && count_ == rhs.count_ && mean_ == rhs.mean_ && beliefs_ == rhs.beliefs_;
   }
   /// Copies the payload only, not the children (OctoMap contract).
   void copyData(const SemanticOcTreeNode& from) {
     value = from.value;
     count_ = from.count_;
+    mean_ = from.mean_;
     beliefs_ = from.beliefs_;
   }
 
-  /// Fixed little-endian layout: float log-odds, uint32 count, 16 × int16.
+  /// OctoMap .ot node layout, fixed little-endian: float log-odds, uint16
+  /// count, uint16 packed mean point, 16 × int16 beliefs (40 bytes). Trees
+  /// written before the mean point existed stored a uint32 count in the
+  /// same 4 bytes; they read back with their count (when below 65536) and
+  /// no mean point.
   std::istream& readData(std::istream& s);
   std::ostream& writeData(std::ostream& s) const;
 
   std::uint32_t observationCount() const { return count_; }
-  void setObservationCount(std::uint32_t count) { count_ = count; }
+  /// Saturates at kMaxObservationCount.
+  void setObservationCount(std::uint32_t count) {
+    count_ = static_cast<std::uint16_t>(count < kMaxObservationCount ? count : kMaxObservationCount);
+  }
   /// True once at least one class observation reached this voxel.
   bool hasObservations() const { return count_ > 0; }
+
+  /// True when the mean point was recorded (see the class comment).
+  bool hasMeanPoint() const { return (mean_ & kMeanValidBit) != 0; }
+  /// The mean point's offset from the voxel's minimum corner along axis a
+  /// (0 = x, 1 = y, 2 = z), in voxels, in (0, 1); 0.5 (the centre) when no
+  /// mean point is recorded.
+  float meanOffset(int a) const {
+    if (!hasMeanPoint()) return 0.5f;
+    const int q = (mean_ >> (5 * a)) & (kMeanSteps - 1);
+    return (static_cast<float>(q) + 0.5f) / static_cast<float>(kMeanSteps);
+  }
+  /// Records offsets in voxels (clamped to [0, 1)), quantised to 1/32.
+  void setMeanOffsets(float x, float y, float z);
+  void clearMeanPoint() { mean_ = 0; }
+  std::uint16_t packedMeanPoint() const { return mean_; }
+  void setPackedMeanPoint(std::uint16_t packed) { mean_ = packed; }
 
   /// Quantised normalised log belief of class c (< kMaxMapClasses).
   std::int16_t quantisedLogBelief(int c) const { return beliefs_[static_cast<std::size_t>(c)]; }
@@ -87,7 +128,8 @@ class SemanticOcTreeNode : public octomap::OcTreeNode {
   static std::int16_t quantise(float log_belief);
 
  private:
-  std::uint32_t count_ = 0;
+  std::uint16_t count_ = 0;
+  std::uint16_t mean_ = 0;
   LogBeliefs beliefs_;
 };
 
