@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <queue>
 #include <random>
@@ -14,6 +15,7 @@
 #include <vector>
 
 #include "cli/cli_util.h"
+#include "cli/object_query_cli.h"
 #include "semmap/core/timer.h"
 #include "semmap/datasets/frame_source.h"
 #include "semmap/eval/segmentation_metrics.h"
@@ -307,6 +309,8 @@ int runEval3d(const std::vector<std::string>& args) {
   p.option("noise-seed", "N", "seed of the pose noise", "7");
   p.option("where", "CLASS", "after fusing, list the objects of this class in the first variant's map");
   p.option("where-count", "K", "number of true objects to compare --where with (largest label clusters)", "2");
+  p.option("where-show", "K", "objects of --where to print, each with where its voxels' pixels came from", "8");
+  addObjectQueryOptions(p);
   p.option("out-dir", "DIR", "write per-variant tables (JSON) and the first map's PLY, objects and top-down PNG");
   p.option("threads", "N", "worker threads for labelling and training, 0 = all cores", "0");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
@@ -475,6 +479,73 @@ int runEval3d(const std::vector<std::string>& args) {
 
   std::vector<MapIndex> indexes;
   for (const SemanticMap& map : maps) indexes.push_back(MapIndex::build(map));
+
+  // "Where is the <class>" on the first map, and for the objects shown, what
+  // the labelled pixels that land in their voxels really are (the truth
+  // projected with the poses the map was fused with), how many frames and
+  // pixels saw them, from what range, and what the 2D forest said there.
+  std::vector<MapObject> found;
+  std::vector<std::vector<std::uint32_t>> found_voxels;
+  std::size_t shown = 0;
+  struct Diagnosis {
+    std::vector<std::uint64_t> truth;   ///< per class, then one slot for unlabelled
+    std::vector<std::uint64_t> forest;  ///< 2D labels, same layout
+    std::uint64_t pixels = 0;
+    std::size_t frames = 0;
+    std::int64_t last_frame = -1;
+    double range_sum_m = 0.0;
+    double range_min_m = std::numeric_limits<double>::infinity();
+    double range_max_m = 0.0;
+  };
+  std::vector<Diagnosis> diagnoses;
+  std::vector<std::int32_t> shown_object_of;  // per voxel of the first map: shown object or -1
+  if (where_class) {
+    auto qopt = readObjectQueryOptions(p);
+    if (!qopt.isOk()) return reportError(kCmd, qopt.status());
+    auto objects = findObjects(indexes.front(), *where_class, *qopt, &found_voxels);
+    if (!objects.isOk()) return reportError(kCmd, objects.status());
+    found = *objects;
+    auto show = p.getInt("where-show");
+    if (!show.isOk()) return reportError(kCmd, show.status());
+    shown = std::min<std::size_t>(found.size(), static_cast<std::size_t>(std::max(0, *show)));
+    diagnoses.resize(shown);
+    for (Diagnosis& d : diagnoses) {
+      d.truth.assign(classes.size() + 1, 0);
+      d.forest.assign(classes.size() + 1, 0);
+    }
+    shown_object_of.assign(indexes.front().size(), -1);
+    for (std::size_t k = 0; k < shown; ++k) {
+      for (const std::uint32_t v : found_voxels[k]) shown_object_of[v] = static_cast<std::int32_t>(k);
+    }
+  }
+  auto diagnose = [&](const RgbdFrame& frame, const cv::Mat& labels_2d_frame, const Eigen::Isometry3d& T_W_C,
+                      std::size_t frame_index) {
+    if (shown == 0) return;
+    const auto slot = [&](std::uint16_t label) {
+      return label < classes.size() ? static_cast<std::size_t>(label) : static_cast<std::size_t>(classes.size());
+    };
+    for (int v = 0; v < frame.depth_m.rows; ++v) {
+      for (int u = 0; u < frame.depth_m.cols; ++u) {
+        const float d = frame.depth_m.at<float>(v, u);
+        if (!(d > 0.0f)) continue;
+        const std::int32_t voxel = indexes.front().findPoint(T_W_C * frame.camera.backProject(u, v, d));
+        if (voxel < 0) continue;
+        const std::int32_t k = shown_object_of[static_cast<std::size_t>(voxel)];
+        if (k < 0) continue;
+        Diagnosis& g = diagnoses[static_cast<std::size_t>(k)];
+        ++g.truth[slot(frame.labels.at<std::uint16_t>(v, u))];
+        ++g.forest[slot(labels_2d_frame.at<std::uint16_t>(v, u))];
+        ++g.pixels;
+        g.range_sum_m += d;
+        g.range_min_m = std::min<double>(g.range_min_m, d);
+        g.range_max_m = std::max<double>(g.range_max_m, d);
+        if (g.last_frame != static_cast<std::int64_t>(frame_index)) {
+          g.last_frame = static_cast<std::int64_t>(frame_index);
+          ++g.frames;
+        }
+      }
+    }
+  };
   std::vector<PairedEvaluation> evals(maps.size(), PairedEvaluation(classes.size()));
   double bp_ms = 0.0;
   std::size_t bp_views = 0;
@@ -488,6 +559,7 @@ int runEval3d(const std::vector<std::string>& args) {
       if (!bp.isOk()) return reportError(kCmd, bp.status());
       bp_ms += t.elapsedMs();
       ++bp_views;
+      if (m == 0) diagnose(*frame, labels_2d[i], T, i);
       if (const Status s = evals[m].accumulate(frame->labels, labels_2d[i], bp->labels, test->frameName(i));
           !s.isOk()) {
         return reportError(kCmd, s);
@@ -517,11 +589,7 @@ int runEval3d(const std::vector<std::string>& args) {
                 100 * (b.with_background.accuracy - a.with_background.accuracy));
   }
 
-  std::vector<MapObject> found;
   if (where_class) {
-    auto objects = findObjects(indexes.front(), *where_class);
-    if (!objects.isOk()) return reportError(kCmd, objects.status());
-    found = *objects;
     auto count = p.getInt("where-count");
     if (!count.isOk()) return reportError(kCmd, count.status());
     const std::vector<TruthObject> truths = truth->objects(std::max(1, *count), 3);
@@ -531,7 +599,22 @@ int runEval3d(const std::vector<std::string>& args) {
       std::printf("  truth %zu: centroid (%.3f, %.3f, %.3f), %zu label voxels\n", k + 1, truths[k].centroid_W.x(),
                   truths[k].centroid_W.y(), truths[k].centroid_W.z(), truths[k].voxels);
     }
-    for (std::size_t k = 0; k < std::min<std::size_t>(found.size(), 8); ++k) {
+    auto className = [&](std::size_t slot) {
+      return slot < static_cast<std::size_t>(classes.size()) ? classes.name(static_cast<ClassId>(slot))
+                                                              : std::string("unlabelled");
+    };
+    auto histogram = [&](const std::vector<std::uint64_t>& h, std::uint64_t total) {
+      std::string out;
+      for (std::size_t c = 0; c < h.size(); ++c) {
+        if (h[c] == 0) continue;
+        char part[64];
+        std::snprintf(part, sizeof(part), "%s%s %.0f%%", out.empty() ? "" : ", ", className(c).c_str(),
+                      100.0 * static_cast<double>(h[c]) / static_cast<double>(std::max<std::uint64_t>(1, total)));
+        out += part;
+      }
+      return out;
+    };
+    for (std::size_t k = 0; k < shown; ++k) {
       const MapObject& o = found[k];
       double best = std::numeric_limits<double>::infinity();
       std::size_t best_truth = 0;
@@ -542,10 +625,36 @@ int runEval3d(const std::vector<std::string>& args) {
           best_truth = t + 1;
         }
       }
-      std::printf("  #%zu centroid (%.3f, %.3f, %.3f) voxels %zu mean belief %.2f score %.1f -> truth %zu at %.1f cm\n",
-                  k + 1, o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), o.voxel_count, o.mean_belief,
-                  o.score, best_truth, 100.0 * best);
+      const Eigen::Vector3d size = o.box_W.sizes();
+      std::printf("  #%zu centroid (%.3f, %.3f, %.3f) box %.2f x %.2f x %.2f m, voxels %zu, mean belief %.2f, "
+                  "mean margin %.2f, score %.1f -> truth %zu at %.1f cm\n",
+                  k + 1, o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), size.x(), size.y(), size.z(),
+                  o.voxel_count, o.mean_belief, o.mean_margin, o.score, best_truth, 100.0 * best);
+      const Diagnosis& g = diagnoses[k];
+      std::printf("      seen by %zu frames, %llu pixels (%.0f per voxel, %llu fused observations), range %.2f-%.2f m "
+                  "(mean %.2f)\n      true labels: %s\n      2D forest: %s\n",
+                  g.frames, static_cast<unsigned long long>(g.pixels),
+                  static_cast<double>(g.pixels) / static_cast<double>(std::max<std::size_t>(1, o.voxel_count)),
+                  static_cast<unsigned long long>(o.observations), g.pixels > 0 ? g.range_min_m : 0.0,
+                  g.range_max_m, g.pixels > 0 ? g.range_sum_m / static_cast<double>(g.pixels) : 0.0,
+                  histogram(g.truth, g.pixels).c_str(), histogram(g.forest, g.pixels).c_str());
     }
+    // The goal as a line a script can check: the first `count` objects are
+    // the `count` true objects, each within 5 cm, in some order.
+    std::vector<double> matched(truths.size(), std::numeric_limits<double>::infinity());
+    for (std::size_t k = 0; k < std::min(found.size(), truths.size()); ++k) {
+      for (std::size_t t = 0; t < truths.size(); ++t) {
+        matched[t] = std::min(matched[t], (truths[t].centroid_W - found[k].centroid_W).norm());
+      }
+    }
+    bool met = found.size() >= truths.size();
+    for (std::size_t t = 0; t < truths.size(); ++t) {
+      std::printf("  truth %zu: nearest of the first %zu objects at %.1f cm\n", t + 1, truths.size(),
+                  100.0 * matched[t]);
+      met = met && matched[t] <= 0.05;
+    }
+    std::printf("  goal (the first %zu objects are the %zu true ones, each within 5 cm): %s\n", truths.size(),
+                truths.size(), met ? "met" : "not met");
   }
 
   if (p.has("out-dir")) {

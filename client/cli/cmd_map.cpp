@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "cli/cli_util.h"
+#include "cli/object_query_cli.h"
 #include "semmap/camera/pose.h"
 #include "semmap/core/timer.h"
 #include "semmap/datasets/frame_source.h"
@@ -43,27 +44,17 @@ Result<ClassId> classByName(const SemanticMap& map, const std::string& name) {
   return *c;
 }
 
-void addObjectOptions(ArgParser& p) {
-  p.option("min-belief", "P", "voxels count for a class when its belief is at least this",
-           std::to_string(ObjectQueryOptions::kDefaultMinBelief));
-  p.option("min-voxels", "N", "smallest object, in voxels", std::to_string(ObjectQueryOptions::kDefaultMinVoxels));
-}
+void addObjectOptions(ArgParser& p) { addObjectQueryOptions(p); }
 
-Result<ObjectQueryOptions> readObjectOptions(const ArgParser& p) {
-  ObjectQueryOptions o;
-  SEMMAP_ASSIGN_OR_RETURN(const double b, p.getDouble("min-belief"));
-  o.min_belief = static_cast<float>(b);
-  SEMMAP_ASSIGN_OR_RETURN(o.min_voxels, p.getInt("min-voxels"));
-  SEMMAP_RETURN_IF_ERROR(o.validate());
-  return o;
-}
+Result<ObjectQueryOptions> readObjectOptions(const ArgParser& p) { return readObjectQueryOptions(p); }
 
 void printObject(std::size_t rank, const MapObject& o) {
   std::printf("#%zu %s centroid (%.3f, %.3f, %.3f) m, box (%.3f, %.3f, %.3f)-(%.3f, %.3f, %.3f), %zu voxels, "
-              "mean belief %.2f, max %.2f, score %.1f\n",
+              "mean belief %.2f, max %.2f, mean margin %.2f, score %.1f, %llu observations\n",
               rank, o.class_name.c_str(), o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), o.box_W.min().x(),
               o.box_W.min().y(), o.box_W.min().z(), o.box_W.max().x(), o.box_W.max().y(), o.box_W.max().z(),
-              o.voxel_count, o.mean_belief, o.max_belief, o.score);
+              o.voxel_count, o.mean_belief, o.max_belief, o.mean_margin, o.score,
+              static_cast<unsigned long long>(o.observations));
 }
 
 int runFuse(const std::vector<std::string>& args) {

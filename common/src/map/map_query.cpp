@@ -1,9 +1,12 @@
 #include "semmap/map/map_query.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numeric>
+
+#include "semmap/core/check.h"
 
 namespace semmap {
 
@@ -57,6 +60,25 @@ Status ObjectQueryOptions::validate() const {
     return invalidArgumentError("object query connectivity " + std::to_string(connectivity) +
                                 " is not 6, 18 or 26");
   }
+  if (!(min_margin >= 0.0f && min_margin <= 1.0f)) {
+    return invalidArgumentError("object query min_margin " + std::to_string(min_margin) + " is not in [0, 1]");
+  }
+  if (!(core_belief >= 0.0f && core_belief <= 1.0f)) {
+    return invalidArgumentError("object query core_belief " + std::to_string(core_belief) + " is not in [0, 1]");
+  }
+  if (halo_voxels < 0) {
+    return invalidArgumentError("object query halo_voxels " + std::to_string(halo_voxels) + " is not ≥ 0");
+  }
+  if (!(std::isfinite(min_extent_m) && min_extent_m >= 0.0)) {
+    return invalidArgumentError("object query min_extent_m " + std::to_string(min_extent_m) + " is not ≥ 0");
+  }
+  if (!(std::isfinite(max_extent_m) && max_extent_m >= 0.0)) {
+    return invalidArgumentError("object query max_extent_m " + std::to_string(max_extent_m) + " is not ≥ 0");
+  }
+  if (max_extent_m > 0.0 && max_extent_m < min_extent_m) {
+    return invalidArgumentError("object query max_extent_m " + std::to_string(max_extent_m) +
+                                " is below min_extent_m " + std::to_string(min_extent_m));
+  }
   return okStatus();
 }
 
@@ -72,23 +94,38 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
                                 std::to_string(index.numClasses()) + " classes");
   }
   const auto& voxels = index.voxels();
+  const int num_classes = index.numClasses();
+  std::vector<float> probabilities(static_cast<std::size_t>(num_classes));
+  // Bel(c) − max_{k≠c} Bel(k) of a voxel whose argmax is c.
+  auto marginOf = [&](const IndexedVoxel& v) {
+    v.node->probabilities(num_classes, probabilities.data());
+    float second = 0.0f;
+    for (int k = 0; k < num_classes; ++k) {
+      if (k != class_id) second = std::max(second, probabilities[static_cast<std::size_t>(k)]);
+    }
+    return v.confidence - second;
+  };
   std::vector<std::uint32_t> members;
+  std::vector<float> margins;
   for (const std::uint32_t i : index.voxelsOfClass(class_id)) {
-    if (voxels[i].confidence >= options.min_belief) members.push_back(i);
+    if (voxels[i].confidence < options.min_belief) continue;
+    const float margin = marginOf(voxels[i]);
+    if (margin < options.min_margin) continue;
+    members.push_back(i);
+    margins.push_back(margin);
   }
   if (members.empty()) return std::vector<MapObject>{};
 
   // Members are in voxel order (block-major), so a member's position can be
   // found by binary search; the neighbour test goes through the index.
-  std::vector<std::uint32_t> parent(members.size());
-  std::iota(parent.begin(), parent.end(), 0u);
-  const auto offsets = forwardOffsets(options.connectivity);
   auto memberPosition = [&](std::int32_t voxel) -> std::int64_t {
     const auto it = std::lower_bound(members.begin(), members.end(), static_cast<std::uint32_t>(voxel));
     if (it == members.end() || *it != static_cast<std::uint32_t>(voxel)) return -1;
     return it - members.begin();
   };
-  for (std::size_t m = 0; m < members.size(); ++m) {
+  // Calls visit(position) for each member adjacent to member m through the
+  // given offsets.
+  auto forEachNeighbour = [&](std::size_t m, const std::vector<std::array<int, 3>>& offsets, auto&& visit) {
     const IndexedVoxel& v = voxels[members[m]];
     for (const auto& d : offsets) {
       const std::int64_t nx = static_cast<std::int64_t>(v.key[0]) + d[0];
@@ -101,7 +138,52 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
       const IndexedVoxel& w = voxels[static_cast<std::size_t>(nv)];
       if (w.label != class_id || w.confidence < options.min_belief) continue;
       const std::int64_t pos = memberPosition(nv);
-      if (pos >= 0) unite(parent, static_cast<std::uint32_t>(m), static_cast<std::uint32_t>(pos));
+      if (pos >= 0) visit(static_cast<std::size_t>(pos));
+    }
+  };
+
+  // Without a core threshold every member is a core and this is plain
+  // connected components.
+  const bool core_halo = options.core_belief > options.min_belief;
+  std::vector<char> is_core(members.size(), 1);
+  if (core_halo) {
+    for (std::size_t m = 0; m < members.size(); ++m) is_core[m] = voxels[members[m]].confidence >= options.core_belief;
+  }
+  std::vector<std::uint32_t> parent(members.size());
+  std::iota(parent.begin(), parent.end(), 0u);
+  const auto forward = forwardOffsets(options.connectivity);
+  for (std::size_t m = 0; m < members.size(); ++m) {
+    if (!is_core[m]) continue;
+    forEachNeighbour(m, forward, [&](std::size_t pos) {
+      if (is_core[pos]) unite(parent, static_cast<std::uint32_t>(m), static_cast<std::uint32_t>(pos));
+    });
+  }
+  // owner[m]: the member whose root names m's component; -1 = unreached.
+  std::vector<std::int64_t> owner(members.size(), -1);
+  for (std::size_t m = 0; m < members.size(); ++m) {
+    if (is_core[m]) owner[m] = findRoot(parent, static_cast<std::uint32_t>(m));
+  }
+  if (core_halo) {
+    // Multi-source breadth-first growth from all cores at once, so a weak
+    // voxel joins the core nearest to it in voxel steps (ties: the core
+    // reached first in voxel order, deterministic), up to halo_voxels steps.
+    std::vector<std::array<int, 3>> all = forward;
+    for (const auto& d : forward) all.push_back({-d[0], -d[1], -d[2]});
+    std::vector<std::size_t> frontier;
+    for (std::size_t m = 0; m < members.size(); ++m) {
+      if (is_core[m]) frontier.push_back(m);
+    }
+    std::vector<std::size_t> next;
+    for (int step = 0; step < options.halo_voxels && !frontier.empty(); ++step) {
+      next.clear();
+      for (const std::size_t m : frontier) {
+        forEachNeighbour(m, all, [&](std::size_t pos) {
+          if (owner[pos] >= 0) return;
+          owner[pos] = owner[m];
+          next.push_back(pos);
+        });
+      }
+      frontier.swap(next);
     }
   }
 
@@ -111,12 +193,15 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
     Eigen::AlignedBox3d box;
     double belief_sum = 0.0;
     float belief_max = 0.0f;
+    double margin_sum = 0.0;
+    std::uint64_t observations = 0;
   };
   std::vector<std::int32_t> component_of(members.size(), -1);
   std::vector<Accumulator> components;
   const double half = 0.5 * index.voxelSizeM();
   for (std::size_t m = 0; m < members.size(); ++m) {
-    const std::uint32_t root = findRoot(parent, static_cast<std::uint32_t>(m));
+    if (owner[m] < 0) continue;
+    const auto root = static_cast<std::size_t>(owner[m]);
     if (component_of[root] < 0) {
       component_of[root] = static_cast<std::int32_t>(components.size());
       components.emplace_back();
@@ -130,13 +215,16 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
     acc.box.extend(c + Eigen::Vector3d::Constant(half));
     acc.belief_sum += v.confidence;
     acc.belief_max = std::max(acc.belief_max, v.confidence);
+    acc.margin_sum += margins[m];
+    acc.observations += v.node->observationCount();
   }
   std::vector<std::vector<std::uint32_t>> component_voxels;
   if (object_voxels != nullptr) {
     component_voxels.resize(components.size());
     for (std::size_t m = 0; m < members.size(); ++m) {
-      const std::uint32_t root = findRoot(parent, static_cast<std::uint32_t>(m));
-      component_voxels[static_cast<std::size_t>(component_of[root])].push_back(members[m]);
+      if (owner[m] < 0) continue;
+      component_voxels[static_cast<std::size_t>(component_of[static_cast<std::size_t>(owner[m])])].push_back(
+          members[m]);
     }
   }
 
@@ -147,6 +235,9 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
   for (std::size_t k = 0; k < components.size(); ++k) {
     const Accumulator& acc = components[k];
     if (acc.count < static_cast<std::size_t>(options.min_voxels)) continue;
+    const double extent = acc.box.sizes().maxCoeff();
+    if (extent < options.min_extent_m) continue;
+    if (options.max_extent_m > 0.0 && extent > options.max_extent_m) continue;
     source.push_back(k);
     MapObject o;
     o.class_id = class_id;
@@ -158,6 +249,8 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
     o.mean_belief = static_cast<float>(acc.belief_sum / static_cast<double>(acc.count));
     o.max_belief = acc.belief_max;
     o.score = acc.belief_sum;
+    o.mean_margin = static_cast<float>(acc.margin_sum / static_cast<double>(acc.count));
+    o.observations = acc.observations;
     objects.push_back(std::move(o));
   }
   std::vector<std::size_t> order(objects.size());
@@ -184,6 +277,14 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
 Result<std::vector<MapObject>> findObjects(const MapIndex& index, ClassId class_id,
                                            const ObjectQueryOptions& options) {
   return computeObjects(index, class_id, options, nullptr);
+}
+
+Result<std::vector<MapObject>> findObjects(const MapIndex& index, ClassId class_id,
+                                           const ObjectQueryOptions& options,
+                                           std::vector<std::vector<std::uint32_t>>* object_voxels) {
+  SEMMAP_CHECK(object_voxels != nullptr) << "findObjects: object_voxels must not be null";
+  object_voxels->clear();
+  return computeObjects(index, class_id, options, object_voxels);
 }
 
 Result<std::vector<float>> classDistributionAt(const MapIndex& index, const Eigen::Vector3d& p_W) {

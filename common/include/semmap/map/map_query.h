@@ -30,6 +30,39 @@ struct ObjectQueryOptions {
   /// Keep at most this many objects (best first); 0 = all.
   std::size_t max_objects = 0;
 
+  // --- Product features against a noisy per-pixel classifier (docs/views.md
+  // "Where is the mug"). All default to off, which is the plain query above.
+
+  static constexpr float kDefaultMinMargin = 0.0f;
+  static constexpr float kDefaultCoreBelief = 0.0f;
+  static constexpr int kDefaultHaloVoxels = 1;
+  static constexpr double kDefaultMinExtentM = 0.0;
+  static constexpr double kDefaultMaxExtentM = 0.0;
+
+  /// A voxel counts only when Bel(c) − max_{k≠c} Bel(k) ≥ this, i.e. the
+  /// map must prefer c over the runner-up by this much (a voxel at 0.5 mug,
+  /// 0.45 table is a coin toss, not a mug). In [0, 1]; 0 = argmax alone.
+  float min_margin = kDefaultMinMargin;
+  /// Core/halo grouping when > min_belief: components are seeded only from
+  /// "core" voxels with Bel(c) ≥ core_belief and grow (breadth first,
+  /// nearest core wins) at most halo_voxels steps into the weaker member
+  /// voxels; weaker voxels farther from every core are dropped, and two
+  /// cores joined only through weak voxels stay two objects. Keeps an
+  /// object's own blurred rim but not the doubtful voxels that connect it
+  /// to its support or to another object. 0 = off (every member seeds).
+  /// In [0, 1].
+  float core_belief = kDefaultCoreBelief;
+  /// Steps (voxel neighbourhoods of `connectivity`) a core grows into weaker
+  /// voxels. ≥ 0; only used with core_belief.
+  int halo_voxels = kDefaultHaloVoxels;
+  /// Size prior, metres: objects whose largest box side (box_W, voxel
+  /// cubes) is below min_extent_m or above max_extent_m are dropped (a
+  /// 0.6 m slab is not a mug). Applied after grouping, so a real object is
+  /// judged by its own size once core/halo has split it from its
+  /// neighbours. 0 = no bound. max_extent_m, when set, must be ≥ min_extent_m.
+  double min_extent_m = kDefaultMinExtentM;
+  double max_extent_m = kDefaultMaxExtentM;
+
   Status validate() const;
 };
 
@@ -46,6 +79,10 @@ struct MapObject {
   /// Ranking score: Σ Bel(c) over the voxels (evidence mass). Ranks large
   /// confident objects above small or doubtful fragments of the same class.
   double score = 0.0;
+  /// Mean of Bel(c) − max_{k≠c} Bel(k) over the voxels.
+  float mean_margin = 0.0f;
+  /// Σ of the voxels' observation counts (fused pixels that landed in them).
+  std::uint64_t observations = 0;
 };
 
 /// The objects of class c, best first (score descending; ties: lower
@@ -54,6 +91,13 @@ struct MapObject {
 /// index's block tables; no full map scan.
 Result<std::vector<MapObject>> findObjects(const MapIndex& index, ClassId class_id,
                                            const ObjectQueryOptions& options = {});
+
+/// findObjects() that also returns, per object in the same order, its
+/// voxels as indices into index.voxels() (ascending). `object_voxels` must
+/// not be null; it is overwritten.
+Result<std::vector<MapObject>> findObjects(const MapIndex& index, ClassId class_id,
+                                           const ObjectQueryOptions& options,
+                                           std::vector<std::vector<std::uint32_t>>* object_voxels);
 
 /// The normalised class distribution of the voxel containing p_W.
 /// kNotFound when that voxel is unknown, unobserved or not occupied.
