@@ -132,6 +132,12 @@ int uniformInt(std::mt19937_64& rng, int lo, int hi) {
 }
 double uniformReal(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0); }
 
+/// |value| at or above this means one of the feature's two probes read
+/// kInvalidProbeValue: real values are differences of depths (< 65 m) or of
+/// 8-bit Lab values (≤ 255), while one invalid probe gives at least
+/// 1000 − 255 in magnitude.
+constexpr float kRealFeatureBound = kInvalidProbeValue / 2.0f;
+
 struct Candidate {
   Feature feature;
   std::uint64_t seed = 0;
@@ -247,18 +253,33 @@ class TreeBuilder {
     for (std::size_t i = 0; i < n; ++i) sc.values[i] = value(cand.feature, samples_[begin + i]);
     std::mt19937_64 rng(cand.seed);
     // Each threshold is uniform between the min and max of its own random
-    // subset of the node's pixels. Small subsets make thresholds follow the
-    // data: one subset's range is usually stretched to ±kInvalidProbeValue
-    // by a single invalid probe, leaving real differences (centimetres,
-    // a few Lab units) almost no thresholds.
+    // subset of the node's pixels, taken over the values both of whose
+    // probes are real (kInvalidProbeValue is a marker, not an observation).
+    // Counting the marker would stretch the range to ±1000 whenever one
+    // probe in the subset is off the image or on invalid depth: real depth
+    // differences (centimetres) then get ~0.1 % of the thresholds, colour
+    // differences (up to 255) ~25 %, so the colour family won splits by
+    // default (docs/forest.md, "Threshold range"). A threshold inside the
+    // real range still sends every value with an invalid u probe right and
+    // every one with an invalid v probe left. Only a subset without any real
+    // value falls back to the full range.
     const std::size_t subset = std::min<std::size_t>(n, static_cast<std::size_t>(params_.threshold_sample_pixels));
     sc.taus.clear();
     for (int k = 0; k < thresholds_; ++k) {
-      float lo = 0.0f, hi = 0.0f;
+      float lo = 0.0f, hi = 0.0f, all_lo = 0.0f, all_hi = 0.0f;
+      bool any_real = false;
       for (std::size_t j = 0; j < subset; ++j) {
         const float v = subset == n ? sc.values[j] : sc.values[rng() % n];
-        if (j == 0 || v < lo) lo = v;
-        if (j == 0 || v > hi) hi = v;
+        if (j == 0 || v < all_lo) all_lo = v;
+        if (j == 0 || v > all_hi) all_hi = v;
+        if (std::fabs(v) >= kRealFeatureBound) continue;
+        if (!any_real || v < lo) lo = v;
+        if (!any_real || v > hi) hi = v;
+        any_real = true;
+      }
+      if (!any_real) {
+        lo = all_lo;
+        hi = all_hi;
       }
       if (hi > lo) sc.taus.push_back(static_cast<float>(lo + (static_cast<double>(hi) - lo) * uniformReal(rng)));
     }

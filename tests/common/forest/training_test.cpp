@@ -126,6 +126,53 @@ TEST(TrainerTest, EvenSamplingDrawsTheSameCountPerClass) {
   EXPECT_GT(g->leafDistribution(0, 0)[0], 0.5f) << "uniform sampling follows the background-heavy image";
 }
 
+/// A plane at 2 m with 2 cm bumps (class 1), uniform grey, and a third of
+/// the pixels without depth, so nearly every node subset holds a feature
+/// value with an invalid probe (±kInvalidProbeValue). Only centimetre depth
+/// differences separate the classes.
+RgbdFrame bumpFrame(int w, int h, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  RgbdFrame f = testing::randomFrame(w, h, 2, seed);
+  const int ox = static_cast<int>(rng() % 6), oy = static_cast<int>(rng() % 6);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const bool bump = ((x + ox) / 6 + (y + oy) / 6) % 3 == 0;
+      f.color.at<cv::Vec3b>(y, x) = cv::Vec3b(128, 128, 128);
+      f.depth_m.at<float>(y, x) = (rng() % 3) == 0 ? 0.0f : (bump ? 1.98f : 2.0f);
+      f.labels.at<std::uint16_t>(y, x) = bump ? 1 : 0;
+    }
+  }
+  return f;
+}
+
+TEST(TrainerTest, ThresholdsFollowRealValuesNotTheInvalidMarker) {
+  TrainOptions o = smallTrainOptions();
+  o.features.families = FeatureFamilies::kDepth;
+  o.trees.num_trees = 1;
+  o.trees.max_depth = 10;
+  o.trees.prior = PriorMode::kUniform;
+  std::vector<RgbdFrame> frames;
+  for (std::uint64_t s = 0; s < 4; ++s) frames.push_back(bumpFrame(48, 36, 300 + s));
+  auto f = trainForest(trainingDataFromFrames(frames, toyClasses(2)), o);
+  ASSERT_OK(f.status());
+  auto forest = std::make_shared<const RandomForest>(std::move(f).value());
+  const RgbdFrame test = bumpFrame(48, 36, 777);
+  auto out = ForestLabeller(forest).label(test);
+  ASSERT_OK(out.status());
+  int correct = 0, valid = 0;
+  for (int y = 0; y < 36; ++y) {
+    for (int x = 0; x < 48; ++x) {
+      if (!(test.depth_m.at<float>(y, x) > 0.0f)) continue;
+      ++valid;
+      correct += out->labels.at<std::uint16_t>(y, x) == test.labels.at<std::uint16_t>(y, x) ? 1 : 0;
+    }
+  }
+  // Thresholds drawn over a range stretched to ±1000 by invalid probes
+  // almost never fall between 0 and 2 cm, and the tree then cannot beat
+  // the one-class guess (about 0.67 here).
+  EXPECT_GT(static_cast<double>(correct) / valid, 0.8) << "measured 0.864 (0.631 with the marker in the range)";
+}
+
 TEST(TrainerTest, RejectsBadInput) {
   TrainOptions o = smallTrainOptions();
   o.trees.num_trees = 5;
