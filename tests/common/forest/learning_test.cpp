@@ -22,11 +22,14 @@ constexpr int kHeight = 240;
 constexpr int kFramesPerSeed = 3;
 // Measured values are in docs/forest.md; the bounds sit within 0.1 of them.
 // Training and labelling are deterministic, so the figures are exact for a
-// build: colour+depth 0.219 with / 0.066 without background, colour only
-// 0.193 / 0.054.
-constexpr double kMinAccuracyWithBackground = 0.15;
+// build: colour+depth 0.282 with / 0.135 without background, colour only
+// 0.179 / 0.043 (depth only, not run here: 0.363 / 0.226). Before
+// thresholds ignored the invalid-probe marker (docs/forest.md, "Threshold
+// range") colour+depth reached only 0.219 / 0.066.
+constexpr double kMinAccuracyWithBackground = 0.2;
 constexpr double kMinAccuracyWithoutBackground = 0.05;
-constexpr double kMinDepthMargin = 0.01;
+// Measured margins: 0.103 with, 0.092 without background.
+constexpr double kMinDepthMargin = 0.05;
 
 std::vector<RgbdFrame> framesOf(std::uint64_t seed) {
   synth::SequenceOptions o;
