@@ -306,6 +306,8 @@ int runEval3d(const std::vector<std::string>& args) {
            "proper:average,proper:independent,thesis:average,thesis:independent");
   p.option("voxel-size", "M", "map voxel size in metres", std::to_string(MapOptions::kDefaultVoxelSizeM));
   p.flag("free-space", "clear free space along rays while fusing");
+  p.option("max-range", "M", "pixels deeper than this are not fused (metres)",
+           std::to_string(MapOptions::kDefaultMaxDepthM));
   p.option("noise-seed", "N", "seed of the pose noise", "7");
   p.option("where", "CLASS", "after fusing, list the objects of this class in the first variant's map");
   p.option("where-count", "K", "number of true objects to compare --where with (largest label clusters)", "2");
@@ -430,10 +432,13 @@ int runEval3d(const std::vector<std::string>& args) {
   if (!voxel.isOk()) return reportError(kCmd, voxel.status());
   auto noise_seed = p.getInt("noise-seed");
   if (!noise_seed.isOk()) return reportError(kCmd, noise_seed.status());
+  auto max_range = p.getDouble("max-range");
+  if (!max_range.isOk()) return reportError(kCmd, max_range.status());
   std::vector<SemanticMap> maps;
   for (const Variant& v : variants) {
     MapOptions mo;
     mo.voxel_size_m = *voxel;
+    mo.max_depth_m = static_cast<float>(*max_range);
     mo.update_rule = v.rule;
     mo.observation_model = v.model;
     mo.free_space = p.flagSet("free-space");
@@ -567,8 +572,8 @@ int runEval3d(const std::vector<std::string>& args) {
     }
   }
 
-  std::printf("test: %s (%zu frames), model: %s, voxel %.3f m%s\n", test->path().c_str(), test->size(),
-              p.has("model") ? p.get("model").c_str() : "trained here", *voxel,
+  std::printf("test: %s (%zu frames), model: %s, voxel %.3f m, max range %.2f m%s\n", test->path().c_str(),
+              test->size(), p.has("model") ? p.get("model").c_str() : "trained here", *voxel, *max_range,
               p.flagSet("free-space") ? ", free space on" : "");
   std::printf("per frame: labelling %.1f ms, fusing all %zu maps %.1f ms, back-projection %.2f ms\n\n",
               label_ms / static_cast<double>(test->size()), maps.size(),
@@ -671,6 +676,13 @@ int runEval3d(const std::vector<std::string>& args) {
     }
     if (const Status s = writePly(indexes.front(), dir + "/map.ply"); !s.isOk()) return reportError(kCmd, s);
     if (const Status s = maps.front().save(dir + "/map.smap"); !s.isOk()) return reportError(kCmd, s);
+    // Every variant's map, so queries can be compared across fusion rules
+    // without fusing again.
+    for (std::size_t m = 0; m < maps.size(); ++m) {
+      std::string name = variants[m].name;
+      std::replace(name.begin(), name.end(), ':', '_');
+      if (const Status s = maps[m].save(dir + "/map-" + name + ".smap"); !s.isOk()) return reportError(kCmd, s);
+    }
     if (where_class) {
       if (const Status s = writeObjectsJson(found, classes, *voxel, dir + "/objects.json"); !s.isOk()) {
         return reportError(kCmd, s);

@@ -185,6 +185,13 @@ int runQuery(const std::vector<std::string>& args) {
   p.option("at", "X,Y,Z", "the class distribution of the voxel at this world point");
   p.option("box", "X0,Y0,Z0,X1,Y1,Z1", "occupied voxels per class inside this world box");
   p.option("min-voxels", "N", "ignore objects smaller than N voxels (0 = the server's default)", "0");
+  p.option("min-belief", "P", "a voxel counts for --class when its belief is at least this (0 = the server's default)",
+           "0");
+  p.option("min-margin", "D", "a voxel counts only when its belief beats the runner-up class by this (default off)");
+  p.option("core-belief", "P", "objects grow from voxels with at least this belief into weaker ones (default off)");
+  p.option("halo", "K", "with --core-belief: steps a core grows into weaker voxels (default 1)");
+  p.option("min-extent", "M", "drop objects whose largest box side is below this, metres (default no bound)");
+  p.option("max-extent", "M", "drop objects whose largest box side is above this, metres (default no bound)");
   p.option("max", "N", "at most N objects, best first (0 = all)", "10");
   p.option("truth", "CSV", "ground-truth objects (class,cx,cy,cz columns, e.g. a synthetic objects.csv): print each "
                            "answer beside the nearest true object of its class");
@@ -260,6 +267,31 @@ int runQuery(const std::vector<std::string>& args) {
     q->set_class_name(p.get("class"));
     q->set_min_voxels(static_cast<std::uint32_t>(*min_voxels));
     q->set_max_results(static_cast<std::uint32_t>(*max_results));
+    // Range checks are the server's (ObjectQueryOptions::validate), so the
+    // client and the library cannot disagree; only the parse is local.
+    auto number = [&](const char* name) -> Result<double> { return p.getDouble(name); };
+    for (const char* name : {"min-belief", "min-margin", "core-belief", "halo", "min-extent", "max-extent"}) {
+      if (!p.has(name)) continue;
+      auto v = number(name);
+      if (!v.isOk()) return reportError(cmd, v.status());
+      const std::string n = name;
+      if (n == "min-belief") {
+        q->set_min_belief(static_cast<float>(*v));
+      } else if (n == "min-margin") {
+        q->set_min_margin(static_cast<float>(*v));
+      } else if (n == "core-belief") {
+        q->set_core_belief(static_cast<float>(*v));
+      } else if (n == "halo") {
+        if (!(*v >= 0.0 && *v <= 1e6) || *v != std::floor(*v)) {
+          return reportError(cmd, invalidArgumentError("--halo: '" + p.get("halo") + "' is not a whole number ≥ 0"));
+        }
+        q->set_halo_voxels(static_cast<std::uint32_t>(*v));
+      } else if (n == "min-extent") {
+        q->set_min_extent_m(*v);
+      } else {
+        q->set_max_extent_m(*v);
+      }
+    }
   }
 
   auto c = connectFromArgs(p);
