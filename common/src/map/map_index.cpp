@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
 #include <octomap/OcTreeKey.h>
 
 namespace semmap {
@@ -150,7 +151,109 @@ MapIndex MapIndex::build(const SemanticMap& map) {
       index.by_class_[v.label].push_back(i);
     }
   }
+  index.computeSurfels();
   return index;
+}
+
+namespace {
+
+/// A rim is looked for along axes whose normal component is below this
+/// (the axis is within 45° of the surface's plane).
+constexpr float kRimAxisMaxNormal = 0.7071f;
+/// Slack (voxels) added to the estimated rim: the mean's quantisation and
+/// uneven sampling, and a hole costs more than a sliver of spill.
+constexpr float kRimMargin = 0.1f;
+
+std::uint8_t toExtent(float f) {
+  const float scaled = f * 255.0f;
+  if (!(scaled > 0.0f)) return 0;
+  if (scaled >= 255.0f) return 255;
+  return static_cast<std::uint8_t>(scaled + 0.5f);
+}
+
+}  // namespace
+
+void MapIndex::computeSurfels() {
+  surfels_.resize(voxels_.size());
+  const float res = static_cast<float>(resolution_);
+  for (std::size_t i = 0; i < voxels_.size(); ++i) {
+    const IndexedVoxel& v = voxels_[i];
+    const Eigen::Vector3f offset(v.node->meanOffset(0), v.node->meanOffset(1), v.node->meanOffset(2));
+    surfels_[i].point_W = v.center_W + (offset - Eigen::Vector3f::Constant(0.5f)) * res;
+  }
+  // Plane fit per voxel over the mean points of its 27-neighbourhood. The
+  // neighbours' slot tables are looked up once per block (27 hash probes),
+  // not once per neighbour.
+  const std::int32_t* near_slots[27];
+  for (const Block& block : blocks_) {
+    for (int n = 0; n < 27; ++n) {
+      near_slots[n] = blockSlots(static_cast<std::uint32_t>(block.block_key[0] + n % 3 - 1),
+                                 static_cast<std::uint32_t>(block.block_key[1] + (n / 3) % 3 - 1),
+                                 static_cast<std::uint32_t>(block.block_key[2] + n / 9 - 1));
+    }
+    for (std::uint32_t i = block.first; i < block.first + block.count; ++i) {
+      const IndexedVoxel& v = voxels_[i];
+      const Eigen::Vector3f origin = surfels_[i].point_W;
+      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+      Eigen::Matrix3f outer = Eigen::Matrix3f::Zero();
+      int count = 0;
+      // Per axis: bit 0 = a neighbour one step below, bit 1 = one step above.
+      int sides[3] = {0, 0, 0};
+      for (int dz = -1; dz <= 1; ++dz) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int lx = (v.key[0] & (kBlockSide - 1)) + dx;
+            const int ly = (v.key[1] & (kBlockSide - 1)) + dy;
+            const int lz = (v.key[2] & (kBlockSide - 1)) + dz;
+            // Which of the 27 blocks, and the local index inside it.
+            const int bx = lx < 0 ? 0 : (lx >= kBlockSide ? 2 : 1);
+            const int by = ly < 0 ? 0 : (ly >= kBlockSide ? 2 : 1);
+            const int bz = lz < 0 ? 0 : (lz >= kBlockSide ? 2 : 1);
+            const std::int32_t* slots = near_slots[bx + 3 * by + 9 * bz];
+            if (slots == nullptr) continue;
+            const int local = (lx & (kBlockSide - 1)) | ((ly & (kBlockSide - 1)) << kBlockShift) |
+                              ((lz & (kBlockSide - 1)) << (2 * kBlockShift));
+            const std::int32_t j = slots[local];
+            if (j < 0) continue;
+            if (dx != 0) sides[0] |= dx < 0 ? 1 : 2;
+            if (dy != 0) sides[1] |= dy < 0 ? 1 : 2;
+            if (dz != 0) sides[2] |= dz < 0 ? 1 : 2;
+            // Relative to the voxel's own point: small numbers, no
+            // cancellation in the covariance.
+            const Eigen::Vector3f q = surfels_[static_cast<std::size_t>(j)].point_W - origin;
+            sum += q;
+            outer += q * q.transpose();
+            ++count;
+          }
+        }
+      }
+      if (count < 3) continue;
+      const Eigen::Vector3f mean = sum / static_cast<float>(count);
+      const Eigen::Matrix3f covariance = outer / static_cast<float>(count) - mean * mean.transpose();
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> solver;
+      solver.computeDirect(covariance);
+      const Eigen::Vector3f eigenvalues = solver.eigenvalues();  // ascending
+      // A line of points (or a single one) has no plane: the two smallest
+      // spreads are both tiny.
+      if (!(eigenvalues[1] > 1e-4f * res * res)) continue;
+      const Eigen::Vector3f normal = solver.eigenvectors().col(0);
+      if (!normal.allFinite()) continue;
+      VoxelSurfel& surfel = surfels_[i];
+      surfel.normal_W = normal.normalized();
+      for (int a = 0; a < 3; ++a) {
+        // Only along axes that run within the surface: across it, the
+        // neighbours say nothing about where the surface ends.
+        if (std::abs(surfel.normal_W[a]) > kRimAxisMaxNormal) continue;
+        const float m = v.node->hasMeanPoint() ? v.node->meanOffset(a) : 0.5f;
+        const auto a_idx = static_cast<std::size_t>(a);
+        if (sides[a] == 1) {
+          surfel.extent_hi[a_idx] = toExtent(2.0f * m + kRimMargin);
+        } else if (sides[a] == 2) {
+          surfel.extent_lo[a_idx] = toExtent(2.0f * m - 1.0f - kRimMargin);
+        }
+      }
+    }
+  }
 }
 
 const std::vector<std::uint32_t>& MapIndex::voxelsOfClass(ClassId c) const {
@@ -206,7 +309,8 @@ Eigen::Vector3d MapIndex::keyToCenter(std::uint32_t kx, std::uint32_t ky, std::u
 }
 
 std::size_t MapIndex::memoryBytes() const {
-  std::size_t bytes = voxels_.capacity() * sizeof(IndexedVoxel) + blocks_.capacity() * sizeof(Block) +
+  std::size_t bytes = voxels_.capacity() * sizeof(IndexedVoxel) + surfels_.capacity() * sizeof(VoxelSurfel) +
+                      blocks_.capacity() * sizeof(Block) +
                       block_slots_.capacity() * sizeof(std::int32_t) +
                       hash_keys_.capacity() * sizeof(std::uint64_t) + hash_values_.capacity() * sizeof(std::int32_t);
   for (const auto& list : by_class_) bytes += list.capacity() * sizeof(std::uint32_t);

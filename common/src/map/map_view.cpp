@@ -35,8 +35,11 @@ Status ViewRenderOptions::validate() const {
     return invalidArgumentError("render depth range [" + std::to_string(min_depth_m) + ", " +
                                 std::to_string(max_depth_m) + "] m is not a positive finite interval");
   }
-  if (!(splat_scale >= 0.5f && splat_scale <= 4.0f)) {
-    return invalidArgumentError("render splat_scale " + std::to_string(splat_scale) + " is not in [0.5, 4]");
+  if (!(cube_scale >= 0.5f && cube_scale <= 2.0f)) {
+    return invalidArgumentError("render cube_scale " + std::to_string(cube_scale) + " is not in [0.5, 2]");
+  }
+  if (!(surfel_tolerance >= 0.0f && surfel_tolerance <= 1.0f)) {
+    return invalidArgumentError("render surfel_tolerance " + std::to_string(surfel_tolerance) + " is not in [0, 1]");
   }
   if (threads < 0 || threads > 256) {
     return invalidArgumentError("render threads " + std::to_string(threads) + " is not in 0..256");
@@ -172,29 +175,51 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
   const Eigen::Isometry3d T_C_W = T_W_C.inverse();
   const Eigen::Matrix3f R = T_C_W.linear().cast<float>();
   const Eigen::Vector3f t = T_C_W.translation().cast<float>();
+  const Eigen::Matrix3f R_W_C = T_W_C.linear().cast<float>();
+  const Eigen::Vector3f o_W = T_W_C.translation().cast<float>();
   const float fx = static_cast<float>(camera.fx()), fy = static_cast<float>(camera.fy());
   const float cx = static_cast<float>(camera.cx()), cy = static_cast<float>(camera.cy());
   const float zmin = options.min_depth_m, zmax = options.max_depth_m;
-  const float half_m = options.splat_scale * 0.5f * static_cast<float>(index.voxelSizeM());
+  const float res = static_cast<float>(index.voxelSizeM());
+  const float half = options.cube_scale * 0.5f * res;
+  const float tol_m = half * options.surfel_tolerance;
+  // The cubes are axis-aligned in the world, so their camera-frame boxes
+  // all have the same half-extents.
+  const Eigen::Vector3f extent_C = R.cwiseAbs() * Eigen::Vector3f::Constant(half);
 
   // Cull whole blocks: all corners behind the near plane, beyond the far
-  // plane, or (when all are in front) projecting outside the image.
-  std::vector<std::uint32_t> candidate_blocks;
+  // plane, or (when all are in front) projecting outside the image. The
+  // survivors are drawn front to back (block centre depth); a block whose
+  // screen box is already covered everywhere by something nearer than its
+  // nearest corner is skipped (occlusion culling: most of a room's voxels
+  // are behind the surfaces nearest the camera).
+  struct Candidate {
+    float depth = 0.0f;
+    std::uint32_t block = 0;
+    bool testable = false;  ///< all corners in front: box and inv_near are valid
+    float inv_near = 0.0f;
+    int x0 = 0, x1 = -1, y0 = 0, y1 = -1;
+  };
+  std::vector<Candidate> candidates;
   const auto& blocks = index.blocks();
-  candidate_blocks.reserve(blocks.size());
+  candidates.reserve(blocks.size());
+  // Surfels may reach tol_m beyond their cube, so beyond their block.
+  const Eigen::Vector3f grow = Eigen::Vector3f::Constant(tol_m + 1e-4f * res);
   for (std::size_t b = 0; b < blocks.size(); ++b) {
     const MapIndex::Block& block = blocks[b];
+    const Eigen::Vector3f box_min = block.min_W - grow, box_max = block.max_W + grow;
     int near_count = 0, far_count = 0;
     float umin = std::numeric_limits<float>::max(), umax = -umin, vmin = umin, vmax = -umin;
+    float z_nearest = std::numeric_limits<float>::max();
     for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3f corner((c & 1) ? block.max_W.x() : block.min_W.x(),
-                                   (c & 2) ? block.max_W.y() : block.min_W.y(),
-                                   (c & 4) ? block.max_W.z() : block.min_W.z());
+      const Eigen::Vector3f corner((c & 1) ? box_max.x() : box_min.x(), (c & 2) ? box_max.y() : box_min.y(),
+                                   (c & 4) ? box_max.z() : box_min.z());
       const Eigen::Vector3f p = R * corner + t;
       if (p.z() < zmin) {
         ++near_count;
         continue;
       }
+      z_nearest = std::min(z_nearest, p.z());
       if (p.z() > zmax) ++far_count;
       const float u = fx * p.x() / p.z() + cx, v = fy * p.y() / p.z() + cy;
       umin = std::min(umin, u);
@@ -203,54 +228,166 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
       vmax = std::max(vmax, v);
     }
     if (near_count == 8 || far_count == 8) continue;
-    // The splat of a voxel reaches past its centre's projection; blocks are
-    // culled on their corners, which already bound every voxel's splat
-    // except for its margin, so allow a margin of one block.
-    if (near_count == 0) {
-      const float margin = 0.5f * (umax - umin) + 2.0f;
-      if (umax < -margin || umin > static_cast<float>(width) + margin || vmax < -margin ||
-          vmin > static_cast<float>(height) + margin) {
-        continue;
-      }
+    if (near_count == 0 && (umax < 0.0f || umin > static_cast<float>(width) || vmax < 0.0f ||
+                            vmin > static_cast<float>(height))) {
+      continue;
     }
-    candidate_blocks.push_back(static_cast<std::uint32_t>(b));
+    Candidate candidate;
+    candidate.depth = (R * (0.5f * (block.min_W + block.max_W)) + t).z();
+    candidate.block = static_cast<std::uint32_t>(b);
+    if (near_count == 0) {
+      candidate.testable = true;
+      // A box's nearest point is one of its corners.
+      candidate.inv_near = 1.0f / z_nearest;
+      candidate.x0 = std::max(0, static_cast<int>(std::floor(umin)));
+      candidate.x1 = std::min(width - 1, static_cast<int>(std::ceil(umax)));
+      candidate.y0 = std::max(0, static_cast<int>(std::floor(vmin)));
+      candidate.y1 = std::min(height - 1, static_cast<int>(std::ceil(vmax)));
+    }
+    candidates.push_back(candidate);
   }
+  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+    return a.depth < b.depth || (a.depth == b.depth && a.block < b.block);
+  });
+
+  std::vector<float> ray_x(static_cast<std::size_t>(width));
+  for (int x = 0; x < width; ++x) ray_x[static_cast<std::size_t>(x)] = (static_cast<float>(x) - cx) / fx;
+  // World direction of pixel (x, y)'s ray with camera z = 1: row(y) + x̂·col0,
+  // so the ray parameter s is the camera depth.
+  const Eigen::Vector3f dir_dx = R_W_C.col(0);
+  std::vector<Eigen::Vector3f> row_dirs(static_cast<std::size_t>(height));
+  for (int y = 0; y < height; ++y) {
+    row_dirs[static_cast<std::size_t>(y)] = R_W_C * Eigen::Vector3f(0.0f, (static_cast<float>(y) - cy) / fy, 1.0f);
+  }
+  const auto rowDirection = [&](int y) -> const Eigen::Vector3f& { return row_dirs[static_cast<std::size_t>(y)]; };
 
   const std::size_t pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
-  std::vector<float> zbuf(pixels, std::numeric_limits<float>::infinity());
+  // Inverse depth, 0 = nothing yet.
+  std::vector<float> izbuf(pixels, 0.0f);
   std::vector<std::int32_t> winner(pixels, -1);
   const int threads = std::min(resolveThreadCount(options.threads), height);
   std::vector<std::size_t> drawn(static_cast<std::size_t>(threads), 0);
   const auto& voxels = index.voxels();
+  const auto& surfels = index.surfels();
   parallelFor(0, static_cast<std::size_t>(threads), threads, [&](std::size_t band, int) {
     const auto [row_begin, row_end] = bandRows(height, threads, static_cast<int>(band));
     std::size_t local_drawn = 0;
-    for (const std::uint32_t b : candidate_blocks) {
-      const MapIndex::Block& block = blocks[b];
+    for (const Candidate& candidate : candidates) {
+      if (candidate.testable) {
+        const int y0 = std::max(candidate.y0, row_begin), y1 = std::min(candidate.y1, row_end - 1);
+        bool hidden = true;
+        for (int y = y0; y <= y1 && hidden; ++y) {
+          const float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+          bool row_hidden = true;
+          for (int x = candidate.x0; x <= candidate.x1; ++x) row_hidden &= zrow[x] > candidate.inv_near;
+          hidden = row_hidden;
+        }
+        if (hidden) continue;
+      }
+      const MapIndex::Block& block = blocks[candidate.block];
       for (std::uint32_t i = block.first; i < block.first + block.count; ++i) {
-        const Eigen::Vector3f p = R * voxels[i].center_W + t;
-        const float z = p.z();
-        if (z < zmin || z > zmax) continue;
-        const float inv_z = 1.0f / z;
-        const float u = fx * p.x() * inv_z + cx, v = fy * p.y() * inv_z + cy;
-        const float hu = half_m * fx * inv_z, hv = half_m * fy * inv_z;
-        // Pixels whose centres lie within [u − hu, u + hu] (pixel centres at
-        // integers, SPEC §1 / PinholeCamera).
-        const int y0 = std::max(row_begin, static_cast<int>(std::ceil(v - hv)));
-        const int y1 = std::min(row_end - 1, static_cast<int>(std::floor(v + hv)));
-        if (y0 > y1) continue;
-        const int x0 = std::max(0, static_cast<int>(std::ceil(u - hu)));
-        const int x1 = std::min(width - 1, static_cast<int>(std::floor(u + hu)));
-        if (x0 > x1) continue;
+        const Eigen::Vector3f c = R * voxels[i].center_W + t;
+        if (c.z() < zmin || c.z() > zmax) continue;
+        // Screen box of the cube's camera-frame box (exact for its bounds;
+        // the footprint test below is exact per pixel).
+        int x0 = 0, x1 = width - 1, y0 = row_begin, y1 = row_end - 1;
+        const float z_lo = c.z() - extent_C.z();
+        if (z_lo > 1e-4f) {
+          const float inv_lo = 1.0f / z_lo, inv_hi = 1.0f / (c.z() + extent_C.z());
+          const float xl = c.x() - extent_C.x(), xh = c.x() + extent_C.x();
+          const float yl = c.y() - extent_C.y(), yh = c.y() + extent_C.y();
+          const float umin = fx * std::min(xl * inv_lo, xl * inv_hi) + cx;
+          const float umax = fx * std::max(xh * inv_lo, xh * inv_hi) + cx;
+          const float vmin = fy * std::min(yl * inv_lo, yl * inv_hi) + cy;
+          const float vmax = fy * std::max(yh * inv_lo, yh * inv_hi) + cy;
+          if (!(umax >= 0.0f && vmax >= static_cast<float>(row_begin) && umin <= static_cast<float>(width - 1) &&
+                vmin <= static_cast<float>(row_end - 1))) {
+            continue;
+          }
+          x0 = std::max(0, static_cast<int>(std::ceil(umin)));
+          x1 = std::min(width - 1, static_cast<int>(std::floor(umax)));
+          y0 = std::max(row_begin, static_cast<int>(std::ceil(vmin)));
+          y1 = std::min(row_end - 1, static_cast<int>(std::floor(vmax)));
+        }
+        if (x0 > x1 || y0 > y1) continue;
+        // Nothing of the cube (grown by the tolerance) is nearer than this,
+        // as inverse depth: a voxel whose whole screen box already holds
+        // nearer surfaces (the shell behind a surface, hidden parts) is
+        // skipped after one cheap pass over the box.
+        const float inv_z_near = 1.0f / std::max(c.z() - extent_C.z() - tol_m, 1e-4f);
+        bool hidden = true;
+        for (int y = y0; y <= y1 && hidden; ++y) {
+          const float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+          bool row_hidden = true;
+          for (int x = x0; x <= x1; ++x) row_hidden &= zrow[x] > inv_z_near;
+          hidden = row_hidden;
+        }
+        if (hidden) continue;
         ++local_drawn;
-        for (int y = y0; y <= y1; ++y) {
-          float* zrow = zbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
-          std::int32_t* wrow = winner.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
-          for (int x = x0; x <= x1; ++x) {
-            if (z < zrow[x]) {
-              zrow[x] = z;
-              wrow[x] = static_cast<std::int32_t>(i);
+        const VoxelSurfel& surfel = surfels[i];
+        const Eigen::Vector3f bvec = voxels[i].center_W - o_W;
+        const Eigen::Vector3f& n = surfel.normal_W;
+        const float num = n.dot(surfel.point_W - o_W);
+        if (std::abs(num) > 1e-7f) {
+          // The voxel is its surfel: the plane through the mean point,
+          // clipped to the surfel's box (VoxelSurfel extents) grown by the
+          // tolerance. Along the plane, inverse depth is linear in the
+          // pixel's coordinates (1/s = n·dir / num), so the z-buffer holds
+          // inverse depth and no pixel needs a division; the box test
+          // L ≤ s·dir ≤ H becomes L/s ≤ dir ≤ H/s.
+          float lo[3], hi[3];
+          for (int k = 0; k < 3; ++k) {
+            const auto kk = static_cast<std::size_t>(k);
+            lo[k] = bvec[k] - half + surfel.extent_lo[kk] * (2.0f * half / 255.0f) - tol_m;
+            hi[k] = bvec[k] - half + surfel.extent_hi[kk] * (2.0f * half / 255.0f) + tol_m;
+          }
+          const float inv_num = 1.0f / num;
+          const float beta = n.dot(dir_dx) * inv_num;
+          const std::int32_t id = static_cast<std::int32_t>(i);
+          for (int y = y0; y <= y1; ++y) {
+            float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+            std::int32_t* wrow = winner.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+            const Eigen::Vector3f& row_dir = rowDirection(y);
+            const float alpha = n.dot(row_dir) * inv_num;
+            const float rx = row_dir.x(), ry = row_dir.y(), rz = row_dir.z();
+            const float ex = dir_dx.x(), ey = dir_dx.y(), ez = dir_dx.z();
+            // Branch-free so the compiler vectorises the row.
+            for (int x = x0; x <= x1; ++x) {
+              const float xn = ray_x[static_cast<std::size_t>(x)];
+              const float inv = alpha + beta * xn;
+              const float dx = rx + xn * ex, dy = ry + xn * ey, dz = rz + xn * ez;
+              const bool ok = (inv > zrow[x]) & (dx >= lo[0] * inv) & (dx <= hi[0] * inv) & (dy >= lo[1] * inv) &
+                              (dy <= hi[1] * inv) & (dz >= lo[2] * inv) & (dz <= hi[2] * inv);
+              zrow[x] = ok ? inv : zrow[x];
+              wrow[x] = ok ? id : wrow[x];
             }
+          }
+          continue;
+        }
+        // No plane: the cube itself, at the midpoint of the ray's chord.
+        for (int y = y0; y <= y1; ++y) {
+          float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+          std::int32_t* wrow = winner.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+          const Eigen::Vector3f& row_dir = rowDirection(y);
+          for (int x = x0; x <= x1; ++x) {
+            if (!(inv_z_near > zrow[x])) continue;
+            const Eigen::Vector3f dir = row_dir + ray_x[static_cast<std::size_t>(x)] * dir_dx;
+            float s_in = 0.0f, s_out = std::numeric_limits<float>::max();
+            for (int k = 0; k < 3; ++k) {
+              if (std::abs(dir[k]) < 1e-9f) {
+                if (std::abs(bvec[k]) > half) s_in = s_out + 1.0f;
+                continue;
+              }
+              float s0 = (bvec[k] - half) / dir[k], s1 = (bvec[k] + half) / dir[k];
+              if (s0 > s1) std::swap(s0, s1);
+              s_in = std::max(s_in, s0);
+              s_out = std::min(s_out, s1);
+            }
+            if (!(s_in <= s_out)) continue;
+            const float inv_depth = 2.0f / (s_in + s_out);
+            if (!(inv_depth > zrow[x])) continue;
+            zrow[x] = inv_depth;
+            wrow[x] = static_cast<std::int32_t>(i);
           }
         }
       }
@@ -258,18 +395,10 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
     drawn[band] = local_drawn;
   });
 
-  // Visibility is decided on voxel centres; the depth written is where the
-  // pixel's ray enters the winning voxel's cube (slab test in the world
-  // frame), which follows the surface within the cube instead of jumping by
-  // up to a voxel between centres on oblique surfaces. Pixels of the splat
-  // margin whose ray misses the cube keep the centre's depth.
   RenderedView out;
   out.labels = cv::Mat(height, width, CV_16UC1, cv::Scalar(kIgnoreLabel));
   out.confidence = cv::Mat(height, width, CV_32FC1, cv::Scalar(0.0f));
   out.depth_m = cv::Mat(height, width, CV_32FC1, cv::Scalar(0.0f));
-  const Eigen::Matrix3f R_W_C = T_W_C.linear().cast<float>();
-  const Eigen::Vector3f o_W = T_W_C.translation().cast<float>();
-  const float voxel_half = static_cast<float>(0.5 * index.voxelSizeM());
   std::vector<std::size_t> covered(static_cast<std::size_t>(threads), 0);
   parallelFor(0, static_cast<std::size_t>(threads), threads, [&](std::size_t band, int) {
     const auto [row_begin, row_end] = bandRows(height, threads, static_cast<int>(band));
@@ -279,30 +408,13 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
       auto* conf_row = out.confidence.ptr<float>(y);
       auto* depth_row = out.depth_m.ptr<float>(y);
       const std::size_t row = static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
-      const float ry = (static_cast<float>(y) - cy) / fy;
       for (int x = 0; x < width; ++x) {
         const std::int32_t w = winner[row + static_cast<std::size_t>(x)];
         if (w < 0) continue;
         const IndexedVoxel& voxel = voxels[static_cast<std::size_t>(w)];
         label_row[x] = voxel.label;
         conf_row[x] = voxel.confidence;
-        // Ray p(s) = o + s·dir with dir = R (rx, ry, 1): s is the camera z.
-        const Eigen::Vector3f dir = R_W_C * Eigen::Vector3f((static_cast<float>(x) - cx) / fx, ry, 1.0f);
-        float s_in = 0.0f, s_out = std::numeric_limits<float>::max();
-        for (int a = 0; a < 3; ++a) {
-          const float lo = voxel.center_W[a] - voxel_half - o_W[a];
-          const float hi = voxel.center_W[a] + voxel_half - o_W[a];
-          if (std::abs(dir[a]) < 1e-9f) {
-            if (lo > 0.0f || hi < 0.0f) s_in = s_out + 1.0f;
-            continue;
-          }
-          float s0 = lo / dir[a], s1 = hi / dir[a];
-          if (s0 > s1) std::swap(s0, s1);
-          s_in = std::max(s_in, s0);
-          s_out = std::min(s_out, s1);
-        }
-        const float z_center = zbuf[row + static_cast<std::size_t>(x)];
-        depth_row[x] = (s_in <= s_out && s_in > 0.0f) ? 0.5f * (s_in + s_out) : z_center;
+        depth_row[x] = 1.0f / izbuf[row + static_cast<std::size_t>(x)];
         ++local_covered;
       }
     }

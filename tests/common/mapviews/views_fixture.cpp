@@ -23,10 +23,10 @@ ClassProbabilityImage softTruth(const RgbdFrame& frame, int num_classes, float p
 
 namespace {
 
-std::unique_ptr<FusedScene> buildScene() {
+std::unique_ptr<FusedScene> buildScene(int width_px, int height_px) {
   synth::SequenceOptions options;
-  options.width_px = 160;
-  options.height_px = 120;
+  options.width_px = width_px;
+  options.height_px = height_px;
   options.noise = synth::SensorNoise::exact();
   options.trajectory.kind = synth::TrajectoryKind::kOrbit;
   options.trajectory.num_frames = 24;
@@ -54,7 +54,12 @@ std::unique_ptr<FusedScene> buildScene() {
 }  // namespace
 
 const FusedScene& fusedScene() {
-  static const std::unique_ptr<FusedScene> scene = buildScene();
+  static const std::unique_ptr<FusedScene> scene = buildScene(160, 120);
+  return *scene;
+}
+
+const FusedScene& fusedRenderScene() {
+  static const std::unique_ptr<FusedScene> scene = buildScene(320, 240);
   return *scene;
 }
 

@@ -25,6 +25,11 @@ struct FusedScene {
 /// 2 cm with p(true class) = 0.8. Built on first use.
 const FusedScene& fusedScene();
 
+/// The same scene and orbit at 320×240 (the rendering tests' resolution:
+/// at 160×120 a 2 cm voxel is under 2 pixels wide, which hides splat
+/// errors). Built on first use.
+const FusedScene& fusedRenderScene();
+
 /// Ground-truth labels of a frame as a soft distribution image.
 ClassProbabilityImage softTruth(const RgbdFrame& frame, int num_classes, float p_true);
 

@@ -21,6 +21,27 @@ struct IndexedVoxel {
   const SemanticOcTreeNode* node = nullptr;   ///< the map's leaf (pruned leaves: the big leaf)
 };
 
+/// Where the surface lies inside an indexed voxel, for rendering: the
+/// voxel's mean measured point, a normal fitted to the mean points of its
+/// 3×3×3 neighbourhood (least squares plane, the smallest principal axis),
+/// and the part of the cube the surface is believed to fill.
+struct VoxelSurfel {
+  /// Mean of the points fused into the voxel; the centre when the map has
+  /// no mean point for it (maps of format version 1).
+  Eigen::Vector3f point_W = Eigen::Vector3f::Zero();
+  /// Unit normal (sign arbitrary); zero when fewer than 3 of the 27 voxels
+  /// are indexed, or their points do not span a plane.
+  Eigen::Vector3f normal_W = Eigen::Vector3f::Zero();
+  /// The surface's extent inside the cube per world axis, in 1/255 of the
+  /// voxel edge from its minimum corner: [0, 255] except at the rim of a
+  /// surface. There (no neighbour on one side along an axis that lies in
+  /// the surface's plane) the surface ends inside the voxel, and since
+  /// points spread evenly over the part the surface fills, that part reaches
+  /// about twice the mean point's offset from the filled side.
+  std::array<std::uint8_t, 3> extent_lo{0, 0, 0};
+  std::array<std::uint8_t, 3> extent_hi{255, 255, 255};
+};
+
 /// A read-only snapshot of a SemanticMap's occupied voxels laid out for
 /// views and queries, which OctoMap's pointer tree serves badly:
 ///  - the voxels (occupied and observed at least once) in one array, grouped
@@ -29,12 +50,14 @@ struct IndexedVoxel {
 ///    only the blocks it overlaps;
 ///  - a dense 512-slot table per block, so key → voxel is one hash probe per
 ///    block plus an array read (back-projection and 3D neighbourhoods);
-///  - per class, the voxels whose argmax is that class (object queries).
+///  - per class, the voxels whose argmax is that class (object queries);
+///  - per voxel, a VoxelSurfel (renderer).
 /// Leaves that pruning made coarser than the leaf size are expanded into
 /// leaf-size voxels sharing the same node.
 ///
-/// Memory: 32 B per voxel plus 2 KiB per non-empty block (surface maps fill
-/// about 60–120 of a block's 512 slots, i.e. 17–35 B more per voxel).
+/// Memory: 32 B per voxel, 32 B per surfel, plus 2 KiB per non-empty block
+/// (surface maps fill about 60–120 of a block's 512 slots, i.e. 17–35 B
+/// more per voxel).
 ///
 /// Lifetime and threads: holds pointers into the map's tree, so it is valid
 /// only while the map is neither modified nor destroyed; rebuild it after
@@ -68,6 +91,8 @@ class MapIndex {
   std::size_t size() const { return voxels_.size(); }
   bool empty() const { return voxels_.empty(); }
   const std::vector<IndexedVoxel>& voxels() const { return voxels_; }
+  /// One per voxel, in voxels() order.
+  const std::vector<VoxelSurfel>& surfels() const { return surfels_; }
   const std::vector<Block>& blocks() const { return blocks_; }
   /// Indices into voxels() of the voxels whose argmax is `c` (empty for an
   /// unknown class).
@@ -93,12 +118,14 @@ class MapIndex {
  private:
   MapIndex() = default;
   std::int32_t findBlock(std::uint64_t packed_block_key) const;
+  void computeSurfels();
 
   const SemanticMap* map_ = nullptr;
   double resolution_ = 0.0;
   double inv_resolution_ = 0.0;
   int num_classes_ = 0;
   std::vector<IndexedVoxel> voxels_;
+  std::vector<VoxelSurfel> surfels_;
   std::vector<Block> blocks_;
   /// kBlockVoxels voxel indices (−1 = none) per block, in blocks_ order.
   std::vector<std::int32_t> block_slots_;

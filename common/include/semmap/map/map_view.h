@@ -59,18 +59,22 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
 struct ViewRenderOptions {
   static constexpr float kDefaultMinDepthM = 0.05f;
   static constexpr float kDefaultMaxDepthM = 10.0f;
-  /// Splat half-width = splat_scale · (voxel size / 2) · f / z pixels. 1
-  /// exactly tiles a fronto-parallel wall of voxels; the default leaves
-  /// margin for oblique surfaces, whose cube silhouettes are up to √3 wider
-  /// than their spacing suggests, and for rounding, so the image has no holes.
-  static constexpr float kDefaultSplatScale = 1.25f;
+  /// 1: each voxel is drawn as its own cube, which tiles the surface
+  /// without holes (a ray that hits an observed surface passes through the
+  /// occupied voxel holding the hit point).
+  static constexpr float kDefaultCubeScale = 1.0f;
+  /// A surfel is clipped to its cube grown by this fraction of the cube's
+  /// half-edge, so neighbouring surfels overlap a little and rounding
+  /// leaves no cracks between them.
+  static constexpr float kDefaultSurfelTolerance = 0.1f;
   static constexpr int kDefaultThreads = 1;
 
   /// Voxels whose centre lies outside [min_depth_m, max_depth_m] in front
   /// of the camera are not drawn.
   float min_depth_m = kDefaultMinDepthM;
   float max_depth_m = kDefaultMaxDepthM;
-  float splat_scale = kDefaultSplatScale;  ///< in [0.5, 4]
+  float cube_scale = kDefaultCubeScale;              ///< in [0.5, 2]
+  float surfel_tolerance = kDefaultSurfelTolerance;  ///< in [0, 1]
   /// Threads over horizontal bands of the image; 0 = all cores. The result
   /// does not depend on it.
   int threads = kDefaultThreads;
@@ -81,18 +85,27 @@ struct ViewRenderOptions {
 /// "What would I see from here": the map rendered from a pose and
 /// intrinsics alone.
 struct RenderedView {
-  cv::Mat labels;      ///< CV_16UC1 argmax class of the nearest voxel; kIgnoreLabel = nothing
+  cv::Mat labels;      ///< CV_16UC1 argmax class of the visible voxel; kIgnoreLabel = nothing
   cv::Mat confidence;  ///< CV_32FC1 its fused probability; 0 = nothing
-  cv::Mat depth_m;     ///< CV_32FC1 camera z where the ray enters the nearest voxel's cube; 0 = nothing
-  std::size_t voxels_drawn = 0;   ///< voxels that passed culling and were splatted
+  /// CV_32FC1 camera z of the visible surface (see renderView); 0 = nothing.
+  cv::Mat depth_m;
+  std::size_t voxels_drawn = 0;   ///< voxels that passed culling and were rasterised
   std::size_t pixels_covered = 0;
 };
 
-/// Projects every occupied voxel of the index inside the view frustum (whole
-/// blocks culled first) with a z-buffer, splatting each voxel as a square of
-/// its projected footprint, nearest centre wins (ties: lower voxel index).
-/// Depth is where the pixel's ray enters the winning voxel's cube (the
-/// centre's z for splat-margin pixels whose ray misses the cube). The pinhole model only: distortion is ignored (the rendered
+/// Projects every occupied voxel of the index inside the view frustum into
+/// a z-buffer of exact per-pixel depth. Each voxel is drawn as its surfel
+/// (MapIndex::surfels(): the plane through its mean point with the fitted
+/// normal, clipped to the surfel's box inside the cube grown by
+/// surfel_tolerance): it covers the pixels whose ray meets that clipped
+/// plane, at the depth where it meets it, nearest wins (ties: the first
+/// drawn). A voxel without a normal is drawn as its cube, at the midpoint of
+/// the ray's chord through it. So silhouettes stop at the surfels' rims
+/// instead of spilling a splat over the background, and a surface seen at a
+/// grazing angle gets its plane's depth rather than a cube's. Whole blocks
+/// are culled against the frustum and drawn front to back; blocks and
+/// voxels whose screen box is already covered by nearer surfaces are
+/// skipped. The pinhole model only: distortion is ignored (the rendered
 /// image is the undistorted view). kInvalidArgument for a non-finite pose
 /// or bad options.
 Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& camera,
