@@ -130,6 +130,49 @@ TEST(QueryTest, FindsEachGeneratedObjectWithinOneVoxelAndNothingElse) {
   }
 }
 
+TEST(QueryTest, SizePriorMarginAndCoreHaloKeepEveryGeneratedObject) {
+  // The product features of ObjectQueryOptions on real fused geometry (the
+  // hand-made belief patterns are in map_query_test): with a size prior
+  // that admits the largest generated object, a margin and core/halo
+  // grouping, every object is still found once, within one voxel, and
+  // nothing else; a size prior below the smallest object drops them all.
+  const auto& scene = fusedScene();
+  const double voxel = scene.map.voxelSizeM();
+  const auto truths = scene.sequence.groundTruth();
+  double largest = 0.0, smallest = 1e9;
+  for (const auto& t : truths) {
+    largest = std::max(largest, t.box_W.sizes().maxCoeff());
+    smallest = std::min(smallest, t.box_W.sizes().maxCoeff());
+  }
+  ObjectQueryOptions o;
+  o.min_margin = 0.3f;
+  o.core_belief = 0.9f;
+  o.halo_voxels = 1;
+  o.max_extent_m = largest + 2 * voxel;
+  for (int c = 1; c < synth::kNumClasses; ++c) {
+    std::size_t expected = 0;
+    for (const auto& t : truths) expected += t.class_id == c ? 1 : 0;
+    auto objects = findObjects(*scene.index, static_cast<ClassId>(c), o);
+    ASSERT_OK(objects.status());
+    ASSERT_EQ(objects->size(), expected) << "class " << c;
+    for (const MapObject& m : *objects) {
+      EXPECT_LE(m.box_W.sizes().maxCoeff(), o.max_extent_m);
+      EXPECT_GE(m.mean_margin, 0.3f);
+      double best = 1e9;
+      for (const auto& t : truths) {
+        if (t.class_id == c) best = std::min(best, (m.box_W.center() - t.centroid_W).cwiseAbs().maxCoeff());
+      }
+      EXPECT_LE(best, voxel) << m.class_name << " at " << m.centroid_W.transpose();
+    }
+  }
+  o.max_extent_m = 0.5 * smallest;
+  for (int c = 1; c < synth::kNumClasses; ++c) {
+    auto objects = findObjects(*scene.index, static_cast<ClassId>(c), o);
+    ASSERT_OK(objects.status());
+    EXPECT_TRUE(objects->empty()) << "class " << c;
+  }
+}
+
 TEST(QueryTest, DistributionNearestObjectAndHistogram) {
   const auto& scene = fusedScene();
   const auto truths = scene.sequence.groundTruth();
