@@ -135,6 +135,17 @@ TEST_F(ServiceTest, FullSyntheticStreamFindsObjectsAndBackProjectionBeatsTheFore
   EXPECT_GT(after->voxels(), 0u);
   EXPECT_GT(after->memory_bytes(), 0u);
 
+  // A size prior smaller than one voxel leaves no object (the same query
+  // without it finds objects, below).
+  {
+    v1::QueryObjectsRequest q;
+    q.set_session_id(info->session_id());
+    q.mutable_by_class()->set_class_name(seq->sequence.groundTruth().front().class_name);
+    q.mutable_by_class()->set_max_extent_m(0.5 * kVoxelM);
+    auto none = client_->queryObjects(q);
+    ASSERT_OK(none.status());
+    EXPECT_EQ(none->objects_size(), 0);
+  }
   // Every generated object is found near its true position.
   for (const auto& truth : seq->sequence.groundTruth()) {
     v1::QueryObjectsRequest q;
@@ -353,6 +364,14 @@ TEST_F(ServiceTest, BadInputGetsItsCodeAndTheServerKeepsServing) {
   unknown_class.set_session_id("taken");
   unknown_class.mutable_by_class()->set_class_name("giraffe");
   EXPECT_STATUS_CODE(client_->queryObjects(unknown_class).status(), StatusCode::kNotFound);
+  // The object-query options reach the library's validation (before the
+  // class is looked up): an empty size range is rejected.
+  v1::QueryObjectsRequest bad_extent;
+  bad_extent.set_session_id("taken");
+  bad_extent.mutable_by_class()->set_class_name("giraffe");
+  bad_extent.mutable_by_class()->set_min_extent_m(0.3);
+  bad_extent.mutable_by_class()->set_max_extent_m(0.2);
+  EXPECT_STATUS_CODE(client_->queryObjects(bad_extent).status(), StatusCode::kInvalidArgument);
 
   // Streams: an unknown session ends the stream with NOT_FOUND.
   auto seq = testSequence(405, 2);
