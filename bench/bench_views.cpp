@@ -1,5 +1,6 @@
 // Map views and queries (issue 7): back-projection and rendering of a
-// 640×480 view, object / point / box queries on a map with about one million
+// 640×480 view (surfels computed beforehand; their cost is
+// BM_BuildIndexWithSurfels1M − BM_BuildIndex1M), object / point / box queries on a map with about one million
 // occupied voxels, and the index build they all start from.
 //
 //   bench_views --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
@@ -65,6 +66,7 @@ const SceneFixture& sceneFixture() {
       SEMMAP_CHECK(f->map->integrate(frame, softTruth(frame, synth::kNumClasses)).isOk());
     }
     f->index = std::make_unique<MapIndex>(MapIndex::build(*f->map));
+    f->index->surfels();  // computed on first use; not part of a render
     std::fprintf(stderr, "scene map: %zu occupied voxels\n", f->index->size());
     return f;
   }();
@@ -124,6 +126,7 @@ const BigFixture& bigFixture() {
       }
     }
     f->index = std::make_unique<MapIndex>(MapIndex::build(*f->map));
+    f->index->surfels();
     std::fprintf(stderr, "big map: %zu occupied voxels, index %.1f MB\n", f->index->size(),
                  static_cast<double>(f->index->memoryBytes()) / 1e6);
     return f;
@@ -193,6 +196,18 @@ void BM_BuildIndex1M(benchmark::State& state) {
   state.counters["voxels"] = static_cast<double>(f.index->size());
 }
 BENCHMARK(BM_BuildIndex1M)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The renderer's surfels (mean points, plane fits over 27-neighbourhoods),
+// computed on the first render of an index: build + surfels.
+void BM_BuildIndexWithSurfels1M(benchmark::State& state) {
+  const BigFixture& f = bigFixture();
+  for (auto _ : state) {
+    MapIndex index = MapIndex::build(*f.map);
+    benchmark::DoNotOptimize(index.surfels().data());
+  }
+  state.counters["voxels"] = static_cast<double>(f.index->size());
+}
+BENCHMARK(BM_BuildIndexWithSurfels1M)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_FindObjects1M(benchmark::State& state) {
   const BigFixture& f = bigFixture();

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include <Eigen/Eigenvalues>
 #include <octomap/OcTreeKey.h>
 
 namespace semmap {
@@ -151,7 +150,6 @@ MapIndex MapIndex::build(const SemanticMap& map) {
       index.by_class_[v.label].push_back(i);
     }
   }
-  index.computeSurfels();
   return index;
 }
 
@@ -173,13 +171,19 @@ std::uint8_t toExtent(float f) {
 
 }  // namespace
 
-void MapIndex::computeSurfels() {
-  surfels_.resize(voxels_.size());
+const std::vector<VoxelSurfel>& MapIndex::surfels() const {
+  std::call_once(surfels_->once, [this] { computeSurfels(surfels_->surfels); });
+  return surfels_->surfels;
+}
+
+void MapIndex::computeSurfels(std::vector<VoxelSurfel>& surfels_out) const {
+  std::vector<VoxelSurfel>& out = surfels_out;
+  out.resize(voxels_.size());
   const float res = static_cast<float>(resolution_);
   for (std::size_t i = 0; i < voxels_.size(); ++i) {
     const IndexedVoxel& v = voxels_[i];
     const Eigen::Vector3f offset(v.node->meanOffset(0), v.node->meanOffset(1), v.node->meanOffset(2));
-    surfels_[i].point_W = v.center_W + (offset - Eigen::Vector3f::Constant(0.5f)) * res;
+    out[i].point_W = v.center_W + (offset - Eigen::Vector3f::Constant(0.5f)) * res;
   }
   // Plane fit per voxel over the mean points of its 27-neighbourhood. The
   // neighbours' slot tables are looked up once per block (27 hash probes),
@@ -193,7 +197,7 @@ void MapIndex::computeSurfels() {
     }
     for (std::uint32_t i = block.first; i < block.first + block.count; ++i) {
       const IndexedVoxel& v = voxels_[i];
-      const Eigen::Vector3f origin = surfels_[i].point_W;
+      const Eigen::Vector3f origin = out[i].point_W;
       Eigen::Vector3f sum = Eigen::Vector3f::Zero();
       Eigen::Matrix3f outer = Eigen::Matrix3f::Zero();
       int count = 0;
@@ -220,7 +224,7 @@ void MapIndex::computeSurfels() {
             if (dz != 0) sides[2] |= dz < 0 ? 1 : 2;
             // Relative to the voxel's own point: small numbers, no
             // cancellation in the covariance.
-            const Eigen::Vector3f q = surfels_[static_cast<std::size_t>(j)].point_W - origin;
+            const Eigen::Vector3f q = out[static_cast<std::size_t>(j)].point_W - origin;
             sum += q;
             outer += q * q.transpose();
             ++count;
@@ -229,16 +233,31 @@ void MapIndex::computeSurfels() {
       }
       if (count < 3) continue;
       const Eigen::Vector3f mean = sum / static_cast<float>(count);
-      const Eigen::Matrix3f covariance = outer / static_cast<float>(count) - mean * mean.transpose();
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> solver;
-      solver.computeDirect(covariance);
-      const Eigen::Vector3f eigenvalues = solver.eigenvalues();  // ascending
-      // A line of points (or a single one) has no plane: the two smallest
-      // spreads are both tiny.
-      if (!(eigenvalues[1] > 1e-4f * res * res)) continue;
-      const Eigen::Vector3f normal = solver.eigenvectors().col(0);
-      if (!normal.allFinite()) continue;
-      VoxelSurfel& surfel = surfels_[i];
+      const Eigen::Matrix3f cov = outer / static_cast<float>(count) - mean * mean.transpose();
+      // Least-squares plane along the best-determined axis: the normal is
+      // the cofactor row of the covariance whose determinant (the spread of
+      // the points across the other two axes) is largest. Exact for points
+      // on a plane, a close fit otherwise, and much cheaper than an
+      // eigensolver (this runs for every voxel of the index).
+      const float det_x = cov(1, 1) * cov(2, 2) - cov(1, 2) * cov(1, 2);
+      const float det_y = cov(0, 0) * cov(2, 2) - cov(0, 2) * cov(0, 2);
+      const float det_z = cov(0, 0) * cov(1, 1) - cov(0, 1) * cov(0, 1);
+      const float det_max = std::max(det_x, std::max(det_y, det_z));
+      // A line of points (or a single one) spans no plane.
+      if (!(det_max > 1e-3f * res * res * res * res)) continue;
+      Eigen::Vector3f normal;
+      if (det_max == det_x) {
+        normal = Eigen::Vector3f(det_x, cov(0, 2) * cov(1, 2) - cov(0, 1) * cov(2, 2),
+                                 cov(0, 1) * cov(1, 2) - cov(0, 2) * cov(1, 1));
+      } else if (det_max == det_y) {
+        normal = Eigen::Vector3f(cov(0, 2) * cov(1, 2) - cov(0, 1) * cov(2, 2), det_y,
+                                 cov(0, 1) * cov(0, 2) - cov(1, 2) * cov(0, 0));
+      } else {
+        normal = Eigen::Vector3f(cov(0, 1) * cov(1, 2) - cov(0, 2) * cov(1, 1),
+                                 cov(0, 1) * cov(0, 2) - cov(1, 2) * cov(0, 0), det_z);
+      }
+      if (!normal.allFinite() || !(normal.squaredNorm() > 0.0f)) continue;
+      VoxelSurfel& surfel = out[i];
       surfel.normal_W = normal.normalized();
       for (int a = 0; a < 3; ++a) {
         // Only along axes that run within the surface: across it, the
@@ -309,7 +328,7 @@ Eigen::Vector3d MapIndex::keyToCenter(std::uint32_t kx, std::uint32_t ky, std::u
 }
 
 std::size_t MapIndex::memoryBytes() const {
-  std::size_t bytes = voxels_.capacity() * sizeof(IndexedVoxel) + surfels_.capacity() * sizeof(VoxelSurfel) +
+  std::size_t bytes = voxels_.capacity() * sizeof(IndexedVoxel) + voxels_.size() * sizeof(VoxelSurfel) +
                       blocks_.capacity() * sizeof(Block) +
                       block_slots_.capacity() * sizeof(std::int32_t) +
                       hash_keys_.capacity() * sizeof(std::uint64_t) + hash_values_.capacity() * sizeof(std::int32_t);

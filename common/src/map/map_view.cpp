@@ -16,6 +16,22 @@ constexpr int kKeyCenter = 32768;
 
 bool finitePose(const Eigen::Isometry3d& T) { return T.matrix().allFinite(); }
 
+/// floor(v) and ceil(v) clamped to [lo, hi], without a libm call (no
+/// SSE4.1 rounding on the baseline target) and without converting an
+/// out-of-range float to int (undefined). NaN gives lo.
+int floorClamped(float v, int lo, int hi) {
+  if (!(v > static_cast<float>(lo))) return lo;
+  if (v >= static_cast<float>(hi)) return hi;
+  const int i = static_cast<int>(v);  // truncates toward zero
+  return static_cast<float>(i) > v ? i - 1 : i;
+}
+int ceilClamped(float v, int lo, int hi) {
+  if (!(v > static_cast<float>(lo))) return lo;
+  if (v >= static_cast<float>(hi)) return hi;
+  const int i = static_cast<int>(v);
+  return static_cast<float>(i) < v ? i + 1 : i;
+}
+
 /// Image rows [begin, end) handled by band `b` of `bands`.
 std::pair<int, int> bandRows(int height, int bands, int b) {
   return {height * b / bands, height * (b + 1) / bands};
@@ -185,7 +201,7 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
   const float tol_m = half * options.surfel_tolerance;
   // The cubes are axis-aligned in the world, so their camera-frame boxes
   // all have the same half-extents.
-  const Eigen::Vector3f extent_C = R.cwiseAbs() * Eigen::Vector3f::Constant(half);
+  const Eigen::Vector3f extent_C = R.cwiseAbs() * Eigen::Vector3f::Constant(half + tol_m);
 
   // Cull whole blocks: all corners behind the near plane, beyond the far
   // plane, or (when all are in front) projecting outside the image. The
@@ -239,10 +255,10 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
       candidate.testable = true;
       // A box's nearest point is one of its corners.
       candidate.inv_near = 1.0f / z_nearest;
-      candidate.x0 = std::max(0, static_cast<int>(std::floor(umin)));
-      candidate.x1 = std::min(width - 1, static_cast<int>(std::ceil(umax)));
-      candidate.y0 = std::max(0, static_cast<int>(std::floor(vmin)));
-      candidate.y1 = std::min(height - 1, static_cast<int>(std::ceil(vmax)));
+      candidate.x0 = floorClamped(umin, 0, width - 1);
+      candidate.x1 = ceilClamped(umax, 0, width - 1);
+      candidate.y0 = floorClamped(vmin, 0, height - 1);
+      candidate.y1 = ceilClamped(vmax, 0, height - 1);
     }
     candidates.push_back(candidate);
   }
@@ -304,17 +320,17 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
                 vmin <= static_cast<float>(row_end - 1))) {
             continue;
           }
-          x0 = std::max(0, static_cast<int>(std::ceil(umin)));
-          x1 = std::min(width - 1, static_cast<int>(std::floor(umax)));
-          y0 = std::max(row_begin, static_cast<int>(std::ceil(vmin)));
-          y1 = std::min(row_end - 1, static_cast<int>(std::floor(vmax)));
+          x0 = ceilClamped(umin, 0, width - 1);
+          x1 = floorClamped(umax, 0, width - 1);
+          y0 = ceilClamped(vmin, row_begin, row_end - 1);
+          y1 = floorClamped(vmax, row_begin, row_end - 1);
         }
         if (x0 > x1 || y0 > y1) continue;
         // Nothing of the cube (grown by the tolerance) is nearer than this,
         // as inverse depth: a voxel whose whole screen box already holds
         // nearer surfaces (the shell behind a surface, hidden parts) is
         // skipped after one cheap pass over the box.
-        const float inv_z_near = 1.0f / std::max(c.z() - extent_C.z() - tol_m, 1e-4f);
+        const float inv_z_near = 1.0f / std::max(c.z() - extent_C.z(), 1e-4f);
         bool hidden = true;
         for (int y = y0; y <= y1 && hidden; ++y) {
           const float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);

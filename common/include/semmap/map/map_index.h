@@ -3,6 +3,8 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -55,7 +57,8 @@ struct VoxelSurfel {
 /// Leaves that pruning made coarser than the leaf size are expanded into
 /// leaf-size voxels sharing the same node.
 ///
-/// Memory: 32 B per voxel, 32 B per surfel, plus 2 KiB per non-empty block
+/// Memory: 32 B per voxel, 32 B per surfel (counted by memoryBytes()
+/// whether or not surfels() ran yet), plus 2 KiB per non-empty block
 /// (surface maps fill about 60–120 of a block's 512 slots, i.e. 17–35 B
 /// more per voxel).
 ///
@@ -91,8 +94,10 @@ class MapIndex {
   std::size_t size() const { return voxels_.size(); }
   bool empty() const { return voxels_.empty(); }
   const std::vector<IndexedVoxel>& voxels() const { return voxels_; }
-  /// One per voxel, in voxels() order.
-  const std::vector<VoxelSurfel>& surfels() const { return surfels_; }
+  /// One per voxel, in voxels() order. Computed on the first call (a pass
+  /// over every voxel's 27-neighbourhood, about as long as build() itself),
+  /// once, thread safe: queries that never render never pay for it.
+  const std::vector<VoxelSurfel>& surfels() const;
   const std::vector<Block>& blocks() const { return blocks_; }
   /// Indices into voxels() of the voxels whose argmax is `c` (empty for an
   /// unknown class).
@@ -118,14 +123,19 @@ class MapIndex {
  private:
   MapIndex() = default;
   std::int32_t findBlock(std::uint64_t packed_block_key) const;
-  void computeSurfels();
+  void computeSurfels(std::vector<VoxelSurfel>& surfels) const;
 
   const SemanticMap* map_ = nullptr;
   double resolution_ = 0.0;
   double inv_resolution_ = 0.0;
   int num_classes_ = 0;
   std::vector<IndexedVoxel> voxels_;
-  std::vector<VoxelSurfel> surfels_;
+  struct LazySurfels {
+    std::once_flag once;
+    std::vector<VoxelSurfel> surfels;
+  };
+  /// Behind a pointer so the index stays movable.
+  std::unique_ptr<LazySurfels> surfels_ = std::make_unique<LazySurfels>();
   std::vector<Block> blocks_;
   /// kBlockVoxels voxel indices (−1 = none) per block, in blocks_ order.
   std::vector<std::int32_t> block_slots_;
