@@ -71,6 +71,40 @@ TEST(SemanticMapUpdate, ProperRuleMatchesHandComputation) {
   EXPECT_EQ(map->findVoxel(kPoint)->observationCount(), 2u);
 }
 
+// The voxel keeps the running mean of its points (1/32-voxel steps, each
+// step q standing for (q + 0.5) / 32), weighted by pixels. Offsets chosen
+// away from step boundaries.
+TEST(SemanticMapUpdate, VoxelsKeepTheMeanOfTheirPoints) {
+  MapOptions options;
+  options.voxel_size_m = 0.02;
+  auto map = SemanticMap::create(options, mapTestClasses(2));
+  ASSERT_TRUE(map.isOk());
+  const Eigen::Vector3d point(0.013, 0.007, 1.0075);  // offsets (0.65, 0.35, 0.375)
+  RgbdFrame one = pointFrame();
+  one.T_W_C = Eigen::Isometry3d(Eigen::Translation3d(0.013, 0.007, 0.0));
+  one.depth_m.setTo(1.0075f);
+  ASSERT_OK(map->integrate(one, pixels({{0.6f, 0.4f}})));
+  const SemanticOcTreeNode* node = map->findVoxel(point);
+  ASSERT_NE(node, nullptr);
+  ASSERT_TRUE(node->hasMeanPoint());
+  EXPECT_FLOAT_EQ(node->meanOffset(0), 20.5f / 32);
+  EXPECT_FLOAT_EQ(node->meanOffset(1), 11.5f / 32);
+  EXPECT_FLOAT_EQ(node->meanOffset(2), 12.5f / 32);
+  // Three pixels at depth 1.0155 (z offset 0.775), x offsets 0.65 ± 0.05:
+  // x → (0.641·1 + 0.65·3) / 4 = 0.648 (step 20), z → (0.391·1 + 0.775·3) / 4
+  // = 0.679 (step 21).
+  RgbdFrame three = pointFrame(3);
+  three.T_W_C = one.T_W_C;
+  three.depth_m.setTo(1.0155f);
+  ASSERT_OK(map->integrate(three, pixels({{0.6f, 0.4f}, {0.6f, 0.4f}, {0.6f, 0.4f}})));
+  node = map->findVoxel(point);
+  ASSERT_NE(node, nullptr);
+  EXPECT_EQ(node->observationCount(), 4u);
+  EXPECT_FLOAT_EQ(node->meanOffset(0), 20.5f / 32);
+  EXPECT_FLOAT_EQ(node->meanOffset(1), 11.5f / 32);
+  EXPECT_FLOAT_EQ(node->meanOffset(2), 21.5f / 32);
+}
+
 TEST(SemanticMapUpdate, ThesisRuleMultipliesRawOutputs) {
   MapOptions options;
   options.update_rule = UpdateRule::kThesis;
