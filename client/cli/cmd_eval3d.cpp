@@ -631,10 +631,11 @@ int runEval3d(const std::vector<std::string>& args) {
         }
       }
       const Eigen::Vector3d size = o.box_W.sizes();
-      std::printf("  #%zu centroid (%.3f, %.3f, %.3f) box %.2f x %.2f x %.2f m, voxels %zu, mean belief %.2f, "
-                  "mean margin %.2f, score %.1f -> truth %zu at %.1f cm\n",
+      std::printf("  #%zu centroid (%.3f, %.3f, %.3f) box %.2f x %.2f x %.2f m (principal %.2f x %.2f x %.2f), "
+                  "voxels %zu, mean belief %.2f, mean margin %.2f, score %.1f -> truth %zu at %.1f cm\n",
                   k + 1, o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), size.x(), size.y(), size.z(),
-                  o.voxel_count, o.mean_belief, o.mean_margin, o.score, best_truth, 100.0 * best);
+                  o.principal_extents_m.x(), o.principal_extents_m.y(), o.principal_extents_m.z(), o.voxel_count,
+                  o.mean_belief, o.mean_margin, o.score, best_truth, 100.0 * best);
       const Diagnosis& g = diagnoses[k];
       std::printf("      seen by %zu frames, %llu pixels (%.0f per voxel, %llu fused observations), range %.2f-%.2f m "
                   "(mean %.2f)\n      true labels: %s\n      2D forest: %s\n",

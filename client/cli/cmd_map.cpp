@@ -50,10 +50,12 @@ Result<ObjectQueryOptions> readObjectOptions(const ArgParser& p) { return readOb
 
 void printObject(std::size_t rank, const MapObject& o) {
   std::printf("#%zu %s centroid (%.3f, %.3f, %.3f) m, box (%.3f, %.3f, %.3f)-(%.3f, %.3f, %.3f), %zu voxels, "
-              "mean belief %.2f, max %.2f, mean margin %.2f, score %.1f, %llu observations\n",
+              "principal extents %.2f x %.2f x %.2f m, mean belief %.2f, max %.2f, mean margin %.2f, score %.1f, "
+              "%llu observations\n",
               rank, o.class_name.c_str(), o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), o.box_W.min().x(),
               o.box_W.min().y(), o.box_W.min().z(), o.box_W.max().x(), o.box_W.max().y(), o.box_W.max().z(),
-              o.voxel_count, o.mean_belief, o.max_belief, o.mean_margin, o.score,
+              o.voxel_count, o.principal_extents_m.x(), o.principal_extents_m.y(), o.principal_extents_m.z(),
+              o.mean_belief, o.max_belief, o.mean_margin, o.score,
               static_cast<unsigned long long>(o.observations));
 }
 

@@ -192,6 +192,7 @@ int runQuery(const std::vector<std::string>& args) {
   p.option("halo", "K", "with --core-belief: steps a core grows into weaker voxels (default 1)");
   p.option("min-extent", "M", "drop objects whose largest box side is below this, metres (default no bound)");
   p.option("max-extent", "M", "drop objects whose largest box side is above this, metres (default no bound)");
+  p.option("min-thickness", "M", "drop objects thinner than this along their thinnest principal axis (default off)");
   p.option("max", "N", "at most N objects, best first (0 = all)", "10");
   p.option("truth", "CSV", "ground-truth objects (class,cx,cy,cz columns, e.g. a synthetic objects.csv): print each "
                            "answer beside the nearest true object of its class");
@@ -270,7 +271,8 @@ int runQuery(const std::vector<std::string>& args) {
     // Range checks are the server's (ObjectQueryOptions::validate), so the
     // client and the library cannot disagree; only the parse is local.
     auto number = [&](const char* name) -> Result<double> { return p.getDouble(name); };
-    for (const char* name : {"min-belief", "min-margin", "core-belief", "halo", "min-extent", "max-extent"}) {
+    for (const char* name :
+         {"min-belief", "min-margin", "core-belief", "halo", "min-extent", "max-extent", "min-thickness"}) {
       if (!p.has(name)) continue;
       auto v = number(name);
       if (!v.isOk()) return reportError(cmd, v.status());
@@ -288,6 +290,8 @@ int runQuery(const std::vector<std::string>& args) {
         q->set_halo_voxels(static_cast<std::uint32_t>(*v));
       } else if (n == "min-extent") {
         q->set_min_extent_m(*v);
+      } else if (n == "min-thickness") {
+        q->set_min_thickness_m(*v);
       } else {
         q->set_max_extent_m(*v);
       }

@@ -12,7 +12,7 @@
 namespace semmap::cli {
 
 /// Declares --min-belief, --min-voxels, --min-margin, --core-belief,
-/// --halo, --min-extent and --max-extent with the library's defaults.
+/// --halo, --min-extent, --max-extent and --min-thickness with the library's defaults.
 inline void addObjectQueryOptions(ArgParser& p) {
   p.option("min-belief", "P", "a voxel counts for the class when its belief is at least this",
            std::to_string(ObjectQueryOptions::kDefaultMinBelief));
@@ -29,6 +29,9 @@ inline void addObjectQueryOptions(ArgParser& p) {
            std::to_string(ObjectQueryOptions::kDefaultMinExtentM));
   p.option("max-extent", "M", "drop objects whose largest box side is above this, metres (0 = no bound)",
            std::to_string(ObjectQueryOptions::kDefaultMaxExtentM));
+  p.option("min-thickness", "M",
+           "drop objects thinner than this along their thinnest principal axis, metres (0 = off)",
+           std::to_string(ObjectQueryOptions::kDefaultMinThicknessM));
 }
 
 inline Result<ObjectQueryOptions> readObjectQueryOptions(const ArgParser& p) {
@@ -43,6 +46,7 @@ inline Result<ObjectQueryOptions> readObjectQueryOptions(const ArgParser& p) {
   SEMMAP_ASSIGN_OR_RETURN(o.halo_voxels, p.getInt("halo"));
   SEMMAP_ASSIGN_OR_RETURN(o.min_extent_m, p.getDouble("min-extent"));
   SEMMAP_ASSIGN_OR_RETURN(o.max_extent_m, p.getDouble("max-extent"));
+  SEMMAP_ASSIGN_OR_RETURN(o.min_thickness_m, p.getDouble("min-thickness"));
   SEMMAP_RETURN_IF_ERROR(o.validate());
   return o;
 }

@@ -576,6 +576,7 @@ Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request, v1::Que
       if (q.has_halo_voxels()) options.halo_voxels = static_cast<int>(std::min<std::uint32_t>(q.halo_voxels(), 1u << 20));
       if (q.has_min_extent_m()) options.min_extent_m = q.min_extent_m();
       if (q.has_max_extent_m()) options.max_extent_m = q.max_extent_m();
+      if (q.has_min_thickness_m()) options.min_thickness_m = q.min_thickness_m();
       if (const Status s = options.validate(); !s.isOk()) return invalidArgumentError("by_class: " + s.message());
       return session->withIndex([&](const MapIndex& index) -> Status {
         SEMMAP_ASSIGN_OR_RETURN(const ClassId c, classByName(index.map().classTable(), q.class_name(), "by_class"));

@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numeric>
+
+#include <Eigen/Eigenvalues>
 
 #include "semmap/core/check.h"
 
@@ -74,6 +77,9 @@ Status ObjectQueryOptions::validate() const {
   }
   if (!(std::isfinite(max_extent_m) && max_extent_m >= 0.0)) {
     return invalidArgumentError("object query max_extent_m " + std::to_string(max_extent_m) + " is not ≥ 0");
+  }
+  if (!(std::isfinite(min_thickness_m) && min_thickness_m >= 0.0)) {
+    return invalidArgumentError("object query min_thickness_m " + std::to_string(min_thickness_m) + " is not ≥ 0");
   }
   if (max_extent_m > 0.0 && max_extent_m < min_extent_m) {
     return invalidArgumentError("object query max_extent_m " + std::to_string(max_extent_m) +
@@ -195,6 +201,7 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
     float belief_max = 0.0f;
     double margin_sum = 0.0;
     std::uint64_t observations = 0;
+    Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();  // Σ c cᵀ
   };
   std::vector<std::int32_t> component_of(members.size(), -1);
   std::vector<Accumulator> components;
@@ -217,17 +224,33 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
     acc.belief_max = std::max(acc.belief_max, v.confidence);
     acc.margin_sum += margins[m];
     acc.observations += v.node->observationCount();
+    acc.outer += c * c.transpose();
   }
-  std::vector<std::vector<std::uint32_t>> component_voxels;
-  if (object_voxels != nullptr) {
-    component_voxels.resize(components.size());
-    for (std::size_t m = 0; m < members.size(); ++m) {
-      if (owner[m] < 0) continue;
-      component_voxels[static_cast<std::size_t>(component_of[static_cast<std::size_t>(owner[m])])].push_back(
-          members[m]);
+  std::vector<std::vector<std::uint32_t>> component_voxels(components.size());
+  for (std::size_t m = 0; m < members.size(); ++m) {
+    if (owner[m] < 0) continue;
+    component_voxels[static_cast<std::size_t>(component_of[static_cast<std::size_t>(owner[m])])].push_back(members[m]);
+  }
+  // Extents along the principal axes of the centres (largest first): the
+  // spread of the projections plus one voxel, as box_W adds the cubes.
+  auto principalExtents = [&](const Accumulator& acc, const std::vector<std::uint32_t>& of_component) {
+    const Eigen::Vector3d mean = acc.sum / static_cast<double>(acc.count);
+    const Eigen::Matrix3d cov = acc.outer / static_cast<double>(acc.count) - mean * mean.transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(cov);
+    const Eigen::Matrix3d axes = solver.eigenvectors();  // columns, eigenvalues ascending
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::Vector3d hi = -lo;
+    for (const std::uint32_t i : of_component) {
+      const Eigen::Vector3d p = axes.transpose() * (voxels[i].center_W.cast<double>() - mean);
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
     }
-  }
-
+    // Sorted by length, not by variance: a thin shell can spread more along
+    // an axis of lower variance.
+    Eigen::Vector3d e = (hi - lo).array() + index.voxelSizeM();
+    std::sort(e.data(), e.data() + 3, std::greater<double>());
+    return e;
+  };
   const std::string name = index.map().classTable().name(class_id);
   const double voxel_volume = std::pow(index.voxelSizeM(), 3);
   std::vector<MapObject> objects;
@@ -238,6 +261,8 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
     const double extent = acc.box.sizes().maxCoeff();
     if (extent < options.min_extent_m) continue;
     if (options.max_extent_m > 0.0 && extent > options.max_extent_m) continue;
+    const Eigen::Vector3d principal = principalExtents(acc, component_voxels[k]);
+    if (principal.z() < options.min_thickness_m) continue;
     source.push_back(k);
     MapObject o;
     o.class_id = class_id;
@@ -251,6 +276,7 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
     o.score = acc.belief_sum;
     o.mean_margin = static_cast<float>(acc.margin_sum / static_cast<double>(acc.count));
     o.observations = acc.observations;
+    o.principal_extents_m = principal;
     objects.push_back(std::move(o));
   }
   std::vector<std::size_t> order(objects.size());

@@ -258,6 +258,37 @@ TEST(ObjectQueryFeaturesTest, CoreHaloKeepsARimButNotTheWeakStripOrBridge) {
   for (const MapObject& m : *cores) EXPECT_EQ(m.voxel_count, 25u);
 }
 
+TEST(ObjectQueryFeaturesTest, PrincipalExtentsAndThicknessPrior) {
+  auto objects = findObjects(*scene().index, kMug);
+  ASSERT_OK(objects.status());
+  for (const MapObject& m : *objects) {
+    const Eigen::Vector3d& e = m.principal_extents_m;
+    EXPECT_GE(e.x(), e.y());
+    EXPECT_GE(e.y(), e.z());
+    // Everything lies in one voxel layer of the plane.
+    EXPECT_NEAR(e.z(), kVoxelM, 1e-6);
+    // Along the principal axes a shape is never longer than its box diagonal
+    // in the plane, nor shorter than its longest box side.
+    const Eigen::Vector3d box = m.box_W.sizes();
+    EXPECT_LE(e.x(), std::hypot(box.x(), box.y()) + 1e-6);
+    EXPECT_GE(e.x(), box.maxCoeff() - 1e-6);
+  }
+  // The slab's distinct sides fix its axes: 0.80 × 0.06 × 0.02 m.
+  EXPECT_NEAR(objects->front().principal_extents_m.x(), 0.80, 1e-6);
+  EXPECT_NEAR(objects->front().principal_extents_m.y(), 0.06, 1e-6);
+  // A thickness prior above one voxel drops every flat object, at or below
+  // it keeps them all.
+  ObjectQueryOptions o;
+  o.min_thickness_m = kVoxelM;
+  auto flat = findObjects(*scene().index, kMug, o);
+  ASSERT_OK(flat.status());
+  EXPECT_EQ(flat->size(), objects->size());
+  o.min_thickness_m = 1.5 * kVoxelM;
+  auto none = findObjects(*scene().index, kMug, o);
+  ASSERT_OK(none.status());
+  EXPECT_TRUE(none->empty());
+}
+
 TEST(ObjectQueryFeaturesTest, NearestObjectUsesTheSameOptions) {
   ObjectQueryOptions o;
   o.min_margin = 0.3f;
@@ -291,6 +322,7 @@ TEST(ObjectQueryFeaturesTest, RejectsBadOptions) {
   bad([](ObjectQueryOptions& o) { o.halo_voxels = -1; });
   bad([](ObjectQueryOptions& o) { o.min_extent_m = -0.1; });
   bad([](ObjectQueryOptions& o) { o.max_extent_m = std::nan(""); });
+  bad([](ObjectQueryOptions& o) { o.min_thickness_m = -0.01; });
   bad([](ObjectQueryOptions& o) {
     o.min_extent_m = 0.3;
     o.max_extent_m = 0.2;

@@ -165,6 +165,24 @@ TEST(QueryTest, SizePriorMarginAndCoreHaloKeepEveryGeneratedObject) {
       EXPECT_LE(best, voxel) << m.class_name << " at " << m.centroid_W.transpose();
     }
   }
+  // Solid objects have volume: a thickness prior of one voxel keeps all of
+  // them, and their principal extents are sorted and within the box.
+  o.min_thickness_m = voxel;
+  for (int c = 1; c < synth::kNumClasses; ++c) {
+    std::size_t expected = 0;
+    for (const auto& t : truths) expected += t.class_id == c ? 1 : 0;
+    auto objects = findObjects(*scene.index, static_cast<ClassId>(c), o);
+    ASSERT_OK(objects.status());
+    EXPECT_EQ(objects->size(), expected) << "class " << c;
+    for (const MapObject& m : *objects) {
+      const Eigen::Vector3d& e = m.principal_extents_m;
+      EXPECT_GE(e.x(), e.y());
+      EXPECT_GE(e.y(), e.z());
+      EXPECT_GE(e.z(), voxel);
+      EXPECT_LE(e.x(), m.box_W.sizes().norm() + 1e-6);
+    }
+  }
+  o.min_thickness_m = 0.0;
   o.max_extent_m = 0.5 * smallest;
   for (int c = 1; c < synth::kNumClasses; ++c) {
     auto objects = findObjects(*scene.index, static_cast<ClassId>(c), o);

@@ -38,6 +38,7 @@ struct ObjectQueryOptions {
   static constexpr int kDefaultHaloVoxels = 1;
   static constexpr double kDefaultMinExtentM = 0.0;
   static constexpr double kDefaultMaxExtentM = 0.0;
+  static constexpr double kDefaultMinThicknessM = 0.0;
 
   /// A voxel counts only when Bel(c) − max_{k≠c} Bel(k) ≥ this, i.e. the
   /// map must prefer c over the runner-up by this much (a voxel at 0.5 mug,
@@ -62,6 +63,12 @@ struct ObjectQueryOptions {
   /// neighbours. 0 = no bound. max_extent_m, when set, must be ≥ min_extent_m.
   double min_extent_m = kDefaultMinExtentM;
   double max_extent_m = kDefaultMaxExtentM;
+  /// Shape prior, metres: objects whose thinnest principal extent
+  /// (MapObject::principal_extents_m.z()) is below this are dropped. A mug,
+  /// a bottle or a box has volume; a patch of mislabelled table or wall is a
+  /// surface one or two voxels thick, whatever its orientation in the map.
+  /// 0 = off.
+  double min_thickness_m = kDefaultMinThicknessM;
 
   Status validate() const;
 };
@@ -83,6 +90,12 @@ struct MapObject {
   float mean_margin = 0.0f;
   /// Σ of the voxels' observation counts (fused pixels that landed in them).
   std::uint64_t observations = 0;
+  /// Extents along the three principal axes (covariance eigenvectors) of
+  /// the voxel centres, each the spread of the centres plus one voxel,
+  /// sorted largest first: rotation invariant, unlike box_W. For a shape
+  /// with equal variances (a square, a cube) the axes are arbitrary and an
+  /// extent lies between the side and the diagonal.
+  Eigen::Vector3d principal_extents_m = Eigen::Vector3d::Zero();
 };
 
 /// The objects of class c, best first (score descending; ties: lower
