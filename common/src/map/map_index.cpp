@@ -198,39 +198,52 @@ void MapIndex::computeSurfels(std::vector<VoxelSurfel>& surfels_out) const {
     for (std::uint32_t i = block.first; i < block.first + block.count; ++i) {
       const IndexedVoxel& v = voxels_[i];
       const Eigen::Vector3f origin = out[i].point_W;
-      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
-      Eigen::Matrix3f outer = Eigen::Matrix3f::Zero();
+      const int kx = v.key[0] & (kBlockSide - 1), ky = v.key[1] & (kBlockSide - 1), kz = v.key[2] & (kBlockSide - 1);
+      // Most voxels have all 26 neighbours in their own block: one table.
+      const bool interior = kx > 0 && kx < kBlockSide - 1 && ky > 0 && ky < kBlockSide - 1 && kz > 0 &&
+                            kz < kBlockSide - 1;
+      const int self_local = kx | (ky << kBlockShift) | (kz << (2 * kBlockShift));
+      float sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
       int count = 0;
       // Per axis: bit 0 = a neighbour one step below, bit 1 = one step above.
       int sides[3] = {0, 0, 0};
-      for (int dz = -1; dz <= 1; ++dz) {
-        for (int dy = -1; dy <= 1; ++dy) {
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int lx = (v.key[0] & (kBlockSide - 1)) + dx;
-            const int ly = (v.key[1] & (kBlockSide - 1)) + dy;
-            const int lz = (v.key[2] & (kBlockSide - 1)) + dz;
-            // Which of the 27 blocks, and the local index inside it.
-            const int bx = lx < 0 ? 0 : (lx >= kBlockSide ? 2 : 1);
-            const int by = ly < 0 ? 0 : (ly >= kBlockSide ? 2 : 1);
-            const int bz = lz < 0 ? 0 : (lz >= kBlockSide ? 2 : 1);
-            const std::int32_t* slots = near_slots[bx + 3 * by + 9 * bz];
-            if (slots == nullptr) continue;
-            const int local = (lx & (kBlockSide - 1)) | ((ly & (kBlockSide - 1)) << kBlockShift) |
-                              ((lz & (kBlockSide - 1)) << (2 * kBlockShift));
-            const std::int32_t j = slots[local];
-            if (j < 0) continue;
-            if (dx != 0) sides[0] |= dx < 0 ? 1 : 2;
-            if (dy != 0) sides[1] |= dy < 0 ? 1 : 2;
-            if (dz != 0) sides[2] |= dz < 0 ? 1 : 2;
-            // Relative to the voxel's own point: small numbers, no
-            // cancellation in the covariance.
-            const Eigen::Vector3f q = out[static_cast<std::size_t>(j)].point_W - origin;
-            sum += q;
-            outer += q * q.transpose();
-            ++count;
-          }
+      for (int n = 0; n < 27; ++n) {
+        const int dx = n % 3 - 1, dy = (n / 3) % 3 - 1, dz = n / 9 - 1;
+        std::int32_t j;
+        if (interior) {
+          j = near_slots[13][self_local + dx + (dy << kBlockShift) + (dz << (2 * kBlockShift))];
+        } else {
+          const int lx = kx + dx, ly = ky + dy, lz = kz + dz;
+          // Which of the 27 blocks, and the local index inside it.
+          const int bx = lx < 0 ? 0 : (lx >= kBlockSide ? 2 : 1);
+          const int by = ly < 0 ? 0 : (ly >= kBlockSide ? 2 : 1);
+          const int bz = lz < 0 ? 0 : (lz >= kBlockSide ? 2 : 1);
+          const std::int32_t* slots = near_slots[bx + 3 * by + 9 * bz];
+          if (slots == nullptr) continue;
+          j = slots[(lx & (kBlockSide - 1)) | ((ly & (kBlockSide - 1)) << kBlockShift) |
+                    ((lz & (kBlockSide - 1)) << (2 * kBlockShift))];
         }
+        if (j < 0) continue;
+        if (dx != 0) sides[0] |= dx < 0 ? 1 : 2;
+        if (dy != 0) sides[1] |= dy < 0 ? 1 : 2;
+        if (dz != 0) sides[2] |= dz < 0 ? 1 : 2;
+        // Relative to the voxel's own point: small numbers, no cancellation
+        // in the covariance.
+        const Eigen::Vector3f q = out[static_cast<std::size_t>(j)].point_W - origin;
+        sx += q.x();
+        sy += q.y();
+        sz += q.z();
+        xx += q.x() * q.x();
+        xy += q.x() * q.y();
+        xz += q.x() * q.z();
+        yy += q.y() * q.y();
+        yz += q.y() * q.z();
+        zz += q.z() * q.z();
+        ++count;
       }
+      const Eigen::Vector3f sum(sx, sy, sz);
+      Eigen::Matrix3f outer;
+      outer << xx, xy, xz, xy, yy, yz, xz, yz, zz;
       if (count < 3) continue;
       const Eigen::Vector3f mean = sum / static_cast<float>(count);
       const Eigen::Matrix3f cov = outer / static_cast<float>(count) - mean * mean.transpose();
