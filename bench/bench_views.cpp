@@ -223,6 +223,28 @@ void BM_FindObjects1M(benchmark::State& state) {
 }
 BENCHMARK(BM_FindObjects1M)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The same with every product feature of the query on (margin, core/halo,
+// size and thickness priors), as the kitchen's "where is the mug" uses them.
+void BM_FindObjectsWithPriors1M(benchmark::State& state) {
+  const BigFixture& f = bigFixture();
+  const auto c = static_cast<ClassId>(state.range(0));
+  ObjectQueryOptions o;
+  o.min_margin = 0.1f;
+  o.core_belief = 0.8f;
+  o.halo_voxels = 3;
+  o.max_extent_m = 0.5;
+  o.min_thickness_m = 0.04;
+  std::size_t found = 0;
+  for (auto _ : state) {
+    auto objects = findObjects(*f.index, c, o);
+    SEMMAP_CHECK(objects.isOk());
+    found = objects->size();
+  }
+  state.counters["objects"] = static_cast<double>(found);
+  state.counters["class_voxels"] = static_cast<double>(f.index->voxelsOfClass(c).size());
+}
+BENCHMARK(BM_FindObjectsWithPriors1M)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_NearestObject1M(benchmark::State& state) {
   const BigFixture& f = bigFixture();
   for (auto _ : state) {

@@ -101,15 +101,19 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
   }
   const auto& voxels = index.voxels();
   const int num_classes = index.numClasses();
-  std::vector<float> probabilities(static_cast<std::size_t>(num_classes));
-  // Bel(c) − max_{k≠c} Bel(k) of a voxel whose argmax is c.
+  // Bel(c) − max_{k≠c} Bel(k) of a voxel whose argmax is c. The runner-up
+  // follows from the stored log beliefs and Bel(c) with one exp
+  // (Bel(k) = Bel(c)·e^{l_k − l_c}), not a full normalisation per voxel.
   auto marginOf = [&](const IndexedVoxel& v) {
-    v.node->probabilities(num_classes, probabilities.data());
-    float second = 0.0f;
+    if (num_classes < 2) return v.confidence;
+    const auto& q = v.node->quantisedLogBeliefs();
+    int best_other = std::numeric_limits<int>::min();
     for (int k = 0; k < num_classes; ++k) {
-      if (k != class_id) second = std::max(second, probabilities[static_cast<std::size_t>(k)]);
+      if (k != class_id) best_other = std::max<int>(best_other, q[static_cast<std::size_t>(k)]);
     }
-    return v.confidence - second;
+    const float log_ratio =
+        static_cast<float>(best_other - q[static_cast<std::size_t>(class_id)]) / SemanticOcTreeNode::kLogBeliefScale;
+    return v.confidence * (1.0f - std::exp(log_ratio));
   };
   std::vector<std::uint32_t> members;
   std::vector<float> margins;
