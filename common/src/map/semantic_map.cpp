@@ -44,9 +44,10 @@ struct SemanticMap::Scratch {
   // Per strided pixel: its voxel's packed key or a kCode… reason to skip it;
   // per row: the first pixel with an invalid distribution (−1 = none).
   std::vector<std::uint64_t> pixel_codes;
-  // Per strided pixel: where its point lies inside its voxel, 3 × 16-bit
-  // fractions of the voxel edge (for the voxel's mean point).
-  std::vector<std::uint16_t> pixel_offsets;
+  // Per strided pixel: where its point lies inside its voxel (for the
+  // voxel's mean point), 3 × 10-bit fractions of the voxel edge packed x |
+  // y << 10 | z << 20: finer than the stored mean's 1/32 steps, one store.
+  std::vector<std::uint32_t> pixel_offsets;
   std::vector<int> row_error;
 
   // One frame's distinct voxels: packed key, accumulated evidence, pixels.
@@ -54,7 +55,9 @@ struct SemanticMap::Scratch {
   std::vector<std::uint64_t> voxel_keys;
   std::vector<float> voxel_evidence;  // num_classes per voxel
   std::vector<std::uint32_t> voxel_pixels;
-  std::vector<std::uint64_t> voxel_offset_sums;  // 3 per voxel, sums of pixel_offsets
+  // 3 per voxel, sums of the pixels' 10-bit fractions (no overflow below
+  // 4 M pixels per voxel and frame).
+  std::vector<std::uint32_t> voxel_offset_sums;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order;  // (morton, voxel)
 
   // Free space: distinct coarse cells crossed by the rays.
@@ -62,8 +65,8 @@ struct SemanticMap::Scratch {
   std::vector<std::uint64_t> free_order;  // morton of the cell's first leaf
 
   std::size_t memoryBytes() const {
-    return pixel_codes.capacity() * sizeof(std::uint64_t) + pixel_offsets.capacity() * sizeof(std::uint16_t) +
-           voxel_offset_sums.capacity() * sizeof(std::uint64_t) + row_error.capacity() * sizeof(int) +
+    return pixel_codes.capacity() * sizeof(std::uint64_t) + pixel_offsets.capacity() * sizeof(std::uint32_t) +
+           voxel_offset_sums.capacity() * sizeof(std::uint32_t) + row_error.capacity() * sizeof(int) +
            rays_xy.capacity() * sizeof(float) + ray_norm.capacity() * sizeof(float) +
            voxel_index.memoryBytes() + voxel_keys.capacity() * sizeof(std::uint64_t) +
            voxel_evidence.capacity() * sizeof(float) + voxel_pixels.capacity() * sizeof(std::uint32_t) +
@@ -292,13 +295,15 @@ class FrameUpdater {
     // Running mean of the points, weighted by pixels: this frame's mean
     // against the stored one with the pixels seen before (a voxel loaded
     // from a map without mean points starts from this frame).
-    const std::uint64_t* sums = scratch_.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
+    const std::uint32_t* sums = scratch_.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
     const float old_weight = node.hasMeanPoint() ? static_cast<float>(node.observationCount()) : 0.0f;
     const float new_weight = static_cast<float>(pixels);
     const float inv_total = 1.0f / (old_weight + new_weight);
     float mean[3];
     for (int a = 0; a < 3; ++a) {
-      const float frame_mean = static_cast<float>(static_cast<double>(sums[a]) / (65536.0 * pixels));
+      // + half a 1/1024 step: the fractions were truncated.
+      const float frame_mean =
+          static_cast<float>((static_cast<double>(sums[a]) + 0.5 * pixels) / (1024.0 * pixels));
       mean[a] = (node.meanOffset(a) * old_weight + frame_mean * new_weight) * inv_total;
     }
     node.setMeanOffsets(mean[0], mean[1], mean[2]);
@@ -392,16 +397,16 @@ inline bool toKey(float coordinate, double inv_res, std::uint32_t& key) {
   return true;
 }
 
-/// toKey plus where the coordinate lies inside its voxel, in 1/65536 of
-/// the voxel edge.
-inline bool toKeyAndOffset(float coordinate, double inv_res, std::uint32_t& key, std::uint16_t& offset) {
+/// toKey plus where the coordinate lies inside its voxel, in 1/1024 of the
+/// voxel edge (truncated).
+inline bool toKeyAndOffset(float coordinate, double inv_res, std::uint32_t& key, std::uint32_t& offset) {
   const double a = static_cast<double>(coordinate) * inv_res;
   if (!(a > -32768.0 && a < 32768.0)) return false;
   int i = static_cast<int>(a);
   if (a < static_cast<double>(i)) --i;
   key = static_cast<std::uint32_t>(i + 32768);
-  const int f = static_cast<int>((a - static_cast<double>(i)) * 65536.0);
-  offset = static_cast<std::uint16_t>(f < 65535 ? f : 65535);
+  const int f = static_cast<int>((a - static_cast<double>(i)) * 1024.0);
+  offset = static_cast<std::uint32_t>(f < 1023 ? f : 1023);
   return true;
 }
 
@@ -492,7 +497,7 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   const int cols = (width + stride - 1) / stride;
   const int threads = resolveThreadCount(options_.num_threads);
   s.pixel_codes.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols));
-  s.pixel_offsets.resize(3 * s.pixel_codes.size());
+  s.pixel_offsets.resize(s.pixel_codes.size());
   s.row_error.assign(static_cast<std::size_t>(rows), -1);
 
   // Two stages so threads never change the result: (A) per pixel, in
@@ -539,13 +544,15 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
             std::uint32_t kx = 0;
             std::uint32_t ky = 0;
             std::uint32_t kz = 0;
-            std::uint16_t* offsets = s.pixel_offsets.data() + 3 * (r * static_cast<std::size_t>(cols) + static_cast<std::size_t>(j));
-            if (!toKeyAndOffset(p_W.x(), inv_res_d, kx, offsets[0]) ||
-                !toKeyAndOffset(p_W.y(), inv_res_d, ky, offsets[1]) ||
-                !toKeyAndOffset(p_W.z(), inv_res_d, kz, offsets[2])) {
+            std::uint32_t ox = 0;
+            std::uint32_t oy = 0;
+            std::uint32_t oz = 0;
+            if (!toKeyAndOffset(p_W.x(), inv_res_d, kx, ox) || !toKeyAndOffset(p_W.y(), inv_res_d, ky, oy) ||
+                !toKeyAndOffset(p_W.z(), inv_res_d, kz, oz)) {
               codes[j] = kCodeOutsideMap;
               continue;
             }
+            s.pixel_offsets[r * static_cast<std::size_t>(cols) + static_cast<std::size_t>(j)] = ox | (oy << 10) | (oz << 20);
             codes[j] = packKey(kx, ky, kz);
           }
         },
@@ -594,12 +601,12 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
           for (std::size_t c = 0; c < nk; ++c) evidence[c] += std::log(std::max(p[c] * inv_sum, min_p));
         }
         ++s.voxel_pixels[voxel];
-        const std::uint16_t* offsets =
-            s.pixel_offsets.data() + 3 * (static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(j));
-        std::uint64_t* sums = s.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
-        sums[0] += offsets[0];
-        sums[1] += offsets[1];
-        sums[2] += offsets[2];
+        const std::uint32_t packed =
+            s.pixel_offsets[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(j)];
+        std::uint32_t* sums = s.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
+        sums[0] += packed & 1023u;
+        sums[1] += (packed >> 10) & 1023u;
+        sums[2] += packed >> 20;
         ++stats.points_integrated;
       }
     }
