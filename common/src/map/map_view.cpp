@@ -361,8 +361,8 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
           const float beta = n.dot(dir_dx) * inv_num;
           const std::int32_t id = static_cast<std::int32_t>(i);
           for (int y = y0; y <= y1; ++y) {
-            float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
-            std::int32_t* wrow = winner.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+            float* __restrict zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+            std::int32_t* __restrict wrow = winner.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
             const Eigen::Vector3f& row_dir = rowDirection(y);
             const float alpha = n.dot(row_dir) * inv_num;
             const float rx = row_dir.x(), ry = row_dir.y(), rz = row_dir.z();
