@@ -219,8 +219,10 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
   std::vector<Candidate> candidates;
   const auto& blocks = index.blocks();
   candidates.reserve(blocks.size());
-  // Surfels may reach tol_m beyond their cube, so beyond their block.
-  const Eigen::Vector3f grow = Eigen::Vector3f::Constant(tol_m + 1e-4f * res);
+  // Drawn cubes (cube_scale > 1) and surfels (tolerance) reach beyond their
+  // voxel, so beyond their block.
+  const Eigen::Vector3f grow =
+      Eigen::Vector3f::Constant(std::max(0.0f, half - 0.5f * res) + tol_m + 1e-4f * res);
   for (std::size_t b = 0; b < blocks.size(); ++b) {
     const MapIndex::Block& block = blocks[b];
     const Eigen::Vector3f box_min = block.min_W - grow, box_max = block.max_W + grow;
