@@ -1,7 +1,9 @@
 #pragma once
 
 #include <cstdio>
+#include <filesystem>
 #include <string>
+#include <system_error>
 #include <vector>
 
 #include "cli/command.h"
@@ -30,6 +32,15 @@ inline int parseOrExit(ArgParser& parser, const std::vector<std::string>& args) 
 inline int reportError(const std::string& command, const Status& status) {
   std::fprintf(stderr, "semmap %s: %s\n", command.c_str(), status.toString().c_str());
   return kExitFailure;
+}
+
+/// Creates `dir` and its parents when missing (an output folder named on the
+/// command line); an error names the folder and the reason.
+inline Status ensureDirectory(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return internalError("cannot create " + dir + ": " + ec.message());
+  return okStatus();
 }
 
 }  // namespace semmap::cli

@@ -316,6 +316,11 @@ int runEval3d(const std::vector<std::string>& args) {
   p.option("out-dir", "DIR", "write per-variant tables (JSON) and the first map's PLY, objects and top-down PNG");
   p.option("threads", "N", "worker threads for labelling and training, 0 = all cores", "0");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+  // Before the long part, so a bad folder fails in a second, not after the
+  // fusion.
+  if (p.has("out-dir")) {
+    if (const Status s = ensureDirectory(p.get("out-dir")); !s.isOk()) return reportError(kCmd, s);
+  }
 
   auto threads = p.getInt("threads");
   if (!threads.isOk()) return reportError(kCmd, threads.status());

@@ -110,9 +110,7 @@ int runLabel(const std::vector<std::string>& args) {
   auto sources = openDatasets(p);
   if (!sources.isOk()) return reportError("label", sources.status());
   const std::string dir = p.get("out");
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return reportError("label", internalError("cannot create " + dir + ": " + ec.message()));
+  if (const Status s = ensureDirectory(dir); !s.isOk()) return reportError("label", s);
   const ClassTable& classes = (*forest)->classes();
   if (const Status s = classes.writeFile(dir + "/classes.txt"); !s.isOk()) return reportError("label", s);
   Stopwatch clock;

@@ -435,9 +435,7 @@ int runBackproject(const std::vector<std::string>& args) {
   auto classes = convert::classTableFromProto(session->classes());
   if (!classes.isOk()) return reportError(cmd, classes.status());
   const std::string dir = p.get("out");
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return reportError(cmd, internalError("cannot create " + dir + ": " + ec.message()));
+  if (const Status s = ensureDirectory(dir); !s.isOk()) return reportError(cmd, s);
   if (const Status s = classes->writeFile(dir + "/classes.txt"); !s.isOk()) return reportError(cmd, s);
   const bool render = p.flagSet("render");
   Stopwatch clock;
@@ -587,9 +585,7 @@ int runRemoteLabel(const ArgParser& p, const std::string& out_dir, LabelOutputWr
     }
     if (!found) return reportError(cmd, notFoundError("--model: the server has no model '" + model + "'"));
   }
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec) return reportError(cmd, internalError("cannot create " + out_dir + ": " + ec.message()));
+  if (const Status s = ensureDirectory(out_dir); !s.isOk()) return reportError(cmd, s);
   if (const Status s = classes.writeFile(out_dir + "/classes.txt"); !s.isOk()) return reportError(cmd, s);
 
   Stopwatch clock;

@@ -218,9 +218,7 @@ int runStream(const std::vector<std::string>& args) {
   }
   const std::string labels_dir = p.get("save-labels");
   if (!labels_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(labels_dir, ec);
-    if (ec) return reportError(kCmd, internalError("cannot create " + labels_dir + ": " + ec.message()));
+    if (const Status s = ensureDirectory(labels_dir); !s.isOk()) return reportError(kCmd, s);
     if (const Status s = classes->writeFile(labels_dir + "/classes.txt"); !s.isOk()) return reportError(kCmd, s);
   }
 
