@@ -92,7 +92,10 @@ if [ -z "$kitchen" ]; then
 else
   [ -d "$kitchen/7scenes-redkitchen" ] || { echo "demo_e2e: $kitchen/7scenes-redkitchen not found" >&2; exit 1; }
   voxel=0.02
-  max_range=3.0
+  # Beyond 2 m a Kinect's depth noise reaches a voxel and a mug spans a few
+  # pixels; fusing farther only adds false "mug" slabs on the counter and
+  # walls (docs/views.md, "Why where is the mug failed").
+  max_range=2.0
   if [ $quick = 1 ]; then test_sel=250:329; else test_sel=250:499; fi
   data=(--data "$kitchen/7scenes-redkitchen" --labels "$kitchen/7scenes-redkitchen-labels" --frames "$test_sel")
   # No object list: the true mugs are the largest clusters of mug-labelled
