@@ -289,49 +289,30 @@ void ServiceCore::submitFrame(const std::shared_ptr<Session>& session,
   }
   session->touch();
   std::shared_ptr<Session> keep = session;
-  const std::uint64_t ticket = session->takeTicket();
-  // Step 2, in the session's fusion lane and in arrival order.
-  auto fuse_step = [this, keep, request, done, received](std::shared_ptr<LabelledFrame> labelled, bool cancelled) {
-    v1::FrameAck ack = cancelled ? failedFrameAck(*keep, *request, unavailableError("server is shutting down"),
-                                                  received)
-                                 : fuseFrame(*keep, *request, *labelled, received);
+  const bool queued = pool_.submit(session->lane(), [this, keep, request, done, received](int threads) {
+    v1::FrameAck ack = processFrame(*keep, *request, threads, received);
     keep->queue_depth.fetch_sub(1);
     keep->touch();
     done(std::move(ack));
-  };
-  // Step 1, in the labelling lane: any number of this session's frames at
-  // once; its result waits for the frames before it.
-  const bool queued = pool_.submit(session->labelLane(), [this, keep, request, ticket, fuse_step](int threads) {
-    auto labelled = std::make_shared<LabelledFrame>(labelStep(*keep, *request, threads));
-    keep->releaseInOrder(
-        ticket, [labelled, fuse_step](bool cancelled) { fuse_step(labelled, cancelled); }, pool_);
   });
   if (!queued) {
-    // The ticket must still be released, or later frames would wait for it.
-    auto labelled = std::make_shared<LabelledFrame>();
-    labelled->status = unavailableError("server is shutting down");
-    session->releaseInOrder(
-        ticket, [labelled, fuse_step](bool cancelled) { fuse_step(labelled, cancelled); }, pool_);
+    session->queue_depth.fetch_sub(1);
+    reject(unavailableError("server is shutting down"));
   }
 }
 
-v1::FrameAck ServiceCore::failedFrameAck(Session& session, const v1::FrameRequest& request, const Status& status,
-                                         Clock::time_point received) {
-  metrics_.frames_rejected.fetch_add(1);
-  session.frames_rejected.fetch_add(1);
-  v1::FrameAck ack = errorAck(request.sequence(), status);
-  ack.mutable_timings()->set_total_ms(msSince(received));
-  ack.mutable_timings()->set_queue_ms(msSince(received));
-  ack.set_session_frames_fused(session.frames_fused.load());
-  spdlog::debug("[session {}] frame {} rejected: {}", session.id(), request.sequence(), status.toString());
-  return ack;
-}
-
-ServiceCore::LabelledFrame ServiceCore::labelStep(Session& session, const v1::FrameRequest& request, int threads) {
-  LabelledFrame out;
-  auto fail = [&](Status status) {
-    out.status = std::move(status);
-    return std::move(out);
+v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest& request, int threads,
+                                       Clock::time_point received) {
+  const double queue_ms = msSince(received);
+  auto fail = [&](const Status& status) {
+    metrics_.frames_rejected.fetch_add(1);
+    session.frames_rejected.fetch_add(1);
+    v1::FrameAck ack = errorAck(request.sequence(), status);
+    ack.mutable_timings()->set_queue_ms(queue_ms);
+    ack.mutable_timings()->set_total_ms(msSince(received));
+    ack.set_session_frames_fused(session.frames_fused.load());
+    spdlog::debug("[session {}] frame {} rejected: {}", session.id(), request.sequence(), status.toString());
+    return ack;
   };
   if (session.closed()) return fail(abortedError("session '" + session.id() + "' was closed"));
   if (shuttingDown()) return fail(unavailableError("server is shutting down"));
@@ -340,54 +321,44 @@ ServiceCore::LabelledFrame ServiceCore::labelStep(Session& session, const v1::Fr
     return fail(failedPreconditionError("session '" + session.id() +
                                         "' was imported without a model and cannot label frames"));
   }
-  out.fuse = !request.skip_fusion();
+  const bool fuse = !request.skip_fusion();
+  if (fuse && session.memory_bytes.load() > options_.max_session_memory_bytes) {
+    return fail(resourceExhaustedError("session '" + session.id() + "' map uses " +
+                                       std::to_string(session.memory_bytes.load()) +
+                                       " bytes, over the per-session limit of " +
+                                       std::to_string(options_.max_session_memory_bytes) +
+                                       " (max-session-memory-mb); frame not fused"));
+  }
+
   Stopwatch stage;
   convert::FrameOptions frame_options;
   frame_options.depth_range.min_depth_m = static_cast<float>(options_.min_depth_m);
   frame_options.depth_range.max_depth_m = static_cast<float>(options_.max_depth_m);
-  frame_options.require_pose = out.fuse;
+  frame_options.require_pose = fuse;
   Result<RgbdFrame> frame = convert::frameFromProto(request.frame(), frame_options);
   if (!frame.isOk()) return fail(frame.status());
-  out.decode_ms = stage.elapsedMs();
+  const double decode_ms = stage.elapsedMs();
 
   stage.reset();
   Result<SoftLabelling> soft = labelFrame(*model, *frame, threads, session.labelStride());
   if (!soft.isOk()) return fail(soft.status());
   metrics_.frames_labelled.fetch_add(1);
-  out.label_ms = stage.elapsedMs();
-  out.probabilities = toProbabilityImage(std::move(soft).value(), *model->forest);
-  out.frame = std::move(frame).value();
-  return out;
-}
+  const double label_ms = stage.elapsedMs();
 
-v1::FrameAck ServiceCore::fuseFrame(Session& session, const v1::FrameRequest& request, LabelledFrame& labelled,
-                                    Clock::time_point received) {
-  if (!labelled.status.isOk()) return failedFrameAck(session, request, labelled.status, received);
-  if (session.closed()) {
-    return failedFrameAck(session, request, abortedError("session '" + session.id() + "' was closed"), received);
-  }
-  if (labelled.fuse && session.memory_bytes.load() > options_.max_session_memory_bytes) {
-    return failedFrameAck(session, request,
-                          resourceExhaustedError("session '" + session.id() + "' map uses " +
-                                                 std::to_string(session.memory_bytes.load()) +
-                                                 " bytes, over the per-session limit of " +
-                                                 std::to_string(options_.max_session_memory_bytes) +
-                                                 " (max-session-memory-mb); frame not fused"),
-                          received);
-  }
+  ClassProbabilityImage probabilities = toProbabilityImage(std::move(soft).value(), *model->forest);
   v1::FrameAck ack;
   ack.set_sequence(request.sequence());
   double fuse_ms = 0.0;
-  if (labelled.fuse) {
-    Stopwatch stage;
+  if (fuse) {
+    stage.reset();
     IntegrationStats stats;
     const Status fused = session.writeMap([&](SemanticMap& map) {
-      Status s = map.integrate(labelled.frame, labelled.probabilities, &stats);
+      Status s = map.integrate(*frame, probabilities, &stats);
       session.memory_bytes.store(map.memoryUsageBytes());
       session.voxels.store(map.counts().occupied_voxels);
       return s;
     });
-    if (!fused.isOk()) return failedFrameAck(session, request, fused, received);
+    if (!fused.isOk()) return fail(fused);
     fuse_ms = stage.elapsedMs();
     ack.set_fused(true);
     ack.set_points_fused(stats.points_integrated);
@@ -395,7 +366,6 @@ v1::FrameAck ServiceCore::fuseFrame(Session& session, const v1::FrameRequest& re
     session.frames_fused.fetch_add(1);
     metrics_.frames_fused.fetch_add(1);
   }
-  const ClassProbabilityImage& probabilities = labelled.probabilities;
   if (request.labelling() != v1::LABELLING_NONE) {
     const Status s = convert::labellingToProto(probabilities.width, probabilities.height, probabilities.num_classes,
                                                probabilities.probabilities, request.labelling(),
@@ -407,15 +377,12 @@ v1::FrameAck ServiceCore::fuseFrame(Session& session, const v1::FrameRequest& re
       ack.set_message(s.message());
     }
   }
-  const double total_ms = msSince(received);
   auto* t = ack.mutable_timings();
-  t->set_decode_ms(labelled.decode_ms);
-  t->set_label_ms(labelled.label_ms);
+  t->set_queue_ms(queue_ms);
+  t->set_decode_ms(decode_ms);
+  t->set_label_ms(label_ms);
   t->set_fuse_ms(fuse_ms);
-  // Everything that was not work was waiting: for a worker before
-  // labelling, and for the frames ahead of it before fusion.
-  t->set_queue_ms(std::max(0.0, total_ms - labelled.decode_ms - labelled.label_ms - fuse_ms));
-  t->set_total_ms(total_ms);
+  t->set_total_ms(msSince(received));
   ack.set_session_frames_fused(session.frames_fused.load());
   return ack;
 }

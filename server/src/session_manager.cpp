@@ -20,43 +20,17 @@ double unixNowS() {
 }  // namespace
 
 Session::Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
-                 std::shared_ptr<WorkerPool::Lane> lane, std::shared_ptr<WorkerPool::Lane> label_lane, bool imported,
-                 int label_stride)
+                 std::shared_ptr<WorkerPool::Lane> lane, bool imported, int label_stride)
     : id_(std::move(id)),
       model_(std::move(model)),
       map_(std::move(map)),
       lane_(std::move(lane)),
-      label_lane_(std::move(label_lane)),
       imported_(imported),
       label_stride_(label_stride),
       created_unix_s_(unixNowS()),
       last_used_ns_(steadyNowNs()) {
   memory_bytes.store(map_.memoryUsageBytes());
   voxels.store(map_.counts().occupied_voxels);
-}
-
-std::uint64_t Session::takeTicket() {
-  std::lock_guard<std::mutex> lock(pipeline_mutex_);
-  return next_ticket_++;
-}
-
-void Session::releaseInOrder(std::uint64_t ticket, FuseStep step, WorkerPool& pool) {
-  std::vector<FuseStep> cancelled;
-  {
-    // Submitting under the lock keeps lane() in ticket order when two
-    // labelling workers finish at the same time.
-    std::lock_guard<std::mutex> lock(pipeline_mutex_);
-    waiting_.emplace(ticket, std::move(step));
-    while (!waiting_.empty() && waiting_.begin()->first == next_release_) {
-      FuseStep next = std::move(waiting_.begin()->second);
-      waiting_.erase(waiting_.begin());
-      ++next_release_;
-      // submit() takes the task only when it returns true.
-      auto shared = std::make_shared<FuseStep>(std::move(next));
-      if (!pool.submit(lane_, [shared](int) { (*shared)(false); })) cancelled.push_back(std::move(*shared));
-    }
-  }
-  for (FuseStep& s : cancelled) s(true);
 }
 
 void Session::touch() { last_used_ns_.store(steadyNowNs()); }
@@ -115,8 +89,7 @@ Result<std::shared_ptr<Session>> SessionManager::create(const std::string& reque
   }
   const std::string id = requested_id.empty() ? newIdLocked() : requested_id;
   auto session = std::make_shared<Session>(id, std::move(model), std::move(map), pool_.createLane("session " + id, 1),
-                                           pool_.createLane("session " + id + " labelling", pool_.threads()), imported,
-                                           label_stride);
+                                           imported, label_stride);
   sessions_[id] = session;
   return session;
 }

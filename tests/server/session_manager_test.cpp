@@ -1,9 +1,7 @@
 #include "semmap/server/session_manager.h"
 
 #include <chrono>
-#include <mutex>
 #include <thread>
-#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -66,51 +64,6 @@ TEST(SessionManager, ExpiresOnlyIdleSessionsWithoutStreams) {
   EXPECT_EQ(expired[0], "idle");
   EXPECT_TRUE((*idle)->closed());
   EXPECT_OK(m.get("busy").status());
-}
-
-TEST(SessionManager, FusionStepsRunInTicketOrderWhateverOrderLabellingFinishes) {
-  WorkerPool pool(2);
-  SessionManager m({.max_sessions = 1, .idle_timeout_s = 0}, pool);
-  auto s = m.create("s", nullptr, emptyMap(), false);
-  ASSERT_OK(s.status());
-  Session& session = **s;
-  EXPECT_EQ(session.labelLane()->name(), "session s labelling");
-  std::vector<std::uint64_t> tickets;
-  for (int i = 0; i < 6; ++i) tickets.push_back(session.takeTicket());
-  EXPECT_EQ(tickets, (std::vector<std::uint64_t>{0, 1, 2, 3, 4, 5}));
-  std::mutex mutex;
-  std::vector<std::uint64_t> order;
-  auto step = [&](std::uint64_t t) {
-    return [&, t](bool cancelled) {
-      EXPECT_FALSE(cancelled);
-      std::lock_guard<std::mutex> lock(mutex);
-      order.push_back(t);
-    };
-  };
-  // Labelling finished in the order 3, 1, 0, 5, 2, 4: nothing may fuse
-  // before 0, and then only in ticket order.
-  for (std::uint64_t t : {3, 1}) session.releaseInOrder(t, step(t), pool);
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  {
-    std::lock_guard<std::mutex> lock(mutex);
-    EXPECT_TRUE(order.empty());
-  }
-  for (std::uint64_t t : {0, 5, 2, 4}) session.releaseInOrder(t, step(t), pool);
-  pool.shutdown();  // runs everything queued
-  EXPECT_EQ(order, (std::vector<std::uint64_t>{0, 1, 2, 3, 4, 5}));
-}
-
-TEST(SessionManager, StepsReleasedAfterShutdownAreCancelledNotLost) {
-  WorkerPool pool(1);
-  SessionManager m({.max_sessions = 1, .idle_timeout_s = 0}, pool);
-  auto s = m.create("s", nullptr, emptyMap(), false);
-  ASSERT_OK(s.status());
-  const std::uint64_t t = (*s)->takeTicket();
-  pool.shutdown();
-  int cancelled = 0, ran = 0;
-  (*s)->releaseInOrder(t, [&](bool c) { (c ? cancelled : ran) += 1; }, pool);
-  EXPECT_EQ(cancelled, 1);
-  EXPECT_EQ(ran, 0);
 }
 
 }  // namespace

@@ -21,9 +21,7 @@
 #include <string>
 #include <thread>
 
-#include "semmap/camera/rgbd_frame.h"
 #include "semmap/core/result.h"
-#include "semmap/map/class_probability_image.h"
 #include "semmap/server/metrics.h"
 #include "semmap/server/model_registry.h"
 #include "semmap/server/server_options.h"
@@ -63,12 +61,10 @@ class ServiceCore {
 
   // ---- frames
   using AckCallback = std::function<void(v1::FrameAck ack)>;
-  /// Queues one frame for `session`: labelled in the session's labelling
-  /// lane (several of its frames at once), then fused in its fusion lane one
-  /// at a time in arrival order (see session_manager.h). `done` is called
+  /// Queues one frame for `session` (in its lane, so frames of all its
+  /// streams are fused one at a time in arrival order). `done` is called
   /// exactly once: inline when the frame is rejected before queueing (session
-  /// queue full: RESOURCE_EXHAUSTED ack; shutdown), else from a worker; the
-  /// acknowledgements of one session come in arrival order.
+  /// queue full: RESOURCE_EXHAUSTED ack; shutdown), else from a worker.
   void submitFrame(const std::shared_ptr<Session>& session, std::shared_ptr<const v1::FrameRequest> request,
                    AckCallback done);
 
@@ -115,19 +111,8 @@ class ServiceCore {
   explicit ServiceCore(const ServerOptions& options);
   void expiryLoop();
   void fillSessionInfo(Session& session, v1::SessionInfo* out);
-  /// What the labelling step hands to the fusion step.
-  struct LabelledFrame {
-    Status status;  ///< not OK: the frame failed before fusion; answer this
-    bool fuse = false;
-    RgbdFrame frame;
-    ClassProbabilityImage probabilities;
-    double decode_ms = 0, label_ms = 0;
-  };
-  LabelledFrame labelStep(Session& session, const v1::FrameRequest& request, int threads);
-  v1::FrameAck fuseFrame(Session& session, const v1::FrameRequest& request, LabelledFrame& labelled,
-                         std::chrono::steady_clock::time_point received);
-  v1::FrameAck failedFrameAck(Session& session, const v1::FrameRequest& request, const Status& status,
-                              std::chrono::steady_clock::time_point received);
+  v1::FrameAck processFrame(Session& session, const v1::FrameRequest& request, int threads,
+                            std::chrono::steady_clock::time_point received);
 
   ServerOptions options_;
   MetricsRegistry metrics_;

@@ -2,16 +2,7 @@
 
 /// @file
 /// Sessions: one semantic map each, labelled by the model it was created
-/// with, plus the counters and the two worker lanes of its frame pipeline.
-///
-/// A frame goes through two steps. Labelling needs only the model, so the
-/// frames of one session may be labelled at the same time on different
-/// workers (labelLane(), concurrency = the pool's threads): a lone stream
-/// then keeps both cores busy while the previous frame is being fused.
-/// Fusion needs the map and must see frames in arrival order, so it runs in
-/// lane() (concurrency 1); a ticket taken on arrival and releaseInOrder()
-/// hand the fusion steps to lane() in ticket order whatever order their
-/// labelling finished in.
+/// with, plus the counters and the worker lane that serialises its frames.
 ///
 /// Threads: Session counters are atomics. The map sits behind a
 /// shared_mutex: fusion (in the session's lane, so one at a time) takes it
@@ -22,7 +13,6 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
-#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -42,8 +32,7 @@ namespace semmap::server {
 class Session {
  public:
   Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
-          std::shared_ptr<WorkerPool::Lane> lane, std::shared_ptr<WorkerPool::Lane> label_lane, bool imported,
-          int label_stride = 1);
+          std::shared_ptr<WorkerPool::Lane> lane, bool imported, int label_stride = 1);
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
@@ -51,23 +40,7 @@ class Session {
   /// The model frames are labelled with; null for an imported map without
   /// one (such a session answers queries but rejects frames).
   const std::shared_ptr<const Model>& model() const { return model_; }
-  /// Fusion lane: one task at a time, in submission order.
   const std::shared_ptr<WorkerPool::Lane>& lane() const { return lane_; }
-  /// Labelling lane: several of this session's frames at once.
-  const std::shared_ptr<WorkerPool::Lane>& labelLane() const { return label_lane_; }
-
-  /// A frame's place in the fusion order; take one per frame on arrival.
-  std::uint64_t takeTicket();
-  /// The fusion step of a frame; called with cancelled = true (on the
-  /// releasing thread) when the pool no longer accepts work, so the step can
-  /// still answer its frame.
-  using FuseStep = std::function<void(bool cancelled)>;
-  /// Hands `step` of `ticket` to `pool` in lane(), after the steps of every
-  /// earlier ticket. Every ticket taken must be released exactly once (with a
-  /// step that only answers an error if the frame failed before fusion),
-  /// or later frames wait forever.
-  void releaseInOrder(std::uint64_t ticket, FuseStep step, WorkerPool& pool);
-
   bool imported() const { return imported_; }
   /// The fast labeller's stride for this session's frames (1 = every pixel).
   int labelStride() const { return label_stride_; }
@@ -123,11 +96,6 @@ class Session {
   mutable std::shared_mutex map_mutex_;
   SemanticMap map_;
   const std::shared_ptr<WorkerPool::Lane> lane_;
-  const std::shared_ptr<WorkerPool::Lane> label_lane_;
-  std::mutex pipeline_mutex_;
-  std::uint64_t next_ticket_ = 0;             // guarded by pipeline_mutex_
-  std::uint64_t next_release_ = 0;            // guarded by pipeline_mutex_
-  std::map<std::uint64_t, FuseStep> waiting_;  // labelled, earlier tickets pending
   const bool imported_;
   const int label_stride_;
   const double created_unix_s_;
