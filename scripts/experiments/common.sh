@@ -36,3 +36,14 @@ run_row() {
   tail -3 "$OUT/$name.log"
   cat "$OUT/$name.txt"
 }
+
+# The training options of a thesis Table 5.1 row (ROWS names them).
+row_features() {
+  case "$1" in
+    unnorm-color) echo "--families color --unnormalized" ;;
+    norm-color) echo "--families color" ;;
+    norm-depth) echo "--families depth" ;;
+    norm-both) echo "--families both" ;;
+    *) echo "unknown row $1" >&2; return 2 ;;
+  esac
+}

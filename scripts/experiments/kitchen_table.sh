@@ -12,12 +12,6 @@ train_frames=$(seq -s, 0 "$STEP_TRAIN" 249)
 test_frames=$(seq -s, 250 "$STEP_TEST" 499)
 K="$DATA/7scenes-redkitchen --labels $DATA/7scenes-redkitchen-labels"
 for row in $ROWS; do
-  case "$row" in
-    unnorm-color) opts="--families color --unnormalized" ;;
-    norm-color) opts="--families color" ;;
-    norm-depth) opts="--families depth" ;;
-    norm-both) opts="--families both" ;;
-    *) echo "unknown row $row" >&2; exit 2 ;;
-  esac
+  opts=$(row_features "$row") || exit 2
   run_row "kitchen-$row$TAG" "--data $K --frames $train_frames $opts $TRAIN_EXTRA" "--data $K --frames $test_frames"
 done

@@ -10,13 +10,7 @@ TRAIN_EXTRA="${TRAIN_EXTRA:-}"
 TAG="${TAG:-}"
 for scheme in $SCHEMES; do
   for row in $ROWS; do
-    case "$row" in
-      unnorm-color) opts="--families color --unnormalized" ;;
-      norm-color) opts="--families color" ;;
-      norm-depth) opts="--families depth" ;;
-      norm-both) opts="--families both" ;;
-      *) echo "unknown row $row" >&2; exit 2 ;;
-    esac
+    opts=$(row_features "$row") || exit 2
     run_row "osd-$scheme-$row$TAG" "--data $DATA/osd --frames learn* --scheme $scheme $opts $TRAIN_EXTRA" \
       "--data $DATA/osd --frames test* --scheme $scheme"
   done

@@ -29,12 +29,6 @@ for s in $TRAIN_SEEDS; do make_seq "train-$s-f$TRAIN_FRAMES" "$s" "$TRAIN_FRAMES
 test_data=""
 for s in $TEST_SEEDS; do make_seq "test-$s-f$TEST_FRAMES" "$s" "$TEST_FRAMES"; test_data="$test_data --data $SYNTH/test-$s-f$TEST_FRAMES"; done
 for row in $ROWS; do
-  case "$row" in
-    unnorm-color) opts="--families color --unnormalized" ;;
-    norm-color) opts="--families color" ;;
-    norm-depth) opts="--families depth" ;;
-    norm-both) opts="--families both" ;;
-    *) echo "unknown row $row" >&2; exit 2 ;;
-  esac
+  opts=$(row_features "$row") || exit 2
   run_row "synth-$row$TAG" "$train_data $opts $TRAIN_EXTRA" "$test_data"
 done
