@@ -61,14 +61,18 @@ trap cleanup EXIT
 if [ -z "$kitchen" ]; then
   # Closer than the default orbit so the objects cover enough pixels; the
   # feature offsets scale with the image (px*m).
+  # Depth features only (colour carries no class information in these
+  # scenes by construction, docs/synth.md) and leaves of a few hundred
+  # pixels: smaller, overconfident leaves are what fusion amplifies into
+  # false objects (docs/forest.md, docs/views.md).
   if [ $quick = 1 ]; then
     size=(--width 320 --height 240 --radius 0.8); seeds=(1 2 4); train_frames=10; test_frames=30
-    train_opts=(--trees 3 --max-depth 14 --candidates 100 --pixels 1000 --min-support 20 --max-offset 20
-                --max-region 8)
+    train_opts=(--trees 3 --max-depth 14 --candidates 100 --pixels 1000 --min-support 100 --max-offset 20
+                --max-region 8 --families depth --threshold-pixels 2)
   else
     size=(--width 640 --height 480 --radius 0.8); seeds=(1 2 4 5); train_frames=15; test_frames=90
-    train_opts=(--trees 3 --max-depth 16 --candidates 200 --pixels 2000 --min-support 40 --max-offset 40
-                --max-region 16)
+    train_opts=(--trees 3 --max-depth 16 --candidates 200 --pixels 2000 --min-support 400 --max-offset 40
+                --max-region 16 --families depth --threshold-pixels 2)
   fi
   voxel=0.02
   # The tabletop is within ~1.3 m of the camera; the room's walls and floor
