@@ -269,33 +269,29 @@ int runQuery(const std::vector<std::string>& args) {
     q->set_min_voxels(static_cast<std::uint32_t>(*min_voxels));
     q->set_max_results(static_cast<std::uint32_t>(*max_results));
     // Range checks are the server's (ObjectQueryOptions::validate), so the
-    // client and the library cannot disagree; only the parse is local.
-    auto number = [&](const char* name) -> Result<double> { return p.getDouble(name); };
-    for (const char* name :
-         {"min-belief", "min-margin", "core-belief", "halo", "min-extent", "max-extent", "min-thickness"}) {
-      if (!p.has(name)) continue;
-      auto v = number(name);
-      if (!v.isOk()) return reportError(cmd, v.status());
-      const std::string n = name;
-      if (n == "min-belief") {
-        q->set_min_belief(static_cast<float>(*v));
-      } else if (n == "min-margin") {
-        q->set_min_margin(static_cast<float>(*v));
-      } else if (n == "core-belief") {
-        q->set_core_belief(static_cast<float>(*v));
-      } else if (n == "halo") {
-        if (!(*v >= 0.0 && *v <= 1e6) || *v != std::floor(*v)) {
-          return reportError(cmd, invalidArgumentError("--halo: '" + p.get("halo") + "' is not a whole number ≥ 0"));
-        }
-        q->set_halo_voxels(static_cast<std::uint32_t>(*v));
-      } else if (n == "min-extent") {
-        q->set_min_extent_m(*v);
-      } else if (n == "min-thickness") {
-        q->set_min_thickness_m(*v);
+    // client and the library cannot disagree; only the parse is local. An
+    // option not given leaves its field unset: the server's default.
+    auto given = [&](const char* name, auto&& set) -> Status {
+      if (!p.has(name)) return okStatus();
+      SEMMAP_ASSIGN_OR_RETURN(const double v, p.getDouble(name));
+      set(v);
+      return okStatus();
+    };
+    Status s = given("min-belief", [&](double v) { q->set_min_belief(static_cast<float>(v)); });
+    if (s.isOk()) s = given("min-margin", [&](double v) { q->set_min_margin(static_cast<float>(v)); });
+    if (s.isOk()) s = given("core-belief", [&](double v) { q->set_core_belief(static_cast<float>(v)); });
+    if (s.isOk()) s = given("min-extent", [&](double v) { q->set_min_extent_m(v); });
+    if (s.isOk()) s = given("max-extent", [&](double v) { q->set_max_extent_m(v); });
+    if (s.isOk()) s = given("min-thickness", [&](double v) { q->set_min_thickness_m(v); });
+    if (s.isOk() && p.has("halo")) {
+      auto halo = p.getInt("halo");
+      if (!halo.isOk() || *halo < 0) {
+        s = invalidArgumentError("--halo: '" + p.get("halo") + "' is not a whole number ≥ 0");
       } else {
-        q->set_max_extent_m(*v);
+        q->set_halo_voxels(static_cast<std::uint32_t>(*halo));
       }
     }
+    if (!s.isOk()) return reportError(cmd, s);
   }
 
   auto c = connectFromArgs(p);
