@@ -400,12 +400,9 @@ inline bool toKey(float coordinate, double inv_res, std::uint32_t& key) {
 /// toKey plus where the coordinate lies inside its voxel, in 1/1024 of the
 /// voxel edge (truncated).
 inline bool toKeyAndOffset(float coordinate, double inv_res, std::uint32_t& key, std::uint32_t& offset) {
+  if (!toKey(coordinate, inv_res, key)) return false;
   const double a = static_cast<double>(coordinate) * inv_res;
-  if (!(a > -32768.0 && a < 32768.0)) return false;
-  int i = static_cast<int>(a);
-  if (a < static_cast<double>(i)) --i;
-  key = static_cast<std::uint32_t>(i + 32768);
-  const int f = static_cast<int>((a - static_cast<double>(i)) * 1024.0);
+  const int f = static_cast<int>((a - (static_cast<double>(key) - 32768.0)) * 1024.0);
   offset = static_cast<std::uint32_t>(f < 1023 ? f : 1023);
   return true;
 }
