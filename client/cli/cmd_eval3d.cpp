@@ -40,18 +40,38 @@ struct Variant {
   std::string name;
   UpdateRule rule = UpdateRule::kProper;
   ObservationModel model = ObservationModel::kPerFrameAverage;
+  int evidence_cap = MapOptions::kDefaultEvidenceCap;
+  VoxelPrior voxel_prior = MapOptions{}.voxel_prior;
   double pose_sigma_m = 0.0;    ///< per-axis translation noise σ
   double pose_sigma_deg = 0.0;  ///< rotation noise σ (angle about a random axis)
 };
 
-/// "rule:model[:mm:deg]", e.g. "proper:average" or "thesis:independent:5:1".
+/// "rule:model[:mm:deg][:cap=K][:prior=P]", e.g. "proper:average",
+/// "thesis:independent:5:1" or "proper:average:cap=0:prior=uniform" (the map
+/// before the evidence cap). Unset parts take the MapOptions defaults.
 Result<Variant> parseVariant(const std::string& text) {
-  const std::vector<std::string> parts = split(text, ':');
-  if (parts.size() != 2 && parts.size() != 4) {
-    return invalidArgumentError("--variants: '" + text + "' is not rule:model or rule:model:mm:deg");
-  }
+  constexpr const char* kForm = "rule:model[:mm:deg][:cap=K][:prior=uniform|labeller]";
   Variant v;
   v.name = text;
+  std::vector<std::string> parts;
+  for (const std::string& part : split(text, ':')) {
+    if (part.rfind("cap=", 0) == 0) {
+      SEMMAP_ASSIGN_OR_RETURN(const double cap, parseDouble(part.substr(4), "--variants cap"));
+      if (!(cap >= 0.0 && cap <= MapOptions::kMaxEvidenceCap) || cap != std::floor(cap)) {
+        return invalidArgumentError("--variants: '" + part + "' is not an evidence cap 0..65535");
+      }
+      v.evidence_cap = static_cast<int>(cap);
+    } else if (part.rfind("prior=", 0) == 0) {
+      const auto prior = parseVoxelPrior(part.substr(6));
+      if (!prior) return invalidArgumentError("--variants: '" + part + "' is not prior=uniform or prior=labeller");
+      v.voxel_prior = *prior;
+    } else {
+      parts.push_back(part);
+    }
+  }
+  if (parts.size() != 2 && parts.size() != 4) {
+    return invalidArgumentError("--variants: '" + text + "' is not " + kForm);
+  }
   const auto rule = parseUpdateRule(parts[0]);
   if (!rule) return invalidArgumentError("--variants: '" + parts[0] + "' is not an update rule (proper, thesis)");
   const auto model = parseObservationModel(parts[1]);
@@ -302,7 +322,8 @@ int runEval3d(const std::vector<std::string>& args) {
   p.option("synth-frames", "N", "frames per synthetic sequence", "60");
   p.option("synth-size", "WxH", "synthetic image size", "320x240");
   p.option("variants", "LIST",
-           "map variants rule:model[:pose_mm:pose_deg] (rule proper|thesis, model independent|average)",
+           "map variants rule:model[:pose_mm:pose_deg][:cap=K][:prior=uniform|labeller] (rule proper|thesis, model "
+           "independent|average; cap and prior default to the map's)",
            "proper:average,proper:independent,thesis:average,thesis:independent");
   p.option("voxel-size", "M", "map voxel size in metres", std::to_string(MapOptions::kDefaultVoxelSizeM));
   p.flag("free-space", "clear free space along rays while fusing");
@@ -446,6 +467,8 @@ int runEval3d(const std::vector<std::string>& args) {
     mo.max_depth_m = static_cast<float>(*max_range);
     mo.update_rule = v.rule;
     mo.observation_model = v.model;
+    mo.evidence_cap = v.evidence_cap;
+    mo.voxel_prior = v.voxel_prior;
     mo.free_space = p.flagSet("free-space");
     auto map = SemanticMap::create(mo, classes, ModelInfo{"forest", "eval3d"});
     if (!map.isOk()) return reportError(kCmd, map.status());

@@ -69,6 +69,12 @@ int runFuse(const std::vector<std::string>& args) {
   p.option("voxel-size", "M", "voxel size in metres", std::to_string(MapOptions::kDefaultVoxelSizeM));
   p.option("update-rule", "R", "proper or thesis", std::string(toString(MapOptions{}.update_rule)));
   p.option("observation-model", "M", "independent or average", std::string(toString(MapOptions{}.observation_model)));
+  p.option("evidence-cap", "K", "a voxel's evidence counts as at most K observations (0 = no cap)",
+           std::to_string(MapOptions::kDefaultEvidenceCap));
+  p.option("voxel-prior", "P", "where a voxel's prior starts: labeller or uniform",
+           std::string(toString(MapOptions{}.voxel_prior)));
+  p.option("max-range", "M", "pixels deeper than this are not fused (metres)",
+           std::to_string(MapOptions::kDefaultMaxDepthM));
   p.flag("free-space", "clear free space along the rays");
   p.option("stride", "S", "label every S-th pixel (bilinear in between)", "1");
   p.option("threads", "N", "labelling threads, 0 = all cores", "0");
@@ -109,6 +115,17 @@ int runFuse(const std::vector<std::string>& args) {
   }
   mo.update_rule = *rule;
   mo.observation_model = *model;
+  auto cap = p.getInt("evidence-cap");
+  if (!cap.isOk()) return reportError(kCmd, cap.status());
+  mo.evidence_cap = *cap;
+  const auto prior = parseVoxelPrior(p.get("voxel-prior"));
+  if (!prior) {
+    return reportError(kCmd, invalidArgumentError("--voxel-prior: '" + p.get("voxel-prior") + "' is not labeller or uniform"));
+  }
+  mo.voxel_prior = *prior;
+  auto max_range = p.getDouble("max-range");
+  if (!max_range.isOk()) return reportError(kCmd, max_range.status());
+  mo.max_depth_m = static_cast<float>(*max_range);
   mo.free_space = p.flagSet("free-space");
   auto map = SemanticMap::create(mo, (*forest)->classes(), ModelInfo{p.get("model"), "forest"});
   if (!map.isOk()) return reportError(kCmd, map.status());

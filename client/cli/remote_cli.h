@@ -212,6 +212,8 @@ inline void addSessionOptions(ArgParser& p) {
   p.option("max-range", "M", "pixels deeper than this are not fused (default: the map's)");
   p.option("update-rule", "RULE", "proper or thesis (default: proper)");
   p.option("observation", "MODE", "average or independent (default: average)");
+  p.option("evidence-cap", "K", "a voxel's evidence counts as at most K observations, 0 = no cap (default: the map's, 3)");
+  p.option("voxel-prior", "P", "labeller or uniform (default: labeller)");
   p.flag("free-space", "carve free space along rays");
 }
 
@@ -234,6 +236,12 @@ inline Result<v1::CreateSessionRequest> sessionRequestFromArgs(const ArgParser& 
   }
   if (p.has("update-rule")) m.set_update_rule(p.get("update-rule"));
   if (p.has("observation")) m.set_observation_mode(p.get("observation"));
+  if (p.has("evidence-cap")) {
+    SEMMAP_ASSIGN_OR_RETURN(const int v, p.getInt("evidence-cap"));
+    if (v < 0) return invalidArgumentError("--evidence-cap: " + p.get("evidence-cap") + " is negative");
+    m.set_evidence_cap(static_cast<std::uint32_t>(v));
+  }
+  if (p.has("voxel-prior")) m.set_voxel_prior(p.get("voxel-prior"));
   if (p.flagSet("free-space")) m.set_free_space(true);
   return r;
 }

@@ -57,6 +57,20 @@ Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes
     }
     o.observation_model = *mode;
   }
+  if (in.has_evidence_cap()) {
+    if (in.evidence_cap() > static_cast<std::uint32_t>(MapOptions::kMaxEvidenceCap)) {
+      return invalidArgumentError("map_options.evidence_cap " + std::to_string(in.evidence_cap()) +
+                                  " must be in 0..65535");
+    }
+    o.evidence_cap = static_cast<int>(in.evidence_cap());
+  }
+  if (in.has_voxel_prior()) {
+    const auto prior = parseVoxelPrior(in.voxel_prior());
+    if (!prior) {
+      return invalidArgumentError("map_options.voxel_prior '" + in.voxel_prior() + "' (use labeller or uniform)");
+    }
+    o.voxel_prior = *prior;
+  }
   if (in.has_log_belief_floor()) o.min_log_belief = static_cast<float>(in.log_belief_floor());
   if (in.has_free_space()) o.free_space = in.free_space();
   const Status s = o.validate(num_classes);

@@ -24,11 +24,17 @@ namespace {
 // f32 occupancy log-odds, u16 observation count, u16 packed mean point,
 // num_classes × i16 beliefs. Inner summaries are not stored: they are a
 // function of the leaves.
+// Options end with u32 evidence cap and u8 voxel prior (0 uniform,
+// 1 labeller) since version 3, which also counts observations (frames
+// under the average model) instead of pixels.
+// Version 2 (still read): no evidence cap or voxel prior; it loads with
+// cap 0 and a uniform prior, the rules it was fused under, so fusing on
+// into it continues the same map.
 // Version 1 (still read): leaves had a u32 observation count and no mean
 // point; such voxels load with the count saturated to 16 bits and no mean
 // point (renderers use the centre).
 constexpr char kMagic[8] = {'S', 'E', 'M', 'M', 'A', 'P', 'M', 'P'};
-constexpr std::uint32_t kFormatVersion = 2;
+constexpr std::uint32_t kFormatVersion = 3;
 constexpr std::uint32_t kOldestReadableVersion = 1;
 constexpr std::size_t kHeaderBytes = 8 + 4 + 8;
 constexpr std::size_t kMaxStringBytes = 1u << 20;
@@ -120,9 +126,11 @@ void writeOptions(Writer& w, const MapOptions& o) {
   w.put(static_cast<std::int32_t>(o.free_space_pixel_stride));
   w.put(static_cast<std::int32_t>(o.free_space_level));
   w.put(o.free_space_margin_m);
+  w.put(static_cast<std::uint32_t>(o.evidence_cap));
+  w.put(static_cast<std::uint8_t>(o.voxel_prior == VoxelPrior::kLabeller ? 1 : 0));
 }
 
-Status readOptions(Reader& r, MapOptions& o) {
+Status readOptions(Reader& r, std::uint32_t version, MapOptions& o) {
   std::int32_t i32 = 0;
   std::uint8_t u8 = 0;
   SEMMAP_RETURN_IF_ERROR(r.get(o.voxel_size_m, "voxel_size_m"));
@@ -159,6 +167,20 @@ Status readOptions(Reader& r, MapOptions& o) {
   SEMMAP_RETURN_IF_ERROR(r.get(i32, "free_space_level"));
   o.free_space_level = i32;
   SEMMAP_RETURN_IF_ERROR(r.get(o.free_space_margin_m, "free_space_margin_m"));
+  if (version < 3) {
+    o.evidence_cap = 0;
+    o.voxel_prior = VoxelPrior::kUniform;
+    return okStatus();
+  }
+  std::uint32_t cap = 0;
+  SEMMAP_RETURN_IF_ERROR(r.get(cap, "evidence_cap"));
+  if (cap > static_cast<std::uint32_t>(MapOptions::kMaxEvidenceCap)) {
+    return r.error("evidence_cap " + std::to_string(cap) + " exceeds " + std::to_string(MapOptions::kMaxEvidenceCap));
+  }
+  o.evidence_cap = static_cast<int>(cap);
+  SEMMAP_RETURN_IF_ERROR(r.get(u8, "voxel_prior"));
+  if (u8 > 1) return r.error("voxel_prior " + std::to_string(u8) + " is unknown");
+  o.voxel_prior = u8 == 1 ? VoxelPrior::kLabeller : VoxelPrior::kUniform;
   return okStatus();
 }
 
@@ -313,7 +335,7 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
   Result<ClassTable> classes = ClassTable::parse(class_text, source + " class table");
   if (!classes.isOk()) return dataLossError(classes.status().message());
   MapOptions options;
-  SEMMAP_RETURN_IF_ERROR(readOptions(r, options));
+  SEMMAP_RETURN_IF_ERROR(readOptions(r, version, options));
   Result<SemanticMap> created = create(options, *classes, model);
   if (!created.isOk()) return dataLossError(source + ": " + created.status().message());
   SemanticMap map = std::move(created).value();

@@ -33,6 +33,20 @@ std::optional<ObservationModel> parseObservationModel(std::string_view text) {
   return std::nullopt;
 }
 
+std::string_view toString(VoxelPrior prior) {
+  switch (prior) {
+    case VoxelPrior::kUniform: return "uniform";
+    case VoxelPrior::kLabeller: return "labeller";
+  }
+  return "unknown";
+}
+
+std::optional<VoxelPrior> parseVoxelPrior(std::string_view text) {
+  if (text == "uniform") return VoxelPrior::kUniform;
+  if (text == "labeller") return VoxelPrior::kLabeller;
+  return std::nullopt;
+}
+
 namespace {
 
 std::string num(double v) {
@@ -70,6 +84,12 @@ Status MapOptions::validate(int num_classes) const {
   if (observation_model != ObservationModel::kIndependent &&
       observation_model != ObservationModel::kPerFrameAverage) {
     return invalidArgumentError("map option observation_model has an unknown value");
+  }
+  if (voxel_prior != VoxelPrior::kUniform && voxel_prior != VoxelPrior::kLabeller) {
+    return invalidArgumentError("map option voxel_prior has an unknown value");
+  }
+  if (evidence_cap < 0 || evidence_cap > kMaxEvidenceCap) {
+    return outside("evidence_cap", evidence_cap, "0..65535");
   }
   if (!finite(min_log_belief) || min_log_belief < -30.0f || min_log_belief > -0.01f) {
     return outside("min_log_belief", min_log_belief, "[-30, -0.01]");

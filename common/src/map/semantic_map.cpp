@@ -59,6 +59,7 @@ struct SemanticMap::Scratch {
   // 4 M pixels per voxel and frame).
   std::vector<std::uint32_t> voxel_offset_sums;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order;  // (morton, voxel)
+  std::vector<float> log_voxel_prior;  // per class, this frame's Bel0
 
   // Free space: distinct coarse cells crossed by the rays.
   KeyTable free_index;
@@ -185,12 +186,12 @@ namespace {
 class FrameUpdater {
  public:
   FrameUpdater(SemanticOcTree& tree, const MapOptions& options, int num_classes,
-               const std::vector<float>& log_map_prior, const std::vector<float>& log_offset,
+               const std::vector<float>& log_voxel_prior, const std::vector<float>& log_offset,
                SemanticMap::Scratch& scratch, MapCounts& counts, IntegrationStats& stats)
       : tree_(tree),
         options_(options),
         num_classes_(num_classes),
-        log_map_prior_(log_map_prior),
+        log_voxel_prior_(log_voxel_prior),
         log_offset_(log_offset),
         scratch_(scratch),
         counts_(counts),
@@ -260,7 +261,7 @@ class FrameUpdater {
     bool was_occupied = false;
     if (fresh) {
       for (std::size_t c = 0; c < n; ++c) {
-        node.setQuantisedLogBelief(static_cast<int>(c), SemanticOcTreeNode::quantise(log_map_prior_[c]));
+        node.setQuantisedLogBelief(static_cast<int>(c), SemanticOcTreeNode::quantise(log_voxel_prior_[c]));
       }
       node.setObservationCount(0);
       node.clearMeanPoint();
@@ -274,6 +275,20 @@ class FrameUpdater {
     float top = -std::numeric_limits<float>::max();
     const bool average = options_.observation_model == ObservationModel::kPerFrameAverage;
     const float inv_pixels = 1.0f / static_cast<float>(pixels);
+    // Observations so far and in this frame: a frame is one observation of
+    // the voxel under the average model, each pixel one under the
+    // independent model.
+    const std::uint32_t n_old = node.observationCount();
+    const std::uint32_t n_add = average ? 1u : pixels;
+    // Evidence cap K (MapOptions::evidence_cap): the voxel stores
+    // E = log Bel − log Bel0 = Σx for n ≤ K and K·mean(x) beyond, so the
+    // sum so far is E·max(1, n/K) and the new E is K/(n+add) of the new sum.
+    // Normalisation only shifts E by a constant per voxel, which the next
+    // normalisation removes again.
+    const std::uint32_t cap = static_cast<std::uint32_t>(options_.evidence_cap);
+    const bool capped = cap > 0 && n_old + n_add > cap;
+    const float old_scale = capped ? std::max(1.0f, static_cast<float>(n_old) / static_cast<float>(cap)) : 1.0f;
+    const float new_scale = capped ? static_cast<float>(cap) / static_cast<float>(n_old + n_add) : 1.0f;
     for (std::size_t c = 0; c < n; ++c) {
       float observed;
       if (average) {
@@ -282,7 +297,8 @@ class FrameUpdater {
       } else {
         observed = evidence[c] + static_cast<float>(pixels) * log_offset_[c];
       }
-      belief[c] = node.logBelief(static_cast<int>(c)) + observed;
+      const float prior = log_voxel_prior_[c];
+      belief[c] = prior + ((node.logBelief(static_cast<int>(c)) - prior) * old_scale + observed) * new_scale;
       top = std::max(top, belief[c]);
     }
     float sum = 0.0f;
@@ -292,12 +308,12 @@ class FrameUpdater {
       const float normalised = std::max(belief[c] - log_norm, options_.min_log_belief);
       node.setQuantisedLogBelief(static_cast<int>(c), SemanticOcTreeNode::quantise(normalised));
     }
-    // Running mean of the points, weighted by pixels: this frame's mean
-    // against the stored one with the pixels seen before (a voxel loaded
-    // from a map without mean points starts from this frame).
+    // Running mean of the points, weighted by observations: this frame's
+    // mean against the stored one with the observations before (a voxel
+    // loaded from a map without mean points starts from this frame).
     const std::uint32_t* sums = scratch_.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
     const float old_weight = node.hasMeanPoint() ? static_cast<float>(node.observationCount()) : 0.0f;
-    const float new_weight = static_cast<float>(pixels);
+    const float new_weight = static_cast<float>(n_add);
     const float inv_total = 1.0f / (old_weight + new_weight);
     float mean[3];
     for (int a = 0; a < 3; ++a) {
@@ -308,7 +324,7 @@ class FrameUpdater {
     }
     node.setMeanOffsets(mean[0], mean[1], mean[2]);
     node.setObservationCount(static_cast<std::uint32_t>(
-        std::min<std::uint64_t>(static_cast<std::uint64_t>(node.observationCount()) + pixels,
+        std::min<std::uint64_t>(static_cast<std::uint64_t>(node.observationCount()) + n_add,
                                 SemanticOcTreeNode::kMaxObservationCount)));
 
     // One hit per voxel per frame, as OctoMap's insertPointCloud does with
@@ -373,7 +389,7 @@ class FrameUpdater {
   SemanticOcTree& tree_;
   const MapOptions& options_;
   int num_classes_;
-  const std::vector<float>& log_map_prior_;
+  const std::vector<float>& log_voxel_prior_;  ///< log Bel0 of the voxels this frame creates
   const std::vector<float>& log_offset_;
   SemanticMap::Scratch& scratch_;
   MapCounts& counts_;
@@ -649,7 +665,15 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   }
   std::sort(s.order.begin(), s.order.end());
 
-  FrameUpdater updater(*tree_, options_, n, log_map_prior_, log_offset, s, counts_, stats);
+  // Bel0 of the voxels this frame creates (and the reference the evidence
+  // cap measures evidence from): the map's fixed prior, or the labeller's.
+  std::vector<float>& log_voxel_prior = s.log_voxel_prior;
+  log_voxel_prior = log_map_prior_;
+  if (options_.map_prior.empty() && options_.voxel_prior == VoxelPrior::kLabeller &&
+      options_.update_rule == UpdateRule::kProper) {
+    for (std::size_t c = 0; c < nc; ++c) log_voxel_prior[c] = std::max(-log_offset[c], options_.min_log_belief);
+  }
+  FrameUpdater updater(*tree_, options_, n, log_voxel_prior, log_offset, s, counts_, stats);
   updater.applySurface();
   stats.tree_ms = stopwatch.elapsedMs() - stats.keys_ms;
 

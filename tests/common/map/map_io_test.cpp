@@ -38,6 +38,8 @@ void expectSameMap(const SemanticMap& a, const SemanticMap& b) {
   EXPECT_EQ(a.model(), b.model());
   EXPECT_EQ(a.options().map_prior, b.options().map_prior);
   EXPECT_EQ(a.options().free_space, b.options().free_space);
+  EXPECT_EQ(a.options().evidence_cap, b.options().evidence_cap);
+  EXPECT_EQ(a.options().voxel_prior, b.options().voxel_prior);
   EXPECT_DOUBLE_EQ(a.options().voxel_size_m, b.options().voxel_size_m);
   EXPECT_EQ(a.counts().occupied_voxels, b.counts().occupied_voxels);
   EXPECT_EQ(a.counts().leaf_voxels, b.counts().leaf_voxels);
@@ -78,10 +80,10 @@ TEST(MapIo, ForeignAndFutureFilesAreRejectedClearly) {
   EXPECT_EQ(foreign.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(foreign.message().find("not a semmap map file"), std::string::npos) << foreign;
   std::string bytes = smallMap().serialize();
-  bytes[8] = 3;  // format version 3
+  bytes[8] = 4;  // format version 4
   const Status future = SemanticMap::deserialize(bytes).status();
   EXPECT_EQ(future.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(future.message().find("version 3"), std::string::npos) << future;
+  EXPECT_NE(future.message().find("version 4"), std::string::npos) << future;
   bytes[8] = 0;
   EXPECT_STATUS_CODE(SemanticMap::deserialize(bytes).status(), StatusCode::kInvalidArgument);
 }
@@ -99,10 +101,32 @@ TEST(MapIo, WrittenMapsCarryMeanPoints) {
   EXPECT_EQ(SemanticMap::deserialize(map.serialize())->serialize(), map.serialize());
 }
 
+TEST(MapIo, EvidenceCapAndVoxelPriorRoundTrip) {
+  MapOptions options;
+  options.evidence_cap = 17;
+  options.voxel_prior = VoxelPrior::kUniform;
+  auto map = SemanticMap::create(options, testing::mapTestClasses(2));
+  ASSERT_TRUE(map.isOk());
+  auto back = SemanticMap::deserialize(map->serialize());
+  ASSERT_TRUE(back.isOk()) << back.status();
+  EXPECT_EQ(back->options().evidence_cap, 17);
+  EXPECT_EQ(back->options().voxel_prior, VoxelPrior::kUniform);
+  options.evidence_cap = 0;
+  options.voxel_prior = VoxelPrior::kLabeller;
+  map = SemanticMap::create(options, testing::mapTestClasses(2));
+  back = SemanticMap::deserialize(map->serialize());
+  ASSERT_TRUE(back.isOk()) << back.status();
+  EXPECT_EQ(back->options().evidence_cap, 0);
+  EXPECT_EQ(back->options().voxel_prior, VoxelPrior::kLabeller);
+}
+
 // testdata/small_map_v1.smap is smallMap() saved by the format-1 writer
-// (before mean points). It must load with the same occupancy, beliefs and
-// counts as smallMap() builds today, and no mean points; saving it again
-// writes the current version.
+// (before mean points). It must load with the same occupancy and beliefs as
+// smallMap() builds today (three views: the evidence cap of 3 never bites,
+// and the map prior is explicit), its pixel counts (format ≤ 2 counted
+// pixels, not frames), no mean points, and the rules it was fused under
+// (no cap, uniform voxel prior); saving it again writes the current
+// version.
 TEST(MapIo, FormatVersionOneStillLoads) {
   auto old = SemanticMap::load(std::string(SEMMAP_SOURCE_DIR) + "/tests/common/map/testdata/small_map_v1.smap");
   ASSERT_TRUE(old.isOk()) << old.status();
@@ -117,17 +141,19 @@ TEST(MapIo, FormatVersionOneStillLoads) {
     ASSERT_NE(node, nullptr);
     ++leaves;
     EXPECT_EQ(node->getLogOdds(), it->getLogOdds());
-    EXPECT_EQ(node->observationCount(), it->observationCount());
+    EXPECT_GE(node->observationCount(), it->observationCount());
     EXPECT_EQ(node->quantisedLogBeliefs(), it->quantisedLogBeliefs());
     EXPECT_FALSE(node->hasMeanPoint());
     EXPECT_EQ(node->meanOffset(0), 0.5f);
     EXPECT_TRUE(it->hasMeanPoint());
   }
   EXPECT_GT(leaves, 10u);
+  EXPECT_EQ(old->options().evidence_cap, 0);
+  EXPECT_EQ(old->options().voxel_prior, VoxelPrior::kUniform);
   const std::string again = old->serialize();
   std::uint32_t version = 0;
   std::memcpy(&version, again.data() + 8, sizeof(version));
-  EXPECT_EQ(version, 2u);
+  EXPECT_EQ(version, 3u);
   auto back = SemanticMap::deserialize(again);
   ASSERT_TRUE(back.isOk()) << back.status();
   EXPECT_TRUE(back->tree().sameContent(old->tree()));

@@ -63,7 +63,10 @@ INSTANTIATE_TEST_SUITE_P(
         InvalidCase{"free_stride", [](MapOptions& o) { o.free_space_pixel_stride = 0; }, "free_space_pixel_stride"},
         InvalidCase{"free_level", [](MapOptions& o) { o.free_space_level = 5; }, "free_space_level"},
         InvalidCase{"free_margin", [](MapOptions& o) { o.free_space_margin_m = -0.1f; }, "free_space_margin_m"},
-        InvalidCase{"threads", [](MapOptions& o) { o.num_threads = -1; }, "num_threads"}),
+        InvalidCase{"threads", [](MapOptions& o) { o.num_threads = -1; }, "num_threads"},
+        InvalidCase{"cap_negative", [](MapOptions& o) { o.evidence_cap = -1; }, "evidence_cap"},
+        InvalidCase{"cap_too_large", [](MapOptions& o) { o.evidence_cap = 65536; }, "evidence_cap"},
+        InvalidCase{"voxel_prior", [](MapOptions& o) { o.voxel_prior = static_cast<VoxelPrior>(7); }, "voxel_prior"}),
     [](const ::testing::TestParamInfo<InvalidCase>& info) { return std::string(info.param.name); });
 
 TEST(MapOptions, EnumsRoundTripThroughStrings) {
@@ -73,6 +76,10 @@ TEST(MapOptions, EnumsRoundTripThroughStrings) {
   for (const ObservationModel model : {ObservationModel::kIndependent, ObservationModel::kPerFrameAverage}) {
     EXPECT_EQ(parseObservationModel(toString(model)), model);
   }
+  for (const VoxelPrior prior : {VoxelPrior::kUniform, VoxelPrior::kLabeller}) {
+    EXPECT_EQ(parseVoxelPrior(toString(prior)), prior);
+  }
+  EXPECT_FALSE(parseVoxelPrior("dataset").has_value());
   EXPECT_FALSE(parseUpdateRule("bayes").has_value());
   EXPECT_FALSE(parseObservationModel("").has_value());
 }

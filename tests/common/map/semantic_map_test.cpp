@@ -57,8 +57,17 @@ void expectNear(const std::vector<float>& a, const std::vector<float>& b, float 
 
 const Eigen::Vector3d kPoint(0.01, 0.01, 1.005);
 
-TEST(SemanticMapUpdate, ProperRuleMatchesHandComputation) {
+// The rules without the evidence cap and with a uniform voxel prior: the
+// plain sums of log evidence these tests compute by hand.
+MapOptions plainOptions() {
   MapOptions options;
+  options.evidence_cap = 0;
+  options.voxel_prior = VoxelPrior::kUniform;
+  return options;
+}
+
+TEST(SemanticMapUpdate, ProperRuleMatchesHandComputation) {
+  MapOptions options = plainOptions();
   auto map = SemanticMap::create(options, mapTestClasses(3));
   ASSERT_TRUE(map.isOk());
   const std::vector<float> prior = {0.5f, 0.3f, 0.2f};
@@ -72,37 +81,45 @@ TEST(SemanticMapUpdate, ProperRuleMatchesHandComputation) {
 }
 
 // The voxel keeps the running mean of its points (1/32-voxel steps, each
-// step q standing for (q + 0.5) / 32), weighted by pixels. Offsets chosen
+// step q standing for (q + 0.5) / 32), weighted by observations: frames
+// under the average model, pixels under the independent one. Offsets chosen
 // away from step boundaries.
 TEST(SemanticMapUpdate, VoxelsKeepTheMeanOfTheirPoints) {
-  MapOptions options;
-  options.voxel_size_m = 0.02;
-  auto map = SemanticMap::create(options, mapTestClasses(2));
-  ASSERT_TRUE(map.isOk());
-  const Eigen::Vector3d point(0.013, 0.007, 1.0075);  // offsets (0.65, 0.35, 0.375)
-  RgbdFrame one = pointFrame();
-  one.T_W_C = Eigen::Isometry3d(Eigen::Translation3d(0.013, 0.007, 0.0));
-  one.depth_m.setTo(1.0075f);
-  ASSERT_OK(map->integrate(one, pixels({{0.6f, 0.4f}})));
-  const SemanticOcTreeNode* node = map->findVoxel(point);
-  ASSERT_NE(node, nullptr);
-  ASSERT_TRUE(node->hasMeanPoint());
-  EXPECT_FLOAT_EQ(node->meanOffset(0), 20.5f / 32);
-  EXPECT_FLOAT_EQ(node->meanOffset(1), 11.5f / 32);
-  EXPECT_FLOAT_EQ(node->meanOffset(2), 12.5f / 32);
-  // Three pixels at depth 1.0155 (z offset 0.775), x offsets 0.65 ± 0.05:
-  // x → (0.641·1 + 0.65·3) / 4 = 0.648 (step 20), z → (0.391·1 + 0.775·3) / 4
-  // = 0.679 (step 21).
-  RgbdFrame three = pointFrame(3);
-  three.T_W_C = one.T_W_C;
-  three.depth_m.setTo(1.0155f);
-  ASSERT_OK(map->integrate(three, pixels({{0.6f, 0.4f}, {0.6f, 0.4f}, {0.6f, 0.4f}})));
-  node = map->findVoxel(point);
-  ASSERT_NE(node, nullptr);
-  EXPECT_EQ(node->observationCount(), 4u);
-  EXPECT_FLOAT_EQ(node->meanOffset(0), 20.5f / 32);
-  EXPECT_FLOAT_EQ(node->meanOffset(1), 11.5f / 32);
-  EXPECT_FLOAT_EQ(node->meanOffset(2), 21.5f / 32);
+  for (const ObservationModel model : {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
+    SCOPED_TRACE(std::string(toString(model)));
+    MapOptions options;
+    options.voxel_size_m = 0.02;
+    options.observation_model = model;
+    auto map = SemanticMap::create(options, mapTestClasses(2));
+    ASSERT_TRUE(map.isOk());
+    const Eigen::Vector3d point(0.013, 0.007, 1.0075);  // offsets (0.65, 0.35, 0.375)
+    RgbdFrame one = pointFrame();
+    one.T_W_C = Eigen::Isometry3d(Eigen::Translation3d(0.013, 0.007, 0.0));
+    one.depth_m.setTo(1.0075f);
+    ASSERT_OK(map->integrate(one, pixels({{0.6f, 0.4f}})));
+    const SemanticOcTreeNode* node = map->findVoxel(point);
+    ASSERT_NE(node, nullptr);
+    ASSERT_TRUE(node->hasMeanPoint());
+    EXPECT_FLOAT_EQ(node->meanOffset(0), 20.5f / 32);
+    EXPECT_FLOAT_EQ(node->meanOffset(1), 11.5f / 32);
+    EXPECT_FLOAT_EQ(node->meanOffset(2), 12.5f / 32);
+    // Three pixels at depth 1.0155 (z offset 0.775), x offsets 0.65 ± 0.05.
+    // Average model, one frame each: x → (0.641 + 0.65) / 2 = 0.645 (step
+    // 20), z → (0.391 + 0.775) / 2 = 0.583 (step 18). Independent, one
+    // pixel each: x → (0.641 + 0.65·3) / 4 = 0.648 (step 20), z → (0.391 +
+    // 0.775·3) / 4 = 0.679 (step 21).
+    RgbdFrame three = pointFrame(3);
+    three.T_W_C = one.T_W_C;
+    three.depth_m.setTo(1.0155f);
+    ASSERT_OK(map->integrate(three, pixels({{0.6f, 0.4f}, {0.6f, 0.4f}, {0.6f, 0.4f}})));
+    node = map->findVoxel(point);
+    ASSERT_NE(node, nullptr);
+    const bool average = model == ObservationModel::kPerFrameAverage;
+    EXPECT_EQ(node->observationCount(), average ? 2u : 4u);
+    EXPECT_FLOAT_EQ(node->meanOffset(0), 20.5f / 32);
+    EXPECT_FLOAT_EQ(node->meanOffset(1), 11.5f / 32);
+    EXPECT_FLOAT_EQ(node->meanOffset(2), (average ? 18.5f : 21.5f) / 32);
+  }
 }
 
 TEST(SemanticMapUpdate, ThesisRuleMultipliesRawOutputs) {
@@ -153,7 +170,7 @@ TEST(SemanticMapUpdate, PriorIsNotCompoundedSoRareClassesSurvive) {
   // "background" by argmax: p(mug) = 0.05·2 / (0.05·2 + 0.95).
   const float p_mug = 0.05f * 2.0f / (0.05f * 2.0f + 0.95f);
   for (const UpdateRule rule : {UpdateRule::kProper, UpdateRule::kThesis}) {
-    MapOptions options;
+    MapOptions options = plainOptions();
     options.update_rule = rule;
     auto map = SemanticMap::create(options, mapTestClasses(2));
     ASSERT_TRUE(map.isOk());
@@ -167,9 +184,10 @@ TEST(SemanticMapUpdate, PriorIsNotCompoundedSoRareClassesSurvive) {
   }
 }
 
-int framesToFlip(float floor) {
-  MapOptions options;
+int framesToFlip(float floor, int evidence_cap = 0) {
+  MapOptions options = plainOptions();
   options.min_log_belief = floor;
+  options.evidence_cap = evidence_cap;
   auto map = SemanticMap::create(options, mapTestClasses(2));
   for (int i = 0; i < 60; ++i) SEMMAP_CHECK(map->integrate(pointFrame(), pixels({{0.9f, 0.1f}})).isOk());
   for (int i = 1; i <= 100; ++i) {
@@ -185,38 +203,135 @@ TEST(SemanticMapUpdate, ClampingLetsAVoxelChangeItsMind) {
   // floor five frames suffice; from −30 it takes fourteen.
   EXPECT_EQ(framesToFlip(-10.0f), 5);
   EXPECT_EQ(framesToFlip(-30.0f), 14);
+  // The price of the evidence cap: the voxel follows its mean evidence, so
+  // after 60 agreeing frames it takes 61 contrary ones (symmetric evidence)
+  // to change its mind, floor or not.
+  EXPECT_NEAR(framesToFlip(-10.0f, 3), 61, 1);
 }
 
 // A double-precision replay of the proper rule against the stored int16
-// beliefs: the quantisation must cost no measurable accuracy.
+// beliefs, plain and with the evidence cap and the labeller's prior (the
+// reference keeps Σx and n; the map only its normalised, floored beliefs
+// and the count): the quantisation and the cap's incremental form must
+// cost no measurable accuracy.
 TEST(SemanticMapUpdate, QuantisedBeliefsMatchADoubleReference) {
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<float> uni(0.01f, 1.0f);
   const int n = 8;
-  MapOptions options;
-  options.min_log_belief = -10.0f;
-  auto map = SemanticMap::create(options, mapTestClasses(n));
-  ASSERT_TRUE(map.isOk());
-  std::vector<double> ref(n, std::log(1.0 / n));
-  float worst = 0.0f;
-  for (int frame = 0; frame < 300; ++frame) {
-    std::vector<float> p(n);
-    float s = 0;
-    for (int c = 0; c < n; ++c) s += (p[c] = uni(rng) * (c == 2 ? 1.3f : 1.0f));
-    for (float& x : p) x /= s;
-    ASSERT_OK(map->integrate(pointFrame(), pixels({p})));
-    double top = -1e300;
-    for (int c = 0; c < n; ++c) top = std::max(top, ref[c] += std::log(std::max(p[c], 1e-4f)) + std::log(n));
-    double z = 0;
-    for (int c = 0; c < n; ++c) z += std::exp(ref[c] - top);
-    for (int c = 0; c < n; ++c) ref[c] = std::max(ref[c] - top - std::log(z), -10.0);
-    const std::vector<float> got = voxelAt(*map, kPoint);
-    double rz = 0;
-    for (int c = 0; c < n; ++c) rz += std::exp(ref[c]);
-    for (int c = 0; c < n; ++c) worst = std::max(worst, std::abs(got[c] - static_cast<float>(std::exp(ref[c]) / rz)));
+  std::vector<float> labeller_prior(n);
+  // Mild enough that no class reaches the −10 floor under the caps below:
+  // the floor clips what the reference keeps (a separate, intended effect).
+  for (int c = 0; c < n; ++c) labeller_prior[static_cast<std::size_t>(c)] = static_cast<float>(c + 8) / 92.0f;
+  for (const int cap : {0, 3, 8}) {
+    SCOPED_TRACE("evidence cap " + std::to_string(cap));
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> uni(0.01f, 1.0f);
+    MapOptions options;
+    options.min_log_belief = -10.0f;
+    options.evidence_cap = cap;
+    options.voxel_prior = cap == 0 ? VoxelPrior::kUniform : VoxelPrior::kLabeller;
+    const std::vector<float> prior = cap == 0 ? std::vector<float>{} : labeller_prior;
+    auto map = SemanticMap::create(options, mapTestClasses(n));
+    ASSERT_TRUE(map.isOk());
+    std::vector<double> log_pi(n, std::log(1.0 / n));
+    if (!prior.empty()) {
+      for (int c = 0; c < n; ++c) log_pi[static_cast<std::size_t>(c)] = std::log(prior[static_cast<std::size_t>(c)]);
+    }
+    std::vector<double> ref(n, std::log(1.0 / n));  // plain: normalised, floored log beliefs
+    std::vector<double> sum(n, 0.0);                 // capped: Σx
+    float worst = 0.0f;
+    for (int frame = 1; frame <= 300; ++frame) {
+      std::vector<float> p(n);
+      float s = 0;
+      for (int c = 0; c < n; ++c) s += (p[c] = uni(rng) * (c == 2 ? 1.3f : 1.0f));
+      for (float& x : p) x /= s;
+      ASSERT_OK(map->integrate(pointFrame(), pixels({p}, prior)));
+      std::vector<double> want(n);
+      if (cap == 0) {
+        double top = -1e300;
+        for (int c = 0; c < n; ++c) top = std::max(top, ref[c] += std::log(std::max(p[c], 1e-4f)) - log_pi[c]);
+        double z = 0;
+        for (int c = 0; c < n; ++c) z += std::exp(ref[c] - top);
+        for (int c = 0; c < n; ++c) ref[c] = std::max(ref[c] - top - std::log(z), -10.0);
+        want = ref;
+      } else {
+        const double scale = std::min(1.0, static_cast<double>(cap) / frame);
+        for (int c = 0; c < n; ++c) {
+          sum[c] += std::log(std::max(p[c], 1e-4f)) - log_pi[c];
+          want[c] = log_pi[c] + scale * sum[c];
+        }
+      }
+      double wz = 0;
+      for (int c = 0; c < n; ++c) wz += std::exp(want[c]);
+      const std::vector<float> got = voxelAt(*map, kPoint);
+      for (int c = 0; c < n; ++c) {
+        worst = std::max(worst, std::abs(got[c] - static_cast<float>(std::exp(want[c]) / wz)));
+      }
+    }
+    RecordProperty("worst_abs_probability_error_cap_" + std::to_string(cap), std::to_string(worst));
+    EXPECT_LT(worst, 5e-3f);
   }
-  RecordProperty("worst_abs_probability_error", std::to_string(worst));
-  EXPECT_LT(worst, 5e-3f);
+}
+
+// The evidence cap on a sequence a hand can follow: prior π = (0.8, 0.2),
+// the labeller says p = (0.5, 0.5) every frame, a likelihood ratio of 4:1
+// for class 1 per frame. Plain Bayes: Bel(1)/Bel(0) = (0.2/0.8)·4ⁿ, which
+// is certainty after a few frames; with cap K it stops at (0.2/0.8)·4^K.
+// One frame gives the labeller's own posterior (the voxel prior is π).
+TEST(SemanticMapUpdate, EvidenceCapBoundsCorrelatedEvidence) {
+  const std::vector<float> prior = {0.8f, 0.2f};
+  MapOptions options;
+  options.evidence_cap = 2;
+  ASSERT_EQ(options.voxel_prior, VoxelPrior::kLabeller);
+  auto map = SemanticMap::create(options, mapTestClasses(2));
+  ASSERT_TRUE(map.isOk());
+  ASSERT_OK(map->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, prior)));
+  expectNear(voxelAt(*map, kPoint), {0.5f, 0.5f}, 2e-3f);
+  ASSERT_OK(map->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, prior)));
+  expectNear(voxelAt(*map, kPoint), normalised({0.8, 0.2 * 16}), 2e-3f);
+  for (int i = 0; i < 40; ++i) ASSERT_OK(map->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, prior)));
+  expectNear(voxelAt(*map, kPoint), normalised({0.8, 0.2 * 16}), 2e-3f);
+  EXPECT_EQ(map->findVoxel(kPoint)->observationCount(), 42u);
+  // A contrary frame (likelihood 1:4) moves the mean, not the sum: the mean
+  // log ratio becomes (42·ln 4 − ln 4) / 43.
+  ASSERT_OK(map->integrate(pointFrame(), pixels({{0.8f * 4 / (0.8f * 4 + 0.2f), 0.2f / (0.8f * 4 + 0.2f)}}, prior)));
+  const double mean = (42.0 * std::log(4.0) - std::log(4.0)) / 43.0;
+  expectNear(voxelAt(*map, kPoint), normalised({0.8, 0.2 * std::exp(2.0 * mean)}), 2e-3f);
+
+  // Without the cap the same 42 frames are certainty.
+  options.evidence_cap = 0;
+  auto plain = SemanticMap::create(options, mapTestClasses(2));
+  ASSERT_TRUE(plain.isOk());
+  for (int i = 0; i < 42; ++i) ASSERT_OK(plain->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, prior)));
+  EXPECT_GT(voxelAt(*plain, kPoint)[1], 0.9999f);
+}
+
+// The voxel prior: under the proper rule a voxel seen once holds the
+// labeller's posterior (kLabeller) or its likelihood (kUniform); an
+// explicit map prior overrides both; the thesis rule starts uniform.
+TEST(SemanticMapUpdate, VoxelPriorSources) {
+  const std::vector<float> prior = {0.5f, 0.3f, 0.2f};
+  const std::vector<float> p = {0.6f, 0.3f, 0.1f};
+  const auto once = [&](const MapOptions& options) {
+    auto map = SemanticMap::create(options, mapTestClasses(3));
+    SEMMAP_CHECK(map.isOk());
+    SEMMAP_CHECK(map->integrate(pointFrame(), pixels({p}, prior)).isOk());
+    return voxelAt(*map, kPoint);
+  };
+  MapOptions labeller;
+  expectNear(once(labeller), p, 2e-3f);
+  MapOptions uniform;
+  uniform.voxel_prior = VoxelPrior::kUniform;
+  expectNear(once(uniform), normalised({0.6 / 0.5, 0.3 / 0.3, 0.1 / 0.2}), 2e-3f);
+  MapOptions fixed;
+  fixed.map_prior = {0.1f, 0.1f, 0.8f};
+  expectNear(once(fixed), normalised({0.1 * 0.6 / 0.5, 0.1 * 0.3 / 0.3, 0.8 * 0.1 / 0.2}), 2e-3f);
+  MapOptions thesis;
+  thesis.update_rule = UpdateRule::kThesis;
+  expectNear(once(thesis), p, 2e-3f);
+  // A frame without a prior: the labeller's prior is taken as uniform.
+  auto map = SemanticMap::create(labeller, mapTestClasses(3));
+  ASSERT_TRUE(map.isOk());
+  ASSERT_OK(map->integrate(pointFrame(), pixels({p})));
+  expectNear(voxelAt(*map, kPoint), p, 2e-3f);
 }
 
 class PlaneAndBox : public ::testing::TestWithParam<double> {};

@@ -39,6 +39,23 @@ enum class ObservationModel {
 std::string_view toString(ObservationModel model);  ///< "independent" / "average"
 std::optional<ObservationModel> parseObservationModel(std::string_view text);
 
+/// The prior Bel0 a voxel starts from when MapOptions::map_prior is empty.
+enum class VoxelPrior {
+  /// Uniform over the classes.
+  kUniform,
+  /// Under the proper rule: the labeller's prior π (the class frequencies
+  /// its posteriors assume, ClassProbabilityImage::prior) of the frame that
+  /// creates the voxel, uniform when the frame states none. The proper
+  /// rule divides π out of every observation so that it is counted once;
+  /// this puts it back that once, so a voxel seen by one frame has the
+  /// labeller's own posterior instead of a likelihood that favours rare
+  /// classes. The default. Under the thesis rule every observation already
+  /// carries π, and the voxel starts uniform.
+  kLabeller,
+};
+std::string_view toString(VoxelPrior prior);  ///< "uniform" / "labeller"
+std::optional<VoxelPrior> parseVoxelPrior(std::string_view text);
+
 /// Every tunable of a SemanticMap. Natural logs ("nats") throughout.
 struct MapOptions {
   static constexpr double kDefaultVoxelSizeM = 0.02;
@@ -53,6 +70,8 @@ struct MapOptions {
   static constexpr float kDefaultClampMin = 0.12f;
   static constexpr float kDefaultClampMax = 0.97f;
   static constexpr float kDefaultOccupancyThreshold = 0.5f;
+  static constexpr int kDefaultEvidenceCap = 3;
+  static constexpr int kMaxEvidenceCap = 65535;
   static constexpr int kDefaultFreeSpacePixelStride = 4;
   static constexpr int kDefaultFreeSpaceLevel = 1;
   static constexpr float kDefaultFreeSpaceMarginM = 0.05f;
@@ -75,9 +94,28 @@ struct MapOptions {
   /// Observed probabilities are raised to at least this before the log, so a
   /// single confident-but-wrong pixel cannot push a class to −∞. In (0, 0.1].
   float min_observation_probability = kDefaultMinObservationProbability;
-  /// The map prior Bel0 applied once per voxel at creation; empty = uniform.
-  /// Otherwise one positive entry per class (normalised by the map).
+  /// The map prior Bel0 applied once per voxel at creation; empty = from
+  /// voxel_prior. Otherwise one positive entry per class (normalised by the
+  /// map), used for every voxel.
   std::vector<float> map_prior;
+  /// Where Bel0 comes from when map_prior is empty. See VoxelPrior.
+  VoxelPrior voxel_prior = VoxelPrior::kLabeller;
+  /// Correlated evidence: a voxel's class evidence counts as at most this
+  /// many independent observations (an observation is one frame under
+  /// kPerFrameAverage, one pixel under kIndependent). Up to K observations
+  /// the update is the plain Bayesian sum; after n > K the voxel holds
+  /// log Bel0 + K · (mean evidence of all n observations), normalised. The
+  /// views of a surface are not independent: the forest makes the same
+  /// mistake on the same surface from similar viewpoints, and summing 200
+  /// such looks turns a systematic 55:45 error into certainty that nothing
+  /// can overturn. With the cap a voxel's label follows its average evidence
+  /// weighed against the prior, and its belief saturates no higher than K
+  /// agreeing looks would make it (docs/views.md "Correlated evidence"
+  /// measured it). 0 = no cap (every observation independent, the thesis's
+  /// assumption). 0..65535 (the per-voxel observation count saturates
+  /// there; beyond it the mean becomes a running average over the last
+  /// ~65535 observations).
+  int evidence_cap = kDefaultEvidenceCap;
 
   /// OctoMap's occupancy hit/miss model, kept apart from the class beliefs.
   float prob_hit = kDefaultProbHit;

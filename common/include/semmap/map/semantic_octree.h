@@ -25,9 +25,11 @@ inline constexpr int kMaxMapClasses = 16;
 ///    units of 1/kLogBeliefScale nats (resolution ≈ 0.001 nats, i.e. 0.1 %
 ///    relative probability; range down to −32 nats, well below any floor
 ///    MapOptions accepts). Slots ≥ the map's class count hold kUnusedBelief.
-///  - the number of pixel observations that updated the class beliefs, a
-///    uint16 that saturates at kMaxObservationCount (nothing reads more
-///    than "observed at all" and the mean point's weight from it);
+///  - the number of observations that updated the class beliefs (one per
+///    frame under the per-frame average model, one per pixel under the
+///    independent model; maps of file format ≤ 2 counted pixels), a uint16
+///    that saturates at kMaxObservationCount: the evidence cap
+///    (MapOptions::evidence_cap) and the mean point's weight read it;
 ///  - the mean of the measured points that fell into the voxel (a running
 ///    mean over all observations), as three 5-bit offsets from the voxel's
 ///    minimum corner in units of 1/32 voxel (each value q stands for
