@@ -96,10 +96,10 @@ if [ -z "$kitchen" ]; then
 else
   [ -d "$kitchen/7scenes-redkitchen" ] || { echo "demo_e2e: $kitchen/7scenes-redkitchen not found" >&2; exit 1; }
   voxel=0.02
-  # Beyond 2 m a Kinect's depth noise reaches a voxel and a mug spans a few
-  # pixels; fusing farther only adds false "mug" slabs on the counter and
-  # walls (docs/views.md, "Why where is the mug failed").
-  max_range=2.0
+  # The map's default range (4 m): with the evidence cap the far counter and
+  # walls no longer turn into false mugs (docs/views.md, "Correlated
+  # evidence").
+  max_range=4.0
   if [ $quick = 1 ]; then test_sel=250:329; else test_sel=250:499; fi
   data=(--data "$kitchen/7scenes-redkitchen" --labels "$kitchen/7scenes-redkitchen-labels" --frames "$test_sel")
   # No object list: the true mugs are the largest clusters of mug-labelled
@@ -108,10 +108,14 @@ else
          --truth-frames "$test_sel" --truth-count 2)
   step "1. real data: the labelled 7-Scenes kitchen in $kitchen (stream frames $test_sel)"
   if [ -z "$model_file" ]; then
-    step "2. training a forest on kitchen frames 0-249 (small parameters)"
+    # The kitchen's tuned forest (docs/forest.md): depth features (7-Scenes
+    # colour is not registered to depth), leaves of at least 100 pixels,
+    # thresholds from two-pixel subsets; SPEC defaults otherwise. About a
+    # minute on two quiet cores.
+    step "2. training a forest on kitchen frames 0-249 (depth features, min support 100)"
     "$semmap" train --data "$kitchen/7scenes-redkitchen" --labels "$kitchen/7scenes-redkitchen-labels" \
-      --frames "0:249" --out "$out/models/demo.forest" --trees 3 --max-depth 15 --candidates 200 --pixels 1000 \
-      --min-support 50 --quiet | tail -n 3
+      --frames "0:249" --out "$out/models/demo.forest" --families depth --min-support 100 \
+      --threshold-pixels 2 --quiet | tail -n 3
   fi
 fi
 if [ -n "$model_file" ]; then

@@ -12,12 +12,14 @@
 #include <cstring>
 #include <fstream>
 #include <thread>
+#include <tuple>
 
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 
 #include "convert/convert.h"
 #include "semmap/forest/fast_labeller.h"
+#include "semmap/map/semantic_map.h"
 #include "semmap/synth/scene.h"
 #include "service_fixture.h"
 
@@ -351,8 +353,32 @@ TEST_F(ServiceTest, BadInputGetsItsCodeAndTheServerKeepsServing) {
   v1::MapOptions silly;
   silly.set_voxel_size_m(-1);
   EXPECT_STATUS_CODE(client_->createSession("tiny", "", silly).status(), StatusCode::kInvalidArgument);
+  v1::MapOptions big_cap;
+  big_cap.set_evidence_cap(70000);
+  const Status cap_status = client_->createSession("tiny", "", big_cap).status();
+  EXPECT_STATUS_CODE(cap_status, StatusCode::kInvalidArgument);
+  EXPECT_NE(cap_status.message().find("evidence_cap"), std::string::npos) << cap_status;
+  v1::MapOptions bad_prior;
+  bad_prior.set_voxel_prior("dataset");
+  const Status prior_status = client_->createSession("tiny", "", bad_prior).status();
+  EXPECT_STATUS_CODE(prior_status, StatusCode::kInvalidArgument);
+  EXPECT_NE(prior_status.message().find("voxel_prior"), std::string::npos) << prior_status;
   ASSERT_OK(client_->createSession("tiny", "taken", mapOptions(0.03)).status());
   EXPECT_STATUS_CODE(client_->createSession("tiny", "taken").status(), StatusCode::kAlreadyExists);
+  // The map options reach the session's map: its file carries them.
+  v1::MapOptions plain = mapOptions(0.03);
+  plain.set_evidence_cap(0);
+  plain.set_voxel_prior("uniform");
+  ASSERT_OK(client_->createSession("tiny", "plain", plain).status());
+  for (const auto& [id, cap, prior] : {std::tuple{"taken", MapOptions::kDefaultEvidenceCap, VoxelPrior::kLabeller},
+                                       std::tuple{"plain", 0, VoxelPrior::kUniform}}) {
+    auto bytes = client_->exportMap(id, "smap");
+    ASSERT_TRUE(bytes.isOk()) << bytes.status();
+    auto map = SemanticMap::deserialize(*bytes);
+    ASSERT_TRUE(map.isOk()) << map.status();
+    EXPECT_EQ(map->options().evidence_cap, cap) << id;
+    EXPECT_EQ(map->options().voxel_prior, prior) << id;
+  }
   EXPECT_STATUS_CODE(client_->getSession("nobody").status(), StatusCode::kNotFound);
   EXPECT_STATUS_CODE(client_->exportMap("nobody").status(), StatusCode::kNotFound);
   EXPECT_STATUS_CODE(client_->exportMap("taken", "docx").status(), StatusCode::kInvalidArgument);
