@@ -191,9 +191,11 @@ double meanPoints(const std::vector<BenchFrame>& frames, std::size_t every) {
   return k > 0 ? n / k : 0;
 }
 
-void BM_SemanticMap(benchmark::State& state, double res, bool free_space, ObservationModel model, int threads) {
+void BM_SemanticMap(benchmark::State& state, double res, bool free_space, ObservationModel model, int threads,
+                    int evidence_cap = MapOptions::kDefaultEvidenceCap) {
   BenchData& d = data();
   MapOptions options;
+  options.evidence_cap = evidence_cap;
   options.voxel_size_m = res;
   options.max_depth_m = kMaxDepthM;
   options.free_space = free_space;
@@ -287,7 +289,17 @@ void registerAll() {
           if (threads == 2 && model != ObservationModel::kPerFrameAverage) continue;
           const std::string name = "SemanticMap/" + cm + (free_space ? "/free_space" : "/surface") + "/" +
                                    std::string(toString(model)) + "/threads:" + std::to_string(threads);
-          benchmark::RegisterBenchmark(name.c_str(), BM_SemanticMap, res, free_space, model, threads)
+          benchmark::RegisterBenchmark(name.c_str(), BM_SemanticMap, res, free_space, model, threads,
+                                       MapOptions::kDefaultEvidenceCap)
+              ->Iterations(1)
+              ->UseManualTime()
+              ->Unit(benchmark::kMillisecond);
+        }
+        // The evidence cap's cost: the same run without it (paired with the
+        // row above; only the leaf update differs).
+        if (!free_space && model == ObservationModel::kPerFrameAverage) {
+          benchmark::RegisterBenchmark(("SemanticMap/" + cm + "/surface/average/no_cap/threads:1").c_str(),
+                                       BM_SemanticMap, res, false, model, 1, 0)
               ->Iterations(1)
               ->UseManualTime()
               ->Unit(benchmark::kMillisecond);

@@ -29,11 +29,13 @@ struct Collector {
   std::vector<float> probabilities = std::vector<float>(kMaxMapClasses);
 
   void add(const SemanticOcTreeNode* node, std::uint32_t kx, std::uint32_t ky, std::uint32_t kz,
-           ClassId label, float confidence) {
+           ClassId label, float confidence, float margin) {
     IndexedVoxel v;
     v.key = {static_cast<std::uint16_t>(kx), static_cast<std::uint16_t>(ky), static_cast<std::uint16_t>(kz)};
     v.label = label;
     v.confidence = confidence;
+    v.margin = margin;
+    v.observations = static_cast<std::uint16_t>(node->observationCount());
     const double res = tree.getResolution();
     v.center_W = Eigen::Vector3f(static_cast<float>((static_cast<double>(kx) - kKeyCenter + 0.5) * res),
                                  static_cast<float>((static_cast<double>(ky) - kKeyCenter + 0.5) * res),
@@ -56,8 +58,13 @@ struct Collector {
     if (!node->hasObservations() || !map.isOccupied(*node)) return;
     const int label = node->probabilities(num_classes, probabilities.data());
     const float confidence = probabilities[static_cast<std::size_t>(label)];
+    float runner_up = 0.0f;
+    for (int c = 0; c < num_classes; ++c) {
+      if (c != label) runner_up = std::max(runner_up, probabilities[static_cast<std::size_t>(c)]);
+    }
+    const float margin = std::max(0.0f, confidence - runner_up);
     if (depth == kTreeDepth) {
-      add(node, key[0], key[1], key[2], static_cast<ClassId>(label), confidence);
+      add(node, key[0], key[1], key[2], static_cast<ClassId>(label), confidence, margin);
       return;
     }
     // A pruned leaf at `depth` with centre key k covers keys
@@ -66,7 +73,7 @@ struct Collector {
     for (std::uint32_t x = key[0] - half; x < key[0] + half; ++x) {
       for (std::uint32_t y = key[1] - half; y < key[1] + half; ++y) {
         for (std::uint32_t z = key[2] - half; z < key[2] + half; ++z) {
-          add(node, x, y, z, static_cast<ClassId>(label), confidence);
+          add(node, x, y, z, static_cast<ClassId>(label), confidence, margin);
         }
       }
     }

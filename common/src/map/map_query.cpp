@@ -50,6 +50,56 @@ std::vector<std::array<int, 3>> forwardOffsets(int connectivity) {
   return offsets;
 }
 
+/// Key → voxel lookups around one voxel, for walks that visit a voxel's
+/// neighbours: the slot tables of the 3×3×3 blocks around the current
+/// block are fetched on first use and kept while the walk stays in that
+/// block. Members arrive block by block (voxel order is block-major), so a
+/// neighbour costs an array read instead of a hash probe.
+class NeighbourLookup {
+ public:
+  explicit NeighbourLookup(const MapIndex& index) : index_(index) {}
+
+  /// Voxel index of the voxel at key + (dx, dy, dz) (each in −1..1), or −1.
+  std::int32_t find(const std::array<std::uint16_t, 3>& key, int dx, int dy, int dz) {
+    constexpr int kShift = MapIndex::kBlockShift;
+    constexpr int kMask = MapIndex::kBlockSide - 1;
+    const std::uint32_t bx = key[0] >> kShift;
+    const std::uint32_t by = key[1] >> kShift;
+    const std::uint32_t bz = key[2] >> kShift;
+    if (!has_block_ || bx != bx_ || by != by_ || bz != bz_) {
+      bx_ = bx;
+      by_ = by;
+      bz_ = bz;
+      has_block_ = true;
+      fetched_ = 0;
+    }
+    const int lx = (key[0] & kMask) + dx;
+    const int ly = (key[1] & kMask) + dy;
+    const int lz = (key[2] & kMask) + dz;
+    // 0, 1, 2: the block below, this one, the block above (per axis).
+    const int ox = lx < 0 ? 0 : (lx > kMask ? 2 : 1);
+    const int oy = ly < 0 ? 0 : (ly > kMask ? 2 : 1);
+    const int oz = lz < 0 ? 0 : (lz > kMask ? 2 : 1);
+    const int b = ox + 3 * oy + 9 * oz;
+    if ((fetched_ & (1u << b)) == 0) {
+      fetched_ |= 1u << b;
+      slots_[b] = (bx + ox == 0 || by + oy == 0 || bz + oz == 0)
+                      ? nullptr  // below block 0: outside the key space
+                      : index_.blockSlots(bx + ox - 1, by + oy - 1, bz + oz - 1);
+    }
+    const std::int32_t* slots = slots_[b];
+    if (slots == nullptr) return -1;
+    return slots[(lx & kMask) | ((ly & kMask) << kShift) | ((lz & kMask) << (2 * kShift))];
+  }
+
+ private:
+  const MapIndex& index_;
+  bool has_block_ = false;
+  std::uint32_t bx_ = 0, by_ = 0, bz_ = 0;
+  std::uint32_t fetched_ = 0;  // bit b: slots_[b] is valid
+  std::array<const std::int32_t*, 27> slots_{};
+};
+
 }  // namespace
 
 Status ObjectQueryOptions::validate() const {
@@ -100,53 +150,41 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
                                 std::to_string(index.numClasses()) + " classes");
   }
   const auto& voxels = index.voxels();
-  const int num_classes = index.numClasses();
-  // Bel(c) − max_{k≠c} Bel(k) of a voxel whose argmax is c. The runner-up
-  // follows from the stored log beliefs and Bel(c) with one exp
-  // (Bel(k) = Bel(c)·e^{l_k − l_c}), not a full normalisation per voxel.
-  auto marginOf = [&](const IndexedVoxel& v) {
-    if (num_classes < 2) return v.confidence;
-    const auto& q = v.node->quantisedLogBeliefs();
-    int best_other = std::numeric_limits<int>::min();
-    for (int k = 0; k < num_classes; ++k) {
-      if (k != class_id) best_other = std::max<int>(best_other, q[static_cast<std::size_t>(k)]);
-    }
-    const float log_ratio =
-        static_cast<float>(best_other - q[static_cast<std::size_t>(class_id)]) / SemanticOcTreeNode::kLogBeliefScale;
-    return v.confidence * (1.0f - std::exp(log_ratio));
-  };
   std::vector<std::uint32_t> members;
-  std::vector<float> margins;
   for (const std::uint32_t i : index.voxelsOfClass(class_id)) {
-    if (voxels[i].confidence < options.min_belief) continue;
-    const float margin = marginOf(voxels[i]);
-    if (margin < options.min_margin) continue;
+    if (voxels[i].confidence < options.min_belief || voxels[i].margin < options.min_margin) continue;
     members.push_back(i);
-    margins.push_back(margin);
   }
   if (members.empty()) return std::vector<MapObject>{};
 
-  // Members are in voxel order (block-major), so a member's position can be
-  // found by binary search; the neighbour test goes through the index.
+  // A member's position from its voxel index: a dense table when the
+  // members are a sizeable part of the map (one array read per neighbour),
+  // else a binary search (members are in voxel order), so a small class in a
+  // big map does not pay for a table the size of the map.
+  std::vector<std::int32_t> dense_position;
+  if (members.size() * 64 >= voxels.size()) {
+    dense_position.assign(voxels.size(), -1);
+    for (std::size_t m = 0; m < members.size(); ++m) dense_position[members[m]] = static_cast<std::int32_t>(m);
+  }
   auto memberPosition = [&](std::int32_t voxel) -> std::int64_t {
+    if (!dense_position.empty()) return dense_position[static_cast<std::size_t>(voxel)];
     const auto it = std::lower_bound(members.begin(), members.end(), static_cast<std::uint32_t>(voxel));
     if (it == members.end() || *it != static_cast<std::uint32_t>(voxel)) return -1;
     return it - members.begin();
   };
   // Calls visit(position) for each member adjacent to member m through the
   // given offsets.
+  NeighbourLookup lookup(index);
   auto forEachNeighbour = [&](std::size_t m, const std::vector<std::array<int, 3>>& offsets, auto&& visit) {
     const IndexedVoxel& v = voxels[members[m]];
     for (const auto& d : offsets) {
-      const std::int64_t nx = static_cast<std::int64_t>(v.key[0]) + d[0];
-      const std::int64_t ny = static_cast<std::int64_t>(v.key[1]) + d[1];
-      const std::int64_t nz = static_cast<std::int64_t>(v.key[2]) + d[2];
-      if (nx < 0 || ny < 0 || nz < 0) continue;
-      const std::int32_t nv =
-          index.find(static_cast<std::uint32_t>(nx), static_cast<std::uint32_t>(ny), static_cast<std::uint32_t>(nz));
+      const std::int32_t nv = lookup.find(v.key, d[0], d[1], d[2]);
       if (nv < 0) continue;
-      const IndexedVoxel& w = voxels[static_cast<std::size_t>(nv)];
-      if (w.label != class_id || w.confidence < options.min_belief) continue;
+      if (dense_position.empty()) {
+        // Reject cheaply before the binary search.
+        const IndexedVoxel& w = voxels[static_cast<std::size_t>(nv)];
+        if (w.label != class_id || w.confidence < options.min_belief) continue;
+      }
       const std::int64_t pos = memberPosition(nv);
       if (pos >= 0) visit(static_cast<std::size_t>(pos));
     }
@@ -169,9 +207,9 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
     });
   }
   // owner[m]: the member whose root names m's component; -1 = unreached.
-  std::vector<std::int64_t> owner(members.size(), -1);
+  std::vector<std::int32_t> owner(members.size(), -1);
   for (std::size_t m = 0; m < members.size(); ++m) {
-    if (is_core[m]) owner[m] = findRoot(parent, static_cast<std::uint32_t>(m));
+    if (is_core[m]) owner[m] = static_cast<std::int32_t>(findRoot(parent, static_cast<std::uint32_t>(m)));
   }
   if (core_halo) {
     // Multi-source breadth-first growth from all cores at once, so a weak
@@ -226,8 +264,8 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
     acc.box.extend(c + Eigen::Vector3d::Constant(half));
     acc.belief_sum += v.confidence;
     acc.belief_max = std::max(acc.belief_max, v.confidence);
-    acc.margin_sum += margins[m];
-    acc.observations += v.node->observationCount();
+    acc.margin_sum += v.margin;
+    acc.observations += v.observations;
     acc.outer += c * c.transpose();
   }
   std::vector<std::vector<std::uint32_t>> component_voxels(components.size());

@@ -21,6 +21,11 @@ struct IndexedVoxel {
   float confidence = 0.0f;                    ///< probability of the argmax class
   Eigen::Vector3f center_W = Eigen::Vector3f::Zero();  ///< voxel centre, metres
   const SemanticOcTreeNode* node = nullptr;   ///< the map's leaf (pruned leaves: the big leaf)
+  /// Bel(label) − the runner-up class's belief, in [0, 1]. Copied here (as
+  /// is the count) so object queries over a million voxels do not chase
+  /// every node pointer into the tree.
+  float margin = 0.0f;
+  std::uint16_t observations = 0;  ///< the leaf's observation count
 };
 
 /// Where the surface lies inside an indexed voxel, for rendering: the
@@ -57,7 +62,7 @@ struct VoxelSurfel {
 /// Leaves that pruning made coarser than the leaf size are expanded into
 /// leaf-size voxels sharing the same node.
 ///
-/// Memory: 32 B per voxel, 32 B per surfel (counted by memoryBytes()
+/// Memory: 40 B per voxel, 32 B per surfel (counted by memoryBytes()
 /// whether or not surfels() ran yet), plus 2 KiB per non-empty block
 /// (surface maps fill about 60–120 of a block's 512 slots, i.e. 17–35 B
 /// more per voxel).
