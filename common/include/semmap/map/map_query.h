@@ -88,7 +88,8 @@ struct MapObject {
   double score = 0.0;
   /// Mean of Bel(c) − max_{k≠c} Bel(k) over the voxels.
   float mean_margin = 0.0f;
-  /// Σ of the voxels' observation counts (fused pixels that landed in them).
+  /// Σ of the voxels' observation counts (frames under the per-frame average
+  /// model, pixels under the independent one; see SemanticOcTreeNode).
   std::uint64_t observations = 0;
   /// Extents along the three principal axes (covariance eigenvectors) of
   /// the voxel centres, each the spread of the centres plus one voxel,
