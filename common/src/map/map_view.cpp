@@ -284,13 +284,64 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
   std::vector<float> izbuf(pixels, 0.0f);
   std::vector<std::int32_t> winner(pixels, -1);
   const int threads = std::min(resolveThreadCount(options.threads), height);
-  std::vector<std::size_t> drawn(static_cast<std::size_t>(threads), 0);
   const auto& voxels = index.voxels();
   const auto& surfels = index.surfels();
-  parallelFor(0, static_cast<std::size_t>(threads), threads, [&](std::size_t band, int) {
-    const auto [row_begin, row_end] = bandRows(height, threads, static_cast<int>(band));
+
+  // Phase 1, once per voxel of the surviving blocks (in parallel over the
+  // blocks): its screen box over the whole image and the inverse depth of
+  // its nearest point. Phase 2 rasterises in row bands and only clips these
+  // boxes to its rows, so bands do not repeat the projection.
+  struct Footprint {
+    int x0 = 1, x1 = 0, y0 = 1, y1 = 0;  // empty unless set
+    float inv_z_near = 0.0f;
+  };
+  std::vector<std::uint32_t> first_footprint(candidates.size() + 1, 0);
+  for (std::size_t k = 0; k < candidates.size(); ++k) {
+    first_footprint[k + 1] = first_footprint[k] + blocks[candidates[k].block].count;
+  }
+  std::vector<Footprint> footprints(first_footprint.back());
+  parallelFor(0, candidates.size(), threads, [&](std::size_t k, int) {
+    const MapIndex::Block& block = blocks[candidates[k].block];
+    Footprint* out = footprints.data() + first_footprint[k];
+    for (std::uint32_t i = block.first; i < block.first + block.count; ++i, ++out) {
+      const Eigen::Vector3f c = R * voxels[i].center_W + t;
+      if (c.z() < zmin || c.z() > zmax) continue;
+      // Screen box of the cube's camera-frame box (exact for its bounds;
+      // the footprint test below is exact per pixel).
+      int x0 = 0, x1 = width - 1, y0 = 0, y1 = height - 1;
+      const float z_lo = c.z() - extent_C.z();
+      if (z_lo > 1e-4f) {
+        const float inv_lo = 1.0f / z_lo, inv_hi = 1.0f / (c.z() + extent_C.z());
+        const float xl = c.x() - extent_C.x(), xh = c.x() + extent_C.x();
+        const float yl = c.y() - extent_C.y(), yh = c.y() + extent_C.y();
+        const float umin = fx * std::min(xl * inv_lo, xl * inv_hi) + cx;
+        const float umax = fx * std::max(xh * inv_lo, xh * inv_hi) + cx;
+        const float vmin = fy * std::min(yl * inv_lo, yl * inv_hi) + cy;
+        const float vmax = fy * std::max(yh * inv_lo, yh * inv_hi) + cy;
+        if (!(umax >= 0.0f && vmax >= 0.0f && umin <= static_cast<float>(width - 1) &&
+              vmin <= static_cast<float>(height - 1))) {
+          continue;
+        }
+        x0 = ceilClamped(umin, 0, width - 1);
+        x1 = floorClamped(umax, 0, width - 1);
+        y0 = ceilClamped(vmin, 0, height - 1);
+        y1 = floorClamped(vmax, 0, height - 1);
+      }
+      if (x0 > x1 || y0 > y1) continue;
+      // Nothing of the cube (grown by the tolerance) is nearer than this.
+      *out = Footprint{x0, x1, y0, y1, 1.0f / std::max(z_lo, 1e-4f)};
+    }
+  }, 16);
+
+  // Phase 2: more bands than threads (the shared counter hands them out),
+  // because a view's content is rarely spread evenly over its rows.
+  const int bands = threads == 1 ? 1 : std::min(height, 8 * threads);
+  std::vector<std::size_t> drawn(static_cast<std::size_t>(bands), 0);
+  parallelFor(0, static_cast<std::size_t>(bands), threads, [&](std::size_t band, int) {
+    const auto [row_begin, row_end] = bandRows(height, bands, static_cast<int>(band));
     std::size_t local_drawn = 0;
-    for (const Candidate& candidate : candidates) {
+    for (std::size_t k = 0; k < candidates.size(); ++k) {
+      const Candidate& candidate = candidates[k];
       if (candidate.testable) {
         const int y0 = std::max(candidate.y0, row_begin), y1 = std::min(candidate.y1, row_end - 1);
         bool hidden = true;
@@ -303,36 +354,15 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
         if (hidden) continue;
       }
       const MapIndex::Block& block = blocks[candidate.block];
-      for (std::uint32_t i = block.first; i < block.first + block.count; ++i) {
-        const Eigen::Vector3f c = R * voxels[i].center_W + t;
-        if (c.z() < zmin || c.z() > zmax) continue;
-        // Screen box of the cube's camera-frame box (exact for its bounds;
-        // the footprint test below is exact per pixel).
-        int x0 = 0, x1 = width - 1, y0 = row_begin, y1 = row_end - 1;
-        const float z_lo = c.z() - extent_C.z();
-        if (z_lo > 1e-4f) {
-          const float inv_lo = 1.0f / z_lo, inv_hi = 1.0f / (c.z() + extent_C.z());
-          const float xl = c.x() - extent_C.x(), xh = c.x() + extent_C.x();
-          const float yl = c.y() - extent_C.y(), yh = c.y() + extent_C.y();
-          const float umin = fx * std::min(xl * inv_lo, xl * inv_hi) + cx;
-          const float umax = fx * std::max(xh * inv_lo, xh * inv_hi) + cx;
-          const float vmin = fy * std::min(yl * inv_lo, yl * inv_hi) + cy;
-          const float vmax = fy * std::max(yh * inv_lo, yh * inv_hi) + cy;
-          if (!(umax >= 0.0f && vmax >= static_cast<float>(row_begin) && umin <= static_cast<float>(width - 1) &&
-                vmin <= static_cast<float>(row_end - 1))) {
-            continue;
-          }
-          x0 = ceilClamped(umin, 0, width - 1);
-          x1 = floorClamped(umax, 0, width - 1);
-          y0 = ceilClamped(vmin, row_begin, row_end - 1);
-          y1 = floorClamped(vmax, row_begin, row_end - 1);
-        }
+      const Footprint* fp = footprints.data() + first_footprint[k];
+      for (std::uint32_t i = block.first; i < block.first + block.count; ++i, ++fp) {
+        const int x0 = fp->x0, x1 = fp->x1;
+        const int y0 = std::max(fp->y0, row_begin), y1 = std::min(fp->y1, row_end - 1);
         if (x0 > x1 || y0 > y1) continue;
-        // Nothing of the cube (grown by the tolerance) is nearer than this,
-        // as inverse depth: a voxel whose whole screen box already holds
-        // nearer surfaces (the shell behind a surface, hidden parts) is
-        // skipped after one cheap pass over the box.
-        const float inv_z_near = 1.0f / std::max(c.z() - extent_C.z(), 1e-4f);
+        // A voxel whose whole screen box already holds nearer surfaces (the
+        // shell behind a surface, hidden parts) is skipped after one cheap
+        // pass over the box.
+        const float inv_z_near = fp->inv_z_near;
         bool hidden = true;
         for (int y = y0; y <= y1 && hidden; ++y) {
           const float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
