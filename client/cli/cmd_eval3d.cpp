@@ -56,11 +56,10 @@ Result<Variant> parseVariant(const std::string& text) {
   std::vector<std::string> parts;
   for (const std::string& part : split(text, ':')) {
     if (part.rfind("cap=", 0) == 0) {
-      SEMMAP_ASSIGN_OR_RETURN(const double cap, parseDouble(part.substr(4), "--variants cap"));
-      if (!(cap >= 0.0 && cap <= MapOptions::kMaxEvidenceCap) || cap != std::floor(cap)) {
-        return invalidArgumentError("--variants: '" + part + "' is not an evidence cap 0..65535");
-      }
-      v.evidence_cap = static_cast<int>(cap);
+      // Range-checked by MapOptions::validate when the variant's map is made.
+      SEMMAP_ASSIGN_OR_RETURN(const long long cap, parseInt(part.substr(4), "--variants cap"));
+      v.evidence_cap = static_cast<int>(std::clamp<long long>(cap, std::numeric_limits<int>::min(),
+                                                              std::numeric_limits<int>::max()));
     } else if (part.rfind("prior=", 0) == 0) {
       const auto prior = parseVoxelPrior(part.substr(6));
       if (!prior) return invalidArgumentError("--variants: '" + part + "' is not prior=uniform or prior=labeller");

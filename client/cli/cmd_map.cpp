@@ -44,10 +44,6 @@ Result<ClassId> classByName(const SemanticMap& map, const std::string& name) {
   return *c;
 }
 
-void addObjectOptions(ArgParser& p) { addObjectQueryOptions(p); }
-
-Result<ObjectQueryOptions> readObjectOptions(const ArgParser& p) { return readObjectQueryOptions(p); }
-
 void printObject(std::size_t rank, const MapObject& o) {
   std::printf("#%zu %s centroid (%.3f, %.3f, %.3f) m, box (%.3f, %.3f, %.3f)-(%.3f, %.3f, %.3f), %zu voxels, "
               "principal extents %.2f x %.2f x %.2f m, mean belief %.2f, max %.2f, mean margin %.2f, score %.1f, "
@@ -167,12 +163,12 @@ int runQuery(const std::vector<std::string>& args) {
   p.option("nearest", "X,Y,Z", "with --class: the object of that class nearest to this point");
   p.option("box", "X0,Y0,Z0,X1,Y1,Z1", "print the class histogram of the voxels inside this world box");
   p.option("json", "FILE", "with --class: write the objects as JSON");
-  addObjectOptions(p);
+  addObjectQueryOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   if (!p.has("map")) return reportError(kCmd, invalidArgumentError("--map is required"));
   auto map = SemanticMap::load(p.get("map"));
   if (!map.isOk()) return reportError(kCmd, map.status());
-  auto qopt = readObjectOptions(p);
+  auto qopt = readObjectQueryOptions(p);
   if (!qopt.isOk()) return reportError(kCmd, qopt.status());
   Stopwatch clock;
   const MapIndex index = MapIndex::build(*map);
@@ -236,12 +232,12 @@ int runExport(const std::vector<std::string>& args) {
   p.option("topdown", "FILE", "top-down PNG coloured by class with the object boxes");
   p.option("max-z", "M", "leave voxels above this height out of the top-down picture (e.g. the ceiling)");
   p.option("pixels-per-m", "N", "top-down scale", std::to_string(TopDownOptions::kDefaultPixelsPerM));
-  addObjectOptions(p);
+  addObjectQueryOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   if (!p.has("map")) return reportError(kCmd, invalidArgumentError("--map is required"));
   auto map = SemanticMap::load(p.get("map"));
   if (!map.isOk()) return reportError(kCmd, map.status());
-  auto qopt = readObjectOptions(p);
+  auto qopt = readObjectQueryOptions(p);
   if (!qopt.isOk()) return reportError(kCmd, qopt.status());
   const MapIndex index = MapIndex::build(*map);
   if (p.has("ply")) {

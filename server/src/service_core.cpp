@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <sstream>
 
@@ -58,11 +59,9 @@ Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes
     o.observation_model = *mode;
   }
   if (in.has_evidence_cap()) {
-    if (in.evidence_cap() > static_cast<std::uint32_t>(MapOptions::kMaxEvidenceCap)) {
-      return invalidArgumentError("map_options.evidence_cap " + std::to_string(in.evidence_cap()) +
-                                  " must be in 0..65535");
-    }
-    o.evidence_cap = static_cast<int>(in.evidence_cap());
+    // Clamped only to stay an int; MapOptions::validate below rejects what
+    // is out of range.
+    o.evidence_cap = static_cast<int>(std::min<std::uint32_t>(in.evidence_cap(), std::numeric_limits<int>::max()));
   }
   if (in.has_voxel_prior()) {
     const auto prior = parseVoxelPrior(in.voxel_prior());

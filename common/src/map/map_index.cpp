@@ -192,107 +192,113 @@ void MapIndex::computeSurfels(std::vector<VoxelSurfel>& surfels_out) const {
     const Eigen::Vector3f offset(v.node->meanOffset(0), v.node->meanOffset(1), v.node->meanOffset(2));
     out[i].point_W = v.center_W + (offset - Eigen::Vector3f::Constant(0.5f)) * res;
   }
-  // Plane fit per voxel over the mean points of its 27-neighbourhood. The
-  // neighbours' slot tables are looked up once per block (27 hash probes),
-  // not once per neighbour.
-  const std::int32_t* near_slots[27];
-  for (const Block& block : blocks_) {
+  // Plane fit per voxel over the mean points of its 27-neighbourhood
+  // (voxel order is block-major, as Neighbourhood wants).
+  Neighbourhood near(*this);
+  for (std::size_t i = 0; i < voxels_.size(); ++i) {
+    const IndexedVoxel& v = voxels_[i];
+    const Eigen::Vector3f origin = out[i].point_W;
+    float sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
+    int count = 0;
+    // Per axis: bit 0 = a neighbour one step below, bit 1 = one step above.
+    int sides[3] = {0, 0, 0};
     for (int n = 0; n < 27; ++n) {
-      near_slots[n] = blockSlots(static_cast<std::uint32_t>(block.block_key[0] + n % 3 - 1),
-                                 static_cast<std::uint32_t>(block.block_key[1] + (n / 3) % 3 - 1),
-                                 static_cast<std::uint32_t>(block.block_key[2] + n / 9 - 1));
+      const int dx = n % 3 - 1, dy = (n / 3) % 3 - 1, dz = n / 9 - 1;
+      const std::int32_t j = near.find(v.key, dx, dy, dz);
+      if (j < 0) continue;
+      if (dx != 0) sides[0] |= dx < 0 ? 1 : 2;
+      if (dy != 0) sides[1] |= dy < 0 ? 1 : 2;
+      if (dz != 0) sides[2] |= dz < 0 ? 1 : 2;
+      // Relative to the voxel's own point: small numbers, no cancellation
+      // in the covariance.
+      const Eigen::Vector3f q = out[static_cast<std::size_t>(j)].point_W - origin;
+      sx += q.x();
+      sy += q.y();
+      sz += q.z();
+      xx += q.x() * q.x();
+      xy += q.x() * q.y();
+      xz += q.x() * q.z();
+      yy += q.y() * q.y();
+      yz += q.y() * q.z();
+      zz += q.z() * q.z();
+      ++count;
     }
-    for (std::uint32_t i = block.first; i < block.first + block.count; ++i) {
-      const IndexedVoxel& v = voxels_[i];
-      const Eigen::Vector3f origin = out[i].point_W;
-      const int kx = v.key[0] & (kBlockSide - 1), ky = v.key[1] & (kBlockSide - 1), kz = v.key[2] & (kBlockSide - 1);
-      // Most voxels have all 26 neighbours in their own block: one table.
-      const bool interior = kx > 0 && kx < kBlockSide - 1 && ky > 0 && ky < kBlockSide - 1 && kz > 0 &&
-                            kz < kBlockSide - 1;
-      const int self_local = kx | (ky << kBlockShift) | (kz << (2 * kBlockShift));
-      float sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
-      int count = 0;
-      // Per axis: bit 0 = a neighbour one step below, bit 1 = one step above.
-      int sides[3] = {0, 0, 0};
-      for (int n = 0; n < 27; ++n) {
-        const int dx = n % 3 - 1, dy = (n / 3) % 3 - 1, dz = n / 9 - 1;
-        std::int32_t j;
-        if (interior) {
-          j = near_slots[13][self_local + dx + (dy << kBlockShift) + (dz << (2 * kBlockShift))];
-        } else {
-          const int lx = kx + dx, ly = ky + dy, lz = kz + dz;
-          // Which of the 27 blocks, and the local index inside it.
-          const int bx = lx < 0 ? 0 : (lx >= kBlockSide ? 2 : 1);
-          const int by = ly < 0 ? 0 : (ly >= kBlockSide ? 2 : 1);
-          const int bz = lz < 0 ? 0 : (lz >= kBlockSide ? 2 : 1);
-          const std::int32_t* slots = near_slots[bx + 3 * by + 9 * bz];
-          if (slots == nullptr) continue;
-          j = slots[(lx & (kBlockSide - 1)) | ((ly & (kBlockSide - 1)) << kBlockShift) |
-                    ((lz & (kBlockSide - 1)) << (2 * kBlockShift))];
-        }
-        if (j < 0) continue;
-        if (dx != 0) sides[0] |= dx < 0 ? 1 : 2;
-        if (dy != 0) sides[1] |= dy < 0 ? 1 : 2;
-        if (dz != 0) sides[2] |= dz < 0 ? 1 : 2;
-        // Relative to the voxel's own point: small numbers, no cancellation
-        // in the covariance.
-        const Eigen::Vector3f q = out[static_cast<std::size_t>(j)].point_W - origin;
-        sx += q.x();
-        sy += q.y();
-        sz += q.z();
-        xx += q.x() * q.x();
-        xy += q.x() * q.y();
-        xz += q.x() * q.z();
-        yy += q.y() * q.y();
-        yz += q.y() * q.z();
-        zz += q.z() * q.z();
-        ++count;
-      }
-      const Eigen::Vector3f sum(sx, sy, sz);
-      Eigen::Matrix3f outer;
-      outer << xx, xy, xz, xy, yy, yz, xz, yz, zz;
-      if (count < 3) continue;
-      const Eigen::Vector3f mean = sum / static_cast<float>(count);
-      const Eigen::Matrix3f cov = outer / static_cast<float>(count) - mean * mean.transpose();
-      // Least-squares plane along the best-determined axis: the normal is
-      // the cofactor row of the covariance whose determinant (the spread of
-      // the points across the other two axes) is largest. Exact for points
-      // on a plane, a close fit otherwise, and much cheaper than an
-      // eigensolver (this runs for every voxel of the index).
-      const float det_x = cov(1, 1) * cov(2, 2) - cov(1, 2) * cov(1, 2);
-      const float det_y = cov(0, 0) * cov(2, 2) - cov(0, 2) * cov(0, 2);
-      const float det_z = cov(0, 0) * cov(1, 1) - cov(0, 1) * cov(0, 1);
-      const float det_max = std::max(det_x, std::max(det_y, det_z));
-      // A line of points (or a single one) spans no plane.
-      if (!(det_max > 1e-3f * res * res * res * res)) continue;
-      Eigen::Vector3f normal;
-      if (det_max == det_x) {
-        normal = Eigen::Vector3f(det_x, cov(0, 2) * cov(1, 2) - cov(0, 1) * cov(2, 2),
-                                 cov(0, 1) * cov(1, 2) - cov(0, 2) * cov(1, 1));
-      } else if (det_max == det_y) {
-        normal = Eigen::Vector3f(cov(0, 2) * cov(1, 2) - cov(0, 1) * cov(2, 2), det_y,
-                                 cov(0, 1) * cov(0, 2) - cov(1, 2) * cov(0, 0));
-      } else {
-        normal = Eigen::Vector3f(cov(0, 1) * cov(1, 2) - cov(0, 2) * cov(1, 1),
-                                 cov(0, 1) * cov(0, 2) - cov(1, 2) * cov(0, 0), det_z);
-      }
-      if (!normal.allFinite() || !(normal.squaredNorm() > 0.0f)) continue;
-      VoxelSurfel& surfel = out[i];
-      surfel.normal_W = normal.normalized();
-      for (int a = 0; a < 3; ++a) {
-        // Only along axes that run within the surface: across it, the
-        // neighbours say nothing about where the surface ends.
-        if (std::abs(surfel.normal_W[a]) > kRimAxisMaxNormal) continue;
-        const float m = v.node->hasMeanPoint() ? v.node->meanOffset(a) : 0.5f;
-        const auto a_idx = static_cast<std::size_t>(a);
-        if (sides[a] == 1) {
-          surfel.extent_hi[a_idx] = toExtent(2.0f * m + kRimMargin);
-        } else if (sides[a] == 2) {
-          surfel.extent_lo[a_idx] = toExtent(2.0f * m - 1.0f - kRimMargin);
-        }
+    const Eigen::Vector3f sum(sx, sy, sz);
+    Eigen::Matrix3f outer;
+    outer << xx, xy, xz, xy, yy, yz, xz, yz, zz;
+    if (count < 3) continue;
+    const Eigen::Vector3f mean = sum / static_cast<float>(count);
+    const Eigen::Matrix3f cov = outer / static_cast<float>(count) - mean * mean.transpose();
+    // Least-squares plane along the best-determined axis: the normal is
+    // the cofactor row of the covariance whose determinant (the spread of
+    // the points across the other two axes) is largest. Exact for points
+    // on a plane, a close fit otherwise, and much cheaper than an
+    // eigensolver (this runs for every voxel of the index).
+    const float det_x = cov(1, 1) * cov(2, 2) - cov(1, 2) * cov(1, 2);
+    const float det_y = cov(0, 0) * cov(2, 2) - cov(0, 2) * cov(0, 2);
+    const float det_z = cov(0, 0) * cov(1, 1) - cov(0, 1) * cov(0, 1);
+    const float det_max = std::max(det_x, std::max(det_y, det_z));
+    // A line of points (or a single one) spans no plane.
+    if (!(det_max > 1e-3f * res * res * res * res)) continue;
+    Eigen::Vector3f normal;
+    if (det_max == det_x) {
+      normal = Eigen::Vector3f(det_x, cov(0, 2) * cov(1, 2) - cov(0, 1) * cov(2, 2),
+                               cov(0, 1) * cov(1, 2) - cov(0, 2) * cov(1, 1));
+    } else if (det_max == det_y) {
+      normal = Eigen::Vector3f(cov(0, 2) * cov(1, 2) - cov(0, 1) * cov(2, 2), det_y,
+                               cov(0, 1) * cov(0, 2) - cov(1, 2) * cov(0, 0));
+    } else {
+      normal = Eigen::Vector3f(cov(0, 1) * cov(1, 2) - cov(0, 2) * cov(1, 1),
+                               cov(0, 1) * cov(0, 2) - cov(1, 2) * cov(0, 0), det_z);
+    }
+    if (!normal.allFinite() || !(normal.squaredNorm() > 0.0f)) continue;
+    VoxelSurfel& surfel = out[i];
+    surfel.normal_W = normal.normalized();
+    for (int a = 0; a < 3; ++a) {
+      // Only along axes that run within the surface: across it, the
+      // neighbours say nothing about where the surface ends.
+      if (std::abs(surfel.normal_W[a]) > kRimAxisMaxNormal) continue;
+      const float m = v.node->meanOffset(a);
+      const auto a_idx = static_cast<std::size_t>(a);
+      if (sides[a] == 1) {
+        surfel.extent_hi[a_idx] = toExtent(2.0f * m + kRimMargin);
+      } else if (sides[a] == 2) {
+        surfel.extent_lo[a_idx] = toExtent(2.0f * m - 1.0f - kRimMargin);
       }
     }
   }
+}
+
+std::int32_t MapIndex::Neighbourhood::find(const std::array<std::uint16_t, 3>& key, int dx, int dy, int dz) {
+  constexpr int kMask = kBlockSide - 1;
+  const std::uint32_t bx = key[0] >> kBlockShift;
+  const std::uint32_t by = key[1] >> kBlockShift;
+  const std::uint32_t bz = key[2] >> kBlockShift;
+  if (!has_block_ || bx != bx_ || by != by_ || bz != bz_) {
+    bx_ = bx;
+    by_ = by;
+    bz_ = bz;
+    has_block_ = true;
+    fetched_ = 0;
+  }
+  const int lx = (key[0] & kMask) + dx;
+  const int ly = (key[1] & kMask) + dy;
+  const int lz = (key[2] & kMask) + dz;
+  // Per axis 0, 1, 2: the block below, this one, the block above.
+  const int ox = lx < 0 ? 0 : (lx > kMask ? 2 : 1);
+  const int oy = ly < 0 ? 0 : (ly > kMask ? 2 : 1);
+  const int oz = lz < 0 ? 0 : (lz > kMask ? 2 : 1);
+  const int b = ox + 3 * oy + 9 * oz;
+  if ((fetched_ & (1u << b)) == 0) {
+    fetched_ |= 1u << b;
+    slots_[static_cast<std::size_t>(b)] =
+        (bx + ox == 0 || by + oy == 0 || bz + oz == 0)
+            ? nullptr  // below block 0: outside the key space
+            : index_.blockSlots(bx + ox - 1, by + oy - 1, bz + oz - 1);
+  }
+  const std::int32_t* slots = slots_[static_cast<std::size_t>(b)];
+  if (slots == nullptr) return -1;
+  return slots[(lx & kMask) | ((ly & kMask) << kBlockShift) | ((lz & kMask) << (2 * kBlockShift))];
 }
 
 const std::vector<std::uint32_t>& MapIndex::voxelsOfClass(ClassId c) const {

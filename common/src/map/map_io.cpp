@@ -1,5 +1,6 @@
 // Persistence of SemanticMap: our own lossless container (options, class
 // table, model, every node) and OctoMap exports.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -174,10 +175,8 @@ Status readOptions(Reader& r, std::uint32_t version, MapOptions& o) {
   }
   std::uint32_t cap = 0;
   SEMMAP_RETURN_IF_ERROR(r.get(cap, "evidence_cap"));
-  if (cap > static_cast<std::uint32_t>(MapOptions::kMaxEvidenceCap)) {
-    return r.error("evidence_cap " + std::to_string(cap) + " exceeds " + std::to_string(MapOptions::kMaxEvidenceCap));
-  }
-  o.evidence_cap = static_cast<int>(cap);
+  // Range-checked with the other options when the map is created.
+  o.evidence_cap = static_cast<int>(std::min<std::uint32_t>(cap, std::numeric_limits<int>::max()));
   SEMMAP_RETURN_IF_ERROR(r.get(u8, "voxel_prior"));
   if (u8 > 1) return r.error("voxel_prior " + std::to_string(u8) + " is unknown");
   o.voxel_prior = u8 == 1 ? VoxelPrior::kLabeller : VoxelPrior::kUniform;

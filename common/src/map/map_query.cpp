@@ -50,56 +50,6 @@ std::vector<std::array<int, 3>> forwardOffsets(int connectivity) {
   return offsets;
 }
 
-/// Key → voxel lookups around one voxel, for walks that visit a voxel's
-/// neighbours: the slot tables of the 3×3×3 blocks around the current
-/// block are fetched on first use and kept while the walk stays in that
-/// block. Members arrive block by block (voxel order is block-major), so a
-/// neighbour costs an array read instead of a hash probe.
-class NeighbourLookup {
- public:
-  explicit NeighbourLookup(const MapIndex& index) : index_(index) {}
-
-  /// Voxel index of the voxel at key + (dx, dy, dz) (each in −1..1), or −1.
-  std::int32_t find(const std::array<std::uint16_t, 3>& key, int dx, int dy, int dz) {
-    constexpr int kShift = MapIndex::kBlockShift;
-    constexpr int kMask = MapIndex::kBlockSide - 1;
-    const std::uint32_t bx = key[0] >> kShift;
-    const std::uint32_t by = key[1] >> kShift;
-    const std::uint32_t bz = key[2] >> kShift;
-    if (!has_block_ || bx != bx_ || by != by_ || bz != bz_) {
-      bx_ = bx;
-      by_ = by;
-      bz_ = bz;
-      has_block_ = true;
-      fetched_ = 0;
-    }
-    const int lx = (key[0] & kMask) + dx;
-    const int ly = (key[1] & kMask) + dy;
-    const int lz = (key[2] & kMask) + dz;
-    // 0, 1, 2: the block below, this one, the block above (per axis).
-    const int ox = lx < 0 ? 0 : (lx > kMask ? 2 : 1);
-    const int oy = ly < 0 ? 0 : (ly > kMask ? 2 : 1);
-    const int oz = lz < 0 ? 0 : (lz > kMask ? 2 : 1);
-    const int b = ox + 3 * oy + 9 * oz;
-    if ((fetched_ & (1u << b)) == 0) {
-      fetched_ |= 1u << b;
-      slots_[b] = (bx + ox == 0 || by + oy == 0 || bz + oz == 0)
-                      ? nullptr  // below block 0: outside the key space
-                      : index_.blockSlots(bx + ox - 1, by + oy - 1, bz + oz - 1);
-    }
-    const std::int32_t* slots = slots_[b];
-    if (slots == nullptr) return -1;
-    return slots[(lx & kMask) | ((ly & kMask) << kShift) | ((lz & kMask) << (2 * kShift))];
-  }
-
- private:
-  const MapIndex& index_;
-  bool has_block_ = false;
-  std::uint32_t bx_ = 0, by_ = 0, bz_ = 0;
-  std::uint32_t fetched_ = 0;  // bit b: slots_[b] is valid
-  std::array<const std::int32_t*, 27> slots_{};
-};
-
 }  // namespace
 
 Status ObjectQueryOptions::validate() const {
@@ -174,7 +124,7 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
   };
   // Calls visit(position) for each member adjacent to member m through the
   // given offsets.
-  NeighbourLookup lookup(index);
+  MapIndex::Neighbourhood lookup(index);
   auto forEachNeighbour = [&](std::size_t m, const std::vector<std::array<int, 3>>& offsets, auto&& visit) {
     const IndexedVoxel& v = voxels[members[m]];
     for (const auto& d : offsets) {

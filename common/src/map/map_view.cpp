@@ -333,6 +333,19 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
     }
   }, 16);
 
+  // True when every pixel of the box [x0, x1] × [y0, y1] already holds a
+  // surface nearer than inverse depth inv_near (an empty box is hidden).
+  const auto hiddenBehind = [&](int x0, int x1, int y0, int y1, float inv_near) {
+    for (int y = y0; y <= y1; ++y) {
+      const float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+      bool row_hidden = true;
+      for (int x = x0; x <= x1; ++x) row_hidden &= zrow[x] > inv_near;
+      if (!row_hidden) return false;
+    }
+    return true;
+  };
+  const float ex = dir_dx.x(), ey = dir_dx.y(), ez = dir_dx.z();
+
   // Phase 2: more bands than threads (the shared counter hands them out),
   // because a view's content is rarely spread evenly over its rows.
   const int bands = threads == 1 ? 1 : std::min(height, 8 * threads);
@@ -342,16 +355,10 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
     std::size_t local_drawn = 0;
     for (std::size_t k = 0; k < candidates.size(); ++k) {
       const Candidate& candidate = candidates[k];
-      if (candidate.testable) {
-        const int y0 = std::max(candidate.y0, row_begin), y1 = std::min(candidate.y1, row_end - 1);
-        bool hidden = true;
-        for (int y = y0; y <= y1 && hidden; ++y) {
-          const float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
-          bool row_hidden = true;
-          for (int x = candidate.x0; x <= candidate.x1; ++x) row_hidden &= zrow[x] > candidate.inv_near;
-          hidden = row_hidden;
-        }
-        if (hidden) continue;
+      if (candidate.testable &&
+          hiddenBehind(candidate.x0, candidate.x1, std::max(candidate.y0, row_begin),
+                       std::min(candidate.y1, row_end - 1), candidate.inv_near)) {
+        continue;
       }
       const MapIndex::Block& block = blocks[candidate.block];
       const Footprint* fp = footprints.data() + first_footprint[k];
@@ -363,14 +370,7 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
         // shell behind a surface, hidden parts) is skipped after one cheap
         // pass over the box.
         const float inv_z_near = fp->inv_z_near;
-        bool hidden = true;
-        for (int y = y0; y <= y1 && hidden; ++y) {
-          const float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
-          bool row_hidden = true;
-          for (int x = x0; x <= x1; ++x) row_hidden &= zrow[x] > inv_z_near;
-          hidden = row_hidden;
-        }
-        if (hidden) continue;
+        if (hiddenBehind(x0, x1, y0, y1, inv_z_near)) continue;
         ++local_drawn;
         const VoxelSurfel& surfel = surfels[i];
         const Eigen::Vector3f bvec = voxels[i].center_W - o_W;
@@ -384,10 +384,10 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
           // inverse depth and no pixel needs a division; the box test
           // L ≤ s·dir ≤ H becomes L/s ≤ dir ≤ H/s.
           float lo[3], hi[3];
-          for (int k = 0; k < 3; ++k) {
-            const auto kk = static_cast<std::size_t>(k);
-            lo[k] = bvec[k] - half + surfel.extent_lo[kk] * (2.0f * half / 255.0f) - tol_m;
-            hi[k] = bvec[k] - half + surfel.extent_hi[kk] * (2.0f * half / 255.0f) + tol_m;
+          for (int a = 0; a < 3; ++a) {
+            const auto ai = static_cast<std::size_t>(a);
+            lo[a] = bvec[a] - half + surfel.extent_lo[ai] * (2.0f * half / 255.0f) - tol_m;
+            hi[a] = bvec[a] - half + surfel.extent_hi[ai] * (2.0f * half / 255.0f) + tol_m;
           }
           const float inv_num = 1.0f / num;
           const float beta = n.dot(dir_dx) * inv_num;
@@ -398,7 +398,6 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
             const Eigen::Vector3f& row_dir = rowDirection(y);
             const float alpha = n.dot(row_dir) * inv_num;
             const float rx = row_dir.x(), ry = row_dir.y(), rz = row_dir.z();
-            const float ex = dir_dx.x(), ey = dir_dx.y(), ez = dir_dx.z();
             // Branch-free so the compiler vectorises the row.
             for (int x = x0; x <= x1; ++x) {
               const float xn = ray_x[static_cast<std::size_t>(x)];
@@ -421,12 +420,12 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
             if (!(inv_z_near > zrow[x])) continue;
             const Eigen::Vector3f dir = row_dir + ray_x[static_cast<std::size_t>(x)] * dir_dx;
             float s_in = 0.0f, s_out = std::numeric_limits<float>::max();
-            for (int k = 0; k < 3; ++k) {
-              if (std::abs(dir[k]) < 1e-9f) {
-                if (std::abs(bvec[k]) > half) s_in = s_out + 1.0f;
+            for (int a = 0; a < 3; ++a) {
+              if (std::abs(dir[a]) < 1e-9f) {
+                if (std::abs(bvec[a]) > half) s_in = s_out + 1.0f;
                 continue;
               }
-              float s0 = (bvec[k] - half) / dir[k], s1 = (bvec[k] + half) / dir[k];
+              float s0 = (bvec[a] - half) / dir[a], s1 = (bvec[a] + half) / dir[a];
               if (s0 > s1) std::swap(s0, s1);
               s_in = std::max(s_in, s0);
               s_out = std::min(s_out, s1);

@@ -312,7 +312,7 @@ class FrameUpdater {
     // mean against the stored one with the observations before (a voxel
     // loaded from a map without mean points starts from this frame).
     const std::uint32_t* sums = scratch_.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
-    const float old_weight = node.hasMeanPoint() ? static_cast<float>(node.observationCount()) : 0.0f;
+    const float old_weight = node.hasMeanPoint() ? static_cast<float>(n_old) : 0.0f;
     const float new_weight = static_cast<float>(n_add);
     const float inv_total = 1.0f / (old_weight + new_weight);
     float mean[3];
@@ -323,9 +323,7 @@ class FrameUpdater {
       mean[a] = (node.meanOffset(a) * old_weight + frame_mean * new_weight) * inv_total;
     }
     node.setMeanOffsets(mean[0], mean[1], mean[2]);
-    node.setObservationCount(static_cast<std::uint32_t>(
-        std::min<std::uint64_t>(static_cast<std::uint64_t>(node.observationCount()) + n_add,
-                                SemanticOcTreeNode::kMaxObservationCount)));
+    node.setObservationCount(n_old + n_add);  // saturates
 
     // One hit per voxel per frame, as OctoMap's insertPointCloud does with
     // its key set.

@@ -115,6 +115,25 @@ class MapIndex {
   /// key (bx, by, bz) = voxel key >> kBlockShift, or nullptr when that block
   /// is empty. Lets a caller that walks neighbouring voxels skip the hash.
   const std::int32_t* blockSlots(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const;
+  /// Key → voxel lookups around one voxel for walks over neighbourhoods
+  /// (plane fits, connected components): the slot tables of the 3×3×3
+  /// blocks around the current voxel's block are fetched on first use and
+  /// kept while the walk stays in that block, so a walk in voxel order
+  /// (block-major) pays an array read per neighbour instead of a hash probe.
+  /// One per walking thread; the index must outlive it.
+  class Neighbourhood {
+   public:
+    explicit Neighbourhood(const MapIndex& index) : index_(index) {}
+    /// Voxel index of the voxel at key + (dx, dy, dz), each in −1..1, or −1.
+    std::int32_t find(const std::array<std::uint16_t, 3>& key, int dx, int dy, int dz);
+
+   private:
+    const MapIndex& index_;
+    bool has_block_ = false;
+    std::uint32_t bx_ = 0, by_ = 0, bz_ = 0;
+    std::uint32_t fetched_ = 0;  // bit b: slots_[b] is valid
+    std::array<const std::int32_t*, 27> slots_{};
+  };
   /// Voxel index of the voxel containing p_W, or -1.
   std::int32_t findPoint(const Eigen::Vector3d& p_W) const;
   /// Leaf key of a world point; false outside the addressable cube.
