@@ -1,11 +1,11 @@
 // Dataset I/O: TUM write and read of 640x480 labelled frames, and reads of
 // the shared real sets (7-Scenes with labels, OSD) on 1 and 2 threads.
 // Run: bench_datasets --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include <unistd.h>
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
 #include <random>
-#include <unistd.h>
 #include <string>
 
 #include <benchmark/benchmark.h>
@@ -38,11 +38,14 @@ RgbdFrame makeBenchFrame(int index) {
   for (int r = 0; r < kHeight; ++r) {
     for (int c = 0; c < kWidth; ++c) {
       const int object = ((r / 60) * 7 + (c / 80) + index) % 5;
-      f.color.at<cv::Vec3b>(r, c) = cv::Vec3b(static_cast<uchar>((c + index) % 256), static_cast<uchar>(r % 256),
-                                              static_cast<uchar>(40 * object + (rng() & 15)));
-      f.depth_m.at<float>(r, c) = (r * c) % 97 == 0 ? 0.0f : 0.8f + 0.003f * r + 0.1f * object + noise(rng);
+      f.color.at<cv::Vec3b>(r, c) =
+          cv::Vec3b(static_cast<uchar>((c + index) % 256), static_cast<uchar>(r % 256),
+                    static_cast<uchar>(40 * object + (rng() & 15)));
+      f.depth_m.at<float>(r, c) =
+          (r * c) % 97 == 0 ? 0.0f : 0.8f + 0.003f * r + 0.1f * object + noise(rng);
       f.labels.at<std::uint16_t>(r, c) = static_cast<std::uint16_t>(object);
-      f.instances.at<std::uint16_t>(r, c) = static_cast<std::uint16_t>(object == 0 ? 0 : object + 1);
+      f.instances.at<std::uint16_t>(r, c) =
+          static_cast<std::uint16_t>(object == 0 ? 0 : object + 1);
     }
   }
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -71,7 +74,10 @@ const std::string& syntheticSequence() {
     auto writer = TumWriter::open(path.string(), benchClasses(), true);
     for (int i = 0; i < kSequenceFrames; ++i) (void)(*writer)->write(makeBenchFrame(i));
     (void)(*writer)->close();
-    std::atexit([] { std::error_code ec; fs::remove_all(benchDir("tum"), ec); });
+    std::atexit([] {
+      std::error_code ec;
+      fs::remove_all(benchDir("tum"), ec);
+    });
     return path.string();
   }();
   return dir;

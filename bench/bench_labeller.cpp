@@ -96,7 +96,8 @@ void loadModels(Fixture& f) {
       const std::string item = list.substr(start, end - start);
       start = end + 1;
       const std::size_t eq = item.find('=');
-      if (eq == std::string::npos) die("SEMMAP_BENCH_MODELS: expected name=path, got '" + item + "'");
+      if (eq == std::string::npos)
+        die("SEMMAP_BENCH_MODELS: expected name=path, got '" + item + "'");
       auto forest = loadForest(item.substr(eq + 1));
       if (!forest.isOk()) die(forest.status().toString());
       f.models.emplace_back(item.substr(0, eq), *forest);
@@ -114,7 +115,8 @@ void loadModels(Fixture& f) {
   for (const FeatureImage& image : f.images) samples.push_back(&image);
   auto forest = testing::makeRandomForest(spec, samples);
   if (!forest.isOk()) die(forest.status().toString());
-  f.models.emplace_back("random-3x20", std::make_shared<const RandomForest>(std::move(forest).value()));
+  f.models.emplace_back("random-3x20",
+                        std::make_shared<const RandomForest>(std::move(forest).value()));
 }
 
 std::string describe(const RandomForest& forest) {
@@ -127,16 +129,18 @@ std::string describe(const RandomForest& forest) {
     for (const ForestNode& n : t.nodes)
       if (!n.isLeaf()) ++kinds[static_cast<int>(n.feature.kind)];
   }
-  std::string text = std::to_string(forest.numTrees()) + " trees, " + std::to_string(nodes) + " nodes, max depth " +
-                     std::to_string(depth) + ", split kinds";
+  std::string text = std::to_string(forest.numTrees()) + " trees, " + std::to_string(nodes) +
+                     " nodes, max depth " + std::to_string(depth) + ", split kinds";
   for (int k = 0; k < kNumFeatureKinds; ++k) {
-    text += " " + std::string(toString(static_cast<FeatureKind>(k))) + " " + std::to_string(kinds[k]);
+    text +=
+        " " + std::string(toString(static_cast<FeatureKind>(k))) + " " + std::to_string(kinds[k]);
   }
   return text;
 }
 
-void labelBench(benchmark::State& state, const Fixture* f, std::shared_ptr<const RandomForest> forest, int stride,
-                int threads, SimdPath simd) {
+void labelBench(benchmark::State& state, const Fixture* f,
+                std::shared_ptr<const RandomForest> forest, int stride, int threads,
+                SimdPath simd) {
   FastLabellerOptions options;
   options.stride = stride;
   options.threads = threads;
@@ -151,8 +155,8 @@ void labelBench(benchmark::State& state, const Fixture* f, std::shared_ptr<const
   state.SetLabel(FastLabeller::simdTargetName(simd));
 }
 
-void frameBench(benchmark::State& state, const Fixture* f, std::shared_ptr<const RandomForest> forest, int stride,
-                int threads) {
+void frameBench(benchmark::State& state, const Fixture* f,
+                std::shared_ptr<const RandomForest> forest, int stride, int threads) {
   FastLabellerOptions options;
   options.stride = stride;
   options.threads = threads;
@@ -167,7 +171,8 @@ void frameBench(benchmark::State& state, const Fixture* f, std::shared_ptr<const
   state.SetLabel(FastLabeller::simdTargetName());
 }
 
-void referenceBench(benchmark::State& state, const Fixture* f, std::shared_ptr<const RandomForest> forest, int threads) {
+void referenceBench(benchmark::State& state, const Fixture* f,
+                    std::shared_ptr<const RandomForest> forest, int threads) {
   LabellerOptions options;
   options.threads = threads;
   const ForestLabeller labeller(std::move(forest), options);
@@ -193,7 +198,8 @@ int main(int argc, char** argv) {
   static Fixture fixture;
   loadFrames(fixture);
   loadModels(fixture);
-  benchmark::AddCustomContext("frames", fixture.frame_source + ", " + std::to_string(fixture.images.size()) + " of " +
+  benchmark::AddCustomContext("frames", fixture.frame_source + ", " +
+                                            std::to_string(fixture.images.size()) + " of " +
                                             std::to_string(fixture.images[0].width()) + "x" +
                                             std::to_string(fixture.images[0].height()));
   benchmark::AddCustomContext("simd_target", FastLabeller::simdTargetName());
@@ -201,24 +207,29 @@ int main(int argc, char** argv) {
     benchmark::AddCustomContext("model " + name, describe(*forest));
   }
   const Fixture* f = &fixture;
-  benchmark::RegisterBenchmark("preprocess/feature_image", preprocessBench, f)->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark("preprocess/feature_image", preprocessBench, f)
+      ->Unit(benchmark::kMillisecond);
   for (const auto& [name, forest] : fixture.models) {
     for (int stride : {1, 2}) {
       for (int threads : {1, 2}) {
-        const std::string id = "label/" + name + "/stride:" + std::to_string(stride) + "/threads:" + std::to_string(threads);
-        benchmark::RegisterBenchmark(id.c_str(), labelBench, f, forest, stride, threads, SimdPath::kAuto)
+        const std::string id = "label/" + name + "/stride:" + std::to_string(stride) +
+                               "/threads:" + std::to_string(threads);
+        benchmark::RegisterBenchmark(id.c_str(), labelBench, f, forest, stride, threads,
+                                     SimdPath::kAuto)
             ->Unit(benchmark::kMillisecond)
             ->UseRealTime();
       }
     }
-    benchmark::RegisterBenchmark(("label/" + name + "/stride:1/threads:1/baseline").c_str(), labelBench, f, forest, 1, 1,
-                                 SimdPath::kBaseline)
+    benchmark::RegisterBenchmark(("label/" + name + "/stride:1/threads:1/baseline").c_str(),
+                                 labelBench, f, forest, 1, 1, SimdPath::kBaseline)
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
-    benchmark::RegisterBenchmark(("frame/" + name + "/stride:1/threads:2").c_str(), frameBench, f, forest, 1, 2)
+    benchmark::RegisterBenchmark(("frame/" + name + "/stride:1/threads:2").c_str(), frameBench, f,
+                                 forest, 1, 2)
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
-    benchmark::RegisterBenchmark(("reference/" + name + "/threads:2").c_str(), referenceBench, f, forest, 2)
+    benchmark::RegisterBenchmark(("reference/" + name + "/threads:2").c_str(), referenceBench, f,
+                                 forest, 2)
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
   }

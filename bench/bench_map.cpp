@@ -82,7 +82,8 @@ ClassProbabilityImage distributionsFor(const RgbdFrame& f) {
       const ClassId cls = f.labels.empty() ? kIgnoreLabel : f.labels.at<std::uint16_t>(v, u);
       float* p = image.pixel(u, v);
       for (int c = 0; c < kNumClasses; ++c) {
-        p[c] = cls < kNumClasses ? (c == cls ? 0.7f : 0.3f / (kNumClasses - 1)) : 1.0f / kNumClasses;
+        p[c] =
+            cls < kNumClasses ? (c == cls ? 0.7f : 0.3f / (kNumClasses - 1)) : 1.0f / kNumClasses;
       }
       image.setValid(u, v, true);
     }
@@ -93,22 +94,26 @@ ClassProbabilityImage distributionsFor(const RgbdFrame& f) {
 void addPoints(BenchFrame& bf) {
   const RgbdFrame& f = bf.frame;
   const Eigen::Isometry3d& T = *f.T_W_C;
-  bf.origin_W = octomap::point3d(static_cast<float>(T.translation().x()), static_cast<float>(T.translation().y()),
+  bf.origin_W = octomap::point3d(static_cast<float>(T.translation().x()),
+                                 static_cast<float>(T.translation().y()),
                                  static_cast<float>(T.translation().z()));
   for (int v = 0; v < f.height(); ++v) {
     for (int u = 0; u < f.width(); ++u) {
       const float d = f.depth_m.at<float>(v, u);
       if (!isValidDepth(d) || d < MapOptions::kDefaultMinDepthM || d > kMaxDepthM) continue;
       const Eigen::Vector3d p = T * f.camera.backProject(u, v, d);
-      bf.points_W.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+      bf.points_W.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                            static_cast<float>(p.z()));
     }
   }
 }
 
 std::vector<RgbdFrame> kitchenFrames(int count, std::string& source) {
   std::filesystem::path dir;
-  if (const char* env = std::getenv("SEMMAP_SHARED_DATA")) dir = env;
-  else dir = std::filesystem::path(SEMMAP_SOURCE_DIR) / ".." / "shared" / "data";
+  if (const char* env = std::getenv("SEMMAP_SHARED_DATA"))
+    dir = env;
+  else
+    dir = std::filesystem::path(SEMMAP_SOURCE_DIR) / ".." / "shared" / "data";
   dir /= "7scenes-redkitchen";
   std::vector<RgbdFrame> frames;
   if (!std::filesystem::exists(dir)) return frames;
@@ -135,7 +140,7 @@ std::vector<RgbdFrame> syntheticFrames(int count) {
   testing::MapScene scene;
   scene.floor_class = 4;
   scene.boxes = {{{-2.5, -2.0, 0.0}, {-2.4, 2.0, 2.5}, 0}, {{2.4, -2.0, 0.0}, {2.5, 2.0, 2.5}, 0},
-                 {{-2.5, 1.9, 0.0}, {2.5, 2.0, 2.5}, 0},  {{-2.5, -2.0, 0.0}, {2.5, -1.9, 2.5}, 0},
+                 {{-2.5, 1.9, 0.0}, {2.5, 2.0, 2.5}, 0},   {{-2.5, -2.0, 0.0}, {2.5, -1.9, 2.5}, 0},
                  {{-0.6, -0.4, 0.7}, {0.6, 0.4, 0.75}, 1}, {{0.9, 0.5, 0.0}, {1.3, 0.9, 0.9}, 2},
                  {{0.1, 0.0, 0.75}, {0.18, 0.08, 0.85}, 3}};
   const PinholeCamera camera = testing::smallCamera(640, 480, 525.0);
@@ -156,7 +161,8 @@ BenchData& data() {
     }
     std::vector<ClassInfo> classes;
     const char* names[kNumClasses] = {"background", "table", "chair", "mug", "floor"};
-    for (int c = 0; c < kNumClasses; ++c) classes.push_back({static_cast<ClassId>(c), names[c], {0, 0, 0}});
+    for (int c = 0; c < kNumClasses; ++c)
+      classes.push_back({static_cast<ClassId>(c), names[c], {0, 0, 0}});
     out.classes = *ClassTable::create(classes);
     for (RgbdFrame& f : frames) {
       BenchFrame bf;
@@ -177,7 +183,9 @@ void reportPerFrame(benchmark::State& state, std::vector<double> ms, std::vector
   double total = 0;
   for (double x : ms) total += x;
   state.SetIterationTime(total * 1e-3);
-  const auto p90 = [](const std::vector<double>& v) { return v[std::min(v.size() - 1, v.size() * 9 / 10)]; };
+  const auto p90 = [](const std::vector<double>& v) {
+    return v[std::min(v.size() - 1, v.size() * 9 / 10)];
+  };
   state.counters["median_ms"] = ms[ms.size() / 2];
   state.counters["p90_ms"] = p90(ms);
   state.counters["cpu_median_ms"] = cpu_ms[cpu_ms.size() / 2];
@@ -187,12 +195,13 @@ void reportPerFrame(benchmark::State& state, std::vector<double> ms, std::vector
 
 double meanPoints(const std::vector<BenchFrame>& frames, std::size_t every) {
   double n = 0, k = 0;
-  for (std::size_t i = 0; i < frames.size(); i += every, ++k) n += static_cast<double>(frames[i].points_W.size());
+  for (std::size_t i = 0; i < frames.size(); i += every, ++k)
+    n += static_cast<double>(frames[i].points_W.size());
   return k > 0 ? n / k : 0;
 }
 
-void BM_SemanticMap(benchmark::State& state, double res, bool free_space, ObservationModel model, int threads,
-                    int evidence_cap = MapOptions::kDefaultEvidenceCap) {
+void BM_SemanticMap(benchmark::State& state, double res, bool free_space, ObservationModel model,
+                    int threads, int evidence_cap = MapOptions::kDefaultEvidenceCap) {
   BenchData& d = data();
   MapOptions options;
   options.evidence_cap = evidence_cap;
@@ -282,15 +291,17 @@ void registerAll() {
   for (const double res : {0.02, 0.05}) {
     const std::string cm = std::to_string(static_cast<int>(res * 100 + 0.5)) + "cm";
     for (const bool free_space : {false, true}) {
-      for (const ObservationModel model : {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
+      for (const ObservationModel model :
+           {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
         // Two threads only for the default model: the per-pixel stage is
         // what they share, the same for both models.
         for (const int threads : {1, 2}) {
           if (threads == 2 && model != ObservationModel::kPerFrameAverage) continue;
-          const std::string name = "SemanticMap/" + cm + (free_space ? "/free_space" : "/surface") + "/" +
-                                   std::string(toString(model)) + "/threads:" + std::to_string(threads);
-          benchmark::RegisterBenchmark(name.c_str(), BM_SemanticMap, res, free_space, model, threads,
-                                       MapOptions::kDefaultEvidenceCap)
+          const std::string name = "SemanticMap/" + cm + (free_space ? "/free_space" : "/surface") +
+                                   "/" + std::string(toString(model)) +
+                                   "/threads:" + std::to_string(threads);
+          benchmark::RegisterBenchmark(name.c_str(), BM_SemanticMap, res, free_space, model,
+                                       threads, MapOptions::kDefaultEvidenceCap)
               ->Iterations(1)
               ->UseManualTime()
               ->Unit(benchmark::kMillisecond);
@@ -298,19 +309,22 @@ void registerAll() {
         // The evidence cap's cost: the same run without it (paired with the
         // row above; only the leaf update differs).
         if (!free_space && model == ObservationModel::kPerFrameAverage) {
-          benchmark::RegisterBenchmark(("SemanticMap/" + cm + "/surface/average/no_cap/threads:1").c_str(),
-                                       BM_SemanticMap, res, false, model, 1, 0)
+          benchmark::RegisterBenchmark(
+              ("SemanticMap/" + cm + "/surface/average/no_cap/threads:1").c_str(), BM_SemanticMap,
+              res, false, model, 1, 0)
               ->Iterations(1)
               ->UseManualTime()
               ->Unit(benchmark::kMillisecond);
         }
       }
     }
-    benchmark::RegisterBenchmark(("ColorOcTree_endpoints/" + cm).c_str(), BM_ColorOcTreeEndpoints, res)
+    benchmark::RegisterBenchmark(("ColorOcTree_endpoints/" + cm).c_str(), BM_ColorOcTreeEndpoints,
+                                 res)
         ->Iterations(1)
         ->UseManualTime()
         ->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("OcTree_insertPointCloud/" + cm).c_str(), BM_OcTreeInsertPointCloud, res)
+    benchmark::RegisterBenchmark(("OcTree_insertPointCloud/" + cm).c_str(),
+                                 BM_OcTreeInsertPointCloud, res)
         ->Iterations(1)
         ->UseManualTime()
         ->Unit(benchmark::kMillisecond);

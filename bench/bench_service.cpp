@@ -10,9 +10,9 @@
 // (1 = one frame at a time: the latency; 4 = pipelined: the throughput).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
-#include <algorithm>
 #include <filesystem>
 #include <mutex>
 

@@ -29,14 +29,22 @@ void renderBench(benchmark::State& state, bool noisy) {
     }
     benchmark::DoNotOptimize(frame->depth_m.data);
   }
-  state.counters["frames_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                      benchmark::Counter::kIsRate);
+  state.counters["frames_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 
-void BM_RenderFrame640x480Kinect(benchmark::State& state) { renderBench(state, true); }
-void BM_RenderFrame640x480Exact(benchmark::State& state) { renderBench(state, false); }
+void BM_RenderFrame640x480Kinect(benchmark::State& state) {
+  renderBench(state, true);
+}
+void BM_RenderFrame640x480Exact(benchmark::State& state) {
+  renderBench(state, false);
+}
 
-BENCHMARK(BM_RenderFrame640x480Kinect)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderFrame640x480Kinect)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_RenderFrame640x480Exact)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace

@@ -1,7 +1,7 @@
 // Map views and queries (issue 7): back-projection and rendering of a
 // 640×480 view (surfels computed beforehand; their cost is
-// BM_BuildIndexWithSurfels1M − BM_BuildIndex1M), object / point / box queries on a map with about one million
-// occupied voxels, and the index build they all start from.
+// BM_BuildIndexWithSurfels1M − BM_BuildIndex1M), object / point / box queries on a map with about
+// one million occupied voxels, and the index build they all start from.
 //
 //   bench_views --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //
@@ -29,13 +29,15 @@ namespace semmap {
 namespace {
 
 ClassProbabilityImage softTruth(const RgbdFrame& frame, int num_classes) {
-  ClassProbabilityImage image = ClassProbabilityImage::create(frame.labels.cols, frame.labels.rows, num_classes);
+  ClassProbabilityImage image =
+      ClassProbabilityImage::create(frame.labels.cols, frame.labels.rows, num_classes);
   for (int y = 0; y < frame.labels.rows; ++y) {
     for (int x = 0; x < frame.labels.cols; ++x) {
       const ClassId c = frame.labels.at<std::uint16_t>(y, x);
       if (c == kIgnoreLabel || !(frame.depth_m.at<float>(y, x) > 0.0f)) continue;
       float* p = image.pixel(x, y);
-      for (int k = 0; k < num_classes; ++k) p[k] = k == c ? 0.8f : 0.2f / static_cast<float>(num_classes - 1);
+      for (int k = 0; k < num_classes; ++k)
+        p[k] = k == c ? 0.8f : 0.2f / static_cast<float>(num_classes - 1);
       image.setValid(x, y, true);
     }
   }
@@ -119,7 +121,8 @@ const BigFixture& bigFixture() {
             z = height - bump;
             p = T * (ray * z);
             frame.depth_m.at<float>(v, u) = static_cast<float>(z);
-            frame.labels.at<std::uint16_t>(v, u) = static_cast<std::uint16_t>(floorClass(p.x(), p.y()));
+            frame.labels.at<std::uint16_t>(v, u) =
+                static_cast<std::uint16_t>(floorClass(p.x(), p.y()));
           }
         }
         SEMMAP_CHECK(f->map->integrate(frame, softTruth(frame, synth::kNumClasses)).isOk());
@@ -279,7 +282,12 @@ void BM_ClassHistogram1M(benchmark::State& state) {
   }
   state.counters["voxels_in_box"] = static_cast<double>(total);
 }
-BENCHMARK(BM_ClassHistogram1M)->Arg(1)->Arg(4)->Arg(100)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ClassHistogram1M)
+    ->Arg(1)
+    ->Arg(4)
+    ->Arg(100)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace semmap

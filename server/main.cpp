@@ -17,7 +17,8 @@
 #include "semmap/server/server_options.h"
 
 int main(int argc, char** argv) {
-  const auto parsed = semmap::server::parseServerArgs(std::vector<std::string>(argv + 1, argv + argc));
+  const auto parsed =
+      semmap::server::parseServerArgs(std::vector<std::string>(argv + 1, argv + argc));
   if (!parsed.isOk()) {
     std::fprintf(stderr, "semmap-server: %s\n", parsed.status().message().c_str());
     return 2;

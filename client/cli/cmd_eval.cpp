@@ -5,21 +5,23 @@
 #include "cli/forest_cli.h"
 #include "semmap/core/timer.h"
 #include "semmap/eval/segmentation_metrics.h"
-#include "semmap/forest/forest_io.h"
 #include "semmap/forest/fast_labeller.h"
+#include "semmap/forest/forest_io.h"
 
 namespace semmap::cli {
 
 /// kInvalidArgument unless the dataset's classes are the model's (same
 /// count and names, in order).
-inline Status checkSameClasses(const ClassTable& model, const ClassTable& data, const std::string& where) {
+inline Status checkSameClasses(const ClassTable& model, const ClassTable& data,
+                               const std::string& where) {
   bool same = model.size() == data.size();
   for (int c = 0; same && c < model.size(); ++c) {
     same = model.name(static_cast<ClassId>(c)) == data.name(static_cast<ClassId>(c));
   }
   if (!same) {
     return invalidArgumentError(where + ": its class table (" + std::to_string(data.size()) +
-                                " classes) differs from the model's (" + std::to_string(model.size()) +
+                                " classes) differs from the model's (" +
+                                std::to_string(model.size()) +
                                 " classes); pass the matching --scheme or labels");
   }
   return okStatus();
@@ -28,8 +30,9 @@ inline Status checkSameClasses(const ClassTable& model, const ClassTable& data, 
 namespace {
 
 int runEval(const std::vector<std::string>& args) {
-  ArgParser p("semmap eval", "Label a labelled dataset with a forest and print per-class precision, recall and "
-                             "accuracy (SPEC §6).");
+  ArgParser p("semmap eval",
+              "Label a labelled dataset with a forest and print per-class precision, recall and "
+              "accuracy (SPEC §6).");
   p.option("model", "MODEL", "forest model file");
   addDatasetOptions(p);
   p.option("json", "FILE", "write the table as JSON");
@@ -37,9 +40,11 @@ int runEval(const std::vector<std::string>& args) {
   p.option("confusion-png", "FILE", "write a picture of the row-normalised confusion matrix");
   p.option("title", "TEXT", "title of the table", "");
   p.option("threads", "N", "worker threads, 0 = all cores", "0");
-  p.option("stride", "K", "label every K-th pixel in x and y and upsample the rest (1 = every pixel)", "1");
+  p.option("stride", "K",
+           "label every K-th pixel in x and y and upsample the rest (1 = every pixel)", "1");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
-  if (!p.has("model")) return reportError("eval", invalidArgumentError("--model: a model file is required"));
+  if (!p.has("model"))
+    return reportError("eval", invalidArgumentError("--model: a model file is required"));
   auto forest = loadForest(p.get("model"));
   if (!forest.isOk()) return reportError("eval", forest.status());
   auto threads = p.getInt("threads");
@@ -58,8 +63,10 @@ int runEval(const std::vector<std::string>& args) {
   Stopwatch clock;
   std::size_t frames = 0;
   for (const auto& source : *sources) {
-    if (!source->classTable()) return reportError("eval", invalidArgumentError("--data " + source->path() + ": no labels"));
-    if (const Status s = checkSameClasses(classes, *source->classTable(), source->path()); !s.isOk()) {
+    if (!source->classTable())
+      return reportError("eval", invalidArgumentError("--data " + source->path() + ": no labels"));
+    if (const Status s = checkSameClasses(classes, *source->classTable(), source->path());
+        !s.isOk()) {
       return reportError("eval", s);
     }
     for (std::size_t i = 0; i < source->size(); ++i) {
@@ -68,7 +75,8 @@ int runEval(const std::vector<std::string>& args) {
       if (!frame->hasLabels()) continue;
       auto out = labeller->label(*frame);
       if (!out.isOk()) return reportError("eval", out.status().withContext(frame->name));
-      if (const Status s = matrix.accumulate(frame->labels, out->labels, frame->name); !s.isOk()) return reportError("eval", s);
+      if (const Status s = matrix.accumulate(frame->labels, out->labels, frame->name); !s.isOk())
+        return reportError("eval", s);
       ++frames;
     }
   }
@@ -78,20 +86,25 @@ int runEval(const std::vector<std::string>& args) {
   std::fputs(formatReport(report, title).c_str(), stdout);
   std::fprintf(stderr, "labelled %zu frames in %.1f s\n", frames, clock.elapsedS());
   if (p.has("json")) {
-    if (const Status s = writeTextFile(p.get("json"), reportToJson(report, title)); !s.isOk()) return reportError("eval", s);
+    if (const Status s = writeTextFile(p.get("json"), reportToJson(report, title)); !s.isOk())
+      return reportError("eval", s);
   }
   if (p.has("confusion-csv")) {
-    if (const Status s = writeTextFile(p.get("confusion-csv"), confusionToCsv(matrix, classes)); !s.isOk()) {
+    if (const Status s = writeTextFile(p.get("confusion-csv"), confusionToCsv(matrix, classes));
+        !s.isOk()) {
       return reportError("eval", s);
     }
   }
   if (p.has("confusion-png")) {
-    if (const Status s = writeConfusionPng(matrix, classes, p.get("confusion-png")); !s.isOk()) return reportError("eval", s);
+    if (const Status s = writeConfusionPng(matrix, classes, p.get("confusion-png")); !s.isOk())
+      return reportError("eval", s);
   }
   return kExitOk;
 }
 
-const CommandRegistration kRegistration({"eval", "evaluate a forest on a labelled dataset (SPEC §6 table)", &runEval});
+const CommandRegistration kRegistration({"eval",
+                                         "evaluate a forest on a labelled dataset (SPEC §6 table)",
+                                         &runEval});
 
 }  // namespace
 }  // namespace semmap::cli

@@ -19,8 +19,8 @@
 #include "semmap/core/timer.h"
 #include "semmap/datasets/frame_source.h"
 #include "semmap/eval/segmentation_metrics.h"
-#include "semmap/forest/forest_io.h"
 #include "semmap/forest/fast_labeller.h"
+#include "semmap/forest/forest_io.h"
 #include "semmap/forest/forest_labeller.h"
 #include "semmap/forest/forest_trainer.h"
 #include "semmap/map/map_export.h"
@@ -62,7 +62,9 @@ Result<Variant> parseVariant(const std::string& text) {
                                                               std::numeric_limits<int>::max()));
     } else if (part.rfind("prior=", 0) == 0) {
       const auto prior = parseVoxelPrior(part.substr(6));
-      if (!prior) return invalidArgumentError("--variants: '" + part + "' is not prior=uniform or prior=labeller");
+      if (!prior)
+        return invalidArgumentError("--variants: '" + part +
+                                    "' is not prior=uniform or prior=labeller");
       v.voxel_prior = *prior;
     } else {
       parts.push_back(part);
@@ -72,16 +74,20 @@ Result<Variant> parseVariant(const std::string& text) {
     return invalidArgumentError("--variants: '" + text + "' is not " + kForm);
   }
   const auto rule = parseUpdateRule(parts[0]);
-  if (!rule) return invalidArgumentError("--variants: '" + parts[0] + "' is not an update rule (proper, thesis)");
+  if (!rule)
+    return invalidArgumentError("--variants: '" + parts[0] +
+                                "' is not an update rule (proper, thesis)");
   const auto model = parseObservationModel(parts[1]);
   if (!model) {
-    return invalidArgumentError("--variants: '" + parts[1] + "' is not an observation model (independent, average)");
+    return invalidArgumentError("--variants: '" + parts[1] +
+                                "' is not an observation model (independent, average)");
   }
   v.rule = *rule;
   v.model = *model;
   if (parts.size() == 4) {
     SEMMAP_ASSIGN_OR_RETURN(const double mm, parseDouble(parts[2], "--variants pose noise mm"));
-    SEMMAP_ASSIGN_OR_RETURN(const double deg, parseDouble(parts[3], "--variants pose noise degrees"));
+    SEMMAP_ASSIGN_OR_RETURN(const double deg,
+                            parseDouble(parts[3], "--variants pose noise degrees"));
     if (!(mm >= 0.0 && mm <= 1000.0) || !(deg >= 0.0 && deg <= 90.0)) {
       return invalidArgumentError("--variants: pose noise " + parts[2] + " mm, " + parts[3] +
                                   " deg is not in [0, 1000] mm × [0, 90] deg");
@@ -105,17 +111,20 @@ Eigen::Isometry3d noisyPose(const Eigen::Isometry3d& T_W_C, const Variant& v, st
   const double angle = normal(rng) * v.pose_sigma_deg * M_PI / 180.0;
   Eigen::Isometry3d T = T_W_C;
   T.translation() += dt * v.pose_sigma_m;
-  T.linear() = (Eigen::AngleAxisd(angle, axis.normalized()) * Eigen::Quaterniond(T_W_C.linear())).toRotationMatrix();
+  T.linear() = (Eigen::AngleAxisd(angle, axis.normalized()) * Eigen::Quaterniond(T_W_C.linear()))
+                   .toRotationMatrix();
   return T;
 }
 
-ClassProbabilityImage toProbabilityImage(const SoftLabelling& soft, const std::vector<float>& prior) {
+ClassProbabilityImage toProbabilityImage(const SoftLabelling& soft,
+                                         const std::vector<float>& prior) {
   ClassProbabilityImage image;
   image.width = soft.width;
   image.height = soft.height;
   image.num_classes = soft.num_classes;
   image.probabilities = soft.probabilities;
-  image.valid.assign(static_cast<std::size_t>(soft.width) * static_cast<std::size_t>(soft.height), 0);
+  image.valid.assign(static_cast<std::size_t>(soft.width) * static_cast<std::size_t>(soft.height),
+                     0);
   for (int y = 0; y < soft.height; ++y) {
     for (int x = 0; x < soft.width; ++x) image.setValid(x, y, soft.hasPrediction(x, y));
   }
@@ -131,7 +140,8 @@ std::string pct(double v) {
 }
 
 /// SPEC §6, 2D and 3D side by side, on the pixels both predict.
-std::string sideBySide(const PairedEvaluation& eval, const ClassTable& classes, const std::string& title) {
+std::string sideBySide(const PairedEvaluation& eval, const ClassTable& classes,
+                       const std::string& title) {
   const SegmentationReport a = computeReport(eval.commonA(), classes);
   const SegmentationReport b = computeReport(eval.commonB(), classes);
   const SegmentationReport all_a = computeReport(eval.allA(), classes);
@@ -140,33 +150,38 @@ std::string sideBySide(const PairedEvaluation& eval, const ClassTable& classes, 
   char line[256];
   std::snprintf(line, sizeof(line), "%-14s | %-23s | %-23s\n", "", "2D forest (%)", "3D fused (%)");
   out += line;
-  std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", "class", "prec", "recall", "acc", "prec",
-                "recall", "acc");
+  std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", "class", "prec",
+                "recall", "acc", "prec", "recall", "acc");
   out += line;
   for (std::size_t c = 0; c < a.classes.size(); ++c) {
-    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", a.classes[c].name.c_str(),
-                  pct(a.classes[c].precision).c_str(), pct(a.classes[c].recall).c_str(),
-                  pct(a.classes[c].accuracy).c_str(), pct(b.classes[c].precision).c_str(),
-                  pct(b.classes[c].recall).c_str(), pct(b.classes[c].accuracy).c_str());
+    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n",
+                  a.classes[c].name.c_str(), pct(a.classes[c].precision).c_str(),
+                  pct(a.classes[c].recall).c_str(), pct(a.classes[c].accuracy).c_str(),
+                  pct(b.classes[c].precision).c_str(), pct(b.classes[c].recall).c_str(),
+                  pct(b.classes[c].accuracy).c_str());
     out += line;
   }
   auto meanLine = [&](const char* name, const MeanMetrics& ma, const MeanMetrics& mb) {
-    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", name, pct(ma.precision).c_str(),
-                  pct(ma.recall).c_str(), pct(ma.accuracy).c_str(), pct(mb.precision).c_str(),
-                  pct(mb.recall).c_str(), pct(mb.accuracy).c_str());
+    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", name,
+                  pct(ma.precision).c_str(), pct(ma.recall).c_str(), pct(ma.accuracy).c_str(),
+                  pct(mb.precision).c_str(), pct(mb.recall).c_str(), pct(mb.accuracy).c_str());
     out += line;
   };
   meanLine("mean w/o bg", a.without_background, b.without_background);
   meanLine("mean with bg", a.with_background, b.with_background);
   std::snprintf(line, sizeof(line),
-                "coverage: 2D %.1f %%, 3D %.1f %% of %llu labelled pixels; compared on %llu pixels both predict "
+                "coverage: 2D %.1f %%, 3D %.1f %% of %llu labelled pixels; compared on %llu pixels "
+                "both predict "
                 "(%.1f %%)\n",
-                100.0 * all_a.coverage, 100.0 * all_b.coverage, static_cast<unsigned long long>(all_a.truth_pixels),
+                100.0 * all_a.coverage, 100.0 * all_b.coverage,
+                static_cast<unsigned long long>(all_a.truth_pixels),
                 static_cast<unsigned long long>(a.predicted_pixels),
-                all_a.truth_pixels == 0 ? 0.0 : 100.0 * static_cast<double>(a.predicted_pixels) /
-                                                     static_cast<double>(all_a.truth_pixels));
+                all_a.truth_pixels == 0 ? 0.0
+                                        : 100.0 * static_cast<double>(a.predicted_pixels) /
+                                              static_cast<double>(all_a.truth_pixels));
   out += line;
-  std::snprintf(line, sizeof(line), "3D - 2D mean accuracy: w/o bg %+.1f points, with bg %+.1f points\n",
+  std::snprintf(line, sizeof(line),
+                "3D - 2D mean accuracy: w/o bg %+.1f points, with bg %+.1f points\n",
                 100.0 * (b.without_background.accuracy - a.without_background.accuracy),
                 100.0 * (b.with_background.accuracy - a.with_background.accuracy));
   out += line;
@@ -238,7 +253,8 @@ class TruthAccumulator {
     }
     std::sort(objects.begin(), objects.end(),
               [](const TruthObject& a, const TruthObject& b) { return a.voxels > b.voxels; });
-    if (objects.size() > static_cast<std::size_t>(count)) objects.resize(static_cast<std::size_t>(count));
+    if (objects.size() > static_cast<std::size_t>(count))
+      objects.resize(static_cast<std::size_t>(count));
     return objects;
   }
 
@@ -247,7 +263,8 @@ class TruthAccumulator {
   std::uint64_t pack(const Eigen::Vector3d& p) const {
     std::uint64_t k = 0;
     for (int a = 0; a < 3; ++a) {
-      const auto i = static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(p[a] / voxel_m_)) + kBias);
+      const auto i = static_cast<std::uint64_t>(
+          static_cast<std::int64_t>(std::floor(p[a] / voxel_m_)) + kBias);
       k |= (i & 0x1FFFFF) << (21 * a);
     }
     return k;
@@ -255,7 +272,9 @@ class TruthAccumulator {
   Eigen::Vector3d center(std::uint64_t k) const {
     Eigen::Vector3d c;
     for (int a = 0; a < 3; ++a) {
-      c[a] = (static_cast<double>(static_cast<std::int64_t>((k >> (21 * a)) & 0x1FFFFF) - kBias) + 0.5) * voxel_m_;
+      c[a] = (static_cast<double>(static_cast<std::int64_t>((k >> (21 * a)) & 0x1FFFFF) - kBias) +
+              0.5) *
+             voxel_m_;
     }
     return c;
   }
@@ -263,7 +282,8 @@ class TruthAccumulator {
     const int d[3] = {dx, dy, dz};
     std::uint64_t out = 0;
     for (int a = 0; a < 3; ++a) {
-      const std::uint64_t i = ((k >> (21 * a)) & 0x1FFFFF) + static_cast<std::uint64_t>(static_cast<std::int64_t>(d[a]));
+      const std::uint64_t i = ((k >> (21 * a)) & 0x1FFFFF) +
+                              static_cast<std::uint64_t>(static_cast<std::int64_t>(d[a]));
       out |= (i & 0x1FFFFF) << (21 * a);
     }
     return out;
@@ -279,7 +299,8 @@ Result<synth::SequenceOptions> synthOptions(const ArgParser& p) {
   SEMMAP_ASSIGN_OR_RETURN(o.trajectory.num_frames, p.getInt("synth-frames"));
   o.trajectory.kind = synth::TrajectoryKind::kHandheld;
   const std::vector<std::string> size = split(p.get("synth-size"), 'x');
-  if (size.size() != 2) return invalidArgumentError("--synth-size: '" + p.get("synth-size") + "' is not WxH");
+  if (size.size() != 2)
+    return invalidArgumentError("--synth-size: '" + p.get("synth-size") + "' is not WxH");
   SEMMAP_ASSIGN_OR_RETURN(const long long w, parseInt(size[0], "--synth-size width"));
   SEMMAP_ASSIGN_OR_RETURN(const long long h, parseInt(size[1], "--synth-size height"));
   o.width_px = static_cast<int>(w);
@@ -301,39 +322,54 @@ Result<std::vector<std::uint64_t>> parseSeeds(const std::string& text, const cha
 
 int runEval3d(const std::vector<std::string>& args) {
   ArgParser p("semmap eval3d",
-              "Fuse a test sequence's forest labels into maps and compare the back-projected 3D labels with the "
+              "Fuse a test sequence's forest labels into maps and compare the back-projected 3D "
+              "labels with the "
               "2D labels on the same pixels (SPEC §6, thesis Tables 5.1-5.6).");
-  p.option("model", "MODEL", "forest model file (else train one with --train-data or --train-synth-seeds)");
+  p.option("model", "MODEL",
+           "forest model file (else train one with --train-data or --train-synth-seeds)");
   p.option("train-data", "DIR", "labelled dataset to train the forest on");
   p.option("train-frames", "SEL", "frames of --train-data to train on (default: all)");
-  p.option("train-synth-seeds", "LIST", "train on synthetic scenes with these seeds (comma-separated)");
+  p.option("train-synth-seeds", "LIST",
+           "train on synthetic scenes with these seeds (comma-separated)");
   p.option("save-model", "FILE", "write the trained forest here");
-  p.option("trees", "T", "trees when training", std::to_string(TreeTrainingParams::kDefaultNumTrees));
-  p.option("pixels", "N", "training pixels per image", std::to_string(TreeTrainingParams::kDefaultPixelsPerImage));
-  p.option("candidates", "M", "candidates per family per node", std::to_string(TreeTrainingParams::kDefaultCandidatesPerFamily));
-  p.option("min-support", "S", "minimum pixels per node", std::to_string(TreeTrainingParams::kDefaultMinSupport));
-  p.option("max-depth", "D", "maximum tree depth", std::to_string(TreeTrainingParams::kDefaultMaxDepth));
+  p.option("trees", "T", "trees when training",
+           std::to_string(TreeTrainingParams::kDefaultNumTrees));
+  p.option("pixels", "N", "training pixels per image",
+           std::to_string(TreeTrainingParams::kDefaultPixelsPerImage));
+  p.option("candidates", "M", "candidates per family per node",
+           std::to_string(TreeTrainingParams::kDefaultCandidatesPerFamily));
+  p.option("min-support", "S", "minimum pixels per node",
+           std::to_string(TreeTrainingParams::kDefaultMinSupport));
+  p.option("max-depth", "D", "maximum tree depth",
+           std::to_string(TreeTrainingParams::kDefaultMaxDepth));
   p.option("train-seed", "N", "training seed", "1");
   p.option("data", "DIR", "labelled, posed test sequence (TUM or frame-NNNNNN layout)");
   p.option("frames", "SEL", "frames of --data to fuse and evaluate (default: all)");
-  p.option("labels", "DIR", "label folder for frame-NNNNNN datasets (default: <data>-labels if present)");
+  p.option("labels", "DIR",
+           "label folder for frame-NNNNNN datasets (default: <data>-labels if present)");
   p.option("synth-seed", "N", "test on the synthetic scene with this seed instead of --data");
   p.option("synth-frames", "N", "frames per synthetic sequence", "60");
   p.option("synth-size", "WxH", "synthetic image size", "320x240");
   p.option("variants", "LIST",
-           "map variants rule:model[:pose_mm:pose_deg][:cap=K][:prior=uniform|labeller] (rule proper|thesis, model "
+           "map variants rule:model[:pose_mm:pose_deg][:cap=K][:prior=uniform|labeller] (rule "
+           "proper|thesis, model "
            "independent|average; cap and prior default to the map's)",
            "proper:average,proper:independent,thesis:average,thesis:independent");
-  p.option("voxel-size", "M", "map voxel size in metres", std::to_string(MapOptions::kDefaultVoxelSizeM));
+  p.option("voxel-size", "M", "map voxel size in metres",
+           std::to_string(MapOptions::kDefaultVoxelSizeM));
   p.flag("free-space", "clear free space along rays while fusing");
   p.option("max-range", "M", "pixels deeper than this are not fused (metres)",
            std::to_string(MapOptions::kDefaultMaxDepthM));
   p.option("noise-seed", "N", "seed of the pose noise", "7");
-  p.option("where", "CLASS", "after fusing, list the objects of this class in the first variant's map");
-  p.option("where-count", "K", "number of true objects to compare --where with (largest label clusters)", "2");
-  p.option("where-show", "K", "objects of --where to print, each with where its voxels' pixels came from", "8");
+  p.option("where", "CLASS",
+           "after fusing, list the objects of this class in the first variant's map");
+  p.option("where-count", "K",
+           "number of true objects to compare --where with (largest label clusters)", "2");
+  p.option("where-show", "K",
+           "objects of --where to print, each with where its voxels' pixels came from", "8");
   addObjectQueryOptions(p);
-  p.option("out-dir", "DIR", "write per-variant tables (JSON) and the first map's PLY, objects and top-down PNG");
+  p.option("out-dir", "DIR",
+           "write per-variant tables (JSON) and the first map's PLY, objects and top-down PNG");
   p.option("threads", "N", "worker threads for labelling and training, 0 = all cores", "0");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   // Before the long part, so a bad folder fails in a second, not after the
@@ -367,11 +403,15 @@ int runEval3d(const std::vector<std::string>& args) {
     if (!src.isOk()) return reportError(kCmd, src.status());
     test = std::move(*src);
   } else {
-    return reportError(kCmd, invalidArgumentError("--data or --synth-seed: a test sequence is required"));
+    return reportError(kCmd,
+                       invalidArgumentError("--data or --synth-seed: a test sequence is required"));
   }
-  if (test->size() == 0) return reportError(kCmd, invalidArgumentError("the test sequence has no frames"));
-  if (!test->classTable()) return reportError(kCmd, invalidArgumentError(test->path() + ": no labels"));
-  if (!test->hasPoses()) return reportError(kCmd, invalidArgumentError(test->path() + ": no poses"));
+  if (test->size() == 0)
+    return reportError(kCmd, invalidArgumentError("the test sequence has no frames"));
+  if (!test->classTable())
+    return reportError(kCmd, invalidArgumentError(test->path() + ": no labels"));
+  if (!test->hasPoses())
+    return reportError(kCmd, invalidArgumentError(test->path() + ": no poses"));
 
   // --- the forest --------------------------------------------------------
   std::shared_ptr<const RandomForest> forest;
@@ -404,7 +444,8 @@ int runEval3d(const std::vector<std::string>& args) {
       if (!src.isOk()) return reportError(kCmd, src.status());
       train_sources.push_back(std::move(*src));
     } else {
-      return reportError(kCmd, invalidArgumentError("--model, --train-data or --train-synth-seeds is required"));
+      return reportError(
+          kCmd, invalidArgumentError("--model, --train-data or --train-synth-seeds is required"));
     }
     std::vector<const FrameSource*> raw;
     for (const auto& s : train_sources) raw.push_back(s.get());
@@ -415,12 +456,12 @@ int runEval3d(const std::vector<std::string>& args) {
       SEMMAP_ASSIGN_OR_RETURN(field, p.getInt(name));
       return okStatus();
     };
-    for (const auto& [name, field] : std::vector<std::pair<const char*, int*>>{
-             {"trees", &to.trees.num_trees},
-             {"pixels", &to.trees.pixels_per_image},
-             {"candidates", &to.trees.candidates_per_family},
-             {"min-support", &to.trees.min_support},
-             {"max-depth", &to.trees.max_depth}}) {
+    for (const auto& [name, field] :
+         std::vector<std::pair<const char*, int*>>{{"trees", &to.trees.num_trees},
+                                                   {"pixels", &to.trees.pixels_per_image},
+                                                   {"candidates", &to.trees.candidates_per_family},
+                                                   {"min-support", &to.trees.min_support},
+                                                   {"max-depth", &to.trees.max_depth}}) {
       if (const Status s = get(name, *field); !s.isOk()) return reportError(kCmd, s);
     }
     auto seed = p.getInt("train-seed");
@@ -434,15 +475,16 @@ int runEval3d(const std::vector<std::string>& args) {
     forest = std::make_shared<const RandomForest>(std::move(*trained));
     std::fprintf(stderr, "trained in %.1f s\n", clock.elapsedS());
     if (p.has("save-model")) {
-      if (const Status s = saveForest(*forest, p.get("save-model")); !s.isOk()) return reportError(kCmd, s);
+      if (const Status s = saveForest(*forest, p.get("save-model")); !s.isOk())
+        return reportError(kCmd, s);
     }
   }
   const ClassTable& classes = forest->classes();
   if (classes.size() != test->classTable()->size()) {
     return reportError(kCmd, invalidArgumentError("the test set's class table (" +
-                                                   std::to_string(test->classTable()->size()) +
-                                                   " classes) differs from the model's (" +
-                                                   std::to_string(classes.size()) + ")"));
+                                                  std::to_string(test->classTable()->size()) +
+                                                  " classes) differs from the model's (" +
+                                                  std::to_string(classes.size()) + ")"));
   }
 
   // --- the maps ------------------------------------------------------------
@@ -478,7 +520,8 @@ int runEval3d(const std::vector<std::string>& args) {
   std::optional<ClassId> where_class;
   if (p.has("where")) {
     where_class = classes.find(p.get("where"));
-    if (!where_class) return reportError(kCmd, invalidArgumentError("--where: no class '" + p.get("where") + "'"));
+    if (!where_class)
+      return reportError(kCmd, invalidArgumentError("--where: no class '" + p.get("where") + "'"));
     truth.emplace(*where_class, *voxel);
   }
 
@@ -501,7 +544,8 @@ int runEval3d(const std::vector<std::string>& args) {
     t.reset();
     for (std::size_t m = 0; m < maps.size(); ++m) {
       RgbdFrame noisy = *frame;
-      noisy.T_W_C = noisyPose(*frame->T_W_C, variants[m], i, static_cast<std::uint64_t>(*noise_seed));
+      noisy.T_W_C =
+          noisyPose(*frame->T_W_C, variants[m], i, static_cast<std::uint64_t>(*noise_seed));
       if (const Status s = maps[m].integrate(noisy, cpi); !s.isOk()) return reportError(kCmd, s);
     }
     fuse_ms += t.elapsedMs();
@@ -547,20 +591,23 @@ int runEval3d(const std::vector<std::string>& args) {
     }
     shown_object_of.assign(indexes.front().size(), -1);
     for (std::size_t k = 0; k < shown; ++k) {
-      for (const std::uint32_t v : found_voxels[k]) shown_object_of[v] = static_cast<std::int32_t>(k);
+      for (const std::uint32_t v : found_voxels[k])
+        shown_object_of[v] = static_cast<std::int32_t>(k);
     }
   }
-  auto diagnose = [&](const RgbdFrame& frame, const cv::Mat& labels_2d_frame, const Eigen::Isometry3d& T_W_C,
-                      std::size_t frame_index) {
+  auto diagnose = [&](const RgbdFrame& frame, const cv::Mat& labels_2d_frame,
+                      const Eigen::Isometry3d& T_W_C, std::size_t frame_index) {
     if (shown == 0) return;
     const auto slot = [&](std::uint16_t label) {
-      return label < classes.size() ? static_cast<std::size_t>(label) : static_cast<std::size_t>(classes.size());
+      return label < classes.size() ? static_cast<std::size_t>(label)
+                                    : static_cast<std::size_t>(classes.size());
     };
     for (int v = 0; v < frame.depth_m.rows; ++v) {
       for (int u = 0; u < frame.depth_m.cols; ++u) {
         const float d = frame.depth_m.at<float>(v, u);
         if (!(d > 0.0f)) continue;
-        const std::int32_t voxel = indexes.front().findPoint(T_W_C * frame.camera.backProject(u, v, d));
+        const std::int32_t voxel =
+            indexes.front().findPoint(T_W_C * frame.camera.backProject(u, v, d));
         if (voxel < 0) continue;
         const std::int32_t k = shown_object_of[static_cast<std::size_t>(voxel)];
         if (k < 0) continue;
@@ -586,37 +633,44 @@ int runEval3d(const std::vector<std::string>& args) {
     if (!frame.isOk()) return reportError(kCmd, frame.status());
     for (std::size_t m = 0; m < maps.size(); ++m) {
       Stopwatch t;
-      const Eigen::Isometry3d T = noisyPose(*frame->T_W_C, variants[m], i, static_cast<std::uint64_t>(*noise_seed));
+      const Eigen::Isometry3d T =
+          noisyPose(*frame->T_W_C, variants[m], i, static_cast<std::uint64_t>(*noise_seed));
       auto bp = backProject(indexes[m], frame->camera, T, frame->depth_m);
       if (!bp.isOk()) return reportError(kCmd, bp.status());
       bp_ms += t.elapsedMs();
       ++bp_views;
       if (m == 0) diagnose(*frame, labels_2d[i], T, i);
-      if (const Status s = evals[m].accumulate(frame->labels, labels_2d[i], bp->labels, test->frameName(i));
+      if (const Status s =
+              evals[m].accumulate(frame->labels, labels_2d[i], bp->labels, test->frameName(i));
           !s.isOk()) {
         return reportError(kCmd, s);
       }
     }
   }
 
-  std::printf("test: %s (%zu frames), model: %s, voxel %.3f m, max range %.2f m%s\n", test->path().c_str(),
-              test->size(), p.has("model") ? p.get("model").c_str() : "trained here", *voxel, *max_range,
+  std::printf("test: %s (%zu frames), model: %s, voxel %.3f m, max range %.2f m%s\n",
+              test->path().c_str(), test->size(),
+              p.has("model") ? p.get("model").c_str() : "trained here", *voxel, *max_range,
               p.flagSet("free-space") ? ", free space on" : "");
-  std::printf("per frame: labelling %.1f ms, fusing all %zu maps %.1f ms, back-projection %.2f ms\n\n",
-              label_ms / static_cast<double>(test->size()), maps.size(),
-              fuse_ms / static_cast<double>(test->size()), bp_ms / static_cast<double>(std::max<std::size_t>(1, bp_views)));
+  std::printf(
+      "per frame: labelling %.1f ms, fusing all %zu maps %.1f ms, back-projection %.2f ms\n\n",
+      label_ms / static_cast<double>(test->size()), maps.size(),
+      fuse_ms / static_cast<double>(test->size()),
+      bp_ms / static_cast<double>(std::max<std::size_t>(1, bp_views)));
   for (std::size_t m = 0; m < maps.size(); ++m) {
     std::printf("%s\n", sideBySide(evals[m], classes,
                                    "== variant " + variants[m].name + " (" +
-                                       std::to_string(indexes[m].size()) + " occupied voxels)").c_str());
+                                       std::to_string(indexes[m].size()) + " occupied voxels)")
+                            .c_str());
   }
   std::printf("summary (mean accuracy w/o background, with background; common pixels):\n");
   for (std::size_t m = 0; m < maps.size(); ++m) {
     const SegmentationReport a = computeReport(evals[m].commonA(), classes);
     const SegmentationReport b = computeReport(evals[m].commonB(), classes);
-    std::printf("  %-28s 2D %5.1f %5.1f  3D %5.1f %5.1f  gain %+5.1f %+5.1f\n", variants[m].name.c_str(),
-                100 * a.without_background.accuracy, 100 * a.with_background.accuracy,
-                100 * b.without_background.accuracy, 100 * b.with_background.accuracy,
+    std::printf("  %-28s 2D %5.1f %5.1f  3D %5.1f %5.1f  gain %+5.1f %+5.1f\n",
+                variants[m].name.c_str(), 100 * a.without_background.accuracy,
+                100 * a.with_background.accuracy, 100 * b.without_background.accuracy,
+                100 * b.with_background.accuracy,
                 100 * (b.without_background.accuracy - a.without_background.accuracy),
                 100 * (b.with_background.accuracy - a.with_background.accuracy));
   }
@@ -628,20 +682,24 @@ int runEval3d(const std::vector<std::string>& args) {
     std::printf("\nwhere is the %s (map of variant %s): %zu objects\n", p.get("where").c_str(),
                 variants.front().name.c_str(), found.size());
     for (std::size_t k = 0; k < truths.size(); ++k) {
-      std::printf("  truth %zu: centroid (%.3f, %.3f, %.3f), %zu label voxels\n", k + 1, truths[k].centroid_W.x(),
-                  truths[k].centroid_W.y(), truths[k].centroid_W.z(), truths[k].voxels);
+      std::printf("  truth %zu: centroid (%.3f, %.3f, %.3f), %zu label voxels\n", k + 1,
+                  truths[k].centroid_W.x(), truths[k].centroid_W.y(), truths[k].centroid_W.z(),
+                  truths[k].voxels);
     }
     auto className = [&](std::size_t slot) {
-      return slot < static_cast<std::size_t>(classes.size()) ? classes.name(static_cast<ClassId>(slot))
-                                                              : std::string("unlabelled");
+      return slot < static_cast<std::size_t>(classes.size())
+                 ? classes.name(static_cast<ClassId>(slot))
+                 : std::string("unlabelled");
     };
     auto histogram = [&](const std::vector<std::uint64_t>& h, std::uint64_t total) {
       std::string out;
       for (std::size_t c = 0; c < h.size(); ++c) {
         if (h[c] == 0) continue;
         char part[64];
-        std::snprintf(part, sizeof(part), "%s%s %.0f%%", out.empty() ? "" : ", ", className(c).c_str(),
-                      100.0 * static_cast<double>(h[c]) / static_cast<double>(std::max<std::uint64_t>(1, total)));
+        std::snprintf(part, sizeof(part), "%s%s %.0f%%", out.empty() ? "" : ", ",
+                      className(c).c_str(),
+                      100.0 * static_cast<double>(h[c]) /
+                          static_cast<double>(std::max<std::uint64_t>(1, total)));
         out += part;
       }
       return out;
@@ -658,19 +716,24 @@ int runEval3d(const std::vector<std::string>& args) {
         }
       }
       const Eigen::Vector3d size = o.box_W.sizes();
-      std::printf("  #%zu centroid (%.3f, %.3f, %.3f) box %.2f x %.2f x %.2f m (principal %.2f x %.2f x %.2f), "
-                  "voxels %zu, mean belief %.2f, mean margin %.2f, score %.1f -> truth %zu at %.1f cm\n",
-                  k + 1, o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), size.x(), size.y(), size.z(),
-                  o.principal_extents_m.x(), o.principal_extents_m.y(), o.principal_extents_m.z(), o.voxel_count,
-                  o.mean_belief, o.mean_margin, o.score, best_truth, 100.0 * best);
+      std::printf(
+          "  #%zu centroid (%.3f, %.3f, %.3f) box %.2f x %.2f x %.2f m (principal %.2f x %.2f x "
+          "%.2f), "
+          "voxels %zu, mean belief %.2f, mean margin %.2f, score %.1f -> truth %zu at %.1f cm\n",
+          k + 1, o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), size.x(), size.y(), size.z(),
+          o.principal_extents_m.x(), o.principal_extents_m.y(), o.principal_extents_m.z(),
+          o.voxel_count, o.mean_belief, o.mean_margin, o.score, best_truth, 100.0 * best);
       const Diagnosis& g = diagnoses[k];
-      std::printf("      seen by %zu frames, %llu pixels (%.0f per voxel, %llu fused observations), range %.2f-%.2f m "
-                  "(mean %.2f)\n      true labels: %s\n      2D forest: %s\n",
-                  g.frames, static_cast<unsigned long long>(g.pixels),
-                  static_cast<double>(g.pixels) / static_cast<double>(std::max<std::size_t>(1, o.voxel_count)),
-                  static_cast<unsigned long long>(o.observations), g.pixels > 0 ? g.range_min_m : 0.0,
-                  g.range_max_m, g.pixels > 0 ? g.range_sum_m / static_cast<double>(g.pixels) : 0.0,
-                  histogram(g.truth, g.pixels).c_str(), histogram(g.forest, g.pixels).c_str());
+      std::printf(
+          "      seen by %zu frames, %llu pixels (%.0f per voxel, %llu fused observations), range "
+          "%.2f-%.2f m "
+          "(mean %.2f)\n      true labels: %s\n      2D forest: %s\n",
+          g.frames, static_cast<unsigned long long>(g.pixels),
+          static_cast<double>(g.pixels) /
+              static_cast<double>(std::max<std::size_t>(1, o.voxel_count)),
+          static_cast<unsigned long long>(o.observations), g.pixels > 0 ? g.range_min_m : 0.0,
+          g.range_max_m, g.pixels > 0 ? g.range_sum_m / static_cast<double>(g.pixels) : 0.0,
+          histogram(g.truth, g.pixels).c_str(), histogram(g.forest, g.pixels).c_str());
     }
     // The goal as a line a script can check: the first `count` objects are
     // the `count` true objects, each within 5 cm, in some order.
@@ -682,12 +745,12 @@ int runEval3d(const std::vector<std::string>& args) {
     }
     bool met = found.size() >= truths.size();
     for (std::size_t t = 0; t < truths.size(); ++t) {
-      std::printf("  truth %zu: nearest of the first %zu objects at %.1f cm\n", t + 1, truths.size(),
-                  100.0 * matched[t]);
+      std::printf("  truth %zu: nearest of the first %zu objects at %.1f cm\n", t + 1,
+                  truths.size(), 100.0 * matched[t]);
       met = met && matched[t] <= 0.05;
     }
-    std::printf("  goal (the first %zu objects are the %zu true ones, each within 5 cm): %s\n", truths.size(),
-                truths.size(), met ? "met" : "not met");
+    std::printf("  goal (the first %zu objects are the %zu true ones, each within 5 cm): %s\n",
+                truths.size(), truths.size(), met ? "met" : "not met");
   }
 
   if (p.has("out-dir")) {
@@ -695,24 +758,29 @@ int runEval3d(const std::vector<std::string>& args) {
     for (std::size_t m = 0; m < maps.size(); ++m) {
       std::string name = variants[m].name;
       std::replace(name.begin(), name.end(), ':', '_');
-      const std::string json = "{\"variant\": \"" + variants[m].name + "\",\n\"2d\": " +
-                               reportToJson(computeReport(evals[m].commonA(), classes), "2D") + ",\n\"3d\": " +
-                               reportToJson(computeReport(evals[m].commonB(), classes), "3D") + "}\n";
+      const std::string json =
+          "{\"variant\": \"" + variants[m].name +
+          "\",\n\"2d\": " + reportToJson(computeReport(evals[m].commonA(), classes), "2D") +
+          ",\n\"3d\": " + reportToJson(computeReport(evals[m].commonB(), classes), "3D") + "}\n";
       if (const Status s = writeTextFile(dir + "/eval3d-" + name + ".json", json); !s.isOk()) {
         return reportError(kCmd, s);
       }
     }
-    if (const Status s = writePly(indexes.front(), dir + "/map.ply"); !s.isOk()) return reportError(kCmd, s);
-    if (const Status s = maps.front().save(dir + "/map.smap"); !s.isOk()) return reportError(kCmd, s);
+    if (const Status s = writePly(indexes.front(), dir + "/map.ply"); !s.isOk())
+      return reportError(kCmd, s);
+    if (const Status s = maps.front().save(dir + "/map.smap"); !s.isOk())
+      return reportError(kCmd, s);
     // Every variant's map, so queries can be compared across fusion rules
     // without fusing again.
     for (std::size_t m = 0; m < maps.size(); ++m) {
       std::string name = variants[m].name;
       std::replace(name.begin(), name.end(), ':', '_');
-      if (const Status s = maps[m].save(dir + "/map-" + name + ".smap"); !s.isOk()) return reportError(kCmd, s);
+      if (const Status s = maps[m].save(dir + "/map-" + name + ".smap"); !s.isOk())
+        return reportError(kCmd, s);
     }
     if (where_class) {
-      if (const Status s = writeObjectsJson(found, classes, *voxel, dir + "/objects.json"); !s.isOk()) {
+      if (const Status s = writeObjectsJson(found, classes, *voxel, dir + "/objects.json");
+          !s.isOk()) {
         return reportError(kCmd, s);
       }
     }
@@ -723,9 +791,9 @@ int runEval3d(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
-static CommandRegistration reg({"eval3d",
-                                "2D forest vs 3D fused map labels on the same pixels (SPEC §6), per fusion variant",
-                                &runEval3d});
+static CommandRegistration reg(
+    {"eval3d", "2D forest vs 3D fused map labels on the same pixels (SPEC §6), per fusion variant",
+     &runEval3d});
 
 }  // namespace
 }  // namespace semmap::cli

@@ -2,9 +2,9 @@
 // intrinsics, depth validity and range, poses, labels, instances). A
 // regular file is a model and goes to the model inspector.
 #include <cmath>
-#include <numbers>
 #include <cstdio>
 #include <filesystem>
+#include <numbers>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -22,11 +22,21 @@ std::string jsonEscape(const std::string& s) {
   out.reserve(s.size() + 2);
   for (unsigned char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
-      case '\r': out += "\\r"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
       default:
         if (c < 0x20) {
           char buffer[8];
@@ -60,10 +70,16 @@ std::string num(double v) {
   return buffer;
 }
 
-std::string count(std::uint64_t v) { return std::to_string(v); }
-const char* boolText(bool b) { return b ? "true" : "false"; }
+std::string count(std::uint64_t v) {
+  return std::to_string(v);
+}
+const char* boolText(bool b) {
+  return b ? "true" : "false";
+}
 
-double percent(std::uint64_t part, std::uint64_t whole) { return whole ? 100.0 * double(part) / double(whole) : 0.0; }
+double percent(std::uint64_t part, std::uint64_t whole) {
+  return whole ? 100.0 * double(part) / double(whole) : 0.0;
+}
 
 void printJson(const DatasetSummary& s, const std::string& scheme) {
   const auto& k = s.camera.intrinsics();
@@ -78,34 +94,40 @@ void printJson(const DatasetSummary& s, const std::string& scheme) {
   cat(out, "  \"dropped_reason\": ", quoted(s.dropped_reason), ",\n");
   cat(out, "  \"width\": ", count(static_cast<std::uint64_t>(k.width_px)), ",\n");
   cat(out, "  \"height\": ", count(static_cast<std::uint64_t>(k.height_px)), ",\n");
-  cat(out, "  \"intrinsics\": {\"fx\": ", num(k.fx), ", \"fy\": ", num(k.fy), ", \"cx\": ", num(k.cx),
-      ", \"cy\": ", num(k.cy), ", \"distortion\": [");
-  for (std::size_t i = 0; i < k.distortion.size(); ++i) cat(out, i ? ", " : "", num(k.distortion[i]));
+  cat(out, "  \"intrinsics\": {\"fx\": ", num(k.fx), ", \"fy\": ", num(k.fy),
+      ", \"cx\": ", num(k.cx), ", \"cy\": ", num(k.cy), ", \"distortion\": [");
+  for (std::size_t i = 0; i < k.distortion.size(); ++i)
+    cat(out, i ? ", " : "", num(k.distortion[i]));
   cat(out, "], \"varies\": ", boolText(s.camera_varies), "},\n");
   cat(out, "  \"sampled_frames\": ", count(s.sampled_indices.size()), ",\n");
   cat(out, "  \"has_color\": ", boolText(s.has_color), ",\n");
-  cat(out, "  \"depth\": {\"valid_fraction\": ", num(s.valid_fraction()), ", \"min_m\": ", num(s.depth_min_m),
-      ", \"max_m\": ", num(s.depth_max_m), ", \"mean_m\": ", num(s.depth_mean_m), "},\n");
-  cat(out, "  \"poses\": {\"present\": ", boolText(s.has_poses), ", \"posed_frames\": ", count(s.posed_frames),
+  cat(out, "  \"depth\": {\"valid_fraction\": ", num(s.valid_fraction()),
+      ", \"min_m\": ", num(s.depth_min_m), ", \"max_m\": ", num(s.depth_max_m),
+      ", \"mean_m\": ", num(s.depth_mean_m), "},\n");
+  cat(out, "  \"poses\": {\"present\": ", boolText(s.has_poses),
+      ", \"posed_frames\": ", count(s.posed_frames),
       ", \"trajectory_length_m\": ", num(s.trajectory_length_m),
-      ", \"trajectory_rotation_deg\": ", num(s.trajectory_rotation_rad * 180.0 / std::numbers::pi), "},\n");
+      ", \"trajectory_rotation_deg\": ", num(s.trajectory_rotation_rad * 180.0 / std::numbers::pi),
+      "},\n");
   cat(out, "  \"labels\": ");
   if (!s.classes) {
     cat(out, "null,\n");
   } else {
-    cat(out, "{\"labelled_frames\": ", count(s.labelled_frames), ", \"ignore_value\": ",
-        count(static_cast<std::uint64_t>(s.classes->fileIgnoreValue())), ", \"ignore_pixels\": ",
-        count(s.ignore_pixels), ", \"classes\": [");
+    cat(out, "{\"labelled_frames\": ", count(s.labelled_frames),
+        ", \"ignore_value\": ", count(static_cast<std::uint64_t>(s.classes->fileIgnoreValue())),
+        ", \"ignore_pixels\": ", count(s.ignore_pixels), ", \"classes\": [");
     for (int c = 0; c < s.classes->size(); ++c) {
       const auto& info = s.classes->classes()[c];
-      cat(out, c ? ", " : "", "{\"index\": ", count(static_cast<std::uint64_t>(c)), ", \"name\": ", quoted(info.name),
-          ", \"rgb\": [", count(info.rgb[0]), ", ", count(info.rgb[1]), ", ", count(info.rgb[2]),
-          "], \"pixels\": ", count(s.class_pixels[c]), "}");
+      cat(out, c ? ", " : "", "{\"index\": ", count(static_cast<std::uint64_t>(c)),
+          ", \"name\": ", quoted(info.name), ", \"rgb\": [", count(info.rgb[0]), ", ",
+          count(info.rgb[1]), ", ", count(info.rgb[2]), "], \"pixels\": ", count(s.class_pixels[c]),
+          "}");
     }
     cat(out, "]},\n");
   }
-  cat(out, "  \"instances\": {\"frames\": ", count(s.instance_frames), ", \"max_per_frame\": ",
-      count(s.max_instances_per_frame), ", \"mean_per_frame\": ", num(s.mean_instances_per_frame), "}\n}\n");
+  cat(out, "  \"instances\": {\"frames\": ", count(s.instance_frames),
+      ", \"max_per_frame\": ", count(s.max_instances_per_frame),
+      ", \"mean_per_frame\": ", num(s.mean_instances_per_frame), "}\n}\n");
   std::fputs(out.c_str(), stdout);
 }
 
@@ -115,13 +137,15 @@ void printText(const DatasetSummary& s, const std::string& scheme) {
   std::printf("format      %s", s.format.c_str());
   if (s.format == "osd") std::printf(" (scheme %s)", scheme.c_str());
   std::printf("\n");
-  std::printf("frames      %zu (%s .. %s)\n", s.frames, s.first_frame.c_str(), s.last_frame.c_str());
-  if (s.dropped_frames > 0) std::printf("dropped     %zu: %s\n", s.dropped_frames, s.dropped_reason.c_str());
+  std::printf("frames      %zu (%s .. %s)\n", s.frames, s.first_frame.c_str(),
+              s.last_frame.c_str());
+  if (s.dropped_frames > 0)
+    std::printf("dropped     %zu: %s\n", s.dropped_frames, s.dropped_reason.c_str());
   std::printf("resolution  %dx%d\n", k.width_px, k.height_px);
   std::printf("intrinsics  fx %.6g  fy %.6g  cx %.6g  cy %.6g", k.fx, k.fy, k.cx, k.cy);
   if (s.camera.hasDistortion()) {
-    std::printf("  k1 %.4g k2 %.4g p1 %.4g p2 %.4g k3 %.4g", k.distortion[0], k.distortion[1], k.distortion[2],
-                k.distortion[3], k.distortion[4]);
+    std::printf("  k1 %.4g k2 %.4g p1 %.4g p2 %.4g k3 %.4g", k.distortion[0], k.distortion[1],
+                k.distortion[2], k.distortion[3], k.distortion[4]);
   } else {
     std::printf("  (no distortion)");
   }
@@ -133,15 +157,16 @@ void printText(const DatasetSummary& s, const std::string& scheme) {
     std::printf("images      statistics over all %zu frames\n", s.frames);
   }
   if (s.valid_depth > 0) {
-    std::printf("depth       %.1f %% valid, %.3f .. %.3f m, mean %.3f m\n", 100.0 * s.valid_fraction(), s.depth_min_m,
-                s.depth_max_m, s.depth_mean_m);
+    std::printf("depth       %.1f %% valid, %.3f .. %.3f m, mean %.3f m\n",
+                100.0 * s.valid_fraction(), s.depth_min_m, s.depth_max_m, s.depth_mean_m);
   } else {
     std::printf("depth       no valid pixels\n");
   }
   std::printf("colour      %s\n", s.has_color ? "yes" : "no");
   if (s.has_poses) {
-    std::printf("poses       %zu of %zu frames; trajectory %.3f m, %.1f deg of rotation\n", s.posed_frames, s.frames,
-                s.trajectory_length_m, s.trajectory_rotation_rad * 180.0 / std::numbers::pi);
+    std::printf("poses       %zu of %zu frames; trajectory %.3f m, %.1f deg of rotation\n",
+                s.posed_frames, s.frames, s.trajectory_length_m,
+                s.trajectory_rotation_rad * 180.0 / std::numbers::pi);
   } else {
     std::printf("poses       none\n");
   }
@@ -150,37 +175,44 @@ void printText(const DatasetSummary& s, const std::string& scheme) {
   } else {
     std::uint64_t total = s.ignore_pixels;
     for (auto p : s.class_pixels) total += p;
-    std::printf("labels      %d classes; %zu of %zu sampled frames labelled\n", s.classes->size(), s.labelled_frames,
-                s.sampled_indices.size());
+    std::printf("labels      %d classes; %zu of %zu sampled frames labelled\n", s.classes->size(),
+                s.labelled_frames, s.sampled_indices.size());
     std::printf("  %-5s %-16s %12s %8s\n", "index", "class", "pixels", "share");
     for (int c = 0; c < s.classes->size(); ++c) {
-      std::printf("  %-5d %-16s %12llu %7.2f%%\n", c, s.classes->name(static_cast<ClassId>(c)).c_str(),
-                  static_cast<unsigned long long>(s.class_pixels[c]), percent(s.class_pixels[c], total));
+      std::printf(
+          "  %-5d %-16s %12llu %7.2f%%\n", c, s.classes->name(static_cast<ClassId>(c)).c_str(),
+          static_cast<unsigned long long>(s.class_pixels[c]), percent(s.class_pixels[c], total));
     }
-    std::printf("  %-5d %-16s %12llu %7.2f%%\n", s.classes->fileIgnoreValue(), s.classes->ignoreName().c_str(),
-                static_cast<unsigned long long>(s.ignore_pixels), percent(s.ignore_pixels, total));
+    std::printf("  %-5d %-16s %12llu %7.2f%%\n", s.classes->fileIgnoreValue(),
+                s.classes->ignoreName().c_str(), static_cast<unsigned long long>(s.ignore_pixels),
+                percent(s.ignore_pixels, total));
   }
   if (s.instance_frames > 0) {
-    std::printf("instances   %zu sampled frames; up to %zu per frame, mean %.2f\n", s.instance_frames,
-                s.max_instances_per_frame, s.mean_instances_per_frame);
+    std::printf("instances   %zu sampled frames; up to %zu per frame, mean %.2f\n",
+                s.instance_frames, s.max_instances_per_frame, s.mean_instances_per_frame);
   } else {
     std::printf("instances   none\n");
   }
 }
 
 int runInspect(const std::vector<std::string>& args) {
-  ArgParser p("semmap inspect", "Print what a dataset folder holds: layout, frames, resolution, intrinsics, depth "
-                                "range and validity, poses, labels and their class histogram, instances.");
+  ArgParser p("semmap inspect",
+              "Print what a dataset folder holds: layout, frames, resolution, intrinsics, depth "
+              "range and validity, poses, labels and their class histogram, instances.");
   p.positional("DIR", "dataset folder (TUM, frame-NNNNNN or OSD-style layout)");
   p.option("frames", "SEL", "frames to use: ranges 0:249, indices, name patterns learn*", "");
   p.option("scheme", "S", "OSD class scheme: shape or object", "shape");
-  p.option("labels", "DIR", "labels folder for the frame-NNNNNN layout (default: DIR-labels when it exists)", "");
+  p.option("labels", "DIR",
+           "labels folder for the frame-NNNNNN layout (default: DIR-labels when it exists)", "");
   p.option("sample", "N", "image statistics from at most N evenly spaced frames (0 = all)",
            std::to_string(SummaryOptions::kDefaultMaxSampledFrames));
   p.option("threads", "N", "reader threads (0 = all cores)", "0");
-  p.option("depth-units", "U", "depth units per metre (0 = the layout's default: TUM 5000, others 1000)", "0");
-  p.option("min-depth", "M", "valid depth from M metres", std::to_string(DepthRange::kDefaultMinDepthM));
-  p.option("max-depth", "M", "valid depth up to M metres", std::to_string(DepthRange::kDefaultMaxDepthM));
+  p.option("depth-units", "U",
+           "depth units per metre (0 = the layout's default: TUM 5000, others 1000)", "0");
+  p.option("min-depth", "M", "valid depth from M metres",
+           std::to_string(DepthRange::kDefaultMinDepthM));
+  p.option("max-depth", "M", "valid depth up to M metres",
+           std::to_string(DepthRange::kDefaultMaxDepthM));
   p.option("max-time-diff", "S", "TUM association tolerance in seconds", "0.02");
   p.flag("json", "print JSON instead of text");
   if (int code = parseOrExit(p, args); code >= 0) return code;
@@ -213,8 +245,8 @@ int runInspect(const std::vector<std::string>& args) {
   auto max_dt = p.getDouble("max-time-diff");
   auto sample = p.getInt("sample");
   auto threads = p.getInt("threads");
-  for (const Status& s : {units.status(), min_depth.status(), max_depth.status(), max_dt.status(), sample.status(),
-                          threads.status()}) {
+  for (const Status& s : {units.status(), min_depth.status(), max_depth.status(), max_dt.status(),
+                          sample.status(), threads.status()}) {
     if (!s.isOk()) return usage(s);
   }
   options.depth_units_per_m = *units;
@@ -240,7 +272,8 @@ int runInspect(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
-CommandRegistration reg({"inspect", "print what a dataset holds (frames, resolution, depth, poses, labels)",
+CommandRegistration reg({"inspect",
+                         "print what a dataset holds (frames, resolution, depth, poses, labels)",
                          &runInspect});
 
 }  // namespace

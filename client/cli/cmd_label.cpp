@@ -24,8 +24,8 @@
 #include "cli/forest_cli.h"
 #include "cli/remote_label.h"
 #include "semmap/core/timer.h"
-#include "semmap/forest/forest_io.h"
 #include "semmap/forest/fast_labeller.h"
+#include "semmap/forest/forest_io.h"
 
 namespace semmap::cli {
 namespace {
@@ -42,7 +42,8 @@ Status writeProbFile(const std::string& path, const SoftLabelling& out) {
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
   if (!f) return internalError("cannot write " + path);
   f.write("SMPROB01", 8);
-  const std::uint32_t dims[3] = {static_cast<std::uint32_t>(out.width), static_cast<std::uint32_t>(out.height),
+  const std::uint32_t dims[3] = {static_cast<std::uint32_t>(out.width),
+                                 static_cast<std::uint32_t>(out.height),
                                  static_cast<std::uint32_t>(out.num_classes)};
   f.write(reinterpret_cast<const char*>(dims), sizeof(dims));
   f.write(reinterpret_cast<const char*>(out.probabilities.data()),
@@ -51,7 +52,8 @@ Status writeProbFile(const std::string& path, const SoftLabelling& out) {
   return okStatus();
 }
 
-Status writeOutputs(const std::string& dir, const RgbdFrame& frame, const SoftLabelling& out, const ClassTable& classes) {
+Status writeOutputs(const std::string& dir, const RgbdFrame& frame, const SoftLabelling& out,
+                    const ClassTable& classes) {
   const std::string base = dir + "/" + safeName(frame.name);
   SEMMAP_RETURN_IF_ERROR(writeImage(base + "-label.png", labelsToFile(out.labels, classes)));
   cv::Mat overlay(frame.height(), frame.width(), CV_8UC3);
@@ -62,10 +64,12 @@ Status writeOutputs(const std::string& dir, const RgbdFrame& frame, const SoftLa
       cv::Vec3b bgr;
       if (l == kIgnoreLabel) {
         const int grey = (rgb[0] + rgb[1] + rgb[2]) / 6;
-        bgr = cv::Vec3b(static_cast<std::uint8_t>(grey), static_cast<std::uint8_t>(grey), static_cast<std::uint8_t>(grey));
+        bgr = cv::Vec3b(static_cast<std::uint8_t>(grey), static_cast<std::uint8_t>(grey),
+                        static_cast<std::uint8_t>(grey));
       } else {
         const auto c = classes.color(l);
-        for (int k = 0; k < 3; ++k) bgr[k] = static_cast<std::uint8_t>((rgb[2 - k] + 2 * c[2 - k]) / 3);
+        for (int k = 0; k < 3; ++k)
+          bgr[k] = static_cast<std::uint8_t>((rgb[2 - k] + 2 * c[2 - k]) / 3);
       }
       overlay.at<cv::Vec3b>(y, x) = bgr;
     }
@@ -75,26 +79,32 @@ Status writeOutputs(const std::string& dir, const RgbdFrame& frame, const SoftLa
     cv::Mat heat(out.height, out.width, CV_8UC1);
     for (int y = 0; y < out.height; ++y) {
       for (int x = 0; x < out.width; ++x) {
-        heat.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(std::lround(255.0f * out.distribution(x, y)[c]));
+        heat.at<std::uint8_t>(y, x) =
+            static_cast<std::uint8_t>(std::lround(255.0f * out.distribution(x, y)[c]));
       }
     }
-    SEMMAP_RETURN_IF_ERROR(writeImage(base + "-prob-" + safeName(classes.name(static_cast<ClassId>(c))) + ".png", heat));
+    SEMMAP_RETURN_IF_ERROR(writeImage(
+        base + "-prob-" + safeName(classes.name(static_cast<ClassId>(c))) + ".png", heat));
   }
   return writeProbFile(base + ".prob", out);
 }
 
 int runLabel(const std::vector<std::string>& args) {
-  ArgParser p("semmap label", "Soft-label the frames of a dataset with a forest: label, overlay and per-class "
-                              "probability PNGs plus a raw .prob file per frame.");
+  ArgParser p("semmap label",
+              "Soft-label the frames of a dataset with a forest: label, overlay and per-class "
+              "probability PNGs plus a raw .prob file per frame.");
   p.option("model", "MODEL", "forest model file");
   addDatasetOptions(p);
   p.option("out", "DIR", "output folder (created)");
   p.option("threads", "N", "worker threads, 0 = all cores", "0");
-  p.option("stride", "K", "label every K-th pixel in x and y and upsample the rest (1 = every pixel)", "1");
+  p.option("stride", "K",
+           "label every K-th pixel in x and y and upsample the rest (1 = every pixel)", "1");
   addRemoteLabelOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
-  if (!p.has("model")) return reportError("label", invalidArgumentError("--model: a model file is required"));
-  if (!p.has("out")) return reportError("label", invalidArgumentError("--out: an output folder is required"));
+  if (!p.has("model"))
+    return reportError("label", invalidArgumentError("--model: a model file is required"));
+  if (!p.has("out"))
+    return reportError("label", invalidArgumentError("--out: an output folder is required"));
   if (p.has("server")) return runRemoteLabel(p, p.get("out"), &writeOutputs);
   auto forest = loadForest(p.get("model"));
   if (!forest.isOk()) return reportError("label", forest.status());
@@ -112,7 +122,8 @@ int runLabel(const std::vector<std::string>& args) {
   const std::string dir = p.get("out");
   if (const Status s = ensureDirectory(dir); !s.isOk()) return reportError("label", s);
   const ClassTable& classes = (*forest)->classes();
-  if (const Status s = classes.writeFile(dir + "/classes.txt"); !s.isOk()) return reportError("label", s);
+  if (const Status s = classes.writeFile(dir + "/classes.txt"); !s.isOk())
+    return reportError("label", s);
   Stopwatch clock;
   std::size_t frames = 0;
   for (const auto& source : *sources) {
@@ -121,7 +132,8 @@ int runLabel(const std::vector<std::string>& args) {
       if (!frame.isOk()) return reportError("label", frame.status());
       auto out = labeller->label(*frame);
       if (!out.isOk()) return reportError("label", out.status().withContext(frame->name));
-      if (const Status s = writeOutputs(dir, *frame, *out, classes); !s.isOk()) return reportError("label", s);
+      if (const Status s = writeOutputs(dir, *frame, *out, classes); !s.isOk())
+        return reportError("label", s);
       ++frames;
     }
   }
@@ -129,7 +141,8 @@ int runLabel(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
-const CommandRegistration kRegistration({"label", "soft-label dataset frames with a forest", &runLabel});
+const CommandRegistration kRegistration({"label", "soft-label dataset frames with a forest",
+                                         &runLabel});
 
 }  // namespace
 }  // namespace semmap::cli

@@ -130,7 +130,8 @@ Result<std::vector<RgbdFrame>> loadFrames(const ArgParser& p, int preload) {
   if (p.has("data")) {
     SEMMAP_ASSIGN_OR_RETURN(auto sources, openDatasets(p));
     const FrameSource& source = *sources[0];
-    if (!source.hasPoses()) return invalidArgumentError("--data " + source.path() + ": frames have no poses");
+    if (!source.hasPoses())
+      return invalidArgumentError("--data " + source.path() + ": frames have no poses");
     const std::size_t n = std::min<std::size_t>(source.size(), static_cast<std::size_t>(preload));
     // Evenly spaced, so the cycled frames cover the sequence's views.
     for (std::size_t k = 0; k < n; ++k) {
@@ -142,7 +143,8 @@ Result<std::vector<RgbdFrame>> loadFrames(const ArgParser& p, int preload) {
   // No data: a synthetic tabletop orbit at Kinect size.
   synth::SequenceOptions options;
   const std::vector<std::string> size = split(p.get("synth-size"), 'x');
-  if (size.size() != 2) return invalidArgumentError("--synth-size: '" + p.get("synth-size") + "' is not WxH");
+  if (size.size() != 2)
+    return invalidArgumentError("--synth-size: '" + p.get("synth-size") + "' is not WxH");
   SEMMAP_ASSIGN_OR_RETURN(const long long w, parseInt(size[0], "--synth-size"));
   SEMMAP_ASSIGN_OR_RETURN(const long long h, parseInt(size[1], "--synth-size"));
   options.width_px = static_cast<int>(w);
@@ -154,13 +156,18 @@ Result<std::vector<RgbdFrame>> loadFrames(const ArgParser& p, int preload) {
 
 int runLoadtest(const std::vector<std::string>& args) {
   ArgParser p("semmap loadtest",
-              "Drive a semmap-server on this machine with N concurrent streaming sessions (plus optional batch and "
-              "query traffic) and report throughput, latency quantiles per call type, errors by code and server "
+              "Drive a semmap-server on this machine with N concurrent streaming sessions (plus "
+              "optional batch and "
+              "query traffic) and report throughput, latency quantiles per call type, errors by "
+              "code and server "
               "memory. Loopback addresses only.");
   addServerOptions(p);
-  p.option("sessions", "N", "concurrent streaming sessions (1.." + std::to_string(kMaxSessions) + ")", "1");
-  p.option("rate", "HZ", "frames per second per stream; 0 = as fast as the server acknowledges", "30");
-  p.option("duration", "S", "measured seconds (after the warm-up), at most " + std::to_string(int(kMaxDurationS)),
+  p.option("sessions", "N",
+           "concurrent streaming sessions (1.." + std::to_string(kMaxSessions) + ")", "1");
+  p.option("rate", "HZ", "frames per second per stream; 0 = as fast as the server acknowledges",
+           "30");
+  p.option("duration", "S",
+           "measured seconds (after the warm-up), at most " + std::to_string(int(kMaxDurationS)),
            "10");
   p.option("warmup", "S", "seconds of load before measuring", "2");
   addDatasetOptions(p);
@@ -170,11 +177,15 @@ int runLoadtest(const std::vector<std::string>& args) {
   p.option("model", "NAME", "model of the sessions and batches (default: the server's only model)");
   p.option("stride", "K", "label stride of the sessions (1..16)", "1");
   p.option("voxel-size", "M", "voxel size of the sessions' maps (default: the server's)");
-  p.option("labelling", "FORM", "labelling returned per streamed frame: none, argmax, quantised", "none");
-  p.option("inflight", "W", "unacknowledged frames per stream before the sender waits (closed loop; 1..16), so "
-                            "latency measures the server and not a queue the client filled", "2");
+  p.option("labelling", "FORM", "labelling returned per streamed frame: none, argmax, quantised",
+           "none");
+  p.option("inflight", "W",
+           "unacknowledged frames per stream before the sender waits (closed loop; 1..16), so "
+           "latency measures the server and not a queue the client filled",
+           "2");
   p.option("encoding", "ENC", "frame encoding: raw, png or jpeg", "raw");
-  p.option("batch", "N", "concurrent LabelBatch clients (0.." + std::to_string(kMaxBatchClients) + ")", "0");
+  p.option("batch", "N",
+           "concurrent LabelBatch clients (0.." + std::to_string(kMaxBatchClients) + ")", "0");
   p.option("batch-frames", "F", "frames per LabelBatch call", "4");
   p.option("queries", "HZ", "QueryObjects calls per second, round robin over the sessions", "0");
   p.option("query-class", "NAME", "class the queries ask for (default: the model's class 1)");
@@ -183,8 +194,11 @@ int runLoadtest(const std::vector<std::string>& args) {
 
   const std::string address = p.get("server");
   if (!isLoopbackAddress(address)) {
-    std::fprintf(stderr, "semmap loadtest: refusing non-loopback address '%s' (127.0.0.0/8, ::1, localhost or unix: "
-                         "only)\n", address.c_str());
+    std::fprintf(
+        stderr,
+        "semmap loadtest: refusing non-loopback address '%s' (127.0.0.0/8, ::1, localhost or unix: "
+        "only)\n",
+        address.c_str());
     return kExitUsage;
   }
   Config cfg;
@@ -194,13 +208,15 @@ int runLoadtest(const std::vector<std::string>& args) {
   };
   {
     auto v = p.getInt("sessions");
-    if (!v.isOk() || *v < 1 || *v > kMaxSessions) return bad("--sessions: must be in 1.." + std::to_string(kMaxSessions));
+    if (!v.isOk() || *v < 1 || *v > kMaxSessions)
+      return bad("--sessions: must be in 1.." + std::to_string(kMaxSessions));
     cfg.sessions = *v;
     auto r = p.getDouble("rate");
     if (!r.isOk() || !(*r >= 0) || *r > kMaxRateHz) return bad("--rate: must be in 0..240 Hz");
     cfg.rate_hz = *r;
     auto d = p.getDouble("duration");
-    if (!d.isOk() || !(*d > 0) || *d > kMaxDurationS) return bad("--duration: must be in (0, 600] s");
+    if (!d.isOk() || !(*d > 0) || *d > kMaxDurationS)
+      return bad("--duration: must be in (0, 600] s");
     cfg.duration_s = *d;
     auto w = p.getDouble("warmup");
     if (!w.isOk() || !(*w >= 0) || *w > 60) return bad("--warmup: must be in 0..60 s");
@@ -215,13 +231,16 @@ int runLoadtest(const std::vector<std::string>& args) {
     if (!bf.isOk() || *bf < 1 || *bf > 64) return bad("--batch-frames: must be in 1..64");
     cfg.batch_frames = *bf;
     auto q = p.getDouble("queries");
-    if (!q.isOk() || !(*q >= 0) || *q > kMaxQueryRateHz) return bad("--queries: must be in 0..200 Hz");
+    if (!q.isOk() || !(*q >= 0) || *q > kMaxQueryRateHz)
+      return bad("--queries: must be in 0..200 Hz");
     cfg.query_hz = *q;
     auto l = parseLabellingForm(p.get("labelling"));
-    if (!l.isOk() || *l == v1::LABELLING_FLOAT) return bad("--labelling: none, argmax or quantised");
+    if (!l.isOk() || *l == v1::LABELLING_FLOAT)
+      return bad("--labelling: none, argmax or quantised");
     cfg.labelling = *l;
     auto inflight = p.getInt("inflight");
-    if (!inflight.isOk() || *inflight < 1 || *inflight > 16) return bad("--inflight: must be in 1..16");
+    if (!inflight.isOk() || *inflight < 1 || *inflight > 16)
+      return bad("--inflight: must be in 1..16");
     cfg.max_inflight = *inflight;
   }
   auto preload = p.getInt("preload");
@@ -269,7 +288,8 @@ int runLoadtest(const std::vector<std::string>& args) {
     auto info = createSessionRequest(client, *request);
     if (!info.isOk()) {
       for (const auto& id : session_ids) (void)client.closeSession(id);
-      return reportError(kCmd, info.status().withContext("creating session " + std::to_string(s + 1)));
+      return reportError(kCmd,
+                         info.status().withContext("creating session " + std::to_string(s + 1)));
     }
     session_ids.push_back(info->session_id());
   }
@@ -279,14 +299,20 @@ int runLoadtest(const std::vector<std::string>& args) {
   const auto t0 = Clock::now();
   const auto t_end = t0 + std::chrono::microseconds(static_cast<long long>(total_s * 1e6));
   auto since = [&](Clock::time_point t) { return std::chrono::duration<double>(t - t0).count(); };
-  std::printf("loadtest %s: %d session%s x %s, stride %d, %gs (+%gs warm-up), %dx%d frames from %s (%zu distinct), "
-              "encoding %s, labelling %s, model %s%s%s\n",
-              address.c_str(), cfg.sessions, cfg.sessions == 1 ? "" : "s",
-              cfg.rate_hz > 0 ? (std::to_string(static_cast<int>(cfg.rate_hz)) + " Hz").c_str() : "full speed",
-              cfg.stride, cfg.duration_s, cfg.warmup_s, width, height, source_name.c_str(), requests.size(),
-              p.get("encoding").c_str(), p.get("labelling").c_str(), cfg.model.c_str(),
-              cfg.batch_clients ? (", " + std::to_string(cfg.batch_clients) + " batch clients").c_str() : "",
-              cfg.query_hz > 0 ? (", queries " + std::to_string(static_cast<int>(cfg.query_hz)) + " Hz").c_str() : "");
+  std::printf(
+      "loadtest %s: %d session%s x %s, stride %d, %gs (+%gs warm-up), %dx%d frames from %s (%zu "
+      "distinct), "
+      "encoding %s, labelling %s, model %s%s%s\n",
+      address.c_str(), cfg.sessions, cfg.sessions == 1 ? "" : "s",
+      cfg.rate_hz > 0 ? (std::to_string(static_cast<int>(cfg.rate_hz)) + " Hz").c_str()
+                      : "full speed",
+      cfg.stride, cfg.duration_s, cfg.warmup_s, width, height, source_name.c_str(), requests.size(),
+      p.get("encoding").c_str(), p.get("labelling").c_str(), cfg.model.c_str(),
+      cfg.batch_clients ? (", " + std::to_string(cfg.batch_clients) + " batch clients").c_str()
+                        : "",
+      cfg.query_hz > 0
+          ? (", queries " + std::to_string(static_cast<int>(cfg.query_hz)) + " Hz").c_str()
+          : "");
   std::fflush(stdout);
 
   SampleLog frame_log, batch_log, query_log, stream_calls;
@@ -312,7 +338,8 @@ int runLoadtest(const std::vector<std::string>& args) {
           in_flight.erase(it);
         }
         acked.notify_all();
-        Sample sample{since(sent), std::chrono::duration<double, std::milli>(now - sent).count(), ack.code()};
+        Sample sample{since(sent), std::chrono::duration<double, std::milli>(now - sent).count(),
+                      ack.code()};
         sample.queue_ms = ack.timings().queue_ms();
         sample.decode_ms = ack.timings().decode_ms();
         sample.label_ms = ack.timings().label_ms();
@@ -330,18 +357,23 @@ int runLoadtest(const std::vector<std::string>& args) {
       // Streams start staggered over one frame period so they do not all
       // hit the server in the same millisecond.
       const double period_s = cfg.rate_hz > 0 ? 1.0 / cfg.rate_hz : 0.0;
-      const auto first = t0 + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * s / cfg.sessions));
+      const auto first =
+          t0 + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * s / cfg.sessions));
       for (std::uint64_t seq = 0;; ++seq) {
-        const auto due = first + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * seq));
+        const auto due =
+            first + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * seq));
         if (due >= t_end || Clock::now() >= t_end) break;
         std::this_thread::sleep_until(due);
-        const v1::FrameRequest& base = requests[(seq + static_cast<std::uint64_t>(s)) % requests.size()];
+        const v1::FrameRequest& base =
+            requests[(seq + static_cast<std::uint64_t>(s)) % requests.size()];
         Status written;
         {
           std::unique_lock<std::mutex> lock(mutex);
           // Closed loop: with --inflight frames out, wait for an
           // acknowledgement; give up at the end of the run.
-          if (!acked.wait_until(lock, t_end, [&] { return in_flight.size() < static_cast<std::size_t>(cfg.max_inflight); })) {
+          if (!acked.wait_until(lock, t_end, [&] {
+                return in_flight.size() < static_cast<std::size_t>(cfg.max_inflight);
+              })) {
             break;
           }
           in_flight[seq] = Clock::now();
@@ -363,8 +395,10 @@ int runLoadtest(const std::vector<std::string>& args) {
         if (!written.isOk()) break;
       }
       const Status status = (*stream)->finish();
-      stream_calls.add({since(call_start), std::chrono::duration<double, std::milli>(Clock::now() - call_start).count(),
-                        convert::codeToProto(status.code())});
+      stream_calls.add(
+          {since(call_start),
+           std::chrono::duration<double, std::milli>(Clock::now() - call_start).count(),
+           convert::codeToProto(status.code())});
     });
   }
 
@@ -374,7 +408,8 @@ int runLoadtest(const std::vector<std::string>& args) {
       request.set_model(cfg.model);
       request.set_labelling(v1::LABELLING_ARGMAX);
       for (int k = 0; k < cfg.batch_frames; ++k) {
-        *request.add_frames() = requests[static_cast<std::size_t>(b * cfg.batch_frames + k) % requests.size()].frame();
+        *request.add_frames() =
+            requests[static_cast<std::size_t>(b * cfg.batch_frames + k) % requests.size()].frame();
       }
       while (Clock::now() < t_end) {
         const auto start = Clock::now();
@@ -385,7 +420,9 @@ int runLoadtest(const std::vector<std::string>& args) {
             if (r.code() != 0) code = r.code();
           }
         }
-        batch_log.add({since(start), std::chrono::duration<double, std::milli>(Clock::now() - start).count(), code});
+        batch_log.add({since(start),
+                       std::chrono::duration<double, std::milli>(Clock::now() - start).count(),
+                       code});
       }
     });
   }
@@ -393,7 +430,8 @@ int runLoadtest(const std::vector<std::string>& args) {
   if (cfg.query_hz > 0) {
     threads.emplace_back([&] {
       for (std::uint64_t k = 0;; ++k) {
-        const auto due = t0 + std::chrono::microseconds(static_cast<long long>(1e6 * static_cast<double>(k) / cfg.query_hz));
+        const auto due = t0 + std::chrono::microseconds(static_cast<long long>(
+                                  1e6 * static_cast<double>(k) / cfg.query_hz));
         if (due >= t_end) break;
         std::this_thread::sleep_until(due);
         v1::QueryObjectsRequest q;
@@ -401,7 +439,8 @@ int runLoadtest(const std::vector<std::string>& args) {
         q.mutable_by_class()->set_class_name(cfg.query_class);
         const auto start = Clock::now();
         auto r = client.queryObjects(q);
-        query_log.add({since(start), std::chrono::duration<double, std::milli>(Clock::now() - start).count(),
+        query_log.add({since(start),
+                       std::chrono::duration<double, std::milli>(Clock::now() - start).count(),
                        convert::codeToProto(r.status().code())});
       }
     });
@@ -414,8 +453,9 @@ int runLoadtest(const std::vector<std::string>& args) {
     if (live) {
       const double t = since(Clock::now());
       const auto done = frame_log.window(0, 1e9).size();
-      std::fprintf(stderr, "\r[loadtest] %5.1f/%.0f s  %zu frames acknowledged (%.1f/s)%s ", t, total_s, done,
-                   static_cast<double>(done) / std::max(t, 1e-3), t < cfg.warmup_s ? "  warming up" : "");
+      std::fprintf(stderr, "\r[loadtest] %5.1f/%.0f s  %zu frames acknowledged (%.1f/s)%s ", t,
+                   total_s, done, static_cast<double>(done) / std::max(t, 1e-3),
+                   t < cfg.warmup_s ? "  warming up" : "");
     }
   }
   for (auto& t : threads) t.join();
@@ -426,7 +466,8 @@ int runLoadtest(const std::vector<std::string>& args) {
   if (stats_after.isOk()) {
     for (const auto& ss : stats_after->session_stats()) {
       for (const auto& id : session_ids) {
-        if (ss.session_id() == id) max_session_memory = std::max<std::uint64_t>(max_session_memory, ss.memory_bytes());
+        if (ss.session_id() == id)
+          max_session_memory = std::max<std::uint64_t>(max_session_memory, ss.memory_bytes());
       }
     }
   }
@@ -435,7 +476,8 @@ int runLoadtest(const std::vector<std::string>& args) {
   const double from = cfg.warmup_s, to = total_s, window = cfg.duration_s;
   std::vector<Summary> rows;
   rows.push_back(summarize("frame", frame_log.window(from, to), window));
-  if (cfg.batch_clients > 0) rows.push_back(summarize("batch call", batch_log.window(from, to), window, cfg.batch_frames));
+  if (cfg.batch_clients > 0)
+    rows.push_back(summarize("batch call", batch_log.window(from, to), window, cfg.batch_frames));
   if (cfg.query_hz > 0) rows.push_back(summarize("query", query_log.window(from, to), window));
   std::vector<double> session_fps;
   for (const auto& log : per_session) {
@@ -448,11 +490,11 @@ int runLoadtest(const std::vector<std::string>& args) {
     if (s.code != 0) ++stream_errors[codeName(s.code)];
   }
 
-  std::printf("\n%-11s %7s %7s %8s %8s %8s %8s %8s\n", "call", "count", "ok", "ok/s", "p50 ms", "p95 ms", "p99 ms",
-              "max ms");
+  std::printf("\n%-11s %7s %7s %8s %8s %8s %8s %8s\n", "call", "count", "ok", "ok/s", "p50 ms",
+              "p95 ms", "p99 ms", "max ms");
   for (const Summary& r : rows) {
-    std::printf("%-11s %7zu %7zu %8.1f %8.1f %8.1f %8.1f %8.1f\n", r.kind.c_str(), r.count, r.ok, r.per_s, r.p50,
-                r.p95, r.p99, r.max);
+    std::printf("%-11s %7zu %7zu %8.1f %8.1f %8.1f %8.1f %8.1f\n", r.kind.c_str(), r.count, r.ok,
+                r.per_s, r.p50, r.p95, r.p99, r.max);
   }
   // Where a frame's time went, by the server's clock: what is left of the
   // client's latency beyond the server's total is the wire and gRPC.
@@ -460,8 +502,10 @@ int runLoadtest(const std::vector<std::string>& args) {
     const char* name;
     double Sample::*field;
   };
-  const StageRow stage_rows[] = {{"queue", &Sample::queue_ms},   {"decode", &Sample::decode_ms},
-                                 {"label", &Sample::label_ms},   {"fuse", &Sample::fuse_ms},
+  const StageRow stage_rows[] = {{"queue", &Sample::queue_ms},
+                                 {"decode", &Sample::decode_ms},
+                                 {"label", &Sample::label_ms},
+                                 {"fuse", &Sample::fuse_ms},
                                  {"total", &Sample::server_total_ms}};
   std::vector<std::pair<std::string, std::pair<double, double>>> stages;  // name -> (p50, p99)
   {
@@ -478,13 +522,16 @@ int runLoadtest(const std::vector<std::string>& args) {
   }
   if (!stages.empty()) {
     std::printf("server stages per frame (p50 / p99 ms):");
-    for (const auto& [name, q] : stages) std::printf("  %s %.1f / %.1f", name.c_str(), q.first, q.second);
+    for (const auto& [name, q] : stages)
+      std::printf("  %s %.1f / %.1f", name.c_str(), q.first, q.second);
     std::printf("\n");
   }
   std::vector<double> fps_sorted = session_fps;
-  std::printf("\nsustained: %.1f frames/s in total, per session min %.1f / median %.1f / max %.1f frames/s\n",
-              rows[0].per_s, *std::min_element(fps_sorted.begin(), fps_sorted.end()), quantile(fps_sorted, 0.5),
-              *std::max_element(fps_sorted.begin(), fps_sorted.end()));
+  std::printf(
+      "\nsustained: %.1f frames/s in total, per session min %.1f / median %.1f / max %.1f "
+      "frames/s\n",
+      rows[0].per_s, *std::min_element(fps_sorted.begin(), fps_sorted.end()),
+      quantile(fps_sorted, 0.5), *std::max_element(fps_sorted.begin(), fps_sorted.end()));
   if (cfg.batch_clients > 0) std::printf("batch: %.1f frames/s labelled\n", rows[1].units_per_s);
   std::map<std::string, std::size_t> all_errors = stream_errors;
   for (const Summary& r : rows) {
@@ -499,33 +546,40 @@ int runLoadtest(const std::vector<std::string>& args) {
   }
   if (stats_after.isOk()) {
     const std::uint64_t fused_before = stats_before.isOk() ? stats_before->frames_fused() : 0;
-    std::printf("server: frames fused +%llu, map memory %s in total, largest test session %s, %u worker threads\n",
-                static_cast<unsigned long long>(stats_after->frames_fused() - fused_before),
-                formatBytes(stats_after->memory_bytes()).c_str(), formatBytes(max_session_memory).c_str(),
-                stats_after->worker_threads());
+    std::printf(
+        "server: frames fused +%llu, map memory %s in total, largest test session %s, %u worker "
+        "threads\n",
+        static_cast<unsigned long long>(stats_after->frames_fused() - fused_before),
+        formatBytes(stats_after->memory_bytes()).c_str(), formatBytes(max_session_memory).c_str(),
+        stats_after->worker_threads());
   }
 
   if (p.has("json")) {
-    std::string json = "{\"address\": \"" + jsonEscape(address) + "\", \"sessions\": " + std::to_string(cfg.sessions) +
-                       ", \"rate_hz\": " + jsonNumber(cfg.rate_hz) + ", \"duration_s\": " + jsonNumber(window) +
-                       ", \"stride\": " + std::to_string(cfg.stride) + ", \"width\": " + std::to_string(width) +
-                       ", \"height\": " + std::to_string(height) + ", \"model\": \"" + jsonEscape(cfg.model) +
-                       "\", \"calls\": [";
+    std::string json =
+        "{\"address\": \"" + jsonEscape(address) +
+        "\", \"sessions\": " + std::to_string(cfg.sessions) +
+        ", \"rate_hz\": " + jsonNumber(cfg.rate_hz) + ", \"duration_s\": " + jsonNumber(window) +
+        ", \"stride\": " + std::to_string(cfg.stride) + ", \"width\": " + std::to_string(width) +
+        ", \"height\": " + std::to_string(height) + ", \"model\": \"" + jsonEscape(cfg.model) +
+        "\", \"calls\": [";
     for (std::size_t i = 0; i < rows.size(); ++i) {
       const Summary& r = rows[i];
-      json += std::string(i ? ", " : "") + "{\"kind\": \"" + r.kind + "\", \"count\": " + std::to_string(r.count) +
-              ", \"ok\": " + std::to_string(r.ok) + ", \"ok_per_s\": " + jsonNumber(r.per_s) +
-              ", \"frames_per_s\": " + jsonNumber(r.units_per_s) + ", \"p50_ms\": " + jsonNumber(r.p50) +
-              ", \"p95_ms\": " + jsonNumber(r.p95) + ", \"p99_ms\": " + jsonNumber(r.p99) +
-              ", \"max_ms\": " + jsonNumber(r.max) + "}";
+      json += std::string(i ? ", " : "") + "{\"kind\": \"" + r.kind +
+              "\", \"count\": " + std::to_string(r.count) + ", \"ok\": " + std::to_string(r.ok) +
+              ", \"ok_per_s\": " + jsonNumber(r.per_s) +
+              ", \"frames_per_s\": " + jsonNumber(r.units_per_s) +
+              ", \"p50_ms\": " + jsonNumber(r.p50) + ", \"p95_ms\": " + jsonNumber(r.p95) +
+              ", \"p99_ms\": " + jsonNumber(r.p99) + ", \"max_ms\": " + jsonNumber(r.max) + "}";
     }
     json += "], \"server_stages\": {";
     for (std::size_t i = 0; i < stages.size(); ++i) {
-      json += std::string(i ? ", " : "") + "\"" + stages[i].first + "\": {\"p50_ms\": " +
-              jsonNumber(stages[i].second.first) + ", \"p99_ms\": " + jsonNumber(stages[i].second.second) + "}";
+      json += std::string(i ? ", " : "") + "\"" + stages[i].first +
+              "\": {\"p50_ms\": " + jsonNumber(stages[i].second.first) +
+              ", \"p99_ms\": " + jsonNumber(stages[i].second.second) + "}";
     }
     json += "}, \"session_fps\": [";
-    for (std::size_t i = 0; i < session_fps.size(); ++i) json += std::string(i ? ", " : "") + jsonNumber(session_fps[i]);
+    for (std::size_t i = 0; i < session_fps.size(); ++i)
+      json += std::string(i ? ", " : "") + jsonNumber(session_fps[i]);
     json += "], \"errors\": {";
     bool first = true;
     for (const auto& [code, n] : all_errors) {
@@ -540,8 +594,8 @@ int runLoadtest(const std::vector<std::string>& args) {
   return all_errors.empty() ? kExitOk : kExitFailure;
 }
 
-const CommandRegistration kRegistration({"loadtest", "load-test a semmap-server on this machine (loopback only)",
-                                         &runLoadtest});
+const CommandRegistration kRegistration(
+    {"loadtest", "load-test a semmap-server on this machine (loopback only)", &runLoadtest});
 
 }  // namespace
 }  // namespace semmap::cli

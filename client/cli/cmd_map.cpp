@@ -26,14 +26,16 @@ namespace {
 
 constexpr const char* kCmd = "map";
 
-Result<std::vector<double>> parseNumbers(const std::string& text, std::size_t count, const std::string& what) {
+Result<std::vector<double>> parseNumbers(const std::string& text, std::size_t count,
+                                         const std::string& what) {
   std::vector<double> out;
   for (const std::string& part : split(text, ',')) {
     SEMMAP_ASSIGN_OR_RETURN(const double v, parseDouble(std::string(trim(part)), what));
     out.push_back(v);
   }
   if (out.size() != count) {
-    return invalidArgumentError(what + ": '" + text + "' needs " + std::to_string(count) + " comma-separated numbers");
+    return invalidArgumentError(what + ": '" + text + "' needs " + std::to_string(count) +
+                                " comma-separated numbers");
   }
   return out;
 }
@@ -45,26 +47,32 @@ Result<ClassId> classByName(const SemanticMap& map, const std::string& name) {
 }
 
 void printObject(std::size_t rank, const MapObject& o) {
-  std::printf("#%zu %s centroid (%.3f, %.3f, %.3f) m, box (%.3f, %.3f, %.3f)-(%.3f, %.3f, %.3f), %zu voxels, "
-              "principal extents %.2f x %.2f x %.2f m, mean belief %.2f, max %.2f, mean margin %.2f, score %.1f, "
-              "%llu observations\n",
-              rank, o.class_name.c_str(), o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), o.box_W.min().x(),
-              o.box_W.min().y(), o.box_W.min().z(), o.box_W.max().x(), o.box_W.max().y(), o.box_W.max().z(),
-              o.voxel_count, o.principal_extents_m.x(), o.principal_extents_m.y(), o.principal_extents_m.z(),
-              o.mean_belief, o.max_belief, o.mean_margin, o.score,
-              static_cast<unsigned long long>(o.observations));
+  std::printf(
+      "#%zu %s centroid (%.3f, %.3f, %.3f) m, box (%.3f, %.3f, %.3f)-(%.3f, %.3f, %.3f), %zu "
+      "voxels, "
+      "principal extents %.2f x %.2f x %.2f m, mean belief %.2f, max %.2f, mean margin %.2f, score "
+      "%.1f, "
+      "%llu observations\n",
+      rank, o.class_name.c_str(), o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(),
+      o.box_W.min().x(), o.box_W.min().y(), o.box_W.min().z(), o.box_W.max().x(), o.box_W.max().y(),
+      o.box_W.max().z(), o.voxel_count, o.principal_extents_m.x(), o.principal_extents_m.y(),
+      o.principal_extents_m.z(), o.mean_belief, o.max_belief, o.mean_margin, o.score,
+      static_cast<unsigned long long>(o.observations));
 }
 
 int runFuse(const std::vector<std::string>& args) {
-  ArgParser p("semmap map fuse", "Label every frame of a posed dataset with a forest and fuse it into a map file.");
+  ArgParser p("semmap map fuse",
+              "Label every frame of a posed dataset with a forest and fuse it into a map file.");
   p.option("data", "DIR", "posed dataset (TUM or frame-NNNNNN layout)");
   p.option("frames", "SEL", "frames to fuse (default: all)");
   p.option("model", "MODEL", "forest model file");
   p.option("out", "MAP", "map file to write (SemanticMap format)");
   p.option("octomap", "FILE", "also write a ColorOcTree .ot coloured by class, for octovis");
-  p.option("voxel-size", "M", "voxel size in metres", std::to_string(MapOptions::kDefaultVoxelSizeM));
+  p.option("voxel-size", "M", "voxel size in metres",
+           std::to_string(MapOptions::kDefaultVoxelSizeM));
   p.option("update-rule", "R", "proper or thesis", std::string(toString(MapOptions{}.update_rule)));
-  p.option("observation-model", "M", "independent or average", std::string(toString(MapOptions{}.observation_model)));
+  p.option("observation-model", "M", "independent or average",
+           std::string(toString(MapOptions{}.observation_model)));
   p.option("evidence-cap", "K", "a voxel's evidence counts as at most K observations (0 = no cap)",
            std::to_string(MapOptions::kDefaultEvidenceCap));
   p.option("voxel-prior", "P", "where a voxel's prior starts: labeller or uniform",
@@ -76,7 +84,8 @@ int runFuse(const std::vector<std::string>& args) {
   p.option("threads", "N", "labelling threads, 0 = all cores", "0");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   for (const char* required : {"data", "model", "out"}) {
-    if (!p.has(required)) return reportError(kCmd, invalidArgumentError(std::string("--") + required + " is required"));
+    if (!p.has(required))
+      return reportError(kCmd, invalidArgumentError(std::string("--") + required + " is required"));
   }
   DatasetOptions dopt;
   if (p.has("frames")) {
@@ -86,7 +95,8 @@ int runFuse(const std::vector<std::string>& args) {
   }
   auto source = openDataset(p.get("data"), dopt);
   if (!source.isOk()) return reportError(kCmd, source.status());
-  if (!(*source)->hasPoses()) return reportError(kCmd, invalidArgumentError(p.get("data") + ": frames have no poses"));
+  if (!(*source)->hasPoses())
+    return reportError(kCmd, invalidArgumentError(p.get("data") + ": frames have no poses"));
   auto forest = loadForest(p.get("model"));
   if (!forest.isOk()) return reportError(kCmd, forest.status());
   FastLabellerOptions lo;
@@ -103,11 +113,14 @@ int runFuse(const std::vector<std::string>& args) {
   if (!voxel.isOk()) return reportError(kCmd, voxel.status());
   mo.voxel_size_m = *voxel;
   const auto rule = parseUpdateRule(p.get("update-rule"));
-  if (!rule) return reportError(kCmd, invalidArgumentError("--update-rule: '" + p.get("update-rule") + "' is not proper or thesis"));
+  if (!rule)
+    return reportError(kCmd, invalidArgumentError("--update-rule: '" + p.get("update-rule") +
+                                                  "' is not proper or thesis"));
   const auto model = parseObservationModel(p.get("observation-model"));
   if (!model) {
-    return reportError(kCmd, invalidArgumentError("--observation-model: '" + p.get("observation-model") +
-                                                  "' is not independent or average"));
+    return reportError(kCmd,
+                       invalidArgumentError("--observation-model: '" + p.get("observation-model") +
+                                            "' is not independent or average"));
   }
   mo.update_rule = *rule;
   mo.observation_model = *model;
@@ -116,7 +129,8 @@ int runFuse(const std::vector<std::string>& args) {
   mo.evidence_cap = *cap;
   const auto prior = parseVoxelPrior(p.get("voxel-prior"));
   if (!prior) {
-    return reportError(kCmd, invalidArgumentError("--voxel-prior: '" + p.get("voxel-prior") + "' is not labeller or uniform"));
+    return reportError(kCmd, invalidArgumentError("--voxel-prior: '" + p.get("voxel-prior") +
+                                                  "' is not labeller or uniform"));
   }
   mo.voxel_prior = *prior;
   auto max_range = p.getDouble("max-range");
@@ -146,22 +160,26 @@ int runFuse(const std::vector<std::string>& args) {
   }
   if (const Status s = map->save(p.get("out")); !s.isOk()) return reportError(kCmd, s);
   if (p.has("octomap")) {
-    if (const Status s = map->writeOctovisColorTree(p.get("octomap")); !s.isOk()) return reportError(kCmd, s);
+    if (const Status s = map->writeOctovisColorTree(p.get("octomap")); !s.isOk())
+      return reportError(kCmd, s);
   }
-  std::printf("fused %zu frames in %.1f s: %zu occupied voxels, %.0f bytes per occupied voxel -> %s\n",
-              (*source)->size(), clock.elapsedS(), map->counts().occupied_voxels, map->bytesPerOccupiedVoxel(),
-              p.get("out").c_str());
+  std::printf(
+      "fused %zu frames in %.1f s: %zu occupied voxels, %.0f bytes per occupied voxel -> %s\n",
+      (*source)->size(), clock.elapsedS(), map->counts().occupied_voxels,
+      map->bytesPerOccupiedVoxel(), p.get("out").c_str());
   return kExitOk;
 }
 
 int runQuery(const std::vector<std::string>& args) {
-  ArgParser p("semmap map query", "Where is the mug: objects of a class, best first; or the class distribution at "
-                                  "a point, the nearest object of a class, a class histogram in a box.");
+  ArgParser p("semmap map query",
+              "Where is the mug: objects of a class, best first; or the class distribution at "
+              "a point, the nearest object of a class, a class histogram in a box.");
   p.option("map", "MAP", "map file");
   p.option("class", "NAME", "list the objects of this class (best first)");
   p.option("at", "X,Y,Z", "print the class distribution of the voxel at this world point");
   p.option("nearest", "X,Y,Z", "with --class: the object of that class nearest to this point");
-  p.option("box", "X0,Y0,Z0,X1,Y1,Z1", "print the class histogram of the voxels inside this world box");
+  p.option("box", "X0,Y0,Z0,X1,Y1,Z1",
+           "print the class histogram of the voxels inside this world box");
   p.option("json", "FILE", "with --class: write the objects as JSON");
   addObjectQueryOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
@@ -186,14 +204,15 @@ int runQuery(const std::vector<std::string>& args) {
   if (p.has("box")) {
     auto b = parseNumbers(p.get("box"), 6, "--box");
     if (!b.isOk()) return reportError(kCmd, b.status());
-    auto h = classHistogram(index, Eigen::AlignedBox3d(Eigen::Vector3d((*b)[0], (*b)[1], (*b)[2]),
-                                                       Eigen::Vector3d((*b)[3], (*b)[4], (*b)[5])),
+    auto h = classHistogram(index,
+                            Eigen::AlignedBox3d(Eigen::Vector3d((*b)[0], (*b)[1], (*b)[2]),
+                                                Eigen::Vector3d((*b)[3], (*b)[4], (*b)[5])),
                             qopt->min_belief);
     if (!h.isOk()) return reportError(kCmd, h.status());
     std::printf("%zu voxels in the box\n", h->total);
     for (std::size_t c = 0; c < h->voxels.size(); ++c) {
-      std::printf("  %-14s %8zu voxels, belief mass %.1f\n", classes.name(static_cast<ClassId>(c)).c_str(),
-                  h->voxels[c], h->belief_mass[c]);
+      std::printf("  %-14s %8zu voxels, belief mass %.1f\n",
+                  classes.name(static_cast<ClassId>(c)).c_str(), h->voxels[c], h->belief_mass[c]);
     }
   }
   if (p.has("class")) {
@@ -203,7 +222,8 @@ int runQuery(const std::vector<std::string>& args) {
       auto xyz = parseNumbers(p.get("nearest"), 3, "--nearest");
       if (!xyz.isOk()) return reportError(kCmd, xyz.status());
       double distance = 0.0;
-      auto o = nearestObject(index, *c, Eigen::Vector3d((*xyz)[0], (*xyz)[1], (*xyz)[2]), *qopt, &distance);
+      auto o = nearestObject(index, *c, Eigen::Vector3d((*xyz)[0], (*xyz)[1], (*xyz)[2]), *qopt,
+                             &distance);
       if (!o.isOk()) return reportError(kCmd, o.status());
       std::printf("nearest %s at %.3f m:\n", p.get("class").c_str(), distance);
       printObject(1, *o);
@@ -211,10 +231,12 @@ int runQuery(const std::vector<std::string>& args) {
       clock.reset();
       auto objects = findObjects(index, *c, *qopt);
       if (!objects.isOk()) return reportError(kCmd, objects.status());
-      std::printf("%zu %s objects (%.2f ms):\n", objects->size(), p.get("class").c_str(), clock.elapsedMs());
+      std::printf("%zu %s objects (%.2f ms):\n", objects->size(), p.get("class").c_str(),
+                  clock.elapsedMs());
       for (std::size_t k = 0; k < objects->size(); ++k) printObject(k + 1, (*objects)[k]);
       if (p.has("json")) {
-        if (const Status s = writeObjectsJson(*objects, classes, map->voxelSizeM(), p.get("json")); !s.isOk()) {
+        if (const Status s = writeObjectsJson(*objects, classes, map->voxelSizeM(), p.get("json"));
+            !s.isOk()) {
           return reportError(kCmd, s);
         }
       }
@@ -224,14 +246,17 @@ int runQuery(const std::vector<std::string>& args) {
 }
 
 int runExport(const std::vector<std::string>& args) {
-  ArgParser p("semmap map export", "Write the map as a PLY point cloud, its objects as JSON, a top-down PNG.");
+  ArgParser p("semmap map export",
+              "Write the map as a PLY point cloud, its objects as JSON, a top-down PNG.");
   p.option("map", "MAP", "map file");
   p.option("ply", "FILE", "PLY of the occupied voxels (centre, class colour, label, confidence)");
   p.flag("ascii", "PLY in ASCII instead of binary little-endian");
   p.option("objects", "FILE", "JSON list of the objects of every non-background class");
   p.option("topdown", "FILE", "top-down PNG coloured by class with the object boxes");
-  p.option("max-z", "M", "leave voxels above this height out of the top-down picture (e.g. the ceiling)");
-  p.option("pixels-per-m", "N", "top-down scale", std::to_string(TopDownOptions::kDefaultPixelsPerM));
+  p.option("max-z", "M",
+           "leave voxels above this height out of the top-down picture (e.g. the ceiling)");
+  p.option("pixels-per-m", "N", "top-down scale",
+           std::to_string(TopDownOptions::kDefaultPixelsPerM));
   addObjectQueryOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   if (!p.has("map")) return reportError(kCmd, invalidArgumentError("--map is required"));
@@ -252,7 +277,9 @@ int runExport(const std::vector<std::string>& args) {
     objects.insert(objects.end(), found->begin(), found->end());
   }
   if (p.has("objects")) {
-    if (const Status s = writeObjectsJson(objects, map->classTable(), map->voxelSizeM(), p.get("objects")); !s.isOk()) {
+    if (const Status s =
+            writeObjectsJson(objects, map->classTable(), map->voxelSizeM(), p.get("objects"));
+        !s.isOk()) {
       return reportError(kCmd, s);
     }
   }
@@ -266,14 +293,16 @@ int runExport(const std::vector<std::string>& args) {
       if (!z.isOk()) return reportError(kCmd, z.status());
       to.max_z_m = *z;
     }
-    if (const Status s = writeTopDownPng(index, objects, p.get("topdown"), to); !s.isOk()) return reportError(kCmd, s);
+    if (const Status s = writeTopDownPng(index, objects, p.get("topdown"), to); !s.isOk())
+      return reportError(kCmd, s);
   }
   std::printf("%zu occupied voxels, %zu objects exported\n", index.size(), objects.size());
   return kExitOk;
 }
 
 int runRender(const std::vector<std::string>& args) {
-  ArgParser p("semmap map render", "Render the labels, confidence and depth the map shows from a camera pose.");
+  ArgParser p("semmap map render",
+              "Render the labels, confidence and depth the map shows from a camera pose.");
   p.option("map", "MAP", "map file");
   p.option("pose", "TX,TY,TZ,QX,QY,QZ,QW", "camera pose T_W_C (TUM order)");
   p.option("intrinsics", "W,H,FX,FY,CX,CY", "pinhole intrinsics", "640,480,525,525,319.5,239.5");
@@ -281,18 +310,20 @@ int runRender(const std::vector<std::string>& args) {
   p.option("depth", "FILE", "16-bit PNG of the rendered depth in millimetres");
   p.option("threads", "N", "threads, 0 = all cores", "1");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
-  if (!p.has("map") || !p.has("pose")) return reportError(kCmd, invalidArgumentError("--map and --pose are required"));
+  if (!p.has("map") || !p.has("pose"))
+    return reportError(kCmd, invalidArgumentError("--map and --pose are required"));
   auto map = SemanticMap::load(p.get("map"));
   if (!map.isOk()) return reportError(kCmd, map.status());
   auto pose_values = parseNumbers(p.get("pose"), 7, "--pose");
   if (!pose_values.isOk()) return reportError(kCmd, pose_values.status());
   const auto& q = *pose_values;
-  auto pose = poseFromTranslationQuaternion(Eigen::Vector3d(q[0], q[1], q[2]), q[3], q[4], q[5], q[6]);
+  auto pose =
+      poseFromTranslationQuaternion(Eigen::Vector3d(q[0], q[1], q[2]), q[3], q[4], q[5], q[6]);
   if (!pose.isOk()) return reportError(kCmd, pose.status());
   auto k = parseNumbers(p.get("intrinsics"), 6, "--intrinsics");
   if (!k.isOk()) return reportError(kCmd, k.status());
-  auto camera = PinholeCamera::create(static_cast<int>((*k)[0]), static_cast<int>((*k)[1]), (*k)[2], (*k)[3], (*k)[4],
-                                      (*k)[5]);
+  auto camera = PinholeCamera::create(static_cast<int>((*k)[0]), static_cast<int>((*k)[1]), (*k)[2],
+                                      (*k)[3], (*k)[4], (*k)[5]);
   if (!camera.isOk()) return reportError(kCmd, camera.status());
   ViewRenderOptions ro;
   auto threads = p.getInt("threads");
@@ -313,14 +344,15 @@ int runRender(const std::vector<std::string>& args) {
       return reportError(kCmd, s);
     }
   }
-  std::printf("rendered %dx%d in %.2f ms: %zu voxels drawn, %zu pixels covered\n", camera->width(), camera->height(), ms,
-              view->voxels_drawn, view->pixels_covered);
+  std::printf("rendered %dx%d in %.2f ms: %zu voxels drawn, %zu pixels covered\n", camera->width(),
+              camera->height(), ms, view->voxels_drawn, view->pixels_covered);
   return kExitOk;
 }
 
 int runMap(const std::vector<std::string>& args) {
   const char* usage =
-      "usage: semmap map <fuse|query|export|render> [options]   (--help after the action for its options)\n";
+      "usage: semmap map <fuse|query|export|render> [options]   (--help after the action for its "
+      "options)\n";
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
     std::fputs(usage, args.empty() ? stderr : stdout);
     return args.empty() ? kExitUsage : kExitOk;
@@ -334,8 +366,9 @@ int runMap(const std::vector<std::string>& args) {
   return kExitUsage;
 }
 
-static CommandRegistration reg({"map", "offline map tools: fuse a dataset, query objects, export PLY/JSON/PNG, render",
-                                &runMap});
+static CommandRegistration reg(
+    {"map", "offline map tools: fuse a dataset, query objects, export PLY/JSON/PNG, render",
+     &runMap});
 
 }  // namespace
 }  // namespace semmap::cli

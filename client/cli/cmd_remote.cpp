@@ -42,9 +42,11 @@ Result<std::vector<TruthObject>> readTruthCsv(const std::string& path) {
     }
     return -1;
   };
-  const int ci = column("class"), xi = column("cx"), yi = column("cy"), zi = column("cz"), ii = column("instance");
+  const int ci = column("class"), xi = column("cx"), yi = column("cy"), zi = column("cz"),
+            ii = column("instance");
   if (ci < 0 || xi < 0 || yi < 0 || zi < 0) {
-    return invalidArgumentError("--truth " + path + ": header must name class, cx, cy, cz (got '" + line + "')");
+    return invalidArgumentError("--truth " + path + ": header must name class, cx, cy, cz (got '" +
+                                line + "')");
   }
   std::vector<TruthObject> out;
   int line_no = 1;
@@ -53,14 +55,17 @@ Result<std::vector<TruthObject>> readTruthCsv(const std::string& path) {
     if (trim(line).empty()) continue;
     const std::vector<std::string> cells = split(trim(line), ',');
     const std::string where = "--truth " + path + ":" + std::to_string(line_no);
-    if (static_cast<int>(cells.size()) <= std::max({ci, xi, yi, zi})) return invalidArgumentError(where + ": too few cells");
+    if (static_cast<int>(cells.size()) <= std::max({ci, xi, yi, zi}))
+      return invalidArgumentError(where + ": too few cells");
     TruthObject t;
     t.class_name = std::string(trim(cells[static_cast<std::size_t>(ci)]));
-    t.id = ii >= 0 && ii < static_cast<int>(cells.size()) ? std::string(trim(cells[static_cast<std::size_t>(ii)]))
-                                                           : std::to_string(out.size() + 1);
+    t.id = ii >= 0 && ii < static_cast<int>(cells.size())
+               ? std::string(trim(cells[static_cast<std::size_t>(ii)]))
+               : std::to_string(out.size() + 1);
     const int cols[3] = {xi, yi, zi};
     for (int k = 0; k < 3; ++k) {
-      SEMMAP_ASSIGN_OR_RETURN(t.centroid_W[k], parseDouble(trim(cells[static_cast<std::size_t>(cols[k])]), where));
+      SEMMAP_ASSIGN_OR_RETURN(t.centroid_W[k],
+                              parseDouble(trim(cells[static_cast<std::size_t>(cols[k])]), where));
     }
     out.push_back(std::move(t));
   }
@@ -74,9 +79,9 @@ Result<std::vector<TruthObject>> readTruthCsv(const std::string& path) {
 /// at object borders rarely repeats across views), grouped into 26-connected
 /// components, and the `count` largest are the objects, centroid = mean
 /// cell centre (the estimator the map's object query uses).
-Result<std::vector<TruthObject>> truthFromLabels(const std::vector<std::unique_ptr<FrameSource>>& sources,
-                                                 const std::string& class_name, double cell_m, int stride,
-                                                 int min_frames, int count) {
+Result<std::vector<TruthObject>> truthFromLabels(
+    const std::vector<std::unique_ptr<FrameSource>>& sources, const std::string& class_name,
+    double cell_m, int stride, int min_frames, int count) {
   struct Cell {
     int frames = 0;
     std::size_t last_frame = static_cast<std::size_t>(-1);
@@ -87,7 +92,9 @@ Result<std::vector<TruthObject>> truthFromLabels(const std::vector<std::unique_p
     const auto& table = source->classTable();
     if (!table) return invalidArgumentError("--truth-data " + source->path() + ": no labels");
     const auto cls = table->find(class_name);
-    if (!cls) return invalidArgumentError("--truth-data " + source->path() + ": no class '" + class_name + "'");
+    if (!cls)
+      return invalidArgumentError("--truth-data " + source->path() + ": no class '" + class_name +
+                                  "'");
     for (std::size_t i = 0; i < source->size(); ++i, ++frame_no) {
       SEMMAP_ASSIGN_OR_RETURN(RgbdFrame f, source->read(i));
       if (!f.T_W_C || !f.hasLabels()) continue;
@@ -139,7 +146,8 @@ Result<std::vector<TruthObject>> truthFromLabels(const std::vector<std::unique_p
   std::vector<TruthObject> out;
   for (std::size_t i = 0; i < components.size() && static_cast<int>(i) < count; ++i) {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (const auto& k : components[i]) sum += (Eigen::Vector3d(k[0], k[1], k[2]) + Eigen::Vector3d::Constant(0.5)) * cell_m;
+    for (const auto& k : components[i])
+      sum += (Eigen::Vector3d(k[0], k[1], k[2]) + Eigen::Vector3d::Constant(0.5)) * cell_m;
     TruthObject t;
     t.id = "L" + std::to_string(i + 1);
     t.class_name = class_name;
@@ -152,7 +160,9 @@ Result<std::vector<TruthObject>> truthFromLabels(const std::vector<std::unique_p
 bool sameName(std::string_view a, std::string_view b) {
   if (a.size() != b.size()) return false;
   for (std::size_t i = 0; i < a.size(); ++i) {
-    if (std::tolower(static_cast<unsigned char>(a[i])) != std::tolower(static_cast<unsigned char>(b[i]))) return false;
+    if (std::tolower(static_cast<unsigned char>(a[i])) !=
+        std::tolower(static_cast<unsigned char>(b[i])))
+      return false;
   }
   return true;
 }
@@ -176,43 +186,59 @@ std::string vecJson(const v1::Vec3& v) {
 
 int runQuery(const std::vector<std::string>& args) {
   ArgParser p("semmap query",
-              "Ask a session's map: where are the objects of a class (best first), which object is nearest a "
+              "Ask a session's map: where are the objects of a class (best first), which object is "
+              "nearest a "
               "point, which class is at a point, or how many voxels of each class are in a box.");
   addServerOptions(p);
   p.option("session", "ID", "the session to ask");
-  p.option("class", "NAME", "list the objects of this class (\"where is the mug\"); with --nearest: restrict to it");
+  p.option("class", "NAME",
+           "list the objects of this class (\"where is the mug\"); with --nearest: restrict to it");
   p.option("nearest", "X,Y,Z", "the object nearest this world point (metres)");
   p.option("at", "X,Y,Z", "the class distribution of the voxel at this world point");
   p.option("box", "X0,Y0,Z0,X1,Y1,Z1", "occupied voxels per class inside this world box");
-  p.option("min-voxels", "N", "ignore objects smaller than N voxels (0 = the server's default)", "0");
-  p.option("min-belief", "P", "a voxel counts for --class when its belief is at least this (0 = the server's default)",
+  p.option("min-voxels", "N", "ignore objects smaller than N voxels (0 = the server's default)",
            "0");
-  p.option("min-margin", "D", "a voxel counts only when its belief beats the runner-up class by this (default off)");
-  p.option("core-belief", "P", "objects grow from voxels with at least this belief into weaker ones (default off)");
+  p.option("min-belief", "P",
+           "a voxel counts for --class when its belief is at least this (0 = the server's default)",
+           "0");
+  p.option("min-margin", "D",
+           "a voxel counts only when its belief beats the runner-up class by this (default off)");
+  p.option("core-belief", "P",
+           "objects grow from voxels with at least this belief into weaker ones (default off)");
   p.option("halo", "K", "with --core-belief: steps a core grows into weaker voxels (default 1)");
-  p.option("min-extent", "M", "drop objects whose largest box side is below this, metres (default no bound)");
-  p.option("max-extent", "M", "drop objects whose largest box side is above this, metres (default no bound)");
-  p.option("min-thickness", "M", "drop objects thinner than this along their thinnest principal axis (default off)");
+  p.option("min-extent", "M",
+           "drop objects whose largest box side is below this, metres (default no bound)");
+  p.option("max-extent", "M",
+           "drop objects whose largest box side is above this, metres (default no bound)");
+  p.option("min-thickness", "M",
+           "drop objects thinner than this along their thinnest principal axis (default off)");
   p.option("max", "N", "at most N objects, best first (0 = all)", "10");
-  p.option("truth", "CSV", "ground-truth objects (class,cx,cy,cz columns, e.g. a synthetic objects.csv): print each "
-                           "answer beside the nearest true object of its class");
-  p.option("truth-data", "DIR", "labelled posed frames to derive the true objects of --class from (data without an "
-                                "object list, e.g. the kitchen): its labelled pixels, clustered in 3D");
+  p.option(
+      "truth", "CSV",
+      "ground-truth objects (class,cx,cy,cz columns, e.g. a synthetic objects.csv): print each "
+      "answer beside the nearest true object of its class");
+  p.option("truth-data", "DIR",
+           "labelled posed frames to derive the true objects of --class from (data without an "
+           "object list, e.g. the kitchen): its labelled pixels, clustered in 3D");
   p.option("truth-frames", "SEL", "frames of --truth-data to use", "");
   p.option("truth-labels", "DIR", "label folder of --truth-data (frame-NNNNNN layout)", "");
-  p.option("truth-count", "K", "with --truth-data: the K largest clusters are the true objects", "2");
+  p.option("truth-count", "K", "with --truth-data: the K largest clusters are the true objects",
+           "2");
   p.flag("json", "print JSON");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   const char* cmd = "query";
-  if (!p.has("session")) return reportError(cmd, invalidArgumentError("--session: a session id is required"));
+  if (!p.has("session"))
+    return reportError(cmd, invalidArgumentError("--session: a session id is required"));
   const int kinds = (p.has("nearest") ? 1 : 0) + (p.has("at") ? 1 : 0) + (p.has("box") ? 1 : 0);
   if (kinds > 1 || (kinds == 0 && !p.has("class"))) {
     return reportError(cmd, invalidArgumentError("give one of --class, --nearest, --at or --box"));
   }
   auto min_voxels = p.getInt("min-voxels");
   auto max_results = p.getInt("max");
-  if (!min_voxels.isOk() || *min_voxels < 0) return reportError(cmd, invalidArgumentError("--min-voxels: must be ≥ 0"));
-  if (!max_results.isOk() || *max_results < 0) return reportError(cmd, invalidArgumentError("--max: must be ≥ 0"));
+  if (!min_voxels.isOk() || *min_voxels < 0)
+    return reportError(cmd, invalidArgumentError("--min-voxels: must be ≥ 0"));
+  if (!max_results.isOk() || *max_results < 0)
+    return reportError(cmd, invalidArgumentError("--max: must be ≥ 0"));
   std::vector<TruthObject> truth;
   if (p.has("truth")) {
     auto t = readTruthCsv(p.get("truth"));
@@ -220,9 +246,11 @@ int runQuery(const std::vector<std::string>& args) {
     truth = std::move(*t);
   }
   if (p.has("truth-data")) {
-    if (!p.has("class")) return reportError(cmd, invalidArgumentError("--truth-data needs --class"));
+    if (!p.has("class"))
+      return reportError(cmd, invalidArgumentError("--truth-data needs --class"));
     auto count = p.getInt("truth-count");
-    if (!count.isOk() || *count < 1) return reportError(cmd, invalidArgumentError("--truth-count: must be ≥ 1"));
+    if (!count.isOk() || *count < 1)
+      return reportError(cmd, invalidArgumentError("--truth-count: must be ≥ 1"));
     DatasetOptions options;
     if (!p.get("truth-frames").empty()) {
       auto sel = FrameSelection::parse(p.get("truth-frames"));
@@ -253,7 +281,9 @@ int runQuery(const std::vector<std::string>& args) {
     convert::vecToProto(*point, request.mutable_class_at_point()->mutable_point_w());
   } else if (p.has("box")) {
     const std::vector<std::string> parts = split(p.get("box"), ',');
-    if (parts.size() != 6) return reportError(cmd, invalidArgumentError("--box: '" + p.get("box") + "' is not 6 numbers"));
+    if (parts.size() != 6)
+      return reportError(cmd,
+                         invalidArgumentError("--box: '" + p.get("box") + "' is not 6 numbers"));
     double v[6];
     for (int i = 0; i < 6; ++i) {
       auto d = parseDouble(trim(parts[static_cast<std::size_t>(i)]), "--box");
@@ -278,8 +308,10 @@ int runQuery(const std::vector<std::string>& args) {
       return okStatus();
     };
     Status s = given("min-belief", [&](double v) { q->set_min_belief(static_cast<float>(v)); });
-    if (s.isOk()) s = given("min-margin", [&](double v) { q->set_min_margin(static_cast<float>(v)); });
-    if (s.isOk()) s = given("core-belief", [&](double v) { q->set_core_belief(static_cast<float>(v)); });
+    if (s.isOk())
+      s = given("min-margin", [&](double v) { q->set_min_margin(static_cast<float>(v)); });
+    if (s.isOk())
+      s = given("core-belief", [&](double v) { q->set_core_belief(static_cast<float>(v)); });
     if (s.isOk()) s = given("min-extent", [&](double v) { q->set_min_extent_m(v); });
     if (s.isOk()) s = given("max-extent", [&](double v) { q->set_max_extent_m(v); });
     if (s.isOk()) s = given("min-thickness", [&](double v) { q->set_min_thickness_m(v); });
@@ -320,13 +352,16 @@ int runQuery(const std::vector<std::string>& args) {
     for (int i = 0; i < r.objects_size(); ++i) {
       const auto& o = r.objects(i);
       out += std::string(i ? ", " : "") + "{\"class\": \"" + jsonEscape(o.class_name()) +
-             "\", \"centroid\": " + vecJson(o.centroid_w()) + ", \"box_min\": " + vecJson(o.box_w().min()) +
-             ", \"box_max\": " + vecJson(o.box_w().max()) + ", \"voxels\": " + std::to_string(o.voxel_count()) +
+             "\", \"centroid\": " + vecJson(o.centroid_w()) +
+             ", \"box_min\": " + vecJson(o.box_w().min()) +
+             ", \"box_max\": " + vecJson(o.box_w().max()) +
+             ", \"voxels\": " + std::to_string(o.voxel_count()) +
              ", \"mean_belief\": " + jsonNumber(o.mean_belief(), 4);
       if (request.has_nearest()) out += ", \"distance_m\": " + jsonNumber(o.distance_m(), 4);
       if (!truth.empty()) {
         const auto [t, d] = nearestTruth(o);
-        out += t ? ", \"truth\": {\"id\": \"" + jsonEscape(t->id) + "\", \"distance_m\": " + jsonNumber(d, 4) + "}"
+        out += t ? ", \"truth\": {\"id\": \"" + jsonEscape(t->id) +
+                       "\", \"distance_m\": " + jsonNumber(d, 4) + "}"
                  : std::string(", \"truth\": null");
       }
       out += "}";
@@ -344,7 +379,8 @@ int runQuery(const std::vector<std::string>& args) {
       out += ", \"histogram\": {";
       bool first = true;
       for (const auto& [name, n] : r.histogram()) {
-        out += std::string(first ? "" : ", ") + "\"" + jsonEscape(name) + "\": " + std::to_string(n);
+        out +=
+            std::string(first ? "" : ", ") + "\"" + jsonEscape(name) + "\": " + std::to_string(n);
         first = false;
       }
       out += "}";
@@ -359,7 +395,8 @@ int runQuery(const std::vector<std::string>& args) {
       return kExitOk;
     }
     std::printf("voxel at %s:\n", p.get("at").c_str());
-    for (const auto& b : r.beliefs()) std::printf("  %-12s %6.3f\n", b.class_name().c_str(), b.belief());
+    for (const auto& b : r.beliefs())
+      std::printf("  %-12s %6.3f\n", b.class_name().c_str(), b.belief());
     return kExitOk;
   }
   if (request.has_histogram()) {
@@ -386,15 +423,16 @@ int runQuery(const std::vector<std::string>& args) {
     } else if (!truth.empty()) {
       const auto [t, d] = nearestTruth(o);
       if (t) {
-        std::snprintf(buf, sizeof(buf), "%-4s at (%6.3f, %6.3f, %6.3f)  %.1f cm", t->id.c_str(), t->centroid_W.x(),
-                      t->centroid_W.y(), t->centroid_W.z(), 100.0 * d);
+        std::snprintf(buf, sizeof(buf), "%-4s at (%6.3f, %6.3f, %6.3f)  %.1f cm", t->id.c_str(),
+                      t->centroid_W.x(), t->centroid_W.y(), t->centroid_W.z(), 100.0 * d);
         extra = buf;
       } else {
         extra = "(no true object of this class)";
       }
     }
-    std::printf("%-3d %-10s %-26s %8llu %7.2f %s\n", i + 1, o.class_name().c_str(), vecText(o.centroid_w()).c_str(),
-                static_cast<unsigned long long>(o.voxel_count()), o.mean_belief(), extra.c_str());
+    std::printf("%-3d %-10s %-26s %8llu %7.2f %s\n", i + 1, o.class_name().c_str(),
+                vecText(o.centroid_w()).c_str(), static_cast<unsigned long long>(o.voxel_count()),
+                o.mean_belief(), extra.c_str());
   }
   if (!truth.empty() && p.has("class") && !request.has_nearest()) {
     std::size_t n = 0;
@@ -402,8 +440,8 @@ int runQuery(const std::vector<std::string>& args) {
     std::printf("ground truth: %zu %s object%s\n", n, p.get("class").c_str(), n == 1 ? "" : "s");
     for (const auto& t : truth) {
       if (!sameName(t.class_name, p.get("class"))) continue;
-      std::printf("    %-10s %-4s (%6.3f, %6.3f, %6.3f)\n", t.class_name.c_str(), t.id.c_str(), t.centroid_W.x(),
-                  t.centroid_W.y(), t.centroid_W.z());
+      std::printf("    %-10s %-4s (%6.3f, %6.3f, %6.3f)\n", t.class_name.c_str(), t.id.c_str(),
+                  t.centroid_W.x(), t.centroid_W.y(), t.centroid_W.z());
     }
   }
   return kExitOk;
@@ -411,17 +449,23 @@ int runQuery(const std::vector<std::string>& args) {
 
 int runBackproject(const std::vector<std::string>& args) {
   ArgParser p("semmap backproject",
-              "Render a session's map into the views of a posed dataset: with each frame's depth (every pixel "
-              "looks up its voxel, thesis 4.4.1) or, with --render, from the pose alone (z-buffered voxels).");
+              "Render a session's map into the views of a posed dataset: with each frame's depth "
+              "(every pixel "
+              "looks up its voxel, thesis 4.4.1) or, with --render, from the pose alone "
+              "(z-buffered voxels).");
   addServerOptions(p);
   addDatasetOptions(p);
   p.option("session", "ID", "the session whose map is rendered");
-  p.option("out", "DIR", "output folder (created): NAME-map-label.png, NAME-map-overlay.png, classes.txt");
-  p.flag("render", "ignore the frames' depth and render the map (writes NAME-map-depth.png, millimetres)");
+  p.option("out", "DIR",
+           "output folder (created): NAME-map-label.png, NAME-map-overlay.png, classes.txt");
+  p.flag("render",
+         "ignore the frames' depth and render the map (writes NAME-map-depth.png, millimetres)");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   const char* cmd = "backproject";
-  if (!p.has("session")) return reportError(cmd, invalidArgumentError("--session: a session id is required"));
-  if (!p.has("out")) return reportError(cmd, invalidArgumentError("--out: an output folder is required"));
+  if (!p.has("session"))
+    return reportError(cmd, invalidArgumentError("--session: a session id is required"));
+  if (!p.has("out"))
+    return reportError(cmd, invalidArgumentError("--out: an output folder is required"));
   auto sources = openDatasets(p);
   if (!sources.isOk()) return reportError(cmd, sources.status());
   auto c = connectFromArgs(p);
@@ -432,7 +476,8 @@ int runBackproject(const std::vector<std::string>& args) {
   if (!classes.isOk()) return reportError(cmd, classes.status());
   const std::string dir = p.get("out");
   if (const Status s = ensureDirectory(dir); !s.isOk()) return reportError(cmd, s);
-  if (const Status s = classes->writeFile(dir + "/classes.txt"); !s.isOk()) return reportError(cmd, s);
+  if (const Status s = classes->writeFile(dir + "/classes.txt"); !s.isOk())
+    return reportError(cmd, s);
   const bool render = p.flagSet("render");
   Stopwatch clock;
   std::size_t frames = 0;
@@ -447,7 +492,8 @@ int runBackproject(const std::vector<std::string>& args) {
       convert::cameraToProto(frame->camera, request.mutable_intrinsics());
       convert::poseToProto(*frame->T_W_C, request.mutable_t_w_c());
       if (!render) {
-        const Status s = convert::depthToProto(frame->depth_m, v1::DepthImage::RAW_U16, 1000.0, request.mutable_depth());
+        const Status s = convert::depthToProto(frame->depth_m, v1::DepthImage::RAW_U16, 1000.0,
+                                               request.mutable_depth());
         if (!s.isOk()) return reportError(cmd, s);
       }
       request.set_labelling(v1::LABELLING_ARGMAX);
@@ -456,7 +502,9 @@ int runBackproject(const std::vector<std::string>& args) {
       auto decoded = convert::labellingFromProto(response->labelling());
       if (!decoded.isOk()) return reportError(cmd, decoded.status());
       const std::string base = dir + "/" + frame->name;
-      if (const Status s = writeImage(base + "-map-label.png", labelsToFile(decoded->argmax, *classes)); !s.isOk()) {
+      if (const Status s =
+              writeImage(base + "-map-label.png", labelsToFile(decoded->argmax, *classes));
+          !s.isOk()) {
         return reportError(cmd, s);
       }
       cv::Mat overlay(frame->height(), frame->width(), CV_8UC3);
@@ -469,36 +517,44 @@ int runBackproject(const std::vector<std::string>& args) {
             for (int k = 0; k < 3; ++k) bgr[k] = static_cast<std::uint8_t>(rgb[2 - k] / 3);
           } else {
             const auto col = classes->color(l);
-            for (int k = 0; k < 3; ++k) bgr[k] = static_cast<std::uint8_t>((rgb[2 - k] + 2 * col[2 - k]) / 3);
+            for (int k = 0; k < 3; ++k)
+              bgr[k] = static_cast<std::uint8_t>((rgb[2 - k] + 2 * col[2 - k]) / 3);
           }
         }
       }
-      if (const Status s = writeImage(base + "-map-overlay.png", overlay); !s.isOk()) return reportError(cmd, s);
+      if (const Status s = writeImage(base + "-map-overlay.png", overlay); !s.isOk())
+        return reportError(cmd, s);
       if (render && !response->rendered_depth_f32().empty()) {
         const std::string& bytes = response->rendered_depth_f32();
-        if (bytes.size() != static_cast<std::size_t>(frame->width()) * frame->height() * sizeof(float)) {
+        if (bytes.size() !=
+            static_cast<std::size_t>(frame->width()) * frame->height() * sizeof(float)) {
           return reportError(cmd, dataLossError("rendered depth of " + frame->name + " has " +
                                                 std::to_string(bytes.size()) + " bytes"));
         }
         cv::Mat depth_f(frame->height(), frame->width(), CV_32FC1, const_cast<char*>(bytes.data()));
         cv::Mat depth_mm;
         depth_f.convertTo(depth_mm, CV_16UC1, 1000.0);
-        if (const Status s = writeImage(base + "-map-depth.png", depth_mm); !s.isOk()) return reportError(cmd, s);
+        if (const Status s = writeImage(base + "-map-depth.png", depth_mm); !s.isOk())
+          return reportError(cmd, s);
       }
       pixels += static_cast<std::uint64_t>(frame->width()) * frame->height();
       with_belief += response->pixels_with_belief();
       ++frames;
     }
   }
-  std::printf("back-projected session %s into %zu views in %.1f s: %.1f %% of pixels have a belief; wrote %s\n",
-              p.get("session").c_str(), frames, clock.elapsedS(),
-              pixels ? 100.0 * static_cast<double>(with_belief) / static_cast<double>(pixels) : 0.0, dir.c_str());
+  std::printf(
+      "back-projected session %s into %zu views in %.1f s: %.1f %% of pixels have a belief; wrote "
+      "%s\n",
+      p.get("session").c_str(), frames, clock.elapsedS(),
+      pixels ? 100.0 * static_cast<double>(with_belief) / static_cast<double>(pixels) : 0.0,
+      dir.c_str());
   return kExitOk;
 }
 
 int runExport(const std::vector<std::string>& args) {
   ArgParser p("semmap export",
-              "Download a session's map: smap (lossless, importable), ot (OctoMap), ply (coloured voxel cloud), json "
+              "Download a session's map: smap (lossless, importable), ot (OctoMap), ply (coloured "
+              "voxel cloud), json "
               "(objects) or png (top-down picture).");
   addServerOptions(p);
   p.option("session", "ID", "the session to export");
@@ -507,21 +563,26 @@ int runExport(const std::vector<std::string>& args) {
   p.option("chunk-kib", "N", "chunk size the server streams in (KiB; 0 = its default)", "0");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   const char* cmd = "export";
-  if (!p.has("session")) return reportError(cmd, invalidArgumentError("--session: a session id is required"));
-  if (!p.has("out")) return reportError(cmd, invalidArgumentError("--out: an output file is required"));
+  if (!p.has("session"))
+    return reportError(cmd, invalidArgumentError("--session: a session id is required"));
+  if (!p.has("out"))
+    return reportError(cmd, invalidArgumentError("--out: an output file is required"));
   auto chunk = p.getInt("chunk-kib");
-  if (!chunk.isOk() || *chunk < 0) return reportError(cmd, invalidArgumentError("--chunk-kib: must be ≥ 0"));
+  if (!chunk.isOk() || *chunk < 0)
+    return reportError(cmd, invalidArgumentError("--chunk-kib: must be ≥ 0"));
   auto c = connectFromArgs(p);
   if (!c.isOk()) return reportError(cmd, c.status());
   Stopwatch clock;
-  auto bytes = (*c)->exportMap(p.get("session"), p.get("format"), static_cast<std::size_t>(*chunk) * 1024);
+  auto bytes =
+      (*c)->exportMap(p.get("session"), p.get("format"), static_cast<std::size_t>(*chunk) * 1024);
   if (!bytes.isOk()) return reportError(cmd, bytes.status());
   std::ofstream f(p.get("out"), std::ios::binary | std::ios::trunc);
   f.write(bytes->data(), static_cast<std::streamsize>(bytes->size()));
   f.close();
   if (!f) return reportError(cmd, internalError("cannot write " + p.get("out")));
-  std::printf("exported session %s as %s: %s to %s in %.2f s\n", p.get("session").c_str(), p.get("format").c_str(),
-              formatBytes(bytes->size()).c_str(), p.get("out").c_str(), clock.elapsedS());
+  std::printf("exported session %s as %s: %s to %s in %.2f s\n", p.get("session").c_str(),
+              p.get("format").c_str(), formatBytes(bytes->size()).c_str(), p.get("out").c_str(),
+              clock.elapsedS());
   return kExitOk;
 }
 
@@ -530,11 +591,14 @@ int runImport(const std::vector<std::string>& args) {
   addServerOptions(p);
   p.option("file", "FILE", "the .smap file (from semmap export or SaveMap)");
   p.option("session", "ID", "session id to request (default: the server assigns one)", "");
-  p.option("model", "NAME", "model that labels further frames streamed into the session (must have the map's classes)",
-           "");
+  p.option(
+      "model", "NAME",
+      "model that labels further frames streamed into the session (must have the map's classes)",
+      "");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   const char* cmd = "import";
-  if (!p.has("file")) return reportError(cmd, invalidArgumentError("--file: a map file is required"));
+  if (!p.has("file"))
+    return reportError(cmd, invalidArgumentError("--file: a map file is required"));
   std::ifstream f(p.get("file"), std::ios::binary);
   if (!f) return reportError(cmd, notFoundError("--file: cannot read " + p.get("file")));
   std::ostringstream buffer;
@@ -545,23 +609,31 @@ int runImport(const std::vector<std::string>& args) {
   if (!info.isOk()) return reportError(cmd, info.status().withContext(p.get("file")));
   std::printf("imported %s as session %s: %llu voxels, %s, model %s\n", p.get("file").c_str(),
               info->session_id().c_str(), static_cast<unsigned long long>(info->voxels()),
-              formatBytes(info->memory_bytes()).c_str(), info->model().empty() ? "(none)" : info->model().c_str());
+              formatBytes(info->memory_bytes()).c_str(),
+              info->model().empty() ? "(none)" : info->model().c_str());
   return kExitOk;
 }
 
-const CommandRegistration kQuery({"query", "ask a session's map where objects are (\"where is the mug\")", &runQuery});
-const CommandRegistration kBackproject({"backproject", "render a session's map into the views of a posed dataset",
+const CommandRegistration kQuery({"query",
+                                  "ask a session's map where objects are (\"where is the mug\")",
+                                  &runQuery});
+const CommandRegistration kBackproject({"backproject",
+                                        "render a session's map into the views of a posed dataset",
                                         &runBackproject});
-const CommandRegistration kExport({"export", "download a session's map (smap, ot, ply, json, png)", &runExport});
-const CommandRegistration kImport({"import", "upload a saved map file as a new session", &runImport});
+const CommandRegistration kExport({"export", "download a session's map (smap, ot, ply, json, png)",
+                                   &runExport});
+const CommandRegistration kImport({"import", "upload a saved map file as a new session",
+                                   &runImport});
 
 }  // namespace
 
 int runRemoteLabel(const ArgParser& p, const std::string& out_dir, LabelOutputWriter write) {
   const char* cmd = "label";
-  if (!p.has("model")) return reportError(cmd, invalidArgumentError("--model: the server's model name is required"));
+  if (!p.has("model"))
+    return reportError(cmd, invalidArgumentError("--model: the server's model name is required"));
   auto batch = p.getInt("batch");
-  if (!batch.isOk() || *batch < 1) return reportError(cmd, invalidArgumentError("--batch: must be ≥ 1"));
+  if (!batch.isOk() || *batch < 1)
+    return reportError(cmd, invalidArgumentError("--batch: must be ≥ 1"));
   auto sources = openDatasets(p);
   if (!sources.isOk()) return reportError(cmd, sources.status());
   auto c = connectFromArgs(p);
@@ -579,10 +651,12 @@ int runRemoteLabel(const ArgParser& p, const std::string& out_dir, LabelOutputWr
       classes = std::move(*table);
       found = true;
     }
-    if (!found) return reportError(cmd, notFoundError("--model: the server has no model '" + model + "'"));
+    if (!found)
+      return reportError(cmd, notFoundError("--model: the server has no model '" + model + "'"));
   }
   if (const Status s = ensureDirectory(out_dir); !s.isOk()) return reportError(cmd, s);
-  if (const Status s = classes.writeFile(out_dir + "/classes.txt"); !s.isOk()) return reportError(cmd, s);
+  if (const Status s = classes.writeFile(out_dir + "/classes.txt"); !s.isOk())
+    return reportError(cmd, s);
 
   Stopwatch clock;
   std::size_t frames = 0;
@@ -594,20 +668,21 @@ int runRemoteLabel(const ArgParser& p, const std::string& out_dir, LabelOutputWr
     // Full float: the files are the offline command's, bit for bit.
     request.set_labelling(v1::LABELLING_FLOAT);
     for (const RgbdFrame& frame : pending) {
-      SEMMAP_RETURN_IF_ERROR(convert::frameToProto(frame, v1::ColorImage::RAW_RGB8, v1::DepthImage::RAW_F32, 1.0,
-                                                   request.add_frames()));
+      SEMMAP_RETURN_IF_ERROR(convert::frameToProto(
+          frame, v1::ColorImage::RAW_RGB8, v1::DepthImage::RAW_F32, 1.0, request.add_frames()));
     }
     SEMMAP_ASSIGN_OR_RETURN(const std::vector<v1::LabelResult> results, (*c)->labelBatch(request));
     if (results.size() != pending.size()) {
-      return dataLossError("LabelBatch returned " + std::to_string(results.size()) + " results for " +
-                           std::to_string(pending.size()) + " frames");
+      return dataLossError("LabelBatch returned " + std::to_string(results.size()) +
+                           " results for " + std::to_string(pending.size()) + " frames");
     }
     for (const v1::LabelResult& r : results) {
       const RgbdFrame& frame = pending[r.index()];
       if (r.code() != 0) {
         return Status(convert::codeFromProto(r.code()), r.message()).withContext(frame.name);
       }
-      SEMMAP_ASSIGN_OR_RETURN(convert::DecodedLabelling d, convert::labellingFromProto(r.labelling()));
+      SEMMAP_ASSIGN_OR_RETURN(convert::DecodedLabelling d,
+                              convert::labellingFromProto(r.labelling()));
       SoftLabelling out;
       out.width = d.probabilities.width;
       out.height = d.probabilities.height;
@@ -634,9 +709,10 @@ int runRemoteLabel(const ArgParser& p, const std::string& out_dir, LabelOutputWr
     }
   }
   if (const Status s = flush(pending); !s.isOk()) return reportError(cmd, s);
-  std::printf("labelled %zu frames on %s with model %s into %s in %.1f s (server %.1f ms per frame)\n", frames,
-              p.get("server").c_str(), model.c_str(), out_dir.c_str(), clock.elapsedS(),
-              frames ? server_ms / static_cast<double>(frames) : 0.0);
+  std::printf(
+      "labelled %zu frames on %s with model %s into %s in %.1f s (server %.1f ms per frame)\n",
+      frames, p.get("server").c_str(), model.c_str(), out_dir.c_str(), clock.elapsedS(),
+      frames ? server_ms / static_cast<double>(frames) : 0.0);
   return kExitOk;
 }
 

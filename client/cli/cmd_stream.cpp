@@ -65,14 +65,17 @@ std::string pairedTable(const PairedEvaluation& eval, const ClassTable& classes)
   const SegmentationReport all_b = computeReport(eval.allB(), classes);
   std::string out;
   char line[256];
-  std::snprintf(line, sizeof(line), "%-14s | %-23s | %-23s\n", "", "2D forest (%)", "3D map back-proj. (%)");
+  std::snprintf(line, sizeof(line), "%-14s | %-23s | %-23s\n", "", "2D forest (%)",
+                "3D map back-proj. (%)");
   out += line;
-  std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", "class", "prec", "recall", "acc", "prec",
-                "recall", "acc");
+  std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", "class", "prec",
+                "recall", "acc", "prec", "recall", "acc");
   out += line;
-  auto row = [&](const std::string& name, double pa, double ra, double aa, double pb, double rb, double ab) {
-    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", name.c_str(), pct(pa).c_str(),
-                  pct(ra).c_str(), pct(aa).c_str(), pct(pb).c_str(), pct(rb).c_str(), pct(ab).c_str());
+  auto row = [&](const std::string& name, double pa, double ra, double aa, double pb, double rb,
+                 double ab) {
+    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", name.c_str(),
+                  pct(pa).c_str(), pct(ra).c_str(), pct(aa).c_str(), pct(pb).c_str(),
+                  pct(rb).c_str(), pct(ab).c_str());
     out += line;
   };
   for (std::size_t c = 0; c < a.classes.size(); ++c) {
@@ -87,13 +90,16 @@ std::string pairedTable(const PairedEvaluation& eval, const ClassTable& classes)
   const auto& hb = b.with_background;
   row("mean with bg", ha.precision, ha.recall, ha.accuracy, hb.precision, hb.recall, hb.accuracy);
   std::snprintf(line, sizeof(line),
-                "coverage of %llu labelled pixels: 2D %.1f %%, 3D %.1f %%; compared on the %.1f %% both predict\n",
-                static_cast<unsigned long long>(all_a.truth_pixels), 100.0 * all_a.coverage, 100.0 * all_b.coverage,
+                "coverage of %llu labelled pixels: 2D %.1f %%, 3D %.1f %%; compared on the %.1f %% "
+                "both predict\n",
+                static_cast<unsigned long long>(all_a.truth_pixels), 100.0 * all_a.coverage,
+                100.0 * all_b.coverage,
                 all_a.truth_pixels == 0 ? 0.0
                                         : 100.0 * static_cast<double>(a.predicted_pixels) /
                                               static_cast<double>(all_a.truth_pixels));
   out += line;
-  std::snprintf(line, sizeof(line), "3D - 2D mean accuracy: without background %+.1f points, with background %+.1f\n",
+  std::snprintf(line, sizeof(line),
+                "3D - 2D mean accuracy: without background %+.1f points, with background %+.1f\n",
                 100.0 * (wb.accuracy - wa.accuracy), 100.0 * (hb.accuracy - ha.accuracy));
   out += line;
   return out;
@@ -111,8 +117,8 @@ Status checkSameClasses(const ClassTable& data, const ClassTable& model) {
     for (int c = 0; c < t.size(); ++c) s += (c ? "," : "") + t.name(static_cast<ClassId>(c));
     return s;
   };
-  return invalidArgumentError("--eval: the dataset's classes (" + names(data) + ") are not the model's (" +
-                              names(model) + ")");
+  return invalidArgumentError("--eval: the dataset's classes (" + names(data) +
+                              ") are not the model's (" + names(model) + ")");
 }
 
 struct Progress {
@@ -128,20 +134,27 @@ struct Progress {
 
 int runStream(const std::vector<std::string>& args) {
   ArgParser p("semmap stream",
-              "Play a posed RGB-D dataset into a semmap-server session (real time or as fast as possible), with a "
+              "Play a posed RGB-D dataset into a semmap-server session (real time or as fast as "
+              "possible), with a "
               "live progress line; optionally save the labellings and print the 2D-vs-3D table.");
   addServerOptions(p);
   addDatasetOptions(p);
   p.option("session", "ID", "stream into this existing session (with --model: the id to create)");
-  p.option("model", "NAME", "create a new session labelled by this model (default: the server's only model)");
+  p.option("model", "NAME",
+           "create a new session labelled by this model (default: the server's only model)");
   addSessionOptions(p);
-  p.option("rate", "HZ", "frames per second to play at; 0 = as fast as the server acknowledges", "30");
-  p.option("labelling", "FORM", "labelling returned per frame: none, argmax, quantised, float", "none");
+  p.option("rate", "HZ", "frames per second to play at; 0 = as fast as the server acknowledges",
+           "30");
+  p.option("labelling", "FORM", "labelling returned per frame: none, argmax, quantised, float",
+           "none");
   p.option("encoding", "ENC", "frame encoding on the wire: raw, png or jpeg", "raw");
   p.option("inflight", "W", "unacknowledged frames before the sender waits (1..16)", "4");
-  p.option("save-labels", "DIR", "write each frame's returned argmax as NAME-label.png (+ classes.txt)");
-  p.flag("eval", "on labelled data: evaluate 2D labels vs the map's back-projection after the stream");
-  p.option("eval-frames", "N", "evaluate at most N evenly spaced frames", std::to_string(kDefaultMaxEvalFrames));
+  p.option("save-labels", "DIR",
+           "write each frame's returned argmax as NAME-label.png (+ classes.txt)");
+  p.flag("eval",
+         "on labelled data: evaluate 2D labels vs the map's back-projection after the stream");
+  p.option("eval-frames", "N", "evaluate at most N evenly spaced frames",
+           std::to_string(kDefaultMaxEvalFrames));
   p.option("eval-json", "FILE", "write the 2D and 3D tables as JSON");
   p.flag("close", "close the session at the end (default: keep it for queries)");
   p.flag("quiet", "no progress line");
@@ -149,22 +162,26 @@ int runStream(const std::vector<std::string>& args) {
 
   auto rate = p.getDouble("rate");
   if (!rate.isOk() || !(*rate >= 0) || *rate > 1000) {
-    return reportError(kCmd, invalidArgumentError("--rate: '" + p.get("rate") + "' must be in 0..1000 Hz"));
+    return reportError(
+        kCmd, invalidArgumentError("--rate: '" + p.get("rate") + "' must be in 0..1000 Hz"));
   }
   const bool eval = p.flagSet("eval");
   auto form = parseLabellingForm(p.get("labelling"));
   if (!form.isOk()) return reportError(kCmd, form.status());
   v1::LabellingForm labelling = *form;
-  if ((eval || p.has("save-labels")) && labelling == v1::LABELLING_NONE) labelling = v1::LABELLING_ARGMAX;
+  if ((eval || p.has("save-labels")) && labelling == v1::LABELLING_NONE)
+    labelling = v1::LABELLING_ARGMAX;
   auto encoding = parseFrameEncoding(p.get("encoding"));
   if (!encoding.isOk()) return reportError(kCmd, encoding.status());
   auto inflight = p.getInt("inflight");
   if (!inflight.isOk() || *inflight < 1 || *inflight > 16) {
-    return reportError(kCmd, invalidArgumentError("--inflight: '" + p.get("inflight") + "' must be in 1..16"));
+    return reportError(
+        kCmd, invalidArgumentError("--inflight: '" + p.get("inflight") + "' must be in 1..16"));
   }
   auto max_eval = p.getInt("eval-frames");
   if (!max_eval.isOk() || *max_eval < 1) {
-    return reportError(kCmd, invalidArgumentError("--eval-frames: '" + p.get("eval-frames") + "' must be ≥ 1"));
+    return reportError(
+        kCmd, invalidArgumentError("--eval-frames: '" + p.get("eval-frames") + "' must be ≥ 1"));
   }
 
   Playlist list;
@@ -175,8 +192,9 @@ int runStream(const std::vector<std::string>& args) {
   }
   for (std::size_t s = 0; s < list.sources.size(); ++s) {
     if (!list.sources[s]->hasPoses()) {
-      return reportError(kCmd, invalidArgumentError("--data " + list.sources[s]->path() +
-                                                    ": frames have no poses (T_W_C), so they cannot be fused"));
+      return reportError(
+          kCmd, invalidArgumentError("--data " + list.sources[s]->path() +
+                                     ": frames have no poses (T_W_C), so they cannot be fused"));
     }
     for (std::size_t i = 0; i < list.sources[s]->size(); ++i) list.items.emplace_back(s, i);
   }
@@ -211,21 +229,27 @@ int runStream(const std::vector<std::string>& args) {
   if (eval) {
     const auto& data_classes = list.sources[0]->classTable();
     if (!data_classes) {
-      return reportError(kCmd, invalidArgumentError("--eval: --data " + list.sources[0]->path() + " has no labels"));
+      return reportError(kCmd, invalidArgumentError("--eval: --data " + list.sources[0]->path() +
+                                                    " has no labels"));
     }
-    if (const Status s = checkSameClasses(*data_classes, *classes); !s.isOk()) return reportError(kCmd, s);
-    eval_step = std::max<std::size_t>(1, (list.items.size() + *max_eval - 1) / static_cast<std::size_t>(*max_eval));
+    if (const Status s = checkSameClasses(*data_classes, *classes); !s.isOk())
+      return reportError(kCmd, s);
+    eval_step = std::max<std::size_t>(
+        1, (list.items.size() + *max_eval - 1) / static_cast<std::size_t>(*max_eval));
   }
   const std::string labels_dir = p.get("save-labels");
   if (!labels_dir.empty()) {
     if (const Status s = ensureDirectory(labels_dir); !s.isOk()) return reportError(kCmd, s);
-    if (const Status s = classes->writeFile(labels_dir + "/classes.txt"); !s.isOk()) return reportError(kCmd, s);
+    if (const Status s = classes->writeFile(labels_dir + "/classes.txt"); !s.isOk())
+      return reportError(kCmd, s);
   }
 
-  std::printf("streaming %zu frames into session %s (model %s v%llu, voxel %.3f m, stride %u) at %s\n",
-              list.items.size(), session_id.c_str(), session.model().c_str(),
-              static_cast<unsigned long long>(session.model_version()), session.voxel_size_m(), session.label_stride(),
-              *rate > 0 ? (std::to_string(static_cast<int>(*rate)) + " Hz").c_str() : "full speed");
+  std::printf(
+      "streaming %zu frames into session %s (model %s v%llu, voxel %.3f m, stride %u) at %s\n",
+      list.items.size(), session_id.c_str(), session.model().c_str(),
+      static_cast<unsigned long long>(session.model_version()), session.voxel_size_m(),
+      session.label_stride(),
+      *rate > 0 ? (std::to_string(static_cast<int>(*rate)) + " Hz").c_str() : "full speed");
   std::fflush(stdout);
 
   // Reader thread: decode and encode ahead of the sender.
@@ -284,11 +308,13 @@ int runStream(const std::vector<std::string>& args) {
     ++progress.acks;
     progress.acked.notify_all();
     if (k < sent.size()) {
-      progress.latency_ms.push_back(std::chrono::duration<double, std::milli>(now - sent[k]).count());
+      progress.latency_ms.push_back(
+          std::chrono::duration<double, std::milli>(now - sent[k]).count());
     }
     if (ack.code() != 0) {
       ++progress.errors[codeName(ack.code())];
-      if (progress.first_error.empty()) progress.first_error = codeName(ack.code()) + ": " + ack.message();
+      if (progress.first_error.empty())
+        progress.first_error = codeName(ack.code()) + ": " + ack.message();
       return;
     }
     if (ack.fused()) ++progress.fused;
@@ -296,7 +322,8 @@ int runStream(const std::vector<std::string>& args) {
     progress.fuse_ms_sum += ack.timings().fuse_ms();
     if (!argmax.empty()) {
       if (!labels_dir.empty() && k < names.size()) {
-        const Status s = writeImage(labels_dir + "/" + names[k] + "-label.png", labelsToFile(argmax, *classes));
+        const Status s =
+            writeImage(labels_dir + "/" + names[k] + "-label.png", labelsToFile(argmax, *classes));
         if (!s.isOk() && progress.first_error.empty()) progress.first_error = s.toString();
       }
       if (truth_by_index.count(k)) label2d_by_index[k] = argmax;
@@ -322,9 +349,12 @@ int runStream(const std::vector<std::string>& args) {
     const double p99 = quantile(lat, 0.99);
     std::size_t errors = 0;
     for (const auto& [code, n] : progress.errors) errors += n;
-    std::fprintf(stderr, "\r[stream] %zu/%zu frames  %5.1f fps  latency p50 %5.1f ms p99 %5.1f ms  fused %zu  errors %zu ",
+    std::fprintf(stderr,
+                 "\r[stream] %zu/%zu frames  %5.1f fps  latency p50 %5.1f ms p99 %5.1f ms  fused "
+                 "%zu  errors %zu ",
                  progress.acks, list.items.size(), static_cast<double>(progress.acks) / elapsed,
-                 std::isfinite(p50) ? p50 : 0.0, std::isfinite(p99) ? p99 : 0.0, progress.fused, errors);
+                 std::isfinite(p50) ? p50 : 0.0, std::isfinite(p99) ? p99 : 0.0, progress.fused,
+                 errors);
     if (final_line) std::fputc('\n', stderr);
   };
 
@@ -347,8 +377,9 @@ int runStream(const std::vector<std::string>& args) {
       std::unique_lock<std::mutex> lock(progress.mutex);
       // Bounded so that latency is the server's, not a queue we filled; a
       // stream the server ended stops acknowledging, hence the timeout.
-      progress.acked.wait_for(lock, std::chrono::seconds(60),
-                              [&] { return written - progress.acks < static_cast<std::size_t>(*inflight); });
+      progress.acked.wait_for(lock, std::chrono::seconds(60), [&] {
+        return written - progress.acks < static_cast<std::size_t>(*inflight);
+      });
       names[pending.index] = pending.name;
       if (!pending.truth.empty()) truth_by_index[pending.index] = pending.truth;
       sent[pending.index] = std::chrono::steady_clock::now();
@@ -375,13 +406,17 @@ int runStream(const std::vector<std::string>& args) {
     std::lock_guard<std::mutex> lock(progress.mutex);
     std::vector<double> lat = progress.latency_ms;
     const double n = std::max<double>(1, static_cast<double>(progress.acks));
-    std::printf("streamed %zu frames in %.1f s (%.1f fps): %zu fused, latency p50 %.1f ms, p95 %.1f ms, p99 %.1f ms; "
-                "server label %.1f ms, fuse %.1f ms per frame\n",
-                progress.acks, elapsed_s, static_cast<double>(progress.acks) / std::max(1e-6, elapsed_s),
-                progress.fused, quantile(lat, 0.5), quantile(lat, 0.95), quantile(lat, 0.99),
-                progress.label_ms_sum / n, progress.fuse_ms_sum / n);
-    for (const auto& [code, count] : progress.errors) std::printf("  %zu frames failed with %s\n", count, code.c_str());
-    if (!progress.first_error.empty()) std::printf("  first error: %s\n", progress.first_error.c_str());
+    std::printf(
+        "streamed %zu frames in %.1f s (%.1f fps): %zu fused, latency p50 %.1f ms, p95 %.1f ms, "
+        "p99 %.1f ms; "
+        "server label %.1f ms, fuse %.1f ms per frame\n",
+        progress.acks, elapsed_s, static_cast<double>(progress.acks) / std::max(1e-6, elapsed_s),
+        progress.fused, quantile(lat, 0.5), quantile(lat, 0.95), quantile(lat, 0.99),
+        progress.label_ms_sum / n, progress.fuse_ms_sum / n);
+    for (const auto& [code, count] : progress.errors)
+      std::printf("  %zu frames failed with %s\n", count, code.c_str());
+    if (!progress.first_error.empty())
+      std::printf("  first error: %s\n", progress.first_error.c_str());
   }
   if (!reader_status.isOk()) return reportError(kCmd, reader_status);
   if (!call_status.isOk()) return reportError(kCmd, call_status.withContext("stream ended"));
@@ -389,7 +424,8 @@ int runStream(const std::vector<std::string>& args) {
   auto info = client.getSession(session_id);
   if (info.isOk()) {
     std::printf("session %s: %llu frames fused, %llu voxels, %s\n", session_id.c_str(),
-                static_cast<unsigned long long>(info->frames_fused()), static_cast<unsigned long long>(info->voxels()),
+                static_cast<unsigned long long>(info->frames_fused()),
+                static_cast<unsigned long long>(info->voxels()),
                 formatBytes(info->memory_bytes()).c_str());
   }
 
@@ -414,23 +450,28 @@ int runStream(const std::vector<std::string>& args) {
       *bp.mutable_depth() = request->frame().depth();
       bp.set_labelling(v1::LABELLING_ARGMAX);
       auto response = client.backProject(bp);
-      if (!response.isOk()) return reportError(kCmd, response.status().withContext("back-projecting " + frame->name));
+      if (!response.isOk())
+        return reportError(kCmd, response.status().withContext("back-projecting " + frame->name));
       auto decoded = convert::labellingFromProto(response->labelling());
       if (!decoded.isOk()) return reportError(kCmd, decoded.status());
-      if (const Status st = paired.accumulate(truth, it->second, decoded->argmax, frame->name); !st.isOk()) {
+      if (const Status st = paired.accumulate(truth, it->second, decoded->argmax, frame->name);
+          !st.isOk()) {
         return reportError(kCmd, st);
       }
       ++evaluated;
     }
-    std::printf("\n2D forest labels vs 3D map back-projection on %zu frames (SPEC §6, VOC accuracy):\n%s", evaluated,
-                pairedTable(paired, *classes).c_str());
+    std::printf(
+        "\n2D forest labels vs 3D map back-projection on %zu frames (SPEC §6, VOC accuracy):\n%s",
+        evaluated, pairedTable(paired, *classes).c_str());
     if (p.has("eval-json")) {
-      const std::string json = "{\"frames\": " + std::to_string(evaluated) + ", \"common_2d\": " +
-                               reportToJson(computeReport(paired.commonA(), *classes), "2D") + ", \"common_3d\": " +
-                               reportToJson(computeReport(paired.commonB(), *classes), "3D") + ", \"all_2d\": " +
-                               reportToJson(computeReport(paired.allA(), *classes), "2D all") + ", \"all_3d\": " +
-                               reportToJson(computeReport(paired.allB(), *classes), "3D all") + "}\n";
-      if (const Status st = writeTextFile(p.get("eval-json"), json); !st.isOk()) rc = reportError(kCmd, st);
+      const std::string json =
+          "{\"frames\": " + std::to_string(evaluated) +
+          ", \"common_2d\": " + reportToJson(computeReport(paired.commonA(), *classes), "2D") +
+          ", \"common_3d\": " + reportToJson(computeReport(paired.commonB(), *classes), "3D") +
+          ", \"all_2d\": " + reportToJson(computeReport(paired.allA(), *classes), "2D all") +
+          ", \"all_3d\": " + reportToJson(computeReport(paired.allB(), *classes), "3D all") + "}\n";
+      if (const Status st = writeTextFile(p.get("eval-json"), json); !st.isOk())
+        rc = reportError(kCmd, st);
     }
   }
   if (p.flagSet("close")) {
@@ -442,8 +483,8 @@ int runStream(const std::vector<std::string>& args) {
   return rc;
 }
 
-const CommandRegistration kRegistration({"stream", "play a posed dataset into a semmap-server session (live progress)",
-                                         &runStream});
+const CommandRegistration kRegistration(
+    {"stream", "play a posed dataset into a semmap-server session (live progress)", &runStream});
 
 }  // namespace
 }  // namespace semmap::cli

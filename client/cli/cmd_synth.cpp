@@ -57,13 +57,16 @@ int runSynth(const std::vector<std::string>& args) {
   p.option("height", "H", "image height", "480");
   p.option("objects", "K", "objects on the table (every class appears when K >= 4)", "6");
   p.option("radius", "M", "orbit radius around the table centre, metres", "1.3");
-  p.option("noise", "on|off", "Kinect-like depth noise, quantisation and dropout; off = exact depth", "on");
+  p.option("noise", "on|off",
+           "Kinect-like depth noise, quantisation and dropout; off = exact depth", "on");
   p.option("textures", "on|off", "procedural textures (off: uniform colours)", "on");
-  p.option("move-object", "ID:DX,DY,DZ", "translate object ID (metres) before rendering; repeatable");
+  p.option("move-object", "ID:DX,DY,DZ",
+           "translate object ID (metres) before rendering; repeatable");
   p.option("threads", "N", "render threads, 0 = all cores", "0");
   p.flag("overwrite", "write into a non-empty directory");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
-  if (!p.has("out")) return reportError("synth", invalidArgumentError("--out: an output directory is required"));
+  if (!p.has("out"))
+    return reportError("synth", invalidArgumentError("--out: an output directory is required"));
 
   std::uint64_t seed = 0;
   auto options = optionsFromArgs(p, seed);
@@ -78,16 +81,17 @@ int runSynth(const std::vector<std::string>& args) {
   if (!summary.isOk()) return reportError("synth", summary.status());
   const double total_s = clock.elapsedS();
 
-  std::printf("wrote %zu frames %dx%d (%s trajectory, seed %llu, noise %s) to %s\n", summary->frames,
-              options->width_px, options->height_px,
+  std::printf("wrote %zu frames %dx%d (%s trajectory, seed %llu, noise %s) to %s\n",
+              summary->frames, options->width_px, options->height_px,
               std::string(synth::trajectoryName(options->trajectory.kind)).c_str(),
               static_cast<unsigned long long>(seed), p.get("noise").c_str(), p.get("out").c_str());
   std::printf("objects:\n");
   for (const auto& g : sequence->groundTruth()) {
-    std::printf("  %2d %-6s centroid (%.3f, %.3f, %.3f) m  box (%.3f, %.3f, %.3f)-(%.3f, %.3f, %.3f)\n",
-                g.instance_id, g.class_name.c_str(), g.centroid_W.x(), g.centroid_W.y(), g.centroid_W.z(),
-                g.box_W.min().x(), g.box_W.min().y(), g.box_W.min().z(), g.box_W.max().x(),
-                g.box_W.max().y(), g.box_W.max().z());
+    std::printf(
+        "  %2d %-6s centroid (%.3f, %.3f, %.3f) m  box (%.3f, %.3f, %.3f)-(%.3f, %.3f, %.3f)\n",
+        g.instance_id, g.class_name.c_str(), g.centroid_W.x(), g.centroid_W.y(), g.centroid_W.z(),
+        g.box_W.min().x(), g.box_W.min().y(), g.box_W.min().z(), g.box_W.max().x(),
+        g.box_W.max().y(), g.box_W.max().z());
   }
   std::printf("valid depth %.1f%% of pixels\n", 100.0 * summary->valid_depth_fraction);
   std::printf("time %.2f s (render %.2f s, encode+write %.2f s), %.1f ms per frame\n", total_s,
@@ -96,7 +100,8 @@ int runSynth(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
-CommandRegistration reg({"synth", "write a synthetic labelled RGB-D tabletop sequence with ground truth",
+CommandRegistration reg({"synth",
+                         "write a synthetic labelled RGB-D tabletop sequence with ground truth",
                          &runSynth});
 
 }  // namespace

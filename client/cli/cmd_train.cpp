@@ -15,7 +15,8 @@ int runTrain(const std::vector<std::string>& args) {
   p.option("out", "MODEL", "model file to write");
   addTrainOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
-  if (!p.has("out")) return reportError("train", invalidArgumentError("--out: a model file is required"));
+  if (!p.has("out"))
+    return reportError("train", invalidArgumentError("--out: a model file is required"));
   auto options = readTrainOptions(p);
   if (!options.isOk()) return reportError("train", options.status());
   auto sources = openDatasets(p);
@@ -28,8 +29,8 @@ int runTrain(const std::vector<std::string>& args) {
   }
   auto data = trainingDataFromSources(raw);
   if (!data.isOk()) return reportError("train", data.status());
-  std::fprintf(stderr, "training %d trees on %zu frames, %d classes\n", options->trees.num_trees, frames,
-               data->classes.size());
+  std::fprintf(stderr, "training %d trees on %zu frames, %d classes\n", options->trees.num_trees,
+               frames, data->classes.size());
   auto forest = trainForest(*data, *options);
   if (!forest.isOk()) return reportError("train", forest.status());
   if (const Status s = saveForest(*forest, p.get("out")); !s.isOk()) return reportError("train", s);
@@ -39,13 +40,15 @@ int runTrain(const std::vector<std::string>& args) {
     nodes += t.numNodes();
     depth = std::max(depth, t.depth());
   }
-  std::printf("wrote %s: %d trees, %d nodes, depth %d, %llu training pixels, %.1f s\n", p.get("out").c_str(),
-              forest->numTrees(), nodes, depth, static_cast<unsigned long long>(forest->trainingStats().num_samples),
+  std::printf("wrote %s: %d trees, %d nodes, depth %d, %llu training pixels, %.1f s\n",
+              p.get("out").c_str(), forest->numTrees(), nodes, depth,
+              static_cast<unsigned long long>(forest->trainingStats().num_samples),
               forest->trainingStats().training_time_s);
   return kExitOk;
 }
 
-const CommandRegistration kRegistration({"train", "train a random forest on labelled frames", &runTrain});
+const CommandRegistration kRegistration({"train", "train a random forest on labelled frames",
+                                         &runTrain});
 
 }  // namespace
 }  // namespace semmap::cli

@@ -16,9 +16,12 @@ namespace semmap::cli {
 /// Declares --data (repeatable), --frames, --scheme, --labels.
 inline void addDatasetOptions(ArgParser& p) {
   p.option("data", "DIR", "dataset folder (TUM, frame-NNNNNN or OSD layout; repeatable)");
-  p.option("frames", "SEL", "frames to use: ranges a:b, indices, name patterns like learn* (comma-separated)");
-  p.option("scheme", "S", "OSD class scheme: shape ({table, box, cylinder}) or object ({table, object})");
-  p.option("labels", "DIR", "label folder for frame-NNNNNN datasets (default: <data>-labels if present)");
+  p.option("frames", "SEL",
+           "frames to use: ranges a:b, indices, name patterns like learn* (comma-separated)");
+  p.option("scheme", "S",
+           "OSD class scheme: shape ({table, box, cylinder}) or object ({table, object})");
+  p.option("labels", "DIR",
+           "label folder for frame-NNNNNN datasets (default: <data>-labels if present)");
 }
 
 inline Result<std::vector<std::unique_ptr<FrameSource>>> openDatasets(const ArgParser& p) {
@@ -45,17 +48,24 @@ inline void addTrainOptions(ArgParser& p) {
   const FeatureParams f;
   p.option("trees", "T", "number of trees", std::to_string(t.num_trees));
   p.option("pixels", "N", "training pixels drawn per image", std::to_string(t.pixels_per_image));
-  p.option("candidates", "M", "(feature, threshold) candidates per family per node", std::to_string(t.candidates_per_family));
-  p.option("thresholds", "K", "thresholds drawn per candidate feature", std::to_string(t.thresholds_per_feature));
-  p.option("threshold-pixels", "S", "node pixels used to find a feature's min/max", std::to_string(t.threshold_sample_pixels));
-  p.option("min-support", "S", "nodes with fewer pixels become leaves", std::to_string(t.min_support));
+  p.option("candidates", "M", "(feature, threshold) candidates per family per node",
+           std::to_string(t.candidates_per_family));
+  p.option("thresholds", "K", "thresholds drawn per candidate feature",
+           std::to_string(t.thresholds_per_feature));
+  p.option("threshold-pixels", "S", "node pixels used to find a feature's min/max",
+           std::to_string(t.threshold_sample_pixels));
+  p.option("min-support", "S", "nodes with fewer pixels become leaves",
+           std::to_string(t.min_support));
   p.option("max-depth", "D", "maximum tree depth (root = 0)", std::to_string(t.max_depth));
   p.option("sampling", "MODE", "even (same count per class present) or uneven", "even");
   p.flag("class-weights", "weight the entropy by inverse class frequency of each tree's sample");
-  p.option("prior", "MODE", "leaf prior correction target: dataset (p(c|D)), uniform, or none", "dataset");
+  p.option("prior", "MODE", "leaf prior correction target: dataset (p(c|D)), uniform, or none",
+           "dataset");
   p.option("seed", "N", "random seed (training is deterministic for a seed)", "1");
-  p.option("max-offset", "U", "maximum probe offset per axis (px*m, or px with --unnormalized)", std::to_string(f.max_offset));
-  p.option("max-region", "W", "maximum region extent per axis (px*m, or px)", std::to_string(f.max_region));
+  p.option("max-offset", "U", "maximum probe offset per axis (px*m, or px with --unnormalized)",
+           std::to_string(f.max_offset));
+  p.option("max-region", "W", "maximum region extent per axis (px*m, or px)",
+           std::to_string(f.max_region));
   p.option("families", "F", "feature families: both, color or depth", "both");
   p.flag("unnormalized", "offsets in plain pixels (no 1/d(q) scaling; ablation)");
   p.option("threads", "N", "worker threads, 0 = all cores", "0");

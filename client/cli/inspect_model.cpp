@@ -29,50 +29,68 @@ int inspectModelFile(const std::string& path, bool json) {
   const TreeTrainingParams& tp = f.trainingParams();
   const TrainingStats& st = f.trainingStats();
   if (json) {
-    os << "{\n  \"path\": \"" << path << "\",\n  \"format_version\": " << kForestFormatVersion << ",\n  \"classes\": [";
+    os << "{\n  \"path\": \"" << path << "\",\n  \"format_version\": " << kForestFormatVersion
+       << ",\n  \"classes\": [";
     for (int c = 0; c < C; ++c) {
       const auto rgb = f.classes().color(static_cast<ClassId>(c));
-      os << (c ? ", " : "") << "{\"index\": " << c << ", \"name\": \"" << f.classes().name(static_cast<ClassId>(c))
-         << "\", \"rgb\": [" << int{rgb[0]} << ", " << int{rgb[1]} << ", " << int{rgb[2]} << "], \"prior\": " << f.prior()[static_cast<std::size_t>(c)] << "}";
+      os << (c ? ", " : "") << "{\"index\": " << c << ", \"name\": \""
+         << f.classes().name(static_cast<ClassId>(c)) << "\", \"rgb\": [" << int{rgb[0]} << ", "
+         << int{rgb[1]} << ", " << int{rgb[2]}
+         << "], \"prior\": " << f.prior()[static_cast<std::size_t>(c)] << "}";
     }
     os << "],\n  \"trees\": [";
     for (std::size_t t = 0; t < infos.size(); ++t) {
-      os << (t ? ", " : "") << "{\"nodes\": " << infos[t].nodes << ", \"leaves\": " << infos[t].leaves << ", \"depth\": " << infos[t].depth << "}";
+      os << (t ? ", " : "") << "{\"nodes\": " << infos[t].nodes
+         << ", \"leaves\": " << infos[t].leaves << ", \"depth\": " << infos[t].depth << "}";
     }
     os << "],\n  \"feature_kind_splits\": {";
     for (int k = 0; k < kNumFeatureKinds; ++k) {
-      os << (k ? ", " : "") << "\"" << toString(static_cast<FeatureKind>(k)) << "\": " << kind_use[k];
+      os << (k ? ", " : "") << "\"" << toString(static_cast<FeatureKind>(k))
+         << "\": " << kind_use[k];
     }
-    os << "},\n  \"features\": {\"depth_normalized\": " << (fp.depth_normalized ? "true" : "false") << ", \"families\": \""
-       << toString(fp.families) << "\", \"max_offset\": " << fp.max_offset << ", \"max_region\": " << fp.max_region << "},\n";
-    os << "  \"training\": {\"num_trees\": " << tp.num_trees << ", \"pixels_per_image\": " << tp.pixels_per_image
-       << ", \"candidates_per_family\": " << tp.candidates_per_family << ", \"thresholds_per_feature\": " << tp.thresholds_per_feature
-       << ", \"threshold_sample_pixels\": " << tp.threshold_sample_pixels << ", \"min_support\": " << tp.min_support
-       << ", \"max_depth\": " << tp.max_depth << ", \"sampling\": \"" << toString(tp.sampling) << "\", \"class_weights\": "
-       << (tp.class_weights ? "true" : "false") << ", \"prior\": \"" << toString(tp.prior) << "\", \"seed\": " << tp.seed
-       << ", \"images\": " << st.num_images << ", \"samples\": " << st.num_samples << ", \"time_s\": " << st.training_time_s << "}\n}\n";
+    os << "},\n  \"features\": {\"depth_normalized\": " << (fp.depth_normalized ? "true" : "false")
+       << ", \"families\": \"" << toString(fp.families) << "\", \"max_offset\": " << fp.max_offset
+       << ", \"max_region\": " << fp.max_region << "},\n";
+    os << "  \"training\": {\"num_trees\": " << tp.num_trees
+       << ", \"pixels_per_image\": " << tp.pixels_per_image
+       << ", \"candidates_per_family\": " << tp.candidates_per_family
+       << ", \"thresholds_per_feature\": " << tp.thresholds_per_feature
+       << ", \"threshold_sample_pixels\": " << tp.threshold_sample_pixels
+       << ", \"min_support\": " << tp.min_support << ", \"max_depth\": " << tp.max_depth
+       << ", \"sampling\": \"" << toString(tp.sampling)
+       << "\", \"class_weights\": " << (tp.class_weights ? "true" : "false") << ", \"prior\": \""
+       << toString(tp.prior) << "\", \"seed\": " << tp.seed << ", \"images\": " << st.num_images
+       << ", \"samples\": " << st.num_samples << ", \"time_s\": " << st.training_time_s << "}\n}\n";
   } else {
     os << "model " << path << " (format version " << kForestFormatVersion << ")\n";
     os << "classes (" << C << "), with the prior pi the outputs carry:\n";
     for (int c = 0; c < C; ++c) {
       char buf[128];
-      std::snprintf(buf, sizeof(buf), "  %3d %-20s pi = %.4f\n", c, f.classes().name(static_cast<ClassId>(c)).c_str(),
+      std::snprintf(buf, sizeof(buf), "  %3d %-20s pi = %.4f\n", c,
+                    f.classes().name(static_cast<ClassId>(c)).c_str(),
                     f.prior()[static_cast<std::size_t>(c)]);
       os << buf;
     }
     os << "trees (" << f.numTrees() << "):\n";
     for (std::size_t t = 0; t < infos.size(); ++t) {
-      os << "  tree " << t << ": " << infos[t].nodes << " nodes, " << infos[t].leaves << " leaves, depth " << infos[t].depth << "\n";
+      os << "  tree " << t << ": " << infos[t].nodes << " nodes, " << infos[t].leaves
+         << " leaves, depth " << infos[t].depth << "\n";
     }
     os << "splits by feature kind:";
-    for (int k = 0; k < kNumFeatureKinds; ++k) os << " " << toString(static_cast<FeatureKind>(k)) << " " << kind_use[k];
-    os << "\nfeatures: " << (fp.depth_normalized ? "depth-normalised" : "unnormalised") << ", families " << toString(fp.families)
-       << ", max offset " << fp.max_offset << ", max region " << fp.max_region << "\n";
-    os << "training: pixels/image " << tp.pixels_per_image << ", candidates/family " << tp.candidates_per_family
-       << " (" << tp.thresholds_per_feature << " thresholds per feature, min/max over " << tp.threshold_sample_pixels
-       << " pixels), min support " << tp.min_support << ", max depth " << tp.max_depth << ", sampling " << toString(tp.sampling)
-       << ", class weights " << (tp.class_weights ? "on" : "off") << ", prior " << toString(tp.prior) << ", seed " << tp.seed << "\n";
-    os << "trained on " << st.num_images << " images, " << st.num_samples << " pixels, in " << st.training_time_s << " s\n";
+    for (int k = 0; k < kNumFeatureKinds; ++k)
+      os << " " << toString(static_cast<FeatureKind>(k)) << " " << kind_use[k];
+    os << "\nfeatures: " << (fp.depth_normalized ? "depth-normalised" : "unnormalised")
+       << ", families " << toString(fp.families) << ", max offset " << fp.max_offset
+       << ", max region " << fp.max_region << "\n";
+    os << "training: pixels/image " << tp.pixels_per_image << ", candidates/family "
+       << tp.candidates_per_family << " (" << tp.thresholds_per_feature
+       << " thresholds per feature, min/max over " << tp.threshold_sample_pixels
+       << " pixels), min support " << tp.min_support << ", max depth " << tp.max_depth
+       << ", sampling " << toString(tp.sampling) << ", class weights "
+       << (tp.class_weights ? "on" : "off") << ", prior " << toString(tp.prior) << ", seed "
+       << tp.seed << "\n";
+    os << "trained on " << st.num_images << " images, " << st.num_samples << " pixels, in "
+       << st.training_time_s << " s\n";
   }
   std::fputs(os.str().c_str(), stdout);
   return kExitOk;

@@ -19,17 +19,25 @@ std::vector<Command>& registry() {
 }
 
 void printUsage(std::FILE* out) {
-  std::fprintf(out, "usage: semmap <command> [options]\n\nsemmap %s — semantic 3D mapping from RGB-D frames\n\ncommands:\n",
+  std::fprintf(out,
+               "usage: semmap <command> [options]\n\nsemmap %s — semantic 3D mapping from RGB-D "
+               "frames\n\ncommands:\n",
                std::string(versionString()).c_str());
   auto commands = registeredCommands();
-  std::sort(commands.begin(), commands.end(), [](const Command& a, const Command& b) { return a.name < b.name; });
-  for (const auto& c : commands) std::fprintf(out, "  %-12s %s\n", c.name.c_str(), c.summary.c_str());
+  std::sort(commands.begin(), commands.end(),
+            [](const Command& a, const Command& b) { return a.name < b.name; });
+  for (const auto& c : commands)
+    std::fprintf(out, "  %-12s %s\n", c.name.c_str(), c.summary.c_str());
   std::fprintf(out, "\n`semmap <command> --help` describes a command's options.\n");
 }
 }  // namespace
 
-CommandRegistration::CommandRegistration(Command command) { registry().push_back(std::move(command)); }
-const std::vector<Command>& registeredCommands() { return registry(); }
+CommandRegistration::CommandRegistration(Command command) {
+  registry().push_back(std::move(command));
+}
+const std::vector<Command>& registeredCommands() {
+  return registry();
+}
 
 }  // namespace semmap::cli
 

@@ -16,18 +16,22 @@ namespace semmap::cli {
 inline void addObjectQueryOptions(ArgParser& p) {
   p.option("min-belief", "P", "a voxel counts for the class when its belief is at least this",
            std::to_string(ObjectQueryOptions::kDefaultMinBelief));
-  p.option("min-voxels", "N", "smallest object, in voxels", std::to_string(ObjectQueryOptions::kDefaultMinVoxels));
-  p.option("min-margin", "D",
-           "a voxel counts only when its belief in the class beats the runner-up class by at least this",
-           std::to_string(ObjectQueryOptions::kDefaultMinMargin));
+  p.option("min-voxels", "N", "smallest object, in voxels",
+           std::to_string(ObjectQueryOptions::kDefaultMinVoxels));
+  p.option(
+      "min-margin", "D",
+      "a voxel counts only when its belief in the class beats the runner-up class by at least this",
+      std::to_string(ObjectQueryOptions::kDefaultMinMargin));
   p.option("core-belief", "P",
            "objects grow from voxels with at least this belief into weaker touching ones (0 = off)",
            std::to_string(ObjectQueryOptions::kDefaultCoreBelief));
   p.option("halo", "K", "with --core-belief: steps a core grows into weaker voxels",
            std::to_string(ObjectQueryOptions::kDefaultHaloVoxels));
-  p.option("min-extent", "M", "drop objects whose largest box side is below this, metres (0 = no bound)",
+  p.option("min-extent", "M",
+           "drop objects whose largest box side is below this, metres (0 = no bound)",
            std::to_string(ObjectQueryOptions::kDefaultMinExtentM));
-  p.option("max-extent", "M", "drop objects whose largest box side is above this, metres (0 = no bound)",
+  p.option("max-extent", "M",
+           "drop objects whose largest box side is above this, metres (0 = no bound)",
            std::to_string(ObjectQueryOptions::kDefaultMaxExtentM));
   p.option("min-thickness", "M",
            "drop objects thinner than this along their thinnest principal axis, metres (0 = off)",

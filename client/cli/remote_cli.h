@@ -45,7 +45,8 @@ inline Result<std::unique_ptr<client::MappingClient>> connectFromArgs(const ArgP
   if (p.has("deadline")) {
     SEMMAP_ASSIGN_OR_RETURN(options.deadline_s, p.getDouble("deadline"));
   }
-  SEMMAP_ASSIGN_OR_RETURN(std::unique_ptr<client::MappingClient> c, client::MappingClient::connect(options));
+  SEMMAP_ASSIGN_OR_RETURN(std::unique_ptr<client::MappingClient> c,
+                          client::MappingClient::connect(options));
   SEMMAP_RETURN_IF_ERROR(c->waitForReady(std::min(kDefaultConnectTimeoutS, options.deadline_s)));
   return c;
 }
@@ -61,11 +62,13 @@ inline std::string hostOfAddress(std::string_view address) {
   }
   if (address.starts_with("[")) {
     const auto close = address.find(']');
-    return std::string(address.substr(1, close == std::string_view::npos ? std::string_view::npos : close - 1));
+    return std::string(
+        address.substr(1, close == std::string_view::npos ? std::string_view::npos : close - 1));
   }
   const auto colon = address.rfind(':');
   // More than one ':' without brackets is a bare IPv6 address.
-  if (colon != std::string_view::npos && address.find(':') == colon) return std::string(address.substr(0, colon));
+  if (colon != std::string_view::npos && address.find(':') == colon)
+    return std::string(address.substr(0, colon));
   return std::string(address);
 }
 
@@ -94,7 +97,8 @@ inline Result<v1::LabellingForm> parseLabellingForm(const std::string& text) {
   if (text == "argmax") return v1::LABELLING_ARGMAX;
   if (text == "quantised" || text == "quantized") return v1::LABELLING_QUANTISED;
   if (text == "float") return v1::LABELLING_FLOAT;
-  return invalidArgumentError("--labelling: '" + text + "' is not none, argmax, quantised or float");
+  return invalidArgumentError("--labelling: '" + text +
+                              "' is not none, argmax, quantised or float");
 }
 
 /// "raw" (RGB8 + uint16 mm, the fastest on loopback), "png" (PNG colour +
@@ -152,7 +156,8 @@ inline double histogramQuantile(const v1::LatencyHistogram& h, double q) {
   for (int i = 0; i < h.counts_size(); ++i) {
     seen += static_cast<double>(h.counts(i));
     if (seen >= target) {
-      return i < h.upper_bounds_ms_size() ? h.upper_bounds_ms(i) : std::numeric_limits<double>::infinity();
+      return i < h.upper_bounds_ms_size() ? h.upper_bounds_ms(i)
+                                          : std::numeric_limits<double>::infinity();
     }
   }
   return std::numeric_limits<double>::infinity();
@@ -163,10 +168,18 @@ inline std::string jsonEscape(std::string_view s) {
   out.reserve(s.size() + 2);
   for (char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           char buf[8];
@@ -202,28 +215,34 @@ inline std::string formatBytes(std::uint64_t bytes) {
 
 /// CreateSession with every field of the request (the client library's
 /// createSession() has no label stride). Defined in cmd_sessions.cpp.
-Result<v1::SessionInfo> createSessionRequest(client::MappingClient& c, const v1::CreateSessionRequest& request);
+Result<v1::SessionInfo> createSessionRequest(client::MappingClient& c,
+                                             const v1::CreateSessionRequest& request);
 
 /// Declares the map options a new session takes (--voxel-size, --stride,
 /// --max-range, --update-rule, --observation, --free-space).
 inline void addSessionOptions(ArgParser& p) {
-  p.option("voxel-size", "M", "voxel size of a new session's map in metres (default: the server's, 0.02)");
+  p.option("voxel-size", "M",
+           "voxel size of a new session's map in metres (default: the server's, 0.02)");
   p.option("stride", "K", "label every K-th pixel in x and y and interpolate (1..16)", "1");
   p.option("max-range", "M", "pixels deeper than this are not fused (default: the map's)");
   p.option("update-rule", "RULE", "proper or thesis (default: proper)");
   p.option("observation", "MODE", "average or independent (default: average)");
-  p.option("evidence-cap", "K", "a voxel's evidence counts as at most K observations, 0 = no cap (default: the map's, 3)");
+  p.option(
+      "evidence-cap", "K",
+      "a voxel's evidence counts as at most K observations, 0 = no cap (default: the map's, 3)");
   p.option("voxel-prior", "P", "labeller or uniform (default: labeller)");
   p.flag("free-space", "carve free space along rays");
 }
 
-inline Result<v1::CreateSessionRequest> sessionRequestFromArgs(const ArgParser& p, const std::string& model,
+inline Result<v1::CreateSessionRequest> sessionRequestFromArgs(const ArgParser& p,
+                                                               const std::string& model,
                                                                const std::string& session_id) {
   v1::CreateSessionRequest r;
   r.set_model(model);
   r.set_session_id(session_id);
   SEMMAP_ASSIGN_OR_RETURN(const int stride, p.getInt("stride"));
-  if (stride < 1 || stride > 16) return invalidArgumentError("--stride: " + p.get("stride") + " is not in 1..16");
+  if (stride < 1 || stride > 16)
+    return invalidArgumentError("--stride: " + p.get("stride") + " is not in 1..16");
   r.set_label_stride(static_cast<std::uint32_t>(stride));
   v1::MapOptions& m = *r.mutable_map_options();
   if (p.has("voxel-size")) {
@@ -238,7 +257,8 @@ inline Result<v1::CreateSessionRequest> sessionRequestFromArgs(const ArgParser& 
   if (p.has("observation")) m.set_observation_mode(p.get("observation"));
   if (p.has("evidence-cap")) {
     SEMMAP_ASSIGN_OR_RETURN(const int v, p.getInt("evidence-cap"));
-    if (v < 0) return invalidArgumentError("--evidence-cap: " + p.get("evidence-cap") + " is negative");
+    if (v < 0)
+      return invalidArgumentError("--evidence-cap: " + p.get("evidence-cap") + " is negative");
     m.set_evidence_cap(static_cast<std::uint32_t>(v));
   }
   if (p.has("voxel-prior")) m.set_voxel_prior(p.get("voxel-prior"));
@@ -250,7 +270,9 @@ inline Result<v1::CreateSessionRequest> sessionRequestFromArgs(const ArgParser& 
 inline Result<std::string> defaultModel(client::MappingClient& c) {
   SEMMAP_ASSIGN_OR_RETURN(const std::vector<v1::ModelInfo> models, c.listModels());
   if (models.size() == 1) return models[0].name();
-  if (models.empty()) return failedPreconditionError("the server has no models loaded (see semmap-server --model-dir)");
+  if (models.empty())
+    return failedPreconditionError(
+        "the server has no models loaded (see semmap-server --model-dir)");
   std::string names;
   for (const auto& m : models) names += (names.empty() ? "" : ", ") + m.name();
   return invalidArgumentError("--model: the server has several models (" + names + "); name one");

@@ -15,13 +15,14 @@
 namespace semmap::cli {
 
 /// Writes one frame's outputs into `dir` (cmd_label.cpp's writer).
-using LabelOutputWriter = Status (*)(const std::string& dir, const RgbdFrame& frame, const SoftLabelling& out,
-                                     const ClassTable& classes);
+using LabelOutputWriter = Status (*)(const std::string& dir, const RgbdFrame& frame,
+                                     const SoftLabelling& out, const ClassTable& classes);
 
 /// Declares --server (no default: its presence selects the remote branch),
 /// --deadline and --batch.
 inline void addRemoteLabelOptions(ArgParser& p) {
-  p.option("server", "ADDR", "label on this semmap-server (LabelBatch); --model is then the server's model name");
+  p.option("server", "ADDR",
+           "label on this semmap-server (LabelBatch); --model is then the server's model name");
   p.option("deadline", "S", "with --server: deadline of each batch call in seconds", "120");
   p.option("batch", "N", "with --server: frames per LabelBatch call", "16");
 }

@@ -17,7 +17,8 @@ namespace semmap::client {
 namespace {
 
 std::chrono::system_clock::time_point deadlineIn(double seconds) {
-  return std::chrono::system_clock::now() + std::chrono::microseconds(static_cast<long long>(seconds * 1e6));
+  return std::chrono::system_clock::now() +
+         std::chrono::microseconds(static_cast<long long>(seconds * 1e6));
 }
 
 }  // namespace
@@ -25,7 +26,8 @@ std::chrono::system_clock::time_point deadlineIn(double seconds) {
 Status ClientOptions::validate() const {
   if (address.empty()) return invalidArgumentError("client address is empty");
   if (!(deadline_s > 0) || !std::isfinite(deadline_s)) {
-    return invalidArgumentError("client deadline_s " + std::to_string(deadline_s) + " must be positive");
+    return invalidArgumentError("client deadline_s " + std::to_string(deadline_s) +
+                                " must be positive");
   }
   if (max_message_bytes < (1u << 20) || max_message_bytes > (std::size_t{2000} << 20)) {
     return invalidArgumentError("client max_message_bytes " + std::to_string(max_message_bytes) +
@@ -36,16 +38,18 @@ Status ClientOptions::validate() const {
 
 Status fromGrpcStatus(const grpc::Status& status) {
   if (status.ok()) return okStatus();
-  return Status(convert::codeFromProto(static_cast<std::int32_t>(status.error_code())), status.error_message());
+  return Status(convert::codeFromProto(static_cast<std::int32_t>(status.error_code())),
+                status.error_message());
 }
 
-Result<v1::FrameRequest> makeFrameRequest(const RgbdFrame& frame, std::uint64_t sequence, v1::LabellingForm labelling,
+Result<v1::FrameRequest> makeFrameRequest(const RgbdFrame& frame, std::uint64_t sequence,
+                                          v1::LabellingForm labelling,
                                           const FrameEncoding& encoding) {
   v1::FrameRequest request;
   request.set_sequence(sequence);
   request.set_labelling(labelling);
-  SEMMAP_RETURN_IF_ERROR(convert::frameToProto(frame, encoding.color, encoding.depth, encoding.depth_units_per_m,
-                                               request.mutable_frame()));
+  SEMMAP_RETURN_IF_ERROR(convert::frameToProto(
+      frame, encoding.color, encoding.depth, encoding.depth_units_per_m, request.mutable_frame()));
   return request;
 }
 
@@ -80,7 +84,8 @@ FrameStream::~FrameStream() {
 }
 
 Status FrameStream::write(const v1::FrameRequest& request) {
-  if (impl_->finished || impl_->writes_done) return failedPreconditionError("stream already finished");
+  if (impl_->finished || impl_->writes_done)
+    return failedPreconditionError("stream already finished");
   if (!impl_->stream->Write(request)) {
     return unavailableError("the stream has ended; finish() returns the server's status");
   }
@@ -98,7 +103,9 @@ Status FrameStream::finish() {
   return fromGrpcStatus(impl_->stream->Finish());
 }
 
-std::size_t FrameStream::acksReceived() const { return impl_->acks.load(); }
+std::size_t FrameStream::acksReceived() const {
+  return impl_->acks.load();
+}
 
 // ----------------------------------------------------------- MappingClient
 
@@ -121,7 +128,8 @@ Result<std::unique_ptr<MappingClient>> MappingClient::connect(const ClientOption
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
   args.SetMaxSendMessageSize(static_cast<int>(options.max_message_bytes));
-  impl->channel = grpc::CreateCustomChannel(options.address, grpc::InsecureChannelCredentials(), args);
+  impl->channel =
+      grpc::CreateCustomChannel(options.address, grpc::InsecureChannelCredentials(), args);
   if (!impl->channel) return invalidArgumentError("cannot create a channel to " + options.address);
   impl->stub = v1::MappingService::NewStub(impl->channel);
   impl->health = grpc::health::v1::Health::NewStub(impl->channel);
@@ -134,14 +142,19 @@ Status MappingClient::waitForReady(double timeout_s) {
                           std::to_string(timeout_s) + " s");
 }
 
-std::shared_ptr<grpc::Channel> MappingClient::channel() const { return impl_->channel; }
-const ClientOptions& MappingClient::options() const { return impl_->options; }
+std::shared_ptr<grpc::Channel> MappingClient::channel() const {
+  return impl_->channel;
+}
+const ClientOptions& MappingClient::options() const {
+  return impl_->options;
+}
 
 Result<std::vector<v1::ModelInfo>> MappingClient::listModels() {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::ListModelsResponse response;
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->stub->ListModels(&ctx, v1::ListModelsRequest(), &response)));
+  SEMMAP_RETURN_IF_ERROR(
+      fromGrpcStatus(impl_->stub->ListModels(&ctx, v1::ListModelsRequest(), &response)));
   return std::vector<v1::ModelInfo>(response.models().begin(), response.models().end());
 }
 
@@ -149,13 +162,17 @@ Result<v1::ReloadModelsResponse> MappingClient::reloadModels() {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::ReloadModelsResponse response;
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->stub->ReloadModels(&ctx, v1::ReloadModelsRequest(), &response)));
+  SEMMAP_RETURN_IF_ERROR(
+      fromGrpcStatus(impl_->stub->ReloadModels(&ctx, v1::ReloadModelsRequest(), &response)));
   return response;
 }
 
-Result<v1::SessionInfo> MappingClient::createSession(const std::string& model, const std::string& session_id,
-                                                     const v1::MapOptions& map_options, int label_stride) {
-  if (label_stride < 0) return invalidArgumentError("label_stride " + std::to_string(label_stride) + " is negative");
+Result<v1::SessionInfo> MappingClient::createSession(const std::string& model,
+                                                     const std::string& session_id,
+                                                     const v1::MapOptions& map_options,
+                                                     int label_stride) {
+  if (label_stride < 0)
+    return invalidArgumentError("label_stride " + std::to_string(label_stride) + " is negative");
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::CreateSessionRequest request;
@@ -182,7 +199,8 @@ Result<std::vector<v1::SessionInfo>> MappingClient::listSessions() {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::ListSessionsResponse response;
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->stub->ListSessions(&ctx, v1::ListSessionsRequest(), &response)));
+  SEMMAP_RETURN_IF_ERROR(
+      fromGrpcStatus(impl_->stub->ListSessions(&ctx, v1::ListSessionsRequest(), &response)));
   return std::vector<v1::SessionInfo>(response.sessions().begin(), response.sessions().end());
 }
 
@@ -207,17 +225,19 @@ Result<std::unique_ptr<FrameStream>> MappingClient::openStream(FrameStream::AckC
 }
 
 Result<std::vector<v1::FrameAck>> MappingClient::streamFrames(const std::string& session_id,
-                                                             const std::vector<RgbdFrame>& frames,
-                                                             v1::LabellingForm labelling,
-                                                             const FrameEncoding& encoding) {
+                                                              const std::vector<RgbdFrame>& frames,
+                                                              v1::LabellingForm labelling,
+                                                              const FrameEncoding& encoding) {
   std::mutex mutex;
   std::vector<v1::FrameAck> acks;
-  SEMMAP_ASSIGN_OR_RETURN(std::unique_ptr<FrameStream> stream, openStream([&](const v1::FrameAck& ack) {
+  SEMMAP_ASSIGN_OR_RETURN(std::unique_ptr<FrameStream> stream,
+                          openStream([&](const v1::FrameAck& ack) {
                             std::lock_guard<std::mutex> lock(mutex);
                             acks.push_back(ack);
                           }));
   for (std::size_t i = 0; i < frames.size(); ++i) {
-    SEMMAP_ASSIGN_OR_RETURN(v1::FrameRequest request, makeFrameRequest(frames[i], i, labelling, encoding));
+    SEMMAP_ASSIGN_OR_RETURN(v1::FrameRequest request,
+                            makeFrameRequest(frames[i], i, labelling, encoding));
     request.set_session_id(session_id);
     if (!stream->write(request).isOk()) break;  // finish() reports why
   }
@@ -226,7 +246,8 @@ Result<std::vector<v1::FrameAck>> MappingClient::streamFrames(const std::string&
   return acks;
 }
 
-Result<std::vector<v1::LabelResult>> MappingClient::labelBatch(const v1::LabelBatchRequest& request) {
+Result<std::vector<v1::LabelResult>> MappingClient::labelBatch(
+    const v1::LabelBatchRequest& request) {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   auto reader = impl_->stub->LabelBatch(&ctx, request);
@@ -234,8 +255,9 @@ Result<std::vector<v1::LabelResult>> MappingClient::labelBatch(const v1::LabelBa
   v1::LabelResult result;
   while (reader->Read(&result)) results.push_back(result);
   SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(reader->Finish()));
-  std::sort(results.begin(), results.end(),
-            [](const v1::LabelResult& a, const v1::LabelResult& b) { return a.index() < b.index(); });
+  std::sort(results.begin(), results.end(), [](const v1::LabelResult& a, const v1::LabelResult& b) {
+    return a.index() < b.index();
+  });
   return results;
 }
 
@@ -247,7 +269,8 @@ Result<v1::BackProjectResponse> MappingClient::backProject(const v1::BackProject
   return response;
 }
 
-Result<v1::QueryObjectsResponse> MappingClient::queryObjects(const v1::QueryObjectsRequest& request) {
+Result<v1::QueryObjectsResponse> MappingClient::queryObjects(
+    const v1::QueryObjectsRequest& request) {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::QueryObjectsResponse response;
@@ -255,8 +278,8 @@ Result<v1::QueryObjectsResponse> MappingClient::queryObjects(const v1::QueryObje
   return response;
 }
 
-Result<std::string> MappingClient::exportMap(const std::string& session_id, const std::string& format,
-                                             std::size_t chunk_bytes) {
+Result<std::string> MappingClient::exportMap(const std::string& session_id,
+                                             const std::string& format, std::size_t chunk_bytes) {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::ExportMapRequest request;
@@ -281,14 +304,16 @@ Result<std::string> MappingClient::exportMap(const std::string& session_id, cons
   SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(reader->Finish()));
   SEMMAP_RETURN_IF_ERROR(order);
   if (!saw_last || bytes.size() != total) {
-    return dataLossError("export ended after " + std::to_string(bytes.size()) + " of " + std::to_string(total) +
-                         " bytes");
+    return dataLossError("export ended after " + std::to_string(bytes.size()) + " of " +
+                         std::to_string(total) + " bytes");
   }
   return bytes;
 }
 
-Result<v1::SessionInfo> MappingClient::importMap(const std::string& bytes, const std::string& session_id,
-                                                 const std::string& model, std::size_t chunk_bytes) {
+Result<v1::SessionInfo> MappingClient::importMap(const std::string& bytes,
+                                                 const std::string& session_id,
+                                                 const std::string& model,
+                                                 std::size_t chunk_bytes) {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::SessionInfo response;
@@ -313,7 +338,8 @@ Result<v1::SessionInfo> MappingClient::importMap(const std::string& bytes, const
   return response;
 }
 
-Result<v1::SaveMapResponse> MappingClient::saveMap(const std::string& session_id, const std::string& file_name) {
+Result<v1::SaveMapResponse> MappingClient::saveMap(const std::string& session_id,
+                                                   const std::string& file_name) {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::SaveMapRequest request;
@@ -328,7 +354,8 @@ Result<v1::Stats> MappingClient::getStats() {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::Stats response;
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->stub->GetStats(&ctx, v1::GetStatsRequest(), &response)));
+  SEMMAP_RETURN_IF_ERROR(
+      fromGrpcStatus(impl_->stub->GetStats(&ctx, v1::GetStatsRequest(), &response)));
   return response;
 }
 

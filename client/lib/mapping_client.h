@@ -95,8 +95,10 @@ class MappingClient {
   Result<v1::ReloadModelsResponse> reloadModels();
 
   /// `label_stride` 0 = the server's default (every pixel).
-  Result<v1::SessionInfo> createSession(const std::string& model, const std::string& session_id = "",
-                                        const v1::MapOptions& map_options = {}, int label_stride = 0);
+  Result<v1::SessionInfo> createSession(const std::string& model,
+                                        const std::string& session_id = "",
+                                        const v1::MapOptions& map_options = {},
+                                        int label_stride = 0);
   Result<v1::SessionInfo> getSession(const std::string& session_id);
   Result<std::vector<v1::SessionInfo>> listSessions();
   Result<v1::SessionInfo> closeSession(const std::string& session_id);
@@ -104,7 +106,8 @@ class MappingClient {
   /// Opens a stream; `on_ack` is called for every acknowledgement, in order.
   Result<std::unique_ptr<FrameStream>> openStream(FrameStream::AckCallback on_ack);
   /// Streams `frames` into `session_id` and returns their acks in order.
-  Result<std::vector<v1::FrameAck>> streamFrames(const std::string& session_id, const std::vector<RgbdFrame>& frames,
+  Result<std::vector<v1::FrameAck>> streamFrames(const std::string& session_id,
+                                                 const std::vector<RgbdFrame>& frames,
                                                  v1::LabellingForm labelling = v1::LABELLING_NONE,
                                                  const FrameEncoding& encoding = {});
 
@@ -117,8 +120,10 @@ class MappingClient {
                                 std::size_t chunk_bytes = 0);
   /// Sends a "smap" file in chunks and opens a session on it.
   Result<v1::SessionInfo> importMap(const std::string& bytes, const std::string& session_id = "",
-                                    const std::string& model = "", std::size_t chunk_bytes = 1u << 20);
-  Result<v1::SaveMapResponse> saveMap(const std::string& session_id, const std::string& file_name = "");
+                                    const std::string& model = "",
+                                    std::size_t chunk_bytes = 1u << 20);
+  Result<v1::SaveMapResponse> saveMap(const std::string& session_id,
+                                      const std::string& file_name = "");
   Result<v1::Stats> getStats();
 
   /// The standard health service: true when `service` ("" = the server as

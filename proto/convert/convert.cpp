@@ -14,7 +14,9 @@
 namespace semmap::convert {
 namespace {
 
-std::string str(std::string_view s) { return std::string(s); }
+std::string str(std::string_view s) {
+  return std::string(s);
+}
 
 std::string sizeText(std::uint64_t w, std::uint64_t h) {
   return std::to_string(w) + "x" + std::to_string(h);
@@ -50,25 +52,27 @@ Result<cv::Mat> decode(const std::string& bytes, int flags, std::string_view fie
                          const_cast<char*>(bytes.data()));
     decoded = cv::imdecode(buffer, flags);
   } catch (const std::exception&) {
-    return invalidArgumentError(str(field) + ": " + str(what) + " data (" + std::to_string(bytes.size()) +
-                                " bytes) could not be decoded");
+    return invalidArgumentError(str(field) + ": " + str(what) + " data (" +
+                                std::to_string(bytes.size()) + " bytes) could not be decoded");
   }
   if (decoded.empty()) {
-    return invalidArgumentError(str(field) + ": " + str(what) + " data (" + std::to_string(bytes.size()) +
-                                " bytes) could not be decoded");
+    return invalidArgumentError(str(field) + ": " + str(what) + " data (" +
+                                std::to_string(bytes.size()) + " bytes) could not be decoded");
   }
   return decoded;
 }
 
-Status checkDecodedSize(const cv::Mat& m, std::uint32_t w, std::uint32_t h, std::string_view field) {
+Status checkDecodedSize(const cv::Mat& m, std::uint32_t w, std::uint32_t h,
+                        std::string_view field) {
   if (static_cast<std::uint32_t>(m.cols) != w || static_cast<std::uint32_t>(m.rows) != h) {
-    return invalidArgumentError(str(field) + ": declared " + sizeText(w, h) + " but the data decodes to " +
-                                sizeText(m.cols, m.rows));
+    return invalidArgumentError(str(field) + ": declared " + sizeText(w, h) +
+                                " but the data decodes to " + sizeText(m.cols, m.rows));
   }
   return okStatus();
 }
 
-Result<std::string> encode(const std::string& ext, const cv::Mat& image, const std::vector<int>& params) {
+Result<std::string> encode(const std::string& ext, const cv::Mat& image,
+                           const std::vector<int>& params) {
   std::vector<uchar> buf;
   try {
     if (!cv::imencode(ext, image, buf, params)) return internalError("encoding " + ext + " failed");
@@ -90,7 +94,8 @@ std::uint8_t quantise(float p) {
 Result<PinholeCamera> cameraFromProto(const v1::CameraIntrinsics& k, std::string_view field) {
   SEMMAP_RETURN_IF_ERROR(checkDeclaredSize(k.width(), k.height(), field));
   if (k.distortion_size() != 0 && k.distortion_size() != 5) {
-    return invalidArgumentError(str(field) + ".distortion: expected 0 or 5 values (k1 k2 p1 p2 k3), got " +
+    return invalidArgumentError(str(field) +
+                                ".distortion: expected 0 or 5 values (k1 k2 p1 p2 k3), got " +
                                 std::to_string(k.distortion_size()));
   }
   PinholeCamera::Intrinsics in;
@@ -100,7 +105,8 @@ Result<PinholeCamera> cameraFromProto(const v1::CameraIntrinsics& k, std::string
   in.fy = k.fy();
   in.cx = k.cx();
   in.cy = k.cy();
-  for (int i = 0; i < k.distortion_size(); ++i) in.distortion[static_cast<std::size_t>(i)] = k.distortion(i);
+  for (int i = 0; i < k.distortion_size(); ++i)
+    in.distortion[static_cast<std::size_t>(i)] = k.distortion(i);
   Result<PinholeCamera> camera = PinholeCamera::create(in);
   if (!camera.isOk()) return camera.status().withContext(field);
   return camera;
@@ -123,8 +129,8 @@ void cameraToProto(const PinholeCamera& camera, v1::CameraIntrinsics* out) {
 Result<Eigen::Isometry3d> poseFromProto(const v1::Pose& pose, std::string_view field) {
   if (!pose.has_rotation()) return invalidArgumentError(str(field) + ".rotation: missing");
   const auto& q = pose.rotation();
-  SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d t, finiteVecFromProto(pose.translation(),
-                                                                      str(field) + ".translation"));
+  SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d t,
+                          finiteVecFromProto(pose.translation(), str(field) + ".translation"));
   const double values[4] = {q.x(), q.y(), q.z(), q.w()};
   for (double v : values) {
     if (!std::isfinite(v)) return invalidArgumentError(str(field) + ".rotation: not finite");
@@ -149,7 +155,9 @@ void poseToProto(const Eigen::Isometry3d& T, v1::Pose* out) {
   r->set_w(q[3]);
 }
 
-Eigen::Vector3d vecFromProto(const v1::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+Eigen::Vector3d vecFromProto(const v1::Vec3& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 void vecToProto(const Eigen::Vector3d& v, v1::Vec3* out) {
   out->set_x(v.x());
@@ -160,8 +168,8 @@ void vecToProto(const Eigen::Vector3d& v, v1::Vec3* out) {
 Result<Eigen::Vector3d> finiteVecFromProto(const v1::Vec3& v, std::string_view field) {
   const Eigen::Vector3d p = vecFromProto(v);
   if (!p.allFinite()) {
-    return invalidArgumentError(str(field) + ": (" + num(p.x()) + ", " + num(p.y()) + ", " + num(p.z()) +
-                                ") is not finite");
+    return invalidArgumentError(str(field) + ": (" + num(p.x()) + ", " + num(p.y()) + ", " +
+                                num(p.z()) + ") is not finite");
   }
   return p;
 }
@@ -176,8 +184,9 @@ Result<cv::Mat> colorFromProto(const v1::ColorImage& image, std::string_view fie
     case v1::ColorImage::RAW_RGB8: {
       const std::size_t expected = static_cast<std::size_t>(w) * h * 3;
       if (image.data().size() != expected) {
-        return invalidArgumentError(str(field) + ": RAW_RGB8 data is " + std::to_string(image.data().size()) +
-                                    " bytes, expected " + sizeText(w, h) + "x3 = " + std::to_string(expected));
+        return invalidArgumentError(str(field) + ": RAW_RGB8 data is " +
+                                    std::to_string(image.data().size()) + " bytes, expected " +
+                                    sizeText(w, h) + "x3 = " + std::to_string(expected));
       }
       cv::Mat rgb(h, w, CV_8UC3);
       std::memcpy(rgb.data, image.data().data(), expected);
@@ -199,7 +208,8 @@ Result<cv::Mat> colorFromProto(const v1::ColorImage& image, std::string_view fie
   }
 }
 
-Result<cv::Mat> depthFromProto(const v1::DepthImage& image, const DepthRange& range, std::string_view field) {
+Result<cv::Mat> depthFromProto(const v1::DepthImage& image, const DepthRange& range,
+                               std::string_view field) {
   SEMMAP_RETURN_IF_ERROR(checkDeclaredSize(image.width(), image.height(), field));
   const int w = static_cast<int>(image.width());
   const int h = static_cast<int>(image.height());
@@ -217,9 +227,10 @@ Result<cv::Mat> depthFromProto(const v1::DepthImage& image, const DepthRange& ra
       const std::size_t bpp = u16 ? 2 : 4;
       const std::size_t expected = static_cast<std::size_t>(w) * h * bpp;
       if (image.data().size() != expected) {
-        return invalidArgumentError(str(field) + ": " + (u16 ? "RAW_U16" : "RAW_F32") + " data is " +
-                                    std::to_string(image.data().size()) + " bytes, expected " + sizeText(w, h) +
-                                    "x" + std::to_string(bpp) + " = " + std::to_string(expected));
+        return invalidArgumentError(str(field) + ": " + (u16 ? "RAW_U16" : "RAW_F32") +
+                                    " data is " + std::to_string(image.data().size()) +
+                                    " bytes, expected " + sizeText(w, h) + "x" +
+                                    std::to_string(bpp) + " = " + std::to_string(expected));
       }
       cv::Mat raw(h, w, u16 ? CV_16UC1 : CV_32FC1);
       std::memcpy(raw.data, image.data().data(), expected);
@@ -227,10 +238,12 @@ Result<cv::Mat> depthFromProto(const v1::DepthImage& image, const DepthRange& ra
       break;
     }
     case v1::DepthImage::PNG_U16: {
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, decode(image.data(), cv::IMREAD_ANYDEPTH, field, "PNG_U16"));
+      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw,
+                              decode(image.data(), cv::IMREAD_ANYDEPTH, field, "PNG_U16"));
       SEMMAP_RETURN_IF_ERROR(checkDecodedSize(raw, image.width(), image.height(), field));
       if (raw.type() != CV_16UC1) {
-        return invalidArgumentError(str(field) + ": PNG_U16 data is not a 16-bit single-channel PNG");
+        return invalidArgumentError(str(field) +
+                                    ": PNG_U16 data is not a 16-bit single-channel PNG");
       }
       metres = depthFromU16(raw, image.units_per_m(), range);
       break;
@@ -268,7 +281,8 @@ Status colorToProto(const cv::Mat& rgb, v1::ColorImage::Encoding encoding, v1::C
       return okStatus();
     }
     default:
-      return invalidArgumentError("unknown colour encoding " + std::to_string(static_cast<int>(encoding)));
+      return invalidArgumentError("unknown colour encoding " +
+                                  std::to_string(static_cast<int>(encoding)));
   }
 }
 
@@ -288,7 +302,8 @@ Status depthToProto(const cv::Mat& depth_m, v1::DepthImage::Encoding encoding, d
     case v1::DepthImage::RAW_U16:
     case v1::DepthImage::PNG_U16: {
       if (!(units_per_m > 0.0) || !std::isfinite(units_per_m)) {
-        return invalidArgumentError("depth units per metre " + num(units_per_m) + " must be positive");
+        return invalidArgumentError("depth units per metre " + num(units_per_m) +
+                                    " must be positive");
       }
       const cv::Mat raw = depthToU16(depth_m, units_per_m);
       out->set_units_per_m(units_per_m);
@@ -296,12 +311,14 @@ Status depthToProto(const cv::Mat& depth_m, v1::DepthImage::Encoding encoding, d
         out->set_data(reinterpret_cast<const char*>(raw.data), raw.total() * sizeof(std::uint16_t));
         return okStatus();
       }
-      SEMMAP_ASSIGN_OR_RETURN(std::string bytes, encode(".png", raw, {cv::IMWRITE_PNG_COMPRESSION, 1}));
+      SEMMAP_ASSIGN_OR_RETURN(std::string bytes,
+                              encode(".png", raw, {cv::IMWRITE_PNG_COMPRESSION, 1}));
       out->set_data(std::move(bytes));
       return okStatus();
     }
     default:
-      return invalidArgumentError("unknown depth encoding " + std::to_string(static_cast<int>(encoding)));
+      return invalidArgumentError("unknown depth encoding " +
+                                  std::to_string(static_cast<int>(encoding)));
   }
 }
 
@@ -316,16 +333,18 @@ Result<RgbdFrame> frameFromProto(const v1::Frame& frame, const FrameOptions& opt
   out.name = frame.name();
   out.timestamp_s = frame.timestamp_s();
   SEMMAP_ASSIGN_OR_RETURN(out.camera, cameraFromProto(frame.intrinsics(), "frame.intrinsics"));
-  SEMMAP_ASSIGN_OR_RETURN(out.depth_m, depthFromProto(frame.depth(), options.depth_range, "frame.depth"));
+  SEMMAP_ASSIGN_OR_RETURN(out.depth_m,
+                          depthFromProto(frame.depth(), options.depth_range, "frame.depth"));
   SEMMAP_ASSIGN_OR_RETURN(out.color, colorFromProto(frame.color(), "frame.color"));
   if (out.color.size() != out.depth_m.size()) {
-    return invalidArgumentError("frame: colour image is " + sizeText(out.color.cols, out.color.rows) +
-                                " but depth is " + sizeText(out.depth_m.cols, out.depth_m.rows));
+    return invalidArgumentError("frame: colour image is " +
+                                sizeText(out.color.cols, out.color.rows) + " but depth is " +
+                                sizeText(out.depth_m.cols, out.depth_m.rows));
   }
   if (out.depth_m.cols != out.camera.width() || out.depth_m.rows != out.camera.height()) {
-    return invalidArgumentError("frame: images are " + sizeText(out.depth_m.cols, out.depth_m.rows) +
-                                " but frame.intrinsics say " +
-                                sizeText(out.camera.width(), out.camera.height()));
+    return invalidArgumentError(
+        "frame: images are " + sizeText(out.depth_m.cols, out.depth_m.rows) +
+        " but frame.intrinsics say " + sizeText(out.camera.width(), out.camera.height()));
   }
   if (frame.has_t_w_c()) {
     SEMMAP_ASSIGN_OR_RETURN(out.T_W_C, poseFromProto(frame.t_w_c(), "frame.T_W_C"));
@@ -337,9 +356,11 @@ Result<RgbdFrame> frameFromProto(const v1::Frame& frame, const FrameOptions& opt
 }
 
 Status frameToProto(const RgbdFrame& frame, v1::ColorImage::Encoding color_encoding,
-                    v1::DepthImage::Encoding depth_encoding, double depth_units_per_m, v1::Frame* out) {
+                    v1::DepthImage::Encoding depth_encoding, double depth_units_per_m,
+                    v1::Frame* out) {
   SEMMAP_RETURN_IF_ERROR(colorToProto(frame.color, color_encoding, out->mutable_color()));
-  SEMMAP_RETURN_IF_ERROR(depthToProto(frame.depth_m, depth_encoding, depth_units_per_m, out->mutable_depth()));
+  SEMMAP_RETURN_IF_ERROR(
+      depthToProto(frame.depth_m, depth_encoding, depth_units_per_m, out->mutable_depth()));
   cameraToProto(frame.camera, out->mutable_intrinsics());
   if (frame.T_W_C) {
     poseToProto(*frame.T_W_C, out->mutable_t_w_c());
@@ -355,12 +376,13 @@ Status frameToProto(const RgbdFrame& frame, v1::ColorImage::Encoding color_encod
 
 Status ClassProbabilities::validate() const {
   if (width <= 0 || height <= 0 || num_classes <= 0) {
-    return invalidArgumentError("class probabilities: empty size " + sizeText(width, height) + " x " +
-                                std::to_string(num_classes) + " classes");
+    return invalidArgumentError("class probabilities: empty size " + sizeText(width, height) +
+                                " x " + std::to_string(num_classes) + " classes");
   }
   if (data.size() != pixelCount() * static_cast<std::size_t>(num_classes)) {
-    return invalidArgumentError("class probabilities: " + std::to_string(data.size()) + " values for " +
-                                sizeText(width, height) + " x " + std::to_string(num_classes) + " classes");
+    return invalidArgumentError("class probabilities: " + std::to_string(data.size()) +
+                                " values for " + sizeText(width, height) + " x " +
+                                std::to_string(num_classes) + " classes");
   }
   return okStatus();
 }
@@ -376,7 +398,8 @@ Status labellingToProto(int width, int height, int num_classes, std::span<const 
   if (width <= 0 || height <= 0 || num_classes <= 0 ||
       data.size() != static_cast<std::size_t>(width) * height * num_classes) {
     return invalidArgumentError("labelling: " + std::to_string(data.size()) + " values for " +
-                                sizeText(width, height) + " x " + std::to_string(num_classes) + " classes");
+                                sizeText(width, height) + " x " + std::to_string(num_classes) +
+                                " classes");
   }
   out->Clear();
   out->set_width(static_cast<std::uint32_t>(width));
@@ -384,17 +407,20 @@ Status labellingToProto(int width, int height, int num_classes, std::span<const 
   out->set_num_classes(static_cast<std::uint32_t>(num_classes));
   out->set_form(form);
   if (form == v1::LABELLING_NONE) return okStatus();
-  if (form != v1::LABELLING_ARGMAX && form != v1::LABELLING_QUANTISED && form != v1::LABELLING_FLOAT) {
-    return invalidArgumentError("labelling: unknown form " + std::to_string(static_cast<int>(form)));
+  if (form != v1::LABELLING_ARGMAX && form != v1::LABELLING_QUANTISED &&
+      form != v1::LABELLING_FLOAT) {
+    return invalidArgumentError("labelling: unknown form " +
+                                std::to_string(static_cast<int>(form)));
   }
   const std::size_t n = static_cast<std::size_t>(width) * height;
   const std::size_t c = static_cast<std::size_t>(num_classes);
   if (form == v1::LABELLING_FLOAT && max_bytes != 0) {
     const std::size_t payload = n * c * sizeof(float) + n * 3;
     if (payload > max_bytes) {
-      return resourceExhaustedError("labelling: float probabilities need " + std::to_string(payload) +
-                                    " bytes, more than the message limit of " + std::to_string(max_bytes) +
-                                    "; ask for LABELLING_QUANTISED");
+      return resourceExhaustedError("labelling: float probabilities need " +
+                                    std::to_string(payload) +
+                                    " bytes, more than the message limit of " +
+                                    std::to_string(max_bytes) + "; ask for LABELLING_QUANTISED");
     }
   }
   std::string argmax(n * sizeof(std::uint16_t), '\0');
@@ -430,9 +456,10 @@ Status labellingToProto(int width, int height, int num_classes, std::span<const 
 Status argmaxLabellingToProto(const cv::Mat& labels, const cv::Mat& confidence, int num_classes,
                               v1::Labelling* out) {
   static_assert(kNoPrediction == kIgnoreLabel, "one marker for 'no class' on both sides");
-  if (labels.type() != CV_16UC1 || confidence.type() != CV_32FC1 || labels.size() != confidence.size() ||
-      labels.empty() || num_classes <= 0) {
-    return invalidArgumentError("labelling: labels must be CV_16UC1 and confidence CV_32FC1 of one size");
+  if (labels.type() != CV_16UC1 || confidence.type() != CV_32FC1 ||
+      labels.size() != confidence.size() || labels.empty() || num_classes <= 0) {
+    return invalidArgumentError(
+        "labelling: labels must be CV_16UC1 and confidence CV_32FC1 of one size");
   }
   out->Clear();
   out->set_width(static_cast<std::uint32_t>(labels.cols));
@@ -460,23 +487,27 @@ Result<DecodedLabelling> labellingFromProto(const v1::Labelling& l) {
   const std::uint64_t w = l.width();
   const std::uint64_t h = l.height();
   const std::uint64_t c = l.num_classes();
-  if (w == 0 || h == 0 || c == 0 || w > static_cast<std::uint64_t>(PinholeCamera::kMaxImageSidePx) ||
+  if (w == 0 || h == 0 || c == 0 ||
+      w > static_cast<std::uint64_t>(PinholeCamera::kMaxImageSidePx) ||
       h > static_cast<std::uint64_t>(PinholeCamera::kMaxImageSidePx) ||
       c > static_cast<std::uint64_t>(kMaxClasses)) {
-    return invalidArgumentError("labelling: bad size " + sizeText(w, h) + " x " + std::to_string(c) + " classes");
+    return invalidArgumentError("labelling: bad size " + sizeText(w, h) + " x " +
+                                std::to_string(c) + " classes");
   }
   const std::size_t n = w * h;
   DecodedLabelling out;
   if (l.form() == v1::LABELLING_NONE) return out;
   if (l.argmax().size() != n * 2 || l.confidence().size() != n) {
-    return invalidArgumentError("labelling: argmax/confidence sizes " + std::to_string(l.argmax().size()) + "/" +
-                                std::to_string(l.confidence().size()) + " do not match " + sizeText(w, h));
+    return invalidArgumentError(
+        "labelling: argmax/confidence sizes " + std::to_string(l.argmax().size()) + "/" +
+        std::to_string(l.confidence().size()) + " do not match " + sizeText(w, h));
   }
   out.argmax = cv::Mat(static_cast<int>(h), static_cast<int>(w), CV_16UC1);
   std::memcpy(out.argmax.data, l.argmax().data(), n * 2);
   out.confidence = cv::Mat(static_cast<int>(h), static_cast<int>(w), CV_32FC1);
   auto* conf = out.confidence.ptr<float>();
-  for (std::size_t i = 0; i < n; ++i) conf[i] = static_cast<std::uint8_t>(l.confidence()[i]) / 255.0f;
+  for (std::size_t i = 0; i < n; ++i)
+    conf[i] = static_cast<std::uint8_t>(l.confidence()[i]) / 255.0f;
   if (l.form() == v1::LABELLING_QUANTISED || l.form() == v1::LABELLING_FLOAT) {
     auto& p = out.probabilities;
     p.width = static_cast<int>(w);
@@ -485,7 +516,8 @@ Result<DecodedLabelling> labellingFromProto(const v1::Labelling& l) {
     p.data.resize(n * c);
     if (l.form() == v1::LABELLING_QUANTISED) {
       if (l.probabilities_u8().size() != n * c) {
-        return invalidArgumentError("labelling: probabilities_u8 has " + std::to_string(l.probabilities_u8().size()) +
+        return invalidArgumentError("labelling: probabilities_u8 has " +
+                                    std::to_string(l.probabilities_u8().size()) +
                                     " bytes, expected " + std::to_string(n * c));
       }
       for (std::size_t i = 0; i < n * c; ++i) {
@@ -494,8 +526,8 @@ Result<DecodedLabelling> labellingFromProto(const v1::Labelling& l) {
     } else {
       if (l.probabilities_f32().size() != n * c * sizeof(float)) {
         return invalidArgumentError("labelling: probabilities_f32 has " +
-                                    std::to_string(l.probabilities_f32().size()) + " bytes, expected " +
-                                    std::to_string(n * c * sizeof(float)));
+                                    std::to_string(l.probabilities_f32().size()) +
+                                    " bytes, expected " + std::to_string(n * c * sizeof(float)));
       }
       std::memcpy(p.data.data(), l.probabilities_f32().data(), n * c * sizeof(float));
     }
@@ -505,7 +537,8 @@ Result<DecodedLabelling> labellingFromProto(const v1::Labelling& l) {
 
 // ------------------------------------------------------------ classes
 
-void classTableToProto(const ClassTable& table, google::protobuf::RepeatedPtrField<v1::ClassInfo>* out) {
+void classTableToProto(const ClassTable& table,
+                       google::protobuf::RepeatedPtrField<v1::ClassInfo>* out) {
   out->Clear();
   for (const ClassInfo& c : table.classes()) {
     v1::ClassInfo* info = out->Add();
@@ -517,12 +550,15 @@ void classTableToProto(const ClassTable& table, google::protobuf::RepeatedPtrFie
   }
 }
 
-Result<ClassTable> classTableFromProto(const google::protobuf::RepeatedPtrField<v1::ClassInfo>& in) {
+Result<ClassTable> classTableFromProto(
+    const google::protobuf::RepeatedPtrField<v1::ClassInfo>& in) {
   std::vector<ClassInfo> classes;
   classes.reserve(static_cast<std::size_t>(in.size()));
   for (const v1::ClassInfo& c : in) {
-    if (c.r() > 255 || c.g() > 255 || c.b() > 255 || c.index() >= static_cast<std::uint32_t>(kMaxClasses)) {
-      return invalidArgumentError("classes: entry '" + c.name() + "' has an out-of-range index or colour");
+    if (c.r() > 255 || c.g() > 255 || c.b() > 255 ||
+        c.index() >= static_cast<std::uint32_t>(kMaxClasses)) {
+      return invalidArgumentError("classes: entry '" + c.name() +
+                                  "' has an out-of-range index or colour");
     }
     ClassInfo info;
     info.index = static_cast<ClassId>(c.index());
@@ -538,24 +574,42 @@ Result<ClassTable> classTableFromProto(const google::protobuf::RepeatedPtrField<
 
 StatusCode codeFromProto(std::int32_t code) {
   switch (code) {
-    case 0: return StatusCode::kOk;
-    case 1: return StatusCode::kCancelled;
-    case 2: return StatusCode::kUnknown;
-    case 3: return StatusCode::kInvalidArgument;
-    case 4: return StatusCode::kDeadlineExceeded;
-    case 5: return StatusCode::kNotFound;
-    case 6: return StatusCode::kAlreadyExists;
-    case 7: return StatusCode::kPermissionDenied;
-    case 8: return StatusCode::kResourceExhausted;
-    case 9: return StatusCode::kFailedPrecondition;
-    case 10: return StatusCode::kAborted;
-    case 11: return StatusCode::kOutOfRange;
-    case 12: return StatusCode::kUnimplemented;
-    case 13: return StatusCode::kInternal;
-    case 14: return StatusCode::kUnavailable;
-    case 15: return StatusCode::kDataLoss;
-    case 16: return StatusCode::kUnauthenticated;
-    default: return StatusCode::kUnknown;
+    case 0:
+      return StatusCode::kOk;
+    case 1:
+      return StatusCode::kCancelled;
+    case 2:
+      return StatusCode::kUnknown;
+    case 3:
+      return StatusCode::kInvalidArgument;
+    case 4:
+      return StatusCode::kDeadlineExceeded;
+    case 5:
+      return StatusCode::kNotFound;
+    case 6:
+      return StatusCode::kAlreadyExists;
+    case 7:
+      return StatusCode::kPermissionDenied;
+    case 8:
+      return StatusCode::kResourceExhausted;
+    case 9:
+      return StatusCode::kFailedPrecondition;
+    case 10:
+      return StatusCode::kAborted;
+    case 11:
+      return StatusCode::kOutOfRange;
+    case 12:
+      return StatusCode::kUnimplemented;
+    case 13:
+      return StatusCode::kInternal;
+    case 14:
+      return StatusCode::kUnavailable;
+    case 15:
+      return StatusCode::kDataLoss;
+    case 16:
+      return StatusCode::kUnauthenticated;
+    default:
+      return StatusCode::kUnknown;
   }
 }
 

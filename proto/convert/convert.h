@@ -44,7 +44,8 @@ struct FrameOptions {
 // ------------------------------------------------------------ geometry
 
 /// `field` prefixes error messages ("frame.intrinsics").
-Result<PinholeCamera> cameraFromProto(const v1::CameraIntrinsics& intrinsics, std::string_view field);
+Result<PinholeCamera> cameraFromProto(const v1::CameraIntrinsics& intrinsics,
+                                      std::string_view field);
 void cameraToProto(const PinholeCamera& camera, v1::CameraIntrinsics* out);
 
 /// Rejects non-finite values and quaternions off unit norm by more than
@@ -110,8 +111,9 @@ struct ClassProbabilities {
 Status labellingToProto(const ClassProbabilities& probabilities, v1::LabellingForm form,
                         std::size_t max_bytes, v1::Labelling* out);
 /// The same from borrowed pixel-major data (no copy of the input).
-Status labellingToProto(int width, int height, int num_classes, std::span<const float> probabilities,
-                        v1::LabellingForm form, std::size_t max_bytes, v1::Labelling* out);
+Status labellingToProto(int width, int height, int num_classes,
+                        std::span<const float> probabilities, v1::LabellingForm form,
+                        std::size_t max_bytes, v1::Labelling* out);
 
 /// An ARGMAX labelling from a label image (CV_16UC1, kIgnoreLabel = none,
 /// which is also kNoPrediction) and its confidence (CV_32FC1 in [0,1]).
@@ -138,7 +140,9 @@ Result<ClassTable> classTableFromProto(const google::protobuf::RepeatedPtrField<
 // ------------------------------------------------------------- status
 
 /// Canonical code number for in-message error fields (FrameAck.code).
-inline std::int32_t codeToProto(StatusCode code) { return static_cast<std::int32_t>(code); }
+inline std::int32_t codeToProto(StatusCode code) {
+  return static_cast<std::int32_t>(code);
+}
 /// The inverse; unknown numbers become kUnknown.
 StatusCode codeFromProto(std::int32_t code);
 

@@ -15,9 +15,13 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double msSince(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+double msSince(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
 
-StatusCode fromGrpcCode(grpc::StatusCode code) { return convert::codeFromProto(static_cast<std::int32_t>(code)); }
+StatusCode fromGrpcCode(grpc::StatusCode code) {
+  return convert::codeFromProto(static_cast<std::int32_t>(code));
+}
 
 constexpr std::size_t kDefaultChunkBytes = 1u << 20;
 
@@ -25,20 +29,21 @@ constexpr std::size_t kDefaultChunkBytes = 1u << 20;
 
 // ------------------------------------------------------------ bookkeeping
 
-void MappingServiceImpl::recordCall(const char* method, const std::string& session_id, const grpc::Status& status,
-                                    double latency_ms) {
+void MappingServiceImpl::recordCall(const char* method, const std::string& session_id,
+                                    const grpc::Status& status, double latency_ms) {
   const StatusCode code = fromGrpcCode(status.error_code());
   core_.metrics().recordRpc(method, code, latency_ms);
   if (status.ok()) return;
   // Log each failure once, here at the boundary: client mistakes at warn,
   // our own faults at error.
-  const bool ours = code == StatusCode::kInternal || code == StatusCode::kUnknown || code == StatusCode::kDataLoss;
+  const bool ours = code == StatusCode::kInternal || code == StatusCode::kUnknown ||
+                    code == StatusCode::kDataLoss;
   if (ours) {
-    spdlog::error("[{}{}{}] {}: {}", method, session_id.empty() ? "" : " session=", session_id, toString(code),
-                  status.error_message());
+    spdlog::error("[{}{}{}] {}: {}", method, session_id.empty() ? "" : " session=", session_id,
+                  toString(code), status.error_message());
   } else {
-    spdlog::warn("[{}{}{}] {}: {}", method, session_id.empty() ? "" : " session=", session_id, toString(code),
-                 status.error_message());
+    spdlog::warn("[{}{}{}] {}: {}", method, session_id.empty() ? "" : " session=", session_id,
+                 toString(code), status.error_message());
   }
 }
 
@@ -66,7 +71,8 @@ void MappingServiceImpl::stopStreams() {
 }
 
 template <typename F>
-grpc::ServerUnaryReactor* MappingServiceImpl::unary(grpc::CallbackServerContext* ctx, const char* method,
+grpc::ServerUnaryReactor* MappingServiceImpl::unary(grpc::CallbackServerContext* ctx,
+                                                    const char* method,
                                                     const std::string& session_id, F&& body) {
   const Clock::time_point start = Clock::now();
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
@@ -93,7 +99,8 @@ grpc::ServerUnaryReactor* MappingServiceImpl::ReloadModels(grpc::CallbackServerC
 grpc::ServerUnaryReactor* MappingServiceImpl::CreateSession(grpc::CallbackServerContext* ctx,
                                                             const v1::CreateSessionRequest* request,
                                                             v1::SessionInfo* response) {
-  return unary(ctx, "CreateSession", request->session_id(), [&] { return core_.createSession(*request, response); });
+  return unary(ctx, "CreateSession", request->session_id(),
+               [&] { return core_.createSession(*request, response); });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::GetSession(grpc::CallbackServerContext* ctx,
@@ -119,22 +126,26 @@ grpc::ServerUnaryReactor* MappingServiceImpl::CloseSession(grpc::CallbackServerC
 grpc::ServerUnaryReactor* MappingServiceImpl::BackProject(grpc::CallbackServerContext* ctx,
                                                           const v1::BackProjectRequest* request,
                                                           v1::BackProjectResponse* response) {
-  return unary(ctx, "BackProject", request->session_id(), [&] { return core_.backProject(*request, response); });
+  return unary(ctx, "BackProject", request->session_id(),
+               [&] { return core_.backProject(*request, response); });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::QueryObjects(grpc::CallbackServerContext* ctx,
                                                            const v1::QueryObjectsRequest* request,
                                                            v1::QueryObjectsResponse* response) {
-  return unary(ctx, "QueryObjects", request->session_id(), [&] { return core_.queryObjects(*request, response); });
+  return unary(ctx, "QueryObjects", request->session_id(),
+               [&] { return core_.queryObjects(*request, response); });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::SaveMap(grpc::CallbackServerContext* ctx,
                                                       const v1::SaveMapRequest* request,
                                                       v1::SaveMapResponse* response) {
-  return unary(ctx, "SaveMap", request->session_id(), [&] { return core_.saveMap(*request, response); });
+  return unary(ctx, "SaveMap", request->session_id(),
+               [&] { return core_.saveMap(*request, response); });
 }
 
-grpc::ServerUnaryReactor* MappingServiceImpl::GetStats(grpc::CallbackServerContext* ctx, const v1::GetStatsRequest*,
+grpc::ServerUnaryReactor* MappingServiceImpl::GetStats(grpc::CallbackServerContext* ctx,
+                                                       const v1::GetStatsRequest*,
                                                        v1::Stats* response) {
   return unary(ctx, "GetStats", "", [&] { return core_.getStats(response); });
 }
@@ -251,7 +262,8 @@ class FrameStreamReactor final : public grpc::ServerBidiReactor<v1::FrameRequest
     }
     if (request) {
       std::shared_ptr<Session> session = session_;
-      service_.core().submitFrame(session, request, [this, index](v1::FrameAck ack) { onAck(index, std::move(ack)); });
+      service_.core().submitFrame(
+          session, request, [this, index](v1::FrameAck ack) { onAck(index, std::move(ack)); });
     }
     bool read_more = false;
     {
@@ -271,16 +283,19 @@ class FrameStreamReactor final : public grpc::ServerBidiReactor<v1::FrameRequest
     if (service_.core().shuttingDown()) return unavailableError("server is shutting down");
     if (!session_) {
       if (request.session_id().empty()) {
-        return invalidArgumentError("session_id: the first FrameRequest of a stream must name the session");
+        return invalidArgumentError(
+            "session_id: the first FrameRequest of a stream must name the session");
       }
       SEMMAP_ASSIGN_OR_RETURN(session_, service_.core().sessions().get(request.session_id()));
       session_id_ = session_->id();
       session_->active_streams.fetch_add(1);
     } else if (!request.session_id().empty() && request.session_id() != session_->id()) {
-      return invalidArgumentError("session_id: changed mid-stream from '" + session_->id() + "' to '" +
-                                  request.session_id() + "' (open one stream per session)");
+      return invalidArgumentError("session_id: changed mid-stream from '" + session_->id() +
+                                  "' to '" + request.session_id() +
+                                  "' (open one stream per session)");
     }
-    if (session_->closed()) return abortedError("session '" + session_->id() + "' was closed during the stream");
+    if (session_->closed())
+      return abortedError("session '" + session_->id() + "' was closed during the stream");
     return okStatus();
   }
 
@@ -290,7 +305,8 @@ class FrameStreamReactor final : public grpc::ServerBidiReactor<v1::FrameRequest
       --in_flight_;
       if (!broken_) ready_.emplace(index, std::move(ack));
       if (session_ && session_->closed()) {
-        setFinalLocked(grpc::Status(grpc::StatusCode::ABORTED, "session '" + session_->id() + "' was closed"));
+        setFinalLocked(
+            grpc::Status(grpc::StatusCode::ABORTED, "session '" + session_->id() + "' was closed"));
       }
     }
     bool resume = false;
@@ -380,7 +396,8 @@ class FrameStreamReactor final : public grpc::ServerBidiReactor<v1::FrameRequest
 
 // ---------------------------------------------------------- LabelBatch
 
-class LabelBatchReactor final : public grpc::ServerWriteReactor<v1::LabelResult>, public StoppableReactor {
+class LabelBatchReactor final : public grpc::ServerWriteReactor<v1::LabelResult>,
+                                public StoppableReactor {
  public:
   LabelBatchReactor(MappingServiceImpl& service, const v1::LabelBatchRequest& request)
       : service_(service), start_(Clock::now()) {
@@ -511,9 +528,10 @@ class ExportReactor final : public grpc::ServerWriteReactor<v1::MapChunk> {
       : service_(service), session_id_(request.session_id()), start_(Clock::now()) {
     const grpc::Status status = runGuarded("ExportMap", session_id_, [&]() -> grpc::Status {
       format_ = request.format().empty() ? "smap" : request.format();
-      chunk_ = request.chunk_bytes() == 0 ? kDefaultChunkBytes
-                                          : std::clamp<std::size_t>(request.chunk_bytes(), 1024,
-                                                                    service_.core().labellingByteBudget());
+      chunk_ = request.chunk_bytes() == 0
+                   ? kDefaultChunkBytes
+                   : std::clamp<std::size_t>(request.chunk_bytes(), 1024,
+                                             service_.core().labellingByteBudget());
       Result<std::string> bytes = service_.core().exportMap(session_id_, format_);
       if (!bytes.isOk()) return toGrpcStatus(bytes.status());
       bytes_ = std::move(bytes).value();
@@ -550,8 +568,9 @@ class ExportReactor final : public grpc::ServerWriteReactor<v1::MapChunk> {
 
   void finish(grpc::Status status) {
     final_status_ = std::move(status);
-    runGuardedVoid("ExportMap", session_id_,
-                   [&] { service_.recordCall("ExportMap", session_id_, final_status_, msSince(start_)); });
+    runGuardedVoid("ExportMap", session_id_, [&] {
+      service_.recordCall("ExportMap", session_id_, final_status_, msSince(start_));
+    });
     Finish(final_status_);
   }
 
@@ -572,7 +591,9 @@ class ExportReactor final : public grpc::ServerWriteReactor<v1::MapChunk> {
 class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
  public:
   ImportReactor(MappingServiceImpl& service, v1::SessionInfo* response)
-      : service_(service), response_(response), start_(Clock::now()),
+      : service_(service),
+        response_(response),
+        start_(Clock::now()),
         max_bytes_(service.core().options().max_session_memory_bytes) {
     StartRead(&chunk_);
   }
@@ -583,8 +604,9 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
     const bool clean = runGuardedVoid("ImportMap", session_id_, [&] {
       if (!ok) {
         // The client sent everything (or went away: then Finish is moot).
-        status = runGuarded("ImportMap", session_id_,
-                            [&] { return service_.core().importMap(session_id_, model_, data_, response_); });
+        status = runGuarded("ImportMap", session_id_, [&] {
+          return service_.core().importMap(session_id_, model_, data_, response_);
+        });
         done = true;
         return;
       }
@@ -594,7 +616,8 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
         first_ = false;
       }
       if (data_.size() + chunk_.data().size() > max_bytes_) {
-        status = toGrpcStatus(resourceExhaustedError("imported map exceeds " + std::to_string(max_bytes_) +
+        status = toGrpcStatus(resourceExhaustedError("imported map exceeds " +
+                                                     std::to_string(max_bytes_) +
                                                      " bytes (max-session-memory-mb)"));
         done = true;
         return;
@@ -608,8 +631,9 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
     }
     if (done) {
       final_status_ = status;
-      runGuardedVoid("ImportMap", session_id_,
-                     [&] { service_.recordCall("ImportMap", session_id_, final_status_, msSince(start_)); });
+      runGuardedVoid("ImportMap", session_id_, [&] {
+        service_.recordCall("ImportMap", session_id_, final_status_, msSince(start_));
+      });
       Finish(final_status_);
     } else {
       StartRead(&chunk_);
@@ -636,7 +660,9 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
 template <typename Base>
 class FailedWriteReactor final : public Base {
  public:
-  FailedWriteReactor() { this->Finish(grpc::Status(grpc::StatusCode::INTERNAL, std::string(kInternalErrorMessage))); }
+  FailedWriteReactor() {
+    this->Finish(grpc::Status(grpc::StatusCode::INTERNAL, std::string(kInternalErrorMessage)));
+  }
   void OnDone() override { delete this; }
 };
 
@@ -652,16 +678,17 @@ grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>* MappingServiceImpl::Str
   return reactor;
 }
 
-grpc::ServerWriteReactor<v1::LabelResult>* MappingServiceImpl::LabelBatch(grpc::CallbackServerContext*,
-                                                                         const v1::LabelBatchRequest* request) {
+grpc::ServerWriteReactor<v1::LabelResult>* MappingServiceImpl::LabelBatch(
+    grpc::CallbackServerContext*, const v1::LabelBatchRequest* request) {
   grpc::ServerWriteReactor<v1::LabelResult>* reactor = nullptr;
-  const bool ok = runGuardedVoid("LabelBatch", "", [&] { reactor = new LabelBatchReactor(*this, *request); });
+  const bool ok =
+      runGuardedVoid("LabelBatch", "", [&] { reactor = new LabelBatchReactor(*this, *request); });
   if (!ok) return new FailedWriteReactor<grpc::ServerWriteReactor<v1::LabelResult>>();
   return reactor;
 }
 
-grpc::ServerWriteReactor<v1::MapChunk>* MappingServiceImpl::ExportMap(grpc::CallbackServerContext*,
-                                                                     const v1::ExportMapRequest* request) {
+grpc::ServerWriteReactor<v1::MapChunk>* MappingServiceImpl::ExportMap(
+    grpc::CallbackServerContext*, const v1::ExportMapRequest* request) {
   grpc::ServerWriteReactor<v1::MapChunk>* reactor = nullptr;
   const bool ok = runGuardedVoid("ExportMap", request->session_id(),
                                  [&] { reactor = new ExportReactor(*this, *request); });
@@ -669,10 +696,11 @@ grpc::ServerWriteReactor<v1::MapChunk>* MappingServiceImpl::ExportMap(grpc::Call
   return reactor;
 }
 
-grpc::ServerReadReactor<v1::ImportMapChunk>* MappingServiceImpl::ImportMap(grpc::CallbackServerContext*,
-                                                                          v1::SessionInfo* response) {
+grpc::ServerReadReactor<v1::ImportMapChunk>* MappingServiceImpl::ImportMap(
+    grpc::CallbackServerContext*, v1::SessionInfo* response) {
   grpc::ServerReadReactor<v1::ImportMapChunk>* reactor = nullptr;
-  const bool ok = runGuardedVoid("ImportMap", "", [&] { reactor = new ImportReactor(*this, response); });
+  const bool ok =
+      runGuardedVoid("ImportMap", "", [&] { reactor = new ImportReactor(*this, response); });
   if (!ok) return new FailedWriteReactor<grpc::ServerReadReactor<v1::ImportMapChunk>>();
   return reactor;
 }

@@ -38,40 +38,52 @@ class MappingServiceImpl final : public v1::MappingService::CallbackService {
   void registerStream(StoppableReactor* r);
   void unregisterStream(StoppableReactor* r);
   /// Records a finished call in the metrics and logs failures once.
-  void recordCall(const char* method, const std::string& session_id, const grpc::Status& status, double latency_ms);
+  void recordCall(const char* method, const std::string& session_id, const grpc::Status& status,
+                  double latency_ms);
 
-  grpc::ServerUnaryReactor* ListModels(grpc::CallbackServerContext* ctx, const v1::ListModelsRequest* request,
+  grpc::ServerUnaryReactor* ListModels(grpc::CallbackServerContext* ctx,
+                                       const v1::ListModelsRequest* request,
                                        v1::ListModelsResponse* response) override;
-  grpc::ServerUnaryReactor* ReloadModels(grpc::CallbackServerContext* ctx, const v1::ReloadModelsRequest* request,
+  grpc::ServerUnaryReactor* ReloadModels(grpc::CallbackServerContext* ctx,
+                                         const v1::ReloadModelsRequest* request,
                                          v1::ReloadModelsResponse* response) override;
-  grpc::ServerUnaryReactor* CreateSession(grpc::CallbackServerContext* ctx, const v1::CreateSessionRequest* request,
+  grpc::ServerUnaryReactor* CreateSession(grpc::CallbackServerContext* ctx,
+                                          const v1::CreateSessionRequest* request,
                                           v1::SessionInfo* response) override;
-  grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* ctx, const v1::GetSessionRequest* request,
+  grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* ctx,
+                                       const v1::GetSessionRequest* request,
                                        v1::SessionInfo* response) override;
-  grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* ctx, const v1::ListSessionsRequest* request,
+  grpc::ServerUnaryReactor* ListSessions(grpc::CallbackServerContext* ctx,
+                                         const v1::ListSessionsRequest* request,
                                          v1::ListSessionsResponse* response) override;
-  grpc::ServerUnaryReactor* CloseSession(grpc::CallbackServerContext* ctx, const v1::CloseSessionRequest* request,
+  grpc::ServerUnaryReactor* CloseSession(grpc::CallbackServerContext* ctx,
+                                         const v1::CloseSessionRequest* request,
                                          v1::CloseSessionResponse* response) override;
-  grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>* StreamFrames(grpc::CallbackServerContext* ctx) override;
-  grpc::ServerWriteReactor<v1::LabelResult>* LabelBatch(grpc::CallbackServerContext* ctx,
-                                                        const v1::LabelBatchRequest* request) override;
-  grpc::ServerUnaryReactor* BackProject(grpc::CallbackServerContext* ctx, const v1::BackProjectRequest* request,
+  grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>* StreamFrames(
+      grpc::CallbackServerContext* ctx) override;
+  grpc::ServerWriteReactor<v1::LabelResult>* LabelBatch(
+      grpc::CallbackServerContext* ctx, const v1::LabelBatchRequest* request) override;
+  grpc::ServerUnaryReactor* BackProject(grpc::CallbackServerContext* ctx,
+                                        const v1::BackProjectRequest* request,
                                         v1::BackProjectResponse* response) override;
-  grpc::ServerUnaryReactor* QueryObjects(grpc::CallbackServerContext* ctx, const v1::QueryObjectsRequest* request,
+  grpc::ServerUnaryReactor* QueryObjects(grpc::CallbackServerContext* ctx,
+                                         const v1::QueryObjectsRequest* request,
                                          v1::QueryObjectsResponse* response) override;
   grpc::ServerWriteReactor<v1::MapChunk>* ExportMap(grpc::CallbackServerContext* ctx,
                                                     const v1::ExportMapRequest* request) override;
   grpc::ServerReadReactor<v1::ImportMapChunk>* ImportMap(grpc::CallbackServerContext* ctx,
                                                          v1::SessionInfo* response) override;
-  grpc::ServerUnaryReactor* SaveMap(grpc::CallbackServerContext* ctx, const v1::SaveMapRequest* request,
+  grpc::ServerUnaryReactor* SaveMap(grpc::CallbackServerContext* ctx,
+                                    const v1::SaveMapRequest* request,
                                     v1::SaveMapResponse* response) override;
-  grpc::ServerUnaryReactor* GetStats(grpc::CallbackServerContext* ctx, const v1::GetStatsRequest* request,
+  grpc::ServerUnaryReactor* GetStats(grpc::CallbackServerContext* ctx,
+                                     const v1::GetStatsRequest* request,
                                      v1::Stats* response) override;
 
  private:
   template <typename F>
-  grpc::ServerUnaryReactor* unary(grpc::CallbackServerContext* ctx, const char* method, const std::string& session_id,
-                                  F&& body);
+  grpc::ServerUnaryReactor* unary(grpc::CallbackServerContext* ctx, const char* method,
+                                  const std::string& session_id, F&& body);
 
   ServiceCore& core_;
   std::mutex streams_mutex_;

@@ -100,23 +100,30 @@ std::string MetricsRegistry::renderPrometheus(const LiveGauges& gauges, double u
   std::string out;
   const auto rpc_list = rpcs();
 
-  header(out, "semmap_rpc_calls_total", "counter", "Finished RPCs by method and final status code.");
+  header(out, "semmap_rpc_calls_total", "counter",
+         "Finished RPCs by method and final status code.");
   for (const auto& m : rpc_list) {
     for (const auto& [code, n] : m.codes) {
-      sample(out, "semmap_rpc_calls_total{method=\"" + escapeLabel(m.method) + "\",code=\"" + escapeLabel(code) + "\"}",
+      sample(out,
+             "semmap_rpc_calls_total{method=\"" + escapeLabel(m.method) + "\",code=\"" +
+                 escapeLabel(code) + "\"}",
              static_cast<double>(n));
     }
   }
-  header(out, "semmap_rpc_latency_ms", "histogram", "RPC latency in milliseconds, receipt to final status.");
+  header(out, "semmap_rpc_latency_ms", "histogram",
+         "RPC latency in milliseconds, receipt to final status.");
   for (const auto& m : rpc_list) {
     const std::string label = "method=\"" + escapeLabel(m.method) + "\"";
     std::uint64_t cumulative = 0;
     for (std::size_t i = 0; i < kLatencyBucketsMs.size(); ++i) {
       cumulative += m.latency.counts[i];
-      sample(out, "semmap_rpc_latency_ms_bucket{" + label + ",le=\"" + fmtDouble(kLatencyBucketsMs[i]) + "\"}",
+      sample(out,
+             "semmap_rpc_latency_ms_bucket{" + label + ",le=\"" + fmtDouble(kLatencyBucketsMs[i]) +
+                 "\"}",
              static_cast<double>(cumulative));
     }
-    sample(out, "semmap_rpc_latency_ms_bucket{" + label + ",le=\"+Inf\"}", static_cast<double>(m.latency.count));
+    sample(out, "semmap_rpc_latency_ms_bucket{" + label + ",le=\"+Inf\"}",
+           static_cast<double>(m.latency.count));
     sample(out, "semmap_rpc_latency_ms_sum{" + label + "}", m.latency.sum_ms);
     sample(out, "semmap_rpc_latency_ms_count{" + label + "}", static_cast<double>(m.latency.count));
   }
@@ -129,10 +136,12 @@ std::string MetricsRegistry::renderPrometheus(const LiveGauges& gauges, double u
       {"semmap_frames_received_total", "Frames received on StreamFrames.", frames_received},
       {"semmap_frames_fused_total", "Frames fused into a session map.", frames_fused},
       {"semmap_frames_rejected_total", "Frames acknowledged with an error.", frames_rejected},
-      {"semmap_frames_labelled_total", "Frames labelled by a forest (streams and batches).", frames_labelled},
+      {"semmap_frames_labelled_total", "Frames labelled by a forest (streams and batches).",
+       frames_labelled},
       {"semmap_sessions_created_total", "Sessions created or imported.", sessions_created},
       {"semmap_sessions_expired_total", "Sessions closed for being idle.", sessions_expired},
-      {"semmap_exceptions_caught_total", "Exceptions stopped at the gRPC boundary.", exceptions_caught},
+      {"semmap_exceptions_caught_total", "Exceptions stopped at the gRPC boundary.",
+       exceptions_caught},
   };
   for (const auto& c : counters) {
     header(out, c.name, "counter", c.help);

@@ -50,8 +50,9 @@ ModelRegistry::ScanReport ModelRegistry::rescan() {
     std::error_code ec;
     fs::directory_iterator it(options_.model_dir, ec);
     if (ec) {
-      report.errors.push_back({options_.model_dir, notFoundError("model directory " + options_.model_dir +
-                                                                 " cannot be read: " + ec.message())});
+      report.errors.push_back(
+          {options_.model_dir, notFoundError("model directory " + options_.model_dir +
+                                             " cannot be read: " + ec.message())});
     } else {
       std::map<std::string, Entry> current;
       {
@@ -66,7 +67,8 @@ ModelRegistry::ScanReport ModelRegistry::rescan() {
         const auto size = entry.file_size(fec);
         const auto mtime = entry.last_write_time(fec);
         if (fec) {
-          report.errors.push_back({file, notFoundError("model file " + file + ": " + fec.message())});
+          report.errors.push_back(
+              {file, notFoundError("model file " + file + ": " + fec.message())});
           continue;
         }
         const auto old = current.find(name);
@@ -97,8 +99,9 @@ ModelRegistry::ScanReport ModelRegistry::rescan() {
           std::lock_guard<std::mutex> lock(mutex_);
           model->version = next_version_++;
         }
-        spdlog::info("model {} version {} loaded from {} ({} classes, {} trees)", name, model->version,
-                     entry.path().string(), model->forest->numClasses(), model->forest->numTrees());
+        spdlog::info("model {} version {} loaded from {} ({} classes, {} trees)", name,
+                     model->version, entry.path().string(), model->forest->numClasses(),
+                     model->forest->numTrees());
         next[name] = Entry{std::move(model), size, mtime};
       }
     }
@@ -117,7 +120,8 @@ Result<std::shared_ptr<const Model>> ModelRegistry::find(const std::string& name
   if (it != models_.end()) return it->second.model;
   std::string known;
   for (const auto& [n, e] : models_) known += (known.empty() ? "" : ", ") + n;
-  return notFoundError("model '" + name + "' is not loaded (loaded: " + (known.empty() ? "none" : known) + ")");
+  return notFoundError("model '" + name +
+                       "' is not loaded (loaded: " + (known.empty() ? "none" : known) + ")");
 }
 
 std::vector<std::shared_ptr<const Model>> ModelRegistry::list() const {

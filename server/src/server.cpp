@@ -31,10 +31,12 @@ struct HostPort {
 
 Result<HostPort> splitHostPort(const std::string& address) {
   const auto colon = address.rfind(':');
-  if (colon == std::string::npos) return invalidArgumentError("address '" + address + "' has no port");
+  if (colon == std::string::npos)
+    return invalidArgumentError("address '" + address + "' has no port");
   SEMMAP_ASSIGN_OR_RETURN(const long long port, parseInt(address.substr(colon + 1), "port"));
   std::string host = address.substr(0, colon);
-  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
   return HostPort{host, static_cast<int>(port)};
 }
 
@@ -60,7 +62,9 @@ struct Server::Impl {
 
 Server::Server(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
-Server::~Server() { shutdown(); }
+Server::~Server() {
+  shutdown();
+}
 
 Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
@@ -82,7 +86,8 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options) {
   builder.RegisterService(impl->service.get());
   impl->grpc_server = builder.BuildAndStart();
   if (!impl->grpc_server || impl->port == 0) {
-    return unavailableError("cannot listen on " + options.listen_address + " (address in use or not local?)");
+    return unavailableError("cannot listen on " + options.listen_address +
+                            " (address in use or not local?)");
   }
   impl->grpc_server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
   impl->grpc_server->GetHealthCheckService()->SetServingStatus("", true);
@@ -104,7 +109,8 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options) {
     });
     int bound = 0;
     try {
-      bound = mp.port == 0 ? impl->http->bind_to_any_port(mp.host) : (impl->http->bind_to_port(mp.host, mp.port) ? mp.port : -1);
+      bound = mp.port == 0 ? impl->http->bind_to_any_port(mp.host)
+                           : (impl->http->bind_to_port(mp.host, mp.port) ? mp.port : -1);
     } catch (const std::exception&) {
       bound = -1;
     }
@@ -116,22 +122,29 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options) {
     httplib::Server* http = impl->http.get();
     impl->http_thread = std::thread([http] { http->listen_after_bind(); });
   }
-  spdlog::info("semmap-server listening on {}:{} ({} models, {} worker threads{}{})", impl->host, impl->port,
-               impl->core->models().size(), impl->core->pool().threads(),
+  spdlog::info("semmap-server listening on {}:{} ({} models, {} worker threads{}{})", impl->host,
+               impl->port, impl->core->models().size(), impl->core->pool().threads(),
                impl->metrics_port ? ", metrics on port " : "",
                impl->metrics_port ? std::to_string(impl->metrics_port) : "");
   return std::unique_ptr<Server>(new Server(std::move(impl)));
 }
 
-int Server::port() const { return impl_->port; }
-int Server::metricsPort() const { return impl_->metrics_port; }
+int Server::port() const {
+  return impl_->port;
+}
+int Server::metricsPort() const {
+  return impl_->metrics_port;
+}
 
 std::string Server::address() const {
-  const std::string host = impl_->host == "0.0.0.0" || impl_->host.empty() ? "127.0.0.1" : impl_->host;
+  const std::string host =
+      impl_->host == "0.0.0.0" || impl_->host.empty() ? "127.0.0.1" : impl_->host;
   return host + ":" + std::to_string(impl_->port);
 }
 
-ServiceCore& Server::core() { return *impl_->core; }
+ServiceCore& Server::core() {
+  return *impl_->core;
+}
 
 void Server::reloadModels() {
   v1::ReloadModelsResponse response;
@@ -152,8 +165,9 @@ void Server::shutdown() {
   impl_->grpc_server->GetHealthCheckService()->SetServingStatus("", false);
   impl_->core->beginShutdown();
   impl_->service->stopStreams();
-  const auto deadline = std::chrono::system_clock::now() +
-                        std::chrono::milliseconds(static_cast<long long>(impl_->options.shutdown_grace_s * 1000.0));
+  const auto deadline =
+      std::chrono::system_clock::now() +
+      std::chrono::milliseconds(static_cast<long long>(impl_->options.shutdown_grace_s * 1000.0));
   impl_->grpc_server->Shutdown(deadline);
   impl_->grpc_server->Wait();
   impl_->core->pool().shutdown();

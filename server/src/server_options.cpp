@@ -65,17 +65,21 @@ struct OptionSpec {
 const std::vector<OptionSpec>& optionSpecs() {
   using O = ServerOptions;
   static const std::vector<OptionSpec> specs = {
-      {"listen", "HOST:PORT", "gRPC listen address (default 127.0.0.1:50051; port 0 = any free port)",
+      {"listen", "HOST:PORT",
+       "gRPC listen address (default 127.0.0.1:50051; port 0 = any free port)",
        stringSetter(&O::listen_address)},
-      {"metrics-listen", "HOST:PORT", "Prometheus /metrics address (default 127.0.0.1:9464; 'off' disables)",
+      {"metrics-listen", "HOST:PORT",
+       "Prometheus /metrics address (default 127.0.0.1:9464; 'off' disables)",
        [](O& o, const std::string& v) -> Status {
          o.metrics_address = (v == "off" || v == "none") ? "" : v;
          return okStatus();
        }},
       {"model-dir", "DIR", "directory whose model files are loaded at start and on reload",
        stringSetter(&O::model_dir)},
-      {"model-extension", "EXT", "model file extension (default .forest)", stringSetter(&O::model_extension)},
-      {"map-dir", "DIR", "directory SaveMap writes into (default: SaveMap disabled)", stringSetter(&O::map_dir)},
+      {"model-extension", "EXT", "model file extension (default .forest)",
+       stringSetter(&O::model_extension)},
+      {"map-dir", "DIR", "directory SaveMap writes into (default: SaveMap disabled)",
+       stringSetter(&O::map_dir)},
       {"max-message-mb", "MB", "largest gRPC message in MiB (default 64)",
        [](O& o, const std::string& v) -> Status {
          auto mb = parseInt(v, "max-message-mb");
@@ -84,7 +88,8 @@ const std::vector<OptionSpec>& optionSpecs() {
          o.max_message_bytes = static_cast<std::size_t>(*mb) << 20;
          return okStatus();
        }},
-      {"max-sessions", "N", "sessions open at once (default 16)", intSetter(&O::max_sessions, "max-sessions")},
+      {"max-sessions", "N", "sessions open at once (default 16)",
+       intSetter(&O::max_sessions, "max-sessions")},
       {"max-session-memory-mb", "MB", "map memory per session in MiB (default 1024)",
        [](O& o, const std::string& v) -> Status {
          auto mb = parseInt(v, "max-session-memory-mb");
@@ -93,7 +98,8 @@ const std::vector<OptionSpec>& optionSpecs() {
          o.max_session_memory_bytes = static_cast<std::size_t>(*mb) << 20;
          return okStatus();
        }},
-      {"max-stream-inflight", "N", "unacknowledged frames per stream before back-pressure (default 4)",
+      {"max-stream-inflight", "N",
+       "unacknowledged frames per stream before back-pressure (default 4)",
        intSetter(&O::max_stream_inflight, "max-stream-inflight")},
       {"max-session-queue", "N", "queued frames per session before RESOURCE_EXHAUSTED (default 16)",
        intSetter(&O::max_session_queue, "max-session-queue")},
@@ -104,9 +110,12 @@ const std::vector<OptionSpec>& optionSpecs() {
       {"threads", "N", "worker threads (default 0 = all cores)", intSetter(&O::threads, "threads")},
       {"shutdown-grace-s", "S", "seconds streams get to finish at shutdown (default 5)",
        doubleSetter(&O::shutdown_grace_s, "shutdown-grace-s")},
-      {"log-level", "LEVEL", "trace, debug, info, warn, error (default info)", stringSetter(&O::log_level)},
-      {"min-depth-m", "M", "valid depth lower bound (default 0.1)", doubleSetter(&O::min_depth_m, "min-depth-m")},
-      {"max-depth-m", "M", "valid depth upper bound (default 10)", doubleSetter(&O::max_depth_m, "max-depth-m")},
+      {"log-level", "LEVEL", "trace, debug, info, warn, error (default info)",
+       stringSetter(&O::log_level)},
+      {"min-depth-m", "M", "valid depth lower bound (default 0.1)",
+       doubleSetter(&O::min_depth_m, "min-depth-m")},
+      {"max-depth-m", "M", "valid depth upper bound (default 10)",
+       doubleSetter(&O::max_depth_m, "max-depth-m")},
   };
   return specs;
 }
@@ -121,7 +130,8 @@ const OptionSpec* findSpec(std::string_view name) {
 }  // namespace
 
 Status ServerOptions::validate() const {
-  if (!hostPortOk(listen_address)) return bad("listen", listen_address, "expected HOST:PORT with port 0..65535");
+  if (!hostPortOk(listen_address))
+    return bad("listen", listen_address, "expected HOST:PORT with port 0..65535");
   if (!metrics_address.empty() && !hostPortOk(metrics_address)) {
     return bad("metrics-listen", metrics_address, "expected HOST:PORT with port 0..65535");
   }
@@ -150,15 +160,18 @@ Status ServerOptions::validate() const {
   if (max_batch_frames < 1 || max_batch_frames > 100000) {
     return bad("max-batch-frames", std::to_string(max_batch_frames), "must be in 1..100000");
   }
-  if (threads < 0 || threads > 1024) return bad("threads", std::to_string(threads), "must be in 0..1024");
+  if (threads < 0 || threads > 1024)
+    return bad("threads", std::to_string(threads), "must be in 0..1024");
   if (!std::isfinite(shutdown_grace_s) || shutdown_grace_s < 0 || shutdown_grace_s > 3600) {
     return bad("shutdown-grace-s", std::to_string(shutdown_grace_s), "must be in 0..3600");
   }
   if (spdlog::level::from_str(log_level) == spdlog::level::off && log_level != "off") {
-    return bad("log-level", log_level, "unknown level (trace, debug, info, warn, error, critical, off)");
+    return bad("log-level", log_level,
+               "unknown level (trace, debug, info, warn, error, critical, off)");
   }
   if (!(min_depth_m > 0) || !(max_depth_m > min_depth_m) || !std::isfinite(max_depth_m)) {
-    return bad("min-depth-m/max-depth-m", std::to_string(min_depth_m) + ".." + std::to_string(max_depth_m),
+    return bad("min-depth-m/max-depth-m",
+               std::to_string(min_depth_m) + ".." + std::to_string(max_depth_m),
                "need 0 < min < max, finite");
   }
   return okStatus();
@@ -177,7 +190,8 @@ Status applyConfigFile(const std::string& path, ServerOptions& options) {
     if (text.empty()) continue;
     const auto eq = text.find('=');
     const std::string where = path + ":" + std::to_string(line_no);
-    if (eq == std::string_view::npos) return invalidArgumentError(where + ": expected 'name = value'");
+    if (eq == std::string_view::npos)
+      return invalidArgumentError(where + ": expected 'name = value'");
     const std::string key(trim(text.substr(0, eq)));
     const std::string value(trim(text.substr(eq + 1)));
     const OptionSpec* spec = findSpec(key);
@@ -190,7 +204,8 @@ Status applyConfigFile(const std::string& path, ServerOptions& options) {
 
 Result<ParsedServerArgs> parseServerArgs(const std::vector<std::string>& args) {
   ArgParser parser("semmap-server", "The semmap mapping service (gRPC).");
-  parser.option("config", "FILE", "read 'name = value' options from FILE first (flags override it)");
+  parser.option("config", "FILE",
+                "read 'name = value' options from FILE first (flags override it)");
   for (const auto& spec : optionSpecs()) parser.option(spec.name, spec.placeholder, spec.help);
   parser.flag("version", "print the version and exit");
   SEMMAP_RETURN_IF_ERROR(parser.parse(args));
@@ -199,7 +214,8 @@ Result<ParsedServerArgs> parseServerArgs(const std::vector<std::string>& args) {
   out.version = parser.flagSet("version");
   out.help_text = parser.helpText();
   if (out.help || out.version) return out;
-  if (parser.has("config")) SEMMAP_RETURN_IF_ERROR(applyConfigFile(parser.get("config"), out.options));
+  if (parser.has("config"))
+    SEMMAP_RETURN_IF_ERROR(applyConfigFile(parser.get("config"), out.options));
   for (const auto& spec : optionSpecs()) {
     if (!parser.has(spec.name)) continue;
     const Status s = spec.set(out.options, parser.get(spec.name));

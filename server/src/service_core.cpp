@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <limits>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
+#include <spdlog/spdlog.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <spdlog/spdlog.h>
 
 #include "convert/convert.h"
 #include "semmap/core/parallel.h"
@@ -46,7 +46,8 @@ Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes
   if (in.has_update_rule()) {
     const auto rule = parseUpdateRule(in.update_rule());
     if (!rule) {
-      return invalidArgumentError("map_options.update_rule '" + in.update_rule() + "' (use proper or thesis)");
+      return invalidArgumentError("map_options.update_rule '" + in.update_rule() +
+                                  "' (use proper or thesis)");
     }
     o.update_rule = *rule;
   }
@@ -61,12 +62,14 @@ Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes
   if (in.has_evidence_cap()) {
     // Clamped only to stay an int; MapOptions::validate below rejects what
     // is out of range.
-    o.evidence_cap = static_cast<int>(std::min<std::uint32_t>(in.evidence_cap(), std::numeric_limits<int>::max()));
+    o.evidence_cap = static_cast<int>(
+        std::min<std::uint32_t>(in.evidence_cap(), std::numeric_limits<int>::max()));
   }
   if (in.has_voxel_prior()) {
     const auto prior = parseVoxelPrior(in.voxel_prior());
     if (!prior) {
-      return invalidArgumentError("map_options.voxel_prior '" + in.voxel_prior() + "' (use labeller or uniform)");
+      return invalidArgumentError("map_options.voxel_prior '" + in.voxel_prior() +
+                                  "' (use labeller or uniform)");
     }
     o.voxel_prior = *prior;
   }
@@ -98,7 +101,8 @@ ClassProbabilityImage toProbabilityImage(SoftLabelling&& soft, const RandomFores
 
 // The fast labeller with this call's fair share of threads and the
 // session's stride.
-Result<SoftLabelling> labelFrame(const Model& model, const RgbdFrame& frame, int threads, int stride) {
+Result<SoftLabelling> labelFrame(const Model& model, const RgbdFrame& frame, int threads,
+                                 int stride) {
   SEMMAP_ASSIGN_OR_RETURN(const FeatureImage image, FeatureImage::create(frame));
   FastLabellerOptions options = model.labeller->options();
   options.threads = threads;
@@ -134,7 +138,8 @@ void fillModelInfo(const Model& m, v1::ModelInfo* out) {
 Status validateFileName(const std::string& name) {
   if (name.empty() || name.size() > 128 || name[0] == '.' || name.find('/') != std::string::npos ||
       name.find('\\') != std::string::npos) {
-    return invalidArgumentError("file_name '" + name + "' must be a plain file name (no directories)");
+    return invalidArgumentError("file_name '" + name +
+                                "' must be a plain file name (no directories)");
   }
   return okStatus();
 }
@@ -145,7 +150,8 @@ ServiceCore::ServiceCore(const ServerOptions& options)
     : options_(options),
       pool_(resolveThreadCount(options.threads)),
       models_(ModelRegistry::Options{options.model_dir, options.model_extension}),
-      sessions_(SessionManager::Options{options.max_sessions, options.session_idle_timeout_s}, pool_),
+      sessions_(SessionManager::Options{options.max_sessions, options.session_idle_timeout_s},
+                pool_),
       started_(Clock::now()) {}
 
 Result<std::unique_ptr<ServiceCore>> ServiceCore::create(const ServerOptions& options) {
@@ -177,7 +183,8 @@ void ServiceCore::expiryLoop() {
     // Poll at a fraction of the timeout so expiry is prompt for short
     // timeouts (tests) and cheap for long ones.
     const double period_s = std::clamp(options_.session_idle_timeout_s / 4.0, 0.05, 1.0);
-    expiry_cv_.wait_for(lock, std::chrono::duration<double>(period_s), [this] { return stop_expiry_; });
+    expiry_cv_.wait_for(lock, std::chrono::duration<double>(period_s),
+                        [this] { return stop_expiry_; });
     if (stop_expiry_) break;
     lock.unlock();
     for (const std::string& id : sessions_.expireIdle()) {
@@ -194,7 +201,9 @@ std::size_t ServiceCore::labellingByteBudget() const {
   return options_.max_message_bytes > margin ? options_.max_message_bytes - margin : 0;
 }
 
-double ServiceCore::uptimeS() const { return std::chrono::duration<double>(Clock::now() - started_).count(); }
+double ServiceCore::uptimeS() const {
+  return std::chrono::duration<double>(Clock::now() - started_).count();
+}
 
 // ------------------------------------------------------------------ models
 
@@ -212,7 +221,8 @@ Status ServiceCore::reloadModels(v1::ReloadModelsResponse* out) {
     err->set_code(convert::codeToProto(e.status.code()));
     err->set_message(e.status.message());
   }
-  spdlog::info("models rescanned: {} loaded, {} skipped", report.models.size(), report.errors.size());
+  spdlog::info("models rescanned: {} loaded, {} skipped", report.models.size(),
+               report.errors.size());
   return okStatus();
 }
 
@@ -243,22 +253,27 @@ void ServiceCore::fillSessionInfo(Session& s, v1::SessionInfo* out) {
 Status ServiceCore::createSession(const v1::CreateSessionRequest& request, v1::SessionInfo* out) {
   if (shuttingDown()) return unavailableError("server is shutting down");
   if (request.model().empty()) return invalidArgumentError("model: missing (see ListModels)");
-  if (!request.session_id().empty()) SEMMAP_RETURN_IF_ERROR(SessionManager::validateId(request.session_id()));
+  if (!request.session_id().empty())
+    SEMMAP_RETURN_IF_ERROR(SessionManager::validateId(request.session_id()));
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<const Model> model, models_.find(request.model()));
   const ClassTable& classes = model->forest->classes();
-  SEMMAP_ASSIGN_OR_RETURN(MapOptions map_options, mapOptionsFromProto(request.map_options(), classes.size()));
-  SEMMAP_ASSIGN_OR_RETURN(SemanticMap map,
-                          SemanticMap::create(map_options, classes,
-                                              ModelInfo{model->name, "v" + std::to_string(model->version)}));
+  SEMMAP_ASSIGN_OR_RETURN(MapOptions map_options,
+                          mapOptionsFromProto(request.map_options(), classes.size()));
+  SEMMAP_ASSIGN_OR_RETURN(
+      SemanticMap map,
+      SemanticMap::create(map_options, classes,
+                          ModelInfo{model->name, "v" + std::to_string(model->version)}));
   if (request.label_stride() > static_cast<std::uint32_t>(FastLabellerOptions::kMaxStride)) {
-    return invalidArgumentError("label_stride " + std::to_string(request.label_stride()) + " must be in 0..16");
+    return invalidArgumentError("label_stride " + std::to_string(request.label_stride()) +
+                                " must be in 0..16");
   }
   const int stride = request.label_stride() == 0 ? 1 : static_cast<int>(request.label_stride());
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
-                          sessions_.create(request.session_id(), model, std::move(map), false, stride));
+  SEMMAP_ASSIGN_OR_RETURN(
+      std::shared_ptr<Session> session,
+      sessions_.create(request.session_id(), model, std::move(map), false, stride));
   metrics_.sessions_created.fetch_add(1);
-  spdlog::info("[session {}] created with model {} v{}, voxel {} m", session->id(), model->name, model->version,
-               map_options.voxel_size_m);
+  spdlog::info("[session {}] created with model {} v{}, voxel {} m", session->id(), model->name,
+               model->version, map_options.voxel_size_m);
   fillSessionInfo(*session, out);
   return okStatus();
 }
@@ -302,20 +317,21 @@ void ServiceCore::submitFrame(const std::shared_ptr<Session>& session,
   }
   session->touch();
   std::shared_ptr<Session> keep = session;
-  const bool queued = pool_.submit(session->lane(), [this, keep, request, done, received](int threads) {
-    v1::FrameAck ack = processFrame(*keep, *request, threads, received);
-    keep->queue_depth.fetch_sub(1);
-    keep->touch();
-    done(std::move(ack));
-  });
+  const bool queued =
+      pool_.submit(session->lane(), [this, keep, request, done, received](int threads) {
+        v1::FrameAck ack = processFrame(*keep, *request, threads, received);
+        keep->queue_depth.fetch_sub(1);
+        keep->touch();
+        done(std::move(ack));
+      });
   if (!queued) {
     session->queue_depth.fetch_sub(1);
     reject(unavailableError("server is shutting down"));
   }
 }
 
-v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest& request, int threads,
-                                       Clock::time_point received) {
+v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest& request,
+                                       int threads, Clock::time_point received) {
   const double queue_ms = msSince(received);
   auto fail = [&](const Status& status) {
     metrics_.frames_rejected.fetch_add(1);
@@ -324,7 +340,8 @@ v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest&
     ack.mutable_timings()->set_queue_ms(queue_ms);
     ack.mutable_timings()->set_total_ms(msSince(received));
     ack.set_session_frames_fused(session.frames_fused.load());
-    spdlog::debug("[session {}] frame {} rejected: {}", session.id(), request.sequence(), status.toString());
+    spdlog::debug("[session {}] frame {} rejected: {}", session.id(), request.sequence(),
+                  status.toString());
     return ack;
   };
   if (session.closed()) return fail(abortedError("session '" + session.id() + "' was closed"));
@@ -380,7 +397,8 @@ v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest&
     metrics_.frames_fused.fetch_add(1);
   }
   if (request.labelling() != v1::LABELLING_NONE) {
-    const Status s = convert::labellingToProto(probabilities.width, probabilities.height, probabilities.num_classes,
+    const Status s = convert::labellingToProto(probabilities.width, probabilities.height,
+                                               probabilities.num_classes,
                                                probabilities.probabilities, request.labelling(),
                                                labellingByteBudget(), ack.mutable_labelling());
     if (!s.isOk()) {
@@ -406,23 +424,27 @@ Result<ServiceCore::BatchJob> ServiceCore::startBatch(const v1::LabelBatchReques
   if (shuttingDown()) return unavailableError("server is shutting down");
   if (request.model().empty()) return invalidArgumentError("model: missing (see ListModels)");
   if (request.frames_size() > options_.max_batch_frames) {
-    return resourceExhaustedError("batch of " + std::to_string(request.frames_size()) + " frames exceeds the limit of " +
-                                  std::to_string(options_.max_batch_frames) + " (max-batch-frames)");
+    return resourceExhaustedError(
+        "batch of " + std::to_string(request.frames_size()) + " frames exceeds the limit of " +
+        std::to_string(options_.max_batch_frames) + " (max-batch-frames)");
   }
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<const Model> model, models_.find(request.model()));
   BatchJob job;
   job.model = std::move(model);
-  job.lane = pool_.createLane("batch " + std::to_string(batch_serial_.fetch_add(1) + 1), pool_.threads());
+  job.lane =
+      pool_.createLane("batch " + std::to_string(batch_serial_.fetch_add(1) + 1), pool_.threads());
   return job;
 }
 
-void ServiceCore::submitBatchFrame(const BatchJob& job, std::shared_ptr<const v1::LabelBatchRequest> request,
-                                   int index, LabelCallback done) {
+void ServiceCore::submitBatchFrame(const BatchJob& job,
+                                   std::shared_ptr<const v1::LabelBatchRequest> request, int index,
+                                   LabelCallback done) {
   const Clock::time_point received = Clock::now();
   std::shared_ptr<const Model> model = job.model;
   auto work = [this, model, request, index, done, received](int threads) {
     const double queue_ms = msSince(received);
-    if (shuttingDown()) return done(errorResult(index, unavailableError("server is shutting down")));
+    if (shuttingDown())
+      return done(errorResult(index, unavailableError("server is shutting down")));
     Stopwatch stage;
     convert::FrameOptions frame_options;
     frame_options.depth_range.min_depth_m = static_cast<float>(options_.min_depth_m);
@@ -430,7 +452,8 @@ void ServiceCore::submitBatchFrame(const BatchJob& job, std::shared_ptr<const v1
     frame_options.require_pose = false;
     Result<RgbdFrame> frame = convert::frameFromProto(request->frames(index), frame_options);
     if (!frame.isOk()) {
-      return done(errorResult(index, frame.status().withContext("frames[" + std::to_string(index) + "]")));
+      return done(
+          errorResult(index, frame.status().withContext("frames[" + std::to_string(index) + "]")));
     }
     const double decode_ms = stage.elapsedMs();
     stage.reset();
@@ -442,8 +465,9 @@ void ServiceCore::submitBatchFrame(const BatchJob& job, std::shared_ptr<const v1
     result.set_index(static_cast<std::uint32_t>(index));
     const v1::LabellingForm form =
         request->labelling() == v1::LABELLING_NONE ? v1::LABELLING_ARGMAX : request->labelling();
-    const Status s = convert::labellingToProto(soft->width, soft->height, soft->num_classes, soft->probabilities,
-                                               form, labellingByteBudget(), result.mutable_labelling());
+    const Status s =
+        convert::labellingToProto(soft->width, soft->height, soft->num_classes, soft->probabilities,
+                                  form, labellingByteBudget(), result.mutable_labelling());
     if (!s.isOk()) return done(errorResult(index, s));
     auto* t = result.mutable_timings();
     t->set_queue_ms(queue_ms);
@@ -459,27 +483,33 @@ void ServiceCore::submitBatchFrame(const BatchJob& job, std::shared_ptr<const v1
 
 // ------------------------------------------------------------ views/queries
 
-Status ServiceCore::backProject(const v1::BackProjectRequest& request, v1::BackProjectResponse* out) {
+Status ServiceCore::backProject(const v1::BackProjectRequest& request,
+                                v1::BackProjectResponse* out) {
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(request.session_id()));
   Stopwatch total;
-  SEMMAP_ASSIGN_OR_RETURN(const PinholeCamera camera, convert::cameraFromProto(request.intrinsics(), "intrinsics"));
+  SEMMAP_ASSIGN_OR_RETURN(const PinholeCamera camera,
+                          convert::cameraFromProto(request.intrinsics(), "intrinsics"));
   if (!request.has_t_w_c()) return invalidArgumentError("T_W_C: missing");
-  SEMMAP_ASSIGN_OR_RETURN(const Eigen::Isometry3d T_W_C, convert::poseFromProto(request.t_w_c(), "T_W_C"));
-  const v1::LabellingForm form = request.labelling() == v1::LABELLING_NONE ? v1::LABELLING_ARGMAX : request.labelling();
+  SEMMAP_ASSIGN_OR_RETURN(const Eigen::Isometry3d T_W_C,
+                          convert::poseFromProto(request.t_w_c(), "T_W_C"));
+  const v1::LabellingForm form =
+      request.labelling() == v1::LABELLING_NONE ? v1::LABELLING_ARGMAX : request.labelling();
   const int threads = std::max(1, pool_.threads() / 2);
   if (!request.has_depth()) {
     // No depth: render the map (z-buffered voxels) from the pose.
     if (form != v1::LABELLING_ARGMAX) {
-      return invalidArgumentError("labelling: a rendered view (no depth) carries argmax and confidence only");
+      return invalidArgumentError(
+          "labelling: a rendered view (no depth) carries argmax and confidence only");
     }
     ViewRenderOptions options;
     options.threads = threads;
     return session->withIndex([&](const MapIndex& index) -> Status {
       SEMMAP_ASSIGN_OR_RETURN(RenderedView view, renderView(index, camera, T_W_C, options));
-      SEMMAP_RETURN_IF_ERROR(
-          convert::argmaxLabellingToProto(view.labels, view.confidence, index.numClasses(), out->mutable_labelling()));
+      SEMMAP_RETURN_IF_ERROR(convert::argmaxLabellingToProto(
+          view.labels, view.confidence, index.numClasses(), out->mutable_labelling()));
       const cv::Mat depth = view.depth_m.isContinuous() ? view.depth_m : view.depth_m.clone();
-      out->set_rendered_depth_f32(reinterpret_cast<const char*>(depth.data), depth.total() * sizeof(float));
+      out->set_rendered_depth_f32(reinterpret_cast<const char*>(depth.data),
+                                  depth.total() * sizeof(float));
       out->set_pixels_with_belief(view.pixels_covered);
       out->mutable_timings()->set_total_ms(total.elapsedMs());
       return okStatus();
@@ -488,24 +518,28 @@ Status ServiceCore::backProject(const v1::BackProjectRequest& request, v1::BackP
   DepthRange range;
   range.min_depth_m = static_cast<float>(options_.min_depth_m);
   range.max_depth_m = static_cast<float>(options_.max_depth_m);
-  SEMMAP_ASSIGN_OR_RETURN(const cv::Mat depth_m, convert::depthFromProto(request.depth(), range, "depth"));
+  SEMMAP_ASSIGN_OR_RETURN(const cv::Mat depth_m,
+                          convert::depthFromProto(request.depth(), range, "depth"));
   if (depth_m.cols != camera.width() || depth_m.rows != camera.height()) {
-    return invalidArgumentError("depth is " + std::to_string(depth_m.cols) + "x" + std::to_string(depth_m.rows) +
-                                " but intrinsics say " + std::to_string(camera.width()) + "x" +
+    return invalidArgumentError("depth is " + std::to_string(depth_m.cols) + "x" +
+                                std::to_string(depth_m.rows) + " but intrinsics say " +
+                                std::to_string(camera.width()) + "x" +
                                 std::to_string(camera.height()));
   }
   BackProjectionOptions options;
   options.threads = threads;
   options.with_distributions = form != v1::LABELLING_ARGMAX;
   return session->withIndex([&](const MapIndex& index) -> Status {
-    SEMMAP_ASSIGN_OR_RETURN(BackProjection view, semmap::backProject(index, camera, T_W_C, depth_m, options));
+    SEMMAP_ASSIGN_OR_RETURN(BackProjection view,
+                            semmap::backProject(index, camera, T_W_C, depth_m, options));
     if (options.with_distributions) {
       const ClassProbabilityImage& d = view.distributions;
-      SEMMAP_RETURN_IF_ERROR(convert::labellingToProto(d.width, d.height, d.num_classes, d.probabilities, form,
-                                                       labellingByteBudget(), out->mutable_labelling()));
+      SEMMAP_RETURN_IF_ERROR(convert::labellingToProto(d.width, d.height, d.num_classes,
+                                                       d.probabilities, form, labellingByteBudget(),
+                                                       out->mutable_labelling()));
     } else {
-      SEMMAP_RETURN_IF_ERROR(
-          convert::argmaxLabellingToProto(view.labels, view.confidence, index.numClasses(), out->mutable_labelling()));
+      SEMMAP_RETURN_IF_ERROR(convert::argmaxLabellingToProto(
+          view.labels, view.confidence, index.numClasses(), out->mutable_labelling()));
     }
     out->set_pixels_with_belief(view.pixels_found);
     out->mutable_timings()->set_total_ms(total.elapsedMs());
@@ -525,49 +559,59 @@ void objectToProto(const MapObject& o, v1::MapObject* out) {
   out->set_mean_belief(o.mean_belief);
 }
 
-Result<ClassId> classByName(const ClassTable& classes, const std::string& name, std::string_view field) {
+Result<ClassId> classByName(const ClassTable& classes, const std::string& name,
+                            std::string_view field) {
   const std::optional<ClassId> id = classes.find(name);
   if (!id) {
     std::string known;
     for (const auto& c : classes.classes()) known += (known.empty() ? "" : ", ") + c.name;
-    return notFoundError(std::string(field) + ": class '" + name + "' is not in the map's classes (" + known + ")");
+    return notFoundError(std::string(field) + ": class '" + name +
+                         "' is not in the map's classes (" + known + ")");
   }
   return *id;
 }
 
 }  // namespace
 
-Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request, v1::QueryObjectsResponse* out) {
+Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request,
+                                 v1::QueryObjectsResponse* out) {
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(request.session_id()));
   switch (request.query_case()) {
     case v1::QueryObjectsRequest::kByClass: {
       const auto& q = request.by_class();
       ObjectQueryOptions options;
-      if (q.min_voxels() > 0) options.min_voxels = static_cast<int>(std::min<std::uint32_t>(q.min_voxels(), 1u << 30));
+      if (q.min_voxels() > 0)
+        options.min_voxels = static_cast<int>(std::min<std::uint32_t>(q.min_voxels(), 1u << 30));
       options.max_objects = q.max_results();
       if (q.min_belief() != 0.0f) {
         if (!(q.min_belief() > 0.0f && q.min_belief() <= 1.0f)) {
-          return invalidArgumentError("by_class.min_belief " + std::to_string(q.min_belief()) + " is not in (0, 1]");
+          return invalidArgumentError("by_class.min_belief " + std::to_string(q.min_belief()) +
+                                      " is not in (0, 1]");
         }
         options.min_belief = q.min_belief();
       }
       if (q.has_min_margin()) options.min_margin = q.min_margin();
       if (q.has_core_belief()) options.core_belief = q.core_belief();
-      if (q.has_halo_voxels()) options.halo_voxels = static_cast<int>(std::min<std::uint32_t>(q.halo_voxels(), 1u << 20));
+      if (q.has_halo_voxels())
+        options.halo_voxels = static_cast<int>(std::min<std::uint32_t>(q.halo_voxels(), 1u << 20));
       if (q.has_min_extent_m()) options.min_extent_m = q.min_extent_m();
       if (q.has_max_extent_m()) options.max_extent_m = q.max_extent_m();
       if (q.has_min_thickness_m()) options.min_thickness_m = q.min_thickness_m();
-      if (const Status s = options.validate(); !s.isOk()) return invalidArgumentError("by_class: " + s.message());
+      if (const Status s = options.validate(); !s.isOk())
+        return invalidArgumentError("by_class: " + s.message());
       return session->withIndex([&](const MapIndex& index) -> Status {
-        SEMMAP_ASSIGN_OR_RETURN(const ClassId c, classByName(index.map().classTable(), q.class_name(), "by_class"));
-        SEMMAP_ASSIGN_OR_RETURN(const std::vector<MapObject> objects, findObjects(index, c, options));
+        SEMMAP_ASSIGN_OR_RETURN(const ClassId c,
+                                classByName(index.map().classTable(), q.class_name(), "by_class"));
+        SEMMAP_ASSIGN_OR_RETURN(const std::vector<MapObject> objects,
+                                findObjects(index, c, options));
         for (const MapObject& o : objects) objectToProto(o, out->add_objects());
         return okStatus();
       });
     }
     case v1::QueryObjectsRequest::kNearest: {
       const auto& q = request.nearest();
-      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d p_W, convert::finiteVecFromProto(q.point_w(), "nearest.point_W"));
+      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d p_W,
+                              convert::finiteVecFromProto(q.point_w(), "nearest.point_W"));
       return session->withIndex([&](const MapIndex& index) -> Status {
         const ClassTable& classes = index.map().classTable();
         std::vector<ClassId> candidates;
@@ -601,7 +645,8 @@ Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request, v1::Que
     }
     case v1::QueryObjectsRequest::kClassAtPoint: {
       SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d p_W,
-                              convert::finiteVecFromProto(request.class_at_point().point_w(), "class_at_point.point_W"));
+                              convert::finiteVecFromProto(request.class_at_point().point_w(),
+                                                          "class_at_point.point_W"));
       return session->withIndex([&](const MapIndex& index) -> Status {
         Result<std::vector<float>> d = classDistributionAt(index, p_W);
         if (!d.isOk()) {
@@ -611,7 +656,8 @@ Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request, v1::Que
         out->set_known(true);
         std::vector<int> order(d->size());
         for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-        std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return (*d)[a] > (*d)[b]; });
+        std::stable_sort(order.begin(), order.end(),
+                         [&](int a, int b) { return (*d)[a] > (*d)[b]; });
         for (int c : order) {
           auto* b = out->add_beliefs();
           b->set_class_index(static_cast<std::uint32_t>(c));
@@ -623,11 +669,15 @@ Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request, v1::Que
     }
     case v1::QueryObjectsRequest::kHistogram: {
       const auto& box = request.histogram().box_w();
-      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d lo, convert::finiteVecFromProto(box.min(), "histogram.box_W.min"));
-      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d hi, convert::finiteVecFromProto(box.max(), "histogram.box_W.max"));
-      if ((hi.array() < lo.array()).any()) return invalidArgumentError("histogram.box_W: max is below min");
+      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d lo,
+                              convert::finiteVecFromProto(box.min(), "histogram.box_W.min"));
+      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d hi,
+                              convert::finiteVecFromProto(box.max(), "histogram.box_W.max"));
+      if ((hi.array() < lo.array()).any())
+        return invalidArgumentError("histogram.box_W: max is below min");
       return session->withIndex([&](const MapIndex& index) -> Status {
-        SEMMAP_ASSIGN_OR_RETURN(const ClassHistogram h, classHistogram(index, Eigen::AlignedBox3d(lo, hi)));
+        SEMMAP_ASSIGN_OR_RETURN(const ClassHistogram h,
+                                classHistogram(index, Eigen::AlignedBox3d(lo, hi)));
         const ClassTable& classes = index.map().classTable();
         for (std::size_t c = 0; c < h.voxels.size(); ++c) {
           (*out->mutable_histogram())[classes.name(static_cast<ClassId>(c))] = h.voxels[c];
@@ -641,7 +691,8 @@ Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request, v1::Que
   return invalidArgumentError("query: none of by_class, nearest, class_at_point, histogram is set");
 }
 
-Result<std::string> ServiceCore::exportMap(const std::string& session_id, const std::string& format) {
+Result<std::string> ServiceCore::exportMap(const std::string& session_id,
+                                           const std::string& format) {
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(session_id));
   if (format == "smap" || format.empty()) {
     return session->readMap([](const SemanticMap& map) { return map.serialize(); });
@@ -649,8 +700,10 @@ Result<std::string> ServiceCore::exportMap(const std::string& session_id, const 
   if (format == "ot") {
     // OctoMap writes only to files: go through a private temp file.
     const fs::path tmp = fs::temp_directory_path() /
-                         ("semmap-export-" + session_id + "-" + std::to_string(Clock::now().time_since_epoch().count()) + ".ot");
-    const Status written = session->readMap([&](const SemanticMap& map) { return map.writeOctomapTree(tmp.string()); });
+                         ("semmap-export-" + session_id + "-" +
+                          std::to_string(Clock::now().time_since_epoch().count()) + ".ot");
+    const Status written = session->readMap(
+        [&](const SemanticMap& map) { return map.writeOctomapTree(tmp.string()); });
     if (!written.isOk()) return written;
     std::ifstream in(tmp, std::ios::binary);
     std::ostringstream bytes;
@@ -667,7 +720,8 @@ Result<std::string> ServiceCore::exportMap(const std::string& session_id, const 
       std::vector<MapObject> objects;
       const ClassTable& classes = index.map().classTable();
       for (int c = 1; c < classes.size(); ++c) {
-        SEMMAP_ASSIGN_OR_RETURN(std::vector<MapObject> of_class, findObjects(index, static_cast<ClassId>(c)));
+        SEMMAP_ASSIGN_OR_RETURN(std::vector<MapObject> of_class,
+                                findObjects(index, static_cast<ClassId>(c)));
         objects.insert(objects.end(), of_class.begin(), of_class.end());
       }
       std::stable_sort(objects.begin(), objects.end(),
@@ -685,11 +739,12 @@ Result<std::string> ServiceCore::exportMap(const std::string& session_id, const 
       return std::string(png.begin(), png.end());
     });
   }
-  return invalidArgumentError("format '" + format + "' is not supported (use smap, ot, ply, json or png)");
+  return invalidArgumentError("format '" + format +
+                              "' is not supported (use smap, ot, ply, json or png)");
 }
 
-Status ServiceCore::importMap(const std::string& session_id, const std::string& model_name, const std::string& bytes,
-                              v1::SessionInfo* out) {
+Status ServiceCore::importMap(const std::string& session_id, const std::string& model_name,
+                              const std::string& bytes, v1::SessionInfo* out) {
   if (shuttingDown()) return unavailableError("server is shutting down");
   if (!session_id.empty()) SEMMAP_RETURN_IF_ERROR(SessionManager::validateId(session_id));
   if (bytes.empty()) return invalidArgumentError("data: the map file is empty");
@@ -697,18 +752,21 @@ Status ServiceCore::importMap(const std::string& session_id, const std::string& 
   if (!map.isOk()) {
     // A file that does not parse is the client's bad input, whatever the
     // engine calls it.
-    return Status(map.status().code() == StatusCode::kDataLoss ? StatusCode::kInvalidArgument : map.status().code(),
+    return Status(map.status().code() == StatusCode::kDataLoss ? StatusCode::kInvalidArgument
+                                                               : map.status().code(),
                   map.status().message());
   }
   std::shared_ptr<const Model> model;
   if (!model_name.empty()) {
     SEMMAP_ASSIGN_OR_RETURN(model, models_.find(model_name));
     if (!(model->forest->classes() == map->classTable())) {
-      return invalidArgumentError("model '" + model_name + "' has different classes from the imported map");
+      return invalidArgumentError("model '" + model_name +
+                                  "' has different classes from the imported map");
     }
   }
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
-                          sessions_.create(session_id, std::move(model), std::move(map).value(), true));
+  SEMMAP_ASSIGN_OR_RETURN(
+      std::shared_ptr<Session> session,
+      sessions_.create(session_id, std::move(model), std::move(map).value(), true));
   metrics_.sessions_created.fetch_add(1);
   spdlog::info("[session {}] imported ({} bytes)", session->id(), bytes.size());
   fillSessionInfo(*session, out);
@@ -720,10 +778,12 @@ Status ServiceCore::saveMap(const v1::SaveMapRequest& request, v1::SaveMapRespon
     return failedPreconditionError("SaveMap is disabled: the server was started without --map-dir");
   }
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(request.session_id()));
-  const std::string name = request.file_name().empty() ? session->id() + ".smap" : request.file_name();
+  const std::string name =
+      request.file_name().empty() ? session->id() + ".smap" : request.file_name();
   SEMMAP_RETURN_IF_ERROR(validateFileName(name));
   const fs::path path = fs::path(options_.map_dir) / name;
-  const std::string bytes = session->readMap([](const SemanticMap& map) { return map.serialize(); });
+  const std::string bytes =
+      session->readMap([](const SemanticMap& map) { return map.serialize(); });
   // Write then rename, so a reader never sees half a file.
   const fs::path tmp = path.string() + ".tmp";
   {
@@ -736,7 +796,8 @@ Status ServiceCore::saveMap(const v1::SaveMapRequest& request, v1::SaveMapRespon
   if (ec) return internalError("SaveMap: renaming " + name + " failed: " + ec.message());
   out->set_path(path.string());
   out->set_bytes(bytes.size());
-  spdlog::info("[session {}] map saved to {} ({} bytes)", session->id(), path.string(), bytes.size());
+  spdlog::info("[session {}] map saved to {} ({} bytes)", session->id(), path.string(),
+               bytes.size());
   return okStatus();
 }
 
@@ -745,7 +806,8 @@ Status ServiceCore::saveMap(const v1::SaveMapRequest& request, v1::SaveMapRespon
 LiveGauges ServiceCore::liveGauges() {
   LiveGauges g;
   for (const auto& s : sessions_.list()) {
-    g.sessions.push_back({s->id(), s->frames_fused.load(), s->memory_bytes.load(), s->queue_depth.load()});
+    g.sessions.push_back(
+        {s->id(), s->frames_fused.load(), s->memory_bytes.load(), s->queue_depth.load()});
     g.active_streams += s->active_streams.load();
   }
   g.worker_queue_depth = pool_.queuedTasks();
@@ -791,6 +853,8 @@ Status ServiceCore::getStats(v1::Stats* out) {
   return okStatus();
 }
 
-std::string ServiceCore::renderPrometheus() { return metrics_.renderPrometheus(liveGauges(), uptimeS()); }
+std::string ServiceCore::renderPrometheus() {
+  return metrics_.renderPrometheus(liveGauges(), uptimeS());
+}
 
 }  // namespace semmap::server

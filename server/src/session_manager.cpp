@@ -9,7 +9,8 @@ namespace semmap::server {
 namespace {
 
 std::int64_t steadyNowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
 
@@ -33,14 +34,20 @@ Session::Session(std::string id, std::shared_ptr<const Model> model, SemanticMap
   voxels.store(map_.counts().occupied_voxels);
 }
 
-void Session::touch() { last_used_ns_.store(steadyNowNs()); }
+void Session::touch() {
+  last_used_ns_.store(steadyNowNs());
+}
 
-double Session::idleSeconds() const { return static_cast<double>(steadyNowNs() - last_used_ns_.load()) * 1e-9; }
+double Session::idleSeconds() const {
+  return static_cast<double>(steadyNowNs() - last_used_ns_.load()) * 1e-9;
+}
 
 Status SessionManager::Options::validate() const {
-  if (max_sessions < 1) return invalidArgumentError("max_sessions " + std::to_string(max_sessions) + " must be >= 1");
+  if (max_sessions < 1)
+    return invalidArgumentError("max_sessions " + std::to_string(max_sessions) + " must be >= 1");
   if (!std::isfinite(idle_timeout_s) || idle_timeout_s < 0) {
-    return invalidArgumentError("idle_timeout_s " + std::to_string(idle_timeout_s) + " must be >= 0");
+    return invalidArgumentError("idle_timeout_s " + std::to_string(idle_timeout_s) +
+                                " must be >= 0");
   }
   return okStatus();
 }
@@ -50,9 +57,10 @@ Status SessionManager::validateId(const std::string& id) {
     return invalidArgumentError("session_id '" + id + "' must have 1..64 characters");
   }
   for (char c : id) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
-                    c == '_' || c == '-';
-    if (!ok) return invalidArgumentError("session_id '" + id + "' may only contain A-Z a-z 0-9 . _ -");
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '.' || c == '_' || c == '-';
+    if (!ok)
+      return invalidArgumentError("session_id '" + id + "' may only contain A-Z a-z 0-9 . _ -");
   }
   return okStatus();
 }
@@ -75,8 +83,9 @@ std::string SessionManager::newIdLocked() {
 }
 
 Result<std::shared_ptr<Session>> SessionManager::create(const std::string& requested_id,
-                                                        std::shared_ptr<const Model> model, SemanticMap map,
-                                                        bool imported, int label_stride) {
+                                                        std::shared_ptr<const Model> model,
+                                                        SemanticMap map, bool imported,
+                                                        int label_stride) {
   if (!requested_id.empty()) SEMMAP_RETURN_IF_ERROR(validateId(requested_id));
   std::lock_guard<std::mutex> lock(mutex_);
   if (!requested_id.empty() && sessions_.count(requested_id) != 0) {
@@ -84,12 +93,13 @@ Result<std::shared_ptr<Session>> SessionManager::create(const std::string& reque
   }
   if (static_cast<int>(sessions_.size()) >= options_.max_sessions) {
     return resourceExhaustedError("session limit reached: " + std::to_string(sessions_.size()) +
-                                  " sessions open (max-sessions " + std::to_string(options_.max_sessions) +
-                                  "); close one first");
+                                  " sessions open (max-sessions " +
+                                  std::to_string(options_.max_sessions) + "); close one first");
   }
   const std::string id = requested_id.empty() ? newIdLocked() : requested_id;
-  auto session = std::make_shared<Session>(id, std::move(model), std::move(map), pool_.createLane("session " + id, 1),
-                                           imported, label_stride);
+  auto session =
+      std::make_shared<Session>(id, std::move(model), std::move(map),
+                                pool_.createLane("session " + id, 1), imported, label_stride);
   sessions_[id] = session;
   return session;
 }
@@ -128,7 +138,8 @@ std::vector<std::string> SessionManager::expireIdle() {
   std::lock_guard<std::mutex> lock(mutex_);
   for (auto it = sessions_.begin(); it != sessions_.end();) {
     Session& s = *it->second;
-    if (s.active_streams.load() == 0 && s.queue_depth.load() == 0 && s.idleSeconds() > options_.idle_timeout_s) {
+    if (s.active_streams.load() == 0 && s.queue_depth.load() == 0 &&
+        s.idleSeconds() > options_.idle_timeout_s) {
       s.markClosed();
       expired.push_back(it->first);
       it = sessions_.erase(it);

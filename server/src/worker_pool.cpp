@@ -15,7 +15,9 @@ WorkerPool::WorkerPool(int threads) : num_threads_(threads) {
   for (int i = 0; i < threads; ++i) workers_.emplace_back([this] { workerLoop(); });
 }
 
-WorkerPool::~WorkerPool() { shutdown(); }
+WorkerPool::~WorkerPool() {
+  shutdown();
+}
 
 std::shared_ptr<WorkerPool::Lane> WorkerPool::createLane(std::string name, int max_concurrency) {
   SEMMAP_CHECK(max_concurrency >= 1) << "lane concurrency must be >= 1";

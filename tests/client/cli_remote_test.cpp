@@ -98,7 +98,8 @@ class CliRemoteTest : public ::testing::Test {
   std::string address_;
 };
 
-#define EXPECT_EXIT_OK(r) EXPECT_EQ((r).exit_code, 0) << "stdout:\n" << (r).out << "\nstderr:\n" << (r).err
+#define EXPECT_EXIT_OK(r) \
+  EXPECT_EQ((r).exit_code, 0) << "stdout:\n" << (r).out << "\nstderr:\n" << (r).err
 
 TEST_F(CliRemoteTest, ModelsSessionsAndStats) {
   RunResult r = run("models " + server() + " --json");
@@ -106,7 +107,8 @@ TEST_F(CliRemoteTest, ModelsSessionsAndStats) {
   EXPECT_NE(r.out.find("\"name\": \"tiny\""), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("\"mug\""), std::string::npos) << r.out;
 
-  r = run("sessions " + server() + " --create tiny --session s1 --stride 2 --voxel-size 0.04 --json");
+  r = run("sessions " + server() +
+          " --create tiny --session s1 --stride 2 --voxel-size 0.04 --json");
   EXPECT_EXIT_OK(r);
   EXPECT_NE(r.out.find("\"label_stride\": 2"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("\"voxel_size_m\": 0.04"), std::string::npos) << r.out;
@@ -142,8 +144,8 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
   const std::string labels = tmp_.file("stream-labels");
   const std::string eval_json = tmp_.file("eval.json");
   RunResult r = run("stream " + server() + " --data " + data_dir_ +
-                    " --model tiny --session demo --rate 0 --eval --quiet --eval-json " + eval_json +
-                    " --save-labels " + labels);
+                    " --model tiny --session demo --rate 0 --eval --quiet --eval-json " +
+                    eval_json + " --save-labels " + labels);
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("streamed 8 frames"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("8 fused"), std::string::npos) << r.out;
@@ -151,7 +153,8 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
   const std::string json = readFile(eval_json);
   EXPECT_NE(json.find("\"common_3d\""), std::string::npos) << json;
   std::size_t label_files = 0;
-  for (const auto& e : fs::directory_iterator(labels)) label_files += e.path().string().ends_with("-label.png");
+  for (const auto& e : fs::directory_iterator(labels))
+    label_files += e.path().string().ends_with("-label.png");
   EXPECT_EQ(label_files, static_cast<std::size_t>(kFrames));
 
   r = run("sessions " + server() + " --info demo --json");
@@ -159,20 +162,23 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
   EXPECT_NE(r.out.find("\"frames_fused\": 8"), std::string::npos) << r.out;
 
   // Streaming a second time into the same, existing session adds to it.
-  r = run("stream " + server() + " --data " + data_dir_ + " --session demo --rate 0 --quiet --frames 0:1");
+  r = run("stream " + server() + " --data " + data_dir_ +
+          " --session demo --rate 0 --quiet --frames 0:1");
   EXPECT_EXIT_OK(r);
   r = run("sessions " + server() + " --info demo --json");
   EXPECT_NE(r.out.find("\"frames_fused\": 10"), std::string::npos) << r.out;
 
   // Back-projection with the frames' depth gives most pixels a belief.
-  r = run("backproject " + server() + " --session demo --data " + data_dir_ + " --frames 0:2 --out " +
-          tmp_.file("bp"));
+  r = run("backproject " + server() + " --session demo --data " + data_dir_ +
+          " --frames 0:2 --out " + tmp_.file("bp"));
   EXPECT_EXIT_OK(r);
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(r.out, m, std::regex("([0-9.]+) % of pixels have a belief"))) << r.out;
+  ASSERT_TRUE(std::regex_search(r.out, m, std::regex("([0-9.]+) % of pixels have a belief")))
+      << r.out;
   EXPECT_GT(std::stod(m[1]), 30.0) << r.out;
   std::size_t map_labels = 0;
-  for (const auto& e : fs::directory_iterator(tmp_.file("bp"))) map_labels += e.path().string().ends_with("-map-label.png");
+  for (const auto& e : fs::directory_iterator(tmp_.file("bp")))
+    map_labels += e.path().string().ends_with("-map-label.png");
   EXPECT_EQ(map_labels, 3u);
 
   // Export, import as a new session: the same answers.
@@ -183,8 +189,10 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
   r = run("import " + server() + " --file " + smap + " --session copy");
   EXPECT_EXIT_OK(r);
   const std::string truth = " --truth " + data_dir_ + "/objects.csv";
-  const RunResult a = run("query " + server() + " --session demo --class box --max 0 --json" + truth);
-  const RunResult b = run("query " + server() + " --session copy --class box --max 0 --json" + truth);
+  const RunResult a =
+      run("query " + server() + " --session demo --class box --max 0 --json" + truth);
+  const RunResult b =
+      run("query " + server() + " --session copy --class box --max 0 --json" + truth);
   EXPECT_EXIT_OK(a);
   EXPECT_EXIT_OK(b);
   const auto objects = [](const std::string& s) { return s.substr(s.find("\"objects\"")); };
@@ -193,7 +201,8 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
   // where a true box is (within a few voxels of 2 cm).
   double best_m = 1e9;
   const std::regex distance("\"truth\": \\{\"id\": \"[0-9]+\", \"distance_m\": ([0-9.e-]+)");
-  for (auto it = std::sregex_iterator(a.out.begin(), a.out.end(), distance); it != std::sregex_iterator(); ++it) {
+  for (auto it = std::sregex_iterator(a.out.begin(), a.out.end(), distance);
+       it != std::sregex_iterator(); ++it) {
     best_m = std::min(best_m, std::stod((*it)[1]));
   }
   EXPECT_LT(best_m, 0.10) << a.out;
@@ -212,10 +221,11 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
 }
 
 TEST_F(CliRemoteTest, RemoteLabellingWritesTheOfflineFiles) {
-  RunResult r = run("label --server " + address_ + " --model tiny --data " + data_dir_ + " --frames 0:2 --batch 2 --out " +
-                    tmp_.file("remote"));
+  RunResult r = run("label --server " + address_ + " --model tiny --data " + data_dir_ +
+                    " --frames 0:2 --batch 2 --out " + tmp_.file("remote"));
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-  r = run("label --model " + model_file_ + " --data " + data_dir_ + " --frames 0:2 --out " + tmp_.file("local"));
+  r = run("label --model " + model_file_ + " --data " + data_dir_ + " --frames 0:2 --out " +
+          tmp_.file("local"));
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   std::size_t compared = 0;
   for (const auto& e : fs::directory_iterator(tmp_.file("local"))) {
@@ -231,13 +241,16 @@ TEST_F(CliRemoteTest, RemoteLabellingWritesTheOfflineFiles) {
 
 TEST_F(CliRemoteTest, LoadtestReportsThroughputLatencyAndMemory) {
   const std::string json = tmp_.file("load.json");
-  const RunResult r = run("loadtest " + server() + " --sessions 2 --rate 20 --duration 1.5 --warmup 0.3 --data " +
-                          data_dir_ + " --preload 4 --batch 1 --batch-frames 2 --queries 5 --json " + json);
+  const RunResult r =
+      run("loadtest " + server() + " --sessions 2 --rate 20 --duration 1.5 --warmup 0.3 --data " +
+          data_dir_ + " --preload 4 --batch 1 --batch-frames 2 --queries 5 --json " + json);
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("errors: none"), std::string::npos) << r.out;
   const std::string j = readFile(json);
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(j, m, std::regex("\"kind\": \"frame\", \"count\": ([0-9]+), \"ok\": ([0-9]+)"))) << j;
+  ASSERT_TRUE(std::regex_search(
+      j, m, std::regex("\"kind\": \"frame\", \"count\": ([0-9]+), \"ok\": ([0-9]+)")))
+      << j;
   // 2 streams x 20 Hz x 1.5 s = 60 frames when the server keeps up; a
   // loaded CI machine may fall behind, but not to nothing.
   EXPECT_GT(std::stoi(m[2]), 15) << j;
@@ -262,12 +275,12 @@ TEST_F(CliRemoteTest, LoadtestRefusesNonLoopbackAndUnboundedRuns) {
 }
 
 TEST(RemoteCliHelpers, LoopbackAddresses) {
-  for (const char* a : {"127.0.0.1:50051", "localhost:1", "[::1]:5", "127.3.2.1:9", "ipv4:127.0.0.1:5",
-                        "dns:///localhost:50051", "unix:/tmp/semmap.sock"}) {
+  for (const char* a : {"127.0.0.1:50051", "localhost:1", "[::1]:5", "127.3.2.1:9",
+                        "ipv4:127.0.0.1:5", "dns:///localhost:50051", "unix:/tmp/semmap.sock"}) {
     EXPECT_TRUE(cli::isLoopbackAddress(a)) << a;
   }
-  for (const char* a : {"10.0.0.1:50051", "0.0.0.0:50051", "example.com:50051", "128.0.0.1:5", "127.0.0.256:5",
-                        "[2001:db8::1]:5", "127.0.0.1.evil.com:5", ""}) {
+  for (const char* a : {"10.0.0.1:50051", "0.0.0.0:50051", "example.com:50051", "128.0.0.1:5",
+                        "127.0.0.256:5", "[2001:db8::1]:5", "127.0.0.1.evil.com:5", ""}) {
     EXPECT_FALSE(cli::isLoopbackAddress(a)) << a;
   }
 }

@@ -59,15 +59,19 @@ TEST(DockerFiles, BuildStageRunsTheInstallScriptAndBuildsTheBinaries) {
   EXPECT_EQ(s[0][0].rfind("FROM debian:12 ", 0), 0u) << s[0][0];
   bool copies_script = false, runs_script = false, builds = false;
   for (const std::string& i : s[0]) {
-    if (i.rfind("COPY", 0) == 0 && i.find("scripts/install-deps.sh") != std::string::npos) copies_script = true;
-    if (i.rfind("RUN", 0) == 0 && i.find("scripts/install-deps.sh") != std::string::npos) runs_script = copies_script;
-    if (i.rfind("RUN", 0) == 0 && i.find("--target semmap-server semmap") != std::string::npos) builds = true;
+    if (i.rfind("COPY", 0) == 0 && i.find("scripts/install-deps.sh") != std::string::npos)
+      copies_script = true;
+    if (i.rfind("RUN", 0) == 0 && i.find("scripts/install-deps.sh") != std::string::npos)
+      runs_script = copies_script;
+    if (i.rfind("RUN", 0) == 0 && i.find("--target semmap-server semmap") != std::string::npos)
+      builds = true;
   }
   EXPECT_TRUE(runs_script) << "the build stage must COPY and then RUN scripts/install-deps.sh";
   EXPECT_TRUE(builds);
   // The script the Dockerfile runs is the one the README runs.
   EXPECT_TRUE(fs::exists(fs::path(SEMMAP_SOURCE_DIR) / "scripts/install-deps.sh"));
-  EXPECT_NE(readFile(fs::path(SEMMAP_SOURCE_DIR) / "README.md").find("scripts/install-deps.sh"), std::string::npos);
+  EXPECT_NE(readFile(fs::path(SEMMAP_SOURCE_DIR) / "README.md").find("scripts/install-deps.sh"),
+            std::string::npos);
 }
 
 TEST(DockerFiles, RuntimeStageCopiesTheBuiltBinariesAndNoToolchain) {
@@ -80,7 +84,8 @@ TEST(DockerFiles, RuntimeStageCopiesTheBuiltBinariesAndNoToolchain) {
     EXPECT_EQ(i.find("install-deps.sh"), std::string::npos) << i;
     EXPECT_EQ(i.find("-dev"), std::string::npos) << "no development packages at run time: " << i;
     const std::string prefix = "COPY --from=build /src/build/";
-    if (i.rfind(prefix, 0) == 0) copied.push_back(i.substr(prefix.size(), i.find(' ', prefix.size()) - prefix.size()));
+    if (i.rfind(prefix, 0) == 0)
+      copied.push_back(i.substr(prefix.size(), i.find(' ', prefix.size()) - prefix.size()));
   }
   for (const std::string binary : {SEMMAP_SERVER_BINARY, SEMMAP_CLI_BINARY}) {
     ASSERT_TRUE(fs::exists(binary)) << binary;
@@ -89,8 +94,8 @@ TEST(DockerFiles, RuntimeStageCopiesTheBuiltBinariesAndNoToolchain) {
         << "the runtime stage must copy build/" << rel << " (the build puts the binary there)";
   }
   for (const std::string& rel : copied) {
-    EXPECT_TRUE(fs::exists(fs::path(SEMMAP_BINARY_DIR) / rel)) << "the Dockerfile copies build/" << rel
-                                                               << ", which this build does not produce";
+    EXPECT_TRUE(fs::exists(fs::path(SEMMAP_BINARY_DIR) / rel))
+        << "the Dockerfile copies build/" << rel << ", which this build does not produce";
   }
 }
 
@@ -107,12 +112,14 @@ TEST(DockerFiles, ComposeRunsTheServerWithAModelVolume) {
 TEST(DockerFiles, RuntimePackagesComeFromTheBinaries) {
   testing::TempDir tmp;
   const std::string script = (fs::path(SEMMAP_SOURCE_DIR) / "docker/runtime-packages.sh").string();
-  const std::string cmd = script + " --copy-unowned " + tmp.file("lib") + " " + SEMMAP_SERVER_BINARY + " > " +
-                          tmp.file("packages.txt") + " 2> " + tmp.file("err.txt");
+  const std::string cmd = script + " --copy-unowned " + tmp.file("lib") + " " +
+                          SEMMAP_SERVER_BINARY + " > " + tmp.file("packages.txt") + " 2> " +
+                          tmp.file("err.txt");
   ASSERT_EQ(std::system(cmd.c_str()), 0) << readFile(tmp.file("err.txt"));
   const std::string packages = readFile(tmp.file("packages.txt"));
   for (const char* expected : {"libgrpc++1.51", "libopencv-core406", "liboctomap1.9", "libc6"}) {
-    EXPECT_NE(packages.find(std::string(expected) + "\n"), std::string::npos) << expected << " in\n" << packages;
+    EXPECT_NE(packages.find(std::string(expected) + "\n"), std::string::npos) << expected << " in\n"
+                                                                              << packages;
   }
   EXPECT_EQ(packages.find("-dev\n"), std::string::npos) << packages;
   // Our own shared library is not in any package: it is copied instead.

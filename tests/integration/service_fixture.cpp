@@ -25,7 +25,8 @@ std::vector<RgbdFrame> framesOf(std::uint64_t seed, int count, double start_angl
 }
 
 fs::path cachePath(int num_trees) {
-  return fs::path(SEMMAP_BINARY_DIR) / "test-models" / ("service-tiny-v4-" + std::to_string(num_trees) + ".forest");
+  return fs::path(SEMMAP_BINARY_DIR) / "test-models" /
+         ("service-tiny-v4-" + std::to_string(num_trees) + ".forest");
 }
 
 Status ensureCached(int num_trees) {
@@ -56,7 +57,8 @@ Status ensureCached(int num_trees) {
   o.trees.prior = PriorMode::kUniform;
   o.trees.seed = 7;
   o.show_progress = false;
-  SEMMAP_ASSIGN_OR_RETURN(RandomForest forest, trainForest(trainingDataFromFrames(train, synth::classTable()), o));
+  SEMMAP_ASSIGN_OR_RETURN(RandomForest forest,
+                          trainForest(trainingDataFromFrames(train, synth::classTable()), o));
   std::error_code ec;
   fs::create_directories(path.parent_path(), ec);
   // Parallel test processes may race here: write privately, then rename.

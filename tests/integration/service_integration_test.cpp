@@ -45,7 +45,9 @@ v1::MapOptions mapOptions(double voxel_m) {
 struct Tally {
   std::uint64_t correct = 0;
   std::uint64_t total = 0;
-  double accuracy() const { return total ? static_cast<double>(correct) / static_cast<double>(total) : 0.0; }
+  double accuracy() const {
+    return total ? static_cast<double>(correct) / static_cast<double>(total) : 0.0;
+  }
 };
 
 cv::Mat argmaxOf(const v1::Labelling& l) {
@@ -81,7 +83,8 @@ TEST_F(ServiceTest, HealthAndReflectionAnswer) {
   grpc::CompletionQueue cq;
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-  auto call = stub.PrepareCall(&ctx, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
+  auto call =
+      stub.PrepareCall(&ctx, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
   auto await = [&](std::intptr_t want) {
     void* tag = nullptr;
     bool ok = false;
@@ -168,10 +171,12 @@ TEST_F(ServiceTest, FullSyntheticStreamFindsObjectsAndBackProjectionBeatsTheFore
     for (const auto& o : found->objects()) {
       const Eigen::Vector3d c = convert::vecFromProto(o.centroid_w());
       if (grown.contains(c) && !hit) {
-        std::printf("%s #%d found: centroid (%.3f %.3f %.3f), %llu voxels; truth box centre (%.3f %.3f %.3f)\n",
-                    truth.class_name.c_str(), truth.instance_id, c.x(), c.y(), c.z(),
-                    static_cast<unsigned long long>(o.voxel_count()), truth.centroid_W.x(), truth.centroid_W.y(),
-                    truth.centroid_W.z());
+        std::printf(
+            "%s #%d found: centroid (%.3f %.3f %.3f), %llu voxels; truth box centre (%.3f %.3f "
+            "%.3f)\n",
+            truth.class_name.c_str(), truth.instance_id, c.x(), c.y(), c.z(),
+            static_cast<unsigned long long>(o.voxel_count()), truth.centroid_W.x(),
+            truth.centroid_W.y(), truth.centroid_W.z());
         hit = true;
       }
     }
@@ -181,7 +186,8 @@ TEST_F(ServiceTest, FullSyntheticStreamFindsObjectsAndBackProjectionBeatsTheFore
       // one table-sized component. Then require that component's box to
       // hold the bowl, i.e. the query still points at it.
       for (const auto& o : found->objects()) {
-        const Eigen::AlignedBox3d box(convert::vecFromProto(o.box_w().min()), convert::vecFromProto(o.box_w().max()));
+        const Eigen::AlignedBox3d box(convert::vecFromProto(o.box_w().min()),
+                                      convert::vecFromProto(o.box_w().max()));
         if (box.contains(truth.centroid_W)) {
           std::printf("bowl #%d inside a merged bowl component of %llu voxels\n", truth.instance_id,
                       static_cast<unsigned long long>(o.voxel_count()));
@@ -194,8 +200,9 @@ TEST_F(ServiceTest, FullSyntheticStreamFindsObjectsAndBackProjectionBeatsTheFore
     if (!hit) {
       for (int k = 0; k < std::min(3, found->objects_size()); ++k) {
         const auto& o = found->objects(k);
-        std::printf("  best %s objects: (%.3f %.3f %.3f) %llu voxels\n", truth.class_name.c_str(), o.centroid_w().x(),
-                    o.centroid_w().y(), o.centroid_w().z(), static_cast<unsigned long long>(o.voxel_count()));
+        std::printf("  best %s objects: (%.3f %.3f %.3f) %llu voxels\n", truth.class_name.c_str(),
+                    o.centroid_w().x(), o.centroid_w().y(), o.centroid_w().z(),
+                    static_cast<unsigned long long>(o.voxel_count()));
       }
     }
   }
@@ -221,7 +228,8 @@ TEST_F(ServiceTest, FullSyntheticStreamFindsObjectsAndBackProjectionBeatsTheFore
         const auto t = f.labels.at<std::uint16_t>(y, x);
         const auto a = forest_labels.at<std::uint16_t>(y, x);
         const auto b = fused_labels.at<std::uint16_t>(y, x);
-        if (t == kIgnoreLabel || a == convert::kNoPrediction || b == convert::kNoPrediction) continue;
+        if (t == kIgnoreLabel || a == convert::kNoPrediction || b == convert::kNoPrediction)
+          continue;
         ++forest.total;
         ++fused.total;
         forest.correct += a == t;
@@ -242,7 +250,8 @@ TEST_F(ServiceTest, FullSyntheticStreamFindsObjectsAndBackProjectionBeatsTheFore
   auto rendered = client_->backProject(render);
   ASSERT_OK(rendered.status());
   EXPECT_GT(rendered->pixels_with_belief(), 0u);
-  EXPECT_EQ(rendered->rendered_depth_f32().size(), static_cast<std::size_t>(kTestWidth * kTestHeight * 4));
+  EXPECT_EQ(rendered->rendered_depth_f32().size(),
+            static_cast<std::size_t>(kTestWidth * kTestHeight * 4));
 }
 
 // ------------------------------------------------------- sessions, streams
@@ -331,7 +340,8 @@ TEST_F(ServiceTest, BatchLabellingEqualsOfflineLabelling) {
     EXPECT_EQ(r.index(), i);
     ASSERT_EQ(r.code(), 0) << r.message();
     // The frame as the server decoded it (uint16 mm depth on the wire).
-    auto wire = convert::frameFromProto(batch.frames(static_cast<int>(i)), {.depth_range = {}, .require_pose = false});
+    auto wire = convert::frameFromProto(batch.frames(static_cast<int>(i)),
+                                        {.depth_range = {}, .require_pose = false});
     ASSERT_OK(wire.status());
     auto expected = offline->label(*wire);
     ASSERT_OK(expected.status());
@@ -349,10 +359,12 @@ TEST_F(ServiceTest, BadInputGetsItsCodeAndTheServerKeepsServing) {
   startServer();
   EXPECT_STATUS_CODE(client_->createSession("no-such-model").status(), StatusCode::kNotFound);
   EXPECT_STATUS_CODE(client_->createSession("").status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(client_->createSession("tiny", "bad id!").status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(client_->createSession("tiny", "bad id!").status(),
+                     StatusCode::kInvalidArgument);
   v1::MapOptions silly;
   silly.set_voxel_size_m(-1);
-  EXPECT_STATUS_CODE(client_->createSession("tiny", "", silly).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(client_->createSession("tiny", "", silly).status(),
+                     StatusCode::kInvalidArgument);
   v1::MapOptions big_cap;
   big_cap.set_evidence_cap(70000);
   const Status cap_status = client_->createSession("tiny", "", big_cap).status();
@@ -370,8 +382,9 @@ TEST_F(ServiceTest, BadInputGetsItsCodeAndTheServerKeepsServing) {
   plain.set_evidence_cap(0);
   plain.set_voxel_prior("uniform");
   ASSERT_OK(client_->createSession("tiny", "plain", plain).status());
-  for (const auto& [id, cap, prior] : {std::tuple{"taken", MapOptions::kDefaultEvidenceCap, VoxelPrior::kLabeller},
-                                       std::tuple{"plain", 0, VoxelPrior::kUniform}}) {
+  for (const auto& [id, cap, prior] :
+       {std::tuple{"taken", MapOptions::kDefaultEvidenceCap, VoxelPrior::kLabeller},
+        std::tuple{"plain", 0, VoxelPrior::kUniform}}) {
     auto bytes = client_->exportMap(id, "smap");
     ASSERT_TRUE(bytes.isOk()) << bytes.status();
     auto map = SemanticMap::deserialize(*bytes);
@@ -382,7 +395,8 @@ TEST_F(ServiceTest, BadInputGetsItsCodeAndTheServerKeepsServing) {
   EXPECT_STATUS_CODE(client_->getSession("nobody").status(), StatusCode::kNotFound);
   EXPECT_STATUS_CODE(client_->exportMap("nobody").status(), StatusCode::kNotFound);
   EXPECT_STATUS_CODE(client_->exportMap("taken", "docx").status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(client_->importMap("garbage bytes, not a map").status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(client_->importMap("garbage bytes, not a map").status(),
+                     StatusCode::kInvalidArgument);
   v1::QueryObjectsRequest empty_query;
   empty_query.set_session_id("taken");
   EXPECT_STATUS_CODE(client_->queryObjects(empty_query).status(), StatusCode::kInvalidArgument);
@@ -412,7 +426,8 @@ TEST_F(ServiceTest, BadInputGetsItsCodeAndTheServerKeepsServing) {
     mutate(r);
     cases.emplace_back(std::move(name), std::move(r));
   };
-  add("short colour", [](v1::FrameRequest& r) { r.mutable_frame()->mutable_color()->mutable_data()->resize(100); });
+  add("short colour",
+      [](v1::FrameRequest& r) { r.mutable_frame()->mutable_color()->mutable_data()->resize(100); });
   add("unknown encoding", [](v1::FrameRequest& r) {
     r.mutable_frame()->mutable_color()->set_encoding(v1::ColorImage::ENCODING_UNSPECIFIED);
   });
@@ -426,7 +441,8 @@ TEST_F(ServiceTest, BadInputGetsItsCodeAndTheServerKeepsServing) {
     d->set_height(60);
     d->mutable_data()->resize(80 * 60 * 2);
   });
-  add("intrinsics do not fit", [](v1::FrameRequest& r) { r.mutable_frame()->mutable_intrinsics()->set_width(320); });
+  add("intrinsics do not fit",
+      [](v1::FrameRequest& r) { r.mutable_frame()->mutable_intrinsics()->set_width(320); });
   add("non-finite pose", [](v1::FrameRequest& r) {
     r.mutable_frame()->mutable_t_w_c()->mutable_translation()->set_x(std::nan(""));
   });
@@ -434,7 +450,8 @@ TEST_F(ServiceTest, BadInputGetsItsCodeAndTheServerKeepsServing) {
     r.mutable_frame()->mutable_t_w_c()->mutable_rotation()->set_w(3.0);
   });
   add("missing pose", [](v1::FrameRequest& r) { r.mutable_frame()->clear_t_w_c(); });
-  add("zero depth scale", [](v1::FrameRequest& r) { r.mutable_frame()->mutable_depth()->set_units_per_m(0); });
+  add("zero depth scale",
+      [](v1::FrameRequest& r) { r.mutable_frame()->mutable_depth()->set_units_per_m(0); });
   add("good frame after the bad ones", [](v1::FrameRequest&) {});
 
   std::vector<v1::FrameAck> acks;
@@ -448,8 +465,8 @@ TEST_F(ServiceTest, BadInputGetsItsCodeAndTheServerKeepsServing) {
   ASSERT_OK((*stream)->finish());
   ASSERT_EQ(acks.size(), cases.size());
   for (std::size_t i = 0; i + 1 < cases.size(); ++i) {
-    EXPECT_EQ(acks[i].code(), static_cast<int>(StatusCode::kInvalidArgument)) << cases[i].first << ": "
-                                                                             << acks[i].message();
+    EXPECT_EQ(acks[i].code(), static_cast<int>(StatusCode::kInvalidArgument))
+        << cases[i].first << ": " << acks[i].message();
     EXPECT_FALSE(acks[i].fused()) << cases[i].first;
   }
   EXPECT_EQ(acks.back().code(), 0) << acks.back().message();
@@ -500,7 +517,8 @@ TEST_F(ServiceTest, EachLimitTriggersResourceExhausted) {
   startServer();
   ASSERT_OK(client_->createSession("tiny", "one", mapOptions(0.01)).status());
   ASSERT_OK(client_->createSession("tiny", "two", mapOptions(0.01)).status());
-  EXPECT_STATUS_CODE(client_->createSession("tiny", "three").status(), StatusCode::kResourceExhausted);
+  EXPECT_STATUS_CODE(client_->createSession("tiny", "three").status(),
+                     StatusCode::kResourceExhausted);
 
   auto seq = testSequence(407, 6);
   ASSERT_OK(seq.status());
@@ -513,7 +531,8 @@ TEST_F(ServiceTest, EachLimitTriggersResourceExhausted) {
   auto acks = client_->streamFrames("one", seq->frames);
   ASSERT_OK(acks.status());
   EXPECT_EQ(acks->front().code(), 0);
-  EXPECT_EQ(acks->back().code(), static_cast<int>(StatusCode::kResourceExhausted)) << acks->back().message();
+  EXPECT_EQ(acks->back().code(), static_cast<int>(StatusCode::kResourceExhausted))
+      << acks->back().message();
   EXPECT_OK(client_->closeSession("two").status());
   EXPECT_OK(client_->createSession("tiny", "three").status());
 }
@@ -529,7 +548,8 @@ TEST_F(ServiceTest, SessionQueueLimitTriggersResourceExhausted) {
   auto acks = client_->streamFrames("q", seq->frames, v1::LABELLING_FLOAT);
   ASSERT_OK(acks.status());
   int exhausted = 0;
-  for (const auto& a : *acks) exhausted += a.code() == static_cast<int>(StatusCode::kResourceExhausted);
+  for (const auto& a : *acks)
+    exhausted += a.code() == static_cast<int>(StatusCode::kResourceExhausted);
   EXPECT_GT(exhausted, 0) << "8 frames written at once into a queue of 1";
   EXPECT_EQ(acks->front().code(), 0);
 }
@@ -592,7 +612,8 @@ TEST_F(ServiceTest, ImportedMapAnswersLikeTheOriginal) {
   ASSERT_OK(saved.status());
   EXPECT_EQ(saved->bytes(), bytes->size());
   EXPECT_TRUE(std::filesystem::exists(saved->path()));
-  EXPECT_STATUS_CODE(client_->saveMap("orig", "../escape.smap").status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(client_->saveMap("orig", "../escape.smap").status(),
+                     StatusCode::kInvalidArgument);
   for (const char* format : {"ply", "json", "png", "ot"}) {
     auto out = client_->exportMap("orig", format);
     ASSERT_OK(out.status());
@@ -624,7 +645,8 @@ TEST_F(ServiceTest, ReloadPicksUpANewModelWhileAnOldSessionKeepsItsOwn) {
   EXPECT_EQ(reload->errors(0).file(), "broken.forest");
   models = client_->listModels();
   ASSERT_OK(models.status());
-  const auto tiny = std::find_if(models->begin(), models->end(), [](const auto& m) { return m.name() == "tiny"; });
+  const auto tiny = std::find_if(models->begin(), models->end(),
+                                 [](const auto& m) { return m.name() == "tiny"; });
   ASSERT_NE(tiny, models->end());
   EXPECT_GT(tiny->version(), v1_version);
   EXPECT_EQ(tiny->parameters().at("trees"), "1");
@@ -685,7 +707,8 @@ TEST_F(ServiceTest, MetricsCountWhatHappened) {
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 200);
   EXPECT_NE(res->body.find("semmap_frames_fused_total 3\n"), std::string::npos) << res->body;
-  EXPECT_NE(res->body.find("semmap_rpc_calls_total{method=\"GetSession\",code=\"NOT_FOUND\"} 1\n"), std::string::npos);
+  EXPECT_NE(res->body.find("semmap_rpc_calls_total{method=\"GetSession\",code=\"NOT_FOUND\"} 1\n"),
+            std::string::npos);
   EXPECT_NE(res->body.find("semmap_session_memory_bytes{session=\"m\"}"), std::string::npos);
   EXPECT_NE(res->body.find("semmap_sessions 1\n"), std::string::npos);
 }
@@ -706,8 +729,10 @@ TEST_F(ServiceTest, ShutdownFinishesOpenStreams) {
   while (acks.load() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   const auto start = std::chrono::steady_clock::now();
   server_->shutdown();
-  const double shutdown_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  EXPECT_LT(shutdown_s, options_.shutdown_grace_s) << "an idle open stream is ended, not waited for";
+  const double shutdown_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(shutdown_s, options_.shutdown_grace_s)
+      << "an idle open stream is ended, not waited for";
   const Status final_status = (*stream)->finish();
   EXPECT_EQ(final_status.code(), StatusCode::kUnavailable) << final_status.toString();
   EXPECT_EQ(acks.load(), 1);
@@ -716,7 +741,8 @@ TEST_F(ServiceTest, ShutdownFinishesOpenStreams) {
 TEST(ServerExecutable, ExitsZeroOnSigterm) {
   TempDir dir;
   const std::string exe = SEMMAP_SERVER_EXECUTABLE;
-  std::vector<std::string> args = {exe, "--listen", "127.0.0.1:0", "--metrics-listen", "off", "--log-level", "info"};
+  std::vector<std::string> args = {exe,   "--listen",    "127.0.0.1:0", "--metrics-listen",
+                                   "off", "--log-level", "info"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);

@@ -21,7 +21,8 @@ RgbdFrame smallFrame() {
   f.depth_m = cv::Mat(6, 8, CV_32FC1);
   for (int y = 0; y < 6; ++y) {
     for (int x = 0; x < 8; ++x) {
-      f.color.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(10 * x), static_cast<uchar>(20 * y), 7);
+      f.color.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(static_cast<uchar>(10 * x), static_cast<uchar>(20 * y), 7);
       f.depth_m.at<float>(y, x) = (x == 0 && y == 0) ? 0.0f : 1.0f + 0.125f * x;
     }
   }
@@ -64,16 +65,21 @@ TEST(Convert, RejectsMalformedFramesNamingTheField) {
   const Status s = bad([](v1::Frame& w) { w.mutable_color()->mutable_data()->resize(5); });
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(s.message().find("frame.color"), std::string::npos) << s;
-  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_depth()->set_width(4000000000u); }), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->set_height(7); }), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->set_fx(-1); }), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_depth()->set_width(4000000000u); }),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->set_height(7); }),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->set_fx(-1); }),
+                     StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->add_distortion(0.1); }),
                      StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_t_w_c()->mutable_rotation()->set_x(0.5); }),
                      StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_t_w_c()->mutable_translation()->set_z(INFINITY); }),
+  EXPECT_STATUS_CODE(
+      bad([](v1::Frame& w) { w.mutable_t_w_c()->mutable_translation()->set_z(INFINITY); }),
+      StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_t_w_c()->clear_rotation(); }),
                      StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_t_w_c()->clear_rotation(); }), StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.clear_depth(); }), StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(bad([](v1::Frame& w) {
                        w.mutable_depth()->set_encoding(v1::DepthImage::PNG_U16);
@@ -100,7 +106,8 @@ TEST(Convert, SlightlyOffUnitQuaternionsAreNormalised) {
   p.mutable_rotation()->set_w(1.0005);
   auto T = poseFromProto(p, "pose");
   ASSERT_OK(T.status());
-  EXPECT_NEAR((T->linear().transpose() * T->linear() - Eigen::Matrix3d::Identity()).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((T->linear().transpose() * T->linear() - Eigen::Matrix3d::Identity()).norm(), 0.0,
+              1e-12);
 }
 
 TEST(Convert, LabellingFormsCarryWhatTheyPromise) {
@@ -117,7 +124,8 @@ TEST(Convert, LabellingFormsCarryWhatTheyPromise) {
   EXPECT_EQ(d->argmax.at<std::uint16_t>(0, 1), kNoPrediction);
   EXPECT_NEAR(d->confidence.at<float>(0, 0), 0.7f, 1.0f / 255);
   ASSERT_EQ(d->probabilities.data.size(), 6u);
-  for (std::size_t i = 0; i < 6; ++i) EXPECT_NEAR(d->probabilities.data[i], p.data[i], 0.5f / 255 + 1e-6f);
+  for (std::size_t i = 0; i < 6; ++i)
+    EXPECT_NEAR(d->probabilities.data[i], p.data[i], 0.5f / 255 + 1e-6f);
 
   ASSERT_OK(labellingToProto(p, v1::LABELLING_FLOAT, 0, &l));
   d = labellingFromProto(l);
@@ -130,9 +138,11 @@ TEST(Convert, LabellingFormsCarryWhatTheyPromise) {
   ASSERT_OK(labellingToProto(p, v1::LABELLING_NONE, 0, &l));
   EXPECT_TRUE(l.argmax().empty());
 
-  EXPECT_STATUS_CODE(labellingToProto(p, v1::LABELLING_FLOAT, 16, &l), StatusCode::kResourceExhausted);
+  EXPECT_STATUS_CODE(labellingToProto(p, v1::LABELLING_FLOAT, 16, &l),
+                     StatusCode::kResourceExhausted);
   p.data.pop_back();
-  EXPECT_STATUS_CODE(labellingToProto(p, v1::LABELLING_ARGMAX, 0, &l), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(labellingToProto(p, v1::LABELLING_ARGMAX, 0, &l),
+                     StatusCode::kInvalidArgument);
 
   v1::Labelling broken;
   broken.set_width(4);

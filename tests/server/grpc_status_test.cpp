@@ -45,12 +45,14 @@ TEST(RunGuarded, PassesStatusesThrough) {
   const grpc::Status s = runGuarded("Test", "", [] { return notFoundError("nope"); });
   EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
   EXPECT_EQ(s.error_message(), "nope");
-  const grpc::Status g = runGuarded("Test", "", [] { return grpc::Status(grpc::StatusCode::ABORTED, "a"); });
+  const grpc::Status g =
+      runGuarded("Test", "", [] { return grpc::Status(grpc::StatusCode::ABORTED, "a"); });
   EXPECT_EQ(g.error_code(), grpc::StatusCode::ABORTED);
 }
 
 TEST(RunGuarded, TurnsExceptionsIntoInternalWithoutDetails) {
-  const grpc::Status s = runGuarded("Test", "sess", []() -> Status { throw std::runtime_error("secret /path"); });
+  const grpc::Status s =
+      runGuarded("Test", "sess", []() -> Status { throw std::runtime_error("secret /path"); });
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INTERNAL);
   EXPECT_EQ(s.error_message().find("secret"), std::string::npos);
   const grpc::Status t = runGuarded("Test", "", []() -> Status { throw 42; });

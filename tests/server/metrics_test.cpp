@@ -7,7 +7,7 @@ namespace {
 
 TEST(LatencyHistogram, CountsIntoBucketsAndInterpolatesQuantiles) {
   LatencyHistogram h;
-  for (int i = 0; i < 90; ++i) h.add(3.0);  // (2, 5] bucket
+  for (int i = 0; i < 90; ++i) h.add(3.0);    // (2, 5] bucket
   for (int i = 0; i < 10; ++i) h.add(150.0);  // (100, 200]
   EXPECT_EQ(h.count, 100u);
   EXPECT_DOUBLE_EQ(h.sum_ms, 90 * 3.0 + 10 * 150.0);
@@ -38,8 +38,10 @@ TEST(MetricsRegistry, RecordsCallsByCodeAndRendersPrometheus) {
   g.sessions.push_back({"s\"1", 3, 4096, 2});
   g.worker_threads = 2;
   const std::string text = m.renderPrometheus(g, 12.5);
-  EXPECT_NE(text.find("semmap_rpc_calls_total{method=\"CreateSession\",code=\"OK\"} 1\n"), std::string::npos);
-  EXPECT_NE(text.find("semmap_rpc_latency_ms_bucket{method=\"CreateSession\",le=\"+Inf\"} 2\n"), std::string::npos);
+  EXPECT_NE(text.find("semmap_rpc_calls_total{method=\"CreateSession\",code=\"OK\"} 1\n"),
+            std::string::npos);
+  EXPECT_NE(text.find("semmap_rpc_latency_ms_bucket{method=\"CreateSession\",le=\"+Inf\"} 2\n"),
+            std::string::npos);
   EXPECT_NE(text.find("semmap_frames_fused_total 7\n"), std::string::npos);
   EXPECT_NE(text.find("semmap_session_memory_bytes{session=\"s\\\"1\"} 4096\n"), std::string::npos)
       << "label values are escaped";

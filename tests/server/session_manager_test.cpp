@@ -29,8 +29,10 @@ TEST(SessionManager, AssignsIdsAndRejectsTakenOnes) {
   ASSERT_OK(b.status());
   EXPECT_NE((*a)->id(), (*b)->id());
   ASSERT_OK(m.create("robot-1", nullptr, emptyMap(), false).status());
-  EXPECT_STATUS_CODE(m.create("robot-1", nullptr, emptyMap(), false).status(), StatusCode::kAlreadyExists);
-  EXPECT_STATUS_CODE(m.create("has space", nullptr, emptyMap(), false).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(m.create("robot-1", nullptr, emptyMap(), false).status(),
+                     StatusCode::kAlreadyExists);
+  EXPECT_STATUS_CODE(m.create("has space", nullptr, emptyMap(), false).status(),
+                     StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(m.create(std::string(65, 'x'), nullptr, emptyMap(), false).status(),
                      StatusCode::kInvalidArgument);
   EXPECT_EQ(m.size(), 3);
@@ -41,7 +43,8 @@ TEST(SessionManager, LimitAndClose) {
   SessionManager m({.max_sessions = 1, .idle_timeout_s = 0}, pool);
   auto a = m.create("a", nullptr, emptyMap(), false);
   ASSERT_OK(a.status());
-  EXPECT_STATUS_CODE(m.create("b", nullptr, emptyMap(), false).status(), StatusCode::kResourceExhausted);
+  EXPECT_STATUS_CODE(m.create("b", nullptr, emptyMap(), false).status(),
+                     StatusCode::kResourceExhausted);
   auto closed = m.close("a");
   ASSERT_OK(closed.status());
   EXPECT_TRUE((*closed)->closed());

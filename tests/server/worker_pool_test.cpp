@@ -75,8 +75,7 @@ TEST(WorkerPool, SerialLaneNeverRunsTwoTasksAtOnceAndKeepsOrder) {
     pool.submit(lane, [&, i](int) {
       const int now = running.fetch_add(1) + 1;
       int seen = max_running.load();
-      while (now > seen && !max_running.compare_exchange_weak(seen, now)) {
-      }
+      while (now > seen && !max_running.compare_exchange_weak(seen, now)) {}
       {
         std::lock_guard<std::mutex> l(m);
         order.push_back(i);

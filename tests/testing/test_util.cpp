@@ -1,9 +1,9 @@
 #include "testing/test_util.h"
 
+#include <unistd.h>
 #include <atomic>
 #include <cstdlib>
 #include <random>
-#include <unistd.h>
 
 namespace semmap::testing {
 

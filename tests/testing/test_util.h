@@ -31,24 +31,25 @@ class TempDir {
 
 }  // namespace semmap::testing
 
-#define SEMMAP_SKIP_WITHOUT_SHARED_DATA(var)                                          \
-  auto var##_opt = ::semmap::testing::sharedDataDir();                                \
-  if (!var##_opt) GTEST_SKIP() << "../shared/data not found beside the checkout; "   \
-                                  "set SEMMAP_SHARED_DATA to run this test";          \
+#define SEMMAP_SKIP_WITHOUT_SHARED_DATA(var)                         \
+  auto var##_opt = ::semmap::testing::sharedDataDir();               \
+  if (!var##_opt)                                                    \
+    GTEST_SKIP() << "../shared/data not found beside the checkout; " \
+                    "set SEMMAP_SHARED_DATA to run this test";       \
   const std::filesystem::path var = *var##_opt
 
-#define EXPECT_OK(expr)                                          \
-  do {                                                           \
-    const ::semmap::Status semmap_s_ = (expr);                   \
-    EXPECT_TRUE(semmap_s_.isOk()) << semmap_s_.toString();       \
+#define EXPECT_OK(expr)                                    \
+  do {                                                     \
+    const ::semmap::Status semmap_s_ = (expr);             \
+    EXPECT_TRUE(semmap_s_.isOk()) << semmap_s_.toString(); \
   } while (false)
-#define ASSERT_OK(expr)                                          \
-  do {                                                           \
-    const ::semmap::Status semmap_s_ = (expr);                   \
-    ASSERT_TRUE(semmap_s_.isOk()) << semmap_s_.toString();       \
+#define ASSERT_OK(expr)                                    \
+  do {                                                     \
+    const ::semmap::Status semmap_s_ = (expr);             \
+    ASSERT_TRUE(semmap_s_.isOk()) << semmap_s_.toString(); \
   } while (false)
-#define EXPECT_STATUS_CODE(expr, expected_code)                  \
-  do {                                                           \
-    const ::semmap::Status semmap_s_ = (expr);                   \
+#define EXPECT_STATUS_CODE(expr, expected_code)                           \
+  do {                                                                    \
+    const ::semmap::Status semmap_s_ = (expr);                            \
     EXPECT_EQ(semmap_s_.code(), (expected_code)) << semmap_s_.toString(); \
   } while (false)

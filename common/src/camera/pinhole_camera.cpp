@@ -12,28 +12,31 @@ PinholeCamera::PinholeCamera(const Intrinsics& k) : k_(k) {
 
 Result<PinholeCamera> PinholeCamera::create(const Intrinsics& k) {
   auto bad = [](const std::string& m) { return invalidArgumentError("intrinsics: " + m); };
-  if (k.width_px <= 0 || k.height_px <= 0 || k.width_px > kMaxImageSidePx || k.height_px > kMaxImageSidePx) {
+  if (k.width_px <= 0 || k.height_px <= 0 || k.width_px > kMaxImageSidePx ||
+      k.height_px > kMaxImageSidePx) {
     return bad("image size " + std::to_string(k.width_px) + "x" + std::to_string(k.height_px) +
                " must be in 1.." + std::to_string(kMaxImageSidePx));
   }
-  if (!std::isfinite(k.fx) || !std::isfinite(k.fy) || k.fx <= 0 || k.fy <= 0 || k.fx > 1e5 || k.fy > 1e5) {
+  if (!std::isfinite(k.fx) || !std::isfinite(k.fy) || k.fx <= 0 || k.fy <= 0 || k.fx > 1e5 ||
+      k.fy > 1e5) {
     return bad("focal lengths fx=" + std::to_string(k.fx) + " fy=" + std::to_string(k.fy) +
                " must be positive and finite");
   }
-  if (!std::isfinite(k.cx) || !std::isfinite(k.cy) || k.cx < -k.width_px || k.cx > 2.0 * k.width_px ||
-      k.cy < -k.height_px || k.cy > 2.0 * k.height_px) {
+  if (!std::isfinite(k.cx) || !std::isfinite(k.cy) || k.cx < -k.width_px ||
+      k.cx > 2.0 * k.width_px || k.cy < -k.height_px || k.cy > 2.0 * k.height_px) {
     return bad("principal point (" + std::to_string(k.cx) + ", " + std::to_string(k.cy) +
-               ") is far outside the " + std::to_string(k.width_px) + "x" + std::to_string(k.height_px) +
-               " image");
+               ") is far outside the " + std::to_string(k.width_px) + "x" +
+               std::to_string(k.height_px) + " image");
   }
   for (double d : k.distortion) {
-    if (!std::isfinite(d) || std::abs(d) > 100.0) return bad("distortion coefficient not finite or absurd");
+    if (!std::isfinite(d) || std::abs(d) > 100.0)
+      return bad("distortion coefficient not finite or absurd");
   }
   return PinholeCamera(k);
 }
 
-Result<PinholeCamera> PinholeCamera::create(int width_px, int height_px, double fx, double fy, double cx,
-                                            double cy) {
+Result<PinholeCamera> PinholeCamera::create(int width_px, int height_px, double fx, double fy,
+                                            double cx, double cy) {
   Intrinsics k;
   k.width_px = width_px;
   k.height_px = height_px;
@@ -76,7 +79,8 @@ std::optional<Eigen::Vector2d> PinholeCamera::project(const Eigen::Vector3d& p_C
 std::optional<Eigen::Vector2i> PinholeCamera::projectToPixel(const Eigen::Vector3d& p_C) const {
   auto uv = project(p_C);
   if (!uv || !inImage(uv->x(), uv->y())) return std::nullopt;
-  return Eigen::Vector2i(static_cast<int>(std::lround(uv->x())), static_cast<int>(std::lround(uv->y())));
+  return Eigen::Vector2i(static_cast<int>(std::lround(uv->x())),
+                         static_cast<int>(std::lround(uv->y())));
 }
 
 Eigen::Vector3d PinholeCamera::rayAtUnitDepth(double u, double v) const {
@@ -105,7 +109,8 @@ Result<PinholeCamera> PinholeCamera::scaled(int width_px, int height_px) const {
 
 bool operator==(const PinholeCamera& a, const PinholeCamera& b) {
   return a.k_.width_px == b.k_.width_px && a.k_.height_px == b.k_.height_px && a.k_.fx == b.k_.fx &&
-         a.k_.fy == b.k_.fy && a.k_.cx == b.k_.cx && a.k_.cy == b.k_.cy && a.k_.distortion == b.k_.distortion;
+         a.k_.fy == b.k_.fy && a.k_.cx == b.k_.cx && a.k_.cy == b.k_.cy &&
+         a.k_.distortion == b.k_.distortion;
 }
 
 }  // namespace semmap

@@ -4,8 +4,8 @@
 
 namespace semmap {
 
-Result<Eigen::Isometry3d> poseFromTranslationQuaternion(const Eigen::Vector3d& t, double qx, double qy,
-                                                        double qz, double qw) {
+Result<Eigen::Isometry3d> poseFromTranslationQuaternion(const Eigen::Vector3d& t, double qx,
+                                                        double qy, double qz, double qw) {
   if (!t.allFinite()) return invalidArgumentError("pose translation is not finite");
   Eigen::Quaterniond q(qw, qx, qy, qz);
   if (!q.coeffs().allFinite()) return invalidArgumentError("pose quaternion is not finite");
@@ -30,9 +30,10 @@ Result<Eigen::Isometry3d> poseFromMatrix(const Eigen::Matrix4d& m) {
   const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
   const double ortho = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   const double det = R.determinant();
-  if (ortho > kRotationOrthonormalityTolerance || std::abs(det - 1.0) > kRotationOrthonormalityTolerance) {
-    return invalidArgumentError("pose rotation is not orthonormal (|RᵀR−I| = " + std::to_string(ortho) +
-                                ", det = " + std::to_string(det) + ")");
+  if (ortho > kRotationOrthonormalityTolerance ||
+      std::abs(det - 1.0) > kRotationOrthonormalityTolerance) {
+    return invalidArgumentError("pose rotation is not orthonormal (|RᵀR−I| = " +
+                                std::to_string(ortho) + ", det = " + std::to_string(det) + ")");
   }
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();

@@ -7,13 +7,16 @@
 
 namespace semmap {
 namespace {
-std::string sizeText(const cv::Mat& m) { return std::to_string(m.cols) + "x" + std::to_string(m.rows); }
+std::string sizeText(const cv::Mat& m) {
+  return std::to_string(m.cols) + "x" + std::to_string(m.rows);
+}
 }  // namespace
 
 Status DepthRange::validate() const {
   if (!(min_depth_m >= 0.0f) || !(max_depth_m > min_depth_m) || !std::isfinite(max_depth_m)) {
     return invalidArgumentError("depth range [" + std::to_string(min_depth_m) + ", " +
-                                std::to_string(max_depth_m) + "] m must satisfy 0 <= min < max < inf");
+                                std::to_string(max_depth_m) +
+                                "] m must satisfy 0 <= min < max < inf");
   }
   return okStatus();
 }
@@ -21,10 +24,12 @@ Status DepthRange::validate() const {
 Status RgbdFrame::validate() const {
   const std::string who = name.empty() ? "frame" : "frame " + name;
   if (depth_m.empty()) return invalidArgumentError(who + ": no depth image");
-  if (depth_m.type() != CV_32FC1) return invalidArgumentError(who + ": depth must be CV_32FC1 metres");
+  if (depth_m.type() != CV_32FC1)
+    return invalidArgumentError(who + ": depth must be CV_32FC1 metres");
   if (depth_m.cols != camera.width() || depth_m.rows != camera.height()) {
-    return invalidArgumentError(who + ": depth image is " + sizeText(depth_m) + " but intrinsics say " +
-                                std::to_string(camera.width()) + "x" + std::to_string(camera.height()));
+    return invalidArgumentError(who + ": depth image is " + sizeText(depth_m) +
+                                " but intrinsics say " + std::to_string(camera.width()) + "x" +
+                                std::to_string(camera.height()));
   }
   if (!color.empty()) {
     if (color.type() != CV_8UC3) return invalidArgumentError(who + ": colour must be 8-bit RGB");
@@ -62,7 +67,8 @@ Result<cv::Mat> depthFromU16(const cv::Mat& raw, double units_per_m, const Depth
   SEMMAP_RETURN_IF_ERROR(range.validate());
   if (raw.type() != CV_16UC1) return invalidArgumentError("depth must be uint16 single-channel");
   if (!(units_per_m > 0.0) || !std::isfinite(units_per_m)) {
-    return invalidArgumentError("depth scale " + std::to_string(units_per_m) + " units per metre must be positive");
+    return invalidArgumentError("depth scale " + std::to_string(units_per_m) +
+                                " units per metre must be positive");
   }
   cv::Mat out(raw.size(), CV_32FC1);
   const float scale = static_cast<float>(1.0 / units_per_m);
@@ -79,14 +85,17 @@ Result<cv::Mat> depthFromU16(const cv::Mat& raw, double units_per_m, const Depth
 
 Result<cv::Mat> depthFromFloat(const cv::Mat& raw_m, const DepthRange& range) {
   SEMMAP_RETURN_IF_ERROR(range.validate());
-  if (raw_m.type() != CV_32FC1) return invalidArgumentError("depth must be float32 single-channel metres");
+  if (raw_m.type() != CV_32FC1)
+    return invalidArgumentError("depth must be float32 single-channel metres");
   cv::Mat out(raw_m.size(), CV_32FC1);
   for (int r = 0; r < raw_m.rows; ++r) {
     const auto* in = raw_m.ptr<float>(r);
     auto* o = out.ptr<float>(r);
     for (int c = 0; c < raw_m.cols; ++c) {
       const float d = in[c];
-      o[c] = (std::isfinite(d) && d > 0.0f && d >= range.min_depth_m && d <= range.max_depth_m) ? d : kInvalidDepth;
+      o[c] = (std::isfinite(d) && d > 0.0f && d >= range.min_depth_m && d <= range.max_depth_m)
+                 ? d
+                 : kInvalidDepth;
     }
   }
   return out;
@@ -101,13 +110,15 @@ cv::Mat depthToU16(const cv::Mat& depth_m, double units_per_m) {
     for (int c = 0; c < depth_m.cols; ++c) {
       const double v = std::round(static_cast<double>(in[c]) * units_per_m);
       o[c] = (isValidDepth(in[c]) && std::isfinite(in[c]) && v >= 1.0 && v <= 65535.0)
-                 ? static_cast<std::uint16_t>(v) : 0;
+                 ? static_cast<std::uint16_t>(v)
+                 : 0;
     }
   }
   return out;
 }
 
-Result<cv::Mat> labelsFromFile(const cv::Mat& raw, const ClassTable& table, const std::string& source) {
+Result<cv::Mat> labelsFromFile(const cv::Mat& raw, const ClassTable& table,
+                               const std::string& source) {
   if (raw.type() != CV_8UC1 && raw.type() != CV_16UC1) {
     return invalidArgumentError(source + ": label image must be 8- or 16-bit single-channel");
   }
@@ -115,13 +126,14 @@ Result<cv::Mat> labelsFromFile(const cv::Mat& raw, const ClassTable& table, cons
   for (int r = 0; r < raw.rows; ++r) {
     auto* o = out.ptr<std::uint16_t>(r);
     for (int c = 0; c < raw.cols; ++c) {
-      const int v = raw.type() == CV_8UC1 ? raw.ptr<std::uint8_t>(r)[c] : raw.ptr<std::uint16_t>(r)[c];
+      const int v =
+          raw.type() == CV_8UC1 ? raw.ptr<std::uint8_t>(r)[c] : raw.ptr<std::uint16_t>(r)[c];
       const auto id = table.fromFileValue(v);
       if (!id) {
-        return invalidArgumentError(source + ": label value " + std::to_string(v) + " at (" + std::to_string(c) +
-                                    ", " + std::to_string(r) + ") is not in the class table (" +
-                                    std::to_string(table.size()) + " classes, ignore " +
-                                    std::to_string(table.fileIgnoreValue()) + ")");
+        return invalidArgumentError(
+            source + ": label value " + std::to_string(v) + " at (" + std::to_string(c) + ", " +
+            std::to_string(r) + ") is not in the class table (" + std::to_string(table.size()) +
+            " classes, ignore " + std::to_string(table.fileIgnoreValue()) + ")");
       }
       o[c] = *id;
     }
@@ -150,7 +162,8 @@ cv::Mat labelsToFile(const cv::Mat& labels, const ClassTable& table) {
 Result<cv::Mat> readImage(const std::string& path, int flags) {
   try {
     cv::Mat image = cv::imread(path, flags);
-    if (image.empty()) return invalidArgumentError("cannot read image " + path + " (missing or not a valid image)");
+    if (image.empty())
+      return invalidArgumentError("cannot read image " + path + " (missing or not a valid image)");
     return image;
   } catch (const cv::Exception& e) {
     return invalidArgumentError("cannot decode image " + path + ": " + e.what());

@@ -15,7 +15,8 @@ ArgParser::ArgParser(std::string program, std::string summary)
 ArgParser& ArgParser::option(std::string name, std::string placeholder, std::string help,
                              std::optional<std::string> default_value) {
   order_.push_back(name);
-  specs_[std::move(name)] = Spec{std::move(placeholder), std::move(help), std::move(default_value), false};
+  specs_[std::move(name)] =
+      Spec{std::move(placeholder), std::move(help), std::move(default_value), false};
   return *this;
 }
 
@@ -57,7 +58,8 @@ Status ArgParser::parse(const std::vector<std::string>& args) {
         values_[name].push_back(*inline_value);
       } else {
         if (i + 1 >= args.size()) {
-          return invalidArgumentError("option --" + name + " needs a value " + it->second.placeholder);
+          return invalidArgumentError("option --" + name + " needs a value " +
+                                      it->second.placeholder);
         }
         values_[name].push_back(args[++i]);
       }
@@ -82,7 +84,8 @@ Status ArgParser::parse(const std::vector<std::string>& args) {
 std::string ArgParser::helpText() const {
   std::ostringstream os;
   os << "usage: " << program_;
-  for (const auto& p : positional_specs_) os << (p.required ? " " : " [") << p.name << (p.required ? "" : "]");
+  for (const auto& p : positional_specs_)
+    os << (p.required ? " " : " [") << p.name << (p.required ? "" : "]");
   os << " [options]\n\n" << summary_ << "\n";
   if (!positional_specs_.empty()) {
     os << "\narguments:\n";
@@ -106,7 +109,9 @@ bool ArgParser::has(std::string_view name) const {
   return it != specs_.end() && it->second.default_value.has_value();
 }
 
-bool ArgParser::flagSet(std::string_view name) const { return values_.count(name) > 0; }
+bool ArgParser::flagSet(std::string_view name) const {
+  return values_.count(name) > 0;
+}
 
 std::string ArgParser::get(std::string_view name) const {
   if (auto it = values_.find(name); it != values_.end()) return it->second.back();
@@ -141,7 +146,8 @@ Result<long long> parseInt(std::string_view text, std::string_view what) {
   long long value = 0;
   auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
   if (text.empty() || ec != std::errc() || ptr != text.data() + text.size()) {
-    return invalidArgumentError(std::string(what) + " must be an integer, got '" + std::string(text) + "'");
+    return invalidArgumentError(std::string(what) + " must be an integer, got '" +
+                                std::string(text) + "'");
   }
   return value;
 }

@@ -3,7 +3,6 @@
 #include <cstdio>
 #include <cstdlib>
 
-
 namespace semmap::internal {
 namespace {
 // stderr directly: the default spdlog logger writes to stdout, and a dying
@@ -16,7 +15,9 @@ void defaultHandler(const std::string& message) {
 CheckHandler g_handler = &defaultHandler;
 }  // namespace
 
-void setCheckHandler(CheckHandler handler) { g_handler = handler ? handler : &defaultHandler; }
+void setCheckHandler(CheckHandler handler) {
+  g_handler = handler ? handler : &defaultHandler;
+}
 
 CheckFailure::CheckFailure(const char* file, int line, const char* condition) {
   stream_ << file << ":" << line << ": check failed: " << condition << " ";

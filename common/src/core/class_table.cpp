@@ -11,7 +11,8 @@ namespace semmap {
 namespace {
 bool iequals(std::string_view a, std::string_view b) {
   return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
-           return std::tolower(static_cast<unsigned char>(x)) == std::tolower(static_cast<unsigned char>(y));
+           return std::tolower(static_cast<unsigned char>(x)) ==
+                  std::tolower(static_cast<unsigned char>(y));
          });
 }
 bool validName(std::string_view name) {
@@ -27,16 +28,18 @@ Result<ClassTable> ClassTable::create(std::vector<ClassInfo> classes, int ignore
   if (classes.empty()) return invalidArgumentError("class table has no classes");
   if (static_cast<int>(classes.size()) > kMaxClasses) {
     return invalidArgumentError("class table has " + std::to_string(classes.size()) +
-                                " classes; at most " + std::to_string(kMaxClasses) + " are supported");
+                                " classes; at most " + std::to_string(kMaxClasses) +
+                                " are supported");
   }
   for (std::size_t i = 0; i < classes.size(); ++i) {
     if (classes[i].index != i) {
-      return invalidArgumentError("class indices must be 0..C-1 without gaps; expected " + std::to_string(i) +
-                                  ", got " + std::to_string(classes[i].index) + " (" + classes[i].name + ")");
+      return invalidArgumentError("class indices must be 0..C-1 without gaps; expected " +
+                                  std::to_string(i) + ", got " + std::to_string(classes[i].index) +
+                                  " (" + classes[i].name + ")");
     }
     if (!validName(classes[i].name)) {
-      return invalidArgumentError("class " + std::to_string(i) + " has an invalid name '" + classes[i].name +
-                                  "' (letters, digits, _ - . only, at most 64)");
+      return invalidArgumentError("class " + std::to_string(i) + " has an invalid name '" +
+                                  classes[i].name + "' (letters, digits, _ - . only, at most 64)");
     }
     for (std::size_t j = 0; j < i; ++j) {
       if (iequals(classes[i].name, classes[j].name)) {
@@ -72,29 +75,34 @@ Result<ClassTable> ClassTable::parse(std::string_view text, std::string_view sou
     if (tok.empty()) continue;
     const std::string at = where + ":" + std::to_string(line_no);
     if (tok.size() != 5) {
-      return invalidArgumentError(at + ": expected 'index name r g b', got " + std::to_string(tok.size()) + " fields");
+      return invalidArgumentError(at + ": expected 'index name r g b', got " +
+                                  std::to_string(tok.size()) + " fields");
     }
     SEMMAP_ASSIGN_OR_RETURN(long long index, parseInt(tok[0], at + ": class index"));
     std::array<std::uint8_t, 3> rgb{};
     for (int c = 0; c < 3; ++c) {
       SEMMAP_ASSIGN_OR_RETURN(long long v, parseInt(tok[2 + c], at + ": colour"));
-      if (v < 0 || v > 255) return invalidArgumentError(at + ": colour component " + tok[2 + c] + " not in 0..255");
+      if (v < 0 || v > 255)
+        return invalidArgumentError(at + ": colour component " + tok[2 + c] + " not in 0..255");
       rgb[c] = static_cast<std::uint8_t>(v);
     }
-    if (index < 0 || index > 65535) return invalidArgumentError(at + ": class index " + tok[0] + " not in 0..65535");
+    if (index < 0 || index > 65535)
+      return invalidArgumentError(at + ": class index " + tok[0] + " not in 0..65535");
     if (index == static_cast<long long>(classes.size())) {
       classes.push_back({static_cast<ClassId>(index), tok[1], rgb});
     } else if (index > static_cast<long long>(classes.size())) {
       // The first index past a gap is the ignore value (e.g. 255), as long as
       // nothing follows it.
-      if (ignore_value) return invalidArgumentError(at + ": more than one line after a gap in the class indices");
+      if (ignore_value)
+        return invalidArgumentError(at + ": more than one line after a gap in the class indices");
       ignore_value = static_cast<int>(index);
       ignore_name = tok[1];
     } else {
       return invalidArgumentError(at + ": class index " + tok[0] + " is out of order or repeated");
     }
     if (ignore_value && index != *ignore_value) {
-      return invalidArgumentError(at + ": class lines after the ignore line " + std::to_string(*ignore_value));
+      return invalidArgumentError(at + ": class lines after the ignore line " +
+                                  std::to_string(*ignore_value));
     }
   }
   int ignore = ignore_value.value_or(classes.size() <= 255 ? 255 : 65535);
@@ -115,7 +123,8 @@ std::string ClassTable::toText() const {
   std::ostringstream os;
   os << "# index name r g b\n";
   for (const auto& c : classes_) {
-    os << c.index << ' ' << c.name << ' ' << int(c.rgb[0]) << ' ' << int(c.rgb[1]) << ' ' << int(c.rgb[2]) << '\n';
+    os << c.index << ' ' << c.name << ' ' << int(c.rgb[0]) << ' ' << int(c.rgb[1]) << ' '
+       << int(c.rgb[2]) << '\n';
   }
   os << ignore_value_ << ' ' << ignore_name_ << " 0 0 0\n";
   return os.str();
@@ -130,7 +139,8 @@ Status ClassTable::writeFile(const std::string& path) const {
 }
 
 const ClassInfo& ClassTable::at(ClassId index) const {
-  SEMMAP_CHECK(index < classes_.size()) << "class index " << index << " out of range " << classes_.size();
+  SEMMAP_CHECK(index < classes_.size())
+      << "class index " << index << " out of range " << classes_.size();
   return classes_[index];
 }
 
@@ -155,7 +165,8 @@ std::optional<ClassId> ClassTable::fromFileValue(int value) const {
 bool operator==(const ClassTable& a, const ClassTable& b) {
   if (a.ignore_value_ != b.ignore_value_ || a.classes_.size() != b.classes_.size()) return false;
   for (std::size_t i = 0; i < a.classes_.size(); ++i) {
-    if (a.classes_[i].name != b.classes_[i].name || a.classes_[i].rgb != b.classes_[i].rgb) return false;
+    if (a.classes_[i].name != b.classes_[i].name || a.classes_[i].rgb != b.classes_[i].rgb)
+      return false;
   }
   return true;
 }

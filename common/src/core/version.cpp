@@ -8,5 +8,7 @@
 #endif
 
 namespace semmap {
-std::string_view versionString() { return SEMMAP_VERSION " (" SEMMAP_GIT_REVISION ")"; }
+std::string_view versionString() {
+  return SEMMAP_VERSION " (" SEMMAP_GIT_REVISION ")";
+}
 }  // namespace semmap

@@ -29,8 +29,9 @@ Result<PinholeCamera> parseCameraText(std::string_view text, std::string_view so
     auto fields = fieldsOf(lines[i]);
     if (fields.empty()) continue;
     if (value_line != 0) {
-      return invalidArgumentError(where + ":" + std::to_string(i + 1) +
-                                  ": expected one line 'width height fx fy cx cy [k1 k2 p1 p2 k3]', found a second");
+      return invalidArgumentError(
+          where + ":" + std::to_string(i + 1) +
+          ": expected one line 'width height fx fy cx cy [k1 k2 p1 p2 k3]', found a second");
     }
     value_line = static_cast<int>(i + 1);
     values = std::move(fields);
@@ -38,14 +39,17 @@ Result<PinholeCamera> parseCameraText(std::string_view text, std::string_view so
   if (value_line == 0) return invalidArgumentError(where + ": no 'width height fx fy cx cy' line");
   const std::string at = where + ":" + std::to_string(value_line);
   if (values.size() != 6 && values.size() != 11) {
-    return invalidArgumentError(at + ": expected 6 values (width height fx fy cx cy) or 11 (plus k1 k2 p1 p2 k3), got " +
-                                std::to_string(values.size()));
+    return invalidArgumentError(
+        at + ": expected 6 values (width height fx fy cx cy) or 11 (plus k1 k2 p1 p2 k3), got " +
+        std::to_string(values.size()));
   }
   PinholeCamera::Intrinsics k;
   SEMMAP_ASSIGN_OR_RETURN(long long width, parseInt(values[0], at + ": width"));
   SEMMAP_ASSIGN_OR_RETURN(long long height, parseInt(values[1], at + ": height"));
-  if (width <= 0 || height <= 0 || width > PinholeCamera::kMaxImageSidePx || height > PinholeCamera::kMaxImageSidePx) {
-    return invalidArgumentError(at + ": image size " + values[0] + "x" + values[1] + " out of range");
+  if (width <= 0 || height <= 0 || width > PinholeCamera::kMaxImageSidePx ||
+      height > PinholeCamera::kMaxImageSidePx) {
+    return invalidArgumentError(at + ": image size " + values[0] + "x" + values[1] +
+                                " out of range");
   }
   k.width_px = static_cast<int>(width);
   k.height_px = static_cast<int>(height);
@@ -71,12 +75,13 @@ Result<PinholeCamera> readCameraFile(const std::string& path) {
 
 std::string cameraToText(const PinholeCamera& camera) {
   const auto& k = camera.intrinsics();
-  std::string text = "# width height fx fy cx cy k1 k2 p1 p2 k3 (pixels; OpenCV distortion order)\n";
+  std::string text =
+      "# width height fx fy cx cy k1 k2 p1 p2 k3 (pixels; OpenCV distortion order)\n";
   text += std::to_string(k.width_px);
   text += ' ';
   text += std::to_string(k.height_px);
-  for (double v : {k.fx, k.fy, k.cx, k.cy, k.distortion[0], k.distortion[1], k.distortion[2], k.distortion[3],
-                   k.distortion[4]}) {
+  for (double v : {k.fx, k.fy, k.cx, k.cy, k.distortion[0], k.distortion[1], k.distortion[2],
+                   k.distortion[3], k.distortion[4]}) {
     text += ' ';
     text += formatDouble(v);
   }
@@ -92,7 +97,8 @@ Status writeCameraFile(const std::string& path, const PinholeCamera& camera) {
   return okStatus();
 }
 
-Result<PinholeCamera> readIntrinsicsMatrixFile(const std::string& path, int width_px, int height_px) {
+Result<PinholeCamera> readIntrinsicsMatrixFile(const std::string& path, int width_px,
+                                               int height_px) {
   SEMMAP_ASSIGN_OR_RETURN(std::string text, datasets_internal::readTextFile(path));
   std::vector<double> values;
   for (const std::string& line : linesOf(text)) {
@@ -107,9 +113,11 @@ Result<PinholeCamera> readIntrinsicsMatrixFile(const std::string& path, int widt
   }
   if (std::abs(values[1]) > 1e-9 || std::abs(values[3]) > 1e-9 || std::abs(values[6]) > 1e-9 ||
       std::abs(values[7]) > 1e-9 || std::abs(values[8] - 1.0) > 1e-9) {
-    return invalidArgumentError(path + ": intrinsics matrix must be [fx 0 cx; 0 fy cy; 0 0 1] (no skew)");
+    return invalidArgumentError(path +
+                                ": intrinsics matrix must be [fx 0 cx; 0 fy cy; 0 0 1] (no skew)");
   }
-  auto camera = PinholeCamera::create(width_px, height_px, values[0], values[4], values[2], values[5]);
+  auto camera =
+      PinholeCamera::create(width_px, height_px, values[0], values[4], values[2], values[5]);
   if (!camera.isOk()) return camera.status().withContext(path);
   return camera;
 }

@@ -80,8 +80,9 @@ Result<cv::Mat> readSingleChannel(const std::string& path, std::string_view what
   SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readImage(path, cv::IMREAD_UNCHANGED));
   if (raw.type() != CV_8UC1 && raw.type() != CV_16UC1) {
     return invalidArgumentError(std::string(what) + " image " + path +
-                                " must be 8- or 16-bit single-channel, got " + std::to_string(raw.channels()) +
-                                " channel(s) of " + std::to_string(8 * raw.elemSize1()) + " bit");
+                                " must be 8- or 16-bit single-channel, got " +
+                                std::to_string(raw.channels()) + " channel(s) of " +
+                                std::to_string(8 * raw.elemSize1()) + " bit");
   }
   return raw;
 }
@@ -93,8 +94,12 @@ cv::Mat toU16(const cv::Mat& raw) {
   return out;
 }
 
-std::string sizeText(int width, int height) { return std::to_string(width) + "x" + std::to_string(height); }
-std::string sizeText(const cv::Mat& image) { return sizeText(image.cols, image.rows); }
+std::string sizeText(int width, int height) {
+  return std::to_string(width) + "x" + std::to_string(height);
+}
+std::string sizeText(const cv::Mat& image) {
+  return sizeText(image.cols, image.rows);
+}
 
 Status checkSameSize(const cv::Mat& image, const cv::Mat& reference, const std::string& path,
                      std::string_view what, std::string_view reference_what) {
@@ -132,8 +137,9 @@ bool naturalLess(const std::string& a, const std::string& b) {
   return (a.size() - i) < (b.size() - j);
 }
 
-Result<cv::Mat> readDepthForCamera(const std::string& path, double units_per_m, const DepthRange& range,
-                                   const PinholeCamera& camera, const std::string& camera_says) {
+Result<cv::Mat> readDepthForCamera(const std::string& path, double units_per_m,
+                                   const DepthRange& range, const PinholeCamera& camera,
+                                   const std::string& camera_says) {
   SEMMAP_ASSIGN_OR_RETURN(cv::Mat depth_m, readDepthU16(path, units_per_m, range));
   if (depth_m.cols != camera.width() || depth_m.rows != camera.height()) {
     std::string message = path;
@@ -144,15 +150,19 @@ Result<cv::Mat> readDepthForCamera(const std::string& path, double units_per_m, 
   return depth_m;
 }
 
-Result<cv::Mat> readColorForDepth(const std::string& path, const cv::Mat& depth_m, const std::string& depth_path) {
+Result<cv::Mat> readColorForDepth(const std::string& path, const cv::Mat& depth_m,
+                                  const std::string& depth_path) {
   SEMMAP_ASSIGN_OR_RETURN(cv::Mat color, readColorRgb(path));
-  SEMMAP_RETURN_IF_ERROR(checkSameSize(color, depth_m, path, "colour image", "depth image " + depth_path));
+  SEMMAP_RETURN_IF_ERROR(
+      checkSameSize(color, depth_m, path, "colour image", "depth image " + depth_path));
   return color;
 }
 
-Result<cv::Mat> readSingleChannelForDepth(const std::string& path, std::string_view what, const cv::Mat& depth_m) {
+Result<cv::Mat> readSingleChannelForDepth(const std::string& path, std::string_view what,
+                                          const cv::Mat& depth_m) {
   SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannel(path, what));
-  SEMMAP_RETURN_IF_ERROR(checkSameSize(raw, depth_m, path, std::string(what) + " image", "depth image"));
+  SEMMAP_RETURN_IF_ERROR(
+      checkSameSize(raw, depth_m, path, std::string(what) + " image", "depth image"));
   return raw;
 }
 

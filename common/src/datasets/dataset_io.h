@@ -45,12 +45,15 @@ std::string sizeText(const cv::Mat& image);
 /// readDepthU16, then kInvalidArgument unless the image has the camera's
 /// size; `camera_says` names the source of that size in the message
 /// ("camera.txt says", "the first frame's is").
-Result<cv::Mat> readDepthForCamera(const std::string& path, double units_per_m, const DepthRange& range,
-                                   const PinholeCamera& camera, const std::string& camera_says);
+Result<cv::Mat> readDepthForCamera(const std::string& path, double units_per_m,
+                                   const DepthRange& range, const PinholeCamera& camera,
+                                   const std::string& camera_says);
 /// readColorRgb, checked against the frame's depth image size.
-Result<cv::Mat> readColorForDepth(const std::string& path, const cv::Mat& depth_m, const std::string& depth_path);
+Result<cv::Mat> readColorForDepth(const std::string& path, const cv::Mat& depth_m,
+                                  const std::string& depth_path);
 /// readSingleChannel ("label", "instance"), checked against the depth size.
-Result<cv::Mat> readSingleChannelForDepth(const std::string& path, std::string_view what, const cv::Mat& depth_m);
+Result<cv::Mat> readSingleChannelForDepth(const std::string& path, std::string_view what,
+                                          const cv::Mat& depth_m);
 /// "DIR: frame index I out of range (N frames)".
 std::string frameIndexMessage(const std::string& dir, std::size_t index, std::size_t count);
 std::string sizeText(int width, int height);

@@ -59,9 +59,9 @@ FrameStats statsOf(const FrameSource& source, std::size_t index, int num_classes
         } else if (row[c] < num_classes) {
           ++s.class_pixels[row[c]];
         } else {
-          s.status = invalidArgumentError("frame " + frame->name + ": label " + std::to_string(row[c]) +
-                                          " is outside the class table (" + std::to_string(num_classes) +
-                                          " classes)");
+          s.status = invalidArgumentError("frame " + frame->name + ": label " +
+                                          std::to_string(row[c]) + " is outside the class table (" +
+                                          std::to_string(num_classes) + " classes)");
           return s;
         }
       }
@@ -103,14 +103,17 @@ Result<DatasetSummary> summarizeDataset(const FrameSource& source, const Summary
   summary.last_frame = source.frameName(summary.frames - 1);
 
   const std::size_t n = summary.frames;
-  const std::size_t k = options.max_sampled_frames == 0 ? n : std::min(n, options.max_sampled_frames);
+  const std::size_t k =
+      options.max_sampled_frames == 0 ? n : std::min(n, options.max_sampled_frames);
   for (std::size_t i = 0; i < k; ++i) {
     summary.sampled_indices.push_back(k == 1 ? 0 : i * (n - 1) / (k - 1));
   }
   const int num_classes = summary.classes ? summary.classes->size() : 0;
   const int threads = resolveThreadCount(options.num_threads);
   std::vector<FrameStats> stats(k);
-  parallelFor(0, k, threads, [&](std::size_t i, int) { stats[i] = statsOf(source, summary.sampled_indices[i], num_classes); });
+  parallelFor(0, k, threads, [&](std::size_t i, int) {
+    stats[i] = statsOf(source, summary.sampled_indices[i], num_classes);
+  });
 
   summary.class_pixels.assign(static_cast<std::size_t>(num_classes), 0);
   double depth_sum = 0.0;

@@ -34,7 +34,8 @@ Result<FrameSelection> FrameSelection::parse(const std::string& text) {
   if (trim(text).empty()) return selection;
   for (const std::string& raw : split(text, ',')) {
     const std::string item(trim(raw));
-    if (item.empty()) return invalidArgumentError("frame selection '" + text + "' has an empty item");
+    if (item.empty())
+      return invalidArgumentError("frame selection '" + text + "' has an empty item");
     Item parsed;
     const bool numeric = item.find_first_not_of("0123456789: ") == std::string::npos;
     if (!numeric) {
@@ -43,7 +44,8 @@ Result<FrameSelection> FrameSelection::parse(const std::string& text) {
     } else if (auto colon = item.find(':'); colon != std::string::npos) {
       const std::string a(trim(item.substr(0, colon)));
       const std::string b(trim(item.substr(colon + 1)));
-      if (b.find(':') != std::string::npos) return invalidArgumentError("frame range '" + item + "' has two ':'");
+      if (b.find(':') != std::string::npos)
+        return invalidArgumentError("frame range '" + item + "' has two ':'");
       if (!a.empty()) {
         SEMMAP_ASSIGN_OR_RETURN(long long first, parseInt(a, "frame range start"));
         parsed.first = static_cast<std::size_t>(first);
@@ -53,7 +55,8 @@ Result<FrameSelection> FrameSelection::parse(const std::string& text) {
         SEMMAP_ASSIGN_OR_RETURN(long long last, parseInt(b, "frame range end"));
         parsed.last = static_cast<std::size_t>(last);
       }
-      if (parsed.last < parsed.first) return invalidArgumentError("frame range '" + item + "' ends before it starts");
+      if (parsed.last < parsed.first)
+        return invalidArgumentError("frame range '" + item + "' ends before it starts");
     } else {
       SEMMAP_ASSIGN_OR_RETURN(long long index, parseInt(item, "frame index"));
       parsed.first = parsed.last = static_cast<std::size_t>(index);
@@ -66,7 +69,9 @@ Result<FrameSelection> FrameSelection::parse(const std::string& text) {
 bool FrameSelection::matches(std::size_t index, const std::string& name) const {
   if (items_.empty()) return true;
   for (const Item& item : items_) {
-    if (item.is_pattern ? globMatch(item.pattern, name) : (index >= item.first && index <= item.last)) return true;
+    if (item.is_pattern ? globMatch(item.pattern, name)
+                        : (index >= item.first && index <= item.last))
+      return true;
   }
   return false;
 }
@@ -79,7 +84,8 @@ Status DatasetOptions::validate() const {
   if (!scheme.empty() && scheme != "shape" && scheme != "object") {
     return invalidArgumentError("scheme '" + scheme + "' is not one of: shape, object");
   }
-  if (!(max_time_difference_s > 0.0)) return invalidArgumentError("max time difference must be positive");
+  if (!(max_time_difference_s > 0.0))
+    return invalidArgumentError("max time difference must be positive");
   return okStatus();
 }
 

@@ -31,7 +31,8 @@ Result<Eigen::Isometry3d> readPoseMatrixFile(const std::string& path) {
   const auto lines = linesOf(text);
   for (std::size_t i = 0; i < lines.size(); ++i) {
     for (const std::string& field : fieldsOf(lines[i])) {
-      SEMMAP_ASSIGN_OR_RETURN(double v, parseDouble(field, path + ":" + std::to_string(i + 1) + ": pose value"));
+      SEMMAP_ASSIGN_OR_RETURN(
+          double v, parseDouble(field, path + ":" + std::to_string(i + 1) + ": pose value"));
       values.push_back(v);
     }
   }
@@ -72,18 +73,21 @@ class FramesSource final : public FrameSource {
     RgbdFrame frame;
     frame.name = f.name;
     frame.camera = camera_;
-    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthForCamera(f.depth_path, units_per_m_, range_, camera_,
-                                                              "the first frame's is"));
+    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthForCamera(f.depth_path, units_per_m_, range_,
+                                                              camera_, "the first frame's is"));
     if (f.color_path.empty()) {
-      return notFoundError(dir_ + ": " + f.name + " has a depth image but no " + f.name + ".color.png or .color.jpg");
+      return notFoundError(dir_ + ": " + f.name + " has a depth image but no " + f.name +
+                           ".color.png or .color.jpg");
     }
-    SEMMAP_ASSIGN_OR_RETURN(frame.color, readColorForDepth(f.color_path, frame.depth_m, f.depth_path));
+    SEMMAP_ASSIGN_OR_RETURN(frame.color,
+                            readColorForDepth(f.color_path, frame.depth_m, f.depth_path));
     if (has_poses_) {
       SEMMAP_ASSIGN_OR_RETURN(Eigen::Isometry3d T, readPoseMatrixFile(f.pose_path));
       frame.T_W_C = T;
     }
     if (!f.label_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannelForDepth(f.label_path, "label", frame.depth_m));
+      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw,
+                              readSingleChannelForDepth(f.label_path, "label", frame.depth_m));
       SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsFromFile(raw, *classes_, f.label_path));
     }
     // The layout has no timestamps; the frame number stands in for one
@@ -93,7 +97,9 @@ class FramesSource final : public FrameSource {
     return frame;
   }
 
-  std::string indexMessage(std::size_t index) const { return frameIndexMessage(dir_, index, frames_.size()); }
+  std::string indexMessage(std::size_t index) const {
+    return frameIndexMessage(dir_, index, frames_.size());
+  }
 
   std::string dir_;
   std::vector<FrameFiles> frames_;
@@ -108,8 +114,10 @@ class FramesSource final : public FrameSource {
 std::optional<std::size_t> frameNumber(const std::string& file) {
   static constexpr std::string_view kPrefix = "frame-", kSuffix = ".depth.png";
   if (!file.starts_with(kPrefix) || !file.ends_with(kSuffix)) return std::nullopt;
-  const std::string digits = file.substr(kPrefix.size(), file.size() - kPrefix.size() - kSuffix.size());
-  if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) {
+  const std::string digits =
+      file.substr(kPrefix.size(), file.size() - kPrefix.size() - kSuffix.size());
+  if (digits.empty() || digits.size() > 9 ||
+      digits.find_first_not_of("0123456789") != std::string::npos) {
     return std::nullopt;
   }
   return static_cast<std::size_t>(std::stoul(digits));
@@ -117,13 +125,15 @@ std::optional<std::size_t> frameNumber(const std::string& file) {
 
 }  // namespace
 
-Result<std::unique_ptr<FrameSource>> openFramesDataset(const std::string& dir, const DatasetOptions& options) {
+Result<std::unique_ptr<FrameSource>> openFramesDataset(const std::string& dir,
+                                                       const DatasetOptions& options) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   const fs::path root(dir);
   if (!isDirectory(root)) return notFoundError("frame sequence " + dir + " is not a directory");
   const std::string intrinsics_txt = (root / "camera-intrinsics.txt").string();
   if (!isFile(intrinsics_txt)) {
-    return notFoundError(dir + ": missing camera-intrinsics.txt (3x3 K) beside the frame-NNNNNN files");
+    return notFoundError(dir +
+                         ": missing camera-intrinsics.txt (3x3 K) beside the frame-NNNNNN files");
   }
 
   auto source = std::make_unique<FramesSource>();
@@ -145,10 +155,12 @@ Result<std::unique_ptr<FrameSource>> openFramesDataset(const std::string& dir, c
   }
   if (ec) return internalError("cannot list " + dir + ": " + ec.message());
   if (all.empty()) return invalidArgumentError(dir + ": no frame-NNNNNN.depth.png files");
-  std::sort(all.begin(), all.end(), [](const FrameFiles& a, const FrameFiles& b) { return a.number < b.number; });
+  std::sort(all.begin(), all.end(),
+            [](const FrameFiles& a, const FrameFiles& b) { return a.number < b.number; });
   for (std::size_t i = 1; i < all.size(); ++i) {
     if (all[i].number == all[i - 1].number) {
-      return invalidArgumentError(dir + ": " + all[i - 1].name + " and " + all[i].name + " have the same number");
+      return invalidArgumentError(dir + ": " + all[i - 1].name + " and " + all[i].name +
+                                  " have the same number");
     }
   }
 
@@ -163,7 +175,8 @@ Result<std::unique_ptr<FrameSource>> openFramesDataset(const std::string& dir, c
   }
   if (!labels_dir.empty()) {
     const std::string classes_txt = (fs::path(labels_dir) / "classes.txt").string();
-    if (!isFile(classes_txt)) return notFoundError("labels folder " + labels_dir + " has no classes.txt");
+    if (!isFile(classes_txt))
+      return notFoundError("labels folder " + labels_dir + " has no classes.txt");
     SEMMAP_ASSIGN_OR_RETURN(ClassTable table, ClassTable::readFile(classes_txt));
     source->classes_ = std::move(table);
   }
@@ -186,12 +199,13 @@ Result<std::unique_ptr<FrameSource>> openFramesDataset(const std::string& dir, c
     source->frames_.push_back(std::move(f));
   }
   if (source->frames_.empty()) {
-    return invalidArgumentError(dir + ": frame selection '" + options.frames.text() + "' selects none of the " +
-                                std::to_string(all.size()) + " frames");
+    return invalidArgumentError(dir + ": frame selection '" + options.frames.text() +
+                                "' selects none of the " + std::to_string(all.size()) + " frames");
   }
-  SEMMAP_ASSIGN_OR_RETURN(cv::Mat first, readDepthU16(source->frames_.front().depth_path, source->units_per_m_,
-                                                      source->range_));
-  SEMMAP_ASSIGN_OR_RETURN(source->camera_, readIntrinsicsMatrixFile(intrinsics_txt, first.cols, first.rows));
+  SEMMAP_ASSIGN_OR_RETURN(cv::Mat first, readDepthU16(source->frames_.front().depth_path,
+                                                      source->units_per_m_, source->range_));
+  SEMMAP_ASSIGN_OR_RETURN(source->camera_,
+                          readIntrinsicsMatrixFile(intrinsics_txt, first.cols, first.rows));
   return std::unique_ptr<FrameSource>(std::move(source));
 }
 

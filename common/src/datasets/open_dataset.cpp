@@ -15,16 +15,20 @@ Result<std::optional<Eigen::Isometry3d>> FrameSource::readPose(std::size_t index
   return frame.T_W_C;
 }
 
-Result<std::unique_ptr<FrameSource>> openDataset(const std::string& path, const DatasetOptions& options) {
+Result<std::unique_ptr<FrameSource>> openDataset(const std::string& path,
+                                                 const DatasetOptions& options) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   const fs::path root(path);
   std::error_code ec;
   if (!fs::exists(root, ec)) return notFoundError("dataset " + path + " does not exist");
-  if (!fs::is_directory(root, ec)) return invalidArgumentError("dataset " + path + " is not a folder");
-  if (datasets_internal::isFile(root / "rgb.txt") || datasets_internal::isFile(root / "depth.txt")) {
+  if (!fs::is_directory(root, ec))
+    return invalidArgumentError("dataset " + path + " is not a folder");
+  if (datasets_internal::isFile(root / "rgb.txt") ||
+      datasets_internal::isFile(root / "depth.txt")) {
     return openTumDataset(path, options);
   }
-  if (datasets_internal::isFile(root / "camera-intrinsics.txt")) return openFramesDataset(path, options);
+  if (datasets_internal::isFile(root / "camera-intrinsics.txt"))
+    return openFramesDataset(path, options);
   // Scan once for the two file-name shapes; stop at the first hit so huge
   // folders cost little.
   bool has_frame_depth = false, has_single_depth = false;
@@ -42,9 +46,10 @@ Result<std::unique_ptr<FrameSource>> openDataset(const std::string& path, const 
   if (ec) return internalError("cannot list " + path + ": " + ec.message());
   if (has_frame_depth) return openFramesDataset(path, options);
   if (has_single_depth) return openOsdDataset(path, options);
-  return invalidArgumentError("dataset " + path +
-                              ": no known layout (expected rgb.txt + depth.txt for TUM, camera-intrinsics.txt + "
-                              "frame-NNNNNN.depth.png, or NAME-depth.png + NAME-color.png)");
+  return invalidArgumentError(
+      "dataset " + path +
+      ": no known layout (expected rgb.txt + depth.txt for TUM, camera-intrinsics.txt + "
+      "frame-NNNNNN.depth.png, or NAME-depth.png + NAME-color.png)");
 }
 
 }  // namespace semmap

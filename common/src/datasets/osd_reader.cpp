@@ -57,11 +57,13 @@ class OsdSource final : public FrameSource {
     frame.name = f.name;
     frame.camera = camera_;
     frame.timestamp_s = static_cast<double>(index);
-    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthForCamera(f.depth_path, units_per_m_, range_, camera_,
-                                                              camera_source_ + " says"));
-    SEMMAP_ASSIGN_OR_RETURN(frame.color, readColorForDepth(f.color_path, frame.depth_m, f.depth_path));
+    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthForCamera(f.depth_path, units_per_m_, range_,
+                                                              camera_, camera_source_ + " says"));
+    SEMMAP_ASSIGN_OR_RETURN(frame.color,
+                            readColorForDepth(f.color_path, frame.depth_m, f.depth_path));
     if (!f.instance_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannelForDepth(f.instance_path, "instance", frame.depth_m));
+      SEMMAP_ASSIGN_OR_RETURN(
+          cv::Mat raw, readSingleChannelForDepth(f.instance_path, "instance", frame.depth_m));
       frame.instances = toU16(raw);
       if (classes_) {
         SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsOf(f, frame.instances));
@@ -89,9 +91,9 @@ class OsdSource final : public FrameSource {
         } else {
           const auto it = f.instance_class.find(k);
           if (it == f.instance_class.end()) {
-            return invalidArgumentError(f.instance_path + ": instance " + std::to_string(k) + " at (" +
-                                        std::to_string(c) + ", " + std::to_string(r) + ") has no row for frame " +
-                                        f.name + " in " + objects_csv_);
+            return invalidArgumentError(f.instance_path + ": instance " + std::to_string(k) +
+                                        " at (" + std::to_string(c) + ", " + std::to_string(r) +
+                                        ") has no row for frame " + f.name + " in " + objects_csv_);
           }
           out[c] = it->second;
         }
@@ -100,7 +102,9 @@ class OsdSource final : public FrameSource {
     return labels;
   }
 
-  std::string indexMessage(std::size_t index) const { return frameIndexMessage(dir_, index, frames_.size()); }
+  std::string indexMessage(std::size_t index) const {
+    return frameIndexMessage(dir_, index, frames_.size());
+  }
 
   std::string dir_;
   std::string scheme_;
@@ -138,14 +142,16 @@ Result<std::map<std::string, std::vector<CsvObject>>> readObjectsCsv(const std::
     if (fields[0] == "frame") continue;  // header
     SEMMAP_ASSIGN_OR_RETURN(long long instance, parseInt(fields[1], at + ": instance"));
     if (instance < 2 || instance > 65535) {
-      return invalidArgumentError(at + ": instance " + fields[1] + " must be in 2..65535 (0 = none, 1 = table)");
+      return invalidArgumentError(at + ": instance " + fields[1] +
+                                  " must be in 2..65535 (0 = none, 1 = table)");
     }
     SEMMAP_ASSIGN_OR_RETURN(long long pixels, parseInt(fields[3], at + ": pixels"));
     if (pixels < 0) return invalidArgumentError(at + ": pixel count " + fields[3] + " is negative");
     auto& list = objects[fields[0]];
     for (const auto& o : list) {
       if (o.instance == instance) {
-        return invalidArgumentError(at + ": frame " + fields[0] + " instance " + fields[1] + " listed twice");
+        return invalidArgumentError(at + ": frame " + fields[0] + " instance " + fields[1] +
+                                    " listed twice");
       }
     }
     list.push_back({static_cast<int>(instance), fields[2], static_cast<int>(i + 1)});
@@ -167,7 +173,8 @@ Result<ClassTable> osdClassTable(const std::string& scheme) {
   return invalidArgumentError("OSD scheme '" + scheme + "' is not one of: shape, object");
 }
 
-Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir, const DatasetOptions& options) {
+Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir,
+                                                    const DatasetOptions& options) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   const fs::path root(dir);
   if (!isDirectory(root)) return notFoundError("OSD folder " + dir + " is not a directory");
@@ -199,8 +206,10 @@ Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir, cons
   if (has_csv) {
     SEMMAP_ASSIGN_OR_RETURN(objects, readObjectsCsv(objects_csv));
   } else if (any_instance && source->scheme_ == "shape") {
-    return notFoundError(dir + " has NAME-instance.png images but no objects.csv, which scheme 'shape' needs "
-                         "for the class of each instance (scheme 'object' does not)");
+    return notFoundError(
+        dir +
+        " has NAME-instance.png images but no objects.csv, which scheme 'shape' needs "
+        "for the class of each instance (scheme 'object' does not)");
   }
   if (any_instance) {
     const std::string table_file = (root / ("classes-" + source->scheme_ + ".txt")).string();
@@ -220,7 +229,8 @@ Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir, cons
     f.name = name;
     f.depth_path = (root / (name + "-depth.png")).string();
     f.color_path = (root / (name + "-color.png")).string();
-    if (isFile(root / (name + "-instance.png"))) f.instance_path = (root / (name + "-instance.png")).string();
+    if (isFile(root / (name + "-instance.png")))
+      f.instance_path = (root / (name + "-instance.png")).string();
     bool has_occluded = false;
     if (auto it = objects.find(name); it != objects.end()) {
       for (const CsvObject& o : it->second) {
@@ -231,8 +241,9 @@ Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir, cons
         if (source->scheme_ == "object") continue;
         const auto id = source->classes_ ? source->classes_->find(o.cls) : std::nullopt;
         if (!id || *id == 0) {
-          return invalidArgumentError(objects_csv + ":" + std::to_string(o.line) + ": class '" + o.cls +
-                                      "' is not an object class of scheme '" + source->scheme_ + "'");
+          return invalidArgumentError(objects_csv + ":" + std::to_string(o.line) + ": class '" +
+                                      o.cls + "' is not an object class of scheme '" +
+                                      source->scheme_ + "'");
         }
         f.instance_class[o.instance] = *id;
       }
@@ -246,12 +257,13 @@ Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir, cons
   }
   source->dropped_ = occluded;
   if (occluded > 0) {
-    source->dropped_reason_ = std::to_string(occluded) + " frame(s) with occluded objects (scheme 'shape')";
+    source->dropped_reason_ =
+        std::to_string(occluded) + " frame(s) with occluded objects (scheme 'shape')";
   }
   if (source->frames_.empty()) {
-    return invalidArgumentError(dir + ": frame selection '" + options.frames.text() + "' with scheme '" +
-                                source->scheme_ + "' selects none of the " + std::to_string(names.size()) +
-                                " frames");
+    return invalidArgumentError(dir + ": frame selection '" + options.frames.text() +
+                                "' with scheme '" + source->scheme_ + "' selects none of the " +
+                                std::to_string(names.size()) + " frames");
   }
 
   const std::string camera_txt = (root / "camera.txt").string();
@@ -259,10 +271,11 @@ Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir, cons
     SEMMAP_ASSIGN_OR_RETURN(source->camera_, readCameraFile(camera_txt));
     source->camera_source_ = camera_txt;
   } else {
-    SEMMAP_ASSIGN_OR_RETURN(cv::Mat first, readDepthU16(source->frames_.front().depth_path, source->units_per_m_,
-                                                        source->range_));
-    SEMMAP_ASSIGN_OR_RETURN(PinholeCamera osd, PinholeCamera::create(kOsdWidthPx, kOsdHeightPx, kOsdFocalPx,
-                                                                     kOsdFocalPx, kOsdCxPx, kOsdCyPx));
+    SEMMAP_ASSIGN_OR_RETURN(cv::Mat first, readDepthU16(source->frames_.front().depth_path,
+                                                        source->units_per_m_, source->range_));
+    SEMMAP_ASSIGN_OR_RETURN(PinholeCamera osd,
+                            PinholeCamera::create(kOsdWidthPx, kOsdHeightPx, kOsdFocalPx,
+                                                  kOsdFocalPx, kOsdCxPx, kOsdCyPx));
     auto scaled = osd.scaled(first.cols, first.rows);
     if (!scaled.isOk()) return scaled.status().withContext(source->frames_.front().depth_path);
     source->camera_ = *scaled;

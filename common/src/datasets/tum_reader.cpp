@@ -65,22 +65,27 @@ class TumSource final : public FrameSource {
     frame.timestamp_s = f.timestamp_s;
     frame.camera = camera_;
     frame.T_W_C = f.T_W_C;
-    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthForCamera(f.depth_path, units_per_m_, range_, camera_,
-                                                              camera_source_ + " says"));
-    SEMMAP_ASSIGN_OR_RETURN(frame.color, readColorForDepth(f.color_path, frame.depth_m, f.depth_path));
+    SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthForCamera(f.depth_path, units_per_m_, range_,
+                                                              camera_, camera_source_ + " says"));
+    SEMMAP_ASSIGN_OR_RETURN(frame.color,
+                            readColorForDepth(f.color_path, frame.depth_m, f.depth_path));
     if (!f.label_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannelForDepth(f.label_path, "label", frame.depth_m));
+      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw,
+                              readSingleChannelForDepth(f.label_path, "label", frame.depth_m));
       SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsFromFile(raw, *classes_, f.label_path));
     }
     if (!f.instance_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannelForDepth(f.instance_path, "instance", frame.depth_m));
+      SEMMAP_ASSIGN_OR_RETURN(
+          cv::Mat raw, readSingleChannelForDepth(f.instance_path, "instance", frame.depth_m));
       frame.instances = toU16(raw);
     }
     SEMMAP_RETURN_IF_ERROR(frame.validate());
     return frame;
   }
 
-  std::string indexMessage(std::size_t index) const { return frameIndexMessage(dir_, index, frames_.size()); }
+  std::string indexMessage(std::size_t index) const {
+    return frameIndexMessage(dir_, index, frames_.size());
+  }
 
   std::string dir_;
   std::vector<TumFrame> frames_;
@@ -118,15 +123,17 @@ Result<std::vector<TumListEntry>> readTumList(const std::string& path) {
     if (fields.empty()) continue;
     const std::string at = path + ":" + std::to_string(i + 1);
     if (fields.size() != 2) {
-      return invalidArgumentError(at + ": expected 'timestamp filename', got " + std::to_string(fields.size()) +
-                                  " fields");
+      return invalidArgumentError(at + ": expected 'timestamp filename', got " +
+                                  std::to_string(fields.size()) + " fields");
     }
     SEMMAP_ASSIGN_OR_RETURN(double t, parseDouble(fields[0], at + ": timestamp"));
-    if (!std::isfinite(t)) return invalidArgumentError(at + ": timestamp '" + fields[0] + "' is not finite");
+    if (!std::isfinite(t))
+      return invalidArgumentError(at + ": timestamp '" + fields[0] + "' is not finite");
     entries.push_back({t, fields[0], fields[1], static_cast<int>(i + 1)});
   }
-  std::stable_sort(entries.begin(), entries.end(),
-                   [](const TumListEntry& a, const TumListEntry& b) { return a.timestamp_s < b.timestamp_s; });
+  std::stable_sort(
+      entries.begin(), entries.end(),
+      [](const TumListEntry& a, const TumListEntry& b) { return a.timestamp_s < b.timestamp_s; });
   return entries;
 }
 
@@ -144,21 +151,26 @@ Result<std::vector<TumPoseEntry>> readTumTrajectory(const std::string& path) {
     }
     double v[8];
     for (int k = 0; k < 8; ++k) {
-      SEMMAP_ASSIGN_OR_RETURN(v[k], parseDouble(fields[k], at + ": pose value " + std::to_string(k + 1)));
+      SEMMAP_ASSIGN_OR_RETURN(v[k],
+                              parseDouble(fields[k], at + ": pose value " + std::to_string(k + 1)));
     }
-    if (!std::isfinite(v[0])) return invalidArgumentError(at + ": timestamp '" + fields[0] + "' is not finite");
-    auto T = poseFromTranslationQuaternion(Eigen::Vector3d(v[1], v[2], v[3]), v[4], v[5], v[6], v[7]);
+    if (!std::isfinite(v[0]))
+      return invalidArgumentError(at + ": timestamp '" + fields[0] + "' is not finite");
+    auto T =
+        poseFromTranslationQuaternion(Eigen::Vector3d(v[1], v[2], v[3]), v[4], v[5], v[6], v[7]);
     if (!T.isOk()) return T.status().withContext(at);
     poses.push_back({v[0], *T});
   }
-  std::stable_sort(poses.begin(), poses.end(),
-                   [](const TumPoseEntry& a, const TumPoseEntry& b) { return a.timestamp_s < b.timestamp_s; });
+  std::stable_sort(poses.begin(), poses.end(), [](const TumPoseEntry& a, const TumPoseEntry& b) {
+    return a.timestamp_s < b.timestamp_s;
+  });
   return poses;
 }
 
 std::vector<std::optional<std::size_t>> associateTimestamps(const std::vector<double>& reference,
                                                             const std::vector<double>& candidates,
-                                                            double max_difference_s, bool one_to_one) {
+                                                            double max_difference_s,
+                                                            bool one_to_one) {
   std::vector<std::optional<std::size_t>> match(reference.size());
   const double limit = max_difference_s + kAssociationSlackS;
   if (!one_to_one) {
@@ -199,7 +211,8 @@ std::vector<std::optional<std::size_t>> associateTimestamps(const std::vector<do
   return match;
 }
 
-Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir, const DatasetOptions& options) {
+Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir,
+                                                    const DatasetOptions& options) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   const fs::path root(dir);
   if (!isDirectory(root)) return notFoundError("TUM sequence " + dir + " is not a directory");
@@ -247,8 +260,8 @@ Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir, cons
   if (!labels.empty()) {
     const std::string classes_txt = (root / "classes.txt").string();
     if (!isFile(classes_txt)) {
-      return notFoundError((root / "label.txt").string() + " lists label images but " + classes_txt +
-                           " (the class table) is missing");
+      return notFoundError((root / "label.txt").string() + " lists label images but " +
+                           classes_txt + " (the class table) is missing");
     }
     SEMMAP_ASSIGN_OR_RETURN(ClassTable table, ClassTable::readFile(classes_txt));
     source->classes_ = std::move(table);
@@ -276,20 +289,21 @@ Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir, cons
     if (options.frames.matches(index, f.name)) source->frames_.push_back(std::move(f));
   }
   if (kept == 0) {
-    return invalidArgumentError("no depth stamp in " + depth_txt + " associates within " + seconds(tol) +
-                                " with a colour stamp in " + rgb_txt +
-                                (source->has_poses_ ? " and a pose in " + gt_txt : std::string()) + " (" +
-                                std::to_string(no_color) + " without colour, " + std::to_string(no_pose) +
-                                " without pose)");
+    return invalidArgumentError("no depth stamp in " + depth_txt + " associates within " +
+                                seconds(tol) + " with a colour stamp in " + rgb_txt +
+                                (source->has_poses_ ? " and a pose in " + gt_txt : std::string()) +
+                                " (" + std::to_string(no_color) + " without colour, " +
+                                std::to_string(no_pose) + " without pose)");
   }
   source->dropped_ = no_color + no_pose;
   if (source->dropped_ > 0) {
-    source->dropped_reason_ = std::to_string(no_color) + " depth stamp(s) without a colour stamp and " +
+    source->dropped_reason_ = std::to_string(no_color) +
+                              " depth stamp(s) without a colour stamp and " +
                               std::to_string(no_pose) + " without a pose within " + seconds(tol);
   }
   if (source->frames_.empty()) {
-    return invalidArgumentError(dir + ": frame selection '" + options.frames.text() + "' selects none of the " +
-                                std::to_string(kept) + " frames");
+    return invalidArgumentError(dir + ": frame selection '" + options.frames.text() +
+                                "' selects none of the " + std::to_string(kept) + " frames");
   }
 
   const std::string camera_txt = (root / "camera.txt").string();
@@ -299,11 +313,12 @@ Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir, cons
   } else {
     // The image size comes from the first depth image; TUM's default
     // intrinsics are for 640x480 and scale with the image.
-    SEMMAP_ASSIGN_OR_RETURN(cv::Mat first, readDepthU16(source->frames_.front().depth_path, source->units_per_m_,
-                                                        source->range_));
-    SEMMAP_ASSIGN_OR_RETURN(PinholeCamera tum_default,
-                            PinholeCamera::create(kTumDefaultWidthPx, kTumDefaultHeightPx, kTumDefaultFocalPx,
-                                                  kTumDefaultFocalPx, kTumDefaultCxPx, kTumDefaultCyPx));
+    SEMMAP_ASSIGN_OR_RETURN(cv::Mat first, readDepthU16(source->frames_.front().depth_path,
+                                                        source->units_per_m_, source->range_));
+    SEMMAP_ASSIGN_OR_RETURN(
+        PinholeCamera tum_default,
+        PinholeCamera::create(kTumDefaultWidthPx, kTumDefaultHeightPx, kTumDefaultFocalPx,
+                              kTumDefaultFocalPx, kTumDefaultCxPx, kTumDefaultCyPx));
     auto scaled = tum_default.scaled(first.cols, first.rows);
     if (!scaled.isOk()) return scaled.status().withContext(source->frames_.front().depth_path);
     source->camera_ = *scaled;

@@ -24,7 +24,8 @@ ConfusionMatrix::ConfusionMatrix(int num_classes)
 
 void ConfusionMatrix::add(ClassId truth, ClassId predicted, std::uint64_t count) {
   SEMMAP_DCHECK(truth < num_classes_ && predicted < num_classes_);
-  counts_[static_cast<std::size_t>(truth) * static_cast<std::size_t>(num_classes_) + predicted] += count;
+  counts_[static_cast<std::size_t>(truth) * static_cast<std::size_t>(num_classes_) + predicted] +=
+      count;
 }
 
 void ConfusionMatrix::addUnpredicted(ClassId truth, std::uint64_t count) {
@@ -32,13 +33,17 @@ void ConfusionMatrix::addUnpredicted(ClassId truth, std::uint64_t count) {
   unpredicted_[truth] += count;
 }
 
-Status ConfusionMatrix::accumulate(const cv::Mat& truth, const cv::Mat& predicted, const std::string& what) {
+Status ConfusionMatrix::accumulate(const cv::Mat& truth, const cv::Mat& predicted,
+                                   const std::string& what) {
   if (truth.type() != CV_16UC1 || predicted.type() != CV_16UC1) {
-    return invalidArgumentError(what + ": ground truth and prediction must be CV_16UC1 label images");
+    return invalidArgumentError(what +
+                                ": ground truth and prediction must be CV_16UC1 label images");
   }
   if (truth.size() != predicted.size()) {
-    return invalidArgumentError(what + ": ground truth is " + std::to_string(truth.cols) + "x" + std::to_string(truth.rows) +
-                                ", prediction " + std::to_string(predicted.cols) + "x" + std::to_string(predicted.rows));
+    return invalidArgumentError(what + ": ground truth is " + std::to_string(truth.cols) + "x" +
+                                std::to_string(truth.rows) + ", prediction " +
+                                std::to_string(predicted.cols) + "x" +
+                                std::to_string(predicted.rows));
   }
   ConfusionMatrix local(num_classes_);
   for (int y = 0; y < truth.rows; ++y) {
@@ -47,16 +52,17 @@ Status ConfusionMatrix::accumulate(const cv::Mat& truth, const cv::Mat& predicte
     for (int x = 0; x < truth.cols; ++x) {
       if (t[x] == kIgnoreLabel) continue;
       if (t[x] >= num_classes_) {
-        return invalidArgumentError(what + ": ground-truth class " + std::to_string(t[x]) + " at (" + std::to_string(x) +
-                                    "," + std::to_string(y) + ") outside the " + std::to_string(num_classes_) + " classes");
+        return invalidArgumentError(what + ": ground-truth class " + std::to_string(t[x]) +
+                                    " at (" + std::to_string(x) + "," + std::to_string(y) +
+                                    ") outside the " + std::to_string(num_classes_) + " classes");
       }
       if (p[x] == kIgnoreLabel) {
         local.addUnpredicted(t[x]);
         continue;
       }
       if (p[x] >= num_classes_) {
-        return invalidArgumentError(what + ": predicted class " + std::to_string(p[x]) + " outside the " +
-                                    std::to_string(num_classes_) + " classes");
+        return invalidArgumentError(what + ": predicted class " + std::to_string(p[x]) +
+                                    " outside the " + std::to_string(num_classes_) + " classes");
       }
       local.add(t[x], p[x]);
     }
@@ -88,7 +94,9 @@ std::uint64_t ConfusionMatrix::truthPixels() const {
 
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-double ratio(std::uint64_t a, std::uint64_t b) { return b == 0 ? kNaN : static_cast<double>(a) / static_cast<double>(b); }
+double ratio(std::uint64_t a, std::uint64_t b) {
+  return b == 0 ? kNaN : static_cast<double>(a) / static_cast<double>(b);
+}
 
 MeanMetrics mean(const std::vector<ClassMetrics>& classes, std::size_t first) {
   MeanMetrics m;
@@ -138,12 +146,14 @@ std::string jsonString(const std::string& s) {
   return out + "\"";
 }
 std::string meanJson(const MeanMetrics& m) {
-  return "{\"precision\": " + num(m.precision) + ", \"recall\": " + num(m.recall) + ", \"accuracy\": " + num(m.accuracy) + "}";
+  return "{\"precision\": " + num(m.precision) + ", \"recall\": " + num(m.recall) +
+         ", \"accuracy\": " + num(m.accuracy) + "}";
 }
 }  // namespace
 
 SegmentationReport computeReport(const ConfusionMatrix& matrix, const ClassTable& classes) {
-  SEMMAP_CHECK(classes.size() == matrix.numClasses()) << "class table does not match the confusion matrix";
+  SEMMAP_CHECK(classes.size() == matrix.numClasses())
+      << "class table does not match the confusion matrix";
   SegmentationReport r;
   const int C = matrix.numClasses();
   for (int c = 0; c < C; ++c) {
@@ -172,24 +182,26 @@ std::string formatReport(const SegmentationReport& r, const std::string& title) 
   std::ostringstream os;
   if (!title.empty()) os << title << "\n";
   char buf[256];
-  std::snprintf(buf, sizeof(buf), "%-22s %9s %9s %9s %12s %12s %12s\n", "class", "precision", "recall", "accuracy", "tp", "fp", "fn");
+  std::snprintf(buf, sizeof(buf), "%-22s %9s %9s %9s %12s %12s %12s\n", "class", "precision",
+                "recall", "accuracy", "tp", "fp", "fn");
   os << buf;
   for (const ClassMetrics& m : r.classes) {
-    std::snprintf(buf, sizeof(buf), "%-22s    %s    %s    %s %12llu %12llu %12llu\n", m.name.substr(0, 22).c_str(),
-                  cell(m.precision).c_str(), cell(m.recall).c_str(), cell(m.accuracy).c_str(),
-                  static_cast<unsigned long long>(m.tp), static_cast<unsigned long long>(m.fp),
-                  static_cast<unsigned long long>(m.fn));
+    std::snprintf(buf, sizeof(buf), "%-22s    %s    %s    %s %12llu %12llu %12llu\n",
+                  m.name.substr(0, 22).c_str(), cell(m.precision).c_str(), cell(m.recall).c_str(),
+                  cell(m.accuracy).c_str(), static_cast<unsigned long long>(m.tp),
+                  static_cast<unsigned long long>(m.fp), static_cast<unsigned long long>(m.fn));
     os << buf;
   }
   auto meanRow = [&](const char* name, const MeanMetrics& m) {
-    std::snprintf(buf, sizeof(buf), "%-22s    %s    %s    %s\n", name, cell(m.precision).c_str(), cell(m.recall).c_str(),
-                  cell(m.accuracy).c_str());
+    std::snprintf(buf, sizeof(buf), "%-22s    %s    %s    %s\n", name, cell(m.precision).c_str(),
+                  cell(m.recall).c_str(), cell(m.accuracy).c_str());
     os << buf;
   };
   meanRow("mean w/o background", r.without_background);
   meanRow("mean with background", r.with_background);
   std::snprintf(buf, sizeof(buf), "coverage %.4f (%llu of %llu ground-truth pixels predicted)\n",
-                std::isnan(r.coverage) ? 0.0 : r.coverage, static_cast<unsigned long long>(r.predicted_pixels),
+                std::isnan(r.coverage) ? 0.0 : r.coverage,
+                static_cast<unsigned long long>(r.predicted_pixels),
                 static_cast<unsigned long long>(r.truth_pixels));
   os << buf;
   return os.str();
@@ -200,13 +212,16 @@ std::string reportToJson(const SegmentationReport& r, const std::string& title) 
   os << "{\n  \"title\": " << jsonString(title) << ",\n  \"classes\": [\n";
   for (std::size_t c = 0; c < r.classes.size(); ++c) {
     const ClassMetrics& m = r.classes[c];
-    os << "    {\"index\": " << c << ", \"name\": " << jsonString(m.name) << ", \"tp\": " << m.tp << ", \"fp\": " << m.fp
-       << ", \"fn\": " << m.fn << ", \"precision\": " << num(m.precision) << ", \"recall\": " << num(m.recall)
-       << ", \"accuracy\": " << num(m.accuracy) << "}" << (c + 1 < r.classes.size() ? "," : "") << "\n";
+    os << "    {\"index\": " << c << ", \"name\": " << jsonString(m.name) << ", \"tp\": " << m.tp
+       << ", \"fp\": " << m.fp << ", \"fn\": " << m.fn << ", \"precision\": " << num(m.precision)
+       << ", \"recall\": " << num(m.recall) << ", \"accuracy\": " << num(m.accuracy) << "}"
+       << (c + 1 < r.classes.size() ? "," : "") << "\n";
   }
   os << "  ],\n  \"mean_without_background\": " << meanJson(r.without_background)
-     << ",\n  \"mean_with_background\": " << meanJson(r.with_background) << ",\n  \"truth_pixels\": " << r.truth_pixels
-     << ",\n  \"predicted_pixels\": " << r.predicted_pixels << ",\n  \"coverage\": " << num(r.coverage, 6) << "\n}\n";
+     << ",\n  \"mean_with_background\": " << meanJson(r.with_background)
+     << ",\n  \"truth_pixels\": " << r.truth_pixels
+     << ",\n  \"predicted_pixels\": " << r.predicted_pixels
+     << ",\n  \"coverage\": " << num(r.coverage, 6) << "\n}\n";
   return os.str();
 }
 
@@ -223,17 +238,20 @@ std::string confusionToCsv(const ConfusionMatrix& matrix, const ClassTable& clas
   return os.str();
 }
 
-Status writeConfusionPng(const ConfusionMatrix& matrix, const ClassTable& classes, const std::string& path) {
+Status writeConfusionPng(const ConfusionMatrix& matrix, const ClassTable& classes,
+                         const std::string& path) {
   const int C = matrix.numClasses();
   const int cell_px = 64;
   const int margin = 140;
-  cv::Mat img(margin + C * cell_px + 10, margin + C * cell_px + 10, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::Mat img(margin + C * cell_px + 10, margin + C * cell_px + 10, CV_8UC3,
+              cv::Scalar(255, 255, 255));
   try {
     for (int t = 0; t < C; ++t) {
       std::uint64_t row = 0;
       for (int p = 0; p < C; ++p) row += matrix.at(t, p);
       for (int p = 0; p < C; ++p) {
-        const double f = row ? static_cast<double>(matrix.at(t, p)) / static_cast<double>(row) : 0.0;
+        const double f =
+            row ? static_cast<double>(matrix.at(t, p)) / static_cast<double>(row) : 0.0;
         const int shade = static_cast<int>(std::lround(255.0 * (1.0 - f)));
         const cv::Rect r(margin + p * cell_px, margin + t * cell_px, cell_px, cell_px);
         cv::rectangle(img, r, cv::Scalar(shade, shade, 255), cv::FILLED);
@@ -244,16 +262,18 @@ Status writeConfusionPng(const ConfusionMatrix& matrix, const ClassTable& classe
                     f > 0.5 ? cv::Scalar(255, 255, 255) : cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
       }
       const std::string name = classes.name(static_cast<ClassId>(t)).substr(0, 14);
-      cv::putText(img, name, {6, margin + t * cell_px + cell_px / 2 + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
-                  cv::LINE_AA);
+      cv::putText(img, name, {6, margin + t * cell_px + cell_px / 2 + 5}, cv::FONT_HERSHEY_SIMPLEX,
+                  0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
       // Column names, rotated by drawing into a strip and transposing.
       cv::Mat strip(cell_px, margin - 10, CV_8UC3, cv::Scalar(255, 255, 255));
-      cv::putText(strip, name, {4, cell_px / 2 + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+      cv::putText(strip, name, {4, cell_px / 2 + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                  cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
       cv::Mat rotated;
       cv::rotate(strip, rotated, cv::ROTATE_90_COUNTERCLOCKWISE);
       rotated.copyTo(img(cv::Rect(margin + t * cell_px, 5, rotated.cols, rotated.rows)));
     }
-    cv::putText(img, "truth \\ predicted", {6, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(img, "truth \\ predicted", {6, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   } catch (const std::exception& e) {
     return internalError("confusion picture for " + path + ": " + e.what());
   }
@@ -272,10 +292,12 @@ Status writeTextFile(const std::string& path, const std::string& text) {
 PairedEvaluation::PairedEvaluation(int num_classes)
     : all_a_(num_classes), all_b_(num_classes), common_a_(num_classes), common_b_(num_classes) {}
 
-Status PairedEvaluation::accumulate(const cv::Mat& truth, const cv::Mat& a, const cv::Mat& b, const std::string& what) {
-  if (truth.type() != CV_16UC1 || a.type() != CV_16UC1 || b.type() != CV_16UC1 || truth.size() != a.size() ||
-      truth.size() != b.size()) {
-    return invalidArgumentError(what + ": ground truth and both predictions must be CV_16UC1 images of one size");
+Status PairedEvaluation::accumulate(const cv::Mat& truth, const cv::Mat& a, const cv::Mat& b,
+                                    const std::string& what) {
+  if (truth.type() != CV_16UC1 || a.type() != CV_16UC1 || b.type() != CV_16UC1 ||
+      truth.size() != a.size() || truth.size() != b.size()) {
+    return invalidArgumentError(
+        what + ": ground truth and both predictions must be CV_16UC1 images of one size");
   }
   SEMMAP_RETURN_IF_ERROR(all_a_.accumulate(truth, a, what + " (set A)"));
   SEMMAP_RETURN_IF_ERROR(all_b_.accumulate(truth, b, what + " (set B)"));

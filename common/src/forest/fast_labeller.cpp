@@ -25,19 +25,20 @@ static_assert(offsetof(IntegralCell, b) == 20);
 
 Status FastLabellerOptions::validate() const {
   if (threads < 0 || threads > kMaxThreads) {
-    return invalidArgumentError("fast labeller threads: " + std::to_string(threads) + " outside [0, " +
-                                std::to_string(kMaxThreads) + "]");
+    return invalidArgumentError("fast labeller threads: " + std::to_string(threads) +
+                                " outside [0, " + std::to_string(kMaxThreads) + "]");
   }
   if (stride < 1 || stride > kMaxStride) {
-    return invalidArgumentError("fast labeller stride: " + std::to_string(stride) + " outside [1, " +
-                                std::to_string(kMaxStride) + "]");
+    return invalidArgumentError("fast labeller stride: " + std::to_string(stride) +
+                                " outside [1, " + std::to_string(kMaxStride) + "]");
   }
   if (rows_per_band < 1 || rows_per_band > 4096) {
     return invalidArgumentError("fast labeller rows_per_band: " + std::to_string(rows_per_band) +
                                 " outside [1, 4096]");
   }
   if (simd != SimdPath::kAuto && simd != SimdPath::kBaseline) {
-    return invalidArgumentError("fast labeller simd: invalid value " + std::to_string(static_cast<int>(simd)));
+    return invalidArgumentError("fast labeller simd: invalid value " +
+                                std::to_string(static_cast<int>(simd)));
   }
   return okStatus();
 }
@@ -45,8 +46,9 @@ Status FastLabellerOptions::validate() const {
 namespace {
 
 std::int32_t packPair(int lo, int hi) {
-  return static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint16_t>(lo)) |
-                                   (static_cast<std::uint32_t>(static_cast<std::uint16_t>(hi)) << 16));
+  return static_cast<std::int32_t>(
+      static_cast<std::uint32_t>(static_cast<std::uint16_t>(lo)) |
+      (static_cast<std::uint32_t>(static_cast<std::uint16_t>(hi)) << 16));
 }
 
 }  // namespace
@@ -92,7 +94,8 @@ Result<CompiledForest> CompiledForest::compile(const RandomForest& forest) {
         dst.extent_v = static_cast<std::uint32_t>(packPair(f.wv, f.hv));
         dst.threshold = src.threshold;
         dst.child = next_free;
-        dst.meta = static_cast<std::uint32_t>(f.kind) | (static_cast<std::uint32_t>(f.channel_u) << 2) |
+        dst.meta = static_cast<std::uint32_t>(f.kind) |
+                   (static_cast<std::uint32_t>(f.channel_u) << 2) |
                    (static_cast<std::uint32_t>(f.channel_v) << 4);
         queue.push_back(src.index);
         queue.push_back(src.index + 1);
@@ -104,16 +107,19 @@ Result<CompiledForest> CompiledForest::compile(const RandomForest& forest) {
     }
     out.distributions_.insert(out.distributions_.end(), tree.leaf_distributions.begin(),
                               tree.leaf_distributions.end());
-    leaf_base += static_cast<std::uint32_t>(tree.leaf_distributions.size() / std::max<std::size_t>(1, num_classes));
+    leaf_base += static_cast<std::uint32_t>(tree.leaf_distributions.size() /
+                                            std::max<std::size_t>(1, num_classes));
   }
   return out;
 }
 
-Result<FastLabeller> FastLabeller::create(std::shared_ptr<const RandomForest> forest, FastLabellerOptions options) {
+Result<FastLabeller> FastLabeller::create(std::shared_ptr<const RandomForest> forest,
+                                          FastLabellerOptions options) {
   if (forest == nullptr) return invalidArgumentError("fast labeller: no forest given");
   SEMMAP_RETURN_IF_ERROR(options.validate());
   SEMMAP_ASSIGN_OR_RETURN(CompiledForest compiled, CompiledForest::compile(*forest));
-  return FastLabeller(std::move(forest), std::make_shared<const CompiledForest>(std::move(compiled)), options);
+  return FastLabeller(std::move(forest),
+                      std::make_shared<const CompiledForest>(std::move(compiled)), options);
 }
 
 Result<SoftLabelling> FastLabeller::label(const RgbdFrame& frame) const {
@@ -121,14 +127,19 @@ Result<SoftLabelling> FastLabeller::label(const RgbdFrame& frame) const {
   return run(image, options_);
 }
 
-SoftLabelling FastLabeller::label(const FeatureImage& image) const { return run(image, options_); }
+SoftLabelling FastLabeller::label(const FeatureImage& image) const {
+  return run(image, options_);
+}
 
-Result<SoftLabelling> FastLabeller::label(const FeatureImage& image, const FastLabellerOptions& options) const {
+Result<SoftLabelling> FastLabeller::label(const FeatureImage& image,
+                                          const FastLabellerOptions& options) const {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   return run(image, options);
 }
 
-std::string FastLabeller::simdTargetName(SimdPath path) { return fastlabel::targetName(path == SimdPath::kBaseline); }
+std::string FastLabeller::simdTargetName(SimdPath path) {
+  return fastlabel::targetName(path == SimdPath::kBaseline);
+}
 
 namespace {
 
@@ -154,22 +165,26 @@ struct Scratch {
 /// Labels the pixels collected in `s` and writes their mean distribution,
 /// argmax and confidence, with the reference's operations and order: the
 /// leaf distributions summed in tree order from 0, times 1/T.
-void labelCollected(const CompiledForest& forest, const fastlabel::FrameView& view, Scratch& s, bool baseline,
-                    SoftLabelling& out) {
+void labelCollected(const CompiledForest& forest, const fastlabel::FrameView& view, Scratch& s,
+                    bool baseline, SoftLabelling& out) {
   const std::size_t n = s.xs.size();
   if (n == 0) return;
   const int num_trees = forest.numTrees();
   const int num_classes = forest.numClasses();
   s.leaves.resize(n * static_cast<std::size_t>(num_trees));
-  fastlabel::findLeaves(forest, view, s.xs.data(), s.ys.data(), s.scales.data(), n, s.leaves.data(), baseline);
+  fastlabel::findLeaves(forest, view, s.xs.data(), s.ys.data(), s.scales.data(), n, s.leaves.data(),
+                        baseline);
   const float inv_trees = 1.0f / static_cast<float>(num_trees);
   const float* dist = forest.distributions().data();
   for (std::size_t i = 0; i < n; ++i) {
     const int x = s.xs[i];
     const int y = s.ys[i];
-    float* p = out.probabilities.data() + (static_cast<std::size_t>(y) * out.width + x) * num_classes;
+    float* p =
+        out.probabilities.data() + (static_cast<std::size_t>(y) * out.width + x) * num_classes;
     for (int t = 0; t < num_trees; ++t) {
-      const float* leaf = dist + static_cast<std::size_t>(s.leaves[static_cast<std::size_t>(t) * n + i]) * num_classes;
+      const float* leaf =
+          dist +
+          static_cast<std::size_t>(s.leaves[static_cast<std::size_t>(t) * n + i]) * num_classes;
       for (int c = 0; c < num_classes; ++c) p[c] += leaf[c];
     }
     int best = 0;
@@ -184,7 +199,8 @@ void labelCollected(const CompiledForest& forest, const fastlabel::FrameView& vi
 
 }  // namespace
 
-SoftLabelling FastLabeller::run(const FeatureImage& image, const FastLabellerOptions& options) const {
+SoftLabelling FastLabeller::run(const FeatureImage& image,
+                                const FastLabellerOptions& options) const {
   const CompiledForest& forest = *compiled_;
   const int w = image.width();
   const int h = image.height();
@@ -203,14 +219,18 @@ SoftLabelling FastLabeller::run(const FeatureImage& image, const FastLabellerOpt
   const int threads = resolveThreadCount(options.threads);
   // One 32-bit gather reads all three Lab channels of a probe.
   std::vector<std::uint32_t> color(static_cast<std::size_t>(w) * h);
-  parallelFor(0, static_cast<std::size_t>(h), threads, [&](std::size_t row, int) {
-    const std::uint8_t* lab = image.lab() + row * static_cast<std::size_t>(w) * 3;
-    std::uint32_t* dst = color.data() + row * static_cast<std::size_t>(w);
-    for (int x = 0; x < w; ++x) {
-      dst[x] = static_cast<std::uint32_t>(lab[3 * x]) | (static_cast<std::uint32_t>(lab[3 * x + 1]) << 8) |
-               (static_cast<std::uint32_t>(lab[3 * x + 2]) << 16);
-    }
-  }, 32);
+  parallelFor(
+      0, static_cast<std::size_t>(h), threads,
+      [&](std::size_t row, int) {
+        const std::uint8_t* lab = image.lab() + row * static_cast<std::size_t>(w) * 3;
+        std::uint32_t* dst = color.data() + row * static_cast<std::size_t>(w);
+        for (int x = 0; x < w; ++x) {
+          dst[x] = static_cast<std::uint32_t>(lab[3 * x]) |
+                   (static_cast<std::uint32_t>(lab[3 * x + 1]) << 8) |
+                   (static_cast<std::uint32_t>(lab[3 * x + 2]) << 16);
+        }
+      },
+      32);
   fastlabel::FrameView view;
   view.width = w;
   view.height = h;
@@ -278,7 +298,8 @@ SoftLabelling FastLabeller::run(const FeatureImage& image, const FastLabellerOpt
         const float fx = gx1 >= 0 ? static_cast<float>(x - gx0) * inv_k : 0.0f;
         const int nx[4] = {gx0, gx1, gx0, gx1};
         const int ny[4] = {gy0, gy0, gy1, gy1};
-        const float nw[4] = {(1.0f - fx) * (1.0f - fy), fx * (1.0f - fy), (1.0f - fx) * fy, fx * fy};
+        const float nw[4] = {(1.0f - fx) * (1.0f - fy), fx * (1.0f - fy), (1.0f - fx) * fy,
+                             fx * fy};
         std::fill(acc.begin(), acc.end(), 0.0f);
         float total = 0.0f;
         for (int j = 0; j < 4; ++j) {

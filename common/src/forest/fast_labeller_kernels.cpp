@@ -67,11 +67,14 @@ struct Walker {
 
   // q + floor(float(offset)·scale + 0.5f)
   HWY_INLINE VI probe(VI q, VI offset, VF scale) const {
-    return hn::Add(q, hn::ConvertTo(di, hn::Floor(hn::Add(hn::Mul(hn::ConvertTo(df, offset), scale), half_v))));
+    return hn::Add(
+        q,
+        hn::ConvertTo(di, hn::Floor(hn::Add(hn::Mul(hn::ConvertTo(df, offset), scale), half_v))));
   }
   // max(1, floor(float(extent)·scale + 0.5f))
   HWY_INLINE VI extent(VI e, VF scale) const {
-    return hn::Max(one_i, hn::ConvertTo(di, hn::Floor(hn::Add(hn::Mul(hn::ConvertTo(df, e), scale), half_v))));
+    return hn::Max(
+        one_i, hn::ConvertTo(di, hn::Floor(hn::Add(hn::Mul(hn::ConvertTo(df, e), scale), half_v))));
   }
 
   // Point probe: depth (invalid → kInvalidProbeValue) or one Lab channel.
@@ -82,7 +85,8 @@ struct Walker {
     VF result = invalid_v;
     if (!hn::AllFalse(di, depth_lanes)) {
       const VF d = hn::GatherIndex(df, f.depth, pixel);
-      const auto ok = hn::And(hn::RebindMask(df, hn::And(inside, depth_lanes)), hn::Gt(d, hn::Zero(df)));
+      const auto ok =
+          hn::And(hn::RebindMask(df, hn::And(inside, depth_lanes)), hn::Gt(d, hn::Zero(df)));
       result = hn::IfThenElse(ok, d, result);
     }
     if (!hn::AllFalse(di, color_lanes)) {
@@ -97,7 +101,8 @@ struct Walker {
 
   // Region probe for the lanes in `region_lanes`: mean depth (depth_lanes)
   // or mean of one Lab channel over the clipped w×h box centred on (px, py).
-  HWY_INLINE VF regionProbe(MI region_lanes, MI depth_lanes, VI px, VI py, VI extents, VI channel, VF scale) const {
+  HWY_INLINE VF regionProbe(MI region_lanes, MI depth_lanes, VI px, VI py, VI extents, VI channel,
+                            VF scale) const {
     const VI w = extent(hn::And(extents, hn::Set(di, 0xFFFF)), scale);
     const VI h = extent(hn::And(hn::ShiftRight<16>(extents), hn::Set(di, 0xFFFF)), scale);
     const VI bx = hn::Sub(px, hn::ShiftRight<1>(w));
@@ -113,13 +118,16 @@ struct Walker {
     const VI c01 = hn::IfThenElseZero(ok, hn::Add(r1, x0));
     const VI c10 = hn::IfThenElseZero(ok, hn::Add(r0, x1));
     const VI c11 = hn::IfThenElseZero(ok, hn::Add(r1, x1));
-    const VI field = hn::IfThenElse(depth_lanes, hn::Set(di, kCellCountWord), hn::Add(channel, hn::Set(di, kCellLabWord)));
+    const VI field = hn::IfThenElse(depth_lanes, hn::Set(di, kCellCountWord),
+                                    hn::Add(channel, hn::Set(di, kCellLabWord)));
     auto cellWord = [&](VI c) {
-      const VI words = hn::Add(hn::Add(hn::ShiftLeft<2>(c), hn::ShiftLeft<1>(c)), field);  // c·6 + field
+      const VI words =
+          hn::Add(hn::Add(hn::ShiftLeft<2>(c), hn::ShiftLeft<1>(c)), field);  // c·6 + field
       return hn::GatherIndex(du, f.integral_u32, words);
     };
     // Wrap-around in the unsigned differences cancels: the box sum fits.
-    const VU sum = hn::Sub(hn::Sub(cellWord(c11), cellWord(c01)), hn::Sub(cellWord(c10), cellWord(c00)));
+    const VU sum =
+        hn::Sub(hn::Sub(cellWord(c11), cellWord(c01)), hn::Sub(cellWord(c10), cellWord(c00)));
     const VI sum_i = hn::BitCast(di, sum);
 
     VF result = invalid_v;
@@ -129,11 +137,13 @@ struct Walker {
       const VF mean = hn::Div(hn::ConvertTo(df, sum_i), area);
       result = hn::IfThenElse(hn::RebindMask(df, color_ok), mean, result);
       const MI big = hn::And(color_ok, hn::Ne(hn::BitCast(di, hn::ShiftRight<24>(sum)), zero_i));
-      if (HWY_UNLIKELY(!hn::AllFalse(di, big))) result = colorFallback(big, px, py, w, h, channel, result);
+      if (HWY_UNLIKELY(!hn::AllFalse(di, big)))
+        result = colorFallback(big, px, py, w, h, channel, result);
     }
     const MI depth_ok = hn::And(hn::And(depth_lanes, ok), hn::Ne(sum_i, zero_i));
     if (!hn::AllFalse(di, depth_ok)) {
-      result = hn::IfThenElse(hn::RebindMask(df, depth_ok), depthMeans(c00, c01, c10, c11, sum_i), result);
+      result = hn::IfThenElse(hn::RebindMask(df, depth_ok), depthMeans(c00, c01, c10, c11, sum_i),
+                              result);
     }
     return result;
   }
@@ -160,7 +170,8 @@ struct Walker {
         const auto i = hn::PromoteTo(di64, hn::LoadU(di32, c + k));
         return hn::GatherIndex(dd, f.integral_f64, hn::Add(hn::ShiftLeft<1>(i), i));  // cell·3
       };
-      const auto s = hn::Sub(hn::Sub(depthSum(cells[3]), depthSum(cells[1])), hn::Sub(depthSum(cells[2]), depthSum(cells[0])));
+      const auto s = hn::Sub(hn::Sub(depthSum(cells[3]), depthSum(cells[1])),
+                             hn::Sub(depthSum(cells[2]), depthSum(cells[0])));
       const auto cnt = hn::PromoteTo(dd, hn::LoadU(di32, counts + k));
       hn::StoreU(hn::DemoteTo(df32, hn::Div(s, cnt)), df32, means + k);
     }
@@ -180,15 +191,20 @@ struct Walker {
     hn::Store(channel, di, a[5]);
     hn::Store(result, df, out);
     for (std::size_t k = 0; k < n; ++k) {
-      if (a[0][k] != 0) out[k] = internal::regionMean(*f.image, a[1][k], a[2][k], a[3][k], a[4][k], false, a[5][k]);
+      if (a[0][k] != 0)
+        out[k] = internal::regionMean(*f.image, a[1][k], a[2][k], a[3][k], a[4][k], false, a[5][k]);
     }
     return hn::Load(df, out);
   }
 
   // The lanes of a block on inner node `nd` that go right (f ≥ τ).
   HWY_INLINE MI uniformRight(const CompiledForest::Node& nd, VI x, VI y, VF scale) const {
-    const auto lo = [](std::int32_t v) { return static_cast<std::int32_t>(static_cast<std::int16_t>(v & 0xFFFF)); };
-    const auto hi = [](std::int32_t v) { return static_cast<std::int32_t>(static_cast<std::int16_t>((v >> 16) & 0xFFFF)); };
+    const auto lo = [](std::int32_t v) {
+      return static_cast<std::int32_t>(static_cast<std::int16_t>(v & 0xFFFF));
+    };
+    const auto hi = [](std::int32_t v) {
+      return static_cast<std::int32_t>(static_cast<std::int16_t>((v >> 16) & 0xFFFF));
+    };
     const VI pux = probe(x, hn::Set(di, lo(nd.offset_u)), scale);
     const VI puy = probe(y, hn::Set(di, hi(nd.offset_u)), scale);
     const VI pvx = probe(x, hn::Set(di, lo(nd.offset_v)), scale);
@@ -208,17 +224,24 @@ struct Walker {
         value_v = pointProbe(none, all, pvx, pvy, channel_v);
         break;
       case 2:
-        value_u = regionProbe(all, all, pux, puy, hn::Set(di, static_cast<std::int32_t>(nd.extent_u)), channel_u, scale);
-        value_v = regionProbe(all, all, pvx, pvy, hn::Set(di, static_cast<std::int32_t>(nd.extent_v)), channel_v, scale);
+        value_u =
+            regionProbe(all, all, pux, puy, hn::Set(di, static_cast<std::int32_t>(nd.extent_u)),
+                        channel_u, scale);
+        value_v =
+            regionProbe(all, all, pvx, pvy, hn::Set(di, static_cast<std::int32_t>(nd.extent_v)),
+                        channel_v, scale);
         break;
       default:
-        value_u = regionProbe(all, none, pux, puy, hn::Set(di, static_cast<std::int32_t>(nd.extent_u)), channel_u, scale);
-        value_v = regionProbe(all, none, pvx, pvy, hn::Set(di, static_cast<std::int32_t>(nd.extent_v)), channel_v, scale);
+        value_u =
+            regionProbe(all, none, pux, puy, hn::Set(di, static_cast<std::int32_t>(nd.extent_u)),
+                        channel_u, scale);
+        value_v =
+            regionProbe(all, none, pvx, pvy, hn::Set(di, static_cast<std::int32_t>(nd.extent_v)),
+                        channel_v, scale);
         break;
     }
     return hn::RebindMask(di, hn::Ge(hn::Sub(value_u, value_v), hn::Set(df, nd.threshold)));
   }
-
 };
 
 // Node queues: instead of walking a fixed block of pixels down a tree
@@ -230,7 +253,8 @@ struct Walker {
 // Per-lane arithmetic is the same as the lock-step walk, so the results are
 // unchanged; only the grouping differs.
 void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
-                    const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves) {
+                    const std::int32_t* ys, const float* scales, std::size_t n,
+                    std::uint32_t* leaves) {
   if (n == 0) return;
   const DF df;
   const DI di;
@@ -310,7 +334,9 @@ void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const 
   }
 }
 
-const char* TargetNameImpl() { return hwy::TargetName(HWY_TARGET); }
+const char* TargetNameImpl() {
+  return hwy::TargetName(HWY_TARGET);
+}
 
 }  // namespace HWY_NAMESPACE
 }  // namespace semmap::fastlabel
@@ -323,7 +349,8 @@ HWY_EXPORT(FindLeavesImpl);
 HWY_EXPORT(TargetNameImpl);
 
 void findLeaves(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
-                const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves, bool baseline) {
+                const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves,
+                bool baseline) {
   if (baseline) {
     HWY_STATIC_DISPATCH(FindLeavesImpl)(forest, frame, xs, ys, scales, n, leaves);
   } else {

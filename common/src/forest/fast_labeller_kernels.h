@@ -18,18 +18,19 @@ namespace semmap::fastlabel {
 struct FrameView {
   int width = 0;
   int height = 0;
-  const float* depth = nullptr;             ///< FeatureImage::depth(), 0 = invalid
-  const std::uint32_t* color = nullptr;     ///< per pixel L | a << 8 | b << 16
+  const float* depth = nullptr;                 ///< FeatureImage::depth(), 0 = invalid
+  const std::uint32_t* color = nullptr;         ///< per pixel L | a << 8 | b << 16
   const std::uint32_t* integral_u32 = nullptr;  ///< IntegralCell array as 6 words per cell
-  const double* integral_f64 = nullptr;     ///< the same as 3 doubles per cell ([0] = depth sum)
-  const FeatureImage* image = nullptr;      ///< for the rare lanes the SIMD path hands back
+  const double* integral_f64 = nullptr;  ///< the same as 3 doubles per cell ([0] = depth sum)
+  const FeatureImage* image = nullptr;   ///< for the rare lanes the SIMD path hands back
 };
 
 /// For the n query pixels (xs[i], ys[i]) with valid depth and feature
 /// scale scales[i], writes the global leaf row reached in tree t to
 /// leaves[t·n + i]. `baseline` forces Highway's static (portable) target.
 void findLeaves(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
-                const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves, bool baseline);
+                const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves,
+                bool baseline);
 
 /// Highway's name of the target findLeaves runs on.
 std::string targetName(bool baseline);

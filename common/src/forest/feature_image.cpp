@@ -16,16 +16,18 @@ Result<FeatureImage> FeatureImage::create(const cv::Mat& color_rgb, const cv::Ma
     return invalidArgumentError("feature image: colour must be a non-empty CV_8UC3 RGB image");
   }
   if (depth_m.empty() || depth_m.type() != CV_32FC1) {
-    return invalidArgumentError("feature image: depth must be a non-empty CV_32FC1 image in metres");
+    return invalidArgumentError(
+        "feature image: depth must be a non-empty CV_32FC1 image in metres");
   }
   if (color_rgb.size() != depth_m.size()) {
     return invalidArgumentError("feature image: colour is " + std::to_string(color_rgb.cols) + "x" +
-                                std::to_string(color_rgb.rows) + " but depth is " + std::to_string(depth_m.cols) +
-                                "x" + std::to_string(depth_m.rows));
+                                std::to_string(color_rgb.rows) + " but depth is " +
+                                std::to_string(depth_m.cols) + "x" + std::to_string(depth_m.rows));
   }
   const std::int64_t pixels = static_cast<std::int64_t>(depth_m.cols) * depth_m.rows;
   if (pixels > kMaxFeatureImagePixels) {
-    return invalidArgumentError("feature image: " + std::to_string(pixels) + " pixels exceed the limit of " +
+    return invalidArgumentError("feature image: " + std::to_string(pixels) +
+                                " pixels exceed the limit of " +
                                 std::to_string(kMaxFeatureImagePixels));
   }
   FeatureImage img;
@@ -43,7 +45,8 @@ Result<FeatureImage> FeatureImage::create(const cv::Mat& color_rgb, const cv::Ma
   img.depth_.resize(static_cast<std::size_t>(pixels));
   for (int y = 0; y < h; ++y) {
     const std::uint8_t* lab_row = lab.ptr<std::uint8_t>(y);
-    std::copy(lab_row, lab_row + static_cast<std::size_t>(w) * 3, img.lab_.data() + static_cast<std::size_t>(y) * w * 3);
+    std::copy(lab_row, lab_row + static_cast<std::size_t>(w) * 3,
+              img.lab_.data() + static_cast<std::size_t>(y) * w * 3);
     const float* d_row = depth_m.ptr<float>(y);
     float* out = img.depth_.data() + static_cast<std::size_t>(y) * w;
     for (int x = 0; x < w; ++x) {

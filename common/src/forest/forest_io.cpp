@@ -14,16 +14,19 @@ namespace {
 //   C × f32 prior
 //   u8 depth_normalized, u8 families, i32 max_offset, i32 max_region
 //   i32 num_trees, pixels_per_image, candidates_per_family, thresholds_per_feature,
-//       threshold_sample_pixels, min_support, max_depth; u8 sampling, class_weights, prior; u64 seed
+//       threshold_sample_pixels, min_support, max_depth; u8 sampling, class_weights, prior; u64
+//       seed
 //   u32 num_images; u64 num_samples; f64 training_time_s
 //   u32 T; T × { u32 num_nodes; u32 num_leaves; nodes; num_leaves·C × f32 }
-//   node: u8 kind, channel_u, channel_v, reserved; i16 ux, uy, vx, vy; u16 wu, hu, wv, hv; f32 threshold; u32 index
+//   node: u8 kind, channel_u, channel_v, reserved; i16 ux, uy, vx, vy; u16 wu, hu, wv, hv; f32
+//   threshold; u32 index
 constexpr char kMagic[8] = {'S', 'M', 'F', 'O', 'R', 'E', 'S', 'T'};
 constexpr std::size_t kHeaderSize = 8 + 4 + 8;
 constexpr std::size_t kNodeBytes = 28;
 constexpr std::size_t kMaxNameBytes = 256;
 
-static_assert(std::endian::native == std::endian::little, "model files are little-endian; add byte swaps");
+static_assert(std::endian::native == std::endian::little,
+              "model files are little-endian; add byte swaps");
 
 std::uint64_t fnv1a64(const std::uint8_t* data, std::size_t n) {
   std::uint64_t h = 0xcbf29ce484222325ull;
@@ -67,14 +70,17 @@ class Reader {
   Status getString(std::string& s, const char* what) {
     std::uint16_t n = 0;
     SEMMAP_RETURN_IF_ERROR(get(n, what));
-    if (n > kMaxNameBytes) return dataLossError(source_ + ": " + what + " length " + std::to_string(n) + " exceeds " + std::to_string(kMaxNameBytes));
+    if (n > kMaxNameBytes)
+      return dataLossError(source_ + ": " + what + " length " + std::to_string(n) + " exceeds " +
+                           std::to_string(kMaxNameBytes));
     if (remaining() < n) return truncated(what);
     s.assign(reinterpret_cast<const char*>(data_ + pos_), n);
     pos_ += n;
     return okStatus();
   }
   Status truncated(const char* what) const {
-    return dataLossError(source_ + ": truncated while reading " + what + " at payload byte " + std::to_string(pos_));
+    return dataLossError(source_ + ": truncated while reading " + what + " at payload byte " +
+                         std::to_string(pos_));
   }
   const std::string& source() const { return source_; }
 
@@ -90,7 +96,8 @@ Result<RandomForest> decodePayload(Reader& r) {
   std::uint32_t num_classes = 0;
   SEMMAP_RETURN_IF_ERROR(r.get(num_classes, "class count"));
   if (num_classes == 0 || num_classes > static_cast<std::uint32_t>(kMaxClasses)) {
-    return dataLossError(src + ": class count " + std::to_string(num_classes) + " outside [1, " + std::to_string(kMaxClasses) + "]");
+    return dataLossError(src + ": class count " + std::to_string(num_classes) + " outside [1, " +
+                         std::to_string(kMaxClasses) + "]");
   }
   std::vector<ClassInfo> infos(num_classes);
   for (std::uint32_t c = 0; c < num_classes; ++c) {
@@ -115,7 +122,8 @@ Result<RandomForest> decodePayload(Reader& r) {
   std::int32_t max_offset = 0, max_region = 0;
   SEMMAP_RETURN_IF_ERROR(r.get(max_offset, "feature parameters"));
   SEMMAP_RETURN_IF_ERROR(r.get(max_region, "feature parameters"));
-  if (normalized > 1) return dataLossError(src + ": bad depth_normalized flag " + std::to_string(normalized));
+  if (normalized > 1)
+    return dataLossError(src + ": bad depth_normalized flag " + std::to_string(normalized));
   fp.depth_normalized = normalized != 0;
   fp.families = static_cast<FeatureFamilies>(families);
   fp.max_offset = max_offset;
@@ -160,11 +168,13 @@ Result<RandomForest> decodePayload(Reader& r) {
     // Bound by the bytes actually present before allocating anything.
     if (num_nodes == 0 || num_nodes > static_cast<std::uint32_t>(RandomForest::kMaxNodesPerTree) ||
         num_nodes > r.remaining() / kNodeBytes) {
-      return dataLossError(src + ": tree " + std::to_string(t) + " claims " + std::to_string(num_nodes) + " nodes");
+      return dataLossError(src + ": tree " + std::to_string(t) + " claims " +
+                           std::to_string(num_nodes) + " nodes");
     }
     if (num_leaves == 0 || num_leaves > num_nodes ||
         static_cast<std::uint64_t>(num_leaves) * num_classes * 4 > r.remaining()) {
-      return dataLossError(src + ": tree " + std::to_string(t) + " claims " + std::to_string(num_leaves) + " leaves");
+      return dataLossError(src + ": tree " + std::to_string(t) + " claims " +
+                           std::to_string(num_leaves) + " leaves");
     }
     DecisionTree& tree = trees[t];
     tree.nodes.resize(num_nodes);
@@ -185,15 +195,22 @@ Result<RandomForest> decodePayload(Reader& r) {
       SEMMAP_RETURN_IF_ERROR(r.get(n.feature.hv, "node"));
       SEMMAP_RETURN_IF_ERROR(r.get(n.threshold, "node"));
       SEMMAP_RETURN_IF_ERROR(r.get(n.index, "node"));
-      if (kind >= kNumFeatureKinds) return dataLossError(src + ": tree " + std::to_string(t) + ": unknown feature kind " + std::to_string(kind));
-      if (n.feature.reserved > ForestNode::kLeafMarker) return dataLossError(src + ": tree " + std::to_string(t) + ": bad node marker");
+      if (kind >= kNumFeatureKinds)
+        return dataLossError(src + ": tree " + std::to_string(t) + ": unknown feature kind " +
+                             std::to_string(kind));
+      if (n.feature.reserved > ForestNode::kLeafMarker)
+        return dataLossError(src + ": tree " + std::to_string(t) + ": bad node marker");
     }
     tree.leaf_distributions.resize(static_cast<std::size_t>(num_leaves) * num_classes);
     for (float& p : tree.leaf_distributions) SEMMAP_RETURN_IF_ERROR(r.get(p, "leaf distribution"));
   }
-  if (r.remaining() != 0) return dataLossError(src + ": " + std::to_string(r.remaining()) + " unexpected bytes after the trees");
-  auto forest = RandomForest::create(std::move(table).value(), std::move(prior), fp, tp, stats, std::move(trees));
-  if (!forest.isOk()) return invalidArgumentError(src + ": not a valid forest: " + forest.status().message());
+  if (r.remaining() != 0)
+    return dataLossError(src + ": " + std::to_string(r.remaining()) +
+                         " unexpected bytes after the trees");
+  auto forest = RandomForest::create(std::move(table).value(), std::move(prior), fp, tp, stats,
+                                     std::move(trees));
+  if (!forest.isOk())
+    return invalidArgumentError(src + ": not a valid forest: " + forest.status().message());
   return forest;
 }
 
@@ -216,8 +233,9 @@ std::vector<std::uint8_t> serializeForest(const RandomForest& forest) {
   w.put<std::int32_t>(fp.max_offset);
   w.put<std::int32_t>(fp.max_region);
   const TreeTrainingParams& tp = forest.trainingParams();
-  for (int v : {tp.num_trees, tp.pixels_per_image, tp.candidates_per_family, tp.thresholds_per_feature,
-                tp.threshold_sample_pixels, tp.min_support, tp.max_depth}) {
+  for (int v :
+       {tp.num_trees, tp.pixels_per_image, tp.candidates_per_family, tp.thresholds_per_feature,
+        tp.threshold_sample_pixels, tp.min_support, tp.max_depth}) {
     w.put<std::int32_t>(v);
   }
   w.put<std::uint8_t>(static_cast<std::uint8_t>(tp.sampling));
@@ -271,16 +289,20 @@ Status saveForest(const RandomForest& forest, const std::string& path) {
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) return internalError("cannot write model file " + tmp);
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.write(reinterpret_cast<const char*>(bytes.data()),
+              static_cast<std::streamsize>(bytes.size()));
     if (!out) return internalError("write failed for model file " + tmp);
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) return internalError("cannot rename " + tmp + " to " + path);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    return internalError("cannot rename " + tmp + " to " + path);
   return okStatus();
 }
 
-Result<RandomForest> deserializeForest(const std::vector<std::uint8_t>& bytes, const std::string& source) {
+Result<RandomForest> deserializeForest(const std::vector<std::uint8_t>& bytes,
+                                       const std::string& source) {
   if (bytes.size() < kHeaderSize + 8) {
-    return dataLossError(source + ": " + std::to_string(bytes.size()) + " bytes is too short for a model file");
+    return dataLossError(source + ": " + std::to_string(bytes.size()) +
+                         " bytes is too short for a model file");
   }
   if (std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0) {
     return dataLossError(source + ": not a semmap forest (bad magic)");
@@ -289,18 +311,21 @@ Result<RandomForest> deserializeForest(const std::vector<std::uint8_t>& bytes, c
   std::memcpy(&version, bytes.data() + 8, 4);
   if (version != kForestFormatVersion) {
     return invalidArgumentError(source + ": model format version " + std::to_string(version) +
-                                " is not supported (this build reads version " + std::to_string(kForestFormatVersion) + ")");
+                                " is not supported (this build reads version " +
+                                std::to_string(kForestFormatVersion) + ")");
   }
   std::uint64_t payload_size = 0;
   std::memcpy(&payload_size, bytes.data() + 12, 8);
   if (payload_size != bytes.size() - kHeaderSize - 8) {
-    return dataLossError(source + ": header says " + std::to_string(payload_size) + " payload bytes, file has " +
-                         std::to_string(bytes.size() - kHeaderSize - 8) + " (truncated or corrupted)");
+    return dataLossError(
+        source + ": header says " + std::to_string(payload_size) + " payload bytes, file has " +
+        std::to_string(bytes.size() - kHeaderSize - 8) + " (truncated or corrupted)");
   }
   const std::uint8_t* payload = bytes.data() + kHeaderSize;
   std::uint64_t stored = 0;
   std::memcpy(&stored, payload + payload_size, 8);
-  if (stored != fnv1a64(payload, payload_size)) return dataLossError(source + ": checksum mismatch (corrupted file)");
+  if (stored != fnv1a64(payload, payload_size))
+    return dataLossError(source + ": checksum mismatch (corrupted file)");
   Reader reader(payload, payload_size, source);
   return decodePayload(reader);
 }
@@ -313,7 +338,8 @@ Result<std::shared_ptr<const RandomForest>> loadForest(const std::string& path) 
   if (size < 0) return dataLossError("cannot read model file " + path);
   // Models are megabytes; refuse absurd sizes instead of allocating them.
   constexpr std::streamoff kMaxModelBytes = std::streamoff{4} << 30;
-  if (size > kMaxModelBytes) return dataLossError(path + ": " + std::to_string(size) + " bytes is larger than any model");
+  if (size > kMaxModelBytes)
+    return dataLossError(path + ": " + std::to_string(size) + " bytes is larger than any model");
   in.seekg(0, std::ios::beg);
   std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
   in.read(reinterpret_cast<char*>(bytes.data()), size);

@@ -9,7 +9,8 @@ namespace semmap {
 
 Status LabellerOptions::validate() const {
   if (threads < 0 || threads > 1024) {
-    return invalidArgumentError("labeller threads: " + std::to_string(threads) + " outside [0, 1024]");
+    return invalidArgumentError("labeller threads: " + std::to_string(threads) +
+                                " outside [0, 1024]");
   }
   return okStatus();
 }
@@ -39,28 +40,31 @@ SoftLabelling ForestLabeller::label(const FeatureImage& image) const {
   out.labels = cv::Mat(h, w, CV_16UC1, cv::Scalar(kIgnoreLabel));
   out.confidence = cv::Mat(h, w, CV_32FC1, cv::Scalar(0.0f));
   const float inv_trees = 1.0f / static_cast<float>(num_trees);
-  parallelFor(0, static_cast<std::size_t>(h), resolveThreadCount(options_.threads), [&](std::size_t row, int) {
-    const int y = static_cast<int>(row);
-    auto* labels = out.labels.ptr<std::uint16_t>(y);
-    auto* conf = out.confidence.ptr<float>(y);
-    for (int x = 0; x < w; ++x) {
-      const float d = image.depthAt(x, y);
-      if (!(d > 0.0f)) continue;
-      const float scale = featureScale(d, normalized);
-      float* p = out.probabilities.data() + (static_cast<std::size_t>(y) * w + x) * num_classes;
-      for (int t = 0; t < num_trees; ++t) {
-        const float* leaf = forest.leafDistribution(t, forest.findLeaf(t, image, x, y, scale));
-        for (int c = 0; c < num_classes; ++c) p[c] += leaf[c];
-      }
-      int best = 0;
-      for (int c = 0; c < num_classes; ++c) {
-        p[c] *= inv_trees;
-        if (p[c] > p[best]) best = c;
-      }
-      labels[x] = static_cast<std::uint16_t>(best);
-      conf[x] = p[best];
-    }
-  }, 4);
+  parallelFor(
+      0, static_cast<std::size_t>(h), resolveThreadCount(options_.threads),
+      [&](std::size_t row, int) {
+        const int y = static_cast<int>(row);
+        auto* labels = out.labels.ptr<std::uint16_t>(y);
+        auto* conf = out.confidence.ptr<float>(y);
+        for (int x = 0; x < w; ++x) {
+          const float d = image.depthAt(x, y);
+          if (!(d > 0.0f)) continue;
+          const float scale = featureScale(d, normalized);
+          float* p = out.probabilities.data() + (static_cast<std::size_t>(y) * w + x) * num_classes;
+          for (int t = 0; t < num_trees; ++t) {
+            const float* leaf = forest.leafDistribution(t, forest.findLeaf(t, image, x, y, scale));
+            for (int c = 0; c < num_classes; ++c) p[c] += leaf[c];
+          }
+          int best = 0;
+          for (int c = 0; c < num_classes; ++c) {
+            p[c] *= inv_trees;
+            if (p[c] > p[best]) best = c;
+          }
+          labels[x] = static_cast<std::uint16_t>(best);
+          conf[x] = p[best];
+        }
+      },
+      4);
   return out;
 }
 

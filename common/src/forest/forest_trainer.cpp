@@ -20,7 +20,8 @@ namespace semmap {
 Status TrainOptions::validate() const {
   SEMMAP_RETURN_IF_ERROR(features.validate());
   SEMMAP_RETURN_IF_ERROR(trees.validate());
-  if (threads < 0 || threads > 1024) return invalidArgumentError("threads: " + std::to_string(threads) + " outside [0, 1024]");
+  if (threads < 0 || threads > 1024)
+    return invalidArgumentError("threads: " + std::to_string(threads) + " outside [0, 1024]");
   return okStatus();
 }
 
@@ -38,18 +39,21 @@ Result<TrainingData> trainingDataFromSources(const std::vector<const FrameSource
   TrainingData data;
   std::vector<std::pair<const FrameSource*, std::size_t>> index;
   for (const FrameSource* s : sources) {
-    if (!s->classTable()) return invalidArgumentError("training data: " + s->path() + " has no labels / class table");
+    if (!s->classTable())
+      return invalidArgumentError("training data: " + s->path() + " has no labels / class table");
     if (index.empty()) {
       data.classes = *s->classTable();
     } else if (!(*s->classTable() == data.classes)) {
-      return invalidArgumentError("training data: the class table of " + s->path() + " differs from that of " +
-                                  sources.front()->path());
+      return invalidArgumentError("training data: the class table of " + s->path() +
+                                  " differs from that of " + sources.front()->path());
     }
     for (std::size_t i = 0; i < s->size(); ++i) index.emplace_back(s, i);
   }
   data.num_images = index.size();
   auto shared = std::make_shared<const decltype(index)>(std::move(index));
-  data.load = [shared](std::size_t i) -> Result<RgbdFrame> { return (*shared)[i].first->read((*shared)[i].second); };
+  data.load = [shared](std::size_t i) -> Result<RgbdFrame> {
+    return (*shared)[i].first->read((*shared)[i].second);
+  };
   return data;
 }
 
@@ -57,7 +61,8 @@ namespace forest_internal {
 
 double entropyBits(const std::vector<double>& counts, const std::vector<double>& weights) {
   double total = 0.0;
-  for (std::size_t c = 0; c < counts.size(); ++c) total += counts[c] * (weights.empty() ? 1.0 : weights[c]);
+  for (std::size_t c = 0; c < counts.size(); ++c)
+    total += counts[c] * (weights.empty() ? 1.0 : weights[c]);
   if (total <= 0.0) return 0.0;
   double h = 0.0;
   for (std::size_t c = 0; c < counts.size(); ++c) {
@@ -82,7 +87,8 @@ double informationGain(const std::vector<double>& parent, const std::vector<doub
          ((wp - wl) / wp) * entropyBits(right, weights);
 }
 
-std::vector<float> correctedLeafDistribution(const std::vector<double>& hist, const std::vector<double>& sample_freq,
+std::vector<float> correctedLeafDistribution(const std::vector<double>& hist,
+                                             const std::vector<double>& sample_freq,
                                              const std::vector<double>& prior) {
   const std::size_t n = hist.size();
   std::vector<double> p(n, 0.0);
@@ -95,7 +101,8 @@ std::vector<float> correctedLeafDistribution(const std::vector<double>& hist, co
   }
   std::vector<float> out(n, 0.0f);
   if (sum <= 0.0) {
-    for (std::size_t c = 0; c < n; ++c) out[c] = total > 0.0 ? static_cast<float>(hist[c] / total) : 1.0f / static_cast<float>(n);
+    for (std::size_t c = 0; c < n; ++c)
+      out[c] = total > 0.0 ? static_cast<float>(hist[c] / total) : 1.0f / static_cast<float>(n);
     return out;
   }
   for (std::size_t c = 0; c < n; ++c) out[c] = static_cast<float>(p[c] / sum);
@@ -130,7 +137,9 @@ int uniformInt(std::mt19937_64& rng, int lo, int hi) {
   const std::uint64_t span = static_cast<std::uint64_t>(hi - lo) + 1;
   return lo + static_cast<int>(rng() % span);
 }
-double uniformReal(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0); }
+double uniformReal(std::mt19937_64& rng) {
+  return static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0);
+}
 
 /// |value| at or above this means one of the feature's two probes read
 /// kInvalidProbeValue: real values are differences of depths (< 65 m) or of
@@ -161,7 +170,9 @@ struct TmpNode {
 class Progress {
  public:
   Progress(bool enabled, std::uint64_t total_samples, int num_trees)
-      : enabled_(enabled && isatty(STDERR_FILENO) == 1), total_(std::max<std::uint64_t>(1, total_samples)), trees_(num_trees) {}
+      : enabled_(enabled && isatty(STDERR_FILENO) == 1),
+        total_(std::max<std::uint64_t>(1, total_samples)),
+        trees_(num_trees) {}
   void node(int tree, int depth, std::uint64_t leaf_samples) {
     ++nodes_;
     done_ += leaf_samples;
@@ -171,12 +182,16 @@ class Progress {
     last_ = t;
     const double frac = static_cast<double>(done_) / static_cast<double>(total_);
     const double eta = frac > 0.0 ? t * (1.0 - frac) / frac : 0.0;
-    std::fprintf(stderr, "\rtraining: tree %d/%d, %lu nodes, depth %2d, %5.1f%% of samples in leaves, %.0f s elapsed, ETA %.0f s   ",
+    std::fprintf(stderr,
+                 "\rtraining: tree %d/%d, %lu nodes, depth %2d, %5.1f%% of samples in leaves, %.0f "
+                 "s elapsed, ETA %.0f s   ",
                  tree + 1, trees_, static_cast<unsigned long>(nodes_), depth, 100.0 * frac, t, eta);
     std::fflush(stderr);
   }
   void finish() {
-    if (enabled_) std::fprintf(stderr, "\rtraining: %lu nodes in %.1f s%60s\n", static_cast<unsigned long>(nodes_), clock_.elapsedS(), "");
+    if (enabled_)
+      std::fprintf(stderr, "\rtraining: %lu nodes in %.1f s%60s\n",
+                   static_cast<unsigned long>(nodes_), clock_.elapsedS(), "");
   }
 
  private:
@@ -192,10 +207,18 @@ class Progress {
 class TreeBuilder {
  public:
   TreeBuilder(const TrainOptions& opt, int num_classes, const std::vector<FeatureImage>& images,
-              std::vector<Sample>& samples, const std::vector<double>& weights, std::uint64_t seed, int tree_index,
-              Progress& progress)
-      : opt_(opt), params_(opt.trees), C_(num_classes), images_(images), samples_(samples), weights_(weights),
-        rng_(seed), tree_index_(tree_index), progress_(progress), threads_(resolveThreadCount(opt.threads)) {
+              std::vector<Sample>& samples, const std::vector<double>& weights, std::uint64_t seed,
+              int tree_index, Progress& progress)
+      : opt_(opt),
+        params_(opt.trees),
+        C_(num_classes),
+        images_(images),
+        samples_(samples),
+        weights_(weights),
+        rng_(seed),
+        tree_index_(tree_index),
+        progress_(progress),
+        threads_(resolveThreadCount(opt.threads)) {
     const int m = params_.candidates_per_family;
     thresholds_ = std::min(params_.thresholds_per_feature, m);
     features_per_family_ = std::max(1, m / thresholds_);
@@ -244,8 +267,8 @@ class TreeBuilder {
   }
 
   /// Best threshold for one feature on samples [begin, end).
-  Split evaluateCandidate(const Candidate& cand, std::size_t begin, std::size_t end, const std::vector<double>& parent,
-                          Scratch& sc) const {
+  Split evaluateCandidate(const Candidate& cand, std::size_t begin, std::size_t end,
+                          const std::vector<double>& parent, Scratch& sc) const {
     Split best;
     best.feature = cand.feature;
     const std::size_t n = end - begin;
@@ -263,7 +286,8 @@ class TreeBuilder {
     // real range still sends every value with an invalid u probe right and
     // every one with an invalid v probe left. Only a subset without any real
     // value falls back to the full range.
-    const std::size_t subset = std::min<std::size_t>(n, static_cast<std::size_t>(params_.threshold_sample_pixels));
+    const std::size_t subset =
+        std::min<std::size_t>(n, static_cast<std::size_t>(params_.threshold_sample_pixels));
     sc.taus.clear();
     for (int k = 0; k < thresholds_; ++k) {
       float lo = 0.0f, hi = 0.0f, all_lo = 0.0f, all_hi = 0.0f;
@@ -281,20 +305,25 @@ class TreeBuilder {
         lo = all_lo;
         hi = all_hi;
       }
-      if (hi > lo) sc.taus.push_back(static_cast<float>(lo + (static_cast<double>(hi) - lo) * uniformReal(rng)));
+      if (hi > lo)
+        sc.taus.push_back(
+            static_cast<float>(lo + (static_cast<double>(hi) - lo) * uniformReal(rng)));
     }
     if (sc.taus.empty()) return best;
     std::sort(sc.taus.begin(), sc.taus.end());
     const std::size_t K = sc.taus.size();
     sc.buckets.assign((K + 1) * static_cast<std::size_t>(C_), 0.0);
     for (std::size_t i = 0; i < n; ++i) {
-      const std::size_t b = static_cast<std::size_t>(std::upper_bound(sc.taus.begin(), sc.taus.end(), sc.values[i]) - sc.taus.begin());
+      const std::size_t b = static_cast<std::size_t>(
+          std::upper_bound(sc.taus.begin(), sc.taus.end(), sc.values[i]) - sc.taus.begin());
       sc.buckets[b * static_cast<std::size_t>(C_) + samples_[begin + i].label] += 1.0;
     }
     // Left of threshold k holds buckets 0..k (values < tau_k).
     std::vector<double> left(static_cast<std::size_t>(C_), 0.0);
     for (std::size_t k = 0; k < K; ++k) {
-      for (int c = 0; c < C_; ++c) left[static_cast<std::size_t>(c)] += sc.buckets[k * static_cast<std::size_t>(C_) + static_cast<std::size_t>(c)];
+      for (int c = 0; c < C_; ++c)
+        left[static_cast<std::size_t>(c)] +=
+            sc.buckets[k * static_cast<std::size_t>(C_) + static_cast<std::size_t>(c)];
       const double g = forest_internal::informationGain(parent, left, weights_);
       if (g > best.gain) {
         best.gain = g;
@@ -314,7 +343,8 @@ class TreeBuilder {
     int classes_present = 0;
     for (double h : hist) classes_present += h > 0.0 ? 1 : 0;
     Split best;
-    if (depth < params_.max_depth && n >= static_cast<std::size_t>(params_.min_support) && classes_present > 1) {
+    if (depth < params_.max_depth && n >= static_cast<std::size_t>(params_.min_support) &&
+        classes_present > 1) {
       best = findSplit(begin, end, hist);
     }
     if (!best.valid || best.gain <= 1e-12) {
@@ -323,9 +353,10 @@ class TreeBuilder {
       return id;
     }
     // Stable partition keeps samples grouped by image (memory locality).
-    auto mid_it = std::stable_partition(samples_.begin() + static_cast<std::ptrdiff_t>(begin),
-                                        samples_.begin() + static_cast<std::ptrdiff_t>(end),
-                                        [&](const Sample& s) { return value(best.feature, s) < best.threshold; });
+    auto mid_it = std::stable_partition(
+        samples_.begin() + static_cast<std::ptrdiff_t>(begin),
+        samples_.begin() + static_cast<std::ptrdiff_t>(end),
+        [&](const Sample& s) { return value(best.feature, s) < best.threshold; });
     const std::size_t mid = static_cast<std::size_t>(mid_it - samples_.begin());
     if (mid == begin || mid == end) {
       nodes_[static_cast<std::size_t>(id)].hist = std::move(hist);
@@ -363,7 +394,8 @@ class TreeBuilder {
     const std::size_t n = end - begin;
     const int threads = n * cands.size() < 20000 ? 1 : threads_;
     parallelFor(0, cands.size(), threads, [&](std::size_t i, int t) {
-      results[i] = evaluateCandidate(cands[i], begin, end, parent, scratch_[static_cast<std::size_t>(t)]);
+      results[i] =
+          evaluateCandidate(cands[i], begin, end, parent, scratch_[static_cast<std::size_t>(t)]);
     });
     // Best per family, then the better of the two (SPEC §3); ties keep the
     // earlier candidate.
@@ -391,8 +423,9 @@ class TreeBuilder {
 };
 
 /// Draws the training pixels of one image (SPEC §3).
-void sampleImage(const FeatureImage& img, const cv::Mat& labels, std::uint32_t image_index, int num_classes,
-                 const TrainOptions& opt, std::uint64_t seed, std::vector<Sample>& out, std::vector<double>& class_pixels) {
+void sampleImage(const FeatureImage& img, const cv::Mat& labels, std::uint32_t image_index,
+                 int num_classes, const TrainOptions& opt, std::uint64_t seed,
+                 std::vector<Sample>& out, std::vector<double>& class_pixels) {
   std::vector<std::vector<std::uint32_t>> by_class(static_cast<std::size_t>(num_classes));
   std::vector<std::uint32_t> all;
   const int w = img.width();
@@ -400,7 +433,8 @@ void sampleImage(const FeatureImage& img, const cv::Mat& labels, std::uint32_t i
     const auto* lab = labels.ptr<std::uint16_t>(y);
     for (int x = 0; x < w; ++x) {
       if (lab[x] == kIgnoreLabel || !(img.depthAt(x, y) > 0.0f)) continue;
-      const std::uint32_t idx = static_cast<std::uint32_t>(y) * static_cast<std::uint32_t>(w) + static_cast<std::uint32_t>(x);
+      const std::uint32_t idx = static_cast<std::uint32_t>(y) * static_cast<std::uint32_t>(w) +
+                                static_cast<std::uint32_t>(x);
       class_pixels[lab[x]] += 1.0;
       if (opt.trees.sampling == SamplingMode::kEven) {
         by_class[lab[x]].push_back(idx);
@@ -410,7 +444,8 @@ void sampleImage(const FeatureImage& img, const cv::Mat& labels, std::uint32_t i
     }
   }
   std::mt19937_64 rng(seed);
-  auto take = [&](std::vector<std::uint32_t>& pool, std::size_t count, std::vector<std::uint32_t>& chosen) {
+  auto take = [&](std::vector<std::uint32_t>& pool, std::size_t count,
+                  std::vector<std::uint32_t>& chosen) {
     count = std::min(count, pool.size());
     for (std::size_t i = 0; i < count; ++i) {  // partial Fisher-Yates
       const std::size_t j = i + static_cast<std::size_t>(rng() % (pool.size() - i));
@@ -444,7 +479,8 @@ void sampleImage(const FeatureImage& img, const cv::Mat& labels, std::uint32_t i
 }
 
 /// Converts the depth-first build into the breadth-first ForestNode layout.
-DecisionTree toBreadthFirst(const std::vector<TmpNode>& tmp, int num_classes, const std::vector<double>& sample_freq,
+DecisionTree toBreadthFirst(const std::vector<TmpNode>& tmp, int num_classes,
+                            const std::vector<double>& sample_freq,
                             const std::vector<double>& prior) {
   DecisionTree tree;
   std::deque<int> queue{0};
@@ -459,7 +495,8 @@ DecisionTree toBreadthFirst(const std::vector<TmpNode>& tmp, int num_classes, co
     }
   }
   std::vector<std::uint32_t> position(tmp.size());
-  for (std::size_t k = 0; k < order.size(); ++k) position[static_cast<std::size_t>(order[k])] = static_cast<std::uint32_t>(k);
+  for (std::size_t k = 0; k < order.size(); ++k)
+    position[static_cast<std::size_t>(order[k])] = static_cast<std::uint32_t>(k);
   std::uint32_t next_leaf = 0;
   tree.nodes.resize(order.size());
   for (std::size_t k = 0; k < order.size(); ++k) {
@@ -490,7 +527,8 @@ Result<RandomForest> trainForest(const TrainingData& data, const TrainOptions& o
   if (C < 1) return invalidArgumentError("training: empty class table");
   if (data.num_images < static_cast<std::size_t>(params.num_trees)) {
     return invalidArgumentError("training: " + std::to_string(data.num_images) + " images for " +
-                                std::to_string(params.num_trees) + " trees (each tree needs at least one image)");
+                                std::to_string(params.num_trees) +
+                                " trees (each tree needs at least one image)");
   }
   if (data.num_images > 0xFFFFFFFFull) return invalidArgumentError("training: too many images");
   const int threads = resolveThreadCount(options.threads);
@@ -506,7 +544,8 @@ Result<RandomForest> trainForest(const TrainingData& data, const TrainOptions& o
   std::vector<std::vector<double>> sample_freqs(T);
   std::uint64_t num_samples = 0;
   Progress progress(options.show_progress,
-                    static_cast<std::uint64_t>(data.num_images) * static_cast<std::uint64_t>(params.pixels_per_image),
+                    static_cast<std::uint64_t>(data.num_images) *
+                        static_cast<std::uint64_t>(params.pixels_per_image),
                     params.num_trees);
   for (std::size_t t = 0; t < T; ++t) {
     const std::size_t first = t * perm.size() / T;
@@ -514,7 +553,8 @@ Result<RandomForest> trainForest(const TrainingData& data, const TrainOptions& o
     const std::size_t count = last - first;
     std::vector<FeatureImage> images(count);
     std::vector<std::vector<Sample>> per_image(count);
-    std::vector<std::vector<double>> per_image_pixels(count, std::vector<double>(static_cast<std::size_t>(C), 0.0));
+    std::vector<std::vector<double>> per_image_pixels(
+        count, std::vector<double>(static_cast<std::size_t>(C), 0.0));
     std::vector<Status> errors(count);
     parallelFor(0, count, threads, [&](std::size_t k, int) {
       const std::size_t image_id = perm[first + k];
@@ -523,17 +563,20 @@ Result<RandomForest> trainForest(const TrainingData& data, const TrainOptions& o
         errors[k] = frame.status();
         return;
       }
-      if (!frame->hasLabels() || frame->labels.type() != CV_16UC1 || frame->labels.size() != frame->depth_m.size()) {
-        errors[k] = invalidArgumentError("training image " + frame->name + ": no label image of the depth size");
+      if (!frame->hasLabels() || frame->labels.type() != CV_16UC1 ||
+          frame->labels.size() != frame->depth_m.size()) {
+        errors[k] = invalidArgumentError("training image " + frame->name +
+                                         ": no label image of the depth size");
         return;
       }
       for (int y = 0; y < frame->labels.rows; ++y) {
         const auto* row = frame->labels.ptr<std::uint16_t>(y);
         for (int x = 0; x < frame->labels.cols; ++x) {
           if (row[x] != kIgnoreLabel && row[x] >= C) {
-            errors[k] = invalidArgumentError("training image " + frame->name + ": label " + std::to_string(row[x]) +
-                                             " at (" + std::to_string(x) + "," + std::to_string(y) +
-                                             ") is not in the class table of " + std::to_string(C) + " classes");
+            errors[k] = invalidArgumentError(
+                "training image " + frame->name + ": label " + std::to_string(row[x]) + " at (" +
+                std::to_string(x) + "," + std::to_string(y) + ") is not in the class table of " +
+                std::to_string(C) + " classes");
             return;
           }
         }
@@ -544,14 +587,16 @@ Result<RandomForest> trainForest(const TrainingData& data, const TrainOptions& o
         return;
       }
       images[k] = std::move(img).value();
-      sampleImage(images[k], frame->labels, static_cast<std::uint32_t>(k), C, options, mixSeed(params.seed, image_id + 1),
-                  per_image[k], per_image_pixels[k]);
+      sampleImage(images[k], frame->labels, static_cast<std::uint32_t>(k), C, options,
+                  mixSeed(params.seed, image_id + 1), per_image[k], per_image_pixels[k]);
     });
     for (const Status& e : errors) SEMMAP_RETURN_IF_ERROR(e);
     std::vector<Sample> samples;
     for (std::size_t k = 0; k < count; ++k) {
       samples.insert(samples.end(), per_image[k].begin(), per_image[k].end());
-      for (int c = 0; c < C; ++c) total_pixels[static_cast<std::size_t>(c)] += per_image_pixels[k][static_cast<std::size_t>(c)];
+      for (int c = 0; c < C; ++c)
+        total_pixels[static_cast<std::size_t>(c)] +=
+            per_image_pixels[k][static_cast<std::size_t>(c)];
     }
     if (samples.empty()) {
       return invalidArgumentError("training: tree " + std::to_string(t) +
@@ -565,10 +610,12 @@ Result<RandomForest> trainForest(const TrainingData& data, const TrainOptions& o
     if (params.class_weights) {
       weights.assign(static_cast<std::size_t>(C), 0.0);
       for (int c = 0; c < C; ++c) {
-        if (freq[static_cast<std::size_t>(c)] > 0.0) weights[static_cast<std::size_t>(c)] = 1.0 / freq[static_cast<std::size_t>(c)];
+        if (freq[static_cast<std::size_t>(c)] > 0.0)
+          weights[static_cast<std::size_t>(c)] = 1.0 / freq[static_cast<std::size_t>(c)];
       }
     }
-    TreeBuilder builder(options, C, images, samples, weights, mixSeed(params.seed, 1000 + t), static_cast<int>(t), progress);
+    TreeBuilder builder(options, C, images, samples, weights, mixSeed(params.seed, 1000 + t),
+                        static_cast<int>(t), progress);
     tmp_trees[t] = builder.build();
     sample_freqs[t] = std::move(freq);
   }
@@ -581,10 +628,13 @@ Result<RandomForest> trainForest(const TrainingData& data, const TrainOptions& o
     std::fill(prior.begin(), prior.end(), 1.0 / C);
   } else if (params.prior == PriorMode::kDataset) {
     const double total = std::accumulate(total_pixels.begin(), total_pixels.end(), 0.0);
-    for (int c = 0; c < C; ++c) prior[static_cast<std::size_t>(c)] = total_pixels[static_cast<std::size_t>(c)] / total;
+    for (int c = 0; c < C; ++c)
+      prior[static_cast<std::size_t>(c)] = total_pixels[static_cast<std::size_t>(c)] / total;
   } else {
     for (const auto& f : sample_freqs) {
-      for (int c = 0; c < C; ++c) prior[static_cast<std::size_t>(c)] += f[static_cast<std::size_t>(c)] / static_cast<double>(T);
+      for (int c = 0; c < C; ++c)
+        prior[static_cast<std::size_t>(c)] +=
+            f[static_cast<std::size_t>(c)] / static_cast<double>(T);
     }
   }
   std::vector<DecisionTree> trees;
@@ -602,7 +652,8 @@ Result<RandomForest> trainForest(const TrainingData& data, const TrainOptions& o
   stats.num_images = static_cast<std::uint32_t>(data.num_images);
   stats.num_samples = num_samples;
   stats.training_time_s = clock.elapsedS();
-  return RandomForest::create(data.classes, std::move(prior_f), options.features, params, stats, std::move(trees));
+  return RandomForest::create(data.classes, std::move(prior_f), options.features, params, stats,
+                              std::move(trees));
 }
 
 }  // namespace semmap

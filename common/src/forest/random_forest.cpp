@@ -16,19 +16,26 @@ std::string lower(std::string_view s) {
 
 std::string_view toString(FeatureKind kind) {
   switch (kind) {
-    case FeatureKind::kDepthPoint: return "depth-point";
-    case FeatureKind::kColorPoint: return "color-point";
-    case FeatureKind::kDepthRegion: return "depth-region";
-    case FeatureKind::kColorRegion: return "color-region";
+    case FeatureKind::kDepthPoint:
+      return "depth-point";
+    case FeatureKind::kColorPoint:
+      return "color-point";
+    case FeatureKind::kDepthRegion:
+      return "depth-region";
+    case FeatureKind::kColorRegion:
+      return "color-region";
   }
   return "unknown";
 }
 
 std::string_view toString(FeatureFamilies families) {
   switch (families) {
-    case FeatureFamilies::kColor: return "color";
-    case FeatureFamilies::kDepth: return "depth";
-    case FeatureFamilies::kColorAndDepth: return "both";
+    case FeatureFamilies::kColor:
+      return "color";
+    case FeatureFamilies::kDepth:
+      return "depth";
+    case FeatureFamilies::kColorAndDepth:
+      return "both";
   }
   return "unknown";
 }
@@ -37,17 +44,24 @@ Result<FeatureFamilies> parseFeatureFamilies(std::string_view text) {
   const std::string t = lower(text);
   if (t == "color" || t == "colour") return FeatureFamilies::kColor;
   if (t == "depth") return FeatureFamilies::kDepth;
-  if (t == "both" || t == "color+depth" || t == "colour+depth") return FeatureFamilies::kColorAndDepth;
-  return invalidArgumentError("feature families: expected color, depth or both, got '" + std::string(text) + "'");
+  if (t == "both" || t == "color+depth" || t == "colour+depth")
+    return FeatureFamilies::kColorAndDepth;
+  return invalidArgumentError("feature families: expected color, depth or both, got '" +
+                              std::string(text) + "'");
 }
 
-std::string_view toString(SamplingMode mode) { return mode == SamplingMode::kEven ? "even" : "uneven"; }
+std::string_view toString(SamplingMode mode) {
+  return mode == SamplingMode::kEven ? "even" : "uneven";
+}
 
 std::string_view toString(PriorMode mode) {
   switch (mode) {
-    case PriorMode::kDataset: return "dataset";
-    case PriorMode::kUniform: return "uniform";
-    case PriorMode::kNone: return "none";
+    case PriorMode::kDataset:
+      return "dataset";
+    case PriorMode::kUniform:
+      return "uniform";
+    case PriorMode::kNone:
+      return "none";
   }
   return "unknown";
 }
@@ -64,13 +78,15 @@ Result<PriorMode> parsePriorMode(std::string_view text) {
   if (t == "dataset") return PriorMode::kDataset;
   if (t == "uniform") return PriorMode::kUniform;
   if (t == "none" || t == "off") return PriorMode::kNone;
-  return invalidArgumentError("prior: expected dataset, uniform or none, got '" + std::string(text) + "'");
+  return invalidArgumentError("prior: expected dataset, uniform or none, got '" +
+                              std::string(text) + "'");
 }
 
 Status FeatureParams::validate() const {
   if (families != FeatureFamilies::kColor && families != FeatureFamilies::kDepth &&
       families != FeatureFamilies::kColorAndDepth) {
-    return invalidArgumentError("feature families: invalid value " + std::to_string(static_cast<int>(families)));
+    return invalidArgumentError("feature families: invalid value " +
+                                std::to_string(static_cast<int>(families)));
   }
   if (max_offset < 0 || max_offset > kMaxOffsetLimit) {
     return invalidArgumentError("max_offset: " + std::to_string(max_offset) + " outside [0, " +
@@ -86,8 +102,8 @@ Status FeatureParams::validate() const {
 Status TreeTrainingParams::validate() const {
   auto range = [](const char* name, long long v, long long lo, long long hi) -> Status {
     if (v < lo || v > hi) {
-      return invalidArgumentError(std::string(name) + ": " + std::to_string(v) + " outside [" + std::to_string(lo) +
-                                  ", " + std::to_string(hi) + "]");
+      return invalidArgumentError(std::string(name) + ": " + std::to_string(v) + " outside [" +
+                                  std::to_string(lo) + ", " + std::to_string(hi) + "]");
     }
     return okStatus();
   };
@@ -99,7 +115,8 @@ Status TreeTrainingParams::validate() const {
   SEMMAP_RETURN_IF_ERROR(range("min_support", min_support, 1, 1'000'000'000));
   SEMMAP_RETURN_IF_ERROR(range("max_depth", max_depth, 0, kMaxDepthLimit));
   if (sampling != SamplingMode::kEven && sampling != SamplingMode::kUneven) {
-    return invalidArgumentError("sampling: invalid value " + std::to_string(static_cast<int>(sampling)));
+    return invalidArgumentError("sampling: invalid value " +
+                                std::to_string(static_cast<int>(sampling)));
   }
   if (prior != PriorMode::kDataset && prior != PriorMode::kUniform && prior != PriorMode::kNone) {
     return invalidArgumentError("prior: invalid value " + std::to_string(static_cast<int>(prior)));
@@ -130,7 +147,8 @@ Status validateTree(const DecisionTree& tree, int t, int num_classes) {
     return invalidArgumentError(where + ": " + std::to_string(n) + " nodes exceed the limit");
   }
   if (tree.leaf_distributions.size() % static_cast<std::size_t>(num_classes) != 0) {
-    return invalidArgumentError(where + ": leaf distribution array is not a multiple of the class count");
+    return invalidArgumentError(where +
+                                ": leaf distribution array is not a multiple of the class count");
   }
   const std::size_t leaves = tree.leaf_distributions.size() / static_cast<std::size_t>(num_classes);
   // Each node except the root must be the child of exactly one earlier node;
@@ -143,61 +161,77 @@ Status validateTree(const DecisionTree& tree, int t, int num_classes) {
     const std::string at = where + " node " + std::to_string(i);
     if (depth[i] < 0) return invalidArgumentError(at + ": not reachable from the root");
     if (node.isLeaf()) {
-      if (node.index >= leaves) return invalidArgumentError(at + ": leaf index " + std::to_string(node.index) + " out of range");
-      if (leaf_used[node.index]) return invalidArgumentError(at + ": leaf index " + std::to_string(node.index) + " used twice");
+      if (node.index >= leaves)
+        return invalidArgumentError(at + ": leaf index " + std::to_string(node.index) +
+                                    " out of range");
+      if (leaf_used[node.index])
+        return invalidArgumentError(at + ": leaf index " + std::to_string(node.index) +
+                                    " used twice");
       leaf_used[node.index] = 1;
       continue;
     }
     if (node.feature.reserved != 0) return invalidArgumentError(at + ": bad node marker");
     const Feature& f = node.feature;
     if (static_cast<int>(f.kind) >= kNumFeatureKinds) {
-      return invalidArgumentError(at + ": unknown feature kind " + std::to_string(static_cast<int>(f.kind)));
+      return invalidArgumentError(at + ": unknown feature kind " +
+                                  std::to_string(static_cast<int>(f.kind)));
     }
-    if (f.channel_u > 2 || f.channel_v > 2) return invalidArgumentError(at + ": colour channel out of range");
-    if (f.wu < 1 || f.hu < 1 || f.wv < 1 || f.hv < 1) return invalidArgumentError(at + ": region extent 0");
+    if (f.channel_u > 2 || f.channel_v > 2)
+      return invalidArgumentError(at + ": colour channel out of range");
+    if (f.wu < 1 || f.hu < 1 || f.wv < 1 || f.hv < 1)
+      return invalidArgumentError(at + ": region extent 0");
     if (!std::isfinite(node.threshold)) return invalidArgumentError(at + ": threshold not finite");
     if (node.index <= i || static_cast<std::size_t>(node.index) + 1 >= n) {
-      return invalidArgumentError(at + ": child index " + std::to_string(node.index) + " not after the node or out of range");
+      return invalidArgumentError(at + ": child index " + std::to_string(node.index) +
+                                  " not after the node or out of range");
     }
     for (std::size_t c = node.index; c <= node.index + 1u; ++c) {
-      if (depth[c] >= 0) return invalidArgumentError(at + ": child " + std::to_string(c) + " has two parents");
+      if (depth[c] >= 0)
+        return invalidArgumentError(at + ": child " + std::to_string(c) + " has two parents");
       depth[c] = depth[i] + 1;
-      if (depth[c] > TreeTrainingParams::kMaxDepthLimit) return invalidArgumentError(at + ": tree deeper than the limit");
+      if (depth[c] > TreeTrainingParams::kMaxDepthLimit)
+        return invalidArgumentError(at + ": tree deeper than the limit");
     }
   }
   for (std::size_t l = 0; l < leaves; ++l) {
-    if (!leaf_used[l]) return invalidArgumentError(where + ": leaf " + std::to_string(l) + " has no node");
+    if (!leaf_used[l])
+      return invalidArgumentError(where + ": leaf " + std::to_string(l) + " has no node");
     double sum = 0.0;
     for (int c = 0; c < num_classes; ++c) {
-      const float p = tree.leaf_distributions[l * static_cast<std::size_t>(num_classes) + static_cast<std::size_t>(c)];
-      if (!std::isfinite(p) || p < 0.0f) return invalidArgumentError(where + " leaf " + std::to_string(l) + ": bad probability");
+      const float p = tree.leaf_distributions[l * static_cast<std::size_t>(num_classes) +
+                                              static_cast<std::size_t>(c)];
+      if (!std::isfinite(p) || p < 0.0f)
+        return invalidArgumentError(where + " leaf " + std::to_string(l) + ": bad probability");
       sum += p;
     }
     if (std::abs(sum - 1.0) > 1e-3) {
-      return invalidArgumentError(where + " leaf " + std::to_string(l) + ": distribution sums to " + std::to_string(sum));
+      return invalidArgumentError(where + " leaf " + std::to_string(l) + ": distribution sums to " +
+                                  std::to_string(sum));
     }
   }
   return okStatus();
 }
 }  // namespace
 
-Result<RandomForest> RandomForest::create(ClassTable classes, std::vector<float> prior, FeatureParams features,
-                                          TreeTrainingParams training, TrainingStats stats,
-                                          std::vector<DecisionTree> trees) {
+Result<RandomForest> RandomForest::create(ClassTable classes, std::vector<float> prior,
+                                          FeatureParams features, TreeTrainingParams training,
+                                          TrainingStats stats, std::vector<DecisionTree> trees) {
   if (classes.empty()) return invalidArgumentError("forest: empty class table");
   if (classes.size() > kMaxClasses) return invalidArgumentError("forest: too many classes");
   SEMMAP_RETURN_IF_ERROR(features.validate().withContext("forest feature parameters"));
   SEMMAP_RETURN_IF_ERROR(training.validate().withContext("forest training parameters"));
   if (prior.size() != static_cast<std::size_t>(classes.size())) {
-    return invalidArgumentError("forest: prior has " + std::to_string(prior.size()) + " entries for " +
-                                std::to_string(classes.size()) + " classes");
+    return invalidArgumentError("forest: prior has " + std::to_string(prior.size()) +
+                                " entries for " + std::to_string(classes.size()) + " classes");
   }
   double sum = 0.0;
   for (float p : prior) {
-    if (!std::isfinite(p) || p < 0.0f) return invalidArgumentError("forest: prior entry not a probability");
+    if (!std::isfinite(p) || p < 0.0f)
+      return invalidArgumentError("forest: prior entry not a probability");
     sum += p;
   }
-  if (std::abs(sum - 1.0) > 1e-3) return invalidArgumentError("forest: prior sums to " + std::to_string(sum));
+  if (std::abs(sum - 1.0) > 1e-3)
+    return invalidArgumentError("forest: prior sums to " + std::to_string(sum));
   if (trees.empty() || trees.size() > static_cast<std::size_t>(TreeTrainingParams::kMaxTrees)) {
     return invalidArgumentError("forest: " + std::to_string(trees.size()) + " trees, expected 1.." +
                                 std::to_string(TreeTrainingParams::kMaxTrees));
@@ -215,7 +249,8 @@ Result<RandomForest> RandomForest::create(ClassTable classes, std::vector<float>
   return f;
 }
 
-std::uint32_t RandomForest::findLeaf(int t, const FeatureImage& image, int x, int y, float scale) const {
+std::uint32_t RandomForest::findLeaf(int t, const FeatureImage& image, int x, int y,
+                                     float scale) const {
   const ForestNode* nodes = trees_[static_cast<std::size_t>(t)].nodes.data();
   std::uint32_t i = 0;
   while (!nodes[i].isLeaf()) {

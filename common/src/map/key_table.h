@@ -11,9 +11,15 @@ inline std::uint64_t packKey(std::uint32_t x, std::uint32_t y, std::uint32_t z) 
   return static_cast<std::uint64_t>(x) | (static_cast<std::uint64_t>(y) << 16) |
          (static_cast<std::uint64_t>(z) << 32);
 }
-inline std::uint32_t keyX(std::uint64_t k) { return static_cast<std::uint32_t>(k & 0xFFFF); }
-inline std::uint32_t keyY(std::uint64_t k) { return static_cast<std::uint32_t>((k >> 16) & 0xFFFF); }
-inline std::uint32_t keyZ(std::uint64_t k) { return static_cast<std::uint32_t>((k >> 32) & 0xFFFF); }
+inline std::uint32_t keyX(std::uint64_t k) {
+  return static_cast<std::uint32_t>(k & 0xFFFF);
+}
+inline std::uint32_t keyY(std::uint64_t k) {
+  return static_cast<std::uint32_t>((k >> 16) & 0xFFFF);
+}
+inline std::uint32_t keyZ(std::uint64_t k) {
+  return static_cast<std::uint32_t>((k >> 32) & 0xFFFF);
+}
 
 /// Spreads 16 bits to every third bit position.
 inline std::uint64_t spreadBits3(std::uint64_t a) {
@@ -49,9 +55,11 @@ class KeyTable {
 
   /// Value slot for `key`; `inserted` says whether it was new (then the slot
   /// holds `value_if_new`).
-  [[gnu::always_inline]] inline std::uint32_t findOrInsert(std::uint64_t key, std::uint32_t value_if_new,
-                                                          bool& inserted) {
-    if ((size_ + 1) * 2 > slots_.size()) [[unlikely]] grow();
+  [[gnu::always_inline]] inline std::uint32_t findOrInsert(std::uint64_t key,
+                                                           std::uint32_t value_if_new,
+                                                           bool& inserted) {
+    if ((size_ + 1) * 2 > slots_.size()) [[unlikely]]
+      grow();
     const std::size_t mask = slots_.size() - 1;
     for (std::size_t i = index(key);; i = (i + 1) & mask) {
       Slot& slot = slots_[i];

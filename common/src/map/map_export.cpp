@@ -18,7 +18,8 @@ namespace {
 
 Status writeBytes(const std::string& path, const std::string& bytes, const char* what) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return internalError(std::string("cannot open ") + what + " file " + path + " for writing");
+  if (!out)
+    return internalError(std::string("cannot open ") + what + " file " + path + " for writing");
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   out.close();
   if (!out) return internalError(std::string("cannot write ") + what + " file " + path);
@@ -45,12 +46,17 @@ std::string jsonString(const std::string& text) {
   std::string out = "\"";
   for (const char c : text) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           char buf[8];
-          std::snprintf(buf, sizeof(buf), "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
+          std::snprintf(buf, sizeof(buf), "\\u%04x",
+                        static_cast<unsigned>(static_cast<unsigned char>(c)));
           out += buf;
         } else {
           out.push_back(c);
@@ -78,7 +84,8 @@ std::string vec3(const Eigen::Vector3d& v) {
 
 Status PlyExportOptions::validate() const {
   if (!(min_belief >= 0.0f && min_belief <= 1.0f)) {
-    return invalidArgumentError("PLY export min_belief " + std::to_string(min_belief) + " is not in [0, 1]");
+    return invalidArgumentError("PLY export min_belief " + std::to_string(min_belief) +
+                                " is not in [0, 1]");
   }
   return okStatus();
 }
@@ -92,7 +99,9 @@ Result<std::string> plyBytes(const MapIndex& index, const PlyExportOptions& opti
   std::string out;
   out += "ply\n";
   out += binary ? "format binary_little_endian 1.0\n" : "format ascii 1.0\n";
-  out += "comment semmap semantic map export: occupied voxel centres, argmax class colour, label, confidence\n";
+  out +=
+      "comment semmap semantic map export: occupied voxel centres, argmax class colour, label, "
+      "confidence\n";
   out += "comment voxel_size_m " + number(index.voxelSizeM()) + "\n";
   for (const ClassInfo& c : classes.classes()) {
     out += "comment class " + std::to_string(c.index) + " " + sanitiseName(c.name) + "\n";
@@ -117,9 +126,10 @@ Result<std::string> plyBytes(const MapIndex& index, const PlyExportOptions& opti
       appendLittleEndian(out, static_cast<std::uint16_t>(v.label));
       appendLittleEndian(out, v.confidence);
     } else {
-      std::snprintf(line, sizeof(line), "%.6f %.6f %.6f %u %u %u %u %.6f\n", static_cast<double>(v.center_W.x()),
-                    static_cast<double>(v.center_W.y()), static_cast<double>(v.center_W.z()),
-                    static_cast<unsigned>(rgb[0]), static_cast<unsigned>(rgb[1]), static_cast<unsigned>(rgb[2]),
+      std::snprintf(line, sizeof(line), "%.6f %.6f %.6f %u %u %u %u %.6f\n",
+                    static_cast<double>(v.center_W.x()), static_cast<double>(v.center_W.y()),
+                    static_cast<double>(v.center_W.z()), static_cast<unsigned>(rgb[0]),
+                    static_cast<unsigned>(rgb[1]), static_cast<unsigned>(rgb[2]),
                     static_cast<unsigned>(v.label), static_cast<double>(v.confidence));
       out += line;
     }
@@ -132,40 +142,46 @@ Status writePly(const MapIndex& index, const std::string& path, const PlyExportO
   return writeBytes(path, bytes, "PLY");
 }
 
-std::string objectsToJson(const std::vector<MapObject>& objects, const ClassTable& classes, double voxel_size_m) {
+std::string objectsToJson(const std::vector<MapObject>& objects, const ClassTable& classes,
+                          double voxel_size_m) {
   std::string out = "{\n  \"voxel_size_m\": " + number(voxel_size_m) + ",\n  \"classes\": [";
   for (std::size_t i = 0; i < classes.classes().size(); ++i) {
     const ClassInfo& c = classes.classes()[i];
     out += i == 0 ? "\n" : ",\n";
-    out += "    {\"index\": " + std::to_string(c.index) + ", \"name\": " + jsonString(c.name) + ", \"rgb\": [" +
-           std::to_string(c.rgb[0]) + ", " + std::to_string(c.rgb[1]) + ", " + std::to_string(c.rgb[2]) + "]}";
+    out += "    {\"index\": " + std::to_string(c.index) + ", \"name\": " + jsonString(c.name) +
+           ", \"rgb\": [" + std::to_string(c.rgb[0]) + ", " + std::to_string(c.rgb[1]) + ", " +
+           std::to_string(c.rgb[2]) + "]}";
   }
   out += "\n  ],\n  \"objects\": [";
   for (std::size_t i = 0; i < objects.size(); ++i) {
     const MapObject& o = objects[i];
     out += i == 0 ? "\n" : ",\n";
-    out += "    {\"rank\": " + std::to_string(i + 1) + ", \"class_id\": " + std::to_string(o.class_id) +
+    out += "    {\"rank\": " + std::to_string(i + 1) +
+           ", \"class_id\": " + std::to_string(o.class_id) +
            ", \"class\": " + jsonString(o.class_name) + ", \"centroid_W\": " + vec3(o.centroid_W) +
            ", \"box_min_W\": " + vec3(o.box_W.min()) + ", \"box_max_W\": " + vec3(o.box_W.max()) +
-           ", \"voxel_count\": " + std::to_string(o.voxel_count) + ", \"volume_m3\": " + number(o.volume_m3) +
-           ", \"mean_belief\": " + number(o.mean_belief) + ", \"max_belief\": " + number(o.max_belief) +
-           ", \"score\": " + number(o.score) + "}";
+           ", \"voxel_count\": " + std::to_string(o.voxel_count) +
+           ", \"volume_m3\": " + number(o.volume_m3) +
+           ", \"mean_belief\": " + number(o.mean_belief) +
+           ", \"max_belief\": " + number(o.max_belief) + ", \"score\": " + number(o.score) + "}";
   }
   out += objects.empty() ? "]\n}\n" : "\n  ]\n}\n";
   return out;
 }
 
-Status writeObjectsJson(const std::vector<MapObject>& objects, const ClassTable& classes, double voxel_size_m,
-                        const std::string& path) {
+Status writeObjectsJson(const std::vector<MapObject>& objects, const ClassTable& classes,
+                        double voxel_size_m, const std::string& path) {
   return writeBytes(path, objectsToJson(objects, classes, voxel_size_m), "objects JSON");
 }
 
 Status TopDownOptions::validate() const {
   if (!(pixels_per_m > 0.0 && pixels_per_m <= 2000.0)) {
-    return invalidArgumentError("top-down pixels_per_m " + std::to_string(pixels_per_m) + " is not in (0, 2000]");
+    return invalidArgumentError("top-down pixels_per_m " + std::to_string(pixels_per_m) +
+                                " is not in (0, 2000]");
   }
   if (margin_px < 0 || margin_px > 1000) {
-    return invalidArgumentError("top-down margin_px " + std::to_string(margin_px) + " is not in 0..1000");
+    return invalidArgumentError("top-down margin_px " + std::to_string(margin_px) +
+                                " is not in 0..1000");
   }
   if (std::isnan(max_z_m)) return invalidArgumentError("top-down max_z_m is NaN");
   return okStatus();
@@ -187,14 +203,16 @@ Result<cv::Mat> renderTopDown(const MapIndex& index, const std::vector<MapObject
   const double w = std::ceil((box.max().x() - box.min().x()) * ppm) + 2.0 * options.margin_px;
   const double h = std::ceil((box.max().y() - box.min().y()) * ppm) + 2.0 * options.margin_px;
   if (w > TopDownOptions::kMaxSidePx || h > TopDownOptions::kMaxSidePx) {
-    return invalidArgumentError("top-down image would be " + std::to_string(static_cast<long>(w)) + "x" +
-                                std::to_string(static_cast<long>(h)) + " px, more than " +
-                                std::to_string(TopDownOptions::kMaxSidePx) + "; lower pixels_per_m");
+    return invalidArgumentError("top-down image would be " + std::to_string(static_cast<long>(w)) +
+                                "x" + std::to_string(static_cast<long>(h)) + " px, more than " +
+                                std::to_string(TopDownOptions::kMaxSidePx) +
+                                "; lower pixels_per_m");
   }
   const int width = static_cast<int>(w), height = static_cast<int>(h);
   const ClassTable& classes = index.map().classTable();
   auto toPixel = [&](double x, double y) {
-    return cv::Point2d((x - box.min().x()) * ppm + options.margin_px, (box.max().y() - y) * ppm + options.margin_px);
+    return cv::Point2d((x - box.min().x()) * ppm + options.margin_px,
+                       (box.max().y() - y) * ppm + options.margin_px);
   };
 
   cv::Mat top_z(height, width, CV_32FC1, cv::Scalar(-std::numeric_limits<float>::infinity()));
@@ -228,19 +246,22 @@ Result<cv::Mat> renderTopDown(const MapIndex& index, const std::vector<MapObject
       if (lrow[x] == kIgnoreLabel) continue;
       const auto rgb = classes.color(lrow[x]);
       const float shade = options.shade_height ? 0.45f + 0.55f * (zrow[x] - zmin) / zrange : 1.0f;
-      px[x] = cv::Vec3b(static_cast<std::uint8_t>(rgb[0] * shade), static_cast<std::uint8_t>(rgb[1] * shade),
+      px[x] = cv::Vec3b(static_cast<std::uint8_t>(rgb[0] * shade),
+                        static_cast<std::uint8_t>(rgb[1] * shade),
                         static_cast<std::uint8_t>(rgb[2] * shade));
     }
   }
   if (options.draw_objects) {
     for (std::size_t i = 0; i < objects.size(); ++i) {
       const MapObject& o = objects[i];
-      const auto rgb = o.class_id < classes.size() ? classes.color(o.class_id) : std::array<std::uint8_t, 3>{0, 0, 0};
+      const auto rgb = o.class_id < classes.size() ? classes.color(o.class_id)
+                                                   : std::array<std::uint8_t, 3>{0, 0, 0};
       const cv::Scalar color(rgb[0], rgb[1], rgb[2]);
       const cv::Point2d a = toPixel(o.box_W.min().x(), o.box_W.max().y());
       const cv::Point2d b = toPixel(o.box_W.max().x(), o.box_W.min().y());
       cv::rectangle(image, cv::Point(static_cast<int>(a.x), static_cast<int>(a.y)),
-                    cv::Point(static_cast<int>(b.x), static_cast<int>(b.y)), cv::Scalar(0, 0, 0), 3);
+                    cv::Point(static_cast<int>(b.x), static_cast<int>(b.y)), cv::Scalar(0, 0, 0),
+                    3);
       cv::rectangle(image, cv::Point(static_cast<int>(a.x), static_cast<int>(a.y)),
                     cv::Point(static_cast<int>(b.x), static_cast<int>(b.y)), color, 1);
       std::string text = "#";
@@ -248,15 +269,17 @@ Result<cv::Mat> renderTopDown(const MapIndex& index, const std::vector<MapObject
       text += ' ';
       text += o.class_name;
       const cv::Point org(static_cast<int>(a.x), std::max(12, static_cast<int>(a.y) - 4));
-      cv::putText(image, text, org, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 3, cv::LINE_AA);
-      cv::putText(image, text, org, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+      cv::putText(image, text, org, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 3,
+                  cv::LINE_AA);
+      cv::putText(image, text, org, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 1,
+                  cv::LINE_AA);
     }
   }
   return image;
 }
 
-Status writeTopDownPng(const MapIndex& index, const std::vector<MapObject>& objects, const std::string& path,
-                       const TopDownOptions& options) {
+Status writeTopDownPng(const MapIndex& index, const std::vector<MapObject>& objects,
+                       const std::string& path, const TopDownOptions& options) {
   SEMMAP_ASSIGN_OR_RETURN(cv::Mat rgb, renderTopDown(index, objects, options));
   cv::Mat bgr;
   try {

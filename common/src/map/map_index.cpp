@@ -31,15 +31,17 @@ struct Collector {
   void add(const SemanticOcTreeNode* node, std::uint32_t kx, std::uint32_t ky, std::uint32_t kz,
            ClassId label, float confidence, float margin) {
     IndexedVoxel v;
-    v.key = {static_cast<std::uint16_t>(kx), static_cast<std::uint16_t>(ky), static_cast<std::uint16_t>(kz)};
+    v.key = {static_cast<std::uint16_t>(kx), static_cast<std::uint16_t>(ky),
+             static_cast<std::uint16_t>(kz)};
     v.label = label;
     v.confidence = confidence;
     v.margin = margin;
     v.observations = static_cast<std::uint16_t>(node->observationCount());
     const double res = tree.getResolution();
-    v.center_W = Eigen::Vector3f(static_cast<float>((static_cast<double>(kx) - kKeyCenter + 0.5) * res),
-                                 static_cast<float>((static_cast<double>(ky) - kKeyCenter + 0.5) * res),
-                                 static_cast<float>((static_cast<double>(kz) - kKeyCenter + 0.5) * res));
+    v.center_W =
+        Eigen::Vector3f(static_cast<float>((static_cast<double>(kx) - kKeyCenter + 0.5) * res),
+                        static_cast<float>((static_cast<double>(ky) - kKeyCenter + 0.5) * res),
+                        static_cast<float>((static_cast<double>(kz) - kKeyCenter + 0.5) * res));
     v.node = node;
     out.push_back(v);
   }
@@ -125,7 +127,8 @@ MapIndex MapIndex::build(const SemanticMap& map) {
     block.first = static_cast<std::uint32_t>(i);
     block.count = static_cast<std::uint32_t>(j - i);
     for (int a = 0; a < 3; ++a) {
-      const double first_key = static_cast<double>(block.block_key[static_cast<std::size_t>(a)]) * kBlockSide;
+      const double first_key =
+          static_cast<double>(block.block_key[static_cast<std::size_t>(a)]) * kBlockSide;
       block.min_W[a] = static_cast<float>((first_key - kKeyCenter) * index.resolution_);
       block.max_W[a] = block.min_W[a] + block_m;
     }
@@ -143,7 +146,8 @@ MapIndex MapIndex::build(const SemanticMap& map) {
   index.hash_shift_ = shift;
   for (std::size_t b = 0; b < index.blocks_.size(); ++b) {
     const Block& block = index.blocks_[b];
-    const std::uint64_t bk = packBlockKey(block.block_key[0], block.block_key[1], block.block_key[2]);
+    const std::uint64_t bk =
+        packBlockKey(block.block_key[0], block.block_key[1], block.block_key[2]);
     std::size_t s = hashSlot(bk, shift);
     while (index.hash_values_[s] >= 0) s = (s + 1) & (capacity - 1);
     index.hash_keys_[s] = bk;
@@ -151,7 +155,8 @@ MapIndex MapIndex::build(const SemanticMap& map) {
     std::int32_t* slots = index.block_slots_.data() + b * kBlockVoxels;
     for (std::uint32_t i = block.first; i < block.first + block.count; ++i) {
       const IndexedVoxel& v = index.voxels_[i];
-      const int local = (v.key[0] & (kBlockSide - 1)) | ((v.key[1] & (kBlockSide - 1)) << kBlockShift) |
+      const int local = (v.key[0] & (kBlockSide - 1)) |
+                        ((v.key[1] & (kBlockSide - 1)) << kBlockShift) |
                         ((v.key[2] & (kBlockSide - 1)) << (2 * kBlockShift));
       slots[local] = static_cast<std::int32_t>(i);
       index.by_class_[v.label].push_back(i);
@@ -189,7 +194,8 @@ void MapIndex::computeSurfels(std::vector<VoxelSurfel>& surfels_out) const {
   const float res = static_cast<float>(resolution_);
   for (std::size_t i = 0; i < voxels_.size(); ++i) {
     const IndexedVoxel& v = voxels_[i];
-    const Eigen::Vector3f offset(v.node->meanOffset(0), v.node->meanOffset(1), v.node->meanOffset(2));
+    const Eigen::Vector3f offset(v.node->meanOffset(0), v.node->meanOffset(1),
+                                 v.node->meanOffset(2));
     out[i].point_W = v.center_W + (offset - Eigen::Vector3f::Constant(0.5f)) * res;
   }
   // Plane fit per voxel over the mean points of its 27-neighbourhood
@@ -269,7 +275,8 @@ void MapIndex::computeSurfels(std::vector<VoxelSurfel>& surfels_out) const {
   }
 }
 
-std::int32_t MapIndex::Neighbourhood::find(const std::array<std::uint16_t, 3>& key, int dx, int dy, int dz) {
+std::int32_t MapIndex::Neighbourhood::find(const std::array<std::uint16_t, 3>& key, int dx, int dy,
+                                           int dz) {
   constexpr int kMask = kBlockSide - 1;
   const std::uint32_t bx = key[0] >> kBlockShift;
   const std::uint32_t by = key[1] >> kBlockShift;
@@ -318,14 +325,17 @@ std::int32_t MapIndex::findBlock(std::uint64_t packed_block_key) const {
 
 std::int32_t MapIndex::find(std::uint32_t kx, std::uint32_t ky, std::uint32_t kz) const {
   if (kx > 0xFFFF || ky > 0xFFFF || kz > 0xFFFF) return -1;
-  const std::int32_t b = findBlock(packBlockKey(kx >> kBlockShift, ky >> kBlockShift, kz >> kBlockShift));
+  const std::int32_t b =
+      findBlock(packBlockKey(kx >> kBlockShift, ky >> kBlockShift, kz >> kBlockShift));
   if (b < 0) return -1;
-  const int local = static_cast<int>((kx & (kBlockSide - 1)) | ((ky & (kBlockSide - 1)) << kBlockShift) |
-                                     ((kz & (kBlockSide - 1)) << (2 * kBlockShift)));
+  const int local =
+      static_cast<int>((kx & (kBlockSide - 1)) | ((ky & (kBlockSide - 1)) << kBlockShift) |
+                       ((kz & (kBlockSide - 1)) << (2 * kBlockShift)));
   return block_slots_[static_cast<std::size_t>(b) * kBlockVoxels + static_cast<std::size_t>(local)];
 }
 
-const std::int32_t* MapIndex::blockSlots(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) const {
+const std::int32_t* MapIndex::blockSlots(std::uint32_t bx, std::uint32_t by,
+                                         std::uint32_t bz) const {
   if (bx > 0x1FFF || by > 0x1FFF || bz > 0x1FFF) return nullptr;
   const std::int32_t b = findBlock(packBlockKey(bx, by, bz));
   if (b < 0) return nullptr;
@@ -354,10 +364,11 @@ Eigen::Vector3d MapIndex::keyToCenter(std::uint32_t kx, std::uint32_t ky, std::u
 }
 
 std::size_t MapIndex::memoryBytes() const {
-  std::size_t bytes = voxels_.capacity() * sizeof(IndexedVoxel) + voxels_.size() * sizeof(VoxelSurfel) +
-                      blocks_.capacity() * sizeof(Block) +
+  std::size_t bytes = voxels_.capacity() * sizeof(IndexedVoxel) +
+                      voxels_.size() * sizeof(VoxelSurfel) + blocks_.capacity() * sizeof(Block) +
                       block_slots_.capacity() * sizeof(std::int32_t) +
-                      hash_keys_.capacity() * sizeof(std::uint64_t) + hash_values_.capacity() * sizeof(std::int32_t);
+                      hash_keys_.capacity() * sizeof(std::uint64_t) +
+                      hash_values_.capacity() * sizeof(std::int32_t);
   for (const auto& list : by_class_) bytes += list.capacity() * sizeof(std::uint32_t);
   return bytes;
 }

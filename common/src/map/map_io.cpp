@@ -144,7 +144,8 @@ Status readOptions(Reader& r, std::uint32_t version, MapOptions& o) {
   o.update_rule = u8 == 1 ? UpdateRule::kThesis : UpdateRule::kProper;
   SEMMAP_RETURN_IF_ERROR(r.get(u8, "observation_model"));
   if (u8 > 1) return r.error("observation_model " + std::to_string(u8) + " is unknown");
-  o.observation_model = u8 == 1 ? ObservationModel::kIndependent : ObservationModel::kPerFrameAverage;
+  o.observation_model =
+      u8 == 1 ? ObservationModel::kIndependent : ObservationModel::kPerFrameAverage;
   SEMMAP_RETURN_IF_ERROR(r.get(o.min_log_belief, "min_log_belief"));
   SEMMAP_RETURN_IF_ERROR(r.get(o.min_observation_probability, "min_observation_probability"));
   std::uint32_t prior_size = 0;
@@ -183,7 +184,8 @@ Status readOptions(Reader& r, std::uint32_t version, MapOptions& o) {
   return okStatus();
 }
 
-void writeNodes(Writer& w, const SemanticOcTree& tree, const SemanticOcTreeNode* node, int num_classes) {
+void writeNodes(Writer& w, const SemanticOcTree& tree, const SemanticOcTreeNode* node,
+                int num_classes) {
   std::uint8_t mask = 0;
   if (tree.nodeHasChildren(node)) {
     for (unsigned i = 0; i < 8; ++i) {
@@ -214,7 +216,8 @@ struct NodeParser {
   float max_log_odds;
 
   Status parse(SemanticOcTreeNode* node, unsigned depth) {
-    if (++read > declared) return r.error("more nodes than the declared " + std::to_string(declared));
+    if (++read > declared)
+      return r.error("more nodes than the declared " + std::to_string(declared));
     std::uint8_t mask = 0;
     SEMMAP_RETURN_IF_ERROR(r.get(mask, "node child mask"));
     if (mask == 0) {
@@ -231,7 +234,8 @@ struct NodeParser {
         count = count16;
         // Unset mean points are stored as 0, so every payload has one encoding.
         if ((mean & SemanticOcTreeNode::kMeanValidBit) == 0 && mean != 0) {
-          return r.error("node mean point " + std::to_string(mean) + " has offsets but no valid bit");
+          return r.error("node mean point " + std::to_string(mean) +
+                         " has offsets but no valid bit");
         }
       }
       if (!std::isfinite(log_odds) || log_odds < min_log_odds || log_odds > max_log_odds) {
@@ -245,7 +249,8 @@ struct NodeParser {
         std::int16_t q = 0;
         SEMMAP_RETURN_IF_ERROR(r.get(q, "node belief"));
         if (q > 0 || q == SemanticOcTreeNode::kUnusedBelief) {
-          return r.error("node log belief " + std::to_string(q) + " is not a normalised log belief");
+          return r.error("node log belief " + std::to_string(q) +
+                         " is not a normalised log belief");
         }
         node->setQuantisedLogBelief(c, q);
       }
@@ -262,7 +267,9 @@ struct NodeParser {
   }
 };
 
-float logOddsOf(float p) { return std::log(p / (1.0f - p)); }
+float logOddsOf(float p) {
+  return std::log(p / (1.0f - p));
+}
 
 }  // namespace
 
@@ -296,7 +303,8 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
     return invalidArgumentError(source + ": not a semmap map file (no SEMMAPMP magic)");
   }
   if (bytes.size() < kHeaderBytes) {
-    return dataLossError(source + ": truncated header (" + std::to_string(bytes.size()) + " bytes)");
+    return dataLossError(source + ": truncated header (" + std::to_string(bytes.size()) +
+                         " bytes)");
   }
   std::uint32_t version = 0;
   std::memcpy(&version, bytes.data() + 8, sizeof(version));
@@ -310,7 +318,8 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
   std::memcpy(&payload_size, bytes.data() + 12, sizeof(payload_size));
   const std::size_t available = bytes.size() - kHeaderBytes;
   if (available < 8 || payload_size > available - 8) {
-    return dataLossError(source + ": truncated: the header announces " + std::to_string(payload_size) +
+    return dataLossError(source + ": truncated: the header announces " +
+                         std::to_string(payload_size) +
                          " payload bytes plus an 8-byte checksum, the file has " +
                          std::to_string(available) + " bytes after the header");
   }
@@ -320,7 +329,8 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
   }
   const std::string_view payload = bytes.substr(kHeaderBytes, payload_size);
   std::uint64_t stored_checksum = 0;
-  std::memcpy(&stored_checksum, bytes.data() + kHeaderBytes + payload_size, sizeof(stored_checksum));
+  std::memcpy(&stored_checksum, bytes.data() + kHeaderBytes + payload_size,
+              sizeof(stored_checksum));
   if (fnv1a64(payload) != stored_checksum) {
     return dataLossError(source + ": checksum mismatch: the file is corrupted");
   }
@@ -360,7 +370,8 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
                      std::to_string(node_count));
     }
   }
-  if (r.remaining() != 0) return r.error(std::to_string(r.remaining()) + " bytes left after the nodes");
+  if (r.remaining() != 0)
+    return r.error(std::to_string(r.remaining()) + " bytes left after the nodes");
   map.tree_->markSizeChanged();
   map.recomputeCounts();
   return map;
@@ -384,7 +395,8 @@ Status SemanticMap::save(const std::string& path) const {
 
 Result<SemanticMap> SemanticMap::load(const std::string& path) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) return notFoundError("map file " + path + " does not exist");
+  if (!std::filesystem::is_regular_file(path, ec))
+    return notFoundError("map file " + path + " does not exist");
   std::ifstream in(path, std::ios::binary);
   if (!in) return notFoundError("cannot open map file " + path);
   std::ostringstream buffer;

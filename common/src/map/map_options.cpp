@@ -7,8 +7,10 @@ namespace semmap {
 
 std::string_view toString(UpdateRule rule) {
   switch (rule) {
-    case UpdateRule::kProper: return "proper";
-    case UpdateRule::kThesis: return "thesis";
+    case UpdateRule::kProper:
+      return "proper";
+    case UpdateRule::kThesis:
+      return "thesis";
   }
   return "unknown";
 }
@@ -21,8 +23,10 @@ std::optional<UpdateRule> parseUpdateRule(std::string_view text) {
 
 std::string_view toString(ObservationModel model) {
   switch (model) {
-    case ObservationModel::kIndependent: return "independent";
-    case ObservationModel::kPerFrameAverage: return "average";
+    case ObservationModel::kIndependent:
+      return "independent";
+    case ObservationModel::kPerFrameAverage:
+      return "average";
   }
   return "unknown";
 }
@@ -35,8 +39,10 @@ std::optional<ObservationModel> parseObservationModel(std::string_view text) {
 
 std::string_view toString(VoxelPrior prior) {
   switch (prior) {
-    case VoxelPrior::kUniform: return "uniform";
-    case VoxelPrior::kLabeller: return "labeller";
+    case VoxelPrior::kUniform:
+      return "uniform";
+    case VoxelPrior::kLabeller:
+      return "labeller";
   }
   return "unknown";
 }
@@ -59,7 +65,9 @@ Status outside(const char* field, double value, const char* range) {
                               " is not in " + range);
 }
 
-bool finite(double v) { return std::isfinite(v); }
+bool finite(double v) {
+  return std::isfinite(v);
+}
 
 }  // namespace
 
@@ -105,8 +113,8 @@ Status MapOptions::validate(int num_classes) const {
     }
     for (std::size_t c = 0; c < map_prior.size(); ++c) {
       if (!finite(map_prior[c]) || map_prior[c] <= 0.0f) {
-        return invalidArgumentError("map option map_prior[" + std::to_string(c) + "] = " +
-                                    num(map_prior[c]) + " is not a positive finite value");
+        return invalidArgumentError("map option map_prior[" + std::to_string(c) +
+                                    "] = " + num(map_prior[c]) + " is not a positive finite value");
       }
     }
   }

@@ -54,32 +54,40 @@ std::vector<std::array<int, 3>> forwardOffsets(int connectivity) {
 
 Status ObjectQueryOptions::validate() const {
   if (!(min_belief >= 0.0f && min_belief <= 1.0f)) {
-    return invalidArgumentError("object query min_belief " + std::to_string(min_belief) + " is not in [0, 1]");
+    return invalidArgumentError("object query min_belief " + std::to_string(min_belief) +
+                                " is not in [0, 1]");
   }
   if (min_voxels < 1) {
-    return invalidArgumentError("object query min_voxels " + std::to_string(min_voxels) + " is not ≥ 1");
+    return invalidArgumentError("object query min_voxels " + std::to_string(min_voxels) +
+                                " is not ≥ 1");
   }
   if (connectivity != 6 && connectivity != 18 && connectivity != 26) {
     return invalidArgumentError("object query connectivity " + std::to_string(connectivity) +
                                 " is not 6, 18 or 26");
   }
   if (!(min_margin >= 0.0f && min_margin <= 1.0f)) {
-    return invalidArgumentError("object query min_margin " + std::to_string(min_margin) + " is not in [0, 1]");
+    return invalidArgumentError("object query min_margin " + std::to_string(min_margin) +
+                                " is not in [0, 1]");
   }
   if (!(core_belief >= 0.0f && core_belief <= 1.0f)) {
-    return invalidArgumentError("object query core_belief " + std::to_string(core_belief) + " is not in [0, 1]");
+    return invalidArgumentError("object query core_belief " + std::to_string(core_belief) +
+                                " is not in [0, 1]");
   }
   if (halo_voxels < 0) {
-    return invalidArgumentError("object query halo_voxels " + std::to_string(halo_voxels) + " is not ≥ 0");
+    return invalidArgumentError("object query halo_voxels " + std::to_string(halo_voxels) +
+                                " is not ≥ 0");
   }
   if (!(std::isfinite(min_extent_m) && min_extent_m >= 0.0)) {
-    return invalidArgumentError("object query min_extent_m " + std::to_string(min_extent_m) + " is not ≥ 0");
+    return invalidArgumentError("object query min_extent_m " + std::to_string(min_extent_m) +
+                                " is not ≥ 0");
   }
   if (!(std::isfinite(max_extent_m) && max_extent_m >= 0.0)) {
-    return invalidArgumentError("object query max_extent_m " + std::to_string(max_extent_m) + " is not ≥ 0");
+    return invalidArgumentError("object query max_extent_m " + std::to_string(max_extent_m) +
+                                " is not ≥ 0");
   }
   if (!(std::isfinite(min_thickness_m) && min_thickness_m >= 0.0)) {
-    return invalidArgumentError("object query min_thickness_m " + std::to_string(min_thickness_m) + " is not ≥ 0");
+    return invalidArgumentError("object query min_thickness_m " + std::to_string(min_thickness_m) +
+                                " is not ≥ 0");
   }
   if (max_extent_m > 0.0 && max_extent_m < min_extent_m) {
     return invalidArgumentError("object query max_extent_m " + std::to_string(max_extent_m) +
@@ -91,18 +99,20 @@ Status ObjectQueryOptions::validate() const {
 namespace {
 
 /// findObjects(), optionally also returning each object's voxel indices.
-Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId class_id,
-                                              const ObjectQueryOptions& options,
-                                              std::vector<std::vector<std::uint32_t>>* object_voxels) {
+Result<std::vector<MapObject>> computeObjects(
+    const MapIndex& index, ClassId class_id, const ObjectQueryOptions& options,
+    std::vector<std::vector<std::uint32_t>>* object_voxels) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   if (class_id >= index.numClasses()) {
-    return invalidArgumentError("object query class " + std::to_string(class_id) + " is not in the map's " +
-                                std::to_string(index.numClasses()) + " classes");
+    return invalidArgumentError("object query class " + std::to_string(class_id) +
+                                " is not in the map's " + std::to_string(index.numClasses()) +
+                                " classes");
   }
   const auto& voxels = index.voxels();
   std::vector<std::uint32_t> members;
   for (const std::uint32_t i : index.voxelsOfClass(class_id)) {
-    if (voxels[i].confidence < options.min_belief || voxels[i].margin < options.min_margin) continue;
+    if (voxels[i].confidence < options.min_belief || voxels[i].margin < options.min_margin)
+      continue;
     members.push_back(i);
   }
   if (members.empty()) return std::vector<MapObject>{};
@@ -114,18 +124,21 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
   std::vector<std::int32_t> dense_position;
   if (members.size() * 64 >= voxels.size()) {
     dense_position.assign(voxels.size(), -1);
-    for (std::size_t m = 0; m < members.size(); ++m) dense_position[members[m]] = static_cast<std::int32_t>(m);
+    for (std::size_t m = 0; m < members.size(); ++m)
+      dense_position[members[m]] = static_cast<std::int32_t>(m);
   }
   auto memberPosition = [&](std::int32_t voxel) -> std::int64_t {
     if (!dense_position.empty()) return dense_position[static_cast<std::size_t>(voxel)];
-    const auto it = std::lower_bound(members.begin(), members.end(), static_cast<std::uint32_t>(voxel));
+    const auto it =
+        std::lower_bound(members.begin(), members.end(), static_cast<std::uint32_t>(voxel));
     if (it == members.end() || *it != static_cast<std::uint32_t>(voxel)) return -1;
     return it - members.begin();
   };
   // Calls visit(position) for each member adjacent to member m through the
   // given offsets.
   MapIndex::Neighbourhood lookup(index);
-  auto forEachNeighbour = [&](std::size_t m, const std::vector<std::array<int, 3>>& offsets, auto&& visit) {
+  auto forEachNeighbour = [&](std::size_t m, const std::vector<std::array<int, 3>>& offsets,
+                              auto&& visit) {
     const IndexedVoxel& v = voxels[members[m]];
     for (const auto& d : offsets) {
       const std::int32_t nv = lookup.find(v.key, d[0], d[1], d[2]);
@@ -145,7 +158,8 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
   const bool core_halo = options.core_belief > options.min_belief;
   std::vector<char> is_core(members.size(), 1);
   if (core_halo) {
-    for (std::size_t m = 0; m < members.size(); ++m) is_core[m] = voxels[members[m]].confidence >= options.core_belief;
+    for (std::size_t m = 0; m < members.size(); ++m)
+      is_core[m] = voxels[members[m]].confidence >= options.core_belief;
   }
   std::vector<std::uint32_t> parent(members.size());
   std::iota(parent.begin(), parent.end(), 0u);
@@ -153,13 +167,15 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
   for (std::size_t m = 0; m < members.size(); ++m) {
     if (!is_core[m]) continue;
     forEachNeighbour(m, forward, [&](std::size_t pos) {
-      if (is_core[pos]) unite(parent, static_cast<std::uint32_t>(m), static_cast<std::uint32_t>(pos));
+      if (is_core[pos])
+        unite(parent, static_cast<std::uint32_t>(m), static_cast<std::uint32_t>(pos));
     });
   }
   // owner[m]: the member whose root names m's component; -1 = unreached.
   std::vector<std::int32_t> owner(members.size(), -1);
   for (std::size_t m = 0; m < members.size(); ++m) {
-    if (is_core[m]) owner[m] = static_cast<std::int32_t>(findRoot(parent, static_cast<std::uint32_t>(m)));
+    if (is_core[m])
+      owner[m] = static_cast<std::int32_t>(findRoot(parent, static_cast<std::uint32_t>(m)));
   }
   if (core_halo) {
     // Multi-source breadth-first growth from all cores at once, so a weak
@@ -221,13 +237,16 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
   std::vector<std::vector<std::uint32_t>> component_voxels(components.size());
   for (std::size_t m = 0; m < members.size(); ++m) {
     if (owner[m] < 0) continue;
-    component_voxels[static_cast<std::size_t>(component_of[static_cast<std::size_t>(owner[m])])].push_back(members[m]);
+    component_voxels[static_cast<std::size_t>(component_of[static_cast<std::size_t>(owner[m])])]
+        .push_back(members[m]);
   }
   // Extents along the principal axes of the centres (largest first): the
   // spread of the projections plus one voxel, as box_W adds the cubes.
-  auto principalExtents = [&](const Accumulator& acc, const std::vector<std::uint32_t>& of_component) {
+  auto principalExtents = [&](const Accumulator& acc,
+                              const std::vector<std::uint32_t>& of_component) {
     const Eigen::Vector3d mean = acc.sum / static_cast<double>(acc.count);
-    const Eigen::Matrix3d cov = acc.outer / static_cast<double>(acc.count) - mean * mean.transpose();
+    const Eigen::Matrix3d cov =
+        acc.outer / static_cast<double>(acc.count) - mean * mean.transpose();
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(cov);
     const Eigen::Matrix3d axes = solver.eigenvectors();  // columns, eigenvalues ascending
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -277,10 +296,11 @@ Result<std::vector<MapObject>> computeObjects(const MapIndex& index, ClassId cla
     const MapObject& a = objects[ia];
     const MapObject& b = objects[ib];
     if (a.score != b.score) return a.score > b.score;
-    return std::lexicographical_compare(a.centroid_W.data(), a.centroid_W.data() + 3, b.centroid_W.data(),
-                                        b.centroid_W.data() + 3);
+    return std::lexicographical_compare(a.centroid_W.data(), a.centroid_W.data() + 3,
+                                        b.centroid_W.data(), b.centroid_W.data() + 3);
   });
-  if (options.max_objects > 0 && order.size() > options.max_objects) order.resize(options.max_objects);
+  if (options.max_objects > 0 && order.size() > options.max_objects)
+    order.resize(options.max_objects);
   std::vector<MapObject> sorted;
   sorted.reserve(order.size());
   for (const std::size_t i : order) {
@@ -323,16 +343,19 @@ Result<MapObject> nearestObject(const MapIndex& index, ClassId class_id, const E
   ObjectQueryOptions all = options;
   all.max_objects = 0;
   std::vector<std::vector<std::uint32_t>> members;
-  SEMMAP_ASSIGN_OR_RETURN(std::vector<MapObject> objects, computeObjects(index, class_id, all, &members));
+  SEMMAP_ASSIGN_OR_RETURN(std::vector<MapObject> objects,
+                          computeObjects(index, class_id, all, &members));
   if (objects.empty()) {
-    return notFoundError("the map holds no object of class " + index.map().classTable().name(class_id));
+    return notFoundError("the map holds no object of class " +
+                         index.map().classTable().name(class_id));
   }
   // Visit objects by the distance to their box (a lower bound of the
   // distance to their voxels) and stop once no box can beat the best.
   std::vector<std::size_t> order(objects.size());
   std::iota(order.begin(), order.end(), std::size_t{0});
   std::vector<double> box_distance(objects.size());
-  for (std::size_t o = 0; o < objects.size(); ++o) box_distance[o] = objects[o].box_W.exteriorDistance(p_W);
+  for (std::size_t o = 0; o < objects.size(); ++o)
+    box_distance[o] = objects[o].box_W.exteriorDistance(p_W);
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
     return box_distance[a] != box_distance[b] ? box_distance[a] < box_distance[b] : a < b;
   });
@@ -352,12 +375,14 @@ Result<MapObject> nearestObject(const MapIndex& index, ClassId class_id, const E
   return objects[best_object];
 }
 
-Result<ClassHistogram> classHistogram(const MapIndex& index, const Eigen::AlignedBox3d& box_W, float min_belief) {
+Result<ClassHistogram> classHistogram(const MapIndex& index, const Eigen::AlignedBox3d& box_W,
+                                      float min_belief) {
   if (box_W.isEmpty() || !box_W.min().allFinite() || !box_W.max().allFinite()) {
     return invalidArgumentError("class histogram box is empty or not finite");
   }
   if (!(min_belief >= 0.0f && min_belief <= 1.0f)) {
-    return invalidArgumentError("class histogram min_belief " + std::to_string(min_belief) + " is not in [0, 1]");
+    return invalidArgumentError("class histogram min_belief " + std::to_string(min_belief) +
+                                " is not in [0, 1]");
   }
   ClassHistogram h;
   const std::size_t n = static_cast<std::size_t>(index.numClasses());
@@ -384,23 +409,28 @@ Result<ClassHistogram> classHistogram(const MapIndex& index, const Eigen::Aligne
   double box_blocks = 1.0;
   if (keys_ok) {
     for (int a = 0; a < 3; ++a) {
-      box_blocks *= static_cast<double>((kmax[static_cast<std::size_t>(a)] >> MapIndex::kBlockShift) -
-                                        (kmin[static_cast<std::size_t>(a)] >> MapIndex::kBlockShift) + 1);
+      box_blocks *=
+          static_cast<double>((kmax[static_cast<std::size_t>(a)] >> MapIndex::kBlockShift) -
+                              (kmin[static_cast<std::size_t>(a)] >> MapIndex::kBlockShift) + 1);
     }
   }
   const auto& blocks = index.blocks();
   if (keys_ok && box_blocks < static_cast<double>(blocks.size())) {
-    for (std::uint32_t bz = kmin[2] >> MapIndex::kBlockShift; bz <= (kmax[2] >> MapIndex::kBlockShift); ++bz) {
-      for (std::uint32_t by = kmin[1] >> MapIndex::kBlockShift; by <= (kmax[1] >> MapIndex::kBlockShift); ++by) {
-        for (std::uint32_t bx = kmin[0] >> MapIndex::kBlockShift; bx <= (kmax[0] >> MapIndex::kBlockShift); ++bx) {
+    for (std::uint32_t bz = kmin[2] >> MapIndex::kBlockShift;
+         bz <= (kmax[2] >> MapIndex::kBlockShift); ++bz) {
+      for (std::uint32_t by = kmin[1] >> MapIndex::kBlockShift;
+           by <= (kmax[1] >> MapIndex::kBlockShift); ++by) {
+        for (std::uint32_t bx = kmin[0] >> MapIndex::kBlockShift;
+             bx <= (kmax[0] >> MapIndex::kBlockShift); ++bx) {
           const std::int32_t* slots = index.blockSlots(bx, by, bz);
           if (slots == nullptr) continue;
           // The first non-empty slot names a voxel of the block; its block
           // record follows from the voxel order.
           for (int s = 0; s < MapIndex::kBlockVoxels; ++s) {
             if (slots[s] < 0) continue;
-            const auto it = std::upper_bound(blocks.begin(), blocks.end(), static_cast<std::uint32_t>(slots[s]),
-                                             [](std::uint32_t v, const MapIndex::Block& b) { return v < b.first; });
+            const auto it = std::upper_bound(
+                blocks.begin(), blocks.end(), static_cast<std::uint32_t>(slots[s]),
+                [](std::uint32_t v, const MapIndex::Block& b) { return v < b.first; });
             visitBlock(*(it - 1));
             break;
           }
@@ -409,8 +439,9 @@ Result<ClassHistogram> classHistogram(const MapIndex& index, const Eigen::Aligne
     }
   } else {
     for (const MapIndex::Block& block : blocks) {
-      if (block.max_W.x() < box.min().x() || block.min_W.x() > box.max().x() || block.max_W.y() < box.min().y() ||
-          block.min_W.y() > box.max().y() || block.max_W.z() < box.min().z() || block.min_W.z() > box.max().z()) {
+      if (block.max_W.x() < box.min().x() || block.min_W.x() > box.max().x() ||
+          block.max_W.y() < box.min().y() || block.min_W.y() > box.max().y() ||
+          block.max_W.z() < box.min().z() || block.min_W.z() > box.max().z()) {
         continue;
       }
       visitBlock(block);

@@ -14,7 +14,9 @@ namespace {
 
 constexpr int kKeyCenter = 32768;
 
-bool finitePose(const Eigen::Isometry3d& T) { return T.matrix().allFinite(); }
+bool finitePose(const Eigen::Isometry3d& T) {
+  return T.matrix().allFinite();
+}
 
 /// floor(v) and ceil(v) clamped to [lo, hi], without a libm call (no
 /// SSE4.1 rounding on the baseline target) and without converting an
@@ -41,7 +43,8 @@ std::pair<int, int> bandRows(int height, int bands, int b) {
 
 Status BackProjectionOptions::validate() const {
   if (threads < 0 || threads > 256) {
-    return invalidArgumentError("back-projection threads " + std::to_string(threads) + " is not in 0..256");
+    return invalidArgumentError("back-projection threads " + std::to_string(threads) +
+                                " is not in 0..256");
   }
   return okStatus();
 }
@@ -49,13 +52,16 @@ Status BackProjectionOptions::validate() const {
 Status ViewRenderOptions::validate() const {
   if (!(min_depth_m > 0.0f) || !(max_depth_m > min_depth_m) || !std::isfinite(max_depth_m)) {
     return invalidArgumentError("render depth range [" + std::to_string(min_depth_m) + ", " +
-                                std::to_string(max_depth_m) + "] m is not a positive finite interval");
+                                std::to_string(max_depth_m) +
+                                "] m is not a positive finite interval");
   }
   if (!(cube_scale >= 0.5f && cube_scale <= 2.0f)) {
-    return invalidArgumentError("render cube_scale " + std::to_string(cube_scale) + " is not in [0.5, 2]");
+    return invalidArgumentError("render cube_scale " + std::to_string(cube_scale) +
+                                " is not in [0.5, 2]");
   }
   if (!(surfel_tolerance >= 0.0f && surfel_tolerance <= 1.0f)) {
-    return invalidArgumentError("render surfel_tolerance " + std::to_string(surfel_tolerance) + " is not in [0, 1]");
+    return invalidArgumentError("render surfel_tolerance " + std::to_string(surfel_tolerance) +
+                                " is not in [0, 1]");
   }
   if (threads < 0 || threads > 256) {
     return invalidArgumentError("render threads " + std::to_string(threads) + " is not in 0..256");
@@ -71,9 +77,10 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
     return invalidArgumentError("back-projection needs a CV_32FC1 depth image in metres");
   }
   if (depth_m.cols != camera.width() || depth_m.rows != camera.height()) {
-    return invalidArgumentError("back-projection depth image is " + std::to_string(depth_m.cols) + "x" +
-                                std::to_string(depth_m.rows) + " but the camera is " +
-                                std::to_string(camera.width()) + "x" + std::to_string(camera.height()));
+    return invalidArgumentError("back-projection depth image is " + std::to_string(depth_m.cols) +
+                                "x" + std::to_string(depth_m.rows) + " but the camera is " +
+                                std::to_string(camera.width()) + "x" +
+                                std::to_string(camera.height()));
   }
   if (!finitePose(T_W_C)) return invalidArgumentError("back-projection pose T_W_C is not finite");
 
@@ -83,7 +90,8 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
   BackProjection out;
   out.labels = cv::Mat(height, width, CV_16UC1, cv::Scalar(kIgnoreLabel));
   out.confidence = cv::Mat(height, width, CV_32FC1, cv::Scalar(0.0f));
-  if (options.with_distributions) out.distributions = ClassProbabilityImage::create(width, height, n);
+  if (options.with_distributions)
+    out.distributions = ClassProbabilityImage::create(width, height, n);
 
   // The same float arithmetic as SemanticMap::integrate (unit rays in
   // float, R and t in float, OctoMap's floor in double), so a pixel of a
@@ -99,7 +107,8 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
     for (int v = 0; v < height; ++v) {
       for (int u = 0; u < width; ++u) {
         const Eigen::Vector3d ray = camera.rayAtUnitDepth(u, v);
-        const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+        const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) +
+                              static_cast<std::size_t>(u);
         rays_xy[2 * i] = static_cast<float>(ray.x());
         rays_xy[2 * i + 1] = static_cast<float>(ray.y());
       }
@@ -126,7 +135,8 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
         ++local_depth;
         float rx, ryy;
         if (distorted) {
-          const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+          const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) +
+                                static_cast<std::size_t>(u);
           rx = rays_xy[2 * i];
           ryy = rays_xy[2 * i + 1];
         } else {
@@ -148,9 +158,10 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
           key[a] = static_cast<std::uint32_t>(i + kKeyCenter);
         }
         if (!inside) continue;
-        const std::uint64_t block = static_cast<std::uint64_t>(key[0] >> MapIndex::kBlockShift) |
-                                    (static_cast<std::uint64_t>(key[1] >> MapIndex::kBlockShift) << 16) |
-                                    (static_cast<std::uint64_t>(key[2] >> MapIndex::kBlockShift) << 32);
+        const std::uint64_t block =
+            static_cast<std::uint64_t>(key[0] >> MapIndex::kBlockShift) |
+            (static_cast<std::uint64_t>(key[1] >> MapIndex::kBlockShift) << 16) |
+            (static_cast<std::uint64_t>(key[2] >> MapIndex::kBlockShift) << 32);
         if (block != cached_block) {
           cached_block = block;
           slots = index.blockSlots(key[0] >> MapIndex::kBlockShift, key[1] >> MapIndex::kBlockShift,
@@ -230,7 +241,8 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
     float umin = std::numeric_limits<float>::max(), umax = -umin, vmin = umin, vmax = -umin;
     float z_nearest = std::numeric_limits<float>::max();
     for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3f corner((c & 1) ? box_max.x() : box_min.x(), (c & 2) ? box_max.y() : box_min.y(),
+      const Eigen::Vector3f corner((c & 1) ? box_max.x() : box_min.x(),
+                                   (c & 2) ? box_max.y() : box_min.y(),
                                    (c & 4) ? box_max.z() : box_min.z());
       const Eigen::Vector3f p = R * corner + t;
       if (p.z() < zmin) {
@@ -269,15 +281,19 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
   });
 
   std::vector<float> ray_x(static_cast<std::size_t>(width));
-  for (int x = 0; x < width; ++x) ray_x[static_cast<std::size_t>(x)] = (static_cast<float>(x) - cx) / fx;
+  for (int x = 0; x < width; ++x)
+    ray_x[static_cast<std::size_t>(x)] = (static_cast<float>(x) - cx) / fx;
   // World direction of pixel (x, y)'s ray with camera z = 1: row(y) + x̂·col0,
   // so the ray parameter s is the camera depth.
   const Eigen::Vector3f dir_dx = R_W_C.col(0);
   std::vector<Eigen::Vector3f> row_dirs(static_cast<std::size_t>(height));
   for (int y = 0; y < height; ++y) {
-    row_dirs[static_cast<std::size_t>(y)] = R_W_C * Eigen::Vector3f(0.0f, (static_cast<float>(y) - cy) / fy, 1.0f);
+    row_dirs[static_cast<std::size_t>(y)] =
+        R_W_C * Eigen::Vector3f(0.0f, (static_cast<float>(y) - cy) / fy, 1.0f);
   }
-  const auto rowDirection = [&](int y) -> const Eigen::Vector3f& { return row_dirs[static_cast<std::size_t>(y)]; };
+  const auto rowDirection = [&](int y) -> const Eigen::Vector3f& {
+    return row_dirs[static_cast<std::size_t>(y)];
+  };
 
   const std::size_t pixels = static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   // Inverse depth, 0 = nothing yet.
@@ -300,44 +316,48 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
     first_footprint[k + 1] = first_footprint[k] + blocks[candidates[k].block].count;
   }
   std::vector<Footprint> footprints(first_footprint.back());
-  parallelFor(0, candidates.size(), threads, [&](std::size_t k, int) {
-    const MapIndex::Block& block = blocks[candidates[k].block];
-    Footprint* out = footprints.data() + first_footprint[k];
-    for (std::uint32_t i = block.first; i < block.first + block.count; ++i, ++out) {
-      const Eigen::Vector3f c = R * voxels[i].center_W + t;
-      if (c.z() < zmin || c.z() > zmax) continue;
-      // Screen box of the cube's camera-frame box (exact for its bounds;
-      // the footprint test below is exact per pixel).
-      int x0 = 0, x1 = width - 1, y0 = 0, y1 = height - 1;
-      const float z_lo = c.z() - extent_C.z();
-      if (z_lo > 1e-4f) {
-        const float inv_lo = 1.0f / z_lo, inv_hi = 1.0f / (c.z() + extent_C.z());
-        const float xl = c.x() - extent_C.x(), xh = c.x() + extent_C.x();
-        const float yl = c.y() - extent_C.y(), yh = c.y() + extent_C.y();
-        const float umin = fx * std::min(xl * inv_lo, xl * inv_hi) + cx;
-        const float umax = fx * std::max(xh * inv_lo, xh * inv_hi) + cx;
-        const float vmin = fy * std::min(yl * inv_lo, yl * inv_hi) + cy;
-        const float vmax = fy * std::max(yh * inv_lo, yh * inv_hi) + cy;
-        if (!(umax >= 0.0f && vmax >= 0.0f && umin <= static_cast<float>(width - 1) &&
-              vmin <= static_cast<float>(height - 1))) {
-          continue;
+  parallelFor(
+      0, candidates.size(), threads,
+      [&](std::size_t k, int) {
+        const MapIndex::Block& block = blocks[candidates[k].block];
+        Footprint* out = footprints.data() + first_footprint[k];
+        for (std::uint32_t i = block.first; i < block.first + block.count; ++i, ++out) {
+          const Eigen::Vector3f c = R * voxels[i].center_W + t;
+          if (c.z() < zmin || c.z() > zmax) continue;
+          // Screen box of the cube's camera-frame box (exact for its bounds;
+          // the footprint test below is exact per pixel).
+          int x0 = 0, x1 = width - 1, y0 = 0, y1 = height - 1;
+          const float z_lo = c.z() - extent_C.z();
+          if (z_lo > 1e-4f) {
+            const float inv_lo = 1.0f / z_lo, inv_hi = 1.0f / (c.z() + extent_C.z());
+            const float xl = c.x() - extent_C.x(), xh = c.x() + extent_C.x();
+            const float yl = c.y() - extent_C.y(), yh = c.y() + extent_C.y();
+            const float umin = fx * std::min(xl * inv_lo, xl * inv_hi) + cx;
+            const float umax = fx * std::max(xh * inv_lo, xh * inv_hi) + cx;
+            const float vmin = fy * std::min(yl * inv_lo, yl * inv_hi) + cy;
+            const float vmax = fy * std::max(yh * inv_lo, yh * inv_hi) + cy;
+            if (!(umax >= 0.0f && vmax >= 0.0f && umin <= static_cast<float>(width - 1) &&
+                  vmin <= static_cast<float>(height - 1))) {
+              continue;
+            }
+            x0 = ceilClamped(umin, 0, width - 1);
+            x1 = floorClamped(umax, 0, width - 1);
+            y0 = ceilClamped(vmin, 0, height - 1);
+            y1 = floorClamped(vmax, 0, height - 1);
+          }
+          if (x0 > x1 || y0 > y1) continue;
+          // Nothing of the cube (grown by the tolerance) is nearer than this.
+          *out = Footprint{x0, x1, y0, y1, 1.0f / std::max(z_lo, 1e-4f)};
         }
-        x0 = ceilClamped(umin, 0, width - 1);
-        x1 = floorClamped(umax, 0, width - 1);
-        y0 = ceilClamped(vmin, 0, height - 1);
-        y1 = floorClamped(vmax, 0, height - 1);
-      }
-      if (x0 > x1 || y0 > y1) continue;
-      // Nothing of the cube (grown by the tolerance) is nearer than this.
-      *out = Footprint{x0, x1, y0, y1, 1.0f / std::max(z_lo, 1e-4f)};
-    }
-  }, 16);
+      },
+      16);
 
   // True when every pixel of the box [x0, x1] × [y0, y1] already holds a
   // surface nearer than inverse depth inv_near (an empty box is hidden).
   const auto hiddenBehind = [&](int x0, int x1, int y0, int y1, float inv_near) {
     for (int y = y0; y <= y1; ++y) {
-      const float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+      const float* zrow =
+          izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
       bool row_hidden = true;
       for (int x = x0; x <= x1; ++x) row_hidden &= zrow[x] > inv_near;
       if (!row_hidden) return false;
@@ -393,8 +413,10 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
           const float beta = n.dot(dir_dx) * inv_num;
           const std::int32_t id = static_cast<std::int32_t>(i);
           for (int y = y0; y <= y1; ++y) {
-            float* __restrict zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
-            std::int32_t* __restrict wrow = winner.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+            float* __restrict zrow =
+                izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+            std::int32_t* __restrict wrow =
+                winner.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
             const Eigen::Vector3f& row_dir = rowDirection(y);
             const float alpha = n.dot(row_dir) * inv_num;
             const float rx = row_dir.x(), ry = row_dir.y(), rz = row_dir.z();
@@ -403,8 +425,9 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
               const float xn = ray_x[static_cast<std::size_t>(x)];
               const float inv = alpha + beta * xn;
               const float dx = rx + xn * ex, dy = ry + xn * ey, dz = rz + xn * ez;
-              const bool ok = (inv > zrow[x]) & (dx >= lo[0] * inv) & (dx <= hi[0] * inv) & (dy >= lo[1] * inv) &
-                              (dy <= hi[1] * inv) & (dz >= lo[2] * inv) & (dz <= hi[2] * inv);
+              const bool ok = (inv > zrow[x]) & (dx >= lo[0] * inv) & (dx <= hi[0] * inv) &
+                              (dy >= lo[1] * inv) & (dy <= hi[1] * inv) & (dz >= lo[2] * inv) &
+                              (dz <= hi[2] * inv);
               zrow[x] = ok ? inv : zrow[x];
               wrow[x] = ok ? id : wrow[x];
             }
@@ -413,8 +436,10 @@ Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& came
         }
         // No plane: the cube itself, at the midpoint of the ray's chord.
         for (int y = y0; y <= y1; ++y) {
-          float* zrow = izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
-          std::int32_t* wrow = winner.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+          float* zrow =
+              izbuf.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
+          std::int32_t* wrow =
+              winner.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(width);
           const Eigen::Vector3f& row_dir = rowDirection(y);
           for (int x = x0; x <= x1; ++x) {
             if (!(inv_z_near > zrow[x])) continue;

@@ -21,7 +21,9 @@ namespace {
 
 constexpr unsigned kTreeDepth = 16;
 
-float logOdds(float p) { return std::log(p / (1.0f - p)); }
+float logOdds(float p) {
+  return std::log(p / (1.0f - p));
+}
 
 // Pixel codes above any packed key (keys use 48 bits).
 constexpr std::uint64_t kCodeNoDistribution = ~0ull;
@@ -59,24 +61,27 @@ struct SemanticMap::Scratch {
   // 4 M pixels per voxel and frame).
   std::vector<std::uint32_t> voxel_offset_sums;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order;  // (morton, voxel)
-  std::vector<float> log_voxel_prior;  // per class, this frame's Bel0
+  std::vector<float> log_voxel_prior;                          // per class, this frame's Bel0
 
   // Free space: distinct coarse cells crossed by the rays.
   KeyTable free_index;
   std::vector<std::uint64_t> free_order;  // morton of the cell's first leaf
 
   std::size_t memoryBytes() const {
-    return pixel_codes.capacity() * sizeof(std::uint64_t) + pixel_offsets.capacity() * sizeof(std::uint32_t) +
-           voxel_offset_sums.capacity() * sizeof(std::uint32_t) + row_error.capacity() * sizeof(int) +
-           rays_xy.capacity() * sizeof(float) + ray_norm.capacity() * sizeof(float) +
-           voxel_index.memoryBytes() + voxel_keys.capacity() * sizeof(std::uint64_t) +
-           voxel_evidence.capacity() * sizeof(float) + voxel_pixels.capacity() * sizeof(std::uint32_t) +
-           order.capacity() * sizeof(order[0]) + free_index.memoryBytes() +
-           free_order.capacity() * sizeof(std::uint64_t);
+    return pixel_codes.capacity() * sizeof(std::uint64_t) +
+           pixel_offsets.capacity() * sizeof(std::uint32_t) +
+           voxel_offset_sums.capacity() * sizeof(std::uint32_t) +
+           row_error.capacity() * sizeof(int) + rays_xy.capacity() * sizeof(float) +
+           ray_norm.capacity() * sizeof(float) + voxel_index.memoryBytes() +
+           voxel_keys.capacity() * sizeof(std::uint64_t) +
+           voxel_evidence.capacity() * sizeof(float) +
+           voxel_pixels.capacity() * sizeof(std::uint32_t) + order.capacity() * sizeof(order[0]) +
+           free_index.memoryBytes() + free_order.capacity() * sizeof(std::uint64_t);
   }
 };
 
-SemanticMap::SemanticMap(const MapOptions& options, const ClassTable& classes, const ModelInfo& model)
+SemanticMap::SemanticMap(const MapOptions& options, const ClassTable& classes,
+                         const ModelInfo& model)
     : options_(options),
       classes_(classes),
       model_(model),
@@ -95,7 +100,8 @@ SemanticMap::SemanticMap(const MapOptions& options, const ClassTable& classes, c
     total += options_.map_prior.empty() ? 1.0 : options_.map_prior[static_cast<std::size_t>(c)];
   }
   for (int c = 0; c < n; ++c) {
-    const double p = options_.map_prior.empty() ? 1.0 : options_.map_prior[static_cast<std::size_t>(c)];
+    const double p =
+        options_.map_prior.empty() ? 1.0 : options_.map_prior[static_cast<std::size_t>(c)];
     log_map_prior_[static_cast<std::size_t>(c)] =
         std::max(static_cast<float>(std::log(p / total)), options_.min_log_belief);
   }
@@ -107,7 +113,8 @@ SemanticMap::~SemanticMap() = default;
 
 Result<SemanticMap> SemanticMap::create(const MapOptions& options, const ClassTable& classes,
                                         const ModelInfo& model) {
-  if (classes.empty()) return invalidArgumentError("the map needs a class table with at least one class");
+  if (classes.empty())
+    return invalidArgumentError("the map needs a class table with at least one class");
   if (classes.size() > kMaxMapClasses) {
     return invalidArgumentError("the class table has " + std::to_string(classes.size()) +
                                 " classes; a map holds at most " + std::to_string(kMaxMapClasses));
@@ -125,15 +132,18 @@ SemanticMap SemanticMap::clone() const {
 
 const SemanticOcTreeNode* SemanticMap::findVoxel(const Eigen::Vector3d& p_W) const {
   octomap::OcTreeKey key;
-  if (!tree_->coordToKeyChecked(octomap::point3d(static_cast<float>(p_W.x()), static_cast<float>(p_W.y()),
-                                                 static_cast<float>(p_W.z())),
-                                key)) {
+  if (!tree_->coordToKeyChecked(
+          octomap::point3d(static_cast<float>(p_W.x()), static_cast<float>(p_W.y()),
+                           static_cast<float>(p_W.z())),
+          key)) {
     return nullptr;
   }
   return tree_->search(key);
 }
 
-bool SemanticMap::isOccupied(const SemanticOcTreeNode& node) const { return tree_->isNodeOccupied(node); }
+bool SemanticMap::isOccupied(const SemanticOcTreeNode& node) const {
+  return tree_->isNodeOccupied(node);
+}
 
 std::vector<float> SemanticMap::distribution(const SemanticOcTreeNode& node) const {
   std::vector<float> p(static_cast<std::size_t>(numClasses()));
@@ -220,7 +230,8 @@ class FrameUpdater {
  private:
   bool occupied(float log_odds) const { return log_odds >= occupied_log_; }
 
-  void surfaceRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e, bool fresh) {
+  void surfaceRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e,
+                     bool fresh) {
     const auto& order = scratch_.order;
     if (depth == kTreeDepth) {
       updateLeaf(*node, order[b].second, fresh);
@@ -261,7 +272,8 @@ class FrameUpdater {
     bool was_occupied = false;
     if (fresh) {
       for (std::size_t c = 0; c < n; ++c) {
-        node.setQuantisedLogBelief(static_cast<int>(c), SemanticOcTreeNode::quantise(log_voxel_prior_[c]));
+        node.setQuantisedLogBelief(static_cast<int>(c),
+                                   SemanticOcTreeNode::quantise(log_voxel_prior_[c]));
       }
       node.setObservationCount(0);
       node.clearMeanPoint();
@@ -287,18 +299,22 @@ class FrameUpdater {
     // normalisation removes again.
     const std::uint32_t cap = static_cast<std::uint32_t>(options_.evidence_cap);
     const bool capped = cap > 0 && n_old + n_add > cap;
-    const float old_scale = capped ? std::max(1.0f, static_cast<float>(n_old) / static_cast<float>(cap)) : 1.0f;
-    const float new_scale = capped ? static_cast<float>(cap) / static_cast<float>(n_old + n_add) : 1.0f;
+    const float old_scale =
+        capped ? std::max(1.0f, static_cast<float>(n_old) / static_cast<float>(cap)) : 1.0f;
+    const float new_scale =
+        capped ? static_cast<float>(cap) / static_cast<float>(n_old + n_add) : 1.0f;
     for (std::size_t c = 0; c < n; ++c) {
       float observed;
       if (average) {
-        observed = std::log(std::max(evidence[c] * inv_pixels, options_.min_observation_probability)) +
-                   log_offset_[c];
+        observed =
+            std::log(std::max(evidence[c] * inv_pixels, options_.min_observation_probability)) +
+            log_offset_[c];
       } else {
         observed = evidence[c] + static_cast<float>(pixels) * log_offset_[c];
       }
       const float prior = log_voxel_prior_[c];
-      belief[c] = prior + ((node.logBelief(static_cast<int>(c)) - prior) * old_scale + observed) * new_scale;
+      belief[c] = prior + ((node.logBelief(static_cast<int>(c)) - prior) * old_scale + observed) *
+                              new_scale;
       top = std::max(top, belief[c]);
     }
     float sum = 0.0f;
@@ -311,7 +327,8 @@ class FrameUpdater {
     // Running mean of the points, weighted by observations: this frame's
     // mean against the stored one with the observations before (a voxel
     // loaded from a map without mean points starts from this frame).
-    const std::uint32_t* sums = scratch_.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
+    const std::uint32_t* sums =
+        scratch_.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
     const float old_weight = node.hasMeanPoint() ? static_cast<float>(n_old) : 0.0f;
     const float new_weight = static_cast<float>(n_add);
     const float inv_total = 1.0f / (old_weight + new_weight);
@@ -327,7 +344,8 @@ class FrameUpdater {
 
     // One hit per voxel per frame, as OctoMap's insertPointCloud does with
     // its key set.
-    const float log_odds = std::clamp(node.getLogOdds() + hit_log_odds_, clamp_min_log_, clamp_max_log_);
+    const float log_odds =
+        std::clamp(node.getLogOdds() + hit_log_odds_, clamp_min_log_, clamp_max_log_);
     node.setLogOdds(log_odds);
     const bool now_occupied = occupied(log_odds);
     if (now_occupied && !was_occupied) ++counts_.occupied_voxels;
@@ -335,8 +353,8 @@ class FrameUpdater {
     ++stats_.voxels_updated;
   }
 
-  void freeRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e, std::uint32_t kx,
-                  std::uint32_t ky, std::uint32_t kz) {
+  void freeRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e,
+                  std::uint32_t kx, std::uint32_t ky, std::uint32_t kz) {
     if (depth == cell_depth_) {
       freeSubtree(node, depth, kx, ky, kz);
       return;
@@ -367,7 +385,8 @@ class FrameUpdater {
       // Surface hits of this frame win over its free space (OctoMap's rule).
       if (depth == kTreeDepth && scratch_.voxel_index.contains(packKey(kx, ky, kz))) return;
       const bool was_occupied = occupied(node->getLogOdds());
-      const float log_odds = std::clamp(node->getLogOdds() + miss_log_odds_, clamp_min_log_, clamp_max_log_);
+      const float log_odds =
+          std::clamp(node->getLogOdds() + miss_log_odds_, clamp_min_log_, clamp_max_log_);
       node->setLogOdds(log_odds);
       const bool now_occupied = occupied(log_odds);
       if (was_occupied && !now_occupied) --counts_.occupied_voxels;
@@ -413,7 +432,8 @@ inline bool toKey(float coordinate, double inv_res, std::uint32_t& key) {
 
 /// toKey plus where the coordinate lies inside its voxel, in 1/1024 of the
 /// voxel edge (truncated).
-inline bool toKeyAndOffset(float coordinate, double inv_res, std::uint32_t& key, std::uint32_t& offset) {
+inline bool toKeyAndOffset(float coordinate, double inv_res, std::uint32_t& key,
+                           std::uint32_t& offset) {
   if (!toKey(coordinate, inv_res, key)) return false;
   const double a = static_cast<double>(coordinate) * inv_res;
   const int f = static_cast<int>((a - (static_cast<double>(key) - 32768.0)) * 1024.0);
@@ -437,8 +457,10 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   if (frame.depth_m.empty() || frame.depth_m.type() != CV_32FC1) {
     return invalidArgumentError(frame_name + ": depth_m must be a non-empty CV_32FC1 image");
   }
-  if (!frame.T_W_C) return invalidArgumentError(frame_name + ": the map needs the camera pose T_W_C");
-  if (!frame.T_W_C->matrix().allFinite()) return invalidArgumentError(frame_name + ": T_W_C is not finite");
+  if (!frame.T_W_C)
+    return invalidArgumentError(frame_name + ": the map needs the camera pose T_W_C");
+  if (!frame.T_W_C->matrix().allFinite())
+    return invalidArgumentError(frame_name + ": T_W_C is not finite");
   const int width = frame.depth_m.cols;
   const int height = frame.depth_m.rows;
   if (frame.camera.width() != width || frame.camera.height() != height) {
@@ -467,7 +489,8 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   std::vector<float> log_offset(nc, 0.0f);
   if (options_.update_rule == UpdateRule::kProper) {
     double total = 0.0;
-    for (std::size_t c = 0; c < nc; ++c) total += distributions.prior.empty() ? 1.0 : distributions.prior[c];
+    for (std::size_t c = 0; c < nc; ++c)
+      total += distributions.prior.empty() ? 1.0 : distributions.prior[c];
     for (std::size_t c = 0; c < nc; ++c) {
       const double p = distributions.prior.empty() ? 1.0 : distributions.prior[c];
       log_offset[c] = static_cast<float>(-std::log(p / total));
@@ -481,7 +504,8 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
     for (int v = 0; v < height; ++v) {
       for (int u = 0; u < width; ++u) {
         const Eigen::Vector3d ray = frame.camera.rayAtUnitDepth(u, v);
-        const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+        const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) +
+                              static_cast<std::size_t>(u);
         s.rays_xy[2 * i] = static_cast<float>(ray.x() / ray.z());
         s.rays_xy[2 * i + 1] = static_cast<float>(ray.y() / ray.z());
         s.ray_norm[i] = static_cast<float>(ray.norm() / ray.z());
@@ -524,7 +548,8 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
           const int v = static_cast<int>(r) * stride;
           const float* depth_row = frame.depth_m.ptr<float>(v);
           const std::uint8_t* valid_row =
-              distributions.valid.data() + static_cast<std::size_t>(v) * static_cast<std::size_t>(width);
+              distributions.valid.data() +
+              static_cast<std::size_t>(v) * static_cast<std::size_t>(width);
           std::uint64_t* codes = s.pixel_codes.data() + r * static_cast<std::size_t>(cols);
           for (int j = 0; j < cols; ++j) {
             const int u = j * stride;
@@ -544,12 +569,14 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
               bad |= !(p[c] >= 0.0f);  // also NaN
               sum += p[c];
             }
-            if (bad || !(sum > 0.0f) || !(sum < std::numeric_limits<float>::infinity())) [[unlikely]] {
+            if (bad || !(sum > 0.0f) || !(sum < std::numeric_limits<float>::infinity()))
+                [[unlikely]] {
               codes[j] = kCodeBad;
               if (s.row_error[r] < 0) s.row_error[r] = u;
               continue;
             }
-            const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+            const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) +
+                                   static_cast<std::size_t>(u);
             const Eigen::Vector3f p_C(d * s.rays_xy[2 * pi], d * s.rays_xy[2 * pi + 1], d);
             const Eigen::Vector3f p_W = R * p_C + t;
             std::uint32_t kx = 0;
@@ -558,12 +585,14 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
             std::uint32_t ox = 0;
             std::uint32_t oy = 0;
             std::uint32_t oz = 0;
-            if (!toKeyAndOffset(p_W.x(), inv_res_d, kx, ox) || !toKeyAndOffset(p_W.y(), inv_res_d, ky, oy) ||
+            if (!toKeyAndOffset(p_W.x(), inv_res_d, kx, ox) ||
+                !toKeyAndOffset(p_W.y(), inv_res_d, ky, oy) ||
                 !toKeyAndOffset(p_W.z(), inv_res_d, kz, oz)) {
               codes[j] = kCodeOutsideMap;
               continue;
             }
-            s.pixel_offsets[r * static_cast<std::size_t>(cols) + static_cast<std::size_t>(j)] = ox | (oy << 10) | (oz << 20);
+            s.pixel_offsets[r * static_cast<std::size_t>(cols) + static_cast<std::size_t>(j)] =
+                ox | (oy << 10) | (oz << 20);
             codes[j] = packKey(kx, ky, kz);
           }
         },
@@ -576,7 +605,8 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
     std::uint32_t last_voxel = 0;
     for (int r = 0; r < rows; ++r) {
       const int v = r * stride;
-      const std::uint64_t* codes = s.pixel_codes.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(cols);
+      const std::uint64_t* codes =
+          s.pixel_codes.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(cols);
       for (int j = 0; j < cols; ++j) {
         const std::uint64_t key = codes[j];
         if (key >= kCodeOutsideMap) {
@@ -594,7 +624,8 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
         std::uint32_t voxel = last_voxel;
         if (key != last_key) {
           bool inserted = false;
-          voxel = s.voxel_index.findOrInsert(key, static_cast<std::uint32_t>(s.voxel_keys.size()), inserted);
+          voxel = s.voxel_index.findOrInsert(key, static_cast<std::uint32_t>(s.voxel_keys.size()),
+                                             inserted);
           if (inserted) {
             s.voxel_keys.push_back(key);
             s.voxel_evidence.resize(s.voxel_evidence.size() + nk, 0.0f);
@@ -609,11 +640,13 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
         if (average) {
           for (std::size_t c = 0; c < nk; ++c) evidence[c] += p[c] * inv_sum;
         } else {
-          for (std::size_t c = 0; c < nk; ++c) evidence[c] += std::log(std::max(p[c] * inv_sum, min_p));
+          for (std::size_t c = 0; c < nk; ++c)
+            evidence[c] += std::log(std::max(p[c] * inv_sum, min_p));
         }
         ++s.voxel_pixels[voxel];
         const std::uint32_t packed =
-            s.pixel_offsets[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(j)];
+            s.pixel_offsets[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) +
+                            static_cast<std::size_t>(j)];
         std::uint32_t* sums = s.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
         sums[0] += packed & 1023u;
         sums[1] += (packed >> 10) & 1023u;
@@ -625,13 +658,27 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   };
   bool valid = true;
   switch (n) {
-    case 2: valid = run(std::integral_constant<int, 2>{}); break;
-    case 3: valid = run(std::integral_constant<int, 3>{}); break;
-    case 4: valid = run(std::integral_constant<int, 4>{}); break;
-    case 5: valid = run(std::integral_constant<int, 5>{}); break;
-    case 6: valid = run(std::integral_constant<int, 6>{}); break;
-    case 8: valid = run(std::integral_constant<int, 8>{}); break;
-    default: valid = run(std::integral_constant<int, 0>{}); break;
+    case 2:
+      valid = run(std::integral_constant<int, 2>{});
+      break;
+    case 3:
+      valid = run(std::integral_constant<int, 3>{});
+      break;
+    case 4:
+      valid = run(std::integral_constant<int, 4>{});
+      break;
+    case 5:
+      valid = run(std::integral_constant<int, 5>{});
+      break;
+    case 6:
+      valid = run(std::integral_constant<int, 6>{});
+      break;
+    case 8:
+      valid = run(std::integral_constant<int, 8>{});
+      break;
+    default:
+      valid = run(std::integral_constant<int, 0>{});
+      break;
   }
   if (!valid) {
     // Report the first offending pixel in row-major order.
@@ -643,14 +690,15 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
       float sum = 0.0f;
       for (std::size_t c = 0; c < nc; ++c) {
         if (!(p[c] >= 0.0f) || !std::isfinite(p[c])) {
-          return invalidArgumentError(frame_name + ": class probability at pixel " + pixelName(u, v) + " class " +
-                                      std::to_string(c) + " is " + std::to_string(p[c]) +
+          return invalidArgumentError(frame_name + ": class probability at pixel " +
+                                      pixelName(u, v) + " class " + std::to_string(c) + " is " +
+                                      std::to_string(p[c]) +
                                       "; probabilities must be finite and non-negative");
         }
         sum += p[c];
       }
-      return invalidArgumentError(frame_name + ": class probabilities at pixel " + pixelName(u, v) + " sum to " +
-                                  std::to_string(sum));
+      return invalidArgumentError(frame_name + ": class probabilities at pixel " + pixelName(u, v) +
+                                  " sum to " + std::to_string(sum));
     }
   }
 
@@ -669,7 +717,8 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   log_voxel_prior = log_map_prior_;
   if (options_.map_prior.empty() && options_.voxel_prior == VoxelPrior::kLabeller &&
       options_.update_rule == UpdateRule::kProper) {
-    for (std::size_t c = 0; c < nc; ++c) log_voxel_prior[c] = std::max(-log_offset[c], options_.min_log_belief);
+    for (std::size_t c = 0; c < nc; ++c)
+      log_voxel_prior[c] = std::max(-log_offset[c], options_.min_log_belief);
   }
   FrameUpdater updater(*tree_, options_, n, log_voxel_prior, log_offset, s, counts_, stats);
   updater.applySurface();
@@ -691,21 +740,24 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
       for (int u = fs / 2; u < width; u += fs) {
         const float d = depth_row[u];
         if (!(d >= options_.min_depth_m && d <= options_.max_depth_m) || !isValidDepth(d)) continue;
-        const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);
+        const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) +
+                               static_cast<std::size_t>(u);
         const float length_m = d * s.ray_norm[pi];
         const float end_m = length_m - stop_m;
         const float start_m = options_.min_depth_m * s.ray_norm[pi];
         if (end_m <= start_m) continue;
         ++stats.free_space_rays;
-        const Eigen::Vector3f dir_W = R * Eigen::Vector3f(s.rays_xy[2 * pi], s.rays_xy[2 * pi + 1], 1.0f) /
-                                      s.ray_norm[pi];
+        const Eigen::Vector3f dir_W =
+            R * Eigen::Vector3f(s.rays_xy[2 * pi], s.rays_xy[2 * pi + 1], 1.0f) / s.ray_norm[pi];
         std::uint64_t last = ~0ull;
         for (float r = start_m; r <= end_m; r += step_m) {
           const Eigen::Vector3f q = t + r * dir_W;
           std::uint32_t kx = 0;
           std::uint32_t ky = 0;
           std::uint32_t kz = 0;
-          if (!toKey(q.x(), inv_res_d, kx) || !toKey(q.y(), inv_res_d, ky) || !toKey(q.z(), inv_res_d, kz)) break;
+          if (!toKey(q.x(), inv_res_d, kx) || !toKey(q.y(), inv_res_d, ky) ||
+              !toKey(q.z(), inv_res_d, kz))
+            break;
           kx >>= level;
           ky >>= level;
           kz >>= level;

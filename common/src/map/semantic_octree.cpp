@@ -12,7 +12,9 @@ namespace semmap {
 static_assert(std::endian::native == std::endian::little,
               "the map's file layouts are little-endian and written raw");
 
-SemanticOcTreeNode::SemanticOcTreeNode() : OcTreeNode() { beliefs_.fill(kUnusedBelief); }
+SemanticOcTreeNode::SemanticOcTreeNode() : OcTreeNode() {
+  beliefs_.fill(kUnusedBelief);
+}
 
 SemanticOcTreeNode::SemanticOcTreeNode(const SemanticOcTreeNode& rhs)
     : OcTreeNode(), count_(rhs.count_), mean_(rhs.mean_), beliefs_(rhs.beliefs_) {
@@ -21,7 +23,8 @@ SemanticOcTreeNode::SemanticOcTreeNode(const SemanticOcTreeNode& rhs)
     allocChildren();
     for (unsigned i = 0; i < 8; ++i) {
       if (rhs.children[i] != nullptr) {
-        children[i] = new SemanticOcTreeNode(*static_cast<const SemanticOcTreeNode*>(rhs.children[i]));
+        children[i] =
+            new SemanticOcTreeNode(*static_cast<const SemanticOcTreeNode*>(rhs.children[i]));
       }
     }
   }
@@ -49,7 +52,8 @@ void SemanticOcTreeNode::setMeanOffsets(float x, float y, float z) {
     // out of range is undefined.
     const float scaled = f * static_cast<float>(kMeanSteps);
     if (!(scaled > 0.0f)) return std::uint16_t{0};
-    if (scaled >= static_cast<float>(kMeanSteps - 1)) return static_cast<std::uint16_t>(kMeanSteps - 1);
+    if (scaled >= static_cast<float>(kMeanSteps - 1))
+      return static_cast<std::uint16_t>(kMeanSteps - 1);
     return static_cast<std::uint16_t>(scaled);
   };
   mean_ = static_cast<std::uint16_t>(kMeanValidBit | step(x) | (step(y) << 5) | (step(z) << 10));

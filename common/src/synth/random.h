@@ -26,7 +26,9 @@ inline std::uint64_t hash3(std::uint64_t a, std::uint64_t b, std::uint64_t c) {
 }
 
 /// Uniform in [0, 1) with 53 bits.
-inline double unitFromHash(std::uint64_t h) { return static_cast<double>(h >> 11) * 0x1.0p-53; }
+inline double unitFromHash(std::uint64_t h) {
+  return static_cast<double>(h >> 11) * 0x1.0p-53;
+}
 
 /// Standard normal from two hashes (Box–Muller).
 inline double normalFromHashes(std::uint64_t h1, std::uint64_t h2) {
@@ -39,8 +41,8 @@ inline double normalFromHashes(std::uint64_t h1, std::uint64_t h2) {
 /// uniforms (Irwin–Hall), rescaled to unit variance; tails end at ±3.46.
 /// Four times cheaper than Box–Muller, used for colour noise.
 inline double approxNormalFromHash(std::uint64_t h) {
-  const double sum = static_cast<double>((h & 0xFFFF) + ((h >> 16) & 0xFFFF) + ((h >> 32) & 0xFFFF) +
-                                         (h >> 48));
+  const double sum =
+      static_cast<double>((h & 0xFFFF) + ((h >> 16) & 0xFFFF) + ((h >> 32) & 0xFFFF) + (h >> 48));
   // Each term is uniform on [0, 65535]: mean 4·32767.5, variance 4·65536²/12.
   return (sum - 131070.0) * (1.7320508075688772 / 65536.0);
 }

@@ -248,18 +248,19 @@ bool hitShape(const ObjectShape& shape, const Vector3d& o, const Vector3d& d, do
                         t_min, t_max, t, n);
     }
     case ShapeKind::kCan:
-      return firstEntry(intersect(cylinderSpan(o, d, shape.radius_m),
-                                  slabZSpan(o, d, 0.0, shape.height_m)),
-                        t_min, t_max, t, n);
+      return firstEntry(
+          intersect(cylinderSpan(o, d, shape.radius_m), slabZSpan(o, d, 0.0, shape.height_m)),
+          t_min, t_max, t, n);
     case ShapeKind::kBottle: {
-      bool hit = firstEntry(intersect(cylinderSpan(o, d, shape.radius_m),
-                                      slabZSpan(o, d, 0.0, shape.height_m)),
-                            t_min, t_max, t, n);
+      bool hit = firstEntry(
+          intersect(cylinderSpan(o, d, shape.radius_m), slabZSpan(o, d, 0.0, shape.height_m)),
+          t_min, t_max, t, n);
       double t2;
       Vector3d n2;
-      if (firstEntry(intersect(cylinderSpan(o, d, shape.neck_radius_m),
-                               slabZSpan(o, d, shape.height_m, shape.height_m + shape.neck_height_m)),
-                     t_min, hit ? t : t_max, t2, n2)) {
+      if (firstEntry(
+              intersect(cylinderSpan(o, d, shape.neck_radius_m),
+                        slabZSpan(o, d, shape.height_m, shape.height_m + shape.neck_height_m)),
+              t_min, hit ? t : t_max, t2, n2)) {
         t = t2;
         n = n2;
         hit = true;
@@ -304,8 +305,8 @@ bool hitShape(const ObjectShape& shape, const Vector3d& o, const Vector3d& d, do
 RayCaster::RayCaster(const Scene& scene) : scene_(scene) {
   const Table& table = scene.table;
   const double hx = table.top_half_extent_m.x(), hy = table.top_half_extent_m.y();
-  table_boxes_W_.push_back({Vector3d(-hx, -hy, table.top_z_m - table.thickness_m),
-                            Vector3d(hx, hy, table.top_z_m)});
+  table_boxes_W_.push_back(
+      {Vector3d(-hx, -hy, table.top_z_m - table.thickness_m), Vector3d(hx, hy, table.top_z_m)});
   const double leg_top = table.top_z_m - table.thickness_m;
   for (int i = 0; i < 4; ++i) {
     const double sx = (i & 1) ? 1.0 : -1.0, sy = (i & 2) ? 1.0 : -1.0;

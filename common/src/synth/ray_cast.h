@@ -14,7 +14,7 @@
 namespace semmap::synth::internal {
 
 struct SurfaceHit {
-  double t = std::numeric_limits<double>::infinity();  ///< ray parameter
+  double t = std::numeric_limits<double>::infinity();   ///< ray parameter
   Eigen::Vector3d normal_W = Eigen::Vector3d::UnitZ();  ///< unit, outward of the solid
   Eigen::Vector3d p_texture = Eigen::Vector3d::Zero();  ///< point in the texture frame
   const Material* material = nullptr;

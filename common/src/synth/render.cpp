@@ -44,13 +44,14 @@ double valueNoise(const Vector3d& p, std::uint32_t seed) {
     const auto iy = static_cast<std::uint64_t>(static_cast<std::int64_t>(f.y()) + dy);
     const auto iz = static_cast<std::uint64_t>(static_cast<std::int64_t>(f.z()) + dz);
     return unitFromHash(internal::splitMix64(seed ^ (ix * 0x9E3779B97F4A7C15ull) ^
-                                             (iy * 0xC2B2AE3D27D4EB4Full) ^ (iz * 0x165667B19E3779F9ull)));
+                                             (iy * 0xC2B2AE3D27D4EB4Full) ^
+                                             (iz * 0x165667B19E3779F9ull)));
   };
   double acc = 0.0;
   for (int corner = 0; corner < 8; ++corner) {
     const int dx = corner & 1, dy = (corner >> 1) & 1, dz = (corner >> 2) & 1;
-    const double weight = (dx ? w.x() : 1.0 - w.x()) * (dy ? w.y() : 1.0 - w.y()) *
-                          (dz ? w.z() : 1.0 - w.z());
+    const double weight =
+        (dx ? w.x() : 1.0 - w.x()) * (dy ? w.y() : 1.0 - w.y()) * (dz ? w.z() : 1.0 - w.z());
     acc += weight * lattice(dx, dy, dz);
   }
   return acc;
@@ -59,7 +60,8 @@ double valueNoise(const Vector3d& p, std::uint32_t seed) {
 std::array<float, 3> albedoAt(const Material& m, const Vector3d& p) {
   double mix = 0.0;
   switch (m.texture) {
-    case TextureKind::kUniform: return m.albedo_a;
+    case TextureKind::kUniform:
+      return m.albedo_a;
     case TextureKind::kStripes: {
       const double x = p[std::clamp(m.axis, 0, 2)] / m.scale_m;
       mix = (x - std::floor(x)) < 0.5 ? 0.0 : 1.0;
@@ -72,7 +74,9 @@ std::array<float, 3> albedoAt(const Material& m, const Vector3d& p) {
       mix = (parity & 1) ? 1.0 : 0.0;
       break;
     }
-    case TextureKind::kNoise: mix = valueNoise(p / m.scale_m, m.noise_seed); break;
+    case TextureKind::kNoise:
+      mix = valueNoise(p / m.scale_m, m.noise_seed);
+      break;
   }
   std::array<float, 3> out;
   for (int c = 0; c < 3; ++c) {
@@ -83,8 +87,10 @@ std::array<float, 3> albedoAt(const Material& m, const Vector3d& p) {
 
 double quantise(double z, const SensorNoise& noise) {
   switch (noise.quantisation) {
-    case DepthQuantisation::kNone: return z;
-    case DepthQuantisation::kMillimetre: return std::round(z * 1000.0) / 1000.0;
+    case DepthQuantisation::kNone:
+      return z;
+    case DepthQuantisation::kMillimetre:
+      return std::round(z * 1000.0) / 1000.0;
     case DepthQuantisation::kDisparity: {
       if (z <= 0.0) return z;
       const double steps = std::round(noise.focal_baseline_px_m / z * noise.disparity_subpixel);
@@ -107,9 +113,12 @@ Status checkProbability(double p, const char* field) {
 
 std::string_view quantisationName(DepthQuantisation q) {
   switch (q) {
-    case DepthQuantisation::kNone: return "none";
-    case DepthQuantisation::kMillimetre: return "mm";
-    case DepthQuantisation::kDisparity: return "disparity";
+    case DepthQuantisation::kNone:
+      return "none";
+    case DepthQuantisation::kMillimetre:
+      return "mm";
+    case DepthQuantisation::kDisparity:
+      return "disparity";
   }
   return "unknown";
 }
@@ -135,14 +144,17 @@ Status SensorNoise::validate() const {
                                 std::to_string(sigma_quad_per_m));
   }
   if (quantisation == DepthQuantisation::kDisparity &&
-      (!std::isfinite(focal_baseline_px_m) || focal_baseline_px_m <= 0.0 || disparity_subpixel <= 0)) {
-    return invalidArgumentError("SensorNoise disparity quantisation needs focal_baseline_px_m > 0 "
-                                "and disparity_subpixel > 0");
+      (!std::isfinite(focal_baseline_px_m) || focal_baseline_px_m <= 0.0 ||
+       disparity_subpixel <= 0)) {
+    return invalidArgumentError(
+        "SensorNoise disparity quantisation needs focal_baseline_px_m > 0 "
+        "and disparity_subpixel > 0");
   }
   if (!std::isfinite(min_range_m) || !std::isfinite(max_range_m) || min_range_m <= 0.0 ||
       max_range_m <= min_range_m) {
-    return invalidArgumentError("SensorNoise range must satisfy 0 < min_range_m < max_range_m, got [" +
-                                std::to_string(min_range_m) + ", " + std::to_string(max_range_m) + "]");
+    return invalidArgumentError(
+        "SensorNoise range must satisfy 0 < min_range_m < max_range_m, got [" +
+        std::to_string(min_range_m) + ", " + std::to_string(max_range_m) + "]");
   }
   if (!std::isfinite(edge_jump_fraction) || edge_jump_fraction <= 0.0) {
     return invalidArgumentError("SensorNoise.edge_jump_fraction must be > 0, got " +
@@ -229,106 +241,114 @@ Result<RgbdFrame> renderFrame(const Scene& scene, const PinholeCamera& camera,
   const int threads = resolveThreadCount(options.num_threads);
   const double cos_max_incidence = std::cos(noise.max_incidence_deg * std::numbers::pi / 180.0);
 
-  parallelFor(0, static_cast<std::size_t>(height), threads, [&](std::size_t row, int) {
-    const int v = static_cast<int>(row);
-    auto* labels = frame.labels.ptr<std::uint16_t>(v);
-    auto* instances = frame.instances.ptr<std::uint16_t>(v);
-    internal::SurfaceHit hit;
-    for (int u = 0; u < width; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * width + u;
-      // Unit-depth ray: the ray parameter t is the depth z along the axis.
-      const Vector3d d_W = R_W_C * camera.rayAtUnitDepth(u, v);
-      if (!caster.cast(o_W, d_W, 1e-9, hit)) {
-        labels[u] = kIgnoreLabel;
-        instances[u] = 0;
-        scratch.shaded[i] = {0.0f, 0.0f, 0.0f};
-        continue;
-      }
-      Vector3d n = hit.normal_W;
-      if (n.dot(d_W) > 0.0) n = -n;
-      scratch.exact_depth[i] = static_cast<float>(hit.t);
-      const std::array<float, 3> albedo = albedoAt(*hit.material, hit.p_texture);
-      std::uint8_t flags = 0;
-      if (-n.dot(d_W) < cos_max_incidence * d_W.norm()) flags |= kGrazing;
-      if (0.2126f * albedo[0] + 0.7152f * albedo[1] + 0.0722f * albedo[2] < noise.dark_albedo) {
-        flags |= kDark;
-      }
-      scratch.flags[i] = flags;
-      const double shade = kAmbient + kDiffuse * std::max(0.0, n.dot(light_W));
-      for (int c = 0; c < 3; ++c) {
-        scratch.shaded[i][c] = static_cast<float>(albedo[c] * shade * 255.0);
-      }
-      labels[u] = hit.class_id;
-      instances[u] = hit.instance_id;
-    }
-  }, 4);
-
-  parallelFor(0, static_cast<std::size_t>(height), threads, [&](std::size_t row, int) {
-    const int v = static_cast<int>(row);
-    auto* depth = frame.depth_m.ptr<float>(v);
-    auto* color = frame.color.ptr<std::uint8_t>(v);
-    auto* labels = frame.labels.ptr<std::uint16_t>(v);
-    auto* instances = frame.instances.ptr<std::uint16_t>(v);
-    const float* exact_row = scratch.exact_depth.data() + static_cast<std::size_t>(v) * width;
-    // Box–Muller yields two normals: pixels 2k and 2k+1 of a row share one
-    // draw (cos for the even, sin for the odd pixel), halving log/sincos.
-    double pair_normal[2] = {0.0, 0.0};
-    int cached_pair = -1;
-    const auto depthNormal = [&](int u) {
-      if (u / 2 != cached_pair) {
-        cached_pair = u / 2;
-        const std::uint64_t h = internal::hashCombine(
-            noise_seed ^ kDepthPairSalt, static_cast<std::size_t>(v) * width + 2 * cached_pair);
-        const double r = std::sqrt(-2.0 * std::log(1.0 - unitFromHash(internal::splitMix64(h))));
-        const double theta = 2.0 * std::numbers::pi * unitFromHash(internal::splitMix64(h + 1));
-        pair_normal[0] = r * std::cos(theta);
-        pair_normal[1] = r * std::sin(theta);
-      }
-      return pair_normal[u & 1];
-    };
-    for (int u = 0; u < width; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * width + u;
-      // One hash per pixel; each effect draws from its own stream of it.
-      const std::uint64_t pixel_hash = internal::hashCombine(noise_seed, i);
-      const auto draw = [pixel_hash](std::uint64_t stream) {
-        return internal::splitMix64(pixel_hash + stream * 0x9E3779B97F4A7C15ull);
-      };
-      for (int c = 0; c < 3; ++c) {
-        double value = scratch.shaded[i][c];
-        if (noise.color_noise_sigma > 0.0) {
-          value += noise.color_noise_sigma * internal::approxNormalFromHash(draw(kColorNoise0 + c));
+  parallelFor(
+      0, static_cast<std::size_t>(height), threads,
+      [&](std::size_t row, int) {
+        const int v = static_cast<int>(row);
+        auto* labels = frame.labels.ptr<std::uint16_t>(v);
+        auto* instances = frame.instances.ptr<std::uint16_t>(v);
+        internal::SurfaceHit hit;
+        for (int u = 0; u < width; ++u) {
+          const std::size_t i = static_cast<std::size_t>(v) * width + u;
+          // Unit-depth ray: the ray parameter t is the depth z along the axis.
+          const Vector3d d_W = R_W_C * camera.rayAtUnitDepth(u, v);
+          if (!caster.cast(o_W, d_W, 1e-9, hit)) {
+            labels[u] = kIgnoreLabel;
+            instances[u] = 0;
+            scratch.shaded[i] = {0.0f, 0.0f, 0.0f};
+            continue;
+          }
+          Vector3d n = hit.normal_W;
+          if (n.dot(d_W) > 0.0) n = -n;
+          scratch.exact_depth[i] = static_cast<float>(hit.t);
+          const std::array<float, 3> albedo = albedoAt(*hit.material, hit.p_texture);
+          std::uint8_t flags = 0;
+          if (-n.dot(d_W) < cos_max_incidence * d_W.norm()) flags |= kGrazing;
+          if (0.2126f * albedo[0] + 0.7152f * albedo[1] + 0.0722f * albedo[2] < noise.dark_albedo) {
+            flags |= kDark;
+          }
+          scratch.flags[i] = flags;
+          const double shade = kAmbient + kDiffuse * std::max(0.0, n.dot(light_W));
+          for (int c = 0; c < 3; ++c) {
+            scratch.shaded[i][c] = static_cast<float>(albedo[c] * shade * 255.0);
+          }
+          labels[u] = hit.class_id;
+          instances[u] = hit.instance_id;
         }
-        color[3 * u + c] = static_cast<std::uint8_t>(std::clamp(value, 0.0, 255.0) + 0.5);
-      }
-      const double z_exact = exact_row[u];
-      if (z_exact <= 0.0) {
-        depth[u] = kInvalidDepth;
-        continue;
-      }
-      double z = z_exact;
-      if (noise.depth_noise) z += noise.depthSigmaM(z_exact) * depthNormal(u);
-      z = quantise(z, noise);
-      bool valid = z >= noise.min_range_m && z <= noise.max_range_m;
-      if (valid && noise.edge_dropout) {
-        const double limit = z_exact - noise.edge_jump_fraction * z_exact;
-        const auto closer = [&](float zn) { return zn > 0.0f && zn < limit; };
-        const bool behind_edge = (u > 0 && closer(exact_row[u - 1])) ||
-                                 (u + 1 < width && closer(exact_row[u + 1])) ||
-                                 (v > 0 && closer(exact_row[u - width])) ||
-                                 (v + 1 < height && closer(exact_row[u + width]));
-        valid = !behind_edge || unitFromHash(draw(kEdgeDropout)) >= noise.edge_dropout_prob;
-      }
-      if (valid && noise.grazing_dropout) valid = !(scratch.flags[i] & kGrazing);
-      if (valid && noise.dark_dropout && (scratch.flags[i] & kDark)) {
-        valid = unitFromHash(draw(kDarkDropout)) >= noise.dark_dropout_prob;
-      }
-      depth[u] = valid ? static_cast<float>(z) : kInvalidDepth;
-      if (!valid && noise.invalid_labels == InvalidDepthLabels::kIgnore) {
-        labels[u] = kIgnoreLabel;
-        instances[u] = 0;
-      }
-    }
-  }, 4);
+      },
+      4);
+
+  parallelFor(
+      0, static_cast<std::size_t>(height), threads,
+      [&](std::size_t row, int) {
+        const int v = static_cast<int>(row);
+        auto* depth = frame.depth_m.ptr<float>(v);
+        auto* color = frame.color.ptr<std::uint8_t>(v);
+        auto* labels = frame.labels.ptr<std::uint16_t>(v);
+        auto* instances = frame.instances.ptr<std::uint16_t>(v);
+        const float* exact_row = scratch.exact_depth.data() + static_cast<std::size_t>(v) * width;
+        // Box–Muller yields two normals: pixels 2k and 2k+1 of a row share one
+        // draw (cos for the even, sin for the odd pixel), halving log/sincos.
+        double pair_normal[2] = {0.0, 0.0};
+        int cached_pair = -1;
+        const auto depthNormal = [&](int u) {
+          if (u / 2 != cached_pair) {
+            cached_pair = u / 2;
+            const std::uint64_t h = internal::hashCombine(
+                noise_seed ^ kDepthPairSalt, static_cast<std::size_t>(v) * width + 2 * cached_pair);
+            const double r =
+                std::sqrt(-2.0 * std::log(1.0 - unitFromHash(internal::splitMix64(h))));
+            const double theta = 2.0 * std::numbers::pi * unitFromHash(internal::splitMix64(h + 1));
+            pair_normal[0] = r * std::cos(theta);
+            pair_normal[1] = r * std::sin(theta);
+          }
+          return pair_normal[u & 1];
+        };
+        for (int u = 0; u < width; ++u) {
+          const std::size_t i = static_cast<std::size_t>(v) * width + u;
+          // One hash per pixel; each effect draws from its own stream of it.
+          const std::uint64_t pixel_hash = internal::hashCombine(noise_seed, i);
+          const auto draw = [pixel_hash](std::uint64_t stream) {
+            return internal::splitMix64(pixel_hash + stream * 0x9E3779B97F4A7C15ull);
+          };
+          for (int c = 0; c < 3; ++c) {
+            double value = scratch.shaded[i][c];
+            if (noise.color_noise_sigma > 0.0) {
+              value +=
+                  noise.color_noise_sigma * internal::approxNormalFromHash(draw(kColorNoise0 + c));
+            }
+            color[3 * u + c] = static_cast<std::uint8_t>(std::clamp(value, 0.0, 255.0) + 0.5);
+          }
+          const double z_exact = exact_row[u];
+          if (z_exact <= 0.0) {
+            depth[u] = kInvalidDepth;
+            continue;
+          }
+          double z = z_exact;
+          if (noise.depth_noise) z += noise.depthSigmaM(z_exact) * depthNormal(u);
+          z = quantise(z, noise);
+          bool valid = z >= noise.min_range_m && z <= noise.max_range_m;
+          if (valid && noise.edge_dropout) {
+            const double limit = z_exact - noise.edge_jump_fraction * z_exact;
+            const auto closer = [&](float zn) { return zn > 0.0f && zn < limit; };
+            const bool behind_edge = (u > 0 && closer(exact_row[u - 1])) ||
+                                     (u + 1 < width && closer(exact_row[u + 1])) ||
+                                     (v > 0 && closer(exact_row[u - width])) ||
+                                     (v + 1 < height && closer(exact_row[u + width]));
+            valid = !behind_edge || unitFromHash(draw(kEdgeDropout)) >= noise.edge_dropout_prob;
+          }
+          if (valid && noise.grazing_dropout) valid = !(scratch.flags[i] & kGrazing);
+          if (valid && noise.dark_dropout && (scratch.flags[i] & kDark)) {
+            valid = unitFromHash(draw(kDarkDropout)) >= noise.dark_dropout_prob;
+          }
+          depth[u] = valid ? static_cast<float>(z) : kInvalidDepth;
+          if (!valid && noise.invalid_labels == InvalidDepthLabels::kIgnore) {
+            labels[u] = kIgnoreLabel;
+            instances[u] = 0;
+          }
+        }
+      },
+      4);
   return frame;
 }
 

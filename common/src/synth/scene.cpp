@@ -25,12 +25,36 @@ std::array<float, 3> hsvToRgb(double h, double s, double v) {
   const double t = v * (1.0 - s * (1.0 - f));
   double r = v, g = t, b = p;
   switch (sector) {
-    case 0: r = v; g = t; b = p; break;
-    case 1: r = q; g = v; b = p; break;
-    case 2: r = p; g = v; b = t; break;
-    case 3: r = p; g = q; b = v; break;
-    case 4: r = t; g = p; b = v; break;
-    default: r = v; g = p; b = q; break;
+    case 0:
+      r = v;
+      g = t;
+      b = p;
+      break;
+    case 1:
+      r = q;
+      g = v;
+      b = p;
+      break;
+    case 2:
+      r = p;
+      g = v;
+      b = t;
+      break;
+    case 3:
+      r = p;
+      g = q;
+      b = v;
+      break;
+    case 4:
+      r = t;
+      g = p;
+      b = v;
+      break;
+    default:
+      r = v;
+      g = p;
+      b = q;
+      break;
   }
   return {static_cast<float>(r), static_cast<float>(g), static_cast<float>(b)};
 }
@@ -78,8 +102,8 @@ ObjectShape randomShape(Rng& rng, ClassId cls) {
       s.wall_m = rng.uniform(0.004, 0.007);
       s.bottom_m = rng.uniform(0.006, 0.01);
       s.handle_minor_m = rng.uniform(0.005, 0.008);
-      s.handle_major_m = std::min(rng.uniform(0.25, 0.32) * s.height_m,
-                                  0.45 * s.height_m - s.handle_minor_m);
+      s.handle_major_m =
+          std::min(rng.uniform(0.25, 0.32) * s.height_m, 0.45 * s.height_m - s.handle_minor_m);
       break;
     }
     case kBowlClass: {
@@ -99,13 +123,15 @@ ObjectShape randomShape(Rng& rng, ClassId cls) {
           break;
         }
         case 1:  // flat
-          s.box_size_m = {rng.uniform(0.12, 0.22), rng.uniform(0.08, 0.16), rng.uniform(0.03, 0.06)};
+          s.box_size_m = {rng.uniform(0.12, 0.22), rng.uniform(0.08, 0.16),
+                          rng.uniform(0.03, 0.06)};
           break;
         case 2:  // tall
           s.box_size_m = {rng.uniform(0.06, 0.1), rng.uniform(0.04, 0.08), rng.uniform(0.15, 0.25)};
           break;
         default:  // long
-          s.box_size_m = {rng.uniform(0.18, 0.28), rng.uniform(0.05, 0.08), rng.uniform(0.05, 0.08)};
+          s.box_size_m = {rng.uniform(0.18, 0.28), rng.uniform(0.05, 0.08),
+                          rng.uniform(0.05, 0.08)};
           break;
       }
       s.height_m = s.box_size_m.z();
@@ -132,7 +158,9 @@ Status notFinite(const std::string& what) {
   return invalidArgumentError(what + " is not finite");
 }
 
-bool finite(const Eigen::Vector3d& v) { return v.allFinite(); }
+bool finite(const Eigen::Vector3d& v) {
+  return v.allFinite();
+}
 
 void extendRound(Eigen::AlignedBox3d& box, const Eigen::Vector3d& base_W, double r, double z0,
                  double z1) {
@@ -194,41 +222,57 @@ const ClassTable& classTable() {
 
 std::string_view textureName(TextureKind kind) {
   switch (kind) {
-    case TextureKind::kUniform: return "uniform";
-    case TextureKind::kStripes: return "stripes";
-    case TextureKind::kChecker: return "checker";
-    case TextureKind::kNoise: return "noise";
+    case TextureKind::kUniform:
+      return "uniform";
+    case TextureKind::kStripes:
+      return "stripes";
+    case TextureKind::kChecker:
+      return "checker";
+    case TextureKind::kNoise:
+      return "noise";
   }
   return "unknown";
 }
 
 std::string_view shapeName(ShapeKind kind) {
   switch (kind) {
-    case ShapeKind::kMug: return "mug";
-    case ShapeKind::kBowl: return "bowl";
-    case ShapeKind::kBox: return "box";
-    case ShapeKind::kCan: return "can";
-    case ShapeKind::kBottle: return "bottle";
+    case ShapeKind::kMug:
+      return "mug";
+    case ShapeKind::kBowl:
+      return "bowl";
+    case ShapeKind::kBox:
+      return "box";
+    case ShapeKind::kCan:
+      return "can";
+    case ShapeKind::kBottle:
+      return "bottle";
   }
   return "unknown";
 }
 
 ClassId shapeClass(ShapeKind kind) {
   switch (kind) {
-    case ShapeKind::kMug: return kMugClass;
-    case ShapeKind::kBowl: return kBowlClass;
-    case ShapeKind::kBox: return kBoxClass;
+    case ShapeKind::kMug:
+      return kMugClass;
+    case ShapeKind::kBowl:
+      return kBowlClass;
+    case ShapeKind::kBox:
+      return kBoxClass;
     case ShapeKind::kCan:
-    case ShapeKind::kBottle: return kCanClass;
+    case ShapeKind::kBottle:
+      return kCanClass;
   }
   return kBackgroundClass;
 }
 
 double ObjectShape::topZ() const {
   switch (kind) {
-    case ShapeKind::kBox: return box_size_m.z();
-    case ShapeKind::kBottle: return height_m + neck_height_m;
-    default: return height_m;
+    case ShapeKind::kBox:
+      return box_size_m.z();
+    case ShapeKind::kBottle:
+      return height_m + neck_height_m;
+    default:
+      return height_m;
   }
 }
 
@@ -244,9 +288,11 @@ double ObjectShape::footprintRadius() const {
       const double dz = center_z_m - height_m;
       return std::sqrt(std::max(0.0, radius_m * radius_m - dz * dz));
     }
-    case ShapeKind::kBox: return 0.5 * std::hypot(box_size_m.x(), box_size_m.y());
+    case ShapeKind::kBox:
+      return 0.5 * std::hypot(box_size_m.x(), box_size_m.y());
     case ShapeKind::kCan:
-    case ShapeKind::kBottle: return radius_m;
+    case ShapeKind::kBottle:
+      return radius_m;
   }
   return radius_m;
 }
@@ -338,7 +384,8 @@ Status Scene::validate() const {
   if (!t.allFinite() || (t.array() <= 0.0).any() || !std::isfinite(table.top_z_m) ||
       !std::isfinite(table.thickness_m) || !std::isfinite(table.leg_m) ||
       table.thickness_m <= 0.0 || table.leg_m <= 0.0 || table.top_z_m <= table.thickness_m) {
-    return invalidArgumentError("table dimensions must be positive and finite, top above thickness");
+    return invalidArgumentError(
+        "table dimensions must be positive and finite, top above thickness");
   }
   if (t.x() >= room.half_extent_m.x() || t.y() >= room.half_extent_m.y() ||
       table.top_z_m >= room.height_m) {
@@ -353,7 +400,8 @@ Status Scene::validate() const {
     if (o.instance_id <= 0 || o.instance_id >= 0xFFFF) {
       return invalidArgumentError(what + ": instance_id must be in 1..65534");
     }
-    if (!ids.insert(o.instance_id).second) return invalidArgumentError(what + ": duplicate instance_id");
+    if (!ids.insert(o.instance_id).second)
+      return invalidArgumentError(what + ": duplicate instance_id");
     if (o.class_id != shapeClass(o.shape.kind)) {
       return invalidArgumentError(what + ": class_id " + std::to_string(o.class_id) +
                                   " does not match shape " + std::string(shapeName(o.shape.kind)));
@@ -422,7 +470,8 @@ Result<Scene> generateScene(const SceneOptions& options, std::uint64_t seed) {
       const double free_x = scene.table.top_half_extent_m.x() - options.edge_margin_m - r;
       const double free_y = scene.table.top_half_extent_m.y() - options.edge_margin_m - r;
       bool ok = false;
-      for (int attempt = 0; attempt < kAttemptsPerObject && free_x > 0.0 && free_y > 0.0; ++attempt) {
+      for (int attempt = 0; attempt < kAttemptsPerObject && free_x > 0.0 && free_y > 0.0;
+           ++attempt) {
         const Eigen::Vector2d xy(rng.uniform(-free_x, free_x), rng.uniform(-free_y, free_y));
         ok = std::all_of(placed.begin(), placed.end(), [&](const auto& p) {
           return (p.first - xy).norm() >= p.second + r + options.min_gap_m;
@@ -441,10 +490,11 @@ Result<Scene> generateScene(const SceneOptions& options, std::uint64_t seed) {
   }
   if (!placed_all) {
     char buf[160];
-    std::snprintf(buf, sizeof(buf),
-                  "could not place %d objects on a %.2f x %.2f m table (seed %llu); use fewer objects",
-                  options.num_objects, 2 * scene.table.top_half_extent_m.x(),
-                  2 * scene.table.top_half_extent_m.y(), static_cast<unsigned long long>(seed));
+    std::snprintf(
+        buf, sizeof(buf),
+        "could not place %d objects on a %.2f x %.2f m table (seed %llu); use fewer objects",
+        options.num_objects, 2 * scene.table.top_half_extent_m.x(),
+        2 * scene.table.top_half_extent_m.y(), static_cast<unsigned long long>(seed));
     return resourceExhaustedError(buf);
   }
   SEMMAP_RETURN_IF_ERROR(scene.validate());
@@ -490,12 +540,16 @@ Eigen::AlignedBox3d objectBoxW(const SceneObject& object) {
                        {cx + a + r, r, zc + a + r});
       break;
     }
-    case ShapeKind::kBowl: extendRound(box, p, s.footprintRadius(), 0.0, s.height_m); break;
+    case ShapeKind::kBowl:
+      extendRound(box, p, s.footprintRadius(), 0.0, s.height_m);
+      break;
     case ShapeKind::kBox:
       extendRotatedBox(box, T_W_O, {-0.5 * s.box_size_m.x(), -0.5 * s.box_size_m.y(), 0.0},
                        {0.5 * s.box_size_m.x(), 0.5 * s.box_size_m.y(), s.box_size_m.z()});
       break;
-    case ShapeKind::kCan: extendRound(box, p, s.radius_m, 0.0, s.height_m); break;
+    case ShapeKind::kCan:
+      extendRound(box, p, s.radius_m, 0.0, s.height_m);
+      break;
     case ShapeKind::kBottle:
       extendRound(box, p, s.radius_m, 0.0, s.height_m + s.neck_height_m);
       break;
@@ -546,8 +600,9 @@ Status writeObjectsJson(const Scene& scene, const std::string& path) {
        << "\", \"shape\": \"" << shapeName(s.kind) << "\",\n";
     js << "     \"position_W\": " << fmtVec(o.position_W) << ", \"yaw_rad\": " << fmtNum(o.yaw_rad)
        << ",\n";
-    js << "     \"centroid_W\": " << fmtVec(g.centroid_W) << ", \"box_min_W\": "
-       << fmtVec(g.box_W.min()) << ", \"box_max_W\": " << fmtVec(g.box_W.max()) << ",\n";
+    js << "     \"centroid_W\": " << fmtVec(g.centroid_W)
+       << ", \"box_min_W\": " << fmtVec(g.box_W.min())
+       << ", \"box_max_W\": " << fmtVec(g.box_W.max()) << ",\n";
     js << "     \"dimensions\": {";
     switch (s.kind) {
       case ShapeKind::kMug:
@@ -560,7 +615,9 @@ Status writeObjectsJson(const Scene& scene, const std::string& path) {
         js << "\"radius_m\": " << fmtNum(s.radius_m) << ", \"height_m\": " << fmtNum(s.height_m)
            << ", \"wall_m\": " << fmtNum(s.wall_m) << ", \"center_z_m\": " << fmtNum(s.center_z_m);
         break;
-      case ShapeKind::kBox: js << "\"size_m\": " << fmtVec(s.box_size_m); break;
+      case ShapeKind::kBox:
+        js << "\"size_m\": " << fmtVec(s.box_size_m);
+        break;
       case ShapeKind::kCan:
         js << "\"radius_m\": " << fmtNum(s.radius_m) << ", \"height_m\": " << fmtNum(s.height_m);
         break;
@@ -609,17 +666,20 @@ Result<std::vector<GroundTruthObject>> readObjectsCsv(const std::string& path) {
     SEMMAP_ASSIGN_OR_RETURN(const long long id, parseInt(fields[0], where + " instance"));
     SEMMAP_ASSIGN_OR_RETURN(const long long cls, parseInt(fields[1], where + " class_id"));
     if (id <= 0 || id >= 0xFFFF) return invalidArgumentError(where + ": instance out of range");
-    if (cls < 0 || cls >= kMaxClasses) return invalidArgumentError(where + ": class_id out of range");
+    if (cls < 0 || cls >= kMaxClasses)
+      return invalidArgumentError(where + ": class_id out of range");
     g.instance_id = static_cast<int>(id);
     g.class_id = static_cast<ClassId>(cls);
     g.class_name = std::string(trim(fields[2]));
     double v[9];
-    static const char* kNames[9] = {"cx", "cy", "cz", "min_x", "min_y", "min_z", "max_x", "max_y", "max_z"};
+    static const char* kNames[9] = {"cx",    "cy",    "cz",    "min_x", "min_y",
+                                    "min_z", "max_x", "max_y", "max_z"};
     for (int i = 0; i < 9; ++i) {
       SEMMAP_ASSIGN_OR_RETURN(v[i], parseDouble(trim(fields[3 + i]), where + " " + kNames[i]));
     }
     g.centroid_W = {v[0], v[1], v[2]};
-    g.box_W = Eigen::AlignedBox3d(Eigen::Vector3d(v[3], v[4], v[5]), Eigen::Vector3d(v[6], v[7], v[8]));
+    g.box_W =
+        Eigen::AlignedBox3d(Eigen::Vector3d(v[3], v[4], v[5]), Eigen::Vector3d(v[6], v[7], v[8]));
     out.push_back(std::move(g));
   }
   return out;

@@ -84,7 +84,8 @@ Status SequenceOptions::validate() const {
                                 std::to_string(width_px) + "x" + std::to_string(height_px));
   }
   if (!std::isfinite(frame_rate_hz) || frame_rate_hz <= 0.0 || frame_rate_hz > 1e5) {
-    return invalidArgumentError("frame_rate_hz must be in (0, 1e5], got " + std::to_string(frame_rate_hz));
+    return invalidArgumentError("frame_rate_hz must be in (0, 1e5], got " +
+                                std::to_string(frame_rate_hz));
   }
   if (!std::isfinite(start_time_s) || start_time_s < 0.0) {
     return invalidArgumentError("start_time_s must be ≥ 0, got " + std::to_string(start_time_s));
@@ -98,9 +99,8 @@ Result<RgbdFrame> SyntheticSequence::render(std::size_t index) const {
                            std::to_string(T_W_C.size()));
   }
   const std::uint64_t noise_seed = internal::hashCombine(seed, 0x6E6F697365ull + index);
-  SEMMAP_ASSIGN_OR_RETURN(RgbdFrame frame,
-                          renderFrame(scene, camera, T_W_C[index], options.noise, noise_seed,
-                                      options.render));
+  SEMMAP_ASSIGN_OR_RETURN(RgbdFrame frame, renderFrame(scene, camera, T_W_C[index], options.noise,
+                                                       noise_seed, options.render));
   frame.name = frameName(index);
   frame.timestamp_s = options.start_time_s + static_cast<double>(index) / options.frame_rate_hz;
   return frame;
@@ -115,9 +115,10 @@ Result<SyntheticSequence> makeSequence(const SequenceOptions& options, std::uint
   for (const ObjectMove& move : options.moves) {
     const SceneObject* object = sequence.scene.findObject(move.instance_id);
     if (object == nullptr) {
-      return notFoundError("cannot move object " + std::to_string(move.instance_id) + ": the scene has " +
-                           std::to_string(sequence.scene.objects.size()) + " objects (ids 1.." +
-                           std::to_string(sequence.scene.objects.size()) + ")");
+      return notFoundError("cannot move object " + std::to_string(move.instance_id) +
+                           ": the scene has " + std::to_string(sequence.scene.objects.size()) +
+                           " objects (ids 1.." + std::to_string(sequence.scene.objects.size()) +
+                           ")");
     }
     SEMMAP_ASSIGN_OR_RETURN(sequence.scene, withObjectMoved(sequence.scene, move.instance_id,
                                                             object->position_W + move.delta_W));

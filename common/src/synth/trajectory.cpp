@@ -22,7 +22,8 @@ struct Wobble {
   double eval(double frame) const {
     static constexpr double kAmp[3] = {0.5, 0.3, 0.2};
     double s = 0.0;
-    for (int k = 0; k < 3; ++k) s += kAmp[k] * std::sin(2.0 * std::numbers::pi * freq[k] * frame + phase[k]);
+    for (int k = 0; k < 3; ++k)
+      s += kAmp[k] * std::sin(2.0 * std::numbers::pi * freq[k] * frame + phase[k]);
     return s;
   }
 };
@@ -50,15 +51,19 @@ Status positive(double v, const char* field) {
 
 std::string_view trajectoryName(TrajectoryKind kind) {
   switch (kind) {
-    case TrajectoryKind::kOrbit: return "orbit";
-    case TrajectoryKind::kApproach: return "approach";
-    case TrajectoryKind::kHandheld: return "handheld";
+    case TrajectoryKind::kOrbit:
+      return "orbit";
+    case TrajectoryKind::kApproach:
+      return "approach";
+    case TrajectoryKind::kHandheld:
+      return "handheld";
   }
   return "unknown";
 }
 
 Result<TrajectoryKind> parseTrajectoryKind(std::string_view name) {
-  for (TrajectoryKind k : {TrajectoryKind::kOrbit, TrajectoryKind::kApproach, TrajectoryKind::kHandheld}) {
+  for (TrajectoryKind k :
+       {TrajectoryKind::kOrbit, TrajectoryKind::kApproach, TrajectoryKind::kHandheld}) {
     if (trajectoryName(k) == name) return k;
   }
   return invalidArgumentError("unknown trajectory '" + std::string(name) +
@@ -83,14 +88,16 @@ Status TrajectoryOptions::validate() const {
   SEMMAP_RETURN_IF_ERROR(positive(start_radius_m, "start_radius_m"));
   SEMMAP_RETURN_IF_ERROR(positive(end_radius_m, "end_radius_m"));
   if (!std::isfinite(jitter_position_m) || jitter_position_m < 0.0 ||
-      !std::isfinite(jitter_rotation_deg) || jitter_rotation_deg < 0.0 || jitter_rotation_deg > 30.0) {
+      !std::isfinite(jitter_rotation_deg) || jitter_rotation_deg < 0.0 ||
+      jitter_rotation_deg > 30.0) {
     return invalidArgumentError("TrajectoryOptions jitter must be ≥ 0 (rotation ≤ 30°)");
   }
   return okStatus();
 }
 
 Result<Eigen::Isometry3d> lookAt(const Eigen::Vector3d& eye_W, const Eigen::Vector3d& target_W) {
-  if (!eye_W.allFinite() || !target_W.allFinite()) return invalidArgumentError("lookAt: non-finite point");
+  if (!eye_W.allFinite() || !target_W.allFinite())
+    return invalidArgumentError("lookAt: non-finite point");
   const Eigen::Vector3d delta = target_W - eye_W;
   if (delta.norm() < 1e-9) return invalidArgumentError("lookAt: eye and target coincide");
   const Eigen::Vector3d forward = delta.normalized();
@@ -114,8 +121,8 @@ Result<std::vector<Eigen::Isometry3d>> makeTrajectory(const Scene& scene,
       options.target_W.value_or(Eigen::Vector3d(0.0, 0.0, scene.table.top_z_m));
   const int n = options.num_frames;
   const bool full_circle = std::abs(options.arc_deg) >= 360.0;
-  const double step_deg = full_circle ? options.arc_deg / n
-                                      : (n > 1 ? options.arc_deg / (n - 1) : 0.0);
+  const double step_deg =
+      full_circle ? options.arc_deg / n : (n > 1 ? options.arc_deg / (n - 1) : 0.0);
   internal::Rng rng(internal::hashCombine(seed, 0x7472616A65637479ull));  // "trajecty"
   Wobble wobble[7];
   for (auto& w : wobble) w = makeWobble(rng);
@@ -140,7 +147,8 @@ Result<std::vector<Eigen::Isometry3d>> makeTrajectory(const Scene& scene,
       look += j * Eigen::Vector3d(wobble[2].eval(i), wobble[3].eval(i), 0.5 * wobble[4].eval(i));
     }
     const double b = bearing_deg * kDegToRad;
-    const Eigen::Vector3d eye = target + Eigen::Vector3d(radius * std::cos(b), radius * std::sin(b), height);
+    const Eigen::Vector3d eye =
+        target + Eigen::Vector3d(radius * std::cos(b), radius * std::sin(b), height);
     SEMMAP_ASSIGN_OR_RETURN(Eigen::Isometry3d T_W_C, lookAt(eye, look));
     if (options.kind == TrajectoryKind::kHandheld && options.jitter_rotation_deg > 0.0) {
       const double a = options.jitter_rotation_deg * kDegToRad;
@@ -153,18 +161,22 @@ Result<std::vector<Eigen::Isometry3d>> makeTrajectory(const Scene& scene,
       T_W_C.linear() = T_W_C.linear() * R_C_Cp;
     }
     const Eigen::Vector2d& room = scene.room.half_extent_m;
-    if (std::abs(eye.x()) > room.x() - kRoomMarginM || std::abs(eye.y()) > room.y() - kRoomMarginM ||
-        eye.z() < kRoomMarginM || eye.z() > scene.room.height_m - kRoomMarginM) {
+    if (std::abs(eye.x()) > room.x() - kRoomMarginM ||
+        std::abs(eye.y()) > room.y() - kRoomMarginM || eye.z() < kRoomMarginM ||
+        eye.z() > scene.room.height_m - kRoomMarginM) {
       char buf[200];
-      std::snprintf(buf, sizeof(buf),
-                    "trajectory frame %d at (%.2f, %.2f, %.2f) m leaves the %.2f x %.2f x %.2f m room; "
-                    "use a smaller radius or height",
-                    i, eye.x(), eye.y(), eye.z(), 2 * room.x(), 2 * room.y(), scene.room.height_m);
+      std::snprintf(
+          buf, sizeof(buf),
+          "trajectory frame %d at (%.2f, %.2f, %.2f) m leaves the %.2f x %.2f x %.2f m room; "
+          "use a smaller radius or height",
+          i, eye.x(), eye.y(), eye.z(), 2 * room.x(), 2 * room.y(), scene.room.height_m);
       return invalidArgumentError(buf);
     }
     const Eigen::Vector2d& top = scene.table.top_half_extent_m;
-    if (std::abs(eye.x()) < top.x() && std::abs(eye.y()) < top.y() && eye.z() < scene.table.top_z_m) {
-      return invalidArgumentError("trajectory frame " + std::to_string(i) + " is under the table top");
+    if (std::abs(eye.x()) < top.x() && std::abs(eye.y()) < top.y() &&
+        eye.z() < scene.table.top_z_m) {
+      return invalidArgumentError("trajectory frame " + std::to_string(i) +
+                                  " is under the table top");
     }
     poses.push_back(T_W_C);
   }

@@ -8,7 +8,9 @@
 namespace semmap {
 namespace {
 
-PinholeCamera kinect() { return PinholeCamera::create(640, 480, 525.0, 525.0, 319.5, 239.5).value(); }
+PinholeCamera kinect() {
+  return PinholeCamera::create(640, 480, 525.0, 525.0, 319.5, 239.5).value();
+}
 
 PinholeCamera distorted() {
   PinholeCamera::Intrinsics k;
@@ -103,10 +105,14 @@ TEST(PinholeCameraTest, ScaledKeepsRays) {
 }
 
 TEST(PinholeCameraTest, CreateRejectsBadIntrinsics) {
-  EXPECT_STATUS_CODE(PinholeCamera::create(0, 480, 525, 525, 319.5, 239.5).status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(PinholeCamera::create(640, 480, -1, 525, 319.5, 239.5).status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(PinholeCamera::create(640, 480, NAN, 525, 319.5, 239.5).status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(PinholeCamera::create(640, 480, 525, 525, 5000, 239.5).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(PinholeCamera::create(0, 480, 525, 525, 319.5, 239.5).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(PinholeCamera::create(640, 480, -1, 525, 319.5, 239.5).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(PinholeCamera::create(640, 480, NAN, 525, 319.5, 239.5).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(PinholeCamera::create(640, 480, 525, 525, 5000, 239.5).status(),
+                     StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(PinholeCamera::create(100000, 480, 525, 525, 319.5, 239.5).status(),
                      StatusCode::kInvalidArgument);
   PinholeCamera::Intrinsics k;

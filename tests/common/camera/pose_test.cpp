@@ -39,10 +39,14 @@ TEST(PoseTest, SlightlyNonUnitQuaternionIsNormalised) {
 }
 
 TEST(PoseTest, RejectsNonUnitAndNonFiniteQuaternions) {
-  EXPECT_STATUS_CODE(poseFromTranslationQuaternion({0, 0, 0}, 0, 0, 0, 1.0 + 2 * kQuaternionNormTolerance).status(),
+  EXPECT_STATUS_CODE(
+      poseFromTranslationQuaternion({0, 0, 0}, 0, 0, 0, 1.0 + 2 * kQuaternionNormTolerance)
+          .status(),
+      StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(poseFromTranslationQuaternion({0, 0, 0}, 0, 0, 0, 0).status(),
                      StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(poseFromTranslationQuaternion({0, 0, 0}, 0, 0, 0, 0).status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(poseFromTranslationQuaternion({0, 0, 0}, NAN, 0, 0, 1).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(poseFromTranslationQuaternion({0, 0, 0}, NAN, 0, 0, 1).status(),
+                     StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(poseFromTranslationQuaternion({INFINITY, 0, 0}, 0, 0, 0, 1).status(),
                      StatusCode::kInvalidArgument);
   auto s = poseFromTranslationQuaternion({0, 0, 0}, 0, 0, 0, 2);
@@ -67,7 +71,8 @@ TEST(PoseTest, RejectsBadMatrices) {
 TEST(PoseTest, NearlyOrthonormalMatrixIsCleanedUp) {
   // Rotation printed with few digits, as in 7-Scenes pose files.
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
+  m.topLeftCorner<3, 3>() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(0, 1, 1).normalized()).toRotationMatrix();
   m.topLeftCorner<3, 3>() = (m.topLeftCorner<3, 3>() * 1e4).array().round() / 1e4;
   auto T = poseFromMatrix(m);
   ASSERT_OK(T.status());

@@ -34,8 +34,10 @@ TEST(DepthTest, FromU16RangeAndErrors) {
   EXPECT_EQ(d->at<float>(0, 2), kInvalidDepth);
   EXPECT_STATUS_CODE(depthFromU16(raw, 0.0).status(), StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(depthFromU16(raw, NAN).status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(depthFromU16(cv::Mat(1, 1, CV_8UC1), 1000.0).status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(depthFromU16(raw, 1000.0, {2.0f, 1.0f}).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(depthFromU16(cv::Mat(1, 1, CV_8UC1), 1000.0).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(depthFromU16(raw, 1000.0, {2.0f, 1.0f}).status(),
+                     StatusCode::kInvalidArgument);
 }
 
 TEST(DepthTest, FromFloatRejectsNonFiniteAndOutOfRange) {
@@ -45,7 +47,8 @@ TEST(DepthTest, FromFloatRejectsNonFiniteAndOutOfRange) {
   ASSERT_OK(d.status());
   for (int c : {0, 1, 2, 3, 4, 6}) EXPECT_EQ(d->at<float>(0, c), kInvalidDepth) << c;
   EXPECT_FLOAT_EQ(d->at<float>(0, 5), 1.25f);
-  EXPECT_STATUS_CODE(depthFromFloat(cv::Mat(1, 1, CV_64FC1)).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(depthFromFloat(cv::Mat(1, 1, CV_64FC1)).status(),
+                     StatusCode::kInvalidArgument);
 }
 
 TEST(DepthTest, ToU16RoundTripAndUnrepresentable) {
@@ -62,7 +65,9 @@ TEST(DepthTest, ToU16RoundTripAndUnrepresentable) {
 }
 
 ClassTable threeClasses() {
-  return ClassTable::create({{0, "background", {0, 0, 0}}, {1, "table", {1, 1, 1}}, {2, "mug", {2, 2, 2}}}).value();
+  return ClassTable::create(
+             {{0, "background", {0, 0, 0}}, {1, "table", {1, 1, 1}}, {2, "mug", {2, 2, 2}}})
+      .value();
 }
 
 TEST(LabelTest, FromFileMapsIgnoreAndRejectsUnknown) {
@@ -81,7 +86,8 @@ TEST(LabelTest, FromFileMapsIgnoreAndRejectsUnknown) {
   cv::Mat wide = (cv::Mat_<std::uint16_t>(1, 2) << 65535, 1);
   auto w = labelsFromFile(wide, table, "w.png");
   EXPECT_FALSE(w.isOk());  // the table's ignore value is 255, not 65535
-  EXPECT_STATUS_CODE(labelsFromFile(cv::Mat(1, 1, CV_32FC1), table, "f.png").status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(labelsFromFile(cv::Mat(1, 1, CV_32FC1), table, "f.png").status(),
+                     StatusCode::kInvalidArgument);
 }
 
 TEST(LabelTest, ToFileRoundTrip) {

@@ -9,7 +9,9 @@ namespace {
 
 ArgParser makeParser() {
   ArgParser p("semmap test", "A test command.");
-  p.option("data", "DIR", "dataset").option("frames", "SEL", "frames", "0:9").flag("json", "json output");
+  p.option("data", "DIR", "dataset")
+      .option("frames", "SEL", "frames", "0:9")
+      .flag("json", "json output");
   p.positional("input", "an input", false);
   return p;
 }

@@ -41,15 +41,19 @@ TEST(ClassTableTest, DefaultsIgnoreTo255) {
 }
 
 TEST(ClassTableTest, RejectsMalformedTables) {
-  EXPECT_STATUS_CODE(ClassTable::parse("1 table 0 0 0\n").status(), StatusCode::kInvalidArgument);  // no 0
-  EXPECT_STATUS_CODE(ClassTable::parse("0 a 0 0 0\n0 b 0 0 0\n").status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(ClassTable::parse("1 table 0 0 0\n").status(),
+                     StatusCode::kInvalidArgument);  // no 0
+  EXPECT_STATUS_CODE(ClassTable::parse("0 a 0 0 0\n0 b 0 0 0\n").status(),
+                     StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(ClassTable::parse("0 a 0 0 300\n").status(), StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(ClassTable::parse("0 a 0 0\n").status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(ClassTable::parse("0 a 0 0 0\n1 a 0 0 0\n").status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(ClassTable::parse("0 a 0 0 0\n1 a 0 0 0\n").status(),
+                     StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(ClassTable::parse("0 a 0 0 0\n255 x 0 0 0\n2 b 0 0 0\n").status(),
                      StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(ClassTable::parse("").status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(ClassTable::readFile("/nonexistent/classes.txt").status(), StatusCode::kNotFound);
+  EXPECT_STATUS_CODE(ClassTable::readFile("/nonexistent/classes.txt").status(),
+                     StatusCode::kNotFound);
 }
 
 TEST(ClassTableTest, ErrorsNameTheLine) {

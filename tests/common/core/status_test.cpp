@@ -1,5 +1,5 @@
-#include "semmap/core/result.h"
 #include "semmap/core/status.h"
+#include "semmap/core/result.h"
 
 #include <gtest/gtest.h>
 

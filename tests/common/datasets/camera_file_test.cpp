@@ -36,11 +36,16 @@ TEST(CameraFileTest, ParsesSixOrElevenValues) {
 
 TEST(CameraFileTest, Errors) {
   EXPECT_STATUS_CODE(parseCameraText("").status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(parseCameraText("640 480 525 525 319.5").status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(parseCameraText("640 480 525 525 319.5 239.5 0.1").status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(parseCameraText("640.5 480 525 525 319.5 239.5").status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(parseCameraText("640 480 -525 525 319.5 239.5").status(), StatusCode::kInvalidArgument);
-  auto two = parseCameraText("640 480 525 525 319.5 239.5\n640 480 525 525 319.5 239.5\n", "cam.txt");
+  EXPECT_STATUS_CODE(parseCameraText("640 480 525 525 319.5").status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(parseCameraText("640 480 525 525 319.5 239.5 0.1").status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(parseCameraText("640.5 480 525 525 319.5 239.5").status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(parseCameraText("640 480 -525 525 319.5 239.5").status(),
+                     StatusCode::kInvalidArgument);
+  auto two =
+      parseCameraText("640 480 525 525 319.5 239.5\n640 480 525 525 319.5 239.5\n", "cam.txt");
   ASSERT_FALSE(two.isOk());
   EXPECT_NE(two.status().message().find("cam.txt:2"), std::string::npos);
   EXPECT_STATUS_CODE(readCameraFile("/nonexistent/camera.txt").status(), StatusCode::kNotFound);
@@ -54,9 +59,11 @@ TEST(CameraFileTest, IntrinsicsMatrixFile) {
   EXPECT_DOUBLE_EQ(cam->fx(), 585.0);
   EXPECT_DOUBLE_EQ(cam->cy(), 240.0);
   testing::writeText(tmp.path() / "k.txt", "585 0 320\n0 585 240\n0 0 2\n");
-  EXPECT_STATUS_CODE(readIntrinsicsMatrixFile(tmp.file("k.txt"), 640, 480).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(readIntrinsicsMatrixFile(tmp.file("k.txt"), 640, 480).status(),
+                     StatusCode::kInvalidArgument);
   testing::writeText(tmp.path() / "k.txt", "585 0 320\n0 585 x\n0 0 1\n");
-  EXPECT_STATUS_CODE(readIntrinsicsMatrixFile(tmp.file("k.txt"), 640, 480).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(readIntrinsicsMatrixFile(tmp.file("k.txt"), 640, 480).status(),
+                     StatusCode::kInvalidArgument);
 }
 
 }  // namespace

@@ -48,7 +48,10 @@ TEST_F(SummaryTest, CountsEverything) {
     for (int r = 0; r < 6; ++r) {
       for (int c = 0; c < 8; ++c) {
         const auto l = f.labels.at<std::uint16_t>(r, c);
-        if (l == kIgnoreLabel) ++ignore; else ++hist[l];
+        if (l == kIgnoreLabel)
+          ++ignore;
+        else
+          ++hist[l];
         const float d = f.depth_m.at<float>(r, c);
         if (d > 0) {
           dmin = std::min<double>(dmin, d);
@@ -70,7 +73,8 @@ TEST_F(SummaryTest, CountsEverything) {
   EXPECT_TRUE(s->has_poses);
   EXPECT_EQ(s->posed_frames, 5u);
   double length = 0;
-  for (int i = 1; i < 5; ++i) length += (frames_[i].T_W_C->translation() - frames_[i - 1].T_W_C->translation()).norm();
+  for (int i = 1; i < 5; ++i)
+    length += (frames_[i].T_W_C->translation() - frames_[i - 1].T_W_C->translation()).norm();
   EXPECT_NEAR(s->trajectory_length_m, length, 1e-5);
   EXPECT_NEAR(s->trajectory_rotation_rad, 0.4, 1e-5);  // 0.1 rad a step about one axis
 }

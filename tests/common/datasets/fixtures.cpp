@@ -2,8 +2,8 @@
 
 #include <fstream>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 #include <opencv2/imgcodecs.hpp>
 
 namespace semmap::testing {
@@ -33,7 +33,8 @@ RgbdFrame makeFrame(int seed, double timestamp_s, int num_classes, bool with_pos
   f.labels.at<std::uint16_t>(0, 1) = kIgnoreLabel;
   if (with_pose) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.linear() = Eigen::AngleAxisd(0.3 + 0.1 * seed, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    T.linear() = Eigen::AngleAxisd(0.3 + 0.1 * seed, Eigen::Vector3d(1, 2, 3).normalized())
+                     .toRotationMatrix();
     T.translation() = Eigen::Vector3d(0.1 * seed, -0.25, 1.5 + 0.01 * seed);
     f.T_W_C = T;
   }
@@ -43,8 +44,10 @@ RgbdFrame makeFrame(int seed, double timestamp_s, int num_classes, bool with_pos
 ClassTable makeClasses(int num_classes) {
   std::vector<ClassInfo> classes;
   for (int i = 0; i < num_classes; ++i) {
-    classes.push_back({static_cast<ClassId>(i), i == 0 ? std::string("background") : std::string("class").append(std::to_string(i)),
-                       {static_cast<std::uint8_t>(40 * i), 10, 200}});
+    classes.push_back(
+        {static_cast<ClassId>(i),
+         i == 0 ? std::string("background") : std::string("class").append(std::to_string(i)),
+         {static_cast<std::uint8_t>(40 * i), 10, 200}});
   }
   return ClassTable::create(classes).value();
 }

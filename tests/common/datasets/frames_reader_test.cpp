@@ -27,8 +27,10 @@ class FramesLayoutTest : public ::testing::Test {
     for (int i = 0; i < 3; ++i) {
       const std::string name = "frame-00000" + std::to_string(i);
       writePng(root_ / (name + ".depth.png"), u16(8, 6, 1500));
-      writePng(root_ / (name + (i == 0 ? ".color.png" : ".color.jpg")), cv::Mat(6, 8, CV_8UC3, cv::Scalar(10, 20, 30)));
-      writeText(root_ / (name + ".pose.txt"), i == 2 ? "1 0 0 0.5\n0 1 0 0\n0 0 1 0\n0 0 0 1\n" : kIdentityPose);
+      writePng(root_ / (name + (i == 0 ? ".color.png" : ".color.jpg")),
+               cv::Mat(6, 8, CV_8UC3, cv::Scalar(10, 20, 30)));
+      writeText(root_ / (name + ".pose.txt"),
+                i == 2 ? "1 0 0 0.5\n0 1 0 0\n0 0 1 0\n0 0 0 1\n" : kIdentityPose);
     }
     labels_ = tmp_.path() / "seq-labels";
     writeText(labels_ / "classes.txt", "0 background 0 0 0\n1 mug 1 2 3\n255 unlabelled 0 0 0\n");
@@ -113,10 +115,12 @@ TEST_F(FramesLayoutTest, MalformedPoseFile) {
   ASSERT_OK(source.status());
   auto bad = (*source)->read(1);
   ASSERT_EQ(bad.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(bad.status().message().find("frame-000001.pose.txt:3"), std::string::npos) << bad.status();
+  EXPECT_NE(bad.status().message().find("frame-000001.pose.txt:3"), std::string::npos)
+      << bad.status();
   auto short_pose = (*source)->read(2);
   ASSERT_EQ(short_pose.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(short_pose.status().message().find("16 numbers"), std::string::npos) << short_pose.status();
+  EXPECT_NE(short_pose.status().message().find("16 numbers"), std::string::npos)
+      << short_pose.status();
   writeText(root_ / "frame-000002.pose.txt", "2 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
   EXPECT_STATUS_CODE((*source)->read(2).status(), StatusCode::kInvalidArgument);
   fs::remove(root_ / "frame-000002.pose.txt");
@@ -132,17 +136,20 @@ TEST_F(FramesLayoutTest, MismatchedSizesMissingColourCorruptDepth) {
   ASSERT_OK(source.status());
   auto colour = (*source)->read(1);
   ASSERT_EQ(colour.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(colour.status().message().find("frame-000001.color.jpg"), std::string::npos) << colour.status();
+  EXPECT_NE(colour.status().message().find("frame-000001.color.jpg"), std::string::npos)
+      << colour.status();
   auto label = (*source)->read(0);
   ASSERT_EQ(label.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(label.status().message().find("frame-000000.label.png"), std::string::npos) << label.status();
+  EXPECT_NE(label.status().message().find("frame-000000.label.png"), std::string::npos)
+      << label.status();
   fs::remove(root_ / "frame-000002.color.jpg");
   writeText(root_ / "frame-000002.depth.png", "not an image");
   source = open();
   ASSERT_OK(source.status());
   auto depth = (*source)->read(2);
   ASSERT_FALSE(depth.isOk());
-  EXPECT_NE(depth.status().message().find("frame-000002.depth.png"), std::string::npos) << depth.status();
+  EXPECT_NE(depth.status().message().find("frame-000002.depth.png"), std::string::npos)
+      << depth.status();
   // An 8-bit depth image is refused rather than read as millimetres.
   writePng(root_ / "frame-000002.depth.png", cv::Mat(6, 8, CV_8UC1, cv::Scalar(9)));
   auto narrow = (*source)->read(2);

@@ -21,18 +21,21 @@ class OsdLayoutTest : public ::testing::Test {
     root_ = tmp_.path() / "osd";
     for (const char* name : {"learn0", "learn2", "learn10"}) {
       writePng(root_ / (std::string(name) + "-depth.png"), u16(8, 6, 800));
-      writePng(root_ / (std::string(name) + "-color.png"), cv::Mat(6, 8, CV_8UC3, cv::Scalar(5, 6, 7)));
+      writePng(root_ / (std::string(name) + "-color.png"),
+               cv::Mat(6, 8, CV_8UC3, cv::Scalar(5, 6, 7)));
       cv::Mat inst(6, 8, CV_8UC1, cv::Scalar(1));
       inst.at<std::uint8_t>(0, 0) = 0;
       inst.at<std::uint8_t>(2, 2) = 2;
       inst.at<std::uint8_t>(3, 3) = std::string(name) == "learn0" ? 3 : 2;
       writePng(root_ / (std::string(name) + "-instance.png"), inst);
     }
-    writeText(root_ / "objects.csv",
-              "frame,instance,class,pixels\nlearn0,2,box,1\nlearn0,3,cylinder,1\nlearn2,2,occluded,2\n"
-              "learn10,2,cylinder,2\n");
+    writeText(
+        root_ / "objects.csv",
+        "frame,instance,class,pixels\nlearn0,2,box,1\nlearn0,3,cylinder,1\nlearn2,2,occluded,2\n"
+        "learn10,2,cylinder,2\n");
   }
-  Result<std::unique_ptr<FrameSource>> open(const std::string& scheme = "", const std::string& frames = "") {
+  Result<std::unique_ptr<FrameSource>> open(const std::string& scheme = "",
+                                            const std::string& frames = "") {
     DatasetOptions options;
     options.scheme = scheme;
     options.frames = FrameSelection::parse(frames).value();
@@ -94,7 +97,8 @@ TEST_F(OsdLayoutTest, SelectionByPatternAndIndex) {
 }
 
 TEST_F(OsdLayoutTest, ClassTableFileAndCameraOverride) {
-  writeText(root_ / "classes-shape.txt", "0 background 1 1 1\n1 box 2 2 2\n2 cylinder 3 3 3\n255 unlabelled 0 0 0\n");
+  writeText(root_ / "classes-shape.txt",
+            "0 background 1 1 1\n1 box 2 2 2\n2 cylinder 3 3 3\n255 unlabelled 0 0 0\n");
   writeText(root_ / "camera.txt", "8 6 6 6 3.5 2.5\n");
   auto source = open();
   ASSERT_OK(source.status());
@@ -108,11 +112,13 @@ TEST_F(OsdLayoutTest, ErrorsNameTheFile) {
   writeText(root_ / "objects.csv", "frame,instance,class,pixels\nlearn0,2,sphere,1\n");
   auto unknown = open();
   ASSERT_EQ(unknown.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(unknown.status().message().find("objects.csv:2"), std::string::npos) << unknown.status();
+  EXPECT_NE(unknown.status().message().find("objects.csv:2"), std::string::npos)
+      << unknown.status();
   writeText(root_ / "objects.csv", "frame,instance,class,pixels\nlearn0,2,box\n");
   EXPECT_NE(open().status().message().find("objects.csv:2"), std::string::npos);
   // Instance 3 of learn0 has no row.
-  writeText(root_ / "objects.csv", "frame,instance,class,pixels\nlearn0,2,box,1\nlearn10,2,box,1\n");
+  writeText(root_ / "objects.csv",
+            "frame,instance,class,pixels\nlearn0,2,box,1\nlearn10,2,box,1\n");
   auto source = open();
   ASSERT_OK(source.status());
   auto missing_row = (*source)->read(0);

@@ -111,7 +111,8 @@ TEST(SharedDataTest, SevenScenesFrame0) {
   ASSERT_TRUE(frame->hasLabels());
   int labelled = 0;
   for (int r = 0; r < frame->height(); ++r) {
-    for (int c = 0; c < frame->width(); ++c) labelled += frame->labels.at<std::uint16_t>(r, c) != kIgnoreLabel;
+    for (int c = 0; c < frame->width(); ++c)
+      labelled += frame->labels.at<std::uint16_t>(r, c) != kIgnoreLabel;
   }
   EXPECT_GT(labelled, 640 * 480 / 10);
   EXPECT_GT(cv::countNonZero(frame->depth_m), 640 * 480 / 2);

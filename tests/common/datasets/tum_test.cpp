@@ -121,7 +121,8 @@ TEST(TumWriterTest, RejectsBadFrames) {
   EXPECT_STATUS_CODE((*writer)->write(f), StatusCode::kInvalidArgument);
   // Another camera.
   f.timestamp_s = 2.0;
-  f.camera = PinholeCamera::create(testing::kFixtureWidth, testing::kFixtureHeight, 9, 9, 3.5, 2.5).value();
+  f.camera = PinholeCamera::create(testing::kFixtureWidth, testing::kFixtureHeight, 9, 9, 3.5, 2.5)
+                 .value();
   EXPECT_STATUS_CODE((*writer)->write(f), StatusCode::kInvalidArgument);
   // No colour.
   RgbdFrame g = makeFrame(0, 3.0);
@@ -136,7 +137,8 @@ TEST(TumWriterTest, RefusesNonEmptyFolderUnlessOverwrite) {
   TempDir tmp;
   writeSequence(tmp.file("seq"), 2);
   writeText(tmp.path() / "seq" / "notes.md", "keep me");
-  EXPECT_STATUS_CODE(TumWriter::open(tmp.file("seq"), makeClasses(3)).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(TumWriter::open(tmp.file("seq"), makeClasses(3)).status(),
+                     StatusCode::kInvalidArgument);
   auto writer = TumWriter::open(tmp.file("seq"), makeClasses(3), /*overwrite=*/true);
   ASSERT_OK(writer.status());
   ASSERT_OK((*writer)->write(makeFrame(7, 50.0)));
@@ -168,7 +170,8 @@ TEST(TumAssociationTest, NearestAndOneToOne) {
   // Nearest (poses): both get 1.005.
   EXPECT_EQ(associateTimestamps(depth, color, 0.02, false),
             (std::vector<std::optional<std::size_t>>{1, 1}));
-  EXPECT_EQ(associateTimestamps({5.0}, {}, 0.02, false), (std::vector<std::optional<std::size_t>>{std::nullopt}));
+  EXPECT_EQ(associateTimestamps({5.0}, {}, 0.02, false),
+            (std::vector<std::optional<std::size_t>>{std::nullopt}));
 }
 
 // A hand-written TUM sequence: depth at 0.0, 1.0, 2.0; colour near each
@@ -181,14 +184,18 @@ class TumLayoutTest : public ::testing::Test {
       testing::writePng(root_ / "depth" / (std::string(s) + ".png"), testing::u16(8, 6, 5000));
     }
     for (const char* s : {"0.010000", "1.030000", "2.000000"}) {
-      testing::writePng(root_ / "rgb" / (std::string(s) + ".png"), cv::Mat(6, 8, CV_8UC3, cv::Scalar(1, 2, 3)));
+      testing::writePng(root_ / "rgb" / (std::string(s) + ".png"),
+                        cv::Mat(6, 8, CV_8UC3, cv::Scalar(1, 2, 3)));
     }
-    writeText(root_ / "depth.txt", "# depth\n0.000000 depth/0.000000.png\n1.000000 depth/1.000000.png\n"
-                                   "2.000000 depth/2.000000.png\n");
-    writeText(root_ / "rgb.txt", "# rgb\n0.010000 rgb/0.010000.png\n1.030000 rgb/1.030000.png\n"
-                                 "2.000000 rgb/2.000000.png\n");
+    writeText(root_ / "depth.txt",
+              "# depth\n0.000000 depth/0.000000.png\n1.000000 depth/1.000000.png\n"
+              "2.000000 depth/2.000000.png\n");
+    writeText(root_ / "rgb.txt",
+              "# rgb\n0.010000 rgb/0.010000.png\n1.030000 rgb/1.030000.png\n"
+              "2.000000 rgb/2.000000.png\n");
     writeText(root_ / "groundtruth.txt",
-              "# timestamp tx ty tz qx qy qz qw\n0.0 1 2 3 0 0 0 1\n1.0 1 2 3 0 0 0 1\n2.005 4 5 6 0 0 0.7071068 0.7071068\n");
+              "# timestamp tx ty tz qx qy qz qw\n0.0 1 2 3 0 0 0 1\n1.0 1 2 3 0 0 0 1\n2.005 4 5 6 "
+              "0 0 0.7071068 0.7071068\n");
   }
   Result<std::unique_ptr<FrameSource>> open(DatasetOptions options = {}) {
     return openTumDataset(root_.string(), options);
@@ -268,7 +275,8 @@ TEST_F(TumLayoutTest, MalformedPoseLineNamesFileAndLine) {
   writeText(root_ / "groundtruth.txt", "0.0 1 2 3 0 0 0 1\n1.0 1 2 x 0 0 0 1\n");
   auto source = open();
   ASSERT_EQ(source.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(source.status().message().find("groundtruth.txt:2"), std::string::npos) << source.status();
+  EXPECT_NE(source.status().message().find("groundtruth.txt:2"), std::string::npos)
+      << source.status();
   writeText(root_ / "groundtruth.txt", "0.0 1 2 3 0 0 0\n");
   EXPECT_NE(open().status().message().find("groundtruth.txt:1"), std::string::npos);
 }
@@ -306,10 +314,12 @@ TEST_F(TumLayoutTest, MismatchedSizesAndCorruptPng) {
   ASSERT_OK(source.status());
   auto corrupt = (*source)->read(0);
   EXPECT_EQ(corrupt.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(corrupt.status().message().find("depth/0.000000.png"), std::string::npos) << corrupt.status();
+  EXPECT_NE(corrupt.status().message().find("depth/0.000000.png"), std::string::npos)
+      << corrupt.status();
   auto mismatched = (*source)->read(1);
   EXPECT_EQ(mismatched.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(mismatched.status().message().find("rgb/2.000000.png"), std::string::npos) << mismatched.status();
+  EXPECT_NE(mismatched.status().message().find("rgb/2.000000.png"), std::string::npos)
+      << mismatched.status();
   EXPECT_NE(mismatched.status().message().find("8x5"), std::string::npos) << mismatched.status();
   EXPECT_EQ((*source)->read(5).status().code(), StatusCode::kOutOfRange);
 }

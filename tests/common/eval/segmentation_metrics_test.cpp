@@ -11,7 +11,8 @@ namespace semmap {
 namespace {
 
 ClassTable threeClasses() {
-  std::vector<ClassInfo> infos = {{0, "background", {80, 80, 80}}, {1, "box", {200, 0, 0}}, {2, "cylinder", {0, 0, 200}}};
+  std::vector<ClassInfo> infos = {
+      {0, "background", {80, 80, 80}}, {1, "box", {200, 0, 0}}, {2, "cylinder", {0, 0, 200}}};
   return ClassTable::create(std::move(infos)).value();
 }
 
@@ -50,7 +51,8 @@ TEST(ConfusionMatrixTest, HandComputedTable) {
   const std::string table = formatReport(r, "t");
   EXPECT_NE(table.find("mean w/o background"), std::string::npos);
   EXPECT_NE(reportToJson(r).find("\"coverage\": 0.888889"), std::string::npos) << reportToJson(r);
-  EXPECT_EQ(confusionToCsv(m, threeClasses()).substr(0, 52), "truth\\predicted,background,box,cylinder,unpredicted\n");
+  EXPECT_EQ(confusionToCsv(m, threeClasses()).substr(0, 52),
+            "truth\\predicted,background,box,cylinder,unpredicted\n");
 }
 
 TEST(ConfusionMatrixTest, UndefinedClassesAreLeftOutOfMeans) {
@@ -64,9 +66,12 @@ TEST(ConfusionMatrixTest, UndefinedClassesAreLeftOutOfMeans) {
 
 TEST(ConfusionMatrixTest, RejectsMismatchedInput) {
   ConfusionMatrix m(3);
-  EXPECT_STATUS_CODE(m.accumulate(labels({0, 1}, 2), labels({0, 1, 2, 0}, 2)), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(m.accumulate(labels({0, 7}, 2), labels({0, 1}, 2)), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(m.accumulate(labels({0, 1}, 2), labels({0, 9}, 2)), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(m.accumulate(labels({0, 1}, 2), labels({0, 1, 2, 0}, 2)),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(m.accumulate(labels({0, 7}, 2), labels({0, 1}, 2)),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(m.accumulate(labels({0, 1}, 2), labels({0, 9}, 2)),
+                     StatusCode::kInvalidArgument);
   cv::Mat f(1, 2, CV_32FC1, cv::Scalar(0));
   EXPECT_STATUS_CODE(m.accumulate(f, labels({0, 1}, 2)), StatusCode::kInvalidArgument);
   EXPECT_EQ(m.truthPixels(), 0u) << "a rejected frame adds nothing";

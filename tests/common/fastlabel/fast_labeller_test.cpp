@@ -31,20 +31,23 @@ FeatureImage featureImage(const RgbdFrame& frame) {
   return std::move(image).value();
 }
 
-std::shared_ptr<const RandomForest> randomForest(const RandomForestSpec& spec, const std::vector<const FeatureImage*>& samples) {
+std::shared_ptr<const RandomForest> randomForest(const RandomForestSpec& spec,
+                                                 const std::vector<const FeatureImage*>& samples) {
   auto forest = makeRandomForest(spec, samples);
   SEMMAP_CHECK(forest.isOk()) << forest.status().toString();
   return std::make_shared<const RandomForest>(std::move(forest).value());
 }
 
-FastLabeller fastLabeller(std::shared_ptr<const RandomForest> forest, FastLabellerOptions options = {}) {
+FastLabeller fastLabeller(std::shared_ptr<const RandomForest> forest,
+                          FastLabellerOptions options = {}) {
   auto labeller = FastLabeller::create(std::move(forest), options);
   SEMMAP_CHECK(labeller.isOk()) << labeller.status().toString();
   return std::move(labeller).value();
 }
 
 // Bit-exact comparison: probabilities and confidences compared as bytes.
-void expectIdentical(const SoftLabelling& expected, const SoftLabelling& actual, const std::string& what) {
+void expectIdentical(const SoftLabelling& expected, const SoftLabelling& actual,
+                     const std::string& what) {
   ASSERT_EQ(expected.width, actual.width) << what;
   ASSERT_EQ(expected.height, actual.height) << what;
   ASSERT_EQ(expected.num_classes, actual.num_classes) << what;
@@ -52,15 +55,19 @@ void expectIdentical(const SoftLabelling& expected, const SoftLabelling& actual,
   int mismatches = 0;
   for (int y = 0; y < expected.height; ++y) {
     for (int x = 0; x < expected.width; ++x) {
-      const bool same_label = expected.labels.at<std::uint16_t>(y, x) == actual.labels.at<std::uint16_t>(y, x);
+      const bool same_label =
+          expected.labels.at<std::uint16_t>(y, x) == actual.labels.at<std::uint16_t>(y, x);
       const float ce = expected.confidence.at<float>(y, x);
       const float ca = actual.confidence.at<float>(y, x);
-      const bool same_dist = std::memcmp(expected.distribution(x, y), actual.distribution(x, y),
-                                         sizeof(float) * static_cast<std::size_t>(expected.num_classes)) == 0;
+      const bool same_dist =
+          std::memcmp(expected.distribution(x, y), actual.distribution(x, y),
+                      sizeof(float) * static_cast<std::size_t>(expected.num_classes)) == 0;
       if (!same_label || std::memcmp(&ce, &ca, sizeof(float)) != 0 || !same_dist) {
         if (++mismatches <= 5) {
-          ADD_FAILURE() << what << ": pixel (" << x << ", " << y << ") label " << expected.labels.at<std::uint16_t>(y, x)
-                        << " vs " << actual.labels.at<std::uint16_t>(y, x) << ", confidence " << ce << " vs " << ca;
+          ADD_FAILURE() << what << ": pixel (" << x << ", " << y << ") label "
+                        << expected.labels.at<std::uint16_t>(y, x) << " vs "
+                        << actual.labels.at<std::uint16_t>(y, x) << ", confidence " << ce << " vs "
+                        << ca;
         }
       }
     }
@@ -99,15 +106,17 @@ TEST(FastLabeller, MatchesReferenceOnRandomForestsAndFrames) {
     }
   }
   for (const Case& c : cases) {
-    const RgbdFrame frame = c.toy && c.w >= 4 && c.h >= 4 ? testing::toyFrame(c.w, c.h, c.spec.seed)
-                                                           : testing::randomFrame(c.w, c.h, 3, c.spec.seed);
+    const RgbdFrame frame = c.toy && c.w >= 4 && c.h >= 4
+                                ? testing::toyFrame(c.w, c.h, c.spec.seed)
+                                : testing::randomFrame(c.w, c.h, 3, c.spec.seed);
     const FeatureImage image = featureImage(frame);
     bool any_valid = false;
     for (int y = 0; y < image.height(); ++y)
       for (int x = 0; x < image.width(); ++x) any_valid |= image.depthAt(x, y) > 0.0f;
     if (!any_valid) continue;
     const auto forest = randomForest(c.spec, {&image});
-    const std::string what = std::to_string(c.w) + "x" + std::to_string(c.h) + " seed " + std::to_string(c.spec.seed);
+    const std::string what =
+        std::to_string(c.w) + "x" + std::to_string(c.h) + " seed " + std::to_string(c.spec.seed);
     expectIdentical(reference(forest, image), fastLabeller(forest).label(image), what);
   }
 }
@@ -129,9 +138,11 @@ TEST(FastLabeller, MatchesReferenceWithHugeColourRegions) {
   bool big = false;
   for (const DecisionTree& tree : forest->trees())
     for (const ForestNode& n : tree.nodes)
-      big |= !n.isLeaf() && n.feature.kind == FeatureKind::kColorRegion && n.feature.wu * n.feature.hu > 70000;
+      big |= !n.isLeaf() && n.feature.kind == FeatureKind::kColorRegion &&
+             n.feature.wu * n.feature.hu > 70000;
   ASSERT_TRUE(big);
-  expectIdentical(reference(forest, image), fastLabeller(forest).label(image), "huge colour regions");
+  expectIdentical(reference(forest, image), fastLabeller(forest).label(image),
+                  "huge colour regions");
 }
 
 TEST(FastLabeller, MatchesReferenceOnTrainedForest) {
@@ -139,13 +150,15 @@ TEST(FastLabeller, MatchesReferenceOnTrainedForest) {
   for (std::uint64_t s = 1; s <= 4; ++s) train.push_back(testing::toyFrame(64, 48, s));
   TrainOptions options = testing::smallTrainOptions();
   options.trees.num_trees = 3;
-  auto trained = trainForest(trainingDataFromFrames(std::move(train), testing::toyClasses(3)), options);
+  auto trained =
+      trainForest(trainingDataFromFrames(std::move(train), testing::toyClasses(3)), options);
   ASSERT_TRUE(trained.isOk()) << trained.status().toString();
   const auto forest = std::make_shared<const RandomForest>(std::move(trained).value());
   const FastLabeller fast = fastLabeller(forest);
   for (std::uint64_t s = 100; s < 104; ++s) {
     const FeatureImage image = featureImage(testing::toyFrame(64, 48, s));
-    expectIdentical(reference(forest, image), fast.label(image), "trained, frame seed " + std::to_string(s));
+    expectIdentical(reference(forest, image), fast.label(image),
+                    "trained, frame seed " + std::to_string(s));
   }
 }
 
@@ -257,8 +270,11 @@ TEST(FastLabeller, StrideLabelsGridExactlyAndBlendsTheRest) {
           const int nx = gx + (j % 2) * k;
           const int ny = gy + (j / 2) * k;
           const double wgt = (j % 2 ? fx : 1.0 - fx) * (j / 2 ? fy : 1.0 - fy);
-          if (wgt <= 0.0 || nx >= image.width() || ny >= image.height() || !(image.depthAt(nx, ny) > 0.0f)) continue;
-          for (int c = 0; c < out.num_classes; ++c) blend[static_cast<std::size_t>(c)] += wgt * expected.distribution(nx, ny)[c];
+          if (wgt <= 0.0 || nx >= image.width() || ny >= image.height() ||
+              !(image.depthAt(nx, ny) > 0.0f))
+            continue;
+          for (int c = 0; c < out.num_classes; ++c)
+            blend[static_cast<std::size_t>(c)] += wgt * expected.distribution(nx, ny)[c];
           total += wgt;
         }
         if (on_grid || total <= 0.0) {
@@ -269,7 +285,8 @@ TEST(FastLabeller, StrideLabelsGridExactlyAndBlendsTheRest) {
         } else {
           ++blended;
           for (int c = 0; c < out.num_classes; ++c) {
-            EXPECT_NEAR(p[c], blend[static_cast<std::size_t>(c)] / total, 1e-6) << "k " << k << " at " << x << "," << y;
+            EXPECT_NEAR(p[c], blend[static_cast<std::size_t>(c)] / total, 1e-6)
+                << "k " << k << " at " << x << "," << y;
           }
         }
         EXPECT_EQ(out.confidence.at<float>(y, x), p[out.labels.at<std::uint16_t>(y, x)]);
@@ -286,7 +303,8 @@ TEST(FastLabeller, BilinearWeightsOnAStraightLine) {
   RgbdFrame frame = testing::randomFrame(9, 3, 2, 1);
   frame.depth_m.setTo(cv::Scalar(1.0f));
   for (int y = 0; y < 3; ++y)
-    for (int x = 0; x < 9; ++x) frame.color.at<cv::Vec3b>(y, x) = x < 4 ? cv::Vec3b(0, 0, 0) : cv::Vec3b(255, 255, 255);
+    for (int x = 0; x < 9; ++x)
+      frame.color.at<cv::Vec3b>(y, x) = x < 4 ? cv::Vec3b(0, 0, 0) : cv::Vec3b(255, 255, 255);
   const FeatureImage image = featureImage(frame);
   DecisionTree tree;
   ForestNode root;
@@ -299,8 +317,8 @@ TEST(FastLabeller, BilinearWeightsOnAStraightLine) {
   tree.leaf_distributions = {1.0f, 0.0f, 0.0f, 1.0f};
   TreeTrainingParams tp;
   tp.num_trees = 1;
-  auto created = RandomForest::create(testing::randomForestClasses(2), {0.5f, 0.5f}, FeatureParams{}, tp,
-                                      TrainingStats{}, {tree});
+  auto created = RandomForest::create(testing::randomForestClasses(2), {0.5f, 0.5f},
+                                      FeatureParams{}, tp, TrainingStats{}, {tree});
   ASSERT_TRUE(created.isOk()) << created.status().toString();
   const auto forest = std::make_shared<const RandomForest>(std::move(created).value());
   FastLabellerOptions options;
@@ -319,9 +337,12 @@ TEST(FastLabeller, RejectsBadOptionsAndInputs) {
   const FeatureImage image = featureImage(testing::randomFrame(8, 8, 2, 1));
   const auto forest = randomForest(RandomForestSpec{}, {&image});
   using Edit = void (*)(FastLabellerOptions&);
-  for (Edit bad : std::initializer_list<Edit>{[](FastLabellerOptions& o) { o.stride = 0; }, [](FastLabellerOptions& o) { o.stride = 17; },
-                   [](FastLabellerOptions& o) { o.threads = -1; }, [](FastLabellerOptions& o) { o.rows_per_band = 0; },
-                   [](FastLabellerOptions& o) { o.simd = static_cast<SimdPath>(7); }}) {
+  for (Edit bad : std::initializer_list<Edit>{
+           [](FastLabellerOptions& o) { o.stride = 0; },
+           [](FastLabellerOptions& o) { o.stride = 17; },
+           [](FastLabellerOptions& o) { o.threads = -1; },
+           [](FastLabellerOptions& o) { o.rows_per_band = 0; },
+           [](FastLabellerOptions& o) { o.simd = static_cast<SimdPath>(7); }}) {
     FastLabellerOptions o;
     bad(o);
     EXPECT_STATUS_CODE(o.validate(), StatusCode::kInvalidArgument);
@@ -349,8 +370,9 @@ TEST(CompiledForest, BreadthFirstSelfLoopingLayout) {
   EXPECT_EQ(compiled->maxDepth(), 6);
   for (int t = 0; t < compiled->numTrees(); ++t) {
     const std::uint32_t begin = compiled->roots()[static_cast<std::size_t>(t)];
-    const std::uint32_t end = t + 1 < compiled->numTrees() ? compiled->roots()[static_cast<std::size_t>(t) + 1]
-                                                          : static_cast<std::uint32_t>(nodes.size());
+    const std::uint32_t end = t + 1 < compiled->numTrees()
+                                  ? compiled->roots()[static_cast<std::size_t>(t) + 1]
+                                  : static_cast<std::uint32_t>(nodes.size());
     // Breadth-first: children in increasing order of their parents.
     std::uint32_t last_child = begin;
     for (std::uint32_t i = begin; i < end; ++i) {
@@ -358,7 +380,8 @@ TEST(CompiledForest, BreadthFirstSelfLoopingLayout) {
       if (n.meta & CompiledForest::kLeafFlag) {
         EXPECT_EQ(n.child, i);
         EXPECT_TRUE(std::isinf(n.threshold));
-        EXPECT_LT(n.leaf * static_cast<std::size_t>(compiled->numClasses()), compiled->distributions().size());
+        EXPECT_LT(n.leaf * static_cast<std::size_t>(compiled->numClasses()),
+                  compiled->distributions().size());
       } else {
         EXPECT_GT(n.child, last_child);
         EXPECT_LT(n.child + 1, end);

@@ -24,7 +24,7 @@ struct RandomForestSpec {
   int max_depth = 10;
   int num_classes = 5;
   bool depth_normalized = true;
-  int max_offset = 70;   ///< px·m (or px when not normalised)
+  int max_offset = 70;  ///< px·m (or px when not normalised)
   int max_region = 20;
   /// Chance that a node above max_depth becomes a leaf anyway.
   double leaf_probability = 0.1;
@@ -47,7 +47,8 @@ inline ClassTable randomForestClasses(int n) {
 }
 
 /// `samples` must hold at least one image with a valid-depth pixel.
-inline Result<RandomForest> makeRandomForest(const RandomForestSpec& spec, const std::vector<const FeatureImage*>& samples) {
+inline Result<RandomForest> makeRandomForest(const RandomForestSpec& spec,
+                                             const std::vector<const FeatureImage*>& samples) {
   std::mt19937_64 rng(spec.seed);
   auto uniform = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
   auto chance = [&](double p) { return std::uniform_real_distribution<double>(0.0, 1.0)(rng) < p; };
@@ -113,7 +114,8 @@ inline Result<RandomForest> makeRandomForest(const RandomForestSpec& spec, const
       if (chance(spec.wild_threshold_probability)) {
         node.threshold = std::uniform_real_distribution<float>(-1000.0f, 1000.0f)(rng);
       } else {
-        const Pixel& q = valid[static_cast<std::size_t>(uniform(0, static_cast<int>(valid.size()) - 1))];
+        const Pixel& q =
+            valid[static_cast<std::size_t>(uniform(0, static_cast<int>(valid.size()) - 1))];
         const float scale = featureScale(q.image->depthAt(q.x, q.y), spec.depth_normalized);
         node.threshold = evaluateFeature(*q.image, node.feature, q.x, q.y, scale);
       }
@@ -135,9 +137,10 @@ inline Result<RandomForest> makeRandomForest(const RandomForestSpec& spec, const
   TreeTrainingParams tp;
   tp.num_trees = spec.num_trees;
   tp.max_depth = spec.max_depth;
-  std::vector<float> prior(static_cast<std::size_t>(spec.num_classes), 1.0f / static_cast<float>(spec.num_classes));
-  return RandomForest::create(randomForestClasses(spec.num_classes), std::move(prior), fp, tp, TrainingStats{},
-                              std::move(trees));
+  std::vector<float> prior(static_cast<std::size_t>(spec.num_classes),
+                           1.0f / static_cast<float>(spec.num_classes));
+  return RandomForest::create(randomForestClasses(spec.num_classes), std::move(prior), fp, tp,
+                              TrainingStats{}, std::move(trees));
 }
 
 }  // namespace semmap::testing

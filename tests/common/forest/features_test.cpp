@@ -39,10 +39,13 @@ struct Reference {
       case FeatureKind::kColorPoint:
         if (!inside(px, py)) return kInvalidProbeValue;
         return lab.at<cv::Vec3b>(py, px)[channel];
-      default: break;
+      default:
+        break;
     }
-    const int ew = std::max(1, static_cast<int>(std::floor(static_cast<float>(first ? f.wu : f.wv) * scale + 0.5f)));
-    const int eh = std::max(1, static_cast<int>(std::floor(static_cast<float>(first ? f.hu : f.hv) * scale + 0.5f)));
+    const int ew = std::max(
+        1, static_cast<int>(std::floor(static_cast<float>(first ? f.wu : f.wv) * scale + 0.5f)));
+    const int eh = std::max(
+        1, static_cast<int>(std::floor(static_cast<float>(first ? f.hu : f.hv) * scale + 0.5f)));
     double sum = 0.0;
     long n = 0;
     long valid = 0;
@@ -62,7 +65,8 @@ struct Reference {
       }
     }
     if (n == 0) return kInvalidProbeValue;
-    if (f.kind == FeatureKind::kDepthRegion) return valid == 0 ? kInvalidProbeValue : static_cast<float>(sum / valid);
+    if (f.kind == FeatureKind::kDepthRegion)
+      return valid == 0 ? kInvalidProbeValue : static_cast<float>(sum / valid);
     return static_cast<float>(sum / n);
   }
   float value(const Feature& f, int x, int y, float scale) const {
@@ -73,7 +77,9 @@ struct Reference {
 Feature randomFeature(std::mt19937_64& rng, int max_offset, int max_region) {
   Feature f;
   f.kind = static_cast<FeatureKind>(rng() % 4);
-  auto off = [&] { return static_cast<std::int16_t>(static_cast<int>(rng() % (2 * max_offset + 1)) - max_offset); };
+  auto off = [&] {
+    return static_cast<std::int16_t>(static_cast<int>(rng() % (2 * max_offset + 1)) - max_offset);
+  };
   f.ux = off();
   f.uy = off();
   f.vx = off();
@@ -120,9 +126,12 @@ TEST(FeatureImageTest, IntegralSumsMatchDirectSums) {
 
 TEST(FeatureImageTest, RejectsBadInput) {
   RgbdFrame frame = randomFrame(8, 6, 2, 1);
-  EXPECT_STATUS_CODE(FeatureImage::create(cv::Mat(), frame.depth_m).status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(FeatureImage::create(frame.color, cv::Mat(5, 8, CV_32FC1)).status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(FeatureImage::create(frame.color, cv::Mat(6, 8, CV_16UC1)).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(FeatureImage::create(cv::Mat(), frame.depth_m).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(FeatureImage::create(frame.color, cv::Mat(5, 8, CV_32FC1)).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(FeatureImage::create(frame.color, cv::Mat(6, 8, CV_16UC1)).status(),
+                     StatusCode::kInvalidArgument);
 }
 
 TEST(FeatureImageTest, NonFiniteDepthIsInvalid) {
@@ -159,7 +168,8 @@ TEST(FeaturesTest, MatchBruteForceOnRandomImages) {
         const float got = evaluateFeature(*img, f, x, y, scale);
         if (std::abs(expected) >= kInvalidProbeValue / 2) ++invalid_reads;
         ASSERT_NEAR(got, expected, 1e-4f * std::max(1.0f, std::abs(expected)))
-            << "kind " << toString(f.kind) << " at (" << x << "," << y << ") normalized " << normalized;
+            << "kind " << toString(f.kind) << " at (" << x << "," << y << ") normalized "
+            << normalized;
       }
     }
     EXPECT_GT(invalid_reads, 100) << "the test must exercise out-of-image and invalid probes";
@@ -194,8 +204,10 @@ TEST(FeaturesTest, InvalidProbeRules) {
   f.kind = FeatureKind::kDepthPoint;
   f.ux = 4;
   f.vx = 0;
-  EXPECT_FLOAT_EQ(evaluateFeature(*img2, f, 5, 5, featureScale(2.0f, true)), kInvalidProbeValue - 2.0f);
-  EXPECT_FLOAT_EQ(evaluateFeature(*img2, f, 5, 5, featureScale(2.0f, false)), 0.0f);  // (9, 5) valid
+  EXPECT_FLOAT_EQ(evaluateFeature(*img2, f, 5, 5, featureScale(2.0f, true)),
+                  kInvalidProbeValue - 2.0f);
+  EXPECT_FLOAT_EQ(evaluateFeature(*img2, f, 5, 5, featureScale(2.0f, false)),
+                  0.0f);  // (9, 5) valid
 }
 
 TEST(FeatureParamsTest, Validate) {

@@ -27,7 +27,8 @@ const RandomForest& smallForest() {
     o.trees.candidates_per_family = 12;
     o.trees.thresholds_per_feature = 4;
     std::vector<RgbdFrame> frames;
-    for (int i = 0; i < 4; ++i) frames.push_back(toyFrame(24, 18, 40 + static_cast<std::uint64_t>(i)));
+    for (int i = 0; i < 4; ++i)
+      frames.push_back(toyFrame(24, 18, 40 + static_cast<std::uint64_t>(i)));
     return trainForest(trainingDataFromFrames(frames, toyClasses(3)), o).value();
   }();
   return forest;
@@ -70,13 +71,16 @@ TEST(ForestIoTest, RoundTripIsExactAndLabelsBitIdentically) {
   ASSERT_OK(a.status());
   ASSERT_OK(b.status());
   ASSERT_EQ(a->probabilities.size(), b->probabilities.size());
-  EXPECT_EQ(std::memcmp(a->probabilities.data(), b->probabilities.data(), a->probabilities.size() * sizeof(float)), 0);
+  EXPECT_EQ(std::memcmp(a->probabilities.data(), b->probabilities.data(),
+                        a->probabilities.size() * sizeof(float)),
+            0);
 }
 
 TEST(ForestIoTest, EveryTruncationIsACleanError) {
   const std::vector<std::uint8_t> bytes = serializeForest(smallForest());
   for (std::size_t len = 0; len < bytes.size(); ++len) {
-    const std::vector<std::uint8_t> cut(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(len));
+    const std::vector<std::uint8_t> cut(bytes.begin(),
+                                        bytes.begin() + static_cast<std::ptrdiff_t>(len));
     const Status s = deserializeForest(cut).status();
     ASSERT_TRUE(isCleanError(s)) << "length " << len << ": " << s;
   }
@@ -127,10 +131,18 @@ TEST(ForestIoTest, RandomMutationsNeverCrash) {
     for (int e = 0; e < edits && !m.empty(); ++e) {
       const std::size_t pos = rng() % m.size();
       switch (rng() % 4) {
-        case 0: m[pos] = static_cast<std::uint8_t>(rng()); break;
-        case 1: m[pos] ^= static_cast<std::uint8_t>(1u << (rng() % 8)); break;
-        case 2: m.insert(m.begin() + static_cast<std::ptrdiff_t>(pos), static_cast<std::uint8_t>(rng())); break;
-        default: m.erase(m.begin() + static_cast<std::ptrdiff_t>(pos)); break;
+        case 0:
+          m[pos] = static_cast<std::uint8_t>(rng());
+          break;
+        case 1:
+          m[pos] ^= static_cast<std::uint8_t>(1u << (rng() % 8));
+          break;
+        case 2:
+          m.insert(m.begin() + static_cast<std::ptrdiff_t>(pos), static_cast<std::uint8_t>(rng()));
+          break;
+        default:
+          m.erase(m.begin() + static_cast<std::ptrdiff_t>(pos));
+          break;
       }
     }
     if (trial % 2 == 0) {

@@ -25,12 +25,16 @@ inline RgbdFrame randomFrame(int w, int h, int num_classes, std::uint64_t seed) 
     for (int x = 0; x < w; ++x) {
       auto& c = f.color.at<cv::Vec3b>(y, x);
       for (int k = 0; k < 3; ++k) c[k] = static_cast<std::uint8_t>(rng() % 256);
-      f.depth_m.at<float>(y, x) = (rng() % 100) < 15 ? 0.0f : 0.5f + 3.5f * static_cast<float>(rng() % 10000) / 10000.0f;
+      f.depth_m.at<float>(y, x) =
+          (rng() % 100) < 15 ? 0.0f : 0.5f + 3.5f * static_cast<float>(rng() % 10000) / 10000.0f;
       f.labels.at<std::uint16_t>(y, x) =
-          (rng() % 100) < 5 ? kIgnoreLabel : static_cast<std::uint16_t>(rng() % static_cast<std::uint64_t>(num_classes));
+          (rng() % 100) < 5
+              ? kIgnoreLabel
+              : static_cast<std::uint16_t>(rng() % static_cast<std::uint64_t>(num_classes));
     }
   }
-  auto cam = PinholeCamera::create(w, h, 525.0 * w / 640.0, 525.0 * w / 640.0, (w - 1) / 2.0, (h - 1) / 2.0);
+  auto cam = PinholeCamera::create(w, h, 525.0 * w / 640.0, 525.0 * w / 640.0, (w - 1) / 2.0,
+                                   (h - 1) / 2.0);
   if (cam.isOk()) f.camera = *cam;
   return f;
 }
@@ -50,8 +54,9 @@ inline RgbdFrame toyFrame(int w, int h, std::uint64_t seed) {
       if (x >= w - w / 4 && y >= h / 2) cls = 2;
       const int noise = static_cast<int>(rng() % 20);
       auto& c = f.color.at<cv::Vec3b>(y, x);
-      c = cls == 0 ? cv::Vec3b(100 + noise, 100 + noise, 100 + noise)
-                   : cls == 1 ? cv::Vec3b(200 + noise, 30, 30) : cv::Vec3b(30, 30, 200 + noise);
+      c = cls == 0   ? cv::Vec3b(100 + noise, 100 + noise, 100 + noise)
+          : cls == 1 ? cv::Vec3b(200 + noise, 30, 30)
+                     : cv::Vec3b(30, 30, 200 + noise);
       const float d = cls == 0 ? 2.0f : cls == 1 ? 1.2f : 2.5f;
       f.depth_m.at<float>(y, x) = (rng() % 100) < 3 ? 0.0f : d + 0.01f * static_cast<float>(noise);
       f.labels.at<std::uint16_t>(y, x) = static_cast<std::uint16_t>(cls);

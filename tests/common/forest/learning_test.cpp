@@ -89,20 +89,24 @@ TEST(ForestLearningTest, LearnsSyntheticScenesAndDepthHelps) {
   ASSERT_EQ(train.size(), 10u * kFramesPerSeed);
   ASSERT_EQ(test.size(), 4u * kFramesPerSeed);
 
-  auto both = trainForest(trainingDataFromFrames(train, synth::classTable()), learningOptions(FeatureFamilies::kColorAndDepth));
+  auto both = trainForest(trainingDataFromFrames(train, synth::classTable()),
+                          learningOptions(FeatureFamilies::kColorAndDepth));
   ASSERT_OK(both.status());
-  auto color = trainForest(trainingDataFromFrames(train, synth::classTable()), learningOptions(FeatureFamilies::kColor));
+  auto color = trainForest(trainingDataFromFrames(train, synth::classTable()),
+                           learningOptions(FeatureFamilies::kColor));
   ASSERT_OK(color.status());
   const SegmentationReport rb = evaluate(*both, test);
   const SegmentationReport rc = evaluate(*color, test);
-  std::printf("colour+depth: mean accuracy %.3f without background, %.3f with; colour only: %.3f / %.3f\n",
-              rb.without_background.accuracy, rb.with_background.accuracy, rc.without_background.accuracy,
-              rc.with_background.accuracy);
+  std::printf(
+      "colour+depth: mean accuracy %.3f without background, %.3f with; colour only: %.3f / %.3f\n",
+      rb.without_background.accuracy, rb.with_background.accuracy, rc.without_background.accuracy,
+      rc.with_background.accuracy);
   EXPECT_GE(rb.with_background.accuracy, kMinAccuracyWithBackground);
   EXPECT_GE(rb.without_background.accuracy, kMinAccuracyWithoutBackground);
   EXPECT_GE(rb.without_background.accuracy - rc.without_background.accuracy, kMinDepthMargin);
   EXPECT_GE(rb.with_background.accuracy - rc.with_background.accuracy, kMinDepthMargin);
-  EXPECT_NEAR(rb.coverage, 1.0, 1e-9) << "every pixel with ground truth has depth in synthetic frames";
+  EXPECT_NEAR(rb.coverage, 1.0, 1e-9)
+      << "every pixel with ground truth has depth in synthetic frames";
 }
 
 }  // namespace

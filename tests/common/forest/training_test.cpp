@@ -40,23 +40,27 @@ TEST(InformationGainTest, HandComputedSplits) {
 TEST(LeafPriorTest, MatchesHandComputation) {
   // p(c|l,Q) = [0.6, 0.2, 0.2]; times pi/p(c|Q) = [1.6, 0.4, 0.4]
   // gives [0.96, 0.08, 0.08], normalised by 1.12.
-  const std::vector<float> p = correctedLeafDistribution({6, 2, 2}, {0.5, 0.25, 0.25}, {0.8, 0.1, 0.1});
+  const std::vector<float> p =
+      correctedLeafDistribution({6, 2, 2}, {0.5, 0.25, 0.25}, {0.8, 0.1, 0.1});
   ASSERT_EQ(p.size(), 3u);
   EXPECT_NEAR(p[0], 0.96 / 1.12, 1e-6);
   EXPECT_NEAR(p[1], 0.08 / 1.12, 1e-6);
   EXPECT_NEAR(p[2], 0.08 / 1.12, 1e-6);
   // Prior equal to the sample frequency: no change.
-  const std::vector<float> q = correctedLeafDistribution({6, 2, 2}, {0.5, 0.25, 0.25}, {0.5, 0.25, 0.25});
+  const std::vector<float> q =
+      correctedLeafDistribution({6, 2, 2}, {0.5, 0.25, 0.25}, {0.5, 0.25, 0.25});
   EXPECT_NEAR(q[0], 0.6, 1e-6);
   // A class missing from the tree's sample gets 0.
-  const std::vector<float> r = correctedLeafDistribution({3, 1, 0}, {0.5, 0.5, 0.0}, {0.4, 0.4, 0.2});
+  const std::vector<float> r =
+      correctedLeafDistribution({3, 1, 0}, {0.5, 0.5, 0.0}, {0.4, 0.4, 0.2});
   EXPECT_NEAR(r[0], 0.75, 1e-6);
   EXPECT_NEAR(r[2], 0.0, 1e-9);
 }
 
 std::vector<RgbdFrame> toyFrames(int n, std::uint64_t seed0, int w = 48, int h = 36) {
   std::vector<RgbdFrame> frames;
-  for (int i = 0; i < n; ++i) frames.push_back(toyFrame(w, h, seed0 + static_cast<std::uint64_t>(i)));
+  for (int i = 0; i < n; ++i)
+    frames.push_back(toyFrame(w, h, seed0 + static_cast<std::uint64_t>(i)));
   return frames;
 }
 
@@ -123,7 +127,8 @@ TEST(TrainerTest, EvenSamplingDrawsTheSameCountPerClass) {
   o.trees.sampling = SamplingMode::kUneven;
   auto g = trainForest(trainingDataFromFrames(toyFrames(1, 5), toyClasses(3)), o);
   ASSERT_OK(g.status());
-  EXPECT_GT(g->leafDistribution(0, 0)[0], 0.5f) << "uniform sampling follows the background-heavy image";
+  EXPECT_GT(g->leafDistribution(0, 0)[0], 0.5f)
+      << "uniform sampling follows the background-heavy image";
 }
 
 /// A plane at 2 m with 2 cm bumps (class 1), uniform grey, and a third of
@@ -170,14 +175,16 @@ TEST(TrainerTest, ThresholdsFollowRealValuesNotTheInvalidMarker) {
   // Thresholds drawn over a range stretched to ±1000 by invalid probes
   // almost never fall between 0 and 2 cm, and the tree then cannot beat
   // the one-class guess (about 0.67 here).
-  EXPECT_GT(static_cast<double>(correct) / valid, 0.8) << "measured 0.864 (0.631 with the marker in the range)";
+  EXPECT_GT(static_cast<double>(correct) / valid, 0.8)
+      << "measured 0.864 (0.631 with the marker in the range)";
 }
 
 TEST(TrainerTest, RejectsBadInput) {
   TrainOptions o = smallTrainOptions();
   o.trees.num_trees = 5;
-  EXPECT_STATUS_CODE(trainForest(trainingDataFromFrames(toyFrames(2, 1), toyClasses(3)), o).status(),
-                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(
+      trainForest(trainingDataFromFrames(toyFrames(2, 1), toyClasses(3)), o).status(),
+      StatusCode::kInvalidArgument);
   o = smallTrainOptions();
   auto frames = toyFrames(2, 1);
   frames[1].labels.at<std::uint16_t>(3, 4) = 9;
@@ -223,7 +230,8 @@ TEST(LabellerTest, DistributionsAreNormalisedAndThreadIndependent) {
       correct += a->labels.at<std::uint16_t>(y, x) == test.labels.at<std::uint16_t>(y, x) ? 1 : 0;
     }
   }
-  EXPECT_GT(static_cast<double>(correct) / valid, 0.9) << "the toy classes are separable by colour and depth";
+  EXPECT_GT(static_cast<double>(correct) / valid, 0.9)
+      << "the toy classes are separable by colour and depth";
 }
 
 }  // namespace

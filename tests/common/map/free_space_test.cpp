@@ -66,7 +66,8 @@ TEST_P(MovedObject, FreeSpaceClearsTheOldPosition) {
     auto map = SemanticMap::create(options, testing::mapTestClasses(3));
     ASSERT_TRUE(map.isOk());
     for (int i = 0; i < 16; ++i) {
-      const auto view = testing::renderScene(before, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
+      const auto view =
+          testing::renderScene(before, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
       ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f)));
     }
     // Box voxels clear of the floor by more than the margin (voxels closer
@@ -77,9 +78,11 @@ TEST_P(MovedObject, FreeSpaceClearsTheOldPosition) {
 
     int cleared_after = -1;
     for (int i = 0; i < 2 * kMaxFrames; ++i) {
-      const auto view = testing::renderScene(after, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
+      const auto view =
+          testing::renderScene(after, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
       IntegrationStats stats;
-      ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f), &stats));
+      ASSERT_OK(
+          map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f), &stats));
       if (free_space) {
         EXPECT_GT(stats.free_space_rays, 0u);
       }
@@ -115,9 +118,11 @@ TEST(FreeSpace, NeverCreatesVoxelsInUnknownSpace) {
   options.free_space = true;
   auto map = SemanticMap::create(options, testing::mapTestClasses(3));
   ASSERT_TRUE(map.isOk());
-  const auto view = testing::renderScene(scene, testing::smallCamera(), testing::lookAt({0, 0, 1.0}, {0.3, 0, 0}));
+  const auto view = testing::renderScene(scene, testing::smallCamera(),
+                                         testing::lookAt({0, 0, 1.0}, {0.3, 0, 0}));
   IntegrationStats stats;
-  ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f), &stats));
+  ASSERT_OK(
+      map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f), &stats));
   EXPECT_GT(stats.free_space_cells, 0u);
   EXPECT_EQ(stats.voxels_freed, 0u);  // nothing existed in front of the floor
   EXPECT_EQ(map->counts().leaf_voxels, stats.voxels_created);

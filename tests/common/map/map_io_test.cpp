@@ -27,7 +27,8 @@ SemanticMap smallMap(double res = 0.1, bool free_space = true) {
   SEMMAP_CHECK(map.isOk());
   for (const auto& T_W_C : testing::orbitPoses({0.15, 0.15, 0.1}, 1.0, 0.7, 3)) {
     const auto view = testing::renderScene(scene, testing::smallCamera(32, 24, 25.0), T_W_C);
-    SEMMAP_CHECK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.7f)).isOk());
+    SEMMAP_CHECK(
+        map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.7f)).isOk());
   }
   return std::move(map).value();
 }
@@ -128,7 +129,8 @@ TEST(MapIo, EvidenceCapAndVoxelPriorRoundTrip) {
 // (no cap, uniform voxel prior); saving it again writes the current
 // version.
 TEST(MapIo, FormatVersionOneStillLoads) {
-  auto old = SemanticMap::load(std::string(SEMMAP_SOURCE_DIR) + "/tests/common/map/testdata/small_map_v1.smap");
+  auto old = SemanticMap::load(std::string(SEMMAP_SOURCE_DIR) +
+                               "/tests/common/map/testdata/small_map_v1.smap");
   ASSERT_TRUE(old.isOk()) << old.status();
   const SemanticMap fresh = smallMap();
   ASSERT_EQ(old->tree().size(), fresh.tree().size());
@@ -137,7 +139,8 @@ TEST(MapIo, FormatVersionOneStillLoads) {
   EXPECT_EQ(old->model(), fresh.model());
   std::size_t leaves = 0;
   for (auto it = fresh.tree().begin_leafs(), end = fresh.tree().end_leafs(); it != end; ++it) {
-    const SemanticOcTreeNode* node = old->tree().search(it.getKey(), static_cast<unsigned>(it.getDepth()));
+    const SemanticOcTreeNode* node =
+        old->tree().search(it.getKey(), static_cast<unsigned>(it.getDepth()));
     ASSERT_NE(node, nullptr);
     ++leaves;
     EXPECT_EQ(node->getLogOdds(), it->getLogOdds());
@@ -165,7 +168,8 @@ TEST(MapIo, EveryTruncationIsRejected) {
   for (std::size_t n = 0; n < bytes.size(); ++n) {
     const auto r = SemanticMap::deserialize(std::string_view(bytes).substr(0, n));
     ASSERT_FALSE(r.isOk()) << "prefix of " << n << " bytes accepted";
-    ASSERT_TRUE(r.status().code() == StatusCode::kDataLoss || r.status().code() == StatusCode::kInvalidArgument)
+    ASSERT_TRUE(r.status().code() == StatusCode::kDataLoss ||
+                r.status().code() == StatusCode::kInvalidArgument)
         << r.status();
   }
 }
@@ -176,7 +180,8 @@ TEST(MapIo, FlippedHeaderBytesAreRejected) {
     for (const unsigned char mask : {0x01, 0x80, 0xFF}) {
       std::string mutated = bytes;
       mutated[i] = static_cast<char>(mutated[i] ^ mask);
-      EXPECT_FALSE(SemanticMap::deserialize(mutated).isOk()) << "byte " << i << " mask " << int(mask);
+      EXPECT_FALSE(SemanticMap::deserialize(mutated).isOk())
+          << "byte " << i << " mask " << int(mask);
     }
   }
 }
@@ -229,7 +234,8 @@ TEST(MapIo, OctomapFilesOpenWithOctomapReaders) {
   const SemanticMap map = smallMap(0.05, false);
 
   ASSERT_OK(map.writeOctomapTree(dir.file("semantic.ot")));
-  std::unique_ptr<octomap::AbstractOcTree> semantic(octomap::AbstractOcTree::read(dir.file("semantic.ot")));
+  std::unique_ptr<octomap::AbstractOcTree> semantic(
+      octomap::AbstractOcTree::read(dir.file("semantic.ot")));
   ASSERT_NE(semantic, nullptr);
   auto* semantic_tree = dynamic_cast<SemanticOcTree*>(semantic.get());
   ASSERT_NE(semantic_tree, nullptr);
@@ -245,7 +251,8 @@ TEST(MapIo, OctomapFilesOpenWithOctomapReaders) {
   }
 
   ASSERT_OK(map.writeOctovisColorTree(dir.file("color.ot")));
-  std::unique_ptr<octomap::AbstractOcTree> color(octomap::AbstractOcTree::read(dir.file("color.ot")));
+  std::unique_ptr<octomap::AbstractOcTree> color(
+      octomap::AbstractOcTree::read(dir.file("color.ot")));
   ASSERT_NE(color, nullptr);
   auto* color_tree = dynamic_cast<octomap::ColorOcTree*>(color.get());
   ASSERT_NE(color_tree, nullptr);
@@ -265,7 +272,8 @@ TEST(MapIo, OctomapFilesOpenWithOctomapReaders) {
   EXPECT_DOUBLE_EQ(occupancy.getResolution(), 0.05);
   std::size_t occupied = 0;
   for (auto it = occupancy.begin_leafs(), end = occupancy.end_leafs(); it != end; ++it) {
-    if (occupancy.isNodeOccupied(*it)) occupied += static_cast<std::size_t>(1) << (3 * (16 - it.getDepth()));
+    if (occupancy.isNodeOccupied(*it))
+      occupied += static_cast<std::size_t>(1) << (3 * (16 - it.getDepth()));
   }
   EXPECT_EQ(occupied, map.counts().occupied_voxels);
 }

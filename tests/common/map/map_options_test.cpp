@@ -47,33 +47,58 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(
         InvalidCase{"zero_voxel", [](MapOptions& o) { o.voxel_size_m = 0.0; }, "voxel_size_m"},
         InvalidCase{"huge_voxel", [](MapOptions& o) { o.voxel_size_m = 2.0; }, "voxel_size_m"},
-        InvalidCase{"nan_voxel", [](MapOptions& o) { o.voxel_size_m = std::nan(""); }, "voxel_size_m"},
-        InvalidCase{"inverted_depth", [](MapOptions& o) { o.min_depth_m = 3.0f; o.max_depth_m = 1.0f; }, "max_depth_m"},
-        InvalidCase{"negative_min_depth", [](MapOptions& o) { o.min_depth_m = -1.0f; }, "min_depth_m"},
+        InvalidCase{"nan_voxel", [](MapOptions& o) { o.voxel_size_m = std::nan(""); },
+                    "voxel_size_m"},
+        InvalidCase{"inverted_depth",
+                    [](MapOptions& o) {
+                      o.min_depth_m = 3.0f;
+                      o.max_depth_m = 1.0f;
+                    },
+                    "max_depth_m"},
+        InvalidCase{"negative_min_depth", [](MapOptions& o) { o.min_depth_m = -1.0f; },
+                    "min_depth_m"},
         InvalidCase{"stride", [](MapOptions& o) { o.pixel_stride = 0; }, "pixel_stride"},
-        InvalidCase{"floor_too_low", [](MapOptions& o) { o.min_log_belief = -40.0f; }, "min_log_belief"},
-        InvalidCase{"floor_positive", [](MapOptions& o) { o.min_log_belief = 0.5f; }, "min_log_belief"},
-        InvalidCase{"min_probability", [](MapOptions& o) { o.min_observation_probability = 0.0f; }, "min_observation_probability"},
-        InvalidCase{"prior_size", [](MapOptions& o) { o.map_prior = {0.5f, 0.5f}; }, "map_prior"},
-        InvalidCase{"prior_negative", [](MapOptions& o) { o.map_prior = {0.5f, -0.1f, 0.6f}; }, "map_prior[1]"},
+        InvalidCase{"floor_too_low", [](MapOptions& o) { o.min_log_belief = -40.0f; },
+                    "min_log_belief"},
+        InvalidCase{"floor_positive", [](MapOptions& o) { o.min_log_belief = 0.5f; },
+                    "min_log_belief"},
+        InvalidCase{"min_probability", [](MapOptions& o) { o.min_observation_probability = 0.0f; },
+                    "min_observation_probability"},
+        InvalidCase{"prior_size",
+                    [](MapOptions& o) {
+                      o.map_prior = {0.5f, 0.5f};
+                    },
+                    "map_prior"},
+        InvalidCase{"prior_negative",
+                    [](MapOptions& o) {
+                      o.map_prior = {0.5f, -0.1f, 0.6f};
+                    },
+                    "map_prior[1]"},
         InvalidCase{"prob_hit", [](MapOptions& o) { o.prob_hit = 0.4f; }, "prob_hit"},
         InvalidCase{"prob_miss", [](MapOptions& o) { o.prob_miss = 0.6f; }, "prob_miss"},
         InvalidCase{"clamp_max", [](MapOptions& o) { o.clamp_max = 1.0f; }, "clamp_max"},
-        InvalidCase{"threshold", [](MapOptions& o) { o.occupancy_threshold = 0.05f; }, "occupancy_threshold"},
-        InvalidCase{"free_stride", [](MapOptions& o) { o.free_space_pixel_stride = 0; }, "free_space_pixel_stride"},
-        InvalidCase{"free_level", [](MapOptions& o) { o.free_space_level = 5; }, "free_space_level"},
-        InvalidCase{"free_margin", [](MapOptions& o) { o.free_space_margin_m = -0.1f; }, "free_space_margin_m"},
+        InvalidCase{"threshold", [](MapOptions& o) { o.occupancy_threshold = 0.05f; },
+                    "occupancy_threshold"},
+        InvalidCase{"free_stride", [](MapOptions& o) { o.free_space_pixel_stride = 0; },
+                    "free_space_pixel_stride"},
+        InvalidCase{"free_level", [](MapOptions& o) { o.free_space_level = 5; },
+                    "free_space_level"},
+        InvalidCase{"free_margin", [](MapOptions& o) { o.free_space_margin_m = -0.1f; },
+                    "free_space_margin_m"},
         InvalidCase{"threads", [](MapOptions& o) { o.num_threads = -1; }, "num_threads"},
         InvalidCase{"cap_negative", [](MapOptions& o) { o.evidence_cap = -1; }, "evidence_cap"},
         InvalidCase{"cap_too_large", [](MapOptions& o) { o.evidence_cap = 65536; }, "evidence_cap"},
-        InvalidCase{"voxel_prior", [](MapOptions& o) { o.voxel_prior = static_cast<VoxelPrior>(7); }, "voxel_prior"}),
+        InvalidCase{"voxel_prior",
+                    [](MapOptions& o) { o.voxel_prior = static_cast<VoxelPrior>(7); },
+                    "voxel_prior"}),
     [](const ::testing::TestParamInfo<InvalidCase>& info) { return std::string(info.param.name); });
 
 TEST(MapOptions, EnumsRoundTripThroughStrings) {
   for (const UpdateRule rule : {UpdateRule::kProper, UpdateRule::kThesis}) {
     EXPECT_EQ(parseUpdateRule(toString(rule)), rule);
   }
-  for (const ObservationModel model : {ObservationModel::kIndependent, ObservationModel::kPerFrameAverage}) {
+  for (const ObservationModel model :
+       {ObservationModel::kIndependent, ObservationModel::kPerFrameAverage}) {
     EXPECT_EQ(parseObservationModel(toString(model)), model);
   }
   for (const VoxelPrior prior : {VoxelPrior::kUniform, VoxelPrior::kLabeller}) {
@@ -86,7 +111,8 @@ TEST(MapOptions, EnumsRoundTripThroughStrings) {
 
 TEST(SemanticMapCreate, RejectsBadClassTablesAndOptions) {
   EXPECT_STATUS_CODE(SemanticMap::create({}, ClassTable{}).status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(SemanticMap::create({}, testing::mapTestClasses(16)).status(), StatusCode::kOk);
+  EXPECT_STATUS_CODE(SemanticMap::create({}, testing::mapTestClasses(16)).status(),
+                     StatusCode::kOk);
   std::vector<ClassInfo> many;
   for (int c = 0; c < 17; ++c) {
     std::string name = "c";
@@ -98,7 +124,8 @@ TEST(SemanticMapCreate, RejectsBadClassTablesAndOptions) {
   EXPECT_STATUS_CODE(SemanticMap::create({}, *table).status(), StatusCode::kInvalidArgument);
   MapOptions bad;
   bad.map_prior = {1.0f};
-  EXPECT_STATUS_CODE(SemanticMap::create(bad, testing::mapTestClasses(3)).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(SemanticMap::create(bad, testing::mapTestClasses(3)).status(),
+                     StatusCode::kInvalidArgument);
 }
 
 }  // namespace

@@ -53,13 +53,15 @@ inline std::vector<Eigen::Isometry3d> orbitPoses(const Eigen::Vector3d& center_W
   std::vector<Eigen::Isometry3d> poses;
   for (int i = 0; i < count; ++i) {
     const double a = start_rad + span_rad * i / count;
-    const Eigen::Vector3d eye = center_W + Eigen::Vector3d(radius_m * std::cos(a), radius_m * std::sin(a), height_m);
+    const Eigen::Vector3d eye =
+        center_W + Eigen::Vector3d(radius_m * std::cos(a), radius_m * std::sin(a), height_m);
     poses.push_back(lookAt(eye, center_W));
   }
   return poses;
 }
 
-inline bool rayBox(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SceneBox& box, double& t_hit) {
+inline bool rayBox(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const SceneBox& box,
+                   double& t_hit) {
   double t0 = 0.0;
   double t1 = std::numeric_limits<double>::infinity();
   for (int a = 0; a < 3; ++a) {
@@ -124,7 +126,8 @@ inline RenderedView renderScene(const MapScene& scene, const PinholeCamera& came
 
 /// Soft distributions from labels: p(true) = p_true, the rest shared evenly.
 inline ClassProbabilityImage softFromLabels(const cv::Mat& labels, int num_classes, float p_true) {
-  ClassProbabilityImage image = ClassProbabilityImage::create(labels.cols, labels.rows, num_classes);
+  ClassProbabilityImage image =
+      ClassProbabilityImage::create(labels.cols, labels.rows, num_classes);
   const float rest = (1.0f - p_true) / static_cast<float>(std::max(1, num_classes - 1));
   for (int v = 0; v < labels.rows; ++v) {
     for (int u = 0; u < labels.cols; ++u) {

@@ -25,11 +25,14 @@ RgbdFrame pointFrame(int w = 1) {
   return frame;
 }
 
-ClassProbabilityImage pixels(const std::vector<std::vector<float>>& per_pixel, std::vector<float> prior = {}) {
+ClassProbabilityImage pixels(const std::vector<std::vector<float>>& per_pixel,
+                             std::vector<float> prior = {}) {
   const int n = static_cast<int>(per_pixel.front().size());
-  ClassProbabilityImage image = ClassProbabilityImage::create(static_cast<int>(per_pixel.size()), 1, n);
+  ClassProbabilityImage image =
+      ClassProbabilityImage::create(static_cast<int>(per_pixel.size()), 1, n);
   for (std::size_t x = 0; x < per_pixel.size(); ++x) {
-    for (int c = 0; c < n; ++c) image.pixel(static_cast<int>(x), 0)[c] = per_pixel[x][static_cast<std::size_t>(c)];
+    for (int c = 0; c < n; ++c)
+      image.pixel(static_cast<int>(x), 0)[c] = per_pixel[x][static_cast<std::size_t>(c)];
     image.setValid(static_cast<int>(x), 0, true);
   }
   image.prior = std::move(prior);
@@ -85,7 +88,8 @@ TEST(SemanticMapUpdate, ProperRuleMatchesHandComputation) {
 // under the average model, pixels under the independent one. Offsets chosen
 // away from step boundaries.
 TEST(SemanticMapUpdate, VoxelsKeepTheMeanOfTheirPoints) {
-  for (const ObservationModel model : {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
+  for (const ObservationModel model :
+       {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
     SCOPED_TRACE(std::string(toString(model)));
     MapOptions options;
     options.voxel_size_m = 0.02;
@@ -174,7 +178,8 @@ TEST(SemanticMapUpdate, PriorIsNotCompoundedSoRareClassesSurvive) {
     options.update_rule = rule;
     auto map = SemanticMap::create(options, mapTestClasses(2));
     ASSERT_TRUE(map.isOk());
-    for (int i = 0; i < 50; ++i) ASSERT_OK(map->integrate(pointFrame(), pixels({{1.0f - p_mug, p_mug}}, prior)));
+    for (int i = 0; i < 50; ++i)
+      ASSERT_OK(map->integrate(pointFrame(), pixels({{1.0f - p_mug, p_mug}}, prior)));
     const std::vector<float> bel = voxelAt(*map, kPoint);
     if (rule == UpdateRule::kProper) {
       EXPECT_GT(bel[1], 0.99f) << "the mug should win under the proper rule";
@@ -189,7 +194,8 @@ int framesToFlip(float floor, int evidence_cap = 0) {
   options.min_log_belief = floor;
   options.evidence_cap = evidence_cap;
   auto map = SemanticMap::create(options, mapTestClasses(2));
-  for (int i = 0; i < 60; ++i) SEMMAP_CHECK(map->integrate(pointFrame(), pixels({{0.9f, 0.1f}})).isOk());
+  for (int i = 0; i < 60; ++i)
+    SEMMAP_CHECK(map->integrate(pointFrame(), pixels({{0.9f, 0.1f}})).isOk());
   for (int i = 1; i <= 100; ++i) {
     SEMMAP_CHECK(map->integrate(pointFrame(), pixels({{0.1f, 0.9f}})).isOk());
     if (map->findVoxel(kPoint)->argmax(2) == 1) return i;
@@ -219,7 +225,8 @@ TEST(SemanticMapUpdate, QuantisedBeliefsMatchADoubleReference) {
   std::vector<float> labeller_prior(n);
   // Mild enough that no class reaches the −10 floor under the caps below:
   // the floor clips what the reference keeps (a separate, intended effect).
-  for (int c = 0; c < n; ++c) labeller_prior[static_cast<std::size_t>(c)] = static_cast<float>(c + 8) / 92.0f;
+  for (int c = 0; c < n; ++c)
+    labeller_prior[static_cast<std::size_t>(c)] = static_cast<float>(c + 8) / 92.0f;
   for (const int cap : {0, 3, 8}) {
     SCOPED_TRACE("evidence cap " + std::to_string(cap));
     std::mt19937 rng(7);
@@ -233,10 +240,11 @@ TEST(SemanticMapUpdate, QuantisedBeliefsMatchADoubleReference) {
     ASSERT_TRUE(map.isOk());
     std::vector<double> log_pi(n, std::log(1.0 / n));
     if (!prior.empty()) {
-      for (int c = 0; c < n; ++c) log_pi[static_cast<std::size_t>(c)] = std::log(prior[static_cast<std::size_t>(c)]);
+      for (int c = 0; c < n; ++c)
+        log_pi[static_cast<std::size_t>(c)] = std::log(prior[static_cast<std::size_t>(c)]);
     }
     std::vector<double> ref(n, std::log(1.0 / n));  // plain: normalised, floored log beliefs
-    std::vector<double> sum(n, 0.0);                 // capped: Σx
+    std::vector<double> sum(n, 0.0);                // capped: Σx
     float worst = 0.0f;
     for (int frame = 1; frame <= 300; ++frame) {
       std::vector<float> p(n);
@@ -247,7 +255,8 @@ TEST(SemanticMapUpdate, QuantisedBeliefsMatchADoubleReference) {
       std::vector<double> want(n);
       if (cap == 0) {
         double top = -1e300;
-        for (int c = 0; c < n; ++c) top = std::max(top, ref[c] += std::log(std::max(p[c], 1e-4f)) - log_pi[c]);
+        for (int c = 0; c < n; ++c)
+          top = std::max(top, ref[c] += std::log(std::max(p[c], 1e-4f)) - log_pi[c]);
         double z = 0;
         for (int c = 0; c < n; ++c) z += std::exp(ref[c] - top);
         for (int c = 0; c < n; ++c) ref[c] = std::max(ref[c] - top - std::log(z), -10.0);
@@ -287,12 +296,14 @@ TEST(SemanticMapUpdate, EvidenceCapBoundsCorrelatedEvidence) {
   expectNear(voxelAt(*map, kPoint), {0.5f, 0.5f}, 2e-3f);
   ASSERT_OK(map->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, prior)));
   expectNear(voxelAt(*map, kPoint), normalised({0.8, 0.2 * 16}), 2e-3f);
-  for (int i = 0; i < 40; ++i) ASSERT_OK(map->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, prior)));
+  for (int i = 0; i < 40; ++i)
+    ASSERT_OK(map->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, prior)));
   expectNear(voxelAt(*map, kPoint), normalised({0.8, 0.2 * 16}), 2e-3f);
   EXPECT_EQ(map->findVoxel(kPoint)->observationCount(), 42u);
   // A contrary frame (likelihood 1:4) moves the mean, not the sum: the mean
   // log ratio becomes (42·ln 4 − ln 4) / 43.
-  ASSERT_OK(map->integrate(pointFrame(), pixels({{0.8f * 4 / (0.8f * 4 + 0.2f), 0.2f / (0.8f * 4 + 0.2f)}}, prior)));
+  ASSERT_OK(map->integrate(
+      pointFrame(), pixels({{0.8f * 4 / (0.8f * 4 + 0.2f), 0.2f / (0.8f * 4 + 0.2f)}}, prior)));
   const double mean = (42.0 * std::log(4.0) - std::log(4.0)) / 43.0;
   expectNear(voxelAt(*map, kPoint), normalised({0.8, 0.2 * std::exp(2.0 * mean)}), 2e-3f);
 
@@ -300,7 +311,8 @@ TEST(SemanticMapUpdate, EvidenceCapBoundsCorrelatedEvidence) {
   options.evidence_cap = 0;
   auto plain = SemanticMap::create(options, mapTestClasses(2));
   ASSERT_TRUE(plain.isOk());
-  for (int i = 0; i < 42; ++i) ASSERT_OK(plain->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, prior)));
+  for (int i = 0; i < 42; ++i)
+    ASSERT_OK(plain->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, prior)));
   EXPECT_GT(voxelAt(*plain, kPoint)[1], 0.9999f);
 }
 
@@ -351,18 +363,19 @@ TEST_P(PlaneAndBox, LandInTheRightVoxelsWithTheRightClasses) {
   for (const auto& T_W_C : testing::orbitPoses({0.25, 0.0, 0.1}, 1.0, 0.8, 8)) {
     const auto view = testing::renderScene(scene, camera, T_W_C);
     IntegrationStats stats;
-    ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.7f), &stats));
+    ASSERT_OK(
+        map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.7f), &stats));
     EXPECT_GT(stats.points_integrated, 1000u);
   }
   const auto argmaxAt = [&](const Eigen::Vector3d& p) {
     const SemanticOcTreeNode* node = map->findVoxel(p);
     return node == nullptr ? -1 : node->argmax(3);
   };
-  EXPECT_EQ(argmaxAt({0.25, 0.0, 0.25 - 0.25 * res}), 2);   // box top
-  EXPECT_EQ(argmaxAt({0.1 + 0.25 * res, 0.0, 0.12}), 2);     // box side facing -x
-  EXPECT_EQ(argmaxAt({-0.3, 0.3, -0.25 * res}), 1);         // floor
-  EXPECT_EQ(map->findVoxel({0.25, 0.0, 0.6}), nullptr);      // air above the box
-  EXPECT_EQ(map->findVoxel({0.25, 0.0, 0.12}), nullptr);     // unseen box interior
+  EXPECT_EQ(argmaxAt({0.25, 0.0, 0.25 - 0.25 * res}), 2);  // box top
+  EXPECT_EQ(argmaxAt({0.1 + 0.25 * res, 0.0, 0.12}), 2);   // box side facing -x
+  EXPECT_EQ(argmaxAt({-0.3, 0.3, -0.25 * res}), 1);        // floor
+  EXPECT_EQ(map->findVoxel({0.25, 0.0, 0.6}), nullptr);    // air above the box
+  EXPECT_EQ(map->findVoxel({0.25, 0.0, 0.12}), nullptr);   // unseen box interior
 
   // Every occupied voxel touches a surface and carries that surface's class.
   std::size_t occupied = 0;
@@ -375,8 +388,9 @@ TEST_P(PlaneAndBox, LandInTheRightVoxelsWithTheRightClasses) {
     const double h = 0.5 * res + 1e-6;
     const bool touches_floor = c.z() - h <= 0.0 && c.z() + h >= 0.0;
     const auto& b = scene.boxes[0];
-    const bool in_box_shell = c.x() + h >= b.min_W.x() && c.x() - h <= b.max_W.x() && c.y() + h >= b.min_W.y() &&
-                              c.y() - h <= b.max_W.y() && c.z() + h >= b.min_W.z() && c.z() - h <= b.max_W.z();
+    const bool in_box_shell = c.x() + h >= b.min_W.x() && c.x() - h <= b.max_W.x() &&
+                              c.y() + h >= b.min_W.y() && c.y() - h <= b.max_W.y() &&
+                              c.z() + h >= b.min_W.z() && c.z() - h <= b.max_W.z();
     ASSERT_TRUE(touches_floor || in_box_shell) << "voxel at " << c << " is on no surface";
     const int cls = it->argmax(3);
     if (in_box_shell && !touches_floor && cls != 2) ++wrong;
@@ -424,12 +438,18 @@ TEST(SemanticMapIntegrate, RejectsBadInputAndLeavesTheMapUnchanged) {
   RgbdFrame no_pose = pointFrame();
   no_pose.T_W_C.reset();
   EXPECT_STATUS_CODE(map->integrate(no_pose, pixels({{0.5f, 0.5f}})), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(map->integrate(pointFrame(2), pixels({{0.5f, 0.5f}})), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.3f, 0.3f, 0.4f}})), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.5f, -0.5f}})), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{std::nanf(""), 0.5f}})), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.0f, 0.0f}})), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, {1.0f, 0.0f})), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(2), pixels({{0.5f, 0.5f}})),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.3f, 0.3f, 0.4f}})),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.5f, -0.5f}})),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{std::nanf(""), 0.5f}})),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.0f, 0.0f}})),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(map->integrate(pointFrame(), pixels({{0.5f, 0.5f}}, {1.0f, 0.0f})),
+                     StatusCode::kInvalidArgument);
   RgbdFrame u16 = pointFrame();
   u16.depth_m = cv::Mat(1, 1, CV_16UC1, cv::Scalar(1000));
   EXPECT_STATUS_CODE(map->integrate(u16, pixels({{0.5f, 0.5f}})), StatusCode::kInvalidArgument);
@@ -443,8 +463,8 @@ TEST(SemanticMapIntegrate, CountsSkippedPixels) {
   auto map = SemanticMap::create(options, mapTestClasses(2));
   ASSERT_TRUE(map.isOk());
   RgbdFrame frame = pointFrame(4);
-  frame.depth_m.at<float>(0, 1) = 0.0f;   // invalid
-  frame.depth_m.at<float>(0, 2) = 5.0f;   // beyond max range
+  frame.depth_m.at<float>(0, 1) = 0.0f;  // invalid
+  frame.depth_m.at<float>(0, 2) = 5.0f;  // beyond max range
   RgbdFrame far = frame;
   far.T_W_C = Eigen::Isometry3d(Eigen::Translation3d(1e4, 0, 0));  // beyond the 2^16-voxel cube
   auto probs = pixels({{0.5f, 0.5f}, {0.5f, 0.5f}, {0.5f, 0.5f}, {0.5f, 0.5f}});

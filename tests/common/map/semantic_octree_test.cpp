@@ -77,7 +77,8 @@ TEST(SemanticOcTree, PruningNeverMergesUnlikeBeliefs) {
   SemanticOcTree tree(0.1, 2);
   const octomap::OcTreeKey base(32768, 32768, 32768);  // an aligned block of 8
   for (unsigned i = 0; i < 8; ++i) {
-    const octomap::OcTreeKey key(base[0] + (i & 1), base[1] + ((i >> 1) & 1), base[2] + ((i >> 2) & 1));
+    const octomap::OcTreeKey key(base[0] + (i & 1), base[1] + ((i >> 1) & 1),
+                                 base[2] + ((i >> 2) & 1));
     setLeaf(tree, key, 2.0f, -10, -2000);
   }
   // One child differs only in its class beliefs.
@@ -107,29 +108,33 @@ TEST(SemanticOcTree, InnerNodesSummariseChildren) {
   tree.updateInnerOccupancy();
   const SemanticOcTreeNode* parent = tree.search(a, 15);
   ASSERT_NE(parent, nullptr);
-  EXPECT_FLOAT_EQ(parent->getLogOdds(), 1.0f);  // max, as OctoMap
+  EXPECT_FLOAT_EQ(parent->getLogOdds(), 1.0f);   // max, as OctoMap
   EXPECT_EQ(parent->quantisedLogBelief(0), -5);  // per-class max
   EXPECT_EQ(parent->quantisedLogBelief(1), -7);
-  EXPECT_EQ(parent->observationCount(), 6u);     // sum
+  EXPECT_EQ(parent->observationCount(), 6u);  // sum
 }
 
 TEST(SemanticOcTree, CopyIsDeepAndKeepsTheNodeType) {
   SemanticOcTree tree(0.05, 2);
   for (int i = 0; i < 50; ++i) {
-    setLeaf(tree, octomap::OcTreeKey(32768 + i, 32768 - i, 32768 + 2 * i), 0.5f * i / 50, static_cast<std::int16_t>(-i), -3);
+    setLeaf(tree, octomap::OcTreeKey(32768 + i, 32768 - i, 32768 + 2 * i), 0.5f * i / 50,
+            static_cast<std::int16_t>(-i), -3);
   }
   tree.updateInnerOccupancy();
   SemanticOcTree copy(tree);
   EXPECT_TRUE(copy.sameContent(tree));
   copy.search(octomap::OcTreeKey(32768 + 7, 32768 - 7, 32768 + 14))->setQuantisedLogBelief(0, -999);
   EXPECT_FALSE(copy.sameContent(tree));
-  EXPECT_EQ(tree.search(octomap::OcTreeKey(32768 + 7, 32768 - 7, 32768 + 14))->quantisedLogBelief(0), -7);
+  EXPECT_EQ(
+      tree.search(octomap::OcTreeKey(32768 + 7, 32768 - 7, 32768 + 14))->quantisedLogBelief(0), -7);
 }
 
 TEST(SemanticOcTree, OctomapFactoryReadsOurFiles) {
   testing::TempDir dir;
   SemanticOcTree tree(0.02, 2);
-  for (int i = 0; i < 20; ++i) setLeaf(tree, octomap::OcTreeKey(32768 + i, 32768, 32768), 1.5f, -1, static_cast<std::int16_t>(-100 * i));
+  for (int i = 0; i < 20; ++i)
+    setLeaf(tree, octomap::OcTreeKey(32768 + i, 32768, 32768), 1.5f, -1,
+            static_cast<std::int16_t>(-100 * i));
   tree.updateInnerOccupancy();
   ASSERT_TRUE(tree.write(dir.file("tree.ot")));
   std::unique_ptr<octomap::AbstractOcTree> read(octomap::AbstractOcTree::read(dir.file("tree.ot")));
@@ -138,7 +143,8 @@ TEST(SemanticOcTree, OctomapFactoryReadsOurFiles) {
   auto* semantic = dynamic_cast<SemanticOcTree*>(read.get());
   ASSERT_NE(semantic, nullptr);
   EXPECT_EQ(semantic->size(), tree.size());
-  EXPECT_EQ(semantic->search(octomap::OcTreeKey(32768 + 5, 32768, 32768))->quantisedLogBelief(1), -500);
+  EXPECT_EQ(semantic->search(octomap::OcTreeKey(32768 + 5, 32768, 32768))->quantisedLogBelief(1),
+            -500);
 }
 
 }  // namespace

@@ -107,8 +107,8 @@ TEST(PlyExportTest, BinaryFileFollowsThePlySpecification) {
   EXPECT_EQ(h.format, "binary_little_endian");
   EXPECT_EQ(h.vertices, index.size());
   const std::vector<std::pair<std::string, std::string>> expected = {
-      {"float", "x"},     {"float", "y"},      {"float", "z"},     {"uchar", "red"},
-      {"uchar", "green"}, {"uchar", "blue"},   {"ushort", "label"}, {"float", "confidence"}};
+      {"float", "x"},     {"float", "y"},    {"float", "z"},      {"uchar", "red"},
+      {"uchar", "green"}, {"uchar", "blue"}, {"ushort", "label"}, {"float", "confidence"}};
   ASSERT_EQ(h.properties, expected);
   std::size_t stride = 0;
   for (const auto& [type, name] : h.properties) stride += plyTypeSize(type);
@@ -182,7 +182,8 @@ class JsonValidator {
 
  private:
   void ws() {
-    while (i_ < s_.size() && (s_[i_] == ' ' || s_[i_] == '\n' || s_[i_] == '\t' || s_[i_] == '\r')) ++i_;
+    while (i_ < s_.size() && (s_[i_] == ' ' || s_[i_] == '\n' || s_[i_] == '\t' || s_[i_] == '\r'))
+      ++i_;
   }
   bool lit(const char* w) {
     const std::size_t n = std::strlen(w);
@@ -320,7 +321,8 @@ TEST(TopDownExportTest, PngShowsClassColoursAndObjectBoxes) {
       background_pixels += (p[0] == bg[0] && p[1] == bg[1] && p[2] == bg[2]) ? 1 : 0;
       box_pixels += (p[0] == box[0] && p[1] == box[1] && p[2] == box[2]) ? 1 : 0;
       const cv::Vec3b q = bgr.at<cv::Vec3b>(y, x);
-      ASSERT_TRUE(q[0] == p[2] && q[1] == p[1] && q[2] == p[0]) << "PNG must be the RGB picture in BGR order";
+      ASSERT_TRUE(q[0] == p[2] && q[1] == p[1] && q[2] == p[0])
+          << "PNG must be the RGB picture in BGR order";
     }
   }
   EXPECT_GT(background_pixels, static_cast<std::size_t>(rgb->total() / 4));
@@ -335,7 +337,8 @@ TEST(TopDownExportTest, PngShowsClassColoursAndObjectBoxes) {
   EXPECT_GT(cv::countNonZero(diff.reshape(1)), 100);
   TopDownOptions bad;
   bad.pixels_per_m = 0.0;
-  EXPECT_STATUS_CODE(renderTopDown(*scene.index, *objects, bad).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(renderTopDown(*scene.index, *objects, bad).status(),
+                     StatusCode::kInvalidArgument);
 }
 
 }  // namespace

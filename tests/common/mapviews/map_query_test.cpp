@@ -113,7 +113,9 @@ const Scene& scene() {
   return *s;
 }
 
-double extentOf(const MapObject& o) { return o.box_W.sizes().maxCoeff(); }
+double extentOf(const MapObject& o) {
+  return o.box_W.sizes().maxCoeff();
+}
 
 /// The real mug whose centre is nearest to the object's centroid, and the
 /// per-axis distance.

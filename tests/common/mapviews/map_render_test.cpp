@@ -20,9 +20,9 @@ using testing::fusedRenderScene;
 /// Fractions of the true-depth pixels (finite depth in (0, 10] m).
 struct RenderStats {
   std::size_t true_pixels = 0;
-  double coverage = 0.0;          ///< rendered at all
-  double within_voxel = 0.0;      ///< rendered with |depth error| ≤ one voxel
-  double label_agreement = 0.0;   ///< of the rendered ones, label = truth
+  double coverage = 0.0;         ///< rendered at all
+  double within_voxel = 0.0;     ///< rendered with |depth error| ≤ one voxel
+  double label_agreement = 0.0;  ///< of the rendered ones, label = truth
   /// The errors beyond one voxel, split by where they are: within a
   /// projected voxel of a true depth discontinuity (silhouettes) or not
   /// (smooth surfaces, grazing ones included).
@@ -68,15 +68,18 @@ RenderStats compareRender(const RenderedView& view, const RgbdFrame& truth, doub
   const double n = static_cast<double>(true_pixels);
   s.coverage = static_cast<double>(covered) / n;
   s.within_voxel = static_cast<double>(within) / n;
-  s.label_agreement = covered == 0 ? 0.0 : static_cast<double>(agree) / static_cast<double>(covered);
+  s.label_agreement =
+      covered == 0 ? 0.0 : static_cast<double>(agree) / static_cast<double>(covered);
   s.silhouette_errors = static_cast<double>(silhouette) / n;
   s.surface_errors = static_cast<double>(surface) / n;
   return s;
 }
 
 void print(const char* what, const RenderStats& s) {
-  std::printf("%s: coverage %.4f, within one voxel %.4f, errors at silhouettes %.4f / on surfaces %.4f, labels %.4f\n",
-              what, s.coverage, s.within_voxel, s.silhouette_errors, s.surface_errors, s.label_agreement);
+  std::printf(
+      "%s: coverage %.4f, within one voxel %.4f, errors at silhouettes %.4f / on surfaces %.4f, "
+      "labels %.4f\n",
+      what, s.coverage, s.within_voxel, s.silhouette_errors, s.surface_errors, s.label_agreement);
 }
 
 // Measured (320×240, 2 cm voxels, every third of the 24 fused poses):
@@ -100,7 +103,8 @@ TEST(RenderTest, FusedViewsCoverTrueDepthWithinOneVoxel) {
     EXPECT_GE(s.within_voxel, 0.95) << what;
     EXPECT_LT(s.surface_errors, 0.01) << what;
     EXPECT_GE(s.label_agreement, 0.95) << what;
-    EXPECT_EQ(view->pixels_covered, static_cast<std::size_t>(cv::countNonZero(view->depth_m > 0.0f)));
+    EXPECT_EQ(view->pixels_covered,
+              static_cast<std::size_t>(cv::countNonZero(view->depth_m > 0.0f)));
   }
 }
 
@@ -117,8 +121,8 @@ TEST(RenderTest, NovelViewsCoverTrueDepthWithinOneVoxel) {
         Eigen::Vector3d(0, 0, drop_m);
     auto pose = synth::lookAt(eye, target);
     ASSERT_OK(pose.status());
-    auto truth =
-        synth::renderFrame(scene.sequence.scene, scene.frames[0].camera, *pose, synth::SensorNoise::exact(), 1);
+    auto truth = synth::renderFrame(scene.sequence.scene, scene.frames[0].camera, *pose,
+                                    synth::SensorNoise::exact(), 1);
     ASSERT_OK(truth.status());
     auto view = renderView(*scene.index, truth->camera, *pose);
     ASSERT_OK(view.status());
@@ -184,7 +188,8 @@ TEST(RenderTest, ThreadsDoNotChangeTheImageAndBadOptionsAreRejected) {
                      StatusCode::kInvalidArgument);
   Eigen::Isometry3d nan_pose = *frame.T_W_C;
   nan_pose.translation().y() = std::nan("");
-  EXPECT_STATUS_CODE(renderView(*scene.index, frame.camera, nan_pose).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(renderView(*scene.index, frame.camera, nan_pose).status(),
+                     StatusCode::kInvalidArgument);
   // Everything lies beyond a 0.1 m far plane: nothing drawn.
   ViewRenderOptions near;
   near.max_depth_m = 0.1f;

@@ -22,7 +22,8 @@ TEST(MapIndexTest, HoldsEveryOccupiedVoxelOnceAndFindsItByKeyAndPoint) {
   ASSERT_GT(index.size(), 1000u);
   EXPECT_EQ(index.size(), scene.map.counts().occupied_voxels);
   std::size_t by_class = 0;
-  for (int c = 0; c < index.numClasses(); ++c) by_class += index.voxelsOfClass(static_cast<ClassId>(c)).size();
+  for (int c = 0; c < index.numClasses(); ++c)
+    by_class += index.voxelsOfClass(static_cast<ClassId>(c)).size();
   EXPECT_EQ(by_class, index.size());
   for (std::size_t i = 0; i < index.size(); i += 97) {
     const IndexedVoxel& v = index.voxels()[i];
@@ -104,7 +105,8 @@ TEST(QueryTest, FindsEachGeneratedObjectWithinOneVoxelAndNothingElse) {
     auto objects = findObjects(*scene.index, static_cast<ClassId>(c));
     ASSERT_OK(objects.status());
     ASSERT_EQ(objects->size(), of_class.size()) << "class " << c;
-    for (std::size_t k = 1; k < objects->size(); ++k) EXPECT_GE((*objects)[k - 1].score, (*objects)[k].score);
+    for (std::size_t k = 1; k < objects->size(); ++k)
+      EXPECT_GE((*objects)[k - 1].score, (*objects)[k].score);
     for (const auto& t : of_class) {
       // The matching object: the one whose box centre is nearest.
       double best = 1e9;
@@ -125,7 +127,8 @@ TEST(QueryTest, FindsEachGeneratedObjectWithinOneVoxelAndNothingElse) {
       EXPECT_EQ(match->class_name, t.class_name);
       EXPECT_GT(match->mean_belief, 0.5f);
       EXPECT_GE(match->max_belief, match->mean_belief);
-      EXPECT_NEAR(match->volume_m3, static_cast<double>(match->voxel_count) * voxel * voxel * voxel, 1e-12);
+      EXPECT_NEAR(match->volume_m3, static_cast<double>(match->voxel_count) * voxel * voxel * voxel,
+                  1e-12);
     }
   }
 }
@@ -160,7 +163,8 @@ TEST(QueryTest, SizePriorMarginAndCoreHaloKeepEveryGeneratedObject) {
       EXPECT_GE(m.mean_margin, 0.3f);
       double best = 1e9;
       for (const auto& t : truths) {
-        if (t.class_id == c) best = std::min(best, (m.box_W.center() - t.centroid_W).cwiseAbs().maxCoeff());
+        if (t.class_id == c)
+          best = std::min(best, (m.box_W.center() - t.centroid_W).cwiseAbs().maxCoeff());
       }
       EXPECT_LE(best, voxel) << m.class_name << " at " << m.centroid_W.transpose();
     }
@@ -213,7 +217,8 @@ TEST(QueryTest, DistributionNearestObjectAndHistogram) {
   ASSERT_EQ(dist->size(), static_cast<std::size_t>(synth::kNumClasses));
   EXPECT_EQ(std::max_element(dist->begin(), dist->end()) - dist->begin(), t.class_id);
   EXPECT_NEAR(std::accumulate(dist->begin(), dist->end(), 0.0), 1.0, 1e-3);
-  EXPECT_STATUS_CODE(classDistributionAt(*scene.index, Eigen::Vector3d(0, 0, 2.0)).status(), StatusCode::kNotFound);
+  EXPECT_STATUS_CODE(classDistributionAt(*scene.index, Eigen::Vector3d(0, 0, 2.0)).status(),
+                     StatusCode::kNotFound);
 
   // Nearest object of that class to a point just above the object.
   double distance = 0.0;
@@ -227,8 +232,9 @@ TEST(QueryTest, DistributionNearestObjectAndHistogram) {
   // A histogram over the object's box holds its voxels; an empty region
   // (mid-air) holds none.
   // The box grown by half a voxel holds every voxel centre of the object.
-  Eigen::AlignedBox3d grown(t.box_W.min() - Eigen::Vector3d::Constant(0.5 * scene.map.voxelSizeM()),
-                            t.box_W.max() + Eigen::Vector3d::Constant(0.5 * scene.map.voxelSizeM()));
+  Eigen::AlignedBox3d grown(
+      t.box_W.min() - Eigen::Vector3d::Constant(0.5 * scene.map.voxelSizeM()),
+      t.box_W.max() + Eigen::Vector3d::Constant(0.5 * scene.map.voxelSizeM()));
   auto h = classHistogram(*scene.index, grown);
   ASSERT_OK(h.status());
   EXPECT_GE(h->voxels[t.class_id], nearest->voxel_count);
@@ -236,12 +242,12 @@ TEST(QueryTest, DistributionNearestObjectAndHistogram) {
   for (const std::size_t n : h->voxels) sum += n;
   EXPECT_EQ(sum, h->total);
   auto air = classHistogram(*scene.index, Eigen::AlignedBox3d(Eigen::Vector3d(-0.2, -0.2, 1.5),
-                                                               Eigen::Vector3d(0.2, 0.2, 1.8)));
+                                                              Eigen::Vector3d(0.2, 0.2, 1.8)));
   ASSERT_OK(air.status());
   EXPECT_EQ(air->total, 0u);
   // The whole world: every voxel, counted once (the block-scan path).
   auto all = classHistogram(*scene.index, Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-100),
-                                                               Eigen::Vector3d::Constant(100)));
+                                                              Eigen::Vector3d::Constant(100)));
   ASSERT_OK(all.status());
   EXPECT_EQ(all->total, scene.index->size());
 

@@ -7,7 +7,8 @@
 namespace semmap::testing {
 
 ClassProbabilityImage softTruth(const RgbdFrame& frame, int num_classes, float p_true) {
-  ClassProbabilityImage image = ClassProbabilityImage::create(frame.labels.cols, frame.labels.rows, num_classes);
+  ClassProbabilityImage image =
+      ClassProbabilityImage::create(frame.labels.cols, frame.labels.rows, num_classes);
   const float p_other = (1.0f - p_true) / static_cast<float>(num_classes - 1);
   for (int y = 0; y < frame.labels.rows; ++y) {
     for (int x = 0; x < frame.labels.cols; ++x) {

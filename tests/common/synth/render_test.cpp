@@ -14,7 +14,9 @@ namespace {
 
 constexpr int kW = 160, kH = 120;
 
-PinholeCamera smallCamera() { return *kinectCamera(kW, kH); }
+PinholeCamera smallCamera() {
+  return *kinectCamera(kW, kH);
+}
 
 bool sameImage(const cv::Mat& a, const cv::Mat& b) {
   return a.size == b.size && a.type() == b.type() &&
@@ -196,7 +198,8 @@ TEST_F(SynthSceneRenderTest, ObjectListMatchesRenderedLabels) {
       for (int u = 0; u < kW; ++u) {
         const int instance = frame->instances.at<std::uint16_t>(v, u);
         if (instance == 0) continue;
-        const Eigen::Vector3d p_W = T_W_C * camera.backProject(u, v, frame->depth_m.at<float>(v, u));
+        const Eigen::Vector3d p_W =
+            T_W_C * camera.backProject(u, v, frame->depth_m.at<float>(v, u));
         auto [it, inserted] = sums.try_emplace(instance, Eigen::Vector3d::Zero(), 0);
         auto& s = it->second;
         s.first += p_W;
@@ -238,7 +241,8 @@ TEST_F(SynthSceneRenderTest, InvalidDepthGetsIgnoreLabelUnlessKept) {
       EXPECT_EQ(kept->depth_m.at<float>(v, u), noisy->depth_m.at<float>(v, u));
       if (valid) {
         EXPECT_EQ(noisy->labels.at<std::uint16_t>(v, u), truth);
-        EXPECT_EQ(noisy->instances.at<std::uint16_t>(v, u), exact->instances.at<std::uint16_t>(v, u));
+        EXPECT_EQ(noisy->instances.at<std::uint16_t>(v, u),
+                  exact->instances.at<std::uint16_t>(v, u));
       } else {
         ++invalid;
         EXPECT_EQ(noisy->labels.at<std::uint16_t>(v, u), kIgnoreLabel);
@@ -368,7 +372,8 @@ TEST(SynthMoveTest, MovedObjectReallyMoved) {
   ASSERT_OK(generated.status());
   Scene scene = *generated;
   const int id = scene.objects[0].instance_id;
-  while (scene.objects.size() > 1) scene = *withObjectRemoved(scene, scene.objects.back().instance_id);
+  while (scene.objects.size() > 1)
+    scene = *withObjectRemoved(scene, scene.objects.back().instance_id);
   // At the table centre, so the move stays in view.
   scene = *withObjectMoved(scene, id, Eigen::Vector3d(0.0, 0.0, scene.table.top_z_m));
   const Eigen::Vector3d delta(0.12, -0.08, 0.0);
@@ -397,8 +402,8 @@ TEST(SynthMoveTest, MovedObjectReallyMoved) {
   centroidOf(*moved, after, n_after);
   ASSERT_GT(n_before, 30);
   ASSERT_GT(n_after, 30);
-  EXPECT_LT((after - before - delta).norm(), 0.015) << "before " << before.transpose()
-                                                    << " after " << after.transpose();
+  EXPECT_LT((after - before - delta).norm(), 0.015)
+      << "before " << before.transpose() << " after " << after.transpose();
 }
 
 }  // namespace

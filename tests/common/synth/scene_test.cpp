@@ -68,8 +68,10 @@ TEST(SynthSceneTest, ObjectsRestOnTheTableWithoutOverlapAndCoverAllClasses) {
       EXPECT_EQ(o.class_id, shapeClass(o.shape.kind));
       EXPECT_DOUBLE_EQ(o.position_W.z(), scene->table.top_z_m);
       const double r = o.shape.footprintRadius();
-      EXPECT_LE(std::abs(o.position_W.x()) + r, scene->table.top_half_extent_m.x()) << "seed " << seed;
-      EXPECT_LE(std::abs(o.position_W.y()) + r, scene->table.top_half_extent_m.y()) << "seed " << seed;
+      EXPECT_LE(std::abs(o.position_W.x()) + r, scene->table.top_half_extent_m.x())
+          << "seed " << seed;
+      EXPECT_LE(std::abs(o.position_W.y()) + r, scene->table.top_half_extent_m.y())
+          << "seed " << seed;
       for (const auto& other : scene->objects) {
         if (&other == &o) continue;
         const double dist = (other.position_W - o.position_W).head<2>().norm();

@@ -91,7 +91,8 @@ TEST(SynthSequenceTest, MovesApplyToTheScene) {
       plain->scene.findObject(2)->position_W + Eigen::Vector3d(0.05, 0, 0)));
   EXPECT_EQ(moved->scene.findObject(1)->position_W, plain->scene.findObject(1)->position_W);
   const auto gt_plain = plain->groundTruth(), gt_moved = moved->groundTruth();
-  EXPECT_TRUE((gt_moved[1].centroid_W - gt_plain[1].centroid_W).isApprox(Eigen::Vector3d(0.05, 0, 0)));
+  EXPECT_TRUE(
+      (gt_moved[1].centroid_W - gt_plain[1].centroid_W).isApprox(Eigen::Vector3d(0.05, 0, 0)));
   options.moves = {{42, Eigen::Vector3d::Zero()}};
   EXPECT_STATUS_CODE(makeSequence(options, 8).status(), StatusCode::kNotFound);
 }

@@ -13,7 +13,8 @@
 
 namespace semmap::synth::testing {
 
-inline double sdfBox(const Eigen::Vector3d& p, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+inline double sdfBox(const Eigen::Vector3d& p, const Eigen::Vector3d& lo,
+                     const Eigen::Vector3d& hi) {
   const Eigen::Vector3d c = 0.5 * (lo + hi), h = 0.5 * (hi - lo);
   const Eigen::Vector3d q = (p - c).cwiseAbs() - h;
   return q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
@@ -41,16 +42,19 @@ inline double sdfShape(const ObjectShape& s, const Eigen::Vector3d& p) {
       const Eigen::Vector3d half(0.5 * s.box_size_m.x(), 0.5 * s.box_size_m.y(), 0.0);
       return sdfBox(p, -half, Eigen::Vector3d(half.x(), half.y(), s.box_size_m.z()));
     }
-    case ShapeKind::kCan: return sdfCylinder(p, s.radius_m, 0.0, s.height_m);
+    case ShapeKind::kCan:
+      return sdfCylinder(p, s.radius_m, 0.0, s.height_m);
     case ShapeKind::kBottle:
       return std::min(sdfCylinder(p, s.radius_m, 0.0, s.height_m),
                       sdfCylinder(p, s.neck_radius_m, s.height_m, s.height_m + s.neck_height_m));
     case ShapeKind::kMug: {
-      const double body = std::max(sdfCylinder(p, s.radius_m, 0.0, s.height_m),
-                                   -sdfCylinder(p, s.radius_m - s.wall_m, s.bottom_m, s.height_m + 1.0));
-      const Eigen::Vector3d q =
-          p - Eigen::Vector3d(s.radius_m + s.handle_major_m - 0.5 * s.wall_m, 0.0, 0.5 * s.height_m);
-      const double torus = std::hypot(std::hypot(q.x(), q.z()) - s.handle_major_m, q.y()) - s.handle_minor_m;
+      const double body =
+          std::max(sdfCylinder(p, s.radius_m, 0.0, s.height_m),
+                   -sdfCylinder(p, s.radius_m - s.wall_m, s.bottom_m, s.height_m + 1.0));
+      const Eigen::Vector3d q = p - Eigen::Vector3d(s.radius_m + s.handle_major_m - 0.5 * s.wall_m,
+                                                    0.0, 0.5 * s.height_m);
+      const double torus =
+          std::hypot(std::hypot(q.x(), q.z()) - s.handle_major_m, q.y()) - s.handle_minor_m;
       return std::min(body, torus);
     }
     case ShapeKind::kBowl: {
@@ -75,7 +79,8 @@ inline double backgroundDistance(const Scene& scene, const Eigen::Vector3d& p) {
   for (int i = 0; i < 4; ++i) {
     const double cx = ((i & 1) ? 1 : -1) * (hx - t.leg_m), cy = ((i & 2) ? 1 : -1) * (hy - t.leg_m);
     const double h = 0.5 * t.leg_m;
-    d = std::min(d, std::abs(sdfBox(p, {cx - h, cy - h, 0.0}, {cx + h, cy + h, t.top_z_m - t.thickness_m})));
+    d = std::min(
+        d, std::abs(sdfBox(p, {cx - h, cy - h, 0.0}, {cx + h, cy + h, t.top_z_m - t.thickness_m})));
   }
   return d;
 }

@@ -27,7 +27,9 @@ struct DepthRange {
 /// can sum depth without masking, and comparisons stay well defined.
 inline constexpr float kInvalidDepth = 0.0f;
 
-inline bool isValidDepth(float depth_m) { return depth_m > 0.0f; }
+inline bool isValidDepth(float depth_m) {
+  return depth_m > 0.0f;
+}
 
 /// One RGB-D observation. Images are cv::Mat with fixed types:
 ///   color   CV_8UC3, RGB order (not OpenCV's BGR: readers convert),
@@ -67,7 +69,8 @@ cv::Mat depthToU16(const cv::Mat& depth_m, double units_per_m);
 
 /// Raw label-file values (CV_8UC1 or CV_16UC1) to ClassIds through `table`;
 /// kInvalidArgument naming `source` and the first unknown value.
-Result<cv::Mat> labelsFromFile(const cv::Mat& raw, const ClassTable& table, const std::string& source);
+Result<cv::Mat> labelsFromFile(const cv::Mat& raw, const ClassTable& table,
+                               const std::string& source);
 /// ClassIds to file values: CV_8UC1 when every value fits, else CV_16UC1.
 cv::Mat labelsToFile(const cv::Mat& labels, const ClassTable& table);
 

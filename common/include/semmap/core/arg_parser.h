@@ -36,9 +36,9 @@ class ArgParser {
   bool helpRequested() const { return help_requested_; }
   std::string helpText() const;
 
-  bool has(std::string_view name) const;            ///< given or defaulted
+  bool has(std::string_view name) const;  ///< given or defaulted
   bool flagSet(std::string_view name) const;
-  std::string get(std::string_view name) const;     ///< "" if absent
+  std::string get(std::string_view name) const;  ///< "" if absent
   std::vector<std::string> getAll(std::string_view name) const;
   Result<int> getInt(std::string_view name) const;
   Result<double> getDouble(std::string_view name) const;

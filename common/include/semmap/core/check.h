@@ -40,8 +40,10 @@ void setCheckHandler(CheckHandler handler);
                ::semmap::internal::CheckFailure(__FILE__, __LINE__, #cond)
 
 #ifdef NDEBUG
-#define SEMMAP_DCHECK(cond) \
-  true ? (void)0 : ::semmap::internal::CheckVoidify() & ::semmap::internal::CheckFailure(__FILE__, __LINE__, #cond)
+#define SEMMAP_DCHECK(cond)                   \
+  true ? (void)0                              \
+       : ::semmap::internal::CheckVoidify() & \
+             ::semmap::internal::CheckFailure(__FILE__, __LINE__, #cond)
 #else
 #define SEMMAP_DCHECK(cond) SEMMAP_CHECK(cond)
 #endif

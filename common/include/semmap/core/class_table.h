@@ -54,7 +54,7 @@ class ClassTable {
   const std::vector<ClassInfo>& classes() const { return classes_; }
   const ClassInfo& at(ClassId index) const;  ///< index < size(), else CHECK
   const std::string& name(ClassId index) const { return at(index).name; }
-  std::array<std::uint8_t, 3> color(ClassId index) const;  ///< black for ignore
+  std::array<std::uint8_t, 3> color(ClassId index) const;    ///< black for ignore
   std::optional<ClassId> find(std::string_view name) const;  ///< case-insensitive
 
   /// The value label files use for ignore (255 or 65535 or as named).

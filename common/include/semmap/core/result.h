@@ -16,7 +16,7 @@ class [[nodiscard]] Result {
  public:
   static_assert(!std::is_same_v<T, Status>, "Result<Status> is meaningless");
 
-  Result(T value) : data_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(T value) : data_(std::move(value)) {}        // NOLINT: implicit by design
   Result(Status status) : data_(std::move(status)) {  // NOLINT
     SEMMAP_CHECK(!std::get<Status>(data_).isOk())
         << "Result constructed from an OK status without a value";
@@ -28,9 +28,18 @@ class [[nodiscard]] Result {
   /// OK when holding a value.
   Status status() const { return isOk() ? Status() : std::get<Status>(data_); }
 
-  T& value() & { checkValue(); return std::get<T>(data_); }
-  const T& value() const& { checkValue(); return std::get<T>(data_); }
-  T&& value() && { checkValue(); return std::get<T>(std::move(data_)); }
+  T& value() & {
+    checkValue();
+    return std::get<T>(data_);
+  }
+  const T& value() const& {
+    checkValue();
+    return std::get<T>(data_);
+  }
+  T&& value() && {
+    checkValue();
+    return std::get<T>(std::move(data_));
+  }
 
   T& operator*() & { return value(); }
   const T& operator*() const& { return value(); }

@@ -38,8 +38,7 @@ std::string_view toString(StatusCode code);
 class [[nodiscard]] Status {
  public:
   Status() = default;
-  Status(StatusCode code, std::string message)
-      : code_(code), message_(std::move(message)) {}
+  Status(StatusCode code, std::string message) : code_(code), message_(std::move(message)) {}
 
   static Status ok() { return {}; }
 
@@ -64,26 +63,52 @@ class [[nodiscard]] Status {
 
 std::ostream& operator<<(std::ostream& os, const Status& status);
 
-inline Status okStatus() { return {}; }
-inline Status invalidArgumentError(std::string m) { return {StatusCode::kInvalidArgument, std::move(m)}; }
-inline Status notFoundError(std::string m) { return {StatusCode::kNotFound, std::move(m)}; }
-inline Status alreadyExistsError(std::string m) { return {StatusCode::kAlreadyExists, std::move(m)}; }
-inline Status failedPreconditionError(std::string m) { return {StatusCode::kFailedPrecondition, std::move(m)}; }
-inline Status outOfRangeError(std::string m) { return {StatusCode::kOutOfRange, std::move(m)}; }
-inline Status resourceExhaustedError(std::string m) { return {StatusCode::kResourceExhausted, std::move(m)}; }
-inline Status dataLossError(std::string m) { return {StatusCode::kDataLoss, std::move(m)}; }
-inline Status internalError(std::string m) { return {StatusCode::kInternal, std::move(m)}; }
-inline Status unavailableError(std::string m) { return {StatusCode::kUnavailable, std::move(m)}; }
-inline Status unimplementedError(std::string m) { return {StatusCode::kUnimplemented, std::move(m)}; }
-inline Status abortedError(std::string m) { return {StatusCode::kAborted, std::move(m)}; }
-inline Status cancelledError(std::string m) { return {StatusCode::kCancelled, std::move(m)}; }
+inline Status okStatus() {
+  return {};
+}
+inline Status invalidArgumentError(std::string m) {
+  return {StatusCode::kInvalidArgument, std::move(m)};
+}
+inline Status notFoundError(std::string m) {
+  return {StatusCode::kNotFound, std::move(m)};
+}
+inline Status alreadyExistsError(std::string m) {
+  return {StatusCode::kAlreadyExists, std::move(m)};
+}
+inline Status failedPreconditionError(std::string m) {
+  return {StatusCode::kFailedPrecondition, std::move(m)};
+}
+inline Status outOfRangeError(std::string m) {
+  return {StatusCode::kOutOfRange, std::move(m)};
+}
+inline Status resourceExhaustedError(std::string m) {
+  return {StatusCode::kResourceExhausted, std::move(m)};
+}
+inline Status dataLossError(std::string m) {
+  return {StatusCode::kDataLoss, std::move(m)};
+}
+inline Status internalError(std::string m) {
+  return {StatusCode::kInternal, std::move(m)};
+}
+inline Status unavailableError(std::string m) {
+  return {StatusCode::kUnavailable, std::move(m)};
+}
+inline Status unimplementedError(std::string m) {
+  return {StatusCode::kUnimplemented, std::move(m)};
+}
+inline Status abortedError(std::string m) {
+  return {StatusCode::kAborted, std::move(m)};
+}
+inline Status cancelledError(std::string m) {
+  return {StatusCode::kCancelled, std::move(m)};
+}
 
 }  // namespace semmap
 
 /// Returns early from the enclosing function (which returns Status or
 /// Result<T>) when `expr` is not ok.
-#define SEMMAP_RETURN_IF_ERROR(expr)                 \
-  do {                                               \
-    ::semmap::Status semmap_status_ = (expr);        \
+#define SEMMAP_RETURN_IF_ERROR(expr)                   \
+  do {                                                 \
+    ::semmap::Status semmap_status_ = (expr);          \
     if (!semmap_status_.isOk()) return semmap_status_; \
   } while (false)

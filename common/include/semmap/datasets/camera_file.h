@@ -14,7 +14,8 @@ namespace semmap {
 /// in pixels (distortion in OpenCV's order, all five or none). The size is
 /// part of the file because TUM itself fixes intrinsics per sensor, not per
 /// file.
-Result<PinholeCamera> parseCameraText(std::string_view text, std::string_view source = "camera.txt");
+Result<PinholeCamera> parseCameraText(std::string_view text,
+                                      std::string_view source = "camera.txt");
 Result<PinholeCamera> readCameraFile(const std::string& path);
 std::string cameraToText(const PinholeCamera& camera);
 Status writeCameraFile(const std::string& path, const PinholeCamera& camera);
@@ -22,6 +23,7 @@ Status writeCameraFile(const std::string& path, const PinholeCamera& camera);
 /// A 3×3 intrinsics matrix file (`camera-intrinsics.txt` of 7-Scenes,
 /// 3DMatch, SUN3D): nine numbers, row-major, last row 0 0 1, zero skew.
 /// The file carries no image size, so the caller supplies it.
-Result<PinholeCamera> readIntrinsicsMatrixFile(const std::string& path, int width_px, int height_px);
+Result<PinholeCamera> readIntrinsicsMatrixFile(const std::string& path, int width_px,
+                                               int height_px);
 
 }  // namespace semmap

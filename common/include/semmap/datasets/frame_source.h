@@ -39,8 +39,8 @@ bool globMatch(const std::string& pattern, const std::string& text);
 
 /// Options shared by every reader. Readers ignore what does not apply.
 struct DatasetOptions {
-  FrameSelection frames;           ///< default: all
-  DepthRange depth_range;          ///< invalid outside
+  FrameSelection frames;   ///< default: all
+  DepthRange depth_range;  ///< invalid outside
   /// Overrides the layout's depth units per metre (TUM 5000, others 1000);
   /// 0 = the layout's default.
   double depth_units_per_m = 0.0;
@@ -90,6 +90,7 @@ class FrameSource {
 /// frame-NNNNNN (camera-intrinsics.txt + frame-*.depth.png) or OSD-style
 /// (NAME-depth.png + NAME-color.png). kNotFound / kInvalidArgument with the
 /// path and what was missing.
-Result<std::unique_ptr<FrameSource>> openDataset(const std::string& path, const DatasetOptions& options = {});
+Result<std::unique_ptr<FrameSource>> openDataset(const std::string& path,
+                                                 const DatasetOptions& options = {});
 
 }  // namespace semmap

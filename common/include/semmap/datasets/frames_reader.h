@@ -21,6 +21,7 @@ namespace semmap {
 /// Colour and depth must have the same size; whether they are registered is
 /// a property of the data (7-Scenes colour is not) that the reader leaves
 /// alone.
-Result<std::unique_ptr<FrameSource>> openFramesDataset(const std::string& dir, const DatasetOptions& options);
+Result<std::unique_ptr<FrameSource>> openFramesDataset(const std::string& dir,
+                                                       const DatasetOptions& options);
 
 }  // namespace semmap

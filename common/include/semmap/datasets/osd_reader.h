@@ -27,7 +27,8 @@ namespace semmap {
 /// natural order (learn2 before learn10); frame index for selection = the
 /// position in that order over all frames, before the scheme drops any;
 /// frame name = NAME; timestamp_s = the position among the opened frames.
-Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir, const DatasetOptions& options);
+Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir,
+                                                    const DatasetOptions& options);
 
 /// The built-in class table of a scheme ("shape" or "object"), identical to
 /// the shared data's classes-<scheme>.txt.

@@ -44,7 +44,8 @@ Result<std::vector<TumPoseEntry>> readTumTrajectory(const std::string& path);
 /// Both inputs must be sorted ascending. Result[i] indexes `candidates`.
 std::vector<std::optional<std::size_t>> associateTimestamps(const std::vector<double>& reference,
                                                             const std::vector<double>& candidates,
-                                                            double max_difference_s, bool one_to_one);
+                                                            double max_difference_s,
+                                                            bool one_to_one);
 
 /// The TUM RGB-D layout (SPEC §1): `rgb.txt` and `depth.txt` required,
 /// `groundtruth.txt` optional (when present, depth frames without a pose
@@ -58,6 +59,7 @@ std::vector<std::optional<std::size_t>> associateTimestamps(const std::vector<do
 /// among the associated frames in time order; frame name = the depth stamp.
 /// Errors: kNotFound for missing list files, kInvalidArgument naming the
 /// files when no depth stamp associates.
-Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir, const DatasetOptions& options);
+Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir,
+                                                    const DatasetOptions& options);
 
 }  // namespace semmap

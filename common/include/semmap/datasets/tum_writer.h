@@ -30,8 +30,8 @@ class TumWriter {
 
   /// Appends one frame. The first frame fixes the camera; later frames must
   /// match it. Colour is required; timestamps must increase by at least
-  /// 1 µs (files are named by the printed stamp). Labels/instances are written when present (and the class
-  /// table is set). Frames without a pose get no groundtruth line.
+  /// 1 µs (files are named by the printed stamp). Labels/instances are written when present (and
+  /// the class table is set). Frames without a pose get no groundtruth line.
   Status write(const RgbdFrame& frame);
   /// Flushes the index files; called by the destructor too, but call it to
   /// see errors.

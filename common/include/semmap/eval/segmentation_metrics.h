@@ -29,15 +29,19 @@ class ConfusionMatrix {
   /// kIgnoreLabel in truth = no ground truth (skipped), in predicted = no
   /// prediction. kInvalidArgument (naming `what`) for a size/type mismatch
   /// or a class ≥ numClasses().
-  Status accumulate(const cv::Mat& truth, const cv::Mat& predicted, const std::string& what = "frame");
+  Status accumulate(const cv::Mat& truth, const cv::Mat& predicted,
+                    const std::string& what = "frame");
   Status merge(const ConfusionMatrix& other);
 
   std::uint64_t at(int truth, int predicted) const {
-    return counts_[static_cast<std::size_t>(truth) * static_cast<std::size_t>(num_classes_) + static_cast<std::size_t>(predicted)];
+    return counts_[static_cast<std::size_t>(truth) * static_cast<std::size_t>(num_classes_) +
+                   static_cast<std::size_t>(predicted)];
   }
-  std::uint64_t unpredicted(int truth) const { return unpredicted_[static_cast<std::size_t>(truth)]; }
-  std::uint64_t predictedPixels() const;   ///< pixels with truth and prediction
-  std::uint64_t truthPixels() const;       ///< pixels with truth
+  std::uint64_t unpredicted(int truth) const {
+    return unpredicted_[static_cast<std::size_t>(truth)];
+  }
+  std::uint64_t predictedPixels() const;  ///< pixels with truth and prediction
+  std::uint64_t truthPixels() const;      ///< pixels with truth
   friend bool operator==(const ConfusionMatrix&, const ConfusionMatrix&) = default;
 
  private:
@@ -67,7 +71,7 @@ struct SegmentationReport {
   MeanMetrics with_background;     ///< classes 0..C-1
   std::uint64_t truth_pixels = 0;
   std::uint64_t predicted_pixels = 0;
-  double coverage = 0.0;           ///< predicted_pixels / truth_pixels
+  double coverage = 0.0;  ///< predicted_pixels / truth_pixels
 };
 
 /// Computes the SPEC §6 figures. `classes` names the rows (its size must
@@ -85,7 +89,8 @@ std::string reportToJson(const SegmentationReport& report, const std::string& ti
 std::string confusionToCsv(const ConfusionMatrix& matrix, const ClassTable& classes);
 /// A picture of the row-normalised confusion matrix (white = 0, dark = 1)
 /// with class names and the row percentages. kInternal naming the file.
-Status writeConfusionPng(const ConfusionMatrix& matrix, const ClassTable& classes, const std::string& path);
+Status writeConfusionPng(const ConfusionMatrix& matrix, const ClassTable& classes,
+                         const std::string& path);
 Status writeTextFile(const std::string& path, const std::string& text);
 
 /// Two prediction sets on the same pixels (SPEC §6: the 2D forest output

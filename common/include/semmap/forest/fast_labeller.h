@@ -62,10 +62,10 @@ class CompiledForest {
     std::int32_t offset_v = 0;
     std::uint32_t extent_u = 0;
     std::uint32_t extent_v = 0;
-    float threshold = 0.0f;     ///< +inf for leaves (a leaf "steps" onto itself)
-    std::uint32_t child = 0;    ///< global index of the left child; a leaf's own index
+    float threshold = 0.0f;   ///< +inf for leaves (a leaf "steps" onto itself)
+    std::uint32_t child = 0;  ///< global index of the left child; a leaf's own index
     std::uint32_t meta = 0;
-    std::uint32_t leaf = 0;     ///< global leaf row in distributions() (leaves only)
+    std::uint32_t leaf = 0;  ///< global leaf row in distributions() (leaves only)
   };
   static_assert(sizeof(Node) == 32);
   static constexpr std::uint32_t kLeafFlag = 1u << 8;
@@ -114,7 +114,8 @@ class CompiledForest {
 class FastLabeller {
  public:
   /// kInvalidArgument for a null forest or invalid options.
-  static Result<FastLabeller> create(std::shared_ptr<const RandomForest> forest, FastLabellerOptions options = {});
+  static Result<FastLabeller> create(std::shared_ptr<const RandomForest> forest,
+                                     FastLabellerOptions options = {});
 
   const RandomForest& forest() const { return *forest_; }
   const std::shared_ptr<const RandomForest>& sharedForest() const { return forest_; }
@@ -133,8 +134,8 @@ class FastLabeller {
   static std::string simdTargetName(SimdPath path = SimdPath::kAuto);
 
  private:
-  FastLabeller(std::shared_ptr<const RandomForest> forest, std::shared_ptr<const CompiledForest> compiled,
-               FastLabellerOptions options)
+  FastLabeller(std::shared_ptr<const RandomForest> forest,
+               std::shared_ptr<const CompiledForest> compiled, FastLabellerOptions options)
       : forest_(std::move(forest)), compiled_(std::move(compiled)), options_(options) {}
 
   SoftLabelling run(const FeatureImage& image, const FastLabellerOptions& options) const;

@@ -65,7 +65,9 @@ class FeatureImage {
   const IntegralCell* integral() const { return integral_.data(); }
 
   /// Lab channel c (0 = L, 1 = a, 2 = b) at an in-image pixel.
-  std::uint8_t labAt(int x, int y, int c) const { return lab_[(static_cast<std::size_t>(y) * width_ + x) * 3 + c]; }
+  std::uint8_t labAt(int x, int y, int c) const {
+    return lab_[(static_cast<std::size_t>(y) * width_ + x) * 3 + c];
+  }
   float depthAt(int x, int y) const { return depth_[static_cast<std::size_t>(y) * width_ + x]; }
   const IntegralCell& cell(int x, int y) const {
     return integral_[static_cast<std::size_t>(y) * (width_ + 1) + x];

@@ -20,8 +20,12 @@ enum class FeatureKind : std::uint8_t {
 };
 inline constexpr int kNumFeatureKinds = 4;
 std::string_view toString(FeatureKind kind);
-inline bool isColorKind(FeatureKind k) { return k == FeatureKind::kColorPoint || k == FeatureKind::kColorRegion; }
-inline bool isRegionKind(FeatureKind k) { return k == FeatureKind::kDepthRegion || k == FeatureKind::kColorRegion; }
+inline bool isColorKind(FeatureKind k) {
+  return k == FeatureKind::kColorPoint || k == FeatureKind::kColorRegion;
+}
+inline bool isRegionKind(FeatureKind k) {
+  return k == FeatureKind::kDepthRegion || k == FeatureKind::kColorRegion;
+}
 
 /// Which families the trainer draws candidates from (SPEC §3: colour =
 /// colour point + colour region, depth = depth point + depth region).
@@ -103,7 +107,8 @@ inline float pointColor(const FeatureImage& img, int x, int y, int channel) {
 /// its valid pixels. kInvalidProbeValue when the clipped box is empty or
 /// (depth) has no valid pixel. Means are computed in double, then rounded
 /// to float.
-inline float regionMean(const FeatureImage& img, int px, int py, int w, int h, bool depth, int channel) {
+inline float regionMean(const FeatureImage& img, int px, int py, int w, int h, bool depth,
+                        int channel) {
   const int x0 = std::max(0, px - w / 2);
   const int y0 = std::max(0, py - h / 2);
   const int x1 = std::min(img.width(), px - w / 2 + w);
@@ -133,7 +138,8 @@ inline float evaluateFeature(const FeatureImage& img, const Feature& f, int x, i
     case FeatureKind::kDepthPoint:
       return internal::pointDepth(img, pux, puy) - internal::pointDepth(img, pvx, pvy);
     case FeatureKind::kColorPoint:
-      return internal::pointColor(img, pux, puy, f.channel_u) - internal::pointColor(img, pvx, pvy, f.channel_v);
+      return internal::pointColor(img, pux, puy, f.channel_u) -
+             internal::pointColor(img, pvx, pvy, f.channel_v);
     case FeatureKind::kDepthRegion:
       return internal::regionMean(img, pux, puy, internal::regionExtent(f.wu, scale),
                                   internal::regionExtent(f.hu, scale), true, 0) -

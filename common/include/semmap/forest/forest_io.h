@@ -33,7 +33,8 @@ Status saveForest(const RandomForest& forest, const std::string& path);
 /// Parses bytes (`source` names them in messages). kDataLoss for truncated
 /// or corrupted data (bad magic, checksum, sizes), kInvalidArgument for an
 /// unsupported version or a payload that decodes but is not a valid forest.
-Result<RandomForest> deserializeForest(const std::vector<std::uint8_t>& bytes, const std::string& source = "model");
+Result<RandomForest> deserializeForest(const std::vector<std::uint8_t>& bytes,
+                                       const std::string& source = "model");
 /// Reads a model file; kNotFound when it cannot be opened.
 Result<std::shared_ptr<const RandomForest>> loadForest(const std::string& path);
 

@@ -74,7 +74,8 @@ double informationGain(const std::vector<double>& parent, const std::vector<doub
 /// p(c|l) ∝ hist[c]/Σhist · prior[c] / sample_freq[c], normalised; classes
 /// with sample_freq 0 get 0. Falls back to the plain histogram when every
 /// corrected entry is 0.
-std::vector<float> correctedLeafDistribution(const std::vector<double>& hist, const std::vector<double>& sample_freq,
+std::vector<float> correctedLeafDistribution(const std::vector<double>& hist,
+                                             const std::vector<double>& sample_freq,
                                              const std::vector<double>& prior);
 }  // namespace forest_internal
 

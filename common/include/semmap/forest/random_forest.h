@@ -110,8 +110,8 @@ struct TreeTrainingParams {
 
 /// Facts about a training run, kept in the model for inspection.
 struct TrainingStats {
-  std::uint32_t num_images = 0;          ///< training images over all trees
-  std::uint64_t num_samples = 0;         ///< sampled training pixels over all trees
+  std::uint32_t num_images = 0;   ///< training images over all trees
+  std::uint64_t num_samples = 0;  ///< sampled training pixels over all trees
   double training_time_s = 0.0;
   friend bool operator==(const TrainingStats&, const TrainingStats&) = default;
 };
@@ -131,9 +131,9 @@ class RandomForest {
   /// 0..L−1 each used once), a feature field is out of range, depth exceeds
   /// kMaxDepthLimit, a distribution is not finite/non-negative/normalised,
   /// or the prior does not match the class table.
-  static Result<RandomForest> create(ClassTable classes, std::vector<float> prior, FeatureParams features,
-                                     TreeTrainingParams training, TrainingStats stats,
-                                     std::vector<DecisionTree> trees);
+  static Result<RandomForest> create(ClassTable classes, std::vector<float> prior,
+                                     FeatureParams features, TreeTrainingParams training,
+                                     TrainingStats stats, std::vector<DecisionTree> trees);
 
   int numClasses() const { return classes_.size(); }
   int numTrees() const { return static_cast<int>(trees_.size()); }

@@ -48,7 +48,8 @@ struct ClassProbabilityImage {
   }
 
   std::size_t pixelIndex(int x, int y) const {
-    return static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x);
+    return static_cast<std::size_t>(y) * static_cast<std::size_t>(width) +
+           static_cast<std::size_t>(x);
   }
   float* pixel(int x, int y) {
     return probabilities.data() + pixelIndex(x, y) * static_cast<std::size_t>(num_classes);

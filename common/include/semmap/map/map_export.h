@@ -34,7 +34,8 @@ struct PlyExportOptions {
 /// are listed in `comment class <index> <name>` lines.
 Result<std::string> plyBytes(const MapIndex& index, const PlyExportOptions& options = {});
 /// Writes plyBytes() to `path`; kInternal naming the file on failure.
-Status writePly(const MapIndex& index, const std::string& path, const PlyExportOptions& options = {});
+Status writePly(const MapIndex& index, const std::string& path,
+                const PlyExportOptions& options = {});
 
 /// A JSON document {"voxel_size_m", "classes": [{"index", "name", "rgb"}],
 /// "objects": [{"rank", "class_id", "class", "centroid_W", "box_min_W",
@@ -73,7 +74,7 @@ struct TopDownOptions {
 Result<cv::Mat> renderTopDown(const MapIndex& index, const std::vector<MapObject>& objects,
                               const TopDownOptions& options = {});
 /// renderTopDown() written as PNG; kInternal naming the file on failure.
-Status writeTopDownPng(const MapIndex& index, const std::vector<MapObject>& objects, const std::string& path,
-                       const TopDownOptions& options = {});
+Status writeTopDownPng(const MapIndex& index, const std::vector<MapObject>& objects,
+                       const std::string& path, const TopDownOptions& options = {});
 
 }  // namespace semmap

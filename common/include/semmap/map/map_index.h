@@ -16,11 +16,11 @@ namespace semmap {
 
 /// One occupied, labelled leaf voxel of a map snapshot.
 struct IndexedVoxel {
-  std::array<std::uint16_t, 3> key{0, 0, 0};  ///< OctoMap key at leaf depth
-  ClassId label = 0;                          ///< argmax class
-  float confidence = 0.0f;                    ///< probability of the argmax class
+  std::array<std::uint16_t, 3> key{0, 0, 0};           ///< OctoMap key at leaf depth
+  ClassId label = 0;                                   ///< argmax class
+  float confidence = 0.0f;                             ///< probability of the argmax class
   Eigen::Vector3f center_W = Eigen::Vector3f::Zero();  ///< voxel centre, metres
-  const SemanticOcTreeNode* node = nullptr;   ///< the map's leaf (pruned leaves: the big leaf)
+  const SemanticOcTreeNode* node = nullptr;  ///< the map's leaf (pruned leaves: the big leaf)
   /// Bel(label) − the runner-up class's belief, in [0, 1]. Copied here (as
   /// is the count) so object queries over a million voxels do not chase
   /// every node pointer into the tree.

@@ -80,8 +80,8 @@ struct MapObject {
   Eigen::Vector3d centroid_W = Eigen::Vector3d::Zero();  ///< mean of voxel centres, metres
   Eigen::AlignedBox3d box_W;  ///< axis-aligned box of the voxels' cubes (not their centres)
   std::size_t voxel_count = 0;
-  double volume_m3 = 0.0;     ///< voxel_count · voxel size³ (observed surface shell, not the solid)
-  float mean_belief = 0.0f;   ///< mean Bel(c) over the voxels
+  double volume_m3 = 0.0;  ///< voxel_count · voxel size³ (observed surface shell, not the solid)
+  float mean_belief = 0.0f;  ///< mean Bel(c) over the voxels
   float max_belief = 0.0f;
   /// Ranking score: Σ Bel(c) over the voxels (evidence mass). Ranks large
   /// confident objects above small or doubtful fragments of the same class.
@@ -121,7 +121,8 @@ Result<std::vector<float>> classDistributionAt(const MapIndex& index, const Eige
 /// the distance from p_W to the object's closest voxel centre; `distance_m`
 /// receives that distance. kNotFound when the map holds no such object.
 Result<MapObject> nearestObject(const MapIndex& index, ClassId class_id, const Eigen::Vector3d& p_W,
-                                const ObjectQueryOptions& options = {}, double* distance_m = nullptr);
+                                const ObjectQueryOptions& options = {},
+                                double* distance_m = nullptr);
 
 /// Voxels per argmax class whose centre lies inside a world box.
 struct ClassHistogram {

@@ -40,8 +40,9 @@ struct BackProjection {
   std::size_t pixels_found = 0;       ///< of those, landed in an indexed voxel
   /// pixels_found / pixels_with_depth (0 when no pixel has depth).
   double coverage() const {
-    return pixels_with_depth == 0 ? 0.0
-                                  : static_cast<double>(pixels_found) / static_cast<double>(pixels_with_depth);
+    return pixels_with_depth == 0
+               ? 0.0
+               : static_cast<double>(pixels_found) / static_cast<double>(pixels_with_depth);
   }
 };
 
@@ -89,7 +90,7 @@ struct RenderedView {
   cv::Mat confidence;  ///< CV_32FC1 its fused probability; 0 = nothing
   /// CV_32FC1 camera z of the visible surface (see renderView); 0 = nothing.
   cv::Mat depth_m;
-  std::size_t voxels_drawn = 0;   ///< voxels that passed culling and were rasterised
+  std::size_t voxels_drawn = 0;  ///< voxels that passed culling and were rasterised
   std::size_t pixels_covered = 0;
 };
 
@@ -109,7 +110,8 @@ struct RenderedView {
 /// image is the undistorted view). kInvalidArgument for a non-finite pose
 /// or bad options.
 Result<RenderedView> renderView(const MapIndex& index, const PinholeCamera& camera,
-                                const Eigen::Isometry3d& T_W_C, const ViewRenderOptions& options = {});
+                                const Eigen::Isometry3d& T_W_C,
+                                const ViewRenderOptions& options = {});
 
 /// Colours a label image with the class table (RGB, CV_8UC3; ignore = black),
 /// for pictures of back-projections and renders.

@@ -29,15 +29,15 @@ struct ModelInfo {
 
 /// What one integrate() call did. Counts are pixels unless named otherwise.
 struct IntegrationStats {
-  std::size_t pixels_with_distribution = 0;  ///< valid in the probability image
-  std::size_t points_integrated = 0;         ///< landed in a voxel
-  std::size_t points_out_of_depth_range = 0; ///< depth invalid or outside [min,max]
-  std::size_t points_outside_map = 0;        ///< beyond the octree's addressable cube
-  std::size_t voxels_updated = 0;            ///< distinct voxels whose beliefs changed
+  std::size_t pixels_with_distribution = 0;   ///< valid in the probability image
+  std::size_t points_integrated = 0;          ///< landed in a voxel
+  std::size_t points_out_of_depth_range = 0;  ///< depth invalid or outside [min,max]
+  std::size_t points_outside_map = 0;         ///< beyond the octree's addressable cube
+  std::size_t voxels_updated = 0;             ///< distinct voxels whose beliefs changed
   std::size_t voxels_created = 0;
   std::size_t free_space_rays = 0;
-  std::size_t free_space_cells = 0;          ///< distinct free-space cells visited
-  std::size_t voxels_freed = 0;              ///< voxels that received a miss
+  std::size_t free_space_cells = 0;  ///< distinct free-space cells visited
+  std::size_t voxels_freed = 0;      ///< voxels that received a miss
   double elapsed_ms = 0.0;
   double keys_ms = 0.0;        ///< back-projection and per-voxel accumulation
   double tree_ms = 0.0;        ///< sorting and the tree update

@@ -69,7 +69,8 @@ class SemanticOcTreeNode : public octomap::OcTreeNode {
   SemanticOcTreeNode& operator=(const SemanticOcTreeNode&) = delete;
 
   bool operator==(const SemanticOcTreeNode& rhs) const {
-    return value == rhs.value && count_ == rhs.count_ && mean_ == rhs.mean_ && beliefs_ == rhs.beliefs_;
+    return value == rhs.value && count_ == rhs.count_ && mean_ == rhs.mean_ &&
+           beliefs_ == rhs.beliefs_;
   }
   /// Copies the payload only, not the children (OctoMap contract).
   void copyData(const SemanticOcTreeNode& from) {
@@ -90,7 +91,8 @@ class SemanticOcTreeNode : public octomap::OcTreeNode {
   std::uint32_t observationCount() const { return count_; }
   /// Saturates at kMaxObservationCount.
   void setObservationCount(std::uint32_t count) {
-    count_ = static_cast<std::uint16_t>(count < kMaxObservationCount ? count : kMaxObservationCount);
+    count_ =
+        static_cast<std::uint16_t>(count < kMaxObservationCount ? count : kMaxObservationCount);
   }
   /// True once at least one class observation reached this voxel.
   bool hasObservations() const { return count_ > 0; }

@@ -58,8 +58,8 @@ struct Material {
   std::array<float, 3> albedo_a{0.5f, 0.5f, 0.5f};
   std::array<float, 3> albedo_b{0.5f, 0.5f, 0.5f};
   TextureKind texture = TextureKind::kUniform;
-  double scale_m = 0.05;       ///< stripe period / checker cell / noise cell
-  int axis = 2;                ///< stripes: 0 x, 1 y, 2 z of the surface frame
+  double scale_m = 0.05;         ///< stripe period / checker cell / noise cell
+  int axis = 2;                  ///< stripes: 0 x, 1 y, 2 z of the surface frame
   std::uint32_t noise_seed = 0;  ///< kNoise lattice seed
 };
 
@@ -106,11 +106,11 @@ struct ObjectShape {
 };
 
 struct SceneObject {
-  int instance_id = 1;         ///< 1..K, unique in the scene; 0 means "none"
+  int instance_id = 1;  ///< 1..K, unique in the scene; 0 means "none"
   ClassId class_id = kBoxClass;
   ObjectShape shape;
   Eigen::Vector3d position_W = Eigen::Vector3d::Zero();  ///< base centre
-  double yaw_rad = 0.0;        ///< rotation of O about world z
+  double yaw_rad = 0.0;                                  ///< rotation of O about world z
   Material material;
 
   /// T_W_O: object frame into world.

@@ -35,7 +35,7 @@ struct SequenceOptions {
 
   SceneOptions scene;
   TrajectoryOptions trajectory;
-  int width_px = kDefaultWidthPx;    ///< Kinect intrinsics scaled to this size
+  int width_px = kDefaultWidthPx;  ///< Kinect intrinsics scaled to this size
   int height_px = kDefaultHeightPx;
   SensorNoise noise;
   RenderOptions render;
@@ -81,8 +81,8 @@ std::unique_ptr<FrameSource> makeFrameSource(SyntheticSequence sequence);
 struct WriteSummary {
   std::size_t frames = 0;
   double valid_depth_fraction = 0.0;  ///< over all pixels of all frames
-  double render_s = 0.0;  ///< ray casting, summed over frames (on its own thread)
-  double write_s = 0.0;   ///< encoding and writing; overlaps render_s
+  double render_s = 0.0;              ///< ray casting, summed over frames (on its own thread)
+  double write_s = 0.0;               ///< encoding and writing; overlaps render_s
 };
 
 /// Writes the TUM layout with labels (TumWriter: rgb/ depth/ label/

@@ -46,9 +46,9 @@ struct TrajectoryOptions {
   double height_above_target_m = kDefaultHeightAboveTargetM;
   double start_angle_deg = 0.0;  ///< bearing from the target, from +x towards +y
   double arc_deg = kDefaultArcDeg;
-  double start_radius_m = kDefaultStartRadiusM;  ///< kApproach
-  double end_radius_m = kDefaultEndRadiusM;      ///< kApproach
-  double jitter_position_m = kDefaultJitterPositionM;    ///< kHandheld
+  double start_radius_m = kDefaultStartRadiusM;            ///< kApproach
+  double end_radius_m = kDefaultEndRadiusM;                ///< kApproach
+  double jitter_position_m = kDefaultJitterPositionM;      ///< kHandheld
   double jitter_rotation_deg = kDefaultJitterRotationDeg;  ///< kHandheld
 
   Status validate() const;

@@ -5,9 +5,9 @@
 /// firewall every handler and reactor callback runs behind (STYLE.md §4.5).
 
 #include <exception>
-#include <type_traits>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 
 #include <grpcpp/support/status.h>

@@ -22,8 +22,8 @@ namespace semmap::server {
 
 /// Latency bucket upper bounds in milliseconds (Prometheus `le`), chosen to
 /// resolve the 1–100 ms range where frame latency goals sit.
-inline constexpr std::array<double, 14> kLatencyBucketsMs = {0.5, 1, 2, 5, 10, 20, 35, 50, 75, 100, 200,
-                                                             500, 1000, 5000};
+inline constexpr std::array<double, 14> kLatencyBucketsMs = {0.5, 1,  2,   5,   10,  20,   35,
+                                                             50,  75, 100, 200, 500, 1000, 5000};
 
 struct LatencyHistogram {
   std::array<std::uint64_t, kLatencyBucketsMs.size() + 1> counts{};  ///< last = +Inf

@@ -65,8 +65,8 @@ class ServiceCore {
   /// streams are fused one at a time in arrival order). `done` is called
   /// exactly once: inline when the frame is rejected before queueing (session
   /// queue full: RESOURCE_EXHAUSTED ack; shutdown), else from a worker.
-  void submitFrame(const std::shared_ptr<Session>& session, std::shared_ptr<const v1::FrameRequest> request,
-                   AckCallback done);
+  void submitFrame(const std::shared_ptr<Session>& session,
+                   std::shared_ptr<const v1::FrameRequest> request, AckCallback done);
 
   // ---- batch labelling
   struct BatchJob {
@@ -79,8 +79,8 @@ class ServiceCore {
   using LabelCallback = std::function<void(v1::LabelResult result)>;
   /// Labels frame `index` of `request`; `done` exactly once (from a worker,
   /// or inline at shutdown).
-  void submitBatchFrame(const BatchJob& job, std::shared_ptr<const v1::LabelBatchRequest> request, int index,
-                        LabelCallback done);
+  void submitBatchFrame(const BatchJob& job, std::shared_ptr<const v1::LabelBatchRequest> request,
+                        int index, LabelCallback done);
 
   // ---- views, queries, files
   Status backProject(const v1::BackProjectRequest& request, v1::BackProjectResponse* out);
@@ -89,8 +89,8 @@ class ServiceCore {
   /// chunks it.
   Result<std::string> exportMap(const std::string& session_id, const std::string& format);
   /// Creates a session from a "smap" file's bytes.
-  Status importMap(const std::string& session_id, const std::string& model_name, const std::string& bytes,
-                   v1::SessionInfo* out);
+  Status importMap(const std::string& session_id, const std::string& model_name,
+                   const std::string& bytes, v1::SessionInfo* out);
   Status saveMap(const v1::SaveMapRequest& request, v1::SaveMapResponse* out);
 
   // ---- observability

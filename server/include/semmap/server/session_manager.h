@@ -87,7 +87,7 @@ class Session {
   std::atomic<std::uint64_t> frames_rejected{0};
   std::atomic<std::uint64_t> memory_bytes{0};  ///< cached after each change
   std::atomic<std::uint64_t> voxels{0};
-  std::atomic<int> queue_depth{0};   ///< frames accepted and not yet finished
+  std::atomic<int> queue_depth{0};  ///< frames accepted and not yet finished
   std::atomic<int> active_streams{0};
 
  private:
@@ -119,8 +119,9 @@ class SessionManager {
   /// Ids are 1..64 characters of [A-Za-z0-9._-]; empty `requested_id` gets
   /// a server-assigned one. kAlreadyExists for a taken id, kResourceExhausted
   /// at max_sessions, kInvalidArgument for a malformed id.
-  Result<std::shared_ptr<Session>> create(const std::string& requested_id, std::shared_ptr<const Model> model,
-                                          SemanticMap map, bool imported, int label_stride = 1);
+  Result<std::shared_ptr<Session>> create(const std::string& requested_id,
+                                          std::shared_ptr<const Model> model, SemanticMap map,
+                                          bool imported, int label_stride = 1);
   /// kNotFound naming the id; touches the session.
   Result<std::shared_ptr<Session>> get(const std::string& id);
   std::vector<std::shared_ptr<Session>> list() const;

@@ -42,7 +42,8 @@ class WorkerPool {
 
    private:
     friend class WorkerPool;
-    Lane(std::string name, int max_concurrency) : name_(std::move(name)), max_concurrency_(max_concurrency) {}
+    Lane(std::string name, int max_concurrency)
+        : name_(std::move(name)), max_concurrency_(max_concurrency) {}
     std::string name_;
     int max_concurrency_;
     std::deque<Task> tasks_;  // guarded by the pool's mutex
