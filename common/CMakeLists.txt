@@ -1,9 +1,10 @@
 # The engine, one library per pipeline stage. Dependency order:
 #   core <- camera <- datasets <- synth
 #   camera <- forest (features, training, labelling, evaluation)
+#   core <- persist (file layer, journal, snapshots of sessions)
 #   camera <- map (the only module that sees OctoMap; SHARED so the
 #                 custom tree's static registration is never dropped)
-set(SEMMAP_ENGINE_MODULES core camera datasets eval synth forest map)
+set(SEMMAP_ENGINE_MODULES core camera datasets eval synth forest map persist)
 foreach(module IN LISTS SEMMAP_ENGINE_MODULES)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/CMakeLists.txt)
     add_subdirectory(src/${module})

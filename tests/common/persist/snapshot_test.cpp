@@ -1,0 +1,64 @@
+#include <gtest/gtest.h>
+
+#include "semmap/persist/snapshot.h"
+#include "testing/test_util.h"
+
+namespace semmap::persist {
+namespace {
+
+SessionMetadata sampleMeta() {
+  // Designated initialisers: GCC 12 reports a false -Wrestrict for some
+  // assignments of literals to std::string members.
+  return SessionMetadata{.session_id = "kitchen-1",
+                         .owner = "robot-7",
+                         .model = "kitchen",
+                         .label_stride = 2,
+                         .imported = true,
+                         .created_unix_s = 1765900000.125,
+                         .frames_fused = 1234,
+                         .frames_rejected = 5,
+                         .last_frame_sequence = 99999,
+                         .journal_sequence = 77,
+                         .saved_name = "mine.smap",
+                         .snapshot_unix_s = 1765900100.5,
+                         .extra = {}};
+}
+
+TEST(Snapshot, RoundTripKeepsEveryFieldAndUnknownKeys) {
+  SessionMetadata m = sampleMeta();
+  m.extra.emplace("lease_epoch", "3");  // a key of a newer build
+  const std::string map_bytes = std::string("SEMMAPMP") + std::string(1000, '\x07');
+  Result<Snapshot> s = decodeSnapshot(encodeSnapshot(m, map_bytes), "snap");
+  ASSERT_TRUE(s.isOk()) << s.status();
+  EXPECT_EQ(s->meta, m);
+  EXPECT_EQ(s->map_bytes, map_bytes);
+}
+
+TEST(Snapshot, EveryTruncationAndFlippedByteIsRefused) {
+  const std::string bytes = encodeSnapshot(sampleMeta(), "map");
+  for (std::size_t cut = 0; cut < bytes.size(); ++cut) {
+    const Status s = decodeSnapshot(std::string_view(bytes).substr(0, cut), "snap").status();
+    EXPECT_FALSE(s.isOk()) << "cut " << cut;
+  }
+  for (std::size_t at = 0; at < bytes.size(); ++at) {
+    std::string bad = bytes;
+    bad[at] ^= 0x10;
+    const Status s = decodeSnapshot(bad, "snap").status();
+    EXPECT_FALSE(s.isOk()) << "byte " << at;
+    if (at >= 24) {
+      EXPECT_EQ(s.code(), StatusCode::kDataLoss) << "byte " << at << ": " << s;
+    }
+  }
+}
+
+TEST(Snapshot, ForeignAndNewerFilesAreInvalidArgument) {
+  EXPECT_EQ(decodeSnapshot("SEMMAPMP and more", "x").status().code(), StatusCode::kInvalidArgument);
+  std::string newer = encodeSnapshot(sampleMeta(), "map");
+  newer[8] = 2;
+  const Status s = decodeSnapshot(newer, "x").status();
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("version 2"), std::string::npos) << s;
+}
+
+}  // namespace
+}  // namespace semmap::persist
