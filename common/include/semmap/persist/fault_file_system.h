@@ -14,7 +14,7 @@
 #include <optional>
 #include <string>
 
-#include "semmap/persist/file_system.h"
+#include "semmap/core/file_system.h"
 
 namespace semmap::persist {
 

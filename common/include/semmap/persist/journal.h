@@ -32,7 +32,7 @@
 #include <vector>
 
 #include "semmap/core/result.h"
-#include "semmap/persist/file_system.h"
+#include "semmap/core/file_system.h"
 
 namespace semmap::persist {
 

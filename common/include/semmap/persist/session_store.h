@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "semmap/core/result.h"
-#include "semmap/persist/file_system.h"
+#include "semmap/core/file_system.h"
 #include "semmap/persist/journal.h"
 #include "semmap/persist/snapshot.h"
 

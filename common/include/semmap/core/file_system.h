@@ -1,9 +1,10 @@
 #pragma once
 
 /// @file
-/// The file layer every persistent write of the service goes through, so
-/// tests can make it fail (FaultInjectingFileSystem: disk full, I/O errors,
-/// power loss) exactly where a real disk would.
+/// The file layer every persistent write goes through (session journals and
+/// snapshots, saved maps), so tests can make it fail exactly where a real
+/// disk would (semmap/persist/fault_file_system.h: disk full, I/O errors,
+/// power loss). writeFileAtomic() is the one way to replace a file safely.
 ///
 /// Errors are Status values naming the operation, the path and the errno
 /// text: kResourceExhausted for a full disk or quota (ENOSPC, EDQUOT),
@@ -23,7 +24,7 @@
 
 #include "semmap/core/result.h"
 
-namespace semmap::persist {
+namespace semmap {
 
 /// The Status for a failed system call: "<what> <path>: <strerror(err)>".
 Status ioError(std::string_view what, const std::string& path, int err);
@@ -93,4 +94,4 @@ std::string parentDirectory(const std::string& path);
 /// --map-dir).
 Status checkWritableDirectory(FileSystem& fs, const std::string& dir, bool create);
 
-}  // namespace semmap::persist
+}  // namespace semmap

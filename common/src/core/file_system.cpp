@@ -1,4 +1,4 @@
-#include "semmap/persist/file_system.h"
+#include "semmap/core/file_system.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <system_error>
 
-namespace semmap::persist {
+namespace semmap {
 namespace {
 
 namespace fs = std::filesystem;
@@ -232,4 +232,4 @@ Status checkWritableDirectory(FileSystem& fs, const std::string& dir, bool creat
   return okStatus();
 }
 
-}  // namespace semmap::persist
+}  // namespace semmap
