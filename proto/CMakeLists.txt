@@ -42,8 +42,15 @@ add_custom_command(
 target_sources(semmap_proto PRIVATE ${SEMMAP_HEALTH_GENERATED})
 
 # Conversions between the wire types and engine types, with validation.
-add_library(semmap_proto_convert STATIC convert/convert.cpp)
+add_library(semmap_proto_convert STATIC
+  convert/internal.cpp
+  convert/geometry.cpp
+  convert/frames.cpp
+  convert/labellings.cpp
+  convert/maps.cpp
+  convert/queries.cpp
+  convert/status.cpp)
 add_library(semmap::proto_convert ALIAS semmap_proto_convert)
 target_include_directories(semmap_proto_convert PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(semmap_proto_convert PUBLIC semmap_proto semmap::camera)
+target_link_libraries(semmap_proto_convert PUBLIC semmap_proto semmap::camera semmap::map)
 semmap_warnings(semmap_proto_convert)

@@ -20,7 +20,7 @@ Result<v1::SessionInfo> createSessionRequest(client::MappingClient& c,
       std::chrono::system_clock::now() +
       std::chrono::milliseconds(static_cast<long long>(c.options().deadline_s * 1000)));
   v1::SessionInfo info;
-  SEMMAP_RETURN_IF_ERROR(client::fromGrpcStatus(stub->CreateSession(&ctx, request, &info)));
+  SEMMAP_RETURN_IF_ERROR(convert::fromGrpcStatus(stub->CreateSession(&ctx, request, &info)));
   return info;
 }
 

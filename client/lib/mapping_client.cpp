@@ -36,12 +36,6 @@ Status ClientOptions::validate() const {
   return okStatus();
 }
 
-Status fromGrpcStatus(const grpc::Status& status) {
-  if (status.ok()) return okStatus();
-  return Status(convert::codeFromProto(static_cast<std::int32_t>(status.error_code())),
-                status.error_message());
-}
-
 Result<v1::FrameRequest> makeFrameRequest(const RgbdFrame& frame, std::uint64_t sequence,
                                           v1::LabellingForm labelling,
                                           const FrameEncoding& encoding) {
@@ -100,7 +94,7 @@ Status FrameStream::finish() {
   }
   if (impl_->reader.joinable()) impl_->reader.join();
   impl_->finished = true;
-  return fromGrpcStatus(impl_->stream->Finish());
+  return convert::fromGrpcStatus(impl_->stream->Finish());
 }
 
 std::size_t FrameStream::acksReceived() const {
@@ -154,7 +148,7 @@ Result<std::vector<v1::ModelInfo>> MappingClient::listModels() {
   impl_->prepare(ctx);
   v1::ListModelsResponse response;
   SEMMAP_RETURN_IF_ERROR(
-      fromGrpcStatus(impl_->stub->ListModels(&ctx, v1::ListModelsRequest(), &response)));
+      convert::fromGrpcStatus(impl_->stub->ListModels(&ctx, v1::ListModelsRequest(), &response)));
   return std::vector<v1::ModelInfo>(response.models().begin(), response.models().end());
 }
 
@@ -162,8 +156,8 @@ Result<v1::ReloadModelsResponse> MappingClient::reloadModels() {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::ReloadModelsResponse response;
-  SEMMAP_RETURN_IF_ERROR(
-      fromGrpcStatus(impl_->stub->ReloadModels(&ctx, v1::ReloadModelsRequest(), &response)));
+  SEMMAP_RETURN_IF_ERROR(convert::fromGrpcStatus(
+      impl_->stub->ReloadModels(&ctx, v1::ReloadModelsRequest(), &response)));
   return response;
 }
 
@@ -181,7 +175,8 @@ Result<v1::SessionInfo> MappingClient::createSession(const std::string& model,
   *request.mutable_map_options() = map_options;
   request.set_label_stride(static_cast<std::uint32_t>(label_stride));
   v1::SessionInfo response;
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->stub->CreateSession(&ctx, request, &response)));
+  SEMMAP_RETURN_IF_ERROR(
+      convert::fromGrpcStatus(impl_->stub->CreateSession(&ctx, request, &response)));
   return response;
 }
 
@@ -191,7 +186,8 @@ Result<v1::SessionInfo> MappingClient::getSession(const std::string& session_id)
   v1::GetSessionRequest request;
   request.set_session_id(session_id);
   v1::SessionInfo response;
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->stub->GetSession(&ctx, request, &response)));
+  SEMMAP_RETURN_IF_ERROR(
+      convert::fromGrpcStatus(impl_->stub->GetSession(&ctx, request, &response)));
   return response;
 }
 
@@ -199,8 +195,8 @@ Result<std::vector<v1::SessionInfo>> MappingClient::listSessions() {
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::ListSessionsResponse response;
-  SEMMAP_RETURN_IF_ERROR(
-      fromGrpcStatus(impl_->stub->ListSessions(&ctx, v1::ListSessionsRequest(), &response)));
+  SEMMAP_RETURN_IF_ERROR(convert::fromGrpcStatus(
+      impl_->stub->ListSessions(&ctx, v1::ListSessionsRequest(), &response)));
   return std::vector<v1::SessionInfo>(response.sessions().begin(), response.sessions().end());
 }
 
@@ -210,7 +206,8 @@ Result<v1::SessionInfo> MappingClient::closeSession(const std::string& session_i
   v1::CloseSessionRequest request;
   request.set_session_id(session_id);
   v1::CloseSessionResponse response;
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->stub->CloseSession(&ctx, request, &response)));
+  SEMMAP_RETURN_IF_ERROR(
+      convert::fromGrpcStatus(impl_->stub->CloseSession(&ctx, request, &response)));
   return response.final_info();
 }
 
@@ -254,7 +251,7 @@ Result<std::vector<v1::LabelResult>> MappingClient::labelBatch(
   std::vector<v1::LabelResult> results;
   v1::LabelResult result;
   while (reader->Read(&result)) results.push_back(result);
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(reader->Finish()));
+  SEMMAP_RETURN_IF_ERROR(convert::fromGrpcStatus(reader->Finish()));
   std::sort(results.begin(), results.end(), [](const v1::LabelResult& a, const v1::LabelResult& b) {
     return a.index() < b.index();
   });
@@ -265,7 +262,8 @@ Result<v1::BackProjectResponse> MappingClient::backProject(const v1::BackProject
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::BackProjectResponse response;
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->stub->BackProject(&ctx, request, &response)));
+  SEMMAP_RETURN_IF_ERROR(
+      convert::fromGrpcStatus(impl_->stub->BackProject(&ctx, request, &response)));
   return response;
 }
 
@@ -274,7 +272,8 @@ Result<v1::QueryObjectsResponse> MappingClient::queryObjects(
   grpc::ClientContext ctx;
   impl_->prepare(ctx);
   v1::QueryObjectsResponse response;
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->stub->QueryObjects(&ctx, request, &response)));
+  SEMMAP_RETURN_IF_ERROR(
+      convert::fromGrpcStatus(impl_->stub->QueryObjects(&ctx, request, &response)));
   return response;
 }
 
@@ -301,7 +300,7 @@ Result<std::string> MappingClient::exportMap(const std::string& session_id,
     total = chunk.total_bytes();
     saw_last = chunk.last();
   }
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(reader->Finish()));
+  SEMMAP_RETURN_IF_ERROR(convert::fromGrpcStatus(reader->Finish()));
   SEMMAP_RETURN_IF_ERROR(order);
   if (!saw_last || bytes.size() != total) {
     return dataLossError("export ended after " + std::to_string(bytes.size()) + " of " +
@@ -334,7 +333,7 @@ Result<v1::SessionInfo> MappingClient::importMap(const std::string& bytes,
     if (!writer->Write(chunk)) break;  // Finish() says why
   }
   writer->WritesDone();
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(writer->Finish()));
+  SEMMAP_RETURN_IF_ERROR(convert::fromGrpcStatus(writer->Finish()));
   return response;
 }
 
@@ -346,7 +345,7 @@ Result<v1::SaveMapResponse> MappingClient::saveMap(const std::string& session_id
   request.set_session_id(session_id);
   request.set_file_name(file_name);
   v1::SaveMapResponse response;
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->stub->SaveMap(&ctx, request, &response)));
+  SEMMAP_RETURN_IF_ERROR(convert::fromGrpcStatus(impl_->stub->SaveMap(&ctx, request, &response)));
   return response;
 }
 
@@ -355,7 +354,7 @@ Result<v1::Stats> MappingClient::getStats() {
   impl_->prepare(ctx);
   v1::Stats response;
   SEMMAP_RETURN_IF_ERROR(
-      fromGrpcStatus(impl_->stub->GetStats(&ctx, v1::GetStatsRequest(), &response)));
+      convert::fromGrpcStatus(impl_->stub->GetStats(&ctx, v1::GetStatsRequest(), &response)));
   return response;
 }
 
@@ -365,7 +364,7 @@ Result<bool> MappingClient::checkHealth(const std::string& service) {
   grpc::health::v1::HealthCheckRequest request;
   request.set_service(service);
   grpc::health::v1::HealthCheckResponse response;
-  SEMMAP_RETURN_IF_ERROR(fromGrpcStatus(impl_->health->Check(&ctx, request, &response)));
+  SEMMAP_RETURN_IF_ERROR(convert::fromGrpcStatus(impl_->health->Check(&ctx, request, &response)));
   return response.status() == grpc::health::v1::HealthCheckResponse::SERVING;
 }
 

@@ -6,7 +6,7 @@
 /// through FrameStream with a callback per acknowledgement.
 ///
 /// Errors come back as semmap::Status with the server's code and message
-/// (fromGrpcStatus). No gRPC types in this header (pimpl).
+/// (convert::fromGrpcStatus). No gRPC types in this header (pimpl).
 ///
 /// Threads: a MappingClient may be used from several threads at once (gRPC
 /// channels and stubs are thread safe). A FrameStream belongs to one writer
@@ -23,7 +23,6 @@
 #include "semmap/v1/mapping_service.pb.h"
 
 namespace grpc {
-class Status;
 class Channel;
 }  // namespace grpc
 
@@ -39,9 +38,6 @@ struct ClientOptions {
   std::size_t max_message_bytes = kDefaultMaxMessageBytes;
   Status validate() const;
 };
-
-/// The inverse of the server's toGrpcStatus.
-Status fromGrpcStatus(const grpc::Status& status);
 
 /// How frames are encoded on the wire.
 struct FrameEncoding {

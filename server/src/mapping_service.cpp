@@ -7,7 +7,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "convert/convert.h"
+#include "convert/status.h"
 #include "semmap/server/grpc_status.h"
 
 namespace semmap::server {
@@ -19,10 +19,6 @@ double msSince(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
 }
 
-StatusCode fromGrpcCode(grpc::StatusCode code) {
-  return convert::codeFromProto(static_cast<std::int32_t>(code));
-}
-
 constexpr std::size_t kDefaultChunkBytes = 1u << 20;
 
 }  // namespace
@@ -31,7 +27,7 @@ constexpr std::size_t kDefaultChunkBytes = 1u << 20;
 
 void MappingServiceImpl::recordCall(const char* method, const std::string& session_id,
                                     const grpc::Status& status, double latency_ms) {
-  const StatusCode code = fromGrpcCode(status.error_code());
+  const StatusCode code = convert::fromGrpcCode(status.error_code());
   core_.metrics().recordRpc(method, code, latency_ms);
   if (status.ok()) return;
   // Log each failure once, here at the boundary: client mistakes at warn,
@@ -252,7 +248,7 @@ class FrameStreamReactor final : public grpc::ServerBidiReactor<v1::FrameRequest
         request_.Clear();
         const Status s = attachSessionLocked(*request);
         if (!s.isOk()) {
-          setFinalLocked(toGrpcStatus(s));
+          setFinalLocked(convert::toGrpcStatus(s));
           request.reset();
         } else {
           index = next_index_++;
@@ -407,7 +403,7 @@ class LabelBatchReactor final : public grpc::ServerWriteReactor<v1::LabelResult>
     {
       std::lock_guard<std::mutex> lock(mu_);
       if (!job.isOk()) {
-        setFinalLocked(toGrpcStatus(job.status()));
+        setFinalLocked(convert::toGrpcStatus(job.status()));
       } else {
         total_ = shared_request->frames_size();
         in_flight_ = total_;
@@ -533,7 +529,7 @@ class ExportReactor final : public grpc::ServerWriteReactor<v1::MapChunk> {
                    : std::clamp<std::size_t>(request.chunk_bytes(), 1024,
                                              service_.core().labellingByteBudget());
       Result<std::string> bytes = service_.core().exportMap(session_id_, format_);
-      if (!bytes.isOk()) return toGrpcStatus(bytes.status());
+      if (!bytes.isOk()) return convert::toGrpcStatus(bytes.status());
       bytes_ = std::move(bytes).value();
       return grpc::Status::OK;
     });
@@ -616,9 +612,9 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
         first_ = false;
       }
       if (data_.size() + chunk_.data().size() > max_bytes_) {
-        status = toGrpcStatus(resourceExhaustedError("imported map exceeds " +
-                                                     std::to_string(max_bytes_) +
-                                                     " bytes (max-session-memory-mb)"));
+        status = convert::toGrpcStatus(resourceExhaustedError("imported map exceeds " +
+                                                              std::to_string(max_bytes_) +
+                                                              " bytes (max-session-memory-mb)"));
         done = true;
         return;
       }

@@ -11,7 +11,11 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "convert/convert.h"
+#include "convert/frames.h"
+#include "convert/labellings.h"
+#include "convert/maps.h"
+#include "convert/queries.h"
+#include "convert/status.h"
 #include "semmap/core/parallel.h"
 #include "semmap/core/timer.h"
 #include "semmap/core/version.h"
@@ -29,55 +33,6 @@ using Clock = std::chrono::steady_clock;
 
 double msSince(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-}
-
-Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes) {
-  MapOptions o;
-  if (in.has_voxel_size_m()) o.voxel_size_m = in.voxel_size_m();
-  if (in.has_max_range_m()) o.max_depth_m = static_cast<float>(in.max_range_m());
-  if (in.has_min_range_m()) o.min_depth_m = static_cast<float>(in.min_range_m());
-  if (in.has_pixel_stride()) {
-    if (in.pixel_stride() == 0 || in.pixel_stride() > 64) {
-      return invalidArgumentError("map_options.pixel_stride " + std::to_string(in.pixel_stride()) +
-                                  " must be in 1..64");
-    }
-    o.pixel_stride = static_cast<int>(in.pixel_stride());
-  }
-  if (in.has_update_rule()) {
-    const auto rule = parseUpdateRule(in.update_rule());
-    if (!rule) {
-      return invalidArgumentError("map_options.update_rule '" + in.update_rule() +
-                                  "' (use proper or thesis)");
-    }
-    o.update_rule = *rule;
-  }
-  if (in.has_observation_mode()) {
-    const auto mode = parseObservationModel(in.observation_mode());
-    if (!mode) {
-      return invalidArgumentError("map_options.observation_mode '" + in.observation_mode() +
-                                  "' (use average or independent)");
-    }
-    o.observation_model = *mode;
-  }
-  if (in.has_evidence_cap()) {
-    // Clamped only to stay an int; MapOptions::validate below rejects what
-    // is out of range.
-    o.evidence_cap = static_cast<int>(
-        std::min<std::uint32_t>(in.evidence_cap(), std::numeric_limits<int>::max()));
-  }
-  if (in.has_voxel_prior()) {
-    const auto prior = parseVoxelPrior(in.voxel_prior());
-    if (!prior) {
-      return invalidArgumentError("map_options.voxel_prior '" + in.voxel_prior() +
-                                  "' (use labeller or uniform)");
-    }
-    o.voxel_prior = *prior;
-  }
-  if (in.has_log_belief_floor()) o.min_log_belief = static_cast<float>(in.log_belief_floor());
-  if (in.has_free_space()) o.free_space = in.free_space();
-  const Status s = o.validate(num_classes);
-  if (!s.isOk()) return s.withContext("map_options");
-  return o;
 }
 
 // The forest's SoftLabelling in the map's input form; moves the
@@ -108,22 +63,6 @@ Result<SoftLabelling> labelFrame(const Model& model, const RgbdFrame& frame, int
   options.threads = threads;
   options.stride = stride;
   return model.labeller->label(image, options);
-}
-
-v1::FrameAck errorAck(std::uint64_t sequence, const Status& status) {
-  v1::FrameAck ack;
-  ack.set_sequence(sequence);
-  ack.set_code(convert::codeToProto(status.code()));
-  ack.set_message(status.message());
-  return ack;
-}
-
-v1::LabelResult errorResult(int index, const Status& status) {
-  v1::LabelResult r;
-  r.set_index(static_cast<std::uint32_t>(index));
-  r.set_code(convert::codeToProto(status.code()));
-  r.set_message(status.message());
-  return r;
 }
 
 void fillModelInfo(const Model& m, v1::ModelInfo* out) {
@@ -258,7 +197,7 @@ Status ServiceCore::createSession(const v1::CreateSessionRequest& request, v1::S
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<const Model> model, models_.find(request.model()));
   const ClassTable& classes = model->forest->classes();
   SEMMAP_ASSIGN_OR_RETURN(MapOptions map_options,
-                          mapOptionsFromProto(request.map_options(), classes.size()));
+                          convert::mapOptionsFromProto(request.map_options(), classes.size()));
   SEMMAP_ASSIGN_OR_RETURN(
       SemanticMap map,
       SemanticMap::create(map_options, classes,
@@ -305,7 +244,7 @@ void ServiceCore::submitFrame(const std::shared_ptr<Session>& session,
   auto reject = [&](const Status& status) {
     metrics_.frames_rejected.fetch_add(1);
     session->frames_rejected.fetch_add(1);
-    done(errorAck(request->sequence(), status));
+    done(convert::frameErrorAck(request->sequence(), status));
   };
   if (shuttingDown()) return reject(unavailableError("server is shutting down"));
   const int depth = session->queue_depth.fetch_add(1) + 1;
@@ -336,7 +275,7 @@ v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest&
   auto fail = [&](const Status& status) {
     metrics_.frames_rejected.fetch_add(1);
     session.frames_rejected.fetch_add(1);
-    v1::FrameAck ack = errorAck(request.sequence(), status);
+    v1::FrameAck ack = convert::frameErrorAck(request.sequence(), status);
     ack.mutable_timings()->set_queue_ms(queue_ms);
     ack.mutable_timings()->set_total_ms(msSince(received));
     ack.set_session_frames_fused(session.frames_fused.load());
@@ -444,7 +383,7 @@ void ServiceCore::submitBatchFrame(const BatchJob& job,
   auto work = [this, model, request, index, done, received](int threads) {
     const double queue_ms = msSince(received);
     if (shuttingDown())
-      return done(errorResult(index, unavailableError("server is shutting down")));
+      return done(convert::labelErrorResult(index, unavailableError("server is shutting down")));
     Stopwatch stage;
     convert::FrameOptions frame_options;
     frame_options.depth_range.min_depth_m = static_cast<float>(options_.min_depth_m);
@@ -452,13 +391,13 @@ void ServiceCore::submitBatchFrame(const BatchJob& job,
     frame_options.require_pose = false;
     Result<RgbdFrame> frame = convert::frameFromProto(request->frames(index), frame_options);
     if (!frame.isOk()) {
-      return done(
-          errorResult(index, frame.status().withContext("frames[" + std::to_string(index) + "]")));
+      return done(convert::labelErrorResult(
+          index, frame.status().withContext("frames[" + std::to_string(index) + "]")));
     }
     const double decode_ms = stage.elapsedMs();
     stage.reset();
     Result<SoftLabelling> soft = labelFrame(*model, *frame, threads, 1);
-    if (!soft.isOk()) return done(errorResult(index, soft.status()));
+    if (!soft.isOk()) return done(convert::labelErrorResult(index, soft.status()));
     metrics_.frames_labelled.fetch_add(1);
     const double label_ms = stage.elapsedMs();
     v1::LabelResult result;
@@ -468,7 +407,7 @@ void ServiceCore::submitBatchFrame(const BatchJob& job,
     const Status s =
         convert::labellingToProto(soft->width, soft->height, soft->num_classes, soft->probabilities,
                                   form, labellingByteBudget(), result.mutable_labelling());
-    if (!s.isOk()) return done(errorResult(index, s));
+    if (!s.isOk()) return done(convert::labelErrorResult(index, s));
     auto* t = result.mutable_timings();
     t->set_queue_ms(queue_ms);
     t->set_decode_ms(decode_ms);
@@ -477,7 +416,7 @@ void ServiceCore::submitBatchFrame(const BatchJob& job,
     done(std::move(result));
   };
   if (!pool_.submit(job.lane, std::move(work))) {
-    done(errorResult(index, unavailableError("server is shutting down")));
+    done(convert::labelErrorResult(index, unavailableError("server is shutting down")));
   }
 }
 
@@ -487,77 +426,39 @@ Status ServiceCore::backProject(const v1::BackProjectRequest& request,
                                 v1::BackProjectResponse* out) {
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(request.session_id()));
   Stopwatch total;
-  SEMMAP_ASSIGN_OR_RETURN(const PinholeCamera camera,
-                          convert::cameraFromProto(request.intrinsics(), "intrinsics"));
-  if (!request.has_t_w_c()) return invalidArgumentError("T_W_C: missing");
-  SEMMAP_ASSIGN_OR_RETURN(const Eigen::Isometry3d T_W_C,
-                          convert::poseFromProto(request.t_w_c(), "T_W_C"));
-  const v1::LabellingForm form =
-      request.labelling() == v1::LABELLING_NONE ? v1::LABELLING_ARGMAX : request.labelling();
+  DepthRange range;
+  range.min_depth_m = static_cast<float>(options_.min_depth_m);
+  range.max_depth_m = static_cast<float>(options_.max_depth_m);
+  SEMMAP_ASSIGN_OR_RETURN(const convert::ViewRequest view,
+                          convert::viewRequestFromProto(request, range));
   const int threads = std::max(1, pool_.threads() / 2);
-  if (!request.has_depth()) {
+  if (!view.depth_m) {
     // No depth: render the map (z-buffered voxels) from the pose.
-    if (form != v1::LABELLING_ARGMAX) {
-      return invalidArgumentError(
-          "labelling: a rendered view (no depth) carries argmax and confidence only");
-    }
     ViewRenderOptions options;
     options.threads = threads;
     return session->withIndex([&](const MapIndex& index) -> Status {
-      SEMMAP_ASSIGN_OR_RETURN(RenderedView view, renderView(index, camera, T_W_C, options));
-      SEMMAP_RETURN_IF_ERROR(convert::argmaxLabellingToProto(
-          view.labels, view.confidence, index.numClasses(), out->mutable_labelling()));
-      const cv::Mat depth = view.depth_m.isContinuous() ? view.depth_m : view.depth_m.clone();
-      out->set_rendered_depth_f32(reinterpret_cast<const char*>(depth.data),
-                                  depth.total() * sizeof(float));
-      out->set_pixels_with_belief(view.pixels_covered);
+      SEMMAP_ASSIGN_OR_RETURN(const RenderedView rendered,
+                              renderView(index, view.camera, view.T_W_C, options));
+      SEMMAP_RETURN_IF_ERROR(convert::renderedViewToProto(rendered, index.numClasses(), out));
       out->mutable_timings()->set_total_ms(total.elapsedMs());
       return okStatus();
     });
   }
-  DepthRange range;
-  range.min_depth_m = static_cast<float>(options_.min_depth_m);
-  range.max_depth_m = static_cast<float>(options_.max_depth_m);
-  SEMMAP_ASSIGN_OR_RETURN(const cv::Mat depth_m,
-                          convert::depthFromProto(request.depth(), range, "depth"));
-  if (depth_m.cols != camera.width() || depth_m.rows != camera.height()) {
-    return invalidArgumentError("depth is " + std::to_string(depth_m.cols) + "x" +
-                                std::to_string(depth_m.rows) + " but intrinsics say " +
-                                std::to_string(camera.width()) + "x" +
-                                std::to_string(camera.height()));
-  }
   BackProjectionOptions options;
   options.threads = threads;
-  options.with_distributions = form != v1::LABELLING_ARGMAX;
+  options.with_distributions = view.form != v1::LABELLING_ARGMAX;
   return session->withIndex([&](const MapIndex& index) -> Status {
-    SEMMAP_ASSIGN_OR_RETURN(BackProjection view,
-                            semmap::backProject(index, camera, T_W_C, depth_m, options));
-    if (options.with_distributions) {
-      const ClassProbabilityImage& d = view.distributions;
-      SEMMAP_RETURN_IF_ERROR(convert::labellingToProto(d.width, d.height, d.num_classes,
-                                                       d.probabilities, form, labellingByteBudget(),
-                                                       out->mutable_labelling()));
-    } else {
-      SEMMAP_RETURN_IF_ERROR(convert::argmaxLabellingToProto(
-          view.labels, view.confidence, index.numClasses(), out->mutable_labelling()));
-    }
-    out->set_pixels_with_belief(view.pixels_found);
+    SEMMAP_ASSIGN_OR_RETURN(
+        const BackProjection projected,
+        semmap::backProject(index, view.camera, view.T_W_C, *view.depth_m, options));
+    SEMMAP_RETURN_IF_ERROR(convert::backProjectionToProto(projected, index.numClasses(), view.form,
+                                                          labellingByteBudget(), out));
     out->mutable_timings()->set_total_ms(total.elapsedMs());
     return okStatus();
   });
 }
 
 namespace {
-
-void objectToProto(const MapObject& o, v1::MapObject* out) {
-  out->set_class_index(o.class_id);
-  out->set_class_name(o.class_name);
-  convert::vecToProto(o.centroid_W, out->mutable_centroid_w());
-  convert::vecToProto(o.box_W.min(), out->mutable_box_w()->mutable_min());
-  convert::vecToProto(o.box_W.max(), out->mutable_box_w()->mutable_max());
-  out->set_voxel_count(o.voxel_count);
-  out->set_mean_belief(o.mean_belief);
-}
 
 Result<ClassId> classByName(const ClassTable& classes, const std::string& name,
                             std::string_view field) {
@@ -579,32 +480,13 @@ Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request,
   switch (request.query_case()) {
     case v1::QueryObjectsRequest::kByClass: {
       const auto& q = request.by_class();
-      ObjectQueryOptions options;
-      if (q.min_voxels() > 0)
-        options.min_voxels = static_cast<int>(std::min<std::uint32_t>(q.min_voxels(), 1u << 30));
-      options.max_objects = q.max_results();
-      if (q.min_belief() != 0.0f) {
-        if (!(q.min_belief() > 0.0f && q.min_belief() <= 1.0f)) {
-          return invalidArgumentError("by_class.min_belief " + std::to_string(q.min_belief()) +
-                                      " is not in (0, 1]");
-        }
-        options.min_belief = q.min_belief();
-      }
-      if (q.has_min_margin()) options.min_margin = q.min_margin();
-      if (q.has_core_belief()) options.core_belief = q.core_belief();
-      if (q.has_halo_voxels())
-        options.halo_voxels = static_cast<int>(std::min<std::uint32_t>(q.halo_voxels(), 1u << 20));
-      if (q.has_min_extent_m()) options.min_extent_m = q.min_extent_m();
-      if (q.has_max_extent_m()) options.max_extent_m = q.max_extent_m();
-      if (q.has_min_thickness_m()) options.min_thickness_m = q.min_thickness_m();
-      if (const Status s = options.validate(); !s.isOk())
-        return invalidArgumentError("by_class: " + s.message());
+      SEMMAP_ASSIGN_OR_RETURN(const ObjectQueryOptions options, convert::objectQueryFromProto(q));
       return session->withIndex([&](const MapIndex& index) -> Status {
         SEMMAP_ASSIGN_OR_RETURN(const ClassId c,
                                 classByName(index.map().classTable(), q.class_name(), "by_class"));
         SEMMAP_ASSIGN_OR_RETURN(const std::vector<MapObject> objects,
                                 findObjects(index, c, options));
-        for (const MapObject& o : objects) objectToProto(o, out->add_objects());
+        for (const MapObject& o : objects) convert::mapObjectToProto(o, out->add_objects());
         return okStatus();
       });
     }
@@ -637,7 +519,7 @@ Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request,
         }
         if (best) {
           v1::MapObject* m = out->add_objects();
-          objectToProto(*best, m);
+          convert::mapObjectToProto(*best, m);
           m->set_distance_m(best_distance);
         }
         return okStatus();
@@ -653,35 +535,17 @@ Status ServiceCore::queryObjects(const v1::QueryObjectsRequest& request,
           if (d.status().code() == StatusCode::kNotFound) return okStatus();  // known = false
           return d.status();
         }
-        out->set_known(true);
-        std::vector<int> order(d->size());
-        for (std::size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-        std::stable_sort(order.begin(), order.end(),
-                         [&](int a, int b) { return (*d)[a] > (*d)[b]; });
-        for (int c : order) {
-          auto* b = out->add_beliefs();
-          b->set_class_index(static_cast<std::uint32_t>(c));
-          b->set_class_name(index.map().classTable().name(static_cast<ClassId>(c)));
-          b->set_belief((*d)[static_cast<std::size_t>(c)]);
-        }
+        convert::classBeliefsToProto(*d, index.map().classTable(), out);
         return okStatus();
       });
     }
     case v1::QueryObjectsRequest::kHistogram: {
-      const auto& box = request.histogram().box_w();
-      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d lo,
-                              convert::finiteVecFromProto(box.min(), "histogram.box_W.min"));
-      SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d hi,
-                              convert::finiteVecFromProto(box.max(), "histogram.box_W.max"));
-      if ((hi.array() < lo.array()).any())
-        return invalidArgumentError("histogram.box_W: max is below min");
+      SEMMAP_ASSIGN_OR_RETURN(
+          const Eigen::AlignedBox3d box_W,
+          convert::boxFromProto(request.histogram().box_w(), "histogram.box_W"));
       return session->withIndex([&](const MapIndex& index) -> Status {
-        SEMMAP_ASSIGN_OR_RETURN(const ClassHistogram h,
-                                classHistogram(index, Eigen::AlignedBox3d(lo, hi)));
-        const ClassTable& classes = index.map().classTable();
-        for (std::size_t c = 0; c < h.voxels.size(); ++c) {
-          (*out->mutable_histogram())[classes.name(static_cast<ClassId>(c))] = h.voxels[c];
-        }
+        SEMMAP_ASSIGN_OR_RETURN(const ClassHistogram h, classHistogram(index, box_W));
+        convert::classHistogramToProto(h, index.map().classTable(), out);
         return okStatus();
       });
     }

@@ -1,8 +1,8 @@
 #pragma once
 
 /// @file
-/// The boundary between semmap::Status and grpc::Status, and the exception
-/// firewall every handler and reactor callback runs behind (STYLE.md §4.5).
+/// The exception firewall every handler and reactor callback runs behind
+/// (STYLE.md §4.5). Status conversion itself is convert/status.h.
 
 #include <exception>
 #include <string>
@@ -12,14 +12,10 @@
 
 #include <grpcpp/support/status.h>
 
+#include "convert/status.h"
 #include "semmap/core/status.h"
 
 namespace semmap::server {
-
-/// The one translation to gRPC: an explicit switch over every code (no
-/// enum casts), message passed through unchanged.
-grpc::Status toGrpcStatus(const Status& status);
-grpc::StatusCode toGrpcCode(StatusCode code);
 
 /// Logs an escaped exception once, at error level, with the RPC name and
 /// session id (never sent to the client).
@@ -38,7 +34,7 @@ template <typename F>
 grpc::Status runGuarded(std::string_view rpc, std::string_view session_id, F&& body) noexcept {
   try {
     if constexpr (std::is_same_v<std::invoke_result_t<F>, Status>) {
-      return toGrpcStatus(std::forward<F>(body)());
+      return convert::toGrpcStatus(std::forward<F>(body)());
     } else {
       return std::forward<F>(body)();
     }

@@ -1,10 +1,12 @@
-#include "convert/convert.h"
+#include "convert/frames.h"
+#include "convert/status.h"
 
 #include <cmath>
 #include <cstring>
 
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+
+#include <gtest/gtest.h>
 
 #include "testing/test_util.h"
 
@@ -33,7 +35,7 @@ RgbdFrame smallFrame() {
   return f;
 }
 
-TEST(Convert, FrameRoundTripsInEveryEncoding) {
+TEST(ConvertFrames, FrameRoundTripsInEveryEncoding) {
   const RgbdFrame f = smallFrame();
   for (auto color : {v1::ColorImage::RAW_RGB8, v1::ColorImage::PNG}) {
     for (auto depth : {v1::DepthImage::RAW_U16, v1::DepthImage::RAW_F32, v1::DepthImage::PNG_U16}) {
@@ -53,7 +55,7 @@ TEST(Convert, FrameRoundTripsInEveryEncoding) {
   EXPECT_OK(frameFromProto(jpeg, {}).status());
 }
 
-TEST(Convert, RejectsMalformedFramesNamingTheField) {
+TEST(ConvertFrames, RejectsMalformedFramesNamingTheField) {
   const RgbdFrame f = smallFrame();
   v1::Frame good;
   ASSERT_OK(frameToProto(f, v1::ColorImage::RAW_RGB8, v1::DepthImage::RAW_U16, 1000.0, &good));
@@ -101,7 +103,7 @@ TEST(Convert, RejectsMalformedFramesNamingTheField) {
   EXPECT_OK(frameFromProto(unposed, {.depth_range = {}, .require_pose = false}).status());
 }
 
-TEST(Convert, SlightlyOffUnitQuaternionsAreNormalised) {
+TEST(ConvertFrames, SlightlyOffUnitQuaternionsAreNormalised) {
   v1::Pose p;
   p.mutable_rotation()->set_w(1.0005);
   auto T = poseFromProto(p, "pose");
@@ -110,59 +112,17 @@ TEST(Convert, SlightlyOffUnitQuaternionsAreNormalised) {
               1e-12);
 }
 
-TEST(Convert, LabellingFormsCarryWhatTheyPromise) {
-  ClassProbabilities p;
-  p.width = 2;
-  p.height = 1;
-  p.num_classes = 3;
-  p.data = {0.2f, 0.7f, 0.1f, 0.0f, 0.0f, 0.0f};  // pixel 1: no prediction
-  v1::Labelling l;
-  ASSERT_OK(labellingToProto(p, v1::LABELLING_QUANTISED, 0, &l));
-  auto d = labellingFromProto(l);
-  ASSERT_OK(d.status());
-  EXPECT_EQ(d->argmax.at<std::uint16_t>(0, 0), 1);
-  EXPECT_EQ(d->argmax.at<std::uint16_t>(0, 1), kNoPrediction);
-  EXPECT_NEAR(d->confidence.at<float>(0, 0), 0.7f, 1.0f / 255);
-  ASSERT_EQ(d->probabilities.data.size(), 6u);
-  for (std::size_t i = 0; i < 6; ++i)
-    EXPECT_NEAR(d->probabilities.data[i], p.data[i], 0.5f / 255 + 1e-6f);
-
-  ASSERT_OK(labellingToProto(p, v1::LABELLING_FLOAT, 0, &l));
-  d = labellingFromProto(l);
-  ASSERT_OK(d.status());
-  EXPECT_EQ(d->probabilities.data, p.data);
-
-  ASSERT_OK(labellingToProto(p, v1::LABELLING_ARGMAX, 0, &l));
-  EXPECT_TRUE(l.probabilities_u8().empty());
-  EXPECT_TRUE(l.probabilities_f32().empty());
-  ASSERT_OK(labellingToProto(p, v1::LABELLING_NONE, 0, &l));
-  EXPECT_TRUE(l.argmax().empty());
-
-  EXPECT_STATUS_CODE(labellingToProto(p, v1::LABELLING_FLOAT, 16, &l),
-                     StatusCode::kResourceExhausted);
-  p.data.pop_back();
-  EXPECT_STATUS_CODE(labellingToProto(p, v1::LABELLING_ARGMAX, 0, &l),
-                     StatusCode::kInvalidArgument);
-
-  v1::Labelling broken;
-  broken.set_width(4);
-  broken.set_height(4);
-  broken.set_num_classes(2);
-  broken.set_form(v1::LABELLING_ARGMAX);
-  broken.set_argmax("xx");
-  EXPECT_STATUS_CODE(labellingFromProto(broken).status(), StatusCode::kInvalidArgument);
-}
-
-TEST(Convert, ClassTablesAndCodesRoundTrip) {
-  auto table = ClassTable::create({{0, "background", {1, 2, 3}}, {1, "mug", {200, 10, 10}}});
-  ASSERT_OK(table.status());
-  google::protobuf::RepeatedPtrField<v1::ClassInfo> wire;
-  classTableToProto(*table, &wire);
-  auto back = classTableFromProto(wire);
-  ASSERT_OK(back.status());
-  EXPECT_EQ(*back, *table);
-  for (int c = 0; c <= 16; ++c) EXPECT_EQ(codeToProto(codeFromProto(c)), c);
-  EXPECT_EQ(codeFromProto(99), StatusCode::kUnknown);
+TEST(ConvertFrames, ErrorRepliesCarryCodeAndMessage) {
+  const v1::FrameAck ack = frameErrorAck(7, resourceExhaustedError("queue is full"));
+  EXPECT_EQ(ack.sequence(), 7u);
+  EXPECT_EQ(ack.code(), codeToProto(StatusCode::kResourceExhausted));
+  EXPECT_EQ(ack.message(), "queue is full");
+  EXPECT_FALSE(ack.fused());
+  const v1::LabelResult r = labelErrorResult(3, invalidArgumentError("frames[3]: bad"));
+  EXPECT_EQ(r.index(), 3u);
+  EXPECT_EQ(r.code(), codeToProto(StatusCode::kInvalidArgument));
+  EXPECT_EQ(r.message(), "frames[3]: bad");
+  EXPECT_FALSE(r.has_labelling());
 }
 
 }  // namespace

@@ -1,0 +1,28 @@
+#pragma once
+
+/// @file
+/// Map options and class tables on the wire <-> the engine's MapOptions and
+/// ClassTable. Unset optional fields keep the engine's documented defaults;
+/// the result is checked by MapOptions::validate (kInvalidArgument, prefixed
+/// "map_options").
+///
+/// Stateless free functions, thread safe, never throw.
+
+#include <google/protobuf/repeated_ptr_field.h>
+
+#include "semmap/core/class_table.h"
+#include "semmap/core/result.h"
+#include "semmap/map/map_options.h"
+#include "semmap/v1/mapping_service.pb.h"
+#include "semmap/v1/types.pb.h"
+
+namespace semmap::convert {
+
+/// `num_classes` is the model's, for MapOptions::validate.
+Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes);
+
+void classTableToProto(const ClassTable& table,
+                       google::protobuf::RepeatedPtrField<v1::ClassInfo>* out);
+Result<ClassTable> classTableFromProto(const google::protobuf::RepeatedPtrField<v1::ClassInfo>& in);
+
+}  // namespace semmap::convert

@@ -1,0 +1,131 @@
+#include "convert/queries.h"
+
+#include <algorithm>
+#include <cstdint>
+#include <numeric>
+#include <string>
+#include <vector>
+
+#include "convert/frames.h"
+#include "convert/geometry.h"
+#include "convert/internal.h"
+#include "convert/labellings.h"
+
+namespace semmap::convert {
+
+using internal::sizeText;
+
+Result<ObjectQueryOptions> objectQueryFromProto(const v1::ObjectsByClass& q) {
+  ObjectQueryOptions options;
+  if (q.min_voxels() > 0)
+    options.min_voxels = static_cast<int>(std::min<std::uint32_t>(q.min_voxels(), 1u << 30));
+  options.max_objects = q.max_results();
+  if (q.min_belief() != 0.0f) {
+    if (!(q.min_belief() > 0.0f && q.min_belief() <= 1.0f)) {
+      return invalidArgumentError("by_class.min_belief " + std::to_string(q.min_belief()) +
+                                  " is not in (0, 1]");
+    }
+    options.min_belief = q.min_belief();
+  }
+  if (q.has_min_margin()) options.min_margin = q.min_margin();
+  if (q.has_core_belief()) options.core_belief = q.core_belief();
+  if (q.has_halo_voxels())
+    options.halo_voxels = static_cast<int>(std::min<std::uint32_t>(q.halo_voxels(), 1u << 20));
+  if (q.has_min_extent_m()) options.min_extent_m = q.min_extent_m();
+  if (q.has_max_extent_m()) options.max_extent_m = q.max_extent_m();
+  if (q.has_min_thickness_m()) options.min_thickness_m = q.min_thickness_m();
+  if (const Status s = options.validate(); !s.isOk())
+    return invalidArgumentError("by_class: " + s.message());
+  return options;
+}
+
+void mapObjectToProto(const MapObject& o, v1::MapObject* out) {
+  out->set_class_index(o.class_id);
+  out->set_class_name(o.class_name);
+  vecToProto(o.centroid_W, out->mutable_centroid_w());
+  vecToProto(o.box_W.min(), out->mutable_box_w()->mutable_min());
+  vecToProto(o.box_W.max(), out->mutable_box_w()->mutable_max());
+  out->set_voxel_count(o.voxel_count);
+  out->set_mean_belief(o.mean_belief);
+}
+
+Result<Eigen::AlignedBox3d> boxFromProto(const v1::Box3& box, std::string_view field) {
+  const std::string f(field);
+  SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d lo, finiteVecFromProto(box.min(), f + ".min"));
+  SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d hi, finiteVecFromProto(box.max(), f + ".max"));
+  if ((hi.array() < lo.array()).any()) return invalidArgumentError(f + ": max is below min");
+  return Eigen::AlignedBox3d(lo, hi);
+}
+
+void classBeliefsToProto(std::span<const float> distribution, const ClassTable& classes,
+                         v1::QueryObjectsResponse* out) {
+  out->set_known(true);
+  std::vector<int> order(distribution.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return distribution[a] > distribution[b]; });
+  for (int c : order) {
+    auto* b = out->add_beliefs();
+    b->set_class_index(static_cast<std::uint32_t>(c));
+    b->set_class_name(classes.name(static_cast<ClassId>(c)));
+    b->set_belief(distribution[static_cast<std::size_t>(c)]);
+  }
+}
+
+void classHistogramToProto(const ClassHistogram& h, const ClassTable& classes,
+                           v1::QueryObjectsResponse* out) {
+  for (std::size_t c = 0; c < h.voxels.size(); ++c) {
+    (*out->mutable_histogram())[classes.name(static_cast<ClassId>(c))] = h.voxels[c];
+  }
+}
+
+Result<ViewRequest> viewRequestFromProto(const v1::BackProjectRequest& request,
+                                         const DepthRange& range) {
+  ViewRequest view;
+  SEMMAP_ASSIGN_OR_RETURN(view.camera, cameraFromProto(request.intrinsics(), "intrinsics"));
+  if (!request.has_t_w_c()) return invalidArgumentError("T_W_C: missing");
+  SEMMAP_ASSIGN_OR_RETURN(view.T_W_C, poseFromProto(request.t_w_c(), "T_W_C"));
+  view.form = formOrArgmax(request.labelling());
+  if (!request.has_depth()) {
+    if (view.form != v1::LABELLING_ARGMAX) {
+      return invalidArgumentError(
+          "labelling: a rendered view (no depth) carries argmax and confidence only");
+    }
+    return view;
+  }
+  SEMMAP_ASSIGN_OR_RETURN(cv::Mat depth_m, depthFromProto(request.depth(), range, "depth"));
+  if (depth_m.cols != view.camera.width() || depth_m.rows != view.camera.height()) {
+    return invalidArgumentError("depth is " + std::to_string(depth_m.cols) + "x" +
+                                std::to_string(depth_m.rows) + " but intrinsics say " +
+                                sizeText(view.camera.width(), view.camera.height()));
+  }
+  view.depth_m = std::move(depth_m);
+  return view;
+}
+
+Status renderedViewToProto(const RenderedView& view, int num_classes,
+                           v1::BackProjectResponse* out) {
+  SEMMAP_RETURN_IF_ERROR(
+      argmaxLabellingToProto(view.labels, view.confidence, num_classes, out->mutable_labelling()));
+  const cv::Mat depth = view.depth_m.isContinuous() ? view.depth_m : view.depth_m.clone();
+  out->set_rendered_depth_f32(reinterpret_cast<const char*>(depth.data),
+                              depth.total() * sizeof(float));
+  out->set_pixels_with_belief(view.pixels_covered);
+  return okStatus();
+}
+
+Status backProjectionToProto(const BackProjection& view, int num_classes, v1::LabellingForm form,
+                             std::size_t max_bytes, v1::BackProjectResponse* out) {
+  if (form != v1::LABELLING_ARGMAX) {
+    const ClassProbabilityImage& d = view.distributions;
+    SEMMAP_RETURN_IF_ERROR(labellingToProto(d.width, d.height, d.num_classes, d.probabilities, form,
+                                            max_bytes, out->mutable_labelling()));
+  } else {
+    SEMMAP_RETURN_IF_ERROR(argmaxLabellingToProto(view.labels, view.confidence, num_classes,
+                                                  out->mutable_labelling()));
+  }
+  out->set_pixels_with_belief(view.pixels_found);
+  return okStatus();
+}
+
+}  // namespace semmap::convert
