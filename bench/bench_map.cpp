@@ -216,7 +216,7 @@ void BM_SemanticMap(benchmark::State& state, double res, bool free_space, Observ
       state.SkipWithError(map.status().toString().c_str());
       return;
     }
-    std::vector<double> ms, cpu_ms, keys_ms, tree_ms, free_ms, cells;
+    std::vector<double> ms, cpu_ms, keys_ms, tree_ms, free_ms, cells, voxels, update_bytes;
     for (const BenchFrame& bf : d.frames) {
       FrameTimer timer;
       IntegrationStats stats;
@@ -226,6 +226,11 @@ void BM_SemanticMap(benchmark::State& state, double res, bool free_space, Observ
       tree_ms.push_back(stats.tree_ms);
       free_ms.push_back(stats.free_space_ms);
       cells.push_back(static_cast<double>(stats.free_space_cells));
+      voxels.push_back(static_cast<double>(stats.voxels_updated));
+      // The journal's raw input: what a MapFrameUpdate of this frame holds
+      // before delta coding and compression.
+      update_bytes.push_back(static_cast<double>(
+          stats.voxels_updated * (8 + 4 + 2 * (kNumClasses + 3)) + stats.free_space_cells * 8));
       if (!s.isOk()) {
         state.SkipWithError(s.toString().c_str());
         return;
@@ -238,6 +243,8 @@ void BM_SemanticMap(benchmark::State& state, double res, bool free_space, Observ
     };
     state.counters["keys_median_ms"] = median(keys_ms);
     state.counters["tree_median_ms"] = median(tree_ms);
+    state.counters["voxels_per_frame"] = median(voxels);
+    state.counters["update_raw_kB_per_frame"] = median(update_bytes) / 1e3;
     if (free_space) {
       state.counters["free_median_ms"] = median(free_ms);
       state.counters["free_cells_per_frame"] = median(cells);

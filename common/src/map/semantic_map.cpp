@@ -10,6 +10,7 @@
 #include "key_table.h"
 #include "semmap/core/parallel.h"
 #include "semmap/core/timer.h"
+#include "semmap/map/map_frame_update.h"
 
 namespace semmap {
 
@@ -65,7 +66,9 @@ struct SemanticMap::Scratch {
 
   // Free space: distinct coarse cells crossed by the rays.
   KeyTable free_index;
-  std::vector<std::uint64_t> free_order;  // morton of the cell's first leaf
+
+  // integrate()'s update, reused across frames.
+  MapFrameUpdate update;
 
   std::size_t memoryBytes() const {
     return pixel_codes.capacity() * sizeof(std::uint64_t) +
@@ -76,7 +79,7 @@ struct SemanticMap::Scratch {
            voxel_keys.capacity() * sizeof(std::uint64_t) +
            voxel_evidence.capacity() * sizeof(float) +
            voxel_pixels.capacity() * sizeof(std::uint32_t) + order.capacity() * sizeof(order[0]) +
-           free_index.memoryBytes() + free_order.capacity() * sizeof(std::uint64_t);
+           free_index.memoryBytes() + update.memoryBytes();
   }
 };
 
@@ -190,41 +193,38 @@ void SemanticMap::recomputeCounts() {
 
 namespace {
 
-/// The tree walks of one integrate() call. Keys arrive sorted in Morton
+/// The tree walks of one applyUpdate() call. Keys arrive sorted in Morton
 /// order, so each node on the touched paths is visited once and its summary
 /// recomputed once, after its children.
 class FrameUpdater {
  public:
-  FrameUpdater(SemanticOcTree& tree, const MapOptions& options, int num_classes,
-               const std::vector<float>& log_voxel_prior, const std::vector<float>& log_offset,
-               SemanticMap::Scratch& scratch, MapCounts& counts, IntegrationStats& stats)
+  FrameUpdater(SemanticOcTree& tree, const MapOptions& options, const MapFrameUpdate& update,
+               MapCounts& counts, IntegrationStats& stats)
       : tree_(tree),
         options_(options),
-        num_classes_(num_classes),
-        log_voxel_prior_(log_voxel_prior),
-        log_offset_(log_offset),
-        scratch_(scratch),
+        update_(update),
+        num_classes_(update.num_classes),
         counts_(counts),
         stats_(stats),
         hit_log_odds_(logOdds(options.prob_hit)),
         miss_log_odds_(logOdds(options.prob_miss)),
         clamp_min_log_(logOdds(options.clamp_min)),
         clamp_max_log_(logOdds(options.clamp_max)),
-        occupied_log_(logOdds(options.occupancy_threshold)) {}
+        occupied_log_(logOdds(options.occupancy_threshold)),
+        evidence_step_(-update.evidence_log_floor / 65535.0f) {}
 
   void applySurface() {
-    const auto& order = scratch_.order;
-    if (order.empty()) return;
+    if (update_.voxel_morton.empty()) return;
     const bool fresh_root = tree_.getRoot() == nullptr;
     SemanticOcTreeNode* root = tree_.ensureRoot();
-    surfaceRecurs(root, 0, 0, order.size(), fresh_root);
+    surfaceRecurs(root, 0, 0, update_.voxel_morton.size(), fresh_root);
   }
 
-  void applyFree(unsigned cell_depth) {
-    const auto& cells = scratch_.free_order;
+  void applyFree() {
+    const auto& cells = update_.free_cells;
     if (cells.empty() || tree_.getRoot() == nullptr) return;
-    cell_depth_ = cell_depth;
-    freeRecurs(tree_.getRoot(), 0, 0, cells.size(), 0, 0, 0);
+    cell_depth_ = kTreeDepth - update_.free_level;
+    freeRecurs(tree_.getRoot(), 0, 0, cells.size(), 0);
   }
 
  private:
@@ -232,9 +232,9 @@ class FrameUpdater {
 
   void surfaceRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e,
                      bool fresh) {
-    const auto& order = scratch_.order;
+    const auto& morton = update_.voxel_morton;
     if (depth == kTreeDepth) {
-      updateLeaf(*node, order[b].second, fresh);
+      updateLeaf(*node, b, fresh);
       return;
     }
     if (!fresh && !tree_.nodeHasChildren(node)) {
@@ -249,9 +249,9 @@ class FrameUpdater {
     const unsigned shift = 3 * (kTreeDepth - 1 - depth);
     std::size_t i = b;
     while (i < e) {
-      const unsigned child = static_cast<unsigned>((order[i].first >> shift) & 7u);
+      const unsigned child = static_cast<unsigned>((morton[i] >> shift) & 7u);
       std::size_t j = i + 1;
-      while (j < e && static_cast<unsigned>((order[j].first >> shift) & 7u) == child) ++j;
+      while (j < e && static_cast<unsigned>((morton[j] >> shift) & 7u) == child) ++j;
       bool child_fresh = false;
       if (!tree_.nodeChildExists(node, child)) {
         if (!tree_.nodeHasChildren(node)) ++counts_.inner_nodes;
@@ -265,15 +265,17 @@ class FrameUpdater {
     node->updateFromChildren();
   }
 
-  void updateLeaf(SemanticOcTreeNode& node, std::uint32_t voxel, bool fresh) {
+  void updateLeaf(SemanticOcTreeNode& node, std::size_t voxel, bool fresh) {
     const std::size_t n = static_cast<std::size_t>(num_classes_);
-    const float* evidence = scratch_.voxel_evidence.data() + static_cast<std::size_t>(voxel) * n;
-    const std::uint32_t pixels = scratch_.voxel_pixels[voxel];
+    const std::uint16_t* evidence = update_.voxel_evidence.data() + voxel * n;
+    const std::uint32_t pixels = update_.voxel_pixels[voxel];
+    const std::vector<float>& log_voxel_prior = update_.log_voxel_prior;
+    const std::vector<float>& log_offset = update_.log_offset;
     bool was_occupied = false;
     if (fresh) {
       for (std::size_t c = 0; c < n; ++c) {
         node.setQuantisedLogBelief(static_cast<int>(c),
-                                   SemanticOcTreeNode::quantise(log_voxel_prior_[c]));
+                                   SemanticOcTreeNode::quantise(log_voxel_prior[c]));
       }
       node.setObservationCount(0);
       node.clearMeanPoint();
@@ -286,7 +288,6 @@ class FrameUpdater {
     float belief[kMaxMapClasses];
     float top = -std::numeric_limits<float>::max();
     const bool average = options_.observation_model == ObservationModel::kPerFrameAverage;
-    const float inv_pixels = 1.0f / static_cast<float>(pixels);
     // Observations so far and in this frame: a frame is one observation of
     // the voxel under the average model, each pixel one under the
     // independent model.
@@ -303,16 +304,11 @@ class FrameUpdater {
         capped ? std::max(1.0f, static_cast<float>(n_old) / static_cast<float>(cap)) : 1.0f;
     const float new_scale =
         capped ? static_cast<float>(cap) / static_cast<float>(n_old + n_add) : 1.0f;
+    const float weight = static_cast<float>(n_add);
     for (std::size_t c = 0; c < n; ++c) {
-      float observed;
-      if (average) {
-        observed =
-            std::log(std::max(evidence[c] * inv_pixels, options_.min_observation_probability)) +
-            log_offset_[c];
-      } else {
-        observed = evidence[c] + static_cast<float>(pixels) * log_offset_[c];
-      }
-      const float prior = log_voxel_prior_[c];
+      const float x = update_.evidence_log_floor + static_cast<float>(evidence[c]) * evidence_step_;
+      const float observed = weight * (x + log_offset[c]);
+      const float prior = log_voxel_prior[c];
       belief[c] = prior + ((node.logBelief(static_cast<int>(c)) - prior) * old_scale + observed) *
                               new_scale;
       top = std::max(top, belief[c]);
@@ -327,17 +323,13 @@ class FrameUpdater {
     // Running mean of the points, weighted by observations: this frame's
     // mean against the stored one with the observations before (a voxel
     // loaded from a map without mean points starts from this frame).
-    const std::uint32_t* sums =
-        scratch_.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
+    const std::uint16_t* frame_mean = update_.voxel_mean.data() + 3 * voxel;
     const float old_weight = node.hasMeanPoint() ? static_cast<float>(n_old) : 0.0f;
-    const float new_weight = static_cast<float>(n_add);
-    const float inv_total = 1.0f / (old_weight + new_weight);
+    const float inv_total = 1.0f / (old_weight + weight);
     float mean[3];
     for (int a = 0; a < 3; ++a) {
-      // + half a 1/1024 step: the fractions were truncated.
-      const float frame_mean =
-          static_cast<float>((static_cast<double>(sums[a]) + 0.5 * pixels) / (1024.0 * pixels));
-      mean[a] = (node.meanOffset(a) * old_weight + frame_mean * new_weight) * inv_total;
+      const float m = (static_cast<float>(frame_mean[a]) + 0.5f) * (1.0f / 65536.0f);
+      mean[a] = (node.meanOffset(a) * old_weight + m * weight) * inv_total;
     }
     node.setMeanOffsets(mean[0], mean[1], mean[2]);
     node.setObservationCount(n_old + n_add);  // saturates
@@ -353,37 +345,38 @@ class FrameUpdater {
     ++stats_.voxels_updated;
   }
 
+  // `code`: Morton code of the node's first leaf.
   void freeRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e,
-                  std::uint32_t kx, std::uint32_t ky, std::uint32_t kz) {
+                  std::uint64_t code) {
     if (depth == cell_depth_) {
-      freeSubtree(node, depth, kx, ky, kz);
+      freeSubtree(node, depth, code);
       return;
     }
     // A pruned leaf coarser than a free-space cell also covers space the
     // rays did not see: leave it.
     if (!tree_.nodeHasChildren(node)) return;
-    const auto& cells = scratch_.free_order;
+    const auto& cells = update_.free_cells;
     const unsigned shift = 3 * (kTreeDepth - 1 - depth);
-    const unsigned bit = kTreeDepth - 1 - depth;
     std::size_t i = b;
     while (i < e) {
       const unsigned child = static_cast<unsigned>((cells[i] >> shift) & 7u);
       std::size_t j = i + 1;
       while (j < e && static_cast<unsigned>((cells[j] >> shift) & 7u) == child) ++j;
       if (tree_.nodeChildExists(node, child)) {
-        freeRecurs(tree_.getNodeChild(node, child), depth + 1, i, j, kx | ((child & 1u) << bit),
-                   ky | (((child >> 1) & 1u) << bit), kz | (((child >> 2) & 1u) << bit));
+        freeRecurs(tree_.getNodeChild(node, child), depth + 1, i, j,
+                   code | (static_cast<std::uint64_t>(child) << shift));
       }
       i = j;
     }
     node->updateFromChildren();
   }
 
-  void freeSubtree(SemanticOcTreeNode* node, unsigned depth, std::uint32_t kx, std::uint32_t ky,
-                   std::uint32_t kz) {
+  void freeSubtree(SemanticOcTreeNode* node, unsigned depth, std::uint64_t code) {
     if (!tree_.nodeHasChildren(node)) {
       // Surface hits of this frame win over its free space (OctoMap's rule).
-      if (depth == kTreeDepth && scratch_.voxel_index.contains(packKey(kx, ky, kz))) return;
+      if (depth == kTreeDepth &&
+          std::binary_search(update_.voxel_morton.begin(), update_.voxel_morton.end(), code))
+        return;
       const bool was_occupied = occupied(node->getLogOdds());
       const float log_odds =
           std::clamp(node->getLogOdds() + miss_log_odds_, clamp_min_log_, clamp_max_log_);
@@ -394,21 +387,19 @@ class FrameUpdater {
       return;
     }
     if (depth >= kTreeDepth) return;
-    const unsigned bit = kTreeDepth - 1 - depth;
+    const unsigned shift = 3 * (kTreeDepth - 1 - depth);
     for (unsigned child = 0; child < 8; ++child) {
       if (!tree_.nodeChildExists(node, child)) continue;
-      freeSubtree(tree_.getNodeChild(node, child), depth + 1, kx | ((child & 1u) << bit),
-                  ky | (((child >> 1) & 1u) << bit), kz | (((child >> 2) & 1u) << bit));
+      freeSubtree(tree_.getNodeChild(node, child), depth + 1,
+                  code | (static_cast<std::uint64_t>(child) << shift));
     }
     node->updateFromChildren();
   }
 
   SemanticOcTree& tree_;
   const MapOptions& options_;
+  const MapFrameUpdate& update_;
   int num_classes_;
-  const std::vector<float>& log_voxel_prior_;  ///< log Bel0 of the voxels this frame creates
-  const std::vector<float>& log_offset_;
-  SemanticMap::Scratch& scratch_;
   MapCounts& counts_;
   IntegrationStats& stats_;
   float hit_log_odds_;
@@ -416,6 +407,7 @@ class FrameUpdater {
   float clamp_min_log_;
   float clamp_max_log_;
   float occupied_log_;
+  float evidence_step_;
   unsigned cell_depth_ = kTreeDepth;
 };
 
@@ -449,10 +441,12 @@ std::string pixelName(int u, int v) {
 
 }  // namespace
 
-Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImage& distributions,
-                              IntegrationStats* stats_out) {
+Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
+                                  const ClassProbabilityImage& distributions,
+                                  MapFrameUpdate& update, IntegrationStats* stats_out) {
   Stopwatch stopwatch;
   IntegrationStats stats;
+  update.clear();
   const std::string frame_name = frame.name.empty() ? std::string("frame") : frame.name;
   if (frame.depth_m.empty() || frame.depth_m.type() != CV_32FC1) {
     return invalidArgumentError(frame_name + ": depth_m must be a non-empty CV_32FC1 image");
@@ -711,17 +705,47 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
   }
   std::sort(s.order.begin(), s.order.end());
 
+  update.num_classes = n;
+  update.log_offset = log_offset;
   // Bel0 of the voxels this frame creates (and the reference the evidence
   // cap measures evidence from): the map's fixed prior, or the labeller's.
-  std::vector<float>& log_voxel_prior = s.log_voxel_prior;
-  log_voxel_prior = log_map_prior_;
+  update.log_voxel_prior = log_map_prior_;
   if (options_.map_prior.empty() && options_.voxel_prior == VoxelPrior::kLabeller &&
       options_.update_rule == UpdateRule::kProper) {
     for (std::size_t c = 0; c < nc; ++c)
-      log_voxel_prior[c] = std::max(-log_offset[c], options_.min_log_belief);
+      update.log_voxel_prior[c] = std::max(-log_offset[c], options_.min_log_belief);
   }
-  FrameUpdater updater(*tree_, options_, n, log_voxel_prior, log_offset, s, counts_, stats);
-  updater.applySurface();
+  const float log_floor = std::log(min_p);
+  update.evidence_log_floor = log_floor;
+  const float inv_step = 65535.0f / -log_floor;
+  const std::size_t voxels = s.order.size();
+  update.voxel_morton.resize(voxels);
+  update.voxel_pixels.resize(voxels);
+  update.voxel_evidence.resize(voxels * nc);
+  update.voxel_mean.resize(voxels * 3);
+  for (std::size_t i = 0; i < voxels; ++i) {
+    const std::uint32_t voxel = s.order[i].second;
+    const std::uint32_t pixels = s.voxel_pixels[voxel];
+    update.voxel_morton[i] = s.order[i].first;
+    update.voxel_pixels[i] = pixels;
+    const float* evidence = s.voxel_evidence.data() + static_cast<std::size_t>(voxel) * nc;
+    const float inv_pixels = 1.0f / static_cast<float>(pixels);
+    std::uint16_t* q = update.voxel_evidence.data() + i * nc;
+    for (std::size_t c = 0; c < nc; ++c) {
+      // average: log of the mean distribution; independent: mean of the logs.
+      const float x =
+          average ? std::log(std::max(evidence[c] * inv_pixels, min_p)) : evidence[c] * inv_pixels;
+      const float steps = std::round((x - log_floor) * inv_step);
+      q[c] = static_cast<std::uint16_t>(std::clamp(steps, 0.0f, 65535.0f));
+    }
+    const std::uint32_t* sums = s.voxel_offset_sums.data() + 3 * static_cast<std::size_t>(voxel);
+    for (int a = 0; a < 3; ++a) {
+      // The pixel fractions are 1/1024 steps, truncated: + half a step.
+      const double mean = (static_cast<double>(sums[a]) + 0.5 * pixels) / (1024.0 * pixels);
+      update.voxel_mean[3 * i + static_cast<std::size_t>(a)] =
+          static_cast<std::uint16_t>(std::min(65535.0, std::floor(mean * 65536.0)));
+    }
+  }
   stats.tree_ms = stopwatch.elapsedMs() - stats.keys_ms;
 
   if (options_.free_space) {
@@ -729,11 +753,13 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
     // in steps of one free-space cell, collecting distinct cells. Stopping
     // margin + half a cell diagonal short keeps the surface's own cell.
     const int level = options_.free_space_level;
+    update.free_space = MapFrameUpdate::FreeSpace::kClearSeenSurface;
+    update.free_level = static_cast<std::uint8_t>(level);
     const float cell_m = static_cast<float>(options_.voxel_size_m) * static_cast<float>(1 << level);
     const float stop_m = options_.free_space_margin_m + 0.5f * std::sqrt(3.0f) * cell_m;
     const float step_m = cell_m;
     s.free_index.clear();
-    s.free_order.clear();
+    std::vector<std::uint64_t>& cells = update.free_cells;
     const int fs = options_.free_space_pixel_stride;
     for (int v = fs / 2; v < height; v += fs) {
       const float* depth_row = frame.depth_m.ptr<float>(v);
@@ -766,20 +792,125 @@ Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImag
           last = cell;
           bool inserted = false;
           s.free_index.findOrInsert(cell, 0, inserted);
-          if (inserted) s.free_order.push_back(mortonCode(kx << level, ky << level, kz << level));
+          if (inserted) cells.push_back(mortonCode(kx << level, ky << level, kz << level));
         }
       }
     }
-    std::sort(s.free_order.begin(), s.free_order.end());
-    stats.free_space_cells = s.free_order.size();
-    updater.applyFree(kTreeDepth - static_cast<unsigned>(level));
+    std::sort(cells.begin(), cells.end());
+    stats.free_space_cells = cells.size();
+    stats.free_space_ms = stopwatch.elapsedMs() - stats.keys_ms - stats.tree_ms;
   }
-  tree_->markSizeChanged();
-
   stats.elapsed_ms = stopwatch.elapsedMs();
-  if (options_.free_space) stats.free_space_ms = stats.elapsed_ms - stats.keys_ms - stats.tree_ms;
   if (stats_out != nullptr) *stats_out = stats;
   return okStatus();
+}
+
+Result<MapFrameUpdate> SemanticMap::prepareUpdate(const RgbdFrame& frame,
+                                                  const ClassProbabilityImage& distributions,
+                                                  IntegrationStats* stats) {
+  MapFrameUpdate update;
+  SEMMAP_RETURN_IF_ERROR(prepareUpdate(frame, distributions, update, stats));
+  return update;
+}
+
+namespace {
+
+Status checkUpdate(const MapFrameUpdate& u, int num_classes) {
+  const auto bad = [](const std::string& what) {
+    return invalidArgumentError("map frame update: " + what);
+  };
+  if (u.num_classes != num_classes) {
+    return bad("has " + std::to_string(u.num_classes) + " classes, the map " +
+               std::to_string(num_classes));
+  }
+  const std::size_t nc = static_cast<std::size_t>(num_classes);
+  if (u.log_offset.size() != nc || u.log_voxel_prior.size() != nc)
+    return bad("log_offset and log_voxel_prior need one entry per class");
+  for (std::size_t c = 0; c < nc; ++c) {
+    if (!std::isfinite(u.log_offset[c])) return bad("log_offset is not finite");
+    if (!std::isfinite(u.log_voxel_prior[c]) || u.log_voxel_prior[c] > 0.0f)
+      return bad("log_voxel_prior must be finite and <= 0");
+  }
+  if (!std::isfinite(u.evidence_log_floor) || !(u.evidence_log_floor < 0.0f))
+    return bad("evidence_log_floor must be finite and negative");
+  const std::size_t voxels = u.voxel_morton.size();
+  if (u.voxel_pixels.size() != voxels || u.voxel_evidence.size() != voxels * nc ||
+      u.voxel_mean.size() != voxels * 3) {
+    return bad("per-voxel columns disagree in length with voxel_morton (" + std::to_string(voxels) +
+               " voxels)");
+  }
+  constexpr std::uint64_t kMortonLimit = 1ull << (3 * kTreeDepth);
+  for (std::size_t i = 0; i < voxels; ++i) {
+    if (u.voxel_morton[i] >= kMortonLimit) return bad("voxel key beyond 48 bits");
+    if (i > 0 && u.voxel_morton[i] <= u.voxel_morton[i - 1])
+      return bad("voxel keys are not strictly ascending at " + std::to_string(i));
+    if (u.voxel_pixels[i] == 0) return bad("a voxel with 0 pixels");
+  }
+  if (u.free_space != MapFrameUpdate::FreeSpace::kNone &&
+      u.free_space != MapFrameUpdate::FreeSpace::kClearSeenSurface)
+    return bad("unknown free-space mode");
+  if (u.free_space == MapFrameUpdate::FreeSpace::kNone && !u.free_cells.empty())
+    return bad("free cells without a free-space mode");
+  if (u.free_level >= kTreeDepth) return bad("free_level beyond the tree depth");
+  const std::uint64_t low_mask = (1ull << (3 * u.free_level)) - 1;
+  for (std::size_t i = 0; i < u.free_cells.size(); ++i) {
+    const std::uint64_t c = u.free_cells[i];
+    if (c >= kMortonLimit || (c & low_mask) != 0) return bad("free cell key malformed");
+    if (i > 0 && c <= u.free_cells[i - 1])
+      return bad("free cells are not strictly ascending at " + std::to_string(i));
+  }
+  return okStatus();
+}
+
+}  // namespace
+
+Status SemanticMap::applyUpdate(const MapFrameUpdate& update, IntegrationStats* stats) {
+  SEMMAP_RETURN_IF_ERROR(checkUpdate(update, numClasses()));
+  Stopwatch stopwatch;
+  IntegrationStats local;
+  IntegrationStats& st = stats != nullptr ? *stats : local;
+  FrameUpdater updater(*tree_, options_, update, counts_, st);
+  updater.applySurface();
+  const double surface_ms = stopwatch.elapsedMs();
+  st.tree_ms += surface_ms;
+  if (update.free_space != MapFrameUpdate::FreeSpace::kNone) {
+    updater.applyFree();
+    st.free_space_ms += stopwatch.elapsedMs() - surface_ms;
+  }
+  tree_->markSizeChanged();
+  st.elapsed_ms += stopwatch.elapsedMs();
+  return okStatus();
+}
+
+Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImage& distributions,
+                              IntegrationStats* stats_out) {
+  IntegrationStats stats;
+  MapFrameUpdate& update = scratch_->update;
+  SEMMAP_RETURN_IF_ERROR(prepareUpdate(frame, distributions, update, &stats));
+  SEMMAP_RETURN_IF_ERROR(applyUpdate(update, &stats));
+  if (stats_out != nullptr) *stats_out = stats;
+  return okStatus();
+}
+
+void MapFrameUpdate::clear() {
+  num_classes = 0;
+  log_offset.clear();
+  log_voxel_prior.clear();
+  evidence_log_floor = 0.0f;
+  voxel_morton.clear();
+  voxel_pixels.clear();
+  voxel_evidence.clear();
+  voxel_mean.clear();
+  free_space = FreeSpace::kNone;
+  free_level = 0;
+  free_cells.clear();
+}
+
+std::size_t MapFrameUpdate::memoryBytes() const {
+  return (log_offset.capacity() + log_voxel_prior.capacity()) * sizeof(float) +
+         (voxel_morton.capacity() + free_cells.capacity()) * sizeof(std::uint64_t) +
+         voxel_pixels.capacity() * sizeof(std::uint32_t) +
+         (voxel_evidence.capacity() + voxel_mean.capacity()) * sizeof(std::uint16_t);
 }
 
 }  // namespace semmap

@@ -145,7 +145,14 @@ TEST(MapIo, FormatVersionOneStillLoads) {
     ++leaves;
     EXPECT_EQ(node->getLogOdds(), it->getLogOdds());
     EXPECT_GE(node->observationCount(), it->observationCount());
-    EXPECT_EQ(node->quantisedLogBeliefs(), it->quantisedLogBeliefs());
+    // Within one 1/1024-nat step: today's integration quantises each
+    // frame's evidence to 16 bits (MapFrameUpdate), which can move a
+    // rounding by one step against the version-1 writer's float evidence.
+    for (int c = 0; c < fresh.numClasses(); ++c) {
+      EXPECT_NEAR(node->quantisedLogBelief(c), it->quantisedLogBelief(c), 1) << "class " << c;
+    }
+    for (int c = fresh.numClasses(); c < kMaxMapClasses; ++c)
+      EXPECT_EQ(node->quantisedLogBelief(c), SemanticOcTreeNode::kUnusedBelief);
     EXPECT_FALSE(node->hasMeanPoint());
     EXPECT_EQ(node->meanOffset(0), 0.5f);
     EXPECT_TRUE(it->hasMeanPoint());

@@ -1,6 +1,8 @@
 #include "semmap/map/semantic_map.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -430,6 +432,84 @@ TEST(SemanticMapIntegrate, IsDeterministic) {
   EXPECT_TRUE(a->tree().sameContent(two_threads->tree())) << "threads changed the map";
   SemanticMap c = a->clone();
   EXPECT_TRUE(c.tree().sameContent(a->tree()));
+}
+
+// The journal's contract: the updates prepared from the frames, applied to
+// a fresh map with the same options, restore the live map voxel for voxel,
+// under both observation models and with free space; no labeller, no images.
+TEST(SemanticMapIntegrate, PreparedUpdatesReplayToTheSameMap) {
+  testing::MapScene scene;
+  scene.boxes.push_back({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.2, 0.2, 0.2), 2});
+  const PinholeCamera camera = testing::smallCamera();
+  for (const ObservationModel model :
+       {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
+    SCOPED_TRACE(std::string(toString(model)));
+    MapOptions options;
+    options.free_space = true;
+    options.observation_model = model;
+    auto live = SemanticMap::create(options, mapTestClasses(3));
+    auto replayed = SemanticMap::create(options, mapTestClasses(3));
+    ASSERT_TRUE(live.isOk() && replayed.isOk());
+    std::vector<MapFrameUpdate> journal;
+    std::size_t freed = 0;
+    for (const auto& T_W_C : testing::orbitPoses({0.1, 0.1, 0.1}, 0.9, 0.6, 6)) {
+      const auto view = testing::renderScene(scene, camera, T_W_C);
+      const auto probs = testing::softFromLabels(view.frame.labels, 3, 0.6f);
+      IntegrationStats stats;
+      ASSERT_OK(live->integrate(view.frame, probs, &stats));
+      freed += stats.voxels_freed;
+      auto update = live->prepareUpdate(view.frame, probs);
+      ASSERT_TRUE(update.isOk()) << update.status();
+      EXPECT_EQ(update->voxelCount(), stats.voxels_updated);
+      EXPECT_TRUE(std::is_sorted(update->voxel_morton.begin(), update->voxel_morton.end()));
+      journal.push_back(*std::move(update));
+    }
+    EXPECT_GT(freed, 0u) << "the sequence must exercise free space";
+    for (const MapFrameUpdate& update : journal) ASSERT_OK(replayed->applyUpdate(update));
+    EXPECT_TRUE(replayed->tree().sameContent(live->tree()));
+    EXPECT_EQ(replayed->counts().occupied_voxels, live->counts().occupied_voxels);
+    EXPECT_EQ(replayed->counts().leaf_voxels, live->counts().leaf_voxels);
+  }
+}
+
+TEST(SemanticMapIntegrate, MalformedUpdatesAreRejectedAndLeaveTheMapUnchanged) {
+  auto map = SemanticMap::create({}, mapTestClasses(2));
+  ASSERT_TRUE(map.isOk());
+  auto good = map->prepareUpdate(pointFrame(), pixels({{0.3f, 0.7f}}));
+  ASSERT_TRUE(good.isOk()) << good.status();
+  ASSERT_EQ(good->voxelCount(), 1u);
+  const auto rejected = [&](const MapFrameUpdate& u) {
+    const Status status = map->applyUpdate(u);
+    return status.code() == StatusCode::kInvalidArgument && map->counts().leaf_voxels == 0;
+  };
+  MapFrameUpdate u = *good;
+  u.num_classes = 3;
+  EXPECT_TRUE(rejected(u));
+  u = *good;
+  u.voxel_evidence.pop_back();
+  EXPECT_TRUE(rejected(u));
+  u = *good;
+  u.voxel_morton.push_back(u.voxel_morton[0]);  // duplicate key
+  u.voxel_pixels.push_back(1);
+  u.voxel_evidence.insert(u.voxel_evidence.end(), {0, 0});
+  u.voxel_mean.insert(u.voxel_mean.end(), {0, 0, 0});
+  EXPECT_TRUE(rejected(u));
+  u = *good;
+  u.voxel_morton[0] = 1ull << 48;
+  EXPECT_TRUE(rejected(u));
+  u = *good;
+  u.voxel_pixels[0] = 0;
+  EXPECT_TRUE(rejected(u));
+  u = *good;
+  u.log_voxel_prior[0] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_TRUE(rejected(u));
+  u = *good;
+  u.free_space = MapFrameUpdate::FreeSpace::kClearSeenSurface;
+  u.free_level = 1;
+  u.free_cells = {9};  // not aligned to a 2-leaf cell
+  EXPECT_TRUE(rejected(u));
+  ASSERT_OK(map->applyUpdate(*good));
+  EXPECT_EQ(map->counts().leaf_voxels, 1u);
 }
 
 TEST(SemanticMapIntegrate, RejectsBadInputAndLeavesTheMapUnchanged) {

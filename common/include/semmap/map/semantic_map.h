@@ -13,6 +13,7 @@
 #include "semmap/core/class_table.h"
 #include "semmap/core/result.h"
 #include "semmap/map/class_probability_image.h"
+#include "semmap/map/map_frame_update.h"
 #include "semmap/map/map_options.h"
 #include "semmap/map/semantic_octree.h"
 
@@ -82,8 +83,31 @@ class SemanticMap {
   /// counted in `stats`, not errors. kInvalidArgument for a missing pose,
   /// size or class-count mismatch, or a negative/non-finite probability (the
   /// map is unchanged then).
+  /// Exactly prepareUpdate() followed by applyUpdate().
   Status integrate(const RgbdFrame& frame, const ClassProbabilityImage& distributions,
                    IntegrationStats* stats = nullptr);
+
+  /// The first stage of integrate(): validates the frame and computes what
+  /// it does to the map (distinct voxels in Morton order with their
+  /// quantised evidence, pixel counts and mean points; free-space cells)
+  /// without touching the tree. The result depends only on the frame, the
+  /// distributions and the map's options, and it is what applyUpdate needs,
+  /// so it can be journaled and replayed (MapFrameUpdate). `update` is
+  /// overwritten and keeps its capacity. Same errors as integrate(); uses
+  /// the map's scratch buffers, so not concurrent with other calls.
+  /// `stats` gets the pixel counts, keys_ms, free-space rays and cells.
+  Status prepareUpdate(const RgbdFrame& frame, const ClassProbabilityImage& distributions,
+                       MapFrameUpdate& update, IntegrationStats* stats = nullptr);
+  Result<MapFrameUpdate> prepareUpdate(const RgbdFrame& frame,
+                                       const ClassProbabilityImage& distributions,
+                                       IntegrationStats* stats = nullptr);
+  /// The second stage: applies an update prepared for a map with these
+  /// options (this one, or the same session's map restored from a
+  /// snapshot). Deterministic: applying the same updates in the same order
+  /// gives a bit-identical map. kInvalidArgument (map unchanged) when the
+  /// update breaks an invariant of MapFrameUpdate. Adds the voxel counts and
+  /// tree_ms / free_space_ms to `stats` (which it does not reset).
+  Status applyUpdate(const MapFrameUpdate& update, IntegrationStats* stats = nullptr);
 
   const MapOptions& options() const { return options_; }
   const ClassTable& classTable() const { return classes_; }
