@@ -251,9 +251,11 @@ TEST_F(CliRemoteTest, LoadtestReportsThroughputLatencyAndMemory) {
   ASSERT_TRUE(std::regex_search(
       j, m, std::regex("\"kind\": \"frame\", \"count\": ([0-9]+), \"ok\": ([0-9]+)")))
       << j;
-  // 2 streams x 20 Hz x 1.5 s = 60 frames when the server keeps up; a
-  // loaded CI machine may fall behind, but not to nothing.
-  EXPECT_GT(std::stoi(m[2]), 15) << j;
+  // 2 streams x 20 Hz x 1.5 s = 60 frames when the server keeps up. This
+  // test checks the report, not the rate (rates are bench/ and loadtest
+  // figures): a machine loaded by parallel builds was seen to fuse only 10,
+  // so it asks for at least two frames per stream.
+  EXPECT_GE(std::stoi(m[2]), 4) << j;
   EXPECT_EQ(m[1], m[2]);
   EXPECT_NE(j.find("\"kind\": \"batch call\""), std::string::npos) << j;
   EXPECT_NE(j.find("\"kind\": \"query\""), std::string::npos) << j;
