@@ -4,7 +4,8 @@
 #   core <- persist (file layer, journal, snapshots of sessions)
 #   camera <- map (the only module that sees OctoMap; SHARED so the
 #                 custom tree's static registration is never dropped)
-set(SEMMAP_ENGINE_MODULES core camera datasets eval synth forest map persist)
+#   datasets, eval, map <- annotate (SPEC §7 annotation tool, no GUI)
+set(SEMMAP_ENGINE_MODULES core camera datasets eval synth forest map persist annotate)
 foreach(module IN LISTS SEMMAP_ENGINE_MODULES)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/CMakeLists.txt)
     add_subdirectory(src/${module})

@@ -21,7 +21,8 @@ inline void addDatasetOptions(ArgParser& p) {
   p.option("scheme", "S",
            "OSD class scheme: shape ({table, box, cylinder}) or object ({table, object})");
   p.option("labels", "DIR",
-           "label folder for frame-NNNNNN datasets (default: <data>-labels if present)");
+           "label folder (frame-NNNNNN: default <data>-labels if present; TUM: label.txt, "
+           "classes.txt as written by `semmap annotate`)");
 }
 
 inline Result<std::vector<std::unique_ptr<FrameSource>>> openDatasets(const ArgParser& p) {

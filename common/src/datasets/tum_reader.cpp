@@ -245,9 +245,20 @@ Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir,
     }
   }
 
+  // Labels and instances come from labels_dir instead of the sequence when
+  // it is given (an annotation written beside the data, `semmap annotate`);
+  // their list files' paths are relative to that folder.
+  fs::path label_root = root;
+  if (!options.labels_dir.empty()) {
+    label_root = options.labels_dir;
+    if (!isDirectory(label_root))
+      return notFoundError("labels folder " + options.labels_dir + " is not a directory");
+    if (!isFile(label_root / "label.txt"))
+      return notFoundError("labels folder " + options.labels_dir + " has no label.txt");
+  }
   auto optionalList = [&](const std::string& name, std::vector<std::optional<std::size_t>>& match,
                           std::vector<TumListEntry>& list) -> Status {
-    const std::string path = (root / name).string();
+    const std::string path = (label_root / name).string();
     if (!isFile(path)) return okStatus();
     SEMMAP_ASSIGN_OR_RETURN(list, readTumList(path));
     match = associateTimestamps(depth_stamps, stampsOf(list), tol, true);
@@ -258,9 +269,9 @@ Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir,
   SEMMAP_RETURN_IF_ERROR(optionalList("label.txt", label_match, labels));
   SEMMAP_RETURN_IF_ERROR(optionalList("instance.txt", instance_match, instances));
   if (!labels.empty()) {
-    const std::string classes_txt = (root / "classes.txt").string();
+    const std::string classes_txt = (label_root / "classes.txt").string();
     if (!isFile(classes_txt)) {
-      return notFoundError((root / "label.txt").string() + " lists label images but " +
+      return notFoundError((label_root / "label.txt").string() + " lists label images but " +
                            classes_txt + " (the class table) is missing");
     }
     SEMMAP_ASSIGN_OR_RETURN(ClassTable table, ClassTable::readFile(classes_txt));
@@ -283,8 +294,9 @@ Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir,
     f.depth_path = (root / depth[i].file).string();
     f.color_path = (root / rgb[*color_match[i]].file).string();
     if (pose_match[i]) f.T_W_C = poses[*pose_match[i]].T_W_C;
-    if (label_match[i]) f.label_path = (root / labels[*label_match[i]].file).string();
-    if (instance_match[i]) f.instance_path = (root / instances[*instance_match[i]].file).string();
+    if (label_match[i]) f.label_path = (label_root / labels[*label_match[i]].file).string();
+    if (instance_match[i])
+      f.instance_path = (label_root / instances[*instance_match[i]].file).string();
     const std::size_t index = kept++;
     if (options.frames.matches(index, f.name)) source->frames_.push_back(std::move(f));
   }

@@ -46,7 +46,10 @@ struct DatasetOptions {
   double depth_units_per_m = 0.0;
   /// For the frame-NNNNNN layout: a folder with frame-NNNNNN.label.png and
   /// classes.txt (e.g. 7scenes-redkitchen-labels). Empty = look for
-  /// `<dir>-labels` beside the dataset, then none.
+  /// `<dir>-labels` beside the dataset, then none. For the TUM layout: a
+  /// folder with label.txt, classes.txt and optionally instance.txt (paths
+  /// relative to it) used instead of the sequence's own (e.g. the output of
+  /// `semmap annotate`).
   std::string labels_dir;
   /// For OSD-style single frames: "shape" ({table, box, cylinder}; drops
   /// frames with occluded objects) or "object" ({table, object}). Empty =

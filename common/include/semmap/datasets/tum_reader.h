@@ -53,7 +53,8 @@ std::vector<std::optional<std::size_t>> associateTimestamps(const std::vector<do
 /// options override, intrinsics from `camera.txt` (camera_file.h) when
 /// present, else the TUM default fx = fy = 525, cx = 319.5, cy = 239.5 for
 /// 640x480, scaled to the depth images' size. Labels: `label.txt` +
-/// `classes.txt` (both required together) and `instance.txt`, associated to
+/// `classes.txt` (both required together) and `instance.txt` (from
+/// DatasetOptions::labels_dir instead when it is set), associated to
 /// depth stamps within the same tolerance; depth frames without an entry
 /// simply have no labels / instances. Frame index for selection = position
 /// among the associated frames in time order; frame name = the depth stamp.
