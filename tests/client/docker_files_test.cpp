@@ -126,5 +126,21 @@ TEST(DockerFiles, RuntimePackagesComeFromTheBinaries) {
   EXPECT_TRUE(fs::exists(tmp.file("lib/libsemmap_map.so"))) << readFile(tmp.file("err.txt"));
 }
 
+TEST(DockerFiles, RuntimeBinariesLoadNoGui) {
+  // The annotation window (semmap-annotate-gui) is the only program that
+  // links HighGUI and with it Qt5; the binaries the image ships must not
+  // load either, or the runtime stage would pull in Qt.
+  testing::TempDir tmp;
+  for (const std::string binary : {SEMMAP_SERVER_BINARY, SEMMAP_CLI_BINARY}) {
+    const std::string out = tmp.file("ldd.txt");
+    ASSERT_EQ(std::system(("ldd " + binary + " > " + out).c_str()), 0) << binary;
+    const std::string libs = readFile(out);
+    EXPECT_EQ(libs.find("libopencv_highgui"), std::string::npos) << binary << "\n" << libs;
+    EXPECT_EQ(libs.find("libQt5"), std::string::npos) << binary << "\n" << libs;
+  }
+  const std::string dockerfile = readFile(fs::path(SEMMAP_SOURCE_DIR) / "docker/Dockerfile");
+  EXPECT_EQ(dockerfile.find("semmap-annotate-gui"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace semmap

@@ -152,7 +152,7 @@ Result<Operation> parseOperation(const json& j, std::size_t k, const std::string
       allowed.insert({"from", "to"});
       break;
     case Tool::kExtractPlane:
-      allowed.insert({"seed", "distance_m", "angle_deg", "block_px"});
+      allowed.insert({"seed", "target", "distance_m", "angle_deg", "block_px"});
       break;
     case Tool::kColorGrow:
       allowed.insert({"seed", "target", "low", "high"});
@@ -170,6 +170,7 @@ Result<Operation> parseOperation(const json& j, std::size_t k, const std::string
   SEMMAP_RETURN_IF_ERROR(f.checkKnown(allowed));
   Operation op;
   op.tool = *tool;
+  if (*tool == Tool::kExtractPlane) op.target = Target::kBackground;
   if (f.has("image")) {
     SEMMAP_ASSIGN_OR_RETURN(const long long image, f.integer("image"));
     if (image < 0) return f.wrong("image", "a frame index ≥ 0");
@@ -346,6 +347,7 @@ std::string operationScriptToJson(const OperationScript& script, const ClassTabl
         o["to"] = pixelJson(op.corner_px);
         break;
       case Tool::kExtractPlane:
+        o["target"] = std::string(toString(op.target));
         o["seed"] = pixelJson(op.seed_px);
         o["distance_m"] = op.plane_distance_m;
         o["angle_deg"] = op.plane_angle_deg;

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
+
 namespace semmap::annotate {
 namespace {
 
@@ -69,6 +71,52 @@ std::size_t flood(LabelState& state, const Eigen::Vector2i& seed, std::uint16_t 
     }
   }
   return changed;
+}
+
+/// Least-squares refinement of a plane estimate: the pixels that pass the
+/// tool's test (distance and normal angle) are fitted (centroid and the
+/// smallest principal axis of their points, every other pixel), and the
+/// test is run again with the fit, a few times. A block-smoothed normal is
+/// a few degrees off, and that tilts the plane by centimetres a metre from
+/// the seed; the fit over the whole inlier set is not.
+PlaneC refinePlane(PlaneC plane, const cv::Mat& points, const cv::Mat& normals, float distance_m,
+                   float cos_max) {
+  constexpr int kIterations = 3;
+  constexpr int kStride = 2;
+  constexpr double kMinInliers = 50;
+  const Eigen::Vector3f first_normal = plane.normal_C;
+  for (int it = 0; it < kIterations; ++it) {
+    const cv::Vec3f n(plane.normal_C.x(), plane.normal_C.y(), plane.normal_C.z());
+    const cv::Vec3f p0(plane.point_C.x(), plane.point_C.y(), plane.point_C.z());
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d sq = Eigen::Matrix3d::Zero();
+    double count = 0;
+    for (int v = 0; v < points.rows; v += kStride) {
+      const auto* p = points.ptr<cv::Vec3f>(v);
+      const auto* np = normals.ptr<cv::Vec3f>(v);
+      for (int u = 0; u < points.cols; u += kStride) {
+        if (p[u][2] <= 0.0f || std::abs((p[u] - p0).dot(n)) > distance_m ||
+            std::abs(np[u].dot(n)) < cos_max)
+          continue;
+        const Eigen::Vector3d q(p[u][0], p[u][1], p[u][2]);
+        sum += q;
+        sq += q * q.transpose();
+        ++count;
+      }
+    }
+    if (count < kMinInliers) break;
+    const Eigen::Vector3d mean = sum / count;
+    const Eigen::Matrix3d cov = sq / count - mean * mean.transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    Eigen::Vector3f normal = eig.eigenvectors().col(0).cast<float>().normalized();
+    if (normal.dot(plane.normal_C) < 0.0f) normal = -normal;
+    // A fit that turns away from the seed's surface has locked onto
+    // something else: keep the previous estimate.
+    if (std::abs(normal.dot(first_normal)) < cos_max) break;
+    plane.normal_C = normal;
+    plane.point_C = mean.cast<float>();
+  }
+  return plane;
 }
 
 }  // namespace
@@ -217,8 +265,10 @@ Result<std::optional<PlaneC>> seedPlane(const Operation& op, ToolImage& image) {
   const cv::Vec3f p = points->at<cv::Vec3f>(sv, su);
   if (!(image.depth().at<float>(sv, su) > 0.0f) || n == cv::Vec3f(0, 0, 0))
     return std::optional<PlaneC>();
+  const float cos_max = std::cos(op.plane_angle_deg * static_cast<float>(M_PI) / 180.0f);
   return std::optional<PlaneC>(
-      PlaneC{Eigen::Vector3f(p[0], p[1], p[2]), Eigen::Vector3f(n[0], n[1], n[2])});
+      refinePlane(PlaneC{Eigen::Vector3f(p[0], p[1], p[2]), Eigen::Vector3f(n[0], n[1], n[2])},
+                  *points, *normals, op.plane_distance_m, cos_max));
 }
 
 Result<ToolResult> applyTool(const Operation& op, const Eigen::Vector2i& seed_px,
@@ -262,21 +312,23 @@ Result<ToolResult> applyTool(const Operation& op, const Eigen::Vector2i& seed_px
       }
       SEMMAP_ASSIGN_OR_RETURN(const cv::Mat* normals, image.normals(op.normal_block_px));
       SEMMAP_ASSIGN_OR_RETURN(const cv::Mat* points, image.points());
+      const float cos_max = std::cos(op.plane_angle_deg * static_cast<float>(M_PI) / 180.0f);
+      // A plane carried from another image is off by the pose error: fit it
+      // again to this image's points.
+      if (plane) pl = refinePlane(*pl, *points, *normals, op.plane_distance_m, cos_max);
       const cv::Vec3f n(pl->normal_C.x(), pl->normal_C.y(), pl->normal_C.z());
       const cv::Vec3f p0(pl->point_C.x(), pl->point_C.y(), pl->point_C.z());
-      const float cos_max = std::cos(op.plane_angle_deg * static_cast<float>(M_PI) / 180.0f);
       for (int v = 0; v < h; ++v) {
         auto* l = state.labels.ptr<std::uint16_t>(v);
         const auto* k = state.locked.ptr<std::uint8_t>(v);
         const auto* p = points->ptr<cv::Vec3f>(v);
         const auto* np = normals->ptr<cv::Vec3f>(v);
         for (int u = 0; u < w; ++u) {
-          if (k[u] || l[u] == 0 || p[u][2] <= 0.0f) continue;
-          if (l[u] != kUnset && l[u] != kForegroundMark) continue;  // a classed pixel stays
+          if (k[u] || p[u][2] <= 0.0f || !growable(l[u], 0) || l[u] == target_value) continue;
           if (std::abs((p[u] - p0).dot(n)) > op.plane_distance_m) continue;
           // Normals face their own camera; the plane's may face either way.
           if (std::abs(np[u].dot(n)) < cos_max) continue;
-          l[u] = 0;
+          l[u] = target_value;
           ++result.changed_pixels;
         }
       }

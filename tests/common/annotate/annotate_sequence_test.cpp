@@ -67,6 +67,7 @@ std::vector<Operation> userScript(const synth::SyntheticSequence& seq,
   Operation plane;
   plane.image = kScriptImages[0];
   plane.tool = Tool::kExtractPlane;
+  plane.target = Target::kBackground;
   plane.seed_px = *interior(table);
   plane.plane_distance_m = 0.025f;
   plane.plane_angle_deg = 30.0f;

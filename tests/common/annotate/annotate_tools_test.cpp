@@ -204,6 +204,24 @@ TEST(Tools, ExtractPlaneRemovesTheSupportPlaneButNotTheObject) {
   EXPECT_EQ(count(fresh.finalLabels(false), kIgnoreLabel), kW * kH);
 }
 
+TEST(Tools, ExtractPlaneAsForegroundLabelsAPlanarClass) {
+  RgbdFrame f = frame(1.5f);
+  f.depth_m(cv::Rect(20, 15, 16, 14)).setTo(1.3f);
+  ToolImage image(f);
+  LabelState s = LabelState::create(kW, kH);
+  s.labels.at<std::uint16_t>(0, 0) = 0;  // background stays background
+  Operation p = op(Tool::kExtractPlane, Target::kForeground, {5, 5});
+  p.normal_block_px = 5;
+  ASSERT_TRUE(applyTool(p, p.seed_px, {}, image, s).isOk());
+  EXPECT_EQ(s.labels.at<std::uint16_t>(0, 0), 0);
+  EXPECT_EQ(count(s.labels(cv::Rect(0, 0, kW, 10)), kForegroundMark), kW * 10 - 1);
+  EXPECT_EQ(count(s.labels(cv::Rect(22, 17, 12, 10)), kForegroundMark), 0);
+  Operation a = op(Tool::kAssignClass);
+  a.class_id = 4;
+  ASSERT_TRUE(applyTool(a, {}, {}, image, s).isOk());
+  EXPECT_GT(count(s.labels, 4), kW * kH / 2);
+}
+
 TEST(Tools, PixelToolPaintsADisc) {
   RgbdFrame f = frame();
   ToolImage image(f);

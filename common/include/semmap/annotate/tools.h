@@ -24,9 +24,11 @@ enum class Tool {
   kRectangle,
   /// Pixels on the seed's plane (distance to the plane through the seed
   /// point with the seed's block-smoothed normal ≤ plane_distance_m) whose
-  /// normal is within plane_angle_deg of the seed's become background.
-  /// Whole image, not only the connected part: a floor seen between chair
-  /// legs is one plane.
+  /// normal is within plane_angle_deg of the seed's become background (the
+  /// thesis), or foreground with target foreground, so that a planar class
+  /// (a floor, a table top) is one operation plus assign_class. Whole
+  /// image, not only the connected part: a floor seen between chair legs
+  /// is one plane. Like the grows it leaves background and classed pixels.
   kExtractPlane,
   /// 8-connected region from the seed over pixels whose RGB lies within
   /// [seed − low, seed + high] per channel (eq. 4.9).
@@ -64,7 +66,8 @@ struct Operation {
   /// Index of the image in the sequence (the FrameSource's order).
   std::size_t image = 0;
   Tool tool = Tool::kPixel;
-  Target target = Target::kForeground;  ///< grows and pixel
+  /// Grows and pixel; extract_plane too, where it defaults to background.
+  Target target = Target::kForeground;
   /// Seed pixel (u, v); for a rectangle its first corner (inclusive).
   Eigen::Vector2i seed_px{0, 0};
   /// Rectangle only: the opposite corner (inclusive); either order.
@@ -162,8 +165,12 @@ struct PlaneC {
   Eigen::Vector3f normal_C = Eigen::Vector3f::UnitZ();
 };
 
-/// The plane extract_plane removes on the image it was made on: the seed's
-/// point and block-smoothed normal; nullopt without depth or normal there.
+/// The plane extract_plane removes on the image it was made on: started
+/// from the seed's point and block-smoothed normal (the thesis) and refined
+/// by least squares over the pixels that pass the test (a smoothed normal a
+/// few degrees off tilts the plane by centimetres a metre away); nullopt
+/// without depth or normal at the seed. A plane carried from another image
+/// is refined the same way on each image.
 Result<std::optional<PlaneC>> seedPlane(const Operation& op, ToolImage& image);
 
 /// Applies `op` on one image at `seed_px` (for a rectangle: the box
