@@ -10,7 +10,14 @@
 //
 // Environment: SEMMAP_SHARED_DATA (the shared data folder),
 // SEMMAP_BENCH_FRAMES (default 200), SEMMAP_BENCH_RAYCAST_EVERY (default 10:
-// insertPointCloud takes 0.2–0.5 s a frame, so it runs on every 10th frame).
+// insertPointCloud takes 0.2–1.5 s a frame, so every ray casting row —
+// insertPointCloud with and without discretize, and SemanticMap with free
+// space — runs on the same subset, every 10th frame, from an empty map).
+//
+// Memory: every map row reports heap_MB and bytes_per_occupied_voxel under
+// one accounting, glibc's mallinfo2() bytes in use before and after a deep
+// copy of the finished map (allocator overhead included, integration
+// buffers excluded).
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -19,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include <malloc.h>
 #include <time.h>
 
 #include <benchmark/benchmark.h>
@@ -65,6 +73,21 @@ struct FrameTimer {
     cpu_ms.push_back(threadCpuMs() - cpu_start);
   }
 };
+
+// One memory accounting for every map: glibc's bytes in use (mallinfo2)
+// before and after a deep copy of the finished map, so allocator overhead
+// counts alike and integration buffers (which a copy does not carry) do not.
+std::size_t heapInUse() {
+  return mallinfo2().uordblks;
+}
+
+template <typename MakeCopy>
+std::size_t heapBytesOfCopy(MakeCopy&& make_copy) {
+  const std::size_t before = heapInUse();
+  auto copy = make_copy();
+  const std::size_t after = heapInUse();
+  return after > before ? after - before : 0;
+}
 
 int envInt(const char* name, int fallback) {
   const char* v = std::getenv(name);
@@ -193,6 +216,12 @@ void reportPerFrame(benchmark::State& state, std::vector<double> ms, std::vector
   state.counters["frames"] = static_cast<double>(ms.size());
 }
 
+// The ray casting frame subset: frames 0, k, 2k, … (k =
+// SEMMAP_BENCH_RAYCAST_EVERY, default 10).
+std::size_t raycastEvery() {
+  return static_cast<std::size_t>(envInt("SEMMAP_BENCH_RAYCAST_EVERY", 10));
+}
+
 double meanPoints(const std::vector<BenchFrame>& frames, std::size_t every) {
   double n = 0, k = 0;
   for (std::size_t i = 0; i < frames.size(); i += every, ++k)
@@ -210,6 +239,9 @@ void BM_SemanticMap(benchmark::State& state, double res, bool free_space, Observ
   options.free_space = free_space;
   options.observation_model = model;
   options.num_threads = threads;
+  // Ray casting rows share one frame subset (every k-th frame) with
+  // OctoMap's insertPointCloud rows, from an empty map.
+  const std::size_t every = free_space ? raycastEvery() : 1;
   for (auto _ : state) {
     auto map = SemanticMap::create(options, d.classes);
     if (!map.isOk()) {
@@ -217,7 +249,8 @@ void BM_SemanticMap(benchmark::State& state, double res, bool free_space, Observ
       return;
     }
     std::vector<double> ms, cpu_ms, keys_ms, tree_ms, free_ms, cells, voxels, update_bytes;
-    for (const BenchFrame& bf : d.frames) {
+    for (std::size_t i = 0; i < d.frames.size(); i += every) {
+      const BenchFrame& bf = d.frames[i];
       FrameTimer timer;
       IntegrationStats stats;
       const Status s = map->integrate(bf.frame, bf.distributions, &stats);
@@ -251,10 +284,14 @@ void BM_SemanticMap(benchmark::State& state, double res, bool free_space, Observ
     }
     state.counters["occupied_voxels"] = static_cast<double>(map->counts().occupied_voxels);
     state.counters["leaf_voxels"] = static_cast<double>(map->counts().leaf_voxels);
-    state.counters["bytes_per_occupied_voxel"] = map->bytesPerOccupiedVoxel();
+    const std::size_t heap = heapBytesOfCopy([&] { return map->clone(); });
+    state.counters["heap_MB"] = static_cast<double>(heap) / 1e6;
+    state.counters["bytes_per_occupied_voxel"] =
+        static_cast<double>(heap) / static_cast<double>(map->counts().occupied_voxels);
+    state.counters["estimated_bytes_per_occupied_voxel"] = map->bytesPerOccupiedVoxel();
     state.counters["memory_MB"] = static_cast<double>(map->memoryUsageBytes()) / 1e6;
   }
-  state.counters["points_per_frame"] = meanPoints(d.frames, 1);
+  state.counters["points_per_frame"] = meanPoints(d.frames, every);
 }
 
 void BM_ColorOcTreeEndpoints(benchmark::State& state, double res) {
@@ -273,20 +310,30 @@ void BM_ColorOcTreeEndpoints(benchmark::State& state, double res) {
     }
     reportPerFrame(state, ms, cpu_ms);
     state.counters["memory_MB"] = static_cast<double>(tree.memoryUsage()) / 1e6;
+    std::size_t occupied = 0;
+    for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it)
+      occupied += tree.isNodeOccupied(*it) ? 1 : 0;
+    const std::size_t heap =
+        heapBytesOfCopy([&] { return std::make_unique<octomap::ColorOcTree>(tree); });
+    state.counters["heap_MB"] = static_cast<double>(heap) / 1e6;
+    state.counters["occupied_voxels"] = static_cast<double>(occupied);
+    state.counters["bytes_per_occupied_voxel"] =
+        static_cast<double>(heap) / static_cast<double>(std::max<std::size_t>(occupied, 1));
   }
   state.counters["points_per_frame"] = meanPoints(d.frames, 1);
 }
 
-void BM_OcTreeInsertPointCloud(benchmark::State& state, double res) {
+void BM_OcTreeInsertPointCloud(benchmark::State& state, double res, bool discretize) {
   BenchData& d = data();
-  const std::size_t every = static_cast<std::size_t>(envInt("SEMMAP_BENCH_RAYCAST_EVERY", 10));
+  const std::size_t every = raycastEvery();
   for (auto _ : state) {
     octomap::OcTree tree(res);
     std::vector<double> ms, cpu_ms;
     for (std::size_t i = 0; i < d.frames.size(); i += every) {
       const BenchFrame& bf = d.frames[i];
       FrameTimer timer;
-      tree.insertPointCloud(bf.points_W, bf.origin_W);
+      tree.insertPointCloud(bf.points_W, bf.origin_W, /*maxrange=*/-1.0, /*lazy_eval=*/false,
+                            discretize);
       timer.stop(ms, cpu_ms);
     }
     reportPerFrame(state, ms, cpu_ms);
@@ -330,11 +377,15 @@ void registerAll() {
         ->Iterations(1)
         ->UseManualTime()
         ->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark(("OcTree_insertPointCloud/" + cm).c_str(),
-                                 BM_OcTreeInsertPointCloud, res)
-        ->Iterations(1)
-        ->UseManualTime()
-        ->Unit(benchmark::kMillisecond);
+    for (const bool discretize : {false, true}) {
+      benchmark::RegisterBenchmark(
+          ("OcTree_insertPointCloud" + std::string(discretize ? "_discretize" : "") + "/" + cm)
+              .c_str(),
+          BM_OcTreeInsertPointCloud, res, discretize)
+          ->Iterations(1)
+          ->UseManualTime()
+          ->Unit(benchmark::kMillisecond);
+    }
   }
 }
 

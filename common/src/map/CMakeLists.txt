@@ -3,9 +3,16 @@
 # read .ot files (TOOLCHAIN.md pitfall 7).
 semmap_add_library(map SHARED
   SOURCES map_options.cpp semantic_octree.cpp semantic_map.cpp map_io.cpp
-          map_index.cpp map_view.cpp map_query.cpp map_export.cpp
+          map_index.cpp map_view.cpp map_query.cpp map_export.cpp map_keys.cpp
   DEPS semmap::core semmap::camera Eigen3::Eigen octomap octomath)
 # The toolchain links with --as-needed: a program that only reads .ot files
 # references no symbol of ours, so the library (and the tree's registration)
 # would be dropped. Every consumer keeps it (tests/map_registration checks).
 target_link_options(semmap_map INTERFACE "LINKER:--no-as-needed")
+# Keys (issue 15): Highway kernels compiled once per instruction set and
+# dispatched at run time; no FMA contraction, so every target rounds alike
+# and the map does not depend on the machine. The file re-includes itself.
+target_link_libraries(semmap_map PRIVATE hwy::hwy)
+set_source_files_properties(map_keys.cpp PROPERTIES
+  COMPILE_OPTIONS "-ffp-contract=off"
+  INCLUDE_DIRECTORIES "${CMAKE_CURRENT_SOURCE_DIR}")

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "key_table.h"
+#include "map_keys.h"
 #include "semmap/core/parallel.h"
 #include "semmap/core/timer.h"
 #include "semmap/map/map_frame_update.h"
@@ -26,11 +27,9 @@ float logOdds(float p) {
   return std::log(p / (1.0f - p));
 }
 
-// Pixel codes above any packed key (keys use 48 bits).
-constexpr std::uint64_t kCodeNoDistribution = ~0ull;
-constexpr std::uint64_t kCodeOutOfRange = ~0ull - 1;
-constexpr std::uint64_t kCodeBad = ~0ull - 2;
-constexpr std::uint64_t kCodeOutsideMap = ~0ull - 3;
+using internal::kCodeNoDistribution;
+using internal::kCodeOutOfRange;
+using internal::kCodeOutsideMap;
 
 }  // namespace
 
@@ -41,8 +40,17 @@ struct SemanticMap::Scratch {
   // their lengths, so distortion is undone once per camera, not per frame.
   PinholeCamera ray_camera;
   bool has_rays = false;
-  std::vector<float> rays_xy;
+  std::vector<float> rays_x;
+  std::vector<float> rays_y;
   std::vector<float> ray_norm;
+  // Per thread: strided pixels gathered into contiguous rows (pixel_stride > 1).
+  std::vector<std::vector<float>> stride_rows;
+  // Per column of the previous row: its pixel's code and voxel (the
+  // vertical neighbour skip).
+  std::vector<std::uint64_t> above_key;
+  std::vector<std::uint32_t> above_voxel;
+  // Radix sort buffer.
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> order_tmp;
 
   // Per strided pixel: its voxel's packed key or a kCode… reason to skip it;
   // per row: the first pixel with an invalid distribution (−1 = none).
@@ -74,7 +82,8 @@ struct SemanticMap::Scratch {
     return pixel_codes.capacity() * sizeof(std::uint64_t) +
            pixel_offsets.capacity() * sizeof(std::uint32_t) +
            voxel_offset_sums.capacity() * sizeof(std::uint32_t) +
-           row_error.capacity() * sizeof(int) + rays_xy.capacity() * sizeof(float) +
+           row_error.capacity() * sizeof(int) +
+           (rays_x.capacity() + rays_y.capacity()) * sizeof(float) +
            ray_norm.capacity() * sizeof(float) + voxel_index.memoryBytes() +
            voxel_keys.capacity() * sizeof(std::uint64_t) +
            voxel_evidence.capacity() * sizeof(float) +
@@ -422,15 +431,23 @@ inline bool toKey(float coordinate, double inv_res, std::uint32_t& key) {
   return true;
 }
 
-/// toKey plus where the coordinate lies inside its voxel, in 1/1024 of the
-/// voxel edge (truncated).
-inline bool toKeyAndOffset(float coordinate, double inv_res, std::uint32_t& key,
-                           std::uint32_t& offset) {
-  if (!toKey(coordinate, inv_res, key)) return false;
-  const double a = static_cast<double>(coordinate) * inv_res;
-  const int f = static_cast<int>((a - (static_cast<double>(key) - 32768.0)) * 1024.0);
-  offset = static_cast<std::uint32_t>(f < 1023 ? f : 1023);
-  return true;
+/// Sorts (Morton code, index) pairs by code (48 bits), stable: LSD radix
+/// sort over bytes, skipping the bytes in which all codes agree. Codes are
+/// distinct here, so the result equals std::sort's.
+void radixSortByMorton(std::vector<std::pair<std::uint64_t, std::uint32_t>>& items,
+                       std::vector<std::pair<std::uint64_t, std::uint32_t>>& tmp) {
+  if (items.size() < 2) return;
+  std::uint64_t differ = 0;
+  for (const auto& item : items) differ |= item.first ^ items[0].first;
+  tmp.resize(items.size());
+  for (unsigned shift = 0; shift < 48; shift += 8) {
+    if (((differ >> shift) & 0xFF) == 0) continue;
+    std::size_t count[257] = {};
+    for (const auto& item : items) ++count[((item.first >> shift) & 0xFF) + 1];
+    for (int b = 0; b < 256; ++b) count[b + 1] += count[b];
+    for (const auto& item : items) tmp[count[(item.first >> shift) & 0xFF]++] = item;
+    items.swap(tmp);
+  }
 }
 
 std::string pixelName(int u, int v) {
@@ -493,15 +510,16 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
 
   Scratch& s = *scratch_;
   if (!s.has_rays || !(s.ray_camera == frame.camera)) {
-    s.rays_xy.resize(static_cast<std::size_t>(width) * static_cast<std::size_t>(height) * 2);
+    s.rays_x.resize(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+    s.rays_y.resize(s.rays_x.size());
     s.ray_norm.resize(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
     for (int v = 0; v < height; ++v) {
       for (int u = 0; u < width; ++u) {
         const Eigen::Vector3d ray = frame.camera.rayAtUnitDepth(u, v);
         const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) +
                               static_cast<std::size_t>(u);
-        s.rays_xy[2 * i] = static_cast<float>(ray.x() / ray.z());
-        s.rays_xy[2 * i + 1] = static_cast<float>(ray.y() / ray.z());
+        s.rays_x[i] = static_cast<float>(ray.x() / ray.z());
+        s.rays_y[i] = static_cast<float>(ray.y() / ray.z());
         s.ray_norm[i] = static_cast<float>(ray.norm() / ray.z());
       }
     }
@@ -525,98 +543,103 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
   const int rows = (height + stride - 1) / stride;
   const int cols = (width + stride - 1) / stride;
   const int threads = resolveThreadCount(options_.num_threads);
+  internal::KeyFrame key_frame{};
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) key_frame.R[3 * i + j] = R(i, j);
+    key_frame.t[i] = t(i);
+  }
+  key_frame.min_depth_m = options_.min_depth_m;
+  key_frame.max_depth_m = options_.max_depth_m;
+  key_frame.inv_res = inv_res_d;
+  if (stride > 1) s.stride_rows.resize(static_cast<std::size_t>(threads));
   s.pixel_codes.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols));
   s.pixel_offsets.resize(s.pixel_codes.size());
   s.row_error.assign(static_cast<std::size_t>(rows), -1);
 
   // Two stages so threads never change the result: (A) per pixel, in
-  // parallel over rows, validate the distribution and compute the voxel key
-  // (a pure function of the pixel); (B) serially, in pixel order, hash the
-  // keys and accumulate the evidence. Both are compiled once per class count
-  // (kN > 0) so the class loops unroll; kN = 0 is the generic fallback.
+  // parallel over rows, compute the voxel key with the Highway kernel (a
+  // pure function of the pixel); (B) serially, in pixel order, validate the
+  // distribution, deduplicate the keys and accumulate the evidence. Both are compiled once per
+  // class count (kN > 0) so the class loops unroll; kN = 0 is the generic fallback.
   const auto run = [&]<int kN>(std::integral_constant<int, kN>) {
     const std::size_t nk = kN > 0 ? static_cast<std::size_t>(kN) : nc;
     parallelFor(
         0, static_cast<std::size_t>(rows), threads,
-        [&](std::size_t r, int) {
+        [&](std::size_t r, int thread) {
           const int v = static_cast<int>(r) * stride;
           const float* depth_row = frame.depth_m.ptr<float>(v);
           const std::uint8_t* valid_row =
               distributions.valid.data() +
               static_cast<std::size_t>(v) * static_cast<std::size_t>(width);
           std::uint64_t* codes = s.pixel_codes.data() + r * static_cast<std::size_t>(cols);
+          const std::size_t row0 = static_cast<std::size_t>(v) * static_cast<std::size_t>(width);
+          internal::KeyRow key_row{depth_row, s.rays_x.data() + row0, s.rays_y.data() + row0,
+                                   static_cast<std::size_t>(cols)};
+          if (stride > 1) {
+            // Gather the strided pixels so the kernel sees contiguous rows.
+            std::vector<float>& buffer = s.stride_rows[static_cast<std::size_t>(thread)];
+            buffer.resize(3 * static_cast<std::size_t>(cols));
+            for (int j = 0; j < cols; ++j) {
+              const std::size_t u = static_cast<std::size_t>(j * stride);
+              buffer[static_cast<std::size_t>(j)] = depth_row[u];
+              buffer[static_cast<std::size_t>(cols + j)] = s.rays_x[row0 + u];
+              buffer[static_cast<std::size_t>(2 * cols + j)] = s.rays_y[row0 + u];
+            }
+            key_row = {buffer.data(), buffer.data() + cols, buffer.data() + 2 * cols,
+                       static_cast<std::size_t>(cols)};
+          }
+          internal::computeRowKeys(key_frame, key_row, codes,
+                                   s.pixel_offsets.data() + r * static_cast<std::size_t>(cols));
           for (int j = 0; j < cols; ++j) {
-            const int u = j * stride;
-            if (valid_row[u] == 0) {
-              codes[j] = kCodeNoDistribution;
-              continue;
-            }
-            const float d = depth_row[u];
-            if (!(d >= options_.min_depth_m && d <= options_.max_depth_m) || !isValidDepth(d)) {
-              codes[j] = kCodeOutOfRange;
-              continue;
-            }
-            const float* p = distributions.pixel(u, v);
-            float sum = 0.0f;
-            bool bad = false;
-            for (std::size_t c = 0; c < nk; ++c) {
-              bad |= !(p[c] >= 0.0f);  // also NaN
-              sum += p[c];
-            }
-            if (bad || !(sum > 0.0f) || !(sum < std::numeric_limits<float>::infinity()))
-                [[unlikely]] {
-              codes[j] = kCodeBad;
-              if (s.row_error[r] < 0) s.row_error[r] = u;
-              continue;
-            }
-            const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) +
-                                   static_cast<std::size_t>(u);
-            const Eigen::Vector3f p_C(d * s.rays_xy[2 * pi], d * s.rays_xy[2 * pi + 1], d);
-            const Eigen::Vector3f p_W = R * p_C + t;
-            std::uint32_t kx = 0;
-            std::uint32_t ky = 0;
-            std::uint32_t kz = 0;
-            std::uint32_t ox = 0;
-            std::uint32_t oy = 0;
-            std::uint32_t oz = 0;
-            if (!toKeyAndOffset(p_W.x(), inv_res_d, kx, ox) ||
-                !toKeyAndOffset(p_W.y(), inv_res_d, ky, oy) ||
-                !toKeyAndOffset(p_W.z(), inv_res_d, kz, oz)) {
-              codes[j] = kCodeOutsideMap;
-              continue;
-            }
-            s.pixel_offsets[r * static_cast<std::size_t>(cols) + static_cast<std::size_t>(j)] =
-                ox | (oy << 10) | (oz << 20);
-            codes[j] = packKey(kx, ky, kz);
+            if (valid_row[j * stride] == 0) codes[j] = kCodeNoDistribution;
           }
         },
         /*grain=*/8);
-    for (int r = 0; r < rows; ++r) {
-      if (s.row_error[static_cast<std::size_t>(r)] >= 0) return false;
-    }
-
+    // (B) validates the distributions as it reads them: one pass over the
+    // probability image. The tree is untouched until applyUpdate, so a bad
+    // pixel found here leaves the map unchanged.
     std::uint64_t last_key = ~0ull;
     std::uint32_t last_voxel = 0;
+    s.above_key.assign(static_cast<std::size_t>(cols), kCodeNoDistribution);
+    s.above_voxel.assign(static_cast<std::size_t>(cols), 0);
     for (int r = 0; r < rows; ++r) {
       const int v = r * stride;
       const std::uint64_t* codes =
           s.pixel_codes.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(cols);
       for (int j = 0; j < cols; ++j) {
         const std::uint64_t key = codes[j];
-        if (key >= kCodeOutsideMap) {
-          if (key == kCodeNoDistribution) continue;
-          ++stats.pixels_with_distribution;
-          if (key == kCodeOutOfRange) ++stats.points_out_of_depth_range;
-          if (key == kCodeOutsideMap) ++stats.points_outside_map;
+        const std::uint64_t above = s.above_key[static_cast<std::size_t>(j)];
+        s.above_key[static_cast<std::size_t>(j)] = key;
+        if (key == kCodeNoDistribution) continue;
+        ++stats.pixels_with_distribution;
+        if (key == kCodeOutOfRange) {
+          ++stats.points_out_of_depth_range;
           continue;
         }
-        ++stats.pixels_with_distribution;
         const float* p = distributions.pixel(j * stride, v);
         float sum = 0.0f;
-        for (std::size_t c = 0; c < nk; ++c) sum += p[c];
-        // Neighbouring pixels mostly share a voxel: skip the hash for a repeat.
+        bool bad = false;
+        for (std::size_t c = 0; c < nk; ++c) {
+          bad |= !(p[c] >= 0.0f);  // also NaN
+          sum += p[c];
+        }
+        if (bad || !(sum > 0.0f) || !(sum < std::numeric_limits<float>::infinity())) [[unlikely]] {
+          s.row_error[static_cast<std::size_t>(r)] = j * stride;
+          return false;
+        }
+        if (key == kCodeOutsideMap) {
+          ++stats.points_outside_map;
+          continue;
+        }
+        // Neighbouring pixels mostly share a voxel: skip the hash when the
+        // pixel repeats its left or upper neighbour's voxel, so it runs about
+        // once per voxel and row band instead of once per run.
         std::uint32_t voxel = last_voxel;
-        if (key != last_key) {
+        if (key != last_key && key == above) {
+          voxel = s.above_voxel[static_cast<std::size_t>(j)];
+          last_key = key;
+          last_voxel = voxel;
+        } else if (key != last_key) {
           bool inserted = false;
           voxel = s.voxel_index.findOrInsert(key, static_cast<std::uint32_t>(s.voxel_keys.size()),
                                              inserted);
@@ -629,6 +652,7 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
           last_key = key;
           last_voxel = voxel;
         }
+        s.above_voxel[static_cast<std::size_t>(j)] = voxel;
         float* evidence = s.voxel_evidence.data() + static_cast<std::size_t>(voxel) * nk;
         const float inv_sum = 1.0f / sum;
         if (average) {
@@ -703,7 +727,7 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
     s.order[i] = {mortonCode(internal::keyX(k), internal::keyY(k), internal::keyZ(k)),
                   static_cast<std::uint32_t>(i)};
   }
-  std::sort(s.order.begin(), s.order.end());
+  radixSortByMorton(s.order, s.order_tmp);
 
   update.num_classes = n;
   update.log_offset = log_offset;
@@ -774,7 +798,7 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
         if (end_m <= start_m) continue;
         ++stats.free_space_rays;
         const Eigen::Vector3f dir_W =
-            R * Eigen::Vector3f(s.rays_xy[2 * pi], s.rays_xy[2 * pi + 1], 1.0f) / s.ray_norm[pi];
+            R * Eigen::Vector3f(s.rays_x[pi], s.rays_y[pi], 1.0f) / s.ray_norm[pi];
         std::uint64_t last = ~0ull;
         for (float r = start_m; r <= end_m; r += step_m) {
           const Eigen::Vector3f q = t + r * dir_W;

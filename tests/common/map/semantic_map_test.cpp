@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <set>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -510,6 +512,69 @@ TEST(SemanticMapIntegrate, MalformedUpdatesAreRejectedAndLeaveTheMapUnchanged) {
   EXPECT_TRUE(rejected(u));
   ASSERT_OK(map->applyUpdate(*good));
   EXPECT_EQ(map->counts().leaf_voxels, 1u);
+}
+
+// The SIMD keys (every lane and the scalar tail: 67 columns) are OctoMap's
+// coordToKey of the point computed in float as documented in map_keys.h, for
+// random depths, some out of range, and a rotated, translated camera: the
+// map's voxels are exactly the set of those keys.
+TEST(SemanticMapIntegrate, KeysAreOctomapKeysOfEveryPixel) {
+  const int w = 67;
+  const int h = 9;
+  RgbdFrame frame;
+  frame.name = "random";
+  frame.camera = *PinholeCamera::create(w, h, 60.0, 61.0, 33.3, 4.1);
+  frame.depth_m = cv::Mat(h, w, CV_32FC1);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> depth(0.1f, 4.5f);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) frame.depth_m.at<float>(v, u) = depth(rng);
+  }
+  frame.depth_m.at<float>(2, 5) = std::numeric_limits<float>::quiet_NaN();
+  frame.depth_m.at<float>(3, 66) = 0.0f;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).matrix();
+  T.translation() = Eigen::Vector3d(1.234, -0.567, 0.891);
+  frame.T_W_C = T;
+  ClassProbabilityImage probs = ClassProbabilityImage::create(w, h, 2);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      probs.pixel(u, v)[0] = 0.4f;
+      probs.pixel(u, v)[1] = 0.6f;
+      probs.setValid(u, v, true);
+    }
+  }
+  MapOptions options;
+  options.voxel_size_m = 0.013;  // not a power of two: keys land anywhere in a voxel
+  auto map = SemanticMap::create(options, mapTestClasses(2));
+  ASSERT_TRUE(map.isOk());
+  IntegrationStats stats;
+  ASSERT_OK(map->integrate(frame, probs, &stats));
+  const Eigen::Matrix3f R = T.linear().cast<float>();
+  const Eigen::Vector3f t = T.translation().cast<float>();
+  std::set<std::tuple<int, int, int>> want;
+  std::size_t in_range = 0;
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const float d = frame.depth_m.at<float>(v, u);
+      if (!(d >= options.min_depth_m && d <= options.max_depth_m)) continue;
+      ++in_range;
+      const Eigen::Vector3d ray = frame.camera.rayAtUnitDepth(u, v);
+      const float c[3] = {d * static_cast<float>(ray.x() / ray.z()),
+                          d * static_cast<float>(ray.y() / ray.z()), d};
+      float p[3];
+      for (int r = 0; r < 3; ++r)
+        p[r] = ((R(r, 0) * c[0] + R(r, 1) * c[1]) + R(r, 2) * c[2]) + t(r);
+      const octomap::OcTreeKey key = map->tree().coordToKey(octomap::point3d(p[0], p[1], p[2]));
+      want.insert({key[0], key[1], key[2]});
+    }
+  }
+  EXPECT_EQ(stats.points_integrated, in_range);
+  std::set<std::tuple<int, int, int>> got;
+  for (auto it = map->tree().begin_leafs(), end = map->tree().end_leafs(); it != end; ++it)
+    got.insert({it.getKey()[0], it.getKey()[1], it.getKey()[2]});
+  EXPECT_GT(want.size(), 100u);
+  EXPECT_EQ(got, want);
 }
 
 TEST(SemanticMapIntegrate, RejectsBadInputAndLeavesTheMapUnchanged) {
