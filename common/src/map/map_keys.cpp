@@ -28,8 +28,8 @@ HWY_INLINE void keyOne(const KeyFrame& f, float d, float rx, float ry, std::uint
   const float zc = d;
   float p[3];
   for (int r = 0; r < 3; ++r) {
-    float s = f.R[3 * r] * xc + f.R[3 * r + 1] * yc;
-    s = s + f.R[3 * r + 2] * zc;
+    // Eigen's order for a 3×3 product: a0 + (a1 + a2).
+    const float s = f.R[3 * r] * xc + (f.R[3 * r + 1] * yc + f.R[3 * r + 2] * zc);
     p[r] = s + f.t[r];
   }
   std::uint64_t key = 0;
@@ -88,8 +88,9 @@ void ComputeRowKeys(const KeyFrame& f, const KeyRow& row, std::uint64_t* HWY_RES
     decltype(hn::Zero(di)) k[3];
     auto off = hn::Zero(di);
     for (int a = 0; a < 3; ++a) {
-      auto s = hn::Add(hn::Mul(R[3 * a], xc), hn::Mul(R[3 * a + 1], yc));
-      s = hn::Add(s, hn::Mul(R[3 * a + 2], zc));
+      // Eigen's order for a 3×3 product: a0 + (a1 + a2).
+      auto s = hn::Add(hn::Mul(R[3 * a], xc),
+                       hn::Add(hn::Mul(R[3 * a + 1], yc), hn::Mul(R[3 * a + 2], zc)));
       s = hn::Add(s, T[a]);
       const auto v = hn::Mul(hn::PromoteTo(dd, s), inv_res);
       inside = hn::And(inside, hn::And(hn::Gt(v, lo), hn::Lt(v, hi)));

@@ -29,7 +29,8 @@ struct KeyFrame {
 };
 
 /// Per pixel: the packed OctoMap key (x | y << 16 | z << 32) of its point
-/// p_W = R·(d·x, d·y, d) + t, or kCodeOutOfRange (depth not in
+/// p_W = R·(d·x, d·y, d) + t (per row
+/// r0·x + (r1·y + r2·z), as Eigen evaluates a 3×3 product), or kCodeOutOfRange (depth not in
 /// [min, max] or invalid) or kCodeOutsideMap (beyond the addressable cube);
 /// and in `offsets` where the point lies inside its voxel, 3 × 10-bit
 /// fractions of the edge (truncated), x | y << 10 | z << 20 (only written

@@ -564,7 +564,7 @@ TEST(SemanticMapIntegrate, KeysAreOctomapKeysOfEveryPixel) {
                           d * static_cast<float>(ray.y() / ray.z()), d};
       float p[3];
       for (int r = 0; r < 3; ++r)
-        p[r] = ((R(r, 0) * c[0] + R(r, 1) * c[1]) + R(r, 2) * c[2]) + t(r);
+        p[r] = (R(r, 0) * c[0] + (R(r, 1) * c[1] + R(r, 2) * c[2])) + t(r);
       const octomap::OcTreeKey key = map->tree().coordToKey(octomap::point3d(p[0], p[1], p[2]));
       want.insert({key[0], key[1], key[2]});
     }
