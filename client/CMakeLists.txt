@@ -25,3 +25,15 @@ if(TARGET semmap_client)
   target_link_libraries(semmap PRIVATE semmap_client)
 endif()
 semmap_warnings(semmap)
+
+# The interactive annotation window: the one program that links OpenCV
+# HighGUI (Qt5). Kept out of `semmap` so the CLI, the server and the
+# runtime image (docker/) never load Qt; `semmap annotate --interactive`
+# starts it from beside itself.
+find_package(OpenCV QUIET COMPONENTS highgui)
+if(OpenCV_highgui_FOUND OR TARGET opencv_highgui)
+  add_executable(semmap-annotate-gui annotate/annotate_gui.cpp)
+  target_include_directories(semmap-annotate-gui PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(semmap-annotate-gui PRIVATE semmap_annotate semmap::core opencv_highgui)
+  semmap_warnings(semmap-annotate-gui)
+endif()

@@ -31,3 +31,15 @@ add_test(NAME client.python_example
           --proto-dir ${PROJECT_SOURCE_DIR}/proto
           --work-dir ${CMAKE_CURRENT_BINARY_DIR}/python_example)
 set_tests_properties(client.python_example PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS client)
+
+# The annotation window under Xvfb with real X events (xdotool).
+if(TARGET semmap-annotate-gui)
+  semmap_add_test(annotate_gui_test
+    SOURCES annotate_gui_test.cpp
+    DEPS semmap::annotate semmap::synth)
+  target_compile_definitions(annotate_gui_test PRIVATE
+    SEMMAP_CLI="$<TARGET_FILE:semmap>"
+    SEMMAP_ANNOTATE_GUI="$<TARGET_FILE:semmap-annotate-gui>"
+    SEMMAP_SCREENSHOT="${CMAKE_CURRENT_BINARY_DIR}/annotate_gui_screenshot.png")
+  add_dependencies(annotate_gui_test semmap semmap-annotate-gui)
+endif()
