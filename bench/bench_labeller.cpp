@@ -1,12 +1,25 @@
-// Soft-labelling speed on 640×480 frames (issue 5): the fast labeller at
-// stride 1 and 2 on 1 and 2 threads, the per-frame preprocessing, the whole
-// frame (preprocessing + labelling) and the reference labeller.
+// Soft-labelling speed on 640×480 frames (issues 5 and 14): the fast
+// labeller at stride 1 and 2 on 1 and 2 threads, the per-frame
+// preprocessing, the whole frame from an RgbdFrame (preprocessing +
+// labelling, the service's label stage) and the reference labeller.
 //
 // Frames: the 7-Scenes kitchen (../shared/data/7scenes-redkitchen beside the
 // checkout, or $SEMMAP_SHARED_DATA) when present, otherwise rendered
-// synthetic tabletop frames. Models: $SEMMAP_BENCH_MODELS as
-// "name=path[,name=path...]" (see docs/labelling.md for the models the
-// figures came from); without it, a random 3-tree depth-20 forest.
+// synthetic tabletop frames.
+//
+// Models: $SEMMAP_BENCH_MODELS as "name=path[,name=path...]". Without it,
+// the forest the service streams with: the documented kitchen recipe
+// (`semmap train --frames 0:499 --families depth --min-support 100
+// --threshold-pixels 2`, ~15.7 k nodes, depth 20), trained here from the
+// labelled kitchen frames when they are present (about a minute on two
+// cores; the result is cached as bench_labeller-kitchen-recipe.forest
+// beside this binary, or in $SEMMAP_BENCH_CACHE, and retrained when the
+// file is missing), or else a random forest of the same node count and
+// depth.
+//
+// Besides the times, each row reports per frame: `minflt` (minor page
+// faults of the process, getrusage) and `cpu_ms` (process CPU time, all
+// threads).
 //
 //   bench_labeller --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //
@@ -14,11 +27,14 @@
 
 #include <benchmark/benchmark.h>
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -28,6 +44,7 @@
 #include "semmap/forest/fast_labeller.h"
 #include "semmap/forest/forest_io.h"
 #include "semmap/forest/forest_labeller.h"
+#include "semmap/forest/forest_trainer.h"
 #include "semmap/synth/sequence.h"
 
 namespace {
@@ -87,6 +104,62 @@ void loadFrames(Fixture& f) {
   }
 }
 
+// The forest the service streams with (docs/labelling.md, "Speed and
+// quality"): the kitchen recipe on frames 0–499.
+constexpr const char* kRecipeName = "kitchen-recipe";
+constexpr const char* kRecipeFrames = "0:499";
+
+TrainOptions recipeOptions() {
+  TrainOptions o;
+  o.features.families = FeatureFamilies::kDepth;
+  o.trees.min_support = 100;
+  o.trees.threshold_sample_pixels = 2;
+  o.threads = 0;
+  o.show_progress = false;
+  return o;
+}
+
+std::filesystem::path g_binary_dir;
+
+// The recipe forest, trained from the labelled kitchen frames (cached beside
+// the binary so repeated runs do not train again); null without the labels.
+std::shared_ptr<const RandomForest> recipeForest(std::string* origin) {
+  const std::filesystem::path kitchen = sharedData() / "7scenes-redkitchen";
+  const std::filesystem::path labels = sharedData() / "7scenes-redkitchen-labels";
+  if (!std::filesystem::exists(kitchen) || !std::filesystem::exists(labels)) return nullptr;
+  const char* cache_env = std::getenv("SEMMAP_BENCH_CACHE");
+  const std::filesystem::path cache =
+      (cache_env != nullptr ? std::filesystem::path(cache_env) : g_binary_dir) /
+      "bench_labeller-kitchen-recipe.forest";
+  if (std::filesystem::exists(cache)) {
+    auto forest = loadForest(cache.string());
+    if (!forest.isOk()) die(forest.status().toString() + " (delete it to retrain)");
+    *origin =
+        "trained on kitchen frames " + std::string(kRecipeFrames) + ", cached in " + cache.string();
+    return *forest;
+  }
+  DatasetOptions options;
+  auto selection = FrameSelection::parse(kRecipeFrames);
+  if (!selection.isOk()) die(selection.status().toString());
+  options.frames = *selection;
+  options.labels_dir = labels.string();
+  auto source = openDataset(kitchen.string(), options);
+  if (!source.isOk()) die(source.status().toString());
+  auto data = trainingDataFromSources({source->get()});
+  if (!data.isOk()) die(data.status().toString());
+  std::fprintf(stderr, "bench_labeller: training the kitchen recipe forest on frames %s...\n",
+               kRecipeFrames);
+  auto forest = trainForest(*data, recipeOptions());
+  if (!forest.isOk()) die(forest.status().toString());
+  std::fprintf(stderr, "bench_labeller: trained in %.1f s, cached in %s\n",
+               forest->trainingStats().training_time_s, cache.string().c_str());
+  if (const Status s = saveForest(*forest, cache.string()); !s.isOk()) {
+    std::fprintf(stderr, "bench_labeller: not cached: %s\n", s.toString().c_str());
+  }
+  *origin = "trained on kitchen frames " + std::string(kRecipeFrames) + " in this run";
+  return std::make_shared<const RandomForest>(std::move(forest).value());
+}
+
 void loadModels(Fixture& f) {
   if (const char* env = std::getenv("SEMMAP_BENCH_MODELS")) {
     std::string list = env;
@@ -104,20 +177,69 @@ void loadModels(Fixture& f) {
     }
     return;
   }
-  // A stand-in of the default shape: 3 trees, depth 20, a few thousand
-  // leaves per tree like a trained one (min support 1000).
-  testing::RandomForestSpec spec;
-  spec.num_trees = 3;
-  spec.max_depth = 20;
-  spec.leaf_probability = 0.35;
-  spec.seed = 3;
+  std::string origin;
+  if (auto forest = recipeForest(&origin)) {
+    f.models.emplace_back(kRecipeName, std::move(forest));
+    benchmark::AddCustomContext("model origin", origin);
+    return;
+  }
+  // Without the labelled frames: a random forest of the recipe's shape, 3
+  // trees of depth 20 and about 15.7 k nodes. A leaf chance of 0.28 per
+  // node above the depth limit gives that size on average, with a wide
+  // spread, so the seed of 1..16 whose forest comes closest is used.
+  constexpr std::size_t kRecipeNodes = 15669;
   std::vector<const FeatureImage*> samples;
   for (const FeatureImage& image : f.images) samples.push_back(&image);
-  auto forest = testing::makeRandomForest(spec, samples);
-  if (!forest.isOk()) die(forest.status().toString());
-  f.models.emplace_back("random-3x20",
-                        std::make_shared<const RandomForest>(std::move(forest).value()));
+  std::optional<RandomForest> best;
+  std::size_t best_gap = 0;
+  for (std::uint64_t seed = 1; seed <= 16; ++seed) {
+    testing::RandomForestSpec spec;
+    spec.num_trees = 3;
+    spec.max_depth = 20;
+    spec.leaf_probability = 0.28;
+    spec.seed = seed;
+    auto forest = testing::makeRandomForest(spec, samples);
+    if (!forest.isOk()) die(forest.status().toString());
+    std::size_t nodes = 0;
+    for (const DecisionTree& t : forest->trees()) nodes += t.nodes.size();
+    const std::size_t gap = nodes > kRecipeNodes ? nodes - kRecipeNodes : kRecipeNodes - nodes;
+    if (!best || gap < best_gap) {
+      best = std::move(forest).value();
+      best_gap = gap;
+    }
+  }
+  f.models.emplace_back("random-recipe-shape",
+                        std::make_shared<const RandomForest>(std::move(*best)));
 }
+
+// Minor page faults and CPU time of the whole process (all threads), per
+// benchmark iteration.
+class ProcessUsage {
+ public:
+  ProcessUsage() : start_(now()) {}
+  void report(benchmark::State& state) const {
+    const Sample end = now();
+    state.counters["minflt"] = benchmark::Counter(static_cast<double>(end.minflt - start_.minflt),
+                                                  benchmark::Counter::kAvgIterations);
+    state.counters["cpu_ms"] =
+        benchmark::Counter(1e3 * (end.cpu_s - start_.cpu_s), benchmark::Counter::kAvgIterations);
+  }
+
+ private:
+  struct Sample {
+    long minflt = 0;
+    double cpu_s = 0.0;
+  };
+  static Sample now() {
+    rusage r{};
+    getrusage(RUSAGE_SELF, &r);
+    auto seconds = [](const timeval& t) {
+      return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
+    };
+    return {r.ru_minflt, seconds(r.ru_utime) + seconds(r.ru_stime)};
+  }
+  Sample start_;
+};
 
 std::string describe(const RandomForest& forest) {
   std::size_t nodes = 0;
@@ -148,10 +270,13 @@ void labelBench(benchmark::State& state, const Fixture* f,
   auto labeller = FastLabeller::create(std::move(forest), options);
   if (!labeller.isOk()) die(labeller.status().toString());
   std::size_t i = 0;
+  const ProcessUsage usage;
   for (auto _ : state) {
     SoftLabelling out = labeller->label(f->images[i++ % f->images.size()]);
     benchmark::DoNotOptimize(out.probabilities.data());
+    labeller->recycle(std::move(out));  // as a stream does: the next frame reuses the buffers
   }
+  usage.report(state);
   state.SetLabel(FastLabeller::simdTargetName(simd));
 }
 
@@ -163,11 +288,14 @@ void frameBench(benchmark::State& state, const Fixture* f,
   auto labeller = FastLabeller::create(std::move(forest), options);
   if (!labeller.isOk()) die(labeller.status().toString());
   std::size_t i = 0;
+  const ProcessUsage usage;
   for (auto _ : state) {
     auto out = labeller->label(f->frames[i++ % f->frames.size()]);
     if (!out.isOk()) die(out.status().toString());
     benchmark::DoNotOptimize(out->probabilities.data());
+    labeller->recycle(std::move(out).value());
   }
+  usage.report(state);
   state.SetLabel(FastLabeller::simdTargetName());
 }
 
@@ -177,24 +305,29 @@ void referenceBench(benchmark::State& state, const Fixture* f,
   options.threads = threads;
   const ForestLabeller labeller(std::move(forest), options);
   std::size_t i = 0;
+  const ProcessUsage usage;
   for (auto _ : state) {
     SoftLabelling out = labeller.label(f->images[i++ % f->images.size()]);
     benchmark::DoNotOptimize(out.probabilities.data());
   }
+  usage.report(state);
 }
 
 void preprocessBench(benchmark::State& state, const Fixture* f) {
   std::size_t i = 0;
+  const ProcessUsage usage;
   for (auto _ : state) {
     auto image = FeatureImage::create(f->frames[i++ % f->frames.size()]);
     benchmark::DoNotOptimize(image);
   }
+  usage.report(state);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
+  g_binary_dir = std::filesystem::absolute(argv[0]).parent_path();
   static Fixture fixture;
   loadFrames(fixture);
   loadModels(fixture);
@@ -208,7 +341,8 @@ int main(int argc, char** argv) {
   }
   const Fixture* f = &fixture;
   benchmark::RegisterBenchmark("preprocess/feature_image", preprocessBench, f)
-      ->Unit(benchmark::kMillisecond);
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime();
   for (const auto& [name, forest] : fixture.models) {
     for (int stride : {1, 2}) {
       for (int threads : {1, 2}) {
@@ -224,10 +358,16 @@ int main(int argc, char** argv) {
                                  labelBench, f, forest, 1, 1, SimdPath::kBaseline)
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
-    benchmark::RegisterBenchmark(("frame/" + name + "/stride:1/threads:2").c_str(), frameBench, f,
-                                 forest, 1, 2)
-        ->Unit(benchmark::kMillisecond)
-        ->UseRealTime();
+    // The service's label stage: preprocessing + labelling from an RgbdFrame.
+    for (int stride : {1, 2}) {
+      for (int threads : {1, 2}) {
+        const std::string id = "frame/" + name + "/stride:" + std::to_string(stride) +
+                               "/threads:" + std::to_string(threads);
+        benchmark::RegisterBenchmark(id.c_str(), frameBench, f, forest, stride, threads)
+            ->Unit(benchmark::kMillisecond)
+            ->UseRealTime();
+      }
+    }
     benchmark::RegisterBenchmark(("reference/" + name + "/threads:2").c_str(), referenceBench, f,
                                  forest, 2)
         ->Unit(benchmark::kMillisecond)

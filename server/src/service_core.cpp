@@ -58,11 +58,10 @@ ClassProbabilityImage toProbabilityImage(SoftLabelling&& soft, const RandomFores
 // session's stride.
 Result<SoftLabelling> labelFrame(const Model& model, const RgbdFrame& frame, int threads,
                                  int stride) {
-  SEMMAP_ASSIGN_OR_RETURN(const FeatureImage image, FeatureImage::create(frame));
   FastLabellerOptions options = model.labeller->options();
   options.threads = threads;
   options.stride = stride;
-  return model.labeller->label(image, options);
+  return model.labeller->label(frame, options);
 }
 
 void fillModelInfo(const Model& m, v1::ModelInfo* out) {

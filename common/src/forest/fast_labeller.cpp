@@ -6,6 +6,8 @@
 #include <cstring>
 #include <deque>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <utility>
 #include <vector>
@@ -113,34 +115,6 @@ Result<CompiledForest> CompiledForest::compile(const RandomForest& forest) {
   return out;
 }
 
-Result<FastLabeller> FastLabeller::create(std::shared_ptr<const RandomForest> forest,
-                                          FastLabellerOptions options) {
-  if (forest == nullptr) return invalidArgumentError("fast labeller: no forest given");
-  SEMMAP_RETURN_IF_ERROR(options.validate());
-  SEMMAP_ASSIGN_OR_RETURN(CompiledForest compiled, CompiledForest::compile(*forest));
-  return FastLabeller(std::move(forest),
-                      std::make_shared<const CompiledForest>(std::move(compiled)), options);
-}
-
-Result<SoftLabelling> FastLabeller::label(const RgbdFrame& frame) const {
-  SEMMAP_ASSIGN_OR_RETURN(FeatureImage image, FeatureImage::create(frame));
-  return run(image, options_);
-}
-
-SoftLabelling FastLabeller::label(const FeatureImage& image) const {
-  return run(image, options_);
-}
-
-Result<SoftLabelling> FastLabeller::label(const FeatureImage& image,
-                                          const FastLabellerOptions& options) const {
-  SEMMAP_RETURN_IF_ERROR(options.validate());
-  return run(image, options);
-}
-
-std::string FastLabeller::simdTargetName(SimdPath path) {
-  return fastlabel::targetName(path == SimdPath::kBaseline);
-}
-
 namespace {
 
 /// Per-thread buffers of one labelling call.
@@ -149,6 +123,7 @@ struct Scratch {
   std::vector<std::int32_t> ys;
   std::vector<float> scales;
   std::vector<std::uint32_t> leaves;
+  fastlabel::QueueBuffers queues;
 
   void clear() {
     xs.clear();
@@ -162,6 +137,132 @@ struct Scratch {
   }
 };
 
+}  // namespace
+
+/// The working buffers of one call; they only grow.
+struct FastLabeller::Workspace {
+  FeatureImage image;
+  std::vector<std::uint32_t> color;
+  std::vector<Scratch> scratch;  // one per thread
+  /// A recycled output whose buffers the next call writes into.
+  SoftLabelling output;
+};
+
+/// Idle workspaces, shared by copies of a labeller.
+class FastLabeller::Pool {
+ public:
+  std::unique_ptr<Workspace> take() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!idle_.empty()) {
+        std::unique_ptr<Workspace> w = std::move(idle_.back());
+        idle_.pop_back();
+        if (w->output.probabilities.capacity() == 0 && !outputs_.empty()) {
+          w->output = std::move(outputs_.back());
+          outputs_.pop_back();
+        }
+        return w;
+      }
+    }
+    return std::make_unique<Workspace>();
+  }
+  void give(std::unique_ptr<Workspace> w) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (idle_.size() < kMaxIdleWorkspaces) idle_.push_back(std::move(w));
+  }
+  void giveOutput(SoftLabelling&& out) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (outputs_.size() < kMaxIdleWorkspaces) outputs_.push_back(std::move(out));
+  }
+
+ private:
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<Workspace>> idle_;
+  std::vector<SoftLabelling> outputs_;
+};
+
+FastLabeller::FastLabeller(std::shared_ptr<const RandomForest> forest,
+                           std::shared_ptr<const CompiledForest> compiled,
+                           FastLabellerOptions options)
+    : forest_(std::move(forest)),
+      compiled_(std::move(compiled)),
+      options_(options),
+      pool_(std::make_shared<Pool>()) {}
+
+Result<FastLabeller> FastLabeller::create(std::shared_ptr<const RandomForest> forest,
+                                          FastLabellerOptions options) {
+  if (forest == nullptr) return invalidArgumentError("fast labeller: no forest given");
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  SEMMAP_ASSIGN_OR_RETURN(CompiledForest compiled, CompiledForest::compile(*forest));
+  return FastLabeller(std::move(forest),
+                      std::make_shared<const CompiledForest>(std::move(compiled)), options);
+}
+
+namespace {
+
+/// Returns a pool's workspace when the call ends, whatever path it takes.
+template <typename Pool, typename Workspace>
+struct Lease {
+  Pool& pool;
+  std::unique_ptr<Workspace> workspace;
+  ~Lease() { pool.give(std::move(workspace)); }
+};
+
+}  // namespace
+
+Result<SoftLabelling> FastLabeller::label(const RgbdFrame& frame) const {
+  Lease<Pool, Workspace> lease{*pool_, pool_->take()};
+  Workspace& w = *lease.workspace;
+  SEMMAP_RETURN_IF_ERROR(w.image.assign(frame));
+  SoftLabelling out = std::move(w.output);
+  run(w.image, options_, w, out);
+  return out;
+}
+
+SoftLabelling FastLabeller::label(const FeatureImage& image) const {
+  Lease<Pool, Workspace> lease{*pool_, pool_->take()};
+  SoftLabelling out = std::move(lease.workspace->output);
+  run(image, options_, *lease.workspace, out);
+  return out;
+}
+
+Result<SoftLabelling> FastLabeller::label(const FeatureImage& image,
+                                          const FastLabellerOptions& options) const {
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  Lease<Pool, Workspace> lease{*pool_, pool_->take()};
+  SoftLabelling out = std::move(lease.workspace->output);
+  run(image, options, *lease.workspace, out);
+  return out;
+}
+
+Result<SoftLabelling> FastLabeller::label(const RgbdFrame& frame,
+                                          const FastLabellerOptions& options) const {
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  Lease<Pool, Workspace> lease{*pool_, pool_->take()};
+  Workspace& w = *lease.workspace;
+  SEMMAP_RETURN_IF_ERROR(w.image.assign(frame));
+  SoftLabelling out = std::move(w.output);
+  run(w.image, options, w, out);
+  return out;
+}
+
+void FastLabeller::recycle(SoftLabelling&& labelling) const {
+  // A Mat whose data another header still shares must not be written again.
+  auto unshared = [](cv::Mat& m) {
+    if (!m.empty() && m.u != nullptr && m.u->refcount > 1) m.release();
+  };
+  unshared(labelling.labels);
+  unshared(labelling.confidence);
+  if (labelling.probabilities.capacity() == 0) return;
+  pool_->giveOutput(std::move(labelling));
+}
+
+std::string FastLabeller::simdTargetName(SimdPath path) {
+  return fastlabel::targetName(path == SimdPath::kBaseline);
+}
+
+namespace {
+
 /// Labels the pixels collected in `s` and writes their mean distribution,
 /// argmax and confidence, with the reference's operations and order: the
 /// leaf distributions summed in tree order from 0, times 1/T.
@@ -171,9 +272,10 @@ void labelCollected(const CompiledForest& forest, const fastlabel::FrameView& vi
   if (n == 0) return;
   const int num_trees = forest.numTrees();
   const int num_classes = forest.numClasses();
-  s.leaves.resize(n * static_cast<std::size_t>(num_trees));
+  if (s.leaves.size() < n * static_cast<std::size_t>(num_trees))
+    s.leaves.resize(n * static_cast<std::size_t>(num_trees));
   fastlabel::findLeaves(forest, view, s.xs.data(), s.ys.data(), s.scales.data(), n, s.leaves.data(),
-                        baseline);
+                        s.queues, baseline);
   const float inv_trees = 1.0f / static_cast<float>(num_trees);
   const float* dist = forest.distributions().data();
   for (std::size_t i = 0; i < n; ++i) {
@@ -197,28 +299,39 @@ void labelCollected(const CompiledForest& forest, const fastlabel::FrameView& vi
   }
 }
 
+// Resets rows [y0, y1) of `out` to "no prediction".
+void clearRows(SoftLabelling& out, int y0, int y1) {
+  const std::size_t row_floats = static_cast<std::size_t>(out.width) * out.num_classes;
+  std::fill(out.probabilities.begin() + static_cast<std::ptrdiff_t>(row_floats * y0),
+            out.probabilities.begin() + static_cast<std::ptrdiff_t>(row_floats * y1), 0.0f);
+  out.labels.rowRange(y0, y1).setTo(cv::Scalar(kIgnoreLabel));
+  out.confidence.rowRange(y0, y1).setTo(cv::Scalar(0.0f));
+}
+
 }  // namespace
 
-SoftLabelling FastLabeller::run(const FeatureImage& image,
-                                const FastLabellerOptions& options) const {
+void FastLabeller::run(const FeatureImage& image, const FastLabellerOptions& options,
+                       Workspace& workspace, SoftLabelling& out) const {
   const CompiledForest& forest = *compiled_;
   const int w = image.width();
   const int h = image.height();
   const int num_classes = forest.numClasses();
   const bool normalized = forest.depthNormalized();
   const bool baseline = options.simd == SimdPath::kBaseline;
-  SoftLabelling out;
+  // The output's buffers are reused when it was recycled at this size; the
+  // rows are cleared by the bands of phase 1, in parallel.
   out.width = w;
   out.height = h;
   out.num_classes = num_classes;
-  out.probabilities.assign(static_cast<std::size_t>(w) * h * num_classes, 0.0f);
-  out.labels = cv::Mat(h, w, CV_16UC1, cv::Scalar(kIgnoreLabel));
-  out.confidence = cv::Mat(h, w, CV_32FC1, cv::Scalar(0.0f));
-  if (w == 0 || h == 0) return out;
+  out.probabilities.resize(static_cast<std::size_t>(w) * h * num_classes);
+  out.labels.create(h, w, CV_16UC1);
+  out.confidence.create(h, w, CV_32FC1);
+  if (w == 0 || h == 0) return;
 
   const int threads = resolveThreadCount(options.threads);
   // One 32-bit gather reads all three Lab channels of a probe.
-  std::vector<std::uint32_t> color(static_cast<std::size_t>(w) * h);
+  std::vector<std::uint32_t>& color = workspace.color;
+  color.resize(static_cast<std::size_t>(w) * h);
   parallelFor(
       0, static_cast<std::size_t>(h), threads,
       [&](std::size_t row, int) {
@@ -240,7 +353,9 @@ SoftLabelling FastLabeller::run(const FeatureImage& image,
   view.integral_f64 = reinterpret_cast<const double*>(image.integral());
   view.image = &image;
 
-  std::vector<Scratch> scratch(static_cast<std::size_t>(threads));
+  std::vector<Scratch>& scratch = workspace.scratch;
+  if (scratch.size() < static_cast<std::size_t>(threads))
+    scratch.resize(static_cast<std::size_t>(threads));
   const int k = options.stride;
   const int band_rows = options.rows_per_band;
 
@@ -252,6 +367,7 @@ SoftLabelling FastLabeller::run(const FeatureImage& image,
     s.clear();
     const int g0 = static_cast<int>(band) * band_rows;
     const int g1 = std::min(grid_rows, g0 + band_rows);
+    clearRows(out, g0 * k, std::min(h, g1 * k));
     // Tiles of kTile × kTile grid pixels: neighbouring pixels tend to take
     // the same branches, so the node lists stay spatially compact and their
     // gathers hit fewer cache lines.
@@ -273,7 +389,7 @@ SoftLabelling FastLabeller::run(const FeatureImage& image,
     }
     labelCollected(forest, view, s, baseline, out);
   });
-  if (k == 1) return out;
+  if (k == 1) return;
 
   // Phase 2: every other valid pixel blends its (up to) four grid
   // neighbours bilinearly, over those that have a prediction.
@@ -326,7 +442,6 @@ SoftLabelling FastLabeller::run(const FeatureImage& image,
     }
     labelCollected(forest, view, s, baseline, out);
   });
-  return out;
 }
 
 }  // namespace semmap

@@ -244,6 +244,55 @@ struct Walker {
   }
 };
 
+// Compaction of the lanes of a mask to the front of a vector. x86 targets
+// below AVX-512 have no compress instruction; Highway 1.0 emulates it with
+// a 1 KiB table of packed lane indices that it declares as a local
+// constexpr array, which GCC copies onto the stack on every call (`rep
+// movsq`: 45 % of the AVX2 kernel's samples in a perf profile, eight copies
+// per vector of pixels). This is the same table, static, and one index
+// decode per mask for all four arrays of a queue. AVX-512 and the one-lane
+// baseline keep Highway's compress.
+#undef SEMMAP_TABLE_COMPRESS
+#if HWY_ARCH_X86 && HWY_TARGET != HWY_SCALAR && HWY_TARGET != HWY_EMU128 && HWY_TARGET > HWY_AVX3
+#define SEMMAP_TABLE_COMPRESS 1
+// Nibble i of entry m: the lane that moves to position i when the lanes of
+// mask m are packed to the front (the others follow in order).
+struct CompressTable {
+  std::uint32_t packed[256];
+};
+constexpr CompressTable makeCompressTable() {
+  CompressTable t{};
+  for (unsigned m = 0; m < 256; ++m) {
+    std::uint32_t v = 0;
+    unsigned pos = 0;
+    for (unsigned lane = 0; lane < 8; ++lane)
+      if (m & (1u << lane)) v |= lane << (4 * pos++);
+    for (unsigned lane = 0; lane < 8; ++lane)
+      if (!(m & (1u << lane))) v |= lane << (4 * pos++);
+    t.packed[m] = v;
+  }
+  return t;
+}
+alignas(64) constexpr CompressTable kCompressTable = makeCompressTable();
+
+struct Packing {
+  decltype(hn::IndicesFromVec(DI(), hn::Zero(DI()))) indices;
+  std::size_t count;
+};
+HWY_INLINE Packing packing(DI di, MI mask) {
+  static_assert(HWY_LANES(std::int32_t) <= 8);
+  std::uint8_t bits[8] = {0};
+  hn::StoreMaskBits(di, mask, bits);
+  const DU du;
+  const VU packed = hn::Set(du, kCompressTable.packed[bits[0]]);
+  const VU idx = hn::And(packed >> hn::ShiftLeft<2>(hn::Iota(du, 0)), hn::Set(du, 0xFu));
+  return {hn::IndicesFromVec(di, hn::BitCast(di, idx)),
+          static_cast<std::size_t>(hwy::PopCount(bits[0]))};
+}
+#else
+#define SEMMAP_TABLE_COMPRESS 0
+#endif
+
 // Node queues: instead of walking a fixed block of pixels down a tree
 // (whose lanes soon sit on different nodes and need gathers for every node
 // field and every feature kind present), the pixels of a call are
@@ -254,7 +303,7 @@ struct Walker {
 // unchanged; only the grouping differs.
 void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
                     const std::int32_t* ys, const float* scales, std::size_t n,
-                    std::uint32_t* leaves) {
+                    std::uint32_t* leaves, QueueBuffers& queues) {
   if (n == 0) return;
   const DF df;
   const DI di;
@@ -262,23 +311,26 @@ void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const 
   const std::size_t lanes = hn::Lanes(df);
   const std::size_t cap = n + lanes;  // slack: full-vector loads past a segment's end
   // Segment arrays (pixel id, x, y, scale) and the right-child staging area.
-  std::vector<std::int32_t> ints(6 * cap);
-  std::vector<float> floats(2 * cap);
-  std::int32_t* ids = ints.data();
+  if (queues.ints.size() < 6 * cap) queues.ints.resize(6 * cap);
+  if (queues.floats.size() < 2 * cap) queues.floats.resize(2 * cap);
+  std::int32_t* ids = queues.ints.data();
   std::int32_t* px = ids + cap;
   std::int32_t* py = px + cap;
   std::int32_t* t_ids = py + cap;
   std::int32_t* t_px = t_ids + cap;
   std::int32_t* t_py = t_px + cap;
-  float* ps = floats.data();
+  float* ps = queues.floats.data();
   float* t_ps = ps + cap;
   struct Segment {
     std::uint32_t node;
     std::size_t begin;
     std::size_t count;
   };
-  std::vector<Segment> stack;
-  stack.reserve(2 * static_cast<std::size_t>(forest.maxDepth()) + 2);
+  // Depth first: at most one pending sibling per level (RandomForest::create
+  // limits the depth to kMaxDepthLimit).
+  constexpr std::size_t kMaxStack = TreeTrainingParams::kMaxDepthLimit + 2;
+  Segment stack[kMaxStack];
+  std::size_t stack_size = 0;
   const CompiledForest::Node* nodes = forest.nodes().data();
   for (int t = 0; t < forest.numTrees(); ++t) {
     for (std::size_t i = 0; i < cap; ++i) {
@@ -289,10 +341,9 @@ void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const 
       ps[i] = scales[src];
     }
     std::uint32_t* tree_leaves = leaves + static_cast<std::size_t>(t) * n;
-    stack.push_back({forest.roots()[static_cast<std::size_t>(t)], 0, n});
-    while (!stack.empty()) {
-      const Segment seg = stack.back();
-      stack.pop_back();
+    stack[stack_size++] = {forest.roots()[static_cast<std::size_t>(t)], 0, n};
+    while (stack_size > 0) {
+      const Segment seg = stack[--stack_size];
       const CompiledForest::Node& nd = nodes[seg.node];
       if (nd.meta & CompiledForest::kLeafFlag) {
         for (std::size_t i = seg.begin; i < seg.begin + seg.count; ++i) {
@@ -312,6 +363,34 @@ void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const 
         const MI right_all = walker.uniformRight(nd, x, y, scale);
         const MI left = hn::AndNot(right_all, valid);
         const MI right = hn::And(right_all, valid);
+#if SEMMAP_TABLE_COMPRESS
+        const Packing lp = packing(di, left);
+        const Packing rp = packing(di, right);
+        const VI s_bits = hn::BitCast(di, scale);
+        // The in-place left stores may write whole vectors while they stay
+        // inside the segment: everything before i + lanes has been read.
+        if (left_end + lanes <= end) {
+          hn::StoreU(hn::TableLookupLanes(x, lp.indices), di, px + left_end);
+          hn::StoreU(hn::TableLookupLanes(y, lp.indices), di, py + left_end);
+          hn::StoreU(hn::TableLookupLanes(id, lp.indices), di, ids + left_end);
+          hn::StoreU(hn::TableLookupLanes(s_bits, lp.indices), di,
+                     reinterpret_cast<std::int32_t*>(ps + left_end));
+        } else {
+          const MI first = hn::FirstN(di, lp.count);
+          hn::BlendedStore(hn::TableLookupLanes(x, lp.indices), first, di, px + left_end);
+          hn::BlendedStore(hn::TableLookupLanes(y, lp.indices), first, di, py + left_end);
+          hn::BlendedStore(hn::TableLookupLanes(id, lp.indices), first, di, ids + left_end);
+          hn::BlendedStore(hn::TableLookupLanes(s_bits, lp.indices), first, di,
+                           reinterpret_cast<std::int32_t*>(ps + left_end));
+        }
+        left_end += lp.count;
+        hn::StoreU(hn::TableLookupLanes(x, rp.indices), di, t_px + rights);
+        hn::StoreU(hn::TableLookupLanes(y, rp.indices), di, t_py + rights);
+        hn::StoreU(hn::TableLookupLanes(id, rp.indices), di, t_ids + rights);
+        hn::StoreU(hn::TableLookupLanes(s_bits, rp.indices), di,
+                   reinterpret_cast<std::int32_t*>(t_ps + rights));
+        rights += rp.count;
+#else
         // Blended stores write only the selected lanes, so the in-place
         // left writes (never ahead of the read position) cannot touch the
         // next segment.
@@ -323,13 +402,14 @@ void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const 
         hn::CompressStore(y, right, di, t_py + rights);
         hn::CompressStore(id, right, di, t_ids + rights);
         rights += hn::CompressStore(scale, hn::RebindMask(df, right), df, t_ps + rights);
+#endif
       }
       std::memcpy(px + left_end, t_px, rights * sizeof(std::int32_t));
       std::memcpy(py + left_end, t_py, rights * sizeof(std::int32_t));
       std::memcpy(ids + left_end, t_ids, rights * sizeof(std::int32_t));
       std::memcpy(ps + left_end, t_ps, rights * sizeof(float));
-      if (rights > 0) stack.push_back({nd.child + 1, left_end, rights});
-      if (left_end > seg.begin) stack.push_back({nd.child, seg.begin, left_end - seg.begin});
+      if (rights > 0) stack[stack_size++] = {nd.child + 1, left_end, rights};
+      if (left_end > seg.begin) stack[stack_size++] = {nd.child, seg.begin, left_end - seg.begin};
     }
   }
 }
@@ -350,11 +430,11 @@ HWY_EXPORT(TargetNameImpl);
 
 void findLeaves(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
                 const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves,
-                bool baseline) {
+                QueueBuffers& queues, bool baseline) {
   if (baseline) {
-    HWY_STATIC_DISPATCH(FindLeavesImpl)(forest, frame, xs, ys, scales, n, leaves);
+    HWY_STATIC_DISPATCH(FindLeavesImpl)(forest, frame, xs, ys, scales, n, leaves, queues);
   } else {
-    HWY_DYNAMIC_DISPATCH(FindLeavesImpl)(forest, frame, xs, ys, scales, n, leaves);
+    HWY_DYNAMIC_DISPATCH(FindLeavesImpl)(forest, frame, xs, ys, scales, n, leaves, queues);
   }
 }
 

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "semmap/forest/fast_labeller.h"
 #include "semmap/forest/feature_image.h"
@@ -25,12 +26,19 @@ struct FrameView {
   const FeatureImage* image = nullptr;   ///< for the rare lanes the SIMD path hands back
 };
 
+/// The node-queue arrays of findLeaves, kept by the caller so that a
+/// thread labelling frame after frame reuses them (they only grow).
+struct QueueBuffers {
+  std::vector<std::int32_t> ints;
+  std::vector<float> floats;
+};
+
 /// For the n query pixels (xs[i], ys[i]) with valid depth and feature
 /// scale scales[i], writes the global leaf row reached in tree t to
 /// leaves[t·n + i]. `baseline` forces Highway's static (portable) target.
 void findLeaves(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
                 const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves,
-                bool baseline);
+                QueueBuffers& queues, bool baseline);
 
 /// Highway's name of the target findLeaves runs on.
 std::string targetName(bool baseline);

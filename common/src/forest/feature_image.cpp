@@ -1,5 +1,6 @@
 #include "semmap/forest/feature_image.h"
 
+#include <algorithm>
 #include <exception>
 #include <string>
 
@@ -12,6 +13,18 @@ Result<FeatureImage> FeatureImage::create(const RgbdFrame& frame) {
 }
 
 Result<FeatureImage> FeatureImage::create(const cv::Mat& color_rgb, const cv::Mat& depth_m) {
+  FeatureImage img;
+  SEMMAP_RETURN_IF_ERROR(img.assign(color_rgb, depth_m));
+  return img;
+}
+
+Status FeatureImage::assign(const RgbdFrame& frame) {
+  return assign(frame.color, frame.depth_m);
+}
+
+Status FeatureImage::assign(const cv::Mat& color_rgb, const cv::Mat& depth_m) {
+  width_ = 0;
+  height_ = 0;
   if (color_rgb.empty() || color_rgb.type() != CV_8UC3) {
     return invalidArgumentError("feature image: colour must be a non-empty CV_8UC3 RGB image");
   }
@@ -30,25 +43,25 @@ Result<FeatureImage> FeatureImage::create(const cv::Mat& color_rgb, const cv::Ma
                                 " pixels exceed the limit of " +
                                 std::to_string(kMaxFeatureImagePixels));
   }
-  FeatureImage img;
-  img.width_ = depth_m.cols;
-  img.height_ = depth_m.rows;
-  const int w = img.width_;
-  const int h = img.height_;
-  cv::Mat lab;
+  const int w = depth_m.cols;
+  const int h = depth_m.rows;
+  // resize() keeps the allocation when the size is unchanged, and the Lab
+  // conversion writes straight into lab_ (a Mat header over it of the
+  // right size and type is not reallocated by cvtColor).
+  lab_.resize(static_cast<std::size_t>(pixels) * 3);
+  depth_.resize(static_cast<std::size_t>(pixels));
+  cv::Mat lab(h, w, CV_8UC3, lab_.data());
   try {
     cv::cvtColor(color_rgb, lab, cv::COLOR_RGB2Lab);
   } catch (const std::exception& e) {
     return invalidArgumentError(std::string("feature image: Lab conversion failed: ") + e.what());
   }
-  img.lab_.resize(static_cast<std::size_t>(pixels) * 3);
-  img.depth_.resize(static_cast<std::size_t>(pixels));
+  if (lab.data != lab_.data()) {
+    return internalError("feature image: the Lab conversion did not write in place");
+  }
   for (int y = 0; y < h; ++y) {
-    const std::uint8_t* lab_row = lab.ptr<std::uint8_t>(y);
-    std::copy(lab_row, lab_row + static_cast<std::size_t>(w) * 3,
-              img.lab_.data() + static_cast<std::size_t>(y) * w * 3);
     const float* d_row = depth_m.ptr<float>(y);
-    float* out = img.depth_.data() + static_cast<std::size_t>(y) * w;
+    float* out = depth_.data() + static_cast<std::size_t>(y) * w;
     for (int x = 0; x < w; ++x) {
       // Anything not strictly positive and finite counts as invalid, so a
       // stray NaN can never enter the sums.
@@ -57,13 +70,17 @@ Result<FeatureImage> FeatureImage::create(const cv::Mat& color_rgb, const cv::Ma
     }
   }
   const std::size_t stride = static_cast<std::size_t>(w) + 1;
-  img.integral_.assign(stride * (static_cast<std::size_t>(h) + 1), IntegralCell{});
+  // Every cell is written below except row 0 and column 0, the zero border.
+  integral_.resize(stride * (static_cast<std::size_t>(h) + 1));
+  std::fill(integral_.begin(), integral_.begin() + static_cast<std::ptrdiff_t>(stride),
+            IntegralCell{});
   for (int y = 0; y < h; ++y) {
     IntegralCell row_sum;
-    const IntegralCell* above = img.integral_.data() + static_cast<std::size_t>(y) * stride;
-    IntegralCell* cur = img.integral_.data() + static_cast<std::size_t>(y + 1) * stride;
-    const std::uint8_t* lab_row = img.lab_.data() + static_cast<std::size_t>(y) * w * 3;
-    const float* d_row = img.depth_.data() + static_cast<std::size_t>(y) * w;
+    const IntegralCell* above = integral_.data() + static_cast<std::size_t>(y) * stride;
+    IntegralCell* cur = integral_.data() + static_cast<std::size_t>(y + 1) * stride;
+    cur[0] = IntegralCell{};
+    const std::uint8_t* lab_row = lab_.data() + static_cast<std::size_t>(y) * w * 3;
+    const float* d_row = depth_.data() + static_cast<std::size_t>(y) * w;
     for (int x = 0; x < w; ++x) {
       const float d = d_row[x];
       row_sum.depth_m += static_cast<double>(d);
@@ -80,7 +97,9 @@ Result<FeatureImage> FeatureImage::create(const cv::Mat& color_rgb, const cv::Ma
       c.b = up.b + row_sum.b;
     }
   }
-  return img;
+  width_ = w;
+  height_ = h;
+  return okStatus();
 }
 
 BoxSums FeatureImage::boxSums(int x0, int y0, int x1, int y1) const {

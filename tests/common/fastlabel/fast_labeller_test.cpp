@@ -229,6 +229,76 @@ TEST(FastLabeller, OutputDoesNotDependOnThreadsOrBands) {
   }
 }
 
+// A stream reuses the pooled buffers and recycled outputs: frame after
+// frame, of changing sizes, strides and thread counts, from a FeatureImage
+// or an RgbdFrame, each result is the one a fresh labeller gives (stale
+// predictions of an earlier frame never survive).
+TEST(FastLabeller, ReusedBuffersGiveFreshResults) {
+  const RgbdFrame big = testing::toyFrame(90, 70, 21);
+  const RgbdFrame other = testing::toyFrame(90, 70, 22);
+  RgbdFrame holes = testing::toyFrame(90, 70, 23);
+  holes.depth_m(cv::Rect(10, 5, 60, 40)).setTo(0.0f);  // pixels that had predictions lose them
+  const RgbdFrame small = testing::toyFrame(41, 29, 24);
+  const FeatureImage big_image = featureImage(big);
+  RandomForestSpec spec;
+  spec.seed = 31;
+  spec.max_depth = 9;
+  const auto forest = randomForest(spec, {&big_image});
+  const FastLabeller stream = fastLabeller(forest);
+  const FastLabeller shared_pool = stream;  // copies share the pool
+  int step = 0;
+  const std::vector<const RgbdFrame*> sequence = {&big, &other, &holes, &small,
+                                                  &big, &holes, &other};
+  for (const RgbdFrame* frame : sequence) {
+    for (int stride : {1, 2, 3}) {
+      FastLabellerOptions options;
+      options.stride = stride;
+      options.threads = 1 + step % 2;
+      const std::string what = "step " + std::to_string(step) + " stride " + std::to_string(stride);
+      const SoftLabelling fresh = fastLabeller(forest, options).label(featureImage(*frame));
+      const FastLabeller& labeller = step % 2 == 0 ? stream : shared_pool;
+      auto from_frame = labeller.label(*frame, options);
+      ASSERT_TRUE(from_frame.isOk()) << from_frame.status().toString();
+      expectIdentical(fresh, *from_frame, what + " (frame)");
+      labeller.recycle(std::move(from_frame).value());
+      auto from_image = labeller.label(featureImage(*frame), options);
+      ASSERT_TRUE(from_image.isOk());
+      expectIdentical(fresh, *from_image, what + " (image)");
+      if (stride != 2) labeller.recycle(std::move(from_image).value());  // and some are kept
+      ++step;
+    }
+  }
+  // An output whose Mats are still shared is not written into again.
+  SoftLabelling kept = stream.label(featureImage(big));
+  const cv::Mat labels_view = kept.labels;
+  const cv::Mat before = labels_view.clone();
+  stream.recycle(std::move(kept));
+  (void)stream.label(featureImage(holes));
+  EXPECT_EQ(cv::countNonZero(labels_view != before), 0);
+}
+
+// A FeatureImage rebuilt in place equals a fresh one, across sizes.
+TEST(FeatureImage, AssignInPlaceEqualsCreate) {
+  FeatureImage reused;
+  for (int seed : {1, 2, 3}) {
+    const RgbdFrame frame = testing::toyFrame(seed == 2 ? 33 : 64, seed == 2 ? 20 : 48, seed);
+    ASSERT_TRUE(reused.assign(frame).isOk());
+    const FeatureImage fresh = featureImage(frame);
+    ASSERT_EQ(reused.width(), fresh.width());
+    ASSERT_EQ(reused.height(), fresh.height());
+    const std::size_t pixels = static_cast<std::size_t>(fresh.width()) * fresh.height();
+    EXPECT_EQ(std::memcmp(reused.lab(), fresh.lab(), pixels * 3), 0);
+    EXPECT_EQ(std::memcmp(reused.depth(), fresh.depth(), pixels * sizeof(float)), 0);
+    EXPECT_EQ(std::memcmp(reused.integral(), fresh.integral(),
+                          (pixels + fresh.width() + fresh.height() + 1) * sizeof(IntegralCell)),
+              0);
+  }
+  RgbdFrame bad = testing::toyFrame(10, 10, 4);
+  bad.depth_m = cv::Mat(5, 5, CV_32FC1, cv::Scalar(1.0f));
+  EXPECT_FALSE(reused.assign(bad).isOk());
+  EXPECT_TRUE(reused.empty());
+}
+
 TEST(FastLabeller, StrideLabelsGridExactlyAndBlendsTheRest) {
   RgbdFrame frame = testing::toyFrame(83, 61, 12);
   // A block whose grid pixels all lack depth while the others keep it:

@@ -108,9 +108,18 @@ class CompiledForest {
 /// with AVX2) with the node's fields broadcast, and compress-stored into
 /// their child's list (node queues, depth first).
 ///
-/// Thread safety: all methods are const and keep no per-call state in the
-/// object, so one instance can be shared by any number of sessions and
-/// threads (each call then uses up to `threads` threads of its own).
+/// Buffers: a frame needs about 25 MB of buffers at 640×480 (feature
+/// image, packed colour, node queues, the output). Fresh ones cost a page
+/// fault per 4 KB on every frame (glibc maps blocks this large straight
+/// from the kernel and unmaps them on free), which doubled the cost of a
+/// frame on a deep forest. So the labeller keeps the working buffers of
+/// finished calls in a small pool (at most kMaxIdleWorkspaces, guarded by a
+/// mutex) and the next call takes one; recycle() hands an output's buffers
+/// back the same way. Memory: about 14 MB per idle workspace at 640×480.
+///
+/// Thread safety: all methods are const and safe to call concurrently; one
+/// instance can be shared by any number of sessions and threads (each call
+/// then uses up to `threads` threads of its own). Copies share the pool.
 class FastLabeller {
  public:
   /// kInvalidArgument for a null forest or invalid options.
@@ -128,21 +137,37 @@ class FastLabeller {
   /// The same with other options for this call only (e.g. a session's own
   /// stride or thread count); kInvalidArgument when they are invalid.
   Result<SoftLabelling> label(const FeatureImage& image, const FastLabellerOptions& options) const;
+  /// From a frame with per-call options: the preprocessing goes into a
+  /// pooled FeatureImage (the service's label stage).
+  Result<SoftLabelling> label(const RgbdFrame& frame, const FastLabellerOptions& options) const;
+
+  /// Gives the buffers of a labelling this labeller produced back for a
+  /// later call to reuse (its output is written into them). Optional: a
+  /// labelling that is simply destroyed costs only fresh buffers next time.
+  /// Mats still shared with other headers are not reused.
+  void recycle(SoftLabelling&& labelling) const;
+
+  /// Idle working buffers (and as many idle outputs) kept for reuse.
+  static constexpr std::size_t kMaxIdleWorkspaces = 4;
 
   /// Name of the instruction set `path` runs on this CPU (e.g. "AVX3",
   /// "AVX2", "EMU128"), as Highway names its targets.
   static std::string simdTargetName(SimdPath path = SimdPath::kAuto);
 
  private:
-  FastLabeller(std::shared_ptr<const RandomForest> forest,
-               std::shared_ptr<const CompiledForest> compiled, FastLabellerOptions options)
-      : forest_(std::move(forest)), compiled_(std::move(compiled)), options_(options) {}
+  struct Workspace;
+  class Pool;
 
-  SoftLabelling run(const FeatureImage& image, const FastLabellerOptions& options) const;
+  FastLabeller(std::shared_ptr<const RandomForest> forest,
+               std::shared_ptr<const CompiledForest> compiled, FastLabellerOptions options);
+
+  void run(const FeatureImage& image, const FastLabellerOptions& options, Workspace& workspace,
+           SoftLabelling& out) const;
 
   std::shared_ptr<const RandomForest> forest_;
   std::shared_ptr<const CompiledForest> compiled_;
   FastLabellerOptions options_;
+  std::shared_ptr<Pool> pool_;
 };
 
 }  // namespace semmap

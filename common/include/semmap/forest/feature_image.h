@@ -56,6 +56,13 @@ class FeatureImage {
   static Result<FeatureImage> create(const RgbdFrame& frame);
   static Result<FeatureImage> create(const cv::Mat& color_rgb, const cv::Mat& depth_m);
 
+  /// The same as create(), rebuilt in place: reuses this image's buffers
+  /// when the size is unchanged (no allocation, no page faults; a stream of
+  /// frames keeps one FeatureImage per worker). On error the image is left
+  /// empty.
+  Status assign(const RgbdFrame& frame);
+  Status assign(const cv::Mat& color_rgb, const cv::Mat& depth_m);
+
   int width() const { return width_; }
   int height() const { return height_; }
   bool empty() const { return width_ == 0; }
