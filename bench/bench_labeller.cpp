@@ -261,14 +261,18 @@ std::string describe(const RandomForest& forest) {
 }
 
 void labelBench(benchmark::State& state, const Fixture* f,
-                std::shared_ptr<const RandomForest> forest, int stride, int threads,
-                SimdPath simd) {
+                std::shared_ptr<const RandomForest> forest, int stride, int threads, SimdPath simd,
+                GatherPath gather) {
   FastLabellerOptions options;
   options.stride = stride;
   options.threads = threads;
   options.simd = simd;
+  options.gather = gather;
   auto labeller = FastLabeller::create(std::move(forest), options);
   if (!labeller.isOk()) die(labeller.status().toString());
+  // One call before timing fills the labeller's buffer pool, as the first
+  // frame of a stream does.
+  labeller->recycle(labeller->label(f->images[0]));
   std::size_t i = 0;
   const ProcessUsage usage;
   for (auto _ : state) {
@@ -287,6 +291,9 @@ void frameBench(benchmark::State& state, const Fixture* f,
   options.threads = threads;
   auto labeller = FastLabeller::create(std::move(forest), options);
   if (!labeller.isOk()) die(labeller.status().toString());
+  if (auto first = labeller->label(f->frames[0]); first.isOk()) {
+    labeller->recycle(std::move(first).value());  // fills the pool, as a stream's first frame
+  }
   std::size_t i = 0;
   const ProcessUsage usage;
   for (auto _ : state) {
@@ -349,15 +356,24 @@ int main(int argc, char** argv) {
         const std::string id = "label/" + name + "/stride:" + std::to_string(stride) +
                                "/threads:" + std::to_string(threads);
         benchmark::RegisterBenchmark(id.c_str(), labelBench, f, forest, stride, threads,
-                                     SimdPath::kAuto)
+                                     SimdPath::kAuto, GatherPath::kAuto)
             ->Unit(benchmark::kMillisecond)
             ->UseRealTime();
       }
     }
     benchmark::RegisterBenchmark(("label/" + name + "/stride:1/threads:1/baseline").c_str(),
-                                 labelBench, f, forest, 1, 1, SimdPath::kBaseline)
+                                 labelBench, f, forest, 1, 1, SimdPath::kBaseline,
+                                 GatherPath::kAuto)
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
+    // Both ways of reading the probes (kAuto picks one per CPU).
+    for (const auto& [gather, suffix] : {std::pair{GatherPath::kHardware, "gather"},
+                                         std::pair{GatherPath::kScalarLoads, "loads"}}) {
+      benchmark::RegisterBenchmark(("label/" + name + "/stride:1/threads:1/" + suffix).c_str(),
+                                   labelBench, f, forest, 1, 1, SimdPath::kAuto, gather)
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
+    }
     // The service's label stage: preprocessing + labelling from an RgbdFrame.
     for (int stride : {1, 2}) {
       for (int threads : {1, 2}) {

@@ -9,6 +9,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -37,6 +38,11 @@ Status FastLabellerOptions::validate() const {
   if (rows_per_band < 1 || rows_per_band > 4096) {
     return invalidArgumentError("fast labeller rows_per_band: " + std::to_string(rows_per_band) +
                                 " outside [1, 4096]");
+  }
+  if (gather != GatherPath::kAuto && gather != GatherPath::kHardware &&
+      gather != GatherPath::kScalarLoads) {
+    return invalidArgumentError("fast labeller gather: invalid value " +
+                                std::to_string(static_cast<int>(gather)));
   }
   if (simd != SimdPath::kAuto && simd != SimdPath::kBaseline) {
     return invalidArgumentError("fast labeller simd: invalid value " +
@@ -263,19 +269,38 @@ std::string FastLabeller::simdTargetName(SimdPath path) {
 
 namespace {
 
-/// Labels the pixels collected in `s` and writes their mean distribution,
-/// argmax and confidence, with the reference's operations and order: the
-/// leaf distributions summed in tree order from 0, times 1/T.
-void labelCollected(const CompiledForest& forest, const fastlabel::FrameView& view, Scratch& s,
-                    bool baseline, SoftLabelling& out) {
-  const std::size_t n = s.xs.size();
-  if (n == 0) return;
+// Calls fn(std::integral_constant<int, C>) for the common class counts 2–8
+// (their loops unrolled, the sums kept in registers) and
+// fn(integral_constant<int, 0>) for any other count (read at run time).
+template <typename Fn>
+void withClassCount(int num_classes, Fn&& fn) {
+  switch (num_classes) {
+    case 2:
+      return fn(std::integral_constant<int, 2>{});
+    case 3:
+      return fn(std::integral_constant<int, 3>{});
+    case 4:
+      return fn(std::integral_constant<int, 4>{});
+    case 5:
+      return fn(std::integral_constant<int, 5>{});
+    case 6:
+      return fn(std::integral_constant<int, 6>{});
+    case 7:
+      return fn(std::integral_constant<int, 7>{});
+    case 8:
+      return fn(std::integral_constant<int, 8>{});
+    default:
+      return fn(std::integral_constant<int, 0>{});
+  }
+}
+
+// The mean of the leaf distributions, argmax and confidence of the n
+// pixels in `s` (leaves found), with the reference's operations and order.
+// kClasses = out.num_classes, or 0 to read it at run time.
+template <int kClasses>
+void writeMeans(const CompiledForest& forest, const Scratch& s, std::size_t n, SoftLabelling& out) {
   const int num_trees = forest.numTrees();
-  const int num_classes = forest.numClasses();
-  if (s.leaves.size() < n * static_cast<std::size_t>(num_trees))
-    s.leaves.resize(n * static_cast<std::size_t>(num_trees));
-  fastlabel::findLeaves(forest, view, s.xs.data(), s.ys.data(), s.scales.data(), n, s.leaves.data(),
-                        s.queues, baseline);
+  const int num_classes = kClasses > 0 ? kClasses : forest.numClasses();
   const float inv_trees = 1.0f / static_cast<float>(num_trees);
   const float* dist = forest.distributions().data();
   for (std::size_t i = 0; i < n; ++i) {
@@ -299,6 +324,82 @@ void labelCollected(const CompiledForest& forest, const fastlabel::FrameView& vi
   }
 }
 
+/// Labels the pixels collected in `s` and writes their mean distribution,
+/// argmax and confidence, with the reference's operations and order: the
+/// leaf distributions summed in tree order from 0, times 1/T.
+void labelCollected(const CompiledForest& forest, const fastlabel::FrameView& view, Scratch& s,
+                    bool baseline, bool scalar_gather, SoftLabelling& out) {
+  const std::size_t n = s.xs.size();
+  if (n == 0) return;
+  const int num_trees = forest.numTrees();
+  const int num_classes = forest.numClasses();
+  if (s.leaves.size() < n * static_cast<std::size_t>(num_trees))
+    s.leaves.resize(n * static_cast<std::size_t>(num_trees));
+  fastlabel::findLeaves(forest, view, s.xs.data(), s.ys.data(), s.scales.data(), n, s.leaves.data(),
+                        s.queues, baseline, scalar_gather);
+  withClassCount(num_classes,
+                 [&](auto classes) { writeMeans<decltype(classes)::value>(forest, s, n, out); });
+}
+
+// Stride k > 1, rows [y_begin, y_end): every valid pixel off the grid gets
+// the bilinear blend of its up to four grid neighbours that have a
+// prediction (weights renormalised); one without any goes to `s`, to be
+// labelled directly. kClasses = out.num_classes, or 0 to read it at run time.
+template <int kClasses>
+void blendRows(const FeatureImage& image, int k, int y_begin, int y_end, bool normalized,
+               Scratch& s, SoftLabelling& out) {
+  const int w = image.width();
+  const int h = image.height();
+  const int num_classes = kClasses > 0 ? kClasses : out.num_classes;
+  std::vector<float> acc_storage(kClasses > 0 ? 0 : static_cast<std::size_t>(num_classes));
+  float acc_fixed[kClasses > 0 ? kClasses : 1];
+  float* acc = kClasses > 0 ? acc_fixed : acc_storage.data();
+  const float inv_k = 1.0f / static_cast<float>(k);
+  for (int y = y_begin; y < y_end; ++y) {
+    const int gy0 = y - y % k;
+    const int gy1 = gy0 + k < h ? gy0 + k : -1;
+    const float fy = gy1 >= 0 ? static_cast<float>(y - gy0) * inv_k : 0.0f;
+    const float* depth = image.depth() + static_cast<std::size_t>(y) * w;
+    const std::uint16_t* labels0 = out.labels.ptr<std::uint16_t>(gy0);
+    const std::uint16_t* labels1 = gy1 >= 0 ? out.labels.ptr<std::uint16_t>(gy1) : nullptr;
+    std::uint16_t* labels = out.labels.ptr<std::uint16_t>(y);
+    float* confidence = out.confidence.ptr<float>(y);
+    for (int x = 0; x < w; ++x) {
+      if (!(depth[x] > 0.0f)) continue;
+      if (y == gy0 && x % k == 0) continue;  // a grid pixel, labelled in phase 1
+      const int gx0 = x - x % k;
+      const int gx1 = gx0 + k < w ? gx0 + k : -1;
+      const float fx = gx1 >= 0 ? static_cast<float>(x - gx0) * inv_k : 0.0f;
+      const int nx[4] = {gx0, gx1, gx0, gx1};
+      const int ny[4] = {gy0, gy0, gy1, gy1};
+      const std::uint16_t* nl[4] = {labels0, labels0, labels1, labels1};
+      const float nw[4] = {(1.0f - fx) * (1.0f - fy), fx * (1.0f - fy), (1.0f - fx) * fy, fx * fy};
+      for (int c = 0; c < num_classes; ++c) acc[c] = 0.0f;
+      float total = 0.0f;
+      for (int j = 0; j < 4; ++j) {
+        if (nx[j] < 0 || ny[j] < 0 || nw[j] <= 0.0f) continue;
+        if (nl[j][nx[j]] == kIgnoreLabel) continue;
+        const float* q = out.distribution(nx[j], ny[j]);
+        for (int c = 0; c < num_classes; ++c) acc[c] += nw[j] * q[c];
+        total += nw[j];
+      }
+      if (total <= 0.0f) {
+        s.add(x, y, depth[x], normalized);
+        continue;
+      }
+      float* p = out.probabilities.data() + (static_cast<std::size_t>(y) * w + x) * num_classes;
+      const float inv_total = 1.0f / total;
+      int best = 0;
+      for (int c = 0; c < num_classes; ++c) {
+        p[c] = acc[c] * inv_total;
+        if (p[c] > p[best]) best = c;
+      }
+      labels[x] = static_cast<std::uint16_t>(best);
+      confidence[x] = p[best];
+    }
+  }
+}
+
 // Resets rows [y0, y1) of `out` to "no prediction".
 void clearRows(SoftLabelling& out, int y0, int y1) {
   const std::size_t row_floats = static_cast<std::size_t>(out.width) * out.num_classes;
@@ -318,6 +419,9 @@ void FastLabeller::run(const FeatureImage& image, const FastLabellerOptions& opt
   const int num_classes = forest.numClasses();
   const bool normalized = forest.depthNormalized();
   const bool baseline = options.simd == SimdPath::kBaseline;
+  const bool scalar_gather =
+      options.gather == GatherPath::kScalarLoads ||
+      (options.gather == GatherPath::kAuto && fastlabel::scalarGatherPreferred());
   // The output's buffers are reused when it was recycled at this size; the
   // rows are cleared by the bands of phase 1, in parallel.
   out.width = w;
@@ -387,60 +491,22 @@ void FastLabeller::run(const FeatureImage& image, const FastLabellerOptions& opt
         }
       }
     }
-    labelCollected(forest, view, s, baseline, out);
+    labelCollected(forest, view, s, baseline, scalar_gather, out);
   });
   if (k == 1) return;
 
   // Phase 2: every other valid pixel blends its (up to) four grid
   // neighbours bilinearly, over those that have a prediction.
   const int bands = (h + band_rows - 1) / band_rows;
-  const float inv_k = 1.0f / static_cast<float>(k);
   parallelFor(0, static_cast<std::size_t>(bands), threads, [&](std::size_t band, int thread) {
     Scratch& s = scratch[static_cast<std::size_t>(thread)];
     s.clear();
-    std::vector<float> acc(static_cast<std::size_t>(num_classes));
     const int y_begin = static_cast<int>(band) * band_rows;
     const int y_end = std::min(h, y_begin + band_rows);
-    for (int y = y_begin; y < y_end; ++y) {
-      const int gy0 = y - y % k;
-      const int gy1 = gy0 + k < h ? gy0 + k : -1;
-      const float fy = gy1 >= 0 ? static_cast<float>(y - gy0) * inv_k : 0.0f;
-      const float* depth = image.depth() + static_cast<std::size_t>(y) * w;
-      for (int x = 0; x < w; ++x) {
-        if (!(depth[x] > 0.0f)) continue;
-        if (y == gy0 && x % k == 0) continue;  // a grid pixel, labelled in phase 1
-        const int gx0 = x - x % k;
-        const int gx1 = gx0 + k < w ? gx0 + k : -1;
-        const float fx = gx1 >= 0 ? static_cast<float>(x - gx0) * inv_k : 0.0f;
-        const int nx[4] = {gx0, gx1, gx0, gx1};
-        const int ny[4] = {gy0, gy0, gy1, gy1};
-        const float nw[4] = {(1.0f - fx) * (1.0f - fy), fx * (1.0f - fy), (1.0f - fx) * fy,
-                             fx * fy};
-        std::fill(acc.begin(), acc.end(), 0.0f);
-        float total = 0.0f;
-        for (int j = 0; j < 4; ++j) {
-          if (nx[j] < 0 || ny[j] < 0 || nw[j] <= 0.0f) continue;
-          if (out.labels.ptr<std::uint16_t>(ny[j])[nx[j]] == kIgnoreLabel) continue;
-          const float* q = out.distribution(nx[j], ny[j]);
-          for (int c = 0; c < num_classes; ++c) acc[static_cast<std::size_t>(c)] += nw[j] * q[c];
-          total += nw[j];
-        }
-        if (total <= 0.0f) {
-          s.add(x, y, depth[x], normalized);
-          continue;
-        }
-        float* p = out.probabilities.data() + (static_cast<std::size_t>(y) * w + x) * num_classes;
-        const float inv_total = 1.0f / total;
-        int best = 0;
-        for (int c = 0; c < num_classes; ++c) {
-          p[c] = acc[static_cast<std::size_t>(c)] * inv_total;
-          if (p[c] > p[best]) best = c;
-        }
-        out.labels.ptr<std::uint16_t>(y)[x] = static_cast<std::uint16_t>(best);
-        out.confidence.ptr<float>(y)[x] = p[best];
-      }
-    }
-    labelCollected(forest, view, s, baseline, out);
+    withClassCount(num_classes, [&](auto classes) {
+      blendRows<decltype(classes)::value>(image, k, y_begin, y_end, normalized, s, out);
+    });
+    labelCollected(forest, view, s, baseline, scalar_gather, out);
   });
 }
 

@@ -50,6 +50,9 @@ constexpr int kCellWords = 6;
 constexpr int kCellCountWord = 2;
 constexpr int kCellLabWord = 3;
 
+// kScalarGather: probes read with scalar loads instead of gather
+// instructions (the same values; see findLeaves in the header).
+template <bool kScalarGather>
 struct Walker {
   DF df;
   DI di;
@@ -64,6 +67,20 @@ struct Walker {
   VI zero_i = hn::Zero(di);
   VI one_i = hn::Set(di, 1);
   VI minus_one_i = hn::Set(di, -1);  // integer Ge is missing in Highway 1.0: x ≥ 0 ⇔ x > −1
+
+  // base[index[k]] for every lane k.
+  template <class D, typename T>
+  HWY_INLINE hn::Vec<D> gather(D d, const T* HWY_RESTRICT base, VI index) const {
+    if constexpr (kScalarGather) {
+      HWY_ALIGN std::int32_t at[kMaxLanes];
+      HWY_ALIGN T values[kMaxLanes];
+      hn::Store(index, di, at);
+      for (std::size_t k = 0; k < hn::Lanes(d); ++k) values[k] = base[at[k]];
+      return hn::Load(d, values);
+    } else {
+      return hn::GatherIndex(d, base, index);
+    }
+  }
 
   // q + floor(float(offset)·scale + 0.5f)
   HWY_INLINE VI probe(VI q, VI offset, VF scale) const {
@@ -84,13 +101,13 @@ struct Walker {
     const VI pixel = hn::IfThenElseZero(inside, hn::Add(hn::Mul(py, width_v), px));
     VF result = invalid_v;
     if (!hn::AllFalse(di, depth_lanes)) {
-      const VF d = hn::GatherIndex(df, f.depth, pixel);
+      const VF d = gather(df, f.depth, pixel);
       const auto ok =
           hn::And(hn::RebindMask(df, hn::And(inside, depth_lanes)), hn::Gt(d, hn::Zero(df)));
       result = hn::IfThenElse(ok, d, result);
     }
     if (!hn::AllFalse(di, color_lanes)) {
-      const VU packed = hn::GatherIndex(du, f.color, pixel);
+      const VU packed = gather(du, f.color, pixel);
       const VU shift = hn::BitCast(du, hn::ShiftLeft<3>(channel));
       const VU value = hn::And(packed >> shift, hn::Set(du, 0xFFu));
       const auto ok = hn::RebindMask(df, hn::And(inside, color_lanes));
@@ -123,7 +140,7 @@ struct Walker {
     auto cellWord = [&](VI c) {
       const VI words =
           hn::Add(hn::Add(hn::ShiftLeft<2>(c), hn::ShiftLeft<1>(c)), field);  // c·6 + field
-      return hn::GatherIndex(du, f.integral_u32, words);
+      return gather(du, f.integral_u32, words);
     };
     // Wrap-around in the unsigned differences cancels: the box sum fits.
     const VU sum =
@@ -165,13 +182,22 @@ struct Walker {
     const hn::Rebind<std::int64_t, decltype(dd)> di64;
     const hn::Rebind<float, decltype(dd)> df32;
     const std::size_t nd = hn::Lanes(dd);
+    HWY_ALIGN double corner[kScalarGather ? 4 : 1][kMaxLanes];
+    if constexpr (kScalarGather) {
+      for (int j = 0; j < 4; ++j)
+        for (std::size_t k = 0; k < n; ++k)
+          corner[j][k] = f.integral_f64[3 * static_cast<std::size_t>(cells[j][k])];
+    }
     for (std::size_t k = 0; k < n; k += nd) {
-      auto depthSum = [&](const std::int32_t* c) {
-        const auto i = hn::PromoteTo(di64, hn::LoadU(di32, c + k));
-        return hn::GatherIndex(dd, f.integral_f64, hn::Add(hn::ShiftLeft<1>(i), i));  // cell·3
+      auto depthSum = [&](int j) {
+        if constexpr (kScalarGather) {
+          return hn::LoadU(dd, corner[j] + k);
+        } else {
+          const auto i = hn::PromoteTo(di64, hn::LoadU(di32, cells[j] + k));
+          return hn::GatherIndex(dd, f.integral_f64, hn::Add(hn::ShiftLeft<1>(i), i));  // cell·3
+        }
       };
-      const auto s = hn::Sub(hn::Sub(depthSum(cells[3]), depthSum(cells[1])),
-                             hn::Sub(depthSum(cells[2]), depthSum(cells[0])));
+      const auto s = hn::Sub(hn::Sub(depthSum(3), depthSum(1)), hn::Sub(depthSum(2), depthSum(0)));
       const auto cnt = hn::PromoteTo(dd, hn::LoadU(di32, counts + k));
       hn::StoreU(hn::DemoteTo(df32, hn::Div(s, cnt)), df32, means + k);
     }
@@ -301,13 +327,14 @@ HWY_INLINE Packing packing(DI di, MI mask) {
 // compress-stored into the left and right child's segments, depth first.
 // Per-lane arithmetic is the same as the lock-step walk, so the results are
 // unchanged; only the grouping differs.
-void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
-                    const std::int32_t* ys, const float* scales, std::size_t n,
-                    std::uint32_t* leaves, QueueBuffers& queues) {
+template <bool kScalarGather>
+void FindLeavesT(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
+                 const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves,
+                 QueueBuffers& queues) {
   if (n == 0) return;
   const DF df;
   const DI di;
-  const Walker walker{df, di, DU(), frame};
+  const Walker<kScalarGather> walker{df, di, DU(), frame};
   const std::size_t lanes = hn::Lanes(df);
   const std::size_t cap = n + lanes;  // slack: full-vector loads past a segment's end
   // Segment arrays (pixel id, x, y, scale) and the right-child staging area.
@@ -414,6 +441,16 @@ void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const 
   }
 }
 
+void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
+                    const std::int32_t* ys, const float* scales, std::size_t n,
+                    std::uint32_t* leaves, QueueBuffers& queues, bool scalar_gather) {
+  if (scalar_gather) {
+    FindLeavesT<true>(forest, frame, xs, ys, scales, n, leaves, queues);
+  } else {
+    FindLeavesT<false>(forest, frame, xs, ys, scales, n, leaves, queues);
+  }
+}
+
 const char* TargetNameImpl() {
   return hwy::TargetName(HWY_TARGET);
 }
@@ -430,12 +467,25 @@ HWY_EXPORT(TargetNameImpl);
 
 void findLeaves(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
                 const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves,
-                QueueBuffers& queues, bool baseline) {
+                QueueBuffers& queues, bool baseline, bool scalar_gather) {
   if (baseline) {
-    HWY_STATIC_DISPATCH(FindLeavesImpl)(forest, frame, xs, ys, scales, n, leaves, queues);
+    HWY_STATIC_DISPATCH(FindLeavesImpl)(forest, frame, xs, ys, scales, n, leaves, queues, false);
   } else {
-    HWY_DYNAMIC_DISPATCH(FindLeavesImpl)(forest, frame, xs, ys, scales, n, leaves, queues);
+    HWY_DYNAMIC_DISPATCH(FindLeavesImpl)
+    (forest, frame, xs, ys, scales, n, leaves, queues, scalar_gather);
   }
+}
+
+bool scalarGatherPreferred() {
+#if HWY_ARCH_X86 && (defined(__GNUC__) || defined(__clang__))
+  static const bool preferred = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_is("amd") && !__builtin_cpu_supports("avx512f");
+  }();
+  return preferred;
+#else
+  return false;
+#endif
 }
 
 std::string targetName(bool baseline) {

@@ -36,9 +36,17 @@ struct QueueBuffers {
 /// For the n query pixels (xs[i], ys[i]) with valid depth and feature
 /// scale scales[i], writes the global leaf row reached in tree t to
 /// leaves[t·n + i]. `baseline` forces Highway's static (portable) target.
+/// `scalar_gather` reads the probes with scalar loads instead of gather
+/// instructions (identical values): AMD's Zen 1–3 microcode vpgatherdd
+/// (Zen 1: about one 8-lane gather per 20 cycles), so there scalar loads
+/// are faster.
 void findLeaves(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
                 const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves,
-                QueueBuffers& queues, bool baseline);
+                QueueBuffers& queues, bool baseline, bool scalar_gather);
+
+/// Whether scalar loads beat the gather instructions of the target
+/// findLeaves runs on here: AMD CPUs without AVX-512 (Zen 1–3).
+bool scalarGatherPreferred();
 
 /// Highway's name of the target findLeaves runs on.
 std::string targetName(bool baseline);

@@ -171,7 +171,6 @@ TEST(FastLabeller, EveryCompiledTargetMatchesReference) {
   spec.max_depth = 10;
   const auto forest = randomForest(spec, {&image});
   const SoftLabelling expected = reference(forest, image);
-  const FastLabeller fast = fastLabeller(forest);
   std::set<std::string> names;
   const std::vector<std::int64_t> targets = hwy::SupportedAndGeneratedTargets();
   for (std::int64_t target : targets) {
@@ -179,7 +178,13 @@ TEST(FastLabeller, EveryCompiledTargetMatchesReference) {
     const std::string name = FastLabeller::simdTargetName();
     EXPECT_EQ(name, hwy::TargetName(target));
     names.insert(name);
-    expectIdentical(expected, fast.label(image), "target " + name);
+    // Gather instructions and scalar loads, whichever this CPU prefers.
+    for (GatherPath gather : {GatherPath::kHardware, GatherPath::kScalarLoads}) {
+      FastLabellerOptions options;
+      options.gather = gather;
+      expectIdentical(expected, fastLabeller(forest, options).label(image),
+                      "target " + name + (gather == GatherPath::kHardware ? " gathers" : " loads"));
+    }
   }
   hwy::SetSupportedTargetsForTest(0);
   EXPECT_EQ(names.size(), targets.size());
@@ -412,7 +417,8 @@ TEST(FastLabeller, RejectsBadOptionsAndInputs) {
            [](FastLabellerOptions& o) { o.stride = 17; },
            [](FastLabellerOptions& o) { o.threads = -1; },
            [](FastLabellerOptions& o) { o.rows_per_band = 0; },
-           [](FastLabellerOptions& o) { o.simd = static_cast<SimdPath>(7); }}) {
+           [](FastLabellerOptions& o) { o.simd = static_cast<SimdPath>(7); },
+           [](FastLabellerOptions& o) { o.gather = static_cast<GatherPath>(9); }}) {
     FastLabellerOptions o;
     bad(o);
     EXPECT_STATUS_CODE(o.validate(), StatusCode::kInvalidArgument);
