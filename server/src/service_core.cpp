@@ -313,7 +313,19 @@ v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest&
   metrics_.frames_labelled.fetch_add(1);
   const double label_ms = stage.elapsedMs();
 
-  ClassProbabilityImage probabilities = toProbabilityImage(std::move(soft).value(), *model->forest);
+  ClassProbabilityImage probabilities = toProbabilityImage(std::move(*soft), *model->forest);
+  // The labelling's buffers go back to the labeller when this frame is
+  // done, fused or not, so the session's next frame writes into them
+  // instead of faulting in 10 MB of fresh pages (docs/labelling.md).
+  struct Recycle {
+    const FastLabeller& labeller;
+    SoftLabelling& soft;
+    ClassProbabilityImage& probabilities;
+    ~Recycle() {
+      soft.probabilities = std::move(probabilities.probabilities);
+      labeller.recycle(std::move(soft));
+    }
+  } recycle{*model->labeller, *soft, probabilities};
   v1::FrameAck ack;
   ack.set_sequence(request.sequence());
   double fuse_ms = 0.0;
@@ -406,6 +418,7 @@ void ServiceCore::submitBatchFrame(const BatchJob& job,
     const Status s =
         convert::labellingToProto(soft->width, soft->height, soft->num_classes, soft->probabilities,
                                   form, labellingByteBudget(), result.mutable_labelling());
+    model->labeller->recycle(std::move(*soft));
     if (!s.isOk()) return done(convert::labelErrorResult(index, s));
     auto* t = result.mutable_timings();
     t->set_queue_ms(queue_ms);
