@@ -15,6 +15,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(SEMMAP_WERROR "Treat warnings as errors on semmap targets (CI)" OFF)
 option(SEMMAP_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(SEMMAP_FUZZ "Link the fuzz targets with libFuzzer (clang only; tests/fuzz)" OFF)
 option(SEMMAP_BUILD_TESTS "Build the test suite" ON)
 option(SEMMAP_BUILD_BENCH "Build the benchmarks" ON)
 option(SEMMAP_BUILD_SERVICE "Build proto, server and client (needs gRPC)" ON)
@@ -23,6 +24,13 @@ if(SEMMAP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(SEMMAP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SEMMAP_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  # Coverage instrumentation everywhere; only the fuzz targets link libFuzzer.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(Threads REQUIRED)

@@ -11,6 +11,8 @@
 
 #include "convert/internal.h"
 #include "convert/status.h"
+#include "semmap/camera/image_decode.h"
+#include "semmap/camera/input_limits.h"
 
 namespace semmap::convert {
 namespace {
@@ -19,35 +21,6 @@ using internal::checkDeclaredSize;
 using internal::num;
 using internal::sizeText;
 using internal::str;
-
-// cv::imdecode throws on some corrupt inputs and returns empty on others.
-Result<cv::Mat> decode(const std::string& bytes, int flags, std::string_view field,
-                       std::string_view what) {
-  if (bytes.empty()) return invalidArgumentError(str(field) + ": " + str(what) + " data is empty");
-  cv::Mat decoded;
-  try {
-    const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,
-                         const_cast<char*>(bytes.data()));
-    decoded = cv::imdecode(buffer, flags);
-  } catch (const std::exception&) {
-    return invalidArgumentError(str(field) + ": " + str(what) + " data (" +
-                                std::to_string(bytes.size()) + " bytes) could not be decoded");
-  }
-  if (decoded.empty()) {
-    return invalidArgumentError(str(field) + ": " + str(what) + " data (" +
-                                std::to_string(bytes.size()) + " bytes) could not be decoded");
-  }
-  return decoded;
-}
-
-Status checkDecodedSize(const cv::Mat& m, std::uint32_t w, std::uint32_t h,
-                        std::string_view field) {
-  if (static_cast<std::uint32_t>(m.cols) != w || static_cast<std::uint32_t>(m.rows) != h) {
-    return invalidArgumentError(str(field) + ": declared " + sizeText(w, h) +
-                                " but the data decodes to " + sizeText(m.cols, m.rows));
-  }
-  return okStatus();
-}
 
 Result<std::string> encode(const std::string& ext, const cv::Mat& image,
                            const std::vector<int>& params) {
@@ -80,9 +53,13 @@ Result<cv::Mat> colorFromProto(const v1::ColorImage& image, std::string_view fie
     }
     case v1::ColorImage::PNG:
     case v1::ColorImage::JPEG: {
-      const char* what = image.encoding() == v1::ColorImage::PNG ? "PNG" : "JPEG";
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat bgr, decode(image.data(), cv::IMREAD_COLOR, field, what));
-      SEMMAP_RETURN_IF_ERROR(checkDecodedSize(bgr, image.width(), image.height(), field));
+      ImageExpectation expected;
+      expected.format =
+          image.encoding() == v1::ColorImage::PNG ? ImageFormat::kPng : ImageFormat::kJpeg;
+      expected.width_px = image.width();
+      expected.height_px = image.height();
+      SEMMAP_ASSIGN_OR_RETURN(cv::Mat bgr,
+                              decodeImage(image.data(), expected, cv::IMREAD_COLOR, field));
       cv::Mat rgb;
       cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
       return rgb;
@@ -101,9 +78,12 @@ Result<cv::Mat> depthFromProto(const v1::DepthImage& image, const DepthRange& ra
   const int h = static_cast<int>(image.height());
   const bool is_u16 =
       image.encoding() == v1::DepthImage::RAW_U16 || image.encoding() == v1::DepthImage::PNG_U16;
-  if (is_u16 && !(image.units_per_m() > 0.0 && std::isfinite(image.units_per_m()))) {
+  if (is_u16 &&
+      !(image.units_per_m() >= kMinDepthUnitsPerM && image.units_per_m() <= kMaxDepthUnitsPerM)) {
     return invalidArgumentError(str(field) + ".units_per_m: " + num(image.units_per_m()) +
-                                " must be positive for uint16 depth (1000 = mm, 5000 = TUM)");
+                                " must be in [" + num(kMinDepthUnitsPerM) + ", " +
+                                num(kMaxDepthUnitsPerM) +
+                                "] for uint16 depth (1000 = mm, 5000 = TUM)");
   }
   Result<cv::Mat> metres = invalidArgumentError("unset");
   switch (image.encoding()) {
@@ -124,9 +104,14 @@ Result<cv::Mat> depthFromProto(const v1::DepthImage& image, const DepthRange& ra
       break;
     }
     case v1::DepthImage::PNG_U16: {
+      ImageExpectation expected;
+      expected.format = ImageFormat::kPng;
+      expected.width_px = image.width();
+      expected.height_px = image.height();
+      expected.channels = 1;
+      expected.bit_depth = 16;
       SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw,
-                              decode(image.data(), cv::IMREAD_ANYDEPTH, field, "PNG_U16"));
-      SEMMAP_RETURN_IF_ERROR(checkDecodedSize(raw, image.width(), image.height(), field));
+                              decodeImage(image.data(), expected, cv::IMREAD_ANYDEPTH, field));
       if (raw.type() != CV_16UC1) {
         return invalidArgumentError(str(field) +
                                     ": PNG_U16 data is not a 16-bit single-channel PNG");

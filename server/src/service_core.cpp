@@ -22,11 +22,32 @@
 #include "semmap/forest/fast_labeller.h"
 #include "semmap/forest/feature_image.h"
 #include "semmap/map/map_export.h"
+#include "semmap/map/map_file_name.h"
 #include "semmap/map/map_query.h"
 #include "semmap/map/map_view.h"
 
 namespace semmap::server {
 namespace {
+
+// Bytes a Labelling of `form` carries for width x height pixels of
+// `num_classes` classes (argmax 2 + confidence 1 per pixel, plus C bytes for
+// QUANTISED or 4C for FLOAT), so a reply that cannot fit is refused before
+// it is computed.
+std::uint64_t labellingPayloadBytes(std::uint64_t width, std::uint64_t height, int num_classes,
+                                    v1::LabellingForm form) {
+  const std::uint64_t n = width * height;
+  const auto c = static_cast<std::uint64_t>(std::max(num_classes, 0));
+  switch (form) {
+    case v1::LABELLING_NONE:
+      return 0;
+    case v1::LABELLING_QUANTISED:
+      return n * (3 + c);
+    case v1::LABELLING_FLOAT:
+      return n * (3 + c * sizeof(float));
+    default:
+      return n * 3;
+  }
+}
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -70,16 +91,6 @@ void fillModelInfo(const Model& m, v1::ModelInfo* out) {
   out->set_file(m.file);
   convert::classTableToProto(m.forest->classes(), out->mutable_classes());
   for (const auto& [k, v] : m.parameters()) (*out->mutable_parameters())[k] = v;
-}
-
-// File names for SaveMap: no directories, no hidden files.
-Status validateFileName(const std::string& name) {
-  if (name.empty() || name.size() > 128 || name[0] == '.' || name.find('/') != std::string::npos ||
-      name.find('\\') != std::string::npos) {
-    return invalidArgumentError("file_name '" + name +
-                                "' must be a plain file name (no directories)");
-  }
-  return okStatus();
 }
 
 }  // namespace
@@ -306,7 +317,22 @@ v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest&
   Result<RgbdFrame> frame = convert::frameFromProto(request.frame(), frame_options);
   if (!frame.isOk()) return fail(frame.status());
   const double decode_ms = stage.elapsedMs();
-
+  // A labelling that cannot be sent refuses the frame before it is fused, so
+  // an ack never reports fused = true together with an error code.
+  if (!v1::LabellingForm_IsValid(request.labelling())) {
+    return fail(invalidArgumentError("labelling: unknown form " +
+                                     std::to_string(static_cast<int>(request.labelling())) +
+                                     " (frame not fused)"));
+  }
+  if (const std::uint64_t bytes = labellingPayloadBytes(
+          static_cast<std::uint64_t>(frame->width()), static_cast<std::uint64_t>(frame->height()),
+          model->forest->numClasses(), request.labelling());
+      request.labelling() == v1::LABELLING_FLOAT && bytes > labellingByteBudget()) {
+    return fail(resourceExhaustedError(
+        "labelling: float probabilities need " + std::to_string(bytes) +
+        " bytes, more than the message limit of " + std::to_string(labellingByteBudget()) +
+        "; ask for LABELLING_QUANTISED (frame not fused)"));
+  }
   stage.reset();
   Result<SoftLabelling> soft = labelFrame(*model, *frame, threads, session.labelStride());
   if (!soft.isOk()) return fail(soft.status());
@@ -352,10 +378,12 @@ v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest&
                                                probabilities.probabilities, request.labelling(),
                                                labellingByteBudget(), ack.mutable_labelling());
     if (!s.isOk()) {
-      // The frame is fused; only the requested labelling cannot be sent.
+      // Form and size were checked before fusion, so this is a bug; the
+      // frame is fused, and the ack must not claim both fused and an error.
+      spdlog::error("[session {}] frame {} fused but its labelling failed: {}", session.id(),
+                    request.sequence(), s.toString());
       ack.clear_labelling();
-      ack.set_code(convert::codeToProto(s.code()));
-      ack.set_message(s.message());
+      ack.set_message("labelling could not be encoded (see the server log)");
     }
   }
   auto* t = ack.mutable_timings();
@@ -444,6 +472,22 @@ Status ServiceCore::backProject(const v1::BackProjectRequest& request,
   SEMMAP_ASSIGN_OR_RETURN(const convert::ViewRequest view,
                           convert::viewRequestFromProto(request, range));
   const int threads = std::max(1, pool_.threads() / 2);
+  // Refuse a reply that cannot fit before rendering it: the cost of a view
+  // grows with the pixels the client asks for, not with the map.
+  const auto w = static_cast<std::uint64_t>(view.camera.width());
+  const auto h = static_cast<std::uint64_t>(view.camera.height());
+  const std::uint64_t reply_bytes =
+      labellingPayloadBytes(
+          w, h, session->readMap([](const SemanticMap& map) { return map.numClasses(); }),
+          view.form) +
+      (view.depth_m ? 0u : w * h * sizeof(float));
+  if (reply_bytes > labellingByteBudget()) {
+    return resourceExhaustedError(
+        "BackProject: a " + std::to_string(w) + "x" + std::to_string(h) + " view needs " +
+        std::to_string(reply_bytes) + " reply bytes, more than the message limit allows (" +
+        std::to_string(labellingByteBudget()) + ", max-message-mb); ask for a smaller view" +
+        (view.form == v1::LABELLING_ARGMAX ? "" : " or LABELLING_ARGMAX"));
+  }
   if (!view.depth_m) {
     // No depth: render the map (z-buffered voxels) from the pose.
     ViewRenderOptions options;
@@ -654,9 +698,10 @@ Status ServiceCore::saveMap(const v1::SaveMapRequest& request, v1::SaveMapRespon
     return failedPreconditionError("SaveMap is disabled: the server was started without --map-dir");
   }
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, sessions_.get(request.session_id()));
-  const std::string name =
-      request.file_name().empty() ? session->id() + ".smap" : request.file_name();
-  SEMMAP_RETURN_IF_ERROR(validateFileName(name));
+  const std::string name = request.file_name().empty()
+                               ? session->id() + std::string(kMapFileExtension)
+                               : request.file_name();
+  SEMMAP_RETURN_IF_ERROR(validateMapFileName(name));
   const fs::path path = fs::path(options_.map_dir) / name;
   const std::string bytes =
       session->readMap([](const SemanticMap& map) { return map.serialize(); });

@@ -252,6 +252,17 @@ TEST_F(ServiceTest, FullSyntheticStreamFindsObjectsAndBackProjectionBeatsTheFore
   EXPECT_GT(rendered->pixels_with_belief(), 0u);
   EXPECT_EQ(rendered->rendered_depth_f32().size(),
             static_cast<std::size_t>(kTestWidth * kTestHeight * 4));
+
+  // A view whose reply cannot fit a message is refused before it is
+  // rendered (an 8192x8192 view used to render 1.5 GB first).
+  v1::BackProjectRequest huge = render;
+  auto camera = PinholeCamera::create(8192, 8192, 4000, 4000, 4095.5, 4095.5);
+  ASSERT_OK(camera.status());
+  convert::cameraToProto(*camera, huge.mutable_intrinsics());
+  const auto refused = client_->backProject(huge);
+  EXPECT_EQ(refused.status().code(), StatusCode::kResourceExhausted) << refused.status();
+  EXPECT_NE(refused.status().message().find("max-message-mb"), std::string::npos)
+      << refused.status();
 }
 
 // ------------------------------------------------------- sessions, streams
@@ -452,6 +463,35 @@ TEST_F(ServiceTest, BadInputGetsItsCodeAndTheServerKeepsServing) {
   add("missing pose", [](v1::FrameRequest& r) { r.mutable_frame()->clear_t_w_c(); });
   add("zero depth scale",
       [](v1::FrameRequest& r) { r.mutable_frame()->mutable_depth()->set_units_per_m(0); });
+  // Finite but absurd values (docs/security.md).
+  add("absurd focal length",
+      [](v1::FrameRequest& r) { r.mutable_frame()->mutable_intrinsics()->set_fx(1e-300); });
+  add("absurd translation", [](v1::FrameRequest& r) {
+    r.mutable_frame()->mutable_t_w_c()->mutable_translation()->set_z(1e300);
+  });
+  add("absurd depth scale",
+      [](v1::FrameRequest& r) { r.mutable_frame()->mutable_depth()->set_units_per_m(1e300); });
+  // A small JPEG whose header claims 30000x30000 is refused from its header
+  // (before it was decoded into 2.7 GB); a truncated one is not grey rows.
+  v1::ColorImage jpeg;
+  ASSERT_OK(convert::colorToProto(good.color, v1::ColorImage::JPEG, &jpeg));
+  std::string bomb = jpeg.data();
+  const std::size_t sof = bomb.find("\xFF\xC0");
+  ASSERT_NE(sof, std::string::npos);
+  for (std::size_t i : {sof + 5, sof + 7}) {
+    bomb[i] = static_cast<char>(30000 >> 8);
+    bomb[i + 1] = static_cast<char>(30000 & 0xFF);
+  }
+  add("patched-header JPEG", [&](v1::FrameRequest& r) {
+    auto* c = r.mutable_frame()->mutable_color();
+    c->set_encoding(v1::ColorImage::JPEG);
+    c->set_data(bomb);
+  });
+  add("truncated JPEG", [&](v1::FrameRequest& r) {
+    auto* c = r.mutable_frame()->mutable_color();
+    c->set_encoding(v1::ColorImage::JPEG);
+    c->set_data(jpeg.data().substr(0, jpeg.data().size() / 2));
+  });
   add("good frame after the bad ones", [](v1::FrameRequest&) {});
 
   std::vector<v1::FrameAck> acks;

@@ -103,6 +103,57 @@ TEST(ConvertFrames, RejectsMalformedFramesNamingTheField) {
   EXPECT_OK(frameFromProto(unposed, {.depth_range = {}, .require_pose = false}).status());
 }
 
+TEST(ConvertFrames, CompressedImagesAreCheckedFromTheirHeaderBeforeDecoding) {
+  const RgbdFrame f = smallFrame();
+  v1::Frame good;
+  ASSERT_OK(frameToProto(f, v1::ColorImage::JPEG, v1::DepthImage::PNG_U16, 1000.0, &good));
+  ASSERT_OK(frameFromProto(good, {}).status());
+  auto status = [](const v1::Frame& w) { return frameFromProto(w, {}).status(); };
+  // The SOF0 header claims 30000x30000 (the decode bomb).
+  v1::Frame bomb = good;
+  std::string& jpeg = *bomb.mutable_color()->mutable_data();
+  const std::size_t sof = jpeg.find("\xFF\xC0");
+  ASSERT_NE(sof, std::string::npos);
+  for (std::size_t i : {sof + 5, sof + 7}) {
+    jpeg[i] = static_cast<char>(30000 >> 8);
+    jpeg[i + 1] = static_cast<char>(30000 & 0xFF);
+  }
+  Status s = status(bomb);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("header says 30000x30000"), std::string::npos) << s;
+  bomb.mutable_color()->set_width(30000);
+  bomb.mutable_color()->set_height(30000);
+  EXPECT_STATUS_CODE(status(bomb), StatusCode::kInvalidArgument);
+  // A truncated JPEG is an error, not grey rows.
+  v1::Frame cut = good;
+  cut.mutable_color()->mutable_data()->resize(good.color().data().size() - 2);
+  s = status(cut);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("truncated"), std::string::npos) << s;
+}
+
+TEST(ConvertFrames, AbsurdFiniteValuesAreRefused) {
+  const RgbdFrame f = smallFrame();
+  v1::Frame good;
+  ASSERT_OK(frameToProto(f, v1::ColorImage::RAW_RGB8, v1::DepthImage::RAW_U16, 1000.0, &good));
+  auto bad = [&](auto mutate) {
+    v1::Frame w = good;
+    mutate(w);
+    return frameFromProto(w, {}).status();
+  };
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->set_fx(1e-200); }),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->set_fy(1e200); }),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_depth()->set_units_per_m(1e-200); }),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_depth()->set_units_per_m(1e200); }),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(
+      bad([](v1::Frame& w) { w.mutable_t_w_c()->mutable_translation()->set_x(1e300); }),
+      StatusCode::kInvalidArgument);
+}
+
 TEST(ConvertFrames, SlightlyOffUnitQuaternionsAreNormalised) {
   v1::Pose p;
   p.mutable_rotation()->set_w(1.0005);

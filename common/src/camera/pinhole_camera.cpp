@@ -3,6 +3,8 @@
 #include <cmath>
 #include <string>
 
+#include "semmap/camera/input_limits.h"
+
 namespace semmap {
 
 PinholeCamera::PinholeCamera(const Intrinsics& k) : k_(k) {
@@ -17,10 +19,11 @@ Result<PinholeCamera> PinholeCamera::create(const Intrinsics& k) {
     return bad("image size " + std::to_string(k.width_px) + "x" + std::to_string(k.height_px) +
                " must be in 1.." + std::to_string(kMaxImageSidePx));
   }
-  if (!std::isfinite(k.fx) || !std::isfinite(k.fy) || k.fx <= 0 || k.fy <= 0 || k.fx > 1e5 ||
-      k.fy > 1e5) {
+  const auto focal_ok = [](double f) { return f >= kMinFocalPx && f <= kMaxFocalPx; };
+  if (!focal_ok(k.fx) || !focal_ok(k.fy)) {
     return bad("focal lengths fx=" + std::to_string(k.fx) + " fy=" + std::to_string(k.fy) +
-               " must be positive and finite");
+               " must be in [" + std::to_string(kMinFocalPx) + ", " + std::to_string(kMaxFocalPx) +
+               "] pixels");
   }
   if (!std::isfinite(k.cx) || !std::isfinite(k.cy) || k.cx < -k.width_px ||
       k.cx > 2.0 * k.width_px || k.cy < -k.height_px || k.cy > 2.0 * k.height_px) {

@@ -1,12 +1,26 @@
 #include "semmap/camera/pose.h"
 
 #include <cmath>
+#include <string>
+
+#include "semmap/camera/input_limits.h"
 
 namespace semmap {
 
+Status checkTranslation(const Eigen::Vector3d& t) {
+  if (!t.allFinite()) return invalidArgumentError("pose translation is not finite");
+  if (t.cwiseAbs().maxCoeff() > kMaxTranslationM) {
+    return invalidArgumentError("pose translation (" + std::to_string(t.x()) + ", " +
+                                std::to_string(t.y()) + ", " + std::to_string(t.z()) +
+                                ") m is beyond the limit of " + std::to_string(kMaxTranslationM) +
+                                " m per axis");
+  }
+  return okStatus();
+}
+
 Result<Eigen::Isometry3d> poseFromTranslationQuaternion(const Eigen::Vector3d& t, double qx,
                                                         double qy, double qz, double qw) {
-  if (!t.allFinite()) return invalidArgumentError("pose translation is not finite");
+  SEMMAP_RETURN_IF_ERROR(checkTranslation(t));
   Eigen::Quaterniond q(qw, qx, qy, qz);
   if (!q.coeffs().allFinite()) return invalidArgumentError("pose quaternion is not finite");
   const double norm = q.norm();
@@ -35,6 +49,7 @@ Result<Eigen::Isometry3d> poseFromMatrix(const Eigen::Matrix4d& m) {
     return invalidArgumentError("pose rotation is not orthonormal (|RᵀR−I| = " +
                                 std::to_string(ortho) + ", det = " + std::to_string(det) + ")");
   }
+  SEMMAP_RETURN_IF_ERROR(checkTranslation(m.topRightCorner<3, 1>()));
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
   T.translation() = m.topRightCorner<3, 1>();

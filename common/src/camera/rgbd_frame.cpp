@@ -5,6 +5,8 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "semmap/camera/input_limits.h"
+
 namespace semmap {
 namespace {
 std::string sizeText(const cv::Mat& m) {
@@ -46,6 +48,7 @@ Status RgbdFrame::validate() const {
   }
   if (T_W_C) {
     if (!T_W_C->matrix().allFinite()) return invalidArgumentError(who + ": pose is not finite");
+    if (Status t = checkTranslation(T_W_C->translation()); !t.isOk()) return t.withContext(who);
     const Eigen::Matrix3d R = T_W_C->linear();
     if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-3) {
       return invalidArgumentError(who + ": pose rotation is not orthonormal");
@@ -66,9 +69,10 @@ RgbdFrame RgbdFrame::clone() const {
 Result<cv::Mat> depthFromU16(const cv::Mat& raw, double units_per_m, const DepthRange& range) {
   SEMMAP_RETURN_IF_ERROR(range.validate());
   if (raw.type() != CV_16UC1) return invalidArgumentError("depth must be uint16 single-channel");
-  if (!(units_per_m > 0.0) || !std::isfinite(units_per_m)) {
-    return invalidArgumentError("depth scale " + std::to_string(units_per_m) +
-                                " units per metre must be positive");
+  if (!(units_per_m >= kMinDepthUnitsPerM && units_per_m <= kMaxDepthUnitsPerM)) {
+    return invalidArgumentError(
+        "depth scale " + std::to_string(units_per_m) + " units per metre must be in [" +
+        std::to_string(kMinDepthUnitsPerM) + ", " + std::to_string(kMaxDepthUnitsPerM) + "]");
   }
   cv::Mat out(raw.size(), CV_32FC1);
   const float scale = static_cast<float>(1.0 / units_per_m);

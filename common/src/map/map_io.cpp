@@ -11,6 +11,7 @@
 #include <octomap/ColorOcTree.h>
 #include <octomap/OcTree.h>
 
+#include "semmap/map/map_file_name.h"
 #include "semmap/map/semantic_map.h"
 
 namespace semmap {
@@ -444,6 +445,30 @@ Status SemanticMap::writeOccupancyBinaryTree(const std::string& path) const {
   } catch (const std::exception& e) {
     return internalError("writing OctoMap file " + path + ": " + e.what());
   }
+  return okStatus();
+}
+
+Status validateMapFileName(std::string_view name) {
+  const std::string shown(name.substr(0, kMaxMapFileNameLength));
+  auto bad = [&](const std::string& why) {
+    return invalidArgumentError("file_name '" + shown + "' " + why);
+  };
+  if (name.size() > kMaxMapFileNameLength) {
+    return bad("is longer than " + std::to_string(kMaxMapFileNameLength) + " characters");
+  }
+  if (name.size() <= kMapFileExtension.size() || !name.ends_with(kMapFileExtension)) {
+    return bad("must be a name ending in " + std::string(kMapFileExtension));
+  }
+  for (const char c : name) {
+    const bool safe = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                      c == '.' || c == '_' || c == '-';
+    if (!safe) return bad("may only hold letters, digits, '.', '_' and '-' (no directories)");
+  }
+  const char first = name.front();
+  if (first == '.' || first == '_' || first == '-') {
+    return bad("must start with a letter or a digit");
+  }
+  if (name.find("..") != std::string_view::npos) return bad("must not contain '..'");
   return okStatus();
 }
 

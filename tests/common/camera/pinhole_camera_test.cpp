@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "semmap/camera/input_limits.h"
 #include "semmap/camera/pinhole_camera.h"
 #include "testing/test_util.h"
 
@@ -118,6 +119,16 @@ TEST(PinholeCameraTest, CreateRejectsBadIntrinsics) {
   PinholeCamera::Intrinsics k;
   k.distortion[0] = INFINITY;
   EXPECT_STATUS_CODE(PinholeCamera::create(k).status(), StatusCode::kInvalidArgument);
+}
+
+TEST(PinholeCameraTest, AbsurdFiniteFocalsAreRefused) {
+  for (double f : {1e-300, 0.5, 2e5, 1e300}) {
+    EXPECT_STATUS_CODE(PinholeCamera::create(640, 480, f, 525.0, 319.5, 239.5).status(),
+                       StatusCode::kInvalidArgument);
+    EXPECT_STATUS_CODE(PinholeCamera::create(640, 480, 525.0, f, 319.5, 239.5).status(),
+                       StatusCode::kInvalidArgument);
+  }
+  EXPECT_OK(PinholeCamera::create(640, 480, kMinFocalPx, kMaxFocalPx, 319.5, 239.5).status());
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "semmap/camera/input_limits.h"
 #include "semmap/camera/pose.h"
 #include "testing/test_util.h"
 
@@ -87,6 +88,19 @@ TEST(PoseTest, Distances) {
   b.translation() = Eigen::Vector3d(3, 4, 0);
   EXPECT_NEAR(rotationDistanceRad(a, b), 0.25, 1e-12);
   EXPECT_NEAR(translationDistanceM(a, b), 5.0, 1e-12);
+}
+
+TEST(PoseTest, AbsurdFiniteTranslationsAreRefused) {
+  const Eigen::Vector3d far(0.0, 2.0 * kMaxTranslationM, 0.0);
+  EXPECT_STATUS_CODE(poseFromTranslationQuaternion(far, 0, 0, 0, 1).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_OK(
+      poseFromTranslationQuaternion(Eigen::Vector3d(0, kMaxTranslationM, 0), 0, 0, 0, 1).status());
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m(0, 3) = -1e300;
+  EXPECT_STATUS_CODE(poseFromMatrix(m).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(checkTranslation(Eigen::Vector3d(1e6, 0, 0)), StatusCode::kInvalidArgument);
+  EXPECT_OK(checkTranslation(Eigen::Vector3d(-3.5, 2.0, 1e4)));
 }
 
 }  // namespace

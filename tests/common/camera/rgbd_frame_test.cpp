@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "semmap/camera/input_limits.h"
 #include "semmap/camera/rgbd_frame.h"
 #include "testing/test_util.h"
 
@@ -34,6 +35,11 @@ TEST(DepthTest, FromU16RangeAndErrors) {
   EXPECT_EQ(d->at<float>(0, 2), kInvalidDepth);
   EXPECT_STATUS_CODE(depthFromU16(raw, 0.0).status(), StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(depthFromU16(raw, NAN).status(), StatusCode::kInvalidArgument);
+  // Finite but absurd scales.
+  EXPECT_STATUS_CODE(depthFromU16(raw, 1e-300).status(), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(depthFromU16(raw, 1e300).status(), StatusCode::kInvalidArgument);
+  EXPECT_OK(depthFromU16(raw, kMinDepthUnitsPerM).status());
+  EXPECT_OK(depthFromU16(raw, kMaxDepthUnitsPerM).status());
   EXPECT_STATUS_CODE(depthFromU16(cv::Mat(1, 1, CV_8UC1), 1000.0).status(),
                      StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(depthFromU16(raw, 1000.0, {2.0f, 1.0f}).status(),

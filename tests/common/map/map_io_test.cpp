@@ -10,6 +10,7 @@
 
 #include "map_test_scene.h"
 #include "map_test_util.h"
+#include "semmap/map/map_file_name.h"
 #include "semmap/map/semantic_map.h"
 #include "testing/test_util.h"
 
@@ -283,6 +284,22 @@ TEST(MapIo, OctomapFilesOpenWithOctomapReaders) {
       occupied += static_cast<std::size_t>(1) << (3 * (16 - it.getDepth()));
   }
   EXPECT_EQ(occupied, map.counts().occupied_voxels);
+}
+
+TEST(MapFileName, OnlySafeSmapNamesAreAccepted) {
+  for (const char* ok : {"kitchen.smap", "a.smap", "Run_2-b.v2.smap", "0.smap"}) {
+    EXPECT_OK(validateMapFileName(ok));
+  }
+  const std::string longest = std::string(kMaxMapFileNameLength - 5, 'x') + ".smap";
+  EXPECT_OK(validateMapFileName(longest));
+  for (const std::string& bad :
+       {std::string(""), std::string(".smap"), std::string("map"), std::string("map.ot"),
+        std::string("../x.smap"), std::string("a/b.smap"), std::string("a\\b.smap"),
+        std::string(".hidden.smap"), std::string("-rf.smap"), std::string("a..b.smap"),
+        std::string("sp ace.smap"), std::string("tab\t.smap"), std::string("nul\0x.smap", 10),
+        std::string("caf\xC3\xA9.smap"), std::string("x.smap.tmp"), longest + "x"}) {
+    EXPECT_EQ(validateMapFileName(bad).code(), StatusCode::kInvalidArgument) << bad;
+  }
 }
 
 }  // namespace
