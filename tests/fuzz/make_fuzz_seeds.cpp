@@ -136,17 +136,24 @@ int main(int argc, char** argv) {
     meta.frames_fused = frames.size();
     meta.journal_sequence = 7;
     meta.extra["future-key"] = "kept";
-    put("fuzz_journal", free_space ? "free.snapshot" : "plain.snapshot",
-        "\x01" + persist::encodeSnapshot(meta, map.serialize()));
+    // Built with append: GCC 12 reports a false -Wrestrict on operator+.
+    std::string snapshot(1, '\x01');
+    snapshot.append(persist::encodeSnapshot(meta, map.serialize()));
+    put("fuzz_journal", free_space ? "free.snapshot" : "plain.snapshot", snapshot);
   }
   {
     std::string journal = persist::encodeJournalHeader();
     for (std::uint64_t seq = 8; seq < 11; ++seq) {
-      journal += persist::encodeJournalRecord(seq, 1, "frame update " + std::to_string(seq));
+      std::string payload = "frame update ";
+      payload.append(std::to_string(seq));
+      journal += persist::encodeJournalRecord(seq, 1, payload);
     }
-    put("fuzz_journal", "three.journal", std::string(1, '\0') + journal);
-    put("fuzz_journal", "torn.journal",
-        std::string(1, '\0') + journal.substr(0, journal.size() - 5));
+    std::string three(1, '\0');
+    three.append(journal);
+    put("fuzz_journal", "three.journal", three);
+    std::string torn(1, '\0');
+    torn.append(journal, 0, journal.size() - 5);
+    put("fuzz_journal", "torn.journal", torn);
   }
   for (const auto& entry : fs::directory_iterator(fs::path(SEMMAP_SOURCE_DIR) / "tests" / "common" /
                                                   "map" / "testdata")) {
