@@ -276,7 +276,7 @@ void labelBench(benchmark::State& state, const Fixture* f,
   std::size_t i = 0;
   const ProcessUsage usage;
   for (auto _ : state) {
-    SoftLabelling out = labeller->label(f->images[i++ % f->images.size()]);
+    ClassProbabilityImage out = labeller->label(f->images[i++ % f->images.size()]);
     benchmark::DoNotOptimize(out.probabilities.data());
     labeller->recycle(std::move(out));  // as a stream does: the next frame reuses the buffers
   }
@@ -314,7 +314,7 @@ void referenceBench(benchmark::State& state, const Fixture* f,
   std::size_t i = 0;
   const ProcessUsage usage;
   for (auto _ : state) {
-    SoftLabelling out = labeller.label(f->images[i++ % f->images.size()]);
+    ClassProbabilityImage out = labeller.label(f->images[i++ % f->images.size()]);
     benchmark::DoNotOptimize(out.probabilities.data());
   }
   usage.report(state);

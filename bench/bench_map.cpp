@@ -108,7 +108,7 @@ ClassProbabilityImage distributionsFor(const RgbdFrame& f) {
         p[c] =
             cls < kNumClasses ? (c == cls ? 0.7f : 0.3f / (kNumClasses - 1)) : 1.0f / kNumClasses;
       }
-      image.setValid(u, v, true);
+      image.setPrediction(u, v);
     }
   }
   return image;

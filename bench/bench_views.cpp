@@ -38,7 +38,7 @@ ClassProbabilityImage softTruth(const RgbdFrame& frame, int num_classes) {
       float* p = image.pixel(x, y);
       for (int k = 0; k < num_classes; ++k)
         p[k] = k == c ? 0.8f : 0.2f / static_cast<float>(num_classes - 1);
-      image.setValid(x, y, true);
+      image.setPrediction(x, y);
     }
   }
   return image;

@@ -5,7 +5,8 @@
 #   camera <- map (the only module that sees OctoMap; SHARED so the
 #                 custom tree's static registration is never dropped)
 #   datasets, eval, map <- annotate (SPEC §7 annotation tool, no GUI)
-set(SEMMAP_ENGINE_MODULES core camera datasets eval synth forest map persist annotate)
+#   forest, map <- mapper (the label->fuse path every front end calls)
+set(SEMMAP_ENGINE_MODULES core camera datasets eval synth forest map mapper persist annotate)
 foreach(module IN LISTS SEMMAP_ENGINE_MODULES)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${module}/CMakeLists.txt)
     add_subdirectory(src/${module})

@@ -20,7 +20,7 @@ add_library(semmap::server_lib ALIAS semmap_server_lib)
 target_include_directories(semmap_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(semmap_server_lib
-  PUBLIC semmap::core semmap::camera semmap::forest semmap::map semmap::proto_convert semmap_proto
+  PUBLIC semmap::core semmap::camera semmap::forest semmap::map semmap::mapper semmap::proto_convert semmap_proto
          gRPC::grpc++ spdlog::spdlog
   PRIVATE gRPC::grpc++_reflection PkgConfig::CPP_HTTPLIB)
 semmap_warnings(semmap_server_lib)

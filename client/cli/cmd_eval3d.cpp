@@ -28,6 +28,7 @@
 #include "semmap/map/map_query.h"
 #include "semmap/map/map_view.h"
 #include "semmap/map/semantic_map.h"
+#include "semmap/mapper/mapper.h"
 #include "semmap/synth/sequence.h"
 
 namespace semmap::cli {
@@ -114,22 +115,6 @@ Eigen::Isometry3d noisyPose(const Eigen::Isometry3d& T_W_C, const Variant& v, st
   T.linear() = (Eigen::AngleAxisd(angle, axis.normalized()) * Eigen::Quaterniond(T_W_C.linear()))
                    .toRotationMatrix();
   return T;
-}
-
-ClassProbabilityImage toProbabilityImage(const SoftLabelling& soft,
-                                         const std::vector<float>& prior) {
-  ClassProbabilityImage image;
-  image.width = soft.width;
-  image.height = soft.height;
-  image.num_classes = soft.num_classes;
-  image.probabilities = soft.probabilities;
-  image.valid.assign(static_cast<std::size_t>(soft.width) * static_cast<std::size_t>(soft.height),
-                     0);
-  for (int y = 0; y < soft.height; ++y) {
-    for (int x = 0; x < soft.width; ++x) image.setValid(x, y, soft.hasPrediction(x, y));
-  }
-  image.prior = prior;
-  return image;
 }
 
 std::string pct(double v) {
@@ -501,7 +486,14 @@ int runEval3d(const std::vector<std::string>& args) {
   if (!noise_seed.isOk()) return reportError(kCmd, noise_seed.status());
   auto max_range = p.getDouble("max-range");
   if (!max_range.isOk()) return reportError(kCmd, max_range.status());
-  std::vector<SemanticMap> maps;
+  // The fast labeller is bit-identical to the reference at stride 1.
+  FastLabellerOptions lo;
+  lo.threads = *threads;
+  auto labeller = FastLabeller::create(forest, lo);
+  if (!labeller.isOk()) return reportError(kCmd, labeller.status());
+  const auto shared_labeller = std::make_shared<const FastLabeller>(std::move(*labeller));
+  // One mapper per variant; the first one's labelling is fused into all.
+  std::vector<Mapper> mappers;
   for (const Variant& v : variants) {
     MapOptions mo;
     mo.voxel_size_m = *voxel;
@@ -513,7 +505,7 @@ int runEval3d(const std::vector<std::string>& args) {
     mo.free_space = p.flagSet("free-space");
     auto map = SemanticMap::create(mo, classes, ModelInfo{"forest", "eval3d"});
     if (!map.isOk()) return reportError(kCmd, map.status());
-    maps.push_back(std::move(*map));
+    mappers.emplace_back(std::move(*map), shared_labeller);
   }
 
   std::optional<TruthAccumulator> truth;
@@ -525,28 +517,23 @@ int runEval3d(const std::vector<std::string>& args) {
     truth.emplace(*where_class, *voxel);
   }
 
-  // The fast labeller is bit-identical to the reference at stride 1.
-  FastLabellerOptions lo;
-  lo.threads = *threads;
-  auto labeller = FastLabeller::create(forest, lo);
-  if (!labeller.isOk()) return reportError(kCmd, labeller.status());
   std::vector<cv::Mat> labels_2d(test->size());
   double label_ms = 0.0, fuse_ms = 0.0;
   for (std::size_t i = 0; i < test->size(); ++i) {
     auto frame = test->read(i);
     if (!frame.isOk()) return reportError(kCmd, frame.status());
     Stopwatch t;
-    auto soft = labeller->label(*frame);
-    if (!soft.isOk()) return reportError(kCmd, soft.status());
+    auto labelling = mappers.front().label(*frame);
+    if (!labelling.isOk()) return reportError(kCmd, labelling.status());
     label_ms += t.elapsedMs();
-    labels_2d[i] = soft->labels.clone();
-    const ClassProbabilityImage cpi = toProbabilityImage(*soft, forest->prior());
+    labels_2d[i] = labelling->labels.clone();
     t.reset();
-    for (std::size_t m = 0; m < maps.size(); ++m) {
+    for (std::size_t m = 0; m < mappers.size(); ++m) {
       RgbdFrame noisy = *frame;
       noisy.T_W_C =
           noisyPose(*frame->T_W_C, variants[m], i, static_cast<std::uint64_t>(*noise_seed));
-      if (const Status s = maps[m].integrate(noisy, cpi); !s.isOk()) return reportError(kCmd, s);
+      if (const Status s = mappers[m].fuse(noisy, *labelling); !s.isOk())
+        return reportError(kCmd, s);
     }
     fuse_ms += t.elapsedMs();
     if (truth) truth->add(*frame);
@@ -554,7 +541,7 @@ int runEval3d(const std::vector<std::string>& args) {
   }
 
   std::vector<MapIndex> indexes;
-  for (const SemanticMap& map : maps) indexes.push_back(MapIndex::build(map));
+  for (const Mapper& mapper : mappers) indexes.push_back(MapIndex::build(mapper.map()));
 
   // "Where is the <class>" on the first map, and for the objects shown, what
   // the labelled pixels that land in their voxels really are (the truth
@@ -625,13 +612,13 @@ int runEval3d(const std::vector<std::string>& args) {
       }
     }
   };
-  std::vector<PairedEvaluation> evals(maps.size(), PairedEvaluation(classes.size()));
+  std::vector<PairedEvaluation> evals(mappers.size(), PairedEvaluation(classes.size()));
   double bp_ms = 0.0;
   std::size_t bp_views = 0;
   for (std::size_t i = 0; i < test->size(); ++i) {
     auto frame = test->read(i);
     if (!frame.isOk()) return reportError(kCmd, frame.status());
-    for (std::size_t m = 0; m < maps.size(); ++m) {
+    for (std::size_t m = 0; m < mappers.size(); ++m) {
       Stopwatch t;
       const Eigen::Isometry3d T =
           noisyPose(*frame->T_W_C, variants[m], i, static_cast<std::uint64_t>(*noise_seed));
@@ -654,17 +641,17 @@ int runEval3d(const std::vector<std::string>& args) {
               p.flagSet("free-space") ? ", free space on" : "");
   std::printf(
       "per frame: labelling %.1f ms, fusing all %zu maps %.1f ms, back-projection %.2f ms\n\n",
-      label_ms / static_cast<double>(test->size()), maps.size(),
+      label_ms / static_cast<double>(test->size()), mappers.size(),
       fuse_ms / static_cast<double>(test->size()),
       bp_ms / static_cast<double>(std::max<std::size_t>(1, bp_views)));
-  for (std::size_t m = 0; m < maps.size(); ++m) {
+  for (std::size_t m = 0; m < mappers.size(); ++m) {
     std::printf("%s\n", sideBySide(evals[m], classes,
                                    "== variant " + variants[m].name + " (" +
                                        std::to_string(indexes[m].size()) + " occupied voxels)")
                             .c_str());
   }
   std::printf("summary (mean accuracy w/o background, with background; common pixels):\n");
-  for (std::size_t m = 0; m < maps.size(); ++m) {
+  for (std::size_t m = 0; m < mappers.size(); ++m) {
     const SegmentationReport a = computeReport(evals[m].commonA(), classes);
     const SegmentationReport b = computeReport(evals[m].commonB(), classes);
     std::printf("  %-28s 2D %5.1f %5.1f  3D %5.1f %5.1f  gain %+5.1f %+5.1f\n",
@@ -755,7 +742,7 @@ int runEval3d(const std::vector<std::string>& args) {
 
   if (p.has("out-dir")) {
     const std::string dir = p.get("out-dir");
-    for (std::size_t m = 0; m < maps.size(); ++m) {
+    for (std::size_t m = 0; m < mappers.size(); ++m) {
       std::string name = variants[m].name;
       std::replace(name.begin(), name.end(), ':', '_');
       const std::string json =
@@ -768,14 +755,14 @@ int runEval3d(const std::vector<std::string>& args) {
     }
     if (const Status s = writePly(indexes.front(), dir + "/map.ply"); !s.isOk())
       return reportError(kCmd, s);
-    if (const Status s = maps.front().save(dir + "/map.smap"); !s.isOk())
+    if (const Status s = mappers.front().map().save(dir + "/map.smap"); !s.isOk())
       return reportError(kCmd, s);
     // Every variant's map, so queries can be compared across fusion rules
     // without fusing again.
-    for (std::size_t m = 0; m < maps.size(); ++m) {
+    for (std::size_t m = 0; m < mappers.size(); ++m) {
       std::string name = variants[m].name;
       std::replace(name.begin(), name.end(), ':', '_');
-      if (const Status s = maps[m].save(dir + "/map-" + name + ".smap"); !s.isOk())
+      if (const Status s = mappers[m].map().save(dir + "/map-" + name + ".smap"); !s.isOk())
         return reportError(kCmd, s);
     }
     if (where_class) {

@@ -38,7 +38,7 @@ std::string safeName(const std::string& name) {
   return s;
 }
 
-Status writeProbFile(const std::string& path, const SoftLabelling& out) {
+Status writeProbFile(const std::string& path, const ClassProbabilityImage& out) {
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
   if (!f) return internalError("cannot write " + path);
   f.write("SMPROB01", 8);
@@ -52,8 +52,8 @@ Status writeProbFile(const std::string& path, const SoftLabelling& out) {
   return okStatus();
 }
 
-Status writeOutputs(const std::string& dir, const RgbdFrame& frame, const SoftLabelling& out,
-                    const ClassTable& classes) {
+Status writeOutputs(const std::string& dir, const RgbdFrame& frame,
+                    const ClassProbabilityImage& out, const ClassTable& classes) {
   const std::string base = dir + "/" + safeName(frame.name);
   SEMMAP_RETURN_IF_ERROR(writeImage(base + "-label.png", labelsToFile(out.labels, classes)));
   cv::Mat overlay(frame.height(), frame.width(), CV_8UC3);
@@ -80,7 +80,7 @@ Status writeOutputs(const std::string& dir, const RgbdFrame& frame, const SoftLa
     for (int y = 0; y < out.height; ++y) {
       for (int x = 0; x < out.width; ++x) {
         heat.at<std::uint8_t>(y, x) =
-            static_cast<std::uint8_t>(std::lround(255.0f * out.distribution(x, y)[c]));
+            static_cast<std::uint8_t>(std::lround(255.0f * out.pixel(x, y)[c]));
       }
     }
     SEMMAP_RETURN_IF_ERROR(writeImage(

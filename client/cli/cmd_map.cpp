@@ -20,6 +20,7 @@
 #include "semmap/map/map_query.h"
 #include "semmap/map/map_view.h"
 #include "semmap/map/semantic_map.h"
+#include "semmap/mapper/mapper.h"
 
 namespace semmap::cli {
 namespace {
@@ -139,34 +140,25 @@ int runFuse(const std::vector<std::string>& args) {
   mo.free_space = p.flagSet("free-space");
   auto map = SemanticMap::create(mo, (*forest)->classes(), ModelInfo{p.get("model"), "forest"});
   if (!map.isOk()) return reportError(kCmd, map.status());
+  Mapper mapper(std::move(*map), std::make_shared<const FastLabeller>(std::move(*labeller)));
   Stopwatch clock;
   for (std::size_t i = 0; i < (*source)->size(); ++i) {
     auto frame = (*source)->read(i);
     if (!frame.isOk()) return reportError(kCmd, frame.status());
-    auto soft = labeller->label(*frame);
-    if (!soft.isOk()) return reportError(kCmd, soft.status());
-    ClassProbabilityImage cpi;
-    cpi.width = soft->width;
-    cpi.height = soft->height;
-    cpi.num_classes = soft->num_classes;
-    cpi.probabilities = std::move(soft->probabilities);
-    cpi.valid.assign(static_cast<std::size_t>(cpi.width) * static_cast<std::size_t>(cpi.height), 0);
-    for (int y = 0; y < cpi.height; ++y) {
-      for (int x = 0; x < cpi.width; ++x) cpi.setValid(x, y, soft->hasPrediction(x, y));
-    }
-    cpi.prior = (*forest)->prior();
-    if (const Status s = map->integrate(*frame, cpi); !s.isOk()) return reportError(kCmd, s);
+    auto labelling = mapper.label(*frame);
+    if (!labelling.isOk()) return reportError(kCmd, labelling.status());
+    if (const Status s = mapper.fuse(*frame, *labelling); !s.isOk()) return reportError(kCmd, s);
     if ((i + 1) % 50 == 0) std::fprintf(stderr, "fused %zu/%zu frames\n", i + 1, (*source)->size());
   }
-  if (const Status s = map->save(p.get("out")); !s.isOk()) return reportError(kCmd, s);
+  if (const Status s = mapper.map().save(p.get("out")); !s.isOk()) return reportError(kCmd, s);
   if (p.has("octomap")) {
-    if (const Status s = map->writeOctovisColorTree(p.get("octomap")); !s.isOk())
+    if (const Status s = mapper.map().writeOctovisColorTree(p.get("octomap")); !s.isOk())
       return reportError(kCmd, s);
   }
   std::printf(
       "fused %zu frames in %.1f s: %zu occupied voxels, %.0f bytes per occupied voxel -> %s\n",
-      (*source)->size(), clock.elapsedS(), map->counts().occupied_voxels,
-      map->bytesPerOccupiedVoxel(), p.get("out").c_str());
+      (*source)->size(), clock.elapsedS(), mapper.map().counts().occupied_voxels,
+      mapper.map().bytesPerOccupiedVoxel(), p.get("out").c_str());
   return kExitOk;
 }
 

@@ -503,7 +503,7 @@ int runBackproject(const std::vector<std::string>& args) {
       if (!decoded.isOk()) return reportError(cmd, decoded.status());
       const std::string base = dir + "/" + frame->name;
       if (const Status s =
-              writeImage(base + "-map-label.png", labelsToFile(decoded->argmax, *classes));
+              writeImage(base + "-map-label.png", labelsToFile(decoded->labels, *classes));
           !s.isOk()) {
         return reportError(cmd, s);
       }
@@ -511,7 +511,7 @@ int runBackproject(const std::vector<std::string>& args) {
       for (int y = 0; y < overlay.rows; ++y) {
         for (int x = 0; x < overlay.cols; ++x) {
           const cv::Vec3b rgb = frame->color.at<cv::Vec3b>(y, x);
-          const std::uint16_t l = decoded->argmax.at<std::uint16_t>(y, x);
+          const std::uint16_t l = decoded->labels.at<std::uint16_t>(y, x);
           cv::Vec3b& bgr = overlay.at<cv::Vec3b>(y, x);
           if (l == kIgnoreLabel || l >= classes->size()) {
             for (int k = 0; k < 3; ++k) bgr[k] = static_cast<std::uint8_t>(rgb[2 - k] / 3);
@@ -681,15 +681,8 @@ int runRemoteLabel(const ArgParser& p, const std::string& out_dir, LabelOutputWr
       if (r.code() != 0) {
         return Status(convert::codeFromProto(r.code()), r.message()).withContext(frame.name);
       }
-      SEMMAP_ASSIGN_OR_RETURN(convert::DecodedLabelling d,
+      SEMMAP_ASSIGN_OR_RETURN(const ClassProbabilityImage out,
                               convert::labellingFromProto(r.labelling()));
-      SoftLabelling out;
-      out.width = d.probabilities.width;
-      out.height = d.probabilities.height;
-      out.num_classes = d.probabilities.num_classes;
-      out.probabilities = std::move(d.probabilities.data);
-      out.labels = d.argmax;
-      out.confidence = d.confidence;
       server_ms += r.timings().total_ms();
       SEMMAP_RETURN_IF_ERROR(write(out_dir, frame, out, classes));
       ++frames;

@@ -302,7 +302,7 @@ int runStream(const std::vector<std::string>& args) {
     cv::Mat argmax;
     if (ack.code() == 0 && ack.has_labelling() && (eval || !labels_dir.empty())) {
       auto decoded = convert::labellingFromProto(ack.labelling());
-      if (decoded.isOk()) argmax = decoded->argmax;
+      if (decoded.isOk()) argmax = decoded->labels;
     }
     std::lock_guard<std::mutex> lock(progress.mutex);
     ++progress.acks;
@@ -454,7 +454,7 @@ int runStream(const std::vector<std::string>& args) {
         return reportError(kCmd, response.status().withContext("back-projecting " + frame->name));
       auto decoded = convert::labellingFromProto(response->labelling());
       if (!decoded.isOk()) return reportError(kCmd, decoded.status());
-      if (const Status st = paired.accumulate(truth, it->second, decoded->argmax, frame->name);
+      if (const Status st = paired.accumulate(truth, it->second, decoded->labels, frame->name);
           !st.isOk()) {
         return reportError(kCmd, st);
       }

@@ -7,16 +7,16 @@
 
 #include <string>
 
+#include "semmap/camera/class_probability_image.h"
 #include "semmap/camera/rgbd_frame.h"
 #include "semmap/core/arg_parser.h"
 #include "semmap/core/class_table.h"
-#include "semmap/forest/forest_labeller.h"
 
 namespace semmap::cli {
 
 /// Writes one frame's outputs into `dir` (cmd_label.cpp's writer).
 using LabelOutputWriter = Status (*)(const std::string& dir, const RgbdFrame& frame,
-                                     const SoftLabelling& out, const ClassTable& classes);
+                                     const ClassProbabilityImage& out, const ClassTable& classes);
 
 /// Declares --server (no default: its presence selects the remote branch),
 /// --deadline and --batch.

@@ -117,9 +117,8 @@ Status renderedViewToProto(const RenderedView& view, int num_classes,
 Status backProjectionToProto(const BackProjection& view, int num_classes, v1::LabellingForm form,
                              std::size_t max_bytes, v1::BackProjectResponse* out) {
   if (form != v1::LABELLING_ARGMAX) {
-    const ClassProbabilityImage& d = view.distributions;
-    SEMMAP_RETURN_IF_ERROR(labellingToProto(d.width, d.height, d.num_classes, d.probabilities, form,
-                                            max_bytes, out->mutable_labelling()));
+    SEMMAP_RETURN_IF_ERROR(
+        labellingToProto(view.distributions, form, max_bytes, out->mutable_labelling()));
   } else {
     SEMMAP_RETURN_IF_ERROR(argmaxLabellingToProto(view.labels, view.confidence, num_classes,
                                                   out->mutable_labelling()));

@@ -56,32 +56,12 @@ double msSince(Clock::time_point t) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
 }
 
-// The forest's SoftLabelling in the map's input form; moves the
-// probabilities (a 640x480x8 frame is 10 MB: never copy it).
-ClassProbabilityImage toProbabilityImage(SoftLabelling&& soft, const RandomForest& forest) {
-  ClassProbabilityImage image;
-  image.width = soft.width;
-  image.height = soft.height;
-  image.num_classes = soft.num_classes;
-  image.probabilities = std::move(soft.probabilities);
-  image.valid.assign(static_cast<std::size_t>(soft.width) * soft.height, 0);
-  for (int y = 0; y < soft.height; ++y) {
-    const auto* row = soft.labels.ptr<std::uint16_t>(y);
-    for (int x = 0; x < soft.width; ++x) {
-      image.valid[static_cast<std::size_t>(y) * soft.width + x] = row[x] != kIgnoreLabel ? 1 : 0;
-    }
-  }
-  image.prior = forest.prior();
-  return image;
-}
-
-// The fast labeller with this call's fair share of threads and the
-// session's stride.
-Result<SoftLabelling> labelFrame(const Model& model, const RgbdFrame& frame, int threads,
-                                 int stride) {
+// The fast labeller with this call's fair share of threads (LabelBatch:
+// every pixel; session frames go through Session::label).
+Result<ClassProbabilityImage> labelFrame(const Model& model, const RgbdFrame& frame, int threads) {
   FastLabellerOptions options = model.labeller->options();
   options.threads = threads;
-  options.stride = stride;
+  options.stride = 1;
   return model.labeller->label(frame, options);
 }
 
@@ -334,36 +314,26 @@ v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest&
         "; ask for LABELLING_QUANTISED (frame not fused)"));
   }
   stage.reset();
-  Result<SoftLabelling> soft = labelFrame(*model, *frame, threads, session.labelStride());
-  if (!soft.isOk()) return fail(soft.status());
+  Result<ClassProbabilityImage> labelling = session.label(*frame, threads);
+  if (!labelling.isOk()) return fail(labelling.status());
   metrics_.frames_labelled.fetch_add(1);
   const double label_ms = stage.elapsedMs();
 
-  ClassProbabilityImage probabilities = toProbabilityImage(std::move(*soft), *model->forest);
   // The labelling's buffers go back to the labeller when this frame is
   // done, fused or not, so the session's next frame writes into them
   // instead of faulting in 10 MB of fresh pages (docs/labelling.md).
   struct Recycle {
-    const FastLabeller& labeller;
-    SoftLabelling& soft;
-    ClassProbabilityImage& probabilities;
-    ~Recycle() {
-      soft.probabilities = std::move(probabilities.probabilities);
-      labeller.recycle(std::move(soft));
-    }
-  } recycle{*model->labeller, *soft, probabilities};
+    const Session& session;
+    ClassProbabilityImage& labelling;
+    ~Recycle() { session.recycle(std::move(labelling)); }
+  } recycle{session, *labelling};
   v1::FrameAck ack;
   ack.set_sequence(request.sequence());
   double fuse_ms = 0.0;
   if (fuse) {
     stage.reset();
     IntegrationStats stats;
-    const Status fused = session.writeMap([&](SemanticMap& map) {
-      Status s = map.integrate(*frame, probabilities, &stats);
-      session.memory_bytes.store(map.memoryUsageBytes());
-      session.voxels.store(map.counts().occupied_voxels);
-      return s;
-    });
+    const Status fused = session.fuse(*frame, *labelling, &stats);
     if (!fused.isOk()) return fail(fused);
     fuse_ms = stage.elapsedMs();
     ack.set_fused(true);
@@ -373,9 +343,7 @@ v1::FrameAck ServiceCore::processFrame(Session& session, const v1::FrameRequest&
     metrics_.frames_fused.fetch_add(1);
   }
   if (request.labelling() != v1::LABELLING_NONE) {
-    const Status s = convert::labellingToProto(probabilities.width, probabilities.height,
-                                               probabilities.num_classes,
-                                               probabilities.probabilities, request.labelling(),
+    const Status s = convert::labellingToProto(*labelling, request.labelling(),
                                                labellingByteBudget(), ack.mutable_labelling());
     if (!s.isOk()) {
       // Form and size were checked before fusion, so this is a bug; the
@@ -435,18 +403,17 @@ void ServiceCore::submitBatchFrame(const BatchJob& job,
     }
     const double decode_ms = stage.elapsedMs();
     stage.reset();
-    Result<SoftLabelling> soft = labelFrame(*model, *frame, threads, 1);
-    if (!soft.isOk()) return done(convert::labelErrorResult(index, soft.status()));
+    Result<ClassProbabilityImage> labelling = labelFrame(*model, *frame, threads);
+    if (!labelling.isOk()) return done(convert::labelErrorResult(index, labelling.status()));
     metrics_.frames_labelled.fetch_add(1);
     const double label_ms = stage.elapsedMs();
     v1::LabelResult result;
     result.set_index(static_cast<std::uint32_t>(index));
     const v1::LabellingForm form =
         request->labelling() == v1::LABELLING_NONE ? v1::LABELLING_ARGMAX : request->labelling();
-    const Status s =
-        convert::labellingToProto(soft->width, soft->height, soft->num_classes, soft->probabilities,
-                                  form, labellingByteBudget(), result.mutable_labelling());
-    model->labeller->recycle(std::move(*soft));
+    const Status s = convert::labellingToProto(*labelling, form, labellingByteBudget(),
+                                               result.mutable_labelling());
+    model->labeller->recycle(std::move(*labelling));
     if (!s.isOk()) return done(convert::labelErrorResult(index, s));
     auto* t = result.mutable_timings();
     t->set_queue_ms(queue_ms);

@@ -24,14 +24,32 @@ Session::Session(std::string id, std::shared_ptr<const Model> model, SemanticMap
                  std::shared_ptr<WorkerPool::Lane> lane, bool imported, int label_stride)
     : id_(std::move(id)),
       model_(std::move(model)),
-      map_(std::move(map)),
+      mapper_(std::move(map), model_ ? model_->labeller : nullptr),
       lane_(std::move(lane)),
       imported_(imported),
       label_stride_(label_stride),
       created_unix_s_(unixNowS()),
       last_used_ns_(steadyNowNs()) {
-  memory_bytes.store(map_.memoryUsageBytes());
-  voxels.store(map_.counts().occupied_voxels);
+  memory_bytes.store(mapper_.map().memoryUsageBytes());
+  voxels.store(mapper_.map().counts().occupied_voxels);
+}
+
+Result<ClassProbabilityImage> Session::label(const RgbdFrame& frame, int threads) const {
+  if (mapper_.labeller() == nullptr) return mapper_.label(frame);
+  FastLabellerOptions options = mapper_.labeller()->options();
+  options.threads = threads;
+  options.stride = label_stride_;
+  return mapper_.label(frame, options);
+}
+
+Status Session::fuse(const RgbdFrame& frame, const ClassProbabilityImage& labelling,
+                     IntegrationStats* stats) {
+  return writeMap([&](SemanticMap&) {
+    const Status s = mapper_.fuse(frame, labelling, stats);
+    memory_bytes.store(mapper_.map().memoryUsageBytes());
+    voxels.store(mapper_.map().counts().occupied_voxels);
+    return s;
+  });
 }
 
 void Session::touch() {

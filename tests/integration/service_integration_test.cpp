@@ -53,7 +53,7 @@ struct Tally {
 cv::Mat argmaxOf(const v1::Labelling& l) {
   auto decoded = convert::labellingFromProto(l);
   EXPECT_OK(decoded.status());
-  return decoded.isOk() ? decoded->argmax : cv::Mat();
+  return decoded.isOk() ? decoded->labels : cv::Mat();
 }
 
 v1::FrameRequest frameRequest(const RgbdFrame& f, std::uint64_t seq, const std::string& session,
@@ -358,9 +358,9 @@ TEST_F(ServiceTest, BatchLabellingEqualsOfflineLabelling) {
     ASSERT_OK(expected.status());
     auto got = convert::labellingFromProto(r.labelling());
     ASSERT_OK(got.status());
-    ASSERT_EQ(got->probabilities.data.size(), expected->probabilities.size());
-    EXPECT_EQ(got->probabilities.data, expected->probabilities) << "frame " << i;
-    EXPECT_EQ(cv::countNonZero(got->argmax != expected->labels), 0) << "frame " << i;
+    ASSERT_EQ(got->probabilities.size(), expected->probabilities.size());
+    EXPECT_EQ(got->probabilities, expected->probabilities) << "frame " << i;
+    EXPECT_EQ(cv::countNonZero(got->labels != expected->labels), 0) << "frame " << i;
   }
 }
 
@@ -713,7 +713,7 @@ TEST_F(ServiceTest, ReloadPicksUpANewModelWhileAnOldSessionKeepsItsOwn) {
   ASSERT_OK(expected.status());
   auto got = convert::labellingFromProto(acks->at(0).labelling());
   ASSERT_OK(got.status());
-  EXPECT_EQ(got->probabilities.data, expected->probabilities);
+  EXPECT_EQ(got->probabilities, expected->probabilities);
 }
 
 // ---------------------------------------------------------------- metrics

@@ -10,26 +10,24 @@ namespace semmap::convert {
 namespace {
 
 TEST(ConvertLabellings, LabellingFormsCarryWhatTheyPromise) {
-  ClassProbabilities p;
-  p.width = 2;
-  p.height = 1;
-  p.num_classes = 3;
-  p.data = {0.2f, 0.7f, 0.1f, 0.0f, 0.0f, 0.0f};  // pixel 1: no prediction
+  ClassProbabilityImage p = ClassProbabilityImage::create(2, 1, 3);
+  p.probabilities = {0.2f, 0.7f, 0.1f, 0.0f, 0.0f, 0.0f};  // pixel 1: no prediction
+  p.setPrediction(0, 0);
   v1::Labelling l;
   ASSERT_OK(labellingToProto(p, v1::LABELLING_QUANTISED, 0, &l));
   auto d = labellingFromProto(l);
   ASSERT_OK(d.status());
-  EXPECT_EQ(d->argmax.at<std::uint16_t>(0, 0), 1);
-  EXPECT_EQ(d->argmax.at<std::uint16_t>(0, 1), kNoPrediction);
+  EXPECT_EQ(d->labels.at<std::uint16_t>(0, 0), 1);
+  EXPECT_EQ(d->labels.at<std::uint16_t>(0, 1), kNoPrediction);
   EXPECT_NEAR(d->confidence.at<float>(0, 0), 0.7f, 1.0f / 255);
-  ASSERT_EQ(d->probabilities.data.size(), 6u);
+  ASSERT_EQ(d->probabilities.size(), 6u);
   for (std::size_t i = 0; i < 6; ++i)
-    EXPECT_NEAR(d->probabilities.data[i], p.data[i], 0.5f / 255 + 1e-6f);
+    EXPECT_NEAR(d->probabilities[i], p.probabilities[i], 0.5f / 255 + 1e-6f);
 
   ASSERT_OK(labellingToProto(p, v1::LABELLING_FLOAT, 0, &l));
   d = labellingFromProto(l);
   ASSERT_OK(d.status());
-  EXPECT_EQ(d->probabilities.data, p.data);
+  EXPECT_EQ(d->probabilities, p.probabilities);
 
   ASSERT_OK(labellingToProto(p, v1::LABELLING_ARGMAX, 0, &l));
   EXPECT_TRUE(l.probabilities_u8().empty());
@@ -39,7 +37,7 @@ TEST(ConvertLabellings, LabellingFormsCarryWhatTheyPromise) {
 
   EXPECT_STATUS_CODE(labellingToProto(p, v1::LABELLING_FLOAT, 16, &l),
                      StatusCode::kResourceExhausted);
-  p.data.pop_back();
+  p.probabilities.pop_back();
   EXPECT_STATUS_CODE(labellingToProto(p, v1::LABELLING_ARGMAX, 0, &l),
                      StatusCode::kInvalidArgument);
 
@@ -66,9 +64,9 @@ TEST(ConvertLabellings, ArgmaxFromLabelImageKeepsNoPrediction) {
   EXPECT_EQ(l.form(), v1::LABELLING_ARGMAX);
   auto d = labellingFromProto(l);
   ASSERT_OK(d.status());
-  EXPECT_EQ(d->argmax.at<std::uint16_t>(0, 0), 2);
-  EXPECT_EQ(d->argmax.at<std::uint16_t>(0, 1), kNoPrediction);
-  EXPECT_EQ(d->argmax.at<std::uint16_t>(0, 2), 0);
+  EXPECT_EQ(d->labels.at<std::uint16_t>(0, 0), 2);
+  EXPECT_EQ(d->labels.at<std::uint16_t>(0, 1), kNoPrediction);
+  EXPECT_EQ(d->labels.at<std::uint16_t>(0, 2), 0);
   EXPECT_NEAR(d->confidence.at<float>(0, 0), 0.5f, 1.0f / 255);
   EXPECT_EQ(d->confidence.at<float>(0, 1), 0.0f);
   EXPECT_EQ(d->confidence.at<float>(0, 2), 1.0f);

@@ -176,8 +176,8 @@ TEST(ConvertQueries, RenderedViewsCarryDepthAndCoverage) {
   EXPECT_EQ(d, 2.0f);
   auto l = labellingFromProto(out.labelling());
   ASSERT_OK(l.status());
-  EXPECT_EQ(l->argmax.at<std::uint16_t>(1, 1), kNoPrediction);
-  EXPECT_EQ(l->argmax.at<std::uint16_t>(0, 0), 1);
+  EXPECT_EQ(l->labels.at<std::uint16_t>(1, 1), kNoPrediction);
+  EXPECT_EQ(l->labels.at<std::uint16_t>(0, 0), 1);
 }
 
 TEST(ConvertQueries, BackProjectionsCarryTheRequestedForm) {
@@ -186,6 +186,8 @@ TEST(ConvertQueries, BackProjectionsCarryTheRequestedForm) {
   view.confidence = cv::Mat(1, 2, CV_32FC1, cv::Scalar(0.6f));
   view.distributions = ClassProbabilityImage::create(2, 1, 3);
   view.distributions.probabilities = {0.1f, 0.3f, 0.6f, 0.1f, 0.3f, 0.6f};
+  view.distributions.setPrediction(0, 0);  // as backProject() marks the pixels it fills
+  view.distributions.setPrediction(1, 0);
   view.pixels_found = 2;
   v1::BackProjectResponse argmax;
   ASSERT_OK(backProjectionToProto(view, 3, v1::LABELLING_ARGMAX, 0, &argmax));
@@ -195,8 +197,8 @@ TEST(ConvertQueries, BackProjectionsCarryTheRequestedForm) {
   ASSERT_OK(backProjectionToProto(view, 3, v1::LABELLING_FLOAT, 0, &full));
   auto l = labellingFromProto(full.labelling());
   ASSERT_OK(l.status());
-  EXPECT_EQ(l->probabilities.data, view.distributions.probabilities);
-  EXPECT_EQ(l->argmax.at<std::uint16_t>(0, 1), 2);
+  EXPECT_EQ(l->probabilities, view.distributions.probabilities);
+  EXPECT_EQ(l->labels.at<std::uint16_t>(0, 1), 2);
   EXPECT_STATUS_CODE(backProjectionToProto(view, 3, v1::LABELLING_FLOAT, 8, &full),
                      StatusCode::kResourceExhausted);
 }

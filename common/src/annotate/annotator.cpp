@@ -275,7 +275,7 @@ Status Annotator::buildMap(const std::vector<Prepared>& ops) {
         float* p = dist.pixel(u, v);
         for (int c = 0; c < C; ++c) p[c] = other;
         p[l[u]] = 0.98f;
-        dist.setValid(u, v, true);
+        dist.setPrediction(u, v);
       }
     }
     if (const Status s = map.integrate(frame, dist); !s.isOk())

@@ -151,7 +151,7 @@ struct FastLabeller::Workspace {
   std::vector<std::uint32_t> color;
   std::vector<Scratch> scratch;  // one per thread
   /// A recycled output whose buffers the next call writes into.
-  SoftLabelling output;
+  ClassProbabilityImage output;
 };
 
 /// Idle workspaces, shared by copies of a labeller.
@@ -176,7 +176,7 @@ class FastLabeller::Pool {
     std::lock_guard<std::mutex> lock(mutex_);
     if (idle_.size() < kMaxIdleWorkspaces) idle_.push_back(std::move(w));
   }
-  void giveOutput(SoftLabelling&& out) {
+  void giveOutput(ClassProbabilityImage&& out) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (outputs_.size() < kMaxIdleWorkspaces) outputs_.push_back(std::move(out));
   }
@@ -184,7 +184,7 @@ class FastLabeller::Pool {
  private:
   std::mutex mutex_;
   std::vector<std::unique_ptr<Workspace>> idle_;
-  std::vector<SoftLabelling> outputs_;
+  std::vector<ClassProbabilityImage> outputs_;
 };
 
 FastLabeller::FastLabeller(std::shared_ptr<const RandomForest> forest,
@@ -216,43 +216,43 @@ struct Lease {
 
 }  // namespace
 
-Result<SoftLabelling> FastLabeller::label(const RgbdFrame& frame) const {
+Result<ClassProbabilityImage> FastLabeller::label(const RgbdFrame& frame) const {
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
   Workspace& w = *lease.workspace;
   SEMMAP_RETURN_IF_ERROR(w.image.assign(frame));
-  SoftLabelling out = std::move(w.output);
+  ClassProbabilityImage out = std::move(w.output);
   run(w.image, options_, w, out);
   return out;
 }
 
-SoftLabelling FastLabeller::label(const FeatureImage& image) const {
+ClassProbabilityImage FastLabeller::label(const FeatureImage& image) const {
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
-  SoftLabelling out = std::move(lease.workspace->output);
+  ClassProbabilityImage out = std::move(lease.workspace->output);
   run(image, options_, *lease.workspace, out);
   return out;
 }
 
-Result<SoftLabelling> FastLabeller::label(const FeatureImage& image,
+Result<ClassProbabilityImage> FastLabeller::label(const FeatureImage& image,
                                           const FastLabellerOptions& options) const {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
-  SoftLabelling out = std::move(lease.workspace->output);
+  ClassProbabilityImage out = std::move(lease.workspace->output);
   run(image, options, *lease.workspace, out);
   return out;
 }
 
-Result<SoftLabelling> FastLabeller::label(const RgbdFrame& frame,
+Result<ClassProbabilityImage> FastLabeller::label(const RgbdFrame& frame,
                                           const FastLabellerOptions& options) const {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
   Workspace& w = *lease.workspace;
   SEMMAP_RETURN_IF_ERROR(w.image.assign(frame));
-  SoftLabelling out = std::move(w.output);
+  ClassProbabilityImage out = std::move(w.output);
   run(w.image, options, w, out);
   return out;
 }
 
-void FastLabeller::recycle(SoftLabelling&& labelling) const {
+void FastLabeller::recycle(ClassProbabilityImage&& labelling) const {
   // A Mat whose data another header still shares must not be written again.
   auto unshared = [](cv::Mat& m) {
     if (!m.empty() && m.u != nullptr && m.u->refcount > 1) m.release();
@@ -298,7 +298,7 @@ void withClassCount(int num_classes, Fn&& fn) {
 // pixels in `s` (leaves found), with the reference's operations and order.
 // kClasses = out.num_classes, or 0 to read it at run time.
 template <int kClasses>
-void writeMeans(const CompiledForest& forest, const Scratch& s, std::size_t n, SoftLabelling& out) {
+void writeMeans(const CompiledForest& forest, const Scratch& s, std::size_t n, ClassProbabilityImage& out) {
   const int num_trees = forest.numTrees();
   const int num_classes = kClasses > 0 ? kClasses : forest.numClasses();
   const float inv_trees = 1.0f / static_cast<float>(num_trees);
@@ -328,7 +328,7 @@ void writeMeans(const CompiledForest& forest, const Scratch& s, std::size_t n, S
 /// argmax and confidence, with the reference's operations and order: the
 /// leaf distributions summed in tree order from 0, times 1/T.
 void labelCollected(const CompiledForest& forest, const fastlabel::FrameView& view, Scratch& s,
-                    bool baseline, bool scalar_gather, SoftLabelling& out) {
+                    bool baseline, bool scalar_gather, ClassProbabilityImage& out) {
   const std::size_t n = s.xs.size();
   if (n == 0) return;
   const int num_trees = forest.numTrees();
@@ -347,7 +347,7 @@ void labelCollected(const CompiledForest& forest, const fastlabel::FrameView& vi
 // labelled directly. kClasses = out.num_classes, or 0 to read it at run time.
 template <int kClasses>
 void blendRows(const FeatureImage& image, int k, int y_begin, int y_end, bool normalized,
-               Scratch& s, SoftLabelling& out) {
+               Scratch& s, ClassProbabilityImage& out) {
   const int w = image.width();
   const int h = image.height();
   const int num_classes = kClasses > 0 ? kClasses : out.num_classes;
@@ -379,7 +379,7 @@ void blendRows(const FeatureImage& image, int k, int y_begin, int y_end, bool no
       for (int j = 0; j < 4; ++j) {
         if (nx[j] < 0 || ny[j] < 0 || nw[j] <= 0.0f) continue;
         if (nl[j][nx[j]] == kIgnoreLabel) continue;
-        const float* q = out.distribution(nx[j], ny[j]);
+        const float* q = out.pixel(nx[j], ny[j]);
         for (int c = 0; c < num_classes; ++c) acc[c] += nw[j] * q[c];
         total += nw[j];
       }
@@ -401,7 +401,7 @@ void blendRows(const FeatureImage& image, int k, int y_begin, int y_end, bool no
 }
 
 // Resets rows [y0, y1) of `out` to "no prediction".
-void clearRows(SoftLabelling& out, int y0, int y1) {
+void clearRows(ClassProbabilityImage& out, int y0, int y1) {
   const std::size_t row_floats = static_cast<std::size_t>(out.width) * out.num_classes;
   std::fill(out.probabilities.begin() + static_cast<std::ptrdiff_t>(row_floats * y0),
             out.probabilities.begin() + static_cast<std::ptrdiff_t>(row_floats * y1), 0.0f);
@@ -412,7 +412,7 @@ void clearRows(SoftLabelling& out, int y0, int y1) {
 }  // namespace
 
 void FastLabeller::run(const FeatureImage& image, const FastLabellerOptions& options,
-                       Workspace& workspace, SoftLabelling& out) const {
+                       Workspace& workspace, ClassProbabilityImage& out) const {
   const CompiledForest& forest = *compiled_;
   const int w = image.width();
   const int h = image.height();
@@ -430,6 +430,7 @@ void FastLabeller::run(const FeatureImage& image, const FastLabellerOptions& opt
   out.probabilities.resize(static_cast<std::size_t>(w) * h * num_classes);
   out.labels.create(h, w, CV_16UC1);
   out.confidence.create(h, w, CV_32FC1);
+  out.prior = forest_->prior();
   if (w == 0 || h == 0) return;
 
   const int threads = resolveThreadCount(options.threads);

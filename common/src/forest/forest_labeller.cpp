@@ -20,25 +20,20 @@ ForestLabeller::ForestLabeller(std::shared_ptr<const RandomForest> forest, Label
   SEMMAP_CHECK(forest_ != nullptr) << "ForestLabeller needs a forest";
 }
 
-Result<SoftLabelling> ForestLabeller::label(const RgbdFrame& frame) const {
+Result<ClassProbabilityImage> ForestLabeller::label(const RgbdFrame& frame) const {
   SEMMAP_ASSIGN_OR_RETURN(FeatureImage image, FeatureImage::create(frame));
   return label(image);
 }
 
-SoftLabelling ForestLabeller::label(const FeatureImage& image) const {
+ClassProbabilityImage ForestLabeller::label(const FeatureImage& image) const {
   const RandomForest& forest = *forest_;
   const int w = image.width();
   const int h = image.height();
   const int num_classes = forest.numClasses();
   const int num_trees = forest.numTrees();
   const bool normalized = forest.featureParams().depth_normalized;
-  SoftLabelling out;
-  out.width = w;
-  out.height = h;
-  out.num_classes = num_classes;
-  out.probabilities.assign(static_cast<std::size_t>(w) * h * num_classes, 0.0f);
-  out.labels = cv::Mat(h, w, CV_16UC1, cv::Scalar(kIgnoreLabel));
-  out.confidence = cv::Mat(h, w, CV_32FC1, cv::Scalar(0.0f));
+  ClassProbabilityImage out = ClassProbabilityImage::create(w, h, num_classes);
+  out.prior = forest.prior();
   const float inv_trees = 1.0f / static_cast<float>(num_trees);
   parallelFor(
       0, static_cast<std::size_t>(h), resolveThreadCount(options_.threads),

@@ -179,7 +179,7 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
         conf_row[u] = voxel.confidence;
         if (options.with_distributions) {
           voxel.node->probabilities(n, out.distributions.pixel(u, v));
-          out.distributions.setValid(u, v, true);
+          out.distributions.setPrediction(u, v);
         }
       }
     }

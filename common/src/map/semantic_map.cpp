@@ -568,9 +568,7 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
         [&](std::size_t r, int thread) {
           const int v = static_cast<int>(r) * stride;
           const float* depth_row = frame.depth_m.ptr<float>(v);
-          const std::uint8_t* valid_row =
-              distributions.valid.data() +
-              static_cast<std::size_t>(v) * static_cast<std::size_t>(width);
+          const auto* label_row = distributions.labels.ptr<std::uint16_t>(v);
           std::uint64_t* codes = s.pixel_codes.data() + r * static_cast<std::size_t>(cols);
           const std::size_t row0 = static_cast<std::size_t>(v) * static_cast<std::size_t>(width);
           internal::KeyRow key_row{depth_row, s.rays_x.data() + row0, s.rays_y.data() + row0,
@@ -591,7 +589,7 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
           internal::computeRowKeys(key_frame, key_row, codes,
                                    s.pixel_offsets.data() + r * static_cast<std::size_t>(cols));
           for (int j = 0; j < cols; ++j) {
-            if (valid_row[j * stride] == 0) codes[j] = kCodeNoDistribution;
+            if (label_row[j * stride] == kIgnoreLabel) codes[j] = kCodeNoDistribution;
           }
         },
         /*grain=*/8);

@@ -46,7 +46,7 @@ FastLabeller fastLabeller(std::shared_ptr<const RandomForest> forest,
 }
 
 // Bit-exact comparison: probabilities and confidences compared as bytes.
-void expectIdentical(const SoftLabelling& expected, const SoftLabelling& actual,
+void expectIdentical(const ClassProbabilityImage& expected, const ClassProbabilityImage& actual,
                      const std::string& what) {
   ASSERT_EQ(expected.width, actual.width) << what;
   ASSERT_EQ(expected.height, actual.height) << what;
@@ -60,7 +60,7 @@ void expectIdentical(const SoftLabelling& expected, const SoftLabelling& actual,
       const float ce = expected.confidence.at<float>(y, x);
       const float ca = actual.confidence.at<float>(y, x);
       const bool same_dist =
-          std::memcmp(expected.distribution(x, y), actual.distribution(x, y),
+          std::memcmp(expected.pixel(x, y), actual.pixel(x, y),
                       sizeof(float) * static_cast<std::size_t>(expected.num_classes)) == 0;
       if (!same_label || std::memcmp(&ce, &ca, sizeof(float)) != 0 || !same_dist) {
         if (++mismatches <= 5) {
@@ -75,7 +75,7 @@ void expectIdentical(const SoftLabelling& expected, const SoftLabelling& actual,
   EXPECT_EQ(mismatches, 0) << what;
 }
 
-SoftLabelling reference(std::shared_ptr<const RandomForest> forest, const FeatureImage& image) {
+ClassProbabilityImage reference(std::shared_ptr<const RandomForest> forest, const FeatureImage& image) {
   return ForestLabeller(std::move(forest), LabellerOptions{}).label(image);
 }
 
@@ -170,7 +170,7 @@ TEST(FastLabeller, EveryCompiledTargetMatchesReference) {
   spec.seed = 5;
   spec.max_depth = 10;
   const auto forest = randomForest(spec, {&image});
-  const SoftLabelling expected = reference(forest, image);
+  const ClassProbabilityImage expected = reference(forest, image);
   std::set<std::string> names;
   const std::vector<std::int64_t> targets = hwy::SupportedAndGeneratedTargets();
   for (std::int64_t target : targets) {
@@ -199,7 +199,7 @@ TEST(FastLabeller, WithoutAvx512MatchesReference) {
   const auto forest = randomForest(spec, {&image});
   hwy::DisableTargets(HWY_AVX3 | HWY_AVX3_DL);
   const std::string name = FastLabeller::simdTargetName();
-  const SoftLabelling actual = fastLabeller(forest).label(image);
+  const ClassProbabilityImage actual = fastLabeller(forest).label(image);
   hwy::DisableTargets(0);
   EXPECT_EQ(name.find("AVX3"), std::string::npos) << name;
   expectIdentical(reference(forest, image), actual, "without AVX-512 (" + name + ")");
@@ -222,7 +222,7 @@ TEST(FastLabeller, OutputDoesNotDependOnThreadsOrBands) {
   RandomForestSpec spec;
   spec.seed = 8;
   const auto forest = randomForest(spec, {&image});
-  const SoftLabelling expected = reference(forest, image);
+  const ClassProbabilityImage expected = reference(forest, image);
   for (int threads : {1, 2, 3}) {
     for (int band : {1, 5, 200}) {
       FastLabellerOptions options;
@@ -260,7 +260,7 @@ TEST(FastLabeller, ReusedBuffersGiveFreshResults) {
       options.stride = stride;
       options.threads = 1 + step % 2;
       const std::string what = "step " + std::to_string(step) + " stride " + std::to_string(stride);
-      const SoftLabelling fresh = fastLabeller(forest, options).label(featureImage(*frame));
+      const ClassProbabilityImage fresh = fastLabeller(forest, options).label(featureImage(*frame));
       const FastLabeller& labeller = step % 2 == 0 ? stream : shared_pool;
       auto from_frame = labeller.label(*frame, options);
       ASSERT_TRUE(from_frame.isOk()) << from_frame.status().toString();
@@ -274,7 +274,7 @@ TEST(FastLabeller, ReusedBuffersGiveFreshResults) {
     }
   }
   // An output whose Mats are still shared is not written into again.
-  SoftLabelling kept = stream.label(featureImage(big));
+  ClassProbabilityImage kept = stream.label(featureImage(big));
   const cv::Mat labels_view = kept.labels;
   const cv::Mat before = labels_view.clone();
   stream.recycle(std::move(kept));
@@ -316,11 +316,11 @@ TEST(FastLabeller, StrideLabelsGridExactlyAndBlendsTheRest) {
   spec.seed = 21;
   spec.num_classes = 4;
   const auto forest = randomForest(spec, {&image});
-  const SoftLabelling expected = reference(forest, image);
+  const ClassProbabilityImage expected = reference(forest, image);
   for (int k : {2, 3, 5}) {
     FastLabellerOptions options;
     options.stride = k;
-    const SoftLabelling out = fastLabeller(forest, options).label(image);
+    const ClassProbabilityImage out = fastLabeller(forest, options).label(image);
     int blended = 0;
     int direct = 0;
     for (int y = 0; y < image.height(); ++y) {
@@ -328,7 +328,7 @@ TEST(FastLabeller, StrideLabelsGridExactlyAndBlendsTheRest) {
         const bool valid = image.depthAt(x, y) > 0.0f;
         ASSERT_EQ(out.hasPrediction(x, y), valid) << "k " << k << " at " << x << "," << y;
         if (!valid) continue;
-        const float* p = out.distribution(x, y);
+        const float* p = out.pixel(x, y);
         double sum = 0.0;
         for (int c = 0; c < out.num_classes; ++c) sum += p[c];
         EXPECT_NEAR(sum, 1.0, 1e-5);
@@ -349,13 +349,13 @@ TEST(FastLabeller, StrideLabelsGridExactlyAndBlendsTheRest) {
               !(image.depthAt(nx, ny) > 0.0f))
             continue;
           for (int c = 0; c < out.num_classes; ++c)
-            blend[static_cast<std::size_t>(c)] += wgt * expected.distribution(nx, ny)[c];
+            blend[static_cast<std::size_t>(c)] += wgt * expected.pixel(nx, ny)[c];
           total += wgt;
         }
         if (on_grid || total <= 0.0) {
           // Grid pixels and pixels without labelled neighbours: the reference.
           ++direct;
-          EXPECT_EQ(std::memcmp(p, expected.distribution(x, y), sizeof(float) * out.num_classes), 0)
+          EXPECT_EQ(std::memcmp(p, expected.pixel(x, y), sizeof(float) * out.num_classes), 0)
               << "k " << k << " at " << x << "," << y;
         } else {
           ++blended;
@@ -398,12 +398,12 @@ TEST(FastLabeller, BilinearWeightsOnAStraightLine) {
   const auto forest = std::make_shared<const RandomForest>(std::move(created).value());
   FastLabellerOptions options;
   options.stride = 4;
-  const SoftLabelling out = fastLabeller(forest, options).label(image);
+  const ClassProbabilityImage out = fastLabeller(forest, options).label(image);
   // Grid columns 0, 4, 8: class 0, 1, 1. Column 1 lies 1/4 of the way from 0 to 4.
-  EXPECT_FLOAT_EQ(out.distribution(1, 0)[1], 0.25f);
-  EXPECT_FLOAT_EQ(out.distribution(2, 0)[1], 0.5f);
-  EXPECT_FLOAT_EQ(out.distribution(3, 2)[1], 0.75f);
-  EXPECT_FLOAT_EQ(out.distribution(6, 1)[1], 1.0f);
+  EXPECT_FLOAT_EQ(out.pixel(1, 0)[1], 0.25f);
+  EXPECT_FLOAT_EQ(out.pixel(2, 0)[1], 0.5f);
+  EXPECT_FLOAT_EQ(out.pixel(3, 2)[1], 0.75f);
+  EXPECT_FLOAT_EQ(out.pixel(6, 1)[1], 1.0f);
   EXPECT_EQ(out.labels.at<std::uint16_t>(0, 1), 0);
   EXPECT_EQ(out.labels.at<std::uint16_t>(0, 3), 1);
 }

@@ -162,7 +162,7 @@ TEST(ForestIoTest, RandomMutationsNeverCrash) {
       auto forest = std::make_shared<const RandomForest>(std::move(r).value());
       LabellerOptions one;
       one.threads = 1;
-      const SoftLabelling out = ForestLabeller(forest, one).label(*image);
+      const ClassProbabilityImage out = ForestLabeller(forest, one).label(*image);
       EXPECT_EQ(out.width, 24);
     } else {
       ASSERT_TRUE(isCleanError(r.status())) << "trial " << trial << ": " << r.status();

@@ -224,7 +224,7 @@ TEST(LabellerTest, DistributionsAreNormalisedAndThreadIndependent) {
         continue;
       }
       double sum = 0.0;
-      for (int c = 0; c < 3; ++c) sum += a->distribution(x, y)[c];
+      for (int c = 0; c < 3; ++c) sum += a->pixel(x, y)[c];
       EXPECT_NEAR(sum, 1.0, 1e-5);
       ++valid;
       correct += a->labels.at<std::uint16_t>(y, x) == test.labels.at<std::uint16_t>(y, x) ? 1 : 0;

@@ -11,9 +11,9 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "semmap/camera/class_probability_image.h"
 #include "semmap/camera/rgbd_frame.h"
 #include "semmap/core/check.h"
-#include "semmap/map/class_probability_image.h"
 
 namespace semmap::testing {
 
@@ -135,7 +135,7 @@ inline ClassProbabilityImage softFromLabels(const cv::Mat& labels, int num_class
       if (cls == kIgnoreLabel || cls >= num_classes) continue;
       float* p = image.pixel(u, v);
       for (int c = 0; c < num_classes; ++c) p[c] = c == cls ? p_true : rest;
-      image.setValid(u, v, true);
+      image.setPrediction(u, v);
     }
   }
   return image;

@@ -37,7 +37,7 @@ ClassProbabilityImage pixels(const std::vector<std::vector<float>>& per_pixel,
   for (std::size_t x = 0; x < per_pixel.size(); ++x) {
     for (int c = 0; c < n; ++c)
       image.pixel(static_cast<int>(x), 0)[c] = per_pixel[x][static_cast<std::size_t>(c)];
-    image.setValid(static_cast<int>(x), 0, true);
+    image.setPrediction(static_cast<int>(x), 0);
   }
   image.prior = std::move(prior);
   return image;
@@ -541,7 +541,7 @@ TEST(SemanticMapIntegrate, KeysAreOctomapKeysOfEveryPixel) {
     for (int u = 0; u < w; ++u) {
       probs.pixel(u, v)[0] = 0.4f;
       probs.pixel(u, v)[1] = 0.6f;
-      probs.setValid(u, v, true);
+      probs.setPrediction(u, v);
     }
   }
   MapOptions options;
@@ -613,7 +613,7 @@ TEST(SemanticMapIntegrate, CountsSkippedPixels) {
   RgbdFrame far = frame;
   far.T_W_C = Eigen::Isometry3d(Eigen::Translation3d(1e4, 0, 0));  // beyond the 2^16-voxel cube
   auto probs = pixels({{0.5f, 0.5f}, {0.5f, 0.5f}, {0.5f, 0.5f}, {0.5f, 0.5f}});
-  probs.setValid(3, 0, false);
+  probs.clearPrediction(3, 0);
   IntegrationStats stats;
   ASSERT_OK(map->integrate(frame, probs, &stats));
   EXPECT_EQ(stats.pixels_with_distribution, 3u);

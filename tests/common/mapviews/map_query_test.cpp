@@ -90,7 +90,7 @@ std::unique_ptr<Scene> buildScene() {
         }
       }
       std::copy(dist.begin(), dist.end(), p.pixel(u, v));
-      p.setValid(u, v, true);
+      p.setPrediction(u, v);
     }
   }
   auto classes = ClassTable::create({{kBackground, "background", {0, 0, 0}},

@@ -53,7 +53,7 @@ TEST(BackProjectionTest, FusedNoiseFreeMapReproducesGroundTruth) {
         if (fused == kIgnoreLabel) continue;
         ++found;
         agree += fused == truth ? 1 : 0;
-        ASSERT_TRUE(bp->distributions.isValid(x, y));
+        ASSERT_TRUE(bp->distributions.hasPrediction(x, y));
         const float* p = bp->distributions.pixel(x, y);
         EXPECT_FLOAT_EQ(p[fused], bp->confidence.at<float>(y, x));
       }

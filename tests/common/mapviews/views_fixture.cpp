@@ -16,7 +16,7 @@ ClassProbabilityImage softTruth(const RgbdFrame& frame, int num_classes, float p
       if (c == kIgnoreLabel || !(frame.depth_m.at<float>(y, x) > 0.0f)) continue;
       float* p = image.pixel(x, y);
       for (int k = 0; k < num_classes; ++k) p[k] = k == c ? p_true : p_other;
-      image.setValid(x, y, true);
+      image.setPrediction(x, y);
     }
   }
   return image;

@@ -141,20 +141,20 @@ class FastLabeller {
 
   /// kInvalidArgument when the frame lacks colour or depth or they differ
   /// in size (from FeatureImage::create).
-  Result<SoftLabelling> label(const RgbdFrame& frame) const;
-  SoftLabelling label(const FeatureImage& image) const;
+  Result<ClassProbabilityImage> label(const RgbdFrame& frame) const;
+  ClassProbabilityImage label(const FeatureImage& image) const;
   /// The same with other options for this call only (e.g. a session's own
   /// stride or thread count); kInvalidArgument when they are invalid.
-  Result<SoftLabelling> label(const FeatureImage& image, const FastLabellerOptions& options) const;
+  Result<ClassProbabilityImage> label(const FeatureImage& image, const FastLabellerOptions& options) const;
   /// From a frame with per-call options: the preprocessing goes into a
   /// pooled FeatureImage (the service's label stage).
-  Result<SoftLabelling> label(const RgbdFrame& frame, const FastLabellerOptions& options) const;
+  Result<ClassProbabilityImage> label(const RgbdFrame& frame, const FastLabellerOptions& options) const;
 
   /// Gives the buffers of a labelling this labeller produced back for a
   /// later call to reuse (its output is written into them). Optional: a
   /// labelling that is simply destroyed costs only fresh buffers next time.
   /// Mats still shared with other headers are not reused.
-  void recycle(SoftLabelling&& labelling) const;
+  void recycle(ClassProbabilityImage&& labelling) const;
 
   /// Idle working buffers (and as many idle outputs) kept for reuse.
   static constexpr std::size_t kMaxIdleWorkspaces = 4;
@@ -171,7 +171,7 @@ class FastLabeller {
                std::shared_ptr<const CompiledForest> compiled, FastLabellerOptions options);
 
   void run(const FeatureImage& image, const FastLabellerOptions& options, Workspace& workspace,
-           SoftLabelling& out) const;
+           ClassProbabilityImage& out) const;
 
   std::shared_ptr<const RandomForest> forest_;
   std::shared_ptr<const CompiledForest> compiled_;

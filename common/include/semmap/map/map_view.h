@@ -5,9 +5,9 @@
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
+#include "semmap/camera/class_probability_image.h"
 #include "semmap/camera/pinhole_camera.h"
 #include "semmap/core/result.h"
-#include "semmap/map/class_probability_image.h"
 #include "semmap/map/map_index.h"
 
 namespace semmap {

@@ -9,10 +9,10 @@
 
 #include <Eigen/Geometry>
 
+#include "semmap/camera/class_probability_image.h"
 #include "semmap/camera/rgbd_frame.h"
 #include "semmap/core/class_table.h"
 #include "semmap/core/result.h"
-#include "semmap/map/class_probability_image.h"
 #include "semmap/map/map_frame_update.h"
 #include "semmap/map/map_options.h"
 #include "semmap/map/semantic_octree.h"

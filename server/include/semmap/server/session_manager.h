@@ -24,6 +24,7 @@
 #include "semmap/core/result.h"
 #include "semmap/map/map_index.h"
 #include "semmap/map/semantic_map.h"
+#include "semmap/mapper/mapper.h"
 #include "semmap/server/model_registry.h"
 #include "semmap/server/worker_pool.h"
 
@@ -46,6 +47,18 @@ class Session {
   int labelStride() const { return label_stride_; }
   double createdUnixS() const { return created_unix_s_; }
 
+  /// Stage 1 of a frame: labels it with the session's model and stride on
+  /// `threads` threads (the caller's share). Takes no lock: it reads only
+  /// the model's immutable labeller. kFailedPrecondition without a model.
+  Result<ClassProbabilityImage> label(const RgbdFrame& frame, int threads) const;
+  /// Gives a labelling label() made back to the labeller's pool when the
+  /// caller is done with it; takes no lock.
+  void recycle(ClassProbabilityImage&& labelling) const { mapper_.recycle(std::move(labelling)); }
+  /// Stage 2: fuses the labelling under the exclusive lock and refreshes
+  /// memory_bytes and voxels.
+  Status fuse(const RgbdFrame& frame, const ClassProbabilityImage& labelling,
+              IntegrationStats* stats);
+
   /// Exclusive access for writers (fusion), shared for readers. Writing
   /// drops the cached MapIndex (it points into the tree).
   template <typename F>
@@ -55,7 +68,7 @@ class Session {
       std::lock_guard<std::mutex> index_lock(index_mutex_);
       index_.reset();
     }
-    return std::forward<F>(f)(map_);
+    return std::forward<F>(f)(mapper_.map());
   }
   /// Runs f(const MapIndex&) under the shared lock; the index snapshot is
   /// built on first use after a change and shared by later readers.
@@ -65,7 +78,7 @@ class Session {
     std::shared_ptr<const MapIndex> index;
     {
       std::lock_guard<std::mutex> index_lock(index_mutex_);
-      if (!index_) index_ = std::make_shared<const MapIndex>(MapIndex::build(map_));
+      if (!index_) index_ = std::make_shared<const MapIndex>(MapIndex::build(mapper_.map()));
       index = index_;
     }
     return std::forward<F>(f)(*index);
@@ -73,7 +86,7 @@ class Session {
   template <typename F>
   decltype(auto) readMap(F&& f) const {
     std::shared_lock<std::shared_mutex> lock(map_mutex_);
-    return std::forward<F>(f)(map_);
+    return std::forward<F>(f)(mapper_.map());
   }
 
   void touch();
@@ -94,7 +107,7 @@ class Session {
   const std::string id_;
   const std::shared_ptr<const Model> model_;
   mutable std::shared_mutex map_mutex_;
-  SemanticMap map_;
+  Mapper mapper_;
   const std::shared_ptr<WorkerPool::Lane> lane_;
   const bool imported_;
   const int label_stride_;

@@ -1,0 +1,3 @@
+semmap_add_library(mapper
+  SOURCES mapper.cpp
+  DEPS semmap::forest semmap::map)
