@@ -11,8 +11,12 @@
 // Environment: SEMMAP_SHARED_DATA (the shared data folder),
 // SEMMAP_BENCH_FRAMES (default 200), SEMMAP_BENCH_RAYCAST_EVERY (default 10:
 // insertPointCloud takes 0.2–1.5 s a frame, so every ray casting row —
-// insertPointCloud with and without discretize, and SemanticMap with free
-// space — runs on the same subset, every 10th frame, from an empty map).
+// insertPointCloud with and without discretize, and SemanticMap in both
+// free-space modes, clear_seen_surface and full_ray_cast — runs on the same
+// subset, every 10th frame, from an empty map). full_ray_cast is the
+// like-for-like peer of insertPointCloud_discretize (the same rays: one per
+// distinct endpoint voxel; tests/common/map/full_ray_cast_test.cpp checks
+// the cell states agree).
 //
 // Memory: every map row reports heap_MB and bytes_per_occupied_voxel under
 // one accounting, glibc's mallinfo2() bytes in use before and after a deep
@@ -229,14 +233,17 @@ double meanPoints(const std::vector<BenchFrame>& frames, std::size_t every) {
   return k > 0 ? n / k : 0;
 }
 
-void BM_SemanticMap(benchmark::State& state, double res, bool free_space, ObservationModel model,
-                    int threads, int evidence_cap = MapOptions::kDefaultEvidenceCap) {
+void BM_SemanticMap(benchmark::State& state, double res, FreeSpaceMode free_mode,
+                    ObservationModel model, int threads,
+                    int evidence_cap = MapOptions::kDefaultEvidenceCap) {
   BenchData& d = data();
   MapOptions options;
   options.evidence_cap = evidence_cap;
   options.voxel_size_m = res;
   options.max_depth_m = kMaxDepthM;
+  const bool free_space = free_mode != FreeSpaceMode::kOff;
   options.free_space = free_space;
+  if (free_space) options.free_space_mode = free_mode;
   options.observation_model = model;
   options.num_threads = threads;
   // Ray casting rows share one frame subset (every k-th frame) with
@@ -248,7 +255,8 @@ void BM_SemanticMap(benchmark::State& state, double res, bool free_space, Observ
       state.SkipWithError(map.status().toString().c_str());
       return;
     }
-    std::vector<double> ms, cpu_ms, keys_ms, tree_ms, free_ms, cells, voxels, update_bytes;
+    std::vector<double> ms, cpu_ms, keys_ms, tree_ms, free_ms, cells, voxels, update_bytes, rays;
+    double free_created = 0;
     for (std::size_t i = 0; i < d.frames.size(); i += every) {
       const BenchFrame& bf = d.frames[i];
       FrameTimer timer;
@@ -259,6 +267,8 @@ void BM_SemanticMap(benchmark::State& state, double res, bool free_space, Observ
       tree_ms.push_back(stats.tree_ms);
       free_ms.push_back(stats.free_space_ms);
       cells.push_back(static_cast<double>(stats.free_space_cells));
+      rays.push_back(static_cast<double>(stats.free_space_rays));
+      free_created += static_cast<double>(stats.free_voxels_created);
       voxels.push_back(static_cast<double>(stats.voxels_updated));
       // The journal's raw input: what a MapFrameUpdate of this frame holds
       // before delta coding and compression.
@@ -281,6 +291,8 @@ void BM_SemanticMap(benchmark::State& state, double res, bool free_space, Observ
     if (free_space) {
       state.counters["free_median_ms"] = median(free_ms);
       state.counters["free_cells_per_frame"] = median(cells);
+      state.counters["rays_per_frame"] = median(rays);
+      state.counters["free_voxels_created"] = free_created;
     }
     state.counters["occupied_voxels"] = static_cast<double>(map->counts().occupied_voxels);
     state.counters["leaf_voxels"] = static_cast<double>(map->counts().leaf_voxels);
@@ -337,25 +349,54 @@ void BM_OcTreeInsertPointCloud(benchmark::State& state, double res, bool discret
       timer.stop(ms, cpu_ms);
     }
     reportPerFrame(state, ms, cpu_ms);
+    std::size_t leaves = 0;
+    std::size_t occupied = 0;
+    for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+      ++leaves;
+      occupied += tree.isNodeOccupied(*it) ? 1 : 0;
+    }
+    state.counters["leaf_voxels"] = static_cast<double>(leaves);
+    state.counters["occupied_voxels"] = static_cast<double>(occupied);
+    const std::size_t heap =
+        heapBytesOfCopy([&] { return std::make_unique<octomap::OcTree>(tree); });
+    state.counters["heap_MB"] = static_cast<double>(heap) / 1e6;
   }
   state.counters["points_per_frame"] = meanPoints(d.frames, every);
+}
+
+const char* rowName(FreeSpaceMode mode) {
+  switch (mode) {
+    case FreeSpaceMode::kOff:
+      return "surface";
+    case FreeSpaceMode::kClearSeenSurface:
+      return "clear_seen_surface";
+    case FreeSpaceMode::kFullRayCast:
+      return "full_ray_cast";
+  }
+  return "?";
 }
 
 void registerAll() {
   for (const double res : {0.02, 0.05}) {
     const std::string cm = std::to_string(static_cast<int>(res * 100 + 0.5)) + "cm";
-    for (const bool free_space : {false, true}) {
+    for (const FreeSpaceMode free_mode :
+         {FreeSpaceMode::kOff, FreeSpaceMode::kClearSeenSurface, FreeSpaceMode::kFullRayCast}) {
+      const bool free_space = free_mode != FreeSpaceMode::kOff;
       for (const ObservationModel model :
            {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
+        // The full mode's cost is the ray casting, the same for both models.
+        if (free_mode == FreeSpaceMode::kFullRayCast && model != ObservationModel::kPerFrameAverage)
+          continue;
         // Two threads only for the default model: the per-pixel stage is
         // what they share, the same for both models.
         for (const int threads : {1, 2}) {
           if (threads == 2 && model != ObservationModel::kPerFrameAverage) continue;
-          const std::string name = "SemanticMap/" + cm + (free_space ? "/free_space" : "/surface") +
-                                   "/" + std::string(toString(model)) +
+          if (threads == 2 && free_mode == FreeSpaceMode::kFullRayCast) continue;
+          const std::string name = "SemanticMap/" + cm + "/" + rowName(free_mode) + "/" +
+                                   std::string(toString(model)) +
                                    "/threads:" + std::to_string(threads);
-          benchmark::RegisterBenchmark(name.c_str(), BM_SemanticMap, res, free_space, model,
-                                       threads, MapOptions::kDefaultEvidenceCap)
+          benchmark::RegisterBenchmark(name.c_str(), BM_SemanticMap, res, free_mode, model, threads,
+                                       MapOptions::kDefaultEvidenceCap)
               ->Iterations(1)
               ->UseManualTime()
               ->Unit(benchmark::kMillisecond);
@@ -365,7 +406,7 @@ void registerAll() {
         if (!free_space && model == ObservationModel::kPerFrameAverage) {
           benchmark::RegisterBenchmark(
               ("SemanticMap/" + cm + "/surface/average/no_cap/threads:1").c_str(), BM_SemanticMap,
-              res, false, model, 1, 0)
+              res, FreeSpaceMode::kOff, model, 1, 0)
               ->Iterations(1)
               ->UseManualTime()
               ->Unit(benchmark::kMillisecond);

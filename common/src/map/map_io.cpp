@@ -29,6 +29,11 @@ namespace {
 // Options end with u32 evidence cap and u8 voxel prior (0 uniform,
 // 1 labeller) since version 3, which also counts observations (frames
 // under the average model) instead of pixels.
+// Version 4 adds, at the end of the options, u8 free-space mode (1 clear
+// seen surface, 2 full ray cast; FreeSpaceMode) and i32
+// full_ray_pixel_stride; and a leaf with observation count 0 (a voxel only
+// crossed by rays, kFullRayCast) stores no beliefs (they are unused) and
+// mean point 0. Versions 1 to 3 load with the clear-seen-surface mode.
 // Version 2 (still read): no evidence cap or voxel prior; it loads with
 // cap 0 and a uniform prior, the rules it was fused under, so fusing on
 // into it continues the same map.
@@ -36,7 +41,7 @@ namespace {
 // point; such voxels load with the count saturated to 16 bits and no mean
 // point (renderers use the centre).
 constexpr char kMagic[8] = {'S', 'E', 'M', 'M', 'A', 'P', 'M', 'P'};
-constexpr std::uint32_t kFormatVersion = 3;
+constexpr std::uint32_t kFormatVersion = 4;
 constexpr std::uint32_t kOldestReadableVersion = 1;
 constexpr std::size_t kHeaderBytes = 8 + 4 + 8;
 constexpr std::size_t kMaxStringBytes = 1u << 20;
@@ -130,6 +135,8 @@ void writeOptions(Writer& w, const MapOptions& o) {
   w.put(o.free_space_margin_m);
   w.put(static_cast<std::uint32_t>(o.evidence_cap));
   w.put(static_cast<std::uint8_t>(o.voxel_prior == VoxelPrior::kLabeller ? 1 : 0));
+  w.put(static_cast<std::uint8_t>(o.free_space_mode));
+  w.put(static_cast<std::int32_t>(o.full_ray_pixel_stride));
 }
 
 Status readOptions(Reader& r, std::uint32_t version, MapOptions& o) {
@@ -182,6 +189,18 @@ Status readOptions(Reader& r, std::uint32_t version, MapOptions& o) {
   SEMMAP_RETURN_IF_ERROR(r.get(u8, "voxel_prior"));
   if (u8 > 1) return r.error("voxel_prior " + std::to_string(u8) + " is unknown");
   o.voxel_prior = u8 == 1 ? VoxelPrior::kLabeller : VoxelPrior::kUniform;
+  if (version < 4) {
+    o.free_space_mode = FreeSpaceMode::kClearSeenSurface;
+    o.full_ray_pixel_stride = MapOptions::kDefaultFullRayPixelStride;
+    return okStatus();
+  }
+  SEMMAP_RETURN_IF_ERROR(r.get(u8, "free_space_mode"));
+  if (u8 != static_cast<std::uint8_t>(FreeSpaceMode::kClearSeenSurface) &&
+      u8 != static_cast<std::uint8_t>(FreeSpaceMode::kFullRayCast))
+    return r.error("free_space_mode " + std::to_string(u8) + " is unknown");
+  o.free_space_mode = static_cast<FreeSpaceMode>(u8);
+  SEMMAP_RETURN_IF_ERROR(r.get(i32, "full_ray_pixel_stride"));
+  o.full_ray_pixel_stride = i32;  // range-checked when the map is created
   return okStatus();
 }
 
@@ -198,7 +217,10 @@ void writeNodes(Writer& w, const SemanticOcTree& tree, const SemanticOcTreeNode*
     w.put(node->getLogOdds());
     w.put(static_cast<std::uint16_t>(node->observationCount()));
     w.put(node->packedMeanPoint());
-    for (int c = 0; c < num_classes; ++c) w.put(node->quantisedLogBelief(c));
+    // A voxel only crossed by rays has no beliefs to store.
+    if (node->hasObservations()) {
+      for (int c = 0; c < num_classes; ++c) w.put(node->quantisedLogBelief(c));
+    }
     return;
   }
   for (unsigned i = 0; i < 8; ++i) {
@@ -246,6 +268,11 @@ struct NodeParser {
       node->setLogOdds(log_odds);
       node->setObservationCount(count);
       node->setPackedMeanPoint(mean);
+      if (version >= 4 && count == 0) {
+        // Only crossed by rays: no beliefs stored, no mean point.
+        if (mean != 0) return r.error("a voxel without observations has a mean point");
+        return okStatus();
+      }
       for (int c = 0; c < num_classes; ++c) {
         std::int16_t q = 0;
         SEMMAP_RETURN_IF_ERROR(r.get(q, "node belief"));

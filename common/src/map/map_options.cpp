@@ -53,6 +53,25 @@ std::optional<VoxelPrior> parseVoxelPrior(std::string_view text) {
   return std::nullopt;
 }
 
+std::string_view toString(FreeSpaceMode mode) {
+  switch (mode) {
+    case FreeSpaceMode::kOff:
+      return "off";
+    case FreeSpaceMode::kClearSeenSurface:
+      return "clear_seen_surface";
+    case FreeSpaceMode::kFullRayCast:
+      return "full_ray_cast";
+  }
+  return "unknown";
+}
+
+std::optional<FreeSpaceMode> parseFreeSpaceMode(std::string_view text) {
+  if (text == "off") return FreeSpaceMode::kOff;
+  if (text == "clear_seen_surface") return FreeSpaceMode::kClearSeenSurface;
+  if (text == "full_ray_cast") return FreeSpaceMode::kFullRayCast;
+  return std::nullopt;
+}
+
 namespace {
 
 std::string num(double v) {
@@ -144,6 +163,15 @@ Status MapOptions::validate(int num_classes) const {
   }
   if (!finite(free_space_margin_m) || free_space_margin_m < 0.0f || free_space_margin_m > 1.0f) {
     return outside("free_space_margin_m", free_space_margin_m, "[0, 1]");
+  }
+  if (free_space_mode != FreeSpaceMode::kClearSeenSurface &&
+      free_space_mode != FreeSpaceMode::kFullRayCast) {
+    return invalidArgumentError(
+        "map option free_space_mode must be clear_seen_surface or full_ray_cast (turn free "
+        "space off with free_space = false)");
+  }
+  if (full_ray_pixel_stride < 1 || full_ray_pixel_stride > 64) {
+    return outside("full_ray_pixel_stride", full_ray_pixel_stride, "1..64");
   }
   if (num_threads < 0 || num_threads > 256) {
     return outside("num_threads", num_threads, "0..256");

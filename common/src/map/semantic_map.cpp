@@ -1,6 +1,7 @@
 #include "semmap/map/semantic_map.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -9,6 +10,7 @@
 
 #include "key_table.h"
 #include "map_keys.h"
+#include "ray_cells.h"
 #include "semmap/core/parallel.h"
 #include "semmap/core/timer.h"
 #include "semmap/map/map_frame_update.h"
@@ -72,8 +74,13 @@ struct SemanticMap::Scratch {
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order;  // (morton, voxel)
   std::vector<float> log_voxel_prior;                          // per class, this frame's Bel0
 
-  // Free space: distinct coarse cells crossed by the rays.
+  // Free space: distinct coarse cells crossed by the rays
+  // (kClearSeenSurface), leaf cells crossed by the rays (kFullRayCast).
   KeyTable free_index;
+  internal::RayCells ray_cells;
+  // kFullRayCast with full_ray_pixel_stride > 1: per voxel, whether one of
+  // the strided pixels fell into it (it gets a ray).
+  std::vector<std::uint8_t> voxel_ray;
 
   // integrate()'s update, reused across frames.
   MapFrameUpdate update;
@@ -88,7 +95,8 @@ struct SemanticMap::Scratch {
            voxel_keys.capacity() * sizeof(std::uint64_t) +
            voxel_evidence.capacity() * sizeof(float) +
            voxel_pixels.capacity() * sizeof(std::uint32_t) + order.capacity() * sizeof(order[0]) +
-           free_index.memoryBytes() + update.memoryBytes();
+           free_index.memoryBytes() + ray_cells.memoryBytes() + voxel_ray.capacity() +
+           update.memoryBytes();
   }
 };
 
@@ -236,6 +244,13 @@ class FrameUpdater {
     freeRecurs(tree_.getRoot(), 0, 0, cells.size(), 0);
   }
 
+  void applyFullRayCast() {
+    const auto& cells = update_.free_cells;
+    if (cells.empty()) return;
+    const bool fresh_root = tree_.getRoot() == nullptr;
+    rayRecurs(tree_.ensureRoot(), 0, 0, cells.size(), fresh_root);
+  }
+
  private:
   bool occupied(float log_odds) const { return log_odds >= occupied_log_; }
 
@@ -280,18 +295,20 @@ class FrameUpdater {
     const std::uint32_t pixels = update_.voxel_pixels[voxel];
     const std::vector<float>& log_voxel_prior = update_.log_voxel_prior;
     const std::vector<float>& log_offset = update_.log_offset;
-    bool was_occupied = false;
-    if (fresh) {
+    const bool was_occupied = !fresh && occupied(node.getLogOdds());
+    // A voxel so far only crossed by rays (kFullRayCast) has occupancy but
+    // no class beliefs: its first observation starts them from Bel0.
+    if (fresh || !node.hasObservations()) {
       for (std::size_t c = 0; c < n; ++c) {
         node.setQuantisedLogBelief(static_cast<int>(c),
                                    SemanticOcTreeNode::quantise(log_voxel_prior[c]));
       }
       node.setObservationCount(0);
       node.clearMeanPoint();
+    }
+    if (fresh) {
       node.setLogOdds(0.0f);
       ++stats_.voxels_created;
-    } else {
-      was_occupied = occupied(node.getLogOdds());
     }
 
     float belief[kMaxMapClasses];
@@ -403,6 +420,70 @@ class FrameUpdater {
                   code | (static_cast<std::uint64_t>(child) << shift));
     }
     node->updateFromChildren();
+  }
+
+  // kFullRayCast: every cell is a leaf that gets one miss, created where
+  // the tree has none; equal siblings are pruned on the way up.
+  void rayRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e,
+                 bool fresh) {
+    if (depth == kTreeDepth) {
+      missLeaf(*node, fresh);
+      return;
+    }
+    if (!fresh && !tree_.nodeHasChildren(node)) {
+      // A pruned leaf: every voxel it stands for has its payload, so when
+      // it sits at the lower clamp a miss changes none of them (OctoMap's
+      // early exit); otherwise split it so only the crossed voxels change.
+      if (node->getLogOdds() <= clamp_min_log_) return;
+      const bool was_occupied = occupied(node->getLogOdds());
+      tree_.expandNode(node);
+      counts_.leaf_voxels += 7;
+      counts_.inner_nodes += 1;
+      if (was_occupied) counts_.occupied_voxels += 7;
+    }
+    const auto& cells = update_.free_cells;
+    const unsigned shift = 3 * (kTreeDepth - 1 - depth);
+    std::size_t i = b;
+    while (i < e) {
+      const unsigned child = static_cast<unsigned>((cells[i] >> shift) & 7u);
+      std::size_t j = i + 1;
+      while (j < e && static_cast<unsigned>((cells[j] >> shift) & 7u) == child) ++j;
+      bool child_fresh = false;
+      if (!tree_.nodeChildExists(node, child)) {
+        if (!tree_.nodeHasChildren(node)) ++counts_.inner_nodes;
+        tree_.createNodeChild(node, child);
+        child_fresh = true;
+        if (depth + 1 == kTreeDepth) ++counts_.leaf_voxels;
+      }
+      rayRecurs(tree_.getNodeChild(node, child), depth + 1, i, j, child_fresh);
+      i = j;
+    }
+    // Free space fills whole octants with equal leaves (at the lower clamp
+    // after a few frames): merge them, or the map would hold every free
+    // voxel of the room at leaf size.
+    const bool children_occupied =
+        tree_.nodeChildExists(node, 0) && occupied(tree_.getNodeChild(node, 0)->getLogOdds());
+    if (depth > 0 && tree_.pruneNode(node)) {
+      counts_.leaf_voxels -= 7;
+      counts_.inner_nodes -= 1;
+      if (children_occupied) counts_.occupied_voxels -= 7;
+    } else {
+      node->updateFromChildren();
+    }
+  }
+
+  void missLeaf(SemanticOcTreeNode& node, bool fresh) {
+    // A fresh node is unknown space: log-odds 0, no observations, unused
+    // beliefs (the node's constructor).
+    const bool was_occupied = !fresh && occupied(node.getLogOdds());
+    const float log_odds =
+        std::clamp(node.getLogOdds() + miss_log_odds_, clamp_min_log_, clamp_max_log_);
+    node.setLogOdds(log_odds);
+    const bool now_occupied = occupied(log_odds);
+    if (now_occupied && !was_occupied) ++counts_.occupied_voxels;
+    if (!now_occupied && was_occupied) --counts_.occupied_voxels;
+    ++stats_.voxels_freed;
+    if (fresh) ++stats_.free_voxels_created;
   }
 
   SemanticOcTree& tree_;
@@ -538,6 +619,11 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
   s.voxel_evidence.clear();
   s.voxel_pixels.clear();
   s.voxel_offset_sums.clear();
+  s.voxel_ray.clear();
+  const FreeSpaceMode free_mode = options_.activeFreeSpaceMode();
+  const int ray_stride = options_.full_ray_pixel_stride;
+  // Only kFullRayCast with a stride marks the voxels that get rays.
+  const bool mark_rays = free_mode == FreeSpaceMode::kFullRayCast && ray_stride > 1;
 
   const int stride = options_.pixel_stride;
   const int rows = (height + stride - 1) / stride;
@@ -646,11 +732,15 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
             s.voxel_evidence.resize(s.voxel_evidence.size() + nk, 0.0f);
             s.voxel_pixels.push_back(0);
             s.voxel_offset_sums.resize(s.voxel_offset_sums.size() + 3, 0);
+            if (mark_rays) s.voxel_ray.push_back(0);
           }
           last_key = key;
           last_voxel = voxel;
         }
         s.above_voxel[static_cast<std::size_t>(j)] = voxel;
+        if (mark_rays && v % ray_stride == ray_stride / 2 &&
+            (j * stride) % ray_stride == ray_stride / 2)
+          s.voxel_ray[voxel] = 1;
         float* evidence = s.voxel_evidence.data() + static_cast<std::size_t>(voxel) * nk;
         const float inv_sum = 1.0f / sum;
         if (average) {
@@ -770,7 +860,35 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
   }
   stats.tree_ms = stopwatch.elapsedMs() - stats.keys_ms;
 
-  if (options_.free_space) {
+  if (free_mode == FreeSpaceMode::kFullRayCast) {
+    // OctoMap's discretised insertPointCloud: one ray from the camera centre
+    // to the centre of each distinct endpoint voxel; the cells it crosses
+    // are free unless they are endpoints of this frame (occupied wins).
+    update.free_space = MapFrameUpdate::FreeSpace::kFullRayCast;
+    update.free_level = 0;
+    std::uint32_t ox = 0;
+    std::uint32_t oy = 0;
+    std::uint32_t oz = 0;
+    if (!s.order.empty() && toKey(t.x(), inv_res_d, ox) && toKey(t.y(), inv_res_d, oy) &&
+        toKey(t.z(), inv_res_d, oz)) {
+      const std::array<double, 3> origin{static_cast<double>(t.x()), static_cast<double>(t.y()),
+                                         static_cast<double>(t.z())};
+      const std::array<std::uint32_t, 3> origin_key{ox, oy, oz};
+      s.ray_cells.clear();
+      for (const auto& entry : s.order) {
+        const std::uint32_t voxel = entry.second;
+        if (mark_rays && s.voxel_ray[voxel] == 0) continue;
+        const std::uint64_t k = s.voxel_keys[voxel];
+        s.ray_cells.addRay(origin, origin_key,
+                           {internal::keyX(k), internal::keyY(k), internal::keyZ(k)},
+                           options_.voxel_size_m);
+        ++stats.free_space_rays;
+      }
+      s.ray_cells.extract(update.voxel_morton, update.free_cells);
+    }
+    stats.free_space_cells = update.free_cells.size();
+    stats.free_space_ms = stopwatch.elapsedMs() - stats.keys_ms - stats.tree_ms;
+  } else if (free_mode == FreeSpaceMode::kClearSeenSurface) {
     // March each subsampled ray from the camera to just before its surface
     // in steps of one free-space cell, collecting distinct cells. Stopping
     // margin + half a cell diagonal short keeps the surface's own cell.
@@ -869,8 +987,11 @@ Status checkUpdate(const MapFrameUpdate& u, int num_classes) {
     if (u.voxel_pixels[i] == 0) return bad("a voxel with 0 pixels");
   }
   if (u.free_space != MapFrameUpdate::FreeSpace::kNone &&
-      u.free_space != MapFrameUpdate::FreeSpace::kClearSeenSurface)
+      u.free_space != MapFrameUpdate::FreeSpace::kClearSeenSurface &&
+      u.free_space != MapFrameUpdate::FreeSpace::kFullRayCast)
     return bad("unknown free-space mode");
+  if (u.free_space == MapFrameUpdate::FreeSpace::kFullRayCast && u.free_level != 0)
+    return bad("full ray casting needs leaf-size cells (free_level 0)");
   if (u.free_space == MapFrameUpdate::FreeSpace::kNone && !u.free_cells.empty())
     return bad("free cells without a free-space mode");
   if (u.free_level >= kTreeDepth) return bad("free_level beyond the tree depth");
@@ -880,6 +1001,15 @@ Status checkUpdate(const MapFrameUpdate& u, int num_classes) {
     if (c >= kMortonLimit || (c & low_mask) != 0) return bad("free cell key malformed");
     if (i > 0 && c <= u.free_cells[i - 1])
       return bad("free cells are not strictly ascending at " + std::to_string(i));
+  }
+  if (u.free_space == MapFrameUpdate::FreeSpace::kFullRayCast) {
+    // Both lists ascend: one merge finds a cell that is also a surface voxel.
+    std::size_t v = 0;
+    for (const std::uint64_t c : u.free_cells) {
+      while (v < voxels && u.voxel_morton[v] < c) ++v;
+      if (v < voxels && u.voxel_morton[v] == c)
+        return bad("a free cell is also a surface voxel of the update");
+    }
   }
   return okStatus();
 }
@@ -895,10 +1025,12 @@ Status SemanticMap::applyUpdate(const MapFrameUpdate& update, IntegrationStats* 
   updater.applySurface();
   const double surface_ms = stopwatch.elapsedMs();
   st.tree_ms += surface_ms;
-  if (update.free_space != MapFrameUpdate::FreeSpace::kNone) {
+  if (update.free_space == MapFrameUpdate::FreeSpace::kClearSeenSurface) {
     updater.applyFree();
-    st.free_space_ms += stopwatch.elapsedMs() - surface_ms;
+  } else if (update.free_space == MapFrameUpdate::FreeSpace::kFullRayCast) {
+    updater.applyFullRayCast();
   }
+  st.free_space_ms += stopwatch.elapsedMs() - surface_ms;
   tree_->markSizeChanged();
   st.elapsed_ms += stopwatch.elapsedMs();
   return okStatus();

@@ -128,5 +128,99 @@ TEST(FreeSpace, NeverCreatesVoxelsInUnknownSpace) {
   EXPECT_EQ(map->counts().leaf_voxels, stats.voxels_created);
 }
 
+// kFullRayCast: the space between the camera and the floor becomes free
+// voxels, the space below the floor stays unknown, free leaves carry no
+// class observations, and the incremental counts survive the pruning.
+TEST(FullRayCast, CreatesFreeSpaceAndLeavesTheUnseenUnknown) {
+  testing::MapScene scene;
+  MapOptions options;
+  options.voxel_size_m = 0.05;
+  options.free_space = true;
+  options.free_space_mode = FreeSpaceMode::kFullRayCast;
+  auto map = SemanticMap::create(options, testing::mapTestClasses(3));
+  ASSERT_TRUE(map.isOk());
+  const Eigen::Vector3d camera_W(0, 0, 1.0);
+  const Eigen::Vector3d target_W(0.3, 0, 0);
+  for (int frame = 0; frame < 12; ++frame) {
+    const auto view =
+        testing::renderScene(scene, testing::smallCamera(), testing::lookAt(camera_W, target_W));
+    IntegrationStats stats;
+    ASSERT_OK(
+        map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f), &stats));
+    EXPECT_EQ(stats.free_space_rays, stats.voxels_updated);
+    if (frame == 0) {
+      EXPECT_GT(stats.free_voxels_created, 100u);
+    } else {
+      EXPECT_EQ(stats.free_voxels_created, 0u) << "the same view sees no new space";
+    }
+  }
+  const Eigen::Vector3d midway = 0.5 * (camera_W + target_W);
+  const SemanticOcTreeNode* free_node = map->findVoxel(midway);
+  ASSERT_NE(free_node, nullptr);
+  EXPECT_FALSE(map->isOccupied(*free_node));
+  EXPECT_FALSE(free_node->hasObservations());
+  // At the lower clamp after 12 misses, and merged with its equal siblings.
+  EXPECT_NEAR(free_node->getOccupancy(), options.clamp_min, 1e-4);
+  // The floor z = 0 lies on a voxel border: its points key into one of the
+  // two voxels beside it.
+  const SemanticOcTreeNode* below = map->findVoxel(target_W + Eigen::Vector3d(0, 0, -0.01));
+  const SemanticOcTreeNode* above = map->findVoxel(target_W + Eigen::Vector3d(0, 0, 0.01));
+  EXPECT_TRUE((below != nullptr && map->isOccupied(*below)) ||
+              (above != nullptr && map->isOccupied(*above)));
+  EXPECT_EQ(map->findVoxel(target_W + Eigen::Vector3d(0, 0, -0.3)), nullptr) << "below the floor";
+  EXPECT_EQ(map->findVoxel(camera_W + Eigen::Vector3d(0, 0, 0.5)), nullptr) << "behind the camera";
+  std::size_t pruned = 0;
+  for (auto it = map->tree().begin_leafs(), end = map->tree().end_leafs(); it != end; ++it)
+    pruned += it.getDepth() < 16 ? 1 : 0;
+  EXPECT_GT(pruned, 0u) << "equal free siblings are merged";
+  const MapCounts incremental = map->counts();
+  map->recomputeCounts();
+  EXPECT_EQ(incremental.occupied_voxels, map->counts().occupied_voxels);
+  EXPECT_EQ(incremental.leaf_voxels, map->counts().leaf_voxels);
+  EXPECT_EQ(incremental.inner_nodes, map->counts().inner_nodes);
+}
+
+// A moved object fades out under kFullRayCast too, and the space it left
+// becomes free (not unknown).
+TEST(FullRayCast, MovedObjectBecomesFreeSpace) {
+  testing::MapScene before;
+  before.floor_class = kFloor;
+  before.boxes.push_back({Eigen::Vector3d(-0.1, -0.1, 0.0), Eigen::Vector3d(0.1, 0.1, 0.3), kBox});
+  testing::MapScene after = before;
+  after.boxes[0].min_W += Eigen::Vector3d(0.6, 0.0, 0.0);
+  after.boxes[0].max_W += Eigen::Vector3d(0.6, 0.0, 0.0);
+  const PinholeCamera camera = testing::smallCamera(96, 72, 70.0);
+  const auto poses = testing::orbitPoses({0.3, 0.0, 0.1}, 1.3, 0.9, 8, 0.2, M_PI);
+  MapOptions options;
+  options.voxel_size_m = 0.05;
+  options.free_space = true;
+  options.free_space_mode = FreeSpaceMode::kFullRayCast;
+  auto map = SemanticMap::create(options, testing::mapTestClasses(3));
+  ASSERT_TRUE(map.isOk());
+  for (int i = 0; i < 16; ++i) {
+    const auto view =
+        testing::renderScene(before, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
+    ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f)));
+  }
+  const VoxelSet old_box = occupiedOfClass(*map, kBox, 0.12);
+  ASSERT_GT(old_box.centres.size(), 10u);
+  for (int i = 0; i < 16; ++i) {
+    const auto view =
+        testing::renderScene(after, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
+    ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f)));
+  }
+  EXPECT_EQ(stillOccupied(*map, old_box), 0u);
+  for (const auto& p : old_box.centres) {
+    const SemanticOcTreeNode* node = map->findVoxel(p);
+    ASSERT_NE(node, nullptr) << "known free, not unknown";
+    EXPECT_FALSE(map->isOccupied(*node));
+  }
+  const MapCounts incremental = map->counts();
+  map->recomputeCounts();
+  EXPECT_EQ(incremental.occupied_voxels, map->counts().occupied_voxels);
+  EXPECT_EQ(incremental.leaf_voxels, map->counts().leaf_voxels);
+  EXPECT_EQ(incremental.inner_nodes, map->counts().inner_nodes);
+}
+
 }  // namespace
 }  // namespace semmap

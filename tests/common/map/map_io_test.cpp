@@ -40,6 +40,7 @@ void expectSameMap(const SemanticMap& a, const SemanticMap& b) {
   EXPECT_EQ(a.model(), b.model());
   EXPECT_EQ(a.options().map_prior, b.options().map_prior);
   EXPECT_EQ(a.options().free_space, b.options().free_space);
+  EXPECT_EQ(a.options().free_space_mode, b.options().free_space_mode);
   EXPECT_EQ(a.options().evidence_cap, b.options().evidence_cap);
   EXPECT_EQ(a.options().voxel_prior, b.options().voxel_prior);
   EXPECT_DOUBLE_EQ(a.options().voxel_size_m, b.options().voxel_size_m);
@@ -82,10 +83,10 @@ TEST(MapIo, ForeignAndFutureFilesAreRejectedClearly) {
   EXPECT_EQ(foreign.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(foreign.message().find("not a semmap map file"), std::string::npos) << foreign;
   std::string bytes = smallMap().serialize();
-  bytes[8] = 4;  // format version 4
+  bytes[8] = 5;  // format version 5
   const Status future = SemanticMap::deserialize(bytes).status();
   EXPECT_EQ(future.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(future.message().find("version 4"), std::string::npos) << future;
+  EXPECT_NE(future.message().find("version 5"), std::string::npos) << future;
   bytes[8] = 0;
   EXPECT_STATUS_CODE(SemanticMap::deserialize(bytes).status(), StatusCode::kInvalidArgument);
 }
@@ -164,10 +165,55 @@ TEST(MapIo, FormatVersionOneStillLoads) {
   const std::string again = old->serialize();
   std::uint32_t version = 0;
   std::memcpy(&version, again.data() + 8, sizeof(version));
-  EXPECT_EQ(version, 3u);
+  EXPECT_EQ(version, 4u);
   auto back = SemanticMap::deserialize(again);
   ASSERT_TRUE(back.isOk()) << back.status();
   EXPECT_TRUE(back->tree().sameContent(old->tree()));
+}
+
+// testdata/small_map_v3.smap is smallMap() saved by the format-3 writer
+// (before the free-space mode and voxels without observations). It loads
+// as the same map smallMap() builds today, in the clear-seen-surface mode
+// it was fused with, and saves as version 4.
+TEST(MapIo, FormatVersionThreeStillLoads) {
+  auto old = SemanticMap::load(std::string(SEMMAP_SOURCE_DIR) +
+                               "/tests/common/map/testdata/small_map_v3.smap");
+  ASSERT_TRUE(old.isOk()) << old.status();
+  const SemanticMap fresh = smallMap();
+  EXPECT_TRUE(old->tree().sameContent(fresh.tree()));
+  EXPECT_EQ(old->options().activeFreeSpaceMode(), FreeSpaceMode::kClearSeenSurface);
+  EXPECT_EQ(old->options().full_ray_pixel_stride, MapOptions::kDefaultFullRayPixelStride);
+  EXPECT_EQ(old->serialize(), fresh.serialize());
+  std::uint32_t version = 0;
+  std::memcpy(&version, fresh.serialize().data() + 8, sizeof(version));
+  EXPECT_EQ(version, 4u);
+}
+
+// A full-ray-cast map holds free voxels without observations; they are
+// stored without beliefs and come back exactly, with the mode.
+TEST(MapIo, FullRayCastMapsRoundTrip) {
+  testing::MapScene scene;
+  scene.boxes.push_back({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.3, 0.3, 0.3), 2});
+  MapOptions options;
+  options.voxel_size_m = 0.05;
+  options.free_space = true;
+  options.free_space_mode = FreeSpaceMode::kFullRayCast;
+  options.full_ray_pixel_stride = 2;
+  auto map = SemanticMap::create(options, testing::mapTestClasses(3));
+  ASSERT_TRUE(map.isOk());
+  for (const auto& T_W_C : testing::orbitPoses({0.15, 0.15, 0.1}, 1.0, 0.7, 3)) {
+    const auto view = testing::renderScene(scene, testing::smallCamera(32, 24, 25.0), T_W_C);
+    ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.7f)));
+  }
+  std::size_t unobserved = 0;
+  for (auto it = map->tree().begin_leafs(), end = map->tree().end_leafs(); it != end; ++it)
+    unobserved += it->hasObservations() ? 0 : 1;
+  ASSERT_GT(unobserved, 10u);
+  auto back = SemanticMap::deserialize(map->serialize());
+  ASSERT_TRUE(back.isOk()) << back.status();
+  expectSameMap(*map, *back);
+  EXPECT_EQ(back->options().activeFreeSpaceMode(), FreeSpaceMode::kFullRayCast);
+  EXPECT_EQ(back->options().full_ray_pixel_stride, 2);
 }
 
 TEST(MapIo, EveryTruncationIsRejected) {

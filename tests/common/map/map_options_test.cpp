@@ -90,7 +90,15 @@ INSTANTIATE_TEST_SUITE_P(
         InvalidCase{"cap_too_large", [](MapOptions& o) { o.evidence_cap = 65536; }, "evidence_cap"},
         InvalidCase{"voxel_prior",
                     [](MapOptions& o) { o.voxel_prior = static_cast<VoxelPrior>(7); },
-                    "voxel_prior"}),
+                    "voxel_prior"},
+        InvalidCase{"free_space_mode_off",
+                    [](MapOptions& o) { o.free_space_mode = FreeSpaceMode::kOff; },
+                    "free_space_mode"},
+        InvalidCase{"free_space_mode_unknown",
+                    [](MapOptions& o) { o.free_space_mode = static_cast<FreeSpaceMode>(9); },
+                    "free_space_mode"},
+        InvalidCase{"full_ray_stride", [](MapOptions& o) { o.full_ray_pixel_stride = 0; },
+                    "full_ray_pixel_stride"}),
     [](const ::testing::TestParamInfo<InvalidCase>& info) { return std::string(info.param.name); });
 
 TEST(MapOptions, EnumsRoundTripThroughStrings) {
@@ -104,6 +112,17 @@ TEST(MapOptions, EnumsRoundTripThroughStrings) {
   for (const VoxelPrior prior : {VoxelPrior::kUniform, VoxelPrior::kLabeller}) {
     EXPECT_EQ(parseVoxelPrior(toString(prior)), prior);
   }
+  for (const FreeSpaceMode mode :
+       {FreeSpaceMode::kOff, FreeSpaceMode::kClearSeenSurface, FreeSpaceMode::kFullRayCast}) {
+    EXPECT_EQ(parseFreeSpaceMode(toString(mode)), mode);
+  }
+  EXPECT_FALSE(parseFreeSpaceMode("full").has_value());
+  MapOptions o;
+  EXPECT_EQ(o.activeFreeSpaceMode(), FreeSpaceMode::kOff);
+  o.free_space = true;
+  EXPECT_EQ(o.activeFreeSpaceMode(), FreeSpaceMode::kClearSeenSurface);
+  o.free_space_mode = FreeSpaceMode::kFullRayCast;
+  EXPECT_EQ(o.activeFreeSpaceMode(), FreeSpaceMode::kFullRayCast);
   EXPECT_FALSE(parseVoxelPrior("dataset").has_value());
   EXPECT_FALSE(parseUpdateRule("bayes").has_value());
   EXPECT_FALSE(parseObservationModel("").has_value());

@@ -6,6 +6,7 @@
 #include <random>
 #include <set>
 #include <tuple>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -438,28 +439,35 @@ TEST(SemanticMapIntegrate, IsDeterministic) {
 
 // The journal's contract: the updates prepared from the frames, applied to
 // a fresh map with the same options, restore the live map voxel for voxel,
-// under both observation models and with free space; no labeller, no images.
+// under both observation models and both free-space modes; no labeller, no
+// images.
 TEST(SemanticMapIntegrate, PreparedUpdatesReplayToTheSameMap) {
   testing::MapScene scene;
   scene.boxes.push_back({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.2, 0.2, 0.2), 2});
   const PinholeCamera camera = testing::smallCamera();
-  for (const ObservationModel model :
-       {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
-    SCOPED_TRACE(std::string(toString(model)));
+  for (const auto& [model, mode] :
+       {std::pair{ObservationModel::kPerFrameAverage, FreeSpaceMode::kClearSeenSurface},
+        std::pair{ObservationModel::kIndependent, FreeSpaceMode::kClearSeenSurface},
+        std::pair{ObservationModel::kPerFrameAverage, FreeSpaceMode::kFullRayCast},
+        std::pair{ObservationModel::kIndependent, FreeSpaceMode::kFullRayCast}}) {
+    SCOPED_TRACE(std::string(toString(model)) + " " + std::string(toString(mode)));
     MapOptions options;
     options.free_space = true;
+    options.free_space_mode = mode;
     options.observation_model = model;
     auto live = SemanticMap::create(options, mapTestClasses(3));
     auto replayed = SemanticMap::create(options, mapTestClasses(3));
     ASSERT_TRUE(live.isOk() && replayed.isOk());
     std::vector<MapFrameUpdate> journal;
     std::size_t freed = 0;
+    std::size_t free_created = 0;
     for (const auto& T_W_C : testing::orbitPoses({0.1, 0.1, 0.1}, 0.9, 0.6, 6)) {
       const auto view = testing::renderScene(scene, camera, T_W_C);
       const auto probs = testing::softFromLabels(view.frame.labels, 3, 0.6f);
       IntegrationStats stats;
       ASSERT_OK(live->integrate(view.frame, probs, &stats));
       freed += stats.voxels_freed;
+      free_created += stats.free_voxels_created;
       auto update = live->prepareUpdate(view.frame, probs);
       ASSERT_TRUE(update.isOk()) << update.status();
       EXPECT_EQ(update->voxelCount(), stats.voxels_updated);
@@ -467,6 +475,12 @@ TEST(SemanticMapIntegrate, PreparedUpdatesReplayToTheSameMap) {
       journal.push_back(*std::move(update));
     }
     EXPECT_GT(freed, 0u) << "the sequence must exercise free space";
+    if (mode == FreeSpaceMode::kFullRayCast) {
+      EXPECT_GT(free_created, 1000u) << "full ray casting creates free voxels";
+      EXPECT_GT(live->counts().leaf_voxels, live->counts().occupied_voxels + 1000);
+    } else {
+      EXPECT_EQ(free_created, 0u);
+    }
     for (const MapFrameUpdate& update : journal) ASSERT_OK(replayed->applyUpdate(update));
     EXPECT_TRUE(replayed->tree().sameContent(live->tree()));
     EXPECT_EQ(replayed->counts().occupied_voxels, live->counts().occupied_voxels);
@@ -509,6 +523,18 @@ TEST(SemanticMapIntegrate, MalformedUpdatesAreRejectedAndLeaveTheMapUnchanged) {
   u.free_space = MapFrameUpdate::FreeSpace::kClearSeenSurface;
   u.free_level = 1;
   u.free_cells = {9};  // not aligned to a 2-leaf cell
+  EXPECT_TRUE(rejected(u));
+  u = *good;
+  u.free_space = static_cast<MapFrameUpdate::FreeSpace>(3);
+  EXPECT_TRUE(rejected(u));
+  u = *good;
+  u.free_space = MapFrameUpdate::FreeSpace::kFullRayCast;
+  u.free_level = 1;
+  u.free_cells = {8};  // full ray casting needs leaf cells
+  EXPECT_TRUE(rejected(u));
+  u = *good;
+  u.free_space = MapFrameUpdate::FreeSpace::kFullRayCast;
+  u.free_cells = {u.voxel_morton[0]};  // a surface voxel cannot also be free
   EXPECT_TRUE(rejected(u));
   ASSERT_OK(map->applyUpdate(*good));
   EXPECT_EQ(map->counts().leaf_voxels, 1u);

@@ -39,17 +39,28 @@ namespace semmap {
 ///  - voxel_mean has 3 entries per voxel (x, y, z);
 ///  - free_level ≤ 15, and free_cells is strictly ascending with the low
 ///    3·free_level bits of every code zero (the Morton code of the cell's
-///    first leaf).
+///    first leaf);
+///  - under kFullRayCast: free_level is 0 and no free cell is also a
+///    surface voxel of the update (occupied wins; prepareUpdate removes
+///    them).
 /// An update is tied to the options of the map it was prepared for
 /// (observation model, evidence cap, occupancy parameters are the map's,
 /// not the update's); journal and map travel together.
 struct MapFrameUpdate {
-  /// How surface-free space is applied (see MapOptions::free_space).
+  /// How free space is applied (MapOptions::free_space_mode; the values
+  /// are FreeSpaceMode's). A journal written before kFullRayCast existed
+  /// holds only the first two.
   enum class FreeSpace : std::uint8_t {
     kNone = 0,
     /// Each cell's existing leaves get one miss unless they are surface
     /// voxels of this frame; unknown space stays unknown.
     kClearSeenSurface = 1,
+    /// Each cell is one leaf; it gets one miss and is created (free, no
+    /// class observations) where the tree has no voxel. A pruned node
+    /// coarser than a leaf is split first unless the miss cannot change it
+    /// (already at the lower clamp); nodes whose eight children end up
+    /// equal are pruned, as OctoMap's non-lazy updateNode does.
+    kFullRayCast = 2,
   };
 
   int num_classes = 0;

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -56,6 +57,28 @@ enum class VoxelPrior {
 std::string_view toString(VoxelPrior prior);  ///< "uniform" / "labeller"
 std::optional<VoxelPrior> parseVoxelPrior(std::string_view text);
 
+/// What free space does to the map, and so what a query's "unknown" means.
+/// The numbering is that of MapFrameUpdate::FreeSpace and of the map file.
+enum class FreeSpaceMode : std::uint8_t {
+  /// No free space: voxels only gain occupancy. Every known voxel was seen
+  /// as surface; everything else, free or not, is unknown.
+  kOff = 0,
+  /// Cheap: subsampled rays lower the occupancy of voxels already seen as
+  /// surface (so moved objects fade out), and never create voxels. A voxel
+  /// that is known and below the threshold is free; space no surface was
+  /// ever seen in stays unknown even where rays crossed it, so a planner
+  /// must not read unknown as "unobserved".
+  kClearSeenSurface = 1,
+  /// OctoMap's semantics (insertPointCloud with discretize = true): one ray
+  /// per distinct endpoint voxel, from the camera to that voxel's centre;
+  /// every voxel it crosses gets one miss and is created in unknown space,
+  /// the endpoint voxels one hit (occupied wins within a frame). Free,
+  /// occupied and unknown (never crossed by a ray) are all answerable.
+  kFullRayCast = 2,
+};
+std::string_view toString(FreeSpaceMode mode);  ///< "off" / "clear_seen_surface" / "full_ray_cast"
+std::optional<FreeSpaceMode> parseFreeSpaceMode(std::string_view text);
+
 /// Every tunable of a SemanticMap. Natural logs ("nats") throughout.
 struct MapOptions {
   static constexpr double kDefaultVoxelSizeM = 0.02;
@@ -75,6 +98,7 @@ struct MapOptions {
   static constexpr int kDefaultFreeSpacePixelStride = 4;
   static constexpr int kDefaultFreeSpaceLevel = 1;
   static constexpr float kDefaultFreeSpaceMarginM = 0.05f;
+  static constexpr int kDefaultFullRayPixelStride = 1;
 
   /// Leaf edge length. 1–10 cm is the intended range; 5 mm–50 cm accepted.
   double voxel_size_m = kDefaultVoxelSizeM;
@@ -125,11 +149,18 @@ struct MapOptions {
   /// A voxel is reported occupied when its occupancy probability exceeds this.
   float occupancy_threshold = kDefaultOccupancyThreshold;
 
-  /// Free space: cells along rays in front of the measured surface by more
-  /// than free_space_margin_m are observed empty (occupancy miss; class
-  /// beliefs untouched) so moved objects fade out. Only voxels that already
-  /// exist are updated: unknown space is never filled with free voxels.
+  /// Free space on or off; free_space_mode says which (FreeSpaceMode).
+  /// Either way only occupancy changes (a miss), never the class beliefs.
   bool free_space = false;
+  /// Which free space `free_space = true` turns on: kClearSeenSurface (the
+  /// default, cheap) or kFullRayCast; kOff is not accepted here (set
+  /// free_space = false). activeFreeSpaceMode() is what the map does.
+  FreeSpaceMode free_space_mode = FreeSpaceMode::kClearSeenSurface;
+
+  // kClearSeenSurface: cells along rays in front of the measured surface by
+  // more than free_space_margin_m are observed empty, so moved objects fade
+  // out. Only voxels that already exist are updated: unknown space is never
+  // filled with free voxels.
   /// Cast one free-space ray per free_space_pixel_stride² pixels.
   int free_space_pixel_stride = kDefaultFreeSpacePixelStride;
   /// Free-space cells are 2^free_space_level voxels wide (0 = leaf size);
@@ -140,6 +171,14 @@ struct MapOptions {
   /// a free-space cell's diagonal (which the map adds itself).
   float free_space_margin_m = kDefaultFreeSpaceMarginM;
 
+  // kFullRayCast: leaf-size cells, no margin (OctoMap's model).
+  /// Rays go to the distinct endpoint voxels of every full_ray_pixel_stride-th
+  /// pixel in x and y (of the pixels the map fuses): 1 = one ray per
+  /// distinct endpoint voxel of the frame, exactly OctoMap's discretised
+  /// insertPointCloud; k > 1 casts fewer rays (about 1/k² at close range,
+  /// fewer free cells far away). 1..64.
+  int full_ray_pixel_stride = kDefaultFullRayPixelStride;
+
   /// Threads for the per-pixel stage of integrate() (0 = all cores). The
   /// map is bit-identical for every value: threads only compute keys, the
   /// accumulation runs in pixel order. A runtime knob, not saved in files.
@@ -148,6 +187,11 @@ struct MapOptions {
   /// OK, or kInvalidArgument naming the first offending field and value.
   /// `num_classes` (when > 0) checks map_prior's length.
   Status validate(int num_classes = 0) const;
+
+  /// kOff when free_space is false, else free_space_mode.
+  FreeSpaceMode activeFreeSpaceMode() const {
+    return free_space ? free_space_mode : FreeSpaceMode::kOff;
+  }
 };
 
 }  // namespace semmap

@@ -38,7 +38,9 @@ struct IntegrationStats {
   std::size_t voxels_created = 0;
   std::size_t free_space_rays = 0;
   std::size_t free_space_cells = 0;  ///< distinct free-space cells visited
-  std::size_t voxels_freed = 0;      ///< voxels that received a miss
+  std::size_t voxels_freed = 0;      ///< voxels (leaves) that received a miss
+  /// Free leaves created in unknown space (FreeSpaceMode::kFullRayCast).
+  std::size_t free_voxels_created = 0;
   double elapsed_ms = 0.0;
   double keys_ms = 0.0;        ///< back-projection and per-voxel accumulation
   double tree_ms = 0.0;        ///< sorting and the tree update
