@@ -48,6 +48,10 @@ struct Collector {
 
   void recurse(const SemanticOcTreeNode* node, unsigned depth, const octomap::OcTreeKey& key) {
     if (tree.nodeHasChildren(node)) {
+      // An inner node's occupancy is the max of its children's: below the
+      // threshold nothing under it is occupied (the free space of a
+      // full-ray-cast map), so the walk stays proportional to the surface.
+      if (!map.isOccupied(*node)) return;
       const octomap::key_type offset = static_cast<octomap::key_type>(kKeyCenter >> (depth + 1));
       for (unsigned i = 0; i < 8; ++i) {
         if (!tree.nodeChildExists(node, i)) continue;

@@ -1,4 +1,4 @@
-foreach(unit map_options semantic_octree semantic_map free_space map_io)
+foreach(unit map_options semantic_octree semantic_map free_space map_io planner_query)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${unit}_test.cpp)
     semmap_add_test(${unit}_test SOURCES ${unit}_test.cpp DEPS semmap::map)
   endif()
