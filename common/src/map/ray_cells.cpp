@@ -13,46 +13,25 @@ namespace {
 
 constexpr double kKeyCenter = 32768.0;
 
-// Bit i of a 4-bit value moved to bit 3i.
-constexpr std::array<std::uint16_t, 16> kSpread4 = [] {
-  std::array<std::uint16_t, 16> t{};
-  for (unsigned v = 0; v < 16; ++v) {
-    unsigned s = 0;
-    for (unsigned b = 0; b < 4; ++b) s |= ((v >> b) & 1u) << (3 * b);
-    t[v] = static_cast<std::uint16_t>(s);
-  }
-  return t;
-}();
-
 }  // namespace
 
 void RayCells::clear() {
   for (std::size_t i = 0; i < used_; ++i) std::memset(blocks_[i].words, 0, sizeof(Block));
   used_ = 0;
   index_.clear();
-  last_key_ = ~0ull;
-  last_block_ = nullptr;
-  visits_ = 0;
 }
 
-inline void RayCells::set(std::uint32_t x, std::uint32_t y, std::uint32_t z) {
-  const std::uint64_t block_key = packKey(x >> kBlockShift, y >> kBlockShift, z >> kBlockShift);
-  if (block_key != last_key_) {
-    bool inserted = false;
-    const std::uint32_t b =
-        index_.findOrInsert(block_key, static_cast<std::uint32_t>(used_), inserted);
-    if (inserted) {
-      if (used_ == blocks_.size()) blocks_.emplace_back();  // value-initialised: zero
-      if (used_ == block_keys_.size()) block_keys_.push_back(0);
-      block_keys_[used_] = block_key;
-      ++used_;
-    }
-    last_block_ = &blocks_[b];
-    last_key_ = block_key;
+RayCells::Block* RayCells::switchBlock(std::uint64_t block_key) {
+  bool inserted = false;
+  const std::uint32_t b =
+      index_.findOrInsert(block_key, static_cast<std::uint32_t>(used_), inserted);
+  if (inserted) {
+    if (used_ == blocks_.size()) blocks_.emplace_back();  // value-initialised: zero
+    if (used_ == block_keys_.size()) block_keys_.push_back(0);
+    block_keys_[used_] = block_key;
+    ++used_;
   }
-  const unsigned local = kSpread4[x & 15u] | (kSpread4[y & 15u] << 1) | (kSpread4[z & 15u] << 2);
-  last_block_->words[local >> 6] |= 1ull << (local & 63u);
-  ++visits_;
+  return &blocks_[b];
 }
 
 void RayCells::addRay(const std::array<double, 3>& origin,
@@ -88,13 +67,34 @@ void RayCells::addRay(const std::array<double, 3>& origin,
     t_max[a] = (border - origin[a]) / dir[a];
     t_delta[a] = resolution / std::fabs(dir[a]);
   }
+  // The walk's block and its key live in registers: a member would be
+  // reloaded after every bit store (uint64 words may alias it).
+  std::uint64_t block_key = ~0ull;
+  Block* block = nullptr;
+  const auto set = [&](std::uint32_t x, std::uint32_t y, std::uint32_t z) {
+    const std::uint64_t key = packKey(x >> kBlockShift, y >> kBlockShift, z >> kBlockShift);
+    if (key != block_key) [[unlikely]] {
+      block = switchBlock(key);
+      block_key = key;
+    }
+    const unsigned local = kSpread4[x & 15u] | (kSpread4[y & 15u] << 1) | (kSpread4[z & 15u] << 2);
+    block->words[local >> 6] |= 1ull << (local & 63u);
+  };
   set(origin_key[0], origin_key[1], origin_key[2]);
   while (budget-- > 0) {
-    const int a =
-        t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
+    // The axis whose border comes first (ties: the later axis, as in
+    // "t0 < t1 ? (t0 < t2 ? 0 : 2) : (t1 < t2 ? 1 : 2)"), selected without
+    // branches: which axis steps next is data, and a mispredicted branch
+    // per step costed more than the rest of the step.
+    const int c = t_max[0] < t_max[1] ? 0 : 1;
+    const double m = c == 0 ? t_max[0] : t_max[1];
+    const int a = m < t_max[2] ? c : 2;
     cur[a] += step[a];
     t_max[a] += t_delta[a];
-    if (cur[0] == end[0] && cur[1] == end[1] && cur[2] == end[2]) return;
+    const std::int64_t differ = (cur[0] ^ static_cast<std::int64_t>(end[0])) |
+                                (cur[1] ^ static_cast<std::int64_t>(end[1])) |
+                                (cur[2] ^ static_cast<std::int64_t>(end[2]));
+    if (differ == 0) return;
     if (cur[a] < 0 || cur[a] > 0xFFFF) return;
     // Past the endpoint without entering its cell (the ray grazed a corner
     // or edge): stop, as OctoMap does, at the first cell the ray leaves

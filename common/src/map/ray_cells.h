@@ -42,8 +42,6 @@ class RayCells {
   /// skipping every code also in `exclude` (ascending), and clears the set.
   void extract(const std::vector<std::uint64_t>& exclude, std::vector<std::uint64_t>& out);
 
-  /// Cell visits since the last clear (duplicates included).
-  std::size_t visits() const { return visits_; }
   std::size_t memoryBytes() const;
 
  private:
@@ -53,15 +51,25 @@ class RayCells {
     std::uint64_t words[kWords];
   };
 
-  void set(std::uint32_t x, std::uint32_t y, std::uint32_t z);
+  // Bit i of a 4-bit value moved to bit 3i.
+  static constexpr std::array<std::uint16_t, 16> kSpread4 = [] {
+    std::array<std::uint16_t, 16> t{};
+    for (unsigned v = 0; v < 16; ++v) {
+      unsigned s = 0;
+      for (unsigned b = 0; b < 4; ++b) s |= ((v >> b) & 1u) << (3 * b);
+      t[v] = static_cast<std::uint16_t>(s);
+    }
+    return t;
+  }();
+
+  // The block of a cell key's block, found or created; the block switch of
+  // a ray's walk (once per ~16 cells).
+  Block* switchBlock(std::uint64_t block_key);
 
   KeyTable index_;                         // packed block key → block number
   std::vector<Block> blocks_;              // the first used_ are in use
   std::vector<std::uint64_t> block_keys_;  // packed block key per block
   std::size_t used_ = 0;
-  std::uint64_t last_key_ = ~0ull;
-  Block* last_block_ = nullptr;
-  std::size_t visits_ = 0;
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order_;  // (block Morton, block)
 };
 
