@@ -102,6 +102,7 @@ Result<CompiledForest> CompiledForest::compile(const RandomForest& forest) {
         dst.extent_v = static_cast<std::uint32_t>(packPair(f.wv, f.hv));
         dst.threshold = src.threshold;
         dst.child = next_free;
+        out.kinds_ |= 1u << static_cast<unsigned>(f.kind);
         dst.meta = static_cast<std::uint32_t>(f.kind) |
                    (static_cast<std::uint32_t>(f.channel_u) << 2) |
                    (static_cast<std::uint32_t>(f.channel_v) << 4);
@@ -149,6 +150,7 @@ struct Scratch {
 struct FastLabeller::Workspace {
   FeatureImage image;
   std::vector<std::uint32_t> color;
+  std::vector<fastlabel::DepthCell> depth_cells;
   std::vector<Scratch> scratch;  // one per thread
   /// A recycled output whose buffers the next call writes into.
   ClassProbabilityImage output;
@@ -233,7 +235,7 @@ ClassProbabilityImage FastLabeller::label(const FeatureImage& image) const {
 }
 
 Result<ClassProbabilityImage> FastLabeller::label(const FeatureImage& image,
-                                          const FastLabellerOptions& options) const {
+                                                  const FastLabellerOptions& options) const {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
   ClassProbabilityImage out = std::move(lease.workspace->output);
@@ -242,7 +244,7 @@ Result<ClassProbabilityImage> FastLabeller::label(const FeatureImage& image,
 }
 
 Result<ClassProbabilityImage> FastLabeller::label(const RgbdFrame& frame,
-                                          const FastLabellerOptions& options) const {
+                                                  const FastLabellerOptions& options) const {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
   Workspace& w = *lease.workspace;
@@ -298,7 +300,8 @@ void withClassCount(int num_classes, Fn&& fn) {
 // pixels in `s` (leaves found), with the reference's operations and order.
 // kClasses = out.num_classes, or 0 to read it at run time.
 template <int kClasses>
-void writeMeans(const CompiledForest& forest, const Scratch& s, std::size_t n, ClassProbabilityImage& out) {
+void writeMeans(const CompiledForest& forest, const Scratch& s, std::size_t n,
+                ClassProbabilityImage& out) {
   const int num_trees = forest.numTrees();
   const int num_classes = kClasses > 0 ? kClasses : forest.numClasses();
   const float inv_trees = 1.0f / static_cast<float>(num_trees);
@@ -434,26 +437,48 @@ void FastLabeller::run(const FeatureImage& image, const FastLabellerOptions& opt
   if (w == 0 || h == 0) return;
 
   const int threads = resolveThreadCount(options.threads);
-  // One 32-bit gather reads all three Lab channels of a probe.
+  // Per-frame data of the kernel, only for the feature kinds the forest
+  // has: the packed colour (one 32-bit load reads all three Lab channels of
+  // a colour-point probe) and the compact depth integral (depth-region
+  // probes on the AVX2 scalar-load path).
+  const bool pack_color = forest.hasKind(FeatureKind::kColorPoint);
+  const bool depth_cells = forest.hasKind(FeatureKind::kDepthRegion) &&
+                           fastlabel::usesDepthCells(baseline, scalar_gather);
   std::vector<std::uint32_t>& color = workspace.color;
-  color.resize(static_cast<std::size_t>(w) * h);
-  parallelFor(
-      0, static_cast<std::size_t>(h), threads,
-      [&](std::size_t row, int) {
-        const std::uint8_t* lab = image.lab() + row * static_cast<std::size_t>(w) * 3;
-        std::uint32_t* dst = color.data() + row * static_cast<std::size_t>(w);
-        for (int x = 0; x < w; ++x) {
-          dst[x] = static_cast<std::uint32_t>(lab[3 * x]) |
-                   (static_cast<std::uint32_t>(lab[3 * x + 1]) << 8) |
-                   (static_cast<std::uint32_t>(lab[3 * x + 2]) << 16);
-        }
-      },
-      32);
+  if (pack_color) color.resize(static_cast<std::size_t>(w) * h);
+  std::vector<fastlabel::DepthCell>& cells = workspace.depth_cells;
+  const std::size_t cell_stride = static_cast<std::size_t>(w) + 1;
+  if (depth_cells) cells.resize(cell_stride * (static_cast<std::size_t>(h) + 1));
+  if (pack_color || depth_cells) {
+    parallelFor(
+        0, static_cast<std::size_t>(h) + 1, threads,
+        [&](std::size_t row, int) {
+          if (depth_cells) {
+            const IntegralCell* src = image.integral() + row * cell_stride;
+            fastlabel::DepthCell* dst = cells.data() + row * cell_stride;
+            for (std::size_t x = 0; x < cell_stride; ++x) {
+              dst[x].depth_m = src[x].depth_m;
+              dst[x].count = src[x].count;
+              dst[x].unused = 0;
+            }
+          }
+          if (!pack_color || row == static_cast<std::size_t>(h)) return;
+          const std::uint8_t* lab = image.lab() + row * static_cast<std::size_t>(w) * 3;
+          std::uint32_t* dst = color.data() + row * static_cast<std::size_t>(w);
+          for (int x = 0; x < w; ++x) {
+            dst[x] = static_cast<std::uint32_t>(lab[3 * x]) |
+                     (static_cast<std::uint32_t>(lab[3 * x + 1]) << 8) |
+                     (static_cast<std::uint32_t>(lab[3 * x + 2]) << 16);
+          }
+        },
+        32);
+  }
   fastlabel::FrameView view;
   view.width = w;
   view.height = h;
   view.depth = image.depth();
-  view.color = color.data();
+  view.color = pack_color ? color.data() : nullptr;
+  view.depth_cells = depth_cells ? cells.data() : nullptr;
   view.integral_u32 = reinterpret_cast<const std::uint32_t*>(image.integral());
   view.integral_f64 = reinterpret_cast<const double*>(image.integral());
   view.image = &image;

@@ -50,6 +50,14 @@ constexpr int kCellWords = 6;
 constexpr int kCellCountWord = 2;
 constexpr int kCellLabWord = 3;
 
+// The AVX2 depth-region probe of the scalar-load path (depthRegionLoads).
+#undef SEMMAP_CELL_LOADS
+#if HWY_TARGET == HWY_AVX2
+#define SEMMAP_CELL_LOADS 1
+#else
+#define SEMMAP_CELL_LOADS 0
+#endif
+
 // kScalarGather: probes read with scalar loads instead of gather
 // instructions (the same values; see findLeaves in the header).
 template <bool kScalarGather>
@@ -82,16 +90,31 @@ struct Walker {
     }
   }
 
+  // floor(v) as int32. On AVX2 without Highway's fix-up of out-of-range
+  // lanes (three more instructions per conversion, eight conversions per
+  // region node): a coordinate beyond ±2^31 is undefined in the reference
+  // too (docs/labelling.md, the limit of the probe coordinates).
+  HWY_INLINE VI floorToInt(VF v) const {
+#if HWY_TARGET == HWY_AVX2
+    return VI{_mm256_cvttps_epi32(_mm256_floor_ps(v.raw))};
+#else
+    return hn::ConvertTo(di, hn::Floor(v));
+#endif
+  }
   // q + floor(float(offset)·scale + 0.5f)
   HWY_INLINE VI probe(VI q, VI offset, VF scale) const {
-    return hn::Add(
-        q,
-        hn::ConvertTo(di, hn::Floor(hn::Add(hn::Mul(hn::ConvertTo(df, offset), scale), half_v))));
+    return hn::Add(q, floorToInt(hn::Add(hn::Mul(hn::ConvertTo(df, offset), scale), half_v)));
+  }
+  // The same with float(offset) broadcast by the caller.
+  HWY_INLINE VI probe(VI q, float offset, VF scale) const {
+    return hn::Add(q, floorToInt(hn::Add(hn::Mul(hn::Set(df, offset), scale), half_v)));
   }
   // max(1, floor(float(extent)·scale + 0.5f))
   HWY_INLINE VI extent(VI e, VF scale) const {
-    return hn::Max(
-        one_i, hn::ConvertTo(di, hn::Floor(hn::Add(hn::Mul(hn::ConvertTo(df, e), scale), half_v))));
+    return hn::Max(one_i, floorToInt(hn::Add(hn::Mul(hn::ConvertTo(df, e), scale), half_v)));
+  }
+  HWY_INLINE VI extent(float e, VF scale) const {
+    return hn::Max(one_i, floorToInt(hn::Add(hn::Mul(hn::Set(df, e), scale), half_v)));
   }
 
   // Point probe: depth (invalid → kInvalidProbeValue) or one Lab channel.
@@ -165,6 +188,124 @@ struct Walker {
     return result;
   }
 
+#if SEMMAP_CELL_LOADS
+  using DD = hn::Full256<double>;
+  using VD = hn::Vec<DD>;
+  // The box sums of a depth-region probe, per half vector (4 lanes in
+  // double): the depth sum s and the count c of valid pixels, or (1000, 1)
+  // where the box is empty or holds no valid depth, so that s / c is the
+  // reference's probe value before its rounding to float in every lane.
+  struct DepthSums {
+    VD s[2];
+    VD c[2];
+  };
+
+  // Scalar loads on AVX2: one 16-byte load per DepthCell reads its depth
+  // sum (bytes 0–7) and its count (bytes 8–11); two cells per
+  // 256-bit register are split into a depth and a count vector by one
+  // interleave each. The count differences are taken in 64-bit lanes, whose
+  // low 32 bits are the 32-bit differences of regionProbe (wrap-around
+  // included), and become doubles exactly (2^52 + count − 2^52). Half the
+  // loads of regionProbe + depthMeans, and nothing stored and read back
+  // between the counts and the depth sums.
+  HWY_INLINE DepthSums depthSums(VI px, VI py, std::uint32_t extents, VF scale) const {
+    const VI w = extent(static_cast<float>(extents & 0xFFFFu), scale);
+    const VI h = extent(static_cast<float>(extents >> 16), scale);
+    const VI bx = hn::Sub(px, hn::ShiftRight<1>(w));
+    const VI by = hn::Sub(py, hn::ShiftRight<1>(h));
+    const VI x0 = hn::Max(bx, zero_i);
+    const VI y0 = hn::Max(by, zero_i);
+    const VI x1 = hn::Min(hn::Add(bx, w), width_v);
+    const VI y1 = hn::Min(hn::Add(by, h), height_v);
+    // An empty box reads cell 0 four times: count 0, the invalid value.
+    const MI ok = hn::And(hn::Lt(x0, x1), hn::Lt(y0, y1));
+    const VI r0 = hn::Mul(y0, stride_v);
+    const VI r1 = hn::Mul(y1, stride_v);
+    auto bytes = [&](VI c) {  // c · sizeof(DepthCell)
+      return hn::ShiftLeft<4>(hn::IfThenElseZero(ok, c));
+    };
+    HWY_ALIGN std::int32_t at[4][kMaxLanes];
+    hn::Store(bytes(hn::Add(r0, x0)), di, at[0]);
+    hn::Store(bytes(hn::Add(r1, x0)), di, at[1]);
+    hn::Store(bytes(hn::Add(r0, x1)), di, at[2]);
+    hn::Store(bytes(hn::Add(r1, x1)), di, at[3]);
+    const auto* base = reinterpret_cast<const unsigned char*>(f.depth_cells);
+    const DD dd;
+    const hn::Full128<double> dh;
+    const hn::Full256<std::uint64_t> dq;
+    const auto low32 = hn::Set(dq, 0xFFFFFFFFull);
+    const auto two52_bits = hn::Set(dq, 0x4330000000000000ull);
+    const VD two52 = hn::Set(dd, 4503599627370496.0);
+    const VD zero = hn::Zero(dd);
+    const VD one = hn::Set(dd, 1.0);
+    const VD invalid = hn::Set(dd, static_cast<double>(kInvalidProbeValue));
+    DepthSums out;
+    for (int half = 0; half < 2; ++half) {
+      VD depth[4];
+      hn::Vec<decltype(dq)> words[4];
+      for (int j = 0; j < 4; ++j) {
+        const std::int32_t* o = at[j] + 4 * half;
+        auto cell = [&](int k) {
+          return hn::Load(dh, reinterpret_cast<const double*>(base + o[k]));
+        };
+        const VD a = hn::Combine(dd, cell(2), cell(0));  // d0 w0 | d2 w2
+        const VD b = hn::Combine(dd, cell(3), cell(1));  // d1 w1 | d3 w3
+        depth[j] = hn::InterleaveLower(dd, a, b);        // d0 d1 | d2 d3
+        words[j] = hn::BitCast(dq, hn::InterleaveUpper(dd, a, b));
+      }
+      // Corners 0..3 = c00, c01, c10, c11, in the reference's order.
+      const VD sum = hn::Sub(hn::Sub(depth[3], depth[1]), hn::Sub(depth[2], depth[0]));
+      const auto count_bits =
+          hn::And(hn::Sub(hn::Sub(words[3], words[1]), hn::Sub(words[2], words[0])), low32);
+      const VD count = hn::Sub(hn::BitCast(dd, hn::Or(count_bits, two52_bits)), two52);
+      const auto none = hn::Eq(count, zero);
+      out.s[half] = hn::IfThenElse(none, invalid, sum);
+      out.c[half] = hn::IfThenElse(none, one, count);
+    }
+    return out;
+  }
+
+  // The lanes of a depth-region node that go right, without dividing (a
+  // 256-bit double division costs about 9 cycles on Zen 1, four per vector
+  // of pixels). The reference's test is fl32(U − V) ≥ τ with U =
+  // fl32(fl64(su / cu)) and V likewise; each rounding moves a value by at
+  // most 2^−24 of itself, so |fl32(U − V) − (u − v)| ≤ 2^−22 (|u| + |v|)
+  // for the exact quotients u, v. Multiplied by cu·cv > 0: where
+  // E = su·cv − sv·cu − τ·cu·cv exceeds 2^−22 (|su|·cv + |sv|·cu) in
+  // magnitude, its sign decides as the reference does. E is computed in
+  // double (errors about 2^−52 of the terms) and the margin taken as
+  // 2^−21 of the terms' magnitudes, which covers both. A half vector with a
+  // lane inside the margin (ties, thresholds within a few micrometres) is
+  // decided by the reference's own operations.
+  HWY_INLINE MI depthRegionRight(VI pux, VI puy, std::uint32_t ext_u, VI pvx, VI pvy,
+                                 std::uint32_t ext_v, VF scale, float threshold) const {
+    const DepthSums u = depthSums(pux, puy, ext_u, scale);
+    const DepthSums v = depthSums(pvx, pvy, ext_v, scale);
+    const DD dd;
+    const hn::Rebind<float, DD> df4;
+    const VD tau = hn::Set(dd, static_cast<double>(threshold));
+    const VD zero = hn::Zero(dd);
+    const VD margin = hn::Set(dd, 0x1p-21);
+    std::uint8_t bits[2] = {0, 0};
+    for (int half = 0; half < 2; ++half) {
+      const VD t1 = hn::Mul(u.s[half], v.c[half]);
+      const VD t2 = hn::Mul(v.s[half], u.c[half]);
+      const VD t3 = hn::Mul(tau, hn::Mul(u.c[half], v.c[half]));
+      const VD e = hn::Sub(hn::Sub(t1, t2), t3);
+      const VD bound = hn::Mul(hn::Add(hn::Add(hn::Abs(t1), hn::Abs(t2)), hn::Abs(t3)), margin);
+      if (HWY_LIKELY(hn::AllTrue(dd, hn::Gt(hn::Abs(e), bound)))) {
+        hn::StoreMaskBits(dd, hn::Gt(e, zero), &bits[half]);
+      } else {
+        const auto mu = hn::DemoteTo(df4, hn::Div(u.s[half], u.c[half]));
+        const auto mv = hn::DemoteTo(df4, hn::Div(v.s[half], v.c[half]));
+        hn::StoreMaskBits(df4, hn::Ge(hn::Sub(mu, mv), hn::Set(df4, threshold)), &bits[half]);
+      }
+    }
+    const std::uint8_t all = static_cast<std::uint8_t>(bits[0] | (bits[1] << 4));
+    return hn::LoadMaskBits(di, &all);
+  }
+#endif
+
   // Mean depth in double lanes, exactly as the reference: the vectors go
   // through memory in pieces of one double vector.
   HWY_NOINLINE VF depthMeans(VI c00, VI c01, VI c10, VI c11, VI count) const {
@@ -231,10 +372,10 @@ struct Walker {
     const auto hi = [](std::int32_t v) {
       return static_cast<std::int32_t>(static_cast<std::int16_t>((v >> 16) & 0xFFFF));
     };
-    const VI pux = probe(x, hn::Set(di, lo(nd.offset_u)), scale);
-    const VI puy = probe(y, hn::Set(di, hi(nd.offset_u)), scale);
-    const VI pvx = probe(x, hn::Set(di, lo(nd.offset_v)), scale);
-    const VI pvy = probe(y, hn::Set(di, hi(nd.offset_v)), scale);
+    const VI pux = probe(x, static_cast<float>(lo(nd.offset_u)), scale);
+    const VI puy = probe(y, static_cast<float>(hi(nd.offset_u)), scale);
+    const VI pvx = probe(x, static_cast<float>(lo(nd.offset_v)), scale);
+    const VI pvy = probe(y, static_cast<float>(hi(nd.offset_v)), scale);
     const VI channel_u = hn::Set(di, static_cast<std::int32_t>((nd.meta >> 2) & 3u));
     const VI channel_v = hn::Set(di, static_cast<std::int32_t>((nd.meta >> 4) & 3u));
     const MI all = hn::Eq(zero_i, zero_i);
@@ -250,6 +391,12 @@ struct Walker {
         value_v = pointProbe(none, all, pvx, pvy, channel_v);
         break;
       case 2:
+#if SEMMAP_CELL_LOADS
+        if constexpr (kScalarGather) {
+          return depthRegionRight(pux, puy, nd.extent_u, pvx, pvy, nd.extent_v, scale,
+                                  nd.threshold);
+        }
+#endif
         value_u =
             regionProbe(all, all, pux, puy, hn::Set(di, static_cast<std::int32_t>(nd.extent_u)),
                         channel_u, scale);
@@ -451,6 +598,10 @@ void FindLeavesImpl(const CompiledForest& forest, const FrameView& frame, const 
   }
 }
 
+bool UsesDepthCellsImpl(bool scalar_gather) {
+  return SEMMAP_CELL_LOADS && scalar_gather;
+}
+
 const char* TargetNameImpl() {
   return hwy::TargetName(HWY_TARGET);
 }
@@ -464,6 +615,12 @@ namespace semmap::fastlabel {
 
 HWY_EXPORT(FindLeavesImpl);
 HWY_EXPORT(TargetNameImpl);
+HWY_EXPORT(UsesDepthCellsImpl);
+
+bool usesDepthCells(bool baseline, bool scalar_gather) {
+  return baseline ? HWY_STATIC_DISPATCH(UsesDepthCellsImpl)(false)
+                  : HWY_DYNAMIC_DISPATCH(UsesDepthCellsImpl)(scalar_gather);
+}
 
 void findLeaves(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
                 const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves,

@@ -14,6 +14,18 @@
 
 namespace semmap::fastlabel {
 
+/// One cell of the labeller's compact depth integral: the depth sum and
+/// valid count of an IntegralCell (the same values) in 16 aligned bytes,
+/// so one load reads both and never straddles a cache line, and a line
+/// holds 4 cells instead of 2.7. Built per frame when the kernel reads it
+/// (usesDepthCells).
+struct alignas(16) DepthCell {
+  double depth_m;
+  std::uint32_t count;
+  std::uint32_t unused;
+};
+static_assert(sizeof(DepthCell) == 16);
+
 /// Read-only views of one frame's preprocessing, shared by all trees and
 /// threads.
 struct FrameView {
@@ -22,8 +34,9 @@ struct FrameView {
   const float* depth = nullptr;                 ///< FeatureImage::depth(), 0 = invalid
   const std::uint32_t* color = nullptr;         ///< per pixel L | a << 8 | b << 16
   const std::uint32_t* integral_u32 = nullptr;  ///< IntegralCell array as 6 words per cell
-  const double* integral_f64 = nullptr;  ///< the same as 3 doubles per cell ([0] = depth sum)
-  const FeatureImage* image = nullptr;   ///< for the rare lanes the SIMD path hands back
+  const double* integral_f64 = nullptr;    ///< the same as 3 doubles per cell ([0] = depth sum)
+  const DepthCell* depth_cells = nullptr;  ///< the integral's depth and count (usesDepthCells)
+  const FeatureImage* image = nullptr;     ///< for the rare lanes the SIMD path hands back
 };
 
 /// The node-queue arrays of findLeaves, kept by the caller so that a
@@ -43,6 +56,10 @@ struct QueueBuffers {
 void findLeaves(const CompiledForest& forest, const FrameView& frame, const std::int32_t* xs,
                 const std::int32_t* ys, const float* scales, std::size_t n, std::uint32_t* leaves,
                 QueueBuffers& queues, bool baseline, bool scalar_gather);
+
+/// Whether findLeaves with these flags reads FrameView::depth_cells for
+/// the depth-region probes (the AVX2 scalar-load path) on this CPU.
+bool usesDepthCells(bool baseline, bool scalar_gather);
 
 /// Whether scalar loads beat the gather instructions of the target
 /// findLeaves runs on here: AMD CPUs without AVX-512 (Zen 1–3).

@@ -90,6 +90,9 @@ class CompiledForest {
   int numClasses() const { return num_classes_; }
   int maxDepth() const { return max_depth_; }
   bool depthNormalized() const { return depth_normalized_; }
+  /// Whether some inner node splits on a feature of this kind (the
+  /// labeller prepares per-frame data only for the kinds present).
+  bool hasKind(FeatureKind kind) const { return (kinds_ >> static_cast<unsigned>(kind)) & 1u; }
   const std::vector<Node>& nodes() const { return nodes_; }
   const std::vector<std::uint32_t>& roots() const { return roots_; }
   /// numClasses() floats per global leaf, the forest's p(c|l) verbatim.
@@ -102,6 +105,7 @@ class CompiledForest {
   int num_classes_ = 0;
   int max_depth_ = 0;
   bool depth_normalized_ = true;
+  std::uint32_t kinds_ = 0;  ///< bit k: a node of FeatureKind k exists
 };
 
 /// The production soft labeller (SPEC §4): per valid-depth pixel the mean
@@ -145,10 +149,12 @@ class FastLabeller {
   ClassProbabilityImage label(const FeatureImage& image) const;
   /// The same with other options for this call only (e.g. a session's own
   /// stride or thread count); kInvalidArgument when they are invalid.
-  Result<ClassProbabilityImage> label(const FeatureImage& image, const FastLabellerOptions& options) const;
+  Result<ClassProbabilityImage> label(const FeatureImage& image,
+                                      const FastLabellerOptions& options) const;
   /// From a frame with per-call options: the preprocessing goes into a
   /// pooled FeatureImage (the service's label stage).
-  Result<ClassProbabilityImage> label(const RgbdFrame& frame, const FastLabellerOptions& options) const;
+  Result<ClassProbabilityImage> label(const RgbdFrame& frame,
+                                      const FastLabellerOptions& options) const;
 
   /// Gives the buffers of a labelling this labeller produced back for a
   /// later call to reuse (its output is written into them). Optional: a
