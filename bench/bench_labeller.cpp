@@ -351,7 +351,7 @@ int main(int argc, char** argv) {
       ->Unit(benchmark::kMillisecond)
       ->UseRealTime();
   for (const auto& [name, forest] : fixture.models) {
-    for (int stride : {1, 2}) {
+    for (int stride : {1, 2, 3, 4}) {
       for (int threads : {1, 2}) {
         const std::string id = "label/" + name + "/stride:" + std::to_string(stride) +
                                "/threads:" + std::to_string(threads);
@@ -375,7 +375,7 @@ int main(int argc, char** argv) {
           ->UseRealTime();
     }
     // The service's label stage: preprocessing + labelling from an RgbdFrame.
-    for (int stride : {1, 2}) {
+    for (int stride : {1, 2, 3, 4}) {
       for (int threads : {1, 2}) {
         const std::string id = "frame/" + name + "/stride:" + std::to_string(stride) +
                                "/threads:" + std::to_string(threads);

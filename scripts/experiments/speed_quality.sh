@@ -1,32 +1,102 @@
 #!/bin/bash
-# Speed-quality table of docs/labelling.md: kitchen forests of the recipe
-# (depth features, thresholds from two-pixel subsets) with min support
-# SUPPORTS x max depth DEPTHS, trained on frames 0-249; 2D and 3D mean
-# accuracy on 250-499 (`semmap eval3d`, default variant), node counts, and
-# the label time at strides 1 and 2 on 1 and 2 threads (bench_labeller's
-# label rows, medians of REPS repetitions).
+# Speed-quality tables of docs/labelling.md, on the documented held-out
+# split of the kitchen (train on frames 0-249, evaluate on 250-499).
+#
+# TABLES=strides: the recipe forest (depth features, min support 100, max
+#   depth 20, thresholds from two-pixel subsets) at strides STRIDES: 2D mean
+#   accuracy without and with background (`semmap eval --stride K`) beside
+#   bench_labeller's label and frame rows at that stride (ms and frames/s on
+#   1 and 2 threads, medians of REPS repetitions).
+# TABLES=grid: forests of min support SUPPORTS x max depth DEPTHS; 2D and 3D
+#   mean accuracy (`semmap eval3d`, default variant), node counts, label ms
+#   at strides 1 and 2 on 1 and 2 threads.
 #
 #   nice -n 10 scripts/experiments/speed_quality.sh      # OUT=/tmp/semmap-experiments
+#   TABLES=strides scripts/experiments/speed_quality.sh
 #
-# Writes OUT/sq-sS-dD.{model,log,eval.txt,bench.json} and OUT/speed_quality.md.
+# Writes OUT/sq-sS-dD.{model,log,eval.txt,bench.json}, OUT/sq-strides-K.txt,
+# OUT/sq-strides.bench.json, OUT/speed_quality.md and
+# OUT/speed_quality_strides.md. Delete a file to redo its step.
 source "$(dirname "$0")/common.sh"
 SUPPORTS="${SUPPORTS:-100 200 400 1000}"
 DEPTHS="${DEPTHS:-16 20}"
 REPS="${REPS:-3}"
+STRIDES="${STRIDES:-1 2 3 4}"
+TABLES="${TABLES:-strides grid}"
 BENCH="${BENCH:-$ROOT/build/bench/bench_labeller}"
 K="$DATA/7scenes-redkitchen"
 TABLE="$OUT/speed_quality.md"
 
+# train NAME SUPPORT DEPTH: OUT/NAME.model from frames 0-249 (kept if present).
+train() {
+  local name="$1" s="$2" d="$3"
+  if [ ! -s "$OUT/$name.model" ]; then
+    echo "== $name: train (load $(cut -d' ' -f1-3 /proc/loadavg))" | tee "$OUT/$name.log"
+    /usr/bin/time -f 'train: wall %e s, cpu %U+%S s' -a -o "$OUT/$name.log" \
+      "$SEMMAP" train --data "$K" --labels "$K-labels" --frames 0:249 --families depth \
+      --min-support "$s" --max-depth "$d" --threshold-pixels 2 --threads "$THREADS" --quiet \
+      --out "$OUT/$name.model" >>"$OUT/$name.log" 2>&1
+  fi
+}
+
+# median_ms FILE ROW: the median wall ms of the bench row whose name ends
+# in ROW (without Google Benchmark's /real_time suffix).
+median_ms() {
+  python3 - "$1" "$2" <<'EOF'
+import json, sys
+data = json.load(open(sys.argv[1]))
+for b in data["benchmarks"]:
+    name = b["run_name"].removesuffix("/real_time")
+    if b.get("aggregate_name") == "median" and name.endswith(sys.argv[2]):
+        print("%.1f" % b["real_time"])
+        break
+EOF
+}
+
+if [[ " $TABLES " == *" strides "* ]]; then
+  name="sq-s100-d20"
+  train "$name" 100 20
+  for k in $STRIDES; do
+    if [ ! -s "$OUT/sq-strides-$k.txt" ]; then
+      echo "== stride $k: eval (load $(cut -d' ' -f1-3 /proc/loadavg))" | tee -a "$OUT/$name.log"
+      /usr/bin/time -f "eval stride $k: wall %e s, cpu %U+%S s" -a -o "$OUT/$name.log" \
+        "$SEMMAP" eval --model "$OUT/$name.model" --data "$K" --labels "$K-labels" \
+        --frames 250:499 --stride "$k" --threads "$THREADS" >"$OUT/sq-strides-$k.txt" \
+        2>>"$OUT/$name.log"
+    fi
+  done
+  if [ ! -s "$OUT/sq-strides.bench.json" ]; then
+    echo "== strides: bench (load $(cut -d' ' -f1-3 /proc/loadavg))" | tee -a "$OUT/$name.log"
+    SEMMAP_BENCH_MODELS="$name=$OUT/$name.model" "$BENCH" \
+      --benchmark_filter='^(label|frame)/.*/stride:[0-9]+/threads:[12]/real_time$' \
+      --benchmark_repetitions="$REPS" --benchmark_report_aggregates_only=true \
+      --benchmark_out="$OUT/sq-strides.bench.json" --benchmark_out_format=json \
+      >>"$OUT/$name.log" 2>&1
+  fi
+  {
+    echo "| stride | 2D w/o bg | 2D with bg | label 1 thr | label 2 thr | frame 1 thr | frame 2 thr |"
+    echo "|---|---|---|---|---|---|---|"
+    for k in $STRIDES; do
+      # "mean w/o background  precision recall accuracy": the last column.
+      a=$(awk '/^mean w\/o background/ {print $NF}' "$OUT/sq-strides-$k.txt")
+      b=$(awk '/^mean with background/ {print $NF}' "$OUT/sq-strides-$k.txt")
+      cells=()
+      for row in label/$name/stride:$k/threads:1 label/$name/stride:$k/threads:2 \
+        frame/$name/stride:$k/threads:1 frame/$name/stride:$k/threads:2; do
+        ms=$(median_ms "$OUT/sq-strides.bench.json" "$row")
+        cells+=("$ms ms, $(python3 -c "print('%.1f' % (1000.0 / $ms))")/s")
+      done
+      echo "| $k | $a | $b | ${cells[0]} | ${cells[1]} | ${cells[2]} | ${cells[3]} |"
+    done
+  } >"$OUT/speed_quality_strides.md"
+  cat "$OUT/speed_quality_strides.md"
+fi
+[[ " $TABLES " == *" grid "* ]] || exit 0
+
 for s in $SUPPORTS; do
   for d in $DEPTHS; do
     name="sq-s$s-d$d"
-    if [ ! -s "$OUT/$name.model" ]; then
-      echo "== $name: train (load $(cut -d' ' -f1-3 /proc/loadavg))" | tee "$OUT/$name.log"
-      /usr/bin/time -f 'train: wall %e s, cpu %U+%S s' -a -o "$OUT/$name.log" \
-        "$SEMMAP" train --data "$K" --labels "$K-labels" --frames 0:249 --families depth \
-        --min-support "$s" --max-depth "$d" --threshold-pixels 2 --threads "$THREADS" --quiet \
-        --out "$OUT/$name.model" >>"$OUT/$name.log" 2>&1
-    fi
+    train "$name" "$s" "$d"
     if [ ! -s "$OUT/$name.eval.txt" ]; then
       echo "== $name: eval3d (load $(cut -d' ' -f1-3 /proc/loadavg))" | tee -a "$OUT/$name.log"
       /usr/bin/time -f 'eval3d: wall %e s, cpu %U+%S s' -a -o "$OUT/$name.log" \
@@ -43,7 +113,7 @@ for s in $SUPPORTS; do
     if [ ! -s "$OUT/$name.bench.json" ]; then
       echo "== $name: bench (load $(cut -d' ' -f1-3 /proc/loadavg))" | tee -a "$OUT/$name.log"
       SEMMAP_BENCH_MODELS="$name=$OUT/$name.model" "$BENCH" \
-        --benchmark_filter='^label/.*/stride:[12]/threads:[12]$' \
+        --benchmark_filter='^label/.*/stride:[12]/threads:[12]/real_time$' \
         --benchmark_repetitions="$REPS" --benchmark_report_aggregates_only=true \
         --benchmark_out="$OUT/$name.bench.json" --benchmark_out_format=json \
         >>"$OUT/$name.log" 2>&1
@@ -63,15 +133,7 @@ done
       read -r a2 b2 a3 b3 < <(awk '/^summary/ {getline; print $3, $4, $6, $7}' "$OUT/$name.eval.txt")
       ms=()
       for row in stride:1/threads:1 stride:1/threads:2 stride:2/threads:1 stride:2/threads:2; do
-        ms+=("$(python3 - "$OUT/$name.bench.json" "$row" <<'EOF'
-import json, sys
-data = json.load(open(sys.argv[1]))
-for b in data["benchmarks"]:
-    if b.get("aggregate_name") == "median" and b["run_name"].endswith(sys.argv[2]):
-        print("%.1f" % b["real_time"])
-        break
-EOF
-)")
+        ms+=("$(median_ms "$OUT/$name.bench.json" "$row")")
       done
       echo "| $s | $d | $nodes | $a2 | $a3 | $b2 | $b3 | ${ms[0]} | ${ms[1]} | ${ms[2]} | ${ms[3]} |"
     done

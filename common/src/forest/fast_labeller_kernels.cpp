@@ -50,7 +50,8 @@ constexpr int kCellWords = 6;
 constexpr int kCellCountWord = 2;
 constexpr int kCellLabWord = 3;
 
-// The AVX2 depth-region probe of the scalar-load path (depthRegionLoads).
+// The AVX2 scalar-load path: compact depth cells (depthSums) and lane indices
+// moved to general registers without a round trip through memory.
 #undef SEMMAP_CELL_LOADS
 #if HWY_TARGET == HWY_AVX2
 #define SEMMAP_CELL_LOADS 1
@@ -76,14 +77,35 @@ struct Walker {
   VI one_i = hn::Set(di, 1);
   VI minus_one_i = hn::Set(di, -1);  // integer Ge is missing in Highway 1.0: x ≥ 0 ⇔ x > −1
 
+#if SEMMAP_CELL_LOADS
+  // The eight 32-bit lanes of v as four 64-bit words (lanes 2i, 2i + 1).
+  static HWY_INLINE void splitLanes(VI v, std::uint64_t* q) {
+    const __m128i lo = _mm256_castsi256_si128(v.raw);
+    const __m128i hi = _mm256_extracti128_si256(v.raw, 1);
+    q[0] = static_cast<std::uint64_t>(_mm_cvtsi128_si64(lo));
+    q[1] = static_cast<std::uint64_t>(_mm_extract_epi64(lo, 1));
+    q[2] = static_cast<std::uint64_t>(_mm_cvtsi128_si64(hi));
+    q[3] = static_cast<std::uint64_t>(_mm_extract_epi64(hi, 1));
+  }
+#endif
+
   // base[index[k]] for every lane k.
   template <class D, typename T>
   HWY_INLINE hn::Vec<D> gather(D d, const T* HWY_RESTRICT base, VI index) const {
     if constexpr (kScalarGather) {
-      HWY_ALIGN std::int32_t at[kMaxLanes];
       HWY_ALIGN T values[kMaxLanes];
+#if SEMMAP_CELL_LOADS
+      // The indices go to general registers two per 64-bit move (the load
+      // ports are the busiest); indices are non-negative.
+      std::uint64_t q[4];
+      splitLanes(index, q);
+      for (std::size_t k = 0; k < 8; ++k)
+        values[k] = base[(q[k >> 1] >> (32 * (k & 1))) & 0xFFFFFFFFu];
+#else
+      HWY_ALIGN std::int32_t at[kMaxLanes];
       hn::Store(index, di, at);
       for (std::size_t k = 0; k < hn::Lanes(d); ++k) values[k] = base[at[k]];
+#endif
       return hn::Load(d, values);
     } else {
       return hn::GatherIndex(d, base, index);
@@ -224,11 +246,13 @@ struct Walker {
     auto bytes = [&](VI c) {  // c · sizeof(DepthCell)
       return hn::ShiftLeft<4>(hn::IfThenElseZero(ok, c));
     };
-    HWY_ALIGN std::int32_t at[4][kMaxLanes];
-    hn::Store(bytes(hn::Add(r0, x0)), di, at[0]);
-    hn::Store(bytes(hn::Add(r1, x0)), di, at[1]);
-    hn::Store(bytes(hn::Add(r0, x1)), di, at[2]);
-    hn::Store(bytes(hn::Add(r1, x1)), di, at[3]);
+    // The byte offsets go to general registers two lanes per 64-bit move
+    // (not through memory: the load ports are the busiest).
+    std::uint64_t at[4][4];
+    splitLanes(bytes(hn::Add(r0, x0)), at[0]);
+    splitLanes(bytes(hn::Add(r1, x0)), at[1]);
+    splitLanes(bytes(hn::Add(r0, x1)), at[2]);
+    splitLanes(bytes(hn::Add(r1, x1)), at[3]);
     const auto* base = reinterpret_cast<const unsigned char*>(f.depth_cells);
     const DD dd;
     const hn::Full128<double> dh;
@@ -244,9 +268,10 @@ struct Walker {
       VD depth[4];
       hn::Vec<decltype(dq)> words[4];
       for (int j = 0; j < 4; ++j) {
-        const std::int32_t* o = at[j] + 4 * half;
+        const std::uint64_t* q = at[j] + 2 * half;
         auto cell = [&](int k) {
-          return hn::Load(dh, reinterpret_cast<const double*>(base + o[k]));
+          const std::uint64_t offset = (q[k >> 1] >> (32 * (k & 1))) & 0xFFFFFFFFu;
+          return hn::Load(dh, reinterpret_cast<const double*>(base + offset));
         };
         const VD a = hn::Combine(dd, cell(2), cell(0));  // d0 w0 | d2 w2
         const VD b = hn::Combine(dd, cell(3), cell(1));  // d1 w1 | d3 w3
@@ -423,7 +448,7 @@ struct Walker {
 // constexpr array, which GCC copies onto the stack on every call (`rep
 // movsq`: 45 % of the AVX2 kernel's samples in a perf profile, eight copies
 // per vector of pixels). This is the same table, static, and one index
-// decode per mask for all four arrays of a queue. AVX-512 and the one-lane
+// decode per mask for all three arrays of a queue. AVX-512 and the one-lane
 // baseline keep Highway's compress.
 #undef SEMMAP_TABLE_COMPRESS
 #if HWY_ARCH_X86 && HWY_TARGET != HWY_SCALAR && HWY_TARGET != HWY_EMU128 && HWY_TARGET > HWY_AVX3
@@ -484,17 +509,18 @@ void FindLeavesT(const CompiledForest& forest, const FrameView& frame, const std
   const Walker<kScalarGather> walker{df, di, DU(), frame};
   const std::size_t lanes = hn::Lanes(df);
   const std::size_t cap = n + lanes;  // slack: full-vector loads past a segment's end
-  // Segment arrays (pixel id, x, y, scale) and the right-child staging area.
-  if (queues.ints.size() < 6 * cap) queues.ints.resize(6 * cap);
+  // Segment arrays (pixel id, x | y << 16, scale) and the right-child
+  // staging area. Packing x and y (< 2^16: FeatureImage limits images to
+  // 4096 × 4096) saves a third of the compaction's permutes and stores.
+  if (queues.ints.size() < 4 * cap) queues.ints.resize(4 * cap);
   if (queues.floats.size() < 2 * cap) queues.floats.resize(2 * cap);
   std::int32_t* ids = queues.ints.data();
-  std::int32_t* px = ids + cap;
-  std::int32_t* py = px + cap;
-  std::int32_t* t_ids = py + cap;
-  std::int32_t* t_px = t_ids + cap;
-  std::int32_t* t_py = t_px + cap;
+  std::int32_t* pxy = ids + cap;
+  std::int32_t* t_ids = pxy + cap;
+  std::int32_t* t_pxy = t_ids + cap;
   float* ps = queues.floats.data();
   float* t_ps = ps + cap;
+  const VI low16 = hn::Set(di, 0xFFFF);
   struct Segment {
     std::uint32_t node;
     std::size_t begin;
@@ -510,8 +536,7 @@ void FindLeavesT(const CompiledForest& forest, const FrameView& frame, const std
     for (std::size_t i = 0; i < cap; ++i) {
       const std::size_t src = std::min(i, n - 1);  // slack lanes copy a real pixel
       ids[i] = static_cast<std::int32_t>(src);
-      px[i] = xs[src];
-      py[i] = ys[src];
+      pxy[i] = xs[src] | (ys[src] << 16);
       ps[i] = scales[src];
     }
     std::uint32_t* tree_leaves = leaves + static_cast<std::size_t>(t) * n;
@@ -530,8 +555,9 @@ void FindLeavesT(const CompiledForest& forest, const FrameView& frame, const std
       const std::size_t end = seg.begin + seg.count;
       for (std::size_t i = seg.begin; i < end; i += lanes) {
         const MI valid = hn::FirstN(di, std::min(lanes, end - i));
-        const VI x = hn::LoadU(di, px + i);
-        const VI y = hn::LoadU(di, py + i);
+        const VI xy = hn::LoadU(di, pxy + i);
+        const VI x = hn::And(xy, low16);
+        const VI y = hn::ShiftRight<16>(xy);
         const VF scale = hn::LoadU(df, ps + i);
         const VI id = hn::LoadU(di, ids + i);
         const MI right_all = walker.uniformRight(nd, x, y, scale);
@@ -544,22 +570,19 @@ void FindLeavesT(const CompiledForest& forest, const FrameView& frame, const std
         // The in-place left stores may write whole vectors while they stay
         // inside the segment: everything before i + lanes has been read.
         if (left_end + lanes <= end) {
-          hn::StoreU(hn::TableLookupLanes(x, lp.indices), di, px + left_end);
-          hn::StoreU(hn::TableLookupLanes(y, lp.indices), di, py + left_end);
+          hn::StoreU(hn::TableLookupLanes(xy, lp.indices), di, pxy + left_end);
           hn::StoreU(hn::TableLookupLanes(id, lp.indices), di, ids + left_end);
           hn::StoreU(hn::TableLookupLanes(s_bits, lp.indices), di,
                      reinterpret_cast<std::int32_t*>(ps + left_end));
         } else {
           const MI first = hn::FirstN(di, lp.count);
-          hn::BlendedStore(hn::TableLookupLanes(x, lp.indices), first, di, px + left_end);
-          hn::BlendedStore(hn::TableLookupLanes(y, lp.indices), first, di, py + left_end);
+          hn::BlendedStore(hn::TableLookupLanes(xy, lp.indices), first, di, pxy + left_end);
           hn::BlendedStore(hn::TableLookupLanes(id, lp.indices), first, di, ids + left_end);
           hn::BlendedStore(hn::TableLookupLanes(s_bits, lp.indices), first, di,
                            reinterpret_cast<std::int32_t*>(ps + left_end));
         }
         left_end += lp.count;
-        hn::StoreU(hn::TableLookupLanes(x, rp.indices), di, t_px + rights);
-        hn::StoreU(hn::TableLookupLanes(y, rp.indices), di, t_py + rights);
+        hn::StoreU(hn::TableLookupLanes(xy, rp.indices), di, t_pxy + rights);
         hn::StoreU(hn::TableLookupLanes(id, rp.indices), di, t_ids + rights);
         hn::StoreU(hn::TableLookupLanes(s_bits, rp.indices), di,
                    reinterpret_cast<std::int32_t*>(t_ps + rights));
@@ -568,18 +591,15 @@ void FindLeavesT(const CompiledForest& forest, const FrameView& frame, const std
         // Blended stores write only the selected lanes, so the in-place
         // left writes (never ahead of the read position) cannot touch the
         // next segment.
-        hn::CompressBlendedStore(x, left, di, px + left_end);
-        hn::CompressBlendedStore(y, left, di, py + left_end);
+        hn::CompressBlendedStore(xy, left, di, pxy + left_end);
         hn::CompressBlendedStore(id, left, di, ids + left_end);
         left_end += hn::CompressBlendedStore(scale, hn::RebindMask(df, left), df, ps + left_end);
-        hn::CompressStore(x, right, di, t_px + rights);
-        hn::CompressStore(y, right, di, t_py + rights);
+        hn::CompressStore(xy, right, di, t_pxy + rights);
         hn::CompressStore(id, right, di, t_ids + rights);
         rights += hn::CompressStore(scale, hn::RebindMask(df, right), df, t_ps + rights);
 #endif
       }
-      std::memcpy(px + left_end, t_px, rights * sizeof(std::int32_t));
-      std::memcpy(py + left_end, t_py, rights * sizeof(std::int32_t));
+      std::memcpy(pxy + left_end, t_pxy, rights * sizeof(std::int32_t));
       std::memcpy(ids + left_end, t_ids, rights * sizeof(std::int32_t));
       std::memcpy(ps + left_end, t_ps, rights * sizeof(float));
       if (rights > 0) stack[stack_size++] = {nd.child + 1, left_end, rights};
