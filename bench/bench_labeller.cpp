@@ -11,7 +11,7 @@
 // the forest the service streams with: the documented kitchen recipe
 // (`semmap train --frames 0:499 --families depth --min-support 100
 // --threshold-pixels 2`, ~15.7 k nodes, depth 20), trained here from the
-// labelled kitchen frames when they are present (about a minute on two
+// labelled kitchen frames when they are present (about 6 minutes on two
 // cores; the result is cached as bench_labeller-kitchen-recipe.forest
 // beside this binary, or in $SEMMAP_BENCH_CACHE, and retrained when the
 // file is missing), or else a random forest of the same node count and

@@ -39,16 +39,17 @@ train() {
   fi
 }
 
-# median_ms FILE ROW: the median wall ms of the bench row whose name ends
-# in ROW (without Google Benchmark's /real_time suffix).
+# median_ms FILE ROW [FIELD]: the median ms (FIELD real_time, the default,
+# or cpu_time: the calling thread) of the bench row whose name ends in ROW
+# (without Google Benchmark's /real_time suffix).
 median_ms() {
-  python3 - "$1" "$2" <<'EOF'
+  python3 - "$1" "$2" "${3:-real_time}" <<'EOF'
 import json, sys
 data = json.load(open(sys.argv[1]))
 for b in data["benchmarks"]:
     name = b["run_name"].removesuffix("/real_time")
     if b.get("aggregate_name") == "median" and name.endswith(sys.argv[2]):
-        print("%.1f" % b["real_time"])
+        print("%.1f" % b[sys.argv[3]])
         break
 EOF
 }
@@ -74,6 +75,8 @@ if [[ " $TABLES " == *" strides "* ]]; then
       >>"$OUT/$name.log" 2>&1
   fi
   {
+    echo "Wall ms, frames/s by wall, (calling-thread CPU ms); load $(cut -d' ' -f1-3 /proc/loadavg)"
+    echo
     echo "| stride | 2D w/o bg | 2D with bg | label 1 thr | label 2 thr | frame 1 thr | frame 2 thr |"
     echo "|---|---|---|---|---|---|---|"
     for k in $STRIDES; do
@@ -84,7 +87,8 @@ if [[ " $TABLES " == *" strides "* ]]; then
       for row in label/$name/stride:$k/threads:1 label/$name/stride:$k/threads:2 \
         frame/$name/stride:$k/threads:1 frame/$name/stride:$k/threads:2; do
         ms=$(median_ms "$OUT/sq-strides.bench.json" "$row")
-        cells+=("$ms ms, $(python3 -c "print('%.1f' % (1000.0 / $ms))")/s")
+        cpu=$(median_ms "$OUT/sq-strides.bench.json" "$row" cpu_time)
+        cells+=("$ms ms, $(python3 -c "print('%.1f' % (1000.0 / $ms))")/s ($cpu)")
       done
       echo "| $k | $a | $b | ${cells[0]} | ${cells[1]} | ${cells[2]} | ${cells[3]} |"
     done
