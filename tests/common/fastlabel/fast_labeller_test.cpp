@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <random>
 #include <set>
@@ -75,7 +76,8 @@ void expectIdentical(const ClassProbabilityImage& expected, const ClassProbabili
   EXPECT_EQ(mismatches, 0) << what;
 }
 
-ClassProbabilityImage reference(std::shared_ptr<const RandomForest> forest, const FeatureImage& image) {
+ClassProbabilityImage reference(std::shared_ptr<const RandomForest> forest,
+                                const FeatureImage& image) {
   return ForestLabeller(std::move(forest), LabellerOptions{}).label(image);
 }
 
@@ -190,6 +192,87 @@ TEST(FastLabeller, EveryCompiledTargetMatchesReference) {
   EXPECT_EQ(names.size(), targets.size());
   // x86-64 always has at least the portable baseline and SSSE3.
   EXPECT_GE(names.size(), 2u);
+}
+
+// Depth-region splits at and next to exact ties, where the scalar-load
+// path's division-free decision must hand over to the reference's own
+// operations (docs/labelling.md, "Exactness"): thresholds equal to a
+// feature value at a real pixel and one float step either side of it, zero
+// on a frame of flat patches (equal means, u − v = 0 exactly) with holes
+// (boxes without valid depth read 1000 on both sides), and the invalid
+// value's differences ±(1000 − d). Every compiled target, both probe paths.
+TEST(FastLabeller, DepthRegionTiesMatchReference) {
+  RgbdFrame frame = testing::randomFrame(96, 72, 3, 21);
+  for (int y = 0; y < frame.depth_m.rows; ++y) {
+    for (int x = 0; x < frame.depth_m.cols; ++x) {
+      float& d = frame.depth_m.at<float>(y, x);
+      const bool hole = (x / 12 + y / 9) % 5 == 0;  // whole boxes without depth
+      if (hole)
+        d = 0.0f;
+      else if (d > 0.0f && (x / 24 + y / 18) % 2 == 0)
+        d = 1.25f;  // flat patches
+    }
+  }
+  const FeatureImage image = featureImage(frame);
+  RandomForestSpec spec;
+  spec.seed = 23;
+  spec.max_depth = 9;
+  spec.leaf_probability = 0.05;
+  spec.max_region = 12;
+  const auto random = randomForest(spec, {&image});
+  std::vector<DecisionTree> trees = random->trees();
+  std::mt19937_64 rng(5);
+  std::vector<std::pair<int, int>> valid;
+  for (int y = 0; y < image.height(); ++y)
+    for (int x = 0; x < image.width(); ++x)
+      if (image.depthAt(x, y) > 0.0f) valid.emplace_back(x, y);
+  ASSERT_FALSE(valid.empty());
+  for (DecisionTree& tree : trees) {
+    for (ForestNode& node : tree.nodes) {
+      if (node.isLeaf()) continue;
+      node.feature.kind = FeatureKind::kDepthRegion;
+      const auto [x, y] = valid[rng() % valid.size()];
+      const float value =
+          evaluateFeature(image, node.feature, x, y, featureScale(image.depthAt(x, y), true));
+      switch (rng() % 6) {
+        case 0:
+          node.threshold = value;
+          break;
+        case 1:
+          node.threshold = std::nextafter(value, std::numeric_limits<float>::infinity());
+          break;
+        case 2:
+          node.threshold = std::nextafter(value, -std::numeric_limits<float>::infinity());
+          break;
+        case 3:
+          node.threshold = 0.0f;
+          break;
+        case 4:
+          node.threshold = kInvalidProbeValue - 1.25f;
+          break;
+        default:
+          node.threshold = 1.25f - kInvalidProbeValue;
+          break;
+      }
+    }
+  }
+  auto ties =
+      RandomForest::create(random->classes(), random->prior(), random->featureParams(),
+                           random->trainingParams(), random->trainingStats(), std::move(trees));
+  ASSERT_TRUE(ties.isOk()) << ties.status().toString();
+  const auto forest = std::make_shared<const RandomForest>(std::move(ties).value());
+  const ClassProbabilityImage expected = reference(forest, image);
+  for (std::int64_t target : hwy::SupportedAndGeneratedTargets()) {
+    hwy::SetSupportedTargetsForTest(target);
+    for (GatherPath gather : {GatherPath::kHardware, GatherPath::kScalarLoads}) {
+      FastLabellerOptions options;
+      options.gather = gather;
+      expectIdentical(expected, fastLabeller(forest, options).label(image),
+                      std::string("ties, target ") + hwy::TargetName(target) +
+                          (gather == GatherPath::kHardware ? " gathers" : " loads"));
+    }
+  }
+  hwy::SetSupportedTargetsForTest(0);
 }
 
 TEST(FastLabeller, WithoutAvx512MatchesReference) {
