@@ -54,3 +54,11 @@ add_library(semmap::proto_convert ALIAS semmap_proto_convert)
 target_include_directories(semmap_proto_convert PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(semmap_proto_convert PUBLIC semmap_proto semmap::camera semmap::map)
 semmap_warnings(semmap_proto_convert)
+
+# The server's own records (sessions, models, metrics) on the wire: apart
+# from the engine conversions so the client library does not link the
+# server's state.
+add_library(semmap_proto_convert_server STATIC convert/sessions.cpp convert/stats.cpp)
+add_library(semmap::proto_convert_server ALIAS semmap_proto_convert_server)
+target_link_libraries(semmap_proto_convert_server PUBLIC semmap_proto_convert semmap_server_state)
+semmap_warnings(semmap_proto_convert_server)

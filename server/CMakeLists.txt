@@ -1,26 +1,47 @@
-# The service: semmap_server_lib (everything but main) and semmap-server.
-# Only mapping_service.cpp, server.cpp and grpc_status.cpp include grpcpp
-# (each such TU costs ~5 s to compile).
+# The service in three layers:
+#   semmap_server_state  options, metrics, workers, models, sessions (no
+#                        protobuf, no gRPC; the records proto/convert/ encodes)
+#   semmap_server_lib    the services on protobuf messages (service_core and
+#                        *_service.cpp) and the gRPC layer: mapping_service.cpp,
+#                        one reactor per streaming RPC, server.cpp
+#   semmap-server        main
+# Only the gRPC layer includes grpcpp (each such TU costs ~5 s to compile).
 # Debian builds cpp-httplib as a compiled library (declarations in the
 # header, definitions in libcpp-httplib.so); pkg-config has the flags.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
-add_library(semmap_server_lib STATIC
-  src/grpc_status.cpp
+add_library(semmap_server_state STATIC
   src/server_options.cpp
   src/metrics.cpp
   src/worker_pool.cpp
   src/model_registry.cpp
-  src/session_manager.cpp
+  src/session.cpp
+  src/session_manager.cpp)
+add_library(semmap::server_state ALIAS semmap_server_state)
+target_include_directories(semmap_server_state PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(semmap_server_state
+  PUBLIC semmap::core semmap::camera semmap::forest semmap::map semmap::mapper spdlog::spdlog)
+semmap_warnings(semmap_server_state)
+
+add_library(semmap_server_lib STATIC
+  src/service_context.cpp
+  src/session_service.cpp
+  src/frame_service.cpp
+  src/query_service.cpp
   src/service_core.cpp
+  src/grpc_status.cpp
   src/mapping_service.cpp
+  src/frame_stream_reactor.cpp
+  src/label_batch_reactor.cpp
+  src/export_map_reactor.cpp
+  src/import_map_reactor.cpp
   src/server.cpp)
 add_library(semmap::server_lib ALIAS semmap_server_lib)
 target_include_directories(semmap_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(semmap_server_lib
-  PUBLIC semmap::core semmap::camera semmap::forest semmap::map semmap::mapper semmap::proto_convert semmap_proto
+  PUBLIC semmap_server_state semmap::proto_convert semmap::proto_convert_server semmap_proto
          gRPC::grpc++ spdlog::spdlog
   PRIVATE gRPC::grpc++_reflection PkgConfig::CPP_HTTPLIB)
 semmap_warnings(semmap_server_lib)

@@ -163,4 +163,20 @@ Result<ClassProbabilityImage> labellingFromProto(const v1::Labelling& l) {
   return out;
 }
 
+std::uint64_t labellingPayloadBytes(std::uint64_t width, std::uint64_t height, int num_classes,
+                                    v1::LabellingForm form) {
+  const std::uint64_t n = width * height;
+  const auto c = static_cast<std::uint64_t>(std::max(num_classes, 0));
+  switch (form) {
+    case v1::LABELLING_NONE:
+      return 0;
+    case v1::LABELLING_QUANTISED:
+      return n * (3 + c);
+    case v1::LABELLING_FLOAT:
+      return n * (3 + c * sizeof(float));
+    default:
+      return n * 3;
+  }
+}
+
 }  // namespace semmap::convert

@@ -32,6 +32,13 @@ inline constexpr std::uint16_t kNoPrediction = 0xFFFF;
 Status labellingToProto(const ClassProbabilityImage& labelling, v1::LabellingForm form,
                         std::size_t max_bytes, v1::Labelling* out);
 
+/// Bytes a Labelling of `form` carries for width x height pixels of
+/// `num_classes` classes (argmax 2 + confidence 1 per pixel, plus C bytes for
+/// QUANTISED or 4C for FLOAT), so a reply that cannot fit is refused before
+/// it is computed. 0 for LABELLING_NONE; unknown forms count as ARGMAX.
+std::uint64_t labellingPayloadBytes(std::uint64_t width, std::uint64_t height, int num_classes,
+                                    v1::LabellingForm form);
+
 /// An ARGMAX labelling from a label image (CV_16UC1, kIgnoreLabel = none,
 /// which is also kNoPrediction) and its confidence (CV_32FC1 in [0,1]).
 Status argmaxLabellingToProto(const cv::Mat& labels, const cv::Mat& confidence, int num_classes,

@@ -96,6 +96,22 @@ std::vector<RpcMetrics> MetricsRegistry::rpcs() const {
   return out;
 }
 
+ServiceStats MetricsRegistry::snapshot(LiveGauges gauges, double uptime_s,
+                                       std::string version) const {
+  ServiceStats s;
+  s.rpcs = rpcs();
+  s.frames_received = frames_received.load();
+  s.frames_fused = frames_fused.load();
+  s.frames_rejected = frames_rejected.load();
+  s.frames_labelled = frames_labelled.load();
+  s.sessions_created = sessions_created.load();
+  s.sessions_expired = sessions_expired.load();
+  s.gauges = std::move(gauges);
+  s.uptime_s = uptime_s;
+  s.version = std::move(version);
+  return s;
+}
+
 std::string MetricsRegistry::renderPrometheus(const LiveGauges& gauges, double uptime_s) const {
   std::string out;
   const auto rpc_list = rpcs();

@@ -35,6 +35,13 @@ std::map<std::string, std::string> Model::parameters() const {
   return p;
 }
 
+Result<ClassProbabilityImage> Model::label(const RgbdFrame& frame, int threads, int stride) const {
+  FastLabellerOptions options = labeller->options();
+  options.threads = threads;
+  options.stride = stride;
+  return labeller->label(frame, options);
+}
+
 Status ModelRegistry::Options::validate() const {
   if (extension.empty() || extension[0] != '.') {
     return invalidArgumentError("model extension '" + extension + "' must start with '.'");

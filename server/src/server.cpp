@@ -148,7 +148,7 @@ ServiceCore& Server::core() {
 
 void Server::reloadModels() {
   v1::ReloadModelsResponse response;
-  const Status s = impl_->core->reloadModels(&response);
+  const Status s = impl_->core->sessionService().reloadModels(&response);
   if (!s.isOk()) spdlog::error("model reload failed: {}", s.toString());
 }
 

@@ -1,65 +1,12 @@
 #include "semmap/server/session_manager.h"
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <spdlog/spdlog.h>
 
 namespace semmap::server {
-namespace {
-
-std::int64_t steadyNowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
-double unixNowS() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
-}  // namespace
-
-Session::Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
-                 std::shared_ptr<WorkerPool::Lane> lane, bool imported, int label_stride)
-    : id_(std::move(id)),
-      model_(std::move(model)),
-      mapper_(std::move(map), model_ ? model_->labeller : nullptr),
-      lane_(std::move(lane)),
-      imported_(imported),
-      label_stride_(label_stride),
-      created_unix_s_(unixNowS()),
-      last_used_ns_(steadyNowNs()) {
-  memory_bytes.store(mapper_.map().memoryUsageBytes());
-  voxels.store(mapper_.map().counts().occupied_voxels);
-}
-
-Result<ClassProbabilityImage> Session::label(const RgbdFrame& frame, int threads) const {
-  if (mapper_.labeller() == nullptr) return mapper_.label(frame);
-  FastLabellerOptions options = mapper_.labeller()->options();
-  options.threads = threads;
-  options.stride = label_stride_;
-  return mapper_.label(frame, options);
-}
-
-Status Session::fuse(const RgbdFrame& frame, const ClassProbabilityImage& labelling,
-                     IntegrationStats* stats) {
-  return writeMap([&](SemanticMap&) {
-    const Status s = mapper_.fuse(frame, labelling, stats);
-    memory_bytes.store(mapper_.map().memoryUsageBytes());
-    voxels.store(mapper_.map().counts().occupied_voxels);
-    return s;
-  });
-}
-
-void Session::touch() {
-  last_used_ns_.store(steadyNowNs());
-}
-
-double Session::idleSeconds() const {
-  return static_cast<double>(steadyNowNs() - last_used_ns_.load()) * 1e-9;
-}
-
 Status SessionManager::Options::validate() const {
   if (max_sessions < 1)
     return invalidArgumentError("max_sessions " + std::to_string(max_sessions) + " must be >= 1");
@@ -156,8 +103,8 @@ std::vector<std::string> SessionManager::expireIdle() {
   std::lock_guard<std::mutex> lock(mutex_);
   for (auto it = sessions_.begin(); it != sessions_.end();) {
     Session& s = *it->second;
-    if (s.active_streams.load() == 0 && s.queue_depth.load() == 0 &&
-        s.idleSeconds() > options_.idle_timeout_s) {
+    const Session::Counters c = s.counters();
+    if (c.active_streams == 0 && c.queue_depth == 0 && s.idleSeconds() > options_.idle_timeout_s) {
       s.markClosed();
       expired.push_back(it->first);
       it = sessions_.erase(it);

@@ -10,3 +10,10 @@ if(TARGET semmap_server_lib AND TARGET semmap_client AND TARGET semmap_synth)
     SEMMAP_SERVER_EXECUTABLE="$<TARGET_FILE:semmap-server>")
   add_dependencies(service_integration_test semmap-server)
 endif()
+# The service core called directly, without gRPC.
+if(TARGET semmap_server_lib AND TARGET semmap_client AND TARGET semmap_synth)
+  semmap_add_test(service_core_test
+    SOURCES service_core_test.cpp service_fixture.cpp
+    DEPS semmap_server_lib semmap_client semmap::synth semmap::forest
+    LABELS integration)
+endif()

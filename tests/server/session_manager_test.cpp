@@ -60,7 +60,7 @@ TEST(SessionManager, ExpiresOnlyIdleSessionsWithoutStreams) {
   auto busy = m.create("busy", nullptr, emptyMap(), false);
   ASSERT_OK(idle.status());
   ASSERT_OK(busy.status());
-  (*busy)->active_streams.fetch_add(1);
+  (*busy)->streamOpened();
   std::this_thread::sleep_for(std::chrono::milliseconds(120));
   const auto expired = m.expireIdle();
   ASSERT_EQ(expired.size(), 1u);

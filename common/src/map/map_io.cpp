@@ -442,6 +442,15 @@ Status SemanticMap::writeOctomapTree(const std::string& path) const {
   return okStatus();
 }
 
+Status SemanticMap::writeOctomapTree(std::ostream& out) const {
+  try {
+    if (!tree_->write(out)) return internalError("cannot write the OctoMap tree to the stream");
+  } catch (const std::exception& e) {
+    return internalError(std::string("writing the OctoMap tree: ") + e.what());
+  }
+  return okStatus();
+}
+
 Status SemanticMap::writeOctovisColorTree(const std::string& path) const {
   try {
     octomap::ColorOcTree color_tree(tree_->getResolution());

@@ -1,5 +1,5 @@
 semmap_add_test(map_views_test
-  SOURCES map_views_test.cpp map_export_test.cpp views_fixture.cpp
+  SOURCES map_views_test.cpp map_export_test.cpp map_file_test.cpp views_fixture.cpp
   DEPS semmap::map semmap::synth)
 semmap_add_test(map_render_test
   SOURCES map_render_test.cpp views_fixture.cpp

@@ -3,6 +3,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <ostream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -154,6 +155,8 @@ class SemanticMap {
   /// `octomap::AbstractOcTree::read` restores it in any binary linking the
   /// engine. Lossy in one way: the class table and model are not included.
   Status writeOctomapTree(const std::string& path) const;
+  /// The same .ot bytes to any stream (no temporary file).
+  Status writeOctomapTree(std::ostream& out) const;
   /// A ColorOcTree .ot of the occupied voxels coloured by their argmax
   /// class's table colour, for octovis.
   Status writeOctovisColorTree(const std::string& path) const;

@@ -56,11 +56,27 @@ struct LiveGauges {
   int models = 0;
 };
 
+/// Everything GetStats reports, read at one moment (each value atomically).
+struct ServiceStats {
+  std::vector<RpcMetrics> rpcs;  ///< sorted by method name
+  std::uint64_t frames_received = 0;
+  std::uint64_t frames_fused = 0;
+  std::uint64_t frames_rejected = 0;
+  std::uint64_t frames_labelled = 0;
+  std::uint64_t sessions_created = 0;
+  std::uint64_t sessions_expired = 0;
+  LiveGauges gauges;
+  double uptime_s = 0.0;
+  std::string version;
+};
+
 class MetricsRegistry {
  public:
   /// Records one finished call: `code` is its final status.
   void recordRpc(std::string_view method, StatusCode code, double latency_ms);
   std::vector<RpcMetrics> rpcs() const;  ///< sorted by method name
+  /// The calls and counters with the service's `gauges`, uptime and version.
+  ServiceStats snapshot(LiveGauges gauges, double uptime_s, std::string version) const;
 
   std::atomic<std::uint64_t> frames_received{0};
   std::atomic<std::uint64_t> frames_fused{0};

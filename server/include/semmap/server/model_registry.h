@@ -33,6 +33,10 @@ struct Model {
 
   /// Human-readable forest parameters for ListModels.
   std::map<std::string, std::string> parameters() const;
+  /// Labels `frame` with the compiled labeller, `threads` threads and
+  /// labeller stride `stride` (1 = every pixel). Thread safe; the result's
+  /// buffers may go back to `labeller->recycle()` when the caller is done.
+  Result<ClassProbabilityImage> label(const RgbdFrame& frame, int threads, int stride) const;
 };
 
 struct ModelLoadError {

@@ -1,0 +1,71 @@
+#pragma once
+
+/// @file
+/// Frames: StreamFrames (label and fuse into a session) and LabelBatch
+/// (label only, no session), on protobuf messages but without gRPC.
+///
+/// A streamed frame is admitted here (shutdown, session queue limit), then
+/// runs in its session's lane: decode (proto/convert), Session::label,
+/// Session::integrate, and the ack is encoded. Batch frames share one lane
+/// per call that may use every worker.
+///
+/// Thread safe: every method may be called from any thread. Completion
+/// callbacks run on a worker thread (or inline when the frame is rejected
+/// before queueing) and must be quick and must not throw.
+
+#include <chrono>
+#include <functional>
+#include <memory>
+
+#include "semmap/core/result.h"
+#include "semmap/server/service_context.h"
+#include "semmap/v1/mapping_service.pb.h"
+
+namespace semmap::server {
+
+class FrameService {
+ public:
+  explicit FrameService(ServiceContext& context) : ctx_(context) {}
+
+  // ---- streams
+  using AckCallback = std::function<void(v1::FrameAck ack)>;
+  /// Queues one frame for `session` (in its lane, so frames of all its
+  /// streams are fused one at a time in arrival order). `done` is called
+  /// exactly once: inline when the frame is rejected before queueing (session
+  /// queue full: RESOURCE_EXHAUSTED ack; shutdown), else from a worker.
+  void submitFrame(const std::shared_ptr<Session>& session,
+                   std::shared_ptr<const v1::FrameRequest> request, AckCallback done);
+
+  // ---- batch labelling
+  struct BatchJob {
+    std::shared_ptr<const Model> model;
+    std::shared_ptr<WorkerPool::Lane> lane;
+  };
+  /// Checks the model and the frame count (kResourceExhausted beyond
+  /// max_batch_frames) and opens a lane that may use every worker.
+  Result<BatchJob> startBatch(const v1::LabelBatchRequest& request);
+  using LabelCallback = std::function<void(v1::LabelResult result)>;
+  /// Labels frame `index` of `request`; `done` exactly once (from a worker,
+  /// or inline at shutdown).
+  void submitBatchFrame(const BatchJob& job, std::shared_ptr<const v1::LabelBatchRequest> request,
+                        int index, LabelCallback done);
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  struct FrameTimings;
+
+  /// Labels and fuses one frame of `session`; runs in its lane.
+  v1::FrameAck processFrame(Session& session, const v1::FrameRequest& request, int threads,
+                            Clock::time_point received);
+  /// Why a frame cannot be fused now, or OK.
+  Status checkAdmissible(const Session& session, bool fuse) const;
+  v1::FrameAck rejectFrame(Session& session, std::uint64_t sequence, const Status& status,
+                           const FrameTimings& timings);
+  v1::LabelResult labelBatchFrame(const Model& model, const v1::LabelBatchRequest& request,
+                                  int index, int threads, Clock::time_point received);
+
+  ServiceContext& ctx_;
+  std::atomic<int> batch_serial_{0};
+};
+
+}  // namespace semmap::server

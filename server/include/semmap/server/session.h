@@ -1,0 +1,170 @@
+#pragma once
+
+/// @file
+/// One mapping session: a semantic map, the model its frames are labelled
+/// with, the worker lane that orders its frames, and its counters.
+///
+/// A frame goes through two stages, both owned here:
+///   label()      the model's per-pixel class probabilities. Reads no map
+///                state and takes no session lock, so it may run for frame
+///                N+1 while integrate() fuses frame N.
+///   integrate()  fuses one labelled frame into the map under the exclusive
+///                map lock and refreshes the counters.
+/// Today the frame service runs both in the session's lane, one frame at a
+/// time; overlapping them only changes where label() is scheduled.
+/// integrate() and the creation of the session are the only places the map
+/// changes (the hook for a per-session journal).
+///
+/// Threads: counters are atomics. The map sits behind a shared_mutex:
+/// integrate() takes it exclusively, queries and exports share it. A
+/// Session stays alive while anyone holds its shared_ptr, even after close
+/// (a closed session rejects new work). Not copyable or movable (the lane
+/// and the streams refer to it).
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <shared_mutex>
+#include <string>
+
+#include "semmap/camera/rgbd_frame.h"
+#include "semmap/core/class_table.h"
+#include "semmap/core/result.h"
+#include "semmap/camera/class_probability_image.h"
+#include "semmap/map/map_index.h"
+#include "semmap/map/semantic_map.h"
+#include "semmap/mapper/mapper.h"
+#include "semmap/server/model_registry.h"
+#include "semmap/server/worker_pool.h"
+
+namespace semmap::server {
+
+/// What a session reports about itself (GetSession, ListSessions, close).
+struct SessionSummary {
+  std::string id;
+  std::string model;                ///< the model's name, or the map's for a model-less import
+  std::uint64_t model_version = 0;  ///< 0 without a model
+  ClassTable classes;
+  double voxel_size_m = 0.0;
+  std::uint64_t voxels = 0;  ///< occupied
+  std::uint64_t memory_bytes = 0;
+  std::uint64_t frames_fused = 0;
+  std::uint64_t frames_rejected = 0;
+  double idle_s = 0.0;
+  double created_unix_s = 0.0;
+  int active_streams = 0;
+  bool imported = false;
+  int label_stride = 1;
+};
+
+class Session {
+ public:
+  /// A snapshot of the counters (each read atomically, not all at once).
+  struct Counters {
+    std::uint64_t frames_fused = 0;
+    std::uint64_t frames_rejected = 0;
+    std::uint64_t memory_bytes = 0;  ///< the map's, as of its last change
+    std::uint64_t voxels = 0;
+    int queue_depth = 0;  ///< frames accepted and not yet finished
+    int active_streams = 0;
+  };
+
+  Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
+          std::shared_ptr<WorkerPool::Lane> lane, bool imported, int label_stride = 1);
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  const std::string& id() const { return id_; }
+  /// The model frames are labelled with; null for an imported map without
+  /// one (such a session answers queries but rejects frames).
+  const std::shared_ptr<const Model>& model() const { return model_; }
+  const std::shared_ptr<WorkerPool::Lane>& lane() const { return lane_; }
+  bool imported() const { return imported_; }
+  /// The fast labeller's stride for this session's frames (1 = every pixel).
+  int labelStride() const { return label_stride_; }
+  double createdUnixS() const { return created_unix_s_; }
+
+  // ---- the two stages of a frame
+
+  /// kFailedPrecondition naming the session when it has no model.
+  Status checkCanLabel() const;
+
+  /// Stage 1: the model's class probabilities for `frame` with `threads`
+  /// labeller threads and the session's stride. kFailedPrecondition without
+  /// a model (checkCanLabel). Thread safe; touches no map state.
+  Result<ClassProbabilityImage> label(const RgbdFrame& frame, int threads) const;
+  /// Stage 2: fuses a labelled, posed frame (exclusive map lock), refreshes
+  /// memory and voxel counters and counts the frame as fused. One at a time
+  /// per session (the caller's lane guarantees it).
+  Result<IntegrationStats> integrate(const RgbdFrame& frame,
+                                     const ClassProbabilityImage& probabilities);
+  /// Gives a labelling label() made back to the labeller's pool once the
+  /// caller is done with it (fused and encoded), so the next frame writes
+  /// into its buffers instead of faulting in 10 MB of fresh pages. Takes no
+  /// lock.
+  void recycle(ClassProbabilityImage&& labelling) const { mapper_.recycle(std::move(labelling)); }
+
+  // ---- readers
+
+  /// Runs f(const MapIndex&) under the shared lock; the index snapshot is
+  /// built on first use after a change and shared by later readers.
+  template <typename F>
+  decltype(auto) withIndex(F&& f) const {
+    std::shared_lock<std::shared_mutex> lock(map_mutex_);
+    std::shared_ptr<const MapIndex> index;
+    {
+      std::lock_guard<std::mutex> index_lock(index_mutex_);
+      if (!index_) index_ = std::make_shared<const MapIndex>(MapIndex::build(mapper_.map()));
+      index = index_;
+    }
+    return std::forward<F>(f)(*index);
+  }
+  /// Runs f(const SemanticMap&) under the shared lock.
+  template <typename F>
+  decltype(auto) readMap(F&& f) const {
+    std::shared_lock<std::shared_mutex> lock(map_mutex_);
+    return std::forward<F>(f)(mapper_.map());
+  }
+
+  SessionSummary summary() const;
+
+  // ---- counters and admission
+
+  Counters counters() const;
+  /// Takes a place in the frame queue unless `max_queue` frames already
+  /// wait; false when full. Every true is matched by one leaveQueue().
+  bool tryEnterQueue(int max_queue);
+  void leaveQueue();
+  void countRejected() { frames_rejected_.fetch_add(1); }
+  void streamOpened() { active_streams_.fetch_add(1); }
+  void streamClosed() { active_streams_.fetch_sub(1); }
+
+  void touch();
+  double idleSeconds() const;
+  bool closed() const { return closed_.load(); }
+  void markClosed() { closed_.store(true); }
+
+ private:
+  const std::string id_;
+  const std::shared_ptr<const Model> model_;
+  mutable std::shared_mutex map_mutex_;
+  Mapper mapper_;  ///< the map and the model's labeller
+  const std::shared_ptr<WorkerPool::Lane> lane_;
+  const bool imported_;
+  const int label_stride_;
+  const double created_unix_s_;
+  mutable std::mutex index_mutex_;
+  mutable std::shared_ptr<const MapIndex> index_;
+  std::atomic<std::int64_t> last_used_ns_;
+  std::atomic<bool> closed_{false};
+
+  std::atomic<std::uint64_t> frames_fused_{0};
+  std::atomic<std::uint64_t> frames_rejected_{0};
+  std::atomic<std::uint64_t> memory_bytes_{0};
+  std::atomic<std::uint64_t> voxels_{0};
+  std::atomic<int> queue_depth_{0};
+  std::atomic<int> active_streams_{0};
+};
+
+}  // namespace semmap::server

@@ -1,0 +1,51 @@
+#pragma once
+
+/// @file
+/// Models, sessions and map files: ListModels, ReloadModels, CreateSession,
+/// GetSession, ListSessions, CloseSession, ExportMap, ImportMap and SaveMap,
+/// on protobuf messages but without gRPC. Requests are converted and
+/// validated by proto/convert/; every failure is a Status with a message
+/// that names the field.
+///
+/// Thread safe: every method may be called from any thread.
+
+#include <string>
+
+#include "semmap/core/result.h"
+#include "semmap/server/service_context.h"
+#include "semmap/v1/mapping_service.pb.h"
+
+namespace semmap::server {
+
+class SessionService {
+ public:
+  explicit SessionService(ServiceContext& context) : ctx_(context) {}
+
+  // ---- models
+  Status listModels(v1::ListModelsResponse* out) const;
+  Status reloadModels(v1::ReloadModelsResponse* out);
+
+  // ---- sessions
+  Status createSession(const v1::CreateSessionRequest& request, v1::SessionInfo* out);
+  Status getSession(const std::string& id, v1::SessionInfo* out);
+  Status listSessions(v1::ListSessionsResponse* out);
+  Status closeSession(const std::string& id, v1::CloseSessionResponse* out);
+
+  // ---- map files
+  /// The whole file in `format` (see ExportMapRequest; empty = smap); the
+  /// gRPC layer chunks it.
+  Result<std::string> exportMap(const std::string& session_id, const std::string& format);
+  /// Creates a session from a "smap" file's bytes; `model_name` may be
+  /// empty (the session then answers queries but rejects frames).
+  Status importMap(const std::string& session_id, const std::string& model_name,
+                   const std::string& bytes, v1::SessionInfo* out);
+  /// Writes the session's smap file into the map directory with
+  /// writeFileAtomic (a reader never sees half a file, a crash leaves the
+  /// old one).
+  Status saveMap(const v1::SaveMapRequest& request, v1::SaveMapResponse* out);
+
+ private:
+  ServiceContext& ctx_;
+};
+
+}  // namespace semmap::server

@@ -1,0 +1,155 @@
+#include "frame_stream_reactor.h"
+
+#include <memory>
+
+#include "ordered_write_reactor.h"
+
+namespace semmap::server {
+namespace {
+
+// At most max_stream_inflight frames are unacknowledged: beyond that the
+// reactor stops reading and gRPC flow control pushes back on the client.
+// The first request names the session; acks are written in request order
+// by the OrderedWriteReactor base.
+class FrameStreamReactor final
+    : public OrderedWriteReactor<grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>,
+                                 v1::FrameAck> {
+ public:
+  explicit FrameStreamReactor(MappingServiceImpl& service)
+      : OrderedWriteReactor(service, "StreamFrames"),
+        max_inflight_(service.core().options().max_stream_inflight) {
+    registerStream();
+    beginRead();
+  }
+
+  void OnReadDone(bool ok) override {
+    guarded([&] { handleRead(ok); });
+  }
+
+  void requestStop() override {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      setFinalLocked(grpc::Status(grpc::StatusCode::UNAVAILABLE, "server is shutting down"));
+    }
+    pump();
+  }
+
+ private:
+  void onDone() override {
+    if (session_) session_->streamClosed();
+  }
+
+  bool canFinishLocked() const override {
+    return (reads_done_ || have_final_) && (!reading_ || have_final_);
+  }
+
+  bool mayReadLocked() const {
+    return !have_final_ && !reads_done_ && !reading_ && in_flight_ < max_inflight_;
+  }
+
+  void beginRead() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      reading_ = true;
+      enterGrpcLocked();
+    }
+    StartRead(&request_);
+    leaveGrpc();
+    pump();
+  }
+
+  void handleRead(bool ok) {
+    std::shared_ptr<v1::FrameRequest> request;
+    std::uint64_t slot = 0;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      reading_ = false;
+      if (!ok) {
+        reads_done_ = true;  // the client half-closed (or the call died)
+      } else if (!have_final_) {
+        request = std::make_shared<v1::FrameRequest>(std::move(request_));
+        request_.Clear();
+        const Status s = attachSessionLocked(*request);
+        if (!s.isOk()) {
+          setFinalLocked(convert::toGrpcStatus(s));
+          request.reset();
+        } else {
+          slot = startOrderedWorkLocked();
+        }
+      }
+    }
+    if (request) {
+      service_.core().frameService().submitFrame(session_, request, [this, slot](v1::FrameAck ack) {
+        replyOrdered(slot, std::move(ack));
+      });
+    }
+    bool read_more = false;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      read_more = ok && mayReadLocked();
+      if (!read_more && ok && !have_final_ && !reads_done_) paused_ = true;
+    }
+    if (read_more) {
+      beginRead();
+    } else {
+      pump();
+    }
+  }
+
+  // The first request names the session; later ones may repeat it.
+  Status attachSessionLocked(const v1::FrameRequest& request) {
+    SEMMAP_RETURN_IF_ERROR(service_.core().context().checkRunning());
+    if (!session_) {
+      if (request.session_id().empty()) {
+        return invalidArgumentError(
+            "session_id: the first FrameRequest of a stream must name the session");
+      }
+      SEMMAP_ASSIGN_OR_RETURN(session_, service_.core().sessions().get(request.session_id()));
+      session_id_ = session_->id();
+      session_->streamOpened();
+    } else if (!request.session_id().empty() && request.session_id() != session_->id()) {
+      return invalidArgumentError("session_id: changed mid-stream from '" + session_->id() +
+                                  "' to '" + request.session_id() +
+                                  "' (open one stream per session)");
+    }
+    if (session_->closed())
+      return abortedError("session '" + session_->id() + "' was closed during the stream");
+    return okStatus();
+  }
+
+  // An ack was queued: end the stream if its session closed meanwhile, and
+  // resume reading if back-pressure had paused it.
+  void afterReply() override {
+    bool resume = false;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (session_ && session_->closed()) {
+        setFinalLocked(
+            grpc::Status(grpc::StatusCode::ABORTED, "session '" + session_->id() + "' was closed"));
+      }
+      resume = paused_ && mayReadLocked();
+      if (resume) paused_ = false;
+    }
+    if (resume) {
+      beginRead();
+    } else {
+      pump();
+    }
+  }
+
+  const int max_inflight_;
+  v1::FrameRequest request_;  // the outstanding read's buffer
+  std::shared_ptr<Session> session_;
+  bool reading_ = false;
+  bool paused_ = false;
+  bool reads_done_ = false;
+};
+
+}  // namespace
+
+grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>* newFrameStreamReactor(
+    MappingServiceImpl& service) {
+  return new FrameStreamReactor(service);
+}
+
+}  // namespace semmap::server

@@ -1,0 +1,15 @@
+#pragma once
+
+// ImportMap: collects the chunks of one map file (bounded by the
+// per-session memory limit), then creates the session from it (internal to
+// the server library).
+
+#include "mapping_service.h"
+
+namespace semmap::server {
+
+/// A new reactor for one ImportMap call; it deletes itself in OnDone.
+grpc::ServerReadReactor<v1::ImportMapChunk>* newImportMapReactor(MappingServiceImpl& service,
+                                                                 v1::SessionInfo* response);
+
+}  // namespace semmap::server

@@ -1,0 +1,123 @@
+#include "semmap/server/session.h"
+
+#include <algorithm>
+#include <chrono>
+
+namespace semmap::server {
+namespace {
+
+std::int64_t steadyNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+double unixNowS() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+Session::Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
+                 std::shared_ptr<WorkerPool::Lane> lane, bool imported, int label_stride)
+    : id_(std::move(id)),
+      model_(std::move(model)),
+      mapper_(std::move(map), model_ ? model_->labeller : nullptr),
+      lane_(std::move(lane)),
+      imported_(imported),
+      label_stride_(label_stride),
+      created_unix_s_(unixNowS()),
+      last_used_ns_(steadyNowNs()) {
+  memory_bytes_.store(mapper_.map().memoryUsageBytes());
+  voxels_.store(mapper_.map().counts().occupied_voxels);
+}
+
+Status Session::checkCanLabel() const {
+  if (model_) return okStatus();
+  return failedPreconditionError("session '" + id_ +
+                                 "' was imported without a model and cannot label frames");
+}
+
+Result<ClassProbabilityImage> Session::label(const RgbdFrame& frame, int threads) const {
+  SEMMAP_RETURN_IF_ERROR(checkCanLabel());
+  FastLabellerOptions options = model_->labeller->options();
+  options.threads = threads;
+  options.stride = label_stride_;
+  return mapper_.label(frame, options);
+}
+
+Result<IntegrationStats> Session::integrate(const RgbdFrame& frame,
+                                            const ClassProbabilityImage& probabilities) {
+  IntegrationStats stats;
+  {
+    std::unique_lock<std::shared_mutex> lock(map_mutex_);
+    {
+      // The cached index points into the tree.
+      std::lock_guard<std::mutex> index_lock(index_mutex_);
+      index_.reset();
+    }
+    const Status s = mapper_.fuse(frame, probabilities, &stats);
+    memory_bytes_.store(mapper_.map().memoryUsageBytes());
+    voxels_.store(mapper_.map().counts().occupied_voxels);
+    if (!s.isOk()) return s;
+  }
+  frames_fused_.fetch_add(1);
+  return stats;
+}
+
+SessionSummary Session::summary() const {
+  SessionSummary s;
+  s.id = id_;
+  if (model_) {
+    s.model = model_->name;
+    s.model_version = model_->version;
+  }
+  readMap([&](const SemanticMap& map) {
+    s.classes = map.classTable();
+    s.voxel_size_m = map.voxelSizeM();
+    s.voxels = map.counts().occupied_voxels;
+    s.memory_bytes = map.memoryUsageBytes();
+    if (!model_) s.model = map.model().name;
+  });
+  s.frames_fused = frames_fused_.load();
+  s.frames_rejected = frames_rejected_.load();
+  s.idle_s = idleSeconds();
+  s.created_unix_s = created_unix_s_;
+  s.active_streams = std::max(0, active_streams_.load());
+  s.imported = imported_;
+  s.label_stride = label_stride_;
+  return s;
+}
+
+Session::Counters Session::counters() const {
+  Counters c;
+  c.frames_fused = frames_fused_.load();
+  c.frames_rejected = frames_rejected_.load();
+  c.memory_bytes = memory_bytes_.load();
+  c.voxels = voxels_.load();
+  c.queue_depth = queue_depth_.load();
+  c.active_streams = active_streams_.load();
+  return c;
+}
+
+bool Session::tryEnterQueue(int max_queue) {
+  if (queue_depth_.fetch_add(1) + 1 > max_queue) {
+    queue_depth_.fetch_sub(1);
+    return false;
+  }
+  return true;
+}
+
+void Session::leaveQueue() {
+  queue_depth_.fetch_sub(1);
+}
+
+void Session::touch() {
+  last_used_ns_.store(steadyNowNs());
+}
+
+double Session::idleSeconds() const {
+  return static_cast<double>(steadyNowNs() - last_used_ns_.load()) * 1e-9;
+}
+
+}  // namespace semmap::server

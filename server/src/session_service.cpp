@@ -1,0 +1,166 @@
+#include "semmap/server/session_service.h"
+
+#include <filesystem>
+#include <sstream>
+
+#include <spdlog/spdlog.h>
+
+#include "convert/maps.h"
+#include "convert/sessions.h"
+#include "semmap/core/file_system.h"
+#include "semmap/map/map_file.h"
+#include "semmap/map/map_file_name.h"
+
+namespace semmap::server {
+namespace {
+
+namespace fs = std::filesystem;
+
+Result<int> labelStrideFromProto(std::uint32_t stride) {
+  if (stride > static_cast<std::uint32_t>(FastLabellerOptions::kMaxStride)) {
+    return invalidArgumentError("label_stride " + std::to_string(stride) + " must be in 0..16");
+  }
+  return stride == 0 ? 1 : static_cast<int>(stride);
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------ models
+
+Status SessionService::listModels(v1::ListModelsResponse* out) const {
+  for (const auto& m : ctx_.models.list()) convert::modelInfoToProto(*m, out->add_models());
+  return okStatus();
+}
+
+Status SessionService::reloadModels(v1::ReloadModelsResponse* out) {
+  const ModelRegistry::ScanReport report = ctx_.models.rescan();
+  convert::scanReportToProto(report, out);
+  spdlog::info("models rescanned: {} loaded, {} skipped", report.models.size(),
+               report.errors.size());
+  return okStatus();
+}
+
+// ---------------------------------------------------------------- sessions
+
+Status SessionService::createSession(const v1::CreateSessionRequest& request,
+                                     v1::SessionInfo* out) {
+  SEMMAP_RETURN_IF_ERROR(ctx_.checkRunning());
+  if (request.model().empty()) return invalidArgumentError("model: missing (see ListModels)");
+  if (!request.session_id().empty())
+    SEMMAP_RETURN_IF_ERROR(SessionManager::validateId(request.session_id()));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<const Model> model, ctx_.models.find(request.model()));
+  const ClassTable& classes = model->forest->classes();
+  SEMMAP_ASSIGN_OR_RETURN(MapOptions map_options,
+                          convert::mapOptionsFromProto(request.map_options(), classes.size()));
+  // Built with append: GCC 12 reports a false -Wrestrict on "v" + string.
+  std::string version = "v";
+  version.append(std::to_string(model->version));
+  SEMMAP_ASSIGN_OR_RETURN(
+      SemanticMap map, SemanticMap::create(map_options, classes, ModelInfo{model->name, version}));
+  SEMMAP_ASSIGN_OR_RETURN(const int stride, labelStrideFromProto(request.label_stride()));
+  SEMMAP_ASSIGN_OR_RETURN(
+      std::shared_ptr<Session> session,
+      ctx_.sessions.create(request.session_id(), model, std::move(map), false, stride));
+  ctx_.metrics.sessions_created.fetch_add(1);
+  spdlog::info("[session {}] created with model {} v{}, voxel {} m", session->id(), model->name,
+               model->version, map_options.voxel_size_m);
+  convert::sessionInfoToProto(session->summary(), out);
+  return okStatus();
+}
+
+Status SessionService::getSession(const std::string& id, v1::SessionInfo* out) {
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, ctx_.sessions.get(id));
+  convert::sessionInfoToProto(s->summary(), out);
+  return okStatus();
+}
+
+Status SessionService::listSessions(v1::ListSessionsResponse* out) {
+  for (const auto& s : ctx_.sessions.list())
+    convert::sessionInfoToProto(s->summary(), out->add_sessions());
+  return okStatus();
+}
+
+Status SessionService::closeSession(const std::string& id, v1::CloseSessionResponse* out) {
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, ctx_.sessions.close(id));
+  const SessionSummary summary = s->summary();
+  convert::sessionInfoToProto(summary, out->mutable_final_info());
+  spdlog::info("[session {}] closed after {} frames", id, summary.frames_fused);
+  return okStatus();
+}
+
+// --------------------------------------------------------------- map files
+
+Result<std::string> SessionService::exportMap(const std::string& session_id,
+                                              const std::string& format) {
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, ctx_.sessions.get(session_id));
+  const std::optional<MapFileFormat> parsed =
+      format.empty() ? MapFileFormat::kSmap : parseMapFileFormat(format);
+  if (!parsed) {
+    return invalidArgumentError("format '" + format +
+                                "' is not supported (use smap, ot, ply, json or png)");
+  }
+  std::ostringstream bytes;
+  const Status written = needsIndex(*parsed) ? session->withIndex([&](const MapIndex& index) {
+    return writeMapFile(index, *parsed, bytes);
+  })
+                                             : session->readMap([&](const SemanticMap& map) {
+                                                 return writeMapFile(map, *parsed, bytes);
+                                               });
+  SEMMAP_RETURN_IF_ERROR(written);
+  return std::move(bytes).str();
+}
+
+Status SessionService::importMap(const std::string& session_id, const std::string& model_name,
+                                 const std::string& bytes, v1::SessionInfo* out) {
+  SEMMAP_RETURN_IF_ERROR(ctx_.checkRunning());
+  if (!session_id.empty()) SEMMAP_RETURN_IF_ERROR(SessionManager::validateId(session_id));
+  if (bytes.empty()) return invalidArgumentError("data: the map file is empty");
+  Result<SemanticMap> map = SemanticMap::deserialize(bytes, "imported map");
+  if (!map.isOk()) {
+    // A file that does not parse is the client's bad input, whatever the
+    // engine calls it.
+    return Status(map.status().code() == StatusCode::kDataLoss ? StatusCode::kInvalidArgument
+                                                               : map.status().code(),
+                  map.status().message());
+  }
+  std::shared_ptr<const Model> model;
+  if (!model_name.empty()) {
+    SEMMAP_ASSIGN_OR_RETURN(model, ctx_.models.find(model_name));
+    if (!(model->forest->classes() == map->classTable())) {
+      return invalidArgumentError("model '" + model_name +
+                                  "' has different classes from the imported map");
+    }
+  }
+  SEMMAP_ASSIGN_OR_RETURN(
+      std::shared_ptr<Session> session,
+      ctx_.sessions.create(session_id, std::move(model), std::move(map).value(), true));
+  ctx_.metrics.sessions_created.fetch_add(1);
+  spdlog::info("[session {}] imported ({} bytes)", session->id(), bytes.size());
+  convert::sessionInfoToProto(session->summary(), out);
+  return okStatus();
+}
+
+Status SessionService::saveMap(const v1::SaveMapRequest& request, v1::SaveMapResponse* out) {
+  if (ctx_.options.map_dir.empty()) {
+    return failedPreconditionError("SaveMap is disabled: the server was started without --map-dir");
+  }
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          ctx_.sessions.get(request.session_id()));
+  const std::string name = request.file_name().empty()
+                               ? session->id() + std::string(kMapFileExtension)
+                               : request.file_name();
+  SEMMAP_RETURN_IF_ERROR(validateMapFileName(name));
+  const fs::path path = fs::path(ctx_.options.map_dir) / name;
+  const std::string bytes =
+      session->readMap([](const SemanticMap& map) { return map.serialize(); });
+  if (const Status s = writeFileAtomic(*posixFileSystem(), path.string(), bytes); !s.isOk()) {
+    return s.withContext("SaveMap");
+  }
+  out->set_path(path.string());
+  out->set_bytes(bytes.size());
+  spdlog::info("[session {}] map saved to {} ({} bytes)", session->id(), path.string(),
+               bytes.size());
+  return okStatus();
+}
+
+}  // namespace semmap::server

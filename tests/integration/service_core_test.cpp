@@ -1,0 +1,180 @@
+// The service core without gRPC: the services are called directly, as the
+// gRPC layer calls them, on the tiny test forest and synthetic frames.
+
+#include "semmap/server/service_core.h"
+
+#include <future>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "convert/frames.h"
+#include "convert/labellings.h"
+#include "convert/status.h"
+#include "service_fixture.h"
+#include "testing/test_util.h"
+
+namespace semmap::testing {
+namespace {
+
+class ServiceCoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::make_unique<TempDir>();
+    options_.model_dir = dir_->file("models");
+    options_.map_dir = dir_->file("maps");
+    std::filesystem::create_directories(options_.model_dir);
+    std::filesystem::create_directories(options_.map_dir);
+    ASSERT_OK(writeTinyForest(options_.model_dir + "/tiny.forest"));
+    options_.threads = 2;
+  }
+
+  void startCore() {
+    auto core = server::ServiceCore::create(options_);
+    ASSERT_OK(core.status());
+    core_ = std::move(core).value();
+  }
+
+  std::string createSession(const std::string& id) {
+    v1::CreateSessionRequest request;
+    request.set_session_id(id);
+    request.set_model("tiny");
+    request.mutable_map_options()->set_voxel_size_m(0.02);
+    v1::SessionInfo info;
+    EXPECT_OK(core_->sessionService().createSession(request, &info));
+    return info.session_id();
+  }
+
+  // Submits one frame and waits for its ack, as a stream reactor would.
+  v1::FrameAck fuse(const std::string& session_id, const v1::FrameRequest& request) {
+    auto session = core_->sessions().get(session_id);
+    EXPECT_OK(session.status());
+    std::promise<v1::FrameAck> ack;
+    core_->frameService().submitFrame(*session, std::make_shared<const v1::FrameRequest>(request),
+                                      [&](v1::FrameAck a) { ack.set_value(std::move(a)); });
+    return ack.get_future().get();
+  }
+
+  static v1::FrameRequest frameRequest(const RgbdFrame& frame, std::uint64_t sequence) {
+    v1::FrameRequest request;
+    request.set_sequence(sequence);
+    EXPECT_OK(convert::frameToProto(frame, v1::ColorImage::RAW_RGB8, v1::DepthImage::RAW_U16,
+                                    1000.0, request.mutable_frame()));
+    return request;
+  }
+
+  server::ServerOptions options_;
+  std::unique_ptr<TempDir> dir_;
+  std::unique_ptr<server::ServiceCore> core_;
+};
+
+TEST_F(ServiceCoreTest, FramesAreFusedAndTheMapAnswersQueries) {
+  startCore();
+  const std::string id = createSession("direct");
+  auto seq = testSequence(kFullStreamSeed, 6);
+  ASSERT_OK(seq.status());
+  for (std::size_t i = 0; i < seq->frames.size(); ++i) {
+    v1::FrameRequest request = frameRequest(seq->frames[i], i);
+    if (i == 0) request.set_labelling(v1::LABELLING_ARGMAX);
+    const v1::FrameAck ack = fuse(id, request);
+    EXPECT_EQ(ack.sequence(), i);
+    EXPECT_EQ(ack.code(), 0) << ack.message();
+    EXPECT_TRUE(ack.fused());
+    EXPECT_GT(ack.points_fused(), 0u);
+    EXPECT_EQ(ack.session_frames_fused(), i + 1);
+    EXPECT_EQ(ack.labelling().width(), i == 0 ? static_cast<std::uint32_t>(kTestWidth) : 0u);
+  }
+  v1::SessionInfo info;
+  ASSERT_OK(core_->sessionService().getSession(id, &info));
+  EXPECT_EQ(info.frames_fused(), seq->frames.size());
+  EXPECT_EQ(info.model(), "tiny");
+  EXPECT_GT(info.voxels(), 0u);
+
+  v1::QueryObjectsRequest query;
+  query.set_session_id(id);
+  query.mutable_by_class()->set_class_name(seq->sequence.groundTruth().front().class_name);
+  v1::QueryObjectsResponse objects;
+  ASSERT_OK(core_->queryService().queryObjects(query, &objects));
+  EXPECT_GT(objects.objects_size(), 0);
+
+  v1::Stats stats;
+  ASSERT_OK(core_->getStats(&stats));
+  EXPECT_EQ(stats.frames_fused(), seq->frames.size());
+  EXPECT_EQ(stats.frames_labelled(), seq->frames.size());
+  EXPECT_EQ(stats.sessions(), 1u);
+}
+
+TEST_F(ServiceCoreTest, BadFramesAreAcknowledgedWithTheirCode) {
+  startCore();
+  const std::string id = createSession("bad");
+  auto seq = testSequence(kFullStreamSeed, 1);
+  ASSERT_OK(seq.status());
+  v1::FrameRequest unposed = frameRequest(seq->frames[0], 7);
+  unposed.mutable_frame()->clear_t_w_c();
+  const v1::FrameAck ack = fuse(id, unposed);
+  EXPECT_EQ(ack.sequence(), 7u);
+  EXPECT_EQ(ack.code(), convert::codeToProto(StatusCode::kInvalidArgument));
+  EXPECT_NE(ack.message().find("frame.T_W_C"), std::string::npos) << ack.message();
+  EXPECT_FALSE(ack.fused());
+  v1::SessionInfo info;
+  ASSERT_OK(core_->sessionService().getSession(id, &info));
+  EXPECT_EQ(info.frames_rejected(), 1u);
+  EXPECT_EQ(info.frames_fused(), 0u);
+
+  // Labelling only needs no pose.
+  unposed.set_skip_fusion(true);
+  unposed.set_labelling(v1::LABELLING_ARGMAX);
+  const v1::FrameAck labelled = fuse(id, unposed);
+  EXPECT_EQ(labelled.code(), 0) << labelled.message();
+  EXPECT_FALSE(labelled.fused());
+  EXPECT_EQ(labelled.labelling().form(), v1::LABELLING_ARGMAX);
+}
+
+TEST_F(ServiceCoreTest, ExportedMapsImportIntoANewSession) {
+  startCore();
+  const std::string id = createSession("source");
+  auto seq = testSequence(kFullStreamSeed, 3);
+  ASSERT_OK(seq.status());
+  for (std::size_t i = 0; i < seq->frames.size(); ++i) {
+    ASSERT_TRUE(fuse(id, frameRequest(seq->frames[i], i)).fused());
+  }
+  auto smap = core_->sessionService().exportMap(id, "");
+  ASSERT_OK(smap.status());
+  v1::SessionInfo imported;
+  ASSERT_OK(core_->sessionService().importMap("copy", "tiny", *smap, &imported));
+  v1::SessionInfo source;
+  ASSERT_OK(core_->sessionService().getSession(id, &source));
+  EXPECT_TRUE(imported.imported());
+  EXPECT_EQ(imported.voxels(), source.voxels());
+  for (const char* format : {"ot", "ply", "json", "png"}) {
+    auto bytes = core_->sessionService().exportMap(id, format);
+    ASSERT_OK(bytes.status());
+    EXPECT_FALSE(bytes->empty()) << format;
+  }
+  EXPECT_STATUS_CODE(core_->sessionService().exportMap(id, "xyz").status(),
+                     StatusCode::kInvalidArgument);
+  v1::CloseSessionResponse closed;
+  ASSERT_OK(core_->sessionService().closeSession(id, &closed));
+  EXPECT_EQ(closed.final_info().frames_fused(), seq->frames.size());
+  EXPECT_STATUS_CODE(core_->sessionService().getSession(id, &source), StatusCode::kNotFound);
+}
+
+TEST_F(ServiceCoreTest, ShutdownRejectsNewWork) {
+  startCore();
+  const std::string id = createSession("late");
+  core_->beginShutdown();
+  auto seq = testSequence(kFullStreamSeed, 1);
+  ASSERT_OK(seq.status());
+  const v1::FrameAck ack = fuse(id, frameRequest(seq->frames[0], 0));
+  EXPECT_EQ(ack.code(), convert::codeToProto(StatusCode::kUnavailable));
+  v1::CreateSessionRequest request;
+  request.set_model("tiny");
+  v1::SessionInfo info;
+  EXPECT_STATUS_CODE(core_->sessionService().createSession(request, &info),
+                     StatusCode::kUnavailable);
+}
+
+}  // namespace
+}  // namespace semmap::testing
