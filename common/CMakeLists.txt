@@ -1,7 +1,7 @@
 # The engine, one library per pipeline stage. Dependency order:
 #   core <- camera <- datasets <- synth
 #   camera <- forest (features, training, labelling, evaluation)
-#   core <- persist (file layer, journal, snapshots of sessions)
+#   map <- persist (journal, snapshots and restore of sessions)
 #   camera <- map (the only module that sees OctoMap; SHARED so the
 #                 custom tree's static registration is never dropped)
 #   datasets, eval, map <- annotate (SPEC §7 annotation tool, no GUI)

@@ -33,13 +33,13 @@ RUN ldconfig
 COPY --from=build /src/build/server/semmap-server /usr/local/bin/semmap-server
 COPY --from=build /src/build/client/semmap /usr/local/bin/semmap
 RUN useradd --system --no-create-home semmap \
- && mkdir -p /models /maps && chown semmap /models /maps
+ && mkdir -p /models /maps /data && chown semmap /models /maps /data
 USER semmap
 # Inside the container the server must listen on all interfaces for port
 # publishing to work; compose.yaml publishes on the host's loopback only,
 # because the service has no authentication.
 EXPOSE 50051 9464
-VOLUME ["/models", "/maps"]
+VOLUME ["/models", "/maps", "/data"]
 HEALTHCHECK --interval=30s --timeout=10s CMD ["semmap", "stats", "--server", "127.0.0.1:50051"]
 ENTRYPOINT ["semmap-server", "--listen", "0.0.0.0:50051", "--metrics-listen", "0.0.0.0:9464", \
-            "--model-dir", "/models", "--map-dir", "/maps"]
+            "--model-dir", "/models", "--map-dir", "/maps", "--data-dir", "/data"]

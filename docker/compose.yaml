@@ -6,8 +6,9 @@
 #
 # Models: every *.forest in ./models is loaded at start; `docker compose kill
 # -s HUP semmap` (or `semmap models --reload`) rescans it. Saved maps land in
-# the named volume semmap-maps. Ports are published on the host's loopback
-# only: the service has no authentication.
+# the named volume semmap-maps; sessions are journaled into semmap-data and
+# come back after a crash, an OOM kill or a redeploy. Ports are published on
+# the host's loopback only: the service has no authentication.
 services:
   semmap:
     build:
@@ -21,9 +22,11 @@ services:
     volumes:
       - ${SEMMAP_MODEL_DIR:-../models}:/models:ro
       - semmap-maps:/maps
+      - semmap-data:/data
     stop_signal: SIGTERM
     stop_grace_period: 15s
     restart: unless-stopped
 
 volumes:
   semmap-maps:
+  semmap-data:

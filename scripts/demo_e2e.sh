@@ -124,7 +124,11 @@ if [ -n "$model_file" ]; then
 fi
 
 step "3. starting semmap-server on loopback (a free port), models from $out/models"
+# --data-dir: the demo's session is journaled and would survive a crash or a
+# restart of the server (docs/operations.md "Durability").
+mkdir -p "$out/maps" "$out/data"
 "$server" --listen 127.0.0.1:0 --metrics-listen off --model-dir "$out/models" --map-dir "$out/maps" \
+  --data-dir "$out/data" \
   > "$out/server.log" 2>&1 &
 server_pid=$!
 addr=""

@@ -21,11 +21,13 @@ add_library(semmap_server_state STATIC
 add_library(semmap::server_state ALIAS semmap_server_state)
 target_include_directories(semmap_server_state PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(semmap_server_state
-  PUBLIC semmap::core semmap::camera semmap::forest semmap::map semmap::mapper spdlog::spdlog)
+  PUBLIC semmap::core semmap::camera semmap::forest semmap::map semmap::mapper semmap::persist
+         spdlog::spdlog)
 semmap_warnings(semmap_server_state)
 
 add_library(semmap_server_lib STATIC
   src/service_context.cpp
+  src/session_durability.cpp
   src/session_service.cpp
   src/frame_service.cpp
   src/query_service.cpp

@@ -125,6 +125,7 @@ struct Progress {
   std::mutex mutex;
   std::size_t acks = 0;
   std::size_t fused = 0;
+  std::size_t duplicates = 0;
   std::map<std::string, std::size_t> errors;  ///< code name -> count
   std::vector<double> latency_ms;
   double label_ms_sum = 0, fuse_ms_sum = 0;
@@ -156,6 +157,12 @@ int runStream(const std::vector<std::string>& args) {
   p.option("eval-frames", "N", "evaluate at most N evenly spaced frames",
            std::to_string(kDefaultMaxEvalFrames));
   p.option("eval-json", "FILE", "write the 2D and 3D tables as JSON");
+  p.flag("resume",
+         "continue an interrupted stream of the same --data/--frames into --session: frames "
+         "the session already fused (its last sequence) are skipped");
+  p.option("sequence-base", "N",
+           "frame k of this stream carries session sequence N+k+1 (default: the session's last "
+           "sequence, so a new stream never repeats one; 0 with --resume)");
   p.flag("close", "close the session at the end (default: keep it for queries)");
   p.flag("quiet", "no progress line");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
@@ -225,6 +232,34 @@ int runStream(const std::vector<std::string>& args) {
   if (!classes.isOk()) return reportError(kCmd, classes.status());
   const std::string& session_id = session.session_id();
 
+  // Session sequences make the stream idempotent: the server acknowledges
+  // a frame at or below the session's last fused one as a duplicate and
+  // does not fuse it again.
+  const bool resume = p.flagSet("resume");
+  std::uint64_t sequence_base = resume ? 0 : session.last_sequence();
+  if (p.has("sequence-base")) {
+    auto base = p.getInt("sequence-base");
+    if (!base.isOk() || *base < 0) {
+      return reportError(kCmd, invalidArgumentError("--sequence-base: '" + p.get("sequence-base") +
+                                                    "' must be >= 0"));
+    }
+    sequence_base = static_cast<std::uint64_t>(*base);
+  }
+  std::size_t skip = 0;
+  if (resume) {
+    if (!p.has("session")) {
+      return reportError(kCmd,
+                         invalidArgumentError("--resume needs --session (the interrupted one)"));
+    }
+    skip = session.last_sequence() > sequence_base
+               ? static_cast<std::size_t>(std::min<std::uint64_t>(
+                     session.last_sequence() - sequence_base, list.items.size()))
+               : 0;
+    std::printf("resuming session %s after sequence %llu: skipping %zu of %zu frames\n",
+                session_id.c_str(), static_cast<unsigned long long>(session.last_sequence()), skip,
+                list.items.size());
+  }
+
   std::size_t eval_step = 1;
   if (eval) {
     const auto& data_classes = list.sources[0]->classTable();
@@ -260,7 +295,7 @@ int runStream(const std::vector<std::string>& args) {
   Status reader_status = okStatus();
   std::atomic<bool> stop{false};
   std::thread reader([&] {
-    for (std::size_t k = 0; k < list.items.size() && !stop.load(); ++k) {
+    for (std::size_t k = skip; k < list.items.size() && !stop.load(); ++k) {
       const auto [s, i] = list.items[k];
       auto frame = list.sources[s]->read(i);
       Status status = frame.status();
@@ -273,6 +308,7 @@ int runStream(const std::vector<std::string>& args) {
           pending.name = frame->name;
           pending.request = std::move(*request);
           pending.request.set_session_id(session_id);
+          pending.request.set_session_sequence(sequence_base + k + 1);
           if (eval && k % eval_step == 0 && frame->hasLabels()) pending.truth = frame->labels;
         }
       }
@@ -318,6 +354,7 @@ int runStream(const std::vector<std::string>& args) {
       return;
     }
     if (ack.fused()) ++progress.fused;
+    if (ack.duplicate()) ++progress.duplicates;
     progress.label_ms_sum += ack.timings().label_ms();
     progress.fuse_ms_sum += ack.timings().fuse_ms();
     if (!argmax.empty()) {
@@ -352,9 +389,9 @@ int runStream(const std::vector<std::string>& args) {
     std::fprintf(stderr,
                  "\r[stream] %zu/%zu frames  %5.1f fps  latency p50 %5.1f ms p99 %5.1f ms  fused "
                  "%zu  errors %zu ",
-                 progress.acks, list.items.size(), static_cast<double>(progress.acks) / elapsed,
-                 std::isfinite(p50) ? p50 : 0.0, std::isfinite(p99) ? p99 : 0.0, progress.fused,
-                 errors);
+                 progress.acks, list.items.size() - skip,
+                 static_cast<double>(progress.acks) / elapsed, std::isfinite(p50) ? p50 : 0.0,
+                 std::isfinite(p99) ? p99 : 0.0, progress.fused, errors);
     if (final_line) std::fputc('\n', stderr);
   };
 
@@ -413,6 +450,10 @@ int runStream(const std::vector<std::string>& args) {
         progress.acks, elapsed_s, static_cast<double>(progress.acks) / std::max(1e-6, elapsed_s),
         progress.fused, quantile(lat, 0.5), quantile(lat, 0.95), quantile(lat, 0.99),
         progress.label_ms_sum / n, progress.fuse_ms_sum / n);
+    if (progress.duplicates > 0) {
+      std::printf("  %zu frames were already fused (duplicates, not fused again)\n",
+                  progress.duplicates);
+    }
     for (const auto& [code, count] : progress.errors)
       std::printf("  %zu frames failed with %s\n", count, code.c_str());
     if (!progress.first_error.empty())

@@ -22,6 +22,10 @@ void sessionInfoToProto(const server::SessionSummary& s, v1::SessionInfo* out) {
   out->set_active_streams(static_cast<std::uint32_t>(s.active_streams));
   out->set_imported(s.imported);
   out->set_label_stride(static_cast<std::uint32_t>(s.label_stride));
+  out->set_last_sequence(s.last_sequence);
+  out->set_persisted(s.persisted);
+  out->set_read_only(s.read_only);
+  if (!s.persistence_error.empty()) out->set_persistence_error(s.persistence_error);
 }
 
 void modelInfoToProto(const server::Model& m, v1::ModelInfo* out) {

@@ -67,6 +67,7 @@ void FrameService::submitFrame(const std::shared_ptr<Session>& session,
         keep->leaveQueue();
         keep->touch();
         done(std::move(ack));
+        if (ctx_.durability) ctx_.durability->maybeScheduleSnapshot(keep, /*idle_check=*/false);
       });
   if (!queued) {
     session->leaveQueue();
@@ -78,6 +79,7 @@ Status FrameService::checkAdmissible(const Session& session, bool fuse) const {
   if (session.closed()) return abortedError("session '" + session.id() + "' was closed");
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRunning());
   SEMMAP_RETURN_IF_ERROR(session.checkCanLabel());
+  if (fuse && ctx_.durability) SEMMAP_RETURN_IF_ERROR(ctx_.durability->checkWritable(session));
   const std::uint64_t memory = session.counters().memory_bytes;
   if (fuse && memory > ctx_.options.max_session_memory_bytes) {
     return resourceExhaustedError("session '" + session.id() + "' map uses " +
@@ -107,6 +109,18 @@ v1::FrameAck FrameService::processFrame(Session& session, const v1::FrameRequest
   auto fail = [&](const Status& status) {
     return rejectFrame(session, request.sequence(), status, timings);
   };
+  const std::uint64_t frame_sequence = request.session_sequence();
+  if (fuse && frame_sequence != 0 && frame_sequence <= session.lastFrameSequence()) {
+    // Already fused (a resend after a reconnect or a restart): acknowledge
+    // it without counting its evidence twice.
+    v1::FrameAck ack;
+    ack.set_sequence(request.sequence());
+    ack.set_session_sequence(frame_sequence);
+    ack.set_duplicate(true);
+    timings.fill(ack.mutable_timings(), false);
+    ack.set_session_frames_fused(session.counters().frames_fused);
+    return ack;
+  }
   if (const Status s = checkAdmissible(session, fuse); !s.isOk()) return fail(s);
 
   Stopwatch stage;
@@ -146,10 +160,12 @@ v1::FrameAck FrameService::processFrame(Session& session, const v1::FrameRequest
 
   v1::FrameAck ack;
   ack.set_sequence(request.sequence());
+  ack.set_session_sequence(frame_sequence);
   if (fuse) {
     stage.reset();
-    Result<IntegrationStats> stats = session.integrate(*frame, *probabilities);
+    Result<IntegrationStats> stats = fuseFrame(session, frame_sequence, *frame, *probabilities);
     if (!stats.isOk()) return fail(stats.status());
+    if (frame_sequence != 0) session.setLastFrameSequence(frame_sequence);
     timings.fuse_ms = stage.elapsedMs();
     ack.set_fused(true);
     ack.set_points_fused(stats->points_integrated);
@@ -171,6 +187,16 @@ v1::FrameAck FrameService::processFrame(Session& session, const v1::FrameRequest
   timings.fill(ack.mutable_timings(), true);
   ack.set_session_frames_fused(session.counters().frames_fused);
   return ack;
+}
+
+Result<IntegrationStats> FrameService::fuseFrame(Session& session, std::uint64_t frame_sequence,
+                                                 const RgbdFrame& frame,
+                                                 const ClassProbabilityImage& probabilities) {
+  if (!ctx_.durability) return session.integrate(frame, probabilities);
+  IntegrationStats stats;
+  SEMMAP_RETURN_IF_ERROR(
+      ctx_.durability->fuse(session, frame_sequence, frame, probabilities, &stats));
+  return stats;
 }
 
 // ------------------------------------------------------------------- batch
@@ -224,9 +250,9 @@ v1::LabelResult FrameService::labelBatchFrame(const Model& model,
   timings.label_ms = stage.elapsedMs();
   v1::LabelResult result;
   result.set_index(static_cast<std::uint32_t>(index));
-  const Status s = convert::labellingToProto(*labelling, convert::formOrArgmax(request.labelling()),
-                                             ctx_.labellingByteBudget(),
-                                             result.mutable_labelling());
+  const Status s =
+      convert::labellingToProto(*labelling, convert::formOrArgmax(request.labelling()),
+                                ctx_.labellingByteBudget(), result.mutable_labelling());
   model.labeller->recycle(std::move(*labelling));
   if (!s.isOk()) return convert::labelErrorResult(index, s);
   timings.fill(result.mutable_timings(), true);

@@ -104,7 +104,8 @@ class FrameStreamReactor final
         return invalidArgumentError(
             "session_id: the first FrameRequest of a stream must name the session");
       }
-      SEMMAP_ASSIGN_OR_RETURN(session_, service_.core().sessions().get(request.session_id()));
+      SEMMAP_ASSIGN_OR_RETURN(session_,
+                              service_.core().context().findSession(request.session_id()));
       session_id_ = session_->id();
       session_->streamOpened();
     } else if (!request.session_id().empty() && request.session_id() != session_->id()) {

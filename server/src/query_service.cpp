@@ -68,8 +68,7 @@ Status answerNearest(const Session& session, const v1::NearestObject& q,
 
 Status QueryService::backProject(const v1::BackProjectRequest& request,
                                  v1::BackProjectResponse* out) {
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
-                          ctx_.sessions.get(request.session_id()));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, ctx_.findSession(request.session_id()));
   Stopwatch total;
   SEMMAP_ASSIGN_OR_RETURN(const convert::ViewRequest view,
                           convert::viewRequestFromProto(request, ctx_.depthRange()));
@@ -118,8 +117,7 @@ Status QueryService::backProject(const v1::BackProjectRequest& request,
 
 Status QueryService::queryObjects(const v1::QueryObjectsRequest& request,
                                   v1::QueryObjectsResponse* out) {
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
-                          ctx_.sessions.get(request.session_id()));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, ctx_.findSession(request.session_id()));
   switch (request.query_case()) {
     case v1::QueryObjectsRequest::kByClass: {
       const auto& q = request.by_class();

@@ -66,11 +66,12 @@ Server::~Server() {
   shutdown();
 }
 
-Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options) {
+Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
+                                              ServiceEnvironment environment) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   auto impl = std::make_unique<Impl>();
   impl->options = options;
-  SEMMAP_ASSIGN_OR_RETURN(impl->core, ServiceCore::create(options));
+  SEMMAP_ASSIGN_OR_RETURN(impl->core, ServiceCore::create(options, std::move(environment)));
   impl->service = std::make_unique<MappingServiceImpl>(*impl->core);
   SEMMAP_ASSIGN_OR_RETURN(const HostPort hp, splitHostPort(options.listen_address));
   impl->host = hp.host;
@@ -89,6 +90,12 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options) {
     return unavailableError("cannot listen on " + options.listen_address +
                             " (address in use or not local?)");
   }
+  // NOT_SERVING while the persisted sessions come back, so a load balancer
+  // or a client waiting for health does not send frames into a half
+  // restored server.
+  impl->grpc_server->GetHealthCheckService()->SetServingStatus(kServiceName, false);
+  impl->grpc_server->GetHealthCheckService()->SetServingStatus("", false);
+  impl->core->restoreSessions();
   impl->grpc_server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
   impl->grpc_server->GetHealthCheckService()->SetServingStatus("", true);
 
@@ -171,6 +178,9 @@ void Server::shutdown() {
   impl_->grpc_server->Shutdown(deadline);
   impl_->grpc_server->Wait();
   impl_->core->pool().shutdown();
+  // No fusion runs any more: what every session acknowledged goes into its
+  // snapshot, so the next start replays no journal.
+  impl_->core->snapshotAll();
   if (impl_->http) {
     impl_->http->stop();
     if (impl_->http_thread.joinable()) impl_->http_thread.join();

@@ -39,6 +39,36 @@ Setter intSetter(T ServerOptions::*field, const char* name) {
   };
 }
 
+// "90", "90s", "30m", "12h", "7d" -> seconds.
+Result<double> parseDurationS(const std::string& v, const char* name) {
+  if (v.empty()) return bad(name, v, "empty duration");
+  double unit = 1.0;
+  std::string number = v;
+  switch (v.back()) {
+    case 's':
+      number.pop_back();
+      break;
+    case 'm':
+      unit = 60.0;
+      number.pop_back();
+      break;
+    case 'h':
+      unit = 3600.0;
+      number.pop_back();
+      break;
+    case 'd':
+      unit = 86400.0;
+      number.pop_back();
+      break;
+    default:
+      break;
+  }
+  auto parsed = parseDouble(number, name);
+  if (!parsed.isOk() || !(*parsed > 0) || !std::isfinite(*parsed))
+    return bad(name, v, "expected a positive duration such as 90s, 30m, 12h or 7d");
+  return *parsed * unit;
+}
+
 Setter doubleSetter(double ServerOptions::*field, const char* name) {
   return [field, name](ServerOptions& o, const std::string& v) -> Status {
     auto parsed = parseDouble(v, name);
@@ -80,6 +110,36 @@ const std::vector<OptionSpec>& optionSpecs() {
        stringSetter(&O::model_extension)},
       {"map-dir", "DIR", "directory SaveMap writes into (default: SaveMap disabled)",
        stringSetter(&O::map_dir)},
+      {"data-dir", "DIR",
+       "persist sessions here (journal + snapshots) and restore them at start (default: off)",
+       stringSetter(&O::data_dir)},
+      {"fsync", "POLICY", "when an acknowledged frame is on disk: always, everysec (default) or no",
+       [](O& o, const std::string& v) -> Status {
+         const auto policy = persist::parseFsyncPolicy(v);
+         if (!policy) return bad("fsync", v, "use always, everysec or no");
+         o.fsync_policy = *policy;
+         return okStatus();
+       }},
+      {"snapshot-every-frames", "N", "snapshot a session after N frames (default 100; 0 = off)",
+       intSetter(&O::snapshot_every_frames, "snapshot-every-frames")},
+      {"snapshot-every-s", "S",
+       "snapshot a session S seconds after its last snapshot if it changed (default 60; 0 = off)",
+       doubleSetter(&O::snapshot_every_s, "snapshot-every-s")},
+      {"snapshot-journal-mb", "MB", "snapshot when a journal passes MB MiB (default 256)",
+       [](O& o, const std::string& v) -> Status {
+         auto mb = parseInt(v, "snapshot-journal-mb");
+         if (!mb.isOk()) return mb.status();
+         if (*mb <= 0 || *mb > 1000000)
+           return bad("snapshot-journal-mb", v, "must be in 1..1000000");
+         o.snapshot_journal_bytes = static_cast<std::uint64_t>(*mb) << 20;
+         return okStatus();
+       }},
+      {"retention", "DURATION",
+       "delete files of unloaded sessions unused this long: 90s, 30m, 12h, 7d (default 7d)",
+       [](O& o, const std::string& v) -> Status {
+         SEMMAP_ASSIGN_OR_RETURN(o.retention_s, parseDurationS(v, "retention"));
+         return okStatus();
+       }},
       {"max-message-mb", "MB", "largest gRPC message in MiB (default 64)",
        [](O& o, const std::string& v) -> Status {
          auto mb = parseInt(v, "max-message-mb");
@@ -165,6 +225,11 @@ Status ServerOptions::validate() const {
   if (!std::isfinite(shutdown_grace_s) || shutdown_grace_s < 0 || shutdown_grace_s > 3600) {
     return bad("shutdown-grace-s", std::to_string(shutdown_grace_s), "must be in 0..3600");
   }
+  if (!std::isfinite(snapshot_every_s) || snapshot_every_s < 0)
+    return bad("snapshot-every-s", std::to_string(snapshot_every_s), "must be >= 0");
+  if (snapshot_journal_bytes == 0) return bad("snapshot-journal-mb", "0", "must be positive");
+  if (!std::isfinite(retention_s) || !(retention_s > 0))
+    return bad("retention", std::to_string(retention_s), "must be > 0");
   if (spdlog::level::from_str(log_level) == spdlog::level::off && log_level != "off") {
     return bad("log-level", log_level,
                "unknown level (trace, debug, info, warn, error, critical, off)");

@@ -4,8 +4,9 @@
 
 namespace semmap::server {
 
-ServiceContext::ServiceContext(const ServerOptions& o)
+ServiceContext::ServiceContext(const ServerOptions& o, ServiceEnvironment env)
     : options(o),
+      environment(std::move(env)),
       pool(resolveThreadCount(o.threads)),
       models(ModelRegistry::Options{o.model_dir, o.model_extension}),
       sessions(SessionManager::Options{o.max_sessions, o.session_idle_timeout_s}, pool),
@@ -14,6 +15,15 @@ ServiceContext::ServiceContext(const ServerOptions& o)
 Status ServiceContext::checkRunning() const {
   if (shuttingDown()) return unavailableError("server is shutting down");
   return okStatus();
+}
+
+Result<std::shared_ptr<Session>> ServiceContext::findSession(const std::string& id) {
+  if (durability) return durability->find(id);
+  return sessions.get(id);
+}
+
+Status ServiceContext::checkRestored() const {
+  return durability ? durability->checkRestored() : okStatus();
 }
 
 std::size_t ServiceContext::labellingByteBudget() const {

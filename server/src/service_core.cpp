@@ -6,16 +6,34 @@
 #include <spdlog/spdlog.h>
 
 #include "convert/stats.h"
+#include "semmap/core/file_system.h"
 #include "semmap/core/version.h"
+#include "semmap/persist/restore_policy.h"
 
 namespace semmap::server {
 
-ServiceCore::ServiceCore(const ServerOptions& options)
-    : ctx_(options), session_service_(ctx_), frame_service_(ctx_), query_service_(ctx_) {}
+ServiceCore::ServiceCore(const ServerOptions& options, ServiceEnvironment environment)
+    : ctx_(options, std::move(environment)),
+      session_service_(ctx_),
+      frame_service_(ctx_),
+      query_service_(ctx_) {}
 
-Result<std::unique_ptr<ServiceCore>> ServiceCore::create(const ServerOptions& options) {
+Result<std::unique_ptr<ServiceCore>> ServiceCore::create(const ServerOptions& options,
+                                                         ServiceEnvironment environment) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
-  std::unique_ptr<ServiceCore> core(new ServiceCore(options));
+  if (!environment.file_system) environment.file_system = posixFileSystem();
+  if (!environment.restore_policy) environment.restore_policy = persist::restoreAllPolicy();
+  // Folders are checked at start, not at the first SaveMap or frame, so a
+  // typo fails the deploy instead of a robot's session hours later.
+  if (!options.map_dir.empty()) {
+    SEMMAP_RETURN_IF_ERROR(
+        checkWritableDirectory(*environment.file_system, options.map_dir, /*create=*/false)
+            .withContext("--map-dir " + options.map_dir));
+  }
+  std::unique_ptr<ServiceCore> core(new ServiceCore(options, std::move(environment)));
+  if (!options.data_dir.empty()) {
+    SEMMAP_ASSIGN_OR_RETURN(core->ctx_.durability, SessionDurability::open(core->ctx_));
+  }
   core->initial_scan_ = core->ctx_.models.rescan();
   for (const auto& e : core->initial_scan_.errors) {
     spdlog::warn("model file {} skipped: {}", e.file, e.status.toString());
@@ -42,17 +60,30 @@ void ServiceCore::expiryLoop() {
   while (!stop_expiry_) {
     // Poll at a fraction of the timeout so expiry is prompt for short
     // timeouts (tests) and cheap for long ones.
-    const double period_s = std::clamp(timeout_s / 4.0, 0.05, 1.0);
+    const double period_s = std::clamp((timeout_s > 0 ? timeout_s : 4.0) / 4.0, 0.05, 1.0);
     expiry_cv_.wait_for(lock, std::chrono::duration<double>(period_s),
                         [this] { return stop_expiry_; });
     if (stop_expiry_) break;
     lock.unlock();
-    for (const std::string& id : ctx_.sessions.expireIdle()) {
-      ctx_.metrics.sessions_expired.fetch_add(1);
-      spdlog::info("[session {}] closed after {:.1f} s idle", id, timeout_s);
+    if (ctx_.durability) {
+      // Idle sessions are snapshotted and unloaded, not deleted.
+      ctx_.durability->housekeeping();
+    } else {
+      for (const std::string& id : ctx_.sessions.expireIdle()) {
+        ctx_.metrics.sessions_expired.fetch_add(1);
+        spdlog::info("[session {}] closed after {:.1f} s idle", id, timeout_s);
+      }
     }
     lock.lock();
   }
+}
+
+void ServiceCore::restoreSessions() {
+  if (ctx_.durability) ctx_.durability->restoreAll();
+}
+
+void ServiceCore::snapshotAll() {
+  if (ctx_.durability) ctx_.durability->snapshotAll();
 }
 
 Status ServiceCore::getStats(v1::Stats* out) {

@@ -65,6 +65,39 @@ Result<IntegrationStats> Session::integrate(const RgbdFrame& frame,
   return stats;
 }
 
+Result<const MapFrameUpdate*> Session::prepareUpdate(const RgbdFrame& frame,
+                                                     const ClassProbabilityImage& probabilities,
+                                                     IntegrationStats* stats) {
+  // No lock: prepareUpdate reads the tree only through const paths that
+  // readers share, and writes only the map's scratch buffers, which no
+  // reader touches; the lane runs one such task at a time.
+  SEMMAP_RETURN_IF_ERROR(mapper_.map().prepareUpdate(frame, probabilities, update_scratch_, stats));
+  return &update_scratch_;
+}
+
+Status Session::applyUpdate(const MapFrameUpdate& update, IntegrationStats* stats) {
+  {
+    std::unique_lock<std::shared_mutex> lock(map_mutex_);
+    {
+      std::lock_guard<std::mutex> index_lock(index_mutex_);
+      index_.reset();
+    }
+    const Status s = mapper_.map().applyUpdate(update, stats);
+    memory_bytes_.store(mapper_.map().memoryUsageBytes());
+    voxels_.store(mapper_.map().counts().occupied_voxels);
+    if (!s.isOk()) return s;
+  }
+  frames_fused_.fetch_add(1);
+  return okStatus();
+}
+
+void Session::restoreCounters(std::uint64_t frames_fused, std::uint64_t frames_rejected,
+                              double created_unix_s) {
+  frames_fused_.store(frames_fused);
+  frames_rejected_.store(frames_rejected);
+  created_unix_s_.store(created_unix_s);
+}
+
 SessionSummary Session::summary() const {
   SessionSummary s;
   s.id = id_;
@@ -82,10 +115,17 @@ SessionSummary Session::summary() const {
   s.frames_fused = frames_fused_.load();
   s.frames_rejected = frames_rejected_.load();
   s.idle_s = idleSeconds();
-  s.created_unix_s = created_unix_s_;
+  s.created_unix_s = created_unix_s_.load();
   s.active_streams = std::max(0, active_streams_.load());
   s.imported = imported_;
   s.label_stride = label_stride_;
+  s.last_sequence = last_frame_sequence_.load();
+  if (const std::shared_ptr<persist::SessionLog> log = this->log()) {
+    s.persisted = true;
+    const Status failure = log->failure();
+    s.read_only = !failure.isOk();
+    if (!failure.isOk()) s.persistence_error = failure.message();
+  }
   return s;
 }
 

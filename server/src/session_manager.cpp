@@ -97,14 +97,22 @@ Result<std::shared_ptr<Session>> SessionManager::close(const std::string& id) {
   return s;
 }
 
+namespace {
+
+bool isIdle(const Session& s, double timeout_s) {
+  const Session::Counters c = s.counters();
+  return c.active_streams == 0 && c.queue_depth == 0 && s.idleSeconds() > timeout_s;
+}
+
+}  // namespace
+
 std::vector<std::string> SessionManager::expireIdle() {
   std::vector<std::string> expired;
   if (options_.idle_timeout_s <= 0) return expired;
   std::lock_guard<std::mutex> lock(mutex_);
   for (auto it = sessions_.begin(); it != sessions_.end();) {
     Session& s = *it->second;
-    const Session::Counters c = s.counters();
-    if (c.active_streams == 0 && c.queue_depth == 0 && s.idleSeconds() > options_.idle_timeout_s) {
+    if (isIdle(s, options_.idle_timeout_s)) {
       s.markClosed();
       expired.push_back(it->first);
       it = sessions_.erase(it);
@@ -113,6 +121,27 @@ std::vector<std::string> SessionManager::expireIdle() {
     }
   }
   return expired;
+}
+
+std::vector<std::shared_ptr<Session>> SessionManager::idleSessions() const {
+  std::vector<std::shared_ptr<Session>> idle;
+  if (options_.idle_timeout_s <= 0) return idle;
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& [id, s] : sessions_) {
+    if (isIdle(*s, options_.idle_timeout_s)) idle.push_back(s);
+  }
+  return idle;
+}
+
+bool SessionManager::removeIfIdle(const std::shared_ptr<Session>& session) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = sessions_.find(session->id());
+  if (it == sessions_.end() || it->second != session) return false;
+  const Session::Counters c = session->counters();
+  if (c.active_streams != 0 || c.queue_depth != 0) return false;
+  session->markClosed();
+  sessions_.erase(it);
+  return true;
 }
 
 void SessionManager::closeAll() {

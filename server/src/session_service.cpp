@@ -25,6 +25,22 @@ Result<int> labelStrideFromProto(std::uint32_t stride) {
 
 }  // namespace
 
+Status SessionService::checkIdFree(const std::string& id) const {
+  // Unloaded (idle) sessions keep their ids.
+  if (ctx_.durability && ctx_.durability->holdsUnloaded(id)) {
+    return alreadyExistsError("session '" + id + "' already exists");
+  }
+  return okStatus();
+}
+
+Status SessionService::persistNew(Session& session) {
+  if (!ctx_.durability) return okStatus();
+  const Status persisted = ctx_.durability->persistNew(session);
+  // A session that cannot be persisted is not announced.
+  if (!persisted.isOk()) (void)ctx_.sessions.close(session.id());
+  return persisted;
+}
+
 // ------------------------------------------------------------------ models
 
 Status SessionService::listModels(v1::ListModelsResponse* out) const {
@@ -45,6 +61,7 @@ Status SessionService::reloadModels(v1::ReloadModelsResponse* out) {
 Status SessionService::createSession(const v1::CreateSessionRequest& request,
                                      v1::SessionInfo* out) {
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRunning());
+  SEMMAP_RETURN_IF_ERROR(ctx_.checkRestored());
   if (request.model().empty()) return invalidArgumentError("model: missing (see ListModels)");
   if (!request.session_id().empty())
     SEMMAP_RETURN_IF_ERROR(SessionManager::validateId(request.session_id()));
@@ -58,9 +75,11 @@ Status SessionService::createSession(const v1::CreateSessionRequest& request,
   SEMMAP_ASSIGN_OR_RETURN(
       SemanticMap map, SemanticMap::create(map_options, classes, ModelInfo{model->name, version}));
   SEMMAP_ASSIGN_OR_RETURN(const int stride, labelStrideFromProto(request.label_stride()));
+  SEMMAP_RETURN_IF_ERROR(checkIdFree(request.session_id()));
   SEMMAP_ASSIGN_OR_RETURN(
       std::shared_ptr<Session> session,
       ctx_.sessions.create(request.session_id(), model, std::move(map), false, stride));
+  SEMMAP_RETURN_IF_ERROR(persistNew(*session));
   ctx_.metrics.sessions_created.fetch_add(1);
   spdlog::info("[session {}] created with model {} v{}, voxel {} m", session->id(), model->name,
                model->version, map_options.voxel_size_m);
@@ -69,7 +88,7 @@ Status SessionService::createSession(const v1::CreateSessionRequest& request,
 }
 
 Status SessionService::getSession(const std::string& id, v1::SessionInfo* out) {
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, ctx_.sessions.get(id));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, ctx_.findSession(id));
   convert::sessionInfoToProto(s->summary(), out);
   return okStatus();
 }
@@ -81,9 +100,15 @@ Status SessionService::listSessions(v1::ListSessionsResponse* out) {
 }
 
 Status SessionService::closeSession(const std::string& id, v1::CloseSessionResponse* out) {
+  SEMMAP_RETURN_IF_ERROR(ctx_.checkRestored());
+  // An unloaded session is closed like a loaded one.
+  if (ctx_.durability) (void)ctx_.findSession(id);
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, ctx_.sessions.close(id));
   const SessionSummary summary = s->summary();
   convert::sessionInfoToProto(summary, out->mutable_final_info());
+  // Its journal and snapshots go; a map saved with SaveMap stays in
+  // --map-dir.
+  if (ctx_.durability) ctx_.durability->remove(id);
   spdlog::info("[session {}] closed after {} frames", id, summary.frames_fused);
   return okStatus();
 }
@@ -92,7 +117,7 @@ Status SessionService::closeSession(const std::string& id, v1::CloseSessionRespo
 
 Result<std::string> SessionService::exportMap(const std::string& session_id,
                                               const std::string& format) {
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, ctx_.sessions.get(session_id));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, ctx_.findSession(session_id));
   const std::optional<MapFileFormat> parsed =
       format.empty() ? MapFileFormat::kSmap : parseMapFileFormat(format);
   if (!parsed) {
@@ -113,6 +138,7 @@ Result<std::string> SessionService::exportMap(const std::string& session_id,
 Status SessionService::importMap(const std::string& session_id, const std::string& model_name,
                                  const std::string& bytes, v1::SessionInfo* out) {
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRunning());
+  SEMMAP_RETURN_IF_ERROR(ctx_.checkRestored());
   if (!session_id.empty()) SEMMAP_RETURN_IF_ERROR(SessionManager::validateId(session_id));
   if (bytes.empty()) return invalidArgumentError("data: the map file is empty");
   Result<SemanticMap> map = SemanticMap::deserialize(bytes, "imported map");
@@ -131,9 +157,17 @@ Status SessionService::importMap(const std::string& session_id, const std::strin
                                   "' has different classes from the imported map");
     }
   }
+  if (map->memoryUsageBytes() > ctx_.options.max_session_memory_bytes) {
+    return resourceExhaustedError(
+        "the imported map needs " + std::to_string(map->memoryUsageBytes()) +
+        " bytes, over the per-session limit of " +
+        std::to_string(ctx_.options.max_session_memory_bytes) + " (max-session-memory-mb)");
+  }
+  SEMMAP_RETURN_IF_ERROR(checkIdFree(session_id));
   SEMMAP_ASSIGN_OR_RETURN(
       std::shared_ptr<Session> session,
       ctx_.sessions.create(session_id, std::move(model), std::move(map).value(), true));
+  SEMMAP_RETURN_IF_ERROR(persistNew(*session));
   ctx_.metrics.sessions_created.fetch_add(1);
   spdlog::info("[session {}] imported ({} bytes)", session->id(), bytes.size());
   convert::sessionInfoToProto(session->summary(), out);
@@ -144,8 +178,7 @@ Status SessionService::saveMap(const v1::SaveMapRequest& request, v1::SaveMapRes
   if (ctx_.options.map_dir.empty()) {
     return failedPreconditionError("SaveMap is disabled: the server was started without --map-dir");
   }
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
-                          ctx_.sessions.get(request.session_id()));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, ctx_.findSession(request.session_id()));
   const std::string name = request.file_name().empty()
                                ? session->id() + std::string(kMapFileExtension)
                                : request.file_name();
@@ -153,8 +186,17 @@ Status SessionService::saveMap(const v1::SaveMapRequest& request, v1::SaveMapRes
   const fs::path path = fs::path(ctx_.options.map_dir) / name;
   const std::string bytes =
       session->readMap([](const SemanticMap& map) { return map.serialize(); });
-  if (const Status s = writeFileAtomic(*posixFileSystem(), path.string(), bytes); !s.isOk()) {
-    return s.withContext("SaveMap");
+  // Atomic and synced (file and folder): after a crash the file is the old
+  // one or the whole new one.
+  if (const Status s = writeFileAtomic(*ctx_.environment.file_system, path.string(), bytes);
+      !s.isOk()) {
+    return s.withContext("SaveMap " + name);
+  }
+  if (ctx_.durability && session->log()) {
+    session->setSavedName(name);
+    // A snapshot too (it also clears a read-only state once the disk
+    // accepts writes again).
+    SEMMAP_RETURN_IF_ERROR(ctx_.durability->snapshotInLane(session, "SaveMap"));
   }
   out->set_path(path.string());
   out->set_bytes(bytes.size());

@@ -9,6 +9,13 @@ if(TARGET semmap_server_lib AND TARGET semmap_client AND TARGET semmap_synth)
   target_compile_definitions(service_integration_test PRIVATE
     SEMMAP_SERVER_EXECUTABLE="$<TARGET_FILE:semmap-server>")
   add_dependencies(service_integration_test semmap-server)
+  semmap_add_test(durability_test
+    SOURCES durability_test.cpp service_fixture.cpp
+    DEPS semmap_server_lib semmap_client semmap::synth semmap::forest semmap::persist
+    LABELS integration)
+  target_compile_definitions(durability_test PRIVATE
+    SEMMAP_SERVER_EXECUTABLE="$<TARGET_FILE:semmap-server>")
+  add_dependencies(durability_test semmap-server)
 endif()
 # The service core called directly, without gRPC.
 if(TARGET semmap_server_lib AND TARGET semmap_client AND TARGET semmap_synth)

@@ -80,5 +80,33 @@ TEST(ServerArgs, ReportsBadFilesAndFlags) {
   EXPECT_NE(help->help_text.find("--model-dir"), std::string::npos);
 }
 
+TEST(ServerArgs, DurabilityOptions) {
+  auto defaults = parseServerArgs({});
+  ASSERT_OK(defaults.status());
+  EXPECT_TRUE(defaults->options.data_dir.empty());
+  EXPECT_EQ(defaults->options.fsync_policy, persist::FsyncPolicy::kEverySecond);
+  EXPECT_EQ(defaults->options.retention_s, 7 * 86400.0);
+  auto set = parseServerArgs({"--data-dir", "d", "--fsync", "always", "--retention", "12h",
+                              "--snapshot-every-frames", "50", "--snapshot-journal-mb", "8"});
+  ASSERT_OK(set.status());
+  EXPECT_EQ(set->options.data_dir, "d");
+  EXPECT_EQ(set->options.fsync_policy, persist::FsyncPolicy::kAlways);
+  EXPECT_EQ(set->options.retention_s, 12 * 3600.0);
+  EXPECT_EQ(set->options.snapshot_every_frames, 50u);
+  EXPECT_EQ(set->options.snapshot_journal_bytes, 8u << 20);
+  EXPECT_EQ(parseServerArgs({"--retention", "90s"})->options.retention_s, 90.0);
+  EXPECT_EQ(parseServerArgs({"--retention", "30m"})->options.retention_s, 1800.0);
+  EXPECT_EQ(parseServerArgs({"--retention", "2d"})->options.retention_s, 2 * 86400.0);
+  for (const std::vector<std::string>& bad : {std::vector<std::string>{"--fsync", "sometimes"},
+                                              {"--retention", "0"},
+                                              {"--retention", "soon"},
+                                              {"--snapshot-journal-mb", "0"},
+                                              {"--snapshot-every-s", "-1"}}) {
+    const Status s = parseServerArgs(bad).status();
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << bad[0] << " " << bad[1];
+    EXPECT_NE(s.message().find(bad[0].substr(2)), std::string::npos) << s;
+  }
+}
+
 }  // namespace
 }  // namespace semmap::server

@@ -165,6 +165,10 @@ Result<std::vector<std::string>> SessionStore::list() {
   return ids;
 }
 
+bool SessionStore::contains(const std::string& id) {
+  return fs_->exists(join(sessionFolder(id), kSnapshotFileName));
+}
+
 Result<std::shared_ptr<SessionLog>> SessionStore::create(const SessionMetadata& meta_in,
                                                          std::string_view map_bytes) {
   const std::string folder = sessionFolder(meta_in.session_id);

@@ -3,9 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include "semmap/core/file_system.h"
 #include "semmap/persist/crc32c.h"
 #include "semmap/persist/fault_file_system.h"
-#include "semmap/core/file_system.h"
 #include "testing/test_util.h"
 
 namespace semmap::persist {

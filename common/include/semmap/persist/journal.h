@@ -31,8 +31,8 @@
 #include <thread>
 #include <vector>
 
-#include "semmap/core/result.h"
 #include "semmap/core/file_system.h"
+#include "semmap/core/result.h"
 
 namespace semmap::persist {
 

@@ -22,8 +22,8 @@
 #include <string_view>
 #include <vector>
 
-#include "semmap/core/result.h"
 #include "semmap/core/file_system.h"
+#include "semmap/core/result.h"
 #include "semmap/persist/journal.h"
 #include "semmap/persist/snapshot.h"
 
@@ -108,8 +108,11 @@ class SessionStore {
   const Options& options() const { return options_; }
   FileSystem& fileSystem() { return *fs_; }
 
-  /// Ids of the sessions with a folder in the store, sorted.
+  /// Ids of the sessions with a snapshot in the store, sorted.
   Result<std::vector<std::string>> list();
+  /// True when the session has a snapshot (a folder without one is what a
+  /// crash during create() leaves; create() reuses it).
+  bool contains(const std::string& id);
 
   /// Persists a new session: its first snapshot and an empty journal.
   /// kAlreadyExists when the id has files.

@@ -57,6 +57,10 @@ class FrameService {
   /// Labels and fuses one frame of `session`; runs in its lane.
   v1::FrameAck processFrame(Session& session, const v1::FrameRequest& request, int threads,
                             Clock::time_point received);
+  /// Stage 2: Session::integrate, or with --data-dir the journaled fuse.
+  Result<IntegrationStats> fuseFrame(Session& session, std::uint64_t frame_sequence,
+                                     const RgbdFrame& frame,
+                                     const ClassProbabilityImage& probabilities);
   /// Why a frame cannot be fused now, or OK.
   Status checkAdmissible(const Session& session, bool fuse) const;
   v1::FrameAck rejectFrame(Session& session, std::uint64_t sequence, const Status& status,

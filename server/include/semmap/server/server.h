@@ -9,15 +9,16 @@
 /// Shutdown order: health NOT_SERVING, new frames refused (UNAVAILABLE),
 /// open streams are told to finish (queued frames still get their acks, then
 /// the stream ends with UNAVAILABLE), gRPC stops accepting and gives calls
-/// `shutdown_grace_s` before cancelling them, the worker pool drains, the
-/// HTTP endpoint stops. Thread safe: shutdown() may be called from any thread
-/// (main calls it after SIGINT/SIGTERM) and more than once.
+/// `shutdown_grace_s` before cancelling them, the worker pool drains, every
+/// persisted session that changed is snapshotted, the HTTP endpoint stops. Thread safe: shutdown()
+/// may be called from any thread (main calls it after SIGINT/SIGTERM) and more than once.
 
 #include <memory>
 #include <string>
 
 #include "semmap/core/result.h"
 #include "semmap/server/server_options.h"
+#include "semmap/server/service_environment.h"
 
 namespace semmap::server {
 
@@ -26,8 +27,13 @@ class ServiceCore;
 class Server {
  public:
   /// Builds and starts everything; kInvalidArgument for bad options,
-  /// kUnavailable when a port cannot be bound.
-  static Result<std::unique_ptr<Server>> start(const ServerOptions& options);
+  /// kUnavailable when a port cannot be bound, the folder's error when
+  /// --map-dir or --data-dir is missing or unwritable. With --data-dir the
+  /// persisted sessions are restored before this returns; meanwhile the
+  /// server already listens and health reports NOT_SERVING (session calls
+  /// are UNAVAILABLE), then SERVING.
+  static Result<std::unique_ptr<Server>> start(const ServerOptions& options,
+                                               ServiceEnvironment environment = {});
   ~Server();  ///< shutdown() if not done yet
   Server(const Server&) = delete;
   Server& operator=(const Server&) = delete;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "semmap/core/result.h"
+#include "semmap/persist/journal.h"
 
 namespace semmap::server {
 
@@ -34,6 +35,10 @@ struct ServerOptions {
   static constexpr double kDefaultSessionIdleTimeoutS = 600.0;
   static constexpr int kDefaultMaxBatchFrames = 256;
   static constexpr double kDefaultShutdownGraceS = 5.0;
+  static constexpr std::uint64_t kDefaultSnapshotEveryFrames = 100;
+  static constexpr double kDefaultSnapshotEveryS = 60.0;
+  static constexpr std::uint64_t kDefaultSnapshotJournalBytes = std::uint64_t{256} << 20;
+  static constexpr double kDefaultRetentionS = 7 * 24 * 3600.0;
 
   std::string listen_address = kDefaultListenAddress;
   /// Prometheus text endpoint (GET /metrics); empty = disabled. Port 0 picks
@@ -45,12 +50,34 @@ struct ServerOptions {
   /// returns FAILED_PRECONDITION.
   std::string map_dir;
 
+  /// Durable sessions (docs/operations.md "Durability"): every session is
+  /// journaled and snapshotted here and restored at start. Empty = sessions
+  /// live in memory only (they die with the process).
+  std::string data_dir;
+  /// When a journaled frame is acknowledged (see persist::FsyncPolicy).
+  persist::FsyncPolicy fsync_policy = persist::FsyncPolicy::kEverySecond;
+  /// A session is snapshotted (and its journal emptied) after this many
+  /// frames, this many seconds with new frames, or a journal this large,
+  /// whichever comes first; also on SaveMap, when it goes idle and at a
+  /// clean shutdown. 0 disables the frame or time trigger. The frame
+  /// trigger bounds the replay at start: ~40 ms a 640x480 frame on the
+  /// loaded 2-core machine, so 100 frames keep 16 sessions under ~30 s
+  /// (docs/operations.md "Durability").
+  std::uint64_t snapshot_every_frames = kDefaultSnapshotEveryFrames;
+  double snapshot_every_s = kDefaultSnapshotEveryS;
+  std::uint64_t snapshot_journal_bytes = kDefaultSnapshotJournalBytes;
+  /// Files of a session that is not loaded (idle, unloaded) are deleted
+  /// after this long without use.
+  double retention_s = kDefaultRetentionS;
+
   std::size_t max_message_bytes = kDefaultMaxMessageBytes;
   int max_sessions = kDefaultMaxSessions;
   std::size_t max_session_memory_bytes = kDefaultMaxSessionMemoryBytes;
   int max_stream_inflight = kDefaultMaxStreamInflight;
   int max_session_queue = kDefaultMaxSessionQueue;
-  double session_idle_timeout_s = kDefaultSessionIdleTimeoutS;  ///< 0 = never expire
+  /// Sessions idle this long are closed, or with data_dir snapshotted and
+  /// unloaded from memory (the next call loads them back). 0 = never.
+  double session_idle_timeout_s = kDefaultSessionIdleTimeoutS;
   int max_batch_frames = kDefaultMaxBatchFrames;
   /// Worker threads for labelling and fusion; 0 = all cores.
   int threads = 0;

@@ -16,9 +16,10 @@
 ///
 /// Where the next layers go: authentication and tenant checks sit in the
 /// gRPC layer in front of the services (an interceptor or MappingServiceImpl
-/// before dispatch); per-session durability hooks into Session::integrate
-/// and SessionManager create/close; per-tenant limits beside the per-session
-/// ones in FrameService::submitFrame and SessionManager::create.
+/// before dispatch); per-tenant limits beside the per-session ones in
+/// FrameService::submitFrame and SessionManager::create. Durability
+/// (--data-dir) is ServiceContext::durability, called by the services at
+/// create, fuse, SaveMap and close (session_durability.h).
 ///
 /// Thread safe: every method may be called from any gRPC thread. Frame and
 /// batch work runs on the shared WorkerPool (see worker_pool.h for how cores
@@ -41,10 +42,14 @@ namespace semmap::server {
 
 class ServiceCore {
  public:
-  /// Validates `options`, starts the worker pool and the idle-expiry thread,
-  /// and loads the models (bad files are skipped and logged, see
-  /// initialScan()).
-  static Result<std::unique_ptr<ServiceCore>> create(const ServerOptions& options);
+  /// Validates `options`, checks that --map-dir and --data-dir exist and are
+  /// writable (the error names the path and the reason), opens the data
+  /// folder, starts the worker pool and the idle-expiry thread, and loads
+  /// the models (bad files are skipped and logged, see initialScan()).
+  /// With a data folder the core starts "restoring": session calls are
+  /// UNAVAILABLE until restoreSessions() ran.
+  static Result<std::unique_ptr<ServiceCore>> create(const ServerOptions& options,
+                                                     ServiceEnvironment environment = {});
   /// Stops new work, drains the pool and closes every session.
   ~ServiceCore();
   ServiceCore(const ServiceCore&) = delete;
@@ -63,6 +68,15 @@ class ServiceCore {
   FrameService& frameService() { return frame_service_; }
   QueryService& queryService() { return query_service_; }
 
+  // ---- durability (no-ops without --data-dir)
+  /// Restores the persisted sessions (SessionDurability::restoreAll); once
+  /// at start, before health reports SERVING.
+  void restoreSessions();
+  bool restoring() const { return ctx_.durability && ctx_.durability->restoring(); }
+  /// Snapshots every changed session (clean shutdown, after the pool
+  /// drained).
+  void snapshotAll();
+
   // ---- observability
   Status getStats(v1::Stats* out);
   std::string renderPrometheus();
@@ -75,7 +89,7 @@ class ServiceCore {
   std::size_t labellingByteBudget() const { return ctx_.labellingByteBudget(); }
 
  private:
-  explicit ServiceCore(const ServerOptions& options);
+  ServiceCore(const ServerOptions& options, ServiceEnvironment environment);
   void expiryLoop();
 
   ServiceContext ctx_;

@@ -12,8 +12,9 @@
 ///                map lock and refreshes the counters.
 /// Today the frame service runs both in the session's lane, one frame at a
 /// time; overlapping them only changes where label() is scheduled.
-/// integrate() and the creation of the session are the only places the map
-/// changes (the hook for a per-session journal).
+/// integrate() (or, for a persisted session, prepareUpdate() + applyUpdate()
+/// around its journal record, see session_durability.h) and the creation of
+/// the session are the only places the map changes.
 ///
 /// Threads: counters are atomics. The map sits behind a shared_mutex:
 /// integrate() takes it exclusively, queries and exports share it. A
@@ -28,13 +29,15 @@
 #include <shared_mutex>
 #include <string>
 
+#include "semmap/camera/class_probability_image.h"
 #include "semmap/camera/rgbd_frame.h"
 #include "semmap/core/class_table.h"
 #include "semmap/core/result.h"
-#include "semmap/camera/class_probability_image.h"
+#include "semmap/map/map_frame_update.h"
 #include "semmap/map/map_index.h"
 #include "semmap/map/semantic_map.h"
 #include "semmap/mapper/mapper.h"
+#include "semmap/persist/session_store.h"
 #include "semmap/server/model_registry.h"
 #include "semmap/server/worker_pool.h"
 
@@ -56,6 +59,10 @@ struct SessionSummary {
   int active_streams = 0;
   bool imported = false;
   int label_stride = 1;
+  std::uint64_t last_sequence = 0;  ///< highest FrameRequest.session_sequence fused
+  bool persisted = false;           ///< has a journal and snapshots (--data-dir)
+  bool read_only = false;           ///< persisted, but a disk error stopped its journal
+  std::string persistence_error;    ///< why it is read-only
 };
 
 class Session {
@@ -83,7 +90,7 @@ class Session {
   bool imported() const { return imported_; }
   /// The fast labeller's stride for this session's frames (1 = every pixel).
   int labelStride() const { return label_stride_; }
-  double createdUnixS() const { return created_unix_s_; }
+  double createdUnixS() const { return created_unix_s_.load(); }
 
   // ---- the two stages of a frame
 
@@ -104,6 +111,56 @@ class Session {
   /// into its buffers instead of faulting in 10 MB of fresh pages. Takes no
   /// lock.
   void recycle(ClassProbabilityImage&& labelling) const { mapper_.recycle(std::move(labelling)); }
+
+  // ---- stage 2 split for a journal (persisted sessions)
+
+  /// The update `frame` would make (SemanticMap::prepareUpdate), into the
+  /// session's reused update buffer. Uses the map's scratch buffers, never
+  /// the tree, so readers holding the shared lock are unaffected; only from
+  /// the session's lane (one task at a time).
+  Result<const MapFrameUpdate*> prepareUpdate(const RgbdFrame& frame,
+                                              const ClassProbabilityImage& probabilities,
+                                              IntegrationStats* stats);
+  /// Applies an update (exclusive map lock), refreshes the counters and
+  /// counts the frame as fused; errors leave the map unchanged. Lane only.
+  Status applyUpdate(const MapFrameUpdate& update, IntegrationStats* stats);
+
+  // ---- persistence state (--data-dir; see session_durability.h)
+
+  /// The session's journal and snapshots; null for memory-only sessions and,
+  /// with --data-dir, until its first snapshot is written.
+  std::shared_ptr<persist::SessionLog> log() const {
+    std::lock_guard<std::mutex> lock(persist_mutex_);
+    return log_;
+  }
+  void setLog(std::shared_ptr<persist::SessionLog> log) {
+    std::lock_guard<std::mutex> lock(persist_mutex_);
+    log_ = std::move(log);
+  }
+  /// SaveMap wrote the map under this name (kept in the metadata).
+  std::string savedName() const {
+    std::lock_guard<std::mutex> lock(persist_mutex_);
+    return saved_name_;
+  }
+  void setSavedName(std::string name) {
+    std::lock_guard<std::mutex> lock(persist_mutex_);
+    saved_name_ = std::move(name);
+  }
+  /// Highest FrameRequest.session_sequence fused (0 = none): a resend at or
+  /// below it is acknowledged as a duplicate, not fused twice.
+  std::uint64_t lastFrameSequence() const { return last_frame_sequence_.load(); }
+  void setLastFrameSequence(std::uint64_t sequence) { last_frame_sequence_.store(sequence); }
+  /// At most one snapshot task is queued per session: true when this caller
+  /// may queue one (and must call endSnapshot() when it ran or was dropped).
+  bool tryBeginSnapshot() { return !snapshot_pending_.exchange(true); }
+  void endSnapshot() { snapshot_pending_.store(false); }
+  /// Steady-clock seconds of the last snapshot (the time-based trigger).
+  double lastSnapshotS() const { return last_snapshot_s_.load(); }
+  void setLastSnapshotS(double t) { last_snapshot_s_.store(t); }
+  /// The counters and creation time a restored session had when it was
+  /// persisted (from its metadata and journal).
+  void restoreCounters(std::uint64_t frames_fused, std::uint64_t frames_rejected,
+                       double created_unix_s);
 
   // ---- readers
 
@@ -153,7 +210,14 @@ class Session {
   const std::shared_ptr<WorkerPool::Lane> lane_;
   const bool imported_;
   const int label_stride_;
-  const double created_unix_s_;
+  std::atomic<double> created_unix_s_;
+  MapFrameUpdate update_scratch_;  ///< lane only; keeps its capacity
+  mutable std::mutex persist_mutex_;
+  std::shared_ptr<persist::SessionLog> log_;
+  std::string saved_name_;
+  std::atomic<std::uint64_t> last_frame_sequence_{0};
+  std::atomic<bool> snapshot_pending_{false};
+  std::atomic<double> last_snapshot_s_{0.0};
   mutable std::mutex index_mutex_;
   mutable std::shared_ptr<const MapIndex> index_;
   std::atomic<std::int64_t> last_used_ns_;

@@ -48,6 +48,11 @@ class SessionManager {
   /// Closes sessions idle longer than the timeout that have no open stream
   /// and no queued frame. Returns their ids.
   std::vector<std::string> expireIdle();
+  /// Idle sessions (as expireIdle judges them) without removing them.
+  std::vector<std::shared_ptr<Session>> idleSessions() const;
+  /// Removes `session` if it is still the one under its id and still idle
+  /// (no stream, nothing queued); for unloading after its snapshot.
+  bool removeIfIdle(const std::shared_ptr<Session>& session);
   /// Closes everything (shutdown).
   void closeAll();
   int size() const;

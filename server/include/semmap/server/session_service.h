@@ -45,6 +45,12 @@ class SessionService {
   Status saveMap(const v1::SaveMapRequest& request, v1::SaveMapResponse* out);
 
  private:
+  /// kAlreadyExists when `id` belongs to an unloaded persisted session.
+  Status checkIdFree(const std::string& id) const;
+  /// With --data-dir, the new session's first snapshot; on failure the
+  /// session is removed again and the error returned.
+  Status persistNew(Session& session);
+
   ServiceContext& ctx_;
 };
 

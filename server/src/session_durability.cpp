@@ -1,0 +1,358 @@
+#include "semmap/server/session_durability.h"
+
+#include <algorithm>
+#include <future>
+
+#include <spdlog/spdlog.h>
+
+#include "semmap/core/file_system.h"
+#include "semmap/core/parallel.h"
+#include "semmap/core/timer.h"
+#include "semmap/persist/update_codec.h"
+#include "semmap/server/service_context.h"
+
+namespace semmap::server {
+namespace {
+
+double unixNowS() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+double steadyNowS() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+SessionDurability::SessionDurability(ServiceContext& context,
+                                     std::unique_ptr<persist::SessionStore> store)
+    : ctx_(context), store_(std::move(store)) {}
+
+Result<std::unique_ptr<SessionDurability>> SessionDurability::open(ServiceContext& context) {
+  const ServerOptions& options = context.options;
+  SEMMAP_RETURN_IF_ERROR(
+      checkWritableDirectory(*context.environment.file_system, options.data_dir, /*create=*/false)
+          .withContext("--data-dir " + options.data_dir));
+  persist::SessionStore::Options store_options;
+  store_options.data_dir = options.data_dir;
+  store_options.fsync_policy = options.fsync_policy;
+  SEMMAP_ASSIGN_OR_RETURN(
+      std::unique_ptr<persist::SessionStore> store,
+      persist::SessionStore::open(context.environment.file_system, store_options));
+  return std::unique_ptr<SessionDurability>(new SessionDurability(context, std::move(store)));
+}
+
+Status SessionDurability::checkRestored() const {
+  if (restoring()) return unavailableError("server is restoring its sessions; retry shortly");
+  return okStatus();
+}
+
+Result<std::shared_ptr<Session>> SessionDurability::find(const std::string& id) {
+  SEMMAP_RETURN_IF_ERROR(checkRestored());
+  Result<std::shared_ptr<Session>> found = ctx_.sessions.get(id);
+  if (found.isOk() || found.status().code() != StatusCode::kNotFound) return found;
+  if (!SessionManager::validateId(id).isOk()) return found;
+  std::lock_guard<std::mutex> lock(load_mutex_);
+  found = ctx_.sessions.get(id);
+  if (found.isOk() || !store_->contains(id)) return found;
+  SEMMAP_RETURN_IF_ERROR(ctx_.checkRunning());
+  return load(id);
+}
+
+bool SessionDurability::holdsUnloaded(const std::string& id) const {
+  return !id.empty() && store_->contains(id) && !ctx_.sessions.get(id).isOk();
+}
+
+persist::SessionMetadata SessionDurability::metadataOf(Session& s) {
+  persist::SessionMetadata m;
+  m.session_id = s.id();
+  if (s.model()) {
+    m.model = s.model()->name;
+  } else if (!s.imported()) {
+    s.readMap([&](const SemanticMap& map) { m.model = map.model().name; });
+  }
+  const Session::Counters c = s.counters();
+  m.label_stride = s.labelStride();
+  m.imported = s.imported();
+  m.created_unix_s = s.createdUnixS();
+  m.frames_fused = c.frames_fused;
+  m.frames_rejected = c.frames_rejected;
+  m.last_frame_sequence = s.lastFrameSequence();
+  m.saved_name = s.savedName();
+  return m;
+}
+
+Status SessionDurability::persistNew(Session& session) {
+  const std::string bytes = session.readMap([](const SemanticMap& map) { return map.serialize(); });
+  Result<std::shared_ptr<persist::SessionLog>> log = store_->create(metadataOf(session), bytes);
+  if (!log.isOk()) {
+    return Status(log.status().code(),
+                  "session '" + session.id() + "' cannot be persisted: " + log.status().message());
+  }
+  session.setLastSnapshotS(steadyNowS());
+  session.setLog(std::move(log).value());
+  return okStatus();
+}
+
+void SessionDurability::remove(const std::string& id) {
+  if (const Status removed = store_->remove(id); !removed.isOk())
+    spdlog::error("[session {}] removing its files failed: {}", id, removed.toString());
+}
+
+Status SessionDurability::checkWritable(const Session& session) const {
+  const std::shared_ptr<persist::SessionLog> log = session.log();
+  if (!log) return unavailableError("session '" + session.id() + "' is not persisted yet; retry");
+  if (const Status failure = log->failure(); !failure.isOk()) {
+    return Status(failure.code(), "session '" + session.id() +
+                                      "' is read-only after a disk error (queries still work; "
+                                      "SaveMap retries the snapshot): " +
+                                      failure.message());
+  }
+  return okStatus();
+}
+
+Status SessionDurability::fuse(Session& session, std::uint64_t frame_sequence,
+                               const RgbdFrame& frame, const ClassProbabilityImage& probabilities,
+                               IntegrationStats* stats) {
+  const std::shared_ptr<persist::SessionLog> log = session.log();
+  // Prepare outside the writer lock (queries go on), journal, then apply:
+  // what the map applies is exactly what a replay will.
+  SEMMAP_ASSIGN_OR_RETURN(const MapFrameUpdate* update,
+                          session.prepareUpdate(frame, probabilities, stats));
+  const std::string encoded = persist::encodeUpdate(*update);
+  Result<std::uint64_t> record = log->appendFrame(frame_sequence, encoded);
+  if (!record.isOk()) {
+    spdlog::error("[session {}] journal write failed, the session is read-only: {}", session.id(),
+                  record.status().toString());
+    return Status(record.status().code(), "session '" + session.id() +
+                                              "' is read-only after a disk error (the frame was "
+                                              "not fused; queries still work): " +
+                                              record.status().message());
+  }
+  return session.applyUpdate(*update, stats);
+}
+
+Status SessionDurability::snapshot(Session& session, std::string_view why) {
+  const std::shared_ptr<persist::SessionLog> log = session.log();
+  if (!log || session.closed()) return okStatus();
+  Stopwatch watch;
+  persist::SessionMetadata meta = metadataOf(session);
+  const std::string bytes = session.readMap([](const SemanticMap& map) { return map.serialize(); });
+  const std::uint64_t records = log->recordsSinceSnapshot();
+  const Status s = log->snapshot(std::move(meta), bytes);
+  session.setLastSnapshotS(steadyNowS());
+  if (!s.isOk()) {
+    spdlog::error("[session {}] snapshot ({}) failed, the session is read-only: {}", session.id(),
+                  why, s.toString());
+    return s;
+  }
+  spdlog::debug("[session {}] snapshot ({}): {} bytes, {} journal records folded in, {:.1f} ms",
+                session.id(), why, bytes.size(), records, watch.elapsedMs());
+  return okStatus();
+}
+
+Status SessionDurability::snapshotInLane(const std::shared_ptr<Session>& session,
+                                         std::string_view why) {
+  if (!session->log()) return okStatus();
+  auto done = std::make_shared<std::promise<Status>>();
+  std::future<Status> result = done->get_future();
+  std::shared_ptr<Session> keep = session;
+  if (!ctx_.pool.submit(session->lane(),
+                        [this, keep, done, why](int) { done->set_value(snapshot(*keep, why)); })) {
+    return unavailableError("server is shutting down");
+  }
+  return result.get();
+}
+
+void SessionDurability::maybeScheduleSnapshot(const std::shared_ptr<Session>& session,
+                                              bool idle_check) {
+  const std::shared_ptr<persist::SessionLog> log = session->log();
+  if (!log || session->closed() || ctx_.shuttingDown()) return;
+  const std::uint64_t records = log->recordsSinceSnapshot();
+  if (records == 0) return;
+  const ServerOptions& o = ctx_.options;
+  const char* why = nullptr;
+  if (o.snapshot_every_frames > 0 && records >= o.snapshot_every_frames) {
+    why = "frame count";
+  } else if (log->journalBytes() >= o.snapshot_journal_bytes) {
+    why = "journal size";
+  } else if (idle_check && o.snapshot_every_s > 0 &&
+             steadyNowS() - session->lastSnapshotS() >= o.snapshot_every_s) {
+    why = "interval";
+  }
+  if (why == nullptr || !session->tryBeginSnapshot()) return;
+  std::shared_ptr<Session> keep = session;
+  const bool queued = ctx_.pool.submit(session->lane(), [this, keep, why](int) {
+    (void)snapshot(*keep, why);
+    keep->endSnapshot();
+  });
+  if (!queued) session->endSnapshot();
+}
+
+void SessionDurability::housekeeping() {
+  if (restoring()) return;
+  unloadIdle();
+  for (const auto& s : ctx_.sessions.list()) maybeScheduleSnapshot(s, /*idle_check=*/true);
+  applyRetention();
+}
+
+void SessionDurability::unloadIdle() {
+  for (const std::shared_ptr<Session>& s : ctx_.sessions.idleSessions()) {
+    if (!s->tryBeginSnapshot()) continue;
+    std::shared_ptr<Session> keep = s;
+    // In the lane: a frame queued meanwhile runs after the snapshot, and
+    // removeIfIdle then sees it and keeps the session.
+    const bool queued = ctx_.pool.submit(s->lane(), [this, keep](int) {
+      const std::shared_ptr<persist::SessionLog> log = keep->log();
+      Status snapshotted = okStatus();
+      if (log && log->recordsSinceSnapshot() > 0) snapshotted = snapshot(*keep, "idle");
+      if (snapshotted.isOk() && (!log || log->failure().isOk()) &&
+          ctx_.sessions.removeIfIdle(keep)) {
+        ctx_.metrics.sessions_expired.fetch_add(1);
+        spdlog::info("[session {}] unloaded after {:.1f} s idle (its files stay in {})", keep->id(),
+                     ctx_.options.session_idle_timeout_s, store_->sessionFolder(keep->id()));
+      }
+      keep->endSnapshot();
+    });
+    if (!queued) s->endSnapshot();
+  }
+}
+
+void SessionDurability::applyRetention() {
+  const auto now = std::chrono::steady_clock::now();
+  if (last_retention_check_.time_since_epoch().count() != 0 &&
+      now - last_retention_check_ < std::chrono::seconds(60))
+    return;
+  last_retention_check_ = now;
+  Result<std::vector<std::string>> ids = store_->list();
+  if (!ids.isOk()) return;
+  const double now_unix = unixNowS();
+  std::lock_guard<std::mutex> lock(load_mutex_);
+  for (const std::string& id : *ids) {
+    if (ctx_.sessions.get(id).isOk()) continue;  // loaded: in use
+    Result<double> t = store_->snapshotTimeUnixS(id);
+    if (!t.isOk() || now_unix - *t < ctx_.options.retention_s) continue;
+    if (const Status s = store_->remove(id); s.isOk()) {
+      spdlog::info("[session {}] files deleted: unused for {:.1f} days (--retention)", id,
+                   (now_unix - *t) / 86400.0);
+    } else {
+      spdlog::error("[session {}] retention: {}", id, s.toString());
+    }
+  }
+}
+
+Result<std::shared_ptr<Session>> SessionDurability::load(const std::string& id) {
+  Stopwatch watch;
+  SEMMAP_ASSIGN_OR_RETURN(persist::SessionStore::Loaded loaded, store_->load(id));
+  const std::string where = store_->sessionFolder(id);
+  SEMMAP_ASSIGN_OR_RETURN(SemanticMap map, SemanticMap::deserialize(loaded.map_bytes, where));
+  loaded.map_bytes.clear();
+  loaded.map_bytes.shrink_to_fit();
+  persist::SessionMetadata& meta = loaded.meta;
+  std::uint64_t replayed = 0;
+  bool replay_stopped = false;
+  for (const persist::JournalRecord& record : loaded.records) {
+    Status s = okStatus();
+    if (record.type != static_cast<std::uint32_t>(persist::RecordType::kFrameUpdate)) {
+      s = invalidArgumentError("unknown record type " + std::to_string(record.type));
+    } else {
+      Result<persist::FrameRecord> frame = persist::decodeFrameRecord(record.payload);
+      Result<MapFrameUpdate> update =
+          frame.isOk() ? persist::decodeUpdate(frame->update_bytes) : frame.status();
+      s = update.isOk() ? map.applyUpdate(*update) : update.status();
+      if (s.isOk()) {
+        ++meta.frames_fused;
+        meta.last_frame_sequence = std::max(meta.last_frame_sequence, frame->frame_sequence);
+      }
+    }
+    if (!s.isOk()) {
+      // A record that passed its CRC but cannot be applied (written by a
+      // newer build?): stop here, never apply a later one without it.
+      spdlog::warn(
+          "[session {}] journal record {} cannot be replayed ({}); restored through "
+          "record {}, later records are dropped",
+          id, record.sequence, s.toString(), record.sequence - 1);
+      replay_stopped = true;
+      break;
+    }
+    ++replayed;
+  }
+  std::shared_ptr<const Model> model;
+  if (!meta.model.empty()) {
+    Result<std::shared_ptr<const Model>> found = ctx_.models.find(meta.model);
+    if (found.isOk()) {
+      model = std::move(found).value();
+    } else if (!meta.imported) {
+      spdlog::warn(
+          "[session {}] model '{}' is not loaded: the session answers queries but "
+          "refuses frames until it is restored with the model present",
+          id, meta.model);
+    }
+  }
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          ctx_.sessions.create(id, std::move(model), std::move(map), meta.imported,
+                                               std::max(1, meta.label_stride)));
+  session->restoreCounters(meta.frames_fused, meta.frames_rejected, meta.created_unix_s);
+  session->setLastFrameSequence(meta.last_frame_sequence);
+  session->setSavedName(meta.saved_name);
+  session->setLastSnapshotS(steadyNowS());
+  session->setLog(loaded.log);
+  // The journal's unreplayable records are folded away with a snapshot.
+  if (replay_stopped) (void)snapshot(*session, "restore");
+  spdlog::info("[session {}] restored: {} frames fused, {} replayed from the journal, {:.0f} ms",
+               id, meta.frames_fused, replayed, watch.elapsedMs());
+  return session;
+}
+
+void SessionDurability::restoreAll() {
+  Stopwatch watch;
+  const ServerOptions& o = ctx_.options;
+  Result<std::vector<std::string>> ids = store_->list();
+  if (!ids.isOk()) {
+    spdlog::error("restore: listing {} failed: {}", o.data_dir, ids.status().toString());
+    restoring_.store(false);
+    return;
+  }
+  applyRetention();
+  // Most recently used first; beyond max-sessions the rest load on use.
+  std::vector<std::pair<double, std::string>> candidates;
+  for (const std::string& id : *ids) {
+    if (!ctx_.environment.restore_policy->shouldRestore(id)) continue;
+    Result<double> t = store_->snapshotTimeUnixS(id);
+    if (t.isOk()) candidates.emplace_back(*t, id);
+  }
+  std::sort(candidates.begin(), candidates.end(), std::greater<>());
+  if (static_cast<int>(candidates.size()) > o.max_sessions) {
+    spdlog::info(
+        "restore: {} sessions in {}, restoring the {} most recent (max-sessions); the "
+        "others load on first use",
+        candidates.size(), o.data_dir, o.max_sessions);
+    candidates.resize(static_cast<std::size_t>(o.max_sessions));
+  }
+  std::atomic<int> restored{0};
+  parallelFor(0, candidates.size(), resolveThreadCount(o.threads), [&](std::size_t i, int) {
+    const std::string& id = candidates[i].second;
+    Result<std::shared_ptr<Session>> s = load(id);
+    if (s.isOk()) {
+      restored.fetch_add(1);
+    } else {
+      spdlog::error("[session {}] not restored (its files stay in {}): {}", id,
+                    store_->sessionFolder(id), s.status().toString());
+    }
+  });
+  spdlog::info("restore: {} of {} sessions from {} (policy '{}', fsync {}) in {:.0f} ms",
+               restored.load(), candidates.size(), o.data_dir,
+               ctx_.environment.restore_policy->name(), persist::toString(o.fsync_policy),
+               watch.elapsedMs());
+  restoring_.store(false);
+}
+
+void SessionDurability::snapshotAll() {
+  for (const std::shared_ptr<Session>& s : ctx_.sessions.list()) {
+    const std::shared_ptr<persist::SessionLog> log = s->log();
+    if (log && log->recordsSinceSnapshot() > 0) (void)snapshot(*s, "shutdown");
+  }
+  store_->syncAll();
+}
+
+}  // namespace semmap::server
