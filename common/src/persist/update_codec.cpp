@@ -146,7 +146,8 @@ Result<MapFrameUpdate> decodeBody(std::string_view body) {
     }
   }
   std::uint8_t mode = 0;
-  if (!in.raw(mode) || mode > 1) return malformed("bad free-space mode");
+  if (!in.raw(mode) || mode > static_cast<std::uint8_t>(MapFrameUpdate::FreeSpace::kFullRayCast))
+    return malformed("bad free-space mode");
   u.free_space = static_cast<MapFrameUpdate::FreeSpace>(mode);
   if (!in.raw(u.free_level) || u.free_level > 15) return malformed("bad free-space level");
   std::uint64_t cells = 0;

@@ -32,13 +32,15 @@ struct Recorded {
   MapOptions options;
 };
 
-Recorded record(ObservationModel model, int frames = 6) {
+Recorded record(ObservationModel model, int frames = 6,
+                FreeSpaceMode mode = FreeSpaceMode::kClearSeenSurface) {
   testing::MapScene scene;
   scene.boxes.push_back({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.2, 0.2, 0.2), 2});
   scene.boxes.push_back({Eigen::Vector3d(0.3, 0, 0), Eigen::Vector3d(0.4, 0.1, 0.3), 1});
   const PinholeCamera camera = testing::smallCamera();
   Recorded r;
   r.options.free_space = true;
+  r.options.free_space_mode = mode;
   r.options.observation_model = model;
   auto live = SemanticMap::create(r.options, mapTestClasses(3));
   EXPECT_TRUE(live.isOk());
@@ -73,6 +75,23 @@ TEST(UpdateCodec, RoundTripsRealUpdatesAndReplaysToTheSameMap) {
     EXPECT_TRUE(had_free_cells);
     EXPECT_TRUE(replayed->tree().sameContent(r.after.back().tree()));
   }
+}
+
+TEST(UpdateCodec, FullRayCastUpdatesReplayToTheSameMap) {
+  // Full mode creates free voxels in unknown space; the journal must carry
+  // that mode so a replay creates them too.
+  Recorded r = record(ObservationModel::kPerFrameAverage, 4, FreeSpaceMode::kFullRayCast);
+  auto replayed = SemanticMap::create(r.options, mapTestClasses(3));
+  ASSERT_TRUE(replayed.isOk());
+  for (const MapFrameUpdate& u : r.updates) {
+    ASSERT_EQ(u.free_space, MapFrameUpdate::FreeSpace::kFullRayCast);
+    ASSERT_FALSE(u.free_cells.empty());
+    Result<MapFrameUpdate> back = decodeUpdate(encodeUpdate(u));
+    ASSERT_TRUE(back.isOk()) << back.status();
+    EXPECT_TRUE(sameUpdate(*back, u));
+    ASSERT_OK(replayed->applyUpdate(*back));
+  }
+  EXPECT_TRUE(replayed->tree().sameContent(r.after.back().tree()));
 }
 
 TEST(UpdateCodec, EmptyUpdateRoundTrips) {
