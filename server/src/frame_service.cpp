@@ -1,5 +1,8 @@
 #include "semmap/server/frame_service.h"
 
+#include <algorithm>
+#include <optional>
+
 #include <spdlog/spdlog.h>
 
 #include "convert/frames.h"
@@ -44,6 +47,20 @@ struct FrameService::FrameTimings {
 
 // ------------------------------------------------------------------ frames
 
+// A streamed frame between its two stages. Stage 1 (label) fills it; stage
+// 2 (fuse and ack) reads it in the session's lane, in arrival order. A
+// frame that failed or was a duplicate in stage 1 still passes through
+// stage 2, so its ack keeps its place in the order.
+struct FrameService::LabelledFrame {
+  std::shared_ptr<const v1::FrameRequest> request;
+  FrameTimings timings;
+  Status status = okStatus();  ///< stage 1's error, answered by stage 2
+  bool duplicate = false;
+  std::optional<RgbdFrame> frame;
+  std::optional<ClassProbabilityImage> labelling;
+  Clock::time_point labelled_at;
+};
+
 void FrameService::submitFrame(const std::shared_ptr<Session>& session,
                                std::shared_ptr<const v1::FrameRequest> request, AckCallback done) {
   ctx_.metrics.frames_received.fetch_add(1);
@@ -61,14 +78,43 @@ void FrameService::submitFrame(const std::shared_ptr<Session>& session,
   }
   session->touch();
   std::shared_ptr<Session> keep = session;
-  const bool queued =
-      ctx_.pool.submit(session->lane(), [this, keep, request, done, received](int threads) {
-        v1::FrameAck ack = processFrame(*keep, *request, threads, received);
-        keep->leaveQueue();
-        keep->touch();
-        done(std::move(ack));
-        if (ctx_.durability) ctx_.durability->maybeScheduleSnapshot(keep, /*idle_check=*/false);
-      });
+  // Stage 2 and the ack, in the session's lane.
+  auto finish = [this, keep, done](LabelledFrame& labelled) {
+    v1::FrameAck ack = fuseStage(*keep, labelled);
+    keep->leaveQueue();
+    keep->touch();
+    done(std::move(ack));
+    if (ctx_.durability) ctx_.durability->maybeScheduleSnapshot(keep, /*idle_check=*/false);
+  };
+  bool queued = false;
+  if (!ctx_.options.overlap_label_fuse) {
+    // Both stages in one task of the session's lane.
+    queued =
+        ctx_.pool.submit(session->lane(), [this, keep, request, received, finish](int threads) {
+          LabelledFrame labelled = labelStage(*keep, request, threads, received);
+          finish(labelled);
+        });
+  } else {
+    // Stage 1 in the session's label lane (one labelling at a time, so a
+    // session's labellings never compete with each other), then stage 2 in
+    // its fusion lane: frame N+1 is labelled while frame N is fused. The
+    // label lane is FIFO with one task at a time, so stage-2 tasks are
+    // queued in arrival order.
+    queued = ctx_.pool.submit(
+        session->labelLane(), [this, keep, request, received, finish](int threads) {
+          auto labelled =
+              std::make_shared<LabelledFrame>(labelStage(*keep, request, threads, received));
+          const bool fused_later =
+              ctx_.pool.submit(keep->lane(), [labelled, finish](int) { finish(*labelled); });
+          if (!fused_later) {
+            // The pool stopped between the stages: answer here, in order
+            // (the fusion lane takes nothing more, so no later ack overtakes).
+            labelled->status = unavailableError("server is shutting down");
+            labelled->labelling.reset();
+            finish(*labelled);
+          }
+        });
+  }
   if (!queued) {
     session->leaveQueue();
     reject(unavailableError("server is shutting down"));
@@ -102,15 +148,90 @@ v1::FrameAck FrameService::rejectFrame(Session& session, std::uint64_t sequence,
   return ack;
 }
 
-v1::FrameAck FrameService::processFrame(Session& session, const v1::FrameRequest& request,
-                                        int threads, Clock::time_point received) {
-  FrameTimings timings{.received = received, .queue_ms = msSince(received)};
-  const bool fuse = !request.skip_fusion();
+bool FrameService::isDuplicate(const Session& session, const v1::FrameRequest& request) {
+  const std::uint64_t frame_sequence = request.session_sequence();
+  return !request.skip_fusion() && frame_sequence != 0 &&
+         frame_sequence <= session.lastFrameSequence();
+}
+
+FrameService::LabelledFrame FrameService::labelStage(
+    Session& session, std::shared_ptr<const v1::FrameRequest> request, int threads,
+    Clock::time_point received) {
+  LabelledFrame out;
+  out.request = std::move(request);
+  out.timings = FrameTimings{.received = received, .queue_ms = msSince(received)};
+  const v1::FrameRequest& r = *out.request;
+  const bool fuse = !r.skip_fusion();
+  auto fail = [&](Status status) {
+    out.status = std::move(status);
+    return std::move(out);
+  };
+  // A resend of a fused frame costs no labelling (stage 2 checks again,
+  // after the frames before it).
+  if (isDuplicate(session, r)) {
+    out.duplicate = true;
+    return std::move(out);
+  }
+  if (const Status s = checkAdmissible(session, fuse); !s.isOk()) return fail(s);
+
+  Stopwatch stage;
+  Result<RgbdFrame> frame = convert::frameFromProto(r.frame(), frameOptions(ctx_, fuse));
+  if (!frame.isOk()) return fail(frame.status());
+  out.timings.decode_ms = stage.elapsedMs();
+  // A labelling that cannot be sent refuses the frame before it is fused, so
+  // an ack never reports fused = true together with an error code.
+  if (!v1::LabellingForm_IsValid(r.labelling())) {
+    return fail(invalidArgumentError("labelling: unknown form " +
+                                     std::to_string(static_cast<int>(r.labelling())) +
+                                     " (frame not fused)"));
+  }
+  if (const std::uint64_t bytes = convert::labellingPayloadBytes(
+          static_cast<std::uint64_t>(frame->width()), static_cast<std::uint64_t>(frame->height()),
+          session.model()->forest->numClasses(), r.labelling());
+      r.labelling() == v1::LABELLING_FLOAT && bytes > ctx_.labellingByteBudget()) {
+    return fail(resourceExhaustedError(
+        "labelling: float probabilities need " + std::to_string(bytes) +
+        " bytes, more than the message limit of " + std::to_string(ctx_.labellingByteBudget()) +
+        "; ask for LABELLING_QUANTISED (frame not fused)"));
+  }
+
+  // The pool's fair share counts this session's running fusion as a task;
+  // the labeller's threads are its own, so while labelling alone it takes
+  // every core (the fusion thread overlaps it), and k concurrent labellings
+  // share the cores k ways.
+  const int labelling_now = labelling_.fetch_add(1) + 1;
+  const int label_threads = std::max(threads, ctx_.pool.threads() / labelling_now);
+  stage.reset();
+  Result<ClassProbabilityImage> labelling = session.label(*frame, label_threads);
+  labelling_.fetch_sub(1);
+  if (!labelling.isOk()) return fail(labelling.status());
+  ctx_.metrics.frames_labelled.fetch_add(1);
+  out.timings.label_ms = stage.elapsedMs();
+  out.frame = std::move(frame).value();
+  out.labelling = std::move(labelling).value();
+  out.labelled_at = Clock::now();
+  return out;
+}
+
+v1::FrameAck FrameService::fuseStage(Session& session, LabelledFrame& labelled) {
+  const v1::FrameRequest& request = *labelled.request;
+  FrameTimings& timings = labelled.timings;
+  if (labelled.labelling) timings.queue_ms += msSince(labelled.labelled_at);
+  // The labelling's buffers go back to the labeller when this frame is
+  // done, fused or not, so the session's next frame writes into them
+  // instead of faulting in 10 MB of fresh pages (docs/labelling.md).
+  struct Recycle {
+    const Session& session;
+    std::optional<ClassProbabilityImage>& labelling;
+    ~Recycle() {
+      if (labelling) session.recycle(std::move(*labelling));
+    }
+  } recycle{session, labelled.labelling};
   auto fail = [&](const Status& status) {
     return rejectFrame(session, request.sequence(), status, timings);
   };
   const std::uint64_t frame_sequence = request.session_sequence();
-  if (fuse && frame_sequence != 0 && frame_sequence <= session.lastFrameSequence()) {
+  if (labelled.duplicate || isDuplicate(session, request)) {
     // Already fused (a resend after a reconnect or a restart): acknowledge
     // it without counting its evidence twice.
     v1::FrameAck ack;
@@ -121,49 +242,20 @@ v1::FrameAck FrameService::processFrame(Session& session, const v1::FrameRequest
     ack.set_session_frames_fused(session.counters().frames_fused);
     return ack;
   }
+  if (!labelled.status.isOk()) return fail(labelled.status);
+  const bool fuse = !request.skip_fusion();
+  // Again: the frames fused since stage 1 may have closed the session or
+  // taken the map over its memory limit.
   if (const Status s = checkAdmissible(session, fuse); !s.isOk()) return fail(s);
 
-  Stopwatch stage;
-  Result<RgbdFrame> frame = convert::frameFromProto(request.frame(), frameOptions(ctx_, fuse));
-  if (!frame.isOk()) return fail(frame.status());
-  timings.decode_ms = stage.elapsedMs();
-  // A labelling that cannot be sent refuses the frame before it is fused, so
-  // an ack never reports fused = true together with an error code.
-  if (!v1::LabellingForm_IsValid(request.labelling())) {
-    return fail(invalidArgumentError("labelling: unknown form " +
-                                     std::to_string(static_cast<int>(request.labelling())) +
-                                     " (frame not fused)"));
-  }
-  if (const std::uint64_t bytes = convert::labellingPayloadBytes(
-          static_cast<std::uint64_t>(frame->width()), static_cast<std::uint64_t>(frame->height()),
-          session.model()->forest->numClasses(), request.labelling());
-      request.labelling() == v1::LABELLING_FLOAT && bytes > ctx_.labellingByteBudget()) {
-    return fail(resourceExhaustedError(
-        "labelling: float probabilities need " + std::to_string(bytes) +
-        " bytes, more than the message limit of " + std::to_string(ctx_.labellingByteBudget()) +
-        "; ask for LABELLING_QUANTISED (frame not fused)"));
-  }
-
-  stage.reset();
-  Result<ClassProbabilityImage> probabilities = session.label(*frame, threads);
-  if (!probabilities.isOk()) return fail(probabilities.status());
-  ctx_.metrics.frames_labelled.fetch_add(1);
-  timings.label_ms = stage.elapsedMs();
-  // The labelling's buffers go back to the labeller when this frame is
-  // done, fused or not, so the session's next frame writes into them
-  // instead of faulting in 10 MB of fresh pages (docs/labelling.md).
-  struct Recycle {
-    const Session& session;
-    ClassProbabilityImage& labelling;
-    ~Recycle() { session.recycle(std::move(labelling)); }
-  } recycle{session, *probabilities};
-
+  const ClassProbabilityImage& probabilities = *labelled.labelling;
   v1::FrameAck ack;
   ack.set_sequence(request.sequence());
   ack.set_session_sequence(frame_sequence);
   if (fuse) {
-    stage.reset();
-    Result<IntegrationStats> stats = fuseFrame(session, frame_sequence, *frame, *probabilities);
+    Stopwatch stage;
+    Result<IntegrationStats> stats =
+        fuseFrame(session, frame_sequence, *labelled.frame, probabilities);
     if (!stats.isOk()) return fail(stats.status());
     if (frame_sequence != 0) session.setLastFrameSequence(frame_sequence);
     timings.fuse_ms = stage.elapsedMs();
@@ -173,7 +265,7 @@ v1::FrameAck FrameService::processFrame(Session& session, const v1::FrameRequest
     ctx_.metrics.frames_fused.fetch_add(1);
   }
   if (request.labelling() != v1::LABELLING_NONE) {
-    const Status s = convert::labellingToProto(*probabilities, request.labelling(),
+    const Status s = convert::labellingToProto(probabilities, request.labelling(),
                                                ctx_.labellingByteBudget(), ack.mutable_labelling());
     if (!s.isOk()) {
       // Form and size were checked before fusion, so this is a bug; the

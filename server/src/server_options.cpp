@@ -163,6 +163,13 @@ const std::vector<OptionSpec>& optionSpecs() {
        intSetter(&O::max_stream_inflight, "max-stream-inflight")},
       {"max-session-queue", "N", "queued frames per session before RESOURCE_EXHAUSTED (default 16)",
        intSetter(&O::max_session_queue, "max-session-queue")},
+      {"overlap-label-fuse", "on|off",
+       "label a session's next frame while the previous one is fused (default on)",
+       [](O& o, const std::string& v) -> Status {
+         if (v != "on" && v != "off") return bad("overlap-label-fuse", v, "must be on or off");
+         o.overlap_label_fuse = v == "on";
+         return okStatus();
+       }},
       {"session-idle-timeout-s", "S", "close sessions idle this long (default 600; 0 = never)",
        doubleSetter(&O::session_idle_timeout_s, "session-idle-timeout-s")},
       {"max-batch-frames", "N", "frames per LabelBatch call (default 256)",

@@ -19,11 +19,13 @@ double unixNowS() {
 }  // namespace
 
 Session::Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
-                 std::shared_ptr<WorkerPool::Lane> lane, bool imported, int label_stride)
+                 std::shared_ptr<WorkerPool::Lane> lane,
+                 std::shared_ptr<WorkerPool::Lane> label_lane, bool imported, int label_stride)
     : id_(std::move(id)),
       model_(std::move(model)),
       mapper_(std::move(map), model_ ? model_->labeller : nullptr),
       lane_(std::move(lane)),
+      label_lane_(std::move(label_lane)),
       imported_(imported),
       label_stride_(label_stride),
       created_unix_s_(unixNowS()),

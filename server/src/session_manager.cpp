@@ -62,9 +62,9 @@ Result<std::shared_ptr<Session>> SessionManager::create(const std::string& reque
                                   std::to_string(options_.max_sessions) + "); close one first");
   }
   const std::string id = requested_id.empty() ? newIdLocked() : requested_id;
-  auto session =
-      std::make_shared<Session>(id, std::move(model), std::move(map),
-                                pool_.createLane("session " + id, 1), imported, label_stride);
+  auto session = std::make_shared<Session>(
+      id, std::move(model), std::move(map), pool_.createLane("session " + id, 1),
+      pool_.createLane("session " + id + " label", 1), imported, label_stride);
   sessions_[id] = session;
   return session;
 }

@@ -5,8 +5,12 @@
 /// (label only, no session), on protobuf messages but without gRPC.
 ///
 /// A streamed frame is admitted here (shutdown, session queue limit), then
-/// runs in its session's lane: decode (proto/convert), Session::label,
-/// Session::integrate, and the ack is encoded. Batch frames share one lane
+/// goes through two stages: (1) decode (proto/convert) and Session::label,
+/// in the session's label lane; (2) Session::integrate (or the journaled
+/// fuse) and the ack, in the session's lane. Both lanes run one task at a
+/// time in arrival order, so acks stay in order while frame N+1 is labelled
+/// during the fusion of frame N (ServerOptions::overlap_label_fuse; off, both
+/// stages run in one task of the session's lane). Batch frames share one lane
 /// per call that may use every worker.
 ///
 /// Thread safe: every method may be called from any thread. Completion
@@ -53,11 +57,17 @@ class FrameService {
  private:
   using Clock = std::chrono::steady_clock;
   struct FrameTimings;
+  struct LabelledFrame;
 
-  /// Labels and fuses one frame of `session`; runs in its lane.
-  v1::FrameAck processFrame(Session& session, const v1::FrameRequest& request, int threads,
-                            Clock::time_point received);
-  /// Stage 2: Session::integrate, or with --data-dir the journaled fuse.
+  /// Stage 1 of a streamed frame: admission, decoding, labelling (in the
+  /// session's label lane, or with stage 2 in one task of its lane).
+  LabelledFrame labelStage(Session& session, std::shared_ptr<const v1::FrameRequest> request,
+                           int threads, Clock::time_point received);
+  /// Stage 2: fusion and the ack; in the session's lane, in arrival order.
+  v1::FrameAck fuseStage(Session& session, LabelledFrame& labelled);
+  /// A resend at or below the session's last fused sequence.
+  static bool isDuplicate(const Session& session, const v1::FrameRequest& request);
+  /// The fusion itself: Session::integrate, or with --data-dir the journaled fuse.
   Result<IntegrationStats> fuseFrame(Session& session, std::uint64_t frame_sequence,
                                      const RgbdFrame& frame,
                                      const ClassProbabilityImage& probabilities);
@@ -70,6 +80,7 @@ class FrameService {
 
   ServiceContext& ctx_;
   std::atomic<int> batch_serial_{0};
+  std::atomic<int> labelling_{0};  ///< stage-1 labellings running now
 };
 
 }  // namespace semmap::server

@@ -75,6 +75,9 @@ struct ServerOptions {
   std::size_t max_session_memory_bytes = kDefaultMaxSessionMemoryBytes;
   int max_stream_inflight = kDefaultMaxStreamInflight;
   int max_session_queue = kDefaultMaxSessionQueue;
+  /// Label a session's frame N+1 while frame N is fused (two stages in two
+  /// lanes; acks stay in order). Off: both stages in one task per frame.
+  bool overlap_label_fuse = true;
   /// Sessions idle this long are closed, or with data_dir snapshotted and
   /// unloaded from memory (the next call loads them back). 0 = never.
   double session_idle_timeout_s = kDefaultSessionIdleTimeoutS;

@@ -78,7 +78,8 @@ class Session {
   };
 
   Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
-          std::shared_ptr<WorkerPool::Lane> lane, bool imported, int label_stride = 1);
+          std::shared_ptr<WorkerPool::Lane> lane, std::shared_ptr<WorkerPool::Lane> label_lane,
+          bool imported, int label_stride = 1);
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
@@ -86,7 +87,11 @@ class Session {
   /// The model frames are labelled with; null for an imported map without
   /// one (such a session answers queries but rejects frames).
   const std::shared_ptr<const Model>& model() const { return model_; }
+  /// The fusion lane: frames are fused (and acknowledged) one at a time in
+  /// arrival order; snapshots run here too.
   const std::shared_ptr<WorkerPool::Lane>& lane() const { return lane_; }
+  /// The label lane: one labelling at a time, ahead of the fusion lane.
+  const std::shared_ptr<WorkerPool::Lane>& labelLane() const { return label_lane_; }
   bool imported() const { return imported_; }
   /// The fast labeller's stride for this session's frames (1 = every pixel).
   int labelStride() const { return label_stride_; }
@@ -208,6 +213,7 @@ class Session {
   mutable std::shared_mutex map_mutex_;
   Mapper mapper_;  ///< the map and the model's labeller
   const std::shared_ptr<WorkerPool::Lane> lane_;
+  const std::shared_ptr<WorkerPool::Lane> label_lane_;
   const bool imported_;
   const int label_stride_;
   std::atomic<double> created_unix_s_;
