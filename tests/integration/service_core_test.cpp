@@ -3,7 +3,10 @@
 
 #include "semmap/server/service_core.h"
 
+#include <condition_variable>
+#include <filesystem>
 #include <future>
+#include <mutex>
 #include <memory>
 #include <string>
 #include <vector>
@@ -13,6 +16,7 @@
 #include "convert/frames.h"
 #include "convert/labellings.h"
 #include "convert/status.h"
+#include "semmap/map/semantic_map.h"
 #include "service_fixture.h"
 #include "testing/test_util.h"
 
@@ -174,6 +178,104 @@ TEST_F(ServiceCoreTest, ShutdownRejectsNewWork) {
   v1::SessionInfo info;
   EXPECT_STATUS_CODE(core_->sessionService().createSession(request, &info),
                      StatusCode::kUnavailable);
+}
+
+TEST_F(ServiceCoreTest, SessionCallsWaitForTheRestore) {
+  options_.data_dir = dir_->file("data");
+  std::filesystem::create_directories(options_.data_dir);
+  startCore();
+  // Until restoreSessions() ran (the server's health is NOT_SERVING then),
+  // nothing may create or look up a session that a restore could clash with.
+  EXPECT_TRUE(core_->restoring());
+  v1::CreateSessionRequest request;
+  request.set_session_id("early");
+  request.set_model("tiny");
+  v1::SessionInfo info;
+  EXPECT_STATUS_CODE(core_->sessionService().createSession(request, &info),
+                     StatusCode::kUnavailable);
+  EXPECT_STATUS_CODE(core_->sessionService().getSession("early", &info), StatusCode::kUnavailable);
+  v1::CloseSessionResponse closed;
+  EXPECT_STATUS_CODE(core_->sessionService().closeSession("early", &closed),
+                     StatusCode::kUnavailable);
+  core_->restoreSessions();
+  EXPECT_FALSE(core_->restoring());
+  ASSERT_OK(core_->sessionService().createSession(request, &info));
+  EXPECT_TRUE(info.persisted());
+}
+
+// Streams `frames` into a new session without waiting for acks (as a
+// stream with a deep window does) and returns the acks in callback order
+// and the fused map.
+struct StreamResult {
+  std::vector<v1::FrameAck> acks;
+  std::string smap;
+};
+
+TEST_F(ServiceCoreTest, OverlappedStagesKeepAcksInOrderAndFuseTheSameMap) {
+  auto seq = testSequence(kFullStreamSeed, 8);
+  ASSERT_OK(seq.status());
+  options_.max_session_queue = 64;
+  auto run = [&](bool overlap) {
+    options_.overlap_label_fuse = overlap;
+    startCore();
+    const std::string id = createSession(overlap ? "on" : "off");
+    auto session = core_->sessions().get(id);
+    EXPECT_OK(session.status());
+    StreamResult out;
+    std::mutex mutex;
+    std::condition_variable cv;
+    const std::size_t total = seq->frames.size() + 1;
+    for (std::size_t i = 0; i < seq->frames.size(); ++i) {
+      v1::FrameRequest request = frameRequest(seq->frames[i], 2 * i);
+      if (i == 3) {
+        // A bad frame between good ones: its error ack keeps its place.
+        v1::FrameRequest bad = frameRequest(seq->frames[i], 2 * i - 1);
+        bad.mutable_frame()->clear_t_w_c();
+        core_->frameService().submitFrame(*session, std::make_shared<const v1::FrameRequest>(bad),
+                                          [&](v1::FrameAck a) {
+                                            std::lock_guard<std::mutex> lock(mutex);
+                                            out.acks.push_back(std::move(a));
+                                            cv.notify_all();
+                                          });
+      }
+      core_->frameService().submitFrame(*session,
+                                        std::make_shared<const v1::FrameRequest>(request),
+                                        [&](v1::FrameAck a) {
+                                          std::lock_guard<std::mutex> lock(mutex);
+                                          out.acks.push_back(std::move(a));
+                                          cv.notify_all();
+                                        });
+    }
+    {
+      std::unique_lock<std::mutex> lock(mutex);
+      cv.wait(lock, [&] { return out.acks.size() == total; });
+    }
+    auto smap = core_->sessionService().exportMap(id, "");
+    EXPECT_OK(smap.status());
+    out.smap = smap.isOk() ? *smap : "";
+    core_.reset();
+    return out;
+  };
+  const StreamResult serial = run(false);
+  const StreamResult overlapped = run(true);
+  for (const StreamResult* r : {&serial, &overlapped}) {
+    ASSERT_EQ(r->acks.size(), seq->frames.size() + 1);
+    std::uint64_t last = 0;
+    for (std::size_t i = 0; i < r->acks.size(); ++i) {
+      const v1::FrameAck& ack = r->acks[i];
+      if (i > 0) EXPECT_GT(ack.sequence(), last) << "ack " << i << " out of order";
+      last = ack.sequence();
+      const bool bad = ack.sequence() == 5;
+      EXPECT_EQ(ack.fused(), !bad) << ack.sequence() << ": " << ack.message();
+      EXPECT_EQ(ack.code() != 0, bad) << ack.sequence();
+    }
+  }
+  auto a = SemanticMap::deserialize(serial.smap, "serial");
+  auto b = SemanticMap::deserialize(overlapped.smap, "overlapped");
+  ASSERT_OK(a.status());
+  ASSERT_OK(b.status());
+  EXPECT_TRUE(a->tree().sameContent(b->tree()));
+  EXPECT_GT(a->counts().occupied_voxels, 0u);
 }
 
 }  // namespace
