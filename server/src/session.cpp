@@ -32,6 +32,8 @@ Session::Session(std::string id, std::shared_ptr<const Model> model, SemanticMap
       last_used_ns_(steadyNowNs()) {
   memory_bytes_.store(mapper_.map().memoryUsageBytes());
   voxels_.store(mapper_.map().counts().occupied_voxels);
+  // An imported map brings the frames fused into it.
+  frames_fused_.store(mapper_.map().framesFused());
 }
 
 Status Session::checkCanLabel() const {

@@ -1,5 +1,6 @@
 #include "semmap/server/session_service.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <sstream>
 
@@ -72,9 +73,9 @@ Status SessionService::createSession(const v1::CreateSessionRequest& request,
   // Built with append: GCC 12 reports a false -Wrestrict on "v" + string.
   std::string version = "v";
   version.append(std::to_string(model->version));
-  SEMMAP_ASSIGN_OR_RETURN(
-      SemanticMap map, SemanticMap::create(map_options, classes, ModelInfo{model->name, version}));
   SEMMAP_ASSIGN_OR_RETURN(const int stride, labelStrideFromProto(request.label_stride()));
+  SEMMAP_ASSIGN_OR_RETURN(
+      SemanticMap map, SemanticMap::create(map_options, classes, ModelInfo{model->name, version, stride}));
   SEMMAP_RETURN_IF_ERROR(checkIdFree(request.session_id()));
   SEMMAP_ASSIGN_OR_RETURN(
       std::shared_ptr<Session> session,
@@ -164,9 +165,11 @@ Status SessionService::importMap(const std::string& session_id, const std::strin
         std::to_string(ctx_.options.max_session_memory_bytes) + " (max-session-memory-mb)");
   }
   SEMMAP_RETURN_IF_ERROR(checkIdFree(session_id));
+  // The map says which stride its frames were labelled with (format ≥ 5).
+  const int stride = std::clamp(map->model().label_stride, 1, FastLabellerOptions::kMaxStride);
   SEMMAP_ASSIGN_OR_RETURN(
       std::shared_ptr<Session> session,
-      ctx_.sessions.create(session_id, std::move(model), std::move(map).value(), true));
+      ctx_.sessions.create(session_id, std::move(model), std::move(map).value(), true, stride));
   SEMMAP_RETURN_IF_ERROR(persistNew(*session));
   ctx_.metrics.sessions_created.fetch_add(1);
   spdlog::info("[session {}] imported ({} bytes)", session->id(), bytes.size());

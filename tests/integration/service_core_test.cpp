@@ -152,6 +152,9 @@ TEST_F(ServiceCoreTest, ExportedMapsImportIntoANewSession) {
   ASSERT_OK(core_->sessionService().getSession(id, &source));
   EXPECT_TRUE(imported.imported());
   EXPECT_EQ(imported.voxels(), source.voxels());
+  // The file carries the frame count and the label stride (map format 5).
+  EXPECT_EQ(imported.frames_fused(), seq->frames.size());
+  EXPECT_EQ(imported.label_stride(), source.label_stride());
   for (const char* format : {"ot", "ply", "json", "png"}) {
     auto bytes = core_->sessionService().exportMap(id, format);
     ASSERT_OK(bytes.status());

@@ -34,6 +34,9 @@ namespace {
 // full_ray_pixel_stride; and a leaf with observation count 0 (a voxel only
 // crossed by rays, kFullRayCast) stores no beliefs (they are unused) and
 // mean point 0. Versions 1 to 3 load with the clear-seen-surface mode.
+// Version 5 adds, after the nodes, u64 frames fused (framesFused()) and
+// i32 label stride (ModelInfo::label_stride); version 4 files load with 0
+// frames and stride 1.
 // Version 2 (still read): no evidence cap or voxel prior; it loads with
 // cap 0 and a uniform prior, the rules it was fused under, so fusing on
 // into it continues the same map.
@@ -41,7 +44,7 @@ namespace {
 // point; such voxels load with the count saturated to 16 bits and no mean
 // point (renderers use the centre).
 constexpr char kMagic[8] = {'S', 'E', 'M', 'M', 'A', 'P', 'M', 'P'};
-constexpr std::uint32_t kFormatVersion = 4;
+constexpr std::uint32_t kFormatVersion = 5;
 constexpr std::uint32_t kOldestReadableVersion = 1;
 constexpr std::size_t kHeaderBytes = 8 + 4 + 8;
 constexpr std::size_t kMaxStringBytes = 1u << 20;
@@ -310,6 +313,8 @@ std::string SemanticMap::serialize() const {
   const SemanticOcTreeNode* root = tree_->getRoot();
   w.put(static_cast<std::uint64_t>(root == nullptr ? 0 : tree_->size()));
   if (root != nullptr) writeNodes(w, *tree_, root, numClasses());
+  w.put(frames_fused_);
+  w.put(static_cast<std::int32_t>(model_.label_stride));
 
   const std::string& payload = w.bytes();
   std::string out;
@@ -397,6 +402,15 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
       return r.error("read " + std::to_string(parser.read) + " nodes, the file declares " +
                      std::to_string(node_count));
     }
+  }
+  if (version >= 5) {
+    std::int32_t label_stride = 1;
+    SEMMAP_RETURN_IF_ERROR(r.get(map.frames_fused_, "frames fused"));
+    SEMMAP_RETURN_IF_ERROR(r.get(label_stride, "label stride"));
+    if (label_stride < 1 || label_stride > 64) {
+      return r.error("label stride " + std::to_string(label_stride) + " is not in 1..64");
+    }
+    map.model_.label_stride = label_stride;
   }
   if (r.remaining() != 0)
     return r.error(std::to_string(r.remaining()) + " bytes left after the nodes");

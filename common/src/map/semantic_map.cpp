@@ -147,6 +147,7 @@ SemanticMap SemanticMap::clone() const {
   SemanticMap copy(options_, classes_, model_);
   copy.tree_ = std::make_unique<SemanticOcTree>(*tree_);
   copy.counts_ = counts_;
+  copy.frames_fused_ = frames_fused_;
   return copy;
 }
 
@@ -1032,6 +1033,7 @@ Status SemanticMap::applyUpdate(const MapFrameUpdate& update, IntegrationStats* 
   }
   st.free_space_ms += stopwatch.elapsedMs() - surface_ms;
   tree_->markSizeChanged();
+  ++frames_fused_;
   st.elapsed_ms += stopwatch.elapsedMs();
   return okStatus();
 }

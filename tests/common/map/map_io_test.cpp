@@ -165,7 +165,7 @@ TEST(MapIo, FormatVersionOneStillLoads) {
   const std::string again = old->serialize();
   std::uint32_t version = 0;
   std::memcpy(&version, again.data() + 8, sizeof(version));
-  EXPECT_EQ(version, 4u);
+  EXPECT_EQ(version, 5u);
   auto back = SemanticMap::deserialize(again);
   ASSERT_TRUE(back.isOk()) << back.status();
   EXPECT_TRUE(back->tree().sameContent(old->tree()));
@@ -183,10 +183,51 @@ TEST(MapIo, FormatVersionThreeStillLoads) {
   EXPECT_TRUE(old->tree().sameContent(fresh.tree()));
   EXPECT_EQ(old->options().activeFreeSpaceMode(), FreeSpaceMode::kClearSeenSurface);
   EXPECT_EQ(old->options().full_ray_pixel_stride, MapOptions::kDefaultFullRayPixelStride);
-  EXPECT_EQ(old->serialize(), fresh.serialize());
+  // Format 3 kept no frame count or label stride.
+  EXPECT_EQ(old->framesFused(), 0u);
+  EXPECT_EQ(old->model().label_stride, 1);
+  EXPECT_EQ(fresh.framesFused(), 3u);
   std::uint32_t version = 0;
-  std::memcpy(&version, fresh.serialize().data() + 8, sizeof(version));
-  EXPECT_EQ(version, 4u);
+  std::memcpy(&version, old->serialize().data() + 8, sizeof(version));
+  EXPECT_EQ(version, 5u);
+  auto again = SemanticMap::deserialize(old->serialize());
+  ASSERT_TRUE(again.isOk()) << again.status();
+  expectSameMap(*again, fresh);
+}
+
+// testdata/small_map_v4.smap is smallMap() saved by the format-4 writer
+// (before the frame count and the label stride). It loads as the same map
+// with no frame count and stride 1, and saves as version 5.
+TEST(MapIo, FormatVersionFourStillLoads) {
+  auto old = SemanticMap::load(std::string(SEMMAP_SOURCE_DIR) +
+                               "/tests/common/map/testdata/small_map_v4.smap");
+  ASSERT_TRUE(old.isOk()) << old.status();
+  const SemanticMap fresh = smallMap();
+  expectSameMap(*old, fresh);
+  EXPECT_EQ(old->framesFused(), 0u);
+  EXPECT_EQ(old->model().label_stride, 1);
+  const std::string again = old->serialize();
+  std::uint32_t version = 0;
+  std::memcpy(&version, again.data() + 8, sizeof(version));
+  EXPECT_EQ(version, 5u);
+}
+
+// Format 5 keeps the frame count and the label stride, so a session
+// exported and imported again goes on as it was.
+TEST(MapIo, FrameCountAndLabelStrideRoundTrip) {
+  SemanticMap map = smallMap();
+  EXPECT_EQ(map.framesFused(), 3u);
+  MapOptions options;
+  auto strided = SemanticMap::create(options, testing::mapTestClasses(2), {"m", "v1", 3});
+  ASSERT_TRUE(strided.isOk());
+  auto back = SemanticMap::deserialize(strided->serialize());
+  ASSERT_TRUE(back.isOk()) << back.status();
+  EXPECT_EQ(back->model().label_stride, 3);
+  EXPECT_EQ(back->framesFused(), 0u);
+  back = SemanticMap::deserialize(map.serialize());
+  ASSERT_TRUE(back.isOk()) << back.status();
+  EXPECT_EQ(back->framesFused(), 3u);
+  EXPECT_EQ(map.clone().framesFused(), 3u);
 }
 
 // A full-ray-cast map holds free voxels without observations; they are

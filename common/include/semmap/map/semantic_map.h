@@ -26,6 +26,9 @@ namespace semmap {
 struct ModelInfo {
   std::string name;     ///< e.g. the forest file's model name; may be empty
   std::string version;  ///< free text, e.g. "forest-v1 2026-12-13"
+  /// The labeller stride the map's frames are labelled with (1 = every
+  /// pixel), so an imported map is fused on as it was (map format ≥ 5).
+  int label_stride = 1;
   friend bool operator==(const ModelInfo&, const ModelInfo&) = default;
 };
 
@@ -129,6 +132,10 @@ class SemanticMap {
   std::vector<float> distribution(const SemanticOcTreeNode& node) const;
 
   MapCounts counts() const { return counts_; }
+  /// Frames applied (integrate() or applyUpdate()) since the map was
+  /// created, carried in the file (format ≥ 5; 0 for older files), so an
+  /// exported and re-imported session keeps its frame count.
+  std::uint64_t framesFused() const { return frames_fused_; }
   /// Estimated heap bytes of the map: the tree plus the integration buffers
   /// kept between frames (a few MB for 640×480 frames). O(1).
   std::size_t memoryUsageBytes() const;
@@ -179,6 +186,7 @@ class SemanticMap {
   std::unique_ptr<SemanticOcTree> tree_;
   std::vector<float> log_map_prior_;  ///< normalised log Bel0 per class
   MapCounts counts_;
+  std::uint64_t frames_fused_ = 0;
   std::unique_ptr<Scratch> scratch_;
 };
 
