@@ -104,11 +104,12 @@ void FrameService::submitFrame(const std::shared_ptr<Session>& session,
         session->labelLane(), [this, keep, request, received, finish](int threads) {
           auto labelled =
               std::make_shared<LabelledFrame>(labelStage(*keep, request, threads, received));
-          const bool fused_later =
-              ctx_.pool.submit(keep->lane(), [labelled, finish](int) { finish(*labelled); });
+          // A follow-up is accepted while the pool drains at shutdown, so
+          // an accepted frame is answered in order by its fusion lane.
+          const bool fused_later = ctx_.pool.submitFollowUp(
+              keep->lane(), [labelled, finish](int) { finish(*labelled); });
           if (!fused_later) {
-            // The pool stopped between the stages: answer here, in order
-            // (the fusion lane takes nothing more, so no later ack overtakes).
+            // Unreachable while this task runs on the pool; answer anyway.
             labelled->status = unavailableError("server is shutting down");
             labelled->labelling.reset();
             finish(*labelled);
@@ -170,7 +171,7 @@ FrameService::LabelledFrame FrameService::labelStage(
   // after the frames before it).
   if (isDuplicate(session, r)) {
     out.duplicate = true;
-    return std::move(out);
+    return out;
   }
   if (const Status s = checkAdmissible(session, fuse); !s.isOk()) return fail(s);
 

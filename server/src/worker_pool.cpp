@@ -28,6 +28,14 @@ bool WorkerPool::submit(const std::shared_ptr<Lane>& lane, Task task) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (stopping_) return false;
+  }
+  return submitFollowUp(lane, std::move(task));
+}
+
+bool WorkerPool::submitFollowUp(const std::shared_ptr<Lane>& lane, Task task) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stopping_ && running_ == 0) return false;  // no worker left to run it
     lane->tasks_.push_back(std::move(task));
     ++queued_;
     if (!lane->in_ring_ && lane->running_ < lane->max_concurrency_) {

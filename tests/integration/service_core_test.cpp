@@ -6,8 +6,8 @@
 #include <condition_variable>
 #include <filesystem>
 #include <future>
-#include <mutex>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -241,8 +241,7 @@ TEST_F(ServiceCoreTest, OverlappedStagesKeepAcksInOrderAndFuseTheSameMap) {
                                             cv.notify_all();
                                           });
       }
-      core_->frameService().submitFrame(*session,
-                                        std::make_shared<const v1::FrameRequest>(request),
+      core_->frameService().submitFrame(*session, std::make_shared<const v1::FrameRequest>(request),
                                         [&](v1::FrameAck a) {
                                           std::lock_guard<std::mutex> lock(mutex);
                                           out.acks.push_back(std::move(a));
@@ -266,7 +265,9 @@ TEST_F(ServiceCoreTest, OverlappedStagesKeepAcksInOrderAndFuseTheSameMap) {
     std::uint64_t last = 0;
     for (std::size_t i = 0; i < r->acks.size(); ++i) {
       const v1::FrameAck& ack = r->acks[i];
-      if (i > 0) EXPECT_GT(ack.sequence(), last) << "ack " << i << " out of order";
+      if (i > 0) {
+        EXPECT_GT(ack.sequence(), last) << "ack " << i << " out of order";
+      }
       last = ack.sequence();
       const bool bad = ack.sequence() == 5;
       EXPECT_EQ(ack.fused(), !bad) << ack.sequence() << ": " << ack.message();

@@ -119,5 +119,34 @@ TEST(WorkerPool, EscapedExceptionsAreCaughtAndCounted) {
   EXPECT_EQ(pool.escapedExceptions(), 1u);
 }
 
+TEST(WorkerPool, FollowUpsOfAcceptedWorkRunWhileShutdownDrains) {
+  // A frame's fusion is a follow-up of its labelling: once the labelling was
+  // accepted, shutdown must still run the fusion, in its lane's order.
+  WorkerPool pool(2);
+  auto label_lane = pool.createLane("label", 1);
+  auto fuse_lane = pool.createLane("fuse", 1);
+  Gate gate;
+  std::mutex m;
+  std::vector<std::string> done;
+  auto record = [&](const std::string& what) {
+    std::lock_guard<std::mutex> l(m);
+    done.push_back(what);
+  };
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(pool.submit(label_lane, [&, i](int) {
+      if (i == 0) gate.wait();
+      EXPECT_TRUE(
+          pool.submitFollowUp(fuse_lane, [&, i](int) { record("fuse " + std::to_string(i)); }));
+    }));
+  }
+  std::thread stopper([&] { pool.shutdown(); });
+  // New work is refused once shutdown began; follow-ups are not.
+  while (pool.submit(label_lane, [](int) {})) std::this_thread::yield();
+  gate.release();
+  stopper.join();
+  EXPECT_EQ(done, (std::vector<std::string>{"fuse 0", "fuse 1", "fuse 2"}));
+  EXPECT_FALSE(pool.submitFollowUp(fuse_lane, [](int) {}));
+}
+
 }  // namespace
 }  // namespace semmap::server

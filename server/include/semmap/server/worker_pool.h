@@ -64,6 +64,12 @@ class WorkerPool {
   /// Queues `task` at the back of `lane`. False (task dropped) after
   /// shutdown() began.
   bool submit(const std::shared_ptr<Lane>& lane, Task task);
+  /// The next step of a task that is running on this pool (e.g. a frame's
+  /// fusion after its labelling): queued like submit(), and also while
+  /// shutdown() drains, so work that was accepted finishes every step in
+  /// order. Only from inside a task of this pool (its worker is alive to
+  /// run it); false only once the workers have exited.
+  bool submitFollowUp(const std::shared_ptr<Lane>& lane, Task task);
 
   /// Stops accepting tasks, runs everything already queued, joins. Idempotent.
   void shutdown();
