@@ -34,6 +34,18 @@ SemanticMap smallMap(double res = 0.1, bool free_space = true) {
   return std::move(map).value();
 }
 
+// The same voxels, classes, model and options (a map loaded from an older
+// format has no frame count, so its bytes differ from a fresh map's).
+void expectSameContent(const SemanticMap& a, const SemanticMap& b) {
+  EXPECT_TRUE(a.tree().sameContent(b.tree()));
+  EXPECT_EQ(a.classTable(), b.classTable());
+  EXPECT_EQ(a.model(), b.model());
+  EXPECT_EQ(a.options().map_prior, b.options().map_prior);
+  EXPECT_EQ(a.options().free_space_mode, b.options().free_space_mode);
+  EXPECT_EQ(a.options().evidence_cap, b.options().evidence_cap);
+  EXPECT_EQ(a.counts().leaf_voxels, b.counts().leaf_voxels);
+}
+
 void expectSameMap(const SemanticMap& a, const SemanticMap& b) {
   EXPECT_TRUE(a.tree().sameContent(b.tree()));
   EXPECT_EQ(a.classTable(), b.classTable());
@@ -83,10 +95,10 @@ TEST(MapIo, ForeignAndFutureFilesAreRejectedClearly) {
   EXPECT_EQ(foreign.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(foreign.message().find("not a semmap map file"), std::string::npos) << foreign;
   std::string bytes = smallMap().serialize();
-  bytes[8] = 5;  // format version 5
+  bytes[8] = 6;  // format version 6
   const Status future = SemanticMap::deserialize(bytes).status();
   EXPECT_EQ(future.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(future.message().find("version 5"), std::string::npos) << future;
+  EXPECT_NE(future.message().find("version 6"), std::string::npos) << future;
   bytes[8] = 0;
   EXPECT_STATUS_CODE(SemanticMap::deserialize(bytes).status(), StatusCode::kInvalidArgument);
 }
@@ -192,7 +204,7 @@ TEST(MapIo, FormatVersionThreeStillLoads) {
   EXPECT_EQ(version, 5u);
   auto again = SemanticMap::deserialize(old->serialize());
   ASSERT_TRUE(again.isOk()) << again.status();
-  expectSameMap(*again, fresh);
+  expectSameContent(*again, fresh);
 }
 
 // testdata/small_map_v4.smap is smallMap() saved by the format-4 writer
@@ -203,7 +215,7 @@ TEST(MapIo, FormatVersionFourStillLoads) {
                                "/tests/common/map/testdata/small_map_v4.smap");
   ASSERT_TRUE(old.isOk()) << old.status();
   const SemanticMap fresh = smallMap();
-  expectSameMap(*old, fresh);
+  expectSameContent(*old, fresh);
   EXPECT_EQ(old->framesFused(), 0u);
   EXPECT_EQ(old->model().label_stride, 1);
   const std::string again = old->serialize();
