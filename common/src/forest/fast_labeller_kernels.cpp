@@ -551,7 +551,8 @@ void FindLeavesT(const CompiledForest& forest, const FrameView& frame, const std
         continue;
       }
       std::size_t left_end = seg.begin;  // lefts are compacted in place
-      std::size_t rights = 0;
+      std::size_t rights = 0;            // compress path: rights at t_…[0, rights)
+      std::size_t top = cap;             // table path: rights at t_…[top, cap)
       const std::size_t end = seg.begin + seg.count;
       for (std::size_t i = seg.begin; i < end; i += lanes) {
         const MI valid = hn::FirstN(di, std::min(lanes, end - i));
@@ -562,32 +563,51 @@ void FindLeavesT(const CompiledForest& forest, const FrameView& frame, const std
         const VI id = hn::LoadU(di, ids + i);
         const MI right_all = walker.uniformRight(nd, x, y, scale);
         const MI left = hn::AndNot(right_all, valid);
-        const MI right = hn::And(right_all, valid);
 #if SEMMAP_TABLE_COMPRESS
+        // One permutation serves both children: the table puts the left
+        // lanes first and the others after them in order, so the rights
+        // are lanes [count, count + rights) of the same vector. They are
+        // stacked downwards from the top of the staging area (each vector
+        // stored so that its right lanes end at the stack's old top; its
+        // left lanes land below, in space not yet used), which reverses
+        // the order of the vectors' blocks in the right child but not the
+        // pixels' results. Half the permutes and mask decodes of two
+        // packings.
         const Packing lp = packing(di, left);
-        const Packing rp = packing(di, right);
-        const VI s_bits = hn::BitCast(di, scale);
+        const std::size_t n_valid = std::min(lanes, end - i);
+        const std::size_t n_right = n_valid - lp.count;
+        const VI p_xy = hn::TableLookupLanes(xy, lp.indices);
+        const VI p_id = hn::TableLookupLanes(id, lp.indices);
+        const VI p_s = hn::TableLookupLanes(hn::BitCast(di, scale), lp.indices);
         // The in-place left stores may write whole vectors while they stay
         // inside the segment: everything before i + lanes has been read.
         if (left_end + lanes <= end) {
-          hn::StoreU(hn::TableLookupLanes(xy, lp.indices), di, pxy + left_end);
-          hn::StoreU(hn::TableLookupLanes(id, lp.indices), di, ids + left_end);
-          hn::StoreU(hn::TableLookupLanes(s_bits, lp.indices), di,
-                     reinterpret_cast<std::int32_t*>(ps + left_end));
+          hn::StoreU(p_xy, di, pxy + left_end);
+          hn::StoreU(p_id, di, ids + left_end);
+          hn::StoreU(p_s, di, reinterpret_cast<std::int32_t*>(ps + left_end));
         } else {
           const MI first = hn::FirstN(di, lp.count);
-          hn::BlendedStore(hn::TableLookupLanes(xy, lp.indices), first, di, pxy + left_end);
-          hn::BlendedStore(hn::TableLookupLanes(id, lp.indices), first, di, ids + left_end);
-          hn::BlendedStore(hn::TableLookupLanes(s_bits, lp.indices), first, di,
-                           reinterpret_cast<std::int32_t*>(ps + left_end));
+          hn::BlendedStore(p_xy, first, di, pxy + left_end);
+          hn::BlendedStore(p_id, first, di, ids + left_end);
+          hn::BlendedStore(p_s, first, di, reinterpret_cast<std::int32_t*>(ps + left_end));
         }
         left_end += lp.count;
-        hn::StoreU(hn::TableLookupLanes(xy, rp.indices), di, t_pxy + rights);
-        hn::StoreU(hn::TableLookupLanes(id, rp.indices), di, t_ids + rights);
-        hn::StoreU(hn::TableLookupLanes(s_bits, rp.indices), di,
-                   reinterpret_cast<std::int32_t*>(t_ps + rights));
-        rights += rp.count;
+        top -= n_right;
+        // top ≥ lanes here (at most n rights below cap = n + lanes), so the
+        // store starts inside the staging area.
+        const std::size_t at = top - lp.count;
+        if (n_valid == lanes) {
+          hn::StoreU(p_xy, di, t_pxy + at);
+          hn::StoreU(p_id, di, t_ids + at);
+          hn::StoreU(p_s, di, reinterpret_cast<std::int32_t*>(t_ps + at));
+        } else {  // the lanes past the segment's end must not reach the stack
+          const MI used = hn::FirstN(di, n_valid);
+          hn::BlendedStore(p_xy, used, di, t_pxy + at);
+          hn::BlendedStore(p_id, used, di, t_ids + at);
+          hn::BlendedStore(p_s, used, di, reinterpret_cast<std::int32_t*>(t_ps + at));
+        }
 #else
+        const MI right = hn::And(right_all, valid);
         // Blended stores write only the selected lanes, so the in-place
         // left writes (never ahead of the read position) cannot touch the
         // next segment.
@@ -599,9 +619,16 @@ void FindLeavesT(const CompiledForest& forest, const FrameView& frame, const std
         rights += hn::CompressStore(scale, hn::RebindMask(df, right), df, t_ps + rights);
 #endif
       }
-      std::memcpy(pxy + left_end, t_pxy, rights * sizeof(std::int32_t));
-      std::memcpy(ids + left_end, t_ids, rights * sizeof(std::int32_t));
-      std::memcpy(ps + left_end, t_ps, rights * sizeof(float));
+#if SEMMAP_TABLE_COMPRESS
+      const std::size_t right_begin = top;
+      rights = cap - top;
+#else
+      const std::size_t right_begin = 0;
+      (void)top;
+#endif
+      std::memcpy(pxy + left_end, t_pxy + right_begin, rights * sizeof(std::int32_t));
+      std::memcpy(ids + left_end, t_ids + right_begin, rights * sizeof(std::int32_t));
+      std::memcpy(ps + left_end, t_ps + right_begin, rights * sizeof(float));
       if (rights > 0) stack[stack_size++] = {nd.child + 1, left_end, rights};
       if (left_end > seg.begin) stack[stack_size++] = {nd.child, seg.begin, left_end - seg.begin};
     }
