@@ -10,6 +10,8 @@
 # header, definitions in libcpp-httplib.so); pkg-config has the flags.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# OpenSSL (libssl-dev) for the metrics endpoint's certificate reloading.
+find_package(OpenSSL REQUIRED)
 
 add_library(semmap_server_state STATIC
   src/server_options.cpp
@@ -38,14 +40,15 @@ add_library(semmap_server_lib STATIC
   src/label_batch_reactor.cpp
   src/export_map_reactor.cpp
   src/import_map_reactor.cpp
-  src/server.cpp)
+  src/server.cpp
+  src/tls.cpp)
 add_library(semmap::server_lib ALIAS semmap_server_lib)
 target_include_directories(semmap_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(semmap_server_lib
   PUBLIC semmap_server_state semmap::proto_convert semmap::proto_convert_server semmap_proto
          gRPC::grpc++ spdlog::spdlog
-  PRIVATE gRPC::grpc++_reflection PkgConfig::CPP_HTTPLIB)
+  PRIVATE gRPC::grpc++_reflection PkgConfig::CPP_HTTPLIB OpenSSL::SSL OpenSSL::Crypto)
 semmap_warnings(semmap_server_lib)
 
 add_executable(semmap-server main.cpp)

@@ -291,6 +291,26 @@ int runStats(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
+// The standard gRPC health service, for container health checks and load
+// balancers: it says whether the server serves, nothing about its sessions,
+// and needs no token.
+int runHealth(const std::vector<std::string>& args) {
+  ArgParser p("semmap health",
+              "Exit 0 when a semmap-server reports SERVING on the standard gRPC health service, "
+              "1 otherwise.");
+  addServerOptions(p);
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+  auto c = connectFromArgs(p);
+  if (!c.isOk()) return reportError("health", c.status());
+  auto healthy = (*c)->checkHealth("");
+  if (!healthy.isOk()) return reportError("health", healthy.status());
+  std::printf("%s\n", *healthy ? "SERVING" : "NOT_SERVING");
+  return *healthy ? kExitOk : 1;
+}
+
+const CommandRegistration kHealth({"health",
+                                   "whether a semmap-server is serving (gRPC health service)",
+                                   &runHealth});
 const CommandRegistration kModels({"models",
                                    "list the models a semmap-server has loaded (--reload rescans)",
                                    &runModels});

@@ -29,22 +29,39 @@ inline constexpr const char* kDefaultServerAddress = "127.0.0.1:50051";
 /// How long a command waits for the server's channel before giving up.
 inline constexpr double kDefaultConnectTimeoutS = 5.0;
 
-/// Declares --server and --deadline.
+/// Declares --server, --deadline, the TLS options and --token-file.
 inline void addServerOptions(ArgParser& p) {
   p.option("server", "ADDR", "semmap-server address (host:port)", kDefaultServerAddress);
   p.option("deadline", "S", "deadline of each call in seconds",
            std::to_string(static_cast<int>(client::ClientOptions::kDefaultDeadlineS)));
+  p.option("tls-ca", "FILE", "PEM CA that signed the server's certificate: connect with TLS");
+  p.option("tls-cert", "FILE", "PEM client certificate for mutual TLS (with --tls-key)");
+  p.option("tls-key", "FILE", "PEM private key of --tls-cert");
+  p.option("token-file", "FILE",
+           "file whose first line is the bearer token (default: $SEMMAP_TOKEN)");
 }
 
-/// Connects to --server and waits until the channel is ready, so a wrong
-/// address fails in seconds with kUnavailable instead of at the first call.
-inline Result<std::unique_ptr<client::MappingClient>> connectFromArgs(const ArgParser& p) {
+/// The client options the flags of addServerOptions() describe.
+inline Result<client::ClientOptions> clientOptionsFromArgs(const ArgParser& p) {
   client::ClientOptions options;
   options.address = p.get("server");
   if (options.address.empty()) options.address = kDefaultServerAddress;
   if (p.has("deadline")) {
     SEMMAP_ASSIGN_OR_RETURN(options.deadline_s, p.getDouble("deadline"));
   }
+  if (p.has("tls-ca")) options.tls_ca_file = p.get("tls-ca");
+  if (p.has("tls-cert")) options.tls_cert_file = p.get("tls-cert");
+  if (p.has("tls-key")) options.tls_key_file = p.get("tls-key");
+  SEMMAP_ASSIGN_OR_RETURN(options.token,
+                          client::resolveToken(p.has("token-file") ? p.get("token-file") : ""));
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  return options;
+}
+
+/// Connects to --server and waits until the channel is ready, so a wrong
+/// address fails in seconds with kUnavailable instead of at the first call.
+inline Result<std::unique_ptr<client::MappingClient>> connectFromArgs(const ArgParser& p) {
+  SEMMAP_ASSIGN_OR_RETURN(const client::ClientOptions options, clientOptionsFromArgs(p));
   SEMMAP_ASSIGN_OR_RETURN(std::unique_ptr<client::MappingClient> c,
                           client::MappingClient::connect(options));
   SEMMAP_RETURN_IF_ERROR(c->waitForReady(std::min(kDefaultConnectTimeoutS, options.deadline_s)));

@@ -4,7 +4,10 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
 #include <mutex>
+#include <sstream>
 #include <thread>
 
 #include <grpcpp/grpcpp.h>
@@ -21,7 +24,43 @@ std::chrono::system_clock::time_point deadlineIn(double seconds) {
          std::chrono::microseconds(static_cast<long long>(seconds * 1e6));
 }
 
+Result<std::string> readPem(const std::string& path, const char* what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return notFoundError(std::string(what) + " " + path + " cannot be read");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  if (buffer.str().find("-----BEGIN") == std::string::npos) {
+    return invalidArgumentError(std::string(what) + " " + path + " is not a PEM file");
+  }
+  return buffer.str();
+}
+
+bool tokenCharsOk(const std::string& token) {
+  for (const unsigned char c : token) {
+    if (c <= 0x20 || c >= 0x7f) return false;
+  }
+  return !token.empty();
+}
+
 }  // namespace
+
+Result<std::string> resolveToken(const std::string& token_file) {
+  if (token_file.empty()) {
+    const char* env = std::getenv("SEMMAP_TOKEN");
+    return std::string(env == nullptr ? "" : env);
+  }
+  std::ifstream in(token_file);
+  if (!in) return notFoundError("--token-file " + token_file + " cannot be read");
+  std::string line;
+  std::getline(in, line);
+  while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t'))
+    line.pop_back();
+  if (!tokenCharsOk(line)) {
+    return invalidArgumentError("--token-file " + token_file +
+                                ": the first line must be the token (printable, no spaces)");
+  }
+  return line;
+}
 
 Status ClientOptions::validate() const {
   if (address.empty()) return invalidArgumentError("client address is empty");
@@ -33,6 +72,15 @@ Status ClientOptions::validate() const {
     return invalidArgumentError("client max_message_bytes " + std::to_string(max_message_bytes) +
                                 " must be in 1 MiB..2000 MiB");
   }
+  if (tls_cert_file.empty() != tls_key_file.empty()) {
+    return invalidArgumentError("--tls-cert and --tls-key go together");
+  }
+  if (!tls_cert_file.empty() && tls_ca_file.empty()) {
+    return invalidArgumentError("--tls-cert needs --tls-ca (the CA that signed the server)");
+  }
+  // Not echoed: the message must not carry the token.
+  if (!token.empty() && !tokenCharsOk(token))
+    return invalidArgumentError("the token holds spaces or non-printable characters");
   return okStatus();
 }
 
@@ -109,7 +157,15 @@ struct MappingClient::Impl {
   std::unique_ptr<v1::MappingService::Stub> stub;
   std::unique_ptr<grpc::health::v1::Health::Stub> health;
 
-  void prepare(grpc::ClientContext& ctx) const { ctx.set_deadline(deadlineIn(options.deadline_s)); }
+  void prepare(grpc::ClientContext& ctx) const {
+    ctx.set_deadline(deadlineIn(options.deadline_s));
+    authorize(ctx);
+  }
+  // Metadata rather than call credentials: gRPC sends call credentials only
+  // over TLS, and a loopback server may have tokens without TLS.
+  void authorize(grpc::ClientContext& ctx) const {
+    if (!options.token.empty()) ctx.AddMetadata("authorization", "Bearer " + options.token);
+  }
 };
 
 MappingClient::MappingClient(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -122,8 +178,17 @@ Result<std::unique_ptr<MappingClient>> MappingClient::connect(const ClientOption
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
   args.SetMaxSendMessageSize(static_cast<int>(options.max_message_bytes));
-  impl->channel =
-      grpc::CreateCustomChannel(options.address, grpc::InsecureChannelCredentials(), args);
+  std::shared_ptr<grpc::ChannelCredentials> credentials = grpc::InsecureChannelCredentials();
+  if (!options.tls_ca_file.empty()) {
+    grpc::SslCredentialsOptions tls;
+    SEMMAP_ASSIGN_OR_RETURN(tls.pem_root_certs, readPem(options.tls_ca_file, "--tls-ca"));
+    if (!options.tls_cert_file.empty()) {
+      SEMMAP_ASSIGN_OR_RETURN(tls.pem_cert_chain, readPem(options.tls_cert_file, "--tls-cert"));
+      SEMMAP_ASSIGN_OR_RETURN(tls.pem_private_key, readPem(options.tls_key_file, "--tls-key"));
+    }
+    credentials = grpc::SslCredentials(tls);
+  }
+  impl->channel = grpc::CreateCustomChannel(options.address, credentials, args);
   if (!impl->channel) return invalidArgumentError("cannot create a channel to " + options.address);
   impl->stub = v1::MappingService::NewStub(impl->channel);
   impl->health = grpc::health::v1::Health::NewStub(impl->channel);
@@ -214,6 +279,7 @@ Result<v1::SessionInfo> MappingClient::closeSession(const std::string& session_i
 Result<std::unique_ptr<FrameStream>> MappingClient::openStream(FrameStream::AckCallback on_ack) {
   auto impl = std::make_unique<FrameStream::Impl>();
   impl->on_ack = std::move(on_ack);
+  impl_->authorize(impl->context);
   impl->stream = impl_->stub->StreamFrames(&impl->context);
   if (!impl->stream) return unavailableError("cannot open a stream to " + impl_->options.address);
   FrameStream::Impl* raw = impl.get();

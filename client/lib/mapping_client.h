@@ -36,8 +36,22 @@ struct ClientOptions {
   /// Deadline of every unary call and of the whole of LabelBatch/ExportMap.
   double deadline_s = kDefaultDeadlineS;
   std::size_t max_message_bytes = kDefaultMaxMessageBytes;
+  /// PEM CA bundle that signed the server's certificate: set = TLS.
+  std::string tls_ca_file;
+  /// PEM client certificate and key for mutual TLS (both or neither; they
+  /// need tls_ca_file).
+  std::string tls_cert_file;
+  std::string tls_key_file;
+  /// Bearer token sent as `authorization: Bearer <token>` on every call
+  /// (servers with --auth-tokens); empty = none. Never logged.
+  std::string token;
   Status validate() const;
 };
+
+/// The token for a client: the first line of `token_file` when it is not
+/// empty, else the SEMMAP_TOKEN environment variable, else empty. kNotFound
+/// when the file cannot be read, kInvalidArgument when it holds no token.
+Result<std::string> resolveToken(const std::string& token_file);
 
 /// How frames are encoded on the wire.
 struct FrameEncoding {

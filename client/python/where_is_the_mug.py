@@ -149,7 +149,20 @@ def main():
     parser.add_argument("--answers", type=int, default=10, help="at most this many answers, best first")
     parser.add_argument("--stubs", default="", help="folder for the generated stubs (default: temporary)")
     parser.add_argument("--proto-dir", default=DEFAULT_PROTO_DIR, help="folder holding semmap/v1/*.proto")
+    parser.add_argument("--tls-ca", default="", help="PEM CA that signed the server's certificate: use TLS")
+    parser.add_argument("--tls-cert", default="", help="PEM client certificate for mutual TLS (with --tls-key)")
+    parser.add_argument("--tls-key", default="", help="PEM private key of --tls-cert")
+    parser.add_argument("--token-file", default="",
+                        help="file holding the bearer token (default: the SEMMAP_TOKEN environment variable)")
     args = parser.parse_args()
+    if bool(args.tls_cert) != bool(args.tls_key) or (args.tls_cert and not args.tls_ca):
+        sys.exit("--tls-cert and --tls-key go together and need --tls-ca")
+    token = os.environ.get("SEMMAP_TOKEN", "")
+    if args.token_file:
+        with open(args.token_file) as f:
+            token = f.read().strip()
+    # Sent with every call; without a token the server (if it has --auth-tokens) says UNAUTHENTICATED.
+    metadata = [("authorization", "Bearer " + token)] if token else None
 
     generate_stubs(args.proto_dir, args.stubs or tempfile.mkdtemp(prefix="semmap-py-"))
     import grpc  # noqa: E402  (after the stubs exist)
@@ -158,14 +171,24 @@ def main():
     from semmap.v1 import types_pb2 as types
 
     max_bytes = 64 << 20
-    channel = grpc.insecure_channel(args.server, options=[
-        ("grpc.max_send_message_length", max_bytes), ("grpc.max_receive_message_length", max_bytes)])
+    channel_options = [("grpc.max_send_message_length", max_bytes), ("grpc.max_receive_message_length", max_bytes)]
+    if args.tls_ca:
+        def read(path):
+            with open(path, "rb") as f:
+                return f.read()
+        credentials = grpc.ssl_channel_credentials(
+            root_certificates=read(args.tls_ca),
+            private_key=read(args.tls_key) if args.tls_key else None,
+            certificate_chain=read(args.tls_cert) if args.tls_cert else None)
+        channel = grpc.secure_channel(args.server, credentials, options=channel_options)
+    else:
+        channel = grpc.insecure_channel(args.server, options=channel_options)
     grpc.channel_ready_future(channel).result(timeout=10)
     stub = pb_grpc.MappingServiceStub(channel)
 
     model = args.model
     if not model:
-        models = stub.ListModels(pb.ListModelsRequest(), timeout=10).models
+        models = stub.ListModels(pb.ListModelsRequest(), timeout=10, metadata=metadata).models
         if len(models) != 1:
             sys.exit("the server has %d models; name one with --model" % len(models))
         model = models[0].name
@@ -174,7 +197,7 @@ def main():
         request.map_options.voxel_size_m = args.voxel_size
     if args.max_range > 0:
         request.map_options.max_range_m = args.max_range
-    session = stub.CreateSession(request, timeout=10)
+    session = stub.CreateSession(request, timeout=10, metadata=metadata)
     print("created session %s (model %s v%d, voxel %.3f m)" % (
         session.session_id, session.model, session.model_version, session.voxel_size_m))
 
@@ -201,7 +224,7 @@ def main():
             yield pb.FrameRequest(session_id=session.session_id, sequence=seq, frame=frame)
 
     fused = 0
-    for ack in stub.StreamFrames(requests(), timeout=600):
+    for ack in stub.StreamFrames(requests(), timeout=600, metadata=metadata):
         if ack.code != 0:
             print("frame %d: error %d: %s" % (ack.sequence, ack.code, ack.message))
             continue
@@ -213,7 +236,7 @@ def main():
     query = pb.QueryObjectsRequest(session_id=session.session_id,
                                    by_class=pb.ObjectsByClass(class_name=args.class_name,
                                                               max_results=args.answers))
-    objects = stub.QueryObjects(query, timeout=30).objects
+    objects = stub.QueryObjects(query, timeout=30, metadata=metadata).objects
     truth = [t for t in read_truth(args.data) if t[1].lower() == args.class_name.lower()]
     print("where is the %s? %d answer%s" % (args.class_name, len(objects), "" if len(objects) == 1 else "s"))
     for i, o in enumerate(objects):
@@ -225,7 +248,7 @@ def main():
             line += "; true %s %s at (%.3f, %.3f, %.3f), error %.1f cm" % (
                 args.class_name, tid, tc[0], tc[1], tc[2], 100 * math.dist(tc, c))
         print(line)
-    stub.CloseSession(pb.CloseSessionRequest(session_id=session.session_id), timeout=10)
+    stub.CloseSession(pb.CloseSessionRequest(session_id=session.session_id), timeout=10, metadata=metadata)
     print("closed session %s" % session.session_id)
     return 0 if objects else 1
 

@@ -14,6 +14,7 @@
 #include "mapping_service.h"
 #include "semmap/core/arg_parser.h"
 #include "semmap/server/service_core.h"
+#include "tls.h"
 
 // Last: httplib pulls in <resolv.h>, whose `_res` macro breaks Eigen headers
 // included after it.
@@ -50,6 +51,7 @@ struct Server::Impl {
   int port = 0;
   std::string host;
 
+  std::unique_ptr<MetricsTls> metrics_tls;  // before http: the server's SSL_CTX refers to it
   std::unique_ptr<httplib::Server> http;
   std::thread http_thread;
   int metrics_port = 0;
@@ -69,6 +71,13 @@ Server::~Server() {
 Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
                                               ServiceEnvironment environment) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
+  SEMMAP_RETURN_IF_ERROR(checkTlsFiles(options));
+  if (options.insecure && !options.tlsEnabled()) {
+    spdlog::warn(
+        "--insecure: listening on {} without TLS; anyone who can reach the port can read "
+        "what the clients send",
+        options.listen_address);
+  }
   auto impl = std::make_unique<Impl>();
   impl->options = options;
   SEMMAP_ASSIGN_OR_RETURN(impl->core, ServiceCore::create(options, std::move(environment)));
@@ -81,7 +90,7 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
 
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(options.listen_address, grpc::InsecureServerCredentials(), &impl->port);
+  builder.AddListeningPort(options.listen_address, grpcServerCredentials(options), &impl->port);
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.max_message_bytes));
   builder.SetMaxSendMessageSize(static_cast<int>(options.max_message_bytes));
   builder.RegisterService(impl->service.get());
@@ -101,7 +110,24 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
 
   if (!options.metrics_address.empty()) {
     SEMMAP_ASSIGN_OR_RETURN(const HostPort mp, splitHostPort(options.metrics_address));
-    impl->http = std::make_unique<httplib::Server>();
+    if (options.tlsEnabled()) {
+      Result<std::unique_ptr<MetricsTls>> tls_or = MetricsTls::create(options);
+      if (!tls_or.isOk()) {
+        impl->grpc_server->Shutdown();
+        return tls_or.status();
+      }
+      impl->metrics_tls = std::move(tls_or).value();
+      MetricsTls* tls = impl->metrics_tls.get();
+      auto https =
+          std::make_unique<httplib::SSLServer>([tls](SSL_CTX& ctx) { return tls->setup(ctx); });
+      if (!https->is_valid()) {
+        impl->grpc_server->Shutdown();
+        return internalError("cannot set up TLS for the metrics endpoint");
+      }
+      impl->http = std::move(https);
+    } else {
+      impl->http = std::make_unique<httplib::Server>();
+    }
     ServiceCore* core = impl->core.get();
     impl->http->Get("/metrics", [core](const httplib::Request&, httplib::Response& res) {
       try {
@@ -129,10 +155,13 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
     httplib::Server* http = impl->http.get();
     impl->http_thread = std::thread([http] { http->listen_after_bind(); });
   }
-  spdlog::info("semmap-server listening on {}:{} ({} models, {} worker threads{}{})", impl->host,
-               impl->port, impl->core->models().size(), impl->core->pool().threads(),
-               impl->metrics_port ? ", metrics on port " : "",
-               impl->metrics_port ? std::to_string(impl->metrics_port) : "");
+  spdlog::info(
+      "semmap-server listening on {}:{}{} ({} models, {} worker threads{}{})", impl->host,
+      impl->port,
+      options.tlsEnabled() ? (options.tls_client_ca_file.empty() ? " with TLS" : " with mTLS") : "",
+      impl->core->models().size(), impl->core->pool().threads(),
+      impl->metrics_port ? ", metrics on port " : "",
+      impl->metrics_port ? std::to_string(impl->metrics_port) : "");
   return std::unique_ptr<Server>(new Server(std::move(impl)));
 }
 

@@ -17,6 +17,20 @@ Status bad(const std::string& field, const std::string& value, const std::string
   return invalidArgumentError("server option " + field + " = '" + value + "': " + why);
 }
 
+// Loopback hosts: 127.0.0.0/8, ::1 and localhost. Anything else (0.0.0.0,
+// a LAN address, a name) may be reachable from other machines.
+bool isLoopbackHost(std::string host) {
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);
+  }
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+std::string hostOf(const std::string& address) {
+  const auto colon = address.rfind(':');
+  return colon == std::string::npos ? address : address.substr(0, colon);
+}
+
 bool hostPortOk(const std::string& address) {
   const auto colon = address.rfind(':');
   if (colon == std::string::npos || colon == 0 || colon + 1 >= address.size()) return false;
@@ -84,6 +98,8 @@ Setter stringSetter(std::string ServerOptions::*field) {
     return okStatus();
   };
 }
+
+constexpr const char* kInsecure = "insecure";
 
 struct OptionSpec {
   const char* name;
@@ -183,6 +199,24 @@ const std::vector<OptionSpec>& optionSpecs() {
        doubleSetter(&O::min_depth_m, "min-depth-m")},
       {"max-depth-m", "M", "valid depth upper bound (default 10)",
        doubleSetter(&O::max_depth_m, "max-depth-m")},
+      {"tls-cert", "FILE", "PEM certificate chain: TLS on gRPC and metrics (with --tls-key)",
+       stringSetter(&O::tls_cert_file)},
+      {"tls-key", "FILE", "PEM private key of --tls-cert", stringSetter(&O::tls_key_file)},
+      {"tls-client-ca", "FILE", "PEM CA bundle: require client certificates it signed (mTLS)",
+       stringSetter(&O::tls_client_ca_file)},
+      {"tls-reload-interval-s", "S", "how often certificate files are checked (default 10)",
+       doubleSetter(&O::tls_reload_interval_s, "tls-reload-interval-s")},
+      {kInsecure, "BOOL", "allow a non-loopback address without TLS",
+       [](O& o, const std::string& v) -> Status {
+         if (v == "true" || v == "1" || v == "yes") {
+           o.insecure = true;
+         } else if (v == "false" || v == "0" || v == "no") {
+           o.insecure = false;
+         } else {
+           return bad("insecure", v, "must be true or false");
+         }
+         return okStatus();
+       }},
   };
   return specs;
 }
@@ -246,6 +280,30 @@ Status ServerOptions::validate() const {
                std::to_string(min_depth_m) + ".." + std::to_string(max_depth_m),
                "need 0 < min < max, finite");
   }
+  if (tls_cert_file.empty() != tls_key_file.empty()) {
+    return bad(tls_cert_file.empty() ? "tls-key" : "tls-cert",
+               tls_cert_file.empty() ? tls_key_file : tls_cert_file,
+               "--tls-cert and --tls-key go together");
+  }
+  if (!tls_client_ca_file.empty() && tls_cert_file.empty()) {
+    return bad("tls-client-ca", tls_client_ca_file, "needs --tls-cert and --tls-key");
+  }
+  if (!std::isfinite(tls_reload_interval_s) || tls_reload_interval_s < 1 ||
+      tls_reload_interval_s > 86400) {
+    return bad("tls-reload-interval-s", std::to_string(tls_reload_interval_s),
+               "must be in 1..86400");
+  }
+  // Safe default: beyond loopback the server must encrypt.
+  if (!insecure && !tlsEnabled()) {
+    for (const auto& [flag, address] :
+         {std::pair<const char*, const std::string*>{"listen", &listen_address},
+          {"metrics-listen", &metrics_address}}) {
+      if (address->empty() || isLoopbackHost(hostOf(*address))) continue;
+      return bad(flag, *address,
+                 "is not a loopback address; add --tls-cert FILE --tls-key FILE "
+                 "(or --insecure to listen without TLS)");
+    }
+  }
   return okStatus();
 }
 
@@ -278,7 +336,13 @@ Result<ParsedServerArgs> parseServerArgs(const std::vector<std::string>& args) {
   ArgParser parser("semmap-server", "The semmap mapping service (gRPC).");
   parser.option("config", "FILE",
                 "read 'name = value' options from FILE first (flags override it)");
-  for (const auto& spec : optionSpecs()) parser.option(spec.name, spec.placeholder, spec.help);
+  for (const auto& spec : optionSpecs()) {
+    if (std::string_view(spec.name) != kInsecure)
+      parser.option(spec.name, spec.placeholder, spec.help);
+  }
+  parser.flag(kInsecure,
+              "listen beyond loopback without TLS and tokens (logged as a warning; config file: "
+              "insecure = true)");
   parser.flag("version", "print the version and exit");
   SEMMAP_RETURN_IF_ERROR(parser.parse(args));
   ParsedServerArgs out;
@@ -288,8 +352,9 @@ Result<ParsedServerArgs> parseServerArgs(const std::vector<std::string>& args) {
   if (out.help || out.version) return out;
   if (parser.has("config"))
     SEMMAP_RETURN_IF_ERROR(applyConfigFile(parser.get("config"), out.options));
+  if (parser.flagSet(kInsecure)) out.options.insecure = true;
   for (const auto& spec : optionSpecs()) {
-    if (!parser.has(spec.name)) continue;
+    if (std::string_view(spec.name) == kInsecure || !parser.has(spec.name)) continue;
     const Status s = spec.set(out.options, parser.get(spec.name));
     if (!s.isOk()) return s.withContext(std::string("--") + spec.name);
   }

@@ -16,6 +16,13 @@ if(TARGET semmap_server_lib AND TARGET semmap_client AND TARGET semmap_synth)
   target_compile_definitions(durability_test PRIVATE
     SEMMAP_SERVER_EXECUTABLE="$<TARGET_FILE:semmap-server>")
   add_dependencies(durability_test semmap-server)
+  semmap_add_test(security_integration_test
+    SOURCES security_integration_test.cpp service_fixture.cpp
+    DEPS semmap_server_lib semmap_client semmap::synth semmap::forest PkgConfig::CPP_HTTPLIB_TEST
+    LABELS integration)
+  target_compile_definitions(security_integration_test PRIVATE
+    SEMMAP_SERVER_EXECUTABLE="$<TARGET_FILE:semmap-server>")
+  add_dependencies(security_integration_test semmap-server)
 endif()
 # The service core called directly, without gRPC.
 if(TARGET semmap_server_lib AND TARGET semmap_client AND TARGET semmap_synth)

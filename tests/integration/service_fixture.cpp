@@ -115,7 +115,7 @@ void ServiceTest::startServer() {
   auto server = server::Server::start(options_);
   ASSERT_OK(server.status());
   server_ = std::move(server).value();
-  client::ClientOptions co;
+  client::ClientOptions co = client_options_;
   co.address = server_->address();
   co.deadline_s = 60.0;
   auto c = client::MappingClient::connect(co);

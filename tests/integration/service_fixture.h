@@ -57,6 +57,8 @@ class ServiceTest : public ::testing::Test {
   std::string map_dir_;
   std::unique_ptr<server::Server> server_;
   std::unique_ptr<client::MappingClient> client_;
+  /// What startServer()'s client connects with (its address is the server's).
+  client::ClientOptions client_options_;
 };
 
 }  // namespace semmap::testing

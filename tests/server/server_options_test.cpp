@@ -108,5 +108,22 @@ TEST(ServerArgs, DurabilityOptions) {
   }
 }
 
+TEST(ServerOptions, NonLoopbackIsRefusedWithoutTls) {
+  auto parsed = parseServerArgs({"--listen", "0.0.0.0:50051"});
+  ASSERT_FALSE(parsed.isOk());
+  EXPECT_NE(parsed.status().message().find("--tls-cert FILE --tls-key FILE"), std::string::npos)
+      << parsed.status();
+  EXPECT_NE(parsed.status().message().find("--insecure"), std::string::npos) << parsed.status();
+  auto insecure = parseServerArgs({"--listen", "0.0.0.0:50051", "--insecure"});
+  ASSERT_OK(insecure.status());
+  EXPECT_TRUE(insecure->options.insecure);
+  EXPECT_STATUS_CODE(parseServerArgs({"--tls-cert", "c.pem"}).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(parseServerArgs({"--tls-client-ca", "ca.pem"}).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(parseServerArgs({"--tls-reload-interval-s", "0"}).status(),
+                     StatusCode::kInvalidArgument);
+}
+
 }  // namespace
 }  // namespace semmap::server

@@ -16,8 +16,8 @@
 namespace semmap::server {
 
 struct ServerOptions {
-  /// Loopback by default: the service has no authentication, so exposing it
-  /// beyond the machine must be an explicit choice.
+  /// Loopback by default: beyond the machine the server requires TLS and
+  /// tokens (or --insecure), see validate() and docs/security.md.
   static constexpr const char* kDefaultListenAddress = "127.0.0.1:50051";
   static constexpr const char* kDefaultMetricsAddress = "127.0.0.1:9464";
   static constexpr const char* kDefaultModelExtension = ".forest";
@@ -39,6 +39,7 @@ struct ServerOptions {
   static constexpr double kDefaultSnapshotEveryS = 60.0;
   static constexpr std::uint64_t kDefaultSnapshotJournalBytes = std::uint64_t{256} << 20;
   static constexpr double kDefaultRetentionS = 7 * 24 * 3600.0;
+  static constexpr double kDefaultTlsReloadIntervalS = 10.0;
 
   std::string listen_address = kDefaultListenAddress;
   /// Prometheus text endpoint (GET /metrics); empty = disabled. Port 0 picks
@@ -91,7 +92,25 @@ struct ServerOptions {
   double min_depth_m = 0.1;
   double max_depth_m = 10.0;
 
+  // ---- security (docs/security.md)
+  /// PEM certificate chain and private key: both set = TLS on the gRPC port
+  /// and the metrics endpoint. The files are watched and a changed pair is
+  /// used for new connections without a restart.
+  std::string tls_cert_file;
+  std::string tls_key_file;
+  /// PEM CA bundle: set = mutual TLS, clients must present a certificate it
+  /// signed (gRPC and metrics alike). Needs tls_cert_file.
+  std::string tls_client_ca_file;
+  /// How often the certificate files are checked for changes.
+  double tls_reload_interval_s = kDefaultTlsReloadIntervalS;
+  /// Allow a non-loopback listen address without TLS and tokens.
+  bool insecure = false;
+
+  bool tlsEnabled() const { return !tls_cert_file.empty(); }
+
   /// OK, or kInvalidArgument naming the first bad field and its value.
+  /// Refuses a non-loopback listen or metrics address without TLS unless
+  /// `insecure`, naming the flags to add.
   Status validate() const;
 };
 
