@@ -19,12 +19,15 @@ add_library(semmap_server_state STATIC
   src/worker_pool.cpp
   src/model_registry.cpp
   src/session.cpp
-  src/session_manager.cpp)
+  src/session_manager.cpp
+  src/auth.cpp
+  src/tenant_limits.cpp)
 add_library(semmap::server_state ALIAS semmap_server_state)
 target_include_directories(semmap_server_state PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(semmap_server_state
   PUBLIC semmap::core semmap::camera semmap::forest semmap::map semmap::mapper semmap::persist
-         spdlog::spdlog)
+         spdlog::spdlog
+  PRIVATE OpenSSL::Crypto)
 semmap_warnings(semmap_server_state)
 
 add_library(semmap_server_lib STATIC

@@ -51,8 +51,9 @@ int main(int argc, char** argv) {
     int sig = 0;
     if (sigwait(&signals, &sig) != 0) continue;
     if (sig == SIGHUP) {
-      spdlog::info("SIGHUP: rescanning models");
+      spdlog::info("SIGHUP: rescanning models and re-reading tokens");
       (*server)->reloadModels();
+      (void)(*server)->reloadTokens();
       continue;
     }
     spdlog::info("signal {}: shutting down", sig);

@@ -15,15 +15,17 @@ constexpr std::size_t kDefaultChunkBytes = 1u << 20;
 // written in chunks one at a time; each OnWriteDone starts the next.
 class ExportReactor final : public grpc::ServerWriteReactor<v1::MapChunk> {
  public:
-  ExportReactor(MappingServiceImpl& service, const v1::ExportMapRequest& request)
-      : service_(service), session_id_(request.session_id()) {
+  ExportReactor(MappingServiceImpl& service, const CallerIdentity& caller,
+                const v1::ExportMapRequest& request, StreamSlotPtr slot)
+      : service_(service), session_id_(request.session_id()), slot_(std::move(slot)) {
     const grpc::Status status = runGuarded("ExportMap", session_id_, [&]() -> grpc::Status {
       format_ = request.format().empty() ? "smap" : request.format();
       chunk_ = request.chunk_bytes() == 0
                    ? kDefaultChunkBytes
                    : std::clamp<std::size_t>(request.chunk_bytes(), 1024,
                                              service_.core().labellingByteBudget());
-      Result<std::string> bytes = service_.core().sessionService().exportMap(session_id_, format_);
+      Result<std::string> bytes =
+          service_.core().sessionService().exportMap(caller, session_id_, format_);
       if (!bytes.isOk()) return convert::toGrpcStatus(bytes.status());
       bytes_ = std::move(bytes).value();
       return grpc::Status::OK;
@@ -67,6 +69,7 @@ class ExportReactor final : public grpc::ServerWriteReactor<v1::MapChunk> {
 
   MappingServiceImpl& service_;
   const std::string session_id_;
+  const StreamSlotPtr slot_;  // the tenant's stream place, released with the reactor
   const Stopwatch timer_;
   std::string format_;
   std::string bytes_;
@@ -80,8 +83,10 @@ class ExportReactor final : public grpc::ServerWriteReactor<v1::MapChunk> {
 }  // namespace
 
 grpc::ServerWriteReactor<v1::MapChunk>* newExportMapReactor(MappingServiceImpl& service,
-                                                            const v1::ExportMapRequest& request) {
-  return new ExportReactor(service, request);
+                                                            const CallerIdentity& caller,
+                                                            const v1::ExportMapRequest& request,
+                                                            StreamSlotPtr slot) {
+  return new ExportReactor(service, caller, request, std::move(slot));
 }
 
 }  // namespace semmap::server

@@ -10,6 +10,8 @@ namespace semmap::server {
 
 /// A new reactor for one ExportMap call; it deletes itself in OnDone.
 grpc::ServerWriteReactor<v1::MapChunk>* newExportMapReactor(MappingServiceImpl& service,
-                                                            const v1::ExportMapRequest& request);
+                                                            const CallerIdentity& caller,
+                                                            const v1::ExportMapRequest& request,
+                                                            StreamSlotPtr slot);
 
 }  // namespace semmap::server

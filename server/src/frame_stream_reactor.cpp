@@ -15,9 +15,12 @@ class FrameStreamReactor final
     : public OrderedWriteReactor<grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>,
                                  v1::FrameAck> {
  public:
-  explicit FrameStreamReactor(MappingServiceImpl& service)
+  FrameStreamReactor(MappingServiceImpl& service, CallerIdentity caller, StreamSlotPtr slot)
       : OrderedWriteReactor(service, "StreamFrames"),
-        max_inflight_(service.core().options().max_stream_inflight) {
+        max_inflight_(service.core().options().max_stream_inflight),
+        max_session_streams_(service.core().options().max_streams_per_session),
+        caller_(std::move(caller)),
+        slot_(std::move(slot)) {
     registerStream();
     beginRead();
   }
@@ -104,10 +107,17 @@ class FrameStreamReactor final
         return invalidArgumentError(
             "session_id: the first FrameRequest of a stream must name the session");
       }
-      SEMMAP_ASSIGN_OR_RETURN(session_,
-                              service_.core().context().findSession(request.session_id()));
+      SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> found,
+                              service_.core().context().findSession(caller_, request.session_id()));
+      // Held from here until onDone (an idle stream still costs a reactor
+      // and a place in the session's table).
+      if (!found->tryOpenStream(max_session_streams_)) {
+        return resourceExhaustedError("session '" + found->id() + "' has " +
+                                      std::to_string(max_session_streams_) +
+                                      " open streams (max-streams-per-session); finish one first");
+      }
+      session_ = std::move(found);
       session_id_ = session_->id();
-      session_->streamOpened();
     } else if (!request.session_id().empty() && request.session_id() != session_->id()) {
       return invalidArgumentError("session_id: changed mid-stream from '" + session_->id() +
                                   "' to '" + request.session_id() +
@@ -139,6 +149,9 @@ class FrameStreamReactor final
   }
 
   const int max_inflight_;
+  const int max_session_streams_;
+  const CallerIdentity caller_;
+  const StreamSlotPtr slot_;  // the tenant's stream place, released with the reactor
   v1::FrameRequest request_;  // the outstanding read's buffer
   std::shared_ptr<Session> session_;
   bool reading_ = false;
@@ -149,8 +162,8 @@ class FrameStreamReactor final
 }  // namespace
 
 grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>* newFrameStreamReactor(
-    MappingServiceImpl& service) {
-  return new FrameStreamReactor(service);
+    MappingServiceImpl& service, const CallerIdentity& caller, StreamSlotPtr slot) {
+  return new FrameStreamReactor(service, caller, std::move(slot));
 }
 
 }  // namespace semmap::server

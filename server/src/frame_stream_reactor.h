@@ -9,6 +9,6 @@ namespace semmap::server {
 
 /// A new reactor for one StreamFrames call; it deletes itself in OnDone.
 grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>* newFrameStreamReactor(
-    MappingServiceImpl& service);
+    MappingServiceImpl& service, const CallerIdentity& caller, StreamSlotPtr slot);
 
 }  // namespace semmap::server

@@ -11,8 +11,11 @@ namespace {
 
 class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
  public:
-  ImportReactor(MappingServiceImpl& service, v1::SessionInfo* response)
+  ImportReactor(MappingServiceImpl& service, CallerIdentity caller, v1::SessionInfo* response,
+                StreamSlotPtr slot)
       : service_(service),
+        caller_(std::move(caller)),
+        slot_(std::move(slot)),
         response_(response),
         max_bytes_(service.core().options().max_session_memory_bytes) {
     StartRead(&chunk_);
@@ -25,7 +28,8 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
       if (!ok) {
         // The client sent everything (or went away: then Finish is moot).
         status = runGuarded("ImportMap", session_id_, [&] {
-          return service_.core().sessionService().importMap(session_id_, model_, data_, response_);
+          return service_.core().sessionService().importMap(caller_, session_id_, model_, data_,
+                                                            response_);
         });
         done = true;
         return;
@@ -64,6 +68,8 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
 
  private:
   MappingServiceImpl& service_;
+  const CallerIdentity caller_;
+  const StreamSlotPtr slot_;  // the tenant's stream place, released with the reactor
   v1::SessionInfo* response_;
   const Stopwatch timer_;
   const std::size_t max_bytes_;
@@ -78,8 +84,10 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
 }  // namespace
 
 grpc::ServerReadReactor<v1::ImportMapChunk>* newImportMapReactor(MappingServiceImpl& service,
-                                                                 v1::SessionInfo* response) {
-  return new ImportReactor(service, response);
+                                                                 const CallerIdentity& caller,
+                                                                 v1::SessionInfo* response,
+                                                                 StreamSlotPtr slot) {
+  return new ImportReactor(service, caller, response, std::move(slot));
 }
 
 }  // namespace semmap::server

@@ -10,6 +10,8 @@ namespace semmap::server {
 
 /// A new reactor for one ImportMap call; it deletes itself in OnDone.
 grpc::ServerReadReactor<v1::ImportMapChunk>* newImportMapReactor(MappingServiceImpl& service,
-                                                                 v1::SessionInfo* response);
+                                                                 const CallerIdentity& caller,
+                                                                 v1::SessionInfo* response,
+                                                                 StreamSlotPtr slot);
 
 }  // namespace semmap::server

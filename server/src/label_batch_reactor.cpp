@@ -12,8 +12,9 @@ namespace {
 class LabelBatchReactor final
     : public OrderedWriteReactor<grpc::ServerWriteReactor<v1::LabelResult>, v1::LabelResult> {
  public:
-  LabelBatchReactor(MappingServiceImpl& service, const v1::LabelBatchRequest& request)
-      : OrderedWriteReactor(service, "LabelBatch") {
+  LabelBatchReactor(MappingServiceImpl& service, const v1::LabelBatchRequest& request,
+                    StreamSlotPtr slot)
+      : OrderedWriteReactor(service, "LabelBatch"), slot_(std::move(slot)) {
     registerStream();
     auto shared_request = std::make_shared<const v1::LabelBatchRequest>(request);
     FrameService& frames = service_.core().frameService();
@@ -38,13 +39,16 @@ class LabelBatchReactor final
   // Batches are short: let the queued frames finish (they see the shutdown
   // flag and answer UNAVAILABLE quickly).
   void requestStop() override { pump(); }
+
+ private:
+  const StreamSlotPtr slot_;  // the tenant's stream place, released with the reactor
 };
 
 }  // namespace
 
 grpc::ServerWriteReactor<v1::LabelResult>* newLabelBatchReactor(
-    MappingServiceImpl& service, const v1::LabelBatchRequest& request) {
-  return new LabelBatchReactor(service, request);
+    MappingServiceImpl& service, const v1::LabelBatchRequest& request, StreamSlotPtr slot) {
+  return new LabelBatchReactor(service, request, std::move(slot));
 }
 
 }  // namespace semmap::server

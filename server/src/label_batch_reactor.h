@@ -9,6 +9,6 @@ namespace semmap::server {
 
 /// A new reactor for one LabelBatch call; it deletes itself in OnDone.
 grpc::ServerWriteReactor<v1::LabelResult>* newLabelBatchReactor(
-    MappingServiceImpl& service, const v1::LabelBatchRequest& request);
+    MappingServiceImpl& service, const v1::LabelBatchRequest& request, StreamSlotPtr slot);
 
 }  // namespace semmap::server

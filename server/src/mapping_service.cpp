@@ -55,13 +55,30 @@ void MappingServiceImpl::stopStreams() {
   for (StoppableReactor* r : streams_) r->requestStop();
 }
 
+Result<CallerIdentity> MappingServiceImpl::authenticate(const grpc::CallbackServerContext* ctx) {
+  const auto& metadata = ctx->client_metadata();
+  const auto it = metadata.find("authorization");
+  std::string_view header;
+  if (it != metadata.end()) header = std::string_view(it->second.data(), it->second.size());
+  SEMMAP_ASSIGN_OR_RETURN(CallerIdentity caller, core_.context().auth->authenticate(
+                                                     it == metadata.end() ? nullptr : &header));
+  SEMMAP_RETURN_IF_ERROR(core_.context().tenant_limits.admitRequest(caller.tenant));
+  return caller;
+}
+
 template <typename F>
 grpc::ServerUnaryReactor* MappingServiceImpl::unary(grpc::CallbackServerContext* ctx,
                                                     const char* method,
                                                     const std::string& session_id, F&& body) {
   const Stopwatch timer;
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  const grpc::Status status = runGuarded(method, session_id, std::forward<F>(body));
+  // Authenticated before anything else: a call without a valid token learns
+  // nothing, not even whether its request was well formed.
+  const grpc::Status status = runGuarded(method, session_id, [&]() -> grpc::Status {
+    Result<CallerIdentity> caller = authenticate(ctx);
+    if (!caller.isOk()) return convert::toGrpcStatus(caller.status());
+    return convert::toGrpcStatus(body(*caller));
+  });
   recordCall(method, session_id, status, timer.elapsedMs());
   reactor->Finish(status);
   return reactor;
@@ -72,117 +89,155 @@ grpc::ServerUnaryReactor* MappingServiceImpl::unary(grpc::CallbackServerContext*
 grpc::ServerUnaryReactor* MappingServiceImpl::ListModels(grpc::CallbackServerContext* ctx,
                                                          const v1::ListModelsRequest*,
                                                          v1::ListModelsResponse* response) {
-  return unary(ctx, "ListModels", "", [&] { return core_.sessionService().listModels(response); });
+  return unary(ctx, "ListModels", "",
+               [&](const CallerIdentity&) { return core_.sessionService().listModels(response); });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::ReloadModels(grpc::CallbackServerContext* ctx,
                                                            const v1::ReloadModelsRequest*,
                                                            v1::ReloadModelsResponse* response) {
-  return unary(ctx, "ReloadModels", "",
-               [&] { return core_.sessionService().reloadModels(response); });
+  return unary(ctx, "ReloadModels", "", [&](const CallerIdentity& c) {
+    return core_.sessionService().reloadModels(c, response);
+  });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::CreateSession(grpc::CallbackServerContext* ctx,
                                                             const v1::CreateSessionRequest* request,
                                                             v1::SessionInfo* response) {
-  return unary(ctx, "CreateSession", request->session_id(),
-               [&] { return core_.sessionService().createSession(*request, response); });
+  return unary(ctx, "CreateSession", request->session_id(), [&](const CallerIdentity& c) {
+    return core_.sessionService().createSession(c, *request, response);
+  });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::GetSession(grpc::CallbackServerContext* ctx,
                                                          const v1::GetSessionRequest* request,
                                                          v1::SessionInfo* response) {
-  return unary(ctx, "GetSession", request->session_id(),
-               [&] { return core_.sessionService().getSession(request->session_id(), response); });
+  return unary(ctx, "GetSession", request->session_id(), [&](const CallerIdentity& c) {
+    return core_.sessionService().getSession(c, request->session_id(), response);
+  });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::ListSessions(grpc::CallbackServerContext* ctx,
                                                            const v1::ListSessionsRequest*,
                                                            v1::ListSessionsResponse* response) {
-  return unary(ctx, "ListSessions", "",
-               [&] { return core_.sessionService().listSessions(response); });
+  return unary(ctx, "ListSessions", "", [&](const CallerIdentity& c) {
+    return core_.sessionService().listSessions(c, response);
+  });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::CloseSession(grpc::CallbackServerContext* ctx,
                                                            const v1::CloseSessionRequest* request,
                                                            v1::CloseSessionResponse* response) {
-  return unary(ctx, "CloseSession", request->session_id(), [&] {
-    return core_.sessionService().closeSession(request->session_id(), response);
+  return unary(ctx, "CloseSession", request->session_id(), [&](const CallerIdentity& c) {
+    return core_.sessionService().closeSession(c, request->session_id(), response);
   });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::BackProject(grpc::CallbackServerContext* ctx,
                                                           const v1::BackProjectRequest* request,
                                                           v1::BackProjectResponse* response) {
-  return unary(ctx, "BackProject", request->session_id(),
-               [&] { return core_.queryService().backProject(*request, response); });
+  return unary(ctx, "BackProject", request->session_id(), [&](const CallerIdentity& c) {
+    return core_.queryService().backProject(c, *request, response);
+  });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::QueryObjects(grpc::CallbackServerContext* ctx,
                                                            const v1::QueryObjectsRequest* request,
                                                            v1::QueryObjectsResponse* response) {
-  return unary(ctx, "QueryObjects", request->session_id(),
-               [&] { return core_.queryService().queryObjects(*request, response); });
+  return unary(ctx, "QueryObjects", request->session_id(), [&](const CallerIdentity& c) {
+    return core_.queryService().queryObjects(c, *request, response);
+  });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::SaveMap(grpc::CallbackServerContext* ctx,
                                                       const v1::SaveMapRequest* request,
                                                       v1::SaveMapResponse* response) {
-  return unary(ctx, "SaveMap", request->session_id(),
-               [&] { return core_.sessionService().saveMap(*request, response); });
+  return unary(ctx, "SaveMap", request->session_id(), [&](const CallerIdentity& c) {
+    return core_.sessionService().saveMap(c, *request, response);
+  });
 }
 
 grpc::ServerUnaryReactor* MappingServiceImpl::GetStats(grpc::CallbackServerContext* ctx,
                                                        const v1::GetStatsRequest*,
                                                        v1::Stats* response) {
-  return unary(ctx, "GetStats", "", [&] { return core_.getStats(response); });
+  return unary(ctx, "GetStats", "",
+               [&](const CallerIdentity& c) { return core_.getStats(c, response); });
 }
 
 namespace {
 
-// Returned when constructing a reactor threw: finishes at once with INTERNAL
-// instead of gRPC's UNIMPLEMENTED.
+// Finishes at once: with INTERNAL when constructing a reactor threw
+// (instead of gRPC's UNIMPLEMENTED), or with the refusal of a call that
+// was not admitted (token, rate, stream limits).
 template <typename Base>
 class FailedReactor final : public Base {
  public:
-  FailedReactor() {
-    this->Finish(grpc::Status(grpc::StatusCode::INTERNAL, std::string(kInternalErrorMessage)));
+  explicit FailedReactor(grpc::Status status = grpc::Status(grpc::StatusCode::INTERNAL,
+                                                            std::string(kInternalErrorMessage))) {
+    this->Finish(std::move(status));
   }
   void OnDone() override { delete this; }
 };
 
-// Builds a streaming reactor behind the firewall.
+}  // namespace
+
+// Builds a streaming reactor behind the firewall, for an authenticated
+// caller holding one of its tenant's stream places.
 template <typename Reactor, typename Make>
-Reactor* guardedReactor(const char* method, const std::string& session_id, Make&& make) {
+Reactor* MappingServiceImpl::guardedReactor(grpc::CallbackServerContext* ctx, const char* method,
+                                            const std::string& session_id, Make&& make) {
+  const Stopwatch timer;
   Reactor* reactor = nullptr;
-  if (runGuardedVoid(method, session_id, [&] { reactor = make(); })) return reactor;
+  grpc::Status refused;
+  const bool ran = runGuardedVoid(method, session_id, [&] {
+    Result<CallerIdentity> caller = authenticate(ctx);
+    Result<std::unique_ptr<TenantLimits::StreamSlot>> slot =
+        caller.isOk() ? core_.context().tenant_limits.openStream(caller->tenant)
+                      : Result<std::unique_ptr<TenantLimits::StreamSlot>>(caller.status());
+    if (!slot.isOk()) {
+      refused = convert::toGrpcStatus(slot.status());
+      return;
+    }
+    reactor = make(*caller, std::move(slot).value());
+  });
+  if (ran && reactor != nullptr) return reactor;
+  if (ran) {
+    recordCall(method, session_id, refused, timer.elapsedMs());
+    return new FailedReactor<Reactor>(refused);
+  }
   return new FailedReactor<Reactor>();
 }
 
-}  // namespace
-
 grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>* MappingServiceImpl::StreamFrames(
-    grpc::CallbackServerContext*) {
+    grpc::CallbackServerContext* ctx) {
   return guardedReactor<grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>>(
-      "StreamFrames", "", [&] { return newFrameStreamReactor(*this); });
+      ctx, "StreamFrames", "", [&](const CallerIdentity& c, StreamSlotPtr slot) {
+        return newFrameStreamReactor(*this, c, std::move(slot));
+      });
 }
 
 grpc::ServerWriteReactor<v1::LabelResult>* MappingServiceImpl::LabelBatch(
-    grpc::CallbackServerContext*, const v1::LabelBatchRequest* request) {
+    grpc::CallbackServerContext* ctx, const v1::LabelBatchRequest* request) {
   return guardedReactor<grpc::ServerWriteReactor<v1::LabelResult>>(
-      "LabelBatch", "", [&] { return newLabelBatchReactor(*this, *request); });
+      ctx, "LabelBatch", "", [&](const CallerIdentity&, StreamSlotPtr slot) {
+        return newLabelBatchReactor(*this, *request, std::move(slot));
+      });
 }
 
 grpc::ServerWriteReactor<v1::MapChunk>* MappingServiceImpl::ExportMap(
-    grpc::CallbackServerContext*, const v1::ExportMapRequest* request) {
+    grpc::CallbackServerContext* ctx, const v1::ExportMapRequest* request) {
   return guardedReactor<grpc::ServerWriteReactor<v1::MapChunk>>(
-      "ExportMap", request->session_id(), [&] { return newExportMapReactor(*this, *request); });
+      ctx, "ExportMap", request->session_id(), [&](const CallerIdentity& c, StreamSlotPtr slot) {
+        return newExportMapReactor(*this, c, *request, std::move(slot));
+      });
 }
 
 grpc::ServerReadReactor<v1::ImportMapChunk>* MappingServiceImpl::ImportMap(
-    grpc::CallbackServerContext*, v1::SessionInfo* response) {
+    grpc::CallbackServerContext* ctx, v1::SessionInfo* response) {
   return guardedReactor<grpc::ServerReadReactor<v1::ImportMapChunk>>(
-      "ImportMap", "", [&] { return newImportMapReactor(*this, response); });
+      ctx, "ImportMap", "", [&](const CallerIdentity& c, StreamSlotPtr slot) {
+        return newImportMapReactor(*this, c, response, std::move(slot));
+      });
 }
 
 }  // namespace semmap::server

@@ -27,6 +27,8 @@ class StoppableReactor {
   virtual void requestStop() = 0;
 };
 
+using StreamSlotPtr = std::unique_ptr<TenantLimits::StreamSlot>;
+
 class MappingServiceImpl final : public v1::MappingService::CallbackService {
  public:
   explicit MappingServiceImpl(ServiceCore& core) : core_(core) {}
@@ -37,6 +39,10 @@ class MappingServiceImpl final : public v1::MappingService::CallbackService {
   void stopStreams();
   void registerStream(StoppableReactor* r);
   void unregisterStream(StoppableReactor* r);
+  /// Who is calling: the `authorization` metadata checked against the
+  /// tokens (CallerIdentity::local() without --auth-tokens), then one call
+  /// from the tenant's rate bucket. kUnauthenticated / kResourceExhausted.
+  Result<CallerIdentity> authenticate(const grpc::CallbackServerContext* ctx);
   /// Records a finished call in the metrics and logs failures once.
   void recordCall(const char* method, const std::string& session_id, const grpc::Status& status,
                   double latency_ms);
@@ -81,6 +87,9 @@ class MappingServiceImpl final : public v1::MappingService::CallbackService {
                                      v1::Stats* response) override;
 
  private:
+  template <typename Reactor, typename Make>
+  Reactor* guardedReactor(grpc::CallbackServerContext* ctx, const char* method,
+                          const std::string& session_id, Make&& make);
   template <typename F>
   grpc::ServerUnaryReactor* unary(grpc::CallbackServerContext* ctx, const char* method,
                                   const std::string& session_id, F&& body);

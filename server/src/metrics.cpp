@@ -112,8 +112,57 @@ ServiceStats MetricsRegistry::snapshot(LiveGauges gauges, double uptime_s,
   return s;
 }
 
-std::string MetricsRegistry::renderPrometheus(const LiveGauges& gauges, double uptime_s) const {
+namespace {
+
+// Sessions, memory, queued and fused frames summed per tenant.
+void renderTenants(std::string& out, const LiveGauges& gauges) {
+  struct Sum {
+    double sessions = 0, memory = 0, queue = 0, fused = 0;
+  };
+  std::map<std::string, Sum> tenants;
+  for (const auto& s : gauges.sessions) {
+    if (s.tenant.empty()) continue;
+    Sum& t = tenants[s.tenant];
+    t.sessions += 1;
+    t.memory += static_cast<double>(s.memory_bytes);
+    t.queue += s.queue_depth;
+    t.fused += static_cast<double>(s.frames_fused);
+  }
+  if (tenants.empty()) return;
+  const struct {
+    const char* name;
+    const char* help;
+    double Sum::*value;
+  } series[] = {
+      {"semmap_tenant_sessions", "Open sessions per tenant.", &Sum::sessions},
+      {"semmap_tenant_memory_bytes", "Map memory of a tenant's open sessions.", &Sum::memory},
+      {"semmap_tenant_queue_depth", "Frames waiting for a tenant's sessions.", &Sum::queue},
+      {"semmap_tenant_frames_fused", "Frames fused into a tenant's open sessions.", &Sum::fused},
+  };
+  for (const auto& g : series) {
+    header(out, g.name, "gauge", g.help);
+    for (const auto& [tenant, sum] : tenants)
+      sample(out, std::string(g.name) + "{tenant=\"" + escapeLabel(tenant) + "\"}", sum.*g.value);
+  }
+}
+
+std::string sessionLabels(const LiveGauges::Session& s) {
+  std::string labels = "{session=\"" + escapeLabel(s.id) + "\"";
+  if (!s.tenant.empty()) labels += ",tenant=\"" + escapeLabel(s.tenant) + "\"";
+  return labels + "}";
+}
+
+}  // namespace
+
+std::string MetricsRegistry::renderPrometheus(const LiveGauges& gauges, double uptime_s,
+                                              bool server_wide) const {
   std::string out;
+  // A tenant's scrape: its own sessions summed, no session ids, nothing
+  // about the server or other tenants.
+  if (!server_wide) {
+    renderTenants(out, gauges);
+    return out;
+  }
   const auto rpc_list = rpcs();
 
   header(out, "semmap_rpc_calls_total", "counter",
@@ -177,18 +226,18 @@ std::string MetricsRegistry::renderPrometheus(const LiveGauges& gauges, double u
   header(out, "semmap_uptime_seconds", "gauge", "Seconds since the server started.");
   sample(out, "semmap_uptime_seconds", uptime_s);
 
+  renderTenants(out, gauges);
   header(out, "semmap_session_memory_bytes", "gauge", "Map memory per session.");
   for (const auto& s : gauges.sessions) {
-    sample(out, "semmap_session_memory_bytes{session=\"" + escapeLabel(s.id) + "\"}",
+    sample(out, "semmap_session_memory_bytes" + sessionLabels(s),
            static_cast<double>(s.memory_bytes));
   }
   header(out, "semmap_session_queue_depth", "gauge", "Frames waiting for each session.");
-  for (const auto& s : gauges.sessions) {
-    sample(out, "semmap_session_queue_depth{session=\"" + escapeLabel(s.id) + "\"}", s.queue_depth);
-  }
+  for (const auto& s : gauges.sessions)
+    sample(out, "semmap_session_queue_depth" + sessionLabels(s), s.queue_depth);
   header(out, "semmap_session_frames_fused", "gauge", "Frames fused per open session.");
   for (const auto& s : gauges.sessions) {
-    sample(out, "semmap_session_frames_fused{session=\"" + escapeLabel(s.id) + "\"}",
+    sample(out, "semmap_session_frames_fused" + sessionLabels(s),
            static_cast<double>(s.frames_fused));
   }
   return out;

@@ -66,9 +66,11 @@ Status answerNearest(const Session& session, const v1::NearestObject& q,
 
 }  // namespace
 
-Status QueryService::backProject(const v1::BackProjectRequest& request,
+Status QueryService::backProject(const CallerIdentity& caller,
+                                 const v1::BackProjectRequest& request,
                                  v1::BackProjectResponse* out) {
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, ctx_.findSession(request.session_id()));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          ctx_.findSession(caller, request.session_id()));
   Stopwatch total;
   SEMMAP_ASSIGN_OR_RETURN(const convert::ViewRequest view,
                           convert::viewRequestFromProto(request, ctx_.depthRange()));
@@ -115,9 +117,11 @@ Status QueryService::backProject(const v1::BackProjectRequest& request,
   });
 }
 
-Status QueryService::queryObjects(const v1::QueryObjectsRequest& request,
+Status QueryService::queryObjects(const CallerIdentity& caller,
+                                  const v1::QueryObjectsRequest& request,
                                   v1::QueryObjectsResponse* out) {
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, ctx_.findSession(request.session_id()));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          ctx_.findSession(caller, request.session_id()));
   switch (request.query_case()) {
     case v1::QueryObjectsRequest::kByClass: {
       const auto& q = request.by_class();

@@ -72,11 +72,12 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
                                               ServiceEnvironment environment) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   SEMMAP_RETURN_IF_ERROR(checkTlsFiles(options));
-  if (options.insecure && !options.tlsEnabled()) {
-    spdlog::warn(
-        "--insecure: listening on {} without TLS; anyone who can reach the port can read "
-        "what the clients send",
-        options.listen_address);
+  if (options.insecure && (!options.tlsEnabled() || !options.authEnabled())) {
+    spdlog::warn("--insecure: listening on {}{}{}", options.listen_address,
+                 options.tlsEnabled() ? "" : " without TLS (anyone on the path reads the traffic)",
+                 options.authEnabled() ? ""
+                                       : " without tokens (anyone who reaches the port may use, "
+                                         "read and close every session)");
   }
   auto impl = std::make_unique<Impl>();
   impl->options = options;
@@ -129,9 +130,21 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
       impl->http = std::make_unique<httplib::Server>();
     }
     ServiceCore* core = impl->core.get();
-    impl->http->Get("/metrics", [core](const httplib::Request&, httplib::Response& res) {
+    impl->http->Get("/metrics", [core](const httplib::Request& req, httplib::Response& res) {
       try {
-        res.set_content(core->renderPrometheus(), "text/plain; version=0.0.4");
+        // With tokens a scrape needs one too ("Authorization: Bearer ..."),
+        // and sees what its tenant may see.
+        const bool has = req.has_header("Authorization");
+        const std::string header = has ? req.get_header_value("Authorization") : std::string();
+        const std::string_view view(header);
+        Result<CallerIdentity> caller = core->context().auth->authenticate(has ? &view : nullptr);
+        if (!caller.isOk()) {
+          res.status = 401;
+          res.set_header("WWW-Authenticate", "Bearer");
+          res.set_content(caller.status().message() + "\n", "text/plain");
+          return;
+        }
+        res.set_content(core->renderPrometheus(*caller), "text/plain; version=0.0.4");
       } catch (const std::exception& e) {
         spdlog::error("[metrics] rendering failed: {}", e.what());
         res.status = 500;
@@ -156,9 +169,12 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
     impl->http_thread = std::thread([http] { http->listen_after_bind(); });
   }
   spdlog::info(
-      "semmap-server listening on {}:{}{} ({} models, {} worker threads{}{})", impl->host,
+      "semmap-server listening on {}:{}{}{} ({} models, {} worker threads{}{})", impl->host,
       impl->port,
       options.tlsEnabled() ? (options.tls_client_ca_file.empty() ? " with TLS" : " with mTLS") : "",
+      options.authEnabled()
+          ? ", " + std::to_string(impl->core->context().auth->tokens()) + " tokens"
+          : std::string(),
       impl->core->models().size(), impl->core->pool().threads(),
       impl->metrics_port ? ", metrics on port " : "",
       impl->metrics_port ? std::to_string(impl->metrics_port) : "");
@@ -184,8 +200,21 @@ ServiceCore& Server::core() {
 
 void Server::reloadModels() {
   v1::ReloadModelsResponse response;
-  const Status s = impl_->core->sessionService().reloadModels(&response);
+  const Status s = impl_->core->sessionService().reloadModels(CallerIdentity::local(), &response);
   if (!s.isOk()) spdlog::error("model reload failed: {}", s.toString());
+}
+
+Status Server::reloadTokens() {
+  Authenticator& auth = *impl_->core->context().auth;
+  if (!auth.enabled()) return okStatus();
+  const Status s = auth.reload();
+  if (s.isOk()) {
+    spdlog::info("--auth-tokens {} re-read: {} tokens", impl_->options.auth_tokens_file,
+                 auth.tokens());
+  } else {
+    spdlog::error("--auth-tokens not re-read, the previous tokens stay: {}", s.toString());
+  }
+  return s;
 }
 
 void Server::shutdown() {

@@ -206,7 +206,22 @@ const std::vector<OptionSpec>& optionSpecs() {
        stringSetter(&O::tls_client_ca_file)},
       {"tls-reload-interval-s", "S", "how often certificate files are checked (default 10)",
        doubleSetter(&O::tls_reload_interval_s, "tls-reload-interval-s")},
-      {kInsecure, "BOOL", "allow a non-loopback address without TLS",
+      {"auth-tokens", "FILE",
+       "bearer tokens, 'token tenant [role]' per line (role admin or client); re-read on SIGHUP",
+       stringSetter(&O::auth_tokens_file)},
+      {"tenant-requests-per-s", "R",
+       "calls per second per tenant, token bucket (default 200; 0 = unlimited)",
+       doubleSetter(&O::tenant_requests_per_s, "tenant-requests-per-s")},
+      {"tenant-burst", "N", "calls a tenant may make at once above the rate (default 400)",
+       intSetter(&O::tenant_burst, "tenant-burst")},
+      {"max-streams-per-session", "N",
+       "open StreamFrames calls per session (default 4; 0 = unlimited)",
+       intSetter(&O::max_streams_per_session, "max-streams-per-session")},
+      {"max-streams-per-tenant", "N", "open streaming calls per tenant (default 16; 0 = unlimited)",
+       intSetter(&O::max_streams_per_tenant, "max-streams-per-tenant")},
+      {"max-sessions-per-tenant", "N", "sessions one tenant may hold (default 8; 0 = unlimited)",
+       intSetter(&O::max_sessions_per_tenant, "max-sessions-per-tenant")},
+      {kInsecure, "BOOL", "allow a non-loopback address without TLS and tokens",
        [](O& o, const std::string& v) -> Status {
          if (v == "true" || v == "1" || v == "yes") {
            o.insecure = true;
@@ -293,15 +308,32 @@ Status ServerOptions::validate() const {
     return bad("tls-reload-interval-s", std::to_string(tls_reload_interval_s),
                "must be in 1..86400");
   }
-  // Safe default: beyond loopback the server must encrypt.
-  if (!insecure && !tlsEnabled()) {
+  if (!std::isfinite(tenant_requests_per_s) || tenant_requests_per_s < 0 ||
+      tenant_requests_per_s > 1e6) {
+    return bad("tenant-requests-per-s", std::to_string(tenant_requests_per_s),
+               "must be in 0..1000000");
+  }
+  if (tenant_burst < 1 || tenant_burst > 1000000)
+    return bad("tenant-burst", std::to_string(tenant_burst), "must be in 1..1000000");
+  for (const auto& [flag, value] :
+       {std::pair<const char*, int>{"max-streams-per-session", max_streams_per_session},
+        {"max-streams-per-tenant", max_streams_per_tenant},
+        {"max-sessions-per-tenant", max_sessions_per_tenant}}) {
+    if (value < 0 || value > 100000)
+      return bad(flag, std::to_string(value), "must be in 0..100000");
+  }
+  // Safe default: beyond loopback the server must encrypt and authenticate.
+  if (!insecure && (!tlsEnabled() || !authEnabled())) {
     for (const auto& [flag, address] :
          {std::pair<const char*, const std::string*>{"listen", &listen_address},
           {"metrics-listen", &metrics_address}}) {
       if (address->empty() || isLoopbackHost(hostOf(*address))) continue;
+      std::string add;
+      if (!tlsEnabled()) add = "--tls-cert FILE --tls-key FILE";
+      if (!authEnabled()) add += std::string(add.empty() ? "" : " and ") + "--auth-tokens FILE";
       return bad(flag, *address,
-                 "is not a loopback address; add --tls-cert FILE --tls-key FILE "
-                 "(or --insecure to listen without TLS)");
+                 "is not a loopback address; add " + add +
+                     " (or --insecure to listen without TLS and tokens)");
     }
   }
   return okStatus();

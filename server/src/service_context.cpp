@@ -9,7 +9,11 @@ ServiceContext::ServiceContext(const ServerOptions& o, ServiceEnvironment env)
       environment(std::move(env)),
       pool(resolveThreadCount(o.threads)),
       models(ModelRegistry::Options{o.model_dir, o.model_extension}),
-      sessions(SessionManager::Options{o.max_sessions, o.session_idle_timeout_s}, pool),
+      sessions(SessionManager::Options{o.max_sessions, o.max_sessions_per_tenant,
+                                       o.session_idle_timeout_s},
+               pool),
+      tenant_limits(
+          TenantLimits::Options{o.tenant_requests_per_s, o.tenant_burst, o.max_streams_per_tenant}),
       started_(std::chrono::steady_clock::now()) {}
 
 Status ServiceContext::checkRunning() const {
@@ -17,9 +21,26 @@ Status ServiceContext::checkRunning() const {
   return okStatus();
 }
 
-Result<std::shared_ptr<Session>> ServiceContext::findSession(const std::string& id) {
-  if (durability) return durability->find(id);
-  return sessions.get(id);
+Result<std::shared_ptr<Session>> ServiceContext::findSession(const CallerIdentity& caller,
+                                                             const std::string& id) {
+  if (id.empty()) return invalidArgumentError("session_id: missing");
+  const std::string key = Session::keyOf(caller.tenant, id);
+  Result<std::shared_ptr<Session>> found = durability ? durability->find(key) : sessions.get(key);
+  if (found.isOk() || found.status().code() != StatusCode::kNotFound || !caller.isAdmin())
+    return found;
+  // An admin reaches other tenants' sessions by their ids.
+  std::shared_ptr<Session> only;
+  for (const auto& s : sessions.list()) {
+    if (s->id() != id) continue;
+    if (only) {
+      return failedPreconditionError("session id '" + id +
+                                     "' is used by several tenants; an admin cannot tell which");
+    }
+    only = s;
+  }
+  if (!only) return found;
+  only->touch();
+  return only;
 }
 
 Status ServiceContext::checkRestored() const {
@@ -43,11 +64,12 @@ double ServiceContext::uptimeS() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
 }
 
-LiveGauges ServiceContext::liveGauges() const {
+LiveGauges ServiceContext::liveGauges(const CallerIdentity& caller) const {
   LiveGauges g;
   for (const auto& s : sessions.list()) {
+    if (!maySee(caller, *s)) continue;
     const Session::Counters c = s->counters();
-    g.sessions.push_back({s->id(), c.frames_fused, c.memory_bytes, c.queue_depth});
+    g.sessions.push_back({s->id(), s->owner(), c.frames_fused, c.memory_bytes, c.queue_depth});
     g.active_streams += c.active_streams;
   }
   g.worker_queue_depth = pool.queuedTasks();

@@ -30,7 +30,10 @@ Result<std::unique_ptr<ServiceCore>> ServiceCore::create(const ServerOptions& op
         checkWritableDirectory(*environment.file_system, options.map_dir, /*create=*/false)
             .withContext("--map-dir " + options.map_dir));
   }
+  SEMMAP_ASSIGN_OR_RETURN(std::unique_ptr<Authenticator> auth,
+                          Authenticator::create(options.auth_tokens_file));
   std::unique_ptr<ServiceCore> core(new ServiceCore(options, std::move(environment)));
+  core->ctx_.auth = std::move(auth);
   if (!options.data_dir.empty()) {
     SEMMAP_ASSIGN_OR_RETURN(core->ctx_.durability, SessionDurability::open(core->ctx_));
   }
@@ -86,14 +89,17 @@ void ServiceCore::snapshotAll() {
   if (ctx_.durability) ctx_.durability->snapshotAll();
 }
 
-Status ServiceCore::getStats(v1::Stats* out) {
+Status ServiceCore::getStats(const CallerIdentity& caller, v1::Stats* out) {
+  if (!caller.isAdmin())
+    return Status(StatusCode::kPermissionDenied, "GetStats (server-wide) needs an admin token");
   convert::statsToProto(
-      ctx_.metrics.snapshot(ctx_.liveGauges(), ctx_.uptimeS(), std::string(versionString())), out);
+      ctx_.metrics.snapshot(ctx_.liveGauges(caller), ctx_.uptimeS(), std::string(versionString())),
+      out);
   return okStatus();
 }
 
-std::string ServiceCore::renderPrometheus() {
-  return ctx_.metrics.renderPrometheus(ctx_.liveGauges(), ctx_.uptimeS());
+std::string ServiceCore::renderPrometheus(const CallerIdentity& caller) {
+  return ctx_.metrics.renderPrometheus(ctx_.liveGauges(caller), ctx_.uptimeS(), caller.isAdmin());
 }
 
 }  // namespace semmap::server

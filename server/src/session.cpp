@@ -18,10 +18,27 @@ double unixNowS() {
 
 }  // namespace
 
-Session::Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
-                 std::shared_ptr<WorkerPool::Lane> lane,
+std::string Session::keyOf(const std::string& owner, const std::string& id) {
+  if (owner.empty()) return id;
+  std::string key = owner;
+  key.push_back('~');
+  key.append(id);
+  return key;
+}
+
+std::string Session::idOfKey(const std::string& owner, const std::string& key) {
+  if (owner.empty() || key.size() <= owner.size() + 1 || key.compare(0, owner.size(), owner) != 0 ||
+      key[owner.size()] != '~')
+    return key;
+  return key.substr(owner.size() + 1);
+}
+
+Session::Session(std::string id, std::string owner, std::shared_ptr<const Model> model,
+                 SemanticMap map, std::shared_ptr<WorkerPool::Lane> lane,
                  std::shared_ptr<WorkerPool::Lane> label_lane, bool imported, int label_stride)
     : id_(std::move(id)),
+      owner_(std::move(owner)),
+      key_(keyOf(owner_, id_)),
       model_(std::move(model)),
       mapper_(std::move(map), model_ ? model_->labeller : nullptr),
       lane_(std::move(lane)),
@@ -105,6 +122,7 @@ void Session::restoreCounters(std::uint64_t frames_fused, std::uint64_t frames_r
 SessionSummary Session::summary() const {
   SessionSummary s;
   s.id = id_;
+  s.owner = owner_;
   if (model_) {
     s.model = model_->name;
     s.model_version = model_->version;

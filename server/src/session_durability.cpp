@@ -9,6 +9,7 @@
 #include "semmap/core/parallel.h"
 #include "semmap/core/timer.h"
 #include "semmap/persist/update_codec.h"
+#include "semmap/server/auth.h"
 #include "semmap/server/service_context.h"
 
 namespace semmap::server {
@@ -47,11 +48,23 @@ Status SessionDurability::checkRestored() const {
   return okStatus();
 }
 
+namespace {
+
+// A session key (Session::keyOf): an id, or "<tenant>~<id>".
+bool validKey(const std::string& key) {
+  const auto tilde = key.find('~');
+  if (tilde == std::string::npos) return SessionManager::validateId(key).isOk();
+  return validateTenant(std::string_view(key).substr(0, tilde)).isOk() &&
+         SessionManager::validateId(key.substr(tilde + 1)).isOk();
+}
+
+}  // namespace
+
 Result<std::shared_ptr<Session>> SessionDurability::find(const std::string& id) {
   SEMMAP_RETURN_IF_ERROR(checkRestored());
   Result<std::shared_ptr<Session>> found = ctx_.sessions.get(id);
   if (found.isOk() || found.status().code() != StatusCode::kNotFound) return found;
-  if (!SessionManager::validateId(id).isOk()) return found;
+  if (!validKey(id)) return found;
   std::lock_guard<std::mutex> lock(load_mutex_);
   found = ctx_.sessions.get(id);
   if (found.isOk() || !store_->contains(id)) return found;
@@ -65,7 +78,9 @@ bool SessionDurability::holdsUnloaded(const std::string& id) const {
 
 persist::SessionMetadata SessionDurability::metadataOf(Session& s) {
   persist::SessionMetadata m;
-  m.session_id = s.id();
+  // The folder's name: ids are scoped per owner.
+  m.session_id = s.key();
+  m.owner = s.owner();
   if (s.model()) {
     m.model = s.model()->name;
   } else if (!s.imported()) {
@@ -210,7 +225,7 @@ void SessionDurability::unloadIdle() {
           ctx_.sessions.removeIfIdle(keep)) {
         ctx_.metrics.sessions_expired.fetch_add(1);
         spdlog::info("[session {}] unloaded after {:.1f} s idle (its files stay in {})", keep->id(),
-                     ctx_.options.session_idle_timeout_s, store_->sessionFolder(keep->id()));
+                     ctx_.options.session_idle_timeout_s, store_->sessionFolder(keep->key()));
       }
       keep->endSnapshot();
     });
@@ -289,9 +304,10 @@ Result<std::shared_ptr<Session>> SessionDurability::load(const std::string& id) 
           id, meta.model);
     }
   }
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
-                          ctx_.sessions.create(id, std::move(model), std::move(map), meta.imported,
-                                               std::max(1, meta.label_stride)));
+  SEMMAP_ASSIGN_OR_RETURN(
+      std::shared_ptr<Session> session,
+      ctx_.sessions.create(meta.owner, Session::idOfKey(meta.owner, id), std::move(model),
+                           std::move(map), meta.imported, std::max(1, meta.label_stride)));
   session->restoreCounters(meta.frames_fused, meta.frames_rejected, meta.created_unix_s);
   session->setLastFrameSequence(meta.last_frame_sequence);
   session->setSavedName(meta.saved_name);

@@ -1,12 +1,26 @@
 #include "semmap/server/session_manager.h"
 
+#include <sys/random.h>
 #include <cmath>
 #include <cstdio>
-#include <random>
+
+#include <cerrno>
 
 #include <spdlog/spdlog.h>
 
+#include "semmap/core/check.h"
+
 namespace semmap::server {
+namespace {
+
+// The id a key's owner knows (a message must not name the owner).
+std::string idPart(const std::string& key) {
+  const auto tilde = key.find('~');
+  return tilde == std::string::npos ? key : key.substr(tilde + 1);
+}
+
+}  // namespace
+
 Status SessionManager::Options::validate() const {
   if (max_sessions < 1)
     return invalidArgumentError("max_sessions " + std::to_string(max_sessions) + " must be >= 1");
@@ -30,50 +44,69 @@ Status SessionManager::validateId(const std::string& id) {
   return okStatus();
 }
 
-std::string SessionManager::newIdLocked() {
-  // A serial keeps ids readable in logs; the random suffix keeps a client
-  // from guessing another client's session by counting.
-  static thread_local std::mt19937_64 rng{std::random_device{}()};
+std::string SessionManager::newIdLocked(const std::string& owner) {
+  // 128 bits from the kernel's CSPRNG: an id cannot be guessed, so knowing
+  // one's own ids says nothing about anybody else's.
   for (;;) {
-    char suffix[9];
-    std::snprintf(suffix, sizeof(suffix), "%08x", static_cast<unsigned>(rng() & 0xffffffffu));
-    // Built with append: GCC 12 reports a false -Wrestrict on the
-    // equivalent chain of operator+.
+    unsigned char bytes[16];
+    std::size_t got = 0;
+    while (got < sizeof(bytes)) {
+      const ssize_t n = getrandom(bytes + got, sizeof(bytes) - got, 0);
+      if (n > 0) {
+        got += static_cast<std::size_t>(n);
+      } else {
+        // getrandom only fails on a kernel without it (before 3.17).
+        SEMMAP_CHECK(errno == EINTR);
+      }
+    }
     std::string id = "s";
-    id.append(std::to_string(next_serial_++));
-    id.push_back('-');
-    id.append(suffix);
-    if (sessions_.count(id) == 0) return id;
+    static constexpr char kHex[] = "0123456789abcdef";
+    for (const unsigned char b : bytes) {
+      id.push_back(kHex[b >> 4]);
+      id.push_back(kHex[b & 15]);
+    }
+    if (sessions_.count(Session::keyOf(owner, id)) == 0) return id;
   }
 }
 
-Result<std::shared_ptr<Session>> SessionManager::create(const std::string& requested_id,
+Result<std::shared_ptr<Session>> SessionManager::create(const std::string& owner,
+                                                        const std::string& requested_id,
                                                         std::shared_ptr<const Model> model,
                                                         SemanticMap map, bool imported,
                                                         int label_stride) {
   if (!requested_id.empty()) SEMMAP_RETURN_IF_ERROR(validateId(requested_id));
   std::lock_guard<std::mutex> lock(mutex_);
-  if (!requested_id.empty() && sessions_.count(requested_id) != 0) {
+  if (!requested_id.empty() && sessions_.count(Session::keyOf(owner, requested_id)) != 0) {
     return alreadyExistsError("session '" + requested_id + "' already exists");
+  }
+  if (!owner.empty() && options_.max_sessions_per_tenant > 0) {
+    int owned = 0;
+    for (const auto& [key, s] : sessions_) owned += s->owner() == owner ? 1 : 0;
+    if (owned >= options_.max_sessions_per_tenant) {
+      return resourceExhaustedError("tenant session limit reached: " + std::to_string(owned) +
+                                    " sessions open (max-sessions-per-tenant " +
+                                    std::to_string(options_.max_sessions_per_tenant) +
+                                    "); close one first");
+    }
   }
   if (static_cast<int>(sessions_.size()) >= options_.max_sessions) {
     return resourceExhaustedError("session limit reached: " + std::to_string(sessions_.size()) +
                                   " sessions open (max-sessions " +
                                   std::to_string(options_.max_sessions) + "); close one first");
   }
-  const std::string id = requested_id.empty() ? newIdLocked() : requested_id;
+  const std::string id = requested_id.empty() ? newIdLocked(owner) : requested_id;
   auto session = std::make_shared<Session>(
-      id, std::move(model), std::move(map), pool_.createLane("session " + id, 1),
+      id, owner, std::move(model), std::move(map), pool_.createLane("session " + id, 1),
       pool_.createLane("session " + id + " label", 1), imported, label_stride);
-  sessions_[id] = session;
+  sessions_[session->key()] = session;
   return session;
 }
 
-Result<std::shared_ptr<Session>> SessionManager::get(const std::string& id) {
-  if (id.empty()) return invalidArgumentError("session_id: missing");
+Result<std::shared_ptr<Session>> SessionManager::get(const std::string& key) {
+  if (key.empty()) return invalidArgumentError("session_id: missing");
   std::lock_guard<std::mutex> lock(mutex_);
-  const auto it = sessions_.find(id);
-  if (it == sessions_.end()) return notFoundError("session '" + id + "' does not exist");
+  const auto it = sessions_.find(key);
+  if (it == sessions_.end()) return notFoundError("session '" + idPart(key) + "' does not exist");
   it->second->touch();
   return it->second;
 }
@@ -86,11 +119,11 @@ std::vector<std::shared_ptr<Session>> SessionManager::list() const {
   return out;
 }
 
-Result<std::shared_ptr<Session>> SessionManager::close(const std::string& id) {
-  if (id.empty()) return invalidArgumentError("session_id: missing");
+Result<std::shared_ptr<Session>> SessionManager::close(const std::string& key) {
+  if (key.empty()) return invalidArgumentError("session_id: missing");
   std::lock_guard<std::mutex> lock(mutex_);
-  const auto it = sessions_.find(id);
-  if (it == sessions_.end()) return notFoundError("session '" + id + "' does not exist");
+  const auto it = sessions_.find(key);
+  if (it == sessions_.end()) return notFoundError("session '" + idPart(key) + "' does not exist");
   std::shared_ptr<Session> s = std::move(it->second);
   sessions_.erase(it);
   s->markClosed();
@@ -135,7 +168,7 @@ std::vector<std::shared_ptr<Session>> SessionManager::idleSessions() const {
 
 bool SessionManager::removeIfIdle(const std::shared_ptr<Session>& session) {
   std::lock_guard<std::mutex> lock(mutex_);
-  const auto it = sessions_.find(session->id());
+  const auto it = sessions_.find(session->key());
   if (it == sessions_.end() || it->second != session) return false;
   const Session::Counters c = session->counters();
   if (c.active_streams != 0 || c.queue_depth != 0) return false;

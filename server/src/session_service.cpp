@@ -26,9 +26,9 @@ Result<int> labelStrideFromProto(std::uint32_t stride) {
 
 }  // namespace
 
-Status SessionService::checkIdFree(const std::string& id) const {
+Status SessionService::checkIdFree(const CallerIdentity& caller, const std::string& id) const {
   // Unloaded (idle) sessions keep their ids.
-  if (ctx_.durability && ctx_.durability->holdsUnloaded(id)) {
+  if (ctx_.durability && ctx_.durability->holdsUnloaded(Session::keyOf(caller.tenant, id))) {
     return alreadyExistsError("session '" + id + "' already exists");
   }
   return okStatus();
@@ -38,7 +38,7 @@ Status SessionService::persistNew(Session& session) {
   if (!ctx_.durability) return okStatus();
   const Status persisted = ctx_.durability->persistNew(session);
   // A session that cannot be persisted is not announced.
-  if (!persisted.isOk()) (void)ctx_.sessions.close(session.id());
+  if (!persisted.isOk()) (void)ctx_.sessions.close(session.key());
   return persisted;
 }
 
@@ -49,7 +49,9 @@ Status SessionService::listModels(v1::ListModelsResponse* out) const {
   return okStatus();
 }
 
-Status SessionService::reloadModels(v1::ReloadModelsResponse* out) {
+Status SessionService::reloadModels(const CallerIdentity& caller, v1::ReloadModelsResponse* out) {
+  if (!caller.isAdmin())
+    return Status(StatusCode::kPermissionDenied, "ReloadModels needs an admin token");
   const ModelRegistry::ScanReport report = ctx_.models.rescan();
   convert::scanReportToProto(report, out);
   spdlog::info("models rescanned: {} loaded, {} skipped", report.models.size(),
@@ -59,7 +61,8 @@ Status SessionService::reloadModels(v1::ReloadModelsResponse* out) {
 
 // ---------------------------------------------------------------- sessions
 
-Status SessionService::createSession(const v1::CreateSessionRequest& request,
+Status SessionService::createSession(const CallerIdentity& caller,
+                                     const v1::CreateSessionRequest& request,
                                      v1::SessionInfo* out) {
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRunning());
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRestored());
@@ -75,11 +78,12 @@ Status SessionService::createSession(const v1::CreateSessionRequest& request,
   version.append(std::to_string(model->version));
   SEMMAP_ASSIGN_OR_RETURN(const int stride, labelStrideFromProto(request.label_stride()));
   SEMMAP_ASSIGN_OR_RETURN(
-      SemanticMap map, SemanticMap::create(map_options, classes, ModelInfo{model->name, version, stride}));
-  SEMMAP_RETURN_IF_ERROR(checkIdFree(request.session_id()));
-  SEMMAP_ASSIGN_OR_RETURN(
-      std::shared_ptr<Session> session,
-      ctx_.sessions.create(request.session_id(), model, std::move(map), false, stride));
+      SemanticMap map,
+      SemanticMap::create(map_options, classes, ModelInfo{model->name, version, stride}));
+  SEMMAP_RETURN_IF_ERROR(checkIdFree(caller, request.session_id()));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          ctx_.sessions.create(caller.tenant, request.session_id(), model,
+                                               std::move(map), false, stride));
   SEMMAP_RETURN_IF_ERROR(persistNew(*session));
   ctx_.metrics.sessions_created.fetch_add(1);
   spdlog::info("[session {}] created with model {} v{}, voxel {} m", session->id(), model->name,
@@ -88,37 +92,43 @@ Status SessionService::createSession(const v1::CreateSessionRequest& request,
   return okStatus();
 }
 
-Status SessionService::getSession(const std::string& id, v1::SessionInfo* out) {
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, ctx_.findSession(id));
+Status SessionService::getSession(const CallerIdentity& caller, const std::string& id,
+                                  v1::SessionInfo* out) {
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, ctx_.findSession(caller, id));
   convert::sessionInfoToProto(s->summary(), out);
   return okStatus();
 }
 
-Status SessionService::listSessions(v1::ListSessionsResponse* out) {
-  for (const auto& s : ctx_.sessions.list())
-    convert::sessionInfoToProto(s->summary(), out->add_sessions());
+Status SessionService::listSessions(const CallerIdentity& caller, v1::ListSessionsResponse* out) {
+  for (const auto& s : ctx_.sessions.list()) {
+    if (ServiceContext::maySee(caller, *s))
+      convert::sessionInfoToProto(s->summary(), out->add_sessions());
+  }
   return okStatus();
 }
 
-Status SessionService::closeSession(const std::string& id, v1::CloseSessionResponse* out) {
+Status SessionService::closeSession(const CallerIdentity& caller, const std::string& id,
+                                    v1::CloseSessionResponse* out) {
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRestored());
-  // An unloaded session is closed like a loaded one.
-  if (ctx_.durability) (void)ctx_.findSession(id);
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, ctx_.sessions.close(id));
+  // Found first (an unloaded session is loaded and closed like a loaded
+  // one; an admin may close another tenant's), then closed by its key.
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> found, ctx_.findSession(caller, id));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, ctx_.sessions.close(found->key()));
   const SessionSummary summary = s->summary();
   convert::sessionInfoToProto(summary, out->mutable_final_info());
   // Its journal and snapshots go; a map saved with SaveMap stays in
   // --map-dir.
-  if (ctx_.durability) ctx_.durability->remove(id);
+  if (ctx_.durability) ctx_.durability->remove(s->key());
   spdlog::info("[session {}] closed after {} frames", id, summary.frames_fused);
   return okStatus();
 }
 
 // --------------------------------------------------------------- map files
 
-Result<std::string> SessionService::exportMap(const std::string& session_id,
+Result<std::string> SessionService::exportMap(const CallerIdentity& caller,
+                                              const std::string& session_id,
                                               const std::string& format) {
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, ctx_.findSession(session_id));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, ctx_.findSession(caller, session_id));
   const std::optional<MapFileFormat> parsed =
       format.empty() ? MapFileFormat::kSmap : parseMapFileFormat(format);
   if (!parsed) {
@@ -136,8 +146,9 @@ Result<std::string> SessionService::exportMap(const std::string& session_id,
   return std::move(bytes).str();
 }
 
-Status SessionService::importMap(const std::string& session_id, const std::string& model_name,
-                                 const std::string& bytes, v1::SessionInfo* out) {
+Status SessionService::importMap(const CallerIdentity& caller, const std::string& session_id,
+                                 const std::string& model_name, const std::string& bytes,
+                                 v1::SessionInfo* out) {
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRunning());
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRestored());
   if (!session_id.empty()) SEMMAP_RETURN_IF_ERROR(SessionManager::validateId(session_id));
@@ -164,12 +175,12 @@ Status SessionService::importMap(const std::string& session_id, const std::strin
         " bytes, over the per-session limit of " +
         std::to_string(ctx_.options.max_session_memory_bytes) + " (max-session-memory-mb)");
   }
-  SEMMAP_RETURN_IF_ERROR(checkIdFree(session_id));
+  SEMMAP_RETURN_IF_ERROR(checkIdFree(caller, session_id));
   // The map says which stride its frames were labelled with (format ≥ 5).
   const int stride = std::clamp(map->model().label_stride, 1, FastLabellerOptions::kMaxStride);
-  SEMMAP_ASSIGN_OR_RETURN(
-      std::shared_ptr<Session> session,
-      ctx_.sessions.create(session_id, std::move(model), std::move(map).value(), true, stride));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          ctx_.sessions.create(caller.tenant, session_id, std::move(model),
+                                               std::move(map).value(), true, stride));
   SEMMAP_RETURN_IF_ERROR(persistNew(*session));
   ctx_.metrics.sessions_created.fetch_add(1);
   spdlog::info("[session {}] imported ({} bytes)", session->id(), bytes.size());
@@ -177,16 +188,26 @@ Status SessionService::importMap(const std::string& session_id, const std::strin
   return okStatus();
 }
 
-Status SessionService::saveMap(const v1::SaveMapRequest& request, v1::SaveMapResponse* out) {
+Status SessionService::saveMap(const CallerIdentity& caller, const v1::SaveMapRequest& request,
+                               v1::SaveMapResponse* out) {
   if (ctx_.options.map_dir.empty()) {
     return failedPreconditionError("SaveMap is disabled: the server was started without --map-dir");
   }
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session, ctx_.findSession(request.session_id()));
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          ctx_.findSession(caller, request.session_id()));
   const std::string name = request.file_name().empty()
                                ? session->id() + std::string(kMapFileExtension)
                                : request.file_name();
   SEMMAP_RETURN_IF_ERROR(validateMapFileName(name));
-  const fs::path path = fs::path(ctx_.options.map_dir) / name;
+  // The session owner's folder (tenant names are a safe charset, see
+  // validateTenant): one tenant cannot overwrite another's file.
+  fs::path folder = fs::path(ctx_.options.map_dir);
+  if (!session->owner().empty()) {
+    folder /= session->owner();
+    SEMMAP_RETURN_IF_ERROR(
+        ctx_.environment.file_system->createDirectories(folder.string()).withContext("SaveMap"));
+  }
+  const fs::path path = folder / name;
   const std::string bytes =
       session->readMap([](const SemanticMap& map) { return map.serialize(); });
   // Atomic and synced (file and folder): after a crash the file is the old

@@ -23,6 +23,9 @@
 namespace semmap::testing {
 namespace {
 
+using server::CallerIdentity;
+const CallerIdentity kLocal = CallerIdentity::local();
+
 class ServiceCoreTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -47,7 +50,7 @@ class ServiceCoreTest : public ::testing::Test {
     request.set_model("tiny");
     request.mutable_map_options()->set_voxel_size_m(0.02);
     v1::SessionInfo info;
-    EXPECT_OK(core_->sessionService().createSession(request, &info));
+    EXPECT_OK(core_->sessionService().createSession(kLocal, request, &info));
     return info.session_id();
   }
 
@@ -91,7 +94,7 @@ TEST_F(ServiceCoreTest, FramesAreFusedAndTheMapAnswersQueries) {
     EXPECT_EQ(ack.labelling().width(), i == 0 ? static_cast<std::uint32_t>(kTestWidth) : 0u);
   }
   v1::SessionInfo info;
-  ASSERT_OK(core_->sessionService().getSession(id, &info));
+  ASSERT_OK(core_->sessionService().getSession(kLocal, id, &info));
   EXPECT_EQ(info.frames_fused(), seq->frames.size());
   EXPECT_EQ(info.model(), "tiny");
   EXPECT_GT(info.voxels(), 0u);
@@ -100,11 +103,11 @@ TEST_F(ServiceCoreTest, FramesAreFusedAndTheMapAnswersQueries) {
   query.set_session_id(id);
   query.mutable_by_class()->set_class_name(seq->sequence.groundTruth().front().class_name);
   v1::QueryObjectsResponse objects;
-  ASSERT_OK(core_->queryService().queryObjects(query, &objects));
+  ASSERT_OK(core_->queryService().queryObjects(kLocal, query, &objects));
   EXPECT_GT(objects.objects_size(), 0);
 
   v1::Stats stats;
-  ASSERT_OK(core_->getStats(&stats));
+  ASSERT_OK(core_->getStats(kLocal, &stats));
   EXPECT_EQ(stats.frames_fused(), seq->frames.size());
   EXPECT_EQ(stats.frames_labelled(), seq->frames.size());
   EXPECT_EQ(stats.sessions(), 1u);
@@ -123,7 +126,7 @@ TEST_F(ServiceCoreTest, BadFramesAreAcknowledgedWithTheirCode) {
   EXPECT_NE(ack.message().find("frame.T_W_C"), std::string::npos) << ack.message();
   EXPECT_FALSE(ack.fused());
   v1::SessionInfo info;
-  ASSERT_OK(core_->sessionService().getSession(id, &info));
+  ASSERT_OK(core_->sessionService().getSession(kLocal, id, &info));
   EXPECT_EQ(info.frames_rejected(), 1u);
   EXPECT_EQ(info.frames_fused(), 0u);
 
@@ -144,28 +147,29 @@ TEST_F(ServiceCoreTest, ExportedMapsImportIntoANewSession) {
   for (std::size_t i = 0; i < seq->frames.size(); ++i) {
     ASSERT_TRUE(fuse(id, frameRequest(seq->frames[i], i)).fused());
   }
-  auto smap = core_->sessionService().exportMap(id, "");
+  auto smap = core_->sessionService().exportMap(kLocal, id, "");
   ASSERT_OK(smap.status());
   v1::SessionInfo imported;
-  ASSERT_OK(core_->sessionService().importMap("copy", "tiny", *smap, &imported));
+  ASSERT_OK(core_->sessionService().importMap(kLocal, "copy", "tiny", *smap, &imported));
   v1::SessionInfo source;
-  ASSERT_OK(core_->sessionService().getSession(id, &source));
+  ASSERT_OK(core_->sessionService().getSession(kLocal, id, &source));
   EXPECT_TRUE(imported.imported());
   EXPECT_EQ(imported.voxels(), source.voxels());
   // The file carries the frame count and the label stride (map format 5).
   EXPECT_EQ(imported.frames_fused(), seq->frames.size());
   EXPECT_EQ(imported.label_stride(), source.label_stride());
   for (const char* format : {"ot", "ply", "json", "png"}) {
-    auto bytes = core_->sessionService().exportMap(id, format);
+    auto bytes = core_->sessionService().exportMap(kLocal, id, format);
     ASSERT_OK(bytes.status());
     EXPECT_FALSE(bytes->empty()) << format;
   }
-  EXPECT_STATUS_CODE(core_->sessionService().exportMap(id, "xyz").status(),
+  EXPECT_STATUS_CODE(core_->sessionService().exportMap(kLocal, id, "xyz").status(),
                      StatusCode::kInvalidArgument);
   v1::CloseSessionResponse closed;
-  ASSERT_OK(core_->sessionService().closeSession(id, &closed));
+  ASSERT_OK(core_->sessionService().closeSession(kLocal, id, &closed));
   EXPECT_EQ(closed.final_info().frames_fused(), seq->frames.size());
-  EXPECT_STATUS_CODE(core_->sessionService().getSession(id, &source), StatusCode::kNotFound);
+  EXPECT_STATUS_CODE(core_->sessionService().getSession(kLocal, id, &source),
+                     StatusCode::kNotFound);
 }
 
 TEST_F(ServiceCoreTest, ShutdownRejectsNewWork) {
@@ -179,7 +183,7 @@ TEST_F(ServiceCoreTest, ShutdownRejectsNewWork) {
   v1::CreateSessionRequest request;
   request.set_model("tiny");
   v1::SessionInfo info;
-  EXPECT_STATUS_CODE(core_->sessionService().createSession(request, &info),
+  EXPECT_STATUS_CODE(core_->sessionService().createSession(kLocal, request, &info),
                      StatusCode::kUnavailable);
 }
 
@@ -194,15 +198,16 @@ TEST_F(ServiceCoreTest, SessionCallsWaitForTheRestore) {
   request.set_session_id("early");
   request.set_model("tiny");
   v1::SessionInfo info;
-  EXPECT_STATUS_CODE(core_->sessionService().createSession(request, &info),
+  EXPECT_STATUS_CODE(core_->sessionService().createSession(kLocal, request, &info),
                      StatusCode::kUnavailable);
-  EXPECT_STATUS_CODE(core_->sessionService().getSession("early", &info), StatusCode::kUnavailable);
+  EXPECT_STATUS_CODE(core_->sessionService().getSession(kLocal, "early", &info),
+                     StatusCode::kUnavailable);
   v1::CloseSessionResponse closed;
-  EXPECT_STATUS_CODE(core_->sessionService().closeSession("early", &closed),
+  EXPECT_STATUS_CODE(core_->sessionService().closeSession(kLocal, "early", &closed),
                      StatusCode::kUnavailable);
   core_->restoreSessions();
   EXPECT_FALSE(core_->restoring());
-  ASSERT_OK(core_->sessionService().createSession(request, &info));
+  ASSERT_OK(core_->sessionService().createSession(kLocal, request, &info));
   EXPECT_TRUE(info.persisted());
 }
 
@@ -252,7 +257,7 @@ TEST_F(ServiceCoreTest, OverlappedStagesKeepAcksInOrderAndFuseTheSameMap) {
       std::unique_lock<std::mutex> lock(mutex);
       cv.wait(lock, [&] { return out.acks.size() == total; });
     }
-    auto smap = core_->sessionService().exportMap(id, "");
+    auto smap = core_->sessionService().exportMap(kLocal, id, "");
     EXPECT_OK(smap.status());
     out.smap = smap.isOk() ? *smap : "";
     core_.reset();
@@ -280,7 +285,97 @@ TEST_F(ServiceCoreTest, OverlappedStagesKeepAcksInOrderAndFuseTheSameMap) {
   ASSERT_OK(b.status());
   EXPECT_TRUE(a->tree().sameContent(b->tree()));
   EXPECT_GT(a->counts().occupied_voxels, 0u);
-}
+
+  // Ownership in the services (the gRPC layer only supplies the identity):
+  // ids are scoped per tenant, another tenant's session is NOT_FOUND exactly
+  // like an unused id, admins see every tenant.
+  TEST_F(ServiceCoreTest, SessionsBelongToTheirTenant) {
+    options_.max_sessions_per_tenant = 2;
+    startCore();
+    const CallerIdentity alice = CallerIdentity::client("alice");
+    const CallerIdentity bob = CallerIdentity::client("bob");
+    const CallerIdentity root = CallerIdentity::admin("ops");
+    v1::CreateSessionRequest request;
+    request.set_model("tiny");
+    request.set_session_id("robot");
+    v1::SessionInfo info;
+    ASSERT_OK(core_->sessionService().createSession(alice, request, &info));
+    EXPECT_EQ(info.session_id(), "robot");
+    EXPECT_STATUS_CODE(core_->sessionService().createSession(alice, request, &info),
+                       StatusCode::kAlreadyExists);
+    // Bob's "robot" is his own: ALREADY_EXISTS said nothing about alice's.
+    ASSERT_OK(core_->sessionService().createSession(bob, request, &info));
+
+    v1::SessionInfo got;
+    const Status unknown = core_->sessionService().getSession(bob, "nobody", &got);
+    EXPECT_STATUS_CODE(unknown, StatusCode::kNotFound);
+    v1::QueryObjectsRequest query;
+    query.set_session_id("nobody");
+    v1::QueryObjectsResponse objects;
+    const Status queried = core_->queryService().queryObjects(bob, query, &objects);
+    EXPECT_STATUS_CODE(queried, StatusCode::kNotFound);
+    EXPECT_EQ(queried.message(), unknown.message());
+
+    v1::ListSessionsResponse mine;
+    ASSERT_OK(core_->sessionService().listSessions(alice, &mine));
+    ASSERT_EQ(mine.sessions_size(), 1);
+    v1::ListSessionsResponse all;
+    ASSERT_OK(core_->sessionService().listSessions(root, &all));
+    EXPECT_EQ(all.sessions_size(), 2);
+    // Two tenants use "robot": an admin is told it is ambiguous, not given one.
+    EXPECT_STATUS_CODE(core_->sessionService().getSession(root, "robot", &got),
+                       StatusCode::kFailedPrecondition);
+
+    // Server-made ids: "s" and 32 hex digits (128 bits from getrandom).
+    request.clear_session_id();
+    ASSERT_OK(core_->sessionService().createSession(alice, request, &info));
+    EXPECT_EQ(info.session_id().size(), 33u) << info.session_id();
+    EXPECT_EQ(info.session_id().find_first_not_of("0123456789abcdef", 1), std::string::npos);
+    const std::string made = info.session_id();
+    // The tenant limit names itself.
+    const Status third = core_->sessionService().createSession(alice, request, &info);
+    EXPECT_STATUS_CODE(third, StatusCode::kResourceExhausted);
+    EXPECT_NE(third.message().find("max-sessions-per-tenant"), std::string::npos) << third;
+    EXPECT_STATUS_CODE(core_->sessionService().getSession(bob, made, &got), StatusCode::kNotFound);
+    ASSERT_OK(core_->sessionService().getSession(root, made, &got));
+    EXPECT_STATUS_CODE(core_->sessionService().exportMap(bob, made, "").status(),
+                       StatusCode::kNotFound);
+    v1::CloseSessionResponse closed;
+    EXPECT_STATUS_CODE(core_->sessionService().closeSession(bob, made, &closed),
+                       StatusCode::kNotFound);
+    ASSERT_OK(core_->sessionService().closeSession(root, made, &closed));
+
+    // Admin-only calls.
+    v1::ReloadModelsResponse reloaded;
+    EXPECT_STATUS_CODE(core_->sessionService().reloadModels(alice, &reloaded),
+                       StatusCode::kPermissionDenied);
+    EXPECT_OK(core_->sessionService().reloadModels(root, &reloaded));
+    v1::Stats stats;
+    EXPECT_STATUS_CODE(core_->getStats(alice, &stats), StatusCode::kPermissionDenied);
+    ASSERT_OK(core_->getStats(root, &stats));
+    EXPECT_EQ(stats.sessions(), 2u);
+
+    // Metrics: a tenant sees its own sums and no session id; an admin all.
+    const std::string for_alice = core_->renderPrometheus(alice);
+    EXPECT_NE(for_alice.find("semmap_tenant_sessions{tenant=\"alice\"} 1"), std::string::npos)
+        << for_alice;
+    EXPECT_EQ(for_alice.find("bob"), std::string::npos) << for_alice;
+    EXPECT_EQ(for_alice.find("session=\""), std::string::npos) << for_alice;
+    EXPECT_EQ(for_alice.find("semmap_rpc_calls_total"), std::string::npos) << for_alice;
+    const std::string for_root = core_->renderPrometheus(root);
+    EXPECT_NE(for_root.find("session=\"robot\",tenant=\"bob\""), std::string::npos) << for_root;
+
+    // SaveMap: each tenant's file in its own folder.
+    v1::SaveMapRequest save;
+    save.set_session_id("robot");
+    save.set_file_name("kitchen.smap");
+    v1::SaveMapResponse saved_a, saved_b;
+    ASSERT_OK(core_->sessionService().saveMap(alice, save, &saved_a));
+    ASSERT_OK(core_->sessionService().saveMap(bob, save, &saved_b));
+    EXPECT_NE(saved_a.path(), saved_b.path());
+    EXPECT_TRUE(std::filesystem::exists(options_.map_dir + "/alice/kitchen.smap"));
+    EXPECT_TRUE(std::filesystem::exists(options_.map_dir + "/bob/kitchen.smap"));
+  }
 
 }  // namespace
 }  // namespace semmap::testing

@@ -35,7 +35,7 @@ TEST(MetricsRegistry, RecordsCallsByCodeAndRendersPrometheus) {
   EXPECT_EQ(rpcs[0].codes.at("ALREADY_EXISTS"), 1u);
 
   LiveGauges g;
-  g.sessions.push_back({"s\"1", 3, 4096, 2});
+  g.sessions.push_back({"s\"1", "", 3, 4096, 2});
   g.worker_threads = 2;
   const std::string text = m.renderPrometheus(g, 12.5);
   EXPECT_NE(text.find("semmap_rpc_calls_total{method=\"CreateSession\",code=\"OK\"} 1\n"),

@@ -21,19 +21,19 @@ SemanticMap emptyMap() {
 TEST(SessionManager, AssignsIdsAndRejectsTakenOnes) {
   WorkerPool pool(1);
   SessionManager m({.max_sessions = 4, .idle_timeout_s = 0}, pool);
-  auto a = m.create("", nullptr, emptyMap(), false);
+  auto a = m.create("", "", nullptr, emptyMap(), false);
   ASSERT_OK(a.status());
   EXPECT_FALSE((*a)->id().empty());
   EXPECT_OK(SessionManager::validateId((*a)->id()));
-  auto b = m.create("", nullptr, emptyMap(), false);
+  auto b = m.create("", "", nullptr, emptyMap(), false);
   ASSERT_OK(b.status());
   EXPECT_NE((*a)->id(), (*b)->id());
-  ASSERT_OK(m.create("robot-1", nullptr, emptyMap(), false).status());
-  EXPECT_STATUS_CODE(m.create("robot-1", nullptr, emptyMap(), false).status(),
+  ASSERT_OK(m.create("", "robot-1", nullptr, emptyMap(), false).status());
+  EXPECT_STATUS_CODE(m.create("", "robot-1", nullptr, emptyMap(), false).status(),
                      StatusCode::kAlreadyExists);
-  EXPECT_STATUS_CODE(m.create("has space", nullptr, emptyMap(), false).status(),
+  EXPECT_STATUS_CODE(m.create("", "has space", nullptr, emptyMap(), false).status(),
                      StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(m.create(std::string(65, 'x'), nullptr, emptyMap(), false).status(),
+  EXPECT_STATUS_CODE(m.create("", std::string(65, 'x'), nullptr, emptyMap(), false).status(),
                      StatusCode::kInvalidArgument);
   EXPECT_EQ(m.size(), 3);
 }
@@ -41,23 +41,23 @@ TEST(SessionManager, AssignsIdsAndRejectsTakenOnes) {
 TEST(SessionManager, LimitAndClose) {
   WorkerPool pool(1);
   SessionManager m({.max_sessions = 1, .idle_timeout_s = 0}, pool);
-  auto a = m.create("a", nullptr, emptyMap(), false);
+  auto a = m.create("", "a", nullptr, emptyMap(), false);
   ASSERT_OK(a.status());
-  EXPECT_STATUS_CODE(m.create("b", nullptr, emptyMap(), false).status(),
+  EXPECT_STATUS_CODE(m.create("", "b", nullptr, emptyMap(), false).status(),
                      StatusCode::kResourceExhausted);
   auto closed = m.close("a");
   ASSERT_OK(closed.status());
   EXPECT_TRUE((*closed)->closed());
   EXPECT_STATUS_CODE(m.get("a").status(), StatusCode::kNotFound);
   EXPECT_STATUS_CODE(m.close("a").status(), StatusCode::kNotFound);
-  EXPECT_OK(m.create("b", nullptr, emptyMap(), false).status());
+  EXPECT_OK(m.create("", "b", nullptr, emptyMap(), false).status());
 }
 
 TEST(SessionManager, ExpiresOnlyIdleSessionsWithoutStreams) {
   WorkerPool pool(1);
   SessionManager m({.max_sessions = 4, .idle_timeout_s = 0.05}, pool);
-  auto idle = m.create("idle", nullptr, emptyMap(), false);
-  auto busy = m.create("busy", nullptr, emptyMap(), false);
+  auto idle = m.create("", "idle", nullptr, emptyMap(), false);
+  auto busy = m.create("", "busy", nullptr, emptyMap(), false);
   ASSERT_OK(idle.status());
   ASSERT_OK(busy.status());
   (*busy)->streamOpened();

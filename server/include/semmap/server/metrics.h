@@ -45,6 +45,7 @@ struct RpcMetrics {
 struct LiveGauges {
   struct Session {
     std::string id;
+    std::string tenant;  ///< empty without --auth-tokens
     std::uint64_t frames_fused = 0;
     std::uint64_t memory_bytes = 0;
     int queue_depth = 0;
@@ -86,8 +87,12 @@ class MetricsRegistry {
   std::atomic<std::uint64_t> sessions_expired{0};
   std::atomic<std::uint64_t> exceptions_caught{0};
 
-  /// Prometheus exposition text of everything above plus `gauges`.
-  std::string renderPrometheus(const LiveGauges& gauges, double uptime_s) const;
+  /// Prometheus exposition text of everything above plus `gauges` (with
+  /// per-tenant sums, and session series labelled with session and tenant).
+  /// Without `server_wide` (a tenant's scrape) only the per-tenant sums of
+  /// `gauges`, which the caller has filtered to what the tenant may see.
+  std::string renderPrometheus(const LiveGauges& gauges, double uptime_s,
+                               bool server_wide = true) const;
 
  private:
   mutable std::mutex mutex_;

@@ -20,8 +20,10 @@ class QueryService {
 
   /// Back-projects a depth image into the map, or renders the map from the
   /// pose when the request has no depth.
-  Status backProject(const v1::BackProjectRequest& request, v1::BackProjectResponse* out);
-  Status queryObjects(const v1::QueryObjectsRequest& request, v1::QueryObjectsResponse* out);
+  Status backProject(const CallerIdentity& caller, const v1::BackProjectRequest& request,
+                     v1::BackProjectResponse* out);
+  Status queryObjects(const CallerIdentity& caller, const v1::QueryObjectsRequest& request,
+                      v1::QueryObjectsResponse* out);
 
  private:
   ServiceContext& ctx_;

@@ -47,6 +47,9 @@ class Server {
 
   /// Rescans the model directory (SIGHUP).
   void reloadModels();
+  /// Re-reads --auth-tokens (SIGHUP); on error the previous tokens stay
+  /// (logged and returned). OK without tokens.
+  Status reloadTokens();
   void shutdown();
   /// Blocks until shutdown() has completed.
   void wait();

@@ -103,14 +103,39 @@ struct ServerOptions {
   std::string tls_client_ca_file;
   /// How often the certificate files are checked for changes.
   double tls_reload_interval_s = kDefaultTlsReloadIntervalS;
+  /// Bearer tokens (`token tenant [role]` per line, see auth.h); set = every
+  /// call needs one, sessions belong to tenants, /metrics needs a token.
+  /// Re-read on SIGHUP. Empty = no authentication (loopback only, or
+  /// --insecure).
+  std::string auth_tokens_file;
   /// Allow a non-loopback listen address without TLS and tokens.
   bool insecure = false;
 
+  // ---- per-tenant limits (with auth_tokens_file; 0 = off). Each refusal is
+  // RESOURCE_EXHAUSTED naming the limit.
+  static constexpr double kDefaultTenantRequestsPerS = 200.0;
+  static constexpr int kDefaultMaxStreamsPerSession = 4;
+  static constexpr int kDefaultMaxStreamsPerTenant = 16;
+  static constexpr int kDefaultMaxSessionsPerTenant = 8;
+  /// Calls (unary calls, stream openings and streamed frames) a tenant may
+  /// make per second on average: a token bucket refilled at this rate,
+  /// holding up to `tenant_burst` calls.
+  double tenant_requests_per_s = kDefaultTenantRequestsPerS;
+  int tenant_burst = 400;
+  /// Open StreamFrames calls on one session (every caller, tokens or not).
+  int max_streams_per_session = kDefaultMaxStreamsPerSession;
+  /// Open streaming calls (StreamFrames, LabelBatch, ExportMap, ImportMap)
+  /// of one tenant.
+  int max_streams_per_tenant = kDefaultMaxStreamsPerTenant;
+  /// Sessions one tenant may hold open (max_sessions bounds all tenants).
+  int max_sessions_per_tenant = kDefaultMaxSessionsPerTenant;
+
   bool tlsEnabled() const { return !tls_cert_file.empty(); }
+  bool authEnabled() const { return !auth_tokens_file.empty(); }
 
   /// OK, or kInvalidArgument naming the first bad field and its value.
-  /// Refuses a non-loopback listen or metrics address without TLS unless
-  /// `insecure`, naming the flags to add.
+  /// Refuses a non-loopback listen or metrics address without TLS and
+  /// tokens unless `insecure`, naming the flags to add.
   Status validate() const;
 };
 

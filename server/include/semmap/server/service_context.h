@@ -15,12 +15,14 @@
 #include <string>
 
 #include "semmap/camera/rgbd_frame.h"
+#include "semmap/server/auth.h"
 #include "semmap/server/metrics.h"
 #include "semmap/server/model_registry.h"
 #include "semmap/server/server_options.h"
 #include "semmap/server/service_environment.h"
 #include "semmap/server/session_durability.h"
 #include "semmap/server/session_manager.h"
+#include "semmap/server/tenant_limits.h"
 #include "semmap/server/worker_pool.h"
 
 namespace semmap::server {
@@ -38,10 +40,22 @@ struct ServiceContext {
   /// With --data-dir: journals, snapshots, restore; null without (sessions
   /// then live in memory only). Set once by ServiceCore::create.
   std::unique_ptr<SessionDurability> durability;
+  /// Bearer tokens (--auth-tokens; disabled without). Set once by
+  /// ServiceCore::create; the gRPC layer authenticates every call with it.
+  std::unique_ptr<Authenticator> auth;
+  /// Per-tenant request rate and open streams.
+  TenantLimits tenant_limits;
 
-  /// The session `id`: loaded, or loaded back from the data folder.
-  /// kNotFound naming the id; kUnavailable while sessions are restored.
-  Result<std::shared_ptr<Session>> findSession(const std::string& id);
+  /// The session `id` of the caller's tenant: loaded, or loaded back from
+  /// the data folder. An admin also finds another tenant's loaded session
+  /// by its id (when only one tenant uses it). kNotFound naming the id, the
+  /// same whether the id is unused or another tenant's; kUnavailable while
+  /// sessions are restored.
+  Result<std::shared_ptr<Session>> findSession(const CallerIdentity& caller, const std::string& id);
+  /// True when `caller` may see `session` (its tenant, or an admin).
+  static bool maySee(const CallerIdentity& caller, const Session& session) {
+    return caller.isAdmin() || session.owner() == caller.tenant;
+  }
   /// kUnavailable while persisted sessions are restored at start, else OK.
   Status checkRestored() const;
 
@@ -57,8 +71,9 @@ struct ServiceContext {
   /// The valid depth range applied to incoming depth images.
   DepthRange depthRange() const;
   double uptimeS() const;
-  /// Sessions, queues, streams and models as of now.
-  LiveGauges liveGauges() const;
+  /// Sessions, queues, streams and models as of now; only the sessions
+  /// `caller` may see.
+  LiveGauges liveGauges(const CallerIdentity& caller) const;
 
  private:
   const std::chrono::steady_clock::time_point started_;

@@ -78,8 +78,11 @@ class ServiceCore {
   void snapshotAll();
 
   // ---- observability
-  Status getStats(v1::Stats* out);
-  std::string renderPrometheus();
+  /// Server-wide statistics: admin only (kPermissionDenied otherwise).
+  Status getStats(const CallerIdentity& caller, v1::Stats* out);
+  /// An admin's scrape has everything; a tenant's only its own sessions
+  /// summed (no ids, see MetricsRegistry::renderPrometheus).
+  std::string renderPrometheus(const CallerIdentity& caller);
 
   /// From now on new frames and batch frames are rejected with UNAVAILABLE
   /// and streams end; queued work still completes.

@@ -46,6 +46,7 @@ namespace semmap::server {
 /// What a session reports about itself (GetSession, ListSessions, close).
 struct SessionSummary {
   std::string id;
+  std::string owner;                ///< the creating tenant; empty without --auth-tokens
   std::string model;                ///< the model's name, or the map's for a model-less import
   std::uint64_t model_version = 0;  ///< 0 without a model
   ClassTable classes;
@@ -77,13 +78,27 @@ class Session {
     int active_streams = 0;
   };
 
-  Session(std::string id, std::shared_ptr<const Model> model, SemanticMap map,
+  /// `id` is the id its owner sees; `owner` the creating tenant (empty
+  /// without --auth-tokens).
+  Session(std::string id, std::string owner, std::shared_ptr<const Model> model, SemanticMap map,
           std::shared_ptr<WorkerPool::Lane> lane, std::shared_ptr<WorkerPool::Lane> label_lane,
           bool imported, int label_stride = 1);
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
+  /// The id as its owner asked for it or got it (ids are scoped per
+  /// tenant: two tenants may each have a session "robot1").
   const std::string& id() const { return id_; }
+  /// The tenant that created the session; empty without --auth-tokens.
+  const std::string& owner() const { return owner_; }
+  /// Unique over all tenants: the session table's key and the name of its
+  /// folder in --data-dir. keyOf(owner, id).
+  const std::string& key() const { return key_; }
+  /// `id` without an owner, else "<owner>~<id>" ('~' is in neither
+  /// charset, so the split is unambiguous).
+  static std::string keyOf(const std::string& owner, const std::string& id);
+  /// The id part of a key whose owner is `owner`.
+  static std::string idOfKey(const std::string& owner, const std::string& key);
   /// The model frames are labelled with; null for an imported map without
   /// one (such a session answers queries but rejects frames).
   const std::shared_ptr<const Model>& model() const { return model_; }
@@ -200,6 +215,15 @@ class Session {
   void leaveQueue();
   void countRejected() { frames_rejected_.fetch_add(1); }
   void streamOpened() { active_streams_.fetch_add(1); }
+  /// streamOpened() unless `max_streams` streams are open (0 = no limit);
+  /// false when full. Every true is matched by one streamClosed().
+  bool tryOpenStream(int max_streams) {
+    int open = active_streams_.load();
+    do {
+      if (max_streams > 0 && open >= max_streams) return false;
+    } while (!active_streams_.compare_exchange_weak(open, open + 1));
+    return true;
+  }
   void streamClosed() { active_streams_.fetch_sub(1); }
 
   void touch();
@@ -209,6 +233,8 @@ class Session {
 
  private:
   const std::string id_;
+  const std::string owner_;
+  const std::string key_;
   const std::shared_ptr<const Model> model_;
   mutable std::shared_mutex map_mutex_;
   Mapper mapper_;  ///< the map and the model's labeller

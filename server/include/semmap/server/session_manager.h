@@ -28,23 +28,29 @@ class SessionManager {
   struct Options {
     static constexpr int kDefaultMaxSessions = 16;
     int max_sessions = kDefaultMaxSessions;
+    /// Sessions one tenant may hold open (owner non-empty); 0 = only
+    /// max_sessions applies.
+    int max_sessions_per_tenant = 0;
     double idle_timeout_s = 600.0;  ///< 0 = never expire
     Status validate() const;
   };
 
   SessionManager(Options options, WorkerPool& pool) : options_(options), pool_(pool) {}
 
-  /// Ids are 1..64 characters of [A-Za-z0-9._-]; empty `requested_id` gets
-  /// a server-assigned one. kAlreadyExists for a taken id, kResourceExhausted
-  /// at max_sessions, kInvalidArgument for a malformed id.
-  Result<std::shared_ptr<Session>> create(const std::string& requested_id,
+  /// Ids are 1..64 characters of [A-Za-z0-9._-], scoped per `owner` (the
+  /// table's key is Session::keyOf(owner, id)); empty `requested_id` gets
+  /// a server-assigned one with 128 random bits from getrandom. kAlreadyExists
+  /// for an id the owner already uses, kResourceExhausted at max_sessions or
+  /// max_sessions_per_tenant (naming the limit), kInvalidArgument for a
+  /// malformed id.
+  Result<std::shared_ptr<Session>> create(const std::string& owner, const std::string& requested_id,
                                           std::shared_ptr<const Model> model, SemanticMap map,
                                           bool imported, int label_stride = 1);
-  /// kNotFound naming the id; touches the session.
-  Result<std::shared_ptr<Session>> get(const std::string& id);
+  /// By key (Session::key()); kNotFound naming the id part; touches the session.
+  Result<std::shared_ptr<Session>> get(const std::string& key);
   std::vector<std::shared_ptr<Session>> list() const;
   /// Removes and marks closed; kNotFound when unknown.
-  Result<std::shared_ptr<Session>> close(const std::string& id);
+  Result<std::shared_ptr<Session>> close(const std::string& key);
   /// Closes sessions idle longer than the timeout that have no open stream
   /// and no queued frame. Returns their ids.
   std::vector<std::string> expireIdle();
@@ -61,13 +67,12 @@ class SessionManager {
   static Status validateId(const std::string& id);
 
  private:
-  std::string newIdLocked();
+  std::string newIdLocked(const std::string& owner);
 
   Options options_;
   WorkerPool& pool_;
   mutable std::mutex mutex_;
   std::map<std::string, std::shared_ptr<Session>> sessions_;
-  std::uint64_t next_serial_ = 1;
 };
 
 }  // namespace semmap::server
