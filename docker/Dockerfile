@@ -33,13 +33,24 @@ RUN ldconfig
 COPY --from=build /src/build/server/semmap-server /usr/local/bin/semmap-server
 COPY --from=build /src/build/client/semmap /usr/local/bin/semmap
 RUN useradd --system --no-create-home semmap \
- && mkdir -p /models /maps /data && chown semmap /models /maps /data
+ && mkdir -p /models /maps /data /secrets && chown semmap /models /maps /data
 USER semmap
 # Inside the container the server must listen on all interfaces for port
-# publishing to work; compose.yaml publishes on the host's loopback only,
-# because the service has no authentication.
+# publishing to work, and beyond loopback semmap-server insists on TLS and
+# tokens (docs/security.md). The default command takes them from the
+# /secrets volume: server.crt and server.key (subjectAltName localhost for
+# the health check), tokens.txt ('token tenant [role]' lines) and ca.crt
+# (the CA that signed server.crt, for the health check). To run without
+# them, replace the command by `--insecure` and publish the ports on the
+# host's loopback only (docs/operations.md "Docker").
 EXPOSE 50051 9464
-VOLUME ["/models", "/maps", "/data"]
-HEALTHCHECK --interval=30s --timeout=10s CMD ["semmap", "stats", "--server", "127.0.0.1:50051"]
+VOLUME ["/models", "/maps", "/data", "/secrets"]
+# The standard gRPC health service: the one call that needs no token, so
+# the check runs as an unprivileged caller. With TLS it verifies the server
+# against /secrets/ca.crt.
+HEALTHCHECK --interval=30s --timeout=10s CMD ["/bin/sh", "-c", \
+  "if [ -f /secrets/ca.crt ]; then exec semmap health --server localhost:50051 --tls-ca /secrets/ca.crt; else exec semmap health --server 127.0.0.1:50051; fi"]
 ENTRYPOINT ["semmap-server", "--listen", "0.0.0.0:50051", "--metrics-listen", "0.0.0.0:9464", \
             "--model-dir", "/models", "--map-dir", "/maps", "--data-dir", "/data"]
+CMD ["--tls-cert", "/secrets/server.crt", "--tls-key", "/secrets/server.key", \
+     "--auth-tokens", "/secrets/tokens.txt"]

@@ -285,7 +285,8 @@ v1::FrameAck FrameService::fuseStage(Session& session, LabelledFrame& labelled) 
 Result<IntegrationStats> FrameService::fuseFrame(Session& session, std::uint64_t frame_sequence,
                                                  const RgbdFrame& frame,
                                                  const ClassProbabilityImage& probabilities) {
-  if (!ctx_.durability) return session.integrate(frame, probabilities);
+  if (!ctx_.durability)
+    return session.integrate(frame, probabilities, ctx_.options.max_session_memory_bytes);
   IntegrationStats stats;
   SEMMAP_RETURN_IF_ERROR(
       ctx_.durability->fuse(session, frame_sequence, frame, probabilities, &stats));

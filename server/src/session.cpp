@@ -68,22 +68,32 @@ Result<ClassProbabilityImage> Session::label(const RgbdFrame& frame, int threads
 }
 
 Result<IntegrationStats> Session::integrate(const RgbdFrame& frame,
-                                            const ClassProbabilityImage& probabilities) {
+                                            const ClassProbabilityImage& probabilities,
+                                            std::size_t max_memory_bytes) {
+  // prepare + check + apply is what Mapper::fuse does (SemanticMap::integrate),
+  // with the memory limit checked between the two halves.
   IntegrationStats stats;
-  {
-    std::unique_lock<std::shared_mutex> lock(map_mutex_);
-    {
-      // The cached index points into the tree.
-      std::lock_guard<std::mutex> index_lock(index_mutex_);
-      index_.reset();
-    }
-    const Status s = mapper_.fuse(frame, probabilities, &stats);
-    memory_bytes_.store(mapper_.map().memoryUsageBytes());
-    voxels_.store(mapper_.map().counts().occupied_voxels);
-    if (!s.isOk()) return s;
-  }
-  frames_fused_.fetch_add(1);
+  SEMMAP_ASSIGN_OR_RETURN(const MapFrameUpdate* update,
+                          prepareUpdate(frame, probabilities, &stats));
+  SEMMAP_RETURN_IF_ERROR(checkMemoryFor(*update, max_memory_bytes));
+  SEMMAP_RETURN_IF_ERROR(applyUpdate(*update, &stats));
   return stats;
+}
+
+Status Session::checkMemoryFor(const MapFrameUpdate& update, std::size_t max_bytes) {
+  if (max_bytes == 0) return okStatus();
+  // No lock: the lane is the only writer, and these are O(1) reads.
+  const std::size_t now = mapper_.map().memoryUsageBytes();
+  memory_bytes_.store(now);  // the prepared scratch counts from now on
+  const std::size_t entries = update.voxelCount() + update.free_cells.size();
+  const std::size_t projected = now + entries * kMaxGrowthPerEntryBytes;
+  if (projected <= max_bytes) return okStatus();
+  return resourceExhaustedError("session '" + id_ + "' map uses " + std::to_string(now) +
+                                " bytes and this frame could add up to " +
+                                std::to_string(projected - now) + " (" + std::to_string(entries) +
+                                " voxels and free cells), over the per-session limit of " +
+                                std::to_string(max_bytes) +
+                                " (max-session-memory-mb); frame not fused");
 }
 
 Result<const MapFrameUpdate*> Session::prepareUpdate(const RgbdFrame& frame,

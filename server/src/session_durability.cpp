@@ -134,6 +134,8 @@ Status SessionDurability::fuse(Session& session, std::uint64_t frame_sequence,
   // what the map applies is exactly what a replay will.
   SEMMAP_ASSIGN_OR_RETURN(const MapFrameUpdate* update,
                           session.prepareUpdate(frame, probabilities, stats));
+  // Before the journal: a frame refused for memory leaves no record.
+  SEMMAP_RETURN_IF_ERROR(session.checkMemoryFor(*update, ctx_.options.max_session_memory_bytes));
   const std::string encoded = persist::encodeUpdate(*update);
   Result<std::uint64_t> record = log->appendFrame(frame_sequence, encoded);
   if (!record.isOk()) {

@@ -31,6 +31,16 @@ add_test(NAME client.python_example
           --proto-dir ${PROJECT_SOURCE_DIR}/proto
           --work-dir ${CMAKE_CURRENT_BINARY_DIR}/python_example)
 set_tests_properties(client.python_example PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS client)
+# The same over TLS with a bearer token (SEMMAP_TOKEN), and refused without it.
+add_test(NAME client.python_example_tls_token
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_example_test.py
+          --semmap $<TARGET_FILE:semmap> --server $<TARGET_FILE:semmap-server>
+          --example ${PROJECT_SOURCE_DIR}/client/python/where_is_the_mug.py
+          --proto-dir ${PROJECT_SOURCE_DIR}/proto
+          --work-dir ${CMAKE_CURRENT_BINARY_DIR}/python_example_tls
+          --certs-script ${PROJECT_SOURCE_DIR}/tests/testing/make_test_certs.sh)
+set_tests_properties(client.python_example_tls_token PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
+  LABELS client)
 
 # The annotation window under Xvfb with real X events (xdotool).
 if(TARGET semmap-annotate-gui)

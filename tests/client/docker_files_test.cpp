@@ -109,6 +109,29 @@ TEST(DockerFiles, ComposeRunsTheServerWithAModelVolume) {
   EXPECT_NE(compose.find("\"127.0.0.1:50051:50051\""), std::string::npos) << compose;
 }
 
+TEST(DockerFiles, TlsAndTokensFromSecretsAndAnUnprivilegedHealthCheck) {
+  const std::string dockerfile = readFile(fs::path(SEMMAP_SOURCE_DIR) / "docker/Dockerfile");
+  const std::string compose = readFile(fs::path(SEMMAP_SOURCE_DIR) / "docker/compose.yaml");
+  // Beyond loopback semmap-server refuses to start without TLS and tokens;
+  // the image's default command and compose take both from /secrets.
+  for (const std::string* file : {&dockerfile, &compose}) {
+    EXPECT_NE(file->find("\"--tls-cert\", \"/secrets/server.crt\""), std::string::npos) << *file;
+    EXPECT_NE(file->find("\"--tls-key\", \"/secrets/server.key\""), std::string::npos) << *file;
+    EXPECT_NE(file->find("\"--auth-tokens\", \"/secrets/tokens.txt\""), std::string::npos)
+        << *file;
+  }
+  EXPECT_NE(compose.find(":/secrets:ro"), std::string::npos) << compose;
+  for (const char* port : {"9464:9464", "50051:50051"}) {
+    const auto at = compose.find(port);
+    ASSERT_NE(at, std::string::npos) << port;
+    EXPECT_EQ(compose.substr(at - 11, 11), "\"127.0.0.1:") << port;
+  }
+  // The health check asks the standard health service (no token), not the
+  // admin-only stats.
+  EXPECT_NE(dockerfile.find("semmap health"), std::string::npos) << dockerfile;
+  EXPECT_EQ(dockerfile.find("semmap stats"), std::string::npos) << dockerfile;
+}
+
 TEST(DockerFiles, RuntimePackagesComeFromTheBinaries) {
   testing::TempDir tmp;
   const std::string script = (fs::path(SEMMAP_SOURCE_DIR) / "docker/runtime-packages.sh").string();

@@ -30,6 +30,8 @@ def main():
     ap = argparse.ArgumentParser()
     for name in ("--semmap", "--server", "--example", "--proto-dir", "--work-dir"):
         ap.add_argument(name, required=True)
+    ap.add_argument("--certs-script", default="",
+                    help="with it: TLS and tokens (certificates made by this script at test time)")
     a = ap.parse_args()
     try:
         import grpc  # noqa: F401
@@ -49,10 +51,23 @@ def main():
          "--trees", "2", "--max-depth", "10", "--candidates", "60", "--pixels", "600", "--min-support", "20",
          "--quiet"])
 
+    server_args = [a.server, "--listen", "127.0.0.1:0", "--metrics-listen", "off", "--model-dir",
+                   os.path.join(a.work_dir, "models")]
+    client_args = []
+    env = dict(os.environ)
+    env.pop("SEMMAP_TOKEN", None)
+    if a.certs_script:
+        certs = os.path.join(a.work_dir, "certs")
+        run([a.certs_script, certs])
+        tokens = os.path.join(a.work_dir, "tokens.txt")
+        with open(tokens, "w") as f:
+            f.write("python-client-token-0123456789 robots\n")
+        server_args += ["--tls-cert", os.path.join(certs, "server.crt"), "--tls-key",
+                        os.path.join(certs, "server.key"), "--auth-tokens", tokens]
+        client_args = ["--tls-ca", os.path.join(certs, "ca.crt")]
     log_path = os.path.join(a.work_dir, "server.log")
     log = open(log_path, "w")
-    server = subprocess.Popen([a.server, "--listen", "127.0.0.1:0", "--metrics-listen", "off", "--model-dir",
-                               os.path.join(a.work_dir, "models")], stdout=log, stderr=subprocess.STDOUT)
+    server = subprocess.Popen(server_args, stdout=log, stderr=subprocess.STDOUT)
     try:
         address = None
         for _ in range(150):
@@ -67,12 +82,20 @@ def main():
             print(open(log_path).read())
             print("FAIL: semmap-server did not start")
             return 1
-        result = subprocess.run([sys.executable, a.example, "--server", address, "--data", data, "--frames",
-                                 str(frames), "--max-range", "1.5", "--proto-dir", a.proto_dir, "--stubs",
-                                 os.path.join(a.work_dir, "stubs")], capture_output=True, text=True, timeout=240)
+        example = [sys.executable, a.example, "--server", address, "--data", data, "--frames", str(frames),
+                   "--max-range", "1.5", "--proto-dir", a.proto_dir, "--stubs",
+                   os.path.join(a.work_dir, "stubs")] + client_args
+        failures = []
+        if a.certs_script:
+            # Without the token the server refuses the first call.
+            refused = subprocess.run(example, capture_output=True, text=True, timeout=240, env=env)
+            if refused.returncode == 0 or "UNAUTHENTICATED" not in refused.stderr:
+                failures.append("a client without a token was not refused (rc %d): %s"
+                                % (refused.returncode, refused.stderr[-500:]))
+            env["SEMMAP_TOKEN"] = "python-client-token-0123456789"
+        result = subprocess.run(example, capture_output=True, text=True, timeout=240, env=env)
         print(result.stdout)
         print(result.stderr, file=sys.stderr)
-        failures = []
         if result.returncode != 0:
             failures.append("the example exited with %d" % result.returncode)
         if "streamed %d frames, %d fused" % (frames, frames) not in result.stdout:

@@ -285,97 +285,98 @@ TEST_F(ServiceCoreTest, OverlappedStagesKeepAcksInOrderAndFuseTheSameMap) {
   ASSERT_OK(b.status());
   EXPECT_TRUE(a->tree().sameContent(b->tree()));
   EXPECT_GT(a->counts().occupied_voxels, 0u);
+}
 
-  // Ownership in the services (the gRPC layer only supplies the identity):
-  // ids are scoped per tenant, another tenant's session is NOT_FOUND exactly
-  // like an unused id, admins see every tenant.
-  TEST_F(ServiceCoreTest, SessionsBelongToTheirTenant) {
-    options_.max_sessions_per_tenant = 2;
-    startCore();
-    const CallerIdentity alice = CallerIdentity::client("alice");
-    const CallerIdentity bob = CallerIdentity::client("bob");
-    const CallerIdentity root = CallerIdentity::admin("ops");
-    v1::CreateSessionRequest request;
-    request.set_model("tiny");
-    request.set_session_id("robot");
-    v1::SessionInfo info;
-    ASSERT_OK(core_->sessionService().createSession(alice, request, &info));
-    EXPECT_EQ(info.session_id(), "robot");
-    EXPECT_STATUS_CODE(core_->sessionService().createSession(alice, request, &info),
-                       StatusCode::kAlreadyExists);
-    // Bob's "robot" is his own: ALREADY_EXISTS said nothing about alice's.
-    ASSERT_OK(core_->sessionService().createSession(bob, request, &info));
+// Ownership in the services (the gRPC layer only supplies the identity):
+// ids are scoped per tenant, another tenant's session is NOT_FOUND exactly
+// like an unused id, admins see every tenant.
+TEST_F(ServiceCoreTest, SessionsBelongToTheirTenant) {
+  options_.max_sessions_per_tenant = 2;
+  startCore();
+  const CallerIdentity alice = CallerIdentity::client("alice");
+  const CallerIdentity bob = CallerIdentity::client("bob");
+  const CallerIdentity root = CallerIdentity::admin("ops");
+  v1::CreateSessionRequest request;
+  request.set_model("tiny");
+  request.set_session_id("robot");
+  v1::SessionInfo info;
+  ASSERT_OK(core_->sessionService().createSession(alice, request, &info));
+  EXPECT_EQ(info.session_id(), "robot");
+  EXPECT_STATUS_CODE(core_->sessionService().createSession(alice, request, &info),
+                     StatusCode::kAlreadyExists);
+  // Bob's "robot" is his own: ALREADY_EXISTS said nothing about alice's.
+  ASSERT_OK(core_->sessionService().createSession(bob, request, &info));
 
-    v1::SessionInfo got;
-    const Status unknown = core_->sessionService().getSession(bob, "nobody", &got);
-    EXPECT_STATUS_CODE(unknown, StatusCode::kNotFound);
-    v1::QueryObjectsRequest query;
-    query.set_session_id("nobody");
-    v1::QueryObjectsResponse objects;
-    const Status queried = core_->queryService().queryObjects(bob, query, &objects);
-    EXPECT_STATUS_CODE(queried, StatusCode::kNotFound);
-    EXPECT_EQ(queried.message(), unknown.message());
+  v1::SessionInfo got;
+  const Status unknown = core_->sessionService().getSession(bob, "nobody", &got);
+  EXPECT_STATUS_CODE(unknown, StatusCode::kNotFound);
+  v1::QueryObjectsRequest query;
+  query.set_session_id("nobody");
+  v1::QueryObjectsResponse objects;
+  const Status queried = core_->queryService().queryObjects(bob, query, &objects);
+  EXPECT_STATUS_CODE(queried, StatusCode::kNotFound);
+  EXPECT_EQ(queried.message(), unknown.message());
 
-    v1::ListSessionsResponse mine;
-    ASSERT_OK(core_->sessionService().listSessions(alice, &mine));
-    ASSERT_EQ(mine.sessions_size(), 1);
-    v1::ListSessionsResponse all;
-    ASSERT_OK(core_->sessionService().listSessions(root, &all));
-    EXPECT_EQ(all.sessions_size(), 2);
-    // Two tenants use "robot": an admin is told it is ambiguous, not given one.
-    EXPECT_STATUS_CODE(core_->sessionService().getSession(root, "robot", &got),
-                       StatusCode::kFailedPrecondition);
+  v1::ListSessionsResponse mine;
+  ASSERT_OK(core_->sessionService().listSessions(alice, &mine));
+  ASSERT_EQ(mine.sessions_size(), 1);
+  v1::ListSessionsResponse all;
+  ASSERT_OK(core_->sessionService().listSessions(root, &all));
+  EXPECT_EQ(all.sessions_size(), 2);
+  // Two tenants use "robot": an admin is told it is ambiguous, not given one.
+  EXPECT_STATUS_CODE(core_->sessionService().getSession(root, "robot", &got),
+                     StatusCode::kFailedPrecondition);
 
-    // Server-made ids: "s" and 32 hex digits (128 bits from getrandom).
-    request.clear_session_id();
-    ASSERT_OK(core_->sessionService().createSession(alice, request, &info));
-    EXPECT_EQ(info.session_id().size(), 33u) << info.session_id();
-    EXPECT_EQ(info.session_id().find_first_not_of("0123456789abcdef", 1), std::string::npos);
-    const std::string made = info.session_id();
-    // The tenant limit names itself.
-    const Status third = core_->sessionService().createSession(alice, request, &info);
-    EXPECT_STATUS_CODE(third, StatusCode::kResourceExhausted);
-    EXPECT_NE(third.message().find("max-sessions-per-tenant"), std::string::npos) << third;
-    EXPECT_STATUS_CODE(core_->sessionService().getSession(bob, made, &got), StatusCode::kNotFound);
-    ASSERT_OK(core_->sessionService().getSession(root, made, &got));
-    EXPECT_STATUS_CODE(core_->sessionService().exportMap(bob, made, "").status(),
-                       StatusCode::kNotFound);
-    v1::CloseSessionResponse closed;
-    EXPECT_STATUS_CODE(core_->sessionService().closeSession(bob, made, &closed),
-                       StatusCode::kNotFound);
-    ASSERT_OK(core_->sessionService().closeSession(root, made, &closed));
+  // Server-made ids: "s" and 32 hex digits (128 bits from getrandom).
+  request.clear_session_id();
+  ASSERT_OK(core_->sessionService().createSession(alice, request, &info));
+  EXPECT_EQ(info.session_id().size(), 33u) << info.session_id();
+  EXPECT_EQ(info.session_id().find_first_not_of("0123456789abcdef", 1), std::string::npos);
+  const std::string made = info.session_id();
+  // The tenant limit names itself.
+  const Status third = core_->sessionService().createSession(alice, request, &info);
+  EXPECT_STATUS_CODE(third, StatusCode::kResourceExhausted);
+  EXPECT_NE(third.message().find("max-sessions-per-tenant"), std::string::npos) << third;
+  EXPECT_STATUS_CODE(core_->sessionService().getSession(bob, made, &got), StatusCode::kNotFound);
+  ASSERT_OK(core_->sessionService().getSession(root, made, &got));
+  EXPECT_STATUS_CODE(core_->sessionService().exportMap(bob, made, "").status(),
+                     StatusCode::kNotFound);
+  v1::CloseSessionResponse closed;
+  EXPECT_STATUS_CODE(core_->sessionService().closeSession(bob, made, &closed),
+                     StatusCode::kNotFound);
+  ASSERT_OK(core_->sessionService().closeSession(root, made, &closed));
 
-    // Admin-only calls.
-    v1::ReloadModelsResponse reloaded;
-    EXPECT_STATUS_CODE(core_->sessionService().reloadModels(alice, &reloaded),
-                       StatusCode::kPermissionDenied);
-    EXPECT_OK(core_->sessionService().reloadModels(root, &reloaded));
-    v1::Stats stats;
-    EXPECT_STATUS_CODE(core_->getStats(alice, &stats), StatusCode::kPermissionDenied);
-    ASSERT_OK(core_->getStats(root, &stats));
-    EXPECT_EQ(stats.sessions(), 2u);
+  // Admin-only calls.
+  v1::ReloadModelsResponse reloaded;
+  EXPECT_STATUS_CODE(core_->sessionService().reloadModels(alice, &reloaded),
+                     StatusCode::kPermissionDenied);
+  EXPECT_OK(core_->sessionService().reloadModels(root, &reloaded));
+  v1::Stats stats;
+  EXPECT_STATUS_CODE(core_->getStats(alice, &stats), StatusCode::kPermissionDenied);
+  ASSERT_OK(core_->getStats(root, &stats));
+  EXPECT_EQ(stats.sessions(), 2u);
 
-    // Metrics: a tenant sees its own sums and no session id; an admin all.
-    const std::string for_alice = core_->renderPrometheus(alice);
-    EXPECT_NE(for_alice.find("semmap_tenant_sessions{tenant=\"alice\"} 1"), std::string::npos)
-        << for_alice;
-    EXPECT_EQ(for_alice.find("bob"), std::string::npos) << for_alice;
-    EXPECT_EQ(for_alice.find("session=\""), std::string::npos) << for_alice;
-    EXPECT_EQ(for_alice.find("semmap_rpc_calls_total"), std::string::npos) << for_alice;
-    const std::string for_root = core_->renderPrometheus(root);
-    EXPECT_NE(for_root.find("session=\"robot\",tenant=\"bob\""), std::string::npos) << for_root;
+  // Metrics: a tenant sees its own sums and no session id; an admin all.
+  const std::string for_alice = core_->renderPrometheus(alice);
+  EXPECT_NE(for_alice.find("semmap_tenant_sessions{tenant=\"alice\"} 1"), std::string::npos)
+      << for_alice;
+  EXPECT_EQ(for_alice.find("bob"), std::string::npos) << for_alice;
+  EXPECT_EQ(for_alice.find("session=\""), std::string::npos) << for_alice;
+  EXPECT_EQ(for_alice.find("semmap_rpc_calls_total"), std::string::npos) << for_alice;
+  const std::string for_root = core_->renderPrometheus(root);
+  EXPECT_NE(for_root.find("session=\"robot\",tenant=\"bob\""), std::string::npos) << for_root;
 
-    // SaveMap: each tenant's file in its own folder.
-    v1::SaveMapRequest save;
-    save.set_session_id("robot");
-    save.set_file_name("kitchen.smap");
-    v1::SaveMapResponse saved_a, saved_b;
-    ASSERT_OK(core_->sessionService().saveMap(alice, save, &saved_a));
-    ASSERT_OK(core_->sessionService().saveMap(bob, save, &saved_b));
-    EXPECT_NE(saved_a.path(), saved_b.path());
-    EXPECT_TRUE(std::filesystem::exists(options_.map_dir + "/alice/kitchen.smap"));
-    EXPECT_TRUE(std::filesystem::exists(options_.map_dir + "/bob/kitchen.smap"));
-  }
+  // SaveMap: each tenant's file in its own folder.
+  v1::SaveMapRequest save;
+  save.set_session_id("robot");
+  save.set_file_name("kitchen.smap");
+  v1::SaveMapResponse saved_a, saved_b;
+  ASSERT_OK(core_->sessionService().saveMap(alice, save, &saved_a));
+  ASSERT_OK(core_->sessionService().saveMap(bob, save, &saved_b));
+  EXPECT_NE(saved_a.path(), saved_b.path());
+  EXPECT_TRUE(std::filesystem::exists(options_.map_dir + "/alice/kitchen.smap"));
+  EXPECT_TRUE(std::filesystem::exists(options_.map_dir + "/bob/kitchen.smap"));
+}
 
 }  // namespace
 }  // namespace semmap::testing

@@ -567,12 +567,20 @@ TEST_F(ServiceTest, EachLimitTriggersResourceExhausted) {
   for (int i = 0; i < 3; ++i) *batch.add_frames() = frameRequest(seq->frames[i], 0, "").frame();
   EXPECT_STATUS_CODE(client_->labelBatch(batch).status(), StatusCode::kResourceExhausted);
 
-  // The map outgrows 64 KiB after its first frame: later frames are refused.
+  // A frame that could take the map over 64 KiB is refused before it is
+  // fused (its growth is estimated from the prepared update), so the map
+  // never overshoots: here already the first frame.
   auto acks = client_->streamFrames("one", seq->frames);
   ASSERT_OK(acks.status());
-  EXPECT_EQ(acks->front().code(), 0);
-  EXPECT_EQ(acks->back().code(), static_cast<int>(StatusCode::kResourceExhausted))
-      << acks->back().message();
+  for (const v1::FrameAck& ack : *acks) {
+    EXPECT_EQ(ack.code(), static_cast<int>(StatusCode::kResourceExhausted)) << ack.message();
+    EXPECT_FALSE(ack.fused());
+    EXPECT_NE(ack.message().find("max-session-memory-mb"), std::string::npos) << ack.message();
+  }
+  auto one = client_->getSession("one");
+  ASSERT_OK(one.status());
+  EXPECT_EQ(one->voxels(), 0u);
+  EXPECT_EQ(one->frames_fused(), 0u);
   EXPECT_OK(client_->closeSession("two").status());
   EXPECT_OK(client_->createSession("tiny", "three").status());
 }

@@ -124,8 +124,11 @@ class Session {
   /// Stage 2: fuses a labelled, posed frame (exclusive map lock), refreshes
   /// memory and voxel counters and counts the frame as fused. One at a time
   /// per session (the caller's lane guarantees it).
+  /// With `max_memory_bytes` > 0 the frame is refused (kResourceExhausted,
+  /// map unchanged) when checkMemoryFor() says it would take the map over.
   Result<IntegrationStats> integrate(const RgbdFrame& frame,
-                                     const ClassProbabilityImage& probabilities);
+                                     const ClassProbabilityImage& probabilities,
+                                     std::size_t max_memory_bytes = 0);
   /// Gives a labelling label() made back to the labeller's pool once the
   /// caller is done with it (fused and encoded), so the next frame writes
   /// into its buffers instead of faulting in 10 MB of fresh pages. Takes no
@@ -141,6 +144,15 @@ class Session {
   Result<const MapFrameUpdate*> prepareUpdate(const RgbdFrame& frame,
                                               const ClassProbabilityImage& probabilities,
                                               IntegrationStats* stats);
+  /// The per-session memory limit, checked before `update` is applied so a
+  /// frame cannot overshoot it: the map's bytes now (with the scratch the
+  /// update was prepared in) plus an estimate of the tree's growth,
+  /// kMaxGrowthPerEntryBytes per surface voxel and free cell of the update
+  /// (each may add a leaf and, where the frame leaves known space, a new
+  /// parent with its children array). kResourceExhausted naming
+  /// max-session-memory-mb; OK when `max_bytes` is 0. Lane only.
+  Status checkMemoryFor(const MapFrameUpdate& update, std::size_t max_bytes);
+  static constexpr std::size_t kMaxGrowthPerEntryBytes = 64 + 64 + 80;
   /// Applies an update (exclusive map lock), refreshes the counters and
   /// counts the frame as fused; errors leave the map unchanged. Lane only.
   Status applyUpdate(const MapFrameUpdate& update, IntegrationStats* stats);
