@@ -88,12 +88,11 @@ Status Session::checkMemoryFor(const MapFrameUpdate& update, std::size_t max_byt
   const std::size_t entries = update.voxelCount() + update.free_cells.size();
   const std::size_t projected = now + entries * kMaxGrowthPerEntryBytes;
   if (projected <= max_bytes) return okStatus();
-  return resourceExhaustedError("session '" + id_ + "' map uses " + std::to_string(now) +
-                                " bytes and this frame could add up to " +
-                                std::to_string(projected - now) + " (" + std::to_string(entries) +
-                                " voxels and free cells), over the per-session limit of " +
-                                std::to_string(max_bytes) +
-                                " (max-session-memory-mb); frame not fused");
+  return resourceExhaustedError(
+      "session '" + id_ + "' map uses " + std::to_string(now) +
+      " bytes and this frame could add up to " + std::to_string(projected - now) + " (" +
+      std::to_string(entries) + " voxels and free cells), over the per-session limit of " +
+      std::to_string(max_bytes) + " (max-session-memory-mb); frame not fused");
 }
 
 Result<const MapFrameUpdate*> Session::prepareUpdate(const RgbdFrame& frame,

@@ -117,8 +117,7 @@ TEST(DockerFiles, TlsAndTokensFromSecretsAndAnUnprivilegedHealthCheck) {
   for (const std::string* file : {&dockerfile, &compose}) {
     EXPECT_NE(file->find("\"--tls-cert\", \"/secrets/server.crt\""), std::string::npos) << *file;
     EXPECT_NE(file->find("\"--tls-key\", \"/secrets/server.key\""), std::string::npos) << *file;
-    EXPECT_NE(file->find("\"--auth-tokens\", \"/secrets/tokens.txt\""), std::string::npos)
-        << *file;
+    EXPECT_NE(file->find("\"--auth-tokens\", \"/secrets/tokens.txt\""), std::string::npos) << *file;
   }
   EXPECT_NE(compose.find(":/secrets:ro"), std::string::npos) << compose;
   for (const char* port : {"9464:9464", "50051:50051"}) {
