@@ -9,7 +9,7 @@ packages=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   libopencv-dev libeigen3-dev liboctomap-dev libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev libcpp-httplib-dev nlohmann-json3-dev
-  libzstd-dev
+  libzstd-dev libssl-dev openssl
   python3 python3-grpcio python3-grpc-tools
   # The interactive annotation window's test: a virtual X server, real X
   # input events and a screenshot (semmap-annotate-gui, docs/annotation.md).
