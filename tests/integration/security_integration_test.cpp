@@ -1,6 +1,7 @@
 // TLS, mutual TLS and certificate reloading on both ports, and the safe
 // listening defaults (docs/security.md). Certificates come from a throwaway
 // CA made with openssl at test time (tests/testing/make_test_certs.sh).
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -268,7 +269,10 @@ TEST_F(AuthTest, TokensAreReReadAndStreamsAndCallsAreLimited) {
   startServer();
   ASSERT_OK(client_->createSession("tiny", "robot").status());
   // A second stream on the same session is refused while the first is open.
-  auto first = client_->openStream([](const v1::FrameAck&) {});
+  // Acks counted in the callback: polling GetSession would spend the
+  // tenant's call budget this test measures below.
+  std::atomic<int> acked{0};
+  auto first = client_->openStream([&](const v1::FrameAck&) { acked.fetch_add(1); });
   ASSERT_OK(first.status());
   auto seq = testSequence(kFullStreamSeed, 1);
   ASSERT_OK(seq.status());
@@ -276,8 +280,9 @@ TEST_F(AuthTest, TokensAreReReadAndStreamsAndCallsAreLimited) {
   ASSERT_OK(request.status());
   request->set_session_id("robot");
   ASSERT_OK((*first)->write(*request));
-  for (int i = 0; i < 100 && client_->getSession("robot")->frames_fused() == 0; ++i)
+  for (int i = 0; i < 600 && acked.load() == 0; ++i)
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_EQ(acked.load(), 1) << "the first stream's frame was not acknowledged";
   const Status second = streamInto(*client_, "robot");
   EXPECT_STATUS_CODE(second, StatusCode::kResourceExhausted);
   EXPECT_NE(second.message().find("max-streams-per-session"), std::string::npos) << second;
