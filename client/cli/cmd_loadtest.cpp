@@ -285,7 +285,7 @@ int runLoadtest(const std::vector<std::string>& args) {
   for (int s = 0; s < cfg.sessions; ++s) {
     auto request = sessionRequestFromArgs(p, cfg.model, "");
     if (!request.isOk()) return reportError(kCmd, request.status());
-    auto info = createSessionRequest(client, *request);
+    auto info = client.createSession(*request);
     if (!info.isOk()) {
       for (const auto& id : session_ids) (void)client.closeSession(id);
       return reportError(kCmd,

@@ -5,24 +5,9 @@
 #include <string>
 #include <vector>
 
-#include <grpcpp/grpcpp.h>
-
 #include "cli/remote_cli.h"
-#include "semmap/v1/mapping_service.grpc.pb.h"
 
 namespace semmap::cli {
-
-Result<v1::SessionInfo> createSessionRequest(client::MappingClient& c,
-                                             const v1::CreateSessionRequest& request) {
-  auto stub = v1::MappingService::NewStub(c.channel());
-  grpc::ClientContext ctx;
-  ctx.set_deadline(
-      std::chrono::system_clock::now() +
-      std::chrono::milliseconds(static_cast<long long>(c.options().deadline_s * 1000)));
-  v1::SessionInfo info;
-  SEMMAP_RETURN_IF_ERROR(convert::fromGrpcStatus(stub->CreateSession(&ctx, request, &info)));
-  return info;
-}
 
 namespace {
 
@@ -168,7 +153,7 @@ int runSessions(const std::vector<std::string>& args) {
   if (p.has("create")) {
     auto request = sessionRequestFromArgs(p, p.get("create"), p.get("session"));
     if (!request.isOk()) return reportError("sessions", request.status());
-    auto s = createSessionRequest(**c, *request);
+    auto s = (*c)->createSession(*request);
     if (!s.isOk()) return reportError("sessions", s.status());
     printOne(*s, "created");
     return kExitOk;

@@ -224,7 +224,7 @@ int runStream(const std::vector<std::string>& args) {
     }
     auto request = sessionRequestFromArgs(p, model, p.get("session"));
     if (!request.isOk()) return reportError(kCmd, request.status());
-    auto s = createSessionRequest(client, *request);
+    auto s = client.createSession(*request);
     if (!s.isOk()) return reportError(kCmd, s.status());
     session = *s;
   }

@@ -230,11 +230,6 @@ inline std::string formatBytes(std::uint64_t bytes) {
   return buf;
 }
 
-/// CreateSession with every field of the request (the client library's
-/// createSession() has no label stride). Defined in cmd_sessions.cpp.
-Result<v1::SessionInfo> createSessionRequest(client::MappingClient& c,
-                                             const v1::CreateSessionRequest& request);
-
 /// Declares the map options a new session takes (--voxel-size, --stride,
 /// --max-range, --update-rule, --observation, --free-space).
 inline void addSessionOptions(ArgParser& p) {

@@ -232,13 +232,17 @@ Result<v1::SessionInfo> MappingClient::createSession(const std::string& model,
                                                      int label_stride) {
   if (label_stride < 0)
     return invalidArgumentError("label_stride " + std::to_string(label_stride) + " is negative");
-  grpc::ClientContext ctx;
-  impl_->prepare(ctx);
   v1::CreateSessionRequest request;
   request.set_model(model);
   request.set_session_id(session_id);
   *request.mutable_map_options() = map_options;
   request.set_label_stride(static_cast<std::uint32_t>(label_stride));
+  return createSession(request);
+}
+
+Result<v1::SessionInfo> MappingClient::createSession(const v1::CreateSessionRequest& request) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
   v1::SessionInfo response;
   SEMMAP_RETURN_IF_ERROR(
       convert::fromGrpcStatus(impl_->stub->CreateSession(&ctx, request, &response)));

@@ -109,6 +109,8 @@ class MappingClient {
                                         const std::string& session_id = "",
                                         const v1::MapOptions& map_options = {},
                                         int label_stride = 0);
+  /// The whole request as it is (the CLI builds it from its flags).
+  Result<v1::SessionInfo> createSession(const v1::CreateSessionRequest& request);
   Result<v1::SessionInfo> getSession(const std::string& session_id);
   Result<std::vector<v1::SessionInfo>> listSessions();
   Result<v1::SessionInfo> closeSession(const std::string& session_id);
