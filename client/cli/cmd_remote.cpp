@@ -447,6 +447,174 @@ int runQuery(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
+const char* freeSpaceModeName(v1::FreeSpaceMode mode) {
+  switch (mode) {
+    case v1::FREE_SPACE_CLEAR_SEEN_SURFACE:
+      return "clear_seen_surface";
+    case v1::FREE_SPACE_FULL_RAY_CAST:
+      return "full_ray_cast";
+    default:
+      return "off";
+  }
+}
+
+const char* cellStateName(v1::CellState state) {
+  switch (state) {
+    case v1::CELL_FREE:
+      return "free";
+    case v1::CELL_OCCUPIED:
+      return "occupied";
+    default:
+      return "unknown";
+  }
+}
+
+const char* rayOutcomeName(v1::RayOutcome outcome) {
+  switch (outcome) {
+    case v1::RAY_OCCUPIED:
+      return "occupied";
+    case v1::RAY_UNKNOWN:
+      return "unknown";
+    case v1::RAY_MAX_RANGE:
+      return "max_range";
+    default:
+      return "left_map";
+  }
+}
+
+// What "unknown" means in each mode, printed beside every answer so a human
+// reading it makes the same distinction a planner must.
+const char* unknownMeaning(v1::FreeSpaceMode mode) {
+  switch (mode) {
+    case v1::FREE_SPACE_FULL_RAY_CAST:
+      return "unknown = never crossed by a ray";
+    case v1::FREE_SPACE_CLEAR_SEEN_SURFACE:
+      return "unknown = never seen as surface, observed free or not";
+    default:
+      return "no free space: unknown = not seen as surface";
+  }
+}
+
+int runOccupancy(const std::vector<std::string>& args) {
+  ArgParser p("semmap occupancy",
+              "Ask a session's map what a planner needs: the state of a point (free / occupied / "
+              "unknown), the cells of a box by state, or where a ray first meets an occupied "
+              "cell. Every answer says the map's free-space mode: only a full_ray_cast map tells "
+              "free from unknown.");
+  addServerOptions(p);
+  p.option("session", "ID", "the session to ask");
+  p.option("point", "X,Y,Z", "the state of the cell at this world point (metres)");
+  p.option("box", "X0,Y0,Z0,X1,Y1,Z1", "cells by state whose centres lie in this world box");
+  p.option("ray-from", "X,Y,Z", "cast a ray from this world point ...");
+  p.option("ray-dir", "X,Y,Z", "... along this direction (any length)");
+  p.option("max-range", "M", "the ray's range, metres (0 = the server's default, 10)", "0");
+  p.flag("through-unknown",
+         "let the ray pass unknown cells (needed to find surfaces in a map without "
+         "full_ray_cast)");
+  p.flag("json", "print JSON");
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+  const char* cmd = "occupancy";
+  if (!p.has("session"))
+    return reportError(cmd, invalidArgumentError("--session: a session id is required"));
+  const int kinds = (p.has("point") ? 1 : 0) + (p.has("box") ? 1 : 0) + (p.has("ray-from") ? 1 : 0);
+  if (kinds != 1)
+    return reportError(cmd, invalidArgumentError("give one of --point, --box or --ray-from"));
+  if (p.has("ray-from") != p.has("ray-dir"))
+    return reportError(cmd, invalidArgumentError("--ray-from and --ray-dir go together"));
+
+  v1::QueryOccupancyRequest request;
+  request.set_session_id(p.get("session"));
+  if (p.has("point")) {
+    auto point = parseVec3(p.get("point"), "--point");
+    if (!point.isOk()) return reportError(cmd, point.status());
+    convert::vecToProto(*point, request.mutable_point()->mutable_point_w());
+  } else if (p.has("box")) {
+    const std::vector<std::string> parts = split(p.get("box"), ',');
+    if (parts.size() != 6)
+      return reportError(cmd,
+                         invalidArgumentError("--box: '" + p.get("box") + "' is not 6 numbers"));
+    double v[6];
+    for (int i = 0; i < 6; ++i) {
+      auto d = parseDouble(trim(parts[static_cast<std::size_t>(i)]), "--box");
+      if (!d.isOk()) return reportError(cmd, d.status());
+      v[i] = *d;
+    }
+    auto* box = request.mutable_box()->mutable_box_w();
+    convert::vecToProto(Eigen::Vector3d(v[0], v[1], v[2]), box->mutable_min());
+    convert::vecToProto(Eigen::Vector3d(v[3], v[4], v[5]), box->mutable_max());
+  } else {
+    auto from = parseVec3(p.get("ray-from"), "--ray-from");
+    if (!from.isOk()) return reportError(cmd, from.status());
+    auto dir = parseVec3(p.get("ray-dir"), "--ray-dir");
+    if (!dir.isOk()) return reportError(cmd, dir.status());
+    auto range = p.getDouble("max-range");
+    if (!range.isOk()) return reportError(cmd, range.status());
+    auto* ray = request.mutable_ray();
+    convert::vecToProto(*from, ray->mutable_origin_w());
+    convert::vecToProto(*dir, ray->mutable_direction_w());
+    ray->set_max_range_m(*range);  // range checks are the server's
+    ray->set_ignore_unknown(p.flagSet("through-unknown"));
+  }
+
+  auto c = connectFromArgs(p);
+  if (!c.isOk()) return reportError(cmd, c.status());
+  auto response = (*c)->queryOccupancy(request);
+  if (!response.isOk()) return reportError(cmd, response.status());
+  const v1::QueryOccupancyResponse& r = *response;
+  const char* mode = freeSpaceModeName(r.free_space_mode());
+
+  if (p.flagSet("json")) {
+    std::string out = "{\"session\": \"" + jsonEscape(p.get("session")) +
+                      "\", \"free_space_mode\": \"" + mode +
+                      "\", \"voxel_size_m\": " + jsonNumber(r.voxel_size_m());
+    if (r.has_point()) {
+      const auto& a = r.point();
+      out += ", \"state\": \"" + std::string(cellStateName(a.state())) +
+             "\", \"occupancy_probability\": " + jsonNumber(a.occupancy_probability(), 4) +
+             ", \"center\": " + vecJson(a.center_w()) + ", \"size_m\": " + jsonNumber(a.size_m());
+      if (a.has_class()) {
+        out += ", \"class\": \"" + jsonEscape(a.class_name()) +
+               "\", \"class_belief\": " + jsonNumber(a.class_belief(), 4);
+      }
+    } else if (r.has_box()) {
+      const auto& a = r.box();
+      out += ", \"total\": " + std::to_string(a.total()) +
+             ", \"occupied\": " + std::to_string(a.occupied()) +
+             ", \"free\": " + std::to_string(a.free()) +
+             ", \"unknown\": " + std::to_string(a.unknown());
+    } else if (r.has_ray()) {
+      const auto& a = r.ray();
+      out += ", \"outcome\": \"" + std::string(rayOutcomeName(a.outcome())) +
+             "\", \"distance_m\": " + jsonNumber(a.distance_m(), 4) +
+             ", \"end\": " + vecJson(a.end_w()) + ", \"cell\": " + vecJson(a.cell_center_w()) +
+             ", \"cells_traversed\": " + std::to_string(a.cells_traversed());
+    }
+    std::printf("%s}\n", out.c_str());
+    return kExitOk;
+  }
+  if (r.has_point()) {
+    const auto& a = r.point();
+    std::printf("%s: %s (occupancy %.3f), cell %s, %.3f m", p.get("point").c_str(),
+                cellStateName(a.state()), a.occupancy_probability(), vecText(a.center_w()).c_str(),
+                a.size_m());
+    if (a.has_class()) std::printf(", %s %.2f", a.class_name().c_str(), a.class_belief());
+    std::printf("\n");
+  } else if (r.has_box()) {
+    const auto& a = r.box();
+    std::printf("cells in the box: %llu occupied, %llu free, %llu unknown (%llu, %.3g m3 each)\n",
+                static_cast<unsigned long long>(a.occupied()),
+                static_cast<unsigned long long>(a.free()),
+                static_cast<unsigned long long>(a.unknown()),
+                static_cast<unsigned long long>(a.total()), a.cell_volume_m3());
+  } else if (r.has_ray()) {
+    const auto& a = r.ray();
+    std::printf("ray: %s at %.3f m (%s), %u cells\n", rayOutcomeName(a.outcome()), a.distance_m(),
+                vecText(a.end_w()).c_str(), a.cells_traversed());
+  }
+  std::printf("free-space mode %s: %s\n", mode, unknownMeaning(r.free_space_mode()));
+  return kExitOk;
+}
+
 int runBackproject(const std::vector<std::string>& args) {
   ArgParser p("semmap backproject",
               "Render a session's map into the views of a posed dataset: with each frame's depth "
@@ -617,6 +785,10 @@ int runImport(const std::vector<std::string>& args) {
 const CommandRegistration kQuery({"query",
                                   "ask a session's map where objects are (\"where is the mug\")",
                                   &runQuery});
+const CommandRegistration kOccupancy({"occupancy",
+                                      "ask a session's map a planner's questions: free / occupied "
+                                      "/ unknown at a point, in a box, along a ray",
+                                      &runOccupancy});
 const CommandRegistration kBackproject({"backproject",
                                         "render a session's map into the views of a posed dataset",
                                         &runBackproject});

@@ -231,7 +231,7 @@ inline std::string formatBytes(std::uint64_t bytes) {
 }
 
 /// Declares the map options a new session takes (--voxel-size, --stride,
-/// --max-range, --update-rule, --observation, --free-space).
+/// --max-range, --update-rule, --observation, --free-space, --free-space-mode).
 inline void addSessionOptions(ArgParser& p) {
   p.option("voxel-size", "M",
            "voxel size of a new session's map in metres (default: the server's, 0.02)");
@@ -244,6 +244,10 @@ inline void addSessionOptions(ArgParser& p) {
       "a voxel's evidence counts as at most K observations, 0 = no cap (default: the map's, 3)");
   p.option("voxel-prior", "P", "labeller or uniform (default: labeller)");
   p.flag("free-space", "carve free space along rays");
+  p.option("free-space-mode", "MODE",
+           "clear_seen_surface (the default with --free-space: only surface voxels are freed) or "
+           "full_ray_cast (free voxels along every ray, so `semmap occupancy` tells free from "
+           "unknown; implies --free-space)");
 }
 
 inline Result<v1::CreateSessionRequest> sessionRequestFromArgs(const ArgParser& p,
@@ -275,6 +279,11 @@ inline Result<v1::CreateSessionRequest> sessionRequestFromArgs(const ArgParser& 
   }
   if (p.has("voxel-prior")) m.set_voxel_prior(p.get("voxel-prior"));
   if (p.flagSet("free-space")) m.set_free_space(true);
+  if (p.has("free-space-mode")) {
+    // Names are checked by the server (map_options.free_space_mode).
+    m.set_free_space(true);
+    m.set_free_space_mode(p.get("free-space-mode"));
+  }
   return r;
 }
 

@@ -347,6 +347,16 @@ Result<v1::QueryObjectsResponse> MappingClient::queryObjects(
   return response;
 }
 
+Result<v1::QueryOccupancyResponse> MappingClient::queryOccupancy(
+    const v1::QueryOccupancyRequest& request) {
+  grpc::ClientContext ctx;
+  impl_->prepare(ctx);
+  v1::QueryOccupancyResponse response;
+  SEMMAP_RETURN_IF_ERROR(
+      convert::fromGrpcStatus(impl_->stub->QueryOccupancy(&ctx, request, &response)));
+  return response;
+}
+
 Result<std::string> MappingClient::exportMap(const std::string& session_id,
                                              const std::string& format, std::size_t chunk_bytes) {
   grpc::ClientContext ctx;

@@ -127,6 +127,7 @@ class MappingClient {
   Result<std::vector<v1::LabelResult>> labelBatch(const v1::LabelBatchRequest& request);
   Result<v1::BackProjectResponse> backProject(const v1::BackProjectRequest& request);
   Result<v1::QueryObjectsResponse> queryObjects(const v1::QueryObjectsRequest& request);
+  Result<v1::QueryOccupancyResponse> queryOccupancy(const v1::QueryOccupancyRequest& request);
   /// Reassembles the chunks; kDataLoss when they do not add up.
   Result<std::string> exportMap(const std::string& session_id, const std::string& format = "smap",
                                 std::size_t chunk_bytes = 0);

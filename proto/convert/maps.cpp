@@ -52,9 +52,35 @@ Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes
   }
   if (in.has_log_belief_floor()) o.min_log_belief = static_cast<float>(in.log_belief_floor());
   if (in.has_free_space()) o.free_space = in.free_space();
+  if (in.has_free_space_mode()) {
+    const auto mode = parseFreeSpaceMode(in.free_space_mode());
+    if (!mode || *mode == FreeSpaceMode::kOff) {
+      return invalidArgumentError("map_options.free_space_mode '" + in.free_space_mode() +
+                                  "' (use clear_seen_surface or full_ray_cast; turn free space "
+                                  "off with free_space = false)");
+    }
+    o.free_space_mode = *mode;
+  }
+  if (in.has_full_ray_pixel_stride()) {
+    // Clamped only to stay an int; validate rejects what is out of range.
+    o.full_ray_pixel_stride = static_cast<int>(
+        std::min<std::uint32_t>(in.full_ray_pixel_stride(), std::numeric_limits<int>::max()));
+  }
   const Status s = o.validate(num_classes);
   if (!s.isOk()) return s.withContext("map_options");
   return o;
+}
+
+v1::FreeSpaceMode freeSpaceModeToProto(FreeSpaceMode mode) {
+  switch (mode) {
+    case FreeSpaceMode::kOff:
+      return v1::FREE_SPACE_OFF;
+    case FreeSpaceMode::kClearSeenSurface:
+      return v1::FREE_SPACE_CLEAR_SEEN_SURFACE;
+    case FreeSpaceMode::kFullRayCast:
+      return v1::FREE_SPACE_FULL_RAY_CAST;
+  }
+  return v1::FREE_SPACE_OFF;
 }
 
 void classTableToProto(const ClassTable& table,

@@ -20,6 +20,8 @@ namespace semmap::convert {
 
 /// `num_classes` is the model's, for MapOptions::validate.
 Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes);
+/// The map's free-space mode on the wire (QueryOccupancy, SessionInfo).
+v1::FreeSpaceMode freeSpaceModeToProto(FreeSpaceMode mode);
 
 void classTableToProto(const ClassTable& table,
                        google::protobuf::RepeatedPtrField<v1::ClassInfo>* out);

@@ -10,6 +10,7 @@
 #include "convert/geometry.h"
 #include "convert/internal.h"
 #include "convert/labellings.h"
+#include "convert/maps.h"
 
 namespace semmap::convert {
 
@@ -125,6 +126,73 @@ Status backProjectionToProto(const BackProjection& view, int num_classes, v1::La
   }
   out->set_pixels_with_belief(view.pixels_found);
   return okStatus();
+}
+
+void pointStateToProto(const PointState& state, const ClassTable& classes,
+                       v1::PointStateAnswer* out) {
+  switch (state.state) {
+    case CellState::kUnknown:
+      out->set_state(v1::CELL_UNKNOWN);
+      break;
+    case CellState::kFree:
+      out->set_state(v1::CELL_FREE);
+      break;
+    case CellState::kOccupied:
+      out->set_state(v1::CELL_OCCUPIED);
+      break;
+  }
+  out->set_occupancy_probability(state.occupancy_probability);
+  vecToProto(state.center_W, out->mutable_center_w());
+  out->set_size_m(state.size_m);
+  const bool has_class = state.has_observations && state.label >= 0 && state.label < classes.size();
+  out->set_has_class(has_class);
+  if (has_class) {
+    out->set_class_index(static_cast<std::uint32_t>(state.label));
+    out->set_class_name(classes.name(static_cast<ClassId>(state.label)));
+    out->set_class_belief(state.label_probability);
+  }
+}
+
+void boxCellCountsToProto(const BoxCellCounts& counts, v1::BoxCountAnswer* out) {
+  out->set_total(counts.total);
+  out->set_occupied(counts.occupied);
+  out->set_free(counts.free);
+  out->set_unknown(counts.unknown);
+  out->set_cell_volume_m3(counts.cell_volume_m3);
+}
+
+Result<RayCastRequest> rayCastFromProto(const v1::RayCastQuery& query) {
+  RayCastRequest r;
+  SEMMAP_ASSIGN_OR_RETURN(r.origin_W, finiteVecFromProto(query.origin_w(), "ray.origin_W"));
+  SEMMAP_ASSIGN_OR_RETURN(r.direction_W,
+                          finiteVecFromProto(query.direction_w(), "ray.direction_W"));
+  if (query.max_range_m() != 0.0) r.options.max_range_m = query.max_range_m();
+  r.options.unknown_stops = !query.ignore_unknown();
+  const Status s = r.options.validate();
+  if (!s.isOk()) return s.withContext("ray");
+  return r;
+}
+
+void rayCastResultToProto(const RayCastResult& result, v1::RayCastAnswer* out) {
+  switch (result.outcome) {
+    case RayOutcome::kOccupied:
+      out->set_outcome(v1::RAY_OCCUPIED);
+      break;
+    case RayOutcome::kUnknown:
+      out->set_outcome(v1::RAY_UNKNOWN);
+      break;
+    case RayOutcome::kMaxRange:
+      out->set_outcome(v1::RAY_MAX_RANGE);
+      break;
+    case RayOutcome::kLeftMap:
+      out->set_outcome(v1::RAY_LEFT_MAP);
+      break;
+  }
+  out->set_distance_m(result.distance_m);
+  vecToProto(result.end_W, out->mutable_end_w());
+  vecToProto(result.cell_center_W, out->mutable_cell_center_w());
+  out->set_occupancy_probability(result.occupancy_probability);
+  out->set_cells_traversed(result.cells_traversed);
 }
 
 }  // namespace semmap::convert

@@ -23,6 +23,7 @@
 #include "semmap/core/result.h"
 #include "semmap/map/map_query.h"
 #include "semmap/map/map_view.h"
+#include "semmap/map/planner_query.h"
 #include "semmap/v1/mapping_service.pb.h"
 
 namespace semmap::convert {
@@ -44,6 +45,24 @@ void classBeliefsToProto(std::span<const float> distribution, const ClassTable& 
 /// histogram's answer: voxels per class name.
 void classHistogramToProto(const ClassHistogram& histogram, const ClassTable& classes,
                            v1::QueryObjectsResponse* out);
+
+// --- QueryOccupancy (planner_query.h) --------------------------------------
+
+/// `classes` names the label of a voxel with class observations.
+void pointStateToProto(const PointState& state, const ClassTable& classes,
+                       v1::PointStateAnswer* out);
+void boxCellCountsToProto(const BoxCellCounts& counts, v1::BoxCountAnswer* out);
+
+/// A ray query in engine terms; origin and direction finite (the direction's
+/// length and the range are the engine's to check: castRay, validate()).
+struct RayCastRequest {
+  Eigen::Vector3d origin_W = Eigen::Vector3d::Zero();
+  Eigen::Vector3d direction_W = Eigen::Vector3d::Zero();
+  RayCastOptions options;
+};
+/// max_range_m 0 = the engine's default; ignore_unknown → !unknown_stops.
+Result<RayCastRequest> rayCastFromProto(const v1::RayCastQuery& query);
+void rayCastResultToProto(const RayCastResult& result, v1::RayCastAnswer* out);
 
 /// A BackProject request in engine terms.
 struct ViewRequest {

@@ -13,6 +13,7 @@ void sessionInfoToProto(const server::SessionSummary& s, v1::SessionInfo* out) {
   out->set_model_version(s.model_version);
   classTableToProto(s.classes, out->mutable_classes());
   out->set_voxel_size_m(s.voxel_size_m);
+  out->set_free_space_mode(freeSpaceModeToProto(s.free_space_mode));
   out->set_voxels(s.voxels);
   out->set_memory_bytes(s.memory_bytes);
   out->set_frames_fused(s.frames_fused);

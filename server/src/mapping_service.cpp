@@ -149,6 +149,14 @@ grpc::ServerUnaryReactor* MappingServiceImpl::QueryObjects(grpc::CallbackServerC
   });
 }
 
+grpc::ServerUnaryReactor* MappingServiceImpl::QueryOccupancy(
+    grpc::CallbackServerContext* ctx, const v1::QueryOccupancyRequest* request,
+    v1::QueryOccupancyResponse* response) {
+  return unary(ctx, "QueryOccupancy", request->session_id(), [&](const CallerIdentity& c) {
+    return core_.queryService().queryOccupancy(c, *request, response);
+  });
+}
+
 grpc::ServerUnaryReactor* MappingServiceImpl::SaveMap(grpc::CallbackServerContext* ctx,
                                                       const v1::SaveMapRequest* request,
                                                       v1::SaveMapResponse* response) {

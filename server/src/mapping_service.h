@@ -75,6 +75,9 @@ class MappingServiceImpl final : public v1::MappingService::CallbackService {
   grpc::ServerUnaryReactor* QueryObjects(grpc::CallbackServerContext* ctx,
                                          const v1::QueryObjectsRequest* request,
                                          v1::QueryObjectsResponse* response) override;
+  grpc::ServerUnaryReactor* QueryOccupancy(grpc::CallbackServerContext* ctx,
+                                           const v1::QueryOccupancyRequest* request,
+                                           v1::QueryOccupancyResponse* response) override;
   grpc::ServerWriteReactor<v1::MapChunk>* ExportMap(grpc::CallbackServerContext* ctx,
                                                     const v1::ExportMapRequest* request) override;
   grpc::ServerReadReactor<v1::ImportMapChunk>* ImportMap(grpc::CallbackServerContext* ctx,

@@ -7,10 +7,12 @@
 
 #include "convert/geometry.h"
 #include "convert/labellings.h"
+#include "convert/maps.h"
 #include "convert/queries.h"
 #include "semmap/core/timer.h"
 #include "semmap/map/map_query.h"
 #include "semmap/map/map_view.h"
+#include "semmap/map/planner_query.h"
 
 namespace semmap::server {
 namespace {
@@ -165,6 +167,53 @@ Status QueryService::queryObjects(const CallerIdentity& caller,
       break;
   }
   return invalidArgumentError("query: none of by_class, nearest, class_at_point, histogram is set");
+}
+
+Status QueryService::queryOccupancy(const CallerIdentity& caller,
+                                    const v1::QueryOccupancyRequest& request,
+                                    v1::QueryOccupancyResponse* out) {
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          ctx_.findSession(caller, request.session_id()));
+  switch (request.query_case()) {
+    case v1::QueryOccupancyRequest::kPoint: {
+      SEMMAP_ASSIGN_OR_RETURN(
+          const Eigen::Vector3d p_W,
+          convert::finiteVecFromProto(request.point().point_w(), "point.point_W"));
+      return session->readMap([&](const SemanticMap& map) -> Status {
+        SEMMAP_ASSIGN_OR_RETURN(const PointState state, queryPoint(map, p_W));
+        out->set_free_space_mode(convert::freeSpaceModeToProto(state.free_space_mode));
+        out->set_voxel_size_m(map.voxelSizeM());
+        convert::pointStateToProto(state, map.classTable(), out->mutable_point());
+        return okStatus();
+      });
+    }
+    case v1::QueryOccupancyRequest::kBox: {
+      SEMMAP_ASSIGN_OR_RETURN(const Eigen::AlignedBox3d box_W,
+                              convert::boxFromProto(request.box().box_w(), "box.box_W"));
+      return session->readMap([&](const SemanticMap& map) -> Status {
+        SEMMAP_ASSIGN_OR_RETURN(const BoxCellCounts counts, countCellsInBox(map, box_W));
+        out->set_free_space_mode(convert::freeSpaceModeToProto(counts.free_space_mode));
+        out->set_voxel_size_m(map.voxelSizeM());
+        convert::boxCellCountsToProto(counts, out->mutable_box());
+        return okStatus();
+      });
+    }
+    case v1::QueryOccupancyRequest::kRay: {
+      SEMMAP_ASSIGN_OR_RETURN(const convert::RayCastRequest ray,
+                              convert::rayCastFromProto(request.ray()));
+      return session->readMap([&](const SemanticMap& map) -> Status {
+        SEMMAP_ASSIGN_OR_RETURN(const RayCastResult hit,
+                                castRay(map, ray.origin_W, ray.direction_W, ray.options));
+        out->set_free_space_mode(convert::freeSpaceModeToProto(hit.free_space_mode));
+        out->set_voxel_size_m(map.voxelSizeM());
+        convert::rayCastResultToProto(hit, out->mutable_ray());
+        return okStatus();
+      });
+    }
+    case v1::QueryOccupancyRequest::QUERY_NOT_SET:
+      break;
+  }
+  return invalidArgumentError("QueryOccupancy: set one of point, box or ray");
 }
 
 }  // namespace semmap::server

@@ -139,6 +139,7 @@ SessionSummary Session::summary() const {
   readMap([&](const SemanticMap& map) {
     s.classes = map.classTable();
     s.voxel_size_m = map.voxelSizeM();
+    s.free_space_mode = map.options().activeFreeSpaceMode();
     s.voxels = map.counts().occupied_voxels;
     s.memory_bytes = map.memoryUsageBytes();
     if (!model_) s.model = map.model().name;

@@ -218,6 +218,31 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
   r = run("export " + server() + " --session demo --format png --out " + tmp_.file("top.png"));
   EXPECT_EXIT_OK(r);
   EXPECT_EQ(readFile(tmp_.file("top.png")).substr(1, 3), "PNG");
+
+  // Occupancy: the demo session has no free space, a full_ray_cast session
+  // of the same frames has free cells, and both say their mode.
+  r = run("occupancy " + server() + " --session demo --box -5,-5,-5,5,5,5 --json");
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.out.find("\"free_space_mode\": \"off\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"free\": 0,"), std::string::npos) << r.out;
+  r = run("stream " + server() + " --data " + data_dir_ +
+          " --model tiny --session occ --rate 0 --quiet --frames 0:3 --voxel-size 0.05 "
+          "--free-space-mode full_ray_cast");
+  EXPECT_EXIT_OK(r);
+  r = run("occupancy " + server() + " --session occ --box -5,-5,-5,5,5,5 --json");
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.out.find("\"free_space_mode\": \"full_ray_cast\""), std::string::npos) << r.out;
+  ASSERT_TRUE(std::regex_search(r.out, m, std::regex("\"free\": ([0-9]+)"))) << r.out;
+  EXPECT_GT(std::stoull(m[1]), 1000u) << r.out;
+  r = run("occupancy " + server() + " --session occ --point 40,40,40");
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.out.find("unknown"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("never crossed by a ray"), std::string::npos) << r.out;
+  r = run("occupancy " + server() + " --session occ --ray-from 0,0,1");
+  EXPECT_EQ(r.exit_code, 1) << r.out;
+  r = run("occupancy " + server() + " --session occ --ray-from 0,0,1 --ray-dir 0,0,0");
+  EXPECT_EQ(r.exit_code, 1) << r.out;
+  EXPECT_NE(r.err.find("INVALID_ARGUMENT"), std::string::npos) << r.err;
 }
 
 TEST_F(CliRemoteTest, RemoteLabellingWritesTheOfflineFiles) {

@@ -300,6 +300,159 @@ TEST_F(ServiceTest, TwoSessionsStaySeparate) {
   EXPECT_EQ(still->frames_fused(), 6u);
 }
 
+// QueryOccupancy through a real server: a full_ray_cast session tells the
+// free space in front of the first camera from the unknown space, a
+// clear_seen_surface session of the same frames calls that space unknown,
+// and every answer says its map's mode.
+TEST_F(ServiceTest, OccupancyQueriesTellFreeFromUnknownInAFullRayCastMap) {
+  startServer();
+  v1::MapOptions full = mapOptions(0.05);
+  full.set_free_space(true);
+  full.set_free_space_mode("full_ray_cast");
+  v1::MapOptions clear = mapOptions(0.05);
+  clear.set_free_space(true);
+  auto full_info = client_->createSession("tiny", "full", full);
+  ASSERT_OK(full_info.status());
+  EXPECT_EQ(full_info->free_space_mode(), v1::FREE_SPACE_FULL_RAY_CAST);
+  auto clear_info = client_->createSession("tiny", "clear", clear);
+  ASSERT_OK(clear_info.status());
+  EXPECT_EQ(clear_info->free_space_mode(), v1::FREE_SPACE_CLEAR_SEEN_SURFACE);
+  v1::MapOptions bogus = full;
+  bogus.set_free_space_mode("everything");
+  EXPECT_STATUS_CODE(client_->createSession("tiny", "bogus", bogus).status(),
+                     StatusCode::kInvalidArgument);
+  auto seq = testSequence(403, 4);
+  ASSERT_OK(seq.status());
+  ASSERT_OK(client_->streamFrames("full", seq->frames).status());
+  ASSERT_OK(client_->streamFrames("clear", seq->frames).status());
+
+  // Along a ray the map itself cast, from the first camera to the centre
+  // of a surface voxel of that frame, every cell before the voxel is free,
+  // so a query ray started a quarter of the way along it must stop there.
+  // (An arbitrary ray may pass a cell between the cast rays that no ray
+  // crossed: unknown, as in OctoMap; and the camera's own cell is keyed
+  // from its centre in float, so the query starts clear of it.)
+  const RgbdFrame& first = seq->frames[0];
+  const Eigen::Isometry3d T_W_C = *first.T_W_C;
+  const Eigen::Vector3d camera = T_W_C.translation();
+  Eigen::Vector3d origin = camera;
+  std::vector<Eigen::Vector3d> targets;
+  for (int u = 0; u < first.width(); u += 7) {
+    const int v = first.height() / 2;
+    const float depth = first.depth_m.at<float>(v, u);
+    if (!isValidDepth(depth) || depth < 0.3f) continue;
+    const Eigen::Vector3d p_W = T_W_C * first.camera.backProject(u, v, depth);
+    targets.push_back(((p_W / 0.05).array().floor() + 0.5) * 0.05);
+  }
+  ASSERT_GT(targets.size(), 5u);
+  auto ask = [&](const std::string& session, auto&& fill) {
+    v1::QueryOccupancyRequest q;
+    q.set_session_id(session);
+    fill(q);
+    return client_->queryOccupancy(q);
+  };
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();
+  auto ray = [&](const std::string& session, bool ignore_unknown) {
+    return ask(session, [&](v1::QueryOccupancyRequest& q) {
+      convert::vecToProto(origin, q.mutable_ray()->mutable_origin_w());
+      convert::vecToProto(axis, q.mutable_ray()->mutable_direction_w());
+      q.mutable_ray()->set_ignore_unknown(ignore_unknown);
+    });
+  };
+  auto point = [&](const std::string& session, const Eigen::Vector3d& p) {
+    return ask(session, [&](v1::QueryOccupancyRequest& q) {
+      convert::vecToProto(p, q.mutable_point()->mutable_point_w());
+    });
+  };
+
+  // The first target the map holds as occupied (float keys may put a point
+  // near a voxel border into its neighbour).
+  bool aimed = false;
+  for (const Eigen::Vector3d& target : targets) {
+    auto at = point("full", target);
+    ASSERT_OK(at.status());
+    if (at->point().state() != v1::CELL_OCCUPIED) continue;
+    origin = camera + 0.25 * (target - camera);
+    axis = target - origin;
+    aimed = true;
+    break;
+  }
+  ASSERT_TRUE(aimed);
+  auto hit = ray("full", false);
+  ASSERT_OK(hit.status());
+  EXPECT_EQ(hit->free_space_mode(), v1::FREE_SPACE_FULL_RAY_CAST);
+  EXPECT_DOUBLE_EQ(hit->voxel_size_m(), 0.05);
+  ASSERT_TRUE(hit->has_ray());
+  ASSERT_EQ(hit->ray().outcome(), v1::RAY_OCCUPIED)
+      << "distance " << hit->ray().distance_m() << " of " << axis.norm() << ", "
+      << hit->ray().cells_traversed() << " cells, stopped in " << hit->ray().cell_center_w().x()
+      << " " << hit->ray().cell_center_w().y() << " " << hit->ray().cell_center_w().z() << " from "
+      << origin.transpose();
+  const double d = hit->ray().distance_m();
+  ASSERT_GT(d, 0.3);
+  auto surface = point("full", convert::vecFromProto(hit->ray().cell_center_w()));
+  ASSERT_OK(surface.status());
+  EXPECT_EQ(surface->point().state(), v1::CELL_OCCUPIED);
+  EXPECT_TRUE(surface->point().has_class());
+  EXPECT_FALSE(surface->point().class_name().empty());
+
+  const Eigen::Vector3d midway = origin + 0.5 * d * axis.normalized();
+  auto free_answer = point("full", midway);
+  ASSERT_OK(free_answer.status());
+  EXPECT_EQ(free_answer->point().state(), v1::CELL_FREE);
+  EXPECT_LT(free_answer->point().occupancy_probability(), 0.5);
+  EXPECT_FALSE(free_answer->point().has_class());
+  auto unknown_answer = point("clear", midway);
+  ASSERT_OK(unknown_answer.status());
+  EXPECT_EQ(unknown_answer->free_space_mode(), v1::FREE_SPACE_CLEAR_SEEN_SURFACE);
+  EXPECT_EQ(unknown_answer->point().state(), v1::CELL_UNKNOWN);
+  EXPECT_DOUBLE_EQ(unknown_answer->point().occupancy_probability(), 0.5);
+
+  // The clear map's ray stops at once on unknown, unless told to look
+  // through it; then it finds the same surface.
+  auto stopped = ray("clear", false);
+  ASSERT_OK(stopped.status());
+  EXPECT_EQ(stopped->ray().outcome(), v1::RAY_UNKNOWN);
+  auto through = ray("clear", true);
+  ASSERT_OK(through.status());
+  EXPECT_EQ(through->ray().outcome(), v1::RAY_OCCUPIED);
+  EXPECT_NEAR(through->ray().distance_m(), d, 0.1);
+
+  auto box = ask("full", [&](v1::QueryOccupancyRequest& q) {
+    convert::vecToProto(midway - Eigen::Vector3d::Constant(0.2),
+                        q.mutable_box()->mutable_box_w()->mutable_min());
+    convert::vecToProto(midway + Eigen::Vector3d::Constant(0.2),
+                        q.mutable_box()->mutable_box_w()->mutable_max());
+  });
+  ASSERT_OK(box.status());
+  ASSERT_TRUE(box->has_box());
+  EXPECT_EQ(box->box().total(), 8u * 8u * 8u);
+  EXPECT_EQ(box->box().occupied() + box->box().free() + box->box().unknown(), box->box().total());
+  EXPECT_GT(box->box().free(), 0u);
+
+  // Bad questions get their codes, and the server keeps answering.
+  EXPECT_STATUS_CODE(ask("full", [](v1::QueryOccupancyRequest&) {}).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(ask("full",
+                         [&](v1::QueryOccupancyRequest& q) {
+                           convert::vecToProto(origin, q.mutable_ray()->mutable_origin_w());
+                           convert::vecToProto(Eigen::Vector3d::Zero(),
+                                               q.mutable_ray()->mutable_direction_w());
+                         })
+                         .status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(ask("full",
+                         [&](v1::QueryOccupancyRequest& q) {
+                           convert::vecToProto(origin, q.mutable_ray()->mutable_origin_w());
+                           convert::vecToProto(axis, q.mutable_ray()->mutable_direction_w());
+                           q.mutable_ray()->set_max_range_m(-1.0);
+                         })
+                         .status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(point("nobody", midway).status(), StatusCode::kNotFound);
+  EXPECT_OK(point("full", midway).status());
+}
+
 TEST_F(ServiceTest, TwoStreamsIntoOneSessionBothCount) {
   startServer();
   auto s = client_->createSession("tiny", "shared", mapOptions(0.03));

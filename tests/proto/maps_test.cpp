@@ -59,5 +59,28 @@ TEST(ConvertMaps, BadMapOptionsNameTheField) {
   }
 }
 
+TEST(ConvertMaps, FreeSpaceModesAreNamed) {
+  v1::MapOptions in;
+  in.set_free_space(true);
+  in.set_free_space_mode("full_ray_cast");
+  in.set_full_ray_pixel_stride(2);
+  auto o = mapOptionsFromProto(in, 4);
+  ASSERT_OK(o.status());
+  EXPECT_EQ(o->activeFreeSpaceMode(), FreeSpaceMode::kFullRayCast);
+  EXPECT_EQ(o->full_ray_pixel_stride, 2);
+  in.set_free_space_mode("clear_seen_surface");
+  o = mapOptionsFromProto(in, 4);
+  ASSERT_OK(o.status());
+  EXPECT_EQ(o->activeFreeSpaceMode(), FreeSpaceMode::kClearSeenSurface);
+  for (const char* bad : {"off", "full", ""}) {
+    in.set_free_space_mode(bad);
+    SCOPED_TRACE(bad);
+    EXPECT_STATUS_CODE(mapOptionsFromProto(in, 4).status(), StatusCode::kInvalidArgument);
+  }
+  in.set_free_space_mode("full_ray_cast");
+  in.set_full_ray_pixel_stride(0);
+  EXPECT_STATUS_CODE(mapOptionsFromProto(in, 4).status(), StatusCode::kInvalidArgument);
+}
+
 }  // namespace
 }  // namespace semmap::convert

@@ -8,6 +8,7 @@
 #include "convert/frames.h"
 #include "convert/geometry.h"
 #include "convert/labellings.h"
+#include "convert/maps.h"
 #include "testing/test_util.h"
 
 namespace semmap::convert {
@@ -201,6 +202,80 @@ TEST(ConvertQueries, BackProjectionsCarryTheRequestedForm) {
   EXPECT_EQ(l->labels.at<std::uint16_t>(0, 1), 2);
   EXPECT_STATUS_CODE(backProjectionToProto(view, 3, v1::LABELLING_FLOAT, 8, &full),
                      StatusCode::kResourceExhausted);
+}
+
+TEST(ConvertQueries, OccupancyAnswersCarryStatesModesAndNames) {
+  EXPECT_EQ(freeSpaceModeToProto(FreeSpaceMode::kOff), v1::FREE_SPACE_OFF);
+  EXPECT_EQ(freeSpaceModeToProto(FreeSpaceMode::kClearSeenSurface),
+            v1::FREE_SPACE_CLEAR_SEEN_SURFACE);
+  EXPECT_EQ(freeSpaceModeToProto(FreeSpaceMode::kFullRayCast), v1::FREE_SPACE_FULL_RAY_CAST);
+
+  PointState occupied;
+  occupied.state = CellState::kOccupied;
+  occupied.occupancy_probability = 0.9f;
+  occupied.center_W = Eigen::Vector3d(0.01, 0.03, 0.05);
+  occupied.size_m = 0.02;
+  occupied.has_observations = true;
+  occupied.label = 2;
+  occupied.label_probability = 0.75f;
+  v1::PointStateAnswer a;
+  pointStateToProto(occupied, threeClasses(), &a);
+  EXPECT_EQ(a.state(), v1::CELL_OCCUPIED);
+  EXPECT_FLOAT_EQ(static_cast<float>(a.occupancy_probability()), 0.9f);
+  EXPECT_EQ(a.center_w().z(), 0.05);
+  EXPECT_TRUE(a.has_class());
+  EXPECT_EQ(a.class_name(), "bowl");
+  EXPECT_EQ(a.class_index(), 2u);
+
+  PointState free_cell;
+  free_cell.state = CellState::kFree;
+  v1::PointStateAnswer f;
+  pointStateToProto(free_cell, threeClasses(), &f);
+  EXPECT_EQ(f.state(), v1::CELL_FREE);
+  EXPECT_FALSE(f.has_class());
+  EXPECT_TRUE(f.class_name().empty());
+
+  BoxCellCounts counts;
+  counts.total = 10;
+  counts.occupied = 1;
+  counts.free = 2;
+  counts.unknown = 7;
+  v1::BoxCountAnswer b;
+  boxCellCountsToProto(counts, &b);
+  EXPECT_EQ(b.total(), 10u);
+  EXPECT_EQ(b.unknown(), 7u);
+
+  RayCastResult hit;
+  hit.outcome = RayOutcome::kLeftMap;
+  hit.distance_m = 3.5;
+  hit.cells_traversed = 12;
+  v1::RayCastAnswer r;
+  rayCastResultToProto(hit, &r);
+  EXPECT_EQ(r.outcome(), v1::RAY_LEFT_MAP);
+  EXPECT_EQ(r.distance_m(), 3.5);
+  EXPECT_EQ(r.cells_traversed(), 12u);
+}
+
+TEST(ConvertQueries, RayQueriesTakeDefaultsAndRefuseBadValues) {
+  v1::RayCastQuery q;
+  vecToProto(Eigen::Vector3d(1, 2, 3), q.mutable_origin_w());
+  vecToProto(Eigen::Vector3d(0, 0, -1), q.mutable_direction_w());
+  auto r = rayCastFromProto(q);
+  ASSERT_OK(r.status());
+  EXPECT_EQ(r->options.max_range_m, RayCastOptions::kDefaultMaxRangeM);
+  EXPECT_TRUE(r->options.unknown_stops);
+  EXPECT_EQ(r->origin_W, Eigen::Vector3d(1, 2, 3));
+  q.set_ignore_unknown(true);
+  q.set_max_range_m(2.5);
+  r = rayCastFromProto(q);
+  ASSERT_OK(r.status());
+  EXPECT_FALSE(r->options.unknown_stops);
+  EXPECT_EQ(r->options.max_range_m, 2.5);
+  q.set_max_range_m(5000.0);
+  EXPECT_STATUS_CODE(rayCastFromProto(q).status(), StatusCode::kInvalidArgument);
+  q.set_max_range_m(1.0);
+  q.mutable_origin_w()->set_x(std::nan(""));
+  EXPECT_STATUS_CODE(rayCastFromProto(q).status(), StatusCode::kInvalidArgument);
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
 #pragma once
 
 /// @file
-/// Views and queries of a session's map: BackProject and QueryObjects, on
+/// Views and queries of a session's map: BackProject, QueryObjects and
+/// QueryOccupancy, on
 /// protobuf messages but without gRPC. Every call reads the session's
 /// shared MapIndex snapshot under the shared map lock, so queries run
 /// concurrently with each other and wait only for a fusion in progress.
@@ -24,6 +25,10 @@ class QueryService {
                      v1::BackProjectResponse* out);
   Status queryObjects(const CallerIdentity& caller, const v1::QueryObjectsRequest& request,
                       v1::QueryObjectsResponse* out);
+  /// A planner's point, box and ray questions (planner_query.h); reads the
+  /// map itself under the shared lock (no index needed).
+  Status queryOccupancy(const CallerIdentity& caller, const v1::QueryOccupancyRequest& request,
+                        v1::QueryOccupancyResponse* out);
 
  private:
   ServiceContext& ctx_;

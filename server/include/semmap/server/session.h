@@ -51,6 +51,8 @@ struct SessionSummary {
   std::uint64_t model_version = 0;  ///< 0 without a model
   ClassTable classes;
   double voxel_size_m = 0.0;
+  /// What the map's free space does (what its "unknown" means).
+  FreeSpaceMode free_space_mode = FreeSpaceMode::kOff;
   std::uint64_t voxels = 0;  ///< occupied
   std::uint64_t memory_bytes = 0;
   std::uint64_t frames_fused = 0;
