@@ -237,6 +237,12 @@ class Session {
 
   /// false = quit.
   bool key(int k) {
+    // One line per key taken, so a driver (the GUI test, a recorded session)
+    // can tell when the window has consumed it: events that arrive while an
+    // operation runs would otherwise be dispatched together, and a click
+    // queued behind a key could be applied before it.
+    if (k >= 32 && k < 127) std::printf("key %c\n", static_cast<char>(k));
+    std::fflush(stdout);
     const std::size_t n = setup_.source->size();
     switch (k) {
       case '1':

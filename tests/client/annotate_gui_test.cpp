@@ -201,23 +201,47 @@ TEST(AnnotateGui, RealClicksAndKeysRecordOperationsAndWriteLabels) {
     ASSERT_EQ(std::system((env + "xdotool " + args).c_str()), 0) << args;
     std::this_thread::sleep_for(std::chrono::milliseconds(400));
   };
+  // Each key and click waits until the window reports it consumed it
+  // ("key K" / "op N" lines), so a loaded machine cannot reorder them.
+  auto count = [&](const std::string& prefix) {
+    // Built with append: GCC 12 reports a false -Wrestrict on "\n" + string.
+    std::string text = "\n";
+    text.append(readFile(log));
+    std::string needle = "\n";
+    needle.append(prefix);
+    std::size_t n = 0;
+    for (std::size_t at = text.find(needle); at != std::string::npos;
+         at = text.find(needle, at + 1))
+      ++n;
+    return n;
+  };
+  auto press = [&](const std::string& keys) {
+    for (const char k : keys) {
+      const std::size_t before = count("key ");
+      xdo(std::string("key ") + k);
+      ASSERT_TRUE(waitFor([&] { return count("key ") > before; }, 60))
+          << "key " << k << " not taken:\n"
+          << readFile(log);
+    }
+  };
   auto clickAt = [&](cv::Point p) {
+    const std::size_t before = count("op ");
     xdo("mousemove " + std::to_string(wx + p.x) + " " + std::to_string(wy + p.y) + " click 1");
+    ASSERT_TRUE(waitFor([&] { return count("op ") > before; }, 60)) << "click not applied:\n"
+                                                                    << readFile(log);
   };
   xdo("windowfocus --sync " + window);
   // Extract the table plane (key 2), depth-grow the object (key 4), give
   // it the class (c until the object's class, then a), add a stray
   // foreground pixel and undo it, then save (s) and quit (q).
-  xdo("key 2");
+  press("2");
   clickAt(table_px);
-  xdo("key 4 f");
+  press("4f");
   clickAt(object_px);
-  for (int c = 1; c < obj.class_id; ++c) xdo("key c");
-  xdo("key a");
-  xdo("key 5");
+  for (int c = 1; c < obj.class_id; ++c) press("c");
+  press("a5");
   clickAt({2, 2});
-  xdo("key u");
-  xdo("key s");
+  press("us");
   ASSERT_TRUE(waitFor([&] { return readFile(log).find("wrote ") != std::string::npos; }, 60))
       << readFile(log);
   // Screenshot of the whole screen with the window on it.
