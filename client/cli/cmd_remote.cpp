@@ -16,6 +16,7 @@
 #include "cli/forest_cli.h"
 #include "cli/remote_cli.h"
 #include "cli/remote_label.h"
+#include "convert/maps.h"
 #include "semmap/core/timer.h"
 
 namespace semmap::cli {
@@ -447,17 +448,6 @@ int runQuery(const std::vector<std::string>& args) {
   return kExitOk;
 }
 
-const char* freeSpaceModeName(v1::FreeSpaceMode mode) {
-  switch (mode) {
-    case v1::FREE_SPACE_CLEAR_SEEN_SURFACE:
-      return "clear_seen_surface";
-    case v1::FREE_SPACE_FULL_RAY_CAST:
-      return "full_ray_cast";
-    default:
-      return "off";
-  }
-}
-
 const char* cellStateName(v1::CellState state) {
   switch (state) {
     case v1::CELL_FREE:
@@ -561,7 +551,8 @@ int runOccupancy(const std::vector<std::string>& args) {
   auto response = (*c)->queryOccupancy(request);
   if (!response.isOk()) return reportError(cmd, response.status());
   const v1::QueryOccupancyResponse& r = *response;
-  const char* mode = freeSpaceModeName(r.free_space_mode());
+  // The engine's names for the modes, as the options spell them.
+  const std::string mode(toString(convert::freeSpaceModeFromProto(r.free_space_mode())));
 
   if (p.flagSet("json")) {
     std::string out = "{\"session\": \"" + jsonEscape(p.get("session")) +
@@ -611,7 +602,7 @@ int runOccupancy(const std::vector<std::string>& args) {
     std::printf("ray: %s at %.3f m (%s), %u cells\n", rayOutcomeName(a.outcome()), a.distance_m(),
                 vecText(a.end_w()).c_str(), a.cells_traversed());
   }
-  std::printf("free-space mode %s: %s\n", mode, unknownMeaning(r.free_space_mode()));
+  std::printf("free-space mode %s: %s\n", mode.c_str(), unknownMeaning(r.free_space_mode()));
   return kExitOk;
 }
 

@@ -83,6 +83,17 @@ v1::FreeSpaceMode freeSpaceModeToProto(FreeSpaceMode mode) {
   return v1::FREE_SPACE_OFF;
 }
 
+FreeSpaceMode freeSpaceModeFromProto(v1::FreeSpaceMode mode) {
+  switch (mode) {
+    case v1::FREE_SPACE_CLEAR_SEEN_SURFACE:
+      return FreeSpaceMode::kClearSeenSurface;
+    case v1::FREE_SPACE_FULL_RAY_CAST:
+      return FreeSpaceMode::kFullRayCast;
+    default:
+      return FreeSpaceMode::kOff;
+  }
+}
+
 void classTableToProto(const ClassTable& table,
                        google::protobuf::RepeatedPtrField<v1::ClassInfo>* out) {
   out->Clear();

@@ -22,6 +22,8 @@ namespace semmap::convert {
 Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes);
 /// The map's free-space mode on the wire (QueryOccupancy, SessionInfo).
 v1::FreeSpaceMode freeSpaceModeToProto(FreeSpaceMode mode);
+/// The reverse; an unknown wire value reads as kOff.
+FreeSpaceMode freeSpaceModeFromProto(v1::FreeSpaceMode mode);
 
 void classTableToProto(const ClassTable& table,
                        google::protobuf::RepeatedPtrField<v1::ClassInfo>* out);

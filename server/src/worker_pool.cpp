@@ -25,17 +25,19 @@ std::shared_ptr<WorkerPool::Lane> WorkerPool::createLane(std::string name, int m
 }
 
 bool WorkerPool::submit(const std::shared_ptr<Lane>& lane, Task task) {
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (stopping_) return false;
-  }
-  return submitFollowUp(lane, std::move(task));
+  return enqueue(lane, std::move(task), /*follow_up=*/false);
 }
 
 bool WorkerPool::submitFollowUp(const std::shared_ptr<Lane>& lane, Task task) {
+  return enqueue(lane, std::move(task), /*follow_up=*/true);
+}
+
+bool WorkerPool::enqueue(const std::shared_ptr<Lane>& lane, Task task, bool follow_up) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (stopping_ && running_ == 0) return false;  // no worker left to run it
+    // New work stops at shutdown; a follow-up only once no worker is left
+    // to run it.
+    if (stopping_ && (!follow_up || running_ == 0)) return false;
     lane->tasks_.push_back(std::move(task));
     ++queued_;
     if (!lane->in_ring_ && lane->running_ < lane->max_concurrency_) {

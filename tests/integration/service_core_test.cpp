@@ -233,25 +233,22 @@ TEST_F(ServiceCoreTest, OverlappedStagesKeepAcksInOrderAndFuseTheSameMap) {
     std::mutex mutex;
     std::condition_variable cv;
     const std::size_t total = seq->frames.size() + 1;
-    for (std::size_t i = 0; i < seq->frames.size(); ++i) {
-      v1::FrameRequest request = frameRequest(seq->frames[i], 2 * i);
-      if (i == 3) {
-        // A bad frame between good ones: its error ack keeps its place.
-        v1::FrameRequest bad = frameRequest(seq->frames[i], 2 * i - 1);
-        bad.mutable_frame()->clear_t_w_c();
-        core_->frameService().submitFrame(*session, std::make_shared<const v1::FrameRequest>(bad),
-                                          [&](v1::FrameAck a) {
-                                            std::lock_guard<std::mutex> lock(mutex);
-                                            out.acks.push_back(std::move(a));
-                                            cv.notify_all();
-                                          });
-      }
+    auto submit = [&](const v1::FrameRequest& request) {
       core_->frameService().submitFrame(*session, std::make_shared<const v1::FrameRequest>(request),
                                         [&](v1::FrameAck a) {
                                           std::lock_guard<std::mutex> lock(mutex);
                                           out.acks.push_back(std::move(a));
                                           cv.notify_all();
                                         });
+    };
+    for (std::size_t i = 0; i < seq->frames.size(); ++i) {
+      if (i == 3) {
+        // A bad frame between good ones: its error ack keeps its place.
+        v1::FrameRequest bad = frameRequest(seq->frames[i], 2 * i - 1);
+        bad.mutable_frame()->clear_t_w_c();
+        submit(bad);
+      }
+      submit(frameRequest(seq->frames[i], 2 * i));
     }
     {
       std::unique_lock<std::mutex> lock(mutex);

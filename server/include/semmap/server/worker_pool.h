@@ -82,6 +82,7 @@ class WorkerPool {
   std::uint64_t escapedExceptions() const { return escaped_.load(); }
 
  private:
+  bool enqueue(const std::shared_ptr<Lane>& lane, Task task, bool follow_up);
   void workerLoop();
 
   mutable std::mutex mutex_;
