@@ -18,7 +18,7 @@ std::string classNames(const google::protobuf::RepeatedPtrField<v1::ClassInfo>& 
 }
 
 std::string sessionJson(const v1::SessionInfo& s) {
-  char buf[1024];
+  char buf[4096];
   std::snprintf(
       buf, sizeof(buf),
       "{\"session_id\": \"%s\", \"model\": \"%s\", \"model_version\": %llu, \"frames_fused\": "
@@ -26,7 +26,7 @@ std::string sessionJson(const v1::SessionInfo& s) {
       "\"frames_rejected\": %llu, \"voxels\": %llu, \"memory_bytes\": %llu, \"voxel_size_m\": %s, "
       "\"idle_s\": %s, \"active_streams\": %u, \"imported\": %s, \"label_stride\": %u, "
       "\"last_sequence\": %llu, \"persisted\": %s, \"read_only\": %s, "
-      "\"persistence_error\": \"%s\", \"classes\": \"%s\"}",
+      "\"persistence_error\": \"%s\", \"classes\": \"%s\", \"tenant\": \"%s\"}",
       jsonEscape(s.session_id()).c_str(), jsonEscape(s.model()).c_str(),
       static_cast<unsigned long long>(s.model_version()),
       static_cast<unsigned long long>(s.frames_fused()),
@@ -36,7 +36,8 @@ std::string sessionJson(const v1::SessionInfo& s) {
       jsonNumber(s.idle_s(), 4).c_str(), s.active_streams(), s.imported() ? "true" : "false",
       s.label_stride(), static_cast<unsigned long long>(s.last_sequence()),
       s.persisted() ? "true" : "false", s.read_only() ? "true" : "false",
-      jsonEscape(s.persistence_error()).c_str(), jsonEscape(classNames(s.classes())).c_str());
+      jsonEscape(s.persistence_error()).c_str(), jsonEscape(classNames(s.classes())).c_str(),
+      jsonEscape(s.tenant()).c_str());
   return buf;
 }
 
@@ -53,6 +54,7 @@ void printSessionTable(const std::vector<v1::SessionInfo>& sessions) {
                 static_cast<unsigned long long>(s.frames_fused()),
                 static_cast<unsigned long long>(s.voxels()), formatBytes(s.memory_bytes()).c_str(),
                 s.voxel_size_m(), s.label_stride(), s.idle_s(), s.imported() ? "  (imported)" : "");
+    if (!s.tenant().empty()) std::printf("  tenant %s\n", s.tenant().c_str());
     if (s.read_only())
       std::printf("  read-only after a disk error: %s\n", s.persistence_error().c_str());
   }

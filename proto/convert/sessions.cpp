@@ -9,6 +9,7 @@ namespace semmap::convert {
 
 void sessionInfoToProto(const server::SessionSummary& s, v1::SessionInfo* out) {
   out->set_session_id(s.id);
+  out->set_tenant(s.owner);
   out->set_model(s.model);
   out->set_model_version(s.model_version);
   classTableToProto(s.classes, out->mutable_classes());

@@ -1,6 +1,7 @@
 // TLS, mutual TLS and certificate reloading on both ports, and the safe
 // listening defaults (docs/security.md). Certificates come from a throwaway
 // CA made with openssl at test time (tests/testing/make_test_certs.sh).
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -255,7 +256,13 @@ TEST_F(AuthTest, AnotherTenantCannotSeeOrTouchASession) {
   auto admin = as(kAdminToken);
   auto every = admin->listSessions();
   ASSERT_OK(every.status());
-  EXPECT_EQ(every->size(), 2u);
+  ASSERT_EQ(every->size(), 2u);
+  // ... and whose each one is: both are called "robot".
+  std::vector<std::string> tenants;
+  for (const auto& info : *every) tenants.push_back(info.tenant());
+  std::sort(tenants.begin(), tenants.end());
+  EXPECT_EQ(tenants, (std::vector<std::string>{"alice", "bob"}));
+  EXPECT_EQ(alice_info->tenant(), "alice");
   ASSERT_OK(admin->getStats().status());
   ASSERT_OK(admin->reloadModels().status());
   // Alice's session survived all of it.
