@@ -10,8 +10,8 @@
 
 namespace semmap {
 namespace {
-using datasets_internal::fieldsOf;
-using datasets_internal::linesOf;
+using internal::fieldsOf;
+using internal::linesOf;
 
 std::string formatDouble(double v) {
   char buffer[64];
@@ -69,7 +69,7 @@ Result<PinholeCamera> parseCameraText(std::string_view text, std::string_view so
 }
 
 Result<PinholeCamera> readCameraFile(const std::string& path) {
-  SEMMAP_ASSIGN_OR_RETURN(std::string text, datasets_internal::readTextFile(path));
+  SEMMAP_ASSIGN_OR_RETURN(std::string text, internal::readTextFile(path));
   return parseCameraText(text, path);
 }
 
@@ -99,7 +99,7 @@ Status writeCameraFile(const std::string& path, const PinholeCamera& camera) {
 
 Result<PinholeCamera> readIntrinsicsMatrixFile(const std::string& path, int width_px,
                                                int height_px) {
-  SEMMAP_ASSIGN_OR_RETURN(std::string text, datasets_internal::readTextFile(path));
+  SEMMAP_ASSIGN_OR_RETURN(std::string text, internal::readTextFile(path));
   std::vector<double> values;
   for (const std::string& line : linesOf(text)) {
     for (const std::string& field : fieldsOf(line)) {

@@ -8,7 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-namespace semmap::datasets_internal {
+namespace semmap::internal {
 
 Result<std::string> readTextFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -173,4 +173,4 @@ std::string frameIndexMessage(const std::string& dir, std::size_t index, std::si
   return message;
 }
 
-}  // namespace semmap::datasets_internal
+}  // namespace semmap::internal

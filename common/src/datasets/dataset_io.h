@@ -12,7 +12,7 @@
 #include "semmap/camera/rgbd_frame.h"
 #include "semmap/core/result.h"
 
-namespace semmap::datasets_internal {
+namespace semmap::internal {
 
 /// The whole file as text; kNotFound when it cannot be opened.
 Result<std::string> readTextFile(const std::string& path);
@@ -61,4 +61,4 @@ std::string sizeText(int width, int height);
 /// Natural order: digit runs compare as numbers ("learn2" < "learn10").
 bool naturalLess(const std::string& a, const std::string& b);
 
-}  // namespace semmap::datasets_internal
+}  // namespace semmap::internal

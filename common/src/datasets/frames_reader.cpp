@@ -12,7 +12,7 @@
 namespace semmap {
 namespace {
 namespace fs = std::filesystem;
-using namespace datasets_internal;
+using namespace internal;
 
 constexpr double kFramesDepthUnitsPerM = 1000.0;
 

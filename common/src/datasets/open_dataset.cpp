@@ -23,12 +23,10 @@ Result<std::unique_ptr<FrameSource>> openDataset(const std::string& path,
   if (!fs::exists(root, ec)) return notFoundError("dataset " + path + " does not exist");
   if (!fs::is_directory(root, ec))
     return invalidArgumentError("dataset " + path + " is not a folder");
-  if (datasets_internal::isFile(root / "rgb.txt") ||
-      datasets_internal::isFile(root / "depth.txt")) {
+  if (internal::isFile(root / "rgb.txt") || internal::isFile(root / "depth.txt")) {
     return openTumDataset(path, options);
   }
-  if (datasets_internal::isFile(root / "camera-intrinsics.txt"))
-    return openFramesDataset(path, options);
+  if (internal::isFile(root / "camera-intrinsics.txt")) return openFramesDataset(path, options);
   // Scan once for the two file-name shapes; stop at the first hit so huge
   // folders cost little.
   bool has_frame_depth = false, has_single_depth = false;

@@ -12,7 +12,7 @@
 namespace semmap {
 namespace {
 namespace fs = std::filesystem;
-using namespace datasets_internal;
+using namespace internal;
 
 constexpr double kOsdDepthUnitsPerM = 1000.0;
 // OSD instance values (README): 0 = no label, 1 = table, k >= 2 objects.

@@ -16,7 +16,7 @@
 namespace semmap {
 namespace {
 namespace fs = std::filesystem;
-using namespace datasets_internal;
+using namespace internal;
 
 // Slack on the association tolerance so stamps printed with six decimals
 // (TUM's own format) compare as the decimal values they stand for.

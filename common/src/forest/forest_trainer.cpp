@@ -57,7 +57,7 @@ Result<TrainingData> trainingDataFromSources(const std::vector<const FrameSource
   return data;
 }
 
-namespace forest_internal {
+namespace internal {
 
 double entropyBits(const std::vector<double>& counts, const std::vector<double>& weights) {
   double total = 0.0;
@@ -109,11 +109,11 @@ std::vector<float> correctedLeafDistribution(const std::vector<double>& hist,
   return out;
 }
 
-}  // namespace forest_internal
+}  // namespace internal
 
 namespace {
 
-using forest_internal::correctedLeafDistribution;
+using internal::correctedLeafDistribution;
 
 struct Sample {
   std::uint32_t image;
@@ -324,7 +324,7 @@ class TreeBuilder {
       for (int c = 0; c < C_; ++c)
         left[static_cast<std::size_t>(c)] +=
             sc.buckets[k * static_cast<std::size_t>(C_) + static_cast<std::size_t>(c)];
-      const double g = forest_internal::informationGain(parent, left, weights_);
+      const double g = internal::informationGain(parent, left, weights_);
       if (g > best.gain) {
         best.gain = g;
         best.threshold = sc.taus[k];

@@ -6,6 +6,10 @@
 
 namespace semmap::internal {
 
+/// Levels of an OctoMap tree (16-bit keys per axis): a key at depth d has
+/// 16 - d low bits that do not matter.
+inline constexpr unsigned kTreeDepth = 16;
+
 /// OctoMap key (x, y, z: 16 bits each) packed into one integer.
 inline std::uint64_t packKey(std::uint32_t x, std::uint32_t y, std::uint32_t z) {
   return static_cast<std::uint64_t>(x) | (static_cast<std::uint64_t>(y) << 16) |

@@ -4,12 +4,13 @@
 #include <cmath>
 
 #include <octomap/OcTreeKey.h>
+#include "key_table.h"
 
 namespace semmap {
 
 namespace {
 
-constexpr unsigned kTreeDepth = 16;
+using internal::kTreeDepth;
 constexpr int kKeyCenter = 32768;
 
 std::uint64_t packBlockKey(std::uint32_t bx, std::uint32_t by, std::uint32_t bz) {

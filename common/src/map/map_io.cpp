@@ -11,6 +11,7 @@
 #include <octomap/ColorOcTree.h>
 #include <octomap/OcTree.h>
 
+#include "key_table.h"
 #include "semmap/map/map_file_name.h"
 #include "semmap/map/semantic_map.h"
 
@@ -48,7 +49,7 @@ constexpr std::uint32_t kFormatVersion = 5;
 constexpr std::uint32_t kOldestReadableVersion = 1;
 constexpr std::size_t kHeaderBytes = 8 + 4 + 8;
 constexpr std::size_t kMaxStringBytes = 1u << 20;
-constexpr unsigned kTreeDepth = 16;
+using internal::kTreeDepth;
 
 std::uint64_t fnv1a64(std::string_view bytes) {
   std::uint64_t h = 0xcbf29ce484222325ull;

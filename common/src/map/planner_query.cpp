@@ -6,6 +6,7 @@
 #include <limits>
 #include <string>
 #include <vector>
+#include "key_table.h"
 
 namespace semmap {
 
@@ -45,7 +46,7 @@ Status RayCastOptions::validate() const {
 
 namespace {
 
-constexpr unsigned kTreeDepth = 16;
+using internal::kTreeDepth;
 constexpr std::int64_t kKeyCenter = 32768;
 constexpr std::int64_t kKeyLimit = 65536;
 

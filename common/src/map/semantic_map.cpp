@@ -23,7 +23,7 @@ using internal::packKey;
 
 namespace {
 
-constexpr unsigned kTreeDepth = 16;
+using internal::kTreeDepth;
 
 float logOdds(float p) {
   return std::log(p / (1.0f - p));
@@ -235,7 +235,7 @@ class FrameUpdater {
     if (update_.voxel_morton.empty()) return;
     const bool fresh_root = tree_.getRoot() == nullptr;
     SemanticOcTreeNode* root = tree_.ensureRoot();
-    surfaceRecurs(root, 0, 0, update_.voxel_morton.size(), fresh_root);
+    descend<false>(root, 0, 0, update_.voxel_morton.size(), fresh_root);
   }
 
   void applyFree() {
@@ -249,34 +249,46 @@ class FrameUpdater {
     const auto& cells = update_.free_cells;
     if (cells.empty()) return;
     const bool fresh_root = tree_.getRoot() == nullptr;
-    rayRecurs(tree_.ensureRoot(), 0, 0, cells.size(), fresh_root);
+    descend<true>(tree_.ensureRoot(), 0, 0, cells.size(), fresh_root);
   }
 
  private:
   bool occupied(float log_odds) const { return log_odds >= occupied_log_; }
 
-  void surfaceRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e,
-                     bool fresh) {
-    const auto& morton = update_.voxel_morton;
+  // Walks the Morton-sorted codes[b, e) (voxel_morton for surface hits,
+  // free_cells for kFullRayCast's misses) from `node` down to the leaves,
+  // splitting pruned leaves and creating missing children on the way: one
+  // descent for a run of keys that share a path, where OctoMap's
+  // updateNode descends once per key. kMiss: the leaves get one miss,
+  // pruned leaves at the lower clamp are left alone (OctoMap's early exit)
+  // and equal siblings are merged on the way up.
+  template <bool kMiss>
+  void descend(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e, bool fresh) {
     if (depth == kTreeDepth) {
-      updateLeaf(*node, b, fresh);
+      if constexpr (kMiss) {
+        missLeaf(*node, fresh);
+      } else {
+        updateLeaf(*node, b, fresh);
+      }
       return;
     }
     if (!fresh && !tree_.nodeHasChildren(node)) {
-      // A pruned leaf standing for 8^k voxels: split it so only the observed
-      // voxels change.
+      // A pruned leaf standing for 8^k voxels, each with its payload: split
+      // it so only the observed voxels change (unless a miss changes none).
+      if (kMiss && node->getLogOdds() <= clamp_min_log_) return;
       const bool was_occupied = occupied(node->getLogOdds());
       tree_.expandNode(node);
       counts_.leaf_voxels += 7;
       counts_.inner_nodes += 1;
       if (was_occupied) counts_.occupied_voxels += 7;
     }
+    const auto& codes = kMiss ? update_.free_cells : update_.voxel_morton;
     const unsigned shift = 3 * (kTreeDepth - 1 - depth);
     std::size_t i = b;
     while (i < e) {
-      const unsigned child = static_cast<unsigned>((morton[i] >> shift) & 7u);
+      const unsigned child = static_cast<unsigned>((codes[i] >> shift) & 7u);
       std::size_t j = i + 1;
-      while (j < e && static_cast<unsigned>((morton[j] >> shift) & 7u) == child) ++j;
+      while (j < e && static_cast<unsigned>((codes[j] >> shift) & 7u) == child) ++j;
       bool child_fresh = false;
       if (!tree_.nodeChildExists(node, child)) {
         if (!tree_.nodeHasChildren(node)) ++counts_.inner_nodes;
@@ -284,8 +296,21 @@ class FrameUpdater {
         child_fresh = true;
         if (depth + 1 == kTreeDepth) ++counts_.leaf_voxels;
       }
-      surfaceRecurs(tree_.getNodeChild(node, child), depth + 1, i, j, child_fresh);
+      descend<kMiss>(tree_.getNodeChild(node, child), depth + 1, i, j, child_fresh);
       i = j;
+    }
+    if constexpr (kMiss) {
+      // Free space fills whole octants with equal leaves (at the lower clamp
+      // after a few frames): merge them, or the map would hold every free
+      // voxel of the room at leaf size.
+      const bool children_occupied =
+          tree_.nodeChildExists(node, 0) && occupied(tree_.getNodeChild(node, 0)->getLogOdds());
+      if (depth > 0 && tree_.pruneNode(node)) {
+        counts_.leaf_voxels -= 7;
+        counts_.inner_nodes -= 1;
+        if (children_occupied) counts_.occupied_voxels -= 7;
+        return;
+      }
     }
     node->updateFromChildren();
   }
@@ -421,56 +446,6 @@ class FrameUpdater {
                   code | (static_cast<std::uint64_t>(child) << shift));
     }
     node->updateFromChildren();
-  }
-
-  // kFullRayCast: every cell is a leaf that gets one miss, created where
-  // the tree has none; equal siblings are pruned on the way up.
-  void rayRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e,
-                 bool fresh) {
-    if (depth == kTreeDepth) {
-      missLeaf(*node, fresh);
-      return;
-    }
-    if (!fresh && !tree_.nodeHasChildren(node)) {
-      // A pruned leaf: every voxel it stands for has its payload, so when
-      // it sits at the lower clamp a miss changes none of them (OctoMap's
-      // early exit); otherwise split it so only the crossed voxels change.
-      if (node->getLogOdds() <= clamp_min_log_) return;
-      const bool was_occupied = occupied(node->getLogOdds());
-      tree_.expandNode(node);
-      counts_.leaf_voxels += 7;
-      counts_.inner_nodes += 1;
-      if (was_occupied) counts_.occupied_voxels += 7;
-    }
-    const auto& cells = update_.free_cells;
-    const unsigned shift = 3 * (kTreeDepth - 1 - depth);
-    std::size_t i = b;
-    while (i < e) {
-      const unsigned child = static_cast<unsigned>((cells[i] >> shift) & 7u);
-      std::size_t j = i + 1;
-      while (j < e && static_cast<unsigned>((cells[j] >> shift) & 7u) == child) ++j;
-      bool child_fresh = false;
-      if (!tree_.nodeChildExists(node, child)) {
-        if (!tree_.nodeHasChildren(node)) ++counts_.inner_nodes;
-        tree_.createNodeChild(node, child);
-        child_fresh = true;
-        if (depth + 1 == kTreeDepth) ++counts_.leaf_voxels;
-      }
-      rayRecurs(tree_.getNodeChild(node, child), depth + 1, i, j, child_fresh);
-      i = j;
-    }
-    // Free space fills whole octants with equal leaves (at the lower clamp
-    // after a few frames): merge them, or the map would hold every free
-    // voxel of the room at leaf size.
-    const bool children_occupied =
-        tree_.nodeChildExists(node, 0) && occupied(tree_.getNodeChild(node, 0)->getLogOdds());
-    if (depth > 0 && tree_.pruneNode(node)) {
-      counts_.leaf_voxels -= 7;
-      counts_.inner_nodes -= 1;
-      if (children_occupied) counts_.occupied_voxels -= 7;
-    } else {
-      node->updateFromChildren();
-    }
   }
 
   void missLeaf(SemanticOcTreeNode& node, bool fresh) {

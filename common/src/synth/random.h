@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <numbers>
 
-namespace semmap::synth::internal {
+namespace semmap::internal {
 
 inline std::uint64_t splitMix64(std::uint64_t x) {
   x += 0x9E3779B97F4A7C15ull;
@@ -73,4 +73,4 @@ class Rng {
   std::uint64_t state_;
 };
 
-}  // namespace semmap::synth::internal
+}  // namespace semmap::internal

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-namespace semmap::synth::internal {
+namespace semmap::internal {
 namespace {
 
 using Eigen::Vector3d;
@@ -86,19 +86,26 @@ Span slabZSpan(const Vector3d& o, const Vector3d& d, double z0, double z1) {
   return s;
 }
 
+// The real roots t0 <= t1 of a t^2 + b t + c (a > 0), computed without the
+// cancellation of the textbook formula; false when there are none.
+bool quadraticRoots(double a, double b, double c, double& t0, double& t1) {
+  const double disc = b * b - 4.0 * a * c;
+  if (disc < 0.0) return false;
+  const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+  t0 = q / a;
+  t1 = (q != 0.0) ? c / q : t0;
+  if (t0 > t1) std::swap(t0, t1);
+  return true;
+}
+
 // Infinite cylinder about the z axis through the origin.
 Span cylinderSpan(const Vector3d& o, const Vector3d& d, double r) {
   const double a = d.x() * d.x() + d.y() * d.y();
   const double c = o.x() * o.x() + o.y() * o.y() - r * r;
   if (a < 1e-30) return c <= 0.0 ? Span{} : emptySpan();
   const double b = 2.0 * (o.x() * d.x() + o.y() * d.y());
-  const double disc = b * b - 4.0 * a * c;
-  if (disc < 0.0) return emptySpan();
-  const double sq = std::sqrt(disc);
-  // Numerically stable roots.
-  const double q = -0.5 * (b + std::copysign(sq, b));
-  double t0 = q / a, t1 = (q != 0.0) ? c / q : t0;
-  if (t0 > t1) std::swap(t0, t1);
+  double t0, t1;
+  if (!quadraticRoots(a, b, c, t0, t1)) return emptySpan();
   Span s;
   s.t0 = t0;
   s.t1 = t1;
@@ -113,12 +120,8 @@ Span sphereSpan(const Vector3d& o, const Vector3d& d, const Vector3d& centre, do
   const double a = d.squaredNorm();
   const double b = 2.0 * oc.dot(d);
   const double c = oc.squaredNorm() - r * r;
-  const double disc = b * b - 4.0 * a * c;
-  if (disc < 0.0) return emptySpan();
-  const double sq = std::sqrt(disc);
-  const double q = -0.5 * (b + std::copysign(sq, b));
-  double t0 = q / a, t1 = (q != 0.0) ? c / q : t0;
-  if (t0 > t1) std::swap(t0, t1);
+  double t0, t1;
+  if (!quadraticRoots(a, b, c, t0, t1)) return emptySpan();
   Span s;
   s.t0 = t0;
   s.t1 = t1;
@@ -395,4 +398,4 @@ bool RayCaster::cast(const Vector3d& o_W, const Vector3d& d_W, double t_min,
   return found;
 }
 
-}  // namespace semmap::synth::internal
+}  // namespace semmap::internal

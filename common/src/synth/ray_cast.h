@@ -11,7 +11,16 @@
 
 #include "semmap/synth/scene.h"
 
-namespace semmap::synth::internal {
+namespace semmap::internal {
+
+using synth::kBackgroundClass;
+using synth::Material;
+using synth::ObjectShape;
+using synth::Scene;
+using synth::SceneObject;
+using synth::ShapeKind;
+using synth::Room;
+using synth::Table;
 
 struct SurfaceHit {
   double t = std::numeric_limits<double>::infinity();   ///< ray parameter
@@ -51,4 +60,4 @@ class RayCaster {
 bool hitShape(const ObjectShape& shape, const Eigen::Vector3d& o_O, const Eigen::Vector3d& d_O,
               double t_min, double t_max, double& t, Eigen::Vector3d& n_O);
 
-}  // namespace semmap::synth::internal
+}  // namespace semmap::internal

@@ -10,9 +10,9 @@
 namespace semmap {
 namespace {
 
-using forest_internal::correctedLeafDistribution;
-using forest_internal::entropyBits;
-using forest_internal::informationGain;
+using internal::correctedLeafDistribution;
+using internal::entropyBits;
+using internal::informationGain;
 using testing::randomFrame;
 using testing::smallTrainOptions;
 using testing::toyClasses;

@@ -63,7 +63,7 @@ Result<TrainingData> trainingDataFromSources(const std::vector<const FrameSource
 Result<RandomForest> trainForest(const TrainingData& data, const TrainOptions& options);
 
 /// Building blocks, public so tests can check them against hand computations.
-namespace forest_internal {
+namespace internal {
 /// Shannon entropy in bits of the (weighted) class counts `counts[c]·weights[c]`
 /// (weights empty = all 1). 0 for an empty histogram.
 double entropyBits(const std::vector<double>& counts, const std::vector<double>& weights);
@@ -77,6 +77,6 @@ double informationGain(const std::vector<double>& parent, const std::vector<doub
 std::vector<float> correctedLeafDistribution(const std::vector<double>& hist,
                                              const std::vector<double>& sample_freq,
                                              const std::vector<double>& prior);
-}  // namespace forest_internal
+}  // namespace internal
 
 }  // namespace semmap
