@@ -8,6 +8,7 @@
 
 #include "cli/command.h"
 #include "semmap/core/arg_parser.h"
+#include "semmap/core/progress.h"
 #include "semmap/core/status.h"
 
 namespace semmap::cli {
@@ -29,6 +30,18 @@ inline int parseOrExit(ArgParser& parser, const std::vector<std::string>& args) 
 
 /// Prints "semmap <cmd>: <status>" to stderr and returns kExitFailure, or
 /// kExitUsage for kInvalidArgument raised by option values.
+/// --quiet for a command with a ProgressReporter.
+inline void addProgressOptions(ArgParser& p) {
+  p.flag("quiet",
+         "no progress (on a terminal one line redrawn in place, otherwise a line with rate and "
+         "ETA every 10 s or 10 %)");
+}
+inline ProgressOptions progressOptions(const ArgParser& p) {
+  ProgressOptions o;
+  if (p.flagSet("quiet")) o.mode = ProgressOptions::Mode::kOff;
+  return o;
+}
+
 inline int reportError(const std::string& command, const Status& status) {
   std::fprintf(stderr, "semmap %s: %s\n", command.c_str(), status.toString().c_str());
   return kExitFailure;

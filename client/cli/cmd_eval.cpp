@@ -42,6 +42,7 @@ int runEval(const std::vector<std::string>& args) {
   p.option("threads", "N", "worker threads, 0 = all cores", "0");
   p.option("stride", "K",
            "label every K-th pixel in x and y and upsample the rest (1 = every pixel)", "1");
+  addProgressOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   if (!p.has("model"))
     return reportError("eval", invalidArgumentError("--model: a model file is required"));
@@ -62,6 +63,10 @@ int runEval(const std::vector<std::string>& args) {
   ConfusionMatrix matrix(classes.size());
   Stopwatch clock;
   std::size_t frames = 0;
+  std::size_t total = 0;
+  for (const auto& source : *sources) total += source->size();
+  ProgressReporter progress("eval", total, "frames", progressOptions(p));
+  std::size_t seen = 0;
   for (const auto& source : *sources) {
     if (!source->classTable())
       return reportError("eval", invalidArgumentError("--data " + source->path() + ": no labels"));
@@ -70,6 +75,7 @@ int runEval(const std::vector<std::string>& args) {
       return reportError("eval", s);
     }
     for (std::size_t i = 0; i < source->size(); ++i) {
+      progress.update(seen++);  // frames finished before this one
       auto frame = source->read(i);
       if (!frame.isOk()) return reportError("eval", frame.status());
       if (!frame->hasLabels()) continue;
@@ -80,6 +86,8 @@ int runEval(const std::vector<std::string>& args) {
       ++frames;
     }
   }
+  progress.update(seen);
+  progress.finish();
   const SegmentationReport report = computeReport(matrix, classes);
   std::string title = p.get("title");
   if (title.empty()) title = p.get("model") + " on " + std::to_string(frames) + " frames";

@@ -356,6 +356,7 @@ int runEval3d(const std::vector<std::string>& args) {
   p.option("out-dir", "DIR",
            "write per-variant tables (JSON) and the first map's PLY, objects and top-down PNG");
   p.option("threads", "N", "worker threads for labelling and training, 0 = all cores", "0");
+  addProgressOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   // Before the long part, so a bad folder fails in a second, not after the
   // fusion.
@@ -453,7 +454,7 @@ int runEval3d(const std::vector<std::string>& args) {
     if (!seed.isOk()) return reportError(kCmd, seed.status());
     to.trees.seed = static_cast<std::uint64_t>(std::max(0, *seed));
     to.threads = *threads;
-    to.show_progress = false;
+    to.show_progress = !p.flagSet("quiet");
     std::fprintf(stderr, "training on %zu images...\n", data->num_images);
     auto trained = trainForest(*data, to);
     if (!trained.isOk()) return reportError(kCmd, trained.status());
@@ -519,6 +520,7 @@ int runEval3d(const std::vector<std::string>& args) {
 
   std::vector<cv::Mat> labels_2d(test->size());
   double label_ms = 0.0, fuse_ms = 0.0;
+  ProgressReporter progress("eval3d: fusing", test->size(), "frames", progressOptions(p));
   for (std::size_t i = 0; i < test->size(); ++i) {
     auto frame = test->read(i);
     if (!frame.isOk()) return reportError(kCmd, frame.status());
@@ -537,8 +539,9 @@ int runEval3d(const std::vector<std::string>& args) {
     }
     fuse_ms += t.elapsedMs();
     if (truth) truth->add(*frame);
-    if ((i + 1) % 25 == 0) std::fprintf(stderr, "fused %zu/%zu frames\n", i + 1, test->size());
+    progress.update(i + 1);
   }
+  progress.finish();
 
   std::vector<MapIndex> indexes;
   for (const Mapper& mapper : mappers) indexes.push_back(MapIndex::build(mapper.map()));

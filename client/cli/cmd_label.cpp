@@ -100,6 +100,7 @@ int runLabel(const std::vector<std::string>& args) {
   p.option("stride", "K",
            "label every K-th pixel in x and y and upsample the rest (1 = every pixel)", "1");
   addRemoteLabelOptions(p);
+  addProgressOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   if (!p.has("model"))
     return reportError("label", invalidArgumentError("--model: a model file is required"));
@@ -125,9 +126,13 @@ int runLabel(const std::vector<std::string>& args) {
   if (const Status s = classes.writeFile(dir + "/classes.txt"); !s.isOk())
     return reportError("label", s);
   Stopwatch clock;
-  std::size_t frames = 0;
+  std::size_t frames = 0, total = 0;
+  for (const auto& source : *sources) total += source->size();
+  ProgressReporter progress("label", total, "frames", progressOptions(p));
+  std::size_t seen = 0;
   for (const auto& source : *sources) {
     for (std::size_t i = 0; i < source->size(); ++i) {
+      progress.update(seen++);  // frames finished before this one
       auto frame = source->read(i);
       if (!frame.isOk()) return reportError("label", frame.status());
       auto out = labeller->label(*frame);
@@ -137,6 +142,8 @@ int runLabel(const std::vector<std::string>& args) {
       ++frames;
     }
   }
+  progress.update(seen);
+  progress.finish();
   std::printf("labelled %zu frames into %s in %.1f s\n", frames, dir.c_str(), clock.elapsedS());
   return kExitOk;
 }

@@ -9,7 +9,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "cli/cli_util.h"
+#include "cli/map_options_cli.h"
 #include "cli/object_query_cli.h"
+#include "convert/maps.h"
 #include "semmap/camera/pose.h"
 #include "semmap/core/timer.h"
 #include "semmap/datasets/frame_source.h"
@@ -69,20 +71,10 @@ int runFuse(const std::vector<std::string>& args) {
   p.option("model", "MODEL", "forest model file");
   p.option("out", "MAP", "map file to write (SemanticMap format)");
   p.option("octomap", "FILE", "also write a ColorOcTree .ot coloured by class, for octovis");
-  p.option("voxel-size", "M", "voxel size in metres",
-           std::to_string(MapOptions::kDefaultVoxelSizeM));
-  p.option("update-rule", "R", "proper or thesis", std::string(toString(MapOptions{}.update_rule)));
-  p.option("observation-model", "M", "independent or average",
-           std::string(toString(MapOptions{}.observation_model)));
-  p.option("evidence-cap", "K", "a voxel's evidence counts as at most K observations (0 = no cap)",
-           std::to_string(MapOptions::kDefaultEvidenceCap));
-  p.option("voxel-prior", "P", "where a voxel's prior starts: labeller or uniform",
-           std::string(toString(MapOptions{}.voxel_prior)));
-  p.option("max-range", "M", "pixels deeper than this are not fused (metres)",
-           std::to_string(MapOptions::kDefaultMaxDepthM));
-  p.flag("free-space", "clear free space along the rays");
+  addMapOptionFlags(p);  // the same flags as stream and sessions --create
   p.option("stride", "S", "label every S-th pixel (bilinear in between)", "1");
   p.option("threads", "N", "labelling threads, 0 = all cores", "0");
+  addProgressOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   for (const char* required : {"data", "model", "out"}) {
     if (!p.has(required))
@@ -109,47 +101,27 @@ int runFuse(const std::vector<std::string>& args) {
   lo.stride = *stride;
   auto labeller = FastLabeller::create(*forest, lo);
   if (!labeller.isOk()) return reportError(kCmd, labeller.status());
-  MapOptions mo;
-  auto voxel = p.getDouble("voxel-size");
-  if (!voxel.isOk()) return reportError(kCmd, voxel.status());
-  mo.voxel_size_m = *voxel;
-  const auto rule = parseUpdateRule(p.get("update-rule"));
-  if (!rule)
-    return reportError(kCmd, invalidArgumentError("--update-rule: '" + p.get("update-rule") +
-                                                  "' is not proper or thesis"));
-  const auto model = parseObservationModel(p.get("observation-model"));
-  if (!model) {
-    return reportError(kCmd,
-                       invalidArgumentError("--observation-model: '" + p.get("observation-model") +
-                                            "' is not independent or average"));
-  }
-  mo.update_rule = *rule;
-  mo.observation_model = *model;
-  auto cap = p.getInt("evidence-cap");
-  if (!cap.isOk()) return reportError(kCmd, cap.status());
-  mo.evidence_cap = *cap;
-  const auto prior = parseVoxelPrior(p.get("voxel-prior"));
-  if (!prior) {
-    return reportError(kCmd, invalidArgumentError("--voxel-prior: '" + p.get("voxel-prior") +
-                                                  "' is not labeller or uniform"));
-  }
-  mo.voxel_prior = *prior;
-  auto max_range = p.getDouble("max-range");
-  if (!max_range.isOk()) return reportError(kCmd, max_range.status());
-  mo.max_depth_m = static_cast<float>(*max_range);
-  mo.free_space = p.flagSet("free-space");
+  // Through the wire's MapOptions and its one conversion, so a flag means
+  // here what it means for a server session.
+  auto wire_options = mapOptionsFromArgs(p);
+  if (!wire_options.isOk()) return reportError(kCmd, wire_options.status());
+  auto options = convert::mapOptionsFromProto(*wire_options, (*forest)->numClasses());
+  if (!options.isOk()) return reportError(kCmd, options.status());
+  const MapOptions& mo = *options;
   auto map = SemanticMap::create(mo, (*forest)->classes(), ModelInfo{p.get("model"), "forest"});
   if (!map.isOk()) return reportError(kCmd, map.status());
   Mapper mapper(std::move(*map), std::make_shared<const FastLabeller>(std::move(*labeller)));
   Stopwatch clock;
+  ProgressReporter progress("map fuse", (*source)->size(), "frames", progressOptions(p));
   for (std::size_t i = 0; i < (*source)->size(); ++i) {
     auto frame = (*source)->read(i);
     if (!frame.isOk()) return reportError(kCmd, frame.status());
     auto labelling = mapper.label(*frame);
     if (!labelling.isOk()) return reportError(kCmd, labelling.status());
     if (const Status s = mapper.fuse(*frame, *labelling); !s.isOk()) return reportError(kCmd, s);
-    if ((i + 1) % 50 == 0) std::fprintf(stderr, "fused %zu/%zu frames\n", i + 1, (*source)->size());
+    progress.update(i + 1);
   }
+  progress.finish();
   if (const Status s = mapper.map().save(p.get("out")); !s.isOk()) return reportError(kCmd, s);
   if (p.has("octomap")) {
     if (const Status s = mapper.map().writeOctovisColorTree(p.get("octomap")); !s.isOk())
@@ -239,9 +211,17 @@ int runQuery(const std::vector<std::string>& args) {
 
 int runExport(const std::vector<std::string>& args) {
   ArgParser p("semmap map export",
-              "Write the map as a PLY point cloud, its objects as JSON, a top-down PNG.");
+              "Write the map as a PLY point cloud, NumPy arrays, OctoMap trees, its objects as "
+              "JSON, a top-down PNG (the formats of `semmap export`).");
   p.option("map", "MAP", "map file");
-  p.option("ply", "FILE", "PLY of the occupied voxels (centre, class colour, label, confidence)");
+  p.option("ply", "FILE",
+           "PLY of the occupied voxels (centre, class colour, label, confidence, prob_<class> per "
+           "class)");
+  p.option("npz", "FILE", "NumPy .npz of the occupied voxels with per-class probabilities");
+  p.option("ot", "FILE", "OctoMap ColorOcTree .ot in class colours (octovis, stock OctoMap)");
+  p.option("bt", "FILE", "OctoMap binary occupancy .bt");
+  p.option("semantic-ot", "FILE",
+           "OctoMap .ot of the full SemanticOcTree_v1 (read only by the semmap map library)");
   p.flag("ascii", "PLY in ASCII instead of binary little-endian");
   p.option("objects", "FILE", "JSON list of the objects of every non-background class");
   p.option("topdown", "FILE", "top-down PNG coloured by class with the object boxes");
@@ -261,6 +241,22 @@ int runExport(const std::vector<std::string>& args) {
     PlyExportOptions po;
     po.encoding = p.flagSet("ascii") ? PlyEncoding::kAscii : PlyEncoding::kBinaryLittleEndian;
     if (const Status s = writePly(index, p.get("ply"), po); !s.isOk()) return reportError(kCmd, s);
+  }
+  if (p.has("npz")) {
+    if (const Status s = writeVoxelArraysNpz(index, p.get("npz")); !s.isOk())
+      return reportError(kCmd, s);
+  }
+  if (p.has("ot")) {
+    if (const Status s = map->writeOctovisColorTree(p.get("ot")); !s.isOk())
+      return reportError(kCmd, s);
+  }
+  if (p.has("bt")) {
+    if (const Status s = map->writeOccupancyBinaryTree(p.get("bt")); !s.isOk())
+      return reportError(kCmd, s);
+  }
+  if (p.has("semantic-ot")) {
+    if (const Status s = map->writeOctomapTree(p.get("semantic-ot")); !s.isOk())
+      return reportError(kCmd, s);
   }
   std::vector<MapObject> objects;
   for (int c = 1; c < map->numClasses(); ++c) {
@@ -359,7 +355,8 @@ int runMap(const std::vector<std::string>& args) {
 }
 
 static CommandRegistration reg(
-    {"map", "offline map tools: fuse a dataset, query objects, export PLY/JSON/PNG, render",
+    {"map",
+     "offline map tools: fuse a dataset, query objects, export PLY/NPZ/OctoMap/JSON/PNG, render",
      &runMap});
 
 }  // namespace

@@ -1,6 +1,7 @@
 // The map questions and files over the wire: `semmap query`, `semmap
 // backproject`, `semmap export`, `semmap import`, and the remote branch of
 // `semmap label --server` (LabelBatch).
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +19,7 @@
 #include "cli/remote_label.h"
 #include "convert/maps.h"
 #include "semmap/core/timer.h"
+#include "semmap/map/map_file.h"
 
 namespace semmap::cli {
 
@@ -183,6 +185,29 @@ std::string vecJson(const v1::Vec3& v) {
   out += jsonNumber(v.z());
   out += "]";
   return out;
+}
+
+/// The histogram in class-index order: class_counts, or for a server older
+/// than that field, the name-keyed map sorted by name (that answer carries
+/// no index; class_index stays 0).
+std::vector<v1::ClassCount> histogramByClassIndex(const v1::QueryObjectsResponse& r) {
+  std::vector<v1::ClassCount> counts(r.class_counts().begin(), r.class_counts().end());
+  if (counts.empty()) {
+    for (const auto& [name, n] : r.histogram()) {
+      v1::ClassCount c;
+      c.set_class_name(name);
+      c.set_voxels(n);
+      counts.push_back(std::move(c));
+    }
+    std::sort(counts.begin(), counts.end(), [](const v1::ClassCount& a, const v1::ClassCount& b) {
+      return a.class_name() < b.class_name();
+    });
+  }
+  std::stable_sort(counts.begin(), counts.end(),
+                   [](const v1::ClassCount& a, const v1::ClassCount& b) {
+                     return a.class_index() < b.class_index();
+                   });
+  return counts;
 }
 
 int runQuery(const std::vector<std::string>& args) {
@@ -352,11 +377,13 @@ int runQuery(const std::vector<std::string>& args) {
     std::string out = "{\"session\": \"" + jsonEscape(p.get("session")) + "\", \"objects\": [";
     for (int i = 0; i < r.objects_size(); ++i) {
       const auto& o = r.objects(i);
-      out += std::string(i ? ", " : "") + "{\"class\": \"" + jsonEscape(o.class_name()) +
-             "\", \"centroid\": " + vecJson(o.centroid_w()) +
-             ", \"box_min\": " + vecJson(o.box_w().min()) +
-             ", \"box_max\": " + vecJson(o.box_w().max()) +
-             ", \"voxels\": " + std::to_string(o.voxel_count()) +
+      // The proto's field names (MapObject), as every --json output uses.
+      out += std::string(i ? ", " : "") + "{\"class_index\": " + std::to_string(o.class_index()) +
+             ", \"class_name\": \"" + jsonEscape(o.class_name()) +
+             "\", \"centroid_W\": " + vecJson(o.centroid_w()) +
+             ", \"box_W\": {\"min\": " + vecJson(o.box_w().min()) +
+             ", \"max\": " + vecJson(o.box_w().max()) +
+             "}, \"voxel_count\": " + std::to_string(o.voxel_count()) +
              ", \"mean_belief\": " + jsonNumber(o.mean_belief(), 4);
       if (request.has_nearest()) out += ", \"distance_m\": " + jsonNumber(o.distance_m(), 4);
       if (!truth.empty()) {
@@ -369,22 +396,30 @@ int runQuery(const std::vector<std::string>& args) {
     }
     out += "]";
     if (request.has_class_at_point()) {
-      out += ", \"known\": " + std::string(r.known() ? "true" : "false") + ", \"beliefs\": {";
+      out += ", \"known\": " + std::string(r.known() ? "true" : "false") + ", \"beliefs\": [";
       for (int i = 0; i < r.beliefs_size(); ++i) {
-        out += std::string(i ? ", " : "") + "\"" + jsonEscape(r.beliefs(i).class_name()) +
-               "\": " + jsonNumber(r.beliefs(i).belief(), 4);
+        out += std::string(i ? ", " : "") +
+               "{\"class_index\": " + std::to_string(r.beliefs(i).class_index()) +
+               ", \"class_name\": \"" + jsonEscape(r.beliefs(i).class_name()) +
+               "\", \"belief\": " + jsonNumber(r.beliefs(i).belief(), 4) + "}";
       }
-      out += "}";
+      out += "]";
     }
     if (request.has_histogram()) {
+      const auto counts = histogramByClassIndex(r);
       out += ", \"histogram\": {";
-      bool first = true;
-      for (const auto& [name, n] : r.histogram()) {
-        out +=
-            std::string(first ? "" : ", ") + "\"" + jsonEscape(name) + "\": " + std::to_string(n);
-        first = false;
+      for (std::size_t i = 0; i < counts.size(); ++i) {
+        out += std::string(i ? ", " : "") + "\"" + jsonEscape(counts[i].class_name()) +
+               "\": " + std::to_string(counts[i].voxels());
       }
-      out += "}";
+      out += "}, \"class_counts\": [";
+      for (std::size_t i = 0; i < counts.size(); ++i) {
+        out += std::string(i ? ", " : "") +
+               "{\"class_index\": " + std::to_string(counts[i].class_index()) +
+               ", \"class_name\": \"" + jsonEscape(counts[i].class_name()) +
+               "\", \"voxels\": " + std::to_string(counts[i].voxels()) + "}";
+      }
+      out += "]";
     }
     std::printf("%s}\n", out.c_str());
     return kExitOk;
@@ -402,8 +437,10 @@ int runQuery(const std::vector<std::string>& args) {
   }
   if (request.has_histogram()) {
     std::printf("occupied voxels per class in the box:\n");
-    for (const auto& [name, n] : r.histogram()) {
-      std::printf("  %-12s %llu\n", name.c_str(), static_cast<unsigned long long>(n));
+    for (const v1::ClassCount& c : histogramByClassIndex(r)) {
+      const std::string index = r.class_counts().empty() ? "" : std::to_string(c.class_index());
+      std::printf("  %3s %-12s %llu\n", index.c_str(), c.class_name().c_str(),
+                  static_cast<unsigned long long>(c.voxels()));
     }
     return kExitOk;
   }
@@ -411,7 +448,8 @@ int runQuery(const std::vector<std::string>& args) {
     std::printf("no %s found in session %s\n", p.has("class") ? p.get("class").c_str() : "object",
                 p.get("session").c_str());
   } else {
-    std::printf("%-3s %-10s %-26s %8s %7s %s\n", "#", "class", "centroid (m)", "voxels", "belief",
+    std::printf("%-3s %-10s %-26s %-54s %8s %7s %s\n", "#", "class", "centroid (m)",
+                "box min .. max (m)", "voxels", "belief",
                 request.has_nearest() ? "distance" : (truth.empty() ? "" : "true object  error"));
   }
   for (int i = 0; i < r.objects_size(); ++i) {
@@ -431,9 +469,10 @@ int runQuery(const std::vector<std::string>& args) {
         extra = "(no true object of this class)";
       }
     }
-    std::printf("%-3d %-10s %-26s %8llu %7.2f %s\n", i + 1, o.class_name().c_str(),
-                vecText(o.centroid_w()).c_str(), static_cast<unsigned long long>(o.voxel_count()),
-                o.mean_belief(), extra.c_str());
+    const std::string box = vecText(o.box_w().min()) + " .. " + vecText(o.box_w().max());
+    std::printf("%-3d %-10s %-26s %-54s %8llu %7.2f %s\n", i + 1, o.class_name().c_str(),
+                vecText(o.centroid_w()).c_str(), box.c_str(),
+                static_cast<unsigned long long>(o.voxel_count()), o.mean_belief(), extra.c_str());
   }
   if (!truth.empty() && p.has("class") && !request.has_nearest()) {
     std::size_t n = 0;
@@ -712,12 +751,17 @@ int runBackproject(const std::vector<std::string>& args) {
 
 int runExport(const std::vector<std::string>& args) {
   ArgParser p("semmap export",
-              "Download a session's map: smap (lossless, importable), ot (OctoMap), ply (coloured "
-              "voxel cloud), json "
-              "(objects) or png (top-down picture).");
+              "Download a session's map: smap (lossless, importable with `semmap import`), ot "
+              "(OctoMap ColorOcTree of the occupied voxels in class colours: octovis and stock "
+              "OctoMap open it), bt (OctoMap binary occupancy .bt), semantic-ot (the full "
+              "SemanticOcTree_v1 with per-class beliefs: only programs linking the semmap map "
+              "library read it, stock OctoMap refuses the type), ply (voxel cloud with class "
+              "colour, label, confidence and prob_<class> per class), npz (NumPy arrays with "
+              "per-class probabilities, see docs/map.md), json (objects) or png (top-down "
+              "picture).");
   addServerOptions(p);
   p.option("session", "ID", "the session to export");
-  p.option("format", "FMT", "smap, ot, ply, json or png", "smap");
+  p.option("format", "FMT", mapFileFormatList(), "smap");
   p.option("out", "FILE", "file to write");
   p.option("chunk-kib", "N", "chunk size the server streams in (KiB; 0 = its default)", "0");
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
@@ -783,8 +827,9 @@ const CommandRegistration kOccupancy({"occupancy",
 const CommandRegistration kBackproject({"backproject",
                                         "render a session's map into the views of a posed dataset",
                                         &runBackproject});
-const CommandRegistration kExport({"export", "download a session's map (smap, ot, ply, json, png)",
-                                   &runExport});
+const CommandRegistration kExport(
+    {"export", "download a session's map (smap, ot, bt, semantic-ot, ply, npz, json, png)",
+     &runExport});
 const CommandRegistration kImport({"import", "upload a saved map file as a new session",
                                    &runImport});
 

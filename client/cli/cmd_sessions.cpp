@@ -17,7 +17,15 @@ std::string classNames(const google::protobuf::RepeatedPtrField<v1::ClassInfo>& 
   return s;
 }
 
+/// The class names as JSON array items (as `models --json` lists them).
+std::string classNamesJson(const google::protobuf::RepeatedPtrField<v1::ClassInfo>& classes) {
+  std::string s;
+  for (const auto& c : classes) s += (s.empty() ? "\"" : ", \"") + jsonEscape(c.name()) + "\"";
+  return s;
+}
+
 std::string sessionJson(const v1::SessionInfo& s) {
+  // The fixed fields; persistence_error is at most a few hundred bytes.
   char buf[4096];
   std::snprintf(
       buf, sizeof(buf),
@@ -26,7 +34,7 @@ std::string sessionJson(const v1::SessionInfo& s) {
       "\"frames_rejected\": %llu, \"voxels\": %llu, \"memory_bytes\": %llu, \"voxel_size_m\": %s, "
       "\"idle_s\": %s, \"active_streams\": %u, \"imported\": %s, \"label_stride\": %u, "
       "\"last_sequence\": %llu, \"persisted\": %s, \"read_only\": %s, "
-      "\"persistence_error\": \"%s\", \"classes\": \"%s\", \"tenant\": \"%s\"}",
+      "\"persistence_error\": \"%s\", \"tenant\": \"%s\", \"classes\": [",
       jsonEscape(s.session_id()).c_str(), jsonEscape(s.model()).c_str(),
       static_cast<unsigned long long>(s.model_version()),
       static_cast<unsigned long long>(s.frames_fused()),
@@ -36,9 +44,8 @@ std::string sessionJson(const v1::SessionInfo& s) {
       jsonNumber(s.idle_s(), 4).c_str(), s.active_streams(), s.imported() ? "true" : "false",
       s.label_stride(), static_cast<unsigned long long>(s.last_sequence()),
       s.persisted() ? "true" : "false", s.read_only() ? "true" : "false",
-      jsonEscape(s.persistence_error()).c_str(), jsonEscape(classNames(s.classes())).c_str(),
-      jsonEscape(s.tenant()).c_str());
-  return buf;
+      jsonEscape(s.persistence_error()).c_str(), jsonEscape(s.tenant()).c_str());
+  return buf + classNamesJson(s.classes()) + "]}";
 }
 
 void printSessionTable(const std::vector<v1::SessionInfo>& sessions) {

@@ -9,13 +9,16 @@
 
 #include "semmap/core/arg_parser.h"
 #include "semmap/datasets/frame_source.h"
+#include "semmap/datasets/frames_reader.h"
 #include "semmap/forest/forest_trainer.h"
 
 namespace semmap::cli {
 
 /// Declares --data (repeatable), --frames, --scheme, --labels.
 inline void addDatasetOptions(ArgParser& p) {
-  p.option("data", "DIR", "dataset folder (TUM, frame-NNNNNN or OSD layout; repeatable)");
+  p.option("data", "DIR",
+           "dataset folder (TUM, frame-NNNNNN or OSD layout; repeatable; a 3DMatch scene root "
+           "with seq-NN/ folders is every sequence in it)");
   p.option("frames", "SEL",
            "frames to use: ranges a:b, indices, name patterns like learn* (comma-separated)");
   p.option("scheme", "S",
@@ -35,10 +38,16 @@ inline Result<std::vector<std::unique_ptr<FrameSource>>> openDatasets(const ArgP
   options.scheme = p.get("scheme");
   options.labels_dir = p.get("labels");
   std::vector<std::unique_ptr<FrameSource>> sources;
-  for (const std::string& dir : dirs) {
-    SEMMAP_ASSIGN_OR_RETURN(auto source, openDataset(dir, options));
-    if (source->size() == 0) return invalidArgumentError("--data " + dir + ": no frames selected");
-    sources.push_back(std::move(source));
+  for (const std::string& given : dirs) {
+    // A scene root stands for each of its sequences, one source per folder.
+    std::vector<std::string> expanded = sceneSequenceFolders(given);
+    if (expanded.empty()) expanded.push_back(given);
+    for (const std::string& dir : expanded) {
+      SEMMAP_ASSIGN_OR_RETURN(auto source, openDataset(dir, options));
+      if (source->size() == 0)
+        return invalidArgumentError("--data " + dir + ": no frames selected");
+      sources.push_back(std::move(source));
+    }
   }
   return sources;
 }

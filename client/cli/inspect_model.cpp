@@ -1,6 +1,9 @@
 #include "cli/inspect_model.h"
 
+#include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <sstream>
 
 #include "cli/cli_util.h"
@@ -13,6 +16,16 @@ int inspectModelFile(const std::string& path, bool json) {
   if (!loaded.isOk()) return reportError("inspect", loaded.status());
   const RandomForest& f = **loaded;
   const int C = f.numClasses();
+  // The file's own format version (bytes 8..11 after the magic): loading
+  // checked it is one this build reads.
+  std::uint32_t format_version = 0;
+  {
+    std::ifstream in(path, std::ios::binary);
+    char header[12] = {};
+    if (in.read(header, sizeof(header))) std::memcpy(&format_version, header + 8, 4);
+  }
+  const double time_s = f.trainingStats().training_time_s;
+  const bool has_time = std::isfinite(time_s);
   std::ostringstream os;
   int kind_use[kNumFeatureKinds] = {0, 0, 0, 0};
   struct TreeInfo {
@@ -29,7 +42,7 @@ int inspectModelFile(const std::string& path, bool json) {
   const TreeTrainingParams& tp = f.trainingParams();
   const TrainingStats& st = f.trainingStats();
   if (json) {
-    os << "{\n  \"path\": \"" << path << "\",\n  \"format_version\": " << kForestFormatVersion
+    os << "{\n  \"path\": \"" << path << "\",\n  \"format_version\": " << format_version
        << ",\n  \"classes\": [";
     for (int c = 0; c < C; ++c) {
       const auto rgb = f.classes().color(static_cast<ClassId>(c));
@@ -60,9 +73,15 @@ int inspectModelFile(const std::string& path, bool json) {
        << ", \"sampling\": \"" << toString(tp.sampling)
        << "\", \"class_weights\": " << (tp.class_weights ? "true" : "false") << ", \"prior\": \""
        << toString(tp.prior) << "\", \"seed\": " << tp.seed << ", \"images\": " << st.num_images
-       << ", \"samples\": " << st.num_samples << ", \"time_s\": " << st.training_time_s << "}\n}\n";
+       << ", \"samples\": " << st.num_samples << ", \"time_s\": ";
+    if (has_time) {
+      os << time_s;
+    } else {
+      os << "null";
+    }
+    os << "}\n}\n";
   } else {
-    os << "model " << path << " (format version " << kForestFormatVersion << ")\n";
+    os << "model " << path << " (format version " << format_version << ")\n";
     os << "classes (" << C << "), with the prior pi the outputs carry:\n";
     for (int c = 0; c < C; ++c) {
       char buf[128];
@@ -89,8 +108,12 @@ int inspectModelFile(const std::string& path, bool json) {
        << ", sampling " << toString(tp.sampling) << ", class weights "
        << (tp.class_weights ? "on" : "off") << ", prior " << toString(tp.prior) << ", seed "
        << tp.seed << "\n";
-    os << "trained on " << st.num_images << " images, " << st.num_samples << " pixels, in "
-       << st.training_time_s << " s\n";
+    os << "trained on " << st.num_images << " images, " << st.num_samples << " pixels";
+    if (has_time) {
+      os << ", in " << time_s << " s\n";
+    } else {
+      os << " (the file does not record the training time)\n";
+    }
   }
   std::fputs(os.str().c_str(), stdout);
   return kExitOk;

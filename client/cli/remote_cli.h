@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 
 #include "cli/cli_util.h"
+#include "cli/map_options_cli.h"
 #include "convert/convert.h"
 #include "lib/mapping_client.h"
 #include "semmap/core/arg_parser.h"
@@ -230,24 +231,11 @@ inline std::string formatBytes(std::uint64_t bytes) {
   return buf;
 }
 
-/// Declares the map options a new session takes (--voxel-size, --stride,
-/// --max-range, --update-rule, --observation, --free-space, --free-space-mode).
+/// Declares the options a new session takes: --stride (the labeller's
+/// label_stride) and the map options (map_options_cli.h).
 inline void addSessionOptions(ArgParser& p) {
-  p.option("voxel-size", "M",
-           "voxel size of a new session's map in metres (default: the server's, 0.02)");
   p.option("stride", "K", "label every K-th pixel in x and y and interpolate (1..16)", "1");
-  p.option("max-range", "M", "pixels deeper than this are not fused (default: the map's)");
-  p.option("update-rule", "RULE", "proper or thesis (default: proper)");
-  p.option("observation", "MODE", "average or independent (default: average)");
-  p.option(
-      "evidence-cap", "K",
-      "a voxel's evidence counts as at most K observations, 0 = no cap (default: the map's, 3)");
-  p.option("voxel-prior", "P", "labeller or uniform (default: labeller)");
-  p.flag("free-space", "carve free space along rays");
-  p.option("free-space-mode", "MODE",
-           "clear_seen_surface (the default with --free-space: only surface voxels are freed) or "
-           "full_ray_cast (free voxels along every ray, so `semmap occupancy` tells free from "
-           "unknown; implies --free-space)");
+  addMapOptionFlags(p);
 }
 
 inline Result<v1::CreateSessionRequest> sessionRequestFromArgs(const ArgParser& p,
@@ -260,30 +248,7 @@ inline Result<v1::CreateSessionRequest> sessionRequestFromArgs(const ArgParser& 
   if (stride < 1 || stride > 16)
     return invalidArgumentError("--stride: " + p.get("stride") + " is not in 1..16");
   r.set_label_stride(static_cast<std::uint32_t>(stride));
-  v1::MapOptions& m = *r.mutable_map_options();
-  if (p.has("voxel-size")) {
-    SEMMAP_ASSIGN_OR_RETURN(const double v, p.getDouble("voxel-size"));
-    m.set_voxel_size_m(v);
-  }
-  if (p.has("max-range")) {
-    SEMMAP_ASSIGN_OR_RETURN(const double v, p.getDouble("max-range"));
-    m.set_max_range_m(v);
-  }
-  if (p.has("update-rule")) m.set_update_rule(p.get("update-rule"));
-  if (p.has("observation")) m.set_observation_mode(p.get("observation"));
-  if (p.has("evidence-cap")) {
-    SEMMAP_ASSIGN_OR_RETURN(const int v, p.getInt("evidence-cap"));
-    if (v < 0)
-      return invalidArgumentError("--evidence-cap: " + p.get("evidence-cap") + " is negative");
-    m.set_evidence_cap(static_cast<std::uint32_t>(v));
-  }
-  if (p.has("voxel-prior")) m.set_voxel_prior(p.get("voxel-prior"));
-  if (p.flagSet("free-space")) m.set_free_space(true);
-  if (p.has("free-space-mode")) {
-    // Names are checked by the server (map_options.free_space_mode).
-    m.set_free_space(true);
-    m.set_free_space_mode(p.get("free-space-mode"));
-  }
+  SEMMAP_ASSIGN_OR_RETURN(*r.mutable_map_options(), mapOptionsFromArgs(p));
   return r;
 }
 

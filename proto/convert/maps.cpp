@@ -7,6 +7,100 @@
 #include <vector>
 
 namespace semmap::convert {
+namespace {
+
+/// "map_options.X_value N" for an enum value this build does not know.
+Status unknownEnum(const char* field, int value) {
+  return invalidArgumentError(std::string("map_options.") + field + " " + std::to_string(value) +
+                              " is not a known value");
+}
+
+/// Both the string field and its enum were set and name different values.
+Status disagree(const char* name, const std::string& text, const char* value_field,
+                std::string_view value) {
+  return invalidArgumentError(std::string("map_options.") + name + " '" + text + "' and " +
+                              value_field + " (" + std::string(value) + ") disagree");
+}
+
+/// The *_value enum fields (v1 since issue 21) over the deprecated strings,
+/// which `o` already holds when they were set.
+Status applyEnumOptions(const v1::MapOptions& in, MapOptions& o) {
+  if (in.has_update_rule_value() && in.update_rule_value() != v1::UPDATE_RULE_UNSPECIFIED) {
+    UpdateRule rule = UpdateRule::kProper;
+    switch (in.update_rule_value()) {
+      case v1::UPDATE_RULE_PROPER:
+        rule = UpdateRule::kProper;
+        break;
+      case v1::UPDATE_RULE_THESIS:
+        rule = UpdateRule::kThesis;
+        break;
+      default:
+        return unknownEnum("update_rule_value", in.update_rule_value());
+    }
+    if (in.has_update_rule() && o.update_rule != rule)
+      return disagree("update_rule", in.update_rule(), "update_rule_value", toString(rule));
+    o.update_rule = rule;
+  }
+  if (in.has_observation_mode_value() &&
+      in.observation_mode_value() != v1::OBSERVATION_MODE_UNSPECIFIED) {
+    ObservationModel mode = ObservationModel::kPerFrameAverage;
+    switch (in.observation_mode_value()) {
+      case v1::OBSERVATION_MODE_AVERAGE:
+        mode = ObservationModel::kPerFrameAverage;
+        break;
+      case v1::OBSERVATION_MODE_INDEPENDENT:
+        mode = ObservationModel::kIndependent;
+        break;
+      default:
+        return unknownEnum("observation_mode_value", in.observation_mode_value());
+    }
+    if (in.has_observation_mode() && o.observation_model != mode) {
+      return disagree("observation_mode", in.observation_mode(), "observation_mode_value",
+                      toString(mode));
+    }
+    o.observation_model = mode;
+  }
+  if (in.has_voxel_prior_value() && in.voxel_prior_value() != v1::VOXEL_PRIOR_UNSPECIFIED) {
+    VoxelPrior prior = VoxelPrior::kLabeller;
+    switch (in.voxel_prior_value()) {
+      case v1::VOXEL_PRIOR_LABELLER:
+        prior = VoxelPrior::kLabeller;
+        break;
+      case v1::VOXEL_PRIOR_UNIFORM:
+        prior = VoxelPrior::kUniform;
+        break;
+      default:
+        return unknownEnum("voxel_prior_value", in.voxel_prior_value());
+    }
+    if (in.has_voxel_prior() && o.voxel_prior != prior)
+      return disagree("voxel_prior", in.voxel_prior(), "voxel_prior_value", toString(prior));
+    o.voxel_prior = prior;
+  }
+  if (in.has_free_space_mode_value()) {
+    const v1::FreeSpaceMode value = in.free_space_mode_value();
+    if (!v1::FreeSpaceMode_IsValid(value))
+      return unknownEnum("free_space_mode_value", static_cast<int>(value));
+    const FreeSpaceMode mode = freeSpaceModeFromProto(value);
+    // What the old fields say, where they say it: the string names a mode,
+    // the bool alone only on or off.
+    const bool on = mode != FreeSpaceMode::kOff;
+    const bool string_disagrees = in.has_free_space_mode() && (!on || o.free_space_mode != mode);
+    const bool bool_disagrees = in.has_free_space() && in.free_space() != on;
+    if (string_disagrees || bool_disagrees) {
+      const std::string stated =
+          in.has_free_space_mode()
+              ? "free_space_mode '" + in.free_space_mode() + "'"
+              : std::string("free_space ") + (in.free_space() ? "true" : "false");
+      return invalidArgumentError("map_options." + stated + " and free_space_mode_value (" +
+                                  std::string(toString(mode)) + ") disagree");
+    }
+    o.free_space = mode != FreeSpaceMode::kOff;
+    if (mode != FreeSpaceMode::kOff) o.free_space_mode = mode;
+  }
+  return okStatus();
+}
+
+}  // namespace
 
 Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes) {
   MapOptions o;
@@ -66,6 +160,7 @@ Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes
     o.full_ray_pixel_stride = static_cast<int>(
         std::min<std::uint32_t>(in.full_ray_pixel_stride(), std::numeric_limits<int>::max()));
   }
+  SEMMAP_RETURN_IF_ERROR(applyEnumOptions(in, o));
   const Status s = o.validate(num_classes);
   if (!s.isOk()) return s.withContext("map_options");
   return o;

@@ -76,7 +76,12 @@ void classBeliefsToProto(std::span<const float> distribution, const ClassTable& 
 void classHistogramToProto(const ClassHistogram& h, const ClassTable& classes,
                            v1::QueryObjectsResponse* out) {
   for (std::size_t c = 0; c < h.voxels.size(); ++c) {
-    (*out->mutable_histogram())[classes.name(static_cast<ClassId>(c))] = h.voxels[c];
+    const std::string& name = classes.name(static_cast<ClassId>(c));
+    (*out->mutable_histogram())[name] = h.voxels[c];
+    v1::ClassCount* count = out->add_class_counts();
+    count->set_class_index(static_cast<std::uint32_t>(c));
+    count->set_class_name(name);
+    count->set_voxels(h.voxels[c]);
   }
 }
 

@@ -42,7 +42,8 @@ Result<Eigen::AlignedBox3d> boxFromProto(const v1::Box3& box, std::string_view f
 /// class order). `distribution` has one value per class of `classes`.
 void classBeliefsToProto(std::span<const float> distribution, const ClassTable& classes,
                          v1::QueryObjectsResponse* out);
-/// histogram's answer: voxels per class name.
+/// histogram's answer: voxels per class name (histogram) and per class in
+/// class-index order (class_counts).
 void classHistogramToProto(const ClassHistogram& histogram, const ClassTable& classes,
                            v1::QueryObjectsResponse* out);
 

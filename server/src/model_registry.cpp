@@ -85,14 +85,12 @@ ModelRegistry::ScanReport ModelRegistry::rescan() {
         }
         Result<std::shared_ptr<const RandomForest>> forest = loadForest(entry.path().string());
         if (!forest.isOk()) {
-          spdlog::warn("model {} skipped: {}", entry.path().string(), forest.status().toString());
           report.errors.push_back({file, forest.status()});
           if (old != current.end()) next[name] = old->second;
           continue;
         }
         Result<FastLabeller> labeller = FastLabeller::create(*forest);
         if (!labeller.isOk()) {
-          spdlog::warn("model {} skipped: {}", entry.path().string(), labeller.status().toString());
           report.errors.push_back({file, labeller.status()});
           if (old != current.end()) next[name] = old->second;
           continue;
@@ -104,7 +102,7 @@ ModelRegistry::ScanReport ModelRegistry::rescan() {
         model->labeller = std::make_shared<const FastLabeller>(std::move(labeller).value());
         {
           std::lock_guard<std::mutex> lock(mutex_);
-          model->version = next_version_++;
+          model->version = ++last_version_[name];
         }
         spdlog::info("model {} version {} loaded from {} ({} classes, {} trees)", name,
                      model->version, entry.path().string(), model->forest->numClasses(),
@@ -118,6 +116,9 @@ ModelRegistry::ScanReport ModelRegistry::rescan() {
     models_ = next;
   }
   for (const auto& [name, e] : next) report.models.push_back(e.model);
+  // One warning per problem, in one wording, at start and on every reload.
+  for (const auto& e : report.errors)
+    spdlog::warn("model file {} skipped: {}", e.file, e.status.toString());
   return report;
 }
 

@@ -72,6 +72,7 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
                                               ServiceEnvironment environment) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   SEMMAP_RETURN_IF_ERROR(checkTlsFiles(options));
+  for (const std::string& warning : options.warnings()) spdlog::warn("{}", warning);
   if (options.insecure && (!options.tlsEnabled() || !options.authEnabled())) {
     spdlog::warn("--insecure: listening on {}{}{}", options.listen_address,
                  options.tlsEnabled() ? "" : " without TLS (anyone on the path reads the traffic)",

@@ -177,7 +177,9 @@ const std::vector<OptionSpec>& optionSpecs() {
       {"max-stream-inflight", "N",
        "unacknowledged frames per stream before back-pressure (default 4)",
        intSetter(&O::max_stream_inflight, "max-stream-inflight")},
-      {"max-session-queue", "N", "queued frames per session before RESOURCE_EXHAUSTED (default 16)",
+      {"max-session-queue", "N",
+       "queued frames per session before RESOURCE_EXHAUSTED (default 16; keep it at least "
+       "max-stream-inflight)",
        intSetter(&O::max_session_queue, "max-session-queue")},
       {"overlap-label-fuse", "on|off",
        "label a session's next frame while the previous one is fused (default on)",
@@ -244,6 +246,20 @@ const OptionSpec* findSpec(std::string_view name) {
 }
 
 }  // namespace
+
+std::vector<std::string> ServerOptions::warnings() const {
+  std::vector<std::string> out;
+  if (max_session_queue < max_stream_inflight) {
+    out.push_back("--max-session-queue " + std::to_string(max_session_queue) +
+                  " is below --max-stream-inflight " + std::to_string(max_stream_inflight) +
+                  ": a single stream with a full window queues up to " +
+                  std::to_string(max_stream_inflight) + " frames and " +
+                  std::to_string(max_stream_inflight - max_session_queue) +
+                  " of them are refused with RESOURCE_EXHAUSTED; raise --max-session-queue to at "
+                  "least --max-stream-inflight (times the streams a session takes at once)");
+  }
+  return out;
+}
 
 Status ServerOptions::validate() const {
   if (!hostPortOk(listen_address))

@@ -22,10 +22,12 @@ Status ServiceContext::checkRunning() const {
 }
 
 Result<std::shared_ptr<Session>> ServiceContext::findSession(const CallerIdentity& caller,
-                                                             const std::string& id) {
+                                                             const std::string& id,
+                                                             SessionAccess access) {
   if (id.empty()) return invalidArgumentError("session_id: missing");
   const std::string key = Session::keyOf(caller.tenant, id);
-  Result<std::shared_ptr<Session>> found = durability ? durability->find(key) : sessions.get(key);
+  Result<std::shared_ptr<Session>> found =
+      durability ? durability->find(key, access) : sessions.get(key, access);
   if (found.isOk() || found.status().code() != StatusCode::kNotFound || !caller.isAdmin())
     return found;
   // An admin reaches other tenants' sessions by their ids.
@@ -39,7 +41,7 @@ Result<std::shared_ptr<Session>> ServiceContext::findSession(const CallerIdentit
     only = s;
   }
   if (!only) return found;
-  only->touch();
+  if (access == SessionAccess::kUse) only->touch();
   return only;
 }
 

@@ -37,10 +37,7 @@ Result<std::unique_ptr<ServiceCore>> ServiceCore::create(const ServerOptions& op
   if (!options.data_dir.empty()) {
     SEMMAP_ASSIGN_OR_RETURN(core->ctx_.durability, SessionDurability::open(core->ctx_));
   }
-  core->initial_scan_ = core->ctx_.models.rescan();
-  for (const auto& e : core->initial_scan_.errors) {
-    spdlog::warn("model file {} skipped: {}", e.file, e.status.toString());
-  }
+  core->initial_scan_ = core->ctx_.models.rescan();  // logs what it skips
   core->expiry_thread_ = std::thread([c = core.get()] { c->expiryLoop(); });
   return core;
 }

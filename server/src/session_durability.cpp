@@ -60,20 +60,21 @@ bool validKey(const std::string& key) {
 
 }  // namespace
 
-Result<std::shared_ptr<Session>> SessionDurability::find(const std::string& id) {
+Result<std::shared_ptr<Session>> SessionDurability::find(const std::string& id,
+                                                         SessionAccess access) {
   SEMMAP_RETURN_IF_ERROR(checkRestored());
-  Result<std::shared_ptr<Session>> found = ctx_.sessions.get(id);
+  Result<std::shared_ptr<Session>> found = ctx_.sessions.get(id, access);
   if (found.isOk() || found.status().code() != StatusCode::kNotFound) return found;
   if (!validKey(id)) return found;
   std::lock_guard<std::mutex> lock(load_mutex_);
-  found = ctx_.sessions.get(id);
+  found = ctx_.sessions.get(id, access);
   if (found.isOk() || !store_->contains(id)) return found;
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRunning());
   return load(id);
 }
 
 bool SessionDurability::holdsUnloaded(const std::string& id) const {
-  return !id.empty() && store_->contains(id) && !ctx_.sessions.get(id).isOk();
+  return !id.empty() && store_->contains(id) && !ctx_.sessions.get(id, SessionAccess::kPeek).isOk();
 }
 
 persist::SessionMetadata SessionDurability::metadataOf(Session& s) {

@@ -102,12 +102,12 @@ Result<std::shared_ptr<Session>> SessionManager::create(const std::string& owner
   return session;
 }
 
-Result<std::shared_ptr<Session>> SessionManager::get(const std::string& key) {
+Result<std::shared_ptr<Session>> SessionManager::get(const std::string& key, SessionAccess access) {
   if (key.empty()) return invalidArgumentError("session_id: missing");
   std::lock_guard<std::mutex> lock(mutex_);
   const auto it = sessions_.find(key);
   if (it == sessions_.end()) return notFoundError("session '" + idPart(key) + "' does not exist");
-  it->second->touch();
+  if (access == SessionAccess::kUse) it->second->touch();
   return it->second;
 }
 

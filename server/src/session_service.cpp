@@ -94,7 +94,10 @@ Status SessionService::createSession(const CallerIdentity& caller,
 
 Status SessionService::getSession(const CallerIdentity& caller, const std::string& id,
                                   v1::SessionInfo* out) {
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s, ctx_.findSession(caller, id));
+  // Reading a session's info is not using it: polling `sessions --info`
+  // must not keep an abandoned session alive (ListSessions does not either).
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> s,
+                          ctx_.findSession(caller, id, SessionAccess::kPeek));
   convert::sessionInfoToProto(s->summary(), out);
   return okStatus();
 }
@@ -132,8 +135,8 @@ Result<std::string> SessionService::exportMap(const CallerIdentity& caller,
   const std::optional<MapFileFormat> parsed =
       format.empty() ? MapFileFormat::kSmap : parseMapFileFormat(format);
   if (!parsed) {
-    return invalidArgumentError("format '" + format +
-                                "' is not supported (use smap, ot, ply, json or png)");
+    return invalidArgumentError("format '" + format + "' is not supported (use one of " +
+                                mapFileFormatList() + ")");
   }
   std::ostringstream bytes;
   const Status written = needsIndex(*parsed) ? session->withIndex([&](const MapIndex& index) {

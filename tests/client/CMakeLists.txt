@@ -8,8 +8,9 @@ semmap_add_test(cli_remote_test
   SOURCES cli_remote_test.cpp
   DEPS semmap_server_lib semmap_client semmap::forest semmap::synth)
 target_include_directories(cli_remote_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
-target_compile_definitions(cli_remote_test PRIVATE SEMMAP_CLI_PATH="$<TARGET_FILE:semmap>")
-add_dependencies(cli_remote_test semmap)
+target_compile_definitions(cli_remote_test PRIVATE SEMMAP_CLI_PATH="$<TARGET_FILE:semmap>"
+  SEMMAP_STOCK_OCTOMAP_READER="$<TARGET_FILE:map_export_read_stock>")
+add_dependencies(cli_remote_test semmap map_export_read_stock)
 
 # The Dockerfile must run the README's install script and copy binaries the
 # build really produces (no Docker engine runs here, so this is checked

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 
+#include <google/protobuf/descriptor.h>
 #include <gtest/gtest.h>
 
 #include "cli/remote_cli.h"
@@ -80,8 +81,12 @@ class CliRemoteTest : public ::testing::Test {
 
   /// Runs `semmap ARGS` with stdout and stderr captured.
   RunResult run(const std::string& args) {
+    return runCommand(std::string(SEMMAP_CLI_PATH) + " " + args);
+  }
+  /// Runs a shell command line with stdout and stderr captured.
+  RunResult runCommand(const std::string& command) {
     const std::string out = tmp_.file("stdout.txt"), err = tmp_.file("stderr.txt");
-    const std::string cmd = std::string(SEMMAP_CLI_PATH) + " " + args + " > " + out + " 2> " + err;
+    const std::string cmd = command + " > " + out + " 2> " + err;
     const int status = std::system(cmd.c_str());
     RunResult r;
     r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -116,6 +121,15 @@ TEST_F(CliRemoteTest, ModelsSessionsAndStats) {
   r = run("sessions " + server() + " --create tiny --session s1");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("ALREADY_EXISTS"), std::string::npos) << r.err;
+  // The clamping floor has a flag named after its proto field (issue 21),
+  // and the server checks it: out of range is the server's INVALID_ARGUMENT.
+  r = run("sessions " + server() +
+          " --create tiny --session floor --log-belief-floor -5 --voxel-size-m 0.03 --json");
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.out.find("\"voxel_size_m\": 0.03"), std::string::npos) << r.out;
+  r = run("sessions " + server() + " --create tiny --session low --log-belief-floor 5");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("INVALID_ARGUMENT"), std::string::npos) << r.err;
 
   r = run("sessions " + server());
   EXPECT_EXIT_OK(r);
@@ -160,6 +174,10 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
   r = run("sessions " + server() + " --info demo --json");
   EXPECT_EXIT_OK(r);
   EXPECT_NE(r.out.find("\"frames_fused\": 8"), std::string::npos) << r.out;
+  // Lists are arrays, as in `models --json` (issue 21: a comma-joined string).
+  EXPECT_NE(r.out.find("\"classes\": [\"" + synth::classTable().name(0) + "\", \""),
+            std::string::npos)
+      << r.out;
 
   // Streaming a second time into the same, existing session adds to it.
   r = run("stream " + server() + " --data " + data_dir_ +
@@ -195,6 +213,11 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
       run("query " + server() + " --session copy --class box --max 0 --json" + truth);
   EXPECT_EXIT_OK(a);
   EXPECT_EXIT_OK(b);
+  // The proto's field names (MapObject), not the CLI's own.
+  for (const char* field : {"\"class_index\": ", "\"class_name\": \"box\"", "\"centroid_W\": [",
+                            "\"box_W\": {\"min\": [", "\"voxel_count\": "}) {
+    EXPECT_NE(a.out.find(field), std::string::npos) << field << " in " << a.out;
+  }
   const auto objects = [](const std::string& s) { return s.substr(s.find("\"objects\"")); };
   EXPECT_EQ(objects(a.out), objects(b.out));
   // The forest was trained on these very frames, so the map finds a box
@@ -211,6 +234,29 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
   r = run("query " + server() + " --session demo --box -5,-5,-5,5,5,5 --json");
   EXPECT_EXIT_OK(r);
   EXPECT_NE(r.out.find("\"histogram\": {\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"class_counts\": [{\"class_index\": 0, \"class_name\": \"" +
+                       synth::classTable().name(0) + "\""),
+            std::string::npos)
+      << r.out;
+  // The text forms (issue 21): the histogram in class-index order, and the
+  // objects with their boxes, not only with --json.
+  r = run("query " + server() + " --session demo --box -5,-5,-5,5,5,5");
+  EXPECT_EXIT_OK(r);
+  {
+    std::size_t at = 0;
+    for (int c = 0; c < synth::classTable().size(); ++c) {
+      const std::regex line("\\n +" + std::to_string(c) + " " +
+                            synth::classTable().name(static_cast<ClassId>(c)) + " +[0-9]+\\n");
+      std::smatch found;
+      const std::string rest = r.out.substr(at);
+      ASSERT_TRUE(std::regex_search(rest, found, line)) << "class " << c << " in\n" << r.out;
+      at += static_cast<std::size_t>(found.position(0)) + 1;
+    }
+  }
+  r = run("query " + server() + " --session demo --class box --max 1");
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.out.find("box min .. max (m)"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::regex_search(r.out, std::regex("\\) \\.\\. \\((-| )[0-9]"))) << r.out;
   r = run("query " + server() + " --session nosuch --class mug");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("NOT_FOUND"), std::string::npos) << r.err;
@@ -218,6 +264,25 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
   r = run("export " + server() + " --session demo --format png --out " + tmp_.file("top.png"));
   EXPECT_EXIT_OK(r);
   EXPECT_EQ(readFile(tmp_.file("top.png")).substr(1, 3), "PNG");
+
+  // The OctoMap exports open in a program that links stock liboctomap alone
+  // (issue 21: "ot" used to be the SemanticOcTree_v1 stock OctoMap refuses,
+  // and "bt" was INVALID_ARGUMENT).
+  for (const char* format : {"ot", "bt", "semantic-ot", "npz"}) {
+    r = run("export " + server() + " --session demo --format " + format + " --out " +
+            tmp_.file(std::string("demo.") + format));
+    EXPECT_EXIT_OK(r);
+  }
+  r = runCommand(std::string(SEMMAP_STOCK_OCTOMAP_READER) + " --any " + tmp_.file("demo.ot") + " " +
+                 tmp_.file("demo.bt"));
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("stock OctoMap read"), std::string::npos) << r.out;
+  EXPECT_NE(readFile(tmp_.file("demo.semantic-ot")).find("\nid SemanticOcTree_v1\n"),
+            std::string::npos);
+  r = run("export --help");
+  EXPECT_NE(r.out.find("smap, ot, bt, semantic-ot, ply, npz, json, png"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("stock OctoMap refuses"), std::string::npos) << r.out;
 
   // Occupancy: the demo session has no free space, a full_ray_cast session
   // of the same frames has free cells, and both say their mode.
@@ -264,6 +329,35 @@ TEST_F(CliRemoteTest, RemoteLabellingWritesTheOfflineFiles) {
   EXPECT_EQ(compared, 6u);  // 3 frames x (label png, prob)
 }
 
+// Issue 21: with stderr not a terminal (a pipe, a CI log), the long commands
+// print whole progress lines at each tenth of the work, with rate and ETA,
+// through the one shared reporter; --quiet silences them.
+TEST_F(CliRemoteTest, ProgressShowsInLogsWhenStderrIsNoTerminal) {
+  const std::regex eval_line(
+      "eval: [1-7]/8 frames \\([0-9.]+ %\\), [0-9.e+-]+ frames/s, .* elapsed, ETA ");
+  RunResult r = run("eval --model " + model_file_ + " --data " + data_dir_);
+  EXPECT_EXIT_OK(r);
+  EXPECT_TRUE(std::regex_search(r.err, eval_line)) << r.err;
+  EXPECT_NE(r.err.find("eval: 8/8 frames (100.0 %)"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find('\r'), std::string::npos) << "no terminal redraws in a log";
+
+  r = run("label --model " + model_file_ + " --data " + data_dir_ + " --out " + tmp_.file("lab"));
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.err.find("label: 8/8 frames (100.0 %)"), std::string::npos) << r.err;
+
+  r = run("train --data " + data_dir_ + " --out " + tmp_.file("t.forest") +
+          " --trees 1 --pixels 200 --max-depth 6 --candidates 10 --min-support 5");
+  EXPECT_EXIT_OK(r);
+  EXPECT_TRUE(
+      std::regex_search(r.err, std::regex("training: [0-9]+/[0-9]+ samples \\([0-9.]+ %\\), "
+                                          "[0-9.e+-]+ samples/s, .* elapsed")))
+      << r.err;
+
+  r = run("eval --model " + model_file_ + " --data " + data_dir_ + " --quiet");
+  EXPECT_EXIT_OK(r);
+  EXPECT_EQ(r.err.find("eval: "), std::string::npos) << r.err;
+}
+
 TEST_F(CliRemoteTest, LoadtestReportsThroughputLatencyAndMemory) {
   const std::string json = tmp_.file("load.json");
   const RunResult r =
@@ -299,6 +393,55 @@ TEST_F(CliRemoteTest, LoadtestRefusesNonLoopbackAndUnboundedRuns) {
   EXPECT_EQ(r.exit_code, 2);
   r = run("loadtest " + server() + " --sessions 1000");
   EXPECT_EQ(r.exit_code, 2);
+}
+
+// Every map option is a flag named after its v1::MapOptions field; the old
+// spellings stay aliases; an absent flag leaves the field unset.
+TEST(RemoteCliHelpers, MapOptionFlagsAreTheProtoFields) {
+  ArgParser p("semmap test", "map options");
+  cli::addMapOptionFlags(p);
+  ASSERT_OK(p.parse({"--voxel-size-m",          "0.03",    "--min-range-m",      "0.3",
+                     "--max-range-m",           "2",       "--pixel-stride",     "2",
+                     "--update-rule",           "thesis",  "--observation-mode", "independent",
+                     "--log-belief-floor",      "-7",      "--evidence-cap",     "4",
+                     "--voxel-prior",           "uniform", "--free-space-mode",  "full_ray_cast",
+                     "--full-ray-pixel-stride", "3"}));
+  auto m = cli::mapOptionsFromArgs(p);
+  ASSERT_OK(m.status());
+  EXPECT_DOUBLE_EQ(m->voxel_size_m(), 0.03);
+  EXPECT_DOUBLE_EQ(m->min_range_m(), 0.3);
+  EXPECT_DOUBLE_EQ(m->max_range_m(), 2.0);
+  EXPECT_EQ(m->pixel_stride(), 2u);
+  // Enumerations as the proto's enums, not the deprecated strings.
+  EXPECT_EQ(m->update_rule_value(), v1::UPDATE_RULE_THESIS);
+  EXPECT_EQ(m->observation_mode_value(), v1::OBSERVATION_MODE_INDEPENDENT);
+  EXPECT_FALSE(m->has_update_rule());
+  EXPECT_DOUBLE_EQ(m->log_belief_floor(), -7.0);
+  EXPECT_EQ(m->evidence_cap(), 4u);
+  EXPECT_EQ(m->voxel_prior_value(), v1::VOXEL_PRIOR_UNIFORM);
+  EXPECT_TRUE(m->free_space());
+  EXPECT_EQ(m->free_space_mode_value(), v1::FREE_SPACE_FULL_RAY_CAST);
+  EXPECT_EQ(m->full_ray_pixel_stride(), 3u);
+  // Every field of the message has its flag (a new field needs one too);
+  // an enum X_value shares the flag of its deprecated string X.
+  const auto* descriptor = v1::MapOptions::descriptor();
+  for (int i = 0; i < descriptor->field_count(); ++i) {
+    std::string flag = descriptor->field(i)->name();
+    if (flag.ends_with("_value")) flag.resize(flag.size() - 6);
+    std::replace(flag.begin(), flag.end(), '_', '-');
+    const std::string help = p.helpText();
+    const bool declared = help.find("\n  --" + flag + " ") != std::string::npos ||
+                          help.find("\n  --" + flag + "\n") != std::string::npos;
+    EXPECT_TRUE(declared) << flag << " in\n" << help;
+  }
+  ASSERT_OK(p.parse({"--voxel-size", "0.05", "--max-range", "3", "--observation", "average"}));
+  m = cli::mapOptionsFromArgs(p);
+  ASSERT_OK(m.status());
+  EXPECT_DOUBLE_EQ(m->voxel_size_m(), 0.05);
+  EXPECT_DOUBLE_EQ(m->max_range_m(), 3.0);
+  EXPECT_EQ(m->observation_mode_value(), v1::OBSERVATION_MODE_AVERAGE);
+  EXPECT_FALSE(m->has_log_belief_floor());
+  EXPECT_FALSE(m->has_free_space());
 }
 
 TEST(RemoteCliHelpers, LoopbackAddresses) {

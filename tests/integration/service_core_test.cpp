@@ -3,15 +3,21 @@
 
 #include "semmap/server/service_core.h"
 
+#include <algorithm>
 #include <condition_variable>
 #include <filesystem>
+#include <fstream>
 #include <future>
 #include <memory>
 #include <mutex>
+#include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
 #include "convert/frames.h"
 #include "convert/labellings.h"
@@ -158,11 +164,22 @@ TEST_F(ServiceCoreTest, ExportedMapsImportIntoANewSession) {
   // The file carries the frame count and the label stride (map format 5).
   EXPECT_EQ(imported.frames_fused(), seq->frames.size());
   EXPECT_EQ(imported.label_stride(), source.label_stride());
-  for (const char* format : {"ot", "ply", "json", "png"}) {
+  for (const char* format : {"ot", "bt", "semantic-ot", "ply", "npz", "json", "png"}) {
     auto bytes = core_->sessionService().exportMap(kLocal, id, format);
     ASSERT_OK(bytes.status());
     EXPECT_FALSE(bytes->empty()) << format;
   }
+  // ot is the ColorOcTree stock OctoMap opens, bt its binary tree; the
+  // semantic tree is served under its own name (issue 21).
+  EXPECT_NE(core_->sessionService().exportMap(kLocal, id, "ot")->find("\nid ColorOcTree\n"),
+            std::string::npos);
+  EXPECT_EQ(
+      core_->sessionService().exportMap(kLocal, id, "bt")->rfind("# Octomap OcTree binary file", 0),
+      0u);
+  EXPECT_NE(core_->sessionService()
+                .exportMap(kLocal, id, "semantic-ot")
+                ->find("\nid SemanticOcTree_v1\n"),
+            std::string::npos);
   EXPECT_STATUS_CODE(core_->sessionService().exportMap(kLocal, id, "xyz").status(),
                      StatusCode::kInvalidArgument);
   v1::CloseSessionResponse closed;
@@ -170,6 +187,52 @@ TEST_F(ServiceCoreTest, ExportedMapsImportIntoANewSession) {
   EXPECT_EQ(closed.final_info().frames_fused(), seq->frames.size());
   EXPECT_STATUS_CODE(core_->sessionService().getSession(kLocal, id, &source),
                      StatusCode::kNotFound);
+}
+
+// Issue 21: a broken model is warned about once at start (the registry and
+// the core each used to, in two wordings), and versions count per model.
+TEST_F(ServiceCoreTest, ABrokenModelIsWarnedAboutOnceAndVersionsCountPerModel) {
+  std::ofstream(options_.model_dir + "/broken.forest") << "not a forest";
+  std::ostringstream log;
+  auto sink = std::make_shared<spdlog::sinks::ostream_sink_mt>(log);
+  spdlog::default_logger()->sinks().push_back(sink);
+  startCore();
+  auto& sinks = spdlog::default_logger()->sinks();
+  sinks.erase(std::remove(sinks.begin(), sinks.end(), sink), sinks.end());
+  const std::string text = log.str();
+  std::size_t mentions = 0;  // log lines naming the file
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);) {
+    mentions += line.find("broken.forest") != std::string::npos ? 1 : 0;
+  }
+  EXPECT_EQ(mentions, 1u) << text;
+  EXPECT_NE(text.find("model file broken.forest skipped: "), std::string::npos) << text;
+
+  ASSERT_OK(writeTinyForest(options_.model_dir + "/other.forest", 1));
+  core_->models().rescan();
+  auto tiny = core_->models().find("tiny");
+  auto other = core_->models().find("other");
+  ASSERT_OK(tiny.status());
+  ASSERT_OK(other.status());
+  EXPECT_EQ((*tiny)->version, 1u);
+  EXPECT_EQ((*other)->version, 1u) << "its first load, whatever loaded before";
+  ASSERT_OK(writeTinyForest(options_.model_dir + "/tiny.forest", 1));
+  core_->models().rescan();
+  tiny = core_->models().find("tiny");
+  ASSERT_OK(tiny.status());
+  EXPECT_EQ((*tiny)->version, 2u);
+  EXPECT_EQ((*core_->models().find("other"))->version, 1u);
+}
+
+// Issue 21: polling GetSession must not keep a session alive.
+TEST_F(ServiceCoreTest, GetSessionDoesNotResetTheIdleTimer) {
+  startCore();
+  const std::string id = createSession("polled");
+  v1::SessionInfo first, second;
+  ASSERT_OK(core_->sessionService().getSession(kLocal, id, &first));
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  ASSERT_OK(core_->sessionService().getSession(kLocal, id, &second));
+  EXPECT_GE(second.idle_s(), first.idle_s() + 0.1) << first.idle_s() << " then " << second.idle_s();
 }
 
 TEST_F(ServiceCoreTest, ShutdownRejectsNewWork) {

@@ -815,7 +815,7 @@ TEST_F(ServiceTest, ImportedMapAnswersLikeTheOriginal) {
   EXPECT_TRUE(std::filesystem::exists(saved->path()));
   EXPECT_STATUS_CODE(client_->saveMap("orig", "../escape.smap").status(),
                      StatusCode::kInvalidArgument);
-  for (const char* format : {"ply", "json", "png", "ot"}) {
+  for (const char* format : {"ply", "npz", "json", "png", "ot", "bt", "semantic-ot"}) {
     auto out = client_->exportMap("orig", format);
     ASSERT_OK(out.status());
     EXPECT_GT(out->size(), 16u) << format;

@@ -28,3 +28,22 @@ add_test(NAME map_registration.static_archive_loses_registration
          COMMAND map_registration_read_static ${_ot} ${_count})
 set_tests_properties(map_registration.static_archive_loses_registration PROPERTIES
   FIXTURES_REQUIRED map_registration_file WILL_FAIL TRUE)
+
+# Issue 21: the exports other tools open. The writer produces the bytes
+# ExportMap serves (writeMapFile); the reader links liboctomap alone.
+add_executable(map_export_write write_exports.cpp)
+target_include_directories(map_export_write PRIVATE ${PROJECT_SOURCE_DIR}/tests/common/map)
+target_link_libraries(map_export_write PRIVATE semmap::map)
+semmap_warnings(map_export_write)
+
+add_executable(map_export_read_stock read_exports_stock.cpp)
+target_link_libraries(map_export_read_stock PRIVATE octomap octomath)
+semmap_warnings(map_export_read_stock)
+
+set(_exports ${CMAKE_CURRENT_BINARY_DIR}/export)
+add_test(NAME map_export.write COMMAND map_export_write ${_exports} ${_exports}.expect)
+set_tests_properties(map_export.write PROPERTIES FIXTURES_SETUP map_export_files)
+add_test(NAME map_export.stock_octomap_reads_ot_and_bt
+         COMMAND map_export_read_stock ${_exports} ${_exports}.expect)
+set_tests_properties(map_export.stock_octomap_reads_ot_and_bt PROPERTIES
+  FIXTURES_REQUIRED map_export_files)

@@ -43,6 +43,50 @@ TEST(ConvertMaps, SetMapOptionsAreTaken) {
   EXPECT_EQ(o->voxel_prior, *parseVoxelPrior("uniform"));
 }
 
+// Issue 21: the enumerations travel as proto enums; the string fields keep
+// working (deprecated) and must agree with the enums when both are set.
+TEST(ConvertMaps, EnumMapOptionsAreTakenAndMustAgreeWithTheStrings) {
+  v1::MapOptions in;
+  in.set_update_rule_value(v1::UPDATE_RULE_THESIS);
+  in.set_observation_mode_value(v1::OBSERVATION_MODE_INDEPENDENT);
+  in.set_voxel_prior_value(v1::VOXEL_PRIOR_UNIFORM);
+  in.set_free_space_mode_value(v1::FREE_SPACE_FULL_RAY_CAST);
+  auto o = mapOptionsFromProto(in, 4);
+  ASSERT_OK(o.status());
+  EXPECT_EQ(o->update_rule, UpdateRule::kThesis);
+  EXPECT_EQ(o->observation_model, ObservationModel::kIndependent);
+  EXPECT_EQ(o->voxel_prior, VoxelPrior::kUniform);
+  EXPECT_TRUE(o->free_space);
+  EXPECT_EQ(o->free_space_mode, FreeSpaceMode::kFullRayCast);
+
+  // Both forms, agreeing: fine. Disagreeing: the field is named.
+  in.set_update_rule("thesis");
+  in.set_free_space(true);
+  in.set_free_space_mode("full_ray_cast");
+  ASSERT_OK(mapOptionsFromProto(in, 4).status());
+  in.set_update_rule("proper");
+  Status s = mapOptionsFromProto(in, 4).status();
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("update_rule_value"), std::string::npos) << s;
+  in.clear_update_rule();
+  in.set_free_space_mode_value(v1::FREE_SPACE_OFF);
+  s = mapOptionsFromProto(in, 4).status();
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("free_space_mode_value"), std::string::npos) << s;
+
+  // FREE_SPACE_OFF alone turns free space off; UNSPECIFIED is unset.
+  v1::MapOptions off;
+  off.set_free_space_mode_value(v1::FREE_SPACE_OFF);
+  off.set_update_rule_value(v1::UPDATE_RULE_UNSPECIFIED);
+  o = mapOptionsFromProto(off, 4);
+  ASSERT_OK(o.status());
+  EXPECT_FALSE(o->free_space);
+  EXPECT_EQ(o->update_rule, MapOptions().update_rule);
+  v1::MapOptions unknown;
+  unknown.set_voxel_prior_value(static_cast<v1::VoxelPrior>(7));
+  EXPECT_EQ(mapOptionsFromProto(unknown, 4).status().code(), StatusCode::kInvalidArgument);
+}
+
 TEST(ConvertMaps, BadMapOptionsNameTheField) {
   auto bad = [](auto mutate) {
     v1::MapOptions in;

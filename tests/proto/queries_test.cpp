@@ -118,6 +118,13 @@ TEST(ConvertQueries, HistogramsAreKeyedByClassName) {
   EXPECT_EQ(out.histogram().at("background"), 5u);
   EXPECT_EQ(out.histogram().at("mug"), 0u);
   EXPECT_EQ(out.histogram().at("bowl"), 9u);
+  // And in class-index order, whatever the names sort as (issue 21).
+  ASSERT_EQ(out.class_counts_size(), 3);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_EQ(out.class_counts(c).class_index(), static_cast<std::uint32_t>(c));
+    EXPECT_EQ(out.class_counts(c).class_name(), threeClasses().name(static_cast<ClassId>(c)));
+    EXPECT_EQ(out.class_counts(c).voxels(), h.voxels[static_cast<std::size_t>(c)]);
+  }
 }
 
 v1::BackProjectRequest viewRequest(int width, int height) {

@@ -44,6 +44,23 @@ TEST(ServerOptions, RejectsBadValues) {
                      StatusCode::kInvalidArgument);
 }
 
+// Issue 21: a session queue smaller than one stream's window is accepted
+// (two small streams may want it) but warned about at start, naming both.
+TEST(ServerOptions, WarnsWhenTheSessionQueueIsBelowTheStreamWindow) {
+  ServerOptions o;
+  EXPECT_TRUE(o.warnings().empty()) << "the defaults are consistent";
+  o.max_stream_inflight = 20;
+  o.max_session_queue = 1;
+  ASSERT_OK(o.validate());
+  const std::vector<std::string> w = o.warnings();
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("--max-session-queue 1 is below --max-stream-inflight 20"), std::string::npos)
+      << w[0];
+  EXPECT_NE(w[0].find("19 of them are refused with RESOURCE_EXHAUSTED"), std::string::npos) << w[0];
+  o.max_session_queue = 20;
+  EXPECT_TRUE(o.warnings().empty());
+}
+
 TEST(ServerArgs, FlagsOverrideTheConfigFile) {
   testing::TempDir dir;
   const std::string config = dir.file("server.conf");

@@ -69,5 +69,26 @@ TEST(SessionManager, ExpiresOnlyIdleSessionsWithoutStreams) {
   EXPECT_OK(m.get("busy").status());
 }
 
+// Issue 21: looking a session up to read it (GetSession) is not use; only
+// kUse restarts the idle timer.
+TEST(SessionManager, PeekingDoesNotRestartTheIdleTimer) {
+  WorkerPool pool(1);
+  SessionManager m({.max_sessions = 4, .idle_timeout_s = 0.05}, pool);
+  auto polled = m.create("", "polled", nullptr, emptyMap(), false);
+  auto used = m.create("", "used", nullptr, emptyMap(), false);
+  ASSERT_OK(polled.status());
+  ASSERT_OK(used.status());
+  for (int i = 0; i < 6; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    ASSERT_OK(m.get("polled", SessionAccess::kPeek).status());
+    ASSERT_OK(m.get("used", SessionAccess::kUse).status());
+  }
+  EXPECT_GT((*polled)->idleSeconds(), 0.1);
+  EXPECT_LT((*used)->idleSeconds(), 0.05);
+  const auto expired = m.expireIdle();
+  ASSERT_EQ(expired.size(), 1u);
+  EXPECT_EQ(expired[0], "polled");
+}
+
 }  // namespace
 }  // namespace semmap::server

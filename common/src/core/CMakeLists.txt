@@ -7,6 +7,7 @@ endif()
 
 semmap_add_library(core
   SOURCES status.cpp check.cpp arg_parser.cpp version.cpp class_table.cpp file_system.cpp
+          progress.cpp
   DEPS Threads::Threads spdlog::spdlog)
 set_source_files_properties(version.cpp PROPERTIES COMPILE_DEFINITIONS
   "SEMMAP_VERSION=\"${PROJECT_VERSION}\";SEMMAP_GIT_REVISION=\"${SEMMAP_GIT_REVISION}\"")

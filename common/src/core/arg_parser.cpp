@@ -5,6 +5,8 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "semmap/core/check.h"
+
 namespace semmap {
 
 ArgParser::ArgParser(std::string program, std::string summary)
@@ -26,6 +28,13 @@ ArgParser& ArgParser::flag(std::string name, std::string help) {
   return *this;
 }
 
+ArgParser& ArgParser::alias(std::string old_name, const std::string& name) {
+  SEMMAP_CHECK(specs_.count(name) == 1);
+  SEMMAP_CHECK(specs_.count(old_name) == 0);
+  aliases_[std::move(old_name)] = name;
+  return *this;
+}
+
 ArgParser& ArgParser::positional(std::string name, std::string help, bool required) {
   positional_specs_.push_back({std::move(name), std::move(help), required});
   return *this;
@@ -44,6 +53,7 @@ Status ArgParser::parse(const std::vector<std::string>& args) {
         inline_value = name.substr(eq + 1);
         name = name.substr(0, eq);
       }
+      if (const auto a = aliases_.find(name); a != aliases_.end()) name = a->second;
       auto it = specs_.find(name);
       if (it == specs_.end()) {
         return invalidArgumentError("unknown option --" + name + " (see " + program_ + " --help)");
@@ -96,6 +106,9 @@ std::string ArgParser::helpText() const {
     const Spec& s = specs_.at(name);
     os << "  --" << name;
     if (!s.is_flag) os << " " << s.placeholder;
+    for (const auto& [old_name, target] : aliases_) {
+      if (target == name) os << "  (also --" << old_name << ")";
+    }
     os << "\n      " << s.help;
     if (s.default_value) os << " (default: " << *s.default_value << ")";
     os << "\n";

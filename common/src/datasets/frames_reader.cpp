@@ -123,17 +123,48 @@ std::optional<std::size_t> frameNumber(const std::string& file) {
   return static_cast<std::size_t>(std::stoul(digits));
 }
 
+bool holdsFrames(const fs::path& dir) {
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    if (frameNumber(it->path().filename().string())) return true;
+  }
+  return false;
+}
+
 }  // namespace
+
+std::vector<std::string> sceneSequenceFolders(const std::string& dir) {
+  const fs::path root(dir);
+  std::vector<std::string> out;
+  if (!isDirectory(root) || holdsFrames(root)) return out;
+  std::error_code ec;
+  for (fs::directory_iterator it(root, ec), end; !ec && it != end; it.increment(ec)) {
+    std::error_code dec;
+    if (it->is_directory(dec) && holdsFrames(it->path())) out.push_back(it->path().string());
+  }
+  std::sort(out.begin(), out.end(), naturalLess);
+  return out;
+}
 
 Result<std::unique_ptr<FrameSource>> openFramesDataset(const std::string& dir,
                                                        const DatasetOptions& options) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
   const fs::path root(dir);
   if (!isDirectory(root)) return notFoundError("frame sequence " + dir + " is not a directory");
-  const std::string intrinsics_txt = (root / "camera-intrinsics.txt").string();
+  // Beside the frames (7-Scenes), else at the scene root above the
+  // seq-NN folder (3DMatch).
+  std::string intrinsics_txt = (root / "camera-intrinsics.txt").string();
   if (!isFile(intrinsics_txt)) {
-    return notFoundError(dir +
-                         ": missing camera-intrinsics.txt (3x3 K) beside the frame-NNNNNN files");
+    fs::path parent = root.lexically_normal();
+    if (!parent.has_filename()) parent = parent.parent_path();
+    parent = parent.parent_path() / "camera-intrinsics.txt";
+    if (!isFile(parent)) {
+      return notFoundError(dir +
+                           ": missing camera-intrinsics.txt (3x3 K) beside the frame-NNNNNN "
+                           "files or in the folder above (" +
+                           parent.string() + ")");
+    }
+    intrinsics_txt = parent.string();
   }
 
   auto source = std::make_unique<FramesSource>();

@@ -26,6 +26,17 @@ Result<std::unique_ptr<FrameSource>> openDataset(const std::string& path,
   if (internal::isFile(root / "rgb.txt") || internal::isFile(root / "depth.txt")) {
     return openTumDataset(path, options);
   }
+  // A 3DMatch scene root: intrinsics here, frames in seq-NN/ folders.
+  if (const std::vector<std::string> sequences = sceneSequenceFolders(path); !sequences.empty()) {
+    if (sequences.size() == 1) return openFramesDataset(sequences.front(), options);
+    std::string names;
+    for (const auto& s : sequences)
+      names += (names.empty() ? "" : ", ") + fs::path(s).filename().string();
+    return invalidArgumentError("dataset " + path + " is a scene with " +
+                                std::to_string(sequences.size()) + " sequences (" + names +
+                                "): pass one folder, e.g. " + sequences.front() +
+                                " (train, eval, label and stream take several --data)");
+  }
   if (internal::isFile(root / "camera-intrinsics.txt")) return openFramesDataset(path, options);
   // Scan once for the two file-name shapes; stop at the first hit so huge
   // folders cost little.

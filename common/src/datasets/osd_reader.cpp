@@ -1,9 +1,14 @@
 #include "semmap/datasets/osd_reader.h"
 
 #include <algorithm>
+#include <array>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <optional>
 #include <system_error>
+
+#include <spdlog/spdlog.h>
 
 #include "dataset_io.h"
 #include "semmap/core/arg_parser.h"
@@ -26,6 +31,36 @@ constexpr int kOsdHeightPx = 480;
 constexpr double kOsdFocalPx = 525.0;
 constexpr double kOsdCxPx = 319.5;
 constexpr double kOsdCyPx = 239.5;
+
+/// A PNG's size from its IHDR chunk (bytes 16..23, big-endian), without
+/// decoding it; nullopt when the file is not a readable PNG (read() then
+/// reports why).
+std::optional<std::pair<std::uint32_t, std::uint32_t>> pngSize(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::array<unsigned char, 24> h{};
+  if (!in.read(reinterpret_cast<char*>(h.data()), static_cast<std::streamsize>(h.size())))
+    return std::nullopt;
+  static constexpr unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  if (!std::equal(h.begin(), h.begin() + 8, kSignature) || h[12] != 'I' || h[13] != 'H' ||
+      h[14] != 'D' || h[15] != 'R') {
+    return std::nullopt;
+  }
+  auto be32 = [&](int at) {
+    return (std::uint32_t{h[at]} << 24) | (std::uint32_t{h[at + 1]} << 16) |
+           (std::uint32_t{h[at + 2]} << 8) | std::uint32_t{h[at + 3]};
+  };
+  return std::make_pair(be32(16), be32(20));
+}
+
+/// "unorganised point cloud: N × 1" for a depth image one pixel high (or
+/// wide): some mOSD clouds were stored as a list of points, not an image.
+std::optional<std::string> unorganisedCloud(const std::string& depth_path) {
+  const auto size = pngSize(depth_path);
+  if (!size || (size->second != 1 && size->first != 1) || size->first * size->second <= 1)
+    return std::nullopt;
+  return "unorganised point cloud: " + std::to_string(size->first) + " × " +
+         std::to_string(size->second);
+}
 
 struct OsdFrame {
   std::string name;
@@ -57,6 +92,8 @@ class OsdSource final : public FrameSource {
     frame.name = f.name;
     frame.camera = camera_;
     frame.timestamp_s = static_cast<double>(index);
+    if (const auto cloud = unorganisedCloud(f.depth_path))
+      return invalidArgumentError(f.depth_path + ": " + *cloud + ", not an image");
     SEMMAP_ASSIGN_OR_RETURN(frame.depth_m, readDepthForCamera(f.depth_path, units_per_m_, range_,
                                                               camera_, camera_source_ + " says"));
     SEMMAP_ASSIGN_OR_RETURN(frame.color,
@@ -223,6 +260,7 @@ Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir,
   }
 
   std::size_t occluded = 0;
+  std::vector<std::string> unorganised;  // "name (unorganised point cloud: N × 1)"
   for (std::size_t index = 0; index < names.size(); ++index) {
     const std::string& name = names[index];
     OsdFrame f;
@@ -248,22 +286,44 @@ Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir,
         f.instance_class[o.instance] = *id;
       }
     }
+    // Frames outside the selection are neither used nor dropped: the count
+    // of dropped frames is of the selection (issue 21).
+    if (!options.frames.matches(index, name)) continue;
     if (has_occluded && source->scheme_ == "shape") {
       ++occluded;
       continue;
     }
-    if (!options.frames.matches(index, name)) continue;
+    // A cloud with no image structure has no pixels to label or fuse.
+    if (const auto cloud = unorganisedCloud(f.depth_path)) {
+      unorganised.push_back(name + " (" + *cloud + ")");
+      continue;
+    }
     source->frames_.push_back(std::move(f));
   }
-  source->dropped_ = occluded;
+  source->dropped_ = occluded + unorganised.size();
   if (occluded > 0) {
     source->dropped_reason_ =
         std::to_string(occluded) + " frame(s) with occluded objects (scheme 'shape')";
   }
+  if (!unorganised.empty()) {
+    std::string list;
+    for (const auto& u : unorganised) list += (list.empty() ? "" : ", ") + u;
+    const std::string reason =
+        std::to_string(unorganised.size()) + " unorganised point cloud(s), not images: " + list;
+    source->dropped_reason_ += (source->dropped_reason_.empty() ? "" : "; ") + reason;
+    spdlog::warn("{}: skipping {}", dir, reason);
+  }
   if (source->frames_.empty()) {
-    return invalidArgumentError(dir + ": frame selection '" + options.frames.text() +
-                                "' with scheme '" + source->scheme_ + "' selects none of the " +
-                                std::to_string(names.size()) + " frames");
+    if (!unorganised.empty() && occluded == 0 && unorganised.size() == 1) {
+      return invalidArgumentError(dir + ": frame selection '" + options.frames.text() +
+                                  "' selects only " + unorganised.front() +
+                                  ", which has no image to read");
+    }
+    return invalidArgumentError(
+        dir + ": frame selection '" + options.frames.text() + "' with scheme '" + source->scheme_ +
+        "' selects none of the " + std::to_string(names.size()) + " frames" +
+        (source->dropped_reason_.empty() ? std::string()
+                                         : " (dropped: " + source->dropped_reason_ + ")"));
   }
 
   const std::string camera_txt = (root / "camera.txt").string();

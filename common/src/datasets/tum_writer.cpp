@@ -44,7 +44,8 @@ Result<std::unique_ptr<TumWriter>> TumWriter::open(const std::string& dir,
       return invalidArgumentError("output " + dir + " exists and is not a folder");
     if (!fs::is_empty(root, ec)) {
       if (!overwrite)
-        return invalidArgumentError("output folder " + dir + " is not empty (use overwrite)");
+        return invalidArgumentError("output folder " + dir +
+                                    " is not empty (pass --overwrite to write into it)");
       for (const char* entry : kTumEntries) {
         fs::remove_all(root / entry, ec);
         if (ec)

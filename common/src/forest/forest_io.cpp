@@ -4,6 +4,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <string>
 
 namespace semmap {
@@ -16,7 +17,7 @@ namespace {
 //   i32 num_trees, pixels_per_image, candidates_per_family, thresholds_per_feature,
 //       threshold_sample_pixels, min_support, max_depth; u8 sampling, class_weights, prior; u64
 //       seed
-//   u32 num_images; u64 num_samples; f64 training_time_s
+//   u32 num_images; u64 num_samples; (version 1 only: f64 training_time_s)
 //   u32 T; T × { u32 num_nodes; u32 num_leaves; nodes; num_leaves·C × f32 }
 //   node: u8 kind, channel_u, channel_v, reserved; i16 ux, uy, vx, vy; u16 wu, hu, wv, hv; f32
 //   threshold; u32 index
@@ -91,7 +92,7 @@ class Reader {
   const std::string& source_;
 };
 
-Result<RandomForest> decodePayload(Reader& r) {
+Result<RandomForest> decodePayload(Reader& r, std::uint32_t version) {
   const std::string& src = r.source();
   std::uint32_t num_classes = 0;
   SEMMAP_RETURN_IF_ERROR(r.get(num_classes, "class count"));
@@ -152,7 +153,11 @@ Result<RandomForest> decodePayload(Reader& r) {
   TrainingStats stats;
   SEMMAP_RETURN_IF_ERROR(r.get(stats.num_images, "training statistics"));
   SEMMAP_RETURN_IF_ERROR(r.get(stats.num_samples, "training statistics"));
-  SEMMAP_RETURN_IF_ERROR(r.get(stats.training_time_s, "training statistics"));
+  if (version == 1) {
+    SEMMAP_RETURN_IF_ERROR(r.get(stats.training_time_s, "training statistics"));
+  } else {
+    stats.training_time_s = std::numeric_limits<double>::quiet_NaN();
+  }
 
   std::uint32_t num_trees = 0;
   SEMMAP_RETURN_IF_ERROR(r.get(num_trees, "tree count"));
@@ -245,7 +250,8 @@ std::vector<std::uint8_t> serializeForest(const RandomForest& forest) {
   const TrainingStats& st = forest.trainingStats();
   w.put(st.num_images);
   w.put(st.num_samples);
-  w.put(st.training_time_s);
+  // No training time (format 2): the file depends on the data, options and
+  // seed only.
   w.put<std::uint32_t>(static_cast<std::uint32_t>(forest.numTrees()));
   for (const DecisionTree& tree : forest.trees()) {
     w.put<std::uint32_t>(static_cast<std::uint32_t>(tree.nodes.size()));
@@ -309,9 +315,10 @@ Result<RandomForest> deserializeForest(const std::vector<std::uint8_t>& bytes,
   }
   std::uint32_t version = 0;
   std::memcpy(&version, bytes.data() + 8, 4);
-  if (version != kForestFormatVersion) {
+  if (version < kOldestForestFormatVersion || version > kForestFormatVersion) {
     return invalidArgumentError(source + ": model format version " + std::to_string(version) +
-                                " is not supported (this build reads version " +
+                                " is not supported (this build reads versions " +
+                                std::to_string(kOldestForestFormatVersion) + " to " +
                                 std::to_string(kForestFormatVersion) + ")");
   }
   std::uint64_t payload_size = 0;
@@ -327,7 +334,7 @@ Result<RandomForest> deserializeForest(const std::vector<std::uint8_t>& bytes,
   if (stored != fnv1a64(payload, payload_size))
     return dataLossError(source + ": checksum mismatch (corrupted file)");
   Reader reader(payload, payload_size, source);
-  return decodePayload(reader);
+  return decodePayload(reader, version);
 }
 
 Result<std::shared_ptr<const RandomForest>> loadForest(const std::string& path) {

@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "semmap/core/parallel.h"
+#include "semmap/core/progress.h"
 #include "semmap/core/timer.h"
 
 namespace semmap {
@@ -167,41 +168,28 @@ struct TmpNode {
   std::vector<double> hist;
 };
 
+/// Training progress through the shared reporter: samples that reached a
+/// leaf out of all samples (the work left shrinks with them).
 class Progress {
  public:
   Progress(bool enabled, std::uint64_t total_samples, int num_trees)
-      : enabled_(enabled && isatty(STDERR_FILENO) == 1),
-        total_(std::max<std::uint64_t>(1, total_samples)),
+      : reporter_("training", std::max<std::uint64_t>(1, total_samples), "samples",
+                  enabled ? ProgressOptions{} : ProgressOptions{ProgressOptions::Mode::kOff}),
         trees_(num_trees) {}
   void node(int tree, int depth, std::uint64_t leaf_samples) {
     ++nodes_;
     done_ += leaf_samples;
-    if (!enabled_) return;
-    const double t = clock_.elapsedS();
-    if (t - last_ < 0.25) return;
-    last_ = t;
-    const double frac = static_cast<double>(done_) / static_cast<double>(total_);
-    const double eta = frac > 0.0 ? t * (1.0 - frac) / frac : 0.0;
-    std::fprintf(stderr,
-                 "\rtraining: tree %d/%d, %lu nodes, depth %2d, %5.1f%% of samples in leaves, %.0f "
-                 "s elapsed, ETA %.0f s   ",
-                 tree + 1, trees_, static_cast<unsigned long>(nodes_), depth, 100.0 * frac, t, eta);
-    std::fflush(stderr);
+    reporter_.update(done_, "tree " + std::to_string(tree + 1) + "/" + std::to_string(trees_) +
+                                ", " + std::to_string(nodes_) + " nodes, depth " +
+                                std::to_string(depth));
   }
-  void finish() {
-    if (enabled_)
-      std::fprintf(stderr, "\rtraining: %lu nodes in %.1f s%60s\n",
-                   static_cast<unsigned long>(nodes_), clock_.elapsedS(), "");
-  }
+  void finish() { reporter_.finish(std::to_string(nodes_) + " nodes"); }
 
  private:
-  bool enabled_;
-  std::uint64_t total_;
+  ProgressReporter reporter_;
   int trees_;
   std::uint64_t nodes_ = 0;
   std::uint64_t done_ = 0;
-  Stopwatch clock_;
-  double last_ = -1.0;
 };
 
 class TreeBuilder {

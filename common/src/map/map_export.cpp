@@ -12,6 +12,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "npz_writer.h"
+
 namespace semmap {
 
 namespace {
@@ -101,7 +103,8 @@ Result<std::string> plyBytes(const MapIndex& index, const PlyExportOptions& opti
   out += binary ? "format binary_little_endian 1.0\n" : "format ascii 1.0\n";
   out +=
       "comment semmap semantic map export: occupied voxel centres, argmax class colour, label, "
-      "confidence\n";
+      "confidence";
+  out += options.class_probabilities ? ", prob_<class> per class\n" : "\n";
   out += "comment voxel_size_m " + number(index.voxelSizeM()) + "\n";
   for (const ClassInfo& c : classes.classes()) {
     out += "comment class " + std::to_string(c.index) + " " + sanitiseName(c.name) + "\n";
@@ -110,11 +113,16 @@ Result<std::string> plyBytes(const MapIndex& index, const PlyExportOptions& opti
   out += "property float x\nproperty float y\nproperty float z\n";
   out += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
   out += "property ushort label\nproperty float confidence\n";
+  const int num_classes = options.class_probabilities ? index.numClasses() : 0;
+  for (int c = 0; c < num_classes; ++c) out += "property float prob_" + std::to_string(c) + "\n";
   out += "end_header\n";
-  out.reserve(out.size() + count * (binary ? 21 : 48));
+  out.reserve(out.size() + count * (binary ? 21 + 4 * static_cast<std::size_t>(num_classes)
+                                           : 48 + 9 * static_cast<std::size_t>(num_classes)));
   char line[160];
+  std::vector<float> probabilities(static_cast<std::size_t>(std::max(1, index.numClasses())));
   for (const IndexedVoxel& v : index.voxels()) {
     if (v.confidence < options.min_belief) continue;
+    if (num_classes > 0) v.node->probabilities(num_classes, probabilities.data());
     const auto rgb = classes.color(v.label);
     if (binary) {
       appendLittleEndian(out, v.center_W.x());
@@ -125,13 +133,21 @@ Result<std::string> plyBytes(const MapIndex& index, const PlyExportOptions& opti
       out.push_back(static_cast<char>(rgb[2]));
       appendLittleEndian(out, static_cast<std::uint16_t>(v.label));
       appendLittleEndian(out, v.confidence);
+      for (int c = 0; c < num_classes; ++c)
+        appendLittleEndian(out, probabilities[static_cast<std::size_t>(c)]);
     } else {
-      std::snprintf(line, sizeof(line), "%.6f %.6f %.6f %u %u %u %u %.6f\n",
+      std::snprintf(line, sizeof(line), "%.6f %.6f %.6f %u %u %u %u %.6f",
                     static_cast<double>(v.center_W.x()), static_cast<double>(v.center_W.y()),
                     static_cast<double>(v.center_W.z()), static_cast<unsigned>(rgb[0]),
                     static_cast<unsigned>(rgb[1]), static_cast<unsigned>(rgb[2]),
                     static_cast<unsigned>(v.label), static_cast<double>(v.confidence));
       out += line;
+      for (int c = 0; c < num_classes; ++c) {
+        std::snprintf(line, sizeof(line), " %.6f",
+                      static_cast<double>(probabilities[static_cast<std::size_t>(c)]));
+        out += line;
+      }
+      out += '\n';
     }
   }
   return out;
@@ -140,6 +156,70 @@ Result<std::string> plyBytes(const MapIndex& index, const PlyExportOptions& opti
 Status writePly(const MapIndex& index, const std::string& path, const PlyExportOptions& options) {
   SEMMAP_ASSIGN_OR_RETURN(std::string bytes, plyBytes(index, options));
   return writeBytes(path, bytes, "PLY");
+}
+
+Status VoxelArraysOptions::validate() const {
+  if (!(min_belief >= 0.0f && min_belief <= 1.0f)) {
+    return invalidArgumentError("voxel arrays min_belief " + std::to_string(min_belief) +
+                                " is not in [0, 1]");
+  }
+  return okStatus();
+}
+
+Result<std::string> voxelArraysNpzBytes(const MapIndex& index, const VoxelArraysOptions& options) {
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  const ClassTable& classes = index.map().classTable();
+  const int num_classes = index.numClasses();
+  const auto c_count = static_cast<std::uint64_t>(num_classes);
+  std::uint64_t n = 0;
+  for (const IndexedVoxel& v : index.voxels()) n += v.confidence >= options.min_belief ? 1 : 0;
+  npz::Array center{"center_W", "<f4", {n, 3}, {}}, key{"key", "<u2", {n, 3}, {}},
+      label{"label", "<u2", {n}, {}}, confidence{"confidence", "<f4", {n}, {}},
+      probabilities{"probabilities", "<f4", {n, c_count}, {}},
+      observations{"observations", "<u2", {n}, {}};
+  center.data.reserve(n * 12);
+  key.data.reserve(n * 6);
+  probabilities.data.reserve(n * c_count * 4);
+  std::vector<float> p(static_cast<std::size_t>(std::max(1, num_classes)));
+  for (const IndexedVoxel& v : index.voxels()) {
+    if (v.confidence < options.min_belief) continue;
+    for (int a = 0; a < 3; ++a) {
+      appendLittleEndian(center.data, v.center_W[a]);
+      appendLittleEndian(key.data, v.key[static_cast<std::size_t>(a)]);
+    }
+    appendLittleEndian(label.data, static_cast<std::uint16_t>(v.label));
+    appendLittleEndian(confidence.data, v.confidence);
+    v.node->probabilities(num_classes, p.data());
+    for (int c = 0; c < num_classes; ++c)
+      appendLittleEndian(probabilities.data, p[static_cast<std::size_t>(c)]);
+    appendLittleEndian(observations.data, v.observations);
+  }
+  std::vector<std::u32string> names;
+  std::size_t width = 1;
+  for (const ClassInfo& c : classes.classes()) {
+    names.push_back(npz::decodeUtf8(c.name));
+    width = std::max(width, names.back().size());
+  }
+  npz::Array class_names{"class_names", "<U" + std::to_string(width), {names.size()}, {}};
+  npz::Array class_rgb{"class_rgb", "|u1", {names.size(), 3}, {}};
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    for (std::size_t k = 0; k < width; ++k) {
+      appendLittleEndian(class_names.data,
+                         static_cast<std::uint32_t>(k < names[i].size() ? names[i][k] : 0));
+    }
+    for (const std::uint8_t channel : classes.classes()[i].rgb)
+      class_rgb.data.push_back(static_cast<char>(channel));
+  }
+  npz::Array voxel_size{"voxel_size_m", "<f8", {}, {}};
+  appendLittleEndian(voxel_size.data, index.voxelSizeM());
+  return npz::npzBytes({center, key, label, confidence, probabilities, observations, class_names,
+                        class_rgb, voxel_size});
+}
+
+Status writeVoxelArraysNpz(const MapIndex& index, const std::string& path,
+                           const VoxelArraysOptions& options) {
+  SEMMAP_ASSIGN_OR_RETURN(std::string bytes, voxelArraysNpzBytes(index, options));
+  return writeBytes(path, bytes, "npz");
 }
 
 std::string objectsToJson(const std::vector<MapObject>& objects, const ClassTable& classes,

@@ -53,11 +53,9 @@ Status writeTopDown(const MapIndex& index, const std::vector<MapObject>& objects
 }  // namespace
 
 std::optional<MapFileFormat> parseMapFileFormat(std::string_view name) {
-  if (name == "smap") return MapFileFormat::kSmap;
-  if (name == "ot") return MapFileFormat::kOctomap;
-  if (name == "ply") return MapFileFormat::kPly;
-  if (name == "json") return MapFileFormat::kObjectsJson;
-  if (name == "png") return MapFileFormat::kTopDownPng;
+  for (const MapFileFormat f : kAllMapFileFormats) {
+    if (name == toString(f)) return f;
+  }
   return std::nullopt;
 }
 
@@ -65,10 +63,16 @@ std::string_view toString(MapFileFormat format) {
   switch (format) {
     case MapFileFormat::kSmap:
       return "smap";
-    case MapFileFormat::kOctomap:
+    case MapFileFormat::kColorOctomap:
       return "ot";
+    case MapFileFormat::kBinaryOctomap:
+      return "bt";
+    case MapFileFormat::kSemanticOctomap:
+      return "semantic-ot";
     case MapFileFormat::kPly:
       return "ply";
+    case MapFileFormat::kVoxelArraysNpz:
+      return "npz";
     case MapFileFormat::kObjectsJson:
       return "json";
     case MapFileFormat::kTopDownPng:
@@ -77,15 +81,36 @@ std::string_view toString(MapFileFormat format) {
   return "unknown";
 }
 
+std::string mapFileFormatList() {
+  std::string out;
+  for (const MapFileFormat f : kAllMapFileFormats) {
+    if (!out.empty()) out += ", ";
+    out += toString(f);
+  }
+  return out;
+}
+
 bool needsIndex(MapFileFormat format) {
-  return format != MapFileFormat::kSmap && format != MapFileFormat::kOctomap;
+  switch (format) {
+    case MapFileFormat::kSmap:
+    case MapFileFormat::kColorOctomap:
+    case MapFileFormat::kBinaryOctomap:
+    case MapFileFormat::kSemanticOctomap:
+      return false;
+    default:
+      return true;
+  }
 }
 
 Status writeMapFile(const SemanticMap& map, MapFileFormat format, std::ostream& out) {
   switch (format) {
     case MapFileFormat::kSmap:
       return writeAll(out, map.serialize());
-    case MapFileFormat::kOctomap:
+    case MapFileFormat::kColorOctomap:
+      return map.writeOctovisColorTree(out);
+    case MapFileFormat::kBinaryOctomap:
+      return map.writeOccupancyBinaryTree(out);
+    case MapFileFormat::kSemanticOctomap:
       return map.writeOctomapTree(out);
     default:
       return invalidArgumentError("map file format " + std::string(toString(format)) +
@@ -97,6 +122,10 @@ Status writeMapFile(const MapIndex& index, MapFileFormat format, std::ostream& o
   if (!needsIndex(format)) return writeMapFile(index.map(), format, out);
   if (format == MapFileFormat::kPly) {
     SEMMAP_ASSIGN_OR_RETURN(const std::string bytes, plyBytes(index));
+    return writeAll(out, bytes);
+  }
+  if (format == MapFileFormat::kVoxelArraysNpz) {
+    SEMMAP_ASSIGN_OR_RETURN(const std::string bytes, voxelArraysNpzBytes(index));
     return writeAll(out, bytes);
   }
   SEMMAP_ASSIGN_OR_RETURN(const std::vector<MapObject> objects, allObjects(index));

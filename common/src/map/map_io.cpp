@@ -466,35 +466,84 @@ Status SemanticMap::writeOctomapTree(std::ostream& out) const {
   return okStatus();
 }
 
+namespace {
+
+/// Calls fn(key) for every leaf-depth key an occupied leaf of `tree` covers
+/// (a pruned leaf at depth d with centre key k covers [k - half, k + half - 1]
+/// per axis, half = 2^(15 - d)), so stock trees get leaf-size voxels whatever
+/// our pruning merged; they prune again on their own.
+template <typename Fn>
+void forEachOccupiedLeafKey(const SemanticOcTree& tree, Fn&& fn) {
+  const unsigned max_depth = tree.getTreeDepth();
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!tree.isNodeOccupied(*it)) continue;
+    const octomap::OcTreeKey key = it.getKey();
+    const unsigned depth = it.getDepth();
+    if (depth == max_depth) {
+      fn(key, *it);
+      continue;
+    }
+    const std::uint32_t half = 1u << (max_depth - 1 - depth);
+    for (std::uint32_t x = key[0] - half; x < key[0] + half; ++x)
+      for (std::uint32_t y = key[1] - half; y < key[1] + half; ++y)
+        for (std::uint32_t z = key[2] - half; z < key[2] + half; ++z)
+          fn(octomap::OcTreeKey(static_cast<octomap::key_type>(x),
+                                static_cast<octomap::key_type>(y),
+                                static_cast<octomap::key_type>(z)),
+             *it);
+  }
+}
+
+}  // namespace
+
 Status SemanticMap::writeOctovisColorTree(const std::string& path) const {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) return internalError("cannot open ColorOcTree file " + path + " for writing");
+  SEMMAP_RETURN_IF_ERROR(writeOctovisColorTree(out));
+  out.close();
+  if (!out) return internalError("cannot write ColorOcTree file " + path);
+  return okStatus();
+}
+
+Status SemanticMap::writeOctovisColorTree(std::ostream& out) const {
   try {
     octomap::ColorOcTree color_tree(tree_->getResolution());
-    for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
-      if (!tree_->isNodeOccupied(*it)) continue;
-      const octomap::OcTreeKey key = it.getKey();
-      color_tree.setNodeValue(key, it->getLogOdds(), true);
-      const auto rgb = classes_.color(static_cast<ClassId>(it->argmax(numClasses())));
-      color_tree.setNodeColor(key, rgb[0], rgb[1], rgb[2]);
-    }
+    const int num_classes = numClasses();
+    forEachOccupiedLeafKey(
+        *tree_, [&](const octomap::OcTreeKey& key, const SemanticOcTreeNode& node) {
+          octomap::ColorOcTreeNode* leaf = color_tree.setNodeValue(key, node.getLogOdds(), true);
+          const auto rgb = classes_.color(static_cast<ClassId>(node.argmax(num_classes)));
+          leaf->setColor(rgb[0], rgb[1], rgb[2]);
+        });
+    // Inner nodes get their occupancy and the mean colour of their children.
     color_tree.updateInnerOccupancy();
-    if (!color_tree.write(path)) return internalError("cannot write ColorOcTree file " + path);
+    if (!color_tree.write(out)) return internalError("cannot write the ColorOcTree");
   } catch (const std::exception& e) {
-    return internalError("writing ColorOcTree file " + path + ": " + e.what());
+    return internalError(std::string("writing the ColorOcTree: ") + e.what());
   }
   return okStatus();
 }
 
 Status SemanticMap::writeOccupancyBinaryTree(const std::string& path) const {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) return internalError("cannot open OctoMap file " + path + " for writing");
+  SEMMAP_RETURN_IF_ERROR(writeOccupancyBinaryTree(out));
+  out.close();
+  if (!out) return internalError("cannot write OctoMap file " + path);
+  return okStatus();
+}
+
+Status SemanticMap::writeOccupancyBinaryTree(std::ostream& out) const {
   try {
     octomap::OcTree occupancy(tree_->getResolution());
-    for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
-      if (!tree_->isNodeOccupied(*it)) continue;
-      occupancy.setNodeValue(it.getKey(), it->getLogOdds(), true);
-    }
+    forEachOccupiedLeafKey(*tree_,
+                           [&](const octomap::OcTreeKey& key, const SemanticOcTreeNode& node) {
+                             occupancy.setNodeValue(key, node.getLogOdds(), true);
+                           });
     occupancy.updateInnerOccupancy();
-    if (!occupancy.writeBinary(path)) return internalError("cannot write OctoMap file " + path);
+    if (!occupancy.writeBinary(out)) return internalError("cannot write the OctoMap .bt tree");
   } catch (const std::exception& e) {
-    return internalError("writing OctoMap file " + path + ": " + e.what());
+    return internalError(std::string("writing the OctoMap .bt tree: ") + e.what());
   }
   return okStatus();
 }

@@ -33,6 +33,19 @@ TEST(ArgParserTest, RejectsUnknownAndMissing) {
   EXPECT_STATUS_CODE(p.parse({"--json=1"}), StatusCode::kInvalidArgument);
 }
 
+TEST(ArgParserTest, OldNamesStayAliases) {
+  ArgParser p("semmap test", "A test command.");
+  p.option("max-range-m", "M", "range").alias("max-range", "max-range-m");
+  p.flag("free-space", "carve").alias("carve", "free-space");
+  ASSERT_OK(p.parse({"--max-range=3", "--carve"}));
+  EXPECT_EQ(p.get("max-range-m"), "3");
+  EXPECT_TRUE(p.flagSet("free-space"));
+  ASSERT_OK(p.parse({"--max-range-m", "4"}));
+  EXPECT_EQ(p.get("max-range-m"), "4");
+  EXPECT_NE(p.helpText().find("--max-range-m M  (also --max-range)"), std::string::npos)
+      << p.helpText();
+}
+
 TEST(ArgParserTest, ConvertsNumbersStrictly) {
   EXPECT_EQ(*parseInt(" 42 ", "x"), 42);
   EXPECT_FALSE(parseInt("42x", "x").isOk());

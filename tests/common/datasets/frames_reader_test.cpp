@@ -94,11 +94,39 @@ TEST_F(FramesLayoutTest, ExplicitLabelsDirAndSelection) {
   EXPECT_STATUS_CODE(open(options).status(), StatusCode::kNotFound);
 }
 
+// Issue 21: 3DMatch keeps camera-intrinsics.txt at the scene root and the
+// frames in seq-NN/ folders.
+TEST_F(FramesLayoutTest, ThreeDMatchSceneRootWithSequenceFolders) {
+  const fs::path scene = tmp_.path() / "scene";
+  fs::create_directories(scene);
+  fs::rename(root_ / "camera-intrinsics.txt", scene / "camera-intrinsics.txt");
+  fs::rename(root_, scene / "seq-01");
+  fs::copy(scene / "seq-01", scene / "seq-02", fs::copy_options::recursive);
+  auto one = openDataset((scene / "seq-01").string());
+  ASSERT_OK(one.status());
+  EXPECT_EQ((*one)->size(), 3u);
+  auto frame = (*one)->read(0);
+  ASSERT_OK(frame.status());
+  EXPECT_DOUBLE_EQ(frame->camera.fx(), 7.0);
+  EXPECT_EQ(sceneSequenceFolders(scene.string()),
+            (std::vector<std::string>{(scene / "seq-01").string(), (scene / "seq-02").string()}));
+  EXPECT_TRUE(sceneSequenceFolders((scene / "seq-01").string()).empty());
+  // The root with several sequences names them; with one it is that one.
+  const Status several = openDataset(scene.string()).status();
+  EXPECT_STATUS_CODE(several, StatusCode::kInvalidArgument);
+  EXPECT_NE(several.message().find("2 sequences (seq-01, seq-02)"), std::string::npos) << several;
+  fs::remove_all(scene / "seq-02");
+  auto root = openDataset(scene.string());
+  ASSERT_OK(root.status());
+  EXPECT_EQ((*root)->size(), 3u);
+}
+
 TEST_F(FramesLayoutTest, MissingIntrinsics) {
   fs::remove(root_ / "camera-intrinsics.txt");
   auto source = open();
   EXPECT_EQ(source.status().code(), StatusCode::kNotFound);
   EXPECT_NE(source.status().message().find("camera-intrinsics.txt"), std::string::npos);
+  EXPECT_NE(source.status().message().find("or in the folder above"), std::string::npos);
 }
 
 TEST_F(FramesLayoutTest, BadIntrinsicsMatrix) {

@@ -96,6 +96,38 @@ TEST_F(OsdLayoutTest, SelectionByPatternAndIndex) {
   EXPECT_STATUS_CODE(open("shape", "learn2").status(), StatusCode::kInvalidArgument);
 }
 
+// Issue 21: the dropped count is of the selection (learn2 is occluded but
+// not selected by learn1*).
+TEST_F(OsdLayoutTest, DroppedFramesAreThoseOfTheSelection) {
+  auto all = open("shape");
+  ASSERT_OK(all.status());
+  EXPECT_EQ((*all)->droppedFrames(), 1u);
+  auto some = open("shape", "learn1*");
+  ASSERT_OK(some.status());
+  EXPECT_EQ((*some)->size(), 1u);
+  EXPECT_EQ((*some)->droppedFrames(), 0u) << (*some)->droppedReason();
+  EXPECT_TRUE((*some)->droppedReason().empty());
+}
+
+// Issue 21: an unorganised cloud (one row of points) is named as such and
+// skipped, not reported as an impossible image size.
+TEST_F(OsdLayoutTest, UnorganisedCloudsAreNamedAndSkipped) {
+  writePng(root_ / "learn3-depth.png", u16(20, 1, 800));
+  writePng(root_ / "learn3-color.png", cv::Mat(1, 20, CV_8UC3, cv::Scalar(5, 6, 7)));
+  writePng(root_ / "learn3-instance.png", cv::Mat(1, 20, CV_8UC1, cv::Scalar(1)));
+  auto source = open("object");
+  ASSERT_OK(source.status());
+  ASSERT_EQ((*source)->size(), 3u);
+  for (std::size_t i = 0; i < (*source)->size(); ++i) EXPECT_NE((*source)->frameName(i), "learn3");
+  EXPECT_EQ((*source)->droppedFrames(), 1u);
+  EXPECT_NE((*source)->droppedReason().find("learn3 (unorganised point cloud: 20 × 1)"),
+            std::string::npos)
+      << (*source)->droppedReason();
+  const Status only = open("object", "learn3").status();
+  EXPECT_STATUS_CODE(only, StatusCode::kInvalidArgument);
+  EXPECT_NE(only.message().find("unorganised point cloud: 20 × 1"), std::string::npos) << only;
+}
+
 TEST_F(OsdLayoutTest, ClassTableFileAndCameraOverride) {
   writeText(root_ / "classes-shape.txt",
             "0 background 1 1 1\n1 box 2 2 2\n2 cylinder 3 3 3\n255 unlabelled 0 0 0\n");

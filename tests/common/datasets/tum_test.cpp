@@ -137,8 +137,10 @@ TEST(TumWriterTest, RefusesNonEmptyFolderUnlessOverwrite) {
   TempDir tmp;
   writeSequence(tmp.file("seq"), 2);
   writeText(tmp.path() / "seq" / "notes.md", "keep me");
-  EXPECT_STATUS_CODE(TumWriter::open(tmp.file("seq"), makeClasses(3)).status(),
-                     StatusCode::kInvalidArgument);
+  const Status refused = TumWriter::open(tmp.file("seq"), makeClasses(3)).status();
+  EXPECT_STATUS_CODE(refused, StatusCode::kInvalidArgument);
+  // The message names the flag a user passes (issue 21: it said "overwrite").
+  EXPECT_NE(refused.message().find("--overwrite"), std::string::npos) << refused;
   auto writer = TumWriter::open(tmp.file("seq"), makeClasses(3), /*overwrite=*/true);
   ASSERT_OK(writer.status());
   ASSERT_OK((*writer)->write(makeFrame(7, 50.0)));

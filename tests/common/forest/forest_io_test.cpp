@@ -1,7 +1,9 @@
 // Model files: exact round trips and clean errors for every kind of damage.
 // Meant to run under AddressSanitizer/UBSan as well (SEMMAP_SANITIZE=ON).
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -96,6 +98,54 @@ TEST(ForestIoTest, EveryHeaderByteFlippedIsACleanError) {
       ASSERT_TRUE(isCleanError(s)) << "byte " << i << " mask " << int{mask} << ": " << s;
     }
   }
+}
+
+// Issue 21: the same data, options and seed give byte-identical model files
+// (format 1 stored the training time, so no two runs' files matched).
+TEST(ForestIoTest, TheSameSeedWritesTheSameBytes) {
+  TrainOptions o = smallTrainOptions();
+  o.trees.max_depth = 4;
+  o.trees.candidates_per_family = 12;
+  o.trees.thresholds_per_feature = 4;
+  std::vector<RgbdFrame> frames;
+  for (int i = 0; i < 4; ++i)
+    frames.push_back(toyFrame(24, 18, 40 + static_cast<std::uint64_t>(i)));
+  auto again = trainForest(trainingDataFromFrames(frames, toyClasses(3)), o);
+  ASSERT_OK(again.status());
+  EXPECT_EQ(serializeForest(*again), serializeForest(smallForest()));
+  EXPECT_GT(again->trainingStats().training_time_s, 0.0) << "the run still knows its time";
+  auto loaded = deserializeForest(serializeForest(*again));
+  ASSERT_OK(loaded.status());
+  EXPECT_TRUE(std::isnan(loaded->trainingStats().training_time_s)) << "not in the file";
+}
+
+// A model file of format 1 (tests/common/forest/testdata/tiny_v1.forest,
+// written by `semmap train --data <synth 4 frames 160x120 seed 3> --trees 2
+// --pixels 200 --max-depth 4 --candidates 10 --min-support 5 --seed 5`
+// before format 2) still loads, with its recorded training time.
+TEST(ForestIoTest, FormatOneFilesStillLoad) {
+  const std::string path = SEMMAP_SOURCE_DIR "/tests/common/forest/testdata/tiny_v1.forest";
+  std::ifstream in(path, std::ios::binary);
+  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                  std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), kHeaderBytes);
+  std::uint32_t version = 0;
+  std::memcpy(&version, bytes.data() + 8, 4);
+  ASSERT_EQ(version, 1u);
+  auto forest = loadForest(path);
+  ASSERT_OK(forest.status());
+  EXPECT_EQ((*forest)->numTrees(), 2);
+  EXPECT_EQ((*forest)->numClasses(), 5);
+  EXPECT_EQ((*forest)->trainingStats().num_samples, 800u);
+  EXPECT_GT((*forest)->trainingStats().training_time_s, 0.0);
+  // Written again it is format 2 and loads as the same forest.
+  const std::vector<std::uint8_t> v2 = serializeForest(**forest);
+  std::memcpy(&version, v2.data() + 8, 4);
+  EXPECT_EQ(version, kForestFormatVersion);
+  EXPECT_EQ(v2.size(), bytes.size() - 8) << "format 2 is format 1 without the 8-byte time";
+  auto back = deserializeForest(v2);
+  ASSERT_OK(back.status());
+  EXPECT_TRUE(*back == **forest);
 }
 
 TEST(ForestIoTest, WrongVersionSaysSo) {

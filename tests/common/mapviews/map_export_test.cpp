@@ -3,8 +3,10 @@
 // RFC 8259 JSON (a strict validating parser below), PNG (decoded by
 // OpenCV's reader). python3-open3d is not packaged for Debian 12, so the
 // PLY file is checked against the format itself.
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -106,9 +108,13 @@ TEST(PlyExportTest, BinaryFileFollowsThePlySpecification) {
   const PlyHeader h = parsePlyHeader(bytes);
   EXPECT_EQ(h.format, "binary_little_endian");
   EXPECT_EQ(h.vertices, index.size());
-  const std::vector<std::pair<std::string, std::string>> expected = {
+  std::vector<std::pair<std::string, std::string>> expected = {
       {"float", "x"},     {"float", "y"},    {"float", "z"},      {"uchar", "red"},
       {"uchar", "green"}, {"uchar", "blue"}, {"ushort", "label"}, {"float", "confidence"}};
+  // One probability per class, by index (issue 21).
+  const int num_classes = index.numClasses();
+  ASSERT_GT(num_classes, 2);
+  for (int c = 0; c < num_classes; ++c) expected.emplace_back("float", "prob_" + std::to_string(c));
   ASSERT_EQ(h.properties, expected);
   std::size_t stride = 0;
   for (const auto& [type, name] : h.properties) stride += plyTypeSize(type);
@@ -132,7 +138,21 @@ TEST(PlyExportTest, BinaryFileFollowsThePlySpecification) {
     EXPECT_EQ(static_cast<std::uint8_t>(p[14]), rgb[2]);
     EXPECT_EQ(label, v.label);
     EXPECT_EQ(conf, v.confidence);
+    std::vector<float> prob(static_cast<std::size_t>(num_classes)), want(prob.size());
+    std::memcpy(prob.data(), p + 21, 4 * prob.size());
+    v.node->probabilities(num_classes, want.data());
+    EXPECT_EQ(prob, want);
+    EXPECT_EQ(prob[v.label], v.confidence);
+    double sum = 0;
+    for (const float q : prob) sum += q;
+    EXPECT_NEAR(sum, 1.0, 1e-5);
   }
+  // Without the probabilities the file is the short form.
+  PlyExportOptions plain;
+  plain.class_probabilities = false;
+  auto short_form = plyBytes(index, plain);
+  ASSERT_OK(short_form.status());
+  EXPECT_EQ(parsePlyHeader(*short_form).properties.size(), 8u);
 }
 
 TEST(PlyExportTest, AsciiFileHasOneLinePerVertexAndThresholdFilters) {
@@ -157,6 +177,14 @@ TEST(PlyExportTest, AsciiFileHasOneLinePerVertexAndThresholdFilters) {
     int r, g, b, label;
     ASSERT_TRUE(static_cast<bool>(in >> x >> y >> z >> r >> g >> b >> label >> conf)) << line;
     EXPECT_GE(conf, 0.9 - 1e-6);
+    double sum = 0, q = 0;
+    int probabilities = 0;
+    while (in >> q) {
+      sum += q;
+      ++probabilities;
+    }
+    EXPECT_EQ(probabilities, scene.index->numClasses()) << line;
+    EXPECT_NEAR(sum, 1.0, 1e-4) << line;
     EXPECT_LT(label, synth::kNumClasses);
     ++lines;
   }
@@ -273,6 +301,65 @@ class JsonValidator {
   std::size_t i_ = 0;
   std::size_t objects_ = 0;
 };
+
+/// Runs a command; stdout, or nullopt when it did not exit 0.
+std::optional<std::string> commandOutput(const std::string& command, const TempDir& dir) {
+  const std::string out = dir.file("command.out");
+  const int status = std::system((command + " > " + out + " 2>&1").c_str());
+  if (status != 0) {
+    ADD_FAILURE() << command << " failed:\n" << readAll(out);
+    return std::nullopt;
+  }
+  return readAll(out);
+}
+
+TEST(NpzExportTest, PythonReadsEveryArrayWithTheStandardLibraryOrNumpy) {
+  if (std::system("python3 -c 'import zipfile, struct, ast' > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "python3 is not on PATH";
+  const auto& scene = fusedScene();
+  const MapIndex& index = *scene.index;
+  TempDir dir;
+  ASSERT_OK(writeVoxelArraysNpz(index, dir.file("map.npz")));
+  const std::string bytes = readAll(dir.file("map.npz"));
+  // A stored ZIP: local header first, end-of-central-directory last.
+  ASSERT_GT(bytes.size(), 22u);
+  EXPECT_EQ(bytes.substr(0, 4), std::string("PK\x03\x04", 4));
+  EXPECT_EQ(bytes.substr(bytes.size() - 22, 4), std::string("PK\x05\x06", 4));
+  auto again = voxelArraysNpzBytes(index);
+  ASSERT_OK(again.status());
+  EXPECT_EQ(*again, bytes) << "the same map gives the same bytes";
+
+  // scripts/load_npz.py is the loader docs/map.md shows: numpy.load when
+  // NumPy is installed, zipfile + struct (CRC-checked) when it is not.
+  const auto out = commandOutput(
+      "python3 " SEMMAP_SOURCE_DIR "/scripts/load_npz.py " + dir.file("map.npz") + " --json", dir);
+  ASSERT_TRUE(out.has_value());
+  const int c = index.numClasses();
+  EXPECT_NE(out->find("\"voxels\": " + std::to_string(index.size()) + ","), std::string::npos)
+      << *out;
+  EXPECT_NE(out->find("\"classes\": " + std::to_string(c) + ","), std::string::npos) << *out;
+  EXPECT_NE(out->find("\"labels_are_argmax\": true"), std::string::npos) << *out;
+  EXPECT_NE(out->find("\"center_shape\": [" + std::to_string(index.size()) + ", 3]"),
+            std::string::npos)
+      << *out;
+  std::string counts = "\"label_counts\": [";
+  for (int k = 0; k < c; ++k) {
+    counts += (k ? ", " : "") + std::to_string(index.voxelsOfClass(static_cast<ClassId>(k)).size());
+  }
+  EXPECT_NE(out->find(counts + "]"), std::string::npos) << *out << "\nwant " << counts;
+  std::string names = "\"class_names\": [";
+  for (int k = 0; k < c; ++k) {
+    names += (k ? ", \"" : "\"") + index.map().classTable().classes()[k].name + "\"";
+  }
+  EXPECT_NE(out->find(names + "]"), std::string::npos) << *out;
+  const std::size_t err = out->find("\"max_row_sum_error\": ");
+  ASSERT_NE(err, std::string::npos);
+  EXPECT_LT(std::stod(out->substr(err + 21)), 1e-4) << *out;
+
+  VoxelArraysOptions bad;
+  bad.min_belief = -1.0f;
+  EXPECT_STATUS_CODE(voxelArraysNpzBytes(index, bad).status(), StatusCode::kInvalidArgument);
+}
 
 TEST(JsonExportTest, ObjectListIsValidJsonWithOneEntryPerObject) {
   const auto& scene = fusedScene();

@@ -26,6 +26,9 @@ class ArgParser {
                     std::optional<std::string> default_value = std::nullopt);
   /// A boolean flag (no value).
   ArgParser& flag(std::string name, std::string help);
+  /// `--old_name` is accepted as `--name` (declared before): an old
+  /// spelling kept working after a rename; --help lists it beside the name.
+  ArgParser& alias(std::string old_name, const std::string& name);
   /// A named positional argument (documentation only; order matters).
   ArgParser& positional(std::string name, std::string help, bool required = true);
 
@@ -60,6 +63,7 @@ class ArgParser {
   std::string summary_;
   std::vector<std::string> order_;
   std::map<std::string, Spec, std::less<>> specs_;
+  std::map<std::string, std::string, std::less<>> aliases_;  // old name -> name
   std::vector<PositionalSpec> positional_specs_;
   std::map<std::string, std::vector<std::string>, std::less<>> values_;
   std::vector<std::string> positionals_;

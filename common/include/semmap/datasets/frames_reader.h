@@ -2,6 +2,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "semmap/datasets/frame_source.h"
 
@@ -13,15 +14,22 @@ namespace semmap {
 /// `frame-NNNNNN.pose.txt` (4×4 camera-to-world T_W_C, row-major, metres;
 /// when any frame has one, every frame needs one) and
 /// `camera-intrinsics.txt` (3×3 K; the image size is the first depth
-/// image's). Labels: DatasetOptions::labels_dir, or `<dir>-labels` beside the
-/// dataset when it exists, holding `frame-NNNNNN.label.png` (in the depth
-/// pixel grid) and `classes.txt`; a frame without a label file has no
-/// labels. Frame index for selection = NNNNNN; frame name = "frame-NNNNNN";
-/// timestamp_s = NNNNNN (the layout has no clock).
-/// Colour and depth must have the same size; whether they are registered is
-/// a property of the data (7-Scenes colour is not) that the reader leaves
-/// alone.
+/// image's) in the folder or, as 3DMatch keeps it, in its parent: a scene
+/// root with the intrinsics and the frames in `seq-NN/` folders. Labels:
+/// DatasetOptions::labels_dir, or `<dir>-labels` beside the dataset when it exists, holding
+/// `frame-NNNNNN.label.png` (in the depth pixel grid) and `classes.txt`; a frame without a label
+/// file has no labels. Frame index for selection = NNNNNN; frame name = "frame-NNNNNN"; timestamp_s
+/// = NNNNNN (the layout has no clock). Colour and depth must have the same size; whether they are
+/// registered is a property of the data (7-Scenes colour is not) that the reader leaves alone.
 Result<std::unique_ptr<FrameSource>> openFramesDataset(const std::string& dir,
                                                        const DatasetOptions& options);
+
+/// The sequence folders of a 3DMatch-style scene root: subfolders (in
+/// natural order) holding frame-NNNNNN.depth.png files, when `dir` itself
+/// holds none. Empty for anything else. openDataset() opens a root with one
+/// sequence as that sequence and refuses one with several, listing them;
+/// the CLI's repeatable --data opens every sequence of a root, one source
+/// per folder (pass a sequence folder to select it).
+std::vector<std::string> sceneSequenceFolders(const std::string& dir);
 
 }  // namespace semmap

@@ -19,12 +19,20 @@ namespace semmap {
 ///                     TreeTrainingParams, TrainingStats, the trees
 ///   u64 checksum      FNV-1a 64 over the payload
 ///
+/// Version 2 (issue 21) leaves the training time out, so two trainings
+/// with the same data, options and seed write byte-identical files
+/// (`cmp` checks determinism); version 1 files, which carry it after the
+/// sample count, still load (TrainingStats::training_time_s from the file;
+/// a version 2 file loads it as NaN: not recorded).
+///
 /// Every count is bounded before anything is allocated (classes ≤
 /// kMaxClasses, trees ≤ TreeTrainingParams::kMaxTrees, nodes ≤
 /// RandomForest::kMaxNodesPerTree and ≤ the bytes left), and the decoded
 /// forest goes through RandomForest::create(), so hostile files end in a
 /// Status, never in a crash, a huge allocation or a loop.
-inline constexpr std::uint32_t kForestFormatVersion = 1;
+inline constexpr std::uint32_t kForestFormatVersion = 2;
+/// The oldest version deserializeForest reads.
+inline constexpr std::uint32_t kOldestForestFormatVersion = 1;
 
 /// Serialises a forest to bytes / a file. Exact: load(save(f)) == f.
 std::vector<std::uint8_t> serializeForest(const RandomForest& forest);

@@ -20,8 +20,9 @@ struct TrainOptions {
   FeatureParams features;
   TreeTrainingParams trees;
   int threads = kDefaultThreads;  ///< 0 = all cores; the result does not depend on it
-  /// Progress line on stderr (nodes done, depth, elapsed, ETA), shown only
-  /// when stderr is a terminal.
+  /// Progress on stderr (samples in leaves, rate, ETA, tree, nodes, depth;
+  /// semmap/core/progress.h): redrawn in place on a terminal, a whole line
+  /// every 10 s or 10 % otherwise.
   bool show_progress = true;
 
   Status validate() const;

@@ -112,8 +112,14 @@ struct TreeTrainingParams {
 struct TrainingStats {
   std::uint32_t num_images = 0;   ///< training images over all trees
   std::uint64_t num_samples = 0;  ///< sampled training pixels over all trees
+  /// Wall time of the training run that made this forest; NaN when not
+  /// recorded (model files of format 2 leave it out so they depend on the
+  /// data, options and seed alone). Not part of equality, for the same
+  /// reason: two runs with the same seed make equal forests.
   double training_time_s = 0.0;
-  friend bool operator==(const TrainingStats&, const TrainingStats&) = default;
+  friend bool operator==(const TrainingStats& a, const TrainingStats& b) {
+    return a.num_images == b.num_images && a.num_samples == b.num_samples;
+  }
 };
 
 /// An immutable trained random forest: the class table, the prior π that

@@ -19,6 +19,9 @@ struct PlyExportOptions {
   PlyEncoding encoding = PlyEncoding::kBinaryLittleEndian;
   /// Only voxels whose argmax belief is at least this (in [0, 1]).
   float min_belief = 0.0f;
+  /// One `property float prob_<class index>` per class of the map: the
+  /// voxel's normalised class probabilities (they sum to 1).
+  bool class_probabilities = true;
   Status validate() const;
 };
 
@@ -28,14 +31,46 @@ struct PlyExportOptions {
 ///   property float x, y, z (voxel centre, metres, world frame) /
 ///   property uchar red, green, blue (argmax class colour) /
 ///   property ushort label (argmax class index) /
-///   property float confidence (its probability) / end_header
+///   property float confidence (its probability) /
+///   property float prob_0 … prob_<C-1> (every class's probability, unless
+///   class_probabilities is off) / end_header
 /// then N vertices in voxel-index order. MeshLab, CloudCompare and Open3D
-/// read x y z and red green blue and ignore the extra properties. Classes
-/// are listed in `comment class <index> <name>` lines.
+/// read x y z and red green blue; Open3D's tensor reader
+/// (open3d.t.io.read_point_cloud) and PCL (a point type with those fields)
+/// also read the scalar properties by name. Classes are listed in
+/// `comment class <index> <name>` lines.
 Result<std::string> plyBytes(const MapIndex& index, const PlyExportOptions& options = {});
 /// Writes plyBytes() to `path`; kInternal naming the file on failure.
 Status writePly(const MapIndex& index, const std::string& path,
                 const PlyExportOptions& options = {});
+
+struct VoxelArraysOptions {
+  /// Only voxels whose argmax belief is at least this (in [0, 1]).
+  float min_belief = 0.0f;
+  Status validate() const;
+};
+
+/// The index's voxels as a NumPy .npz archive (an uncompressed ZIP of .npy
+/// 1.0 arrays, little-endian; `numpy.load(path)` opens it, and any ZIP
+/// reader lists it). N voxels in voxel-index order, C classes:
+///   center_W       float32 (N, 3)  voxel centre, metres, world frame
+///   key            uint16  (N, 3)  OctoMap leaf key
+///   label          uint16  (N,)    argmax class index
+///   confidence     float32 (N,)    its probability
+///   probabilities  float32 (N, C)  every class's probability (rows sum to 1)
+///   observations   uint16  (N,)    class observations fused into the voxel
+///   class_names    <U      (C,)    class names by index
+///   class_rgb      uint8   (C, 3)  class colours
+///   voxel_size_m   float64 ()      leaf edge length
+/// docs/map.md shows how to load it. Byte-identical for the same map.
+/// kInvalidArgument for bad options; kResourceExhausted when the archive
+/// would pass 4 GiB (the ZIP format without its 64-bit extension).
+Result<std::string> voxelArraysNpzBytes(const MapIndex& index,
+                                        const VoxelArraysOptions& options = {});
+/// Writes voxelArraysNpzBytes() to `path`; kInternal naming the file on
+/// failure.
+Status writeVoxelArraysNpz(const MapIndex& index, const std::string& path,
+                           const VoxelArraysOptions& options = {});
 
 /// A JSON document {"voxel_size_m", "classes": [{"index", "name", "rgb"}],
 /// "objects": [{"rank", "class_id", "class", "centroid_W", "box_min_W",

@@ -164,12 +164,15 @@ class SemanticMap {
   Status writeOctomapTree(const std::string& path) const;
   /// The same .ot bytes to any stream (no temporary file).
   Status writeOctomapTree(std::ostream& out) const;
-  /// A ColorOcTree .ot of the occupied voxels coloured by their argmax
-  /// class's table colour, for octovis.
+  /// A ColorOcTree .ot of the occupied voxels (their log-odds) coloured by
+  /// their argmax class's table colour, for octovis and any program linking
+  /// stock liboctomap (no custom tree type to register).
   Status writeOctovisColorTree(const std::string& path) const;
-  /// A plain occupancy OcTree .bt (binary) of the occupied voxels, for
-  /// octovis and any OctoMap tool.
+  Status writeOctovisColorTree(std::ostream& out) const;
+  /// A plain occupancy OcTree .bt (binary: occupied or not) of the occupied
+  /// voxels, for octovis and any OctoMap tool (OcTree::readBinary).
   Status writeOccupancyBinaryTree(const std::string& path) const;
+  Status writeOccupancyBinaryTree(std::ostream& out) const;
 
   /// Recomputes counts (after structural changes outside integrate()).
   void recomputeCounts();

@@ -24,9 +24,11 @@
 namespace semmap::server {
 
 struct Model {
-  std::string name;       ///< file stem: "kitchen" for kitchen.forest
-  std::uint64_t version;  ///< unique per load, increasing
-  std::string file;       ///< file name inside the model directory
+  std::string name;  ///< file stem: "kitchen" for kitchen.forest
+  /// 1 for a name's first load, +1 for each later load of a changed file
+  /// under that name (counted per name, for the registry's lifetime).
+  std::uint64_t version;
+  std::string file;  ///< file name inside the model directory
   std::shared_ptr<const RandomForest> forest;
   /// Compiled once at load; shared by every session and batch (const).
   std::shared_ptr<const FastLabeller> labeller;
@@ -63,7 +65,8 @@ class ModelRegistry {
   /// loaded, unchanged ones keep their Model, vanished ones are dropped. A
   /// file that fails to load is skipped and reported; if it replaced a
   /// working model of the same name, that model stays. A missing directory
-  /// is an error in the report, not a failure.
+  /// is an error in the report, not a failure. Every error is logged here,
+  /// once, as "model file F skipped: why" (callers need not log them again).
   ScanReport rescan();
 
   /// kNotFound naming the model and listing the loaded ones.
@@ -81,7 +84,7 @@ class ModelRegistry {
   std::mutex scan_mutex_;  // serialises rescans
   mutable std::mutex mutex_;
   std::map<std::string, Entry> models_;
-  std::uint64_t next_version_ = 1;
+  std::map<std::string, std::uint64_t> last_version_;  // per model name
 };
 
 }  // namespace semmap::server

@@ -137,6 +137,11 @@ struct ServerOptions {
   /// Refuses a non-loopback listen or metrics address without TLS and
   /// tokens unless `insecure`, naming the flags to add.
   Status validate() const;
+  /// Valid but probably unintended combinations, one sentence each, logged
+  /// as warnings at start: a max_session_queue below max_stream_inflight
+  /// means one ordinary stream (its window full) gets frames refused with
+  /// RESOURCE_EXHAUSTED (docs/service.md, "Back-pressure").
+  std::vector<std::string> warnings() const;
 };
 
 /// Parses command-line arguments (without argv[0]). `--config FILE` reads

@@ -50,8 +50,10 @@ struct ServiceContext {
   /// the data folder. An admin also finds another tenant's loaded session
   /// by its id (when only one tenant uses it). kNotFound naming the id, the
   /// same whether the id is unused or another tenant's; kUnavailable while
-  /// sessions are restored.
-  Result<std::shared_ptr<Session>> findSession(const CallerIdentity& caller, const std::string& id);
+  /// sessions are restored. `access` says whether this counts as use
+  /// (restarts the idle timer; see SessionAccess).
+  Result<std::shared_ptr<Session>> findSession(const CallerIdentity& caller, const std::string& id,
+                                               SessionAccess access = SessionAccess::kUse);
   /// True when `caller` may see `session` (its tenant, or an admin).
   static bool maySee(const CallerIdentity& caller, const Session& session) {
     return caller.isAdmin() || session.owner() == caller.tenant;

@@ -35,6 +35,7 @@
 #include "semmap/core/result.h"
 #include "semmap/persist/session_store.h"
 #include "semmap/server/session.h"
+#include "semmap/server/session_manager.h"
 
 namespace semmap::server {
 
@@ -54,7 +55,8 @@ class SessionDurability {
 
   /// The loaded session, or the persisted one loaded back (unloaded when
   /// idle, or not restored at start). kNotFound when unknown.
-  Result<std::shared_ptr<Session>> find(const std::string& id);
+  Result<std::shared_ptr<Session>> find(const std::string& id,
+                                        SessionAccess access = SessionAccess::kUse);
   /// True when `id` has files but is not loaded (an unloaded session keeps
   /// its id: CreateSession/ImportMap with it are ALREADY_EXISTS).
   bool holdsUnloaded(const std::string& id) const;

@@ -23,6 +23,9 @@
 
 namespace semmap::server {
 
+/// Whether finding a session counts as using it (idle timeout).
+enum class SessionAccess { kUse, kPeek };
+
 class SessionManager {
  public:
   struct Options {
@@ -46,8 +49,11 @@ class SessionManager {
   Result<std::shared_ptr<Session>> create(const std::string& owner, const std::string& requested_id,
                                           std::shared_ptr<const Model> model, SemanticMap map,
                                           bool imported, int label_stride = 1);
-  /// By key (Session::key()); kNotFound naming the id part; touches the session.
-  Result<std::shared_ptr<Session>> get(const std::string& key);
+  /// By key (Session::key()); kNotFound naming the id part. kUse touches
+  /// the session (restarts its idle timer); kPeek, for reads that are not
+  /// use (GetSession, ListSessions, internal checks), does not.
+  Result<std::shared_ptr<Session>> get(const std::string& key,
+                                       SessionAccess access = SessionAccess::kUse);
   std::vector<std::shared_ptr<Session>> list() const;
   /// Removes and marks closed; kNotFound when unknown.
   Result<std::shared_ptr<Session>> close(const std::string& key);
