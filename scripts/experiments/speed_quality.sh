@@ -10,6 +10,10 @@
 # TABLES=grid: forests of min support SUPPORTS x max depth DEPTHS; 2D and 3D
 #   mean accuracy (`semmap eval3d`, default variant), node counts, label ms
 #   at strides 1 and 2 on 1 and 2 threads.
+# TABLES=callgrind (after grid): instructions of FastLabeller::label per
+#   frame for each grid forest (`semmap label`, 4 frames of 250-499, one
+#   thread, valgrind --tool=callgrind), at strides CG_STRIDES (default 1):
+#   the figure that compares forests on a loaded machine. ~3 min a run.
 #
 #   nice -n 10 scripts/experiments/speed_quality.sh      # OUT=/tmp/semmap-experiments
 #   TABLES=strides scripts/experiments/speed_quality.sh
@@ -23,6 +27,7 @@ DEPTHS="${DEPTHS:-16 20}"
 REPS="${REPS:-3}"
 STRIDES="${STRIDES:-1 2 3 4}"
 TABLES="${TABLES:-strides grid}"
+CG_STRIDES="${CG_STRIDES:-1}"
 BENCH="${BENCH:-$ROOT/build/bench/bench_labeller}"
 K="$DATA/7scenes-redkitchen"
 TABLE="$OUT/speed_quality.md"
@@ -95,7 +100,7 @@ if [[ " $TABLES " == *" strides "* ]]; then
   } >"$OUT/speed_quality_strides.md"
   cat "$OUT/speed_quality_strides.md"
 fi
-[[ " $TABLES " == *" grid "* ]] || exit 0
+if [[ " $TABLES " == *" grid "* ]]; then
 
 for s in $SUPPORTS; do
   for d in $DEPTHS; do
@@ -127,6 +132,8 @@ done
 
 # The table: one row per forest.
 {
+  echo "Label wall ms (calling-thread CPU ms), medians of $REPS; load $(cut -d' ' -f1-3 /proc/loadavg)"
+  echo
   echo "| min support | max depth | nodes | 2D w/o bg | 3D w/o bg | 2D with bg | 3D with bg | s1 1 thr | s1 2 thr | s2 1 thr | s2 2 thr |"
   echo "|---|---|---|---|---|---|---|---|---|---|---|"
   for s in $SUPPORTS; do
@@ -137,10 +144,39 @@ done
       read -r a2 b2 a3 b3 < <(awk '/^summary/ {getline; print $3, $4, $6, $7}' "$OUT/$name.eval.txt")
       ms=()
       for row in stride:1/threads:1 stride:1/threads:2 stride:2/threads:1 stride:2/threads:2; do
-        ms+=("$(median_ms "$OUT/$name.bench.json" "$row")")
+        # Calling-thread CPU beside wall: on a loaded machine the CPU figure
+        # is the one that compares forests (on two threads it is the wall
+        # time two idle cores give).
+        ms+=("$(median_ms "$OUT/$name.bench.json" "$row") ($(median_ms "$OUT/$name.bench.json" "$row" cpu_time))")
       done
       echo "| $s | $d | $nodes | $a2 | $a3 | $b2 | $b3 | ${ms[0]} | ${ms[1]} | ${ms[2]} | ${ms[3]} |"
     done
   done
 } >"$TABLE"
 cat "$TABLE"
+fi
+
+[[ " $TABLES " == *" callgrind "* ]] || exit 0
+{
+  echo "| min support | max depth | $(for k in $CG_STRIDES; do printf 'label M instr/frame, stride %s | ' "$k"; done)"
+  echo "|---|---|$(for k in $CG_STRIDES; do printf -- '---|'; done)"
+} >"$OUT/speed_quality_callgrind.md"
+for s in $SUPPORTS; do
+  for d in $DEPTHS; do
+    name="sq-s$s-d$d"
+    row="| $s | $d |"
+    for k in $CG_STRIDES; do
+      cg="$OUT/$name.s$k.callgrind"
+      if [ ! -s "$cg" ]; then
+        echo "== $name: callgrind stride $k (load $(cut -d' ' -f1-3 /proc/loadavg))"
+        valgrind --tool=callgrind --callgrind-out-file="$cg" '--toggle-collect=semmap::FastLabeller::label*' \
+          "$SEMMAP" label --model "$OUT/$name.model" --data "$K" --frames 250,300,350,400 --stride "$k" \
+          --threads 1 --out "$OUT/$name.s$k.labels" >"$OUT/$name.s$k.callgrind.log" 2>&1
+      fi
+      total=$(callgrind_annotate "$cg" 2>/dev/null | awk '/PROGRAM TOTALS/ {gsub(",", "", $1); print $1; exit}')
+      row="$row $((total / 4000000)) |"
+    done
+    echo "$row" >>"$OUT/speed_quality_callgrind.md"
+  done
+done
+cat "$OUT/speed_quality_callgrind.md"
