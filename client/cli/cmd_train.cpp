@@ -1,5 +1,8 @@
 // `semmap train`: trains a random forest from labelled datasets (SPEC §3).
 #include <cstdio>
+#include <filesystem>
+#include <string>
+#include <system_error>
 
 #include "cli/cli_util.h"
 #include "cli/forest_cli.h"
@@ -17,6 +20,19 @@ int runTrain(const std::vector<std::string>& args) {
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   if (!p.has("out"))
     return reportError("train", invalidArgumentError("--out: a model file is required"));
+  // --out's folder is made now: a missing one found after minutes of
+  // training would lose them.
+  if (const std::filesystem::path out(p.get("out")); out.has_parent_path()) {
+    std::error_code ec;
+    std::filesystem::create_directories(out.parent_path(), ec);
+    if (ec) {
+      std::string message = "--out: cannot make the folder ";
+      message += out.parent_path().string();
+      message += ": ";
+      message += ec.message();
+      return reportError("train", invalidArgumentError(message));
+    }
+  }
   auto options = readTrainOptions(p);
   if (!options.isOk()) return reportError("train", options.status());
   auto sources = openDatasets(p);

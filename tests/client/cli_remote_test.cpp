@@ -358,6 +358,20 @@ TEST_F(CliRemoteTest, ProgressShowsInLogsWhenStderrIsNoTerminal) {
   EXPECT_EQ(r.err.find("eval: "), std::string::npos) << r.err;
 }
 
+TEST_F(CliRemoteTest, TrainMakesTheModelFolderAndRefusesOneItCannotMake) {
+  const std::string out = tmp_.file("new/models/t.forest");
+  RunResult r =
+      run("train --data " + data_dir_ + " --out " + out +
+          " --trees 1 --pixels 200 --max-depth 4 --candidates 10 --min-support 5 --quiet");
+  EXPECT_EXIT_OK(r);
+  EXPECT_TRUE(std::filesystem::is_regular_file(out)) << r.err;
+  // A folder under a regular file cannot be made: refused before training.
+  r = run("train --data " + data_dir_ + " --out " + out + "/x.forest --trees 1 --quiet");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("--out: cannot make the folder"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("training "), std::string::npos) << "refused only after training: " << r.err;
+}
+
 TEST_F(CliRemoteTest, LoadtestReportsThroughputLatencyAndMemory) {
   const std::string json = tmp_.file("load.json");
   const RunResult r =

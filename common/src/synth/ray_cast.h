@@ -16,10 +16,10 @@ namespace semmap::internal {
 using synth::kBackgroundClass;
 using synth::Material;
 using synth::ObjectShape;
+using synth::Room;
 using synth::Scene;
 using synth::SceneObject;
 using synth::ShapeKind;
-using synth::Room;
 using synth::Table;
 
 struct SurfaceHit {
