@@ -15,15 +15,26 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(SEMMAP_WERROR "Treat warnings as errors on semmap targets (CI)" OFF)
 option(SEMMAP_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(SEMMAP_SANITIZE_THREAD "Build with ThreadSanitizer (the tests without gRPC; .ci/run)" OFF)
 option(SEMMAP_FUZZ "Link the fuzz targets with libFuzzer (clang only; tests/fuzz)" OFF)
 option(SEMMAP_BUILD_TESTS "Build the test suite" ON)
 option(SEMMAP_BUILD_BENCH "Build the benchmarks" ON)
 option(SEMMAP_BUILD_SERVICE "Build proto, server and client (needs gRPC)" ON)
+option(SEMMAP_PCH "Precompile the third-party headers (cmake/SemmapPch.cmake)" ON)
 
 if(SEMMAP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(SEMMAP_SANITIZE_THREAD)
+  if(SEMMAP_SANITIZE)
+    message(FATAL_ERROR "SEMMAP_SANITIZE_THREAD and SEMMAP_SANITIZE cannot be combined")
+  endif()
+  # Debian's gRPC and protobuf are not instrumented: TSan is meaningful only
+  # for code that runs without them (tests/tsan.supp, docs/security.md).
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 if(SEMMAP_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -42,6 +53,7 @@ find_package(fmt REQUIRED)
 find_package(hwy REQUIRED)
 
 include(cmake/SemmapHelpers.cmake)
+include(cmake/SemmapPch.cmake)
 
 add_subdirectory(common)
 if(SEMMAP_BUILD_SERVICE)

@@ -4,6 +4,7 @@ add_library(semmap::client ALIAS semmap_client)
 target_include_directories(semmap_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(semmap_client PUBLIC semmap::camera semmap::proto_convert semmap_proto gRPC::grpc++)
 semmap_warnings(semmap_client)
+semmap_pch(semmap_client semmap_pch_grpc_lib)
 
 # The `semmap` command-line tool. Subcommands are cmd_*.cpp files that
 # register themselves; they are compiled into the executable directly so the
@@ -26,6 +27,11 @@ if(TARGET semmap_client)
   target_link_libraries(semmap PRIVATE semmap_client)
 endif()
 semmap_warnings(semmap)
+if(TARGET semmap_client)
+  semmap_pch(semmap semmap_pch_grpc_exe)
+elseif(SEMMAP_PCH)
+  target_precompile_headers(semmap PRIVATE ${SEMMAP_PCH_ENGINE_HEADERS})
+endif()
 
 # The interactive annotation window: the one program that links OpenCV
 # HighGUI (Qt5). Kept out of `semmap` so the CLI, the server and the

@@ -24,6 +24,10 @@ function(semmap_add_library name)
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/common/include>)
   target_link_libraries(semmap_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   semmap_warnings(semmap_${name})
+  # core stays without: it must not see Eigen or OpenCV (SemmapPch.cmake).
+  if(NOT name STREQUAL "core")
+    semmap_pch(semmap_${name} semmap_pch_lib)
+  endif()
 endfunction()
 
 # semmap_add_test(name SOURCES ... DEPS ...): one gtest binary per unit,
@@ -34,5 +38,11 @@ function(semmap_add_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} semmap::testing GTest::gtest GTest::gmock GTest::gtest_main)
   semmap_warnings(${name})
+  # A test that links the service links gRPC, hence -pthread: its own donor.
+  if(ARG_DEPS MATCHES "server_lib|server_core|client|proto")
+    semmap_pch(${name} semmap_pch_grpc_test)
+  else()
+    semmap_pch(${name} semmap_pch_test)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
 endfunction()

@@ -41,6 +41,15 @@ add_custom_command(
   COMMENT "Generating the gRPC health service stubs")
 target_sources(semmap_proto PRIVATE ${SEMMAP_HEALTH_GENERATED})
 
+# The precompiled headers of everything that includes gRPC and the generated
+# service (cmake/SemmapPch.cmake): libraries (-fPIC) and programs (-fPIE).
+semmap_pch_donor(semmap_pch_grpc_lib OBJECT
+  HEADERS ${SEMMAP_PCH_ENGINE_HEADERS} ${SEMMAP_PCH_GRPC_HEADERS}
+  DEPS semmap_proto Eigen3::Eigen opencv_core spdlog::spdlog)
+semmap_pch_donor(semmap_pch_grpc_exe EXECUTABLE
+  HEADERS ${SEMMAP_PCH_ENGINE_HEADERS} ${SEMMAP_PCH_GRPC_HEADERS}
+  DEPS semmap_proto Eigen3::Eigen opencv_core spdlog::spdlog)
+
 # Conversions between the wire types and engine types, with validation.
 add_library(semmap_proto_convert STATIC
   convert/internal.cpp
@@ -54,6 +63,7 @@ add_library(semmap::proto_convert ALIAS semmap_proto_convert)
 target_include_directories(semmap_proto_convert PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(semmap_proto_convert PUBLIC semmap_proto semmap::camera semmap::map)
 semmap_warnings(semmap_proto_convert)
+semmap_pch(semmap_proto_convert semmap_pch_grpc_lib)
 
 # The server's own records (sessions, models, metrics) on the wire: apart
 # from the engine conversions so the client library does not link the
@@ -62,3 +72,4 @@ add_library(semmap_proto_convert_server STATIC convert/sessions.cpp convert/stat
 add_library(semmap::proto_convert_server ALIAS semmap_proto_convert_server)
 target_link_libraries(semmap_proto_convert_server PUBLIC semmap_proto_convert semmap_server_state)
 semmap_warnings(semmap_proto_convert_server)
+semmap_pch(semmap_proto_convert_server semmap_pch_grpc_lib)

@@ -8,6 +8,17 @@ target_compile_definitions(semmap_testing PUBLIC
   SEMMAP_BINARY_DIR="${PROJECT_BINARY_DIR}")
 semmap_warnings(semmap_testing)
 
+# The tests' precompiled headers (cmake/SemmapPch.cmake); semmap_add_test
+# picks the gRPC one for tests that link the service.
+semmap_pch_donor(semmap_pch_test EXECUTABLE
+  HEADERS ${SEMMAP_PCH_ENGINE_HEADERS} ${SEMMAP_PCH_TEST_HEADERS}
+  DEPS GTest::gtest GTest::gmock Eigen3::Eigen opencv_core spdlog::spdlog)
+if(SEMMAP_BUILD_SERVICE)
+  semmap_pch_donor(semmap_pch_grpc_test EXECUTABLE
+    HEADERS ${SEMMAP_PCH_ENGINE_HEADERS} ${SEMMAP_PCH_TEST_HEADERS} ${SEMMAP_PCH_GRPC_HEADERS}
+    DEPS semmap_proto GTest::gtest GTest::gmock Eigen3::Eigen opencv_core spdlog::spdlog)
+endif()
+
 # One folder per unit under test; each registers its own binaries with
 # semmap_add_test().
 file(GLOB_RECURSE SEMMAP_TEST_LISTS CONFIGURE_DEPENDS

@@ -10,4 +10,5 @@ semmap_add_library(forest
 target_link_libraries(semmap_forest PRIVATE hwy::hwy)
 set_source_files_properties(fast_labeller.cpp fast_labeller_kernels.cpp PROPERTIES
   COMPILE_OPTIONS "-ffp-contract=off"
-  INCLUDE_DIRECTORIES "${CMAKE_CURRENT_SOURCE_DIR}")
+  INCLUDE_DIRECTORIES "${CMAKE_CURRENT_SOURCE_DIR}"
+  SKIP_PRECOMPILE_HEADERS ON)

@@ -16,4 +16,5 @@ target_link_options(semmap_map INTERFACE "LINKER:--no-as-needed")
 target_link_libraries(semmap_map PRIVATE hwy::hwy)
 set_source_files_properties(map_keys.cpp PROPERTIES
   COMPILE_OPTIONS "-ffp-contract=off"
-  INCLUDE_DIRECTORIES "${CMAKE_CURRENT_SOURCE_DIR}")
+  INCLUDE_DIRECTORIES "${CMAKE_CURRENT_SOURCE_DIR}"
+  SKIP_PRECOMPILE_HEADERS ON)

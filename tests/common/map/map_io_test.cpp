@@ -389,7 +389,10 @@ TEST(MapFileName, OnlySafeSmapNamesAreAccepted) {
   for (const char* ok : {"kitchen.smap", "a.smap", "Run_2-b.v2.smap", "0.smap"}) {
     EXPECT_OK(validateMapFileName(ok));
   }
-  const std::string longest = std::string(kMaxMapFileNameLength - 5, 'x') + ".smap";
+  // Built with append: GCC 12 reports a false -Warray-bounds on operator+
+  // when std::string's members are inlined from a precompiled header.
+  std::string longest(kMaxMapFileNameLength - 5, 'x');
+  longest.append(".smap");
   EXPECT_OK(validateMapFileName(longest));
   for (const std::string& bad :
        {std::string(""), std::string(".smap"), std::string("map"), std::string("map.ot"),
