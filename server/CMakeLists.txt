@@ -1,9 +1,10 @@
 # The service in three layers:
 #   semmap_server_state  options, metrics, workers, models, sessions (no
 #                        protobuf, no gRPC; the records proto/convert/ encodes)
-#   semmap_server_lib    the services on protobuf messages (service_core and
-#                        *_service.cpp) and the gRPC layer: mapping_service.cpp,
-#                        one reactor per streaming RPC, server.cpp
+#   semmap_server_core   the services on protobuf messages (service_core and
+#                        *_service.cpp), no gRPC
+#   semmap_server_lib    the gRPC layer: mapping_service.cpp, one reactor per
+#                        streaming RPC, server.cpp
 #   semmap-server        main
 # Only the gRPC layer includes grpcpp (each such TU costs ~5 s to compile).
 # Debian builds cpp-httplib as a compiled library (declarations in the
@@ -29,14 +30,28 @@ target_link_libraries(semmap_server_state
          spdlog::spdlog
   PRIVATE OpenSSL::Crypto)
 semmap_warnings(semmap_server_state)
+semmap_pch(semmap_server_state semmap_pch_lib)
 
-add_library(semmap_server_lib STATIC
+# The services on protobuf messages, without gRPC: what service_core_test
+# (also under ThreadSanitizer, which Debian's gRPC defeats) exercises.
+add_library(semmap_server_core STATIC
   src/service_context.cpp
   src/session_durability.cpp
   src/session_service.cpp
   src/frame_service.cpp
   src/query_service.cpp
-  src/service_core.cpp
+  src/service_core.cpp)
+add_library(semmap::server_core ALIAS semmap_server_core)
+target_include_directories(semmap_server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(semmap_server_core
+  PUBLIC semmap_server_state semmap::proto_convert semmap::proto_convert_server semmap_proto
+         spdlog::spdlog)
+semmap_warnings(semmap_server_core)
+semmap_pch(semmap_server_core semmap_pch_grpc_lib)
+
+# The gRPC layer: the service, one reactor per streaming RPC, the server.
+add_library(semmap_server_lib STATIC
   src/grpc_status.cpp
   src/mapping_service.cpp
   src/frame_stream_reactor.cpp
@@ -49,11 +64,13 @@ add_library(semmap::server_lib ALIAS semmap_server_lib)
 target_include_directories(semmap_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(semmap_server_lib
-  PUBLIC semmap_server_state semmap::proto_convert semmap::proto_convert_server semmap_proto
-         gRPC::grpc++ spdlog::spdlog
+  PUBLIC semmap_server_core semmap_server_state semmap::proto_convert
+         semmap::proto_convert_server semmap_proto gRPC::grpc++ spdlog::spdlog
   PRIVATE gRPC::grpc++_reflection PkgConfig::CPP_HTTPLIB OpenSSL::SSL OpenSSL::Crypto)
 semmap_warnings(semmap_server_lib)
+semmap_pch(semmap_server_lib semmap_pch_grpc_lib)
 
 add_executable(semmap-server main.cpp)
 target_link_libraries(semmap-server PRIVATE semmap_server_lib)
 semmap_warnings(semmap-server)
+semmap_pch(semmap-server semmap_pch_grpc_exe)

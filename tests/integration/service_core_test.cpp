@@ -23,7 +23,7 @@
 #include "convert/labellings.h"
 #include "convert/status.h"
 #include "semmap/map/semantic_map.h"
-#include "service_fixture.h"
+#include "service_data.h"
 #include "testing/test_util.h"
 
 namespace semmap::testing {
