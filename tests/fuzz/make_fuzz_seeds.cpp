@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/imgcodecs.hpp>
@@ -16,6 +17,7 @@
 #include "fastlabel/random_forest_gen.h"
 #include "map/map_test_scene.h"
 #include "semmap/core/check.h"
+#include "semmap/datasets/tum_writer.h"
 #include "semmap/forest/feature_image.h"
 #include "semmap/forest/forest_io.h"
 #include "semmap/map/semantic_map.h"
@@ -159,6 +161,45 @@ int main(int argc, char** argv) {
                                                   "map" / "testdata")) {
     if (entry.path().extension() == ".smap") {
       put("fuzz_map_io", entry.path().filename().string(), readAll(entry.path()));
+    }
+  }
+
+  // Dataset text files: the TUM layout as TumWriter writes the sequence
+  // (list files, trajectory, camera.txt), and the frame-NNNNNN layout's
+  // 3x3 intrinsics and 4x4 pose files in 7-Scenes' own number format. The
+  // first byte selects the parser (fuzz_datasets.cpp).
+  {
+    const fs::path tum = g_out / "tum-sequence";
+    auto writer = orDie(TumWriter::open(tum.string(), synth::classTable()), "TumWriter");
+    for (const RgbdFrame& f : frames) SEMMAP_CHECK(writer->write(f).isOk()) << "TumWriter";
+    SEMMAP_CHECK(writer->close().isOk()) << "TumWriter close";
+    const std::pair<const char*, char> files[] = {{"rgb.txt", 0},         {"depth.txt", 0},
+                                                  {"label.txt", 0},       {"instance.txt", 0},
+                                                  {"groundtruth.txt", 1}, {"camera.txt", 2}};
+    for (const auto& [name, selector] : files) {
+      if (!fs::exists(tum / name)) continue;
+      std::string seed(1, selector);
+      seed.append(readAll(tum / name));
+      put("fuzz_datasets", name, seed);
+    }
+    fs::remove_all(tum);
+    const auto& k = frames[0].camera;
+    char line[256];
+    std::string intrinsics(1, '\x03');
+    std::snprintf(line, sizeof line, "%.7e %.7e %.7e\n%.7e %.7e %.7e\n%.7e %.7e %.7e\n", k.fx(),
+                  0.0, k.cx(), 0.0, k.fy(), k.cy(), 0.0, 0.0, 1.0);
+    intrinsics += line;
+    put("fuzz_datasets", "camera-intrinsics.txt", intrinsics);
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      SEMMAP_CHECK(frames[i].T_W_C.has_value()) << "synthetic frames have poses";
+      const Eigen::Matrix4d m = frames[i].T_W_C->matrix();
+      std::string pose(1, '\x04');
+      for (int r = 0; r < 4; ++r) {
+        std::snprintf(line, sizeof line, "%.7e\t%.7e\t%.7e\t%.7e\t\n", m(r, 0), m(r, 1), m(r, 2),
+                      m(r, 3));
+        pose += line;
+      }
+      put("fuzz_datasets", "frame-00000" + std::to_string(i) + ".pose.txt", pose);
     }
   }
 

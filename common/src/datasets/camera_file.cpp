@@ -100,8 +100,14 @@ Status writeCameraFile(const std::string& path, const PinholeCamera& camera) {
 Result<PinholeCamera> readIntrinsicsMatrixFile(const std::string& path, int width_px,
                                                int height_px) {
   SEMMAP_ASSIGN_OR_RETURN(std::string text, internal::readTextFile(path));
+  return parseIntrinsicsMatrix(text, width_px, height_px, path);
+}
+
+Result<PinholeCamera> parseIntrinsicsMatrix(std::string_view text, int width_px, int height_px,
+                                            std::string_view source) {
+  const std::string path(source);
   std::vector<double> values;
-  for (const std::string& line : linesOf(text)) {
+  for (const std::string& line : linesOf(std::string(text))) {
     for (const std::string& field : fieldsOf(line)) {
       SEMMAP_ASSIGN_OR_RETURN(double v, parseDouble(field, path + ": intrinsics value"));
       values.push_back(v);

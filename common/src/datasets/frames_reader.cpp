@@ -27,26 +27,7 @@ struct FrameFiles {
 
 Result<Eigen::Isometry3d> readPoseMatrixFile(const std::string& path) {
   SEMMAP_ASSIGN_OR_RETURN(std::string text, readTextFile(path));
-  std::vector<double> values;
-  const auto lines = linesOf(text);
-  for (std::size_t i = 0; i < lines.size(); ++i) {
-    for (const std::string& field : fieldsOf(lines[i])) {
-      SEMMAP_ASSIGN_OR_RETURN(
-          double v, parseDouble(field, path + ":" + std::to_string(i + 1) + ": pose value"));
-      values.push_back(v);
-    }
-  }
-  if (values.size() != 16) {
-    return invalidArgumentError(path + ": expected a 4x4 pose matrix (16 numbers), got " +
-                                std::to_string(values.size()));
-  }
-  Eigen::Matrix4d m;
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) m(r, c) = values[4 * r + c];
-  }
-  auto T = poseFromMatrix(m);
-  if (!T.isOk()) return T.status().withContext(path);
-  return T;
+  return parsePoseMatrix(text, path);
 }
 
 class FramesSource final : public FrameSource {
@@ -144,6 +125,30 @@ std::vector<std::string> sceneSequenceFolders(const std::string& dir) {
   }
   std::sort(out.begin(), out.end(), naturalLess);
   return out;
+}
+
+Result<Eigen::Isometry3d> parsePoseMatrix(std::string_view text, std::string_view source) {
+  const std::string path(source);
+  std::vector<double> values;
+  const auto lines = linesOf(std::string(text));
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    for (const std::string& field : fieldsOf(lines[i])) {
+      SEMMAP_ASSIGN_OR_RETURN(
+          double v, parseDouble(field, path + ":" + std::to_string(i + 1) + ": pose value"));
+      values.push_back(v);
+    }
+  }
+  if (values.size() != 16) {
+    return invalidArgumentError(path + ": expected a 4x4 pose matrix (16 numbers), got " +
+                                std::to_string(values.size()));
+  }
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) m(r, c) = values[4 * r + c];
+  }
+  auto T = poseFromMatrix(m);
+  if (!T.isOk()) return T.status().withContext(path);
+  return T;
 }
 
 Result<std::unique_ptr<FrameSource>> openFramesDataset(const std::string& dir,

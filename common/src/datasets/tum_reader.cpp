@@ -116,8 +116,13 @@ std::string seconds(double s) {
 
 Result<std::vector<TumListEntry>> readTumList(const std::string& path) {
   SEMMAP_ASSIGN_OR_RETURN(std::string text, readTextFile(path));
+  return parseTumList(text, path);
+}
+
+Result<std::vector<TumListEntry>> parseTumList(std::string_view text, std::string_view source) {
+  const std::string path(source);
   std::vector<TumListEntry> entries;
-  const auto lines = linesOf(text);
+  const auto lines = linesOf(std::string(text));
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const auto fields = fieldsOf(lines[i]);
     if (fields.empty()) continue;
@@ -139,8 +144,14 @@ Result<std::vector<TumListEntry>> readTumList(const std::string& path) {
 
 Result<std::vector<TumPoseEntry>> readTumTrajectory(const std::string& path) {
   SEMMAP_ASSIGN_OR_RETURN(std::string text, readTextFile(path));
+  return parseTumTrajectory(text, path);
+}
+
+Result<std::vector<TumPoseEntry>> parseTumTrajectory(std::string_view text,
+                                                     std::string_view source) {
+  const std::string path(source);
   std::vector<TumPoseEntry> poses;
-  const auto lines = linesOf(text);
+  const auto lines = linesOf(std::string(text));
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const auto fields = fieldsOf(lines[i]);
     if (fields.empty()) continue;

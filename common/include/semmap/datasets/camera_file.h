@@ -25,5 +25,9 @@ Status writeCameraFile(const std::string& path, const PinholeCamera& camera);
 /// The file carries no image size, so the caller supplies it.
 Result<PinholeCamera> readIntrinsicsMatrixFile(const std::string& path, int width_px,
                                                int height_px);
+/// The same parser on the file's contents (what the reader calls); `source`
+/// stands for the path in messages.
+Result<PinholeCamera> parseIntrinsicsMatrix(std::string_view text, int width_px, int height_px,
+                                            std::string_view source);
 
 }  // namespace semmap

@@ -2,6 +2,7 @@
 
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "semmap/datasets/frame_source.h"
@@ -31,5 +32,10 @@ Result<std::unique_ptr<FrameSource>> openFramesDataset(const std::string& dir,
 /// the CLI's repeatable --data opens every sequence of a root, one source
 /// per folder (pass a sequence folder to select it).
 std::vector<std::string> sceneSequenceFolders(const std::string& dir);
+
+/// A `frame-NNNNNN.pose.txt` file's contents: 16 numbers, the row-major 4×4
+/// T_W_C in metres, through poseFromMatrix (pose.h). `source` names the
+/// file in messages; the reader above calls this on every pose file.
+Result<Eigen::Isometry3d> parsePoseMatrix(std::string_view text, std::string_view source);
 
 }  // namespace semmap

@@ -4,6 +4,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -34,6 +35,11 @@ Result<std::vector<TumListEntry>> readTumList(const std::string& path);
 /// off unit norm by more than kQuaternionNormTolerance are errors naming
 /// `path:line`. Sorted by timestamp.
 Result<std::vector<TumPoseEntry>> readTumTrajectory(const std::string& path);
+/// The same parsers on a file's contents already in memory (what the two
+/// readers above call); `source` stands for the path in messages.
+Result<std::vector<TumListEntry>> parseTumList(std::string_view text, std::string_view source);
+Result<std::vector<TumPoseEntry>> parseTumTrajectory(std::string_view text,
+                                                     std::string_view source);
 
 /// Timestamp association as in the TUM benchmark's associate.py: for every
 /// reference stamp, a candidate with |Δt| ≤ max_difference_s (a 1e-9 s
