@@ -49,6 +49,7 @@ constexpr std::size_t kMaxLanes = HWY_MAX_BYTES / sizeof(float);
 constexpr int kCellWords = 6;
 constexpr int kCellCountWord = 2;
 constexpr int kCellLabWord = 3;
+static_assert(kCellLabWord + 3 == kCellWords, "l, a, b are the cell's last three words");
 
 // The AVX2 scalar-load path: compact depth cells (depthSums) and lane indices
 // moved to general registers without a round trip through memory.
