@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Runs one libFuzzer target for a while: scripts/fuzz.sh TARGET [SECONDS]
 # (default 60). TARGET is one of fuzz_image_header, fuzz_forest_io,
-# fuzz_map_io, fuzz_journal, fuzz_frame (tests/fuzz/). Builds it in a
-# clang 14 ASan+UBSan+libFuzzer tree (build-fuzz, configured on first use;
-# SEMMAP_FUZZ_TREE overrides), makes the seed corpus from real files, then
-# fuzzes with the seeds and the checked-in regressions. New interesting
+# fuzz_map_io, fuzz_journal, fuzz_frame, fuzz_datasets (tests/fuzz/).
+# Builds it in a clang 14 ASan+UBSan+libFuzzer tree (build-fuzz, configured
+# on first use; SEMMAP_FUZZ_TREE overrides), makes the seed corpus from real
+# files, then fuzzes with the seeds and the checked-in regressions. New interesting
 # inputs go to <tree>/fuzz-corpus/TARGET, crashes to
 # <tree>/fuzz-artifacts/TARGET/: add a crash to
 # tests/fuzz/regressions/TARGET/ with a regression test when it is fixed.

@@ -11,6 +11,9 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev libhwy-dev libcpp-httplib-dev nlohmann-json3-dev
   libzstd-dev libssl-dev openssl
   python3 python3-grpcio python3-grpc-tools
+  # The fuzz targets' tree (scripts/fuzz.sh, docs/security.md): clang 14
+  # with libFuzzer and the sanitizer runtimes.
+  clang-14 libclang-rt-14-dev
   # The interactive annotation window's test: a virtual X server, real X
   # input events and a screenshot (semmap-annotate-gui, docs/annotation.md).
   xvfb xauth xdotool x11-apps
