@@ -24,7 +24,7 @@
 # exactly as a user's program would.
 #
 # A PCH hides a missing #include of a third-party header; -DSEMMAP_PCH=OFF
-# builds without (CI's clang trees do).
+# builds without (CI's ASan tree does).
 #
 # ccache: a PCH build hits the cache only with CCACHE_SLOPPINESS
 # pch_defines,time_macros (and include_file_mtime/ctime, since the PCH is
