@@ -22,17 +22,20 @@ using testing::toyFrame;
 
 constexpr std::size_t kHeaderBytes = 20;  // magic, version, payload size
 
+// The small forest's training, run afresh each call (fixed data and seed).
+Result<RandomForest> trainSmallForest() {
+  TrainOptions o = smallTrainOptions();
+  o.trees.max_depth = 4;
+  o.trees.candidates_per_family = 12;
+  o.trees.thresholds_per_feature = 4;
+  std::vector<RgbdFrame> frames;
+  for (int i = 0; i < 4; ++i)
+    frames.push_back(toyFrame(24, 18, 40 + static_cast<std::uint64_t>(i)));
+  return trainForest(trainingDataFromFrames(frames, toyClasses(3)), o);
+}
+
 const RandomForest& smallForest() {
-  static const RandomForest forest = [] {
-    TrainOptions o = smallTrainOptions();
-    o.trees.max_depth = 4;
-    o.trees.candidates_per_family = 12;
-    o.trees.thresholds_per_feature = 4;
-    std::vector<RgbdFrame> frames;
-    for (int i = 0; i < 4; ++i)
-      frames.push_back(toyFrame(24, 18, 40 + static_cast<std::uint64_t>(i)));
-    return trainForest(trainingDataFromFrames(frames, toyClasses(3)), o).value();
-  }();
+  static const RandomForest forest = trainSmallForest().value();
   return forest;
 }
 
@@ -103,14 +106,7 @@ TEST(ForestIoTest, EveryHeaderByteFlippedIsACleanError) {
 // Issue 21: the same data, options and seed give byte-identical model files
 // (format 1 stored the training time, so no two runs' files matched).
 TEST(ForestIoTest, TheSameSeedWritesTheSameBytes) {
-  TrainOptions o = smallTrainOptions();
-  o.trees.max_depth = 4;
-  o.trees.candidates_per_family = 12;
-  o.trees.thresholds_per_feature = 4;
-  std::vector<RgbdFrame> frames;
-  for (int i = 0; i < 4; ++i)
-    frames.push_back(toyFrame(24, 18, 40 + static_cast<std::uint64_t>(i)));
-  auto again = trainForest(trainingDataFromFrames(frames, toyClasses(3)), o);
+  auto again = trainSmallForest();
   ASSERT_OK(again.status());
   EXPECT_EQ(serializeForest(*again), serializeForest(smallForest()));
   EXPECT_GT(again->trainingStats().training_time_s, 0.0) << "the run still knows its time";
