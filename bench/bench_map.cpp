@@ -46,7 +46,7 @@ namespace semmap {
 namespace {
 
 constexpr int kNumClasses = 5;  // the kitchen's: background table chair mug floor
-constexpr float kMaxDepthM = 4.0f;
+constexpr float kMaxRangeM = 4.0f;
 
 struct BenchFrame {
   RgbdFrame frame;
@@ -127,7 +127,7 @@ void addPoints(BenchFrame& bf) {
   for (int v = 0; v < f.height(); ++v) {
     for (int u = 0; u < f.width(); ++u) {
       const float d = f.depth_m.at<float>(v, u);
-      if (!isValidDepth(d) || d < MapOptions::kDefaultMinDepthM || d > kMaxDepthM) continue;
+      if (!isValidDepth(d) || d < MapOptions::kDefaultMinRangeM || d > kMaxRangeM) continue;
       const Eigen::Vector3d p = T * f.camera.backProject(u, v, d);
       bf.points_W.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
                             static_cast<float>(p.z()));
@@ -234,17 +234,17 @@ double meanPoints(const std::vector<BenchFrame>& frames, std::size_t every) {
 }
 
 void BM_SemanticMap(benchmark::State& state, double res, FreeSpaceMode free_mode,
-                    ObservationModel model, int threads,
+                    ObservationMode model, int threads,
                     int evidence_cap = MapOptions::kDefaultEvidenceCap) {
   BenchData& d = data();
   MapOptions options;
   options.evidence_cap = evidence_cap;
   options.voxel_size_m = res;
-  options.max_depth_m = kMaxDepthM;
+  options.max_range_m = kMaxRangeM;
   const bool free_space = free_mode != FreeSpaceMode::kOff;
   options.free_space = free_space;
   if (free_space) options.free_space_mode = free_mode;
-  options.observation_model = model;
+  options.observation_mode = model;
   options.num_threads = threads;
   // Ray casting rows share one frame subset (every k-th frame) with
   // OctoMap's insertPointCloud rows, from an empty map.
@@ -382,15 +382,15 @@ void registerAll() {
     for (const FreeSpaceMode free_mode :
          {FreeSpaceMode::kOff, FreeSpaceMode::kClearSeenSurface, FreeSpaceMode::kFullRayCast}) {
       const bool free_space = free_mode != FreeSpaceMode::kOff;
-      for (const ObservationModel model :
-           {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
+      for (const ObservationMode model :
+           {ObservationMode::kPerFrameAverage, ObservationMode::kIndependent}) {
         // The full mode's cost is the ray casting, the same for both models.
-        if (free_mode == FreeSpaceMode::kFullRayCast && model != ObservationModel::kPerFrameAverage)
+        if (free_mode == FreeSpaceMode::kFullRayCast && model != ObservationMode::kPerFrameAverage)
           continue;
         // Two threads only for the default model: the per-pixel stage is
         // what they share, the same for both models.
         for (const int threads : {1, 2}) {
-          if (threads == 2 && model != ObservationModel::kPerFrameAverage) continue;
+          if (threads == 2 && model != ObservationMode::kPerFrameAverage) continue;
           if (threads == 2 && free_mode == FreeSpaceMode::kFullRayCast) continue;
           const std::string name = "SemanticMap/" + cm + "/" + rowName(free_mode) + "/" +
                                    std::string(toString(model)) +
@@ -403,7 +403,7 @@ void registerAll() {
         }
         // The evidence cap's cost: the same run without it (paired with the
         // row above; only the leaf update differs).
-        if (!free_space && model == ObservationModel::kPerFrameAverage) {
+        if (!free_space && model == ObservationMode::kPerFrameAverage) {
           benchmark::RegisterBenchmark(
               ("SemanticMap/" + cm + "/surface/average/no_cap/threads:1").c_str(), BM_SemanticMap,
               res, FreeSpaceMode::kOff, model, 1, 0)

@@ -93,7 +93,7 @@ const BigFixture& bigFixture() {
   static const std::unique_ptr<BigFixture> fixture = [] {
     auto f = std::make_unique<BigFixture>();
     MapOptions mo;
-    mo.max_depth_m = 6.0f;
+    mo.max_range_m = 6.0f;
     auto map = SemanticMap::create(mo, synth::classTable());
     SEMMAP_CHECK(map.isOk());
     f->map = std::make_unique<SemanticMap>(std::move(*map));

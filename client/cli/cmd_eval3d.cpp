@@ -40,7 +40,7 @@ constexpr const char* kCmd = "eval3d";
 struct Variant {
   std::string name;
   UpdateRule rule = UpdateRule::kProper;
-  ObservationModel model = ObservationModel::kPerFrameAverage;
+  ObservationMode model = ObservationMode::kPerFrameAverage;
   int evidence_cap = MapOptions::kDefaultEvidenceCap;
   VoxelPrior voxel_prior = MapOptions{}.voxel_prior;
   double pose_sigma_m = 0.0;    ///< per-axis translation noise σ
@@ -78,7 +78,7 @@ Result<Variant> parseVariant(const std::string& text) {
   if (!rule)
     return invalidArgumentError("--variants: '" + parts[0] +
                                 "' is not an update rule (proper, thesis)");
-  const auto model = parseObservationModel(parts[1]);
+  const auto model = parseObservationMode(parts[1]);
   if (!model) {
     return invalidArgumentError("--variants: '" + parts[1] +
                                 "' is not an observation model (independent, average)");
@@ -344,7 +344,7 @@ int runEval3d(const std::vector<std::string>& args) {
            std::to_string(MapOptions::kDefaultVoxelSizeM));
   p.flag("free-space", "clear free space along rays while fusing");
   p.option("max-range", "M", "pixels deeper than this are not fused (metres)",
-           std::to_string(MapOptions::kDefaultMaxDepthM));
+           std::to_string(MapOptions::kDefaultMaxRangeM));
   p.option("noise-seed", "N", "seed of the pose noise", "7");
   p.option("where", "CLASS",
            "after fusing, list the objects of this class in the first variant's map");
@@ -498,9 +498,9 @@ int runEval3d(const std::vector<std::string>& args) {
   for (const Variant& v : variants) {
     MapOptions mo;
     mo.voxel_size_m = *voxel;
-    mo.max_depth_m = static_cast<float>(*max_range);
+    mo.max_range_m = static_cast<float>(*max_range);
     mo.update_rule = v.rule;
-    mo.observation_model = v.model;
+    mo.observation_mode = v.model;
     mo.evidence_cap = v.evidence_cap;
     mo.voxel_prior = v.voxel_prior;
     mo.free_space = p.flagSet("free-space");

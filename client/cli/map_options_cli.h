@@ -28,9 +28,9 @@ inline void addMapOptionFlags(ArgParser& p) {
            "voxel edge length in metres, 0.005..0.5" + mapDefault(std::to_string(d.voxel_size_m)))
       .alias("voxel-size", "voxel-size-m");
   p.option("min-range-m", "M",
-           "pixels nearer than this are not fused" + mapDefault(std::to_string(d.min_depth_m)));
+           "pixels nearer than this are not fused" + mapDefault(std::to_string(d.min_range_m)));
   p.option("max-range-m", "M",
-           "pixels deeper than this are not fused" + mapDefault(std::to_string(d.max_depth_m)))
+           "pixels deeper than this are not fused" + mapDefault(std::to_string(d.max_range_m)))
       .alias("max-range", "max-range-m");
   p.option("pixel-stride", "N", "fuse every N-th pixel in x and y, 1..64" + mapDefault("1"));
   p.option("update-rule", "RULE",
@@ -39,12 +39,12 @@ inline void addMapOptionFlags(ArgParser& p) {
   p.option("observation-mode", "MODE",
            "average (one averaged observation per voxel per frame) or independent (every pixel "
            "counts)" +
-               mapDefault(std::string(toString(d.observation_model))))
+               mapDefault(std::string(toString(d.observation_mode))))
       .alias("observation", "observation-mode")
       .alias("observation-model", "observation-mode");
   p.option("log-belief-floor", "NATS",
            "clamping floor of a voxel's normalised log belief, in [-30, -0.01]" +
-               mapDefault(std::to_string(d.min_log_belief)));
+               mapDefault(std::to_string(d.log_belief_floor)));
   p.option("evidence-cap", "K",
            "a voxel's class evidence counts as at most K observations, 0 = no cap" +
                mapDefault(std::to_string(d.evidence_cap)));
@@ -101,8 +101,8 @@ inline Result<v1::MapOptions> mapOptionsFromArgs(const ArgParser& p) {
     }
   }
   if (p.has("observation-mode")) {
-    if (const auto mode = parseObservationModel(p.get("observation-mode"))) {
-      m.set_observation_mode_value(mode == ObservationModel::kIndependent
+    if (const auto mode = parseObservationMode(p.get("observation-mode"))) {
+      m.set_observation_mode_value(mode == ObservationMode::kIndependent
                                        ? v1::OBSERVATION_MODE_INDEPENDENT
                                        : v1::OBSERVATION_MODE_AVERAGE);
     } else {

@@ -43,22 +43,22 @@ Status applyEnumOptions(const v1::MapOptions& in, MapOptions& o) {
   }
   if (in.has_observation_mode_value() &&
       in.observation_mode_value() != v1::OBSERVATION_MODE_UNSPECIFIED) {
-    ObservationModel mode = ObservationModel::kPerFrameAverage;
+    ObservationMode mode = ObservationMode::kPerFrameAverage;
     switch (in.observation_mode_value()) {
       case v1::OBSERVATION_MODE_AVERAGE:
-        mode = ObservationModel::kPerFrameAverage;
+        mode = ObservationMode::kPerFrameAverage;
         break;
       case v1::OBSERVATION_MODE_INDEPENDENT:
-        mode = ObservationModel::kIndependent;
+        mode = ObservationMode::kIndependent;
         break;
       default:
         return unknownEnum("observation_mode_value", in.observation_mode_value());
     }
-    if (in.has_observation_mode() && o.observation_model != mode) {
+    if (in.has_observation_mode() && o.observation_mode != mode) {
       return disagree("observation_mode", in.observation_mode(), "observation_mode_value",
                       toString(mode));
     }
-    o.observation_model = mode;
+    o.observation_mode = mode;
   }
   if (in.has_voxel_prior_value() && in.voxel_prior_value() != v1::VOXEL_PRIOR_UNSPECIFIED) {
     VoxelPrior prior = VoxelPrior::kLabeller;
@@ -105,8 +105,8 @@ Status applyEnumOptions(const v1::MapOptions& in, MapOptions& o) {
 Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes) {
   MapOptions o;
   if (in.has_voxel_size_m()) o.voxel_size_m = in.voxel_size_m();
-  if (in.has_max_range_m()) o.max_depth_m = static_cast<float>(in.max_range_m());
-  if (in.has_min_range_m()) o.min_depth_m = static_cast<float>(in.min_range_m());
+  if (in.has_max_range_m()) o.max_range_m = static_cast<float>(in.max_range_m());
+  if (in.has_min_range_m()) o.min_range_m = static_cast<float>(in.min_range_m());
   if (in.has_pixel_stride()) {
     if (in.pixel_stride() == 0 || in.pixel_stride() > 64) {
       return invalidArgumentError("map_options.pixel_stride " + std::to_string(in.pixel_stride()) +
@@ -123,12 +123,12 @@ Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes
     o.update_rule = *rule;
   }
   if (in.has_observation_mode()) {
-    const auto mode = parseObservationModel(in.observation_mode());
+    const auto mode = parseObservationMode(in.observation_mode());
     if (!mode) {
       return invalidArgumentError("map_options.observation_mode '" + in.observation_mode() +
                                   "' (use average or independent)");
     }
-    o.observation_model = *mode;
+    o.observation_mode = *mode;
   }
   if (in.has_evidence_cap()) {
     // Clamped only to stay an int; MapOptions::validate below rejects what
@@ -144,7 +144,7 @@ Result<MapOptions> mapOptionsFromProto(const v1::MapOptions& in, int num_classes
     }
     o.voxel_prior = *prior;
   }
-  if (in.has_log_belief_floor()) o.min_log_belief = static_cast<float>(in.log_belief_floor());
+  if (in.has_log_belief_floor()) o.log_belief_floor = static_cast<float>(in.log_belief_floor());
   if (in.has_free_space()) o.free_space = in.free_space();
   if (in.has_free_space_mode()) {
     const auto mode = parseFreeSpaceMode(in.free_space_mode());

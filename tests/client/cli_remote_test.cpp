@@ -456,6 +456,11 @@ TEST(RemoteCliHelpers, MapOptionFlagsAreTheProtoFields) {
   EXPECT_EQ(m->observation_mode_value(), v1::OBSERVATION_MODE_AVERAGE);
   EXPECT_FALSE(m->has_log_belief_floor());
   EXPECT_FALSE(m->has_free_space());
+  // The engine's old name for observation_mode is an alias too.
+  ASSERT_OK(p.parse({"--observation-model", "independent"}));
+  m = cli::mapOptionsFromArgs(p);
+  ASSERT_OK(m.status());
+  EXPECT_EQ(m->observation_mode_value(), v1::OBSERVATION_MODE_INDEPENDENT);
 }
 
 TEST(RemoteCliHelpers, LoopbackAddresses) {

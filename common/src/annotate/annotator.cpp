@@ -258,7 +258,7 @@ Status Annotator::buildMap(const std::vector<Prepared>& ops) {
   map_.reset();
   MapOptions mo;
   mo.voxel_size_m = options_.map_voxel_size_m;
-  mo.max_depth_m = 10.0f;
+  mo.max_range_m = 10.0f;
   SEMMAP_ASSIGN_OR_RETURN(SemanticMap map, SemanticMap::create(mo, classes_));
   const int C = classes_.size();
   // A label is certain evidence; a little mass on the others keeps two

@@ -119,12 +119,12 @@ class Reader {
 
 void writeOptions(Writer& w, const MapOptions& o) {
   w.put(o.voxel_size_m);
-  w.put(o.min_depth_m);
-  w.put(o.max_depth_m);
+  w.put(o.min_range_m);
+  w.put(o.max_range_m);
   w.put(static_cast<std::int32_t>(o.pixel_stride));
   w.put(static_cast<std::uint8_t>(o.update_rule == UpdateRule::kThesis ? 1 : 0));
-  w.put(static_cast<std::uint8_t>(o.observation_model == ObservationModel::kIndependent ? 1 : 0));
-  w.put(o.min_log_belief);
+  w.put(static_cast<std::uint8_t>(o.observation_mode == ObservationMode::kIndependent ? 1 : 0));
+  w.put(o.log_belief_floor);
   w.put(o.min_observation_probability);
   w.put(static_cast<std::uint32_t>(o.map_prior.size()));
   for (const float p : o.map_prior) w.put(p);
@@ -147,18 +147,17 @@ Status readOptions(Reader& r, std::uint32_t version, MapOptions& o) {
   std::int32_t i32 = 0;
   std::uint8_t u8 = 0;
   SEMMAP_RETURN_IF_ERROR(r.get(o.voxel_size_m, "voxel_size_m"));
-  SEMMAP_RETURN_IF_ERROR(r.get(o.min_depth_m, "min_depth_m"));
-  SEMMAP_RETURN_IF_ERROR(r.get(o.max_depth_m, "max_depth_m"));
+  SEMMAP_RETURN_IF_ERROR(r.get(o.min_range_m, "min_range_m"));
+  SEMMAP_RETURN_IF_ERROR(r.get(o.max_range_m, "max_range_m"));
   SEMMAP_RETURN_IF_ERROR(r.get(i32, "pixel_stride"));
   o.pixel_stride = i32;
   SEMMAP_RETURN_IF_ERROR(r.get(u8, "update_rule"));
   if (u8 > 1) return r.error("update_rule " + std::to_string(u8) + " is unknown");
   o.update_rule = u8 == 1 ? UpdateRule::kThesis : UpdateRule::kProper;
-  SEMMAP_RETURN_IF_ERROR(r.get(u8, "observation_model"));
-  if (u8 > 1) return r.error("observation_model " + std::to_string(u8) + " is unknown");
-  o.observation_model =
-      u8 == 1 ? ObservationModel::kIndependent : ObservationModel::kPerFrameAverage;
-  SEMMAP_RETURN_IF_ERROR(r.get(o.min_log_belief, "min_log_belief"));
+  SEMMAP_RETURN_IF_ERROR(r.get(u8, "observation_mode"));
+  if (u8 > 1) return r.error("observation_mode " + std::to_string(u8) + " is unknown");
+  o.observation_mode = u8 == 1 ? ObservationMode::kIndependent : ObservationMode::kPerFrameAverage;
+  SEMMAP_RETURN_IF_ERROR(r.get(o.log_belief_floor, "log_belief_floor"));
   SEMMAP_RETURN_IF_ERROR(r.get(o.min_observation_probability, "min_observation_probability"));
   std::uint32_t prior_size = 0;
   SEMMAP_RETURN_IF_ERROR(r.get(prior_size, "map_prior size"));

@@ -21,19 +21,19 @@ std::optional<UpdateRule> parseUpdateRule(std::string_view text) {
   return std::nullopt;
 }
 
-std::string_view toString(ObservationModel model) {
-  switch (model) {
-    case ObservationModel::kIndependent:
+std::string_view toString(ObservationMode mode) {
+  switch (mode) {
+    case ObservationMode::kIndependent:
       return "independent";
-    case ObservationModel::kPerFrameAverage:
+    case ObservationMode::kPerFrameAverage:
       return "average";
   }
   return "unknown";
 }
 
-std::optional<ObservationModel> parseObservationModel(std::string_view text) {
-  if (text == "independent") return ObservationModel::kIndependent;
-  if (text == "average") return ObservationModel::kPerFrameAverage;
+std::optional<ObservationMode> parseObservationMode(std::string_view text) {
+  if (text == "independent") return ObservationMode::kIndependent;
+  if (text == "average") return ObservationMode::kPerFrameAverage;
   return std::nullopt;
 }
 
@@ -94,12 +94,12 @@ Status MapOptions::validate(int num_classes) const {
   if (!finite(voxel_size_m) || voxel_size_m < kMinVoxelSizeM || voxel_size_m > kMaxVoxelSizeM) {
     return outside("voxel_size_m", voxel_size_m, "[0.005, 0.5]");
   }
-  if (!finite(min_depth_m) || min_depth_m < 0.0f || min_depth_m > 100.0f) {
-    return outside("min_depth_m", min_depth_m, "[0, 100]");
+  if (!finite(min_range_m) || min_range_m < 0.0f || min_range_m > 100.0f) {
+    return outside("min_range_m", min_range_m, "[0, 100]");
   }
-  if (!finite(max_depth_m) || max_depth_m <= min_depth_m || max_depth_m > 100.0f) {
-    return invalidArgumentError("map option max_depth_m = " + num(max_depth_m) +
-                                " must be finite, > min_depth_m (" + num(min_depth_m) +
+  if (!finite(max_range_m) || max_range_m <= min_range_m || max_range_m > 100.0f) {
+    return invalidArgumentError("map option max_range_m = " + num(max_range_m) +
+                                " must be finite, > min_range_m (" + num(min_range_m) +
                                 ") and <= 100");
   }
   if (pixel_stride < 1 || pixel_stride > 64) {
@@ -108,9 +108,9 @@ Status MapOptions::validate(int num_classes) const {
   if (update_rule != UpdateRule::kProper && update_rule != UpdateRule::kThesis) {
     return invalidArgumentError("map option update_rule has an unknown value");
   }
-  if (observation_model != ObservationModel::kIndependent &&
-      observation_model != ObservationModel::kPerFrameAverage) {
-    return invalidArgumentError("map option observation_model has an unknown value");
+  if (observation_mode != ObservationMode::kIndependent &&
+      observation_mode != ObservationMode::kPerFrameAverage) {
+    return invalidArgumentError("map option observation_mode has an unknown value");
   }
   if (voxel_prior != VoxelPrior::kUniform && voxel_prior != VoxelPrior::kLabeller) {
     return invalidArgumentError("map option voxel_prior has an unknown value");
@@ -118,8 +118,8 @@ Status MapOptions::validate(int num_classes) const {
   if (evidence_cap < 0 || evidence_cap > kMaxEvidenceCap) {
     return outside("evidence_cap", evidence_cap, "0..65535");
   }
-  if (!finite(min_log_belief) || min_log_belief < -30.0f || min_log_belief > -0.01f) {
-    return outside("min_log_belief", min_log_belief, "[-30, -0.01]");
+  if (!finite(log_belief_floor) || log_belief_floor < -30.0f || log_belief_floor > -0.01f) {
+    return outside("log_belief_floor", log_belief_floor, "[-30, -0.01]");
   }
   if (!finite(min_observation_probability) || min_observation_probability <= 0.0f ||
       min_observation_probability > 0.1f) {

@@ -123,7 +123,7 @@ SemanticMap::SemanticMap(const MapOptions& options, const ClassTable& classes,
     const double p =
         options_.map_prior.empty() ? 1.0 : options_.map_prior[static_cast<std::size_t>(c)];
     log_map_prior_[static_cast<std::size_t>(c)] =
-        std::max(static_cast<float>(std::log(p / total)), options_.min_log_belief);
+        std::max(static_cast<float>(std::log(p / total)), options_.log_belief_floor);
   }
 }
 
@@ -339,7 +339,7 @@ class FrameUpdater {
 
     float belief[kMaxMapClasses];
     float top = -std::numeric_limits<float>::max();
-    const bool average = options_.observation_model == ObservationModel::kPerFrameAverage;
+    const bool average = options_.observation_mode == ObservationMode::kPerFrameAverage;
     // Observations so far and in this frame: a frame is one observation of
     // the voxel under the average model, each pixel one under the
     // independent model.
@@ -369,7 +369,7 @@ class FrameUpdater {
     for (std::size_t c = 0; c < n; ++c) sum += std::exp(belief[c] - top);
     const float log_norm = top + std::log(sum);
     for (std::size_t c = 0; c < n; ++c) {
-      const float normalised = std::max(belief[c] - log_norm, options_.min_log_belief);
+      const float normalised = std::max(belief[c] - log_norm, options_.log_belief_floor);
       node.setQuantisedLogBelief(static_cast<int>(c), SemanticOcTreeNode::quantise(normalised));
     }
     // Running mean of the points, weighted by observations: this frame's
@@ -587,7 +587,7 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
   const Eigen::Matrix3f R = frame.T_W_C->rotation().cast<float>();
   const Eigen::Vector3f t = frame.T_W_C->translation().cast<float>();
   const double inv_res_d = 1.0 / options_.voxel_size_m;
-  const bool average = options_.observation_model == ObservationModel::kPerFrameAverage;
+  const bool average = options_.observation_mode == ObservationMode::kPerFrameAverage;
   const float min_p = options_.min_observation_probability;
 
   s.voxel_index.clear();
@@ -610,8 +610,8 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
     for (int j = 0; j < 3; ++j) key_frame.R[3 * i + j] = R(i, j);
     key_frame.t[i] = t(i);
   }
-  key_frame.min_depth_m = options_.min_depth_m;
-  key_frame.max_depth_m = options_.max_depth_m;
+  key_frame.min_depth_m = options_.min_range_m;
+  key_frame.max_depth_m = options_.max_range_m;
   key_frame.inv_res = inv_res_d;
   if (stride > 1) s.stride_rows.resize(static_cast<std::size_t>(threads));
   s.pixel_codes.resize(static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols));
@@ -801,7 +801,7 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
   if (options_.map_prior.empty() && options_.voxel_prior == VoxelPrior::kLabeller &&
       options_.update_rule == UpdateRule::kProper) {
     for (std::size_t c = 0; c < nc; ++c)
-      update.log_voxel_prior[c] = std::max(-log_offset[c], options_.min_log_belief);
+      update.log_voxel_prior[c] = std::max(-log_offset[c], options_.log_belief_floor);
   }
   const float log_floor = std::log(min_p);
   update.evidence_log_floor = log_floor;
@@ -881,12 +881,12 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
       const float* depth_row = frame.depth_m.ptr<float>(v);
       for (int u = fs / 2; u < width; u += fs) {
         const float d = depth_row[u];
-        if (!(d >= options_.min_depth_m && d <= options_.max_depth_m) || !isValidDepth(d)) continue;
+        if (!(d >= options_.min_range_m && d <= options_.max_range_m) || !isValidDepth(d)) continue;
         const std::size_t pi = static_cast<std::size_t>(v) * static_cast<std::size_t>(width) +
                                static_cast<std::size_t>(u);
         const float length_m = d * s.ray_norm[pi];
         const float end_m = length_m - stop_m;
-        const float start_m = options_.min_depth_m * s.ray_norm[pi];
+        const float start_m = options_.min_range_m * s.ray_norm[pi];
         if (end_m <= start_m) continue;
         ++stats.free_space_rays;
         const Eigen::Vector3f dir_W =

@@ -127,7 +127,7 @@ TEST_P(FullRayCast, AgreesWithOctomapDiscretisedInsertPointCloudOnKitchenFrames)
         probs.pixel(u, v)[1] = 0.5f;
         probs.setPrediction(u, v);
         const float d = frame->depth_m.at<float>(v, u);
-        if (!(d >= options.min_depth_m && d <= options.max_depth_m)) continue;
+        if (!(d >= options.min_range_m && d <= options.max_range_m)) continue;
         // The point as the map computes it (map_keys.h), so both key the
         // same endpoints.
         const Eigen::Vector3d ray = frame->camera.rayAtUnitDepth(u, v);

@@ -51,17 +51,17 @@ INSTANTIATE_TEST_SUITE_P(
                     "voxel_size_m"},
         InvalidCase{"inverted_depth",
                     [](MapOptions& o) {
-                      o.min_depth_m = 3.0f;
-                      o.max_depth_m = 1.0f;
+                      o.min_range_m = 3.0f;
+                      o.max_range_m = 1.0f;
                     },
-                    "max_depth_m"},
-        InvalidCase{"negative_min_depth", [](MapOptions& o) { o.min_depth_m = -1.0f; },
-                    "min_depth_m"},
+                    "max_range_m"},
+        InvalidCase{"negative_min_depth", [](MapOptions& o) { o.min_range_m = -1.0f; },
+                    "min_range_m"},
         InvalidCase{"stride", [](MapOptions& o) { o.pixel_stride = 0; }, "pixel_stride"},
-        InvalidCase{"floor_too_low", [](MapOptions& o) { o.min_log_belief = -40.0f; },
-                    "min_log_belief"},
-        InvalidCase{"floor_positive", [](MapOptions& o) { o.min_log_belief = 0.5f; },
-                    "min_log_belief"},
+        InvalidCase{"floor_too_low", [](MapOptions& o) { o.log_belief_floor = -40.0f; },
+                    "log_belief_floor"},
+        InvalidCase{"floor_positive", [](MapOptions& o) { o.log_belief_floor = 0.5f; },
+                    "log_belief_floor"},
         InvalidCase{"min_probability", [](MapOptions& o) { o.min_observation_probability = 0.0f; },
                     "min_observation_probability"},
         InvalidCase{"prior_size",
@@ -105,9 +105,9 @@ TEST(MapOptions, EnumsRoundTripThroughStrings) {
   for (const UpdateRule rule : {UpdateRule::kProper, UpdateRule::kThesis}) {
     EXPECT_EQ(parseUpdateRule(toString(rule)), rule);
   }
-  for (const ObservationModel model :
-       {ObservationModel::kIndependent, ObservationModel::kPerFrameAverage}) {
-    EXPECT_EQ(parseObservationModel(toString(model)), model);
+  for (const ObservationMode model :
+       {ObservationMode::kIndependent, ObservationMode::kPerFrameAverage}) {
+    EXPECT_EQ(parseObservationMode(toString(model)), model);
   }
   for (const VoxelPrior prior : {VoxelPrior::kUniform, VoxelPrior::kLabeller}) {
     EXPECT_EQ(parseVoxelPrior(toString(prior)), prior);
@@ -125,7 +125,7 @@ TEST(MapOptions, EnumsRoundTripThroughStrings) {
   EXPECT_EQ(o.activeFreeSpaceMode(), FreeSpaceMode::kFullRayCast);
   EXPECT_FALSE(parseVoxelPrior("dataset").has_value());
   EXPECT_FALSE(parseUpdateRule("bayes").has_value());
-  EXPECT_FALSE(parseObservationModel("").has_value());
+  EXPECT_FALSE(parseObservationMode("").has_value());
 }
 
 TEST(SemanticMapCreate, RejectsBadClassTablesAndOptions) {

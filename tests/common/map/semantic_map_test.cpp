@@ -93,12 +93,12 @@ TEST(SemanticMapUpdate, ProperRuleMatchesHandComputation) {
 // under the average model, pixels under the independent one. Offsets chosen
 // away from step boundaries.
 TEST(SemanticMapUpdate, VoxelsKeepTheMeanOfTheirPoints) {
-  for (const ObservationModel model :
-       {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
+  for (const ObservationMode model :
+       {ObservationMode::kPerFrameAverage, ObservationMode::kIndependent}) {
     SCOPED_TRACE(std::string(toString(model)));
     MapOptions options;
     options.voxel_size_m = 0.02;
-    options.observation_model = model;
+    options.observation_mode = model;
     auto map = SemanticMap::create(options, mapTestClasses(2));
     ASSERT_TRUE(map.isOk());
     const Eigen::Vector3d point(0.013, 0.007, 1.0075);  // offsets (0.65, 0.35, 0.375)
@@ -123,7 +123,7 @@ TEST(SemanticMapUpdate, VoxelsKeepTheMeanOfTheirPoints) {
     ASSERT_OK(map->integrate(three, pixels({{0.6f, 0.4f}, {0.6f, 0.4f}, {0.6f, 0.4f}})));
     node = map->findVoxel(point);
     ASSERT_NE(node, nullptr);
-    const bool average = model == ObservationModel::kPerFrameAverage;
+    const bool average = model == ObservationMode::kPerFrameAverage;
     EXPECT_EQ(node->observationCount(), average ? 2u : 4u);
     EXPECT_FLOAT_EQ(node->meanOffset(0), 20.5f / 32);
     EXPECT_FLOAT_EQ(node->meanOffset(1), 11.5f / 32);
@@ -152,10 +152,10 @@ TEST(SemanticMapUpdate, MapPriorIsAppliedOnceAtCreation) {
   expectNear(voxelAt(*map, kPoint), normalised({0.7 * 0.027, 0.2 * 0.027, 0.1 * 0.064}), 2e-3f);
 }
 
-TEST(SemanticMapUpdate, ObservationModelsCombinePixelsOfAFrameDifferently) {
+TEST(SemanticMapUpdate, ObservationModesCombinePixelsOfAFrameDifferently) {
   const std::vector<std::vector<float>> two = {{0.8f, 0.2f}, {0.4f, 0.6f}};
   MapOptions independent;
-  independent.observation_model = ObservationModel::kIndependent;
+  independent.observation_mode = ObservationMode::kIndependent;
   auto a = SemanticMap::create(independent, mapTestClasses(2));
   ASSERT_TRUE(a.isOk());
   ASSERT_OK(a->integrate(pointFrame(2), pixels(two)));
@@ -164,7 +164,7 @@ TEST(SemanticMapUpdate, ObservationModelsCombinePixelsOfAFrameDifferently) {
   EXPECT_EQ(a->findVoxel(kPoint)->observationCount(), 2u);
 
   MapOptions average;
-  average.observation_model = ObservationModel::kPerFrameAverage;
+  average.observation_mode = ObservationMode::kPerFrameAverage;
   auto b = SemanticMap::create(average, mapTestClasses(2));
   ASSERT_TRUE(b.isOk());
   ASSERT_OK(b->integrate(pointFrame(2), pixels(two)));
@@ -196,7 +196,7 @@ TEST(SemanticMapUpdate, PriorIsNotCompoundedSoRareClassesSurvive) {
 
 int framesToFlip(float floor, int evidence_cap = 0) {
   MapOptions options = plainOptions();
-  options.min_log_belief = floor;
+  options.log_belief_floor = floor;
   options.evidence_cap = evidence_cap;
   auto map = SemanticMap::create(options, mapTestClasses(2));
   for (int i = 0; i < 60; ++i)
@@ -237,7 +237,7 @@ TEST(SemanticMapUpdate, QuantisedBeliefsMatchADoubleReference) {
     std::mt19937 rng(7);
     std::uniform_real_distribution<float> uni(0.01f, 1.0f);
     MapOptions options;
-    options.min_log_belief = -10.0f;
+    options.log_belief_floor = -10.0f;
     options.evidence_cap = cap;
     options.voxel_prior = cap == 0 ? VoxelPrior::kUniform : VoxelPrior::kLabeller;
     const std::vector<float> prior = cap == 0 ? std::vector<float>{} : labeller_prior;
@@ -446,15 +446,15 @@ TEST(SemanticMapIntegrate, PreparedUpdatesReplayToTheSameMap) {
   scene.boxes.push_back({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.2, 0.2, 0.2), 2});
   const PinholeCamera camera = testing::smallCamera();
   for (const auto& [model, mode] :
-       {std::pair{ObservationModel::kPerFrameAverage, FreeSpaceMode::kClearSeenSurface},
-        std::pair{ObservationModel::kIndependent, FreeSpaceMode::kClearSeenSurface},
-        std::pair{ObservationModel::kPerFrameAverage, FreeSpaceMode::kFullRayCast},
-        std::pair{ObservationModel::kIndependent, FreeSpaceMode::kFullRayCast}}) {
+       {std::pair{ObservationMode::kPerFrameAverage, FreeSpaceMode::kClearSeenSurface},
+        std::pair{ObservationMode::kIndependent, FreeSpaceMode::kClearSeenSurface},
+        std::pair{ObservationMode::kPerFrameAverage, FreeSpaceMode::kFullRayCast},
+        std::pair{ObservationMode::kIndependent, FreeSpaceMode::kFullRayCast}}) {
     SCOPED_TRACE(std::string(toString(model)) + " " + std::string(toString(mode)));
     MapOptions options;
     options.free_space = true;
     options.free_space_mode = mode;
-    options.observation_model = model;
+    options.observation_mode = model;
     auto live = SemanticMap::create(options, mapTestClasses(3));
     auto replayed = SemanticMap::create(options, mapTestClasses(3));
     ASSERT_TRUE(live.isOk() && replayed.isOk());
@@ -583,7 +583,7 @@ TEST(SemanticMapIntegrate, KeysAreOctomapKeysOfEveryPixel) {
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
       const float d = frame.depth_m.at<float>(v, u);
-      if (!(d >= options.min_depth_m && d <= options.max_depth_m)) continue;
+      if (!(d >= options.min_range_m && d <= options.max_range_m)) continue;
       ++in_range;
       const Eigen::Vector3d ray = frame.camera.rayAtUnitDepth(u, v);
       const float c[3] = {d * static_cast<float>(ray.x() / ray.z()),
@@ -630,7 +630,7 @@ TEST(SemanticMapIntegrate, RejectsBadInputAndLeavesTheMapUnchanged) {
 
 TEST(SemanticMapIntegrate, CountsSkippedPixels) {
   MapOptions options;
-  options.max_depth_m = 3.0f;
+  options.max_range_m = 3.0f;
   auto map = SemanticMap::create(options, mapTestClasses(2));
   ASSERT_TRUE(map.isOk());
   RgbdFrame frame = pointFrame(4);

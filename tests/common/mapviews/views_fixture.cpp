@@ -37,7 +37,7 @@ std::unique_ptr<FusedScene> buildScene(int width_px, int height_px) {
   auto frames = synth::renderAll(*sequence);
   SEMMAP_CHECK(frames.isOk()) << frames.status().toString();
   MapOptions map_options;
-  map_options.max_depth_m = 10.0f;
+  map_options.max_range_m = 10.0f;
   auto map = SemanticMap::create(map_options, synth::classTable());
   SEMMAP_CHECK(map.isOk()) << map.status().toString();
   for (const RgbdFrame& frame : *frames) {

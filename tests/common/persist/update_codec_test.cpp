@@ -32,7 +32,7 @@ struct Recorded {
   MapOptions options;
 };
 
-Recorded record(ObservationModel model, int frames = 6,
+Recorded record(ObservationMode model, int frames = 6,
                 FreeSpaceMode mode = FreeSpaceMode::kClearSeenSurface) {
   testing::MapScene scene;
   scene.boxes.push_back({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.2, 0.2, 0.2), 2});
@@ -41,7 +41,7 @@ Recorded record(ObservationModel model, int frames = 6,
   Recorded r;
   r.options.free_space = true;
   r.options.free_space_mode = mode;
-  r.options.observation_model = model;
+  r.options.observation_mode = model;
   auto live = SemanticMap::create(r.options, mapTestClasses(3));
   EXPECT_TRUE(live.isOk());
   for (const auto& T_W_C : testing::orbitPoses({0.1, 0.1, 0.1}, 0.9, 0.6, frames)) {
@@ -57,8 +57,8 @@ Recorded record(ObservationModel model, int frames = 6,
 }
 
 TEST(UpdateCodec, RoundTripsRealUpdatesAndReplaysToTheSameMap) {
-  for (const ObservationModel model :
-       {ObservationModel::kPerFrameAverage, ObservationModel::kIndependent}) {
+  for (const ObservationMode model :
+       {ObservationMode::kPerFrameAverage, ObservationMode::kIndependent}) {
     Recorded r = record(model);
     auto replayed = SemanticMap::create(r.options, mapTestClasses(3));
     ASSERT_TRUE(replayed.isOk());
@@ -80,7 +80,7 @@ TEST(UpdateCodec, RoundTripsRealUpdatesAndReplaysToTheSameMap) {
 TEST(UpdateCodec, FullRayCastUpdatesReplayToTheSameMap) {
   // Full mode creates free voxels in unknown space; the journal must carry
   // that mode so a replay creates them too.
-  Recorded r = record(ObservationModel::kPerFrameAverage, 4, FreeSpaceMode::kFullRayCast);
+  Recorded r = record(ObservationMode::kPerFrameAverage, 4, FreeSpaceMode::kFullRayCast);
   auto replayed = SemanticMap::create(r.options, mapTestClasses(3));
   ASSERT_TRUE(replayed.isOk());
   for (const MapFrameUpdate& u : r.updates) {
@@ -106,7 +106,7 @@ TEST(UpdateCodec, EmptyUpdateRoundTrips) {
 }
 
 TEST(UpdateCodec, DamagedEncodingsAreErrorsNeverCrashes) {
-  const Recorded r = record(ObservationModel::kPerFrameAverage, 2);
+  const Recorded r = record(ObservationMode::kPerFrameAverage, 2);
   for (const int level : {0, 1}) {
     const std::string bytes = encodeUpdate(r.updates.back(), {level});
     for (std::size_t cut = 0; cut < bytes.size(); ++cut)
@@ -127,7 +127,7 @@ TEST(UpdateCodec, DamagedEncodingsAreErrorsNeverCrashes) {
 // record boundary and its neighbours, plus random cuts) restores exactly
 // the frames wholly before the cut.
 TEST(UpdateCodec, JournalOfRealRecordsTruncatedAtSampledOffsetsReplaysTheWholeRecords) {
-  const Recorded r = record(ObservationModel::kPerFrameAverage, 5);
+  const Recorded r = record(ObservationMode::kPerFrameAverage, 5);
   std::string journal = encodeJournalHeader();
   std::vector<std::size_t> ends;
   for (std::size_t i = 0; i < r.updates.size(); ++i) {

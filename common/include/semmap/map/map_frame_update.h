@@ -81,7 +81,7 @@ struct MapFrameUpdate {
   std::vector<std::uint32_t> voxel_pixels;
   /// Per voxel and class, the mean log-likelihood x(c) of one observation,
   /// quantised: x = evidence_log_floor + q · (−evidence_log_floor / 65535)
-  /// (in float). Under ObservationModel::kPerFrameAverage x is the log of the
+  /// (in float). Under ObservationMode::kPerFrameAverage x is the log of the
   /// pixels' mean distribution (floored at the minimum observation
   /// probability), applied as one observation; under kIndependent it is
   /// the mean over the pixels of their floored log probabilities, applied

@@ -24,7 +24,7 @@ std::string_view toString(UpdateRule rule);  ///< "proper" / "thesis"
 std::optional<UpdateRule> parseUpdateRule(std::string_view text);
 
 /// How the pixels of one frame that fall into one voxel are combined.
-enum class ObservationModel {
+enum class ObservationMode {
   /// Every pixel is an independent observation (the thesis): their
   /// log-likelihood ratios add up, then the voxel is normalised and clamped
   /// once per frame.
@@ -37,8 +37,8 @@ enum class ObservationModel {
   /// better than kIndependent on the kitchen, 0.8 worse on synthetic data.
   kPerFrameAverage,
 };
-std::string_view toString(ObservationModel model);  ///< "independent" / "average"
-std::optional<ObservationModel> parseObservationModel(std::string_view text);
+std::string_view toString(ObservationMode mode);  ///< "independent" / "average"
+std::optional<ObservationMode> parseObservationMode(std::string_view text);
 
 /// The prior Bel0 a voxel starts from when MapOptions::map_prior is empty.
 enum class VoxelPrior {
@@ -84,9 +84,9 @@ struct MapOptions {
   static constexpr double kDefaultVoxelSizeM = 0.02;
   static constexpr double kMinVoxelSizeM = 0.005;
   static constexpr double kMaxVoxelSizeM = 0.5;
-  static constexpr float kDefaultMinDepthM = 0.2f;
-  static constexpr float kDefaultMaxDepthM = 4.0f;
-  static constexpr float kDefaultMinLogBelief = -10.0f;
+  static constexpr float kDefaultMinRangeM = 0.2f;
+  static constexpr float kDefaultMaxRangeM = 4.0f;
+  static constexpr float kDefaultLogBeliefFloor = -10.0f;
   static constexpr float kDefaultMinObservationProbability = 1e-4f;
   static constexpr float kDefaultProbHit = 0.7f;
   static constexpr float kDefaultProbMiss = 0.4f;
@@ -102,19 +102,19 @@ struct MapOptions {
 
   /// Leaf edge length. 1–10 cm is the intended range; 5 mm–50 cm accepted.
   double voxel_size_m = kDefaultVoxelSizeM;
-  /// Pixels whose depth lies outside [min_depth_m, max_depth_m] are ignored
+  /// Pixels whose depth lies outside [min_range_m, max_range_m] are ignored
   /// (neither labelled nor used for free space).
-  float min_depth_m = kDefaultMinDepthM;
-  float max_depth_m = kDefaultMaxDepthM;
+  float min_range_m = kDefaultMinRangeM;
+  float max_range_m = kDefaultMaxRangeM;
   /// Use every pixel_stride-th pixel in x and y for labels (1 = all).
   int pixel_stride = 1;
 
   UpdateRule update_rule = UpdateRule::kProper;
-  ObservationModel observation_model = ObservationModel::kPerFrameAverage;
+  ObservationMode observation_mode = ObservationMode::kPerFrameAverage;
   /// Floor on the normalised log beliefs, applied after every update, so a
   /// voxel can still change its mind: from the floor a class needs about
   /// |floor| nats of contrary evidence to win. In [-30, -0.01].
-  float min_log_belief = kDefaultMinLogBelief;
+  float log_belief_floor = kDefaultLogBeliefFloor;
   /// Observed probabilities are raised to at least this before the log, so a
   /// single confident-but-wrong pixel cannot push a class to −∞. In (0, 0.1].
   float min_observation_probability = kDefaultMinObservationProbability;
