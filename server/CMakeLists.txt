@@ -16,6 +16,7 @@ find_package(OpenSSL REQUIRED)
 
 add_library(semmap_server_state STATIC
   src/server_options.cpp
+  src/server_args.cpp
   src/metrics.cpp
   src/worker_pool.cpp
   src/model_registry.cpp

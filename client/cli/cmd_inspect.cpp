@@ -11,44 +11,12 @@
 
 #include "cli/cli_util.h"
 #include "cli/inspect_model.h"
+#include "semmap/core/json.h"
 #include "semmap/datasets/dataset_summary.h"
 #include "semmap/datasets/frame_source.h"
 
 namespace semmap::cli {
 namespace {
-
-std::string jsonEscape(const std::string& s) {
-  std::string out;
-  out.reserve(s.size() + 2);
-  for (unsigned char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      default:
-        if (c < 0x20) {
-          char buffer[8];
-          std::snprintf(buffer, sizeof buffer, "\\u%04x", c);
-          out += buffer;
-        } else {
-          out += static_cast<char>(c);
-        }
-    }
-  }
-  return out;
-}
 
 // Appends every part. Building strings by appending (never
 // `"literal" + std::string`) also sidesteps GCC 12's false -Wrestrict.

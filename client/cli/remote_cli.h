@@ -22,6 +22,7 @@
 #include "convert/convert.h"
 #include "lib/mapping_client.h"
 #include "semmap/core/arg_parser.h"
+#include "semmap/core/json.h"
 #include "semmap/core/result.h"
 
 namespace semmap::cli {
@@ -179,36 +180,6 @@ inline double histogramQuantile(const v1::LatencyHistogram& h, double q) {
     }
   }
   return std::numeric_limits<double>::infinity();
-}
-
-inline std::string jsonEscape(std::string_view s) {
-  std::string out;
-  out.reserve(s.size() + 2);
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof(buf), "\\u%04x", static_cast<unsigned>(c));
-          out += buf;
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out;
 }
 
 /// A finite number as JSON, null otherwise.

@@ -12,6 +12,7 @@
 
 #include "semmap/camera/rgbd_frame.h"
 #include "semmap/core/check.h"
+#include "semmap/core/json.h"
 
 namespace semmap {
 
@@ -128,22 +129,6 @@ std::string cell(double v) {
   char buf[32];
   std::snprintf(buf, sizeof(buf), "%6.3f", v);
   return buf;
-}
-std::string jsonString(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\u%04x", c);
-      out += buf;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
 }
 std::string meanJson(const MeanMetrics& m) {
   return "{\"precision\": " + num(m.precision) + ", \"recall\": " + num(m.recall) +

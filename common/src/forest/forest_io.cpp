@@ -7,6 +7,9 @@
 #include <limits>
 #include <string>
 
+#include "semmap/core/file_system.h"
+#include "semmap/core/internal/byte_io.h"
+
 namespace semmap {
 namespace {
 
@@ -22,74 +25,25 @@ namespace {
 //   node: u8 kind, channel_u, channel_v, reserved; i16 ux, uy, vx, vy; u16 wu, hu, wv, hv; f32
 //   threshold; u32 index
 constexpr char kMagic[8] = {'S', 'M', 'F', 'O', 'R', 'E', 'S', 'T'};
-constexpr std::size_t kHeaderSize = 8 + 4 + 8;
+constexpr std::size_t kHeaderSize = internal::kCheckedHeaderBytes;
 constexpr std::size_t kNodeBytes = 28;
 constexpr std::size_t kMaxNameBytes = 256;
 
-static_assert(std::endian::native == std::endian::little,
-              "model files are little-endian; add byte swaps");
-
-std::uint64_t fnv1a64(const std::uint8_t* data, std::size_t n) {
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= data[i];
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
-
-class Writer {
+// Model strings (class names): a u16 length, at most kMaxNameBytes; longer
+// names are cut when written.
+class Writer : public internal::ByteWriter {
  public:
-  template <typename T>
-  void put(T v) {
-    const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
-    out_.insert(out_.end(), p, p + sizeof(T));
-  }
   void putString(const std::string& s) {
-    const std::size_t n = std::min(s.size(), kMaxNameBytes);
-    put<std::uint16_t>(static_cast<std::uint16_t>(n));
-    out_.insert(out_.end(), s.begin(), s.begin() + static_cast<std::ptrdiff_t>(n));
+    ByteWriter::putString<std::uint16_t>(std::string_view(s).substr(0, kMaxNameBytes));
   }
-  std::vector<std::uint8_t>& bytes() { return out_; }
-
- private:
-  std::vector<std::uint8_t> out_;
 };
 
-class Reader {
+class Reader : public internal::ByteReader {
  public:
-  Reader(const std::uint8_t* data, std::size_t size, const std::string& source)
-      : data_(data), size_(size), source_(source) {}
-  std::size_t remaining() const { return size_ - pos_; }
-  template <typename T>
-  Status get(T& v, const char* what) {
-    if (remaining() < sizeof(T)) return truncated(what);
-    std::memcpy(&v, data_ + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return okStatus();
-  }
+  using ByteReader::ByteReader;
   Status getString(std::string& s, const char* what) {
-    std::uint16_t n = 0;
-    SEMMAP_RETURN_IF_ERROR(get(n, what));
-    if (n > kMaxNameBytes)
-      return dataLossError(source_ + ": " + what + " length " + std::to_string(n) + " exceeds " +
-                           std::to_string(kMaxNameBytes));
-    if (remaining() < n) return truncated(what);
-    s.assign(reinterpret_cast<const char*>(data_ + pos_), n);
-    pos_ += n;
-    return okStatus();
+    return ByteReader::getString<std::uint16_t>(s, what, kMaxNameBytes);
   }
-  Status truncated(const char* what) const {
-    return dataLossError(source_ + ": truncated while reading " + what + " at payload byte " +
-                         std::to_string(pos_));
-  }
-  const std::string& source() const { return source_; }
-
- private:
-  const std::uint8_t* data_;
-  std::size_t size_;
-  std::size_t pos_ = 0;
-  const std::string& source_;
 };
 
 Result<RandomForest> decodePayload(Reader& r, std::uint32_t version) {
@@ -274,38 +228,23 @@ std::vector<std::uint8_t> serializeForest(const RandomForest& forest) {
     }
     for (float p : tree.leaf_distributions) w.put(p);
   }
-  std::vector<std::uint8_t> payload = std::move(w.bytes());
-  Writer out;
-  for (char c : kMagic) out.put(static_cast<std::uint8_t>(c));
-  out.put<std::uint32_t>(kForestFormatVersion);
-  out.put<std::uint64_t>(payload.size());
-  std::vector<std::uint8_t> bytes = std::move(out.bytes());
-  bytes.insert(bytes.end(), payload.begin(), payload.end());
-  const std::uint64_t checksum = fnv1a64(payload.data(), payload.size());
-  const auto* cp = reinterpret_cast<const std::uint8_t*>(&checksum);
-  bytes.insert(bytes.end(), cp, cp + sizeof(checksum));
-  return bytes;
+  const std::string file = internal::frameWithChecksum(kMagic, kForestFormatVersion, w.bytes());
+  return std::vector<std::uint8_t>(file.begin(), file.end());
 }
 
 Status saveForest(const RandomForest& forest, const std::string& path) {
   const std::vector<std::uint8_t> bytes = serializeForest(forest);
-  // Write to a temporary name and rename, so a crash never leaves a
-  // half-written model where a service would load it.
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return internalError("cannot write model file " + tmp);
-    out.write(reinterpret_cast<const char*>(bytes.data()),
-              static_cast<std::streamsize>(bytes.size()));
-    if (!out) return internalError("write failed for model file " + tmp);
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    return internalError("cannot rename " + tmp + " to " + path);
+  // A crash never leaves a half-written model where a service would load it.
+  const Status s =
+      writeFileAtomic(*posixFileSystem(), path,
+                      std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+  if (!s.isOk()) return internalError("cannot write model file " + path + ": " + s.message());
   return okStatus();
 }
 
 Result<RandomForest> deserializeForest(const std::vector<std::uint8_t>& bytes,
                                        const std::string& source) {
+  const std::string_view file(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   if (bytes.size() < kHeaderSize + 8) {
     return dataLossError(source + ": " + std::to_string(bytes.size()) +
                          " bytes is too short for a model file");
@@ -313,27 +252,24 @@ Result<RandomForest> deserializeForest(const std::vector<std::uint8_t>& bytes,
   if (std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0) {
     return dataLossError(source + ": not a semmap forest (bad magic)");
   }
-  std::uint32_t version = 0;
-  std::memcpy(&version, bytes.data() + 8, 4);
+  const auto version = internal::loadRaw<std::uint32_t>(file, 8);
   if (version < kOldestForestFormatVersion || version > kForestFormatVersion) {
     return invalidArgumentError(source + ": model format version " + std::to_string(version) +
                                 " is not supported (this build reads versions " +
                                 std::to_string(kOldestForestFormatVersion) + " to " +
                                 std::to_string(kForestFormatVersion) + ")");
   }
-  std::uint64_t payload_size = 0;
-  std::memcpy(&payload_size, bytes.data() + 12, 8);
+  const auto payload_size = internal::loadRaw<std::uint64_t>(file, 12);
   if (payload_size != bytes.size() - kHeaderSize - 8) {
     return dataLossError(
         source + ": header says " + std::to_string(payload_size) + " payload bytes, file has " +
         std::to_string(bytes.size() - kHeaderSize - 8) + " (truncated or corrupted)");
   }
-  const std::uint8_t* payload = bytes.data() + kHeaderSize;
-  std::uint64_t stored = 0;
-  std::memcpy(&stored, payload + payload_size, 8);
-  if (stored != fnv1a64(payload, payload_size))
+  const std::string_view payload = file.substr(kHeaderSize, payload_size);
+  if (internal::loadRaw<std::uint64_t>(file, kHeaderSize + payload_size) !=
+      internal::fnv1a64(payload))
     return dataLossError(source + ": checksum mismatch (corrupted file)");
-  Reader reader(payload, payload_size, source);
+  Reader reader(payload, source);
   return decodePayload(reader, version);
 }
 

@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "npz_writer.h"
+#include "semmap/core/json.h"
 
 namespace semmap {
 
@@ -42,30 +43,6 @@ std::string sanitiseName(const std::string& name) {
   std::string out;
   for (const char c : name) out.push_back(static_cast<unsigned char>(c) < 0x20 ? ' ' : c);
   return out;
-}
-
-std::string jsonString(const std::string& text) {
-  std::string out = "\"";
-  for (const char c : text) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof(buf), "\\u%04x",
-                        static_cast<unsigned>(static_cast<unsigned char>(c)));
-          out += buf;
-        } else {
-          out.push_back(c);
-        }
-    }
-  }
-  return out + "\"";
 }
 
 std::string number(double v) {

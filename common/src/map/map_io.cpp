@@ -12,6 +12,8 @@
 #include <octomap/OcTree.h>
 
 #include "key_table.h"
+#include "semmap/core/file_system.h"
+#include "semmap/core/internal/byte_io.h"
 #include "semmap/map/map_file_name.h"
 #include "semmap/map/semantic_map.h"
 
@@ -47,74 +49,22 @@ namespace {
 constexpr char kMagic[8] = {'S', 'E', 'M', 'M', 'A', 'P', 'M', 'P'};
 constexpr std::uint32_t kFormatVersion = 5;
 constexpr std::uint32_t kOldestReadableVersion = 1;
-constexpr std::size_t kHeaderBytes = 8 + 4 + 8;
+constexpr std::size_t kHeaderBytes = internal::kCheckedHeaderBytes;
 constexpr std::size_t kMaxStringBytes = 1u << 20;
 using internal::kTreeDepth;
 
-std::uint64_t fnv1a64(std::string_view bytes) {
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  for (const char ch : bytes) {
-    h ^= static_cast<unsigned char>(ch);
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
-
-class Writer {
+// Map strings: a u32 length, at most kMaxStringBytes.
+class Writer : public internal::ByteWriter {
  public:
-  template <typename T>
-  void put(T v) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    const auto* p = reinterpret_cast<const char*>(&v);
-    out_.append(p, sizeof(T));
-  }
-  void putString(const std::string& s) {
-    put(static_cast<std::uint32_t>(s.size()));
-    out_.append(s);
-  }
-  std::string& bytes() { return out_; }
-
- private:
-  std::string out_;
+  void putString(std::string_view s) { ByteWriter::putString<std::uint32_t>(s); }
 };
 
-class Reader {
+class Reader : public internal::ByteReader {
  public:
-  Reader(std::string_view bytes, std::string source) : bytes_(bytes), source_(std::move(source)) {}
-
-  template <typename T>
-  Status get(T& v, const char* what) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    if (bytes_.size() - pos_ < sizeof(T)) return truncated(what);
-    std::memcpy(&v, bytes_.data() + pos_, sizeof(T));
-    pos_ += sizeof(T);
-    return okStatus();
-  }
+  using ByteReader::ByteReader;
   Status getString(std::string& s, const char* what) {
-    std::uint32_t size = 0;
-    SEMMAP_RETURN_IF_ERROR(get(size, what));
-    if (size > kMaxStringBytes) {
-      return dataLossError(source_ + ": " + what + " claims " + std::to_string(size) +
-                           " bytes (limit " + std::to_string(kMaxStringBytes) + ")");
-    }
-    if (bytes_.size() - pos_ < size) return truncated(what);
-    s.assign(bytes_.data() + pos_, size);
-    pos_ += size;
-    return okStatus();
+    return ByteReader::getString<std::uint32_t>(s, what, kMaxStringBytes);
   }
-  std::size_t remaining() const { return bytes_.size() - pos_; }
-  Status error(const std::string& what) const {
-    return dataLossError(source_ + ": " + what + " at payload byte " + std::to_string(pos_));
-  }
-
- private:
-  Status truncated(const char* what) const {
-    return dataLossError(source_ + ": payload ends inside " + std::string(what) + " at byte " +
-                         std::to_string(pos_));
-  }
-  std::string_view bytes_;
-  std::size_t pos_ = 0;
-  std::string source_;
 };
 
 void writeOptions(Writer& w, const MapOptions& o) {
@@ -316,18 +266,7 @@ std::string SemanticMap::serialize() const {
   w.put(frames_fused_);
   w.put(static_cast<std::int32_t>(model_.label_stride));
 
-  const std::string& payload = w.bytes();
-  std::string out;
-  out.reserve(kHeaderBytes + payload.size() + 8);
-  out.append(kMagic, sizeof(kMagic));
-  const std::uint32_t version = kFormatVersion;
-  out.append(reinterpret_cast<const char*>(&version), sizeof(version));
-  const std::uint64_t size = payload.size();
-  out.append(reinterpret_cast<const char*>(&size), sizeof(size));
-  out.append(payload);
-  const std::uint64_t checksum = fnv1a64(payload);
-  out.append(reinterpret_cast<const char*>(&checksum), sizeof(checksum));
-  return out;
+  return internal::frameWithChecksum(kMagic, kFormatVersion, w.bytes());
 }
 
 Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string_view source_view) {
@@ -339,16 +278,14 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
     return dataLossError(source + ": truncated header (" + std::to_string(bytes.size()) +
                          " bytes)");
   }
-  std::uint32_t version = 0;
-  std::memcpy(&version, bytes.data() + 8, sizeof(version));
+  const auto version = internal::loadRaw<std::uint32_t>(bytes, 8);
   if (version < kOldestReadableVersion || version > kFormatVersion) {
     return invalidArgumentError(source + ": map format version " + std::to_string(version) +
                                 " is not supported (this build reads versions " +
                                 std::to_string(kOldestReadableVersion) + " to " +
                                 std::to_string(kFormatVersion) + ")");
   }
-  std::uint64_t payload_size = 0;
-  std::memcpy(&payload_size, bytes.data() + 12, sizeof(payload_size));
+  const auto payload_size = internal::loadRaw<std::uint64_t>(bytes, 12);
   const std::size_t available = bytes.size() - kHeaderBytes;
   if (available < 8 || payload_size > available - 8) {
     return dataLossError(source + ": truncated: the header announces " +
@@ -361,10 +298,8 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
                          " unexpected bytes after the map");
   }
   const std::string_view payload = bytes.substr(kHeaderBytes, payload_size);
-  std::uint64_t stored_checksum = 0;
-  std::memcpy(&stored_checksum, bytes.data() + kHeaderBytes + payload_size,
-              sizeof(stored_checksum));
-  if (fnv1a64(payload) != stored_checksum) {
+  const auto stored_checksum = internal::loadRaw<std::uint64_t>(bytes, kHeaderBytes + payload_size);
+  if (internal::fnv1a64(payload) != stored_checksum) {
     return dataLossError(source + ": checksum mismatch: the file is corrupted");
   }
 
@@ -420,18 +355,9 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
 }
 
 Status SemanticMap::save(const std::string& path) const {
-  const std::string bytes = serialize();
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return internalError("cannot open " + tmp + " for writing");
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) return internalError("writing " + tmp + " failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return internalError("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  const Status s = writeFileAtomic(*posixFileSystem(), path, serialize());
+  // kInternal, as before writeFileAtomic: a failed save is the tool's to report.
+  if (!s.isOk()) return internalError("cannot save the map to " + path + ": " + s.message());
   return okStatus();
 }
 

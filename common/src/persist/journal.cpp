@@ -4,6 +4,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "semmap/core/internal/byte_io.h"
 #include "semmap/persist/crc32c.h"
 
 namespace semmap::persist {
@@ -11,17 +12,8 @@ namespace {
 
 constexpr char kMagic[8] = {'S', 'E', 'M', 'M', 'A', 'P', 'J', 'L'};
 
-template <typename T>
-void put(std::string& out, T v) {
-  out.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-
-template <typename T>
-T get(std::string_view bytes, std::size_t at) {
-  T v{};
-  std::memcpy(&v, bytes.data() + at, sizeof(T));
-  return v;
-}
+using internal::appendRaw;
+using internal::loadRaw;
 
 std::uint32_t recordCrc(std::string_view header_after_crc, std::string_view length,
                         std::string_view payload) {
@@ -36,7 +28,7 @@ std::uint64_t countRecords(std::string_view bytes, std::size_t at) {
   while (at < bytes.size()) {
     ++n;
     if (bytes.size() - at < kRecordHeaderBytes) break;
-    const std::uint32_t length = get<std::uint32_t>(bytes, at);
+    const std::uint32_t length = loadRaw<std::uint32_t>(bytes, at);
     if (length > kMaxRecordBytes) break;
     at += kRecordHeaderBytes + length;
   }
@@ -66,8 +58,8 @@ std::optional<FsyncPolicy> parseFsyncPolicy(std::string_view text) {
 
 std::string encodeJournalHeader() {
   std::string out(kMagic, sizeof(kMagic));
-  put(out, kJournalFormatVersion);
-  put(out, std::uint32_t{0});
+  appendRaw(out, kJournalFormatVersion);
+  appendRaw(out, std::uint32_t{0});
   return out;
 }
 
@@ -75,10 +67,10 @@ std::string encodeJournalRecord(std::uint64_t sequence, std::uint32_t type,
                                 std::string_view payload) {
   std::string out;
   out.reserve(kRecordHeaderBytes + payload.size());
-  put(out, static_cast<std::uint32_t>(payload.size()));
-  put(out, std::uint32_t{0});  // CRC, filled below
-  put(out, sequence);
-  put(out, type);
+  appendRaw(out, static_cast<std::uint32_t>(payload.size()));
+  appendRaw(out, std::uint32_t{0});  // CRC, filled below
+  appendRaw(out, sequence);
+  appendRaw(out, type);
   out.append(payload);
   const std::uint32_t crc =
       recordCrc(std::string_view(out).substr(8, 12), std::string_view(out).substr(0, 4), payload);
@@ -102,13 +94,13 @@ Result<JournalContents> parseJournal(std::string_view bytes, std::string_view so
   }
   if (std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0)
     return invalidArgumentError(source + ": not a semmap journal (no SEMMAPJL magic)");
-  const std::uint32_t version = get<std::uint32_t>(bytes, 8);
+  const std::uint32_t version = loadRaw<std::uint32_t>(bytes, 8);
   if (version < 1 || version > kJournalFormatVersion) {
     return invalidArgumentError(source + ": journal format version " + std::to_string(version) +
                                 " is not supported (this build reads 1 to " +
                                 std::to_string(kJournalFormatVersion) + ")");
   }
-  if (get<std::uint32_t>(bytes, 12) != 0)
+  if (loadRaw<std::uint32_t>(bytes, 12) != 0)
     return invalidArgumentError(source + ": journal header's reserved field is not 0");
   std::size_t at = kJournalHeaderBytes;
   std::string reason;
@@ -119,10 +111,10 @@ Result<JournalContents> parseJournal(std::string_view bytes, std::string_view so
                std::to_string(kRecordHeaderBytes) + " bytes)";
       break;
     }
-    const std::uint32_t length = get<std::uint32_t>(bytes, at);
-    const std::uint32_t stored_crc = get<std::uint32_t>(bytes, at + 4);
-    const std::uint64_t sequence = get<std::uint64_t>(bytes, at + 8);
-    const std::uint32_t type = get<std::uint32_t>(bytes, at + 16);
+    const std::uint32_t length = loadRaw<std::uint32_t>(bytes, at);
+    const std::uint32_t stored_crc = loadRaw<std::uint32_t>(bytes, at + 4);
+    const std::uint64_t sequence = loadRaw<std::uint64_t>(bytes, at + 8);
+    const std::uint32_t type = loadRaw<std::uint32_t>(bytes, at + 16);
     if (length > kMaxRecordBytes) {
       reason = "record length " + std::to_string(length) + " exceeds the limit";
       break;

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <vector>
 
+#include "semmap/core/internal/byte_io.h"
 #include "semmap/persist/crc32c.h"
 
 namespace semmap::persist {
@@ -13,13 +14,11 @@ constexpr char kMagic[8] = {'S', 'E', 'M', 'M', 'A', 'P', 'S', 'S'};
 constexpr std::size_t kHeaderBytes = 8 + 4 + 4 + 8;
 constexpr std::uint32_t kMaxEntries = 4096;
 
-template <typename T>
-void put(std::string& out, T v) {
-  out.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
+using internal::appendRaw;
+using internal::loadRaw;
 
 void putString(std::string& out, std::string_view s) {
-  put(out, static_cast<std::uint32_t>(s.size()));
+  appendRaw(out, static_cast<std::uint32_t>(s.size()));
   out.append(s);
 }
 
@@ -95,22 +94,22 @@ Status fromEntry(SessionMetadata& m, const std::string& key, std::string value,
 std::string encodeSnapshot(const SessionMetadata& meta, std::string_view map_bytes) {
   std::string payload;
   const auto entries = toEntries(meta);
-  put(payload, static_cast<std::uint32_t>(entries.size()));
+  appendRaw(payload, static_cast<std::uint32_t>(entries.size()));
   for (const auto& [k, v] : entries) {
     putString(payload, k);
     putString(payload, v);
   }
-  put(payload, static_cast<std::uint64_t>(map_bytes.size()));
+  appendRaw(payload, static_cast<std::uint64_t>(map_bytes.size()));
   payload.append(map_bytes);
 
   std::string out;
   out.reserve(kHeaderBytes + payload.size() + 4);
   out.append(kMagic, sizeof(kMagic));
-  put(out, kSnapshotFormatVersion);
-  put(out, std::uint32_t{0});
-  put(out, static_cast<std::uint64_t>(payload.size()));
+  appendRaw(out, kSnapshotFormatVersion);
+  appendRaw(out, std::uint32_t{0});
+  appendRaw(out, static_cast<std::uint64_t>(payload.size()));
   out.append(payload);
-  put(out, crc32c(payload));
+  appendRaw(out, crc32c(payload));
   return out;
 }
 
@@ -121,20 +120,17 @@ Result<Snapshot> decodeSnapshot(std::string_view bytes, std::string_view source_
   if (bytes.size() < kHeaderBytes)
     return dataLossError(source + ": truncated header (" + std::to_string(bytes.size()) +
                          " bytes)");
-  std::uint32_t version = 0;
-  std::memcpy(&version, bytes.data() + 8, sizeof(version));
+  const auto version = loadRaw<std::uint32_t>(bytes, 8);
   if (version < 1 || version > kSnapshotFormatVersion) {
     return invalidArgumentError(source + ": snapshot format version " + std::to_string(version) +
                                 " is not supported (this build reads 1 to " +
                                 std::to_string(kSnapshotFormatVersion) + ")");
   }
-  std::uint32_t reserved = 0;
-  std::memcpy(&reserved, bytes.data() + 12, sizeof(reserved));
+  const auto reserved = loadRaw<std::uint32_t>(bytes, 12);
   if (reserved != 0)
     return dataLossError(source + ": reserved header field is " + std::to_string(reserved) +
                          ", not 0");
-  std::uint64_t payload_size = 0;
-  std::memcpy(&payload_size, bytes.data() + 16, sizeof(payload_size));
+  const auto payload_size = loadRaw<std::uint64_t>(bytes, 16);
   const std::size_t available = bytes.size() - kHeaderBytes;
   if (available < 4 || payload_size != available - 4) {
     return dataLossError(source + ": the header announces " + std::to_string(payload_size) +
@@ -142,8 +138,7 @@ Result<Snapshot> decodeSnapshot(std::string_view bytes, std::string_view source_
                          std::to_string(available) + " bytes after the header");
   }
   const std::string_view payload = bytes.substr(kHeaderBytes, payload_size);
-  std::uint32_t stored = 0;
-  std::memcpy(&stored, bytes.data() + kHeaderBytes + payload_size, sizeof(stored));
+  const auto stored = loadRaw<std::uint32_t>(bytes, kHeaderBytes + payload_size);
   if (crc32c(payload) != stored)
     return dataLossError(source + ": CRC mismatch: the file is corrupted");
 
