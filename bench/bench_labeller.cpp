@@ -39,7 +39,7 @@
 #include <utility>
 #include <vector>
 
-#include "../tests/common/fastlabel/random_forest_gen.h"
+#include "../tests/common/forest/random_forest_gen.h"
 #include "semmap/datasets/frame_source.h"
 #include "semmap/forest/fast_labeller.h"
 #include "semmap/forest/forest_io.h"

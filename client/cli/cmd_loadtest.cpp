@@ -123,6 +123,7 @@ struct Config {
   std::string query_class;
   v1::LabellingForm labelling = v1::LABELLING_NONE;
   int max_inflight = 2;
+  int preload = kDefaultPreloadFrames;  ///< distinct frames cycled
 };
 
 Result<std::vector<RgbdFrame>> loadFrames(const ArgParser& p, int preload) {
@@ -154,13 +155,7 @@ Result<std::vector<RgbdFrame>> loadFrames(const ArgParser& p, int preload) {
   return synth::renderAll(sequence);
 }
 
-int runLoadtest(const std::vector<std::string>& args) {
-  ArgParser p("semmap loadtest",
-              "Drive a semmap-server on this machine with N concurrent streaming sessions (plus "
-              "optional batch and "
-              "query traffic) and report throughput, latency quantiles per call type, errors by "
-              "code and server "
-              "memory. Loopback addresses only.");
+void addLoadtestFlags(ArgParser& p) {
   addServerOptions(p);
   p.option("sessions", "N",
            "concurrent streaming sessions (1.." + std::to_string(kMaxSessions) + ")", "1");
@@ -190,311 +185,320 @@ int runLoadtest(const std::vector<std::string>& args) {
   p.option("queries", "HZ", "QueryObjects calls per second, round robin over the sessions", "0");
   p.option("query-class", "NAME", "class the queries ask for (default: the model's class 1)");
   p.option("json", "FILE", "also write the results as JSON");
-  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+}
 
-  const std::string address = p.get("server");
-  if (!isLoopbackAddress(address)) {
-    std::fprintf(
-        stderr,
-        "semmap loadtest: refusing non-loopback address '%s' (127.0.0.0/8, ::1, localhost or unix: "
-        "only)\n",
-        address.c_str());
-    return kExitUsage;
-  }
+/// The load's shape from the flags; an error names the flag and its range
+/// (a usage error: the caller exits with kExitUsage).
+Result<Config> configFromArgs(const ArgParser& p) {
   Config cfg;
-  auto bad = [](const std::string& what) {
-    reportError(kCmd, invalidArgumentError(what));
-    return kExitUsage;
-  };
-  {
-    auto v = p.getInt("sessions");
-    if (!v.isOk() || *v < 1 || *v > kMaxSessions)
-      return bad("--sessions: must be in 1.." + std::to_string(kMaxSessions));
-    cfg.sessions = *v;
-    auto r = p.getDouble("rate");
-    if (!r.isOk() || !(*r >= 0) || *r > kMaxRateHz) return bad("--rate: must be in 0..240 Hz");
-    cfg.rate_hz = *r;
-    auto d = p.getDouble("duration");
-    if (!d.isOk() || !(*d > 0) || *d > kMaxDurationS)
-      return bad("--duration: must be in (0, 600] s");
-    cfg.duration_s = *d;
-    auto w = p.getDouble("warmup");
-    if (!w.isOk() || !(*w >= 0) || *w > 60) return bad("--warmup: must be in 0..60 s");
-    cfg.warmup_s = *w;
-    auto s = p.getInt("stride");
-    if (!s.isOk() || *s < 1 || *s > 16) return bad("--stride: must be in 1..16");
-    cfg.stride = *s;
-    auto b = p.getInt("batch");
-    if (!b.isOk() || *b < 0 || *b > kMaxBatchClients) return bad("--batch: must be in 0..8");
-    cfg.batch_clients = *b;
-    auto bf = p.getInt("batch-frames");
-    if (!bf.isOk() || *bf < 1 || *bf > 64) return bad("--batch-frames: must be in 1..64");
-    cfg.batch_frames = *bf;
-    auto q = p.getDouble("queries");
-    if (!q.isOk() || !(*q >= 0) || *q > kMaxQueryRateHz)
-      return bad("--queries: must be in 0..200 Hz");
-    cfg.query_hz = *q;
-    auto l = parseLabellingForm(p.get("labelling"));
-    if (!l.isOk() || *l == v1::LABELLING_FLOAT)
-      return bad("--labelling: none, argmax or quantised");
-    cfg.labelling = *l;
-    auto inflight = p.getInt("inflight");
-    if (!inflight.isOk() || *inflight < 1 || *inflight > 16)
-      return bad("--inflight: must be in 1..16");
-    cfg.max_inflight = *inflight;
-  }
+  auto v = p.getInt("sessions");
+  if (!v.isOk() || *v < 1 || *v > kMaxSessions)
+    return invalidArgumentError("--sessions: must be in 1.." + std::to_string(kMaxSessions));
+  cfg.sessions = *v;
+  auto r = p.getDouble("rate");
+  if (!r.isOk() || !(*r >= 0) || *r > kMaxRateHz)
+    return invalidArgumentError("--rate: must be in 0..240 Hz");
+  cfg.rate_hz = *r;
+  auto d = p.getDouble("duration");
+  if (!d.isOk() || !(*d > 0) || *d > kMaxDurationS)
+    return invalidArgumentError("--duration: must be in (0, 600] s");
+  cfg.duration_s = *d;
+  auto w = p.getDouble("warmup");
+  if (!w.isOk() || !(*w >= 0) || *w > 60)
+    return invalidArgumentError("--warmup: must be in 0..60 s");
+  cfg.warmup_s = *w;
+  auto s = p.getInt("stride");
+  if (!s.isOk() || *s < 1 || *s > 16) return invalidArgumentError("--stride: must be in 1..16");
+  cfg.stride = *s;
+  auto b = p.getInt("batch");
+  if (!b.isOk() || *b < 0 || *b > kMaxBatchClients)
+    return invalidArgumentError("--batch: must be in 0..8");
+  cfg.batch_clients = *b;
+  auto bf = p.getInt("batch-frames");
+  if (!bf.isOk() || *bf < 1 || *bf > 64)
+    return invalidArgumentError("--batch-frames: must be in 1..64");
+  cfg.batch_frames = *bf;
+  auto q = p.getDouble("queries");
+  if (!q.isOk() || !(*q >= 0) || *q > kMaxQueryRateHz)
+    return invalidArgumentError("--queries: must be in 0..200 Hz");
+  cfg.query_hz = *q;
+  auto l = parseLabellingForm(p.get("labelling"));
+  if (!l.isOk() || *l == v1::LABELLING_FLOAT)
+    return invalidArgumentError("--labelling: none, argmax or quantised");
+  cfg.labelling = *l;
+  auto inflight = p.getInt("inflight");
+  if (!inflight.isOk() || *inflight < 1 || *inflight > 16)
+    return invalidArgumentError("--inflight: must be in 1..16");
+  cfg.max_inflight = *inflight;
   auto preload = p.getInt("preload");
-  if (!preload.isOk() || *preload < 1 || *preload > 300) return bad("--preload: must be in 1..300");
-  auto encoding = parseFrameEncoding(p.get("encoding"));
-  if (!encoding.isOk()) return reportError(kCmd, encoding.status());
+  if (!preload.isOk() || *preload < 1 || *preload > 300)
+    return invalidArgumentError("--preload: must be in 1..300");
+  cfg.preload = *preload;
+  return cfg;
+}
 
-  auto c = connectFromArgs(p);
-  if (!c.isOk()) return reportError(kCmd, c.status());
-  client::MappingClient& client = **c;
+/// --model (default: the server's only model) and --query-class (default:
+/// the model's class 1).
+Status resolveModelAndQueryClass(client::MappingClient& client, const ArgParser& p, Config& cfg) {
   cfg.model = p.get("model");
   if (cfg.model.empty()) {
-    auto m = defaultModel(client);
-    if (!m.isOk()) return reportError(kCmd, m.status());
-    cfg.model = *m;
+    SEMMAP_ASSIGN_OR_RETURN(cfg.model, defaultModel(client));
   }
   cfg.query_class = p.get("query-class");
-  if (cfg.query_class.empty()) {
-    auto models = client.listModels();
-    if (!models.isOk()) return reportError(kCmd, models.status());
-    for (const auto& m : *models) {
-      if (m.name() == cfg.model && m.classes_size() > 1) cfg.query_class = m.classes(1).name();
-    }
+  if (!cfg.query_class.empty()) return okStatus();
+  SEMMAP_ASSIGN_OR_RETURN(const auto models, client.listModels());
+  for (const auto& m : models) {
+    if (m.name() == cfg.model && m.classes_size() > 1) cfg.query_class = m.classes(1).name();
   }
+  return okStatus();
+}
 
-  std::fprintf(stderr, "loadtest: preparing frames...\n");
-  auto frames = loadFrames(p, *preload);
-  if (!frames.isOk()) return reportError(kCmd, frames.status());
-  if (frames->empty()) return reportError(kCmd, invalidArgumentError("no frames to send"));
+/// The frames every stream cycles, read and encoded once before the clock.
+struct PreparedFrames {
   std::vector<v1::FrameRequest> requests;
-  for (std::size_t i = 0; i < frames->size(); ++i) {
-    auto r = client::makeFrameRequest((*frames)[i], 0, cfg.labelling, *encoding);
-    if (!r.isOk()) return reportError(kCmd, r.status().withContext((*frames)[i].name));
-    requests.push_back(std::move(*r));
-  }
-  const int width = (*frames)[0].width(), height = (*frames)[0].height();
-  const std::string source_name = p.has("data") ? p.get("data") : "synthetic tabletop";
-  frames->clear();
+  int width = 0, height = 0;
+  std::string source_name;
+};
 
-  // Sessions are created before the clock starts.
+Result<PreparedFrames> prepareFrames(const ArgParser& p, const Config& cfg,
+                                     client::FrameEncoding encoding) {
+  SEMMAP_ASSIGN_OR_RETURN(const std::vector<RgbdFrame> frames, loadFrames(p, cfg.preload));
+  if (frames.empty()) return invalidArgumentError("no frames to send");
+  PreparedFrames out;
+  for (const RgbdFrame& frame : frames) {
+    auto r = client::makeFrameRequest(frame, 0, cfg.labelling, encoding);
+    if (!r.isOk()) return r.status().withContext(frame.name);
+    out.requests.push_back(std::move(*r));
+  }
+  out.width = frames[0].width();
+  out.height = frames[0].height();
+  out.source_name = p.has("data") ? p.get("data") : "synthetic tabletop";
+  return out;
+}
+
+/// The sessions, created before the clock starts; on failure the ones
+/// already made are closed.
+Result<std::vector<std::string>> createSessions(client::MappingClient& client, const ArgParser& p,
+                                                const Config& cfg) {
   std::vector<std::string> session_ids;
   for (int s = 0; s < cfg.sessions; ++s) {
-    auto request = sessionRequestFromArgs(p, cfg.model, "");
-    if (!request.isOk()) return reportError(kCmd, request.status());
-    auto info = client.createSession(*request);
+    SEMMAP_ASSIGN_OR_RETURN(const v1::CreateSessionRequest request,
+                            sessionRequestFromArgs(p, cfg.model, ""));
+    auto info = client.createSession(request);
     if (!info.isOk()) {
       for (const auto& id : session_ids) (void)client.closeSession(id);
-      return reportError(kCmd,
-                         info.status().withContext("creating session " + std::to_string(s + 1)));
+      return info.status().withContext("creating session " + std::to_string(s + 1));
     }
     session_ids.push_back(info->session_id());
   }
-  auto stats_before = client.getStats();
+  return session_ids;
+}
 
-  const double total_s = cfg.warmup_s + cfg.duration_s;
-  const auto t0 = Clock::now();
-  const auto t_end = t0 + std::chrono::microseconds(static_cast<long long>(total_s * 1e6));
-  auto since = [&](Clock::time_point t) { return std::chrono::duration<double>(t - t0).count(); };
-  std::printf(
-      "loadtest %s: %d session%s x %s, stride %d, %gs (+%gs warm-up), %dx%d frames from %s (%zu "
-      "distinct), "
-      "encoding %s, labelling %s, model %s%s%s\n",
-      address.c_str(), cfg.sessions, cfg.sessions == 1 ? "" : "s",
-      cfg.rate_hz > 0 ? (std::to_string(static_cast<int>(cfg.rate_hz)) + " Hz").c_str()
-                      : "full speed",
-      cfg.stride, cfg.duration_s, cfg.warmup_s, width, height, source_name.c_str(), requests.size(),
-      p.get("encoding").c_str(), p.get("labelling").c_str(), cfg.model.c_str(),
-      cfg.batch_clients ? (", " + std::to_string(cfg.batch_clients) + " batch clients").c_str()
-                        : "",
-      cfg.query_hz > 0
-          ? (", queries " + std::to_string(static_cast<int>(cfg.query_hz)) + " Hz").c_str()
-          : "");
-  std::fflush(stdout);
+/// One run of the load: the streams, batch clients and query loop, each on
+/// its own thread from t0 to t_end, logging their calls.
+class LoadRun {
+ public:
+  LoadRun(client::MappingClient& client, const Config& cfg, const PreparedFrames& frames,
+          const std::vector<std::string>& session_ids)
+      : client_(client),
+        cfg_(cfg),
+        requests_(frames.requests),
+        session_ids_(session_ids),
+        total_s_(cfg.warmup_s + cfg.duration_s),
+        t0_(Clock::now()),
+        t_end_(t0_ + std::chrono::microseconds(static_cast<long long>(total_s_ * 1e6))) {
+    for (int s = 0; s < cfg.sessions; ++s) per_session.push_back(std::make_unique<SampleLog>());
+  }
+
+  /// Runs every thread to t_end, with a live progress line on a terminal.
+  void run() {
+    std::vector<std::thread> threads;
+    for (int s = 0; s < cfg_.sessions; ++s) threads.emplace_back([this, s] { streamSession(s); });
+    for (int b = 0; b < cfg_.batch_clients; ++b)
+      threads.emplace_back([this, b] { batchClient(b); });
+    if (cfg_.query_hz > 0) threads.emplace_back([this] { queryLoop(); });
+    const bool live = isatty(fileno(stderr));
+    while (Clock::now() < t_end_) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      if (live) {
+        const double t = since(Clock::now());
+        const auto done = frame_log.window(0, 1e9).size();
+        std::fprintf(stderr, "\r[loadtest] %5.1f/%.0f s  %zu frames acknowledged (%.1f/s)%s ", t,
+                     total_s_, done, static_cast<double>(done) / std::max(t, 1e-3),
+                     t < cfg_.warmup_s ? "  warming up" : "");
+      }
+    }
+    for (auto& t : threads) t.join();
+    if (live) std::fputc('\n', stderr);
+  }
+
+  double totalS() const { return total_s_; }
 
   SampleLog frame_log, batch_log, query_log, stream_calls;
   std::vector<std::unique_ptr<SampleLog>> per_session;
-  for (int s = 0; s < cfg.sessions; ++s) per_session.push_back(std::make_unique<SampleLog>());
-  std::vector<std::thread> threads;
 
-  for (int s = 0; s < cfg.sessions; ++s) {
-    threads.emplace_back([&, s] {
-      // Send times by sequence number; the ack callback runs on the
-      // stream's reader thread.
-      std::mutex mutex;
-      std::condition_variable acked;
-      std::map<std::uint64_t, Clock::time_point> in_flight;
-      auto on_ack = [&](const v1::FrameAck& ack) {
-        const auto now = Clock::now();
-        Clock::time_point sent;
-        {
-          std::lock_guard<std::mutex> lock(mutex);
-          auto it = in_flight.find(ack.sequence());
-          if (it == in_flight.end()) return;
-          sent = it->second;
-          in_flight.erase(it);
-        }
-        acked.notify_all();
-        Sample sample{since(sent), std::chrono::duration<double, std::milli>(now - sent).count(),
-                      ack.code()};
-        sample.queue_ms = ack.timings().queue_ms();
-        sample.decode_ms = ack.timings().decode_ms();
-        sample.label_ms = ack.timings().label_ms();
-        sample.fuse_ms = ack.timings().fuse_ms();
-        sample.server_total_ms = ack.timings().total_ms();
-        frame_log.add(sample);
-        per_session[static_cast<std::size_t>(s)]->add(sample);
-      };
-      const auto call_start = Clock::now();
-      auto stream = client.openStream(on_ack);
-      if (!stream.isOk()) {
-        stream_calls.add({0, 0, convert::codeToProto(stream.status().code())});
-        return;
-      }
-      // Streams start staggered over one frame period so they do not all
-      // hit the server in the same millisecond.
-      const double period_s = cfg.rate_hz > 0 ? 1.0 / cfg.rate_hz : 0.0;
-      const auto first =
-          t0 + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * s / cfg.sessions));
-      for (std::uint64_t seq = 0;; ++seq) {
-        const auto due =
-            first + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * seq));
-        if (due >= t_end || Clock::now() >= t_end) break;
-        std::this_thread::sleep_until(due);
-        const v1::FrameRequest& base =
-            requests[(seq + static_cast<std::uint64_t>(s)) % requests.size()];
-        Status written;
-        {
-          std::unique_lock<std::mutex> lock(mutex);
-          // Closed loop: with --inflight frames out, wait for an
-          // acknowledgement; give up at the end of the run.
-          if (!acked.wait_until(lock, t_end, [&] {
-                return in_flight.size() < static_cast<std::size_t>(cfg.max_inflight);
-              })) {
-            break;
-          }
-          in_flight[seq] = Clock::now();
-        }
-        if (seq == 0) {
-          v1::FrameRequest first_request = base;
-          first_request.set_session_id(session_ids[static_cast<std::size_t>(s)]);
-          first_request.set_sequence(seq);
-          written = (*stream)->write(first_request);
-        } else {
-          // Later requests may leave the session empty (the stream is
-          // bound to it by the first).
-          v1::FrameRequest r;
-          r.set_sequence(seq);
-          r.set_labelling(base.labelling());
-          *r.mutable_frame() = base.frame();
-          written = (*stream)->write(r);
-        }
-        if (!written.isOk()) break;
-      }
-      const Status status = (*stream)->finish();
-      stream_calls.add(
-          {since(call_start),
-           std::chrono::duration<double, std::milli>(Clock::now() - call_start).count(),
-           convert::codeToProto(status.code())});
-    });
+ private:
+  double since(Clock::time_point t) const { return std::chrono::duration<double>(t - t0_).count(); }
+  double msSince(Clock::time_point t) const {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
   }
 
-  for (int b = 0; b < cfg.batch_clients; ++b) {
-    threads.emplace_back([&, b] {
-      v1::LabelBatchRequest request;
-      request.set_model(cfg.model);
-      request.set_labelling(v1::LABELLING_ARGMAX);
-      for (int k = 0; k < cfg.batch_frames; ++k) {
-        *request.add_frames() =
-            requests[static_cast<std::size_t>(b * cfg.batch_frames + k) % requests.size()].frame();
+  /// Stream s: frames at the rate (staggered over one period between
+  /// streams), at most --inflight unacknowledged.
+  void streamSession(int s) {
+    // Send times by sequence number; the ack callback runs on the
+    // stream's reader thread.
+    std::mutex mutex;
+    std::condition_variable acked;
+    std::map<std::uint64_t, Clock::time_point> in_flight;
+    auto on_ack = [&](const v1::FrameAck& ack) {
+      const auto now = Clock::now();
+      Clock::time_point sent;
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        auto it = in_flight.find(ack.sequence());
+        if (it == in_flight.end()) return;
+        sent = it->second;
+        in_flight.erase(it);
       }
-      while (Clock::now() < t_end) {
-        const auto start = Clock::now();
-        auto results = client.labelBatch(request);
-        std::int32_t code = convert::codeToProto(results.status().code());
-        if (results.isOk()) {
-          for (const auto& r : *results) {
-            if (r.code() != 0) code = r.code();
-          }
+      acked.notify_all();
+      Sample sample{since(sent), std::chrono::duration<double, std::milli>(now - sent).count(),
+                    ack.code()};
+      sample.queue_ms = ack.timings().queue_ms();
+      sample.decode_ms = ack.timings().decode_ms();
+      sample.label_ms = ack.timings().label_ms();
+      sample.fuse_ms = ack.timings().fuse_ms();
+      sample.server_total_ms = ack.timings().total_ms();
+      frame_log.add(sample);
+      per_session[static_cast<std::size_t>(s)]->add(sample);
+    };
+    const auto call_start = Clock::now();
+    auto stream = client_.openStream(on_ack);
+    if (!stream.isOk()) {
+      stream_calls.add({0, 0, convert::codeToProto(stream.status().code())});
+      return;
+    }
+    // Streams start staggered over one frame period so they do not all
+    // hit the server in the same millisecond.
+    const double period_s = cfg_.rate_hz > 0 ? 1.0 / cfg_.rate_hz : 0.0;
+    const auto first =
+        t0_ + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * s / cfg_.sessions));
+    for (std::uint64_t seq = 0;; ++seq) {
+      const auto due =
+          first + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * seq));
+      if (due >= t_end_ || Clock::now() >= t_end_) break;
+      std::this_thread::sleep_until(due);
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        // Closed loop: with --inflight frames out, wait for an
+        // acknowledgement; give up at the end of the run.
+        if (!acked.wait_until(lock, t_end_, [&] {
+              return in_flight.size() < static_cast<std::size_t>(cfg_.max_inflight);
+            })) {
+          break;
         }
-        batch_log.add({since(start),
-                       std::chrono::duration<double, std::milli>(Clock::now() - start).count(),
-                       code});
+        in_flight[seq] = Clock::now();
       }
-    });
+      if (!(*stream)->write(frameRequest(s, seq)).isOk()) break;
+    }
+    const Status status = (*stream)->finish();
+    stream_calls.add({since(call_start), msSince(call_start), convert::codeToProto(status.code())});
   }
 
-  if (cfg.query_hz > 0) {
-    threads.emplace_back([&] {
-      for (std::uint64_t k = 0;; ++k) {
-        const auto due = t0 + std::chrono::microseconds(static_cast<long long>(
-                                  1e6 * static_cast<double>(k) / cfg.query_hz));
-        if (due >= t_end) break;
-        std::this_thread::sleep_until(due);
-        v1::QueryObjectsRequest q;
-        q.set_session_id(session_ids[k % session_ids.size()]);
-        q.mutable_by_class()->set_class_name(cfg.query_class);
-        const auto start = Clock::now();
-        auto r = client.queryObjects(q);
-        query_log.add({since(start),
-                       std::chrono::duration<double, std::milli>(Clock::now() - start).count(),
-                       convert::codeToProto(r.status().code())});
-      }
-    });
+  /// Frame `seq` of stream s: the first binds the stream to its session;
+  /// later ones may leave the session empty.
+  v1::FrameRequest frameRequest(int s, std::uint64_t seq) const {
+    const v1::FrameRequest& base =
+        requests_[(seq + static_cast<std::uint64_t>(s)) % requests_.size()];
+    if (seq == 0) {
+      v1::FrameRequest first_request = base;
+      first_request.set_session_id(session_ids_[static_cast<std::size_t>(s)]);
+      first_request.set_sequence(seq);
+      return first_request;
+    }
+    v1::FrameRequest r;
+    r.set_sequence(seq);
+    r.set_labelling(base.labelling());
+    *r.mutable_frame() = base.frame();
+    return r;
   }
 
-  // Live progress on a terminal: frames acknowledged so far.
-  const bool live = isatty(fileno(stderr));
-  while (Clock::now() < t_end) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
-    if (live) {
-      const double t = since(Clock::now());
-      const auto done = frame_log.window(0, 1e9).size();
-      std::fprintf(stderr, "\r[loadtest] %5.1f/%.0f s  %zu frames acknowledged (%.1f/s)%s ", t,
-                   total_s, done, static_cast<double>(done) / std::max(t, 1e-3),
-                   t < cfg.warmup_s ? "  warming up" : "");
+  /// Batch client b: LabelBatch calls back to back until t_end.
+  void batchClient(int b) {
+    v1::LabelBatchRequest request;
+    request.set_model(cfg_.model);
+    request.set_labelling(v1::LABELLING_ARGMAX);
+    for (int k = 0; k < cfg_.batch_frames; ++k) {
+      *request.add_frames() =
+          requests_[static_cast<std::size_t>(b * cfg_.batch_frames + k) % requests_.size()].frame();
+    }
+    while (Clock::now() < t_end_) {
+      const auto start = Clock::now();
+      auto results = client_.labelBatch(request);
+      std::int32_t code = convert::codeToProto(results.status().code());
+      if (results.isOk()) {
+        for (const auto& r : *results) {
+          if (r.code() != 0) code = r.code();
+        }
+      }
+      batch_log.add({since(start), msSince(start), code});
     }
   }
-  for (auto& t : threads) t.join();
-  if (live) std::fputc('\n', stderr);
 
-  auto stats_after = client.getStats();
-  std::uint64_t max_session_memory = 0;
-  if (stats_after.isOk()) {
-    for (const auto& ss : stats_after->session_stats()) {
-      for (const auto& id : session_ids) {
-        if (ss.session_id() == id)
-          max_session_memory = std::max<std::uint64_t>(max_session_memory, ss.memory_bytes());
-      }
+  /// QueryObjects at --queries Hz, round robin over the sessions.
+  void queryLoop() {
+    for (std::uint64_t k = 0;; ++k) {
+      const auto due = t0_ + std::chrono::microseconds(static_cast<long long>(
+                                 1e6 * static_cast<double>(k) / cfg_.query_hz));
+      if (due >= t_end_) break;
+      std::this_thread::sleep_until(due);
+      v1::QueryObjectsRequest q;
+      q.set_session_id(session_ids_[k % session_ids_.size()]);
+      q.mutable_by_class()->set_class_name(cfg_.query_class);
+      const auto start = Clock::now();
+      auto r = client_.queryObjects(q);
+      query_log.add({since(start), msSince(start), convert::codeToProto(r.status().code())});
     }
   }
-  for (const auto& id : session_ids) (void)client.closeSession(id);
 
-  const double from = cfg.warmup_s, to = total_s, window = cfg.duration_s;
-  std::vector<Summary> rows;
-  rows.push_back(summarize("frame", frame_log.window(from, to), window));
-  if (cfg.batch_clients > 0)
-    rows.push_back(summarize("batch call", batch_log.window(from, to), window, cfg.batch_frames));
-  if (cfg.query_hz > 0) rows.push_back(summarize("query", query_log.window(from, to), window));
+  client::MappingClient& client_;
+  const Config& cfg_;
+  const std::vector<v1::FrameRequest>& requests_;
+  const std::vector<std::string>& session_ids_;
+  const double total_s_;
+  const Clock::time_point t0_;
+  const Clock::time_point t_end_;
+};
+
+/// What a run measured, inside the window after the warm-up.
+struct LoadReport {
+  std::vector<Summary> rows;  ///< frame, then batch call and query when run
+  /// Server stages per frame: name -> (p50, p99) ms.
+  std::vector<std::pair<std::string, std::pair<double, double>>> stages;
   std::vector<double> session_fps;
-  for (const auto& log : per_session) {
+  std::map<std::string, std::size_t> all_errors;  ///< "kind CODE" -> count
+};
+
+LoadReport summarizeRun(const LoadRun& run, const Config& cfg) {
+  const double from = cfg.warmup_s, to = run.totalS(), window = cfg.duration_s;
+  LoadReport report;
+  report.rows.push_back(summarize("frame", run.frame_log.window(from, to), window));
+  if (cfg.batch_clients > 0) {
+    report.rows.push_back(
+        summarize("batch call", run.batch_log.window(from, to), window, cfg.batch_frames));
+  }
+  if (cfg.query_hz > 0)
+    report.rows.push_back(summarize("query", run.query_log.window(from, to), window));
+  for (const auto& log : run.per_session) {
     std::size_t ok = 0;
     for (const Sample& s : log->window(from, to)) ok += s.code == 0 ? 1 : 0;
-    session_fps.push_back(static_cast<double>(ok) / window);
+    report.session_fps.push_back(static_cast<double>(ok) / window);
   }
-  std::map<std::string, std::size_t> stream_errors;
-  for (const Sample& s : stream_calls.window(-1, 1e9)) {
-    if (s.code != 0) ++stream_errors[codeName(s.code)];
+  for (const Sample& s : run.stream_calls.window(-1, 1e9)) {
+    if (s.code != 0) ++report.all_errors[codeName(s.code)];
   }
-
-  std::printf("\n%-11s %7s %7s %8s %8s %8s %8s %8s\n", "call", "count", "ok", "ok/s", "p50 ms",
-              "p95 ms", "p99 ms", "max ms");
-  for (const Summary& r : rows) {
-    std::printf("%-11s %7zu %7zu %8.1f %8.1f %8.1f %8.1f %8.1f\n", r.kind.c_str(), r.count, r.ok,
-                r.per_s, r.p50, r.p95, r.p99, r.max);
+  for (const Summary& r : report.rows) {
+    for (const auto& [code, n] : r.errors) report.all_errors[r.kind + " " + code] += n;
   }
   // Where a frame's time went, by the server's clock: what is left of the
   // client's latency beyond the server's total is the wire and gRPC.
@@ -507,91 +511,191 @@ int runLoadtest(const std::vector<std::string>& args) {
                                  {"label", &Sample::label_ms},
                                  {"fuse", &Sample::fuse_ms},
                                  {"total", &Sample::server_total_ms}};
-  std::vector<std::pair<std::string, std::pair<double, double>>> stages;  // name -> (p50, p99)
-  {
-    const std::vector<Sample> frames_ok = frame_log.window(from, to);
-    for (const StageRow& row : stage_rows) {
-      std::vector<double> v;
-      for (const Sample& x : frames_ok) {
-        if (x.code == 0) v.push_back(x.*(row.field));
-      }
-      if (v.empty()) break;
-      const double p50 = quantile(v, 0.5), p99 = quantile(v, 0.99);
-      stages.push_back({row.name, {p50, p99}});
+  const std::vector<Sample> frames_ok = run.frame_log.window(from, to);
+  for (const StageRow& row : stage_rows) {
+    std::vector<double> v;
+    for (const Sample& x : frames_ok) {
+      if (x.code == 0) v.push_back(x.*(row.field));
+    }
+    if (v.empty()) break;
+    const double p50 = quantile(v, 0.5), p99 = quantile(v, 0.99);
+    report.stages.push_back({row.name, {p50, p99}});
+  }
+  return report;
+}
+
+/// The server's memory after the run: in total and of the largest test
+/// session.
+struct ServerMemory {
+  Result<v1::Stats> stats = internalError("not asked");
+  std::uint64_t max_session_bytes = 0;
+};
+
+ServerMemory serverMemory(client::MappingClient& client,
+                          const std::vector<std::string>& session_ids) {
+  ServerMemory out;
+  out.stats = client.getStats();
+  if (!out.stats.isOk()) return out;
+  for (const auto& ss : out.stats->session_stats()) {
+    for (const auto& id : session_ids) {
+      if (ss.session_id() == id)
+        out.max_session_bytes = std::max<std::uint64_t>(out.max_session_bytes, ss.memory_bytes());
     }
   }
-  if (!stages.empty()) {
+  return out;
+}
+
+void printReport(LoadReport& report, const Config& cfg, const ServerMemory& memory,
+                 const Result<v1::Stats>& stats_before) {
+  std::printf("\n%-11s %7s %7s %8s %8s %8s %8s %8s\n", "call", "count", "ok", "ok/s", "p50 ms",
+              "p95 ms", "p99 ms", "max ms");
+  for (const Summary& r : report.rows) {
+    std::printf("%-11s %7zu %7zu %8.1f %8.1f %8.1f %8.1f %8.1f\n", r.kind.c_str(), r.count, r.ok,
+                r.per_s, r.p50, r.p95, r.p99, r.max);
+  }
+  if (!report.stages.empty()) {
     std::printf("server stages per frame (p50 / p99 ms):");
-    for (const auto& [name, q] : stages)
+    for (const auto& [name, q] : report.stages)
       std::printf("  %s %.1f / %.1f", name.c_str(), q.first, q.second);
     std::printf("\n");
   }
-  std::vector<double> fps_sorted = session_fps;
+  std::vector<double> fps_sorted = report.session_fps;
   std::printf(
       "\nsustained: %.1f frames/s in total, per session min %.1f / median %.1f / max %.1f "
       "frames/s\n",
-      rows[0].per_s, *std::min_element(fps_sorted.begin(), fps_sorted.end()),
+      report.rows[0].per_s, *std::min_element(fps_sorted.begin(), fps_sorted.end()),
       quantile(fps_sorted, 0.5), *std::max_element(fps_sorted.begin(), fps_sorted.end()));
-  if (cfg.batch_clients > 0) std::printf("batch: %.1f frames/s labelled\n", rows[1].units_per_s);
-  std::map<std::string, std::size_t> all_errors = stream_errors;
-  for (const Summary& r : rows) {
-    for (const auto& [code, n] : r.errors) all_errors[r.kind + " " + code] += n;
-  }
-  if (all_errors.empty()) {
+  if (cfg.batch_clients > 0)
+    std::printf("batch: %.1f frames/s labelled\n", report.rows[1].units_per_s);
+  if (report.all_errors.empty()) {
     std::printf("errors: none\n");
   } else {
     std::printf("errors:");
-    for (const auto& [code, n] : all_errors) std::printf("  %s x%zu", code.c_str(), n);
+    for (const auto& [code, n] : report.all_errors) std::printf("  %s x%zu", code.c_str(), n);
     std::printf("\n");
   }
-  if (stats_after.isOk()) {
+  if (memory.stats.isOk()) {
     const std::uint64_t fused_before = stats_before.isOk() ? stats_before->frames_fused() : 0;
     std::printf(
         "server: frames fused +%llu, map memory %s in total, largest test session %s, %u worker "
         "threads\n",
-        static_cast<unsigned long long>(stats_after->frames_fused() - fused_before),
-        formatBytes(stats_after->memory_bytes()).c_str(), formatBytes(max_session_memory).c_str(),
-        stats_after->worker_threads());
+        static_cast<unsigned long long>(memory.stats->frames_fused() - fused_before),
+        formatBytes(memory.stats->memory_bytes()).c_str(),
+        formatBytes(memory.max_session_bytes).c_str(), memory.stats->worker_threads());
   }
+}
 
+std::string reportJson(const LoadReport& report, const Config& cfg, const std::string& address,
+                       const PreparedFrames& frames, const ServerMemory& memory) {
+  std::string json = "{\"address\": \"" + jsonEscape(address) +
+                     "\", \"sessions\": " + std::to_string(cfg.sessions) +
+                     ", \"rate_hz\": " + jsonNumber(cfg.rate_hz) +
+                     ", \"duration_s\": " + jsonNumber(cfg.duration_s) +
+                     ", \"stride\": " + std::to_string(cfg.stride) +
+                     ", \"width\": " + std::to_string(frames.width) +
+                     ", \"height\": " + std::to_string(frames.height) + ", \"model\": \"" +
+                     jsonEscape(cfg.model) + "\", \"calls\": [";
+  for (std::size_t i = 0; i < report.rows.size(); ++i) {
+    const Summary& r = report.rows[i];
+    json += std::string(i ? ", " : "") + "{\"kind\": \"" + r.kind +
+            "\", \"count\": " + std::to_string(r.count) + ", \"ok\": " + std::to_string(r.ok) +
+            ", \"ok_per_s\": " + jsonNumber(r.per_s) +
+            ", \"frames_per_s\": " + jsonNumber(r.units_per_s) +
+            ", \"p50_ms\": " + jsonNumber(r.p50) + ", \"p95_ms\": " + jsonNumber(r.p95) +
+            ", \"p99_ms\": " + jsonNumber(r.p99) + ", \"max_ms\": " + jsonNumber(r.max) + "}";
+  }
+  json += "], \"server_stages\": {";
+  for (std::size_t i = 0; i < report.stages.size(); ++i) {
+    json += std::string(i ? ", " : "") + "\"" + report.stages[i].first +
+            "\": {\"p50_ms\": " + jsonNumber(report.stages[i].second.first) +
+            ", \"p99_ms\": " + jsonNumber(report.stages[i].second.second) + "}";
+  }
+  json += "}, \"session_fps\": [";
+  for (std::size_t i = 0; i < report.session_fps.size(); ++i)
+    json += std::string(i ? ", " : "") + jsonNumber(report.session_fps[i]);
+  json += "], \"errors\": {";
+  bool first = true;
+  for (const auto& [code, n] : report.all_errors) {
+    json += std::string(first ? "" : ", ") + "\"" + jsonEscape(code) + "\": " + std::to_string(n);
+    first = false;
+  }
+  json += "}, \"server_memory_bytes\": " +
+          std::to_string(memory.stats.isOk() ? memory.stats->memory_bytes() : 0) +
+          ", \"max_session_memory_bytes\": " + std::to_string(memory.max_session_bytes) + "}\n";
+  return json;
+}
+
+void printRunHeader(const ArgParser& p, const Config& cfg, const PreparedFrames& frames) {
+  std::printf(
+      "loadtest %s: %d session%s x %s, stride %d, %gs (+%gs warm-up), %dx%d frames from %s (%zu "
+      "distinct), "
+      "encoding %s, labelling %s, model %s%s%s\n",
+      p.get("server").c_str(), cfg.sessions, cfg.sessions == 1 ? "" : "s",
+      cfg.rate_hz > 0 ? (std::to_string(static_cast<int>(cfg.rate_hz)) + " Hz").c_str()
+                      : "full speed",
+      cfg.stride, cfg.duration_s, cfg.warmup_s, frames.width, frames.height,
+      frames.source_name.c_str(), frames.requests.size(), p.get("encoding").c_str(),
+      p.get("labelling").c_str(), cfg.model.c_str(),
+      cfg.batch_clients ? (", " + std::to_string(cfg.batch_clients) + " batch clients").c_str()
+                        : "",
+      cfg.query_hz > 0
+          ? (", queries " + std::to_string(static_cast<int>(cfg.query_hz)) + " Hz").c_str()
+          : "");
+  std::fflush(stdout);
+}
+
+int runLoadtest(const std::vector<std::string>& args) {
+  ArgParser p("semmap loadtest",
+              "Drive a semmap-server on this machine with N concurrent streaming sessions (plus "
+              "optional batch and "
+              "query traffic) and report throughput, latency quantiles per call type, errors by "
+              "code and server "
+              "memory. Loopback addresses only.");
+  addLoadtestFlags(p);
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+
+  const std::string address = p.get("server");
+  if (!isLoopbackAddress(address)) {
+    std::fprintf(
+        stderr,
+        "semmap loadtest: refusing non-loopback address '%s' (127.0.0.0/8, ::1, localhost or unix: "
+        "only)\n",
+        address.c_str());
+    return kExitUsage;
+  }
+  auto cfg = configFromArgs(p);
+  if (!cfg.isOk()) {
+    reportError(kCmd, cfg.status());
+    return kExitUsage;
+  }
+  auto encoding = parseFrameEncoding(p.get("encoding"));
+  if (!encoding.isOk()) return reportError(kCmd, encoding.status());
+
+  auto c = connectFromArgs(p);
+  if (!c.isOk()) return reportError(kCmd, c.status());
+  client::MappingClient& client = **c;
+  if (const Status s = resolveModelAndQueryClass(client, p, *cfg); !s.isOk())
+    return reportError(kCmd, s);
+  std::fprintf(stderr, "loadtest: preparing frames...\n");
+  auto frames = prepareFrames(p, *cfg, *encoding);
+  if (!frames.isOk()) return reportError(kCmd, frames.status());
+  auto session_ids = createSessions(client, p, *cfg);
+  if (!session_ids.isOk()) return reportError(kCmd, session_ids.status());
+  const auto stats_before = client.getStats();
+
+  LoadRun run(client, *cfg, *frames, *session_ids);
+  printRunHeader(p, *cfg, *frames);
+  run.run();
+  const ServerMemory memory = serverMemory(client, *session_ids);
+  for (const auto& id : *session_ids) (void)client.closeSession(id);
+
+  LoadReport report = summarizeRun(run, *cfg);
+  printReport(report, *cfg, memory, stats_before);
   if (p.has("json")) {
-    std::string json =
-        "{\"address\": \"" + jsonEscape(address) +
-        "\", \"sessions\": " + std::to_string(cfg.sessions) +
-        ", \"rate_hz\": " + jsonNumber(cfg.rate_hz) + ", \"duration_s\": " + jsonNumber(window) +
-        ", \"stride\": " + std::to_string(cfg.stride) + ", \"width\": " + std::to_string(width) +
-        ", \"height\": " + std::to_string(height) + ", \"model\": \"" + jsonEscape(cfg.model) +
-        "\", \"calls\": [";
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      const Summary& r = rows[i];
-      json += std::string(i ? ", " : "") + "{\"kind\": \"" + r.kind +
-              "\", \"count\": " + std::to_string(r.count) + ", \"ok\": " + std::to_string(r.ok) +
-              ", \"ok_per_s\": " + jsonNumber(r.per_s) +
-              ", \"frames_per_s\": " + jsonNumber(r.units_per_s) +
-              ", \"p50_ms\": " + jsonNumber(r.p50) + ", \"p95_ms\": " + jsonNumber(r.p95) +
-              ", \"p99_ms\": " + jsonNumber(r.p99) + ", \"max_ms\": " + jsonNumber(r.max) + "}";
-    }
-    json += "], \"server_stages\": {";
-    for (std::size_t i = 0; i < stages.size(); ++i) {
-      json += std::string(i ? ", " : "") + "\"" + stages[i].first +
-              "\": {\"p50_ms\": " + jsonNumber(stages[i].second.first) +
-              ", \"p99_ms\": " + jsonNumber(stages[i].second.second) + "}";
-    }
-    json += "}, \"session_fps\": [";
-    for (std::size_t i = 0; i < session_fps.size(); ++i)
-      json += std::string(i ? ", " : "") + jsonNumber(session_fps[i]);
-    json += "], \"errors\": {";
-    bool first = true;
-    for (const auto& [code, n] : all_errors) {
-      json += std::string(first ? "" : ", ") + "\"" + jsonEscape(code) + "\": " + std::to_string(n);
-      first = false;
-    }
-    json += "}, \"server_memory_bytes\": " +
-            std::to_string(stats_after.isOk() ? stats_after->memory_bytes() : 0) +
-            ", \"max_session_memory_bytes\": " + std::to_string(max_session_memory) + "}\n";
+    const std::string json = reportJson(report, *cfg, address, *frames, memory);
     if (const Status s = writeTextFile(p.get("json"), json); !s.isOk()) return reportError(kCmd, s);
   }
-  return all_errors.empty() ? kExitOk : kExitFailure;
+  return report.all_errors.empty() ? kExitOk : kExitFailure;
 }
 
 const CommandRegistration kRegistration(

@@ -14,7 +14,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "fastlabel/random_forest_gen.h"
+#include "forest/random_forest_gen.h"
 #include "map/map_test_scene.h"
 #include "semmap/core/check.h"
 #include "semmap/datasets/tum_writer.h"

@@ -6,3 +6,5 @@ semmap_add_test(forest_io_test SOURCES forest_io_test.cpp DEPS semmap::forest)
 if(TARGET semmap_synth)
   semmap_add_test(forest_learning_test SOURCES learning_test.cpp DEPS semmap::forest semmap::eval semmap::synth)
 endif()
+# The fast labeller (issue 5) against the reference labeller.
+semmap_add_test(fast_labeller_test SOURCES fast_labeller_test.cpp DEPS semmap::forest semmap::datasets hwy::hwy)

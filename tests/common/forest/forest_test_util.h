@@ -6,6 +6,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "common/forest/random_forest_gen.h"
 #include "semmap/camera/rgbd_frame.h"
 #include "semmap/core/class_table.h"
 #include "semmap/forest/forest_trainer.h"
@@ -66,15 +67,7 @@ inline RgbdFrame toyFrame(int w, int h, std::uint64_t seed) {
 }
 
 inline ClassTable toyClasses(int n) {
-  std::vector<ClassInfo> infos;
-  for (int c = 0; c < n; ++c) {
-    ClassInfo i;
-    i.index = static_cast<ClassId>(c);
-    i.name = c == 0 ? "background" : "class" + std::to_string(c);
-    i.rgb = {static_cast<std::uint8_t>(40 * c), static_cast<std::uint8_t>(255 - 40 * c), 128};
-    infos.push_back(i);
-  }
-  return ClassTable::create(std::move(infos)).value();
+  return numberedClasses(n, 40, 128);
 }
 
 /// Small, fast training options for tests.

@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include "common/fastlabel/random_forest_gen.h"
 #include "common/forest/forest_test_util.h"
+#include "common/forest/random_forest_gen.h"
 #include "semmap/core/check.h"
 #include "semmap/forest/feature_image.h"
 #include "testing/test_util.h"

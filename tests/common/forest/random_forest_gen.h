@@ -34,16 +34,24 @@ struct RandomForestSpec {
   std::uint64_t seed = 1;
 };
 
-inline ClassTable randomForestClasses(int n) {
+/// `n` classes named "background", "class1", "class2", ... coloured
+/// (step·c, 255 − step·c, blue): a table for tests that need one and
+/// nothing particular in it.
+inline ClassTable numberedClasses(int n, int colour_step, std::uint8_t blue) {
   std::vector<ClassInfo> infos;
   for (int c = 0; c < n; ++c) {
     ClassInfo i;
     i.index = static_cast<ClassId>(c);
     i.name = c == 0 ? "background" : "class" + std::to_string(c);
-    i.rgb = {static_cast<std::uint8_t>(30 * c), static_cast<std::uint8_t>(255 - 30 * c), 100};
+    i.rgb = {static_cast<std::uint8_t>(colour_step * c),
+             static_cast<std::uint8_t>(255 - colour_step * c), blue};
     infos.push_back(i);
   }
   return ClassTable::create(std::move(infos)).value();
+}
+
+inline ClassTable randomForestClasses(int n) {
+  return numberedClasses(n, 30, 100);
 }
 
 /// `samples` must hold at least one image with a valid-depth pixel.

@@ -12,8 +12,8 @@
 #include <gtest/gtest.h>
 #include <hwy/targets.h>
 
-#include "common/fastlabel/random_forest_gen.h"
 #include "common/forest/forest_test_util.h"
+#include "common/forest/random_forest_gen.h"
 #include "semmap/core/check.h"
 #include "semmap/datasets/frame_source.h"
 #include "semmap/forest/forest_labeller.h"
