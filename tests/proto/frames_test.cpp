@@ -35,6 +35,21 @@ RgbdFrame smallFrame() {
   return f;
 }
 
+/// smallFrame() on the wire, uncompressed (RGB8, u16 depth at 1000/m).
+Result<v1::Frame> rawWireFrame() {
+  v1::Frame out;
+  SEMMAP_RETURN_IF_ERROR(
+      frameToProto(smallFrame(), v1::ColorImage::RAW_RGB8, v1::DepthImage::RAW_U16, 1000.0, &out));
+  return out;
+}
+
+/// What frameFromProto says of `frame` after `mutate(frame)`.
+template <typename Mutate>
+Status decodeMutated(v1::Frame frame, Mutate mutate) {
+  mutate(frame);
+  return frameFromProto(frame, {}).status();
+}
+
 TEST(ConvertFrames, FrameRoundTripsInEveryEncoding) {
   const RgbdFrame f = smallFrame();
   for (auto color : {v1::ColorImage::RAW_RGB8, v1::ColorImage::PNG}) {
@@ -56,14 +71,9 @@ TEST(ConvertFrames, FrameRoundTripsInEveryEncoding) {
 }
 
 TEST(ConvertFrames, RejectsMalformedFramesNamingTheField) {
-  const RgbdFrame f = smallFrame();
-  v1::Frame good;
-  ASSERT_OK(frameToProto(f, v1::ColorImage::RAW_RGB8, v1::DepthImage::RAW_U16, 1000.0, &good));
-  auto bad = [&](auto mutate) {
-    v1::Frame w = good;
-    mutate(w);
-    return frameFromProto(w, {}).status();
-  };
+  const Result<v1::Frame> good = rawWireFrame();
+  ASSERT_OK(good.status());
+  auto bad = [&](auto mutate) { return decodeMutated(*good, mutate); };
   const Status s = bad([](v1::Frame& w) { w.mutable_color()->mutable_data()->resize(5); });
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(s.message().find("frame.color"), std::string::npos) << s;
@@ -97,7 +107,7 @@ TEST(ConvertFrames, RejectsMalformedFramesNamingTheField) {
                      }),
                      StatusCode::kInvalidArgument);
   // Without a pose: fine for labelling, not for fusion.
-  v1::Frame unposed = good;
+  v1::Frame unposed = *good;
   unposed.clear_t_w_c();
   EXPECT_STATUS_CODE(frameFromProto(unposed, {}).status(), StatusCode::kInvalidArgument);
   EXPECT_OK(frameFromProto(unposed, {.depth_range = {}, .require_pose = false}).status());
@@ -133,14 +143,9 @@ TEST(ConvertFrames, CompressedImagesAreCheckedFromTheirHeaderBeforeDecoding) {
 }
 
 TEST(ConvertFrames, AbsurdFiniteValuesAreRefused) {
-  const RgbdFrame f = smallFrame();
-  v1::Frame good;
-  ASSERT_OK(frameToProto(f, v1::ColorImage::RAW_RGB8, v1::DepthImage::RAW_U16, 1000.0, &good));
-  auto bad = [&](auto mutate) {
-    v1::Frame w = good;
-    mutate(w);
-    return frameFromProto(w, {}).status();
-  };
+  const Result<v1::Frame> good = rawWireFrame();
+  ASSERT_OK(good.status());
+  auto bad = [&](auto mutate) { return decodeMutated(*good, mutate); };
   EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->set_fx(1e-200); }),
                      StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(bad([](v1::Frame& w) { w.mutable_intrinsics()->set_fy(1e200); }),

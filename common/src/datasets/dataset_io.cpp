@@ -76,6 +76,15 @@ Result<cv::Mat> readDepthU16(const std::string& path, double units_per_m, const 
   return depth;
 }
 
+Result<PinholeCamera> documentedCameraForDepth(const PinholeCamera& documented,
+                                               const std::string& depth_path, double units_per_m,
+                                               const DepthRange& range) {
+  SEMMAP_ASSIGN_OR_RETURN(const cv::Mat first, readDepthU16(depth_path, units_per_m, range));
+  auto scaled = documented.scaled(first.cols, first.rows);
+  if (!scaled.isOk()) return scaled.status().withContext(depth_path);
+  return *scaled;
+}
+
 Result<cv::Mat> readSingleChannel(const std::string& path, std::string_view what) {
   SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readImage(path, cv::IMREAD_UNCHANGED));
   if (raw.type() != CV_8UC1 && raw.type() != CV_16UC1) {

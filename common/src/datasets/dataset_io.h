@@ -31,6 +31,12 @@ Result<cv::Mat> readColorRgb(const std::string& path);
 /// A uint16 depth PNG in metres with `units_per_m`; a non-16-bit file is an
 /// error naming the file (8-bit depth would silently lose range).
 Result<cv::Mat> readDepthU16(const std::string& path, double units_per_m, const DepthRange& range);
+/// The camera a layout documents (for its nominal image size), scaled to the
+/// size of the depth image at `depth_path` (read for its size): the
+/// intrinsics of a folder without camera.txt.
+Result<PinholeCamera> documentedCameraForDepth(const PinholeCamera& documented,
+                                               const std::string& depth_path, double units_per_m,
+                                               const DepthRange& range);
 /// Raw single-channel 8- or 16-bit image (labels, instances).
 Result<cv::Mat> readSingleChannel(const std::string& path, std::string_view what);
 /// `raw` (CV_8UC1 or CV_16UC1) widened to CV_16UC1.

@@ -331,14 +331,12 @@ Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir,
     SEMMAP_ASSIGN_OR_RETURN(source->camera_, readCameraFile(camera_txt));
     source->camera_source_ = camera_txt;
   } else {
-    SEMMAP_ASSIGN_OR_RETURN(cv::Mat first, readDepthU16(source->frames_.front().depth_path,
-                                                        source->units_per_m_, source->range_));
-    SEMMAP_ASSIGN_OR_RETURN(PinholeCamera osd,
+    SEMMAP_ASSIGN_OR_RETURN(const PinholeCamera osd,
                             PinholeCamera::create(kOsdWidthPx, kOsdHeightPx, kOsdFocalPx,
                                                   kOsdFocalPx, kOsdCxPx, kOsdCyPx));
-    auto scaled = osd.scaled(first.cols, first.rows);
-    if (!scaled.isOk()) return scaled.status().withContext(source->frames_.front().depth_path);
-    source->camera_ = *scaled;
+    SEMMAP_ASSIGN_OR_RETURN(source->camera_,
+                            documentedCameraForDepth(osd, source->frames_.front().depth_path,
+                                                     source->units_per_m_, source->range_));
     source->camera_source_ = "the OSD intrinsics (no camera.txt)";
   }
   return std::unique_ptr<FrameSource>(std::move(source));

@@ -336,15 +336,13 @@ Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir,
   } else {
     // The image size comes from the first depth image; TUM's default
     // intrinsics are for 640x480 and scale with the image.
-    SEMMAP_ASSIGN_OR_RETURN(cv::Mat first, readDepthU16(source->frames_.front().depth_path,
-                                                        source->units_per_m_, source->range_));
     SEMMAP_ASSIGN_OR_RETURN(
-        PinholeCamera tum_default,
+        const PinholeCamera tum_default,
         PinholeCamera::create(kTumDefaultWidthPx, kTumDefaultHeightPx, kTumDefaultFocalPx,
                               kTumDefaultFocalPx, kTumDefaultCxPx, kTumDefaultCyPx));
-    auto scaled = tum_default.scaled(first.cols, first.rows);
-    if (!scaled.isOk()) return scaled.status().withContext(source->frames_.front().depth_path);
-    source->camera_ = *scaled;
+    SEMMAP_ASSIGN_OR_RETURN(
+        source->camera_, documentedCameraForDepth(tum_default, source->frames_.front().depth_path,
+                                                  source->units_per_m_, source->range_));
     source->camera_source_ = "the TUM default intrinsics (no camera.txt)";
   }
   return std::unique_ptr<FrameSource>(std::move(source));

@@ -37,6 +37,19 @@ std::size_t stillOccupied(const SemanticMap& map, const VoxelSet& set) {
   return n;
 }
 
+/// Fuses `frames` views of `scene` from `poses` (cycled), each labelled
+/// with its true classes at p = 0.8.
+Status fuseViews(SemanticMap& map, const testing::MapScene& scene, const PinholeCamera& camera,
+                 const std::vector<Eigen::Isometry3d>& poses, int frames) {
+  for (int i = 0; i < frames; ++i) {
+    const auto view =
+        testing::renderScene(scene, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
+    SEMMAP_RETURN_IF_ERROR(
+        map.integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f)));
+  }
+  return okStatus();
+}
+
 class MovedObject : public ::testing::TestWithParam<double> {};
 
 // Sequence A sees a box at one place, sequence B the same room with the box
@@ -65,11 +78,7 @@ TEST_P(MovedObject, FreeSpaceClearsTheOldPosition) {
     options.free_space_margin_m = 0.03f;
     auto map = SemanticMap::create(options, testing::mapTestClasses(3));
     ASSERT_TRUE(map.isOk());
-    for (int i = 0; i < 16; ++i) {
-      const auto view =
-          testing::renderScene(before, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
-      ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f)));
-    }
+    ASSERT_OK(fuseViews(*map, before, camera, poses, 16));
     // Box voxels clear of the floor by more than the margin (voxels closer
     // to the new surface behind them than the margin are, by design, kept).
     const VoxelSet old_box = occupiedOfClass(*map, kBox, 0.12);
@@ -197,18 +206,10 @@ TEST(FullRayCast, MovedObjectBecomesFreeSpace) {
   options.free_space_mode = FreeSpaceMode::kFullRayCast;
   auto map = SemanticMap::create(options, testing::mapTestClasses(3));
   ASSERT_TRUE(map.isOk());
-  for (int i = 0; i < 16; ++i) {
-    const auto view =
-        testing::renderScene(before, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
-    ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f)));
-  }
+  ASSERT_OK(fuseViews(*map, before, camera, poses, 16));
   const VoxelSet old_box = occupiedOfClass(*map, kBox, 0.12);
   ASSERT_GT(old_box.centres.size(), 10u);
-  for (int i = 0; i < 16; ++i) {
-    const auto view =
-        testing::renderScene(after, camera, poses[static_cast<std::size_t>(i) % poses.size()]);
-    ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.8f)));
-  }
+  ASSERT_OK(fuseViews(*map, after, camera, poses, 16));
   EXPECT_EQ(stillOccupied(*map, old_box), 0u);
   for (const auto& p : old_box.centres) {
     const SemanticOcTreeNode* node = map->findVoxel(p);

@@ -18,6 +18,16 @@ std::string readAll(const std::string& path) {
   return r.isOk() ? *r : std::string("<missing>");
 }
 
+/// Opens `path` (truncated when `truncate`), appends `bytes` and syncs the
+/// file (not its folder); the file stays open for more.
+Result<std::unique_ptr<AppendFile>> appendSynced(FileSystem& fs, const std::string& path,
+                                                 std::string_view bytes, bool truncate = false) {
+  SEMMAP_ASSIGN_OR_RETURN(std::unique_ptr<AppendFile> f, fs.openAppend(path, truncate));
+  SEMMAP_RETURN_IF_ERROR(f->append(bytes));
+  SEMMAP_RETURN_IF_ERROR(f->sync());
+  return f;
+}
+
 TEST(Crc32c, KnownVectors) {
   // The check value of CRC-32C (RFC 3720 appendix B.4 lists the same).
   EXPECT_EQ(crc32c("123456789"), 0xE3069283u);
@@ -149,10 +159,8 @@ TEST(FaultInjectingFileSystem, PowerLossDropsBytesNotSynced) {
   FaultInjectingFileSystem fs;
   const std::string path = dir.file("log");
   {
-    Result<std::unique_ptr<AppendFile>> f = fs.openAppend(path);
-    ASSERT_TRUE(f.isOk());
-    ASSERT_OK((*f)->append("durable"));
-    ASSERT_OK((*f)->sync());
+    Result<std::unique_ptr<AppendFile>> f = appendSynced(fs, path, "durable");
+    ASSERT_OK(f.status());
     ASSERT_OK(fs.syncDirectory(dir.path().string()));
     ASSERT_OK((*f)->append("+lost"));
   }
@@ -165,12 +173,7 @@ TEST(FaultInjectingFileSystem, PowerLossForgetsNamesWithoutAFolderSync) {
   TempDir dir;
   FaultInjectingFileSystem fs;
   const std::string path = dir.file("new");
-  {
-    Result<std::unique_ptr<AppendFile>> f = fs.openAppend(path);
-    ASSERT_TRUE(f.isOk());
-    ASSERT_OK((*f)->append("synced data, unsynced name"));
-    ASSERT_OK((*f)->sync());
-  }
+  ASSERT_OK(appendSynced(fs, path, "synced data, unsynced name").status());
   ASSERT_OK(fs.simulatePowerLoss());
   EXPECT_FALSE(fs.exists(path));
 }
@@ -182,12 +185,7 @@ TEST(FaultInjectingFileSystem, PowerLossAfterAtomicWriteKeepsOldOrNew) {
   {
     FaultInjectingFileSystem fs;
     // A rename without the folder sync: the old file comes back.
-    {
-      Result<std::unique_ptr<AppendFile>> f = fs.openAppend(path + ".tmp", true);
-      ASSERT_TRUE(f.isOk());
-      ASSERT_OK((*f)->append("new"));
-      ASSERT_OK((*f)->sync());
-    }
+    ASSERT_OK(appendSynced(fs, path + ".tmp", "new", true).status());
     ASSERT_OK(fs.rename(path + ".tmp", path));
     EXPECT_EQ(readAll(path), "new");
     ASSERT_OK(fs.simulatePowerLoss());

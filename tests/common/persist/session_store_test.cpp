@@ -32,6 +32,15 @@ std::unique_ptr<SessionStore> openStore(
   return s.isOk() ? std::move(s).value() : nullptr;
 }
 
+/// Session s1 created with map "MAP0" and frames 1 and 2 ("u1", "u2")
+/// journaled; the log stays open.
+Result<std::shared_ptr<SessionLog>> s1WithTwoFrames(SessionStore& store) {
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<SessionLog> log, store.create(meta("s1"), "MAP0"));
+  SEMMAP_RETURN_IF_ERROR(log->appendFrame(1, "u1").status());
+  SEMMAP_RETURN_IF_ERROR(log->appendFrame(2, "u2").status());
+  return log;
+}
+
 std::vector<std::string> updates(const SessionStore::Loaded& l) {
   std::vector<std::string> out;
   for (const JournalRecord& r : l.records) {
@@ -81,9 +90,9 @@ TEST(SessionStore, CreateAppendLoad) {
 TEST(SessionStore, SnapshotTruncatesTheJournalAndKeepsTheSequence) {
   TempDir dir;
   auto store = openStore(posixFileSystem(), dir.path().string());
-  auto log = std::move(store->create(meta("s1"), "MAP0")).value();
-  ASSERT_TRUE(log->appendFrame(1, "u1").isOk());
-  ASSERT_TRUE(log->appendFrame(2, "u2").isOk());
+  auto opened = s1WithTwoFrames(*store);
+  ASSERT_OK(opened.status());
+  auto log = std::move(opened).value();
   SessionMetadata m = meta("s1");
   m.frames_fused = 2;
   ASSERT_OK(log->snapshot(m, "MAP2"));
@@ -105,9 +114,9 @@ TEST(SessionStore, StaleJournalBesideANewerSnapshotIsSkipped) {
   TempDir dir;
   auto fs = posixFileSystem();
   auto store = openStore(fs, dir.path().string());
-  auto log = std::move(store->create(meta("s1"), "MAP0")).value();
-  ASSERT_TRUE(log->appendFrame(1, "u1").isOk());
-  ASSERT_TRUE(log->appendFrame(2, "u2").isOk());
+  auto opened = s1WithTwoFrames(*store);
+  ASSERT_OK(opened.status());
+  auto log = std::move(opened).value();
   const std::string folder = store->sessionFolder("s1");
   const std::string old_journal = *fs->readFile(folder + "/journal.smj");
   ASSERT_OK(log->snapshot(meta("s1"), "MAP2"));
@@ -127,11 +136,7 @@ TEST(SessionStore, TornTailIsDroppedAndAppendsContinueAfterTheValidPrefix) {
   TempDir dir;
   auto fs = posixFileSystem();
   auto store = openStore(fs, dir.path().string());
-  {
-    auto log = std::move(store->create(meta("s1"), "MAP0")).value();
-    ASSERT_TRUE(log->appendFrame(1, "u1").isOk());
-    ASSERT_TRUE(log->appendFrame(2, "u2").isOk());
-  }
+  ASSERT_OK(s1WithTwoFrames(*store).status());
   const std::string journal = store->sessionFolder("s1") + "/journal.smj";
   const std::uint64_t size = fs->readFile(journal)->size();
   ASSERT_OK(fs->truncate(journal, size - 3));
