@@ -4,8 +4,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iterator>
+#include <queue>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 #include "dataset_io.h"
 #include "semmap/camera/pose.h"
@@ -202,22 +206,64 @@ std::vector<std::optional<std::size_t>> associateTimestamps(const std::vector<do
     }
     return match;
   }
-  // Greedy matching over all pairs within the window, smallest |Δt| first,
-  // exactly as associate.py; the window keeps the pair list short.
-  std::vector<std::tuple<double, std::size_t, std::size_t>> pairs;
-  for (std::size_t i = 0; i < reference.size(); ++i) {
-    auto it = std::lower_bound(candidates.begin(), candidates.end(), reference[i] - limit);
-    for (; it != candidates.end() && *it <= reference[i] + limit; ++it) {
-      const double dt = std::abs(*it - reference[i]);
-      if (dt <= limit) pairs.emplace_back(dt, i, static_cast<std::size_t>(it - candidates.begin()));
+  // associate.py's greedy matching (all pairs within the window, smallest
+  // |Δt| first, ties by reference then candidate index, each side used once)
+  // without listing the pairs, which for a list of repeated stamps are n²
+  // (a 1 MB file of one stamp asked for tens of gigabytes). Each reference
+  // keeps one entry in a heap: its nearest unused candidate; when that
+  // candidate is taken first, the entry is renewed with the next nearest,
+  // whose |Δt| is no smaller, so entries leave the heap in the order of the
+  // sorted pair list. Used candidates are skipped in both directions with
+  // path-compressed links.
+  const std::size_t n = candidates.size();
+  std::vector<std::size_t> right_link(n + 1), left_link(n + 1);
+  for (std::size_t j = 0; j <= n; ++j) right_link[j] = left_link[j] = j;
+  // nextUnusedRight(j): smallest unused index ≥ j, n if none.
+  auto nextUnusedRight = [&](std::size_t j) {
+    std::size_t root = j;
+    while (right_link[root] != root) root = right_link[root];
+    while (right_link[j] != root) j = std::exchange(right_link[j], root);
+    return root;
+  };
+  // nextUnusedLeft(p): largest unused index < p, as that index + 1; 0 if none.
+  auto nextUnusedLeft = [&](std::size_t p) {
+    std::size_t root = p;
+    while (left_link[root] != root) root = left_link[root];
+    while (left_link[p] != root) p = std::exchange(left_link[p], root);
+    return root;
+  };
+  using Pair = std::tuple<double, std::size_t, std::size_t>;  // |Δt|, reference, candidate
+  std::priority_queue<Pair, std::vector<Pair>, std::greater<>> heap;
+  auto pushNearestUnused = [&](std::size_t i) {
+    const double r = reference[i];
+    const auto split = static_cast<std::size_t>(
+        std::lower_bound(candidates.begin(), candidates.end(), r) - candidates.begin());
+    const std::size_t right = nextUnusedRight(split);
+    const std::size_t left_plus_one = nextUnusedLeft(split);
+    const double dt_right = right < n ? candidates[right] - r : limit + 1.0;
+    const double dt_left = left_plus_one > 0 ? r - candidates[left_plus_one - 1] : limit + 1.0;
+    // On a tie the smaller index, as the sorted pair list orders them: the
+    // left candidate, and among repeated stamps the first one unused.
+    if (dt_left <= dt_right && dt_left <= limit) {
+      const double value = candidates[left_plus_one - 1];
+      const auto first_equal = static_cast<std::size_t>(
+          std::lower_bound(candidates.begin(), candidates.end(), value) - candidates.begin());
+      heap.emplace(dt_left, i, nextUnusedRight(first_equal));
+    } else if (dt_right <= limit) {
+      heap.emplace(dt_right, i, right);
     }
-  }
-  std::sort(pairs.begin(), pairs.end());
-  std::vector<bool> used(candidates.size(), false);
-  for (const auto& [dt, i, j] : pairs) {
-    if (match[i] || used[j]) continue;
+  };
+  for (std::size_t i = 0; i < reference.size(); ++i) pushNearestUnused(i);
+  while (!heap.empty()) {
+    const auto [dt, i, j] = heap.top();
+    heap.pop();
+    if (nextUnusedRight(j) != j) {  // taken by a closer pair since
+      pushNearestUnused(i);
+      continue;
+    }
     match[i] = j;
-    used[j] = true;
+    right_link[j] = j + 1;
+    left_link[j + 1] = j;
   }
   return match;
 }

@@ -1,5 +1,10 @@
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
+#include <random>
+#include <tuple>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -174,6 +179,65 @@ TEST(TumAssociationTest, NearestAndOneToOne) {
             (std::vector<std::optional<std::size_t>>{1, 1}));
   EXPECT_EQ(associateTimestamps({5.0}, {}, 0.02, false),
             (std::vector<std::optional<std::size_t>>{std::nullopt}));
+}
+
+namespace {
+// associate.py's matching written out: every pair within the window, sorted
+// by (|Δt|, reference, candidate), taken greedily.
+std::vector<std::optional<std::size_t>> allPairsGreedy(const std::vector<double>& reference,
+                                                       const std::vector<double>& candidates,
+                                                       double max_difference_s) {
+  std::vector<std::tuple<double, std::size_t, std::size_t>> pairs;
+  for (std::size_t i = 0; i < reference.size(); ++i) {
+    for (std::size_t j = 0; j < candidates.size(); ++j) {
+      const double dt = std::abs(candidates[j] - reference[i]);
+      if (dt <= max_difference_s + 1e-9) pairs.emplace_back(dt, i, j);
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<std::optional<std::size_t>> match(reference.size());
+  std::vector<bool> used(candidates.size(), false);
+  for (const auto& [dt, i, j] : pairs) {
+    if (match[i] || used[j]) continue;
+    match[i] = j;
+    used[j] = true;
+  }
+  return match;
+}
+}  // namespace
+
+TEST(TumAssociationTest, OneToOneEqualsTheAllPairsGreedyMatching) {
+  // Stamps on a 5 ms grid, so ties and shared candidates are common.
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> tick(0, 40);
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<double> reference(1 + trial % 23), candidates(trial % 29);
+    for (double& s : reference) s = 0.005 * tick(rng);
+    for (double& s : candidates) s = 0.005 * tick(rng);
+    std::sort(reference.begin(), reference.end());
+    std::sort(candidates.begin(), candidates.end());
+    ASSERT_EQ(associateTimestamps(reference, candidates, 0.02, true),
+              allPairsGreedy(reference, candidates, 0.02))
+        << "trial " << trial << [&] {
+             std::string t;
+             for (double x : reference) t += std::to_string(x) + " ";
+             t += "| ";
+             for (double x : candidates) t += std::to_string(x) + " ";
+             return t;
+           }();
+  }
+}
+
+TEST(TumAssociationTest, RepeatedStampsAreMatchedWithoutListingEveryPair) {
+  // 60000 copies of one stamp on both sides: 3.6e9 pairs within the window,
+  // which the pair list of associate.py could not hold in memory.
+  const std::vector<double> stamps(60000, 12.5);
+  const auto match = associateTimestamps(stamps, stamps, 0.02, true);
+  ASSERT_EQ(match.size(), stamps.size());
+  for (std::size_t i = 0; i < match.size(); ++i) {
+    ASSERT_TRUE(match[i].has_value()) << i;
+    EXPECT_EQ(*match[i], i);  // ties go to the smaller index, in order
+  }
 }
 
 // A hand-written TUM sequence: depth at 0.0, 1.0, 2.0; colour near each
