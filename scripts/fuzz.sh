@@ -3,8 +3,10 @@
 # (default 60). TARGET is one of fuzz_image_header, fuzz_forest_io,
 # fuzz_map_io, fuzz_journal, fuzz_frame, fuzz_datasets (tests/fuzz/).
 # Builds it in a clang 14 ASan+UBSan+libFuzzer tree (build-fuzz, configured
-# on first use; SEMMAP_FUZZ_TREE overrides), makes the seed corpus from real
-# files, then fuzzes with the seeds and the checked-in regressions. New interesting
+# on first use; SEMMAP_FUZZ_TREE overrides; SEMMAP_FUZZ_NO_BUILD=1 skips the
+# build, so several runs can share a tree), makes the seed corpus from real
+# files, then
+# fuzzes with the seeds and the checked-in regressions. New interesting
 # inputs go to <tree>/fuzz-corpus/TARGET, crashes to
 # <tree>/fuzz-artifacts/TARGET/: add a crash to
 # tests/fuzz/regressions/TARGET/ with a regression test when it is fixed.
@@ -21,7 +23,9 @@ if [ ! -f "$tree/CMakeCache.txt" ]; then
     -DSEMMAP_SANITIZE=ON -DSEMMAP_FUZZ=ON -DSEMMAP_WERROR=OFF -DSEMMAP_BUILD_BENCH=OFF \
     "${launcher[@]}" >/dev/null
 fi
-cmake --build "$tree" -j"$(nproc 2>/dev/null || echo 2)" --target "$target" make_fuzz_seeds
+if [ "${SEMMAP_FUZZ_NO_BUILD:-0}" != 1 ]; then
+  cmake --build "$tree" -j"$(nproc 2>/dev/null || echo 2)" --target "$target" make_fuzz_seeds
+fi
 seeds="$tree/tests/fuzz/seeds"
 [ -d "$seeds/$target" ] || "$tree/tests/fuzz/make_fuzz_seeds" "$seeds" >/dev/null
 corpus="$tree/fuzz-corpus/$target"

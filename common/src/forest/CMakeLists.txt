@@ -12,3 +12,20 @@ set_source_files_properties(fast_labeller.cpp fast_labeller_kernels.cpp PROPERTI
   COMPILE_OPTIONS "-ffp-contract=off"
   INCLUDE_DIRECTORIES "${CMAKE_CURRENT_SOURCE_DIR}"
   SKIP_PRECOMPILE_HEADERS ON)
+# Sanitizer trees compile the kernels for the baseline target only (the
+# sanitizers check the same code at any one target). Under clang, ASan's
+# stack instrumentation, UBSan and fuzzing coverage of these templated
+# kernels took 156 CPU-s for this one file (45 s with ASan of the heap only;
+# measured with clang 14 at -O1): the kernels keep ASan on every load and
+# store, and the fuzz targets do not reach them.
+if(SEMMAP_SANITIZE OR SEMMAP_SANITIZE_THREAD)
+  set_property(SOURCE fast_labeller.cpp fast_labeller_kernels.cpp APPEND PROPERTY COMPILE_DEFINITIONS HWY_COMPILE_ONLY_STATIC=1)
+endif()
+if(SEMMAP_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  set_property(SOURCE fast_labeller_kernels.cpp APPEND PROPERTY COMPILE_OPTIONS
+    -fno-sanitize=undefined -mllvm -asan-stack=0)
+  if(SEMMAP_FUZZ)
+    set_property(SOURCE fast_labeller_kernels.cpp APPEND PROPERTY COMPILE_OPTIONS
+      -fno-sanitize=fuzzer-no-link)
+  endif()
+endif()

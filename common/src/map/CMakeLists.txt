@@ -18,3 +18,9 @@ set_source_files_properties(map_keys.cpp PROPERTIES
   COMPILE_OPTIONS "-ffp-contract=off"
   INCLUDE_DIRECTORIES "${CMAKE_CURRENT_SOURCE_DIR}"
   SKIP_PRECOMPILE_HEADERS ON)
+# Sanitizer trees compile the kernels for the baseline target only: clang
+# spent over five CPU-minutes instrumenting them for every x86 target, and
+# the sanitizers check the same code at any one target.
+if(SEMMAP_SANITIZE OR SEMMAP_SANITIZE_THREAD)
+  set_property(SOURCE map_keys.cpp APPEND PROPERTY COMPILE_DEFINITIONS HWY_COMPILE_ONLY_STATIC=1)
+endif()
