@@ -1,3 +1,12 @@
+# ArgParser: the command lines of `semmap`, `semmap-annotate-gui` and
+# `semmap-server` (the engine has none; it uses semmap/core/strings.h).
+add_library(semmap_args STATIC args/arg_parser.cpp)
+add_library(semmap::args ALIAS semmap_args)
+target_include_directories(semmap_args PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/args/include)
+target_link_libraries(semmap_args PUBLIC semmap::core)
+semmap_warnings(semmap_args)
+semmap_pch(semmap_args semmap_pch_lib)
+
 # The C++ client library (robot processes, the CLI, the service tests).
 add_library(semmap_client STATIC lib/mapping_client.cpp)
 add_library(semmap::client ALIAS semmap_client)
@@ -16,7 +25,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/inspect_model.cpp)
   target_sources(semmap PRIVATE cli/inspect_model.cpp)
 endif()
 target_include_directories(semmap PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(semmap PRIVATE semmap::core semmap::camera semmap::datasets)
+target_link_libraries(semmap PRIVATE semmap::core semmap::args semmap::camera semmap::datasets)
 foreach(lib IN ITEMS semmap_synth semmap_forest semmap_eval semmap_map semmap_mapper
                      semmap_annotate)
   if(TARGET ${lib})
@@ -41,6 +50,7 @@ find_package(OpenCV QUIET COMPONENTS highgui)
 if(OpenCV_highgui_FOUND OR TARGET opencv_highgui)
   add_executable(semmap-annotate-gui annotate/annotate_gui.cpp)
   target_include_directories(semmap-annotate-gui PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(semmap-annotate-gui PRIVATE semmap_annotate semmap::core opencv_highgui)
+  target_link_libraries(semmap-annotate-gui PRIVATE semmap_annotate semmap::core semmap::args
+                                                    opencv_highgui)
   semmap_warnings(semmap-annotate-gui)
 endif()

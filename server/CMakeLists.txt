@@ -29,7 +29,7 @@ target_include_directories(semmap_server_state PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(semmap_server_state
   PUBLIC semmap::core semmap::camera semmap::forest semmap::map semmap::mapper semmap::persist
          spdlog::spdlog
-  PRIVATE OpenSSL::Crypto)
+  PRIVATE OpenSSL::Crypto semmap_args)
 semmap_warnings(semmap_server_state)
 semmap_pch(semmap_server_state semmap_pch_lib)
 

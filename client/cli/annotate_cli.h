@@ -12,7 +12,7 @@
 
 #include "semmap/annotate/annotator.h"
 #include "semmap/annotate/operation_script.h"
-#include "semmap/core/arg_parser.h"
+#include "semmap/args/arg_parser.h"
 #include "semmap/datasets/frame_source.h"
 
 namespace semmap::cli {

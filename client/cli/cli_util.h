@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "cli/command.h"
-#include "semmap/core/arg_parser.h"
+#include "semmap/args/arg_parser.h"
 #include "semmap/core/progress.h"
 #include "semmap/core/status.h"
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "semmap/core/arg_parser.h"
+#include "semmap/args/arg_parser.h"
 #include "semmap/datasets/frame_source.h"
 #include "semmap/datasets/frames_reader.h"
 #include "semmap/forest/forest_trainer.h"

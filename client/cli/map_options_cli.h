@@ -11,7 +11,7 @@
 #include <string>
 
 #include "convert/maps.h"
-#include "semmap/core/arg_parser.h"
+#include "semmap/args/arg_parser.h"
 #include "semmap/core/result.h"
 #include "semmap/map/map_options.h"
 #include "semmap/v1/mapping_service.pb.h"

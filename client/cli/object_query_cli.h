@@ -6,7 +6,7 @@
 
 #include <string>
 
-#include "semmap/core/arg_parser.h"
+#include "semmap/args/arg_parser.h"
 #include "semmap/map/map_query.h"
 
 namespace semmap::cli {

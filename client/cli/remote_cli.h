@@ -21,7 +21,7 @@
 #include "cli/map_options_cli.h"
 #include "convert/convert.h"
 #include "lib/mapping_client.h"
-#include "semmap/core/arg_parser.h"
+#include "semmap/args/arg_parser.h"
 #include "semmap/core/json.h"
 #include "semmap/core/result.h"
 

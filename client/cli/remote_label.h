@@ -7,9 +7,9 @@
 
 #include <string>
 
+#include "semmap/args/arg_parser.h"
 #include "semmap/camera/class_probability_image.h"
 #include "semmap/camera/rgbd_frame.h"
-#include "semmap/core/arg_parser.h"
 #include "semmap/core/class_table.h"
 
 namespace semmap::cli {

@@ -12,7 +12,7 @@
 #include <spdlog/spdlog.h>
 
 #include "mapping_service.h"
-#include "semmap/core/arg_parser.h"
+#include "semmap/core/strings.h"
 #include "semmap/server/service_core.h"
 #include "tls.h"
 

@@ -7,7 +7,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "semmap/core/arg_parser.h"
+#include "semmap/args/arg_parser.h"
 #include "semmap/server/server_options.h"
 #include "server_option_error.h"
 

@@ -6,7 +6,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "semmap/core/arg_parser.h"
+#include "semmap/core/strings.h"
 #include "server_option_error.h"
 
 namespace semmap::server {

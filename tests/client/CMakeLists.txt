@@ -4,9 +4,11 @@ if(NOT TARGET semmap_client OR NOT TARGET semmap_server_lib)
   return()
 endif()
 
+semmap_add_test(arg_parser_test SOURCES arg_parser_test.cpp DEPS semmap::args)
+
 semmap_add_test(cli_remote_test
   SOURCES cli_remote_test.cpp
-  DEPS semmap_server_lib semmap_client semmap::forest semmap::synth)
+  DEPS semmap_server_lib semmap_client semmap::args semmap::forest semmap::synth)
 target_include_directories(cli_remote_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
 target_compile_definitions(cli_remote_test PRIVATE SEMMAP_CLI_PATH="$<TARGET_FILE:semmap>"
   SEMMAP_STOCK_OCTOMAP_READER="$<TARGET_FILE:map_export_read_stock>")

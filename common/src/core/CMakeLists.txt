@@ -6,7 +6,7 @@ if(NOT SEMMAP_GIT_REVISION)
 endif()
 
 semmap_add_library(core
-  SOURCES status.cpp check.cpp arg_parser.cpp version.cpp class_table.cpp file_system.cpp byte_io.cpp json.cpp
+  SOURCES status.cpp check.cpp strings.cpp version.cpp class_table.cpp file_system.cpp byte_io.cpp json.cpp
           progress.cpp
   DEPS Threads::Threads spdlog::spdlog)
 set_source_files_properties(version.cpp PROPERTIES COMPILE_DEFINITIONS

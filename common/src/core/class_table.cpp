@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "semmap/core/arg_parser.h"
+#include "semmap/core/strings.h"
 
 namespace semmap {
 namespace {

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "dataset_io.h"
-#include "semmap/core/arg_parser.h"
+#include "semmap/core/strings.h"
 
 namespace semmap {
 namespace {

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "semmap/core/arg_parser.h"
+#include "semmap/core/strings.h"
 
 namespace semmap {
 

@@ -6,7 +6,7 @@
 
 #include "dataset_io.h"
 #include "semmap/camera/pose.h"
-#include "semmap/core/arg_parser.h"
+#include "semmap/core/strings.h"
 #include "semmap/datasets/camera_file.h"
 
 namespace semmap {

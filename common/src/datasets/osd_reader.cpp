@@ -11,7 +11,7 @@
 #include <spdlog/spdlog.h>
 
 #include "dataset_io.h"
-#include "semmap/core/arg_parser.h"
+#include "semmap/core/strings.h"
 #include "semmap/datasets/camera_file.h"
 
 namespace semmap {

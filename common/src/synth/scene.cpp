@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "random.h"
-#include "semmap/core/arg_parser.h"
+#include "semmap/core/strings.h"
 
 namespace semmap::synth {
 namespace {

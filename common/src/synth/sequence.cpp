@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "random.h"
-#include "semmap/core/arg_parser.h"
+#include "semmap/core/strings.h"
 #include "semmap/core/timer.h"
 #include "semmap/datasets/tum_writer.h"
 

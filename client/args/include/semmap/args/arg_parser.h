@@ -7,10 +7,13 @@
 #include <vector>
 
 #include "semmap/core/result.h"
+#include "semmap/core/strings.h"
 
 namespace semmap {
 
-/// A small command-line parser shared by `semmap` and `semmap-server`.
+/// A small command-line parser shared by `semmap` and `semmap-server`
+/// (client/args: the engine has no command line; it uses only the string
+/// helpers of semmap/core/strings.h).
 ///
 /// Accepts `--name value`, `--name=value`, repeated options (`--data a
 /// --data b`), boolean flags (`--verbose`) and positional arguments. Every
@@ -69,14 +72,5 @@ class ArgParser {
   std::vector<std::string> positionals_;
   bool help_requested_ = false;
 };
-
-/// Parses an integer/double strictly (whole string, no trailing junk).
-Result<long long> parseInt(std::string_view text, std::string_view what);
-Result<double> parseDouble(std::string_view text, std::string_view what);
-
-/// Splits on a delimiter, keeping empty fields.
-std::vector<std::string> split(std::string_view text, char delimiter);
-/// Strips leading and trailing white space.
-std::string_view trim(std::string_view text);
 
 }  // namespace semmap

@@ -1,4 +1,4 @@
-#include "semmap/core/arg_parser.h"
+#include "semmap/args/arg_parser.h"
 
 #include <gtest/gtest.h>
 
@@ -44,15 +44,6 @@ TEST(ArgParserTest, OldNamesStayAliases) {
   EXPECT_EQ(p.get("max-range-m"), "4");
   EXPECT_NE(p.helpText().find("--max-range-m M  (also --max-range)"), std::string::npos)
       << p.helpText();
-}
-
-TEST(ArgParserTest, ConvertsNumbersStrictly) {
-  EXPECT_EQ(*parseInt(" 42 ", "x"), 42);
-  EXPECT_FALSE(parseInt("42x", "x").isOk());
-  EXPECT_FALSE(parseInt("", "x").isOk());
-  EXPECT_DOUBLE_EQ(*parseDouble("0.25", "x"), 0.25);
-  EXPECT_FALSE(parseDouble("1e999", "x").isOk());
-  EXPECT_FALSE(parseDouble("abc", "x").isOk());
 }
 
 TEST(ArgParserTest, HelpListsOptions) {

@@ -1,4 +1,4 @@
-#include "semmap/core/arg_parser.h"
+#include "semmap/args/arg_parser.h"
 
 #include <cerrno>
 #include <charconv>
@@ -152,51 +152,6 @@ Result<int> ArgParser::getInt(std::string_view name) const {
 
 Result<double> ArgParser::getDouble(std::string_view name) const {
   return parseDouble(get(name), "--" + std::string(name));
-}
-
-Result<long long> parseInt(std::string_view text, std::string_view what) {
-  text = trim(text);
-  long long value = 0;
-  auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || ec != std::errc() || ptr != text.data() + text.size()) {
-    return invalidArgumentError(std::string(what) + " must be an integer, got '" +
-                                std::string(text) + "'");
-  }
-  return value;
-}
-
-Result<double> parseDouble(std::string_view text, std::string_view what) {
-  text = trim(text);
-  std::string owned(text);
-  char* end = nullptr;
-  errno = 0;
-  const double value = std::strtod(owned.c_str(), &end);
-  if (owned.empty() || end != owned.c_str() + owned.size() || errno == ERANGE) {
-    return invalidArgumentError(std::string(what) + " must be a number, got '" + owned + "'");
-  }
-  return value;
-}
-
-std::vector<std::string> split(std::string_view text, char delimiter) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t pos = text.find(delimiter, start);
-    if (pos == std::string_view::npos) {
-      out.emplace_back(text.substr(start));
-      return out;
-    }
-    out.emplace_back(text.substr(start, pos - start));
-    start = pos + 1;
-  }
-}
-
-std::string_view trim(std::string_view text) {
-  const char* ws = " \t\r\n";
-  const auto b = text.find_first_not_of(ws);
-  if (b == std::string_view::npos) return {};
-  const auto e = text.find_last_not_of(ws);
-  return text.substr(b, e - b + 1);
 }
 
 }  // namespace semmap

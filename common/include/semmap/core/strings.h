@@ -1,0 +1,23 @@
+#pragma once
+
+// String helpers of the engine's text formats (dataset lists, camera files,
+// class tables, config files): strict number parsing, splitting, trimming.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "semmap/core/result.h"
+
+namespace semmap {
+
+/// Parses an integer/double strictly (whole string, no trailing junk).
+Result<long long> parseInt(std::string_view text, std::string_view what);
+Result<double> parseDouble(std::string_view text, std::string_view what);
+
+/// Splits on a delimiter, keeping empty fields.
+std::vector<std::string> split(std::string_view text, char delimiter);
+/// Strips leading and trailing white space.
+std::string_view trim(std::string_view text);
+
+}  // namespace semmap
