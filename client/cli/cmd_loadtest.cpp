@@ -339,9 +339,6 @@ class LoadRun {
 
  private:
   double since(Clock::time_point t) const { return std::chrono::duration<double>(t - t0_).count(); }
-  double msSince(Clock::time_point t) const {
-    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-  }
 
   /// Stream s: frames at the rate (staggered over one period between
   /// streams), at most --inflight unacknowledged.

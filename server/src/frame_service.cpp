@@ -13,10 +13,6 @@
 namespace semmap::server {
 namespace {
 
-double msSince(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-}
-
 // Fusion needs the pose; labelling alone does not.
 convert::FrameOptions frameOptions(const ServiceContext& ctx, bool require_pose) {
   convert::FrameOptions options;
