@@ -16,6 +16,7 @@
 
 #include "cli/cli_util.h"
 #include "cli/object_query_cli.h"
+#include "cli/object_scene_cli.h"
 #include "semmap/core/timer.h"
 #include "semmap/datasets/frame_source.h"
 #include "semmap/eval/segmentation_metrics.h"
@@ -173,138 +174,6 @@ std::string sideBySide(const PairedEvaluation& eval, const ClassTable& classes,
   return out;
 }
 
-/// Truth objects of one class from labelled, posed frames: the class's
-/// pixels are back-projected with the true poses into a grid of the map's
-/// voxel size; voxels hit at least `min_hits` times are kept (label noise at
-/// object borders rarely repeats), grouped into 26-connected components,
-/// and the `count` largest are the objects, centroid = mean voxel centre
-/// (the same estimator the map's object query uses).
-struct TruthObject {
-  Eigen::Vector3d centroid_W;
-  std::size_t voxels = 0;
-};
-
-class TruthAccumulator {
- public:
-  TruthAccumulator(ClassId class_id, double voxel_m) : class_id_(class_id), voxel_m_(voxel_m) {}
-
-  void add(const RgbdFrame& frame) {
-    if (frame.labels.empty() || !frame.T_W_C) return;
-    for (int v = 0; v < frame.depth_m.rows; v += 2) {
-      for (int u = 0; u < frame.depth_m.cols; u += 2) {
-        if (frame.labels.at<std::uint16_t>(v, u) != class_id_) continue;
-        const float d = frame.depth_m.at<float>(v, u);
-        if (!(d > 0.0f)) continue;
-        const Eigen::Vector3d p = *frame.T_W_C * frame.camera.backProject(u, v, d);
-        ++hits_[pack(p)];
-      }
-    }
-  }
-
-  std::vector<TruthObject> objects(int count, int min_hits) const {
-    std::unordered_map<std::uint64_t, int> component;
-    for (const auto& [key, hits] : hits_) {
-      if (hits >= min_hits) component[key] = -1;
-    }
-    std::vector<TruthObject> objects;
-    int next = 0;
-    for (auto& [key, comp] : component) {
-      if (comp >= 0) continue;
-      TruthObject object;
-      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-      std::queue<std::uint64_t> queue;
-      queue.push(key);
-      comp = next;
-      while (!queue.empty()) {
-        const std::uint64_t k = queue.front();
-        queue.pop();
-        sum += center(k);
-        ++object.voxels;
-        for (int dz = -1; dz <= 1; ++dz) {
-          for (int dy = -1; dy <= 1; ++dy) {
-            for (int dx = -1; dx <= 1; ++dx) {
-              const std::uint64_t n = offset(k, dx, dy, dz);
-              const auto it = component.find(n);
-              if (it == component.end() || it->second >= 0) continue;
-              it->second = next;
-              queue.push(n);
-            }
-          }
-        }
-      }
-      object.centroid_W = sum / static_cast<double>(object.voxels);
-      objects.push_back(object);
-      ++next;
-    }
-    std::sort(objects.begin(), objects.end(),
-              [](const TruthObject& a, const TruthObject& b) { return a.voxels > b.voxels; });
-    if (objects.size() > static_cast<std::size_t>(count))
-      objects.resize(static_cast<std::size_t>(count));
-    return objects;
-  }
-
- private:
-  static constexpr std::int64_t kBias = 1 << 20;
-  std::uint64_t pack(const Eigen::Vector3d& p) const {
-    std::uint64_t k = 0;
-    for (int a = 0; a < 3; ++a) {
-      const auto i = static_cast<std::uint64_t>(
-          static_cast<std::int64_t>(std::floor(p[a] / voxel_m_)) + kBias);
-      k |= (i & 0x1FFFFF) << (21 * a);
-    }
-    return k;
-  }
-  Eigen::Vector3d center(std::uint64_t k) const {
-    Eigen::Vector3d c;
-    for (int a = 0; a < 3; ++a) {
-      c[a] = (static_cast<double>(static_cast<std::int64_t>((k >> (21 * a)) & 0x1FFFFF) - kBias) +
-              0.5) *
-             voxel_m_;
-    }
-    return c;
-  }
-  static std::uint64_t offset(std::uint64_t k, int dx, int dy, int dz) {
-    const int d[3] = {dx, dy, dz};
-    std::uint64_t out = 0;
-    for (int a = 0; a < 3; ++a) {
-      const std::uint64_t i = ((k >> (21 * a)) & 0x1FFFFF) +
-                              static_cast<std::uint64_t>(static_cast<std::int64_t>(d[a]));
-      out |= (i & 0x1FFFFF) << (21 * a);
-    }
-    return out;
-  }
-
-  ClassId class_id_;
-  double voxel_m_;
-  std::unordered_map<std::uint64_t, int> hits_;
-};
-
-Result<synth::SequenceOptions> synthOptions(const ArgParser& p) {
-  synth::SequenceOptions o;
-  SEMMAP_ASSIGN_OR_RETURN(o.trajectory.num_frames, p.getInt("synth-frames"));
-  o.trajectory.kind = synth::TrajectoryKind::kHandheld;
-  const std::vector<std::string> size = split(p.get("synth-size"), 'x');
-  if (size.size() != 2)
-    return invalidArgumentError("--synth-size: '" + p.get("synth-size") + "' is not WxH");
-  SEMMAP_ASSIGN_OR_RETURN(const long long w, parseInt(size[0], "--synth-size width"));
-  SEMMAP_ASSIGN_OR_RETURN(const long long h, parseInt(size[1], "--synth-size height"));
-  o.width_px = static_cast<int>(w);
-  o.height_px = static_cast<int>(h);
-  o.render.num_threads = 0;
-  SEMMAP_RETURN_IF_ERROR(o.validate());
-  return o;
-}
-
-Result<std::vector<std::uint64_t>> parseSeeds(const std::string& text, const char* what) {
-  std::vector<std::uint64_t> seeds;
-  for (const std::string& s : split(text, ',')) {
-    SEMMAP_ASSIGN_OR_RETURN(const long long v, parseInt(s, what));
-    if (v < 0) return invalidArgumentError(std::string(what) + ": seed " + s + " is negative");
-    seeds.push_back(static_cast<std::uint64_t>(v));
-  }
-  return seeds;
-}
-
 int runEval3d(const std::vector<std::string>& args) {
   ArgParser p("semmap eval3d",
               "Fuse a test sequence's forest labels into maps and compare the back-projected 3D "
@@ -332,7 +201,9 @@ int runEval3d(const std::vector<std::string>& args) {
   p.option("frames", "SEL", "frames of --data to fuse and evaluate (default: all)");
   p.option("labels", "DIR",
            "label folder for frame-NNNNNN datasets (default: <data>-labels if present)");
-  p.option("synth-seed", "N", "test on the synthetic scene with this seed instead of --data");
+  p.option("synth-seed", "LIST",
+           "test on the synthetic scene with this seed instead of --data (more seeds: extra "
+           "scenes of --object-eval)");
   p.option("synth-frames", "N", "frames per synthetic sequence", "60");
   p.option("synth-size", "WxH", "synthetic image size", "320x240");
   p.option("variants", "LIST",
@@ -353,6 +224,11 @@ int runEval3d(const std::vector<std::string>& args) {
   p.option("where-show", "K",
            "objects of --where to print, each with where its voxels' pixels came from", "8");
   addObjectQueryOptions(p);
+  addConfidenceOptions(p, true);
+  addObjectMatchOptions(p);
+  p.flag("object-eval",
+         "object-level evaluation: per class precision and recall at --min-confidence and the "
+         "reliability curve, against the truth instances, over every --synth-seed scene");
   p.option("out-dir", "DIR",
            "write per-variant tables (JSON) and the first map's PLY, objects and top-down PNG");
   p.option("threads", "N", "worker threads for labelling and training, 0 = all cores", "0");
@@ -495,7 +371,7 @@ int runEval3d(const std::vector<std::string>& args) {
   const auto shared_labeller = std::make_shared<const FastLabeller>(std::move(*labeller));
   // One mapper per variant; the first one's labelling is fused into all.
   std::vector<Mapper> mappers;
-  for (const Variant& v : variants) {
+  auto mapOptions = [&](const Variant& v) {
     MapOptions mo;
     mo.voxel_size_m = *voxel;
     mo.max_range_m = static_cast<float>(*max_range);
@@ -504,19 +380,35 @@ int runEval3d(const std::vector<std::string>& args) {
     mo.evidence_cap = v.evidence_cap;
     mo.voxel_prior = v.voxel_prior;
     mo.free_space = p.flagSet("free-space");
-    auto map = SemanticMap::create(mo, classes, ModelInfo{"forest", "eval3d"});
+    return mo;
+  };
+  for (const Variant& v : variants) {
+    auto map = SemanticMap::create(mapOptions(v), classes, ModelInfo{"forest", "eval3d"});
     if (!map.isOk()) return reportError(kCmd, map.status());
     mappers.emplace_back(std::move(*map), shared_labeller);
   }
 
-  std::optional<TruthAccumulator> truth;
+  // Object confidence: --calibration, or MODEL.calib beside the model.
+  auto calibration = loadCalibrationOption(p, p.has("model") ? p.get("model") : std::string());
+  if (!calibration.isOk()) return reportError(kCmd, calibration.status());
+  const ObjectCalibration* cal = *calibration ? &**calibration : nullptr;
+  auto qopt = readObjectQueryOptions(p);
+  if (!qopt.isOk()) return reportError(kCmd, qopt.status());
+  auto conf = readConfidenceOptions(p);
+  if (!conf.isOk()) return reportError(kCmd, conf.status());
+  auto match_options = readObjectMatchOptions(p);
+  if (!match_options.isOk()) return reportError(kCmd, match_options.status());
+  const bool object_eval = p.flagSet("object-eval");
+  TruthObjectOptions truth_options;
+  truth_options.cell_m = *voxel;
+  std::optional<TruthObjectAccumulator> truth;
   std::optional<ClassId> where_class;
   if (p.has("where")) {
     where_class = classes.find(p.get("where"));
     if (!where_class)
       return reportError(kCmd, invalidArgumentError("--where: no class '" + p.get("where") + "'"));
-    truth.emplace(*where_class, *voxel);
   }
+  if (where_class || object_eval) truth.emplace(truth_options);
 
   std::vector<cv::Mat> labels_2d(test->size());
   double label_ms = 0.0, fuse_ms = 0.0;
@@ -566,11 +458,10 @@ int runEval3d(const std::vector<std::string>& args) {
   std::vector<Diagnosis> diagnoses;
   std::vector<std::int32_t> shown_object_of;  // per voxel of the first map: shown object or -1
   if (where_class) {
-    auto qopt = readObjectQueryOptions(p);
-    if (!qopt.isOk()) return reportError(kCmd, qopt.status());
-    auto objects = findObjects(indexes.front(), *where_class, *qopt, &found_voxels);
-    if (!objects.isOk()) return reportError(kCmd, objects.status());
-    found = *objects;
+    auto scored = scoredObjects(indexes.front(), *where_class, *qopt, cal, *conf);
+    if (!scored.isOk()) return reportError(kCmd, scored.status());
+    found = std::move(scored->objects);
+    found_voxels = std::move(scored->voxels);
     auto show = p.getInt("where-show");
     if (!show.isOk()) return reportError(kCmd, show.status());
     shown = std::min<std::size_t>(found.size(), static_cast<std::size_t>(std::max(0, *show)));
@@ -668,13 +559,19 @@ int runEval3d(const std::vector<std::string>& args) {
   if (where_class) {
     auto count = p.getInt("where-count");
     if (!count.isOk()) return reportError(kCmd, count.status());
-    const std::vector<TruthObject> truths = truth->objects(std::max(1, *count), 3);
-    std::printf("\nwhere is the %s (map of variant %s): %zu objects\n", p.get("where").c_str(),
-                variants.front().name.c_str(), found.size());
+    std::vector<TruthObject> truths = truth->objects(*where_class);
+    if (truths.size() > static_cast<std::size_t>(std::max(1, *count)))
+      truths.resize(static_cast<std::size_t>(std::max(1, *count)));
+    std::printf("\nwhere is the %s (map of variant %s): %zu objects%s\n", p.get("where").c_str(),
+                variants.front().name.c_str(), found.size(),
+                cal == nullptr ? ""
+                : conf->all    ? ", ranked by confidence (all shown)"
+                               : ", ranked by confidence, those below --min-confidence dropped");
+    if (cal == nullptr) std::printf("  %s\n", kNoCalibrationNote);
     for (std::size_t k = 0; k < truths.size(); ++k) {
       std::printf("  truth %zu: centroid (%.3f, %.3f, %.3f), %zu label voxels\n", k + 1,
                   truths[k].centroid_W.x(), truths[k].centroid_W.y(), truths[k].centroid_W.z(),
-                  truths[k].voxels);
+                  truths[k].cells.size());
     }
     auto className = [&](std::size_t slot) {
       return slot < static_cast<std::size_t>(classes.size())
@@ -709,10 +606,12 @@ int runEval3d(const std::vector<std::string>& args) {
       std::printf(
           "  #%zu centroid (%.3f, %.3f, %.3f) box %.2f x %.2f x %.2f m (principal %.2f x %.2f x "
           "%.2f), "
-          "voxels %zu, mean belief %.2f, mean margin %.2f, score %.1f -> truth %zu at %.1f cm\n",
+          "voxels %zu, %s, mean belief %.2f, mean margin %.2f, score %.1f -> truth %zu at %.1f "
+          "cm\n",
           k + 1, o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), size.x(), size.y(), size.z(),
           o.principal_extents_m.x(), o.principal_extents_m.y(), o.principal_extents_m.z(),
-          o.voxel_count, o.mean_belief, o.mean_margin, o.score, best_truth, 100.0 * best);
+          o.voxel_count, confidenceText(o).c_str(), o.mean_belief, o.mean_margin, o.score,
+          best_truth, 100.0 * best);
       const Diagnosis& g = diagnoses[k];
       std::printf(
           "      seen by %zu frames, %llu pixels (%.0f per voxel, %llu fused observations), range "
@@ -741,6 +640,54 @@ int runEval3d(const std::vector<std::string>& args) {
     }
     std::printf("  goal (the first %zu objects are the %zu true ones, each within 5 cm): %s\n",
                 truths.size(), truths.size(), met ? "met" : "not met");
+    if (cal != nullptr) {
+      std::size_t others = 0;
+      for (std::size_t k = truths.size(); k < found.size(); ++k)
+        others += *found[k].confidence >= conf->min_confidence ? 1 : 0;
+      std::printf(
+          "  objects beyond the first %zu with confidence >= %.2f: %zu; calibrated goal "
+          "(and none of those): %s\n",
+          truths.size(), conf->min_confidence, others, met && others == 0 ? "met" : "not met");
+    }
+  }
+
+  if (object_eval) {
+    // Object level: the first map, then every further --synth-seed scene
+    // fused with the first variant's options.
+    auto class_ids = readObjectClasses(p, classes);
+    if (!class_ids.isOk()) return reportError(kCmd, class_ids.status());
+    ObjectEvaluation oe(classes, conf->min_confidence);
+    auto addScene = [&](const MapIndex& index, const TruthObjectAccumulator& t) -> Status {
+      SEMMAP_ASSIGN_OR_RETURN(std::vector<ClassSceneObjects> per_class,
+                              sceneObjects(index, t, *class_ids, *qopt, cal, *match_options));
+      for (const ClassSceneObjects& c : per_class)
+        oe.add(c.class_id, c.scored.predicted, c.match, c.truth.size());
+      return okStatus();
+    };
+    if (const Status s = addScene(indexes.front(), *truth); !s.isOk()) return reportError(kCmd, s);
+    std::size_t scenes = 1;
+    if (p.has("synth-seed")) {
+      auto seeds = parseSeeds(p.get("synth-seed"), "--synth-seed");
+      auto so = synthOptions(p);
+      for (std::size_t k = 1; k < seeds->size(); ++k) {
+        auto seq = synth::makeSequence(*so, (*seeds)[k]);
+        if (!seq.isOk()) return reportError(kCmd, seq.status());
+        const auto source = synth::makeFrameSource(std::move(*seq));
+        auto scene = fuseScene(*source, shared_labeller, mapOptions(variants.front()), classes,
+                               truth_options, progressOptions(p));
+        if (!scene.isOk()) return reportError(kCmd, scene.status());
+        if (const Status s = addScene(MapIndex::build(scene->mapper->map()), scene->truth);
+            !s.isOk())
+          return reportError(kCmd, s);
+        ++scenes;
+      }
+    }
+    std::printf(
+        "\nobject-level evaluation (map of variant %s, %zu scene%s; %s; matched within "
+        "%.2f m and %.0f %% overlap):\n%s",
+        variants.front().name.c_str(), scenes, scenes == 1 ? "" : "s",
+        cal == nullptr ? "no calibration, confidence = mean belief" : "calibrated confidence",
+        match_options->max_distance_m, 100.0 * match_options->min_overlap, oe.toText().c_str());
   }
 
   if (p.has("out-dir")) {

@@ -19,6 +19,7 @@
 #include "cli/remote_label.h"
 #include "convert/maps.h"
 #include "semmap/core/timer.h"
+#include "semmap/eval/object_eval.h"
 #include "semmap/map/map_file.h"
 
 namespace semmap::cli {
@@ -76,85 +77,42 @@ Result<std::vector<TruthObject>> readTruthCsv(const std::string& path) {
 }
 
 /// Truth objects of one class from labelled, posed frames (for data without
-/// an object list, e.g. the 7-Scenes kitchen): the class's pixels (every
-/// `stride`-th) are back-projected with the frames' poses into a grid of
-/// `cell_m`; cells hit in at least `min_frames` frames are kept (label noise
-/// at object borders rarely repeats across views), grouped into 26-connected
-/// components, and the `count` largest are the objects, centroid = mean
-/// cell centre (the estimator the map's object query uses).
+/// an object list, e.g. the 7-Scenes kitchen): TruthObjectAccumulator with
+/// cells of `cell_m`, every `stride`-th pixel, cells seen in at least
+/// `min_frames` frames, 26-connected components (instance images are not
+/// used: the objects are the class's clusters); the `count` largest.
 Result<std::vector<TruthObject>> truthFromLabels(
     const std::vector<std::unique_ptr<FrameSource>>& sources, const std::string& class_name,
     double cell_m, int stride, int min_frames, int count) {
-  struct Cell {
-    int frames = 0;
-    std::size_t last_frame = static_cast<std::size_t>(-1);
-  };
-  std::map<std::array<int, 3>, Cell> cells;
-  std::size_t frame_no = 0;
+  TruthObjectOptions options;
+  options.cell_m = cell_m;
+  options.stride = stride;
+  options.min_frames = min_frames;
+  options.min_cells = 1;
+  options.use_instances = false;
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  TruthObjectAccumulator truth(options);
+  std::optional<ClassId> cls;
   for (const auto& source : sources) {
     const auto& table = source->classTable();
     if (!table) return invalidArgumentError("--truth-data " + source->path() + ": no labels");
-    const auto cls = table->find(class_name);
+    cls = table->find(class_name);
     if (!cls)
       return invalidArgumentError("--truth-data " + source->path() + ": no class '" + class_name +
                                   "'");
-    for (std::size_t i = 0; i < source->size(); ++i, ++frame_no) {
+    for (std::size_t i = 0; i < source->size(); ++i) {
       SEMMAP_ASSIGN_OR_RETURN(RgbdFrame f, source->read(i));
-      if (!f.T_W_C || !f.hasLabels()) continue;
-      for (int y = 0; y < f.height(); y += stride) {
-        for (int x = 0; x < f.width(); x += stride) {
-          if (f.labels.at<std::uint16_t>(y, x) != *cls) continue;
-          const float d = f.depth_m.at<float>(y, x);
-          if (!(d > 0)) continue;
-          const Eigen::Vector3d p_W = *f.T_W_C * f.camera.backProject(x, y, d);
-          const std::array<int, 3> key = {static_cast<int>(std::floor(p_W.x() / cell_m)),
-                                          static_cast<int>(std::floor(p_W.y() / cell_m)),
-                                          static_cast<int>(std::floor(p_W.z() / cell_m))};
-          Cell& c = cells[key];
-          if (c.last_frame != frame_no) {
-            ++c.frames;
-            c.last_frame = frame_no;
-          }
-        }
-      }
+      truth.add(f);
     }
   }
-  std::set<std::array<int, 3>> kept;
-  for (const auto& [key, c] : cells) {
-    if (c.frames >= min_frames) kept.insert(key);
-  }
-  std::vector<std::vector<std::array<int, 3>>> components;
-  while (!kept.empty()) {
-    std::vector<std::array<int, 3>> component, todo = {*kept.begin()};
-    kept.erase(kept.begin());
-    while (!todo.empty()) {
-      const auto k = todo.back();
-      todo.pop_back();
-      component.push_back(k);
-      for (int dx = -1; dx <= 1; ++dx) {
-        for (int dy = -1; dy <= 1; ++dy) {
-          for (int dz = -1; dz <= 1; ++dz) {
-            auto it = kept.find({k[0] + dx, k[1] + dy, k[2] + dz});
-            if (it == kept.end()) continue;
-            todo.push_back(*it);
-            kept.erase(it);
-          }
-        }
-      }
-    }
-    components.push_back(std::move(component));
-  }
-  std::sort(components.begin(), components.end(),
-            [](const auto& a, const auto& b) { return a.size() > b.size(); });
   std::vector<TruthObject> out;
-  for (std::size_t i = 0; i < components.size() && static_cast<int>(i) < count; ++i) {
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (const auto& k : components[i])
-      sum += (Eigen::Vector3d(k[0], k[1], k[2]) + Eigen::Vector3d::Constant(0.5)) * cell_m;
+  if (!cls) return out;
+  const std::vector<semmap::TruthObject> objects = truth.objects(*cls);
+  for (std::size_t i = 0; i < objects.size() && static_cast<int>(i) < count; ++i) {
     TruthObject t;
     t.id = "L" + std::to_string(i + 1);
     t.class_name = class_name;
-    t.centroid_W = sum / static_cast<double>(components[i].size());
+    t.centroid_W = objects[i].centroid_W;
     out.push_back(std::move(t));
   }
   return out;

@@ -4,10 +4,14 @@
 // shared by `semmap map query|export`, `semmap eval3d --where` and
 // `semmap query`, so every entry point asks the same question the same way.
 
+#include <cstdio>
+#include <filesystem>
+#include <optional>
 #include <string>
 
 #include "semmap/args/arg_parser.h"
 #include "semmap/map/map_query.h"
+#include "semmap/map/object_calibration.h"
 
 namespace semmap::cli {
 
@@ -53,6 +57,59 @@ inline Result<ObjectQueryOptions> readObjectQueryOptions(const ArgParser& p) {
   SEMMAP_ASSIGN_OR_RETURN(o.min_thickness_m, p.getDouble("min-thickness"));
   SEMMAP_RETURN_IF_ERROR(o.validate());
   return o;
+}
+
+/// Declares --calibration, --min-confidence and --all (calibrated object
+/// confidence, issue 22).
+inline void addConfidenceOptions(ArgParser& p, bool beside_model) {
+  p.option("calibration", "FILE",
+           beside_model
+               ? "object calibration (semmap calibrate; default: MODEL.calib when it exists)"
+               : "object calibration file (semmap calibrate)");
+  p.option("min-confidence", "P",
+           "with a calibration: drop objects whose calibrated confidence is below this",
+           std::to_string(ConfidenceOptions::kDefaultMinConfidence));
+  p.flag("all", "with a calibration: keep every object, still ranked by confidence");
+}
+
+inline Result<ConfidenceOptions> readConfidenceOptions(const ArgParser& p) {
+  ConfidenceOptions o;
+  SEMMAP_ASSIGN_OR_RETURN(o.min_confidence, p.getDouble("min-confidence"));
+  o.all = p.flagSet("all");
+  SEMMAP_RETURN_IF_ERROR(o.validate());
+  return o;
+}
+
+/// The calibration to use: --calibration when given (it must load), else
+/// MODEL.calib beside `model_path` when that file exists, else none.
+inline Result<std::optional<ObjectCalibration>> loadCalibrationOption(
+    const ArgParser& p, const std::string& model_path) {
+  if (p.has("calibration")) {
+    SEMMAP_ASSIGN_OR_RETURN(ObjectCalibration c, ObjectCalibration::load(p.get("calibration")));
+    return std::optional<ObjectCalibration>(std::move(c));
+  }
+  if (!model_path.empty()) {
+    const std::string beside = calibrationPathFor(model_path);
+    std::error_code ec;
+    if (std::filesystem::exists(beside, ec)) {
+      SEMMAP_ASSIGN_OR_RETURN(ObjectCalibration c, ObjectCalibration::load(beside));
+      return std::optional<ObjectCalibration>(std::move(c));
+    }
+  }
+  return std::optional<ObjectCalibration>();
+}
+
+/// The line a query prints when it has no calibration.
+inline const char* kNoCalibrationNote =
+    "no object calibration: objects are ranked by belief mass, not by confidence, and none is "
+    "dropped (semmap calibrate makes one)";
+
+/// "confidence 0.93" or "confidence -" without a calibration.
+inline std::string confidenceText(const MapObject& o) {
+  if (!o.confidence) return "confidence -";
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "confidence %.2f", static_cast<double>(*o.confidence));
+  return buf;
 }
 
 }  // namespace semmap::cli

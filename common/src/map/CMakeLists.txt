@@ -4,7 +4,7 @@
 semmap_add_library(map SHARED
   SOURCES map_options.cpp semantic_octree.cpp semantic_map.cpp map_io.cpp
           map_index.cpp map_view.cpp map_query.cpp map_export.cpp npz_writer.cpp map_keys.cpp map_file.cpp
-          ray_cells.cpp planner_query.cpp
+          ray_cells.cpp planner_query.cpp object_calibration.cpp
   DEPS semmap::core semmap::camera Eigen3::Eigen octomap octomath)
 # The toolchain links with --as-needed: a program that only reads .ot files
 # references no symbol of ours, so the library (and the tree's registration)

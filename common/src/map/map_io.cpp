@@ -40,6 +40,10 @@ namespace {
 // Version 5 adds, after the nodes, u64 frames fused (framesFused()) and
 // i32 label stride (ModelInfo::label_stride); version 4 files load with 0
 // frames and stride 1.
+// Version 6 adds, after the label stride, the block views (issue 22):
+// u64 block count, then per block (ascending key) u64 block key, u32 views,
+// f32 × 3 direction sum, f32 range sum, u64 last sequence, f64 last time;
+// version 5 files load without views.
 // Version 2 (still read): no evidence cap or voxel prior; it loads with
 // cap 0 and a uniform prior, the rules it was fused under, so fusing on
 // into it continues the same map.
@@ -47,7 +51,7 @@ namespace {
 // point; such voxels load with the count saturated to 16 bits and no mean
 // point (renderers use the centre).
 constexpr char kMagic[8] = {'S', 'E', 'M', 'M', 'A', 'P', 'M', 'P'};
-constexpr std::uint32_t kFormatVersion = 5;
+constexpr std::uint32_t kFormatVersion = 6;
 constexpr std::uint32_t kOldestReadableVersion = 1;
 constexpr std::size_t kHeaderBytes = internal::kCheckedHeaderBytes;
 constexpr std::size_t kMaxStringBytes = 1u << 20;
@@ -265,6 +269,21 @@ std::string SemanticMap::serialize() const {
   if (root != nullptr) writeNodes(w, *tree_, root, numClasses());
   w.put(frames_fused_);
   w.put(static_cast<std::int32_t>(model_.label_stride));
+  // Sorted, so equal maps serialise to equal bytes.
+  std::vector<std::uint64_t> blocks;
+  blocks.reserve(block_views_.size());
+  for (const auto& [key, views] : block_views_) blocks.push_back(key);
+  std::sort(blocks.begin(), blocks.end());
+  w.put(static_cast<std::uint64_t>(blocks.size()));
+  for (const std::uint64_t key : blocks) {
+    const BlockViews& v = block_views_.at(key);
+    w.put(key);
+    w.put(v.views);
+    for (const float d : v.direction_sum) w.put(d);
+    w.put(v.range_sum_m);
+    w.put(v.last_sequence);
+    w.put(v.last_time_s);
+  }
 
   return internal::frameWithChecksum(kMagic, kFormatVersion, w.bytes());
 }
@@ -346,6 +365,32 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
       return r.error("label stride " + std::to_string(label_stride) + " is not in 1..64");
     }
     map.model_.label_stride = label_stride;
+  }
+  if (version >= 6) {
+    std::uint64_t blocks = 0;
+    SEMMAP_RETURN_IF_ERROR(r.get(blocks, "block view count"));
+    constexpr std::size_t kBlockBytes = 8 + 4 + 12 + 4 + 8 + 8;
+    if (blocks > r.remaining() / kBlockBytes)
+      return r.error("block view count " + std::to_string(blocks) + " exceeds the file");
+    std::uint64_t previous = 0;
+    for (std::uint64_t i = 0; i < blocks; ++i) {
+      std::uint64_t key = 0;
+      BlockViews v;
+      SEMMAP_RETURN_IF_ERROR(r.get(key, "block key"));
+      if (key >= (1ull << 39) || (i > 0 && key <= previous))
+        return r.error("block keys are malformed or not ascending");
+      previous = key;
+      SEMMAP_RETURN_IF_ERROR(r.get(v.views, "block views"));
+      for (float& d : v.direction_sum) SEMMAP_RETURN_IF_ERROR(r.get(d, "block direction"));
+      SEMMAP_RETURN_IF_ERROR(r.get(v.range_sum_m, "block range"));
+      SEMMAP_RETURN_IF_ERROR(r.get(v.last_sequence, "block last sequence"));
+      SEMMAP_RETURN_IF_ERROR(r.get(v.last_time_s, "block last time"));
+      if (!std::isfinite(v.direction_sum[0]) || !std::isfinite(v.direction_sum[1]) ||
+          !std::isfinite(v.direction_sum[2]) || !std::isfinite(v.range_sum_m) ||
+          !std::isfinite(v.last_time_s))
+        return r.error("a block view is not finite");
+      map.block_views_.emplace(key, v);
+    }
   }
   if (r.remaining() != 0)
     return r.error(std::to_string(r.remaining()) + " bytes left after the nodes");

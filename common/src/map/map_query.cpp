@@ -99,6 +99,43 @@ Status ObjectQueryOptions::validate() const {
 namespace {
 
 /// findObjects(), optionally also returning each object's voxel indices.
+/// The object's views from the map's block records (one lookup per
+/// distinct block of its voxels).
+void addViews(const MapIndex& index, const std::vector<std::uint32_t>& voxels, MapObject* o) {
+  const SemanticMap& map = index.map();
+  if (map.blockViews().empty()) return;
+  std::vector<std::uint64_t> blocks;
+  blocks.reserve(voxels.size() / 8 + 1);
+  for (const std::uint32_t v : voxels) {
+    const auto& key = index.voxels()[v].key;
+    blocks.push_back(SemanticMap::blockKey(key[0], key[1], key[2]));
+  }
+  std::sort(blocks.begin(), blocks.end());
+  blocks.erase(std::unique(blocks.begin(), blocks.end()), blocks.end());
+  double direction[3] = {0.0, 0.0, 0.0};
+  double range = 0.0, views = 0.0;
+  for (const std::uint64_t b : blocks) {
+    const auto it = map.blockViews().find(b);
+    if (it == map.blockViews().end()) continue;
+    const BlockViews& bv = it->second;
+    o->views = std::max(o->views, bv.views);
+    for (int a = 0; a < 3; ++a) direction[a] += bv.direction_sum[a];
+    range += bv.range_sum_m;
+    views += bv.views;
+    if (bv.last_sequence > o->last_seen_sequence) {
+      o->last_seen_sequence = bv.last_sequence;
+      o->last_seen_time_s = bv.last_time_s;
+    }
+  }
+  if (views <= 0.0) return;
+  const double mean_length = std::sqrt(direction[0] * direction[0] + direction[1] * direction[1] +
+                                       direction[2] * direction[2]) /
+                             views;
+  o->view_spread_deg =
+      static_cast<float>(std::acos(std::clamp(mean_length, 0.0, 1.0)) * 180.0 / M_PI);
+  o->mean_range_m = static_cast<float>(range / views);
+}
+
 Result<std::vector<MapObject>> computeObjects(
     const MapIndex& index, ClassId class_id, const ObjectQueryOptions& options,
     std::vector<std::vector<std::uint32_t>>* object_voxels) {
@@ -209,6 +246,7 @@ Result<std::vector<MapObject>> computeObjects(
     float belief_max = 0.0f;
     double margin_sum = 0.0;
     std::uint64_t observations = 0;
+    std::uint32_t max_observations = 0;
     Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();  // Σ c cᵀ
   };
   std::vector<std::int32_t> component_of(members.size(), -1);
@@ -232,6 +270,7 @@ Result<std::vector<MapObject>> computeObjects(
     acc.belief_max = std::max(acc.belief_max, v.confidence);
     acc.margin_sum += v.margin;
     acc.observations += v.observations;
+    acc.max_observations = std::max<std::uint32_t>(acc.max_observations, v.observations);
     acc.outer += c * c.transpose();
   }
   std::vector<std::vector<std::uint32_t>> component_voxels(components.size());
@@ -288,6 +327,8 @@ Result<std::vector<MapObject>> computeObjects(
     o.mean_margin = static_cast<float>(acc.margin_sum / static_cast<double>(acc.count));
     o.observations = acc.observations;
     o.principal_extents_m = principal;
+    o.max_voxel_observations = acc.max_observations;
+    addViews(index, component_voxels[k], &o);
     objects.push_back(std::move(o));
   }
   std::vector<std::size_t> order(objects.size());

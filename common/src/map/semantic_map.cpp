@@ -148,6 +148,7 @@ SemanticMap SemanticMap::clone() const {
   copy.tree_ = std::make_unique<SemanticOcTree>(*tree_);
   copy.counts_ = counts_;
   copy.frames_fused_ = frames_fused_;
+  copy.block_views_ = block_views_;
   return copy;
 }
 
@@ -180,7 +181,21 @@ std::size_t SemanticMap::treeMemoryBytes() const {
 }
 
 std::size_t SemanticMap::memoryUsageBytes() const {
-  return sizeof(SemanticMap) + treeMemoryBytes() + scratch_->memoryBytes();
+  // Block views: a hash node (key, record, next pointer, malloc overhead)
+  // per block and one bucket pointer per bucket.
+  const std::size_t views =
+      block_views_.size() * (sizeof(BlockViews) + 32) + block_views_.bucket_count() * sizeof(void*);
+  return sizeof(SemanticMap) + treeMemoryBytes() + scratch_->memoryBytes() + views;
+}
+
+std::uint64_t SemanticMap::blockKey(std::uint16_t x, std::uint16_t y, std::uint16_t z) {
+  return mortonCode(x >> 3, y >> 3, z >> 3);
+}
+
+const BlockViews* SemanticMap::blockViewsAt(std::uint16_t x, std::uint16_t y,
+                                            std::uint16_t z) const {
+  const auto it = block_views_.find(blockKey(x, y, z));
+  return it == block_views_.end() ? nullptr : &it->second;
 }
 
 double SemanticMap::bytesPerOccupiedVoxel() const {
@@ -916,6 +931,10 @@ Status SemanticMap::prepareUpdate(const RgbdFrame& frame,
     stats.free_space_cells = cells.size();
     stats.free_space_ms = stopwatch.elapsedMs() - stats.keys_ms - stats.tree_ms;
   }
+  update.has_view = std::isfinite(frame.timestamp_s);
+  const Eigen::Vector3d origin = frame.T_W_C->translation();
+  for (int a = 0; a < 3; ++a) update.sensor_origin_W[a] = static_cast<float>(origin[a]);
+  update.timestamp_s = update.has_view ? frame.timestamp_s : 0.0;
   stats.elapsed_ms = stopwatch.elapsedMs();
   if (stats_out != nullptr) *stats_out = stats;
   return okStatus();
@@ -978,6 +997,9 @@ Status checkUpdate(const MapFrameUpdate& u, int num_classes) {
     if (i > 0 && c <= u.free_cells[i - 1])
       return bad("free cells are not strictly ascending at " + std::to_string(i));
   }
+  if (u.has_view && (!std::isfinite(u.sensor_origin_W[0]) || !std::isfinite(u.sensor_origin_W[1]) ||
+                     !std::isfinite(u.sensor_origin_W[2]) || !std::isfinite(u.timestamp_s)))
+    return bad("the view's sensor origin and timestamp must be finite");
   if (u.free_space == MapFrameUpdate::FreeSpace::kFullRayCast) {
     // Both lists ascend: one merge finds a cell that is also a surface voxel.
     std::size_t v = 0;
@@ -1009,8 +1031,46 @@ Status SemanticMap::applyUpdate(const MapFrameUpdate& update, IntegrationStats* 
   st.free_space_ms += stopwatch.elapsedMs() - surface_ms;
   tree_->markSizeChanged();
   ++frames_fused_;
+  if (update.has_view) recordViews(update);
   st.elapsed_ms += stopwatch.elapsedMs();
   return okStatus();
+}
+
+namespace {
+
+std::uint32_t compactBits3(std::uint64_t a) {
+  std::uint32_t out = 0;
+  for (int i = 0; i < 21; ++i) out |= static_cast<std::uint32_t>((a >> (3 * i)) & 1u) << i;
+  return out;
+}
+
+}  // namespace
+
+void SemanticMap::recordViews(const MapFrameUpdate& update) {
+  // Keys ascend in Morton order, so each 8×8×8 block's voxels are one run.
+  const double res = options_.voxel_size_m;
+  const Eigen::Vector3d origin(update.sensor_origin_W[0], update.sensor_origin_W[1],
+                               update.sensor_origin_W[2]);
+  constexpr double kHalfRange = 32768.0;  // OctoMap's key of the origin (16 levels)
+  std::uint64_t last = ~std::uint64_t{0};
+  for (const std::uint64_t morton : update.voxel_morton) {
+    const std::uint64_t block = morton >> 9;
+    if (block == last) continue;
+    last = block;
+    const Eigen::Vector3d centre((compactBits3(block) * 8.0 + 4.0 - kHalfRange) * res,
+                                 (compactBits3(block >> 1) * 8.0 + 4.0 - kHalfRange) * res,
+                                 (compactBits3(block >> 2) * 8.0 + 4.0 - kHalfRange) * res);
+    const Eigen::Vector3d ray = centre - origin;
+    const double range = ray.norm();
+    BlockViews& v = block_views_[block];
+    ++v.views;
+    if (range > 0.0) {
+      for (int a = 0; a < 3; ++a) v.direction_sum[a] += static_cast<float>(ray[a] / range);
+    }
+    v.range_sum_m += static_cast<float>(range);
+    v.last_sequence = frames_fused_;
+    v.last_time_s = update.timestamp_s;
+  }
 }
 
 Status SemanticMap::integrate(const RgbdFrame& frame, const ClassProbabilityImage& distributions,
@@ -1035,6 +1095,9 @@ void MapFrameUpdate::clear() {
   free_space = FreeSpace::kNone;
   free_level = 0;
   free_cells.clear();
+  has_view = false;
+  sensor_origin_W[0] = sensor_origin_W[1] = sensor_origin_W[2] = 0.0f;
+  timestamp_s = 0.0;
 }
 
 std::size_t MapFrameUpdate::memoryBytes() const {

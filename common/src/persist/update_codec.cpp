@@ -96,6 +96,12 @@ std::string encodeBody(const MapFrameUpdate& u) {
     o.varint(code - prev);
     prev = code;
   }
+  // Version 2: the view.
+  o.raw(static_cast<std::uint8_t>(u.has_view ? 1 : 0));
+  if (u.has_view) {
+    for (const float f : u.sensor_origin_W) o.raw(f);
+    o.raw(u.timestamp_s);
+  }
   return std::move(o.str());
 }
 
@@ -103,7 +109,7 @@ Status malformed(const std::string& what) {
   return dataLossError("journal map update: " + what);
 }
 
-Result<MapFrameUpdate> decodeBody(std::string_view body) {
+Result<MapFrameUpdate> decodeBody(std::string_view body, std::uint8_t version) {
   In in(body);
   MapFrameUpdate u;
   std::uint64_t n = 0;
@@ -161,6 +167,16 @@ Result<MapFrameUpdate> decodeBody(std::string_view body) {
     code += d;
     cell = code << shift;
   }
+  if (version >= 2) {
+    std::uint8_t has_view = 0;
+    if (!in.raw(has_view) || has_view > 1) return malformed("bad view flag");
+    u.has_view = has_view == 1;
+    if (u.has_view) {
+      for (float& f : u.sensor_origin_W)
+        if (!in.raw(f)) return malformed("ends inside the sensor origin");
+      if (!in.raw(u.timestamp_s)) return malformed("ends inside the timestamp");
+    }
+  }
   if (in.remaining() != 0) return malformed(std::to_string(in.remaining()) + " bytes left over");
   return u;
 }
@@ -194,9 +210,10 @@ std::string encodeUpdate(const MapFrameUpdate& update, const UpdateCodecOptions&
 Result<MapFrameUpdate> decodeUpdate(std::string_view bytes) {
   if (bytes.size() < kPrefixBytes) return malformed("shorter than its 6-byte prefix");
   const auto version = static_cast<std::uint8_t>(bytes[0]);
-  if (version != kUpdateCodecVersion) {
+  if (version < 1 || version > kUpdateCodecVersion) {
     return invalidArgumentError("journal map update: codec version " + std::to_string(version) +
-                                " is not supported (this build reads 1)");
+                                " is not supported (this build reads 1 to " +
+                                std::to_string(kUpdateCodecVersion) + ")");
   }
   const auto compression = static_cast<std::uint8_t>(bytes[1]);
   std::uint32_t raw_size = 0;
@@ -204,7 +221,7 @@ Result<MapFrameUpdate> decodeUpdate(std::string_view bytes) {
   const std::string_view rest = bytes.substr(kPrefixBytes);
   if (compression == 0) {
     if (rest.size() != raw_size) return malformed("body size does not match its prefix");
-    return decodeBody(rest);
+    return decodeBody(rest, version);
   }
   if (compression != 1) return malformed("unknown compression " + std::to_string(compression));
   if (raw_size > kMaxBodyBytes)
@@ -217,7 +234,7 @@ Result<MapFrameUpdate> decodeUpdate(std::string_view bytes) {
   if (ZSTD_isError(n) || n != raw_size)
     return malformed(std::string("zstd: ") +
                      (ZSTD_isError(n) ? ZSTD_getErrorName(n) : "short body"));
-  return decodeBody(body);
+  return decodeBody(body, version);
 }
 
 }  // namespace semmap::persist

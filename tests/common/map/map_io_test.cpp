@@ -95,10 +95,10 @@ TEST(MapIo, ForeignAndFutureFilesAreRejectedClearly) {
   EXPECT_EQ(foreign.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(foreign.message().find("not a semmap map file"), std::string::npos) << foreign;
   std::string bytes = smallMap().serialize();
-  bytes[8] = 6;  // format version 6
+  bytes[8] = 7;  // format version 7
   const Status future = SemanticMap::deserialize(bytes).status();
   EXPECT_EQ(future.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(future.message().find("version 6"), std::string::npos) << future;
+  EXPECT_NE(future.message().find("version 7"), std::string::npos) << future;
   bytes[8] = 0;
   EXPECT_STATUS_CODE(SemanticMap::deserialize(bytes).status(), StatusCode::kInvalidArgument);
 }
@@ -177,7 +177,7 @@ TEST(MapIo, FormatVersionOneStillLoads) {
   const std::string again = old->serialize();
   std::uint32_t version = 0;
   std::memcpy(&version, again.data() + 8, sizeof(version));
-  EXPECT_EQ(version, 5u);
+  EXPECT_EQ(version, 6u);
   auto back = SemanticMap::deserialize(again);
   ASSERT_TRUE(back.isOk()) << back.status();
   EXPECT_TRUE(back->tree().sameContent(old->tree()));
@@ -201,7 +201,7 @@ TEST(MapIo, FormatVersionThreeStillLoads) {
   EXPECT_EQ(fresh.framesFused(), 3u);
   std::uint32_t version = 0;
   std::memcpy(&version, old->serialize().data() + 8, sizeof(version));
-  EXPECT_EQ(version, 5u);
+  EXPECT_EQ(version, 6u);
   auto again = SemanticMap::deserialize(old->serialize());
   ASSERT_TRUE(again.isOk()) << again.status();
   expectSameContent(*again, fresh);
@@ -221,7 +221,52 @@ TEST(MapIo, FormatVersionFourStillLoads) {
   const std::string again = old->serialize();
   std::uint32_t version = 0;
   std::memcpy(&version, again.data() + 8, sizeof(version));
-  EXPECT_EQ(version, 5u);
+  EXPECT_EQ(version, 6u);
+}
+
+// testdata/small_map_v5.smap is smallMap() saved by the format-5 writer
+// (before the block views). It loads as the same map without views and
+// saves as version 6.
+TEST(MapIo, FormatVersionFiveStillLoads) {
+  auto old = SemanticMap::load(std::string(SEMMAP_SOURCE_DIR) +
+                               "/tests/common/map/testdata/small_map_v5.smap");
+  ASSERT_TRUE(old.isOk()) << old.status();
+  const SemanticMap fresh = smallMap();
+  expectSameContent(*old, fresh);
+  EXPECT_EQ(old->framesFused(), 3u);
+  EXPECT_TRUE(old->blockViews().empty());
+  EXPECT_FALSE(fresh.blockViews().empty());
+  const std::string again = old->serialize();
+  std::uint32_t version = 0;
+  std::memcpy(&version, again.data() + 8, sizeof(version));
+  EXPECT_EQ(version, 6u);
+}
+
+// Format 6 keeps the per-block view records (views, directions, range,
+// last seen), byte-identically.
+TEST(MapIo, BlockViewsRoundTrip) {
+  const SemanticMap map = smallMap();
+  ASSERT_FALSE(map.blockViews().empty());
+  for (const auto& [key, v] : map.blockViews()) {
+    EXPECT_GE(v.views, 1u);
+    EXPECT_LE(v.views, 3u);
+    EXPECT_GE(v.last_sequence, 1u);
+    EXPECT_LE(v.last_sequence, 3u);
+    EXPECT_GT(v.range_sum_m, 0.0f);
+  }
+  auto back = SemanticMap::deserialize(map.serialize());
+  ASSERT_TRUE(back.isOk()) << back.status();
+  ASSERT_EQ(back->blockViews().size(), map.blockViews().size());
+  for (const auto& [key, v] : map.blockViews()) {
+    const BlockViews& w = back->blockViews().at(key);
+    EXPECT_EQ(w.views, v.views);
+    EXPECT_EQ(w.last_sequence, v.last_sequence);
+    EXPECT_EQ(w.last_time_s, v.last_time_s);
+    EXPECT_EQ(w.range_sum_m, v.range_sum_m);
+    for (int a = 0; a < 3; ++a) EXPECT_EQ(w.direction_sum[a], v.direction_sum[a]);
+  }
+  EXPECT_EQ(back->serialize(), map.serialize());
+  EXPECT_EQ(map.clone().blockViews().size(), map.blockViews().size());
 }
 
 // Format 5 keeps the frame count and the label stride, so a session
@@ -271,7 +316,7 @@ TEST(MapIo, FullRayCastMapsRoundTrip) {
 
 TEST(MapIo, EveryTruncationIsRejected) {
   const std::string bytes = smallMap().serialize();
-  ASSERT_LT(bytes.size(), 20000u) << "keep the fixture small so this test stays fast";
+  ASSERT_LT(bytes.size(), 24000u) << "keep the fixture small so this test stays fast";
   for (std::size_t n = 0; n < bytes.size(); ++n) {
     const auto r = SemanticMap::deserialize(std::string_view(bytes).substr(0, n));
     ASSERT_FALSE(r.isOk()) << "prefix of " << n << " bytes accepted";

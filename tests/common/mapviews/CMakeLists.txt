@@ -7,3 +7,6 @@ semmap_add_test(map_render_test
 semmap_add_test(map_query_test
   SOURCES map_query_test.cpp
   DEPS semmap::map)
+semmap_add_test(object_calibration_test
+  SOURCES object_calibration_test.cpp
+  DEPS semmap::map)

@@ -1,3 +1,4 @@
+#include <fstream>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -21,7 +22,10 @@ bool sameUpdate(const MapFrameUpdate& a, const MapFrameUpdate& b) {
          a.voxel_morton == b.voxel_morton && a.voxel_pixels == b.voxel_pixels &&
          a.voxel_evidence == b.voxel_evidence && a.voxel_mean == b.voxel_mean &&
          a.free_space == b.free_space && a.free_level == b.free_level &&
-         a.free_cells == b.free_cells;
+         a.free_cells == b.free_cells && a.has_view == b.has_view &&
+         a.sensor_origin_W[0] == b.sensor_origin_W[0] &&
+         a.sensor_origin_W[1] == b.sensor_origin_W[1] &&
+         a.sensor_origin_W[2] == b.sensor_origin_W[2] && a.timestamp_s == b.timestamp_s;
 }
 
 /// A live map fused from a small synthetic orbit (free space on), the
@@ -119,7 +123,7 @@ TEST(UpdateCodec, DamagedEncodingsAreErrorsNeverCrashes) {
     }
   }
   std::string future = encodeUpdate(r.updates.back());
-  future[0] = 2;
+  future[0] = 3;
   EXPECT_EQ(decodeUpdate(future).status().code(), StatusCode::kInvalidArgument);
 }
 
@@ -160,6 +164,55 @@ TEST(UpdateCodec, JournalOfRealRecordsTruncatedAtSampledOffsetsReplaysTheWholeRe
       EXPECT_EQ(map->counts().leaf_voxels, 0u);
     }
   }
+}
+
+}  // namespace
+}  // namespace semmap::persist
+
+namespace semmap::persist {
+namespace {
+
+// testdata/update_v1.bin is the first update of record(kPerFrameAverage, 2)
+// encoded by the version-1 codec (zstd level 1), before the view. It
+// decodes to the same update without a view, and replays to the same tree.
+TEST(UpdateCodec, VersionOneStillDecodes) {
+  // append, not operator+: GCC 12's false -Warray-bounds under PCH.
+  std::string path = SEMMAP_SOURCE_DIR;
+  path.append("/tests/common/persist/testdata/update_v1.bin");
+  std::ifstream f(path, std::ios::binary);
+  ASSERT_TRUE(f.good());
+  const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  ASSERT_EQ(static_cast<int>(bytes[0]), 1);
+  Result<MapFrameUpdate> old = decodeUpdate(bytes);
+  ASSERT_TRUE(old.isOk()) << old.status();
+  EXPECT_FALSE(old->has_view);
+  Recorded r = record(ObservationModel::kPerFrameAverage, 2);
+  MapFrameUpdate now = r.updates.front();
+  EXPECT_TRUE(now.has_view);
+  now.has_view = false;
+  now.sensor_origin_W[0] = now.sensor_origin_W[1] = now.sensor_origin_W[2] = 0.0f;
+  now.timestamp_s = 0.0;
+  EXPECT_TRUE(sameUpdate(*old, now));
+  auto replayed = SemanticMap::create(r.options, mapTestClasses(3));
+  ASSERT_TRUE(replayed.isOk());
+  ASSERT_OK(replayed->applyUpdate(*old));
+  EXPECT_TRUE(replayed->tree().sameContent(r.after.front().tree()));
+  EXPECT_TRUE(replayed->blockViews().empty()) << "a version-1 update carries no view";
+  EXPECT_FALSE(r.after.front().blockViews().empty());
+}
+
+// The view survives encoding, and a replay records the same block views.
+TEST(UpdateCodec, ViewsReplayToTheSameBlockViews) {
+  Recorded r = record(ObservationModel::kPerFrameAverage, 3);
+  auto replayed = SemanticMap::create(r.options, mapTestClasses(3));
+  ASSERT_TRUE(replayed.isOk());
+  for (const MapFrameUpdate& u : r.updates) {
+    Result<MapFrameUpdate> back = decodeUpdate(encodeUpdate(u));
+    ASSERT_TRUE(back.isOk()) << back.status();
+    EXPECT_TRUE(back->has_view);
+    ASSERT_OK(replayed->applyUpdate(*back));
+  }
+  EXPECT_EQ(replayed->serialize(), r.after.back().serialize());
 }
 
 }  // namespace

@@ -100,6 +100,16 @@ struct MapFrameUpdate {
   /// Morton codes of each distinct cell's first leaf, ascending.
   std::vector<std::uint64_t> free_cells;
 
+  // --- the view (issue 22) -------------------------------------------------
+  /// Whether the update records where the camera was: false for updates
+  /// decoded from a version-1 journal; applyUpdate then leaves the map's
+  /// block views alone.
+  bool has_view = false;
+  /// Camera centre in the world frame, metres (T_W_C's translation).
+  float sensor_origin_W[3] = {0.0f, 0.0f, 0.0f};
+  /// The frame's timestamp, seconds (RgbdFrame::timestamp_s).
+  double timestamp_s = 0.0;
+
   std::size_t voxelCount() const { return voxel_morton.size(); }
   /// Removes all entries, keeping the capacity (steady-state integration
   /// allocates nothing).

@@ -2,6 +2,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -97,6 +98,29 @@ struct MapObject {
   /// with equal variances (a square, a cube) the axes are arbitrary and an
   /// extent lies between the side and the diagonal.
   Eigen::Vector3d principal_extents_m = Eigen::Vector3d::Zero();
+  /// The most observations of any one of its voxels: under the per-frame
+  /// average model, how many frames saw its most-seen voxel (a lower bound
+  /// of the views that support the object).
+  std::uint32_t max_voxel_observations = 0;
+  // --- views (from the map's per-block records, SemanticMap::blockViews;
+  // all zero for maps without them: format < 6, version-1 journals) ------
+  /// Frames that saw the object: the most views of any 8×8×8 block its
+  /// voxels lie in (a lower bound of the frames that saw any part of it).
+  std::uint32_t views = 0;
+  /// Angular spread of the viewing directions, degrees: the angle whose
+  /// cosine is the length of the mean unit view vector over its blocks'
+  /// views (0 = all from one direction; 90 = from opposite sides evenly).
+  float view_spread_deg = 0.0f;
+  /// Mean camera-to-block distance over those views, metres.
+  float mean_range_m = 0.0f;
+  /// When it was last seen: the map's frame sequence number
+  /// (SemanticMap::framesFused() after that frame) and that frame's
+  /// timestamp, seconds; 0 when unknown.
+  std::uint64_t last_seen_sequence = 0;
+  double last_seen_time_s = 0.0;
+  /// The calibrated probability that this is a true instance of the class
+  /// (ObjectCalibration, rankByConfidence); unset without a calibration.
+  std::optional<float> confidence;
 };
 
 /// The objects of class c, best first (score descending; ties: lower

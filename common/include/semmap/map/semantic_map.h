@@ -6,6 +6,7 @@
 #include <ostream>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -56,6 +57,25 @@ struct MapCounts {
   std::size_t leaf_voxels = 0;      ///< leaves (observed voxels, occupied or not)
   std::size_t occupied_voxels = 0;  ///< leaves above the occupancy threshold
   std::size_t inner_nodes = 0;      ///< nodes with children
+};
+
+/// What the map remembers of the views of one block of 8×8×8 leaf voxels
+/// (issue 22: how many views support an object, from how many directions,
+/// from what range, and when it was last seen). Kept per block, not per
+/// voxel: 40 B per block is 0.08 B per voxel of a full block.
+struct BlockViews {
+  /// Frames that put at least one surface point into the block.
+  std::uint32_t views = 0;
+  /// Σ over those frames of the unit vector from the camera to the block
+  /// centre (world frame): |Σ| / views near 1 means one direction.
+  float direction_sum[3] = {0.0f, 0.0f, 0.0f};
+  /// Σ of the camera-to-block-centre distances, metres.
+  float range_sum_m = 0.0f;
+  /// Sequence number of the last frame that saw the block: the map's
+  /// framesFused() after that frame (1 = the first frame fused).
+  std::uint64_t last_sequence = 0;
+  /// That frame's timestamp (RgbdFrame::timestamp_s), seconds.
+  double last_time_s = 0.0;
 };
 
 /// The semantic 3D map of SPEC §5: an OctoMap tree whose leaves hold class
@@ -174,6 +194,18 @@ class SemanticMap {
   Status writeOccupancyBinaryTree(const std::string& path) const;
   Status writeOccupancyBinaryTree(std::ostream& out) const;
 
+  /// The view record of every block a frame has put a surface point into,
+  /// keyed by blockKey(). Frames whose update carries no view (an update
+  /// decoded from a version-1 journal, a map file before format 6) leave it
+  /// unchanged.
+  const std::unordered_map<std::uint64_t, BlockViews>& blockViews() const { return block_views_; }
+  /// The block key of the leaf with OctoMap key (x, y, z): the Morton code
+  /// of (x >> 3, y >> 3, z >> 3).
+  static std::uint64_t blockKey(std::uint16_t x, std::uint16_t y, std::uint16_t z);
+  /// The view record of the block holding leaf key (x, y, z); nullptr when
+  /// no view was recorded there.
+  const BlockViews* blockViewsAt(std::uint16_t x, std::uint16_t y, std::uint16_t z) const;
+
   /// Recomputes counts (after structural changes outside integrate()).
   void recomputeCounts();
 
@@ -182,6 +214,8 @@ class SemanticMap {
 
  private:
   SemanticMap(const MapOptions& options, const ClassTable& classes, const ModelInfo& model);
+  /// Adds the update's view to the block records of its surface voxels.
+  void recordViews(const MapFrameUpdate& update);
 
   MapOptions options_;
   ClassTable classes_;
@@ -190,6 +224,7 @@ class SemanticMap {
   std::vector<float> log_map_prior_;  ///< normalised log Bel0 per class
   MapCounts counts_;
   std::uint64_t frames_fused_ = 0;
+  std::unordered_map<std::uint64_t, BlockViews> block_views_;
   std::unique_ptr<Scratch> scratch_;
 };
 

@@ -15,6 +15,9 @@
 ///   3 columns of V u16 mean offsets (axis-major) |
 ///   u8 free-space mode | u8 free level | varint cells C |
 ///   C varint deltas of the cell codes shifted right by 3 × level.
+/// Version 2 appends the view (issue 22): u8 has_view, and when 1,
+/// f32 × 3 sensor origin and f64 timestamp. Version 1 encodings decode
+/// with has_view false.
 /// Keys ascend, so their deltas take 1-2 bytes; class-major columns put
 /// similar values side by side, which is what zstd then compresses.
 
@@ -26,7 +29,7 @@
 
 namespace semmap::persist {
 
-inline constexpr std::uint8_t kUpdateCodecVersion = 1;
+inline constexpr std::uint8_t kUpdateCodecVersion = 2;
 
 struct UpdateCodecOptions {
   /// zstd level; 0 stores the body uncompressed. Level 1 measured the best
