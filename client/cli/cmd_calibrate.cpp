@@ -34,7 +34,7 @@ int runCalibrate(const std::vector<std::string>& args) {
   p.option("voxel-size", "M", "map voxel size in metres",
            std::to_string(MapOptions::kDefaultVoxelSizeM));
   p.option("max-range", "M", "pixels deeper than this are not fused (metres)",
-           std::to_string(MapOptions::kDefaultMaxDepthM));
+           std::to_string(MapOptions::kDefaultMaxRangeM));
   p.option("window-frames", "W",
            "besides each whole sequence, also fuse its consecutive windows of W frames as "
            "scenes of their own (more objects from the same frames, seen by fewer views); 0 = "
@@ -75,7 +75,7 @@ int runCalibrate(const std::vector<std::string>& args) {
     auto range = p.getDouble("max-range");
     if (!range.isOk()) return reportError(kCmd, range.status());
     map_options.voxel_size_m = *voxel;
-    map_options.max_depth_m = static_cast<float>(*range);
+    map_options.max_range_m = static_cast<float>(*range);
   }
   TruthObjectOptions topt;
   topt.cell_m = map_options.voxel_size_m;

@@ -55,12 +55,15 @@ void printObject(std::size_t rank, const MapObject& o) {
       "voxels, "
       "principal extents %.2f x %.2f x %.2f m, mean belief %.2f, max %.2f, mean margin %.2f, score "
       "%.1f, "
-      "%llu observations\n",
+      "%llu observations, %s, %u views (spread %.0f deg, range %.2f m), last seen #%llu at %.2f "
+      "s\n",
       rank, o.class_name.c_str(), o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(),
       o.box_W.min().x(), o.box_W.min().y(), o.box_W.min().z(), o.box_W.max().x(), o.box_W.max().y(),
       o.box_W.max().z(), o.voxel_count, o.principal_extents_m.x(), o.principal_extents_m.y(),
       o.principal_extents_m.z(), o.mean_belief, o.max_belief, o.mean_margin, o.score,
-      static_cast<unsigned long long>(o.observations));
+      static_cast<unsigned long long>(o.observations), confidenceText(o).c_str(), o.views,
+      static_cast<double>(o.view_spread_deg), static_cast<double>(o.mean_range_m),
+      static_cast<unsigned long long>(o.last_seen_sequence), o.last_seen_time_s);
 }
 
 int runFuse(const std::vector<std::string>& args) {
@@ -146,8 +149,13 @@ int runQuery(const std::vector<std::string>& args) {
            "print the class histogram of the voxels inside this world box");
   p.option("json", "FILE", "with --class: write the objects as JSON");
   addObjectQueryOptions(p);
+  addConfidenceOptions(p, false);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   if (!p.has("map")) return reportError(kCmd, invalidArgumentError("--map is required"));
+  auto calibration = loadCalibrationOption(p, "");
+  if (!calibration.isOk()) return reportError(kCmd, calibration.status());
+  auto confidence = readConfidenceOptions(p);
+  if (!confidence.isOk()) return reportError(kCmd, confidence.status());
   auto map = SemanticMap::load(p.get("map"));
   if (!map.isOk()) return reportError(kCmd, map.status());
   auto qopt = readObjectQueryOptions(p);
@@ -195,8 +203,16 @@ int runQuery(const std::vector<std::string>& args) {
       clock.reset();
       auto objects = findObjects(index, *c, *qopt);
       if (!objects.isOk()) return reportError(kCmd, objects.status());
-      std::printf("%zu %s objects (%.2f ms):\n", objects->size(), p.get("class").c_str(),
-                  clock.elapsedMs());
+      const ObjectCalibration* cal = *calibration ? &**calibration : nullptr;
+      if (const auto ranked = rankByConfidence(cal, *confidence, &*objects); !ranked.isOk())
+        return reportError(kCmd, ranked.status());
+      std::printf("%zu %s objects (%.2f ms)%s:\n", objects->size(), p.get("class").c_str(),
+                  clock.elapsedMs(),
+                  cal == nullptr ? ""
+                  : confidence->all
+                      ? ", ranked by confidence"
+                      : ", ranked by confidence, those below --min-confidence dropped");
+      if (cal == nullptr) std::printf("%s\n", kNoCalibrationNote);
       for (std::size_t k = 0; k < objects->size(); ++k) printObject(k + 1, (*objects)[k]);
       if (p.has("json")) {
         if (const Status s = writeObjectsJson(*objects, classes, map->voxelSizeM(), p.get("json"));

@@ -197,6 +197,9 @@ int runQuery(const std::vector<std::string>& args) {
   p.option("min-thickness", "M",
            "drop objects thinner than this along their thinnest principal axis (default off)");
   p.option("max", "N", "at most N objects, best first (0 = all)", "10");
+  p.option("min-confidence", "P",
+           "with a calibrated model: drop objects whose confidence is below this (default 0.5)");
+  p.flag("all", "with a calibrated model: every object, ranked by confidence");
   p.option(
       "truth", "CSV",
       "ground-truth objects (class,cx,cy,cz columns, e.g. a synthetic objects.csv): print each "
@@ -299,6 +302,8 @@ int runQuery(const std::vector<std::string>& args) {
     if (s.isOk()) s = given("min-extent", [&](double v) { q->set_min_extent_m(v); });
     if (s.isOk()) s = given("max-extent", [&](double v) { q->set_max_extent_m(v); });
     if (s.isOk()) s = given("min-thickness", [&](double v) { q->set_min_thickness_m(v); });
+    if (s.isOk()) s = given("min-confidence", [&](double v) { q->set_min_confidence(v); });
+    q->set_all(p.flagSet("all"));
     if (s.isOk() && p.has("halo")) {
       auto halo = p.getInt("halo");
       if (!halo.isOk() || *halo < 0) {
@@ -342,7 +347,12 @@ int runQuery(const std::vector<std::string>& args) {
              ", \"box_W\": {\"min\": " + vecJson(o.box_w().min()) +
              ", \"max\": " + vecJson(o.box_w().max()) +
              "}, \"voxel_count\": " + std::to_string(o.voxel_count()) +
-             ", \"mean_belief\": " + jsonNumber(o.mean_belief(), 4);
+             ", \"mean_belief\": " + jsonNumber(o.mean_belief(), 4) +
+             (o.has_confidence() ? ", \"confidence\": " + jsonNumber(o.confidence(), 4) : "") +
+             ", \"views\": " + std::to_string(o.views()) +
+             ", \"view_spread_deg\": " + jsonNumber(o.view_spread_deg(), 1) +
+             ", \"last_seen_sequence\": " + std::to_string(o.last_seen_sequence()) +
+             ", \"last_seen_time_s\": " + jsonNumber(o.last_seen_time_s(), 3);
       if (request.has_nearest()) out += ", \"distance_m\": " + jsonNumber(o.distance_m(), 4);
       if (!truth.empty()) {
         const auto [t, d] = nearestTruth(o);
@@ -353,6 +363,8 @@ int runQuery(const std::vector<std::string>& args) {
       out += "}";
     }
     out += "]";
+    if (request.has_by_class())
+      out += std::string(", \"calibrated\": ") + (r.calibrated() ? "true" : "false");
     if (request.has_class_at_point()) {
       out += ", \"known\": " + std::string(r.known() ? "true" : "false") + ", \"beliefs\": [";
       for (int i = 0; i < r.beliefs_size(); ++i) {
@@ -406,8 +418,14 @@ int runQuery(const std::vector<std::string>& args) {
     std::printf("no %s found in session %s\n", p.has("class") ? p.get("class").c_str() : "object",
                 p.get("session").c_str());
   } else {
-    std::printf("%-3s %-10s %-26s %-54s %8s %7s %s\n", "#", "class", "centroid (m)",
-                "box min .. max (m)", "voxels", "belief",
+    if (request.has_by_class()) {
+      std::printf("%s\n", r.calibrated()
+                              ? "ranked by calibrated confidence"
+                              : "no object calibration for this model: ranked by belief mass, "
+                                "none dropped (semmap calibrate makes one)");
+    }
+    std::printf("%-3s %-10s %-26s %-54s %8s %7s %5s %5s %-16s %s\n", "#", "class", "centroid (m)",
+                "box min .. max (m)", "voxels", "belief", "conf", "views", "last seen (seq, s)",
                 request.has_nearest() ? "distance" : (truth.empty() ? "" : "true object  error"));
   }
   for (int i = 0; i < r.objects_size(); ++i) {
@@ -428,9 +446,15 @@ int runQuery(const std::vector<std::string>& args) {
       }
     }
     const std::string box = vecText(o.box_w().min()) + " .. " + vecText(o.box_w().max());
-    std::printf("%-3d %-10s %-26s %-54s %8llu %7.2f %s\n", i + 1, o.class_name().c_str(),
-                vecText(o.centroid_w()).c_str(), box.c_str(),
-                static_cast<unsigned long long>(o.voxel_count()), o.mean_belief(), extra.c_str());
+    char conf[16] = "-";
+    if (o.has_confidence()) std::snprintf(conf, sizeof(conf), "%.2f", o.confidence());
+    char seen[32];
+    std::snprintf(seen, sizeof(seen), "%llu, %.2f",
+                  static_cast<unsigned long long>(o.last_seen_sequence()), o.last_seen_time_s());
+    std::printf("%-3d %-10s %-26s %-54s %8llu %7.2f %5s %5u %-16s %s\n", i + 1,
+                o.class_name().c_str(), vecText(o.centroid_w()).c_str(), box.c_str(),
+                static_cast<unsigned long long>(o.voxel_count()), o.mean_belief(), conf, o.views(),
+                seen, extra.c_str());
   }
   if (!truth.empty() && p.has("class") && !request.has_nearest()) {
     std::size_t n = 0;

@@ -40,6 +40,13 @@ inline void addObjectQueryOptions(ArgParser& p) {
   p.option("min-thickness", "M",
            "drop objects thinner than this along their thinnest principal axis, metres (0 = off)",
            std::to_string(ObjectQueryOptions::kDefaultMinThicknessM));
+  p.option("split-valley", "L",
+           "split objects at belief valleys deeper than this, in logit units (0 = off)",
+           std::to_string(ObjectQueryOptions::kDefaultSplitValley));
+  p.option("split-extent", "M",
+           "cut objects longer than this along their principal axis in two, recursively, metres "
+           "(0 = off)",
+           std::to_string(ObjectQueryOptions::kDefaultSplitExtentM));
 }
 
 inline Result<ObjectQueryOptions> readObjectQueryOptions(const ArgParser& p) {
@@ -55,6 +62,9 @@ inline Result<ObjectQueryOptions> readObjectQueryOptions(const ArgParser& p) {
   SEMMAP_ASSIGN_OR_RETURN(o.min_extent_m, p.getDouble("min-extent"));
   SEMMAP_ASSIGN_OR_RETURN(o.max_extent_m, p.getDouble("max-extent"));
   SEMMAP_ASSIGN_OR_RETURN(o.min_thickness_m, p.getDouble("min-thickness"));
+  SEMMAP_ASSIGN_OR_RETURN(const double valley, p.getDouble("split-valley"));
+  o.split_valley = static_cast<float>(valley);
+  SEMMAP_ASSIGN_OR_RETURN(o.split_extent_m, p.getDouble("split-extent"));
   SEMMAP_RETURN_IF_ERROR(o.validate());
   return o;
 }

@@ -147,6 +147,10 @@ def main():
     parser.add_argument("--max-range", type=float, default=0.0,
                         help="pixels deeper than this are not fused, metres (0 = server default)")
     parser.add_argument("--answers", type=int, default=10, help="at most this many answers, best first")
+    parser.add_argument("--min-confidence", type=float, default=None,
+                        help="with a calibrated model: drop answers below this confidence (server default 0.5)")
+    parser.add_argument("--all", action="store_true",
+                        help="with a calibrated model: every object, ranked by confidence")
     parser.add_argument("--stubs", default="", help="folder for the generated stubs (default: temporary)")
     parser.add_argument("--proto-dir", default=DEFAULT_PROTO_DIR, help="folder holding semmap/v1/*.proto")
     parser.add_argument("--tls-ca", default="", help="PEM CA that signed the server's certificate: use TLS")
@@ -233,16 +237,22 @@ def main():
             ack.sequence, ack.fused, ack.points_fused, ack.timings.label_ms, ack.timings.fuse_ms))
     print("streamed %d frames, %d fused" % (len(frames), fused))
 
-    query = pb.QueryObjectsRequest(session_id=session.session_id,
-                                   by_class=pb.ObjectsByClass(class_name=args.class_name,
-                                                              max_results=args.answers))
-    objects = stub.QueryObjects(query, timeout=30, metadata=metadata).objects
+    by_class = pb.ObjectsByClass(class_name=args.class_name, max_results=args.answers, all=args.all)
+    if args.min_confidence is not None:
+        by_class.min_confidence = args.min_confidence
+    query = pb.QueryObjectsRequest(session_id=session.session_id, by_class=by_class)
+    answer = stub.QueryObjects(query, timeout=30, metadata=metadata)
+    objects = answer.objects
+    if not answer.calibrated:
+        print("no object calibration for this model: answers ranked by belief, none dropped")
     truth = [t for t in read_truth(args.data) if t[1].lower() == args.class_name.lower()]
     print("where is the %s? %d answer%s" % (args.class_name, len(objects), "" if len(objects) == 1 else "s"))
     for i, o in enumerate(objects):
         c = (o.centroid_W.x, o.centroid_W.y, o.centroid_W.z)
-        line = "  %s #%d at (%.3f, %.3f, %.3f) m, %d voxels, belief %.2f" % (
-            o.class_name, i + 1, c[0], c[1], c[2], o.voxel_count, o.mean_belief)
+        line = "  %s #%d at (%.3f, %.3f, %.3f) m, %d voxels, belief %.2f, confidence %s, %d views, last seen #%d at %.2f s" % (
+            o.class_name, i + 1, c[0], c[1], c[2], o.voxel_count, o.mean_belief,
+            "%.2f" % o.confidence if o.HasField("confidence") else "-", o.views, o.last_seen_sequence,
+            o.last_seen_time_s)
         if truth:
             tid, _, tc = min(truth, key=lambda t: math.dist(t[2], c))
             line += "; true %s %s at (%.3f, %.3f, %.3f), error %.1f cm" % (

@@ -35,6 +35,8 @@ Result<ObjectQueryOptions> objectQueryFromProto(const v1::ObjectsByClass& q) {
   if (q.has_min_extent_m()) options.min_extent_m = q.min_extent_m();
   if (q.has_max_extent_m()) options.max_extent_m = q.max_extent_m();
   if (q.has_min_thickness_m()) options.min_thickness_m = q.min_thickness_m();
+  if (q.has_split_valley()) options.split_valley = q.split_valley();
+  if (q.has_split_extent_m()) options.split_extent_m = q.split_extent_m();
   if (const Status s = options.validate(); !s.isOk())
     return invalidArgumentError("by_class: " + s.message());
   return options;
@@ -48,6 +50,22 @@ void mapObjectToProto(const MapObject& o, v1::MapObject* out) {
   vecToProto(o.box_W.max(), out->mutable_box_w()->mutable_max());
   out->set_voxel_count(o.voxel_count);
   out->set_mean_belief(o.mean_belief);
+  if (o.confidence) out->set_confidence(*o.confidence);
+  out->set_mean_margin(o.mean_margin);
+  out->set_views(o.views);
+  out->set_view_spread_deg(o.view_spread_deg);
+  out->set_mean_range_m(o.mean_range_m);
+  out->set_last_seen_sequence(o.last_seen_sequence);
+  out->set_last_seen_time_s(o.last_seen_time_s);
+}
+
+Result<ConfidenceOptions> confidenceFromProto(const v1::ObjectsByClass& q) {
+  ConfidenceOptions options;
+  if (q.has_min_confidence()) options.min_confidence = q.min_confidence();
+  options.all = q.all();
+  if (const Status s = options.validate(); !s.isOk())
+    return invalidArgumentError("by_class: " + s.message());
+  return options;
 }
 
 Result<Eigen::AlignedBox3d> boxFromProto(const v1::Box3& box, std::string_view field) {

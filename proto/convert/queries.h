@@ -23,6 +23,7 @@
 #include "semmap/core/result.h"
 #include "semmap/map/map_query.h"
 #include "semmap/map/map_view.h"
+#include "semmap/map/object_calibration.h"
 #include "semmap/map/planner_query.h"
 #include "semmap/v1/mapping_service.pb.h"
 
@@ -32,6 +33,9 @@ namespace semmap::convert {
 /// checked by ObjectQueryOptions::validate. The class name is the caller's
 /// to resolve against the map's class table.
 Result<ObjectQueryOptions> objectQueryFromProto(const v1::ObjectsByClass& query);
+/// by_class's min_confidence (unset = 0.5) and all; kInvalidArgument for a
+/// min_confidence outside [0, 1].
+Result<ConfidenceOptions> confidenceFromProto(const v1::ObjectsByClass& query);
 
 void mapObjectToProto(const MapObject& object, v1::MapObject* out);
 

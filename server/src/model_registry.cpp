@@ -78,8 +78,15 @@ ModelRegistry::ScanReport ModelRegistry::rescan() {
               {file, notFoundError("model file " + file + ": " + fec.message())});
           continue;
         }
+        std::filesystem::file_time_type calib_mtime{};
+        {
+          std::error_code cec;
+          const auto t = fs::last_write_time(calibrationPathFor(entry.path().string()), cec);
+          if (!cec) calib_mtime = t;
+        }
         const auto old = current.find(name);
-        if (old != current.end() && old->second.size == size && old->second.mtime == mtime) {
+        if (old != current.end() && old->second.size == size && old->second.mtime == mtime &&
+            old->second.calib_mtime == calib_mtime) {
           next[name] = old->second;
           continue;
         }
@@ -101,13 +108,28 @@ ModelRegistry::ScanReport ModelRegistry::rescan() {
         model->forest = std::move(forest).value();
         model->labeller = std::make_shared<const FastLabeller>(std::move(labeller).value());
         {
+          // A broken calibration is reported and the model serves without
+          // one (ranking by belief), rather than not at all.
+          const std::string calib = calibrationPathFor(entry.path().string());
+          std::error_code cec;
+          if (std::filesystem::exists(calib, cec)) {
+            Result<ObjectCalibration> cal = ObjectCalibration::load(calib);
+            if (cal.isOk()) {
+              model->calibration =
+                  std::make_shared<const ObjectCalibration>(std::move(cal).value());
+            } else {
+              report.errors.push_back({file + ".calib", cal.status()});
+            }
+          }
+        }
+        {
           std::lock_guard<std::mutex> lock(mutex_);
           model->version = ++last_version_[name];
         }
         spdlog::info("model {} version {} loaded from {} ({} classes, {} trees)", name,
                      model->version, entry.path().string(), model->forest->numClasses(),
                      model->forest->numTrees());
-        next[name] = Entry{std::move(model), size, mtime};
+        next[name] = Entry{std::move(model), size, mtime, calib_mtime};
       }
     }
   }

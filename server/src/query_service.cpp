@@ -127,12 +127,24 @@ Status QueryService::queryObjects(const CallerIdentity& caller,
   switch (request.query_case()) {
     case v1::QueryObjectsRequest::kByClass: {
       const auto& q = request.by_class();
-      SEMMAP_ASSIGN_OR_RETURN(const ObjectQueryOptions options, convert::objectQueryFromProto(q));
+      SEMMAP_ASSIGN_OR_RETURN(ObjectQueryOptions options, convert::objectQueryFromProto(q));
+      SEMMAP_ASSIGN_OR_RETURN(const ConfidenceOptions confidence, convert::confidenceFromProto(q));
+      // The session model's calibration, when it has one (MODEL.calib).
+      const ObjectCalibration* calibration = session->model() && session->model()->calibration
+                                                 ? session->model()->calibration.get()
+                                                 : nullptr;
+      // max_results applies to the answer, after ranking by confidence.
+      const std::size_t max_results = options.max_objects;
+      if (calibration != nullptr) options.max_objects = 0;
       return session->withIndex([&](const MapIndex& index) -> Status {
         SEMMAP_ASSIGN_OR_RETURN(const ClassId c,
                                 classByName(index.map().classTable(), q.class_name(), "by_class"));
-        SEMMAP_ASSIGN_OR_RETURN(const std::vector<MapObject> objects,
-                                findObjects(index, c, options));
+        SEMMAP_ASSIGN_OR_RETURN(std::vector<MapObject> objects, findObjects(index, c, options));
+        if (calibration != nullptr && calibration->findClass(q.class_name()) >= 0) {
+          SEMMAP_RETURN_IF_ERROR(rankByConfidence(calibration, confidence, &objects).status());
+          out->set_calibrated(true);
+        }
+        if (max_results > 0 && objects.size() > max_results) objects.resize(max_results);
         for (const MapObject& o : objects) convert::mapObjectToProto(o, out->add_objects());
         return okStatus();
       });

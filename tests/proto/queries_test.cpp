@@ -74,6 +74,41 @@ TEST(ConvertQueries, MapObjectsCarryTheirBoxAndBelief) {
   EXPECT_EQ(vecFromProto(wire.box_w().max()), o.box_W.max());
   EXPECT_EQ(wire.voxel_count(), 12u);
   EXPECT_EQ(wire.mean_belief(), 0.75f);
+  EXPECT_FALSE(wire.has_confidence()) << "no calibration, no confidence";
+  o.confidence = 0.25f;
+  o.views = 17;
+  o.view_spread_deg = 30.0f;
+  o.last_seen_sequence = 42;
+  o.last_seen_time_s = 1.5;
+  mapObjectToProto(o, &wire);
+  ASSERT_TRUE(wire.has_confidence());
+  EXPECT_EQ(wire.confidence(), 0.25f);
+  EXPECT_EQ(wire.views(), 17u);
+  EXPECT_EQ(wire.view_spread_deg(), 30.0f);
+  EXPECT_EQ(wire.last_seen_sequence(), 42u);
+  EXPECT_EQ(wire.last_seen_time_s(), 1.5);
+}
+
+TEST(ConvertQueries, ConfidenceAndSplitOptions) {
+  v1::ObjectsByClass q;
+  auto c = confidenceFromProto(q);
+  ASSERT_OK(c.status());
+  EXPECT_EQ(c->min_confidence, ConfidenceOptions::kDefaultMinConfidence);
+  EXPECT_FALSE(c->all);
+  q.set_min_confidence(0.8);
+  q.set_all(true);
+  q.set_split_valley(2.0f);
+  q.set_split_extent_m(0.3);
+  c = confidenceFromProto(q);
+  ASSERT_OK(c.status());
+  EXPECT_EQ(c->min_confidence, 0.8);
+  EXPECT_TRUE(c->all);
+  auto o = objectQueryFromProto(q);
+  ASSERT_OK(o.status());
+  EXPECT_EQ(o->split_valley, 2.0f);
+  EXPECT_EQ(o->split_extent_m, 0.3);
+  q.set_min_confidence(1.5);
+  EXPECT_EQ(confidenceFromProto(q).status().code(), StatusCode::kInvalidArgument);
 }
 
 TEST(ConvertQueries, BoxesMustBeFiniteAndOrdered) {

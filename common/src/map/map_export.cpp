@@ -220,7 +220,13 @@ std::string objectsToJson(const std::vector<MapObject>& objects, const ClassTabl
            ", \"voxel_count\": " + std::to_string(o.voxel_count) +
            ", \"volume_m3\": " + number(o.volume_m3) +
            ", \"mean_belief\": " + number(o.mean_belief) +
-           ", \"max_belief\": " + number(o.max_belief) + ", \"score\": " + number(o.score) + "}";
+           ", \"max_belief\": " + number(o.max_belief) + ", \"score\": " + number(o.score) +
+           (o.confidence ? ", \"confidence\": " + number(*o.confidence) : std::string()) +
+           ", \"views\": " + std::to_string(o.views) +
+           ", \"view_spread_deg\": " + number(o.view_spread_deg) +
+           ", \"mean_range_m\": " + number(o.mean_range_m) +
+           ", \"last_seen_sequence\": " + std::to_string(o.last_seen_sequence) +
+           ", \"last_seen_time_s\": " + number(o.last_seen_time_s) + "}";
   }
   out += objects.empty() ? "]\n}\n" : "\n  ]\n}\n";
   return out;

@@ -73,6 +73,14 @@ Status ObjectQueryOptions::validate() const {
     return invalidArgumentError("object query core_belief " + std::to_string(core_belief) +
                                 " is not in [0, 1]");
   }
+  if (!(split_valley >= 0.0f && std::isfinite(split_valley))) {
+    return invalidArgumentError("object query split_valley " + std::to_string(split_valley) +
+                                " is not ≥ 0");
+  }
+  if (!(std::isfinite(split_extent_m) && split_extent_m >= 0.0)) {
+    return invalidArgumentError("object query split_extent_m " + std::to_string(split_extent_m) +
+                                " is not ≥ 0");
+  }
   if (halo_voxels < 0) {
     return invalidArgumentError("object query halo_voxels " + std::to_string(halo_voxels) +
                                 " is not ≥ 0");
@@ -201,7 +209,54 @@ Result<std::vector<MapObject>> computeObjects(
   std::vector<std::uint32_t> parent(members.size());
   std::iota(parent.begin(), parent.end(), 0u);
   const auto forward = forwardOffsets(options.connectivity);
-  for (std::size_t m = 0; m < members.size(); ++m) {
+  const bool valley = !core_halo && options.split_valley > 0.0f;
+  std::vector<float> h;     // logit of Bel(c) per member (valley split)
+  std::vector<float> peak;  // per group root: the highest logit
+  if (valley) {
+    // Persistence clustering on the logit of Bel(c): voxels in falling
+    // belief order; a voxel joins its processed neighbours' groups, and two
+    // groups merge only when the lower peak stands less than split_valley
+    // above this (saddle) voxel.
+    std::vector<std::array<int, 3>> all = forward;
+    for (const auto& d : forward) all.push_back({-d[0], -d[1], -d[2]});
+    h.resize(members.size());
+    for (std::size_t m = 0; m < members.size(); ++m) {
+      const double b = std::clamp<double>(voxels[members[m]].confidence, 4.5e-5, 1.0 - 4.5e-5);
+      h[m] = static_cast<float>(std::log(b / (1.0 - b)));
+    }
+    std::vector<std::uint32_t> order(members.size());
+    std::iota(order.begin(), order.end(), 0u);
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::uint32_t a, std::uint32_t b) { return h[a] > h[b]; });
+    std::vector<char> done(members.size(), 0);
+    peak.assign(members.size(), 0.0f);
+    std::vector<std::uint32_t> roots;
+    for (const std::uint32_t m : order) {
+      done[m] = 1;
+      roots.clear();
+      forEachNeighbour(m, all, [&](std::size_t pos) {
+        if (done[pos]) roots.push_back(findRoot(parent, static_cast<std::uint32_t>(pos)));
+      });
+      std::sort(roots.begin(), roots.end());
+      roots.erase(std::unique(roots.begin(), roots.end()), roots.end());
+      if (roots.empty()) {
+        peak[m] = h[m];
+        continue;
+      }
+      std::stable_sort(roots.begin(), roots.end(),
+                       [&](std::uint32_t a, std::uint32_t b) { return peak[a] > peak[b]; });
+      const std::uint32_t main_root = roots.front();
+      const float main_peak = peak[main_root];
+      parent[m] = main_root;
+      for (std::size_t r = 1; r < roots.size(); ++r) {
+        if (peak[roots[r]] - h[m] < options.split_valley) {
+          parent[roots[r]] = main_root;  // a shallow valley: one object
+        }
+      }
+      peak[main_root] = main_peak;
+    }
+  }
+  for (std::size_t m = 0; m < members.size() && !valley; ++m) {
     if (!is_core[m]) continue;
     forEachNeighbour(m, forward, [&](std::size_t pos) {
       if (is_core[pos])
@@ -213,6 +268,15 @@ Result<std::vector<MapObject>> computeObjects(
   for (std::size_t m = 0; m < members.size(); ++m) {
     if (is_core[m])
       owner[m] = static_cast<std::int32_t>(findRoot(parent, static_cast<std::uint32_t>(m)));
+  }
+  if (valley) {
+    // A group keeps the voxels within split_valley of its peak: the weak
+    // voxels around it (a mug's label smeared onto its table) are the
+    // valley's other side, not the object.
+    for (std::size_t m = 0; m < members.size(); ++m) {
+      const auto r = static_cast<std::size_t>(owner[m]);
+      if (h[m] < peak[r] - options.split_valley) owner[m] = -1;
+    }
   }
   if (core_halo) {
     // Multi-source breadth-first growth from all cores at once, so a weak
@@ -238,6 +302,86 @@ Result<std::vector<MapObject>> computeObjects(
     }
   }
 
+  std::size_t owner_ids = members.size();  // owner values are < this
+  if (options.split_extent_m > 0.0) {
+    // Geometric split: groups longer than split_extent_m along their
+    // principal axis are cut by 2-means, recursively; parts get new ids.
+    std::vector<std::vector<std::uint32_t>> groups(members.size());
+    for (std::size_t m = 0; m < members.size(); ++m) {
+      if (owner[m] >= 0)
+        groups[static_cast<std::size_t>(owner[m])].push_back(static_cast<std::uint32_t>(m));
+    }
+    std::vector<std::vector<std::uint32_t>> todo;
+    for (auto& g : groups) {
+      if (!g.empty()) todo.push_back(std::move(g));
+    }
+    std::vector<std::vector<std::uint32_t>> parts;
+    while (!todo.empty()) {
+      std::vector<std::uint32_t> g = std::move(todo.back());
+      todo.pop_back();
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (const std::uint32_t m : g) mean += voxels[members[m]].center_W.cast<double>();
+      mean /= static_cast<double>(g.size());
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      for (const std::uint32_t m : g) {
+        const Eigen::Vector3d d = voxels[members[m]].center_W.cast<double>() - mean;
+        cov += d * d.transpose();
+      }
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+      const Eigen::Vector3d axis = eig.eigenvectors().col(2);
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (const std::uint32_t m : g) {
+        const double t = axis.dot(voxels[members[m]].center_W.cast<double>() - mean);
+        lo = std::min(lo, t);
+        hi = std::max(hi, t);
+      }
+      if (hi - lo + index.voxelSizeM() <= options.split_extent_m ||
+          g.size() < 2 * static_cast<std::size_t>(options.min_voxels)) {
+        parts.push_back(std::move(g));
+        continue;
+      }
+      // 2-means from the two halves along the axis.
+      std::vector<std::uint8_t> side(g.size());
+      for (std::size_t i = 0; i < g.size(); ++i)
+        side[i] = axis.dot(voxels[members[g[i]]].center_W.cast<double>() - mean) > 0.0 ? 1 : 0;
+      for (int iter = 0; iter < 20; ++iter) {
+        Eigen::Vector3d c[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+        std::size_t n[2] = {0, 0};
+        for (std::size_t i = 0; i < g.size(); ++i) {
+          c[side[i]] += voxels[members[g[i]]].center_W.cast<double>();
+          ++n[side[i]];
+        }
+        if (n[0] == 0 || n[1] == 0) break;
+        c[0] /= static_cast<double>(n[0]);
+        c[1] /= static_cast<double>(n[1]);
+        bool changed = false;
+        for (std::size_t i = 0; i < g.size(); ++i) {
+          const Eigen::Vector3d p = voxels[members[g[i]]].center_W.cast<double>();
+          const std::uint8_t s2 = (p - c[1]).squaredNorm() < (p - c[0]).squaredNorm() ? 1 : 0;
+          changed |= s2 != side[i];
+          side[i] = s2;
+        }
+        if (!changed) break;
+      }
+      std::vector<std::uint32_t> a, b;
+      for (std::size_t i = 0; i < g.size(); ++i) (side[i] ? b : a).push_back(g[i]);
+      if (a.empty() || b.empty()) {
+        parts.push_back(std::move(g));
+        continue;
+      }
+      todo.push_back(std::move(a));
+      todo.push_back(std::move(b));
+    }
+    // Parts in the order of their first member, so ids are deterministic.
+    std::sort(parts.begin(), parts.end(), [](const auto& x, const auto& y) {
+      return *std::min_element(x.begin(), x.end()) < *std::min_element(y.begin(), y.end());
+    });
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+      for (const std::uint32_t m : parts[k]) owner[m] = static_cast<std::int32_t>(k);
+    }
+    owner_ids = std::max(owner_ids, parts.size());
+  }
+
   struct Accumulator {
     std::size_t count = 0;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -249,7 +393,7 @@ Result<std::vector<MapObject>> computeObjects(
     std::uint32_t max_observations = 0;
     Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();  // Σ c cᵀ
   };
-  std::vector<std::int32_t> component_of(members.size(), -1);
+  std::vector<std::int32_t> component_of(owner_ids, -1);
   std::vector<Accumulator> components;
   const double half = 0.5 * index.voxelSizeM();
   for (std::size_t m = 0; m < members.size(); ++m) {

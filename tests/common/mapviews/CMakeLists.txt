@@ -10,3 +10,6 @@ semmap_add_test(map_query_test
 semmap_add_test(object_calibration_test
   SOURCES object_calibration_test.cpp
   DEPS semmap::map)
+semmap_add_test(object_instances_test
+  SOURCES object_instances_test.cpp
+  DEPS semmap::map)

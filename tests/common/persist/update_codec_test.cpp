@@ -186,7 +186,7 @@ TEST(UpdateCodec, VersionOneStillDecodes) {
   Result<MapFrameUpdate> old = decodeUpdate(bytes);
   ASSERT_TRUE(old.isOk()) << old.status();
   EXPECT_FALSE(old->has_view);
-  Recorded r = record(ObservationModel::kPerFrameAverage, 2);
+  Recorded r = record(ObservationMode::kPerFrameAverage, 2);
   MapFrameUpdate now = r.updates.front();
   EXPECT_TRUE(now.has_view);
   now.has_view = false;
@@ -203,7 +203,7 @@ TEST(UpdateCodec, VersionOneStillDecodes) {
 
 // The view survives encoding, and a replay records the same block views.
 TEST(UpdateCodec, ViewsReplayToTheSameBlockViews) {
-  Recorded r = record(ObservationModel::kPerFrameAverage, 3);
+  Recorded r = record(ObservationMode::kPerFrameAverage, 3);
   auto replayed = SemanticMap::create(r.options, mapTestClasses(3));
   ASSERT_TRUE(replayed.isOk());
   for (const MapFrameUpdate& u : r.updates) {

@@ -71,6 +71,29 @@ struct ObjectQueryOptions {
   /// 0 = off.
   double min_thickness_m = kDefaultMinThicknessM;
 
+  // --- Instances, not blobs (issue 22; docs/views.md "Instances"). Both
+  // off by default.
+  static constexpr float kDefaultSplitValley = 0.0f;
+  static constexpr double kDefaultSplitExtentM = 0.0;
+  /// Belief-valley split (persistence clustering): voxels join in order of
+  /// falling belief, each to the neighbouring group with the highest peak;
+  /// two groups that meet stay apart when the lower one's peak rises more
+  /// than split_valley above the meeting voxel, in logit units of Bel(c)
+  /// (log(b / (1 − b)), clamped to ±10); and a group keeps only the voxels
+  /// within split_valley of its peak. Separates two objects joined through
+  /// doubtful voxels, and a mug from the smeared mug label on the table it
+  /// stands on, without a fixed core threshold: the threshold is relative
+  /// to each object's own peak. 0 = off. ≥ 0; not combined with
+  /// core_belief (core/halo wins).
+  float split_valley = kDefaultSplitValley;
+  /// Geometric split: an object whose largest principal extent exceeds
+  /// this is cut in two by 2-means on its voxel centres (started from the
+  /// two halves along that axis), and each part again while it is longer:
+  /// two touching mugs of equal belief have no valley, but together they
+  /// are twice a mug. Give the class's size with a margin (e.g. 1.5 × the
+  /// calibration's class extent). 0 = off. ≥ 0.
+  double split_extent_m = kDefaultSplitExtentM;
+
   Status validate() const;
 };
 

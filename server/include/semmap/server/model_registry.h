@@ -20,6 +20,7 @@
 #include "semmap/core/result.h"
 #include "semmap/forest/fast_labeller.h"
 #include "semmap/forest/random_forest.h"
+#include "semmap/map/object_calibration.h"
 
 namespace semmap::server {
 
@@ -32,6 +33,9 @@ struct Model {
   std::shared_ptr<const RandomForest> forest;
   /// Compiled once at load; shared by every session and batch (const).
   std::shared_ptr<const FastLabeller> labeller;
+  /// The object calibration beside the model file (FILE.calib, written by
+  /// `semmap calibrate`); null without one (queries rank by belief).
+  std::shared_ptr<const ObjectCalibration> calibration;
 
   /// Human-readable forest parameters for ListModels.
   std::map<std::string, std::string> parameters() const;
@@ -79,6 +83,9 @@ class ModelRegistry {
     std::shared_ptr<const Model> model;
     std::uintmax_t size = 0;
     std::filesystem::file_time_type mtime;
+    /// Of FILE.calib; the default value when there is none. A new, changed
+    /// or removed calibration reloads the model.
+    std::filesystem::file_time_type calib_mtime{};
   };
   Options options_;
   std::mutex scan_mutex_;  // serialises rescans
