@@ -353,6 +353,20 @@ TEST_F(CliRemoteTest, ProgressShowsInLogsWhenStderrIsNoTerminal) {
                                           "[0-9.e+-]+ samples/s, .* elapsed")))
       << r.err;
 
+  // The two commands that fuse maps report the same way.
+  r = run("map fuse --model " + model_file_ + " --data " + data_dir_ + " --out " +
+          tmp_.file("fused.smap"));
+  EXPECT_EXIT_OK(r);
+  EXPECT_NE(r.err.find("map fuse: 8/8 frames (100.0 %)"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find('\r'), std::string::npos) << "no terminal redraws in a log";
+
+  r = run("eval3d --model " + model_file_ + " --data " + data_dir_);
+  EXPECT_EXIT_OK(r);
+  EXPECT_TRUE(std::regex_search(
+      r.err, std::regex("eval3d: fusing: [1-7]/8 frames \\([0-9.]+ %\\), [0-9.e+-]+ frames/s")))
+      << r.err;
+  EXPECT_NE(r.err.find("eval3d: fusing: 8/8 frames (100.0 %)"), std::string::npos) << r.err;
+
   r = run("eval --model " + model_file_ + " --data " + data_dir_ + " --quiet");
   EXPECT_EXIT_OK(r);
   EXPECT_EQ(r.err.find("eval: "), std::string::npos) << r.err;
