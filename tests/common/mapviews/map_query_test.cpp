@@ -20,28 +20,18 @@
 #include "semmap/map/map_index.h"
 #include "semmap/map/map_query.h"
 #include "semmap/map/semantic_map.h"
+#include "table_top_scene.h"
 #include "testing/test_util.h"
 
 namespace semmap {
 namespace {
 
-constexpr ClassId kBackground = 0;
-constexpr ClassId kTable = 1;
-constexpr ClassId kMug = 2;
-constexpr int kClasses = 3;
-constexpr double kVoxelM = 0.02;
-// The table plane, mid-voxel in z so every point lands in one voxel layer.
-constexpr double kPlaneZ = 1.01;
-
-/// An axis-aligned region of the plane (world x, y, metres; voxel-aligned)
-/// and the distribution the "classifier" gives its pixels.
-struct Region {
-  const char* name;
-  double x0, x1, y0, y1;
-  std::array<float, kClasses> p;
-  bool real_mug;
-  Eigen::Vector3d centre() const { return {0.5 * (x0 + x1), 0.5 * (y0 + y1), kPlaneZ}; }
-};
+constexpr ClassId kTable = testing::kTableTopTable;
+constexpr ClassId kMug = testing::kTableTopMug;
+constexpr int kClasses = testing::kTableTopClasses;
+constexpr double kVoxelM = testing::kTableTopVoxelM;
+constexpr double kPlaneZ = testing::kTableTopPlaneZ;
+using Region = testing::TableTopRegion;
 
 constexpr std::array<float, kClasses> kStrongMug{0.05f, 0.05f, 0.90f};
 constexpr std::array<float, kClasses> kWeakMug{0.05f, 0.40f, 0.55f};  // margin 0.15 over table
@@ -61,55 +51,10 @@ const std::vector<Region>& regions() {
   return r;
 }
 
-struct Scene {
-  SemanticMap map;
-  std::optional<MapIndex> index;
-};
-
-/// One frame looking straight down the world z axis at the plane.
-std::unique_ptr<Scene> buildScene() {
-  const int w = 200, h = 200;
-  auto camera = PinholeCamera::create(w, h, 200.0, 200.0, 100.0, 100.0);
-  SEMMAP_CHECK(camera.isOk()) << camera.status().toString();
-  RgbdFrame frame;
-  frame.name = "top";
-  frame.camera = *camera;
-  frame.depth_m = cv::Mat(h, w, CV_32F, cv::Scalar(static_cast<float>(kPlaneZ)));
-  frame.color = cv::Mat(h, w, CV_8UC3, cv::Scalar(0, 0, 0));
-  frame.T_W_C = Eigen::Isometry3d::Identity();
-  ClassProbabilityImage p = ClassProbabilityImage::create(w, h, kClasses);
-  p.prior.assign(kClasses, 1.0f / kClasses);
-  for (int v = 0; v < h; ++v) {
-    for (int u = 0; u < w; ++u) {
-      const Eigen::Vector3d x = frame.camera.backProject(u, v, kPlaneZ);
-      std::array<float, kClasses> dist{0.05f, 0.90f, 0.05f};  // table
-      for (const Region& r : regions()) {
-        if (x.x() >= r.x0 && x.x() < r.x1 && x.y() >= r.y0 && x.y() < r.y1) {
-          dist = r.p;
-          break;
-        }
-      }
-      std::copy(dist.begin(), dist.end(), p.pixel(u, v));
-      p.setPrediction(u, v);
-    }
-  }
-  auto classes = ClassTable::create({{kBackground, "background", {0, 0, 0}},
-                                     {kTable, "table", {200, 120, 50}},
-                                     {kMug, "mug", {250, 50, 50}}});
-  SEMMAP_CHECK(classes.isOk()) << classes.status().toString();
-  MapOptions options;
-  options.voxel_size_m = kVoxelM;
-  auto map = SemanticMap::create(options, *classes);
-  SEMMAP_CHECK(map.isOk()) << map.status().toString();
-  auto scene = std::make_unique<Scene>(Scene{std::move(*map), std::nullopt});
-  const Status s = scene->map.integrate(frame, p);
-  SEMMAP_CHECK(s.isOk()) << s.toString();
-  scene->index.emplace(MapIndex::build(scene->map));
-  return scene;
-}
+using Scene = testing::TableTopScene;
 
 const Scene& scene() {
-  static const std::unique_ptr<Scene> s = buildScene();
+  static const std::unique_ptr<Scene> s = testing::buildTableTopScene(regions(), 200);
   return *s;
 }
 

@@ -19,22 +19,16 @@
 #include "semmap/map/map_index.h"
 #include "semmap/map/map_query.h"
 #include "semmap/map/semantic_map.h"
+#include "table_top_scene.h"
 
 namespace semmap {
 namespace {
 
-constexpr int kClasses = 3;
-constexpr ClassId kMug = 2;
-constexpr double kVoxelM = 0.02;
-constexpr double kPlaneZ = 1.01;
+constexpr int kClasses = testing::kTableTopClasses;
+constexpr ClassId kMug = testing::kTableTopMug;
+constexpr double kVoxelM = testing::kTableTopVoxelM;
 
-struct Region {
-  const char* name;
-  double x0, x1, y0, y1;
-  std::array<float, kClasses> p;
-  bool real_mug;
-  Eigen::Vector3d centre() const { return {0.5 * (x0 + x1), 0.5 * (y0 + y1), kPlaneZ}; }
-};
+using Region = testing::TableTopRegion;
 
 constexpr std::array<float, kClasses> kStrong{0.02f, 0.03f, 0.95f};
 constexpr std::array<float, kClasses> kWeak{0.05f, 0.40f, 0.55f};
@@ -55,53 +49,10 @@ const std::vector<Region>& regions() {
   return r;
 }
 
-struct Scene {
-  SemanticMap map;
-  std::optional<MapIndex> index;
-};
-
-std::unique_ptr<Scene> buildScene() {
-  const int w = 240, h = 240;
-  auto camera = PinholeCamera::create(w, h, 240.0, 240.0, 120.0, 120.0);
-  SEMMAP_CHECK(camera.isOk()) << camera.status().toString();
-  RgbdFrame frame;
-  frame.name = "top";
-  frame.camera = *camera;
-  frame.depth_m = cv::Mat(h, w, CV_32F, cv::Scalar(static_cast<float>(kPlaneZ)));
-  frame.color = cv::Mat(h, w, CV_8UC3, cv::Scalar(0, 0, 0));
-  frame.T_W_C = Eigen::Isometry3d::Identity();
-  ClassProbabilityImage p = ClassProbabilityImage::create(w, h, kClasses);
-  p.prior.assign(kClasses, 1.0f / kClasses);
-  for (int v = 0; v < h; ++v) {
-    for (int u = 0; u < w; ++u) {
-      const Eigen::Vector3d x = frame.camera.backProject(u, v, kPlaneZ);
-      std::array<float, kClasses> dist{0.05f, 0.90f, 0.05f};  // table
-      for (const Region& r : regions()) {
-        if (x.x() >= r.x0 && x.x() < r.x1 && x.y() >= r.y0 && x.y() < r.y1) {
-          dist = r.p;
-          break;
-        }
-      }
-      std::copy(dist.begin(), dist.end(), p.pixel(u, v));
-      p.setPrediction(u, v);
-    }
-  }
-  auto classes = ClassTable::create(
-      {{0, "background", {0, 0, 0}}, {1, "table", {200, 120, 50}}, {kMug, "mug", {250, 50, 50}}});
-  SEMMAP_CHECK(classes.isOk()) << classes.status().toString();
-  MapOptions options;
-  options.voxel_size_m = kVoxelM;
-  auto map = SemanticMap::create(options, *classes);
-  SEMMAP_CHECK(map.isOk()) << map.status().toString();
-  auto scene = std::make_unique<Scene>(Scene{std::move(*map), std::nullopt});
-  const Status s = scene->map.integrate(frame, p);
-  SEMMAP_CHECK(s.isOk()) << s.toString();
-  scene->index.emplace(MapIndex::build(scene->map));
-  return scene;
-}
+using Scene = testing::TableTopScene;
 
 const Scene& scene() {
-  static const std::unique_ptr<Scene> s = buildScene();
+  static const std::unique_ptr<Scene> s = testing::buildTableTopScene(regions(), 240);
   return *s;
 }
 
