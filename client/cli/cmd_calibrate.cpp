@@ -82,27 +82,13 @@ int runCalibrate(const std::vector<std::string>& args) {
 
   std::vector<std::unique_ptr<FrameSource>> sources;
   if (p.has("data")) {
-    DatasetOptions dopt;
-    if (p.has("frames")) {
-      auto sel = FrameSelection::parse(p.get("frames"));
-      if (!sel.isOk()) return reportError(kCmd, sel.status());
-      dopt.frames = *sel;
-    }
-    dopt.labels_dir = p.get("labels");
-    auto src = openDataset(p.get("data"), dopt);
+    auto src = openSelectedDataset(p, "data", "frames");
     if (!src.isOk()) return reportError(kCmd, src.status());
     sources.push_back(std::move(*src));
   }
   if (p.has("synth-seeds")) {
-    auto seeds = parseSeeds(p.get("synth-seeds"), "--synth-seeds");
-    if (!seeds.isOk()) return reportError(kCmd, seeds.status());
-    auto so = synthOptions(p);
-    if (!so.isOk()) return reportError(kCmd, so.status());
-    for (const std::uint64_t seed : *seeds) {
-      auto seq = synth::makeSequence(*so, seed);
-      if (!seq.isOk()) return reportError(kCmd, seq.status());
-      sources.push_back(synth::makeFrameSource(std::move(*seq)));
-    }
+    const Status s = appendSynthSources(p, "synth-seeds", sources);
+    if (!s.isOk()) return reportError(kCmd, s);
   }
 
   // Objects and truth of every scene first: the class extents (a feature's

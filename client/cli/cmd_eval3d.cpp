@@ -254,14 +254,7 @@ int runEval3d(const std::vector<std::string>& args) {
     if (!seq.isOk()) return reportError(kCmd, seq.status());
     test = synth::makeFrameSource(std::move(*seq));
   } else if (p.has("data")) {
-    DatasetOptions dopt;
-    if (p.has("frames")) {
-      auto sel = FrameSelection::parse(p.get("frames"));
-      if (!sel.isOk()) return reportError(kCmd, sel.status());
-      dopt.frames = *sel;
-    }
-    dopt.labels_dir = p.get("labels");
-    auto src = openDataset(p.get("data"), dopt);
+    auto src = openSelectedDataset(p, "data", "frames");
     if (!src.isOk()) return reportError(kCmd, src.status());
     test = std::move(*src);
   } else {
@@ -285,24 +278,10 @@ int runEval3d(const std::vector<std::string>& args) {
   } else {
     std::vector<std::unique_ptr<FrameSource>> train_sources;
     if (p.has("train-synth-seeds")) {
-      auto seeds = parseSeeds(p.get("train-synth-seeds"), "--train-synth-seeds");
-      if (!seeds.isOk()) return reportError(kCmd, seeds.status());
-      auto so = synthOptions(p);
-      if (!so.isOk()) return reportError(kCmd, so.status());
-      for (const std::uint64_t seed : *seeds) {
-        auto seq = synth::makeSequence(*so, seed);
-        if (!seq.isOk()) return reportError(kCmd, seq.status());
-        train_sources.push_back(synth::makeFrameSource(std::move(*seq)));
-      }
+      const Status s = appendSynthSources(p, "train-synth-seeds", train_sources);
+      if (!s.isOk()) return reportError(kCmd, s);
     } else if (p.has("train-data")) {
-      DatasetOptions dopt;
-      if (p.has("train-frames")) {
-        auto sel = FrameSelection::parse(p.get("train-frames"));
-        if (!sel.isOk()) return reportError(kCmd, sel.status());
-        dopt.frames = *sel;
-      }
-      dopt.labels_dir = p.get("labels");
-      auto src = openDataset(p.get("train-data"), dopt);
+      auto src = openSelectedDataset(p, "train-data", "train-frames");
       if (!src.isOk()) return reportError(kCmd, src.status());
       train_sources.push_back(std::move(*src));
     } else {

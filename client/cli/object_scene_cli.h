@@ -206,4 +206,33 @@ inline Result<std::vector<std::uint64_t>> parseSeeds(const std::string& text, co
   return seeds;
 }
 
+/// Opens the labelled dataset of --<data_flag>, restricted to the frames of
+/// --<frames_flag> when given, with the label folder of --labels (the
+/// layout's default when empty).
+inline Result<std::unique_ptr<FrameSource>> openSelectedDataset(const ArgParser& p,
+                                                                const std::string& data_flag,
+                                                                const std::string& frames_flag) {
+  DatasetOptions options;
+  if (p.has(frames_flag)) {
+    SEMMAP_ASSIGN_OR_RETURN(options.frames, FrameSelection::parse(p.get(frames_flag)));
+  }
+  options.labels_dir = p.get("labels");
+  return openDataset(p.get(data_flag), options);
+}
+
+/// One synthetic sequence (synthOptions) per seed of --<seeds_flag>,
+/// appended to `sources`.
+inline Status appendSynthSources(const ArgParser& p, const std::string& seeds_flag,
+                                 std::vector<std::unique_ptr<FrameSource>>& sources) {
+  const std::string what = "--" + seeds_flag;
+  SEMMAP_ASSIGN_OR_RETURN(const std::vector<std::uint64_t> seeds,
+                          parseSeeds(p.get(seeds_flag), what.c_str()));
+  SEMMAP_ASSIGN_OR_RETURN(const synth::SequenceOptions options, synthOptions(p));
+  for (const std::uint64_t seed : seeds) {
+    SEMMAP_ASSIGN_OR_RETURN(auto sequence, synth::makeSequence(options, seed));
+    sources.push_back(synth::makeFrameSource(std::move(sequence)));
+  }
+  return okStatus();
+}
+
 }  // namespace semmap::cli
