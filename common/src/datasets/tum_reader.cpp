@@ -218,20 +218,17 @@ std::vector<std::optional<std::size_t>> associateTimestamps(const std::vector<do
   const std::size_t n = candidates.size();
   std::vector<std::size_t> right_link(n + 1), left_link(n + 1);
   for (std::size_t j = 0; j <= n; ++j) right_link[j] = left_link[j] = j;
-  // nextUnusedRight(j): smallest unused index ≥ j, n if none.
-  auto nextUnusedRight = [&](std::size_t j) {
-    std::size_t root = j;
-    while (right_link[root] != root) root = right_link[root];
-    while (right_link[j] != root) j = std::exchange(right_link[j], root);
-    return root;
+  // The root of j's chain of links, compressing the path on the way.
+  auto root = [](std::vector<std::size_t>& link, std::size_t j) {
+    std::size_t r = j;
+    while (link[r] != r) r = link[r];
+    while (link[j] != r) j = std::exchange(link[j], r);
+    return r;
   };
-  // nextUnusedLeft(p): largest unused index < p, as that index + 1; 0 if none.
-  auto nextUnusedLeft = [&](std::size_t p) {
-    std::size_t root = p;
-    while (left_link[root] != root) root = left_link[root];
-    while (left_link[p] != root) p = std::exchange(left_link[p], root);
-    return root;
-  };
+  // Smallest unused index ≥ j, n if none.
+  auto nextUnusedRight = [&](std::size_t j) { return root(right_link, j); };
+  // Largest unused index < p, as that index + 1; 0 if none.
+  auto nextUnusedLeft = [&](std::size_t p) { return root(left_link, p); };
   using Pair = std::tuple<double, std::size_t, std::size_t>;  // |Δt|, reference, candidate
   std::priority_queue<Pair, std::vector<Pair>, std::greater<>> heap;
   auto pushNearestUnused = [&](std::size_t i) {
