@@ -41,6 +41,19 @@ add_custom_command(
   COMMENT "Generating the gRPC health service stubs")
 target_sources(semmap_proto PRIVATE ${SEMMAP_HEALTH_GENERATED})
 
+# Sanitizer trees compile the generated messages and stubs without
+# instrumentation: they are protoc's code over Debian's uninstrumented
+# libprotobuf and gRPC, which no sanitizer sees either, and the fuzz targets
+# aim at our conversions and validation, not at protoc's parser. Under clang
+# 14 ASan+UBSan+coverage took 46 CPU-s for mapping_service.pb.cc alone and
+# 14 s without (-O1 kept so fuzz_frame runs at speed); the proto library was
+# a fifth of each sanitizer tree's build (.ci/run).
+if(SEMMAP_SANITIZE OR SEMMAP_SANITIZE_THREAD OR SEMMAP_FUZZ)
+  get_target_property(semmap_proto_sources semmap_proto SOURCES)
+  list(FILTER semmap_proto_sources INCLUDE REGEX "\\.pb\\.cc$")
+  set_property(SOURCE ${semmap_proto_sources} APPEND PROPERTY COMPILE_OPTIONS -fno-sanitize=all)
+endif()
+
 # The precompiled headers of everything that includes gRPC and the generated
 # service (cmake/SemmapPch.cmake): libraries (-fPIC) and programs (-fPIE).
 semmap_pch_donor(semmap_pch_grpc_lib OBJECT
