@@ -11,5 +11,5 @@ semmap_add_test(object_calibration_test
   SOURCES object_calibration_test.cpp
   DEPS semmap::map)
 semmap_add_test(object_instances_test
-  SOURCES object_instances_test.cpp
-  DEPS semmap::map)
+  SOURCES object_instances_test.cpp synthetic_instances_test.cpp
+  DEPS semmap::map semmap::synth)
