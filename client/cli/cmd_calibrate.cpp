@@ -35,6 +35,11 @@ int runCalibrate(const std::vector<std::string>& args) {
            std::to_string(MapOptions::kDefaultVoxelSizeM));
   p.option("max-range", "M", "pixels deeper than this are not fused (metres)",
            std::to_string(MapOptions::kDefaultMaxRangeM));
+  p.option("free-space-mode", "MODE",
+           "free space while fusing: off, clear_seen_surface or full_ray_cast (only "
+           "full_ray_cast knows free space in front of objects, a feature of the fit; "
+           "calibrate in the mode the queries' maps use)",
+           "off");
   p.option("window-frames", "W",
            "besides each whole sequence, also fuse its consecutive windows of W frames as "
            "scenes of their own (more objects from the same frames, seen by fewer views); 0 = "
@@ -76,6 +81,15 @@ int runCalibrate(const std::vector<std::string>& args) {
     if (!range.isOk()) return reportError(kCmd, range.status());
     map_options.voxel_size_m = *voxel;
     map_options.max_range_m = static_cast<float>(*range);
+    const auto mode = parseFreeSpaceMode(p.get("free-space-mode"));
+    if (!mode) {
+      return reportError(kCmd,
+                         invalidArgumentError("--free-space-mode: '" + p.get("free-space-mode") +
+                                              "' is not off, clear_seen_surface or "
+                                              "full_ray_cast"));
+    }
+    map_options.free_space = *mode != FreeSpaceMode::kOff;
+    if (map_options.free_space) map_options.free_space_mode = *mode;
   }
   TruthObjectOptions topt;
   topt.cell_m = map_options.voxel_size_m;

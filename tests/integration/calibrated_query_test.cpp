@@ -27,9 +27,11 @@ std::string voxelCountCalibration(const std::vector<std::string>& class_names) {
   text.precision(17);
   auto list = [&](const char* name, double first, double rest, int at) {
     text << ' ' << name;
-    for (int i = 0; i < kObjectFeatureCount; ++i) text << ' ' << (i == at ? first : rest);
+    for (int i = 0; i < kObjectFeatureCountV1; ++i) text << ' ' << (i == at ? first : rest);
   };
-  text << "semmap-object-calibration 1\nfeatures " << kObjectFeatureCount << '\n';
+  // Format 1 (11 features), as calibrations were written before the
+  // free-space feature: the server still reads it.
+  text << "semmap-object-calibration 1\nfeatures " << kObjectFeatureCountV1 << '\n';
   for (const std::string& name : class_names) {
     // No regression of its own: the class is known, the pooled model scores it.
     text << "class " << name << " extents 0 0 0 fitted 0 positives 0 negatives 0 bias 0";

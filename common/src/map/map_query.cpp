@@ -10,6 +10,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "semmap/core/check.h"
+#include "semmap/map/planner_query.h"
 
 namespace semmap {
 
@@ -109,6 +110,30 @@ namespace {
 /// findObjects(), optionally also returning each object's voxel indices.
 /// The object's views from the map's block records (one lookup per
 /// distinct block of its voxels).
+// MapObject::free_front_fraction: six leaf lookups a voxel, on the objects
+// the query returns only.
+void addFreeFront(const MapIndex& index, const std::vector<std::uint32_t>& voxels, MapObject* o) {
+  const SemanticMap& map = index.map();
+  if (map.options().activeFreeSpaceMode() != FreeSpaceMode::kFullRayCast || voxels.empty()) return;
+  const double s = index.voxelSizeM();
+  const std::array<Eigen::Vector3d, 6> steps = {
+      Eigen::Vector3d(s, 0, 0),  Eigen::Vector3d(-s, 0, 0), Eigen::Vector3d(0, s, 0),
+      Eigen::Vector3d(0, -s, 0), Eigen::Vector3d(0, 0, s),  Eigen::Vector3d(0, 0, -s)};
+  std::size_t fronted = 0;
+  for (const std::uint32_t v : voxels) {
+    const Eigen::Vector3d c = index.voxels()[v].center_W.cast<double>();
+    for (const Eigen::Vector3d& d : steps) {
+      const Result<PointState> state = queryPoint(map, c + d);
+      if (state.isOk() && state->state == CellState::kFree) {
+        ++fronted;
+        break;
+      }
+    }
+  }
+  o->free_front_fraction =
+      static_cast<float>(static_cast<double>(fronted) / static_cast<double>(voxels.size()));
+}
+
 void addViews(const MapIndex& index, const std::vector<std::uint32_t>& voxels, MapObject* o) {
   const SemanticMap& map = index.map();
   if (map.blockViews().empty()) return;
@@ -473,6 +498,7 @@ Result<std::vector<MapObject>> computeObjects(
     o.principal_extents_m = principal;
     o.max_voxel_observations = acc.max_observations;
     addViews(index, component_voxels[k], &o);
+    addFreeFront(index, component_voxels[k], &o);
     objects.push_back(std::move(o));
   }
   std::vector<std::size_t> order(objects.size());

@@ -91,7 +91,10 @@ void writeRegression(std::ostringstream& out, const ObjectCalibration::Regressio
   list("weights", r.weights);
 }
 
-Result<ObjectCalibration::Regression> readRegression(std::istringstream& in,
+// Reads `features` values a list (a format-1 file has fewer than
+// kObjectFeatureCount); the missing ones get mean 0, scale 1 and weight 0,
+// so they do not change the probability.
+Result<ObjectCalibration::Regression> readRegression(std::istringstream& in, int features,
                                                      const std::string& where) {
   ObjectCalibration::Regression r;
   auto expect = [&](const char* word) -> Status {
@@ -112,8 +115,9 @@ Result<ObjectCalibration::Regression> readRegression(std::istringstream& in,
   for (const auto& [name, v] : {std::pair{"mean", &r.mean}, std::pair{"scale", &r.scale},
                                 std::pair{"weights", &r.weights}}) {
     SEMMAP_RETURN_IF_ERROR(expect(name));
-    for (double& x : *v) in >> x;
+    for (int k = 0; k < features; ++k) in >> (*v)[static_cast<std::size_t>(k)];
   }
+  for (int k = features; k < kObjectFeatureCount; ++k) r.scale[static_cast<std::size_t>(k)] = 1.0;
   if (!in) return invalidArgumentError(where + ": truncated or non-numeric values");
   r.fitted = fitted != 0;
   if (!r.fitted) return ObjectCalibration::Regression{};
@@ -145,6 +149,7 @@ ObjectFeatures objectFeatures(const MapObject& o, const Eigen::Vector3d& class_e
   f[8] = std::log1p(static_cast<double>(o.views));
   f[9] = static_cast<double>(o.view_spread_deg) * M_PI / 180.0;
   f[10] = o.mean_range_m;
+  f[11] = o.free_front_fraction;
   return f;
 }
 
@@ -266,6 +271,7 @@ Result<ObjectCalibration> ObjectCalibration::parse(const std::string& text,
   }
   ObjectCalibration cal;
   bool pooled = false;
+  const int features = version == 1 ? kObjectFeatureCountV1 : kObjectFeatureCount;
   int line_no = 1;
   while (std::getline(lines, line)) {
     ++line_no;
@@ -276,19 +282,20 @@ Result<ObjectCalibration> ObjectCalibration::parse(const std::string& text,
     if (kind == "features") {
       int k = 0;
       in >> k;
-      if (k != kObjectFeatureCount)
+      if (k != features)
         return invalidArgumentError(where + ": " + std::to_string(k) + " features, expected " +
-                                    std::to_string(kObjectFeatureCount));
+                                    std::to_string(features) + " in format " +
+                                    std::to_string(version));
     } else if (kind == "class") {
       ClassEntry e;
       std::string word;
       in >> e.name >> word >> e.extents_m.x() >> e.extents_m.y() >> e.extents_m.z();
       if (!in || word != "extents" || !e.extents_m.allFinite() || e.extents_m.minCoeff() < 0.0)
         return invalidArgumentError(where + ": malformed class line");
-      SEMMAP_ASSIGN_OR_RETURN(e.regression, readRegression(in, where));
+      SEMMAP_ASSIGN_OR_RETURN(e.regression, readRegression(in, features, where));
       cal.classes_.push_back(std::move(e));
     } else if (kind == "pooled") {
-      SEMMAP_ASSIGN_OR_RETURN(cal.pooled_, readRegression(in, where));
+      SEMMAP_ASSIGN_OR_RETURN(cal.pooled_, readRegression(in, features, where));
       pooled = true;
     } else {
       return invalidArgumentError(where + ": unknown record '" + kind + "'");

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -101,6 +102,65 @@ TEST(ObjectCalibration, TextRoundTripAndBadFiles) {
   std::vector<CalibrationSample> only_true(10);
   for (auto& s : only_true) s.positive = true;
   EXPECT_FALSE(ObjectCalibration::fit(table(), extents, only_true).isOk());
+}
+
+// testdata/object_calibration_v1.calib is a format-1 file (11 features,
+// before free space in front of an object was one): it loads, scores as
+// its 11 weights say, and the new feature does not move its answer.
+TEST(ObjectCalibration, FormatOneStillLoads) {
+  auto cal = ObjectCalibration::load(std::string(SEMMAP_SOURCE_DIR) +
+                                     "/tests/common/mapviews/testdata/object_calibration_v1.calib");
+  ASSERT_TRUE(cal.isOk()) << cal.status().message();
+  const int mug = cal->findClass("mug");
+  ASSERT_GE(mug, 0);
+  const ObjectCalibration::Regression& r = cal->classes()[static_cast<std::size_t>(mug)].regression;
+  ASSERT_TRUE(r.fitted);
+  MapObject o = object(0.85f, 80, {0.15, 0.11, 0.08});
+  const ObjectFeatures f = objectFeatures(o, kMugExtents);
+  double z = r.bias;
+  for (int k = 0; k < kObjectFeatureCountV1; ++k)
+    z += r.weights[k] * (f[k] - r.mean[k]) / r.scale[k];
+  const double expected = 1.0 / (1.0 + std::exp(-z));
+  EXPECT_NEAR(*cal->confidence(o), expected, 1e-12);
+  o.free_front_fraction = 0.9f;
+  EXPECT_NEAR(*cal->confidence(o), expected, 1e-12);
+  // Written again, it is a current-format file with the same answers.
+  const std::string text = cal->toText();
+  EXPECT_EQ(
+      text.rfind("semmap-object-calibration " + std::to_string(ObjectCalibration::kFormatVersion) +
+                     "\nfeatures " + std::to_string(kObjectFeatureCount) + "\n",
+                 0),
+      0u);
+  auto again = ObjectCalibration::parse(text, "mem");
+  ASSERT_TRUE(again.isOk()) << again.status().message();
+  EXPECT_NEAR(*again->confidence(o), expected, 1e-12);
+  // A format-1 header with the current feature count is refused.
+  std::string wrong = text;
+  wrong.replace(0, wrong.find('\n'), "semmap-object-calibration 1");
+  EXPECT_FALSE(ObjectCalibration::parse(wrong, "mem").isOk());
+}
+
+// Free space in front (feature 11, full_ray_cast maps): when it decides
+// which objects are real, the fit learns it.
+TEST(ObjectCalibration, LearnsFromFreeSpaceInFront) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<CalibrationSample> s;
+  for (int i = 0; i < 3000; ++i) {
+    MapObject o = object(0.9f, 100, kMugExtents);
+    o.free_front_fraction = static_cast<float>(u(rng));
+    const double p = 1.0 / (1.0 + std::exp(-(-4.0 + 8.0 * o.free_front_fraction)));
+    s.push_back({2, objectFeatures(o, kMugExtents), u(rng) < p});
+  }
+  const std::vector<Eigen::Vector3d> extents(3, kMugExtents);
+  auto cal = ObjectCalibration::fit(table(), extents, s);
+  ASSERT_TRUE(cal.isOk()) << cal.status().message();
+  for (const float fff : {0.1f, 0.5f, 0.9f}) {
+    MapObject o = object(0.9f, 100, kMugExtents);
+    o.free_front_fraction = fff;
+    const double p = 1.0 / (1.0 + std::exp(-(-4.0 + 8.0 * fff)));
+    EXPECT_NEAR(*cal->confidence(o), p, 0.08) << fff;
+  }
 }
 
 TEST(RankByConfidence, RanksDropsAndKeepsAll) {

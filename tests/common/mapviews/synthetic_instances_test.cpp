@@ -86,54 +86,63 @@ ClassProbabilityImage softTruth(const RgbdFrame& frame, double table_top_z_m) {
   return p;
 }
 
-const FusedScene& fusedScene() {
-  static const std::unique_ptr<FusedScene> fused = [] {
-    synth::SequenceOptions so;
-    so.width_px = 320;
-    so.height_px = 240;
-    so.scene.num_objects = 4;  // one of each class; the mug lends its shape
-    so.trajectory.num_frames = 24;
-    so.trajectory.radius_m = 0.9;
-    auto seq = synth::makeSequence(so, 7);
-    SEMMAP_CHECK(seq.isOk()) << seq.status().toString();
-    synth::Scene& scene = seq->scene;
-    const auto template_mug =
-        std::find_if(scene.objects.begin(), scene.objects.end(),
-                     [](const synth::SceneObject& o) { return o.class_id == synth::kMugClass; });
-    const auto template_box =
-        std::find_if(scene.objects.begin(), scene.objects.end(),
-                     [](const synth::SceneObject& o) { return o.class_id == synth::kBoxClass; });
-    SEMMAP_CHECK(template_mug != scene.objects.end() && template_box != scene.objects.end());
-    const synth::ObjectShape shape = template_mug->shape;
-    synth::SceneObject box = *template_box;
-    const double z = scene.table.top_z_m, r = shape.radius_m;
-    // A and B: bodies touching at x = 0, handles pointing away from each
-    // other; C alone; the box away from all three.
-    std::vector<synth::SceneObject> objects = {
-        mug(kMugA, shape, {-r, 0.12, z}, std::numbers::pi),
-        mug(kMugB, shape, {r, 0.12, z}, 0.0),
-        mug(kMugC, shape, {0.25, -0.15, z}, std::numbers::pi / 2),
-    };
-    box.instance_id = kBox;
-    box.position_W = {-0.25, -0.15, z};
-    objects.push_back(box);
-    scene.objects = objects;
-    SEMMAP_CHECK(scene.validate().isOk()) << scene.validate().toString();
+// The scene of the file comment fused frame by frame; full_ray_cast also
+// casts OctoMap-style free space.
+std::unique_ptr<FusedScene> fuse(bool full_ray_cast) {
+  synth::SequenceOptions so;
+  so.width_px = 320;
+  so.height_px = 240;
+  so.scene.num_objects = 4;  // one of each class; the mug lends its shape
+  so.trajectory.num_frames = 24;
+  so.trajectory.radius_m = 0.9;
+  auto seq = synth::makeSequence(so, 7);
+  SEMMAP_CHECK(seq.isOk()) << seq.status().toString();
+  synth::Scene& scene = seq->scene;
+  const auto template_mug =
+      std::find_if(scene.objects.begin(), scene.objects.end(),
+                   [](const synth::SceneObject& o) { return o.class_id == synth::kMugClass; });
+  const auto template_box =
+      std::find_if(scene.objects.begin(), scene.objects.end(),
+                   [](const synth::SceneObject& o) { return o.class_id == synth::kBoxClass; });
+  SEMMAP_CHECK(template_mug != scene.objects.end() && template_box != scene.objects.end());
+  const synth::ObjectShape shape = template_mug->shape;
+  synth::SceneObject box = *template_box;
+  const double z = scene.table.top_z_m, r = shape.radius_m;
+  // A and B: bodies touching at x = 0, handles pointing away from each
+  // other; C alone; the box away from all three.
+  std::vector<synth::SceneObject> objects = {
+      mug(kMugA, shape, {-r, 0.12, z}, std::numbers::pi),
+      mug(kMugB, shape, {r, 0.12, z}, 0.0),
+      mug(kMugC, shape, {0.25, -0.15, z}, std::numbers::pi / 2),
+  };
+  box.instance_id = kBox;
+  box.position_W = {-0.25, -0.15, z};
+  objects.push_back(box);
+  scene.objects = objects;
+  SEMMAP_CHECK(scene.validate().isOk()) << scene.validate().toString();
 
-    MapOptions mo;
-    mo.voxel_size_m = kVoxelM;
-    auto map = SemanticMap::create(mo, synth::classTable());
-    SEMMAP_CHECK(map.isOk()) << map.status().toString();
-    auto out = std::make_unique<FusedScene>(FusedScene{*std::move(seq), *std::move(map), {}});
-    for (std::size_t i = 0; i < out->sequence.size(); ++i) {
-      auto frame = out->sequence.render(i);
-      SEMMAP_CHECK(frame.isOk()) << frame.status().toString();
-      const Status s = out->map.integrate(*frame, softTruth(*frame, z));
-      SEMMAP_CHECK(s.isOk()) << s.toString();
-    }
-    out->index.emplace(MapIndex::build(out->map));
-    return out;
-  }();
+  MapOptions mo;
+  mo.voxel_size_m = kVoxelM;
+  if (full_ray_cast) {
+    mo.free_space = true;
+    mo.free_space_mode = FreeSpaceMode::kFullRayCast;
+  }
+  auto map = SemanticMap::create(mo, synth::classTable());
+  SEMMAP_CHECK(map.isOk()) << map.status().toString();
+  auto out = std::make_unique<FusedScene>(FusedScene{*std::move(seq), *std::move(map), {}});
+  for (std::size_t i = 0; i < out->sequence.size(); ++i) {
+    auto frame = out->sequence.render(i);
+    SEMMAP_CHECK(frame.isOk()) << frame.status().toString();
+    const Status s = out->map.integrate(*frame, softTruth(*frame, z));
+    SEMMAP_CHECK(s.isOk()) << s.toString();
+  }
+  out->index.emplace(MapIndex::build(out->map));
+  return out;
+}
+
+// The scene fused as the map does by default (no free space).
+const FusedScene& fusedScene() {
+  static const std::unique_ptr<FusedScene> fused = fuse(false);
   return *fused;
 }
 
@@ -237,6 +246,23 @@ TEST(SyntheticInstances, EachSplitAloneHandlesItsOwnCase) {
   EXPECT_LT(planeOffset(kMugC, *c), 2 * kVoxelM);
   EXPECT_LE(c->box_W.max().x(), kSmearX0 + kVoxelM);
   EXPECT_LT(c->principal_extents_m.x(), kSplitExtentM);
+}
+
+// Free space in front of an object (a calibration feature): only a
+// full_ray_cast map knows free space; there the mugs' surfaces were seen
+// through empty space, so most of their voxels border a free cell.
+TEST(SyntheticInstances, FreeSpaceInFrontIsKnownOnlyToAFullRayCastMap) {
+  for (const MapObject& o : mugObjects(withMinVoxels(10))) {
+    EXPECT_EQ(o.free_front_fraction, 0.0f);
+  }
+  const std::unique_ptr<FusedScene> full = fuse(true);
+  auto objects = findObjects(*full->index, synth::kMugClass, withMinVoxels(10));
+  ASSERT_TRUE(objects.isOk()) << objects.status().toString();
+  ASSERT_FALSE(objects->empty());
+  for (const MapObject& o : *objects) {
+    EXPECT_GT(o.free_front_fraction, 0.5f) << o.voxel_count << " voxels";
+    EXPECT_LE(o.free_front_fraction, 1.0f);
+  }
 }
 
 }  // namespace

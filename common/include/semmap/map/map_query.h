@@ -141,6 +141,11 @@ struct MapObject {
   /// timestamp, seconds; 0 when unknown.
   std::uint64_t last_seen_sequence = 0;
   double last_seen_time_s = 0.0;
+  /// Fraction of its voxels with a face neighbour the map knows to be free
+  /// (a ray crossed it): surface seen with empty space in front of it, as a
+  /// real object's is. Only a full_ray_cast map knows free space
+  /// (FreeSpaceMode); 0 for every other mode.
+  float free_front_fraction = 0.0f;
   /// The calibrated probability that this is a true instance of the class
   /// (ObjectCalibration, rankByConfidence); unset without a calibration.
   std::optional<float> confidence;

@@ -40,11 +40,17 @@ namespace semmap {
 ///  7 Σ over the three axes of |log(extent / the class's)|,
 ///  8 log(1 + views) (MapObject::views, from the map's block records),
 ///  9 angular spread of the views, radians,
-/// 10 mean range of the views, metres.
-/// Maps without view records give 0 for 8-10.
+/// 10 mean range of the views, metres,
+/// 11 the fraction of its voxels with known free space in front of them
+///    (MapObject::free_front_fraction; only full_ray_cast maps know free
+///    space, so calibrate on maps of the free-space mode you will query).
+/// Maps without view records give 0 for 8-10, other modes 0 for 11.
 /// The class's extents are the median principal extents of its truth
 /// instances in the calibration labels.
-inline constexpr int kObjectFeatureCount = 11;
+inline constexpr int kObjectFeatureCount = 12;
+/// Format 1 files have the first 11 (no free space); they load with a zero
+/// weight on the rest.
+inline constexpr int kObjectFeatureCountV1 = 11;
 using ObjectFeatures = std::array<double, kObjectFeatureCount>;
 
 ObjectFeatures objectFeatures(const MapObject& object, const Eigen::Vector3d& class_extents_m);
@@ -73,7 +79,8 @@ struct CalibrationFitOptions {
 
 class ObjectCalibration {
  public:
-  static constexpr int kFormatVersion = 1;
+  /// 2: feature 11 (free space in front). 1 still loads.
+  static constexpr int kFormatVersion = 2;
 
   /// One logistic regression over standardised features.
   struct Regression {
@@ -106,7 +113,7 @@ class ObjectCalibration {
   /// class is not in the calibration (by name).
   std::optional<double> confidence(const MapObject& object) const;
 
-  /// Text form: "semmap-object-calibration 1", then one line per class and
+  /// Text form: "semmap-object-calibration 2", "features 12", then one line per class and
   /// one for the pooled model (see the .cpp for the grammar).
   std::string toText() const;
   static Result<ObjectCalibration> parse(const std::string& text, const std::string& source);
