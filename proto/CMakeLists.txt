@@ -3,7 +3,8 @@
 # links either.
 set(SEMMAP_PROTO_FILES
   ${CMAKE_CURRENT_SOURCE_DIR}/semmap/v1/types.proto
-  ${CMAKE_CURRENT_SOURCE_DIR}/semmap/v1/mapping_service.proto)
+  ${CMAKE_CURRENT_SOURCE_DIR}/semmap/v1/mapping_service.proto
+  ${CMAKE_CURRENT_SOURCE_DIR}/semmap/v1/cluster.proto)
 # The standard health service's messages, for the client's health stub
 # (the server side uses libgrpc++'s built-in service; TOOLCHAIN.md pitfall 5).
 set(SEMMAP_GRPC_PROTO_ROOT /usr/share/grpc-proto)

@@ -14,6 +14,10 @@ packages=(
   # The fuzz targets' tree (scripts/fuzz.sh, docs/security.md): clang 14
   # with libFuzzer and the sanitizer runtimes.
   clang-14 libclang-rt-14-dev
+  # The cluster (scripts/cluster.sh, tests/cluster, docs/operations.md):
+  # the proxy in front of the replicas and etcd for session ownership;
+  # python3-yaml for the deployment files' consistency test.
+  haproxy etcd-server python3-yaml
   # The interactive annotation window's test: a virtual X server, real X
   # input events and a screenshot (semmap-annotate-gui, docs/annotation.md).
   xvfb xauth xdotool x11-apps

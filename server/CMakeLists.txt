@@ -13,6 +13,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 # OpenSSL (libssl-dev) for the metrics endpoint's certificate reloading.
 find_package(OpenSSL REQUIRED)
+# etcd's HTTP/JSON gateway speaks JSON (nlohmann-json3-dev).
+find_package(nlohmann_json 3 REQUIRED)
 
 add_library(semmap_server_state STATIC
   src/server_options.cpp
@@ -41,13 +43,16 @@ add_library(semmap_server_core STATIC
   src/session_service.cpp
   src/frame_service.cpp
   src/query_service.cpp
-  src/service_core.cpp)
+  src/service_core.cpp
+  src/etcd_client.cpp
+  src/session_ownership.cpp)
 add_library(semmap::server_core ALIAS semmap_server_core)
 target_include_directories(semmap_server_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(semmap_server_core
   PUBLIC semmap_server_state semmap::proto_convert semmap::proto_convert_server semmap_proto
-         spdlog::spdlog)
+         spdlog::spdlog
+  PRIVATE PkgConfig::CPP_HTTPLIB nlohmann_json::nlohmann_json)
 semmap_warnings(semmap_server_core)
 semmap_pch(semmap_server_core semmap_pch_grpc_lib)
 

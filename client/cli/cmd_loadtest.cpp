@@ -370,7 +370,7 @@ class LoadRun {
       per_session[static_cast<std::size_t>(s)]->add(sample);
     };
     const auto call_start = Clock::now();
-    auto stream = client_.openStream(on_ack);
+    auto stream = client_.openStream(on_ack, session_ids_[static_cast<std::size_t>(s)]);
     if (!stream.isOk()) {
       stream_calls.add({0, 0, convert::codeToProto(stream.status().code())});
       return;

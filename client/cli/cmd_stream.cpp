@@ -298,7 +298,7 @@ class StreamPlayer {
   /// could not be opened; what went wrong later is in Played.
   Result<Played> play(client::MappingClient& client, bool live) {
     std::thread reader([this] { readAhead(); });
-    auto stream = client.openStream([this](const v1::FrameAck& ack) { onAck(ack); });
+    auto stream = client.openStream([this](const v1::FrameAck& ack) { onAck(ack); }, session_id_);
     if (!stream.isOk()) {
       stopReader(reader);
       return stream.status();

@@ -10,6 +10,8 @@
 #include <sstream>
 #include <thread>
 
+#include <sys/random.h>
+
 #include <grpcpp/grpcpp.h>
 
 #include "convert/convert.h"
@@ -43,6 +45,24 @@ bool tokenCharsOk(const std::string& token) {
 }
 
 }  // namespace
+
+std::string newSessionId() {
+  // 128 bits from the kernel, as the server's own ids: unguessable, and two
+  // robots never pick the same.
+  unsigned char bytes[16];
+  std::size_t got = 0;
+  while (got < sizeof(bytes)) {
+    const ssize_t n = getrandom(bytes + got, sizeof(bytes) - got, 0);
+    if (n > 0) got += static_cast<std::size_t>(n);
+  }
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string id = "s";
+  for (const unsigned char b : bytes) {
+    id.push_back(kHex[b >> 4]);
+    id.push_back(kHex[b & 15]);
+  }
+  return id;
+}
 
 Result<std::string> resolveToken(const std::string& token_file) {
   if (token_file.empty()) {
@@ -161,6 +181,14 @@ struct MappingClient::Impl {
     ctx.set_deadline(deadlineIn(options.deadline_s));
     authorize(ctx);
   }
+  /// A call bound to `session_id`: it also carries the routing key.
+  void prepare(grpc::ClientContext& ctx, const std::string& session_id) const {
+    prepare(ctx);
+    route(ctx, session_id);
+  }
+  static void route(grpc::ClientContext& ctx, const std::string& session_id) {
+    if (!session_id.empty()) ctx.AddMetadata(kSessionKeyHeader, session_id);
+  }
   // Metadata rather than call credentials: gRPC sends call credentials only
   // over TLS, and a loopback server may have tokens without TLS.
   void authorize(grpc::ClientContext& ctx) const {
@@ -241,17 +269,21 @@ Result<v1::SessionInfo> MappingClient::createSession(const std::string& model,
 }
 
 Result<v1::SessionInfo> MappingClient::createSession(const v1::CreateSessionRequest& request) {
+  // The id is chosen here, before the call, so that the creation hashes to
+  // the replica every later call of the session hashes to.
+  v1::CreateSessionRequest named = request;
+  if (named.session_id().empty()) named.set_session_id(newSessionId());
   grpc::ClientContext ctx;
-  impl_->prepare(ctx);
+  impl_->prepare(ctx, named.session_id());
   v1::SessionInfo response;
   SEMMAP_RETURN_IF_ERROR(
-      convert::fromGrpcStatus(impl_->stub->CreateSession(&ctx, request, &response)));
+      convert::fromGrpcStatus(impl_->stub->CreateSession(&ctx, named, &response)));
   return response;
 }
 
 Result<v1::SessionInfo> MappingClient::getSession(const std::string& session_id) {
   grpc::ClientContext ctx;
-  impl_->prepare(ctx);
+  impl_->prepare(ctx, session_id);
   v1::GetSessionRequest request;
   request.set_session_id(session_id);
   v1::SessionInfo response;
@@ -271,7 +303,7 @@ Result<std::vector<v1::SessionInfo>> MappingClient::listSessions() {
 
 Result<v1::SessionInfo> MappingClient::closeSession(const std::string& session_id) {
   grpc::ClientContext ctx;
-  impl_->prepare(ctx);
+  impl_->prepare(ctx, session_id);
   v1::CloseSessionRequest request;
   request.set_session_id(session_id);
   v1::CloseSessionResponse response;
@@ -280,10 +312,12 @@ Result<v1::SessionInfo> MappingClient::closeSession(const std::string& session_i
   return response.final_info();
 }
 
-Result<std::unique_ptr<FrameStream>> MappingClient::openStream(FrameStream::AckCallback on_ack) {
+Result<std::unique_ptr<FrameStream>> MappingClient::openStream(FrameStream::AckCallback on_ack,
+                                                               const std::string& session_id) {
   auto impl = std::make_unique<FrameStream::Impl>();
   impl->on_ack = std::move(on_ack);
   impl_->authorize(impl->context);
+  Impl::route(impl->context, session_id);
   impl->stream = impl_->stub->StreamFrames(&impl->context);
   if (!impl->stream) return unavailableError("cannot open a stream to " + impl_->options.address);
   FrameStream::Impl* raw = impl.get();
@@ -298,10 +332,12 @@ Result<std::vector<v1::FrameAck>> MappingClient::streamFrames(const std::string&
   std::mutex mutex;
   std::vector<v1::FrameAck> acks;
   SEMMAP_ASSIGN_OR_RETURN(std::unique_ptr<FrameStream> stream,
-                          openStream([&](const v1::FrameAck& ack) {
-                            std::lock_guard<std::mutex> lock(mutex);
-                            acks.push_back(ack);
-                          }));
+                          openStream(
+                              [&](const v1::FrameAck& ack) {
+                                std::lock_guard<std::mutex> lock(mutex);
+                                acks.push_back(ack);
+                              },
+                              session_id));
   for (std::size_t i = 0; i < frames.size(); ++i) {
     SEMMAP_ASSIGN_OR_RETURN(v1::FrameRequest request,
                             makeFrameRequest(frames[i], i, labelling, encoding));
@@ -330,7 +366,7 @@ Result<std::vector<v1::LabelResult>> MappingClient::labelBatch(
 
 Result<v1::BackProjectResponse> MappingClient::backProject(const v1::BackProjectRequest& request) {
   grpc::ClientContext ctx;
-  impl_->prepare(ctx);
+  impl_->prepare(ctx, request.session_id());
   v1::BackProjectResponse response;
   SEMMAP_RETURN_IF_ERROR(
       convert::fromGrpcStatus(impl_->stub->BackProject(&ctx, request, &response)));
@@ -340,7 +376,7 @@ Result<v1::BackProjectResponse> MappingClient::backProject(const v1::BackProject
 Result<v1::QueryObjectsResponse> MappingClient::queryObjects(
     const v1::QueryObjectsRequest& request) {
   grpc::ClientContext ctx;
-  impl_->prepare(ctx);
+  impl_->prepare(ctx, request.session_id());
   v1::QueryObjectsResponse response;
   SEMMAP_RETURN_IF_ERROR(
       convert::fromGrpcStatus(impl_->stub->QueryObjects(&ctx, request, &response)));
@@ -350,7 +386,7 @@ Result<v1::QueryObjectsResponse> MappingClient::queryObjects(
 Result<v1::QueryOccupancyResponse> MappingClient::queryOccupancy(
     const v1::QueryOccupancyRequest& request) {
   grpc::ClientContext ctx;
-  impl_->prepare(ctx);
+  impl_->prepare(ctx, request.session_id());
   v1::QueryOccupancyResponse response;
   SEMMAP_RETURN_IF_ERROR(
       convert::fromGrpcStatus(impl_->stub->QueryOccupancy(&ctx, request, &response)));
@@ -360,7 +396,7 @@ Result<v1::QueryOccupancyResponse> MappingClient::queryOccupancy(
 Result<std::string> MappingClient::exportMap(const std::string& session_id,
                                              const std::string& format, std::size_t chunk_bytes) {
   grpc::ClientContext ctx;
-  impl_->prepare(ctx);
+  impl_->prepare(ctx, session_id);
   v1::ExportMapRequest request;
   request.set_session_id(session_id);
   request.set_format(format);
@@ -393,8 +429,10 @@ Result<v1::SessionInfo> MappingClient::importMap(const std::string& bytes,
                                                  const std::string& session_id,
                                                  const std::string& model,
                                                  std::size_t chunk_bytes) {
+  // Named before the call, as createSession.
+  const std::string id = session_id.empty() ? newSessionId() : session_id;
   grpc::ClientContext ctx;
-  impl_->prepare(ctx);
+  impl_->prepare(ctx, id);
   v1::SessionInfo response;
   auto writer = impl_->stub->ImportMap(&ctx, &response);
   chunk_bytes = std::max<std::size_t>(1024, chunk_bytes);
@@ -403,7 +441,7 @@ Result<v1::SessionInfo> MappingClient::importMap(const std::string& bytes,
   while (first || offset < bytes.size()) {
     v1::ImportMapChunk chunk;
     if (first) {
-      chunk.set_session_id(session_id);
+      chunk.set_session_id(id);
       chunk.set_model(model);
     }
     const std::size_t n = std::min(chunk_bytes, bytes.size() - offset);
@@ -420,7 +458,7 @@ Result<v1::SessionInfo> MappingClient::importMap(const std::string& bytes,
 Result<v1::SaveMapResponse> MappingClient::saveMap(const std::string& session_id,
                                                    const std::string& file_name) {
   grpc::ClientContext ctx;
-  impl_->prepare(ctx);
+  impl_->prepare(ctx, session_id);
   v1::SaveMapRequest request;
   request.set_session_id(session_id);
   request.set_file_name(file_name);

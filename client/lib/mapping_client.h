@@ -48,6 +48,18 @@ struct ClientOptions {
   Status validate() const;
 };
 
+/// The metadata key that routes a session's calls (docs/operations.md,
+/// "Replicas behind a proxy"): every call bound to a session carries its id
+/// under this key, so a proxy hashing on it sends all of them, the creation
+/// included, to one replica.
+inline constexpr const char* kSessionKeyHeader = "x-semmap-session";
+
+/// A new session id ("s" + 32 hex digits, 128 random bits from the kernel),
+/// the form the server gives when a request names none. createSession and
+/// importMap call it for a request without an id, so the id is known, and
+/// routed by, before the session exists.
+std::string newSessionId();
+
 /// The token for a client: the first line of `token_file` when it is not
 /// empty, else the SEMMAP_TOKEN environment variable, else empty. kNotFound
 /// when the file cannot be read, kInvalidArgument when it holds no token.
@@ -104,7 +116,9 @@ class MappingClient {
   Result<std::vector<v1::ModelInfo>> listModels();
   Result<v1::ReloadModelsResponse> reloadModels();
 
-  /// `label_stride` 0 = the server's default (every pixel).
+  /// `label_stride` 0 = the server's default (every pixel). An empty
+  /// `session_id` is replaced by newSessionId() before the call (the reply
+  /// names it).
   Result<v1::SessionInfo> createSession(const std::string& model,
                                         const std::string& session_id = "",
                                         const v1::MapOptions& map_options = {},
@@ -116,7 +130,11 @@ class MappingClient {
   Result<v1::SessionInfo> closeSession(const std::string& session_id);
 
   /// Opens a stream; `on_ack` is called for every acknowledgement, in order.
-  Result<std::unique_ptr<FrameStream>> openStream(FrameStream::AckCallback on_ack);
+  /// `session_id`: the session its frames go to (the routing key; empty =
+  /// no key, for a single server: the stream then goes round-robin through
+  /// a proxy).
+  Result<std::unique_ptr<FrameStream>> openStream(FrameStream::AckCallback on_ack,
+                                                  const std::string& session_id = "");
   /// Streams `frames` into `session_id` and returns their acks in order.
   Result<std::vector<v1::FrameAck>> streamFrames(const std::string& session_id,
                                                  const std::vector<RgbdFrame>& frames,
@@ -131,7 +149,8 @@ class MappingClient {
   /// Reassembles the chunks; kDataLoss when they do not add up.
   Result<std::string> exportMap(const std::string& session_id, const std::string& format = "smap",
                                 std::size_t chunk_bytes = 0);
-  /// Sends a "smap" file in chunks and opens a session on it.
+  /// Sends a "smap" file in chunks and opens a session on it (an empty
+  /// `session_id` is chosen by newSessionId() first).
   Result<v1::SessionInfo> importMap(const std::string& bytes, const std::string& session_id = "",
                                     const std::string& model = "",
                                     std::size_t chunk_bytes = 1u << 20);

@@ -24,6 +24,7 @@ import bisect
 import csv
 import math
 import os
+import secrets
 import shutil
 import struct
 import subprocess
@@ -196,12 +197,17 @@ def main():
         if len(models) != 1:
             sys.exit("the server has %d models; name one with --model" % len(models))
         model = models[0].name
-    request = pb.CreateSessionRequest(model=model)
+    # The session id is chosen before the call and sent as x-semmap-session
+    # with every call of the session, so a proxy hashing on it routes the
+    # creation and the later calls to one replica (docs/operations.md).
+    session_id = "s" + secrets.token_hex(16)
+    session_metadata = (metadata or []) + [("x-semmap-session", session_id)]
+    request = pb.CreateSessionRequest(model=model, session_id=session_id)
     if args.voxel_size > 0:
         request.map_options.voxel_size_m = args.voxel_size
     if args.max_range > 0:
         request.map_options.max_range_m = args.max_range
-    session = stub.CreateSession(request, timeout=10, metadata=metadata)
+    session = stub.CreateSession(request, timeout=10, metadata=session_metadata)
     print("created session %s (model %s v%d, voxel %.3f m)" % (
         session.session_id, session.model, session.model_version, session.voxel_size_m))
 
@@ -228,7 +234,7 @@ def main():
             yield pb.FrameRequest(session_id=session.session_id, sequence=seq, frame=frame)
 
     fused = 0
-    for ack in stub.StreamFrames(requests(), timeout=600, metadata=metadata):
+    for ack in stub.StreamFrames(requests(), timeout=600, metadata=session_metadata):
         if ack.code != 0:
             print("frame %d: error %d: %s" % (ack.sequence, ack.code, ack.message))
             continue
@@ -241,7 +247,7 @@ def main():
     if args.min_confidence is not None:
         by_class.min_confidence = args.min_confidence
     query = pb.QueryObjectsRequest(session_id=session.session_id, by_class=by_class)
-    answer = stub.QueryObjects(query, timeout=30, metadata=metadata)
+    answer = stub.QueryObjects(query, timeout=30, metadata=session_metadata)
     objects = answer.objects
     if not answer.calibrated:
         print("no object calibration for this model: answers ranked by belief, none dropped")
@@ -258,7 +264,8 @@ def main():
             line += "; true %s %s at (%.3f, %.3f, %.3f), error %.1f cm" % (
                 args.class_name, tid, tc[0], tc[1], tc[2], 100 * math.dist(tc, c))
         print(line)
-    stub.CloseSession(pb.CloseSessionRequest(session_id=session.session_id), timeout=10, metadata=metadata)
+    stub.CloseSession(pb.CloseSessionRequest(session_id=session.session_id), timeout=10,
+                      metadata=session_metadata)
     print("closed session %s" % session.session_id)
     return 0 if objects else 1
 

@@ -1,6 +1,33 @@
 #include "convert/status.h"
 
+#include <regex>
+
+#include "semmap/v1/cluster.pb.h"
+
 namespace semmap::convert {
+namespace {
+
+// SessionOwnership's refusal names the session, the owner and its
+// generation in its message; a machine-readable copy goes into the status
+// details (semmap.v1.SessionOwner in a google.rpc.Status-shaped RpcStatus),
+// so a client or proxy can retry at the owner without parsing text.
+std::string ownerDetails(const Status& status) {
+  static const std::regex kOwned(
+      "session '([^']+)' is owned by the replica at ([^ ]+) \\(generation ([0-9]+)\\)");
+  std::smatch m;
+  if (!std::regex_search(status.message(), m, kOwned)) return std::string();
+  v1::SessionOwner owner;
+  owner.set_session_id(m[1]);
+  owner.set_owner_address(m[2]);
+  owner.set_generation(std::stoll(m[3]));
+  v1::RpcStatus rpc;
+  rpc.set_code(static_cast<std::int32_t>(grpc::StatusCode::UNAVAILABLE));
+  rpc.set_message(status.message());
+  rpc.add_details()->PackFrom(owner);
+  return rpc.SerializeAsString();
+}
+
+}  // namespace
 
 grpc::StatusCode toGrpcCode(StatusCode code) {
   switch (code) {
@@ -86,6 +113,11 @@ StatusCode fromGrpcCode(grpc::StatusCode code) {
 
 grpc::Status toGrpcStatus(const Status& status) {
   if (status.isOk()) return grpc::Status::OK;
+  if (status.code() == StatusCode::kUnavailable) {
+    std::string details = ownerDetails(status);
+    if (!details.empty())
+      return grpc::Status(grpc::StatusCode::UNAVAILABLE, status.message(), std::move(details));
+  }
   return grpc::Status(toGrpcCode(status.code()), status.message());
 }
 

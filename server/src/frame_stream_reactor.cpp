@@ -15,12 +15,14 @@ class FrameStreamReactor final
     : public OrderedWriteReactor<grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>,
                                  v1::FrameAck> {
  public:
-  FrameStreamReactor(MappingServiceImpl& service, CallerIdentity caller, StreamSlotPtr slot)
+  FrameStreamReactor(MappingServiceImpl& service, CallerIdentity caller, StreamSlotPtr slot,
+                     std::string routing_key)
       : OrderedWriteReactor(service, "StreamFrames"),
         max_inflight_(service.core().options().max_stream_inflight),
         max_session_streams_(service.core().options().max_streams_per_session),
         caller_(std::move(caller)),
-        slot_(std::move(slot)) {
+        slot_(std::move(slot)),
+        routing_key_(std::move(routing_key)) {
     registerStream();
     beginRead();
   }
@@ -107,6 +109,11 @@ class FrameStreamReactor final
         return invalidArgumentError(
             "session_id: the first FrameRequest of a stream must name the session");
       }
+      if (!routing_key_.empty() && request.session_id() != routing_key_) {
+        return invalidArgumentError(std::string(kSessionKeyHeader) + " '" + routing_key_ +
+                                    "' differs from session_id '" + request.session_id() +
+                                    "' (the proxy routes the stream by the header)");
+      }
       SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> found,
                               service_.core().context().findSession(caller_, request.session_id()));
       // Held from here until onDone (an idle stream still costs a reactor
@@ -151,8 +158,9 @@ class FrameStreamReactor final
   const int max_inflight_;
   const int max_session_streams_;
   const CallerIdentity caller_;
-  const StreamSlotPtr slot_;  // the tenant's stream place, released with the reactor
-  v1::FrameRequest request_;  // the outstanding read's buffer
+  const StreamSlotPtr slot_;       // the tenant's stream place, released with the reactor
+  const std::string routing_key_;  // x-semmap-session, empty when absent
+  v1::FrameRequest request_;       // the outstanding read's buffer
   std::shared_ptr<Session> session_;
   bool reading_ = false;
   bool paused_ = false;
@@ -162,8 +170,9 @@ class FrameStreamReactor final
 }  // namespace
 
 grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>* newFrameStreamReactor(
-    MappingServiceImpl& service, const CallerIdentity& caller, StreamSlotPtr slot) {
-  return new FrameStreamReactor(service, caller, std::move(slot));
+    MappingServiceImpl& service, const CallerIdentity& caller, StreamSlotPtr slot,
+    std::string routing_key) {
+  return new FrameStreamReactor(service, caller, std::move(slot), std::move(routing_key));
 }
 
 }  // namespace semmap::server

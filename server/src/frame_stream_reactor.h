@@ -8,7 +8,10 @@
 namespace semmap::server {
 
 /// A new reactor for one StreamFrames call; it deletes itself in OnDone.
+/// `routing_key`: the call's x-semmap-session (empty when absent); the
+/// stream's session must be the one it names.
 grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>* newFrameStreamReactor(
-    MappingServiceImpl& service, const CallerIdentity& caller, StreamSlotPtr slot);
+    MappingServiceImpl& service, const CallerIdentity& caller, StreamSlotPtr slot,
+    std::string routing_key);
 
 }  // namespace semmap::server

@@ -12,9 +12,10 @@ namespace {
 class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
  public:
   ImportReactor(MappingServiceImpl& service, CallerIdentity caller, v1::SessionInfo* response,
-                StreamSlotPtr slot)
+                StreamSlotPtr slot, std::string routing_key)
       : service_(service),
         caller_(std::move(caller)),
+        routing_key_(std::move(routing_key)),
         slot_(std::move(slot)),
         response_(response),
         max_bytes_(service.core().options().max_session_memory_bytes) {
@@ -38,6 +39,16 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
         session_id_ = chunk_.session_id();
         model_ = chunk_.model();
         first_ = false;
+        // As CreateSession: the routing key names a session the chunk leaves
+        // unnamed, and a chunk naming another one is refused.
+        if (session_id_.empty()) session_id_ = routing_key_;
+        if (!routing_key_.empty() && session_id_ != routing_key_) {
+          status = convert::toGrpcStatus(
+              invalidArgumentError(std::string(kSessionKeyHeader) + " '" + routing_key_ +
+                                   "' differs from session_id '" + session_id_ + "'"));
+          done = true;
+          return;
+        }
       }
       if (data_.size() + chunk_.data().size() > max_bytes_) {
         status = convert::toGrpcStatus(resourceExhaustedError("imported map exceeds " +
@@ -69,6 +80,7 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
  private:
   MappingServiceImpl& service_;
   const CallerIdentity caller_;
+  const std::string routing_key_;
   const StreamSlotPtr slot_;  // the tenant's stream place, released with the reactor
   v1::SessionInfo* response_;
   const Stopwatch timer_;
@@ -86,8 +98,9 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
 grpc::ServerReadReactor<v1::ImportMapChunk>* newImportMapReactor(MappingServiceImpl& service,
                                                                  const CallerIdentity& caller,
                                                                  v1::SessionInfo* response,
-                                                                 StreamSlotPtr slot) {
-  return new ImportReactor(service, caller, response, std::move(slot));
+                                                                 StreamSlotPtr slot,
+                                                                 std::string routing_key) {
+  return new ImportReactor(service, caller, response, std::move(slot), std::move(routing_key));
 }
 
 }  // namespace semmap::server

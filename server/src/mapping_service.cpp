@@ -55,6 +55,24 @@ void MappingServiceImpl::stopStreams() {
   for (StoppableReactor* r : streams_) r->requestStop();
 }
 
+std::string MappingServiceImpl::sessionKey(const grpc::CallbackServerContext* ctx) {
+  const auto& metadata = ctx->client_metadata();
+  const auto it = metadata.find(kSessionKeyHeader);
+  if (it == metadata.end()) return std::string();
+  return std::string(it->second.data(), it->second.size());
+}
+
+Status MappingServiceImpl::checkSessionKey(const grpc::CallbackServerContext* ctx,
+                                           const std::string& session_id) {
+  // A proxy routed this call by the key; a body naming another session would
+  // reach a replica that the session's other calls never reach.
+  const std::string key = sessionKey(ctx);
+  if (key.empty() || session_id.empty() || key == session_id) return okStatus();
+  return invalidArgumentError(std::string(kSessionKeyHeader) + " '" + key +
+                              "' differs from session_id '" + session_id +
+                              "' (the proxy routes by the header)");
+}
+
 Result<CallerIdentity> MappingServiceImpl::authenticate(const grpc::CallbackServerContext* ctx) {
   const auto& metadata = ctx->client_metadata();
   const auto it = metadata.find("authorization");
@@ -77,6 +95,8 @@ grpc::ServerUnaryReactor* MappingServiceImpl::unary(grpc::CallbackServerContext*
   const grpc::Status status = runGuarded(method, session_id, [&]() -> grpc::Status {
     Result<CallerIdentity> caller = authenticate(ctx);
     if (!caller.isOk()) return convert::toGrpcStatus(caller.status());
+    const Status key = checkSessionKey(ctx, session_id);
+    if (!key.isOk()) return convert::toGrpcStatus(key);
     return convert::toGrpcStatus(body(*caller));
   });
   recordCall(method, session_id, status, timer.elapsedMs());
@@ -104,6 +124,16 @@ grpc::ServerUnaryReactor* MappingServiceImpl::ReloadModels(grpc::CallbackServerC
 grpc::ServerUnaryReactor* MappingServiceImpl::CreateSession(grpc::CallbackServerContext* ctx,
                                                             const v1::CreateSessionRequest* request,
                                                             v1::SessionInfo* response) {
+  // Without a session_id the routing key names the new session, so that the
+  // creation and every later call hash to the same replica.
+  const std::string key = sessionKey(ctx);
+  if (request->session_id().empty() && !key.empty()) {
+    v1::CreateSessionRequest keyed = *request;
+    keyed.set_session_id(key);
+    return unary(ctx, "CreateSession", keyed.session_id(), [&](const CallerIdentity& c) {
+      return core_.sessionService().createSession(c, keyed, response);
+    });
+  }
   return unary(ctx, "CreateSession", request->session_id(), [&](const CallerIdentity& c) {
     return core_.sessionService().createSession(c, *request, response);
   });
@@ -220,7 +250,7 @@ grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>* MappingServiceImpl::Str
     grpc::CallbackServerContext* ctx) {
   return guardedReactor<grpc::ServerBidiReactor<v1::FrameRequest, v1::FrameAck>>(
       ctx, "StreamFrames", "", [&](const CallerIdentity& c, StreamSlotPtr slot) {
-        return newFrameStreamReactor(*this, c, std::move(slot));
+        return newFrameStreamReactor(*this, c, std::move(slot), sessionKey(ctx));
       });
 }
 
@@ -244,7 +274,7 @@ grpc::ServerReadReactor<v1::ImportMapChunk>* MappingServiceImpl::ImportMap(
     grpc::CallbackServerContext* ctx, v1::SessionInfo* response) {
   return guardedReactor<grpc::ServerReadReactor<v1::ImportMapChunk>>(
       ctx, "ImportMap", "", [&](const CallerIdentity& c, StreamSlotPtr slot) {
-        return newImportMapReactor(*this, c, response, std::move(slot));
+        return newImportMapReactor(*this, c, response, std::move(slot), sessionKey(ctx));
       });
 }
 

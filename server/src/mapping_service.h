@@ -29,6 +29,11 @@ class StoppableReactor {
 
 using StreamSlotPtr = std::unique_ptr<TenantLimits::StreamSlot>;
 
+/// The metadata key a proxy routes session-bound calls by (docs/operations.md,
+/// "Replicas behind a proxy"): the session id, on every call that names a
+/// session, including CreateSession and ImportMap.
+inline constexpr const char* kSessionKeyHeader = "x-semmap-session";
+
 class MappingServiceImpl final : public v1::MappingService::CallbackService {
  public:
   explicit MappingServiceImpl(ServiceCore& core) : core_(core) {}
@@ -43,6 +48,12 @@ class MappingServiceImpl final : public v1::MappingService::CallbackService {
   /// tokens (CallerIdentity::local() without --auth-tokens), then one call
   /// from the tenant's rate bucket. kUnauthenticated / kResourceExhausted.
   Result<CallerIdentity> authenticate(const grpc::CallbackServerContext* ctx);
+  /// The x-semmap-session metadata value, empty when absent.
+  static std::string sessionKey(const grpc::CallbackServerContext* ctx);
+  /// kInvalidArgument when the call carries a routing key that names another
+  /// session than `session_id` (either empty: fine).
+  static Status checkSessionKey(const grpc::CallbackServerContext* ctx,
+                                const std::string& session_id);
   /// Records a finished call in the metrics and logs failures once.
   void recordCall(const char* method, const std::string& session_id, const grpc::Status& status,
                   double latency_ms);

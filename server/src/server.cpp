@@ -41,6 +41,20 @@ Result<HostPort> splitHostPort(const std::string& address) {
   return HostPort{host, static_cast<int>(port)};
 }
 
+enum class Readiness { kRestoring, kServing, kDraining };
+
+const char* readinessName(Readiness r) {
+  switch (r) {
+    case Readiness::kRestoring:
+      return "restoring";
+    case Readiness::kServing:
+      return "serving";
+    case Readiness::kDraining:
+      return "draining";
+  }
+  return "unknown";
+}
+
 }  // namespace
 
 struct Server::Impl {
@@ -56,10 +70,21 @@ struct Server::Impl {
   std::thread http_thread;
   int metrics_port = 0;
 
+  std::atomic<Readiness> readiness{Readiness::kRestoring};
+
   std::mutex mutex;
   std::condition_variable cv;
   bool shut_down = false;
   bool shutting_down = false;
+
+  /// The gRPC health service (the server and kServiceName) and /readyz
+  /// together, so the two can never disagree.
+  void setReadiness(Readiness r) {
+    readiness.store(r);
+    const bool serving = r == Readiness::kServing;
+    grpc_server->GetHealthCheckService()->SetServingStatus(kServiceName, serving);
+    grpc_server->GetHealthCheckService()->SetServingStatus("", serving);
+  }
 };
 
 Server::Server(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -104,11 +129,7 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
   // NOT_SERVING while the persisted sessions come back, so a load balancer
   // or a client waiting for health does not send frames into a half
   // restored server.
-  impl->grpc_server->GetHealthCheckService()->SetServingStatus(kServiceName, false);
-  impl->grpc_server->GetHealthCheckService()->SetServingStatus("", false);
-  impl->core->restoreSessions();
-  impl->grpc_server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
-  impl->grpc_server->GetHealthCheckService()->SetServingStatus("", true);
+  impl->setReadiness(Readiness::kRestoring);
 
   if (!options.metrics_address.empty()) {
     SEMMAP_ASSIGN_OR_RETURN(const HostPort mp, splitHostPort(options.metrics_address));
@@ -154,6 +175,16 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
     impl->http->Get("/healthz", [](const httplib::Request&, httplib::Response& res) {
       res.set_content("ok\n", "text/plain");
     });
+    // Readiness for proxies that cannot speak gRPC health (HAProxy's and
+    // Kubernetes' HTTP checks): the same state the health service reports,
+    // 503 while restoring or draining. No token, like /healthz: it tells
+    // nothing but the state.
+    Impl* state = impl.get();
+    impl->http->Get("/readyz", [state](const httplib::Request&, httplib::Response& res) {
+      const Readiness r = state->readiness.load();
+      res.status = r == Readiness::kServing ? 200 : 503;
+      res.set_content(std::string(readinessName(r)) + "\n", "text/plain");
+    });
     int bound = 0;
     try {
       bound = mp.port == 0 ? impl->http->bind_to_any_port(mp.host)
@@ -169,6 +200,28 @@ Result<std::unique_ptr<Server>> Server::start(const ServerOptions& options,
     httplib::Server* http = impl->http.get();
     impl->http_thread = std::thread([http] { http->listen_after_bind(); });
   }
+  // After the metrics endpoint is up, so /readyz answers "restoring" to a
+  // proxy's checks while the sessions load.
+  if (!options.etcd_endpoint.empty()) {
+    // Peers and clients are told this address for the sessions this
+    // replica owns.
+    const std::string advertise =
+        !options.advertise_address.empty()
+            ? options.advertise_address
+            : (impl->host == "0.0.0.0" || impl->host == "::" || impl->host.empty()
+                   ? std::string()
+                   : impl->host + ":" + std::to_string(impl->port));
+    if (advertise.empty()) {
+      impl->grpc_server->Shutdown();
+      return invalidArgumentError("--etcd with a wildcard --listen needs --advertise HOST:PORT");
+    }
+    if (const Status joined = impl->core->joinCluster(advertise); !joined.isOk()) {
+      impl->grpc_server->Shutdown();
+      return joined;
+    }
+  }
+  impl->core->restoreSessions();
+  impl->setReadiness(Readiness::kServing);
   spdlog::info(
       "semmap-server listening on {}:{}{}{} ({} models, {} worker threads{}{})", impl->host,
       impl->port,
@@ -227,8 +280,13 @@ void Server::shutdown() {
     impl_->shutting_down = true;
   }
   spdlog::info("semmap-server shutting down");
-  impl_->grpc_server->GetHealthCheckService()->SetServingStatus(kServiceName, false);
-  impl_->grpc_server->GetHealthCheckService()->SetServingStatus("", false);
+  impl_->setReadiness(Readiness::kDraining);
+  if (impl_->options.drain_delay_s > 0) {
+    // Still taking calls while the proxy's checks see "draining" and move
+    // new ones elsewhere; streams already open go on meanwhile.
+    std::this_thread::sleep_for(
+        std::chrono::milliseconds(static_cast<long long>(impl_->options.drain_delay_s * 1000.0)));
+  }
   impl_->core->beginShutdown();
   impl_->service->stopStreams();
   const auto deadline =
@@ -240,6 +298,9 @@ void Server::shutdown() {
   // No fusion runs any more: what every session acknowledged goes into its
   // snapshot, so the next start replays no journal.
   impl_->core->snapshotAll();
+  // Every session is on disk: a peer may take them at once instead of
+  // waiting for the lease to expire.
+  impl_->core->leaveCluster();
   if (impl_->http) {
     impl_->http->stop();
     if (impl_->http_thread.joinable()) impl_->http_thread.join();

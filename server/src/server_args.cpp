@@ -173,6 +173,20 @@ const std::vector<OptionSpec>& optionSpecs() {
       {"threads", "N", "worker threads (default 0 = all cores)", intSetter(&O::threads, "threads")},
       {"shutdown-grace-s", "S", "seconds streams get to finish at shutdown (default 5)",
        doubleSetter(&O::shutdown_grace_s, "shutdown-grace-s")},
+      {"etcd", "URL",
+       "etcd client URL http://HOST:PORT: be one replica of a cluster sharing --data-dir "
+       "(session ownership by lease; docs/operations.md)",
+       stringSetter(&O::etcd_endpoint)},
+      {"advertise", "HOST:PORT", "this replica's gRPC address as peers and clients reach it",
+       stringSetter(&O::advertise_address)},
+      {"lease-ttl-s", "S",
+       "seconds a replica's session ownership lasts without keep-alive "
+       "(default 10)",
+       intSetter(&O::lease_ttl_s, "lease-ttl-s")},
+      {"drain-delay-s", "S",
+       "at shutdown, seconds of NOT_SERVING (/readyz 503) before new calls are refused, so a "
+       "proxy's checks move traffic first (default 0)",
+       doubleSetter(&O::drain_delay_s, "drain-delay-s")},
       {"log-level", "LEVEL", "trace, debug, info, warn, error (default info)",
        stringSetter(&O::log_level)},
       {"min-depth-m", "M", "valid depth lower bound (default 0.1)",

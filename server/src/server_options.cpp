@@ -87,6 +87,18 @@ Status ServerOptions::validate() const {
   if (!std::isfinite(shutdown_grace_s) || shutdown_grace_s < 0 || shutdown_grace_s > 3600) {
     return bad("shutdown-grace-s", std::to_string(shutdown_grace_s), "must be in 0..3600");
   }
+  if (!std::isfinite(drain_delay_s) || drain_delay_s < 0 || drain_delay_s > 600) {
+    return bad("drain-delay-s", std::to_string(drain_delay_s), "must be in 0..600");
+  }
+  if (!etcd_endpoint.empty()) {
+    if (etcd_endpoint.rfind("http://", 0) != 0 || etcd_endpoint.size() <= 7)
+      return bad("etcd", etcd_endpoint, "must be an etcd client URL http://HOST:PORT");
+    // Ownership is of files in a folder the replicas share.
+    if (data_dir.empty())
+      return bad("etcd", etcd_endpoint, "needs --data-dir (shared by the replicas)");
+    if (lease_ttl_s < 2 || lease_ttl_s > 300)
+      return bad("lease-ttl-s", std::to_string(lease_ttl_s), "must be in 2..300");
+  }
   if (!std::isfinite(snapshot_every_s) || snapshot_every_s < 0)
     return bad("snapshot-every-s", std::to_string(snapshot_every_s), "must be >= 0");
   if (snapshot_journal_bytes == 0) return bad("snapshot-journal-mb", "0", "must be positive");

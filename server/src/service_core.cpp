@@ -86,6 +86,15 @@ void ServiceCore::snapshotAll() {
   if (ctx_.durability) ctx_.durability->snapshotAll();
 }
 
+Status ServiceCore::joinCluster(const std::string& advertise_address) {
+  if (!ctx_.durability) return failedPreconditionError("--etcd needs --data-dir");
+  return ctx_.durability->joinCluster(advertise_address);
+}
+
+void ServiceCore::leaveCluster() {
+  if (ctx_.durability) ctx_.durability->leaveCluster();
+}
+
 Status ServiceCore::getStats(const CallerIdentity& caller, v1::Stats* out) {
   if (!caller.isAdmin())
     return Status(StatusCode::kPermissionDenied, "GetStats (server-wide) needs an admin token");

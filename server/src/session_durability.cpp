@@ -64,13 +64,60 @@ Result<std::shared_ptr<Session>> SessionDurability::find(const std::string& id,
                                                          SessionAccess access) {
   SEMMAP_RETURN_IF_ERROR(checkRestored());
   Result<std::shared_ptr<Session>> found = ctx_.sessions.get(id, access);
+  if (found.isOk() && ownership_) {
+    // A copy from a lease that has gone (stalled, etcd away) may be stale:
+    // another replica may have written the session since.
+    const std::shared_ptr<persist::SessionLog> log = (*found)->log();
+    const Status owned =
+        log ? ownership_->checkOwned(id, static_cast<std::int64_t>(log->generation())) : okStatus();
+    if (!owned.isOk()) {
+      evict(*found, owned.message());
+      found = notFoundError("session '" + id + "' was given up");
+    }
+  }
   if (found.isOk() || found.status().code() != StatusCode::kNotFound) return found;
   if (!validKey(id)) return found;
   std::lock_guard<std::mutex> lock(load_mutex_);
   found = ctx_.sessions.get(id, access);
   if (found.isOk() || !store_->contains(id)) return found;
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRunning());
-  return load(id);
+  std::int64_t generation = 0;
+  if (ownership_) {
+    // Restore on first call, of what this replica can own: a session a
+    // live peer holds is refused with its address.
+    SEMMAP_ASSIGN_OR_RETURN(generation, ownership_->acquire(id));
+  }
+  Result<std::shared_ptr<Session>> loaded = load(id, generation);
+  if (!loaded.isOk() && ownership_) ownership_->release(id);
+  return loaded;
+}
+
+void SessionDurability::evict(const std::shared_ptr<Session>& session, std::string_view why) {
+  spdlog::warn("[session {}] unloaded without a snapshot: {}", session->id(), why);
+  (void)ctx_.sessions.close(session->key());
+}
+
+Status SessionDurability::joinCluster(const std::string& advertise_address) {
+  OwnershipOptions o;
+  o.etcd.endpoint = ctx_.options.etcd_endpoint;
+  o.advertise_address = advertise_address;
+  o.lease_ttl_s = ctx_.options.lease_ttl_s;
+  SEMMAP_ASSIGN_OR_RETURN(ownership_, SessionOwnership::start(o));
+  ownership_->onLeaseLost([this] {
+    for (const std::shared_ptr<Session>& s : ctx_.sessions.list())
+      evict(s, "this replica's etcd lease was lost");
+  });
+  spdlog::info("cluster: replica {} with etcd {} (lease {} s); sessions load on their first call",
+               advertise_address, o.etcd.endpoint, o.lease_ttl_s);
+  return okStatus();
+}
+
+void SessionDurability::leaveCluster() {
+  if (ownership_) ownership_->releaseAll();
+}
+
+std::size_t SessionDurability::ownedSessions() const {
+  return ownership_ ? ownership_->ownedCount() : 0;
 }
 
 bool SessionDurability::holdsUnloaded(const std::string& id) const {
@@ -99,8 +146,20 @@ persist::SessionMetadata SessionDurability::metadataOf(Session& s) {
 }
 
 Status SessionDurability::persistNew(Session& session) {
+  std::int64_t generation = 0;
+  if (ownership_) {
+    Result<std::int64_t> acquired = ownership_->acquire(session.key());
+    if (!acquired.isOk()) {
+      return Status(
+          acquired.status().code(),
+          "session '" + session.id() + "' cannot be created here: " + acquired.status().message());
+    }
+    generation = *acquired;
+  }
   const std::string bytes = session.readMap([](const SemanticMap& map) { return map.serialize(); });
-  Result<std::shared_ptr<persist::SessionLog>> log = store_->create(metadataOf(session), bytes);
+  Result<std::shared_ptr<persist::SessionLog>> log =
+      store_->create(metadataOf(session), bytes, static_cast<std::uint64_t>(generation));
+  if (!log.isOk() && ownership_) ownership_->release(session.key());
   if (!log.isOk()) {
     return Status(log.status().code(),
                   "session '" + session.id() + "' cannot be persisted: " + log.status().message());
@@ -113,11 +172,16 @@ Status SessionDurability::persistNew(Session& session) {
 void SessionDurability::remove(const std::string& id) {
   if (const Status removed = store_->remove(id); !removed.isOk())
     spdlog::error("[session {}] removing its files failed: {}", id, removed.toString());
+  if (ownership_) ownership_->release(id);
 }
 
 Status SessionDurability::checkWritable(const Session& session) const {
   const std::shared_ptr<persist::SessionLog> log = session.log();
   if (!log) return unavailableError("session '" + session.id() + "' is not persisted yet; retry");
+  if (ownership_) {
+    SEMMAP_RETURN_IF_ERROR(
+        ownership_->checkOwned(session.key(), static_cast<std::int64_t>(log->generation())));
+  }
   if (const Status failure = log->failure(); !failure.isOk()) {
     return Status(failure.code(), "session '" + session.id() +
                                       "' is read-only after a disk error (queries still work; "
@@ -153,6 +217,11 @@ Status SessionDurability::fuse(Session& session, std::uint64_t frame_sequence,
 Status SessionDurability::snapshot(Session& session, std::string_view why) {
   const std::shared_ptr<persist::SessionLog> log = session.log();
   if (!log || session.closed()) return okStatus();
+  if (ownership_) {
+    // A replica that lost the session writes none of its files.
+    SEMMAP_RETURN_IF_ERROR(
+        ownership_->checkOwned(session.key(), static_cast<std::int64_t>(log->generation())));
+  }
   Stopwatch watch;
   persist::SessionMetadata meta = metadataOf(session);
   const std::string bytes = session.readMap([](const SemanticMap& map) { return map.serialize(); });
@@ -210,8 +279,35 @@ void SessionDurability::maybeScheduleSnapshot(const std::shared_ptr<Session>& se
 void SessionDurability::housekeeping() {
   if (restoring()) return;
   unloadIdle();
+  if (ownership_) handOver();
   for (const auto& s : ctx_.sessions.list()) maybeScheduleSnapshot(s, /*idle_check=*/true);
   applyRetention();
+}
+
+void SessionDurability::handOver() {
+  for (const std::string& key : ownership_->handoverRequested()) {
+    Result<std::shared_ptr<Session>> found = ctx_.sessions.get(key, SessionAccess::kPeek);
+    if (!found.isOk()) {
+      ownership_->release(key);
+      continue;
+    }
+    const std::shared_ptr<Session> s = *found;
+    const Session::Counters c = s->counters();
+    // A stream still runs here: the hand-over waits until it ends.
+    if (c.active_streams != 0 || c.queue_depth != 0 || !s->tryBeginSnapshot()) continue;
+    const bool queued = ctx_.pool.submit(s->lane(), [this, s, key](int) {
+      const std::shared_ptr<persist::SessionLog> log = s->log();
+      Status snapshotted = okStatus();
+      if (log && log->recordsSinceSnapshot() > 0) snapshotted = snapshot(*s, "hand-over");
+      if (snapshotted.isOk() && ctx_.sessions.removeIfIdle(s)) {
+        ownership_->release(key);
+        spdlog::info("[session {}] handed over: a peer asked for it (its files stay in {})",
+                     s->id(), store_->sessionFolder(key));
+      }
+      s->endSnapshot();
+    });
+    if (!queued) s->endSnapshot();
+  }
 }
 
 void SessionDurability::unloadIdle() {
@@ -227,6 +323,7 @@ void SessionDurability::unloadIdle() {
       if (snapshotted.isOk() && (!log || log->failure().isOk()) &&
           ctx_.sessions.removeIfIdle(keep)) {
         ctx_.metrics.sessions_expired.fetch_add(1);
+        if (ownership_) ownership_->release(keep->key());
         spdlog::info("[session {}] unloaded after {:.1f} s idle (its files stay in {})", keep->id(),
                      ctx_.options.session_idle_timeout_s, store_->sessionFolder(keep->key()));
       }
@@ -259,9 +356,11 @@ void SessionDurability::applyRetention() {
   }
 }
 
-Result<std::shared_ptr<Session>> SessionDurability::load(const std::string& id) {
+Result<std::shared_ptr<Session>> SessionDurability::load(const std::string& id,
+                                                         std::int64_t generation) {
   Stopwatch watch;
-  SEMMAP_ASSIGN_OR_RETURN(persist::SessionStore::Loaded loaded, store_->load(id));
+  SEMMAP_ASSIGN_OR_RETURN(persist::SessionStore::Loaded loaded,
+                          store_->load(id, static_cast<std::uint64_t>(generation)));
   const std::string where = store_->sessionFolder(id);
   SEMMAP_ASSIGN_OR_RETURN(SemanticMap map, SemanticMap::deserialize(loaded.map_bytes, where));
   loaded.map_bytes.clear();
@@ -318,6 +417,9 @@ Result<std::shared_ptr<Session>> SessionDurability::load(const std::string& id) 
   session->setLog(loaded.log);
   // The journal's unreplayable records are folded away with a snapshot.
   if (replay_stopped) (void)snapshot(*session, "restore");
+  // A new owner folds what it replayed into a snapshot of its own
+  // generation at once, so the previous owner's files are behind it.
+  if (!replay_stopped && generation != 0 && replayed > 0) (void)snapshot(*session, "takeover");
   spdlog::info("[session {}] restored: {} frames fused, {} replayed from the journal, {:.0f} ms",
                id, meta.frames_fused, replayed, watch.elapsedMs());
   return session;
@@ -336,6 +438,9 @@ void SessionDurability::restoreAll() {
   // Most recently used first; beyond max-sessions the rest load on use.
   std::vector<std::pair<double, std::string>> candidates;
   for (const std::string& id : *ids) {
+    // A replica restores only what it owns, and owns nothing yet: each
+    // session comes back on its first call (find()).
+    if (ownership_) break;
     if (!ctx_.environment.restore_policy->shouldRestore(id)) continue;
     Result<double> t = store_->snapshotTimeUnixS(id);
     if (t.isOk()) candidates.emplace_back(*t, id);
@@ -351,7 +456,7 @@ void SessionDurability::restoreAll() {
   std::atomic<int> restored{0};
   parallelFor(0, candidates.size(), resolveThreadCount(o.threads), [&](std::size_t i, int) {
     const std::string& id = candidates[i].second;
-    Result<std::shared_ptr<Session>> s = load(id);
+    Result<std::shared_ptr<Session>> s = load(id, 0);
     if (s.isOk()) {
       restored.fetch_add(1);
     } else {
@@ -361,8 +466,9 @@ void SessionDurability::restoreAll() {
   });
   spdlog::info("restore: {} of {} sessions from {} (policy '{}', fsync {}) in {:.0f} ms",
                restored.load(), candidates.size(), o.data_dir,
-               ctx_.environment.restore_policy->name(), persist::toString(o.fsync_policy),
-               watch.elapsedMs());
+               ownership_ ? std::string_view("cluster: on first call")
+                          : ctx_.environment.restore_policy->name(),
+               persist::toString(o.fsync_policy), watch.elapsedMs());
   restoring_.store(false);
 }
 

@@ -19,8 +19,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     SEMMAP_CHECK(journal->valid_bytes + journal->tail.dropped_bytes == bytes.size())
         << "valid prefix and dropped tail do not add up to the input";
     // The valid prefix is exactly what the writer would have produced.
-    if (journal->valid_bytes >= kJournalHeaderBytes) {
-      std::string again = encodeJournalHeader();
+    const std::size_t header_bytes =
+        journal->version == 1 ? kJournalHeaderBytesV1 : kJournalHeaderBytes;
+    if (journal->valid_bytes >= header_bytes) {
+      // Version 1's header is a constant; version 2's carries the generation.
+      std::string again = journal->version == 1 ? std::string(bytes.substr(0, header_bytes))
+                                                : encodeJournalHeader(journal->generation);
       for (std::size_t i = 0; i < journal->records.size(); ++i) {
         const JournalRecord& r = journal->records[i];
         if (i > 0) {

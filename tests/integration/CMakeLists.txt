@@ -16,6 +16,8 @@ if(TARGET semmap_server_lib AND TARGET semmap_client AND TARGET semmap_synth)
   semmap_add_server_test(service_integration_test
     SOURCES service_integration_test.cpp calibrated_query_test.cpp DEPS PkgConfig::CPP_HTTPLIB_TEST)
   semmap_add_server_test(durability_test SOURCES durability_test.cpp DEPS semmap::persist)
+  semmap_add_server_test(readiness_test
+    SOURCES readiness_test.cpp DEPS PkgConfig::CPP_HTTPLIB_TEST semmap::persist)
   semmap_add_server_test(security_integration_test
     SOURCES security_integration_test.cpp DEPS PkgConfig::CPP_HTTPLIB_TEST)
 endif()

@@ -1,5 +1,9 @@
 #include "semmap/persist/journal.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstring>
 
 #include <spdlog/spdlog.h>
@@ -56,11 +60,30 @@ std::optional<FsyncPolicy> parseFsyncPolicy(std::string_view text) {
   return std::nullopt;
 }
 
-std::string encodeJournalHeader() {
+std::string encodeJournalHeader(std::uint64_t generation) {
   std::string out(kMagic, sizeof(kMagic));
   appendRaw(out, kJournalFormatVersion);
   appendRaw(out, std::uint32_t{0});
+  appendRaw(out, generation);
   return out;
+}
+
+Result<std::uint64_t> readJournalGeneration(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT) return notFoundError(path + ": no journal");
+    return unavailableError(path + ": " + std::strerror(errno));
+  }
+  char header[kJournalHeaderBytes];
+  const ssize_t n = ::pread(fd, header, sizeof(header), 0);
+  ::close(fd);
+  const std::string_view bytes(header, n > 0 ? static_cast<std::size_t>(n) : 0);
+  if (bytes.size() < kJournalHeaderBytesV1 || std::memcmp(header, kMagic, sizeof(kMagic)) != 0)
+    return dataLossError(path + ": no journal header");
+  const std::uint32_t version = loadRaw<std::uint32_t>(bytes, 8);
+  if (version == 1) return std::uint64_t{0};
+  if (bytes.size() < kJournalHeaderBytes) return dataLossError(path + ": torn journal header");
+  return loadRaw<std::uint64_t>(bytes, 16);
 }
 
 std::string encodeJournalRecord(std::uint64_t sequence, std::uint32_t type,
@@ -81,7 +104,10 @@ std::string encodeJournalRecord(std::uint64_t sequence, std::uint32_t type,
 Result<JournalContents> parseJournal(std::string_view bytes, std::string_view source_view) {
   const std::string source(source_view);
   JournalContents out;
-  if (bytes.size() < kJournalHeaderBytes) {
+  const bool v1 = bytes.size() >= 12 && std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) == 0 &&
+                  loadRaw<std::uint32_t>(bytes, 8) == 1;
+  const std::size_t header_bytes = v1 ? kJournalHeaderBytesV1 : kJournalHeaderBytes;
+  if (bytes.size() < header_bytes) {
     // Only a crash while the header was written leaves this; the header is
     // written atomically, so say what it is but do not refuse the session.
     if (bytes.size() > 0 &&
@@ -102,7 +128,9 @@ Result<JournalContents> parseJournal(std::string_view bytes, std::string_view so
   }
   if (loadRaw<std::uint32_t>(bytes, 12) != 0)
     return invalidArgumentError(source + ": journal header's reserved field is not 0");
-  std::size_t at = kJournalHeaderBytes;
+  out.version = version;
+  out.generation = version >= 2 ? loadRaw<std::uint64_t>(bytes, 16) : 0;
+  std::size_t at = header_bytes;
   std::string reason;
   while (at < bytes.size()) {
     const std::size_t left = bytes.size() - at;
@@ -154,21 +182,19 @@ JournalWriter::JournalWriter(std::unique_ptr<AppendFile> file, std::string path,
       next_sequence_(next_sequence),
       bytes_(file_->size()) {}
 
-Result<std::unique_ptr<JournalWriter>> JournalWriter::openExisting(FileSystem& fs,
-                                                                   const std::string& path,
-                                                                   std::uint64_t valid_bytes,
-                                                                   std::uint64_t next_sequence,
-                                                                   FsyncPolicy policy) {
+Result<std::unique_ptr<JournalWriter>> JournalWriter::openExisting(
+    FileSystem& fs, const std::string& path, std::uint64_t valid_bytes, std::uint64_t next_sequence,
+    FsyncPolicy policy, std::uint64_t generation) {
   SEMMAP_ASSIGN_OR_RETURN(std::unique_ptr<AppendFile> file, fs.openAppend(path));
   if (file->size() != valid_bytes) {
     file.reset();
     SEMMAP_RETURN_IF_ERROR(fs.truncate(path, valid_bytes));
     SEMMAP_ASSIGN_OR_RETURN(file, fs.openAppend(path));
   }
-  if (file->size() < kJournalHeaderBytes) {
+  if (file->size() < kJournalHeaderBytesV1) {
     // Nothing valid at all: start the file over with a header.
     file.reset();
-    SEMMAP_RETURN_IF_ERROR(writeFileAtomic(fs, path, encodeJournalHeader()));
+    SEMMAP_RETURN_IF_ERROR(writeFileAtomic(fs, path, encodeJournalHeader(generation)));
     SEMMAP_ASSIGN_OR_RETURN(file, fs.openAppend(path));
   }
   return std::unique_ptr<JournalWriter>(
@@ -178,8 +204,9 @@ Result<std::unique_ptr<JournalWriter>> JournalWriter::openExisting(FileSystem& f
 Result<std::unique_ptr<JournalWriter>> JournalWriter::create(FileSystem& fs,
                                                              const std::string& path,
                                                              std::uint64_t next_sequence,
-                                                             FsyncPolicy policy) {
-  SEMMAP_RETURN_IF_ERROR(writeFileAtomic(fs, path, encodeJournalHeader()));
+                                                             FsyncPolicy policy,
+                                                             std::uint64_t generation) {
+  SEMMAP_RETURN_IF_ERROR(writeFileAtomic(fs, path, encodeJournalHeader(generation)));
   SEMMAP_ASSIGN_OR_RETURN(std::unique_ptr<AppendFile> file, fs.openAppend(path));
   return std::unique_ptr<JournalWriter>(
       new JournalWriter(std::move(file), path, next_sequence, policy));

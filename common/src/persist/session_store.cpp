@@ -43,15 +43,28 @@ Result<FrameRecord> decodeFrameRecord(std::string_view payload) {
 
 SessionLog::SessionLog(std::shared_ptr<FileSystem> fs, std::string id, std::string folder,
                        FsyncPolicy policy, std::shared_ptr<JournalWriter> journal,
-                       std::uint64_t snapshot_sequence, JournalSyncer* syncer)
+                       std::uint64_t snapshot_sequence, JournalSyncer* syncer,
+                       std::uint64_t generation)
     : fs_(std::move(fs)),
       id_(std::move(id)),
       folder_(std::move(folder)),
       policy_(policy),
       syncer_(syncer),
+      generation_(generation),
       journal_(std::move(journal)),
       snapshot_sequence_(snapshot_sequence) {
   if (syncer_ != nullptr) syncer_->add(journal_);
+}
+
+Status SessionLog::checkFence() const {
+  if (generation_ == 0) return okStatus();
+  const std::string path = join(folder_, kJournalFileName);
+  Result<std::uint64_t> on_disk = readJournalGeneration(path);
+  // A missing or unreadable journal is the write's own problem to report.
+  if (!on_disk.isOk() || *on_disk <= generation_) return okStatus();
+  return unavailableError("session '" + id_ + "' was taken over: its journal has generation " +
+                          std::to_string(*on_disk) + ", this writer " +
+                          std::to_string(generation_) + " (stale writers are refused)");
 }
 
 Result<std::uint64_t> SessionLog::appendFrame(std::uint64_t frame_sequence,
@@ -62,6 +75,9 @@ Result<std::uint64_t> SessionLog::appendFrame(std::uint64_t frame_sequence,
     if (!failure_.isOk()) return failure_;
     journal = journal_;
   }
+  // Not a failure of the log: the disk is fine, the session is someone
+  // else's now.
+  SEMMAP_RETURN_IF_ERROR(checkFence());
   Result<std::uint64_t> seq = journal->append(static_cast<std::uint32_t>(RecordType::kFrameUpdate),
                                               encodeFrameRecord(frame_sequence, update_bytes));
   if (!seq.isOk()) {
@@ -77,6 +93,7 @@ Status SessionLog::snapshot(SessionMetadata meta, std::string_view map_bytes) {
     std::lock_guard<std::mutex> lock(mutex_);
     journal = journal_;
   }
+  SEMMAP_RETURN_IF_ERROR(checkFence());
   const std::uint64_t last = journal->nextSequence() - 1;
   meta.journal_sequence = last;
   meta.snapshot_unix_s = unixNowS();
@@ -90,7 +107,7 @@ Status SessionLog::snapshot(SessionMetadata meta, std::string_view map_bytes) {
       !s.isOk())
     return fail(s);
   Result<std::unique_ptr<JournalWriter>> fresh =
-      JournalWriter::create(*fs_, join(folder_, kJournalFileName), last + 1, policy_);
+      JournalWriter::create(*fs_, join(folder_, kJournalFileName), last + 1, policy_, generation_);
   if (!fresh.isOk()) return fail(fresh.status());
   std::shared_ptr<JournalWriter> next = std::move(fresh).value();
   if (syncer_ != nullptr) syncer_->add(next);
@@ -105,7 +122,8 @@ Status SessionLog::snapshot(SessionMetadata meta, std::string_view map_bytes) {
 
 std::uint64_t SessionLog::journalBytes() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return journal_->bytes() - kJournalHeaderBytes;
+  const std::uint64_t bytes = journal_->bytes();
+  return bytes > kJournalHeaderBytes ? bytes - kJournalHeaderBytes : 0;
 }
 
 std::uint64_t SessionLog::recordsSinceSnapshot() const {
@@ -170,7 +188,8 @@ bool SessionStore::contains(const std::string& id) {
 }
 
 Result<std::shared_ptr<SessionLog>> SessionStore::create(const SessionMetadata& meta_in,
-                                                         std::string_view map_bytes) {
+                                                         std::string_view map_bytes,
+                                                         std::uint64_t generation) {
   const std::string folder = sessionFolder(meta_in.session_id);
   if (fs_->exists(join(folder, kSnapshotFileName)))
     return alreadyExistsError("session '" + meta_in.session_id + "' already has files in " +
@@ -181,14 +200,15 @@ Result<std::shared_ptr<SessionLog>> SessionStore::create(const SessionMetadata& 
   meta.snapshot_unix_s = unixNowS();
   SEMMAP_RETURN_IF_ERROR(
       writeFileAtomic(*fs_, join(folder, kSnapshotFileName), encodeSnapshot(meta, map_bytes)));
-  SEMMAP_ASSIGN_OR_RETURN(
-      std::unique_ptr<JournalWriter> journal,
-      JournalWriter::create(*fs_, join(folder, kJournalFileName), 1, options_.fsync_policy));
-  return std::shared_ptr<SessionLog>(new SessionLog(
-      fs_, meta.session_id, folder, options_.fsync_policy, std::move(journal), 0, syncer_.get()));
+  SEMMAP_ASSIGN_OR_RETURN(std::unique_ptr<JournalWriter> journal,
+                          JournalWriter::create(*fs_, join(folder, kJournalFileName), 1,
+                                                options_.fsync_policy, generation));
+  return std::shared_ptr<SessionLog>(new SessionLog(fs_, meta.session_id, folder,
+                                                    options_.fsync_policy, std::move(journal), 0,
+                                                    syncer_.get(), generation));
 }
 
-Result<SessionStore::Loaded> SessionStore::load(const std::string& id) {
+Result<SessionStore::Loaded> SessionStore::load(const std::string& id, std::uint64_t generation) {
   const std::string folder = sessionFolder(id);
   const std::string snapshot_path = join(folder, kSnapshotFileName);
   const std::string journal_path = join(folder, kJournalFileName);
@@ -210,7 +230,16 @@ Result<SessionStore::Loaded> SessionStore::load(const std::string& id) {
     Result<JournalContents> parsed = parseJournal(*journal_bytes, journal_path);
     if (parsed.isOk()) {
       journal = std::move(parsed).value();
-      reusable = journal.valid_bytes >= kJournalHeaderBytes;
+      reusable = journal.valid_bytes >= kJournalHeaderBytesV1;
+      if (generation != 0 && journal.generation > generation) {
+        return unavailableError(
+            "session '" + id + "' is held by a newer owner (journal generation " +
+            std::to_string(journal.generation) + " > " + std::to_string(generation) + ")");
+      }
+      // A new owner starts a journal of its own generation, which fences
+      // the previous one (its appends go to the replaced file and its
+      // checks see the newer generation).
+      if (journal.generation != generation) reusable = false;
     } else {
       journal.tail.dropped_bytes = journal_bytes->size();
       journal.tail.dropped_records = 0;
@@ -249,13 +278,27 @@ Result<SessionStore::Loaded> SessionStore::load(const std::string& id) {
   if (reusable) {
     SEMMAP_ASSIGN_OR_RETURN(
         writer, JournalWriter::openExisting(*fs_, journal_path, journal.valid_bytes, last + 1,
-                                            options_.fsync_policy));
+                                            options_.fsync_policy, generation));
+    out.log = std::shared_ptr<SessionLog>(new SessionLog(fs_, id, folder, options_.fsync_policy,
+                                                         std::move(writer), base, syncer_.get(),
+                                                         generation));
   } else {
-    SEMMAP_ASSIGN_OR_RETURN(
-        writer, JournalWriter::create(*fs_, journal_path, last + 1, options_.fsync_policy));
+    out.log.reset();
   }
-  out.log = std::shared_ptr<SessionLog>(new SessionLog(fs_, id, folder, options_.fsync_policy,
-                                                       std::move(writer), base, syncer_.get()));
+  if (!out.log) {
+    // One atomic replacement: the header of this writer's generation and
+    // the records still to be folded into a snapshot.
+    std::string bytes = encodeJournalHeader(generation);
+    for (const JournalRecord& r : out.records)
+      bytes += encodeJournalRecord(r.sequence, r.type, r.payload);
+    SEMMAP_RETURN_IF_ERROR(writeFileAtomic(*fs_, journal_path, bytes));
+    SEMMAP_ASSIGN_OR_RETURN(writer,
+                            JournalWriter::openExisting(*fs_, journal_path, bytes.size(), last + 1,
+                                                        options_.fsync_policy, generation));
+    out.log = std::shared_ptr<SessionLog>(new SessionLog(fs_, id, folder, options_.fsync_policy,
+                                                         std::move(writer), base, syncer_.get(),
+                                                         generation));
+  }
   return out;
 }
 

@@ -1,3 +1,5 @@
+#include <cstring>
+#include <fstream>
 #include <random>
 #include <thread>
 
@@ -250,6 +252,89 @@ TEST(JournalSyncer, SyncsDirtyJournalsWithinItsPeriod) {
   const std::uint64_t after = fs.syncCalls();
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_EQ(fs.syncCalls(), after);
+}
+
+}  // namespace
+}  // namespace semmap::persist
+
+namespace semmap::persist {
+namespace {
+
+std::string sourceFile(const char* relative) {
+  // append, not operator+: GCC 12's false -Warray-bounds under PCH.
+  std::string path = SEMMAP_SOURCE_DIR;
+  path.append("/").append(relative);
+  return path;
+}
+
+std::string readAll(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+// testdata/journal_v1.smj: a version-1 journal (16-byte header, no
+// generation) of two frame records, sequences 1 and 2, client frame
+// sequences 7 and 8, each carrying testdata/update_v1.bin; written byte for
+// byte to the version-1 layout documented in journal.h (a Python script
+// with its own CRC-32C, so this build's encoder did not make it).
+TEST(Journal, VersionOneStillLoadsAndTakesAppends) {
+  const std::string bytes = readAll(sourceFile("tests/common/persist/testdata/journal_v1.smj"));
+  ASSERT_GT(bytes.size(), kJournalHeaderBytesV1);
+  Result<JournalContents> c = parseJournal(bytes, "journal_v1.smj");
+  ASSERT_TRUE(c.isOk()) << c.status();
+  EXPECT_EQ(c->version, 1u);
+  EXPECT_EQ(c->generation, 0u);
+  EXPECT_TRUE(c->tail.clean()) << c->tail.reason;
+  ASSERT_EQ(c->records.size(), 2u);
+  EXPECT_EQ(c->records[0].sequence, 1u);
+  EXPECT_EQ(c->records[1].sequence, 2u);
+  EXPECT_EQ(c->records[0].type, 1u);
+  const std::string update = readAll(sourceFile("tests/common/persist/testdata/update_v1.bin"));
+  // The payload is the frame record: u64 frame sequence, then the update.
+  ASSERT_EQ(c->records[1].payload.size(), 8 + update.size());
+  std::uint64_t frame_sequence = 0;
+  std::memcpy(&frame_sequence, c->records[1].payload.data(), 8);
+  EXPECT_EQ(frame_sequence, 8u);
+  EXPECT_EQ(c->records[1].payload.substr(8), update);
+  Result<std::uint64_t> generation =
+      readJournalGeneration(sourceFile("tests/common/persist/testdata/journal_v1.smj"));
+  ASSERT_TRUE(generation.isOk()) << generation.status();
+  EXPECT_EQ(*generation, 0u);
+
+  // A restored version-1 journal is appended to as it is.
+  TempDir dir;
+  const std::string path = dir.file("journal.smj");
+  std::ofstream(path, std::ios::binary) << bytes;
+  auto fs = posixFileSystem();
+  auto writer = JournalWriter::openExisting(*fs, path, c->valid_bytes, 3, FsyncPolicy::kNever);
+  ASSERT_TRUE(writer.isOk()) << writer.status();
+  ASSERT_TRUE((*writer)->append(1, "third").isOk());
+  writer->reset();
+  Result<JournalContents> again = parseJournal(readAll(path), "appended");
+  ASSERT_TRUE(again.isOk()) << again.status();
+  EXPECT_EQ(again->version, 1u);
+  ASSERT_EQ(again->records.size(), 3u);
+  EXPECT_EQ(again->records[2].payload, "third");
+}
+
+TEST(Journal, TheHeaderCarriesTheWritersGeneration) {
+  TempDir dir;
+  const std::string path = dir.file("journal.smj");
+  auto fs = posixFileSystem();
+  auto writer = JournalWriter::create(*fs, path, 1, FsyncPolicy::kNever, 1234567890123ull);
+  ASSERT_TRUE(writer.isOk()) << writer.status();
+  ASSERT_TRUE((*writer)->append(1, "x").isOk());
+  Result<std::uint64_t> generation = readJournalGeneration(path);
+  ASSERT_TRUE(generation.isOk()) << generation.status();
+  EXPECT_EQ(*generation, 1234567890123ull);
+  Result<JournalContents> c = parseJournal(readAll(path), "j");
+  ASSERT_TRUE(c.isOk());
+  EXPECT_EQ(c->version, kJournalFormatVersion);
+  EXPECT_EQ(c->generation, 1234567890123ull);
+  EXPECT_EQ(c->records.size(), 1u);
+  EXPECT_EQ(readJournalGeneration(dir.file("missing")).status().code(), StatusCode::kNotFound);
+  std::ofstream(dir.file("foreign")) << "not a journal at all, but long enough";
+  EXPECT_EQ(readJournalGeneration(dir.file("foreign")).status().code(), StatusCode::kDataLoss);
 }
 
 }  // namespace

@@ -244,3 +244,48 @@ TEST(RestorePolicy, RestoreAllRestoresEverything) {
 
 }  // namespace
 }  // namespace semmap::persist
+
+namespace semmap::persist {
+namespace {
+
+// Two replicas share the folder: the one that takes the session over with
+// a newer generation fences the previous writer, whose appends and
+// snapshots are refused from then on (and which cannot load the session
+// back with its old generation).
+TEST(SessionStore, ANewerGenerationFencesTheOldWriter) {
+  TempDir dir;
+  auto first = openStore(posixFileSystem(), dir.path().string());
+  auto second = openStore(posixFileSystem(), dir.path().string());
+  ASSERT_NE(first, nullptr);
+  ASSERT_NE(second, nullptr);
+  auto old_log = first->create(meta("s1"), "MAP0", 5);
+  ASSERT_TRUE(old_log.isOk()) << old_log.status();
+  EXPECT_EQ((*old_log)->generation(), 5u);
+  ASSERT_TRUE((*old_log)->appendFrame(1, "u1").isOk());
+
+  auto taken = second->load("s1", 9);
+  ASSERT_TRUE(taken.isOk()) << taken.status();
+  EXPECT_EQ(updates(*taken), std::vector<std::string>{"u1"})
+      << "the takeover replays what was there";
+  EXPECT_EQ(taken->log->generation(), 9u);
+  Result<std::uint64_t> on_disk = readJournalGeneration(taken->log->folder() + "/journal.smj");
+  ASSERT_TRUE(on_disk.isOk());
+  EXPECT_EQ(*on_disk, 9u);
+
+  const Result<std::uint64_t> stale = (*old_log)->appendFrame(2, "stale");
+  EXPECT_EQ(stale.status().code(), StatusCode::kUnavailable) << stale.status();
+  EXPECT_NE(stale.status().message().find("generation 9"), std::string::npos);
+  EXPECT_EQ((*old_log)->snapshot(meta("s1"), "STALE").code(), StatusCode::kUnavailable);
+  EXPECT_TRUE((*old_log)->failure().isOk()) << "fencing is not a disk failure";
+  EXPECT_EQ(first->load("s1", 5).status().code(), StatusCode::kUnavailable);
+
+  // The new owner goes on; a restart of it (same generation) sees all of it.
+  ASSERT_TRUE(taken->log->appendFrame(2, "u2").isOk());
+  taken->log.reset();
+  auto again = second->load("s1", 9);
+  ASSERT_TRUE(again.isOk()) << again.status();
+  EXPECT_EQ(updates(*again), (std::vector<std::string>{"u1", "u2"}));
+}
+
+}  // namespace
+}  // namespace semmap::persist

@@ -4,10 +4,18 @@
 /// The append-only journal of one session: what was fused since its last
 /// snapshot, one checksummed record per acknowledged frame.
 ///
-/// File layout (little-endian), version 1:
-///   header  "SEMMAPJL" | u32 format version | u32 reserved (0)
+/// File layout (little-endian), version 2:
+///   header  "SEMMAPJL" | u32 format version | u32 reserved (0) |
+///           u64 generation
 ///   record  u32 payload bytes | u32 CRC-32C | u64 sequence | u32 type |
 ///           payload
+/// Version 1 (still read; tests/common/persist/testdata/journal_v1.smj) has
+/// the 16-byte header without the generation, which reads as 0.
+///
+/// The generation is the fencing token of the writer that started the file
+/// (a cluster replica's ownership of the session, docs/operations.md; 0 for
+/// a single server): a writer whose generation is lower than the one on
+/// disk has lost the session and is refused (see SessionLog).
 /// The CRC covers the length, sequence, type and payload, so a record with
 /// a torn or flipped length is caught too. Sequences are session-wide: they
 /// keep increasing across snapshots (a snapshot stores the last sequence it
@@ -59,8 +67,10 @@ enum class FsyncPolicy {
 std::string_view toString(FsyncPolicy policy);  ///< "always" / "everysec" / "no"
 std::optional<FsyncPolicy> parseFsyncPolicy(std::string_view text);
 
-inline constexpr std::uint32_t kJournalFormatVersion = 1;
-inline constexpr std::size_t kJournalHeaderBytes = 16;
+inline constexpr std::uint32_t kJournalFormatVersion = 2;
+/// The header of the current version; version 1's has 16 bytes.
+inline constexpr std::size_t kJournalHeaderBytes = 24;
+inline constexpr std::size_t kJournalHeaderBytesV1 = 16;
 inline constexpr std::size_t kRecordHeaderBytes = 20;
 /// Longer records are taken as corruption (a frame update is a few MB at
 /// most).
@@ -72,7 +82,7 @@ struct JournalRecord {
   std::string payload;
 };
 
-std::string encodeJournalHeader();
+std::string encodeJournalHeader(std::uint64_t generation = 0);
 std::string encodeJournalRecord(std::uint64_t sequence, std::uint32_t type,
                                 std::string_view payload);
 
@@ -90,6 +100,8 @@ struct JournalTail {
 };
 
 struct JournalContents {
+  std::uint32_t version = kJournalFormatVersion;
+  std::uint64_t generation = 0;        ///< 0 in version 1 files
   std::vector<JournalRecord> records;  ///< the valid prefix, in order
   std::uint64_t valid_bytes = 0;       ///< header plus the valid records
   JournalTail tail;
@@ -100,6 +112,12 @@ struct JournalContents {
 /// header reads as empty with the bytes dropped (a crash while the journal
 /// was created). `source` names the file in messages.
 Result<JournalContents> parseJournal(std::string_view bytes, std::string_view source);
+
+/// The generation in the header of the journal at `path`, read directly
+/// from the disk (the fencing check of a cluster writer, before it appends
+/// or snapshots): 0 for a version 1 file, kNotFound without the file,
+/// kDataLoss for a foreign or torn header.
+Result<std::uint64_t> readJournalGeneration(const std::string& path);
 
 /// Appends records to one journal file under a fsync policy. Thread safe:
 /// append() from one writer at a time (a session's lane) and syncIfDirty()
@@ -116,16 +134,15 @@ class JournalWriter {
   /// Opens an existing journal whose first `valid_bytes` bytes were checked
   /// by parseJournal (a longer file is truncated to them first, dropping a
   /// torn tail) and whose next record gets `next_sequence`.
-  static Result<std::unique_ptr<JournalWriter>> openExisting(FileSystem& fs,
-                                                             const std::string& path,
-                                                             std::uint64_t valid_bytes,
-                                                             std::uint64_t next_sequence,
-                                                             FsyncPolicy policy);
-  /// Replaces `path` atomically with an empty journal (header only) and
-  /// opens it.
+  static Result<std::unique_ptr<JournalWriter>> openExisting(
+      FileSystem& fs, const std::string& path, std::uint64_t valid_bytes,
+      std::uint64_t next_sequence, FsyncPolicy policy, std::uint64_t generation = 0);
+  /// Replaces `path` atomically with an empty journal (header only, with
+  /// `generation`) and opens it.
   static Result<std::unique_ptr<JournalWriter>> create(FileSystem& fs, const std::string& path,
                                                        std::uint64_t next_sequence,
-                                                       FsyncPolicy policy);
+                                                       FsyncPolicy policy,
+                                                       std::uint64_t generation = 0);
 
   /// Appends one record with the next sequence (returned); under kAlways
   /// also syncs. On error nothing is promised about the record.

@@ -70,18 +70,25 @@ class SessionLog {
   std::uint64_t lastSequence() const;
   /// OK, or the disk error that stopped the log.
   Status failure() const;
+  /// The writer's fencing generation (0 = a single server, never fenced).
+  std::uint64_t generation() const { return generation_; }
+  /// kUnavailable when the journal on disk carries a newer generation than
+  /// this writer's (another replica took the session over); appendFrame()
+  /// and snapshot() check it first. Reads the header from the disk.
+  Status checkFence() const;
 
  private:
   friend class SessionStore;
   SessionLog(std::shared_ptr<FileSystem> fs, std::string id, std::string folder, FsyncPolicy policy,
              std::shared_ptr<JournalWriter> journal, std::uint64_t snapshot_sequence,
-             class JournalSyncer* syncer);
+             class JournalSyncer* syncer, std::uint64_t generation);
 
   const std::shared_ptr<FileSystem> fs_;
   const std::string id_;
   const std::string folder_;
   const FsyncPolicy policy_;
   JournalSyncer* const syncer_;
+  const std::uint64_t generation_;
   mutable std::mutex mutex_;
   std::shared_ptr<JournalWriter> journal_;
   std::uint64_t snapshot_sequence_;
@@ -114,10 +121,12 @@ class SessionStore {
   /// crash during create() leaves; create() reuses it).
   bool contains(const std::string& id);
 
-  /// Persists a new session: its first snapshot and an empty journal.
+  /// Persists a new session: its first snapshot and an empty journal of
+  /// `generation` (the writer's fencing token; 0 = a single server).
   /// kAlreadyExists when the id has files.
   Result<std::shared_ptr<SessionLog>> create(const SessionMetadata& meta,
-                                             std::string_view map_bytes);
+                                             std::string_view map_bytes,
+                                             std::uint64_t generation = 0);
 
   struct Loaded {
     SessionMetadata meta;   ///< as of the snapshot
@@ -127,9 +136,13 @@ class SessionStore {
     JournalTail tail;                 ///< what was dropped (already logged)
     std::shared_ptr<SessionLog> log;  ///< appends after `records`
   };
-  /// Reads a session for restoring. kNotFound without a snapshot; the
-  /// snapshot's own errors (kDataLoss for corruption) otherwise.
-  Result<Loaded> load(const std::string& id);
+  /// Reads a session for restoring, for a writer of `generation` (0 = a
+  /// single server). kNotFound without a snapshot; the snapshot's own
+  /// errors (kDataLoss for corruption) otherwise; kUnavailable when the
+  /// journal carries a newer generation. A journal of another generation
+  /// is rewritten with this one's header (same records), which fences its
+  /// previous writer.
+  Result<Loaded> load(const std::string& id, std::uint64_t generation = 0);
 
   /// Deletes a session's files.
   Status remove(const std::string& id);

@@ -86,6 +86,26 @@ struct ServerOptions {
   /// Worker threads for labelling and fusion; 0 = all cores.
   int threads = 0;
   double shutdown_grace_s = kDefaultShutdownGraceS;
+  /// At shutdown (SIGTERM), how long health and /readyz say NOT_SERVING
+  /// while calls are still taken, before new frames are refused: one or two
+  /// proxy check intervals let the proxy move new calls first. 0 = refuse
+  /// at once (a single server).
+  double drain_delay_s = 0.0;
+
+  // ---- cluster (docs/operations.md "Replicas behind a proxy")
+  /// etcd client URL (http://HOST:PORT): set = this server is one replica of
+  /// a cluster sharing --data-dir; each session is owned through an etcd
+  /// lease, restored on its first call, and fenced by a generation. Empty =
+  /// a single server that owns its data folder.
+  std::string etcd_endpoint;
+  /// The address peers and clients reach this replica's gRPC port at, told
+  /// to callers of sessions it owns. Empty = the listen address (with the
+  /// real port) when that is not a wildcard.
+  std::string advertise_address;
+  /// Seconds a replica's ownership survives without a keep-alive (a crash,
+  /// a stall, a partition): how long its sessions wait before another
+  /// replica takes them over.
+  int lease_ttl_s = 10;
   std::string log_level = "info";  ///< spdlog level name
 
   /// Valid depth range applied to incoming frames.

@@ -76,6 +76,12 @@ class ServiceCore {
   /// Snapshots every changed session (clean shutdown, after the pool
   /// drained).
   void snapshotAll();
+  /// With --etcd: become a replica reachable at `advertise_address`
+  /// (SessionDurability::joinCluster); before restoreSessions().
+  /// kFailedPrecondition without --data-dir.
+  Status joinCluster(const std::string& advertise_address);
+  /// Releases every session's ownership (drain, after snapshotAll()).
+  void leaveCluster();
 
   // ---- observability
   /// Server-wide statistics: admin only (kPermissionDenied otherwise).

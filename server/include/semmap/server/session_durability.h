@@ -36,6 +36,7 @@
 #include "semmap/persist/session_store.h"
 #include "semmap/server/session.h"
 #include "semmap/server/session_manager.h"
+#include "semmap/server/session_ownership.h"
 
 namespace semmap::server {
 
@@ -97,15 +98,36 @@ class SessionDurability {
 
   persist::SessionStore& store() { return *store_; }
 
+  // ---- cluster (--etcd): docs/operations.md "Replicas behind a proxy"
+  /// Becomes one replica of a cluster: from now on a session is loaded,
+  /// created or written only while this replica owns it in etcd (its
+  /// generation fences the files), nothing is restored at start (each
+  /// session on its first call), and a lost lease unloads every session.
+  /// Called once by the server before restoreAll(), when its address is
+  /// known.
+  Status joinCluster(const std::string& advertise_address);
+  bool clustered() const { return ownership_ != nullptr; }
+  /// Drain: releases every ownership (after snapshotAll()).
+  void leaveCluster();
+  /// Sessions this replica owns (0 without a cluster).
+  std::size_t ownedSessions() const;
+
  private:
   SessionDurability(ServiceContext& context, std::unique_ptr<persist::SessionStore> store);
   persist::SessionMetadata metadataOf(Session& session);
-  Result<std::shared_ptr<Session>> load(const std::string& id);
+  Result<std::shared_ptr<Session>> load(const std::string& id, std::int64_t generation);
+  /// Forgets the in-memory copy of a session this replica no longer owns
+  /// (its files stay; its streams end).
+  void evict(const std::shared_ptr<Session>& session, std::string_view why);
   void unloadIdle();
+  /// Gives up the idle sessions a peer asked for (SessionOwnership
+  /// hand-over): snapshot, unload, release.
+  void handOver();
   void applyRetention();
 
   ServiceContext& ctx_;
   std::unique_ptr<persist::SessionStore> store_;
+  std::unique_ptr<SessionOwnership> ownership_;
   std::mutex load_mutex_;  ///< one load (and retention pass) at a time
   std::atomic<bool> restoring_{true};
   std::chrono::steady_clock::time_point last_retention_check_{};
