@@ -144,3 +144,33 @@ TEST(ServerOptions, NonLoopbackIsRefusedWithoutTls) {
 
 }  // namespace
 }  // namespace semmap::server
+
+namespace semmap::server {
+namespace {
+
+TEST(ServerArgs, ClusterOptions) {
+  auto ok = parseServerArgs({"--data-dir", "/tmp", "--etcd", "http://127.0.0.1:2379", "--advertise",
+                             "r1:50051", "--lease-ttl-s", "5", "--drain-delay-s", "1.5"});
+  ASSERT_OK(ok.status());
+  EXPECT_EQ(ok->options.etcd_endpoint, "http://127.0.0.1:2379");
+  EXPECT_EQ(ok->options.advertise_address, "r1:50051");
+  EXPECT_EQ(ok->options.lease_ttl_s, 5);
+  EXPECT_DOUBLE_EQ(ok->options.drain_delay_s, 1.5);
+  // Ownership is of files the replicas share: no data folder, no cluster.
+  EXPECT_STATUS_CODE(parseServerArgs({"--etcd", "http://127.0.0.1:2379"}).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(parseServerArgs({"--data-dir", "/tmp", "--etcd", "127.0.0.1:2379"}).status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(parseServerArgs({"--data-dir", "/tmp", "--etcd", "http://127.0.0.1:2379",
+                                      "--lease-ttl-s", "1"})
+                         .status(),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(parseServerArgs({"--drain-delay-s", "-1"}).status(),
+                     StatusCode::kInvalidArgument);
+  ServerOptions defaults;
+  EXPECT_TRUE(defaults.etcd_endpoint.empty()) << "a single server by default";
+  EXPECT_EQ(defaults.drain_delay_s, 0.0);
+}
+
+}  // namespace
+}  // namespace semmap::server
