@@ -8,10 +8,7 @@
 #include <cstdio>
 #include <limits>
 #include <memory>
-#include <queue>
-#include <random>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "cli/cli_util.h"
@@ -19,6 +16,9 @@
 #include "cli/object_scene_cli.h"
 #include "semmap/core/timer.h"
 #include "semmap/datasets/frame_source.h"
+#include "semmap/eval/fusion_variant.h"
+#include "semmap/eval/object_provenance.h"
+#include "semmap/eval/pose_noise.h"
 #include "semmap/eval/segmentation_metrics.h"
 #include "semmap/forest/fast_labeller.h"
 #include "semmap/forest/forest_io.h"
@@ -36,87 +36,6 @@ namespace semmap::cli {
 namespace {
 
 constexpr const char* kCmd = "eval3d";
-
-/// One map configuration evaluated against the same 2D labels.
-struct Variant {
-  std::string name;
-  UpdateRule rule = UpdateRule::kProper;
-  ObservationMode model = ObservationMode::kPerFrameAverage;
-  int evidence_cap = MapOptions::kDefaultEvidenceCap;
-  VoxelPrior voxel_prior = MapOptions{}.voxel_prior;
-  double pose_sigma_m = 0.0;    ///< per-axis translation noise σ
-  double pose_sigma_deg = 0.0;  ///< rotation noise σ (angle about a random axis)
-};
-
-/// "rule:model[:mm:deg][:cap=K][:prior=P]", e.g. "proper:average",
-/// "thesis:independent:5:1" or "proper:average:cap=0:prior=uniform" (the map
-/// before the evidence cap). Unset parts take the MapOptions defaults.
-Result<Variant> parseVariant(const std::string& text) {
-  constexpr const char* kForm = "rule:model[:mm:deg][:cap=K][:prior=uniform|labeller]";
-  Variant v;
-  v.name = text;
-  std::vector<std::string> parts;
-  for (const std::string& part : split(text, ':')) {
-    if (part.rfind("cap=", 0) == 0) {
-      // Range-checked by MapOptions::validate when the variant's map is made.
-      SEMMAP_ASSIGN_OR_RETURN(const long long cap, parseInt(part.substr(4), "--variants cap"));
-      v.evidence_cap = static_cast<int>(std::clamp<long long>(cap, std::numeric_limits<int>::min(),
-                                                              std::numeric_limits<int>::max()));
-    } else if (part.rfind("prior=", 0) == 0) {
-      const auto prior = parseVoxelPrior(part.substr(6));
-      if (!prior)
-        return invalidArgumentError("--variants: '" + part +
-                                    "' is not prior=uniform or prior=labeller");
-      v.voxel_prior = *prior;
-    } else {
-      parts.push_back(part);
-    }
-  }
-  if (parts.size() != 2 && parts.size() != 4) {
-    return invalidArgumentError("--variants: '" + text + "' is not " + kForm);
-  }
-  const auto rule = parseUpdateRule(parts[0]);
-  if (!rule)
-    return invalidArgumentError("--variants: '" + parts[0] +
-                                "' is not an update rule (proper, thesis)");
-  const auto model = parseObservationMode(parts[1]);
-  if (!model) {
-    return invalidArgumentError("--variants: '" + parts[1] +
-                                "' is not an observation model (independent, average)");
-  }
-  v.rule = *rule;
-  v.model = *model;
-  if (parts.size() == 4) {
-    SEMMAP_ASSIGN_OR_RETURN(const double mm, parseDouble(parts[2], "--variants pose noise mm"));
-    SEMMAP_ASSIGN_OR_RETURN(const double deg,
-                            parseDouble(parts[3], "--variants pose noise degrees"));
-    if (!(mm >= 0.0 && mm <= 1000.0) || !(deg >= 0.0 && deg <= 90.0)) {
-      return invalidArgumentError("--variants: pose noise " + parts[2] + " mm, " + parts[3] +
-                                  " deg is not in [0, 1000] mm × [0, 90] deg");
-    }
-    v.pose_sigma_m = mm * 1e-3;
-    v.pose_sigma_deg = deg;
-  }
-  return v;
-}
-
-/// The pose the robot believes it had: the true pose perturbed by i.i.d.
-/// Gaussian noise per frame (deterministic in seed and frame).
-Eigen::Isometry3d noisyPose(const Eigen::Isometry3d& T_W_C, const Variant& v, std::size_t frame,
-                            std::uint64_t seed) {
-  if (v.pose_sigma_m == 0.0 && v.pose_sigma_deg == 0.0) return T_W_C;
-  std::mt19937_64 rng(seed * 1000003u + frame * 7919u + 17u);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  const Eigen::Vector3d dt(normal(rng), normal(rng), normal(rng));
-  Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
-  if (axis.norm() < 1e-9) axis = Eigen::Vector3d::UnitZ();
-  const double angle = normal(rng) * v.pose_sigma_deg * M_PI / 180.0;
-  Eigen::Isometry3d T = T_W_C;
-  T.translation() += dt * v.pose_sigma_m;
-  T.linear() = (Eigen::AngleAxisd(angle, axis.normalized()) * Eigen::Quaterniond(T_W_C.linear()))
-                   .toRotationMatrix();
-  return T;
-}
 
 std::string pct(double v) {
   if (!std::isfinite(v)) return "    -";
@@ -174,7 +93,8 @@ std::string sideBySide(const PairedEvaluation& eval, const ClassTable& classes,
   return out;
 }
 
-int runEval3d(const std::vector<std::string>& args) {
+/// Every option of `semmap eval3d`, with its default.
+ArgParser eval3dParser() {
   ArgParser p("semmap eval3d",
               "Fuse a test sequence's forest labels into maps and compare the back-projected 3D "
               "labels with the "
@@ -233,318 +153,311 @@ int runEval3d(const std::vector<std::string>& args) {
            "write per-variant tables (JSON) and the first map's PLY, objects and top-down PNG");
   p.option("threads", "N", "worker threads for labelling and training, 0 = all cores", "0");
   addProgressOptions(p);
-  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
-  // Before the long part, so a bad folder fails in a second, not after the
-  // fusion.
-  if (p.has("out-dir")) {
-    if (const Status s = ensureDirectory(p.get("out-dir")); !s.isOk()) return reportError(kCmd, s);
+  return p;
+}
+
+/// One run of `semmap eval3d`: each step a method, called in order by
+/// run(), each filling the members the later steps read. Any error ends
+/// the run; run()'s caller reports it.
+class Eval3d {
+ public:
+  explicit Eval3d(const ArgParser& p) : p_(p) {}
+
+  Status run() {
+    // Before the long part, so a bad folder fails in a second, not after
+    // the fusion.
+    if (p_.has("out-dir")) SEMMAP_RETURN_IF_ERROR(ensureDirectory(p_.get("out-dir")));
+    SEMMAP_ASSIGN_OR_RETURN(threads_, p_.getInt("threads"));
+    SEMMAP_RETURN_IF_ERROR(openTestSequence());
+    SEMMAP_RETURN_IF_ERROR(loadOrTrainForest());
+    SEMMAP_RETURN_IF_ERROR(makeMaps());
+    SEMMAP_RETURN_IF_ERROR(readObjectOptions());
+    SEMMAP_RETURN_IF_ERROR(labelAndFuse());
+    for (const Mapper& mapper : mappers_) indexes_.push_back(MapIndex::build(mapper.map()));
+    SEMMAP_RETURN_IF_ERROR(findWhereObjects());
+    SEMMAP_RETURN_IF_ERROR(backProjectAndCompare());
+    printTables();
+    if (where_class_) SEMMAP_RETURN_IF_ERROR(printWhere());
+    if (object_eval_) SEMMAP_RETURN_IF_ERROR(evaluateObjects());
+    if (p_.has("out-dir")) SEMMAP_RETURN_IF_ERROR(writeOutputs(p_.get("out-dir")));
+    return okStatus();
   }
 
-  auto threads = p.getInt("threads");
-  if (!threads.isOk()) return reportError(kCmd, threads.status());
-
-  // --- the test frames -------------------------------------------------
-  std::unique_ptr<FrameSource> test;
-  if (p.has("synth-seed")) {
-    auto seeds = parseSeeds(p.get("synth-seed"), "--synth-seed");
-    if (!seeds.isOk()) return reportError(kCmd, seeds.status());
-    auto so = synthOptions(p);
-    if (!so.isOk()) return reportError(kCmd, so.status());
-    auto seq = synth::makeSequence(*so, seeds->front());
-    if (!seq.isOk()) return reportError(kCmd, seq.status());
-    test = synth::makeFrameSource(std::move(*seq));
-  } else if (p.has("data")) {
-    auto src = openSelectedDataset(p, "data", "frames");
-    if (!src.isOk()) return reportError(kCmd, src.status());
-    test = std::move(*src);
-  } else {
-    return reportError(kCmd,
-                       invalidArgumentError("--data or --synth-seed: a test sequence is required"));
-  }
-  if (test->size() == 0)
-    return reportError(kCmd, invalidArgumentError("the test sequence has no frames"));
-  if (!test->classTable())
-    return reportError(kCmd, invalidArgumentError(test->path() + ": no labels"));
-  if (!test->hasPoses())
-    return reportError(kCmd, invalidArgumentError(test->path() + ": no poses"));
-
-  // --- the forest --------------------------------------------------------
-  std::shared_ptr<const RandomForest> forest;
-  Stopwatch clock;
-  if (p.has("model")) {
-    auto loaded = loadForest(p.get("model"));
-    if (!loaded.isOk()) return reportError(kCmd, loaded.status());
-    forest = *loaded;
-  } else {
-    std::vector<std::unique_ptr<FrameSource>> train_sources;
-    if (p.has("train-synth-seeds")) {
-      const Status s = appendSynthSources(p, "train-synth-seeds", train_sources);
-      if (!s.isOk()) return reportError(kCmd, s);
-    } else if (p.has("train-data")) {
-      auto src = openSelectedDataset(p, "train-data", "train-frames");
-      if (!src.isOk()) return reportError(kCmd, src.status());
-      train_sources.push_back(std::move(*src));
+ private:
+  /// --synth-seed's first scene, or --data: labelled and posed.
+  Status openTestSequence() {
+    if (p_.has("synth-seed")) {
+      SEMMAP_ASSIGN_OR_RETURN(const std::vector<std::uint64_t> seeds,
+                              parseSeeds(p_.get("synth-seed"), "--synth-seed"));
+      SEMMAP_ASSIGN_OR_RETURN(const synth::SequenceOptions so, synthOptions(p_));
+      SEMMAP_ASSIGN_OR_RETURN(auto seq, synth::makeSequence(so, seeds.front()));
+      test_ = synth::makeFrameSource(std::move(seq));
+    } else if (p_.has("data")) {
+      SEMMAP_ASSIGN_OR_RETURN(test_, openSelectedDataset(p_, "data", "frames"));
     } else {
-      return reportError(
-          kCmd, invalidArgumentError("--model, --train-data or --train-synth-seeds is required"));
+      return invalidArgumentError("--data or --synth-seed: a test sequence is required");
+    }
+    if (test_->size() == 0) return invalidArgumentError("the test sequence has no frames");
+    if (!test_->classTable()) return invalidArgumentError(test_->path() + ": no labels");
+    if (!test_->hasPoses()) return invalidArgumentError(test_->path() + ": no poses");
+    return okStatus();
+  }
+
+  /// --model, else a forest trained on --train-synth-seeds or --train-data;
+  /// its class table must be the test sequence's.
+  Status loadOrTrainForest() {
+    if (p_.has("model")) {
+      SEMMAP_ASSIGN_OR_RETURN(forest_, loadForest(p_.get("model")));
+    } else {
+      SEMMAP_RETURN_IF_ERROR(trainForestHere());
+    }
+    const ClassTable& classes = forest_->classes();
+    if (classes.size() != test_->classTable()->size()) {
+      return invalidArgumentError(
+          "the test set's class table (" + std::to_string(test_->classTable()->size()) +
+          " classes) differs from the model's (" + std::to_string(classes.size()) + ")");
+    }
+    return okStatus();
+  }
+
+  Status trainForestHere() {
+    Stopwatch clock;
+    std::vector<std::unique_ptr<FrameSource>> train_sources;
+    if (p_.has("train-synth-seeds")) {
+      SEMMAP_RETURN_IF_ERROR(appendSynthSources(p_, "train-synth-seeds", train_sources));
+    } else if (p_.has("train-data")) {
+      SEMMAP_ASSIGN_OR_RETURN(auto src, openSelectedDataset(p_, "train-data", "train-frames"));
+      train_sources.push_back(std::move(src));
+    } else {
+      return invalidArgumentError("--model, --train-data or --train-synth-seeds is required");
     }
     std::vector<const FrameSource*> raw;
     for (const auto& s : train_sources) raw.push_back(s.get());
-    auto data = trainingDataFromSources(raw);
-    if (!data.isOk()) return reportError(kCmd, data.status());
+    SEMMAP_ASSIGN_OR_RETURN(const TrainingData data, trainingDataFromSources(raw));
     TrainOptions to;
-    auto get = [&](const char* name, int& field) -> Status {
-      SEMMAP_ASSIGN_OR_RETURN(field, p.getInt(name));
-      return okStatus();
-    };
-    for (const auto& [name, field] :
-         std::vector<std::pair<const char*, int*>>{{"trees", &to.trees.num_trees},
-                                                   {"pixels", &to.trees.pixels_per_image},
-                                                   {"candidates", &to.trees.candidates_per_family},
-                                                   {"min-support", &to.trees.min_support},
-                                                   {"max-depth", &to.trees.max_depth}}) {
-      if (const Status s = get(name, *field); !s.isOk()) return reportError(kCmd, s);
-    }
-    auto seed = p.getInt("train-seed");
-    if (!seed.isOk()) return reportError(kCmd, seed.status());
-    to.trees.seed = static_cast<std::uint64_t>(std::max(0, *seed));
-    to.threads = *threads;
-    to.show_progress = !p.flagSet("quiet");
-    std::fprintf(stderr, "training on %zu images...\n", data->num_images);
-    auto trained = trainForest(*data, to);
-    if (!trained.isOk()) return reportError(kCmd, trained.status());
-    forest = std::make_shared<const RandomForest>(std::move(*trained));
+    SEMMAP_ASSIGN_OR_RETURN(to.trees.num_trees, p_.getInt("trees"));
+    SEMMAP_ASSIGN_OR_RETURN(to.trees.pixels_per_image, p_.getInt("pixels"));
+    SEMMAP_ASSIGN_OR_RETURN(to.trees.candidates_per_family, p_.getInt("candidates"));
+    SEMMAP_ASSIGN_OR_RETURN(to.trees.min_support, p_.getInt("min-support"));
+    SEMMAP_ASSIGN_OR_RETURN(to.trees.max_depth, p_.getInt("max-depth"));
+    SEMMAP_ASSIGN_OR_RETURN(const int seed, p_.getInt("train-seed"));
+    to.trees.seed = static_cast<std::uint64_t>(std::max(0, seed));
+    to.threads = threads_;
+    to.show_progress = !p_.flagSet("quiet");
+    std::fprintf(stderr, "training on %zu images...\n", data.num_images);
+    SEMMAP_ASSIGN_OR_RETURN(RandomForest trained, trainForest(data, to));
+    forest_ = std::make_shared<const RandomForest>(std::move(trained));
     std::fprintf(stderr, "trained in %.1f s\n", clock.elapsedS());
-    if (p.has("save-model")) {
-      if (const Status s = saveForest(*forest, p.get("save-model")); !s.isOk())
-        return reportError(kCmd, s);
-    }
-  }
-  const ClassTable& classes = forest->classes();
-  if (classes.size() != test->classTable()->size()) {
-    return reportError(kCmd, invalidArgumentError("the test set's class table (" +
-                                                  std::to_string(test->classTable()->size()) +
-                                                  " classes) differs from the model's (" +
-                                                  std::to_string(classes.size()) + ")"));
+    if (p_.has("save-model")) SEMMAP_RETURN_IF_ERROR(saveForest(*forest_, p_.get("save-model")));
+    return okStatus();
   }
 
-  // --- the maps ------------------------------------------------------------
-  std::vector<Variant> variants;
-  for (const std::string& text : split(p.get("variants"), ',')) {
-    auto v = parseVariant(std::string(trim(text)));
-    if (!v.isOk()) return reportError(kCmd, v.status());
-    variants.push_back(*v);
-  }
-  if (variants.empty()) return reportError(kCmd, invalidArgumentError("--variants: none given"));
-  auto voxel = p.getDouble("voxel-size");
-  if (!voxel.isOk()) return reportError(kCmd, voxel.status());
-  auto noise_seed = p.getInt("noise-seed");
-  if (!noise_seed.isOk()) return reportError(kCmd, noise_seed.status());
-  auto max_range = p.getDouble("max-range");
-  if (!max_range.isOk()) return reportError(kCmd, max_range.status());
-  // The fast labeller is bit-identical to the reference at stride 1.
-  FastLabellerOptions lo;
-  lo.threads = *threads;
-  auto labeller = FastLabeller::create(forest, lo);
-  if (!labeller.isOk()) return reportError(kCmd, labeller.status());
-  const auto shared_labeller = std::make_shared<const FastLabeller>(std::move(*labeller));
-  // One mapper per variant; the first one's labelling is fused into all.
-  std::vector<Mapper> mappers;
-  auto mapOptions = [&](const Variant& v) {
+  MapOptions mapOptions(const FusionVariant& v) const {
     MapOptions mo;
-    mo.voxel_size_m = *voxel;
-    mo.max_range_m = static_cast<float>(*max_range);
-    mo.update_rule = v.rule;
-    mo.observation_mode = v.model;
-    mo.evidence_cap = v.evidence_cap;
-    mo.voxel_prior = v.voxel_prior;
-    mo.free_space = p.flagSet("free-space");
-    return mo;
-  };
-  for (const Variant& v : variants) {
-    auto map = SemanticMap::create(mapOptions(v), classes, ModelInfo{"forest", "eval3d"});
-    if (!map.isOk()) return reportError(kCmd, map.status());
-    mappers.emplace_back(std::move(*map), shared_labeller);
+    mo.voxel_size_m = voxel_m_;
+    mo.max_range_m = static_cast<float>(max_range_m_);
+    mo.free_space = p_.flagSet("free-space");
+    return v.applyTo(mo);
   }
 
-  // Object confidence: --calibration, or MODEL.calib beside the model.
-  auto calibration = loadCalibrationOption(p, p.has("model") ? p.get("model") : std::string());
-  if (!calibration.isOk()) return reportError(kCmd, calibration.status());
-  const ObjectCalibration* cal = *calibration ? &**calibration : nullptr;
-  auto qopt = readObjectQueryOptions(p);
-  if (!qopt.isOk()) return reportError(kCmd, qopt.status());
-  auto conf = readConfidenceOptions(p);
-  if (!conf.isOk()) return reportError(kCmd, conf.status());
-  auto match_options = readObjectMatchOptions(p);
-  if (!match_options.isOk()) return reportError(kCmd, match_options.status());
-  const bool object_eval = p.flagSet("object-eval");
-  TruthObjectOptions truth_options;
-  truth_options.cell_m = *voxel;
-  std::optional<TruthObjectAccumulator> truth;
-  std::optional<ClassId> where_class;
-  if (p.has("where")) {
-    where_class = classes.find(p.get("where"));
-    if (!where_class)
-      return reportError(kCmd, invalidArgumentError("--where: no class '" + p.get("where") + "'"));
+  /// One mapper per --variants entry, all sharing one labeller.
+  Status makeMaps() {
+    SEMMAP_ASSIGN_OR_RETURN(variants_, parseFusionVariants(p_.get("variants")));
+    SEMMAP_ASSIGN_OR_RETURN(voxel_m_, p_.getDouble("voxel-size"));
+    SEMMAP_ASSIGN_OR_RETURN(const int noise_seed, p_.getInt("noise-seed"));
+    noise_seed_ = static_cast<std::uint64_t>(noise_seed);
+    SEMMAP_ASSIGN_OR_RETURN(max_range_m_, p_.getDouble("max-range"));
+    // The fast labeller is bit-identical to the reference at stride 1.
+    FastLabellerOptions lo;
+    lo.threads = threads_;
+    SEMMAP_ASSIGN_OR_RETURN(FastLabeller labeller, FastLabeller::create(forest_, lo));
+    labeller_ = std::make_shared<const FastLabeller>(std::move(labeller));
+    for (const FusionVariant& v : variants_) {
+      SEMMAP_ASSIGN_OR_RETURN(
+          SemanticMap map,
+          SemanticMap::create(mapOptions(v), forest_->classes(), ModelInfo{"forest", "eval3d"}));
+      mappers_.emplace_back(std::move(map), labeller_);
+    }
+    return okStatus();
   }
-  if (where_class || object_eval) truth.emplace(truth_options);
 
-  std::vector<cv::Mat> labels_2d(test->size());
-  double label_ms = 0.0, fuse_ms = 0.0;
-  ProgressReporter progress("eval3d: fusing", test->size(), "frames", progressOptions(p));
-  for (std::size_t i = 0; i < test->size(); ++i) {
-    auto frame = test->read(i);
-    if (!frame.isOk()) return reportError(kCmd, frame.status());
-    Stopwatch t;
-    auto labelling = mappers.front().label(*frame);
-    if (!labelling.isOk()) return reportError(kCmd, labelling.status());
-    label_ms += t.elapsedMs();
-    labels_2d[i] = labelling->labels.clone();
-    t.reset();
-    for (std::size_t m = 0; m < mappers.size(); ++m) {
-      RgbdFrame noisy = *frame;
-      noisy.T_W_C =
-          noisyPose(*frame->T_W_C, variants[m], i, static_cast<std::uint64_t>(*noise_seed));
-      if (const Status s = mappers[m].fuse(noisy, *labelling); !s.isOk())
-        return reportError(kCmd, s);
+  /// Object confidence (--calibration, or MODEL.calib beside the model),
+  /// the query and match options, --where and --object-eval.
+  Status readObjectOptions() {
+    SEMMAP_ASSIGN_OR_RETURN(calibration_,
+                            loadCalibrationOption(p_, p_.has("model") ? p_.get("model") : ""));
+    SEMMAP_ASSIGN_OR_RETURN(qopt_, readObjectQueryOptions(p_));
+    SEMMAP_ASSIGN_OR_RETURN(conf_, readConfidenceOptions(p_));
+    SEMMAP_ASSIGN_OR_RETURN(match_options_, readObjectMatchOptions(p_));
+    object_eval_ = p_.flagSet("object-eval");
+    truth_options_.cell_m = voxel_m_;
+    if (p_.has("where")) {
+      where_class_ = forest_->classes().find(p_.get("where"));
+      if (!where_class_) return invalidArgumentError("--where: no class '" + p_.get("where") + "'");
     }
-    fuse_ms += t.elapsedMs();
-    if (truth) truth->add(*frame);
-    progress.update(i + 1);
+    if (where_class_ || object_eval_) truth_.emplace(truth_options_);
+    return okStatus();
   }
-  progress.finish();
 
-  std::vector<MapIndex> indexes;
-  for (const Mapper& mapper : mappers) indexes.push_back(MapIndex::build(mapper.map()));
+  const ObjectCalibration* calibration() const { return calibration_ ? &*calibration_ : nullptr; }
 
-  // "Where is the <class>" on the first map, and for the objects shown, what
-  // the labelled pixels that land in their voxels really are (the truth
-  // projected with the poses the map was fused with), how many frames and
-  // pixels saw them, from what range, and what the 2D forest said there.
-  std::vector<MapObject> found;
-  std::vector<std::vector<std::uint32_t>> found_voxels;
-  std::size_t shown = 0;
-  struct Diagnosis {
-    std::vector<std::uint64_t> truth;   ///< per class, then one slot for unlabelled
-    std::vector<std::uint64_t> forest;  ///< 2D labels, same layout
-    std::uint64_t pixels = 0;
-    std::size_t frames = 0;
-    std::int64_t last_frame = -1;
-    double range_sum_m = 0.0;
-    double range_min_m = std::numeric_limits<double>::infinity();
-    double range_max_m = 0.0;
-  };
-  std::vector<Diagnosis> diagnoses;
-  std::vector<std::int32_t> shown_object_of;  // per voxel of the first map: shown object or -1
-  if (where_class) {
-    auto scored = scoredObjects(indexes.front(), *where_class, *qopt, cal, *conf);
-    if (!scored.isOk()) return reportError(kCmd, scored.status());
-    found = std::move(scored->objects);
-    found_voxels = std::move(scored->voxels);
-    auto show = p.getInt("where-show");
-    if (!show.isOk()) return reportError(kCmd, show.status());
-    shown = std::min<std::size_t>(found.size(), static_cast<std::size_t>(std::max(0, *show)));
-    diagnoses.resize(shown);
-    for (Diagnosis& d : diagnoses) {
-      d.truth.assign(classes.size() + 1, 0);
-      d.forest.assign(classes.size() + 1, 0);
-    }
-    shown_object_of.assign(indexes.front().size(), -1);
-    for (std::size_t k = 0; k < shown; ++k) {
-      for (const std::uint32_t v : found_voxels[k])
-        shown_object_of[v] = static_cast<std::int32_t>(k);
-    }
+  /// The frame as the map of variant m believes it was posed.
+  Eigen::Isometry3d believedPose(const RgbdFrame& frame, std::size_t m, std::size_t i) const {
+    return perturbPose(*frame.T_W_C, variants_[m].pose_noise, i, noise_seed_);
   }
-  auto diagnose = [&](const RgbdFrame& frame, const cv::Mat& labels_2d_frame,
-                      const Eigen::Isometry3d& T_W_C, std::size_t frame_index) {
-    if (shown == 0) return;
-    const auto slot = [&](std::uint16_t label) {
-      return label < classes.size() ? static_cast<std::size_t>(label)
-                                    : static_cast<std::size_t>(classes.size());
-    };
-    for (int v = 0; v < frame.depth_m.rows; ++v) {
-      for (int u = 0; u < frame.depth_m.cols; ++u) {
-        const float d = frame.depth_m.at<float>(v, u);
-        if (!(d > 0.0f)) continue;
-        const std::int32_t voxel =
-            indexes.front().findPoint(T_W_C * frame.camera.backProject(u, v, d));
-        if (voxel < 0) continue;
-        const std::int32_t k = shown_object_of[static_cast<std::size_t>(voxel)];
-        if (k < 0) continue;
-        Diagnosis& g = diagnoses[static_cast<std::size_t>(k)];
-        ++g.truth[slot(frame.labels.at<std::uint16_t>(v, u))];
-        ++g.forest[slot(labels_2d_frame.at<std::uint16_t>(v, u))];
-        ++g.pixels;
-        g.range_sum_m += d;
-        g.range_min_m = std::min<double>(g.range_min_m, d);
-        g.range_max_m = std::max<double>(g.range_max_m, d);
-        if (g.last_frame != static_cast<std::int64_t>(frame_index)) {
-          g.last_frame = static_cast<std::int64_t>(frame_index);
-          ++g.frames;
-        }
-      }
-    }
-  };
-  std::vector<PairedEvaluation> evals(mappers.size(), PairedEvaluation(classes.size()));
-  double bp_ms = 0.0;
-  std::size_t bp_views = 0;
-  for (std::size_t i = 0; i < test->size(); ++i) {
-    auto frame = test->read(i);
-    if (!frame.isOk()) return reportError(kCmd, frame.status());
-    for (std::size_t m = 0; m < mappers.size(); ++m) {
+
+  /// Labels every test frame once (2D) and fuses that labelling into every
+  /// variant's map with the variant's pose noise.
+  Status labelAndFuse() {
+    labels_2d_.resize(test_->size());
+    ProgressReporter progress("eval3d: fusing", test_->size(), "frames", progressOptions(p_));
+    for (std::size_t i = 0; i < test_->size(); ++i) {
+      SEMMAP_ASSIGN_OR_RETURN(const RgbdFrame frame, test_->read(i));
       Stopwatch t;
-      const Eigen::Isometry3d T =
-          noisyPose(*frame->T_W_C, variants[m], i, static_cast<std::uint64_t>(*noise_seed));
-      auto bp = backProject(indexes[m], frame->camera, T, frame->depth_m);
-      if (!bp.isOk()) return reportError(kCmd, bp.status());
-      bp_ms += t.elapsedMs();
-      ++bp_views;
-      if (m == 0) diagnose(*frame, labels_2d[i], T, i);
-      if (const Status s =
-              evals[m].accumulate(frame->labels, labels_2d[i], bp->labels, test->frameName(i));
-          !s.isOk()) {
-        return reportError(kCmd, s);
+      SEMMAP_ASSIGN_OR_RETURN(const ClassProbabilityImage labelling, mappers_.front().label(frame));
+      label_ms_ += t.elapsedMs();
+      labels_2d_[i] = labelling.labels.clone();
+      t.reset();
+      for (std::size_t m = 0; m < mappers_.size(); ++m) {
+        RgbdFrame noisy = frame;
+        noisy.T_W_C = believedPose(frame, m, i);
+        SEMMAP_RETURN_IF_ERROR(mappers_[m].fuse(noisy, labelling));
       }
+      fuse_ms_ += t.elapsedMs();
+      if (truth_) truth_->add(frame);
+      progress.update(i + 1);
+    }
+    progress.finish();
+    return okStatus();
+  }
+
+  /// "Where is the <class>" on the first map, and for the --where-show
+  /// objects shown, where their pixels come from (filled while comparing).
+  Status findWhereObjects() {
+    if (!where_class_) return okStatus();
+    SEMMAP_ASSIGN_OR_RETURN(ScoredObjects scored, scoredObjects(indexes_.front(), *where_class_,
+                                                                qopt_, calibration(), conf_));
+    found_ = std::move(scored.objects);
+    SEMMAP_ASSIGN_OR_RETURN(const int show, p_.getInt("where-show"));
+    const std::size_t shown =
+        std::min<std::size_t>(found_.size(), static_cast<std::size_t>(std::max(0, show)));
+    scored.voxels.resize(shown);
+    provenance_.emplace(indexes_.front(), scored.voxels, forest_->classes().size());
+    return okStatus();
+  }
+
+  /// Back-projects every map into every test frame (with the pose it was
+  /// fused with) and pairs its labels with the 2D labels.
+  Status backProjectAndCompare() {
+    const std::size_t num_classes = static_cast<std::size_t>(forest_->classes().size());
+    evals_.assign(mappers_.size(), PairedEvaluation(static_cast<int>(num_classes)));
+    for (std::size_t i = 0; i < test_->size(); ++i) {
+      SEMMAP_ASSIGN_OR_RETURN(const RgbdFrame frame, test_->read(i));
+      for (std::size_t m = 0; m < mappers_.size(); ++m) {
+        Stopwatch t;
+        const Eigen::Isometry3d T = believedPose(frame, m, i);
+        SEMMAP_ASSIGN_OR_RETURN(const BackProjection bp,
+                                backProject(indexes_[m], frame.camera, T, frame.depth_m));
+        bp_ms_ += t.elapsedMs();
+        ++bp_views_;
+        if (m == 0 && provenance_) provenance_->add(frame, labels_2d_[i], T, i);
+        SEMMAP_RETURN_IF_ERROR(
+            evals_[m].accumulate(frame.labels, labels_2d_[i], bp.labels, test_->frameName(i)));
+      }
+    }
+    return okStatus();
+  }
+
+  /// The run's header, the side-by-side table per variant and the summary.
+  void printTables() const {
+    const ClassTable& classes = forest_->classes();
+    std::printf("test: %s (%zu frames), model: %s, voxel %.3f m, max range %.2f m%s\n",
+                test_->path().c_str(), test_->size(),
+                p_.has("model") ? p_.get("model").c_str() : "trained here", voxel_m_, max_range_m_,
+                p_.flagSet("free-space") ? ", free space on" : "");
+    std::printf(
+        "per frame: labelling %.1f ms, fusing all %zu maps %.1f ms, back-projection %.2f ms\n\n",
+        label_ms_ / static_cast<double>(test_->size()), mappers_.size(),
+        fuse_ms_ / static_cast<double>(test_->size()),
+        bp_ms_ / static_cast<double>(std::max<std::size_t>(1, bp_views_)));
+    for (std::size_t m = 0; m < mappers_.size(); ++m) {
+      std::printf("%s\n", sideBySide(evals_[m], classes,
+                                     "== variant " + variants_[m].name + " (" +
+                                         std::to_string(indexes_[m].size()) + " occupied voxels)")
+                              .c_str());
+    }
+    std::printf("summary (mean accuracy w/o background, with background; common pixels):\n");
+    for (std::size_t m = 0; m < mappers_.size(); ++m) {
+      const SegmentationReport a = computeReport(evals_[m].commonA(), classes);
+      const SegmentationReport b = computeReport(evals_[m].commonB(), classes);
+      std::printf("  %-28s 2D %5.1f %5.1f  3D %5.1f %5.1f  gain %+5.1f %+5.1f\n",
+                  variants_[m].name.c_str(), 100 * a.without_background.accuracy,
+                  100 * a.with_background.accuracy, 100 * b.without_background.accuracy,
+                  100 * b.with_background.accuracy,
+                  100 * (b.without_background.accuracy - a.without_background.accuracy),
+                  100 * (b.with_background.accuracy - a.with_background.accuracy));
     }
   }
 
-  std::printf("test: %s (%zu frames), model: %s, voxel %.3f m, max range %.2f m%s\n",
-              test->path().c_str(), test->size(),
-              p.has("model") ? p.get("model").c_str() : "trained here", *voxel, *max_range,
-              p.flagSet("free-space") ? ", free space on" : "");
-  std::printf(
-      "per frame: labelling %.1f ms, fusing all %zu maps %.1f ms, back-projection %.2f ms\n\n",
-      label_ms / static_cast<double>(test->size()), mappers.size(),
-      fuse_ms / static_cast<double>(test->size()),
-      bp_ms / static_cast<double>(std::max<std::size_t>(1, bp_views)));
-  for (std::size_t m = 0; m < mappers.size(); ++m) {
-    std::printf("%s\n", sideBySide(evals[m], classes,
-                                   "== variant " + variants[m].name + " (" +
-                                       std::to_string(indexes[m].size()) + " occupied voxels)")
-                            .c_str());
-  }
-  std::printf("summary (mean accuracy w/o background, with background; common pixels):\n");
-  for (std::size_t m = 0; m < mappers.size(); ++m) {
-    const SegmentationReport a = computeReport(evals[m].commonA(), classes);
-    const SegmentationReport b = computeReport(evals[m].commonB(), classes);
-    std::printf("  %-28s 2D %5.1f %5.1f  3D %5.1f %5.1f  gain %+5.1f %+5.1f\n",
-                variants[m].name.c_str(), 100 * a.without_background.accuracy,
-                100 * a.with_background.accuracy, 100 * b.without_background.accuracy,
-                100 * b.with_background.accuracy,
-                100 * (b.without_background.accuracy - a.without_background.accuracy),
-                100 * (b.with_background.accuracy - a.with_background.accuracy));
+  /// "c1 60%, c2 40%" over the slots of an ObjectPixelStats histogram.
+  std::string histogramText(const std::vector<std::uint64_t>& h, std::uint64_t total) const {
+    const ClassTable& classes = forest_->classes();
+    std::string out;
+    for (std::size_t c = 0; c < h.size(); ++c) {
+      if (h[c] == 0) continue;
+      const std::string name = c < static_cast<std::size_t>(classes.size())
+                                   ? classes.name(static_cast<ClassId>(c))
+                                   : std::string("unlabelled");
+      char part[64];
+      std::snprintf(part, sizeof(part), "%s%s %.0f%%", out.empty() ? "" : ", ", name.c_str(),
+                    100.0 * static_cast<double>(h[c]) /
+                        static_cast<double>(std::max<std::uint64_t>(1, total)));
+      out += part;
+    }
+    return out;
   }
 
-  if (where_class) {
-    auto count = p.getInt("where-count");
-    if (!count.isOk()) return reportError(kCmd, count.status());
-    std::vector<TruthObject> truths = truth->objects(*where_class);
-    if (truths.size() > static_cast<std::size_t>(std::max(1, *count)))
-      truths.resize(static_cast<std::size_t>(std::max(1, *count)));
-    std::printf("\nwhere is the %s (map of variant %s): %zu objects%s\n", p.get("where").c_str(),
-                variants.front().name.c_str(), found.size(),
+  /// One shown object: its geometry and confidence, the nearest truth, and
+  /// where its pixels came from.
+  void printShownObject(std::size_t k, const std::vector<TruthObject>& truths) const {
+    const MapObject& o = found_[k];
+    const auto [nearest, best] = nearestTruth(truths, o.centroid_W);
+    const std::size_t best_truth = nearest < truths.size() ? nearest + 1 : 0;
+    const Eigen::Vector3d size = o.box_W.sizes();
+    std::printf(
+        "  #%zu centroid (%.3f, %.3f, %.3f) box %.2f x %.2f x %.2f m (principal %.2f x %.2f x "
+        "%.2f), "
+        "voxels %zu, %s, mean belief %.2f, mean margin %.2f, score %.1f -> truth %zu at %.1f "
+        "cm\n",
+        k + 1, o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), size.x(), size.y(), size.z(),
+        o.principal_extents_m.x(), o.principal_extents_m.y(), o.principal_extents_m.z(),
+        o.voxel_count, confidenceText(o).c_str(), o.mean_belief, o.mean_margin, o.score, best_truth,
+        100.0 * best);
+    const ObjectPixelStats& g = provenance_->stats(k);
+    std::printf(
+        "      seen by %zu frames, %llu pixels (%.0f per voxel, %llu fused observations), range "
+        "%.2f-%.2f m "
+        "(mean %.2f)\n      true labels: %s\n      2D forest: %s\n",
+        g.frames, static_cast<unsigned long long>(g.pixels),
+        static_cast<double>(g.pixels) /
+            static_cast<double>(std::max<std::size_t>(1, o.voxel_count)),
+        static_cast<unsigned long long>(o.observations), g.minRangeM(), g.range_max_m,
+        g.meanRangeM(), histogramText(g.truth, g.pixels).c_str(),
+        histogramText(g.forest, g.pixels).c_str());
+  }
+
+  /// --where: the objects found, the true ones, and the goal as a line a
+  /// script can check.
+  Status printWhere() const {
+    SEMMAP_ASSIGN_OR_RETURN(const int count, p_.getInt("where-count"));
+    std::vector<TruthObject> truths = truth_->objects(*where_class_);
+    if (truths.size() > static_cast<std::size_t>(std::max(1, count)))
+      truths.resize(static_cast<std::size_t>(std::max(1, count)));
+    const ObjectCalibration* cal = calibration();
+    std::printf("\nwhere is the %s (map of variant %s): %zu objects%s\n", p_.get("where").c_str(),
+                variants_.front().name.c_str(), found_.size(),
                 cal == nullptr ? ""
-                : conf->all    ? ", ranked by confidence (all shown)"
+                : conf_.all    ? ", ranked by confidence (all shown)"
                                : ", ranked by confidence, those below --min-confidence dropped");
     if (cal == nullptr) std::printf("  %s\n", kNoCalibrationNote);
     for (std::size_t k = 0; k < truths.size(); ++k) {
@@ -552,66 +465,11 @@ int runEval3d(const std::vector<std::string>& args) {
                   truths[k].centroid_W.x(), truths[k].centroid_W.y(), truths[k].centroid_W.z(),
                   truths[k].cells.size());
     }
-    auto className = [&](std::size_t slot) {
-      return slot < static_cast<std::size_t>(classes.size())
-                 ? classes.name(static_cast<ClassId>(slot))
-                 : std::string("unlabelled");
-    };
-    auto histogram = [&](const std::vector<std::uint64_t>& h, std::uint64_t total) {
-      std::string out;
-      for (std::size_t c = 0; c < h.size(); ++c) {
-        if (h[c] == 0) continue;
-        char part[64];
-        std::snprintf(part, sizeof(part), "%s%s %.0f%%", out.empty() ? "" : ", ",
-                      className(c).c_str(),
-                      100.0 * static_cast<double>(h[c]) /
-                          static_cast<double>(std::max<std::uint64_t>(1, total)));
-        out += part;
-      }
-      return out;
-    };
-    for (std::size_t k = 0; k < shown; ++k) {
-      const MapObject& o = found[k];
-      double best = std::numeric_limits<double>::infinity();
-      std::size_t best_truth = 0;
-      for (std::size_t t = 0; t < truths.size(); ++t) {
-        const double d = (truths[t].centroid_W - o.centroid_W).norm();
-        if (d < best) {
-          best = d;
-          best_truth = t + 1;
-        }
-      }
-      const Eigen::Vector3d size = o.box_W.sizes();
-      std::printf(
-          "  #%zu centroid (%.3f, %.3f, %.3f) box %.2f x %.2f x %.2f m (principal %.2f x %.2f x "
-          "%.2f), "
-          "voxels %zu, %s, mean belief %.2f, mean margin %.2f, score %.1f -> truth %zu at %.1f "
-          "cm\n",
-          k + 1, o.centroid_W.x(), o.centroid_W.y(), o.centroid_W.z(), size.x(), size.y(), size.z(),
-          o.principal_extents_m.x(), o.principal_extents_m.y(), o.principal_extents_m.z(),
-          o.voxel_count, confidenceText(o).c_str(), o.mean_belief, o.mean_margin, o.score,
-          best_truth, 100.0 * best);
-      const Diagnosis& g = diagnoses[k];
-      std::printf(
-          "      seen by %zu frames, %llu pixels (%.0f per voxel, %llu fused observations), range "
-          "%.2f-%.2f m "
-          "(mean %.2f)\n      true labels: %s\n      2D forest: %s\n",
-          g.frames, static_cast<unsigned long long>(g.pixels),
-          static_cast<double>(g.pixels) /
-              static_cast<double>(std::max<std::size_t>(1, o.voxel_count)),
-          static_cast<unsigned long long>(o.observations), g.pixels > 0 ? g.range_min_m : 0.0,
-          g.range_max_m, g.pixels > 0 ? g.range_sum_m / static_cast<double>(g.pixels) : 0.0,
-          histogram(g.truth, g.pixels).c_str(), histogram(g.forest, g.pixels).c_str());
-    }
-    // The goal as a line a script can check: the first `count` objects are
-    // the `count` true objects, each within 5 cm, in some order.
-    std::vector<double> matched(truths.size(), std::numeric_limits<double>::infinity());
-    for (std::size_t k = 0; k < std::min(found.size(), truths.size()); ++k) {
-      for (std::size_t t = 0; t < truths.size(); ++t) {
-        matched[t] = std::min(matched[t], (truths[t].centroid_W - found[k].centroid_W).norm());
-      }
-    }
-    bool met = found.size() >= truths.size();
+    for (std::size_t k = 0; k < provenance_->size(); ++k) printShownObject(k, truths);
+    // The goal: the first `count` objects are the `count` true objects, each
+    // within 5 cm, in some order.
+    const std::vector<double> matched = nearestOfFirstFound(truths, found_);
+    bool met = found_.size() >= truths.size();
     for (std::size_t t = 0; t < truths.size(); ++t) {
       std::printf("  truth %zu: nearest of the first %zu objects at %.1f cm\n", t + 1,
                   truths.size(), 100.0 * matched[t]);
@@ -621,89 +479,121 @@ int runEval3d(const std::vector<std::string>& args) {
                 truths.size(), truths.size(), met ? "met" : "not met");
     if (cal != nullptr) {
       std::size_t others = 0;
-      for (std::size_t k = truths.size(); k < found.size(); ++k)
-        others += *found[k].confidence >= conf->min_confidence ? 1 : 0;
+      for (std::size_t k = truths.size(); k < found_.size(); ++k)
+        others += *found_[k].confidence >= conf_.min_confidence ? 1 : 0;
       std::printf(
           "  objects beyond the first %zu with confidence >= %.2f: %zu; calibrated goal "
           "(and none of those): %s\n",
-          truths.size(), conf->min_confidence, others, met && others == 0 ? "met" : "not met");
+          truths.size(), conf_.min_confidence, others, met && others == 0 ? "met" : "not met");
     }
+    return okStatus();
   }
 
-  if (object_eval) {
-    // Object level: the first map, then every further --synth-seed scene
-    // fused with the first variant's options.
-    auto class_ids = readObjectClasses(p, classes);
-    if (!class_ids.isOk()) return reportError(kCmd, class_ids.status());
-    ObjectEvaluation oe(classes, conf->min_confidence);
+  /// --object-eval: the first map, then every further --synth-seed scene
+  /// fused with the first variant's options.
+  Status evaluateObjects() const {
+    const ClassTable& classes = forest_->classes();
+    SEMMAP_ASSIGN_OR_RETURN(const std::vector<ClassId> class_ids, readObjectClasses(p_, classes));
+    ObjectEvaluation oe(classes, conf_.min_confidence);
     auto addScene = [&](const MapIndex& index, const TruthObjectAccumulator& t) -> Status {
-      SEMMAP_ASSIGN_OR_RETURN(std::vector<ClassSceneObjects> per_class,
-                              sceneObjects(index, t, *class_ids, *qopt, cal, *match_options));
+      SEMMAP_ASSIGN_OR_RETURN(
+          std::vector<ClassSceneObjects> per_class,
+          sceneObjects(index, t, class_ids, qopt_, calibration(), match_options_));
       for (const ClassSceneObjects& c : per_class)
         oe.add(c.class_id, c.scored.predicted, c.match, c.truth.size());
       return okStatus();
     };
-    if (const Status s = addScene(indexes.front(), *truth); !s.isOk()) return reportError(kCmd, s);
+    SEMMAP_RETURN_IF_ERROR(addScene(indexes_.front(), *truth_));
     std::size_t scenes = 1;
-    if (p.has("synth-seed")) {
-      auto seeds = parseSeeds(p.get("synth-seed"), "--synth-seed");
-      auto so = synthOptions(p);
-      for (std::size_t k = 1; k < seeds->size(); ++k) {
-        auto seq = synth::makeSequence(*so, (*seeds)[k]);
-        if (!seq.isOk()) return reportError(kCmd, seq.status());
-        const auto source = synth::makeFrameSource(std::move(*seq));
-        auto scene = fuseScene(*source, shared_labeller, mapOptions(variants.front()), classes,
-                               truth_options, progressOptions(p));
-        if (!scene.isOk()) return reportError(kCmd, scene.status());
-        if (const Status s = addScene(MapIndex::build(scene->mapper->map()), scene->truth);
-            !s.isOk())
-          return reportError(kCmd, s);
+    if (p_.has("synth-seed")) {
+      // Both parsed once already (openTestSequence).
+      const std::vector<std::uint64_t> seeds = *parseSeeds(p_.get("synth-seed"), "--synth-seed");
+      const synth::SequenceOptions so = *synthOptions(p_);
+      for (std::size_t k = 1; k < seeds.size(); ++k) {
+        SEMMAP_ASSIGN_OR_RETURN(auto seq, synth::makeSequence(so, seeds[k]));
+        const auto source = synth::makeFrameSource(std::move(seq));
+        SEMMAP_ASSIGN_OR_RETURN(const FusedScene scene,
+                                fuseScene(*source, labeller_, mapOptions(variants_.front()),
+                                          classes, truth_options_, progressOptions(p_)));
+        SEMMAP_RETURN_IF_ERROR(addScene(MapIndex::build(scene.mapper->map()), scene.truth));
         ++scenes;
       }
     }
     std::printf(
         "\nobject-level evaluation (map of variant %s, %zu scene%s; %s; matched within "
         "%.2f m and %.0f %% overlap):\n%s",
-        variants.front().name.c_str(), scenes, scenes == 1 ? "" : "s",
-        cal == nullptr ? "no calibration, confidence = mean belief" : "calibrated confidence",
-        match_options->max_distance_m, 100.0 * match_options->min_overlap, oe.toText().c_str());
+        variants_.front().name.c_str(), scenes, scenes == 1 ? "" : "s",
+        calibration() == nullptr ? "no calibration, confidence = mean belief"
+                                 : "calibrated confidence",
+        match_options_.max_distance_m, 100.0 * match_options_.min_overlap, oe.toText().c_str());
+    return okStatus();
   }
 
-  if (p.has("out-dir")) {
-    const std::string dir = p.get("out-dir");
-    for (std::size_t m = 0; m < mappers.size(); ++m) {
-      std::string name = variants[m].name;
+  /// --out-dir: per-variant tables (JSON) and maps, the first map's PLY,
+  /// objects and top-down PNG.
+  Status writeOutputs(const std::string& dir) const {
+    const ClassTable& classes = forest_->classes();
+    auto fileName = [](std::string name) {
       std::replace(name.begin(), name.end(), ':', '_');
+      return name;
+    };
+    for (std::size_t m = 0; m < mappers_.size(); ++m) {
       const std::string json =
-          "{\"variant\": \"" + variants[m].name +
-          "\",\n\"2d\": " + reportToJson(computeReport(evals[m].commonA(), classes), "2D") +
-          ",\n\"3d\": " + reportToJson(computeReport(evals[m].commonB(), classes), "3D") + "}\n";
-      if (const Status s = writeTextFile(dir + "/eval3d-" + name + ".json", json); !s.isOk()) {
-        return reportError(kCmd, s);
-      }
+          "{\"variant\": \"" + variants_[m].name +
+          "\",\n\"2d\": " + reportToJson(computeReport(evals_[m].commonA(), classes), "2D") +
+          ",\n\"3d\": " + reportToJson(computeReport(evals_[m].commonB(), classes), "3D") + "}\n";
+      SEMMAP_RETURN_IF_ERROR(
+          writeTextFile(dir + "/eval3d-" + fileName(variants_[m].name) + ".json", json));
     }
-    if (const Status s = writePly(indexes.front(), dir + "/map.ply"); !s.isOk())
-      return reportError(kCmd, s);
-    if (const Status s = mappers.front().map().save(dir + "/map.smap"); !s.isOk())
-      return reportError(kCmd, s);
+    SEMMAP_RETURN_IF_ERROR(writePly(indexes_.front(), dir + "/map.ply"));
+    SEMMAP_RETURN_IF_ERROR(mappers_.front().map().save(dir + "/map.smap"));
     // Every variant's map, so queries can be compared across fusion rules
     // without fusing again.
-    for (std::size_t m = 0; m < mappers.size(); ++m) {
-      std::string name = variants[m].name;
-      std::replace(name.begin(), name.end(), ':', '_');
-      if (const Status s = mappers[m].map().save(dir + "/map-" + name + ".smap"); !s.isOk())
-        return reportError(kCmd, s);
+    for (std::size_t m = 0; m < mappers_.size(); ++m) {
+      SEMMAP_RETURN_IF_ERROR(
+          mappers_[m].map().save(dir + "/map-" + fileName(variants_[m].name) + ".smap"));
     }
-    if (where_class) {
-      if (const Status s = writeObjectsJson(found, classes, *voxel, dir + "/objects.json");
-          !s.isOk()) {
-        return reportError(kCmd, s);
-      }
+    if (where_class_) {
+      SEMMAP_RETURN_IF_ERROR(writeObjectsJson(found_, classes, voxel_m_, dir + "/objects.json"));
     }
-    if (const Status s = writeTopDownPng(indexes.front(), found, dir + "/topdown.png"); !s.isOk()) {
-      return reportError(kCmd, s);
-    }
+    return writeTopDownPng(indexes_.front(), found_, dir + "/topdown.png");
   }
+
+  const ArgParser& p_;
+  int threads_ = 0;
+  // Inputs.
+  std::unique_ptr<FrameSource> test_;
+  std::shared_ptr<const RandomForest> forest_;
+  std::shared_ptr<const FastLabeller> labeller_;
+  // The maps, one per variant.
+  std::vector<FusionVariant> variants_;
+  double voxel_m_ = 0.0;
+  double max_range_m_ = 0.0;
+  std::uint64_t noise_seed_ = 0;
+  std::vector<Mapper> mappers_;
+  std::vector<MapIndex> indexes_;
+  // Object options.
+  std::optional<ObjectCalibration> calibration_;
+  ObjectQueryOptions qopt_;
+  ConfidenceOptions conf_;
+  ObjectMatchOptions match_options_;
+  bool object_eval_ = false;
+  TruthObjectOptions truth_options_;
+  std::optional<TruthObjectAccumulator> truth_;
+  std::optional<ClassId> where_class_;
+  std::vector<MapObject> found_;
+  std::optional<ObjectProvenance> provenance_;
+  // Results.
+  std::vector<cv::Mat> labels_2d_;
+  double label_ms_ = 0.0, fuse_ms_ = 0.0, bp_ms_ = 0.0;
+  std::size_t bp_views_ = 0;
+  std::vector<PairedEvaluation> evals_;
+};
+
+int runEval3d(const std::vector<std::string>& args) {
+  ArgParser p = eval3dParser();
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+  if (const Status s = Eval3d(p).run(); !s.isOk()) return reportError(kCmd, s);
   return kExitOk;
 }
 

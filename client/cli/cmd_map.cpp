@@ -43,12 +43,6 @@ Result<std::vector<double>> parseNumbers(const std::string& text, std::size_t co
   return out;
 }
 
-Result<ClassId> classByName(const SemanticMap& map, const std::string& name) {
-  const auto c = map.classTable().find(name);
-  if (!c) return invalidArgumentError("--class: the map has no class '" + name + "'");
-  return *c;
-}
-
 void printObject(std::size_t rank, const MapObject& o) {
   std::printf(
       "#%zu %s centroid (%.3f, %.3f, %.3f) m, box (%.3f, %.3f, %.3f)-(%.3f, %.3f, %.3f), %zu "
@@ -188,7 +182,7 @@ int runQuery(const std::vector<std::string>& args) {
     }
   }
   if (p.has("class")) {
-    auto c = classByName(*map, p.get("class"));
+    auto c = map->classTable().require(p.get("class"), "--class");
     if (!c.isOk()) return reportError(kCmd, c.status());
     if (p.has("nearest")) {
       auto xyz = parseNumbers(p.get("nearest"), 3, "--nearest");

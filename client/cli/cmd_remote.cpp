@@ -19,114 +19,12 @@
 #include "cli/remote_label.h"
 #include "convert/maps.h"
 #include "semmap/core/timer.h"
-#include "semmap/eval/object_eval.h"
+#include "semmap/eval/truth_list.h"
 #include "semmap/map/map_file.h"
 
 namespace semmap::cli {
 
 namespace {
-
-/// One ground-truth object from a CSV with a header naming at least
-/// `class`, `cx`, `cy`, `cz` (the synthetic generator's objects.csv).
-struct TruthObject {
-  std::string id;
-  std::string class_name;
-  Eigen::Vector3d centroid_W = Eigen::Vector3d::Zero();
-};
-
-Result<std::vector<TruthObject>> readTruthCsv(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) return notFoundError("--truth: cannot read " + path);
-  std::string line;
-  if (!std::getline(f, line)) return invalidArgumentError("--truth " + path + ": empty file");
-  const std::vector<std::string> header = split(trim(line), ',');
-  auto column = [&](const std::string& name) -> int {
-    for (std::size_t i = 0; i < header.size(); ++i) {
-      if (trim(header[i]) == name) return static_cast<int>(i);
-    }
-    return -1;
-  };
-  const int ci = column("class"), xi = column("cx"), yi = column("cy"), zi = column("cz"),
-            ii = column("instance");
-  if (ci < 0 || xi < 0 || yi < 0 || zi < 0) {
-    return invalidArgumentError("--truth " + path + ": header must name class, cx, cy, cz (got '" +
-                                line + "')");
-  }
-  std::vector<TruthObject> out;
-  int line_no = 1;
-  while (std::getline(f, line)) {
-    ++line_no;
-    if (trim(line).empty()) continue;
-    const std::vector<std::string> cells = split(trim(line), ',');
-    const std::string where = "--truth " + path + ":" + std::to_string(line_no);
-    if (static_cast<int>(cells.size()) <= std::max({ci, xi, yi, zi}))
-      return invalidArgumentError(where + ": too few cells");
-    TruthObject t;
-    t.class_name = std::string(trim(cells[static_cast<std::size_t>(ci)]));
-    t.id = ii >= 0 && ii < static_cast<int>(cells.size())
-               ? std::string(trim(cells[static_cast<std::size_t>(ii)]))
-               : std::to_string(out.size() + 1);
-    const int cols[3] = {xi, yi, zi};
-    for (int k = 0; k < 3; ++k) {
-      SEMMAP_ASSIGN_OR_RETURN(t.centroid_W[k],
-                              parseDouble(trim(cells[static_cast<std::size_t>(cols[k])]), where));
-    }
-    out.push_back(std::move(t));
-  }
-  return out;
-}
-
-/// Truth objects of one class from labelled, posed frames (for data without
-/// an object list, e.g. the 7-Scenes kitchen): TruthObjectAccumulator with
-/// cells of `cell_m`, every `stride`-th pixel, cells seen in at least
-/// `min_frames` frames, 26-connected components (instance images are not
-/// used: the objects are the class's clusters); the `count` largest.
-Result<std::vector<TruthObject>> truthFromLabels(
-    const std::vector<std::unique_ptr<FrameSource>>& sources, const std::string& class_name,
-    double cell_m, int stride, int min_frames, int count) {
-  TruthObjectOptions options;
-  options.cell_m = cell_m;
-  options.stride = stride;
-  options.min_frames = min_frames;
-  options.min_cells = 1;
-  options.use_instances = false;
-  SEMMAP_RETURN_IF_ERROR(options.validate());
-  TruthObjectAccumulator truth(options);
-  std::optional<ClassId> cls;
-  for (const auto& source : sources) {
-    const auto& table = source->classTable();
-    if (!table) return invalidArgumentError("--truth-data " + source->path() + ": no labels");
-    cls = table->find(class_name);
-    if (!cls)
-      return invalidArgumentError("--truth-data " + source->path() + ": no class '" + class_name +
-                                  "'");
-    for (std::size_t i = 0; i < source->size(); ++i) {
-      SEMMAP_ASSIGN_OR_RETURN(RgbdFrame f, source->read(i));
-      truth.add(f);
-    }
-  }
-  std::vector<TruthObject> out;
-  if (!cls) return out;
-  const std::vector<semmap::TruthObject> objects = truth.objects(*cls);
-  for (std::size_t i = 0; i < objects.size() && static_cast<int>(i) < count; ++i) {
-    TruthObject t;
-    t.id = "L" + std::to_string(i + 1);
-    t.class_name = class_name;
-    t.centroid_W = objects[i].centroid_W;
-    out.push_back(std::move(t));
-  }
-  return out;
-}
-
-bool sameName(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    if (std::tolower(static_cast<unsigned char>(a[i])) !=
-        std::tolower(static_cast<unsigned char>(b[i])))
-      return false;
-  }
-  return true;
-}
 
 std::string vecText(const v1::Vec3& v) {
   char buf[96];
@@ -226,9 +124,9 @@ int runQuery(const std::vector<std::string>& args) {
     return reportError(cmd, invalidArgumentError("--min-voxels: must be ≥ 0"));
   if (!max_results.isOk() || *max_results < 0)
     return reportError(cmd, invalidArgumentError("--max: must be ≥ 0"));
-  std::vector<TruthObject> truth;
+  std::vector<ListedTruthObject> truth;
   if (p.has("truth")) {
-    auto t = readTruthCsv(p.get("truth"));
+    auto t = readTruthObjectsCsv(p.get("truth"));
     if (!t.isOk()) return reportError(cmd, t.status());
     truth = std::move(*t);
   }
@@ -249,7 +147,9 @@ int runQuery(const std::vector<std::string>& args) {
     if (!source.isOk()) return reportError(cmd, source.status());
     std::vector<std::unique_ptr<FrameSource>> sources;
     sources.push_back(std::move(*source));
-    auto t = truthFromLabels(sources, p.get("class"), 0.04, 4, 3, *count);
+    LabelTruthOptions label_truth;
+    label_truth.count = *count;
+    auto t = truthObjectsFromLabels(sources, p.get("class"), label_truth);
     if (!t.isOk()) return reportError(cmd, t.status());
     truth.insert(truth.end(), t->begin(), t->end());
   }
@@ -322,18 +222,8 @@ int runQuery(const std::vector<std::string>& args) {
   const v1::QueryObjectsResponse& r = *response;
 
   // The nearest true object of the same class, for --truth.
-  auto nearestTruth = [&](const v1::MapObject& o) -> std::pair<const TruthObject*, double> {
-    const TruthObject* best = nullptr;
-    double best_d = std::numeric_limits<double>::infinity();
-    for (const auto& t : truth) {
-      if (!sameName(t.class_name, o.class_name())) continue;
-      const double d = (t.centroid_W - convert::vecFromProto(o.centroid_w())).norm();
-      if (d < best_d) {
-        best_d = d;
-        best = &t;
-      }
-    }
-    return {best, best_d};
+  auto nearestTruth = [&](const v1::MapObject& o) {
+    return nearestListedTruth(truth, o.class_name(), convert::vecFromProto(o.centroid_w()));
   };
 
   if (p.flagSet("json")) {
@@ -458,10 +348,10 @@ int runQuery(const std::vector<std::string>& args) {
   }
   if (!truth.empty() && p.has("class") && !request.has_nearest()) {
     std::size_t n = 0;
-    for (const auto& t : truth) n += sameName(t.class_name, p.get("class")) ? 1 : 0;
+    for (const auto& t : truth) n += equalsIgnoreCase(t.class_name, p.get("class")) ? 1 : 0;
     std::printf("ground truth: %zu %s object%s\n", n, p.get("class").c_str(), n == 1 ? "" : "s");
     for (const auto& t : truth) {
-      if (!sameName(t.class_name, p.get("class"))) continue;
+      if (!equalsIgnoreCase(t.class_name, p.get("class"))) continue;
       std::printf("    %-10s %-4s (%6.3f, %6.3f, %6.3f)\n", t.class_name.c_str(), t.id.c_str(),
                   t.centroid_W.x(), t.centroid_W.y(), t.centroid_W.z());
     }

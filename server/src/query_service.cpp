@@ -17,18 +17,6 @@
 namespace semmap::server {
 namespace {
 
-Result<ClassId> classByName(const ClassTable& classes, const std::string& name,
-                            std::string_view field) {
-  const std::optional<ClassId> id = classes.find(name);
-  if (!id) {
-    std::string known;
-    for (const auto& c : classes.classes()) known += (known.empty() ? "" : ", ") + c.name;
-    return notFoundError(std::string(field) + ": class '" + name +
-                         "' is not in the map's classes (" + known + ")");
-  }
-  return *id;
-}
-
 // The closest object of the named class, or of any non-background class.
 Status answerNearest(const Session& session, const v1::NearestObject& q,
                      v1::QueryObjectsResponse* out) {
@@ -40,7 +28,7 @@ Status answerNearest(const Session& session, const v1::NearestObject& q,
     if (q.class_name().empty()) {
       for (int c = 1; c < classes.size(); ++c) candidates.push_back(static_cast<ClassId>(c));
     } else {
-      SEMMAP_ASSIGN_OR_RETURN(const ClassId c, classByName(classes, q.class_name(), "nearest"));
+      SEMMAP_ASSIGN_OR_RETURN(const ClassId c, classes.require(q.class_name(), "nearest"));
       candidates.push_back(c);
     }
     std::optional<MapObject> best;
@@ -138,7 +126,7 @@ Status QueryService::queryObjects(const CallerIdentity& caller,
       if (calibration != nullptr) options.max_objects = 0;
       return session->withIndex([&](const MapIndex& index) -> Status {
         SEMMAP_ASSIGN_OR_RETURN(const ClassId c,
-                                classByName(index.map().classTable(), q.class_name(), "by_class"));
+                                index.map().classTable().require(q.class_name(), "by_class"));
         SEMMAP_ASSIGN_OR_RETURN(std::vector<MapObject> objects, findObjects(index, c, options));
         if (calibration != nullptr && calibration->findClass(q.class_name()) >= 0) {
           SEMMAP_RETURN_IF_ERROR(rankByConfidence(calibration, confidence, &objects).status());

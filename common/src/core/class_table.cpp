@@ -9,12 +9,6 @@
 
 namespace semmap {
 namespace {
-bool iequals(std::string_view a, std::string_view b) {
-  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
-           return std::tolower(static_cast<unsigned char>(x)) ==
-                  std::tolower(static_cast<unsigned char>(y));
-         });
-}
 bool validName(std::string_view name) {
   if (name.empty() || name.size() > 64) return false;
   return std::all_of(name.begin(), name.end(), [](char c) {
@@ -42,7 +36,7 @@ Result<ClassTable> ClassTable::create(std::vector<ClassInfo> classes, int ignore
                                   classes[i].name + "' (letters, digits, _ - . only, at most 64)");
     }
     for (std::size_t j = 0; j < i; ++j) {
-      if (iequals(classes[i].name, classes[j].name)) {
+      if (equalsIgnoreCase(classes[i].name, classes[j].name)) {
         return invalidArgumentError("class name '" + classes[i].name + "' appears twice");
       }
     }
@@ -151,9 +145,17 @@ std::array<std::uint8_t, 3> ClassTable::color(ClassId index) const {
 
 std::optional<ClassId> ClassTable::find(std::string_view name) const {
   for (const auto& c : classes_) {
-    if (iequals(c.name, name)) return c.index;
+    if (equalsIgnoreCase(c.name, name)) return c.index;
   }
   return std::nullopt;
+}
+
+Result<ClassId> ClassTable::require(std::string_view name, std::string_view what) const {
+  if (const std::optional<ClassId> id = find(name)) return *id;
+  std::string known;
+  for (const auto& c : classes_) known += (known.empty() ? "" : ", ") + c.name;
+  return notFoundError(std::string(what) + ": class '" + std::string(name) +
+                       "' is not in the classes (" + known + ")");
 }
 
 std::optional<ClassId> ClassTable::fromFileValue(int value) const {

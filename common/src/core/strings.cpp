@@ -1,5 +1,7 @@
 #include "semmap/core/strings.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cstdlib>
@@ -49,6 +51,13 @@ std::string_view trim(std::string_view text) {
   if (b == std::string_view::npos) return {};
   const auto e = text.find_last_not_of(ws);
   return text.substr(b, e - b + 1);
+}
+
+bool equalsIgnoreCase(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) ==
+                  std::tolower(static_cast<unsigned char>(y));
+         });
 }
 
 }  // namespace semmap

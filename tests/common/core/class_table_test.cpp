@@ -24,6 +24,19 @@ TEST(ClassTableTest, ParsesSharedFormat) {
   EXPECT_EQ((table->color(1)), (std::array<std::uint8_t, 3>{230, 160, 40}));
 }
 
+TEST(ClassTableTest, RequireNamesTheFieldAndTheKnownClasses) {
+  auto table = ClassTable::parse(kKitchen);
+  ASSERT_TRUE(table.isOk()) << table.status();
+  auto mug = table->require("Mug", "--class");
+  ASSERT_TRUE(mug.isOk()) << mug.status();
+  EXPECT_EQ(*mug, ClassId{3});
+  auto none = table->require("sofa", "--class");
+  ASSERT_FALSE(none.isOk());
+  EXPECT_EQ(none.status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(none.status().message(),
+            "--class: class 'sofa' is not in the classes (background, table, chair, mug, floor)");
+}
+
 TEST(ClassTableTest, RoundTripsThroughFile) {
   testing::TempDir dir;
   auto table = ClassTable::parse(kKitchen);

@@ -16,6 +16,13 @@ TEST(StringsTest, ConvertsNumbersStrictly) {
   EXPECT_FALSE(parseDouble("abc", "x").isOk());
 }
 
+TEST(StringsTest, ComparesIgnoringAsciiCase) {
+  EXPECT_TRUE(equalsIgnoreCase("Mug", "mUG"));
+  EXPECT_TRUE(equalsIgnoreCase("", ""));
+  EXPECT_FALSE(equalsIgnoreCase("mug", "mugs"));
+  EXPECT_FALSE(equalsIgnoreCase("mug", "rug"));
+}
+
 TEST(StringsTest, SplitsKeepingEmptyFieldsAndTrims) {
   EXPECT_EQ(split("a,,b", ','), (std::vector<std::string>{"a", "", "b"}));
   EXPECT_EQ(split("", ','), (std::vector<std::string>{""}));

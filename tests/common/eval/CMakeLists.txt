@@ -1,2 +1,5 @@
 semmap_add_test(eval_test SOURCES segmentation_metrics_test.cpp DEPS semmap::eval)
 semmap_add_test(object_eval_test SOURCES object_eval_test.cpp DEPS semmap::eval)
+semmap_add_test(fusion_variant_test SOURCES fusion_variant_test.cpp DEPS semmap::eval)
+semmap_add_test(object_provenance_test SOURCES object_provenance_test.cpp DEPS semmap::eval)
+semmap_add_test(truth_list_test SOURCES truth_list_test.cpp DEPS semmap::eval semmap::synth)

@@ -56,6 +56,9 @@ class ClassTable {
   const std::string& name(ClassId index) const { return at(index).name; }
   std::array<std::uint8_t, 3> color(ClassId index) const;    ///< black for ignore
   std::optional<ClassId> find(std::string_view name) const;  ///< case-insensitive
+  /// find() for a name a user gave: NOT_FOUND naming `what` (the option or
+  /// field it came from) and listing the classes there are.
+  Result<ClassId> require(std::string_view name, std::string_view what) const;
 
   /// The value label files use for ignore (255 or 65535 or as named).
   int fileIgnoreValue() const { return ignore_value_; }

@@ -19,5 +19,7 @@ Result<double> parseDouble(std::string_view text, std::string_view what);
 std::vector<std::string> split(std::string_view text, char delimiter);
 /// Strips leading and trailing white space.
 std::string_view trim(std::string_view text);
+/// ASCII case-insensitive equality (class names, option values).
+bool equalsIgnoreCase(std::string_view a, std::string_view b);
 
 }  // namespace semmap
