@@ -66,7 +66,21 @@ std::vector<v1::ClassCount> histogramByClassIndex(const v1::QueryObjectsResponse
   return counts;
 }
 
-int runQuery(const std::vector<std::string>& args) {
+/// "x0,y0,z0,x1,y1,z1" (--box of query and occupancy) into a world box.
+Status parseBoxInto(const std::string& text, v1::Box3* box) {
+  const std::vector<std::string> parts = split(text, ',');
+  if (parts.size() != 6) return invalidArgumentError("--box: '" + text + "' is not 6 numbers");
+  double v[6];
+  for (int i = 0; i < 6; ++i) {
+    SEMMAP_ASSIGN_OR_RETURN(v[i], parseDouble(trim(parts[static_cast<std::size_t>(i)]), "--box"));
+  }
+  convert::vecToProto(Eigen::Vector3d(v[0], v[1], v[2]), box->mutable_min());
+  convert::vecToProto(Eigen::Vector3d(v[3], v[4], v[5]), box->mutable_max());
+  return okStatus();
+}
+
+/// Every option of `semmap query`, with its default.
+ArgParser queryParser() {
   ArgParser p("semmap query",
               "Ask a session's map: where are the objects of a class (best first), which object is "
               "nearest a "
@@ -110,200 +124,204 @@ int runQuery(const std::vector<std::string>& args) {
   p.option("truth-count", "K", "with --truth-data: the K largest clusters are the true objects",
            "2");
   p.flag("json", "print JSON");
-  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
-  const char* cmd = "query";
-  if (!p.has("session"))
-    return reportError(cmd, invalidArgumentError("--session: a session id is required"));
+  return p;
+}
+
+/// One session, one kind of question; --min-voxels and --max in range.
+Status checkQueryArgs(const ArgParser& p) {
+  if (!p.has("session")) return invalidArgumentError("--session: a session id is required");
   const int kinds = (p.has("nearest") ? 1 : 0) + (p.has("at") ? 1 : 0) + (p.has("box") ? 1 : 0);
   if (kinds > 1 || (kinds == 0 && !p.has("class"))) {
-    return reportError(cmd, invalidArgumentError("give one of --class, --nearest, --at or --box"));
+    return invalidArgumentError("give one of --class, --nearest, --at or --box");
   }
-  auto min_voxels = p.getInt("min-voxels");
-  auto max_results = p.getInt("max");
+  const auto min_voxels = p.getInt("min-voxels");
   if (!min_voxels.isOk() || *min_voxels < 0)
-    return reportError(cmd, invalidArgumentError("--min-voxels: must be ≥ 0"));
-  if (!max_results.isOk() || *max_results < 0)
-    return reportError(cmd, invalidArgumentError("--max: must be ≥ 0"));
+    return invalidArgumentError("--min-voxels: must be ≥ 0");
+  const auto max_results = p.getInt("max");
+  if (!max_results.isOk() || *max_results < 0) return invalidArgumentError("--max: must be ≥ 0");
+  return okStatus();
+}
+
+/// --truth (a CSV of objects) and --truth-data (clusters of labelled,
+/// posed frames), both printed beside the answers.
+Result<std::vector<ListedTruthObject>> readQueryTruth(const ArgParser& p) {
   std::vector<ListedTruthObject> truth;
   if (p.has("truth")) {
-    auto t = readTruthObjectsCsv(p.get("truth"));
-    if (!t.isOk()) return reportError(cmd, t.status());
-    truth = std::move(*t);
+    SEMMAP_ASSIGN_OR_RETURN(truth, readTruthObjectsCsv(p.get("truth")));
   }
-  if (p.has("truth-data")) {
-    if (!p.has("class"))
-      return reportError(cmd, invalidArgumentError("--truth-data needs --class"));
-    auto count = p.getInt("truth-count");
-    if (!count.isOk() || *count < 1)
-      return reportError(cmd, invalidArgumentError("--truth-count: must be ≥ 1"));
-    DatasetOptions options;
-    if (!p.get("truth-frames").empty()) {
-      auto sel = FrameSelection::parse(p.get("truth-frames"));
-      if (!sel.isOk()) return reportError(cmd, sel.status());
-      options.frames = *sel;
-    }
-    options.labels_dir = p.get("truth-labels");
-    auto source = openDataset(p.get("truth-data"), options);
-    if (!source.isOk()) return reportError(cmd, source.status());
-    std::vector<std::unique_ptr<FrameSource>> sources;
-    sources.push_back(std::move(*source));
-    LabelTruthOptions label_truth;
-    label_truth.count = *count;
-    auto t = truthObjectsFromLabels(sources, p.get("class"), label_truth);
-    if (!t.isOk()) return reportError(cmd, t.status());
-    truth.insert(truth.end(), t->begin(), t->end());
+  if (!p.has("truth-data")) return truth;
+  if (!p.has("class")) return invalidArgumentError("--truth-data needs --class");
+  const auto count = p.getInt("truth-count");
+  if (!count.isOk() || *count < 1) return invalidArgumentError("--truth-count: must be ≥ 1");
+  DatasetOptions options;
+  if (!p.get("truth-frames").empty()) {
+    SEMMAP_ASSIGN_OR_RETURN(options.frames, FrameSelection::parse(p.get("truth-frames")));
   }
+  options.labels_dir = p.get("truth-labels");
+  std::vector<std::unique_ptr<FrameSource>> sources;
+  SEMMAP_ASSIGN_OR_RETURN(auto source, openDataset(p.get("truth-data"), options));
+  sources.push_back(std::move(source));
+  LabelTruthOptions label_truth;
+  label_truth.count = *count;
+  SEMMAP_ASSIGN_OR_RETURN(const std::vector<ListedTruthObject> clusters,
+                          truthObjectsFromLabels(sources, p.get("class"), label_truth));
+  truth.insert(truth.end(), clusters.begin(), clusters.end());
+  return truth;
+}
 
+/// --class without a point: the object query's limits. Range checks are
+/// the server's (ObjectQueryOptions::validate), so the client and the
+/// library cannot disagree; only the parse is local. An option not given
+/// leaves its field unset: the server's default.
+Status setByClassQuery(const ArgParser& p, v1::ObjectsByClass* q) {
+  q->set_class_name(p.get("class"));
+  q->set_min_voxels(static_cast<std::uint32_t>(*p.getInt("min-voxels")));
+  q->set_max_results(static_cast<std::uint32_t>(*p.getInt("max")));
+  auto given = [&](const char* name, auto&& set) -> Status {
+    if (!p.has(name)) return okStatus();
+    SEMMAP_ASSIGN_OR_RETURN(const double v, p.getDouble(name));
+    set(v);
+    return okStatus();
+  };
+  SEMMAP_RETURN_IF_ERROR(
+      given("min-belief", [&](double v) { q->set_min_belief(static_cast<float>(v)); }));
+  SEMMAP_RETURN_IF_ERROR(
+      given("min-margin", [&](double v) { q->set_min_margin(static_cast<float>(v)); }));
+  SEMMAP_RETURN_IF_ERROR(
+      given("core-belief", [&](double v) { q->set_core_belief(static_cast<float>(v)); }));
+  SEMMAP_RETURN_IF_ERROR(given("min-extent", [&](double v) { q->set_min_extent_m(v); }));
+  SEMMAP_RETURN_IF_ERROR(given("max-extent", [&](double v) { q->set_max_extent_m(v); }));
+  SEMMAP_RETURN_IF_ERROR(given("min-thickness", [&](double v) { q->set_min_thickness_m(v); }));
+  SEMMAP_RETURN_IF_ERROR(given("min-confidence", [&](double v) { q->set_min_confidence(v); }));
+  q->set_all(p.flagSet("all"));
+  if (p.has("halo")) {
+    const auto halo = p.getInt("halo");
+    if (!halo.isOk() || *halo < 0)
+      return invalidArgumentError("--halo: '" + p.get("halo") + "' is not a whole number ≥ 0");
+    q->set_halo_voxels(static_cast<std::uint32_t>(*halo));
+  }
+  return okStatus();
+}
+
+/// The one question the options ask (checkQueryArgs passed).
+Result<v1::QueryObjectsRequest> queryRequest(const ArgParser& p) {
   v1::QueryObjectsRequest request;
   request.set_session_id(p.get("session"));
   if (p.has("nearest")) {
-    auto point = parseVec3(p.get("nearest"), "--nearest");
-    if (!point.isOk()) return reportError(cmd, point.status());
+    SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d point, parseVec3(p.get("nearest"), "--nearest"));
     auto* q = request.mutable_nearest();
     q->set_class_name(p.get("class"));
-    convert::vecToProto(*point, q->mutable_point_w());
+    convert::vecToProto(point, q->mutable_point_w());
   } else if (p.has("at")) {
-    auto point = parseVec3(p.get("at"), "--at");
-    if (!point.isOk()) return reportError(cmd, point.status());
-    convert::vecToProto(*point, request.mutable_class_at_point()->mutable_point_w());
+    SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d point, parseVec3(p.get("at"), "--at"));
+    convert::vecToProto(point, request.mutable_class_at_point()->mutable_point_w());
   } else if (p.has("box")) {
-    const std::vector<std::string> parts = split(p.get("box"), ',');
-    if (parts.size() != 6)
-      return reportError(cmd,
-                         invalidArgumentError("--box: '" + p.get("box") + "' is not 6 numbers"));
-    double v[6];
-    for (int i = 0; i < 6; ++i) {
-      auto d = parseDouble(trim(parts[static_cast<std::size_t>(i)]), "--box");
-      if (!d.isOk()) return reportError(cmd, d.status());
-      v[i] = *d;
-    }
-    auto* box = request.mutable_histogram()->mutable_box_w();
-    convert::vecToProto(Eigen::Vector3d(v[0], v[1], v[2]), box->mutable_min());
-    convert::vecToProto(Eigen::Vector3d(v[3], v[4], v[5]), box->mutable_max());
+    SEMMAP_RETURN_IF_ERROR(
+        parseBoxInto(p.get("box"), request.mutable_histogram()->mutable_box_w()));
   } else {
-    auto* q = request.mutable_by_class();
-    q->set_class_name(p.get("class"));
-    q->set_min_voxels(static_cast<std::uint32_t>(*min_voxels));
-    q->set_max_results(static_cast<std::uint32_t>(*max_results));
-    // Range checks are the server's (ObjectQueryOptions::validate), so the
-    // client and the library cannot disagree; only the parse is local. An
-    // option not given leaves its field unset: the server's default.
-    auto given = [&](const char* name, auto&& set) -> Status {
-      if (!p.has(name)) return okStatus();
-      SEMMAP_ASSIGN_OR_RETURN(const double v, p.getDouble(name));
-      set(v);
-      return okStatus();
-    };
-    Status s = given("min-belief", [&](double v) { q->set_min_belief(static_cast<float>(v)); });
-    if (s.isOk())
-      s = given("min-margin", [&](double v) { q->set_min_margin(static_cast<float>(v)); });
-    if (s.isOk())
-      s = given("core-belief", [&](double v) { q->set_core_belief(static_cast<float>(v)); });
-    if (s.isOk()) s = given("min-extent", [&](double v) { q->set_min_extent_m(v); });
-    if (s.isOk()) s = given("max-extent", [&](double v) { q->set_max_extent_m(v); });
-    if (s.isOk()) s = given("min-thickness", [&](double v) { q->set_min_thickness_m(v); });
-    if (s.isOk()) s = given("min-confidence", [&](double v) { q->set_min_confidence(v); });
-    q->set_all(p.flagSet("all"));
-    if (s.isOk() && p.has("halo")) {
-      auto halo = p.getInt("halo");
-      if (!halo.isOk() || *halo < 0) {
-        s = invalidArgumentError("--halo: '" + p.get("halo") + "' is not a whole number ≥ 0");
-      } else {
-        q->set_halo_voxels(static_cast<std::uint32_t>(*halo));
-      }
-    }
-    if (!s.isOk()) return reportError(cmd, s);
+    SEMMAP_RETURN_IF_ERROR(setByClassQuery(p, request.mutable_by_class()));
   }
+  return request;
+}
 
-  auto c = connectFromArgs(p);
-  if (!c.isOk()) return reportError(cmd, c.status());
-  auto response = (*c)->queryObjects(request);
-  if (!response.isOk()) return reportError(cmd, response.status());
-  const v1::QueryObjectsResponse& r = *response;
+/// The nearest true object of the answer's class, for --truth.
+std::pair<const ListedTruthObject*, double> nearestTruthOf(
+    const std::vector<ListedTruthObject>& truth, const v1::MapObject& o) {
+  return nearestListedTruth(truth, o.class_name(), convert::vecFromProto(o.centroid_w()));
+}
 
-  // The nearest true object of the same class, for --truth.
-  auto nearestTruth = [&](const v1::MapObject& o) {
-    return nearestListedTruth(truth, o.class_name(), convert::vecFromProto(o.centroid_w()));
-  };
+/// One answer in JSON, with the proto's field names (MapObject), as every
+/// --json output uses.
+std::string objectJson(const v1::MapObject& o, bool with_distance,
+                       const std::vector<ListedTruthObject>& truth) {
+  std::string out =
+      "{\"class_index\": " + std::to_string(o.class_index()) + ", \"class_name\": \"" +
+      jsonEscape(o.class_name()) + "\", \"centroid_W\": " + vecJson(o.centroid_w()) +
+      ", \"box_W\": {\"min\": " + vecJson(o.box_w().min()) +
+      ", \"max\": " + vecJson(o.box_w().max()) +
+      "}, \"voxel_count\": " + std::to_string(o.voxel_count()) +
+      ", \"mean_belief\": " + jsonNumber(o.mean_belief(), 4) +
+      (o.has_confidence() ? ", \"confidence\": " + jsonNumber(o.confidence(), 4) : "") +
+      ", \"views\": " + std::to_string(o.views()) +
+      ", \"view_spread_deg\": " + jsonNumber(o.view_spread_deg(), 1) +
+      ", \"last_seen_sequence\": " + std::to_string(o.last_seen_sequence()) +
+      ", \"last_seen_time_s\": " + jsonNumber(o.last_seen_time_s(), 3);
+  if (with_distance) out += ", \"distance_m\": " + jsonNumber(o.distance_m(), 4);
+  if (!truth.empty()) {
+    const auto [t, d] = nearestTruthOf(truth, o);
+    out += t ? ", \"truth\": {\"id\": \"" + jsonEscape(t->id) +
+                   "\", \"distance_m\": " + jsonNumber(d, 4) + "}"
+             : std::string(", \"truth\": null");
+  }
+  return out + "}";
+}
 
-  if (p.flagSet("json")) {
-    std::string out = "{\"session\": \"" + jsonEscape(p.get("session")) + "\", \"objects\": [";
-    for (int i = 0; i < r.objects_size(); ++i) {
-      const auto& o = r.objects(i);
-      // The proto's field names (MapObject), as every --json output uses.
-      out += std::string(i ? ", " : "") + "{\"class_index\": " + std::to_string(o.class_index()) +
-             ", \"class_name\": \"" + jsonEscape(o.class_name()) +
-             "\", \"centroid_W\": " + vecJson(o.centroid_w()) +
-             ", \"box_W\": {\"min\": " + vecJson(o.box_w().min()) +
-             ", \"max\": " + vecJson(o.box_w().max()) +
-             "}, \"voxel_count\": " + std::to_string(o.voxel_count()) +
-             ", \"mean_belief\": " + jsonNumber(o.mean_belief(), 4) +
-             (o.has_confidence() ? ", \"confidence\": " + jsonNumber(o.confidence(), 4) : "") +
-             ", \"views\": " + std::to_string(o.views()) +
-             ", \"view_spread_deg\": " + jsonNumber(o.view_spread_deg(), 1) +
-             ", \"last_seen_sequence\": " + std::to_string(o.last_seen_sequence()) +
-             ", \"last_seen_time_s\": " + jsonNumber(o.last_seen_time_s(), 3);
-      if (request.has_nearest()) out += ", \"distance_m\": " + jsonNumber(o.distance_m(), 4);
-      if (!truth.empty()) {
-        const auto [t, d] = nearestTruth(o);
-        out += t ? ", \"truth\": {\"id\": \"" + jsonEscape(t->id) +
-                       "\", \"distance_m\": " + jsonNumber(d, 4) + "}"
-                 : std::string(", \"truth\": null");
-      }
-      out += "}";
+/// The whole answer in JSON: the objects, then what the question's kind
+/// adds (calibration, the voxel's beliefs, the box's histogram).
+std::string queryJson(const std::string& session, const v1::QueryObjectsRequest& request,
+                      const v1::QueryObjectsResponse& r,
+                      const std::vector<ListedTruthObject>& truth) {
+  std::string out = "{\"session\": \"" + jsonEscape(session) + "\", \"objects\": [";
+  for (int i = 0; i < r.objects_size(); ++i)
+    out += std::string(i ? ", " : "") + objectJson(r.objects(i), request.has_nearest(), truth);
+  out += "]";
+  if (request.has_by_class())
+    out += std::string(", \"calibrated\": ") + (r.calibrated() ? "true" : "false");
+  if (request.has_class_at_point()) {
+    out += ", \"known\": " + std::string(r.known() ? "true" : "false") + ", \"beliefs\": [";
+    for (int i = 0; i < r.beliefs_size(); ++i) {
+      out += std::string(i ? ", " : "") +
+             "{\"class_index\": " + std::to_string(r.beliefs(i).class_index()) +
+             ", \"class_name\": \"" + jsonEscape(r.beliefs(i).class_name()) +
+             "\", \"belief\": " + jsonNumber(r.beliefs(i).belief(), 4) + "}";
     }
     out += "]";
-    if (request.has_by_class())
-      out += std::string(", \"calibrated\": ") + (r.calibrated() ? "true" : "false");
-    if (request.has_class_at_point()) {
-      out += ", \"known\": " + std::string(r.known() ? "true" : "false") + ", \"beliefs\": [";
-      for (int i = 0; i < r.beliefs_size(); ++i) {
-        out += std::string(i ? ", " : "") +
-               "{\"class_index\": " + std::to_string(r.beliefs(i).class_index()) +
-               ", \"class_name\": \"" + jsonEscape(r.beliefs(i).class_name()) +
-               "\", \"belief\": " + jsonNumber(r.beliefs(i).belief(), 4) + "}";
-      }
-      out += "]";
-    }
-    if (request.has_histogram()) {
-      const auto counts = histogramByClassIndex(r);
-      out += ", \"histogram\": {";
-      for (std::size_t i = 0; i < counts.size(); ++i) {
-        out += std::string(i ? ", " : "") + "\"" + jsonEscape(counts[i].class_name()) +
-               "\": " + std::to_string(counts[i].voxels());
-      }
-      out += "}, \"class_counts\": [";
-      for (std::size_t i = 0; i < counts.size(); ++i) {
-        out += std::string(i ? ", " : "") +
-               "{\"class_index\": " + std::to_string(counts[i].class_index()) +
-               ", \"class_name\": \"" + jsonEscape(counts[i].class_name()) +
-               "\", \"voxels\": " + std::to_string(counts[i].voxels()) + "}";
-      }
-      out += "]";
-    }
-    std::printf("%s}\n", out.c_str());
-    return kExitOk;
-  }
-
-  if (request.has_class_at_point()) {
-    if (!r.known()) {
-      std::printf("the voxel at %s is not mapped\n", p.get("at").c_str());
-      return kExitOk;
-    }
-    std::printf("voxel at %s:\n", p.get("at").c_str());
-    for (const auto& b : r.beliefs())
-      std::printf("  %-12s %6.3f\n", b.class_name().c_str(), b.belief());
-    return kExitOk;
   }
   if (request.has_histogram()) {
-    std::printf("occupied voxels per class in the box:\n");
-    for (const v1::ClassCount& c : histogramByClassIndex(r)) {
-      const std::string index = r.class_counts().empty() ? "" : std::to_string(c.class_index());
-      std::printf("  %3s %-12s %llu\n", index.c_str(), c.class_name().c_str(),
-                  static_cast<unsigned long long>(c.voxels()));
+    const auto counts = histogramByClassIndex(r);
+    out += ", \"histogram\": {";
+    for (std::size_t i = 0; i < counts.size(); ++i) {
+      out += std::string(i ? ", " : "") + "\"" + jsonEscape(counts[i].class_name()) +
+             "\": " + std::to_string(counts[i].voxels());
     }
-    return kExitOk;
+    out += "}, \"class_counts\": [";
+    for (std::size_t i = 0; i < counts.size(); ++i) {
+      out += std::string(i ? ", " : "") +
+             "{\"class_index\": " + std::to_string(counts[i].class_index()) +
+             ", \"class_name\": \"" + jsonEscape(counts[i].class_name()) +
+             "\", \"voxels\": " + std::to_string(counts[i].voxels()) + "}";
+    }
+    out += "]";
   }
+  return out + "}";
+}
+
+/// --at: the voxel's class distribution.
+void printClassAtPoint(const std::string& at, const v1::QueryObjectsResponse& r) {
+  if (!r.known()) {
+    std::printf("the voxel at %s is not mapped\n", at.c_str());
+    return;
+  }
+  std::printf("voxel at %s:\n", at.c_str());
+  for (const auto& b : r.beliefs())
+    std::printf("  %-12s %6.3f\n", b.class_name().c_str(), b.belief());
+}
+
+/// --box: occupied voxels per class.
+void printHistogram(const v1::QueryObjectsResponse& r) {
+  std::printf("occupied voxels per class in the box:\n");
+  for (const v1::ClassCount& c : histogramByClassIndex(r)) {
+    const std::string index = r.class_counts().empty() ? "" : std::to_string(c.class_index());
+    std::printf("  %3s %-12s %llu\n", index.c_str(), c.class_name().c_str(),
+                static_cast<unsigned long long>(c.voxels()));
+  }
+}
+
+/// The objects' table: a header, then one row per object with its distance
+/// (--nearest) or the nearest true object (--truth).
+void printObjectTable(const ArgParser& p, const v1::QueryObjectsRequest& request,
+                      const v1::QueryObjectsResponse& r,
+                      const std::vector<ListedTruthObject>& truth) {
   if (r.objects_size() == 0) {
     std::printf("no %s found in session %s\n", p.has("class") ? p.get("class").c_str() : "object",
                 p.get("session").c_str());
@@ -326,7 +344,7 @@ int runQuery(const std::vector<std::string>& args) {
       std::snprintf(buf, sizeof(buf), "%.3f m", o.distance_m());
       extra = buf;
     } else if (!truth.empty()) {
-      const auto [t, d] = nearestTruth(o);
+      const auto [t, d] = nearestTruthOf(truth, o);
       if (t) {
         std::snprintf(buf, sizeof(buf), "%-4s at (%6.3f, %6.3f, %6.3f)  %.1f cm", t->id.c_str(),
                       t->centroid_W.x(), t->centroid_W.y(), t->centroid_W.z(), 100.0 * d);
@@ -346,16 +364,46 @@ int runQuery(const std::vector<std::string>& args) {
                 static_cast<unsigned long long>(o.voxel_count()), o.mean_belief(), conf, o.views(),
                 seen, extra.c_str());
   }
-  if (!truth.empty() && p.has("class") && !request.has_nearest()) {
-    std::size_t n = 0;
-    for (const auto& t : truth) n += equalsIgnoreCase(t.class_name, p.get("class")) ? 1 : 0;
-    std::printf("ground truth: %zu %s object%s\n", n, p.get("class").c_str(), n == 1 ? "" : "s");
-    for (const auto& t : truth) {
-      if (!equalsIgnoreCase(t.class_name, p.get("class"))) continue;
-      std::printf("    %-10s %-4s (%6.3f, %6.3f, %6.3f)\n", t.class_name.c_str(), t.id.c_str(),
-                  t.centroid_W.x(), t.centroid_W.y(), t.centroid_W.z());
-    }
+}
+
+/// The true objects of --class, listed after the answers.
+void printTruthOfClass(const std::vector<ListedTruthObject>& truth, const std::string& class_name) {
+  std::size_t n = 0;
+  for (const auto& t : truth) n += equalsIgnoreCase(t.class_name, class_name) ? 1 : 0;
+  std::printf("ground truth: %zu %s object%s\n", n, class_name.c_str(), n == 1 ? "" : "s");
+  for (const auto& t : truth) {
+    if (!equalsIgnoreCase(t.class_name, class_name)) continue;
+    std::printf("    %-10s %-4s (%6.3f, %6.3f, %6.3f)\n", t.class_name.c_str(), t.id.c_str(),
+                t.centroid_W.x(), t.centroid_W.y(), t.centroid_W.z());
   }
+}
+
+/// `semmap query` once its options parsed: check, read the truth, ask,
+/// print.
+Status queryObjects(const ArgParser& p) {
+  SEMMAP_RETURN_IF_ERROR(checkQueryArgs(p));
+  SEMMAP_ASSIGN_OR_RETURN(const std::vector<ListedTruthObject> truth, readQueryTruth(p));
+  SEMMAP_ASSIGN_OR_RETURN(const v1::QueryObjectsRequest request, queryRequest(p));
+  SEMMAP_ASSIGN_OR_RETURN(const auto c, connectFromArgs(p));
+  SEMMAP_ASSIGN_OR_RETURN(const v1::QueryObjectsResponse r, c->queryObjects(request));
+  if (p.flagSet("json")) {
+    std::printf("%s\n", queryJson(p.get("session"), request, r, truth).c_str());
+  } else if (request.has_class_at_point()) {
+    printClassAtPoint(p.get("at"), r);
+  } else if (request.has_histogram()) {
+    printHistogram(r);
+  } else {
+    printObjectTable(p, request, r, truth);
+    if (!truth.empty() && p.has("class") && !request.has_nearest())
+      printTruthOfClass(truth, p.get("class"));
+  }
+  return okStatus();
+}
+
+int runQuery(const std::vector<std::string>& args) {
+  ArgParser p = queryParser();
+  if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
+  if (const Status s = queryObjects(p); !s.isOk()) return reportError("query", s);
   return kExitOk;
 }
 
@@ -430,19 +478,9 @@ int runOccupancy(const std::vector<std::string>& args) {
     if (!point.isOk()) return reportError(cmd, point.status());
     convert::vecToProto(*point, request.mutable_point()->mutable_point_w());
   } else if (p.has("box")) {
-    const std::vector<std::string> parts = split(p.get("box"), ',');
-    if (parts.size() != 6)
-      return reportError(cmd,
-                         invalidArgumentError("--box: '" + p.get("box") + "' is not 6 numbers"));
-    double v[6];
-    for (int i = 0; i < 6; ++i) {
-      auto d = parseDouble(trim(parts[static_cast<std::size_t>(i)]), "--box");
-      if (!d.isOk()) return reportError(cmd, d.status());
-      v[i] = *d;
-    }
-    auto* box = request.mutable_box()->mutable_box_w();
-    convert::vecToProto(Eigen::Vector3d(v[0], v[1], v[2]), box->mutable_min());
-    convert::vecToProto(Eigen::Vector3d(v[3], v[4], v[5]), box->mutable_max());
+    if (const Status s = parseBoxInto(p.get("box"), request.mutable_box()->mutable_box_w());
+        !s.isOk())
+      return reportError(cmd, s);
   } else {
     auto from = parseVec3(p.get("ray-from"), "--ray-from");
     if (!from.isOk()) return reportError(cmd, from.status());

@@ -16,6 +16,7 @@
 #include <gtest/gtest.h>
 
 #include "cli/remote_cli.h"
+#include "common/forest/forest_test_util.h"
 #include "semmap/forest/forest_io.h"
 #include "semmap/forest/forest_trainer.h"
 #include "semmap/server/server.h"
@@ -54,13 +55,7 @@ class CliRemoteTest : public ::testing::Test {
     ASSERT_OK(synth::writeSequence(*sequence, data_dir_).status());
     auto frames = synth::renderAll(*sequence);
     ASSERT_OK(frames.status());
-    TrainOptions to;
-    to.trees.num_trees = 2;
-    to.trees.pixels_per_image = 400;
-    to.trees.candidates_per_family = 30;
-    to.trees.min_support = 20;
-    to.trees.max_depth = 8;
-    to.show_progress = false;
+    const TrainOptions to = testing::quickTrainOptions(2, 400, 30, 8);
     auto forest = trainForest(trainingDataFromFrames(std::move(*frames), synth::classTable()), to);
     ASSERT_OK(forest.status());
     fs::create_directories(tmp_.file("models"));

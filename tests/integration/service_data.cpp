@@ -3,6 +3,7 @@
 #include <fstream>
 #include <random>
 
+#include "common/forest/forest_test_util.h"
 #include "semmap/forest/forest_io.h"
 #include "semmap/forest/forest_trainer.h"
 #include "semmap/synth/scene.h"
@@ -46,17 +47,12 @@ Status ensureCached(int num_trees) {
     if (f.empty()) return internalError("rendering training frames failed");
     train.insert(train.end(), f.begin(), f.end());
   }
-  TrainOptions o;
+  // 2 trees by default: the reload test uses 1.
+  TrainOptions o = testing::quickTrainOptions(num_trees, 1000, 200, 14);
   o.features.max_offset = 40;  // px*m at 160x120
   o.features.max_region = 8;
-  o.trees.num_trees = num_trees;  // 2 by default: the reload test uses 1
-  o.trees.pixels_per_image = 1000;
-  o.trees.candidates_per_family = 200;
-  o.trees.min_support = 20;
-  o.trees.max_depth = 14;
   o.trees.prior = PriorMode::kUniform;
   o.trees.seed = 7;
-  o.show_progress = false;
   SEMMAP_ASSIGN_OR_RETURN(RandomForest forest,
                           trainForest(trainingDataFromFrames(train, synth::classTable()), o));
   std::error_code ec;

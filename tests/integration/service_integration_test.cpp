@@ -784,25 +784,23 @@ TEST_F(ServiceTest, ImportedMapAnswersLikeTheOriginal) {
   ASSERT_OK(orig.status());
   EXPECT_EQ(imported->voxels(), orig->voxels());
 
-  for (const auto& truth : seq->sequence.groundTruth()) {
-    v1::QueryObjectsRequest q;
-    q.mutable_by_class()->set_class_name(truth.class_name);
+  // The same question to the original and the imported copy.
+  auto expectSameAnswer = [&](v1::QueryObjectsRequest q, const std::string& what) {
     q.set_session_id("orig");
     auto a = client_->queryObjects(q);
     q.set_session_id("copy");
     auto b = client_->queryObjects(q);
     ASSERT_OK(a.status());
     ASSERT_OK(b.status());
-    EXPECT_EQ(a->SerializeAsString(), b->SerializeAsString()) << truth.class_name;
+    EXPECT_EQ(a->SerializeAsString(), b->SerializeAsString()) << what;
+  };
+  for (const auto& truth : seq->sequence.groundTruth()) {
+    v1::QueryObjectsRequest q;
+    q.mutable_by_class()->set_class_name(truth.class_name);
+    expectSameAnswer(q, truth.class_name);
     v1::QueryObjectsRequest at;
     convert::vecToProto(truth.centroid_W, at.mutable_class_at_point()->mutable_point_w());
-    at.set_session_id("orig");
-    auto pa = client_->queryObjects(at);
-    at.set_session_id("copy");
-    auto pb = client_->queryObjects(at);
-    ASSERT_OK(pa.status());
-    ASSERT_OK(pb.status());
-    EXPECT_EQ(pa->SerializeAsString(), pb->SerializeAsString());
+    expectSameAnswer(at, truth.class_name + " at its centroid");
   }
   // An imported session without a model answers queries but cannot label.
   auto acks = client_->streamFrames("copy", {seq->frames[0]});

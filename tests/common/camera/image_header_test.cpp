@@ -62,15 +62,30 @@ ImageExpectation expect(ImageFormat format, std::uint32_t w, std::uint32_t h) {
   return e;
 }
 
+// The header names the format, size, channels and bit depth given.
+void expectHeader(const Result<ImageHeader>& h, ImageFormat format, std::uint32_t width_px,
+                  std::uint32_t height_px, int channels, int bit_depth) {
+  ASSERT_OK(h.status());
+  EXPECT_EQ(h->format, format);
+  EXPECT_EQ(h->width_px, width_px);
+  EXPECT_EQ(h->height_px, height_px);
+  EXPECT_EQ(h->channels, channels);
+  EXPECT_EQ(h->bit_depth, bit_depth);
+}
+
+// `bgr` converted by cv::cvtColor `code` and encoded as `ext` has a header
+// of `channels` channels.
+void expectConvertedChannels(const std::string& ext, const cv::Mat& bgr, int code, int channels) {
+  cv::Mat converted;
+  cv::cvtColor(bgr, converted, code);
+  auto h = inspectImage(encode(ext, converted));
+  ASSERT_OK(h.status());
+  EXPECT_EQ(h->channels, channels);
+}
+
 TEST(ImageHeaderTest, ReadsPngHeaders) {
   const cv::Mat bgr = testImage(37, 21);
-  auto colour = inspectImage(encode(".png", bgr));
-  ASSERT_OK(colour.status());
-  EXPECT_EQ(colour->format, ImageFormat::kPng);
-  EXPECT_EQ(colour->width_px, 37u);
-  EXPECT_EQ(colour->height_px, 21u);
-  EXPECT_EQ(colour->channels, 3);
-  EXPECT_EQ(colour->bit_depth, 8);
+  expectHeader(inspectImage(encode(".png", bgr)), ImageFormat::kPng, 37, 21, 3, 8);
 
   cv::Mat depth(21, 37, CV_16UC1, cv::Scalar(1234));
   auto d = inspectImage(encode(".png", depth));
@@ -78,29 +93,17 @@ TEST(ImageHeaderTest, ReadsPngHeaders) {
   EXPECT_EQ(d->channels, 1);
   EXPECT_EQ(d->bit_depth, 16);
 
-  cv::Mat bgra;
-  cv::cvtColor(bgr, bgra, cv::COLOR_BGR2BGRA);
-  auto a = inspectImage(encode(".png", bgra));
-  ASSERT_OK(a.status());
-  EXPECT_EQ(a->channels, 4);
+  expectConvertedChannels(".png", bgr, cv::COLOR_BGR2BGRA, 4);
 }
 
 TEST(ImageHeaderTest, ReadsJpegHeaders) {
   const cv::Mat bgr = testImage(64, 48);
   for (bool progressive : {false, true}) {
-    auto h = inspectImage(encode(".jpg", bgr, {cv::IMWRITE_JPEG_PROGRESSIVE, progressive ? 1 : 0}));
-    ASSERT_OK(h.status());
-    EXPECT_EQ(h->format, ImageFormat::kJpeg);
-    EXPECT_EQ(h->width_px, 64u);
-    EXPECT_EQ(h->height_px, 48u);
-    EXPECT_EQ(h->channels, 3);
-    EXPECT_EQ(h->bit_depth, 8);
+    expectHeader(
+        inspectImage(encode(".jpg", bgr, {cv::IMWRITE_JPEG_PROGRESSIVE, progressive ? 1 : 0})),
+        ImageFormat::kJpeg, 64, 48, 3, 8);
   }
-  cv::Mat grey;
-  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-  auto g = inspectImage(encode(".jpg", grey));
-  ASSERT_OK(g.status());
-  EXPECT_EQ(g->channels, 1);
+  expectConvertedChannels(".jpg", bgr, cv::COLOR_BGR2GRAY, 1);
 }
 
 TEST(ImageHeaderTest, TruncatedFilesAreRefused) {

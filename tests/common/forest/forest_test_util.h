@@ -70,18 +70,27 @@ inline ClassTable toyClasses(int n) {
   return numberedClasses(n, 40, 128);
 }
 
+/// Training options of the forests tests and fixtures train: `trees` trees
+/// of depth ≤ `max_depth` from `pixels` pixels per image, `candidates` per
+/// family and node, nodes of ≥ 20 pixels, no progress display; the rest the
+/// defaults.
+inline TrainOptions quickTrainOptions(int trees, int pixels, int candidates, int max_depth) {
+  TrainOptions o;
+  o.trees.num_trees = trees;
+  o.trees.pixels_per_image = pixels;
+  o.trees.candidates_per_family = candidates;
+  o.trees.min_support = 20;
+  o.trees.max_depth = max_depth;
+  o.show_progress = false;
+  return o;
+}
+
 /// Small, fast training options for tests.
 inline TrainOptions smallTrainOptions() {
-  TrainOptions o;
-  o.trees.num_trees = 2;
-  o.trees.pixels_per_image = 300;
-  o.trees.candidates_per_family = 60;
+  TrainOptions o = quickTrainOptions(2, 300, 60, 8);
   o.trees.thresholds_per_feature = 6;
-  o.trees.min_support = 20;
-  o.trees.max_depth = 8;
   o.features.max_offset = 20;
   o.features.max_region = 8;
-  o.show_progress = false;
   return o;
 }
 

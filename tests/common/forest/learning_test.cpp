@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/forest/forest_test_util.h"
 #include "semmap/eval/segmentation_metrics.h"
 #include "semmap/forest/forest_labeller.h"
 #include "semmap/forest/forest_trainer.h"
@@ -48,18 +49,12 @@ std::vector<RgbdFrame> framesOf(std::uint64_t seed) {
 }
 
 TrainOptions learningOptions(FeatureFamilies families) {
-  TrainOptions o;
+  TrainOptions o = testing::quickTrainOptions(3, 1000, 200, 14);
   o.features.families = families;
   o.features.max_offset = 20;  // px*m; objects are ~10 px wide at 320x240
   o.features.max_region = 8;
-  o.trees.num_trees = 3;
-  o.trees.pixels_per_image = 1000;
-  o.trees.candidates_per_family = 200;
-  o.trees.min_support = 20;
-  o.trees.max_depth = 14;
   o.trees.prior = PriorMode::kDataset;
   o.trees.seed = 11;
-  o.show_progress = false;
   return o;
 }
 

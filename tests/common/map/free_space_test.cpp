@@ -50,6 +50,34 @@ Status fuseViews(SemanticMap& map, const testing::MapScene& scene, const Pinhole
   return okStatus();
 }
 
+/// A room with a box on the floor, before and after the box moved 0.6 m
+/// along x, seen by one small camera from an orbit of 8 poses.
+struct MovedBoxScenes {
+  testing::MapScene before;
+  testing::MapScene after;
+  PinholeCamera camera = testing::smallCamera(96, 72, 70.0);
+  std::vector<Eigen::Isometry3d> poses =
+      testing::orbitPoses({0.3, 0.0, 0.1}, 1.3, 0.9, 8, 0.2, M_PI);
+
+  MovedBoxScenes() {
+    before.floor_class = kFloor;
+    before.boxes.push_back(
+        {Eigen::Vector3d(-0.1, -0.1, 0.0), Eigen::Vector3d(0.1, 0.1, 0.3), kBox});
+    after = before;
+    after.boxes[0].min_W += Eigen::Vector3d(0.6, 0.0, 0.0);
+    after.boxes[0].max_W += Eigen::Vector3d(0.6, 0.0, 0.0);
+  }
+};
+
+/// An empty map of 5 cm voxels that clears free space by full ray casts.
+Result<SemanticMap> fullRayCastMap() {
+  MapOptions options;
+  options.voxel_size_m = 0.05;
+  options.free_space = true;
+  options.free_space_mode = FreeSpaceMode::kFullRayCast;
+  return SemanticMap::create(options, testing::mapTestClasses(3));
+}
+
 class MovedObject : public ::testing::TestWithParam<double> {};
 
 // Sequence A sees a box at one place, sequence B the same room with the box
@@ -61,15 +89,8 @@ class MovedObject : public ::testing::TestWithParam<double> {};
 TEST_P(MovedObject, FreeSpaceClearsTheOldPosition) {
   constexpr int kMaxFrames = 10;
   const double res = GetParam();
-  testing::MapScene before;
-  before.floor_class = kFloor;
-  before.boxes.push_back({Eigen::Vector3d(-0.1, -0.1, 0.0), Eigen::Vector3d(0.1, 0.1, 0.3), kBox});
-  testing::MapScene after = before;
-  after.boxes[0].min_W += Eigen::Vector3d(0.6, 0.0, 0.0);
-  after.boxes[0].max_W += Eigen::Vector3d(0.6, 0.0, 0.0);
-
-  const PinholeCamera camera = testing::smallCamera(96, 72, 70.0);
-  const auto poses = testing::orbitPoses({0.3, 0.0, 0.1}, 1.3, 0.9, 8, 0.2, M_PI);
+  const MovedBoxScenes scenes;
+  const auto& [before, after, camera, poses] = scenes;
   for (const bool free_space : {true, false}) {
     MapOptions options;
     options.voxel_size_m = res;
@@ -142,11 +163,7 @@ TEST(FreeSpace, NeverCreatesVoxelsInUnknownSpace) {
 // class observations, and the incremental counts survive the pruning.
 TEST(FullRayCast, CreatesFreeSpaceAndLeavesTheUnseenUnknown) {
   testing::MapScene scene;
-  MapOptions options;
-  options.voxel_size_m = 0.05;
-  options.free_space = true;
-  options.free_space_mode = FreeSpaceMode::kFullRayCast;
-  auto map = SemanticMap::create(options, testing::mapTestClasses(3));
+  auto map = fullRayCastMap();
   ASSERT_TRUE(map.isOk());
   const Eigen::Vector3d camera_W(0, 0, 1.0);
   const Eigen::Vector3d target_W(0.3, 0, 0);
@@ -169,7 +186,7 @@ TEST(FullRayCast, CreatesFreeSpaceAndLeavesTheUnseenUnknown) {
   EXPECT_FALSE(map->isOccupied(*free_node));
   EXPECT_FALSE(free_node->hasObservations());
   // At the lower clamp after 12 misses, and merged with its equal siblings.
-  EXPECT_NEAR(free_node->getOccupancy(), options.clamp_min, 1e-4);
+  EXPECT_NEAR(free_node->getOccupancy(), MapOptions{}.clamp_min, 1e-4);
   // The floor z = 0 lies on a voxel border: its points key into one of the
   // two voxels beside it.
   const SemanticOcTreeNode* below = map->findVoxel(target_W + Eigen::Vector3d(0, 0, -0.01));
@@ -192,19 +209,9 @@ TEST(FullRayCast, CreatesFreeSpaceAndLeavesTheUnseenUnknown) {
 // A moved object fades out under kFullRayCast too, and the space it left
 // becomes free (not unknown).
 TEST(FullRayCast, MovedObjectBecomesFreeSpace) {
-  testing::MapScene before;
-  before.floor_class = kFloor;
-  before.boxes.push_back({Eigen::Vector3d(-0.1, -0.1, 0.0), Eigen::Vector3d(0.1, 0.1, 0.3), kBox});
-  testing::MapScene after = before;
-  after.boxes[0].min_W += Eigen::Vector3d(0.6, 0.0, 0.0);
-  after.boxes[0].max_W += Eigen::Vector3d(0.6, 0.0, 0.0);
-  const PinholeCamera camera = testing::smallCamera(96, 72, 70.0);
-  const auto poses = testing::orbitPoses({0.3, 0.0, 0.1}, 1.3, 0.9, 8, 0.2, M_PI);
-  MapOptions options;
-  options.voxel_size_m = 0.05;
-  options.free_space = true;
-  options.free_space_mode = FreeSpaceMode::kFullRayCast;
-  auto map = SemanticMap::create(options, testing::mapTestClasses(3));
+  const MovedBoxScenes scenes;
+  const auto& [before, after, camera, poses] = scenes;
+  auto map = fullRayCastMap();
   ASSERT_TRUE(map.isOk());
   ASSERT_OK(fuseViews(*map, before, camera, poses, 16));
   const VoxelSet old_box = occupiedOfClass(*map, kBox, 0.12);

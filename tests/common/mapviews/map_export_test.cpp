@@ -232,39 +232,31 @@ class JsonValidator {
   }
   bool object() {
     ++objects_;
-    ++i_;
-    ws();
-    if (i_ < s_.size() && s_[i_] == '}') return ++i_, true;
-    for (;;) {
-      ws();
-      if (!string()) return false;
-      ws();
-      if (i_ >= s_.size() || s_[i_] != ':') return false;
-      ++i_;
-      ws();
-      if (!value()) return false;
-      ws();
-      if (i_ < s_.size() && s_[i_] == ',') {
-        ++i_;
-        continue;
-      }
-      if (i_ < s_.size() && s_[i_] == '}') return ++i_, true;
-      return false;
-    }
+    return members('}', true);
   }
-  bool array() {
+  bool array() { return members(']', false); }
+  // The members of an object (`keyed`: "name": value) or of an array, up
+  // to and including `close`.
+  bool members(char close, bool keyed) {
     ++i_;
     ws();
-    if (i_ < s_.size() && s_[i_] == ']') return ++i_, true;
+    if (i_ < s_.size() && s_[i_] == close) return ++i_, true;
     for (;;) {
       ws();
+      if (keyed) {
+        if (!string()) return false;
+        ws();
+        if (i_ >= s_.size() || s_[i_] != ':') return false;
+        ++i_;
+        ws();
+      }
       if (!value()) return false;
       ws();
       if (i_ < s_.size() && s_[i_] == ',') {
         ++i_;
         continue;
       }
-      if (i_ < s_.size() && s_[i_] == ']') return ++i_, true;
+      if (i_ < s_.size() && s_[i_] == close) return ++i_, true;
       return false;
     }
   }
