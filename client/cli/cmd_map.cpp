@@ -231,7 +231,8 @@ int runExport(const std::vector<std::string>& args) {
   p.option("ot", "FILE", "OctoMap ColorOcTree .ot in class colours (octovis, stock OctoMap)");
   p.option("bt", "FILE", "OctoMap binary occupancy .bt");
   p.option("semantic-ot", "FILE",
-           "OctoMap .ot of the full SemanticOcTree_v1 (read only by the semmap map library)");
+           "OctoMap .ot of the full semantic tree, SemanticOcTree<4|8|16|32>_v2 by the class "
+           "count (read only by the semmap map library)");
   p.flag("ascii", "PLY in ASCII instead of binary little-endian");
   p.option("objects", "FILE", "JSON list of the objects of every non-background class");
   p.option("topdown", "FILE", "top-down PNG coloured by class with the object boxes");

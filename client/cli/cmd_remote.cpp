@@ -660,15 +660,16 @@ int runBackproject(const std::vector<std::string>& args) {
 }
 
 int runExport(const std::vector<std::string>& args) {
-  ArgParser p("semmap export",
-              "Download a session's map: smap (lossless, importable with `semmap import`), ot "
-              "(OctoMap ColorOcTree of the occupied voxels in class colours: octovis and stock "
-              "OctoMap open it), bt (OctoMap binary occupancy .bt), semantic-ot (the full "
-              "SemanticOcTree_v1 with per-class beliefs: only programs linking the semmap map "
-              "library read it, stock OctoMap refuses the type), ply (voxel cloud with class "
-              "colour, label, confidence and prob_<class> per class), npz (NumPy arrays with "
-              "per-class probabilities, see docs/map.md), json (objects) or png (top-down "
-              "picture).");
+  ArgParser p(
+      "semmap export",
+      "Download a session's map: smap (lossless, importable with `semmap import`), ot "
+      "(OctoMap ColorOcTree of the occupied voxels in class colours: octovis and stock "
+      "OctoMap open it), bt (OctoMap binary occupancy .bt), semantic-ot (the full "
+      "SemanticOcTree<4|8|16|32>_v2 with per-class beliefs: only programs linking the semmap map "
+      "library read it, stock OctoMap refuses the type), ply (voxel cloud with class "
+      "colour, label, confidence and prob_<class> per class), npz (NumPy arrays with "
+      "per-class probabilities, see docs/map.md), json (objects) or png (top-down "
+      "picture).");
   addServerOptions(p);
   p.option("session", "ID", "the session to export");
   p.option("format", "FMT", mapFileFormatList(), "smap");

@@ -272,8 +272,10 @@ TEST_F(CliRemoteTest, StreamEvaluatesQueriesAndRoundTripsTheMap) {
                  tmp_.file("demo.bt"));
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("stock OctoMap read"), std::string::npos) << r.out;
-  EXPECT_NE(readFile(tmp_.file("demo.semantic-ot")).find("\nid SemanticOcTree_v1\n"),
-            std::string::npos);
+  const std::string semantic_ot = readFile(tmp_.file("demo.semantic-ot"));
+  const std::size_t id_line = semantic_ot.find("\nid SemanticOcTree");
+  ASSERT_NE(id_line, std::string::npos);
+  EXPECT_EQ(semantic_ot.substr(semantic_ot.find('\n', id_line + 1) - 3, 3), "_v2");
   r = run("export --help");
   EXPECT_NE(r.out.find("smap, ot, bt, semantic-ot, ply, npz, json, png"), std::string::npos)
       << r.out;

@@ -209,9 +209,8 @@ TEST_F(DurabilityTest, KillAfterAckRestoresEveryAcknowledgedFrameExactly) {
       ASSERT_OK(restored.status());
       ASSERT_OK(clean.status());
       EXPECT_GT(clean->counts().leaf_voxels, 0u);
-      EXPECT_TRUE(restored->tree().sameContent(clean->tree()))
-          << "restored " << restored->counts().leaf_voxels << " leaves, clean "
-          << clean->counts().leaf_voxels;
+      EXPECT_TRUE(restored->sameTree(*clean)) << "restored " << restored->counts().leaf_voxels
+                                              << " leaves, clean " << clean->counts().leaf_voxels;
       // Resending everything is idempotent: the kept frames are duplicates.
       std::vector<v1::FrameAck> resent;
       {

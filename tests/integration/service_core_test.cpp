@@ -176,10 +176,11 @@ TEST_F(ServiceCoreTest, ExportedMapsImportIntoANewSession) {
   EXPECT_EQ(
       core_->sessionService().exportMap(kLocal, id, "bt")->rfind("# Octomap OcTree binary file", 0),
       0u);
-  EXPECT_NE(core_->sessionService()
-                .exportMap(kLocal, id, "semantic-ot")
-                ->find("\nid SemanticOcTree_v1\n"),
-            std::string::npos);
+  // One of the node-size tree types (SemanticOcTree4_v2 … SemanticOcTree32_v2).
+  const std::string semantic_ot = *core_->sessionService().exportMap(kLocal, id, "semantic-ot");
+  const std::size_t id_line = semantic_ot.find("\nid SemanticOcTree");
+  ASSERT_NE(id_line, std::string::npos);
+  EXPECT_EQ(semantic_ot.substr(semantic_ot.find('\n', id_line + 1) - 3, 3), "_v2");
   EXPECT_STATUS_CODE(core_->sessionService().exportMap(kLocal, id, "xyz").status(),
                      StatusCode::kInvalidArgument);
   v1::CloseSessionResponse closed;
@@ -343,7 +344,7 @@ TEST_F(ServiceCoreTest, OverlappedStagesKeepAcksInOrderAndFuseTheSameMap) {
   auto b = SemanticMap::deserialize(overlapped.smap, "overlapped");
   ASSERT_OK(a.status());
   ASSERT_OK(b.status());
-  EXPECT_TRUE(a->tree().sameContent(b->tree()));
+  EXPECT_TRUE(a->sameTree(*b));
   EXPECT_GT(a->counts().occupied_voxels, 0u);
 }
 

@@ -1,5 +1,5 @@
 # The registration test of TOOLCHAIN.md pitfall 7: one process writes a
-# SemanticOcTree .ot file, another that links the engine but references none
+# .ot file of every tree size, another that links the engine but references none
 # of its symbols reads it through OctoMap's factory.
 add_executable(map_registration_write write_tree.cpp)
 target_link_libraries(map_registration_write PRIVATE semmap::map)
@@ -9,11 +9,10 @@ add_executable(map_registration_read read_tree.cpp)
 target_link_libraries(map_registration_read PRIVATE semmap::map octomap)
 semmap_warnings(map_registration_read)
 
-set(_ot ${CMAKE_CURRENT_BINARY_DIR}/registration.ot)
-set(_count ${CMAKE_CURRENT_BINARY_DIR}/registration.count)
-add_test(NAME map_registration.write COMMAND map_registration_write ${_ot} ${_count})
+set(_trees ${CMAKE_CURRENT_BINARY_DIR}/registration)
+add_test(NAME map_registration.write COMMAND map_registration_write ${_trees})
 set_tests_properties(map_registration.write PROPERTIES FIXTURES_SETUP map_registration_file)
-add_test(NAME map_registration.read COMMAND map_registration_read ${_ot} ${_count})
+add_test(NAME map_registration.read COMMAND map_registration_read ${_trees})
 set_tests_properties(map_registration.read PROPERTIES FIXTURES_REQUIRED map_registration_file)
 
 # The control: the same tree code in a STATIC archive loses its registration
@@ -25,7 +24,7 @@ target_link_libraries(map_registration_static_probe PUBLIC octomap octomath)
 add_executable(map_registration_read_static read_tree.cpp)
 target_link_libraries(map_registration_read_static PRIVATE map_registration_static_probe octomap)
 add_test(NAME map_registration.static_archive_loses_registration
-         COMMAND map_registration_read_static ${_ot} ${_count})
+         COMMAND map_registration_read_static ${_trees})
 set_tests_properties(map_registration.static_archive_loses_registration PROPERTIES
   FIXTURES_REQUIRED map_registration_file WILL_FAIL TRUE)
 

@@ -44,10 +44,9 @@ int main(int argc, char** argv) {
   // voxels of pruned leaves expanded to leaf size).
   std::ofstream expect(argv[2]);
   std::size_t occupied = 0;
-  for (auto it = map->tree().begin_leafs(), end = map->tree().end_leafs(); it != end; ++it)
-    occupied += map->tree().isNodeOccupied(*it)
-                    ? static_cast<std::size_t>(1) << (3 * (16 - it.getDepth()))
-                    : 0;
+  map->forEachLeaf([&](const octomap::OcTreeKey&, unsigned depth, const SemanticOcTreeNode& node) {
+    occupied += map->isOccupied(node) ? static_cast<std::size_t>(1) << (3 * (16 - depth)) : 0;
+  });
   expect << options.voxel_size_m << " " << occupied << "\n";
   const MapIndex index = MapIndex::build(*map);
   for (const IndexedVoxel& v : index.voxels()) {

@@ -99,7 +99,7 @@ Result<std::string> plyBytes(const MapIndex& index, const PlyExportOptions& opti
   std::vector<float> probabilities(static_cast<std::size_t>(std::max(1, index.numClasses())));
   for (const IndexedVoxel& v : index.voxels()) {
     if (v.confidence < options.min_belief) continue;
-    if (num_classes > 0) v.node->probabilities(num_classes, probabilities.data());
+    if (num_classes > 0) index.map().probabilities(*v.node, probabilities.data());
     const auto rgb = classes.color(v.label);
     if (binary) {
       appendLittleEndian(out, v.center_W.x());
@@ -166,7 +166,7 @@ Result<std::string> voxelArraysNpzBytes(const MapIndex& index, const VoxelArrays
     }
     appendLittleEndian(label.data, static_cast<std::uint16_t>(v.label));
     appendLittleEndian(confidence.data, v.confidence);
-    v.node->probabilities(num_classes, p.data());
+    index.map().probabilities(*v.node, p.data());
     for (int c = 0; c < num_classes; ++c)
       appendLittleEndian(probabilities.data, p[static_cast<std::size_t>(c)]);
     appendLittleEndian(observations.data, v.observations);

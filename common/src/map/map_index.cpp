@@ -23,7 +23,6 @@ std::size_t hashSlot(std::uint64_t key, int shift) {
 }
 
 struct Collector {
-  const SemanticOcTree& tree;
   const SemanticMap& map;
   int num_classes;
   std::vector<IndexedVoxel>& out;
@@ -38,7 +37,7 @@ struct Collector {
     v.confidence = confidence;
     v.margin = margin;
     v.observations = static_cast<std::uint16_t>(node->observationCount());
-    const double res = tree.getResolution();
+    const double res = map.voxelSizeM();
     v.center_W =
         Eigen::Vector3f(static_cast<float>((static_cast<double>(kx) - kKeyCenter + 0.5) * res),
                         static_cast<float>((static_cast<double>(ky) - kKeyCenter + 0.5) * res),
@@ -48,22 +47,23 @@ struct Collector {
   }
 
   void recurse(const SemanticOcTreeNode* node, unsigned depth, const octomap::OcTreeKey& key) {
-    if (tree.nodeHasChildren(node)) {
+    if (node->hasChildren()) {
       // An inner node's occupancy is the max of its children's: below the
       // threshold nothing under it is occupied (the free space of a
       // full-ray-cast map), so the walk stays proportional to the surface.
       if (!map.isOccupied(*node)) return;
       const octomap::key_type offset = static_cast<octomap::key_type>(kKeyCenter >> (depth + 1));
       for (unsigned i = 0; i < 8; ++i) {
-        if (!tree.nodeChildExists(node, i)) continue;
+        const SemanticOcTreeNode* child = node->child(i);
+        if (child == nullptr) continue;
         octomap::OcTreeKey child_key;
         octomap::computeChildKey(i, offset, key, child_key);
-        recurse(tree.getNodeChild(node, i), depth + 1, child_key);
+        recurse(child, depth + 1, child_key);
       }
       return;
     }
     if (!node->hasObservations() || !map.isOccupied(*node)) return;
-    const int label = node->probabilities(num_classes, probabilities.data());
+    const int label = map.probabilities(*node, probabilities.data());
     const float confidence = probabilities[static_cast<std::size_t>(label)];
     float runner_up = 0.0f;
     for (int c = 0; c < num_classes; ++c) {
@@ -97,13 +97,12 @@ MapIndex MapIndex::build(const SemanticMap& map) {
   index.num_classes_ = map.numClasses();
   index.by_class_.assign(static_cast<std::size_t>(index.num_classes_), {});
 
-  const SemanticOcTree& tree = map.tree();
   std::vector<IndexedVoxel> voxels;
   voxels.reserve(map.counts().occupied_voxels);
-  if (tree.getRoot() != nullptr) {
-    Collector collector{tree, map, index.num_classes_, voxels};
+  if (const SemanticOcTreeNode* root = map.root()) {
+    Collector collector{map, index.num_classes_, voxels};
     const octomap::OcTreeKey root_key(kKeyCenter, kKeyCenter, kKeyCenter);
-    collector.recurse(tree.getRoot(), 0, root_key);
+    collector.recurse(root, 0, root_key);
   }
 
   // Group by block (block-major, then voxel order inside the block), so a

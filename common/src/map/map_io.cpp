@@ -16,6 +16,7 @@
 #include "semmap/core/internal/byte_io.h"
 #include "semmap/map/map_file_name.h"
 #include "semmap/map/semantic_map.h"
+#include "semmap/map/semantic_octree.h"
 
 namespace semmap {
 
@@ -44,6 +45,14 @@ namespace {
 // u64 block count, then per block (ascending key) u64 block key, u32 views,
 // f32 × 3 direction sum, f32 range sum, u64 last sequence, f64 last time;
 // version 5 files load without views.
+// Version 7 (issue 15: the node size follows the class count) allows up to
+// 32 classes (16 before) and adds, after the options, u8 belief slots: the
+// node size the map was written with (4, 8, 16 or 32; beliefSlotsFor(class
+// count), anything else is kDataLoss). The node records are unchanged (they
+// store the class count's beliefs, not the slots), so version 6 files load
+// into the node size their class count picks; the bump is there so that a
+// reader that knows only 16 slots says "version 7 is not supported" about
+// a 20-class map instead of calling it corrupt.
 // Version 2 (still read): no evidence cap or voxel prior; it loads with
 // cap 0 and a uniform prior, the rules it was fused under, so fusing on
 // into it continues the same map.
@@ -51,7 +60,7 @@ namespace {
 // point; such voxels load with the count saturated to 16 bits and no mean
 // point (renderers use the centre).
 constexpr char kMagic[8] = {'S', 'E', 'M', 'M', 'A', 'P', 'M', 'P'};
-constexpr std::uint32_t kFormatVersion = 6;
+constexpr std::uint32_t kFormatVersion = 7;
 constexpr std::uint32_t kOldestReadableVersion = 1;
 constexpr std::size_t kHeaderBytes = internal::kCheckedHeaderBytes;
 constexpr std::size_t kMaxStringBytes = 1u << 20;
@@ -161,8 +170,8 @@ Status readOptions(Reader& r, std::uint32_t version, MapOptions& o) {
   return okStatus();
 }
 
-void writeNodes(Writer& w, const SemanticOcTree& tree, const SemanticOcTreeNode* node,
-                int num_classes) {
+template <class Tree>
+void writeNodes(Writer& w, const Tree& tree, const typename Tree::NodeType* node, int num_classes) {
   std::uint8_t mask = 0;
   if (tree.nodeHasChildren(node)) {
     for (unsigned i = 0; i < 8; ++i) {
@@ -185,9 +194,11 @@ void writeNodes(Writer& w, const SemanticOcTree& tree, const SemanticOcTreeNode*
   }
 }
 
+template <class Tree>
 struct NodeParser {
+  using Node = typename Tree::NodeType;
   Reader& r;
-  SemanticOcTree& tree;
+  Tree& tree;
   int num_classes;
   std::uint32_t version;
   std::uint64_t declared;
@@ -195,7 +206,7 @@ struct NodeParser {
   float min_log_odds;
   float max_log_odds;
 
-  Status parse(SemanticOcTreeNode* node, unsigned depth) {
+  Status parse(Node* node, unsigned depth) {
     if (++read > declared)
       return r.error("more nodes than the declared " + std::to_string(declared));
     std::uint8_t mask = 0;
@@ -244,7 +255,7 @@ struct NodeParser {
     if (depth >= kTreeDepth) return r.error("a voxel at the finest depth claims children");
     for (unsigned i = 0; i < 8; ++i) {
       if ((mask & (1u << i)) == 0) continue;
-      SemanticOcTreeNode* child = tree.createNodeChild(node, i);
+      Node* child = tree.createNodeChild(node, i);
       SEMMAP_RETURN_IF_ERROR(parse(child, depth + 1));
     }
     node->updateFromChildren();
@@ -264,9 +275,14 @@ std::string SemanticMap::serialize() const {
   w.putString(model_.version);
   w.putString(classes_.toText());
   writeOptions(w, options_);
-  const SemanticOcTreeNode* root = tree_->getRoot();
-  w.put(static_cast<std::uint64_t>(root == nullptr ? 0 : tree_->size()));
-  if (root != nullptr) writeNodes(w, *tree_, root, numClasses());
+  w.put(static_cast<std::uint8_t>(belief_slots_));
+  std::visit(
+      [&](const auto& tree) {
+        const auto* root = tree->getRoot();
+        w.put(static_cast<std::uint64_t>(root == nullptr ? 0 : tree->size()));
+        if (root != nullptr) writeNodes(w, *tree, root, numClasses());
+      },
+      tree_);
   w.put(frames_fused_);
   w.put(static_cast<std::int32_t>(model_.label_stride));
   // Sorted, so equal maps serialise to equal bytes.
@@ -335,6 +351,15 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
   Result<SemanticMap> created = create(options, *classes, model);
   if (!created.isOk()) return dataLossError(source + ": " + created.status().message());
   SemanticMap map = std::move(created).value();
+  if (version >= 7) {
+    std::uint8_t slots = 0;
+    SEMMAP_RETURN_IF_ERROR(r.get(slots, "belief slots"));
+    if (slots != map.beliefSlots()) {
+      return r.error("belief slots " + std::to_string(slots) + " do not fit " +
+                     std::to_string(map.numClasses()) + " classes (the node size for them is " +
+                     std::to_string(map.beliefSlots()) + ")");
+    }
+  }
 
   std::uint64_t node_count = 0;
   SEMMAP_RETURN_IF_ERROR(r.get(node_count, "node count"));
@@ -343,19 +368,24 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
                    std::to_string(r.remaining()) + " bytes");
   }
   if (node_count > 0) {
-    NodeParser parser{r,
-                      *map.tree_,
-                      map.numClasses(),
-                      version,
-                      node_count,
-                      0,
-                      logOddsOf(options.clamp_min) - 1e-4f,
-                      logOddsOf(options.clamp_max) + 1e-4f};
-    SEMMAP_RETURN_IF_ERROR(parser.parse(map.tree_->ensureRoot(), 0));
-    if (parser.read != node_count) {
-      return r.error("read " + std::to_string(parser.read) + " nodes, the file declares " +
-                     std::to_string(node_count));
-    }
+    SEMMAP_RETURN_IF_ERROR(std::visit(
+        [&](auto& tree) -> Status {
+          NodeParser<std::decay_t<decltype(*tree)>> parser{r,
+                                                           *tree,
+                                                           map.numClasses(),
+                                                           version,
+                                                           node_count,
+                                                           0,
+                                                           logOddsOf(options.clamp_min) - 1e-4f,
+                                                           logOddsOf(options.clamp_max) + 1e-4f};
+          SEMMAP_RETURN_IF_ERROR(parser.parse(tree->ensureRoot(), 0));
+          if (parser.read != node_count) {
+            return r.error("read " + std::to_string(parser.read) + " nodes, the file declares " +
+                           std::to_string(node_count));
+          }
+          return okStatus();
+        },
+        map.tree_));
   }
   if (version >= 5) {
     std::int32_t label_stride = 1;
@@ -394,7 +424,7 @@ Result<SemanticMap> SemanticMap::deserialize(std::string_view bytes, std::string
   }
   if (r.remaining() != 0)
     return r.error(std::to_string(r.remaining()) + " bytes left after the nodes");
-  map.tree_->markSizeChanged();
+  std::visit([](auto& tree) { tree->markSizeChanged(); }, map.tree_);
   map.recomputeCounts();
   return map;
 }
@@ -420,7 +450,7 @@ Result<SemanticMap> SemanticMap::load(const std::string& path) {
 
 Status SemanticMap::writeOctomapTree(const std::string& path) const {
   try {
-    if (!tree_->write(path)) return internalError("cannot write OctoMap file " + path);
+    if (!abstract_tree_->write(path)) return internalError("cannot write OctoMap file " + path);
   } catch (const std::exception& e) {
     return internalError("writing OctoMap file " + path + ": " + e.what());
   }
@@ -429,7 +459,8 @@ Status SemanticMap::writeOctomapTree(const std::string& path) const {
 
 Status SemanticMap::writeOctomapTree(std::ostream& out) const {
   try {
-    if (!tree_->write(out)) return internalError("cannot write the OctoMap tree to the stream");
+    if (!abstract_tree_->write(out))
+      return internalError("cannot write the OctoMap tree to the stream");
   } catch (const std::exception& e) {
     return internalError(std::string("writing the OctoMap tree: ") + e.what());
   }
@@ -443,25 +474,24 @@ namespace {
 /// per axis, half = 2^(15 - d)), so stock trees get leaf-size voxels whatever
 /// our pruning merged; they prune again on their own.
 template <typename Fn>
-void forEachOccupiedLeafKey(const SemanticOcTree& tree, Fn&& fn) {
-  const unsigned max_depth = tree.getTreeDepth();
-  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
-    if (!tree.isNodeOccupied(*it)) continue;
-    const octomap::OcTreeKey key = it.getKey();
-    const unsigned depth = it.getDepth();
-    if (depth == max_depth) {
-      fn(key, *it);
-      continue;
-    }
-    const std::uint32_t half = 1u << (max_depth - 1 - depth);
-    for (std::uint32_t x = key[0] - half; x < key[0] + half; ++x)
-      for (std::uint32_t y = key[1] - half; y < key[1] + half; ++y)
-        for (std::uint32_t z = key[2] - half; z < key[2] + half; ++z)
-          fn(octomap::OcTreeKey(static_cast<octomap::key_type>(x),
-                                static_cast<octomap::key_type>(y),
-                                static_cast<octomap::key_type>(z)),
-             *it);
-  }
+void forEachOccupiedLeafKey(const SemanticMap& map, Fn&& fn) {
+  constexpr unsigned kMaxDepth = kTreeDepth;
+  map.forEachLeaf(
+      [&](const octomap::OcTreeKey& key, unsigned depth, const SemanticOcTreeNode& node) {
+        if (!map.isOccupied(node)) return;
+        if (depth == kMaxDepth) {
+          fn(key, node);
+          return;
+        }
+        const std::uint32_t half = 1u << (kMaxDepth - 1 - depth);
+        for (std::uint32_t x = key[0] - half; x < key[0] + half; ++x)
+          for (std::uint32_t y = key[1] - half; y < key[1] + half; ++y)
+            for (std::uint32_t z = key[2] - half; z < key[2] + half; ++z)
+              fn(octomap::OcTreeKey(static_cast<octomap::key_type>(x),
+                                    static_cast<octomap::key_type>(y),
+                                    static_cast<octomap::key_type>(z)),
+                 node);
+      });
 }
 
 }  // namespace
@@ -477,12 +507,11 @@ Status SemanticMap::writeOctovisColorTree(const std::string& path) const {
 
 Status SemanticMap::writeOctovisColorTree(std::ostream& out) const {
   try {
-    octomap::ColorOcTree color_tree(tree_->getResolution());
-    const int num_classes = numClasses();
+    octomap::ColorOcTree color_tree(abstract_tree_->getResolution());
     forEachOccupiedLeafKey(
-        *tree_, [&](const octomap::OcTreeKey& key, const SemanticOcTreeNode& node) {
+        *this, [&](const octomap::OcTreeKey& key, const SemanticOcTreeNode& node) {
           octomap::ColorOcTreeNode* leaf = color_tree.setNodeValue(key, node.getLogOdds(), true);
-          const auto rgb = classes_.color(static_cast<ClassId>(node.argmax(num_classes)));
+          const auto rgb = classes_.color(static_cast<ClassId>(argmax(node)));
           leaf->setColor(rgb[0], rgb[1], rgb[2]);
         });
     // Inner nodes get their occupancy and the mean colour of their children.
@@ -505,8 +534,8 @@ Status SemanticMap::writeOccupancyBinaryTree(const std::string& path) const {
 
 Status SemanticMap::writeOccupancyBinaryTree(std::ostream& out) const {
   try {
-    octomap::OcTree occupancy(tree_->getResolution());
-    forEachOccupiedLeafKey(*tree_,
+    octomap::OcTree occupancy(abstract_tree_->getResolution());
+    forEachOccupiedLeafKey(*this,
                            [&](const octomap::OcTreeKey& key, const SemanticOcTreeNode& node) {
                              occupancy.setNodeValue(key, node.getLogOdds(), true);
                            });

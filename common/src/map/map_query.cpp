@@ -544,7 +544,7 @@ Result<std::vector<float>> classDistributionAt(const MapIndex& index, const Eige
                          std::to_string(p_W.y()) + ", " + std::to_string(p_W.z()) + ")");
   }
   std::vector<float> p(static_cast<std::size_t>(index.numClasses()));
-  index.voxels()[static_cast<std::size_t>(v)].node->probabilities(index.numClasses(), p.data());
+  index.map().probabilities(*index.voxels()[static_cast<std::size_t>(v)].node, p.data());
   return p;
 }
 

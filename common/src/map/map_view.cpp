@@ -178,7 +178,7 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
         label_row[u] = voxel.label;
         conf_row[u] = voxel.confidence;
         if (options.with_distributions) {
-          voxel.node->probabilities(n, out.distributions.pixel(u, v));
+          index.map().probabilities(*voxel.node, out.distributions.pixel(u, v));
           out.distributions.setPrediction(u, v);
         }
       }

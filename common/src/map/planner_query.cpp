@@ -66,15 +66,15 @@ bool toKey(const Eigen::Vector3d& p, double resolution, Key& key) {
 
 /// The node holding leaf cell `key` (a leaf or a pruned node above it) and
 /// its depth; nullptr when the cell is unknown.
-const SemanticOcTreeNode* lookup(const SemanticOcTree& tree, const Key& key, unsigned& depth) {
-  const SemanticOcTreeNode* node = tree.getRoot();
+const SemanticOcTreeNode* lookup(const SemanticMap& map, const Key& key, unsigned& depth) {
+  const SemanticOcTreeNode* node = map.root();
   depth = 0;
-  while (node != nullptr && tree.nodeHasChildren(node)) {
+  while (node != nullptr && node->hasChildren()) {
     const unsigned bit = kTreeDepth - 1 - depth;
     const unsigned child = static_cast<unsigned>(
         ((key[0] >> bit) & 1) | (((key[1] >> bit) & 1) << 1) | (((key[2] >> bit) & 1) << 2));
-    if (!tree.nodeChildExists(node, child)) return nullptr;
-    node = tree.getNodeChild(node, child);
+    node = node->child(child);
+    if (node == nullptr) return nullptr;
     ++depth;
   }
   return node;
@@ -97,17 +97,17 @@ void countRecurs(const SemanticMap& map, const SemanticOcTreeNode* node, const K
     if (first > last) return;
     overlap *= static_cast<std::uint64_t>(last - first + 1);
   }
-  const SemanticOcTree& tree = map.tree();
-  if (!tree.nodeHasChildren(node)) {
+  if (!node->hasChildren()) {
     (map.isOccupied(*node) ? out.occupied : out.free) += overlap;
     return;
   }
   const std::int64_t half = size / 2;
   for (unsigned i = 0; i < 8; ++i) {
-    if (!tree.nodeChildExists(node, i)) continue;
+    const SemanticOcTreeNode* child_node = node->child(i);
+    if (child_node == nullptr) continue;
     const Key child{base[0] + ((i & 1u) ? half : 0), base[1] + ((i & 2u) ? half : 0),
                     base[2] + ((i & 4u) ? half : 0)};
-    countRecurs(map, tree.getNodeChild(node, i), child, half, lo, hi, out);
+    countRecurs(map, child_node, child, half, lo, hi, out);
   }
 }
 
@@ -124,7 +124,7 @@ Result<PointState> queryPoint(const SemanticMap& map, const Eigen::Vector3d& p_W
   PointState out;
   out.free_space_mode = map.options().activeFreeSpaceMode();
   unsigned depth = 0;
-  const SemanticOcTreeNode* node = lookup(map.tree(), key, depth);
+  const SemanticOcTreeNode* node = lookup(map, key, depth);
   if (node == nullptr || depth == 0) {
     // depth 0 with a node: an empty root (a map before its first frame).
     out.center_W = cellCenter(key, res);
@@ -144,7 +144,7 @@ Result<PointState> queryPoint(const SemanticMap& map, const Eigen::Vector3d& p_W
   out.has_observations = node->hasObservations();
   if (out.has_observations) {
     std::vector<float> p(static_cast<std::size_t>(map.numClasses()));
-    out.label = node->probabilities(map.numClasses(), p.data());
+    out.label = map.probabilities(*node, p.data());
     out.label_probability = p[static_cast<std::size_t>(out.label)];
   }
   return out;
@@ -176,8 +176,8 @@ Result<BoxCellCounts> countCellsInBox(const SemanticMap& map, const Eigen::Align
     }
     out.total *= static_cast<std::uint64_t>(hi[a] - lo[a] + 1);
   }
-  const SemanticOcTreeNode* root = map.tree().getRoot();
-  if (root != nullptr && map.tree().nodeHasChildren(root))
+  const SemanticOcTreeNode* root = map.root();
+  if (root != nullptr && root->hasChildren())
     countRecurs(map, root, Key{0, 0, 0}, kKeyLimit, lo, hi, out);
   out.unknown = out.total - out.occupied - out.free;
   return out;
@@ -216,7 +216,6 @@ Result<RayCastResult> castRay(const SemanticMap& map, const Eigen::Vector3d& ori
     t_max[a] = (border - origin_W[a]) / dir[a];
     t_delta[a] = res / std::fabs(dir[a]);
   }
-  const SemanticOcTree& tree = map.tree();
   double t_entry = 0.0;
   const auto finish = [&](RayOutcome outcome, double distance) {
     out.outcome = outcome;
@@ -227,7 +226,7 @@ Result<RayCastResult> castRay(const SemanticMap& map, const Eigen::Vector3d& ori
   for (;;) {
     ++out.cells_traversed;
     unsigned depth = 0;
-    const SemanticOcTreeNode* node = lookup(tree, cur, depth);
+    const SemanticOcTreeNode* node = lookup(map, cur, depth);
     if (node != nullptr && depth == 0) node = nullptr;  // an empty root
     if (node != nullptr && map.isOccupied(*node)) {
       out.cell_center_W = cellCenter(cur, res);

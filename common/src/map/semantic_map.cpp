@@ -11,9 +11,11 @@
 #include "key_table.h"
 #include "map_keys.h"
 #include "ray_cells.h"
+#include "semmap/core/check.h"
 #include "semmap/core/parallel.h"
 #include "semmap/core/timer.h"
 #include "semmap/map/map_frame_update.h"
+#include "semmap/map/semantic_octree.h"
 
 namespace semmap {
 
@@ -100,18 +102,47 @@ struct SemanticMap::Scratch {
   }
 };
 
+namespace {
+
+template <int N>
+std::unique_ptr<SemanticOcTreeT<N>> makeTree(const MapOptions& options, int num_classes) {
+  auto tree = std::make_unique<SemanticOcTreeT<N>>(options.voxel_size_m, num_classes);
+  tree->setProbHit(options.prob_hit);
+  tree->setProbMiss(options.prob_miss);
+  tree->setClampingThresMin(options.clamp_min);
+  tree->setClampingThresMax(options.clamp_max);
+  tree->setOccupancyThres(options.occupancy_threshold);
+  return tree;
+}
+
+}  // namespace
+
 SemanticMap::SemanticMap(const MapOptions& options, const ClassTable& classes,
                          const ModelInfo& model)
     : options_(options),
       classes_(classes),
       model_(model),
-      tree_(std::make_unique<SemanticOcTree>(options.voxel_size_m, classes.size())),
+      belief_slots_(beliefSlotsFor(classes.size())),
       scratch_(std::make_unique<Scratch>()) {
-  tree_->setProbHit(options_.prob_hit);
-  tree_->setProbMiss(options_.prob_miss);
-  tree_->setClampingThresMin(options_.clamp_min);
-  tree_->setClampingThresMax(options_.clamp_max);
-  tree_->setOccupancyThres(options_.occupancy_threshold);
+  switch (belief_slots_) {
+    case 4:
+      tree_ = makeTree<4>(options_, classes_.size());
+      break;
+    case 8:
+      tree_ = makeTree<8>(options_, classes_.size());
+      break;
+    case 16:
+      tree_ = makeTree<16>(options_, classes_.size());
+      break;
+    case 32:
+      tree_ = makeTree<32>(options_, classes_.size());
+      break;
+    default:
+      SEMMAP_CHECK(false && "create() checks the class count");
+  }
+  abstract_tree_ = std::visit(
+      [](const auto& tree) -> const octomap::AbstractOccupancyOcTree* { return tree.get(); },
+      tree_);
 
   const int n = classes_.size();
   log_map_prior_.assign(static_cast<std::size_t>(n), 0.0f);
@@ -135,7 +166,7 @@ Result<SemanticMap> SemanticMap::create(const MapOptions& options, const ClassTa
                                         const ModelInfo& model) {
   if (classes.empty())
     return invalidArgumentError("the map needs a class table with at least one class");
-  if (classes.size() > kMaxMapClasses) {
+  if (beliefSlotsFor(classes.size()) == 0) {
     return invalidArgumentError("the class table has " + std::to_string(classes.size()) +
                                 " classes; a map holds at most " + std::to_string(kMaxMapClasses));
   }
@@ -145,39 +176,140 @@ Result<SemanticMap> SemanticMap::create(const MapOptions& options, const ClassTa
 
 SemanticMap SemanticMap::clone() const {
   SemanticMap copy(options_, classes_, model_);
-  copy.tree_ = std::make_unique<SemanticOcTree>(*tree_);
+  std::visit(
+      [&](const auto& tree) {
+        using T = typename std::decay_t<decltype(tree)>::element_type;
+        auto deep = std::make_unique<T>(*tree);
+        copy.abstract_tree_ = deep.get();
+        copy.tree_ = std::move(deep);
+      },
+      tree_);
   copy.counts_ = counts_;
   copy.frames_fused_ = frames_fused_;
   copy.block_views_ = block_views_;
   return copy;
 }
 
-const SemanticOcTreeNode* SemanticMap::findVoxel(const Eigen::Vector3d& p_W) const {
-  octomap::OcTreeKey key;
-  if (!tree_->coordToKeyChecked(
-          octomap::point3d(static_cast<float>(p_W.x()), static_cast<float>(p_W.y()),
-                           static_cast<float>(p_W.z())),
-          key)) {
-    return nullptr;
+const SemanticOcTreeNode* SemanticMap::root() const {
+  return std::visit([](const auto& tree) -> const SemanticOcTreeNode* { return tree->getRoot(); },
+                    tree_);
+}
+
+bool SemanticMap::sameTree(const SemanticMap& other) const {
+  return std::visit(
+      [](const auto& a, const auto& b) {
+        if constexpr (std::is_same_v<decltype(a), decltype(b)>) {
+          return a->sameContent(*b);
+        } else {
+          return false;
+        }
+      },
+      tree_, other.tree_);
+}
+
+namespace {
+
+void forEachLeafRecurs(
+    const SemanticOcTreeNode* node, unsigned depth, const octomap::OcTreeKey& key,
+    const std::function<void(const octomap::OcTreeKey&, unsigned, const SemanticOcTreeNode&)>& fn) {
+  if (!node->hasChildren()) {
+    fn(key, depth, *node);
+    return;
   }
-  return tree_->search(key);
+  const octomap::key_type offset = static_cast<octomap::key_type>(32768 >> (depth + 1));
+  for (unsigned i = 0; i < 8; ++i) {
+    const SemanticOcTreeNode* child = node->child(i);
+    if (child == nullptr) continue;
+    octomap::OcTreeKey child_key;
+    octomap::computeChildKey(i, offset, key, child_key);
+    forEachLeafRecurs(child, depth + 1, child_key, fn);
+  }
+}
+
+}  // namespace
+
+void SemanticMap::forEachLeaf(const std::function<void(const octomap::OcTreeKey&, unsigned,
+                                                       const SemanticOcTreeNode&)>& fn) const {
+  const SemanticOcTreeNode* r = root();
+  if (r == nullptr) return;
+  forEachLeafRecurs(r, 0, octomap::OcTreeKey(32768, 32768, 32768), fn);
+}
+
+const SemanticOcTreeNode* SemanticMap::findVoxel(const Eigen::Vector3d& p_W) const {
+  const octomap::point3d p(static_cast<float>(p_W.x()), static_cast<float>(p_W.y()),
+                           static_cast<float>(p_W.z()));
+  return std::visit(
+      [&](const auto& tree) -> const SemanticOcTreeNode* {
+        octomap::OcTreeKey key;
+        if (!tree->coordToKeyChecked(p, key)) return nullptr;
+        return tree->search(key);
+      },
+      tree_);
+}
+
+const SemanticOcTreeNode* SemanticMap::findNode(const octomap::OcTreeKey& key,
+                                                unsigned depth) const {
+  return std::visit(
+      [&](const auto& tree) -> const SemanticOcTreeNode* { return tree->search(key, depth); },
+      tree_);
 }
 
 bool SemanticMap::isOccupied(const SemanticOcTreeNode& node) const {
-  return tree_->isNodeOccupied(node);
+  return abstract_tree_->isNodeOccupied(node);
+}
+
+std::span<const std::int16_t> SemanticMap::quantisedLogBeliefs(
+    const SemanticOcTreeNode& node) const {
+  const std::size_t n = static_cast<std::size_t>(numClasses());
+  switch (belief_slots_) {
+    case 4:
+      return {static_cast<const SemanticOcTreeNodeT<4>&>(node).quantisedLogBeliefs().data(), n};
+    case 8:
+      return {static_cast<const SemanticOcTreeNodeT<8>&>(node).quantisedLogBeliefs().data(), n};
+    case 16:
+      return {static_cast<const SemanticOcTreeNodeT<16>&>(node).quantisedLogBeliefs().data(), n};
+    default:
+      return {static_cast<const SemanticOcTreeNodeT<32>&>(node).quantisedLogBeliefs().data(), n};
+  }
+}
+
+int SemanticMap::probabilities(const SemanticOcTreeNode& node, float* out) const {
+  return beliefProbabilities(quantisedLogBeliefs(node).data(), numClasses(), out);
+}
+
+int SemanticMap::argmax(const SemanticOcTreeNode& node) const {
+  return beliefArgmax(quantisedLogBeliefs(node).data(), numClasses());
 }
 
 std::vector<float> SemanticMap::distribution(const SemanticOcTreeNode& node) const {
   std::vector<float> p(static_cast<std::size_t>(numClasses()));
-  node.probabilities(numClasses(), p.data());
+  probabilities(node, p.data());
   return p;
 }
 
+namespace {
+
+/// glibc's chunk for a malloc of `bytes` on 64-bit: 8 bytes of header,
+/// rounded up to 16, at least 32.
+constexpr std::size_t mallocChunk(std::size_t bytes) {
+  const std::size_t chunk = (bytes + 8 + 15) & ~std::size_t{15};
+  return chunk < 32 ? 32 : chunk;
+}
+static_assert(mallocChunk(sizeof(SemanticOcTreeNodeT<8>)) == 48);
+static_assert(mallocChunk(sizeof(SemanticOcTreeNodeT<16>)) == 64);
+static_assert(mallocChunk(8 * sizeof(void*)) == 80);
+
+}  // namespace
+
 std::size_t SemanticMap::treeMemoryBytes() const {
-  // glibc chunks: 48 B node → 64 B, 64 B children array → 80 B.
-  constexpr std::size_t kNodeChunk = 64;
-  constexpr std::size_t kChildrenChunk = 80;
-  return sizeof(SemanticOcTree) + tree_->size() * kNodeChunk + counts_.inner_nodes * kChildrenChunk;
+  return std::visit(
+      [&](const auto& tree) {
+        using T = typename std::decay_t<decltype(tree)>::element_type;
+        constexpr std::size_t kNodeChunk = mallocChunk(sizeof(typename T::NodeType));
+        constexpr std::size_t kChildrenChunk = mallocChunk(8 * sizeof(void*));
+        return sizeof(T) + tree->size() * kNodeChunk + counts_.inner_nodes * kChildrenChunk;
+      },
+      tree_);
 }
 
 std::size_t SemanticMap::memoryUsageBytes() const {
@@ -205,15 +337,16 @@ double SemanticMap::bytesPerOccupiedVoxel() const {
 
 namespace {
 
-void countRecurs(const SemanticOcTree& tree, const SemanticOcTreeNode* node, MapCounts& counts) {
-  if (!tree.nodeHasChildren(node)) {
+void countRecurs(const octomap::AbstractOccupancyOcTree& tree, const SemanticOcTreeNode* node,
+                 MapCounts& counts) {
+  if (!node->hasChildren()) {
     ++counts.leaf_voxels;
     if (tree.isNodeOccupied(node)) ++counts.occupied_voxels;
     return;
   }
   ++counts.inner_nodes;
   for (unsigned i = 0; i < 8; ++i) {
-    if (tree.nodeChildExists(node, i)) countRecurs(tree, tree.getNodeChild(node, i), counts);
+    if (const SemanticOcTreeNode* child = node->child(i)) countRecurs(tree, child, counts);
   }
 }
 
@@ -221,17 +354,21 @@ void countRecurs(const SemanticOcTree& tree, const SemanticOcTreeNode* node, Map
 
 void SemanticMap::recomputeCounts() {
   counts_ = {};
-  if (tree_->getRoot() != nullptr) countRecurs(*tree_, tree_->getRoot(), counts_);
+  if (const SemanticOcTreeNode* r = root()) countRecurs(*abstract_tree_, r, counts_);
 }
 
 namespace {
 
 /// The tree walks of one applyUpdate() call. Keys arrive sorted in Morton
 /// order, so each node on the touched paths is visited once and its summary
-/// recomputed once, after its children.
+/// recomputed once, after its children. One instance per node size: the
+/// belief loops run over compile-time slot counts.
+template <class Tree>
 class FrameUpdater {
  public:
-  FrameUpdater(SemanticOcTree& tree, const MapOptions& options, const MapFrameUpdate& update,
+  using Node = typename Tree::NodeType;
+
+  FrameUpdater(Tree& tree, const MapOptions& options, const MapFrameUpdate& update,
                MapCounts& counts, IntegrationStats& stats)
       : tree_(tree),
         options_(options),
@@ -249,7 +386,7 @@ class FrameUpdater {
   void applySurface() {
     if (update_.voxel_morton.empty()) return;
     const bool fresh_root = tree_.getRoot() == nullptr;
-    SemanticOcTreeNode* root = tree_.ensureRoot();
+    Node* root = tree_.ensureRoot();
     descend<false>(root, 0, 0, update_.voxel_morton.size(), fresh_root);
   }
 
@@ -278,7 +415,7 @@ class FrameUpdater {
   // pruned leaves at the lower clamp are left alone (OctoMap's early exit)
   // and equal siblings are merged on the way up.
   template <bool kMiss>
-  void descend(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e, bool fresh) {
+  void descend(Node* node, unsigned depth, std::size_t b, std::size_t e, bool fresh) {
     if (depth == kTreeDepth) {
       if constexpr (kMiss) {
         missLeaf(*node, fresh);
@@ -330,7 +467,7 @@ class FrameUpdater {
     node->updateFromChildren();
   }
 
-  void updateLeaf(SemanticOcTreeNode& node, std::size_t voxel, bool fresh) {
+  void updateLeaf(Node& node, std::size_t voxel, bool fresh) {
     const std::size_t n = static_cast<std::size_t>(num_classes_);
     const std::uint16_t* evidence = update_.voxel_evidence.data() + voxel * n;
     const std::uint32_t pixels = update_.voxel_pixels[voxel];
@@ -352,7 +489,7 @@ class FrameUpdater {
       ++stats_.voxels_created;
     }
 
-    float belief[kMaxMapClasses];
+    float belief[Node::kSlots];
     float top = -std::numeric_limits<float>::max();
     const bool average = options_.observation_mode == ObservationMode::kPerFrameAverage;
     // Observations so far and in this frame: a frame is one observation of
@@ -413,8 +550,7 @@ class FrameUpdater {
   }
 
   // `code`: Morton code of the node's first leaf.
-  void freeRecurs(SemanticOcTreeNode* node, unsigned depth, std::size_t b, std::size_t e,
-                  std::uint64_t code) {
+  void freeRecurs(Node* node, unsigned depth, std::size_t b, std::size_t e, std::uint64_t code) {
     if (depth == cell_depth_) {
       freeSubtree(node, depth, code);
       return;
@@ -438,7 +574,7 @@ class FrameUpdater {
     node->updateFromChildren();
   }
 
-  void freeSubtree(SemanticOcTreeNode* node, unsigned depth, std::uint64_t code) {
+  void freeSubtree(Node* node, unsigned depth, std::uint64_t code) {
     if (!tree_.nodeHasChildren(node)) {
       // Surface hits of this frame win over its free space (OctoMap's rule).
       if (depth == kTreeDepth &&
@@ -463,7 +599,7 @@ class FrameUpdater {
     node->updateFromChildren();
   }
 
-  void missLeaf(SemanticOcTreeNode& node, bool fresh) {
+  void missLeaf(Node& node, bool fresh) {
     // A fresh node is unknown space: log-odds 0, no observations, unused
     // beliefs (the node's constructor).
     const bool was_occupied = !fresh && occupied(node.getLogOdds());
@@ -477,7 +613,7 @@ class FrameUpdater {
     if (fresh) ++stats_.free_voxels_created;
   }
 
-  SemanticOcTree& tree_;
+  Tree& tree_;
   const MapOptions& options_;
   const MapFrameUpdate& update_;
   int num_classes_;
@@ -1019,17 +1155,21 @@ Status SemanticMap::applyUpdate(const MapFrameUpdate& update, IntegrationStats* 
   Stopwatch stopwatch;
   IntegrationStats local;
   IntegrationStats& st = stats != nullptr ? *stats : local;
-  FrameUpdater updater(*tree_, options_, update, counts_, st);
-  updater.applySurface();
-  const double surface_ms = stopwatch.elapsedMs();
-  st.tree_ms += surface_ms;
-  if (update.free_space == MapFrameUpdate::FreeSpace::kClearSeenSurface) {
-    updater.applyFree();
-  } else if (update.free_space == MapFrameUpdate::FreeSpace::kFullRayCast) {
-    updater.applyFullRayCast();
-  }
-  st.free_space_ms += stopwatch.elapsedMs() - surface_ms;
-  tree_->markSizeChanged();
+  std::visit(
+      [&](auto& tree) {
+        FrameUpdater<std::decay_t<decltype(*tree)>> updater(*tree, options_, update, counts_, st);
+        updater.applySurface();
+        const double surface_ms = stopwatch.elapsedMs();
+        st.tree_ms += surface_ms;
+        if (update.free_space == MapFrameUpdate::FreeSpace::kClearSeenSurface) {
+          updater.applyFree();
+        } else if (update.free_space == MapFrameUpdate::FreeSpace::kFullRayCast) {
+          updater.applyFullRayCast();
+        }
+        st.free_space_ms += stopwatch.elapsedMs() - surface_ms;
+        tree->markSizeChanged();
+      },
+      tree_);
   ++frames_fused_;
   if (update.has_view) recordViews(update);
   st.elapsed_ms += stopwatch.elapsedMs();

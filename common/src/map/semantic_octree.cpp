@@ -12,40 +12,6 @@ namespace semmap {
 static_assert(std::endian::native == std::endian::little,
               "the map's file layouts are little-endian and written raw");
 
-SemanticOcTreeNode::SemanticOcTreeNode() : OcTreeNode() {
-  beliefs_.fill(kUnusedBelief);
-}
-
-SemanticOcTreeNode::SemanticOcTreeNode(const SemanticOcTreeNode& rhs)
-    : OcTreeNode(), count_(rhs.count_), mean_(rhs.mean_), beliefs_(rhs.beliefs_) {
-  value = rhs.value;
-  if (rhs.children != nullptr) {
-    allocChildren();
-    for (unsigned i = 0; i < 8; ++i) {
-      if (rhs.children[i] != nullptr) {
-        children[i] =
-            new SemanticOcTreeNode(*static_cast<const SemanticOcTreeNode*>(rhs.children[i]));
-      }
-    }
-  }
-}
-
-std::istream& SemanticOcTreeNode::readData(std::istream& s) {
-  s.read(reinterpret_cast<char*>(&value), sizeof(value));
-  s.read(reinterpret_cast<char*>(&count_), sizeof(count_));
-  s.read(reinterpret_cast<char*>(&mean_), sizeof(mean_));
-  s.read(reinterpret_cast<char*>(beliefs_.data()), sizeof(beliefs_));
-  return s;
-}
-
-std::ostream& SemanticOcTreeNode::writeData(std::ostream& s) const {
-  s.write(reinterpret_cast<const char*>(&value), sizeof(value));
-  s.write(reinterpret_cast<const char*>(&count_), sizeof(count_));
-  s.write(reinterpret_cast<const char*>(&mean_), sizeof(mean_));
-  s.write(reinterpret_cast<const char*>(beliefs_.data()), sizeof(beliefs_));
-  return s;
-}
-
 void SemanticOcTreeNode::setMeanOffsets(float x, float y, float z) {
   const auto step = [](float f) {
     // Clamp in float first (also maps NaN to 0): a float → int conversion
@@ -59,27 +25,70 @@ void SemanticOcTreeNode::setMeanOffsets(float x, float y, float z) {
   mean_ = static_cast<std::uint16_t>(kMeanValidBit | step(x) | (step(y) << 5) | (step(z) << 10));
 }
 
-int SemanticOcTreeNode::argmax(int num_classes) const {
+std::int16_t SemanticOcTreeNode::quantise(float log_belief) {
+  const float q = std::round(log_belief * kLogBeliefScale);
+  // kUnusedBelief is reserved for unused slots, so real beliefs stop one above it.
+  const float lo = static_cast<float>(kUnusedBelief) + 1.0f;
+  return static_cast<std::int16_t>(std::clamp(q, lo, 0.0f));
+}
+
+int beliefArgmax(const std::int16_t* q, int n) {
   int best = 0;
-  for (int c = 1; c < num_classes; ++c) {
-    if (beliefs_[static_cast<std::size_t>(c)] > beliefs_[static_cast<std::size_t>(best)]) best = c;
+  for (int c = 1; c < n; ++c) {
+    if (q[c] > q[best]) best = c;
   }
   return best;
 }
 
-int SemanticOcTreeNode::probabilities(int num_classes, float* out) const {
-  const int best = argmax(num_classes);
-  const float top = logBelief(best);
+int beliefProbabilities(const std::int16_t* q, int n, float* out) {
+  const int best = beliefArgmax(q, n);
+  const float top = q[best] / SemanticOcTreeNode::kLogBeliefScale;
   float sum = 0.0f;
-  for (int c = 0; c < num_classes; ++c) {
-    out[c] = std::exp(logBelief(c) - top);
+  for (int c = 0; c < n; ++c) {
+    out[c] = std::exp(q[c] / SemanticOcTreeNode::kLogBeliefScale - top);
     sum += out[c];
   }
-  for (int c = 0; c < num_classes; ++c) out[c] /= sum;
+  for (int c = 0; c < n; ++c) out[c] /= sum;
   return best;
 }
 
-void SemanticOcTreeNode::updateFromChildren() {
+template <int N>
+SemanticOcTreeNodeT<N>::SemanticOcTreeNodeT(const SemanticOcTreeNodeT& rhs)
+    : SemanticOcTreeNode(), beliefs_(rhs.beliefs_) {
+  value = rhs.value;
+  count_ = rhs.count_;
+  mean_ = rhs.mean_;
+  if (rhs.children != nullptr) {
+    allocChildren();
+    for (unsigned i = 0; i < 8; ++i) {
+      if (rhs.children[i] != nullptr) {
+        children[i] =
+            new SemanticOcTreeNodeT(*static_cast<const SemanticOcTreeNodeT*>(rhs.children[i]));
+      }
+    }
+  }
+}
+
+template <int N>
+std::istream& SemanticOcTreeNodeT<N>::readData(std::istream& s) {
+  s.read(reinterpret_cast<char*>(&value), sizeof(value));
+  s.read(reinterpret_cast<char*>(&count_), sizeof(count_));
+  s.read(reinterpret_cast<char*>(&mean_), sizeof(mean_));
+  s.read(reinterpret_cast<char*>(beliefs_.data()), sizeof(beliefs_));
+  return s;
+}
+
+template <int N>
+std::ostream& SemanticOcTreeNodeT<N>::writeData(std::ostream& s) const {
+  s.write(reinterpret_cast<const char*>(&value), sizeof(value));
+  s.write(reinterpret_cast<const char*>(&count_), sizeof(count_));
+  s.write(reinterpret_cast<const char*>(&mean_), sizeof(mean_));
+  s.write(reinterpret_cast<const char*>(beliefs_.data()), sizeof(beliefs_));
+  return s;
+}
+
+template <int N>
+void SemanticOcTreeNodeT<N>::updateFromChildren() {
   if (children == nullptr) return;
   bool any = false;
   float max_log_odds = -std::numeric_limits<float>::max();
@@ -87,7 +96,7 @@ void SemanticOcTreeNode::updateFromChildren() {
   LogBeliefs beliefs;
   beliefs.fill(kUnusedBelief);
   for (unsigned i = 0; i < 8; ++i) {
-    const auto* child = static_cast<const SemanticOcTreeNode*>(children[i]);
+    const auto* child = static_cast<const SemanticOcTreeNodeT*>(children[i]);
     if (child == nullptr) continue;
     any = true;
     max_log_odds = std::max(max_log_odds, child->value);
@@ -103,75 +112,116 @@ void SemanticOcTreeNode::updateFromChildren() {
   beliefs_ = beliefs;
 }
 
-std::int16_t SemanticOcTreeNode::quantise(float log_belief) {
-  const float q = std::round(log_belief * kLogBeliefScale);
-  // kUnusedBelief is reserved for unused slots, so real beliefs stop one above it.
-  const float lo = static_cast<float>(kUnusedBelief) + 1.0f;
-  return static_cast<std::int16_t>(std::clamp(q, lo, 0.0f));
+template class SemanticOcTreeNodeT<4>;
+template class SemanticOcTreeNodeT<8>;
+template class SemanticOcTreeNodeT<16>;
+template class SemanticOcTreeNodeT<32>;
+
+namespace {
+
+/// The prototype that reads .ot files of the single tree size before issue
+/// 15 ("SemanticOcTree_v1": 16 slots, the node layout of
+/// SemanticOcTree16_v2): the factory calls create(), which makes an
+/// ordinary 16-slot tree, so the file reads back as a SemanticOcTreeT<16>.
+class LegacyTreeV1Prototype final : public SemanticOcTreeT<16> {
+ public:
+  LegacyTreeV1Prototype() : SemanticOcTreeT<16>(0.1) {}
+  std::string getTreeType() const override { return std::string(kLegacySemanticTreeType); }
+  /// AbstractOcTree::registerTreeType is protected: a tree class calls it.
+  static void registerPrototype(octomap::AbstractOcTree* tree) { registerTreeType(tree); }
+};
+
+}  // namespace
+
+/// Registers the prototypes in OctoMap's classIDMapping once per process
+/// (OctoMap's documented pattern, as in ColorOcTree). One object for every
+/// size, referenced from each tree's constructor (ensureLinking) so a
+/// program that builds trees keeps it even when linked statically.
+class SemanticOcTreeRegistration {
+ public:
+  SemanticOcTreeRegistration() {
+    registerPrototype(new SemanticOcTreeT<4>(0.1));
+    registerPrototype(new SemanticOcTreeT<8>(0.1));
+    registerPrototype(new SemanticOcTreeT<16>(0.1));
+    registerPrototype(new SemanticOcTreeT<32>(0.1));
+    registerPrototype(new LegacyTreeV1Prototype());
+  }
+  void ensureLinking() {}
+
+ private:
+  // The factory owns the prototypes for the life of the process; they need
+  // no key ray buffers.
+  template <class Tree>
+  static void registerPrototype(Tree* tree) {
+    tree->clearKeyRays();
+    LegacyTreeV1Prototype::registerPrototype(tree);
+  }
+};
+
+namespace {
+SemanticOcTreeRegistration registration;
+}  // namespace
+
+template <int N>
+SemanticOcTreeT<N>::SemanticOcTreeT(double resolution_m, int num_classes)
+    : octomap::OccupancyOcTreeBase<NodeType>(resolution_m),
+      num_classes_(std::clamp(num_classes, 1, N)) {
+  registration.ensureLinking();
 }
 
-SemanticOcTree::StaticMemberInitializer SemanticOcTree::registration_;
-
-SemanticOcTree::StaticMemberInitializer::StaticMemberInitializer() {
-  auto* tree = new SemanticOcTree(0.1);
-  tree->clearKeyRays();
-  AbstractOcTree::registerTreeType(tree);
+template <int N>
+SemanticOcTreeT<N>* SemanticOcTreeT<N>::create() const {
+  return new SemanticOcTreeT(this->resolution, num_classes_);
 }
 
-SemanticOcTree::SemanticOcTree(double resolution_m, int num_classes)
-    : OccupancyOcTreeBase<SemanticOcTreeNode>(resolution_m),
-      num_classes_(std::clamp(num_classes, 1, kMaxMapClasses)) {
-  registration_.ensureLinking();
+template <int N>
+std::string SemanticOcTreeT<N>::getTreeType() const {
+  return semanticTreeTypeName(N);
 }
 
-bool SemanticOcTree::isNodeCollapsible(const SemanticOcTreeNode* node) const {
-  if (!nodeChildExists(node, 0)) return false;
-  const SemanticOcTreeNode* first = getNodeChild(node, 0);
-  if (nodeHasChildren(first)) return false;
+template <int N>
+bool SemanticOcTreeT<N>::isNodeCollapsible(const NodeType* node) const {
+  if (!this->nodeChildExists(node, 0)) return false;
+  const NodeType* first = this->getNodeChild(node, 0);
+  if (this->nodeHasChildren(first)) return false;
   for (unsigned i = 1; i < 8; ++i) {
-    if (!nodeChildExists(node, i)) return false;
-    const SemanticOcTreeNode* child = getNodeChild(node, i);
-    if (nodeHasChildren(child) || !(*child == *first)) return false;
+    if (!this->nodeChildExists(node, i)) return false;
+    const NodeType* child = this->getNodeChild(node, i);
+    if (this->nodeHasChildren(child) || !(*child == *first)) return false;
   }
   return true;
 }
 
-bool SemanticOcTree::pruneNode(SemanticOcTreeNode* node) {
-  if (!isNodeCollapsible(node)) return false;
-  node->copyData(*getNodeChild(node, 0));
-  for (unsigned i = 0; i < 8; ++i) deleteNodeChild(node, i);
-  delete[] node->children;
-  node->children = nullptr;
-  return true;
+template <int N>
+void SemanticOcTreeT<N>::updateInnerOccupancy() {
+  if (this->root != nullptr) updateInnerRecurs(this->root, 0);
 }
 
-void SemanticOcTree::updateInnerOccupancy() {
-  if (root != nullptr) updateInnerRecurs(root, 0);
-}
-
-void SemanticOcTree::updateInnerRecurs(SemanticOcTreeNode* node, unsigned depth) {
-  if (!nodeHasChildren(node)) return;
-  if (depth < tree_depth) {
+template <int N>
+void SemanticOcTreeT<N>::updateInnerRecurs(NodeType* node, unsigned depth) {
+  if (!this->nodeHasChildren(node)) return;
+  if (depth < this->tree_depth) {
     for (unsigned i = 0; i < 8; ++i) {
-      if (nodeChildExists(node, i)) updateInnerRecurs(getNodeChild(node, i), depth + 1);
+      if (this->nodeChildExists(node, i)) updateInnerRecurs(this->getNodeChild(node, i), depth + 1);
     }
   }
   node->updateFromChildren();
 }
 
-SemanticOcTreeNode* SemanticOcTree::ensureRoot() {
-  if (root == nullptr) {
-    root = new SemanticOcTreeNode();
-    ++tree_size;
-    size_changed = true;
+template <int N>
+typename SemanticOcTreeT<N>::NodeType* SemanticOcTreeT<N>::ensureRoot() {
+  if (this->root == nullptr) {
+    this->root = new NodeType();
+    ++this->tree_size;
+    this->size_changed = true;
   }
-  return root;
+  return this->root;
 }
 
 namespace {
 
-bool sameRecurs(const SemanticOcTree& ta, const SemanticOcTreeNode* a, const SemanticOcTree& tb,
-                const SemanticOcTreeNode* b) {
+template <class Tree, class Node>
+bool sameRecurs(const Tree& ta, const Node* a, const Tree& tb, const Node* b) {
   if ((a == nullptr) != (b == nullptr)) return false;
   if (a == nullptr) return true;
   if (!(*a == *b)) return false;
@@ -187,9 +237,15 @@ bool sameRecurs(const SemanticOcTree& ta, const SemanticOcTreeNode* a, const Sem
 
 }  // namespace
 
-bool SemanticOcTree::sameContent(const SemanticOcTree& other) const {
-  return resolution == other.resolution && num_classes_ == other.num_classes_ &&
-         size() == other.size() && sameRecurs(*this, root, other, other.root);
+template <int N>
+bool SemanticOcTreeT<N>::sameContent(const SemanticOcTreeT& other) const {
+  return this->resolution == other.resolution && num_classes_ == other.num_classes_ &&
+         this->size() == other.size() && sameRecurs(*this, this->root, other, other.root);
 }
+
+template class SemanticOcTreeT<4>;
+template class SemanticOcTreeT<8>;
+template class SemanticOcTreeT<16>;
+template class SemanticOcTreeT<32>;
 
 }  // namespace semmap

@@ -19,10 +19,9 @@ struct VoxelSet {
 // least `min_height_m` above the floor.
 VoxelSet occupiedOfClass(const SemanticMap& map, int cls, double min_height_m) {
   VoxelSet set;
-  const SemanticOcTree& tree = map.tree();
-  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
-    if (!map.isOccupied(*it) || it->argmax(map.numClasses()) != cls) continue;
-    const octomap::point3d c = it.getCoordinate();
+  for (const testing::MapLeaf& leaf : testing::mapLeaves(map)) {
+    if (!map.isOccupied(*leaf.node) || map.argmax(*leaf.node) != cls) continue;
+    const octomap::point3d c = leaf.center;
     if (c.z() >= min_height_m) set.centres.emplace_back(c.x(), c.y(), c.z());
   }
   return set;
@@ -128,7 +127,7 @@ TEST_P(MovedObject, FreeSpaceClearsTheOldPosition) {
       // Free space changes occupancy only: the old voxels keep their class.
       const SemanticOcTreeNode* node = map->findVoxel(old_box.centres.front());
       ASSERT_NE(node, nullptr);
-      EXPECT_EQ(node->argmax(3), kBox);
+      EXPECT_EQ(map->argmax(*node), kBox);
     } else {
       EXPECT_EQ(cleared_after, -1);
       EXPECT_EQ(stillOccupied(*map, old_box), old_box.centres.size());
@@ -196,8 +195,7 @@ TEST(FullRayCast, CreatesFreeSpaceAndLeavesTheUnseenUnknown) {
   EXPECT_EQ(map->findVoxel(target_W + Eigen::Vector3d(0, 0, -0.3)), nullptr) << "below the floor";
   EXPECT_EQ(map->findVoxel(camera_W + Eigen::Vector3d(0, 0, 0.5)), nullptr) << "behind the camera";
   std::size_t pruned = 0;
-  for (auto it = map->tree().begin_leafs(), end = map->tree().end_leafs(); it != end; ++it)
-    pruned += it.getDepth() < 16 ? 1 : 0;
+  for (const testing::MapLeaf& leaf : testing::mapLeaves(*map)) pruned += leaf.depth < 16 ? 1 : 0;
   EXPECT_GT(pruned, 0u) << "equal free siblings are merged";
   const MapCounts incremental = map->counts();
   map->recomputeCounts();

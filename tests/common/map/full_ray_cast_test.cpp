@@ -30,22 +30,33 @@ std::uint64_t packed(unsigned x, unsigned y, unsigned z) {
 
 // Every leaf-size cell a tree knows, with its state, sorted by key; pruned
 // leaves stand for all the cells they cover.
-template <typename Tree>
-std::vector<std::pair<std::uint64_t, Cell>> knownCells(const Tree& tree) {
-  std::vector<std::pair<std::uint64_t, Cell>> cells;
-  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
-    const Cell state = tree.isNodeOccupied(*it) ? Cell::kOccupied : Cell::kFree;
-    const unsigned half = 1u << (16 - it.getDepth()) >> 1;
-    const octomap::OcTreeKey k = it.getKey();
-    if (it.getDepth() == 16) {
-      cells.push_back({packed(k[0], k[1], k[2]), state});
-      continue;
-    }
-    for (unsigned x = k[0] - half; x < k[0] + half; ++x)
-      for (unsigned y = k[1] - half; y < k[1] + half; ++y)
-        for (unsigned z = k[2] - half; z < k[2] + half; ++z)
-          cells.push_back({packed(x, y, z), state});
+void addCells(std::vector<std::pair<std::uint64_t, Cell>>& cells, const octomap::OcTreeKey& k,
+              unsigned depth, Cell state) {
+  const unsigned half = 1u << (16 - depth) >> 1;
+  if (depth == 16) {
+    cells.push_back({packed(k[0], k[1], k[2]), state});
+    return;
   }
+  for (unsigned x = k[0] - half; x < k[0] + half; ++x)
+    for (unsigned y = k[1] - half; y < k[1] + half; ++y)
+      for (unsigned z = k[2] - half; z < k[2] + half; ++z)
+        cells.push_back({packed(x, y, z), state});
+}
+
+std::vector<std::pair<std::uint64_t, Cell>> knownCells(const octomap::OcTree& tree) {
+  std::vector<std::pair<std::uint64_t, Cell>> cells;
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it)
+    addCells(cells, it.getKey(), it.getDepth(),
+             tree.isNodeOccupied(*it) ? Cell::kOccupied : Cell::kFree);
+  std::sort(cells.begin(), cells.end());
+  return cells;
+}
+
+std::vector<std::pair<std::uint64_t, Cell>> knownCells(const SemanticMap& map) {
+  std::vector<std::pair<std::uint64_t, Cell>> cells;
+  map.forEachLeaf([&](const octomap::OcTreeKey& key, unsigned depth, const SemanticOcTreeNode& n) {
+    addCells(cells, key, depth, map.isOccupied(n) ? Cell::kOccupied : Cell::kFree);
+  });
   std::sort(cells.begin(), cells.end());
   return cells;
 }
@@ -148,7 +159,7 @@ TEST_P(FullRayCast, AgreesWithOctomapDiscretisedInsertPointCloudOnKitchenFrames)
     ++frames;
   }
   ASSERT_GE(frames, 2u);
-  const Agreement a = compare(knownCells(map->tree()), knownCells(octree));
+  const Agreement a = compare(knownCells(*map), knownCells(octree));
   ::testing::Test::RecordProperty("cells_known_to_either", std::to_string(a.known_either));
   ::testing::Test::RecordProperty("agreement", std::to_string(a.fraction()));
   std::printf(

@@ -12,6 +12,7 @@
 #include "map_test_util.h"
 #include "semmap/map/map_file_name.h"
 #include "semmap/map/semantic_map.h"
+#include "semmap/map/semantic_octree.h"
 #include "testing/test_util.h"
 
 namespace semmap {
@@ -37,7 +38,7 @@ SemanticMap smallMap(double res = 0.1, bool free_space = true) {
 // The same voxels, classes, model and options (a map loaded from an older
 // format has no frame count, so its bytes differ from a fresh map's).
 void expectSameContent(const SemanticMap& a, const SemanticMap& b) {
-  EXPECT_TRUE(a.tree().sameContent(b.tree()));
+  EXPECT_TRUE(a.sameTree(b));
   EXPECT_EQ(a.classTable(), b.classTable());
   EXPECT_EQ(a.model(), b.model());
   EXPECT_EQ(a.options().map_prior, b.options().map_prior);
@@ -47,7 +48,7 @@ void expectSameContent(const SemanticMap& a, const SemanticMap& b) {
 }
 
 void expectSameMap(const SemanticMap& a, const SemanticMap& b) {
-  EXPECT_TRUE(a.tree().sameContent(b.tree()));
+  EXPECT_TRUE(a.sameTree(b));
   EXPECT_EQ(a.classTable(), b.classTable());
   EXPECT_EQ(a.model(), b.model());
   EXPECT_EQ(a.options().map_prior, b.options().map_prior);
@@ -95,10 +96,11 @@ TEST(MapIo, ForeignAndFutureFilesAreRejectedClearly) {
   EXPECT_EQ(foreign.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(foreign.message().find("not a semmap map file"), std::string::npos) << foreign;
   std::string bytes = smallMap().serialize();
-  bytes[8] = 7;  // format version 7
+  bytes[8] = 8;  // format version 8
   const Status future = SemanticMap::deserialize(bytes).status();
   EXPECT_EQ(future.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(future.message().find("version 7"), std::string::npos) << future;
+  EXPECT_NE(future.message().find("version 8"), std::string::npos) << future;
+  EXPECT_NE(future.message().find("versions 1 to 7"), std::string::npos) << future;
   bytes[8] = 0;
   EXPECT_STATUS_CODE(SemanticMap::deserialize(bytes).status(), StatusCode::kInvalidArgument);
 }
@@ -106,11 +108,11 @@ TEST(MapIo, ForeignAndFutureFilesAreRejectedClearly) {
 TEST(MapIo, WrittenMapsCarryMeanPoints) {
   const SemanticMap map = smallMap();
   std::size_t leaves = 0, with_mean = 0;
-  for (auto it = map.tree().begin_leafs(), end = map.tree().end_leafs(); it != end; ++it) {
+  for (const testing::MapLeaf& leaf : testing::mapLeaves(map)) {
     ++leaves;
-    with_mean += it->hasMeanPoint() ? 1 : 0;
+    with_mean += leaf.node->hasMeanPoint() ? 1 : 0;
     // Free-space-only leaves do not exist: every leaf was hit once.
-    EXPECT_TRUE(it->hasObservations());
+    EXPECT_TRUE(leaf.node->hasObservations());
   }
   EXPECT_EQ(with_mean, leaves);
   EXPECT_EQ(SemanticMap::deserialize(map.serialize())->serialize(), map.serialize());
@@ -152,35 +154,39 @@ TEST(MapIo, FormatVersionOneStillLoads) {
   EXPECT_EQ(old->classTable(), fresh.classTable());
   EXPECT_EQ(old->model(), fresh.model());
   std::size_t leaves = 0;
-  for (auto it = fresh.tree().begin_leafs(), end = fresh.tree().end_leafs(); it != end; ++it) {
-    const SemanticOcTreeNode* node =
-        old->tree().search(it.getKey(), static_cast<unsigned>(it.getDepth()));
+  for (const testing::MapLeaf& leaf : testing::mapLeaves(fresh)) {
+    const SemanticOcTreeNode* node = old->findNode(leaf.key, leaf.depth);
     ASSERT_NE(node, nullptr);
     ++leaves;
-    EXPECT_EQ(node->getLogOdds(), it->getLogOdds());
-    EXPECT_GE(node->observationCount(), it->observationCount());
+    EXPECT_EQ(node->getLogOdds(), leaf.node->getLogOdds());
+    EXPECT_GE(node->observationCount(), leaf.node->observationCount());
     // Within one 1/1024-nat step: today's integration quantises each
     // frame's evidence to 16 bits (MapFrameUpdate), which can move a
     // rounding by one step against the version-1 writer's float evidence.
+    const auto old_beliefs = old->quantisedLogBeliefs(*node);
+    const auto fresh_beliefs = fresh.quantisedLogBeliefs(*leaf.node);
+    ASSERT_EQ(old_beliefs.size(), 3u);
     for (int c = 0; c < fresh.numClasses(); ++c) {
-      EXPECT_NEAR(node->quantisedLogBelief(c), it->quantisedLogBelief(c), 1) << "class " << c;
+      EXPECT_NEAR(old_beliefs[c], fresh_beliefs[c], 1) << "class " << c;
     }
-    for (int c = fresh.numClasses(); c < kMaxMapClasses; ++c)
-      EXPECT_EQ(node->quantisedLogBelief(c), SemanticOcTreeNode::kUnusedBelief);
+    // The 3-class map of the 16-slot days loads into 4-slot nodes.
+    const auto& small = static_cast<const SemanticOcTreeNodeT<4>&>(*node);
+    EXPECT_EQ(small.quantisedLogBelief(3), SemanticOcTreeNode::kUnusedBelief);
     EXPECT_FALSE(node->hasMeanPoint());
     EXPECT_EQ(node->meanOffset(0), 0.5f);
-    EXPECT_TRUE(it->hasMeanPoint());
+    EXPECT_TRUE(leaf.node->hasMeanPoint());
   }
+  EXPECT_EQ(old->beliefSlots(), 4);
   EXPECT_GT(leaves, 10u);
   EXPECT_EQ(old->options().evidence_cap, 0);
   EXPECT_EQ(old->options().voxel_prior, VoxelPrior::kUniform);
   const std::string again = old->serialize();
   std::uint32_t version = 0;
   std::memcpy(&version, again.data() + 8, sizeof(version));
-  EXPECT_EQ(version, 6u);
+  EXPECT_EQ(version, 7u);
   auto back = SemanticMap::deserialize(again);
   ASSERT_TRUE(back.isOk()) << back.status();
-  EXPECT_TRUE(back->tree().sameContent(old->tree()));
+  EXPECT_TRUE(back->sameTree(*old));
 }
 
 // testdata/small_map_v3.smap is smallMap() saved by the format-3 writer
@@ -192,7 +198,7 @@ TEST(MapIo, FormatVersionThreeStillLoads) {
                                "/tests/common/map/testdata/small_map_v3.smap");
   ASSERT_TRUE(old.isOk()) << old.status();
   const SemanticMap fresh = smallMap();
-  EXPECT_TRUE(old->tree().sameContent(fresh.tree()));
+  EXPECT_TRUE(old->sameTree(fresh));
   EXPECT_EQ(old->options().activeFreeSpaceMode(), FreeSpaceMode::kClearSeenSurface);
   EXPECT_EQ(old->options().full_ray_pixel_stride, MapOptions::kDefaultFullRayPixelStride);
   // Format 3 kept no frame count or label stride.
@@ -201,7 +207,7 @@ TEST(MapIo, FormatVersionThreeStillLoads) {
   EXPECT_EQ(fresh.framesFused(), 3u);
   std::uint32_t version = 0;
   std::memcpy(&version, old->serialize().data() + 8, sizeof(version));
-  EXPECT_EQ(version, 6u);
+  EXPECT_EQ(version, 7u);
   auto again = SemanticMap::deserialize(old->serialize());
   ASSERT_TRUE(again.isOk()) << again.status();
   expectSameContent(*again, fresh);
@@ -221,7 +227,7 @@ TEST(MapIo, FormatVersionFourStillLoads) {
   const std::string again = old->serialize();
   std::uint32_t version = 0;
   std::memcpy(&version, again.data() + 8, sizeof(version));
-  EXPECT_EQ(version, 6u);
+  EXPECT_EQ(version, 7u);
 }
 
 // testdata/small_map_v5.smap is smallMap() saved by the format-5 writer
@@ -239,7 +245,70 @@ TEST(MapIo, FormatVersionFiveStillLoads) {
   const std::string again = old->serialize();
   std::uint32_t version = 0;
   std::memcpy(&version, again.data() + 8, sizeof(version));
-  EXPECT_EQ(version, 6u);
+  EXPECT_EQ(version, 7u);
+}
+
+// testdata/small_map_v6.smap is smallMap() saved by the format-6 writer
+// (before the node size followed the class count: every voxel had 16
+// slots). It loads into 4-slot nodes (3 classes) as the map smallMap()
+// builds today, views included: saved again, the two are the same bytes.
+TEST(MapIo, FormatVersionSixStillLoads) {
+  auto old = SemanticMap::load(std::string(SEMMAP_SOURCE_DIR) +
+                               "/tests/common/map/testdata/small_map_v6.smap");
+  ASSERT_TRUE(old.isOk()) << old.status();
+  const SemanticMap fresh = smallMap();
+  expectSameContent(*old, fresh);
+  EXPECT_EQ(old->beliefSlots(), 4);
+  EXPECT_EQ(old->framesFused(), 3u);
+  EXPECT_EQ(old->blockViews().size(), fresh.blockViews().size());
+  const std::string again = old->serialize();
+  std::uint32_t version = 0;
+  std::memcpy(&version, again.data() + 8, sizeof(version));
+  EXPECT_EQ(version, 7u);
+  EXPECT_EQ(again, fresh.serialize());
+}
+
+// Format 7 records the node size; a byte that does not match the class
+// count is corruption, not a different map.
+TEST(MapIo, EveryNodeSizeRoundTripsAndTheSizeByteIsChecked) {
+  for (const int classes : {3, 8, 13, 32}) {
+    SCOPED_TRACE(std::to_string(classes) + " classes");
+    testing::MapScene scene;
+    scene.boxes.push_back({Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(0.3, 0.3, 0.3), 2});
+    MapOptions options;
+    options.voxel_size_m = 0.1;
+    auto map = SemanticMap::create(options, testing::mapTestClasses(classes));
+    ASSERT_TRUE(map.isOk());
+    for (const auto& T_W_C : testing::orbitPoses({0.15, 0.15, 0.1}, 1.0, 0.7, 2)) {
+      const auto view = testing::renderScene(scene, testing::smallCamera(32, 24, 25.0), T_W_C);
+      ASSERT_OK(
+          map->integrate(view.frame, testing::softFromLabels(view.frame.labels, classes, 0.7f)));
+    }
+    ASSERT_GT(map->counts().occupied_voxels, 10u);
+    EXPECT_EQ(map->beliefSlots(), beliefSlotsFor(classes));
+    const std::string bytes = map->serialize();
+    auto back = SemanticMap::deserialize(bytes);
+    ASSERT_TRUE(back.isOk()) << back.status();
+    expectSameMap(*map, *back);
+    EXPECT_EQ(back->beliefSlots(), map->beliefSlots());
+  }
+  // An empty map's payload ends with the slot byte, u64 node count, u64
+  // frames, i32 label stride and u64 block count; then the u64 checksum.
+  auto empty = SemanticMap::create({}, testing::mapTestClasses(3));
+  ASSERT_TRUE(empty.isOk());
+  std::string bytes = empty->serialize();
+  const std::size_t slot_at = bytes.size() - 8 - 8 - 4 - 8 - 8 - 1;
+  ASSERT_EQ(static_cast<int>(bytes[slot_at]), 4);
+  bytes[slot_at] = 8;
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (const char ch : std::string_view(bytes).substr(20, bytes.size() - 28)) {
+    h ^= static_cast<unsigned char>(ch);
+    h *= 0x100000001b3ull;
+  }
+  std::memcpy(bytes.data() + bytes.size() - 8, &h, 8);
+  const Status wrong = SemanticMap::deserialize(bytes).status();
+  EXPECT_EQ(wrong.code(), StatusCode::kDataLoss);
+  EXPECT_NE(wrong.message().find("belief slots 8"), std::string::npos) << wrong;
 }
 
 // Format 6 keeps the per-block view records (views, directions, range,
@@ -304,8 +373,8 @@ TEST(MapIo, FullRayCastMapsRoundTrip) {
     ASSERT_OK(map->integrate(view.frame, testing::softFromLabels(view.frame.labels, 3, 0.7f)));
   }
   std::size_t unobserved = 0;
-  for (auto it = map->tree().begin_leafs(), end = map->tree().end_leafs(); it != end; ++it)
-    unobserved += it->hasObservations() ? 0 : 1;
+  for (const testing::MapLeaf& leaf : testing::mapLeaves(*map))
+    unobserved += leaf.node->hasObservations() ? 0 : 1;
   ASSERT_GT(unobserved, 10u);
   auto back = SemanticMap::deserialize(map->serialize());
   ASSERT_TRUE(back.isOk()) << back.status();
@@ -389,17 +458,21 @@ TEST(MapIo, OctomapFilesOpenWithOctomapReaders) {
   std::unique_ptr<octomap::AbstractOcTree> semantic(
       octomap::AbstractOcTree::read(dir.file("semantic.ot")));
   ASSERT_NE(semantic, nullptr);
-  auto* semantic_tree = dynamic_cast<SemanticOcTree*>(semantic.get());
+  // Three classes: the 4-slot tree, under its own type name.
+  EXPECT_EQ(semantic->getTreeType(), "SemanticOcTree4_v2");
+  auto* semantic_tree = dynamic_cast<SemanticOcTree4*>(semantic.get());
   ASSERT_NE(semantic_tree, nullptr);
   EXPECT_EQ(semantic_tree->size(), map.tree().size());
   // The node payload survives OctoMap's format, mean point included.
-  for (auto it = map.tree().begin_leafs(), end = map.tree().end_leafs(); it != end; ++it) {
-    const SemanticOcTreeNode* node = semantic_tree->search(it.getKey());
+  for (const testing::MapLeaf& leaf : testing::mapLeaves(map)) {
+    const SemanticOcTreeNodeT<4>* node = semantic_tree->search(leaf.key, leaf.depth);
     ASSERT_NE(node, nullptr);
-    EXPECT_EQ(node->getLogOdds(), it->getLogOdds());
-    EXPECT_EQ(node->observationCount(), it->observationCount());
-    EXPECT_EQ(node->packedMeanPoint(), it->packedMeanPoint());
-    for (int c = 0; c < 3; ++c) EXPECT_EQ(node->quantisedLogBelief(c), it->quantisedLogBelief(c));
+    EXPECT_EQ(node->getLogOdds(), leaf.node->getLogOdds());
+    EXPECT_EQ(node->observationCount(), leaf.node->observationCount());
+    EXPECT_EQ(node->packedMeanPoint(), leaf.node->packedMeanPoint());
+    const auto beliefs = map.quantisedLogBeliefs(*leaf.node);
+    for (int c = 0; c < 3; ++c) EXPECT_EQ(node->quantisedLogBelief(c), beliefs[c]);
+    EXPECT_EQ(node->quantisedLogBelief(3), SemanticOcTreeNode::kUnusedBelief);
   }
 
   ASSERT_OK(map.writeOctovisColorTree(dir.file("color.ot")));
@@ -411,9 +484,9 @@ TEST(MapIo, OctomapFilesOpenWithOctomapReaders) {
   std::size_t leaves = 0;
   for (auto it = color_tree->begin_leafs(), end = color_tree->end_leafs(); it != end; ++it) {
     ++leaves;
-    const SemanticOcTreeNode* node = map.tree().search(it.getKey());
+    const SemanticOcTreeNode* node = map.findNode(it.getKey());
     ASSERT_NE(node, nullptr);
-    const auto rgb = map.classTable().color(static_cast<ClassId>(node->argmax(3)));
+    const auto rgb = map.classTable().color(static_cast<ClassId>(map.argmax(*node)));
     EXPECT_EQ(it->getColor(), octomap::ColorOcTreeNode::Color(rgb[0], rgb[1], rgb[2]));
   }
   EXPECT_EQ(leaves, map.counts().occupied_voxels);

@@ -130,10 +130,11 @@ TEST(MapOptions, EnumsRoundTripThroughStrings) {
 
 TEST(SemanticMapCreate, RejectsBadClassTablesAndOptions) {
   EXPECT_STATUS_CODE(SemanticMap::create({}, ClassTable{}).status(), StatusCode::kInvalidArgument);
-  EXPECT_STATUS_CODE(SemanticMap::create({}, testing::mapTestClasses(16)).status(),
+  // Up to kMaxMapClasses = 32 classes (the largest node size), not 33.
+  EXPECT_STATUS_CODE(SemanticMap::create({}, testing::mapTestClasses(32)).status(),
                      StatusCode::kOk);
   std::vector<ClassInfo> many;
-  for (int c = 0; c < 17; ++c) {
+  for (int c = 0; c < 33; ++c) {
     std::string name = "c";
     name += std::to_string(c);
     many.push_back({static_cast<ClassId>(c), name, {0, 0, 0}});

@@ -39,9 +39,9 @@ SemanticMap sceneMap(bool free_space, FreeSpaceMode mode = FreeSpaceMode::kFullR
 }
 
 CellState bruteState(const SemanticMap& map, const Eigen::Vector3d& p) {
-  const octomap::OcTreeKey key = map.tree().coordToKey(octomap::point3d(
+  const octomap::OcTreeKey key = testing::keyProbe(map).coordToKey(octomap::point3d(
       static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())));
-  const SemanticOcTreeNode* node = map.tree().search(key);
+  const SemanticOcTreeNode* node = map.findNode(key);
   if (node == nullptr) return CellState::kUnknown;
   return map.isOccupied(*node) ? CellState::kOccupied : CellState::kFree;
 }

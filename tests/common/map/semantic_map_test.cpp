@@ -12,6 +12,7 @@
 
 #include "map_test_scene.h"
 #include "map_test_util.h"
+#include "semmap/map/semantic_octree.h"
 #include "testing/test_util.h"
 
 namespace semmap {
@@ -203,7 +204,7 @@ int framesToFlip(float floor, int evidence_cap = 0) {
     SEMMAP_CHECK(map->integrate(pointFrame(), pixels({{0.9f, 0.1f}})).isOk());
   for (int i = 1; i <= 100; ++i) {
     SEMMAP_CHECK(map->integrate(pointFrame(), pixels({{0.1f, 0.9f}})).isOk());
-    if (map->findVoxel(kPoint)->argmax(2) == 1) return i;
+    if (map->argmax(*map->findVoxel(kPoint)) == 1) return i;
   }
   return 1000;
 }
@@ -225,24 +226,34 @@ TEST(SemanticMapUpdate, ClampingLetsAVoxelChangeItsMind) {
 // reference keeps Σx and n; the map only its normalised, floored beliefs
 // and the count): the quantisation and the cap's incremental form must
 // cost no measurable accuracy.
-TEST(SemanticMapUpdate, QuantisedBeliefsMatchADoubleReference) {
-  const int n = 8;
+// Every node size (issue 15): class counts 3, 8, 13 and 32 give maps of 4,
+// 8, 16 and 32 belief slots, each replayed against the same double
+// precision rule.
+class QuantisedBeliefs : public ::testing::TestWithParam<int> {};
+
+TEST_P(QuantisedBeliefs, MatchADoubleReference) {
+  const int n = GetParam();
+  // The floor clips what the capped reference keeps (a separate, intended
+  // effect): −10 is far enough for 8 classes, not for 32, where a class a
+  // few frames call unlikely sums below it before the cap averages.
+  const float floor = n <= 8 ? -10.0f : -20.0f;
   std::vector<float> labeller_prior(n);
-  // Mild enough that no class reaches the −10 floor under the caps below:
-  // the floor clips what the reference keeps (a separate, intended effect).
+  float prior_sum = 0.0f;
+  for (int c = 0; c < n; ++c) prior_sum += static_cast<float>(c + n);
   for (int c = 0; c < n; ++c)
-    labeller_prior[static_cast<std::size_t>(c)] = static_cast<float>(c + 8) / 92.0f;
+    labeller_prior[static_cast<std::size_t>(c)] = static_cast<float>(c + n) / prior_sum;
   for (const int cap : {0, 3, 8}) {
     SCOPED_TRACE("evidence cap " + std::to_string(cap));
     std::mt19937 rng(7);
     std::uniform_real_distribution<float> uni(0.01f, 1.0f);
     MapOptions options;
-    options.log_belief_floor = -10.0f;
+    options.log_belief_floor = floor;
     options.evidence_cap = cap;
     options.voxel_prior = cap == 0 ? VoxelPrior::kUniform : VoxelPrior::kLabeller;
     const std::vector<float> prior = cap == 0 ? std::vector<float>{} : labeller_prior;
     auto map = SemanticMap::create(options, mapTestClasses(n));
     ASSERT_TRUE(map.isOk());
+    EXPECT_EQ(map->beliefSlots(), beliefSlotsFor(n));
     std::vector<double> log_pi(n, std::log(1.0 / n));
     if (!prior.empty()) {
       for (int c = 0; c < n; ++c)
@@ -264,7 +275,8 @@ TEST(SemanticMapUpdate, QuantisedBeliefsMatchADoubleReference) {
           top = std::max(top, ref[c] += std::log(std::max(p[c], 1e-4f)) - log_pi[c]);
         double z = 0;
         for (int c = 0; c < n; ++c) z += std::exp(ref[c] - top);
-        for (int c = 0; c < n; ++c) ref[c] = std::max(ref[c] - top - std::log(z), -10.0);
+        for (int c = 0; c < n; ++c)
+          ref[c] = std::max(ref[c] - top - std::log(z), static_cast<double>(floor));
         want = ref;
       } else {
         const double scale = std::min(1.0, static_cast<double>(cap) / frame);
@@ -276,13 +288,45 @@ TEST(SemanticMapUpdate, QuantisedBeliefsMatchADoubleReference) {
       double wz = 0;
       for (int c = 0; c < n; ++c) wz += std::exp(want[c]);
       const std::vector<float> got = voxelAt(*map, kPoint);
+      ASSERT_EQ(got.size(), static_cast<std::size_t>(n));
       for (int c = 0; c < n; ++c) {
         worst = std::max(worst, std::abs(got[c] - static_cast<float>(std::exp(want[c]) / wz)));
       }
     }
-    RecordProperty("worst_abs_probability_error_cap_" + std::to_string(cap), std::to_string(worst));
+    // The slots beyond the class count stay unused.
+    const SemanticOcTreeNode* node = map->findVoxel(kPoint);
+    ASSERT_NE(node, nullptr);
+    EXPECT_EQ(map->quantisedLogBeliefs(*node).size(), static_cast<std::size_t>(n));
+    RecordProperty(
+        "worst_abs_probability_error_classes_" + std::to_string(n) + "_cap_" + std::to_string(cap),
+        std::to_string(worst));
     EXPECT_LT(worst, 5e-3f);
   }
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryNodeSize, QuantisedBeliefs, ::testing::Values(3, 8, 13, 32),
+                         [](const ::testing::TestParamInfo<int>& info) {
+                           return std::to_string(info.param) + "_classes_" +
+                                  std::to_string(beliefSlotsFor(info.param)) + "_slots";
+                         });
+
+// A map takes the smallest node size that holds its classes, and 33
+// classes are too many.
+TEST(SemanticMapCreate, NodeSizeFollowsTheClassCount) {
+  for (const auto& [classes, slots] : std::vector<std::pair<int, int>>{
+           {1, 4}, {4, 4}, {5, 8}, {8, 8}, {9, 16}, {16, 16}, {17, 32}, {32, 32}}) {
+    auto map = SemanticMap::create({}, mapTestClasses(classes));
+    ASSERT_TRUE(map.isOk()) << map.status();
+    EXPECT_EQ(map->beliefSlots(), slots) << classes << " classes";
+    EXPECT_EQ(map->tree().getTreeType(), semanticTreeTypeName(slots));
+  }
+  std::string text;
+  for (int c = 0; c < 33; ++c) text += std::to_string(c) + " c" + std::to_string(c) + " 0 0 0\n";
+  const Result<ClassTable> classes = ClassTable::parse(text, "33 classes");
+  ASSERT_TRUE(classes.isOk()) << classes.status();
+  const Status too_many = SemanticMap::create({}, *classes).status();
+  EXPECT_EQ(too_many.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(too_many.message().find("at most 32"), std::string::npos) << too_many;
 }
 
 // The evidence cap on a sequence a hand can follow: prior π = (0.8, 0.2),
@@ -374,7 +418,7 @@ TEST_P(PlaneAndBox, LandInTheRightVoxelsWithTheRightClasses) {
   }
   const auto argmaxAt = [&](const Eigen::Vector3d& p) {
     const SemanticOcTreeNode* node = map->findVoxel(p);
-    return node == nullptr ? -1 : node->argmax(3);
+    return node == nullptr ? -1 : map->argmax(*node);
   };
   EXPECT_EQ(argmaxAt({0.25, 0.0, 0.25 - 0.25 * res}), 2);  // box top
   EXPECT_EQ(argmaxAt({0.1 + 0.25 * res, 0.0, 0.12}), 2);   // box side facing -x
@@ -385,11 +429,10 @@ TEST_P(PlaneAndBox, LandInTheRightVoxelsWithTheRightClasses) {
   // Every occupied voxel touches a surface and carries that surface's class.
   std::size_t occupied = 0;
   std::size_t wrong = 0;
-  const SemanticOcTree& tree = map->tree();
-  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
-    if (!map->isOccupied(*it)) continue;
+  for (const testing::MapLeaf& leaf : testing::mapLeaves(*map)) {
+    if (!map->isOccupied(*leaf.node)) continue;
     ++occupied;
-    const octomap::point3d c = it.getCoordinate();
+    const octomap::point3d c = leaf.center;
     const double h = 0.5 * res + 1e-6;
     const bool touches_floor = c.z() - h <= 0.0 && c.z() + h >= 0.0;
     const auto& b = scene.boxes[0];
@@ -397,7 +440,7 @@ TEST_P(PlaneAndBox, LandInTheRightVoxelsWithTheRightClasses) {
                               c.y() + h >= b.min_W.y() && c.y() - h <= b.max_W.y() &&
                               c.z() + h >= b.min_W.z() && c.z() - h <= b.max_W.z();
     ASSERT_TRUE(touches_floor || in_box_shell) << "voxel at " << c << " is on no surface";
-    const int cls = it->argmax(3);
+    const int cls = map->argmax(*leaf.node);
     if (in_box_shell && !touches_floor && cls != 2) ++wrong;
     if (touches_floor && !in_box_shell && cls != 1) ++wrong;
   }
@@ -409,7 +452,8 @@ TEST_P(PlaneAndBox, LandInTheRightVoxelsWithTheRightClasses) {
   EXPECT_EQ(incremental.occupied_voxels, map->counts().occupied_voxels);
   EXPECT_EQ(incremental.inner_nodes, map->counts().inner_nodes);
   EXPECT_EQ(map->counts().occupied_voxels, occupied);
-  EXPECT_GT(map->memoryUsageBytes(), occupied * sizeof(SemanticOcTreeNode));
+  EXPECT_EQ(map->beliefSlots(), 4);
+  EXPECT_GT(map->memoryUsageBytes(), occupied * sizeof(SemanticOcTreeNodeT<4>));
 }
 
 INSTANTIATE_TEST_SUITE_P(VoxelSizes, PlaneAndBox, ::testing::Values(0.01, 0.02, 0.05, 0.1));
@@ -431,10 +475,10 @@ TEST(SemanticMapIntegrate, IsDeterministic) {
     ASSERT_OK(b->integrate(view.frame, probs));
     ASSERT_OK(two_threads->integrate(view.frame, probs));
   }
-  EXPECT_TRUE(a->tree().sameContent(b->tree()));
-  EXPECT_TRUE(a->tree().sameContent(two_threads->tree())) << "threads changed the map";
+  EXPECT_TRUE(a->sameTree(*b));
+  EXPECT_TRUE(a->sameTree(*two_threads)) << "threads changed the map";
   SemanticMap c = a->clone();
-  EXPECT_TRUE(c.tree().sameContent(a->tree()));
+  EXPECT_TRUE(c.sameTree(*a));
 }
 
 // The journal's contract: the updates prepared from the frames, applied to
@@ -482,7 +526,7 @@ TEST(SemanticMapIntegrate, PreparedUpdatesReplayToTheSameMap) {
       EXPECT_EQ(free_created, 0u);
     }
     for (const MapFrameUpdate& update : journal) ASSERT_OK(replayed->applyUpdate(update));
-    EXPECT_TRUE(replayed->tree().sameContent(live->tree()));
+    EXPECT_TRUE(replayed->sameTree(*live));
     EXPECT_EQ(replayed->counts().occupied_voxels, live->counts().occupied_voxels);
     EXPECT_EQ(replayed->counts().leaf_voxels, live->counts().leaf_voxels);
   }
@@ -578,6 +622,7 @@ TEST(SemanticMapIntegrate, KeysAreOctomapKeysOfEveryPixel) {
   ASSERT_OK(map->integrate(frame, probs, &stats));
   const Eigen::Matrix3f R = T.linear().cast<float>();
   const Eigen::Vector3f t = T.translation().cast<float>();
+  const octomap::OcTree probe = testing::keyProbe(*map);
   std::set<std::tuple<int, int, int>> want;
   std::size_t in_range = 0;
   for (int v = 0; v < h; ++v) {
@@ -591,14 +636,14 @@ TEST(SemanticMapIntegrate, KeysAreOctomapKeysOfEveryPixel) {
       float p[3];
       for (int r = 0; r < 3; ++r)
         p[r] = (R(r, 0) * c[0] + (R(r, 1) * c[1] + R(r, 2) * c[2])) + t(r);
-      const octomap::OcTreeKey key = map->tree().coordToKey(octomap::point3d(p[0], p[1], p[2]));
+      const octomap::OcTreeKey key = probe.coordToKey(octomap::point3d(p[0], p[1], p[2]));
       want.insert({key[0], key[1], key[2]});
     }
   }
   EXPECT_EQ(stats.points_integrated, in_range);
   std::set<std::tuple<int, int, int>> got;
-  for (auto it = map->tree().begin_leafs(), end = map->tree().end_leafs(); it != end; ++it)
-    got.insert({it.getKey()[0], it.getKey()[1], it.getKey()[2]});
+  for (const testing::MapLeaf& leaf : testing::mapLeaves(*map))
+    got.insert({leaf.key[0], leaf.key[1], leaf.key[2]});
   EXPECT_GT(want.size(), 100u);
   EXPECT_EQ(got, want);
 }

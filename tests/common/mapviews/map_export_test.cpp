@@ -140,7 +140,7 @@ TEST(PlyExportTest, BinaryFileFollowsThePlySpecification) {
     EXPECT_EQ(conf, v.confidence);
     std::vector<float> prob(static_cast<std::size_t>(num_classes)), want(prob.size());
     std::memcpy(prob.data(), p + 21, 4 * prob.size());
-    v.node->probabilities(num_classes, want.data());
+    index.map().probabilities(*v.node, want.data());
     EXPECT_EQ(prob, want);
     EXPECT_EQ(prob[v.label], v.confidence);
     double sum = 0;

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "semmap/map/map_export.h"
+#include "semmap/map/semantic_octree.h"
 #include "testing/test_util.h"
 #include "views_fixture.h"
 
@@ -50,7 +51,9 @@ TEST(MapFileTest, OctomapStreamEqualsTheFile) {
   ASSERT_OK(writeMapFile(scene.map, MapFileFormat::kSemanticOctomap, streamed));
   EXPECT_FALSE(streamed.str().empty());
   EXPECT_EQ(streamed.str(), fileBytes(path));
-  EXPECT_NE(streamed.str().find("\nid SemanticOcTree_v1\n"), std::string::npos);
+  EXPECT_NE(streamed.str().find("\nid " +
+                                std::string(semanticTreeTypeName(scene.map.beliefSlots())) + "\n"),
+            std::string::npos);
 
   ASSERT_OK(scene.map.writeOctovisColorTree(dir.file("color.ot")));
   std::ostringstream color;

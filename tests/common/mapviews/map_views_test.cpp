@@ -30,7 +30,7 @@ TEST(MapIndexTest, HoldsEveryOccupiedVoxelOnceAndFindsItByKeyAndPoint) {
     EXPECT_EQ(index.find(v.key[0], v.key[1], v.key[2]), static_cast<std::int32_t>(i));
     EXPECT_EQ(index.findPoint(v.center_W.cast<double>()), static_cast<std::int32_t>(i));
     EXPECT_EQ(scene.map.findVoxel(v.center_W.cast<double>()), v.node);
-    EXPECT_EQ(v.label, v.node->argmax(index.numClasses()));
+    EXPECT_EQ(v.label, index.map().argmax(*v.node));
   }
   EXPECT_EQ(index.findPoint(Eigen::Vector3d(50.0, 50.0, 50.0)), -1);
 }

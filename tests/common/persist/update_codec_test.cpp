@@ -77,7 +77,7 @@ TEST(UpdateCodec, RoundTripsRealUpdatesAndReplaysToTheSameMap) {
       ASSERT_OK(replayed->applyUpdate(*decodeUpdate(encodeUpdate(u))));
     }
     EXPECT_TRUE(had_free_cells);
-    EXPECT_TRUE(replayed->tree().sameContent(r.after.back().tree()));
+    EXPECT_TRUE(replayed->sameTree(r.after.back()));
   }
 }
 
@@ -95,7 +95,7 @@ TEST(UpdateCodec, FullRayCastUpdatesReplayToTheSameMap) {
     EXPECT_TRUE(sameUpdate(*back, u));
     ASSERT_OK(replayed->applyUpdate(*back));
   }
-  EXPECT_TRUE(replayed->tree().sameContent(r.after.back().tree()));
+  EXPECT_TRUE(replayed->sameTree(r.after.back()));
 }
 
 TEST(UpdateCodec, EmptyUpdateRoundTrips) {
@@ -159,7 +159,7 @@ TEST(UpdateCodec, JournalOfRealRecordsTruncatedAtSampledOffsetsReplaysTheWholeRe
       ASSERT_OK(map->applyUpdate(*decodeUpdate(f->update_bytes)));
     }
     if (whole > 0) {
-      EXPECT_TRUE(map->tree().sameContent(r.after[whole - 1].tree())) << "cut " << cut;
+      EXPECT_TRUE(map->sameTree(r.after[whole - 1])) << "cut " << cut;
     } else {
       EXPECT_EQ(map->counts().leaf_voxels, 0u);
     }
@@ -196,7 +196,7 @@ TEST(UpdateCodec, VersionOneStillDecodes) {
   auto replayed = SemanticMap::create(r.options, mapTestClasses(3));
   ASSERT_TRUE(replayed.isOk());
   ASSERT_OK(replayed->applyUpdate(*old));
-  EXPECT_TRUE(replayed->tree().sameContent(r.after.front().tree()));
+  EXPECT_TRUE(replayed->sameTree(r.after.front()));
   EXPECT_TRUE(replayed->blockViews().empty()) << "a version-1 update carries no view";
   EXPECT_FALSE(r.after.front().blockViews().empty());
 }

@@ -9,7 +9,8 @@
 ///                their argmax class (octovis and any program linking stock
 ///                liboctomap open it with AbstractOcTree::read)
 ///   bt           OctoMap binary .bt of the occupied voxels (OcTree::readBinary)
-///   semantic-ot  OctoMap .ot of the full SemanticOcTree_v1 (per-class beliefs;
+///   semantic-ot  OctoMap .ot of the full semantic tree (SemanticOcTree8_v2 for
+///                a 5-class map: the node size's type; per-class beliefs;
 ///                only programs that link the semmap map library can read it:
 ///                stock OctoMap refuses the unknown tree type)
 ///   ply          the voxels as a coloured point cloud with per-class

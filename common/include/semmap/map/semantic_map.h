@@ -2,13 +2,17 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <ostream>
+#include <span>
 #include <string>
 #include <string_view>
 #include <unordered_map>
+#include <variant>
 #include <vector>
 
+#include <octomap/AbstractOccupancyOcTree.h>
 #include <Eigen/Geometry>
 
 #include "semmap/camera/class_probability_image.h"
@@ -17,7 +21,7 @@
 #include "semmap/core/result.h"
 #include "semmap/map/map_frame_update.h"
 #include "semmap/map/map_options.h"
-#include "semmap/map/semantic_octree.h"
+#include "semmap/map/semantic_octree_node.h"
 
 namespace semmap {
 
@@ -82,6 +86,16 @@ struct BlockViews {
 /// beliefs fused from per-pixel distributions, plus occupancy with optional
 /// free space, and the class table and model that give the classes meaning.
 ///
+/// Node size: the map's tree is SemanticOcTreeT<N> with N =
+/// beliefSlotsFor(class count), the smallest of 4, 8, 16 and 32 belief
+/// slots that holds the classes (a 5-class map has 32-byte nodes, a
+/// 32-class map 80-byte ones). The four tree types meet in one place, the
+/// variant below; the map's methods dispatch on it once per call (std::visit
+/// around a whole integration, file write or walk), so nothing outside
+/// common/src/map depends on the size: views, queries and the service read
+/// voxels as SemanticOcTreeNode and their beliefs through
+/// quantisedLogBeliefs() / probabilities().
+///
 /// Ownership and threads: owns its tree. Move-only (copying a big map must
 /// be explicit: clone()). Not safe for concurrent writes, and a write must
 /// not overlap reads: the service holds one lock per session map. Const
@@ -90,7 +104,7 @@ struct BlockViews {
 class SemanticMap {
  public:
   /// kInvalidArgument when options do not validate or the class table is
-  /// empty or has more than kMaxMapClasses classes.
+  /// empty or has more than kMaxMapClasses (32) classes.
   static Result<SemanticMap> create(const MapOptions& options, const ClassTable& classes,
                                     const ModelInfo& model = {});
 
@@ -141,13 +155,40 @@ class SemanticMap {
   int numClasses() const { return classes_.size(); }
   double voxelSizeM() const { return options_.voxel_size_m; }
 
-  /// Read access to the tree (views, queries, exports). Its inner nodes are
-  /// up to date after every integrate().
-  const SemanticOcTree& tree() const { return *tree_; }
+  /// Belief slots per voxel: beliefSlotsFor(numClasses()), one of
+  /// kBeliefSlotSizes.
+  int beliefSlots() const { return belief_slots_; }
+  /// The tree as OctoMap's abstract occupancy tree (size(), resolution,
+  /// getTreeType(), write()). Its type is SemanticOcTreeT<beliefSlots()>;
+  /// its inner nodes are up to date after every integrate().
+  const octomap::AbstractOccupancyOcTree& tree() const { return *abstract_tree_; }
+  /// The tree's root (nullptr for a map that never had a voxel). Walk it
+  /// with SemanticOcTreeNode::hasChildren() / child(i).
+  const SemanticOcTreeNode* root() const;
+  /// The same nodes at the same places with equal payloads, the same
+  /// resolution and class count (not the options or the class table).
+  bool sameTree(const SemanticMap& other) const;
+  /// Calls fn(key, depth, node) for every leaf in OctoMap's leaf order (a
+  /// pruned leaf once, at its depth < 16, with its centre key).
+  void forEachLeaf(const std::function<void(const octomap::OcTreeKey& key, unsigned depth,
+                                            const SemanticOcTreeNode& node)>& fn) const;
 
   /// The leaf voxel containing p_W, or nullptr when unknown or outside.
   const SemanticOcTreeNode* findVoxel(const Eigen::Vector3d& p_W) const;
+  /// The node holding key at `depth` (0 = leaf depth, as OctoMap's
+  /// search(): the deepest existing node on the way, a pruned leaf
+  /// included), nullptr when unknown.
+  const SemanticOcTreeNode* findNode(const octomap::OcTreeKey& key, unsigned depth = 0) const;
   bool isOccupied(const SemanticOcTreeNode& node) const;
+  /// The node's quantised log beliefs of the map's numClasses() classes
+  /// (SemanticOcTreeNodeT::quantisedLogBelief). `node` must be a node of
+  /// this map's tree.
+  std::span<const std::int16_t> quantisedLogBeliefs(const SemanticOcTreeNode& node) const;
+  /// Normalised class distribution into out[0..numClasses()); returns the
+  /// argmax (lowest index on ties).
+  int probabilities(const SemanticOcTreeNode& node, float* out) const;
+  /// Argmax class of a voxel (lowest index on ties).
+  int argmax(const SemanticOcTreeNode& node) const;
   /// Normalised class distribution of a voxel (numClasses() entries).
   std::vector<float> distribution(const SemanticOcTreeNode& node) const;
 
@@ -160,7 +201,8 @@ class SemanticMap {
   /// kept between frames (a few MB for 640×480 frames). O(1).
   std::size_t memoryUsageBytes() const;
   /// Estimated heap bytes of the tree alone, counting glibc's allocation
-  /// overhead (nodes of 48 B are 64 B chunks, children arrays 80 B). O(1).
+  /// overhead (nodes of 24 / 32 / 48 / 80 B are 32 / 48 / 64 / 96 B chunks,
+  /// children arrays 80 B). O(1).
   std::size_t treeMemoryBytes() const;
   /// treeMemoryBytes() / occupied voxels (0 for an empty map): inner nodes
   /// and free leaves included, so this is what one more occupied voxel costs
@@ -178,7 +220,8 @@ class SemanticMap {
   Status save(const std::string& path) const;
   static Result<SemanticMap> load(const std::string& path);
 
-  /// Writes the tree in OctoMap's own .ot format (type SemanticOcTree_v1):
+  /// Writes the tree in OctoMap's own .ot format (type
+  /// semanticTreeTypeName(beliefSlots()), e.g. SemanticOcTree8_v2):
   /// `octomap::AbstractOcTree::read` restores it in any binary linking the
   /// engine. Lossy in one way: the class table and model are not included.
   Status writeOctomapTree(const std::string& path) const;
@@ -220,7 +263,13 @@ class SemanticMap {
   MapOptions options_;
   ClassTable classes_;
   ModelInfo model_;
-  std::unique_ptr<SemanticOcTree> tree_;
+  /// One of the four sizes, never empty; abstract_tree_ points at it.
+  using Tree =
+      std::variant<std::unique_ptr<SemanticOcTreeT<4>>, std::unique_ptr<SemanticOcTreeT<8>>,
+                   std::unique_ptr<SemanticOcTreeT<16>>, std::unique_ptr<SemanticOcTreeT<32>>>;
+  Tree tree_;
+  const octomap::AbstractOccupancyOcTree* abstract_tree_ = nullptr;
+  int belief_slots_ = 0;
   std::vector<float> log_map_prior_;  ///< normalised log Bel0 per class
   MapCounts counts_;
   std::uint64_t frames_fused_ = 0;
