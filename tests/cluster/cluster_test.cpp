@@ -246,7 +246,7 @@ TEST_F(ClusterTest, AKilledReplicaLosesNoAcknowledgedFrame) {
     EXPECT_EQ(info->last_sequence(), static_cast<std::uint64_t>(kFrames));
     auto map = exported(*c, run.id);
     ASSERT_OK(map.status());
-    EXPECT_TRUE(map->tree().sameContent(reference->tree()))
+    EXPECT_TRUE(map->sameTree(*reference))
         << map->counts().leaf_voxels << " leaves against " << reference->counts().leaf_voxels;
     if (run.first_ack_after_resume.time_since_epoch().count() != 0 &&
         std::find(victims.begin(), victims.end(), run.id) != victims.end()) {
@@ -414,7 +414,7 @@ TEST_F(ClusterTest, AStalledReplicaIsFencedAfterItsLeaseExpires) {
   EXPECT_EQ(info->frames_fused(), static_cast<std::uint64_t>(kFrames));
   auto map = exported(*c, run.id);
   ASSERT_OK(map.status());
-  EXPECT_TRUE(map->tree().sameContent(reference->tree()));
+  EXPECT_TRUE(map->sameTree(*reference));
 }
 
 }  // namespace
