@@ -200,9 +200,18 @@ TEST_F(ClusterTest, AKilledReplicaLosesNoAcknowledgedFrame) {
     while (!stop_batches.load()) {
       const bool after = killed.load();
       auto labelled = bc->labelBatch(request);
+      // A call on the killed replica fails as a transport failure: UNAVAILABLE,
+      // or, when HAProxy resets the stream it was relaying, UNKNOWN "Stream
+      // removed" (gRPC's status for a reset stream). A client retries
+      // either; anything else is an error of the service.
+      const bool transport =
+          !labelled.isOk() &&
+          (labelled.status().code() == StatusCode::kUnavailable ||
+           (labelled.status().code() == StatusCode::kUnknown &&
+            labelled.status().message().find("Stream removed") != std::string::npos));
       if (labelled.isOk()) {
         if (after) batches_ok_after_kill.fetch_add(1);
-      } else if (labelled.status().code() != StatusCode::kUnavailable) {
+      } else if (!transport) {
         batch_other_errors.fetch_add(1);
         batch_error = labelled.status().toString();
       }
