@@ -1,4 +1,5 @@
 #include "cluster_fixture.h"
+#include "testing/free_port.h"
 
 #include <fcntl.h>
 #include <netinet/in.h>
@@ -47,21 +48,6 @@ std::string findBinary(const std::string& name) {
     if (access(candidate.c_str(), X_OK) == 0) return candidate;
   }
   return "";
-}
-
-int freePort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof(addr);
-  int port = 0;
-  if (bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0 &&
-      getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) == 0) {
-    port = ntohs(addr.sin_port);
-  }
-  close(fd);
-  return port;
 }
 
 bool waitFor(double timeout_s, const std::function<bool()>& done) {
@@ -165,8 +151,8 @@ void ClusterTest::TearDown() {
 }
 
 void ClusterTest::startCluster() {
-  const int client_port = freePort();
-  const int peer_port = freePort();
+  const int client_port = freeLoopbackPort();
+  const int peer_port = freeLoopbackPort();
   etcd_url_ = std::string("http://127.0.0.1:").append(std::to_string(client_port));
   const std::string peer_url = std::string("http://127.0.0.1:").append(std::to_string(peer_port));
   etcd_ = std::make_unique<Child>(
@@ -185,7 +171,7 @@ void ClusterTest::startCluster() {
   replicas_.resize(kReplicas);
   for (int i = 0; i < kReplicas; ++i) startReplica(i);
 
-  const int proxy_port = freePort();
+  const int proxy_port = freeLoopbackPort();
   proxy_address_ = std::string("127.0.0.1:").append(std::to_string(proxy_port));
   std::string command = std::string("SEMMAP_PROXY_CHECK_MS=200 ") + SEMMAP_SOURCE_DIR +
                         "/scripts/cluster/haproxy-cfg.sh " + proxy_address_;

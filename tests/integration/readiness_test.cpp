@@ -20,6 +20,7 @@
 #include "semmap/persist/restore_policy.h"
 #include "semmap/v1/mapping_service.grpc.pb.h"
 #include "service_fixture.h"
+#include "testing/free_port.h"
 
 // Last: httplib pulls in <resolv.h>, whose `_res` macro breaks Eigen.
 #include <httplib.h>
@@ -105,22 +106,6 @@ class GatedRestore final : public persist::RestorePolicy {
   bool asked_ = false;
   bool open_ = false;
 };
-
-int freeLoopbackPort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  addr.sin_port = 0;
-  socklen_t len = sizeof(addr);
-  int port = 0;
-  if (bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0 &&
-      getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) == 0) {
-    port = ntohs(addr.sin_port);
-  }
-  close(fd);
-  return port;
-}
 
 TEST_F(ServiceTest, RestoringReportsNotServingUntilTheSessionsAreBack) {
   options_.data_dir = dir_->file("data");
