@@ -85,6 +85,10 @@ Result<PinholeCamera> documentedCameraForDepth(const PinholeCamera& documented,
   return *scaled;
 }
 
+Result<PinholeCamera> kinectDefaultCamera() {
+  return PinholeCamera::create(640, 480, 525.0, 525.0, 319.5, 239.5);
+}
+
 Result<cv::Mat> readSingleChannel(const std::string& path, std::string_view what) {
   SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readImage(path, cv::IMREAD_UNCHANGED));
   if (raw.type() != CV_8UC1 && raw.type() != CV_16UC1) {
@@ -173,6 +177,17 @@ Result<cv::Mat> readSingleChannelForDepth(const std::string& path, std::string_v
   SEMMAP_RETURN_IF_ERROR(
       checkSameSize(raw, depth_m, path, std::string(what) + " image", "depth image"));
   return raw;
+}
+
+Result<cv::Mat> readLabelsForDepth(const std::string& path, const ClassTable& table,
+                                   const cv::Mat& depth_m) {
+  SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannelForDepth(path, "label", depth_m));
+  return labelsFromFile(raw, table, path);
+}
+
+Result<cv::Mat> readInstancesForDepth(const std::string& path, const cv::Mat& depth_m) {
+  SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw, readSingleChannelForDepth(path, "instance", depth_m));
+  return toU16(raw);
 }
 
 std::string frameIndexMessage(const std::string& dir, std::size_t index, std::size_t count) {

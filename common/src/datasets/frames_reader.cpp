@@ -30,26 +30,22 @@ Result<Eigen::Isometry3d> readPoseMatrixFile(const std::string& path) {
   return parsePoseMatrix(text, path);
 }
 
-class FramesSource final : public FrameSource {
+class FramesSource final : public FolderSource<FrameFiles> {
  public:
+  FramesSource() : FolderSource(kFramesDepthUnitsPerM) {}
+
   std::string format() const override { return "frames"; }
-  std::string path() const override { return dir_; }
-  std::size_t size() const override { return frames_.size(); }
-  std::string frameName(std::size_t index) const override {
-    return index < frames_.size() ? frames_[index].name : std::string();
-  }
-  const std::optional<ClassTable>& classTable() const override { return classes_; }
   bool hasPoses() const override { return has_poses_; }
 
   Result<std::optional<Eigen::Isometry3d>> readPose(std::size_t index) const override {
-    if (index >= frames_.size()) return outOfRangeError(indexMessage(index));
+    SEMMAP_RETURN_IF_ERROR(checkIndex(index));
     if (!has_poses_) return std::optional<Eigen::Isometry3d>();
     SEMMAP_ASSIGN_OR_RETURN(Eigen::Isometry3d T, readPoseMatrixFile(frames_[index].pose_path));
     return std::optional<Eigen::Isometry3d>(T);
   }
 
   Result<RgbdFrame> read(std::size_t index) const override {
-    if (index >= frames_.size()) return outOfRangeError(indexMessage(index));
+    SEMMAP_RETURN_IF_ERROR(checkIndex(index));
     const FrameFiles& f = frames_[index];
     RgbdFrame frame;
     frame.name = f.name;
@@ -67,9 +63,8 @@ class FramesSource final : public FrameSource {
       frame.T_W_C = T;
     }
     if (!f.label_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw,
-                              readSingleChannelForDepth(f.label_path, "label", frame.depth_m));
-      SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsFromFile(raw, *classes_, f.label_path));
+      SEMMAP_ASSIGN_OR_RETURN(frame.labels,
+                              readLabelsForDepth(f.label_path, *classes_, frame.depth_m));
     }
     // The layout has no timestamps; the frame number stands in for one
     // (converting to seconds would need a frame rate the files do not state).
@@ -78,17 +73,7 @@ class FramesSource final : public FrameSource {
     return frame;
   }
 
-  std::string indexMessage(std::size_t index) const {
-    return frameIndexMessage(dir_, index, frames_.size());
-  }
-
-  std::string dir_;
-  std::vector<FrameFiles> frames_;
-  std::optional<ClassTable> classes_;
-  PinholeCamera camera_;
   bool has_poses_ = false;
-  double units_per_m_ = kFramesDepthUnitsPerM;
-  DepthRange range_;
 };
 
 // "frame-000012.depth.png" → 12; nullopt for anything else.

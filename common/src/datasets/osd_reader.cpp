@@ -25,13 +25,6 @@ constexpr int kOsdNoLabel = 0;
 constexpr int kOsdTable = 1;
 constexpr const char* kOccluded = "occluded";
 
-// Intrinsics the OSD README gives, for 640x480.
-constexpr int kOsdWidthPx = 640;
-constexpr int kOsdHeightPx = 480;
-constexpr double kOsdFocalPx = 525.0;
-constexpr double kOsdCxPx = 319.5;
-constexpr double kOsdCyPx = 239.5;
-
 /// A PNG's size from its IHDR chunk (bytes 16..23, big-endian), without
 /// decoding it; nullopt when the file is not a readable PNG (read() then
 /// reports why).
@@ -68,25 +61,19 @@ struct OsdFrame {
   std::map<int, ClassId> instance_class;  ///< object instances (k >= 2) of this frame
 };
 
-class OsdSource final : public FrameSource {
+class OsdSource final : public FolderSource<OsdFrame> {
  public:
+  OsdSource() : FolderSource(kOsdDepthUnitsPerM) {}
+
   std::string format() const override { return "osd"; }
-  std::string path() const override { return dir_; }
-  std::size_t size() const override { return frames_.size(); }
-  std::string frameName(std::size_t index) const override {
-    return index < frames_.size() ? frames_[index].name : std::string();
-  }
-  const std::optional<ClassTable>& classTable() const override { return classes_; }
   bool hasPoses() const override { return false; }
   Result<std::optional<Eigen::Isometry3d>> readPose(std::size_t index) const override {
-    if (index >= frames_.size()) return outOfRangeError(indexMessage(index));
+    SEMMAP_RETURN_IF_ERROR(checkIndex(index));
     return std::optional<Eigen::Isometry3d>();
   }
-  std::size_t droppedFrames() const override { return dropped_; }
-  std::string droppedReason() const override { return dropped_reason_; }
 
   Result<RgbdFrame> read(std::size_t index) const override {
-    if (index >= frames_.size()) return outOfRangeError(indexMessage(index));
+    SEMMAP_RETURN_IF_ERROR(checkIndex(index));
     const OsdFrame& f = frames_[index];
     RgbdFrame frame;
     frame.name = f.name;
@@ -99,9 +86,8 @@ class OsdSource final : public FrameSource {
     SEMMAP_ASSIGN_OR_RETURN(frame.color,
                             readColorForDepth(f.color_path, frame.depth_m, f.depth_path));
     if (!f.instance_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(
-          cv::Mat raw, readSingleChannelForDepth(f.instance_path, "instance", frame.depth_m));
-      frame.instances = toU16(raw);
+      SEMMAP_ASSIGN_OR_RETURN(frame.instances,
+                              readInstancesForDepth(f.instance_path, frame.depth_m));
       if (classes_) {
         SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsOf(f, frame.instances));
       }
@@ -139,21 +125,8 @@ class OsdSource final : public FrameSource {
     return labels;
   }
 
-  std::string indexMessage(std::size_t index) const {
-    return frameIndexMessage(dir_, index, frames_.size());
-  }
-
-  std::string dir_;
   std::string scheme_;
   std::string objects_csv_;
-  std::vector<OsdFrame> frames_;
-  std::optional<ClassTable> classes_;
-  PinholeCamera camera_;
-  std::string camera_source_;
-  double units_per_m_ = kOsdDepthUnitsPerM;
-  DepthRange range_;
-  std::size_t dropped_ = 0;
-  std::string dropped_reason_;
 };
 
 struct CsvObject {
@@ -326,19 +299,9 @@ Result<std::unique_ptr<FrameSource>> openOsdDataset(const std::string& dir,
                                          : " (dropped: " + source->dropped_reason_ + ")"));
   }
 
-  const std::string camera_txt = (root / "camera.txt").string();
-  if (isFile(camera_txt)) {
-    SEMMAP_ASSIGN_OR_RETURN(source->camera_, readCameraFile(camera_txt));
-    source->camera_source_ = camera_txt;
-  } else {
-    SEMMAP_ASSIGN_OR_RETURN(const PinholeCamera osd,
-                            PinholeCamera::create(kOsdWidthPx, kOsdHeightPx, kOsdFocalPx,
-                                                  kOsdFocalPx, kOsdCxPx, kOsdCyPx));
-    SEMMAP_ASSIGN_OR_RETURN(source->camera_,
-                            documentedCameraForDepth(osd, source->frames_.front().depth_path,
-                                                     source->units_per_m_, source->range_));
-    source->camera_source_ = "the OSD intrinsics (no camera.txt)";
-  }
+  // The intrinsics the OSD README gives (for 640x480; they scale with the image).
+  SEMMAP_ASSIGN_OR_RETURN(const PinholeCamera osd, kinectDefaultCamera());
+  SEMMAP_RETURN_IF_ERROR(source->readCamera(root, osd, "the OSD intrinsics"));
   return std::unique_ptr<FrameSource>(std::move(source));
 }
 

@@ -26,13 +26,6 @@ using namespace internal;
 // (TUM's own format) compare as the decimal values they stand for.
 constexpr double kAssociationSlackS = 1e-9;
 
-// TUM's published default intrinsics (Freiburg "ROS default"), for 640x480.
-constexpr int kTumDefaultWidthPx = 640;
-constexpr int kTumDefaultHeightPx = 480;
-constexpr double kTumDefaultFocalPx = 525.0;
-constexpr double kTumDefaultCxPx = 319.5;
-constexpr double kTumDefaultCyPx = 239.5;
-
 struct TumFrame {
   std::string name;
   double timestamp_s = 0.0;
@@ -43,26 +36,20 @@ struct TumFrame {
   std::string instance_path;
 };
 
-class TumSource final : public FrameSource {
+class TumSource final : public FolderSource<TumFrame> {
  public:
+  TumSource() : FolderSource(kTumDepthUnitsPerM) {}
+
   std::string format() const override { return "tum"; }
-  std::string path() const override { return dir_; }
-  std::size_t size() const override { return frames_.size(); }
-  std::string frameName(std::size_t index) const override {
-    return index < frames_.size() ? frames_[index].name : std::string();
-  }
-  const std::optional<ClassTable>& classTable() const override { return classes_; }
   bool hasPoses() const override { return has_poses_; }
-  std::size_t droppedFrames() const override { return dropped_; }
-  std::string droppedReason() const override { return dropped_reason_; }
 
   Result<std::optional<Eigen::Isometry3d>> readPose(std::size_t index) const override {
-    if (index >= frames_.size()) return outOfRangeError(indexMessage(index));
+    SEMMAP_RETURN_IF_ERROR(checkIndex(index));
     return frames_[index].T_W_C;
   }
 
   Result<RgbdFrame> read(std::size_t index) const override {
-    if (index >= frames_.size()) return outOfRangeError(indexMessage(index));
+    SEMMAP_RETURN_IF_ERROR(checkIndex(index));
     const TumFrame& f = frames_[index];
     RgbdFrame frame;
     frame.name = f.name;
@@ -74,33 +61,18 @@ class TumSource final : public FrameSource {
     SEMMAP_ASSIGN_OR_RETURN(frame.color,
                             readColorForDepth(f.color_path, frame.depth_m, f.depth_path));
     if (!f.label_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(cv::Mat raw,
-                              readSingleChannelForDepth(f.label_path, "label", frame.depth_m));
-      SEMMAP_ASSIGN_OR_RETURN(frame.labels, labelsFromFile(raw, *classes_, f.label_path));
+      SEMMAP_ASSIGN_OR_RETURN(frame.labels,
+                              readLabelsForDepth(f.label_path, *classes_, frame.depth_m));
     }
     if (!f.instance_path.empty()) {
-      SEMMAP_ASSIGN_OR_RETURN(
-          cv::Mat raw, readSingleChannelForDepth(f.instance_path, "instance", frame.depth_m));
-      frame.instances = toU16(raw);
+      SEMMAP_ASSIGN_OR_RETURN(frame.instances,
+                              readInstancesForDepth(f.instance_path, frame.depth_m));
     }
     SEMMAP_RETURN_IF_ERROR(frame.validate());
     return frame;
   }
 
-  std::string indexMessage(std::size_t index) const {
-    return frameIndexMessage(dir_, index, frames_.size());
-  }
-
-  std::string dir_;
-  std::vector<TumFrame> frames_;
-  std::optional<ClassTable> classes_;
-  PinholeCamera camera_;
-  std::string camera_source_;
   bool has_poses_ = false;
-  double units_per_m_ = kTumDepthUnitsPerM;
-  DepthRange range_;
-  std::size_t dropped_ = 0;
-  std::string dropped_reason_;
 };
 
 std::vector<double> stampsOf(const std::vector<TumListEntry>& entries) {
@@ -372,22 +344,9 @@ Result<std::unique_ptr<FrameSource>> openTumDataset(const std::string& dir,
                                 "' selects none of the " + std::to_string(kept) + " frames");
   }
 
-  const std::string camera_txt = (root / "camera.txt").string();
-  if (isFile(camera_txt)) {
-    SEMMAP_ASSIGN_OR_RETURN(source->camera_, readCameraFile(camera_txt));
-    source->camera_source_ = camera_txt;
-  } else {
-    // The image size comes from the first depth image; TUM's default
-    // intrinsics are for 640x480 and scale with the image.
-    SEMMAP_ASSIGN_OR_RETURN(
-        const PinholeCamera tum_default,
-        PinholeCamera::create(kTumDefaultWidthPx, kTumDefaultHeightPx, kTumDefaultFocalPx,
-                              kTumDefaultFocalPx, kTumDefaultCxPx, kTumDefaultCyPx));
-    SEMMAP_ASSIGN_OR_RETURN(
-        source->camera_, documentedCameraForDepth(tum_default, source->frames_.front().depth_path,
-                                                  source->units_per_m_, source->range_));
-    source->camera_source_ = "the TUM default intrinsics (no camera.txt)";
-  }
+  // TUM's default intrinsics are for 640x480 and scale with the image.
+  SEMMAP_ASSIGN_OR_RETURN(const PinholeCamera tum_default, kinectDefaultCamera());
+  SEMMAP_RETURN_IF_ERROR(source->readCamera(root, tum_default, "the TUM default intrinsics"));
   return std::unique_ptr<FrameSource>(std::move(source));
 }
 
