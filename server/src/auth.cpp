@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "semmap/core/strings.h"
+
 namespace semmap::server {
 namespace {
 
@@ -47,17 +49,11 @@ Status validateTenant(std::string_view tenant) {
 
 Result<TokenTable> TokenTable::parse(std::string_view text, std::string_view source) {
   TokenTable table;
-  std::istringstream in{std::string(text)};
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    const auto hash = line.find('#');
-    if (hash != std::string::npos) line.resize(hash);
-    std::istringstream words(line);
+  for (const ContentLine& line : contentLines(text)) {
+    std::istringstream words{std::string(line.text)};
     std::string token, tenant, role, extra;
     if (!(words >> token)) continue;
-    const std::string where = std::string(source) + ":" + std::to_string(line_no);
+    const std::string where = std::string(source) + ":" + std::to_string(line.number);
     if (!(words >> tenant)) return invalidArgumentError(where + ": expected 'token tenant [role]'");
     words >> role;
     if (words >> extra) return invalidArgumentError(where + ": expected 'token tenant [role]'");

@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "semmap/args/arg_parser.h"
+#include "semmap/core/strings.h"
 #include "semmap/server/server_options.h"
 #include "server_option_error.h"
 
@@ -242,16 +243,13 @@ const OptionSpec* findSpec(std::string_view name) {
 Status applyConfigFile(const std::string& path, ServerOptions& options) {
   std::ifstream in(path);
   if (!in) return notFoundError("config file " + path + " cannot be opened");
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    const auto hash = line.find('#');
-    if (hash != std::string::npos) line.resize(hash);
-    const std::string_view text = trim(line);
-    if (text.empty()) continue;
+  std::ostringstream contents;
+  contents << in.rdbuf();
+  const std::string file = contents.str();
+  for (const ContentLine& line : contentLines(file)) {
+    const std::string_view text = line.text;
     const auto eq = text.find('=');
-    const std::string where = path + ":" + std::to_string(line_no);
+    const std::string where = path + ":" + std::to_string(line.number);
     if (eq == std::string_view::npos)
       return invalidArgumentError(where + ": expected 'name = value'");
     const std::string key(trim(text.substr(0, eq)));

@@ -56,18 +56,13 @@ Result<ClassTable> ClassTable::parse(std::string_view text, std::string_view sou
   std::vector<ClassInfo> classes;
   std::optional<int> ignore_value;
   std::string ignore_name = "unlabelled";
-  std::istringstream in{std::string(text)};
-  std::string line;
-  int line_no = 0;
   const std::string where(source);
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
-    std::istringstream fields(line);
+  for (const ContentLine& line : contentLines(text)) {
+    std::istringstream fields{std::string(line.text)};
     std::vector<std::string> tok;
     for (std::string t; fields >> t;) tok.push_back(t);
     if (tok.empty()) continue;
-    const std::string at = where + ":" + std::to_string(line_no);
+    const std::string at = where + ":" + std::to_string(line.number);
     if (tok.size() != 5) {
       return invalidArgumentError(at + ": expected 'index name r g b', got " +
                                   std::to_string(tok.size()) + " fields");

@@ -22,4 +22,15 @@ std::string_view trim(std::string_view text);
 /// ASCII case-insensitive equality (class names, option values).
 bool equalsIgnoreCase(std::string_view a, std::string_view b);
 
+/// One line of a line-based text file (class tables, token files, config
+/// files): its 1-based number, and its text without the `#` comment and
+/// trimmed. `text` views the string the line was taken from.
+struct ContentLine {
+  int number = 0;
+  std::string_view text;
+};
+/// The lines of `text` (split at '\n') that hold more than a comment and
+/// white space. The views point into `text`, which must outlive them.
+std::vector<ContentLine> contentLines(std::string_view text);
+
 }  // namespace semmap
