@@ -12,8 +12,10 @@
 #include <vector>
 
 #include "cli/cli_util.h"
+#include "cli/forest_cli.h"
 #include "cli/object_query_cli.h"
 #include "cli/object_scene_cli.h"
+#include "cli/paired_table.h"
 #include "semmap/core/timer.h"
 #include "semmap/datasets/frame_source.h"
 #include "semmap/eval/fusion_variant.h"
@@ -36,62 +38,6 @@ namespace semmap::cli {
 namespace {
 
 constexpr const char* kCmd = "eval3d";
-
-std::string pct(double v) {
-  if (!std::isfinite(v)) return "    -";
-  char buf[16];
-  std::snprintf(buf, sizeof(buf), "%5.1f", 100.0 * v);
-  return buf;
-}
-
-/// SPEC §6, 2D and 3D side by side, on the pixels both predict.
-std::string sideBySide(const PairedEvaluation& eval, const ClassTable& classes,
-                       const std::string& title) {
-  const SegmentationReport a = computeReport(eval.commonA(), classes);
-  const SegmentationReport b = computeReport(eval.commonB(), classes);
-  const SegmentationReport all_a = computeReport(eval.allA(), classes);
-  const SegmentationReport all_b = computeReport(eval.allB(), classes);
-  std::string out = title + "\n";
-  char line[256];
-  std::snprintf(line, sizeof(line), "%-14s | %-23s | %-23s\n", "", "2D forest (%)", "3D fused (%)");
-  out += line;
-  std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", "class", "prec",
-                "recall", "acc", "prec", "recall", "acc");
-  out += line;
-  for (std::size_t c = 0; c < a.classes.size(); ++c) {
-    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n",
-                  a.classes[c].name.c_str(), pct(a.classes[c].precision).c_str(),
-                  pct(a.classes[c].recall).c_str(), pct(a.classes[c].accuracy).c_str(),
-                  pct(b.classes[c].precision).c_str(), pct(b.classes[c].recall).c_str(),
-                  pct(b.classes[c].accuracy).c_str());
-    out += line;
-  }
-  auto meanLine = [&](const char* name, const MeanMetrics& ma, const MeanMetrics& mb) {
-    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", name,
-                  pct(ma.precision).c_str(), pct(ma.recall).c_str(), pct(ma.accuracy).c_str(),
-                  pct(mb.precision).c_str(), pct(mb.recall).c_str(), pct(mb.accuracy).c_str());
-    out += line;
-  };
-  meanLine("mean w/o bg", a.without_background, b.without_background);
-  meanLine("mean with bg", a.with_background, b.with_background);
-  std::snprintf(line, sizeof(line),
-                "coverage: 2D %.1f %%, 3D %.1f %% of %llu labelled pixels; compared on %llu pixels "
-                "both predict "
-                "(%.1f %%)\n",
-                100.0 * all_a.coverage, 100.0 * all_b.coverage,
-                static_cast<unsigned long long>(all_a.truth_pixels),
-                static_cast<unsigned long long>(a.predicted_pixels),
-                all_a.truth_pixels == 0 ? 0.0
-                                        : 100.0 * static_cast<double>(a.predicted_pixels) /
-                                              static_cast<double>(all_a.truth_pixels));
-  out += line;
-  std::snprintf(line, sizeof(line),
-                "3D - 2D mean accuracy: w/o bg %+.1f points, with bg %+.1f points\n",
-                100.0 * (b.without_background.accuracy - a.without_background.accuracy),
-                100.0 * (b.with_background.accuracy - a.with_background.accuracy));
-  out += line;
-  return out;
-}
 
 /// Every option of `semmap eval3d`, with its default.
 ArgParser eval3dParser() {
@@ -124,18 +70,14 @@ ArgParser eval3dParser() {
   p.option("synth-seed", "LIST",
            "test on the synthetic scene with this seed instead of --data (more seeds: extra "
            "scenes of --object-eval)");
-  p.option("synth-frames", "N", "frames per synthetic sequence", "60");
-  p.option("synth-size", "WxH", "synthetic image size", "320x240");
+  addSynthOptions(p);
   p.option("variants", "LIST",
            "map variants rule:model[:pose_mm:pose_deg][:cap=K][:prior=uniform|labeller] (rule "
            "proper|thesis, model "
            "independent|average; cap and prior default to the map's)",
            "proper:average,proper:independent,thesis:average,thesis:independent");
-  p.option("voxel-size", "M", "map voxel size in metres",
-           std::to_string(MapOptions::kDefaultVoxelSizeM));
+  addFusedMapOptions(p);
   p.flag("free-space", "clear free space along rays while fusing");
-  p.option("max-range", "M", "pixels deeper than this are not fused (metres)",
-           std::to_string(MapOptions::kDefaultMaxRangeM));
   p.option("noise-seed", "N", "seed of the pose noise", "7");
   p.option("where", "CLASS",
            "after fusing, list the objects of this class in the first variant's map");
@@ -235,11 +177,7 @@ class Eval3d {
     for (const auto& s : train_sources) raw.push_back(s.get());
     SEMMAP_ASSIGN_OR_RETURN(const TrainingData data, trainingDataFromSources(raw));
     TrainOptions to;
-    SEMMAP_ASSIGN_OR_RETURN(to.trees.num_trees, p_.getInt("trees"));
-    SEMMAP_ASSIGN_OR_RETURN(to.trees.pixels_per_image, p_.getInt("pixels"));
-    SEMMAP_ASSIGN_OR_RETURN(to.trees.candidates_per_family, p_.getInt("candidates"));
-    SEMMAP_ASSIGN_OR_RETURN(to.trees.min_support, p_.getInt("min-support"));
-    SEMMAP_ASSIGN_OR_RETURN(to.trees.max_depth, p_.getInt("max-depth"));
+    SEMMAP_RETURN_IF_ERROR(readTreeSizeOptions(p_, to.trees));
     SEMMAP_ASSIGN_OR_RETURN(const int seed, p_.getInt("train-seed"));
     to.trees.seed = static_cast<std::uint64_t>(std::max(0, seed));
     to.threads = threads_;
@@ -381,10 +319,8 @@ class Eval3d {
         fuse_ms_ / static_cast<double>(test_->size()),
         bp_ms_ / static_cast<double>(std::max<std::size_t>(1, bp_views_)));
     for (std::size_t m = 0; m < mappers_.size(); ++m) {
-      std::printf("%s\n", sideBySide(evals_[m], classes,
-                                     "== variant " + variants_[m].name + " (" +
-                                         std::to_string(indexes_[m].size()) + " occupied voxels)")
-                              .c_str());
+      std::printf("== variant %s (%zu occupied voxels)\n%s\n", variants_[m].name.c_str(),
+                  indexes_[m].size(), pairedTable(evals_[m], classes, "3D fused (%)").c_str());
     }
     std::printf("summary (mean accuracy w/o background, with background; common pixels):\n");
     for (std::size_t m = 0; m < mappers_.size(); ++m) {

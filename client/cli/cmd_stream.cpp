@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "cli/forest_cli.h"
+#include "cli/paired_table.h"
 #include "cli/remote_cli.h"
 #include "semmap/core/timer.h"
 #include "semmap/eval/segmentation_metrics.h"
@@ -48,62 +49,6 @@ struct Playlist {
   std::vector<std::unique_ptr<FrameSource>> sources;
   std::vector<std::pair<std::size_t, std::size_t>> items;  ///< (source, index)
 };
-
-std::string pct(double v) {
-  if (!std::isfinite(v)) return "    -";
-  char buf[16];
-  std::snprintf(buf, sizeof(buf), "%5.1f", 100.0 * v);
-  return buf;
-}
-
-/// SPEC §6 on the pixels both predict, 2D and 3D side by side, with each
-/// side's own coverage.
-std::string pairedTable(const PairedEvaluation& eval, const ClassTable& classes) {
-  const SegmentationReport a = computeReport(eval.commonA(), classes);
-  const SegmentationReport b = computeReport(eval.commonB(), classes);
-  const SegmentationReport all_a = computeReport(eval.allA(), classes);
-  const SegmentationReport all_b = computeReport(eval.allB(), classes);
-  std::string out;
-  char line[256];
-  std::snprintf(line, sizeof(line), "%-14s | %-23s | %-23s\n", "", "2D forest (%)",
-                "3D map back-proj. (%)");
-  out += line;
-  std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", "class", "prec",
-                "recall", "acc", "prec", "recall", "acc");
-  out += line;
-  auto row = [&](const std::string& name, double pa, double ra, double aa, double pb, double rb,
-                 double ab) {
-    std::snprintf(line, sizeof(line), "%-14s | %7s %7s %7s | %7s %7s %7s\n", name.c_str(),
-                  pct(pa).c_str(), pct(ra).c_str(), pct(aa).c_str(), pct(pb).c_str(),
-                  pct(rb).c_str(), pct(ab).c_str());
-    out += line;
-  };
-  for (std::size_t c = 0; c < a.classes.size(); ++c) {
-    const auto& x = a.classes[c];
-    const auto& y = b.classes[c];
-    row(x.name, x.precision, x.recall, x.accuracy, y.precision, y.recall, y.accuracy);
-  }
-  const auto& wa = a.without_background;
-  const auto& wb = b.without_background;
-  row("mean w/o bg", wa.precision, wa.recall, wa.accuracy, wb.precision, wb.recall, wb.accuracy);
-  const auto& ha = a.with_background;
-  const auto& hb = b.with_background;
-  row("mean with bg", ha.precision, ha.recall, ha.accuracy, hb.precision, hb.recall, hb.accuracy);
-  std::snprintf(line, sizeof(line),
-                "coverage of %llu labelled pixels: 2D %.1f %%, 3D %.1f %%; compared on the %.1f %% "
-                "both predict\n",
-                static_cast<unsigned long long>(all_a.truth_pixels), 100.0 * all_a.coverage,
-                100.0 * all_b.coverage,
-                all_a.truth_pixels == 0 ? 0.0
-                                        : 100.0 * static_cast<double>(a.predicted_pixels) /
-                                              static_cast<double>(all_a.truth_pixels));
-  out += line;
-  std::snprintf(line, sizeof(line),
-                "3D - 2D mean accuracy: without background %+.1f points, with background %+.1f\n",
-                100.0 * (wb.accuracy - wa.accuracy), 100.0 * (hb.accuracy - ha.accuracy));
-  out += line;
-  return out;
-}
 
 /// Checks that the dataset's labels mean the same classes as the model's.
 Status checkSameClasses(const ClassTable& data, const ClassTable& model) {
@@ -527,7 +472,7 @@ Status evaluateAgainstMap(client::MappingClient& client, const ArgParser& p, con
   }
   std::printf(
       "\n2D forest labels vs 3D map back-projection on %zu frames (SPEC §6, VOC accuracy):\n%s",
-      evaluated, pairedTable(paired, classes).c_str());
+      evaluated, pairedTable(paired, classes, "3D map back-proj. (%)").c_str());
   if (p.has("eval-json")) {
     const std::string json =
         "{\"frames\": " + std::to_string(evaluated) +

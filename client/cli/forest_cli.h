@@ -82,15 +82,22 @@ inline void addTrainOptions(ArgParser& p) {
   p.flag("quiet", "no progress display");
 }
 
+/// --trees, --pixels, --candidates, --min-support and --max-depth into `t`:
+/// the training options `semmap train` and `semmap eval3d` both take.
+inline Status readTreeSizeOptions(const ArgParser& p, TreeTrainingParams& t) {
+  SEMMAP_ASSIGN_OR_RETURN(t.num_trees, p.getInt("trees"));
+  SEMMAP_ASSIGN_OR_RETURN(t.pixels_per_image, p.getInt("pixels"));
+  SEMMAP_ASSIGN_OR_RETURN(t.candidates_per_family, p.getInt("candidates"));
+  SEMMAP_ASSIGN_OR_RETURN(t.min_support, p.getInt("min-support"));
+  SEMMAP_ASSIGN_OR_RETURN(t.max_depth, p.getInt("max-depth"));
+  return okStatus();
+}
+
 inline Result<TrainOptions> readTrainOptions(const ArgParser& p) {
   TrainOptions o;
-  SEMMAP_ASSIGN_OR_RETURN(o.trees.num_trees, p.getInt("trees"));
-  SEMMAP_ASSIGN_OR_RETURN(o.trees.pixels_per_image, p.getInt("pixels"));
-  SEMMAP_ASSIGN_OR_RETURN(o.trees.candidates_per_family, p.getInt("candidates"));
+  SEMMAP_RETURN_IF_ERROR(readTreeSizeOptions(p, o.trees));
   SEMMAP_ASSIGN_OR_RETURN(o.trees.thresholds_per_feature, p.getInt("thresholds"));
   SEMMAP_ASSIGN_OR_RETURN(o.trees.threshold_sample_pixels, p.getInt("threshold-pixels"));
-  SEMMAP_ASSIGN_OR_RETURN(o.trees.min_support, p.getInt("min-support"));
-  SEMMAP_ASSIGN_OR_RETURN(o.trees.max_depth, p.getInt("max-depth"));
   SEMMAP_ASSIGN_OR_RETURN(o.trees.sampling, parseSamplingMode(p.get("sampling")));
   o.trees.class_weights = p.flagSet("class-weights");
   SEMMAP_ASSIGN_OR_RETURN(o.trees.prior, parsePriorMode(p.get("prior")));

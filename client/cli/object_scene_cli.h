@@ -178,6 +178,21 @@ inline Eigen::Vector3d medianExtents(const std::vector<TruthObject>& truth) {
   return out;
 }
 
+/// Declares --synth-frames and --synth-size (read by synthOptions).
+inline void addSynthOptions(ArgParser& p) {
+  p.option("synth-frames", "N", "frames per synthetic sequence", "60");
+  p.option("synth-size", "WxH", "synthetic image size", "320x240");
+}
+
+/// Declares --voxel-size and --max-range of the maps a command fuses, with
+/// the map's defaults.
+inline void addFusedMapOptions(ArgParser& p) {
+  p.option("voxel-size", "M", "map voxel size in metres",
+           std::to_string(MapOptions::kDefaultVoxelSizeM));
+  p.option("max-range", "M", "pixels deeper than this are not fused (metres)",
+           std::to_string(MapOptions::kDefaultMaxRangeM));
+}
+
 /// The synthetic sequence options of --synth-frames and --synth-size
 /// (handheld trajectory).
 inline Result<synth::SequenceOptions> synthOptions(const ArgParser& p) {
