@@ -30,11 +30,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string readText(const std::string& path) {
-  std::ifstream in(path);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
 /// The binary on PATH (or in /usr/sbin, where Debian puts haproxy), empty
 /// when there is none.
 std::string findBinary(const std::string& name) {
@@ -117,7 +112,7 @@ int Child::waitExit(double timeout_s) {
 }
 
 std::string Child::log() const {
-  return readText(log_);
+  return readFileText(log_);
 }
 
 void ClusterTest::SetUp() {

@@ -18,6 +18,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -153,6 +154,78 @@ Result<SemanticMap> exported(client::MappingClient& c, const std::string& id) {
   return SemanticMap::deserialize(bytes, id);
 }
 
+/// `n` sessions of the tiny model, created through `c`.
+Result<std::vector<SessionRun>> createSessions(client::MappingClient& c, int n) {
+  std::vector<SessionRun> runs(static_cast<std::size_t>(n));
+  for (SessionRun& run : runs) {
+    SEMMAP_ASSIGN_OR_RETURN(const auto created, c.createSession("tiny"));
+    run.id = created.session_id();
+  }
+  return runs;
+}
+
+/// Which replica owned each session in etcd when the test looked (-1: no
+/// owner), in the order of the runs.
+struct Placement {
+  std::vector<std::pair<std::string, int>> owners;  ///< (session id, replica)
+  std::map<int, int> sessions_per_replica;
+
+  /// The replica owning the most sessions; the lowest index among equals, 0
+  /// when none owns any.
+  int busiest() const {
+    int busiest = 0, most = 0;
+    if (const auto it = sessions_per_replica.find(0); it != sessions_per_replica.end())
+      most = it->second;
+    for (const auto& [replica, n] : sessions_per_replica) {
+      if (replica >= 0 && n > most) {
+        busiest = replica;
+        most = n;
+      }
+    }
+    return busiest;
+  }
+  int sessionsOn(int replica) const {
+    const auto it = sessions_per_replica.find(replica);
+    return it == sessions_per_replica.end() ? 0 : it->second;
+  }
+  std::vector<std::string> idsOn(int replica) const {
+    std::vector<std::string> ids;
+    for (const auto& [id, owner] : owners)
+      if (owner == replica) ids.push_back(id);
+    return ids;
+  }
+};
+
+/// The placement of `runs`, with `replica_of` the replica owning a session.
+Placement placementOf(const std::vector<SessionRun>& runs,
+                      const std::function<int(const std::string&)>& replica_of) {
+  Placement placement;
+  for (const SessionRun& run : runs) {
+    const int replica = replica_of(run.id);
+    placement.owners.emplace_back(run.id, replica);
+    ++placement.sessions_per_replica[replica];
+  }
+  return placement;
+}
+
+/// One thread per run, each streaming `frames` into its session through a
+/// client of its own from `connect` (streamResumable); the caller joins
+/// them. `on_ack` is called from every thread.
+std::vector<std::thread> startStreams(
+    std::vector<SessionRun>& runs, const std::vector<RgbdFrame>& frames,
+    std::function<void(const v1::FrameAck&)> on_ack, double budget_s,
+    std::chrono::milliseconds pace,
+    std::function<std::unique_ptr<client::MappingClient>()> connect) {
+  std::vector<std::thread> streams;
+  for (SessionRun& run : runs) {
+    streams.emplace_back([&frames, on_ack, connect, budget_s, pace, run_ptr = &run] {
+      auto sc = connect();
+      streamResumable(*sc, frames, *run_ptr, on_ack, budget_s, pace);
+    });
+  }
+  return streams;
+}
+
 TEST_F(ClusterTest, AKilledReplicaLosesNoAcknowledgedFrame) {
   constexpr int kSessions = 30;
   constexpr int kFrames = 8;
@@ -163,23 +236,17 @@ TEST_F(ClusterTest, AKilledReplicaLosesNoAcknowledgedFrame) {
   ASSERT_OK(reference.status());
 
   auto c = proxyClient();
-  std::vector<SessionRun> runs(kSessions);
-  for (SessionRun& run : runs) {
-    auto created = c->createSession("tiny");
-    ASSERT_OK(created.status());
-    run.id = created->session_id();
-  }
+  auto created = createSessions(*c, kSessions);
+  ASSERT_OK(created.status());
+  std::vector<SessionRun>& runs = *created;
   // Consistent hashing spread the sessions: each replica owns some.
-  std::map<int, int> owned;
-  for (const SessionRun& run : runs) ++owned[replicaAt(ownerOf(run.id))];
-  EXPECT_EQ(owned.count(-1), 0u) << "every session has an owner in etcd";
-  int victim = 0;
-  for (const auto& [replica, n] : owned)
-    if (replica >= 0 && n > owned[victim]) victim = replica;
-  for (int i = 0; i < kReplicas; ++i) EXPECT_GT(owned[i], 0) << "replica " << i << " owns none";
-  std::vector<std::string> victims;
-  for (const SessionRun& run : runs)
-    if (replicaAt(ownerOf(run.id)) == victim) victims.push_back(run.id);
+  const Placement placement =
+      placementOf(runs, [this](const std::string& id) { return replicaAt(ownerOf(id)); });
+  EXPECT_EQ(placement.sessionsOn(-1), 0) << "every session has an owner in etcd";
+  const int victim = placement.busiest();
+  for (int i = 0; i < kReplicas; ++i)
+    EXPECT_GT(placement.sessionsOn(i), 0) << "replica " << i << " owns none";
+  const std::vector<std::string> victims = placement.idsOn(victim);
 
   // Batch labelling throughout, round-robin through the proxy.
   std::atomic<bool> stop_batches{false};
@@ -229,13 +296,9 @@ TEST_F(ClusterTest, AKilledReplicaLosesNoAcknowledgedFrame) {
     }
   };
   const auto started = Clock::now();
-  std::vector<std::thread> streams;
-  for (SessionRun& run : runs) {
-    streams.emplace_back([&, run_ptr = &run] {
-      auto sc = proxyClient();
-      streamResumable(*sc, seq->frames, *run_ptr, on_ack, 90.0, std::chrono::milliseconds(20));
-    });
-  }
+  std::vector<std::thread> streams =
+      startStreams(runs, seq->frames, on_ack, 90.0, std::chrono::milliseconds(20),
+                   [this] { return proxyClient(); });
   for (std::thread& t : streams) t.join();
   ASSERT_TRUE(killed.load()) << "the kill never happened";
   // A little more batch traffic after the streams, then stop.
@@ -285,20 +348,13 @@ TEST_F(ClusterTest, SigtermDrainsAndHandsTheSessionsOver) {
   auto seq = testSequence(422, kFrames);
   ASSERT_OK(seq.status());
   auto c = proxyClient();
-  std::vector<SessionRun> runs(kSessions);
-  for (SessionRun& run : runs) {
-    auto created = c->createSession("tiny");
-    ASSERT_OK(created.status());
-    run.id = created->session_id();
-  }
-  std::map<int, int> owned;
-  for (const SessionRun& run : runs) ++owned[replicaAt(ownerOf(run.id))];
-  int victim = 0;
-  for (const auto& [replica, n] : owned)
-    if (replica >= 0 && n > owned[victim]) victim = replica;
-  std::vector<std::string> victims;
-  for (const SessionRun& run : runs)
-    if (replicaAt(ownerOf(run.id)) == victim) victims.push_back(run.id);
+  auto created = createSessions(*c, kSessions);
+  ASSERT_OK(created.status());
+  std::vector<SessionRun>& runs = *created;
+  const Placement placement =
+      placementOf(runs, [this](const std::string& id) { return replicaAt(ownerOf(id)); });
+  const int victim = placement.busiest();
+  const std::vector<std::string> victims = placement.idsOn(victim);
   ASSERT_FALSE(victims.empty());
 
   std::atomic<int> acks{0};
@@ -311,13 +367,9 @@ TEST_F(ClusterTest, SigtermDrainsAndHandsTheSessionsOver) {
       termed.store(true);
     }
   };
-  std::vector<std::thread> streams;
-  for (SessionRun& run : runs) {
-    streams.emplace_back([&, run_ptr = &run] {
-      auto sc = proxyClient();
-      streamResumable(*sc, seq->frames, *run_ptr, on_ack, 60.0, std::chrono::milliseconds(40));
-    });
-  }
+  std::vector<std::thread> streams =
+      startStreams(runs, seq->frames, on_ack, 60.0, std::chrono::milliseconds(40),
+                   [this] { return proxyClient(); });
   // While it drains, its readiness says so.
   bool saw_draining = false;
   while (!termed.load()) std::this_thread::sleep_for(std::chrono::milliseconds(5));

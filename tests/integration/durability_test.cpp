@@ -27,11 +27,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string readText(const std::string& path) {
-  std::ifstream in(path);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
 /// A semmap-server child process on a free loopback port.
 class ServerProcess {
  public:
@@ -65,7 +60,7 @@ class ServerProcess {
     const std::regex serving("serving on ([0-9.]+:[0-9]+)");
     std::smatch m;
     for (int i = 0; i < 1200; ++i) {
-      const std::string text = readText(log_);
+      const std::string text = readFileText(log_);
       if (std::regex_search(text, m, serving)) {
         client::ClientOptions co;
         co.address = m[1];
@@ -81,7 +76,7 @@ class ServerProcess {
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
-    return internalError("no 'serving on' line within 60 s: " + readText(log_));
+    return internalError("no 'serving on' line within 60 s: " + readFileText(log_));
   }
   void killNow() {
     kill(pid_, SIGKILL);
@@ -102,7 +97,7 @@ class ServerProcess {
     reaped_ = true;
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   }
-  std::string log() const { return readText(log_); }
+  std::string log() const { return readFileText(log_); }
 
  private:
   pid_t pid_ = 0;

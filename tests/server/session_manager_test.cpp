@@ -18,6 +18,14 @@ SemanticMap emptyMap() {
   return std::move(map).value();
 }
 
+/// A session `id` on an empty map in `m`, null (and the test failed) when
+/// it cannot be created.
+std::shared_ptr<Session> createSession(SessionManager& m, const std::string& id) {
+  auto session = m.create("", id, nullptr, emptyMap(), false);
+  EXPECT_OK(session.status());
+  return session.isOk() ? *session : nullptr;
+}
+
 TEST(SessionManager, AssignsIdsAndRejectsTakenOnes) {
   WorkerPool pool(1);
   SessionManager m({.max_sessions = 4, .idle_timeout_s = 0}, pool);
@@ -56,16 +64,15 @@ TEST(SessionManager, LimitAndClose) {
 TEST(SessionManager, ExpiresOnlyIdleSessionsWithoutStreams) {
   WorkerPool pool(1);
   SessionManager m({.max_sessions = 4, .idle_timeout_s = 0.05}, pool);
-  auto idle = m.create("", "idle", nullptr, emptyMap(), false);
-  auto busy = m.create("", "busy", nullptr, emptyMap(), false);
-  ASSERT_OK(idle.status());
-  ASSERT_OK(busy.status());
-  (*busy)->streamOpened();
+  const auto idle = createSession(m, "idle");
+  const auto busy = createSession(m, "busy");
+  ASSERT_TRUE(idle && busy);
+  busy->streamOpened();
   std::this_thread::sleep_for(std::chrono::milliseconds(120));
   const auto expired = m.expireIdle();
   ASSERT_EQ(expired.size(), 1u);
   EXPECT_EQ(expired[0], "idle");
-  EXPECT_TRUE((*idle)->closed());
+  EXPECT_TRUE(idle->closed());
   EXPECT_OK(m.get("busy").status());
 }
 
@@ -74,17 +81,16 @@ TEST(SessionManager, ExpiresOnlyIdleSessionsWithoutStreams) {
 TEST(SessionManager, PeekingDoesNotRestartTheIdleTimer) {
   WorkerPool pool(1);
   SessionManager m({.max_sessions = 4, .idle_timeout_s = 0.05}, pool);
-  auto polled = m.create("", "polled", nullptr, emptyMap(), false);
-  auto used = m.create("", "used", nullptr, emptyMap(), false);
-  ASSERT_OK(polled.status());
-  ASSERT_OK(used.status());
+  const auto polled = createSession(m, "polled");
+  const auto used = createSession(m, "used");
+  ASSERT_TRUE(polled && used);
   for (int i = 0; i < 6; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     ASSERT_OK(m.get("polled", SessionAccess::kPeek).status());
     ASSERT_OK(m.get("used", SessionAccess::kUse).status());
   }
-  EXPECT_GT((*polled)->idleSeconds(), 0.1);
-  EXPECT_LT((*used)->idleSeconds(), 0.05);
+  EXPECT_GT(polled->idleSeconds(), 0.1);
+  EXPECT_LT(used->idleSeconds(), 0.05);
   const auto expired = m.expireIdle();
   ASSERT_EQ(expired.size(), 1u);
   EXPECT_EQ(expired[0], "polled");

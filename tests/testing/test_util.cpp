@@ -3,6 +3,8 @@
 #include <unistd.h>
 #include <atomic>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <random>
 
 namespace semmap::testing {
@@ -32,6 +34,11 @@ TempDir::~TempDir() {
   if (std::getenv("SEMMAP_KEEP_TEST_FILES")) return;
   std::error_code ec;
   std::filesystem::remove_all(path_, ec);
+}
+
+std::string readFileText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 }  // namespace semmap::testing

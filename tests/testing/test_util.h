@@ -14,6 +14,10 @@ namespace semmap::testing {
 /// exists. Tests that need real data skip with a clear message otherwise.
 std::optional<std::filesystem::path> sharedDataDir();
 
+/// The whole file as text; empty when it cannot be read (a test then fails
+/// on the content it expected).
+std::string readFileText(const std::string& path);
+
 /// A fresh, empty directory under the system temp dir, removed on
 /// destruction (unless $SEMMAP_KEEP_TEST_FILES is set).
 class TempDir {

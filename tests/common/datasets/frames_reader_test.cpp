@@ -7,13 +7,10 @@
 #include "semmap/datasets/frames_reader.h"
 #include "testing/test_util.h"
 
-namespace semmap {
+// In semmap::testing, beside the fixtures (fixtures.h) and TempDir.
+namespace semmap::testing {
 namespace {
 namespace fs = std::filesystem;
-using testing::TempDir;
-using testing::u16;
-using testing::writePng;
-using testing::writeText;
 
 constexpr const char* kIdentityPose = "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n";
 
@@ -199,4 +196,4 @@ TEST_F(FramesLayoutTest, UnknownLabelValue) {
 }
 
 }  // namespace
-}  // namespace semmap
+}  // namespace semmap::testing

@@ -8,13 +8,10 @@
 #include "semmap/datasets/tum_writer.h"
 #include "testing/test_util.h"
 
-namespace semmap {
+// In semmap::testing, beside the fixtures (fixtures.h) and TempDir.
+namespace semmap::testing {
 namespace {
 namespace fs = std::filesystem;
-using testing::TempDir;
-using testing::u16;
-using testing::writePng;
-using testing::writeText;
 
 TEST(OpenDatasetTest, DetectsEachLayout) {
   TempDir tmp;
@@ -138,4 +135,4 @@ TEST(OpenDatasetTest, ReadIsThreadSafe) {
 }
 
 }  // namespace
-}  // namespace semmap
+}  // namespace semmap::testing

@@ -6,13 +6,10 @@
 #include "semmap/datasets/osd_reader.h"
 #include "testing/test_util.h"
 
-namespace semmap {
+// In semmap::testing, beside the fixtures (fixtures.h) and TempDir.
+namespace semmap::testing {
 namespace {
 namespace fs = std::filesystem;
-using testing::TempDir;
-using testing::u16;
-using testing::writePng;
-using testing::writeText;
 
 // learn0 (box 2, cylinder 3), learn2 (occluded), learn10 (cylinder 2), 8x6.
 class OsdLayoutTest : public ::testing::Test {
@@ -179,4 +176,4 @@ TEST(OsdClassTableTest, BuiltInTables) {
 }
 
 }  // namespace
-}  // namespace semmap
+}  // namespace semmap::testing

@@ -129,13 +129,9 @@ TEST(FastLabeller, MatchesReferenceWithHugeColourRegions) {
   RgbdFrame frame = testing::randomFrame(320, 240, 3, 5);
   frame.color.setTo(cv::Scalar(250, 250, 250));
   const FeatureImage image = featureImage(frame);
-  RandomForestSpec spec;
-  spec.depth_normalized = false;
-  spec.max_offset = 60;
-  spec.max_region = 320;
-  spec.max_depth = 6;
-  spec.seed = 99;
-  const auto forest = randomForest(spec, {&image});
+  const auto forest = randomForest(
+      {.max_depth = 6, .depth_normalized = false, .max_offset = 60, .max_region = 320, .seed = 99},
+      {&image});
   // The test is only meaningful if some box is large enough.
   bool big = false;
   for (const DecisionTree& tree : forest->trees())
@@ -168,10 +164,7 @@ TEST(FastLabeller, MatchesReferenceOnTrainedForest) {
 // time (AVX-512 off means the AVX2 / SSE4 paths a smaller machine takes).
 TEST(FastLabeller, EveryCompiledTargetMatchesReference) {
   const FeatureImage image = featureImage(testing::toyFrame(72, 54, 3));
-  RandomForestSpec spec;
-  spec.seed = 5;
-  spec.max_depth = 10;
-  const auto forest = randomForest(spec, {&image});
+  const auto forest = randomForest({.max_depth = 10, .seed = 5}, {&image});
   const ClassProbabilityImage expected = reference(forest, image);
   std::set<std::string> names;
   const std::vector<std::int64_t> targets = hwy::SupportedAndGeneratedTargets();
@@ -277,9 +270,7 @@ TEST(FastLabeller, DepthRegionTiesMatchReference) {
 
 TEST(FastLabeller, WithoutAvx512MatchesReference) {
   const FeatureImage image = featureImage(testing::toyFrame(72, 54, 4));
-  RandomForestSpec spec;
-  spec.seed = 6;
-  const auto forest = randomForest(spec, {&image});
+  const auto forest = randomForest({.seed = 6}, {&image});
   hwy::DisableTargets(HWY_AVX3 | HWY_AVX3_DL);
   const std::string name = FastLabeller::simdTargetName();
   const ClassProbabilityImage actual = fastLabeller(forest).label(image);
@@ -290,10 +281,7 @@ TEST(FastLabeller, WithoutAvx512MatchesReference) {
 
 TEST(FastLabeller, ForcedBaselinePathMatchesReference) {
   const FeatureImage image = featureImage(testing::randomFrame(90, 70, 3, 8));
-  RandomForestSpec spec;
-  spec.seed = 7;
-  spec.max_depth = 12;
-  const auto forest = randomForest(spec, {&image});
+  const auto forest = randomForest({.max_depth = 12, .seed = 7}, {&image});
   FastLabellerOptions options;
   options.simd = SimdPath::kBaseline;
   EXPECT_EQ(FastLabeller::simdTargetName(SimdPath::kBaseline), hwy::TargetName(HWY_STATIC_TARGET));
@@ -302,9 +290,7 @@ TEST(FastLabeller, ForcedBaselinePathMatchesReference) {
 
 TEST(FastLabeller, OutputDoesNotDependOnThreadsOrBands) {
   const FeatureImage image = featureImage(testing::toyFrame(100, 77, 9));
-  RandomForestSpec spec;
-  spec.seed = 8;
-  const auto forest = randomForest(spec, {&image});
+  const auto forest = randomForest({.seed = 8}, {&image});
   const ClassProbabilityImage expected = reference(forest, image);
   for (int threads : {1, 2, 3}) {
     for (int band : {1, 5, 200}) {
@@ -328,10 +314,7 @@ TEST(FastLabeller, ReusedBuffersGiveFreshResults) {
   holes.depth_m(cv::Rect(10, 5, 60, 40)).setTo(0.0f);  // pixels that had predictions lose them
   const RgbdFrame small = testing::toyFrame(41, 29, 24);
   const FeatureImage big_image = featureImage(big);
-  RandomForestSpec spec;
-  spec.seed = 31;
-  spec.max_depth = 9;
-  const auto forest = randomForest(spec, {&big_image});
+  const auto forest = randomForest({.max_depth = 9, .seed = 31}, {&big_image});
   const FastLabeller stream = fastLabeller(forest);
   const FastLabeller shared_pool = stream;  // copies share the pool
   int step = 0;
@@ -395,10 +378,7 @@ TEST(FastLabeller, StrideLabelsGridExactlyAndBlendsTheRest) {
     for (int x = 20; x < 40; ++x)
       if (x % 3 == 0 || y % 3 == 0) frame.depth_m.at<float>(y, x) = 0.0f;
   const FeatureImage image = featureImage(frame);
-  RandomForestSpec spec;
-  spec.seed = 21;
-  spec.num_classes = 4;
-  const auto forest = randomForest(spec, {&image});
+  const auto forest = randomForest({.num_classes = 4, .seed = 21}, {&image});
   const ClassProbabilityImage expected = reference(forest, image);
   for (int k : {2, 3, 5}) {
     FastLabellerOptions options;
@@ -516,10 +496,7 @@ TEST(FastLabeller, RejectsBadOptionsAndInputs) {
 
 TEST(CompiledForest, BreadthFirstSelfLoopingLayout) {
   const FeatureImage image = featureImage(testing::toyFrame(40, 30, 2));
-  RandomForestSpec spec;
-  spec.num_trees = 2;
-  spec.max_depth = 6;
-  const auto forest = randomForest(spec, {&image});
+  const auto forest = randomForest({.num_trees = 2, .max_depth = 6}, {&image});
   auto compiled = CompiledForest::compile(*forest);
   ASSERT_TRUE(compiled.isOk());
   const auto& nodes = compiled->nodes();

@@ -127,8 +127,7 @@ TEST(FaultInjectingFileSystem, DiskFullWritesThePrefixThenFails) {
 TEST(FaultInjectingFileSystem, SyncAndOpenFailuresAreUnavailableWithErrnoText) {
   TempDir dir;
   FaultInjectingFileSystem fs;
-  const std::string path = dir.file("f");
-  Result<std::unique_ptr<AppendFile>> f = fs.openAppend(path);
+  Result<std::unique_ptr<AppendFile>> f = fs.openAppend(dir.file("f"));
   ASSERT_TRUE(f.isOk());
   FaultPlan plan;
   plan.fail_sync = true;

@@ -267,18 +267,14 @@ std::string sourceFile(const char* relative) {
   return path;
 }
 
-std::string readAll(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
 // testdata/journal_v1.smj: a version-1 journal (16-byte header, no
 // generation) of two frame records, sequences 1 and 2, client frame
 // sequences 7 and 8, each carrying testdata/update_v1.bin; written byte for
 // byte to the version-1 layout documented in journal.h (a Python script
 // with its own CRC-32C, so this build's encoder did not make it).
 TEST(Journal, VersionOneStillLoadsAndTakesAppends) {
-  const std::string bytes = readAll(sourceFile("tests/common/persist/testdata/journal_v1.smj"));
+  const std::string bytes =
+      testing::readFileText(sourceFile("tests/common/persist/testdata/journal_v1.smj"));
   ASSERT_GT(bytes.size(), kJournalHeaderBytesV1);
   Result<JournalContents> c = parseJournal(bytes, "journal_v1.smj");
   ASSERT_TRUE(c.isOk()) << c.status();
@@ -289,7 +285,8 @@ TEST(Journal, VersionOneStillLoadsAndTakesAppends) {
   EXPECT_EQ(c->records[0].sequence, 1u);
   EXPECT_EQ(c->records[1].sequence, 2u);
   EXPECT_EQ(c->records[0].type, 1u);
-  const std::string update = readAll(sourceFile("tests/common/persist/testdata/update_v1.bin"));
+  const std::string update =
+      testing::readFileText(sourceFile("tests/common/persist/testdata/update_v1.bin"));
   // The payload is the frame record: u64 frame sequence, then the update.
   ASSERT_EQ(c->records[1].payload.size(), 8 + update.size());
   std::uint64_t frame_sequence = 0;
@@ -310,7 +307,7 @@ TEST(Journal, VersionOneStillLoadsAndTakesAppends) {
   ASSERT_TRUE(writer.isOk()) << writer.status();
   ASSERT_TRUE((*writer)->append(1, "third").isOk());
   writer->reset();
-  Result<JournalContents> again = parseJournal(readAll(path), "appended");
+  Result<JournalContents> again = parseJournal(testing::readFileText(path), "appended");
   ASSERT_TRUE(again.isOk()) << again.status();
   EXPECT_EQ(again->version, 1u);
   ASSERT_EQ(again->records.size(), 3u);
@@ -327,7 +324,7 @@ TEST(Journal, TheHeaderCarriesTheWritersGeneration) {
   Result<std::uint64_t> generation = readJournalGeneration(path);
   ASSERT_TRUE(generation.isOk()) << generation.status();
   EXPECT_EQ(*generation, 1234567890123ull);
-  Result<JournalContents> c = parseJournal(readAll(path), "j");
+  Result<JournalContents> c = parseJournal(testing::readFileText(path), "j");
   ASSERT_TRUE(c.isOk());
   EXPECT_EQ(c->version, kJournalFormatVersion);
   EXPECT_EQ(c->generation, 1234567890123ull);
