@@ -44,6 +44,21 @@ train() {
   fi
 }
 
+# bench STEP NAME FILTER JSON: bench_labeller's rows matching FILTER on the
+# forest OUT/NAME.model, medians of REPS repetitions, into JSON (kept if
+# present); "== STEP: bench" and the run's output go to OUT/NAME.log.
+bench() {
+  local step="$1" name="$2" filter="$3" json="$4"
+  if [ ! -s "$json" ]; then
+    echo "== $step: bench (load $(cut -d' ' -f1-3 /proc/loadavg))" | tee -a "$OUT/$name.log"
+    SEMMAP_BENCH_MODELS="$name=$OUT/$name.model" "$BENCH" \
+      --benchmark_filter="$filter" \
+      --benchmark_repetitions="$REPS" --benchmark_report_aggregates_only=true \
+      --benchmark_out="$json" --benchmark_out_format=json \
+      >>"$OUT/$name.log" 2>&1
+  fi
+}
+
 # median_ms FILE ROW [FIELD]: the median ms (FIELD real_time, the default,
 # or cpu_time: the calling thread) of the bench row whose name ends in ROW
 # (without Google Benchmark's /real_time suffix).
@@ -71,14 +86,8 @@ if [[ " $TABLES " == *" strides "* ]]; then
         2>>"$OUT/$name.log"
     fi
   done
-  if [ ! -s "$OUT/sq-strides.bench.json" ]; then
-    echo "== strides: bench (load $(cut -d' ' -f1-3 /proc/loadavg))" | tee -a "$OUT/$name.log"
-    SEMMAP_BENCH_MODELS="$name=$OUT/$name.model" "$BENCH" \
-      --benchmark_filter='^(label|frame)/.*/stride:[0-9]+/threads:[12]/real_time$' \
-      --benchmark_repetitions="$REPS" --benchmark_report_aggregates_only=true \
-      --benchmark_out="$OUT/sq-strides.bench.json" --benchmark_out_format=json \
-      >>"$OUT/$name.log" 2>&1
-  fi
+  bench strides "$name" '^(label|frame)/.*/stride:[0-9]+/threads:[12]/real_time$' \
+    "$OUT/sq-strides.bench.json"
   {
     echo "Wall ms, frames/s by wall, (calling-thread CPU ms); load $(cut -d' ' -f1-3 /proc/loadavg)"
     echo
@@ -119,14 +128,8 @@ done
 for s in $SUPPORTS; do
   for d in $DEPTHS; do
     name="sq-s$s-d$d"
-    if [ ! -s "$OUT/$name.bench.json" ]; then
-      echo "== $name: bench (load $(cut -d' ' -f1-3 /proc/loadavg))" | tee -a "$OUT/$name.log"
-      SEMMAP_BENCH_MODELS="$name=$OUT/$name.model" "$BENCH" \
-        --benchmark_filter='^label/.*/stride:[12]/threads:[12]/real_time$' \
-        --benchmark_repetitions="$REPS" --benchmark_report_aggregates_only=true \
-        --benchmark_out="$OUT/$name.bench.json" --benchmark_out_format=json \
-        >>"$OUT/$name.log" 2>&1
-    fi
+    bench "$name" "$name" '^label/.*/stride:[12]/threads:[12]/real_time$' \
+      "$OUT/$name.bench.json"
   done
 done
 
