@@ -24,6 +24,11 @@
 //   bench_labeller --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //
 // Report medians: the machine is a noisy shared 2-vCPU box.
+//
+// Forests with geometric features (issue 23) are timed on the same frames
+// preprocessed with their geometry planes; the frame/ rows include that
+// preprocessing (normals, curvature, height with the floor estimated per
+// frame), which is where those families cost.
 
 #include <benchmark/benchmark.h>
 
@@ -243,7 +248,7 @@ class ProcessUsage {
 
 std::string describe(const RandomForest& forest) {
   std::size_t nodes = 0;
-  std::size_t kinds[kNumFeatureKinds] = {0, 0, 0, 0};
+  std::size_t kinds[kNumFeatureKinds] = {};
   int depth = 0;
   for (const DecisionTree& t : forest.trees()) {
     nodes += t.nodes.size();
@@ -260,6 +265,19 @@ std::string describe(const RandomForest& forest) {
   return text;
 }
 
+// The fixture's feature images, or for a forest with geometric features
+// (issue 23) the same frames preprocessed with its geometry planes.
+std::vector<FeatureImage> imagesFor(const Fixture* f, const RandomForest& forest) {
+  std::vector<FeatureImage> images;
+  if (forest.geometryPlanes() == 0) return f->images;
+  for (const RgbdFrame& frame : f->frames) {
+    auto image = FeatureImage::create(frame, forest.geometrySpec());
+    if (!image.isOk()) die(image.status().toString());
+    images.push_back(std::move(image).value());
+  }
+  return images;
+}
+
 void labelBench(benchmark::State& state, const Fixture* f,
                 std::shared_ptr<const RandomForest> forest, int stride, int threads, SimdPath simd,
                 GatherPath gather) {
@@ -268,15 +286,16 @@ void labelBench(benchmark::State& state, const Fixture* f,
   options.threads = threads;
   options.simd = simd;
   options.gather = gather;
+  const std::vector<FeatureImage> images = imagesFor(f, *forest);
   auto labeller = FastLabeller::create(std::move(forest), options);
   if (!labeller.isOk()) die(labeller.status().toString());
   // One call before timing fills the labeller's buffer pool, as the first
   // frame of a stream does.
-  labeller->recycle(labeller->label(f->images[0]));
+  labeller->recycle(labeller->label(images[0]));
   std::size_t i = 0;
   const ProcessUsage usage;
   for (auto _ : state) {
-    ClassProbabilityImage out = labeller->label(f->images[i++ % f->images.size()]);
+    ClassProbabilityImage out = labeller->label(images[i++ % images.size()]);
     benchmark::DoNotOptimize(out.probabilities.data());
     labeller->recycle(std::move(out));  // as a stream does: the next frame reuses the buffers
   }
@@ -310,11 +329,12 @@ void referenceBench(benchmark::State& state, const Fixture* f,
                     std::shared_ptr<const RandomForest> forest, int threads) {
   LabellerOptions options;
   options.threads = threads;
+  const std::vector<FeatureImage> images = imagesFor(f, *forest);
   const ForestLabeller labeller(std::move(forest), options);
   std::size_t i = 0;
   const ProcessUsage usage;
   for (auto _ : state) {
-    ClassProbabilityImage out = labeller.label(f->images[i++ % f->images.size()]);
+    ClassProbabilityImage out = labeller.label(images[i++ % images.size()]);
     benchmark::DoNotOptimize(out.probabilities.data());
   }
   usage.report(state);

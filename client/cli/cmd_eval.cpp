@@ -42,6 +42,7 @@ int runEval(const std::vector<std::string>& args) {
   p.option("threads", "N", "worker threads, 0 = all cores", "0");
   p.option("stride", "K",
            "label every K-th pixel in x and y and upsample the rest (1 = every pixel)", "1");
+  addFloorOptions(p);
   addProgressOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   if (!p.has("model"))
@@ -55,6 +56,9 @@ int runEval(const std::vector<std::string>& args) {
   FastLabellerOptions lo;
   lo.threads = *threads;
   lo.stride = *stride;
+  auto floor = readFloorOptions(p);
+  if (!floor.isOk()) return reportError("eval", floor.status());
+  lo.floor = *floor;
   auto labeller = FastLabeller::create(*forest, lo);
   if (!labeller.isOk()) return reportError("eval", labeller.status());
   auto sources = openDatasets(p);

@@ -63,6 +63,11 @@ ArgParser eval3dParser() {
   p.option("max-depth", "D", "maximum tree depth",
            std::to_string(TreeTrainingParams::kDefaultMaxDepth));
   p.option("train-seed", "N", "training seed", "1");
+  p.option("families", "F",
+           "feature families when training (both, color, depth or a comma list with normal, "
+           "world-normal, height, curvature)",
+           "both");
+  addFloorOptions(p);
   p.option("data", "DIR", "labelled, posed test sequence (TUM or frame-NNNNNN layout)");
   p.option("frames", "SEL", "frames of --data to fuse and evaluate (default: all)");
   p.option("labels", "DIR",
@@ -180,6 +185,8 @@ class Eval3d {
     SEMMAP_RETURN_IF_ERROR(readTreeSizeOptions(p_, to.trees));
     SEMMAP_ASSIGN_OR_RETURN(const int seed, p_.getInt("train-seed"));
     to.trees.seed = static_cast<std::uint64_t>(std::max(0, seed));
+    SEMMAP_ASSIGN_OR_RETURN(to.features.families, parseFeatureFamilies(p_.get("families")));
+    SEMMAP_ASSIGN_OR_RETURN(to.floor, readFloorOptions(p_));
     to.threads = threads_;
     to.show_progress = !p_.flagSet("quiet");
     std::fprintf(stderr, "training on %zu images...\n", data.num_images);
@@ -208,6 +215,7 @@ class Eval3d {
     // The fast labeller is bit-identical to the reference at stride 1.
     FastLabellerOptions lo;
     lo.threads = threads_;
+    SEMMAP_ASSIGN_OR_RETURN(lo.floor, readFloorOptions(p_));
     SEMMAP_ASSIGN_OR_RETURN(FastLabeller labeller, FastLabeller::create(forest_, lo));
     labeller_ = std::make_shared<const FastLabeller>(std::move(labeller));
     for (const FusionVariant& v : variants_) {

@@ -99,6 +99,7 @@ int runLabel(const std::vector<std::string>& args) {
   p.option("threads", "N", "worker threads, 0 = all cores", "0");
   p.option("stride", "K",
            "label every K-th pixel in x and y and upsample the rest (1 = every pixel)", "1");
+  addFloorOptions(p);
   addRemoteLabelOptions(p);
   addProgressOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
@@ -116,6 +117,9 @@ int runLabel(const std::vector<std::string>& args) {
   FastLabellerOptions lo;
   lo.threads = *threads;
   lo.stride = *stride;
+  auto floor = readFloorOptions(p);
+  if (!floor.isOk()) return reportError("label", floor.status());
+  lo.floor = *floor;
   auto labeller = FastLabeller::create(*forest, lo);
   if (!labeller.isOk()) return reportError("label", labeller.status());
   auto sources = openDatasets(p);

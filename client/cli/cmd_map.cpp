@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "cli/cli_util.h"
+#include "cli/floor_cli.h"
 #include "cli/map_options_cli.h"
 #include "cli/object_query_cli.h"
 #include "convert/maps.h"
@@ -71,6 +72,7 @@ int runFuse(const std::vector<std::string>& args) {
   addMapOptionFlags(p);  // the same flags as stream and sessions --create
   p.option("stride", "S", "label every S-th pixel (bilinear in between)", "1");
   p.option("threads", "N", "labelling threads, 0 = all cores", "0");
+  addFloorOptions(p);
   addProgressOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   for (const char* required : {"data", "model", "out"}) {
@@ -96,6 +98,9 @@ int runFuse(const std::vector<std::string>& args) {
   if (!stride.isOk()) return reportError(kCmd, stride.status());
   lo.threads = *threads;
   lo.stride = *stride;
+  auto floor = readFloorOptions(p);
+  if (!floor.isOk()) return reportError(kCmd, floor.status());
+  lo.floor = *floor;
   auto labeller = FastLabeller::create(*forest, lo);
   if (!labeller.isOk()) return reportError(kCmd, labeller.status());
   // Through the wire's MapOptions and its one conversion, so a flag means

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/floor_cli.h"
 #include "semmap/args/arg_parser.h"
 #include "semmap/datasets/frame_source.h"
 #include "semmap/datasets/frames_reader.h"
@@ -76,8 +77,16 @@ inline void addTrainOptions(ArgParser& p) {
            std::to_string(f.max_offset));
   p.option("max-region", "W", "maximum region extent per axis (px*m, or px)",
            std::to_string(f.max_region));
-  p.option("families", "F", "feature families: both, color or depth", "both");
+  p.option("families", "F",
+           "feature families: both, color, depth, or a comma list of color, depth, normal, "
+           "world-normal, height, curvature (e.g. both,normal,curvature; world-normal and "
+           "height need posed frames)",
+           "both");
+  p.option("normal-block", "PX",
+           "block (odd px) the normals and curvature of the geometric families are smoothed over",
+           std::to_string(f.normals.block_px));
   p.flag("unnormalized", "offsets in plain pixels (no 1/d(q) scaling; ablation)");
+  addFloorOptions(p);
   p.option("threads", "N", "worker threads, 0 = all cores", "0");
   p.flag("quiet", "no progress display");
 }
@@ -108,6 +117,8 @@ inline Result<TrainOptions> readTrainOptions(const ArgParser& p) {
   SEMMAP_ASSIGN_OR_RETURN(o.features.max_region, p.getInt("max-region"));
   SEMMAP_ASSIGN_OR_RETURN(o.features.families, parseFeatureFamilies(p.get("families")));
   o.features.depth_normalized = !p.flagSet("unnormalized");
+  SEMMAP_ASSIGN_OR_RETURN(o.features.normals.block_px, p.getInt("normal-block"));
+  SEMMAP_ASSIGN_OR_RETURN(o.floor, readFloorOptions(p));
   SEMMAP_ASSIGN_OR_RETURN(o.threads, p.getInt("threads"));
   o.show_progress = !p.flagSet("quiet");
   SEMMAP_RETURN_IF_ERROR(o.validate());

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "fast_labeller_kernels.h"
+#include "semmap/core/check.h"
 #include "semmap/core/parallel.h"
 
 namespace semmap {
@@ -48,7 +49,7 @@ Status FastLabellerOptions::validate() const {
     return invalidArgumentError("fast labeller simd: invalid value " +
                                 std::to_string(static_cast<int>(simd)));
   }
-  return okStatus();
+  return floor.validate();
 }
 
 namespace {
@@ -104,8 +105,8 @@ Result<CompiledForest> CompiledForest::compile(const RandomForest& forest) {
         dst.child = next_free;
         out.kinds_ |= 1u << static_cast<unsigned>(f.kind);
         dst.meta = static_cast<std::uint32_t>(f.kind) |
-                   (static_cast<std::uint32_t>(f.channel_u) << 2) |
-                   (static_cast<std::uint32_t>(f.channel_v) << 4);
+                   (static_cast<std::uint32_t>(f.channel_u) << kChannelUShift) |
+                   (static_cast<std::uint32_t>(f.channel_v) << kChannelVShift);
         queue.push_back(src.index);
         queue.push_back(src.index + 1);
         out.nodes_.emplace_back();
@@ -221,13 +222,15 @@ struct Lease {
 Result<ClassProbabilityImage> FastLabeller::label(const RgbdFrame& frame) const {
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
   Workspace& w = *lease.workspace;
-  SEMMAP_RETURN_IF_ERROR(w.image.assign(frame));
+  SEMMAP_RETURN_IF_ERROR(w.image.assign(frame, forest_->geometrySpec(options_.floor)));
   ClassProbabilityImage out = std::move(w.output);
   run(w.image, options_, w, out);
   return out;
 }
 
 ClassProbabilityImage FastLabeller::label(const FeatureImage& image) const {
+  const Status geometry = forest_->checkGeometry(image);
+  SEMMAP_CHECK(geometry.isOk()) << geometry.message();
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
   ClassProbabilityImage out = std::move(lease.workspace->output);
   run(image, options_, *lease.workspace, out);
@@ -237,6 +240,7 @@ ClassProbabilityImage FastLabeller::label(const FeatureImage& image) const {
 Result<ClassProbabilityImage> FastLabeller::label(const FeatureImage& image,
                                                   const FastLabellerOptions& options) const {
   SEMMAP_RETURN_IF_ERROR(options.validate());
+  SEMMAP_RETURN_IF_ERROR(forest_->checkGeometry(image));
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
   ClassProbabilityImage out = std::move(lease.workspace->output);
   run(image, options, *lease.workspace, out);
@@ -248,7 +252,7 @@ Result<ClassProbabilityImage> FastLabeller::label(const RgbdFrame& frame,
   SEMMAP_RETURN_IF_ERROR(options.validate());
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
   Workspace& w = *lease.workspace;
-  SEMMAP_RETURN_IF_ERROR(w.image.assign(frame));
+  SEMMAP_RETURN_IF_ERROR(w.image.assign(frame, forest_->geometrySpec(options.floor)));
   ClassProbabilityImage out = std::move(w.output);
   run(w.image, options, w, out);
   return out;
@@ -482,6 +486,8 @@ void FastLabeller::run(const FeatureImage& image, const FastLabellerOptions& opt
   view.integral_u32 = reinterpret_cast<const std::uint32_t*>(image.integral());
   view.integral_f64 = reinterpret_cast<const double*>(image.integral());
   view.image = &image;
+  for (int p = 0; p < kNumGeometryPlanes; ++p)
+    view.geometry[p] = image.geometry(static_cast<GeometryPlane>(p));
 
   std::vector<Scratch>& scratch = workspace.scratch;
   if (scratch.size() < static_cast<std::size_t>(threads))

@@ -162,6 +162,21 @@ struct Walker {
     return result;
   }
 
+  // Geometric probe (features.h, internal::pointGeometry): 0 for the zero
+  // channel, else the plane's value inside the image (the plane holds
+  // kInvalidProbeValue where undefined) and kInvalidProbeValue outside.
+  HWY_INLINE VF geometryProbe(FeatureKind kind, std::uint32_t channel, VI px, VI py) const {
+    if (channel == kZeroChannel) return hn::Zero(df);
+    const float* plane =
+        f.geometry[static_cast<int>(geometryPlaneOf(kind, static_cast<int>(channel)))];
+    if (plane == nullptr) return invalid_v;
+    const MI inside = hn::And(hn::And(hn::Gt(px, minus_one_i), hn::Lt(px, width_v)),
+                              hn::And(hn::Gt(py, minus_one_i), hn::Lt(py, height_v)));
+    const VI pixel = hn::IfThenElseZero(inside, hn::Add(hn::Mul(py, width_v), px));
+    const VF g = gather(df, plane, pixel);
+    return hn::IfThenElse(hn::RebindMask(df, inside), g, invalid_v);
+  }
+
   // Region probe for the lanes in `region_lanes`: mean depth (depth_lanes)
   // or mean of one Lab channel over the clipped w×h box centred on (px, py).
   HWY_INLINE VF regionProbe(MI region_lanes, MI depth_lanes, VI px, VI py, VI extents, VI channel,
@@ -402,12 +417,14 @@ struct Walker {
     const VI puy = probe(y, static_cast<float>(hi(nd.offset_u)), scale);
     const VI pvx = probe(x, static_cast<float>(lo(nd.offset_v)), scale);
     const VI pvy = probe(y, static_cast<float>(hi(nd.offset_v)), scale);
-    const VI channel_u = hn::Set(di, static_cast<std::int32_t>((nd.meta >> 2) & 3u));
-    const VI channel_v = hn::Set(di, static_cast<std::int32_t>((nd.meta >> 4) & 3u));
+    const std::uint32_t cu = (nd.meta >> CompiledForest::kChannelUShift) & 3u;
+    const std::uint32_t cv = (nd.meta >> CompiledForest::kChannelVShift) & 3u;
+    const VI channel_u = hn::Set(di, static_cast<std::int32_t>(cu));
+    const VI channel_v = hn::Set(di, static_cast<std::int32_t>(cv));
     const MI all = hn::Eq(zero_i, zero_i);
     const MI none = hn::Ne(zero_i, zero_i);
     VF value_u, value_v;
-    switch (nd.meta & 3u) {
+    switch (nd.meta & CompiledForest::kKindMask) {
       case 0:
         value_u = pointProbe(all, none, pux, puy, channel_u);
         value_v = pointProbe(all, none, pvx, pvy, channel_v);
@@ -430,7 +447,7 @@ struct Walker {
             regionProbe(all, all, pvx, pvy, hn::Set(di, static_cast<std::int32_t>(nd.extent_v)),
                         channel_v, scale);
         break;
-      default:
+      case 3:
         value_u =
             regionProbe(all, none, pux, puy, hn::Set(di, static_cast<std::int32_t>(nd.extent_u)),
                         channel_u, scale);
@@ -438,6 +455,12 @@ struct Walker {
             regionProbe(all, none, pvx, pvy, hn::Set(di, static_cast<std::int32_t>(nd.extent_v)),
                         channel_v, scale);
         break;
+      default: {  // the geometric kinds (4–7): one plane per probe, chosen per node
+        const auto kind = static_cast<FeatureKind>(nd.meta & CompiledForest::kKindMask);
+        value_u = geometryProbe(kind, cu, pux, puy);
+        value_v = geometryProbe(kind, cv, pvx, pvy);
+        break;
+      }
     }
     return hn::RebindMask(di, hn::Ge(hn::Sub(value_u, value_v), hn::Set(df, nd.threshold)));
   }

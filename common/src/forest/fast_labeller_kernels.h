@@ -37,6 +37,8 @@ struct FrameView {
   const double* integral_f64 = nullptr;    ///< the same as 3 doubles per cell ([0] = depth sum)
   const DepthCell* depth_cells = nullptr;  ///< the integral's depth and count (usesDepthCells)
   const FeatureImage* image = nullptr;     ///< for the rare lanes the SIMD path hands back
+  /// FeatureImage::geometry() per GeometryPlane (nullptr when absent).
+  const float* geometry[kNumGeometryPlanes] = {};
 };
 
 /// The node-queue arrays of findLeaves, kept by the caller so that a

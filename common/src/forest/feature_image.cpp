@@ -1,12 +1,268 @@
 #include "semmap/forest/feature_image.h"
 
 #include <algorithm>
+#include <cmath>
 #include <exception>
+#include <numbers>
 #include <string>
 
 #include <opencv2/imgproc.hpp>
 
+#include "semmap/forest/features.h"
+
 namespace semmap {
+
+Status FloorOptions::validate() const {
+  if (up_W.has_value() && !(up_W->allFinite() && up_W->norm() > 1e-9)) {
+    return invalidArgumentError("floor: the up axis must be a finite non-zero vector");
+  }
+  if (floor_height_m.has_value()) {
+    if (!up_W.has_value()) {
+      return invalidArgumentError("floor: a floor height needs the up axis it is measured along");
+    }
+    if (!std::isfinite(*floor_height_m)) {
+      return invalidArgumentError("floor: the floor height must be finite");
+    }
+  }
+  if (!(max_plane_angle_deg > 0.0 && max_plane_angle_deg < 90.0)) {
+    return invalidArgumentError("floor: max_plane_angle_deg must be in (0, 90), got " +
+                                std::to_string(max_plane_angle_deg));
+  }
+  return okStatus();
+}
+
+Status GeometrySpec::validate() const {
+  if ((planes & ~(kGeometryNormalCamera | kGeometryNormalWorld | kGeometryHeight |
+                  kGeometryVariation)) != 0) {
+    return invalidArgumentError("geometry: unknown plane bits " + std::to_string(planes));
+  }
+  SEMMAP_RETURN_IF_ERROR(normals.validate());
+  return floor.validate();
+}
+
+Result<FeatureImage> FeatureImage::create(const RgbdFrame& frame, const GeometrySpec& geometry) {
+  FeatureImage img;
+  SEMMAP_RETURN_IF_ERROR(img.assign(frame, geometry));
+  return img;
+}
+
+Status FeatureImage::assign(const RgbdFrame& frame, const GeometrySpec& geometry) {
+  SEMMAP_RETURN_IF_ERROR(assign(frame.color, frame.depth_m));
+  if (geometry.planes == 0) return okStatus();
+  const Status s = computeGeometry(frame, geometry);
+  if (!s.isOk()) {
+    width_ = 0;
+    height_ = 0;
+    geometry_planes_ = 0;
+  }
+  return s;
+}
+
+namespace {
+
+// The dominant plane's normal among the world normals (x, y, z planes; kInvalidProbeValue
+// where none): the mean of the normals in the most populated cell of a
+// 24 × 12 (azimuth × polar angle) histogram over the sphere, refined once
+// by the mean of the normals within `cos_max` of it. Every second pixel in
+// x and y: the histogram needs the shape of the distribution, not every
+// vote. std::nullopt when the frame has no normal.
+std::optional<Eigen::Vector3d> dominantNormal(const float* nx, const float* ny, const float* nz,
+                                              std::size_t w, std::size_t h, double cos_max) {
+  constexpr int kAz = 24, kPolar = 12;
+  std::vector<double> sums(static_cast<std::size_t>(kAz) * kPolar * 4, 0.0);
+  auto visit = [&](auto&& fn) {
+    for (std::size_t y = 0; y < h; y += 2) {
+      for (std::size_t x = 0; x < w; x += 2) {
+        const std::size_t i = y * w + x;
+        if (nx[i] >= kInvalidProbeValue) continue;
+        fn(Eigen::Vector3d(nx[i], ny[i], nz[i]));
+      }
+    }
+  };
+  visit([&](const Eigen::Vector3d& n) {
+    const double polar = std::acos(std::clamp(n.z(), -1.0, 1.0));
+    const double az = std::atan2(n.y(), n.x()) + std::numbers::pi;
+    const int pi = std::min(kPolar - 1, static_cast<int>(polar / std::numbers::pi * kPolar));
+    const int ai = std::min(kAz - 1, static_cast<int>(az / (2.0 * std::numbers::pi) * kAz));
+    double* cell = &sums[(static_cast<std::size_t>(pi) * kAz + ai) * 4];
+    cell[0] += n.x();
+    cell[1] += n.y();
+    cell[2] += n.z();
+    cell[3] += 1.0;
+  });
+  std::size_t best = 0;
+  for (std::size_t c = 1; c < sums.size() / 4; ++c)
+    if (sums[c * 4 + 3] > sums[best * 4 + 3]) best = c;
+  if (sums[best * 4 + 3] < 1.0) return std::nullopt;
+  Eigen::Vector3d up(sums[best * 4], sums[best * 4 + 1], sums[best * 4 + 2]);
+  if (!(up.norm() > 1e-9)) return std::nullopt;
+  up.normalize();
+  Eigen::Vector3d refined = Eigen::Vector3d::Zero();
+  visit([&](const Eigen::Vector3d& n) {
+    if (n.dot(up) >= cos_max) refined += n;
+  });
+  if (refined.norm() > 1e-9) up = refined.normalized();
+  return up;
+}
+
+}  // namespace
+
+Status FeatureImage::computeGeometry(const RgbdFrame& frame, const GeometrySpec& spec) {
+  SEMMAP_RETURN_IF_ERROR(spec.validate());
+  const int w = width_, h = height_;
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  if ((spec.planes & kGeometryWorldFrame) != 0 && !frame.T_W_C.has_value()) {
+    return invalidArgumentError(
+        "feature image: frame '" + frame.name +
+        "' has no pose T_W_C, but the forest's features need the world frame (world normal or "
+        "height above the floor); label pose-less frames with a camera-frame forest");
+  }
+  if (frame.camera.width() != w || frame.camera.height() != h) {
+    return invalidArgumentError(
+        "feature image: the geometric features need the frame's camera, "
+        "which is " +
+        std::to_string(frame.camera.width()) + "x" + std::to_string(frame.camera.height()) +
+        " for a " + std::to_string(w) + "x" + std::to_string(h) + " image");
+  }
+  const cv::Mat depth(h, w, CV_32FC1, depth_.data());
+  // Normals are needed by every group but the height, and by the floor
+  // estimate when the floor is not given.
+  const bool need_normals =
+      (spec.planes & (kGeometryNormalCamera | kGeometryNormalWorld | kGeometryVariation)) != 0 ||
+      ((spec.planes & kGeometryHeight) != 0 &&
+       !(spec.floor.up_W.has_value() && spec.floor.floor_height_m.has_value()));
+  NormalImages normals;
+  if (need_normals) {
+    SEMMAP_ASSIGN_OR_RETURN(normals,
+                            blockSmoothedNormalsAndVariation(depth, frame.camera, spec.normals));
+  }
+  const bool keep_camera = (spec.planes & kGeometryNormalCamera) != 0;
+  const bool keep_world = (spec.planes & kGeometryNormalWorld) != 0;
+  // World normals are needed for the world planes and the floor estimate.
+  const bool need_world_normals = need_normals && (keep_world || (spec.planes & kGeometryHeight));
+  auto plane = [&](GeometryPlane p) -> std::vector<float>& {
+    auto& v = planes_[static_cast<std::size_t>(p)];
+    v.resize(n);
+    return v;
+  };
+  if (keep_camera || need_world_normals) {
+    float* cx = plane(GeometryPlane::kNormalCameraX).data();
+    float* cy = plane(GeometryPlane::kNormalCameraY).data();
+    float* cz = plane(GeometryPlane::kNormalCameraZ).data();
+    for (int y = 0; y < h; ++y) {
+      const cv::Vec3f* row = normals.normals_C.ptr<cv::Vec3f>(y);
+      for (int x = 0; x < w; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * w + x;
+        const cv::Vec3f& v = row[x];
+        const bool ok = v[0] != 0.0f || v[1] != 0.0f || v[2] != 0.0f;
+        cx[i] = ok ? v[0] : kInvalidProbeValue;
+        cy[i] = ok ? v[1] : kInvalidProbeValue;
+        cz[i] = ok ? v[2] : kInvalidProbeValue;
+      }
+    }
+  }
+  if (need_world_normals) {
+    const Eigen::Matrix3f R_W_C = frame.T_W_C->rotation().cast<float>();
+    const float* cx = planes_[0].data();
+    const float* cy = planes_[1].data();
+    const float* cz = planes_[2].data();
+    float* wx = plane(GeometryPlane::kNormalWorldX).data();
+    float* wy = plane(GeometryPlane::kNormalWorldY).data();
+    float* wz = plane(GeometryPlane::kNormalWorldZ).data();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (cx[i] >= kInvalidProbeValue) {
+        wx[i] = wy[i] = wz[i] = kInvalidProbeValue;
+        continue;
+      }
+      const Eigen::Vector3f n_W = R_W_C * Eigen::Vector3f(cx[i], cy[i], cz[i]);
+      wx[i] = n_W.x();
+      wy[i] = n_W.y();
+      wz[i] = n_W.z();
+    }
+  }
+  if ((spec.planes & kGeometryVariation) != 0) {
+    float* var = plane(GeometryPlane::kVariation).data();
+    for (int y = 0; y < h; ++y) {
+      const float* row = normals.variation.ptr<float>(y);
+      for (int x = 0; x < w; ++x)
+        var[static_cast<std::size_t>(y) * w + x] = row[x] >= 0.0f ? row[x] : kInvalidProbeValue;
+    }
+  }
+  if ((spec.planes & kGeometryHeight) != 0) {
+    const double cos_max = std::cos(spec.floor.max_plane_angle_deg * std::numbers::pi / 180.0);
+    const float* wx = need_world_normals ? planes_[3].data() : nullptr;
+    const float* wy = need_world_normals ? planes_[4].data() : nullptr;
+    const float* wz = need_world_normals ? planes_[5].data() : nullptr;
+    Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+    if (spec.floor.up_W.has_value()) {
+      up = spec.floor.up_W->normalized();
+    } else {
+      const auto estimated = dominantNormal(wx, wy, wz, static_cast<std::size_t>(w),
+                                            static_cast<std::size_t>(h), cos_max);
+      if (estimated.has_value()) up = *estimated;
+    }
+    // Height of each pixel's point along up: up·(R p_C + t) = (Rᵀup)·p_C + up·t.
+    const Eigen::Isometry3d& T = *frame.T_W_C;
+    const Eigen::Vector3d up_C = T.rotation().transpose() * up;
+    const double offset = up.dot(T.translation());
+    float* height = plane(GeometryPlane::kHeight).data();
+    const PinholeCamera& cam = frame.camera;
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * w + x;
+        const float d = depth_[i];
+        if (!(d > 0.0f)) {
+          height[i] = kInvalidProbeValue;
+          continue;
+        }
+        height[i] = static_cast<float>(up_C.dot(cam.backProject(x, y, d)) + offset);
+      }
+    }
+    double floor = 0.0;
+    if (spec.floor.floor_height_m.has_value()) {
+      floor = *spec.floor.floor_height_m;
+    } else {
+      // The most populated 2 cm bin of the heights of the pixels facing up.
+      std::vector<std::pair<float, int>> up_facing;
+      for (std::size_t yy = 0; yy < static_cast<std::size_t>(h); yy += 2) {
+        for (std::size_t xx = 0; xx < static_cast<std::size_t>(w); xx += 2) {
+          const std::size_t i = yy * w + xx;
+          if (wx == nullptr || wx[i] >= kInvalidProbeValue || height[i] >= kInvalidProbeValue)
+            continue;
+          if (up.dot(Eigen::Vector3d(wx[i], wy[i], wz[i])) < cos_max) continue;
+          up_facing.emplace_back(height[i], static_cast<int>(std::floor(height[i] / 0.02f)));
+        }
+      }
+      if (!up_facing.empty()) {
+        std::sort(up_facing.begin(), up_facing.end(),
+                  [](const auto& a, const auto& b) { return a.second < b.second; });
+        std::size_t best_begin = 0, best_len = 0;
+        for (std::size_t i = 0; i < up_facing.size();) {
+          std::size_t j = i;
+          while (j < up_facing.size() && up_facing[j].second == up_facing[i].second) ++j;
+          if (j - i > best_len) {
+            best_len = j - i;
+            best_begin = i;
+          }
+          i = j;
+        }
+        std::vector<float> bin;
+        for (std::size_t i = best_begin; i < best_begin + best_len; ++i)
+          bin.push_back(up_facing[i].first);
+        std::nth_element(bin.begin(), bin.begin() + static_cast<std::ptrdiff_t>(bin.size() / 2),
+                         bin.end());
+        floor = bin[bin.size() / 2];
+      }
+    }
+    const auto floor_f = static_cast<float>(floor);
+    for (std::size_t i = 0; i < n; ++i)
+      if (height[i] < kInvalidProbeValue) height[i] -= floor_f;
+    up_W_ = up;
+    floor_height_m_ = floor;
+  }
+  geometry_planes_ = spec.planes;
+  return okStatus();
+}
 
 Result<FeatureImage> FeatureImage::create(const RgbdFrame& frame) {
   return create(frame.color, frame.depth_m);
@@ -25,6 +281,7 @@ Status FeatureImage::assign(const RgbdFrame& frame) {
 Status FeatureImage::assign(const cv::Mat& color_rgb, const cv::Mat& depth_m) {
   width_ = 0;
   height_ = 0;
+  geometry_planes_ = 0;
   if (color_rgb.empty() || color_rgb.type() != CV_8UC3) {
     return invalidArgumentError("feature image: colour must be a non-empty CV_8UC3 RGB image");
   }

@@ -17,6 +17,7 @@ namespace {
 //   u32 C; C × { u8 r, g, b; u16 len; name }; i32 ignore_value; u16 len; ignore name
 //   C × f32 prior
 //   u8 depth_normalized, u8 families, i32 max_offset, i32 max_region
+//   (version ≥ 3: i32 normal block_px, i32 normal step_px, f32 normal max_relative_jump)
 //   i32 num_trees, pixels_per_image, candidates_per_family, thresholds_per_feature,
 //       threshold_sample_pixels, min_support, max_depth; u8 sampling, class_weights, prior; u64
 //       seed
@@ -83,6 +84,18 @@ Result<RandomForest> decodePayload(Reader& r, std::uint32_t version) {
   fp.families = static_cast<FeatureFamilies>(families);
   fp.max_offset = max_offset;
   fp.max_region = max_region;
+  if (version >= 3) {
+    std::int32_t block = 0, step = 0;
+    SEMMAP_RETURN_IF_ERROR(r.get(block, "feature parameters"));
+    SEMMAP_RETURN_IF_ERROR(r.get(step, "feature parameters"));
+    SEMMAP_RETURN_IF_ERROR(r.get(fp.normals.max_relative_jump, "feature parameters"));
+    fp.normals.block_px = block;
+    fp.normals.step_px = step;
+  } else if (families > static_cast<std::uint8_t>(FeatureFamilies::kColorAndDepth)) {
+    return dataLossError(src + ": feature families " + std::to_string(families) + " in a version " +
+                         std::to_string(version) + " file");
+  }
+  const int kinds = version >= 3 ? kNumFeatureKinds : kNumThesisFeatureKinds;
 
   TreeTrainingParams tp;
   std::int32_t ints[7] = {};
@@ -154,7 +167,7 @@ Result<RandomForest> decodePayload(Reader& r, std::uint32_t version) {
       SEMMAP_RETURN_IF_ERROR(r.get(n.feature.hv, "node"));
       SEMMAP_RETURN_IF_ERROR(r.get(n.threshold, "node"));
       SEMMAP_RETURN_IF_ERROR(r.get(n.index, "node"));
-      if (kind >= kNumFeatureKinds)
+      if (kind >= kinds)
         return dataLossError(src + ": tree " + std::to_string(t) + ": unknown feature kind " +
                              std::to_string(kind));
       if (n.feature.reserved > ForestNode::kLeafMarker)
@@ -191,6 +204,9 @@ std::vector<std::uint8_t> serializeForest(const RandomForest& forest) {
   w.put<std::uint8_t>(static_cast<std::uint8_t>(fp.families));
   w.put<std::int32_t>(fp.max_offset);
   w.put<std::int32_t>(fp.max_region);
+  w.put<std::int32_t>(fp.normals.block_px);
+  w.put<std::int32_t>(fp.normals.step_px);
+  w.put(fp.normals.max_relative_jump);
   const TreeTrainingParams& tp = forest.trainingParams();
   for (int v :
        {tp.num_trees, tp.pixels_per_image, tp.candidates_per_family, tp.thresholds_per_feature,

@@ -12,7 +12,7 @@ Status LabellerOptions::validate() const {
     return invalidArgumentError("labeller threads: " + std::to_string(threads) +
                                 " outside [0, 1024]");
   }
-  return okStatus();
+  return floor.validate();
 }
 
 ForestLabeller::ForestLabeller(std::shared_ptr<const RandomForest> forest, LabellerOptions options)
@@ -21,12 +21,15 @@ ForestLabeller::ForestLabeller(std::shared_ptr<const RandomForest> forest, Label
 }
 
 Result<ClassProbabilityImage> ForestLabeller::label(const RgbdFrame& frame) const {
-  SEMMAP_ASSIGN_OR_RETURN(FeatureImage image, FeatureImage::create(frame));
+  SEMMAP_ASSIGN_OR_RETURN(FeatureImage image,
+                          FeatureImage::create(frame, forest_->geometrySpec(options_.floor)));
   return label(image);
 }
 
 ClassProbabilityImage ForestLabeller::label(const FeatureImage& image) const {
   const RandomForest& forest = *forest_;
+  const Status geometry = forest.checkGeometry(image);
+  SEMMAP_CHECK(geometry.isOk()) << geometry.message();
   const int w = image.width();
   const int h = image.height();
   const int num_classes = forest.numClasses();

@@ -23,7 +23,7 @@ Status TrainOptions::validate() const {
   SEMMAP_RETURN_IF_ERROR(trees.validate());
   if (threads < 0 || threads > 1024)
     return invalidArgumentError("threads: " + std::to_string(threads) + " outside [0, 1024]");
-  return okStatus();
+  return floor.validate();
 }
 
 TrainingData trainingDataFromFrames(std::vector<RgbdFrame> frames, ClassTable classes) {
@@ -250,6 +250,27 @@ class TreeBuilder {
     return f;
   }
 
+  // A geometric feature (issue 23): a point feature on the family's planes.
+  // channel_u is a real channel; channel_v is the zero channel with
+  // probability 1/(real + 1), so about half the height and curvature
+  // features test a value rather than a difference; half the u probes sit
+  // on the query pixel itself (where its own normal or height is read).
+  Feature drawGeometricFeature(FeatureKind kind) {
+    Feature f;
+    f.kind = kind;
+    const int real = geometricChannels(kind);
+    const int mo = opt_.features.max_offset;
+    f.ux = static_cast<std::int16_t>(uniformInt(rng_, -mo, mo));
+    f.uy = static_cast<std::int16_t>(uniformInt(rng_, -mo, mo));
+    f.vx = static_cast<std::int16_t>(uniformInt(rng_, -mo, mo));
+    f.vy = static_cast<std::int16_t>(uniformInt(rng_, -mo, mo));
+    if ((rng_() & 1u) != 0) f.ux = f.uy = 0;
+    f.channel_u = static_cast<std::uint8_t>(uniformInt(rng_, 0, real - 1));
+    const int cv = uniformInt(rng_, 0, real);
+    f.channel_v = static_cast<std::uint8_t>(cv == real ? kZeroChannel : cv);
+    return f;
+  }
+
   float value(const Feature& f, const Sample& s) const {
     return evaluateFeature(images_[s.image], f, s.x, s.y, s.scale);
   }
@@ -365,15 +386,32 @@ class TreeBuilder {
 
   Split findSplit(std::size_t begin, std::size_t end, const std::vector<double>& parent) {
     std::vector<Candidate> cands;
-    const bool use_color = opt_.features.families != FeatureFamilies::kDepth;
-    const bool use_depth = opt_.features.families != FeatureFamilies::kColor;
+    const bool use_color = hasFamily(opt_.features.families, FeatureFamilies::kColor);
+    const bool use_depth = hasFamily(opt_.features.families, FeatureFamilies::kDepth);
     // Candidates are drawn on this thread in a fixed order, so the forest
     // depends only on the seed.
+    // The thesis's families first, so a colour+depth forest draws exactly
+    // what it drew before the geometric families existed.
     for (int fam = 0; fam < 2; ++fam) {
       if ((fam == 0 && !use_color) || (fam == 1 && !use_depth)) continue;
       for (int k = 0; k < features_per_family_; ++k) {
         Candidate c;
         c.feature = drawFeature(fam == 0);
+        c.seed = rng_();
+        cands.push_back(c);
+      }
+    }
+    constexpr std::pair<FeatureFamilies, FeatureKind> kGeometric[] = {
+        {FeatureFamilies::kNormal, FeatureKind::kNormalPoint},
+        {FeatureFamilies::kWorldNormal, FeatureKind::kWorldNormalPoint},
+        {FeatureFamilies::kHeight, FeatureKind::kHeightPoint},
+        {FeatureFamilies::kCurvature, FeatureKind::kCurvaturePoint},
+    };
+    for (const auto& [family, kind] : kGeometric) {
+      if (!hasFamily(opt_.features.families, family)) continue;
+      for (int k = 0; k < features_per_family_; ++k) {
+        Candidate c;
+        c.feature = drawGeometricFeature(kind);
         c.seed = rng_();
         cands.push_back(c);
       }
@@ -526,6 +564,9 @@ Result<RandomForest> trainForest(const TrainingData& data, const TrainOptions& o
   std::mt19937_64 shuffle_rng(mixSeed(params.seed, 0x5eed));
   for (std::size_t i = perm.size(); i > 1; --i) std::swap(perm[i - 1], perm[shuffle_rng() % i]);
   const std::size_t T = static_cast<std::size_t>(params.num_trees);
+  // The geometry planes the families read, computed once per image.
+  const GeometrySpec geometry{geometryPlanesOf(options.features.families), options.features.normals,
+                              options.floor};
 
   std::vector<double> total_pixels(static_cast<std::size_t>(C), 0.0);
   std::vector<std::vector<TmpNode>> tmp_trees(T);
@@ -569,7 +610,7 @@ Result<RandomForest> trainForest(const TrainingData& data, const TrainOptions& o
           }
         }
       }
-      auto img = FeatureImage::create(*frame);
+      auto img = FeatureImage::create(*frame, geometry);
       if (!img.isOk()) {
         errors[k] = img.status().withContext("training image " + frame->name);
         return;

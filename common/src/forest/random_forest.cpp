@@ -24,11 +24,31 @@ std::string_view toString(FeatureKind kind) {
       return "depth-region";
     case FeatureKind::kColorRegion:
       return "color-region";
+    case FeatureKind::kNormalPoint:
+      return "normal-point";
+    case FeatureKind::kWorldNormalPoint:
+      return "world-normal-point";
+    case FeatureKind::kHeightPoint:
+      return "height-point";
+    case FeatureKind::kCurvaturePoint:
+      return "curvature-point";
   }
   return "unknown";
 }
 
-std::string_view toString(FeatureFamilies families) {
+namespace {
+struct FamilyName {
+  FeatureFamilies family;
+  const char* name;
+};
+constexpr FamilyName kFamilyNames[] = {
+    {FeatureFamilies::kColor, "color"},   {FeatureFamilies::kDepth, "depth"},
+    {FeatureFamilies::kNormal, "normal"}, {FeatureFamilies::kWorldNormal, "world-normal"},
+    {FeatureFamilies::kHeight, "height"}, {FeatureFamilies::kCurvature, "curvature"},
+};
+}  // namespace
+
+std::string toString(FeatureFamilies families) {
   switch (families) {
     case FeatureFamilies::kColor:
       return "color";
@@ -36,18 +56,71 @@ std::string_view toString(FeatureFamilies families) {
       return "depth";
     case FeatureFamilies::kColorAndDepth:
       return "both";
+    default:
+      break;
   }
-  return "unknown";
+  std::string out;
+  for (const FamilyName& f : kFamilyNames) {
+    if (!hasFamily(families, f.family)) continue;
+    if (!out.empty()) out += ',';
+    out += f.name;
+  }
+  return out.empty() ? "none" : out;
 }
 
 Result<FeatureFamilies> parseFeatureFamilies(std::string_view text) {
   const std::string t = lower(text);
-  if (t == "color" || t == "colour") return FeatureFamilies::kColor;
-  if (t == "depth") return FeatureFamilies::kDepth;
-  if (t == "both" || t == "color+depth" || t == "colour+depth")
-    return FeatureFamilies::kColorAndDepth;
-  return invalidArgumentError("feature families: expected color, depth or both, got '" +
-                              std::string(text) + "'");
+  unsigned bits = 0;
+  std::size_t start = 0;
+  while (start <= t.size()) {
+    const std::size_t end = t.find_first_of(",+", start);
+    const std::string token = t.substr(start, end == std::string::npos ? end : end - start);
+    unsigned bit = 0;
+    if (token == "color" || token == "colour")
+      bit = 1;
+    else if (token == "depth")
+      bit = 2;
+    else if (token == "both")
+      bit = 3;
+    for (const FamilyName& f : kFamilyNames)
+      if (token == f.name) bit = static_cast<unsigned>(f.family);
+    if (token == "world-normals" || token == "normal-world") bit = 8;
+    if (token == "normals") bit = 4;
+    if (bit == 0) {
+      return invalidArgumentError(
+          "feature families: expected color, depth, both or a list of color, depth, normal, "
+          "world-normal, height, curvature separated by ',' (e.g. both,normal,curvature), got '" +
+          std::string(text) + "'");
+    }
+    bits |= bit;
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  return static_cast<FeatureFamilies>(bits);
+}
+
+unsigned geometryPlanesOf(FeatureKind kind) {
+  switch (kind) {
+    case FeatureKind::kNormalPoint:
+      return kGeometryNormalCamera;
+    case FeatureKind::kWorldNormalPoint:
+      return kGeometryNormalWorld;
+    case FeatureKind::kHeightPoint:
+      return kGeometryHeight;
+    case FeatureKind::kCurvaturePoint:
+      return kGeometryVariation;
+    default:
+      return 0;
+  }
+}
+
+unsigned geometryPlanesOf(FeatureFamilies families) {
+  unsigned planes = 0;
+  if (hasFamily(families, FeatureFamilies::kNormal)) planes |= kGeometryNormalCamera;
+  if (hasFamily(families, FeatureFamilies::kWorldNormal)) planes |= kGeometryNormalWorld;
+  if (hasFamily(families, FeatureFamilies::kHeight)) planes |= kGeometryHeight;
+  if (hasFamily(families, FeatureFamilies::kCurvature)) planes |= kGeometryVariation;
+  return planes;
 }
 
 std::string_view toString(SamplingMode mode) {
@@ -83,11 +156,11 @@ Result<PriorMode> parsePriorMode(std::string_view text) {
 }
 
 Status FeatureParams::validate() const {
-  if (families != FeatureFamilies::kColor && families != FeatureFamilies::kDepth &&
-      families != FeatureFamilies::kColorAndDepth) {
-    return invalidArgumentError("feature families: invalid value " +
-                                std::to_string(static_cast<int>(families)));
+  const auto bits = static_cast<unsigned>(families);
+  if (bits == 0 || (bits & ~kAllFeatureFamilyBits) != 0) {
+    return invalidArgumentError("feature families: invalid value " + std::to_string(bits));
   }
+  SEMMAP_RETURN_IF_ERROR(normals.validate().withContext("feature normals"));
   if (max_offset < 0 || max_offset > kMaxOffsetLimit) {
     return invalidArgumentError("max_offset: " + std::to_string(max_offset) + " outside [0, " +
                                 std::to_string(kMaxOffsetLimit) + "]");
@@ -176,8 +249,14 @@ Status validateTree(const DecisionTree& tree, int t, int num_classes) {
       return invalidArgumentError(at + ": unknown feature kind " +
                                   std::to_string(static_cast<int>(f.kind)));
     }
-    if (f.channel_u > 2 || f.channel_v > 2)
+    if (isGeometricKind(f.kind)) {
+      const int real = geometricChannels(f.kind);
+      auto ok = [&](std::uint8_t c) { return c < real || c == kZeroChannel; };
+      if (!ok(f.channel_u) || !ok(f.channel_v))
+        return invalidArgumentError(at + ": geometric channel out of range");
+    } else if (f.channel_u > 2 || f.channel_v > 2) {
       return invalidArgumentError(at + ": colour channel out of range");
+    }
     if (f.wu < 1 || f.hu < 1 || f.wv < 1 || f.hv < 1)
       return invalidArgumentError(at + ": region extent 0");
     if (!std::isfinite(node.threshold)) return invalidArgumentError(at + ": threshold not finite");
@@ -246,7 +325,19 @@ Result<RandomForest> RandomForest::create(ClassTable classes, std::vector<float>
   f.training_ = training;
   f.stats_ = stats;
   f.trees_ = std::move(trees);
+  for (const DecisionTree& tree : f.trees_)
+    for (const ForestNode& node : tree.nodes)
+      if (!node.isLeaf()) f.geometry_planes_ |= geometryPlanesOf(node.feature.kind);
   return f;
+}
+
+Status RandomForest::checkGeometry(const FeatureImage& image) const {
+  if (image.hasGeometry(geometry_planes_)) return okStatus();
+  return invalidArgumentError(
+      "forest labelling: the forest's geometric features need geometry planes " +
+      std::to_string(geometry_planes_) + " but the feature image has " +
+      std::to_string(image.geometryPlanes()) +
+      " (build it with FeatureImage::assign(frame, forest.geometrySpec(...)))");
 }
 
 std::uint32_t RandomForest::findLeaf(int t, const FeatureImage& image, int x, int y,

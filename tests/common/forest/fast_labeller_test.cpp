@@ -13,6 +13,7 @@
 #include <hwy/targets.h>
 
 #include "common/forest/forest_test_util.h"
+#include "common/forest/geometry_test.h"
 #include "common/forest/random_forest_gen.h"
 #include "semmap/core/check.h"
 #include "semmap/datasets/frame_source.h"
@@ -157,6 +158,149 @@ TEST(FastLabeller, MatchesReferenceOnTrainedForest) {
     const FeatureImage image = featureImage(testing::toyFrame(64, 48, s));
     expectIdentical(reference(forest, image), fast.label(image),
                     "trained, frame seed " + std::to_string(s));
+  }
+}
+
+// The geometric kinds (issue 23): random forests over all eight kinds on
+// posed frames with every geometry plane, on every compiled target, both
+// gather paths, normalised and not, at strides 1 (against the reference)
+// and 2 (against the baseline path).
+TEST(FastLabeller, GeometricKindsMatchReferenceBitForBit) {
+  std::vector<RgbdFrame> frames = {testing::floorFrame(0.2, 1.7, 0.5, 70, 90, 60, 75),
+                                   testing::floorFrame(0.0, 1.2, 0.3, 10, 60, 30, 90)};
+  RgbdFrame noisy = testing::randomFrame(160, 120, 3, 8);
+  noisy.camera = testing::geometryCamera();
+  noisy.T_W_C = frames[0].T_W_C;
+  frames.push_back(noisy);
+  GeometrySpec spec;
+  spec.planes = kGeometryNormalCamera | kGeometryNormalWorld | kGeometryHeight | kGeometryVariation;
+  std::uint64_t seed = 300;
+  int geometric_nodes = 0;
+  const std::vector<std::int64_t> targets = hwy::SupportedAndGeneratedTargets();
+  for (const RgbdFrame& frame : frames) {
+    auto image = FeatureImage::create(frame, spec);
+    ASSERT_OK(image.status());
+    for (bool normalized : {true, false}) {
+      RandomForestSpec rs;
+      rs.geometric = true;
+      rs.seed = seed++;
+      rs.depth_normalized = normalized;
+      rs.max_offset = normalized ? 70 : 40;
+      rs.max_depth = 9;
+      const auto forest = randomForest(rs, {&*image});
+      for (const DecisionTree& tree : forest->trees())
+        for (const ForestNode& n : tree.nodes)
+          geometric_nodes += !n.isLeaf() && isGeometricKind(n.feature.kind) ? 1 : 0;
+      EXPECT_EQ(forest->geometryPlanes(), spec.planes);
+      const ClassProbabilityImage expected = reference(forest, *image);
+      const std::string what = frame.name + " seed " + std::to_string(rs.seed);
+      for (std::int64_t target : targets) {
+        hwy::SetSupportedTargetsForTest(target);
+        for (GatherPath gather : {GatherPath::kHardware, GatherPath::kScalarLoads}) {
+          FastLabellerOptions options;
+          options.gather = gather;
+          expectIdentical(expected, fastLabeller(forest, options).label(*image),
+                          what + " " + FastLabeller::simdTargetName());
+        }
+      }
+      hwy::SetSupportedTargetsForTest(0);
+      FastLabellerOptions strided;
+      strided.stride = 2;
+      auto fast2 = fastLabeller(forest, strided).label(*image, strided);
+      strided.simd = SimdPath::kBaseline;
+      auto base2 = fastLabeller(forest, strided).label(*image, strided);
+      ASSERT_OK(fast2.status());
+      ASSERT_OK(base2.status());
+      expectIdentical(*base2, *fast2, what + " stride 2");
+      // From the frame: the labeller computes the planes itself.
+      auto from_frame = fastLabeller(forest).label(frame);
+      ASSERT_OK(from_frame.status());
+      expectIdentical(expected, *from_frame, what + " from the frame");
+    }
+  }
+  EXPECT_GT(geometric_nodes, 100) << "the forests must exercise the new kinds";
+}
+
+// A forest with world-frame features refuses a pose-less frame with a clear
+// error; one with camera-frame features only labels it; a colour+depth
+// forest never computes geometry (a frame without a usable camera works).
+TEST(FastLabeller, PoseLessFramesAndGeometryCost) {
+  RgbdFrame frame = testing::floorFrame(0.2, 1.7, 0.5, 70, 90, 60, 75);
+  GeometrySpec all;
+  all.planes = kGeometryNormalCamera | kGeometryNormalWorld | kGeometryHeight | kGeometryVariation;
+  auto image = FeatureImage::create(frame, all);
+  ASSERT_OK(image.status());
+  RandomForestSpec rs;
+  rs.geometric = true;
+  rs.seed = 77;
+  const auto world_forest = randomForest(rs, {&*image});
+  ASSERT_NE(world_forest->geometryPlanes() & kGeometryWorldFrame, 0u);
+  RgbdFrame unposed = frame;
+  unposed.T_W_C.reset();
+  auto refused = fastLabeller(world_forest).label(unposed);
+  ASSERT_EQ(refused.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(refused.status().message().find("no pose"), std::string::npos) << refused.status();
+  auto refused_ref = ForestLabeller(world_forest).label(unposed);
+  EXPECT_EQ(refused_ref.status().code(), StatusCode::kInvalidArgument);
+  // A feature image without the planes is refused by the checked entry point.
+  const FeatureImage plain = featureImage(frame);
+  EXPECT_STATUS_CODE(fastLabeller(world_forest).label(plain, FastLabellerOptions{}).status(),
+                     StatusCode::kInvalidArgument);
+
+  // Camera-frame geometric kinds only: rewrite the world kinds as camera ones.
+  std::vector<DecisionTree> trees = world_forest->trees();
+  for (DecisionTree& tree : trees) {
+    for (ForestNode& n : tree.nodes) {
+      if (n.isLeaf()) continue;
+      if (n.feature.kind == FeatureKind::kWorldNormalPoint)
+        n.feature.kind = FeatureKind::kNormalPoint;
+      if (n.feature.kind == FeatureKind::kHeightPoint)
+        n.feature.kind = FeatureKind::kCurvaturePoint;
+    }
+  }
+  auto camera_only = RandomForest::create(
+      world_forest->classes(), world_forest->prior(), world_forest->featureParams(),
+      world_forest->trainingParams(), world_forest->trainingStats(), std::move(trees));
+  ASSERT_OK(camera_only.status());
+  const auto camera_forest = std::make_shared<const RandomForest>(std::move(camera_only).value());
+  EXPECT_EQ(camera_forest->geometryPlanes() & kGeometryWorldFrame, 0u);
+  auto labelled = fastLabeller(camera_forest).label(unposed);
+  ASSERT_OK(labelled.status());
+  auto labelled_ref = ForestLabeller(camera_forest).label(unposed);
+  ASSERT_OK(labelled_ref.status());
+  expectIdentical(*labelled_ref, *labelled, "camera-frame kinds on a pose-less frame");
+
+  // The thesis's kinds: no geometry, so no camera is needed at all.
+  RandomForestSpec thesis;
+  thesis.seed = 78;
+  const auto thesis_forest = randomForest(thesis, {&plain});
+  EXPECT_EQ(thesis_forest->geometryPlanes(), 0u);
+  unposed.camera = PinholeCamera{};
+  auto thesis_labelled = fastLabeller(thesis_forest).label(unposed);
+  ASSERT_OK(thesis_labelled.status());
+  expectIdentical(reference(thesis_forest, plain), *thesis_labelled, "thesis kinds");
+}
+
+// A trained forest with every family on posed frames uses the new kinds and
+// labels like the reference.
+TEST(FastLabeller, TrainedGeometricForestMatchesReference) {
+  std::vector<RgbdFrame> train;
+  for (int k = 0; k < 4; ++k)
+    train.push_back(testing::floorFrame(0.1 * k, 1.5 + 0.1 * k, 0.3 + 0.1 * k, 20 + 10 * k,
+                                        70 + 10 * k, 30, 80));
+  TrainOptions options = testing::smallTrainOptions();
+  options.trees.num_trees = 2;
+  options.features.families =
+      parseFeatureFamilies("both,normal,world-normal,height,curvature").value();
+  options.features.normals.block_px = 7;
+  auto trained = trainForest(trainingDataFromFrames(train, testing::toyClasses(2)), options);
+  ASSERT_OK(trained.status());
+  const auto forest = std::make_shared<const RandomForest>(std::move(trained).value());
+  EXPECT_NE(forest->geometryPlanes(), 0u) << "a box on a floor is a height split";
+  for (const RgbdFrame& frame : train) {
+    auto image = FeatureImage::create(frame, forest->geometrySpec());
+    ASSERT_OK(image.status());
+    expectIdentical(reference(forest, *image), fastLabeller(forest).label(*image), "trained");
   }
 }
 

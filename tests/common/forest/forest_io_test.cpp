@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "forest_test_util.h"
+#include "semmap/core/check.h"
 #include "semmap/forest/forest_io.h"
 #include "semmap/forest/forest_labeller.h"
 #include "testing/test_util.h"
@@ -21,6 +22,8 @@ using testing::toyClasses;
 using testing::toyFrame;
 
 constexpr std::size_t kHeaderBytes = 20;  // magic, version, payload size
+// The labelling hash of tiny_v3.forest (FormatThreeFileWithGeometricKindsLoads).
+constexpr std::uint64_t kTinyV3Hash = 0x641e72186183ff6cull;
 
 // The small forest's training, run afresh each call (fixed data and seed).
 Result<RandomForest> trainSmallForest() {
@@ -134,14 +137,122 @@ TEST(ForestIoTest, FormatOneFilesStillLoad) {
   EXPECT_EQ((*forest)->numClasses(), 5);
   EXPECT_EQ((*forest)->trainingStats().num_samples, 800u);
   EXPECT_GT((*forest)->trainingStats().training_time_s, 0.0);
-  // Written again it is format 2 and loads as the same forest.
-  const std::vector<std::uint8_t> v2 = serializeForest(**forest);
-  std::memcpy(&version, v2.data() + 8, 4);
+  // Written again it is the current format and loads as the same forest.
+  const std::vector<std::uint8_t> v3 = serializeForest(**forest);
+  std::memcpy(&version, v3.data() + 8, 4);
   EXPECT_EQ(version, kForestFormatVersion);
-  EXPECT_EQ(v2.size(), bytes.size() - 8) << "format 2 is format 1 without the 8-byte time";
-  auto back = deserializeForest(v2);
+  // Format 2 is format 1 without the 8-byte time; format 3 adds 12 bytes
+  // of normal options.
+  EXPECT_EQ(v3.size(), bytes.size() - 8 + 12);
+  auto back = deserializeForest(v3);
   ASSERT_OK(back.status());
   EXPECT_TRUE(*back == **forest);
+}
+
+std::vector<std::uint8_t> readBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+}
+
+std::uint64_t labellingHash(const std::shared_ptr<const RandomForest>& forest,
+                            const RgbdFrame& frame) {
+  auto labelled = ForestLabeller(forest).label(frame);
+  SEMMAP_CHECK(labelled.isOk()) << labelled.status().toString();
+  return fnv1a64(reinterpret_cast<const std::uint8_t*>(labelled->probabilities.data()),
+                 labelled->probabilities.size() * sizeof(float));
+}
+
+// Issue 23 bumped the format to 3. The checked-in files of formats 1 and 2
+// (tiny_v2.forest: the tiny_v1 command above, run at commit 39e512e) label
+// a fixed frame exactly as the build before the bump did: the FNV-1a hash
+// of the probabilities was printed by that build.
+TEST(ForestIoTest, OlderFormatsLabelExactlyAsBefore) {
+  constexpr std::uint64_t kHashBeforeFormat3 = 0xe8a2d2069e6cf29dull;
+  const RgbdFrame frame = toyFrame(160, 120, 77);
+  for (std::uint32_t v : {1u, 2u}) {
+    const std::string path =
+        SEMMAP_SOURCE_DIR "/tests/common/forest/testdata/tiny_v" + std::to_string(v) + ".forest";
+    const std::vector<std::uint8_t> bytes = readBytes(path);
+    ASSERT_GT(bytes.size(), kHeaderBytes) << path;
+    std::uint32_t version = 0;
+    std::memcpy(&version, bytes.data() + 8, 4);
+    ASSERT_EQ(version, v);
+    auto forest = loadForest(path);
+    ASSERT_OK(forest.status());
+    EXPECT_EQ((*forest)->geometryPlanes(), 0u);
+    EXPECT_EQ((*forest)->featureParams().normals, NormalOptions{});
+    EXPECT_EQ(labellingHash(*forest, frame), kHashBeforeFormat3) << path;
+  }
+}
+
+// A checked-in format-3 model with the geometric families
+// (tests/common/forest/testdata/tiny_v3.forest, written by `semmap train
+// --data <synth 4 frames 160x120 seed 3> --trees 2 --pixels 200 --max-depth
+// 4 --candidates 10 --min-support 5 --seed 5 --families
+// both,normal,world-normal,height,curvature --normal-block 9`) loads and
+// labels as it did when it was written.
+TEST(ForestIoTest, FormatThreeFileWithGeometricKindsLoads) {
+  const std::string path = SEMMAP_SOURCE_DIR "/tests/common/forest/testdata/tiny_v3.forest";
+  const std::vector<std::uint8_t> bytes = readBytes(path);
+  ASSERT_GT(bytes.size(), kHeaderBytes);
+  std::uint32_t version = 0;
+  std::memcpy(&version, bytes.data() + 8, 4);
+  ASSERT_EQ(version, 3u);
+  auto forest = loadForest(path);
+  ASSERT_OK(forest.status());
+  EXPECT_EQ((*forest)->featureParams().normals.block_px, 9);
+  EXPECT_EQ(toString((*forest)->featureParams().families),
+            "color,depth,normal,world-normal,height,curvature");
+  EXPECT_NE((*forest)->geometryPlanes(), 0u);
+  EXPECT_EQ(serializeForest(**forest), bytes) << "rewritten byte for byte";
+  RgbdFrame frame = toyFrame(160, 120, 77);
+  Eigen::Isometry3d T_W_C = Eigen::Isometry3d::Identity();
+  T_W_C.translation() = Eigen::Vector3d(0.1, 0.2, 1.0);
+  frame.T_W_C = T_W_C;
+  LabellerOptions o;
+  o.floor.up_W = Eigen::Vector3d(0.0, -1.0, 0.0);
+  o.floor.floor_height_m = -1.5;
+  auto labelled = ForestLabeller(*forest, o).label(frame);
+  ASSERT_OK(labelled.status());
+  const std::uint64_t hash =
+      fnv1a64(reinterpret_cast<const std::uint8_t*>(labelled->probabilities.data()),
+              labelled->probabilities.size() * sizeof(float));
+  EXPECT_EQ(hash, kTinyV3Hash) << std::hex << hash;
+}
+
+// A forest with every geometric kind round-trips exactly; format 2 readers'
+// limits still hold for format 2 files (no geometric kind in them).
+TEST(ForestIoTest, GeometricForestRoundTripsAndOldFormatsRejectNewKinds) {
+  TrainOptions o = smallTrainOptions();
+  o.trees.max_depth = 5;
+  o.features.families = parseFeatureFamilies("both,normal,curvature").value();
+  o.features.normals.block_px = 7;
+  o.features.normals.step_px = 1;
+  std::vector<RgbdFrame> frames;
+  for (int i = 0; i < 4; ++i)
+    frames.push_back(toyFrame(48, 36, 60 + static_cast<std::uint64_t>(i)));
+  auto trained = trainForest(trainingDataFromFrames(frames, toyClasses(3)), o);
+  ASSERT_OK(trained.status());
+  bool geometric = false;
+  for (const DecisionTree& tree : trained->trees())
+    for (const ForestNode& n : tree.nodes)
+      geometric |= !n.isLeaf() && isGeometricKind(n.feature.kind);
+  ASSERT_TRUE(geometric) << "the test needs a forest with the new kinds";
+  std::vector<std::uint8_t> bytes = serializeForest(*trained);
+  auto back = deserializeForest(bytes);
+  ASSERT_OK(back.status());
+  EXPECT_TRUE(*back == *trained);
+  EXPECT_EQ(back->featureParams().normals.step_px, 1);
+  const RgbdFrame frame = toyFrame(48, 36, 99);
+  auto shared = std::make_shared<const RandomForest>(*trained);
+  auto loaded = std::make_shared<const RandomForest>(std::move(back).value());
+  EXPECT_EQ(labellingHash(shared, frame), labellingHash(loaded, frame));
+  // The same bytes claiming format 2 cannot carry the new families.
+  std::uint32_t two = 2;
+  std::memcpy(bytes.data() + 8, &two, 4);
+  const Status s = deserializeForest(bytes).status();
+  EXPECT_TRUE(isCleanError(s)) << s;
 }
 
 TEST(ForestIoTest, WrongVersionSaysSo) {

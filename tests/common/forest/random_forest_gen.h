@@ -32,6 +32,9 @@ struct RandomForestSpec {
   /// sampled feature value (exercises the invalid-probe constant).
   double wild_threshold_probability = 0.05;
   std::uint64_t seed = 1;
+  /// Draw the geometric kinds (4–7) too; the sample images must then hold
+  /// every geometry plane.
+  bool geometric = false;
 };
 
 /// `n` classes named "background", "class1", "class2", ... coloured
@@ -76,10 +79,16 @@ inline Result<RandomForest> makeRandomForest(const RandomForestSpec& spec,
 
   auto randomFeature = [&]() {
     Feature f;
-    f.kind = static_cast<FeatureKind>(uniform(0, 3));
+    f.kind = static_cast<FeatureKind>(uniform(0, spec.geometric ? kNumFeatureKinds - 1 : 3));
     if (isColorKind(f.kind)) {
       f.channel_u = static_cast<std::uint8_t>(uniform(0, 2));
       f.channel_v = static_cast<std::uint8_t>(uniform(0, 2));
+    } else if (isGeometricKind(f.kind)) {
+      const int real = geometricChannels(f.kind);
+      const int cu = uniform(0, real);
+      const int cv = uniform(0, real);
+      f.channel_u = static_cast<std::uint8_t>(cu == real ? kZeroChannel : cu);
+      f.channel_v = static_cast<std::uint8_t>(cv == real ? kZeroChannel : cv);
     }
     f.ux = static_cast<std::int16_t>(uniform(-spec.max_offset, spec.max_offset));
     f.uy = static_cast<std::int16_t>(uniform(-spec.max_offset, spec.max_offset));

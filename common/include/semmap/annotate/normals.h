@@ -1,50 +1,13 @@
 #pragma once
 
-#include <opencv2/core.hpp>
-
-#include "semmap/camera/pinhole_camera.h"
-#include "semmap/core/result.h"
+// The annotation tool uses the project's one normal implementation
+// (semmap/camera/normals.h), shared with the forest's geometric features.
+#include "semmap/camera/normals.h"
 
 namespace semmap::annotate {
 
-/// Options of blockSmoothedNormals().
-struct NormalOptions {
-  /// The thesis smooths normals over blocks of 25 pixels (4.1.1, tool 2).
-  static constexpr int kDefaultBlockPx = 25;
-  static constexpr int kDefaultStepPx = 2;
-  static constexpr float kDefaultMaxRelativeJump = 0.05f;
-
-  /// Side of the square window (pixels, odd, 1..255) over which the raw
-  /// normals are averaged. 1 = no smoothing.
-  int block_px = kDefaultBlockPx;
-  /// Half-distance of the central differences that give the raw normal
-  /// (pixels, 1..16): a larger step averages out Kinect depth quantisation.
-  int step_px = kDefaultStepPx;
-  /// A raw normal is dropped when any of its four neighbours differs from
-  /// the centre depth by more than this fraction of it (a depth edge, where
-  /// the "surface" spans two objects).
-  float max_relative_jump = kDefaultMaxRelativeJump;
-
-  Status validate() const;
-};
-
-/// Camera-frame points of a depth image: CV_32FC3 p_C = backProject(u, v,
-/// d) (distortion included), (0, 0, 0) where depth is invalid. `depth_m` is
-/// CV_32FC1 metres, 0 = invalid, of the camera's size; kInvalidArgument
-/// otherwise.
-Result<cv::Mat> pointImage(const cv::Mat& depth_m, const PinholeCamera& camera);
-
-/// Per-pixel surface normals in the camera frame, smoothed over a block:
-/// the raw normal of a pixel is the cross product of the central
-/// differences of its back-projected neighbours step_px away (unit length,
-/// dropped at depth edges and where a neighbour has no depth); the result
-/// is the normalised mean of the raw normals in the block_px × block_px
-/// window around the pixel (an integral image, so the cost does not depend
-/// on the block). CV_32FC3, unit length and facing the camera (n·p_C < 0),
-/// (0, 0, 0) where the pixel has no depth or its window holds no raw normal.
-/// Used by the annotation tool's plane extraction and as the forest's
-/// normal feature. Pure function; thread safe.
-Result<cv::Mat> blockSmoothedNormals(const cv::Mat& depth_m, const PinholeCamera& camera,
-                                     const NormalOptions& options = {});
+using semmap::blockSmoothedNormals;
+using semmap::NormalOptions;
+using semmap::pointImage;
 
 }  // namespace semmap::annotate

@@ -52,6 +52,9 @@ struct FastLabellerOptions {
   int rows_per_band = kDefaultRowsPerBand;
   SimdPath simd = SimdPath::kAuto;
   GatherPath gather = GatherPath::kAuto;
+  /// The floor for a forest with height features (the session's; unset:
+  /// estimated per frame, see FloorOptions). Unused by other forests.
+  FloorOptions floor;
 
   Status validate() const;
 };
@@ -64,8 +67,8 @@ struct FastLabellerOptions {
 class CompiledForest {
  public:
   /// One node. Offsets and extents are packed as 16-bit pairs (x low, y
-  /// high) so one 32-bit gather reads both; `meta` holds kind (bits 0–1),
-  /// channel_u (2–3), channel_v (4–5) and the leaf flag (bit 8).
+  /// high) so one 32-bit gather reads both; `meta` holds kind (bits 0–2),
+  /// channel_u (3–4), channel_v (5–6) and the leaf flag (bit 8).
   struct alignas(32) Node {
     std::int32_t offset_u = 0;
     std::int32_t offset_v = 0;
@@ -78,6 +81,9 @@ class CompiledForest {
   };
   static_assert(sizeof(Node) == 32);
   static constexpr std::uint32_t kLeafFlag = 1u << 8;
+  static constexpr std::uint32_t kKindMask = 7u;
+  static constexpr unsigned kChannelUShift = 3;
+  static constexpr unsigned kChannelVShift = 5;
 
   /// Gather indices are node·8 + field in 32-bit signed lanes.
   static constexpr std::size_t kMaxNodes = (std::size_t{1} << 28) - 1;
@@ -144,11 +150,16 @@ class FastLabeller {
   const FastLabellerOptions& options() const { return options_; }
 
   /// kInvalidArgument when the frame lacks colour or depth or they differ
-  /// in size (from FeatureImage::create).
+  /// in size (from FeatureImage::create), or the forest has world-frame
+  /// features (world normal, height) and the frame has no pose T_W_C. The
+  /// geometry planes are computed only when the forest reads them.
   Result<ClassProbabilityImage> label(const RgbdFrame& frame) const;
+  /// `image` must hold the forest's geometry planes (checked: a programmer
+  /// error otherwise; see RandomForest::geometrySpec()).
   ClassProbabilityImage label(const FeatureImage& image) const;
   /// The same with other options for this call only (e.g. a session's own
-  /// stride or thread count); kInvalidArgument when they are invalid.
+  /// stride or thread count); kInvalidArgument when they are invalid or
+  /// `image` lacks the forest's geometry planes.
   Result<ClassProbabilityImage> label(const FeatureImage& image,
                                       const FastLabellerOptions& options) const;
   /// From a frame with per-call options: the preprocessing goes into a

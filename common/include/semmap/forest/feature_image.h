@@ -1,10 +1,14 @@
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include "semmap/camera/normals.h"
 #include "semmap/camera/rgbd_frame.h"
 #include "semmap/core/result.h"
 
@@ -31,6 +35,63 @@ struct BoxSums {
   std::uint32_t lab[3] = {0, 0, 0};
 };
 
+/// The per-pixel geometry planes of a FeatureImage that the geometric
+/// feature kinds read (issue 23): float images, row-major, holding
+/// kInvalidProbeValue (features.h) wherever the value is undefined.
+enum class GeometryPlane : std::uint8_t {
+  kNormalCameraX = 0,  ///< block-smoothed unit normal, camera frame (x, y, z)
+  kNormalCameraY = 1,
+  kNormalCameraZ = 2,
+  kNormalWorldX = 3,  ///< the same normal rotated into the world frame by T_W_C
+  kNormalWorldY = 4,
+  kNormalWorldZ = 5,
+  kHeight = 6,     ///< metres above the floor along the world up axis
+  kVariation = 7,  ///< normal variation 1 − |mean normal| of the block (NormalImages)
+};
+inline constexpr int kNumGeometryPlanes = 8;
+
+/// Bit masks of GeometryImages: which groups of planes to compute.
+inline constexpr unsigned kGeometryNormalCamera = 1u;  ///< planes 0–2
+inline constexpr unsigned kGeometryNormalWorld = 2u;   ///< planes 3–5 (needs T_W_C)
+inline constexpr unsigned kGeometryHeight = 4u;        ///< plane 6 (needs T_W_C)
+inline constexpr unsigned kGeometryVariation = 8u;     ///< plane 7
+inline constexpr unsigned kGeometryWorldFrame = kGeometryNormalWorld | kGeometryHeight;
+
+/// Where the floor is, for the height-above-floor plane. Values the
+/// session or dataset knows are given; what is left unset is estimated on
+/// every frame from its dominant plane: the up axis as the mean world
+/// normal of the most populated cell of a histogram of the frame's
+/// block-smoothed normals over the sphere (the normals face the camera, so
+/// a floor or table seen from above gives "up"), and the floor height as
+/// the median up-coordinate of the points of the most populated 2 cm
+/// height bin among the pixels whose normal lies within
+/// `max_plane_angle_deg` of up. In a tabletop view the dominant plane is
+/// the table, so heights are then "above the table": consistent within a
+/// sequence as long as the same surface dominates. Give both values when
+/// they are known (a mapped room, a robot's base frame).
+struct FloorOptions {
+  static constexpr double kDefaultMaxPlaneAngleDeg = 15.0;
+
+  /// The world's up axis (world frame, normalised on use; non-zero).
+  std::optional<Eigen::Vector3d> up_W;
+  /// The floor's height: floor points p_W satisfy up_W·p_W = floor_height_m
+  /// (metres, world frame). Needs up_W.
+  std::optional<double> floor_height_m;
+  /// Normals within this angle of up count as the plane (degrees, (0, 90)).
+  double max_plane_angle_deg = kDefaultMaxPlaneAngleDeg;
+
+  Status validate() const;
+};
+
+/// What FeatureImage::assign computes beyond colour and depth.
+struct GeometrySpec {
+  unsigned planes = 0;  ///< kGeometry* bits; 0 = no geometry (the thesis's features)
+  NormalOptions normals;
+  FloorOptions floor;
+
+  Status validate() const;
+};
+
 /// The per-frame preprocessing every forest labeller and the trainer share:
 /// the colour converted to CIE Lab and the 5-channel integral image
 /// (L, a, b, depth with invalid = 0, valid count), plus the depth image.
@@ -55,6 +116,12 @@ class FeatureImage {
   /// larger than kMaxFeatureImagePixels.
   static Result<FeatureImage> create(const RgbdFrame& frame);
   static Result<FeatureImage> create(const cv::Mat& color_rgb, const cv::Mat& depth_m);
+  /// With the geometry planes of `geometry` computed too (once per frame,
+  /// integral images; cost independent of the block size). kInvalidArgument
+  /// also when a plane is requested and the frame's camera does not match
+  /// its depth image, or a world-frame plane is requested and the frame has
+  /// no pose T_W_C.
+  static Result<FeatureImage> create(const RgbdFrame& frame, const GeometrySpec& geometry);
 
   /// The same as create(), rebuilt in place: reuses this image's buffers
   /// when the size is unchanged (no allocation, no page faults; a stream of
@@ -62,6 +129,7 @@ class FeatureImage {
   /// empty.
   Status assign(const RgbdFrame& frame);
   Status assign(const cv::Mat& color_rgb, const cv::Mat& depth_m);
+  Status assign(const RgbdFrame& frame, const GeometrySpec& geometry);
 
   int width() const { return width_; }
   int height() const { return height_; }
@@ -80,6 +148,27 @@ class FeatureImage {
     return integral_[static_cast<std::size_t>(y) * (width_ + 1) + x];
   }
 
+  /// The kGeometry* groups this image holds.
+  unsigned geometryPlanes() const { return geometry_planes_; }
+  bool hasGeometry(unsigned planes) const { return (geometry_planes_ & planes) == planes; }
+  /// Row-major width×height floats of `plane`, nullptr when not computed.
+  const float* geometry(GeometryPlane plane) const {
+    return hasGeometry(groupOf(plane)) ? planes_[static_cast<std::size_t>(plane)].data() : nullptr;
+  }
+  /// The kGeometry* group a plane belongs to.
+  static constexpr unsigned groupOf(GeometryPlane plane) {
+    const auto p = static_cast<int>(plane);
+    return p < 3    ? kGeometryNormalCamera
+           : p < 6  ? kGeometryNormalWorld
+           : p == 6 ? kGeometryHeight
+                    : kGeometryVariation;
+  }
+  /// The up axis (unit, world frame) and floor height the height plane was
+  /// computed with: given, or estimated on this frame. Meaningful only when
+  /// hasGeometry(kGeometryHeight).
+  const Eigen::Vector3d& upAxisW() const { return up_W_; }
+  double floorHeightM() const { return floor_height_m_; }
+
   /// Sums over [x0, x1) × [y0, y1); the box must lie inside the image
   /// (0 ≤ x0 ≤ x1 ≤ width, same for y). Four cell reads per channel.
   BoxSums boxSums(int x0, int y0, int x1, int y1) const;
@@ -90,6 +179,12 @@ class FeatureImage {
   std::vector<std::uint8_t> lab_;
   std::vector<float> depth_;
   std::vector<IntegralCell> integral_;
+  unsigned geometry_planes_ = 0;
+  std::array<std::vector<float>, kNumGeometryPlanes> planes_;
+  Eigen::Vector3d up_W_ = Eigen::Vector3d::UnitZ();
+  double floor_height_m_ = 0.0;
+
+  Status computeGeometry(const RgbdFrame& frame, const GeometrySpec& geometry);
 };
 
 }  // namespace semmap

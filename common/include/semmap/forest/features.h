@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 #include "semmap/core/status.h"
@@ -10,15 +11,30 @@
 
 namespace semmap {
 
-/// The four feature kinds of SPEC §2 (thesis 4.2.1–4.2.5). Values are
-/// stored in model files: never renumber.
+/// The four feature kinds of SPEC §2 (thesis 4.2.1–4.2.5) and the
+/// geometric kinds of issue 23. Values are stored in model files: never
+/// renumber.
+///
+/// Geometric kinds are point features on a geometry plane of the
+/// FeatureImage: g_c1(q + u/d(q)) − g_c2(q + v/d(q)), where the channel
+/// selects the plane (normal: 0–2 = x, y, z; height and curvature: 0) and
+/// channel kZeroChannel reads 0 everywhere, so "g(q + u/d(q)) − 0" tests
+/// the value itself (the height of a point, not only a difference).
 enum class FeatureKind : std::uint8_t {
-  kDepthPoint = 0,   ///< d(q + u/d(q)) − d(q + v/d(q))
-  kColorPoint = 1,   ///< c1(q + u/d(q)) − c2(q + v/d(q))
-  kDepthRegion = 2,  ///< mean depth of box 1 − mean depth of box 2
-  kColorRegion = 3,  ///< mean of c1 over box 1 − mean of c2 over box 2
+  kDepthPoint = 0,        ///< d(q + u/d(q)) − d(q + v/d(q))
+  kColorPoint = 1,        ///< c1(q + u/d(q)) − c2(q + v/d(q))
+  kDepthRegion = 2,       ///< mean depth of box 1 − mean depth of box 2
+  kColorRegion = 3,       ///< mean of c1 over box 1 − mean of c2 over box 2
+  kNormalPoint = 4,       ///< camera-frame normal components (unitless, [−1, 1])
+  kWorldNormalPoint = 5,  ///< world-frame normal components (needs the pose)
+  kHeightPoint = 6,       ///< height above the floor (metres; needs the pose)
+  kCurvaturePoint = 7,    ///< normal variation of the block ([0, 1])
 };
-inline constexpr int kNumFeatureKinds = 4;
+inline constexpr int kNumFeatureKinds = 8;
+/// The kinds of model format 2 and older.
+inline constexpr int kNumThesisFeatureKinds = 4;
+/// The channel value of a geometric kind that reads 0 (see FeatureKind).
+inline constexpr std::uint8_t kZeroChannel = 3;
 std::string_view toString(FeatureKind kind);
 inline bool isColorKind(FeatureKind k) {
   return k == FeatureKind::kColorPoint || k == FeatureKind::kColorRegion;
@@ -26,12 +42,65 @@ inline bool isColorKind(FeatureKind k) {
 inline bool isRegionKind(FeatureKind k) {
   return k == FeatureKind::kDepthRegion || k == FeatureKind::kColorRegion;
 }
+inline bool isGeometricKind(FeatureKind k) {
+  return static_cast<int>(k) >= kNumThesisFeatureKinds;
+}
+/// The number of real channels of a geometric kind (3 for the normals, 1
+/// otherwise); kZeroChannel is valid in addition.
+inline int geometricChannels(FeatureKind k) {
+  return k == FeatureKind::kNormalPoint || k == FeatureKind::kWorldNormalPoint ? 3 : 1;
+}
+/// The geometry plane a geometric kind reads for a real channel.
+inline GeometryPlane geometryPlaneOf(FeatureKind k, int channel) {
+  switch (k) {
+    case FeatureKind::kNormalPoint:
+      return static_cast<GeometryPlane>(channel);
+    case FeatureKind::kWorldNormalPoint:
+      return static_cast<GeometryPlane>(3 + channel);
+    case FeatureKind::kHeightPoint:
+      return GeometryPlane::kHeight;
+    default:
+      return GeometryPlane::kVariation;
+  }
+}
 
-/// Which families the trainer draws candidates from (SPEC §3: colour =
-/// colour point + colour region, depth = depth point + depth region).
-enum class FeatureFamilies : std::uint8_t { kColor = 1, kDepth = 2, kColorAndDepth = 3 };
-std::string_view toString(FeatureFamilies families);
-Result<FeatureFamilies> parseFeatureFamilies(std::string_view text);  ///< "color", "depth", "both"
+/// Which families the trainer draws candidates from: a bit set (SPEC §3:
+/// colour = colour point + colour region, depth = depth point + depth
+/// region; issue 23: one geometric kind each). Stored in model files.
+enum class FeatureFamilies : std::uint8_t {
+  kColor = 1,
+  kDepth = 2,
+  kColorAndDepth = 3,
+  kNormal = 4,       ///< kNormalPoint
+  kWorldNormal = 8,  ///< kWorldNormalPoint
+  kHeight = 16,      ///< kHeightPoint
+  kCurvature = 32,   ///< kCurvaturePoint
+};
+inline constexpr unsigned kAllFeatureFamilyBits = 63;
+inline FeatureFamilies operator|(FeatureFamilies a, FeatureFamilies b) {
+  return static_cast<FeatureFamilies>(static_cast<unsigned>(a) | static_cast<unsigned>(b));
+}
+inline bool hasFamily(FeatureFamilies set, FeatureFamilies family) {
+  return (static_cast<unsigned>(set) & static_cast<unsigned>(family)) ==
+         static_cast<unsigned>(family);
+}
+/// "color", "depth", "both" for the thesis's three sets (as before issue
+/// 23), else the families' names joined by commas, e.g.
+/// "color,depth,normal,curvature".
+std::string toString(FeatureFamilies families);
+/// "color" ("colour"), "depth", "both" ("color+depth"), or a list of family
+/// names separated by ',' or '+': color, depth, both, normal, world-normal,
+/// height, curvature (e.g. "both,normal,curvature").
+Result<FeatureFamilies> parseFeatureFamilies(std::string_view text);
+/// Whether a family needs the frame's pose (world-normal, height).
+inline bool needsPose(FeatureFamilies families) {
+  return (static_cast<unsigned>(families) & (static_cast<unsigned>(FeatureFamilies::kWorldNormal) |
+                                             static_cast<unsigned>(FeatureFamilies::kHeight))) != 0;
+}
+/// The FeatureImage geometry groups the kinds of these families read.
+unsigned geometryPlanesOf(FeatureFamilies families);
+/// The geometry groups a feature kind reads (0 for the thesis's kinds).
+unsigned geometryPlanesOf(FeatureKind kind);
 
 /// What a probe reads when it falls outside the image, or when a depth
 /// probe / depth region has no valid depth (SPEC §2, "a large positive
@@ -72,6 +141,10 @@ struct FeatureParams {
   FeatureFamilies families = FeatureFamilies::kColorAndDepth;
   int max_offset = kDefaultMaxOffset;
   int max_region = kDefaultMaxRegion;
+  /// How the geometry planes are computed (stored in the model from format
+  /// 3, so a labeller computes the normals the forest was trained on;
+  /// unused by the thesis's kinds).
+  NormalOptions normals;
 
   Status validate() const;
   friend bool operator==(const FeatureParams&, const FeatureParams&) = default;
@@ -101,6 +174,17 @@ inline float pointDepth(const FeatureImage& img, int x, int y) {
 inline float pointColor(const FeatureImage& img, int x, int y, int channel) {
   if (x < 0 || y < 0 || x >= img.width() || y >= img.height()) return kInvalidProbeValue;
   return static_cast<float>(img.labAt(x, y, channel));
+}
+/// A geometric probe: 0 for kZeroChannel, else the plane's value (which is
+/// kInvalidProbeValue where undefined), kInvalidProbeValue outside the
+/// image or when the image lacks the plane.
+inline float pointGeometry(const FeatureImage& img, FeatureKind kind, int x, int y, int channel) {
+  if (channel == kZeroChannel) return 0.0f;
+  if (x < 0 || y < 0 || x >= img.width() || y >= img.height()) return kInvalidProbeValue;
+  const float* plane = img.geometry(geometryPlaneOf(kind, channel));
+  if (plane == nullptr) return kInvalidProbeValue;
+  return plane[static_cast<std::size_t>(y) * static_cast<std::size_t>(img.width()) +
+               static_cast<std::size_t>(x)];
 }
 /// Box of w×h pixels centred on (px, py): [px − w/2, px − w/2 + w), clipped
 /// to the image. Colour: channel mean over the clipped box; depth: mean over
@@ -150,6 +234,12 @@ inline float evaluateFeature(const FeatureImage& img, const Feature& f, int x, i
                                   internal::regionExtent(f.hu, scale), false, f.channel_u) -
              internal::regionMean(img, pvx, pvy, internal::regionExtent(f.wv, scale),
                                   internal::regionExtent(f.hv, scale), false, f.channel_v);
+    case FeatureKind::kNormalPoint:
+    case FeatureKind::kWorldNormalPoint:
+    case FeatureKind::kHeightPoint:
+    case FeatureKind::kCurvaturePoint:
+      return internal::pointGeometry(img, f.kind, pux, puy, f.channel_u) -
+             internal::pointGeometry(img, f.kind, pvx, pvy, f.channel_v);
   }
   return 0.0f;
 }

@@ -25,12 +25,18 @@ namespace semmap {
 /// sample count, still load (TrainingStats::training_time_s from the file;
 /// a version 2 file loads it as NaN: not recorded).
 ///
+/// Version 3 (issue 23) adds the geometric feature kinds 4–7 and the
+/// feature families' bits 4–32, and stores the normal options
+/// (FeatureParams::normals) after max_region. Version 1 and 2 files, whose
+/// nodes hold only kinds 0–3, load with the default normal options and
+/// label exactly as before.
+///
 /// Every count is bounded before anything is allocated (classes ≤
 /// kMaxClasses, trees ≤ TreeTrainingParams::kMaxTrees, nodes ≤
 /// RandomForest::kMaxNodesPerTree and ≤ the bytes left), and the decoded
 /// forest goes through RandomForest::create(), so hostile files end in a
 /// Status, never in a crash, a huge allocation or a loop.
-inline constexpr std::uint32_t kForestFormatVersion = 2;
+inline constexpr std::uint32_t kForestFormatVersion = 3;
 /// The oldest version deserializeForest reads.
 inline constexpr std::uint32_t kOldestForestFormatVersion = 1;
 

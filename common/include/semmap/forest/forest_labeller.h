@@ -17,6 +17,9 @@ namespace semmap {
 struct LabellerOptions {
   static constexpr int kDefaultThreads = 0;
   int threads = kDefaultThreads;  ///< 0 = all cores
+  /// The floor for a forest with height features (unset: estimated per
+  /// frame, see FloorOptions).
+  FloorOptions floor;
   Status validate() const;
 };
 
@@ -32,8 +35,12 @@ class ForestLabeller {
 
   const RandomForest& forest() const { return *forest_; }
 
-  /// kInvalidArgument when the frame lacks colour or depth.
+  /// kInvalidArgument when the frame lacks colour or depth, or the forest
+  /// has world-frame features (world normal, height) and the frame no pose.
+  /// The geometry planes are computed only when the forest reads them.
   Result<ClassProbabilityImage> label(const RgbdFrame& frame) const;
+  /// `image` must hold the forest's geometry planes (checked: a programmer
+  /// error otherwise; see RandomForest::geometrySpec()).
   ClassProbabilityImage label(const FeatureImage& image) const;
 
  private:

@@ -24,6 +24,9 @@ struct TrainOptions {
   /// semmap/core/progress.h): redrawn in place on a terminal, a whole line
   /// every 10 s or 10 % otherwise.
   bool show_progress = true;
+  /// The training set's floor, for the height family (unset: estimated on
+  /// each frame from its dominant plane, see FloorOptions).
+  FloorOptions floor;
 
   Status validate() const;
 };

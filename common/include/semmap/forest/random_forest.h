@@ -151,6 +151,18 @@ class RandomForest {
   const TrainingStats& trainingStats() const { return stats_; }
   const std::vector<DecisionTree>& trees() const { return trees_; }
   const DecisionTree& tree(int t) const { return trees_[static_cast<std::size_t>(t)]; }
+  /// The FeatureImage geometry groups (kGeometry*) its inner nodes read: 0
+  /// for a forest of the thesis's kinds, whose labelling then costs exactly
+  /// what it did before the geometric kinds existed.
+  unsigned geometryPlanes() const { return geometry_planes_; }
+  /// What a labeller passes to FeatureImage::assign for this forest, with
+  /// the floor of the session or dataset.
+  GeometrySpec geometrySpec(const FloorOptions& floor = {}) const {
+    return GeometrySpec{geometry_planes_, features_.normals, floor};
+  }
+  /// kInvalidArgument naming the frame when `image` lacks a plane this
+  /// forest reads (a pose-less frame for a world-frame forest).
+  Status checkGeometry(const FeatureImage& image) const;
 
   /// The leaf of tree t reached from query pixel (x, y) with valid depth
   /// (the reference traversal) and its distribution (numClasses() floats).
@@ -170,6 +182,7 @@ class RandomForest {
   TreeTrainingParams training_;
   TrainingStats stats_;
   std::vector<DecisionTree> trees_;
+  unsigned geometry_planes_ = 0;
 };
 
 }  // namespace semmap

@@ -1,10 +1,11 @@
-#include "semmap/annotate/normals.h"
+#include "semmap/camera/normals.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
 
-namespace semmap::annotate {
+namespace semmap {
 
 Status NormalOptions::validate() const {
   if (block_px < 1 || block_px > 255 || block_px % 2 == 0) {
@@ -32,28 +33,50 @@ Status checkDepth(const cv::Mat& depth_m, const PinholeCamera& camera) {
   }
   return okStatus();
 }
-}  // namespace
 
-Result<cv::Mat> pointImage(const cv::Mat& depth_m, const PinholeCamera& camera) {
-  SEMMAP_RETURN_IF_ERROR(checkDepth(depth_m, camera));
-  cv::Mat points(depth_m.size(), CV_32FC3, cv::Scalar::all(0));
-  for (int v = 0; v < depth_m.rows; ++v) {
+// Both paths compute p_C = double(d)·ray in double and round it to float,
+// as backProject() does. Without distortion the ray is ((u−cx)/fx,
+// (v−cy)/fy, 1), the same doubles per column and row, so they are tabled
+// once instead of per pixel (the forest computes normals on every frame).
+void fillPoints(const cv::Mat& depth_m, const PinholeCamera& camera, cv::Mat& points) {
+  points.create(depth_m.size(), CV_32FC3);
+  points.setTo(cv::Scalar::all(0));
+  const int w = depth_m.cols, h = depth_m.rows;
+  if (!camera.hasDistortion()) {
+    const PinholeCamera::Intrinsics& k = camera.intrinsics();
+    std::vector<double> rx(static_cast<std::size_t>(w));
+    for (int u = 0; u < w; ++u) rx[static_cast<std::size_t>(u)] = (u - k.cx) / k.fx;
+    for (int v = 0; v < h; ++v) {
+      const double ry = (v - k.cy) / k.fy;
+      const float* d = depth_m.ptr<float>(v);
+      cv::Vec3f* p = points.ptr<cv::Vec3f>(v);
+      for (int u = 0; u < w; ++u) {
+        if (!(d[u] > 0.0f)) continue;
+        const double dd = d[u];
+        p[u] = cv::Vec3f(static_cast<float>(dd * rx[static_cast<std::size_t>(u)]),
+                         static_cast<float>(dd * ry), static_cast<float>(dd * 1.0));
+      }
+    }
+    return;
+  }
+  for (int v = 0; v < h; ++v) {
     const float* d = depth_m.ptr<float>(v);
     cv::Vec3f* p = points.ptr<cv::Vec3f>(v);
-    for (int u = 0; u < depth_m.cols; ++u) {
+    for (int u = 0; u < w; ++u) {
       if (!(d[u] > 0.0f)) continue;
       const Eigen::Vector3d p_C = camera.backProject(u, v, d[u]);
       p[u] = cv::Vec3f(static_cast<float>(p_C.x()), static_cast<float>(p_C.y()),
                        static_cast<float>(p_C.z()));
     }
   }
-  return points;
 }
 
-Result<cv::Mat> blockSmoothedNormals(const cv::Mat& depth_m, const PinholeCamera& camera,
-                                     const NormalOptions& options) {
+Status computeNormals(const cv::Mat& depth_m, const PinholeCamera& camera,
+                      const NormalOptions& options, cv::Mat& normals, cv::Mat* variation) {
   SEMMAP_RETURN_IF_ERROR(options.validate());
-  SEMMAP_ASSIGN_OR_RETURN(const cv::Mat points, pointImage(depth_m, camera));
+  SEMMAP_RETURN_IF_ERROR(checkDepth(depth_m, camera));
+  cv::Mat points;
+  fillPoints(depth_m, camera, points);
   const int w = depth_m.cols, h = depth_m.rows, s = options.step_px;
   const float jump = options.max_relative_jump;
   // Raw unit normals, summed per block through a double integral image
@@ -91,17 +114,24 @@ Result<cv::Mat> blockSmoothedNormals(const cv::Mat& depth_m, const PinholeCamera
       for (int k = 0; k < 4; ++k) out[k] = up[k] + row[k];
     }
   }
-  cv::Mat normals(depth_m.size(), CV_32FC3, cv::Scalar::all(0));
+  normals.create(depth_m.size(), CV_32FC3);
+  normals.setTo(cv::Scalar::all(0));
+  if (variation != nullptr) {
+    variation->create(depth_m.size(), CV_32FC1);
+    variation->setTo(cv::Scalar(-1.0f));
+  }
   const int r = options.block_px / 2;
   for (int v = 0; v < h; ++v) {
     const float* d = depth_m.ptr<float>(v);
     cv::Vec3f* out = normals.ptr<cv::Vec3f>(v);
+    float* var = variation != nullptr ? variation->ptr<float>(v) : nullptr;
     const int y0 = std::max(0, v - r), y1 = std::min(h, v + r + 1);
     for (int u = 0; u < w; ++u) {
       if (!(d[u] > 0.0f)) continue;
       const int x0 = std::max(0, u - r), x1 = std::min(w, u + r + 1);
       const double *a = at(x0, y0), *b = at(x1, y0), *c = at(x0, y1), *e = at(x1, y1);
-      if (e[3] - b[3] - c[3] + a[3] < 0.5) continue;
+      const double count = e[3] - b[3] - c[3] + a[3];
+      if (count < 0.5) continue;
       const double nx = e[0] - b[0] - c[0] + a[0];
       const double ny = e[1] - b[1] - c[1] + a[1];
       const double nz = e[2] - b[2] - c[2] + a[2];
@@ -109,9 +139,33 @@ Result<cv::Mat> blockSmoothedNormals(const cv::Mat& depth_m, const PinholeCamera
       if (!(len > 1e-9)) continue;
       out[u] = cv::Vec3f(static_cast<float>(nx / len), static_cast<float>(ny / len),
                          static_cast<float>(nz / len));
+      if (var != nullptr) var[u] = static_cast<float>(std::clamp(1.0 - len / count, 0.0, 1.0));
     }
   }
+  return okStatus();
+}
+}  // namespace
+
+Result<cv::Mat> pointImage(const cv::Mat& depth_m, const PinholeCamera& camera) {
+  SEMMAP_RETURN_IF_ERROR(checkDepth(depth_m, camera));
+  cv::Mat points;
+  fillPoints(depth_m, camera, points);
+  return points;
+}
+
+Result<cv::Mat> blockSmoothedNormals(const cv::Mat& depth_m, const PinholeCamera& camera,
+                                     const NormalOptions& options) {
+  cv::Mat normals;
+  SEMMAP_RETURN_IF_ERROR(computeNormals(depth_m, camera, options, normals, nullptr));
   return normals;
 }
 
-}  // namespace semmap::annotate
+Result<NormalImages> blockSmoothedNormalsAndVariation(const cv::Mat& depth_m,
+                                                      const PinholeCamera& camera,
+                                                      const NormalOptions& options) {
+  NormalImages out;
+  SEMMAP_RETURN_IF_ERROR(computeNormals(depth_m, camera, options, out.normals_C, &out.variation));
+  return out;
+}
+
+}  // namespace semmap

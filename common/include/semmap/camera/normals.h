@@ -1,0 +1,66 @@
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include "semmap/camera/pinhole_camera.h"
+#include "semmap/core/result.h"
+
+namespace semmap {
+
+/// Options of blockSmoothedNormals(): the one surface-normal implementation
+/// of the project, shared by the annotation tool's plane extraction and the
+/// forest's geometric features (issue 23).
+struct NormalOptions {
+  /// The thesis smooths normals over blocks of 25 pixels (4.1.1, tool 2).
+  static constexpr int kDefaultBlockPx = 25;
+  static constexpr int kDefaultStepPx = 2;
+  static constexpr float kDefaultMaxRelativeJump = 0.05f;
+
+  /// Side of the square window (pixels, odd, 1..255) over which the raw
+  /// normals are averaged. 1 = no smoothing.
+  int block_px = kDefaultBlockPx;
+  /// Half-distance of the central differences that give the raw normal
+  /// (pixels, 1..16): a larger step averages out Kinect depth quantisation.
+  int step_px = kDefaultStepPx;
+  /// A raw normal is dropped when any of its four neighbours differs from
+  /// the centre depth by more than this fraction of it (a depth edge, where
+  /// the "surface" spans two objects).
+  float max_relative_jump = kDefaultMaxRelativeJump;
+
+  Status validate() const;
+  friend bool operator==(const NormalOptions&, const NormalOptions&) = default;
+};
+
+/// Camera-frame points of a depth image: CV_32FC3 p_C = backProject(u, v,
+/// d) (distortion included), (0, 0, 0) where depth is invalid. `depth_m` is
+/// CV_32FC1 metres, 0 = invalid, of the camera's size; kInvalidArgument
+/// otherwise.
+Result<cv::Mat> pointImage(const cv::Mat& depth_m, const PinholeCamera& camera);
+
+/// Per-pixel surface normals in the camera frame, smoothed over a block:
+/// the raw normal of a pixel is the cross product of the central
+/// differences of its back-projected neighbours step_px away (unit length,
+/// dropped at depth edges and where a neighbour has no depth); the result
+/// is the normalised mean of the raw normals in the block_px × block_px
+/// window around the pixel (an integral image, so the cost does not depend
+/// on the block). CV_32FC3, unit length and facing the camera (n·p_C < 0),
+/// (0, 0, 0) where the pixel has no depth or its window holds no raw normal.
+/// Pure function; thread safe.
+Result<cv::Mat> blockSmoothedNormals(const cv::Mat& depth_m, const PinholeCamera& camera,
+                                     const NormalOptions& options = {});
+
+/// blockSmoothedNormals() and, from the same integral image, the normal
+/// variation of each window: 1 − |Σ n| / count over its raw unit normals,
+/// in [0, 1]. 0 on a plane; it grows with the curvature of the surface
+/// inside the window (a cylinder whose radius is comparable to the window's
+/// metric size reads far above a flat box face) and at creases. CV_32FC1;
+/// −1 wherever the normal is (0, 0, 0).
+struct NormalImages {
+  cv::Mat normals_C;  ///< CV_32FC3 unit normals, camera frame
+  cv::Mat variation;  ///< CV_32FC1 in [0, 1], −1 where there is no normal
+};
+Result<NormalImages> blockSmoothedNormalsAndVariation(const cv::Mat& depth_m,
+                                                      const PinholeCamera& camera,
+                                                      const NormalOptions& options = {});
+
+}  // namespace semmap
