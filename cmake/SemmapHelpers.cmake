@@ -30,6 +30,17 @@ function(semmap_add_library name)
   endif()
 endfunction()
 
+# semmap_test_optimization(target): a test's own code is compiled at -O1 in
+# Release builds, the libraries it tests at -O3 as users get them. Code
+# generation was three quarters of a test TU's compile time at -O3 (gcc 12
+# -ftime-report on semantic_map_test.cpp), for test bodies that run once;
+# -O1 keeps the inlined engine templates and Eigen in the tests fast enough.
+# The tests' PCH donors get the same flag (a PCH is valid only for the -O
+# level it was built with).
+function(semmap_test_optimization target)
+  target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:-O1>)
+endfunction()
+
 # semmap_add_test(name SOURCES ... DEPS ...): one gtest binary per unit,
 # each test case discovered as its own ctest entry (its own process, so
 # servers on port 0 never clash).
@@ -38,6 +49,7 @@ function(semmap_add_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} semmap::testing GTest::gtest GTest::gmock GTest::gtest_main)
   semmap_warnings(${name})
+  semmap_test_optimization(${name})
   # A test that links the service links gRPC, hence -pthread: its own donor.
   if(ARG_DEPS MATCHES "server_lib|server_core|client|proto")
     semmap_pch(${name} semmap_pch_grpc_test)

@@ -7,16 +7,23 @@ target_compile_definitions(semmap_testing PUBLIC
   SEMMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   SEMMAP_BINARY_DIR="${PROJECT_BINARY_DIR}")
 semmap_warnings(semmap_testing)
+semmap_test_optimization(semmap_testing)
 
 # The tests' precompiled headers (cmake/SemmapPch.cmake); semmap_add_test
 # picks the gRPC one for tests that link the service.
 semmap_pch_donor(semmap_pch_test EXECUTABLE
   HEADERS ${SEMMAP_PCH_ENGINE_HEADERS} ${SEMMAP_PCH_TEST_HEADERS}
   DEPS GTest::gtest GTest::gmock Eigen3::Eigen opencv_core spdlog::spdlog)
+if(TARGET semmap_pch_test)
+  semmap_test_optimization(semmap_pch_test)
+endif()
 if(SEMMAP_BUILD_SERVICE)
   semmap_pch_donor(semmap_pch_grpc_test EXECUTABLE
     HEADERS ${SEMMAP_PCH_ENGINE_HEADERS} ${SEMMAP_PCH_TEST_HEADERS} ${SEMMAP_PCH_GRPC_HEADERS}
     DEPS semmap_proto GTest::gtest GTest::gmock Eigen3::Eigen opencv_core spdlog::spdlog)
+  if(TARGET semmap_pch_grpc_test)
+    semmap_test_optimization(semmap_pch_grpc_test)
+  endif()
 endif()
 
 # One folder per unit under test; each registers its own binaries with

@@ -6,11 +6,10 @@ if(TARGET semmap_server_lib AND TARGET semmap_client AND TARGET semmap_synth)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(CPP_HTTPLIB_CLUSTER REQUIRED IMPORTED_TARGET cpp-httplib)
   semmap_add_test(cluster_test
-    SOURCES cluster_test.cpp cluster_fixture.cpp ../integration/service_data.cpp
-    DEPS semmap_server_lib semmap_client semmap::synth semmap::forest semmap::persist
+    SOURCES cluster_test.cpp cluster_fixture.cpp
+    DEPS semmap_service_data semmap_server_lib semmap_client semmap::synth semmap::forest semmap::persist
          PkgConfig::CPP_HTTPLIB_CLUSTER
     LABELS integration cluster)
-  target_include_directories(cluster_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../integration)
   target_compile_definitions(cluster_test PRIVATE
     SEMMAP_SERVER_EXECUTABLE="$<TARGET_FILE:semmap-server>")
   add_dependencies(cluster_test semmap-server)

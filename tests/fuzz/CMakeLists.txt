@@ -14,6 +14,7 @@ if(SEMMAP_BUILD_SERVICE)
   target_compile_definitions(make_fuzz_seeds PRIVATE SEMMAP_FUZZ_WITH_PROTO)
 endif()
 semmap_warnings(make_fuzz_seeds)
+semmap_test_optimization(make_fuzz_seeds)
 add_test(NAME fuzz_seeds COMMAND make_fuzz_seeds ${SEMMAP_FUZZ_SEEDS})
 set_tests_properties(fuzz_seeds PROPERTIES FIXTURES_SETUP fuzz_seeds LABELS fuzz)
 

@@ -21,11 +21,11 @@ set_source_files_properties(fast_labeller.cpp fast_labeller_kernels.cpp PROPERTI
 if(SEMMAP_SANITIZE OR SEMMAP_SANITIZE_THREAD)
   set_property(SOURCE fast_labeller.cpp fast_labeller_kernels.cpp APPEND PROPERTY COMPILE_DEFINITIONS HWY_COMPILE_ONLY_STATIC=1)
 endif()
+# The ASan+UBSan tree (.ci/run, scripts/fuzz.sh) runs the file, map and
+# image tests and the fuzz targets, none of which reaches the kernels, yet
+# instrumenting them cost clang 14 over 90 CPU-s at -O1 even with the stack
+# and UBSan checks off: the kernels are compiled there without sanitizers.
+# ThreadSanitizer's tree instruments them (fast_labeller_test runs there).
 if(SEMMAP_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-  set_property(SOURCE fast_labeller_kernels.cpp APPEND PROPERTY COMPILE_OPTIONS
-    -fno-sanitize=undefined -mllvm -asan-stack=0)
-  if(SEMMAP_FUZZ)
-    set_property(SOURCE fast_labeller_kernels.cpp APPEND PROPERTY COMPILE_OPTIONS
-      -fno-sanitize=fuzzer-no-link)
-  endif()
+  set_property(SOURCE fast_labeller_kernels.cpp APPEND PROPERTY COMPILE_OPTIONS -fno-sanitize=all)
 endif()
