@@ -5,8 +5,8 @@
 #
 #   scripts/cluster.sh up N [-- SERVER_FLAGS...]   start; the last line printed
 #                                 is the proxy's address HOST:PORT
-#   scripts/cluster.sh status     one line per replica: name, address, ready
-#                                 or not, "sessions N" (its open sessions)
+#   scripts/cluster.sh status     one line per replica: name, address, "pid P",
+#                                 ready or not, "sessions N" (its open sessions)
 #   scripts/cluster.sh down       stop everything it started (SIGTERM, then
 #                                 SIGKILL after 20 s); no process is left
 #
@@ -133,7 +133,7 @@ case "$cmd" in
     echo "proxy $(cat "$dir/proxy") etcd $(cat "$dir/etcd")"
     while read -r name addr metrics pid; do
       if ! kill -0 "$pid" 2>/dev/null; then
-        echo "$name $addr down sessions 0"
+        echo "$name $addr pid $pid down sessions 0"
         continue
       fi
       ready=$(python3 - "$metrics" <<'PY'
@@ -156,7 +156,7 @@ except Exception:
     print("?")
 PY
 )
-      echo "$name $addr $ready sessions $sessions"
+      echo "$name $addr pid $pid $ready sessions $sessions"
     done <"$dir/replicas"
     ;;
   down)

@@ -17,6 +17,15 @@
 // filled; when the server cannot keep the rate, frames go out late and the
 // shortfall shows in frames/s.
 // Only calls started after the warm-up and before the end count.
+//
+// --resume is for runs through a proxy in front of replicas
+// (docs/operations.md): a stream cut by a transport failure (its replica
+// killed, drained or stalled) asks its session where it is and goes on from
+// the last fused frame, as a robot's client would; every frame carries a
+// session-wide sequence, so the server acknowledges a resent frame it
+// already fused as a duplicate. At the end each session's last fused
+// sequence is compared with the highest one acknowledged: an acknowledged
+// frame missing from its session is "lost" and fails the run.
 #include <unistd.h>
 
 #include <algorithm>
@@ -26,6 +35,7 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -46,6 +56,8 @@ constexpr double kMaxRateHz = 240.0;
 constexpr int kMaxBatchClients = 8;
 constexpr double kMaxQueryRateHz = 200.0;
 constexpr int kDefaultPreloadFrames = 30;
+/// How often a sender waiting for acks checks that its stream still lives.
+constexpr std::chrono::milliseconds kEndPoll{50};
 
 using Clock = std::chrono::steady_clock;
 
@@ -124,7 +136,16 @@ struct Config {
   v1::LabellingForm labelling = v1::LABELLING_NONE;
   int max_inflight = 2;
   int preload = kDefaultPreloadFrames;  ///< distinct frames cycled
+  bool resume = false;                  ///< --resume: streams go on after a failover
 };
+
+/// A stream's end that a client retries through a proxy: the replica went
+/// away (UNAVAILABLE), the proxy reset the stream (UNKNOWN "Stream removed",
+/// CANCELLED) or a restoring owner was slow (DEADLINE_EXCEEDED).
+bool isTransportFailure(StatusCode code) {
+  return code == StatusCode::kUnavailable || code == StatusCode::kUnknown ||
+         code == StatusCode::kCancelled || code == StatusCode::kDeadlineExceeded;
+}
 
 Result<std::vector<RgbdFrame>> loadFrames(const ArgParser& p, int preload) {
   std::vector<RgbdFrame> frames;
@@ -184,6 +205,10 @@ void addLoadtestFlags(ArgParser& p) {
   p.option("batch-frames", "F", "frames per LabelBatch call", "4");
   p.option("queries", "HZ", "QueryObjects calls per second, round robin over the sessions", "0");
   p.option("query-class", "NAME", "class the queries ask for (default: the model's class 1)");
+  p.flag("resume",
+         "after a stream's transport failure (a replica behind a proxy killed or drained) ask the "
+         "session where it is and go on from its last fused frame; at the end check that no "
+         "acknowledged frame is missing from its session");
   p.option("json", "FILE", "also write the results as JSON");
 }
 
@@ -234,6 +259,7 @@ Result<Config> configFromArgs(const ArgParser& p) {
   if (!preload.isOk() || *preload < 1 || *preload > 300)
     return invalidArgumentError("--preload: must be in 1..300");
   cfg.preload = *preload;
+  cfg.resume = p.flagSet("resume");
   return cfg;
 }
 
@@ -294,6 +320,26 @@ Result<std::vector<std::string>> createSessions(client::MappingClient& client, c
   return session_ids;
 }
 
+/// One session's account of its acknowledged frames, for --resume. Written
+/// by its sender thread and its stream's reader thread.
+struct SessionProgress {
+  std::atomic<std::uint64_t> max_acked{0};   ///< highest session sequence acknowledged OK
+  std::atomic<std::uint64_t> lost{0};        ///< acknowledged, then missing from the session
+  std::atomic<int> resumes{0};               ///< streams opened again after a failure
+  std::atomic<std::uint64_t> duplicates{0};  ///< resent frames the session already had
+
+  void noteAcknowledged(std::uint64_t session_sequence) {
+    std::uint64_t m = max_acked.load();
+    while (session_sequence > m && !max_acked.compare_exchange_weak(m, session_sequence)) {}
+  }
+  /// The session's owner says its last fused frame is `fused`: every
+  /// acknowledged frame above it was lost.
+  void noteFused(std::uint64_t fused) {
+    const std::uint64_t m = max_acked.load();
+    if (fused < m) lost += m - fused;
+  }
+};
+
 /// One run of the load: the streams, batch clients and query loop, each on
 /// its own thread from t0 to t_end, logging their calls.
 class LoadRun {
@@ -307,7 +353,10 @@ class LoadRun {
         total_s_(cfg.warmup_s + cfg.duration_s),
         t0_(Clock::now()),
         t_end_(t0_ + std::chrono::microseconds(static_cast<long long>(total_s_ * 1e6))) {
-    for (int s = 0; s < cfg.sessions; ++s) per_session.push_back(std::make_unique<SampleLog>());
+    for (int s = 0; s < cfg.sessions; ++s) {
+      per_session.push_back(std::make_unique<SampleLog>());
+      progress_.push_back(std::make_unique<SessionProgress>());
+    }
   }
 
   /// Runs every thread to t_end, with a live progress line on a terminal.
@@ -334,15 +383,82 @@ class LoadRun {
 
   double totalS() const { return total_s_; }
 
+  /// --resume, after the run: each session's last fused frame against the
+  /// highest one acknowledged (asked for up to `budget_s`, since a session
+  /// whose replica just died answers only once its new owner restored it).
+  /// Fails when a session did not answer.
+  Status checkAcknowledged(double budget_s) {
+    const auto deadline =
+        Clock::now() + std::chrono::microseconds(static_cast<long long>(budget_s * 1e6));
+    for (int s = 0; s < cfg_.sessions; ++s) {
+      const std::string& id = session_ids_[static_cast<std::size_t>(s)];
+      for (;;) {
+        auto info = client_.getSession(id);
+        if (info.isOk()) {
+          progress_[static_cast<std::size_t>(s)]->noteFused(info->last_sequence());
+          break;
+        }
+        if (!isTransportFailure(info.status().code()) || Clock::now() >= deadline)
+          return info.status().withContext("checking session " + id);
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+    }
+    return okStatus();
+  }
+
+  struct ResumeTotals {
+    std::uint64_t resumes = 0, duplicates = 0, lost = 0;
+  };
+  ResumeTotals resumeTotals() const {
+    ResumeTotals t;
+    for (const auto& p : progress_) {
+      t.resumes += static_cast<std::uint64_t>(p->resumes.load());
+      t.duplicates += p->duplicates.load();
+      t.lost += p->lost.load();
+    }
+    return t;
+  }
+
   SampleLog frame_log, batch_log, query_log, stream_calls;
   std::vector<std::unique_ptr<SampleLog>> per_session;
 
  private:
   double since(Clock::time_point t) const { return std::chrono::duration<double>(t - t0_).count(); }
 
-  /// Stream s: frames at the rate (staggered over one period between
-  /// streams), at most --inflight unacknowledged.
+  /// Session s's stream: frames at the rate (staggered over one period
+  /// between sessions), at most --inflight unacknowledged. With --resume a
+  /// stream that ends in a transport failure is opened again after asking
+  /// the session for its last fused frame, until t_end.
   void streamSession(int s) {
+    SessionProgress& progress = *progress_[static_cast<std::size_t>(s)];
+    std::uint64_t seq = 0;  // frames sent over all of the session's streams
+    std::uint64_t next_session_sequence = 1;
+    for (bool resuming = false;; resuming = true) {
+      if (resuming) {
+        const std::optional<std::uint64_t> fused = lastFusedSequence(s);
+        if (!fused) return;  // the run ended while the session was away
+        progress.noteFused(*fused);
+        next_session_sequence = *fused + 1;
+      }
+      const auto call_start = Clock::now();
+      const Status status = streamOnce(s, seq, next_session_sequence, resuming);
+      const bool resumable = cfg_.resume && !status.isOk() && isTransportFailure(status.code()) &&
+                             Clock::now() < t_end_;
+      if (!resumable) {
+        stream_calls.add(
+            {since(call_start), msSince(call_start), convert::codeToProto(status.code())});
+        return;
+      }
+      ++progress.resumes;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+
+  /// One stream of session s from frame `seq` (session sequence
+  /// `next_session_sequence` when --resume) until t_end or a failure; both
+  /// counters advance by the frames sent.
+  Status streamOnce(int s, std::uint64_t& seq, std::uint64_t& next_session_sequence, bool resumed) {
+    SessionProgress& progress = *progress_[static_cast<std::size_t>(s)];
     // Send times by sequence number; the ack callback runs on the
     // stream's reader thread.
     std::mutex mutex;
@@ -359,6 +475,11 @@ class LoadRun {
         in_flight.erase(it);
       }
       acked.notify_all();
+      if (ack.code() == 0 && ack.duplicate()) {
+        ++progress.duplicates;  // resent after a resume, fused before: not a new frame
+        return;
+      }
+      if (ack.code() == 0) progress.noteAcknowledged(ack.session_sequence());
       Sample sample{since(sent), std::chrono::duration<double, std::milli>(now - sent).count(),
                     ack.code()};
       sample.queue_ms = ack.timings().queue_ms();
@@ -369,45 +490,62 @@ class LoadRun {
       frame_log.add(sample);
       per_session[static_cast<std::size_t>(s)]->add(sample);
     };
-    const auto call_start = Clock::now();
     auto stream = client_.openStream(on_ack, session_ids_[static_cast<std::size_t>(s)]);
-    if (!stream.isOk()) {
-      stream_calls.add({0, 0, convert::codeToProto(stream.status().code())});
-      return;
-    }
+    if (!stream.isOk()) return stream.status();
     // Streams start staggered over one frame period so they do not all
-    // hit the server in the same millisecond.
+    // hit the server in the same millisecond; a resumed one starts now.
     const double period_s = cfg_.rate_hz > 0 ? 1.0 / cfg_.rate_hz : 0.0;
-    const auto first =
-        t0_ + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * s / cfg_.sessions));
-    for (std::uint64_t seq = 0;; ++seq) {
+    const auto first = resumed ? Clock::now()
+                               : t0_ + std::chrono::microseconds(static_cast<long long>(
+                                           1e6 * period_s * s / cfg_.sessions));
+    for (std::uint64_t k = 0;; ++k, ++seq) {
       const auto due =
-          first + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * seq));
+          first + std::chrono::microseconds(static_cast<long long>(1e6 * period_s * k));
       if (due >= t_end_ || Clock::now() >= t_end_) break;
       std::this_thread::sleep_until(due);
       {
         std::unique_lock<std::mutex> lock(mutex);
         // Closed loop: with --inflight frames out, wait for an
-        // acknowledgement; give up at the end of the run.
-        if (!acked.wait_until(lock, t_end_, [&] {
-              return in_flight.size() < static_cast<std::size_t>(cfg_.max_inflight);
-            })) {
-          break;
+        // acknowledgement; give up at the end of the run, or when the
+        // stream ended (its acks will never come: a replica died).
+        const auto room = [&] {
+          return in_flight.size() < static_cast<std::size_t>(cfg_.max_inflight);
+        };
+        bool gave_up = false;
+        while (!acked.wait_until(lock, std::min(t_end_, Clock::now() + kEndPoll), room)) {
+          if (Clock::now() >= t_end_ || (*stream)->ended()) {
+            gave_up = true;
+            break;
+          }
         }
+        if (gave_up) break;
         in_flight[seq] = Clock::now();
       }
-      if (!(*stream)->write(frameRequest(s, seq)).isOk()) break;
+      v1::FrameRequest request = frameRequest(s, seq, k == 0);
+      if (cfg_.resume) request.set_session_sequence(next_session_sequence++);
+      if (!(*stream)->write(request).isOk()) break;
     }
-    const Status status = (*stream)->finish();
-    stream_calls.add({since(call_start), msSince(call_start), convert::codeToProto(status.code())});
+    return (*stream)->finish();
   }
 
-  /// Frame `seq` of stream s: the first binds the stream to its session;
-  /// later ones may leave the session empty.
-  v1::FrameRequest frameRequest(int s, std::uint64_t seq) const {
+  /// The last fused session sequence of session s, asked until it answers
+  /// (a new owner restores the session on this call) or the run ends.
+  std::optional<std::uint64_t> lastFusedSequence(int s) {
+    while (Clock::now() < t_end_) {
+      auto info = client_.getSession(session_ids_[static_cast<std::size_t>(s)]);
+      if (info.isOk()) return info->last_sequence();
+      if (!isTransportFailure(info.status().code())) return std::nullopt;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return std::nullopt;
+  }
+
+  /// Frame `seq` of session s; the first frame of each stream binds it to
+  /// the session, later ones may leave the session empty.
+  v1::FrameRequest frameRequest(int s, std::uint64_t seq, bool first_of_stream) const {
     const v1::FrameRequest& base =
         requests_[(seq + static_cast<std::uint64_t>(s)) % requests_.size()];
-    if (seq == 0) {
+    if (first_of_stream) {
       v1::FrameRequest first_request = base;
       first_request.set_session_id(session_ids_[static_cast<std::size_t>(s)]);
       first_request.set_sequence(seq);
@@ -462,6 +600,7 @@ class LoadRun {
   const Config& cfg_;
   const std::vector<v1::FrameRequest>& requests_;
   const std::vector<std::string>& session_ids_;
+  std::vector<std::unique_ptr<SessionProgress>> progress_;
   const double total_s_;
   const Clock::time_point t0_;
   const Clock::time_point t_end_;
@@ -474,6 +613,8 @@ struct LoadReport {
   std::vector<std::pair<std::string, std::pair<double, double>>> stages;
   std::vector<double> session_fps;
   std::map<std::string, std::size_t> all_errors;  ///< "kind CODE" -> count
+  LoadRun::ResumeTotals resume;                   ///< --resume only
+  bool resume_checked = false;  ///< --resume: every session answered the final check
 };
 
 LoadReport summarizeRun(const LoadRun& run, const Config& cfg) {
@@ -571,6 +712,16 @@ void printReport(LoadReport& report, const Config& cfg, const ServerMemory& memo
     for (const auto& [code, n] : report.all_errors) std::printf("  %s x%zu", code.c_str(), n);
     std::printf("\n");
   }
+  if (cfg.resume) {
+    std::printf(
+        "resume: %llu stream%s resumed, %llu resent frame%s acknowledged as duplicates, "
+        "acknowledged frames lost: %s\n",
+        static_cast<unsigned long long>(report.resume.resumes),
+        report.resume.resumes == 1 ? "" : "s",
+        static_cast<unsigned long long>(report.resume.duplicates),
+        report.resume.duplicates == 1 ? "" : "s",
+        report.resume_checked ? std::to_string(report.resume.lost).c_str() : "not checked");
+  }
   if (memory.stats.isOk()) {
     const std::uint64_t fused_before = stats_before.isOk() ? stats_before->frames_fused() : 0;
     std::printf(
@@ -616,7 +767,14 @@ std::string reportJson(const LoadReport& report, const Config& cfg, const std::s
     json += std::string(first ? "" : ", ") + "\"" + jsonEscape(code) + "\": " + std::to_string(n);
     first = false;
   }
-  json += "}, \"server_memory_bytes\": " +
+  json += "}";
+  if (cfg.resume) {
+    json += ", \"resumed_streams\": " + std::to_string(report.resume.resumes) +
+            ", \"duplicate_acks\": " + std::to_string(report.resume.duplicates) +
+            ", \"acknowledged_lost\": " +
+            (report.resume_checked ? std::to_string(report.resume.lost) : std::string("null"));
+  }
+  json += ", \"server_memory_bytes\": " +
           std::to_string(memory.stats.isOk() ? memory.stats->memory_bytes() : 0) +
           ", \"max_session_memory_bytes\": " + std::to_string(memory.max_session_bytes) + "}\n";
   return json;
@@ -683,16 +841,24 @@ int runLoadtest(const std::vector<std::string>& args) {
   LoadRun run(client, *cfg, *frames, *session_ids);
   printRunHeader(p, *cfg, *frames);
   run.run();
+  Status checked = okStatus();
+  if (cfg->resume) checked = run.checkAcknowledged(30.0);
   const ServerMemory memory = serverMemory(client, *session_ids);
   for (const auto& id : *session_ids) (void)client.closeSession(id);
 
   LoadReport report = summarizeRun(run, *cfg);
+  if (cfg->resume) {
+    report.resume = run.resumeTotals();
+    report.resume_checked = checked.isOk();
+  }
   printReport(report, *cfg, memory, stats_before);
+  if (!checked.isOk()) reportError(kCmd, checked);
   if (p.has("json")) {
     const std::string json = reportJson(report, *cfg, address, *frames, memory);
     if (const Status s = writeTextFile(p.get("json"), json); !s.isOk()) return reportError(kCmd, s);
   }
-  return report.all_errors.empty() ? kExitOk : kExitFailure;
+  const bool resume_ok = !cfg->resume || (report.resume_checked && report.resume.lost == 0);
+  return report.all_errors.empty() && resume_ok ? kExitOk : kExitFailure;
 }
 
 const CommandRegistration kRegistration(

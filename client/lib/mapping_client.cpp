@@ -123,6 +123,7 @@ struct FrameStream::Impl {
   AckCallback on_ack;
   std::thread reader;
   std::atomic<std::size_t> acks{0};
+  std::atomic<bool> ended{false};
   bool finished = false;
   bool writes_done = false;
 
@@ -132,6 +133,7 @@ struct FrameStream::Impl {
       acks.fetch_add(1);
       if (on_ack) on_ack(ack);
     }
+    ended.store(true);
   }
 };
 
@@ -167,6 +169,10 @@ Status FrameStream::finish() {
 
 std::size_t FrameStream::acksReceived() const {
   return impl_->acks.load();
+}
+
+bool FrameStream::ended() const {
+  return impl_->ended.load();
 }
 
 // ----------------------------------------------------------- MappingClient

@@ -93,6 +93,10 @@ class FrameStream {
   Status finish();
   /// Acks received so far.
   std::size_t acksReceived() const;
+  /// True once the server's side has ended (no more acks will come: the
+  /// server finished, or the connection broke); finish() then returns at
+  /// once with the reason. Lets a sender waiting for acks stop waiting.
+  bool ended() const;
 
   struct Impl;
 

@@ -265,4 +265,18 @@ int ClusterTest::readyz(int i) {
   return res ? res->status : 0;
 }
 
+int ClusterTest::openSessions(int i) {
+  httplib::Client http("127.0.0.1", replicas_[static_cast<std::size_t>(i)].metrics_port);
+  http.set_connection_timeout(1);
+  http.set_read_timeout(1);
+  auto res = http.Get("/metrics");
+  if (!res || res->status != 200) return -1;
+  // The gauge scripts/cluster.sh status prints: "semmap_sessions N".
+  std::istringstream lines(res->body);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("semmap_sessions ", 0) == 0) return std::atoi(line.c_str() + 16);
+  }
+  return -1;
+}
+
 }  // namespace semmap::testing

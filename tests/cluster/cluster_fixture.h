@@ -75,6 +75,8 @@ class ClusterTest : public ::testing::Test {
   int replicaAt(const std::string& address) const;
   /// GET /readyz of a replica: the HTTP status, 0 without an answer.
   int readyz(int i);
+  /// Replica i's open sessions (its semmap_sessions gauge), -1 without an answer.
+  int openSessions(int i);
 
   std::unique_ptr<TempDir> dir_;
   std::string model_dir_;

@@ -27,7 +27,9 @@ SessionMetadata sampleMeta() {
 TEST(Snapshot, RoundTripKeepsEveryFieldAndUnknownKeys) {
   SessionMetadata m = sampleMeta();
   m.extra.emplace("lease_epoch", "3");  // a key of a newer build
-  const std::string map_bytes = std::string("SEMMAPMP") + std::string(1000, '\x07');
+  // append, not operator+ of two temporaries: gcc 12 at -O1 warns about
+  // the inlined memcpy of the latter (a false -Warray-bounds).
+  const std::string map_bytes = std::string("SEMMAPMP").append(1000, '\x07');
   Result<Snapshot> s = decodeSnapshot(encodeSnapshot(m, map_bytes), "snap");
   ASSERT_TRUE(s.isOk()) << s.status();
   EXPECT_EQ(s->meta, m);
