@@ -4,7 +4,10 @@
 # (docs/operations.md, "Replicas behind a proxy").
 #
 #   scripts/cluster.sh up N [-- SERVER_FLAGS...]   start; the last line printed
-#                                 is the proxy's address HOST:PORT
+#                                 is the proxy's address HOST:PORT. Replicas
+#                                 run with --max-sessions 64 (a survivor takes
+#                                 a dead peer's sessions on top of its own);
+#                                 SERVER_FLAGS come last and override it
 #   scripts/cluster.sh status     one line per replica: name, address, "pid P",
 #                                 ready or not, "sessions N" (its open sessions)
 #   scripts/cluster.sh down       stop everything it started (SIGTERM, then
@@ -101,7 +104,7 @@ case "$cmd" in
       name=r$i
       "$server" --listen 127.0.0.1:0 --metrics-listen 127.0.0.1:0 --model-dir "$models" \
         --data-dir "$dir/data" --etcd "http://127.0.0.1:$etcd_port" --threads 1 \
-        --drain-delay-s 1 "$@" >"$dir/$name.log" 2>&1 &
+        --drain-delay-s 1 --max-sessions 64 "$@" >"$dir/$name.log" 2>&1 &
       echo "$!" >>"$dir/pids"
       echo "$!" >>"$dir/replica-pids"
     done

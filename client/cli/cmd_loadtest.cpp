@@ -35,7 +35,6 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
-#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -435,8 +434,16 @@ class LoadRun {
     std::uint64_t next_session_sequence = 1;
     for (bool resuming = false;; resuming = true) {
       if (resuming) {
-        const std::optional<std::uint64_t> fused = lastFusedSequence(s);
-        if (!fused) return;  // the run ended while the session was away
+        const auto asked_at = Clock::now();
+        const Result<std::uint64_t> fused = lastFusedSequence(s);
+        if (!fused.isOk()) {
+          // A session its new owner cannot take (its session limit, say)
+          // is an error of the run; the run ending while it was away is not.
+          if (fused.status().code() != StatusCode::kDeadlineExceeded)
+            stream_calls.add(
+                {since(asked_at), msSince(asked_at), convert::codeToProto(fused.status().code())});
+          return;
+        }
         progress.noteFused(*fused);
         next_session_sequence = *fused + 1;
       }
@@ -529,15 +536,16 @@ class LoadRun {
   }
 
   /// The last fused session sequence of session s, asked until it answers
-  /// (a new owner restores the session on this call) or the run ends.
-  std::optional<std::uint64_t> lastFusedSequence(int s) {
+  /// (a new owner restores the session on this call) or the run ends
+  /// (kDeadlineExceeded); any other failure is returned as it is.
+  Result<std::uint64_t> lastFusedSequence(int s) {
     while (Clock::now() < t_end_) {
       auto info = client_.getSession(session_ids_[static_cast<std::size_t>(s)]);
       if (info.isOk()) return info->last_sequence();
-      if (!isTransportFailure(info.status().code())) return std::nullopt;
+      if (!isTransportFailure(info.status().code())) return info.status();
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
-    return std::nullopt;
+    return Status(StatusCode::kDeadlineExceeded, "the run ended before the session answered");
   }
 
   /// Frame `seq` of session s; the first frame of each stream binds it to

@@ -49,8 +49,7 @@ TEST_F(ClusterTest, LoadtestResumesThroughAKilledReplicaAndLosesNoAcknowledgedFr
 
   // Mid-stream: the replica with the most sessions dies.
   std::this_thread::sleep_for(std::chrono::seconds(3));
-  const int victim =
-      static_cast<int>(std::max_element(open.begin(), open.end()) - open.begin());
+  const int victim = static_cast<int>(std::max_element(open.begin(), open.end()) - open.begin());
   replicas_[static_cast<std::size_t>(victim)].process->kill();
 
   const int rc = load.waitExit(90);

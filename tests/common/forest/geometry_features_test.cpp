@@ -109,8 +109,8 @@ TEST(GeometryFeatureImage, HeightAboveAGivenFloorAndWorldNormals) {
       EXPECT_NEAR(height[i], box ? 0.3f : 0.0f, 1e-3f) << u << "," << v;
       (box ? box_px : floor_px)++;
       // Away from the box's edges the world normal is up.
-      const bool interior = u > 5 && u < 155 && v > 5 && v < 115 && (u < 64 || u > 96) &&
-                            (v < 54 || v > 81);
+      const bool interior =
+          u > 5 && u < 155 && v > 5 && v < 115 && (u < 64 || u > 96) && (v < 54 || v > 81);
       if (interior) {
         EXPECT_NEAR(wz[i], 1.0f, 1e-3f) << u << "," << v;
       }
