@@ -10,13 +10,14 @@
 #           both labellers, fusion, rendering), the mapper's overlap of
 #           labelling and fusion, the journal's background syncer and the
 #           session store, the worker pool and the session manager. No
-#           protobuf: this is what CI runs (.ci/run); it builds without the
-#           generated code and the server core, in about two thirds of the
-#           time of `all`.
+#           protobuf: it builds without the generated code and the server
+#           core, in about two thirds of the time of `all`.
 #   all     engine, plus the services called directly on protobuf messages
 #           (service_core_test: the session, frame and query services on a
 #           two-thread pool), which needs the generated code and the server
-#           core built in the tree. Run it after changing server/src.
+#           core built in the tree.
+# CI (.ci/run) does not run this: a second clang tree would take it past its
+# 30 minutes (docs/security.md). Run it after changing threaded code.
 # tests/tsan.supp may list third-party frames only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
