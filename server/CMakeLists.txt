@@ -41,8 +41,8 @@ semmap_server_library(server_state PCH semmap_pch_lib
 # The services on protobuf messages, without gRPC: what service_core_test
 # (also under ThreadSanitizer, which Debian's gRPC defeats) exercises.
 semmap_server_library(server_core PCH semmap_pch_grpc_lib
-  SOURCES src/service_context.cpp src/session_durability.cpp src/session_service.cpp
-          src/frame_service.cpp src/query_service.cpp src/service_core.cpp src/etcd_client.cpp
+  SOURCES src/service_context.cpp src/session_durability.cpp src/session_restore.cpp
+          src/session_service.cpp src/frame_service.cpp src/query_service.cpp src/service_core.cpp src/etcd_client.cpp
           src/session_ownership.cpp
   PUBLIC semmap_server_state semmap::proto_convert semmap::proto_convert_server semmap_proto
          spdlog::spdlog
