@@ -4,10 +4,11 @@
 // with the height feature family (issue 23), shared by train, eval, label,
 // map and eval3d.
 
-#include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "semmap/args/arg_parser.h"
+#include "semmap/core/strings.h"
 #include "semmap/forest/feature_image.h"
 
 namespace semmap::cli {
@@ -27,18 +28,11 @@ inline Result<FloorOptions> readFloorOptions(const ArgParser& p) {
   FloorOptions floor;
   if (p.has("up")) {
     const std::string text = p.get("up");
-    double v[3] = {0, 0, 0};
-    std::size_t start = 0;
+    const std::vector<std::string> parts = split(text, ',');
+    if (parts.size() != 3) return invalidArgumentError("--up: expected X,Y,Z, got '" + text + "'");
+    double v[3];
     for (int k = 0; k < 3; ++k) {
-      const std::size_t end = text.find(',', start);
-      if ((k < 2) != (end != std::string::npos))
-        return invalidArgumentError("--up: expected X,Y,Z, got '" + text + "'");
-      const std::string item = text.substr(start, end == std::string::npos ? end : end - start);
-      char* stop = nullptr;
-      v[k] = std::strtod(item.c_str(), &stop);
-      if (item.empty() || stop == nullptr || *stop != '\0')
-        return invalidArgumentError("--up: '" + item + "' is not a number");
-      start = end + 1;
+      SEMMAP_ASSIGN_OR_RETURN(v[k], parseDouble(trim(parts[static_cast<std::size_t>(k)]), "--up"));
     }
     floor.up_W = Eigen::Vector3d(v[0], v[1], v[2]);
   }

@@ -74,7 +74,8 @@ Result<std::shared_ptr<Session>> SessionDurability::load(const std::string& id,
   session->restoreCounters(meta.frames_fused, meta.frames_rejected, meta.created_unix_s);
   session->setLastFrameSequence(meta.last_frame_sequence);
   session->setSavedName(meta.saved_name);
-  session->setLastSnapshotS(std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count());
+  session->setLastSnapshotS(
+      std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count());
   session->setLog(loaded.log);
   // The journal's unreplayable records are folded away with a snapshot.
   if (replay_stopped) (void)snapshot(*session, "restore");
