@@ -46,10 +46,7 @@ std::string_view toString(Propagation p);  ///< "seeds" / "map" / "seeds+map"
 std::optional<Propagation> parsePropagation(std::string_view text);
 
 struct AnnotatorOptions {
-  static constexpr int kDefaultBoxStridePx = 4;
-  static constexpr double kDefaultBoxMinFraction = 0.02;
   static constexpr double kDefaultMapVoxelSizeM = 0.02;
-  static constexpr int kDefaultMaxSeedCandidates = 32;
 
   Propagation propagation = Propagation::kSeeds;
   SurfaceTolerance surface;
@@ -59,8 +56,8 @@ struct AnnotatorOptions {
   /// Rectangles: every box_stride_px-th pixel of the box is projected; the
   /// box is skipped on an image where fewer than box_min_fraction of them
   /// land inside it.
-  int box_stride_px = kDefaultBoxStridePx;
-  double box_min_fraction = kDefaultBoxMinFraction;
+  int box_stride_px = 4;
+  double box_min_fraction = 0.02;
   /// Pixels no operation touched are background (the thesis) or, when
   /// false, unlabelled. Under kMap, pixels whose voxel no annotated image
   /// saw are unlabelled either way: nothing is known about them.
@@ -69,7 +66,7 @@ struct AnnotatorOptions {
   /// grew on its own image are tried, nearest first, on an image where the
   /// seed is hidden, outside or lands on a pixel the tool cannot start from
   /// (0 = the seed only, the thesis).
-  int max_seed_candidates = kDefaultMaxSeedCandidates;
+  int max_seed_candidates = 32;
   /// kMap / kSeedsThenMap: voxel edge of the label map.
   double map_voxel_size_m = kDefaultMapVoxelSizeM;
 

@@ -29,10 +29,8 @@ inline constexpr int kNumSeedSkips = 7;
 /// before the seed counts as landing on a different surface:
 /// max(absolute_m, relative · z).
 struct SurfaceTolerance {
-  static constexpr float kDefaultAbsoluteM = 0.05f;
-  static constexpr float kDefaultRelative = 0.03f;
-  float absolute_m = kDefaultAbsoluteM;
-  float relative = kDefaultRelative;
+  float absolute_m = 0.05f;
+  float relative = 0.03f;
   float at(double z_m) const { return std::max(absolute_m, relative * static_cast<float>(z_m)); }
   Status validate() const;
 };

@@ -60,8 +60,6 @@ bool hasSeed(Tool tool);
 struct Operation {
   static constexpr float kDefaultColorThreshold = 20.0f;
   static constexpr float kDefaultDepthThresholdM = 0.05f;
-  static constexpr float kDefaultPlaneDistanceM = 0.02f;
-  static constexpr float kDefaultPlaneAngleDeg = 15.0f;
 
   /// Index of the image in the sequence (the FrameSource's order).
   std::size_t image = 0;
@@ -81,8 +79,8 @@ struct Operation {
   /// Depth grow: largest depth change between 8-neighbours in the region;
   /// 0 = no limit (the thesis: thresholds around the seed only).
   float depth_step_m = 0.0f;
-  float plane_distance_m = kDefaultPlaneDistanceM;
-  float plane_angle_deg = kDefaultPlaneAngleDeg;
+  float plane_distance_m = 0.02f;
+  float plane_angle_deg = 15.0f;
   int normal_block_px = NormalOptions::kDefaultBlockPx;
   int radius_px = 0;     ///< pixel tool
   ClassId class_id = 0;  ///< assign_class; 1..C-1 (0 = background is allowed too)

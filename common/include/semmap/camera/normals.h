@@ -13,19 +13,17 @@ namespace semmap {
 struct NormalOptions {
   /// The thesis smooths normals over blocks of 25 pixels (4.1.1, tool 2).
   static constexpr int kDefaultBlockPx = 25;
-  static constexpr int kDefaultStepPx = 2;
-  static constexpr float kDefaultMaxRelativeJump = 0.05f;
 
   /// Side of the square window (pixels, odd, 1..255) over which the raw
   /// normals are averaged. 1 = no smoothing.
   int block_px = kDefaultBlockPx;
   /// Half-distance of the central differences that give the raw normal
   /// (pixels, 1..16): a larger step averages out Kinect depth quantisation.
-  int step_px = kDefaultStepPx;
+  int step_px = 2;
   /// A raw normal is dropped when any of its four neighbours differs from
   /// the centre depth by more than this fraction of it (a depth edge, where
   /// the "surface" spans two objects).
-  float max_relative_jump = kDefaultMaxRelativeJump;
+  float max_relative_jump = 0.05f;
 
   Status validate() const;
   friend bool operator==(const NormalOptions&, const NormalOptions&) = default;

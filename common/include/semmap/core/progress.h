@@ -17,7 +17,6 @@
 namespace semmap {
 
 struct ProgressOptions {
-  static constexpr double kDefaultTtyIntervalS = 0.25;
   static constexpr double kDefaultLogIntervalS = 10.0;
   static constexpr double kDefaultLogFraction = 0.10;
 
@@ -28,7 +27,7 @@ struct ProgressOptions {
     kOff,       ///< nothing (--quiet)
   };
   Mode mode = Mode::kAuto;
-  double tty_interval_s = kDefaultTtyIntervalS;
+  double tty_interval_s = 0.25;
   double log_interval_s = kDefaultLogIntervalS;  ///< > 0
   double log_fraction = kDefaultLogFraction;     ///< in (0, 1]
 };

@@ -22,22 +22,17 @@ namespace semmap {
 
 /// Options of TruthObjectAccumulator.
 struct TruthObjectOptions {
-  static constexpr double kDefaultCellM = 0.02;
-  static constexpr int kDefaultStride = 2;
-  static constexpr int kDefaultMinFrames = 3;
-  static constexpr int kDefaultMinCells = 10;
-
   /// Edge of the truth grid, metres. Use the map's voxel size so truth cells
   /// and map voxels share one grid (both are floor(p / cell)). > 0.
-  double cell_m = kDefaultCellM;
+  double cell_m = 0.02;
   /// Every stride-th pixel along both image axes is back-projected. ≥ 1.
-  int stride = kDefaultStride;
+  int stride = 2;
   /// A cell is kept when its class (instance) was seen in it in at least
   /// this many frames: label noise at object borders rarely repeats across
   /// views. ≥ 1.
-  int min_frames = kDefaultMinFrames;
+  int min_frames = 3;
   /// Components (or instances) with fewer kept cells are not objects. ≥ 1.
-  int min_cells = kDefaultMinCells;
+  int min_cells = 10;
   /// Use the frames' instance images when they have them (synthetic data):
   /// one truth object per (class, instance id). Without instance images,
   /// or with this off, the kept cells of a class are split into

@@ -29,27 +29,24 @@ enum class SimdPath : std::uint8_t { kAuto = 0, kBaseline = 1 };
 enum class GatherPath : std::uint8_t { kAuto = 0, kHardware = 1, kScalarLoads = 2 };
 
 struct FastLabellerOptions {
-  static constexpr int kDefaultThreads = 0;
-  static constexpr int kDefaultStride = 1;
   static constexpr int kMaxThreads = 1024;
   /// Beyond 16 px the bilinear upsampling blurs object borders away.
   static constexpr int kMaxStride = 16;
-  /// Image rows (grid rows at stride > 1) per parallel work item: the
-  /// pixels of a band are partitioned node by node, so larger bands fill
-  /// SIMD vectors better deep in the trees; 32 still gives 15 bands of a
-  /// 480-row image to balance over two threads.
-  static constexpr int kDefaultRowsPerBand = 32;
 
   /// Worker threads (the caller's thread is one of them); 0 = all cores.
   /// The output does not depend on it.
-  int threads = kDefaultThreads;
+  int threads = 0;
   /// Label every `stride`-th pixel in x and y (from (0, 0)) and give every
   /// other valid-depth pixel the bilinear blend of the labelled grid
   /// neighbours that have a prediction (weights renormalised). A valid pixel
   /// none of whose grid neighbours has a prediction is labelled directly.
   /// stride 1 = every pixel, identical to the reference ForestLabeller.
-  int stride = kDefaultStride;
-  int rows_per_band = kDefaultRowsPerBand;
+  int stride = 1;
+  /// Image rows (grid rows at stride > 1) per parallel work item: the
+  /// pixels of a band are partitioned node by node, so larger bands fill
+  /// SIMD vectors better deep in the trees; 32 still gives 15 bands of a
+  /// 480-row image to balance over two threads.
+  int rows_per_band = 32;
   SimdPath simd = SimdPath::kAuto;
   GatherPath gather = GatherPath::kAuto;
   /// The floor for a forest with height features (the session's; unset:

@@ -129,18 +129,16 @@ static_assert(sizeof(Feature) == 20);
 /// Feature-space parameters of a forest (stored in the model; the trainer
 /// draws features within them, labellers need only `depth_normalized`).
 struct FeatureParams {
-  /// Offsets are drawn uniformly from [−max_offset, max_offset] per axis.
-  /// Thesis Table 5.9 compares 30, 70 and 120 px·m; see docs/forest.md.
-  static constexpr int kDefaultMaxOffset = 70;
-  /// Region extents are drawn uniformly from [1, max_region] per axis.
-  static constexpr int kDefaultMaxRegion = 20;
   static constexpr int kMaxOffsetLimit = 30000;  ///< int16 storage
   static constexpr int kMaxRegionLimit = 30000;
 
   bool depth_normalized = true;  ///< false: offsets/extents in plain pixels (ablation)
   FeatureFamilies families = FeatureFamilies::kColorAndDepth;
-  int max_offset = kDefaultMaxOffset;
-  int max_region = kDefaultMaxRegion;
+  /// Offsets are drawn uniformly from [−max_offset, max_offset] per axis.
+  /// Thesis Table 5.9 compares 30, 70 and 120 px·m; see docs/forest.md.
+  int max_offset = 70;
+  /// Region extents are drawn uniformly from [1, max_region] per axis.
+  int max_region = 20;
   /// How the geometry planes are computed (stored in the model from format
   /// 3, so a labeller computes the normals the forest was trained on;
   /// unused by the thesis's kinds).

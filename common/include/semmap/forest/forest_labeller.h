@@ -15,8 +15,7 @@
 namespace semmap {
 
 struct LabellerOptions {
-  static constexpr int kDefaultThreads = 0;
-  int threads = kDefaultThreads;  ///< 0 = all cores
+  int threads = 0;  ///< 0 = all cores
   /// The floor for a forest with height features (unset: estimated per
   /// frame, see FloorOptions).
   FloorOptions floor;

@@ -15,11 +15,9 @@ namespace semmap {
 
 /// Everything a training run needs besides the images (SPEC §3).
 struct TrainOptions {
-  static constexpr int kDefaultThreads = 0;
-
   FeatureParams features;
   TreeTrainingParams trees;
-  int threads = kDefaultThreads;  ///< 0 = all cores; the result does not depend on it
+  int threads = 0;  ///< 0 = all cores; the result does not depend on it
   /// Progress on stderr (samples in leaves, rate, ETA, tree, nodes, depth;
   /// semmap/core/progress.h): redrawn in place on a terminal, a whole line
   /// every 10 s or 10 % otherwise.

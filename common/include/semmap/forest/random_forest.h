@@ -77,13 +77,6 @@ struct TreeTrainingParams {
   static constexpr int kDefaultNumTrees = 3;
   static constexpr int kDefaultPixelsPerImage = 2000;
   static constexpr int kDefaultCandidatesPerFamily = 1000;
-  /// Each drawn feature contributes this many thresholds (so M = 1000
-  /// candidates are 100 features × 10 thresholds per family).
-  static constexpr int kDefaultThresholdsPerFeature = 10;
-  /// Each threshold is drawn between the min and max of the feature on its
-  /// own random subset of this many node pixels (all when the node is
-  /// smaller).
-  static constexpr int kDefaultThresholdSamplePixels = 200;
   static constexpr int kDefaultMinSupport = 1000;
   static constexpr int kDefaultMaxDepth = 20;
   static constexpr int kMaxTrees = 64;
@@ -92,8 +85,13 @@ struct TreeTrainingParams {
   int num_trees = kDefaultNumTrees;
   int pixels_per_image = kDefaultPixelsPerImage;
   int candidates_per_family = kDefaultCandidatesPerFamily;
-  int thresholds_per_feature = kDefaultThresholdsPerFeature;
-  int threshold_sample_pixels = kDefaultThresholdSamplePixels;
+  /// Each drawn feature contributes this many thresholds (so M = 1000
+  /// candidates are 100 features × 10 thresholds per family).
+  int thresholds_per_feature = 10;
+  /// Each threshold is drawn between the min and max of the feature on its
+  /// own random subset of this many node pixels (all when the node is
+  /// smaller).
+  int threshold_sample_pixels = 200;
   /// A node with fewer training pixels than this becomes a leaf.
   int min_support = kDefaultMinSupport;
   int max_depth = kDefaultMaxDepth;  ///< root = depth 0

@@ -84,11 +84,10 @@ Status writeObjectsJson(const std::vector<MapObject>& objects, const ClassTable&
 
 struct TopDownOptions {
   static constexpr double kDefaultPixelsPerM = 200.0;
-  static constexpr int kDefaultMarginPx = 20;
   static constexpr int kMaxSidePx = 8192;
 
   double pixels_per_m = kDefaultPixelsPerM;  ///< in (0, 2000]
-  int margin_px = kDefaultMarginPx;          ///< in 0..1000
+  int margin_px = 20;                        ///< in 0..1000
   /// Shade each cell by the height of its top voxel (brighter = higher) so
   /// the table stands out from the floor.
   bool shade_height = true;

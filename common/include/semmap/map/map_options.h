@@ -86,18 +86,8 @@ struct MapOptions {
   static constexpr double kMaxVoxelSizeM = 0.5;
   static constexpr float kDefaultMinRangeM = 0.2f;
   static constexpr float kDefaultMaxRangeM = 4.0f;
-  static constexpr float kDefaultLogBeliefFloor = -10.0f;
-  static constexpr float kDefaultMinObservationProbability = 1e-4f;
-  static constexpr float kDefaultProbHit = 0.7f;
-  static constexpr float kDefaultProbMiss = 0.4f;
-  static constexpr float kDefaultClampMin = 0.12f;
-  static constexpr float kDefaultClampMax = 0.97f;
-  static constexpr float kDefaultOccupancyThreshold = 0.5f;
   static constexpr int kDefaultEvidenceCap = 3;
   static constexpr int kMaxEvidenceCap = 65535;
-  static constexpr int kDefaultFreeSpacePixelStride = 4;
-  static constexpr int kDefaultFreeSpaceLevel = 1;
-  static constexpr float kDefaultFreeSpaceMarginM = 0.05f;
   static constexpr int kDefaultFullRayPixelStride = 1;
 
   /// Leaf edge length. 1–10 cm is the intended range; 5 mm–50 cm accepted.
@@ -114,10 +104,10 @@ struct MapOptions {
   /// Floor on the normalised log beliefs, applied after every update, so a
   /// voxel can still change its mind: from the floor a class needs about
   /// |floor| nats of contrary evidence to win. In [-30, -0.01].
-  float log_belief_floor = kDefaultLogBeliefFloor;
+  float log_belief_floor = -10.0f;
   /// Observed probabilities are raised to at least this before the log, so a
   /// single confident-but-wrong pixel cannot push a class to −∞. In (0, 0.1].
-  float min_observation_probability = kDefaultMinObservationProbability;
+  float min_observation_probability = 1e-4f;
   /// The map prior Bel0 applied once per voxel at creation; empty = from
   /// voxel_prior. Otherwise one positive entry per class (normalised by the
   /// map), used for every voxel.
@@ -142,12 +132,12 @@ struct MapOptions {
   int evidence_cap = kDefaultEvidenceCap;
 
   /// OctoMap's occupancy hit/miss model, kept apart from the class beliefs.
-  float prob_hit = kDefaultProbHit;
-  float prob_miss = kDefaultProbMiss;
-  float clamp_min = kDefaultClampMin;
-  float clamp_max = kDefaultClampMax;
+  float prob_hit = 0.7f;
+  float prob_miss = 0.4f;
+  float clamp_min = 0.12f;
+  float clamp_max = 0.97f;
   /// A voxel is reported occupied when its occupancy probability exceeds this.
-  float occupancy_threshold = kDefaultOccupancyThreshold;
+  float occupancy_threshold = 0.5f;
 
   /// Free space on or off; free_space_mode says which (FreeSpaceMode).
   /// Either way only occupancy changes (a miss), never the class beliefs.
@@ -162,14 +152,14 @@ struct MapOptions {
   // out. Only voxels that already exist are updated: unknown space is never
   // filled with free voxels.
   /// Cast one free-space ray per free_space_pixel_stride² pixels.
-  int free_space_pixel_stride = kDefaultFreeSpacePixelStride;
+  int free_space_pixel_stride = 4;
   /// Free-space cells are 2^free_space_level voxels wide (0 = leaf size);
   /// one cell hit by a ray marks every voxel inside it that was not a
   /// surface hit in the same frame. In 0..4.
-  int free_space_level = kDefaultFreeSpaceLevel;
+  int free_space_level = 1;
   /// Distance in front of the surface that is never cleared, on top of half
   /// a free-space cell's diagonal (which the map adds itself).
-  float free_space_margin_m = kDefaultFreeSpaceMarginM;
+  float free_space_margin_m = 0.05f;
 
   // kFullRayCast: leaf-size cells, no margin (OctoMap's model).
   /// Rays go to the distinct endpoint voxels of every full_ray_pixel_stride-th

@@ -17,7 +17,6 @@ namespace semmap {
 struct ObjectQueryOptions {
   static constexpr float kDefaultMinBelief = 0.5f;
   static constexpr int kDefaultMinVoxels = 3;
-  static constexpr int kDefaultConnectivity = 26;
 
   /// A voxel belongs to class c when its argmax is c and Bel(c) ≥ this.
   /// In [0, 1].
@@ -27,7 +26,7 @@ struct ObjectQueryOptions {
   /// Voxel adjacency of the 3-D connected components: 6 (faces), 18 (and
   /// edges) or 26 (and corners; the default, since thin walls such as a
   /// mug's sampled at 2 cm touch only along edges and corners).
-  int connectivity = kDefaultConnectivity;
+  int connectivity = 26;
   /// Keep at most this many objects (best first); 0 = all.
   std::size_t max_objects = 0;
 

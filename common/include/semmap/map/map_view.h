@@ -14,13 +14,11 @@ namespace semmap {
 
 /// Options of backProject().
 struct BackProjectionOptions {
-  static constexpr int kDefaultThreads = 1;
-
   /// Also fill BackProjection::distributions with each pixel's fused class
   /// distribution (C floats a pixel; costs C·4 bytes a pixel).
   bool with_distributions = false;
   /// Row-parallel threads; 0 = all cores. The result does not depend on it.
-  int threads = kDefaultThreads;
+  int threads = 1;
 
   Status validate() const;
 };
@@ -58,27 +56,21 @@ Result<BackProjection> backProject(const MapIndex& index, const PinholeCamera& c
 
 /// Options of renderView().
 struct ViewRenderOptions {
-  static constexpr float kDefaultMinDepthM = 0.05f;
-  static constexpr float kDefaultMaxDepthM = 10.0f;
+  /// Voxels whose centre lies outside [min_depth_m, max_depth_m] in front
+  /// of the camera are not drawn.
+  float min_depth_m = 0.05f;
+  float max_depth_m = 10.0f;
   /// 1: each voxel is drawn as its own cube, which tiles the surface
   /// without holes (a ray that hits an observed surface passes through the
   /// occupied voxel holding the hit point).
-  static constexpr float kDefaultCubeScale = 1.0f;
+  float cube_scale = 1.0f;  ///< in [0.5, 2]
   /// A surfel is clipped to its cube grown by this fraction of the cube's
   /// half-edge, so neighbouring surfels overlap a little and rounding
   /// leaves no cracks between them.
-  static constexpr float kDefaultSurfelTolerance = 0.1f;
-  static constexpr int kDefaultThreads = 1;
-
-  /// Voxels whose centre lies outside [min_depth_m, max_depth_m] in front
-  /// of the camera are not drawn.
-  float min_depth_m = kDefaultMinDepthM;
-  float max_depth_m = kDefaultMaxDepthM;
-  float cube_scale = kDefaultCubeScale;              ///< in [0.5, 2]
-  float surfel_tolerance = kDefaultSurfelTolerance;  ///< in [0, 1]
+  float surfel_tolerance = 0.1f;  ///< in [0, 1]
   /// Threads over horizontal bands of the image; 0 = all cores. The result
   /// does not depend on it.
-  int threads = kDefaultThreads;
+  int threads = 1;
 
   Status validate() const;
 };

@@ -65,14 +65,13 @@ struct CalibrationSample {
 /// Fitting options.
 struct CalibrationFitOptions {
   static constexpr double kDefaultL2 = 1.0;
-  static constexpr int kDefaultMinPerLabel = 8;
 
   /// L2 penalty on the standardised weights (not the bias). ≥ 0.
   double l2 = kDefaultL2;
   /// A class gets its own regression with at least this many positive and
   /// this many negative samples; otherwise it uses the model pooled over
   /// every class. ≥ 1.
-  int min_per_label = kDefaultMinPerLabel;
+  int min_per_label = 8;
 
   Status validate() const;
 };

@@ -55,34 +55,24 @@ enum class InvalidDepthLabels : std::uint8_t {
 struct SensorNoise {
   static constexpr double kDefaultSigmaConstM = 0.0012;
   static constexpr double kDefaultSigmaQuadPerM = 0.0019;
-  static constexpr double kDefaultFocalBaselinePxM = 525.0 * 0.075;  ///< Kinect v1
-  static constexpr int kDefaultDisparitySubpixel = 8;
-  static constexpr double kDefaultMinRangeM = 0.4;
-  static constexpr double kDefaultMaxRangeM = 4.5;
-  static constexpr double kDefaultEdgeJumpFraction = 0.04;
-  static constexpr double kDefaultEdgeDropoutProb = 0.75;
-  static constexpr double kDefaultMaxIncidenceDeg = 78.0;
-  static constexpr double kDefaultDarkAlbedo = 0.06;
-  static constexpr double kDefaultDarkDropoutProb = 0.9;
-  static constexpr double kDefaultColorNoiseSigma = 2.0;
 
   bool depth_noise = true;
   double sigma_const_m = kDefaultSigmaConstM;
   double sigma_quad_per_m = kDefaultSigmaQuadPerM;  ///< σ term per z², 1/m
   DepthQuantisation quantisation = DepthQuantisation::kDisparity;
-  double focal_baseline_px_m = kDefaultFocalBaselinePxM;
-  int disparity_subpixel = kDefaultDisparitySubpixel;
-  double min_range_m = kDefaultMinRangeM;
-  double max_range_m = kDefaultMaxRangeM;
+  double focal_baseline_px_m = 525.0 * 0.075;  ///< Kinect v1
+  int disparity_subpixel = 8;
+  double min_range_m = 0.4;
+  double max_range_m = 4.5;
   bool edge_dropout = true;
-  double edge_jump_fraction = kDefaultEdgeJumpFraction;
-  double edge_dropout_prob = kDefaultEdgeDropoutProb;
+  double edge_jump_fraction = 0.04;
+  double edge_dropout_prob = 0.75;
   bool grazing_dropout = true;
-  double max_incidence_deg = kDefaultMaxIncidenceDeg;
+  double max_incidence_deg = 78.0;
   bool dark_dropout = true;
-  double dark_albedo = kDefaultDarkAlbedo;
-  double dark_dropout_prob = kDefaultDarkDropoutProb;
-  double color_noise_sigma = kDefaultColorNoiseSigma;
+  double dark_albedo = 0.06;
+  double dark_dropout_prob = 0.9;
+  double color_noise_sigma = 2.0;
   InvalidDepthLabels invalid_labels = InvalidDepthLabels::kIgnore;
 
   /// The Kinect-like defaults above.

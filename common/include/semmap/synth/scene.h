@@ -151,20 +151,17 @@ struct Scene {
 
 /// Options of generateScene().
 struct SceneOptions {
-  static constexpr int kDefaultNumObjects = 6;
   static constexpr int kMaxObjects = 16;
-  static constexpr double kDefaultMinGapM = 0.03;
-  static constexpr double kDefaultEdgeMarginM = 0.04;
 
   /// Objects on the table. Classes are dealt round-robin from a shuffled
   /// {mug, bowl, box, can} so any K ≥ 4 contains every class. Up to 8
   /// always fit (seeds 0–199); at 10, 12, 14 and 16 objects 0.5 %, 6 %,
   /// 22 % and 45 % of seeds return kResourceExhausted.
-  int num_objects = kDefaultNumObjects;
+  int num_objects = 6;
   /// Minimum free gap between the footprint circles of two objects.
-  double min_gap_m = kDefaultMinGapM;
+  double min_gap_m = 0.03;
   /// Minimum distance between a footprint circle and the table edge.
-  double edge_margin_m = kDefaultEdgeMarginM;
+  double edge_margin_m = 0.04;
   /// false: every material is kUniform (same colour distribution).
   bool textured = true;
 

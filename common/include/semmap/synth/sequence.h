@@ -28,15 +28,12 @@ Result<ObjectMove> parseObjectMove(const std::string& text);
 
 /// Everything that defines a synthetic sequence besides the seed.
 struct SequenceOptions {
-  static constexpr int kDefaultWidthPx = 640;
-  static constexpr int kDefaultHeightPx = 480;
-  static constexpr double kDefaultFrameRateHz = 30.0;
   static constexpr double kDefaultStartTimeS = 1000.0;
 
   SceneOptions scene;
   TrajectoryOptions trajectory;
-  int width_px = kDefaultWidthPx;  ///< Kinect intrinsics scaled to this size
-  int height_px = kDefaultHeightPx;
+  int width_px = 640;  ///< Kinect intrinsics scaled to this size
+  int height_px = 480;
   SensorNoise noise;
   RenderOptions render;
   /// Objects moved (after generation, in order) before rendering; a second
@@ -44,7 +41,7 @@ struct SequenceOptions {
   /// one object displaced.
   std::vector<ObjectMove> moves;
   /// Frame i has timestamp start_time_s + i / frame_rate_hz.
-  double frame_rate_hz = kDefaultFrameRateHz;
+  double frame_rate_hz = 30.0;
   double start_time_s = kDefaultStartTimeS;
 
   Status validate() const;

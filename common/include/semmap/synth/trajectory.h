@@ -29,27 +29,18 @@ std::string_view trajectoryName(TrajectoryKind kind);
 Result<TrajectoryKind> parseTrajectoryKind(std::string_view name);
 
 struct TrajectoryOptions {
-  static constexpr int kDefaultNumFrames = 100;
-  static constexpr double kDefaultRadiusM = 1.3;
-  static constexpr double kDefaultHeightAboveTargetM = 0.55;
-  static constexpr double kDefaultArcDeg = 360.0;
-  static constexpr double kDefaultStartRadiusM = 2.0;
-  static constexpr double kDefaultEndRadiusM = 0.75;
-  static constexpr double kDefaultJitterPositionM = 0.04;
-  static constexpr double kDefaultJitterRotationDeg = 2.5;
-
   TrajectoryKind kind = TrajectoryKind::kOrbit;
-  int num_frames = kDefaultNumFrames;
+  int num_frames = 100;
   /// Look-at point; nullopt = centre of the table top.
   std::optional<Eigen::Vector3d> target_W;
-  double radius_m = kDefaultRadiusM;
-  double height_above_target_m = kDefaultHeightAboveTargetM;
+  double radius_m = 1.3;
+  double height_above_target_m = 0.55;
   double start_angle_deg = 0.0;  ///< bearing from the target, from +x towards +y
-  double arc_deg = kDefaultArcDeg;
-  double start_radius_m = kDefaultStartRadiusM;            ///< kApproach
-  double end_radius_m = kDefaultEndRadiusM;                ///< kApproach
-  double jitter_position_m = kDefaultJitterPositionM;      ///< kHandheld
-  double jitter_rotation_deg = kDefaultJitterRotationDeg;  ///< kHandheld
+  double arc_deg = 360.0;
+  double start_radius_m = 2.0;       ///< kApproach
+  double end_radius_m = 0.75;        ///< kApproach
+  double jitter_position_m = 0.04;   ///< kHandheld
+  double jitter_rotation_deg = 2.5;  ///< kHandheld
 
   Status validate() const;
 };
