@@ -27,14 +27,10 @@ constexpr int kSequenceFrames = 8;
 RgbdFrame makeBenchFrame(int index) {
   std::mt19937 rng(static_cast<unsigned>(index));
   std::normal_distribution<float> noise(0.0f, 0.004f);
-  RgbdFrame f;
+  RgbdFrame f =
+      RgbdFrame::allocate(PinholeCamera::create(kWidth, kHeight, 525, 525, 319.5, 239.5).value());
   f.name = std::to_string(index);
   f.timestamp_s = 1.0 + index / 30.0;
-  f.camera = PinholeCamera::create(kWidth, kHeight, 525, 525, 319.5, 239.5).value();
-  f.color.create(kHeight, kWidth, CV_8UC3);
-  f.depth_m.create(kHeight, kWidth, CV_32FC1);
-  f.labels.create(kHeight, kWidth, CV_16UC1);
-  f.instances.create(kHeight, kWidth, CV_16UC1);
   for (int r = 0; r < kHeight; ++r) {
     for (int c = 0; c < kWidth; ++c) {
       const int object = ((r / 60) * 7 + (c / 80) + index) % 5;

@@ -57,6 +57,16 @@ Status RgbdFrame::validate() const {
   return okStatus();
 }
 
+RgbdFrame RgbdFrame::allocate(const PinholeCamera& camera) {
+  RgbdFrame f;
+  f.camera = camera;
+  f.color.create(camera.height(), camera.width(), CV_8UC3);
+  f.depth_m.create(camera.height(), camera.width(), CV_32FC1);
+  f.labels.create(camera.height(), camera.width(), CV_16UC1);
+  f.instances.create(camera.height(), camera.width(), CV_16UC1);
+  return f;
+}
+
 RgbdFrame RgbdFrame::clone() const {
   RgbdFrame f = *this;
   f.color = color.clone();

@@ -132,6 +132,19 @@ TEST(RgbdFrameTest, ValidateChecksTypesSizesAndPose) {
   EXPECT_FLOAT_EQ(f.depth_m.at<float>(0, 0), 1.0f);
 }
 
+TEST(RgbdFrameTest, AllocateGivesEveryImageInItsTypeAndTheCameraSize) {
+  const RgbdFrame f = RgbdFrame::allocate(PinholeCamera::create(4, 3, 5, 5, 1.5, 1).value());
+  EXPECT_EQ(f.camera.width(), 4);
+  EXPECT_EQ(f.color.type(), CV_8UC3);
+  EXPECT_EQ(f.depth_m.type(), CV_32FC1);
+  EXPECT_EQ(f.labels.type(), CV_16UC1);
+  EXPECT_EQ(f.instances.type(), CV_16UC1);
+  for (const cv::Mat* image : {&f.color, &f.depth_m, &f.labels, &f.instances})
+    EXPECT_EQ(image->size(), cv::Size(4, 3));
+  EXPECT_FALSE(f.T_W_C.has_value());
+  EXPECT_OK(f.validate());
+}
+
 TEST(ImageIoTest, MissingAndCorruptFilesAreErrors) {
   testing::TempDir tmp;
   auto missing = readImage(tmp.file("none.png"), cv::IMREAD_UNCHANGED);

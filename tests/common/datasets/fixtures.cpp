@@ -9,14 +9,10 @@
 namespace semmap::testing {
 
 RgbdFrame makeFrame(int seed, double timestamp_s, int num_classes, bool with_pose) {
-  RgbdFrame f;
+  RgbdFrame f = RgbdFrame::allocate(
+      PinholeCamera::create(kFixtureWidth, kFixtureHeight, 7.5, 7.25, 3.5, 2.5).value());
   f.name = std::string("f").append(std::to_string(seed));
   f.timestamp_s = timestamp_s;
-  f.camera = PinholeCamera::create(kFixtureWidth, kFixtureHeight, 7.5, 7.25, 3.5, 2.5).value();
-  f.color.create(kFixtureHeight, kFixtureWidth, CV_8UC3);
-  f.depth_m.create(kFixtureHeight, kFixtureWidth, CV_32FC1);
-  f.labels.create(kFixtureHeight, kFixtureWidth, CV_16UC1);
-  f.instances.create(kFixtureHeight, kFixtureWidth, CV_16UC1);
   for (int r = 0; r < kFixtureHeight; ++r) {
     for (int c = 0; c < kFixtureWidth; ++c) {
       const int i = r * kFixtureWidth + c;

@@ -57,6 +57,10 @@ struct RgbdFrame {
   /// Checks types, sizes against each other and the camera, and the pose.
   Status validate() const;
   RgbdFrame clone() const;
+  /// A frame of `camera`'s size with all four images allocated in the types
+  /// above, their pixels uninitialised: for code that writes every pixel.
+  /// No name, timestamp or pose.
+  static RgbdFrame allocate(const PinholeCamera& camera);
 };
 
 /// uint16 depth (CV_16UC1) with `units_per_m` (1000 for mm, 5000 for TUM)
