@@ -18,13 +18,23 @@ SemanticMap emptyMap() {
   return std::move(map).value();
 }
 
-/// A session `id` on an empty map in `m`, null (and the test failed) when
-/// it cannot be created.
-std::shared_ptr<Session> createSession(SessionManager& m, const std::string& id) {
-  auto session = m.create("", id, nullptr, emptyMap(), false);
-  EXPECT_OK(session.status());
-  return session.isOk() ? *session : nullptr;
-}
+/// A SessionManager of at most 4 sessions that expires them after
+/// `idle_timeout_s`, on a one-thread worker pool of its own.
+struct IdleManager {
+  explicit IdleManager(double idle_timeout_s)
+      : m({.max_sessions = 4, .idle_timeout_s = idle_timeout_s}, pool) {}
+
+  /// A session `id` on an empty map, null (and the test failed) when it
+  /// cannot be created.
+  std::shared_ptr<Session> create(const std::string& id) {
+    auto session = m.create("", id, nullptr, emptyMap(), false);
+    EXPECT_OK(session.status());
+    return session.isOk() ? *session : nullptr;
+  }
+
+  WorkerPool pool{1};
+  SessionManager m;
+};
 
 TEST(SessionManager, AssignsIdsAndRejectsTakenOnes) {
   WorkerPool pool(1);
@@ -62,36 +72,34 @@ TEST(SessionManager, LimitAndClose) {
 }
 
 TEST(SessionManager, ExpiresOnlyIdleSessionsWithoutStreams) {
-  WorkerPool pool(1);
-  SessionManager m({.max_sessions = 4, .idle_timeout_s = 0.05}, pool);
-  const auto idle = createSession(m, "idle");
-  const auto busy = createSession(m, "busy");
+  IdleManager t(0.05);
+  const auto idle = t.create("idle");
+  const auto busy = t.create("busy");
   ASSERT_TRUE(idle && busy);
   busy->streamOpened();
   std::this_thread::sleep_for(std::chrono::milliseconds(120));
-  const auto expired = m.expireIdle();
+  const auto expired = t.m.expireIdle();
   ASSERT_EQ(expired.size(), 1u);
   EXPECT_EQ(expired[0], "idle");
   EXPECT_TRUE(idle->closed());
-  EXPECT_OK(m.get("busy").status());
+  EXPECT_OK(t.m.get("busy").status());
 }
 
 // Issue 21: looking a session up to read it (GetSession) is not use; only
 // kUse restarts the idle timer.
 TEST(SessionManager, PeekingDoesNotRestartTheIdleTimer) {
-  WorkerPool pool(1);
-  SessionManager m({.max_sessions = 4, .idle_timeout_s = 0.05}, pool);
-  const auto polled = createSession(m, "polled");
-  const auto used = createSession(m, "used");
+  IdleManager t(0.05);
+  const auto polled = t.create("polled");
+  const auto used = t.create("used");
   ASSERT_TRUE(polled && used);
   for (int i = 0; i < 6; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    ASSERT_OK(m.get("polled", SessionAccess::kPeek).status());
-    ASSERT_OK(m.get("used", SessionAccess::kUse).status());
+    ASSERT_OK(t.m.get("polled", SessionAccess::kPeek).status());
+    ASSERT_OK(t.m.get("used", SessionAccess::kUse).status());
   }
   EXPECT_GT(polled->idleSeconds(), 0.1);
   EXPECT_LT(used->idleSeconds(), 0.05);
-  const auto expired = m.expireIdle();
+  const auto expired = t.m.expireIdle();
   ASSERT_EQ(expired.size(), 1u);
   EXPECT_EQ(expired[0], "polled");
 }
