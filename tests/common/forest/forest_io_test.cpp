@@ -118,41 +118,55 @@ TEST(ForestIoTest, TheSameSeedWritesTheSameBytes) {
   EXPECT_TRUE(std::isnan(loaded->trainingStats().training_time_s)) << "not in the file";
 }
 
+std::vector<std::uint8_t> readBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+}
+
+/// The format version in a model file's header; 0 when `bytes` is shorter
+/// than the header.
+std::uint32_t headerVersion(const std::vector<std::uint8_t>& bytes) {
+  std::uint32_t version = 0;
+  if (bytes.size() >= kHeaderBytes) std::memcpy(&version, bytes.data() + 8, 4);
+  return version;
+}
+
+/// A checked-in model file, tests/common/forest/testdata/NAME: its bytes and
+/// what loadForest() makes of it.
+struct TestModel {
+  std::string path;
+  std::vector<std::uint8_t> bytes;
+  Result<std::shared_ptr<const RandomForest>> forest;
+};
+TestModel readTestModel(const std::string& name) {
+  const std::string path = SEMMAP_SOURCE_DIR "/tests/common/forest/testdata/" + name;
+  return TestModel{path, readBytes(path), loadForest(path)};
+}
+
 // A model file of format 1 (tests/common/forest/testdata/tiny_v1.forest,
 // written by `semmap train --data <synth 4 frames 160x120 seed 3> --trees 2
 // --pixels 200 --max-depth 4 --candidates 10 --min-support 5 --seed 5`
 // before format 2) still loads, with its recorded training time.
 TEST(ForestIoTest, FormatOneFilesStillLoad) {
-  const std::string path = SEMMAP_SOURCE_DIR "/tests/common/forest/testdata/tiny_v1.forest";
-  std::ifstream in(path, std::ios::binary);
-  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                                  std::istreambuf_iterator<char>());
-  ASSERT_GT(bytes.size(), kHeaderBytes);
-  std::uint32_t version = 0;
-  std::memcpy(&version, bytes.data() + 8, 4);
-  ASSERT_EQ(version, 1u);
-  auto forest = loadForest(path);
-  ASSERT_OK(forest.status());
-  EXPECT_EQ((*forest)->numTrees(), 2);
-  EXPECT_EQ((*forest)->numClasses(), 5);
-  EXPECT_EQ((*forest)->trainingStats().num_samples, 800u);
-  EXPECT_GT((*forest)->trainingStats().training_time_s, 0.0);
+  const TestModel v1 = readTestModel("tiny_v1.forest");
+  ASSERT_GT(v1.bytes.size(), kHeaderBytes);
+  ASSERT_EQ(headerVersion(v1.bytes), 1u);
+  ASSERT_OK(v1.forest.status());
+  const RandomForest& forest = **v1.forest;
+  EXPECT_EQ(forest.numTrees(), 2);
+  EXPECT_EQ(forest.numClasses(), 5);
+  EXPECT_EQ(forest.trainingStats().num_samples, 800u);
+  EXPECT_GT(forest.trainingStats().training_time_s, 0.0);
   // Written again it is the current format and loads as the same forest.
-  const std::vector<std::uint8_t> v3 = serializeForest(**forest);
-  std::memcpy(&version, v3.data() + 8, 4);
-  EXPECT_EQ(version, kForestFormatVersion);
+  const std::vector<std::uint8_t> v3 = serializeForest(forest);
+  EXPECT_EQ(headerVersion(v3), kForestFormatVersion);
   // Format 2 is format 1 without the 8-byte time; format 3 adds 12 bytes
   // of normal options.
-  EXPECT_EQ(v3.size(), bytes.size() - 8 + 12);
+  EXPECT_EQ(v3.size(), v1.bytes.size() - 8 + 12);
   auto back = deserializeForest(v3);
   ASSERT_OK(back.status());
-  EXPECT_TRUE(*back == **forest);
-}
-
-std::vector<std::uint8_t> readBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(in)),
-                                   std::istreambuf_iterator<char>());
+  EXPECT_TRUE(*back == forest);
 }
 
 std::uint64_t labellingHash(const std::shared_ptr<const RandomForest>& forest,
@@ -171,18 +185,13 @@ TEST(ForestIoTest, OlderFormatsLabelExactlyAsBefore) {
   constexpr std::uint64_t kHashBeforeFormat3 = 0xe8a2d2069e6cf29dull;
   const RgbdFrame frame = toyFrame(160, 120, 77);
   for (std::uint32_t v : {1u, 2u}) {
-    const std::string path =
-        SEMMAP_SOURCE_DIR "/tests/common/forest/testdata/tiny_v" + std::to_string(v) + ".forest";
-    const std::vector<std::uint8_t> bytes = readBytes(path);
-    ASSERT_GT(bytes.size(), kHeaderBytes) << path;
-    std::uint32_t version = 0;
-    std::memcpy(&version, bytes.data() + 8, 4);
-    ASSERT_EQ(version, v);
-    auto forest = loadForest(path);
-    ASSERT_OK(forest.status());
-    EXPECT_EQ((*forest)->geometryPlanes(), 0u);
-    EXPECT_EQ((*forest)->featureParams().normals, NormalOptions{});
-    EXPECT_EQ(labellingHash(*forest, frame), kHashBeforeFormat3) << path;
+    const TestModel model = readTestModel("tiny_v" + std::to_string(v) + ".forest");
+    ASSERT_GT(model.bytes.size(), kHeaderBytes) << model.path;
+    ASSERT_EQ(headerVersion(model.bytes), v);
+    ASSERT_OK(model.forest.status());
+    EXPECT_EQ((*model.forest)->geometryPlanes(), 0u);
+    EXPECT_EQ((*model.forest)->featureParams().normals, NormalOptions{});
+    EXPECT_EQ(labellingHash(*model.forest, frame), kHashBeforeFormat3) << model.path;
   }
 }
 
@@ -193,19 +202,16 @@ TEST(ForestIoTest, OlderFormatsLabelExactlyAsBefore) {
 // both,normal,world-normal,height,curvature --normal-block 9`) loads and
 // labels as it did when it was written.
 TEST(ForestIoTest, FormatThreeFileWithGeometricKindsLoads) {
-  const std::string path = SEMMAP_SOURCE_DIR "/tests/common/forest/testdata/tiny_v3.forest";
-  const std::vector<std::uint8_t> bytes = readBytes(path);
-  ASSERT_GT(bytes.size(), kHeaderBytes);
-  std::uint32_t version = 0;
-  std::memcpy(&version, bytes.data() + 8, 4);
-  ASSERT_EQ(version, 3u);
-  auto forest = loadForest(path);
-  ASSERT_OK(forest.status());
-  EXPECT_EQ((*forest)->featureParams().normals.block_px, 9);
-  EXPECT_EQ(toString((*forest)->featureParams().families),
+  const TestModel v3 = readTestModel("tiny_v3.forest");
+  ASSERT_GT(v3.bytes.size(), kHeaderBytes);
+  ASSERT_EQ(headerVersion(v3.bytes), 3u);
+  ASSERT_OK(v3.forest.status());
+  const std::shared_ptr<const RandomForest>& forest = *v3.forest;
+  EXPECT_EQ(forest->featureParams().normals.block_px, 9);
+  EXPECT_EQ(toString(forest->featureParams().families),
             "color,depth,normal,world-normal,height,curvature");
-  EXPECT_NE((*forest)->geometryPlanes(), 0u);
-  EXPECT_EQ(serializeForest(**forest), bytes) << "rewritten byte for byte";
+  EXPECT_NE(forest->geometryPlanes(), 0u);
+  EXPECT_EQ(serializeForest(*forest), v3.bytes) << "rewritten byte for byte";
   RgbdFrame frame = toyFrame(160, 120, 77);
   Eigen::Isometry3d T_W_C = Eigen::Isometry3d::Identity();
   T_W_C.translation() = Eigen::Vector3d(0.1, 0.2, 1.0);
@@ -213,7 +219,7 @@ TEST(ForestIoTest, FormatThreeFileWithGeometricKindsLoads) {
   LabellerOptions o;
   o.floor.up_W = Eigen::Vector3d(0.0, -1.0, 0.0);
   o.floor.floor_height_m = -1.5;
-  auto labelled = ForestLabeller(*forest, o).label(frame);
+  auto labelled = ForestLabeller(forest, o).label(frame);
   ASSERT_OK(labelled.status());
   const std::uint64_t hash =
       fnv1a64(reinterpret_cast<const std::uint8_t*>(labelled->probabilities.data()),
