@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <type_traits>
+#include <variant>
 
 #include "semmap/args/arg_parser.h"
 #include "semmap/map/map_query.h"
@@ -15,58 +17,77 @@
 
 namespace semmap::cli {
 
-/// Declares --min-belief, --min-voxels, --min-margin, --core-belief,
-/// --halo, --min-extent, --max-extent and --min-thickness with the library's defaults.
+/// One object-query option: its flag, metavar and help, and the
+/// ObjectQueryOptions field it sets (float, int or double).
+struct ObjectQueryOption {
+  const char* name;
+  const char* metavar;
+  const char* help;
+  std::variant<float ObjectQueryOptions::*, int ObjectQueryOptions::*, double ObjectQueryOptions::*>
+      field;
+};
+
+/// Every object-query option, in the order they are declared and read.
+inline constexpr ObjectQueryOption kObjectQueryOptions[] = {
+    {"min-belief", "P", "a voxel counts for the class when its belief is at least this",
+     &ObjectQueryOptions::min_belief},
+    {"min-voxels", "N", "smallest object, in voxels", &ObjectQueryOptions::min_voxels},
+    {"min-margin", "D",
+     "a voxel counts only when its belief in the class beats the runner-up class by at least this",
+     &ObjectQueryOptions::min_margin},
+    {"core-belief", "P",
+     "objects grow from voxels with at least this belief into weaker touching ones (0 = off)",
+     &ObjectQueryOptions::core_belief},
+    {"halo", "K", "with --core-belief: steps a core grows into weaker voxels",
+     &ObjectQueryOptions::halo_voxels},
+    {"min-extent", "M", "drop objects whose largest box side is below this, metres (0 = no bound)",
+     &ObjectQueryOptions::min_extent_m},
+    {"max-extent", "M", "drop objects whose largest box side is above this, metres (0 = no bound)",
+     &ObjectQueryOptions::max_extent_m},
+    {"min-thickness", "M",
+     "drop objects thinner than this along their thinnest principal axis, metres (0 = off)",
+     &ObjectQueryOptions::min_thickness_m},
+    {"split-valley", "L",
+     "split objects at belief valleys deeper than this, in logit units (0 = off)",
+     &ObjectQueryOptions::split_valley},
+    {"split-extent", "M",
+     "cut objects longer than this along their principal axis in two, recursively, metres "
+     "(0 = off)",
+     &ObjectQueryOptions::split_extent_m},
+};
+
+/// Declares the options of kObjectQueryOptions, each defaulting to the
+/// library's default of its field.
 inline void addObjectQueryOptions(ArgParser& p) {
-  p.option("min-belief", "P", "a voxel counts for the class when its belief is at least this",
-           std::to_string(ObjectQueryOptions::kDefaultMinBelief));
-  p.option("min-voxels", "N", "smallest object, in voxels",
-           std::to_string(ObjectQueryOptions::kDefaultMinVoxels));
-  p.option(
-      "min-margin", "D",
-      "a voxel counts only when its belief in the class beats the runner-up class by at least this",
-      std::to_string(ObjectQueryOptions::kDefaultMinMargin));
-  p.option("core-belief", "P",
-           "objects grow from voxels with at least this belief into weaker touching ones (0 = off)",
-           std::to_string(ObjectQueryOptions::kDefaultCoreBelief));
-  p.option("halo", "K", "with --core-belief: steps a core grows into weaker voxels",
-           std::to_string(ObjectQueryOptions::kDefaultHaloVoxels));
-  p.option("min-extent", "M",
-           "drop objects whose largest box side is below this, metres (0 = no bound)",
-           std::to_string(ObjectQueryOptions::kDefaultMinExtentM));
-  p.option("max-extent", "M",
-           "drop objects whose largest box side is above this, metres (0 = no bound)",
-           std::to_string(ObjectQueryOptions::kDefaultMaxExtentM));
-  p.option("min-thickness", "M",
-           "drop objects thinner than this along their thinnest principal axis, metres (0 = off)",
-           std::to_string(ObjectQueryOptions::kDefaultMinThicknessM));
-  p.option("split-valley", "L",
-           "split objects at belief valleys deeper than this, in logit units (0 = off)",
-           std::to_string(ObjectQueryOptions::kDefaultSplitValley));
-  p.option("split-extent", "M",
-           "cut objects longer than this along their principal axis in two, recursively, metres "
-           "(0 = off)",
-           std::to_string(ObjectQueryOptions::kDefaultSplitExtentM));
+  const ObjectQueryOptions defaults;
+  for (const ObjectQueryOption& o : kObjectQueryOptions) {
+    std::visit(
+        [&](auto field) { p.option(o.name, o.metavar, o.help, std::to_string(defaults.*field)); },
+        o.field);
+  }
 }
 
+/// Reads the options of kObjectQueryOptions (the first unparsable one is
+/// the error) and validates them.
 inline Result<ObjectQueryOptions> readObjectQueryOptions(const ArgParser& p) {
-  ObjectQueryOptions o;
-  SEMMAP_ASSIGN_OR_RETURN(const double belief, p.getDouble("min-belief"));
-  o.min_belief = static_cast<float>(belief);
-  SEMMAP_ASSIGN_OR_RETURN(o.min_voxels, p.getInt("min-voxels"));
-  SEMMAP_ASSIGN_OR_RETURN(const double margin, p.getDouble("min-margin"));
-  o.min_margin = static_cast<float>(margin);
-  SEMMAP_ASSIGN_OR_RETURN(const double core, p.getDouble("core-belief"));
-  o.core_belief = static_cast<float>(core);
-  SEMMAP_ASSIGN_OR_RETURN(o.halo_voxels, p.getInt("halo"));
-  SEMMAP_ASSIGN_OR_RETURN(o.min_extent_m, p.getDouble("min-extent"));
-  SEMMAP_ASSIGN_OR_RETURN(o.max_extent_m, p.getDouble("max-extent"));
-  SEMMAP_ASSIGN_OR_RETURN(o.min_thickness_m, p.getDouble("min-thickness"));
-  SEMMAP_ASSIGN_OR_RETURN(const double valley, p.getDouble("split-valley"));
-  o.split_valley = static_cast<float>(valley);
-  SEMMAP_ASSIGN_OR_RETURN(o.split_extent_m, p.getDouble("split-extent"));
-  SEMMAP_RETURN_IF_ERROR(o.validate());
-  return o;
+  ObjectQueryOptions options;
+  for (const ObjectQueryOption& o : kObjectQueryOptions) {
+    const Status read = std::visit(
+        [&](auto field) -> Status {
+          using Field = std::remove_reference_t<decltype(options.*field)>;
+          if constexpr (std::is_same_v<Field, int>) {
+            SEMMAP_ASSIGN_OR_RETURN(options.*field, p.getInt(o.name));
+          } else {
+            SEMMAP_ASSIGN_OR_RETURN(const double value, p.getDouble(o.name));
+            options.*field = static_cast<Field>(value);
+          }
+          return okStatus();
+        },
+        o.field);
+    SEMMAP_RETURN_IF_ERROR(read);
+  }
+  SEMMAP_RETURN_IF_ERROR(options.validate());
+  return options;
 }
 
 /// Declares --calibration, --min-confidence and --all (calibrated object

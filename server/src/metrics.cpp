@@ -98,18 +98,16 @@ std::vector<RpcMetrics> MetricsRegistry::rpcs() const {
 
 ServiceStats MetricsRegistry::snapshot(LiveGauges gauges, double uptime_s,
                                        std::string version) const {
-  ServiceStats s;
-  s.rpcs = rpcs();
-  s.frames_received = frames_received.load();
-  s.frames_fused = frames_fused.load();
-  s.frames_rejected = frames_rejected.load();
-  s.frames_labelled = frames_labelled.load();
-  s.sessions_created = sessions_created.load();
-  s.sessions_expired = sessions_expired.load();
-  s.gauges = std::move(gauges);
-  s.uptime_s = uptime_s;
-  s.version = std::move(version);
-  return s;
+  return ServiceStats{.rpcs = rpcs(),
+                      .frames_received = frames_received.load(),
+                      .frames_fused = frames_fused.load(),
+                      .frames_rejected = frames_rejected.load(),
+                      .frames_labelled = frames_labelled.load(),
+                      .sessions_created = sessions_created.load(),
+                      .sessions_expired = sessions_expired.load(),
+                      .gauges = std::move(gauges),
+                      .uptime_s = uptime_s,
+                      .version = std::move(version)};
 }
 
 namespace {

@@ -17,6 +17,7 @@ namespace semmap {
 struct ObjectQueryOptions {
   static constexpr float kDefaultMinBelief = 0.5f;
   static constexpr int kDefaultMinVoxels = 3;
+  static constexpr int kDefaultHaloVoxels = 1;
 
   /// A voxel belongs to class c when its argmax is c and Bel(c) ≥ this.
   /// In [0, 1].
@@ -33,17 +34,10 @@ struct ObjectQueryOptions {
   // --- Product features against a noisy per-pixel classifier (docs/views.md
   // "Where is the mug"). All default to off, which is the plain query above.
 
-  static constexpr float kDefaultMinMargin = 0.0f;
-  static constexpr float kDefaultCoreBelief = 0.0f;
-  static constexpr int kDefaultHaloVoxels = 1;
-  static constexpr double kDefaultMinExtentM = 0.0;
-  static constexpr double kDefaultMaxExtentM = 0.0;
-  static constexpr double kDefaultMinThicknessM = 0.0;
-
   /// A voxel counts only when Bel(c) − max_{k≠c} Bel(k) ≥ this, i.e. the
   /// map must prefer c over the runner-up by this much (a voxel at 0.5 mug,
   /// 0.45 table is a coin toss, not a mug). In [0, 1]; 0 = argmax alone.
-  float min_margin = kDefaultMinMargin;
+  float min_margin = 0.0f;
   /// Core/halo grouping when > min_belief: components are seeded only from
   /// "core" voxels with Bel(c) ≥ core_belief and grow (breadth first,
   /// nearest core wins) at most halo_voxels steps into the weaker member
@@ -52,7 +46,7 @@ struct ObjectQueryOptions {
   /// object's own blurred rim but not the doubtful voxels that connect it
   /// to its support or to another object. 0 = off (every member seeds).
   /// In [0, 1].
-  float core_belief = kDefaultCoreBelief;
+  float core_belief = 0.0f;
   /// Steps (voxel neighbourhoods of `connectivity`) a core grows into weaker
   /// voxels. ≥ 0; only used with core_belief.
   int halo_voxels = kDefaultHaloVoxels;
@@ -61,19 +55,17 @@ struct ObjectQueryOptions {
   /// 0.6 m slab is not a mug). Applied after grouping, so a real object is
   /// judged by its own size once core/halo has split it from its
   /// neighbours. 0 = no bound. max_extent_m, when set, must be ≥ min_extent_m.
-  double min_extent_m = kDefaultMinExtentM;
-  double max_extent_m = kDefaultMaxExtentM;
+  double min_extent_m = 0.0;
+  double max_extent_m = 0.0;
   /// Shape prior, metres: objects whose thinnest principal extent
   /// (MapObject::principal_extents_m.z()) is below this are dropped. A mug,
   /// a bottle or a box has volume; a patch of mislabelled table or wall is a
   /// surface one or two voxels thick, whatever its orientation in the map.
   /// 0 = off.
-  double min_thickness_m = kDefaultMinThicknessM;
+  double min_thickness_m = 0.0;
 
   // --- Instances, not blobs (issue 22; docs/views.md "Instances"). Both
   // off by default.
-  static constexpr float kDefaultSplitValley = 0.0f;
-  static constexpr double kDefaultSplitExtentM = 0.0;
   /// Belief-valley split (persistence clustering): voxels join in order of
   /// falling belief, each to the neighbouring group with the highest peak;
   /// two groups that meet stay apart when the lower one's peak rises more
@@ -84,14 +76,14 @@ struct ObjectQueryOptions {
   /// stands on, without a fixed core threshold: the threshold is relative
   /// to each object's own peak. 0 = off. ≥ 0; not combined with
   /// core_belief (core/halo wins).
-  float split_valley = kDefaultSplitValley;
+  float split_valley = 0.0f;
   /// Geometric split: an object whose largest principal extent exceeds
   /// this is cut in two by 2-means on its voxel centres (started from the
   /// two halves along that axis), and each part again while it is longer:
   /// two touching mugs of equal belief have no valley, but together they
   /// are twice a mug. Give the class's size with a margin (e.g. 1.5 × the
   /// calibration's class extent). 0 = off. ≥ 0.
-  double split_extent_m = kDefaultSplitExtentM;
+  double split_extent_m = 0.0;
 
   Status validate() const;
 };
