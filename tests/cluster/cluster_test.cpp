@@ -134,6 +134,18 @@ Result<SemanticMap> singleServerMap(const std::string& model_dir,
   return SemanticMap::deserialize(bytes, "reference");
 }
 
+/// Scene `seed`'s `frames` frames (testSequence) and the map a single server
+/// builds from them: what a session streaming them must end with.
+struct ReferenceRun {
+  TestSequence seq;
+  SemanticMap map;
+};
+Result<ReferenceRun> referenceRun(const std::string& model_dir, std::uint64_t seed, int frames) {
+  SEMMAP_ASSIGN_OR_RETURN(TestSequence seq, testSequence(seed, frames));
+  SEMMAP_ASSIGN_OR_RETURN(SemanticMap map, singleServerMap(model_dir, seq.frames));
+  return ReferenceRun{std::move(seq), std::move(map)};
+}
+
 /// `call()` again while it is UNAVAILABLE (a session on its way to the
 /// replica the proxy now routes it to: lease expiry, hand-over), up to 20 s.
 template <typename F>
@@ -226,46 +238,129 @@ std::vector<std::thread> startStreams(
   return streams;
 }
 
+/// An on_ack for startStreams and streamResumable: sends `sig` to `target`
+/// when the `at`-th ack over all streams arrives, and records when. Safe to
+/// call from every stream thread; it must outlive the streams.
+class SignalAtAck {
+ public:
+  SignalAtAck(Child& target, int sig, int at) : target_(target), sig_(sig), at_(at) {}
+
+  std::function<void(const v1::FrameAck&)> callback() {
+    return [this](const v1::FrameAck&) {
+      if (acks_.fetch_add(1) + 1 == at_) {
+        target_.signal(sig_);
+        time_ = Clock::now();
+        sent_.store(true);
+      }
+    };
+  }
+  bool sent() const { return sent_.load(); }
+  /// When the signal was sent; read it once sent() (or after the streams).
+  Clock::time_point time() const { return time_; }
+
+ private:
+  Child& target_;
+  const int sig_;
+  const int at_;
+  std::atomic<int> acks_{0};
+  std::atomic<bool> sent_{false};
+  Clock::time_point time_{};
+};
+
+/// Sessions created through the proxy, where etcd placed them, and the
+/// replica owning the most of them (the one a test stops) with its sessions.
+struct PlacedSessions {
+  std::vector<SessionRun> runs;
+  Placement placement;
+  int victim = 0;  ///< placement.busiest()
+  std::vector<std::string> victims;
+};
+
+/// `n` sessions of the tiny model created through `c`, placed by
+/// `replica_of` (the replica owning a session).
+Result<PlacedSessions> createPlacedSessions(
+    client::MappingClient& c, int n, const std::function<int(const std::string&)>& replica_of) {
+  PlacedSessions placed;
+  SEMMAP_ASSIGN_OR_RETURN(placed.runs, createSessions(c, n));
+  placed.placement = placementOf(placed.runs, replica_of);
+  placed.victim = placed.placement.busiest();
+  placed.victims = placed.placement.idsOn(placed.victim);
+  return placed;
+}
+
+/// `run`'s session, asked through `c` (retrying) once its stream is done.
+/// Expects the stream to have ended without an error or a lost acknowledged
+/// frame, and the session to have fused its `frames` frames, each once.
+Result<v1::SessionInfo> finishedSession(client::MappingClient& c, const SessionRun& run,
+                                        int frames) {
+  EXPECT_TRUE(run.error.empty()) << run.error;
+  EXPECT_EQ(run.lost, 0u) << "acknowledged frames lost";
+  auto info = retrying([&] { return c.getSession(run.id); });
+  if (info.isOk()) {
+    EXPECT_EQ(info->frames_fused(), static_cast<std::uint64_t>(frames)) << "a frame counted twice";
+  }
+  return info;
+}
+
+/// Expects session `id`'s map, exported through `c`, to be `reference`.
+void expectSameMap(client::MappingClient& c, const std::string& id, const SemanticMap& reference) {
+  auto map = exported(c, id);
+  ASSERT_OK(map.status());
+  EXPECT_TRUE(map->sameTree(reference))
+      << map->counts().leaf_voxels << " leaves against " << reference.counts().leaf_voxels;
+}
+
+/// The longest time from `since` to the first ack after a resume among the
+/// runs of the sessions `ids`, seconds (0 when none of them resumed).
+double slowestResume(const std::vector<SessionRun>& runs, const std::vector<std::string>& ids,
+                     Clock::time_point since) {
+  double slowest = 0;
+  for (const SessionRun& run : runs) {
+    if (run.first_ack_after_resume.time_since_epoch().count() != 0 &&
+        std::find(ids.begin(), ids.end(), run.id) != ids.end()) {
+      slowest = std::max(slowest,
+                         std::chrono::duration<double>(run.first_ack_after_resume - since).count());
+    }
+  }
+  return slowest;
+}
+
 TEST_F(ClusterTest, AKilledReplicaLosesNoAcknowledgedFrame) {
   constexpr int kSessions = 30;
   constexpr int kFrames = 8;
   startCluster();
-  auto seq = testSequence(421, kFrames);
-  ASSERT_OK(seq.status());
-  auto reference = singleServerMap(model_dir_, seq->frames);
+  auto reference = referenceRun(model_dir_, 421, kFrames);
   ASSERT_OK(reference.status());
 
   auto c = proxyClient();
-  auto created = createSessions(*c, kSessions);
-  ASSERT_OK(created.status());
-  std::vector<SessionRun>& runs = *created;
+  auto placed = createPlacedSessions(
+      *c, kSessions, [this](const std::string& id) { return replicaAt(ownerOf(id)); });
+  ASSERT_OK(placed.status());
+  auto& [runs, placement, victim, victims] = *placed;
   // Consistent hashing spread the sessions: each replica owns some.
-  const Placement placement =
-      placementOf(runs, [this](const std::string& id) { return replicaAt(ownerOf(id)); });
   EXPECT_EQ(placement.sessionsOn(-1), 0) << "every session has an owner in etcd";
-  const int victim = placement.busiest();
   for (int i = 0; i < kReplicas; ++i)
     EXPECT_GT(placement.sessionsOn(i), 0) << "replica " << i << " owns none";
-  const std::vector<std::string> victims = placement.idsOn(victim);
 
   // Batch labelling throughout, round-robin through the proxy.
   std::atomic<bool> stop_batches{false};
   std::atomic<int> batches_ok_after_kill{0};
   std::atomic<int> batch_other_errors{0};
-  std::atomic<bool> killed{false};
-  Clock::time_point kill_time{};
+  // The victim is killed once a third of all frames are acknowledged.
+  SignalAtAck kill(*replicas_[static_cast<std::size_t>(victim)].process, SIGKILL,
+                   kSessions * kFrames / 3);
   std::string batch_error;
   std::thread batches([&] {
     auto bc = proxyClient();
     v1::LabelBatchRequest request;
     request.set_model("tiny");
     for (int k = 0; k < 2; ++k) {
-      auto r = client::makeFrameRequest(seq->frames[static_cast<std::size_t>(k)], k);
+      auto r = client::makeFrameRequest(reference->seq.frames[static_cast<std::size_t>(k)], k);
       ASSERT_OK(r.status());
       *request.add_frames() = r->frame();
     }
     while (!stop_batches.load()) {
-      const bool after = killed.load();
+      const bool after = kill.sent();
       auto labelled = bc->labelBatch(request);
       // A call on the killed replica fails as a transport failure: UNAVAILABLE,
       // or, when HAProxy resets the stream it was relaying, UNKNOWN "Stream
@@ -286,47 +381,26 @@ TEST_F(ClusterTest, AKilledReplicaLosesNoAcknowledgedFrame) {
     }
   });
 
-  // Kill the victim once a third of all frames are acknowledged.
-  std::atomic<int> acks{0};
-  auto on_ack = [&](const v1::FrameAck&) {
-    if (acks.fetch_add(1) + 1 == kSessions * kFrames / 3) {
-      replicas_[static_cast<std::size_t>(victim)].process->signal(SIGKILL);
-      kill_time = Clock::now();
-      killed.store(true);
-    }
-  };
   const auto started = Clock::now();
   std::vector<std::thread> streams =
-      startStreams(runs, seq->frames, on_ack, 90.0, std::chrono::milliseconds(20),
-                   [this] { return proxyClient(); });
+      startStreams(runs, reference->seq.frames, kill.callback(), 90.0,
+                   std::chrono::milliseconds(20), [this] { return proxyClient(); });
   for (std::thread& t : streams) t.join();
-  ASSERT_TRUE(killed.load()) << "the kill never happened";
+  ASSERT_TRUE(kill.sent()) << "the kill never happened";
   // A little more batch traffic after the streams, then stop.
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   stop_batches.store(true);
   batches.join();
   const double total_s = secondsSince(started);
 
-  double failover_s = 0;
   for (const SessionRun& run : runs) {
     SCOPED_TRACE("session " + run.id);
-    EXPECT_TRUE(run.error.empty()) << run.error;
-    EXPECT_EQ(run.lost, 0u) << "acknowledged frames lost";
-    auto info = retrying([&] { return c->getSession(run.id); });
+    auto info = finishedSession(*c, run, kFrames);
     ASSERT_OK(info.status());
-    EXPECT_EQ(info->frames_fused(), static_cast<std::uint64_t>(kFrames)) << "a frame counted twice";
     EXPECT_EQ(info->last_sequence(), static_cast<std::uint64_t>(kFrames));
-    auto map = exported(*c, run.id);
-    ASSERT_OK(map.status());
-    EXPECT_TRUE(map->sameTree(*reference))
-        << map->counts().leaf_voxels << " leaves against " << reference->counts().leaf_voxels;
-    if (run.first_ack_after_resume.time_since_epoch().count() != 0 &&
-        std::find(victims.begin(), victims.end(), run.id) != victims.end()) {
-      failover_s =
-          std::max(failover_s,
-                   std::chrono::duration<double>(run.first_ack_after_resume - kill_time).count());
-    }
+    expectSameMap(*c, run.id, reference->map);
   }
+  const double failover_s = slowestResume(runs, victims, kill.time());
   // The victim's sessions moved to live replicas.
   for (const std::string& id : victims) {
     const int now = replicaAt(ownerOf(id));
@@ -348,31 +422,20 @@ TEST_F(ClusterTest, SigtermDrainsAndHandsTheSessionsOver) {
   auto seq = testSequence(422, kFrames);
   ASSERT_OK(seq.status());
   auto c = proxyClient();
-  auto created = createSessions(*c, kSessions);
-  ASSERT_OK(created.status());
-  std::vector<SessionRun>& runs = *created;
-  const Placement placement =
-      placementOf(runs, [this](const std::string& id) { return replicaAt(ownerOf(id)); });
-  const int victim = placement.busiest();
-  const std::vector<std::string> victims = placement.idsOn(victim);
+  auto placed = createPlacedSessions(
+      *c, kSessions, [this](const std::string& id) { return replicaAt(ownerOf(id)); });
+  ASSERT_OK(placed.status());
+  auto& [runs, placement, victim, victims] = *placed;
   ASSERT_FALSE(victims.empty());
 
-  std::atomic<int> acks{0};
-  std::atomic<bool> termed{false};
-  Clock::time_point term_time{};
-  auto on_ack = [&](const v1::FrameAck&) {
-    if (acks.fetch_add(1) + 1 == kSessions * kFrames / 3) {
-      replicas_[static_cast<std::size_t>(victim)].process->signal(SIGTERM);
-      term_time = Clock::now();
-      termed.store(true);
-    }
-  };
+  SignalAtAck term(*replicas_[static_cast<std::size_t>(victim)].process, SIGTERM,
+                   kSessions * kFrames / 3);
   std::vector<std::thread> streams =
-      startStreams(runs, seq->frames, on_ack, 60.0, std::chrono::milliseconds(40),
+      startStreams(runs, seq->frames, term.callback(), 60.0, std::chrono::milliseconds(40),
                    [this] { return proxyClient(); });
   // While it drains, its readiness says so.
   bool saw_draining = false;
-  while (!termed.load()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  while (!term.sent()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   for (int i = 0; i < 40 && !saw_draining; ++i) {
     saw_draining = readyz(victim) == 503;
     if (!saw_draining) std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -383,21 +446,11 @@ TEST_F(ClusterTest, SigtermDrainsAndHandsTheSessionsOver) {
   EXPECT_TRUE(saw_draining) << "/readyz never said 503 during the drain";
   EXPECT_NE(drained.log().find("revoked"), std::string::npos)
       << "the drained replica did not release its lease: " << drained.log();
-  double handover_s = 0;
   for (const SessionRun& run : runs) {
     SCOPED_TRACE("session " + run.id);
-    EXPECT_TRUE(run.error.empty()) << run.error;
-    EXPECT_EQ(run.lost, 0u);
-    auto info = retrying([&] { return c->getSession(run.id); });
-    ASSERT_OK(info.status());
-    EXPECT_EQ(info->frames_fused(), static_cast<std::uint64_t>(kFrames));
-    if (std::find(victims.begin(), victims.end(), run.id) != victims.end() &&
-        run.first_ack_after_resume.time_since_epoch().count() != 0) {
-      handover_s =
-          std::max(handover_s,
-                   std::chrono::duration<double>(run.first_ack_after_resume - term_time).count());
-    }
+    ASSERT_OK(finishedSession(*c, run, kFrames).status());
   }
+  const double handover_s = slowestResume(runs, victims, term.time());
   std::printf("[cluster] drain: %zu sessions handed over, slowest resumed %.2f s after SIGTERM\n",
               victims.size(), handover_s);
 }
@@ -405,9 +458,7 @@ TEST_F(ClusterTest, SigtermDrainsAndHandsTheSessionsOver) {
 TEST_F(ClusterTest, AStalledReplicaIsFencedAfterItsLeaseExpires) {
   constexpr int kFrames = 12;
   startCluster();
-  auto seq = testSequence(423, kFrames);
-  ASSERT_OK(seq.status());
-  auto reference = singleServerMap(model_dir_, seq->frames);
+  auto reference = referenceRun(model_dir_, 423, kFrames);
   ASSERT_OK(reference.status());
   auto c = proxyClient();
   auto created = c->createSession("tiny");
@@ -419,17 +470,11 @@ TEST_F(ClusterTest, AStalledReplicaIsFencedAfterItsLeaseExpires) {
   const std::string stalled_address = replicas_[static_cast<std::size_t>(stalled)].address;
 
   // The first frames on the owner, then it stalls mid-stream.
-  std::atomic<int> acks{0};
-  std::atomic<bool> stopped{false};
-  auto on_ack = [&](const v1::FrameAck&) {
-    if (acks.fetch_add(1) + 1 == kFrames / 3) {
-      replicas_[static_cast<std::size_t>(stalled)].process->signal(SIGSTOP);
-      stopped.store(true);
-    }
-  };
+  SignalAtAck stop(*replicas_[static_cast<std::size_t>(stalled)].process, SIGSTOP, kFrames / 3);
   const auto started = Clock::now();
-  streamResumable(*c, seq->frames, run, on_ack, 60.0, std::chrono::milliseconds(30));
-  ASSERT_TRUE(stopped.load());
+  streamResumable(*c, reference->seq.frames, run, stop.callback(), 60.0,
+                  std::chrono::milliseconds(30));
+  ASSERT_TRUE(stop.sent());
   EXPECT_TRUE(run.error.empty()) << run.error;
   EXPECT_EQ(run.lost, 0u);
   EXPECT_GT(secondsSince(started), kLeaseTtlS - 1.0) << "taken over before the lease expired?";
@@ -446,7 +491,7 @@ TEST_F(ClusterTest, AStalledReplicaIsFencedAfterItsLeaseExpires) {
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
     ctx.AddMetadata("x-semmap-session", run.id);
     auto stream = stub->StreamFrames(&ctx);
-    stream->Write(frameRequest(seq->frames[0], kFrames, run.id));  // a 13th frame
+    stream->Write(frameRequest(reference->seq.frames[0], kFrames, run.id));  // a 13th frame
     stream->WritesDone();
     v1::FrameAck ack;
     int fused = 0;
@@ -473,9 +518,7 @@ TEST_F(ClusterTest, AStalledReplicaIsFencedAfterItsLeaseExpires) {
   auto info = retrying([&] { return c->getSession(run.id); });
   ASSERT_OK(info.status());
   EXPECT_EQ(info->frames_fused(), static_cast<std::uint64_t>(kFrames));
-  auto map = exported(*c, run.id);
-  ASSERT_OK(map.status());
-  EXPECT_TRUE(map->sameTree(*reference));
+  expectSameMap(*c, run.id, reference->map);
 }
 
 }  // namespace
