@@ -153,7 +153,11 @@ TEST(AnnotateGui, RealClicksAndKeysRecordOperationsAndWriteLabels) {
   cv::minMaxLoc(dist, nullptr, nullptr, nullptr, &table_px);
 
   // A display number nobody uses (no socket, no lock file), then wait for
-  // the server's socket.
+  // the server's socket. The waits below are liveness bounds, not timings:
+  // each ends as soon as its condition holds. They are generous because a
+  // cold start on a busy CI machine (Qt and OpenCV's libraries read from a
+  // cold page cache while another test scans dpkg's file lists) once took
+  // over 30 s to open the window.
   int number = 90 + static_cast<int>(getpid() % 100);
   while (fs::exists("/tmp/.X11-unix/X" + std::to_string(number)) ||
          fs::exists("/tmp/.X" + std::to_string(number) + "-lock"))
@@ -170,7 +174,7 @@ TEST(AnnotateGui, RealClicksAndKeysRecordOperationsAndWriteLabels) {
       }
     }
   } kill_xvfb{xvfb};
-  ASSERT_TRUE(waitFor([&] { return fs::exists("/tmp/.X11-unix/X" + std::to_string(number)); }, 20))
+  ASSERT_TRUE(waitFor([&] { return fs::exists("/tmp/.X11-unix/X" + std::to_string(number)); }, 60))
       << readFile(tmp.file("xvfb.log"));
 
   const std::string ops = tmp.file("ops.json"), out = tmp.file("labels"), log = tmp.file("gui.log");
@@ -179,17 +183,20 @@ TEST(AnnotateGui, RealClicksAndKeysRecordOperationsAndWriteLabels) {
             display, log);
   Killer kill_gui{gui};
   const std::string env = "DISPLAY=" + display + " ";
+  const auto started = std::chrono::steady_clock::now();
   std::string window;
   ASSERT_TRUE(waitFor(
       [&] {
         window = run(env + "xdotool search --name 'semmap annotate' 2>/dev/null | head -1");
         return !window.empty() || waitpid(gui, nullptr, WNOHANG) == gui;
       },
-      30))
+      180))
       << readFile(log);
   ASSERT_FALSE(window.empty()) << "the window did not open:\n" << readFile(log);
   window.erase(window.find_last_not_of("\n ") + 1);
-  ASSERT_TRUE(waitFor([&] { return readFile(log).find("window ready") != std::string::npos; }, 30));
+  ASSERT_TRUE(waitFor([&] { return readFile(log).find("window ready") != std::string::npos; }, 60));
+  std::printf("the window opened after %.1f s\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
   std::this_thread::sleep_for(std::chrono::milliseconds(800));
   // Where the image sits on the screen: the window's origin (no window
   // manager, and WINDOW_GUI_NORMAL has no toolbar above the image).
@@ -252,7 +259,7 @@ TEST(AnnotateGui, RealClicksAndKeysRecordOperationsAndWriteLabels) {
   cv::imwrite(SEMMAP_SCREENSHOT, screen);
   xdo("key q");
   int status = 0;
-  ASSERT_TRUE(waitFor([&] { return waitpid(gui, &status, WNOHANG) == gui; }, 20)) << readFile(log);
+  ASSERT_TRUE(waitFor([&] { return waitpid(gui, &status, WNOHANG) == gui; }, 60)) << readFile(log);
   kill_gui.pid = 0;
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << readFile(log);
 
