@@ -75,7 +75,7 @@ add_library(semmap_proto_convert STATIC
   convert/status.cpp)
 add_library(semmap::proto_convert ALIAS semmap_proto_convert)
 target_include_directories(semmap_proto_convert PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(semmap_proto_convert PUBLIC semmap_proto semmap::camera semmap::map)
+target_link_libraries(semmap_proto_convert PUBLIC semmap_proto semmap::camera semmap::map semmap::forest)
 semmap_warnings(semmap_proto_convert)
 semmap_pch(semmap_proto_convert semmap_pch_grpc_lib)
 

@@ -709,8 +709,13 @@ int runImport(const std::vector<std::string>& args) {
       "model", "NAME",
       "model that labels further frames streamed into the session (must have the map's classes)",
       "");
+  addFloorOptions(p);
   if (const int rc = parseOrExit(p, args); rc >= 0) return rc;
   const char* cmd = "import";
+  auto floor = readFloorOptions(p);
+  if (!floor.isOk()) return reportError(cmd, floor.status());
+  v1::FloorSpec floor_spec;
+  convert::floorToProto(*floor, &floor_spec);
   if (!p.has("file"))
     return reportError(cmd, invalidArgumentError("--file: a map file is required"));
   std::ifstream f(p.get("file"), std::ios::binary);
@@ -719,7 +724,7 @@ int runImport(const std::vector<std::string>& args) {
   buffer << f.rdbuf();
   auto c = connectFromArgs(p);
   if (!c.isOk()) return reportError(cmd, c.status());
-  auto info = (*c)->importMap(buffer.str(), p.get("session"), p.get("model"));
+  auto info = (*c)->importMap(buffer.str(), p.get("session"), p.get("model"), 1u << 20, floor_spec);
   if (!info.isOk()) return reportError(cmd, info.status().withContext(p.get("file")));
   std::printf("imported %s as session %s: %llu voxels, %s, model %s\n", p.get("file").c_str(),
               info->session_id().c_str(), static_cast<unsigned long long>(info->voxels()),

@@ -45,7 +45,16 @@ std::string sessionJson(const v1::SessionInfo& s) {
       s.label_stride(), static_cast<unsigned long long>(s.last_sequence()),
       s.persisted() ? "true" : "false", s.read_only() ? "true" : "false",
       jsonEscape(s.persistence_error()).c_str(), jsonEscape(s.tenant()).c_str());
-  return buf + classNamesJson(s.classes()) + "]}";
+  std::string json = buf + classNamesJson(s.classes()) + "]";
+  // The floor the session labels with; absent where it is estimated.
+  if (s.has_floor() && s.floor().has_up_w()) {
+    const v1::Vec3& up = s.floor().up_w();
+    json += ", \"up_w\": [" + jsonNumber(up.x()) + ", " + jsonNumber(up.y()) + ", " +
+            jsonNumber(up.z()) + "]";
+  }
+  if (s.has_floor() && s.floor().has_floor_height_m())
+    json += ", \"floor_height_m\": " + jsonNumber(s.floor().floor_height_m());
+  return json + "}";
 }
 
 void printSessionTable(const std::vector<v1::SessionInfo>& sessions) {
@@ -62,6 +71,13 @@ void printSessionTable(const std::vector<v1::SessionInfo>& sessions) {
                 static_cast<unsigned long long>(s.voxels()), formatBytes(s.memory_bytes()).c_str(),
                 s.voxel_size_m(), s.label_stride(), s.idle_s(), s.imported() ? "  (imported)" : "");
     if (!s.tenant().empty()) std::printf("  tenant %s\n", s.tenant().c_str());
+    if (s.floor().has_up_w()) {
+      std::printf("  up %g,%g,%g", s.floor().up_w().x(), s.floor().up_w().y(),
+                  s.floor().up_w().z());
+      if (s.floor().has_floor_height_m())
+        std::printf(", floor height %g m", s.floor().floor_height_m());
+      std::printf("\n");
+    }
     if (s.read_only())
       std::printf("  read-only after a disk error: %s\n", s.persistence_error().c_str());
   }

@@ -18,6 +18,7 @@
 #include <Eigen/Core>
 
 #include "cli/cli_util.h"
+#include "cli/floor_cli.h"
 #include "cli/map_options_cli.h"
 #include "convert/convert.h"
 #include "lib/mapping_client.h"
@@ -203,9 +204,11 @@ inline std::string formatBytes(std::uint64_t bytes) {
 }
 
 /// Declares the options a new session takes: --stride (the labeller's
-/// label_stride) and the map options (map_options_cli.h).
+/// label_stride), --up/--floor-height (floor_cli.h) and the map options
+/// (map_options_cli.h).
 inline void addSessionOptions(ArgParser& p) {
   p.option("stride", "K", "label every K-th pixel in x and y and interpolate (1..16)", "1");
+  addFloorOptions(p);
   addMapOptionFlags(p);
 }
 
@@ -219,6 +222,8 @@ inline Result<v1::CreateSessionRequest> sessionRequestFromArgs(const ArgParser& 
   if (stride < 1 || stride > 16)
     return invalidArgumentError("--stride: " + p.get("stride") + " is not in 1..16");
   r.set_label_stride(static_cast<std::uint32_t>(stride));
+  SEMMAP_ASSIGN_OR_RETURN(const FloorOptions floor, readFloorOptions(p));
+  convert::floorToProto(floor, r.mutable_floor());
   SEMMAP_ASSIGN_OR_RETURN(*r.mutable_map_options(), mapOptionsFromArgs(p));
   return r;
 }

@@ -433,8 +433,8 @@ Result<std::string> MappingClient::exportMap(const std::string& session_id,
 
 Result<v1::SessionInfo> MappingClient::importMap(const std::string& bytes,
                                                  const std::string& session_id,
-                                                 const std::string& model,
-                                                 std::size_t chunk_bytes) {
+                                                 const std::string& model, std::size_t chunk_bytes,
+                                                 const v1::FloorSpec& floor) {
   // Named before the call, as createSession.
   const std::string id = session_id.empty() ? newSessionId() : session_id;
   grpc::ClientContext ctx;
@@ -449,6 +449,7 @@ Result<v1::SessionInfo> MappingClient::importMap(const std::string& bytes,
     if (first) {
       chunk.set_session_id(id);
       chunk.set_model(model);
+      *chunk.mutable_floor() = floor;
     }
     const std::size_t n = std::min(chunk_bytes, bytes.size() - offset);
     chunk.set_data(bytes.substr(offset, n));

@@ -154,10 +154,12 @@ class MappingClient {
   Result<std::string> exportMap(const std::string& session_id, const std::string& format = "smap",
                                 std::size_t chunk_bytes = 0);
   /// Sends a "smap" file in chunks and opens a session on it (an empty
-  /// `session_id` is chosen by newSessionId() first).
+  /// `session_id` is chosen by newSessionId() first); `floor` as in
+  /// CreateSessionRequest.
   Result<v1::SessionInfo> importMap(const std::string& bytes, const std::string& session_id = "",
                                     const std::string& model = "",
-                                    std::size_t chunk_bytes = 1u << 20);
+                                    std::size_t chunk_bytes = 1u << 20,
+                                    const v1::FloorSpec& floor = {});
   Result<v1::SaveMapResponse> saveMap(const std::string& session_id,
                                       const std::string& file_name = "");
   Result<v1::Stats> getStats();

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "convert/geometry.h"
+
 namespace semmap::convert {
 namespace {
 
@@ -220,6 +222,24 @@ Result<ClassTable> classTableFromProto(
     classes.push_back(std::move(info));
   }
   return ClassTable::create(std::move(classes));
+}
+
+Result<FloorOptions> floorFromProto(const v1::FloorSpec& floor, std::string_view field) {
+  FloorOptions out;
+  const std::string name(field);
+  if (floor.has_up_w()) {
+    SEMMAP_ASSIGN_OR_RETURN(const Eigen::Vector3d up,
+                            finiteVecFromProto(floor.up_w(), name + ".up_w"));
+    out.up_W = up;
+  }
+  if (floor.has_floor_height_m()) out.floor_height_m = floor.floor_height_m();
+  SEMMAP_RETURN_IF_ERROR(out.validate().withContext(name));
+  return out;
+}
+
+void floorToProto(const FloorOptions& floor, v1::FloorSpec* out) {
+  if (floor.up_W.has_value()) vecToProto(*floor.up_W, out->mutable_up_w());
+  if (floor.floor_height_m.has_value()) out->set_floor_height_m(*floor.floor_height_m);
 }
 
 }  // namespace semmap::convert

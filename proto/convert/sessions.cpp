@@ -24,6 +24,8 @@ void sessionInfoToProto(const server::SessionSummary& s, v1::SessionInfo* out) {
   out->set_active_streams(static_cast<std::uint32_t>(s.active_streams));
   out->set_imported(s.imported);
   out->set_label_stride(static_cast<std::uint32_t>(s.label_stride));
+  if (s.floor.up_W.has_value() || s.floor.floor_height_m.has_value())
+    floorToProto(s.floor, out->mutable_floor());
   out->set_last_sequence(s.last_sequence);
   out->set_persisted(s.persisted);
   out->set_read_only(s.read_only);

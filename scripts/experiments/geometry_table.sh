@@ -15,7 +15,10 @@
 #            the generator's floor is given (world z up, floor at z = 0)
 #   kitchen  7-Scenes kitchen, trained on 0-249, fused and scored on
 #            250-499 with `semmap eval3d` (2D and 3D on the same pixels,
-#            map range 2 m, proper:average), the depth recipe of docs/views.md
+#            map range 2 m, proper:average), the depth recipe of docs/views.md;
+#            the floor is fitted once on the training split's floor pixels
+#            (`semmap floor`) and given to train and eval3d, and the height
+#            row is run a second time with the floor estimated per frame
 #   bench    bench_labeller's frame/ rows at strides 1 and 2 for the kitchen
 #            forests this script trained (preprocessing included)
 # Outputs in $OUT as the other scripts (NAME.txt, NAME.log with times and
@@ -82,12 +85,22 @@ for set in $SETS; do
       done
       ;;
     kitchen)
+      floor=$("$SEMMAP" floor --data "$K" --labels "$K-labels" --frames 0:249 | tee "$OUT/geom-kitchen-floor.txt" | tail -1)
+      echo "kitchen floor (training split): $floor"
       for fam in $FAMILIES; do
         name="geom-kitchen-$(tag "$fam")"
         eval3d_row "$name" \
-          "--data $K --labels $K-labels --frames 0:249 --families $(with depth "$fam") --min-support 100 --threshold-pixels 2" \
-          "--model $OUT/$name.model --data $K --labels $K-labels --frames 250:499 --max-range 2.0 --variants proper:average"
+          "--data $K --labels $K-labels --frames 0:249 --families $(with depth "$fam") --min-support 100 --threshold-pixels 2 $floor" \
+          "--model $OUT/$name.model --data $K --labels $K-labels --frames 250:499 --max-range 2.0 --variants proper:average $floor"
       done
+      case " $FAMILIES " in
+        *" height "*)
+          name="geom-kitchen-height-estimated"
+          eval3d_row "$name" \
+            "--data $K --labels $K-labels --frames 0:249 --families depth,height --min-support 100 --threshold-pixels 2" \
+            "--model $OUT/$name.model --data $K --labels $K-labels --frames 250:499 --max-range 2.0 --variants proper:average"
+          ;;
+      esac
       ;;
     bench)
       models=""

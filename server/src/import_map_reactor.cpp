@@ -29,8 +29,8 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
       if (!ok) {
         // The client sent everything (or went away: then Finish is moot).
         status = runGuarded("ImportMap", session_id_, [&] {
-          return service_.core().sessionService().importMap(caller_, session_id_, model_, data_,
-                                                            response_);
+          return service_.core().sessionService().importMap(caller_, session_id_, model_, floor_,
+                                                            data_, response_);
         });
         done = true;
         return;
@@ -38,6 +38,7 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
       if (first_) {
         session_id_ = chunk_.session_id();
         model_ = chunk_.model();
+        floor_ = chunk_.floor();
         first_ = false;
         // As CreateSession: the routing key names a session the chunk leaves
         // unnamed, and a chunk naming another one is refused.
@@ -89,6 +90,7 @@ class ImportReactor final : public grpc::ServerReadReactor<v1::ImportMapChunk> {
   std::string data_;
   std::string session_id_;
   std::string model_;
+  v1::FloorSpec floor_;
   bool first_ = true;
   grpc::Status final_status_;
 };

@@ -35,7 +35,8 @@ std::string Session::idOfKey(const std::string& owner, const std::string& key) {
 
 Session::Session(std::string id, std::string owner, std::shared_ptr<const Model> model,
                  SemanticMap map, std::shared_ptr<WorkerPool::Lane> lane,
-                 std::shared_ptr<WorkerPool::Lane> label_lane, bool imported, int label_stride)
+                 std::shared_ptr<WorkerPool::Lane> label_lane, bool imported, int label_stride,
+                 FloorOptions floor)
     : id_(std::move(id)),
       owner_(std::move(owner)),
       key_(keyOf(owner_, id_)),
@@ -45,6 +46,7 @@ Session::Session(std::string id, std::string owner, std::shared_ptr<const Model>
       label_lane_(std::move(label_lane)),
       imported_(imported),
       label_stride_(label_stride),
+      floor_(std::move(floor)),
       created_unix_s_(unixNowS()),
       last_used_ns_(steadyNowNs()) {
   memory_bytes_.store(mapper_.map().memoryUsageBytes());
@@ -64,6 +66,7 @@ Result<ClassProbabilityImage> Session::label(const RgbdFrame& frame, int threads
   FastLabellerOptions options = model_->labeller->options();
   options.threads = threads;
   options.stride = label_stride_;
+  options.floor = floor_;
   return mapper_.label(frame, options);
 }
 
@@ -151,6 +154,7 @@ SessionSummary Session::summary() const {
   s.active_streams = std::max(0, active_streams_.load());
   s.imported = imported_;
   s.label_stride = label_stride_;
+  s.floor = floor_;
   s.last_sequence = last_frame_sequence_.load();
   if (const std::shared_ptr<persist::SessionLog> log = this->log()) {
     s.persisted = true;

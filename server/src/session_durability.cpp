@@ -136,6 +136,8 @@ persist::SessionMetadata SessionDurability::metadataOf(Session& s) {
   }
   const Session::Counters c = s.counters();
   m.label_stride = s.labelStride();
+  m.up_W = s.floor().up_W;
+  m.floor_height_m = s.floor().floor_height_m;
   m.imported = s.imported();
   m.created_unix_s = s.createdUnixS();
   m.frames_fused = c.frames_fused;

@@ -73,7 +73,7 @@ Result<std::shared_ptr<Session>> SessionManager::create(const std::string& owner
                                                         const std::string& requested_id,
                                                         std::shared_ptr<const Model> model,
                                                         SemanticMap map, bool imported,
-                                                        int label_stride) {
+                                                        int label_stride, FloorOptions floor) {
   if (!requested_id.empty()) SEMMAP_RETURN_IF_ERROR(validateId(requested_id));
   std::lock_guard<std::mutex> lock(mutex_);
   if (!requested_id.empty() && sessions_.count(Session::keyOf(owner, requested_id)) != 0) {
@@ -97,7 +97,7 @@ Result<std::shared_ptr<Session>> SessionManager::create(const std::string& owner
   const std::string id = requested_id.empty() ? newIdLocked(owner) : requested_id;
   auto session = std::make_shared<Session>(
       id, owner, std::move(model), std::move(map), pool_.createLane("session " + id, 1),
-      pool_.createLane("session " + id + " label", 1), imported, label_stride);
+      pool_.createLane("session " + id + " label", 1), imported, label_stride, std::move(floor));
   sessions_[session->key()] = session;
   return session;
 }

@@ -67,10 +67,16 @@ Result<std::shared_ptr<Session>> SessionDurability::load(const std::string& id,
           id, meta.model);
     }
   }
-  SEMMAP_ASSIGN_OR_RETURN(
-      std::shared_ptr<Session> session,
-      ctx_.sessions.create(meta.owner, Session::idOfKey(meta.owner, id), std::move(model),
-                           std::move(map), meta.imported, std::max(1, meta.label_stride)));
+  FloorOptions floor;
+  floor.up_W = meta.up_W;
+  floor.floor_height_m = meta.floor_height_m;
+  if (const Status s = floor.validate(); !s.isOk()) {
+    return dataLossError(id + ": the snapshot's floor is not valid: " + s.message());
+  }
+  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
+                          ctx_.sessions.create(meta.owner, Session::idOfKey(meta.owner, id),
+                                               std::move(model), std::move(map), meta.imported,
+                                               std::max(1, meta.label_stride), std::move(floor)));
   session->restoreCounters(meta.frames_fused, meta.frames_rejected, meta.created_unix_s);
   session->setLastFrameSequence(meta.last_frame_sequence);
   session->setSavedName(meta.saved_name);

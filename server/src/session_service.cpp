@@ -77,13 +77,14 @@ Status SessionService::createSession(const CallerIdentity& caller,
   std::string version = "v";
   version.append(std::to_string(model->version));
   SEMMAP_ASSIGN_OR_RETURN(const int stride, labelStrideFromProto(request.label_stride()));
+  SEMMAP_ASSIGN_OR_RETURN(FloorOptions floor, convert::floorFromProto(request.floor(), "floor"));
   SEMMAP_ASSIGN_OR_RETURN(
       SemanticMap map,
       SemanticMap::create(map_options, classes, ModelInfo{model->name, version, stride}));
   SEMMAP_RETURN_IF_ERROR(checkIdFree(caller, request.session_id()));
   SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
                           ctx_.sessions.create(caller.tenant, request.session_id(), model,
-                                               std::move(map), false, stride));
+                                               std::move(map), false, stride, std::move(floor)));
   SEMMAP_RETURN_IF_ERROR(persistNew(*session));
   ctx_.metrics.sessions_created.fetch_add(1);
   spdlog::info("[session {}] created with model {} v{}, voxel {} m", session->id(), model->name,
@@ -150,12 +151,13 @@ Result<std::string> SessionService::exportMap(const CallerIdentity& caller,
 }
 
 Status SessionService::importMap(const CallerIdentity& caller, const std::string& session_id,
-                                 const std::string& model_name, const std::string& bytes,
-                                 v1::SessionInfo* out) {
+                                 const std::string& model_name, const v1::FloorSpec& floor_spec,
+                                 const std::string& bytes, v1::SessionInfo* out) {
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRunning());
   SEMMAP_RETURN_IF_ERROR(ctx_.checkRestored());
   if (!session_id.empty()) SEMMAP_RETURN_IF_ERROR(SessionManager::validateId(session_id));
   if (bytes.empty()) return invalidArgumentError("data: the map file is empty");
+  SEMMAP_ASSIGN_OR_RETURN(FloorOptions floor, convert::floorFromProto(floor_spec, "floor"));
   Result<SemanticMap> map = SemanticMap::deserialize(bytes, "imported map");
   if (!map.isOk()) {
     // A file that does not parse is the client's bad input, whatever the
@@ -181,9 +183,10 @@ Status SessionService::importMap(const CallerIdentity& caller, const std::string
   SEMMAP_RETURN_IF_ERROR(checkIdFree(caller, session_id));
   // The map says which stride its frames were labelled with (format ≥ 5).
   const int stride = std::clamp(map->model().label_stride, 1, FastLabellerOptions::kMaxStride);
-  SEMMAP_ASSIGN_OR_RETURN(std::shared_ptr<Session> session,
-                          ctx_.sessions.create(caller.tenant, session_id, std::move(model),
-                                               std::move(map).value(), true, stride));
+  SEMMAP_ASSIGN_OR_RETURN(
+      std::shared_ptr<Session> session,
+      ctx_.sessions.create(caller.tenant, session_id, std::move(model), std::move(map).value(),
+                           true, stride, std::move(floor)));
   SEMMAP_RETURN_IF_ERROR(persistNew(*session));
   ctx_.metrics.sessions_created.fetch_add(1);
   spdlog::info("[session {}] imported ({} bytes)", session->id(), bytes.size());

@@ -8,8 +8,10 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <limits>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -156,7 +158,7 @@ TEST_F(ServiceCoreTest, ExportedMapsImportIntoANewSession) {
   auto smap = core_->sessionService().exportMap(kLocal, id, "");
   ASSERT_OK(smap.status());
   v1::SessionInfo imported;
-  ASSERT_OK(core_->sessionService().importMap(kLocal, "copy", "tiny", *smap, &imported));
+  ASSERT_OK(core_->sessionService().importMap(kLocal, "copy", "tiny", {}, *smap, &imported));
   v1::SessionInfo source;
   ASSERT_OK(core_->sessionService().getSession(kLocal, id, &source));
   EXPECT_TRUE(imported.imported());
@@ -273,6 +275,98 @@ TEST_F(ServiceCoreTest, SessionCallsWaitForTheRestore) {
   EXPECT_FALSE(core_->restoring());
   ASSERT_OK(core_->sessionService().createSession(kLocal, request, &info));
   EXPECT_TRUE(info.persisted());
+}
+
+// Issue 23: a session labels with the floor it was created with, reports
+// it, keeps it across a restart, and refuses a floor that is not one.
+TEST_F(ServiceCoreTest, SessionsLabelWithTheirOwnFloorAndKeepItAcrossARestart) {
+  ASSERT_OK(writeHeightForest(options_.model_dir + "/height.forest"));
+  options_.data_dir = dir_->file("data");
+  std::filesystem::create_directories(options_.data_dir);
+  startCore();
+  core_->restoreSessions();
+  auto create = [&](const std::string& id, std::optional<Eigen::Vector3d> up,
+                    std::optional<double> height, v1::SessionInfo* info) {
+    v1::CreateSessionRequest request;
+    request.set_session_id(id);
+    request.set_model("height");
+    if (up) {
+      request.mutable_floor()->mutable_up_w()->set_x(up->x());
+      request.mutable_floor()->mutable_up_w()->set_y(up->y());
+      request.mutable_floor()->mutable_up_w()->set_z(up->z());
+    }
+    if (height) request.mutable_floor()->set_floor_height_m(*height);
+    return core_->sessionService().createSession(kLocal, request, info);
+  };
+  v1::SessionInfo info;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_STATUS_CODE(create("zero", Eigen::Vector3d::Zero(), std::nullopt, &info),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(create("nan", Eigen::Vector3d(0, nan, 1), std::nullopt, &info),
+                     StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(create("no-up", std::nullopt, 0.1, &info), StatusCode::kInvalidArgument);
+  EXPECT_STATUS_CODE(create("inf", Eigen::Vector3d::UnitZ(), nan, &info),
+                     StatusCode::kInvalidArgument);
+  // The synthetic world's floor (z up, z = 0; the up axis need not be unit
+  // length), the same up with the floor 25 cm higher, and none (estimated
+  // on every frame from the dominant plane, the table top).
+  ASSERT_OK(create("floor", Eigen::Vector3d(0, 0, 2), 0.0, &info));
+  EXPECT_EQ(info.floor().up_w().z(), 2.0);
+  ASSERT_TRUE(info.floor().has_floor_height_m());
+  EXPECT_EQ(info.floor().floor_height_m(), 0.0);
+  ASSERT_OK(create("raised", Eigen::Vector3d::UnitZ(), 0.25, &info));
+  EXPECT_EQ(info.floor().floor_height_m(), 0.25);
+  v1::SessionInfo estimated_info;
+  ASSERT_OK(create("estimated", std::nullopt, std::nullopt, &estimated_info));
+  EXPECT_FALSE(estimated_info.has_floor());
+
+  auto seq = testSequence(kFullStreamSeed, 1);
+  ASSERT_OK(seq.status());
+  const RgbdFrame& frame = seq->frames[0];
+  auto label = [&](const std::string& id) {
+    auto session = core_->sessions().get(id);
+    EXPECT_OK(session.status());
+    auto labelled = (*session)->label(frame, 2);
+    EXPECT_OK(labelled.status());
+    return labelled->probabilities;
+  };
+  // What the model's labeller gives with each floor, called directly.
+  auto direct = [&](const FloorOptions& floor) {
+    auto session = core_->sessions().get("floor");
+    EXPECT_OK(session.status());
+    FastLabellerOptions o = (*session)->model()->labeller->options();
+    o.threads = 2;
+    o.floor = floor;
+    auto labelled = (*session)->model()->labeller->label(frame, o);
+    EXPECT_OK(labelled.status());
+    return labelled->probabilities;
+  };
+  FloorOptions given;
+  given.up_W = Eigen::Vector3d(0, 0, 2);
+  given.floor_height_m = 0.0;
+  FloorOptions raised;
+  raised.up_W = Eigen::Vector3d::UnitZ();
+  raised.floor_height_m = 0.25;
+  const std::vector<float> at_floor = label("floor"), at_raised = label("raised"),
+                           estimated = label("estimated");
+  EXPECT_EQ(at_floor, direct(given));
+  EXPECT_EQ(at_raised, direct(raised));
+  EXPECT_EQ(estimated, direct(FloorOptions{}));
+  // The floor reaches the features: 25 cm moves the forest's answers.
+  EXPECT_NE(at_floor, at_raised);
+  EXPECT_NE(at_floor, estimated);
+
+  // Restarted from --data-dir: the snapshot's metadata brings the floor.
+  core_.reset();
+  startCore();
+  core_->restoreSessions();
+  ASSERT_OK(core_->sessionService().getSession(kLocal, "raised", &info));
+  EXPECT_EQ(info.floor().up_w().z(), 1.0);
+  EXPECT_EQ(info.floor().floor_height_m(), 0.25);
+  v1::SessionInfo restored_estimated;
+  ASSERT_OK(core_->sessionService().getSession(kLocal, "estimated", &restored_estimated));
+  EXPECT_FALSE(restored_estimated.has_floor());
+  EXPECT_EQ(label("raised"), at_raised);
 }
 
 // Streams `frames` into a new session without waiting for acks (as a

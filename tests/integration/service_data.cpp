@@ -80,6 +80,26 @@ Status writeTinyForest(const std::string& path, int num_trees) {
   return okStatus();
 }
 
+Status writeHeightForest(const std::string& path) {
+  std::vector<RgbdFrame> train;
+  for (std::uint64_t seed : {301u, 302u}) {
+    auto f = framesOf(seed, 6);
+    if (f.empty()) return internalError("rendering training frames failed");
+    train.insert(train.end(), f.begin(), f.end());
+  }
+  TrainOptions o = testing::quickTrainOptions(1, 500, 100, 10);
+  o.features.families = FeatureFamilies::kDepth | FeatureFamilies::kHeight;
+  o.features.max_offset = 40;
+  o.features.max_region = 8;
+  o.trees.prior = PriorMode::kUniform;
+  o.trees.seed = 11;
+  o.floor.up_W = Eigen::Vector3d::UnitZ();
+  o.floor.floor_height_m = 0.0;
+  SEMMAP_ASSIGN_OR_RETURN(RandomForest forest,
+                          trainForest(trainingDataFromFrames(train, synth::classTable()), o));
+  return saveForest(forest, path);
+}
+
 Result<TestSequence> testSequence(std::uint64_t seed, int frames) {
   synth::SequenceOptions o;
   o.width_px = kTestWidth;

@@ -27,6 +27,10 @@ inline constexpr std::uint64_t kFullStreamSeed = 401;
 Result<std::shared_ptr<const RandomForest>> tinyForest(int num_trees = 2);
 /// Copies the cached tiny forest file to `path`.
 Status writeTinyForest(const std::string& path, int num_trees = 2);
+/// Trains a tiny forest of depth and height-above-floor features (issue
+/// 23) on synthetic frames with their floor given (world z up, floor at
+/// z = 0) and writes it to `path`; a few seconds.
+Status writeHeightForest(const std::string& path);
 
 /// A synthetic orbit of `frames` frames of scene `seed` (not a training
 /// scene), rendered, with its ground truth.

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <map>
 #include <regex>
 #include <string>
@@ -212,6 +213,58 @@ TEST(ConvertMaps, FreeSpaceModesAreNamed) {
   in.set_free_space_mode("full_ray_cast");
   in.set_full_ray_pixel_stride(0);
   EXPECT_STATUS_CODE(mapOptionsFromProto(in, 4).status(), StatusCode::kInvalidArgument);
+}
+
+// Issue 23: a session's floor on the wire.
+TEST(ConvertMaps, FloorsRoundTripAndUnsetFieldsStayEstimated) {
+  auto empty = floorFromProto(v1::FloorSpec(), "floor");
+  ASSERT_OK(empty.status());
+  EXPECT_FALSE(empty->up_W.has_value());
+  EXPECT_FALSE(empty->floor_height_m.has_value());
+  v1::FloorSpec none;
+  floorToProto(*empty, &none);
+  EXPECT_FALSE(none.has_up_w());
+  EXPECT_FALSE(none.has_floor_height_m());
+
+  FloorOptions given;
+  given.up_W = Eigen::Vector3d(0.0, -2.0, 0.5);  // normalised on use, kept as sent
+  given.floor_height_m = 0.0;                    // set, though zero: proto3 `optional` keeps it
+  v1::FloorSpec wire;
+  floorToProto(given, &wire);
+  ASSERT_TRUE(wire.has_floor_height_m());
+  auto back = floorFromProto(wire, "floor");
+  ASSERT_OK(back.status());
+  ASSERT_TRUE(back->up_W.has_value());
+  EXPECT_EQ(*back->up_W, *given.up_W);
+  ASSERT_TRUE(back->floor_height_m.has_value());
+  EXPECT_EQ(*back->floor_height_m, 0.0);
+
+  // An up axis alone: the height is estimated along it.
+  v1::FloorSpec up_only;
+  up_only.mutable_up_w()->set_z(1.0);
+  auto u = floorFromProto(up_only, "floor");
+  ASSERT_OK(u.status());
+  EXPECT_FALSE(u->floor_height_m.has_value());
+}
+
+TEST(ConvertMaps, FloorsThatAreNotOneAreInvalidArgumentNamingTheField) {
+  v1::FloorSpec zero;
+  zero.mutable_up_w();  // present, all zero
+  const Status z = floorFromProto(zero, "floor").status();
+  EXPECT_STATUS_CODE(z, StatusCode::kInvalidArgument);
+  EXPECT_NE(z.message().find("floor"), std::string::npos) << z;
+  v1::FloorSpec nan;
+  nan.mutable_up_w()->set_y(std::numeric_limits<double>::quiet_NaN());
+  const Status n = floorFromProto(nan, "floor").status();
+  EXPECT_STATUS_CODE(n, StatusCode::kInvalidArgument);
+  EXPECT_NE(n.message().find("floor.up_w"), std::string::npos) << n;
+  v1::FloorSpec height_only;
+  height_only.set_floor_height_m(0.3);
+  EXPECT_STATUS_CODE(floorFromProto(height_only, "floor").status(), StatusCode::kInvalidArgument);
+  v1::FloorSpec inf;
+  inf.mutable_up_w()->set_z(1.0);
+  inf.set_floor_height_m(std::numeric_limits<double>::infinity());
+  EXPECT_STATUS_CODE(floorFromProto(inf, "floor").status(), StatusCode::kInvalidArgument);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "semmap/persist/snapshot.h"
 
 #include <charconv>
+#include <cmath>
 #include <cstring>
 #include <vector>
 
@@ -49,6 +50,11 @@ std::vector<std::pair<std::string, std::string>> toEntries(const SessionMetadata
       {"saved_name", m.saved_name},
       {"snapshot_unix_s", numberText(m.snapshot_unix_s)},
   };
+  if (m.up_W.has_value()) {
+    e.emplace_back("up_w", numberText(m.up_W->x()) + "," + numberText(m.up_W->y()) + "," +
+                               numberText(m.up_W->z()));
+  }
+  if (m.floor_height_m.has_value()) e.emplace_back("floor_height_m", numberText(*m.floor_height_m));
   for (const auto& [k, v] : m.extra) e.emplace_back(k, v);
   return e;
 }
@@ -68,6 +74,21 @@ Status fromEntry(SessionMetadata& m, const std::string& key, std::string value,
     m.saved_name = std::move(value);
   } else if (key == "label_stride") {
     if (!parseNumber(value, m.label_stride) || m.label_stride < 1) return bad();
+  } else if (key == "up_w") {
+    Eigen::Vector3d up;
+    std::size_t from = 0;
+    for (int k = 0; k < 3; ++k) {
+      const std::size_t comma = k < 2 ? value.find(',', from) : value.size();
+      if (comma == std::string::npos || !parseNumber(value.substr(from, comma - from), up[k]))
+        return bad();
+      from = comma + 1;
+    }
+    if (!up.allFinite()) return bad();
+    m.up_W = up;
+  } else if (key == "floor_height_m") {
+    double h = 0.0;
+    if (!parseNumber(value, h) || !std::isfinite(h)) return bad();
+    m.floor_height_m = h;
   } else if (key == "imported") {
     if (value != "0" && value != "1") return bad();
     m.imported = value == "1";

@@ -13,6 +13,8 @@ SessionMetadata sampleMeta() {
                          .owner = "robot-7",
                          .model = "kitchen",
                          .label_stride = 2,
+                         .up_W = std::nullopt,
+                         .floor_height_m = std::nullopt,
                          .imported = true,
                          .created_unix_s = 1765900000.125,
                          .frames_fused = 1234,
@@ -34,6 +36,32 @@ TEST(Snapshot, RoundTripKeepsEveryFieldAndUnknownKeys) {
   ASSERT_TRUE(s.isOk()) << s.status();
   EXPECT_EQ(s->meta, m);
   EXPECT_EQ(s->map_bytes, map_bytes);
+  EXPECT_FALSE(s->meta.up_W.has_value());
+  EXPECT_FALSE(s->meta.floor_height_m.has_value());
+}
+
+// Issue 23: the session's floor travels as two more keys, exactly (the
+// shortest round-trip text of each double).
+TEST(Snapshot, TheFloorRoundTripsAndBadFloorTextIsDataLoss) {
+  SessionMetadata m = sampleMeta();
+  m.up_W = Eigen::Vector3d(0.1, -0.98, 1.0 / 3.0);
+  m.floor_height_m = -1.25e-3;
+  Result<Snapshot> s = decodeSnapshot(encodeSnapshot(m, "map"), "snap");
+  ASSERT_TRUE(s.isOk()) << s.status();
+  EXPECT_EQ(s->meta, m);
+  ASSERT_TRUE(s->meta.up_W.has_value());
+  EXPECT_EQ(s->meta.up_W->z(), 1.0 / 3.0);
+  for (const char* bad_up : {"1,2", "1,2,3,4", "1,,3", "x,0,1", "nan,0,1"}) {
+    SessionMetadata b = sampleMeta();
+    b.extra.emplace("up_w", bad_up);
+    EXPECT_EQ(decodeSnapshot(encodeSnapshot(b, "map"), "snap").status().code(),
+              StatusCode::kDataLoss)
+        << bad_up;
+  }
+  SessionMetadata b = sampleMeta();
+  b.extra.emplace("floor_height_m", "inf");
+  EXPECT_EQ(decodeSnapshot(encodeSnapshot(b, "map"), "snap").status().code(),
+            StatusCode::kDataLoss);
 }
 
 TEST(Snapshot, EveryTruncationAndFlippedByteIsRefused) {

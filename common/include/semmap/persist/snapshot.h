@@ -15,8 +15,11 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
+
+#include <Eigen/Core>
 
 #include "semmap/core/result.h"
 
@@ -33,6 +36,11 @@ struct SessionMetadata {
   /// without one.
   std::string model;
   int label_stride = 1;
+  /// The floor given at creation for the height features (world frame;
+  /// unset: estimated per frame). Keys "up_w" ("x,y,z") and
+  /// "floor_height_m"; snapshots written before them have neither.
+  std::optional<Eigen::Vector3d> up_W;
+  std::optional<double> floor_height_m;
   bool imported = false;
   double created_unix_s = 0.0;
   std::uint64_t frames_fused = 0;

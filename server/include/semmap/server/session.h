@@ -33,6 +33,7 @@
 #include "semmap/camera/rgbd_frame.h"
 #include "semmap/core/class_table.h"
 #include "semmap/core/result.h"
+#include "semmap/forest/feature_image.h"
 #include "semmap/map/map_frame_update.h"
 #include "semmap/map/map_index.h"
 #include "semmap/map/semantic_map.h"
@@ -62,6 +63,8 @@ struct SessionSummary {
   int active_streams = 0;
   bool imported = false;
   int label_stride = 1;
+  /// The floor given at creation (unset fields: estimated per frame).
+  FloorOptions floor;
   std::uint64_t last_sequence = 0;  ///< highest FrameRequest.session_sequence fused
   bool persisted = false;           ///< has a journal and snapshots (--data-dir)
   bool read_only = false;           ///< persisted, but a disk error stopped its journal
@@ -81,10 +84,11 @@ class Session {
   };
 
   /// `id` is the id its owner sees; `owner` the creating tenant (empty
-  /// without --auth-tokens).
+  /// without --auth-tokens). `floor` is the up axis and floor height for
+  /// models with the height feature family (validated by the caller).
   Session(std::string id, std::string owner, std::shared_ptr<const Model> model, SemanticMap map,
           std::shared_ptr<WorkerPool::Lane> lane, std::shared_ptr<WorkerPool::Lane> label_lane,
-          bool imported, int label_stride = 1);
+          bool imported, int label_stride = 1, FloorOptions floor = {});
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
@@ -112,6 +116,9 @@ class Session {
   bool imported() const { return imported_; }
   /// The fast labeller's stride for this session's frames (1 = every pixel).
   int labelStride() const { return label_stride_; }
+  /// Where the floor is for the height features (given at creation; unset
+  /// fields are estimated on every frame).
+  const FloorOptions& floor() const { return floor_; }
   double createdUnixS() const { return created_unix_s_.load(); }
 
   // ---- the two stages of a frame
@@ -256,6 +263,7 @@ class Session {
   const std::shared_ptr<WorkerPool::Lane> label_lane_;
   const bool imported_;
   const int label_stride_;
+  const FloorOptions floor_;
   std::atomic<double> created_unix_s_;
   MapFrameUpdate update_scratch_;  ///< lane only; keeps its capacity
   mutable std::mutex persist_mutex_;

@@ -48,7 +48,8 @@ class SessionManager {
   /// malformed id.
   Result<std::shared_ptr<Session>> create(const std::string& owner, const std::string& requested_id,
                                           std::shared_ptr<const Model> model, SemanticMap map,
-                                          bool imported, int label_stride = 1);
+                                          bool imported, int label_stride = 1,
+                                          FloorOptions floor = {});
   /// By key (Session::key()); kNotFound naming the id part. kUse touches
   /// the session (restarts its idle timer); kPeek, for reads that are not
   /// use (GetSession, ListSessions, internal checks), does not.

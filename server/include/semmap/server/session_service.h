@@ -43,9 +43,11 @@ class SessionService {
   Result<std::string> exportMap(const CallerIdentity& caller, const std::string& session_id,
                                 const std::string& format);
   /// Creates a session from a "smap" file's bytes; `model_name` may be
-  /// empty (the session then answers queries but rejects frames).
+  /// empty (the session then answers queries but rejects frames). `floor`
+  /// as in CreateSession.
   Status importMap(const CallerIdentity& caller, const std::string& session_id,
-                   const std::string& model_name, const std::string& bytes, v1::SessionInfo* out);
+                   const std::string& model_name, const v1::FloorSpec& floor,
+                   const std::string& bytes, v1::SessionInfo* out);
   /// Writes the session's smap file into the map directory with
   /// writeFileAtomic (a reader never sees half a file, a crash leaves the
   /// old one). With tokens the file goes into the tenant's own folder
