@@ -222,7 +222,8 @@ struct Lease {
 Result<ClassProbabilityImage> FastLabeller::label(const RgbdFrame& frame) const {
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
   Workspace& w = *lease.workspace;
-  SEMMAP_RETURN_IF_ERROR(w.image.assign(frame, forest_->geometrySpec(options_.floor)));
+  SEMMAP_RETURN_IF_ERROR(w.image.assign(frame, forest_->geometrySpec(options_.floor),
+                                        resolveThreadCount(options_.threads)));
   ClassProbabilityImage out = std::move(w.output);
   run(w.image, options_, w, out);
   return out;
@@ -252,7 +253,8 @@ Result<ClassProbabilityImage> FastLabeller::label(const RgbdFrame& frame,
   SEMMAP_RETURN_IF_ERROR(options.validate());
   Lease<Pool, Workspace> lease{*pool_, pool_->take()};
   Workspace& w = *lease.workspace;
-  SEMMAP_RETURN_IF_ERROR(w.image.assign(frame, forest_->geometrySpec(options.floor)));
+  SEMMAP_RETURN_IF_ERROR(w.image.assign(frame, forest_->geometrySpec(options.floor),
+                                        resolveThreadCount(options.threads)));
   ClassProbabilityImage out = std::move(w.output);
   run(w.image, options, w, out);
   return out;

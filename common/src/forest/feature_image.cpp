@@ -8,6 +8,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "semmap/core/parallel.h"
 #include "semmap/forest/features.h"
 
 namespace semmap {
@@ -40,16 +41,22 @@ Status GeometrySpec::validate() const {
   return floor.validate();
 }
 
-Result<FeatureImage> FeatureImage::create(const RgbdFrame& frame, const GeometrySpec& geometry) {
+Result<FeatureImage> FeatureImage::create(const RgbdFrame& frame, const GeometrySpec& geometry,
+                                          int threads) {
   FeatureImage img;
-  SEMMAP_RETURN_IF_ERROR(img.assign(frame, geometry));
+  SEMMAP_RETURN_IF_ERROR(img.assign(frame, geometry, threads));
+  // A one-off image (the trainer holds hundreds) keeps no working buffers.
+  img.normal_scratch_ = NormalScratch{};
+  img.normal_bins_ = {};
+  img.floor_votes_ = {};
+  img.floor_bin_ = {};
   return img;
 }
 
-Status FeatureImage::assign(const RgbdFrame& frame, const GeometrySpec& geometry) {
-  SEMMAP_RETURN_IF_ERROR(assign(frame.color, frame.depth_m));
+Status FeatureImage::assign(const RgbdFrame& frame, const GeometrySpec& geometry, int threads) {
+  SEMMAP_RETURN_IF_ERROR(assign(frame.color, frame.depth_m, threads));
   if (geometry.planes == 0) return okStatus();
-  const Status s = computeGeometry(frame, geometry);
+  const Status s = computeGeometry(frame, geometry, std::max(1, threads));
   if (!s.isOk()) {
     width_ = 0;
     height_ = 0;
@@ -65,49 +72,72 @@ namespace {
 // 24 × 12 (azimuth × polar angle) histogram over the sphere, refined once
 // by the mean of the normals within `cos_max` of it. Every second pixel in
 // x and y: the histogram needs the shape of the distribution, not every
-// vote. std::nullopt when the frame has no normal.
+// vote. std::nullopt when the frame has no normal. The cells (acos, atan2)
+// are found in parallel into `bins`, the sums run in pixel order as one
+// pass would.
 std::optional<Eigen::Vector3d> dominantNormal(const float* nx, const float* ny, const float* nz,
-                                              std::size_t w, std::size_t h, double cos_max) {
+                                              std::size_t w, std::size_t h, double cos_max,
+                                              int threads, std::vector<std::int16_t>& bins) {
   constexpr int kAz = 24, kPolar = 12;
-  std::vector<double> sums(static_cast<std::size_t>(kAz) * kPolar * 4, 0.0);
-  auto visit = [&](auto&& fn) {
-    for (std::size_t y = 0; y < h; y += 2) {
-      for (std::size_t x = 0; x < w; x += 2) {
-        const std::size_t i = y * w + x;
-        if (nx[i] >= kInvalidProbeValue) continue;
-        fn(Eigen::Vector3d(nx[i], ny[i], nz[i]));
-      }
+  const std::size_t sw = (w + 1) / 2, sh = (h + 1) / 2;
+  bins.resize(sw * sh);
+  parallelFor(
+      0, sh, threads,
+      [&](std::size_t sy, int) {
+        std::int16_t* out = bins.data() + sy * sw;
+        for (std::size_t sx = 0; sx < sw; ++sx) {
+          const std::size_t i = 2 * sy * w + 2 * sx;
+          if (nx[i] >= kInvalidProbeValue) {
+            out[sx] = -1;
+            continue;
+          }
+          const Eigen::Vector3d n(nx[i], ny[i], nz[i]);
+          const double polar = std::acos(std::clamp(n.z(), -1.0, 1.0));
+          const double az = std::atan2(n.y(), n.x()) + std::numbers::pi;
+          const int pi = std::min(kPolar - 1, static_cast<int>(polar / std::numbers::pi * kPolar));
+          const int ai = std::min(kAz - 1, static_cast<int>(az / (2.0 * std::numbers::pi) * kAz));
+          out[sx] = static_cast<std::int16_t>(pi * kAz + ai);
+        }
+      },
+      std::max<std::size_t>(1, sh / (8 * static_cast<std::size_t>(threads))));
+  double sums[kAz * kPolar * 4] = {};
+  for (std::size_t sy = 0; sy < sh; ++sy) {
+    for (std::size_t sx = 0; sx < sw; ++sx) {
+      const int bin = bins[sy * sw + sx];
+      if (bin < 0) continue;
+      const std::size_t i = 2 * sy * w + 2 * sx;
+      const Eigen::Vector3d n(nx[i], ny[i], nz[i]);
+      double* cell = &sums[static_cast<std::size_t>(bin) * 4];
+      cell[0] += n.x();
+      cell[1] += n.y();
+      cell[2] += n.z();
+      cell[3] += 1.0;
     }
-  };
-  visit([&](const Eigen::Vector3d& n) {
-    const double polar = std::acos(std::clamp(n.z(), -1.0, 1.0));
-    const double az = std::atan2(n.y(), n.x()) + std::numbers::pi;
-    const int pi = std::min(kPolar - 1, static_cast<int>(polar / std::numbers::pi * kPolar));
-    const int ai = std::min(kAz - 1, static_cast<int>(az / (2.0 * std::numbers::pi) * kAz));
-    double* cell = &sums[(static_cast<std::size_t>(pi) * kAz + ai) * 4];
-    cell[0] += n.x();
-    cell[1] += n.y();
-    cell[2] += n.z();
-    cell[3] += 1.0;
-  });
+  }
   std::size_t best = 0;
-  for (std::size_t c = 1; c < sums.size() / 4; ++c)
+  for (std::size_t c = 1; c < static_cast<std::size_t>(kAz * kPolar); ++c)
     if (sums[c * 4 + 3] > sums[best * 4 + 3]) best = c;
   if (sums[best * 4 + 3] < 1.0) return std::nullopt;
   Eigen::Vector3d up(sums[best * 4], sums[best * 4 + 1], sums[best * 4 + 2]);
   if (!(up.norm() > 1e-9)) return std::nullopt;
   up.normalize();
   Eigen::Vector3d refined = Eigen::Vector3d::Zero();
-  visit([&](const Eigen::Vector3d& n) {
-    if (n.dot(up) >= cos_max) refined += n;
-  });
+  for (std::size_t sy = 0; sy < sh; ++sy) {
+    for (std::size_t sx = 0; sx < sw; ++sx) {
+      if (bins[sy * sw + sx] < 0) continue;
+      const std::size_t i = 2 * sy * w + 2 * sx;
+      const Eigen::Vector3d n(nx[i], ny[i], nz[i]);
+      if (n.dot(up) >= cos_max) refined += n;
+    }
+  }
   if (refined.norm() > 1e-9) up = refined.normalized();
   return up;
 }
 
 }  // namespace
 
-Status FeatureImage::computeGeometry(const RgbdFrame& frame, const GeometrySpec& spec) {
+Status FeatureImage::computeGeometry(const RgbdFrame& frame, const GeometrySpec& spec,
+                                     int threads) {
   SEMMAP_RETURN_IF_ERROR(spec.validate());
   const int w = width_, h = height_;
   const std::size_t n = static_cast<std::size_t>(w) * h;
@@ -125,68 +155,43 @@ Status FeatureImage::computeGeometry(const RgbdFrame& frame, const GeometrySpec&
         " for a " + std::to_string(w) + "x" + std::to_string(h) + " image");
   }
   const cv::Mat depth(h, w, CV_32FC1, depth_.data());
+  // Rows per task of the per-pixel passes.
+  const std::size_t grain = std::max<std::size_t>(
+      1, static_cast<std::size_t>(h) / (16 * static_cast<std::size_t>(threads)));
   // Normals are needed by every group but the height, and by the floor
   // estimate when the floor is not given.
   const bool need_normals =
       (spec.planes & (kGeometryNormalCamera | kGeometryNormalWorld | kGeometryVariation)) != 0 ||
       ((spec.planes & kGeometryHeight) != 0 &&
        !(spec.floor.up_W.has_value() && spec.floor.floor_height_m.has_value()));
-  NormalImages normals;
-  if (need_normals) {
-    SEMMAP_ASSIGN_OR_RETURN(normals,
-                            blockSmoothedNormalsAndVariation(depth, frame.camera, spec.normals));
-  }
   const bool keep_camera = (spec.planes & kGeometryNormalCamera) != 0;
   const bool keep_world = (spec.planes & kGeometryNormalWorld) != 0;
   // World normals are needed for the world planes and the floor estimate.
   const bool need_world_normals = need_normals && (keep_world || (spec.planes & kGeometryHeight));
-  auto plane = [&](GeometryPlane p) -> std::vector<float>& {
+  auto plane = [&](GeometryPlane p) -> float* {
     auto& v = planes_[static_cast<std::size_t>(p)];
-    v.resize(n);
-    return v;
+    v.resize(n);  // keeps the allocation when the size is unchanged
+    return v.data();
   };
-  if (keep_camera || need_world_normals) {
-    float* cx = plane(GeometryPlane::kNormalCameraX).data();
-    float* cy = plane(GeometryPlane::kNormalCameraY).data();
-    float* cz = plane(GeometryPlane::kNormalCameraZ).data();
-    for (int y = 0; y < h; ++y) {
-      const cv::Vec3f* row = normals.normals_C.ptr<cv::Vec3f>(y);
-      for (int x = 0; x < w; ++x) {
-        const std::size_t i = static_cast<std::size_t>(y) * w + x;
-        const cv::Vec3f& v = row[x];
-        const bool ok = v[0] != 0.0f || v[1] != 0.0f || v[2] != 0.0f;
-        cx[i] = ok ? v[0] : kInvalidProbeValue;
-        cy[i] = ok ? v[1] : kInvalidProbeValue;
-        cz[i] = ok ? v[2] : kInvalidProbeValue;
-      }
+  if (need_normals) {
+    // Straight into the planes, the world rotation and the variation in
+    // the same per-pixel pass.
+    NormalPlanes out;
+    out.invalid = kInvalidProbeValue;
+    if (keep_camera) {
+      out.camera[0] = plane(GeometryPlane::kNormalCameraX);
+      out.camera[1] = plane(GeometryPlane::kNormalCameraY);
+      out.camera[2] = plane(GeometryPlane::kNormalCameraZ);
     }
-  }
-  if (need_world_normals) {
-    const Eigen::Matrix3f R_W_C = frame.T_W_C->rotation().cast<float>();
-    const float* cx = planes_[0].data();
-    const float* cy = planes_[1].data();
-    const float* cz = planes_[2].data();
-    float* wx = plane(GeometryPlane::kNormalWorldX).data();
-    float* wy = plane(GeometryPlane::kNormalWorldY).data();
-    float* wz = plane(GeometryPlane::kNormalWorldZ).data();
-    for (std::size_t i = 0; i < n; ++i) {
-      if (cx[i] >= kInvalidProbeValue) {
-        wx[i] = wy[i] = wz[i] = kInvalidProbeValue;
-        continue;
-      }
-      const Eigen::Vector3f n_W = R_W_C * Eigen::Vector3f(cx[i], cy[i], cz[i]);
-      wx[i] = n_W.x();
-      wy[i] = n_W.y();
-      wz[i] = n_W.z();
+    if (need_world_normals) {
+      out.world[0] = plane(GeometryPlane::kNormalWorldX);
+      out.world[1] = plane(GeometryPlane::kNormalWorldY);
+      out.world[2] = plane(GeometryPlane::kNormalWorldZ);
+      out.R_W_C = frame.T_W_C->rotation().cast<float>();
     }
-  }
-  if ((spec.planes & kGeometryVariation) != 0) {
-    float* var = plane(GeometryPlane::kVariation).data();
-    for (int y = 0; y < h; ++y) {
-      const float* row = normals.variation.ptr<float>(y);
-      for (int x = 0; x < w; ++x)
-        var[static_cast<std::size_t>(y) * w + x] = row[x] >= 0.0f ? row[x] : kInvalidProbeValue;
-    }
+    if ((spec.planes & kGeometryVariation) != 0) out.variation = plane(GeometryPlane::kVariation);
+    SEMMAP_RETURN_IF_ERROR(
+        normalPlanes(depth, frame.camera, spec.normals, threads, normal_scratch_, out));
   }
   if ((spec.planes & kGeometryHeight) != 0) {
     const double cos_max = std::cos(spec.floor.max_plane_angle_deg * std::numbers::pi / 180.0);
@@ -197,40 +202,53 @@ Status FeatureImage::computeGeometry(const RgbdFrame& frame, const GeometrySpec&
     if (spec.floor.up_W.has_value()) {
       up = spec.floor.up_W->normalized();
     } else {
-      const auto estimated = dominantNormal(wx, wy, wz, static_cast<std::size_t>(w),
-                                            static_cast<std::size_t>(h), cos_max);
+      const auto estimated =
+          dominantNormal(wx, wy, wz, static_cast<std::size_t>(w), static_cast<std::size_t>(h),
+                         cos_max, threads, normal_bins_);
       if (estimated.has_value()) up = *estimated;
     }
-    // Height of each pixel's point along up: up·(R p_C + t) = (Rᵀup)·p_C + up·t.
+    // Height of each pixel's point along up: up·(R p_C + t) = (Rᵀup)·p_C + up·t,
+    // p_C = backProject(x, y, d) (its rays tabled per column and row
+    // without distortion: the same doubles).
     const Eigen::Isometry3d& T = *frame.T_W_C;
     const Eigen::Vector3d up_C = T.rotation().transpose() * up;
     const double offset = up.dot(T.translation());
-    float* height = plane(GeometryPlane::kHeight).data();
     const PinholeCamera& cam = frame.camera;
-    for (int y = 0; y < h; ++y) {
-      for (int x = 0; x < w; ++x) {
-        const std::size_t i = static_cast<std::size_t>(y) * w + x;
-        const float d = depth_[i];
-        if (!(d > 0.0f)) {
-          height[i] = kInvalidProbeValue;
-          continue;
-        }
-        height[i] = static_cast<float>(up_C.dot(cam.backProject(x, y, d)) + offset);
-      }
+    const bool distorted = cam.hasDistortion();
+    std::vector<double>& rx = normal_scratch_.ray_x;
+    std::vector<double>& ry = normal_scratch_.ray_y;
+    if (!distorted) {
+      const PinholeCamera::Intrinsics& k = cam.intrinsics();
+      rx.resize(static_cast<std::size_t>(w));
+      ry.resize(static_cast<std::size_t>(h));
+      for (int u = 0; u < w; ++u) rx[static_cast<std::size_t>(u)] = (u - k.cx) / k.fx;
+      for (int v = 0; v < h; ++v) ry[static_cast<std::size_t>(v)] = (v - k.cy) / k.fy;
     }
+    // The height of a pixel with valid depth d, before the floor is taken off.
+    auto height_at = [&](int x, int y, float d) -> float {
+      if (!distorted) {
+        const double dd = d;
+        const Eigen::Vector3d p_C(dd * rx[static_cast<std::size_t>(x)],
+                                  dd * ry[static_cast<std::size_t>(y)], dd * 1.0);
+        return static_cast<float>(up_C.dot(p_C) + offset);
+      }
+      return static_cast<float>(up_C.dot(cam.backProject(x, y, d)) + offset);
+    };
     double floor = 0.0;
     if (spec.floor.floor_height_m.has_value()) {
       floor = *spec.floor.floor_height_m;
     } else {
       // The most populated 2 cm bin of the heights of the pixels facing up.
-      std::vector<std::pair<float, int>> up_facing;
+      std::vector<std::pair<float, int>>& up_facing = floor_votes_;
+      up_facing.clear();
       for (std::size_t yy = 0; yy < static_cast<std::size_t>(h); yy += 2) {
         for (std::size_t xx = 0; xx < static_cast<std::size_t>(w); xx += 2) {
           const std::size_t i = yy * w + xx;
-          if (wx == nullptr || wx[i] >= kInvalidProbeValue || height[i] >= kInvalidProbeValue)
-            continue;
+          if (wx == nullptr || wx[i] >= kInvalidProbeValue || !(depth_[i] > 0.0f)) continue;
           if (up.dot(Eigen::Vector3d(wx[i], wy[i], wz[i])) < cos_max) continue;
-          up_facing.emplace_back(height[i], static_cast<int>(std::floor(height[i] / 0.02f)));
+          const float height = height_at(static_cast<int>(xx), static_cast<int>(yy), depth_[i]);
+          if (height >= kInvalidProbeValue) continue;
+          up_facing.emplace_back(height, static_cast<int>(std::floor(height / 0.02f)));
         }
       }
       if (!up_facing.empty()) {
@@ -246,7 +264,8 @@ Status FeatureImage::computeGeometry(const RgbdFrame& frame, const GeometrySpec&
           }
           i = j;
         }
-        std::vector<float> bin;
+        std::vector<float>& bin = floor_bin_;
+        bin.clear();
         for (std::size_t i = best_begin; i < best_begin + best_len; ++i)
           bin.push_back(up_facing[i].first);
         std::nth_element(bin.begin(), bin.begin() + static_cast<std::ptrdiff_t>(bin.size() / 2),
@@ -255,8 +274,23 @@ Status FeatureImage::computeGeometry(const RgbdFrame& frame, const GeometrySpec&
       }
     }
     const auto floor_f = static_cast<float>(floor);
-    for (std::size_t i = 0; i < n; ++i)
-      if (height[i] < kInvalidProbeValue) height[i] -= floor_f;
+    float* height = plane(GeometryPlane::kHeight);
+    parallelFor(
+        0, static_cast<std::size_t>(h), threads,
+        [&](std::size_t row, int) {
+          const int y = static_cast<int>(row);
+          const float* d = depth_.data() + row * static_cast<std::size_t>(w);
+          float* out = height + row * static_cast<std::size_t>(w);
+          for (int x = 0; x < w; ++x) {
+            if (!(d[x] > 0.0f)) {
+              out[x] = kInvalidProbeValue;
+              continue;
+            }
+            const float value = height_at(x, y, d[x]);
+            out[x] = value < kInvalidProbeValue ? value - floor_f : value;
+          }
+        },
+        grain);
     up_W_ = up;
     floor_height_m_ = floor;
   }
@@ -274,11 +308,11 @@ Result<FeatureImage> FeatureImage::create(const cv::Mat& color_rgb, const cv::Ma
   return img;
 }
 
-Status FeatureImage::assign(const RgbdFrame& frame) {
-  return assign(frame.color, frame.depth_m);
+Status FeatureImage::assign(const RgbdFrame& frame, int threads) {
+  return assign(frame.color, frame.depth_m, threads);
 }
 
-Status FeatureImage::assign(const cv::Mat& color_rgb, const cv::Mat& depth_m) {
+Status FeatureImage::assign(const cv::Mat& color_rgb, const cv::Mat& depth_m, int threads) {
   width_ = 0;
   height_ = 0;
   geometry_planes_ = 0;
@@ -316,44 +350,64 @@ Status FeatureImage::assign(const cv::Mat& color_rgb, const cv::Mat& depth_m) {
   if (lab.data != lab_.data()) {
     return internalError("feature image: the Lab conversion did not write in place");
   }
-  for (int y = 0; y < h; ++y) {
-    const float* d_row = depth_m.ptr<float>(y);
-    float* out = depth_.data() + static_cast<std::size_t>(y) * w;
-    for (int x = 0; x < w; ++x) {
-      // Anything not strictly positive and finite counts as invalid, so a
-      // stray NaN can never enter the sums.
-      const float d = d_row[x];
-      out[x] = (d > 0.0f && d < 1e30f) ? d : 0.0f;
-    }
-  }
+  // Per row: the valid depth and the row's prefix sums (rows are
+  // independent); then the vertical prefix per strip of columns, cell =
+  // above + row prefix exactly as one sequential pass adds them, so the
+  // sums do not depend on `threads`.
   const std::size_t stride = static_cast<std::size_t>(w) + 1;
-  // Every cell is written below except row 0 and column 0, the zero border.
+  // Every cell is written below except row 0, the zero border.
   integral_.resize(stride * (static_cast<std::size_t>(h) + 1));
   std::fill(integral_.begin(), integral_.begin() + static_cast<std::ptrdiff_t>(stride),
             IntegralCell{});
-  for (int y = 0; y < h; ++y) {
-    IntegralCell row_sum;
-    const IntegralCell* above = integral_.data() + static_cast<std::size_t>(y) * stride;
-    IntegralCell* cur = integral_.data() + static_cast<std::size_t>(y + 1) * stride;
-    cur[0] = IntegralCell{};
-    const std::uint8_t* lab_row = lab_.data() + static_cast<std::size_t>(y) * w * 3;
-    const float* d_row = depth_.data() + static_cast<std::size_t>(y) * w;
-    for (int x = 0; x < w; ++x) {
-      const float d = d_row[x];
-      row_sum.depth_m += static_cast<double>(d);
-      row_sum.count += d > 0.0f ? 1u : 0u;
-      row_sum.l += lab_row[3 * x];
-      row_sum.a += lab_row[3 * x + 1];
-      row_sum.b += lab_row[3 * x + 2];
-      IntegralCell& c = cur[x + 1];
-      const IntegralCell& up = above[x + 1];
-      c.depth_m = up.depth_m + row_sum.depth_m;
-      c.count = up.count + row_sum.count;
-      c.l = up.l + row_sum.l;
-      c.a = up.a + row_sum.a;
-      c.b = up.b + row_sum.b;
-    }
-  }
+  threads = std::max(1, threads);
+  const std::size_t grain = std::max<std::size_t>(
+      1, static_cast<std::size_t>(h) / (16 * static_cast<std::size_t>(threads)));
+  parallelFor(
+      0, static_cast<std::size_t>(h), threads,
+      [&](std::size_t row, int) {
+        const int y = static_cast<int>(row);
+        const float* d_in = depth_m.ptr<float>(y);
+        float* d_row = depth_.data() + row * static_cast<std::size_t>(w);
+        for (int x = 0; x < w; ++x) {
+          // Anything not strictly positive and finite counts as invalid, so a
+          // stray NaN can never enter the sums.
+          const float d = d_in[x];
+          d_row[x] = (d > 0.0f && d < 1e30f) ? d : 0.0f;
+        }
+        IntegralCell row_sum;
+        IntegralCell* cur = integral_.data() + (row + 1) * stride;
+        cur[0] = IntegralCell{};
+        const std::uint8_t* lab_row = lab_.data() + row * static_cast<std::size_t>(w) * 3;
+        for (int x = 0; x < w; ++x) {
+          const float d = d_row[x];
+          row_sum.depth_m += static_cast<double>(d);
+          row_sum.count += d > 0.0f ? 1u : 0u;
+          row_sum.l += lab_row[3 * x];
+          row_sum.a += lab_row[3 * x + 1];
+          row_sum.b += lab_row[3 * x + 2];
+          cur[x + 1] = row_sum;
+        }
+      },
+      grain);
+  constexpr std::size_t kStripCells = 64;
+  parallelFor(0, (stride - 1 + kStripCells - 1) / kStripCells, threads,
+              [&](std::size_t strip, int) {
+                const std::size_t c0 = 1 + strip * kStripCells;
+                const std::size_t c1 = std::min(stride, c0 + kStripCells);
+                for (std::size_t y = 1; y <= static_cast<std::size_t>(h); ++y) {
+                  const IntegralCell* above = integral_.data() + (y - 1) * stride;
+                  IntegralCell* cur = integral_.data() + y * stride;
+                  for (std::size_t x = c0; x < c1; ++x) {
+                    IntegralCell& c = cur[x];
+                    const IntegralCell& up = above[x];
+                    c.depth_m = up.depth_m + c.depth_m;
+                    c.count = up.count + c.count;
+                    c.l = up.l + c.l;
+                    c.a = up.a + c.a;
+                    c.b = up.b + c.b;
+                  }
+                }
+              });
   width_ = w;
   height_ = h;
   return okStatus();

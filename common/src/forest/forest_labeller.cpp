@@ -22,7 +22,8 @@ ForestLabeller::ForestLabeller(std::shared_ptr<const RandomForest> forest, Label
 
 Result<ClassProbabilityImage> ForestLabeller::label(const RgbdFrame& frame) const {
   SEMMAP_ASSIGN_OR_RETURN(FeatureImage image,
-                          FeatureImage::create(frame, forest_->geometrySpec(options_.floor)));
+                          FeatureImage::create(frame, forest_->geometrySpec(options_.floor),
+                                               resolveThreadCount(options_.threads)));
   return label(image);
 }
 

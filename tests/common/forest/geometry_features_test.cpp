@@ -2,7 +2,10 @@
 // above the floor on synthetic depth images of known geometry, the feature
 // values the reference evaluates, and the families' names.
 #include <cmath>
+#include <cstring>
+#include <random>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -248,6 +251,116 @@ TEST(GeometryFeatures, NormalFeatureReadsComponentsAndTheZeroChannel) {
   // A plane the image does not hold reads the invalid value (no crash).
   f.kind = FeatureKind::kHeightPoint;
   EXPECT_EQ(evaluateFeature(*img, f, 80, 60, 1.0f), kInvalidProbeValue);
+}
+
+// A floor frame of size w×h with Kinect-like noise and holes (so the normals,
+// variation and floor estimate see every case), optionally through a camera
+// with distortion (the point-image path of the normals).
+RgbdFrame noisyFloorFrame(int w, int h, bool distortion, unsigned seed) {
+  RgbdFrame f = floorFrame(0.2, 1.7, 0.5, w * 7 / 16, w * 9 / 16, h / 2, h * 5 / 8, w, h);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> noise(-0.004f, 0.004f);
+  std::uniform_int_distribution<int> hole(0, 40);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      float& d = f.depth_m.at<float>(v, u);
+      d = hole(rng) == 0 ? 0.0f : d * (1.0f + noise(rng));
+    }
+  }
+  if (distortion) {
+    PinholeCamera::Intrinsics k = f.camera.intrinsics();
+    k.distortion = {0.05, -0.02, 0.001, -0.001, 0.0};
+    f.camera = PinholeCamera::create(k).value();
+  }
+  return f;
+}
+
+// The pooled, threaded geometry path (one FeatureImage reused over frames
+// of changing size, as a labeller's workspace) gives every plane bit for
+// bit as a fresh single-threaded image does, and the camera normals and
+// variation bit for bit as the cv::Mat entry point.
+TEST(GeometryFeatureImage, ThreadedReusedPlanesMatchSingleThreadedBitForBit) {
+  struct Case {
+    int w, h;
+    bool distortion;
+  };
+  const std::vector<Case> frames = {{160, 120, false}, {97, 61, false}, {160, 120, true},
+                                    {211, 143, false}, {9, 7, false},   {160, 120, false}};
+  std::vector<GeometrySpec> specs(4);
+  const unsigned all =
+      kGeometryNormalCamera | kGeometryNormalWorld | kGeometryHeight | kGeometryVariation;
+  specs[0].planes = all;  // floor estimated
+  specs[1].planes = all;
+  specs[1].normals.block_px = 5;
+  specs[1].normals.step_px = 1;
+  specs[1].floor.up_W = Eigen::Vector3d(0.0, 0.1, 1.0);
+  specs[2].planes = kGeometryHeight;  // no normals: the floor is given
+  specs[2].floor.up_W = Eigen::Vector3d::UnitZ();
+  specs[2].floor.floor_height_m = 0.2;
+  specs[3].planes = kGeometryHeight | kGeometryVariation;
+  specs[3].normals.step_px = 3;
+  specs[3].normals.max_relative_jump = 0.2f;
+  for (int threads : {2, 3, 7}) {
+    for (std::size_t s = 0; s < specs.size(); ++s) {
+      FeatureImage pooled;
+      for (std::size_t k = 0; k < frames.size(); ++k) {
+        SCOPED_TRACE("threads " + std::to_string(threads) + ", spec " + std::to_string(s) +
+                     ", frame " + std::to_string(k));
+        const RgbdFrame frame = noisyFloorFrame(frames[k].w, frames[k].h, frames[k].distortion,
+                                                static_cast<unsigned>(k + 1));
+        auto single = FeatureImage::create(frame, specs[s], 1);
+        ASSERT_OK(single.status());
+        ASSERT_OK(pooled.assign(frame, specs[s], threads));
+        ASSERT_EQ(pooled.geometryPlanes(), single->geometryPlanes());
+        const std::size_t n = static_cast<std::size_t>(frame.depth_m.total());
+        // The colour and depth integral image too (built on the threads as well).
+        const std::size_t cells = (n / frame.depth_m.rows + 1) * (frame.depth_m.rows + 1);
+        ASSERT_EQ(std::memcmp(pooled.integral(), single->integral(), cells * sizeof(IntegralCell)),
+                  0);
+        ASSERT_EQ(std::memcmp(pooled.depth(), single->depth(), n * sizeof(float)), 0);
+        int compared = 0;
+        for (int p = 0; p < kNumGeometryPlanes; ++p) {
+          const auto plane = static_cast<GeometryPlane>(p);
+          const float* a = single->geometry(plane);
+          const float* b = pooled.geometry(plane);
+          ASSERT_EQ(a == nullptr, b == nullptr) << "plane " << p;
+          if (a == nullptr) continue;
+          ++compared;
+          for (std::size_t i = 0; i < n; ++i) {
+            ASSERT_EQ(std::memcmp(a + i, b + i, sizeof(float)), 0)
+                << "plane " << p << " pixel " << i << ": " << a[i] << " vs " << b[i];
+          }
+        }
+        const unsigned g = specs[s].planes;
+        EXPECT_EQ(compared,
+                  ((g & kGeometryNormalCamera) ? 3 : 0) + ((g & kGeometryNormalWorld) ? 3 : 0) +
+                      ((g & kGeometryHeight) ? 1 : 0) + ((g & kGeometryVariation) ? 1 : 0));
+        if ((specs[s].planes & kGeometryHeight) != 0) {
+          EXPECT_EQ(pooled.floorHeightM(), single->floorHeightM());
+          EXPECT_EQ(pooled.upAxisW(), single->upAxisW());
+        }
+        if ((specs[s].planes & kGeometryNormalCamera) == 0) continue;
+        auto mats = blockSmoothedNormalsAndVariation(frame.depth_m, frame.camera, specs[s].normals);
+        ASSERT_OK(mats.status());
+        for (int v = 0; v < frame.depth_m.rows; ++v) {
+          for (int u = 0; u < frame.depth_m.cols; ++u) {
+            const std::size_t i = static_cast<std::size_t>(v) * frame.depth_m.cols + u;
+            const cv::Vec3f m = mats->normals_C.at<cv::Vec3f>(v, u);
+            const bool none = m[0] == 0.0f && m[1] == 0.0f && m[2] == 0.0f;
+            for (int c = 0; c < 3; ++c) {
+              const float want = none ? kInvalidProbeValue : m[c];
+              const float got = pooled.geometry(static_cast<GeometryPlane>(c))[i];
+              ASSERT_EQ(std::memcmp(&want, &got, sizeof(float)), 0) << u << "," << v;
+            }
+            const float var = mats->variation.at<float>(v, u);
+            const float want = var >= 0.0f ? var : kInvalidProbeValue;
+            const float got = pooled.geometry(GeometryPlane::kVariation)[i];
+            ASSERT_EQ(std::memcmp(&want, &got, sizeof(float)), 0) << u << "," << v;
+          }
+        }
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -1,5 +1,8 @@
 #pragma once
 
+#include <vector>
+
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
 
 #include "semmap/camera/pinhole_camera.h"
@@ -60,5 +63,35 @@ struct NormalImages {
 Result<NormalImages> blockSmoothedNormalsAndVariation(const cv::Mat& depth_m,
                                                       const PinholeCamera& camera,
                                                       const NormalOptions& options = {});
+
+/// Buffers normalPlanes() reuses from call to call (they only grow): the
+/// forest computes normals on every frame, and the double integral image
+/// alone is (w+1)(h+1)·32 bytes (≈ 10 MB at 640×480).
+struct NormalScratch {
+  std::vector<double> sums;       ///< the integral image of the raw normals
+  std::vector<cv::Vec3f> points;  ///< camera-frame points (cameras with distortion)
+  std::vector<double> ray_x;      ///< (u − cx)/fx per column (no distortion)
+  std::vector<double> ray_y;      ///< (v − cy)/fy per row
+};
+
+/// Where normalPlanes() writes: row-major width×height float planes
+/// (stride = width). Each group is optional (nullptr = not wanted); every
+/// pixel of a wanted plane is written, with `invalid` where
+/// blockSmoothedNormalsAndVariation() gives the zero normal.
+struct NormalPlanes {
+  float* camera[3] = {nullptr, nullptr, nullptr};  ///< the normal's x, y, z (camera frame)
+  float* world[3] = {nullptr, nullptr, nullptr};   ///< R_W_C · normal (float)
+  Eigen::Matrix3f R_W_C = Eigen::Matrix3f::Identity();
+  float* variation = nullptr;  ///< normal variation
+  float invalid = 0.0f;
+};
+
+/// blockSmoothedNormalsAndVariation() into planes, bit for bit the same
+/// values, on `threads` threads (the caller's is one of them; the result
+/// does not depend on the count) and without allocating once `scratch`
+/// has held an image of this size.
+Status normalPlanes(const cv::Mat& depth_m, const PinholeCamera& camera,
+                    const NormalOptions& options, int threads, NormalScratch& scratch,
+                    const NormalPlanes& out);
 
 }  // namespace semmap

@@ -3,6 +3,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -121,15 +122,22 @@ class FeatureImage {
   /// also when a plane is requested and the frame's camera does not match
   /// its depth image, or a world-frame plane is requested and the frame has
   /// no pose T_W_C.
-  static Result<FeatureImage> create(const RgbdFrame& frame, const GeometrySpec& geometry);
+  /// The geometry runs on `threads` threads (the caller's is one of them;
+  /// the planes do not depend on the count).
+  static Result<FeatureImage> create(const RgbdFrame& frame, const GeometrySpec& geometry,
+                                     int threads = 1);
 
   /// The same as create(), rebuilt in place: reuses this image's buffers
   /// when the size is unchanged (no allocation, no page faults; a stream of
   /// frames keeps one FeatureImage per worker). On error the image is left
   /// empty.
-  Status assign(const RgbdFrame& frame);
-  Status assign(const cv::Mat& color_rgb, const cv::Mat& depth_m);
-  Status assign(const RgbdFrame& frame, const GeometrySpec& geometry);
+  /// The integral image is built on `threads` threads (the caller's is one
+  /// of them; the sums do not depend on the count).
+  Status assign(const RgbdFrame& frame, int threads = 1);
+  Status assign(const cv::Mat& color_rgb, const cv::Mat& depth_m, int threads = 1);
+  /// With the geometry too; its working buffers (the normals' integral
+  /// image) are reused as well, and it runs on `threads` threads.
+  Status assign(const RgbdFrame& frame, const GeometrySpec& geometry, int threads = 1);
 
   int width() const { return width_; }
   int height() const { return height_; }
@@ -184,7 +192,13 @@ class FeatureImage {
   Eigen::Vector3d up_W_ = Eigen::Vector3d::UnitZ();
   double floor_height_m_ = 0.0;
 
-  Status computeGeometry(const RgbdFrame& frame, const GeometrySpec& geometry);
+  // Working buffers of the geometry, kept for the next frame.
+  NormalScratch normal_scratch_;
+  std::vector<std::int16_t> normal_bins_;           // dominantNormal's histogram cells
+  std::vector<std::pair<float, int>> floor_votes_;  // up-facing heights and their bins
+  std::vector<float> floor_bin_;
+
+  Status computeGeometry(const RgbdFrame& frame, const GeometrySpec& geometry, int threads);
 };
 
 }  // namespace semmap
