@@ -5,8 +5,11 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <utility>
 
 #include "cli/cli_util.h"
+#include "semmap/forest/feature_image.h"
 #include "semmap/forest/forest_io.h"
 
 namespace semmap::cli {
@@ -27,7 +30,7 @@ int inspectModelFile(const std::string& path, bool json) {
   const double time_s = f.trainingStats().training_time_s;
   const bool has_time = std::isfinite(time_s);
   std::ostringstream os;
-  int kind_use[kNumFeatureKinds] = {0, 0, 0, 0};
+  int kind_use[kNumFeatureKinds] = {};
   struct TreeInfo {
     int nodes, leaves, depth;
   };
@@ -41,6 +44,21 @@ int inspectModelFile(const std::string& path, bool json) {
   const FeatureParams& fp = f.featureParams();
   const TreeTrainingParams& tp = f.trainingParams();
   const TrainingStats& st = f.trainingStats();
+  // The geometric families (issue 23): the normal options the forest was
+  // trained with (a labeller computes its normals with the same ones) and
+  // the geometry planes its splits read.
+  const bool geometric = geometryPlanesOf(fp.families) != 0;
+  const unsigned planes = f.geometryPlanes();
+  std::string plane_names;
+  for (const auto& [bit, name] :
+       {std::pair{kGeometryNormalCamera, "camera-normal"},
+        std::pair{kGeometryNormalWorld, "world-normal"}, std::pair{kGeometryHeight, "height"},
+        std::pair{kGeometryVariation, "variation"}}) {
+    if ((planes & bit) == 0) continue;
+    if (!plane_names.empty()) plane_names += ",";
+    plane_names += name;
+  }
+  const bool pose = (planes & kGeometryWorldFrame) != 0;
   if (json) {
     os << "{\n  \"path\": \"" << path << "\",\n  \"format_version\": " << format_version
        << ",\n  \"classes\": [";
@@ -64,6 +82,15 @@ int inspectModelFile(const std::string& path, bool json) {
     os << "},\n  \"features\": {\"depth_normalized\": " << (fp.depth_normalized ? "true" : "false")
        << ", \"families\": \"" << toString(fp.families) << "\", \"max_offset\": " << fp.max_offset
        << ", \"max_region\": " << fp.max_region << "},\n";
+    os << "  \"geometry\": ";
+    if (geometric) {
+      os << "{\"normal_block_px\": " << fp.normals.block_px
+         << ", \"normal_step_px\": " << fp.normals.step_px
+         << ", \"normal_max_relative_jump\": " << fp.normals.max_relative_jump << ", \"planes\": \""
+         << plane_names << "\", \"needs_pose\": " << (pose ? "true" : "false") << "},\n";
+    } else {
+      os << "null,\n";
+    }
     os << "  \"training\": {\"num_trees\": " << tp.num_trees
        << ", \"pixels_per_image\": " << tp.pixels_per_image
        << ", \"candidates_per_family\": " << tp.candidates_per_family
@@ -101,6 +128,13 @@ int inspectModelFile(const std::string& path, bool json) {
     os << "\nfeatures: " << (fp.depth_normalized ? "depth-normalised" : "unnormalised")
        << ", families " << toString(fp.families) << ", max offset " << fp.max_offset
        << ", max region " << fp.max_region << "\n";
+    if (geometric) {
+      os << "geometry: normals over " << fp.normals.block_px << "x" << fp.normals.block_px
+         << " px blocks, step " << fp.normals.step_px << " px, max relative jump "
+         << fp.normals.max_relative_jump << "; planes read "
+         << (plane_names.empty() ? std::string("none") : plane_names)
+         << (pose ? " (needs the frame's pose)" : "") << "\n";
+    }
     os << "training: pixels/image " << tp.pixels_per_image << ", candidates/family "
        << tp.candidates_per_family << " (" << tp.thresholds_per_feature
        << " thresholds per feature, min/max over " << tp.threshold_sample_pixels
