@@ -29,8 +29,8 @@ int runFloor(const std::vector<std::string>& args) {
     return reportError(cmd, invalidArgumentError("--data: give exactly one sequence"));
   const FrameSource& source = *sources->front();
   if (!source.classTable())
-    return reportError(cmd, invalidArgumentError("--data " + source.path() +
-                                                 ": no labels (give --labels)"));
+    return reportError(
+        cmd, invalidArgumentError("--data " + source.path() + ": no labels (give --labels)"));
   auto floor_class = source.classTable()->require(p.get("class"), "--class");
   if (!floor_class.isOk()) return reportError(cmd, floor_class.status());
   FloorFitOptions o;

@@ -9,7 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "cli/cli_util.h"
-#include "cli/floor_cli.h"
+#include "cli/forest_cli.h"
 #include "cli/map_options_cli.h"
 #include "cli/object_query_cli.h"
 #include "convert/maps.h"

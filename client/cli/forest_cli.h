@@ -1,19 +1,54 @@
 #pragma once
 
 // Helpers shared by `semmap train`, `label` and `eval`: opening datasets
-// from the common options and reading training options.
+// from the common options and reading training options; --up and
+// --floor-height (the world's up axis and floor height for the height
+// feature family, issue 23), which train, eval, label, map, eval3d and the
+// session-creating remote commands share.
 
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "cli/floor_cli.h"
 #include "semmap/args/arg_parser.h"
+#include "semmap/core/strings.h"
 #include "semmap/datasets/frame_source.h"
 #include "semmap/datasets/frames_reader.h"
+#include "semmap/forest/feature_image.h"
 #include "semmap/forest/forest_trainer.h"
 
 namespace semmap::cli {
+
+/// Declares --up and --floor-height: the world's up axis and floor height
+/// for the height feature family (estimated per frame when not given).
+inline void addFloorOptions(ArgParser& p) {
+  p.option("up", "X,Y,Z",
+           "world up axis for the height family (default: estimated per frame from the "
+           "dominant plane)");
+  p.option("floor-height", "M",
+           "floor height along --up, metres (default: estimated per frame from the dominant "
+           "plane)");
+}
+
+inline Result<FloorOptions> readFloorOptions(const ArgParser& p) {
+  FloorOptions floor;
+  if (p.has("up")) {
+    const std::string text = p.get("up");
+    const std::vector<std::string> parts = split(text, ',');
+    if (parts.size() != 3) return invalidArgumentError("--up: expected X,Y,Z, got '" + text + "'");
+    double v[3];
+    for (int k = 0; k < 3; ++k) {
+      SEMMAP_ASSIGN_OR_RETURN(v[k], parseDouble(trim(parts[static_cast<std::size_t>(k)]), "--up"));
+    }
+    floor.up_W = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
+  if (p.has("floor-height")) {
+    SEMMAP_ASSIGN_OR_RETURN(const double h, p.getDouble("floor-height"));
+    floor.floor_height_m = h;
+  }
+  SEMMAP_RETURN_IF_ERROR(floor.validate().withContext("--up/--floor-height"));
+  return floor;
+}
 
 /// Declares --data (repeatable), --frames, --scheme, --labels.
 inline void addDatasetOptions(ArgParser& p) {

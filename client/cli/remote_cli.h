@@ -18,7 +18,7 @@
 #include <Eigen/Core>
 
 #include "cli/cli_util.h"
-#include "cli/floor_cli.h"
+#include "cli/forest_cli.h"
 #include "cli/map_options_cli.h"
 #include "convert/convert.h"
 #include "lib/mapping_client.h"
@@ -204,7 +204,7 @@ inline std::string formatBytes(std::uint64_t bytes) {
 }
 
 /// Declares the options a new session takes: --stride (the labeller's
-/// label_stride), --up/--floor-height (floor_cli.h) and the map options
+/// label_stride), --up/--floor-height (forest_cli.h) and the map options
 /// (map_options_cli.h).
 inline void addSessionOptions(ArgParser& p) {
   p.option("stride", "K", "label every K-th pixel in x and y and interpolate (1..16)", "1");

@@ -166,14 +166,12 @@ SessionSummary Session::summary() const {
 }
 
 Session::Counters Session::counters() const {
-  Counters c;
-  c.frames_fused = frames_fused_.load();
-  c.frames_rejected = frames_rejected_.load();
-  c.memory_bytes = memory_bytes_.load();
-  c.voxels = voxels_.load();
-  c.queue_depth = queue_depth_.load();
-  c.active_streams = active_streams_.load();
-  return c;
+  return Counters{.frames_fused = frames_fused_.load(),
+                  .frames_rejected = frames_rejected_.load(),
+                  .memory_bytes = memory_bytes_.load(),
+                  .voxels = voxels_.load(),
+                  .queue_depth = queue_depth_.load(),
+                  .active_streams = active_streams_.load()};
 }
 
 bool Session::tryEnterQueue(int max_queue) {

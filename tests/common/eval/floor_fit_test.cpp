@@ -81,8 +81,7 @@ TEST(FloorFit, PointsOffThePlaneAreDroppedBeforeTheSecondFit) {
 
 TEST(FloorFit, NeedsPosesLabelsAndFloorPixels) {
   EXPECT_STATUS_CODE(
-      fitFloor(MemorySource(views(Eigen::Matrix3d::Identity()), floorClasses(), false), 0)
-          .status(),
+      fitFloor(MemorySource(views(Eigen::Matrix3d::Identity()), floorClasses(), false), 0).status(),
       StatusCode::kInvalidArgument);
   EXPECT_STATUS_CODE(
       fitFloor(MemorySource(views(Eigen::Matrix3d::Identity()), std::nullopt, true), 0).status(),
