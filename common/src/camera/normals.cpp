@@ -24,18 +24,6 @@ Status NormalOptions::validate() const {
   return okStatus();
 }
 
-namespace {
-Status checkDepth(const cv::Mat& depth_m, const PinholeCamera& camera) {
-  if (depth_m.type() != CV_32FC1 || depth_m.cols != camera.width() ||
-      depth_m.rows != camera.height()) {
-    return invalidArgumentError("depth image must be CV_32FC1 of the camera's size " +
-                                std::to_string(camera.width()) + "x" +
-                                std::to_string(camera.height()) + ", got " +
-                                std::to_string(depth_m.cols) + "x" + std::to_string(depth_m.rows));
-  }
-  return okStatus();
-}
-
 // Both paths compute p_C = double(d)·ray in double and round it to float,
 // as backProject() does. Without distortion the ray is ((u−cx)/fx,
 // (v−cy)/fy, 1), the same doubles per column and row, so they are tabled
@@ -46,6 +34,18 @@ void fillRays(const PinholeCamera& camera, std::vector<double>& rx, std::vector<
   ry.resize(static_cast<std::size_t>(camera.height()));
   for (int u = 0; u < camera.width(); ++u) rx[static_cast<std::size_t>(u)] = (u - k.cx) / k.fx;
   for (int v = 0; v < camera.height(); ++v) ry[static_cast<std::size_t>(v)] = (v - k.cy) / k.fy;
+}
+
+namespace {
+Status checkDepth(const cv::Mat& depth_m, const PinholeCamera& camera) {
+  if (depth_m.type() != CV_32FC1 || depth_m.cols != camera.width() ||
+      depth_m.rows != camera.height()) {
+    return invalidArgumentError("depth image must be CV_32FC1 of the camera's size " +
+                                std::to_string(camera.width()) + "x" +
+                                std::to_string(camera.height()) + ", got " +
+                                std::to_string(depth_m.cols) + "x" + std::to_string(depth_m.rows));
+  }
+  return okStatus();
 }
 
 // The point of a pixel with valid depth, computed when asked (no point

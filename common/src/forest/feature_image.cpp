@@ -217,13 +217,7 @@ Status FeatureImage::computeGeometry(const RgbdFrame& frame, const GeometrySpec&
     const bool distorted = cam.hasDistortion();
     std::vector<double>& rx = normal_scratch_.ray_x;
     std::vector<double>& ry = normal_scratch_.ray_y;
-    if (!distorted) {
-      const PinholeCamera::Intrinsics& k = cam.intrinsics();
-      rx.resize(static_cast<std::size_t>(w));
-      ry.resize(static_cast<std::size_t>(h));
-      for (int u = 0; u < w; ++u) rx[static_cast<std::size_t>(u)] = (u - k.cx) / k.fx;
-      for (int v = 0; v < h; ++v) ry[static_cast<std::size_t>(v)] = (v - k.cy) / k.fy;
-    }
+    if (!distorted) fillRays(cam, rx, ry);
     // The height of a pixel with valid depth d, before the floor is taken off.
     auto height_at = [&](int x, int y, float d) -> float {
       if (!distorted) {

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "semmap/core/internal/byte_io.h"
+#include "semmap/core/strings.h"
 #include "semmap/persist/crc32c.h"
 
 namespace semmap::persist {
@@ -75,14 +76,11 @@ Status fromEntry(SessionMetadata& m, const std::string& key, std::string value,
   } else if (key == "label_stride") {
     if (!parseNumber(value, m.label_stride) || m.label_stride < 1) return bad();
   } else if (key == "up_w") {
+    const std::vector<std::string> parts = split(value, ',');
     Eigen::Vector3d up;
-    std::size_t from = 0;
-    for (int k = 0; k < 3; ++k) {
-      const std::size_t comma = k < 2 ? value.find(',', from) : value.size();
-      if (comma == std::string::npos || !parseNumber(value.substr(from, comma - from), up[k]))
-        return bad();
-      from = comma + 1;
-    }
+    if (parts.size() != 3) return bad();
+    for (int k = 0; k < 3; ++k)
+      if (!parseNumber(parts[static_cast<std::size_t>(k)], up[k])) return bad();
     if (!up.allFinite()) return bad();
     m.up_W = up;
   } else if (key == "floor_height_m") {

@@ -64,6 +64,12 @@ Result<NormalImages> blockSmoothedNormalsAndVariation(const cv::Mat& depth_m,
                                                       const PinholeCamera& camera,
                                                       const NormalOptions& options = {});
 
+/// The rays of an undistorted camera's pixels tabled once: rx[u] =
+/// (u − cx)/fx, ry[v] = (v − cy)/fy, so p_C = d·(rx[u], ry[v], 1) gives
+/// backProject()'s doubles without its per-pixel work. Meaningless for a
+/// camera with distortion.
+void fillRays(const PinholeCamera& camera, std::vector<double>& rx, std::vector<double>& ry);
+
 /// Buffers normalPlanes() reuses from call to call (they only grow): the
 /// forest computes normals on every frame, and the double integral image
 /// alone is (w+1)(h+1)·32 bytes (≈ 10 MB at 640×480).
